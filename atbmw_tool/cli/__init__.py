@@ -1,0 +1,1 @@
+"""The ``atbmw`` command line: a thin Typer layer over the public API."""

@@ -1,0 +1,93 @@
+"""The Typer application and its single error boundary.
+
+Every command body runs inside :func:`boundary`: an :class:`AtbmwError` (or a file
+system error) becomes one line ``error: FILE: field: message (hint)`` on stderr and
+exit code 1; ``--debug`` shows the traceback instead. Usage errors are Typer's (exit 2).
+"""
+
+from __future__ import annotations
+
+import functools
+import shlex
+import sys
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from .. import __version__
+from ..errors import AtbmwError, CheckFailed
+
+app = typer.Typer(
+    name="atbmw",
+    help="Actuator identification, UIE-integrated LQG design, simulation and reports.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+
+_state = {"debug": False}
+
+
+def _err(text: str) -> None:
+    typer.echo(text, err=True)
+
+
+def boundary(fn):
+    """Turn the tool's errors into one line on stderr and exit code 1."""
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except typer.Exit:
+            raise
+        except AtbmwError as exc:
+            if _state["debug"]:
+                raise
+            _err(f"error: {exc.one_line()}")
+            raise typer.Exit(1) from None
+        except OSError as exc:
+            if _state["debug"]:
+                raise
+            where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
+            _err(f"error: {where}{exc.strerror or exc}")
+            raise typer.Exit(1) from None
+        except KeyboardInterrupt:
+            _err("error: interrupted; no output was written")
+            raise typer.Exit(130) from None
+
+    return wrapper
+
+
+def command_line() -> str:
+    """The command as typed, for provenance."""
+    return "atbmw " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+
+
+def _version(value: bool):
+    if value:
+        typer.echo(f"atbmw {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def main_callback(
+    version: Annotated[Optional[bool], typer.Option("--version", callback=_version,
+                                                    is_eager=True, help="Show the version.")] = None,
+    debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks on errors.")] = False,
+):
+    """atbmw: from actuator logs to a verified controller."""
+    _state["debug"] = debug
+
+
+# Commands live in their own modules and register on `app` when imported.
+from . import commands  # noqa: E402,F401
+
+
+def main() -> None:
+    """Console-script entry point."""
+    app()
+
+
+__all__ = ["app", "main", "boundary", "command_line", "CheckFailed"]

@@ -1,0 +1,95 @@
+"""The design-stage commands: design, check, paper, schema."""
+
+from __future__ import annotations
+
+import json
+from enum import Enum
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from .. import api, workflows
+from ..errors import CheckFailed
+from ..io.atomic import write_text_atomic
+from .app import app, boundary, command_line
+
+
+class ControllerKind(str, Enum):
+    uie_lqg = "uie-lqg"
+    lqg = "lqg"
+
+
+@app.command()
+@boundary
+def design(
+    model: Annotated[Path, typer.Argument(help="Model spec (kind: state_space).")],
+    output: Annotated[Path, typer.Option("-o", "--output", help="Controller spec to write.")],
+    config: Annotated[Optional[Path], typer.Option("--config", "-c",
+                                                   help="Design config (kind: design_config).")] = None,
+    kind: Annotated[ControllerKind, typer.Option("--kind", help="Controller kind.")] = ControllerKind.uie_lqg,
+):
+    """Design a UIE-integrated LQG (or plain LQG) controller from a model."""
+    ctrl = workflows.design_file(model, output, config, kind=kind.value, command=command_line())
+    g = ctrl.gains.as_dict()
+    typer.echo(f"wrote {output}: K_x={_fmt(g['K_x'])} K_w={g['K_w']:.4g} K_r={g['K_r']:.4g} "
+               f"L={_fmt(g['L'])} K_d={g['K_d']:.4g}")
+
+
+def _fmt(v):
+    return "[" + ", ".join(f"{x:.4g}" for x in v) + "]"
+
+
+@app.command()
+@boundary
+def check(
+    controller: Annotated[Path, typer.Argument(help="Controller spec.")],
+    plant: Annotated[Path, typer.Option("--plant", "-p", help="Actual plant (model spec).")],
+):
+    """Check a controller against an actual plant: closed-loop poles and small gain (A.16).
+
+    Exit 0 when the check holds, 1 when it does not.
+    """
+    res = workflows.check_file(controller, plant)
+    typer.echo(res.message)
+    if not res.success:
+        raise CheckFailed("robustness check does not hold", source=str(controller),
+                          hint=f"against {plant}")
+
+
+@app.command()
+@boundary
+def paper(
+    output: Annotated[Path, typer.Option("-o", "--output", help="Output directory.")] = Path("build/paper"),
+    check_: Annotated[bool, typer.Option("--check", help="Exit 1 when a table drifts.")] = False,
+    data: Annotated[Optional[Path], typer.Option("--data", help="datasets/paper directory.")] = None,
+):
+    """Regenerate the paper's tables (CSV and Markdown) and, with --check, gate on drift."""
+    from ..paper import run_paper
+
+    result = run_paper(output, data)
+    for t in result.tables:
+        typer.echo(f"  {output / (t.name + '.md')}")
+    typer.echo(result.drift_table())
+    if check_ and not result.success:
+        worst = result.failures[0]
+        raise CheckFailed(
+            f"{len(result.failures)} value(s) drifted; first: {worst.table} {worst.item} = "
+            f"{worst.value:.6g}, printed {worst.reference:.6g}", source=str(output))
+    typer.echo(f"tables written to {output}/" + ("; all within tolerance" if result.success else ""))
+
+
+@app.command()
+@boundary
+def schema(
+    output: Annotated[Path, typer.Option("-o", "--output", help="Directory for *.schema.json.")]
+    = Path("configs/schemas"),
+):
+    """Write a JSON Schema for each spec, for editor autocompletion."""
+    output.mkdir(parents=True, exist_ok=True)
+    for name, cls in api.spec_classes().items():
+        doc = cls.model_json_schema()
+        doc["$schema"] = "https://json-schema.org/draft/2020-12/schema"
+        doc["title"] = f"atbmw {name} spec"
+        path = write_text_atomic(output / f"{name}.schema.json", json.dumps(doc, indent=2) + "\n")
+        typer.echo(f"wrote {path}")

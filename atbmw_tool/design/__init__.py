@@ -1,0 +1,15 @@
+"""Controller design: integral-action LQR, Kalman observer, UIE, robustness checks."""
+
+from .config import DesignConfig, KalmanWeights, LqiWeights, UieWeights
+from .controller import DesignChecks, UieLqgController, UieLqgGains, design_uie_lqg
+from .kalman import kalman_gain
+from .lqi import augment_integral, feedforward_gain, lqi_gains
+from .robustness import RobustnessResult, check_robustness, closed_loop
+from .uie import LowPassFilter, uie_gain
+
+__all__ = [
+    "DesignConfig", "KalmanWeights", "LqiWeights", "UieWeights", "DesignChecks",
+    "UieLqgController", "UieLqgGains", "design_uie_lqg", "kalman_gain", "augment_integral",
+    "feedforward_gain", "lqi_gains", "RobustnessResult", "check_robustness", "closed_loop",
+    "LowPassFilter", "uie_gain",
+]

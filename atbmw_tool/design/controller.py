@@ -1,0 +1,306 @@
+"""The UIE-integrated LQG controller (paper Section III, Appendix A).
+
+Controller equations, with ``e_y = y - C x_hat``:
+
+* ``d_e_hat = C_f x_f + K_d e_y``                       (5)
+* ``x_f' = A_f x_f + B_f d_e_hat``                      (6)
+* ``x_hat' = A x_hat + B u_c + L e_y``                  (8)
+* ``x_w' = r - y``                                      (9)
+* ``u_c = -K_x x_hat - K_w x_w + K_r r``                (10)
+* ``u = u_c - d_e_hat``                                 (4)
+
+With ``K_d = 0`` this is the plain LQG servo (the filter states are then dropped,
+since they would only add an uncontrollable pole at the origin).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from ..errors import DesignError
+from ..linalg import as_matrix, controllability, is_hurwitz, observability, transmission_zeros
+from ..models import LTISystem, StateSpaceModel
+from .config import DesignConfig
+from .kalman import kalman_gain
+from .lqi import feedforward_gain, lqi_gains
+from .uie import LowPassFilter, uie_gain
+
+__all__ = ["UieLqgGains", "DesignChecks", "UieLqgController", "design_uie_lqg",
+           "IMAG_AXIS_ZERO_TOL"]
+
+#: Zeros with ``|Re z| <= IMAG_AXIS_ZERO_TOL * max(1, |z|)`` count as on the imaginary axis.
+IMAG_AXIS_ZERO_TOL = 1e-9
+
+
+def _ro(a) -> np.ndarray:
+    a = np.array(a, dtype=float)
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True, eq=False)
+class UieLqgGains:
+    """Gains of the UIE-integrated LQG for a SISO plant with n states.
+
+    Attributes
+    ----------
+    K_x : (1, n) array
+    K_w : (1, 1) array
+    K_r : (1, 1) array
+    L : (n, 1) array
+    K_d : (1, 1) array
+    """
+
+    K_x: np.ndarray
+    K_w: np.ndarray
+    K_r: np.ndarray
+    L: np.ndarray
+    K_d: np.ndarray
+
+    def __post_init__(self):
+        K_x = as_matrix("gains.K_x", self.K_x, (1, None))
+        n = K_x.shape[1]
+        object.__setattr__(self, "K_x", _ro(K_x))
+        object.__setattr__(self, "K_w", _ro(as_matrix("gains.K_w", self.K_w, (1, 1))))
+        object.__setattr__(self, "K_r", _ro(as_matrix("gains.K_r", self.K_r, (1, 1))))
+        object.__setattr__(self, "L", _ro(as_matrix("gains.L", self.L, (n, 1))))
+        object.__setattr__(self, "K_d", _ro(as_matrix("gains.K_d", self.K_d, (1, 1))))
+
+    def as_dict(self) -> dict:
+        """Plain floats: ``K_x`` and ``L`` as lists, the scalars as floats."""
+        return {"K_x": self.K_x.ravel().tolist(), "K_w": float(self.K_w[0, 0]),
+                "K_r": float(self.K_r[0, 0]), "L": self.L.ravel().tolist(),
+                "K_d": float(self.K_d[0, 0])}
+
+
+@dataclass(frozen=True, eq=False)
+class DesignChecks:
+    """What was verified while designing (each a recorded result; violations raise).
+
+    Attributes
+    ----------
+    controllability_condition, observability_condition : float
+        Condition numbers of the (balanced) controllability / observability matrices.
+    transmission_zeros : (k,) complex array
+    lqi_poles : complex array
+        Eigenvalues of the integral-action state-feedback loop, ``det(D_1) = 0`` in (A.12).
+    observer_poles : complex array
+        Eigenvalues of ``A - L C``.
+    estimator_poles : complex array
+        Eigenvalues of ``A - L C - B K_d C`` (``det(D_2) = 0``), required Hurwitz.
+    closed_loop_poles : complex array
+        Poles of the controller in closed loop with its nominal model (A.12).
+    riccati_residuals : dict
+        Relative residual of each Riccati equation (``lqi``, ``kalman``, ``uie``).
+    filter_dcgain : float
+        ``G_f(0)`` (condition (a) of Theorem 1 wants it at, and not above, 1).
+    """
+
+    controllability_condition: float
+    observability_condition: float
+    transmission_zeros: np.ndarray
+    lqi_poles: np.ndarray
+    observer_poles: np.ndarray
+    estimator_poles: np.ndarray
+    closed_loop_poles: np.ndarray
+    riccati_residuals: dict = field(default_factory=dict)
+    filter_dcgain: float = 1.0
+
+    @property
+    def nominal_stable(self) -> bool:
+        return bool(np.all(self.closed_loop_poles.real < 0))
+
+
+@dataclass(frozen=True, eq=False)
+class UieLqgController:
+    """A UIE-integrated (or, with ``K_d = 0``, plain) LQG servo for a SISO plant.
+
+    Parameters
+    ----------
+    nominal_model : StateSpaceModel
+        The continuous-time model the controller was designed on.
+    gains : UieLqgGains
+    filter : LowPassFilter
+        The UIE filter ``G_f``.
+    config : DesignConfig, optional
+        Weights used, if it was designed here.
+    checks : DesignChecks, optional
+    """
+
+    nominal_model: StateSpaceModel
+    gains: UieLqgGains
+    filter: LowPassFilter
+    config: DesignConfig | None = None
+    checks: DesignChecks | None = None
+
+    def __post_init__(self):
+        n = self.nominal_model.n_states
+        if self.gains.K_x.shape[1] != n:
+            raise DesignError(f"must have {n} entries for a {n}-state nominal model, "
+                              f"got {self.gains.K_x.shape[1]}", field="gains.K_x")
+
+    @property
+    def kind(self) -> str:
+        """``"uie_lqg"``, or ``"lqg"`` when ``K_d = 0``."""
+        return "lqg" if not np.any(self.gains.K_d) else "uie_lqg"
+
+    def without_uie(self) -> "UieLqgController":
+        """The same LQG with the UIE switched off (``K_d = 0``)."""
+        return replace(self, gains=replace(self.gains, K_d=np.zeros((1, 1))), checks=None)
+
+    def as_lti(self, dt: float | None = None) -> LTISystem:
+        """The controller as one LTI system with inputs ``(r, y)``.
+
+        Outputs are ``(u, u_c, d_e_hat)``; states ``[x_hat; x_w; x_f]`` (no ``x_f``
+        when ``K_d = 0``).
+
+        Parameters
+        ----------
+        dt : float, optional
+            When given, the controller is discretized by exact zero-order hold on its
+            inputs ``(r, y)`` -- the same as ``c2d(..., 'zoh')`` -- which is how a
+            sampled implementation that holds its measurements between samples
+            behaves.
+        """
+        m = self.nominal_model
+        A, B, C = m.A, m.B, m.C
+        g = self.gains
+        K_x, K_w, K_r, L, K_d = g.K_x, g.K_w, g.K_r, g.L, g.K_d
+        n = A.shape[0]
+        use_uie = bool(np.any(K_d))
+        nf = self.filter.order if use_uie else 0
+        A_f, B_f, C_f = self.filter.A_f, self.filter.B_f, self.filter.C_f
+        N = n + 1 + nf
+        Ak = np.zeros((N, N))
+        Bk = np.zeros((N, 2))  # inputs r, y
+        Ck = np.zeros((3, N))  # outputs u, u_c, d_e_hat
+        Dk = np.zeros((3, 2))
+        ix, iw, iff = slice(0, n), slice(n, n + 1), slice(n + 1, N)
+        Ak[ix, ix] = A - B @ K_x - L @ C
+        Ak[ix, iw] = -B @ K_w
+        Bk[ix, 0:1] = B @ K_r
+        Bk[ix, 1:2] = L
+        Bk[iw, 0] = 1.0
+        Bk[iw, 1] = -1.0
+        # u_c
+        Ck[1, ix] = -K_x[0]
+        Ck[1, iw] = -K_w[0]
+        Dk[1, 0] = K_r[0, 0]
+        if use_uie:
+            Ak[iff, ix] = -B_f @ K_d @ C
+            Ak[iff, iff] = A_f + B_f @ C_f
+            Bk[iff, 1:2] = B_f @ K_d
+            Ck[2, ix] = -(K_d @ C)[0]
+            Ck[2, iff] = C_f[0]
+            Dk[2, 1] = K_d[0, 0]
+        Ck[0] = Ck[1] - Ck[2]
+        Dk[0] = Dk[1] - Dk[2]
+        states = tuple(f"x_hat_{i + 1}" for i in range(n)) + ("x_w",) + tuple(
+            f"x_f_{i + 1}" for i in range(nf))
+        sys = LTISystem(Ak, Bk, Ck, Dk, None, ("r", "y"), ("u", "u_c", "d_e_hat"), states)
+        return sys.discretize(dt) if dt is not None else sys
+
+    def to_control(self, dt: float | None = None):
+        """The controller as a python-control ``StateSpace`` (inputs r, y; outputs u, u_c, d_e_hat)."""
+        return self.as_lti(dt).to_control()
+
+    def check_against(self, plant: StateSpaceModel, **kwargs):
+        """Robustness of this controller on an actual plant; see
+        :func:`atbmw_tool.design.robustness.check_robustness`."""
+        from .robustness import check_robustness
+
+        return check_robustness(self, plant, **kwargs)
+
+
+def _require_siso_continuous(model: StateSpaceModel) -> None:
+    if model.dt is not None:
+        raise DesignError("the design needs a continuous-time model (domain: continuous)",
+                          field="domain", hint="convert the model with d2c first")
+    if not model.is_siso:
+        raise DesignError(
+            f"the design supports single-input single-output models; this one has "
+            f"{model.n_inputs} inputs and {model.n_outputs} outputs", field="B")
+    if np.any(model.D):
+        raise DesignError("the design needs a strictly proper model (D = 0)", field="D")
+
+
+def design_uie_lqg(model: StateSpaceModel, config: DesignConfig | None = None) -> UieLqgController:
+    """Design the UIE-integrated LQG servo for ``model``.
+
+    Steps: integral-action LQR (``K_x``, ``K_w``), feed-forward ``K_r``, steady-state
+    Kalman gain ``L``, UIE gain ``K_d`` by the dual LQR (15)-(16), filter ``G_f``.
+    Assumptions 1-3 of the paper, the Hurwitz property of ``A - L C - B K_d C``
+    and nominal closed-loop stability are verified; a violation raises
+    :class:`~atbmw_tool.errors.DesignError`.
+
+    Parameters
+    ----------
+    model : StateSpaceModel
+        Continuous-time, SISO, strictly proper nominal model.
+    config : DesignConfig, optional
+        Weights; the documented defaults otherwise.
+
+    Returns
+    -------
+    UieLqgController
+    """
+    if not isinstance(model, StateSpaceModel):
+        raise DesignError(f"design needs a state-space model, got {type(model).__name__}")
+    _require_siso_continuous(model)
+    config = config or DesignConfig()
+    A, B, C = model.A, model.B, model.C
+    n = model.n_states
+    w = config.resolve(n, C)
+
+    ok, c_cond = controllability(A, B)
+    if not ok:
+        raise DesignError("(A, B) is not controllable (Assumption 1)", field="B",
+                          hint=f"controllability matrix condition number {c_cond:.3g}")
+    ok, o_cond = observability(A, C)
+    if not ok:
+        raise DesignError("(C, A) is not observable (Assumption 2)", field="C",
+                          hint=f"observability matrix condition number {o_cond:.3g}")
+    zeros = transmission_zeros(A, B, C, model.D)
+    on_axis = zeros[np.abs(zeros.real) <= IMAG_AXIS_ZERO_TOL * np.maximum(1.0, np.abs(zeros))]
+    if on_axis.size:
+        raise DesignError(
+            f"the model has a transmission zero on the imaginary axis at {on_axis[0]:.4g} "
+            "(Assumption 3); integral action cannot track through it", field="B")
+
+    K_x, K_w, lqi_sol = lqi_gains(A, B, C, w.Q, w.R)
+    K_r = feedforward_gain(A, B, C, K_x)
+    L, kal_sol = kalman_gain(A, C, w.Qn, w.Rn)
+    K_d, uie_sol = uie_gain(A, B, C, L, w.Qd, w.Rd)
+
+    est = A - L @ C - B @ K_d @ C
+    est_poles = np.linalg.eigvals(est)
+    if not is_hurwitz(est):
+        raise DesignError(
+            f"A - L C - B K_d C is not Hurwitz (pole at {est_poles[np.argmax(est_poles.real)]:.4g})",
+            field="uie.qd", hint="B cannot realise the dual-LQR gain; change uie.qd")
+
+    gains = UieLqgGains(K_x=K_x, K_w=K_w, K_r=K_r, L=L, K_d=K_d)
+    ctrl = UieLqgController(nominal_model=model, gains=gains, filter=w.filter, config=config)
+    from .robustness import closed_loop
+
+    cl = closed_loop(ctrl, model)
+    cl_poles = np.linalg.eigvals(cl.A)
+    if not np.all(cl_poles.real < 0):
+        raise DesignError("the nominal closed loop is unstable "
+                          f"(pole at {cl_poles[np.argmax(cl_poles.real)]:.4g})",
+                          field="uie", hint="check the UIE filter (condition (a)) and uie.qd")
+    checks = DesignChecks(
+        controllability_condition=c_cond,
+        observability_condition=o_cond,
+        transmission_zeros=zeros,
+        lqi_poles=np.sort_complex(lqi_sol.closed_loop_poles),
+        observer_poles=np.sort_complex(kal_sol.closed_loop_poles),
+        estimator_poles=np.sort_complex(est_poles),
+        closed_loop_poles=np.sort_complex(cl_poles),
+        riccati_residuals={"lqi": lqi_sol.relative_residual, "kalman": kal_sol.relative_residual,
+                           "uie": uie_sol.relative_residual},
+        filter_dcgain=w.filter.dcgain(),
+    )
+    return replace(ctrl, checks=checks)

@@ -1,0 +1,85 @@
+"""Error types of atbmw.
+
+Every error the tool raises on purpose is an :class:`AtbmwError`. It carries the
+file and the field it is about, so the CLI can print one line of the form
+``FILE: field.path: what is wrong (what to do)``. This module never imports typer.
+"""
+
+from __future__ import annotations
+
+
+class AtbmwError(Exception):
+    """Base class of every error atbmw raises on purpose.
+
+    Parameters
+    ----------
+    message : str
+        What is wrong.
+    source : str, optional
+        The file (or other input) the error is about.
+    field : str, optional
+        Dotted path of the offending field inside that input, e.g. ``gains.K_x``.
+    hint : str, optional
+        What the user can do about it.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        source: str | None = None,
+        field: str | None = None,
+        hint: str | None = None,
+    ) -> None:
+        super().__init__(message)
+        self.message = message
+        self.source = source
+        self.field = field
+        self.hint = hint
+
+    def with_context(self, *, source: str | None = None, field: str | None = None) -> "AtbmwError":
+        """Fill in the source (and a field prefix) if not already set; returns self."""
+        if source is not None and self.source is None:
+            self.source = source
+        if field:
+            self.field = f"{field}.{self.field}" if self.field else field
+        return self
+
+    def one_line(self) -> str:
+        """The error as one line: ``FILE: field: message (hint)``."""
+        parts = [p for p in (self.source, self.field) if p]
+        text = " ".join(self.message.split())
+        if self.hint:
+            text += f" ({' '.join(self.hint.split())})"
+        return ": ".join([*parts, text])
+
+    def __str__(self) -> str:  # pragma: no cover - trivial
+        return self.one_line()
+
+
+class SpecError(AtbmwError):
+    """A spec file (YAML) is missing, unreadable or invalid."""
+
+
+class DataError(AtbmwError):
+    """A log (Parquet, CSV, .mat) or a signal array is unusable."""
+
+
+class DesignError(AtbmwError):
+    """A controller cannot be designed (assumption violated, solver failure)."""
+
+
+class SimulationError(AtbmwError):
+    """A simulation cannot be run or blew up."""
+
+
+class IdentificationError(AtbmwError):
+    """An identification cannot be run."""
+
+
+class ExpressionError(AtbmwError):
+    """A disturbance or reference expression is not in the whitelisted grammar."""
+
+
+class CheckFailed(AtbmwError):
+    """A verification (robustness check, paper gate) ran and did not pass."""

@@ -1,0 +1,303 @@
+"""Conversion between pydantic specs and the numerics' dataclasses, and ``load``/``save``."""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+import pydantic
+
+from .._version import __version__
+from ..design.config import DesignConfig, KalmanWeights, LqiWeights, UieWeights
+from ..design.controller import DesignChecks, UieLqgController, UieLqgGains
+from ..design.uie import LowPassFilter
+from ..errors import AtbmwError, SpecError
+from ..models import Signal, StateSpaceModel
+from . import specs as S
+from .yamlio import read_yaml, write_yaml
+
+__all__ = ["load", "save", "load_model", "model_from_spec", "spec_from_model",
+           "config_from_spec", "controller_from_spec", "spec_from_controller", "sha256_file",
+           "provenance", "validation_message", "register_kind"]
+
+
+def sha256_file(path: str | Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def dependency_versions() -> dict[str, str]:
+    from importlib import metadata
+
+    out = {}
+    for pkg in ("numpy", "scipy", "control", "pandas", "pyarrow", "pydantic"):
+        try:
+            out[pkg] = metadata.version(pkg)
+        except metadata.PackageNotFoundError:  # pragma: no cover
+            out[pkg] = "unknown"
+    return out
+
+
+def provenance(inputs: list[str | Path] = (), command: str | None = None) -> dict:
+    """A provenance block: tool and dependency versions, input paths and sha256."""
+    return {"tool_version": __version__, "command": command,
+            "inputs": [{"path": str(p), "sha256": sha256_file(p)} for p in inputs],
+            "dependencies": dependency_versions()}
+
+
+def validation_message(exc: pydantic.ValidationError) -> tuple[str, str]:
+    """``(field.path, message)`` of the first error, with a count of the others."""
+    errs = exc.errors()
+    e = errs[0]
+    # Drop pydantic's union-member tags ('constrained-float', 'list[...]'): not field names.
+    loc = ".".join(str(x) for x in e["loc"]
+                   if isinstance(x, int) or str(x).replace("_", "a").isalnum())
+    msg = e["msg"]
+    if msg.startswith("Value error, "):
+        msg = msg[len("Value error, "):]
+    if e["type"] == "extra_forbidden":
+        msg = "unknown key (not part of this spec)"
+    elif e["type"] == "literal_error" and e["loc"] and e["loc"][-1] == "schema_version":
+        msg = f"unsupported schema_version {e.get('input')!r}; this tool reads schema_version 1"
+    if len(errs) > 1:
+        msg += f" (and {len(errs) - 1} more problem{'s' if len(errs) > 2 else ''})"
+    return loc, msg
+
+
+def _validate(cls, data: dict, source: str | None):
+    try:
+        return cls.model_validate(data)
+    except pydantic.ValidationError as exc:
+        loc, msg = validation_message(exc)
+        raise SpecError(msg, source=source, field=loc or None) from None
+
+
+# ---------------------------------------------------------------- models
+
+def model_from_spec(spec: S.ModelSpec) -> StateSpaceModel:
+    return StateSpaceModel(
+        A=np.array(spec.A), B=np.array(spec.B), C=np.array(spec.C),
+        D=None if spec.D is None else np.array(spec.D),
+        dt=spec.dt if spec.domain == "discrete" else None, name=spec.name,
+        input=Signal(spec.input.name, spec.input.unit),
+        output=Signal(spec.output.name, spec.output.unit))
+
+
+def spec_from_model(model: StateSpaceModel, *, description: str | None = None,
+                    prov: dict | None = None, identification: dict | None = None) -> dict:
+    d: dict[str, Any] = {"schema_version": 1, "kind": "state_space"}
+    if model.name:
+        d["name"] = model.name
+    if description:
+        d["description"] = description
+    d["domain"] = "discrete" if model.dt else "continuous"
+    if model.dt:
+        d["dt"] = model.dt
+    d.update(A=model.A, B=model.B, C=model.C, D=model.D,
+             input={"name": model.input.name, "unit": model.input.unit},
+             output={"name": model.output.name, "unit": model.output.unit})
+    if prov:
+        d["provenance"] = prov
+    if identification:
+        d["identification"] = identification
+    return d
+
+
+# ---------------------------------------------------------------- configs
+
+def _filter_from_spec(f: S.FilterSpec) -> LowPassFilter:
+    if f.tau is not None:
+        return LowPassFilter.first_order(f.tau)
+    return LowPassFilter(A_f=np.array(f.A_f), B_f=np.array(f.B_f), C_f=np.array(f.C_f))
+
+
+def config_from_spec(spec: S.DesignWeights) -> DesignConfig:
+    u = spec.uie
+    return DesignConfig(
+        lqi=LqiWeights(q=spec.lqi.q, r=spec.lqi.r),
+        kalman=KalmanWeights(qn=spec.kalman.qn, rn=spec.kalman.rn),
+        uie=UieWeights(qd=u.qd, rd=u.rd, tau=None if u.filter is not None else u.tau,
+                       filter=None if u.filter is None else _filter_from_spec(u.filter)))
+
+
+def _weights_dict(cfg: DesignConfig) -> dict:
+    def v(x):
+        return None if x is None else (x.tolist() if isinstance(x, np.ndarray) else float(x))
+
+    uie: dict[str, Any] = {"qd": v(cfg.uie.qd), "rd": v(cfg.uie.rd)}
+    if cfg.uie.filter is not None:
+        uie["filter"] = _filter_dict(cfg.uie.filter)
+    else:
+        uie["tau"] = float(cfg.uie.tau)
+    lqi: dict[str, Any] = {"r": v(cfg.lqi.r)}
+    if cfg.lqi.q is not None:
+        lqi = {"q": v(cfg.lqi.q), **lqi}
+    return {"lqi": lqi, "kalman": {"qn": v(cfg.kalman.qn), "rn": v(cfg.kalman.rn)}, "uie": uie}
+
+
+def _filter_dict(f: LowPassFilter) -> dict:
+    if f.tau is not None:
+        return {"tau": f.tau}
+    return {"A_f": f.A_f, "B_f": f.B_f, "C_f": f.C_f}
+
+
+# ---------------------------------------------------------------- controllers
+
+def _cplx(z) -> list[list[float]]:
+    return [[float(np.real(x)), float(np.imag(x))] for x in np.atleast_1d(z)]
+
+
+def _uncplx(pairs) -> np.ndarray:
+    return np.array([complex(a, b) for a, b in pairs], dtype=complex)
+
+
+def controller_from_spec(spec: S.ControllerSpec) -> UieLqgController:
+    g = spec.gains
+    gains = UieLqgGains(K_x=[g.K_x], K_w=[[g.K_w]], K_r=[[g.K_r]],
+                        L=np.array(g.L).reshape(-1, 1), K_d=[[g.K_d]])
+    checks = None
+    if spec.checks is not None:
+        c = spec.checks
+        checks = DesignChecks(
+            controllability_condition=c.controllability_condition or float("inf"),
+            observability_condition=c.observability_condition or float("inf"),
+            transmission_zeros=_uncplx(c.transmission_zeros), lqi_poles=_uncplx(c.lqi_poles),
+            observer_poles=_uncplx(c.observer_poles), estimator_poles=_uncplx(c.estimator_poles),
+            closed_loop_poles=_uncplx(c.closed_loop_poles),
+            riccati_residuals=dict(c.riccati_residuals), filter_dcgain=c.filter_dcgain)
+    return UieLqgController(
+        nominal_model=model_from_spec(spec.nominal_model), gains=gains,
+        filter=_filter_from_spec(spec.filter),
+        config=None if spec.config is None else config_from_spec(spec.config), checks=checks)
+
+
+def _finite_or_none(x: float) -> float | None:
+    return float(x) if np.isfinite(x) and abs(x) <= S.MAX_ABS else None
+
+
+def spec_from_controller(ctrl: UieLqgController, *, name: str | None = None,
+                         description: str | None = None, prov: dict | None = None) -> dict:
+    d: dict[str, Any] = {"schema_version": 1, "kind": ctrl.kind}
+    if name:
+        d["name"] = name
+    if description:
+        d["description"] = description
+    d["nominal_model"] = spec_from_model(ctrl.nominal_model)
+    if ctrl.config is not None:
+        d["config"] = _weights_dict(ctrl.config)
+    d["gains"] = ctrl.gains.as_dict()
+    d["filter"] = _filter_dict(ctrl.filter)
+    c = ctrl.checks
+    if c is not None:
+        zeros = c.transmission_zeros
+        d["checks"] = {
+            "controllable": True,
+            "controllability_condition": _finite_or_none(c.controllability_condition),
+            "observable": True,
+            "observability_condition": _finite_or_none(c.observability_condition),
+            "transmission_zeros": _cplx(zeros),
+            "imaginary_axis_zeros": False,
+            "lqi_poles": _cplx(c.lqi_poles),
+            "observer_poles": _cplx(c.observer_poles),
+            "estimator_poles": _cplx(c.estimator_poles),
+            "estimator_hurwitz": bool(np.all(c.estimator_poles.real < 0)),
+            "closed_loop_poles": _cplx(c.closed_loop_poles),
+            "nominal_stable": c.nominal_stable,
+            "riccati_residuals": {k: float(v) for k, v in c.riccati_residuals.items()},
+            "filter_dcgain": float(c.filter_dcgain),
+        }
+    if prov:
+        d["provenance"] = prov
+    return d
+
+
+# ---------------------------------------------------------------- dispatch
+
+# kind -> (spec class, converter from spec to the library object)
+_KINDS: dict[str, tuple[type, Callable]] = {
+    "state_space": (S.ModelSpec, model_from_spec),
+    "design_config": (S.DesignConfigSpec, config_from_spec),
+    "uie_lqg": (S.ControllerSpec, controller_from_spec),
+    "lqg": (S.ControllerSpec, controller_from_spec),
+}
+
+# type -> function(obj, **kw) -> dict, for save()
+_WRITERS: dict[type, Callable] = {
+    StateSpaceModel: lambda obj, **kw: spec_from_model(obj, **kw),
+    UieLqgController: lambda obj, **kw: spec_from_controller(obj, **kw),
+}
+
+
+def register_kind(kind: str, spec_cls: type, converter: Callable,
+                  obj_type: type | None = None, writer: Callable | None = None) -> None:
+    """Make ``load`` understand a new spec ``kind`` (and ``save`` its object type)."""
+    _KINDS[kind] = (spec_cls, converter)
+    if obj_type is not None and writer is not None:
+        _WRITERS[obj_type] = writer
+
+
+def load_spec(path: str | Path, expect: tuple[str, ...] | None = None):
+    """Read and validate a spec file; return ``(kind, pydantic spec)``."""
+    src = str(path)
+    data = read_yaml(path)
+    kind = data.get("kind")
+    if kind is None:
+        raise SpecError("missing 'kind'", source=src, field="kind",
+                        hint=f"one of: {', '.join(sorted(_KINDS))}")
+    if not isinstance(kind, str) or kind not in _KINDS:
+        raise SpecError(f"unknown kind {kind!r}", source=src, field="kind",
+                        hint=f"one of: {', '.join(sorted(_KINDS))}")
+    if expect is not None and kind not in expect:
+        raise SpecError(f"this is a '{kind}' spec, expected {' or '.join(repr(k) for k in expect)}",
+                        source=src, field="kind")
+    spec_cls, _ = _KINDS[kind]
+    return kind, _validate(spec_cls, data, src)
+
+
+def load(path: str | Path, expect: tuple[str, ...] | None = None):
+    """Load any spec file as its library object.
+
+    Parameters
+    ----------
+    path : str or Path
+        A YAML spec (model, design config, controller, ...).
+    expect : tuple of str, optional
+        Accepted ``kind`` values; anything else is a :class:`SpecError`.
+
+    Returns
+    -------
+    StateSpaceModel, DesignConfig, UieLqgController, ...
+    """
+    kind, spec = load_spec(path, expect)
+    try:
+        return _KINDS[kind][1](spec)
+    except AtbmwError as exc:
+        raise SpecError(exc.message, source=str(path), field=exc.field, hint=exc.hint) from None
+
+
+def load_model(path: str | Path) -> StateSpaceModel:
+    """Load a ``kind: state_space`` spec."""
+    return load(path, expect=("state_space",))
+
+
+def save(obj, path: str | Path, **kwargs) -> Path:
+    """Write a library object as its spec, atomically. Returns the path.
+
+    The spec is validated before writing, so a file the tool writes always loads.
+    """
+    for typ, writer in _WRITERS.items():
+        if isinstance(obj, typ):
+            data = writer(obj, **kwargs)
+            break
+    else:
+        raise SpecError(f"cannot save a {type(obj).__name__} as a spec")
+    kind = data["kind"]
+    from .yamlio import _plain
+
+    _validate(_KINDS[kind][0], _plain(data), str(path))
+    return write_yaml(path, data)

@@ -1,0 +1,234 @@
+"""Pydantic models of every spec file (schema_version 1).
+
+All models forbid unknown keys. Numbers are strict (a string is never a number),
+finite, and bounded by :data:`MAX_ABS` in magnitude, so a typo cannot turn into an
+overflow deep inside a solver.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal, Union
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+__all__ = [
+    "MAX_ABS", "Number", "Matrix", "SignalSpec", "InputFile", "Provenance", "ModelSpec",
+    "LqiBlock", "KalmanBlock", "UieBlock", "FilterSpec", "DesignWeights", "DesignConfigSpec",
+    "GainsSpec", "ChecksSpec", "ControllerSpec",
+]
+
+#: Largest magnitude accepted for any number in a spec.
+MAX_ABS = 1e15
+
+Number = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=-MAX_ABS, le=MAX_ABS)]
+PositiveNumber = Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0, le=MAX_ABS)]
+Row = list[Number]
+Matrix = list[Row]
+Complex = Annotated[list[Number], Field(min_length=2, max_length=2)]
+
+
+class Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+def _rectangular(name: str, m: list[list[float]]) -> list[list[float]]:
+    if not m or not m[0]:
+        raise ValueError(f"{name} must be a non-empty nested list of numbers")
+    width = len(m[0])
+    for i, row in enumerate(m):
+        if len(row) != width:
+            raise ValueError(f"{name} is ragged: row {i} has {len(row)} entries, row 0 has {width}")
+    return m
+
+
+class SignalSpec(Strict):
+    """A channel: its name and its unit (e.g. ``{name: voltage, unit: V}``)."""
+
+    name: str = Field(min_length=1, max_length=100)
+    unit: str = Field(min_length=1, max_length=40)
+
+
+class InputFile(Strict):
+    path: str
+    sha256: str = Field(pattern=r"^[0-9a-f]{64}$")
+
+
+class Provenance(Strict):
+    """Where a file came from: tool and dependency versions, inputs and their hashes."""
+
+    tool_version: str | None = None
+    command: str | None = None
+    inputs: list[InputFile] = Field(default_factory=list)
+    dependencies: dict[str, str] = Field(default_factory=dict)
+
+
+class ModelSpec(Strict):
+    """``kind: state_space``: ``x' = A x + B u``, ``y = C x + D u``."""
+
+    schema_version: Literal[1]
+    kind: Literal["state_space"]
+    name: str | None = None
+    description: str | None = None
+    domain: Literal["continuous", "discrete"] = "continuous"
+    dt: PositiveNumber | None = Field(None, description="sample time in s (discrete only)")
+    A: Matrix
+    B: Matrix
+    C: Matrix
+    D: Matrix | None = Field(None, description="zeros when omitted")
+    input: SignalSpec
+    output: SignalSpec
+    provenance: Provenance | None = None
+    identification: dict | None = Field(None, description="estimation results, from atbmw identify")
+
+    @field_validator("A", "B", "C", "D")
+    @classmethod
+    def _rect(cls, v, info):
+        return None if v is None else _rectangular(info.field_name, v)
+
+    @model_validator(mode="after")
+    def _shapes(self):
+        n = len(self.A)
+        if len(self.A[0]) != n:
+            raise ValueError(f"A must be square, got {n}x{len(self.A[0])}")
+        if len(self.B) != n:
+            raise ValueError(f"B must have {n} rows (one per state), got {len(self.B)}")
+        if len(self.C[0]) != n:
+            raise ValueError(f"C must have {n} columns (one per state), got {len(self.C[0])}")
+        if self.D is not None and (len(self.D) != len(self.C) or len(self.D[0]) != len(self.B[0])):
+            raise ValueError(f"D must be {len(self.C)}x{len(self.B[0])}, got "
+                             f"{len(self.D)}x{len(self.D[0])}")
+        if self.domain == "discrete" and self.dt is None:
+            raise ValueError("a discrete model needs dt (the sample time in s)")
+        if self.domain == "continuous" and self.dt is not None:
+            raise ValueError("dt is only allowed with domain: discrete")
+        return self
+
+
+Weight = Union[Number, list[Number], Matrix]
+
+
+class LqiBlock(Strict):
+    """Integral-action LQR: ``Q = diag(q)`` (or a full matrix) over ``[x; x_w]``, ``R = r``.
+
+    Default ``q``: ``blkdiag(300 C'C, 9e-4)``; default ``r``: 1.
+    """
+
+    q: list[Number] | Matrix | None = None
+    r: Number | Matrix = 1.0
+
+
+class KalmanBlock(Strict):
+    """Kalman observer with process noise on every state (G = I). Defaults qn = 5e4, rn = 1."""
+
+    qn: Weight = 5e4
+    rn: Number | Matrix = 1.0
+
+
+class FilterSpec(Strict):
+    """UIE filter: ``{tau}`` for ``1/(tau s + 1)``, or the general ``{A_f, B_f, C_f}``."""
+
+    tau: PositiveNumber | None = None
+    A_f: Matrix | None = None
+    B_f: Matrix | None = None
+    C_f: Matrix | None = None
+
+    @model_validator(mode="after")
+    def _one_form(self):
+        general = [self.A_f, self.B_f, self.C_f]
+        if self.tau is not None and any(x is not None for x in general):
+            raise ValueError("give either tau or A_f, B_f, C_f, not both")
+        if self.tau is None and any(x is None for x in general):
+            raise ValueError("give tau, or all of A_f, B_f and C_f")
+        return self
+
+
+class UieBlock(Strict):
+    """Dual LQR of the UIE: ``Q_d = qd I`` (or diagonal/full), ``R_d = rd``; filter ``tau``.
+
+    Defaults: qd = 1e9, rd = 1, tau = 0.01 s.
+    """
+
+    qd: Weight = 1e9
+    rd: Number | Matrix = 1.0
+    tau: PositiveNumber | None = 0.01
+    filter: FilterSpec | None = None
+
+    @model_validator(mode="after")
+    def _filter(self):
+        if self.filter is not None and "tau" in self.model_fields_set:
+            raise ValueError("give either uie.tau or uie.filter, not both")
+        return self
+
+
+class DesignWeights(Strict):
+    """The three weight blocks of a UIE-LQG design."""
+
+    lqi: LqiBlock = Field(default_factory=LqiBlock)
+    kalman: KalmanBlock = Field(default_factory=KalmanBlock)
+    uie: UieBlock = Field(default_factory=UieBlock)
+
+
+class DesignConfigSpec(DesignWeights):
+    """``kind: design_config``: weights for ``atbmw design``."""
+
+    schema_version: Literal[1]
+    kind: Literal["design_config"]
+    name: str | None = None
+    description: str | None = None
+    provenance: Provenance | None = None
+
+
+class GainsSpec(Strict):
+    """``u_c = -K_x x_hat - K_w x_w + K_r r``; observer ``L``; UIE gain ``K_d``."""
+
+    K_x: list[Number] = Field(min_length=1)
+    K_w: Number
+    K_r: Number
+    L: list[Number] = Field(min_length=1)
+    K_d: Number
+
+
+class ChecksSpec(Strict):
+    """What the design verified. Complex numbers are written as ``[re, im]``."""
+
+    controllable: bool
+    controllability_condition: Number | None
+    observable: bool
+    observability_condition: Number | None
+    transmission_zeros: list[Complex]
+    imaginary_axis_zeros: bool
+    lqi_poles: list[Complex]
+    observer_poles: list[Complex]
+    estimator_poles: list[Complex]
+    estimator_hurwitz: bool
+    closed_loop_poles: list[Complex]
+    nominal_stable: bool
+    riccati_residuals: dict[str, Number]
+    filter_dcgain: Number
+
+
+class ControllerSpec(Strict):
+    """``kind: uie_lqg`` (or ``lqg`` with ``K_d = 0``): a designed controller."""
+
+    schema_version: Literal[1]
+    kind: Literal["uie_lqg", "lqg"]
+    name: str | None = None
+    description: str | None = None
+    nominal_model: ModelSpec
+    config: DesignWeights | None = None
+    gains: GainsSpec
+    filter: FilterSpec
+    checks: ChecksSpec | None = None
+    provenance: Provenance | None = None
+
+    @model_validator(mode="after")
+    def _sizes(self):
+        n = len(self.nominal_model.A)
+        if len(self.gains.K_x) != n:
+            raise ValueError(f"gains.K_x needs {n} entries (one per state of nominal_model), "
+                             f"got {len(self.gains.K_x)}")
+        if len(self.gains.L) != n:
+            raise ValueError(f"gains.L needs {n} entries, got {len(self.gains.L)}")
+        if self.kind == "lqg" and self.gains.K_d != 0:
+            raise ValueError("kind lqg means K_d = 0; use kind uie_lqg for a nonzero K_d")
+        return self
