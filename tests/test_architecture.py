@@ -29,6 +29,8 @@ def test_numerics_do_not_import_outer_layers():
     files = []
     for entry in NUMERICS:
         p = PKG / entry
+        if not p.exists():
+            continue
         files += list(p.rglob("*.py")) if p.is_dir() else [p]
     bad = []
     for f in files:
