@@ -9,11 +9,11 @@ from __future__ import annotations
 from pathlib import Path
 
 from .design import design_uie_lqg
-from .errors import AtbmwError
+from .errors import AtbmwError, DataError
 from .io.atomic import check_output_path
 from .io.convert import load, provenance, save
 
-__all__ = ["design_file", "check_file"]
+__all__ = ["design_file", "check_file", "simulate_file", "nrte_files"]
 
 _WEIGHT_FIELDS = ("lqi", "kalman", "uie")
 
@@ -45,3 +45,135 @@ def check_file(controller_path: Path, plant_path: Path):
         return ctrl.check_against(plant)
     except AtbmwError as exc:
         raise exc.with_context(source=str(plant_path)) from None
+
+
+# ----------------------------------------------------------------- simulate
+
+_LOG_SUFFIXES = (".parquet", ".csv")
+
+
+def _file_and_column(text: str) -> tuple[str, str | None] | None:
+    """``FILE`` or ``FILE:COLUMN`` when ``text`` names a log, else None (a scenario/expression)."""
+    if Path(text).suffix.lower() in _LOG_SUFFIXES or Path(text).exists():
+        return text, None
+    head, sep, col = text.rpartition(":")
+    if sep and Path(head).suffix.lower() in _LOG_SUFFIXES:
+        return head, col
+    return None
+
+
+def _reference(reference: str, *, actuator, duration, dt):
+    """(t, r, source description) from a scenario name or a log file with columns t, r."""
+    from .io.logs import read_log
+    from .simulate.references import scenario
+
+    if _file_and_column(reference) is None:
+        t, r = scenario(reference, duration=duration, dt=dt, actuator=actuator)
+        return t, r, None
+    log = read_log(reference)
+    t = log.column("t")
+    r = log.column("r")
+    from .io.logs import _finite_columns
+
+    _finite_columns({"t": t, "r": r}, reference)
+    import numpy as np
+
+    if np.any(np.diff(t) <= 0):
+        k = int(np.flatnonzero(np.diff(t) <= 0)[0])
+        raise DataError(f"t is not strictly increasing at row {k + 1}", source=reference, field="t")
+    if duration is not None:
+        if t[-1] - t[0] < duration - 1e-9:
+            raise DataError(f"reference lasts {t[-1] - t[0]:.6g} s, shorter than the requested "
+                            f"duration {duration:.6g} s", source=reference, field="t",
+                            hint="shorten --duration or extend the reference")
+        keep = t <= t[0] + duration + 1e-9
+        t, r = t[keep], r[keep]
+    return t, r, reference
+
+
+def _disturbance_arg(text: str | None, t_ref):
+    """An Expression, or an array from FILE:COLUMN, or None."""
+    if text is None:
+        return None, None
+    from .io.logs import read_log
+    from .simulate.expressions import parse_expression
+
+    file_col = _file_and_column(text)
+    if file_col is not None:
+        path, col = file_col
+        log = read_log(path)
+        d = log.column(col or "d")
+        t = log.column("t")
+        import numpy as np
+
+        return (lambda tt: np.interp(tt, t, d)), path
+    try:
+        return parse_expression(text), None
+    except AtbmwError as exc:
+        raise exc.with_context(field="--disturbance") from None
+
+
+def simulate_file(controller_path: Path, plant_path: Path, reference: str, output: Path, *,
+                  actuator: str | None = None, disturbance: str | None = None,
+                  quantization: float | None = None, noise_std: float = 0.0, seed: int | None = None,
+                  u_limits: tuple[float, float] | None = None, duration: float | None = None,
+                  dt: float = 1e-3, mode: str = "discrete", command: str | None = None):
+    """Simulate a controller spec on a plant spec and write the Parquet log."""
+    from .io.convert import load_plant, sha256_file
+    from .io.logs import write_log
+    from .simulate.engine import simulate
+
+    check_output_path(output)
+    ctrl = load(controller_path, expect=("uie_lqg", "lqg", "pid"))
+    plant = load_plant(plant_path)
+    t, r, ref_src = _reference(reference, actuator=actuator, duration=duration, dt=dt)
+    dist, dist_src = _disturbance_arg(disturbance, t)
+    try:
+        res = simulate(ctrl, plant, t, r, disturbance=dist, dt=dt, u_limits=u_limits,
+                       quantization=quantization, noise_std=noise_std, seed=seed, mode=mode)
+    except AtbmwError as exc:
+        src = plant_path if exc.field and exc.field.endswith(".unit") else None
+        raise exc.with_context(source=str(src) if src else None) from None
+    y_unit = plant.output.unit
+    u_unit = plant.input.unit
+    d_unit = getattr(plant, "force_unit", u_unit)
+    units = {"t": "s", "r": y_unit, "y": y_unit, "y_meas": y_unit, "u": u_unit, "u_c": u_unit,
+             "d_e_hat": u_unit, "d": d_unit}
+    cols = res.columns()
+    for k_ in cols:
+        if k_.startswith("x_hat_"):
+            units[k_] = "state"
+    inputs = [controller_path, plant_path] + ([Path(ref_src)] if ref_src else []) + (
+        [Path(dist_src)] if dist_src else [])
+    meta = {"kind": "simulation", "controller": {"path": str(controller_path),
+                                                 "sha256": sha256_file(controller_path),
+                                                 "kind": getattr(ctrl, "kind", "pid")},
+            "plant": {"path": str(plant_path), "sha256": sha256_file(plant_path)},
+            "reference": reference, "actuator": actuator, "disturbance": disturbance,
+            "seed": seed, "options": res.info, "provenance": provenance(inputs, command)}
+    write_log(output, cols, units=units, metadata=meta)
+    return res
+
+
+def nrte_files(run_I: Path, run_II: Path) -> dict:
+    """alpha_I, alpha_II, NRTE and error norms from two simulation logs."""
+    import numpy as np
+
+    from .io.logs import read_log
+    from .simulate.metrics import alpha_I, alpha_II, nrte, tracking_metrics
+
+    a, b = read_log(run_I), read_log(run_II)
+    ta, tb = a.column("t"), b.column("t")
+    if ta.size != tb.size or not np.allclose(ta, tb, rtol=0, atol=1e-9):
+        raise DataError("the two runs are not on the same time grid", source=str(run_II), field="t",
+                        hint="simulate both with the same reference, duration and dt")
+    ra, rb = a.column("r"), b.column("r")
+    if not np.allclose(ra, rb, rtol=0, atol=1e-12):
+        raise DataError("the two runs track different references", source=str(run_II), field="r")
+    ya, yb = a.column("y"), b.column("y")
+    if a.unit("y") and b.unit("y") and a.unit("y") != b.unit("y"):
+        raise DataError(f"output units differ: '{a.unit('y')}' and '{b.unit('y')}'",
+                        source=str(run_II), field="y")
+    return {"alpha_I": alpha_I(ya, ra), "alpha_II": alpha_II(yb, ya), "nrte_percent": nrte(ya, yb, ra),
+            "run_I": tracking_metrics(ta, ya, ra), "run_II": tracking_metrics(tb, yb, rb),
+            "unit": a.unit("y") or "?"}

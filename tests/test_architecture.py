@@ -6,8 +6,9 @@ from pathlib import Path
 PKG = Path(__file__).resolve().parent.parent / "atbmw_tool"
 NUMERICS = ["linalg.py", "models.py", "errors.py", "design", "simulate", "identify"]
 FORBIDDEN = {"atbmw_tool.io", "atbmw_tool.cli", "atbmw_tool.workflows", "atbmw_tool.report",
-             "atbmw_tool.paper", "typer", "pandas", "pyarrow", "pydantic", "yaml", "matplotlib",
-             "rich"}
+             "atbmw_tool.paper", "typer", "pyarrow", "pydantic", "yaml", "rich"}
+# Allowed only inside a function (a lazy conversion helper such as SimResult.to_dataframe).
+LAZY_ONLY = {"pandas", "matplotlib"}
 
 
 def _imports(path: Path):
@@ -37,6 +38,15 @@ def test_numerics_do_not_import_outer_layers():
         for mod in _imports(f):
             if any(mod == x or mod.startswith(x + ".") for x in FORBIDDEN):
                 bad.append(f"{f.relative_to(PKG)} imports {mod}")
+        for node in ast.parse(f.read_text()).body:
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                names = [node.module or ""]
+            else:
+                continue
+            bad += [f"{f.relative_to(PKG)} imports {n} at module top" for n in names
+                    if n.split(".")[0] in LAZY_ONLY]
     assert not bad, bad
 
 

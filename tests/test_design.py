@@ -117,13 +117,26 @@ def test_controller_output_equations():
     assert dc[3, 0] == pytest.approx(0.0, abs=1e-9)  # d_e_hat is 0 without mismatch
 
 
-def test_discretized_controller_matches_control_c2d():
+def test_discretized_controller_is_blockwise_zoh():
+    """Observer = ZOH model of the plant; integrator and filter exact for held inputs."""
     ctrl = design_uie_lqg(companion(0.0455, -23.65, 0.032, 19.11))
-    kd = ctrl.as_lti(dt=1e-3)
-    ref = control.c2d(ctrl.to_control(), 1e-3, method="zoh")
-    np.testing.assert_allclose(kd.A, ref.A, rtol=1e-10, atol=1e-12)
-    np.testing.assert_allclose(kd.B, ref.B, rtol=1e-10, atol=1e-12)
-    assert kd.dt == 1e-3
+    dt = 1e-3
+    kd = ctrl.as_lti(dt=dt)
+    m, g = ctrl.nominal_model, ctrl.gains
+    P = control.c2d(m.to_control(), dt, method="zoh")
+    Gam = control.c2d(control.ss(m.A, np.eye(2), np.eye(2), 0), dt, method="zoh").B
+    np.testing.assert_allclose(kd.A[:2, :2], P.A - P.B @ g.K_x - Gam @ g.L @ m.C, rtol=1e-10)
+    np.testing.assert_allclose(kd.B[:2, 1:2], Gam @ g.L, rtol=1e-10)
+    assert kd.A[2, 2] == 1.0 and kd.B[2, 0] == dt and kd.B[2, 1] == -dt
+    # filter integrator stays exact: x_f+ = x_f + (1 - exp(-dt/tau)) K_d e_y
+    assert kd.A[3, 3] == pytest.approx(1.0, abs=1e-14)
+    assert kd.B[3, 1] == pytest.approx((1 - np.exp(-dt / 0.01)) * g.K_d[0, 0], rel=1e-12)
+    assert kd.dt == dt
+    # and it converges to the continuous controller's frequency response as dt -> 0
+    w = np.array([0.1, 1.0, 10.0])
+    cont = ctrl.as_lti().frequency_response(w)
+    errs = [np.abs(ctrl.as_lti(dt=h).frequency_response(w) - cont).max() for h in (1e-3, 1e-4)]
+    assert errs[1] < 0.2 * errs[0]
 
 
 def test_plain_lqg_drops_filter_states():

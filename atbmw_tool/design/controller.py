@@ -21,7 +21,7 @@ import numpy as np
 
 from ..errors import DesignError
 from ..linalg import as_matrix, controllability, is_hurwitz, observability, transmission_zeros
-from ..models import LTISystem, StateSpaceModel
+from ..models import LTISystem, StateSpaceModel, zoh
 from .config import DesignConfig
 from .kalman import kalman_gain
 from .lqi import feedforward_gain, lqi_gains
@@ -159,11 +159,17 @@ class UieLqgController:
         Parameters
         ----------
         dt : float, optional
-            When given, the controller is discretized by exact zero-order hold on its
-            inputs ``(r, y)`` -- the same as ``c2d(..., 'zoh')`` -- which is how a
-            sampled implementation that holds its measurements between samples
-            behaves.
+            When given, the controller is discretized block by block, each block exact
+            for inputs held over the sample: the observer uses the ZOH model of the plant,
+            ``x_hat[k+1] = Ad x_hat + Bd u_c + Gamma L e_y`` (``Ad, Bd`` from
+            ``exp([[A, B], [0, 0]] dt)``, ``Gamma = int_0^dt exp(A s) ds``), the integrator
+            ``x_w[k+1] = x_w + dt (r - y)``, and the filter its own ZOH with ``d_e_hat``
+            held. The observer is then the exact discrete model of the ZOH plant, so a
+            loop without mismatch keeps ``e_y = 0`` and ``d_e_hat = 0`` exactly (Fig. 7),
+            and the filter's integrator (``A_f + B_f C_f = 0``) stays an exact integrator.
         """
+        if dt is not None:
+            return self._discrete_lti(float(dt))
         m = self.nominal_model
         A, B, C = m.A, m.B, m.C
         g = self.gains
@@ -199,8 +205,38 @@ class UieLqgController:
         Dk[0] = Dk[1] - Dk[2]
         states = tuple(f"x_hat_{i + 1}" for i in range(n)) + ("x_w",) + tuple(
             f"x_f_{i + 1}" for i in range(nf))
-        sys = LTISystem(Ak, Bk, Ck, Dk, None, ("r", "y"), ("u", "u_c", "d_e_hat"), states)
-        return sys.discretize(dt) if dt is not None else sys
+        return LTISystem(Ak, Bk, Ck, Dk, None, ("r", "y"), ("u", "u_c", "d_e_hat"), states)
+
+    def _discrete_lti(self, dt: float) -> LTISystem:
+        cont = self.as_lti()
+        m = self.nominal_model
+        A, B, C = m.A, m.B, m.C
+        g = self.gains
+        n = A.shape[0]
+        N = cont.A.shape[0]
+        nf = N - n - 1
+        Ad, Bd = zoh(A, B, dt)
+        _, Gamma = zoh(A, np.eye(n), dt)
+        Ld = Gamma @ g.L
+        Ak = np.zeros((N, N))
+        Bk = np.zeros((N, 2))
+        ix, iw, iff = slice(0, n), slice(n, n + 1), slice(n + 1, N)
+        Ak[ix, ix] = Ad - Bd @ g.K_x - Ld @ C
+        Ak[ix, iw] = -Bd @ g.K_w
+        Bk[ix, 0:1] = Bd @ g.K_r
+        Bk[ix, 1:2] = Ld
+        Ak[iw, iw] = 1.0
+        Bk[iw, 0] = dt
+        Bk[iw, 1] = -dt
+        if nf:
+            f = self.filter
+            Phi_f, Gf = zoh(f.A_f, f.B_f, dt)
+            # x_f+ = Phi_f x_f + Gf d_e_hat,  d_e_hat = C_f x_f + K_d (y - C x_hat)
+            Ak[iff, ix] = -Gf @ g.K_d @ C
+            Ak[iff, iff] = Phi_f + Gf @ f.C_f
+            Bk[iff, 1:2] = Gf @ g.K_d
+        return LTISystem(Ak, Bk, cont.C, cont.D, dt, cont.input_names, cont.output_names,
+                         cont.state_names)
 
     def to_control(self, dt: float | None = None):
         """The controller as a python-control ``StateSpace`` (inputs r, y; outputs u, u_c, d_e_hat)."""

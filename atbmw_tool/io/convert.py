@@ -301,3 +301,13 @@ def save(obj, path: str | Path, **kwargs) -> Path:
 
     _validate(_KINDS[kind][0], _plain(data), str(path))
     return write_yaml(path, data)
+
+
+def load_plant(path: str | Path):
+    """A plant for simulation: a model spec (LTI) or a nonlinear plant spec."""
+    plant_kinds = tuple(k for k in _KINDS if k == "state_space" or k in _PLANT_KINDS)
+    return load(path, expect=plant_kinds)
+
+
+#: Spec kinds that load as nonlinear plants (registered by their modules).
+_PLANT_KINDS: set[str] = set()

@@ -1,0 +1,70 @@
+"""The simulation commands: simulate, nrte."""
+
+from __future__ import annotations
+
+from enum import Enum
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from .. import workflows
+from .app import app, boundary, command_line
+
+
+class Mode(str, Enum):
+    discrete = "discrete"
+    continuous = "continuous"
+
+
+@app.command()
+@boundary
+def simulate(
+    controller: Annotated[Path, typer.Argument(help="Controller spec (uie_lqg, lqg or pid).")],
+    plant: Annotated[Path, typer.Option("--plant", "-p", help="Plant spec (state_space or pneumatic_cylinder).")],
+    reference: Annotated[str, typer.Option("--reference", "-r",
+                                           help="Scenario (high-lift, case2, step[:A[:T0]], "
+                                                "chirp[:A[:F0[:F1]]]) or a log with columns t, r.")],
+    output: Annotated[Path, typer.Option("-o", "--output", help="Parquet log to write.")],
+    actuator: Annotated[Optional[str], typer.Option("--actuator", help="B, L, M, N or O (high-lift).")] = None,
+    disturbance: Annotated[Optional[str], typer.Option(
+        "--disturbance", help="Expression of t (input units, or N for the pneumatic plant), "
+                              "or FILE.parquet:COLUMN.")] = None,
+    quantization: Annotated[Optional[float], typer.Option("--quantization",
+                                                          help="Sensor resolution (output units).")] = None,
+    noise_std: Annotated[float, typer.Option("--noise-std", help="Sensor noise std (output units).")] = 0.0,
+    seed: Annotated[Optional[int], typer.Option("--seed", help="Noise seed.")] = None,
+    u_limits: Annotated[Optional[tuple[float, float]], typer.Option(
+        "--u-limits", help="Actuator saturation LO HI (input units).")] = None,
+    duration: Annotated[Optional[float], typer.Option("--duration", help="Seconds.")] = None,
+    dt: Annotated[float, typer.Option("--dt", help="Controller sample time [s].")] = 1e-3,
+    mode: Annotated[Mode, typer.Option("--mode", help="Sampled or continuous-time controller.")] = Mode.discrete,
+):
+    """Simulate a controller on a plant and write a Parquet log (t, r, y, u, u_c, d_e_hat, x_hat_*)."""
+    res = workflows.simulate_file(controller, plant, reference, output, actuator=actuator,
+                                  disturbance=disturbance, quantization=quantization,
+                                  noise_std=noise_std, seed=seed, u_limits=u_limits,
+                                  duration=duration, dt=dt, mode=mode.value, command=command_line())
+    import numpy as np
+
+    e = res.y - res.r
+    typer.echo(f"wrote {output}: {res.t.size} samples, RMS error {np.sqrt(np.mean(e * e)):.4g}, "
+               f"max |error| {np.abs(e).max():.4g}, max |u| {np.abs(res.u).max():.4g}")
+
+
+@app.command()
+@boundary
+def nrte(
+    run_I: Annotated[Path, typer.Argument(help="Group 1 run (nominal plant).")],
+    run_II: Annotated[Path, typer.Argument(help="Group 2 run (actual plant).")],
+):
+    """NRTE of eq. (17)-(18) between two runs, with RMS error, max error and IAE."""
+    m = workflows.nrte_files(run_I, run_II)
+    u = m["unit"]
+    typer.echo(f"alpha_I  = {m['alpha_I']:.6g} {u}")
+    typer.echo(f"alpha_II = {m['alpha_II']:.6g} {u}")
+    typer.echo(f"NRTE     = {m['nrte_percent']:.4f} %")
+    for key in ("run_I", "run_II"):
+        tm = m[key]
+        typer.echo(f"{key}: RMS error {tm.rms_error:.6g} {u}, max error {tm.max_error:.6g} {u}, "
+                   f"IAE {tm.iae:.6g} {u}*s")

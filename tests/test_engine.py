@@ -1,0 +1,207 @@
+"""Closed-loop simulator: exactness, UIE behaviour of the paper's Figs. 6-8, batch, errors."""
+
+import control
+import numpy as np
+import pytest
+
+import atbmw_tool as at
+from atbmw_tool.errors import SimulationError
+from atbmw_tool.models import StateSpaceModel
+from atbmw_tool.simulate.engine import simulate, simulate_batch, simulate_lti
+from atbmw_tool.simulate.metrics import nrte, rms
+from atbmw_tool.simulate.references import scenario
+
+from .conftest import PAPER
+
+
+def paper_ctrl(act="B"):
+    return at.design_uie_lqg(at.load(PAPER / "models" / f"{act}_catI.yaml"),
+                             at.load(PAPER / "configs" / f"table_II_{act}.yaml"))
+
+
+def plant(act, cat):
+    return at.load(PAPER / "models" / f"{act}_cat{cat}.yaml")
+
+
+def exact_discrete_run(ctrl, model, r, d, dt):
+    """Reference: python-control's c2d of the plant, then the plain sample recursion."""
+    K = ctrl.as_lti(dt)
+    P = control.c2d(model.to_control(), dt, method="zoh")
+    x = np.zeros(P.nstates)
+    xi = np.zeros(K.A.shape[0])
+    ys, us, des = [], [], []
+    for k in range(r.size):
+        y = (P.C @ x)[0]
+        out = K.C @ xi + K.D @ np.array([r[k], y])
+        ys.append(y)
+        us.append(out[0])
+        des.append(out[2])
+        xi = K.A @ xi + K.B @ np.array([r[k], y])
+        x = P.A @ x + P.B[:, 0] * (out[0] + d[k])
+    return np.array(ys), np.array(us), np.array(des)
+
+
+def test_lti_run_equals_exact_discrete_solution():
+    ctrl = paper_ctrl("B")
+    t, r = scenario("high-lift", duration=20.0, actuator="B")
+    d = 0.3 * np.sin(0.7 * t)
+    res = simulate(ctrl, plant("B", "II"), t, r, disturbance=d)
+    y, u, de = exact_discrete_run(ctrl, plant("B", "II"), r, d, 1e-3)
+    scale = np.abs(y).max()
+    assert np.abs(res.y - y).max() <= 1e-9 * scale
+    assert np.abs(res.u - u).max() <= 1e-9 * np.abs(u).max()
+    assert np.abs(res.d_e_hat - de).max() <= 1e-9 * np.abs(de).max()
+    # the per-sample loop (forced by inert saturation) agrees too
+    loop = simulate(ctrl, plant("B", "II"), t, r, disturbance=d, u_limits=(-1e9, 1e9))
+    assert loop.info["path"] == "loop" and res.info["path"] == "linear"
+    assert np.abs(loop.y - y).max() <= 1e-9 * scale
+
+
+def test_simulate_lti_schur_fallback_matches_recursion(rng):
+    # a defective (Jordan) A forces the Schur path
+    A = np.array([[0.9, 1.0, 0.0], [0.0, 0.9, 1.0], [0.0, 0.0, 0.9]])
+    B = rng.normal(size=(3, 2))
+    C = rng.normal(size=(2, 3))
+    D = rng.normal(size=(2, 2))
+    W = rng.normal(size=(500, 2))
+    z0 = rng.normal(size=3)
+    O, Z = simulate_lti(A, B, C, D, W, z0)
+    z = z0.copy()
+    for k in range(500):
+        assert np.allclose(Z[k], z, rtol=1e-9, atol=1e-9)
+        assert np.allclose(O[k], C @ z + D @ W[k], rtol=1e-9, atol=1e-9)
+        z = A @ z + B @ W[k]
+
+
+def test_uie_cancels_constant_input_disturbance():
+    ctrl = paper_ctrl("M")
+    # The slow integral-action pole (about -0.002 rad/s) sets how long the last transient
+    # lingers, so run to steady state: 3000 s at 5 ms.
+    dt = 5e-3
+    t = np.arange(0, 3000.0 + 1e-9, dt)
+    res = simulate(ctrl, plant("M", "I"), t, np.zeros_like(t), disturbance=np.full_like(t, 2.0), dt=dt)
+    assert np.abs(res.y[-1000:]).max() < 1e-6
+    assert res.d_e_hat[-1] == pytest.approx(2.0, rel=1e-6)
+    # After 30 s the UIE has removed the disturbance's effect; the plain LQG has not.
+    k30 = int(30 / dt)
+    lqg = simulate(ctrl.without_uie(), plant("M", "I"), t[: k30 + 1], np.zeros(k30 + 1),
+                   disturbance=np.full(k30 + 1, 2.0), dt=dt)
+    assert abs(lqg.y[-1]) > 100 * abs(res.y[k30])
+
+
+def test_no_mismatch_no_disturbance_keeps_d_e_hat_zero():
+    """Paper Fig. 7: without un-modelled dynamics d_e_hat stays at 0."""
+    ctrl = paper_ctrl("B")
+    t, r = scenario("high-lift", actuator="B")
+    res = simulate(ctrl, plant("B", "I"), t, r)
+    assert np.abs(res.d_e_hat).max() < 1e-9 * np.abs(res.u).max()
+    np.testing.assert_allclose(res.u, res.u_c, atol=1e-9 * np.abs(res.u).max())
+
+
+def test_mismatch_is_absorbed_by_d_e_hat_not_u_c():
+    """Paper Fig. 8: u_c barely changes with mismatch while d_e_hat absorbs it."""
+    ctrl = paper_ctrl("B")
+    t, r = scenario("high-lift", actuator="B")
+    run_I = simulate(ctrl, plant("B", "I"), t, r)
+    run_II = simulate(ctrl, plant("B", "II"), t, r)
+    du_c = rms(run_II.u_c - run_I.u_c)
+    assert du_c < 0.05 * rms(run_II.d_e_hat)
+    assert rms(run_II.d_e_hat) > 0.1 * rms(run_II.u)
+    # and the tracking deviation is small: the paper's Table IV claim
+    assert nrte(run_I.y, run_II.y, r) < 6.0
+    lqg_I = simulate(ctrl.without_uie(), plant("B", "I"), t, r)
+    lqg_II = simulate(ctrl.without_uie(), plant("B", "II"), t, r)
+    assert nrte(lqg_I.y, lqg_II.y, r) > 5 * nrte(run_I.y, run_II.y, r)
+
+
+def test_saturation_quantization_noise():
+    ctrl = paper_ctrl("L")
+    t, r = scenario("step:5", duration=3.0)
+    res = simulate(ctrl, plant("L", "II"), t, r, u_limits=(-2.0, 2.0), quantization=0.1,
+                   noise_std=0.01, seed=7)
+    assert res.u.max() <= 2.0 and res.u.min() >= -2.0 and res.u_c.max() > 2.0
+    q = res.y_meas / 0.1
+    np.testing.assert_allclose(q, np.round(q), atol=1e-9)
+    again = simulate(ctrl, plant("L", "II"), t, r, u_limits=(-2.0, 2.0), quantization=0.1,
+                     noise_std=0.01, seed=7)
+    np.testing.assert_array_equal(res.y, again.y)
+    other = simulate(ctrl, plant("L", "II"), t, r, u_limits=(-2.0, 2.0), quantization=0.1,
+                     noise_std=0.01, seed=8)
+    assert not np.array_equal(res.y_meas, other.y_meas)
+
+
+def test_continuous_mode_converges_to_discrete_as_dt_shrinks():
+    ctrl = paper_ctrl("N")
+    t, r = scenario("case2", duration=10.0)
+    errs = []
+    for dt in (1e-3, 2.5e-4):
+        # same held reference in both, so only the controller's sampling differs
+        cont = simulate(ctrl, plant("N", "II"), t, r, mode="continuous", dt=dt)
+        disc = simulate(ctrl, plant("N", "II"), t, r, dt=dt)
+        errs.append(np.abs(disc.y - cont.y).max())
+    assert errs[1] < 0.35 * errs[0]
+    # the continuous loop with nonlinear elements (sub-stepped) agrees with its exact form
+    fine = simulate(ctrl, plant("N", "II"), t, r, mode="continuous", u_limits=(-1e9, 1e9), substeps=20)
+    exact = simulate(ctrl, plant("N", "II"), t, r, mode="continuous")
+    assert np.abs(fine.y - exact.y).max() < 0.1 * errs[0]
+
+
+def test_batch_matches_single_runs():
+    ctrl = paper_ctrl("O")
+    t, r = scenario("high-lift", duration=20.0, actuator="O")
+    base = plant("O", "II")
+    plants = [base.replace(A=base.A * s) for s in (1.0, 0.9, 1.1)]
+    res = simulate_batch(ctrl, plants, t, r, u_limits=(-10, 10))
+    y_I = simulate(ctrl, plant("O", "I"), t, r, u_limits=(-10, 10)).y
+    for j, p in enumerate(plants):
+        single = simulate(ctrl, p, t, r, u_limits=(-10, 10))
+        assert res.rms_error[j] == pytest.approx(rms(single.y - r), rel=1e-9)
+        assert res.nrte[j] == pytest.approx(nrte(y_I, single.y, r), rel=1e-9)
+        assert res.max_abs_u[j] == pytest.approx(np.abs(single.u).max(), rel=1e-9)
+    assert res.stable.all()
+
+
+def test_batch_marks_blowups():
+    ctrl = paper_ctrl("B")
+    t, r = scenario("step", duration=5.0)
+    bad = StateSpaceModel(A=[[0, 1], [400.0, 50.0]], B=[[0.0], [-30.0]], C=[[1, 0]])
+    res = simulate_batch(ctrl, [plant("B", "II"), bad], t, r)
+    assert list(res.stable) == [True, False] and np.isnan(res.nrte[1])
+
+
+def test_blowup_reports_time():
+    ctrl = paper_ctrl("B")
+    t, r = scenario("step", duration=30.0)
+    bad = StateSpaceModel(A=[[0, 1], [400.0, 50.0]], B=[[0.0], [-30.0]], C=[[1, 0]])
+    with pytest.raises(SimulationError, match=r"blew up: non-finite state at t = [0-9.]+ s"):
+        simulate(ctrl, bad, t, r, u_limits=(-1e300, 1e300), check_every=10)
+
+
+@pytest.mark.parametrize("t,r,match", [
+    ([0, 1, 0.5, 2], [0, 0, 0, 0], "not strictly increasing"),
+    ([0, 1, 2, 3], [0, np.nan, 0, 0], r"r contains NaN or Inf \(first at t = 1 s\)"),
+    ([0, 1], [0], "differ in length"),
+])
+def test_bad_reference(t, r, match):
+    with pytest.raises(SimulationError, match=match):
+        simulate(paper_ctrl("B"), plant("B", "II"), np.array(t, float), np.array(r, float))
+
+
+def test_unit_mismatch_is_an_error():
+    p = plant("B", "II")
+    from atbmw_tool.models import Signal
+
+    with pytest.raises(SimulationError, match="output unit 'm' differs"):
+        simulate(paper_ctrl("B"), p.replace(output=Signal("position", "m")), [0, 1], [0, 0])
+
+
+def test_scenarios():
+    t, r = scenario("case2")
+    assert t[-1] == pytest.approx(30.0) and r[0] == pytest.approx(0.0, abs=1e-12)
+    assert r.max() == pytest.approx(6.0) and t[np.argmax(r)] == pytest.approx(15.0)
+    t, r = scenario("high-lift", actuator="B")
+    assert t.size == 60001 and np.abs(np.diff(r, 2)).max() < 1e-6  # smooth (C2)
+    with pytest.raises(at.AtbmwError, match="unknown scenario"):
+        scenario("sine")
+    with pytest.raises(at.AtbmwError, match="needs an actuator"):
+        scenario("high-lift")
