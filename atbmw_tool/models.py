@@ -46,6 +46,9 @@ class StateSpaceModel:
         Name and unit of the input (default ``u`` in ``V``).
     output : Signal
         Name and unit of the output (default ``y`` in ``mm``).
+    u0, y0 : float
+        Operating point of a linearization: the model maps ``u - u0`` to ``y - y0``
+        (both 0 for a model identified around zero).
     """
 
     A: np.ndarray
@@ -56,8 +59,12 @@ class StateSpaceModel:
     name: str | None = None
     input: Signal = field(default_factory=lambda: Signal("u", "V"))
     output: Signal = field(default_factory=lambda: Signal("y", "mm"))
+    u0: float = 0.0
+    y0: float = 0.0
 
     def __post_init__(self) -> None:
+        if not (np.isfinite(self.u0) and np.isfinite(self.y0)):
+            raise DesignError("operating point must be finite", field="operating_point")
         A = as_matrix("A", self.A)
         n = A.shape[0]
         if A.shape != (n, n):

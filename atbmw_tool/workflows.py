@@ -13,7 +13,7 @@ from .errors import AtbmwError, DataError
 from .io.atomic import check_output_path
 from .io.convert import load, provenance, save
 
-__all__ = ["design_file", "check_file", "simulate_file", "nrte_files"]
+__all__ = ["design_file", "check_file", "simulate_file", "nrte_files", "linearize_file"]
 
 _WEIGHT_FIELDS = ("lqi", "kalman", "uie")
 
@@ -134,8 +134,9 @@ def simulate_file(controller_path: Path, plant_path: Path, reference: str, outpu
     except AtbmwError as exc:
         src = plant_path if exc.field and exc.field.endswith(".unit") else None
         raise exc.with_context(source=str(src) if src else None) from None
-    y_unit = plant.output.unit
-    u_unit = plant.input.unit
+    from .simulate.engine import plant_units
+
+    u_unit, y_unit = plant_units(plant)
     d_unit = getattr(plant, "force_unit", u_unit)
     units = {"t": "s", "r": y_unit, "y": y_unit, "y_meas": y_unit, "u": u_unit, "u_c": u_unit,
              "d_e_hat": u_unit, "d": d_unit}
@@ -177,3 +178,24 @@ def nrte_files(run_I: Path, run_II: Path) -> dict:
     return {"alpha_I": alpha_I(ya, ra), "alpha_II": alpha_II(yb, ya), "nrte_percent": nrte(ya, yb, ra),
             "run_I": tracking_metrics(ta, ya, ra), "run_II": tracking_metrics(tb, yb, rb),
             "unit": a.unit("y") or "?"}
+
+
+def linearize_file(plant_path: Path, output: Path, *, position_mm: float | None = None,
+                   u0: float = 0.0, force0: float = 0.0, command: str | None = None):
+    """Linearize a nonlinear plant spec at an operating point into a model spec."""
+    check_output_path(output)
+    plant = load(plant_path, expect=("pneumatic_cylinder",))
+    try:
+        x0 = plant.initial_state(position_mm)
+        model = plant.linearize(x0, u0, force0)
+    except AtbmwError as exc:
+        raise exc.with_context(source=str(plant_path)) from None
+    from .simulate.pneumatic import LINEAR_STATE_UNITS
+
+    pos = plant.rest_position_mm if position_mm is None else position_mm
+    desc = (f"Linearization of {plant_path} at x = {pos:g} mm, v = 0, p_a = p_b = "
+            f"{plant.params.null_pressure:g} Pa, u = {u0:g} V, F_L = {force0:g} N. "
+            f"States: {', '.join(f'{n} [{u}]' for n, u in zip(plant.state_names, LINEAR_STATE_UNITS))}.")
+    save(model.replace(name=f"{Path(plant_path).stem}_linearized"), output, description=desc,
+         prov=provenance([plant_path], command))
+    return model

@@ -68,3 +68,21 @@ def nrte(
         tm = m[key]
         typer.echo(f"{key}: RMS error {tm.rms_error:.6g} {u}, max error {tm.max_error:.6g} {u}, "
                    f"IAE {tm.iae:.6g} {u}*s")
+
+
+@app.command()
+@boundary
+def linearize(
+    plant: Annotated[Path, typer.Argument(help="Nonlinear plant spec (kind: pneumatic_cylinder).")],
+    output: Annotated[Path, typer.Option("-o", "--output", help="Model spec to write.")],
+    position: Annotated[Optional[float], typer.Option("--position", help="Rod position [mm] (default: the spec's rest position).")] = None,
+    u0: Annotated[float, typer.Option("--u0", help="Valve command [V].")] = 0.0,
+    force: Annotated[float, typer.Option("--force", help="Load force [N].")] = 0.0,
+):
+    """Linearize a nonlinear plant at an operating point into a model spec for `atbmw design`."""
+    import numpy as np
+
+    model = workflows.linearize_file(plant, output, position_mm=position, u0=u0, force0=force,
+                                     command=command_line())
+    poles = ", ".join(f"{p:.4g}" for p in np.sort_complex(np.linalg.eigvals(model.A)))
+    typer.echo(f"wrote {output}: {model.n_states} states, poles {poles}")

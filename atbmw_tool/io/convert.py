@@ -85,7 +85,9 @@ def model_from_spec(spec: S.ModelSpec) -> StateSpaceModel:
         D=None if spec.D is None else np.array(spec.D),
         dt=spec.dt if spec.domain == "discrete" else None, name=spec.name,
         input=Signal(spec.input.name, spec.input.unit),
-        output=Signal(spec.output.name, spec.output.unit))
+        output=Signal(spec.output.name, spec.output.unit),
+        u0=spec.operating_point.input if spec.operating_point else 0.0,
+        y0=spec.operating_point.output if spec.operating_point else 0.0)
 
 
 def spec_from_model(model: StateSpaceModel, *, description: str | None = None,
@@ -101,6 +103,8 @@ def spec_from_model(model: StateSpaceModel, *, description: str | None = None,
     d.update(A=model.A, B=model.B, C=model.C, D=model.D,
              input={"name": model.input.name, "unit": model.input.unit},
              output={"name": model.output.name, "unit": model.output.unit})
+    if model.u0 or model.y0:
+        d["operating_point"] = {"input": model.u0, "output": model.y0}
     if prov:
         d["provenance"] = prov
     if identification:
@@ -309,5 +313,16 @@ def load_plant(path: str | Path):
     return load(path, expect=plant_kinds)
 
 
-#: Spec kinds that load as nonlinear plants (registered by their modules).
-_PLANT_KINDS: set[str] = set()
+#: Spec kinds that load as nonlinear plants.
+_PLANT_KINDS: set[str] = {"pneumatic_cylinder"}
+
+
+def _register_builtin_kinds() -> None:
+    from ..simulate.pneumatic import PneumaticCylinder
+    from .plant_specs import PneumaticCylinderSpec, cylinder_from_spec, spec_from_cylinder
+
+    register_kind("pneumatic_cylinder", PneumaticCylinderSpec, cylinder_from_spec,
+                  PneumaticCylinder, spec_from_cylinder)
+
+
+_register_builtin_kinds()

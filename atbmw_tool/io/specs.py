@@ -62,6 +62,13 @@ class Provenance(Strict):
     dependencies: dict[str, str] = Field(default_factory=dict)
 
 
+class OperatingPoint(Strict):
+    """A linearization's operating point: the model maps ``u - input`` to ``y - output``."""
+
+    input: Number = 0.0
+    output: Number = 0.0
+
+
 class ModelSpec(Strict):
     """``kind: state_space``: ``x' = A x + B u``, ``y = C x + D u``."""
 
@@ -77,6 +84,7 @@ class ModelSpec(Strict):
     D: Matrix | None = Field(None, description="zeros when omitted")
     input: SignalSpec
     output: SignalSpec
+    operating_point: OperatingPoint | None = Field(None, description="for linearizations")
     provenance: Provenance | None = None
     identification: dict | None = Field(None, description="estimation results, from atbmw identify")
 

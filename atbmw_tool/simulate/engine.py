@@ -204,16 +204,31 @@ def _check_plant(plant):
         raise SimulationError(f"{type(plant).__name__} is not a plant")
 
 
+def _offsets(controller, plant) -> tuple[float, float, float, float]:
+    """``(u_c0, y_c0, u_p0, y_p0)``: operating points of the controller's nominal model and of
+    an LTI plant (a linearization maps ``u - u0`` to ``y - y0``); zeros otherwise."""
+    nom = getattr(controller, "nominal_model", None)
+    u_c0, y_c0 = (nom.u0, nom.y0) if nom is not None else (0.0, 0.0)
+    u_p0, y_p0 = (plant.u0, plant.y0) if _is_lti(plant) else (0.0, 0.0)
+    return u_c0, y_c0, u_p0, y_p0
+
+
+def plant_units(plant) -> tuple[str, str]:
+    """(input unit, output unit) of an LTI model or a nonlinear plant."""
+    if _is_lti(plant):
+        return plant.input.unit, plant.output.unit
+    return plant.input_unit, plant.output_unit
+
+
 def _check_units(controller, plant):
     nominal = getattr(controller, "nominal_model", None)
-    p_in = getattr(plant, "input", None)
-    p_out = getattr(plant, "output", None)
-    if nominal is None or p_in is None:
+    if nominal is None:
         return
-    for what, a, b in (("input", nominal.input, p_in), ("output", nominal.output, p_out)):
-        if a.unit != b.unit:
-            raise SimulationError(f"plant {what} unit '{b.unit}' differs from the controller's "
-                                  f"nominal model '{a.unit}'", field=f"{what}.unit",
+    for what, a, b in zip(("input", "output"), (nominal.input.unit, nominal.output.unit),
+                          plant_units(plant)):
+        if a != b:
+            raise SimulationError(f"plant {what} unit '{b}' differs from the controller's "
+                                  f"nominal model '{a}'", field=f"{what}.unit",
                                   hint="convert the plant to the controller's units")
 
 
@@ -241,7 +256,7 @@ def closed_loop_discrete(k: LTISystem, Ad, Bd, Cp) -> LTISystem:
     return LTISystem(A, B, C, D, k.dt, ("r", "d", "n"), ("y", "y_meas") + k.output_names, states)
 
 
-def simulate_lti(A, B, C, D, W, z0=None) -> tuple[np.ndarray, np.ndarray]:
+def simulate_lti(A, B, C, D, W, z0=None, state_index=None) -> tuple[np.ndarray, np.ndarray]:
     """Outputs and states of ``z[k+1] = A z[k] + B w[k]``, ``o[k] = C z[k] + D w[k]``.
 
     Parameters
@@ -250,45 +265,96 @@ def simulate_lti(A, B, C, D, W, z0=None) -> tuple[np.ndarray, np.ndarray]:
     W : (N, m) array
         Inputs over time.
     z0 : (n,) array, optional
+    state_index : sequence of int, optional
+        States to return (all by default).
 
     Returns
     -------
     outputs : (N, p) array
-    states : (N, n) array
+    states : (N, len(state_index)) array
 
     Notes
     -----
-    Each mode of ``A`` is a first-order recursion solved by ``lfilter`` (exact up to
-    rounding). When the eigenvector matrix is ill conditioned, the complex Schur form is
-    used instead and the triangular recursion is solved from the last state up.
+    Each mode of ``A`` is a recursion solved by ``scipy.signal.lfilter`` in real
+    arithmetic: a first-order filter per real eigenvalue, two second-order filters per
+    complex pair (exact up to rounding). When the eigenvector matrix is ill conditioned,
+    the complex Schur form is used instead and the triangular recursion is solved from
+    the last state up.
     """
     n = A.shape[0]
-    N = W.shape[0]
     z0 = np.zeros(n) if z0 is None else np.asarray(z0, dtype=float)
+    idx = np.arange(n) if state_index is None else np.asarray(state_index, dtype=int)
     lam, V = np.linalg.eig(A)
     if np.linalg.cond(V) < MODAL_COND_LIMIT:
-        Vi = np.linalg.inv(V)
-        drive = W @ (Vi @ B).T  # (N, n) complex
-        q0 = Vi @ z0
-        Q = np.empty((N, n), dtype=complex)
-        for i in range(n):
-            Q[:, i] = _first_order(lam[i], drive[:, i], q0[i])
-        Z = (Q @ V.T).real
-    else:
-        T, U = sla.schur(A.astype(complex), output="complex")
-        drive = W @ (U.conj().T @ B).T
-        q0 = U.conj().T @ z0
-        Q = np.empty((N, n), dtype=complex)
-        for i in range(n - 1, -1, -1):
-            coupling = Q[:, i + 1:] @ T[i, i + 1:] if i < n - 1 else 0.0
-            Q[:, i] = _first_order(T[i, i], drive[:, i] + coupling, q0[i])
-        Z = (Q @ U.T).real
-    return Z @ C.T + W @ D.T, Z
+        Q, Vq = _modal_coordinates(lam, V, B, W, z0)
+        M = Q @ np.hstack([Vq @ C.T, Vq[:, idx]])
+        p = C.shape[0]
+        return M[:, :p] + W @ D.T, M[:, p:]
+    Z = _schur_states(A, B, W, z0)
+    return Z @ C.T + W @ D.T, Z[:, idx]
+
+
+def _modal_coordinates(lam, V, B, W, z0):
+    """Real modal coordinates ``Q`` (N, n) and ``Vq`` (n, n) with ``z = Q @ Vq``.
+
+    A real eigenvalue gives one coordinate ``q[k+1] = lam q[k] + drive[k]``. A complex pair
+    gives the real and imaginary part of the upper one, each a second-order real filter, and
+    contributes ``2 (Re q Re v' - Im q Im v')``.
+    """
+    Vi = np.linalg.inv(V)
+    N, n = W.shape[0], V.shape[0]
+    is_real = np.abs(lam.imag) <= 1e-12 * np.maximum(1.0, np.abs(lam))
+    cols, rows = [], []
+    G = Vi @ B  # (n, m) modal input gains
+    q0 = Vi @ z0
+    k = np.arange(N)
+    for i in np.flatnonzero(is_real):
+        lr = lam[i].real
+        q = np.zeros(N)
+        for j in range(W.shape[1]):
+            g = G[i, j].real
+            if g:
+                q += lfilter([0.0, g], [1.0, -lr], W[:, j])
+        if q0[i].real:
+            q += q0[i].real * lr ** k
+        cols.append(q)
+        rows.append(V[:, i].real)
+    for i in np.flatnonzero(~is_real & (lam.imag > 0)):
+        sig, om = lam[i].real, lam[i].imag
+        den = [1.0, -2.0 * sig, sig * sig + om * om]
+        qr = np.zeros(N)
+        qi = np.zeros(N)
+        for j in range(W.shape[1]):
+            gr, gi = G[i, j].real, G[i, j].imag
+            if gr or gi:
+                # q = g z^-1 (1 - conj(lam) z^-1) / den, split into real and imaginary parts
+                qr += lfilter([0.0, gr, -(gr * sig + gi * om)], den, W[:, j])
+                qi += lfilter([0.0, gi, -(gi * sig - gr * om)], den, W[:, j])
+        if q0[i]:
+            free = q0[i] * lam[i] ** k
+            qr += free.real
+            qi += free.imag
+        cols += [qr, qi]
+        rows += [2.0 * V[:, i].real, -2.0 * V[:, i].imag]
+    return np.column_stack(cols), np.vstack(rows)
+
+
+def _schur_states(A, B, W, z0):
+    """States by the complex Schur form, solved from the last state up (any A)."""
+    n = A.shape[0]
+    T, U = sla.schur(A.astype(complex), output="complex")
+    drive = W @ (U.conj().T @ B).T
+    q0 = U.conj().T @ z0
+    Q = np.empty((W.shape[0], n), dtype=complex)
+    for i in range(n - 1, -1, -1):
+        coupling = Q[:, i + 1:] @ T[i, i + 1:] if i < n - 1 else 0.0
+        Q[:, i] = _first_order(T[i, i], drive[:, i] + coupling, q0[i])
+    return (Q @ U.T).real
 
 
 def _first_order(lam, drive, q0):
     """``q[k+1] = lam q[k] + drive[k]``, ``q[0] = q0``; returns q[0..N-1]."""
-    out = np.empty(drive.shape[0], dtype=complex)
+    out = np.empty(drive.shape[0], dtype=np.result_type(lam, drive))
     out[0] = q0
     if drive.shape[0] > 1:
         out[1:] = lfilter([1.0], [1.0, -lam], drive[:-1], zi=[lam * q0])[0]
@@ -358,13 +424,15 @@ def simulate(controller, plant, t, r, *, disturbance=None, dt: float = DEFAULT_D
             "noise_std": noise_std, "seed": seed, "substeps": substeps}
 
     linear = _is_lti(plant) and u_limits is None and quantization is None
+    offsets = _offsets(controller, plant)
     if linear:
-        res = _run_linear(controller, plant, r_grid, d, noise, dt, mode, x0)
+        res = _run_linear(controller, plant, r_grid, d, noise, dt, mode, x0, offsets)
     else:
         fine = mode == "continuous"
         with np.errstate(over="ignore", invalid="ignore"):  # blow-ups are detected and reported
             res = _run_loop(controller, plant, r_grid, d, noise, dt, u_limits, quantization,
-                            substeps if fine else 1, int(substeps), x0, check_every, t_grid)
+                            substeps if fine else 1, int(substeps), x0, check_every, t_grid,
+                            offsets)
     y, y_meas, u, u_c, de, x_hat, xp = res
     return SimResult(t=t_grid, r=r_grid, y=y, y_meas=y_meas, u=u, u_c=u_c, d_e_hat=de, d=d,
                      x_hat=x_hat, plant_states=xp, info={**info, "path": "linear" if linear else "loop"})
@@ -382,35 +450,43 @@ def _xhat_cols(k: LTISystem):
     return [i for i, s in enumerate(k.state_names) if s.startswith("x_hat_")]
 
 
-def _run_linear(controller, plant, r, d, noise, dt, mode, x0):
-    W = np.column_stack([r, d, noise])
+def _run_linear(controller, plant, r, d, noise, dt, mode, x0, offsets):
+    u_c0, y_c0, u_p0, y_p0 = offsets
+    # In deviation coordinates the offsets are constant inputs: the controller sees r - y_c0
+    # and y - y_c0, the plant receives u + u_c0 - u_p0.
+    r = r - y_c0
+    d = d + (u_c0 - u_p0)
+    noise = noise + (y_p0 - y_c0)
     n_p = plant.n_states
     if mode == "discrete":
         k = _controller_lti(controller, dt)
         Ad, Bd = zoh(plant.A, plant.B, dt)
         cl = closed_loop_discrete(k, Ad, Bd, plant.C)
     else:
-        kc = _controller_lti(controller, None)
-        clc = closed_loop_discrete(kc, plant.A, plant.B, plant.C)  # continuous: same algebra
+        k = _controller_lti(controller, None)
+        clc = closed_loop_discrete(k, plant.A, plant.B, plant.C)  # continuous: same algebra
         Ad, Bd = zoh(clc.A, clc.B, dt)
         cl = LTISystem(Ad, Bd, clc.C, clc.D, dt, clc.input_names, clc.output_names, clc.state_names)
-        k = kc
+    # Only the inputs that are present: most runs have no disturbance and no noise.
+    used = [0] + [j for j, w in ((1, d), (2, noise)) if np.any(w)]
+    W = np.column_stack([(r, d, noise)[j] for j in used])
     z0 = np.zeros(cl.A.shape[0])
     if x0 is not None:
         z0[:n_p] = np.asarray(x0, dtype=float)
-    O, Z = simulate_lti(cl.A, cl.B, cl.C, cl.D, W, z0)
-    if not np.all(np.isfinite(O)):
+    xh = _xhat_cols(k)
+    keep = list(range(n_p)) + [n_p + i for i in xh]
+    O, Z = simulate_lti(cl.A, cl.B[:, used], cl.C, cl.D[:, used], W, z0, state_index=keep)
+    if not np.all(np.isfinite(O[-1])) or not np.all(np.isfinite(O)):
         bad = int(np.flatnonzero(~np.all(np.isfinite(O), axis=1))[0])
         raise SimulationError(f"simulation blew up: non-finite state at t = {bad * dt:.6g} s")
-    y, y_meas = O[:, 0], O[:, 1]
+    y, y_meas = O[:, 0] + y_p0, O[:, 1] + y_c0
     u, u_c, de = _split_outputs(k, O, 2)
-    xh = _xhat_cols(k)
-    x_hat = Z[:, [n_p + i for i in xh]] if xh else None
-    return y, y_meas, u, u_c, de, x_hat, Z[:, :n_p]
+    x_hat = Z[:, n_p:] if xh else None
+    return y, y_meas, u + u_c0, u_c + u_c0, de, x_hat, Z[:, :n_p]
 
 
 def _run_loop(controller, plant, r, d, noise, dt, u_limits, quantization, fine, substeps, x0,
-              check_every, t_grid):
+              check_every, t_grid, offsets):
     """Per-sample loop; ``fine > 1`` runs the controller at dt/fine (continuous mode)."""
     h = dt / fine
     k = _controller_lti(controller, h)
@@ -440,25 +516,27 @@ def _run_loop(controller, plant, r, d, noise, dt, u_limits, quantization, fine, 
     xhat = np.empty((N, len(xh))) if xh else None
     xp = np.empty((N, x.size))
     plant_sub = max(1, substeps // fine) if not lti else 1
+    u_c0, y_c0, u_p0, y_p0 = offsets
+    r = r - y_c0
     for i in range(N):
         for j in range(fine):
-            y = float(Cp @ x) if lti else float(plant.output(x))
+            y = float(Cp @ x) + y_p0 if lti else float(plant.output(x))
             ym = y + noise[i]
             if q is not None:
                 ym = q * np.round(ym / q)
-            o = Ck @ xi + Dkr * r[i] + Dky * ym
-            u = o[0]
+            o = Ck @ xi + Dkr * r[i] + Dky * (ym - y_c0)
+            u = o[0] + u_c0
             us_ = min(max(u, lo), hi)
             if j == 0:
                 ys[i], yms[i], out[i], us[i], xp[i] = y, ym, o, us_, x
                 if xhat is not None:
                     xhat[i] = xi[xh]
-            nxt = Ak @ xi + Bkr * r[i] + Bky * ym
+            nxt = Ak @ xi + Bkr * r[i] + Bky * (ym - y_c0)
             if Bkaw is not None and us_ != u:
                 nxt = nxt + Bkaw * (us_ - u)
             xi = nxt
             if lti:
-                x = Ad @ x + Bd * (us_ + d[i])
+                x = Ad @ x + Bd * (us_ - u_p0 + d[i])
             else:
                 x = plant.step(x, us_, d[i], h, plant_sub)
         if (i + 1) % check_every == 0 or i == N - 1:
@@ -468,7 +546,7 @@ def _run_loop(controller, plant, r, d, noise, dt, u_limits, quantization, fine, 
                 raise SimulationError(f"simulation blew up: non-finite state at t = {when:.6g} s",
                                       hint="the loop is unstable on this plant; check the controller")
     iuc, ide = _index(k.output_names, "u_c"), _index(k.output_names, "d_e_hat")
-    u_c = out[:, iuc] if iuc is not None else out[:, 0].copy()
+    u_c = (out[:, iuc] if iuc is not None else out[:, 0]) + u_c0
     de = out[:, ide] if ide is not None else np.zeros(N)
     return ys, yms, us, u_c, de, xhat, xp
 

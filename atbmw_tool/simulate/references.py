@@ -11,6 +11,8 @@
   30 s. The paper writes ``6 sin(pi t/15 - pi/2)`` and says B "extended to 6 mm and then
   retracted back to its original length"; taken literally that formula starts at -6 mm, so we
   read it as the extension 0 -> 6 mm -> 0, which is the formula above.
+* ``high-lift-pneumatic``: the pneumatic case of Section IV, actuator B's high-lift pattern with
+  its range multiplied by 7.5, starting from half stroke: ``75 + 7.5 r_B(t)`` mm (60 s).
 * ``step[:AMP[:T0]]``: a step of AMP mm (default 1) at T0 s (default 1).
 * ``chirp[:AMP[:F0[:F1]]]``: ``AMP sin(phi(t))`` with frequency swept linearly from F0 to F1 Hz
   (defaults 1 mm, 0.05 Hz, 2 Hz) over the duration.
@@ -27,14 +29,18 @@ __all__ = ["HIGH_LIFT_WAYPOINTS", "SCENARIOS", "scenario", "high_lift", "case2",
 
 #: (start s, end s, target mm) segments of the high-lift reconstruction, from 0 mm at t = 0.
 HIGH_LIFT_WAYPOINTS: dict[str, tuple[tuple[float, float, float], ...]] = {
-    "B": ((5.0, 20.0, 6.0), (28.0, 40.0, 10.0), (46.0, 58.0, 4.0)),
+    "B": ((5.0, 20.0, 6.0), (28.0, 40.0, 8.0), (46.0, 58.0, 3.0)),
     "L": ((8.0, 22.0, 4.0), (30.0, 44.0, 6.0), (50.0, 58.0, 2.0)),
     "M": ((6.0, 18.0, -3.0), (26.0, 40.0, -5.0), (48.0, 58.0, -1.5)),
     "N": ((10.0, 25.0, 3.0), (33.0, 48.0, 5.0), (52.0, 58.0, 3.5)),
     "O": ((12.0, 26.0, 1.5), (36.0, 52.0, 2.5)),
 }
 
-SCENARIOS = ("high-lift", "case2", "step", "chirp")
+SCENARIOS = ("high-lift", "high-lift-pneumatic", "case2", "step", "chirp")
+
+#: Half stroke of the 150 mm cylinder and the paper's range factor for the pneumatic case.
+PNEUMATIC_OFFSET_MM = 75.0
+PNEUMATIC_SCALE = 7.5
 
 
 def min_jerk_profile(t: np.ndarray, segments, start: float = 0.0) -> np.ndarray:
@@ -78,7 +84,8 @@ def chirp(t, amplitude: float = 1.0, f0: float = 0.05, f1: float = 2.0) -> np.nd
     return amplitude * np.sin(phase)
 
 
-DEFAULT_DURATION = {"high-lift": 60.0, "case2": 30.0, "step": 5.0, "chirp": 20.0}
+DEFAULT_DURATION = {"high-lift": 60.0, "high-lift-pneumatic": 60.0, "case2": 30.0, "step": 5.0,
+                    "chirp": 20.0}
 
 
 def scenario(name: str, duration: float | None = None, dt: float = 0.001,
@@ -88,7 +95,7 @@ def scenario(name: str, duration: float | None = None, dt: float = 0.001,
     Parameters
     ----------
     name : str
-        ``high-lift``, ``case2``, ``step[:AMP[:T0]]`` or ``chirp[:AMP[:F0[:F1]]]``.
+        ``high-lift``, ``high-lift-pneumatic``, ``case2``, ``step[:AMP[:T0]]`` or ``chirp[:AMP[:F0[:F1]]]``.
     duration : float, optional
         Seconds; the scenario's own length by default (60, 30, 5, 20 s).
     dt : float
@@ -108,7 +115,7 @@ def scenario(name: str, duration: float | None = None, dt: float = 0.001,
         params = [float(a) for a in args]
     except ValueError:
         raise DataError(f"scenario parameters must be numbers: {name!r}", field="reference") from None
-    limits = {"high-lift": 0, "case2": 0, "step": 2, "chirp": 3}
+    limits = {"high-lift": 0, "high-lift-pneumatic": 0, "case2": 0, "step": 2, "chirp": 3}
     if len(params) > limits[base]:
         raise DataError(f"scenario {base} takes at most {limits[base]} parameters, got {len(params)}",
                         field="reference")
@@ -124,6 +131,8 @@ def scenario(name: str, duration: float | None = None, dt: float = 0.001,
             raise DataError("the high-lift scenario needs an actuator", field="actuator",
                             hint="give --actuator B (or L, M, N, O)")
         return t, high_lift(t, actuator)
+    if base == "high-lift-pneumatic":
+        return t, PNEUMATIC_OFFSET_MM + PNEUMATIC_SCALE * high_lift(t, "B")
     if base == "case2":
         return t, case2(t)
     if base == "step":

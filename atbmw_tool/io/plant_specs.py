@@ -1,0 +1,97 @@
+"""Specs of nonlinear plants (``kind: pneumatic_cylinder``) and their conversion."""
+
+from __future__ import annotations
+
+from dataclasses import fields
+from typing import Literal
+
+from pydantic import Field
+
+from ..errors import AtbmwError
+from ..simulate.pneumatic import PneumaticCylinder, PneumaticParameters
+from .specs import Number, Provenance, Strict
+
+__all__ = ["PneumaticParametersSpec", "PneumaticCylinderSpec", "cylinder_from_spec",
+           "spec_from_cylinder"]
+
+_DEFAULTS = PneumaticParameters()
+
+
+def _num(name: str, desc: str):
+    return Field(getattr(_DEFAULTS, name), description=desc)
+
+
+class PneumaticParametersSpec(Strict):
+    """Parameters of the double-acting cylinder and its proportional valve (SI units).
+
+    Defaults (see ``atbmw_tool.simulate.pneumatic.PneumaticParameters`` for the references).
+    """
+
+    bore: Number = _num("bore", "bore diameter [m]")
+    rod_diameter: Number = _num("rod_diameter", "rod diameter [m]")
+    double_rod: bool = Field(_DEFAULTS.double_rod, description="through-rod cylinder (equal areas)")
+    stroke: Number = _num("stroke", "stroke [m]")
+    mass: Number = _num("mass", "moving mass [kg]")
+    viscous_friction: Number = _num("viscous_friction", "viscous friction beta [N s/m]")
+    supply_pressure: Number = _num("supply_pressure", "absolute supply pressure [Pa]")
+    atmospheric_pressure: Number = _num("atmospheric_pressure", "absolute exhaust pressure [Pa]")
+    null_pressure: Number = _num("null_pressure", "chamber pressure at valve null [Pa]")
+    temperature: Number = _num("temperature", "air temperature [K]")
+    gas_constant: Number = _num("gas_constant", "specific gas constant of air [J/(kg K)]")
+    polytropic_index: Number = _num("polytropic_index", "1.4 adiabatic, 1.0 isothermal")
+    dead_volume_a: Number = _num("dead_volume_a", "dead volume of chamber a [m^3]")
+    dead_volume_b: Number = _num("dead_volume_b", "dead volume of chamber b [m^3]")
+    valve_max_area: Number = _num("valve_max_area", "orifice area fully open at max_voltage [m^2]")
+    valve_leakage: Number = _num("valve_leakage", "null leakage as a fraction of valve_max_area")
+    max_voltage: Number = _num("max_voltage", "valve command limit [V]")
+    critical_pressure_ratio: Number = _num("critical_pressure_ratio", "ISO 6358 b")
+    root_band: Number = _num("root_band", "orifice-law regularisation band")
+
+
+class PneumaticCylinderSpec(Strict):
+    """``kind: pneumatic_cylinder``: the nonlinear plant of the paper's Section IV.
+
+    States (x, v, p_a, p_b) in m, m/s, Pa, Pa; input valve command [V]; output rod
+    position [mm]; disturbance: load force [N].
+    """
+
+    schema_version: Literal[1]
+    kind: Literal["pneumatic_cylinder"]
+    name: str | None = None
+    description: str | None = None
+    parameters: PneumaticParametersSpec = Field(default_factory=PneumaticParametersSpec)
+    references: dict[str, str] = Field(default_factory=dict,
+                                       description="where each parameter value comes from")
+    initial_position_mm: Number = Field(75.0, description="rest position at t = 0 [mm]")
+    provenance: Provenance | None = None
+
+
+def cylinder_from_spec(spec: PneumaticCylinderSpec) -> PneumaticCylinder:
+    try:
+        params = PneumaticParameters(**spec.parameters.model_dump())
+        cyl = PneumaticCylinder(params, rest_position_mm=float(spec.initial_position_mm))
+    except AtbmwError as exc:
+        raise exc.with_context(field="parameters") from None
+    try:
+        cyl.initial_state()  # validates the position against the stroke
+    except AtbmwError as exc:
+        exc.field = "initial_position_mm"
+        raise
+    return cyl
+
+
+def spec_from_cylinder(cyl: PneumaticCylinder, *, name: str | None = None,
+                       description: str | None = None, references: dict | None = None,
+                       prov: dict | None = None) -> dict:
+    d: dict = {"schema_version": 1, "kind": "pneumatic_cylinder"}
+    if name:
+        d["name"] = name
+    if description:
+        d["description"] = description
+    d["parameters"] = {f.name: getattr(cyl.params, f.name) for f in fields(cyl.params)}
+    if references:
+        d["references"] = references
+    d["initial_position_mm"] = cyl.rest_position_mm
+    if prov:
+        d["provenance"] = prov
+    return d
