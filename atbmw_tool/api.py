@@ -15,5 +15,8 @@ def spec_classes() -> dict:
     """Name -> pydantic class of every spec kind, for JSON Schema export."""
     from .io import specs as S
 
+    from .io.plant_specs import PneumaticCylinderSpec
+
     return {"model": S.ModelSpec, "design_config": S.DesignConfigSpec,
-            "controller": S.ControllerSpec}
+            "controller": S.ControllerSpec, "pid": S.PidSpec,
+            "pneumatic_cylinder": PneumaticCylinderSpec}

@@ -37,23 +37,54 @@ def default_data_dir() -> Path:
 
 @dataclass(frozen=True)
 class Gate:
-    """One checked value: regenerated against its reference, with a tolerance."""
+    """One checked value against its reference.
+
+    ``mode`` is ``"abs"`` (``|value - reference| <= tolerance``), ``"rel"`` (the same relative
+    to ``|reference|``), ``"at_most"`` (``value <= reference``) or ``"at_least"``
+    (``value >= reference``).
+    """
 
     table: str
     item: str
     value: float
     reference: float
-    tolerance: float
-    relative: bool = False
+    tolerance: float = 0.0
+    mode: str = "abs"
+    group: str | None = None  # drift-table row; by default the item without its actuator
+
+    @property
+    def relative(self) -> bool:
+        return self.mode == "rel"
 
     @property
     def deviation(self) -> float:
         d = self.value - self.reference
-        return d / abs(self.reference) if self.relative else d
+        return d / abs(self.reference) if self.mode == "rel" else d
 
     @property
     def ok(self) -> bool:
+        if self.mode == "at_most":
+            return bool(self.value <= self.reference)
+        if self.mode == "at_least":
+            return bool(self.value >= self.reference)
         return bool(abs(self.deviation) <= self.tolerance)
+
+    @property
+    def score(self) -> float:
+        """How close to failing: 1 is on the limit, above 1 fails."""
+        if self.mode == "at_most":
+            return self.value / self.reference if self.reference else float("inf")
+        if self.mode == "at_least":
+            return self.reference / self.value if self.value > 0 else float("inf")
+        return abs(self.deviation) / self.tolerance if self.tolerance else float("inf")
+
+    def describe(self) -> str:
+        if self.mode in ("at_most", "at_least"):
+            op = "<=" if self.mode == "at_most" else ">="
+            return f"{self.value:.4g} (limit {op} {self.reference:.4g})"
+        if self.mode == "rel":
+            return f"{self.deviation * 100:+.4g} % (tolerance {self.tolerance * 100:.4g} %)"
+        return f"{self.deviation:+.4g} (tolerance {self.tolerance:.4g})"
 
 
 @dataclass
@@ -115,19 +146,16 @@ class PaperResult:
         return not self.failures
 
     def drift_table(self) -> str:
-        """A plain-text drift summary: the worst deviation of each table and item class."""
+        """A plain-text drift summary: the worst gate of each table and quantity."""
         groups: dict[tuple[str, str], list[Gate]] = {}
         for g in self.gates:
-            key = (g.table, g.item.split("[")[0].split(" ")[-1])
-            groups.setdefault(key, []).append(g)
-        lines = [f"{'table':<14}{'quantity':<16}{'n':>4}{'worst deviation':>18}{'tolerance':>12}  ok"]
+            key = g.group or g.item.split(" ", 1)[-1].split("[")[0]
+            groups.setdefault((g.table, key), []).append(g)
+        lines = [f"{'table':<22}{'quantity':<34}{'n':>3}  {'worst':<40} ok"]
         for (tab, item), gs in groups.items():
-            worst = max(gs, key=lambda g: abs(g.deviation) / g.tolerance)
-            unit = " %" if worst.relative else ""
-            scale = 100 if worst.relative else 1
-            lines.append(f"{tab:<14}{item:<16}{len(gs):>4}"
-                         f"{worst.deviation * scale:>16.4g}{unit:2}{worst.tolerance * scale:>10.4g}{unit:2}"
-                         f"  {'yes' if all(g.ok for g in gs) else 'NO'}")
+            worst = max(gs, key=lambda g: g.score)
+            lines.append(f"{tab:<22}{item:<34}{len(gs):>3}  {worst.describe():<40} "
+                         f"{'yes' if all(g.ok for g in gs) else 'NO'}")
         return "\n".join(lines)
 
 
@@ -157,7 +185,7 @@ def design_table(table: str, data_dir: Path, published: dict, controllers_out: P
         items += [("K_d", g["K_d"], p["K_d"], True)]
         for name, val, ref, rel in items:
             gate = Gate(f"table_{table}", f"{act} {name}", val, ref,
-                        KD_REL_TOL if rel else GAIN_ABS_TOL, rel)
+                        KD_REL_TOL if rel else GAIN_ABS_TOL, "rel" if rel else "abs")
             t.gates.append(gate)
             dev = f"{gate.deviation * 100:+.3f} %" if rel else f"{gate.deviation:+.4f}"
             tol = f"{KD_REL_TOL * 100:.1f} %" if rel else f"{GAIN_ABS_TOL}"
@@ -200,20 +228,177 @@ def _published(data_dir: Path) -> dict:
     return read_yaml(path)
 
 
-def run_paper(out_dir: str | Path, data_dir: str | Path | None = None,
+def run_paper(out_dir: str | Path, data_dir: str | Path | None = None, config_dir=None,
               progress=None) -> PaperResult:
-    """Regenerate every table under ``out_dir`` and return them with their gates."""
+    """Regenerate every table under ``out_dir`` and return them with their gates.
+
+    Parameters
+    ----------
+    progress : callable(stage_name, done, total), optional
+        Called before each stage (the CLI draws a progress bar with it).
+    """
     data_dir = Path(data_dir) if data_dir else default_data_dir()
+    config_dir = Path(config_dir) if config_dir else data_dir.parent.parent / "configs"
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     (out / "controllers").mkdir(exist_ok=True)
     published = _published(data_dir)
     tables: list[Table] = []
-    t2, ctrl2 = design_table("II", data_dir, published, out / "controllers")
-    t5, _ = design_table("V", data_dir, published, out / "controllers")
-    tables += [t2, t5, robustness_table(ctrl2, data_dir)]
+    state: dict = {}
+
+    def stage_design():
+        t2, state["ctrl2"] = design_table("II", data_dir, published, out / "controllers")
+        t5, state["ctrl5"] = design_table("V", data_dir, published, out / "controllers")
+        tables.extend([t2, t5])
+
+    def stage_robust():
+        tables.append(robustness_table(state["ctrl2"], data_dir))
+
+    def stage_iv():
+        tables.append(table_iv(state["ctrl2"], data_dir, published))
+
+    def stage_pneumatic():
+        t, _, _ = pneumatic_case(config_dir)
+        tables.append(t)
+
+    stages = [("Tables II and V", stage_design), ("robustness", stage_robust),
+              ("Table IV", stage_iv), ("pneumatic case", stage_pneumatic)]
+    for i, (name, fn) in enumerate(stages):
+        if progress is not None:
+            progress(name, i, len(stages))
+        fn()
+    if progress is not None:
+        progress("done", len(stages), len(stages))
     files: list[Path] = []
     for t in tables:
         files.append(write_text_atomic(out / f"{t.name}.csv", t.csv_text()))
         files.append(write_text_atomic(out / f"{t.name}.md", t.markdown()))
     return PaperResult(tables=tables, files=files)
+
+
+# ----------------------------------------------------------------- Table IV
+
+#: Gate of Table IV: the UIE-LQG's NRTE (%) at most this, for every actuator ...
+UIE_NRTE_MAX = 6.0
+#: ... and every baseline (plain LQG, PID) at least this many times worse.
+BASELINE_FACTOR = 5.0
+
+
+def _pid_from_table(gains: dict):
+    from .design.pid import PidController
+
+    return PidController(K_P=gains["K_P"], K_I=gains["K_I"], K_D=gains["K_D"], N=gains["N"])
+
+
+def table_iv(controllers: dict, data_dir: Path, published: dict, extra: dict | None = None,
+             runs_out: Path | None = None) -> Table:
+    """NRTE of eq. (17)-(18): Category I designs on Category I (Group 1) and II (Group 2).
+
+    ``controllers`` maps actuator -> UIE-LQG (Table II); ``extra`` maps a row label to
+    {actuator: controller} for further baselines (e.g. our tuned PIDs).
+    """
+    from .simulate.engine import simulate
+    from .simulate.metrics import nrte
+    from .simulate.references import scenario
+
+    rows = {"UIE-LQG (Table II)": {a: c for a, c in controllers.items()},
+            "LQG, K_d = 0 (Table II)": {a: c.without_uie() for a, c in controllers.items()},
+            "PID (paper Table III)": {a: _pid_from_table(published["table_III"][a])
+                                      for a in controllers}}
+    rows.update(extra or {})
+    printed = {"UIE-LQG (Table II)": published["table_IV_percent"]["uie_lqg_designed_on_category_I"],
+               "PID (paper Table III)": published["table_IV_percent"]["pid_designed_on_category_I"]}
+    acts = list(controllers)
+    t = Table(name="table_IV", title="Table IV: NRTE (%) of Category I designs on Category II plants",
+              header=["controller"] + [f"{a} [%]" for a in acts] + [f"{a} printed [%]" for a in acts])
+    values: dict[str, dict[str, float]] = {}
+    for label, ctrls in rows.items():
+        values[label] = {}
+        for a in acts:
+            time, r = scenario("high-lift", actuator=a)
+            y_I = simulate(ctrls[a], load_model(data_dir / "models" / f"{a}_catI.yaml"), time, r).y
+            y_II = simulate(ctrls[a], load_model(data_dir / "models" / f"{a}_catII.yaml"), time, r).y
+            values[label][a] = nrte(y_I, y_II, r)
+        pr = printed.get(label, {})
+        t.rows.append([label] + [values[label][a] for a in acts] + [pr.get(a, "-") for a in acts])
+    uie = values["UIE-LQG (Table II)"]
+    for a in acts:
+        t.gates.append(Gate("table_IV", f"{a} UIE-LQG NRTE [%]", uie[a], UIE_NRTE_MAX,
+                            mode="at_most"))
+        for label in rows:
+            if not label.startswith("UIE-LQG"):
+                t.gates.append(Gate("table_IV", f"{a} {label.split(' (')[0]} / UIE-LQG",
+                                    values[label][a] / uie[a], BASELINE_FACTOR, mode="at_least"))
+    t.notes += [
+        "NRTE = RMS(y_II - y_I) / RMS(y_I - r) x 100 (eq. 17-18), 1 ms sampling, the high-lift "
+        "reference reconstructed from Fig. 4 (the paper prints no numbers for it, so values "
+        "differ from the printed ones; the gate is the ordering).",
+        f"Gate: UIE-LQG <= {UIE_NRTE_MAX:g} % for every actuator, and every baseline at least "
+        f"{BASELINE_FACTOR:g}x worse.",
+    ]
+    return t
+
+
+
+
+# ----------------------------------------------------------------- pneumatic case
+
+#: The paper's lumped disturbance force on the pneumatic rod (Section IV), in N.
+PAPER_FD = "4.29*t + 10*sqrt(t)*sin(0.1*cos(0.63*t)*t) + 10*cos(0.63*t)*sin((0.1*t + 1)*t)"
+#: Gate: the PID's RMS tracking error at least this many times the UIE-LQG's.
+PNEUMATIC_FACTOR = 3.0
+PNEUMATIC_SUBSTEPS = 4
+
+
+def pneumatic_case(config_dir: Path, runs_out: Path | None = None):
+    """UIE-LQG against PID on the nonlinear cylinder under F_d, both designed on the linearization."""
+    from .design.pid import tune_pid
+    from .simulate.engine import simulate
+    from .simulate.expressions import parse_expression
+    from .simulate.references import scenario
+
+    cyl = load(config_dir / "pneumatic_cylinder.yaml", expect=("pneumatic_cylinder",))
+    lin = cyl.linearize(cyl.initial_state())
+    uie = design_uie_lqg(lin, load(config_dir / "pneumatic_design.yaml", expect=("design_config",)))
+    pid = tune_pid(lin).controller
+    t, r = scenario("high-lift-pneumatic")
+    fd = parse_expression(PAPER_FD)
+    p = cyl.params
+    table = Table(name="pneumatic_case",
+                  title="Pneumatic cylinder (Section IV): tracking under the paper's F_d",
+                  header=["controller", "RMS error [mm]", "max error [mm]", "min x [mm]", "max x [mm]",
+                          "min p [Pa]", "max p [Pa]", "max |u| [V]"])
+    runs = {}
+    for label, ctrl in (("UIE-LQG", uie), ("PID", pid)):
+        res = simulate(ctrl, cyl, t, r, disturbance=fd, substeps=PNEUMATIC_SUBSTEPS)
+        runs[label] = res
+        e = res.y - res.r
+        pressures = res.plant_states[:, 2:4]
+        table.rows.append([label, float(np.sqrt(np.mean(e * e))), float(np.abs(e).max()),
+                           float(res.y.min()), float(res.y.max()), float(pressures.min()),
+                           float(pressures.max()), float(np.abs(res.u).max())])
+        table.gates += [
+            Gate("pneumatic_case", f"{label} stroke min [mm]", float(res.y.min()), 0.0, mode="at_least",
+                 group=f"{label} stroke min"),
+            Gate("pneumatic_case", f"{label} stroke max [mm]", float(res.y.max()), p.stroke * 1e3,
+                 mode="at_most", group=f"{label} stroke max"),
+            Gate("pneumatic_case", f"{label} pressure min [Pa]", float(pressures.min()),
+                 p.atmospheric_pressure, mode="at_least", group=f"{label} pressure min"),
+            Gate("pneumatic_case", f"{label} pressure max [Pa]", float(pressures.max()),
+                 p.supply_pressure, mode="at_most", group=f"{label} pressure max"),
+        ]
+    rms = [row[1] for row in table.rows]
+    table.gates.append(Gate("pneumatic_case", "PID / UIE-LQG RMS error", rms[1] / rms[0],
+                            PNEUMATIC_FACTOR, mode="at_least", group="PID / UIE-LQG RMS error"))
+    g = uie.gains.as_dict()
+    table.notes += [
+        f"Reference: 75 mm + 7.5 x the high-lift pattern of actuator B; F_d = {PAPER_FD} N.",
+        "Both controllers designed on the linearization at half stroke, 3.3 bar in both chambers "
+        "(configs/pneumatic_design.yaml; PID by atbmw's tuner at a 60 deg phase margin: "
+        f"K_P = {pid.K_P:.4g}, K_I = {pid.K_I:.4g}, K_D = {pid.K_D:.4g}, N = {pid.N:.4g}).",
+        f"UIE-LQG gains: K_x = {np.round(g['K_x'], 5).tolist()}, K_w = {g['K_w']:.4g}, "
+        f"K_r = {g['K_r']:.4g}, K_d = {g['K_d']:.4g}, tau = {uie.filter.tau:g} s. The paper's gains "
+        "use its unprinted cylinder parameters and other units, so they are not comparable.",
+        f"RK4 with {PNEUMATIC_SUBSTEPS} sub-steps per 1 ms sample.",
+    ]
+    return table, runs, {"uie_lqg": uie, "pid": pid, "linearization": lin}

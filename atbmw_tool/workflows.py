@@ -126,6 +126,7 @@ def simulate_file(controller_path: Path, plant_path: Path, reference: str, outpu
     check_output_path(output)
     ctrl = load(controller_path, expect=("uie_lqg", "lqg", "pid"))
     plant = load_plant(plant_path)
+    _check_pid_units(controller_path, plant_path, plant)
     t, r, ref_src = _reference(reference, actuator=actuator, duration=duration, dt=dt)
     dist, dist_src = _disturbance_arg(disturbance, t)
     try:
@@ -154,6 +155,21 @@ def simulate_file(controller_path: Path, plant_path: Path, reference: str, outpu
             "seed": seed, "options": res.info, "provenance": provenance(inputs, command)}
     write_log(output, cols, units=units, metadata=meta)
     return res
+
+
+def _check_pid_units(controller_path, plant_path, plant) -> None:
+    """A PID spec that records its nominal model must match the plant's units."""
+    from .io.convert import load_spec
+    from .simulate.engine import plant_units
+
+    kind, spec = load_spec(controller_path)
+    if kind != "pid" or spec.nominal_model is None:
+        return
+    for what, a, b in zip(("input", "output"), (spec.nominal_model.input.unit,
+                                                 spec.nominal_model.output.unit), plant_units(plant)):
+        if a != b:
+            raise DataError(f"plant {what} unit '{b}' differs from the PID's nominal model '{a}'",
+                            source=str(plant_path), field=f"{what}.unit")
 
 
 def nrte_files(run_I: Path, run_II: Path) -> dict:

@@ -317,12 +317,44 @@ def load_plant(path: str | Path):
 _PLANT_KINDS: set[str] = {"pneumatic_cylinder"}
 
 
+def pid_from_spec(spec: S.PidSpec):
+    from ..design.pid import PidController
+
+    g = spec.gains
+    return PidController(K_P=g.K_P, K_I=g.K_I, K_D=g.K_D, N=g.N, b=spec.b, c=spec.c,
+                         form=spec.form, aw_gain=spec.aw_gain)
+
+
+def spec_from_pid(pid, *, name: str | None = None, description: str | None = None,
+                  nominal_model: StateSpaceModel | None = None, tuning: dict | None = None,
+                  prov: dict | None = None) -> dict:
+    d: dict[str, Any] = {"schema_version": 1, "kind": "pid"}
+    if name:
+        d["name"] = name
+    if description:
+        d["description"] = description
+    d["form"] = pid.form
+    d["gains"] = {"K_P": pid.K_P, "K_I": pid.K_I, "K_D": pid.K_D, "N": pid.N}
+    d["b"], d["c"] = pid.b, pid.c
+    if pid.aw_gain is not None:
+        d["aw_gain"] = pid.aw_gain
+    if nominal_model is not None:
+        d["nominal_model"] = spec_from_model(nominal_model)
+    if tuning:
+        d["tuning"] = tuning
+    if prov:
+        d["provenance"] = prov
+    return d
+
+
 def _register_builtin_kinds() -> None:
+    from ..design.pid import PidController
     from ..simulate.pneumatic import PneumaticCylinder
     from .plant_specs import PneumaticCylinderSpec, cylinder_from_spec, spec_from_cylinder
 
     register_kind("pneumatic_cylinder", PneumaticCylinderSpec, cylinder_from_spec,
                   PneumaticCylinder, spec_from_cylinder)
+    register_kind("pid", S.PidSpec, pid_from_spec, PidController, spec_from_pid)
 
 
 _register_builtin_kinds()

@@ -240,3 +240,29 @@ class ControllerSpec(Strict):
         if self.kind == "lqg" and self.gains.K_d != 0:
             raise ValueError("kind lqg means K_d = 0; use kind uie_lqg for a nonzero K_d")
         return self
+
+
+class PidGainsSpec(Strict):
+    """Parallel PIDF gains: ``C(s) = K_P + K_I/s + K_D N s/(s + N)``."""
+
+    K_P: Number
+    K_I: Number
+    K_D: Number
+    N: Number = Field(ge=0, description="derivative filter [rad/s], N = 1/Tf")
+
+
+class PidSpec(Strict):
+    """``kind: pid``: a 2-DOF PIDF, ``u = K_P(b r - y) + K_I/s (r - y) + K_D N s/(s+N) (c r - y)``."""
+
+    schema_version: Literal[1]
+    kind: Literal["pid"]
+    name: str | None = None
+    description: str | None = None
+    form: Literal["pidf", "pid", "pi", "pd"] = "pidf"
+    gains: PidGainsSpec
+    b: Number = 1.0
+    c: Number = 1.0
+    aw_gain: Number | None = Field(None, ge=0, description="anti-windup back-calculation gain [1/s]")
+    nominal_model: ModelSpec | None = Field(None, description="the model it was tuned on")
+    tuning: dict | None = Field(None, description="target and achieved margins")
+    provenance: Provenance | None = None
