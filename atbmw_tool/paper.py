@@ -35,6 +35,15 @@ def default_data_dir() -> Path:
     return Path(__file__).resolve().parent.parent / "datasets" / "paper"
 
 
+def default_config_dir() -> Path:
+    """``configs`` of the source checkout (the pneumatic plant and its design weights)."""
+    return Path(__file__).resolve().parent.parent / "configs"
+
+
+#: Stages of ``run_paper``, in order.
+STAGES = ("design", "robustness", "table_iv", "pneumatic")
+
+
 @dataclass(frozen=True)
 class Gate:
     """One checked value against its reference.
@@ -229,16 +238,26 @@ def _published(data_dir: Path) -> dict:
 
 
 def run_paper(out_dir: str | Path, data_dir: str | Path | None = None, config_dir=None,
-              progress=None) -> PaperResult:
-    """Regenerate every table under ``out_dir`` and return them with their gates.
+              progress=None, stages: tuple[str, ...] = STAGES) -> PaperResult:
+    """Regenerate the tables under ``out_dir`` and return them with their gates.
 
     Parameters
     ----------
+    data_dir : path, optional
+        ``datasets/paper`` (models, configs, published values).
+    config_dir : path, optional
+        ``configs`` (the pneumatic cylinder and its design weights).
     progress : callable(stage_name, done, total), optional
         Called before each stage (the CLI draws a progress bar with it).
+    stages : tuple of str
+        A subset of :data:`STAGES` (``design`` always runs when another stage needs it).
     """
+    unknown = set(stages) - set(STAGES)
+    if unknown:
+        raise SpecError(f"unknown paper stage(s): {', '.join(sorted(unknown))}",
+                        hint=f"stages are {', '.join(STAGES)}")
     data_dir = Path(data_dir) if data_dir else default_data_dir()
-    config_dir = Path(config_dir) if config_dir else data_dir.parent.parent / "configs"
+    config_dir = Path(config_dir) if config_dir else default_config_dir()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     (out / "controllers").mkdir(exist_ok=True)
@@ -261,14 +280,19 @@ def run_paper(out_dir: str | Path, data_dir: str | Path | None = None, config_di
         t, _, _ = pneumatic_case(config_dir)
         tables.append(t)
 
-    stages = [("Tables II and V", stage_design), ("robustness", stage_robust),
-              ("Table IV", stage_iv), ("pneumatic case", stage_pneumatic)]
-    for i, (name, fn) in enumerate(stages):
+    wanted = set(stages)
+    if wanted & {"robustness", "table_iv"}:
+        wanted.add("design")
+    plan = [(key, name, fn) for key, name, fn in (
+        ("design", "Tables II and V", stage_design), ("robustness", "robustness", stage_robust),
+        ("table_iv", "Table IV", stage_iv), ("pneumatic", "pneumatic case", stage_pneumatic))
+        if key in wanted]
+    for i, (_, name, fn) in enumerate(plan):
         if progress is not None:
-            progress(name, i, len(stages))
+            progress(name, i, len(plan))
         fn()
     if progress is not None:
-        progress("done", len(stages), len(stages))
+        progress("done", len(plan), len(plan))
     files: list[Path] = []
     for t in tables:
         files.append(write_text_atomic(out / f"{t.name}.csv", t.csv_text()))

@@ -1,5 +1,6 @@
 import shutil
 
+import pytest
 import yaml
 from typer.testing import CliRunner
 
@@ -11,24 +12,42 @@ from .conftest import PAPER
 runner = CliRunner()
 
 
-def test_paper_tables_within_tolerance(tmp_path):
-    res = run_paper(tmp_path)
+@pytest.fixture(scope="module")
+def full_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("paper")
+    return out, run_paper(out)
+
+
+def test_gain_tables_within_tolerance(tmp_path):
+    res = run_paper(tmp_path, stages=("design",))
     assert res.success, [(g.item, g.deviation) for g in res.failures]
     kd = [g for g in res.gates if g.item.endswith("K_d")]
     assert len(kd) == 10 and all(abs(g.deviation) <= KD_REL_TOL for g in kd)
-    assert len([g for g in res.gates if not g.relative]) == 60
-    for name in ("table_II", "table_V", "robustness_table_II"):
-        assert (tmp_path / f"{name}.csv").stat().st_size > 100
-        assert (tmp_path / f"{name}.md").read_text().startswith("# ")
+    absolute = [g for g in res.gates if g.mode == "abs"]
+    assert len(absolute) == 60 and all(abs(g.deviation) <= GAIN_ABS_TOL for g in absolute)
     assert (tmp_path / "controllers" / "table_II_B.yaml").exists()
-    assert all(abs(g.deviation) <= GAIN_ABS_TOL for g in res.gates if not g.relative)
 
 
-def test_paper_tables_are_deterministic(tmp_path):
-    run_paper(tmp_path / "a")
-    run_paper(tmp_path / "b")
-    for name in ("table_II.csv", "table_V.csv", "robustness_table_II.csv"):
-        assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes()
+def test_full_paper_run_passes_every_gate(full_run):
+    out, res = full_run
+    assert res.success, [(g.item, g.describe()) for g in res.failures]
+    for name in ("table_II", "table_V", "robustness_table_II", "table_IV", "pneumatic_case"):
+        assert (out / f"{name}.csv").stat().st_size > 100
+        assert (out / f"{name}.md").read_text().startswith("# ")
+    iv = {g.item: g for g in res.gates if g.table == "table_IV"}
+    for act in "BLMNO":
+        assert iv[f"{act} UIE-LQG NRTE [%]"].value <= 6.0
+        assert iv[f"{act} LQG, K_d = 0 / UIE-LQG"].value >= 5.0
+        assert iv[f"{act} PID / UIE-LQG"].value >= 5.0
+    pn = {g.item: g for g in res.gates if g.table == "pneumatic_case"}
+    assert pn["PID / UIE-LQG RMS error"].value >= 3.0
+
+
+def test_tables_are_deterministic(tmp_path, full_run):
+    out, _ = full_run
+    run_paper(tmp_path, stages=("design", "robustness", "table_iv"))
+    for name in ("table_II.csv", "table_V.csv", "robustness_table_II.csv", "table_IV.csv"):
+        assert (tmp_path / name).read_bytes() == (out / name).read_bytes()
 
 
 def test_check_gate_fails_on_drift(tmp_path):
@@ -37,8 +56,14 @@ def test_check_gate_fails_on_drift(tmp_path):
     pub = yaml.safe_load((data / "published.yaml").read_text())
     pub["table_II"]["M"]["K_d"] = 38.0  # 1.4 % away from the regenerated 37.47
     (data / "published.yaml").write_text(yaml.safe_dump(pub))
-    r = runner.invoke(app, ["paper", "--check", "-o", str(tmp_path / "out"), "--data", str(data)])
+    r = runner.invoke(app, ["paper", "--check", "-o", str(tmp_path / "out"), "--data", str(data),
+                            "--stage", "design"])
     assert r.exit_code == 1
     assert "M K_d" in r.output and "NO" in r.output
-    r = runner.invoke(app, ["paper", "--check", "-o", str(tmp_path / "out2")])
+    r = runner.invoke(app, ["paper", "--check", "-o", str(tmp_path / "out2"), "--stage", "design"])
     assert r.exit_code == 0, r.output
+
+
+def test_unknown_stage_is_an_error(tmp_path):
+    r = runner.invoke(app, ["paper", "-o", str(tmp_path), "--stage", "nope"])
+    assert r.exit_code == 1 and "unknown paper stage" in r.output

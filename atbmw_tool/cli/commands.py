@@ -63,11 +63,15 @@ def paper(
     output: Annotated[Path, typer.Option("-o", "--output", help="Output directory.")] = Path("build/paper"),
     check_: Annotated[bool, typer.Option("--check", help="Exit 1 when a table drifts.")] = False,
     data: Annotated[Optional[Path], typer.Option("--data", help="datasets/paper directory.")] = None,
+    stage: Annotated[Optional[list[str]], typer.Option(
+        "--stage", help="Only these stages (design, robustness, table_iv, pneumatic).")] = None,
 ):
     """Regenerate the paper's tables (CSV and Markdown) and, with --check, gate on drift."""
-    from ..paper import run_paper
+    from ..paper import STAGES, run_paper
+    from .progress import stage_progress
 
-    result = run_paper(output, data)
+    with stage_progress() as progress:
+        result = run_paper(output, data, progress=progress, stages=tuple(stage) if stage else STAGES)
     for t in result.tables:
         typer.echo(f"  {output / (t.name + '.md')}")
     typer.echo(result.drift_table())
