@@ -11,8 +11,10 @@ Signals are 1-D arrays over time; state trajectories are ``(n_samples, n_states)
 """
 
 from ._version import __version__
-from .api import (AtbmwError, DesignConfig, StateSpaceModel, UieLqgController, design_uie_lqg,
-                  load, load_model, provenance, save)
+from .api import (AtbmwError, DesignConfig, PidController, SimResult, StateSpaceModel,
+                  UieLqgController, design_uie_lqg, load, load_model, margins, provenance, save,
+                  simulate, simulate_batch, tune_pid)
 
-__all__ = ["__version__", "load", "load_model", "save", "design_uie_lqg", "provenance",
-           "DesignConfig", "StateSpaceModel", "UieLqgController", "AtbmwError"]
+__all__ = ["__version__", "load", "load_model", "save", "design_uie_lqg", "tune_pid", "margins",
+           "simulate", "simulate_batch", "provenance", "DesignConfig", "StateSpaceModel",
+           "UieLqgController", "PidController", "SimResult", "AtbmwError"]

@@ -2,13 +2,21 @@
 
 from __future__ import annotations
 
-from .design import DesignConfig, UieLqgController, design_uie_lqg
+from .design import (DesignConfig, PidController, UieLqgController, design_uie_lqg, loop_margins,
+                     tune_pid)
 from .errors import AtbmwError
 from .io.convert import load, load_model, provenance, save
 from .models import StateSpaceModel
+from .simulate.engine import SimResult, simulate, simulate_batch
 
-__all__ = ["load", "load_model", "save", "design_uie_lqg", "provenance", "spec_classes",
-           "DesignConfig", "UieLqgController", "StateSpaceModel", "AtbmwError"]
+__all__ = ["load", "load_model", "save", "design_uie_lqg", "tune_pid", "margins", "simulate",
+           "simulate_batch", "provenance", "spec_classes", "DesignConfig", "UieLqgController",
+           "PidController", "StateSpaceModel", "SimResult", "AtbmwError"]
+
+
+def margins(controller, plant):
+    """Loop margins (allmargin-style) of ``controller`` on ``plant``, broken at the plant input."""
+    return loop_margins(controller, plant=plant)
 
 
 def spec_classes() -> dict:

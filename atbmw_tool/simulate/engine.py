@@ -24,6 +24,7 @@ Signals are 1-D arrays over time; ``x_hat`` is ``(n_samples, n_states)``.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -41,6 +42,30 @@ __all__ = ["SimResult", "BatchResult", "simulate", "simulate_batch", "closed_loo
 DEFAULT_DT = 1e-3
 #: Eigenvector condition number above which the modal fast path falls back to Schur form.
 MODAL_COND_LIMIT = 1e6
+
+
+def _single_blas_thread(fn):
+    """Run ``fn`` with BLAS limited to one thread.
+
+    The simulator multiplies small matrices (a few states) or skinny ones (states x time);
+    for those, OpenBLAS's thread pool costs far more than it gains (measured 10x slower on
+    a loaded 2-core machine).
+    """
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        with _blas_controller().limit(limits=1, user_api="blas"):
+            return fn(*args, **kwargs)
+
+    return wrapper
+
+
+@functools.cache
+def _blas_controller():
+    # Inspecting the loaded libraries is the slow part of threadpoolctl; do it once.
+    from threadpoolctl import ThreadpoolController
+
+    return ThreadpoolController()
 
 
 # ------------------------------------------------------------------ results
@@ -284,59 +309,83 @@ def simulate_lti(A, B, C, D, W, z0=None, state_index=None) -> tuple[np.ndarray, 
     n = A.shape[0]
     z0 = np.zeros(n) if z0 is None else np.asarray(z0, dtype=float)
     idx = np.arange(n) if state_index is None else np.asarray(state_index, dtype=int)
+    WT = np.ascontiguousarray(np.asarray(W, dtype=float).T)  # (m, N): time along rows
     lam, V = np.linalg.eig(A)
+    p = C.shape[0]
     if np.linalg.cond(V) < MODAL_COND_LIMIT:
-        Q, Vq = _modal_coordinates(lam, V, B, W, z0)
-        M = Q @ np.hstack([Vq @ C.T, Vq[:, idx]])
-        p = C.shape[0]
-        return M[:, :p] + W @ D.T, M[:, p:]
+        QT, Vq = _modal_coordinates(lam, V, B, WT, z0)
+        # (p + k, N) with time contiguous: skinny products are far faster in this layout
+        M = np.vstack([C @ Vq.T, Vq.T[idx]]) @ QT
+        M[:p] += D @ WT
+        return M[:p].T, M[p:].T
     Z = _schur_states(A, B, W, z0)
     return Z @ C.T + W @ D.T, Z[:, idx]
 
 
-def _modal_coordinates(lam, V, B, W, z0):
-    """Real modal coordinates ``Q`` (N, n) and ``Vq`` (n, n) with ``z = Q @ Vq``.
+def _modal_coordinates(lam, V, B, WT, z0):
+    """Real modal coordinates ``QT`` (n, N) and ``Vq`` (n, n) with ``z = Vq.T @ QT``.
 
-    A real eigenvalue gives one coordinate ``q[k+1] = lam q[k] + drive[k]``. A complex pair
-    gives the real and imaginary part of the upper one, each a second-order real filter, and
-    contributes ``2 (Re q Re v' - Im q Im v')``.
+    A real eigenvalue gives one coordinate ``q[k+1] = lam q[k] + drive[k]``, one first-order
+    ``lfilter``. A complex pair is run once as the upper mode's real part (a second-order
+    real filter); its imaginary part follows algebraically from
+    ``Re q[k+1] = sig Re q[k] - om Im q[k] + Re drive[k]``. The pair contributes
+    ``2 (Re q Re v' - Im q Im v')``.
     """
     Vi = np.linalg.inv(V)
-    N, n = W.shape[0], V.shape[0]
+    m, N = WT.shape
+    n = V.shape[0]
     is_real = np.abs(lam.imag) <= 1e-12 * np.maximum(1.0, np.abs(lam))
-    cols, rows = [], []
     G = Vi @ B  # (n, m) modal input gains
     q0 = Vi @ z0
-    k = np.arange(N)
+    QT = np.empty((n, N))
+    rows = []
+    r = 0
+    k = None
     for i in np.flatnonzero(is_real):
         lr = lam[i].real
-        q = np.zeros(N)
-        for j in range(W.shape[1]):
-            g = G[i, j].real
-            if g:
-                q += lfilter([0.0, g], [1.0, -lr], W[:, j])
+        g = G[i].real
+        QT[r] = lfilter([0.0, 1.0], [1.0, -lr], g @ WT if m > 1 else g[0] * WT[0])
         if q0[i].real:
-            q += q0[i].real * lr ** k
-        cols.append(q)
+            k = np.arange(N) if k is None else k
+            QT[r] += q0[i].real * lr ** k
         rows.append(V[:, i].real)
+        r += 1
     for i in np.flatnonzero(~is_real & (lam.imag > 0)):
         sig, om = lam[i].real, lam[i].imag
+        # Re q = z^-1 [(1 - sig z^-1) dr - om z^-1 di] / (1 - 2 sig z^-1 + |lam|^2 z^-2),
+        # with dr + j di = g @ w; one filter per input signal.
         den = [1.0, -2.0 * sig, sig * sig + om * om]
         qr = np.zeros(N)
-        qi = np.zeros(N)
-        for j in range(W.shape[1]):
+        for j in range(m):
             gr, gi = G[i, j].real, G[i, j].imag
             if gr or gi:
-                # q = g z^-1 (1 - conj(lam) z^-1) / den, split into real and imaginary parts
-                qr += lfilter([0.0, gr, -(gr * sig + gi * om)], den, W[:, j])
-                qi += lfilter([0.0, gi, -(gi * sig - gr * om)], den, W[:, j])
+                qr += lfilter([0.0, gr, -gr * sig - gi * om], den, WT[j])
+        dr = G[i].real @ WT if m > 1 else G[i, 0].real * WT[0]
+        di = G[i].imag @ WT if m > 1 else G[i, 0].imag * WT[0]
         if q0[i]:
+            k = np.arange(N) if k is None else k
             free = q0[i] * lam[i] ** k
-            qr += free.real
-            qi += free.imag
-        cols += [qr, qi]
+            qr = qr + free.real
+        if om > 1e-4 * abs(lam[i]):
+            qi = np.empty(N)
+            qi[:-1] = (sig * qr[:-1] + dr[:-1] - qr[1:]) / om
+            qi[-1] = _last_imag(lam[i], qr, dr, di, qi)
+        else:  # nearly real pair: dividing by om would amplify rounding, filter instead
+            qi = lfilter([0.0, 1.0, -sig], den, di) + lfilter([0.0, 0.0, om], den, dr)
+            if q0[i]:
+                qi = qi + free.imag
+        QT[r], QT[r + 1] = qr, qi
         rows += [2.0 * V[:, i].real, -2.0 * V[:, i].imag]
-    return np.column_stack(cols), np.vstack(rows)
+        r += 2
+    return QT, np.vstack(rows)
+
+
+def _last_imag(lam, qr, dr, di, qi):
+    """Im q at the last sample, propagated from the one before (q[k+1] = lam q[k] + d[k])."""
+    if qr.size < 2:
+        return 0.0
+    prev = complex(qr[-2], qi[-2])
+    return (lam * prev + complex(dr[-2], di[-2])).imag
 
 
 def _schur_states(A, B, W, z0):
@@ -363,6 +412,7 @@ def _first_order(lam, drive, q0):
 
 # ------------------------------------------------------------------ main entry
 
+@_single_blas_thread
 def simulate(controller, plant, t, r, *, disturbance=None, dt: float = DEFAULT_DT,
              u_limits: tuple[float, float] | None = None, quantization: float | None = None,
              noise_std: float = 0.0, seed: int | None = None, mode: str = "discrete",
@@ -553,6 +603,7 @@ def _run_loop(controller, plant, r, d, noise, dt, u_limits, quantization, fine, 
 
 # ------------------------------------------------------------------ batch
 
+@_single_blas_thread
 def simulate_batch(controller, plants, t, r, *, disturbance=None, dt: float = DEFAULT_DT,
                    u_limits: tuple[float, float] | None = None, quantization: float | None = None,
                    noise_std: float = 0.0, seed: int | None = None, reference_output=None,
