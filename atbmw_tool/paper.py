@@ -41,7 +41,7 @@ def default_config_dir() -> Path:
 
 
 #: Stages of ``run_paper``, in order.
-STAGES = ("design", "robustness", "table_iv", "pneumatic")
+STAGES = ("design", "robustness", "pid", "table_iv", "pneumatic")
 
 
 @dataclass(frozen=True)
@@ -273,8 +273,14 @@ def run_paper(out_dir: str | Path, data_dir: str | Path | None = None, config_di
     def stage_robust():
         tables.append(robustness_table(state["ctrl2"], data_dir))
 
+    def stage_pid():
+        t3, state["pid3"] = pid_table("III", data_dir, published, out / "controllers")
+        t6, _ = pid_table("VI", data_dir, published, out / "controllers")
+        tables.extend([t3, t6])
+
     def stage_iv():
-        tables.append(table_iv(state["ctrl2"], data_dir, published))
+        extra = {"PID (atbmw, Table III)": state["pid3"]} if "pid3" in state else None
+        tables.append(table_iv(state["ctrl2"], data_dir, published, extra=extra))
 
     def stage_pneumatic():
         t, _, _ = pneumatic_case(config_dir)
@@ -285,7 +291,8 @@ def run_paper(out_dir: str | Path, data_dir: str | Path | None = None, config_di
         wanted.add("design")
     plan = [(key, name, fn) for key, name, fn in (
         ("design", "Tables II and V", stage_design), ("robustness", "robustness", stage_robust),
-        ("table_iv", "Table IV", stage_iv), ("pneumatic", "pneumatic case", stage_pneumatic))
+        ("pid", "Tables III and VI", stage_pid), ("table_iv", "Table IV", stage_iv),
+        ("pneumatic", "pneumatic case", stage_pneumatic))
         if key in wanted]
     for i, (_, name, fn) in enumerate(plan):
         if progress is not None:
@@ -426,3 +433,57 @@ def pneumatic_case(config_dir: Path, runs_out: Path | None = None):
         f"RK4 with {PNEUMATIC_SUBSTEPS} sub-steps per 1 ms sample.",
     ]
     return table, runs, {"uie_lqg": uie, "pid": pid, "linearization": lin}
+
+
+# ----------------------------------------------------------------- Tables III and VI
+
+#: The tuner's phase margin must land within this of the 60 deg target (and not below it).
+PM_TOL_DEG = 0.5
+
+
+def pid_table(table: str, data_dir: Path, published: dict, controllers_out: Path | None = None):
+    """Table III (Category I) or VI (Category II): our tuned PIDFs beside the paper's gains.
+
+    Both are evaluated on the same model: phase margin, crossover, Ms and stability.
+    """
+    from .design.margins import loop_margins
+    from .design.pid import tune_pid
+
+    cat = {"III": "I", "VI": "II"}[table]
+    printed = published[f"table_{table}"]
+    t = Table(name=f"table_{table}",
+              title=f"Table {table}: PIDF designed on Category {cat} models (60 deg target)",
+              header=["actuator", "source", "K_P", "K_I", "K_D", "N", "PM [deg]", "wc [rad/s]", "Ms",
+                      "stable"])
+    tuned = {}
+    for act in published["actuators"]:
+        model = load_model(data_dir / "models" / f"{act}_cat{cat}.yaml")
+        res = tune_pid(model)
+        tuned[act] = res.controller
+        ours = res.margins
+        theirs = loop_margins(_pid_from_table(printed[act]), plant=model)
+        g = res.controller
+        p = printed[act]
+        t.rows.append([act, "atbmw", g.K_P, g.K_I, g.K_D, g.N, ours.phase_margin,
+                       ours.gain_crossover_frequency, ours.Ms, ours.stable])
+        t.rows.append([act, "paper (printed gains)", p["K_P"], p["K_I"], p["K_D"], p["N"],
+                       theirs.phase_margin, theirs.gain_crossover_frequency, theirs.Ms, theirs.stable])
+        t.gates += [
+            Gate(f"table_{table}", f"{act} tuned PM [deg]", ours.phase_margin, 60.0, PM_TOL_DEG,
+                 group="tuned PM within 0.5 deg of 60"),
+            Gate(f"table_{table}", f"{act} tuned PM >= 60", ours.phase_margin, 60.0 - 1e-9,
+                 mode="at_least", group="tuned PM >= 60"),
+            Gate(f"table_{table}", f"{act} tuned loop stable", float(ours.stable), 1.0,
+                 mode="at_least", group="tuned loop stable"),
+        ]
+        if controllers_out is not None:
+            save(res.controller, controllers_out / f"pid_table_{table}_{act}.yaml", nominal_model=model,
+                 description=f"PIDF for actuator {act} tuned on Category {cat} (Table {table})")
+    t.notes += [
+        "atbmw: tune_pid without --wc (the largest crossover meeting 60 deg with Ms <= 2, capped by "
+        "the model's fastest pole, twice its unstable pole and 0.1 pi/dt at dt = 1 ms; the remaining "
+        "freedom goes to the largest K_I with Ms <= 2 and gain margins >= 6 dB).",
+        "paper: the printed gains evaluated on the same model (MATLAB's PID tuner chose its own, "
+        "unpublished crossover, about 9 rad/s).",
+    ]
+    return t, tuned

@@ -18,6 +18,7 @@ from .app import app, boundary, command_line
 class ControllerKind(str, Enum):
     uie_lqg = "uie-lqg"
     lqg = "lqg"
+    pid = "pid"
 
 
 @app.command()
@@ -28,8 +29,20 @@ def design(
     config: Annotated[Optional[Path], typer.Option("--config", "-c",
                                                    help="Design config (kind: design_config).")] = None,
     kind: Annotated[ControllerKind, typer.Option("--kind", help="Controller kind.")] = ControllerKind.uie_lqg,
+    phase_margin: Annotated[float, typer.Option("--phase-margin", help="PID: target [deg].")] = 60.0,
+    wc: Annotated[Optional[float], typer.Option("--wc", help="PID: crossover [rad/s].")] = None,
+    form: Annotated[str, typer.Option("--form", help="PID: pidf, pid, pi or pd.")] = "pidf",
+    b: Annotated[float, typer.Option("--b", help="PID: P setpoint weight.")] = 1.0,
+    c: Annotated[float, typer.Option("--c", help="PID: D setpoint weight.")] = 1.0,
 ):
-    """Design a UIE-integrated LQG (or plain LQG) controller from a model."""
+    """Design a controller from a model: UIE-integrated LQG (default), plain LQG, or PID."""
+    if kind is ControllerKind.pid:
+        if config is not None:
+            raise typer.BadParameter("--config applies to uie-lqg and lqg, not pid", param_hint="--config")
+        from .pid_cmd import tune
+
+        tune(model, output, phase_margin, wc, form, b, c)
+        return
     ctrl = workflows.design_file(model, output, config, kind=kind.value, command=command_line())
     g = ctrl.gains.as_dict()
     typer.echo(f"wrote {output}: K_x={_fmt(g['K_x'])} K_w={g['K_w']:.4g} K_r={g['K_r']:.4g} "

@@ -1,0 +1,69 @@
+"""PID commands: tune-pid and margins."""
+
+from __future__ import annotations
+
+from enum import Enum
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from .. import workflows
+from .app import app, boundary, command_line
+
+
+class PidForm(str, Enum):
+    pidf = "pidf"
+    pid = "pid"
+    pi = "pi"
+    pd = "pd"
+
+
+def tune(model: Path, output: Path, phase_margin: float, wc: Optional[float], form: str,
+         b: float, c: float) -> None:
+    res = workflows.tune_pid_file(model, output, phase_margin=phase_margin, wc=wc, form=form, b=b,
+                                  c=c, command=command_line())
+    g = res.controller
+    typer.echo(f"wrote {output}: K_P={g.K_P:.4g} K_I={g.K_I:.4g} K_D={g.K_D:.4g} N={g.N:.4g}; "
+               f"PM {res.phase_margin:.2f} deg at {res.wc:.4g} rad/s, Ms {res.margins.Ms:.3f}")
+
+
+@app.command("tune-pid")
+@boundary
+def tune_pid(
+    model: Annotated[Path, typer.Argument(help="Model spec (kind: state_space).")],
+    output: Annotated[Path, typer.Option("-o", "--output", help="PID spec to write.")],
+    phase_margin: Annotated[float, typer.Option("--phase-margin", help="Target [deg], in (0, 90).")] = 60.0,
+    wc: Annotated[Optional[float], typer.Option("--wc", help="Crossover [rad/s]; chosen if omitted.")] = None,
+    form: Annotated[PidForm, typer.Option("--form", help="Controller form.")] = PidForm.pidf,
+    b: Annotated[float, typer.Option("--b", help="Setpoint weight of the P term.")] = 1.0,
+    c: Annotated[float, typer.Option("--c", help="Setpoint weight of the D term.")] = 1.0,
+):
+    """Tune a PIDF C(s) = K_P + K_I/s + K_D N s/(s+N) to a phase-margin target (MATLAB pidtune)."""
+    tune(model, output, phase_margin, wc, form.value, b, c)
+
+
+@app.command()
+@boundary
+def margins(
+    controller: Annotated[Path, typer.Argument(help="Controller spec (uie_lqg, lqg or pid).")],
+    plant: Annotated[Path, typer.Option("--plant", "-p", help="Plant (model spec).")],
+    plot: Annotated[Optional[Path], typer.Option("--plot", help="Bode plot PNG with the margins.")] = None,
+):
+    """Gain, phase and delay margins, Ms, Mt, bandwidth and stability of the loop (allmargin)."""
+    import math
+
+    res = workflows.margins_file(controller, plant, plot)
+
+    def f(x, unit="", scale=1.0):
+        return "none" if not math.isfinite(x) else f"{x * scale:.4g}{unit}"
+
+    typer.echo(f"stable:        {'yes' if res.stable else 'NO'} (max Re pole "
+               f"{res.closed_loop_poles.real.max():.4g})")
+    typer.echo(f"gain margin:   {f(res.gain_margin_db, ' dB')} at {f(res.phase_crossover_frequency, ' rad/s')}")
+    typer.echo(f"phase margin:  {f(res.phase_margin, ' deg')} at {f(res.gain_crossover_frequency, ' rad/s')}")
+    typer.echo(f"delay margin:  {f(res.delay_margin, ' ms', 1e3)}")
+    typer.echo(f"Ms, Mt:        {f(res.Ms)}, {f(res.Mt)}")
+    typer.echo(f"bandwidth:     {f(res.bandwidth, ' rad/s')}")
+    if plot is not None:
+        typer.echo(f"wrote {plot}")
