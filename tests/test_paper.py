@@ -45,8 +45,9 @@ def test_full_paper_run_passes_every_gate(full_run):
 
 def test_tables_are_deterministic(tmp_path, full_run):
     out, _ = full_run
-    run_paper(tmp_path, stages=("design", "robustness", "table_iv"))
-    for name in ("table_II.csv", "table_V.csv", "robustness_table_II.csv", "table_IV.csv"):
+    run_paper(tmp_path, stages=("design", "robustness", "pid", "table_iv"))
+    for name in ("table_II.csv", "table_V.csv", "robustness_table_II.csv", "table_III.csv",
+                 "table_VI.csv", "table_IV.csv"):
         assert (tmp_path / name).read_bytes() == (out / name).read_bytes()
 
 
