@@ -6,15 +6,27 @@ The top-level API mirrors the CLI::
     model = at.load("datasets/paper/models/B_catI.yaml")
     ctrl = at.design_uie_lqg(model)
     at.save(ctrl, "B_uie_lqg.yaml")
+    run = at.simulate(ctrl, at.load("datasets/paper/models/B_catII.yaml"), t, r)
 
 Signals are 1-D arrays over time; state trajectories are ``(n_samples, n_states)``.
+Names are resolved lazily (PEP 562), so ``import atbmw_tool`` and the CLI start fast.
 """
 
 from ._version import __version__
-from .api import (AtbmwError, DesignConfig, PidController, SimResult, StateSpaceModel,
-                  UieLqgController, design_uie_lqg, load, load_model, margins, provenance, save,
-                  simulate, simulate_batch, tune_pid)
 
-__all__ = ["__version__", "load", "load_model", "save", "design_uie_lqg", "tune_pid", "margins",
-           "simulate", "simulate_batch", "provenance", "DesignConfig", "StateSpaceModel",
-           "UieLqgController", "PidController", "SimResult", "AtbmwError"]
+__all__ = ["__version__", "load", "load_model", "save", "identify", "design_uie_lqg", "tune_pid",
+           "margins", "simulate", "simulate_batch", "provenance", "DesignConfig",
+           "StateSpaceModel", "UieLqgController", "PidController", "SimResult", "IdentResult",
+           "AtbmwError"]
+
+
+def __getattr__(name: str):
+    if name in __all__:
+        from . import api
+
+        return getattr(api, name)
+    raise AttributeError(f"module 'atbmw_tool' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(__all__)

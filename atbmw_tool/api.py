@@ -9,7 +9,22 @@ from .io.convert import load, load_model, provenance, save
 from .models import StateSpaceModel
 from .simulate.engine import SimResult, simulate, simulate_batch
 
-__all__ = ["load", "load_model", "save", "design_uie_lqg", "tune_pid", "margins", "simulate",
+
+def identify(t, u, y, **kwargs):
+    """Identify a continuous-time model from one record; see :func:`atbmw_tool.identify.identify`."""
+    from .identify import identify as _identify
+
+    return _identify(t, u, y, **kwargs)
+
+
+def __getattr__(name: str):
+    if name == "IdentResult":
+        from .identify import IdentResult
+
+        return IdentResult
+    raise AttributeError(name)
+
+__all__ = ["load", "load_model", "save", "identify", "design_uie_lqg", "tune_pid", "margins", "simulate",
            "simulate_batch", "provenance", "spec_classes", "DesignConfig", "UieLqgController",
            "PidController", "StateSpaceModel", "SimResult", "AtbmwError"]
 

@@ -82,7 +82,7 @@ def main_callback(
 
 
 # Commands live in their own modules and register on `app` when imported.
-from . import commands, pid_cmd, simulate_cmd  # noqa: E402,F401
+from . import commands, identify_cmd, pid_cmd, simulate_cmd  # noqa: E402,F401
 
 
 def main() -> None:

@@ -9,8 +9,8 @@ from typing import Annotated, Optional
 
 import typer
 
-from .. import api, workflows
 from ..errors import CheckFailed
+from .lazy import api, iw, workflows
 from ..io.atomic import write_text_atomic
 from .app import app, boundary, command_line
 

@@ -8,8 +8,8 @@ from typing import Annotated, Optional
 
 import typer
 
-from .. import workflows
 from .app import app, boundary, command_line
+from .lazy import iw, workflows
 
 
 class Mode(str, Enum):

@@ -230,16 +230,17 @@ _KINDS: dict[str, tuple[type, Callable]] = {
     "lqg": (S.ControllerSpec, controller_from_spec),
 }
 
-# type -> function(obj, **kw) -> dict, for save()
-_WRITERS: dict[type, Callable] = {
-    StateSpaceModel: lambda obj, **kw: spec_from_model(obj, **kw),
-    UieLqgController: lambda obj, **kw: spec_from_controller(obj, **kw),
+# class name -> function(obj, **kw) -> dict, for save(). Keyed by name so that registering
+# a kind does not import its (possibly heavy) module.
+_WRITERS: dict[str, Callable] = {
+    "StateSpaceModel": lambda obj, **kw: spec_from_model(obj, **kw),
+    "UieLqgController": lambda obj, **kw: spec_from_controller(obj, **kw),
 }
 
 
 def register_kind(kind: str, spec_cls: type, converter: Callable,
-                  obj_type: type | None = None, writer: Callable | None = None) -> None:
-    """Make ``load`` understand a new spec ``kind`` (and ``save`` its object type)."""
+                  obj_type: str | None = None, writer: Callable | None = None) -> None:
+    """Make ``load`` understand a new spec ``kind`` (and ``save`` the class named ``obj_type``)."""
     _KINDS[kind] = (spec_cls, converter)
     if obj_type is not None and writer is not None:
         _WRITERS[obj_type] = writer
@@ -294,12 +295,10 @@ def save(obj, path: str | Path, **kwargs) -> Path:
 
     The spec is validated before writing, so a file the tool writes always loads.
     """
-    for typ, writer in _WRITERS.items():
-        if isinstance(obj, typ):
-            data = writer(obj, **kwargs)
-            break
-    else:
+    writer = next((_WRITERS[c.__name__] for c in type(obj).__mro__ if c.__name__ in _WRITERS), None)
+    if writer is None:
         raise SpecError(f"cannot save a {type(obj).__name__} as a spec")
+    data = writer(obj, **kwargs)
     kind = data["kind"]
     from .yamlio import _plain
 
@@ -348,13 +347,11 @@ def spec_from_pid(pid, *, name: str | None = None, description: str | None = Non
 
 
 def _register_builtin_kinds() -> None:
-    from ..design.pid import PidController
-    from ..simulate.pneumatic import PneumaticCylinder
     from .plant_specs import PneumaticCylinderSpec, cylinder_from_spec, spec_from_cylinder
 
     register_kind("pneumatic_cylinder", PneumaticCylinderSpec, cylinder_from_spec,
-                  PneumaticCylinder, spec_from_cylinder)
-    register_kind("pid", S.PidSpec, pid_from_spec, PidController, spec_from_pid)
+                  "PneumaticCylinder", spec_from_cylinder)
+    register_kind("pid", S.PidSpec, pid_from_spec, "PidController", spec_from_pid)
 
 
 _register_builtin_kinds()

@@ -1,0 +1,111 @@
+"""Identification commands: identify, datasets generate."""
+
+from __future__ import annotations
+
+import warnings
+from enum import Enum
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from .app import app, boundary, command_line
+from .lazy import iw, workflows
+from .progress import count_progress
+
+
+class Structure(str, Enum):
+    companion = "companion"
+    free = "free"
+
+
+class Focus(str, Enum):
+    prediction = "prediction"
+    simulation = "simulation"
+
+
+class Init(str, Enum):
+    auto = "auto"
+    subspace = "subspace"
+    arx = "arx"
+
+
+class Detrend(str, Enum):
+    none = "none"
+    mean = "mean"
+    linear = "linear"
+
+
+class InitialState(str, Enum):
+    estimate = "estimate"
+    zero = "zero"
+
+
+@app.command()
+@boundary
+def identify(
+    log: Annotated[Path, typer.Argument(help="Log: Parquet (native), CSV or MATLAB .mat.")],
+    output: Annotated[Path, typer.Option("-o", "--output", help="Model spec to write.")],
+    time: Annotated[str, typer.Option("--time", help="Time column [s].")] = "t",
+    input: Annotated[str, typer.Option("--input", help="Input column.")] = "u",
+    output_col: Annotated[str, typer.Option("--output-col", "--y", help="Output column.")] = "y",
+    dt: Annotated[Optional[float], typer.Option("--dt", help="Sample time [s] if the log has no time.")] = None,
+    input_unit: Annotated[Optional[str], typer.Option("--input-unit", help="Unit when the log has none.")] = None,
+    output_unit: Annotated[Optional[str], typer.Option("--output-unit", help="Unit when the log has none.")] = None,
+    t_range: Annotated[Optional[tuple[float, float]], typer.Option("--range", help="T0 T1 [s].")] = None,
+    detrend: Annotated[Detrend, typer.Option("--detrend")] = Detrend.none,
+    structure: Annotated[Structure, typer.Option("--structure")] = Structure.companion,
+    order: Annotated[int, typer.Option("--order", min=1, max=10, help="States of --structure free.")] = 2,
+    fix: Annotated[Optional[list[str]], typer.Option("--fix", help="NAME=VALUE, repeatable (e.g. b1=0).")] = None,
+    focus: Annotated[Focus, typer.Option("--focus")] = Focus.prediction,
+    initial_state: Annotated[InitialState, typer.Option("--initial-state")] = InitialState.estimate,
+    init: Annotated[Init, typer.Option("--init")] = Init.auto,
+    validation: Annotated[Optional[Path], typer.Option("--validation", help="Validation log.")] = None,
+    plot: Annotated[Optional[Path], typer.Option("--plot", help="Directory for fit.png and residuals.png.")] = None,
+    allow_poor_fit: Annotated[bool, typer.Option("--allow-poor-fit", help="Exit 0 even if the fit failed.")] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress display.")] = False,
+):
+    """Identify a continuous-time state-space model (prediction-error method, like ssest/pem)."""
+    sel = iw.LogSelection(time=None if dt is not None else time, input=input, output=output_col,
+                          dt=dt, input_unit=input_unit, output_unit=output_unit, t_range=t_range,
+                          detrend=detrend.value)
+    with warnings.catch_warnings(record=True) as caught, count_progress("identifying", quiet) as bar:
+        warnings.simplefilter("always")
+        progress = (lambda nfev, cost: bar(min(nfev, 200), 200)) if bar else None
+        res = iw.identify_file(log, output, sel, structure=structure.value, order=order,
+                               fix=iw.parse_fix(fix), focus=focus.value,
+                               initial_state=initial_state.value, init=init.value,
+                               validation=validation, plot_dir=plot, allow_poor_fit=allow_poor_fit,
+                               progress=progress, command=command_line())
+    for w in caught:
+        typer.echo(f"warning: {w.message}", err=True)
+    params = ", ".join(f"{k} = {v:.6g} +- {res.std.get(k, 0.0):.2g}" for k, v in res.parameters.items())
+    fit = res.fit.get("estimation", {})
+    typer.echo(f"wrote {output}: {params}")
+    typer.echo("fit: " + ", ".join(f"{h} {v:.2f} %" for h, v in fit.items())
+               + (" (validation: " + ", ".join(f"{h} {v:.2f} %" for h, v in res.fit["validation"].items())
+                  + ")" if res.fit.get("validation") else ""))
+    rt = res.residual_tests
+    if not rt.passed:
+        typer.echo(f"warning: residual tests failed (autocorrelation max {rt.max_auto:.3g}, "
+                   f"cross-correlation max {rt.max_cross:.3g}, band {rt.band:.3g}); normal on real "
+                   "data with friction or closed-loop records", err=True)
+
+
+datasets_app = typer.Typer(help="Synthetic datasets.", no_args_is_help=True)
+app.add_typer(datasets_app, name="datasets")
+
+
+@datasets_app.command("generate")
+@boundary
+def generate(
+    output: Annotated[Path, typer.Option("-o", "--output", help="Directory for the logs.")] = Path("datasets/synthetic"),
+    models: Annotated[Optional[Path], typer.Option("--models", help="Directory of model specs.")] = None,
+):
+    """Write PRBS and chirp logs (60 s, 1 kHz, 40 and 20 dB SNR, estimation + validation)."""
+    from ..paper import default_data_dir
+
+    src = models or default_data_dir() / "models"
+    with count_progress("generating") as bar:
+        paths = iw.generate_datasets(src, output, progress=bar)
+    typer.echo(f"wrote {len(paths)} logs to {output}/")

@@ -1,0 +1,23 @@
+"""Modules the commands use, imported on first attribute access so the CLI starts fast."""
+
+from __future__ import annotations
+
+import importlib
+from types import ModuleType
+
+
+class _Lazy(ModuleType):
+    def __init__(self, name: str):
+        super().__init__(name)
+        self._target = name
+        self._module = None
+
+    def __getattr__(self, attr):
+        if self._module is None:
+            self._module = importlib.import_module(self._target)
+        return getattr(self._module, attr)
+
+
+api = _Lazy("atbmw_tool.api")
+workflows = _Lazy("atbmw_tool.workflows")
+iw = _Lazy("atbmw_tool.ident_workflows")

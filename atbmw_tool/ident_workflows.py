@@ -1,0 +1,266 @@
+"""Path-in, path-out steps of identification: logs to model specs, synthetic datasets.
+
+Kept apart from :mod:`atbmw_tool.workflows` because identification has its own options
+(columns, units, range, detrending) and its own outputs (the ``identification`` block).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from .errors import DataError, IdentificationError
+from .io.atomic import check_output_path
+from .io.convert import load, provenance, save, sha256_file
+from .io.logs import read_log, require_uniform_time, write_log
+from .models import Signal
+
+__all__ = ["LogSelection", "read_record", "identify_file", "generate_datasets", "parse_fix"]
+
+DETRENDS = ("none", "mean", "linear")
+
+
+class LogSelection:
+    """Which columns of a log form the record, and how to prepare them."""
+
+    def __init__(self, *, time: str | None = "t", input: str = "u", output: str = "y",
+                 dt: float | None = None, input_unit: str | None = None,
+                 output_unit: str | None = None, t_range: tuple[float, float] | None = None,
+                 detrend: str = "none"):
+        if detrend not in DETRENDS:
+            raise DataError(f"unknown detrend {detrend!r}", field="detrend",
+                            hint=f"one of {', '.join(DETRENDS)}")
+        if dt is not None and not (math.isfinite(dt) and dt > 0):
+            raise DataError(f"dt must be a positive sample time, got {dt}", field="dt")
+        if t_range is not None and not (t_range[0] < t_range[1]):
+            raise DataError(f"range must be T0 < T1, got {t_range}", field="range")
+        self.time, self.input, self.output, self.dt = time, input, output, dt
+        self.input_unit, self.output_unit = input_unit, output_unit
+        self.t_range, self.detrend = t_range, detrend
+
+
+def _unit(log, column: str, flag: str | None, what: str, path: str) -> str:
+    recorded = log.unit(column)
+    if recorded and flag and recorded != flag:
+        raise DataError(f"the log records {what} unit '{recorded}' for '{column}', "
+                        f"--{what}-unit says '{flag}'", source=path, field=column,
+                        hint="drop the flag or convert the log")
+    unit = recorded or flag
+    if not unit:
+        warnings.warn(f"{path}: no unit for {what} column '{column}'; recorded as 'unknown' "
+                      f"(give --{what}-unit)", stacklevel=3)
+        return "unknown"
+    return unit
+
+
+def read_record(path: str | Path, sel: LogSelection):
+    """``(t, u, y, Signal_in, Signal_out, info)`` from a log, validated and prepared."""
+    src = str(path)
+    mat_vars = tuple(v for v in (sel.input, sel.output, sel.time if sel.dt is None else None) if v)
+    log = read_log(path, mat_variables=mat_vars if str(path).lower().endswith(".mat") else None)
+    u = log.column(sel.input)
+    y = log.column(sel.output)
+    if u.size != y.size:
+        raise DataError(f"columns '{sel.input}' ({u.size} samples) and '{sel.output}' ({y.size}) "
+                        "differ in length", source=src, field=sel.output)
+    if sel.dt is not None:
+        t = np.arange(u.size) * sel.dt
+    else:
+        if sel.time is None:
+            raise DataError("give a time column (--time) or a sample time (--dt)", source=src)
+        t = log.column(sel.time)
+        if t.size != u.size:
+            raise DataError(f"time column '{sel.time}' has {t.size} samples, the signals {u.size}",
+                            source=src, field=sel.time)
+    for name, a in ((sel.input, u), (sel.output, y)):
+        bad = np.flatnonzero(~np.isfinite(a))
+        if bad.size:
+            raise DataError(f"column '{name}' has NaN or Inf (first at row {bad[0]})", source=src,
+                            field=name, hint="remove or interpolate the dropout first")
+    require_uniform_time(t, source=src, name=sel.time or "t")
+    if sel.t_range is not None:
+        keep = (t >= sel.t_range[0]) & (t <= sel.t_range[1])
+        if keep.sum() < 2:
+            raise DataError(f"range {sel.t_range[0]:g}..{sel.t_range[1]:g} s keeps {int(keep.sum())} "
+                            f"samples (the log spans {t[0]:g}..{t[-1]:g} s)", source=src, field="range")
+        t, u, y = t[keep], u[keep], y[keep]
+    if sel.detrend == "mean":
+        u, y = u - u.mean(), y - y.mean()
+    elif sel.detrend == "linear":
+        from scipy.signal import detrend
+
+        u, y = detrend(u), detrend(y)
+    if np.ptp(u) == 0:
+        raise DataError(f"input '{sel.input}' is constant: not persistently exciting", source=src,
+                        field=sel.input, hint="identification needs an input that varies")
+    sig_in = Signal(sel.input, _unit(log, sel.input, sel.input_unit, "input", src))
+    sig_out = Signal(sel.output, _unit(log, sel.output, sel.output_unit, "output", src))
+    info = {"path": src, "sha256": sha256_file(path), "columns": {"time": sel.time,
+            "input": sel.input, "output": sel.output}, "range": list(sel.t_range) if sel.t_range else None,
+            "detrend": sel.detrend, "n_samples": int(t.size)}
+    return t, u, y, sig_in, sig_out, info
+
+
+def parse_fix(items: list[str] | None) -> dict[str, float]:
+    """``["b1=0", "a21=0"]`` -> ``{"b1": 0.0, "a21": 0.0}``."""
+    out: dict[str, float] = {}
+    for item in items or []:
+        name, sep, value = item.partition("=")
+        try:
+            if not sep or not name.strip():
+                raise ValueError
+            out[name.strip()] = float(value)
+        except ValueError:
+            raise DataError(f"--fix expects NAME=VALUE, got {item!r}", field="fix",
+                            hint="e.g. --fix b1=0") from None
+    return out
+
+
+def _plain(x):
+    if isinstance(x, dict):
+        return {str(k): _plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple, np.ndarray)):
+        return [_plain(v) for v in np.asarray(x, dtype=object).ravel()] if isinstance(x, np.ndarray) \
+            else [_plain(v) for v in x]
+    if isinstance(x, (bool, np.bool_)):
+        return bool(x)
+    if isinstance(x, (int, np.integer)):
+        return int(x)
+    if isinstance(x, (float, np.floating)):
+        return float(x) if math.isfinite(x) else None
+    return x
+
+
+def identification_block(res, info: dict, val_info: dict | None, options: dict) -> dict:
+    """The ``identification`` block of the model spec."""
+    params = {name: {"value": float(v), "std": _plain(res.std.get(name)),
+                     "fixed": name in options.get("fix", {})} for name, v in res.parameters.items()}
+    extra = {k: _plain(v) for k, v in res.std.items() if k not in res.parameters}
+    fit = _plain(res.fit)
+    return {
+        "method": "prediction-error (continuous-time innovations form, exact ZOH)",
+        "structure": res.structure, "focus": res.focus, "init": res.init,
+        "options": _plain(options),
+        "parameters": params,
+        "innovations_gain": _plain(res.K), "initial_state": _plain(res.x0),
+        "other_std": extra,
+        "loss": _plain(res.loss), "mse": _plain(res.mse), "fpe": _plain(res.fpe),
+        "aic": _plain(res.aic), "bic": _plain(res.bic),
+        "fit_percent": fit,
+        "fit_note": "fit % = 100 (1 - NRMSE); 'simulation' = pure simulation from the estimated x0 "
+                    "(MATLAB compare with Inf horizon), 'one-step' = one-step-ahead prediction",
+        "residual_tests": _plain(res.residual_tests.as_dict()),
+        "sample_time": float(res.dt), "n_samples": int(res.n_samples),
+        "success": bool(res.success), "status": int(res.status), "message": str(res.message),
+        "nfev": int(res.nfev),
+        "estimation_log": info, "validation_log": val_info,
+    }
+
+
+def identify_file(log_path: Path, output: Path, sel: LogSelection, *, structure: str = "companion",
+                  order: int = 2, fix: dict | None = None, focus: str = "prediction",
+                  initial_state: str = "estimate", init: str = "auto",
+                  validation: Path | None = None, plot_dir: Path | None = None,
+                  allow_poor_fit: bool = False, progress=None, command: str | None = None):
+    """Identify a model from a log and write it as a model spec (plus optional plots)."""
+    from .identify import identify
+
+    check_output_path(output)
+    if plot_dir is not None and not Path(plot_dir).parent.exists():
+        raise DataError(f"plot directory's parent '{Path(plot_dir).parent}' does not exist",
+                        source=str(plot_dir))
+    t, u, y, sig_in, sig_out, info = read_record(log_path, sel)
+    val, val_info = None, None
+    if validation is not None:
+        tv, uv, yv, vin, vout, val_info = read_record(validation, sel)
+        if (vin.unit, vout.unit) != (sig_in.unit, sig_out.unit):
+            raise DataError(f"validation units ({vin.unit}, {vout.unit}) differ from the estimation "
+                            f"log's ({sig_in.unit}, {sig_out.unit})", source=str(validation))
+        val = (tv, uv, yv)
+    options = {"structure": structure, "order": order, "fix": fix or {}, "focus": focus,
+               "initial_state": initial_state, "init": init}
+    try:
+        res = identify(t, u, y, structure=structure, order=order, fix=fix, focus=focus,
+                       initial_state=initial_state, init=init, progress=progress,
+                       input=sig_in, output=sig_out, validation=val)
+    except (DataError, IdentificationError) as exc:
+        raise exc.with_context(source=str(log_path)) from None
+    block = identification_block(res, info, val_info, options)
+    model = res.model.replace(name=Path(output).stem)
+    save(model, output, identification=block,
+         description=f"Identified from {log_path} ({structure}, focus {focus})",
+         prov=provenance([log_path] + ([validation] if validation else []), command))
+    if plot_dir is not None:
+        from .report.ident_figures import identification_figures
+
+        Path(plot_dir).mkdir(exist_ok=True)
+        identification_figures(res, t, u, y, Path(plot_dir), val)
+    if not res.success and not allow_poor_fit:
+        raise IdentificationError(f"the fit did not converge: {res.message}", source=str(log_path),
+                                  hint=f"the model was written to {output} with success: false; "
+                                       "pass --allow-poor-fit to accept it")
+    return res
+
+
+# ----------------------------------------------------------------- synthetic datasets
+
+#: Seeds of the synthetic records: (excitation, snr, role) -> seed offset.
+DATASET_SNRS = (40.0, 20.0)
+DATASET_KINDS = ("prbs", "chirp")
+DATASET_DURATION = 60.0
+DATASET_DT = 1e-3
+
+
+def generate_datasets(models_dir: Path, out_dir: Path, *, progress=None) -> list[Path]:
+    """Synthetic PRBS and chirp logs for every model spec in ``models_dir``.
+
+    For each model, excitation (PRBS, chirp), SNR (40, 20 dB) and role (estimation,
+    validation) one Parquet log of 60 s at 1 kHz: columns t [s], u [input unit],
+    y [output unit] (noisy) and y_clean. Seeds are derived from the file name, the
+    excitation, the SNR and the role, so the logs are reproducible.
+    """
+    import zlib
+
+    from .identify.excitation import chirp, prbs, synthetic_record
+
+    models = sorted(Path(models_dir).glob("*.yaml"))
+    if not models:
+        raise DataError("no model specs (*.yaml) found", source=str(models_dir))
+    out_dir = Path(out_dir)
+    if not out_dir.parent.exists():
+        raise DataError(f"directory '{out_dir.parent}' does not exist", source=str(out_dir))
+    out_dir.mkdir(exist_ok=True)
+    n = int(round(DATASET_DURATION / DATASET_DT)) + 1
+    t = np.arange(n) * DATASET_DT
+    written = []
+    total = len(models) * len(DATASET_KINDS) * len(DATASET_SNRS) * 2
+    for path in models:
+        model = load(path, expect=("state_space",))
+        unstable = max(0.0, float(np.max(np.linalg.eigvals(model.A).real)))
+        for kind in DATASET_KINDS:
+            for snr in DATASET_SNRS:
+                for role in ("estimation", "validation"):
+                    seed = zlib.crc32(f"{path.stem}/{kind}/{snr:g}/{role}".encode())
+                    if kind == "prbs":
+                        u = prbs(n, DATASET_DT, amplitude=1.0, seed=seed, max_integral_s=0.5,
+                                 drift_rate=unstable)
+                    elif role == "estimation":
+                        u = chirp(n, DATASET_DT, amplitude=1.0)
+                    else:  # a different sweep, so validation is not the estimation input again
+                        u = chirp(n, DATASET_DT, amplitude=1.0, f0_hz=0.2, f1_hz=10.0,
+                                  method="linear")
+                    y, y_clean = synthetic_record(model, t, u, snr_db=snr, seed=seed + 1)
+                    name = f"{path.stem}_{kind}_{snr:g}dB_{role}.parquet"
+                    meta = {"kind": "synthetic", "model": {"path": str(path), "sha256": sha256_file(path)},
+                            "excitation": kind, "snr_db": snr, "role": role, "seed": seed,
+                            "provenance": provenance([path])}
+                    written.append(write_log(out_dir / name, {"t": t, "u": u, "y": y, "y_clean": y_clean},
+                                             units={"t": "s", "u": model.input.unit,
+                                                    "y": model.output.unit, "y_clean": model.output.unit},
+                                             metadata=meta))
+                    if progress is not None:
+                        progress(len(written), total)
+    return written

@@ -1,0 +1,47 @@
+"""Figures of an identification: measured against predicted output, residual tests."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .figures import _plt, save_figure
+
+__all__ = ["identification_figures"]
+
+
+def identification_figures(res, t, u, y, out_dir: Path, validation=None) -> list[Path]:
+    """``fit.png`` (measured vs simulated and one-step predicted) and ``residuals.png``."""
+    from ..identify import compare
+
+    plt = _plt()
+    unit = res.model.output.unit
+    records = [("estimation", t, u, y)] + ([("validation", *validation)] if validation else [])
+    fig, axes = plt.subplots(len(records), 1, figsize=(8, 3.2 * len(records)), squeeze=False,
+                             layout="constrained")
+    for ax, (label, tt, uu, yy) in zip(axes[:, 0], records):
+        x0 = res.x0 if label == "estimation" else None
+        y_sim, fit_sim = compare(res.model, tt, uu, yy, horizon="simulation", x0=x0)
+        y_one, fit_one = compare(res.model, tt, uu, yy, horizon=1, K=res.K, x0=x0)
+        ax.plot(tt, yy, color="0.3", lw=1.0, label="measured")
+        ax.plot(tt, y_sim, color="C0", lw=1.0, label=f"simulation, fit {fit_sim:.1f} %")
+        ax.plot(tt, y_one, color="C1", lw=0.8, ls="--", label=f"one-step, fit {fit_one:.1f} %")
+        ax.set_title(f"{label} data")
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel(f"{res.model.output.name} [{unit}]")
+        ax.legend(loc="best", fontsize=8)
+        ax.grid(alpha=0.3)
+    paths = [save_figure(fig, Path(out_dir) / "fit.png")]
+    rt = res.residual_tests
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 5.5), layout="constrained")
+    a1.stem(rt.lags_auto, rt.autocorr, basefmt=" ", label="residual autocorrelation")
+    a2.stem(rt.lags_cross, rt.crosscorr, basefmt=" ", label="residual-input cross-correlation")
+    for ax, passed in ((a1, rt.auto_passed), (a2, rt.cross_passed)):
+        ax.axhspan(-rt.band, rt.band, color="C2", alpha=0.2,
+                   label=f"{rt.confidence * 100:.0f} % band ({'pass' if passed else 'FAIL'})")
+        ax.set_xlabel("lag [samples]")
+        ax.set_ylabel("correlation [-]")
+        ax.legend(loc="best", fontsize=8)
+        ax.grid(alpha=0.3)
+    a1.set_title("residual tests")
+    paths.append(save_figure(fig, Path(out_dir) / "residuals.png"))
+    return paths
