@@ -54,8 +54,11 @@ def boundary(fn):
             _err(f"error: {where}{exc.strerror or exc}")
             raise typer.Exit(1) from None
         except KeyboardInterrupt:
-            _err("error: interrupted; no output was written")
+            _err("error: interrupted; no output was written and existing outputs are untouched")
             raise typer.Exit(130) from None
+        except MemoryError:
+            _err("error: out of memory (cut the log with --range or use a shorter run)")
+            raise typer.Exit(1) from None
 
     return wrapper
 
@@ -85,8 +88,16 @@ def main_callback(
 from . import commands, identify_cmd, pid_cmd, simulate_cmd  # noqa: E402,F401
 
 
+def _terminate(signum, frame):
+    # Turn SIGTERM into an exception so atomic writes clean up their temporary file.
+    raise KeyboardInterrupt
+
+
 def main() -> None:
     """Console-script entry point."""
+    import signal
+
+    signal.signal(signal.SIGTERM, _terminate)
     app()
 
 

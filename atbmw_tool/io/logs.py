@@ -103,7 +103,9 @@ def _read_parquet(p: Path, src: str) -> Log:
         table = pf.read()
     except DataError:
         raise
-    except (pa.ArrowException, OSError) as exc:
+    except Exception as exc:  # noqa: BLE001 - a corrupt file can make the parser raise anything
+        if isinstance(exc, MemoryError):
+            raise
         raise DataError(f"not a readable Parquet file ({str(exc).splitlines()[0][:120]})",
                         source=src) from None
     meta = {}
@@ -132,7 +134,9 @@ def _read_csv(p: Path, src: str) -> Log:
         df = pd.read_csv(p)
     except pd.errors.EmptyDataError:
         raise DataError("CSV file has no header or data", source=src) from None
-    except (pd.errors.ParserError, UnicodeDecodeError, ValueError) as exc:
+    except Exception as exc:  # noqa: BLE001 - the CSV parser raises many types on bad input
+        if isinstance(exc, MemoryError):
+            raise
         raise DataError(f"not a readable CSV file ({str(exc).splitlines()[0][:120]})",
                         source=src) from None
     if df.shape[0] == 0:
@@ -162,7 +166,9 @@ def _read_mat(p: Path, src: str, names) -> Log:
 
     try:
         mat = scipy.io.loadmat(p, squeeze_me=False)
-    except (ValueError, TypeError, OSError, NotImplementedError) as exc:
+    except Exception as exc:  # noqa: BLE001 - scipy's parser raises anything on a corrupt file
+        if isinstance(exc, MemoryError):
+            raise
         raise DataError(f"not a readable .mat file ({str(exc).splitlines()[0][:120]})",
                         source=src) from None
     cols, scalars = {}, {}
