@@ -214,7 +214,8 @@ DATASET_DURATION = 60.0
 DATASET_DT = 1e-3
 
 
-def generate_datasets(models_dir: Path, out_dir: Path, *, progress=None) -> list[Path]:
+def generate_datasets(models_dir: Path, out_dir: Path, *, only: list[str] | None = None,
+                      progress=None) -> list[Path]:
     """Synthetic PRBS and chirp logs for every model spec in ``models_dir``.
 
     For each model, excitation (PRBS, chirp), SNR (40, 20 dB) and role (estimation,
@@ -227,12 +228,17 @@ def generate_datasets(models_dir: Path, out_dir: Path, *, progress=None) -> list
     from .identify.excitation import chirp, prbs, synthetic_record
 
     models = sorted(Path(models_dir).glob("*.yaml"))
+    if only:
+        missing = sorted(set(only) - {m.stem for m in models})
+        if missing:
+            raise DataError(f"no model spec named {missing[0]!r}", source=str(models_dir))
+        models = [m for m in models if m.stem in set(only)]
     if not models:
         raise DataError("no model specs (*.yaml) found", source=str(models_dir))
     out_dir = Path(out_dir)
     if not out_dir.parent.exists():
         raise DataError(f"directory '{out_dir.parent}' does not exist", source=str(out_dir))
-    out_dir.mkdir(exist_ok=True)
+    out_dir.mkdir(parents=True, exist_ok=True)
     n = int(round(DATASET_DURATION / DATASET_DT)) + 1
     t = np.arange(n) * DATASET_DT
     written = []

@@ -41,7 +41,7 @@ def default_config_dir() -> Path:
 
 
 #: Stages of ``run_paper``, in order.
-STAGES = ("design", "robustness", "pid", "table_iv", "pneumatic")
+STAGES = ("design", "robustness", "pid", "simulate", "identify")
 
 
 @dataclass(frozen=True)
@@ -114,6 +114,19 @@ class Table:
         for r in self.rows:
             w.writerow([_fmt(c) for c in r])
         return buf.getvalue()
+
+    def gates_json(self) -> str:
+        import json
+
+        return json.dumps([{"table": g.table, "item": g.item, "value": g.value,
+                            "reference": g.reference, "tolerance": g.tolerance, "mode": g.mode,
+                            "group": g.group} for g in self.gates], indent=1) + "\n"
+
+    @classmethod
+    def from_gates_json(cls, name: str, text: str) -> "Table":
+        import json
+
+        return cls(name=name, title=name, header=[], gates=[Gate(**g) for g in json.loads(text)])
 
     def markdown(self) -> str:
         lines = [f"# {self.title}", "", "| " + " | ".join(self.header) + " |",
@@ -237,9 +250,80 @@ def _published(data_dir: Path) -> dict:
     return read_yaml(path)
 
 
+class _Context:
+    """What the stages share: directories, published values, and file-backed controllers."""
+
+    def __init__(self, out: Path, data_dir: Path, config_dir: Path, synthetic_dir: Path | None):
+        self.out, self.data_dir, self.config_dir = out, data_dir, config_dir
+        self.synthetic_dir = synthetic_dir or data_dir.parent / "synthetic"
+        self.published = _published(data_dir)
+        self.controllers = out / "controllers"
+        self.controllers.mkdir(parents=True, exist_ok=True)
+
+    @property
+    def actuators(self) -> list[str]:
+        return list(self.published["actuators"])
+
+    def controller(self, name: str, make):
+        """Load ``controllers/NAME.yaml``, producing it with ``make()`` when missing."""
+        path = self.controllers / f"{name}.yaml"
+        if not path.exists():
+            make()
+        return load(path)
+
+
+def _stage_design(ctx: _Context) -> list[Table]:
+    t2, _ = design_table("II", ctx.data_dir, ctx.published, ctx.controllers)
+    t5, _ = design_table("V", ctx.data_dir, ctx.published, ctx.controllers)
+    return [t2, t5]
+
+
+def _table_ii_controllers(ctx: _Context) -> dict:
+    make = lambda: design_table("II", ctx.data_dir, ctx.published, ctx.controllers)  # noqa: E731
+    return {a: ctx.controller(f"table_II_{a}", make) for a in ctx.actuators}
+
+
+def _stage_robustness(ctx: _Context) -> list[Table]:
+    return [robustness_table(_table_ii_controllers(ctx), ctx.data_dir)]
+
+
+def _stage_pid(ctx: _Context) -> list[Table]:
+    t3, _ = pid_table("III", ctx.data_dir, ctx.published, ctx.controllers)
+    t6, _ = pid_table("VI", ctx.data_dir, ctx.published, ctx.controllers)
+    return [t3, t6]
+
+
+def _stage_simulate(ctx: _Context) -> list[Table]:
+    make = lambda: pid_table("III", ctx.data_dir, ctx.published, ctx.controllers)  # noqa: E731
+    ours = {a: ctx.controller(f"pid_table_III_{a}", make) for a in ctx.actuators}
+    runs = ctx.out / "runs"
+    runs.mkdir(exist_ok=True)
+    iv = table_iv(_table_ii_controllers(ctx), ctx.data_dir, ctx.published,
+                  extra={"PID (atbmw, Table III)": ours}, runs_out=runs)
+    pn, _, _ = pneumatic_case(ctx.config_dir, runs_out=runs)
+    return [iv, pn]
+
+
+def _stage_identify(ctx: _Context) -> list[Table]:
+    from .identify_paper import identified_tables
+
+    return identified_tables(ctx)
+
+
+_STAGE_FUNCS = {"design": ("Tables II and V", _stage_design),
+                "robustness": ("robustness", _stage_robustness),
+                "pid": ("Tables III and VI", _stage_pid),
+                "simulate": ("Table IV, pneumatic", _stage_simulate),
+                "identify": ("identified models", _stage_identify)}
+
+
 def run_paper(out_dir: str | Path, data_dir: str | Path | None = None, config_dir=None,
-              progress=None, stages: tuple[str, ...] = STAGES) -> PaperResult:
-    """Regenerate the tables under ``out_dir`` and return them with their gates.
+              progress=None, stages: tuple[str, ...] = STAGES, synthetic_dir=None) -> PaperResult:
+    """Regenerate the tables of ``stages`` under ``out_dir`` and return them with their gates.
+
+    Stages exchange controllers through ``out_dir/controllers/*.yaml``, so each can run in
+    its own process (the Makefile runs one per target); a missing input is produced on the
+    way. Every table is written as CSV, Markdown and ``<name>.gates.json``.
 
     Parameters
     ----------
@@ -250,61 +334,54 @@ def run_paper(out_dir: str | Path, data_dir: str | Path | None = None, config_di
     progress : callable(stage_name, done, total), optional
         Called before each stage (the CLI draws a progress bar with it).
     stages : tuple of str
-        A subset of :data:`STAGES` (``design`` always runs when another stage needs it).
+        A subset of :data:`STAGES`.
+    synthetic_dir : path, optional
+        Where the identify stage finds (or writes) the synthetic logs; ``datasets/synthetic``.
     """
     unknown = set(stages) - set(STAGES)
     if unknown:
         raise SpecError(f"unknown paper stage(s): {', '.join(sorted(unknown))}",
                         hint=f"stages are {', '.join(STAGES)}")
-    data_dir = Path(data_dir) if data_dir else default_data_dir()
-    config_dir = Path(config_dir) if config_dir else default_config_dir()
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "controllers").mkdir(exist_ok=True)
-    published = _published(data_dir)
+    ctx = _Context(Path(out_dir), Path(data_dir) if data_dir else default_data_dir(),
+                   Path(config_dir) if config_dir else default_config_dir(),
+                   Path(synthetic_dir) if synthetic_dir else None)
+    plan = [k for k in STAGES if k in set(stages)]
     tables: list[Table] = []
-    state: dict = {}
-
-    def stage_design():
-        t2, state["ctrl2"] = design_table("II", data_dir, published, out / "controllers")
-        t5, state["ctrl5"] = design_table("V", data_dir, published, out / "controllers")
-        tables.extend([t2, t5])
-
-    def stage_robust():
-        tables.append(robustness_table(state["ctrl2"], data_dir))
-
-    def stage_pid():
-        t3, state["pid3"] = pid_table("III", data_dir, published, out / "controllers")
-        t6, _ = pid_table("VI", data_dir, published, out / "controllers")
-        tables.extend([t3, t6])
-
-    def stage_iv():
-        extra = {"PID (atbmw, Table III)": state["pid3"]} if "pid3" in state else None
-        tables.append(table_iv(state["ctrl2"], data_dir, published, extra=extra))
-
-    def stage_pneumatic():
-        t, _, _ = pneumatic_case(config_dir)
-        tables.append(t)
-
-    wanted = set(stages)
-    if wanted & {"robustness", "table_iv"}:
-        wanted.add("design")
-    plan = [(key, name, fn) for key, name, fn in (
-        ("design", "Tables II and V", stage_design), ("robustness", "robustness", stage_robust),
-        ("pid", "Tables III and VI", stage_pid), ("table_iv", "Table IV", stage_iv),
-        ("pneumatic", "pneumatic case", stage_pneumatic))
-        if key in wanted]
-    for i, (_, name, fn) in enumerate(plan):
+    for i, key in enumerate(plan):
+        name, fn = _STAGE_FUNCS[key]
         if progress is not None:
             progress(name, i, len(plan))
-        fn()
+        tables += fn(ctx)
     if progress is not None:
         progress("done", len(plan), len(plan))
     files: list[Path] = []
     for t in tables:
-        files.append(write_text_atomic(out / f"{t.name}.csv", t.csv_text()))
-        files.append(write_text_atomic(out / f"{t.name}.md", t.markdown()))
+        files.append(write_text_atomic(ctx.out / f"{t.name}.csv", t.csv_text()))
+        files.append(write_text_atomic(ctx.out / f"{t.name}.md", t.markdown()))
+        files.append(write_text_atomic(ctx.out / f"{t.name}.gates.json", t.gates_json()))
     return PaperResult(tables=tables, files=files)
+
+
+def check_existing(out_dir: str | Path, stages: tuple[str, ...] = STAGES) -> PaperResult:
+    """Gates of tables already regenerated under ``out_dir`` (by ``make``'s stage targets)."""
+    out = Path(out_dir)
+    tables = []
+    for name in _TABLES_OF_STAGE_ORDER(stages):
+        path = out / f"{name}.gates.json"
+        if not path.exists():
+            raise SpecError("regenerated table is missing", source=str(path),
+                            hint="run the stage first (make paper) or drop --reuse")
+        tables.append(Table.from_gates_json(name, path.read_text()))
+    return PaperResult(tables=tables, files=[])
+
+
+_STAGE_TABLES = {"design": ("table_II", "table_V"), "robustness": ("robustness_table_II",),
+                 "pid": ("table_III", "table_VI"), "simulate": ("table_IV", "pneumatic_case"),
+                 "identify": ("table_I_identified", "table_II_identified", "table_V_identified")}
+
+
+def _TABLES_OF_STAGE_ORDER(stages):  # noqa: N802 - a small helper, named for what it returns
+    return [t for k in STAGES if k in stages for t in _STAGE_TABLES[k]]
 
 
 # ----------------------------------------------------------------- Table IV
@@ -319,6 +396,36 @@ def _pid_from_table(gains: dict):
     from .design.pid import PidController
 
     return PidController(K_P=gains["K_P"], K_I=gains["K_I"], K_D=gains["K_D"], N=gains["N"])
+
+
+def _slug(label: str) -> str:
+    """``"PID (paper Table III)"`` -> ``"pid_paper_table_iii"``: run and controller file names."""
+    return "_".join("".join(ch if ch.isalnum() else " " for ch in label.lower()).split())
+
+
+def write_run(path: Path, res, controller, controller_path: Path, plant_path: Path, *,
+              reference: str, actuator: str | None, label: str, disturbance: str | None = None):
+    """Write one simulation as a Parquet log like ``atbmw simulate`` does (saving the controller)."""
+    from .io.convert import provenance, sha256_file
+    from .io.logs import write_log
+    from .simulate.engine import plant_units
+
+    if not controller_path.exists():
+        save(controller, controller_path, description=f"{label} for actuator {actuator}")
+    plant = load(plant_path)
+    u_unit, y_unit = plant_units(plant)
+    d_unit = getattr(plant, "force_unit", u_unit)
+    cols = res.columns()
+    units = {"t": "s", "r": y_unit, "y": y_unit, "y_meas": y_unit, "u": u_unit, "u_c": u_unit,
+             "d_e_hat": u_unit, "d": d_unit}
+    units.update({k: "state" for k in cols if k.startswith("x_hat_")})
+    meta = {"kind": "simulation", "label": label,
+            "controller": {"path": str(controller_path), "sha256": sha256_file(controller_path),
+                           "kind": getattr(controller, "kind", "pid")},
+            "plant": {"path": str(plant_path), "sha256": sha256_file(plant_path)},
+            "reference": reference, "actuator": actuator, "disturbance": disturbance, "seed": None,
+            "options": res.info, "provenance": provenance([controller_path, plant_path], "atbmw paper")}
+    write_log(path, cols, units=units, metadata=meta)
 
 
 def table_iv(controllers: dict, data_dir: Path, published: dict, extra: dict | None = None,
@@ -347,9 +454,16 @@ def table_iv(controllers: dict, data_dir: Path, published: dict, extra: dict | N
         values[label] = {}
         for a in acts:
             time, r = scenario("high-lift", actuator=a)
-            y_I = simulate(ctrls[a], load_model(data_dir / "models" / f"{a}_catI.yaml"), time, r).y
-            y_II = simulate(ctrls[a], load_model(data_dir / "models" / f"{a}_catII.yaml"), time, r).y
-            values[label][a] = nrte(y_I, y_II, r)
+            ys = {}
+            for cat in ("I", "II"):
+                plant_path = data_dir / "models" / f"{a}_cat{cat}.yaml"
+                res = simulate(ctrls[a], load_model(plant_path), time, r)
+                ys[cat] = res.y
+                if runs_out is not None:
+                    write_run(runs_out / f"{a}_{_slug(label)}_cat{cat}.parquet", res, ctrls[a],
+                              runs_out.parent / "controllers" / f"{_slug(label)}_{a}.yaml", plant_path,
+                              reference="high-lift", actuator=a, label=label)
+            values[label][a] = nrte(ys["I"], ys["II"], r)
         pr = printed.get(label, {})
         t.rows.append([label] + [values[label][a] for a in acts] + [pr.get(a, "-") for a in acts])
     uie = values["UIE-LQG (Table II)"]
@@ -381,7 +495,7 @@ PNEUMATIC_FACTOR = 3.0
 PNEUMATIC_SUBSTEPS = 4
 
 
-def pneumatic_case(config_dir: Path, runs_out: Path | None = None):
+def pneumatic_case(config_dir: Path, runs_out: Path | None = None):  # noqa: C901
     """UIE-LQG against PID on the nonlinear cylinder under F_d, both designed on the linearization."""
     from .design.pid import tune_pid
     from .simulate.engine import simulate
@@ -403,6 +517,11 @@ def pneumatic_case(config_dir: Path, runs_out: Path | None = None):
     for label, ctrl in (("UIE-LQG", uie), ("PID", pid)):
         res = simulate(ctrl, cyl, t, r, disturbance=fd, substeps=PNEUMATIC_SUBSTEPS)
         runs[label] = res
+        if runs_out is not None:
+            write_run(runs_out / f"pneumatic_{_slug(label)}.parquet", res, ctrl,
+                      runs_out.parent / "controllers" / f"pneumatic_{_slug(label)}.yaml",
+                      config_dir / "pneumatic_cylinder.yaml", reference="high-lift-pneumatic",
+                      actuator="B", label=f"pneumatic {label}", disturbance=PAPER_FD)
         e = res.y - res.r
         pressures = res.plant_states[:, 2:4]
         table.rows.append([label, float(np.sqrt(np.mean(e * e))), float(np.abs(e).max()),

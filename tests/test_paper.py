@@ -15,7 +15,7 @@ runner = CliRunner()
 @pytest.fixture(scope="module")
 def full_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("paper")
-    return out, run_paper(out)
+    return out, run_paper(out, synthetic_dir=out / "synthetic")
 
 
 def test_gain_tables_within_tolerance(tmp_path):
@@ -31,7 +31,8 @@ def test_gain_tables_within_tolerance(tmp_path):
 def test_full_paper_run_passes_every_gate(full_run):
     out, res = full_run
     assert res.success, [(g.item, g.describe()) for g in res.failures]
-    for name in ("table_II", "table_V", "robustness_table_II", "table_IV", "pneumatic_case"):
+    for name in ("table_II", "table_V", "robustness_table_II", "table_III", "table_VI", "table_IV",
+                 "pneumatic_case", "table_I_identified", "table_II_identified", "table_V_identified"):
         assert (out / f"{name}.csv").stat().st_size > 100
         assert (out / f"{name}.md").read_text().startswith("# ")
     iv = {g.item: g for g in res.gates if g.table == "table_IV"}
@@ -45,9 +46,9 @@ def test_full_paper_run_passes_every_gate(full_run):
 
 def test_tables_are_deterministic(tmp_path, full_run):
     out, _ = full_run
-    run_paper(tmp_path, stages=("design", "robustness", "pid", "table_iv"))
+    run_paper(tmp_path, stages=("design", "robustness", "pid", "simulate"))
     for name in ("table_II.csv", "table_V.csv", "robustness_table_II.csv", "table_III.csv",
-                 "table_VI.csv", "table_IV.csv"):
+                 "table_VI.csv", "table_IV.csv", "pneumatic_case.csv"):
         assert (tmp_path / name).read_bytes() == (out / name).read_bytes()
 
 
@@ -63,6 +64,21 @@ def test_check_gate_fails_on_drift(tmp_path):
     assert "M K_d" in r.output and "NO" in r.output
     r = runner.invoke(app, ["paper", "--check", "-o", str(tmp_path / "out2"), "--stage", "design"])
     assert r.exit_code == 0, r.output
+
+
+def test_reuse_checks_existing_gates(tmp_path, full_run):
+    out, _ = full_run
+    r = runner.invoke(app, ["paper", "--check", "--reuse", "-o", str(out)])
+    assert r.exit_code == 0, r.output
+    r = runner.invoke(app, ["paper", "--check", "--reuse", "-o", str(tmp_path)])
+    assert r.exit_code == 1 and "regenerated table is missing" in r.output
+
+
+def test_identified_models_round_trip(full_run):
+    out, res = full_run
+    gates = [g for g in res.gates if g.table == "table_I_identified"]
+    assert len(gates) == 50 and all(g.ok for g in gates)
+    assert (out / "identified" / "B_catI.yaml").exists()
 
 
 def test_unknown_stage_is_an_error(tmp_path):

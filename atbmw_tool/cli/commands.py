@@ -77,16 +77,25 @@ def paper(
     check_: Annotated[bool, typer.Option("--check", help="Exit 1 when a table drifts.")] = False,
     data: Annotated[Optional[Path], typer.Option("--data", help="datasets/paper directory.")] = None,
     stage: Annotated[Optional[list[str]], typer.Option(
-        "--stage", help="Only these stages (design, robustness, table_iv, pneumatic).")] = None,
+        "--stage", help="Only these stages (design, robustness, pid, simulate, identify).")] = None,
+    synthetic: Annotated[Optional[Path], typer.Option(
+        "--synthetic", help="Synthetic logs for the identify stage (default datasets/synthetic).")] = None,
+    reuse: Annotated[bool, typer.Option(
+        "--reuse", help="Check the tables already regenerated in -o (by make's stages).")] = False,
 ):
     """Regenerate the paper's tables (CSV and Markdown) and, with --check, gate on drift."""
-    from ..paper import STAGES, run_paper
+    from ..paper import STAGES, check_existing, run_paper
     from .progress import stage_progress
 
-    with stage_progress() as progress:
-        result = run_paper(output, data, progress=progress, stages=tuple(stage) if stage else STAGES)
+    stages = tuple(stage) if stage else STAGES
+    if reuse:
+        result = check_existing(output, stages)
+    else:
+        with stage_progress() as progress:
+            result = run_paper(output, data, progress=progress, stages=stages, synthetic_dir=synthetic)
     for t in result.tables:
-        typer.echo(f"  {output / (t.name + '.md')}")
+        if not reuse:
+            typer.echo(f"  {output / (t.name + '.md')}")
     typer.echo(result.drift_table())
     if check_ and not result.success:
         worst = result.failures[0]

@@ -101,11 +101,12 @@ app.add_typer(datasets_app, name="datasets")
 def generate(
     output: Annotated[Path, typer.Option("-o", "--output", help="Directory for the logs.")] = Path("datasets/synthetic"),
     models: Annotated[Optional[Path], typer.Option("--models", help="Directory of model specs.")] = None,
+    only: Annotated[Optional[list[str]], typer.Option("--model", help="Only this model (file stem), repeatable.")] = None,
 ):
     """Write PRBS and chirp logs (60 s, 1 kHz, 40 and 20 dB SNR, estimation + validation)."""
     from ..paper import default_data_dir
 
     src = models or default_data_dir() / "models"
     with count_progress("generating") as bar:
-        paths = iw.generate_datasets(src, output, progress=bar)
+        paths = iw.generate_datasets(src, output, only=only, progress=bar)
     typer.echo(f"wrote {len(paths)} logs to {output}/")

@@ -1,0 +1,364 @@
+"""Model validation: NRMSE fit, k-step-ahead comparison, residual tests, criteria, PD loop.
+
+Everything here is numerics on 1-D arrays over time; nothing reads files.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import DataError
+from ..timegrid import uniform_dt as _uniform_dt
+from ..models import StateSpaceModel
+from .structures import discretize, dot, lstsq_tall, mix, state_filter
+
+__all__ = ["nrmse_fit", "compare", "predict", "ResidualTests", "residual_tests",
+           "information_criteria", "simulate_pd_loop", "uniform_dt"]
+
+def uniform_dt(t: np.ndarray, name: str = "t") -> float:
+    """Sample time of a strictly increasing, uniformly sampled ``t`` (N,); see
+    :func:`atbmw_tool.timegrid.uniform_dt` (raises :class:`DataError` otherwise)."""
+    return _uniform_dt(t, name=name)
+
+
+def nrmse_fit(y: np.ndarray, yhat: np.ndarray) -> float:
+    """MATLAB's NRMSE fit in percent: ``100 (1 - ||y - yhat|| / ||y - mean(y)||)``.
+
+    Parameters
+    ----------
+    y, yhat : (N,) arrays
+
+    Returns
+    -------
+    float
+        100 for a perfect fit; -inf if ``yhat`` is not finite.
+    """
+    y = np.asarray(y, dtype=float)
+    yhat = np.asarray(yhat, dtype=float)
+    if not np.all(np.isfinite(yhat)):
+        return float("-inf")
+    r0 = y - np.mean(y)
+    r = y - yhat
+    den = np.sqrt(dot(r0, r0))
+    if den == 0:
+        return float("nan")
+    return float(100.0 * (1.0 - np.sqrt(dot(r, r)) / den))
+
+
+def _siso(model: StateSpaceModel):
+    if not model.is_siso:
+        raise DataError("only single-input single-output models are supported", field="model")
+    if model.dt is not None:
+        raise DataError("expects a continuous-time model", field="model")
+
+
+def predict(Ad, Bd, Kd, C, D, u, y, x0, horizon) -> np.ndarray:
+    """k-step-ahead prediction ``yhat(t | t - k)`` of a discrete innovations model.
+
+    ``x[k+1] = Ad x + Bd u + Kd e``, ``y = C x + D u + e``. The one-step predictor runs
+    on the data; from its state at ``t - k + 1`` the model is simulated without
+    innovations for ``k - 1`` samples. Samples before ``k - 1`` are pure simulation from
+    ``x0``.
+
+    Parameters
+    ----------
+    Ad : (n, n) array
+    Bd, Kd : (n, 1) arrays
+    C : (1, n) array
+    D : float
+    u, y : (N,) arrays
+    x0 : (n,) array
+    horizon : int or None
+        ``None`` (or ``k >= N``) means pure simulation.
+
+    Returns
+    -------
+    (N,) array
+    """
+    n = Ad.shape[0]
+    N = u.size
+    x0 = np.ravel(x0).astype(float)
+    with np.errstate(all="ignore"):
+        # simulation states from zero
+        V = np.zeros((n, N))
+        V[:, 1:] = Bd * u[None, :-1]
+        S = state_filter(Ad, V)
+        if horizon is None or horizon >= N or not np.any(Kd):
+            Vx = np.zeros((n, N))
+            Vx[:, 0] = x0
+            X = S + state_filter(Ad, Vx)
+            return mix(C, X)[0] + D * u
+        k = int(horizon)
+        F = Ad - Kd @ C
+        Vp = np.zeros((n, N))
+        Vp[:, 0] = x0
+        Vp[:, 1:] = Bd * u[None, :-1] + Kd * (y[None, :-1] - D * u[None, :-1])
+        P = state_filter(F, Vp)
+        if k == 1:
+            return mix(C, P)[0] + D * u
+        Akm1 = np.linalg.matrix_power(Ad, k - 1)
+        X = np.empty((n, N))
+        X[:, k - 1:] = mix(Akm1, P[:, :N - k + 1] - S[:, :N - k + 1]) + S[:, k - 1:]
+        # the first k-1 samples have no measurement old enough: simulate from x0
+        Ap = np.eye(n)
+        for t in range(min(k - 1, N)):
+            X[:, t] = Ap @ x0 + S[:, t]
+            Ap = Ad @ Ap
+        return mix(C, X)[0] + D * u
+
+
+def compare(model: StateSpaceModel, t, u, y, horizon="simulation", K=None, x0=None):
+    """Simulated or k-step-ahead predicted output of ``model`` and its NRMSE fit.
+
+    Parameters
+    ----------
+    model : StateSpaceModel
+        Continuous-time SISO model; discretised exactly (ZOH) at the sample time of ``t``.
+    t, u, y : (N,) arrays
+    horizon : "simulation" or int
+        ``"simulation"``: pure simulation (no measurements used). An integer k >= 1:
+        ``yhat(t | t - k)`` with the innovations gain ``K`` (1 is the one-step predictor).
+        Without ``K`` every horizon is a simulation.
+    K : (n,) array, optional
+        Continuous-time innovations gain; ``Kd = int_0^dt exp(A s) ds K``.
+    x0 : (n,) array, optional
+        Initial state. If None it is estimated by least squares for this horizon (the
+        prediction is affine in ``x0``), like MATLAB's ``compare`` does by default.
+
+    Returns
+    -------
+    yhat : (N,) array
+    fit : float
+        NRMSE fit in percent.
+    """
+    _siso(model)
+    t = np.asarray(t, dtype=float)
+    u = np.asarray(u, dtype=float).ravel()
+    y = np.asarray(y, dtype=float).ravel()
+    if not (t.size == u.size == y.size):
+        raise DataError(f"t, u and y must have the same length, got {t.size}, {u.size}, {y.size}")
+    dt = uniform_dt(t)
+    if horizon == "simulation":
+        k = None
+    elif isinstance(horizon, (int, np.integer)) and horizon >= 1:
+        k = int(horizon)
+    else:
+        raise DataError(f"horizon must be 'simulation' or a positive integer, got {horizon!r}",
+                        field="horizon")
+    n = model.n_states
+    Kc = None if K is None else np.reshape(np.asarray(K, dtype=float), (n, 1))
+    Ad, Bd, Kd, _ = discretize(model.A, model.B, Kc, dt)
+    C = model.C
+    D = float(model.D[0, 0])
+    if x0 is None:
+        x0 = estimate_x0(Ad, Bd, Kd, C, D, u, y, k)
+    yhat = predict(Ad, Bd, Kd, C, D, u, y, x0, k)
+    return yhat, nrmse_fit(y, yhat)
+
+
+def estimate_x0(Ad, Bd, Kd, C, D, u, y, horizon) -> np.ndarray:
+    """Least-squares initial state ``(n,)`` for :func:`predict` (the prediction is affine in x0)."""
+    n = Ad.shape[0]
+    base = predict(Ad, Bd, Kd, C, D, u, y, np.zeros(n), horizon)
+    Phi = np.empty((u.size, n))
+    for j in range(n):
+        e = np.zeros(n)
+        e[j] = 1.0
+        Phi[:, j] = predict(Ad, Bd, Kd, C, D, u, y, e, horizon) - base
+    if not (np.all(np.isfinite(Phi)) and np.all(np.isfinite(base))):
+        return np.zeros(n)
+    return lstsq_tall(Phi, y - base)
+
+
+@dataclass(frozen=True, eq=False)
+class ResidualTests:
+    """Whiteness and independence tests of the prediction residuals.
+
+    Attributes
+    ----------
+    lags_auto : (L + 1,) int array
+        0..L.
+    autocorr : (L + 1,) array
+        Normalised residual autocorrelation (1 at lag 0).
+    lags_cross : (2 L + 1,) int array
+        -L..L; a positive lag pairs ``e[k + lag]`` with ``u[k]`` (input leads).
+    crosscorr : (2 L + 1,) array
+        Normalised residual-input cross-correlation.
+    band : float
+        Half-width of the confidence band, ``z / sqrt(N)`` (z = 2.576 for 99 %).
+    confidence : float
+    max_auto : float
+        Largest ``|autocorr|`` over lags 1..L.
+    max_cross : float
+        Largest ``|crosscorr|`` over -L..L.
+    auto_passed, cross_passed : bool
+    """
+
+    lags_auto: np.ndarray
+    autocorr: np.ndarray
+    lags_cross: np.ndarray
+    crosscorr: np.ndarray
+    band: float
+    confidence: float
+    max_auto: float
+    max_cross: float
+    auto_passed: bool
+    cross_passed: bool
+
+    @property
+    def passed(self) -> bool:
+        return self.auto_passed and self.cross_passed
+
+    @classmethod
+    def unavailable(cls, max_lag: int = 25, confidence: float = 0.99) -> "ResidualTests":
+        """Placeholder for a failed fit: NaN correlations, both tests failed."""
+        L = int(max_lag)
+        nan = float("nan")
+        return cls(np.arange(L + 1), np.full(L + 1, nan), np.arange(-L, L + 1),
+                   np.full(2 * L + 1, nan), nan, confidence, nan, nan, False, False)
+
+    def as_dict(self) -> dict:
+        return {"band": self.band, "confidence": self.confidence,
+                "autocorrelation": {"max": self.max_auto, "passed": self.auto_passed},
+                "cross_correlation": {"max": self.max_cross, "passed": self.cross_passed}}
+
+
+def residual_tests(e, u, max_lag: int = 25, confidence: float = 0.99) -> ResidualTests:
+    """Autocorrelation of ``e`` (lags 1..L) and cross-correlation with ``u`` (lags -L..L).
+
+    Parameters
+    ----------
+    e, u : (N,) arrays
+        Residuals and input.
+    max_lag : int
+    confidence : float
+        Level of the two-sided band ``+-z / sqrt(N)`` under the hypothesis of white,
+        input-independent residuals.
+
+    Notes
+    -----
+    As in MATLAB's ``resid`` the band is pointwise (per lag): even for perfectly white
+    residuals the largest of 25 autocorrelations leaves a 99 % band with probability
+    ``1 - 0.99^25 ~ 22 %``, so a marginal failure is not by itself evidence of a bad
+    model. The input is the full record, so for closed-loop data (input correlated
+    with past noise) the negative-lag cross-correlation is expected to fail.
+    """
+    from scipy.stats import norm
+
+    e = np.asarray(e, dtype=float) - np.mean(e)
+    u = np.asarray(u, dtype=float) - np.mean(u)
+    N = e.size
+    L = int(min(max_lag, N - 1))
+    ee = dot(e, e)
+    uu = dot(u, u)
+    auto = np.array([dot(e[:N - k], e[k:]) for k in range(L + 1)]) / (ee if ee > 0 else 1.0)
+    norm_c = np.sqrt(ee * uu) if ee > 0 and uu > 0 else 1.0
+    lags = np.arange(-L, L + 1)
+    cross = np.array([dot(e[k:], u[:N - k]) if k >= 0 else dot(e[:N + k], u[-k:])
+                      for k in lags]) / norm_c
+    band = float(norm.ppf(0.5 + confidence / 2) / np.sqrt(N))
+    ma = float(np.max(np.abs(auto[1:]))) if L >= 1 else 0.0
+    mc = float(np.max(np.abs(cross)))
+    return ResidualTests(np.arange(L + 1), auto, lags, cross, band, confidence, ma, mc,
+                         ma <= band, mc <= band)
+
+
+def information_criteria(V: float, N: int, d: int) -> dict[str, float]:
+    """MATLAB's criteria for a SISO model with loss V (mean squared residual).
+
+    ``FPE = V (1 + d/N) / (1 - d/N)``;
+    ``AIC = N log V + 2 d + N (log 2 pi + 1)`` (MATLAB's "raw" AIC: minus twice the
+    Gaussian log-likelihood plus 2 d);
+    ``BIC = N log V + d log N + N (log 2 pi + 1)`` (same likelihood constant, so AIC and
+    BIC differ only by their penalties). ``d`` counts every estimated parameter.
+    """
+    const = N * (np.log(2 * np.pi) + 1.0)
+    with np.errstate(all="ignore"):
+        logV = np.log(V) if V > 0 else -np.inf
+        fpe = V * (1 + d / N) / (1 - d / N) if d < N else np.inf
+    return {"fpe": float(fpe), "aic": float(N * logV + 2 * d + const),
+            "bic": float(N * logV + d * np.log(N) + const)}
+
+
+def simulate_pd_loop(model: StateSpaceModel, t, qg, kp: float, kv: float, gtau: float,
+                     force=None, u_limit: float = 10.0, x0=None):
+    """Simulate ``model`` inside the EMPS position loop, driven by the reference ``qg``.
+
+    The controller is the benchmark's discrete PD law at the sample time of ``t``::
+
+        v[k]   = (q[k] - q[k-2]) / (2 dt)          # derivative of the 2-tap mean filter
+        vir[k] = sat(kp kv (qg[k] - q[k]) - kv v[k], +-u_limit)
+
+    ``vir`` is held over the sample (ZOH) and the plant input is
+    ``u_eff = vir + force / gtau``: an external force (N) on the load is an input
+    disturbance in volts through the drive gain.
+
+    For the EMPS validation set pass ``force = gtau * pulses_N``: the logged ``vir``
+    jumps by exactly the pulse value (5.0) at every pulse edge, before the loop can
+    react, so the pulses are added to the drive signal in its own unit (volts); read
+    as newtons (``force = pulses_N``) they would be 35 times too small.
+
+    Parameters
+    ----------
+    model : StateSpaceModel
+        Continuous SISO plant from volts to position (in the unit of ``qg``).
+    t, qg : (N,) arrays
+    kp : float
+        Position gain, 1/s.
+    kv : float
+        Velocity gain, V per (position unit / s).
+    gtau : float
+        Drive gain, N/V.
+    force : (N,) array, optional
+        Disturbance force in N, added at the plant input as ``force / gtau``.
+    u_limit : float
+        Saturation of the controller output, V.
+    x0 : (n,) array, optional
+        Initial plant state (zero by default).
+
+    Returns
+    -------
+    y : (N,) array
+        Simulated position.
+    u : (N,) array
+        Saturated controller output ``vir``.
+    """
+    _siso(model)
+    t = np.asarray(t, dtype=float)
+    qg = np.asarray(qg, dtype=float).ravel()
+    N = t.size
+    if qg.size != N:
+        raise DataError(f"t and qg must have the same length, got {N} and {qg.size}")
+    dt = uniform_dt(t)
+    Ad, Bd, _, _ = discretize(model.A, model.B, None, dt)
+    C = model.C[0]
+    D = float(model.D[0, 0])
+    if D != 0.0:
+        raise DataError("the plant must be strictly proper (D = 0) inside the loop", field="model")
+    d = np.zeros(N) if force is None else np.asarray(force, dtype=float).ravel() / gtau
+    if d.size != N:
+        raise DataError(f"force must have {N} samples, got {d.size}", field="force")
+    n = model.n_states
+    x = np.zeros(n) if x0 is None else np.asarray(x0, dtype=float).ravel().copy()
+    Bv = Bd[:, 0]
+    y = np.empty(N)
+    u = np.empty(N)
+    q1 = q2 = float(C @ x)
+    # a closed loop with saturation is not LTI: a sample-by-sample loop is required here
+    Adl, Cl = Ad.tolist(), C.tolist()
+    Bl = Bv.tolist()
+    xs = x.tolist()
+    g = kp * kv
+    for k in range(N):
+        q = sum(c * xi for c, xi in zip(Cl, xs))
+        v = (q - q2) / (2.0 * dt)
+        uk = g * (qg[k] - q) - kv * v
+        uk = u_limit if uk > u_limit else (-u_limit if uk < -u_limit else uk)
+        y[k] = q
+        u[k] = uk
+        ue = uk + d[k]
+        xs = [sum(a * xi for a, xi in zip(row, xs)) + b * ue for row, b in zip(Adl, Bl)]
+        q2, q1 = q1, q
+    return y, u

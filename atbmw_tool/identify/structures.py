@@ -1,0 +1,482 @@
+"""Model structures of the identification and the discrete-time machinery they share.
+
+A structure maps a parameter vector ``p`` (length ``n_params``) to continuous-time
+matrices ``A(p)`` (n, n), ``B(p)`` (n, 1), ``C`` (1, n) with ``D = 0``. Both structures
+offered here are affine in ``p``, so ``dA/dp_i`` and ``dB/dp_i`` are constant matrices.
+
+The second half of the module runs linear recursions ``x[k+1] = F x[k] + v[k]`` with
+:func:`scipy.signal.lfilter` instead of a Python loop over the samples: the recursion
+is split into the ``n x n`` scalar transfer functions of ``z (zI - F)^-1``, which share
+the denominator ``det(zI - F)``. For the low orders used here (n <= ~6) the polynomial
+form is accurate, and it also covers defective ``F`` (a double integrator has a Jordan
+block, so diagonalisation would fail).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.signal import lfilter
+
+__all__ = ["Structure", "companion", "free", "make_structure", "STRUCTURES",
+           "transfer_coefficients", "discretize", "discretize_with_derivatives",
+           "state_filter", "output_filter", "simulate_discrete", "mix", "gram", "dot",
+           "lstsq_tall", "expm_small", "expm_frechet_small", "logm_small"]
+
+
+# ----------------------------------------------------------------------------------------------
+# Products over long signals without BLAS.
+#
+# Why: BLAS (OpenBLAS) multithreads products with a long dimension. On a busy 2-core
+# machine its worker threads oversubscribe the CPU and a fit that takes 0.6 s becomes
+# 7 s (measured). These products are memory-bound anyway, so einsum's single-threaded
+# loops are as fast.
+
+def mix(M: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """``M @ X`` for a small matrix ``M`` (r, n) and signals ``X`` (n, ..., N)."""
+    return np.einsum("ij,j...->i...", M, X)
+
+
+def gram(S: np.ndarray) -> np.ndarray:
+    """``S @ S.T`` for ``S`` (d, N)."""
+    return np.einsum("ik,jk->ij", S, S)
+
+
+def dot(a: np.ndarray, b: np.ndarray) -> float:
+    """``a . b`` of two 1-D signals."""
+    return float(np.einsum("i,i->", a, b))
+
+
+def lstsq_tall(Phi: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Least squares for a tall regressor ``Phi`` (N, d) via scaled normal equations.
+
+    Column scaling keeps the normal equations well conditioned for the low-order fits
+    used here; a pseudo-inverse handles exact rank deficiency.
+    """
+    P = Phi.T
+    G = gram(P)
+    s = np.sqrt(np.diag(G))
+    s[s == 0] = 1.0
+    b = np.einsum("ik,k->i", P, y) / s
+    theta = np.linalg.pinv(G / np.outer(s, s), rcond=1e-13, hermitian=True) @ b
+    return theta / s
+
+
+@dataclass(frozen=True, eq=False)
+class Structure:
+    """An affine SISO parametrisation ``A = A0 + sum p_i A_i``, ``B = B0 + sum p_i B_i``.
+
+    Attributes
+    ----------
+    name : str
+        ``"companion"`` or ``"free"``.
+    order : int
+        Number of states n.
+    param_names : tuple of str
+        Names of the n_params structure parameters, in vector order.
+    A0 : (n, n) array
+    dA : (n_params, n, n) array
+        ``dA/dp_i``.
+    B0 : (n, 1) array
+    dB : (n_params, n, 1) array
+        ``dB/dp_i``.
+    C : (1, n) array
+    """
+
+    name: str
+    order: int
+    param_names: tuple[str, ...]
+    A0: np.ndarray
+    dA: np.ndarray
+    B0: np.ndarray
+    dB: np.ndarray
+    C: np.ndarray
+
+    @property
+    def n_params(self) -> int:
+        return len(self.param_names)
+
+    def matrices(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(A, B, C)`` at the parameter vector ``p`` (n_params,)."""
+        p = np.asarray(p, dtype=float)
+        A = self.A0 + np.tensordot(p, self.dA, axes=1)
+        B = self.B0 + np.tensordot(p, self.dB, axes=1)
+        return A, B, self.C.copy()
+
+    def from_transfer(self, num: np.ndarray, den: np.ndarray) -> np.ndarray:
+        """Parameters realising ``num(s)/den(s)``.
+
+        Parameters
+        ----------
+        num : (n,) array
+            Numerator coefficients, highest power first, of a strictly proper transfer
+            function (degree <= n - 1).
+        den : (n + 1,) array
+            Monic denominator, highest power first.
+
+        Returns
+        -------
+        (n_params,) array
+            Because both structures are canonical forms of a SISO system, this is the
+            same as the similarity transform ``T = O_struct^-1 O`` of a minimal
+            realisation into the structure.
+        """
+        num = np.asarray(num, dtype=float)
+        den = np.asarray(den, dtype=float)
+        den = den / den[0]
+        n = self.order
+        num = np.concatenate([np.zeros(n - num.size), num])[-n:]
+        if self.name == "companion":
+            # P(s) = (b1 s + b2 - a22 b1) / (s^2 - a22 s - a21)
+            a22, a21 = -den[1], -den[2]
+            b1 = num[0]
+            b2 = num[1] + a22 * b1
+            return np.array([a21, a22, b1, b2])
+        # observable canonical: (b1 s^(n-1) + ... + bn) / (s^n + a1 s^(n-1) + ... + an)
+        return np.concatenate([den[1:], num])
+
+    def similarity_to(self, p: np.ndarray, A: np.ndarray, C: np.ndarray) -> np.ndarray:
+        """``T`` with ``x_struct = T x`` from an observable ``(A, C)`` to the structure at ``p``.
+
+        Returns
+        -------
+        (n, n) array
+            ``T = O_s^-1 O`` where ``O = [C; CA; ...; CA^(n-1)]``.
+        """
+        As, _, Cs = self.matrices(p)
+        return np.linalg.solve(_obsv(As, Cs), _obsv(A, C))
+
+
+def _obsv(A: np.ndarray, C: np.ndarray) -> np.ndarray:
+    rows = [C]
+    for _ in range(A.shape[0] - 1):
+        rows.append(rows[-1] @ A)
+    return np.vstack(rows)
+
+
+def companion() -> Structure:
+    """The paper's Table I form (n = 2).
+
+    ``A = [[0, 1], [a21, a22]]``, ``B = [[b1], [b2]]``, ``C = [1, 0]``, ``D = 0``;
+    parameters ``(a21, a22, b1, b2)``. Its transfer function is
+    ``(b1 s + b2 - a22 b1) / (s^2 - a22 s - a21)``, so the four parameters are
+    identifiable from the input-output behaviour (the map to the four transfer
+    function coefficients is invertible).
+    """
+    n = 2
+    dA = np.zeros((4, n, n))
+    dA[0, 1, 0] = 1.0
+    dA[1, 1, 1] = 1.0
+    dB = np.zeros((4, n, 1))
+    dB[2, 0, 0] = 1.0
+    dB[3, 1, 0] = 1.0
+    A0 = np.array([[0.0, 1.0], [0.0, 0.0]])
+    return Structure("companion", n, ("a21", "a22", "b1", "b2"), A0, dA,
+                     np.zeros((n, 1)), dB, np.array([[1.0, 0.0]]))
+
+
+def free(order: int) -> Structure:
+    """A free SISO model of any order n in observable canonical form.
+
+    ``A = [[-a1, 1, 0, ...], [-a2, 0, 1, ...], ..., [-an, 0, ..., 0]]``,
+    ``B = [[b1], ..., [bn]]``, ``C = [1, 0, ..., 0]``, ``D = 0``; parameters
+    ``(a1, ..., an, b1, ..., bn)``. The transfer function is
+    ``(b1 s^(n-1) + ... + bn) / (s^n + a1 s^(n-1) + ... + an)``: every strictly proper
+    n-th order SISO system has exactly one such realisation, so the 2n parameters are
+    identifiable (a fully parametrised A, B, C would not be: any similarity transform
+    leaves the data unchanged).
+    """
+    n = int(order)
+    if n < 1:
+        raise ValueError("order must be >= 1")
+    A0 = np.zeros((n, n))
+    A0[np.arange(n - 1), np.arange(1, n)] = 1.0
+    dA = np.zeros((2 * n, n, n))
+    dB = np.zeros((2 * n, n, 1))
+    for i in range(n):
+        dA[i, i, 0] = -1.0
+        dB[n + i, i, 0] = 1.0
+    C = np.zeros((1, n))
+    C[0, 0] = 1.0
+    names = tuple(f"a{i + 1}" for i in range(n)) + tuple(f"b{i + 1}" for i in range(n))
+    return Structure("free", n, names, A0, dA, np.zeros((n, 1)), dB, C)
+
+
+STRUCTURES = ("companion", "free")
+
+
+def make_structure(name: str, order: int = 2) -> Structure:
+    """The structure called ``name`` (``"companion"`` is always of order 2)."""
+    if name == "companion":
+        return companion()
+    if name == "free":
+        return free(order)
+    raise ValueError(f"unknown structure {name!r}")
+
+
+def transfer_coefficients(A: np.ndarray, B: np.ndarray,
+                          C: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Numerator ``(n,)`` and monic denominator ``(n + 1,)`` of ``C (sI - A)^-1 B`` (D = 0)."""
+    den = _charpoly(A)
+    num = _charpoly(A - B @ C) - den
+    return num[1:], den
+
+
+def _charpoly(M: np.ndarray) -> np.ndarray:
+    """Monic characteristic polynomial ``det(zI - M)``, highest power first, real."""
+    c = np.poly(M)
+    return np.real(c) if np.iscomplexobj(c) else c
+
+
+# ----------------------------------------------------------------------------------------------
+# Matrix exponential and logarithm of small matrices with matmul/inverse only.
+#
+# Why not scipy.linalg.expm/expm_frechet/logm: on a busy 2-core machine each call on a
+# 4 x 4 matrix took ~7 ms (its LAPACK calls wait for a BLAS worker thread), 40x the
+# cost of this Taylor scaling-and-squaring, and they sit in the innermost loop.
+
+def expm_small(M: np.ndarray) -> np.ndarray:
+    """``exp(M)`` of a small square matrix by scaling and squaring a degree-12 Taylor sum.
+
+    The argument is scaled to ``||M / 2^s||_1 <= 1/4``, where the truncation error is
+    below ``0.25^13 / 13! ~ 2e-18`` relative, then squared ``s`` times.
+    """
+    nrm = np.max(np.sum(np.abs(M), axis=0)) if M.size else 0.0
+    s = 0 if nrm <= 0.25 else int(np.ceil(np.log2(nrm / 0.25)))
+    X = M / (2.0 ** s)
+    n = M.shape[0]
+    E = np.eye(n)
+    term = np.eye(n)
+    for k in range(1, 13):
+        term = term @ X / k
+        E = E + term
+    for _ in range(s):
+        E = E @ E
+    return E
+
+
+def expm_frechet_small(M: np.ndarray, dM: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``exp(M)`` and its Frechet derivative in direction ``dM`` (the upper-right block of
+    ``exp([[M, dM], [0, M]])``)."""
+    n = M.shape[0]
+    Z = np.zeros((2 * n, 2 * n))
+    Z[:n, :n] = M
+    Z[n:, n:] = M
+    Z[:n, n:] = dM
+    E = expm_small(Z)
+    return E[:n, :n], E[:n, n:]
+
+
+def logm_small(M: np.ndarray) -> np.ndarray:
+    """Principal logarithm of a small real matrix without eigenvalues on the closed negative
+    real axis: inverse scaling and squaring (Denman-Beavers square roots until
+    ``||X - I||_1 <= 0.1``, then the series of ``log(I + Y)``)."""
+    n = M.shape[0]
+    eye = np.eye(n)
+    X = np.array(M, dtype=float)
+    k = 0
+    while np.max(np.sum(np.abs(X - eye), axis=0)) > 0.1:
+        if k > 60:
+            raise ValueError("matrix logarithm did not converge")
+        Y, Z = X, eye
+        for _ in range(100):
+            Yn = 0.5 * (Y + np.linalg.inv(Z))
+            Z = 0.5 * (Z + np.linalg.inv(Y))
+            done = np.max(np.abs(Yn - Y)) <= 1e-15 * max(1.0, np.max(np.abs(Yn)))
+            Y = Yn
+            if done:
+                break
+        X = Y
+        k += 1
+    Yd = X - eye
+    L = np.zeros((n, n))
+    P = eye
+    for j in range(1, 40):
+        P = P @ Yd
+        L = L + ((-1.0) ** (j + 1) / j) * P
+    return L * (2.0 ** k)
+
+
+# ----------------------------------------------------------------------------------------------
+# Discretisation
+
+def discretize(A: np.ndarray, B: np.ndarray, K: np.ndarray | None, dt: float):
+    """Exact discretisation of ``x' = A x + B u + K e`` with u and e held over each sample.
+
+    Returns
+    -------
+    Ad : (n, n) array
+        ``exp(A dt)``.
+    Bd : (n, 1) array
+        ``Gamma B`` with ``Gamma = int_0^dt exp(A s) ds``.
+    Kd : (n, 1) array
+        ``Gamma K`` (zeros if ``K`` is None): the innovation is treated like a second,
+        zero-order-held input, i.e. ``[B K]`` is discretised jointly.
+    Gamma : (n, n) array
+    """
+    n = A.shape[0]
+    M = np.zeros((2 * n, 2 * n))
+    M[:n, :n] = A * dt
+    M[:n, n:] = np.eye(n) * dt
+    E = expm_small(M)
+    Ad, G = E[:n, :n], E[:n, n:]
+    Kd = np.zeros((n, 1)) if K is None else G @ np.reshape(K, (n, 1))
+    return Ad, G @ B, Kd, G
+
+
+def discretize_with_derivatives(A, B, K, dt, dA, dB):
+    """:func:`discretize` plus the derivatives of ``Ad``, ``Bd``, ``Kd`` w.r.t. each parameter.
+
+    Parameters
+    ----------
+    A : (n, n) array
+    B : (n, 1) array
+    K : (n, 1) array
+    dt : float
+    dA : (P, n, n) array
+        ``dA/dp_i``.
+    dB : (P, n, 1) array
+        ``dB/dp_i``.
+
+    Returns
+    -------
+    Ad, Bd, Kd, Gamma
+        As :func:`discretize`.
+    dAd : (P, n, n) array
+    dBd : (P, n, 1) array
+    dKd : (P, n, 1) array
+    """
+    n = A.shape[0]
+    M = np.zeros((2 * n, 2 * n))
+    M[:n, :n] = A * dt
+    M[:n, n:] = np.eye(n) * dt
+    E = expm_small(M)
+    Ad, G = E[:n, :n], E[:n, n:]
+    P = dA.shape[0]
+    dAd = np.zeros((P, n, n))
+    dG = np.zeros((P, n, n))
+    for i in range(P):
+        if np.any(dA[i]):
+            # d/dp expm(M) is the Frechet derivative in the direction dM = [[dA dt, 0], [0, 0]]
+            dM = np.zeros((2 * n, 2 * n))
+            dM[:n, :n] = dA[i] * dt
+            _, dE = expm_frechet_small(M, dM)
+            dAd[i], dG[i] = dE[:n, :n], dE[:n, n:]
+    Bd, Kd = G @ B, G @ K
+    dBd = dG @ B + G @ dB
+    dKd = dG @ K
+    return Ad, Bd, Kd, G, dAd, dBd, dKd
+
+
+# ----------------------------------------------------------------------------------------------
+# Linear recursions with lfilter
+
+def _recursion_filters(F: np.ndarray, rows: np.ndarray):
+    """Numerators and denominator of ``r z (zI - F)^-1 e_l`` for every row r of ``rows``, every l.
+
+    Returns
+    -------
+    num : (R, n, n) array
+        ``num[r, l]`` are the coefficients in powers of ``z^-1`` (lfilter convention).
+    den : (n + 1,) array
+    """
+    n = F.shape[0]
+    den = _charpoly(F)
+    R = rows.shape[0]
+    num = np.empty((R, n, n))
+    for r in range(R):
+        for l in range(n):
+            e = np.zeros((n, 1))
+            e[l, 0] = 1.0
+            # ss2tf identity: numerator of c (zI-F)^-1 b is det(zI - F + b c) - det(zI - F)
+            strict = _charpoly(F - e @ rows[r:r + 1]) - den
+            num[r, l] = strict[1:]          # times z: drop the leading zero
+    return num, den
+
+
+def _fir(num: np.ndarray, V: np.ndarray) -> np.ndarray:
+    """``sum_l sum_m num[l, m] V[l, ..., k - m]`` (the numerators as FIR filters), (..., N)."""
+    n = num.shape[0]
+    out = np.zeros(V.shape[1:], dtype=float)
+    for l in range(n):
+        for m in range(num.shape[1]):
+            c = num[l, m]
+            if c == 0.0:
+                continue
+            if m == 0:
+                out += c * V[l]
+            else:
+                out[..., m:] += c * V[l, ..., :-m]
+    return out
+
+
+def state_filter(F: np.ndarray, V: np.ndarray) -> np.ndarray:
+    """States of ``x[k+1] = F x[k] + v[k]`` with the initial state folded into ``V``.
+
+    Parameters
+    ----------
+    F : (n, n) array
+    V : (n, ..., N) array
+        ``V[:, ..., 0]`` is the initial state ``x[0]`` and ``V[:, ..., k]`` is ``v[k-1]``.
+
+    Returns
+    -------
+    (n, ..., N) array
+        ``X[:, ..., k] = x[k] = sum_m F^m V[:, ..., k-m]``.
+
+    Notes
+    -----
+    Each state is ``sum_l num_jl(z) / den(z) v_l``: the numerators are applied as short
+    FIR sums of shifted arrays and the common all-pole part in one lfilter pass.
+    """
+    n = F.shape[0]
+    num, den = _recursion_filters(F, np.eye(n))
+    U = np.stack([_fir(num[j], V) for j in range(n)])
+    return lfilter(np.ones(1), den, U, axis=-1)
+
+
+def output_filter(F: np.ndarray, C: np.ndarray, V: np.ndarray) -> np.ndarray:
+    """``C x[k]`` of the recursion of :func:`state_filter` without forming the states.
+
+    Parameters
+    ----------
+    F : (n, n) array
+    C : (1, n) array
+    V : (n, ..., N) array
+
+    Returns
+    -------
+    (..., N) array
+    """
+    num, den = _recursion_filters(F, np.atleast_2d(C))
+    return lfilter(np.ones(1), den, _fir(num[0], V), axis=-1)
+
+
+def simulate_discrete(Ad, Bd, C, u, x0=None, *, states: bool = False):
+    """Simulate ``x[k+1] = Ad x[k] + Bd u[k]``, ``y = C x`` from ``x[0] = x0``.
+
+    Parameters
+    ----------
+    Ad : (n, n) array
+    Bd : (n, 1) array
+    C : (1, n) array
+    u : (N,) array
+    x0 : (n,) array, optional
+    states : bool
+        Also return the states ``(n, N)``.
+
+    Returns
+    -------
+    y : (N,) array
+    X : (n, N) array, only if ``states``
+    """
+    n = Ad.shape[0]
+    u = np.asarray(u, dtype=float)
+    V = np.empty((n, u.size))
+    V[:, 0] = 0.0 if x0 is None else np.ravel(x0)
+    V[:, 1:] = Bd * u[None, :-1]
+    if states:
+        X = state_filter(Ad, V)
+        return mix(C, X)[0], X
+    return output_filter(Ad, C, V)

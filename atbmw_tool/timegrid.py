@@ -1,0 +1,57 @@
+"""Checks of sampled time vectors, shared by the simulator, identification and the log readers."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import DataError
+
+__all__ = ["JITTER_TOL", "uniform_dt"]
+
+#: Relative sample-interval jitter above which a time vector counts as non-uniform. 1e-3 of
+#: dt admits the rounding of stored time stamps (float32 time at 1 kHz is off by ~1e-4 dt at
+#: 60 s; the EMPS benchmark's stamps jitter by 2e-5 dt) but not a dropped or doubled sample.
+JITTER_TOL = 1e-3
+
+
+def uniform_dt(t, *, name: str = "t", source: str | None = None, rel_tol: float = JITTER_TOL) -> float:
+    """Sample time of a finite, strictly increasing, uniformly sampled time vector.
+
+    Parameters
+    ----------
+    t : (N,) array
+    name : str
+        Field name for errors (the time column).
+    source : str, optional
+        File the vector comes from, for errors.
+    rel_tol : float
+        Largest accepted ``|dt_k - dt| / dt``.
+
+    Returns
+    -------
+    dt : float
+        ``(t[-1] - t[0]) / (N - 1)``.
+    """
+    t = np.asarray(t, dtype=float).ravel()
+    if t.size < 2:
+        raise DataError("needs at least two samples", source=source, field=name)
+    bad = np.flatnonzero(~np.isfinite(t))
+    if bad.size:
+        raise DataError(f"time has NaN or Inf (first at row {bad[0]})", source=source, field=name)
+    dts = np.diff(t)
+    if np.any(dts == 0):
+        k = int(np.flatnonzero(dts == 0)[0])
+        raise DataError(f"duplicate timestamp at row {k + 1} (t = {t[k + 1]:.9g} s)", source=source,
+                        field=name, hint="drop repeated time stamps")
+    if np.any(dts < 0):
+        k = int(np.flatnonzero(dts < 0)[0])
+        raise DataError(f"time is not increasing at row {k + 1} (t = {t[k + 1]:.9g} s after "
+                        f"{t[k]:.9g} s)", source=source, field=name, hint="sort the log first")
+    dt = float((t[-1] - t[0]) / (t.size - 1))
+    dev = np.abs(dts - dt)
+    if dev.max() > rel_tol * dt:
+        k = int(np.argmax(dev))
+        raise DataError(f"sampling is not uniform: step {dts[k]:.6g} s at row {k + 1} against a mean "
+                        f"of {dt:.6g} s ({dev[k] / dt:.2g} relative, tolerance {rel_tol:g})",
+                        source=source, field=name, hint="resample the log onto a uniform time grid")
+    return dt
