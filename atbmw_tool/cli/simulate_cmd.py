@@ -86,3 +86,26 @@ def linearize(
                                      command=command_line())
     poles = ", ".join(f"{p:.4g}" for p in np.sort_complex(np.linalg.eigvals(model.A)))
     typer.echo(f"wrote {output}: {model.n_states} states, poles {poles}")
+
+
+@app.command()
+@boundary
+def report(
+    runs: Annotated[list[Path], typer.Argument(help="Simulation logs (Parquet).")],
+    output: Annotated[Path, typer.Option("-o", "--output", help="Report directory.")],
+    controller: Annotated[Optional[list[Path]], typer.Option(
+        "--controller", "-c", help="Controller spec (repeatable): Bode plot, margins, small gain.")] = None,
+    plant: Annotated[Optional[Path], typer.Option("--plant", "-p", help="Plant for the loop analysis.")] = None,
+    title: Annotated[str, typer.Option("--title")] = "atbmw report",
+    index: Annotated[Optional[Path], typer.Option(
+        "--index", help="Also write DIR/index.html linking every table, figure and report under DIR.")] = None,
+):
+    """Write report.md and a self-contained report.html with tracking, RTD, d_e_hat, u_c, Bode and
+    small-gain figures, metric tables and provenance."""
+    from ..report.build import build_report, report_index
+
+    res = build_report(list(runs), output, controllers=list(controller or ()), plant=plant, title=title,
+                       command=command_line())
+    typer.echo(f"wrote {res.html} ({len(res.figures)} figures) and {res.markdown}")
+    if index is not None:
+        typer.echo(f"wrote {report_index(index)}")

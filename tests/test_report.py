@@ -1,0 +1,474 @@
+"""The report: figures, tables, HTML/Markdown, provenance, determinism, bad inputs, index page."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import subprocess
+import sys
+from html.parser import HTMLParser
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+import atbmw_tool
+from atbmw_tool.cli.app import app
+from atbmw_tool.errors import AtbmwError, DataError, SpecError
+from atbmw_tool.io.logs import read_log, write_log
+from atbmw_tool.report.build import build_report, report_index
+from atbmw_tool.report.figures import envelope
+from atbmw_tool.report.tables import Table, csv_table, fmt, fmt_at, to_markdown
+from atbmw_tool.simulate.metrics import alpha_I, alpha_II, nrte, tracking_metrics
+
+from .conftest import PAPER
+
+MODELS = PAPER / "models"
+PLANT_II = MODELS / "B_catII.yaml"
+runner = CliRunner()
+
+
+def invoke(*args):
+    r = runner.invoke(app, [str(a) for a in args])
+    assert r.exit_code == 0, r.output
+    return r
+
+
+def simulate_inputs(dest: Path, *, duration: float = 20.0) -> dict:
+    """Design a UIE-LQG, a plain LQG and a PID for B, and simulate them on B Category I/II.
+
+    Returns paths: ``uie``, ``lqg``, ``pid`` (controller specs) and ``runs`` (the five logs:
+    UIE-LQG on I and II, LQG on I and II, PID on I).
+    """
+    dest.mkdir(parents=True, exist_ok=True)
+    cfg = PAPER / "configs" / "table_II_B.yaml"
+    paths = {"uie": dest / "B.yaml", "lqg": dest / "B_lqg.yaml", "pid": dest / "pid.yaml"}
+    invoke("design", MODELS / "B_catI.yaml", "-c", cfg, "-o", paths["uie"])
+    invoke("design", MODELS / "B_catI.yaml", "-c", cfg, "--kind", "lqg", "-o", paths["lqg"])
+    invoke("tune-pid", MODELS / "B_catI.yaml", "-o", paths["pid"])
+    runs = []
+    for key, cats in (("uie", ("I", "II")), ("lqg", ("I", "II")), ("pid", ("I",))):
+        for cat in cats:
+            out = dest / f"{key}_cat{cat}.parquet"
+            invoke("simulate", paths[key], "--plant", MODELS / f"B_cat{cat}.yaml", "-r", "high-lift",
+                   "--actuator", "B", "--duration", duration, "-o", out)
+            runs.append(out)
+    paths["runs"] = runs
+    return paths
+
+
+@pytest.fixture(scope="module")
+def inputs(tmp_path_factory):
+    return simulate_inputs(tmp_path_factory.mktemp("inputs"))
+
+
+def _build(inputs, out: Path, **kw):
+    kw.setdefault("controllers", [inputs["uie"], inputs["lqg"], inputs["pid"]])
+    kw.setdefault("plant", PLANT_II)
+    kw.setdefault("command", "atbmw report runs -o out")
+    return build_report(inputs["runs"], out, **kw)
+
+
+@pytest.fixture(scope="module")
+def report(inputs, tmp_path_factory):
+    return _build(inputs, tmp_path_factory.mktemp("report") / "out")
+
+
+class _Imgs(HTMLParser):
+    def __init__(self):
+        super().__init__()
+        self.srcs, self.tags = [], []
+
+    def handle_starttag(self, tag, attrs):
+        self.tags.append(tag)
+        if tag == "img":
+            self.srcs.append(dict(attrs)["src"])
+
+
+def _imgs(html_text: str) -> _Imgs:
+    p = _Imgs()
+    p.feed(html_text)
+    return p
+
+
+def _md_table(md: str, first_header: str) -> list[list[str]]:
+    """Rows (cells stripped) of the Markdown table whose first header cell is ``first_header``."""
+    lines = md.splitlines()
+    for i, line in enumerate(lines):
+        if line.startswith(f"| {first_header} |"):
+            head = [c.strip() for c in line.strip("|").split(" | ")]
+            rows = []
+            for row in lines[i + 2:]:
+                if not row.startswith("|"):
+                    break
+                rows.append([c.strip().strip("`") for c in row.strip().strip("|").split(" | ")])
+            return [head] + rows
+    raise AssertionError(f"no table starting with {first_header!r}")
+
+
+# ----------------------------------------------------------------- figures
+
+EXPECTED_COUNTS = {"tracking": 1, "rtd": 1, "d_e_hat": 1, "u_c": 1, "bode": 3, "small_gain": 2}
+
+
+def test_every_expected_figure_is_written(report):
+    counts = {k: len(v) for k, v in report.figures_by_kind.items()}
+    assert counts == EXPECTED_COUNTS
+    assert len(report.figures) == sum(EXPECTED_COUNTS.values())
+    assert all(p.parent.name == "figures" and p.parent.parent == report.html.parent
+               for p in report.figures)
+
+
+def test_figures_are_nontrivial_pngs(report):
+    import matplotlib.image as mpimg
+
+    for p in report.figures:
+        data = p.read_bytes()
+        assert len(data) > 5_000, p
+        assert data[:8] == b"\x89PNG\r\n\x1a\n", p
+        img = mpimg.imread(p)
+        rgb = np.round(img[..., :3] * 255).astype(np.uint32)
+        colours = np.unique((rgb[..., 0] << 16) | (rgb[..., 1] << 8) | rgb[..., 2])
+        assert colours.size > 2, p
+        # No software tag: the file does not change with the build environment's text chunks.
+        assert b"Software" not in data, p
+
+
+def test_html_is_self_contained_and_shows_every_figure(report):
+    text = report.html.read_text()
+    parsed = _imgs(text)
+    rel = sorted(p.relative_to(report.html.parent).as_posix() for p in report.figures)
+    assert sorted(parsed.srcs) == rel
+    for src in parsed.srcs:
+        assert (report.html.parent / src).is_file()
+    assert "<style>" in text and "script" not in parsed.tags and "link" not in parsed.tags
+    assert "http://" not in text and "https://" not in text and "//" not in "".join(parsed.srcs)
+    assert 'http-equiv="Content-Security-Policy"' in text
+
+
+def test_markdown_links_every_figure(report):
+    md = report.markdown.read_text()
+    for p in report.figures:
+        assert f"](figures/{p.name})" in md
+
+
+# ----------------------------------------------------------------- tables
+
+def test_nrte_table_equals_independent_metric(report, inputs):
+    md = report.markdown.read_text()
+    table = _md_table(md, "controller")
+    head, rows = table[0], table[1:]
+    assert head[-1] == "NRTE \\[%\\]"
+    by_runs = {(r[head.index("Group 1 run")], r[head.index("Group 2 run")]): r for r in rows}
+    for key in ("uie", "lqg"):
+        log_I = read_log(inputs["runs"][0 if key == "uie" else 2])
+        log_II = read_log(inputs["runs"][1 if key == "uie" else 3])
+        y1, y2, r = log_I.columns["y"], log_II.columns["y"], log_I.columns["r"]
+        value = nrte(y1, y2, r)
+        row = by_runs[(f"{key}_catI.parquet", f"{key}_catII.parquet")]
+        assert row[-1] == f"{value:.4f}"
+        pair = next(p for p in report.pairs if p.group1 == f"{key}_catI.parquet")
+        assert pair.nrte_percent == value
+        assert pair.alpha_I == alpha_I(y1, r) and pair.alpha_II == alpha_II(y2, y1)
+    uie = next(p for p in report.pairs if p.group1 == "uie_catI.parquet")
+    lqg = next(p for p in report.pairs if p.group1 == "lqg_catI.parquet")
+    # The point of the paper: the UIE makes the loop far less sensitive to the mismatch.
+    assert uie.nrte_percent < lqg.nrte_percent
+
+
+def test_run_table_equals_tracking_metrics(report, inputs):
+    assert [r.run for r in report.runs] == [p.name for p in inputs["runs"]]
+    for row, path in zip(report.runs, inputs["runs"]):
+        log = read_log(path)
+        m = tracking_metrics(log.columns["t"], log.columns["y"], log.columns["r"])
+        assert (row.rms_error, row.max_error, row.iae) == (m.rms_error, m.max_error, m.iae)
+        assert row.unit == "mm"
+    table = _md_table(report.markdown.read_text(), "run")
+    assert table[1][table[0].index("RMS error")] == f"{report.runs[0].rms_error:.6g}"
+
+
+def test_group_1_is_the_nominal_plant_run(report):
+    roles = {r.run: r.role for r in report.runs}
+    assert roles["uie_catI.parquet"].startswith("Group 1")
+    assert roles["uie_catII.parquet"].startswith("Group 2")
+    assert roles["pid_catI.parquet"] == "unpaired"
+    assert all("nominal model" in p.rule for p in report.pairs)
+
+
+def test_group_1_by_file_name_without_controllers_and_in_any_order(inputs, tmp_path):
+    runs = list(reversed(inputs["runs"]))
+    res = build_report(runs, tmp_path / "out")
+    assert {(p.group1, p.group2) for p in res.pairs} == {
+        ("uie_catI.parquet", "uie_catII.parquet"), ("lqg_catI.parquet", "lqg_catII.parquet")}
+    assert all(p.rule == "plant file named *catI*" for p in res.pairs)
+    assert res.controllers == () and res.figures_by_kind["bode"] == ()
+
+
+def test_margins_table_matches_the_numerics(report, inputs):
+    ctrl = atbmw_tool.load(inputs["uie"])
+    plant = atbmw_tool.load(PLANT_II)
+    m = atbmw_tool.margins(ctrl, plant)
+    from atbmw_tool.design.robustness import check_robustness
+
+    rob = check_robustness(ctrl, plant)
+    row = next(r for r in report.controllers if r.controller == "B")
+    assert row.phase_margin == m.phase_margin and row.Ms == m.Ms and row.stable
+    assert row.small_gain_margin == rob.margin and row.small_gain_holds == rob.small_gain_holds
+    pid = next(r for r in report.controllers if r.kind == "pid")
+    assert pid.small_gain_margin is None
+    table = _md_table(report.markdown.read_text(), "controller")  # the first such table is NRTE
+    md = report.markdown.read_text()
+    assert f"{m.phase_margin:.2f} deg @ {m.gain_crossover_frequency:.4g} rad/s" in md
+    assert f"{m.gain_margin_db:.2f} dB @ {m.phase_crossover_frequency:.4g} rad/s" in md
+    assert table
+
+
+def test_provenance_block(report, inputs):
+    md = report.markdown.read_text()
+    for p in [*inputs["runs"], inputs["uie"], inputs["lqg"], inputs["pid"], PLANT_II]:
+        assert hashlib.sha256(Path(p).read_bytes()).hexdigest() in md, p
+    meta = read_log(inputs["runs"][0]).metadata
+    assert meta["controller"]["sha256"] in md and meta["plant"]["sha256"] in md
+    assert f"atbmw\\_tool {atbmw_tool.__version__}" in md
+    deps = _md_table(md, "package")
+    assert ["numpy", meta["provenance"]["dependencies"]["numpy"], "all runs"] in deps
+    assert "atbmw report runs -o out" in md
+
+
+# ----------------------------------------------------------------- determinism
+
+@pytest.fixture(scope="module")
+def again(inputs, tmp_path_factory):
+    return _build(inputs, tmp_path_factory.mktemp("again") / "out")
+
+
+def test_two_builds_are_byte_identical(report, again):
+    assert again.markdown.read_bytes() == report.markdown.read_bytes()
+    assert again.html.read_bytes() == report.html.read_bytes()
+    assert [p.name for p in again.figures] == [p.name for p in report.figures]
+    for a, b in zip(report.figures, again.figures):
+        assert a.read_bytes() == b.read_bytes(), a.name
+
+
+def test_rebuilding_in_place_gives_the_same_files(inputs, again):
+    out = again.html.parent
+    md, html = again.markdown.read_bytes(), again.html.read_bytes()
+    second = _build(inputs, out)
+    assert second.markdown.read_bytes() == md and second.html.read_bytes() == html
+    assert not [p for p in out.rglob(".*")]  # no temporary files left behind
+
+
+# ----------------------------------------------------------------- pairing edge cases
+
+def test_runs_on_different_time_grids_are_not_paired(inputs, tmp_path):
+    log = read_log(inputs["runs"][1])
+    short = tmp_path / "uie_catII_short.parquet"
+    write_log(short, {k: v[: v.size // 2] for k, v in log.columns.items()}, units=log.units,
+              metadata={k: v for k, v in log.metadata.items() if k != "units"})
+    res = build_report([inputs["runs"][0], short], tmp_path / "out")
+    assert res.pairs == () and any("different time grids" in n for n in res.notes)
+    assert "different time grids" in res.markdown.read_text()
+    assert res.figures_by_kind["rtd"] == ()
+    # The UIE estimate is still shown for both runs (unpaired).
+    assert len(res.figures_by_kind["d_e_hat"]) == 1
+
+
+def test_csv_log_without_metadata(tmp_path):
+    t = np.linspace(0, 1, 101)
+    p = tmp_path / "bench.csv"
+    rows = "\n".join(f"{a},{np.sin(a)},{np.sin(a) * 0.98},{0.1 * a}" for a in t)
+    p.write_text("t [s],r [mm],y [mm],u [V]\n" + rows + "\n")
+    res = build_report([p], tmp_path / "out")
+    assert res.runs[0].unit == "mm" and res.pairs == ()
+    assert res.runs[0].controller == "unknown controller"
+    assert len(res.figures_by_kind["tracking"]) == 1 and res.figures_by_kind["d_e_hat"] == ()
+
+
+# ----------------------------------------------------------------- bad inputs
+
+def _columns(n=50):
+    t = np.arange(n) * 0.01
+    return {"t": t, "r": np.ones(n), "y": np.ones(n) * 0.9, "u": np.zeros(n)}
+
+
+@pytest.mark.parametrize("drop", ["t", "r", "y", "u"])
+def test_log_missing_a_column_names_file_and_column(tmp_path, drop):
+    cols = _columns()
+    del cols[drop]
+    p = write_log(tmp_path / "ident.parquet", cols)
+    with pytest.raises(DataError) as exc:
+        build_report([p], tmp_path / "out")
+    line = exc.value.one_line()
+    assert str(p) in line and f"column '{drop}'" in line and "not a simulation log" in line
+    assert not (tmp_path / "out").exists()  # nothing is created for bad inputs
+
+
+def test_nan_in_log_is_a_data_error(tmp_path):
+    cols = _columns()
+    cols["y"][7] = np.nan
+    p = write_log(tmp_path / "nan.parquet", cols)
+    with pytest.raises(DataError, match="row 7"):
+        build_report([p], tmp_path / "out")
+
+
+@pytest.mark.parametrize("name, content", [("run.parquet", b"not parquet at all"),
+                                           ("run.yaml", b"kind: state_space\n"),
+                                           ("empty.csv", b""),
+                                           ("text.csv", b"t,r,y,u\n0,1,a,0\n")])
+def test_unreadable_logs_raise_data_error(tmp_path, name, content):
+    p = tmp_path / name
+    p.write_bytes(content)
+    with pytest.raises(DataError) as exc:
+        build_report([p], tmp_path / "out")
+    assert str(p) in exc.value.one_line()
+
+
+def test_missing_log_file(tmp_path):
+    with pytest.raises(DataError, match="not found"):
+        build_report([tmp_path / "nope.parquet"], tmp_path / "out")
+
+
+def test_out_dir_parent_missing(inputs, tmp_path):
+    out = tmp_path / "no" / "such" / "dir"
+    with pytest.raises(DataError) as exc:
+        build_report(inputs["runs"][:1], out)
+    line = exc.value.one_line()
+    assert "does not exist" in line and "\n" not in line
+    assert not (tmp_path / "no").exists()
+
+
+def test_out_dir_is_a_file(inputs, tmp_path):
+    out = tmp_path / "file"
+    out.write_text("x")
+    with pytest.raises(DataError, match="not a directory"):
+        build_report(inputs["runs"][:1], out)
+
+
+def test_out_dir_is_created(inputs, tmp_path):
+    res = build_report(inputs["runs"][:1], tmp_path / "new")
+    assert res.markdown.is_file() and (tmp_path / "new" / "figures").is_dir()
+
+
+def test_bad_controller_and_plant_specs(inputs, tmp_path):
+    with pytest.raises(SpecError, match="expected"):
+        build_report([], tmp_path / "o1", controllers=[MODELS / "B_catI.yaml"], plant=PLANT_II)
+    with pytest.raises(SpecError, match="expected"):
+        build_report([], tmp_path / "o2", controllers=[inputs["uie"]], plant=inputs["pid"])
+    with pytest.raises(AtbmwError):
+        build_report([], tmp_path / "o3", controllers=[tmp_path / "missing.yaml"], plant=PLANT_II)
+
+
+def test_nothing_to_report_and_duplicates(inputs, tmp_path):
+    with pytest.raises(DataError, match="nothing to report"):
+        build_report([], tmp_path / "out")
+    with pytest.raises(DataError, match="given twice"):
+        build_report([inputs["runs"][0], inputs["runs"][0]], tmp_path / "out")
+
+
+def test_controllers_without_plant_only_note_it(inputs, tmp_path):
+    res = build_report([], tmp_path / "out", controllers=[inputs["uie"]])
+    assert res.controllers == () and "No plant was given" in res.markdown.read_text()
+
+
+def test_report_modules_do_not_import_matplotlib():
+    code = ("import sys, atbmw_tool.report.build, atbmw_tool.report.html, "
+            "atbmw_tool.report.tables, atbmw_tool.report.figures; "
+            "print(any(m.startswith('matplotlib') for m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
+
+
+# ----------------------------------------------------------------- helpers
+
+def test_fmt_and_markdown_escaping():
+    assert fmt(float("nan")) == "n/a" and fmt(None) == "n/a"
+    assert fmt(float("inf")) == "inf" and fmt(-float("inf")) == "-inf"
+    assert fmt(-1e-9, ".2f") == "0.00" and fmt(True) == "yes"
+    assert fmt_at(3.14159, 2.0, ".2f", "deg") == "3.14 deg @ 2 rad/s"
+    assert fmt_at(float("inf"), float("nan"), ".2f", "dB") == "inf dB"
+    md = to_markdown([Table(headers=("a|b", "c"), rows=(("x|y", "p_q"),), code_columns=frozenset({1}))])
+    assert "a\\|b" in md and "x\\|y" in md and "`p_q`" in md
+    with pytest.raises(ValueError):
+        Table(headers=("a",), rows=(("1", "2"),))
+
+
+def test_envelope_keeps_extremes():
+    x = np.arange(1_000_000, dtype=float)
+    y = np.sin(x / 5e4)
+    y[123_457] = 9.0
+    y[876_543] = -9.0
+    xe, ye = envelope(x, y, max_points=2_000)
+    assert xe.size <= 2_100 and ye.max() == 9.0 and ye.min() == -9.0
+    assert xe[0] == 0 and xe[-1] == x[-1] and np.all(np.diff(xe) > 0)
+
+
+# ----------------------------------------------------------------- index page
+
+def test_report_index(tmp_path, report):
+    root = tmp_path / "paper"
+    (root / "sub").mkdir(parents=True)
+    (root / "table_II.csv").write_text("actuator,gain,value\nB,K_x[1],18.71\nB,<script>,1\n")
+    (root / "table_II.md").write_text("| a |\n|---|\n| 1 |\n")
+    (root / "sub" / "b.csv").write_text("x\n1\n")
+    (root / "sub" / "fig a.png").write_bytes(report.figures[0].read_bytes())
+    (root / ".hidden.csv").write_text("h\n1\n")
+    import shutil
+
+    shutil.copytree(report.html.parent, root / "report_B")
+    out = report_index(root)
+    assert out == root / "index.html"
+    text = out.read_text()
+    assert "<td>&lt;script&gt;</td>" in text and "<script" not in text
+    assert "18.71" in text and ".hidden" not in text
+    assert 'href="sub/fig%20a.png"' in text and 'src="sub/fig%20a.png"' in text
+    assert 'href="report_B/report.html"' in text and 'href="table_II.md"' in text
+    hrefs = [line for line in text.splitlines() if line.startswith("<h3><a href=")]
+    assert hrefs == sorted(hrefs, key=lambda s: s.split('"')[1]) and len(hrefs) == 2
+    assert "http://" not in text and "https://" not in text
+    first = out.read_bytes()
+    assert report_index(root).read_bytes() == first  # its own index.html is not listed
+
+
+def test_report_index_bad_dir(tmp_path):
+    with pytest.raises(DataError, match="not an existing directory"):
+        report_index(tmp_path / "missing")
+    f = tmp_path / "f"
+    f.write_text("")
+    with pytest.raises(DataError, match="not a directory"):
+        report_index(f)
+
+
+def test_csv_table_limits(tmp_path):
+    p = tmp_path / "big.csv"
+    p.write_text("a,b\n" + "".join(f"{i},{i * 2}\n" for i in range(300)))
+    t = csv_table(p, max_rows=10)
+    assert len(t.rows) == 10 and "290 more rows" in t.caption and t.numeric_columns == {0, 1}
+    bad = tmp_path / "bad.csv"
+    bad.write_bytes(b"\xff\xfe\x00a")
+    with pytest.raises(DataError):
+        csv_table(bad)
+
+
+def test_metadata_is_plain_json(report):
+    # The result is plain data: usable from a notebook or serialized by a CLI.
+    from dataclasses import asdict
+
+    json.dumps([asdict(r) for r in (*report.runs, *report.pairs, *report.controllers)])
+
+
+def test_plant_in_other_units_is_refused_before_writing(inputs, tmp_path):
+    plant = tmp_path / "B_catII_m.yaml"
+    plant.write_text(PLANT_II.read_text().replace("unit: mm", "unit: m"))
+    with pytest.raises(SpecError, match="plant units") as exc:
+        build_report(inputs["runs"][:1], tmp_path / "out", controllers=[inputs["uie"]], plant=plant)
+    assert str(plant) in exc.value.one_line()
+    assert not (tmp_path / "out").exists()
+
+
+def test_small_gain_on_the_nominal_plant_draws_without_mismatch(inputs, tmp_path):
+    # On its own nominal model M(jw) = 0 everywhere: nothing to draw on a log axis, no crash.
+    res = build_report([], tmp_path / "out", controllers=[inputs["uie"]], plant=MODELS / "B_catI.yaml")
+    (fig,) = res.figures_by_kind["small_gain"]
+    assert fig.stat().st_size > 5_000
+    assert res.controllers[0].small_gain_holds
