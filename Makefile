@@ -1,44 +1,123 @@
-# atbmw: every target bootstraps .venv from python3 when it is missing.
+# atbmw: the paper pipeline with real file dependencies, plus set-up, tests and benchmarks.
+# Every target bootstraps .venv from python3 when it is missing.
 PYTHON ?= python3
+# Two cores: independent stages run side by side; output stays grouped per target.
+MAKEFLAGS += --jobs=2 --output-sync=target
 VENV   := .venv
 PY     := $(VENV)/bin/python
 ATBMW  := $(VENV)/bin/atbmw
-PAPER  := build/paper
+STAMP  := $(VENV)/.stamp
 
-.PHONY: help venv test test-slow paper schema bench fuzz clean
+PAPER   := build/paper
+DATA    := datasets/paper
+SYN     := datasets/synthetic
+MODELS  := $(sort $(wildcard $(DATA)/models/*.yaml))
+NAMES   := $(notdir $(basename $(MODELS)))
+CONFIGS := $(sort $(wildcard $(DATA)/configs/*.yaml))
+PUB     := $(DATA)/published.yaml
+PNEU    := configs/pneumatic_cylinder.yaml configs/pneumatic_design.yaml
+
+DATASETS   := $(NAMES:%=$(SYN)/%.stamp)
+IDENTIFIED := $(NAMES:%=$(PAPER)/identified/%.yaml)
+T_IDENT    := $(PAPER)/table_I_identified.csv
+T_DESIGN   := $(PAPER)/table_II.csv
+T_ROBUST   := $(PAPER)/robustness_table_II.csv
+T_TUNE     := $(PAPER)/table_III.csv
+T_SIM      := $(PAPER)/table_IV.csv
+REPORT     := $(PAPER)/report/report.html
+INDEX      := $(PAPER)/index.html
+CHECK      := $(PAPER)/check.txt
+
+.PHONY: help venv test test-slow paper datasets identify design tune simulate report schema bench fuzz clean
 
 help:
-	@echo "make paper     regenerate the paper's tables into $(PAPER)/ and check them"
-	@echo "make test      run the test suite (fast; slow checks: make test-slow)"
-	@echo "make test-slow run the slow checks too"
-	@echo "make schema    write JSON Schemas of the specs into configs/schemas/"
-	@echo "make bench     run the benchmarks (each prints its ratio to a baseline)"
-	@echo "make clean     remove build/ and .venv/"
+	@echo "make paper      the whole pipeline into $(PAPER)/, ending with 'atbmw paper --check'"
+	@echo "make test       the test suite (fast; the slow checks: make test-slow)"
+	@echo "make datasets   synthetic PRBS/chirp logs of every Table I model ($(SYN)/)"
+	@echo "make identify   Table I identified back from those logs ($(PAPER)/identified/)"
+	@echo "make design     Tables II and V from the printed and the identified models"
+	@echo "make tune       Tables III and VI (PIDF tuned to a 60 deg phase margin)"
+	@echo "make simulate   Groups 1 and 2 for every actuator and controller, the pneumatic case"
+	@echo "make report     $(PAPER)/report/report.html and $(PAPER)/index.html"
+	@echo "make schema     JSON Schemas of the specs into configs/schemas/"
+	@echo "make bench      every benchmark (each prints its ratio to a baseline)"
+	@echo "make fuzz       a long hypothesis campaign (ATBMW_FUZZ_EXAMPLES=20000)"
+	@echo "make clean      remove build/, the synthetic logs and .venv/"
 
-# The stamp depends on pyproject.toml, so a dependency change reinstalls.
-$(VENV)/.stamp: pyproject.toml
+# --- set-up: the stamp depends on pyproject.toml, so a dependency change reinstalls.
+$(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e ".[test]"
 	@touch $@
 
-venv: $(VENV)/.stamp
+venv: $(STAMP)
 
-test: $(VENV)/.stamp
+test: $(STAMP)
 	$(PY) -m pytest
 
-test-slow: $(VENV)/.stamp
+test-slow: $(STAMP)
 	$(PY) -m pytest -m "slow or not slow"
 
-paper: $(VENV)/.stamp
-	$(ATBMW) paper --check -o $(PAPER)
-	@echo "paper tables: $(PAPER)/ (table_II.md, table_V.md, robustness_table_II.md)"
+# --- the paper pipeline. Stages exchange files; `make` reruns only what changed.
+datasets: $(DATASETS)
+$(SYN)/%.stamp: $(DATA)/models/%.yaml | $(STAMP)
+	$(ATBMW) datasets generate --model $* -o $(SYN)
+	@touch $@
 
-schema: $(VENV)/.stamp
+identify: $(IDENTIFIED) $(T_IDENT)
+$(PAPER)/identified/%.yaml: $(SYN)/%.stamp | $(STAMP)
+	@mkdir -p $(@D)
+	$(ATBMW) identify $(SYN)/$*_prbs_40dB_estimation.parquet \
+	  --validation $(SYN)/$*_prbs_40dB_validation.parquet --quiet -o $@
+
+# The identified models, compared with the printed ones and redesigned into Tables II and V.
+$(PAPER)/table_I_identified.csv $(PAPER)/table_II_identified.csv $(PAPER)/table_V_identified.csv &: \
+    $(IDENTIFIED) $(CONFIGS) $(PUB) | $(STAMP)
+	$(ATBMW) paper --stage identify -o $(PAPER) > /dev/null
+
+design: $(T_DESIGN) $(T_ROBUST) $(T_IDENT)
+$(PAPER)/table_II.csv $(PAPER)/table_V.csv &: $(MODELS) $(CONFIGS) $(PUB) | $(STAMP)
+	$(ATBMW) paper --stage design -o $(PAPER) > /dev/null
+$(T_ROBUST): $(T_DESIGN) | $(STAMP)
+	$(ATBMW) paper --stage robustness -o $(PAPER) > /dev/null
+
+tune: $(T_TUNE)
+$(PAPER)/table_III.csv $(PAPER)/table_VI.csv &: $(MODELS) $(PUB) | $(STAMP)
+	$(ATBMW) paper --stage pid -o $(PAPER) > /dev/null
+
+simulate: $(T_SIM)
+$(PAPER)/table_IV.csv $(PAPER)/pneumatic_case.csv &: $(T_DESIGN) $(T_TUNE) $(PNEU) | $(STAMP)
+	$(ATBMW) paper --stage simulate -o $(PAPER) > /dev/null
+
+# The report covers actuator B (all its controllers, Groups 1 and 2) and the pneumatic case.
+REPORT_RUNS = $(sort $(wildcard $(PAPER)/runs/B_*.parquet)) $(sort $(wildcard $(PAPER)/runs/pneumatic_*.parquet))
+report: $(INDEX)
+$(REPORT): $(T_SIM) | $(STAMP)
+	$(ATBMW) report $(REPORT_RUNS) -c $(PAPER)/controllers/table_II_B.yaml \
+	  -c $(PAPER)/controllers/pid_table_III_B.yaml --plant $(DATA)/models/B_catII.yaml \
+	  --title "atbmw: the paper's simulations, actuator B and the pneumatic cylinder" -o $(PAPER)/report
+$(INDEX): $(REPORT) $(T_DESIGN) $(T_ROBUST) $(T_TUNE) $(T_IDENT) | $(STAMP)
+	$(PY) -c "from atbmw_tool.report.build import report_index; report_index('$(PAPER)')"
+
+# The gate: every table regenerated above, against the published values.
+$(CHECK): $(INDEX) $(T_SIM) $(T_DESIGN) $(T_ROBUST) $(T_TUNE) $(T_IDENT) | $(STAMP)
+	$(ATBMW) paper --check --reuse -o $(PAPER) > $@.tmp || (cat $@.tmp; rm -f $@.tmp; exit 1)
+	@mv $@.tmp $@
+	@cat $@
+	@echo "paper tables and figures: $(PAPER)/index.html (tables: $(PAPER)/*.md, report: $(REPORT))"
+
+# No recipe of its own, so `make -q paper` answers 0 once everything is up to date.
+paper: $(CHECK)
+
+schema: $(STAMP)
 	$(ATBMW) schema -o configs/schemas
 
-bench: $(VENV)/.stamp
-	@for b in benchmarks/bench_*.py; do echo "== $$b"; $(PY) $$b || exit 1; done
+bench: $(STAMP)
+	@status=0; for b in benchmarks/bench_*.py; do echo "== $$b"; $(PY) $$b || status=1; done; exit $$status
+
+fuzz: $(STAMP)
+	ATBMW_FUZZ_EXAMPLES=20000 $(PY) -m pytest tests/test_fuzz_loaders.py tests/test_expressions.py -q
 
 clean:
-	rm -rf build $(VENV)
+	rm -rf build $(VENV) $(SYN)/*.parquet $(SYN)/*.stamp
