@@ -83,3 +83,7 @@ class ExpressionError(AtbmwError):
 
 class CheckFailed(AtbmwError):
     """A verification (robustness check, paper gate) ran and did not pass."""
+
+
+class AtbmwWarning(UserWarning):
+    """A soft problem the user should know about (the CLI prints it as one ``warning:`` line)."""

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import DataError, IdentificationError
+from .errors import AtbmwWarning, DataError, IdentificationError
 from .io.atomic import check_output_path
 from .io.convert import load, provenance, save, sha256_file
 from .io.logs import read_log, require_uniform_time, write_log
@@ -21,6 +21,34 @@ from .models import Signal
 __all__ = ["LogSelection", "read_record", "identify_file", "generate_datasets", "parse_fix"]
 
 DETRENDS = ("none", "mean", "linear")
+
+#: Peak memory of a fit per sample, measured (0.44 GB for 1e6 samples, companion, 3 starts,
+#: K and x0 estimated), with margin. A 10-million-sample log needs about 5 GB.
+BYTES_PER_SAMPLE = 500
+
+
+def physical_memory() -> int:
+    """Installed memory in bytes (0 when unknown)."""
+    import os
+
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        return 0
+
+
+def check_memory(n_samples: int, source: str, max_bytes: int | None = None) -> int:
+    """Refuse a fit up front when its estimated peak memory exceeds ``max_bytes``.
+
+    ``max_bytes`` defaults to 80 % of the installed memory. Returns the estimate.
+    """
+    need = int(n_samples) * BYTES_PER_SAMPLE
+    limit = max_bytes if max_bytes is not None else int(0.8 * physical_memory())
+    if limit and need > limit:
+        raise DataError(f"identifying {n_samples:,} samples needs about {need / 1e9:.1f} GB, more "
+                        f"than the {limit / 1e9:.1f} GB allowed", source=source,
+                        hint="cut the log with --range, decimate it, or raise --max-memory")
+    return need
 
 
 class LogSelection:
@@ -51,7 +79,7 @@ def _unit(log, column: str, flag: str | None, what: str, path: str) -> str:
     unit = recorded or flag
     if not unit:
         warnings.warn(f"{path}: no unit for {what} column '{column}'; recorded as 'unknown' "
-                      f"(give --{what}-unit)", stacklevel=3)
+                      f"(give --{what}-unit)", AtbmwWarning, stacklevel=3)
         return "unknown"
     return unit
 
@@ -164,7 +192,8 @@ def identify_file(log_path: Path, output: Path, sel: LogSelection, *, structure:
                   order: int = 2, fix: dict | None = None, focus: str = "prediction",
                   initial_state: str = "estimate", init: str = "auto",
                   validation: Path | None = None, plot_dir: Path | None = None,
-                  allow_poor_fit: bool = False, progress=None, command: str | None = None):
+                  allow_poor_fit: bool = False, progress=None, command: str | None = None,
+                  max_memory: int | None = None):
     """Identify a model from a log and write it as a model spec (plus optional plots)."""
     from .identify import identify
 
@@ -173,6 +202,7 @@ def identify_file(log_path: Path, output: Path, sel: LogSelection, *, structure:
         raise DataError(f"plot directory's parent '{Path(plot_dir).parent}' does not exist",
                         source=str(plot_dir))
     t, u, y, sig_in, sig_out, info = read_record(log_path, sel)
+    check_memory(t.size, str(log_path), max_memory)
     val, val_info = None, None
     if validation is not None:
         tv, uv, yv, vin, vout, val_info = read_record(validation, sel)

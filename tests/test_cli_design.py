@@ -166,3 +166,12 @@ def test_python_m_entry_point():
 
     r = subprocess.run([sys.executable, "-m", "atbmw_tool", "--version"], capture_output=True, text=True)
     assert r.returncode == 0 and __version__ in r.stdout
+
+
+def test_nearly_uncontrollable_model_warns_with_condition_number(tmp_path):
+    # two modes 1e-9 apart in the input direction: controllable, but barely
+    m = tmp_path / "m.yaml"
+    m.write_text(MODEL.replace("A: [[0, 1], [0.0006, -14.75]]", "A: [[-1, 0], [0, -1.0001]]")
+                 .replace("B: [[0.099], [11.36]]", "B: [[1], [1.0e-5]]").replace("C: [[1, 0]]", "C: [[1, 1]]"))
+    r = runner.invoke(app, ["design", str(m), "-o", str(tmp_path / "c.yaml")])
+    assert "warning: the model is nearly uncontrollable: condition number" in r.output

@@ -137,3 +137,32 @@ def test_identify_emps_from_the_cli(tmp_path):
     gtau = 35.15
     M = gtau / model.B[1, 0]
     assert 85 < M < 115  # published IDIM-LS 95.1 kg; the linear model also absorbs Coulomb friction
+
+
+def test_identify_refuses_up_front_with_the_memory_estimate(tmp_path, synthetic):
+    out = tmp_path / "m.yaml"
+    r = invoke("identify", synthetic / "M_catI_prbs_40dB_estimation.parquet", "--max-memory", "0.001",
+               "-o", out)
+    assert r.exit_code == 1 and "needs about 0.0 GB" in r.output and "--max-memory" in r.output
+    assert not out.exists()
+
+
+@pytest.mark.slow
+def test_ten_million_samples_fit_within_memory(tmp_path):
+    """Limits: a 10-million-sample log is identified (about 5 GB, a few minutes)."""
+    import resource
+
+    from atbmw_tool.identify import prbs, synthetic_record
+
+    truth = load(PAPER / "models" / "M_catI.yaml")
+    n = 10_000_000
+    t = np.arange(n) * 1e-3
+    u = prbs(n, 1e-3, seed=5, max_integral_s=0.5)
+    y, _ = synthetic_record(truth, t, u, snr_db=40, seed=6)
+    log = tmp_path / "big.parquet"
+    write_log(log, {"t": t, "u": u, "y": y}, units={"t": "s", "u": "V", "y": "mm"})
+    del t, u, y
+    r = invoke("identify", log, "--quiet", "-o", tmp_path / "big.yaml")
+    assert r.exit_code == 0, r.output
+    assert resource.getrusage(resource.RUSAGE_SELF).ru_maxrss < 24e6  # KiB: under 24 GB
+    assert load(tmp_path / "big.yaml").A[1, 1] == pytest.approx(truth.A[1, 1], rel=1e-3)

@@ -38,29 +38,48 @@ def boundary(fn):
 
     @functools.wraps(fn)
     def wrapper(*args, **kwargs):
-        try:
-            return fn(*args, **kwargs)
-        except typer.Exit:
-            raise
-        except AtbmwError as exc:
-            if _state["debug"]:
-                raise
-            _err(f"error: {exc.one_line()}")
-            raise typer.Exit(1) from None
-        except OSError as exc:
-            if _state["debug"]:
-                raise
-            where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
-            _err(f"error: {where}{exc.strerror or exc}")
-            raise typer.Exit(1) from None
-        except KeyboardInterrupt:
-            _err("error: interrupted; no output was written and existing outputs are untouched")
-            raise typer.Exit(130) from None
-        except MemoryError:
-            _err("error: out of memory (cut the log with --range or use a shorter run)")
-            raise typer.Exit(1) from None
+        import warnings
+
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            try:
+                return _run(fn, args, kwargs)
+            finally:
+                # Soft problems (near-singular models, missing units, failed residual tests)
+                # are reported on stderr as one line each, after the command's own output.
+                seen = set()
+                for w in caught:
+                    text = " ".join(str(w.message).split())
+                    if text not in seen and not issubclass(w.category, DeprecationWarning):
+                        seen.add(text)
+                        _err(f"warning: {text}")
 
     return wrapper
+
+
+def _run(fn, args, kwargs):
+    """Call a command; the tool's errors become one line on stderr and an exit code."""
+    try:
+        return fn(*args, **kwargs)
+    except typer.Exit:
+        raise
+    except AtbmwError as exc:
+        if _state["debug"]:
+            raise
+        _err(f"error: {exc.one_line()}")
+        raise typer.Exit(1) from None
+    except OSError as exc:
+        if _state["debug"]:
+            raise
+        where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
+        _err(f"error: {where}{exc.strerror or exc}")
+        raise typer.Exit(1) from None
+    except KeyboardInterrupt:
+        _err("error: interrupted; no output was written and existing outputs are untouched")
+        raise typer.Exit(130) from None
+    except MemoryError:
+        _err("error: out of memory (cut the log with --range or use a shorter run)")
+        raise typer.Exit(1) from None
 
 
 def command_line() -> str:

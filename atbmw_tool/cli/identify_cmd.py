@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import warnings
 from enum import Enum
 from pathlib import Path
 from typing import Annotated, Optional
@@ -64,21 +63,21 @@ def identify(
     plot: Annotated[Optional[Path], typer.Option("--plot", help="Directory for fit.png and residuals.png.")] = None,
     allow_poor_fit: Annotated[bool, typer.Option("--allow-poor-fit", help="Exit 0 even if the fit failed.")] = False,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress display.")] = False,
+    max_memory: Annotated[Optional[float], typer.Option(
+        "--max-memory", help="Refuse fits estimated to need more GB (default: 80 % of RAM).")] = None,
 ):
     """Identify a continuous-time state-space model (prediction-error method, like ssest/pem)."""
     sel = iw.LogSelection(time=None if dt is not None else time, input=input, output=output_col,
                           dt=dt, input_unit=input_unit, output_unit=output_unit, t_range=t_range,
                           detrend=detrend.value)
-    with warnings.catch_warnings(record=True) as caught, count_progress("identifying", quiet) as bar:
-        warnings.simplefilter("always")
+    with count_progress("identifying", quiet) as bar:
         progress = (lambda nfev, cost: bar(min(nfev, 200), 200)) if bar else None
         res = iw.identify_file(log, output, sel, structure=structure.value, order=order,
                                fix=iw.parse_fix(fix), focus=focus.value,
                                initial_state=initial_state.value, init=init.value,
                                validation=validation, plot_dir=plot, allow_poor_fit=allow_poor_fit,
-                               progress=progress, command=command_line())
-    for w in caught:
-        typer.echo(f"warning: {w.message}", err=True)
+                               progress=progress, command=command_line(),
+                               max_memory=None if max_memory is None else int(max_memory * 1e9))
     params = ", ".join(f"{k} = {v:.6g} +- {res.std.get(k, 0.0):.2g}" for k, v in res.parameters.items())
     fit = res.fit.get("estimation", {})
     typer.echo(f"wrote {output}: {params}")
@@ -87,9 +86,13 @@ def identify(
                   + ")" if res.fit.get("validation") else ""))
     rt = res.residual_tests
     if not rt.passed:
-        typer.echo(f"warning: residual tests failed (autocorrelation max {rt.max_auto:.3g}, "
-                   f"cross-correlation max {rt.max_cross:.3g}, band {rt.band:.3g}); normal on real "
-                   "data with friction or closed-loop records", err=True)
+        import warnings
+
+        from ..errors import AtbmwWarning
+
+        warnings.warn(f"residual tests failed (autocorrelation max {rt.max_auto:.3g}, "
+                      f"cross-correlation max {rt.max_cross:.3g}, band {rt.band:.3g}); normal on real "
+                      "data with friction or closed-loop records", AtbmwWarning, stacklevel=1)
 
 
 datasets_app = typer.Typer(help="Synthetic datasets.", no_args_is_help=True)

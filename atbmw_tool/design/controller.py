@@ -19,7 +19,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ..errors import DesignError
+from ..errors import AtbmwWarning, DesignError
 from ..linalg import as_matrix, controllability, is_hurwitz, observability, transmission_zeros
 from ..models import LTISystem, StateSpaceModel, zoh
 from .config import DesignConfig
@@ -32,6 +32,8 @@ __all__ = ["UieLqgGains", "DesignChecks", "UieLqgController", "design_uie_lqg",
 
 #: Zeros with ``|Re z| <= IMAG_AXIS_ZERO_TOL * max(1, |z|)`` count as on the imaginary axis.
 IMAG_AXIS_ZERO_TOL = 1e-9
+#: Controllability/observability condition numbers above this draw a warning.
+NEAR_SINGULAR_COND = 1e8
 
 
 def _ro(a) -> np.ndarray:
@@ -298,6 +300,13 @@ def design_uie_lqg(model: StateSpaceModel, config: DesignConfig | None = None) -
     if not ok:
         raise DesignError("(C, A) is not observable (Assumption 2)", field="C",
                           hint=f"observability matrix condition number {o_cond:.3g}")
+    for what, cond in (("controllable", c_cond), ("observable", o_cond)):
+        if cond > NEAR_SINGULAR_COND:
+            import warnings
+
+            warnings.warn(f"the model is nearly un{what}: condition number {cond:.3g} (above "
+                          f"{NEAR_SINGULAR_COND:.0e}); the gains may be large and fragile",
+                          AtbmwWarning, stacklevel=2)
     zeros = transmission_zeros(A, B, C, model.D)
     on_axis = zeros[np.abs(zeros.real) <= IMAG_AXIS_ZERO_TOL * np.maximum(1.0, np.abs(zeros))]
     if on_axis.size:
