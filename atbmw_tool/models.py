@@ -222,3 +222,23 @@ def zoh(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray
     M[:n, n:] = B
     E = sla.expm(M * dt)
     return E[:n, :n], E[:n, n:]
+
+
+def require_siso_continuous(model, what: str, *, error=DesignError, strictly_proper: bool = False,
+                            field: str | None = None) -> StateSpaceModel:
+    """Check ``model`` is a continuous-time SISO :class:`StateSpaceModel` for ``what``.
+
+    ``what`` completes the messages ("the design", "tuning", "loop margins"); ``error`` is
+    the exception class to raise.
+    """
+    if not isinstance(model, StateSpaceModel):
+        raise error(f"{what} needs a state-space model, got {type(model).__name__}", field=field)
+    if model.dt is not None:
+        raise error(f"{what} needs a continuous-time model (domain: continuous)", field="domain",
+                    hint="convert the model with d2c first")
+    if not model.is_siso:
+        raise error(f"{what} supports single-input single-output models; this one has "
+                    f"{model.n_inputs} inputs and {model.n_outputs} outputs", field="B")
+    if strictly_proper and np.any(model.D):
+        raise error(f"{what} needs a strictly proper model (D = 0)", field="D")
+    return model

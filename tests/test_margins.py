@@ -176,9 +176,9 @@ def test_margin_errors():
     pid = paper_pid("table_III", "B")
     with pytest.raises(DesignError, match="a plant is needed"):
         loop_margins(pid)
-    with pytest.raises(DesignError, match="continuous-time plant"):
+    with pytest.raises(DesignError, match="continuous-time model"):
         loop_margins(pid, plant=plant.replace(dt=0.001))
-    with pytest.raises(DesignError, match="SISO plant"):
+    with pytest.raises(DesignError, match="single-input single-output"):
         loop_margins(pid, plant=StateSpaceModel(A=[[-1.0]], B=[[1.0, 2.0]], C=[[1.0]]))
     with pytest.raises(DesignError, match="at least 10 finite positive"):
         loop_margins(pid, plant=plant, w=[0.0, 1.0])

@@ -21,7 +21,7 @@ import numpy as np
 
 from ..errors import AtbmwWarning, DesignError
 from ..linalg import as_matrix, controllability, is_hurwitz, observability, transmission_zeros
-from ..models import LTISystem, StateSpaceModel, zoh
+from ..models import LTISystem, StateSpaceModel, require_siso_continuous, zoh
 from .config import DesignConfig
 from .kalman import kalman_gain
 from .lqi import feedforward_gain, lqi_gains
@@ -252,18 +252,6 @@ class UieLqgController:
         return check_robustness(self, plant, **kwargs)
 
 
-def _require_siso_continuous(model: StateSpaceModel) -> None:
-    if model.dt is not None:
-        raise DesignError("the design needs a continuous-time model (domain: continuous)",
-                          field="domain", hint="convert the model with d2c first")
-    if not model.is_siso:
-        raise DesignError(
-            f"the design supports single-input single-output models; this one has "
-            f"{model.n_inputs} inputs and {model.n_outputs} outputs", field="B")
-    if np.any(model.D):
-        raise DesignError("the design needs a strictly proper model (D = 0)", field="D")
-
-
 def design_uie_lqg(model: StateSpaceModel, config: DesignConfig | None = None) -> UieLqgController:
     """Design the UIE-integrated LQG servo for ``model``.
 
@@ -284,9 +272,7 @@ def design_uie_lqg(model: StateSpaceModel, config: DesignConfig | None = None) -
     -------
     UieLqgController
     """
-    if not isinstance(model, StateSpaceModel):
-        raise DesignError(f"design needs a state-space model, got {type(model).__name__}")
-    _require_siso_continuous(model)
+    require_siso_continuous(model, "the design", strictly_proper=True)
     config = config or DesignConfig()
     A, B, C = model.A, model.B, model.C
     n = model.n_states

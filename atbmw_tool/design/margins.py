@@ -31,7 +31,7 @@ from scipy.optimize import brentq, minimize_scalar
 
 from ..errors import DesignError
 from ..linalg import transmission_zeros
-from ..models import LTISystem, StateSpaceModel, evaluate_transfer
+from ..models import LTISystem, StateSpaceModel, evaluate_transfer, require_siso_continuous
 
 __all__ = ["MarginsResult", "loop_margins", "frequency_grid", "BANDWIDTH_DROP_DB"]
 
@@ -123,15 +123,7 @@ class _Loop:
 
 
 def _check_plant(plant) -> None:
-    if not isinstance(plant, StateSpaceModel):
-        raise DesignError(f"the plant must be a state-space model, got {type(plant).__name__}",
-                          field="plant")
-    if plant.dt is not None:
-        raise DesignError("loop margins need a continuous-time plant (domain: continuous)",
-                          field="domain", hint="convert the model with d2c first")
-    if not plant.is_siso:
-        raise DesignError(f"loop margins need a SISO plant; this one has {plant.n_inputs} inputs "
-                          f"and {plant.n_outputs} outputs", field="B")
+    require_siso_continuous(plant, "computing loop margins", field="plant")
 
 
 def _build_loop(loop, plant) -> _Loop:

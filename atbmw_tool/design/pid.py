@@ -76,7 +76,7 @@ import numpy as np
 
 from ..errors import DesignError
 from ..linalg import transmission_zeros
-from ..models import LTISystem, StateSpaceModel
+from ..models import LTISystem, StateSpaceModel, require_siso_continuous
 from .margins import MarginsResult, frequency_grid, loop_margins, siso_response
 
 __all__ = ["PidController", "PidTuneResult", "tune_pid", "crossover_limit", "PID_FORMS",
@@ -716,14 +716,7 @@ _FORM_LABEL = {"pidf": "PIDF", "pid": "PID", "pi": "PI", "pd": "PD"}
 
 
 def _validate(model, phase_margin, wc, form, b, c):
-    if not isinstance(model, StateSpaceModel):
-        raise DesignError(f"tuning needs a state-space model, got {type(model).__name__}")
-    if model.dt is not None:
-        raise DesignError("tuning needs a continuous-time model (domain: continuous)",
-                          field="domain", hint="convert the model with d2c first")
-    if not model.is_siso:
-        raise DesignError(f"tuning supports single-input single-output models; this one has "
-                          f"{model.n_inputs} inputs and {model.n_outputs} outputs", field="B")
+    require_siso_continuous(model, "tuning")
     pm = _number("phase_margin", phase_margin)
     if not 0 < pm < 90:
         raise DesignError(f"phase_margin must be strictly between 0 and 90 degrees, got {pm:g}",
