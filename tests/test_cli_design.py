@@ -175,3 +175,12 @@ def test_nearly_uncontrollable_model_warns_with_condition_number(tmp_path):
                  .replace("B: [[0.099], [11.36]]", "B: [[1], [1.0e-5]]").replace("C: [[1, 0]]", "C: [[1, 1]]"))
     r = runner.invoke(app, ["design", str(m), "-o", str(tmp_path / "c.yaml")])
     assert "warning: the model is nearly uncontrollable: condition number" in r.output
+
+
+def test_debug_flag_shows_the_traceback(tmp_path):
+    from atbmw_tool.errors import SpecError
+
+    r = runner.invoke(app, ["--debug", "design", str(tmp_path / "missing.yaml"), "-o", str(tmp_path / "c.yaml")])
+    assert r.exit_code != 0 and isinstance(r.exception, SpecError)
+    r = runner.invoke(app, ["design", str(tmp_path / "missing.yaml"), "-o", str(tmp_path / "c.yaml")])
+    assert r.exit_code == 1 and r.exception is None or isinstance(r.exception, SystemExit)

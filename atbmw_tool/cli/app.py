@@ -26,7 +26,14 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
 )
 
-_state = {"debug": False}
+def _debug() -> bool:
+    """Whether ``--debug`` was given (kept in the click context, not in a global)."""
+    import click
+
+    ctx = click.get_current_context(silent=True)
+    while ctx is not None and ctx.parent is not None:
+        ctx = ctx.parent
+    return bool(ctx is not None and isinstance(ctx.obj, dict) and ctx.obj.get("debug"))
 
 
 def _err(text: str) -> None:
@@ -64,12 +71,12 @@ def _run(fn, args, kwargs):
     except typer.Exit:
         raise
     except AtbmwError as exc:
-        if _state["debug"]:
+        if _debug():
             raise
         _err(f"error: {exc.one_line()}")
         raise typer.Exit(1) from None
     except OSError as exc:
-        if _state["debug"]:
+        if _debug():
             raise
         where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
         _err(f"error: {where}{exc.strerror or exc}")
@@ -95,12 +102,13 @@ def _version(value: bool):
 
 @app.callback()
 def main_callback(
+    ctx: typer.Context,
     version: Annotated[Optional[bool], typer.Option("--version", callback=_version,
                                                     is_eager=True, help="Show the version.")] = None,
     debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks on errors.")] = False,
 ):
     """atbmw: from actuator logs to a verified controller."""
-    _state["debug"] = debug
+    ctx.obj = {"debug": debug}
 
 
 # Commands live in their own modules and register on `app` when imported.
