@@ -26,14 +26,13 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
 )
 
-def _debug() -> bool:
-    """Whether ``--debug`` was given (kept in the click context, not in a global)."""
-    import click
+# The parsed --debug flag of the current invocation, set by the callback each time. Typer
+# (0.29) vendors click and exposes no public way to reach the current context from here.
+_invocation = {"debug": False}
 
-    ctx = click.get_current_context(silent=True)
-    while ctx is not None and ctx.parent is not None:
-        ctx = ctx.parent
-    return bool(ctx is not None and isinstance(ctx.obj, dict) and ctx.obj.get("debug"))
+
+def _debug() -> bool:
+    return _invocation["debug"]
 
 
 def _err(text: str) -> None:
@@ -109,6 +108,7 @@ def main_callback(
 ):
     """atbmw: from actuator logs to a verified controller."""
     ctx.obj = {"debug": debug}
+    _invocation["debug"] = debug
 
 
 # Commands live in their own modules and register on `app` when imported.
