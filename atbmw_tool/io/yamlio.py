@@ -40,7 +40,13 @@ _StrictLoader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT_12, list("
 
 def _parse(text: str, source: str):
     try:
-        return yaml.load(text, Loader=_StrictLoader)  # noqa: S506 - strict SafeLoader subclass
+        # A SafeLoader subclass (so only plain data is built), also refusing aliases and
+        # reading 1e9 as a number; this is what safe_load does with SafeLoader.
+        loader = _StrictLoader(text)
+        try:
+            return loader.get_single_data()
+        finally:
+            loader.dispose()
     except SpecError as exc:
         raise exc.with_context(source=source) from None
     except yaml.constructor.ConstructorError as exc:
