@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import AtbmwWarning, DataError, IdentificationError
-from .io.atomic import check_output_path
+from .io.atomic import check_output_dir, check_output_path
 from .io.convert import load, provenance, save, sha256_file
 from .io.logs import read_log, require_uniform_time, write_log
 from .models import Signal
@@ -70,7 +70,7 @@ class LogSelection:
         self.t_range, self.detrend = t_range, detrend
 
 
-def _unit(log, column: str, flag: str | None, what: str, path: str) -> str:
+def _unit(log, column: str, flag: str | None, what: str, path: str, warn: bool = True) -> str:
     recorded = log.unit(column)
     if recorded and flag and recorded != flag:
         raise DataError(f"the log records {what} unit '{recorded}' for '{column}', "
@@ -78,13 +78,15 @@ def _unit(log, column: str, flag: str | None, what: str, path: str) -> str:
                         hint="drop the flag or convert the log")
     unit = recorded or flag
     if not unit:
+        if not warn:
+            return "unknown"
         warnings.warn(f"{path}: no unit for {what} column '{column}'; recorded as 'unknown' "
                       f"(give --{what}-unit)", AtbmwWarning, stacklevel=3)
         return "unknown"
     return unit
 
 
-def read_record(path: str | Path, sel: LogSelection):
+def read_record(path: str | Path, sel: LogSelection, *, warn_units: bool = True):
     """``(t, u, y, Signal_in, Signal_out, info)`` from a log, validated and prepared."""
     src = str(path)
     mat_vars = tuple(v for v in (sel.input, sel.output, sel.time if sel.dt is None else None) if v)
@@ -124,8 +126,8 @@ def read_record(path: str | Path, sel: LogSelection):
     if np.ptp(u) == 0:
         raise DataError(f"input '{sel.input}' is constant: not persistently exciting", source=src,
                         field=sel.input, hint="identification needs an input that varies")
-    sig_in = Signal(sel.input, _unit(log, sel.input, sel.input_unit, "input", src))
-    sig_out = Signal(sel.output, _unit(log, sel.output, sel.output_unit, "output", src))
+    sig_in = Signal(sel.input, _unit(log, sel.input, sel.input_unit, "input", src, warn_units))
+    sig_out = Signal(sel.output, _unit(log, sel.output, sel.output_unit, "output", src, warn_units))
     info = {"path": src, "sha256": sha256_file(path), "columns": {"time": sel.time,
             "input": sel.input, "output": sel.output}, "range": list(sel.t_range) if sel.t_range else None,
             "detrend": sel.detrend, "n_samples": int(t.size)}
@@ -198,14 +200,14 @@ def identify_file(log_path: Path, output: Path, sel: LogSelection, *, structure:
     from .identify import identify
 
     check_output_path(output)
-    if plot_dir is not None and not Path(plot_dir).parent.exists():
-        raise DataError(f"plot directory's parent '{Path(plot_dir).parent}' does not exist",
-                        source=str(plot_dir))
+    if plot_dir is not None:
+        check_output_dir(plot_dir, "plot")
     t, u, y, sig_in, sig_out, info = read_record(log_path, sel)
     check_memory(t.size, str(log_path), max_memory)
     val, val_info = None, None
     if validation is not None:
-        tv, uv, yv, vin, vout, val_info = read_record(validation, sel)
+        # Its units are compared with the estimation log's below: no separate warning.
+        tv, uv, yv, vin, vout, val_info = read_record(validation, sel, warn_units=False)
         if (vin.unit, vout.unit) != (sig_in.unit, sig_out.unit):
             raise DataError(f"validation units ({vin.unit}, {vout.unit}) differ from the estimation "
                             f"log's ({sig_in.unit}, {sig_out.unit})", source=str(validation))
@@ -265,16 +267,15 @@ def generate_datasets(models_dir: Path, out_dir: Path, *, only: list[str] | None
         models = [m for m in models if m.stem in set(only)]
     if not models:
         raise DataError("no model specs (*.yaml) found", source=str(models_dir))
-    out_dir = Path(out_dir)
-    if not out_dir.parent.exists():
-        raise DataError(f"directory '{out_dir.parent}' does not exist", source=str(out_dir))
-    out_dir.mkdir(parents=True, exist_ok=True)
+    out_dir = check_output_dir(out_dir, "dataset")
+    # Every spec is read before anything is written: a bad one leaves no half-made set.
+    loaded = [(path, load(path, expect=("state_space",))) for path in models]
+    out_dir.mkdir(exist_ok=True)
     n = int(round(DATASET_DURATION / DATASET_DT)) + 1
     t = np.arange(n) * DATASET_DT
     written = []
     total = len(models) * len(DATASET_KINDS) * len(DATASET_SNRS) * 2
-    for path in models:
-        model = load(path, expect=("state_space",))
+    for path, model in loaded:
         unstable = max(0.0, float(np.max(np.linalg.eigvals(model.A).real)))
         for kind in DATASET_KINDS:
             for snr in DATASET_SNRS:

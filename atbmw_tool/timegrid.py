@@ -6,12 +6,26 @@ import numpy as np
 
 from .errors import DataError
 
-__all__ = ["JITTER_TOL", "uniform_dt"]
+__all__ = ["JITTER_TOL", "MAX_SIMULATION_SAMPLES", "check_run_length", "uniform_dt"]
 
 #: Relative sample-interval jitter above which a time vector counts as non-uniform. 1e-3 of
 #: dt admits the rounding of stored time stamps (float32 time at 1 kHz is off by ~1e-4 dt at
 #: 60 s; the EMPS benchmark's stamps jitter by 2e-5 dt) but not a dropped or doubled sample.
 JITTER_TOL = 1e-3
+
+#: Longest simulation, in samples: 50 million is 13.9 h at 1 kHz and about 10 GB of signals
+#: and log columns, inside the 24 GB a CI machine has.
+MAX_SIMULATION_SAMPLES = 50_000_000
+
+
+def check_run_length(duration: float, dt: float, *, field: str = "duration") -> int:
+    """Number of samples of a ``duration``-second run at ``dt``; refuses one that is too long."""
+    n = duration / dt + 1
+    if not n <= MAX_SIMULATION_SAMPLES:
+        raise DataError(f"duration {duration:g} s at dt = {dt:g} s is {n:.3g} samples, more than the "
+                        f"{MAX_SIMULATION_SAMPLES:.3g} a simulation holds", field=field,
+                        hint=f"simulate at most {(MAX_SIMULATION_SAMPLES - 1) * dt:.6g} s, or in pieces")
+    return int(round(n))
 
 
 def uniform_dt(t, *, name: str = "t", source: str | None = None, rel_tol: float = JITTER_TOL) -> float:

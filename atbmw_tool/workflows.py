@@ -9,7 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from .design import design_uie_lqg
-from .errors import AtbmwError, DataError
+from .errors import AtbmwError, DataError, ExpressionError
 from .io.atomic import check_output_path
 from .io.convert import load, provenance, save
 
@@ -53,9 +53,17 @@ def check_file(controller_path: Path, plant_path: Path):
 _LOG_SUFFIXES = (".parquet", ".csv")
 
 
+def _is_file(text: str) -> bool:
+    # An expression can be longer than a file name may be (OSError) or contain NUL (ValueError).
+    try:
+        return bool(text) and Path(text).is_file()
+    except (OSError, ValueError):
+        return False
+
+
 def _file_and_column(text: str) -> tuple[str, str | None] | None:
     """``FILE`` or ``FILE:COLUMN`` when ``text`` names a log, else None (a scenario/expression)."""
-    if Path(text).suffix.lower() in _LOG_SUFFIXES or Path(text).exists():
+    if Path(text).suffix.lower() in _LOG_SUFFIXES or _is_file(text):
         return text, None
     head, sep, col = text.rpartition(":")
     if sep and Path(head).suffix.lower() in _LOG_SUFFIXES:
@@ -63,8 +71,11 @@ def _file_and_column(text: str) -> tuple[str, str | None] | None:
     return None
 
 
-def _reference(reference: str, *, actuator, duration, dt):
-    """(t, r, source description) from a scenario name or a log file with columns t, r."""
+def _reference(reference: str, *, actuator, duration, dt, unit=None):
+    """(t, r, source description) from a scenario name or a log file with columns t, r.
+
+    ``unit`` is the plant's output unit; a log whose ``r`` records another unit is refused.
+    """
     from .io.logs import read_log
     from .simulate.references import scenario
 
@@ -74,6 +85,10 @@ def _reference(reference: str, *, actuator, duration, dt):
     log = read_log(reference)
     t = log.column("t")
     r = log.column("r")
+    if unit is not None and log.unit("r") and log.unit("r") != unit:
+        raise DataError(f"reference column 'r' has unit '{log.unit('r')}', the plant output unit "
+                        f"'{unit}'", source=reference, field="r",
+                        hint=f"convert the reference to {unit}")
     from .io.logs import _finite_columns
 
     _finite_columns({"t": t, "r": r}, reference)
@@ -96,6 +111,9 @@ def _disturbance_arg(text: str | None, t_ref):
     """An Expression, or an array from FILE:COLUMN, or None."""
     if text is None:
         return None, None
+    if not text.strip():
+        raise DataError("empty expression", field="--disturbance",
+                        hint="give an expression of t such as '0.5*sin(2*t)', or FILE:COLUMN")
     from .io.logs import read_log
     from .simulate.expressions import parse_expression
 
@@ -128,17 +146,21 @@ def simulate_file(controller_path: Path, plant_path: Path, reference: str, outpu
     ctrl = load(controller_path, expect=("uie_lqg", "lqg", "pid"))
     plant = load_plant(plant_path)
     _check_pid_units(controller_path, plant_path, plant)
-    t, r, ref_src = _reference(reference, actuator=actuator, duration=duration, dt=dt)
+    from .simulate.engine import plant_units
+
+    u_unit, y_unit = plant_units(plant)
+    t, r, ref_src = _reference(reference, actuator=actuator, duration=duration, dt=dt, unit=y_unit)
     dist, dist_src = _disturbance_arg(disturbance, t)
     try:
         res = simulate(ctrl, plant, t, r, disturbance=dist, dt=dt, u_limits=u_limits,
                        quantization=quantization, noise_std=noise_std, seed=seed, mode=mode)
+    except ExpressionError as exc:
+        raise exc.with_context(field="--disturbance") from None
     except AtbmwError as exc:
-        src = plant_path if exc.field and exc.field.endswith(".unit") else None
+        about_plant = exc.field and (exc.field.endswith(".unit") or exc.field in ("A", "B", "C", "D"))
+        src = plant_path if about_plant else None
         raise exc.with_context(source=str(src) if src else None) from None
-    from .simulate.engine import plant_units
 
-    u_unit, y_unit = plant_units(plant)
     d_unit = getattr(plant, "force_unit", u_unit)
     units = {"t": "s", "r": y_unit, "y": y_unit, "y_meas": y_unit, "u": u_unit, "u_c": u_unit,
              "d_e_hat": u_unit, "d": d_unit}
@@ -263,6 +285,7 @@ def margins_file(controller_path: Path, plant_path: Path, plot: Path | None = No
     plant = load(plant_path, expect=("state_space",))
     if plot is not None:
         check_output_path(plot)
+    _check_pid_units(controller_path, plant_path, plant)
     nominal = getattr(ctrl, "nominal_model", None)
     if nominal is not None:
         from .design.robustness import check_units

@@ -231,6 +231,13 @@ def test_design_rejects_bad_weights(cfg, match):
         design_uie_lqg(companion(0.0455, -23.65, 0.032, 19.11), cfg)
 
 
+def test_ragged_weight_is_a_design_error():
+    with pytest.raises(DesignError, match=r"lqi.q must be a number, a list of numbers or a rectangular"):
+        LqiWeights(q=[[1.0, 0.0, 0.0], [0.0, 1.0], [0.0, 0.0, 1.0]])
+    with pytest.raises(DesignError, match=r"uie.qd must be"):
+        UieWeights(qd="big")
+
+
 def test_full_matrix_weights_equal_diagonal():
     m = companion(0.0455, -23.65, 0.032, 19.11)
     a = design_uie_lqg(m, DesignConfig(lqi=LqiWeights(q=[210, 0, 9e-4]),

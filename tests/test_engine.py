@@ -205,3 +205,33 @@ def test_scenarios():
         scenario("sine")
     with pytest.raises(at.AtbmwError, match="needs an actuator"):
         scenario("high-lift")
+
+
+# ----------------------------------------------------------------- hardening
+
+@pytest.mark.parametrize("seed", [-1, 1.5, "3", True])
+def test_seed_must_be_a_non_negative_integer(seed):
+    t, r = scenario("step", duration=0.1)
+    with pytest.raises(SimulationError, match="seed must be a non-negative integer"):
+        simulate(paper_ctrl(), plant("B", "II"), t, r, noise_std=0.01, seed=seed)
+
+
+def test_run_length_is_refused_before_allocation():
+    from atbmw_tool.errors import DataError
+    from atbmw_tool.timegrid import MAX_SIMULATION_SAMPLES, check_run_length
+
+    assert check_run_length(60.0, 1e-3) == 60_001
+    with pytest.raises(DataError, match=r"duration 1e\+09 s at dt = 0.001 s is 1e\+12 samples"):
+        scenario("step", duration=1e9)
+    too_long = MAX_SIMULATION_SAMPLES * 1e-3
+    with pytest.raises(DataError, match=r"more than the 5e\+07"):
+        simulate(paper_ctrl(), plant("B", "II"), np.array([0.0, too_long]), np.zeros(2))
+
+
+def test_overflowing_plant_reports_the_first_sample():
+    p = plant("B", "II")
+    A = p.A.copy()
+    A[1, 0] = 1e15  # poles at +-3.2e7 rad/s: exp(3.2e4) per 1 ms sample overflows
+    t, r = scenario("step", duration=0.5)
+    with pytest.raises(SimulationError, match=r"blew up: non-finite state at t = 0.001 s .*3.16e\+07"):
+        simulate(paper_ctrl(), p.replace(A=A), t, r)

@@ -316,6 +316,14 @@ def test_bad_nan_inf(good, bad):
         identify(t, u, y)
 
 
+def test_bad_magnitude_beyond_float_range(good):
+    t, u, y = good
+    with pytest.raises(DataError, match=r"y reaches 1e\+300, beyond 1e\+100 where sums of squares "
+                                        r"overflow \(check the log's scale and unit\)"):
+        identify(t, u, y * 1e300 / np.max(np.abs(y)))
+    identify(t, u, y * 1e90, n_starts=1, max_nfev=2)  # large but representable: no error
+
+
 def test_bad_non_monotonic(good):
     t, u, y = good
     t = t.copy()

@@ -113,6 +113,8 @@ def test_design_config_forms(tmp_path):
         load(write(tmp_path, base + "uie: {tau: 0.01, filter: {tau: 0.02}}\n"))
     with pytest.raises(SpecError, match="give tau, or all of"):
         load(write(tmp_path, base + "uie: {filter: {A_f: [[-1]]}}\n"))
+    with pytest.raises(SpecError, match="kalman.qn: .*qn is ragged: row 1 has 1 entries") as info:
+        load(write(tmp_path, base + "kalman: {qn: [[1, 0], [0]]}\n"))
 
 
 def test_dump_is_deterministic_and_exact():

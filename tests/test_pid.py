@@ -269,3 +269,14 @@ def test_unreachable_target_reports_best_margin():
 def test_unreachable_for_a_pi_at_all():
     with pytest.raises(DesignError, match="no phase margin between 0 and 90 deg is reachable"):
         tune_pid(cubic_lag(), wc=5.0, form="pi")
+
+
+def test_requested_crossover_must_be_below_nyquist():
+    model = companion(0.0006, -14.75, 0.099, 11.36)
+    with pytest.raises(DesignError, match=r"wc = 1e\+09 rad/s is not below the Nyquist frequency "
+                                          r"pi/dt = 3142 rad/s"):
+        tune_pid(model, wc=1e9)
+    with pytest.raises(DesignError, match=r"Nyquist frequency pi/dt = 31.42 rad/s"):
+        tune_pid(model, wc=40.0, dt=0.1)
+    with pytest.raises(DesignError, match="dt must be a positive sample time"):
+        tune_pid(model, dt=0.0)

@@ -29,10 +29,14 @@ DEFAULT_QD = 1e9
 DEFAULT_TAU = 0.01
 
 
-def _freeze(value):
-    if value is None or np.isscalar(value):
-        return None if value is None else float(value)
-    arr = np.array(value, dtype=float)
+def _freeze(value, name: str):
+    try:
+        if value is None or np.isscalar(value):
+            return None if value is None else float(value)
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise DesignError(f"{name} must be a number, a list of numbers or a rectangular matrix, "
+                          f"got {value!r:.80}", field=name) from None
     arr.setflags(write=False)
     return arr
 
@@ -45,8 +49,8 @@ class LqiWeights:
     r: object = 1.0
 
     def __post_init__(self):
-        object.__setattr__(self, "q", _freeze(self.q))
-        object.__setattr__(self, "r", _freeze(self.r))
+        object.__setattr__(self, "q", _freeze(self.q, "lqi.q"))
+        object.__setattr__(self, "r", _freeze(self.r, "lqi.r"))
 
 
 @dataclass(frozen=True, eq=False)
@@ -57,8 +61,8 @@ class KalmanWeights:
     rn: object = 1.0
 
     def __post_init__(self):
-        object.__setattr__(self, "qn", _freeze(self.qn))
-        object.__setattr__(self, "rn", _freeze(self.rn))
+        object.__setattr__(self, "qn", _freeze(self.qn, "kalman.qn"))
+        object.__setattr__(self, "rn", _freeze(self.rn, "kalman.rn"))
 
 
 @dataclass(frozen=True, eq=False)
@@ -71,8 +75,8 @@ class UieWeights:
     filter: LowPassFilter | None = None
 
     def __post_init__(self):
-        object.__setattr__(self, "qd", _freeze(self.qd))
-        object.__setattr__(self, "rd", _freeze(self.rd))
+        object.__setattr__(self, "qd", _freeze(self.qd, "uie.qd"))
+        object.__setattr__(self, "rd", _freeze(self.rd, "uie.rd"))
         if self.filter is None and self.tau is None:
             raise DesignError("the UIE needs a filter: give uie.tau or uie.filter", field="uie")
 

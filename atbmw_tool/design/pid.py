@@ -715,8 +715,11 @@ class _Tuner:
 _FORM_LABEL = {"pidf": "PIDF", "pid": "PID", "pi": "PI", "pd": "PD"}
 
 
-def _validate(model, phase_margin, wc, form, b, c):
+def _validate(model, phase_margin, wc, form, b, c, dt):
     require_siso_continuous(model, "tuning")
+    dt = _number("dt", dt)
+    if dt <= 0:
+        raise DesignError(f"dt must be a positive sample time (s), got {dt:g}", field="dt")
     pm = _number("phase_margin", phase_margin)
     if not 0 < pm < 90:
         raise DesignError(f"phase_margin must be strictly between 0 and 90 degrees, got {pm:g}",
@@ -726,6 +729,12 @@ def _validate(model, phase_margin, wc, form, b, c):
         if wc <= 0:
             raise DesignError(f"the crossover frequency wc must be positive (rad/s), got {wc:g}",
                               field="wc")
+        # A crossover at or above Nyquist cannot be realised by the sampled controller.
+        if wc >= np.pi / dt:
+            raise DesignError(f"wc = {wc:g} rad/s is not below the Nyquist frequency pi/dt = "
+                              f"{np.pi / dt:.4g} rad/s of the {dt:g} s controller sample time",
+                              field="wc", hint=f"choose wc below {NYQUIST_FRACTION * np.pi / dt:.4g} "
+                              "rad/s, or omit it to let the tuner pick")
     if form not in PID_FORMS:
         raise DesignError(f"form must be one of {', '.join(PID_FORMS)}, got {form!r}", field="form")
     b, c = _number("b", b), _number("c", c)
@@ -820,7 +829,7 @@ def tune_pid(model: StateSpaceModel, phase_margin: float = 60.0, wc: float | Non
         margin no controller of the form reaches with a stable loop (the message
         gives the closest margin that is reachable).
     """
-    pm, wc_req, b, c = _validate(model, phase_margin, wc, form, b, c)
+    pm, wc_req, b, c = _validate(model, phase_margin, wc, form, b, c, dt)
     label = _FORM_LABEL[form]
     limit = None if wc_req is not None else crossover_limit(model, dt)
     tuner = _Tuner(model, form, b, c, wc_req if wc_req is not None else limit)

@@ -48,7 +48,7 @@ from typing import Callable
 import numpy as np
 from scipy.optimize import least_squares
 
-from ..errors import DataError
+from ..errors import DataError, IdentificationError
 from ..models import Signal, StateSpaceModel
 from . import diagnostics as dg
 from .init import candidates
@@ -145,6 +145,10 @@ class IdentResult:
 # ----------------------------------------------------------------------------------------------
 # Input validation
 
+#: Largest accepted signal magnitude: 1e7 squares of 1e100 stay far below the float64 limit.
+MAX_SIGNAL_MAGNITUDE = 1e100
+
+
 def _signal(name: str, x, where: str | None = None) -> np.ndarray:
     try:
         a = np.asarray(x, dtype=float)
@@ -157,6 +161,11 @@ def _signal(name: str, x, where: str | None = None) -> np.ndarray:
     if bad.size:
         raise DataError(f"{name} contains NaN or Inf (first at index {int(bad[0])})", field=name,
                         source=where, hint="drop or interpolate the bad samples")
+    big = float(np.max(np.abs(a), initial=0.0))
+    if big > MAX_SIGNAL_MAGNITUDE:
+        raise DataError(f"{name} reaches {big:.3g}, beyond {MAX_SIGNAL_MAGNITUDE:g} where sums of "
+                        "squares overflow", field=name, source=where,
+                        hint="check the log's scale and unit")
     return a
 
 
@@ -619,10 +628,15 @@ def identify(t, u, y, *, structure: str = "companion", order: int = 2, fix: dict
         tv, uv, yv, _ = _check_record(tv, uv, yv, where="validation")
 
     # overflow in a wild trial point is handled by the finiteness checks: no warnings
-    with np.errstate(all="ignore"):
-        return _identify(st, fix, free, t, u, y, dt, N, focus, estimate_K, estimate_x0, init,
-                         method, jacobian, n_starts, max_nfev, progress, input, output,
-                         (tv, uv, yv) if validation is not None else None, structure)
+    try:
+        with np.errstate(all="ignore"):
+            return _identify(st, fix, free, t, u, y, dt, N, focus, estimate_K, estimate_x0, init,
+                             method, jacobian, n_starts, max_nfev, progress, input, output,
+                             (tv, uv, yv) if validation is not None else None, structure)
+    except np.linalg.LinAlgError as exc:  # a start so wild that a matrix became non-finite
+        raise IdentificationError(f"identification diverged: {exc}", field="structure",
+                                  hint="check the signals' scale, or try another --init or "
+                                  "--structure") from None
 
 
 def _identify(st, fix, free, t, u, y, dt, N, focus, estimate_K, estimate_x0, init, method,

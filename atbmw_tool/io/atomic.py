@@ -14,7 +14,8 @@ from typing import Callable, Iterator
 
 from ..errors import DataError
 
-__all__ = ["atomic_path", "write_text_atomic", "write_bytes_atomic", "check_output_path"]
+__all__ = ["atomic_path", "write_text_atomic", "write_bytes_atomic", "check_output_path",
+           "check_output_dir"]
 
 
 def check_output_path(path: str | os.PathLike) -> Path:
@@ -30,6 +31,24 @@ def check_output_path(path: str | os.PathLike) -> Path:
         raise DataError("output path is a directory", source=str(p), hint="give a file name")
     if not os.access(parent, os.W_OK | os.X_OK):
         raise DataError(f"output directory '{parent}' is not writable", source=str(p))
+    return p
+
+
+def check_output_dir(path: str | os.PathLike, what: str = "output") -> Path:
+    """Fail early, before any work, if the directory ``path`` cannot be made or written into."""
+    p = Path(path)
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.exists():
+        raise DataError(f"the parent directory '{parent}' of the {what} directory does not exist",
+                        source=str(p), hint="create it first or choose another directory")
+    if not parent.is_dir():
+        raise DataError(f"'{parent}' is not a directory", source=str(p))
+    if p.exists() and not p.is_dir():
+        raise DataError(f"the {what} path exists and is not a directory", source=str(p),
+                        hint="give a directory")
+    target = p if p.exists() else parent
+    if not os.access(target, os.W_OK | os.X_OK):
+        raise DataError(f"directory '{target}' is not writable", source=str(p))
     return p
 
 

@@ -115,6 +115,13 @@ class ModelSpec(Strict):
 Weight = Union[Number, list[Number], Matrix]
 
 
+def _rectangular_weight(value, info):
+    """A weight given as a full matrix must be rectangular (its size is checked at design)."""
+    if isinstance(value, list) and value and isinstance(value[0], list):
+        _rectangular(info.field_name, value)
+    return value
+
+
 class LqiBlock(Strict):
     """Integral-action LQR: ``Q = diag(q)`` (or a full matrix) over ``[x; x_w]``, ``R = r``.
 
@@ -124,12 +131,16 @@ class LqiBlock(Strict):
     q: list[Number] | Matrix | None = None
     r: Number | Matrix = 1.0
 
+    _rect = field_validator("q", "r")(_rectangular_weight)
+
 
 class KalmanBlock(Strict):
     """Kalman observer with process noise on every state (G = I). Defaults qn = 5e4, rn = 1."""
 
     qn: Weight = 5e4
     rn: Number | Matrix = 1.0
+
+    _rect = field_validator("qn", "rn")(_rectangular_weight)
 
 
 class FilterSpec(Strict):
@@ -160,6 +171,8 @@ class UieBlock(Strict):
     rd: Number | Matrix = 1.0
     tau: PositiveNumber | None = 0.01
     filter: FilterSpec | None = None
+
+    _rect = field_validator("qd", "rd")(_rectangular_weight)
 
     @model_validator(mode="after")
     def _filter(self):

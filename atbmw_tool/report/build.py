@@ -423,14 +423,9 @@ def _distinct_references(runs: list[_Run]) -> list[F.Curve]:
 
 def _check_out_dir(out_dir: Path) -> Path:
     """Fail early (before any work) when the report directory cannot be made."""
-    out = Path(out_dir)
-    parent = out.parent if str(out.parent) else Path(".")
-    if not parent.is_dir():
-        raise DataError(f"the parent directory '{parent}' of the report directory does not exist",
-                        source=str(out), hint="create it first or choose another output directory")
-    if out.exists() and not out.is_dir():
-        raise DataError("the report output path exists and is not a directory", source=str(out))
-    return out
+    from ..io.atomic import check_output_dir
+
+    return check_output_dir(out_dir, "report")
 
 
 def _make_out_dirs(out: Path) -> None:

@@ -34,6 +34,7 @@ from scipy.signal import lfilter
 
 from ..errors import SimulationError
 from ..models import LTISystem, StateSpaceModel, zoh
+from ..timegrid import check_run_length
 from .metrics import rms
 
 __all__ = ["SimResult", "BatchResult", "simulate", "simulate_batch", "closed_loop_discrete",
@@ -183,6 +184,7 @@ def _grid(t, r, dt):
                               field="reference.t")
     if not (np.isfinite(dt) and dt > 0):
         raise SimulationError(f"dt must be a positive sample time, got {dt}", field="dt")
+    check_run_length(float(t[-1] - t[0]), dt, field="reference.t")
     n = int(np.floor((t[-1] - t[0]) / dt + 1e-9)) + 1
     grid = t[0] + np.arange(n) * dt
     if t.size == n and np.allclose(t, grid, rtol=0, atol=1e-9 * max(1.0, abs(t[-1]))):
@@ -211,6 +213,13 @@ def _disturbance(disturbance, t_grid, t_ref):
         raise SimulationError(f"disturbance is NaN or Inf at t = {t_grid[bad[0]]:.6g} s",
                               field="disturbance")
     return d
+
+
+def _check_seed(seed) -> None:
+    if seed is None:
+        return
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise SimulationError(f"seed must be a non-negative integer, got {seed!r}", field="seed")
 
 
 def _is_lti(plant) -> bool:
@@ -463,6 +472,7 @@ def simulate(controller, plant, t, r, *, disturbance=None, dt: float = DEFAULT_D
         raise SimulationError(f"noise_std must be >= 0, got {noise_std}", field="noise_std")
     if int(substeps) < 1:
         raise SimulationError("substeps must be at least 1", field="substeps")
+    _check_seed(seed)
     _check_plant(plant)
     _check_units(controller, plant)
     t_grid, r_grid = _grid(t, r, dt)
@@ -500,14 +510,8 @@ def _xhat_cols(k: LTISystem):
     return [i for i, s in enumerate(k.state_names) if s.startswith("x_hat_")]
 
 
-def _run_linear(controller, plant, r, d, noise, dt, mode, x0, offsets):
-    u_c0, y_c0, u_p0, y_p0 = offsets
-    # In deviation coordinates the offsets are constant inputs: the controller sees r - y_c0
-    # and y - y_c0, the plant receives u + u_c0 - u_p0.
-    r = r - y_c0
-    d = d + (u_c0 - u_p0)
-    noise = noise + (y_p0 - y_c0)
-    n_p = plant.n_states
+def _closed_loop(controller, plant, dt, mode):
+    """The sampled closed loop (inputs r, d, n) and the controller's LTI form."""
     if mode == "discrete":
         k = _controller_lti(controller, dt)
         Ad, Bd = zoh(plant.A, plant.B, dt)
@@ -517,6 +521,20 @@ def _run_linear(controller, plant, r, d, noise, dt, mode, x0, offsets):
         clc = closed_loop_discrete(k, plant.A, plant.B, plant.C)  # continuous: same algebra
         Ad, Bd = zoh(clc.A, clc.B, dt)
         cl = LTISystem(Ad, Bd, clc.C, clc.D, dt, clc.input_names, clc.output_names, clc.state_names)
+    return cl, k
+
+
+def _run_linear(controller, plant, r, d, noise, dt, mode, x0, offsets):
+    u_c0, y_c0, u_p0, y_p0 = offsets
+    # In deviation coordinates the offsets are constant inputs: the controller sees r - y_c0
+    # and y - y_c0, the plant receives u + u_c0 - u_p0.
+    r = r - y_c0
+    d = d + (u_c0 - u_p0)
+    noise = noise + (y_p0 - y_c0)
+    n_p = plant.n_states
+    with np.errstate(over="ignore", invalid="ignore"):  # an overflow is reported below
+        cl, k = _closed_loop(controller, plant, dt, mode)
+    _require_finite_step(cl, plant, dt)
     # Only the inputs that are present: most runs have no disturbance and no noise.
     used = [0] + [j for j, w in ((1, d), (2, noise)) if np.any(w)]
     W = np.column_stack([(r, d, noise)[j] for j in used])
@@ -533,6 +551,16 @@ def _run_linear(controller, plant, r, d, noise, dt, mode, x0, offsets):
     u, u_c, de = _split_outputs(k, O, 2)
     x_hat = Z[:, n_p:] if xh else None
     return y, y_meas, u + u_c0, u_c + u_c0, de, x_hat, Z[:, :n_p]
+
+
+def _require_finite_step(cl: LTISystem, plant: StateSpaceModel, dt: float) -> None:
+    """The one-sample transition must be finite, or the run blows up at the first step."""
+    if np.all(np.isfinite(cl.A)) and np.all(np.isfinite(cl.B)):
+        return
+    fastest = float(np.max(np.linalg.eigvals(plant.A).real)) if np.all(np.isfinite(plant.A)) else np.inf
+    raise SimulationError(f"simulation blew up: non-finite state at t = {dt:.6g} s (the one-sample "
+                          f"transition overflows; the plant has a pole with real part {fastest:.3g} "
+                          "rad/s)", field="A", hint="check the plant's A matrix and its units")
 
 
 def _run_loop(controller, plant, r, d, noise, dt, u_limits, quantization, fine, substeps, x0,
@@ -634,6 +662,7 @@ def simulate_batch(controller, plants, t, r, *, disturbance=None, dt: float = DE
     plants = list(plants)
     if not plants:
         raise SimulationError("simulate_batch needs at least one plant")
+    _check_seed(seed)
     for p in plants:
         if not _is_lti(p):
             raise SimulationError("simulate_batch takes LTI plants (StateSpaceModel)")

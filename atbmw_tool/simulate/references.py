@@ -23,6 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import DataError
+from ..timegrid import check_run_length
 
 __all__ = ["HIGH_LIFT_WAYPOINTS", "SCENARIOS", "scenario", "high_lift", "case2", "step", "chirp",
            "min_jerk_profile"]
@@ -124,6 +125,7 @@ def scenario(name: str, duration: float | None = None, dt: float = 0.001,
     T = DEFAULT_DURATION[base] if duration is None else float(duration)
     if not (np.isfinite(T) and T > 0):
         raise DataError(f"duration must be positive, got {duration}", field="duration")
+    check_run_length(T, dt)
     n = int(round(T / dt)) + 1
     t = np.arange(n) * dt
     if base == "high-lift":

@@ -1,0 +1,620 @@
+"""A battery of bad inputs, one table, every command.
+
+The contract (README, "Every error is one line"): a failure prints ONE line,
+``error: FILE: field.path: what is wrong (what to do)``, exits 1 (2 only for Typer usage
+errors: a missing argument, an option of the wrong type), shows no traceback, and creates
+or modifies NO output: outputs go to a temporary file in the target directory and are
+renamed into place, so an existing output keeps its bytes and its mtime.
+
+Each case builds its inputs in a fresh directory, runs the command in-process through
+``typer.testing.CliRunner`` and checks three things:
+
+1. the exit code (and that no exception escaped the error boundary);
+2. the message: one line starting with ``error: FILE: `` (FILE the offending input, when
+   there is one) and matching a pattern that names the problem;
+3. the directory is unchanged: same entries, and every file (in particular the
+   precreated "precious" output, present for about half of the cases) keeps its bytes
+   and mtime; no ``.*.tmp`` leftovers.
+
+Cases that describe the correct behaviour and fail on the current tool are bugs to fix,
+not assertions to relax.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import re
+import traceback
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import pytest
+import scipy.io
+from typer.testing import CliRunner
+
+from atbmw_tool.cli.app import app
+from atbmw_tool.io.logs import write_log
+
+from .conftest import PAPER, ROOT
+
+runner = CliRunner()
+
+B_CATI = PAPER / "models" / "B_catI.yaml"
+B_CATII = PAPER / "models" / "B_catII.yaml"
+CONFIG_B = PAPER / "configs" / "table_II_B.yaml"
+CYLINDER = ROOT / "configs" / "pneumatic_cylinder.yaml"
+
+MODEL = """\
+schema_version: 1
+kind: state_space
+A: [[0, 1], [0.0006, -14.75]]
+B: [[0.099], [11.36]]
+C: [[1, 0]]
+D: [[0]]
+input: {name: voltage, unit: V}
+output: {name: displacement, unit: mm}
+"""
+CONFIG = """\
+schema_version: 1
+kind: design_config
+lqi: {q: [350, 0, 9e-4], r: 1}
+kalman: {qn: [5e4, 5e4], rn: 1}
+uie: {qd: 2e8, rd: 1, tau: 0.01}
+"""
+UNITS = {"t": "s", "u": "V", "y": "mm", "r": "mm"}
+T = np.arange(0, 2.0, 1e-3)
+U = np.sign(np.sin(7 * T))
+Y = np.cumsum(U) * 1e-3
+PRECIOUS = b"precious output: must keep these bytes\n"
+PRECIOUS_MTIME_NS = 1_000_000_000 * 1_000_000_000  # 2001-09-09, far from "now"
+IS_ROOT = hasattr(os, "geteuid") and os.geteuid() == 0
+
+
+def invoke(*args):
+    return runner.invoke(app, [str(a) for a in args])
+
+
+# ----------------------------------------------------------------- shared inputs
+
+@dataclass(frozen=True)
+class Fixtures:
+    ctrl: Path      # UIE-LQG controller designed on B_catI (Table II weights)
+    pid: Path       # PIDF tuned on B_catI (records its nominal model, units V -> mm)
+    run: Path       # a real simulation log (2 s step on B_catII)
+    log: Path       # a real identification log (t, u, y with units)
+
+
+@pytest.fixture(scope="module")
+def fx(tmp_path_factory) -> Fixtures:
+    d = tmp_path_factory.mktemp("fixtures")
+    ctrl, pid, run, log = d / "ctrl.yaml", d / "pid.yaml", d / "run.parquet", d / "ident.parquet"
+    for args in (("design", B_CATI, "-c", CONFIG_B, "-o", ctrl),
+                 ("tune-pid", B_CATI, "-o", pid),
+                 ("simulate", ctrl, "--plant", B_CATII, "-r", "step", "--duration", "2", "-o", run)):
+        r = invoke(*args)
+        assert r.exit_code == 0, r.output
+    write_log(log, {"t": T, "u": U, "y": Y}, units={"t": "s", "u": "V", "y": "mm"})
+    return Fixtures(ctrl, pid, run, log)
+
+
+class Ctx:
+    """Builds a case's inputs in its work directory and records which file is to blame."""
+
+    def __init__(self, work: Path, fx: Fixtures, out: str | None):
+        self.work, self.fx = work, fx
+        self.out = work / out if out else None
+        self.blame: str | None = None
+        self.cleanups: list[Callable[[], None]] = []
+
+    def bad(self, p):
+        """Mark ``p`` as the input the error message must name first."""
+        self.blame = str(p)
+        return p
+
+    def text(self, name: str, text: str, blame: bool = True) -> Path:
+        p = self.work / name
+        p.write_text(text)
+        return self.bad(p) if blame else p
+
+    def raw(self, name: str, data: bytes, blame: bool = True) -> Path:
+        p = self.work / name
+        p.write_bytes(data)
+        return self.bad(p) if blame else p
+
+    def log(self, name: str, blame: bool = True, units=UNITS, **cols) -> Path:
+        p = self.work / name
+        write_log(p, {k: np.asarray(v, float) for k, v in cols.items()},
+                  units={k: units[k] for k in cols if k in units})
+        return self.bad(p) if blame else p
+
+    def mat(self, name: str, **cols) -> Path:
+        p = self.work / name
+        scipy.io.savemat(p, {k: np.asarray(v, float)[:, None] for k, v in cols.items()})
+        return self.bad(p)
+
+    def csv(self, name: str, text: str) -> Path:
+        return self.text(name, text)
+
+
+def model_text(**replace) -> str:
+    text = MODEL
+    for old, new in replace.items():
+        text = text.replace(old, new)
+    return text
+
+
+def b_catii_in(unit_from: str, unit_to: str) -> str:
+    text = B_CATII.read_text()
+    assert unit_from in text
+    return text.replace(unit_from, unit_to)
+
+
+def _readonly_target(c: Ctx) -> Path:
+    """An output path that cannot be written.
+
+    As root, permission bits are bypassed (chmod 0o555 does not stop root), so the
+    unwritable target is then a path whose parent is a regular file.
+    """
+    if IS_ROOT:
+        parent = c.work / "not_a_dir"
+        parent.write_text("a regular file\n")
+        return parent / "out.yaml"
+    ro = c.work / "ro"
+    ro.mkdir()
+    ro.chmod(0o555)
+    c.cleanups.append(lambda: ro.chmod(0o755))
+    return ro / "out.yaml"
+
+
+READONLY_MATCH = "is not a directory" if IS_ROOT else "not writable"
+
+
+def _dataset_dir(c: Ctx, good: bool) -> Path:
+    d = c.work / "models"
+    d.mkdir()
+    if good:  # sorted first: its 8 logs would be written before the bad spec is reached
+        (d / "a_good.yaml").write_text(B_CATI.read_text())
+    bad = d / "z_bad.yaml"
+    bad.write_text("kind: state_space\nA: [[0]]\n")
+    c.bad(bad)
+    return d
+
+
+def _mkdir(p: Path) -> Path:
+    p.mkdir()
+    return p
+
+
+def _long_expression(n_terms: int) -> str:
+    return "sin(t)" + "+1" * n_terms
+
+
+# ----------------------------------------------------------------- the table
+
+@dataclass(frozen=True)
+class Case:
+    id: str
+    args: Callable[[Ctx], list]
+    match: str                  # regular expression the message must contain
+    out: str | None = "out.yaml"  # output path (relative to the work dir), None: no output
+    code: int = 1
+    precious: bool | None = None  # None: every other case with an output gets a precious file
+    out_is_dir: bool = False      # report -o and datasets generate -o take directories
+
+
+C = Case
+CASES = [
+    # --- spec files (design) ------------------------------------------------------------
+    C("design-empty-yaml", lambda c: ["design", c.text("m.yaml", ""), "-o", c.out], "file is empty"),
+    C("design-ragged-matrix", lambda c: ["design", c.text("m.yaml", model_text(
+        **{"A: [[0, 1], [0.0006, -14.75]]": "A: [[0, 1], [0.0006]]"})), "-o", c.out], r"A: A is ragged"),
+    C("design-string-for-number", lambda c: ["design", c.text("m.yaml", model_text(
+        **{"-14.75": "'-14.75'"})), "-o", c.out], r"A\.1\.1: Input should be a valid number"),
+    C("design-unknown-key", lambda c: ["design", c.text("m.yaml", MODEL + "gain: 3\n"), "-o", c.out],
+      r"gain: unknown key"),
+    C("design-wrong-schema-version", lambda c: ["design", c.text("m.yaml", model_text(
+        **{"schema_version: 1": "schema_version: 2"})), "-o", c.out],
+      r"schema_version: unsupported schema_version 2"),
+    C("design-missing-kind", lambda c: ["design", c.text("m.yaml", model_text(
+        **{"kind: state_space\n": ""})), "-o", c.out], r"kind: missing 'kind'"),
+    C("design-yaml-alias-bomb", lambda c: ["design", c.text("m.yaml", MODEL + "".join(
+        f"l{i}: &l{i} [" + ", ".join([f"*l{i - 1}" if i else '"lol"'] * 9) + "]\n" for i in range(9))),
+        "-o", c.out], r"YAML aliases are not allowed"),
+    C("design-yaml-python-tag", lambda c: ["design", c.text(
+        "m.yaml", f"!!python/object/apply:os.system ['touch {c.work}/PWNED']\n"), "-o", c.out],
+      r"YAML tag not allowed"),
+    C("design-yaml-python-tag-in-field", lambda c: ["design", c.text("m.yaml", MODEL.replace(
+        "C: [[1, 0]]", f"C: !!python/object/apply:os.system ['touch {c.work}/PWNED']")), "-o", c.out],
+      r"YAML tag not allowed"),
+    C("design-yaml-over-2MB", lambda c: ["design", c.text(
+        "m.yaml", MODEL + "description: '" + "x" * 2_100_000 + "'\n"), "-o", c.out],
+      r"larger than the 2000000-byte limit"),
+    C("design-1e300-in-matrix", lambda c: ["design", c.text("m.yaml", model_text(
+        **{"-14.75": "1e300"})), "-o", c.out], r"A\.1\.1: Input should be less than or equal to"),
+    C("design-1e400-reads-as-inf", lambda c: ["design", c.text("m.yaml", model_text(
+        **{"-14.75": "1e400"})), "-o", c.out], r"A\.1\.1: Input should be a finite number"),
+    C("design-controller-as-model", lambda c: ["design", c.bad(c.fx.ctrl), "-o", c.out],
+      r"kind: this is a 'uie_lqg' spec, expected 'state_space'"),
+    C("design-config-as-model", lambda c: ["design", c.bad(CONFIG_B), "-o", c.out],
+      r"kind: this is a 'design_config' spec, expected 'state_space'"),
+    C("design-model-as-config", lambda c: ["design", B_CATI, "-c", c.bad(B_CATII), "-o", c.out],
+      r"kind: this is a 'state_space' spec, expected 'design_config'"),
+    C("design-config-ragged-q", lambda c: ["design", B_CATI, "-c", c.text(
+        "cfg.yaml", CONFIG.replace("q: [350, 0, 9e-4]", "q: [[350, 0, 0], [0, 1], [0, 0, 9e-4]]")),
+        "-o", c.out], r"lqi\.q.*ragged|ragged.*lqi\.q"),
+    C("design-config-string-weight", lambda c: ["design", B_CATI, "-c", c.text(
+        "cfg.yaml", CONFIG.replace("rn: 1", "rn: one")), "-o", c.out], r"kalman\.rn"),
+    C("design-output-dir-missing", lambda c: ["design", B_CATI, "-o", c.bad(c.out)],
+      r"output directory '.*nodir' does not exist", out="nodir/out.yaml", precious=False),
+    C("design-output-is-a-directory", lambda c: ["design", B_CATI, "-o", c.bad(_mkdir(c.out))],
+      r"output path is a directory", out="outdir", precious=False),
+    C("design-output-unwritable", lambda c: ["design", B_CATI, "-o", c.bad(_readonly_target(c))],
+      READONLY_MATCH, out=None),
+    C("design-missing-argument", lambda c: ["design", "-o", c.out], r"Missing argument", code=2),
+
+    # --- units and kinds on simulate / check / margins / linearize ------------------------
+    C("simulate-plant-output-unit-differs", lambda c: ["simulate", c.fx.ctrl, "--plant", c.text(
+        "p.yaml", b_catii_in("unit: mm", "unit: m")), "-r", "step", "-o", c.out],
+      r"output\.unit: plant output unit 'm' differs", out="out.parquet"),
+    C("check-plant-output-unit-differs", lambda c: ["check", c.fx.ctrl, "--plant", c.text(
+        "p.yaml", b_catii_in("unit: mm", "unit: m"))], r"output\.unit: plant output unit 'm' differs",
+      out=None),
+    C("margins-plant-output-unit-differs", lambda c: ["margins", c.fx.ctrl, "--plant", c.text(
+        "p.yaml", b_catii_in("unit: mm", "unit: m")), "--plot", c.out],
+      r"output\.unit: plant output unit 'm' differs", out="bode.png"),
+    C("margins-pid-plant-output-unit-differs", lambda c: ["margins", c.fx.pid, "--plant", c.text(
+        "p.yaml", b_catii_in("unit: mm", "unit: m")), "--plot", c.out],
+      r"output\.unit.*'m'", out="bode.png"),
+    C("simulate-reference-unit-differs", lambda c: ["simulate", c.fx.ctrl, "--plant", B_CATII, "-r",
+                                                     c.log("ref.parquet", t=T, r=np.ones_like(T),
+                                                           units={"t": "s", "r": "m"}), "-o", c.out],
+      r"unit 'm'", out="out.parquet"),
+    C("simulate-config-as-plant", lambda c: ["simulate", c.fx.ctrl, "--plant", c.bad(CONFIG_B), "-r",
+                                             "step", "-o", c.out],
+      r"kind: this is a 'design_config' spec, expected 'state_space' or 'pneumatic_cylinder'",
+      out="out.parquet"),
+    C("simulate-model-as-controller", lambda c: ["simulate", c.bad(B_CATI), "--plant", B_CATII, "-r",
+                                                 "step", "-o", c.out],
+      r"kind: this is a 'state_space' spec, expected", out="out.parquet"),
+    C("check-controller-as-plant", lambda c: ["check", c.fx.ctrl, "--plant", c.bad(c.fx.ctrl)],
+      r"kind: this is a 'uie_lqg' spec, expected 'state_space'", out=None),
+    C("check-empty-controller", lambda c: ["check", c.text("c.yaml", "   \n"), "--plant", B_CATII],
+      "file is empty", out=None),
+    C("check-controller-wrong-gain-size", lambda c: ["check", c.text("c.yaml", re.sub(
+        r"K_x: \[([^,\]]+), [^\]]+\]", r"K_x: [\1]", c.fx.ctrl.read_text(), count=1)), "--plant", B_CATII],
+      r"gains\.K_x needs 2 entries", out=None),
+    C("margins-model-as-controller", lambda c: ["margins", c.bad(B_CATI), "--plant", B_CATII],
+      r"kind: this is a 'state_space' spec, expected 'uie_lqg' or 'lqg' or 'pid'", out=None),
+    C("margins-plot-dir-missing", lambda c: ["margins", c.fx.ctrl, "--plant", B_CATII, "--plot",
+                                             c.bad(c.out)], r"does not exist", out="nodir/bode.png",
+      precious=False),
+    C("linearize-model-not-a-cylinder", lambda c: ["linearize", c.bad(B_CATI), "-o", c.out],
+      r"kind: this is a 'state_space' spec, expected 'pneumatic_cylinder'"),
+    C("linearize-position-outside-stroke", lambda c: ["linearize", c.bad(CYLINDER), "--position", "1000",
+                                                      "-o", c.out], r"position.*stroke"),
+
+    # --- simulate: references, disturbances, options ---------------------------------------
+    C("simulate-reference-nan-r", lambda c: ["simulate", c.fx.ctrl, "--plant", B_CATII, "-r", c.log(
+        "ref.parquet", t=T, r=np.where(T > 1, np.nan, 0.0)), "-o", c.out],
+      r"column 'r' has NaN or Inf", out="out.parquet"),
+    C("simulate-reference-inf-r", lambda c: ["simulate", c.fx.ctrl, "--plant", B_CATII, "-r", c.log(
+        "ref.parquet", t=T, r=np.where(T > 1, np.inf, 0.0)), "-o", c.out],
+      r"column 'r' has NaN or Inf", out="out.parquet"),
+    C("simulate-reference-nan-t", lambda c: ["simulate", c.fx.ctrl, "--plant", B_CATII, "-r", c.log(
+        "ref.parquet", t=np.where(T > 1, np.nan, T), r=np.zeros_like(T)), "-o", c.out],
+      r"'t' has NaN or Inf|time has NaN", out="out.parquet"),
+    C("simulate-reference-duplicate-t", lambda c: ["simulate", c.fx.ctrl, "--plant", B_CATII, "-r", c.log(
+        "ref.parquet", t=np.r_[T[:5], T[4], T[6:]], r=np.zeros_like(T)), "-o", c.out],
+      r"row 5", out="out.parquet"),
+    C("simulate-reference-csv-header-only", lambda c: ["simulate", c.fx.ctrl, "--plant", B_CATII, "-r",
+                                                        c.csv("ref.csv", "t,r\n"), "-o", c.out],
+      r"header but no data rows", out="out.parquet"),
+    C("simulate-reference-truncated-parquet", lambda c: ["simulate", c.fx.ctrl, "--plant", B_CATII, "-r",
+                                                          c.raw("ref.parquet", c.fx.run.read_bytes()[
+                                                              :c.fx.run.stat().st_size // 2]), "-o", c.out],
+      r"not a readable Parquet file", out="out.parquet"),
+    C("simulate-disturbance-attribute", lambda c: ["simulate", c.fx.ctrl, "--plant", B_CATII, "-r", "step",
+                                                    "--disturbance", "t.__class__", "-o", c.out],
+      r"--disturbance: at column 2", out="out.parquet"),
+    C("simulate-disturbance-import", lambda c: ["simulate", c.fx.ctrl, "--plant", B_CATII, "-r", "step",
+                                                 "--disturbance", "__import__('os').system('id')", "-o",
+                                                 c.out], r"--disturbance: .*'__import__' is not allowed",
+      out="out.parquet"),
+    C("simulate-disturbance-over-500-chars", lambda c: ["simulate", c.fx.ctrl, "--plant", B_CATII, "-r",
+                                                         "step", "--disturbance", _long_expression(300),
+                                                         "-o", c.out], r"--disturbance.*500",
+      out="out.parquet"),
+    C("simulate-disturbance-too-deep", lambda c: ["simulate", c.fx.ctrl, "--plant", B_CATII, "-r", "step",
+                                                   "--disturbance", "(" * 51 + "t" + ")" * 51, "-o", c.out],
+      r"--disturbance: .*nested more than 50 levels", out="out.parquet"),
+    C("simulate-disturbance-empty", lambda c: ["simulate", c.fx.ctrl, "--plant", B_CATII, "-r", "step",
+                                                "--disturbance", "", "-o", c.out], r"--disturbance",
+      out="out.parquet"),
+    C("simulate-disturbance-division-by-zero", lambda c: ["simulate", c.fx.ctrl, "--plant", B_CATII, "-r",
+                                                           "step", "--disturbance", "1/0", "-o", c.out],
+      r"--disturbance.*non-finite", out="out.parquet"),
+    C("simulate-disturbance-missing-column", lambda c: ["simulate", c.fx.ctrl, "--plant", B_CATII, "-r",
+                                                         "step", "--disturbance",
+                                                         f"{c.bad(c.fx.log)}:load", "-o", c.out],
+      r"column 'load' not found", out="out.parquet"),
+    C("simulate-negative-seed", lambda c: ["simulate", c.fx.ctrl, "--plant", B_CATII, "-r", "step",
+                                           "--noise-std", "0.01", "--seed", "-1", "-o", c.out],
+      r"seed", out="out.parquet"),
+    C("simulate-seed-not-an-integer", lambda c: ["simulate", c.fx.ctrl, "--plant", B_CATII, "-r", "step",
+                                                 "--seed", "abc", "-o", c.out], r"--seed", code=2,
+      out="out.parquet"),
+    C("simulate-u-limits-reversed", lambda c: ["simulate", c.fx.ctrl, "--plant", B_CATII, "-r", "step",
+                                               "--u-limits", "5", "-5", "-o", c.out],
+      r"u_limits must be two finite numbers", out="out.parquet"),
+    C("simulate-plant-1e15-blows-up", lambda c: ["simulate", c.fx.ctrl, "--plant", c.text(
+        "p.yaml", _huge_plant(B_CATII.read_text())), "-r", "step", "--duration", "1", "-o", c.out],
+      r"overflow|blew up|diverge|non-finite|not finite", out="out.parquet"),
+    C("simulate-duration-too-large", lambda c: ["simulate", c.fx.ctrl, "--plant", B_CATII, "-r", "step",
+                                                "--duration", "1e9", "-o", c.out], r"duration",
+      out="out.parquet"),
+    C("simulate-output-dir-missing", lambda c: ["simulate", c.fx.ctrl, "--plant", B_CATII, "-r", "step",
+                                                "-o", c.bad(c.out)], r"does not exist",
+      out="nodir/out.parquet", precious=False),
+
+    # --- identify ---------------------------------------------------------------------------
+    C("identify-empty-parquet", lambda c: ["identify", c.raw("log.parquet", b""), "-o", c.out],
+      r"file is empty"),
+    C("identify-truncated-parquet", lambda c: ["identify", c.raw("log.parquet", c.fx.log.read_bytes()[
+        :c.fx.log.stat().st_size // 2]), "-o", c.out], r"not a readable Parquet file"),
+    C("identify-empty-csv", lambda c: ["identify", c.csv("log.csv", ""), "-o", c.out], r"file is empty"),
+    C("identify-csv-header-only", lambda c: ["identify", c.csv("log.csv", "t,u,y\n"), "-o", c.out],
+      r"header but no data rows"),
+    # pandas reads a short row as NaN in the missing field: the message must point at it
+    C("identify-csv-short-column", lambda c: ["identify", c.csv(
+        "log.csv", "t,u,y\n0,1,0\n0.001,-1,0.1\n0.002,1\n0.003,-1,0.2\n"), "-o", c.out],
+      r"column 'y'.*row 2"),
+    C("identify-csv-non-number", lambda c: ["identify", c.csv(
+        "log.csv", "t,u,y\n0,1,0\n0.001,oops,0.1\n0.002,1,0.2\n"), "-o", c.out],
+      r"column 'u' has a non-number at row 1"),
+    C("identify-conflicting-unit-flag", lambda c: ["identify", c.bad(c.fx.log), "--input-unit", "A",
+                                                   "-o", c.out], r"records input unit 'V'.*'A'"),
+    C("identify-csv-header-unit-conflict", lambda c: ["identify", c.csv(
+        "log.csv", "t [s],u [V],y [mm]\n" + "".join(f"{t:.3f},{u:g},{y:.6g}\n" for t, u, y in
+                                                     zip(T, U, Y))), "--output-unit", "m", "-o", c.out],
+      r"records output unit 'mm'.*'m'"),
+    C("identify-validation-without-units", lambda c: ["identify", c.fx.log, "--validation", c.bad(
+        c.log("val.parquet", units={}, t=T, u=U, y=Y)), "-o", c.out], r"validation units"),
+    C("identify-duplicate-timestamp", lambda c: ["identify", c.log(
+        "log.parquet", t=np.r_[T[:5], T[4], T[6:]], u=U, y=Y), "-o", c.out],
+      r"t: duplicate timestamp at row 5"),
+    C("identify-non-monotonic-time", lambda c: ["identify", c.log(
+        "log.parquet", t=np.r_[T[:5], T[6], T[5], T[7:]], u=U, y=Y), "-o", c.out],
+      r"t: time is not increasing at row 6"),
+    C("identify-non-uniform-time", lambda c: ["identify", c.log(
+        "log.parquet", t=np.r_[T[:5], T[5:] + 5e-4], u=U, y=Y), "-o", c.out], r"sampling is not uniform"),
+    C("identify-nan-in-u", lambda c: ["identify", c.log("log.parquet", t=T, u=np.where(T > 1, np.nan, U),
+                                                        y=Y), "-o", c.out],
+      r"u: column 'u' has NaN or Inf \(first at row 1001\)"),
+    C("identify-inf-in-y", lambda c: ["identify", c.log("log.parquet", t=T, u=U,
+                                                        y=np.where(T > 1.5, np.inf, Y)), "-o", c.out],
+      r"y: column 'y' has NaN or Inf"),
+    C("identify-nan-in-t", lambda c: ["identify", c.log("log.parquet", t=np.where(T > 1, np.nan, T), u=U,
+                                                        y=Y), "-o", c.out], r"t: time has NaN or Inf"),
+    C("identify-inf-in-t", lambda c: ["identify", c.log("log.parquet", t=np.where(T > 1, np.inf, T), u=U,
+                                                        y=Y), "-o", c.out], r"t: time has NaN or Inf"),
+    C("identify-1e300-in-y", lambda c: ["identify", c.log("log.parquet", t=T, u=U, y=Y * 1e300), "-o",
+                                        c.out], r"y"),
+    C("identify-mat-different-lengths", lambda c: ["identify", c.mat("log.mat", t=T, u=U, y=Y[:-10]),
+                                                   "--input-unit", "V", "--output-unit", "mm", "-o", c.out],
+      r"'u' \(2000 samples\) and 'y' \(1990\) differ in length"),
+    C("identify-mat-short-time", lambda c: ["identify", c.mat("log.mat", t=T[:-10], u=U, y=Y),
+                                            "--input-unit", "V", "--output-unit", "mm", "-o", c.out],
+      r"time column 't' has 1990 samples"),
+    C("identify-mat-without-variables", lambda c: ["identify", c.mat("log.mat", time=T, volts=U), "--time",
+                                                   "time", "--input", "volts", "--y", "pos", "-o", c.out],
+      r"variable\(s\) pos not found in the \.mat file"),
+    C("identify-missing-column", lambda c: ["identify", c.log("log.parquet", t=T, u=U), "-o", c.out],
+      r"column 'y' not found"),
+    C("identify-fewer-samples-than-parameters", lambda c: ["identify", c.log(
+        "log.parquet", t=T[:5], u=U[:5], y=Y[:5]), "-o", c.out], r"fewer samples than"),
+    C("identify-constant-input", lambda c: ["identify", c.log("log.parquet", t=T, u=np.ones_like(T), y=Y),
+                                            "-o", c.out], r"not persistently exciting"),
+    C("identify-range-keeps-nothing", lambda c: ["identify", c.bad(c.fx.log), "--range", "10", "20", "-o",
+                                                 c.out], r"range: range 10\.\.20 s keeps 0 samples"),
+    C("identify-fix-without-value", lambda c: ["identify", c.fx.log, "--fix", "b1", "-o", c.out],
+      r"--fix expects NAME=VALUE"),
+    C("identify-fix-unknown-parameter", lambda c: ["identify", c.bad(c.fx.log), "--fix", "zz=1", "-o",
+                                                   c.out], r"unknown parameter 'zz'"),
+    C("identify-plot-is-a-file", lambda c: ["identify", c.fx.log, "--plot", c.text(
+        "plots", "a regular file\n"), "-o", c.out], r"plot|not a directory|exists"),
+    C("identify-order-not-an-integer", lambda c: ["identify", c.fx.log, "--structure", "free", "--order",
+                                                  "four", "-o", c.out], r"--order", code=2),
+    C("identify-output-dir-missing", lambda c: ["identify", c.fx.log, "-o", c.bad(c.out)],
+      r"does not exist", out="nodir/out.yaml", precious=False),
+
+    # --- tune-pid ---------------------------------------------------------------------------
+    C("tune-pid-phase-margin-0", lambda c: ["tune-pid", c.bad(B_CATI), "--phase-margin", "0", "-o", c.out],
+      r"phase_margin: phase_margin must be strictly between 0 and 90"),
+    C("tune-pid-phase-margin-90", lambda c: ["tune-pid", c.bad(B_CATI), "--phase-margin", "90", "-o",
+                                             c.out], r"phase_margin: phase_margin must be strictly between"),
+    C("tune-pid-phase-margin-negative", lambda c: ["tune-pid", c.bad(B_CATI), "--phase-margin", "-5", "-o",
+                                                   c.out], r"phase_margin: .*got -5"),
+    C("tune-pid-wc-negative", lambda c: ["tune-pid", c.bad(B_CATI), "--wc", "-1", "-o", c.out],
+      r"wc: .*wc must be positive"),
+    C("tune-pid-wc-huge", lambda c: ["tune-pid", c.bad(B_CATI), "--wc", "1e9", "-o", c.out], r"wc"),
+    C("tune-pid-no-io-path", lambda c: ["tune-pid", c.text("m.yaml", B_CATI.read_text().replace(
+        "B: [[0.099], [11.36]]", "B: [[0.0], [0.0]]")), "-o", c.out], r"no input-output path"),
+    C("tune-pid-config-as-model", lambda c: ["tune-pid", c.bad(CONFIG_B), "-o", c.out],
+      r"this is a 'design_config' spec, expected 'state_space'"),
+    C("tune-pid-phase-margin-not-a-number", lambda c: ["tune-pid", B_CATI, "--phase-margin", "sixty",
+                                                       "-o", c.out], r"--phase-margin", code=2),
+
+    # --- report -----------------------------------------------------------------------------
+    C("report-log-without-u", lambda c: ["report", c.log("run.parquet", t=T, r=np.zeros_like(T), y=Y),
+                                         "-o", c.out], r"u: not a simulation log: column 'u' is missing",
+      out="report", out_is_dir=True),
+    C("report-identification-log", lambda c: ["report", c.bad(c.fx.log), "-o", c.out],
+      r"not a simulation log", out="report", out_is_dir=True),
+    C("report-missing-run", lambda c: ["report", c.bad(c.work / "missing.parquet"), "-o", c.out],
+      r"file not found", out="report", out_is_dir=True),
+    C("report-truncated-run", lambda c: ["report", c.raw("run.parquet", c.fx.run.read_bytes()[
+        :c.fx.run.stat().st_size // 2]), "-o", c.out], r"not a readable Parquet file", out="report",
+      out_is_dir=True),
+    C("report-model-as-controller", lambda c: ["report", c.fx.run, "-c", c.bad(B_CATI), "--plant", B_CATII,
+                                               "-o", c.out],
+      r"this is a 'state_space' spec, expected 'uie_lqg' or 'lqg' or 'pid'", out="report", out_is_dir=True),
+    C("report-config-as-controller", lambda c: ["report", c.fx.run, "-c", c.bad(CONFIG_B), "--plant",
+                                                B_CATII, "-o", c.out],
+      r"this is a 'design_config' spec, expected", out="report", out_is_dir=True),
+    C("report-controller-as-plant", lambda c: ["report", c.fx.run, "-c", c.fx.ctrl, "--plant",
+                                               c.bad(c.fx.ctrl), "-o", c.out],
+      r"this is a 'uie_lqg' spec, expected 'state_space'", out="report", out_is_dir=True),
+    C("report-plant-unit-differs", lambda c: ["report", c.fx.run, "-c", c.fx.ctrl, "--plant", c.text(
+        "p.yaml", b_catii_in("unit: mm", "unit: m")), "-o", c.out], r"unit", out="report",
+      out_is_dir=True),
+    C("report-output-parent-missing", lambda c: ["report", c.fx.run, "-o", c.bad(c.out)],
+      r"does not exist", out="nodir/report", out_is_dir=True, precious=False),
+    C("report-output-is-a-file", lambda c: ["report", c.fx.run, "-o", c.text("report", "a file\n")],
+      r"not a directory", out=None),
+
+    # --- datasets generate, paper -----------------------------------------------------------
+    C("datasets-bad-spec-after-good-one", lambda c: ["datasets", "generate", "--models",
+                                                     _dataset_dir(c, good=True), "-o", c.out],
+      r"schema_version", out="synthetic", out_is_dir=True, precious=False),
+    C("datasets-only-bad-spec", lambda c: ["datasets", "generate", "--models", _dataset_dir(c, good=False),
+                                           "-o", c.out], r"schema_version", out="synthetic",
+      out_is_dir=True, precious=False),
+    C("datasets-unknown-model", lambda c: ["datasets", "generate", "--model", "ZZZ", "-o", c.out],
+      r"no model spec named 'ZZZ'", out="synthetic", out_is_dir=True),
+    C("paper-data-dir-missing", lambda c: ["paper", "--data", c.work / "nodata", "--stage", "design",
+                                           "-o", c.out], r"published values not found", out="paper",
+      out_is_dir=True),
+]
+
+
+def _huge_plant(text: str) -> str:
+    """B_catII with a21 = 1e15: inside the spec's bounds, but the loop overflows."""
+    new = re.sub(r"A: \[\[([^\]]*)\], \[[^,\]]+,", r"A: [[\1], [1.0e15,", text, count=1)
+    assert new != text
+    return new
+
+
+assert len({c.id for c in CASES}) == len(CASES), "case ids must be unique"
+
+
+# ----------------------------------------------------------------- the check
+
+def snapshot(root: Path) -> dict:
+    """Every entry under ``root``: directories by name, files by size, mtime and sha256."""
+    out = {}
+    for dirpath, dirnames, filenames in os.walk(root):
+        for d in dirnames:
+            out[os.path.relpath(os.path.join(dirpath, d), root)] = "dir"
+        for f in filenames:
+            p = os.path.join(dirpath, f)
+            st = os.stat(p)
+            with open(p, "rb") as fh:
+                digest = hashlib.sha256(fh.read()).hexdigest()
+            out[os.path.relpath(p, root)] = (st.st_size, st.st_mtime_ns, digest)
+    return out
+
+
+def _plant_precious(case: Case, out: Path) -> Path | None:
+    if out is None or not out.parent.is_dir() or out.exists():
+        return None
+    if case.out_is_dir:
+        out.mkdir()
+        target = out / ("report.md" if case.id.startswith("report") else "previous.parquet")
+    else:
+        target = out
+    target.write_bytes(PRECIOUS)
+    os.utime(target, ns=(PRECIOUS_MTIME_NS, PRECIOUS_MTIME_NS))
+    return target
+
+
+@pytest.mark.parametrize("index", range(len(CASES)), ids=[c.id for c in CASES])
+def test_bad_input(tmp_path, fx, index):
+    case = CASES[index]
+    work = tmp_path / "work"
+    work.mkdir()
+    c = Ctx(work, fx, case.out)
+    try:
+        args = case.args(c)
+        precious = case.precious if case.precious is not None else (index % 2 == 0)
+        kept = _plant_precious(case, c.out) if precious else None
+        before = snapshot(work)
+
+        r = invoke(*args)
+
+        # 1. exit code, and nothing escaped the error boundary
+        tb = "".join(traceback.format_exception(r.exception)) if r.exception and not isinstance(
+            r.exception, SystemExit) else ""
+        assert not tb, f"uncaught exception (the CLI prints a traceback):\n{tb}"
+        assert "Traceback" not in r.output, r.output
+        assert r.exit_code == case.code, f"exit code {r.exit_code}, expected {case.code}; output:\n{r.output}"
+
+        # 2. the message
+        text = r.output.strip()
+        if case.code == 1:
+            lines = text.splitlines()
+            assert len(lines) == 1, f"expected one line, got {len(lines)}:\n{r.output}"
+            assert lines[0].startswith("error: "), r.output
+            if c.blame is not None:
+                assert lines[0].startswith(f"error: {c.blame}: "), (
+                    f"the message does not name {c.blame} first:\n{r.output}")
+        assert re.search(case.match, text, re.S), f"message does not match {case.match!r}:\n{r.output}"
+
+        # 3. nothing created, nothing modified
+        after = snapshot(work)
+        assert not [p for p in after if Path(p).name.endswith(".tmp")], f"temporary leftovers: {after}"
+        created = sorted(set(after) - set(before))
+        changed = sorted(p for p in before if p in after and before[p] != after[p])
+        assert not created and not changed and set(before) <= set(after), (
+            f"created {created}, modified {changed}, removed {sorted(set(before) - set(after))}")
+        if kept is not None:
+            assert kept.read_bytes() == PRECIOUS and kept.stat().st_mtime_ns == PRECIOUS_MTIME_NS
+        assert not (work / "PWNED").exists(), "a YAML tag ran a shell command"
+    finally:
+        for undo in c.cleanups:
+            undo()
+
+
+def test_battery_size():
+    commands = {c.id.split("-")[0] for c in CASES}
+    assert len(CASES) >= 45
+    assert {"design", "identify", "tune", "simulate", "check", "margins", "report"} <= commands
+    assert sum(1 for i, c in enumerate(CASES) if (c.precious if c.precious is not None else i % 2 == 0)
+               and c.out) >= len(CASES) // 3
+
+
+# ----------------------------------------------------------------- the good side of the edges
+
+def test_identify_log_without_units_works_with_a_warning(tmp_path):
+    """No unit metadata and no --input-unit: still identified, with a warning per channel."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    log = tmp_path / "nounits.parquet"
+    pq.write_table(pa.table({"t": T, "u": U, "y": Y}), log)
+    out = tmp_path / "m.yaml"
+    r = invoke("identify", log, "-o", out)
+    assert r.exit_code == 0, r.output
+    assert "Traceback" not in r.output
+    assert re.search(r"warning: .*no unit for input column 'u'", r.output), r.output
+    assert re.search(r"warning: .*no unit for output column 'y'", r.output), r.output
+    assert out.exists()
+    r = invoke("identify", log, "--input-unit", "V", "--output-unit", "mm", "-o", tmp_path / "m2.yaml")
+    assert r.exit_code == 0 and "no unit for" not in r.output, r.output
+    from atbmw_tool import load
+
+    m = load(tmp_path / "m2.yaml")
+    assert (m.input.unit, m.output.unit) == ("V", "mm")
+
+
+def test_valid_expression_longer_than_a_file_name(tmp_path, fx):
+    """A legal expression of 256..500 characters is an expression, not a file name."""
+    expr = "+".join(["0.001*t"] * 50)  # 399 characters, within the documented 500
+    assert 255 < len(expr) <= 500
+    out = tmp_path / "out.parquet"
+    r = invoke("simulate", fx.ctrl, "--plant", B_CATII, "-r", "step", "--duration", "1",
+               "--disturbance", expr, "-o", out)
+    assert r.exit_code == 0, r.output
+    assert out.exists()
