@@ -25,6 +25,8 @@ DETRENDS = ("none", "mean", "linear")
 #: Peak memory of a fit per sample, measured (0.44 GB for 1e6 samples, companion, 3 starts,
 #: K and x0 estimated), with margin. A 10-million-sample log needs about 5 GB.
 BYTES_PER_SAMPLE = 500
+#: ``IdentResult.status`` of a fit whose prediction is non-finite or blows up.
+DIVERGED = -2
 
 
 def physical_memory() -> int:
@@ -220,6 +222,10 @@ def identify_file(log_path: Path, output: Path, sel: LogSelection, *, structure:
                        input=sig_in, output=sig_out, validation=val)
     except (DataError, IdentificationError) as exc:
         raise exc.with_context(source=str(log_path)) from None
+    if res.status == DIVERGED:  # no parameters worth keeping: write nothing
+        raise IdentificationError(f"identification diverged: {res.message}", source=str(log_path),
+                                  hint="nothing was written; try --focus prediction, another "
+                                       "--init, or check the --fix values")
     block = identification_block(res, info, val_info, options)
     model = res.model.replace(name=Path(output).stem)
     save(model, output, identification=block,

@@ -114,17 +114,37 @@ def test_identify_mat_without_variables(tmp_path):
 
 
 def test_identify_poor_fit_writes_model_and_exits_1(tmp_path, synthetic):
+    """White noise as output: the fit runs out of evaluations; the model is kept, marked."""
     rng = np.random.default_rng(0)
     p = _log(tmp_path, "noise.parquet", t=T, u=U, y=rng.normal(size=T.size))
     out = tmp_path / "m.yaml"
     r = invoke("identify", p, "-o", out)
-    if r.exit_code == 1:
-        assert "--allow-poor-fit" in r.output and out.exists()
-        assert "success: false" in out.read_text()
-        r = invoke("identify", p, "-o", tmp_path / "m2.yaml", "--allow-poor-fit")
-        assert r.exit_code == 0
-    else:  # a converged fit of noise is still honest: its fit % says so
-        assert "fit:" in r.output
+    assert r.exit_code == 1, r.output
+    assert "the fit did not converge" in r.output and "--allow-poor-fit" in r.output
+    assert out.exists() and "success: false" in out.read_text()
+    r = invoke("identify", p, "-o", tmp_path / "m2.yaml", "--allow-poor-fit")
+    assert r.exit_code == 0, r.output
+    assert "success: false" in (tmp_path / "m2.yaml").read_text()
+
+
+def test_identify_divergence_writes_nothing(tmp_path):
+    """Every candidate model is unstable (a21 fixed at 1e4): the simulated output overflows."""
+    from atbmw_tool.identify import prbs, synthetic_record
+    from atbmw_tool.models import StateSpaceModel
+
+    truth = StateSpaceModel(A=[[0, 1], [-100, -14]], B=[[0], [50]], C=[[1, 0]])
+    t = np.arange(20_000) * 1e-3
+    u = prbs(t.size, 1e-3, seed=1)
+    y, _ = synthetic_record(truth, t, u, snr_db=40, seed=2)
+    p = _log(tmp_path, "log.parquet", t=t, u=u, y=y)
+    out = tmp_path / "m.yaml"
+    for extra in ([], ["--allow-poor-fit"]):
+        r = invoke("identify", p, "--focus", "simulation", "--fix", "a21=1e4", "--quiet", "-o", out,
+                   *extra)
+        assert r.exit_code == 1, r.output
+        assert r.output.startswith(f"error: {p}: identification diverged: fit blew up"), r.output
+        assert "nothing was written" in r.output
+        assert not out.exists()
 
 
 @pytest.mark.skipif(not (EMPS / "DATA_EMPS.mat").exists(), reason="../shared/datasets/emps not present")

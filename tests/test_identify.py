@@ -393,6 +393,17 @@ def test_max_nfev_reached_returns_failure(good):
     assert np.isfinite(res.loss)
 
 
+def test_divergence_returns_status_minus_2():
+    truth = StateSpaceModel(A=[[0, 1], [-100, -14]], B=[[0], [50]], C=[[1, 0]])
+    t = np.arange(20_000) * 1e-3
+    u = prbs(t.size, 1e-3, seed=1)
+    y, _ = synthetic_record(truth, t, u, snr_db=40, seed=2)
+    # a21 = 1e4 puts a pole at +50..+100 rad/s: over 20 s the output-error simulation overflows
+    res = identify(t, u, y, focus="simulation", fix={"a21": 1e4})
+    assert res.success is False and res.status == -2
+    assert res.message == "fit blew up: the predicted output is not finite or diverges"
+
+
 # --------------------------------------------------------------------------------------------
 # Building blocks
 
