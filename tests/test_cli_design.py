@@ -1,6 +1,7 @@
 """CLI tests of design, check, paper, schema: exit codes, one-line messages, no partial outputs."""
 
 import json
+import re
 
 import pytest
 from typer.testing import CliRunner
@@ -175,6 +176,16 @@ def test_nearly_uncontrollable_model_warns_with_condition_number(tmp_path):
                  .replace("B: [[0.099], [11.36]]", "B: [[1], [1.0e-5]]").replace("C: [[1, 0]]", "C: [[1, 1]]"))
     r = runner.invoke(app, ["design", str(m), "-o", str(tmp_path / "c.yaml")])
     assert "warning: the model is nearly uncontrollable: condition number" in r.output
+
+
+def test_nearly_unobservable_model_warns_with_condition_number(tmp_path):
+    # the dual case: two modes the output barely tells apart
+    m = tmp_path / "m.yaml"
+    m.write_text(MODEL.replace("A: [[0, 1], [0.0006, -14.75]]", "A: [[-1, 0], [0, -1.0001]]")
+                 .replace("B: [[0.099], [11.36]]", "B: [[1], [1]]").replace("C: [[1, 0]]", "C: [[1, 1.0e-5]]"))
+    r = runner.invoke(app, ["design", str(m), "-o", str(tmp_path / "c.yaml")])
+    assert re.search(r"warning: the model is nearly unobservable: condition number 2e\+09 "
+                     r"\(above 1e\+08\)", r.output), r.output
 
 
 def test_debug_flag_shows_the_traceback(tmp_path):
