@@ -222,10 +222,6 @@ def identify_file(log_path: Path, output: Path, sel: LogSelection, *, structure:
                        input=sig_in, output=sig_out, validation=val)
     except (DataError, IdentificationError) as exc:
         raise exc.with_context(source=str(log_path)) from None
-    if res.status == DIVERGED:  # no parameters worth keeping: write nothing
-        raise IdentificationError(f"identification diverged: {res.message}", source=str(log_path),
-                                  hint="nothing was written; try --focus prediction, another "
-                                       "--init, or check the --fix values")
     block = identification_block(res, info, val_info, options)
     model = res.model.replace(name=Path(output).stem)
     save(model, output, identification=block,
@@ -237,9 +233,13 @@ def identify_file(log_path: Path, output: Path, sel: LogSelection, *, structure:
         Path(plot_dir).mkdir(exist_ok=True)
         identification_figures(res, t, u, y, Path(plot_dir), val)
     if not res.success and not allow_poor_fit:
-        raise IdentificationError(f"the fit did not converge: {res.message}", source=str(log_path),
-                                  hint=f"the model was written to {output} with success: false; "
-                                       "pass --allow-poor-fit to accept it")
+        # Kept, as a non-converged fit is: its starting point, marked, for inspection.
+        what = "identification diverged" if res.status == DIVERGED else "the fit did not converge"
+        advice = ("try --focus prediction, another --init, or check the --fix values; "
+                  if res.status == DIVERGED else "")
+        raise IdentificationError(f"{what}: {res.message}", source=str(log_path),
+                                  hint=f"{advice}the model was written to {output} with success: "
+                                       "false; pass --allow-poor-fit to accept it")
     return res
 
 

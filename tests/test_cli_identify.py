@@ -127,8 +127,11 @@ def test_identify_poor_fit_writes_model_and_exits_1(tmp_path, synthetic):
     assert "success: false" in (tmp_path / "m2.yaml").read_text()
 
 
-def test_identify_divergence_writes_nothing(tmp_path):
-    """Every candidate model is unstable (a21 fixed at 1e4): the simulated output overflows."""
+def test_identify_divergence_is_reported(tmp_path):
+    """Every candidate model is unstable (a21 fixed at 1e4): the simulated output overflows.
+
+    Like any non-converged fit the model is kept with ``success: false`` and exit 1.
+    """
     from atbmw_tool.identify import prbs, synthetic_record
     from atbmw_tool.models import StateSpaceModel
 
@@ -138,13 +141,12 @@ def test_identify_divergence_writes_nothing(tmp_path):
     y, _ = synthetic_record(truth, t, u, snr_db=40, seed=2)
     p = _log(tmp_path, "log.parquet", t=t, u=u, y=y)
     out = tmp_path / "m.yaml"
-    for extra in ([], ["--allow-poor-fit"]):
-        r = invoke("identify", p, "--focus", "simulation", "--fix", "a21=1e4", "--quiet", "-o", out,
-                   *extra)
-        assert r.exit_code == 1, r.output
-        assert r.output.startswith(f"error: {p}: identification diverged: fit blew up"), r.output
-        assert "nothing was written" in r.output
-        assert not out.exists()
+    r = invoke("identify", p, "--focus", "simulation", "--fix", "a21=1e4", "--quiet", "-o", out)
+    assert r.exit_code == 1, r.output
+    assert r.output.startswith(f"error: {p}: identification diverged: fit blew up: the predicted "
+                               "output is not finite or diverges (try --focus prediction"), r.output
+    block = yaml.safe_load(out.read_text())["identification"]
+    assert block["success"] is False and block["status"] == -2
 
 
 @pytest.mark.skipif(not (EMPS / "DATA_EMPS.mat").exists(), reason="../shared/datasets/emps not present")
