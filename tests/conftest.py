@@ -7,6 +7,25 @@ ROOT = Path(__file__).resolve().parent.parent
 PAPER = ROOT / "datasets" / "paper"
 SHARED = ROOT.parent / "shared"
 
+#: A Category I-like model spec and a design config, as YAML text for the CLI and io tests.
+MODEL = """\
+schema_version: 1
+kind: state_space
+A: [[0, 1], [0.0006, -14.75]]
+B: [[0.099], [11.36]]
+C: [[1, 0]]
+D: [[0]]
+input: {name: voltage, unit: V}
+output: {name: displacement, unit: mm}
+"""
+CONFIG = """\
+schema_version: 1
+kind: design_config
+lqi: {q: [350, 0, 9e-4], r: 1}
+kalman: {qn: [5e4, 5e4], rn: 1}
+uie: {qd: 2e8, rd: 1, tau: 0.01}
+"""
+
 
 @pytest.fixture
 def paper_dir() -> Path:

@@ -38,7 +38,7 @@ from typer.testing import CliRunner
 from atbmw_tool.cli.app import app
 from atbmw_tool.io.logs import write_log
 
-from .conftest import PAPER, ROOT
+from .conftest import CONFIG, MODEL, PAPER, ROOT
 
 runner = CliRunner()
 
@@ -47,23 +47,6 @@ B_CATII = PAPER / "models" / "B_catII.yaml"
 CONFIG_B = PAPER / "configs" / "table_II_B.yaml"
 CYLINDER = ROOT / "configs" / "pneumatic_cylinder.yaml"
 
-MODEL = """\
-schema_version: 1
-kind: state_space
-A: [[0, 1], [0.0006, -14.75]]
-B: [[0.099], [11.36]]
-C: [[1, 0]]
-D: [[0]]
-input: {name: voltage, unit: V}
-output: {name: displacement, unit: mm}
-"""
-CONFIG = """\
-schema_version: 1
-kind: design_config
-lqi: {q: [350, 0, 9e-4], r: 1}
-kalman: {qn: [5e4, 5e4], rn: 1}
-uie: {qd: 2e8, rd: 1, tau: 0.01}
-"""
 UNITS = {"t": "s", "u": "V", "y": "mm", "r": "mm"}
 T = np.arange(0, 2.0, 1e-3)
 U = np.sign(np.sin(7 * T))

@@ -179,7 +179,10 @@ def test_ten_million_samples_fit_within_memory(tmp_path):
     truth = load(PAPER / "models" / "M_catI.yaml")
     n = 10_000_000
     t = np.arange(n) * 1e-3
-    u = prbs(n, 1e-3, seed=5, max_integral_s=0.5)
+    # M's slow pole is unstable (+0.0019 rad/s): over 10^4 s the PRBS must steer against its
+    # drift, as `datasets generate` does, or y grows by e^19 and the noise swamps the start.
+    slow = float(np.max(np.linalg.eigvals(truth.A).real))
+    u = prbs(n, 1e-3, seed=5, max_integral_s=0.5, drift_rate=slow)
     y, _ = synthetic_record(truth, t, u, snr_db=40, seed=6)
     log = tmp_path / "big.parquet"
     write_log(log, {"t": t, "u": u, "y": y}, units={"t": "s", "u": "V", "y": "mm"})

@@ -6,18 +6,8 @@ from atbmw_tool.errors import SpecError
 from atbmw_tool.io.convert import load_spec
 from atbmw_tool.io.yamlio import dump_yaml, read_yaml
 
-from .conftest import PAPER
+from .conftest import MODEL, PAPER
 
-MODEL = """\
-schema_version: 1
-kind: state_space
-A: [[0, 1], [0.0006, -14.75]]
-B: [[0.099], [11.36]]
-C: [[1, 0]]
-D: [[0]]
-input: {name: voltage, unit: V}
-output: {name: displacement, unit: mm}
-"""
 
 
 def write(tmp_path, text, name="m.yaml"):

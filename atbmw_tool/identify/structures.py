@@ -301,6 +301,16 @@ def logm_small(M: np.ndarray) -> np.ndarray:
 # ----------------------------------------------------------------------------------------------
 # Discretisation
 
+def _gamma_blocks(A: np.ndarray, dt: float):
+    """``M = [[A dt, I dt], [0, 0]]`` and the blocks ``exp(A dt)``, ``Gamma`` of ``expm(M)``."""
+    n = A.shape[0]
+    M = np.zeros((2 * n, 2 * n))
+    M[:n, :n] = A * dt
+    M[:n, n:] = np.eye(n) * dt
+    E = expm_small(M)
+    return M, E[:n, :n], E[:n, n:]
+
+
 def discretize(A: np.ndarray, B: np.ndarray, K: np.ndarray | None, dt: float):
     """Exact discretisation of ``x' = A x + B u + K e`` with u and e held over each sample.
 
@@ -316,11 +326,7 @@ def discretize(A: np.ndarray, B: np.ndarray, K: np.ndarray | None, dt: float):
     Gamma : (n, n) array
     """
     n = A.shape[0]
-    M = np.zeros((2 * n, 2 * n))
-    M[:n, :n] = A * dt
-    M[:n, n:] = np.eye(n) * dt
-    E = expm_small(M)
-    Ad, G = E[:n, :n], E[:n, n:]
+    M, Ad, G = _gamma_blocks(A, dt)
     Kd = np.zeros((n, 1)) if K is None else G @ np.reshape(K, (n, 1))
     return Ad, G @ B, Kd, G
 
@@ -348,11 +354,7 @@ def discretize_with_derivatives(A, B, K, dt, dA, dB):
     dKd : (P, n, 1) array
     """
     n = A.shape[0]
-    M = np.zeros((2 * n, 2 * n))
-    M[:n, :n] = A * dt
-    M[:n, n:] = np.eye(n) * dt
-    E = expm_small(M)
-    Ad, G = E[:n, :n], E[:n, n:]
+    M, Ad, G = _gamma_blocks(A, dt)
     P = dA.shape[0]
     dAd = np.zeros((P, n, n))
     dG = np.zeros((P, n, n))
