@@ -172,14 +172,15 @@ def _grid(t, r, dt):
         raise SimulationError(f"t and r differ in length ({t.size} and {r.size})", field="reference")
     if t.size < 2:
         raise SimulationError("the reference needs at least two samples", field="reference")
-    if not np.all(np.isfinite(t)):
+    if not np.isfinite(t).all():
         raise SimulationError("t contains NaN or Inf", field="reference.t")
-    bad = np.flatnonzero(~np.isfinite(r))
-    if bad.size:
+    if not np.isfinite(r).all():
+        bad = np.flatnonzero(~np.isfinite(r))
         raise SimulationError(f"r contains NaN or Inf (first at t = {t[bad[0]]:.6g} s)",
                               field="reference.r")
-    if np.any(np.diff(t) <= 0):
-        k = int(np.flatnonzero(np.diff(t) <= 0)[0])
+    steps = np.diff(t)
+    if steps.min() <= 0:
+        k = int(np.flatnonzero(steps <= 0)[0])
         raise SimulationError(f"t is not strictly increasing (at sample {k + 1}, t = {t[k + 1]:.6g} s)",
                               field="reference.t")
     if not (np.isfinite(dt) and dt > 0):
@@ -187,8 +188,11 @@ def _grid(t, r, dt):
     check_run_length(float(t[-1] - t[0]), dt, field="reference.t")
     n = int(np.floor((t[-1] - t[0]) / dt + 1e-9)) + 1
     grid = t[0] + np.arange(n) * dt
-    if t.size == n and np.allclose(t, grid, rtol=0, atol=1e-9 * max(1.0, abs(t[-1]))):
-        return grid, r
+    if t.size == n:
+        off = t - grid
+        np.abs(off, out=off)
+        if off.max() <= 1e-9 * max(1.0, abs(t[-1])):
+            return grid, r
     return grid, np.interp(grid, t, r)
 
 
@@ -376,8 +380,12 @@ def _modal_coordinates(lam, V, B, WT, z0):
             free = q0[i] * lam[i] ** k
             qr = qr + free.real
         if om > 1e-4 * abs(lam[i]):
-            qi = np.empty(N)
-            qi[:-1] = (sig * qr[:-1] + dr[:-1] - qr[1:]) / om
+            # Im q[k] = (sig Re q[k] + Re d[k] - Re q[k+1]) / om, in place: no temporaries
+            qi = np.multiply(qr, sig)
+            head = qi[:-1]
+            head += dr[:-1]
+            head -= qr[1:]
+            head /= om
             qi[-1] = _last_imag(lam[i], qr, dr, di, qi)
         else:  # nearly real pair: dividing by om would amplify rounding, filter instead
             qi = lfilter([0.0, 1.0, -sig], den, di) + lfilter([0.0, 0.0, om], den, dr)
@@ -528,9 +536,12 @@ def _run_linear(controller, plant, r, d, noise, dt, mode, x0, offsets):
     u_c0, y_c0, u_p0, y_p0 = offsets
     # In deviation coordinates the offsets are constant inputs: the controller sees r - y_c0
     # and y - y_c0, the plant receives u + u_c0 - u_p0.
-    r = r - y_c0
-    d = d + (u_c0 - u_p0)
-    noise = noise + (y_p0 - y_c0)
+    if y_c0:
+        r = r - y_c0
+    if u_c0 - u_p0:
+        d = d + (u_c0 - u_p0)
+    if y_p0 - y_c0:
+        noise = noise + (y_p0 - y_c0)
     n_p = plant.n_states
     with np.errstate(over="ignore", invalid="ignore"):  # an overflow is reported below
         cl, k = _closed_loop(controller, plant, dt, mode)
@@ -547,10 +558,12 @@ def _run_linear(controller, plant, r, d, noise, dt, mode, x0, offsets):
     if not np.all(np.isfinite(O[-1])) or not np.all(np.isfinite(O)):
         bad = int(np.flatnonzero(~np.all(np.isfinite(O), axis=1))[0])
         raise SimulationError(f"simulation blew up: non-finite state at t = {bad * dt:.6g} s")
-    y, y_meas = O[:, 0] + y_p0, O[:, 1] + y_c0
     u, u_c, de = _split_outputs(k, O, 2)
     x_hat = Z[:, n_p:] if xh else None
-    return y, y_meas, u + u_c0, u_c + u_c0, de, x_hat, Z[:, :n_p]
+    y, y_meas = O[:, 0], O[:, 1]
+    if y_p0 or y_c0 or u_c0:
+        y, y_meas, u, u_c = y + y_p0, y_meas + y_c0, u + u_c0, u_c + u_c0
+    return y, y_meas, u, u_c, de, x_hat, Z[:, :n_p]
 
 
 def _require_finite_step(cl: LTISystem, plant: StateSpaceModel, dt: float) -> None:
