@@ -50,7 +50,7 @@ import numpy as np
 
 from .._version import __version__
 from ..errors import AtbmwError, DataError, SpecError
-from ..io.atomic import write_text_atomic
+from ..io.atomic import check_output_dir, write_text_atomic
 from ..io.logs import read_log
 from ..simulate.metrics import alpha_I, alpha_II, nrte, rtd, tracking_metrics
 from . import figures as F
@@ -421,13 +421,6 @@ def _distinct_references(runs: list[_Run]) -> list[F.Curve]:
 
 # ----------------------------------------------------------------- the report
 
-def _check_out_dir(out_dir: Path) -> Path:
-    """Fail early (before any work) when the report directory cannot be made."""
-    from ..io.atomic import check_output_dir
-
-    return check_output_dir(out_dir, "report")
-
-
 def _make_out_dirs(out: Path) -> None:
     try:
         out.mkdir(exist_ok=True)
@@ -500,7 +493,7 @@ def build_report(runs: list[Path], out_dir: Path, *, controllers: list[Path] = (
             if key in seen:
                 raise DataError(f"{what} given twice", source=str(p), hint="give each file once")
             seen.add(key)
-    out = _check_out_dir(Path(out_dir))
+    out = check_output_dir(out_dir, "report")  # before any work
     fig_dir = out / "figures"
 
     loaded = [_load_run(p) for p in run_paths]
