@@ -79,13 +79,10 @@ def _unit(log, column: str, flag: str | None, what: str, path: str, warn: bool =
                         f"--{what}-unit says '{flag}'", source=path, field=column,
                         hint="drop the flag or convert the log")
     unit = recorded or flag
-    if not unit:
-        if not warn:
-            return "unknown"
+    if not unit and warn:
         warnings.warn(f"{path}: no unit for {what} column '{column}'; recorded as 'unknown' "
                       f"(give --{what}-unit)", AtbmwWarning, stacklevel=3)
-        return "unknown"
-    return unit
+    return unit or "unknown"
 
 
 def read_record(path: str | Path, sel: LogSelection, *, warn_units: bool = True):

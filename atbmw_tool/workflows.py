@@ -145,7 +145,7 @@ def simulate_file(controller_path: Path, plant_path: Path, reference: str, outpu
     check_output_path(output)
     ctrl = load(controller_path, expect=("uie_lqg", "lqg", "pid"))
     plant = load_plant(plant_path)
-    _check_pid_units(controller_path, plant_path, plant)
+    _check_controller_units(controller_path, plant_path, plant)
     from .simulate.engine import plant_units
 
     u_unit, y_unit = plant_units(plant)
@@ -180,19 +180,25 @@ def simulate_file(controller_path: Path, plant_path: Path, reference: str, outpu
     return res
 
 
-def _check_pid_units(controller_path, plant_path, plant) -> None:
-    """A PID spec that records its nominal model must match the plant's units."""
+def _check_controller_units(controller_path, plant_path, plant) -> None:
+    """The plant's units must be those of the nominal model the controller spec records.
+
+    Every controller kind may record it (a PID from ``tune-pid`` does); one without is not
+    checked.
+    """
     from .io.convert import load_spec
     from .simulate.engine import plant_units
 
-    kind, spec = load_spec(controller_path)
-    if kind != "pid" or spec.nominal_model is None:
+    _, spec = load_spec(controller_path)
+    nominal = getattr(spec, "nominal_model", None)
+    if nominal is None:
         return
-    for what, a, b in zip(("input", "output"), (spec.nominal_model.input.unit,
-                                                 spec.nominal_model.output.unit), plant_units(plant)):
+    for what, a, b in zip(("input", "output"), (nominal.input.unit, nominal.output.unit),
+                          plant_units(plant)):
         if a != b:
-            raise DataError(f"plant {what} unit '{b}' differs from the PID's nominal model '{a}'",
-                            source=str(plant_path), field=f"{what}.unit")
+            raise DataError(f"plant {what} unit '{b}' differs from the controller's nominal model "
+                            f"'{a}'", source=str(plant_path), field=f"{what}.unit",
+                            hint="convert the plant model to the same units")
 
 
 def nrte_files(run_I: Path, run_II: Path) -> dict:
@@ -285,15 +291,7 @@ def margins_file(controller_path: Path, plant_path: Path, plot: Path | None = No
     plant = load(plant_path, expect=("state_space",))
     if plot is not None:
         check_output_path(plot)
-    _check_pid_units(controller_path, plant_path, plant)
-    nominal = getattr(ctrl, "nominal_model", None)
-    if nominal is not None:
-        from .design.robustness import check_units
-
-        try:
-            check_units(nominal, plant)
-        except AtbmwError as exc:
-            raise exc.with_context(source=str(plant_path)) from None
+    _check_controller_units(controller_path, plant_path, plant)
     try:
         res = loop_margins(ctrl, plant=plant)
     except AtbmwError as exc:

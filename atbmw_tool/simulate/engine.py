@@ -555,7 +555,7 @@ def _run_linear(controller, plant, r, d, noise, dt, mode, x0, offsets):
     xh = _xhat_cols(k)
     keep = list(range(n_p)) + [n_p + i for i in xh]
     O, Z = simulate_lti(cl.A, cl.B[:, used], cl.C, cl.D[:, used], W, z0, state_index=keep)
-    if not np.all(np.isfinite(O[-1])) or not np.all(np.isfinite(O)):
+    if not np.isfinite(O).all():
         bad = int(np.flatnonzero(~np.all(np.isfinite(O), axis=1))[0])
         raise SimulationError(f"simulation blew up: non-finite state at t = {bad * dt:.6g} s")
     u, u_c, de = _split_outputs(k, O, 2)
@@ -570,9 +570,9 @@ def _require_finite_step(cl: LTISystem, plant: StateSpaceModel, dt: float) -> No
     """The one-sample transition must be finite, or the run blows up at the first step."""
     if np.all(np.isfinite(cl.A)) and np.all(np.isfinite(cl.B)):
         return
-    fastest = float(np.max(np.linalg.eigvals(plant.A).real)) if np.all(np.isfinite(plant.A)) else np.inf
+    growth = float(np.max(np.linalg.eigvals(plant.A).real)) if np.isfinite(plant.A).all() else np.inf
     raise SimulationError(f"simulation blew up: non-finite state at t = {dt:.6g} s (the one-sample "
-                          f"transition overflows; the plant has a pole with real part {fastest:.3g} "
+                          f"transition overflows; the plant has a pole with real part {growth:.3g} "
                           "rad/s)", field="A", hint="check the plant's A matrix and its units")
 
 
