@@ -7,19 +7,19 @@ from .design import (DesignConfig, PidController, UieLqgController, design_uie_l
 from .errors import AtbmwError
 from .io.convert import load, load_model, provenance, save
 from .models import StateSpaceModel
-from .simulate.engine import SimResult, simulate, simulate_batch
+from .simulation.engine import SimResult, simulate, simulate_batch
 
 
 def identify(t, u, y, **kwargs):
-    """Identify a continuous-time model from one record; see :func:`atbmw_tool.identify.identify`."""
-    from .identify import identify as _identify
+    """Identify a continuous-time model from one record; see :func:`atbmw_tool.identification.identify`."""
+    from .identification import identify as _identify
 
     return _identify(t, u, y, **kwargs)
 
 
 def __getattr__(name: str):
     if name == "IdentResult":
-        from .identify import IdentResult
+        from .identification import IdentResult
 
         return IdentResult
     raise AttributeError(name)

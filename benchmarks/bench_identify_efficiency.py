@@ -20,9 +20,9 @@ import time
 
 import numpy as np
 
-from atbmw_tool.identify import identify, prbs, synthetic_record
-from atbmw_tool.identify.pem import _Predictor
-from atbmw_tool.identify.structures import companion
+from atbmw_tool.identification import identify, prbs, synthetic_record
+from atbmw_tool.identification.pem import _Predictor
+from atbmw_tool.identification.structures import companion
 from atbmw_tool.models import StateSpaceModel
 
 # Table I of the paper (shared/paper/tables.yaml), inlined so the benchmark needs no files

@@ -15,7 +15,7 @@ import time
 
 import numpy as np
 
-from atbmw_tool.identify import identify, prbs, synthetic_record
+from atbmw_tool.identification import identify, prbs, synthetic_record
 from atbmw_tool.models import StateSpaceModel
 
 BUDGET_S = 1.0

@@ -19,8 +19,8 @@ from _common import PAPER, best_of  # noqa: E402
 
 import atbmw_tool as at  # noqa: E402
 from atbmw_tool.models import zoh  # noqa: E402
-from atbmw_tool.simulate.engine import closed_loop_discrete, simulate  # noqa: E402
-from atbmw_tool.simulate.references import high_lift  # noqa: E402
+from atbmw_tool.simulation.engine import closed_loop_discrete, simulate  # noqa: E402
+from atbmw_tool.simulation.references import high_lift  # noqa: E402
 
 
 def exact_recursion(A, B, C, D, W):

@@ -132,7 +132,7 @@ def test_identify_divergence_is_reported(tmp_path):
 
     Like any non-converged fit the model is kept with ``success: false`` and exit 1.
     """
-    from atbmw_tool.identify import prbs, synthetic_record
+    from atbmw_tool.identification import prbs, synthetic_record
     from atbmw_tool.models import StateSpaceModel
 
     truth = StateSpaceModel(A=[[0, 1], [-100, -14]], B=[[0], [50]], C=[[1, 0]])
@@ -174,7 +174,7 @@ def test_ten_million_samples_fit_within_memory(tmp_path):
     """Limits: a 10-million-sample log is identified (about 5 GB, a few minutes)."""
     import resource
 
-    from atbmw_tool.identify import prbs, synthetic_record
+    from atbmw_tool.identification import prbs, synthetic_record
 
     truth = load(PAPER / "models" / "M_catI.yaml")
     n = 10_000_000

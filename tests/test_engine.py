@@ -7,9 +7,9 @@ import pytest
 import atbmw_tool as at
 from atbmw_tool.errors import SimulationError
 from atbmw_tool.models import StateSpaceModel
-from atbmw_tool.simulate.engine import simulate, simulate_batch, simulate_lti
-from atbmw_tool.simulate.metrics import nrte, rms
-from atbmw_tool.simulate.references import scenario
+from atbmw_tool.simulation.engine import simulate, simulate_batch, simulate_lti
+from atbmw_tool.simulation.metrics import nrte, rms
+from atbmw_tool.simulation.references import scenario
 
 from .conftest import PAPER
 

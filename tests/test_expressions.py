@@ -14,8 +14,8 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from atbmw_tool.errors import ExpressionError
-from atbmw_tool.simulate import expressions as ex
-from atbmw_tool.simulate.expressions import (ALLOWED_FUNCTIONS, MAX_EXPRESSION_LENGTH,
+from atbmw_tool.simulation import expressions as ex
+from atbmw_tool.simulation.expressions import (ALLOWED_FUNCTIONS, MAX_EXPRESSION_LENGTH,
                                              MAX_NESTING_DEPTH, Expression, parse_expression)
 
 # ATBMW_FUZZ_EXAMPLES=20000 for a long fuzzing run; the default keeps the file at a few seconds.

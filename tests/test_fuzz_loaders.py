@@ -16,7 +16,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from atbmw_tool.errors import AtbmwError
-from atbmw_tool.ident_workflows import LogSelection, read_record
+from atbmw_tool.workflows.identify import LogSelection, read_record
 from atbmw_tool.io.convert import load
 from atbmw_tool.io.logs import read_log, write_log
 

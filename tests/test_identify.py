@@ -17,11 +17,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as hst
 
 from atbmw_tool.errors import DataError
-from atbmw_tool.identify import (IdentResult, compare, d2c, identify, information_criteria,
+from atbmw_tool.identification import (IdentResult, compare, d2c, identify, information_criteria,
                                  nrmse_fit, prbs, residual_tests, simulate_pd_loop,
                                  synthetic_record)
-from atbmw_tool.identify.pem import _Predictor
-from atbmw_tool.identify.structures import (companion, discretize, expm_frechet_small,
+from atbmw_tool.identification.pem import _Predictor
+from atbmw_tool.identification.structures import (companion, discretize, expm_frechet_small,
                                             expm_small, free, logm_small,
                                             transfer_coefficients)
 from atbmw_tool.models import Signal, StateSpaceModel
@@ -543,8 +543,8 @@ def test_simulate_pd_loop_tracks_and_saturates():
 
 
 def test_subspace_and_arx_recover_a_discrete_model():
-    from atbmw_tool.identify import arx, subspace
-    from atbmw_tool.identify.structures import simulate_discrete
+    from atbmw_tool.identification import arx, subspace
+    from atbmw_tool.identification.structures import simulate_discrete
 
     model = table_model("II/N")
     dt = 0.01                                   # well sampled for these dynamics
@@ -560,7 +560,7 @@ def test_subspace_and_arx_recover_a_discrete_model():
 
 
 def test_chirp_sweeps_from_zero():
-    from atbmw_tool.identify import chirp
+    from atbmw_tool.identification import chirp
 
     u = chirp(10_000, DT, amplitude=3.0, f0_hz=0.5, f1_hz=20.0)
     assert u[0] == pytest.approx(0.0, abs=1e-12) and np.max(np.abs(u)) <= 3.0

@@ -9,7 +9,7 @@ import pytest
 from atbmw_tool.design import DesignConfig, LqiWeights, UieWeights, closed_loop, design_uie_lqg
 from atbmw_tool.errors import DesignError, SimulationError
 from atbmw_tool.linalg import controllability, observability
-from atbmw_tool.simulate.pneumatic import (GAMMA_AIR, LINEAR_STATE_SCALE, PneumaticCylinder,
+from atbmw_tool.simulation.pneumatic import (GAMMA_AIR, LINEAR_STATE_SCALE, PneumaticCylinder,
                                            PneumaticParameters)
 
 CYL = PneumaticCylinder()

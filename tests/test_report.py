@@ -20,7 +20,7 @@ from atbmw_tool.io.logs import read_log, write_log
 from atbmw_tool.report.build import build_report, report_index
 from atbmw_tool.report.figures import envelope
 from atbmw_tool.report.tables import Table, csv_table, fmt, fmt_at, to_markdown
-from atbmw_tool.simulate.metrics import alpha_I, alpha_II, nrte, tracking_metrics
+from atbmw_tool.simulation.metrics import alpha_I, alpha_II, nrte, tracking_metrics
 
 from .conftest import PAPER
 

@@ -10,9 +10,9 @@ from typing import Annotated, Optional
 import typer
 
 from ..errors import CheckFailed
-from .lazy import api, iw, workflows
+from .lazy import api, wf_design
 from ..io.atomic import write_text_atomic
-from .app import app, boundary, command_line
+from ._core import app, boundary, command_line
 
 
 class ControllerKind(str, Enum):
@@ -43,7 +43,7 @@ def design(
 
         tune(model, output, phase_margin, wc, form, b, c)
         return
-    ctrl = workflows.design_file(model, output, config, kind=kind.value, command=command_line())
+    ctrl = wf_design.design_file(model, output, config, kind=kind.value, command=command_line())
     g = ctrl.gains.as_dict()
     typer.echo(f"wrote {output}: K_x={_fmt(g['K_x'])} K_w={g['K_w']:.4g} K_r={g['K_r']:.4g} "
                f"L={_fmt(g['L'])} K_d={g['K_d']:.4g}")
@@ -63,7 +63,7 @@ def check(
 
     Exit 0 when the check holds, 1 when it does not.
     """
-    res = workflows.check_file(controller, plant)
+    res = wf_design.check_file(controller, plant)
     typer.echo(res.message)
     if not res.success:
         raise CheckFailed("robustness check does not hold", source=str(controller),

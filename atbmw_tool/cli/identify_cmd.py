@@ -8,8 +8,8 @@ from typing import Annotated, Optional
 
 import typer
 
-from .app import app, boundary, command_line
-from .lazy import iw, workflows
+from ._core import app, boundary, command_line
+from .lazy import wf_datasets, wf_identify
 from .progress import count_progress
 
 
@@ -67,13 +67,13 @@ def identify(
         "--max-memory", help="Refuse fits estimated to need more GB (default: 80 % of RAM).")] = None,
 ):
     """Identify a continuous-time state-space model (prediction-error method, like ssest/pem)."""
-    sel = iw.LogSelection(time=None if dt is not None else time, input=input, output=output_col,
+    sel = wf_identify.LogSelection(time=None if dt is not None else time, input=input, output=output_col,
                           dt=dt, input_unit=input_unit, output_unit=output_unit, t_range=t_range,
                           detrend=detrend.value)
     with count_progress("identifying", quiet) as bar:
         progress = (lambda nfev, cost: bar(min(nfev, 200), 200)) if bar else None
-        res = iw.identify_file(log, output, sel, structure=structure.value, order=order,
-                               fix=iw.parse_fix(fix), focus=focus.value,
+        res = wf_identify.identify_file(log, output, sel, structure=structure.value, order=order,
+                               fix=wf_identify.parse_fix(fix), focus=focus.value,
                                initial_state=initial_state.value, init=init.value,
                                validation=validation, plot_dir=plot, allow_poor_fit=allow_poor_fit,
                                progress=progress, command=command_line(),
@@ -111,5 +111,5 @@ def generate(
 
     src = models or default_data_dir() / "models"
     with count_progress("generating") as bar:
-        paths = iw.generate_datasets(src, output, only=only, progress=bar)
+        paths = wf_datasets.generate_datasets(src, output, only=only, progress=bar)
     typer.echo(f"wrote {len(paths)} logs to {output}/")

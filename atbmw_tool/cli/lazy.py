@@ -19,5 +19,8 @@ class _Lazy(ModuleType):
 
 
 api = _Lazy("atbmw_tool.api")
-workflows = _Lazy("atbmw_tool.workflows")
-iw = _Lazy("atbmw_tool.ident_workflows")
+wf_design = _Lazy("atbmw_tool.workflows.design")
+wf_tune = _Lazy("atbmw_tool.workflows.tune")
+wf_simulate = _Lazy("atbmw_tool.workflows.simulate")
+wf_identify = _Lazy("atbmw_tool.workflows.identify")
+wf_datasets = _Lazy("atbmw_tool.workflows.datasets")

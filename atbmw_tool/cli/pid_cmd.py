@@ -8,8 +8,8 @@ from typing import Annotated, Optional
 
 import typer
 
-from .app import app, boundary, command_line
-from .lazy import iw, workflows
+from ._core import app, boundary, command_line
+from .lazy import wf_tune
 
 
 class PidForm(str, Enum):
@@ -21,7 +21,7 @@ class PidForm(str, Enum):
 
 def tune(model: Path, output: Path, phase_margin: float, wc: Optional[float], form: str,
          b: float, c: float) -> None:
-    res = workflows.tune_pid_file(model, output, phase_margin=phase_margin, wc=wc, form=form, b=b,
+    res = wf_tune.tune_pid_file(model, output, phase_margin=phase_margin, wc=wc, form=form, b=b,
                                   c=c, command=command_line())
     g = res.controller
     typer.echo(f"wrote {output}: K_P={g.K_P:.4g} K_I={g.K_I:.4g} K_D={g.K_D:.4g} N={g.N:.4g}; "
@@ -53,7 +53,7 @@ def margins(
     """Gain, phase and delay margins, Ms, Mt, bandwidth and stability of the loop (allmargin)."""
     import math
 
-    res = workflows.margins_file(controller, plant, plot)
+    res = wf_tune.margins_file(controller, plant, plot)
 
     def f(x, unit="", scale=1.0):
         return "none" if not math.isfinite(x) else f"{x * scale:.4g}{unit}"

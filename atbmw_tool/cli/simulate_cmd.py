@@ -8,8 +8,8 @@ from typing import Annotated, Optional
 
 import typer
 
-from .app import app, boundary, command_line
-from .lazy import iw, workflows
+from ._core import app, boundary, command_line
+from .lazy import wf_simulate
 
 
 class Mode(str, Enum):
@@ -41,7 +41,7 @@ def simulate(
     mode: Annotated[Mode, typer.Option("--mode", help="Sampled or continuous-time controller.")] = Mode.discrete,
 ):
     """Simulate a controller on a plant and write a Parquet log (t, r, y, u, u_c, d_e_hat, x_hat_*)."""
-    res = workflows.simulate_file(controller, plant, reference, output, actuator=actuator,
+    res = wf_simulate.simulate_file(controller, plant, reference, output, actuator=actuator,
                                   disturbance=disturbance, quantization=quantization,
                                   noise_std=noise_std, seed=seed, u_limits=u_limits,
                                   duration=duration, dt=dt, mode=mode.value, command=command_line())
@@ -59,7 +59,7 @@ def nrte(
     run_II: Annotated[Path, typer.Argument(help="Group 2 run (actual plant).")],
 ):
     """NRTE of eq. (17)-(18) between two runs, with RMS error, max error and IAE."""
-    m = workflows.nrte_files(run_I, run_II)
+    m = wf_simulate.nrte_files(run_I, run_II)
     u = m["unit"]
     typer.echo(f"alpha_I  = {m['alpha_I']:.6g} {u}")
     typer.echo(f"alpha_II = {m['alpha_II']:.6g} {u}")
@@ -82,7 +82,7 @@ def linearize(
     """Linearize a nonlinear plant at an operating point into a model spec for `atbmw design`."""
     import numpy as np
 
-    model = workflows.linearize_file(plant, output, position_mm=position, u0=u0, force0=force,
+    model = wf_simulate.linearize_file(plant, output, position_mm=position, u0=u0, force0=force,
                                      command=command_line())
     poles = ", ".join(f"{p:.4g}" for p in np.sort_complex(np.linalg.eigvals(model.A)))
     typer.echo(f"wrote {output}: {model.n_states} states, poles {poles}")

@@ -8,7 +8,7 @@ from typing import Literal
 from pydantic import Field
 
 from ..errors import AtbmwError
-from ..simulate.pneumatic import PneumaticCylinder, PneumaticParameters
+from ..simulation.pneumatic import PneumaticCylinder, PneumaticParameters
 from .specs import Number, Provenance, Strict
 
 __all__ = ["PneumaticParametersSpec", "PneumaticCylinderSpec", "cylinder_from_spec",
@@ -24,7 +24,7 @@ def _num(name: str, desc: str):
 class PneumaticParametersSpec(Strict):
     """Parameters of the double-acting cylinder and its proportional valve (SI units).
 
-    Defaults (see ``atbmw_tool.simulate.pneumatic.PneumaticParameters`` for the references).
+    Defaults (see ``atbmw_tool.simulation.pneumatic.PneumaticParameters`` for the references).
     """
 
     bore: Number = _num("bore", "bore diameter [m]")

@@ -1,7 +1,7 @@
 """``atbmw report``: simulation logs and controller specs in, a Markdown + HTML report out.
 
 This is a presentation layer: every number comes from the tool's own numerics
-(:mod:`atbmw_tool.simulate.metrics`, :func:`~atbmw_tool.design.margins.loop_margins`,
+(:mod:`atbmw_tool.simulation.metrics`, :func:`~atbmw_tool.design.margins.loop_margins`,
 :func:`~atbmw_tool.design.robustness.check_robustness`); here they are only arranged,
 formatted and drawn.
 
@@ -52,7 +52,7 @@ from .._version import __version__
 from ..errors import AtbmwError, DataError, SpecError
 from ..io.atomic import check_output_dir, write_text_atomic
 from ..io.logs import read_log
-from ..simulate.metrics import alpha_I, alpha_II, nrte, rtd, tracking_metrics
+from ..simulation.metrics import alpha_I, alpha_II, nrte, rtd, tracking_metrics
 from . import figures as F
 from .html import esc, href, page, render_block, render_blocks
 from .tables import (NA, Bullets, Code, Figure, Heading, Paragraph, Table, csv_table, fmt,

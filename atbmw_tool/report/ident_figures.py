@@ -11,7 +11,7 @@ __all__ = ["identification_figures"]
 
 def identification_figures(res, t, u, y, out_dir: Path, validation=None) -> list[Path]:
     """``fit.png`` (measured vs simulated and one-step predicted) and ``residuals.png``."""
-    from ..identify import compare
+    from ..identification import compare
 
     plt = _plt()
     unit = res.model.output.unit

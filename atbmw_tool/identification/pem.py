@@ -95,10 +95,10 @@ class IdentResult:
     mse : float
         Mean squared prediction error (= ``loss`` for SISO).
     fpe, aic, bic : float
-        See :func:`atbmw_tool.identify.diagnostics.information_criteria`.
+        See :func:`atbmw_tool.identification.diagnostics.information_criteria`.
     fit : dict
         ``{"estimation": {"simulation": %, "one-step": %}, "validation": {...}}``, NRMSE
-        fits (see :func:`~atbmw_tool.identify.diagnostics.nrmse_fit`).
+        fits (see :func:`~atbmw_tool.identification.diagnostics.nrmse_fit`).
     residual_tests : ResidualTests
         Of the focus predictor's residuals on the estimation data.
     success : bool

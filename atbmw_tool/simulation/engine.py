@@ -446,7 +446,7 @@ def simulate(controller, plant, t, r, *, disturbance=None, dt: float = DEFAULT_D
         Reference samples; resampled linearly onto a grid of step ``dt`` from ``t[0]``.
     disturbance : callable, (N,) array or None
         ``d(t)``: at the plant input (LTI, input units) or the load force (pneumatic, N).
-        An :class:`~atbmw_tool.simulate.expressions.Expression` is evaluated with checks.
+        An :class:`~atbmw_tool.simulation.expressions.Expression` is evaluated with checks.
     dt : float
         Controller sample time in s.
     u_limits : (lo, hi), optional

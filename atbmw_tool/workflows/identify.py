@@ -5,26 +5,25 @@ Kept apart from :mod:`atbmw_tool.workflows` because identification has its own o
 """
 
 from __future__ import annotations
-
 import math
 import warnings
 from pathlib import Path
-
 import numpy as np
+from ..errors import AtbmwWarning, DataError, IdentificationError
+from ..io.atomic import check_output_dir, check_output_path
+from ..io.convert import provenance, save, sha256_file
+from ..io.logs import read_log, require_uniform_time
+from ..models import Signal
 
-from .errors import AtbmwWarning, DataError, IdentificationError
-from .io.atomic import check_output_dir, check_output_path
-from .io.convert import load, provenance, save, sha256_file
-from .io.logs import read_log, require_uniform_time, write_log
-from .models import Signal
-
-__all__ = ["LogSelection", "read_record", "identify_file", "generate_datasets", "parse_fix"]
 
 DETRENDS = ("none", "mean", "linear")
+
 
 #: Peak memory of a fit per sample, measured (0.44 GB for 1e6 samples, companion, 3 starts,
 #: K and x0 estimated), with margin. A 10-million-sample log needs about 5 GB.
 BYTES_PER_SAMPLE = 500
+
+
 #: ``IdentResult.status`` of a fit whose prediction is non-finite or blows up.
 DIVERGED = -2
 
@@ -196,7 +195,7 @@ def identify_file(log_path: Path, output: Path, sel: LogSelection, *, structure:
                   allow_poor_fit: bool = False, progress=None, command: str | None = None,
                   max_memory: int | None = None):
     """Identify a model from a log and write it as a model spec (plus optional plots)."""
-    from .identify import identify
+    from ..identification import identify
 
     check_output_path(output)
     if plot_dir is not None:
@@ -225,7 +224,7 @@ def identify_file(log_path: Path, output: Path, sel: LogSelection, *, structure:
          description=f"Identified from {log_path} ({structure}, focus {focus})",
          prov=provenance([log_path] + ([validation] if validation else []), command))
     if plot_dir is not None:
-        from .report.ident_figures import identification_figures
+        from ..report.ident_figures import identification_figures
 
         Path(plot_dir).mkdir(exist_ok=True)
         identification_figures(res, t, u, y, Path(plot_dir), val)
@@ -239,68 +238,3 @@ def identify_file(log_path: Path, output: Path, sel: LogSelection, *, structure:
                                        "false; pass --allow-poor-fit to accept it")
     return res
 
-
-# ----------------------------------------------------------------- synthetic datasets
-
-#: Seeds of the synthetic records: (excitation, snr, role) -> seed offset.
-DATASET_SNRS = (40.0, 20.0)
-DATASET_KINDS = ("prbs", "chirp")
-DATASET_DURATION = 60.0
-DATASET_DT = 1e-3
-
-
-def generate_datasets(models_dir: Path, out_dir: Path, *, only: list[str] | None = None,
-                      progress=None) -> list[Path]:
-    """Synthetic PRBS and chirp logs for every model spec in ``models_dir``.
-
-    For each model, excitation (PRBS, chirp), SNR (40, 20 dB) and role (estimation,
-    validation) one Parquet log of 60 s at 1 kHz: columns t [s], u [input unit],
-    y [output unit] (noisy) and y_clean. Seeds are derived from the file name, the
-    excitation, the SNR and the role, so the logs are reproducible.
-    """
-    import zlib
-
-    from .identify.excitation import chirp, prbs, synthetic_record
-
-    models = sorted(Path(models_dir).glob("*.yaml"))
-    if only:
-        missing = sorted(set(only) - {m.stem for m in models})
-        if missing:
-            raise DataError(f"no model spec named {missing[0]!r}", source=str(models_dir))
-        models = [m for m in models if m.stem in set(only)]
-    if not models:
-        raise DataError("no model specs (*.yaml) found", source=str(models_dir))
-    out_dir = check_output_dir(out_dir, "dataset")
-    # Every spec is read before anything is written: a bad one leaves no half-made set.
-    loaded = [(path, load(path, expect=("state_space",))) for path in models]
-    out_dir.mkdir(exist_ok=True)
-    n = int(round(DATASET_DURATION / DATASET_DT)) + 1
-    t = np.arange(n) * DATASET_DT
-    written = []
-    total = len(models) * len(DATASET_KINDS) * len(DATASET_SNRS) * 2
-    for path, model in loaded:
-        unstable = max(0.0, float(np.max(np.linalg.eigvals(model.A).real)))
-        for kind in DATASET_KINDS:
-            for snr in DATASET_SNRS:
-                for role in ("estimation", "validation"):
-                    seed = zlib.crc32(f"{path.stem}/{kind}/{snr:g}/{role}".encode())
-                    if kind == "prbs":
-                        u = prbs(n, DATASET_DT, amplitude=1.0, seed=seed, max_integral_s=0.5,
-                                 drift_rate=unstable)
-                    elif role == "estimation":
-                        u = chirp(n, DATASET_DT, amplitude=1.0)
-                    else:  # a different sweep, so validation is not the estimation input again
-                        u = chirp(n, DATASET_DT, amplitude=1.0, f0_hz=0.2, f1_hz=10.0,
-                                  method="linear")
-                    y, y_clean = synthetic_record(model, t, u, snr_db=snr, seed=seed + 1)
-                    name = f"{path.stem}_{kind}_{snr:g}dB_{role}.parquet"
-                    meta = {"kind": "synthetic", "model": {"path": str(path), "sha256": sha256_file(path)},
-                            "excitation": kind, "snr_db": snr, "role": role, "seed": seed,
-                            "provenance": provenance([path])}
-                    written.append(write_log(out_dir / name, {"t": t, "u": u, "y": y, "y_clean": y_clean},
-                                             units={"t": "s", "u": model.input.unit,
-                                                    "y": model.output.unit, "y_clean": model.output.unit},
-                                             metadata=meta))
-                    if progress is not None:
-                        progress(len(written), total)
-    return written

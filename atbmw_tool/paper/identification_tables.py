@@ -7,27 +7,30 @@ values. The identified Category I / II models are then used to redesign Tables I
 """
 
 from __future__ import annotations
-
 from pathlib import Path
-
 import numpy as np
+from ..design import design_uie_lqg
+from ..io.convert import load, load_model
 
-from .design import design_uie_lqg
-from .io.convert import load, load_model
-
-__all__ = ["identified_tables", "SIGMA_GATE", "FRF_GATE"]
 
 #: Every identified parameter within this many reported standard deviations of the truth.
 SIGMA_GATE = 3.0
+
+
 #: Relative frequency-response error over 0.1..100 rad/s at most this.
 FRF_GATE = 0.01
+
+
 ESTIMATION = "prbs_40dB_estimation"
+
+
 VALIDATION = "prbs_40dB_validation"
 
 
 def ensure_identified(model_path: Path, syn: Path, out_dir: Path) -> Path:
     """Identify ``model_path``'s synthetic log into ``out_dir`` unless already there."""
-    from .ident_workflows import LogSelection, generate_datasets, identify_file
+    from ..workflows.datasets import generate_datasets
+    from ..workflows.identify import LogSelection, identify_file
 
     name = model_path.stem
     target = out_dir / f"{name}.yaml"
@@ -50,7 +53,7 @@ def frf_error(truth, model, w=np.logspace(-1, 2, 200)) -> float:
 
 
 def identified_tables(ctx) -> list:
-    from .paper import GAIN_ABS_TOL, KD_REL_TOL, Gate, Table
+    from .gates import GAIN_ABS_TOL, KD_REL_TOL, Gate, Table
 
     syn = ctx.synthetic_dir
     ident_dir = ctx.out / "identified"
@@ -64,7 +67,7 @@ def identified_tables(ctx) -> list:
         ident_path = ensure_identified(path, syn, ident_dir)
         model = load_model(ident_path)
         identified[path.stem] = ident_path
-        from .io.convert import load_spec
+        from ..io.convert import load_spec
 
         _, spec = load_spec(ident_path)
         block = spec.identification or {}
@@ -109,3 +112,4 @@ def identified_tables(ctx) -> list:
                          f"{KD_REL_TOL * 100:.1f} %; these show how far identification moves the gains.")
         tables.append(tmp)
     return tables
+

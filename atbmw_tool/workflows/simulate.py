@@ -5,50 +5,11 @@ writes its outputs atomically.
 """
 
 from __future__ import annotations
-
 from pathlib import Path
+from ..errors import AtbmwError, DataError, ExpressionError
+from ..io.atomic import check_output_path
+from ..io.convert import load, provenance, save
 
-from .design import design_uie_lqg
-from .errors import AtbmwError, DataError, ExpressionError
-from .io.atomic import check_output_path
-from .io.convert import load, provenance, save
-
-__all__ = ["design_file", "check_file", "simulate_file", "nrte_files", "linearize_file",
-           "tune_pid_file", "margins_file"]
-
-_WEIGHT_FIELDS = ("lqi", "kalman", "uie")
-
-
-def design_file(model_path: Path, output: Path, config_path: Path | None = None, *,
-                kind: str = "uie-lqg", command: str | None = None):
-    """Design a controller from a model spec (and optional design config) into ``output``."""
-    check_output_path(output)
-    nominal = load(model_path, expect=("state_space",))
-    cfg = load(config_path, expect=("design_config",)) if config_path else None
-    try:
-        ctrl = design_uie_lqg(nominal, cfg)
-    except AtbmwError as exc:
-        is_weight = bool(exc.field) and exc.field.split(".")[0] in _WEIGHT_FIELDS
-        source = config_path if (is_weight and config_path) else model_path
-        raise exc.with_context(source=str(source)) from None
-    if kind == "lqg":
-        ctrl = ctrl.without_uie()
-    inputs = [model_path] + ([config_path] if config_path else [])
-    save(ctrl, output, prov=provenance(inputs, command))
-    return ctrl
-
-
-def check_file(controller_path: Path, plant_path: Path):
-    """Robustness of a controller spec on a plant spec; returns the result."""
-    ctrl = load(controller_path, expect=("uie_lqg", "lqg"))
-    plant = load(plant_path, expect=("state_space",))
-    try:
-        return ctrl.check_against(plant)
-    except AtbmwError as exc:
-        raise exc.with_context(source=str(plant_path)) from None
-
-
-# ----------------------------------------------------------------- simulate
 
 _LOG_SUFFIXES = (".parquet", ".csv")
 
@@ -76,8 +37,8 @@ def _reference(reference: str, *, actuator, duration, dt, unit=None):
 
     ``unit`` is the plant's output unit; a log whose ``r`` records another unit is refused.
     """
-    from .io.logs import read_log
-    from .simulate.references import scenario
+    from ..io.logs import read_log
+    from ..simulation.references import scenario
 
     if _file_and_column(reference) is None:
         t, r = scenario(reference, duration=duration, dt=dt, actuator=actuator)
@@ -89,7 +50,7 @@ def _reference(reference: str, *, actuator, duration, dt, unit=None):
         raise DataError(f"reference column 'r' has unit '{log.unit('r')}', the plant output unit "
                         f"'{unit}'", source=reference, field="r",
                         hint=f"convert the reference to {unit}")
-    from .io.logs import _finite_columns
+    from ..io.logs import _finite_columns
 
     _finite_columns({"t": t, "r": r}, reference)
     import numpy as np
@@ -114,8 +75,8 @@ def _disturbance_arg(text: str | None, t_ref):
     if not text.strip():
         raise DataError("empty expression", field="--disturbance",
                         hint="give an expression of t such as '0.5*sin(2*t)', or FILE:COLUMN")
-    from .io.logs import read_log
-    from .simulate.expressions import parse_expression
+    from ..io.logs import read_log
+    from ..simulation.expressions import parse_expression
 
     file_col = _file_and_column(text)
     if file_col is not None:
@@ -138,15 +99,15 @@ def simulate_file(controller_path: Path, plant_path: Path, reference: str, outpu
                   u_limits: tuple[float, float] | None = None, duration: float | None = None,
                   dt: float = 1e-3, mode: str = "discrete", command: str | None = None):
     """Simulate a controller spec on a plant spec and write the Parquet log."""
-    from .io.convert import load_plant, sha256_file
-    from .io.logs import write_log
-    from .simulate.engine import simulate
+    from ..io.convert import load_plant, sha256_file
+    from ..io.logs import write_log
+    from ..simulation.engine import simulate
 
     check_output_path(output)
     ctrl = load(controller_path, expect=("uie_lqg", "lqg", "pid"))
     plant = load_plant(plant_path)
-    _check_controller_units(controller_path, plant_path, plant)
-    from .simulate.engine import plant_units
+    check_controller_units(controller_path, plant_path, plant)
+    from ..simulation.engine import plant_units
 
     u_unit, y_unit = plant_units(plant)
     t, r, ref_src = _reference(reference, actuator=actuator, duration=duration, dt=dt, unit=y_unit)
@@ -180,14 +141,14 @@ def simulate_file(controller_path: Path, plant_path: Path, reference: str, outpu
     return res
 
 
-def _check_controller_units(controller_path, plant_path, plant) -> None:
+def check_controller_units(controller_path, plant_path, plant) -> None:
     """The plant's units must be those of the nominal model the controller spec records.
 
     Every controller kind may record it (a PID from ``tune-pid`` does); one without is not
     checked.
     """
-    from .io.convert import load_spec
-    from .simulate.engine import plant_units
+    from ..io.convert import load_spec
+    from ..simulation.engine import plant_units
 
     _, spec = load_spec(controller_path)
     nominal = getattr(spec, "nominal_model", None)
@@ -205,8 +166,8 @@ def nrte_files(run_I: Path, run_II: Path) -> dict:
     """alpha_I, alpha_II, NRTE and error norms from two simulation logs."""
     import numpy as np
 
-    from .io.logs import read_log
-    from .simulate.metrics import alpha_I, alpha_II, nrte, tracking_metrics
+    from ..io.logs import read_log
+    from ..simulation.metrics import alpha_I, alpha_II, nrte, tracking_metrics
 
     a, b = read_log(run_I), read_log(run_II)
     ta, tb = a.column("t"), b.column("t")
@@ -235,7 +196,7 @@ def linearize_file(plant_path: Path, output: Path, *, position_mm: float | None 
         model = plant.linearize(x0, u0, force0)
     except AtbmwError as exc:
         raise exc.with_context(source=str(plant_path)) from None
-    from .simulate.pneumatic import LINEAR_STATE_UNITS
+    from ..simulation.pneumatic import LINEAR_STATE_UNITS
 
     pos = plant.rest_position_mm if position_mm is None else position_mm
     desc = (f"Linearization of {plant_path} at x = {pos:g} mm, v = 0, p_a = p_b = "
@@ -245,59 +206,3 @@ def linearize_file(plant_path: Path, output: Path, *, position_mm: float | None 
          prov=provenance([plant_path], command))
     return model
 
-
-# ----------------------------------------------------------------- PID and margins
-
-def tune_pid_file(model_path: Path, output: Path, *, phase_margin: float = 60.0,
-                  wc: float | None = None, form: str = "pidf", b: float = 1.0, c: float = 1.0,
-                  command: str | None = None):
-    """Tune a PIDF on a model spec and write the PID spec with the margins achieved."""
-    from .design.pid import tune_pid
-
-    check_output_path(output)
-    model = load(model_path, expect=("state_space",))
-    try:
-        res = tune_pid(model, phase_margin=phase_margin, wc=wc, form=form, b=b, c=c)
-    except AtbmwError as exc:
-        raise exc.with_context(source=str(model_path)) from None
-    m = res.margins
-    tuning = {"target_phase_margin": phase_margin, "requested_wc": wc,
-              "phase_margin": res.phase_margin, "wc": res.wc, "wc_limit": res.wc_limit,
-              "gain_margin_db": _finite(m.gain_margin_db), "Ms": _finite(m.Ms), "Mt": _finite(m.Mt),
-              "delay_margin": _finite(m.delay_margin), "stable": m.stable,
-              "success": res.success, "message": res.message}
-    if not res.success:
-        from .errors import CheckFailed
-
-        raise CheckFailed(f"tuning did not meet its requirements: {res.message}", source=str(model_path),
-                          hint="relax --phase-margin, choose another --wc or --form; nothing was written")
-    save(res.controller, output, nominal_model=model, tuning=tuning,
-         description=f"PIDF tuned by atbmw to a {phase_margin:g} deg phase margin",
-         prov=provenance([model_path], command))
-    return res
-
-
-def _finite(x):
-    import math
-
-    return float(x) if math.isfinite(x) else None
-
-
-def margins_file(controller_path: Path, plant_path: Path, plot: Path | None = None):
-    """Loop margins of a controller spec on a plant spec (and a Bode plot)."""
-    from .design.margins import loop_margins
-
-    ctrl = load(controller_path, expect=("uie_lqg", "lqg", "pid"))
-    plant = load(plant_path, expect=("state_space",))
-    if plot is not None:
-        check_output_path(plot)
-    _check_controller_units(controller_path, plant_path, plant)
-    try:
-        res = loop_margins(ctrl, plant=plant)
-    except AtbmwError as exc:
-        raise exc.with_context(source=str(plant_path)) from None
-    if plot is not None:
-        from .report.figures import bode_margins
-
-        bode_margins(res, plot, title=f"{Path(controller_path).stem} on {Path(plant_path).stem}")
-    return res

@@ -1,0 +1,116 @@
+"""The Typer application, its single error boundary and the command line for provenance.
+
+The command modules import this leaf module and register on :data:`app`; ``cli.app``
+imports them all, so nothing imports ``cli.app`` back.
+
+Every command body runs inside :func:`boundary`: an :class:`AtbmwError` (or a file
+system error) becomes one line ``error: FILE: field: message (hint)`` on stderr and
+exit code 1; ``--debug`` shows the traceback instead. Usage errors are Typer's (exit 2).
+"""
+
+from __future__ import annotations
+
+import functools
+import shlex
+import sys
+from typing import Annotated, Optional
+
+import typer
+
+from .. import __version__
+from ..errors import AtbmwError, CheckFailed
+
+app = typer.Typer(
+    name="atbmw",
+    help="Actuator identification, UIE-integrated LQG design, simulation and reports.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+
+# The parsed --debug flag of the current invocation, set by the callback each time. Typer
+# (0.29) vendors click and exposes no public way to reach the current context from here.
+_invocation = {"debug": False}
+
+
+def _debug() -> bool:
+    return _invocation["debug"]
+
+
+def _err(text: str) -> None:
+    typer.echo(text, err=True)
+
+
+def boundary(fn):
+    """Turn the tool's errors into one line on stderr and exit code 1."""
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        import warnings
+
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            try:
+                return _run(fn, args, kwargs)
+            finally:
+                # Soft problems (near-singular models, missing units, failed residual tests)
+                # are reported on stderr as one line each, after the command's own output.
+                seen = set()
+                for w in caught:
+                    text = " ".join(str(w.message).split())
+                    if text not in seen and not issubclass(w.category, DeprecationWarning):
+                        seen.add(text)
+                        _err(f"warning: {text}")
+
+    return wrapper
+
+
+def _run(fn, args, kwargs):
+    """Call a command; the tool's errors become one line on stderr and an exit code."""
+    try:
+        return fn(*args, **kwargs)
+    except typer.Exit:
+        raise
+    except AtbmwError as exc:
+        if _debug():
+            raise
+        _err(f"error: {exc.one_line()}")
+        raise typer.Exit(1) from None
+    except OSError as exc:
+        if _debug():
+            raise
+        where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
+        _err(f"error: {where}{exc.strerror or exc}")
+        raise typer.Exit(1) from None
+    except KeyboardInterrupt:
+        _err("error: interrupted; no output was written and existing outputs are untouched")
+        raise typer.Exit(130) from None
+    except MemoryError:
+        _err("error: out of memory (cut the log with --range or use a shorter run)")
+        raise typer.Exit(1) from None
+
+
+def command_line() -> str:
+    """The command as typed, for provenance."""
+    return "atbmw " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+
+
+def _version(value: bool):
+    if value:
+        typer.echo(f"atbmw {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def main_callback(
+    ctx: typer.Context,
+    version: Annotated[Optional[bool], typer.Option("--version", callback=_version,
+                                                    is_eager=True, help="Show the version.")] = None,
+    debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks on errors.")] = False,
+):
+    """atbmw: from actuator logs to a verified controller."""
+    ctx.obj = {"debug": debug}
+    _invocation["debug"] = debug
+
+
+__all__ = ["app", "boundary", "command_line", "CheckFailed"]

@@ -1,0 +1,158 @@
+"""Regenerating the paper's tables, and the ``--check`` gate that fails when they drift.
+
+Every table is written as CSV and Markdown under the output directory, each
+regenerated value next to the printed one with its deviation. The gate compares
+with these tolerances:
+
+* K_x, K_w, K_r and L (Tables II and V): absolute deviation <= 0.011;
+* K_d: relative deviation <= 0.5 %.
+"""
+
+from __future__ import annotations
+from pathlib import Path
+from ..errors import SpecError
+from ..io.atomic import write_text_atomic
+from ..io.convert import load
+from .gates import PaperResult, Table, default_config_dir, default_data_dir, published_values
+from .design_tables import design_table, robustness_table
+from .pid_tables import pid_table
+from .simulation_tables import pneumatic_case, table_iv
+
+
+#: Stages of ``run_paper``, in order.
+STAGES = ("design", "robustness", "pid", "simulate", "identify")
+
+
+class _Context:
+    """What the stages share: directories, published values, and file-backed controllers."""
+
+    def __init__(self, out: Path, data_dir: Path, config_dir: Path, synthetic_dir: Path | None):
+        self.out, self.data_dir, self.config_dir = out, data_dir, config_dir
+        self.synthetic_dir = synthetic_dir or data_dir.parent / "synthetic"
+        self.published = published_values(data_dir)
+        self.controllers = out / "controllers"
+        self.controllers.mkdir(parents=True, exist_ok=True)
+
+    @property
+    def actuators(self) -> list[str]:
+        return list(self.published["actuators"])
+
+    def controller(self, name: str, make):
+        """Load ``controllers/NAME.yaml``, producing it with ``make()`` when missing."""
+        path = self.controllers / f"{name}.yaml"
+        if not path.exists():
+            make()
+        return load(path)
+
+
+def _stage_design(ctx: _Context) -> list[Table]:
+    t2, _ = design_table("II", ctx.data_dir, ctx.published, ctx.controllers)
+    t5, _ = design_table("V", ctx.data_dir, ctx.published, ctx.controllers)
+    return [t2, t5]
+
+
+def _table_ii_controllers(ctx: _Context) -> dict:
+    make = lambda: design_table("II", ctx.data_dir, ctx.published, ctx.controllers)  # noqa: E731
+    return {a: ctx.controller(f"table_II_{a}", make) for a in ctx.actuators}
+
+
+def _stage_robustness(ctx: _Context) -> list[Table]:
+    return [robustness_table(_table_ii_controllers(ctx), ctx.data_dir)]
+
+
+def _stage_pid(ctx: _Context) -> list[Table]:
+    t3, _ = pid_table("III", ctx.data_dir, ctx.published, ctx.controllers)
+    t6, _ = pid_table("VI", ctx.data_dir, ctx.published, ctx.controllers)
+    return [t3, t6]
+
+
+def _stage_simulate(ctx: _Context) -> list[Table]:
+    make = lambda: pid_table("III", ctx.data_dir, ctx.published, ctx.controllers)  # noqa: E731
+    ours = {a: ctx.controller(f"pid_table_III_{a}", make) for a in ctx.actuators}
+    runs = ctx.out / "runs"
+    runs.mkdir(exist_ok=True)
+    iv = table_iv(_table_ii_controllers(ctx), ctx.data_dir, ctx.published,
+                  extra={"PID (atbmw, Table III)": ours}, runs_out=runs)
+    pn, _, _ = pneumatic_case(ctx.config_dir, runs_out=runs)
+    return [iv, pn]
+
+
+def _stage_identify(ctx: _Context) -> list[Table]:
+    from .identification_tables import identified_tables
+
+    return identified_tables(ctx)
+
+
+_STAGE_FUNCS = {"design": ("Tables II and V", _stage_design),
+                "robustness": ("robustness", _stage_robustness),
+                "pid": ("Tables III and VI", _stage_pid),
+                "simulate": ("Table IV, pneumatic", _stage_simulate),
+                "identify": ("identified models", _stage_identify)}
+
+
+def run_paper(out_dir: str | Path, data_dir: str | Path | None = None, config_dir=None,
+              progress=None, stages: tuple[str, ...] = STAGES, synthetic_dir=None) -> PaperResult:
+    """Regenerate the tables of ``stages`` under ``out_dir`` and return them with their gates.
+
+    Stages exchange controllers through ``out_dir/controllers/*.yaml``, so each can run in
+    its own process (the Makefile runs one per target); a missing input is produced on the
+    way. Every table is written as CSV, Markdown and ``<name>.gates.json``.
+
+    Parameters
+    ----------
+    data_dir : path, optional
+        ``datasets/paper`` (models, configs, published values).
+    config_dir : path, optional
+        ``configs`` (the pneumatic cylinder and its design weights).
+    progress : callable(stage_name, done, total), optional
+        Called before each stage (the CLI draws a progress bar with it).
+    stages : tuple of str
+        A subset of :data:`STAGES`.
+    synthetic_dir : path, optional
+        Where the identify stage finds (or writes) the synthetic logs; ``datasets/synthetic``.
+    """
+    unknown = set(stages) - set(STAGES)
+    if unknown:
+        raise SpecError(f"unknown paper stage(s): {', '.join(sorted(unknown))}",
+                        hint=f"stages are {', '.join(STAGES)}")
+    ctx = _Context(Path(out_dir), Path(data_dir) if data_dir else default_data_dir(),
+                   Path(config_dir) if config_dir else default_config_dir(),
+                   Path(synthetic_dir) if synthetic_dir else None)
+    plan = [k for k in STAGES if k in set(stages)]
+    tables: list[Table] = []
+    for i, key in enumerate(plan):
+        name, fn = _STAGE_FUNCS[key]
+        if progress is not None:
+            progress(name, i, len(plan))
+        tables += fn(ctx)
+    if progress is not None:
+        progress("done", len(plan), len(plan))
+    files: list[Path] = []
+    for t in tables:
+        files.append(write_text_atomic(ctx.out / f"{t.name}.csv", t.csv_text()))
+        files.append(write_text_atomic(ctx.out / f"{t.name}.md", t.markdown()))
+        files.append(write_text_atomic(ctx.out / f"{t.name}.gates.json", t.gates_json()))
+    return PaperResult(tables=tables, files=files)
+
+
+def check_existing(out_dir: str | Path, stages: tuple[str, ...] = STAGES) -> PaperResult:
+    """Gates of tables already regenerated under ``out_dir`` (by ``make``'s stage targets)."""
+    out = Path(out_dir)
+    tables = []
+    for name in _TABLES_OF_STAGE_ORDER(stages):
+        path = out / f"{name}.gates.json"
+        if not path.exists():
+            raise SpecError("regenerated table is missing", source=str(path),
+                            hint="run the stage first (make paper) or drop --reuse")
+        tables.append(Table.from_gates_json(name, path.read_text()))
+    return PaperResult(tables=tables, files=[])
+
+
+_STAGE_TABLES = {"design": ("table_II", "table_V"), "robustness": ("robustness_table_II",),
+                 "pid": ("table_III", "table_VI"), "simulate": ("table_IV", "pneumatic_case"),
+                 "identify": ("table_I_identified", "table_II_identified", "table_V_identified")}
+
+
+def _TABLES_OF_STAGE_ORDER(stages):  # noqa: N802 - a small helper, named for what it returns
+    return [t for k in STAGES if k in stages for t in _STAGE_TABLES[k]]
+

@@ -1,0 +1,45 @@
+"""Path-in, path-out steps behind the CLI commands.
+
+Each step validates its inputs, attributes errors to the file they come from, and
+writes its outputs atomically.
+"""
+
+from __future__ import annotations
+from pathlib import Path
+from ..design import design_uie_lqg
+from ..errors import AtbmwError
+from ..io.atomic import check_output_path
+from ..io.convert import load, provenance, save
+
+
+_WEIGHT_FIELDS = ("lqi", "kalman", "uie")
+
+
+def design_file(model_path: Path, output: Path, config_path: Path | None = None, *,
+                kind: str = "uie-lqg", command: str | None = None):
+    """Design a controller from a model spec (and optional design config) into ``output``."""
+    check_output_path(output)
+    nominal = load(model_path, expect=("state_space",))
+    cfg = load(config_path, expect=("design_config",)) if config_path else None
+    try:
+        ctrl = design_uie_lqg(nominal, cfg)
+    except AtbmwError as exc:
+        is_weight = bool(exc.field) and exc.field.split(".")[0] in _WEIGHT_FIELDS
+        source = config_path if (is_weight and config_path) else model_path
+        raise exc.with_context(source=str(source)) from None
+    if kind == "lqg":
+        ctrl = ctrl.without_uie()
+    inputs = [model_path] + ([config_path] if config_path else [])
+    save(ctrl, output, prov=provenance(inputs, command))
+    return ctrl
+
+
+def check_file(controller_path: Path, plant_path: Path):
+    """Robustness of a controller spec on a plant spec; returns the result."""
+    ctrl = load(controller_path, expect=("uie_lqg", "lqg"))
+    plant = load(plant_path, expect=("state_space",))
+    try:
+        return ctrl.check_against(plant)
+    except AtbmwError as exc:
+        raise exc.with_context(source=str(plant_path)) from None
+

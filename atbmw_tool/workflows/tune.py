@@ -1,0 +1,68 @@
+"""Path-in, path-out steps behind the CLI commands.
+
+Each step validates its inputs, attributes errors to the file they come from, and
+writes its outputs atomically.
+"""
+
+from __future__ import annotations
+from pathlib import Path
+from ..errors import AtbmwError
+from ..io.atomic import check_output_path
+from ..io.convert import load, provenance, save
+from .simulate import check_controller_units
+
+
+def tune_pid_file(model_path: Path, output: Path, *, phase_margin: float = 60.0,
+                  wc: float | None = None, form: str = "pidf", b: float = 1.0, c: float = 1.0,
+                  command: str | None = None):
+    """Tune a PIDF on a model spec and write the PID spec with the margins achieved."""
+    from ..design.pid import tune_pid
+
+    check_output_path(output)
+    model = load(model_path, expect=("state_space",))
+    try:
+        res = tune_pid(model, phase_margin=phase_margin, wc=wc, form=form, b=b, c=c)
+    except AtbmwError as exc:
+        raise exc.with_context(source=str(model_path)) from None
+    m = res.margins
+    tuning = {"target_phase_margin": phase_margin, "requested_wc": wc,
+              "phase_margin": res.phase_margin, "wc": res.wc, "wc_limit": res.wc_limit,
+              "gain_margin_db": _finite(m.gain_margin_db), "Ms": _finite(m.Ms), "Mt": _finite(m.Mt),
+              "delay_margin": _finite(m.delay_margin), "stable": m.stable,
+              "success": res.success, "message": res.message}
+    if not res.success:
+        from ..errors import CheckFailed
+
+        raise CheckFailed(f"tuning did not meet its requirements: {res.message}", source=str(model_path),
+                          hint="relax --phase-margin, choose another --wc or --form; nothing was written")
+    save(res.controller, output, nominal_model=model, tuning=tuning,
+         description=f"PIDF tuned by atbmw to a {phase_margin:g} deg phase margin",
+         prov=provenance([model_path], command))
+    return res
+
+
+def _finite(x):
+    import math
+
+    return float(x) if math.isfinite(x) else None
+
+
+def margins_file(controller_path: Path, plant_path: Path, plot: Path | None = None):
+    """Loop margins of a controller spec on a plant spec (and a Bode plot)."""
+    from ..design.margins import loop_margins
+
+    ctrl = load(controller_path, expect=("uie_lqg", "lqg", "pid"))
+    plant = load(plant_path, expect=("state_space",))
+    if plot is not None:
+        check_output_path(plot)
+    check_controller_units(controller_path, plant_path, plant)
+    try:
+        res = loop_margins(ctrl, plant=plant)
+    except AtbmwError as exc:
+        raise exc.with_context(source=str(plant_path)) from None
+    if plot is not None:
+        from ..report.figures import bode_margins
+
+        bode_margins(res, plot, title=f"{Path(controller_path).stem} on {Path(plant_path).stem}")
+    return res
+
