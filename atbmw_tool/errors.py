@@ -57,28 +57,48 @@ class AtbmwError(Exception):
         return self.one_line()
 
 
-class SpecError(AtbmwError):
+class InputError(AtbmwError, ValueError):
+    """Bad input: a spec, log, option or argument the tool refuses (also a ``ValueError``)."""
+
+
+class SpecError(InputError):
     """A spec file (YAML) is missing, unreadable or invalid."""
 
 
-class DataError(AtbmwError):
+class DataError(InputError):
     """A log (Parquet, CSV, .mat) or a signal array is unusable."""
 
 
-class DesignError(AtbmwError):
-    """A controller cannot be designed (assumption violated, solver failure)."""
+class DesignError(InputError):
+    """A design input is invalid (weights, model, assumption violated)."""
 
 
-class SimulationError(AtbmwError):
-    """A simulation cannot be run or blew up."""
+class SimulationError(InputError):
+    """A simulation input or option is invalid."""
 
 
-class IdentificationError(AtbmwError):
-    """An identification cannot be run."""
+class IdentificationError(InputError):
+    """An identification input or option is invalid."""
 
 
-class ExpressionError(AtbmwError):
+class ExpressionError(InputError):
     """A disturbance or reference expression is not in the whitelisted grammar."""
+
+
+class NumericalFailure(AtbmwError, RuntimeError):
+    """A computation ran on valid input and failed (also a ``RuntimeError``)."""
+
+
+class DesignFailure(NumericalFailure):
+    """A design computation failed: no stabilizing Riccati solution, an unstable nominal loop."""
+
+
+class SimulationFailure(NumericalFailure):
+    """A simulation blew up (non-finite state)."""
+
+
+class IdentificationFailure(NumericalFailure):
+    """An identification diverged."""
 
 
 class CheckFailed(AtbmwError):

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
-from .errors import DesignError
+from .errors import DesignError, DesignFailure
 
 __all__ = [
     "as_matrix",
@@ -227,7 +227,7 @@ def solve_care(A, B, Q, R, *, name: str = "Riccati") -> RiccatiSolution:
     try:
         X = sla.solve_continuous_are(A, B, Q, R)
     except (np.linalg.LinAlgError, ValueError) as exc:
-        raise DesignError(
+        raise DesignFailure(
             f"{name} Riccati equation has no stabilizing solution ({exc})",
             hint="check controllability/detectability and that the weights are positive",
         ) from None
@@ -247,12 +247,12 @@ def solve_care(A, B, Q, R, *, name: str = "Riccati") -> RiccatiSolution:
     K = np.linalg.solve(R, B.T @ X)
     poles = np.linalg.eigvals(A - B @ K)
     if residual > 1e-6:
-        raise DesignError(
+        raise DesignFailure(
             f"{name} Riccati solution is inaccurate (relative residual {residual:.2e})",
             hint="the weights may be too far apart; rescale the model or the weights",
         )
     if not np.all(poles.real < 0):
-        raise DesignError(
+        raise DesignFailure(
             f"{name} Riccati solution is not stabilizing (pole at {poles[np.argmax(poles.real)]:.4g})",
             hint="check controllability/detectability of the pair",
         )

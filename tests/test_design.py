@@ -8,7 +8,7 @@ import yaml
 from atbmw_tool.design import (DesignConfig, KalmanWeights, LowPassFilter, LqiWeights, UieWeights,
                                closed_loop, design_uie_lqg)
 from atbmw_tool.design.lqi import augment_integral, feedforward_gain
-from atbmw_tool.errors import DesignError
+from atbmw_tool.errors import DesignError, DesignFailure
 from atbmw_tool.io import load
 from atbmw_tool.models import StateSpaceModel
 
@@ -44,7 +44,7 @@ def random_design(rng, n, unstable):
         cfg = random_config(rng, n)
         try:
             return model, cfg, design_uie_lqg(model, cfg)
-        except DesignError as exc:
+        except DesignFailure as exc:
             assert "closed loop is unstable" in exc.message or "not Hurwitz" in exc.message
     raise AssertionError("no stabilizable random design found")
 

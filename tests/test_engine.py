@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import atbmw_tool as at
-from atbmw_tool.errors import SimulationError
+from atbmw_tool.errors import SimulationError, SimulationFailure
 from atbmw_tool.models import StateSpaceModel
 from atbmw_tool.simulation.engine import simulate, simulate_batch, simulate_lti
 from atbmw_tool.simulation.metrics import nrte, rms
@@ -173,7 +173,7 @@ def test_blowup_reports_time():
     ctrl = paper_ctrl("B")
     t, r = scenario("step", duration=30.0)
     bad = StateSpaceModel(A=[[0, 1], [400.0, 50.0]], B=[[0.0], [-30.0]], C=[[1, 0]])
-    with pytest.raises(SimulationError, match=r"blew up: non-finite state at t = [0-9.]+ s"):
+    with pytest.raises(SimulationFailure, match=r"blew up: non-finite state at t = [0-9.]+ s"):
         simulate(ctrl, bad, t, r, u_limits=(-1e300, 1e300), check_every=10)
 
 
@@ -233,5 +233,5 @@ def test_overflowing_plant_reports_the_first_sample():
     A = p.A.copy()
     A[1, 0] = 1e15  # poles at +-3.2e7 rad/s: exp(3.2e4) per 1 ms sample overflows
     t, r = scenario("step", duration=0.5)
-    with pytest.raises(SimulationError, match=r"blew up: non-finite state at t = 0.001 s .*3.16e\+07"):
+    with pytest.raises(SimulationFailure, match=r"blew up: non-finite state at t = 0.001 s .*3.16e\+07"):
         simulate(paper_ctrl(), p.replace(A=A), t, r)

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 
-from atbmw_tool.errors import DesignError
+from atbmw_tool.errors import DesignError, DesignFailure
 from atbmw_tool.linalg import (as_matrix, controllability, is_hurwitz, observability, solve_care,
                                transmission_zeros, weight_matrix)
 
@@ -79,7 +79,7 @@ def test_solve_care_stiff_weights_have_small_residual():
 def test_solve_care_rejects_unstabilizable():
     A = np.diag([1.0, -1.0])
     B = np.array([[0.0], [1.0]])  # unstable mode unreachable
-    with pytest.raises(DesignError, match="LQI"):
+    with pytest.raises(DesignFailure, match="LQI"):
         solve_care(A, B, np.eye(2), np.eye(1), name="LQI")
     with pytest.raises(DesignError, match="R must be positive definite"):
         solve_care(A, B, np.eye(2), np.zeros((1, 1)))

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from atbmw_tool.design import DesignConfig, LqiWeights, UieWeights, closed_loop, design_uie_lqg
-from atbmw_tool.errors import DesignError, SimulationError
+from atbmw_tool.errors import DesignFailure, SimulationError
 from atbmw_tool.linalg import controllability, observability
 from atbmw_tool.simulation.pneumatic import (GAMMA_AIR, LINEAR_STATE_SCALE, PneumaticCylinder,
                                            PneumaticParameters)
@@ -245,7 +245,7 @@ def test_uie_lqg_design_on_the_linearization():
 def test_default_weights_are_unreasonable_here():
     """Documented: the default lqi.q (300 C'C) asks ~170 V for a 10 mm step; default qd fails."""
     m = CYL.linearize()
-    with pytest.raises(DesignError, match="not Hurwitz"):
+    with pytest.raises(DesignFailure, match="not Hurwitz"):
         design_uie_lqg(m, DesignConfig())
     ctrl = design_uie_lqg(m, DesignConfig(uie=UieWeights(qd=1e4)))
     assert ctrl.gains.K_r[0, 0] * 10 > 100

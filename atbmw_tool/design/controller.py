@@ -19,7 +19,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ..errors import AtbmwWarning, DesignError
+from ..errors import AtbmwWarning, DesignError, DesignFailure
 from ..linalg import as_matrix, controllability, is_hurwitz, observability, transmission_zeros
 from ..models import LTISystem, StateSpaceModel, require_siso_continuous, zoh
 from .config import DesignConfig
@@ -308,7 +308,7 @@ def design_uie_lqg(model: StateSpaceModel, config: DesignConfig | None = None) -
     est = A - L @ C - B @ K_d @ C
     est_poles = np.linalg.eigvals(est)
     if not is_hurwitz(est):
-        raise DesignError(
+        raise DesignFailure(
             f"A - L C - B K_d C is not Hurwitz (pole at {est_poles[np.argmax(est_poles.real)]:.4g})",
             field="uie.qd", hint="B cannot realise the dual-LQR gain; change uie.qd")
 
@@ -319,7 +319,7 @@ def design_uie_lqg(model: StateSpaceModel, config: DesignConfig | None = None) -
     cl = closed_loop(ctrl, model)
     cl_poles = np.linalg.eigvals(cl.A)
     if not np.all(cl_poles.real < 0):
-        raise DesignError("the nominal closed loop is unstable "
+        raise DesignFailure("the nominal closed loop is unstable "
                           f"(pole at {cl_poles[np.argmax(cl_poles.real)]:.4g})",
                           field="uie", hint="check the UIE filter (condition (a)) and uie.qd")
     checks = DesignChecks(

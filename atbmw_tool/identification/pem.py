@@ -48,7 +48,7 @@ from typing import Callable
 import numpy as np
 from scipy.optimize import least_squares
 
-from ..errors import DataError, IdentificationError
+from ..errors import DataError, IdentificationFailure
 from ..models import Signal, StateSpaceModel
 from . import diagnostics as dg
 from .init import candidates
@@ -634,7 +634,7 @@ def identify(t, u, y, *, structure: str = "companion", order: int = 2, fix: dict
                              method, jacobian, n_starts, max_nfev, progress, input, output,
                              (tv, uv, yv) if validation is not None else None, structure)
     except np.linalg.LinAlgError as exc:  # a start so wild that a matrix became non-finite
-        raise IdentificationError(f"identification diverged: {exc}",
+        raise IdentificationFailure(f"identification diverged: {exc}",
                                   hint="check the signals' scale, or try another --init or "
                                   "--structure") from None
 

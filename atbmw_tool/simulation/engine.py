@@ -32,7 +32,7 @@ import numpy as np
 import scipy.linalg as sla
 from scipy.signal import lfilter
 
-from ..errors import SimulationError
+from ..errors import SimulationError, SimulationFailure
 from ..models import LTISystem, StateSpaceModel, zoh
 from ..timegrid import check_run_length
 from .metrics import rms
@@ -557,7 +557,7 @@ def _run_linear(controller, plant, r, d, noise, dt, mode, x0, offsets):
     O, Z = simulate_lti(cl.A, cl.B[:, used], cl.C, cl.D[:, used], W, z0, state_index=keep)
     if not np.isfinite(O).all():
         bad = int(np.flatnonzero(~np.all(np.isfinite(O), axis=1))[0])
-        raise SimulationError(f"simulation blew up: non-finite state at t = {bad * dt:.6g} s")
+        raise SimulationFailure(f"simulation blew up: non-finite state at t = {bad * dt:.6g} s")
     u, u_c, de = _split_outputs(k, O, 2)
     x_hat = Z[:, n_p:] if xh else None
     y, y_meas = O[:, 0], O[:, 1]
@@ -571,7 +571,7 @@ def _require_finite_step(cl: LTISystem, plant: StateSpaceModel, dt: float) -> No
     if np.all(np.isfinite(cl.A)) and np.all(np.isfinite(cl.B)):
         return
     growth = float(np.max(np.linalg.eigvals(plant.A).real)) if np.isfinite(plant.A).all() else np.inf
-    raise SimulationError(f"simulation blew up: non-finite state at t = {dt:.6g} s (the one-sample "
+    raise SimulationFailure(f"simulation blew up: non-finite state at t = {dt:.6g} s (the one-sample "
                           f"transition overflows; the plant has a pole with real part {growth:.3g} "
                           "rad/s)", field="A", hint="check the plant's A matrix and its units")
 
@@ -634,7 +634,7 @@ def _run_loop(controller, plant, r, d, noise, dt, u_limits, quantization, fine, 
             if not (np.all(np.isfinite(x)) and np.all(np.isfinite(xi))):
                 seen = np.flatnonzero(~np.isfinite(ys[: i + 1]) | ~np.isfinite(us[: i + 1]))
                 when = t_grid[seen[0]] if seen.size else t_grid[i]
-                raise SimulationError(f"simulation blew up: non-finite state at t = {when:.6g} s",
+                raise SimulationFailure(f"simulation blew up: non-finite state at t = {when:.6g} s",
                                       hint="the loop is unstable on this plant; check the controller")
     iuc, ide = _index(k.output_names, "u_c"), _index(k.output_names, "d_e_hat")
     u_c = (out[:, iuc] if iuc is not None else out[:, 0]) + u_c0

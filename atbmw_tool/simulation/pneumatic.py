@@ -73,7 +73,7 @@ import math
 
 import numpy as np
 
-from ..errors import SimulationError
+from ..errors import SimulationError, SimulationFailure
 from ..models import Signal, StateSpaceModel
 
 __all__ = ["PneumaticParameters", "PneumaticCylinder", "LINEAR_STATE_SCALE",
@@ -415,7 +415,7 @@ class PneumaticCylinder:
             x0 = 0.0 if x0 < 0 else (L if x0 > L else x0)
         out = np.array([x0, x1, x2, x3])
         if not np.all(np.isfinite(out)):
-            raise SimulationError("the pneumatic cylinder integration blew up (non-finite state)",
+            raise SimulationFailure("the pneumatic cylinder integration blew up (non-finite state)",
                                   field="dt", hint="use a smaller dt or more substeps")
         return out
 
@@ -467,7 +467,7 @@ class PneumaticCylinder:
             x[..., 1] = np.where(into_stop, 0.0, vel)
             x[..., 0] = np.clip(pos, 0.0, L)
         if not np.all(np.isfinite(x)):
-            raise SimulationError("the pneumatic cylinder integration blew up (non-finite state)",
+            raise SimulationFailure("the pneumatic cylinder integration blew up (non-finite state)",
                                   field="dt", hint="use a smaller dt or more substeps")
         return x
 
