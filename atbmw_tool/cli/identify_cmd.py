@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from enum import Enum
 from pathlib import Path
 from typing import Annotated, Optional
 
@@ -11,33 +10,7 @@ import typer
 from ._core import app, boundary, command_line
 from .lazy import wf_datasets, wf_identify
 from .progress import count_progress
-
-
-class Structure(str, Enum):
-    companion = "companion"
-    free = "free"
-
-
-class Focus(str, Enum):
-    prediction = "prediction"
-    simulation = "simulation"
-
-
-class Init(str, Enum):
-    auto = "auto"
-    subspace = "subspace"
-    arx = "arx"
-
-
-class Detrend(str, Enum):
-    none = "none"
-    mean = "mean"
-    linear = "linear"
-
-
-class InitialState(str, Enum):
-    estimate = "estimate"
-    zero = "zero"
+from ..options import ORDER_RANGE, Detrend, Focus, Init, InitialState, Structure
 
 
 @app.command()
@@ -54,7 +27,7 @@ def identify(
     t_range: Annotated[Optional[tuple[float, float]], typer.Option("--range", help="T0 T1 [s].")] = None,
     detrend: Annotated[Detrend, typer.Option("--detrend")] = Detrend.none,
     structure: Annotated[Structure, typer.Option("--structure")] = Structure.companion,
-    order: Annotated[int, typer.Option("--order", min=1, max=10, help="States of --structure free.")] = 2,
+    order: Annotated[int, typer.Option("--order", min=ORDER_RANGE[0], max=ORDER_RANGE[1], help="States of --structure free.")] = 2,
     fix: Annotated[Optional[list[str]], typer.Option("--fix", help="NAME=VALUE, repeatable (e.g. b1=0).")] = None,
     focus: Annotated[Focus, typer.Option("--focus")] = Focus.prediction,
     initial_state: Annotated[InitialState, typer.Option("--initial-state")] = InitialState.estimate,

@@ -48,20 +48,16 @@ from typing import Callable
 import numpy as np
 from scipy.optimize import least_squares
 
+from .. import options as O
 from ..errors import DataError, IdentificationFailure
+from ..options import check_choice, check_order
 from ..models import Signal, StateSpaceModel
 from . import diagnostics as dg
 from .init import candidates
-from .structures import (STRUCTURES, Structure, discretize, discretize_with_derivatives, dot,
+from .structures import (Structure, discretize, discretize_with_derivatives, dot,
                          gram, lstsq_tall, make_structure, mix, output_filter, state_filter)
 
-__all__ = ["IdentResult", "identify", "FOCUS", "INIT", "METHODS", "JACOBIANS"]
-
-FOCUS = ("prediction", "simulation")
-INIT = ("auto", "subspace", "arx")
-METHODS = ("trf", "lm")
-JACOBIANS = ("sensitivity", "fd")
-INITIAL_STATE = ("estimate", "zero")
+__all__ = ["IdentResult", "identify"]
 
 #: A predicted output larger than this multiple of the data's scale counts as a blow-up.
 BLOWUP_FACTOR = 1e6
@@ -185,13 +181,6 @@ def _check_record(t, u, y, where: str | None = None):
         raise DataError("input u is constant: not persistently exciting", field="u", source=where,
                         hint="excite the actuator with a PRBS or a chirp")
     return t, u, y, dt
-
-
-def _choice(name: str, value, allowed) -> str:
-    if value not in allowed:
-        raise DataError(f"unknown {name} {value!r}; expected one of {', '.join(allowed)}",
-                        field=name)
-    return value
 
 
 # ----------------------------------------------------------------------------------------------
@@ -581,16 +570,13 @@ def identify(t, u, y, *, structure: str = "companion", order: int = 2, fix: dict
         input, too few samples) or options (unknown names, unknown fixed parameters).
     """
     # ---- options (checked first: the parameter count depends on them)
-    _choice("structure", structure, STRUCTURES)
-    _choice("focus", focus, FOCUS)
-    _choice("init", init, INIT)
-    _choice("method", method, METHODS)
-    _choice("jacobian", jacobian, JACOBIANS)
-    _choice("initial_state", initial_state, INITIAL_STATE)
-    if structure == "companion" and order != 2:
-        raise DataError(f"the companion structure has order 2, got order={order}", field="order")
-    if not (isinstance(order, (int, np.integer)) and 1 <= order <= 8):
-        raise DataError(f"order must be an integer from 1 to 8, got {order!r}", field="order")
+    structure = check_choice("structure", structure, O.Structure, DataError)
+    focus = check_choice("focus", focus, O.Focus, DataError)
+    init = check_choice("init", init, O.Init, DataError)
+    method = check_choice("method", method, O.Method, DataError)
+    jacobian = check_choice("jacobian", jacobian, O.Jacobian, DataError)
+    initial_state = check_choice("initial_state", initial_state, O.InitialState, DataError)
+    order = check_order(structure, order, DataError)
     if not (isinstance(n_starts, (int, np.integer)) and n_starts >= 1):
         raise DataError(f"n_starts must be a positive integer, got {n_starts!r}", field="n_starts")
     if not (isinstance(max_nfev, (int, np.integer)) and max_nfev >= 1):

@@ -33,6 +33,7 @@ import scipy.linalg as sla
 from scipy.signal import lfilter
 
 from ..errors import SimulationError, SimulationFailure
+from ..options import check_simulation_options
 from ..models import LTISystem, StateSpaceModel, zoh
 from ..timegrid import check_run_length
 from .metrics import rms
@@ -217,13 +218,6 @@ def _disturbance(disturbance, t_grid, t_ref):
         raise SimulationError(f"disturbance is NaN or Inf at t = {t_grid[bad[0]]:.6g} s",
                               field="disturbance")
     return d
-
-
-def _check_seed(seed) -> None:
-    if seed is None:
-        return
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise SimulationError(f"seed must be a non-negative integer, got {seed!r}", field="seed")
 
 
 def _is_lti(plant) -> bool:
@@ -465,22 +459,9 @@ def simulate(controller, plant, t, r, *, disturbance=None, dt: float = DEFAULT_D
     -------
     SimResult
     """
-    if mode not in ("discrete", "continuous"):
-        raise SimulationError(f"mode must be 'discrete' or 'continuous', got {mode!r}", field="mode")
-    if u_limits is not None:
-        lo, hi = (float(u_limits[0]), float(u_limits[1]))
-        if not (np.isfinite(lo) and np.isfinite(hi) and lo < hi):
-            raise SimulationError(f"u_limits must be two finite numbers lo < hi, got {u_limits}",
-                                  field="u_limits")
-        u_limits = (lo, hi)
-    if quantization is not None and not (np.isfinite(quantization) and quantization > 0):
-        raise SimulationError(f"quantization must be a positive step, got {quantization}",
-                              field="quantization")
-    if not (np.isfinite(noise_std) and noise_std >= 0):
-        raise SimulationError(f"noise_std must be >= 0, got {noise_std}", field="noise_std")
-    if int(substeps) < 1:
-        raise SimulationError("substeps must be at least 1", field="substeps")
-    _check_seed(seed)
+    opts = check_simulation_options(mode=mode, u_limits=u_limits, quantization=quantization,
+                                    noise_std=noise_std, substeps=substeps, seed=seed)
+    mode, u_limits, quantization, noise_std = opts.mode, opts.u_limits, opts.quantization, opts.noise_std
     _check_plant(plant)
     _check_units(controller, plant)
     t_grid, r_grid = _grid(t, r, dt)
@@ -672,10 +653,12 @@ def simulate_batch(controller, plants, t, r, *, disturbance=None, dt: float = DE
     -------
     BatchResult
     """
+    opts = check_simulation_options(u_limits=u_limits, quantization=quantization,
+                                    noise_std=noise_std, seed=seed)
+    u_limits, quantization, noise_std = opts.u_limits, opts.quantization, opts.noise_std
     plants = list(plants)
     if not plants:
         raise SimulationError("simulate_batch needs at least one plant")
-    _check_seed(seed)
     for p in plants:
         if not _is_lti(p):
             raise SimulationError("simulate_batch takes LTI plants (StateSpaceModel)")

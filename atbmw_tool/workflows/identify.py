@@ -14,9 +14,10 @@ from ..io.atomic import check_output_dir, check_output_path
 from ..io.convert import provenance, save, sha256_file
 from ..io.logs import read_log, require_uniform_time
 from ..models import Signal
+from ..options import Detrend
 
 
-DETRENDS = ("none", "mean", "linear")
+DETRENDS = tuple(d.value for d in Detrend)
 
 
 #: Peak memory of a fit per sample, measured (0.44 GB for 1e6 samples, companion, 3 starts,

@@ -1,0 +1,222 @@
+"""Every option enumeration and range, in one place that the CLI and the numerics share.
+
+The CLI builds its choices from these enumerations (Typer accepts ``str`` enums), and the
+numerics validate against the same objects, so a choice or a range can never drift between
+them. Each check raises the bad-input error of its layer (a ``ValueError``) naming the field.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import Enum
+
+from .errors import IdentificationError, SimulationError
+
+__all__ = ["Structure", "Focus", "Init", "Method", "Jacobian", "InitialState", "Detrend",
+           "ORDER_RANGE", "SimulationMode", "SimulationOptions", "check_choice",
+           "check_order", "check_simulation_options", "check_seed"]
+
+
+class Structure(str, Enum):
+    """Model structure of an identification."""
+
+    companion = "companion"
+    free = "free"
+
+
+class Focus(str, Enum):
+    """What an identification minimizes: one-step prediction errors or the output error."""
+
+    prediction = "prediction"
+    simulation = "simulation"
+
+
+class Init(str, Enum):
+    """Initial estimate of an identification."""
+
+    auto = "auto"
+    subspace = "subspace"
+    arx = "arx"
+
+
+class Method(str, Enum):
+    """``scipy.optimize.least_squares`` method."""
+
+    trf = "trf"
+    lm = "lm"
+
+
+class Jacobian(str, Enum):
+    """Jacobian of the prediction errors: analytic sensitivities or finite differences."""
+
+    sensitivity = "sensitivity"
+    fd = "fd"
+
+
+class InitialState(str, Enum):
+    """Whether the initial state of an identification is estimated or zero."""
+
+    estimate = "estimate"
+    zero = "zero"
+
+
+class Detrend(str, Enum):
+    """Detrending of a log before identification."""
+
+    none = "none"
+    mean = "mean"
+    linear = "linear"
+
+
+#: Orders accepted by ``structure="free"`` (inclusive).
+ORDER_RANGE = (1, 8)
+
+
+class SimulationMode(str, Enum):
+    """The controller of a simulation: sampled (ZOH) or continuous-time."""
+
+    discrete = "discrete"
+    continuous = "continuous"
+
+
+def check_choice(name: str, value, allowed: type[Enum], error=IdentificationError) -> str:
+    """The plain string value of ``value`` when it is one of ``allowed``; else a bad-input error.
+
+    Parameters
+    ----------
+    name : str
+        Field name for the message.
+    value : str or Enum
+        The option given.
+    allowed : Enum class
+        One of the enumerations of this module.
+    error : exception class
+        The bad-input error to raise.
+
+    Examples
+    --------
+    >>> check_choice("focus", "simulation", Focus)
+    'simulation'
+    """
+    text = value.value if isinstance(value, Enum) else value
+    choices = [m.value for m in allowed]
+    if text not in choices:
+        raise error(f"unknown {name} {text!r}; expected one of {', '.join(choices)}", field=name)
+    return text
+
+
+def check_order(structure: str, order, error=IdentificationError) -> int:
+    """The model order, checked against the structure and :data:`ORDER_RANGE`.
+
+    Parameters
+    ----------
+    structure : str
+        ``"companion"`` (always order 2) or ``"free"``.
+    order : int
+        Number of states.
+    error : exception class
+        The bad-input error to raise.
+
+    Examples
+    --------
+    >>> check_order("free", 3)
+    3
+    """
+    lo, hi = ORDER_RANGE
+    if structure == Structure.companion.value and order != 2:
+        raise error(f"the companion structure has order 2, got order={order}",
+                                  field="order")
+    if isinstance(order, bool) or not isinstance(order, int) and not hasattr(order, "__index__"):
+        raise error(f"order must be an integer from {lo} to {hi}, got {order!r}", field="order")
+    if not lo <= int(order) <= hi:
+        raise error(f"order must be an integer from {lo} to {hi}, got {order!r}", field="order")
+    return int(order)
+
+
+@dataclass(frozen=True)
+class SimulationOptions:
+    """The validated imperfection options of a simulation (see :func:`check_simulation_options`)."""
+
+    mode: str = "discrete"
+    u_limits: tuple[float, float] | None = None
+    quantization: float | None = None
+    noise_std: float = 0.0
+    substeps: int = 4
+    seed: int | None = None
+
+
+def check_seed(seed) -> int | None:
+    """A seed is ``None`` or a non-negative integer.
+
+    Parameters
+    ----------
+    seed : int or None
+
+    Examples
+    --------
+    >>> check_seed(7)
+    7
+    """
+    if seed is None:
+        return None
+    if isinstance(seed, bool) or not hasattr(seed, "__index__") or int(seed) < 0:
+        raise SimulationError(f"seed must be a non-negative integer, got {seed!r}", field="seed")
+    return int(seed)
+
+
+def check_simulation_options(*, mode: str = "discrete", u_limits=None, quantization=None,
+                             noise_std: float = 0.0, substeps: int = 4,
+                             seed=None) -> SimulationOptions:
+    """Validate the options that ``simulate`` and ``simulate_batch`` share, once, at the top.
+
+    Parameters
+    ----------
+    mode : {"discrete", "continuous"}
+        Sampled controller (ZOH) or the continuous-time controller.
+    u_limits : (lo, hi), optional
+        Actuator saturation in input units; two finite numbers with lo < hi.
+    quantization : float, optional
+        Sensor resolution in output units; positive and finite.
+    noise_std : float
+        Standard deviation of white sensor noise; finite and >= 0.
+    substeps : int
+        RK4 sub-steps per sample for nonlinear plants; at least 1.
+    seed : int, optional
+        Noise seed; a non-negative integer.
+
+    Returns
+    -------
+    SimulationOptions
+
+    Examples
+    --------
+    >>> check_simulation_options(u_limits=(-10, 10)).u_limits
+    (-10.0, 10.0)
+    >>> check_simulation_options(noise_std=-1)
+    Traceback (most recent call last):
+    ...
+    atbmw_tool.errors.SimulationError: noise_std: noise_std must be >= 0, got -1
+    """
+    mode = check_choice("mode", mode, SimulationMode, SimulationError)
+    if u_limits is not None:
+        try:
+            lo, hi = (float(u_limits[0]), float(u_limits[1]))
+        except (TypeError, ValueError, IndexError):
+            lo = hi = math.nan
+        if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+            raise SimulationError(f"u_limits must be two finite numbers lo < hi, got {u_limits}",
+                                  field="u_limits")
+        u_limits = (lo, hi)
+    if quantization is not None:
+        quantization = float(quantization)
+        if not (math.isfinite(quantization) and quantization > 0):
+            raise SimulationError(f"quantization must be a positive step, got {quantization:g}",
+                                  field="quantization")
+    noise_std = float(noise_std)
+    if not (math.isfinite(noise_std) and noise_std >= 0):
+        raise SimulationError(f"noise_std must be >= 0, got {noise_std:g}", field="noise_std")
+    if isinstance(substeps, bool) or int(substeps) != substeps or int(substeps) < 1:
+        raise SimulationError("substeps must be at least 1", field="substeps")
+    return SimulationOptions(mode=mode, u_limits=u_limits, quantization=quantization,
+                             noise_std=noise_std, substeps=int(substeps), seed=check_seed(seed))
