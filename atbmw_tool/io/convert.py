@@ -24,11 +24,21 @@ __all__ = ["load", "save", "load_model", "model_from_spec", "spec_from_model",
 
 
 def sha256_file(path: str | Path) -> str:
-    h = hashlib.sha256()
+    """The sha256 hex digest of a file (the one file-hash helper of the tool).
+
+    Parameters
+    ----------
+    path : str or Path
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "x.txt"; _ = p.write_bytes(b"abc")
+    >>> sha256_file(p)[:16]
+    'ba7816bf8f01cfea'
+    """
     with open(path, "rb") as fh:
-        for chunk in iter(lambda: fh.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
+        return hashlib.file_digest(fh, "sha256").hexdigest()
 
 
 def dependency_versions() -> dict[str, str]:
