@@ -1,45 +1,60 @@
-"""The public API, mirroring the CLI: a notebook can do whatever a command does."""
+"""The public API, mirroring the CLI: a notebook can do whatever a command does.
+
+=====================  ===========================================
+command                function
+=====================  ===========================================
+``atbmw identify``     :func:`identify`
+``atbmw design``       :func:`design_uie_lqg` (and ``kind="lqg"``)
+``atbmw tune-pid``     :func:`tune_pid`
+``atbmw margins``      :func:`margins`
+``atbmw simulate``     :func:`simulate`, :func:`simulate_batch`
+=====================  ===========================================
+
+``load`` and ``save`` read and write every spec kind.
+"""
 
 from __future__ import annotations
 
 from .design import (DesignConfig, PidController, UieLqgController, design_uie_lqg, loop_margins,
                      tune_pid)
+from .design.margins import MarginsResult
 from .errors import AtbmwError
+from .identification import IdentResult, identify
 from .io.convert import load, load_model, provenance, save
 from .models import StateSpaceModel
 from .simulation.engine import SimResult, simulate, simulate_batch
 
-
-def identify(t, u, y, **kwargs):
-    """Identify a continuous-time model from one record; see :func:`atbmw_tool.identification.identify`."""
-    from .identification import identify as _identify
-
-    return _identify(t, u, y, **kwargs)
+__all__ = ["load", "load_model", "save", "identify", "design_uie_lqg", "tune_pid", "margins",
+           "simulate", "simulate_batch", "provenance", "DesignConfig", "UieLqgController",
+           "PidController", "StateSpaceModel", "SimResult", "IdentResult", "AtbmwError"]
 
 
-def __getattr__(name: str):
-    if name == "IdentResult":
-        from .identification import IdentResult
+def margins(controller, plant) -> MarginsResult:
+    """Loop margins (MATLAB ``allmargin``-style) of ``controller`` on ``plant`` at the plant input.
 
-        return IdentResult
-    raise AttributeError(name)
+    The loop is broken at the plant input, ``L = -G_uy P``, so a UIE-LQG's observer and
+    unknown-input estimator are inside the loop (the r -> y transfer does not see them).
 
-__all__ = ["load", "load_model", "save", "identify", "design_uie_lqg", "tune_pid", "margins", "simulate",
-           "simulate_batch", "provenance", "spec_classes", "DesignConfig", "UieLqgController",
-           "PidController", "StateSpaceModel", "SimResult", "AtbmwError"]
+    Parameters
+    ----------
+    controller : UieLqgController or PidController
+        The controller (continuous-time form).
+    plant : StateSpaceModel
+        The SISO plant the loop is closed on.
 
+    Returns
+    -------
+    MarginsResult
+        Gain, phase and delay margins with their frequencies, Ms, Mt, bandwidth and the
+        closed-loop stability (decided on the closed-loop poles).
 
-def margins(controller, plant):
-    """Loop margins (allmargin-style) of ``controller`` on ``plant``, broken at the plant input."""
+    Examples
+    --------
+    >>> import atbmw_tool as at
+    >>> plant = at.StateSpaceModel(A=[[0, 1], [0, -10]], B=[[0], [10]], C=[[1, 0]])
+    >>> pid = at.tune_pid(plant, phase_margin=60, wc=5).controller
+    >>> m = at.margins(pid, plant)
+    >>> round(m.phase_margin, 3), round(m.gain_crossover_frequency, 3), m.stable
+    (60.0, 5.0, True)
+    """
     return loop_margins(controller, plant=plant)
-
-
-def spec_classes() -> dict:
-    """Name -> pydantic class of every spec kind, for JSON Schema export."""
-    from .io import specs as S
-
-    from .io.plant_specs import PneumaticCylinderSpec
-
-    return {"model": S.ModelSpec, "design_config": S.DesignConfigSpec,
-            "controller": S.ControllerSpec, "pid": S.PidSpec,
-            "pneumatic_cylinder": PneumaticCylinderSpec}

@@ -21,6 +21,15 @@ class AtbmwError(Exception):
         Dotted path of the offending field inside that input, e.g. ``gains.K_x``.
     hint : str, optional
         What the user can do about it.
+
+    Examples
+    --------
+    >>> from atbmw_tool.errors import AtbmwError, SpecError
+    >>> err = SpecError("must be positive", source="B.yaml", field="uie.tau", hint="use 0.01")
+    >>> err.one_line()
+    'B.yaml: uie.tau: must be positive (use 0.01)'
+    >>> isinstance(err, AtbmwError) and isinstance(err, ValueError)
+    True
     """
 
     def __init__(

@@ -49,6 +49,15 @@ class StateSpaceModel:
     u0, y0 : float
         Operating point of a linearization: the model maps ``u - u0`` to ``y - y0``
         (both 0 for a model identified around zero).
+
+    Examples
+    --------
+    Actuator B of the paper, Category I (Table I): a pole just right of the origin.
+
+    >>> import atbmw_tool as at
+    >>> model = at.StateSpaceModel(A=[[0, 1], [0.0006, -14.75]], B=[[0.099], [11.36]], C=[[1, 0]])
+    >>> model.n_states, model.is_siso, bool(model.poles.real.max() > 0)
+    (2, True, True)
     """
 
     A: np.ndarray

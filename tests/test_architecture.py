@@ -1,65 +1,249 @@
-"""Imports point one way: numerics never import io, cli, workflows, report or typer."""
+"""The package's shape: layers, one-way imports, no cycles, no shadowed API names.
+
+The import graph is read from the AST of every module, function-level imports included,
+so a cycle hidden in a lazy import is still a cycle. The layering is default-deny: every
+module must belong to a layer, so a new module cannot slip past the rules.
+"""
 
 import ast
+import importlib
+import pkgutil
+import subprocess
+import sys
 from pathlib import Path
 
-PKG = Path(__file__).resolve().parent.parent / "atbmw_tool"
-NUMERICS = ["linalg.py", "models.py", "errors.py", "design", "simulate", "identify"]
-FORBIDDEN = {"atbmw_tool.io", "atbmw_tool.cli", "atbmw_tool.workflows", "atbmw_tool.report",
-             "atbmw_tool.paper", "typer", "pyarrow", "pydantic", "yaml", "rich"}
-# Allowed only inside a function (a lazy conversion helper such as SimResult.to_dataframe).
+import pytest
+
+import atbmw_tool
+
+PKG = Path(atbmw_tool.__file__).resolve().parent
+ROOT = "atbmw_tool"
+
+#: Layer of every module, by dotted-name prefix (longest match wins); rank = position.
+LAYERS = {
+    "core": ["atbmw_tool._version", "atbmw_tool.errors", "atbmw_tool.options", "atbmw_tool.linalg",
+             "atbmw_tool.models", "atbmw_tool.timegrid"],
+    "numerics": ["atbmw_tool.design", "atbmw_tool.identification", "atbmw_tool.simulation"],
+    "io": ["atbmw_tool.io"],
+    "report": ["atbmw_tool.report"],
+    "workflows": ["atbmw_tool.workflows", "atbmw_tool.paper"],
+    "api": ["atbmw_tool.api", "atbmw_tool"],
+    "cli": ["atbmw_tool.cli", "atbmw_tool.__main__"],
+}
+#: Which layers each layer may import (besides itself).
+MAY_IMPORT = {
+    "core": {"core"},
+    "numerics": {"core", "numerics"},
+    "io": {"core", "numerics", "io"},
+    "report": {"core", "numerics", "io", "report"},
+    "workflows": {"core", "numerics", "io", "report", "workflows"},
+    "api": {"core", "numerics", "io", "report", "workflows", "api"},
+    # The CLI uses the public API and the workflows, plus the shared errors and options.
+    "cli": {"api", "workflows", "cli", "atbmw_tool.errors", "atbmw_tool.options",
+            "atbmw_tool._version"},
+}
+#: Third-party packages that the numerics never import, and those only inside a function.
+NUMERICS_FORBIDDEN = {"typer", "pyarrow", "pydantic", "yaml", "rich", "dask", "distributed"}
 LAZY_ONLY = {"pandas", "matplotlib"}
 
 
-def _imports(path: Path):
+def module_files() -> dict[str, Path]:
+    out = {}
+    for f in sorted(PKG.rglob("*.py")):
+        parts = list(f.relative_to(PKG).with_suffix("").parts)
+        if parts[-1] == "__init__":
+            parts = parts[:-1]
+        out[".".join([ROOT, *parts])] = f
+    return out
+
+
+MODULES = module_files()
+
+
+def layer_of(module: str) -> str | None:
+    best, best_len = None, -1
+    for layer, prefixes in LAYERS.items():
+        for p in prefixes:
+            if (module == p or module.startswith(p + ".")) and len(p) > best_len:
+                best, best_len = layer, len(p)
+    return best
+
+
+def imports_of(module: str, path: Path):
+    """``(imported name, lineno, at_top)`` for every import of a module, resolved to absolute."""
     tree = ast.parse(path.read_text())
-    pkg_parts = ["atbmw_tool", *path.relative_to(PKG).parent.parts]
+    top = {id(n) for n in tree.body}
+    is_pkg = path.name == "__init__.py"
+    base_parts = module.split(".") if is_pkg else module.split(".")[:-1]
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
             for a in node.names:
-                yield a.name
+                yield a.name, node.lineno, id(node) in top
         elif isinstance(node, ast.ImportFrom):
             if node.level:
-                base = pkg_parts[: len(pkg_parts) - node.level + 1]
-                yield ".".join(base + ([node.module] if node.module else []))
+                anchor = base_parts[: len(base_parts) - node.level + 1]
+                target = ".".join(anchor + ([node.module] if node.module else []))
             else:
-                yield node.module
+                target = node.module
+            # `from pkg import name` imports the submodule pkg.name when there is one.
+            subs = [f"{target}.{a.name}" for a in node.names if f"{target}.{a.name}" in MODULES]
+            for t in subs or [target]:
+                yield t, node.lineno, id(node) in top
 
 
-def test_numerics_do_not_import_outer_layers():
-    files = []
-    for entry in NUMERICS:
-        p = PKG / entry
-        if not p.exists():
-            continue
-        files += list(p.rglob("*.py")) if p.is_dir() else [p]
+def internal_graph() -> dict[str, set[str]]:
+    graph = {m: set() for m in MODULES}
+    for m, f in MODULES.items():
+        for name, _, _ in imports_of(m, f):
+            if name == ROOT or name.startswith(ROOT + "."):
+                # The nearest module that exists (a name may be an attribute of a module).
+                target = name
+                while target not in MODULES and "." in target:
+                    target = target.rsplit(".", 1)[0]
+                if target != m:
+                    graph[m].add(target)
+    return graph
+
+
+def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """Strongly connected components with more than one module (Tarjan)."""
+    index, low, stack, on, out = {}, {}, [], set(), []
+    counter = [0]
+
+    def visit(v):
+        index[v] = low[v] = counter[0]
+        counter[0] += 1
+        stack.append(v)
+        on.add(v)
+        for w in graph[v]:
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                out.append(sorted(comp))
+
+    sys.setrecursionlimit(10000)
+    for v in graph:
+        if v not in index:
+            visit(v)
+    return out
+
+
+def test_every_module_belongs_to_a_layer():
+    orphans = [m for m in MODULES if layer_of(m) is None]
+    assert not orphans, f"modules without a layer (add them to LAYERS): {orphans}"
+
+
+def test_no_import_cycles_including_function_level_imports():
+    found = cycles(internal_graph())
+    assert not found, f"import cycles: {found}"
+
+
+def test_cycle_finder_finds_a_cycle():
+    assert cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+
+
+def test_imports_point_one_way():
     bad = []
-    for f in files:
-        for mod in _imports(f):
-            if any(mod == x or mod.startswith(x + ".") for x in FORBIDDEN):
-                bad.append(f"{f.relative_to(PKG)} imports {mod}")
-        for node in ast.parse(f.read_text()).body:
-            if isinstance(node, ast.Import):
-                names = [a.name for a in node.names]
-            elif isinstance(node, ast.ImportFrom):
-                names = [node.module or ""]
-            else:
-                continue
-            bad += [f"{f.relative_to(PKG)} imports {n} at module top" for n in names
-                    if n.split(".")[0] in LAZY_ONLY]
+    for m, targets in internal_graph().items():
+        src = layer_of(m)
+        for t in targets:
+            allowed = MAY_IMPORT[src]
+            if layer_of(t) not in allowed and t not in allowed and t != ROOT + "._version":
+                bad.append(f"{m} ({src}) imports {t} ({layer_of(t)})")
+    assert not bad, "\n".join(bad)
+
+
+def test_numerics_keep_to_numpy_scipy_control_numba():
+    bad = []
+    for m, f in MODULES.items():
+        if layer_of(m) not in ("core", "numerics"):
+            continue
+        for name, line, at_top in imports_of(m, f):
+            root = name.split(".")[0]
+            if root in NUMERICS_FORBIDDEN:
+                bad.append(f"{m}:{line} imports {name}")
+            if root in LAZY_ONLY and at_top:
+                bad.append(f"{m}:{line} imports {name} at module top (import it inside the function)")
     assert not bad, bad
 
 
 def test_matplotlib_never_imported_at_module_top():
-    for f in PKG.rglob("*.py"):
-        tree = ast.parse(f.read_text())
-        for node in tree.body:
-            if isinstance(node, (ast.Import, ast.ImportFrom)):
-                names = [a.name for a in node.names] if isinstance(node, ast.Import) else [node.module or ""]
-                assert not any(n.startswith("matplotlib") for n in names), f
+    bad = [f"{m}:{line}" for m, f in MODULES.items() for name, line, top in imports_of(m, f)
+           if top and name.split(".")[0] == "matplotlib"]
+    assert not bad, bad
 
 
-def test_cli_uses_public_layers_only():
-    for f in (PKG / "cli").rglob("*.py"):
-        for mod in _imports(f):
-            assert not mod.startswith(("atbmw_tool.design", "atbmw_tool.linalg")), (f, mod)
+def test_no_public_name_is_shadowed_by_a_submodule():
+    """Import every module, then every name of ``__all__`` must still be the API object."""
+    for mod in pkgutil.walk_packages(atbmw_tool.__path__, ROOT + "."):
+        if not mod.name.endswith("__main__"):
+            importlib.import_module(mod.name)
+    from atbmw_tool import api
+
+    for name in atbmw_tool.__all__:
+        obj = getattr(atbmw_tool, name)
+        assert type(obj).__name__ != "module", f"atbmw_tool.{name} is a module"
+        if name != "__version__":
+            assert obj is getattr(api, name), name
+            assert callable(obj), name
+    top_level = {m.split(".")[1] for m in MODULES if m.count(".") >= 1}
+    clash = sorted(top_level & set(atbmw_tool.__all__))
+    assert not clash, f"subpackages named like API functions: {clash}"
+
+
+def test_readme_example_after_every_submodule_import():
+    """The first wave's bug: ``at.simulate`` became the subpackage once it was imported."""
+    code = ("import importlib, pkgutil, numpy as np, atbmw_tool as at\n"
+            "for m in pkgutil.walk_packages(at.__path__, 'atbmw_tool.'):\n"
+            "    m.name.endswith('__main__') or importlib.import_module(m.name)\n"
+            "ctrl = at.design_uie_lqg(at.load('datasets/paper/models/B_catI.yaml'))\n"
+            "t = np.arange(0, 2, 1e-3); r = np.where(t > .5, 5., 0.)\n"
+            "print(at.simulate(ctrl, at.load('datasets/paper/models/B_catII.yaml'), t, r).y.size)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         cwd=PKG.parent, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "2000"
+
+
+@pytest.mark.parametrize("limit_lines, what", [(80, "function"), (600, "module")])
+def test_size_limits(limit_lines, what):
+    """No function over ~80 lines (docstring excluded), no module over ~600 lines."""
+    big = []
+    for m, f in MODULES.items():
+        text = f.read_text()
+        if what == "module":
+            n = len(text.splitlines())
+            if n > limit_lines:
+                big.append((n, m))
+            continue
+        for node in ast.walk(ast.parse(text)):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                n = node.end_lineno - node.lineno + 1
+                first = node.body[0]
+                if isinstance(first, ast.Expr) and isinstance(getattr(first, "value", None),
+                                                              ast.Constant):
+                    n -= first.end_lineno - first.lineno + 1
+                if n > limit_lines:
+                    big.append((n, f"{m}.{node.name}"))
+    assert not big, sorted(big, reverse=True)
+
+
+def test_cli_start_does_not_import_the_numerics():
+    code = ("import sys; from atbmw_tool.cli.app import app\n"
+            "heavy = [m for m in ('scipy', 'control', 'pandas', 'pyarrow', 'matplotlib', 'numba', "
+            "'dask', 'atbmw_tool.design', 'atbmw_tool.simulation') if m in sys.modules]\n"
+            "print(','.join(heavy))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "", f"CLI start imports {out.stdout.strip()}"

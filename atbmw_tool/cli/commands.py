@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from enum import Enum
 from pathlib import Path
 from typing import Annotated, Optional
@@ -10,8 +9,7 @@ from typing import Annotated, Optional
 import typer
 
 from ..errors import CheckFailed
-from .lazy import api, wf_design
-from ..io.atomic import write_text_atomic
+from .lazy import wf_design
 from ._core import app, boundary, command_line
 
 
@@ -112,10 +110,5 @@ def schema(
     = Path("configs/schemas"),
 ):
     """Write a JSON Schema for each spec, for editor autocompletion."""
-    output.mkdir(parents=True, exist_ok=True)
-    for name, cls in api.spec_classes().items():
-        doc = cls.model_json_schema()
-        doc["$schema"] = "https://json-schema.org/draft/2020-12/schema"
-        doc["title"] = f"atbmw {name} spec"
-        path = write_text_atomic(output / f"{name}.schema.json", json.dumps(doc, indent=2) + "\n")
+    for path in wf_design.write_schemas(output):
         typer.echo(f"wrote {path}")

@@ -9,7 +9,7 @@ from typing import Annotated, Optional
 import typer
 
 from ._core import app, boundary, command_line
-from .lazy import wf_simulate
+from .lazy import wf_report, wf_simulate
 
 
 class Mode(str, Enum):
@@ -102,10 +102,8 @@ def report(
 ):
     """Write report.md and a self-contained report.html with tracking, RTD, d_e_hat, u_c, Bode and
     small-gain figures, metric tables and provenance."""
-    from ..report.build import build_report, report_index
-
-    res = build_report(list(runs), output, controllers=list(controller or ()), plant=plant, title=title,
-                       command=command_line())
+    res = wf_report.report_files(list(runs), output, controllers=list(controller or ()),
+                                 plant=plant, title=title, command=command_line())
     typer.echo(f"wrote {res.html} ({len(res.figures)} figures) and {res.markdown}")
     if index is not None:
-        typer.echo(f"wrote {report_index(index)}")
+        typer.echo(f"wrote {wf_report.index_file(index)}")

@@ -106,7 +106,26 @@ def _positive_definite(name: str, M: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class DesignConfig:
-    """All weights of one UIE-LQG design."""
+    """All weights of one UIE-LQG design.
+
+    Parameters
+    ----------
+    lqi : LqiWeights
+        ``Q`` over ``[x; x_w]`` and ``R`` of the integral-action LQR.
+    kalman : KalmanWeights
+        Process and measurement noise intensities of the Kalman filter.
+    uie : UieWeights
+        ``Q_d``, ``R_d`` of the dual LQR of the unknown-input estimator and its filter.
+
+    Examples
+    --------
+    >>> import numpy as np, atbmw_tool as at
+    >>> from atbmw_tool.design import LqiWeights, UieWeights
+    >>> cfg = at.DesignConfig(lqi=LqiWeights(q=[350, 0, 9e-4]), uie=UieWeights(qd=2e8))
+    >>> w = cfg.resolve(2, C=np.array([[1.0, 0.0]]))
+    >>> w.Q.diagonal().tolist(), float(w.Qd[0, 0])
+    ([350.0, 0.0, 0.0009], 200000000.0)
+    """
 
     lqi: LqiWeights = field(default_factory=LqiWeights)
     kalman: KalmanWeights = field(default_factory=KalmanWeights)

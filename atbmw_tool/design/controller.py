@@ -129,6 +129,14 @@ class UieLqgController:
     config : DesignConfig, optional
         Weights used, if it was designed here.
     checks : DesignChecks, optional
+        Assumptions 1-3, estimator and nominal closed-loop poles, Riccati residuals.
+
+    Examples
+    --------
+    >>> import atbmw_tool as at
+    >>> ctrl = at.design_uie_lqg(at.StateSpaceModel(A=[[0, 1], [0, -10]], B=[[0], [10]], C=[[1, 0]]))
+    >>> ctrl.kind, ctrl.as_lti(dt=1e-3).input_names[:2], ctrl.as_lti(dt=1e-3).output_names
+    ('uie_lqg', ('r', 'y'), ('u', 'u_c', 'd_e_hat'))
     """
 
     nominal_model: StateSpaceModel
@@ -271,6 +279,21 @@ def design_uie_lqg(model: StateSpaceModel, config: DesignConfig | None = None) -
     Returns
     -------
     UieLqgController
+
+    Examples
+    --------
+    Actuator B of the paper (Table I, Category I) with the weights that regenerate its
+    Table II row (``datasets/paper/configs/table_II_B.yaml``):
+
+    >>> import atbmw_tool as at
+    >>> model = at.StateSpaceModel(A=[[0, 1], [0.0006, -14.75]], B=[[0.099], [11.36]], C=[[1, 0]])
+    >>> from atbmw_tool.design import KalmanWeights, LqiWeights, UieWeights
+    >>> paper_B = at.DesignConfig(lqi=LqiWeights(q=[350, 0, 9e-4]), kalman=KalmanWeights(qn=[5e4, 5e4]),
+    ...                           uie=UieWeights(qd=2e8, tau=0.01))
+    >>> ctrl = at.design_uie_lqg(model, paper_B)
+    >>> g = ctrl.gains.as_dict()
+    >>> round(g["K_r"], 2), round(g["K_d"], 1), bool(ctrl.checks.nominal_stable)  # printed: 18.71, 52.12
+    (18.71, 52.2, True)
     """
     require_siso_continuous(model, "the design", strictly_proper=True)
     config = config or DesignConfig()

@@ -143,6 +143,14 @@ class PidController:
         integrator. Default ``1/Tt`` with ``Tt = sqrt(Ti Td)`` (``Ti = K_P/K_I``,
         ``Td = K_D/K_P``) when both are positive, ``Tt = Ti`` otherwise (PI, negative
         ``K_D``); 0 if ``Ti`` is not positive either (no back-calculation).
+
+    Examples
+    --------
+    >>> import atbmw_tool as at
+    >>> pi = at.PidController(K_P=2.0, K_I=4.0, K_D=0.0, N=0.0, form="pi")
+    >>> k = pi.as_lti(dt=None)
+    >>> k.input_names, k.output_names[0]
+    (('r', 'y', 'aw'), 'u')
     """
 
     K_P: float
@@ -828,6 +836,17 @@ def tune_pid(model: StateSpaceModel, phase_margin: float = 60.0, wc: float | Non
         Invalid arguments, a model without input-output path, or a target phase
         margin no controller of the form reaches with a stable loop (the message
         gives the closest margin that is reachable).
+
+    Examples
+    --------
+    MATLAB's ``pidtune(tf(1, [1 3 3 1]), 'PI', 0.5205)`` gives K_P = 1.14, K_I = 0.454:
+
+    >>> import atbmw_tool as at
+    >>> plant = at.StateSpaceModel(A=[[0, 1, 0], [0, 0, 1], [-1, -3, -3]], B=[[0], [0], [1]],
+    ...                            C=[[1, 0, 0]])
+    >>> res = at.tune_pid(plant, phase_margin=60, wc=0.5205, form="pi")
+    >>> round(res.controller.K_P, 3), round(res.controller.K_I, 3), round(res.phase_margin, 6)
+    (1.137, 0.454, 60.0)
     """
     pm, wc_req, b, c = _validate(model, phase_margin, wc, form, b, c, dt)
     label = _FORM_LABEL[form]

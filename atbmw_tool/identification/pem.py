@@ -110,6 +110,16 @@ class IdentResult:
         The initial estimate the best start came from, e.g. ``"subspace/4"``.
     starts : tuple of (str, float)
         Label and final loss of every start.
+
+    Examples
+    --------
+    >>> import numpy as np, atbmw_tool as at
+    >>> from atbmw_tool.identification import prbs, synthetic_record
+    >>> true = at.StateSpaceModel(A=[[0, 1], [0, -10]], B=[[0], [20]], C=[[1, 0]])
+    >>> t = np.arange(0, 2, 1e-3); u = prbs(t.size, 1e-3, seed=3, max_integral_s=0.2)
+    >>> res = at.identify(t, u, synthetic_record(true, t, u, snr_db=40, seed=4)[0])
+    >>> isinstance(res, at.IdentResult), res.free_names[:4]
+    (True, ('a21', 'a22', 'b1', 'b2'))
     """
 
     model: StateSpaceModel
@@ -568,6 +578,22 @@ def identify(t, u, y, *, structure: str = "companion", order: int = 2, fix: dict
     DataError
         Invalid signals (lengths, NaN/Inf, non-monotonic or non-uniform time, constant
         input, too few samples) or options (unknown names, unknown fixed parameters).
+
+    Examples
+    --------
+    A round trip: simulate a known integrating actuator, identify it back.
+
+    >>> import numpy as np, atbmw_tool as at
+    >>> from atbmw_tool.identification import prbs, synthetic_record
+    >>> true = at.StateSpaceModel(A=[[0, 1], [0, -10]], B=[[0], [20]], C=[[1, 0]])
+    >>> t = np.arange(0, 5, 1e-3)
+    >>> u = prbs(t.size, 1e-3, seed=1, max_integral_s=0.2)
+    >>> y, _ = synthetic_record(true, t, u, snr_db=40, seed=2)
+    >>> res = at.identify(t, u, y, fix={"a21": 0.0, "b1": 0.0})
+    >>> res.success, round(res.parameters["a22"], 1), round(res.parameters["b2"], 1)
+    (True, -10.0, 20.0)
+    >>> abs(res.parameters["b2"] - 20) < 3 * res.std["b2"]
+    True
     """
     # ---- options (checked first: the parameter count depends on them)
     structure = check_choice("structure", structure, O.Structure, DataError)

@@ -54,7 +54,27 @@ def dependency_versions() -> dict[str, str]:
 
 
 def provenance(inputs: list[str | Path] = (), command: str | None = None) -> dict:
-    """A provenance block: tool and dependency versions, input paths and sha256."""
+    """A provenance block: tool and dependency versions, input paths and their sha256.
+
+    Parameters
+    ----------
+    inputs : sequence of str or Path
+        Files the output was made from.
+    command : str, optional
+        The command line, as typed.
+
+    Returns
+    -------
+    dict
+        ``{"tool_version", "command", "inputs": [{"path", "sha256"}], "dependencies"}``.
+
+    Examples
+    --------
+    >>> import atbmw_tool as at
+    >>> block = at.provenance(command="atbmw design B.yaml -o C.yaml")
+    >>> sorted(block), block["inputs"]
+    (['command', 'dependencies', 'inputs', 'tool_version'], [])
+    """
     return {"tool_version": __version__, "command": command,
             "inputs": [{"path": str(p), "sha256": sha256_file(p)} for p in inputs],
             "dependencies": dependency_versions()}
@@ -287,6 +307,14 @@ def load(path: str | Path, expect: tuple[str, ...] | None = None):
     Returns
     -------
     StateSpaceModel, DesignConfig, UieLqgController, ...
+
+    Examples
+    --------
+    >>> import tempfile, pathlib, atbmw_tool as at
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "plant.yaml"
+    >>> _ = at.save(at.StateSpaceModel(A=[[0, 1], [0, -10]], B=[[0], [10]], C=[[1, 0]]), path)
+    >>> at.load(path).poles
+    array([-10.+0.j,   0.+0.j])
     """
     kind, spec = load_spec(path, expect)
     try:
@@ -296,14 +324,55 @@ def load(path: str | Path, expect: tuple[str, ...] | None = None):
 
 
 def load_model(path: str | Path) -> StateSpaceModel:
-    """Load a ``kind: state_space`` spec."""
+    """Load a ``kind: state_space`` spec; any other kind is a :class:`SpecError`.
+
+    Parameters
+    ----------
+    path : str or Path
+        A model spec.
+
+    Returns
+    -------
+    StateSpaceModel
+
+    Examples
+    --------
+    >>> import tempfile, pathlib, atbmw_tool as at
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "plant.yaml"
+    >>> _ = at.save(at.StateSpaceModel(A=[[-2.0]], B=[[2.0]], C=[[1.0]]), path)
+    >>> at.load_model(path).dcgain()
+    array([[1.]])
+    """
     return load(path, expect=("state_space",))
 
 
 def save(obj, path: str | Path, **kwargs) -> Path:
-    """Write a library object as its spec, atomically. Returns the path.
+    """Write a library object as its spec, atomically (temporary file, then rename).
 
     The spec is validated before writing, so a file the tool writes always loads.
+
+    Parameters
+    ----------
+    obj : StateSpaceModel, DesignConfig, UieLqgController, PidController, ...
+        The object to write.
+    path : str or Path
+        The YAML file.
+    **kwargs
+        Passed to the writer of ``obj``'s kind (for example ``provenance=`` or ``name=``).
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib, atbmw_tool as at
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "pid.yaml"
+    >>> at.save(at.PidController(K_P=2.0, K_I=1.0, K_D=0.0, N=0.0, form="pi"), path).name
+    'pid.yaml'
+    >>> at.load(path).K_I
+    1.0
     """
     writer = next((_WRITERS[c.__name__] for c in type(obj).__mro__ if c.__name__ in _WRITERS), None)
     if writer is None:

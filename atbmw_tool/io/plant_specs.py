@@ -95,3 +95,18 @@ def spec_from_cylinder(cyl: PneumaticCylinder, *, name: str | None = None,
     if prov:
         d["provenance"] = prov
     return d
+
+
+def spec_classes() -> dict:
+    """Name -> pydantic class of every spec kind, for JSON Schema export.
+
+    Examples
+    --------
+    >>> sorted(spec_classes())
+    ['controller', 'design_config', 'model', 'pid', 'pneumatic_cylinder']
+    """
+    from . import specs as S
+
+    return {"model": S.ModelSpec, "design_config": S.DesignConfigSpec,
+            "controller": S.ControllerSpec, "pid": S.PidSpec,
+            "pneumatic_cylinder": PneumaticCylinderSpec}

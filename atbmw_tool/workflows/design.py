@@ -8,7 +8,7 @@ from __future__ import annotations
 from pathlib import Path
 from ..design import design_uie_lqg
 from ..errors import AtbmwError
-from ..io.atomic import check_output_path
+from ..io.atomic import check_output_path, write_text_atomic
 from ..io.convert import load, provenance, save
 
 
@@ -43,3 +43,29 @@ def check_file(controller_path: Path, plant_path: Path):
     except AtbmwError as exc:
         raise exc.with_context(source=str(plant_path)) from None
 
+
+def write_schemas(output: Path) -> list[Path]:
+    """Write one JSON Schema per spec kind into ``output`` (created if missing).
+
+    Parameters
+    ----------
+    output : Path
+        Directory for ``<kind>.schema.json``.
+
+    Returns
+    -------
+    list of Path
+        The files written.
+    """
+    import json
+
+    from ..io.plant_specs import spec_classes
+
+    output.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for name, cls in spec_classes().items():
+        doc = cls.model_json_schema()
+        doc["$schema"] = "https://json-schema.org/draft/2020-12/schema"
+        doc["title"] = f"atbmw {name} spec"
+        paths.append(write_text_atomic(output / f"{name}.schema.json", json.dumps(doc, indent=2) + "\n"))
+    return paths
