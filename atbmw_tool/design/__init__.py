@@ -10,7 +10,8 @@ _EXPORTS = {
     "kalman": ("kalman_gain",),
     "lqi": ("augment_integral", "feedforward_gain", "lqi_gains"),
     "margins": ("MarginsResult", "loop_margins"),
-    "pid": ("PID_FORMS", "PidController", "PidTuneResult", "crossover_limit", "tune_pid"),
+    "pid": ("PID_FORMS", "PidController"),
+    "pid_tuning": ("PidTuneResult", "crossover_limit", "tune_pid"),
     "robustness": ("RobustnessResult", "check_robustness", "closed_loop"),
     "uie": ("LowPassFilter", "uie_gain"),
 }

@@ -31,7 +31,7 @@ def pid_table(table: str, data_dir: Path, published: dict, controllers_out: Path
     Both are evaluated on the same model: phase margin, crossover, Ms and stability.
     """
     from ..design.margins import loop_margins
-    from ..design.pid import tune_pid
+    from ..design.pid_tuning import tune_pid
 
     cat = {"III": "I", "VI": "II"}[table]
     printed = published[f"table_{table}"]

@@ -124,7 +124,7 @@ PNEUMATIC_SUBSTEPS = 4
 
 def pneumatic_case(config_dir: Path, runs_out: Path | None = None):  # noqa: C901
     """UIE-LQG against PID on the nonlinear cylinder under F_d, both designed on the linearization."""
-    from ..design.pid import tune_pid
+    from ..design.pid_tuning import tune_pid
     from ..simulation.engine import simulate
     from ..simulation.expressions import parse_expression
     from ..simulation.references import scenario

@@ -16,7 +16,7 @@ def tune_pid_file(model_path: Path, output: Path, *, phase_margin: float = 60.0,
                   wc: float | None = None, form: str = "pidf", b: float = 1.0, c: float = 1.0,
                   command: str | None = None):
     """Tune a PIDF on a model spec and write the PID spec with the margins achieved."""
-    from ..design.pid import tune_pid
+    from ..design.pid_tuning import tune_pid
 
     check_output_path(output)
     model = load(model_path, expect=("state_space",))
