@@ -21,7 +21,7 @@ import time
 import numpy as np
 
 from atbmw_tool.identification import identify, prbs, synthetic_record
-from atbmw_tool.identification.pem import _Predictor
+from atbmw_tool.identification.predictor import Predictor as _Predictor
 from atbmw_tool.identification.structures import companion
 from atbmw_tool.models import StateSpaceModel
 

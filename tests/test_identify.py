@@ -20,7 +20,7 @@ from atbmw_tool.errors import DataError
 from atbmw_tool.identification import (IdentResult, compare, d2c, identify, information_criteria,
                                  nrmse_fit, prbs, residual_tests, simulate_pd_loop,
                                  synthetic_record)
-from atbmw_tool.identification.pem import _Predictor
+from atbmw_tool.identification.predictor import Predictor as _Predictor
 from atbmw_tool.identification.structures import (companion, discretize, expm_frechet_small,
                                             expm_small, free, logm_small,
                                             transfer_coefficients)

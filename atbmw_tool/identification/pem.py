@@ -32,11 +32,11 @@ samples.
 Three implementation choices make a 60,000-sample fit take well under a second:
 
 * the optimiser sees an exactly equivalent (d + 1)-row system built from ``J^T J``,
-  ``J^T e`` and ``e^T e`` (:meth:`_Predictor.compressed`), so its per-iteration SVD is
+  ``J^T e`` and ``e^T e`` (:meth:`Predictor.compressed`), so its per-iteration SVD is
   on a 9 x 8 matrix, not 60,000 x 8;
 * the gain is parametrised through the reflection coefficients of the predictor
   polynomial, so every trial point is a stable predictor and no step is wasted on the
-  stability boundary (see :class:`_Predictor`);
+  stability boundary (see :class:`Predictor`);
 * products over the long signals avoid multithreaded BLAS (see :mod:`.structures`).
 """
 
@@ -54,8 +54,9 @@ from ..options import check_choice, check_order
 from ..models import Signal, StateSpaceModel
 from . import diagnostics as dg
 from .init import candidates
-from .structures import (Structure, discretize, discretize_with_derivatives, dot,
-                         gram, lstsq_tall, make_structure, mix, output_filter, state_filter)
+from .predictor import Predictor, perturb, place_gain, x0_least_squares
+from .structures import (Structure, discretize, dot,
+                         make_structure)
 
 __all__ = ["IdentResult", "identify"]
 
@@ -194,330 +195,6 @@ def _check_record(t, u, y, where: str | None = None):
 
 
 # ----------------------------------------------------------------------------------------------
-# Predictor and its sensitivities
-
-def _reflection_to_poly(k: np.ndarray) -> np.ndarray:
-    """Monic polynomial (n + 1,) from reflection coefficients (n,) (Levinson step-up).
-
-    Its roots are inside the unit circle exactly when every ``|k_m| < 1`` (Schur-Cohn).
-    """
-    a = np.ones(1)
-    for km in k:
-        a = np.concatenate([a, [0.0]]) + km * np.concatenate([[0.0], a[::-1]])
-    return a
-
-
-def _poly_to_reflection(a: np.ndarray) -> np.ndarray:
-    """Inverse of :func:`_reflection_to_poly` (step-down); ValueError if not stable."""
-    a = np.asarray(a, dtype=float) / a[0]
-    n = a.size - 1
-    k = np.empty(n)
-    for m in range(n, 0, -1):
-        km = a[m]
-        if not abs(km) < 1.0:
-            raise ValueError("polynomial is not stable")
-        k[m - 1] = km
-        a = (a[:m] - km * a[m:0:-1]) / (1.0 - km * km)
-    return k
-
-
-class _Predictor:
-    """Residuals and Jacobian of the one-step predictor for the parameter vector theta.
-
-    Natural parameters are ``[p_free, K (n, if estimated), x0 (n, if estimated)]``;
-    those are what the result reports. The optimiser works on ``theta`` where ``K`` is
-    replaced by ``r`` (n,): the predictor polynomial ``det(zI - Ad + Kd C)`` has the
-    reflection coefficients ``tanh(r)``, and ``K`` follows by pole placement
-    (Ackermann). Every ``theta`` is then a stable predictor, which the prediction-error
-    criterion requires; with ``K`` itself as the variable the optimum of a
-    near-integrator sits on the stability boundary and half the trial steps were
-    rejected. Sensitivities are computed for the natural parameters by the forward
-    recursions and mapped to ``theta`` with the Jacobian of the small map
-    ``(p, r) -> K`` (central differences on n-dimensional quantities).
-    """
-
-    def __init__(self, st: Structure, p_full: np.ndarray, free: np.ndarray, dt: float,
-                 u: np.ndarray, y: np.ndarray, estimate_K: bool, estimate_x0: bool,
-                 fd: bool = False):
-        self.st, self.dt, self.u, self.y = st, dt, u, y
-        self.p_full = np.array(p_full, dtype=float)
-        self.free = free                      # indices of the free structure parameters
-        self.n = st.order
-        self.nK = self.n if estimate_K else 0
-        self.nx = self.n if estimate_x0 else 0
-        self.dA = st.dA[free]
-        self.dB = st.dB[free]
-        self.size = free.size + self.nK + self.nx
-        self.fd = fd
-        self._key = self._jkey = self._ckey = self._mkey = None
-        self.names = (tuple(st.param_names[i] for i in free)
-                      + tuple(f"K{i + 1}" for i in range(self.nK))
-                      + tuple(f"x0_{i + 1}" for i in range(self.nx)))
-
-    # ---- parametrisation
-    def _p(self, theta):
-        p = self.p_full.copy()
-        p[self.free] = theta[:self.free.size]
-        return p
-
-    def _gain(self, p, r) -> np.ndarray:
-        """``K`` (n, 1) giving the predictor polynomial with reflection coefficients tanh(r)."""
-        return _place_gain(self.st, p, self.dt, np.roots(_reflection_to_poly(np.tanh(r))))
-
-    def natural(self, theta) -> np.ndarray:
-        """``[p_free, K, x0]`` from ``theta``."""
-        theta = np.asarray(theta, dtype=float)
-        if not self.nK:
-            return theta
-        nf = self.free.size
-        K = self._gain(self._p(theta), theta[nf:nf + self.nK])
-        return np.concatenate([theta[:nf], K.ravel(), theta[nf + self.nK:]])
-
-    def split(self, theta):
-        """Full structure parameters (n_params,), ``K`` (n, 1) and ``x0`` (n,) at ``theta``."""
-        nat = self.natural(theta)
-        nf = self.free.size
-        p = self._p(nat)
-        K = nat[nf:nf + self.nK].reshape(-1, 1) if self.nK else np.zeros((self.n, 1))
-        x0 = nat[nf + self.nK:] if self.nx else np.zeros(self.n)
-        return p, K, x0
-
-    def pack(self, p, K=None, x0=None):
-        """``theta`` from the full structure parameters, a stabilising ``K`` and ``x0``."""
-        parts = [np.asarray(p, dtype=float)[self.free]]
-        if self.nK:
-            A, B, C = self.st.matrices(p)
-            Kc = np.zeros((self.n, 1)) if K is None else np.reshape(K, (self.n, 1))
-            Ad, _, Kd, _ = discretize(A, B, Kc, self.dt)
-            k = _poly_to_reflection(np.real(np.poly(Ad - Kd @ C)))
-            parts.append(np.arctanh(np.clip(k, -1 + 1e-15, 1 - 1e-15)))
-        if self.nx:
-            parts.append(np.zeros(self.n) if x0 is None else np.ravel(x0))
-        return np.concatenate(parts)
-
-    def _map_jacobian(self, theta) -> np.ndarray:
-        """``d natural / d theta`` (d, d): identity except the K rows."""
-        key = np.asarray(theta, dtype=float).tobytes()
-        if key == self._mkey:
-            return self._M
-        d, nf, nK = self.size, self.free.size, self.nK
-        M = np.eye(d)
-        if nK:
-            theta = np.asarray(theta, dtype=float)
-            rows = slice(nf, nf + nK)
-            M[rows, rows] = 0.0
-            for i in range(nf + nK):
-                if i < nf and not np.any(self.dA[i]):
-                    continue                      # parameters of B only do not move K
-                h = 1e-6 * max(1.0, abs(theta[i]))
-                a, b = theta.copy(), theta.copy()
-                a[i] += h
-                b[i] -= h
-                Ka = self._gain(self._p(a), a[nf:nf + nK]).ravel()
-                Kb = self._gain(self._p(b), b[nf:nf + nK]).ravel()
-                M[rows, i] = (Ka - Kb) / (2 * h)
-        self._mkey, self._M = key, M
-        return M
-
-    # ---- predictor
-    def _run(self, nat, derivatives: bool):
-        nf = self.free.size
-        p = self._p(nat)
-        K = nat[nf:nf + self.nK].reshape(-1, 1) if self.nK else np.zeros((self.n, 1))
-        x0 = nat[nf + self.nK:] if self.nx else np.zeros(self.n)
-        A, B, C = self.st.matrices(p)
-        n, u, y = self.n, self.u, self.y
-        with np.errstate(all="ignore"):
-            try:
-                if derivatives:
-                    Ad, Bd, Kd, G, dAd, dBd, dKd = discretize_with_derivatives(
-                        A, B, K, self.dt, self.dA, self.dB)
-                else:
-                    Ad, Bd, Kd, G = discretize(A, B, K, self.dt)
-                    dAd = dBd = dKd = None
-                F = Ad - Kd @ C
-                if self.nK and not np.max(np.abs(np.linalg.eigvals(F))) < 1.0:
-                    # only reachable through rounding at the boundary: not a valid predictor
-                    return np.full(u.size, np.inf), None
-                V = np.empty((n, u.size))
-                V[:, 0] = x0
-                V[:, 1:] = Bd * u[None, :-1] + Kd * y[None, :-1]
-                X = state_filter(F, V)
-                e = y - mix(C, X)[0]
-            except (ValueError, np.linalg.LinAlgError, OverflowError):
-                return np.full(u.size, np.inf), None
-        return e, (F, X, C, G, dAd, dBd, dKd)
-
-    def residuals(self, theta) -> np.ndarray:
-        """One-step prediction errors ``e = y - yhat``, shape (N,)."""
-        key = np.asarray(theta, dtype=float).tobytes()
-        if key != self._key:
-            try:
-                nat = self.natural(theta)
-                e, state = self._run(nat, derivatives=not self.fd)
-            except (ValueError, np.linalg.LinAlgError):
-                e, state = np.full(self.u.size, np.inf), None
-            self._key, self._state = key, (e, state)
-        return self._state[0]
-
-    def _sens(self, theta):
-        """``(S, natural)``: ``d yhat / d theta`` (fd) or ``d yhat / d natural`` (sensitivity)."""
-        key = np.asarray(theta, dtype=float).tobytes()
-        if key == self._jkey:
-            return self._S
-        e = self.residuals(theta)
-        N = self.u.size
-        if not np.all(np.isfinite(e)):
-            out = (np.zeros((self.size, N)), False)
-        elif self.fd:
-            out = (self._fd(theta, e), False)
-        else:
-            out = (self._forward_sensitivities(e, *self._state[1]), True)
-        if not np.all(np.isfinite(out[0])):
-            out = (np.nan_to_num(out[0], nan=0.0, posinf=0.0, neginf=0.0), out[1])
-        self._jkey, self._S = key, out
-        return out
-
-    def sensitivities(self, theta) -> np.ndarray:
-        """``S = d yhat / d theta``, shape (d, N) (the Jacobian of e is ``-S.T``)."""
-        S, natural = self._sens(theta)
-        if natural and self.nK:
-            return mix(self._map_jacobian(theta).T, S)
-        return S
-
-    def _grams(self, theta):
-        """``J^T J`` and ``-J^T e`` in theta, and ``J^T J`` in the natural parameters.
-
-        Only these d x d products are needed, so the map to theta is applied to them
-        (``M^T G M``) rather than to the (d, N) sensitivities.
-        """
-        S, natural = self._sens(theta)
-        e = self.residuals(theta)
-        G = gram(S)
-        g = np.einsum("ik,k->i", S, e)
-        if not self.nK:
-            return G, g, G
-        M = self._map_jacobian(theta)
-        if natural:
-            return M.T @ G @ M, M.T @ g, G
-        P = np.linalg.pinv(M.T)
-        return G, g, P @ G @ P.T
-
-    def _forward_sensitivities(self, e, F, X, C, G, dAd, dBd, dKd):
-        n, u, y = self.n, self.u, self.y
-        N = u.size
-        nf = self.free.size
-        W = np.zeros((n, self.size, N))
-        with np.errstate(all="ignore"):
-            for i in range(nf):
-                dF = dAd[i] - dKd[i] @ C
-                W[:, i, 1:] = mix(dF, X[:, :-1]) + dBd[i] * u[None, :-1] + dKd[i] * y[None, :-1]
-            for j in range(self.nK):
-                # dKd/dK_j = Gamma e_j and dF = -Gamma e_j C: the input is Gamma e_j e[k]
-                W[:, nf + j, 1:] = G[:, j:j + 1] * e[None, :-1]
-            for j in range(self.nx):
-                W[j, nf + self.nK + j, 0] = 1.0
-            return output_filter(F, C, W)
-
-    def _fd(self, theta, e):
-        theta = np.asarray(theta, dtype=float)
-        S = np.empty((self.size, e.size))
-        for i in range(self.size):
-            h = np.sqrt(np.finfo(float).eps) * max(1.0, abs(theta[i]))
-            th = theta.copy()
-            th[i] += h
-            try:
-                ei, _ = self._run(self.natural(th), derivatives=False)
-            except (ValueError, np.linalg.LinAlgError):
-                ei = np.full(e.size, np.nan)
-            S[i] = (e - ei) / h
-        return S
-
-    def compressed(self, theta):
-        """An equivalent (d + 1)-row least-squares system at ``theta``.
-
-        With ``[J e] = Q [[R, q], [0, rho]]`` (thin QR of the (N, d + 1) matrix), the
-        Gauss-Newton model ``0.5 ||e + J s||^2 = 0.5 ||q + R s||^2 + 0.5 rho^2``, the
-        gradient ``J^T e = R^T q`` and the cost ``0.5 (||q||^2 + rho^2)`` are exactly
-        those of the full problem. Handing ``least_squares`` the residual ``[q, rho]``
-        and Jacobian ``[[R], [0]]`` therefore changes none of its steps, but its
-        per-iteration SVD/QR is done on a (d + 1, d) matrix instead of (N, d). The
-        factor comes from a Cholesky factorisation of the scaled Gram matrix.
-
-        Returns
-        -------
-        c : (d + 1,) array
-        Jc : (d + 1, d) array
-        """
-        key = np.asarray(theta, dtype=float).tobytes()
-        if key == self._ckey:
-            return self._compressed
-        self._ckey = key
-        self._compressed = out = self._compress(theta)
-        return out
-
-    def _compress(self, theta):
-        e = self.residuals(theta)
-        d = self.size
-        if not np.all(np.isfinite(e)):
-            return np.full(d + 1, np.inf), np.zeros((d + 1, d))
-        G, g, _ = self._grams(theta)
-        ee = dot(e, e)
-        Gm = np.empty((d + 1, d + 1))
-        Gm[:d, :d] = G
-        Gm[:d, d] = Gm[d, :d] = -g
-        Gm[d, d] = ee
-        sc = np.sqrt(np.diag(Gm))
-        sc[sc == 0] = 1.0
-        Gs = Gm / np.outer(sc, sc)
-        for jitter in (0.0, 1e-14, 1e-12, 1e-10, 1e-8, 1e-6):
-            try:
-                L = np.linalg.cholesky(Gs + jitter * np.eye(d + 1))
-                break
-            except np.linalg.LinAlgError:
-                continue
-        else:   # pragma: no cover - a NaN-free Gram matrix plus 1e-6 I is positive definite
-            return np.concatenate([np.zeros(d), [np.sqrt(ee)]]), np.zeros((d + 1, d))
-        R = L.T * sc[None, :]
-        c = R[:, d].copy()
-        c[d] = np.sqrt(max(ee - float(c[:d] @ c[:d]), 0.0))   # keep the cost exact
-        return c, R[:, :d]
-
-    def gram(self, theta) -> np.ndarray:
-        """``J^T J`` (d, d) at ``theta``, in the natural parameters ``[p_free, K, x0]``."""
-        return self._grams(theta)[2]
-
-
-def _x0_least_squares(st: Structure, p, K, dt, u, y) -> np.ndarray:
-    """Initial state minimising the one-step errors for fixed ``p`` and ``K`` (affine in x0)."""
-    A, B, C = st.matrices(p)
-    n = st.order
-    with np.errstate(all="ignore"):
-        Ad, Bd, Kd, _ = discretize(A, B, K, dt)
-        F = Ad - Kd @ C
-        V = np.zeros((n, n + 1, u.size))
-        V[:, 0, 1:] = Bd * u[None, :-1] + Kd * y[None, :-1]
-        for j in range(n):
-            V[j, j + 1, 0] = 1.0
-        out = output_filter(F, C, V)
-    base, Phi = out[0], out[1:].T
-    if not (np.all(np.isfinite(base)) and np.all(np.isfinite(Phi))):
-        return np.zeros(n)
-    return lstsq_tall(Phi, y - base)
-
-
-def _perturb(p: np.ndarray, free: np.ndarray, rng: np.random.Generator, scale: float) -> np.ndarray:
-    """Multiplicative log-normal perturbation of the free parameters, plus a small additive
-    part so that parameters near zero (a21 of a near integrator) can change sign."""
-    q = p.copy()
-    ref = np.max(np.abs(p[free])) if free.size else 1.0
-    z1 = rng.standard_normal(free.size)
-    z2 = rng.standard_normal(free.size)
-    q[free] = p[free] * np.exp(scale * z1) + 0.01 * scale * ref * z2
-    return q
-
-
-# ----------------------------------------------------------------------------------------------
 
 def identify(t, u, y, *, structure: str = "companion", order: int = 2, fix: dict | None = None,
              focus: str = "prediction", initial_state: str = "estimate", init: str = "auto",
@@ -642,17 +319,59 @@ def identify(t, u, y, *, structure: str = "companion", order: int = 2, fix: dict
     # overflow in a wild trial point is handled by the finiteness checks: no warnings
     try:
         with np.errstate(all="ignore"):
-            return _identify(st, fix, free, t, u, y, dt, N, focus, estimate_K, estimate_x0, init,
-                             method, jacobian, n_starts, max_nfev, progress, input, output,
-                             (tv, uv, yv) if validation is not None else None, structure)
+            setup = _FitSetup(structure=st, structure_name=structure, fix=fix, free=free,
+                              focus=focus, estimate_K=estimate_K, estimate_x0=estimate_x0,
+                              init=init, method=method, jacobian=jacobian, n_starts=n_starts,
+                              max_nfev=max_nfev, progress=progress, input=input, output=output)
+            record = _Record(t=t, u=u, y=y, dt=dt,
+                             validation=(tv, uv, yv) if validation is not None else None)
+            return _identify(setup, record)
     except np.linalg.LinAlgError as exc:  # a start so wild that a matrix became non-finite
         raise IdentificationFailure(f"identification diverged: {exc}",
                                   hint="check the signals' scale, or try another --init or "
                                   "--structure") from None
 
 
-def _identify(st, fix, free, t, u, y, dt, N, focus, estimate_K, estimate_x0, init, method,
-              jacobian, n_starts, max_nfev, progress, input, output, val, structure):
+@dataclass(frozen=True)
+class _FitSetup:
+    """The validated options of one identification (built by keyword in :func:`identify`)."""
+
+    structure: Structure
+    structure_name: str
+    fix: dict
+    free: np.ndarray
+    focus: str
+    estimate_K: bool
+    estimate_x0: bool
+    init: str
+    method: str
+    jacobian: str
+    n_starts: int
+    max_nfev: int
+    progress: Callable | None
+    input: Signal
+    output: Signal
+
+
+@dataclass(frozen=True)
+class _Record:
+    """The checked estimation record and the optional validation record."""
+
+    t: np.ndarray
+    u: np.ndarray
+    y: np.ndarray
+    dt: float
+    validation: tuple | None = None
+
+    @property
+    def N(self) -> int:
+        return self.t.size
+
+
+def _identify(setup: _FitSetup, rec: _Record) -> IdentResult:
+    st, fix, free = setup.structure, setup.fix, setup.free
+    u, y, dt, N = rec.u, rec.y, rec.dt, rec.N
+    estimate_K, estimate_x0, n_starts = setup.estimate_K, setup.estimate_x0, setup.n_starts
     # ---- initial estimate
     fixed_vals = np.zeros(st.n_params)
     for k, v in fix.items():
@@ -666,7 +385,7 @@ def _identify(st, fix, free, t, u, y, dt, N, focus, estimate_K, estimate_x0, ini
 
     zeroK = np.zeros((st.order, 1))
     scored = []
-    for label, p in candidates(st, dt, u, y, method=init):
+    for label, p in candidates(st, dt, u, y, method=setup.init):
         p = with_fixed(p)
         scored.append((_output_error(st, p, dt, u, y, estimate_x0), label, p))
     scored = [s for s in scored if np.isfinite(s[0])]
@@ -684,21 +403,21 @@ def _identify(st, fix, free, t, u, y, dt, N, focus, estimate_K, estimate_x0, ini
     if n_starts > 1 and other:
         starts.append((other[0][1], other[0][2]))
     while len(starts) < n_starts:
-        starts.append((f"{init_label}+perturbed{len(starts)}", _perturb(p_init, free, rng, 0.3)))
+        starts.append((f"{init_label}+perturbed{len(starts)}", perturb(p_init, free, rng, 0.3)))
 
     counter = {"nfev": 0}
     best = None
     runs = []
     for label, p0 in starts:
-        pred = _Predictor(st, p0, free, dt, u, y, estimate_K, estimate_x0, fd=jacobian == "fd")
+        pred = Predictor(st, p0, free, dt, u, y, estimate_K, estimate_x0, fd=setup.jacobian == "fd")
         K0 = _initial_gain(st, p0, dt, N) if estimate_K else zeroK
-        x0 = _x0_least_squares(st, p0, K0, dt, u, y) if estimate_x0 else None
+        x0 = x0_least_squares(st, p0, K0, dt, u, y) if estimate_x0 else None
         try:
             theta0 = pred.pack(p0, K0, x0)
         except ValueError:              # no stabilising start gain for this start
             runs.append((label, None))
             continue
-        res = _optimize(pred, theta0, method, max_nfev, progress, counter)
+        res = _optimize(pred, theta0, setup.method, setup.max_nfev, setup.progress, counter)
         runs.append((label, res))
         if res is not None and np.isfinite(res.cost) and (best is None or res.cost < best[1].cost):
             best = (label, res, pred)
@@ -706,31 +425,12 @@ def _identify(st, fix, free, t, u, y, dt, N, focus, estimate_K, estimate_x0, ini
     start_losses = tuple((lab, (2 * r.cost / N) if r is not None else float("inf"))
                          for lab, r in runs)
     if best is None:
-        return _failed_result(st, fix, free, p_init, dt, N, input, output, counter["nfev"],
-                              structure, focus, init_label, start_losses,
-                              "no start gave finite residuals (the initial model blows up)")
+        return _failed_result(setup, rec, p=p_init, nfev=counter["nfev"], init_label=init_label,
+                              starts=start_losses,
+                              message="no start gave finite residuals (the initial model blows up)")
     label, res, pred = best
-    return _finish(st, fix, pred, res, t, u, y, dt, val, input, output, counter["nfev"],
-                   max_nfev, structure, focus, label, start_losses, estimate_K)
-
-
-def _place_gain(st: Structure, p, dt: float, roots: np.ndarray) -> np.ndarray:
-    """``K`` (n, 1) such that ``Ad - Gamma K C`` has the eigenvalues ``roots`` (Ackermann).
-
-    ``Kd = phi(Ad) O^-1 e_n`` with the observability matrix ``O``; ``phi(Ad)`` is formed
-    as the product ``prod (Ad - z_i I)``, which stays accurate when ``Ad ~ I`` and the
-    roots are near 1 (fast sampling), unlike the sum of powers.
-    """
-    A, B, C = st.matrices(p)
-    n = st.order
-    Ad, _, _, G = discretize(A, B, None, dt)
-    phi = np.eye(n, dtype=complex)
-    for z in roots:
-        phi = phi @ (Ad - z * np.eye(n))
-    O = np.vstack([C @ np.linalg.matrix_power(Ad, k) for k in range(n)])
-    en = np.zeros((n, 1))
-    en[-1, 0] = 1.0
-    return np.linalg.solve(G, phi.real @ np.linalg.solve(O, en))
+    return _finish(setup, rec, pred=pred, res=res, nfev=counter["nfev"], label=label,
+                   starts=start_losses)
 
 
 def _initial_gain(st: Structure, p, dt: float, N: int) -> np.ndarray:
@@ -746,7 +446,7 @@ def _initial_gain(st: Structure, p, dt: float, N: int) -> np.ndarray:
         s = np.linalg.eigvals(A)
         s = np.minimum(-np.abs(s.real), -10.0 / (N * dt)) + 1j * s.imag
         try:
-            K = _place_gain(st, p, dt, np.exp(s * dt))
+            K = place_gain(st, p, dt, np.exp(s * dt))
         except np.linalg.LinAlgError:
             return np.zeros((st.order, 1))
     return K if np.all(np.isfinite(K)) else np.zeros((st.order, 1))
@@ -755,7 +455,7 @@ def _initial_gain(st: Structure, p, dt: float, N: int) -> np.ndarray:
 def _output_error(st: Structure, p, dt, u, y, estimate_x0: bool) -> float:
     """Mean squared simulation error of the structure at ``p`` (x0 by least squares), or inf."""
     zeroK = np.zeros((st.order, 1))
-    x0 = _x0_least_squares(st, p, zeroK, dt, u, y) if estimate_x0 else np.zeros(st.order)
+    x0 = x0_least_squares(st, p, zeroK, dt, u, y) if estimate_x0 else np.zeros(st.order)
     with np.errstate(all="ignore"):
         A, B, C = st.matrices(p)
         Ad, Bd, _, _ = discretize(A, B, None, dt)
@@ -764,7 +464,7 @@ def _output_error(st: Structure, p, dt, u, y, estimate_x0: bool) -> float:
     return V if np.isfinite(V) else np.inf
 
 
-def _optimize(pred: _Predictor, theta0, method, max_nfev, progress, counter):
+def _optimize(pred: Predictor, theta0, method, max_nfev, progress, counter):
     """One ``least_squares`` run on the compressed system; None if theta0 is not finite."""
     if not np.all(np.isfinite(pred.residuals(theta0))):
         return None
@@ -806,19 +506,23 @@ def _params_dict(st: Structure, p) -> dict:
     return {nme: float(v) for nme, v in zip(st.param_names, p)}
 
 
-def _failed_result(st, fix, free, p, dt, N, input, output, nfev, structure, focus, init_label,
-                   starts, message):
+def _failed_result(setup: _FitSetup, rec: _Record, *, p, nfev: int, init_label: str,
+                   starts: tuple, message: str) -> IdentResult:
+    st = setup.structure
     A, B, C = st.matrices(p)
     n = st.order
-    model = StateSpaceModel(A, B, C, dt=None, input=input, output=output)
-    names = tuple(st.param_names[i] for i in free)
+    model = StateSpaceModel(A, B, C, dt=None, input=setup.input, output=setup.output)
+    names = tuple(st.param_names[i] for i in setup.free)
     nan = float("nan")
-    std = {nme: (0.0 if nme in fix else nan) for nme in st.param_names}
-    rt = dg.ResidualTests.unavailable()
-    return IdentResult(model, _params_dict(st, p), std, np.full((len(names),) * 2, nan), names,
-                       np.zeros(n), np.zeros(n), dt, N, nan, nan, nan, nan, nan,
-                       {"estimation": {"simulation": nan, "one-step": nan}}, rt, False, -2, message,
-                       nfev, structure, focus, init_label, starts)
+    return IdentResult(
+        model=model, parameters=_params_dict(st, p),
+        std={nme: (0.0 if nme in setup.fix else nan) for nme in st.param_names},
+        covariance=np.full((len(names),) * 2, nan), free_names=names, K=np.zeros(n),
+        x0=np.zeros(n), dt=rec.dt, n_samples=rec.N, loss=nan, mse=nan, fpe=nan, aic=nan, bic=nan,
+        fit={"estimation": {"simulation": nan, "one-step": nan}},
+        residual_tests=dg.ResidualTests.unavailable(), success=False, status=-2, message=message,
+        nfev=nfev, structure=setup.structure_name, focus=setup.focus, init=init_label,
+        starts=starts)
 
 
 def _covariance(JTJ: np.ndarray, sigma2: float) -> np.ndarray:
@@ -829,9 +533,11 @@ def _covariance(JTJ: np.ndarray, sigma2: float) -> np.ndarray:
     return sigma2 * Ginv / np.outer(s, s)
 
 
-def _finish(st, fix, pred, res, t, u, y, dt, validation, input, output, nfev, max_nfev,
-            structure, focus, label, starts, estimate_K) -> IdentResult:
-    N = t.size
+def _finish(setup: _FitSetup, rec: _Record, *, pred: Predictor, res, nfev: int, label: str,
+            starts: tuple) -> IdentResult:
+    st, fix, max_nfev = setup.structure, setup.fix, setup.max_nfev
+    u, y, dt, N, validation = rec.u, rec.y, rec.dt, rec.N, rec.validation
+    input, output, estimate_K = setup.input, setup.output, setup.estimate_K
     theta = res.x
     p, K, x0 = pred.split(theta)
     A, B, C = st.matrices(p)
@@ -880,5 +586,6 @@ def _finish(st, fix, pred, res, t, u, y, dt, validation, input, output, nfev, ma
                        free_names=pred.names, K=K.ravel().copy(), x0=np.asarray(x0, float).copy(),
                        dt=dt, n_samples=N, loss=V, mse=V, fpe=crit["fpe"], aic=crit["aic"],
                        bic=crit["bic"], fit=fit, residual_tests=rt, success=success, status=status,
-                       message=message, nfev=nfev, structure=structure, focus=focus, init=label,
+                       message=message, nfev=nfev, structure=setup.structure_name,
+                       focus=setup.focus, init=label,
                        starts=starts)
