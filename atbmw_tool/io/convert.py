@@ -16,7 +16,7 @@ from ..design.uie import LowPassFilter
 from ..errors import AtbmwError, SpecError
 from ..models import Signal, StateSpaceModel
 from . import specs as S
-from .yamlio import read_yaml, write_yaml
+from .yamlio import plain, read_yaml, write_yaml
 
 __all__ = ["load", "save", "load_model", "model_from_spec", "spec_from_model",
            "config_from_spec", "controller_from_spec", "spec_from_controller", "sha256_file",
@@ -379,9 +379,7 @@ def save(obj, path: str | Path, **kwargs) -> Path:
         raise SpecError(f"cannot save a {type(obj).__name__} as a spec")
     data = writer(obj, **kwargs)
     kind = data["kind"]
-    from .yamlio import _plain
-
-    _validate(_KINDS[kind][0], _plain(data), str(path))
+    _validate(_KINDS[kind][0], plain(data), str(path))
     return write_yaml(path, data)
 
 

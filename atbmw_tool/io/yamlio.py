@@ -87,20 +87,36 @@ def read_yaml(path: str | Path) -> dict:
     return data
 
 
-def _plain(obj):
+def plain(obj):
+    """Plain Python data for YAML and JSON: numpy arrays, scalars and tuples made built-in.
+
+    The one serializer of results into specs (YAML) and JSON. Non-finite floats become
+    ``None`` (``null``): the specs take finite numbers only, and JSON has no infinity.
+
+    Parameters
+    ----------
+    obj : object
+        Nested dicts, lists, tuples, numpy arrays and scalars.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> plain({"gain": np.float64(2.5), "poles": np.array([-1.0, np.inf]), "ok": np.bool_(True)})
+    {'gain': 2.5, 'poles': [-1.0, None], 'ok': True}
+    """
     if isinstance(obj, dict):
-        return {str(k): _plain(v) for k, v in obj.items()}
+        return {str(k): plain(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
-        return [_plain(v) for v in obj]
+        return [plain(v) for v in obj]
     if isinstance(obj, np.ndarray):
-        return _plain(obj.tolist())
+        return plain(obj.tolist())
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
     if isinstance(obj, (np.floating, float)):
         f = float(obj)
-        return f if math.isfinite(f) else str(f)
-    if isinstance(obj, (np.integer,)):
+        return f if math.isfinite(f) else None
+    if isinstance(obj, np.integer):
         return int(obj)
-    if isinstance(obj, np.bool_):
-        return bool(obj)
     return obj
 
 
@@ -129,7 +145,7 @@ _Dumper.add_representer(float, _represent_float)
 
 def dump_yaml(data: dict) -> str:
     """Deterministic YAML text: keys in insertion order, floats exact, short lists inline."""
-    return yaml.dump(_plain(data), Dumper=_Dumper, sort_keys=False, allow_unicode=True,
+    return yaml.dump(plain(data), Dumper=_Dumper, sort_keys=False, allow_unicode=True,
                      default_flow_style=False, width=100)
 
 

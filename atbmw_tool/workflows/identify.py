@@ -13,6 +13,7 @@ from ..errors import AtbmwWarning, DataError, IdentificationError
 from ..io.atomic import check_output_dir, check_output_path
 from ..io.convert import provenance, save, sha256_file
 from ..io.logs import read_log, require_uniform_time
+from ..io.yamlio import plain
 from ..models import Signal
 from ..options import Detrend
 
@@ -148,40 +149,25 @@ def parse_fix(items: list[str] | None) -> dict[str, float]:
     return out
 
 
-def _plain(x):
-    if isinstance(x, dict):
-        return {str(k): _plain(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple, np.ndarray)):
-        return [_plain(v) for v in np.asarray(x, dtype=object).ravel()] if isinstance(x, np.ndarray) \
-            else [_plain(v) for v in x]
-    if isinstance(x, (bool, np.bool_)):
-        return bool(x)
-    if isinstance(x, (int, np.integer)):
-        return int(x)
-    if isinstance(x, (float, np.floating)):
-        return float(x) if math.isfinite(x) else None
-    return x
-
-
 def identification_block(res, info: dict, val_info: dict | None, options: dict) -> dict:
     """The ``identification`` block of the model spec."""
-    params = {name: {"value": float(v), "std": _plain(res.std.get(name)),
+    params = {name: {"value": float(v), "std": plain(res.std.get(name)),
                      "fixed": name in options.get("fix", {})} for name, v in res.parameters.items()}
-    extra = {k: _plain(v) for k, v in res.std.items() if k not in res.parameters}
-    fit = _plain(res.fit)
+    extra = {k: plain(v) for k, v in res.std.items() if k not in res.parameters}
+    fit = plain(res.fit)
     return {
         "method": "prediction-error (continuous-time innovations form, exact ZOH)",
         "structure": res.structure, "focus": res.focus, "init": res.init,
-        "options": _plain(options),
+        "options": plain(options),
         "parameters": params,
-        "innovations_gain": _plain(res.K), "initial_state": _plain(res.x0),
+        "innovations_gain": plain(res.K), "initial_state": plain(res.x0),
         "other_std": extra,
-        "loss": _plain(res.loss), "mse": _plain(res.mse), "fpe": _plain(res.fpe),
-        "aic": _plain(res.aic), "bic": _plain(res.bic),
+        "loss": plain(res.loss), "mse": plain(res.mse), "fpe": plain(res.fpe),
+        "aic": plain(res.aic), "bic": plain(res.bic),
         "fit_percent": fit,
         "fit_note": "fit % = 100 (1 - NRMSE); 'simulation' = pure simulation from the estimated x0 "
                     "(MATLAB compare with Inf horizon), 'one-step' = one-step-ahead prediction",
-        "residual_tests": _plain(res.residual_tests.as_dict()),
+        "residual_tests": plain(res.residual_tests.as_dict()),
         "sample_time": float(res.dt), "n_samples": int(res.n_samples),
         "success": bool(res.success), "status": int(res.status), "message": str(res.message),
         "nfev": int(res.nfev),
