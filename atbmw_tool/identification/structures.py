@@ -232,9 +232,11 @@ def _charpoly(M: np.ndarray) -> np.ndarray:
 # ----------------------------------------------------------------------------------------------
 # Matrix exponential and logarithm of small matrices with matmul/inverse only.
 #
-# Why not scipy.linalg.expm/expm_frechet/logm: on a busy 2-core machine each call on a
-# 4 x 4 matrix took ~7 ms (its LAPACK calls wait for a BLAS worker thread), 40x the
-# cost of this Taylor scaling-and-squaring, and they sit in the innermost loop.
+# Why not scipy.linalg.expm/expm_frechet/logm: re-measured with benchmarks/bench_expm.py
+# (scipy 1.16, 2-core machine under load): per call, 3x3 47 us here against 65 us, 6x6
+# 47 us against 100 us; inside the 60,000-sample companion fit 0.70 s here against 2.82 s
+# (its LAPACK calls wait for BLAS worker threads). Alone and one-threaded scipy can win
+# (4x4: 13 us), but these sit in the fit's innermost loop, so the Taylor sum stays.
 
 def expm_small(M: np.ndarray) -> np.ndarray:
     """``exp(M)`` of a small square matrix by scaling and squaring a degree-12 Taylor sum.
