@@ -37,7 +37,7 @@ NAMES = ("a21", "a22", "b1", "b2")
 def cramer_rao(p: np.ndarray, t, u, y_clean, sigma2: float) -> np.ndarray:
     """CRB of (a21, a22, b1, b2, x0_1, x0_2) for output error at the true parameters."""
     st = companion()
-    pred = _Predictor(st, p, np.arange(4), t[1] - t[0], u, y_clean, False, True)
+    pred = _Predictor(st, p, np.arange(4), t[1] - t[0], u, y_clean, estimate_K=False, estimate_x0=True)
     theta = pred.pack(p, None, np.zeros(2))
     return sigma2 * np.linalg.inv(pred.gram(theta))
 

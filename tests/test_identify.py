@@ -186,7 +186,7 @@ def test_efficiency_reduced_monte_carlo():
     p = np.array(TABLE_I["I/M"])
     t, u, _, yc = record(model, n=30_000, seed=1)
     sigma2 = np.var(yc) / 1e4
-    pred = _Predictor(companion(), p, np.arange(4), DT, u, yc, False, True)
+    pred = _Predictor(companion(), p, np.arange(4), DT, u, yc, estimate_K=False, estimate_x0=True)
     crb = np.sqrt(np.diag(sigma2 * np.linalg.inv(pred.gram(pred.pack(p)))))[:4]
     est, rep = [], []
     for seed in range(20):
@@ -206,7 +206,7 @@ def test_sensitivities_match_finite_differences():
     model = table_model("II/B")
     t, u, y, _ = record(model, n=3000, seed=12)
     p = np.array(TABLE_I["II/B"]) * 1.05
-    pred = _Predictor(companion(), p, np.arange(4), DT, u, y, True, True)
+    pred = _Predictor(companion(), p, np.arange(4), DT, u, y, estimate_K=True, estimate_x0=True)
     theta = pred.pack(p, [40.0, 900.0], [0.01, -0.2])
     S = pred.sensitivities(theta).copy()
     for i in range(theta.size):
@@ -214,8 +214,8 @@ def test_sensitivities_match_finite_differences():
         a, b = theta.copy(), theta.copy()
         a[i] += h
         b[i] -= h
-        ea = _Predictor(companion(), p, np.arange(4), DT, u, y, True, True).residuals(a)
-        eb = _Predictor(companion(), p, np.arange(4), DT, u, y, True, True).residuals(b)
+        ea = _Predictor(companion(), p, np.arange(4), DT, u, y, estimate_K=True, estimate_x0=True).residuals(a)
+        eb = _Predictor(companion(), p, np.arange(4), DT, u, y, estimate_K=True, estimate_x0=True).residuals(b)
         fd = (eb - ea) / (2 * h)
         assert np.linalg.norm(fd - S[i]) < 1e-5 * np.linalg.norm(S[i]), i
 
@@ -225,7 +225,7 @@ def test_predictor_matches_a_plain_loop():
     t, u, y, _ = record(model, n=2000, seed=13)
     p = np.array(TABLE_I["I/O"])
     K, x0 = np.array([[30.0], [400.0]]), np.array([0.01, -0.3])
-    pred = _Predictor(companion(), p, np.arange(4), DT, u, y, True, True)
+    pred = _Predictor(companion(), p, np.arange(4), DT, u, y, estimate_K=True, estimate_x0=True)
     e = pred.residuals(pred.pack(p, K, x0))
     Ad, Bd, Kd, _ = discretize(model.A, model.B, K, DT)
     x, ref = x0.copy(), np.empty(u.size)

@@ -54,7 +54,7 @@ def _siso(model: StateSpaceModel):
         raise DataError("expects a continuous-time model", field="model")
 
 
-def predict(Ad, Bd, Kd, C, D, u, y, x0, horizon) -> np.ndarray:
+def predict(Ad, Bd, Kd, C, D, u, y, *, x0, horizon) -> np.ndarray:
     """k-step-ahead prediction ``yhat(t | t - k)`` of a discrete innovations model.
 
     ``x[k+1] = Ad x + Bd u + Kd e``, ``y = C x + D u + e``. The one-step predictor runs
@@ -154,19 +154,19 @@ def compare(model: StateSpaceModel, t, u, y, horizon="simulation", K=None, x0=No
     D = float(model.D[0, 0])
     if x0 is None:
         x0 = estimate_x0(Ad, Bd, Kd, C, D, u, y, k)
-    yhat = predict(Ad, Bd, Kd, C, D, u, y, x0, k)
+    yhat = predict(Ad, Bd, Kd, C, D, u, y, x0=x0, horizon=k)
     return yhat, nrmse_fit(y, yhat)
 
 
 def estimate_x0(Ad, Bd, Kd, C, D, u, y, horizon) -> np.ndarray:
     """Least-squares initial state ``(n,)`` for :func:`predict` (the prediction is affine in x0)."""
     n = Ad.shape[0]
-    base = predict(Ad, Bd, Kd, C, D, u, y, np.zeros(n), horizon)
+    base = predict(Ad, Bd, Kd, C, D, u, y, x0=np.zeros(n), horizon=horizon)
     Phi = np.empty((u.size, n))
     for j in range(n):
         e = np.zeros(n)
         e[j] = 1.0
-        Phi[:, j] = predict(Ad, Bd, Kd, C, D, u, y, e, horizon) - base
+        Phi[:, j] = predict(Ad, Bd, Kd, C, D, u, y, x0=e, horizon=horizon) - base
     if not (np.all(np.isfinite(Phi)) and np.all(np.isfinite(base))):
         return np.zeros(n)
     return lstsq_tall(Phi, y - base)
@@ -282,7 +282,7 @@ def information_criteria(V: float, N: int, d: int) -> dict[str, float]:
             "bic": float(N * logV + d * np.log(N) + const)}
 
 
-def simulate_pd_loop(model: StateSpaceModel, t, qg, kp: float, kv: float, gtau: float,
+def simulate_pd_loop(model: StateSpaceModel, t, qg, kp: float, kv: float, gtau: float, *,
                      force=None, u_limit: float = 10.0, x0=None):
     """Simulate ``model`` inside the EMPS position loop, driven by the reference ``qg``.
 

@@ -409,7 +409,7 @@ def _identify(setup: _FitSetup, rec: _Record) -> IdentResult:
     best = None
     runs = []
     for label, p0 in starts:
-        pred = Predictor(st, p0, free, dt, u, y, estimate_K, estimate_x0, fd=setup.jacobian == "fd")
+        pred = Predictor(st, p0, free, dt, u, y, estimate_K=estimate_K, estimate_x0=estimate_x0, fd=setup.jacobian == "fd")
         K0 = _initial_gain(st, p0, dt, N) if estimate_K else zeroK
         x0 = x0_least_squares(st, p0, K0, dt, u, y) if estimate_x0 else None
         try:
@@ -459,7 +459,7 @@ def _output_error(st: Structure, p, dt, u, y, estimate_x0: bool) -> float:
     with np.errstate(all="ignore"):
         A, B, C = st.matrices(p)
         Ad, Bd, _, _ = discretize(A, B, None, dt)
-        e = y - dg.predict(Ad, Bd, zeroK, C, 0.0, u, y, x0, None)
+        e = y - dg.predict(Ad, Bd, zeroK, C, 0.0, u, y, x0=x0, horizon=None)
         V = float(np.mean(e * e))
     return V if np.isfinite(V) else np.inf
 
@@ -571,7 +571,7 @@ def _finish(setup: _FitSetup, rec: _Record, *, pred: Predictor, res, nfev: int, 
     # fits: simulation (K = 0, estimated x0) and the one-step predictor
     Ad, Bd, Kd, _ = discretize(A, B, K, dt)
     with np.errstate(all="ignore"):
-        ysim = dg.predict(Ad, Bd, np.zeros_like(Kd), C, 0.0, u, y, x0, None)
+        ysim = dg.predict(Ad, Bd, np.zeros_like(Kd), C, 0.0, u, y, x0=x0, horizon=None)
         y1 = y - e
     fit = {"estimation": {"simulation": dg.nrmse_fit(y, ysim), "one-step": dg.nrmse_fit(y, y1)}}
     if validation:

@@ -60,7 +60,7 @@ class Predictor:
     """
 
     def __init__(self, st: Structure, p_full: np.ndarray, free: np.ndarray, dt: float,
-                 u: np.ndarray, y: np.ndarray, estimate_K: bool, estimate_x0: bool,
+                 u: np.ndarray, y: np.ndarray, *, estimate_K: bool, estimate_x0: bool,
                  fd: bool = False):
         self.st, self.dt, self.u, self.y = st, dt, u, y
         self.p_full = np.array(p_full, dtype=float)
