@@ -14,7 +14,7 @@ from enum import Enum
 from .errors import IdentificationError, SimulationError
 
 __all__ = ["Structure", "Focus", "Init", "Method", "Jacobian", "InitialState", "Detrend",
-           "ORDER_RANGE", "SimulationMode", "SimulationOptions", "check_choice",
+           "ORDER_RANGE", "ControllerKind", "PidForm", "SimulationMode", "SimulationOptions", "check_choice",
            "check_order", "check_simulation_options", "check_seed"]
 
 
@@ -71,6 +71,23 @@ class Detrend(str, Enum):
 
 #: Orders accepted by ``structure="free"`` (inclusive).
 ORDER_RANGE = (1, 8)
+
+
+class ControllerKind(str, Enum):
+    """The controller ``atbmw design`` makes (the CLI spelling; specs write ``uie_lqg``)."""
+
+    uie_lqg = "uie-lqg"
+    lqg = "lqg"
+    pid = "pid"
+
+
+class PidForm(str, Enum):
+    """Structure of a PID: filtered PIDF, PID (filter fixed high), PI or PD."""
+
+    pidf = "pidf"
+    pid = "pid"
+    pi = "pi"
+    pd = "pd"
 
 
 class SimulationMode(str, Enum):

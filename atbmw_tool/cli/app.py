@@ -6,7 +6,6 @@ from . import commands, identify_cmd, pid_cmd, simulate_cmd  # noqa: F401 - regi
 from ._core import app, boundary, command_line
 
 
-
 def _terminate(signum, frame):
     # Turn SIGTERM into an exception so atomic writes clean up their temporary file.
     raise KeyboardInterrupt

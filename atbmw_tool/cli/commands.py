@@ -2,21 +2,15 @@
 
 from __future__ import annotations
 
-from enum import Enum
 from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
 
 from ..errors import CheckFailed
-from .lazy import wf_design
+from ..options import ControllerKind
 from ._core import app, boundary, command_line
-
-
-class ControllerKind(str, Enum):
-    uie_lqg = "uie-lqg"
-    lqg = "lqg"
-    pid = "pid"
+from .lazy import wf_design
 
 
 @app.command()

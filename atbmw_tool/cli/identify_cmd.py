@@ -7,10 +7,10 @@ from typing import Annotated, Optional
 
 import typer
 
+from ..options import ORDER_RANGE, Detrend, Focus, Init, InitialState, Structure
 from ._core import app, boundary, command_line
 from .lazy import wf_datasets, wf_identify
 from .progress import count_progress
-from ..options import ORDER_RANGE, Detrend, Focus, Init, InitialState, Structure
 
 
 @app.command()

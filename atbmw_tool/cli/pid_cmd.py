@@ -2,21 +2,14 @@
 
 from __future__ import annotations
 
-from enum import Enum
 from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
 
+from ..options import PidForm
 from ._core import app, boundary, command_line
 from .lazy import wf_tune
-
-
-class PidForm(str, Enum):
-    pidf = "pidf"
-    pid = "pid"
-    pi = "pi"
-    pd = "pd"
 
 
 def tune(model: Path, output: Path, phase_margin: float, wc: Optional[float], form: str,

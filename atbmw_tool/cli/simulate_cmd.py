@@ -2,19 +2,14 @@
 
 from __future__ import annotations
 
-from enum import Enum
 from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
 
+from ..options import SimulationMode as Mode
 from ._core import app, boundary, command_line
 from .lazy import wf_report, wf_simulate
-
-
-class Mode(str, Enum):
-    discrete = "discrete"
-    continuous = "continuous"
 
 
 @app.command()

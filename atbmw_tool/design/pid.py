@@ -35,10 +35,11 @@ import numpy as np
 
 from ..errors import DesignError
 from ..models import LTISystem
+from ..options import PidForm
 
 __all__ = ["PidController", "PID_FORMS", "checked_number"]
 
-PID_FORMS = ("pidf", "pid", "pi", "pd")
+PID_FORMS = tuple(f.value for f in PidForm)
 
 
 def checked_number(name: str, value, *, allow_none: bool = False) -> float | None:
