@@ -1,0 +1,127 @@
+"""Replay: run a sampled controller over recorded (r, y) and compare with the recorded u.
+
+Numerics only (arrays in, arrays out). The per-sample arithmetic is the simulator's own
+(:mod:`atbmw_tool.simulation.engine`, per-sample loop) operation for operation, so
+replaying a ``simulate`` log on the controller that produced it reproduces its ``u``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import DataError
+from .realization import DiscreteController
+
+__all__ = ["ReplayResult", "run_controller", "compare_inputs"]
+
+
+@dataclass(frozen=True, eq=False)
+class ReplayResult:
+    """A controller run over recorded inputs.
+
+    Attributes
+    ----------
+    u, u_c, d_e_hat : (N,) arrays
+        Applied (saturated) input, effort before the UIE (PID: before saturation), and the
+        UIE estimate.
+    states : (N, n) array
+        Controller states at each sample (before the update).
+    max_deviation : float or None
+        ``max |u - u_log|`` when a recorded ``u`` was given.
+    index_max_deviation : int or None
+        Sample where it occurs.
+    """
+
+    u: np.ndarray
+    u_c: np.ndarray
+    d_e_hat: np.ndarray
+    states: np.ndarray
+    max_deviation: float | None = None
+    index_max_deviation: int | None = None
+
+
+def run_controller(k: DiscreteController, r, y) -> ReplayResult:
+    """Run ``k`` over references ``r`` and measurements ``y`` from zero initial state.
+
+    Parameters
+    ----------
+    k : DiscreteController
+    r, y : (N,) arrays
+        Reference and measured output (``y_meas`` of a simulation log), one per sample.
+
+    Returns
+    -------
+    ReplayResult
+
+    Examples
+    --------
+    >>> from atbmw_tool.design import PidController
+    >>> from atbmw_tool.export.realization import discrete_controller
+    >>> k = discrete_controller(PidController(K_P=2.0, K_I=100.0, K_D=0.0, N=0.0), u_limits=(-1, 1))
+    >>> run_controller(k, [1.0, 1.0, 1.0], [0.0, 0.0, 0.0]).u.tolist()
+    [1.0, 1.0, 1.0]
+    """
+    r = np.asarray(r, dtype=float).ravel()
+    y = np.asarray(y, dtype=float).ravel()
+    if r.size != y.size:
+        raise DataError(f"r and y differ in length ({r.size} and {y.size})", field="y")
+    # The simulator's loop, on the same arrays in the same order.
+    n_out = k.n_outputs
+    Ak, Ck = k.A, k.C[:n_out]
+    Bkr, Bky, Bkaw = k.B[:, 0].copy(), k.B[:, 1].copy(), k.B[:, 2].copy()
+    Dkr, Dky = k.D[:n_out, 0].copy(), k.D[:n_out, 1].copy()
+    has_aw = k.has_aw
+    lo, hi = k.u_limits if k.u_limits is not None else (-np.inf, np.inf)
+    u_c0, y_c0 = k.u0, k.y0
+    N = r.size
+    xi = np.zeros(k.n_states)
+    out = np.empty((N, n_out))
+    us = np.empty(N)
+    states = np.empty((N, k.n_states))
+    rd = r - y_c0
+    for i in range(N):
+        o = Ck @ xi + Dkr * rd[i] + Dky * (y[i] - y_c0)
+        u = o[0] + u_c0
+        us_ = min(max(u, lo), hi)
+        out[i], us[i], states[i] = o, us_, xi
+        nxt = Ak @ xi + Bkr * rd[i] + Bky * (y[i] - y_c0)
+        if has_aw and us_ != u:
+            nxt = nxt + Bkaw * (us_ - u)
+        xi = nxt
+    u_c = out[:, 1] if n_out > 1 else out[:, 0]
+    d_e_hat = out[:, 2] if n_out > 2 else np.zeros(N)
+    return ReplayResult(u=us, u_c=u_c + u_c0, d_e_hat=d_e_hat, states=states)
+
+
+def compare_inputs(result: ReplayResult, u_log) -> ReplayResult:
+    """``result`` with ``max |u - u_log|`` and where it occurs.
+
+    Parameters
+    ----------
+    result : ReplayResult
+    u_log : (N,) array
+        The recorded input.
+
+    Returns
+    -------
+    ReplayResult
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> res = ReplayResult(u=np.array([0.0, 1.0]), u_c=np.zeros(2), d_e_hat=np.zeros(2),
+    ...                    states=np.zeros((2, 0)))
+    >>> out = compare_inputs(res, [0.0, 0.5])
+    >>> out.max_deviation, out.index_max_deviation
+    (0.5, 1)
+    """
+    from dataclasses import replace
+
+    u_log = np.asarray(u_log, dtype=float).ravel()
+    if u_log.size != result.u.size:
+        raise DataError(f"u has {u_log.size} samples, the replay {result.u.size}", field="u")
+    dev = np.abs(result.u - u_log)
+    i = int(np.argmax(dev))
+    return replace(result, max_deviation=float(dev[i]), index_max_deviation=i)
