@@ -1,0 +1,346 @@
+"""``atbmw export`` and ``atbmw replay``: path in, path out.
+
+``export`` writes a controller spec as C99 (``NAME.h``, ``NAME.c``), a MATLAB ``.mat`` or a
+JSON file of its sampled matrices. ``replay`` runs the sampled controller over a recorded
+(t, r, y) log and compares with the recorded u. Every check runs before anything is
+written; files are written atomically.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .._version import __version__
+from ..errors import AtbmwError, DataError, SpecError
+from ..export.c import c_identifier, c_sources, check_c_name
+from ..export.matfile import json_document, mat_variables
+from ..export.realization import DiscreteController, discrete_controller
+from ..export.replay import ReplayResult, compare_inputs, run_controller
+from ..io.atomic import atomic_path, check_output_dir, check_output_path, write_text_atomic
+from ..io.convert import load, sha256_file
+
+__all__ = ["EXPORT_FORMATS", "PRECISIONS", "ExportResult", "ReplayReport", "export", "replay",
+           "export_file", "replay_file", "DT_MATCH_TOL"]
+
+EXPORT_FORMATS = ("c", "mat", "json")
+PRECISIONS = ("double", "float")
+CONTROLLER_KINDS = ("uie_lqg", "lqg", "pid")
+#: Largest relative difference between a log's sample time and the controller's dt.
+DT_MATCH_TOL = 1e-6
+
+
+@dataclass(frozen=True, eq=False)
+class ExportResult:
+    """What ``export`` produced.
+
+    Attributes
+    ----------
+    name : str
+        The C identifier prefix (and file stem).
+    files : dict
+        File name -> text (C, JSON) or variables (``.mat``).
+    paths : list of Path
+        Files written (empty when no output directory was given).
+    realization : DiscreteController
+    """
+
+    name: str
+    files: dict
+    paths: list = field(default_factory=list)
+    realization: DiscreteController | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class ReplayReport:
+    """What ``replay`` found.
+
+    Attributes
+    ----------
+    result : ReplayResult
+    t : (N,) array
+    max_deviation : float or None
+        ``max |u_replay - u_log|`` (None without a ``u`` column).
+    t_max_deviation : float or None
+    tolerance : float or None
+    passed : bool
+    y_column : str
+    u_limits : (lo, hi) or None
+    u_limits_source : str
+        ``"--u-limits"``, ``"log metadata"`` or ``"none"``.
+    output : Path or None
+    """
+
+    result: ReplayResult
+    t: np.ndarray
+    max_deviation: float | None
+    t_max_deviation: float | None
+    tolerance: float | None
+    passed: bool
+    y_column: str
+    u_limits: tuple | None
+    u_limits_source: str
+    output: Path | None = None
+
+
+def _choice(value, allowed, what):
+    if value not in allowed:
+        raise DataError(f"unknown {what} {value!r}", field=f"--{what}",
+                        hint=f"one of: {', '.join(allowed)}")
+    return value
+
+
+def _load_controller(controller):
+    """(controller object, path or None)."""
+    if isinstance(controller, (str, Path)):
+        return load(controller, expect=CONTROLLER_KINDS), Path(controller)
+    if not hasattr(controller, "as_lti"):
+        raise SpecError(f"{type(controller).__name__} is not a controller", field="controller")
+    return controller, None
+
+
+def _info(path: Path | None, command: str | None) -> dict:
+    return {"spec": str(path) if path else "(in-memory controller)",
+            "spec_sha256": sha256_file(path) if path else "n/a", "tool_version": __version__,
+            "command": command or "atbmw_tool.export()"}
+
+
+def _with_source(exc, path):
+    if exc.field in ("dt", "u_limits", "kind") and path is not None:
+        return exc.with_context(source=str(path))
+    return exc
+
+
+def export(controller, fmt: str = "c", output_dir=None, *, dt: float | None = None,
+           precision: str = "double", name: str | None = None,
+           u_limits: tuple[float, float] | None = None, command: str | None = None) -> ExportResult:
+    """Export a controller as C99, ``.mat`` or JSON (the API of ``atbmw export``).
+
+    Parameters
+    ----------
+    controller : UieLqgController, PidController, str or Path
+        The controller, or its spec file.
+    fmt : {"c", "mat", "json"}
+    output_dir : str or Path, optional
+        Directory to write into (created if missing; its parent must exist). Nothing is
+        written without it.
+    dt : float, optional
+        Sample time in s; the controller's own by default.
+    precision : {"double", "float"}
+        Arithmetic of the C code.
+    name : str, optional
+        C identifier prefix and file stem; the spec file's stem made a C identifier
+        (``"controller"`` for an object) by default.
+    u_limits : (lo, hi), optional
+        Saturation of u in input units.
+    command : str, optional
+        Recorded in the header comment.
+
+    Returns
+    -------
+    ExportResult
+
+    Examples
+    --------
+    >>> from atbmw_tool.design import PidController
+    >>> res = export(PidController(K_P=2.0, K_I=1.0, K_D=0.0, N=0.0), "c", name="pi")
+    >>> sorted(res.files)
+    ['pi.c', 'pi.h']
+    """
+    _choice(fmt, EXPORT_FORMATS, "format")
+    _choice(precision, PRECISIONS, "precision")
+    if name is not None:
+        check_c_name(name)
+    if output_dir is not None:
+        check_output_dir(output_dir)
+    ctrl, path = _load_controller(controller)
+    name = name or (c_identifier(path.stem) if path else "controller")
+    try:
+        k = discrete_controller(ctrl, dt, u_limits)
+    except AtbmwError as exc:
+        raise _with_source(exc, path) from None
+    info = _info(path, command)
+    if fmt == "c":
+        h, c = c_sources(k, name, precision, info=info, controller=ctrl)
+        files = {f"{name}.h": h, f"{name}.c": c}
+    elif fmt == "mat":
+        files = {f"{name}.mat": mat_variables(k, info)}
+    else:
+        files = {f"{name}.json": json.dumps(json_document(k, info), indent=2) + "\n"}
+    paths = _write(files, Path(output_dir)) if output_dir is not None else []
+    return ExportResult(name=name, files=files, paths=paths, realization=k)
+
+
+def _write(files: dict, out: Path) -> list:
+    for fname in files:
+        check_output_path(out / fname) if out.exists() else None
+    out.mkdir(exist_ok=True)
+    paths = []
+    for fname, content in files.items():
+        target = out / fname
+        if isinstance(content, dict):
+            import scipy.io
+
+            with atomic_path(target) as tmp:
+                with open(tmp, "wb") as fh:
+                    scipy.io.savemat(fh, content)
+        else:
+            write_text_atomic(target, content)
+        paths.append(target)
+    return paths
+
+
+def export_file(controller_path: Path, output_dir: Path, *, fmt: str = "c",
+                dt: float | None = None, precision: str = "double", name: str | None = None,
+                u_limits=None, command: str | None = None) -> ExportResult:
+    """``atbmw export``: a controller spec file into ``output_dir`` (see :func:`export`)."""
+    return export(Path(controller_path), fmt, output_dir, dt=dt, precision=precision, name=name,
+                  u_limits=u_limits, command=command)
+
+
+# ------------------------------------------------------------------ replay
+
+def _log_columns(log, y_column: str | None):
+    """(t, r, y, y column name, u or None) of a log, checked."""
+    t, r = log.column("t"), log.column("r")
+    if y_column is None:
+        y_column = "y_meas" if "y_meas" in log.columns else "y"
+    y = log.column(y_column)
+    u = log.columns.get("u")
+    for key, a in (("t", t), ("r", r), (y_column, y)) + ((("u", u),) if u is not None else ()):
+        bad = np.flatnonzero(~np.isfinite(a))
+        if bad.size:
+            raise DataError(f"column '{key}' has NaN or Inf (first at row {bad[0]})",
+                            source=log.source, field=key)
+    return t, r, y, y_column, u
+
+
+def _limits_from_log(log):
+    opts = (log.metadata or {}).get("options") or {}
+    lim = opts.get("u_limits")
+    if lim is None:
+        return None
+    try:
+        lo, hi = (float(v) for v in lim)
+    except (TypeError, ValueError):
+        raise DataError(f"metadata options.u_limits is not two numbers: {lim!r}", source=log.source,
+                        field="options.u_limits", hint="give --u-limits LO HI") from None
+    return lo, hi
+
+
+def _as_log(log):
+    from ..io.logs import Log, read_log
+
+    if isinstance(log, (str, Path)):
+        return read_log(log)
+    if isinstance(log, Log):
+        return log
+    if isinstance(log, dict):
+        return Log(columns={k: np.asarray(v, dtype=float).ravel() for k, v in log.items()},
+                   source="(in-memory log)")
+    raise DataError(f"a log is a file, a Log or a dict of columns, got {type(log).__name__}",
+                    field="log")
+
+
+def replay(controller, log, *, y_column: str | None = None, tolerance: float | None = None,
+           u_limits: tuple[float, float] | None = None, output=None,
+           command: str | None = None) -> ReplayReport:
+    """Run a controller over a recorded (t, r, y) log (the API of ``atbmw replay``).
+
+    Parameters
+    ----------
+    controller : UieLqgController, PidController, str or Path
+    log : str, Path, Log or dict
+        Columns ``t``, ``r``, the measured output and optionally ``u``. Its sample time
+        must equal the controller's dt.
+    y_column : str, optional
+        The measured output; ``y_meas`` if present, else ``y``.
+    tolerance : float, optional
+        Largest accepted ``max |u_replay - u_log|`` in input units; default
+        ``1e-9 * max(1, max |u_log|)``.
+    u_limits : (lo, hi), optional
+        Saturation; by default the one a ``simulate`` log records in its metadata.
+    output : str or Path, optional
+        Parquet log of the replay to write.
+    command : str, optional
+
+    Returns
+    -------
+    ReplayReport
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from atbmw_tool.design import PidController
+    >>> t = np.arange(5) * 1e-3
+    >>> rep = replay(PidController(K_P=2.0, K_I=1.0, K_D=0.0, N=0.0),
+    ...              {"t": t, "r": np.ones(5), "y": np.zeros(5), "u": np.full(5, 2.0)})
+    >>> rep.passed, round(rep.max_deviation, 6)
+    (False, 4e-06)
+    """
+    ctrl, path = _load_controller(controller)
+    if output is not None:
+        check_output_path(output)
+    lg = _as_log(log)
+    t, r, y, y_col, u_log = _log_columns(lg, y_column)
+    source = "--u-limits" if u_limits is not None else "none"
+    if u_limits is None:
+        u_limits = _limits_from_log(lg)
+        source = "log metadata" if u_limits is not None else "none"
+    try:
+        k = discrete_controller(ctrl, None, u_limits)
+    except AtbmwError as exc:
+        raise _with_source(exc, path) from None
+    _check_sample_time(t, k.dt, lg.source)
+    res = run_controller(k, r, y)
+    dev = t_dev = tol = None
+    passed = True
+    if u_log is not None:
+        res = compare_inputs(res, u_log)
+        dev, t_dev = res.max_deviation, float(t[res.index_max_deviation])
+        tol = float(tolerance) if tolerance is not None else 1e-9 * max(1.0, float(np.abs(u_log).max()))
+        passed = dev <= tol
+    if output is not None:
+        _write_replay(output, lg, t, r, y, y_col, u_log, res, path, command)
+    return ReplayReport(result=res, t=t, max_deviation=dev, t_max_deviation=t_dev, tolerance=tol,
+                        passed=passed, y_column=y_col, u_limits=u_limits, u_limits_source=source,
+                        output=Path(output) if output is not None else None)
+
+
+def _check_sample_time(t, dt, source):
+    from ..timegrid import uniform_dt
+
+    dt_log = uniform_dt(t, source=source)
+    if abs(dt_log - dt) > DT_MATCH_TOL * dt:
+        raise DataError(f"sample time {dt_log:.9g} s differs from the controller's dt {dt:.9g} s",
+                        source=source, field="t",
+                        hint="record the log at the controller's sample time, or re-export the "
+                             "controller at the log's")
+
+
+def _write_replay(output, lg, t, r, y, y_col, u_log, res, path, command):
+    from ..io.convert import provenance
+    from ..io.logs import write_log
+
+    cols = {"t": t, "r": r, "y": y, "u": res.u, "u_c": res.u_c, "d_e_hat": res.d_e_hat}
+    u_unit = lg.unit("u") or ""
+    units = {"t": "s", "r": lg.unit("r") or "", "y": lg.unit(y_col) or "", "u": u_unit,
+             "u_c": u_unit, "d_e_hat": u_unit}
+    if u_log is not None:
+        cols.update({"u_log": u_log, "u_error": res.u - u_log})
+        units.update({"u_log": u_unit, "u_error": u_unit})
+    inputs = ([path] if path else []) + ([lg.source] if lg.source and Path(lg.source).is_file() else [])
+    meta = {"kind": "replay", "y_column": y_col, "max_deviation": res.max_deviation,
+            "provenance": provenance(inputs, command)}
+    write_log(output, cols, units={k: v for k, v in units.items() if v}, metadata=meta)
+
+
+def replay_file(controller_path: Path, log_path: Path, output: Path, *, y_column: str | None = None,
+                tolerance: float | None = None, u_limits=None,
+                command: str | None = None) -> ReplayReport:
+    """``atbmw replay``: a controller spec over a log file into a Parquet log (see :func:`replay`)."""
+    return replay(Path(controller_path), Path(log_path), y_column=y_column, tolerance=tolerance,
+                  u_limits=u_limits, output=output, command=command)
