@@ -470,6 +470,32 @@ CASES = [
     C("paper-data-dir-missing", lambda c: ["paper", "--data", c.work / "nodata", "--stage", "design",
                                            "-o", c.out], r"published values not found", out="paper",
       out_is_dir=True),
+
+    # --- issue 15: export, replay -----------------------------------------------------------
+    C("export-unknown-format", lambda c: ["export", c.fx.ctrl, "--format", "xyz", "-o", c.out],
+      r"--format: unknown format 'xyz' \(one of: c, mat, json\)", out="exported", out_is_dir=True),
+    C("export-invalid-name", lambda c: ["export", c.fx.ctrl, "--name", "3-way", "-o", c.out],
+      r"--name: invalid name '3-way': a C identifier", out="exported", out_is_dir=True),
+    C("export-name-is-a-keyword", lambda c: ["export", c.fx.ctrl, "--name", "double", "-o", c.out],
+      r"--name: invalid name 'double': it is a C keyword", out="exported", out_is_dir=True),
+    C("export-dt-at-nyquist", lambda c: ["export", c.bad(c.fx.ctrl), "--dt", "0.02", "-o", c.out],
+      r"dt: dt = 0.02 s is at or above the Nyquist limit 0.01\d+ s of the controller's fastest pole",
+      out="exported", out_is_dir=True),
+    C("export-output-is-a-file", lambda c: ["export", c.fx.ctrl, "-o", c.text("exported", "a file\n")],
+      r"the output path exists and is not a directory", out=None),
+    C("replay-log-dt-differs", lambda c: ["replay", c.fx.ctrl, c.log(
+        "hw.parquet", t=T[::2], r=np.ones(T[::2].size), y=Y[::2], u=U[::2]), "-o", c.out],
+      r"t: sample time 0.002 s differs from the controller's dt 0.001 s", out="replay.parquet"),
+    C("replay-log-without-r", lambda c: ["replay", c.fx.ctrl, c.log("hw.parquet", t=T, y=Y, u=U),
+                                         "-o", c.out], r"r: column 'r' not found", out="replay.parquet"),
+    C("replay-log-without-y", lambda c: ["replay", c.fx.ctrl, c.log("hw.parquet", t=T, r=Y, u=U),
+                                         "-o", c.out], r"y: column 'y' not found", out="replay.parquet"),
+    C("replay-missing-y-column", lambda c: ["replay", c.fx.ctrl, c.bad(c.fx.run), "--y-column",
+                                            "y_sensor", "-o", c.out],
+      r"y_sensor: column 'y_sensor' not found", out="replay.parquet"),
+    C("replay-output-is-a-directory", lambda c: ["replay", c.fx.ctrl, c.fx.run, "-o",
+                                                 c.bad(_mkdir(c.work / "replay.parquet"))],
+      r"output path is a directory", out=None),
 ]
 
 

@@ -1,0 +1,313 @@
+"""Issue 15: ``atbmw export`` (C99, .mat, JSON) and ``atbmw replay``.
+
+The generated C is compiled with the strict flags it promises, loaded by ctypes and driven
+over the (r, y_meas) of 60 s saturated, quantized simulate logs; a closed loop with the C
+controller reproduces simulate's NRTE on B's Table IV case.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+
+import numpy as np
+import pytest
+import scipy.io
+from typer.testing import CliRunner
+
+import atbmw_tool as at
+from atbmw_tool.cli.app import app
+from atbmw_tool.design import PidController, design_uie_lqg, tune_pid
+from atbmw_tool.errors import DataError, DesignError
+from atbmw_tool.export.c import c_identifier, c_sources, check_c_name
+from atbmw_tool.export.realization import discrete_controller, nyquist_dt
+from atbmw_tool.export.replay import run_controller
+from atbmw_tool.io.convert import load, save, sha256_file
+from atbmw_tool.io.logs import read_log
+from atbmw_tool.models import StateSpaceModel, zoh
+from atbmw_tool.simulation.metrics import nrte
+from atbmw_tool.simulation.references import scenario
+from atbmw_tool.workflows.cbuild import FLOAT_FLAGS, STRICT_FLAGS, compile_controller, find_cc
+from atbmw_tool.workflows.export import export, replay
+
+from .conftest import PAPER
+
+runner = CliRunner()
+B_CATI = PAPER / "models" / "B_catI.yaml"
+B_CATII = PAPER / "models" / "B_catII.yaml"
+CONFIG_B = PAPER / "configs" / "table_II_B.yaml"
+LIMITS = (-2.0, 2.0)      # B's high-lift run needs up to 2.35 V: saturated 12-49 % of the time
+QUANTIZATION = 0.01       # mm
+
+needs_cc = pytest.mark.skipif(find_cc() is None, reason="no C compiler (.ci/run installs gcc)")
+
+
+def invoke(*args):
+    return runner.invoke(app, [str(a) for a in args])
+
+
+@pytest.fixture(scope="module")
+def controllers():
+    nominal = load(B_CATI)
+    uie = design_uie_lqg(nominal, load(CONFIG_B))
+    return {"uie_lqg": uie, "lqg": uie.without_uie(), "pid": tune_pid(nominal).controller}
+
+
+@pytest.fixture(scope="module")
+def runs(controllers):
+    """60 s high-lift runs of each controller on B_catII, saturated and quantized."""
+    t, r = scenario("high-lift", actuator="B")
+    plant = load(B_CATII)
+    return {kind: at.simulate(c, plant, t, r, u_limits=LIMITS, quantization=QUANTIZATION)
+            for kind, c in controllers.items()}
+
+
+# ----------------------------------------------------------------- compiled C against simulate
+
+@needs_cc
+@pytest.mark.parametrize("kind", ["uie_lqg", "lqg", "pid"])
+@pytest.mark.parametrize("precision", ["double", "float"])
+def test_compiled_c_reproduces_simulate(tmp_path, controllers, runs, kind, precision):
+    res = runs[kind]
+    assert np.mean(np.abs(res.u) >= LIMITS[1] - 1e-12) > 0.1  # saturation is exercised
+    assert np.unique(res.y_meas).size < res.y_meas.size / 10  # and quantization
+    out = export(controllers[kind], "c", tmp_path, precision=precision, name=f"b_{kind}",
+                 u_limits=LIMITS)
+    assert sorted(p.name for p in out.paths) == [f"b_{kind}.c", f"b_{kind}.h"]
+    u, u_c, d_e_hat = compile_controller(tmp_path, f"b_{kind}", precision).run(res.r, res.y_meas)
+    scale = np.abs(res.u).max()
+    dev = np.abs(u - res.u).max() / scale
+    if precision == "double":
+        assert dev <= 1e-10, dev
+        assert np.abs(u_c - res.u_c).max() <= 1e-10 * scale
+        assert np.abs(d_e_hat - res.d_e_hat).max() <= 1e-10 * scale
+    else:
+        assert dev <= 5e-3, dev
+    print(f"{kind} {precision}: max |u_C - u_simulate| / max |u| = {dev:.3g}")
+
+
+@needs_cc
+def test_operating_point_is_handled(tmp_path):
+    """A linearization at (u0, y0): the C code works in deviation coordinates like simulate."""
+    base = load(B_CATI)
+    model = base.replace(u0=1.5, y0=40.0)
+    ctrl = design_uie_lqg(model, load(CONFIG_B))
+    t = np.arange(0, 5, 1e-3)
+    r = 40.0 + 2.0 * (t > 0.5)
+    res = at.simulate(ctrl, model, t, r, u_limits=(0.0, 3.5), quantization=QUANTIZATION)
+    assert res.u.min() == 0.0 or res.u.max() == 3.5
+    export(ctrl, "c", tmp_path, name="op", u_limits=(0.0, 3.5))
+    u, u_c, _ = compile_controller(tmp_path, "op").run(res.r, res.y_meas)
+    assert np.abs(u - res.u).max() <= 1e-10 * np.abs(res.u).max()
+    assert np.abs(u_c - res.u_c).max() <= 1e-10 * np.abs(res.u).max()
+
+
+@needs_cc
+def test_closed_loop_with_c_controller_reproduces_table_iv_nrte(tmp_path, controllers):
+    """B's Table IV case (UIE-LQG of Table II, high-lift, Category I and II): the plant
+    simulated in Python (exact ZOH), the controller the compiled C."""
+    ctrl = controllers["uie_lqg"]
+    export(ctrl, "c", tmp_path, name="b_loop")
+    step, init, _buf = compile_controller(tmp_path, "b_loop").stepper()
+    t, r = scenario("high-lift", actuator="B")
+    ys, ys_sim = {}, {}
+    for cat, path in (("I", B_CATI), ("II", B_CATII)):
+        plant = load(path)
+        ys_sim[cat] = at.simulate(ctrl, plant, t, r).y
+        Ad, Bd = zoh(plant.A, plant.B, 1e-3)
+        Ad, bd, cp = Ad.tolist(), Bd[:, 0].tolist(), plant.C[0].tolist()
+        n = len(bd)
+        x = [0.0] * n
+        y = np.empty(r.size)
+        init()
+        for i, ri in enumerate(r.tolist()):
+            yi = sum(cp[j] * x[j] for j in range(n))
+            y[i] = yi
+            u = step(ri, yi)
+            x = [sum(Ad[a][b] * x[b] for b in range(n)) + bd[a] * u for a in range(n)]
+        ys[cat] = y
+    nrte_c = nrte(ys["I"], ys["II"], r)
+    nrte_sim = nrte(ys_sim["I"], ys_sim["II"], r)
+    print(f"NRTE simulate {nrte_sim:.12g} %, C loop {nrte_c:.12g} %")
+    assert abs(nrte_c - nrte_sim) <= 1e-9 * nrte_sim
+    assert abs(nrte_c - nrte_sim) <= 1e-9
+
+
+# ----------------------------------------------------------------- the code itself
+
+@needs_cc
+@pytest.mark.parametrize("precision", ["double", "float"])
+def test_no_libm_no_malloc_no_mutable_globals(tmp_path, controllers, precision):
+    for kind, ctrl in controllers.items():
+        name = f"k_{kind}"
+        export(ctrl, "c", tmp_path, precision=precision, name=name, u_limits=LIMITS)
+        src = (tmp_path / f"{name}.c").read_text()
+        assert "malloc" not in src and "math.h" not in src
+        obj = tmp_path / f"{name}.o"
+        flags = list(STRICT_FLAGS) + (list(FLOAT_FLAGS) if precision == "float" else [])
+        proc = subprocess.run([find_cc(), *flags, "-c", str(tmp_path / f"{name}.c"), "-o", str(obj)],
+                              capture_output=True, text=True)
+        assert proc.returncode == 0 and not proc.stderr, proc.stderr
+        symbols = subprocess.run(["nm", str(obj)], capture_output=True, text=True, check=True).stdout
+        kinds = {line.split()[-2]: line.split()[-1] for line in symbols.splitlines()}
+        undefined = [s for k, s in kinds.items() if k == "U"]
+        assert not [ln for ln in symbols.splitlines() if ln.split()[-2] == "U"], symbols  # no calls out
+        assert not [ln for ln in symbols.splitlines() if ln.split()[-2] in "DdBbCG"], symbols
+        assert not undefined
+
+
+def test_header_comment_and_constants(tmp_path, controllers):
+    spec = tmp_path / "B uie-lqg.yaml"
+    save(controllers["uie_lqg"], spec)
+    r = invoke("export", spec, "--u-limits", "-2", "2", "-o", tmp_path / "c")
+    assert r.exit_code == 0, r.output
+    name = "B_uie_lqg"
+    h = (tmp_path / "c" / f"{name}.h").read_text()
+    c = (tmp_path / "c" / f"{name}.c").read_text()
+    for text in (h, c):
+        assert sha256_file(spec) in text
+        assert f"atbmw {at.__version__}" in text
+        assert "dt = 0.001 s" in text
+        assert "discretization: exact zero-order hold" in text
+        assert "command: atbmw export" in text
+    assert f"#define {name}_DT (0.001)" in h
+    assert f"#define {name}_U_MIN (-2.0)" in h and f"#define {name}_U_MAX (2.0)" in h
+    assert f"typedef struct {{" in h and f"}} {name}_state;" in h
+    assert f"void {name}_init({name}_state *s);" in h
+    assert f"double {name}_step({name}_state *s, double r, double y);" in h
+
+
+def test_coefficients_round_trip(controllers):
+    """Every coefficient is printed %.17g (double) or %.9g (float) and parses back exactly."""
+    for ctrl in controllers.values():
+        k = discrete_controller(ctrl, u_limits=LIMITS)
+        _, src = c_sources(k, "rt", "double", controller=ctrl)
+        body = src.split("rt_step(", 1)[1]
+        lits = {float(x) for x in re.findall(r"(?<![\w.])(\d+\.\d*(?:e[-+]\d+)?|\d+e[-+]\d+)", body)}
+        for v in np.concatenate([k.A.ravel(), k.B.ravel(), k.C.ravel(), k.D.ravel()]):
+            if v != 0:
+                assert abs(float(v)) in lits, v
+        _, src = c_sources(k, "rt", "float", controller=ctrl)
+        for lit in re.findall(r"([0-9.e+-]+)f\b", src.split("rt_step(", 1)[1]):
+            assert float(np.float32(float(lit))) == float(lit) or float(f"{np.float32(float(lit)):.9g}") == float(lit)
+
+
+def test_names():
+    assert c_identifier("B-uie lqg.v2") == "B_uie_lqg_v2"
+    assert c_identifier("2024") == "c_2024"
+    assert c_identifier("double") == "c_double"
+    assert len(c_identifier("x" * 80)) <= 26
+    for bad in ("3x", "a-b", "", "double", "x" * 27, "_hidden", "ä"):
+        with pytest.raises(DataError, match="invalid name"):
+            check_c_name(bad)
+    assert check_c_name("act_B2") == "act_B2"
+
+
+def test_nyquist_limit(controllers):
+    ctrl = controllers["uie_lqg"]
+    fastest = np.max(np.abs(np.linalg.eigvals(ctrl.as_lti().A)))
+    limit = nyquist_dt(ctrl)
+    assert limit == pytest.approx(np.pi / fastest, rel=1e-12)
+    discrete_controller(ctrl, 0.99 * limit)
+    for dt in (limit, 1.5 * limit):
+        with pytest.raises(DesignError, match="Nyquist limit"):
+            discrete_controller(ctrl, dt)
+    pid = PidController(K_P=1.0, K_I=1.0, K_D=0.1, N=1000.0)
+    with pytest.raises(DesignError, match=r"1000 rad/s"):
+        discrete_controller(pid, 0.004)
+
+
+# ----------------------------------------------------------------- mat and json
+
+def test_mat_and_json_match_the_simulated_matrices(tmp_path, controllers):
+    """Ad, Bd, Cd, Dd equal the controller's own ZOH (as_lti(dt)) and, for the PID,
+    python-control's c2d; replaying with the JSON matrices reproduces simulate's u."""
+    import control
+
+    pid = controllers["pid"]
+    export(pid, "mat", tmp_path, name="pid", u_limits=LIMITS)
+    export(pid, "json", tmp_path, name="pid", u_limits=LIMITS)
+    m = scipy.io.loadmat(tmp_path / "pid.mat")
+    doc = json.loads((tmp_path / "pid.json").read_text())
+    ref = control.c2d(pid.as_lti().to_control(), 1e-3, "zoh")
+    for key, ref_m in (("Ad", ref.A), ("Bd", ref.B)):
+        np.testing.assert_allclose(m[key], ref_m, rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(np.array(doc[key]), ref_m, rtol=1e-12, atol=1e-15)
+    assert m["dt"].item() == doc["dt"] == 1e-3
+    assert m["limits"].ravel().tolist() == doc["limits"] == list(LIMITS)
+    uie = controllers["uie_lqg"]
+    export(uie, "json", tmp_path, name="uie")
+    doc = json.loads((tmp_path / "uie.json").read_text())
+    lti = uie.as_lti(1e-3)
+    np.testing.assert_array_equal(np.array(doc["Ad"]), lti.A)
+    np.testing.assert_array_equal(np.array(doc["Cd"]), lti.C)
+    assert doc["limits"] is None and doc["inputs"] == ["r", "y", "aw"]
+
+
+# ----------------------------------------------------------------- replay
+
+def test_replay_of_a_simulate_log_is_exact(tmp_path, controllers, runs):
+    for kind, ctrl in controllers.items():
+        res = runs[kind]
+        k = discrete_controller(ctrl, u_limits=LIMITS)
+        rep = run_controller(k, res.r, res.y_meas)
+        assert np.array_equal(rep.u, res.u), kind
+        assert np.array_equal(rep.u_c, res.u_c) and np.array_equal(rep.d_e_hat, res.d_e_hat)
+
+
+@pytest.fixture(scope="module")
+def cli_run(tmp_path_factory):
+    d = tmp_path_factory.mktemp("replay")
+    ctrl, pid, run = d / "B_uie.yaml", d / "B_pid.yaml", d / "run.parquet"
+    for args in (("design", B_CATI, "-c", CONFIG_B, "-o", ctrl), ("tune-pid", B_CATI, "-o", pid),
+                 ("simulate", ctrl, "--plant", B_CATII, "-r", "high-lift", "--actuator", "B",
+                  "--duration", "20", "--u-limits", "-2", "2", "--quantization", "0.01", "-o", run)):
+        r = invoke(*args)
+        assert r.exit_code == 0, r.output
+    return ctrl, pid, run
+
+
+def test_replay_cli_zero_deviation(tmp_path, cli_run):
+    ctrl, _, run = cli_run
+    out = tmp_path / "rep.parquet"
+    r = invoke("replay", ctrl, run, "-o", out)
+    assert r.exit_code == 0, r.output
+    assert "max |u_replay - u_log| = 0 at" in r.output
+    assert "saturation [-2, 2] (log metadata)" in r.output
+    log, rep = read_log(run), read_log(out)
+    assert np.array_equal(rep.column("u"), log.column("u"))
+    assert np.all(rep.column("u_error") == 0)
+    assert rep.unit("u") == "V" and rep.unit("y") == "mm"
+
+
+def test_replay_cli_another_controller_fails_at_the_worst_time(tmp_path, cli_run):
+    _, pid, run = cli_run
+    out = tmp_path / "rep.parquet"
+    r = invoke("replay", pid, run, "-o", out)
+    assert r.exit_code == 1, r.output
+    log = read_log(run)
+    u_pid = replay(load(pid), log).result.u
+    worst = int(np.argmax(np.abs(u_pid - log.column("u"))))
+    t_worst = log.column("t")[worst]
+    m = re.search(r"error: .*run\.parquet: u: max \|u_replay - u_log\| = ([0-9.e+-]+) at t = "
+                  r"([0-9.e+-]+) s exceeds the tolerance", r.output)
+    assert m, r.output
+    assert float(m.group(2)) == pytest.approx(t_worst, abs=1e-6)
+    assert float(m.group(1)) == pytest.approx(np.abs(u_pid - log.column("u")).max(), rel=1e-5)
+    assert out.exists()  # the replay is kept for diagnosis
+
+
+def test_replay_tolerance_and_limits_override(tmp_path, cli_run):
+    ctrl, _, run = cli_run
+    # without saturation the replay departs from the saturated log ...
+    rep = replay(load(ctrl), read_log(run), u_limits=(-100, 100))
+    assert rep.max_deviation > 0.1 and not rep.passed
+    # ... and a loose enough tolerance accepts it
+    rep2 = replay(load(ctrl), read_log(run), u_limits=(-100, 100), tolerance=rep.max_deviation)
+    assert rep2.passed and rep2.u_limits_source == "--u-limits"
+
+
+def test_api_is_exported():
+    assert at.export is not None and at.replay is not None
+    assert "export" in at.__all__ and "replay" in at.__all__
