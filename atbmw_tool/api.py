@@ -8,6 +8,8 @@ command                function
 ``atbmw tune-pid``     :func:`tune_pid`
 ``atbmw margins``      :func:`margins`
 ``atbmw simulate``     :func:`simulate`, :func:`simulate_batch`
+``atbmw export``       :func:`export` (C99, ``.mat``, JSON)
+``atbmw replay``       :func:`replay`
 =====================  ===========================================
 
 ``load`` and ``save`` read and write every spec kind.
@@ -23,10 +25,12 @@ from .identification import IdentResult, identify
 from .io.convert import load, load_model, provenance, save
 from .models import StateSpaceModel
 from .simulation.engine import SimResult, simulate, simulate_batch
+from .workflows.export import export, replay
 
 __all__ = ["load", "load_model", "save", "identify", "design_uie_lqg", "tune_pid", "margins",
            "simulate", "simulate_batch", "provenance", "DesignConfig", "UieLqgController",
-           "PidController", "StateSpaceModel", "SimResult", "IdentResult", "AtbmwError"]
+           "PidController", "StateSpaceModel", "SimResult", "IdentResult", "AtbmwError",
+           "export", "replay"]
 
 
 def margins(controller, plant) -> MarginsResult:

@@ -23,7 +23,8 @@ ROOT = "atbmw_tool"
 LAYERS = {
     "core": ["atbmw_tool._version", "atbmw_tool.errors", "atbmw_tool.options", "atbmw_tool.linalg",
              "atbmw_tool.models", "atbmw_tool.timegrid"],
-    "numerics": ["atbmw_tool.design", "atbmw_tool.identification", "atbmw_tool.simulation"],
+    "numerics": ["atbmw_tool.design", "atbmw_tool.identification", "atbmw_tool.simulation",
+                 "atbmw_tool.deploy"],  # deploy: issue 15
     "io": ["atbmw_tool.io"],
     "report": ["atbmw_tool.report"],
     "workflows": ["atbmw_tool.workflows", "atbmw_tool.paper"],

@@ -20,9 +20,9 @@ import atbmw_tool as at
 from atbmw_tool.cli.app import app
 from atbmw_tool.design import PidController, design_uie_lqg, tune_pid
 from atbmw_tool.errors import DataError, DesignError
-from atbmw_tool.export.c import c_identifier, c_sources, check_c_name
-from atbmw_tool.export.realization import discrete_controller, nyquist_dt
-from atbmw_tool.export.replay import run_controller
+from atbmw_tool.deploy.c import c_identifier, c_sources, check_c_name
+from atbmw_tool.deploy.realization import discrete_controller, nyquist_dt
+from atbmw_tool.deploy.replay import run_controller
 from atbmw_tool.io.convert import load, save, sha256_file
 from atbmw_tool.io.logs import read_log
 from atbmw_tool.models import StateSpaceModel, zoh
@@ -150,17 +150,17 @@ def test_no_libm_no_malloc_no_mutable_globals(tmp_path, controllers, precision):
                               capture_output=True, text=True)
         assert proc.returncode == 0 and not proc.stderr, proc.stderr
         symbols = subprocess.run(["nm", str(obj)], capture_output=True, text=True, check=True).stdout
-        kinds = {line.split()[-2]: line.split()[-1] for line in symbols.splitlines()}
-        undefined = [s for k, s in kinds.items() if k == "U"]
-        assert not [ln for ln in symbols.splitlines() if ln.split()[-2] == "U"], symbols  # no calls out
-        assert not [ln for ln in symbols.splitlines() if ln.split()[-2] in "DdBbCG"], symbols
-        assert not undefined
+        table = [line.split()[-2:] for line in symbols.splitlines() if line.strip()]
+        assert not [s for kind_, s in table if kind_ == "U"], symbols  # no call out: no libm, no libc
+        assert not [s for kind_, s in table if kind_ in "DdBbCG"], symbols  # no mutable globals
+        assert {s for kind_, s in table if kind_ == "T"} == {f"{name}_init", f"{name}_step"}
 
-
-def test_header_comment_and_constants(tmp_path, controllers):
+def test_header_comment_and_constants(tmp_path, controllers, monkeypatch):
     spec = tmp_path / "B uie-lqg.yaml"
     save(controllers["uie_lqg"], spec)
-    r = invoke("export", spec, "--u-limits", "-2", "2", "-o", tmp_path / "c")
+    args = ["export", str(spec), "--u-limits", "-2", "2", "-o", str(tmp_path / "c")]
+    monkeypatch.setattr("sys.argv", ["atbmw", *args])  # what command_line() records
+    r = invoke(*args)
     assert r.exit_code == 0, r.output
     name = "B_uie_lqg"
     h = (tmp_path / "c" / f"{name}.h").read_text()
@@ -170,7 +170,7 @@ def test_header_comment_and_constants(tmp_path, controllers):
         assert f"atbmw {at.__version__}" in text
         assert "dt = 0.001 s" in text
         assert "discretization: exact zero-order hold" in text
-        assert "command: atbmw export" in text
+        assert f"command: atbmw export '{spec}' --u-limits -2 2 -o {tmp_path / 'c'}" in text
     assert f"#define {name}_DT (0.001)" in h
     assert f"#define {name}_U_MIN (-2.0)" in h and f"#define {name}_U_MAX (2.0)" in h
     assert f"typedef struct {{" in h and f"}} {name}_state;" in h
@@ -262,7 +262,7 @@ def cli_run(tmp_path_factory):
     ctrl, pid, run = d / "B_uie.yaml", d / "B_pid.yaml", d / "run.parquet"
     for args in (("design", B_CATI, "-c", CONFIG_B, "-o", ctrl), ("tune-pid", B_CATI, "-o", pid),
                  ("simulate", ctrl, "--plant", B_CATII, "-r", "high-lift", "--actuator", "B",
-                  "--duration", "20", "--u-limits", "-2", "2", "--quantization", "0.01", "-o", run)):
+                  "--u-limits", "-2", "2", "--quantization", "0.01", "-o", run)):
         r = invoke(*args)
         assert r.exit_code == 0, r.output
     return ctrl, pid, run

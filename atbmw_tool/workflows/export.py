@@ -16,10 +16,10 @@ import numpy as np
 
 from .._version import __version__
 from ..errors import AtbmwError, DataError, SpecError
-from ..export.c import c_identifier, c_sources, check_c_name
-from ..export.matfile import json_document, mat_variables
-from ..export.realization import DiscreteController, discrete_controller
-from ..export.replay import ReplayResult, compare_inputs, run_controller
+from ..deploy.c import c_identifier, c_sources, check_c_name
+from ..deploy.matfile import json_document, mat_variables
+from ..deploy.realization import DiscreteController, discrete_controller
+from ..deploy.replay import ReplayResult, compare_inputs, run_controller
 from ..io.atomic import atomic_path, check_output_dir, check_output_path, write_text_atomic
 from ..io.convert import load, sha256_file
 

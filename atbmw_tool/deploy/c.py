@@ -339,7 +339,7 @@ def observer_deltas(k: DiscreteController, controller) -> tuple[np.ndarray, np.n
     --------
     >>> import numpy as np
     >>> from atbmw_tool.design import design_uie_lqg
-    >>> from atbmw_tool.export.realization import discrete_controller
+    >>> from atbmw_tool.deploy.realization import discrete_controller
     >>> from atbmw_tool.models import StateSpaceModel
     >>> ctrl = design_uie_lqg(StateSpaceModel(A=[[0, 1], [0, -10]], B=[[0], [10]], C=[[1, 0]]))
     >>> AdI, Mf = observer_deltas(discrete_controller(ctrl), ctrl)
@@ -383,7 +383,7 @@ def c_sources(k: DiscreteController, name: str, precision: str = "double", *,
     Examples
     --------
     >>> from atbmw_tool.design import PidController
-    >>> from atbmw_tool.export.realization import discrete_controller
+    >>> from atbmw_tool.deploy.realization import discrete_controller
     >>> h, c = c_sources(discrete_controller(PidController(K_P=2.0, K_I=1.0, K_D=0.0, N=0.0)), "pi")
     >>> "double pi_step(pi_state *s, double r, double y);" in h
     True

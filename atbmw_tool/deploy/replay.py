@@ -58,7 +58,7 @@ def run_controller(k: DiscreteController, r, y) -> ReplayResult:
     Examples
     --------
     >>> from atbmw_tool.design import PidController
-    >>> from atbmw_tool.export.realization import discrete_controller
+    >>> from atbmw_tool.deploy.realization import discrete_controller
     >>> k = discrete_controller(PidController(K_P=2.0, K_I=100.0, K_D=0.0, N=0.0), u_limits=(-1, 1))
     >>> run_controller(k, [1.0, 1.0, 1.0], [0.0, 0.0, 0.0]).u.tolist()
     [1.0, 1.0, 1.0]

@@ -1,1 +1,0 @@
-"""Deploying a controller: C99 code, MATLAB/JSON matrices, and replay of recorded logs."""
