@@ -167,7 +167,7 @@ def _check_dt(controller, dt: float) -> float:
     if dt >= limit:
         raise DesignError(f"dt = {dt:g} s is at or above the Nyquist limit {limit:.4g} s of the "
                           f"controller's fastest pole ({np.pi / limit:.4g} rad/s)", field="dt",
-                          hint=f"use dt < {limit:.4g} s (a tenth of it or less is usual)")
+                          hint=f"use dt < {limit:.4g} s; a tenth of it or less is usual")
     return float(dt)
 
 

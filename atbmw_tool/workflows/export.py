@@ -279,7 +279,7 @@ def replay(controller, log, *, y_column: str | None = None, tolerance: float | N
     >>> rep = replay(PidController(K_P=2.0, K_I=1.0, K_D=0.0, N=0.0),
     ...              {"t": t, "r": np.ones(5), "y": np.zeros(5), "u": np.full(5, 2.0)})
     >>> rep.passed, round(rep.max_deviation, 6)
-    (False, 4e-06)
+    (False, 0.004)
     """
     ctrl, path = _load_controller(controller)
     if output is not None:
