@@ -311,3 +311,35 @@ def test_replay_tolerance_and_limits_override(tmp_path, cli_run):
 def test_api_is_exported():
     assert at.export is not None and at.replay is not None
     assert "export" in at.__all__ and "replay" in at.__all__
+
+
+@needs_cc
+def test_readme_firmware_loop_compiles_and_runs(tmp_path, controllers):
+    """The README's ten-line firmware loop, against a real export, with stub I/O."""
+    from .conftest import ROOT
+
+    text = (ROOT / "README.md").read_text().split("## Export to the real-time target", 1)[1]
+    loop = text.split("```c\n", 1)[1].split("```", 1)[0]
+    assert len(loop.strip().splitlines()) <= 12 and "B_uie_init(&s)" in loop
+    export(controllers["uie_lqg"], "c", tmp_path, name="B_uie", u_limits=LIMITS)
+    (tmp_path / "loop.c").write_text(loop)
+    (tmp_path / "main.c").write_text(
+        "#include <stdio.h>\n#include <stdlib.h>\nvoid control_task(void);\n"
+        "static int ticks = 0; static double y = 0.0, last_u = 0.0;\n"
+        "double read_position_mm(void) { return y; }\ndouble reference_mm(void) { return 1.0; }\n"
+        "void write_valve_volts(double u) { last_u = u; y += 1e-3 * u; }\n"
+        "void wait_for_tick(void) { if (++ticks > 3) { printf(\"%.17g\\n\", last_u); exit(0); } }\n"
+        "int main(void) { control_task(); return 1; }\n")
+    exe = tmp_path / "loop"
+    proc = subprocess.run([find_cc(), *STRICT_FLAGS, f"-I{tmp_path}", str(tmp_path / "loop.c"),
+                           str(tmp_path / "main.c"), str(tmp_path / "B_uie.c"), "-o", str(exe)],
+                          capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    out = subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout
+    # The same three steps in Python: the stub plant integrates u, the reference is 1.
+    k = discrete_controller(controllers["uie_lqg"], u_limits=LIMITS)
+    r, y = [1.0], [0.0]
+    for _ in range(2):
+        y.append(y[-1] + 1e-3 * run_controller(k, r, y).u[-1])
+        r.append(1.0)
+    assert float(out) == pytest.approx(run_controller(k, r, y).u[-1], rel=1e-12)
