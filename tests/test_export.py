@@ -137,11 +137,12 @@ def test_closed_loop_with_c_controller_reproduces_table_iv_nrte(tmp_path, contro
 # ----------------------------------------------------------------- the code itself
 
 @needs_cc
+@pytest.mark.parametrize("limits", [LIMITS, None], ids=["limits", "no-limits"])
 @pytest.mark.parametrize("precision", ["double", "float"])
-def test_no_libm_no_malloc_no_mutable_globals(tmp_path, controllers, precision):
+def test_no_libm_no_malloc_no_mutable_globals(tmp_path, controllers, precision, limits):
     for kind, ctrl in controllers.items():
         name = f"k_{kind}"
-        export(ctrl, "c", tmp_path, precision=precision, name=name, u_limits=LIMITS)
+        export(ctrl, "c", tmp_path, precision=precision, name=name, u_limits=limits)
         src = (tmp_path / f"{name}.c").read_text()
         assert "malloc" not in src and "math.h" not in src
         obj = tmp_path / f"{name}.o"
@@ -343,3 +344,27 @@ def test_readme_firmware_loop_compiles_and_runs(tmp_path, controllers):
         y.append(y[-1] + 1e-3 * run_controller(k, r, y).u[-1])
         r.append(1.0)
     assert float(out) == pytest.approx(run_controller(k, r, y).u[-1], rel=1e-12)
+
+
+class _WithDt:
+    """A controller that records its own sample time (issue 11's ``dt`` attribute)."""
+
+    def __init__(self, controller, dt):
+        self._controller, self.dt = controller, dt
+
+    def __getattr__(self, name):
+        return getattr(self._controller, name)
+
+
+def test_the_controllers_own_dt_is_used_and_dt_overrides(controllers):
+    ctrl = controllers["uie_lqg"]
+    res = export(_WithDt(ctrl, 0.002), "c", name="slow")
+    assert "#define slow_DT (0.002)" in res.files["slow.h"]
+    np.testing.assert_array_equal(res.realization.A, ctrl.as_lti(0.002).A)
+    assert export(_WithDt(ctrl, 0.002), "json", dt=0.0005).realization.dt == 0.0005
+    assert export(ctrl, "json").realization.dt == 1e-3  # none recorded: the paper's 1 ms
+    t = np.arange(0, 0.1, 0.002)
+    rep = replay(_WithDt(ctrl, 0.002), {"t": t, "r": np.ones(t.size), "y": np.zeros(t.size)})
+    assert rep.max_deviation is None and rep.passed  # no u column: nothing to compare
+    with pytest.raises(DataError, match="differs from the controller's dt 0.002 s"):
+        replay(_WithDt(ctrl, 0.002), {"t": t / 2, "r": np.ones(t.size), "y": np.zeros(t.size)})
