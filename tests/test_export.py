@@ -25,7 +25,7 @@ from atbmw_tool.deploy.realization import discrete_controller, nyquist_dt
 from atbmw_tool.deploy.replay import run_controller
 from atbmw_tool.io.convert import load, save, sha256_file
 from atbmw_tool.io.logs import read_log
-from atbmw_tool.models import StateSpaceModel, zoh
+from atbmw_tool.models import zoh
 from atbmw_tool.simulation.metrics import nrte
 from atbmw_tool.simulation.references import scenario
 from atbmw_tool.workflows.cbuild import FLOAT_FLAGS, STRICT_FLAGS, compile_controller, find_cc
@@ -368,3 +368,13 @@ def test_the_controllers_own_dt_is_used_and_dt_overrides(controllers):
     assert rep.max_deviation is None and rep.passed  # no u column: nothing to compare
     with pytest.raises(DataError, match="differs from the controller's dt 0.002 s"):
         replay(_WithDt(ctrl, 0.002), {"t": t / 2, "r": np.ones(t.size), "y": np.zeros(t.size)})
+
+
+@needs_cc
+@pytest.mark.parametrize("precision", ["double", "float"])
+def test_stateless_p_controller(tmp_path, precision):
+    """A P controller has no state: the code still compiles cleanly and saturates."""
+    p = PidController(K_P=2.0, K_I=0.0, K_D=0.0, N=0.0, form="pd")
+    export(p, "c", tmp_path, precision=precision, name="p_only", u_limits=(-1.0, 1.0))
+    u, _, _ = compile_controller(tmp_path, "p_only", precision).run([0.1, 1.0, -1.0], [0.0, 0.0, 0.0])
+    assert u.tolist() == pytest.approx([0.2, 1.0, -1.0], rel=1e-7)

@@ -34,7 +34,8 @@ from ..errors import DataError
 from ..models import zoh
 from .realization import DiscreteController
 
-__all__ = ["c_identifier", "check_c_name", "c_sources", "C_KEYWORDS", "MAX_NAME_LENGTH"]
+__all__ = ["c_identifier", "check_c_name", "c_sources", "observer_deltas", "C_KEYWORDS",
+           "MAX_NAME_LENGTH"]
 
 #: C99 keywords (and a few macros of its headers) that cannot be a NAME.
 C_KEYWORDS = frozenset(
@@ -170,6 +171,8 @@ def _struct_fields(k: DiscreteController, precision: str) -> list[str]:
         fields += [f"{T} x_f[{nf}];   /* UIE filter states */"] if nf else []
         fields += [f"{T} c_hat[{n}];   /* compensation terms of the sums */", f"{T} c_w;"]
         fields += [f"{T} c_f[{nf}];"] if nf else []
+    elif k.n_states == 0:  # a P controller: no state
+        fields = []
     else:
         fields = [f"{T} x[{k.n_states}];   /* {', '.join(k.state_names)} */"]
         if precision == "float":
@@ -235,7 +238,7 @@ def _double_step(k: DiscreteController, name: str) -> list[str]:
     T, n = "double", k.n_states
     xs = [f"s->x[{j}]" for j in range(n)]
     lines = [f"{T} {name}_step({name}_state *s, {T} r, {T} y)", "{"] + _offsets(k, T)
-    lines += [f"    {T} o[3], u, us, aw, xn[{n}];", "    int i;"]
+    lines += [f"    {T} o[3], u, us, aw{f', xn[{n}]' if n else ''};"] + (["    int i;"] if n else [])
     for i in range(3):  # o = (C x + D_r rd) + D_y yd, as simulate
         expr = _sum(list(zip(k.C[i], xs)), T)
         extra = _sum([(k.D[i, 0], "rd")], T), _sum([(k.D[i, 1], "yd")], T)
@@ -249,8 +252,9 @@ def _double_step(k: DiscreteController, name: str) -> list[str]:
         tail = "".join(f" + ({_sum([(c, v)], T)})" for c, v in zip(k.B[j], ("rd", "yd", "aw"))
                        if c != 0)
         lines.append(f"    xn[{j}] = ({expr}){tail};")
-    lines += [f"    for (i = 0; i < {n}; ++i) {{", "        s->x[i] = xn[i];", "    }",
-              "    s->u = us;", f"    s->u_c = o[1]{_plus_u0(k, T)};", "    s->d_e_hat = o[2];",
+    if n:
+        lines += [f"    for (i = 0; i < {n}; ++i) {{", "        s->x[i] = xn[i];", "    }"]
+    lines += ["    s->u = us;", f"    s->u_c = o[1]{_plus_u0(k, T)};", "    s->d_e_hat = o[2];",
               "    return us;", "}"]
     return lines
 
@@ -267,7 +271,7 @@ def _float_generic_step(k: DiscreteController, name: str) -> list[str]:
     xs = [f"s->x[{j}]" for j in range(n)]
     delta = k.A - np.eye(n)
     lines = [f"{T} {name}_step({name}_state *s, {T} r, {T} y)", "{"] + _offsets(k, T)
-    lines += [f"    {T} o[3], u, us, aw, inc[{n}];", "    int i;"]
+    lines += [f"    {T} o[3], u, us, aw{f', inc[{n}]' if n else ''};"] + (["    int i;"] if n else [])
     for i in range(3):
         terms = list(zip(k.C[i], xs)) + [(k.D[i, 0], "rd"), (k.D[i, 1], "yd")]
         lines.append(f"    o[{i}] = {_sum(terms, T)};")
@@ -277,9 +281,11 @@ def _float_generic_step(k: DiscreteController, name: str) -> list[str]:
     for j in range(n):
         terms = list(zip(delta[j], xs)) + list(zip(k.B[j], ("rd", "yd", "aw")))
         lines.append(f"    inc[{j}] = {_sum(terms, T)};")
-    lines += [f"    for (i = 0; i < {n}; ++i) {{", f"        {name}_acc(&s->x[i], &s->c[i], inc[i]);",
-              "    }", "    s->u = us;", f"    s->u_c = o[1]{_plus_u0(k, T)};",
-              "    s->d_e_hat = o[2];", "    return us;", "}"]
+    if n:
+        lines += [f"    for (i = 0; i < {n}; ++i) {{",
+                  f"        {name}_acc(&s->x[i], &s->c[i], inc[i]);", "    }"]
+    lines += ["    s->u = us;", f"    s->u_c = o[1]{_plus_u0(k, T)};", "    s->d_e_hat = o[2];",
+              "    return us;", "}"]
     return lines
 
 
@@ -395,7 +401,7 @@ def c_sources(k: DiscreteController, name: str, precision: str = "double", *,
     info = info or {}
     header = _header(k, name, precision, info)
     lines = [f'#include "{name}.h"', ""]
-    if precision == "float":
+    if precision == "float" and (k.n_states or k.observer is not None):
         lines += _acc(name)
     init = [f"void {name}_init({name}_state *s)", "{"] + _zero_fields(k, precision) + ["}", ""]
     lines += init
