@@ -321,7 +321,7 @@ def test_readme_firmware_loop_compiles_and_runs(tmp_path, controllers):
 
     text = (ROOT / "README.md").read_text().split("## Export to the real-time target", 1)[1]
     loop = text.split("```c\n", 1)[1].split("```", 1)[0]
-    assert len(loop.strip().splitlines()) <= 12 and "B_uie_init(&s)" in loop
+    assert len(loop.strip().splitlines()) == 10 and "B_uie_init(&s)" in loop
     export(controllers["uie_lqg"], "c", tmp_path, name="B_uie", u_limits=LIMITS)
     (tmp_path / "loop.c").write_text(loop)
     (tmp_path / "main.c").write_text(

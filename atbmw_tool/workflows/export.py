@@ -175,8 +175,9 @@ def export(controller, fmt: str = "c", output_dir=None, *, dt: float | None = No
 
 
 def _write(files: dict, out: Path) -> list:
-    for fname in files:
-        check_output_path(out / fname) if out.exists() else None
+    if out.exists():
+        for fname in files:  # e.g. a directory named NAME.c is refused before anything is written
+            check_output_path(out / fname)
     out.mkdir(exist_ok=True)
     paths = []
     for fname, content in files.items():
