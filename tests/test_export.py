@@ -179,19 +179,30 @@ def test_header_comment_and_constants(tmp_path, controllers, monkeypatch):
     assert f"double {name}_step({name}_state *s, double r, double y);" in h
 
 
-def test_coefficients_round_trip(controllers):
+def test_coefficients_round_trip(controllers, rng):
     """Every coefficient is printed %.17g (double) or %.9g (float) and parses back exactly."""
+    from atbmw_tool.deploy.c import _lit
+
+    values = np.concatenate([rng.standard_normal(500) * 10.0 ** rng.integers(-12, 12, 500),
+                             [1.0, -0.0, 1e15, 5e-324, 0.1, 1 / 3]])
+    for v in values:
+        assert float(_lit(v, "double")) == v
+        assert np.float32(float(_lit(v, "float")[:-1])) == np.float32(v)
     for ctrl in controllers.values():
         k = discrete_controller(ctrl, u_limits=LIMITS)
         _, src = c_sources(k, "rt", "double", controller=ctrl)
         body = src.split("rt_step(", 1)[1]
-        lits = {float(x) for x in re.findall(r"(?<![\w.])(\d+\.\d*(?:e[-+]\d+)?|\d+e[-+]\d+)", body)}
         for v in np.concatenate([k.A.ravel(), k.B.ravel(), k.C.ravel(), k.D.ravel()]):
             if v != 0:
-                assert abs(float(v)) in lits, v
-        _, src = c_sources(k, "rt", "float", controller=ctrl)
-        for lit in re.findall(r"([0-9.e+-]+)f\b", src.split("rt_step(", 1)[1]):
-            assert float(np.float32(float(lit))) == float(lit) or float(f"{np.float32(float(lit)):.9g}") == float(lit)
+                assert _lit(abs(v), "double") in body, v
+    pid = controllers["pid"]
+    k = discrete_controller(pid, u_limits=LIMITS)
+    _, src = c_sources(k, "rt", "float")
+    body = src.split("rt_step(", 1)[1]
+    delta = k.A - np.eye(k.n_states)
+    for v in np.concatenate([delta.ravel(), k.B.ravel(), k.C.ravel(), k.D.ravel()]):
+        if v != 0:
+            assert _lit(abs(v), "float") in body, v
 
 
 def test_names():
@@ -378,3 +389,15 @@ def test_stateless_p_controller(tmp_path, precision):
     export(p, "c", tmp_path, precision=precision, name="p_only", u_limits=(-1.0, 1.0))
     u, _, _ = compile_controller(tmp_path, "p_only", precision).run([0.1, 1.0, -1.0], [0.0, 0.0, 0.0])
     assert u.tolist() == pytest.approx([0.2, 1.0, -1.0], rel=1e-7)
+
+
+def test_replay_warns_on_a_continuous_mode_log(tmp_path, cli_run):
+    ctrl, _, _ = cli_run
+    run = tmp_path / "cont.parquet"
+    r = invoke("simulate", ctrl, "--plant", B_CATII, "-r", "step", "--duration", "1",
+               "--mode", "continuous", "-o", run)
+    assert r.exit_code == 0, r.output
+    r = invoke("replay", ctrl, run, "--tolerance", "10", "-o", tmp_path / "rep.parquet")
+    assert r.exit_code == 0, r.output
+    assert re.search(r"warning: .*cont\.parquet: the log simulated the continuous-time controller",
+                     r.output), r.output

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from .._version import __version__
-from ..errors import AtbmwError, DataError, SpecError
+from ..errors import AtbmwError, AtbmwWarning, DataError, SpecError
 from ..deploy.c import c_identifier, c_sources, check_c_name
 from ..deploy.matfile import json_document, mat_variables
 from ..deploy.realization import DiscreteController, discrete_controller
@@ -296,6 +296,12 @@ def replay(controller, log, *, y_column: str | None = None, tolerance: float | N
     except AtbmwError as exc:
         raise _with_source(exc, path) from None
     _check_sample_time(t, k.dt, lg.source)
+    if ((lg.metadata or {}).get("options") or {}).get("mode") == "continuous":
+        import warnings
+
+        warnings.warn(f"{lg.source}: the log simulated the continuous-time controller (--mode "
+                      "continuous); the sampled controller replayed here differs from it by design",
+                      AtbmwWarning, stacklevel=2)
     res = run_controller(k, r, y)
     dev = t_dev = tol = None
     passed = True
