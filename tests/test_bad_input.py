@@ -493,6 +493,10 @@ CASES = [
     C("replay-missing-y-column", lambda c: ["replay", c.fx.ctrl, c.bad(c.fx.run), "--y-column",
                                             "y_sensor", "-o", c.out],
       r"y_sensor: column 'y_sensor' not found", out="replay.parquet"),
+    C("replay-log-in-other-units", lambda c: ["replay", c.fx.ctrl, c.log(
+        "hw.parquet", units={"t": "s", "r": "m", "y": "m", "u": "V"}, t=T, r=Y, y=Y, u=U), "-o", c.out],
+      r"r: column 'r' has unit 'm', the controller's nominal model 'mm' \(convert the log to mm\)",
+      out="replay.parquet"),
     C("replay-output-is-a-directory", lambda c: ["replay", c.fx.ctrl, c.fx.run, "-o",
                                                  c.bad(_mkdir(c.work / "replay.parquet"))],
       r"output path is a directory", out=None),

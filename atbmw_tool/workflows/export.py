@@ -287,6 +287,7 @@ def replay(controller, log, *, y_column: str | None = None, tolerance: float | N
         check_output_path(output)
     lg = _as_log(log)
     t, r, y, y_col, u_log = _log_columns(lg, y_column)
+    _check_units(ctrl, lg, y_col, u_log is not None)
     source = "--u-limits" if u_limits is not None else "none"
     if u_limits is None:
         u_limits = _limits_from_log(lg)
@@ -315,6 +316,22 @@ def replay(controller, log, *, y_column: str | None = None, tolerance: float | N
     return ReplayReport(result=res, t=t, max_deviation=dev, t_max_deviation=t_dev, tolerance=tol,
                         passed=passed, y_column=y_col, u_limits=u_limits, u_limits_source=source,
                         output=Path(output) if output is not None else None)
+
+
+def _check_units(ctrl, lg, y_col, has_u):
+    """The log's units (where it records them) must be the controller's nominal model's."""
+    nominal = getattr(ctrl, "nominal_model", None)
+    if nominal is None:
+        return
+    want = {"r": nominal.output.unit, y_col: nominal.output.unit}
+    if has_u:
+        want["u"] = nominal.input.unit
+    for col, unit in want.items():
+        have = lg.unit(col)
+        if have and have != unit:
+            raise DataError(f"column '{col}' has unit '{have}', the controller's nominal model "
+                            f"'{unit}'", source=lg.source, field=col,
+                            hint=f"convert the log to {unit}")
 
 
 def _check_sample_time(t, dt, source):
