@@ -168,23 +168,23 @@ def compile_controller(directory, name: str, precision: str = "double", *,
 
     Examples
     --------
-    >>> import tempfile, pathlib
+    >>> import tempfile
     >>> from atbmw_tool.design import PidController
     >>> from atbmw_tool.workflows.export import export
-    >>> d = pathlib.Path(tempfile.mkdtemp())
-    >>> _ = export(PidController(K_P=2.0, K_I=1.0, K_D=0.0, N=0.0), "c", d, name="pi")
-    >>> if find_cc():
-    ...     u, _, _ = compile_controller(d, "pi").run([1.0, 1.0], [0.0, 0.0])
-    ...     print(u.tolist())
-    ... else:
-    ...     print([2.0, 2.001])
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     _ = export(PidController(K_P=2.0, K_I=1.0, K_D=0.0, N=0.0), "c", d, name="pi")
+    ...     u = compile_controller(d, "pi").run([1.0, 1.0], [0.0, 0.0])[0] if find_cc() else [2, 2.001]
+    >>> [float(v) for v in u]
     [2.0, 2.001]
     """
+    if build_dir is None:  # the loaded library outlives its file (POSIX), so nothing is left behind
+        with tempfile.TemporaryDirectory(prefix="atbmw_c_") as tmp:
+            return compile_controller(directory, name, precision, build_dir=tmp)
     cc = find_cc()
     if cc is None:
         raise DataError("no C compiler found (cc, gcc or clang)", hint="install gcc")
     src = Path(directory)
-    build = Path(build_dir) if build_dir is not None else Path(tempfile.mkdtemp(prefix="atbmw_c_"))
+    build = Path(build_dir)
     T = "double" if precision == "double" else "float"
     driver = build / f"{name}_driver.c"
     driver.write_text(_DRIVER.format(name=name, T=T))
