@@ -481,6 +481,9 @@ CASES = [
     C("export-dt-at-nyquist", lambda c: ["export", c.bad(c.fx.ctrl), "--dt", "0.02", "-o", c.out],
       r"dt: dt = 0.02 s is at or above the Nyquist limit 0.01\d+ s of the controller's fastest pole",
       out="exported", out_is_dir=True),
+    C("export-check-with-json", lambda c: ["export", c.fx.ctrl, "--format", "json", "--check",
+                                           "-o", c.out],
+      r"--check: compiles C code; it does not apply to --format json", out="exported", out_is_dir=True),
     C("export-output-is-a-file", lambda c: ["export", c.fx.ctrl, "-o", c.text("exported", "a file\n")],
       r"the output path exists and is not a directory", out=None),
     C("replay-log-dt-differs", lambda c: ["replay", c.fx.ctrl, c.log(

@@ -401,3 +401,18 @@ def test_replay_warns_on_a_continuous_mode_log(tmp_path, cli_run):
     assert r.exit_code == 0, r.output
     assert re.search(r"warning: .*cont\.parquet: the log simulated the continuous-time controller",
                      r.output), r.output
+
+
+@needs_cc
+@pytest.mark.parametrize("precision", ["double", "float"])
+def test_export_check_compiles_on_the_host(tmp_path, precision):
+    ctrl = tmp_path / "B_uie.yaml"
+    assert invoke("design", B_CATI, "-c", CONFIG_B, "-o", ctrl).exit_code == 0
+    r = invoke("export", ctrl, "--precision", precision, "--u-limits", "-2", "2", "--check",
+               "-o", tmp_path / "fw")
+    assert r.exit_code == 0, r.output
+    m = re.search(r"check: cc -std=c99 .*-Werror.* compiles cleanly; max \|u_C - u_design\| / "
+                  r"max \|u\| = ([0-9.e+-]+) over 10001 samples", r.output)
+    assert m, r.output
+    assert float(m.group(1)) <= (1e-10 if precision == "double" else 5e-3)
+    assert ("-Wconversion" in r.output) == (precision == "float")

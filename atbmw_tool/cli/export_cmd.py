@@ -27,13 +27,25 @@ def export(
         "--name", help="C identifier prefix and file stem (default: the spec's file stem).")] = None,
     u_limits: Annotated[Optional[tuple[float, float]], typer.Option(
         "--u-limits", help="Actuator saturation LO HI (input units).")] = None,
+    check: Annotated[bool, typer.Option(
+        "--check", help="Compile the C on this host (strict flags) and compare NAME_step with the "
+                        "design over a 10 s test run; exit 1 beyond 1e-10 (double) or 5e-3 "
+                        "(float) x max|u|.")] = False,
 ):
     """Write the sampled controller (the exact ZOH that simulate runs) as C99, .mat or JSON."""
     res = wf_export.export_file(controller, output, fmt=fmt, dt=dt, precision=precision, name=name,
-                                u_limits=u_limits, command=command_line())
+                                u_limits=u_limits, command=command_line(), check=check)
     k = res.realization
     typer.echo(f"wrote {', '.join(str(p) for p in res.paths)}: {k.kind}, {k.n_states} states, "
                f"dt = {k.dt:g} s" + (f", {precision}, {res.name}_step" if fmt == "c" else ""))
+    if res.check is not None:
+        c = res.check
+        typer.echo(f"check: {c['command']} compiles cleanly; max |u_C - u_design| / max |u| = "
+                   f"{c['deviation']:.3g} over {c['samples']} samples (limit {c['limit']:g})")
+        if not c["passed"]:
+            raise CheckFailed(f"the compiled code deviates from the design by {c['deviation']:.3g} "
+                              f"x max|u| (limit {c['limit']:g})", source=str(controller),
+                              field="--check", hint="report this with the generated files")
 
 
 @app.command()

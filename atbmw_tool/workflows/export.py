@@ -24,7 +24,7 @@ from ..io.atomic import atomic_path, check_output_dir, check_output_path, write_
 from ..io.convert import load, sha256_file
 
 __all__ = ["EXPORT_FORMATS", "PRECISIONS", "ExportResult", "ReplayReport", "export", "replay",
-           "export_file", "replay_file", "DT_MATCH_TOL"]
+           "export_file", "replay_file", "check_c_export", "DT_MATCH_TOL"]
 
 EXPORT_FORMATS = ("c", "mat", "json")
 PRECISIONS = ("double", "float")
@@ -46,12 +46,16 @@ class ExportResult:
     paths : list of Path
         Files written (empty when no output directory was given).
     realization : DiscreteController
+    check : dict or None
+        With ``check=True``: ``deviation`` (max |u_C - u_design| / max |u_design|),
+        ``limit``, ``samples``, ``passed`` and the compiler ``command``.
     """
 
     name: str
     files: dict
     paths: list = field(default_factory=list)
     realization: DiscreteController | None = None
+    check: dict | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -116,7 +120,8 @@ def _with_source(exc, path):
 
 def export(controller, fmt: str = "c", output_dir=None, *, dt: float | None = None,
            precision: str = "double", name: str | None = None,
-           u_limits: tuple[float, float] | None = None, command: str | None = None) -> ExportResult:
+           u_limits: tuple[float, float] | None = None, command: str | None = None,
+           check: bool = False) -> ExportResult:
     """Export a controller as C99, ``.mat`` or JSON (the API of ``atbmw export``).
 
     Parameters
@@ -138,6 +143,9 @@ def export(controller, fmt: str = "c", output_dir=None, *, dt: float | None = No
         Saturation of u in input units.
     command : str, optional
         Recorded in the header comment.
+    check : bool
+        C only: compile the code with the strict flags on this host and compare ``NAME_step``
+        with the design over a 10 s test run (see :func:`check_c_export`).
 
     Returns
     -------
@@ -152,6 +160,11 @@ def export(controller, fmt: str = "c", output_dir=None, *, dt: float | None = No
     """
     _choice(fmt, EXPORT_FORMATS, "format")
     _choice(precision, PRECISIONS, "precision")
+    if check and fmt != "c":
+        raise DataError(f"compiles C code; it does not apply to --format {fmt}",
+                        field="--check")
+    if check:
+        _require_cc()
     if name is not None:
         check_c_name(name)
     if output_dir is not None:
@@ -171,7 +184,80 @@ def export(controller, fmt: str = "c", output_dir=None, *, dt: float | None = No
     else:
         files = {f"{name}.json": json.dumps(json_document(k, info), indent=2) + "\n"}
     paths = _write(files, Path(output_dir)) if output_dir is not None else []
-    return ExportResult(name=name, files=files, paths=paths, realization=k)
+    report = check_c_export(ctrl, k, files, name, precision) if check else None
+    return ExportResult(name=name, files=files, paths=paths, realization=k, check=report)
+
+
+def _require_cc():
+    from .cbuild import find_cc
+
+    if find_cc() is None:
+        raise DataError("--check needs a C compiler (cc, gcc or clang); none found",
+                        field="--check", hint="install gcc, or export without --check")
+
+
+def _test_run(ctrl, k: DiscreteController):
+    """(r, y) of a 10 s test: steps and a ramp, closed on the nominal model when there is one
+    (else a first-order lag of r stands in for the plant)."""
+    n = int(round(10.0 / k.dt)) + 1
+    t = np.arange(n) * k.dt
+    r = k.y0 + np.where(t < 1, 0.0, 1.0) + np.where(t < 4, 0.0, -2.0) + np.clip(t - 7, 0, 2)
+    nominal = getattr(ctrl, "nominal_model", None)
+    if nominal is not None:
+        from ..simulation.engine import simulate
+
+        res = simulate(ctrl, nominal, t, r, dt=k.dt, u_limits=k.u_limits)
+        return res.r, res.y_meas
+    from scipy.signal import lfilter
+
+    a = float(np.exp(-k.dt / 0.05))
+    return r, lfilter([1 - a], [1, -a], r)
+
+
+def check_c_export(ctrl, k: DiscreteController, files: dict, name: str, precision: str) -> dict:
+    """Compile exported C with the strict flags and compare it with the design over a test run.
+
+    Parameters
+    ----------
+    ctrl : UieLqgController or PidController
+    k : DiscreteController
+        What was exported.
+    files : dict
+        ``NAME.h`` and ``NAME.c`` texts.
+    name : str
+    precision : {"double", "float"}
+
+    Returns
+    -------
+    dict
+        ``deviation`` (max |u_C - u_design| / max |u_design|), ``limit`` (1e-10 for double,
+        5e-3 for float), ``samples``, ``passed``, ``command``.
+
+    Examples
+    --------
+    >>> from atbmw_tool.design import PidController
+    >>> from atbmw_tool.workflows.cbuild import find_cc
+    >>> res = export(PidController(K_P=2.0, K_I=1.0, K_D=0.0, N=0.0), "c", name="pi")
+    >>> rep = check_c_export(None, res.realization, res.files, "pi", "double") if find_cc() else None
+    >>> rep is None or (rep["passed"], rep["samples"]) == (True, 10001)
+    True
+    """
+    import tempfile
+
+    from .cbuild import FLOAT_FLAGS, STRICT_FLAGS, compile_controller
+
+    r, y = _test_run(ctrl, k)
+    u_design = run_controller(k, r, y).u
+    with tempfile.TemporaryDirectory(prefix="atbmw_check_") as tmp:
+        for fname, text in files.items():
+            (Path(tmp) / fname).write_text(text)
+        u_c = compile_controller(tmp, name, precision).run(r, y)[0]
+    scale = max(float(np.abs(u_design).max()), np.finfo(float).tiny)
+    dev = float(np.abs(u_c - u_design).max()) / scale
+    limit = 1e-10 if precision == "double" else 5e-3
+    flags = list(STRICT_FLAGS) + (list(FLOAT_FLAGS) if precision == "float" else [])
+    return {"deviation": dev, "limit": limit, "samples": int(r.size), "passed": dev <= limit,
+            "command": "cc " + " ".join(flags)}
 
 
 def _write(files: dict, out: Path) -> list:
@@ -196,10 +282,10 @@ def _write(files: dict, out: Path) -> list:
 
 def export_file(controller_path: Path, output_dir: Path, *, fmt: str = "c",
                 dt: float | None = None, precision: str = "double", name: str | None = None,
-                u_limits=None, command: str | None = None) -> ExportResult:
+                u_limits=None, command: str | None = None, check: bool = False) -> ExportResult:
     """``atbmw export``: a controller spec file into ``output_dir`` (see :func:`export`)."""
     return export(Path(controller_path), fmt, output_dir, dt=dt, precision=precision, name=name,
-                  u_limits=u_limits, command=command)
+                  u_limits=u_limits, command=command, check=check)
 
 
 # ------------------------------------------------------------------ replay
