@@ -1,0 +1,456 @@
+"""``atbmw export`` and ``atbmw replay``: path in, path out.
+
+``export`` writes a controller spec as C99 (``NAME.h``, ``NAME.c``), a MATLAB ``.mat`` or a
+JSON file of its sampled matrices. ``replay`` runs the sampled controller over a recorded
+(t, r, y) log and compares with the recorded u. Every check runs before anything is
+written; files are written atomically.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .._version import __version__
+from ..errors import AtbmwError, AtbmwWarning, DataError, SpecError
+from ..deploy.c import c_identifier, c_sources, check_c_name
+from ..deploy.matfile import json_document, mat_variables
+from ..deploy.realization import DiscreteController, discrete_controller
+from ..deploy.replay import ReplayResult, compare_inputs, run_controller
+from ..io.atomic import atomic_path, check_output_dir, check_output_path, write_text_atomic
+from ..io.convert import load, sha256_file
+
+__all__ = ["EXPORT_FORMATS", "PRECISIONS", "ExportResult", "ReplayReport", "export", "replay",
+           "export_file", "replay_file", "check_c_export", "DT_MATCH_TOL"]
+
+EXPORT_FORMATS = ("c", "mat", "json")
+PRECISIONS = ("double", "float")
+CONTROLLER_KINDS = ("uie_lqg", "lqg", "pid")
+#: Largest relative difference between a log's sample time and the controller's dt.
+DT_MATCH_TOL = 1e-6
+
+
+@dataclass(frozen=True, eq=False)
+class ExportResult:
+    """What ``export`` produced.
+
+    Attributes
+    ----------
+    name : str
+        The C identifier prefix (and file stem).
+    files : dict
+        File name -> text (C, JSON) or variables (``.mat``).
+    paths : list of Path
+        Files written (empty when no output directory was given).
+    realization : DiscreteController
+    check : dict or None
+        With ``check=True``: ``deviation`` (max |u_C - u_design| / max |u_design|),
+        ``limit``, ``samples``, ``passed`` and the compiler ``command``.
+    """
+
+    name: str
+    files: dict
+    paths: list = field(default_factory=list)
+    realization: DiscreteController | None = None
+    check: dict | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class ReplayReport:
+    """What ``replay`` found.
+
+    Attributes
+    ----------
+    result : ReplayResult
+    t : (N,) array
+    max_deviation : float or None
+        ``max |u_replay - u_log|`` (None without a ``u`` column).
+    t_max_deviation : float or None
+    tolerance : float or None
+    passed : bool
+    y_column : str
+    u_limits : (lo, hi) or None
+    u_limits_source : str
+        ``"--u-limits"``, ``"log metadata"`` or ``"none"``.
+    output : Path or None
+    """
+
+    result: ReplayResult
+    t: np.ndarray
+    max_deviation: float | None
+    t_max_deviation: float | None
+    tolerance: float | None
+    passed: bool
+    y_column: str
+    u_limits: tuple | None
+    u_limits_source: str
+    output: Path | None = None
+
+
+def _choice(value, allowed, what):
+    if value not in allowed:
+        raise DataError(f"unknown {what} {value!r}", field=f"--{what}",
+                        hint=f"one of: {', '.join(allowed)}")
+    return value
+
+
+def _load_controller(controller):
+    """(controller object, path or None)."""
+    if isinstance(controller, (str, Path)):
+        return load(controller, expect=CONTROLLER_KINDS), Path(controller)
+    if not hasattr(controller, "as_lti"):
+        raise SpecError(f"{type(controller).__name__} is not a controller", field="controller")
+    return controller, None
+
+
+def _info(path: Path | None, command: str | None) -> dict:
+    return {"spec": str(path) if path else "(in-memory controller)",
+            "spec_sha256": sha256_file(path) if path else "n/a", "tool_version": __version__,
+            "command": command or "atbmw_tool.export()"}
+
+
+def _with_source(exc, path):
+    if exc.field in ("dt", "u_limits", "kind") and path is not None:
+        return exc.with_context(source=str(path))
+    return exc
+
+
+def export(controller, fmt: str = "c", output_dir=None, *, dt: float | None = None,
+           precision: str = "double", name: str | None = None,
+           u_limits: tuple[float, float] | None = None, command: str | None = None,
+           check: bool = False) -> ExportResult:
+    """Export a controller as C99, ``.mat`` or JSON (the API of ``atbmw export``).
+
+    Parameters
+    ----------
+    controller : UieLqgController, PidController, str or Path
+        The controller, or its spec file.
+    fmt : {"c", "mat", "json"}
+    output_dir : str or Path, optional
+        Directory to write into (created if missing; its parent must exist). Nothing is
+        written without it.
+    dt : float, optional
+        Sample time in s; the controller's own by default.
+    precision : {"double", "float"}
+        Arithmetic of the C code.
+    name : str, optional
+        C identifier prefix and file stem; the spec file's stem made a C identifier
+        (``"controller"`` for an object) by default.
+    u_limits : (lo, hi), optional
+        Saturation of u in input units.
+    command : str, optional
+        Recorded in the header comment.
+    check : bool
+        C only: compile the code with the strict flags on this host and compare ``NAME_step``
+        with the design over a 10 s test run (see :func:`check_c_export`).
+
+    Returns
+    -------
+    ExportResult
+
+    Examples
+    --------
+    >>> from atbmw_tool.design import PidController
+    >>> res = export(PidController(K_P=2.0, K_I=1.0, K_D=0.0, N=0.0), "c", name="pi")
+    >>> sorted(res.files)
+    ['pi.c', 'pi.h']
+    """
+    _choice(fmt, EXPORT_FORMATS, "format")
+    _choice(precision, PRECISIONS, "precision")
+    if check and fmt != "c":
+        raise DataError(f"compiles C code; it does not apply to --format {fmt}",
+                        field="--check")
+    if check:
+        _require_cc()
+    if name is not None:
+        check_c_name(name)
+    if output_dir is not None:
+        check_output_dir(output_dir)
+    ctrl, path = _load_controller(controller)
+    name = name or (c_identifier(path.stem) if path else "controller")
+    try:
+        k = discrete_controller(ctrl, dt, u_limits)
+    except AtbmwError as exc:
+        raise _with_source(exc, path) from None
+    info = _info(path, command)
+    if fmt == "c":
+        h, c = c_sources(k, name, precision, info=info, controller=ctrl)
+        files = {f"{name}.h": h, f"{name}.c": c}
+    elif fmt == "mat":
+        files = {f"{name}.mat": mat_variables(k, info)}
+    else:
+        files = {f"{name}.json": json.dumps(json_document(k, info), indent=2) + "\n"}
+    paths = _write(files, Path(output_dir)) if output_dir is not None else []
+    report = check_c_export(ctrl, k, files, name, precision) if check else None
+    return ExportResult(name=name, files=files, paths=paths, realization=k, check=report)
+
+
+def _require_cc():
+    from .cbuild import find_cc
+
+    if find_cc() is None:
+        raise DataError("--check needs a C compiler (cc, gcc or clang); none found",
+                        field="--check", hint="install gcc, or export without --check")
+
+
+def _test_run(ctrl, k: DiscreteController):
+    """(r, y) of a 10 s test: steps and a ramp, closed on the nominal model when there is one
+    (else a first-order lag of r stands in for the plant)."""
+    n = int(round(10.0 / k.dt)) + 1
+    t = np.arange(n) * k.dt
+    r = k.y0 + np.where(t < 1, 0.0, 1.0) + np.where(t < 4, 0.0, -2.0) + np.clip(t - 7, 0, 2)
+    nominal = getattr(ctrl, "nominal_model", None)
+    if nominal is not None:
+        from ..simulation.engine import simulate
+
+        res = simulate(ctrl, nominal, t, r, dt=k.dt, u_limits=k.u_limits)
+        return res.r, res.y_meas
+    from scipy.signal import lfilter
+
+    a = float(np.exp(-k.dt / 0.05))
+    return r, lfilter([1 - a], [1, -a], r)
+
+
+def check_c_export(ctrl, k: DiscreteController, files: dict, name: str, precision: str) -> dict:
+    """Compile exported C with the strict flags and compare it with the design over a test run.
+
+    Parameters
+    ----------
+    ctrl : UieLqgController or PidController
+    k : DiscreteController
+        What was exported.
+    files : dict
+        ``NAME.h`` and ``NAME.c`` texts.
+    name : str
+    precision : {"double", "float"}
+
+    Returns
+    -------
+    dict
+        ``deviation`` (max |u_C - u_design| / max |u_design|), ``limit`` (1e-10 for double,
+        5e-3 for float), ``samples``, ``passed``, ``command``.
+
+    Examples
+    --------
+    >>> from atbmw_tool.design import PidController
+    >>> from atbmw_tool.workflows.cbuild import find_cc
+    >>> res = export(PidController(K_P=2.0, K_I=1.0, K_D=0.0, N=0.0), "c", name="pi")
+    >>> rep = check_c_export(None, res.realization, res.files, "pi", "double") if find_cc() else None
+    >>> rep is None or (rep["passed"], rep["samples"]) == (True, 10001)
+    True
+    """
+    import tempfile
+
+    from .cbuild import FLOAT_FLAGS, STRICT_FLAGS, compile_controller
+
+    r, y = _test_run(ctrl, k)
+    u_design = run_controller(k, r, y).u
+    with tempfile.TemporaryDirectory(prefix="atbmw_check_") as tmp:
+        for fname, text in files.items():
+            (Path(tmp) / fname).write_text(text)
+        u_c = compile_controller(tmp, name, precision).run(r, y)[0]
+    scale = max(float(np.abs(u_design).max()), np.finfo(float).tiny)
+    dev = float(np.abs(u_c - u_design).max()) / scale
+    limit = 1e-10 if precision == "double" else 5e-3
+    flags = list(STRICT_FLAGS) + (list(FLOAT_FLAGS) if precision == "float" else [])
+    return {"deviation": dev, "limit": limit, "samples": int(r.size), "passed": dev <= limit,
+            "command": "cc " + " ".join(flags)}
+
+
+def _write(files: dict, out: Path) -> list:
+    if out.exists():
+        for fname in files:  # e.g. a directory named NAME.c is refused before anything is written
+            check_output_path(out / fname)
+    out.mkdir(exist_ok=True)
+    paths = []
+    for fname, content in files.items():
+        target = out / fname
+        if isinstance(content, dict):
+            import scipy.io
+
+            with atomic_path(target) as tmp:
+                with open(tmp, "wb") as fh:
+                    scipy.io.savemat(fh, content)
+        else:
+            write_text_atomic(target, content)
+        paths.append(target)
+    return paths
+
+
+def export_file(controller_path: Path, output_dir: Path, *, fmt: str = "c",
+                dt: float | None = None, precision: str = "double", name: str | None = None,
+                u_limits=None, command: str | None = None, check: bool = False) -> ExportResult:
+    """``atbmw export``: a controller spec file into ``output_dir`` (see :func:`export`)."""
+    return export(Path(controller_path), fmt, output_dir, dt=dt, precision=precision, name=name,
+                  u_limits=u_limits, command=command, check=check)
+
+
+# ------------------------------------------------------------------ replay
+
+def _log_columns(log, y_column: str | None):
+    """(t, r, y, y column name, u or None) of a log, checked."""
+    t, r = log.column("t"), log.column("r")
+    if y_column is None:
+        y_column = "y_meas" if "y_meas" in log.columns else "y"
+    y = log.column(y_column)
+    u = log.columns.get("u")
+    for key, a in (("t", t), ("r", r), (y_column, y)) + ((("u", u),) if u is not None else ()):
+        bad = np.flatnonzero(~np.isfinite(a))
+        if bad.size:
+            raise DataError(f"column '{key}' has NaN or Inf (first at row {bad[0]})",
+                            source=log.source, field=key)
+    return t, r, y, y_column, u
+
+
+def _limits_from_log(log):
+    opts = (log.metadata or {}).get("options") or {}
+    lim = opts.get("u_limits")
+    if lim is None:
+        return None
+    try:
+        lo, hi = (float(v) for v in lim)
+    except (TypeError, ValueError):
+        raise DataError(f"metadata options.u_limits is not two numbers: {lim!r}", source=log.source,
+                        field="options.u_limits", hint="give --u-limits LO HI") from None
+    return lo, hi
+
+
+def _as_log(log):
+    from ..io.logs import Log, read_log
+
+    if isinstance(log, (str, Path)):
+        return read_log(log)
+    if isinstance(log, Log):
+        return log
+    if isinstance(log, dict):
+        return Log(columns={k: np.asarray(v, dtype=float).ravel() for k, v in log.items()},
+                   source="(in-memory log)")
+    raise DataError(f"a log is a file, a Log or a dict of columns, got {type(log).__name__}",
+                    field="log")
+
+
+def replay(controller, log, *, y_column: str | None = None, tolerance: float | None = None,
+           u_limits: tuple[float, float] | None = None, output=None,
+           command: str | None = None) -> ReplayReport:
+    """Run a controller over a recorded (t, r, y) log (the API of ``atbmw replay``).
+
+    Parameters
+    ----------
+    controller : UieLqgController, PidController, str or Path
+    log : str, Path, Log or dict
+        Columns ``t``, ``r``, the measured output and optionally ``u``. Its sample time
+        must equal the controller's dt.
+    y_column : str, optional
+        The measured output; ``y_meas`` if present, else ``y``.
+    tolerance : float, optional
+        Largest accepted ``max |u_replay - u_log|`` in input units; default
+        ``1e-9 * max(1, max |u_log|)``.
+    u_limits : (lo, hi), optional
+        Saturation; by default the one a ``simulate`` log records in its metadata.
+    output : str or Path, optional
+        Parquet log of the replay to write.
+    command : str, optional
+
+    Returns
+    -------
+    ReplayReport
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from atbmw_tool.design import PidController
+    >>> t = np.arange(5) * 1e-3
+    >>> rep = replay(PidController(K_P=2.0, K_I=1.0, K_D=0.0, N=0.0),
+    ...              {"t": t, "r": np.ones(5), "y": np.zeros(5), "u": np.full(5, 2.0)})
+    >>> rep.passed, round(rep.max_deviation, 6)
+    (False, 0.004)
+    """
+    ctrl, path = _load_controller(controller)
+    if output is not None:
+        check_output_path(output)
+    lg = _as_log(log)
+    t, r, y, y_col, u_log = _log_columns(lg, y_column)
+    _check_units(ctrl, lg, y_col, u_log is not None)
+    source = "--u-limits" if u_limits is not None else "none"
+    if u_limits is None:
+        u_limits = _limits_from_log(lg)
+        source = "log metadata" if u_limits is not None else "none"
+    try:
+        k = discrete_controller(ctrl, None, u_limits)
+    except AtbmwError as exc:
+        raise _with_source(exc, path) from None
+    _check_sample_time(t, k.dt, lg.source)
+    if ((lg.metadata or {}).get("options") or {}).get("mode") == "continuous":
+        import warnings
+
+        warnings.warn(f"{lg.source}: the log simulated the continuous-time controller (--mode "
+                      "continuous); the sampled controller replayed here differs from it by design",
+                      AtbmwWarning, stacklevel=2)
+    res = run_controller(k, r, y)
+    dev = t_dev = tol = None
+    passed = True
+    if u_log is not None:
+        res = compare_inputs(res, u_log)
+        dev, t_dev = res.max_deviation, float(t[res.index_max_deviation])
+        tol = float(tolerance) if tolerance is not None else 1e-9 * max(1.0, float(np.abs(u_log).max()))
+        passed = dev <= tol
+    if output is not None:
+        _write_replay(output, lg, t, r, y, y_col, u_log, res, path, command)
+    return ReplayReport(result=res, t=t, max_deviation=dev, t_max_deviation=t_dev, tolerance=tol,
+                        passed=passed, y_column=y_col, u_limits=u_limits, u_limits_source=source,
+                        output=Path(output) if output is not None else None)
+
+
+def _check_units(ctrl, lg, y_col, has_u):
+    """The log's units (where it records them) must be the controller's nominal model's."""
+    nominal = getattr(ctrl, "nominal_model", None)
+    if nominal is None:
+        return
+    want = {"r": nominal.output.unit, y_col: nominal.output.unit}
+    if has_u:
+        want["u"] = nominal.input.unit
+    for col, unit in want.items():
+        have = lg.unit(col)
+        if have and have != unit:
+            raise DataError(f"column '{col}' has unit '{have}', the controller's nominal model "
+                            f"'{unit}'", source=lg.source, field=col,
+                            hint=f"convert the log to {unit}")
+
+
+def _check_sample_time(t, dt, source):
+    from ..timegrid import uniform_dt
+
+    dt_log = uniform_dt(t, source=source)
+    if abs(dt_log - dt) > DT_MATCH_TOL * dt:
+        raise DataError(f"sample time {dt_log:.9g} s differs from the controller's dt {dt:.9g} s",
+                        source=source, field="t",
+                        hint="record the log at the controller's sample time, or re-export the "
+                             "controller at the log's")
+
+
+def _write_replay(output, lg, t, r, y, y_col, u_log, res, path, command):
+    from ..io.convert import provenance
+    from ..io.logs import write_log
+
+    cols = {"t": t, "r": r, "y": y, "u": res.u, "u_c": res.u_c, "d_e_hat": res.d_e_hat}
+    u_unit = lg.unit("u") or ""
+    units = {"t": "s", "r": lg.unit("r") or "", "y": lg.unit(y_col) or "", "u": u_unit,
+             "u_c": u_unit, "d_e_hat": u_unit}
+    if u_log is not None:
+        cols.update({"u_log": u_log, "u_error": res.u - u_log})
+        units.update({"u_log": u_unit, "u_error": u_unit})
+    inputs = ([path] if path else []) + ([lg.source] if lg.source and Path(lg.source).is_file() else [])
+    meta = {"kind": "replay", "y_column": y_col, "max_deviation": res.max_deviation,
+            "provenance": provenance(inputs, command)}
+    write_log(output, cols, units={k: v for k, v in units.items() if v}, metadata=meta)
+
+
+def replay_file(controller_path: Path, log_path: Path, output: Path, *, y_column: str | None = None,
+                tolerance: float | None = None, u_limits=None,
+                command: str | None = None) -> ReplayReport:
+    """``atbmw replay``: a controller spec over a log file into a Parquet log (see :func:`replay`)."""
+    return replay(Path(controller_path), Path(log_path), y_column=y_column, tolerance=tolerance,
+                  u_limits=u_limits, output=output, command=command)
