@@ -65,7 +65,7 @@ def test_design_matches_python_control(n, unstable, seed):
     rng = np.random.default_rng(1000 * n + 10 * seed + unstable)
     model, cfg, ctrl = random_design(rng, n, unstable)
     A, B, C = model.A, model.B, model.C
-    w = cfg.resolve(n, C)
+    w = cfg.resolve(A, B, C)
 
     # python-control's integral action integrates +C x: augment with +C, then K_w flips sign.
     A_plus = np.block([[A, np.zeros((n, 1))], [C, np.zeros((1, 1))]])
@@ -130,7 +130,8 @@ def test_discretized_controller_is_blockwise_zoh():
     assert kd.A[2, 2] == 1.0 and kd.B[2, 0] == dt and kd.B[2, 1] == -dt
     # filter integrator stays exact: x_f+ = x_f + (1 - exp(-dt/tau)) K_d e_y
     assert kd.A[3, 3] == pytest.approx(1.0, abs=1e-14)
-    assert kd.B[3, 1] == pytest.approx((1 - np.exp(-dt / 0.01)) * g.K_d[0, 0], rel=1e-12)
+    tau = ctrl.filter.tau
+    assert kd.B[3, 1] == pytest.approx((1 - np.exp(-dt / tau)) * g.K_d[0, 0], rel=1e-12)
     assert kd.dt == dt
     # and it converges to the continuous controller's frequency response as dt -> 0
     w = np.array([0.1, 1.0, 10.0])

@@ -95,7 +95,7 @@ def test_kind_dispatch(tmp_path):
 def test_design_config_forms(tmp_path):
     base = "schema_version: 1\nkind: design_config\n"
     cfg = load(write(tmp_path, base + "uie: {qd: [[1e9, 0], [0, 1e9]], filter: {tau: 0.02}}\n"))
-    assert cfg.uie.make_filter().tau == 0.02
+    assert cfg.uie.make_filter(1.0).tau == 0.02
     with pytest.raises(SpecError, match="greater than 0") as info:
         load(write(tmp_path, base + "uie: {tau: 0}\n"))
     assert info.value.field == "uie.tau"

@@ -6,7 +6,8 @@ import control
 import numpy as np
 import pytest
 
-from atbmw_tool.design import DesignConfig, LqiWeights, UieWeights, closed_loop, design_uie_lqg
+from atbmw_tool.design import (DesignConfig, KalmanWeights, LqiWeights, UieWeights, closed_loop,
+                               design_uie_lqg)
 from atbmw_tool.errors import DesignFailure, SimulationError
 from atbmw_tool.linalg import controllability, observability
 from atbmw_tool.simulation.pneumatic import (GAMMA_AIR, LINEAR_STATE_SCALE, PneumaticCylinder,
@@ -18,6 +19,7 @@ S = np.diag(LINEAR_STATE_SCALE)
 
 #: Weights found for a stable design with |u| well inside 10 V for a 10 mm step.
 PNEUMATIC_DESIGN = DesignConfig(lqi=LqiWeights(q=[0.1, 0, 0, 0, 1.0], r=1.0),
+                                kalman=KalmanWeights(qn=5e4, rn=1.0),
                                 uie=UieWeights(qd=1e4, rd=1.0, tau=1e-3))
 
 
@@ -243,9 +245,21 @@ def test_uie_lqg_design_on_the_linearization():
 
 
 def test_default_weights_are_unreasonable_here():
-    """Documented: the default lqi.q (300 C'C) asks ~170 V for a 10 mm step; default qd fails."""
+    """Documented: the pre-issue-12 paper-style weights (300 C'C, qn = 5e4 per state) ask
+    ~170 V for a 10 mm step, and qd = 1e9 per state fails; the invariant default is
+    checked and refused the same way (A.12) rather than returned unstable."""
     m = CYL.linearize()
+    paper_style = DesignConfig(lqi=LqiWeights(q=[300.0, 0, 0, 0, 9e-4]),
+                               kalman=KalmanWeights(qn=5e4), uie=UieWeights(qd=1e9, tau=0.01))
     with pytest.raises(DesignFailure, match="not Hurwitz"):
-        design_uie_lqg(m, DesignConfig())
-    ctrl = design_uie_lqg(m, DesignConfig(uie=UieWeights(qd=1e4)))
+        design_uie_lqg(m, paper_style)
+    ctrl = design_uie_lqg(m, replace(paper_style, uie=UieWeights(qd=1e4, tau=0.01)))
     assert ctrl.gains.K_r[0, 0] * 10 > 100
+    try:
+        default = design_uie_lqg(m, DesignConfig())
+    except DesignFailure as exc:
+        assert "closed loop is unstable" in exc.message or "not Hurwitz" in exc.message
+    else:
+        assert default.checks.nominal_stable
+
+

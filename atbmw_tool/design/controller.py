@@ -299,7 +299,7 @@ def design_uie_lqg(model: StateSpaceModel, config: DesignConfig | None = None) -
     config = config or DesignConfig()
     A, B, C = model.A, model.B, model.C
     n = model.n_states
-    w = config.resolve(n, C)
+    w = config.resolve(A, B, C)
 
     ok, c_cond = controllability(A, B)
     if not ok:
@@ -325,8 +325,10 @@ def design_uie_lqg(model: StateSpaceModel, config: DesignConfig | None = None) -
 
     K_x, K_w, lqi_sol = lqi_gains(A, B, C, w.Q, w.R)
     K_r = feedforward_gain(A, B, C, K_x)
-    L, kal_sol = kalman_gain(A, C, w.Qn, w.Rn)
-    K_d, uie_sol = uie_gain(A, B, C, L, w.Qd, w.Rd)
+    L, kal_sol = kalman_gain(A, C, w.Qn, w.Rn, G=w.G)
+    # The invariant projection measures the misfit of B K_d to K_v' in the metric P^-1.
+    metric = None if w.projection == "pinv" else np.linalg.inv(kal_sol.X)
+    K_d, uie_sol = uie_gain(A, B, C, L, w.Qd, w.Rd, W=metric)
 
     est = A - L @ C - B @ K_d @ C
     est_poles = np.linalg.eigvals(est)

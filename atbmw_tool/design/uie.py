@@ -12,8 +12,8 @@ from ..linalg import RiccatiSolution, as_matrix, solve_care
 __all__ = ["uie_gain", "LowPassFilter"]
 
 
-def uie_gain(A, B, C, L, Qd, Rd) -> tuple[np.ndarray, RiccatiSolution]:
-    """UIE gain ``K_d = pinv(B) K_v'`` with ``K_v = lqr((A - L C)', C', Q_d, R_d)``.
+def uie_gain(A, B, C, L, Qd, Rd, W=None) -> tuple[np.ndarray, RiccatiSolution]:
+    """UIE gain ``K_d`` fitted to ``K_v'``, with ``K_v = lqr((A - L C)', C', Q_d, R_d)``.
 
     Parameters
     ----------
@@ -24,6 +24,13 @@ def uie_gain(A, B, C, L, Qd, Rd) -> tuple[np.ndarray, RiccatiSolution]:
         Observer gain.
     Qd : (n, n) array
     Rd : (p, p) array
+    W : (n, n) array, optional
+        Symmetric positive-definite metric on the state space. None: the paper's
+        ``K_d = pinv(B) K_v'``, which depends on the state coordinates (pinv
+        minimises the Euclidean norm of the states' numbers). Given: the weighted
+        least-squares fit ``K_d = (B' W B)^-1 B' W K_v'``, invariant under
+        ``x = T z`` when ``W`` transforms as ``T' W T`` (e.g. the inverse of a
+        covariance such as the Kalman ``P``).
 
     Returns
     -------
@@ -35,10 +42,27 @@ def uie_gain(A, B, C, L, Qd, Rd) -> tuple[np.ndarray, RiccatiSolution]:
     -----
     The dual LQR places ``A - L C - K_v' C``; ``K_d`` is the least-squares fit of
     ``B K_d`` to ``K_v'``, so ``A - L C - B K_d C`` must be checked separately.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> A, B, C = np.array([[0.0, 1.0], [0.0, -10.0]]), np.array([[0.0], [10.0]]), np.eye(1, 2)
+    >>> L = np.array([[20.0], [100.0]])
+    >>> K_pinv, _ = uie_gain(A, B, C, L, 1e4 * np.eye(2), np.eye(1))
+    >>> K_w, _ = uie_gain(A, B, C, L, 1e4 * np.eye(2), np.eye(1), W=np.eye(2))
+    >>> bool(np.allclose(K_pinv, K_w))
+    True
     """
     sol = solve_care((A - L @ C).T, C.T, Qd, Rd, name="UIE")
     K_v = sol.K  # (p, n)
-    return np.linalg.pinv(B) @ K_v.T, sol
+    if W is None:
+        return np.linalg.pinv(B) @ K_v.T, sol
+    BtW = B.T @ W
+    try:
+        return np.linalg.solve(BtW @ B, BtW @ K_v.T), sol
+    except np.linalg.LinAlgError:
+        raise DesignError("B' W B is singular: the UIE metric W must be positive definite",
+                          field="uie.projection") from None
 
 
 @dataclass(frozen=True, eq=False)

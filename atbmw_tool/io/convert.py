@@ -150,28 +150,52 @@ def _filter_from_spec(f: S.FilterSpec) -> LowPassFilter:
     return LowPassFilter(A_f=np.array(f.A_f), B_f=np.array(f.B_f), C_f=np.array(f.C_f))
 
 
+def _given(**kw) -> dict:
+    return {k: v for k, v in kw.items() if v is not None}
+
+
 def config_from_spec(spec: S.DesignWeights) -> DesignConfig:
-    u = spec.uie
+    u, q, k = spec.uie, spec.lqi, spec.kalman
     return DesignConfig(
-        lqi=LqiWeights(q=spec.lqi.q, r=spec.lqi.r),
-        kalman=KalmanWeights(qn=spec.kalman.qn, rn=spec.kalman.rn),
+        lqi=LqiWeights(q=q.q, r=q.r, **_given(output_weight=q.output_weight,
+                                            integral_ratio=q.integral_ratio)),
+        kalman=KalmanWeights(qn=k.qn, rn=k.rn, **_given(noise_ratio=k.noise_ratio)),
         uie=UieWeights(qd=u.qd, rd=u.rd, tau=None if u.filter is not None else u.tau,
-                       filter=None if u.filter is None else _filter_from_spec(u.filter)))
+                       filter=None if u.filter is None else _filter_from_spec(u.filter),
+                       projection=u.projection,
+                       **_given(qd_ratio=u.qd_ratio, tau_ratio=u.tau_ratio)),
+        frequency=spec.frequency)
 
 
 def _weights_dict(cfg: DesignConfig) -> dict:
     def v(x):
         return None if x is None else (x.tolist() if isinstance(x, np.ndarray) else float(x))
 
-    uie: dict[str, Any] = {"qd": v(cfg.uie.qd), "rd": v(cfg.uie.rd)}
+    uie: dict[str, Any] = {"rd": v(cfg.uie.rd), "projection": cfg.uie.resolved_projection}
+    if cfg.uie.qd is not None:
+        uie["qd"] = v(cfg.uie.qd)
+    else:
+        uie["qd_ratio"] = cfg.uie.qd_ratio
     if cfg.uie.filter is not None:
         uie["filter"] = _filter_dict(cfg.uie.filter)
-    else:
+    elif cfg.uie.tau is not None:
         uie["tau"] = float(cfg.uie.tau)
+    else:
+        uie["tau_ratio"] = cfg.uie.tau_ratio
     lqi: dict[str, Any] = {"r": v(cfg.lqi.r)}
     if cfg.lqi.q is not None:
         lqi = {"q": v(cfg.lqi.q), **lqi}
-    return {"lqi": lqi, "kalman": {"qn": v(cfg.kalman.qn), "rn": v(cfg.kalman.rn)}, "uie": uie}
+    else:
+        lqi.update(output_weight=cfg.lqi.output_weight, integral_ratio=cfg.lqi.integral_ratio)
+    kalman: dict[str, Any] = {"rn": v(cfg.kalman.rn)}
+    if cfg.kalman.qn is not None:
+        kalman = {"qn": v(cfg.kalman.qn), **kalman}
+    else:
+        kalman["noise_ratio"] = cfg.kalman.noise_ratio
+    out = {"lqi": lqi, "kalman": kalman, "uie": uie}
+    if cfg.frequency is not None:
+        out["frequency"] = float(cfg.frequency)
+    return out
 
 
 def _filter_dict(f: LowPassFilter) -> dict:

@@ -125,20 +125,27 @@ def _rectangular_weight(value, info):
 class LqiBlock(Strict):
     """Integral-action LQR: ``Q = diag(q)`` (or a full matrix) over ``[x; x_w]``, ``R = r``.
 
-    Default ``q``: ``blkdiag(300 C'C, 9e-4)``; default ``r``: 1.
+    Without ``q``: Bryson-scaled ``Q = (output_weight / g0^2) blkdiag(C'C, (integral_ratio w0)^2)``
+    (invariant; see atbmw_tool.design.config). Default ``r``: 1.
     """
 
     q: list[Number] | Matrix | None = None
     r: Number | Matrix = 1.0
+    output_weight: PositiveNumber | None = None
+    integral_ratio: PositiveNumber | None = None
 
     _rect = field_validator("q", "r")(_rectangular_weight)
 
 
 class KalmanBlock(Strict):
-    """Kalman observer with process noise on every state (G = I). Defaults qn = 5e4, rn = 1."""
+    """Kalman observer. ``qn`` given: noise on every state (G = I), the paper's form.
 
-    qn: Weight = 5e4
+    Without ``qn``: noise through B of intensity ``noise_ratio rn / g0^2`` (invariant).
+    """
+
+    qn: Weight | None = None
     rn: Number | Matrix = 1.0
+    noise_ratio: PositiveNumber | None = None
 
     _rect = field_validator("qn", "rn")(_rectangular_weight)
 
@@ -164,19 +171,24 @@ class FilterSpec(Strict):
 class UieBlock(Strict):
     """Dual LQR of the UIE: ``Q_d = qd I`` (or diagonal/full), ``R_d = rd``; filter ``tau``.
 
-    Defaults: qd = 1e9, rd = 1, tau = 0.01 s.
+    Without ``qd``: ``Q_d = (qd_ratio rd / g0^2) B B'``; without ``tau``: ``tau_ratio / w0``.
+    ``projection``: ``pinv`` (the paper's ``K_d = pinv(B) K_v'``, default with ``qd``) or
+    ``invariant`` (``(B'WB)^-1 B'W K_v'``, ``W = P^-1``; default without ``qd``).
     """
 
-    qd: Weight = 1e9
+    qd: Weight | None = None
     rd: Number | Matrix = 1.0
-    tau: PositiveNumber | None = 0.01
+    tau: PositiveNumber | None = None
     filter: FilterSpec | None = None
+    qd_ratio: PositiveNumber | None = None
+    tau_ratio: PositiveNumber | None = None
+    projection: Literal["pinv", "invariant"] | None = None
 
     _rect = field_validator("qd", "rd")(_rectangular_weight)
 
     @model_validator(mode="after")
     def _filter(self):
-        if self.filter is not None and "tau" in self.model_fields_set:
+        if self.filter is not None and self.tau is not None:
             raise ValueError("give either uie.tau or uie.filter, not both")
         return self
 
@@ -187,6 +199,8 @@ class DesignWeights(Strict):
     lqi: LqiBlock = Field(default_factory=LqiBlock)
     kalman: KalmanBlock = Field(default_factory=KalmanBlock)
     uie: UieBlock = Field(default_factory=UieBlock)
+    frequency: PositiveNumber | None = Field(
+        None, description="reference frequency w0 [rad/s] of the invariant defaults")
 
 
 class DesignConfigSpec(DesignWeights):
@@ -240,6 +254,7 @@ class ControllerSpec(Strict):
     gains: GainsSpec
     filter: FilterSpec
     checks: ChecksSpec | None = None
+    spec: dict | None = Field(None, description="design by targets: targets, achieved, weights")
     provenance: Provenance | None = None
 
     @model_validator(mode="after")
@@ -278,4 +293,5 @@ class PidSpec(Strict):
     aw_gain: Number | None = Field(None, ge=0, description="anti-windup back-calculation gain [1/s]")
     nominal_model: ModelSpec | None = Field(None, description="the model it was tuned on")
     tuning: dict | None = Field(None, description="target and achieved margins")
+    spec: dict | None = Field(None, description="design by targets: targets, achieved, weights")
     provenance: Provenance | None = None
