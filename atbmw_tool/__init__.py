@@ -15,7 +15,7 @@ Names are resolved lazily (PEP 562), so ``import atbmw_tool`` and the CLI start 
 from ._version import __version__
 
 __all__ = ["__version__", "load", "load_model", "save", "identify", "design_uie_lqg", "tune_pid",
-           "margins", "simulate", "simulate_batch", "provenance", "DesignConfig",
+           "margins", "simulate", "simulate_batch", "provenance", "stepinfo", "DesignConfig",
            "StateSpaceModel", "UieLqgController", "PidController", "SimResult", "IdentResult",
            "AtbmwError", "export", "replay"]
 

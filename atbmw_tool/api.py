@@ -30,7 +30,7 @@ from .workflows.export import export, replay
 __all__ = ["load", "load_model", "save", "identify", "design_uie_lqg", "tune_pid", "margins",
            "simulate", "simulate_batch", "provenance", "DesignConfig", "UieLqgController",
            "PidController", "StateSpaceModel", "SimResult", "IdentResult", "AtbmwError",
-           "export", "replay"]
+           "export", "replay", "stepinfo"]
 
 
 def margins(controller, plant) -> MarginsResult:
@@ -62,3 +62,34 @@ def margins(controller, plant) -> MarginsResult:
     (60.0, 5.0, True)
     """
     return loop_margins(controller, plant=plant)
+
+
+def stepinfo(t, y, r, **kwargs):
+    """Step metrics (MATLAB ``stepinfo``) for every step of the reference ``r`` of a run.
+
+    Parameters
+    ----------
+    t : (N,) array
+        Time (s), strictly increasing.
+    y : (N,) array
+        Output.
+    r : (N,) array
+        Reference; a step is a jump within one sample larger than 1 % of its range.
+    **kwargs
+        ``settling_threshold`` (0.02), ``rise_limits`` ((0.1, 0.9)), ``source``.
+
+    Returns
+    -------
+    list of StepMetrics
+        See :func:`atbmw_tool.simulation.step_metrics.stepinfo`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.arange(0, 1, 1e-3); r = (t >= 0.1) * 1.0
+    >>> len(stepinfo(t, r, r))
+    1
+    """
+    from .simulation.step_metrics import stepinfo as _stepinfo
+
+    return _stepinfo(t, y, r, **kwargs)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from . import commands, export_cmd, identify_cmd, pid_cmd, simulate_cmd  # noqa: F401 - register commands
+from . import commands, export_cmd, identify_cmd, pid_cmd, simulate_cmd, stepinfo_cmd  # noqa: F401 - register commands
 from ._core import app, boundary, command_line
 
 

@@ -1,0 +1,33 @@
+"""``atbmw stepinfo``: rise, settling, overshoot and steady-state error per reference step."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from ._core import app, boundary
+from .lazy import _Lazy
+
+wf_step = _Lazy("atbmw_tool.workflows.step_metrics")
+
+
+@app.command()
+@boundary
+def stepinfo(
+    run: Annotated[Path, typer.Argument(help="Run log (Parquet or CSV with t, r, y).")],
+    threshold: Annotated[float, typer.Option(
+        "--settling-threshold", help="Settling band as a fraction of the step.")] = 0.02,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON instead of a table.")] = False,
+):
+    """Step metrics (MATLAB stepinfo) for every step of the run's reference r."""
+    if not 0 < threshold < 1:
+        raise typer.BadParameter("must be in (0, 1), e.g. 0.02 for 2 %",
+                                 param_hint="--settling-threshold")
+    metrics, unit = wf_step.stepinfo_file(run, settling_threshold=threshold)
+    if as_json:
+        typer.echo(json.dumps({"unit": unit, "steps": [m.as_dict() for m in metrics]}, indent=2))
+    else:
+        typer.echo(wf_step.format_stepinfo(metrics, unit))

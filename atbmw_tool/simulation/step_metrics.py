@@ -1,0 +1,233 @@
+"""Step-response metrics of a run, for every step of its reference (MATLAB ``stepinfo``).
+
+A *step* is a jump of the reference within one sample larger than
+:data:`STEP_JUMP_FRACTION` of the reference's range; consecutive jump samples of the
+same sign merge into one step. Each step's response runs from the first sample after
+the jump (time 0) to the next step (or the end of the run). On that segment, with
+``y_init`` the output before the jump and ``y_final`` its last value:
+
+* rise time: from ``rise_limits[0]`` to ``rise_limits[1]`` of ``y_final - y_init``;
+* settling time: after which ``|y - y_final| <= threshold |y_final - y_init|``;
+* overshoot / undershoot in % of ``|y_final - y_init|``; peak ``max |y - y_init|``
+  (reported as the output value) and the time it first occurs;
+* steady-state error: ``r_after - y_final``.
+
+The metrics are python-control's :func:`control.step_info` on the segment shifted
+to start at 0 (which is MATLAB's definition), with the crossing and settling
+instants refined by linear interpolation between samples, so they do not depend on
+the sample grid to first order.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import DataError
+
+__all__ = ["StepMetrics", "stepinfo", "find_steps", "STEP_JUMP_FRACTION"]
+
+#: A jump of r within one sample larger than this fraction of r's range is a step.
+STEP_JUMP_FRACTION = 0.01
+
+
+@dataclass(frozen=True)
+class StepMetrics:
+    """The response to one step of the reference (times in s from the step instant).
+
+    Attributes
+    ----------
+    step_time : float
+        Time of the first sample after the jump (s, in the run's clock); the output
+        before the jump is ``y_init``.
+    r_before, r_after : float
+        Reference before and after the step.
+    rise_time, settling_time : float
+        ``nan`` when the response never reaches the level.
+    settling_min, settling_max : float
+        Extremes of ``y`` after the rise.
+    overshoot, undershoot : float
+        In percent of ``|y_final - y_init|``.
+    peak : float
+        The output value of largest deviation from ``y_init``.
+    peak_time : float
+    steady_state_value : float
+        ``y_final``, the last output value of the segment.
+    steady_state_error : float
+        ``r_after - y_final``.
+    """
+
+    step_time: float
+    r_before: float
+    r_after: float
+    rise_time: float
+    settling_time: float
+    settling_min: float
+    settling_max: float
+    overshoot: float
+    undershoot: float
+    peak: float
+    peak_time: float
+    steady_state_value: float
+    steady_state_error: float
+
+    def as_dict(self) -> dict:
+        """The metrics as plain floats, keyed by field name."""
+        return {k: float(v) for k, v in self.__dict__.items()}
+
+
+def find_steps(r, fraction: float = STEP_JUMP_FRACTION) -> np.ndarray:
+    """Indices ``k`` such that the reference jumps between samples ``k`` and ``k + 1``.
+
+    Parameters
+    ----------
+    r : (N,) array
+        Reference samples.
+    fraction : float
+        A jump larger than ``fraction * (max r - min r)`` counts.
+
+    Returns
+    -------
+    (k,) int array
+        The sample before each step (runs of same-sign jumps merged: the first one).
+
+    Examples
+    --------
+    >>> find_steps([0, 0, 1, 1, 1, 3, 3]).tolist()
+    [1, 4]
+    >>> find_steps(np.linspace(0, 1, 1000)).tolist()
+    []
+    """
+    r = np.asarray(r, dtype=float).ravel()
+    if r.size < 2:
+        return np.zeros(0, dtype=int)
+    span = float(r.max() - r.min())
+    if span == 0:
+        return np.zeros(0, dtype=int)
+    d = np.diff(r)
+    jump = np.abs(d) > fraction * span
+    sign = np.sign(d)
+    first = jump & ~np.concatenate([[False], jump[:-1] & (sign[1:] == sign[:-1])])
+    return np.flatnonzero(first)
+
+
+def _crossing(t, x, level) -> float:
+    """First time (interpolated) at which ``x`` reaches ``level`` (x starts below it)."""
+    idx = np.flatnonzero(x >= level)
+    if idx.size == 0:
+        return float("nan")
+    k = int(idx[0])
+    if k == 0:
+        return float(t[0])
+    x0, x1 = x[k - 1], x[k]
+    return float(t[k - 1] + (level - x0) / (x1 - x0) * (t[k] - t[k - 1]))
+
+
+def _settling(t, e, band) -> float:
+    """Time after which ``|e| <= band`` for good (interpolated at the last exit)."""
+    out = np.flatnonzero(np.abs(e) > band)
+    if out.size == 0:
+        return float(t[0])
+    k = int(out[-1])
+    if k == len(t) - 1:
+        return float("nan")
+    a, b = abs(e[k]), abs(e[k + 1])
+    frac = (a - band) / (a - b) if a != b else 1.0
+    return float(t[k] + frac * (t[k + 1] - t[k]))
+
+
+def _segment_metrics(t, y, y_init, *, threshold, rise_limits):
+    import control
+
+    dy = y - y_init
+    final = float(dy[-1])
+    if final == 0 or not np.isfinite(final):
+        nan = float("nan")
+        return dict(rise_time=nan, settling_time=nan, settling_min=nan, settling_max=nan,
+                    overshoot=nan, undershoot=nan, peak=float(y_init), peak_time=nan)
+    info = control.step_info(dy, T=t, yfinal=final, SettlingTimeThreshold=threshold,
+                             RiseTimeLimits=rise_limits)
+    s = np.sign(final)
+    x = s * dy  # rises towards |final|
+    rise = _crossing(t, x, rise_limits[1] * abs(final)) - _crossing(t, x, rise_limits[0] * abs(final))
+    settle = _settling(t, dy - final, threshold * abs(final))
+    return dict(rise_time=rise, settling_time=settle,
+                settling_min=float(info["SettlingMin"]) + y_init,
+                settling_max=float(info["SettlingMax"]) + y_init,
+                overshoot=float(info["Overshoot"]), undershoot=float(info["Undershoot"]),
+                peak=y_init + s * float(info["Peak"]), peak_time=float(info["PeakTime"]))
+
+
+def stepinfo(t, y, r, *, settling_threshold: float = 0.02,
+             rise_limits: tuple[float, float] = (0.1, 0.9),
+             source: str | None = None) -> list[StepMetrics]:
+    """Step metrics for each step of the reference ``r`` in a run.
+
+    Parameters
+    ----------
+    t : (N,) array
+        Strictly increasing time (s).
+    y : (N,) array
+        Output.
+    r : (N,) array
+        Reference.
+    settling_threshold : float
+        Settling band as a fraction of the step in ``y`` (MATLAB's 2 % by default).
+    rise_limits : (2,) tuple of float
+        Rise-time levels as fractions of the step (10 % to 90 %).
+    source : str, optional
+        File the run came from, for the error message.
+
+    Returns
+    -------
+    list of StepMetrics
+        One per step, in time order.
+
+    Raises
+    ------
+    DataError
+        When ``r`` has no step (e.g. the smooth high-lift trajectory), or the inputs
+        are not matching finite 1-D arrays.
+
+    Examples
+    --------
+    >>> t = np.arange(0, 5, 1e-3)
+    >>> r = np.where(t >= 1, 2.0, 0.0)
+    >>> y = np.where(t >= 1, 2.0 * (1 - np.exp(-(t - 1) / 0.1)), 0.0)
+    >>> m = stepinfo(t, y, r)[0]
+    >>> round(m.rise_time, 3), round(m.settling_time, 3), m.overshoot
+    (0.22, 0.391, 0.0)
+    """
+    t, y, r = (np.asarray(a, dtype=float).ravel() for a in (t, y, r))
+    if not (t.shape == y.shape == r.shape) or t.size < 3:
+        raise DataError(f"t, y and r must be 1-D of one length >= 3, got {t.size}, {y.size}, "
+                        f"{r.size}", source=source)
+    for name, a in (("t", t), ("y", y), ("r", r)):
+        if not np.all(np.isfinite(a)):
+            raise DataError("contains NaN or Inf", source=source, field=name)
+    if np.any(np.diff(t) <= 0):
+        raise DataError("t is not strictly increasing", source=source, field="t")
+    if not (0 < settling_threshold < 1) or not (0 <= rise_limits[0] < rise_limits[1] <= 1):
+        raise DataError("settling threshold must be in (0, 1) and rise limits 0 <= lo < hi <= 1",
+                        source=source, field="settling_threshold")
+    steps = find_steps(r)
+    if steps.size == 0:
+        raise DataError(f"the reference has no step (no jump within one sample larger than "
+                        f"{100 * STEP_JUMP_FRACTION:g} % of its range)", source=source, field="r",
+                        hint="stepinfo needs a step reference; use tracking metrics (NRTE, RMS) "
+                             "for smooth ones such as high-lift")
+    ends = np.concatenate([steps[1:] + 1, [t.size]])
+    out = []
+    for k, end in zip(steps, ends):
+        if end - k < 3:
+            continue  # a step on the last samples has no response to measure
+        seg = slice(int(k) + 1, int(end))
+        m = _segment_metrics(t[seg] - t[k + 1], y[seg], float(y[k]), threshold=settling_threshold,
+                             rise_limits=rise_limits)
+        y_final = float(y[end - 1])
+        out.append(StepMetrics(step_time=float(t[k + 1]), r_before=float(r[k]),
+                               r_after=float(r[k + 1]),
+                               steady_state_value=y_final,
+                               steady_state_error=float(r[end - 1]) - y_final, **m))
+    return out
