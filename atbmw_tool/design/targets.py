@@ -1,0 +1,661 @@
+"""Design by specification: search a few invariant knobs until every target holds.
+
+Targets (:class:`DesignTargets`): the -3 dB bandwidth of ``r -> y`` on the nominal
+model (MATLAB ``bandwidth``) within ``bandwidth_tolerance`` (10 %) of the request; a
+minimum phase margin, a two-sided gain margin (the lower gain margin of an
+open-loop-unstable loop counts as a distance below 0 dB), a maximum sensitivity
+peak Ms, and the peak ``|u|`` for a reference step of amplitude ``step`` at most
+``u_max``. Margins, Ms and effort must hold, with a stable closed loop, on the
+nominal model and on every ``robust_to`` plant; margins are those of
+:func:`atbmw_tool.design.margins.loop_margins` (the loop broken at the plant input).
+
+Knobs (all invariant under state coordinates and output units, see
+:mod:`atbmw_tool.design.config`), with ``frequency = w0`` set to the target bandwidth:
+
+* ``uie-lqg``: ``lqi.output_weight`` (solved by :func:`scipy.optimize.brentq` so that
+  the nominal bandwidth equals the target; ``R = 1`` since only the ratio matters),
+  ``lqi.integral_ratio``, ``kalman.noise_ratio``, ``uie.tau_ratio`` on a small grid,
+  and ``uie.qd_ratio``, bisected to the largest value that keeps every target. The
+  objective: among designs that meet every target, the largest UIE gain ``|K_d|``
+  (the strongest disturbance rejection).
+* ``lqg``: the same without the UIE; objective the largest integral gain ``|K_w|``.
+* ``pid``: a PIDF (``N = 10 wc``) shaped at its crossover ``wc``: the loop phase
+  there (the requested minimum plus 3, 10 or 20 deg) and the integral share
+  ``K_I / (wc |C(j wc)|)`` on a small grid, ``wc`` solved by ``brentq`` for the
+  bandwidth; objective the largest ``K_I``.
+
+An implicit target keeps every closed-loop pole within :data:`SAMPLE_RATE_LIMIT` / dt
+rad/s, so that the controller sampled at ``dt`` behaves as designed.
+
+The search evaluates every candidate on all plants at once with
+:func:`atbmw_tool.design.loop_batch.loop_figures` (vectorized over frequency and
+plants); the winner is verified with the exact ``loop_margins`` on the nominal model
+and each named robust-to plant.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from scipy.optimize import brentq
+
+from ..errors import DesignError, DesignFailure
+from ..models import StateSpaceModel, require_siso_continuous
+from .config import DesignConfig, KalmanWeights, LqiWeights, UieWeights
+from .controller import design_uie_lqg
+from .loop_batch import PlantBatch, loop_figures
+from .lqi import feedforward_gain, lqi_gains
+
+__all__ = ["DesignTargets", "TargetDesign", "design_to_targets", "KINDS"]
+
+KINDS = ("uie-lqg", "lqg", "pid")
+_INTEGRAL_GRID = (0.1, 0.25)
+_LQG_INTEGRAL_GRID = (0.05, 0.1, 0.2, 0.35, 0.5)
+_NOISE_GRID = (30.0, 300.0, 3000.0, 30000.0)
+_TAU_GRID = (0.05, 0.15, 0.5)
+_LOG_QD = (-3.0, 8.0)
+_BISECTIONS = 9
+#: Implicit target: every closed-loop pole within ``SAMPLE_RATE_LIMIT / dt`` rad/s, so
+#: that the controller sampled at ``dt`` behaves as designed (0.5 rad per sample).
+SAMPLE_RATE_LIMIT = 0.5
+_PID_PM_OFFSETS = (3.0, 10.0, 20.0)
+_PID_SHARES = (0.1, 0.2, 0.35, 0.5, 0.7)
+_PID_N_RATIO = 10.0
+
+
+@functools.cache
+def _blas():
+    from threadpoolctl import ThreadpoolController
+
+    return ThreadpoolController()
+
+
+@dataclass(frozen=True)
+class DesignTargets:
+    """What the design must achieve.
+
+    Parameters
+    ----------
+    bandwidth : float
+        -3 dB bandwidth of ``r -> y`` on the nominal model (rad/s).
+    phase_margin : float
+        Minimum phase margin (deg), in (0, 90).
+    gain_margin : float, optional
+        Minimum two-sided gain margin (dB).
+    max_sensitivity : float, optional
+        Maximum Ms (> 1).
+    u_max, step : float, optional
+        Peak ``|u|`` for a reference step of ``step`` at most ``u_max``; both or neither.
+    bandwidth_tolerance : float
+        Relative tolerance on the bandwidth (0.1).
+    dt : float
+        The controller's sample time (s); the bandwidth must stay below Nyquist ``pi/dt``.
+
+    Examples
+    --------
+    >>> DesignTargets(bandwidth=12.0).phase_margin
+    45.0
+    >>> DesignTargets(bandwidth=12.0, step=1.0)
+    Traceback (most recent call last):
+    ...
+    atbmw_tool.errors.DesignError: step: needs u_max (the effort limit for that step) (give both --u-max and --step)
+    """
+
+    bandwidth: float
+    phase_margin: float = 45.0
+    gain_margin: float | None = None
+    max_sensitivity: float | None = None
+    u_max: float | None = None
+    step: float | None = None
+    bandwidth_tolerance: float = 0.1
+    dt: float = 0.001
+
+    def __post_init__(self):
+        bw = self.bandwidth
+        if not (isinstance(bw, (int, float)) and math.isfinite(bw) and bw > 0):
+            raise DesignError(f"must be a positive frequency in rad/s, got {bw}", field="bandwidth",
+                              hint="e.g. --bandwidth 12")
+        nyq = math.pi / self.dt
+        if bw >= nyq:
+            raise DesignError(f"{bw:g} rad/s is at or above the Nyquist frequency {nyq:.4g} rad/s "
+                              f"of the {self.dt:g} s sample time", field="bandwidth",
+                              hint="lower --bandwidth (a tenth of Nyquist is a practical limit)")
+        if not (0 < self.phase_margin < 90):
+            raise DesignError(f"must be in (0, 90) deg, got {self.phase_margin}",
+                              field="phase_margin")
+        if self.gain_margin is not None and not (math.isfinite(self.gain_margin)
+                                                 and self.gain_margin > 0):
+            raise DesignError(f"must be a positive number of dB, got {self.gain_margin}",
+                              field="gain_margin")
+        if self.max_sensitivity is not None and not (self.max_sensitivity > 1):
+            raise DesignError(f"must be > 1, got {self.max_sensitivity}", field="max_sensitivity")
+        if (self.u_max is None) != (self.step is None):
+            which, other = ("step", "u_max") if self.u_max is None else ("u_max", "step")
+            raise DesignError(f"needs {other} (the effort limit for that step)", field=which,
+                              hint="give both --u-max and --step")
+        if self.u_max is not None and not (self.u_max > 0 and self.step != 0
+                                           and math.isfinite(self.step)):
+            raise DesignError("u_max must be > 0 and step nonzero", field="u_max")
+
+    def as_dict(self) -> dict:
+        """The targets that are set, as plain numbers."""
+        d = {"bandwidth": self.bandwidth, "bandwidth_tolerance": self.bandwidth_tolerance,
+             "phase_margin": self.phase_margin}
+        for k in ("gain_margin", "max_sensitivity", "u_max", "step"):
+            if getattr(self, k) is not None:
+                d[k] = float(getattr(self, k))
+        return d
+
+
+@dataclass(frozen=True, eq=False)
+class TargetDesign:
+    """The result of :func:`design_to_targets`.
+
+    Attributes
+    ----------
+    controller : UieLqgController or PidController
+        The design (the closest one when ``success`` is False).
+    success : bool
+        Every target holds on every plant.
+    binding : str or None
+        The target that binds (the worst slack) when infeasible, else the tightest one.
+    achieved : dict
+        Plant name -> achieved figures (``bandwidth``, ``phase_margin``,
+        ``gain_margin`` in dB, two-sided, ``Ms``, ``peak_u``, ``stable``).
+    weights : dict
+        The knobs found (and, for a PID, its gains).
+    objective : str
+        What was maximised among the feasible designs, and its value.
+    message : str
+    evaluations : int
+        Candidates evaluated.
+    """
+
+    controller: object
+    success: bool
+    binding: str | None
+    achieved: dict
+    weights: dict
+    objective: str
+    message: str
+    evaluations: int
+    targets: DesignTargets = field(default=None)
+
+    def spec_block(self) -> dict:
+        """The controller spec's ``spec`` block: targets, achieved, weights."""
+        return {"targets": self.targets.as_dict(), "achieved": self.achieved,
+                "weights": self.weights, "objective": self.objective,
+                "feasible": bool(self.success)}
+
+
+# ----------------------------------------------------------------- slack of a candidate
+
+def _slacks(fig, targets: DesignTargets, nominal_index: int = 0) -> dict:
+    """Normalized slack of each target, worst over plants (>= 0: met)."""
+    s = {}
+    unstable = ~fig.stable
+    s["stability"] = float(np.min(np.where(unstable, -1.0 - np.maximum(fig.max_pole, 0), 1.0)))
+    bw = fig.bandwidth[nominal_index]
+    s["bandwidth"] = (1.0 - abs(bw / targets.bandwidth - 1.0) / targets.bandwidth_tolerance
+                      if np.isfinite(bw) else -1.0)
+    s["phase_margin"] = float(np.min(fig.phase_margin) / targets.phase_margin - 1.0)
+    s["sample_rate"] = float(1.0 - np.max(fig.fastest_pole) * targets.dt / SAMPLE_RATE_LIMIT)
+    if targets.gain_margin is not None:
+        s["gain_margin"] = float(np.min(fig.gain_margin_db) / targets.gain_margin - 1.0)
+    if targets.max_sensitivity is not None:
+        s["max_sensitivity"] = float(1.0 - np.max(fig.Ms) / targets.max_sensitivity)
+    if targets.u_max is not None:
+        s["u_max"] = float(1.0 - np.nanmax(np.where(fig.stable, fig.peak_u, np.inf)) / targets.u_max)
+    return {k: (v if np.isfinite(v) else -1e3) for k, v in s.items()}
+
+
+@dataclass
+class _Best:
+    feasible: list = field(default_factory=list)   # (objective, ctrl, knobs, fig)
+    closest: tuple | None = None                    # (min slack, ctrl, knobs, fig, slacks)
+    evaluations: int = 0
+
+    def offer(self, ctrl, knobs, fig, slacks, objective):
+        self.evaluations += 1
+        worst = min(slacks.values())
+        if worst >= 0:
+            self.feasible.append((objective, ctrl, knobs, fig))
+        if self.closest is None or worst > self.closest[0]:
+            self.closest = (worst, ctrl, knobs, fig, slacks)
+        return worst >= 0
+
+
+class _Problem:
+    def __init__(self, model, targets, plants, names):
+        self.model, self.targets = model, targets
+        wb = targets.bandwidth
+        self.w = np.logspace(np.log10(wb) - 3, np.log10(wb) + 3, 601)
+        self.batches = _group(plants, names, self.w)
+        self.best = _Best()
+        self.cache: dict = {}
+
+    def figures(self, ctrl):
+        k = ctrl.as_lti()
+        figs = [loop_figures(k, b, step=self.targets.step, t_end=60.0 / self.targets.bandwidth)
+                for b in self.batches]
+        return _concat(figs)
+
+    def evaluate(self, ctrl, knobs, objective) -> tuple[bool, dict]:
+        fig = self.figures(ctrl)
+        sl = _slacks(fig, self.targets)
+        return self.best.offer(ctrl, knobs, fig, sl, objective), sl
+
+
+def _group(plants, names, w):
+    """PlantBatch per state dimension, keeping the order (nominal first) recoverable."""
+    by_n: dict[int, list] = {}
+    for i, p in enumerate(plants):
+        by_n.setdefault(p.n_states, []).append(i)
+    out = []
+    for idx in by_n.values():
+        b = PlantBatch.from_models([plants[i] for i in idx], w, [names[i] for i in idx])
+        object.__setattr__(b, "index", np.array(idx))
+        out.append(b)
+    return out
+
+
+def _concat(figs):
+    if len(figs) == 1:
+        return figs[0]
+    from .loop_batch import LoopFigures
+
+    return LoopFigures(**{f: np.concatenate([getattr(x, f) for x in figs])
+                          for f in LoopFigures.__dataclass_fields__})
+
+
+# ----------------------------------------------------------------- UIE-LQG / LQG search
+
+def _lqi_bandwidth(model, output_weight, integral_ratio, w0, w) -> float:
+    """Nominal -3 dB bandwidth of r -> y (it depends on the LQI only: separation)."""
+    cfg = LqiWeights(output_weight=output_weight, integral_ratio=integral_ratio)
+    W = DesignConfig(lqi=cfg, frequency=w0).resolve(model.A, model.B, model.C)
+    K_x, K_w, _ = lqi_gains(model.A, model.B, model.C, W.Q, W.R)
+    K_r = feedforward_gain(model.A, model.B, model.C, K_x)
+    n = model.n_states
+    A = np.block([[model.A - model.B @ K_x, -model.B @ K_w], [-model.C, np.zeros((1, 1))]])
+    B = np.vstack([model.B @ K_r, [[1.0]]])
+    C = np.hstack([model.C, np.zeros((1, 1))])
+    X = np.linalg.solve(1j * w[:, None, None] * np.eye(n + 1) - A,
+                        np.broadcast_to(B.astype(complex), (w.size, n + 1, 1)))
+    mag = np.abs((C @ X)[:, 0, 0])
+    dc = abs((-C @ np.linalg.solve(A, B))[0, 0])
+    level = dc * 10 ** (-3 / 20)
+    below = np.flatnonzero(mag < level)
+    if below.size == 0:
+        return float("inf")
+    i = max(int(below[0]), 1)
+    x = np.log(w)
+    fr = (mag[i - 1] - level) / (mag[i - 1] - mag[i])
+    return float(np.exp(x[i - 1] + fr * (x[i] - x[i - 1])))
+
+
+def _output_weight_for_bandwidth(model, integral_ratio, w0, w, target) -> float | None:
+    def f(lrho):
+        try:
+            return math.log(_lqi_bandwidth(model, 10.0 ** lrho, integral_ratio, w0, w) / target)
+        except (DesignError, DesignFailure, np.linalg.LinAlgError, ValueError):
+            return float("nan")
+
+    grid = np.linspace(-6, 8, 15)
+    vals = np.array([f(x) for x in grid])
+    ok = np.isfinite(vals)
+    idx = np.flatnonzero(ok[:-1] & ok[1:] & (np.sign(vals[:-1]) != np.sign(vals[1:])))
+    if idx.size == 0:
+        return None
+    i = int(idx[0])
+    return 10.0 ** brentq(f, grid[i], grid[i + 1], xtol=1e-4)
+
+
+def _uie_config(knobs) -> DesignConfig:
+    return DesignConfig(
+        lqi=LqiWeights(output_weight=knobs["output_weight"], integral_ratio=knobs["integral_ratio"]),
+        kalman=KalmanWeights(noise_ratio=knobs["noise_ratio"]),
+        uie=UieWeights(qd_ratio=knobs["qd_ratio"], tau_ratio=knobs["tau_ratio"]),
+        frequency=knobs["frequency"])
+
+
+def _dual_gain(Ao, C, Qd, Rd):
+    """``K_v' = X C' Rd^-1`` of the filter Riccati equation, from the stable invariant
+    subspace of its Hamiltonian (small n: one eigen-decomposition instead of a QZ);
+    None when the residual is not small (then the checked solver is used)."""
+    n = Ao.shape[0]
+    Ri = np.linalg.inv(Rd)
+    H = np.block([[Ao.T, -C.T @ Ri @ C], [-Qd, -Ao]])
+    lam, V = np.linalg.eig(H)
+    stable = np.argsort(lam.real)[:n]
+    if np.any(lam.real[stable] >= 0):
+        return None
+    U1, U2 = V[:n, stable], V[n:, stable]
+    try:
+        X = np.real(U2 @ np.linalg.inv(U1))
+    except np.linalg.LinAlgError:
+        return None
+    X = 0.5 * (X + X.T)
+    res = Ao @ X + X @ Ao.T - X @ C.T @ Ri @ C @ X + Qd
+    scale = np.linalg.norm(Qd) + 2 * np.linalg.norm(Ao @ X) + np.linalg.norm(X @ C.T @ Ri @ C @ X)
+    if not np.all(np.isfinite(X)) or np.linalg.norm(res) > 1e-8 * scale:
+        return None
+    return X @ C.T @ Ri
+
+
+def _fast_controller(prob: _Problem, knobs, lqg: bool):
+    """The candidate's controller, reusing the LQI and Kalman gains across ``qd`` values.
+
+    Only the UIE's dual Riccati equation changes along a ``qd`` bisection; the full
+    checks of :func:`design_uie_lqg` run on the winner.
+    """
+    from .controller import UieLqgController, UieLqgGains
+    from .kalman import kalman_gain
+    from .uie import uie_gain
+
+    m = prob.model
+    A, B, C = m.A, m.B, m.C
+    W = _uie_config(knobs).resolve(A, B, C)
+    key_lqi = (knobs["output_weight"], knobs["integral_ratio"])
+    if key_lqi not in prob.cache:
+        K_x, K_w, _ = lqi_gains(A, B, C, W.Q, W.R)
+        prob.cache[key_lqi] = (K_x, K_w, feedforward_gain(A, B, C, K_x))
+    K_x, K_w, K_r = prob.cache[key_lqi]
+    key_kal = ("kalman", knobs["noise_ratio"])
+    if key_kal not in prob.cache:
+        L, sol = kalman_gain(A, C, W.Qn, W.Rn, G=W.G)
+        prob.cache[key_kal] = (L, np.linalg.inv(sol.X))
+    L, metric = prob.cache[key_kal]
+    if lqg:
+        K_d = np.zeros((1, 1))
+    else:
+        K_v = _dual_gain(A - L @ C, C, W.Qd, W.Rd)
+        if K_v is None:
+            K_d, _ = uie_gain(A, B, C, L, W.Qd, W.Rd, W=metric)
+        else:
+            BtW = B.T @ metric
+            K_d = np.linalg.solve(BtW @ B, BtW @ K_v)
+        if not np.all(np.linalg.eigvals(A - L @ C - B @ K_d @ C).real < 0):
+            return None
+    gains = UieLqgGains(K_x=K_x, K_w=K_w, K_r=K_r, L=L, K_d=K_d)
+    return UieLqgController(nominal_model=m, gains=gains, filter=W.filter,
+                            config=_uie_config(knobs))
+
+
+def _try(prob: _Problem, knobs, lqg: bool):
+    try:
+        ctrl = _fast_controller(prob, knobs, lqg)
+    except (DesignError, DesignFailure, np.linalg.LinAlgError):
+        ctrl = None
+    if ctrl is None:
+        prob.best.evaluations += 1
+        return None, False
+    objective = abs(float((ctrl.gains.K_w if lqg else ctrl.gains.K_d)[0, 0]))
+    ok, _ = prob.evaluate(ctrl, dict(knobs), objective)
+    return ctrl, ok
+
+
+def _search_uie(prob: _Problem, lqg: bool) -> None:
+    t = prob.targets
+    w0 = t.bandwidth
+    grid = _LQG_INTEGRAL_GRID if lqg else _INTEGRAL_GRID
+    for ir in grid:
+        rho = _output_weight_for_bandwidth(prob.model, ir, w0, prob.w, t.bandwidth)
+        if rho is None:
+            continue
+        base = {"frequency": w0, "output_weight": rho, "integral_ratio": ir}
+        for nr in _NOISE_GRID:
+            if lqg:
+                _try(prob, {**base, "noise_ratio": nr, "qd_ratio": 1.0, "tau_ratio": 0.1}, True)
+                continue
+            for tr in _TAU_GRID:
+                knobs = {**base, "noise_ratio": nr, "tau_ratio": tr}
+                lo, hi = _LOG_QD
+                _, ok = _try(prob, {**knobs, "qd_ratio": 10.0 ** lo}, False)
+                if not ok:
+                    continue
+                _, ok = _try(prob, {**knobs, "qd_ratio": 10.0 ** hi}, False)
+                if ok:
+                    continue
+                for _ in range(_BISECTIONS):
+                    mid = 0.5 * (lo + hi)
+                    _, ok = _try(prob, {**knobs, "qd_ratio": 10.0 ** mid}, False)
+                    lo, hi = (mid, hi) if ok else (lo, mid)
+
+
+# ----------------------------------------------------------------- PID search
+
+def _pid_at(P_wc: complex, wc: float, pm: float, share: float):
+    """PIDF gains with ``L(j wc) = -exp(j pm)`` and ``K_I = share * wc * |C(j wc)|``
+    (``N = 10 wc``); None when the derivative or proportional gain would be negative."""
+    c = np.exp(1j * (np.radians(pm) - np.pi)) / P_wc
+    N = _PID_N_RATIO * wc
+    d = N * 1j * wc / (1j * wc + N)
+    K_I = share * wc * abs(c)
+    K_D = (c.imag + K_I / wc) / d.imag
+    K_P = c.real - K_D * d.real
+    if K_D < 0 or K_P < 0:
+        return None
+    return float(K_P), float(K_I), float(K_D), float(N)
+
+
+def _search_pid(prob: _Problem) -> None:
+    """PIDF by loop shaping at crossover: phase ``pm`` at ``wc`` with an integral share;
+    ``wc`` solved (brentq) for the bandwidth; the objective is the largest K_I."""
+    from .pid import PidController
+
+    t, m = prob.targets, prob.model
+
+    def pid(lwc, pm, share):
+        wc = 10.0 ** lwc
+        P_wc = (m.C @ np.linalg.solve(1j * wc * np.eye(m.n_states) - m.A, m.B))[0, 0]
+        g = _pid_at(complex(P_wc), wc, pm, share)
+        return None if g is None else PidController(*g, form="pidf")
+
+    def f(lwc, pm, share):
+        c = pid(lwc, pm, share)
+        if c is None:
+            return float("nan")
+        fig = prob.figures(c)
+        bw = fig.bandwidth[0]
+        return math.log(bw / t.bandwidth) if fig.stable[0] and np.isfinite(bw) else float("nan")
+
+    for pm in (t.phase_margin + o for o in _PID_PM_OFFSETS):
+        if pm >= 89.0:
+            continue
+        for share in _PID_SHARES:
+            grid = np.log10(t.bandwidth) + np.linspace(-0.7, 0.3, 6)
+            vals = np.array([f(x, pm, share) for x in grid])
+            ok = np.isfinite(vals)
+            idx = np.flatnonzero(ok[:-1] & ok[1:] & (np.sign(vals[:-1]) != np.sign(vals[1:])))
+            if idx.size == 0:
+                continue
+            i = int(idx[0])
+            lwc = brentq(f, grid[i], grid[i + 1], args=(pm, share), xtol=1e-4)
+            c = pid(lwc, pm, share)
+            if c is not None:
+                prob.evaluate(c, {"crossover_phase": float(pm), "integral_share": float(share),
+                                  "wc": float(10.0 ** lwc)}, float(c.K_I))
+
+
+# ----------------------------------------------------------------- the function
+
+def design_to_targets(model: StateSpaceModel, targets: DesignTargets, *, kind: str = "uie-lqg",
+                      robust_to: dict | None = None, samples=None) -> TargetDesign:
+    """Search the design knobs so that every target holds on the nominal and robust-to plants.
+
+    Parameters
+    ----------
+    model : StateSpaceModel
+        Continuous-time SISO nominal model.
+    targets : DesignTargets
+    kind : {"uie-lqg", "lqg", "pid"}
+    robust_to : dict of str -> StateSpaceModel, optional
+        Other plants (same units) on which stability, margins, Ms and effort must hold;
+        the winner is verified on each with the exact ``loop_margins``.
+    samples : list of StateSpaceModel, optional
+        Sampled plants (e.g. from the identification covariance), checked like
+        ``robust_to`` but on the frequency grid only; named ``identified[i]``.
+
+    Returns
+    -------
+    TargetDesign
+        ``success`` False (with ``binding`` and the closest design) when no design met
+        every target.
+
+    Examples
+    --------
+    >>> from atbmw_tool.models import StateSpaceModel
+    >>> m = StateSpaceModel(A=[[0.0, 1.0], [0.0, -20.0]], B=[[0.0], [400.0]], C=[[1.0, 0.0]])
+    >>> r = design_to_targets(m, DesignTargets(bandwidth=10.0), kind="lqg")
+    >>> r.success, abs(r.achieved["nominal"]["bandwidth"] / 10.0 - 1) < 0.1
+    (True, True)
+    """
+    require_siso_continuous(model, "the design", strictly_proper=True)
+    if kind not in KINDS:
+        raise DesignError(f"must be one of {', '.join(KINDS)}, got {kind!r}", field="kind")
+    robust_to = dict(robust_to or {})
+    samples = list(samples or [])
+    names = ["nominal"] + list(robust_to) + [f"identified[{i}]" for i in range(len(samples))]
+    plants = [model] + list(robust_to.values()) + samples
+    with _blas().limit(limits=1, user_api="blas"):
+        prob = _Problem(model, targets, plants, names)
+        prob.n_exact = 1 + len(robust_to)
+        if kind == "pid":
+            _search_pid(prob)
+        else:
+            _search_uie(prob, lqg=(kind == "lqg"))
+        return _finish(prob, kind, names, plants)
+
+
+def _achieved(prob: _Problem, ctrl, names, plants) -> dict:
+    """Exact figures (loop_margins) on each named plant; grid figures for sampled ones."""
+    from .margins import loop_margins
+
+    fig = prob.figures(ctrl)
+    order = np.concatenate([b.index for b in prob.batches])
+    out = {}
+    exact_names = set(names[:prob.n_exact])
+    for pos, i in enumerate(order):
+        name = names[i]
+        entry = {"stable": bool(fig.stable[pos]), "fastest_pole": _num(fig.fastest_pole[pos]),
+                 "peak_u": _num(fig.peak_u[pos]) if prob.targets.u_max is not None else None}
+        if name in exact_names:
+            m = loop_margins(ctrl, plant=plants[i])
+            entry.update(stable=bool(m.stable), phase_margin=_num(m.phase_margin),
+                         gain_margin=_num(abs(m.gain_margin_db)), Ms=_num(m.Ms),
+                         bandwidth=_num(m.bandwidth))
+        else:
+            entry.update(phase_margin=_num(fig.phase_margin[pos]),
+                         gain_margin=_num(fig.gain_margin_db[pos]), Ms=_num(fig.Ms[pos]),
+                         bandwidth=_num(fig.bandwidth[pos]))
+        out[name] = {k: v for k, v in entry.items() if v is not None}
+    return out
+
+
+def _num(x) -> float | None:
+    x = float(x)
+    return x if math.isfinite(x) else (None if math.isnan(x) else x)
+
+
+def _exact_slacks(achieved: dict, targets: DesignTargets) -> dict:
+    s = {"stability": min(1.0 if a["stable"] else -1.0 for a in achieved.values())}
+    s["sample_rate"] = 1.0 - max(a.get("fastest_pole", 0.0) for a in achieved.values()) \
+        * targets.dt / SAMPLE_RATE_LIMIT
+    bw = achieved["nominal"].get("bandwidth")
+    s["bandwidth"] = (1.0 - abs(bw / targets.bandwidth - 1.0) / targets.bandwidth_tolerance
+                      if bw is not None and math.isfinite(bw) else -1.0)
+    s["phase_margin"] = min(a.get("phase_margin", -math.inf) for a in achieved.values()) \
+        / targets.phase_margin - 1.0
+    if targets.gain_margin is not None:
+        s["gain_margin"] = min(a.get("gain_margin", 0.0) for a in achieved.values()) \
+            / targets.gain_margin - 1.0
+    if targets.max_sensitivity is not None:
+        s["max_sensitivity"] = 1.0 - max(a.get("Ms", math.inf) for a in achieved.values()) \
+            / targets.max_sensitivity
+    if targets.u_max is not None:
+        s["u_max"] = 1.0 - max(a.get("peak_u", math.inf) for a in achieved.values()) / targets.u_max
+    return s
+
+
+def _weights(ctrl, knobs, kind) -> dict:
+    if kind == "pid":
+        return {**knobs, "K_P": float(ctrl.K_P), "K_I": float(ctrl.K_I), "K_D": float(ctrl.K_D),
+                "N": float(ctrl.N)}
+    out = {k: float(v) for k, v in knobs.items()}
+    out["r"] = 1.0
+    if kind == "lqg":
+        out.pop("qd_ratio", None)
+        out.pop("tau_ratio", None)
+    return out
+
+
+def _finish(prob: _Problem, kind: str, names, plants) -> TargetDesign:
+    best, t = prob.best, prob.targets
+    obj_name = {"uie-lqg": "|K_d| (UIE gain)", "lqg": "|K_w| (integral gain)",
+                "pid": "K_I (integral gain)"}[kind]
+    for objective, ctrl, knobs, _fig in sorted(best.feasible, key=lambda c: -c[0])[:20]:
+        if kind != "pid":
+            try:  # the full design with every check of (A.12) and Assumptions 1-3
+                ctrl = design_uie_lqg(prob.model, _uie_config(knobs))
+            except (DesignError, DesignFailure):
+                continue
+            ctrl = ctrl.without_uie() if kind == "lqg" else ctrl
+        achieved = _achieved(prob, ctrl, names, plants)
+        sl = _exact_slacks(achieved, t)
+        if min(sl.values()) >= -1e-3:  # the exact margins confirm the grid figures
+            tight = min(sl, key=sl.get)
+            return TargetDesign(
+                controller=ctrl, success=True, binding=tight, achieved=achieved,
+                weights=_weights(ctrl, knobs, kind),
+                objective=f"largest {obj_name} among the designs meeting every target: "
+                          f"{objective:.6g}",
+                message=f"every target met on {len(names)} plant(s); largest {obj_name} "
+                        f"{objective:.4g}; tightest target: {tight}",
+                evaluations=best.evaluations, targets=t)
+    if best.closest is None:
+        raise DesignFailure("no candidate design could be computed for these targets",
+                            field="bandwidth", hint="check the model and the bandwidth")
+    _, ctrl, knobs, _fig, sl = best.closest
+    achieved = _achieved(prob, ctrl, names, plants)
+    binding = min(sl, key=sl.get)
+    return TargetDesign(
+        controller=ctrl, success=False, binding=binding, achieved=achieved,
+        weights=_weights(ctrl, knobs, kind), objective=f"closest design (max of the worst slack)",
+        message=f"no design meets every target: {binding} binds; best reached "
+                + _best_values(achieved, t),
+        evaluations=best.evaluations, targets=t)
+
+
+def _best_values(achieved: dict, t: DesignTargets) -> str:
+    nom = achieved["nominal"]
+    parts = [f"bandwidth {nom.get('bandwidth', float('nan')):.4g} rad/s (target {t.bandwidth:g})"]
+    pm = min(a.get("phase_margin", -math.inf) for a in achieved.values())
+    parts.append(f"PM {pm:.1f} deg (min {t.phase_margin:g})")
+    if t.gain_margin is not None:
+        gm = min(a.get("gain_margin", 0.0) for a in achieved.values())
+        parts.append(f"GM {gm:.1f} dB (min {t.gain_margin:g})")
+    if t.max_sensitivity is not None:
+        ms = max(a.get("Ms", math.inf) for a in achieved.values())
+        parts.append(f"Ms {ms:.3g} (max {t.max_sensitivity:g})")
+    if t.u_max is not None:
+        pu = max(a.get("peak_u", math.inf) for a in achieved.values())
+        parts.append(f"peak |u| {pu:.4g} (max {t.u_max:g})")
+    unstable = [k for k, a in achieved.items() if not a["stable"]]
+    if unstable:
+        parts.append(f"unstable on {len(unstable)} plant(s) ({', '.join(unstable[:3])})")
+    return ", ".join(parts)
+
+
+def replace_targets(t: DesignTargets, **kw) -> DesignTargets:
+    """A copy of ``t`` with some fields changed (validated again).
+
+    Examples
+    --------
+    >>> replace_targets(DesignTargets(bandwidth=5.0), bandwidth=6.0).bandwidth
+    6.0
+    """
+    return replace(t, **kw)
