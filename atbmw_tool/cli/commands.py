@@ -10,7 +10,9 @@ import typer
 from ..errors import CheckFailed
 from ..options import ControllerKind
 from ._core import app, boundary, command_line
-from .lazy import wf_design
+from .lazy import _Lazy, wf_design
+
+wf_targets = _Lazy("atbmw_tool.workflows.design_targets")
 
 
 @app.command()
@@ -21,24 +23,83 @@ def design(
     config: Annotated[Optional[Path], typer.Option("--config", "-c",
                                                    help="Design config (kind: design_config).")] = None,
     kind: Annotated[ControllerKind, typer.Option("--kind", help="Controller kind.")] = ControllerKind.uie_lqg,
-    phase_margin: Annotated[float, typer.Option("--phase-margin", help="PID: target [deg].")] = 60.0,
+    bandwidth: Annotated[Optional[float], typer.Option(
+        "--bandwidth", help="Design by targets: -3 dB bandwidth of r -> y [rad/s] (±10 %).")] = None,
+    phase_margin: Annotated[Optional[float], typer.Option(
+        "--phase-margin", help="Minimum [deg] with --bandwidth (default 45); PID target otherwise "
+                               "(default 60).")] = None,
+    gain_margin: Annotated[Optional[float], typer.Option(
+        "--gain-margin", help="With --bandwidth: minimum two-sided gain margin [dB].")] = None,
+    max_sensitivity: Annotated[Optional[float], typer.Option(
+        "--max-sensitivity", help="With --bandwidth: maximum Ms.")] = None,
+    u_max: Annotated[Optional[float], typer.Option(
+        "--u-max", help="With --bandwidth: peak |u| allowed for a reference step of --step.")] = None,
+    step: Annotated[Optional[float], typer.Option(
+        "--step", help="Reference step amplitude for --u-max (output units).")] = None,
+    robust_to: Annotated[Optional[list[str]], typer.Option(
+        "--robust-to", help="Plant spec the targets must also hold on (repeatable), or "
+                            "'identified' for the model's identification covariance.")] = None,
+    best_effort: Annotated[bool, typer.Option(
+        "--best-effort", help="Infeasible targets: write the closest design with a warning.")] = False,
     wc: Annotated[Optional[float], typer.Option("--wc", help="PID: crossover [rad/s].")] = None,
     form: Annotated[str, typer.Option("--form", help="PID: pidf, pid, pi or pd.")] = "pidf",
     b: Annotated[float, typer.Option("--b", help="PID: P setpoint weight.")] = 1.0,
     c: Annotated[float, typer.Option("--c", help="PID: D setpoint weight.")] = 1.0,
 ):
-    """Design a controller from a model: UIE-integrated LQG (default), plain LQG, or PID."""
+    """Design a controller from a model: UIE-integrated LQG (default), plain LQG, or PID.
+
+    With --bandwidth (and optional margin, Ms and effort targets) the weights are searched
+    so that every target holds; without it, the weights come from --config or the defaults.
+    """
+    targeted = any(v is not None for v in (bandwidth, gain_margin, max_sensitivity, u_max, step)) \
+        or bool(robust_to) or best_effort
+    if targeted:
+        _design_by_targets(model, output, config, kind, bandwidth, phase_margin, gain_margin,
+                           max_sensitivity, u_max, step, robust_to, best_effort, wc)
+        return
     if kind is ControllerKind.pid:
         if config is not None:
             raise typer.BadParameter("--config applies to uie-lqg and lqg, not pid", param_hint="--config")
         from .pid_cmd import tune
 
-        tune(model, output, phase_margin, wc, form, b, c)
+        tune(model, output, 60.0 if phase_margin is None else phase_margin, wc, form, b, c)
         return
     ctrl = wf_design.design_file(model, output, config, kind=kind.value, command=command_line())
     g = ctrl.gains.as_dict()
     typer.echo(f"wrote {output}: K_x={_fmt(g['K_x'])} K_w={g['K_w']:.4g} K_r={g['K_r']:.4g} "
                f"L={_fmt(g['L'])} K_d={g['K_d']:.4g}")
+
+
+def _design_by_targets(model, output, config, kind, bandwidth, phase_margin, gain_margin,
+                       max_sensitivity, u_max, step, robust_to, best_effort, wc):
+    if bandwidth is None:
+        raise typer.BadParameter("the targets --gain-margin, --max-sensitivity, --u-max, --step, "
+                                 "--robust-to and --best-effort need --bandwidth",
+                                 param_hint="--bandwidth")
+    if wc is not None:
+        raise typer.BadParameter("--wc and --bandwidth exclude each other: give the crossover or "
+                                 "the bandwidth target", param_hint="--wc")
+    if config is not None:
+        raise typer.BadParameter("--config and --bandwidth exclude each other: weights or targets",
+                                 param_hint="--config")
+    if (step is None) != (u_max is None):
+        missing, given = ("--u-max", "--step") if u_max is None else ("--step", "--u-max")
+        raise typer.BadParameter(f"{given} needs {missing}: the effort target is the peak |u| "
+                                 "for a reference step", param_hint=missing)
+    from ..errors import DesignError
+
+    try:
+        targets = wf_targets.make_targets(bandwidth=bandwidth, phase_margin=phase_margin,
+                                          gain_margin=gain_margin,
+                                          max_sensitivity=max_sensitivity, u_max=u_max, step=step)
+    except DesignError as exc:
+        raise typer.BadParameter(exc.message + (f" ({exc.hint})" if exc.hint else ""),
+                                 param_hint=f"--{(exc.field or 'bandwidth').replace('_', '-')}") from None
+    res = wf_targets.design_targets_file(model, output, targets, kind=kind.value,
+                                         robust_to=list(robust_to or []), best_effort=best_effort,
+                                         command=command_line())
+    typer.echo(wf_targets.targets_table(res))
+    typer.echo(f"wrote {output}: {res.message}")
 
 
 def _fmt(v):

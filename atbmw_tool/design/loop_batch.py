@@ -83,6 +83,8 @@ class LoopFigures:
     peak_u: np.ndarray
     max_pole: np.ndarray
     fastest_pole: np.ndarray
+    sampled_radius: np.ndarray
+    crossover: np.ndarray
 
 
 def controller_response(k, w) -> tuple[np.ndarray, np.ndarray]:
@@ -117,7 +119,46 @@ def controller_response(k, w) -> tuple[np.ndarray, np.ndarray]:
 
 def _closed_loop(k, plants: PlantBatch):
     """Stacked closed-loop ``(A (k, N, N), B_r (k, N, 1), C_y, D_y, C_u, D_u)``."""
-    Ap, Bp, Cp, Dp = plants.A, plants.B, plants.C, plants.D
+    return _feedback(k, plants.A, plants.B, plants.C, plants.D)
+
+
+def sampled_radius(kd, plants: PlantBatch, dt: float) -> np.ndarray:
+    """Spectral radius of the sampled loop: ZOH plants under the discretized controller.
+
+    Parameters
+    ----------
+    kd : LTISystem
+        The controller discretized at ``dt`` (``as_lti(dt)``), inputs ``(r, y)``.
+    plants : PlantBatch
+    dt : float
+
+    Returns
+    -------
+    (k,) array
+        Below 1 when the sampled closed loop is stable.
+
+    Examples
+    --------
+    >>> from atbmw_tool.models import LTISystem, StateSpaceModel
+    >>> ki = LTISystem(np.ones((1, 1)), np.array([[1e-3, -1e-3]]), np.array([[2.0]]),
+    ...                np.zeros((1, 2)), 1e-3, ("r", "y"), ("u",), ("x",))
+    >>> b = PlantBatch.from_models([StateSpaceModel(A=[[-1.0]], B=[[1.0]], C=[[1.0]])],
+    ...                            np.logspace(-1, 1, 5))
+    >>> bool(sampled_radius(ki, b, 1e-3)[0] < 1)
+    True
+    """
+    from scipy.linalg import expm
+
+    kk, n = plants.A.shape[0], plants.A.shape[1]
+    M = np.zeros((kk, n + 1, n + 1))
+    M[:, :n, :n] = plants.A * dt
+    M[:, :n, n:] = plants.B * dt
+    E = expm(M)
+    A, *_ = _feedback(kd, E[:, :n, :n], E[:, :n, n:], plants.C, plants.D)
+    return np.abs(np.linalg.eigvals(A)).max(axis=1)
+
+
+def _feedback(k, Ap, Bp, Cp, Dp):
     kk, n = Ap.shape[0], Ap.shape[1]
     nk = k.A.shape[0]
     dky, dkr = k.D[0, 1], k.D[0, 0]
@@ -185,7 +226,7 @@ def _crossings(x: np.ndarray, f: np.ndarray, mask=None):
 
 
 def loop_figures(k, plants: PlantBatch, *, step: float | None = None,
-                 t_end: float | None = None) -> LoopFigures:
+                 t_end: float | None = None, sampled=None) -> LoopFigures:
     """Stability, margins, Ms, bandwidth and step effort of one controller on a plant batch.
 
     Parameters
@@ -197,6 +238,8 @@ def loop_figures(k, plants: PlantBatch, *, step: float | None = None,
         Reference step amplitude for ``peak_u`` (nan when not given).
     t_end : float, optional
         Horizon of the step response (s); default ``60 / w_grid_centre``.
+    sampled : tuple of (LTISystem, float), optional
+        The controller discretized at ``dt`` and ``dt``: fills ``sampled_radius``.
 
     Returns
     -------
@@ -232,7 +275,9 @@ def loop_figures(k, plants: PlantBatch, *, step: float | None = None,
         dph = np.angle(np.exp(1j * (ph[rows, cols + 1] - ph[rows, cols])))
         pm_i = np.degrees(np.angle(np.exp(1j * (ph[rows, cols] + frac * dph))))
         pm = np.full(kk, np.inf)
+        wgc = np.zeros(kk)
         if rows.size:
+            np.maximum.at(wgc, rows, np.exp(xc))
             order = np.lexsort((np.abs(pm_i), rows))
             first = np.unique(rows[order], return_index=True)[1]
             pm[rows[order][first]] = pm_i[order][first]
@@ -268,4 +313,6 @@ def loop_figures(k, plants: PlantBatch, *, step: float | None = None,
         peak[s] = abs(step) * step_peak(A[s], Br[s], Ux[s], Ur[s], t)
     return LoopFigures(stable=stable, phase_margin=np.where(stable, pm, -np.inf),
                        gain_margin_db=np.where(stable, gm, 0.0), Ms=Ms, bandwidth=bw,
-                       peak_u=peak, max_pole=max_pole, fastest_pole=fastest)
+                       peak_u=peak, max_pole=max_pole, fastest_pole=fastest, crossover=wgc,
+                       sampled_radius=(sampled_radius(sampled[0], plants, sampled[1])
+                                       if sampled is not None else np.zeros(kk)))

@@ -25,7 +25,9 @@ Knobs (all invariant under state coordinates and output units, see
   bandwidth; objective the largest ``K_I``.
 
 An implicit target keeps every closed-loop pole within :data:`SAMPLE_RATE_LIMIT` / dt
-rad/s, so that the controller sampled at ``dt`` behaves as designed.
+rad/s, so that the controller sampled at ``dt`` behaves as designed, and the sampled
+loop (ZOH plants under the controller discretized at ``dt``, as ``atbmw simulate``
+runs it) must be stable on every plant.
 
 The search evaluates every candidate on all plants at once with
 :func:`atbmw_tool.design.loop_batch.loop_figures` (vectorized over frequency and
@@ -61,6 +63,10 @@ _BISECTIONS = 9
 #: Implicit target: every closed-loop pole within ``SAMPLE_RATE_LIMIT / dt`` rad/s, so
 #: that the controller sampled at ``dt`` behaves as designed (0.5 rad per sample).
 SAMPLE_RATE_LIMIT = 0.5
+#: Implicit target: the loop broken at the plant input crosses over (|L| = 1) below
+#: ``CROSSOVER_RATIO`` times the bandwidth target, so that the bandwidth describes the loop
+#: and a large UIE gain does not push the crossover towards unmodelled dynamics.
+CROSSOVER_RATIO = 6.0
 _PID_PM_OFFSETS = (3.0, 10.0, 20.0)
 _PID_SHARES = (0.1, 0.2, 0.35, 0.5, 0.7)
 _PID_N_RATIO = 10.0
@@ -203,6 +209,8 @@ def _slacks(fig, targets: DesignTargets, nominal_index: int = 0) -> dict:
                       if np.isfinite(bw) else -1.0)
     s["phase_margin"] = float(np.min(fig.phase_margin) / targets.phase_margin - 1.0)
     s["sample_rate"] = float(1.0 - np.max(fig.fastest_pole) * targets.dt / SAMPLE_RATE_LIMIT)
+    s["sampled_stability"] = float(1.0 - np.max(fig.sampled_radius))
+    s["crossover"] = float(1.0 - np.max(fig.crossover) / (CROSSOVER_RATIO * targets.bandwidth))
     if targets.gain_margin is not None:
         s["gain_margin"] = float(np.min(fig.gain_margin_db) / targets.gain_margin - 1.0)
     if targets.max_sensitivity is not None:
@@ -239,8 +247,10 @@ class _Problem:
 
     def figures(self, ctrl):
         k = ctrl.as_lti()
-        figs = [loop_figures(k, b, step=self.targets.step, t_end=60.0 / self.targets.bandwidth)
-                for b in self.batches]
+        dt = self.targets.dt
+        sampled = (ctrl.as_lti(dt), dt)
+        figs = [loop_figures(k, b, step=self.targets.step, t_end=60.0 / self.targets.bandwidth,
+                             sampled=sampled) for b in self.batches]
         return _concat(figs)
 
     def evaluate(self, ctrl, knobs, objective) -> tuple[bool, dict]:
@@ -385,6 +395,14 @@ def _fast_controller(prob: _Problem, knobs, lqg: bool):
                             config=_uie_config(knobs))
 
 
+def _objective(ctrl, lqg: bool) -> float:
+    """|K_w| for an LQG; for the UIE the integral gain |K_d| / tau of d_e_hat = K_d e_y +
+    (K_d / tau) int e_y (A_f + B_f C_f = 0), which sets its low-frequency rejection."""
+    if lqg:
+        return abs(float(ctrl.gains.K_w[0, 0]))
+    return abs(float(ctrl.gains.K_d[0, 0])) / ctrl.filter.tau
+
+
 def _try(prob: _Problem, knobs, lqg: bool):
     try:
         ctrl = _fast_controller(prob, knobs, lqg)
@@ -393,7 +411,7 @@ def _try(prob: _Problem, knobs, lqg: bool):
     if ctrl is None:
         prob.best.evaluations += 1
         return None, False
-    objective = abs(float((ctrl.gains.K_w if lqg else ctrl.gains.K_d)[0, 0]))
+    objective = _objective(ctrl, lqg)
     ok, _ = prob.evaluate(ctrl, dict(knobs), objective)
     return ctrl, ok
 
@@ -542,6 +560,8 @@ def _achieved(prob: _Problem, ctrl, names, plants) -> dict:
     for pos, i in enumerate(order):
         name = names[i]
         entry = {"stable": bool(fig.stable[pos]), "fastest_pole": _num(fig.fastest_pole[pos]),
+                 "sampled_radius": _num(fig.sampled_radius[pos]),
+                 "crossover": _num(fig.crossover[pos]),
                  "peak_u": _num(fig.peak_u[pos]) if prob.targets.u_max is not None else None}
         if name in exact_names:
             m = loop_margins(ctrl, plant=plants[i])
@@ -565,6 +585,9 @@ def _exact_slacks(achieved: dict, targets: DesignTargets) -> dict:
     s = {"stability": min(1.0 if a["stable"] else -1.0 for a in achieved.values())}
     s["sample_rate"] = 1.0 - max(a.get("fastest_pole", 0.0) for a in achieved.values()) \
         * targets.dt / SAMPLE_RATE_LIMIT
+    s["sampled_stability"] = 1.0 - max(a.get("sampled_radius", 0.0) for a in achieved.values())
+    s["crossover"] = 1.0 - max(a.get("crossover", 0.0) for a in achieved.values()) \
+        / (CROSSOVER_RATIO * targets.bandwidth)
     bw = achieved["nominal"].get("bandwidth")
     s["bandwidth"] = (1.0 - abs(bw / targets.bandwidth - 1.0) / targets.bandwidth_tolerance
                       if bw is not None and math.isfinite(bw) else -1.0)
@@ -595,7 +618,7 @@ def _weights(ctrl, knobs, kind) -> dict:
 
 def _finish(prob: _Problem, kind: str, names, plants) -> TargetDesign:
     best, t = prob.best, prob.targets
-    obj_name = {"uie-lqg": "|K_d| (UIE gain)", "lqg": "|K_w| (integral gain)",
+    obj_name = {"uie-lqg": "|K_d|/tau (UIE integral gain)", "lqg": "|K_w| (integral gain)",
                 "pid": "K_I (integral gain)"}[kind]
     for objective, ctrl, knobs, _fig in sorted(best.feasible, key=lambda c: -c[0])[:20]:
         if kind != "pid":

@@ -239,7 +239,8 @@ def _finite_or_none(x: float) -> float | None:
 
 
 def spec_from_controller(ctrl: UieLqgController, *, name: str | None = None,
-                         description: str | None = None, prov: dict | None = None) -> dict:
+                         description: str | None = None, prov: dict | None = None,
+                         spec: dict | None = None) -> dict:
     d: dict[str, Any] = {"schema_version": 1, "kind": ctrl.kind}
     if name:
         d["name"] = name
@@ -269,6 +270,8 @@ def spec_from_controller(ctrl: UieLqgController, *, name: str | None = None,
             "riccati_residuals": {k: float(v) for k, v in c.riccati_residuals.items()},
             "filter_dcgain": float(c.filter_dcgain),
         }
+    if spec:
+        d["spec"] = spec  # design by targets: targets, achieved, weights
     if prov:
         d["provenance"] = prov
     return d
@@ -427,7 +430,7 @@ def pid_from_spec(spec: S.PidSpec):
 
 def spec_from_pid(pid, *, name: str | None = None, description: str | None = None,
                   nominal_model: StateSpaceModel | None = None, tuning: dict | None = None,
-                  prov: dict | None = None) -> dict:
+                  prov: dict | None = None, spec: dict | None = None) -> dict:
     d: dict[str, Any] = {"schema_version": 1, "kind": "pid"}
     if name:
         d["name"] = name
@@ -442,6 +445,8 @@ def spec_from_pid(pid, *, name: str | None = None, description: str | None = Non
         d["nominal_model"] = spec_from_model(nominal_model)
     if tuning:
         d["tuning"] = tuning
+    if spec:
+        d["spec"] = spec
     if prov:
         d["provenance"] = prov
     return d

@@ -162,6 +162,10 @@ def identification_block(res, info: dict, val_info: dict | None, options: dict) 
         "parameters": params,
         "innovations_gain": plain(res.K), "initial_state": plain(res.x0),
         "other_std": extra,
+        # The full covariance of the free parameters (structure ones first, then any
+        # innovations-gain / initial-state ones), for --robust-to identified.
+        "covariance": {"parameters": [str(n) for n in res.free_names],
+                       "matrix": [plain(row) for row in np.atleast_2d(res.covariance)]},
         "loss": plain(res.loss), "mse": plain(res.mse), "fpe": plain(res.fpe),
         "aic": plain(res.aic), "bic": plain(res.bic),
         "fit_percent": fit,

@@ -1,0 +1,282 @@
+"""``atbmw design MODEL --bandwidth W ...``: design by targets (path in, path out)."""
+
+from __future__ import annotations
+
+import math
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import AtbmwWarning, CheckFailed, SpecError
+from ..io.atomic import check_output_path
+from ..io.convert import load, load_spec, provenance, save
+
+__all__ = ["design_targets_file", "identified_samples", "targets_table", "make_targets",
+           "N_IDENTIFIED_SAMPLES"]
+
+#: Parameter samples of ``--robust-to identified`` (the ±3σ corners included).
+N_IDENTIFIED_SAMPLES = 200
+_MAX_CORNER_PARAMS = 6
+
+
+def make_targets(*, bandwidth: float, phase_margin: float | None = None, **kw):
+    """:class:`~atbmw_tool.design.targets.DesignTargets` (phase margin 45 deg by default).
+
+    Parameters
+    ----------
+    bandwidth : float
+        rad/s.
+    phase_margin : float, optional
+    **kw
+        ``gain_margin``, ``max_sensitivity``, ``u_max``, ``step``, ``dt``.
+
+    Returns
+    -------
+    DesignTargets
+
+    Examples
+    --------
+    >>> make_targets(bandwidth=20.0).phase_margin
+    45.0
+    """
+    from ..design.targets import DesignTargets
+
+    return DesignTargets(bandwidth=bandwidth, phase_margin=45.0 if phase_margin is None
+                         else phase_margin, **{k: v for k, v in kw.items() if v is not None})
+
+
+def identified_samples(model, block: dict, *, n: int = N_IDENTIFIED_SAMPLES, seed: int = 0,
+                       source: str | None = None) -> list:
+    """Plants drawn from a model's identification covariance, the ±3σ corners first.
+
+    Parameters
+    ----------
+    model : StateSpaceModel
+        The identified model (its realization is the structure's at the estimate).
+    block : dict
+        The model spec's ``identification`` block (with ``covariance``).
+    n : int
+        Number of plants: the 2^d corners of the ±3σ box of the d free structure
+        parameters (the ±3σ points of each principal axis when d > 6), then draws
+        from the Gaussian ``N(estimate, covariance)``.
+    seed : int
+    source : str, optional
+        Model file, for messages.
+
+    Returns
+    -------
+    list of StateSpaceModel
+
+    Examples
+    --------
+    >>> from atbmw_tool.models import StateSpaceModel
+    >>> m = StateSpaceModel(A=[[0, 1], [0, -2.0]], B=[[0], [3.0]], C=[[1, 0]])
+    >>> blk = {"structure": "companion", "options": {"order": 2},
+    ...        "parameters": {"a21": {"value": 0.0}, "a22": {"value": -2.0},
+    ...                       "b1": {"value": 0.0}, "b2": {"value": 3.0}},
+    ...        "covariance": {"parameters": ["a22", "b2"], "matrix": [[0.01, 0], [0, 0.04]]}}
+    >>> s = identified_samples(m, blk, n=10)
+    >>> len(s), round(float(s[0].A[1, 1]), 3), round(float(s[0].B[1, 0]), 3)
+    (10, -2.3, 2.4)
+    """
+    from ..identification.structures import make_structure
+
+    cov = block.get("covariance") if isinstance(block, dict) else None
+    if not cov or "matrix" not in cov:
+        raise SpecError("has no parameter covariance (identified before atbmw stored it)",
+                        source=source, field="identification.covariance",
+                        hint="re-run atbmw identify to record the full covariance")
+    names = list(cov["parameters"])
+    Sigma = np.asarray(cov["matrix"], dtype=float)
+    st = make_structure(block["structure"], int(block.get("options", {}).get("order", 2)))
+    p_hat = np.array([float(block["parameters"][k]["value"]) for k in st.param_names])
+    A, B, C = st.matrices(p_hat)
+    if not (np.allclose(A, model.A, rtol=1e-9, atol=1e-12) and np.allclose(B, model.B, rtol=1e-9,
+                                                                             atol=1e-12)):
+        raise SpecError("the model's matrices are not its identification structure at the "
+                        "estimated parameters (was the model edited?)", source=source,
+                        field="identification.parameters")
+    idx = [names.index(k) for k in st.param_names if k in names]
+    where = [i for i, k in enumerate(st.param_names) if k in names]
+    S = Sigma[np.ix_(idx, idx)]
+    S = 0.5 * (S + S.T)
+    d = len(idx)
+    if d == 0:
+        return []
+    sd = np.sqrt(np.maximum(np.diag(S), 0.0))
+    if d <= _MAX_CORNER_PARAMS:
+        signs = np.array(np.meshgrid(*[[-1.0, 1.0]] * d, indexing="ij")).reshape(d, -1).T
+        offsets = 3.0 * signs * sd
+    else:
+        lam, V = np.linalg.eigh(S)
+        axes = V * np.sqrt(np.maximum(lam, 0.0))
+        offsets = np.vstack([3.0 * axes.T, -3.0 * axes.T])
+    rng = np.random.default_rng(np.random.SeedSequence(seed))
+    n_draw = max(n - offsets.shape[0], 0)
+    lam, V = np.linalg.eigh(S)
+    factor = V * np.sqrt(np.maximum(lam, 0.0))  # S = factor factor'
+    draws = rng.standard_normal((n_draw, d)) @ factor.T
+    out = []
+    for off in np.vstack([offsets, draws])[:n]:
+        p = p_hat.copy()
+        p[where] += off
+        As, Bs, Cs = st.matrices(p)
+        out.append(model.replace(A=As, B=Bs, C=Cs, name=None))
+    return out
+
+
+def _load_robust(paths, nominal, model_path):
+    from ..design.robustness import check_units
+    from ..errors import AtbmwError
+
+    plants, samples = {}, []
+    for p in paths or []:
+        if str(p) == "identified":
+            _, spec = load_spec(model_path, expect=("state_space",))
+            if spec.identification is None:
+                raise SpecError("has no identification block, so --robust-to identified has no "
+                                "covariance to sample", source=str(model_path),
+                                field="identification",
+                                hint="use a model written by atbmw identify, or --robust-to PLANT.yaml")
+            samples = identified_samples(nominal, spec.identification, source=str(model_path))
+            continue
+        plant = load(p, expect=("state_space",))
+        try:
+            check_units(nominal, plant)
+        except AtbmwError as exc:
+            raise exc.with_context(source=str(p)) from None
+        name = Path(p).stem
+        while name in plants or name == "nominal":
+            name += "'"
+        plants[name] = plant
+    return plants, samples
+
+
+def targets_table(result) -> str:
+    """Targets against what was achieved, one row per target, one column per named plant.
+
+    Parameters
+    ----------
+    result : TargetDesign
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> from atbmw_tool.models import StateSpaceModel
+    >>> from atbmw_tool.design.targets import DesignTargets, design_to_targets
+    >>> m = StateSpaceModel(A=[[0.0, 1.0], [0.0, -20.0]], B=[[0.0], [400.0]], C=[[1.0, 0.0]])
+    >>> r = design_to_targets(m, DesignTargets(bandwidth=10.0), kind="lqg")
+    >>> targets_table(r).splitlines()[0].split()[:3]
+    ['target', 'required', 'nominal']
+    """
+    t = result.targets
+    ach = result.achieved
+    named = [k for k in ach if not k.startswith("identified[")]
+    sampled = [k for k in ach if k.startswith("identified[")]
+    rows = [("bandwidth [rad/s]", f"{t.bandwidth:g} ±{100 * t.bandwidth_tolerance:g}%",
+             "bandwidth", min, True),
+            ("phase margin [deg]", f">= {t.phase_margin:g}", "phase_margin", min, False)]
+    if t.gain_margin is not None:
+        rows.append(("gain margin [dB]", f">= {t.gain_margin:g}", "gain_margin", min, False))
+    if t.max_sensitivity is not None:
+        rows.append(("Ms", f"<= {t.max_sensitivity:g}", "Ms", max, False))
+    if t.u_max is not None:
+        rows.append((f"peak |u| (step {t.step:g})", f"<= {t.u_max:g}", "peak_u", max, False))
+    rows.append(("stable", "yes", "stable", None, False))
+    cols = named + ([f"{len(sampled)} identified (worst)"] if sampled else [])
+    width = max(12, *(len(c) for c in cols))
+    head = f"{'target':<24} {'required':<14} " + " ".join(f"{c:>{width}}" for c in cols)
+    lines = [head]
+    for label, req, key, worst, nominal_only in rows:
+        cells = []
+        for c in named:
+            v = ach[c].get(key)
+            cells.append(_cell(v) if not (nominal_only and c != "nominal") or v is not None else "-")
+        if sampled:
+            vals = [ach[c].get(key) for c in sampled]
+            if key == "stable":
+                cells.append(f"{sum(bool(v) for v in vals)}/{len(vals)}")
+            else:
+                finite = [v for v in vals if isinstance(v, (int, float))]
+                cells.append(_cell(worst(finite)) if finite and worst else "-")
+        lines.append(f"{label:<24} {req:<14} " + " ".join(f"{x:>{width}}" for x in cells))
+    return "\n".join(lines)
+
+
+def _cell(v) -> str:
+    if isinstance(v, bool):
+        return "yes" if v else "NO"
+    if v is None:
+        return "-"
+    if isinstance(v, str):
+        return v
+    return "inf" if math.isinf(v) else f"{v:.4g}"
+
+
+def _plain_spec(block: dict) -> dict:
+    def fix(x):
+        if isinstance(x, dict):
+            return {k: fix(v) for k, v in x.items()}
+        if isinstance(x, (list, tuple)):
+            return [fix(v) for v in x]
+        if isinstance(x, float) and not math.isfinite(x):
+            return "inf" if x > 0 else ("-inf" if x < 0 else "nan")
+        return x
+
+    return fix(block)
+
+
+def design_targets_file(model_path: Path, output: Path, targets, *, kind: str = "uie-lqg",
+                        robust_to=(), best_effort: bool = False, command: str | None = None):
+    """Design by targets from a model spec and write the controller spec with its ``spec`` block.
+
+    Parameters
+    ----------
+    model_path, output : Path
+    targets : DesignTargets
+    kind : {"uie-lqg", "lqg", "pid"}
+    robust_to : sequence of Path or "identified"
+    best_effort : bool
+        Write the closest design (with a warning) when the targets are infeasible.
+    command : str, optional
+
+    Returns
+    -------
+    TargetDesign
+
+    Raises
+    ------
+    CheckFailed
+        Infeasible targets without ``best_effort`` (nothing written).
+    """
+    from ..design.targets import design_to_targets
+    from ..errors import AtbmwError
+
+    check_output_path(output)
+    nominal = load(model_path, expect=("state_space",))
+    plants, samples = _load_robust(robust_to, nominal, model_path)
+    try:
+        res = design_to_targets(nominal, targets, kind=kind, robust_to=plants, samples=samples)
+    except AtbmwError as exc:
+        raise exc.with_context(source=str(model_path)) from None
+    if not res.success:
+        if not best_effort:
+            raise CheckFailed(res.message, source=str(model_path),
+                              hint="relax the binding target, or --best-effort to write the "
+                                   "closest design; nothing was written")
+        warnings.warn(f"targets not met, writing the closest design: {res.message}", AtbmwWarning,
+                      stacklevel=2)
+    inputs = [model_path] + [Path(p) for p in robust_to if str(p) != "identified"]
+    block = _plain_spec(res.spec_block())
+    prov = provenance(inputs, command)
+    if kind == "pid":
+        save(res.controller, output, nominal_model=nominal, spec=block, prov=prov,
+             description=f"PIDF designed by targets ({res.objective})")
+    else:
+        save(res.controller, output, spec=block, prov=prov,
+             description=f"{kind} designed by targets ({res.objective})")
+    return res
