@@ -12,7 +12,7 @@ import pytest
 from atbmw_tool.design import DesignConfig, UieWeights, design_uie_lqg
 from atbmw_tool.design.margins import loop_margins, siso_response
 from atbmw_tool.design.robustness import closed_loop
-from atbmw_tool.models import StateSpaceModel
+from atbmw_tool.models import Signal, StateSpaceModel
 
 # G(s) = (0.099 s + 12.82) / (s^2 + 14.75 s - 0.0006): paper actuator B, Category I, in mm/V.
 A0 = np.array([[0.0, 1.0], [0.0006, -14.75]])
@@ -35,8 +35,8 @@ def realizations():
 
 def model(A, B, C, unit):
     scale = {"mm": 1.0, "m": 1e-3}[unit]
-    return StateSpaceModel(A=A, B=B, C=scale * C, input=("voltage", "V"),
-                           output=("displacement", unit))
+    return StateSpaceModel(A=A, B=B, C=scale * C, input=Signal("voltage", "V"),
+                           output=Signal("displacement", unit))
 
 
 def responses(ctrl, plant, w):

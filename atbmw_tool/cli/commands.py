@@ -86,15 +86,10 @@ def _design_by_targets(model, output, config, kind, bandwidth, phase_margin, gai
         missing, given = ("--u-max", "--step") if u_max is None else ("--step", "--u-max")
         raise typer.BadParameter(f"{given} needs {missing}: the effort target is the peak |u| "
                                  "for a reference step", param_hint=missing)
-    from ..errors import DesignError
-
-    try:
-        targets = wf_targets.make_targets(bandwidth=bandwidth, phase_margin=phase_margin,
-                                          gain_margin=gain_margin,
-                                          max_sensitivity=max_sensitivity, u_max=u_max, step=step)
-    except DesignError as exc:
-        raise typer.BadParameter(exc.message + (f" ({exc.hint})" if exc.hint else ""),
-                                 param_hint=f"--{(exc.field or 'bandwidth').replace('_', '-')}") from None
+    # Values out of range (bandwidth <= 0 or above Nyquist, ...) are bad input: exit 1.
+    targets = wf_targets.make_targets(bandwidth=bandwidth, phase_margin=phase_margin,
+                                      gain_margin=gain_margin, max_sensitivity=max_sensitivity,
+                                      u_max=u_max, step=step)
     res = wf_targets.design_targets_file(model, output, targets, kind=kind.value,
                                          robust_to=list(robust_to or []), best_effort=best_effort,
                                          command=command_line())

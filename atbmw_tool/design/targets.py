@@ -217,7 +217,8 @@ def _slacks(fig, targets: DesignTargets, nominal_index: int = 0) -> dict:
         s["max_sensitivity"] = float(1.0 - np.max(fig.Ms) / targets.max_sensitivity)
     if targets.u_max is not None:
         s["u_max"] = float(1.0 - np.nanmax(np.where(fig.stable, fig.peak_u, np.inf)) / targets.u_max)
-    return {k: (v if np.isfinite(v) else -1e3) for k, v in s.items()}
+    # +inf (no phase crossover: an infinite gain margin) is met; nan is not
+    return {k: (min(v, 1e3) if not np.isnan(v) else -1e3) for k, v in s.items()}
 
 
 @dataclass
