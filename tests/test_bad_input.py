@@ -503,6 +503,27 @@ CASES = [
     C("replay-output-is-a-directory", lambda c: ["replay", c.fx.ctrl, c.fx.run, "-o",
                                                  c.bad(_mkdir(c.work / "replay.parquet"))],
       r"output path is a directory", out=None),
+
+    # issue 12: design by targets ----------------------------------------------------------
+    C("design-targets-zero-bandwidth", lambda c: ["design", B_CATI, "--bandwidth", "0", "-o", c.out],
+      r"^error: bandwidth: must be a positive frequency in rad/s, got 0"),
+    C("design-targets-negative-bandwidth", lambda c: ["design", B_CATI, "--bandwidth", "-3", "-o",
+                                                      c.out],
+      r"^error: bandwidth: must be a positive frequency in rad/s, got -3"),
+    C("design-targets-bandwidth-above-nyquist", lambda c: ["design", B_CATI, "--bandwidth", "5000",
+                                                           "-o", c.out],
+      r"^error: bandwidth: 5000 rad/s is at or above the Nyquist frequency 3142 rad/s"),
+    C("design-targets-step-without-u-max", lambda c: ["design", B_CATI, "--bandwidth", "10", "--step",
+                                                      "1", "-o", c.out],
+      r"--step needs --u-max", code=2),
+    C("design-targets-robust-to-other-units", lambda c: ["design", B_CATI, "--bandwidth", "10",
+                                                         "--robust-to", c.text("p.yaml", b_catii_in(
+                                                             "unit: mm", "unit: m")), "-o", c.out],
+      r"output\.unit: plant output unit 'm' differs"),
+    C("design-targets-identified-without-block", lambda c: ["design", c.bad(B_CATI), "--bandwidth",
+                                                            "10", "--robust-to", "identified",
+                                                            "-o", c.out],
+      r"identification: has no identification block"),
 ]
 
 

@@ -150,10 +150,13 @@ def sampled_radius(kd, plants: PlantBatch, dt: float) -> np.ndarray:
     from scipy.linalg import expm
 
     kk, n = plants.A.shape[0], plants.A.shape[1]
-    M = np.zeros((kk, n + 1, n + 1))
-    M[:, :n, :n] = plants.A * dt
-    M[:, :n, n:] = plants.B * dt
-    E = expm(M)
+    cache = plants.__dict__.setdefault("_zoh", {})
+    if dt not in cache:  # the plants' ZOH does not depend on the candidate controller
+        M = np.zeros((kk, n + 1, n + 1))
+        M[:, :n, :n] = plants.A * dt
+        M[:, :n, n:] = plants.B * dt
+        cache[dt] = expm(M)
+    E = cache[dt]
     A, *_ = _feedback(kd, E[:, :n, :n], E[:, :n, n:], plants.C, plants.D)
     return np.abs(np.linalg.eigvals(A)).max(axis=1)
 

@@ -67,6 +67,11 @@ SAMPLE_RATE_LIMIT = 0.5
 #: ``CROSSOVER_RATIO`` times the bandwidth target, so that the bandwidth describes the loop
 #: and a large UIE gain does not push the crossover towards unmodelled dynamics.
 CROSSOVER_RATIO = 6.0
+_VERIFY = 20
+_USER_TARGETS = ("bandwidth", "phase_margin", "gain_margin", "max_sensitivity", "u_max")
+_FIRST_SAMPLES = 16
+_ACTIVE_ROUNDS = 4
+_ADD_SAMPLES = 24
 _PID_PM_OFFSETS = (3.0, 10.0, 20.0)
 _PID_SHARES = (0.1, 0.2, 0.35, 0.5, 0.7)
 _PID_N_RATIO = 10.0
@@ -238,13 +243,14 @@ class _Best:
 
 
 class _Problem:
-    def __init__(self, model, targets, plants, names):
+    def __init__(self, model, targets, plants, names, n_exact=1):
         self.model, self.targets = model, targets
         wb = targets.bandwidth
         self.w = np.logspace(np.log10(wb) - 3, np.log10(wb) + 3, 601)
         self.batches = _group(plants, names, self.w)
         self.best = _Best()
         self.cache: dict = {}
+        self.n_exact = n_exact
 
     def figures(self, ctrl):
         k = ctrl.as_lti()
@@ -540,14 +546,42 @@ def design_to_targets(model: StateSpaceModel, targets: DesignTargets, *, kind: s
     samples = list(samples or [])
     names = ["nominal"] + list(robust_to) + [f"identified[{i}]" for i in range(len(samples))]
     plants = [model] + list(robust_to.values()) + samples
+    n_named = 1 + len(robust_to)
+    search = _search_pid if kind == "pid" else functools.partial(_search_uie, lqg=(kind == "lqg"))
     with _blas().limit(limits=1, user_api="blas"):
-        prob = _Problem(model, targets, plants, names)
-        prob.n_exact = 1 + len(robust_to)
-        if kind == "pid":
-            _search_pid(prob)
-        else:
-            _search_uie(prob, lqg=(kind == "lqg"))
-        return _finish(prob, kind, names, plants)
+        full = _Problem(model, targets, plants, names, n_named)
+        if not samples:
+            search(full)
+            return _finish(full, kind, names, plants, full)[0]
+        # Active set: search on the named plants and the first samples (the ±3 sigma corners),
+        # verify on all of them, add the samples that fail, search again.
+        active = list(range(min(_FIRST_SAMPLES, len(samples))))
+        for _ in range(_ACTIVE_ROUNDS):
+            idx = list(range(n_named)) + [n_named + i for i in active]
+            prob = _Problem(model, targets, [plants[i] for i in idx], [names[i] for i in idx],
+                            n_named)
+            search(prob)
+            res, failing = _finish(prob, kind, names, plants, full)
+            new = [i - n_named for i in failing if i >= n_named and i - n_named not in active]
+            if res.success or not new:
+                return res
+            active += new[:_ADD_SAMPLES]
+        return res
+
+
+def _entry_ok(a: dict, t: DesignTargets) -> bool:
+    """One plant's achieved figures against the targets (bandwidth is nominal-only)."""
+    ok = a["stable"] and a.get("sampled_radius", 0.0) < 1.0
+    ok &= a.get("phase_margin", -math.inf) >= t.phase_margin * (1 - 1e-3)
+    ok &= a.get("fastest_pole", 0.0) * t.dt <= SAMPLE_RATE_LIMIT * (1 + 1e-3)
+    ok &= a.get("crossover", 0.0) <= CROSSOVER_RATIO * t.bandwidth * (1 + 1e-3)
+    if t.gain_margin is not None:
+        ok &= a.get("gain_margin", 0.0) >= t.gain_margin * (1 - 1e-3)
+    if t.max_sensitivity is not None:
+        ok &= a.get("Ms", math.inf) <= t.max_sensitivity * (1 + 1e-3)
+    if t.u_max is not None:
+        ok &= a.get("peak_u", math.inf) <= t.u_max * (1 + 1e-3)
+    return bool(ok)
 
 
 def _achieved(prob: _Problem, ctrl, names, plants) -> dict:
@@ -617,21 +651,27 @@ def _weights(ctrl, knobs, kind) -> dict:
     return out
 
 
-def _finish(prob: _Problem, kind: str, names, plants) -> TargetDesign:
+def _finish(prob: _Problem, kind: str, names, plants, verify: _Problem):
+    """The best feasible design that the exact check on every plant confirms, or the closest.
+
+    Returns the TargetDesign and the indices of the plants where the last candidate failed.
+    """
     best, t = prob.best, prob.targets
     obj_name = {"uie-lqg": "|K_d|/tau (UIE integral gain)", "lqg": "|K_w| (integral gain)",
                 "pid": "K_I (integral gain)"}[kind]
-    for objective, ctrl, knobs, _fig in sorted(best.feasible, key=lambda c: -c[0])[:20]:
+    failing: list[int] = []
+    for objective, ctrl, knobs, _fig in sorted(best.feasible, key=lambda c: -c[0])[:_VERIFY]:
         if kind != "pid":
             try:  # the full design with every check of (A.12) and Assumptions 1-3
                 ctrl = design_uie_lqg(prob.model, _uie_config(knobs))
             except (DesignError, DesignFailure):
                 continue
             ctrl = ctrl.without_uie() if kind == "lqg" else ctrl
-        achieved = _achieved(prob, ctrl, names, plants)
+        achieved = _achieved(verify, ctrl, names, plants)
         sl = _exact_slacks(achieved, t)
-        if min(sl.values()) >= -1e-3:  # the exact margins confirm the grid figures
-            tight = min(sl, key=sl.get)
+        failing = [i for i, n in enumerate(names) if not _entry_ok(achieved[n], t)]
+        if min(sl.values()) >= -1e-3 and not failing:
+            tight = _tightest(sl)
             return TargetDesign(
                 controller=ctrl, success=True, binding=tight, achieved=achieved,
                 weights=_weights(ctrl, knobs, kind),
@@ -639,19 +679,28 @@ def _finish(prob: _Problem, kind: str, names, plants) -> TargetDesign:
                           f"{objective:.6g}",
                 message=f"every target met on {len(names)} plant(s); largest {obj_name} "
                         f"{objective:.4g}; tightest target: {tight}",
-                evaluations=best.evaluations, targets=t)
+                evaluations=best.evaluations, targets=t), []
     if best.closest is None:
         raise DesignFailure("no candidate design could be computed for these targets",
                             field="bandwidth", hint="check the model and the bandwidth")
     _, ctrl, knobs, _fig, sl = best.closest
-    achieved = _achieved(prob, ctrl, names, plants)
+    achieved = _achieved(verify, ctrl, names, plants)
+    if not failing:
+        failing = [i for i, n in enumerate(names) if not _entry_ok(achieved[n], t)]
+    sl = _exact_slacks(achieved, t) if best.feasible else sl
     binding = min(sl, key=sl.get)
     return TargetDesign(
         controller=ctrl, success=False, binding=binding, achieved=achieved,
-        weights=_weights(ctrl, knobs, kind), objective=f"closest design (max of the worst slack)",
+        weights=_weights(ctrl, knobs, kind), objective="closest design (max of the worst slack)",
         message=f"no design meets every target: {binding} binds; best reached "
                 + _best_values(achieved, t),
-        evaluations=best.evaluations, targets=t)
+        evaluations=best.evaluations, targets=t), failing
+
+
+def _tightest(slacks: dict) -> str:
+    """The user target with the least slack (the implicit guards only when they bind)."""
+    user = {k: v for k, v in slacks.items() if k in _USER_TARGETS}
+    return min(user, key=user.get)
 
 
 def _best_values(achieved: dict, t: DesignTargets) -> str:

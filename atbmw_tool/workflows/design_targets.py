@@ -88,7 +88,13 @@ def identified_samples(model, block: dict, *, n: int = N_IDENTIFIED_SAMPLES, see
                         source=source, field="identification.covariance",
                         hint="re-run atbmw identify to record the full covariance")
     names = list(cov["parameters"])
-    Sigma = np.asarray(cov["matrix"], dtype=float)
+    Sigma = np.asarray([[np.nan if v is None else v for v in row] for row in cov["matrix"]],
+                       dtype=float) if cov["matrix"] and isinstance(cov["matrix"][0], list) \
+        else np.full((len(names), len(names)), np.nan)
+    if Sigma.shape != (len(names), len(names)) or not np.all(np.isfinite(Sigma)):
+        raise SpecError(f"must be a finite {len(names)}x{len(names)} matrix", source=source,
+                        field="identification.covariance.matrix",
+                        hint="re-run atbmw identify")
     st = make_structure(block["structure"], int(block.get("options", {}).get("order", 2)))
     p_hat = np.array([float(block["parameters"][k]["value"]) for k in st.param_names])
     A, B, C = st.matrices(p_hat)
