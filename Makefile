@@ -24,6 +24,7 @@ T_DESIGN   := $(PAPER)/table_II.csv
 T_ROBUST   := $(PAPER)/robustness_table_II.csv
 T_TUNE     := $(PAPER)/table_III.csv
 T_SIM      := $(PAPER)/table_IV.csv
+T_SPEC     := $(PAPER)/table_spec_design.csv
 REPORT     := $(PAPER)/report/report.html
 INDEX      := $(PAPER)/index.html
 CHECK      := $(PAPER)/check.txt
@@ -76,7 +77,7 @@ $(PAPER)/table_I_identified.csv $(PAPER)/table_II_identified.csv $(PAPER)/table_
     $(IDENTIFIED) $(CONFIGS) $(PUB) | $(STAMP)
 	$(ATBMW) paper --stage identify -o $(PAPER) > /dev/null
 
-design: $(T_DESIGN) $(T_ROBUST) $(T_IDENT)
+design: $(T_DESIGN) $(T_ROBUST) $(T_IDENT) $(T_SPEC)
 $(PAPER)/table_II.csv $(PAPER)/table_V.csv &: $(MODELS) $(CONFIGS) $(PUB) | $(STAMP)
 	$(ATBMW) paper --stage design -o $(PAPER) > /dev/null
 $(T_ROBUST): $(T_DESIGN) | $(STAMP)
@@ -90,6 +91,10 @@ simulate: $(T_SIM)
 $(PAPER)/table_IV.csv $(PAPER)/pneumatic_case.csv &: $(T_DESIGN) $(T_TUNE) $(PNEU) | $(STAMP)
 	$(ATBMW) paper --stage simulate -o $(PAPER) > /dev/null
 
+# Design by targets (issue 12): from Cat I alone, gated on NRTE against the paper's weights.
+$(T_SPEC): $(MODELS) $(CONFIGS) $(PUB) | $(STAMP)
+	$(ATBMW) paper --stage spec_design -o $(PAPER) > /dev/null
+
 # The report covers actuator B (all its controllers, Groups 1 and 2) and the pneumatic case.
 REPORT_RUNS = $(sort $(wildcard $(PAPER)/runs/B_*.parquet)) $(sort $(wildcard $(PAPER)/runs/pneumatic_*.parquet))
 report: $(INDEX)
@@ -101,7 +106,7 @@ $(INDEX): $(REPORT) $(T_DESIGN) $(T_ROBUST) $(T_TUNE) $(T_IDENT) | $(STAMP)
 	$(PY) -c "from atbmw_tool.report.build import report_index; report_index('$(PAPER)')"
 
 # The gate: every table regenerated above, against the published values.
-$(CHECK): $(INDEX) $(T_SIM) $(T_DESIGN) $(T_ROBUST) $(T_TUNE) $(T_IDENT) | $(STAMP)
+$(CHECK): $(INDEX) $(T_SIM) $(T_DESIGN) $(T_ROBUST) $(T_TUNE) $(T_IDENT) $(T_SPEC) | $(STAMP)
 	$(ATBMW) paper --check --reuse -o $(PAPER) > $@.tmp || (cat $@.tmp; rm -f $@.tmp; exit 1)
 	@mv $@.tmp $@
 	@cat $@

@@ -35,7 +35,7 @@ def test_paper_builds_every_output(built):
     paper = tmp / "paper"
     for name in ("table_II", "table_V", "table_III", "table_VI", "table_IV", "pneumatic_case",
                  "table_I_identified", "table_II_identified", "table_V_identified",
-                 "robustness_table_II"):
+                 "robustness_table_II", "table_spec_design"):
         assert (paper / f"{name}.csv").exists(), name
     assert (paper / "index.html").exists() and (paper / "report" / "report.html").exists()
     assert "all within tolerance" in (paper / "check.txt").read_text()

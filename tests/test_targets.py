@@ -209,3 +209,13 @@ def test_cli_usage_errors_exit_2(tmp_path, extra, match):
     r = invoke("design", B1, "--bandwidth", 10, *extra, "-o", out)
     assert r.exit_code == 2 and not out.exists()
     assert match in " ".join(r.output.replace("│", " ").split())
+
+
+def test_paper_spec_design_stage_gate_for_one_actuator(tmp_path):
+    from atbmw_tool.paper.spec_design_tables import NRTE_FACTOR, spec_design_table
+
+    t = spec_design_table(PAPER, ["N"], tmp_path)
+    assert all(g.ok for g in t.gates), [(g.item, g.value) for g in t.gates]
+    (row,) = t.rows
+    assert row[6] <= NRTE_FACTOR and row[7] == "yes"
+    assert (tmp_path / "spec_design_N.yaml").exists()

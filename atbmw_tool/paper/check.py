@@ -20,7 +20,7 @@ from .simulation_tables import pneumatic_case, table_iv
 
 
 #: Stages of ``run_paper``, in order.
-STAGES = ("design", "robustness", "pid", "simulate", "identify")
+STAGES = ("design", "robustness", "pid", "simulate", "identify", "spec_design")
 
 
 class _Context:
@@ -83,11 +83,18 @@ def _stage_identify(ctx: _Context) -> list[Table]:
     return identified_tables(ctx)
 
 
+def _stage_spec_design(ctx: _Context) -> list[Table]:
+    from .spec_design_tables import spec_design_table
+
+    return [spec_design_table(ctx.data_dir, ctx.actuators, ctx.controllers)]
+
+
 _STAGE_FUNCS = {"design": ("Tables II and V", _stage_design),
                 "robustness": ("robustness", _stage_robustness),
                 "pid": ("Tables III and VI", _stage_pid),
                 "simulate": ("Table IV, pneumatic", _stage_simulate),
-                "identify": ("identified models", _stage_identify)}
+                "identify": ("identified models", _stage_identify),
+                "spec_design": ("design by targets", _stage_spec_design)}
 
 
 def run_paper(out_dir: str | Path, data_dir: str | Path | None = None, config_dir=None,
@@ -150,7 +157,8 @@ def check_existing(out_dir: str | Path, stages: tuple[str, ...] = STAGES) -> Pap
 
 _STAGE_TABLES = {"design": ("table_II", "table_V"), "robustness": ("robustness_table_II",),
                  "pid": ("table_III", "table_VI"), "simulate": ("table_IV", "pneumatic_case"),
-                 "identify": ("table_I_identified", "table_II_identified", "table_V_identified")}
+                 "identify": ("table_I_identified", "table_II_identified", "table_V_identified"),
+                 "spec_design": ("table_spec_design",)}
 
 
 def _TABLES_OF_STAGE_ORDER(stages):  # noqa: N802 - a small helper, named for what it returns
