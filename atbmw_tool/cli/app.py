@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from . import commands, export_cmd, identify_cmd, pid_cmd, simulate_cmd, stepinfo_cmd  # noqa: F401 - register commands
+from . import (commands, export_cmd, identify_cmd, init_cmd, pid_cmd,  # noqa: F401 - register
+               simulate_cmd, stepinfo_cmd)
 from ._core import app, boundary, command_line
 
 
