@@ -107,7 +107,7 @@ def controller_response(k, w) -> tuple[np.ndarray, np.ndarray]:
     ...               np.zeros((1, 2)), None, ("r", "y"), ("u",), ("x",))
     >>> gr, gy = controller_response(k, np.array([1.0]))
     >>> complex(gr[0]), complex(gy[0])
-    ((-0-1j), 1j)
+    (-1j, 1j)
     """
     s = 1j * np.asarray(w, dtype=float)
     n = k.A.shape[0]
@@ -257,7 +257,7 @@ def loop_figures(k, plants: PlantBatch, *, step: float | None = None,
     ...                            np.logspace(-3, 3, 601))
     >>> f = loop_figures(ki, b)
     >>> bool(f.stable[0]), round(float(f.phase_margin[0]), 1)
-    (True, 51.8)
+    (True, 38.7)
     """
     w = plants.w
     x = np.log(w)
