@@ -26,6 +26,8 @@ app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    # Plain help text: rich markup would eat every unit in brackets ("Sample time [s]").
+    rich_markup_mode=None,
 )
 
 # The parsed --debug flag of the current invocation, set by the callback each time. Typer

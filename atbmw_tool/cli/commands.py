@@ -26,6 +26,7 @@ def design(
     form: Annotated[str, typer.Option("--form", help="PID: pidf, pid, pi or pd.")] = "pidf",
     b: Annotated[float, typer.Option("--b", help="PID: P setpoint weight.")] = 1.0,
     c: Annotated[float, typer.Option("--c", help="PID: D setpoint weight.")] = 1.0,
+    dt: Annotated[float, typer.Option("--dt", help="Sample time [s] the controller will run at (recorded in the spec).")] = 0.001,
 ):
     """Design a controller from a model: UIE-integrated LQG (default), plain LQG, or PID."""
     if kind is ControllerKind.pid:
@@ -33,9 +34,10 @@ def design(
             raise typer.BadParameter("--config applies to uie-lqg and lqg, not pid", param_hint="--config")
         from .pid_cmd import tune
 
-        tune(model, output, phase_margin, wc, form, b, c)
+        tune(model, output, phase_margin, wc, form, b, c, dt)
         return
-    ctrl = wf_design.design_file(model, output, config, kind=kind.value, command=command_line())
+    ctrl = wf_design.design_file(model, output, config, kind=kind.value, command=command_line(),
+                                 dt=dt)
     g = ctrl.gains.as_dict()
     typer.echo(f"wrote {output}: K_x={_fmt(g['K_x'])} K_w={g['K_w']:.4g} K_r={g['K_r']:.4g} "
                f"L={_fmt(g['L'])} K_d={g['K_d']:.4g}")

@@ -18,7 +18,9 @@ from .progress import count_progress
 def identify(
     log: Annotated[Path, typer.Argument(help="Log: Parquet (native), CSV or MATLAB .mat.")],
     output: Annotated[Path, typer.Option("-o", "--output", help="Model spec to write.")],
-    time: Annotated[str, typer.Option("--time", help="Time column [s].")] = "t",
+    time: Annotated[str, typer.Option("--time", help="Time column; its unit comes from a 't [ms]' name or the log's metadata (ms, us and ns are converted to [s]).")] = "t",
+    time_unit: Annotated[Optional[str], typer.Option("--time-unit", help="Unit of the time column when the log records none: s, ms, us or ns.")] = None,
+    decimal: Annotated[str, typer.Option("--decimal", help="Decimal separator of a CSV log: '.' or ','.")] = ".",
     input: Annotated[str, typer.Option("--input", help="Input column.")] = "u",
     output_col: Annotated[str, typer.Option("--output-col", "--y", help="Output column.")] = "y",
     dt: Annotated[Optional[float], typer.Option("--dt", help="Sample time [s] if the log has no time.")] = None,
@@ -42,7 +44,7 @@ def identify(
     """Identify a continuous-time state-space model (prediction-error method, like ssest/pem)."""
     sel = wf_identify.LogSelection(time=None if dt is not None else time, input=input, output=output_col,
                           dt=dt, input_unit=input_unit, output_unit=output_unit, t_range=t_range,
-                          detrend=detrend.value)
+                          detrend=detrend.value, time_unit=time_unit, decimal=decimal)
     with count_progress("identifying", quiet) as bar:
         progress = (lambda nfev, cost: bar(min(nfev, 200), 200)) if bar else None
         res = wf_identify.identify_file(log, output, sel, structure=structure.value, order=order,

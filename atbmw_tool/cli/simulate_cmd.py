@@ -20,7 +20,7 @@ def simulate(
     reference: Annotated[str, typer.Option("--reference", "-r",
                                            help="Scenario (high-lift, case2, step[:A[:T0]], "
                                                 "chirp[:A[:F0[:F1]]]) or a log with columns t, r.")],
-    output: Annotated[Path, typer.Option("-o", "--output", help="Parquet log to write.")],
+    output: Annotated[Path, typer.Option("-o", "--output", help="Log to write: .parquet, or .csv with 'name [unit]' headers and '# atbmw KEY: JSON' metadata lines.")],
     actuator: Annotated[Optional[str], typer.Option("--actuator", help="B, L, M, N or O (high-lift).")] = None,
     disturbance: Annotated[Optional[str], typer.Option(
         "--disturbance", help="Expression of t (input units, or N for the pneumatic plant), "
@@ -31,15 +31,21 @@ def simulate(
     seed: Annotated[Optional[int], typer.Option("--seed", help="Noise seed.")] = None,
     u_limits: Annotated[Optional[tuple[float, float]], typer.Option(
         "--u-limits", help="Actuator saturation LO HI (input units).")] = None,
-    duration: Annotated[Optional[float], typer.Option("--duration", help="Seconds.")] = None,
-    dt: Annotated[float, typer.Option("--dt", help="Controller sample time [s].")] = 1e-3,
+    duration: Annotated[Optional[float], typer.Option("--duration", help="Run length [s].")] = None,
+    dt: Annotated[Optional[float], typer.Option("--dt", help="Controller sample time [s] (default: the spec's dt, 0.001 s for older specs).")] = None,
     mode: Annotated[Mode, typer.Option("--mode", help="Sampled or continuous-time controller.")] = Mode.discrete,
+    allow_unstable: Annotated[bool, typer.Option("--allow-unstable", help="Simulate an unstable closed loop anyway (with a warning).")] = False,
 ):
-    """Simulate a controller on a plant and write a Parquet log (t, r, y, u, u_c, d_e_hat, x_hat_*)."""
+    """Simulate a controller on a plant and write a log (t, r, y, u, u_c, d_e_hat, x_hat_*).
+
+    On an LTI plant the closed-loop poles are computed first: an unstable loop exits 1,
+    naming the pole, unless --allow-unstable.
+    """
     res = wf_simulate.simulate_file(controller, plant, reference, output, actuator=actuator,
                                   disturbance=disturbance, quantization=quantization,
                                   noise_std=noise_std, seed=seed, u_limits=u_limits,
-                                  duration=duration, dt=dt, mode=mode.value, command=command_line())
+                                  duration=duration, dt=dt, mode=mode.value, command=command_line(),
+                                  allow_unstable=allow_unstable)
     import numpy as np
 
     e = res.y - res.r

@@ -130,6 +130,8 @@ class UieLqgController:
         Weights used, if it was designed here.
     checks : DesignChecks, optional
         Assumptions 1-3, estimator and nominal closed-loop poles, Riccati residuals.
+    dt : float
+        Sample time (s) the controller is meant to run at; 0.001 by default.
 
     Examples
     --------
@@ -144,8 +146,12 @@ class UieLqgController:
     filter: LowPassFilter
     config: DesignConfig | None = None
     checks: DesignChecks | None = None
+    dt: float = 0.001
 
     def __post_init__(self):
+        if not (isinstance(self.dt, (int, float)) and np.isfinite(self.dt) and self.dt > 0):
+            raise DesignError(f"the sample time must be a positive number of seconds, got "
+                              f"{self.dt!r}", field="dt")
         n = self.nominal_model.n_states
         if self.gains.K_x.shape[1] != n:
             raise DesignError(f"must have {n} entries for a {n}-state nominal model, "

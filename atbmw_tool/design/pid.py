@@ -78,6 +78,8 @@ class PidController:
         integrator. Default ``1/Tt`` with ``Tt = sqrt(Ti Td)`` (``Ti = K_P/K_I``,
         ``Td = K_D/K_P``) when both are positive, ``Tt = Ti`` otherwise (PI, negative
         ``K_D``); 0 if ``Ti`` is not positive either (no back-calculation).
+    dt : float
+        Sample time (s) the controller is meant to run at; 0.001 by default.
 
     Examples
     --------
@@ -96,8 +98,12 @@ class PidController:
     c: float = 1.0
     form: str = "pidf"
     aw_gain: float | None = None
+    dt: float = 0.001
 
     def __post_init__(self) -> None:
+        if not (isinstance(self.dt, (int, float)) and np.isfinite(self.dt) and self.dt > 0):
+            raise DesignError(f"the sample time must be a positive number of seconds, got "
+                              f"{self.dt!r}", field="dt")
         for name in ("K_P", "K_I", "K_D", "N", "b", "c"):
             object.__setattr__(self, name, checked_number(name, getattr(self, name)))
         object.__setattr__(self, "aw_gain", checked_number("aw_gain", self.aw_gain, allow_none=True))

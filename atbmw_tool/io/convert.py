@@ -53,7 +53,8 @@ def dependency_versions() -> dict[str, str]:
     return out
 
 
-def provenance(inputs: list[str | Path] = (), command: str | None = None) -> dict:
+def provenance(inputs: list[str | Path] = (), command: str | None = None,
+               conversions: list[str] | None = None) -> dict:
     """A provenance block: tool and dependency versions, input paths and their sha256.
 
     Parameters
@@ -62,6 +63,9 @@ def provenance(inputs: list[str | Path] = (), command: str | None = None) -> dic
         Files the output was made from.
     command : str, optional
         The command line, as typed.
+    conversions : list of str, optional
+        Every explicit conversion made on the inputs (e.g. a time column read in ms and
+        divided by 1000); written only when there is one.
 
     Returns
     -------
@@ -75,9 +79,12 @@ def provenance(inputs: list[str | Path] = (), command: str | None = None) -> dic
     >>> sorted(block), block["inputs"]
     (['command', 'dependencies', 'inputs', 'tool_version'], [])
     """
-    return {"tool_version": __version__, "command": command,
-            "inputs": [{"path": str(p), "sha256": sha256_file(p)} for p in inputs],
-            "dependencies": dependency_versions()}
+    out = {"tool_version": __version__, "command": command,
+           "inputs": [{"path": str(p), "sha256": sha256_file(p)} for p in inputs],
+           "dependencies": dependency_versions()}
+    if conversions:
+        out["conversions"] = list(conversions)
+    return out
 
 
 def validation_message(exc: pydantic.ValidationError) -> tuple[str, str]:
@@ -207,7 +214,8 @@ def controller_from_spec(spec: S.ControllerSpec) -> UieLqgController:
     return UieLqgController(
         nominal_model=model_from_spec(spec.nominal_model), gains=gains,
         filter=_filter_from_spec(spec.filter),
-        config=None if spec.config is None else config_from_spec(spec.config), checks=checks)
+        config=None if spec.config is None else config_from_spec(spec.config), checks=checks,
+        dt=spec.dt)
 
 
 def _finite_or_none(x: float) -> float | None:
@@ -222,6 +230,7 @@ def spec_from_controller(ctrl: UieLqgController, *, name: str | None = None,
     if description:
         d["description"] = description
     d["nominal_model"] = spec_from_model(ctrl.nominal_model)
+    d["dt"] = float(getattr(ctrl, "dt", 0.001))
     if ctrl.config is not None:
         d["config"] = _weights_dict(ctrl.config)
     d["gains"] = ctrl.gains.as_dict()
@@ -398,7 +407,7 @@ def pid_from_spec(spec: S.PidSpec):
 
     g = spec.gains
     return PidController(K_P=g.K_P, K_I=g.K_I, K_D=g.K_D, N=g.N, b=spec.b, c=spec.c,
-                         form=spec.form, aw_gain=spec.aw_gain)
+                         form=spec.form, aw_gain=spec.aw_gain, dt=spec.dt)
 
 
 def spec_from_pid(pid, *, name: str | None = None, description: str | None = None,
@@ -410,6 +419,7 @@ def spec_from_pid(pid, *, name: str | None = None, description: str | None = Non
     if description:
         d["description"] = description
     d["form"] = pid.form
+    d["dt"] = float(getattr(pid, "dt", 0.001))
     d["gains"] = {"K_P": pid.K_P, "K_I": pid.K_I, "K_D": pid.K_D, "N": pid.N}
     d["b"], d["c"] = pid.b, pid.c
     if pid.aw_gain is not None:

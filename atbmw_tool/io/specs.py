@@ -60,6 +60,8 @@ class Provenance(Strict):
     command: str | None = None
     inputs: list[InputFile] = Field(default_factory=list)
     dependencies: dict[str, str] = Field(default_factory=dict)
+    conversions: list[str] = Field(default_factory=list,
+                                   description="explicit conversions of the inputs (time units)")
 
 
 class OperatingPoint(Strict):
@@ -236,6 +238,7 @@ class ControllerSpec(Strict):
     name: str | None = None
     description: str | None = None
     nominal_model: ModelSpec
+    dt: PositiveNumber = Field(0.001, description="sample time [s] the controller runs at")
     config: DesignWeights | None = None
     gains: GainsSpec
     filter: FilterSpec
@@ -272,6 +275,7 @@ class PidSpec(Strict):
     name: str | None = None
     description: str | None = None
     form: Literal["pidf", "pid", "pi", "pd"] = "pidf"
+    dt: PositiveNumber = Field(0.001, description="sample time [s] the controller runs at")
     gains: PidGainsSpec
     b: Number = 1.0
     c: Number = 1.0

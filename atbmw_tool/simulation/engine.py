@@ -37,6 +37,7 @@ from ..options import check_simulation_options
 from ..models import LTISystem, StateSpaceModel, zoh
 from ..timegrid import check_run_length
 from .metrics import rms
+from .stability import warn_if_unstable
 
 __all__ = ["SimResult", "BatchResult", "simulate", "simulate_batch", "closed_loop_discrete",
            "simulate_lti", "DEFAULT_DT"]
@@ -500,6 +501,7 @@ def simulate(controller, plant, t, r, *, disturbance=None, dt: float = DEFAULT_D
     mode, u_limits, quantization, noise_std = opts.mode, opts.u_limits, opts.quantization, opts.noise_std
     _check_plant(plant)
     _check_units(controller, plant)
+    warn_if_unstable(controller, plant, dt=dt, mode=mode)  # the library runs it anyway
     t_grid, r_grid = _grid(t, r, dt)
     d = _disturbance(disturbance, t_grid, t)
     N = t_grid.size

@@ -5,6 +5,8 @@ writes its outputs atomically.
 """
 
 from __future__ import annotations
+import math
+from dataclasses import replace
 from pathlib import Path
 from ..design import design_uie_lqg
 from ..errors import AtbmwError
@@ -15,10 +17,22 @@ from ..io.convert import load, provenance, save
 _WEIGHT_FIELDS = ("lqi", "kalman", "uie")
 
 
+def _check_dt(dt: float) -> None:
+    from ..errors import DesignError
+
+    if not (isinstance(dt, (int, float)) and math.isfinite(dt) and 0 < dt <= 10.0):
+        raise DesignError(f"the sample time must be in (0, 10] s, got {dt}", field="--dt")
+
+
 def design_file(model_path: Path, output: Path, config_path: Path | None = None, *,
-                kind: str = "uie-lqg", command: str | None = None):
-    """Design a controller from a model spec (and optional design config) into ``output``."""
+                kind: str = "uie-lqg", command: str | None = None, dt: float = 0.001):
+    """Design a controller from a model spec (and optional design config) into ``output``.
+
+    ``dt`` is the sample time (s) the controller is meant to run at; it is recorded in the
+    spec (``check`` gates the delay margin on it, ``simulate`` runs at it).
+    """
     check_output_path(output)
+    _check_dt(dt)
     nominal = load(model_path, expect=("state_space",))
     cfg = load(config_path, expect=("design_config",)) if config_path else None
     try:
@@ -29,6 +43,7 @@ def design_file(model_path: Path, output: Path, config_path: Path | None = None,
         raise exc.with_context(source=str(source)) from None
     if kind == "lqg":
         ctrl = ctrl.without_uie()
+    ctrl = replace(ctrl, dt=float(dt))
     inputs = [model_path] + ([config_path] if config_path else [])
     save(ctrl, output, prov=provenance(inputs, command))
     return ctrl

@@ -60,7 +60,7 @@ class LogSelection:
     def __init__(self, *, time: str | None = "t", input: str = "u", output: str = "y",
                  dt: float | None = None, input_unit: str | None = None,
                  output_unit: str | None = None, t_range: tuple[float, float] | None = None,
-                 detrend: str = "none"):
+                 detrend: str = "none", time_unit: str | None = None, decimal: str = "."):
         if detrend not in DETRENDS:
             raise DataError(f"unknown detrend {detrend!r}", field="detrend",
                             hint=f"one of {', '.join(DETRENDS)}")
@@ -71,6 +71,7 @@ class LogSelection:
         self.time, self.input, self.output, self.dt = time, input, output, dt
         self.input_unit, self.output_unit = input_unit, output_unit
         self.t_range, self.detrend = t_range, detrend
+        self.time_unit, self.decimal = time_unit, decimal
 
 
 def _unit(log, column: str, flag: str | None, what: str, path: str, warn: bool = True) -> str:
@@ -90,18 +91,20 @@ def read_record(path: str | Path, sel: LogSelection, *, warn_units: bool = True)
     """``(t, u, y, Signal_in, Signal_out, info)`` from a log, validated and prepared."""
     src = str(path)
     mat_vars = tuple(v for v in (sel.input, sel.output, sel.time if sel.dt is None else None) if v)
-    log = read_log(path, mat_variables=mat_vars if str(path).lower().endswith(".mat") else None)
+    log = read_log(path, mat_variables=mat_vars if str(path).lower().endswith(".mat") else None,
+                   decimal=sel.decimal)
     u = log.column(sel.input)
     y = log.column(sel.output)
     if u.size != y.size:
         raise DataError(f"columns '{sel.input}' ({u.size} samples) and '{sel.output}' ({y.size}) "
                         "differ in length", source=src, field=sel.output)
+    conversion = None
     if sel.dt is not None:
         t = np.arange(u.size) * sel.dt
     else:
         if sel.time is None:
             raise DataError("give a time column (--time) or a sample time (--dt)", source=src)
-        t = log.column(sel.time)
+        t, conversion = log.time_seconds(sel.time, sel.time_unit)
         if t.size != u.size:
             raise DataError(f"time column '{sel.time}' has {t.size} samples, the signals {u.size}",
                             source=src, field=sel.time)
@@ -131,6 +134,12 @@ def read_record(path: str | Path, sel: LogSelection, *, warn_units: bool = True)
     info = {"path": src, "sha256": sha256_file(path), "columns": {"time": sel.time,
             "input": sel.input, "output": sel.output}, "range": list(sel.t_range) if sel.t_range else None,
             "detrend": sel.detrend, "n_samples": int(t.size)}
+    if conversion is not None:
+        info["time_unit"] = conversion["unit"]
+        if conversion["divisor"] != 1.0:
+            info["time_conversion"] = (f"{src}: column '{conversion['column']}' converted from "
+                                       f"{conversion['unit']} to s (divided by "
+                                       f"{conversion['divisor']:g})")
     return t, u, y, sig_in, sig_out, info
 
 
@@ -209,7 +218,9 @@ def identify_file(log_path: Path, output: Path, sel: LogSelection, *, structure:
     model = res.model.replace(name=Path(output).stem)
     save(model, output, identification=block,
          description=f"Identified from {log_path} ({structure}, focus {focus})",
-         prov=provenance([log_path] + ([validation] if validation else []), command))
+         prov=provenance([log_path] + ([validation] if validation else []), command,
+                         conversions=[i["time_conversion"] for i in (info, val_info or {})
+                                      if "time_conversion" in i]))
     if plot_dir is not None:
         from ..report.ident_figures import identification_figures
 

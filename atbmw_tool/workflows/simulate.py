@@ -6,7 +6,7 @@ writes its outputs atomically.
 
 from __future__ import annotations
 from pathlib import Path
-from ..errors import AtbmwError, DataError, ExpressionError
+from ..errors import AtbmwError, DataError, ExpressionError, SimulationError
 from ..io.atomic import check_output_path
 from ..io.convert import load, provenance, save
 
@@ -44,7 +44,7 @@ def _reference(reference: str, *, actuator, duration, dt, unit=None):
         t, r = scenario(reference, duration=duration, dt=dt, actuator=actuator)
         return t, r, None
     log = read_log(reference)
-    t = log.column("t")
+    t, _ = log.time_seconds("t")
     r = log.column("r")
     if unit is not None and log.unit("r") and log.unit("r") != unit:
         raise DataError(f"reference column 'r' has unit '{log.unit('r')}', the plant output unit "
@@ -83,7 +83,7 @@ def _disturbance_arg(text: str | None, t_ref):
         path, col = file_col
         log = read_log(path)
         d = log.column(col or "d")
-        t = log.column("t")
+        t, _ = log.time_seconds("t")
         import numpy as np
 
         return (lambda tt: np.interp(tt, t, d)), path
@@ -97,17 +97,40 @@ def simulate_file(controller_path: Path, plant_path: Path, reference: str, outpu
                   actuator: str | None = None, disturbance: str | None = None,
                   quantization: float | None = None, noise_std: float = 0.0, seed: int | None = None,
                   u_limits: tuple[float, float] | None = None, duration: float | None = None,
-                  dt: float = 1e-3, mode: str = "discrete", command: str | None = None):
-    """Simulate a controller spec on a plant spec and write the Parquet log."""
+                  dt: float | None = None, mode: str = "discrete", command: str | None = None,
+                  allow_unstable: bool = False):
+    """Simulate a controller spec on a plant spec and write the log (.parquet or .csv).
+
+    ``dt`` defaults to the controller's sample time. On an LTI plant the closed-loop poles
+    come first: an unstable loop is refused (nothing written) unless ``allow_unstable``,
+    and then simulated with a warning. A nonlinear plant's run whose state leaves the
+    documented bound (:data:`atbmw_tool.simulation.stability.STATE_BOUND`) is refused.
+    """
     from ..io.convert import load_plant, sha256_file
-    from ..io.logs import write_log
+    from ..io.logs import check_log_path, write_log
     from ..simulation.engine import simulate
+    from ..simulation.stability import check_state_bound, closed_loop_stability
 
     check_output_path(output)
+    check_log_path(output)
     ctrl = load(controller_path, expect=("uie_lqg", "lqg", "pid"))
     plant = load_plant(plant_path)
     check_controller_units(controller_path, plant_path, plant)
     from ..simulation.engine import plant_units
+    from ..models import StateSpaceModel
+
+    if dt is None:
+        dt = float(getattr(ctrl, "dt", 1e-3))
+    lti = isinstance(plant, StateSpaceModel)
+    if lti and not allow_unstable:
+        try:
+            loop = closed_loop_stability(ctrl, plant, dt=dt, mode=mode)
+        except AtbmwError as exc:
+            raise exc.with_context(source=str(plant_path)) from None
+        if not loop.stable:
+            raise SimulationError(f"{loop.message}; nothing was simulated",
+                                  source=str(controller_path),
+                                  hint=f"on {plant_path}; pass --allow-unstable to run it anyway")
 
     u_unit, y_unit = plant_units(plant)
     t, r, ref_src = _reference(reference, actuator=actuator, duration=duration, dt=dt, unit=y_unit)
@@ -121,6 +144,8 @@ def simulate_file(controller_path: Path, plant_path: Path, reference: str, outpu
         about_plant = exc.field and (exc.field.endswith(".unit") or exc.field in ("A", "B", "C", "D"))
         src = plant_path if about_plant else None
         raise exc.with_context(source=str(src) if src else None) from None
+    if not lti:
+        check_state_bound(res.t, res.plant_states, names=tuple(getattr(plant, "state_names", ())))
 
     d_unit = getattr(plant, "force_unit", u_unit)
     units = {"t": "s", "r": y_unit, "y": y_unit, "y_meas": y_unit, "u": u_unit, "u_c": u_unit,
@@ -170,7 +195,7 @@ def nrte_files(run_I: Path, run_II: Path) -> dict:
     from ..simulation.metrics import alpha_I, alpha_II, nrte, tracking_metrics
 
     a, b = read_log(run_I), read_log(run_II)
-    ta, tb = a.column("t"), b.column("t")
+    ta, tb = a.time_seconds("t")[0], b.time_seconds("t")[0]
     if ta.size != tb.size or not np.allclose(ta, tb, rtol=0, atol=1e-9):
         raise DataError("the two runs are not on the same time grid", source=str(run_II), field="t",
                         hint="simulate both with the same reference, duration and dt")
