@@ -50,17 +50,30 @@ def _fmt(v):
 @app.command()
 @boundary
 def check(
-    controller: Annotated[Path, typer.Argument(help="Controller spec.")],
+    controller: Annotated[Path, typer.Argument(help="Controller spec (uie_lqg, lqg or pid).")],
     plant: Annotated[Path, typer.Option("--plant", "-p", help="Actual plant (model spec).")],
+    min_phase_margin: Annotated[float, typer.Option("--min-phase-margin", help="Gate [deg].")] = 30.0,
+    min_gain_margin: Annotated[float, typer.Option(
+        "--min-gain-margin", help="Gate [dB], upwards and downwards.")] = 6.0,
+    max_sensitivity: Annotated[float, typer.Option("--max-sensitivity", help="Gate on Ms.")] = 2.0,
+    min_delay_margin: Annotated[Optional[float], typer.Option(
+        "--min-delay-margin", help="Gate [s] (default: twice the spec's dt).")] = None,
 ):
-    """Check a controller against an actual plant: closed-loop poles and small gain (A.16).
+    """Check a controller against an actual plant: closed-loop poles, practical gates
+    (phase margin, two-sided gain margin, Ms, delay margin) and small gain (A.16).
 
-    Exit 0 when the check holds, 1 when it does not.
+    Exit 0 when everything holds, 1 naming what failed. (A.16) fails the check only where
+    M(s) is stable; elsewhere its violation is a warning.
     """
-    res = wf_design.check_file(controller, plant)
+    from ..design.loop_check import CheckGates
+
+    gates = CheckGates(min_phase_margin=min_phase_margin, min_gain_margin=min_gain_margin,
+                       max_sensitivity=max_sensitivity, min_delay_margin=min_delay_margin)
+    res = wf_design.check_file(controller, plant, gates)
     typer.echo(res.message)
     if not res.success:
-        raise CheckFailed("robustness check does not hold", source=str(controller),
+        failed = res.failed
+        raise CheckFailed(f"check fails: {', '.join(failed)}", source=str(controller),
                           hint=f"against {plant}")
 
 

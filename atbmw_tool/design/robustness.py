@@ -10,7 +10,12 @@ from scipy.optimize import minimize_scalar
 from ..errors import DesignError
 from ..models import LTISystem, StateSpaceModel, evaluate_transfer
 
-__all__ = ["closed_loop", "check_robustness", "RobustnessResult", "check_units"]
+__all__ = ["closed_loop", "check_robustness", "RobustnessResult", "check_units", "mismatch_poles",
+           "CANCEL_TOLERANCE"]
+
+#: A pole of ``M = P/P_n - 1`` and a zero within this distance (relative to ``max(1, |p|)``)
+#: cancel: the minimal realization of M keeps neither.
+CANCEL_TOLERANCE = 1e-6
 
 
 def check_units(nominal: StateSpaceModel, plant: StateSpaceModel) -> None:
@@ -78,8 +83,9 @@ class RobustnessResult:
     worst_frequency : float
         Frequency (rad/s) of that minimum, refined between grid points.
     m_stable : bool
-        Whether ``M(s) = P/P_n - 1`` is stable. The small-gain theorem assumes it; when it
-        is not, the pole check is the authoritative answer.
+        Whether ``M(s) = P/P_n - 1`` is stable, judged on its minimal realization (poles
+        that plant and model share cancel; see :func:`mismatch_poles`). The small-gain
+        theorem assumes it; when it is not, the pole check is the authoritative answer.
     frequencies, m_magnitude, bound : arrays
         The grid and the two curves of (A.16), for plotting.
     """
@@ -129,6 +135,69 @@ def _curves(controller, plant, w):
     return np.abs(M), bound
 
 
+def _tf(model: StateSpaceModel) -> tuple[np.ndarray, np.ndarray]:
+    from scipy.signal import ss2tf
+
+    D = model.D if model.D is not None else np.zeros((1, 1))
+    num, den = ss2tf(model.A, model.B, model.C, D)
+    num = np.trim_zeros(np.atleast_1d(num[0]), "f")
+    return (num if num.size else np.zeros(1)), np.atleast_1d(den)
+
+
+def _cancel(poles: np.ndarray, zeros: np.ndarray, tol: float) -> np.ndarray:
+    """``poles`` without those matched one to one by a zero within ``tol * max(1, |p|)``."""
+    left = list(zeros)
+    kept = []
+    for p in poles:
+        if left:
+            d = np.abs(np.asarray(left) - p)
+            j = int(np.argmin(d))
+            if d[j] <= tol * max(1.0, abs(p)):
+                left.pop(j)
+                continue
+        kept.append(p)
+    return np.array(kept, dtype=complex)
+
+
+def mismatch_poles(nominal: StateSpaceModel, plant: StateSpaceModel, *,
+                   tol: float = CANCEL_TOLERANCE) -> np.ndarray:
+    """Poles of the minimal realization of ``M(s) = P(s)/P_n(s) - 1``.
+
+    With ``P = n_P/d_P`` and ``P_n = n_N/d_N``, ``M = (n_P d_N - n_N d_P) / (d_P n_N)``; a
+    pole shared by plant and model (an integrator in both) is a root of the numerator too
+    and cancels, and so does every common factor (:data:`CANCEL_TOLERANCE`).
+
+    Parameters
+    ----------
+    nominal, plant : StateSpaceModel
+        SISO, continuous time.
+    tol : float
+        Relative distance under which a pole and a zero cancel.
+
+    Returns
+    -------
+    (k,) complex array
+
+    Examples
+    --------
+    >>> from atbmw_tool.models import StateSpaceModel
+    >>> nominal = StateSpaceModel(A=[[0.0, 1.0], [0.0, -50.0]], B=[[0.0], [2000.0]], C=[[1.0, 0.0]])
+    >>> # the same integrating actuator behind a 1/(0.003 s + 1) lag: M = lag - 1, stable
+    >>> plant = StateSpaceModel(A=[[0.0, 1.0, 0.0], [0.0, -50.0, 2000.0], [0.0, 0.0, -1 / 0.003]],
+    ...                         B=[[0.0], [0.0], [1 / 0.003]], C=[[1.0, 0.0, 0.0]])
+    >>> mismatch_poles(nominal, plant).real.round(2).tolist()
+    [-333.33]
+    """
+    nP, dP = _tf(plant)
+    nN, dN = _tf(nominal)
+    num = np.polysub(np.polymul(nP, dN), np.polymul(nN, dP))
+    den = np.polymul(dP, nN)
+    num = np.trim_zeros(num, "f")
+    zeros = np.roots(num) if num.size > 1 else np.zeros(0, complex)
+    poles = np.roots(den) if den.size > 1 else np.zeros(0, complex)
+    return _cancel(poles, zeros, tol)
+
+
 def check_robustness(controller, plant: StateSpaceModel, *, w_min: float = 1e-3,
                      w_max: float = 1e4, n_points: int = 4000) -> RobustnessResult:
     """Closed-loop stability on ``plant`` and the small-gain condition (A.14)-(A.16).
@@ -165,11 +234,7 @@ def check_robustness(controller, plant: StateSpaceModel, *, w_min: float = 1e-3,
                               bounds=(lo, hi), method="bounded", options={"xatol": 1e-10})
         if res.success and res.fun < margin:
             worst_w, margin = 10 ** res.x, float(res.fun)
-    # M = (P - Pn)/Pn: its poles are the poles of P and the zeros of Pn.
-    from ..linalg import transmission_zeros
-
-    zeros_pn = transmission_zeros(nom.A, nom.B, nom.C, nom.D)
-    m_poles = np.concatenate([np.linalg.eigvals(plant.A), zeros_pn])
+    m_poles = mismatch_poles(nom, plant)
     return RobustnessResult(stable=stable, closed_loop_poles=poles,
                             small_gain_holds=bool(margin > 0), margin=margin,
                             worst_frequency=float(worst_w), m_stable=bool(np.all(m_poles.real < 0)),

@@ -49,14 +49,28 @@ def design_file(model_path: Path, output: Path, config_path: Path | None = None,
     return ctrl
 
 
-def check_file(controller_path: Path, plant_path: Path):
-    """Robustness of a controller spec on a plant spec; returns the result."""
-    ctrl = load(controller_path, expect=("uie_lqg", "lqg"))
+def check_file(controller_path: Path, plant_path: Path, gates=None):
+    """Stability, practical gates and (A.16) of a controller spec (any kind) on a plant spec.
+
+    Returns a :class:`~atbmw_tool.design.loop_check.LoopCheck`; its ``warnings`` are emitted
+    as :class:`~atbmw_tool.errors.AtbmwWarning` (one line each in the CLI).
+    """
+    import warnings
+
+    from ..design.loop_check import check_loop
+    from ..errors import AtbmwWarning
+    from .simulate import check_controller_units
+
+    ctrl = load(controller_path, expect=("uie_lqg", "lqg", "pid"))
     plant = load(plant_path, expect=("state_space",))
+    check_controller_units(controller_path, plant_path, plant)
     try:
-        return ctrl.check_against(plant)
+        res = check_loop(ctrl, plant, gates=gates)
     except AtbmwError as exc:
         raise exc.with_context(source=str(plant_path)) from None
+    for w in res.warnings:
+        warnings.warn(w, AtbmwWarning, stacklevel=2)
+    return res
 
 
 def write_schemas(output: Path) -> list[Path]:
