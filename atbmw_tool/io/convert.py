@@ -87,9 +87,78 @@ def provenance(inputs: list[str | Path] = (), command: str | None = None,
     return out
 
 
-def validation_message(exc: pydantic.ValidationError) -> tuple[str, str]:
-    """``(field.path, message)`` of the first error, with a count of the others."""
+def _fields_at(cls, path) -> list[str]:
+    """The field names of the (nested) pydantic model reached from ``cls`` along ``path``."""
+    import typing
+
+    current = [cls]
+    for key in path:
+        nxt = []
+        for c in current:
+            if isinstance(key, int):
+                # a list element: the list's item types
+                nxt += [a for a in typing.get_args(c) if isinstance(a, type)] if not (
+                    isinstance(c, type) and issubclass(c, pydantic.BaseModel)) else [c]
+                continue
+            f = getattr(c, "model_fields", {}).get(key) if isinstance(c, type) else None
+            if f is not None:
+                nxt += _model_types(f.annotation)
+        current = nxt
+    names: list[str] = []
+    for c in current:
+        if isinstance(c, type) and issubclass(c, pydantic.BaseModel):
+            names += [n for n in c.model_fields if n not in names]
+    return names
+
+
+def _model_types(annotation) -> list:
+    """The pydantic model classes inside an annotation (Optional, Union, list[...])."""
+    import typing
+
+    if isinstance(annotation, type) and issubclass(annotation, pydantic.BaseModel):
+        return [annotation]
+    out = []
+    for a in typing.get_args(annotation):
+        out += _model_types(a)
+    return out
+
+
+def did_you_mean(key: str, candidates) -> str:
+    """`` (did you mean `q`?)`` for the closest candidate (difflib), or ``""``.
+
+    Parameters
+    ----------
+    key : str
+        The unknown key.
+    candidates : iterable of str
+        The keys allowed there.
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> did_you_mean("qn_", ["qn", "rn"])
+    ' (did you mean `qn`?)'
+    >>> did_you_mean("zzz", ["qn", "rn"])
+    ''
+    """
+    import difflib
+
+    best = difflib.get_close_matches(str(key), list(candidates), n=1, cutoff=0.6)
+    return f" (did you mean `{best[0]}`?)" if best else ""
+
+
+def validation_message(exc: pydantic.ValidationError, cls=None) -> tuple[str, str]:
+    """``(field.path, message)`` of the first error, with a count of the others.
+
+    With the spec class ``cls``, an unknown key gets the closest allowed key as a
+    suggestion ("did you mean `tau`?").
+    """
     errs = exc.errors()
+    # A misspelt key also makes the real one "missing": name the misspelling first.
+    errs = sorted(errs, key=lambda x: x["type"] != "extra_forbidden")
     e = errs[0]
     # Drop pydantic's union-member tags ('constrained-float', 'list[...]'): not field names.
     loc = ".".join(str(x) for x in e["loc"]
@@ -99,6 +168,9 @@ def validation_message(exc: pydantic.ValidationError) -> tuple[str, str]:
         msg = msg[len("Value error, "):]
     if e["type"] == "extra_forbidden":
         msg = "unknown key (not part of this spec)"
+        if cls is not None and e["loc"]:
+            msg = "unknown key" + (did_you_mean(e["loc"][-1], _fields_at(cls, e["loc"][:-1]))
+                                   or " (not part of this spec)")
     elif e["type"] == "literal_error" and e["loc"] and e["loc"][-1] == "schema_version":
         msg = f"unsupported schema_version {e.get('input')!r}; this tool reads schema_version 1"
     if len(errs) > 1:
@@ -110,7 +182,7 @@ def _validate(cls, data: dict, source: str | None):
     try:
         return cls.model_validate(data)
     except pydantic.ValidationError as exc:
-        loc, msg = validation_message(exc)
+        loc, msg = validation_message(exc, cls)
         raise SpecError(msg, source=source, field=loc or None) from None
 
 
