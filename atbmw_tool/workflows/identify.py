@@ -221,6 +221,10 @@ def identify_file(log_path: Path, output: Path, sel: LogSelection, *, structure:
          prov=provenance([log_path] + ([validation] if validation else []), command,
                          conversions=[i["time_conversion"] for i in (info, val_info or {})
                                       if "time_conversion" in i]))
+    from ..identification.hints import identification_hints
+
+    for hint in identification_hints(t, u, y, np.linalg.eigvals(res.model.A), res.fit):
+        warnings.warn(f"hint: {hint}", AtbmwWarning, stacklevel=2)
     if plot_dir is not None:
         from ..report.ident_figures import identification_figures
 
