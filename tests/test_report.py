@@ -109,7 +109,7 @@ def _md_table(md: str, first_header: str) -> list[list[str]]:
 
 # ----------------------------------------------------------------- figures
 
-EXPECTED_COUNTS = {"tracking": 1, "rtd": 1, "d_e_hat": 1, "u_c": 1, "bode": 3, "small_gain": 2}
+EXPECTED_COUNTS = {"tracking": 1, "u": 1, "rtd": 1, "d_e_hat": 1, "u_c": 1, "bode": 3, "small_gain": 2}
 
 
 def test_every_expected_figure_is_written(report):

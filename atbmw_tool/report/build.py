@@ -50,6 +50,7 @@ from .html import esc, href, page, render_block, render_blocks
 from .results import ControllerMetrics, PairMetrics, ReportResult, RunMetrics
 from .runs import (REQUIRED_COLUMNS, disambiguate_labels, file_sha256, load_controller, load_run,
                    pair_runs, ref_groups)
+from .styles import run_styles
 from .sections import (ReportContext, controller_numbers, margins_section, provenance_section,
                        tracking_section, unmodelled_section)
 from .tables import Bullets, Heading, Paragraph, csv_table, to_markdown
@@ -132,6 +133,7 @@ def build_report(runs: list[Path], out_dir: Path, *, controllers: list[Path] = (
         by_sha.setdefault(c.sha256, c)
 
     ctx = ReportContext(fig_dir=out / "figures")
+    ctx.styles, ctx.colours = run_styles(loaded, ctrls)
     pairs = pair_runs(loaded, by_sha, ctx.notes)
     ctx.blocks += [Heading(title, 1), Paragraph(
         f"{len(loaded)} run(s), {len(pairs)} pair(s) with/without un-modelled dynamics, "

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .figures import _plt, save_figure
+from .figures import _plt, legend_outside, save_figure
 
 __all__ = ["identification_figures"]
 
@@ -28,7 +28,7 @@ def identification_figures(res, t, u, y, out_dir: Path, validation=None) -> list
         ax.set_title(f"{label} data")
         ax.set_xlabel("time [s]")
         ax.set_ylabel(f"{res.model.output.name} [{unit}]")
-        ax.legend(loc="best", fontsize=8)
+        legend_outside(ax)
         ax.grid(alpha=0.3)
     paths = [save_figure(fig, Path(out_dir) / "fit.png")]
     rt = res.residual_tests
@@ -40,7 +40,7 @@ def identification_figures(res, t, u, y, out_dir: Path, validation=None) -> list
                    label=f"{rt.confidence * 100:.0f} % band ({'pass' if passed else 'FAIL'})")
         ax.set_xlabel("lag [samples]")
         ax.set_ylabel("correlation [-]")
-        ax.legend(loc="best", fontsize=8)
+        legend_outside(ax)
         ax.grid(alpha=0.3)
     a1.set_title("residual tests")
     paths.append(save_figure(fig, Path(out_dir) / "residuals.png"))

@@ -18,11 +18,12 @@ from ..simulation.metrics import alpha_I, alpha_II, nrte, rtd, tracking_metrics
 from . import figures as F
 from .results import ControllerMetrics, PairMetrics, RunMetrics
 from .runs import ControllerInput, Run, _meta_str
+from .styles import u_limits
 from .tables import (NA, Bullets, Code, Figure, Heading, Paragraph, Table, fmt, fmt_at)
 
 #: Kinds of controller that the small-gain test (A.16) applies to.
 _OBSERVER_KINDS = ("uie_lqg", "lqg")
-FIGURE_KINDS = ("tracking", "rtd", "d_e_hat", "u_c", "bode", "small_gain")
+FIGURE_KINDS = ("tracking", "u", "rtd", "d_e_hat", "u_c", "bode", "small_gain")
 
 
 class _Names:
@@ -92,20 +93,22 @@ def controller_numbers(c: ControllerInput, plant_model, plant_path: Path):
     return m, rob
 
 
-def _controller_section(c: ControllerInput, m, rob, plant_path: Path, fig_dir: Path, names: _Names):
+def _controller_section(c: ControllerInput, m, rob, plant_path: Path, fig_dir: Path, names: _Names,
+                        colour: str = "C0"):
     """The figures and the table row of one controller's margins."""
     figs = []
     pname = plant_path.stem
-    title = f"{c.name} ({c.kind}) on {pname}"
+    title = F.curve_label(c.kind, pname)  # figures name no files; the caption does
+    caption = f"{c.name} ({c.kind}) on {pname}"
     name = names.take("bode", c.name, pname)
     with F.report_style():
-        F.bode_margins(m, fig_dir / name, title=title)
-    figs.append(("bode", name, f"Bode plot of the loop broken at the plant input, {title}, "
+        F.bode_margins(m, fig_dir / name, title=title, colour=colour)
+    figs.append(("bode", name, f"Bode plot of the loop broken at the plant input, {caption}, "
                                "with the gain and phase margins marked."))
     if rob is not None:
         name = names.take("small_gain", c.name, pname)
         F.small_gain_figure(rob, fig_dir / name, title=f"Small-gain test (A.16), {title}")
-        figs.append(("small_gain", name, f"Small-gain test (A.16), {title}: |M(jw)| against "
+        figs.append(("small_gain", name, f"Small-gain test (A.16), {caption}: |M(jw)| against "
                                          "|1 + 1/(H P_n)|, worst frequency marked."))
     row = ControllerMetrics(
         controller=c.name, kind=c.kind, plant=pname, gain_margin_db=m.gain_margin_db,
@@ -211,6 +214,13 @@ class ReportContext:
     notes: list = field(default_factory=list)
     names: _Names = field(default_factory=_Names)
     figures: dict = field(default_factory=lambda: {k: [] for k in FIGURE_KINDS})
+    #: id(run) -> (label, line style) and controller key -> colour (report.styles.run_styles)
+    styles: dict = field(default_factory=dict)
+    colours: dict = field(default_factory=dict)
+
+    def style(self, run: Run) -> tuple[str, dict]:
+        """A run's label ("UIE-LQG · B Cat II") and line properties."""
+        return self.styles.get(id(run), (run.label, {}))
 
     def figure(self, kind: str, name: str, caption: str, alt: str) -> None:
         """Record a figure written as ``fig_dir/name`` and add it to the page."""
@@ -230,12 +240,13 @@ def tracking_section(ctx: ReportContext, runs: list[Run], groups: list) -> list[
         name = ctx.names.take("tracking", _ref_slug(g.reference), g.actuator or "")
         F.tracking_figure(
             ctx.fig_dir / name, references=_distinct_references(g.runs),
-            outputs=[F.Curve(f"y(t): {r.label} ({r.controller_name} on {r.plant_name})", r.t, r.y)
-                     for r in g.runs],
-            errors=[F.Curve(f"e(t): {r.label}", r.t, r.y - r.r) for r in g.runs],
+            outputs=[F.Curve(f"y(t): {ctx.style(r)[0]}", r.t, r.y, ctx.style(r)[1]) for r in g.runs],
+            errors=[F.Curve(f"e(t): {ctx.style(r)[0]}", r.t, r.y - r.r, ctx.style(r)[1])
+                    for r in g.runs],
             t_unit=g.t_unit, y_unit=g.y_unit, title=f"Tracking, {g.title}")
         ctx.figure("tracking", name, f"Tracking, {g.title}: r(t) and y(t) "
                    f"[{g.y_unit or NA}] against t [{g.t_unit or NA}].", alt=f"tracking {g.title}")
+        _control_figure(ctx, g)
     rows = []
     for run in runs:
         m = tracking_metrics(run.t, run.y, run.r)
@@ -252,6 +263,18 @@ def tracking_section(ctx: ReportContext, runs: list[Run], groups: list) -> list[
         caption="Tracking error norms per run (e = y - r; IAE by the rectangle rule).",
         code_columns=frozenset({0}), numeric_columns=frozenset({6, 7, 8})))
     return rows
+
+
+def _control_figure(ctx: ReportContext, g) -> None:
+    """u(t) of every run of a reference group, against the saturation limits it ran with."""
+    name = ctx.names.take("u", _ref_slug(g.reference), g.actuator or "")
+    F.control_figure(
+        ctx.fig_dir / name, curves=[F.Curve(f"u(t): {ctx.style(r)[0]}", r.t, r.columns["u"],
+                                            ctx.style(r)[1]) for r in g.runs],
+        limits=[u_limits(r) for r in g.runs], t_unit=g.t_unit,
+        unit=_unit_label([r.units.get("u") for r in g.runs]), title=f"Control effort, {g.title}")
+    ctx.figure("u", name, f"Control effort u(t), {g.title}, against the saturation limits each "
+               "run was simulated with.", alt=f"control effort {g.title}")
 
 
 _PAIRING_TEXT = (
@@ -297,8 +320,11 @@ def _rtd_figure(ctx: ReportContext, g, pairs: list) -> None:
     if not gp:
         return
     name = ctx.names.take("rtd", _ref_slug(g.reference), g.actuator or "")
-    curves = [F.Curve(f"{p.g1.controller_name}: {p.g2.label} - {p.g1.label}", p.g1.t,
-                      rtd(p.g2.y, p.g1.y)) for p in gp]
+    curves = [F.Curve(f"{F.kind_label(p.g1.controller_kind)}: "
+                      f"{F.plant_label(_meta_str(p.g2.meta, 'plant', 'path'))} - "
+                      f"{F.plant_label(_meta_str(p.g1.meta, 'plant', 'path'))}", p.g1.t,
+                      rtd(p.g2.y, p.g1.y), {"color": ctx.style(p.g1)[1].get("color", "C0")})
+              for p in gp]
     F.signals_figure(ctx.fig_dir / name, curves=curves, t_unit=g.t_unit,
                      quantity="RTD(t) = y_with - y_without", unit=g.y_unit,
                      title=f"Relative tracking deviation, {g.title}")
@@ -318,8 +344,8 @@ def _uie_figures(ctx: ReportContext, g) -> None:
         mixed = len({u for u in units if u}) > 1
         curves = []
         for r, u in zip(have, units):
-            label = f"{r.controller_name}, {_short_role(r.role)}: {r.label}" + (f" [{u}]" if mixed else "")
-            curves.append(F.Curve(label, r.t, r.columns[col]))
+            label = f"{ctx.style(r)[0]}, {_short_role(r.role)}" + (f" [{u}]" if mixed else "")
+            curves.append(F.Curve(label, r.t, r.columns[col], ctx.style(r)[1]))
         name = ctx.names.take(col, _ref_slug(g.reference), g.actuator or "")
         What = f"{what[0].upper()}{what[1:]}"
         F.signals_figure(ctx.fig_dir / name, curves=curves, t_unit=g.t_unit,
@@ -368,7 +394,8 @@ def margins_section(ctx: ReportContext, ctrls: list[ControllerInput], plant: Pat
     rows, fig_blocks = [], []
     for c in ctrls:
         m, rob = numbers[id(c)]
-        row, figs = _controller_section(c, m, rob, Path(plant), ctx.fig_dir, ctx.names)
+        row, figs = _controller_section(c, m, rob, Path(plant), ctx.fig_dir, ctx.names,
+                                        ctx.colours.get(c.sha256, "C0"))
         rows.append(row)
         for kind, fname, caption in figs:
             ctx.figures[kind].append(ctx.fig_dir / fname)
