@@ -56,7 +56,8 @@ class LoopStability:
         s = self.worst
         where = f"s = {s.real:.4g}{'' if abs(s.imag) < 1e-12 else f' ± {abs(s.imag):.4g}j'} rad/s"
         if self.dt is not None:
-            z = np.exp(s * self.dt)
+            with np.errstate(all="ignore"):
+                z = np.exp(s * self.dt)
             where += f", |z| = {abs(z):.6g} at dt = {self.dt:g} s"
         state = "stable" if self.stable else "UNSTABLE"
         return f"closed loop {state}: least stable pole at {where}"
@@ -98,14 +99,16 @@ def closed_loop_stability(controller, plant: StateSpaceModel, *, dt: float = 1e-
     >>> closed_loop_stability(PidController(K_P=0.5, K_I=0.0, K_D=0.0, N=0.0), plant).stable
     False
     """
-    if mode == "discrete":
-        k = controller.as_lti(dt)
-        Ad, Bd = zoh(plant.A, plant.B, dt)
-        with np.errstate(over="ignore", invalid="ignore"):
+    # A plant fast enough to overflow the one-sample transition is reported, not warned about.
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        if mode == "discrete":
+            k = controller.as_lti(dt)
+            Ad, Bd = zoh(plant.A, plant.B, dt)
             A = _loop_matrix(k, Ad, Bd, plant.C)
-    else:
-        k = controller.as_lti(None)
-        A = _loop_matrix(k, plant.A, plant.B, plant.C)
+        else:
+            k = controller.as_lti(None)
+            A = _loop_matrix(k, plant.A, plant.B, plant.C)
     if not np.all(np.isfinite(A)):
         # The one-sample transition overflows: as unstable as a loop gets.
         worst = complex(np.max(np.linalg.eigvals(plant.A).real)) if np.isfinite(plant.A).all() \
