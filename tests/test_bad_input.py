@@ -332,9 +332,12 @@ CASES = [
     C("simulate-u-limits-reversed", lambda c: ["simulate", c.fx.ctrl, "--plant", B_CATII, "-r", "step",
                                                "--u-limits", "5", "-5", "-o", c.out],
       r"u_limits must be two finite numbers", out="out.parquet"),
+    # issue 11: the closed-loop poles come first, so the message names the unstable pole
     C("simulate-plant-1e15-blows-up", lambda c: ["simulate", c.fx.ctrl, "--plant", c.text(
-        "p.yaml", _huge_plant(B_CATII.read_text())), "-r", "step", "--duration", "1", "-o", c.out],
-      r"overflow|blew up|diverge|non-finite|not finite", out="out.parquet"),
+        "p.yaml", _huge_plant(B_CATII.read_text()), blame=False), "-r", "step", "--duration", "1",
+                                                 "-o", c.out],
+      r"closed loop UNSTABLE: least stable pole at s = 3\.162e\+07 rad/s.*--allow-unstable",
+      out="out.parquet"),
     C("simulate-duration-too-large", lambda c: ["simulate", c.fx.ctrl, "--plant", B_CATII, "-r", "step",
                                                 "--duration", "1e9", "-o", c.out], r"duration",
       out="out.parquet"),
@@ -503,7 +506,87 @@ CASES = [
     C("replay-output-is-a-directory", lambda c: ["replay", c.fx.ctrl, c.fx.run, "-o",
                                                  c.bad(_mkdir(c.work / "replay.parquet"))],
       r"output path is a directory", out=None),
+
+    # --- issue 11: time units, column units, formats, CSV dialect, unstable loops, dt, check
+    C("identify-unknown-time-unit", lambda c: ["identify", c.csv("log.csv", _csv("t [h],u [V],y [mm]")),
+                                              "-o", c.out], r"t: unknown time unit 'h'.*ms"),
+    C("identify-time-unit-flag-conflict", lambda c: ["identify", c.csv("log.csv", _csv(
+        "t [ms],u [V],y [mm]", t_scale=1e3)), "--time-unit", "s", "-o", c.out],
+      r"records time unit 'ms' for 't', --time-unit says 's'"),
+    C("identify-time-unit-flag-unknown", lambda c: ["identify", c.csv("log.csv", _csv("t,u [V],y [mm]")),
+                                                    "--time-unit", "fortnight", "-o", c.out],
+      r"unknown time unit 'fortnight'"),
+    C("identify-parquet-name-and-metadata-disagree", lambda c: ["identify", c.bad(_unit_conflict_log(
+        c.work / "log.parquet")), "-o", c.out], r"column 'y \[mm\]' names unit 'mm' but the log's "
+                                                r"metadata records 'm'"),
+    C("identify-csv-name-and-metadata-disagree", lambda c: ["identify", c.csv(
+        "log.csv", '# atbmw units: {"y": "m"}\n' + _csv("t [s],u [V],y [mm]")), "-o", c.out],
+      r"names unit 'mm' but the log's metadata records 'm'"),
+    C("identify-csv-decimal-comma-refused", lambda c: ["identify", c.csv(
+        "log.csv", _csv("t [s];u [V];y [mm]", sep=";", decimal=",")), "-o", c.out],
+      r"non-number at row 0: '0,0'.*decimal comma.*--decimal ,"),
+    C("identify-csv-decimal-comma-with-comma-delimiter", lambda c: ["identify", c.csv(
+        "log.csv", _csv("t [s],u [V],y [mm]")), "--decimal", ",", "-o", c.out],
+      r"a decimal comma needs ';' or tab between the columns"),
+    C("identify-csv-bad-metadata-line", lambda c: ["identify", c.csv(
+        "log.csv", "# atbmw units: {oops\n" + _csv("t [s],u [V],y [mm]")), "-o", c.out],
+      r"metadata line 1 \('units'\) is not valid JSON"),
+    C("simulate-output-unknown-extension", lambda c: ["simulate", c.fx.ctrl, "--plant", B_CATII, "-r",
+                                                      "step", "-o", c.bad(c.out)],
+      r"cannot write a log as '\.txt' \(name the output \.parquet or \.csv\)", out="run.txt"),
+    C("simulate-output-no-extension", lambda c: ["simulate", c.fx.ctrl, "--plant", B_CATII, "-r",
+                                                 "step", "-o", c.bad(c.out)],
+      r"cannot write a log as '\(no extension\)'", out="run"),
+    C("simulate-unstable-loop-refused", lambda c: ["simulate", c.text("pid.yaml", UNSTABLE_PID), "--plant",
+                                                   B_CATII, "-r", "step", "-o", c.out],
+      r"closed loop UNSTABLE: least stable pole at s = 0\.647 rad/s, \|z\| = 1\.00065 at dt = "
+      r"0\.001 s; nothing was simulated.*--allow-unstable", out="out.parquet"),
+    C("simulate-unstable-loop-refused-csv", lambda c: ["simulate", c.text("pid.yaml", UNSTABLE_PID),
+                                                       "--plant", B_CATII, "-r", "step", "-o", c.out],
+      r"closed loop UNSTABLE", out="out.csv"),
+    C("design-dt-negative", lambda c: ["design", B_CATI, "--dt", "-0.001", "-o", c.out],
+      r"--dt: the sample time must be in \(0, 10\] s, got -0\.001"),
+    C("tune-pid-dt-zero", lambda c: ["tune-pid", B_CATI, "--dt", "0", "-o", c.out],
+      r"--dt: the sample time must be in \(0, 10\] s"),
+    C("simulate-controller-dt-zero", lambda c: ["simulate", c.text("c.yaml", c.fx.ctrl.read_text().replace(
+        "\ndt: 0.001\n", "\ndt: 0.0\n")), "--plant", B_CATII, "-r", "step", "-o", c.out],
+      r"dt: Input should be greater than 0", out="out.parquet"),
+    C("check-min-phase-margin-negative", lambda c: ["check", c.fx.ctrl, "--plant", B_CATII,
+                                                    "--min-phase-margin", "-5"],
+      r"--min-phase-margin: must be a finite number >= 0, got -5", out=None),
+    C("check-pid-plant-unit-differs", lambda c: ["check", c.fx.pid, "--plant", c.text(
+        "p.yaml", b_catii_in("unit: mm", "unit: m"))], r"output\.unit: plant output unit 'm' differs",
+      out=None),
+    C("design-config-typo-did-you-mean", lambda c: ["design", B_CATI, "-c", c.text(
+        "cfg.yaml", CONFIG.replace("rn: 1", "rnn: 1")), "-o", c.out],
+      r"kalman\.rnn: unknown key \(did you mean `rn`\?\)"),
+    C("design-model-typo-did-you-mean", lambda c: ["design", c.text("m.yaml", MODEL.replace(
+        "output:", "outptu:")), "-o", c.out], r"outptu: unknown key \(did you mean `output`\?\)"),
 ]
+
+
+#: A PI with a negative gain: its loop on B Cat II has a real pole at +0.647 rad/s.
+UNSTABLE_PID = """schema_version: 1
+kind: pid
+form: pi
+gains: {K_P: -1.0, K_I: 0.0, K_D: 0.0, N: 0.0}
+"""
+
+
+def _csv(header: str, *, sep: str = ",", decimal: str = ".", t_scale: float = 1.0) -> str:
+    rows = []
+    for t, u, y in zip(T[:200], U[:200], Y[:200]):
+        vals = [repr(float(t * t_scale)), repr(float(u)), repr(float(y))]
+        if decimal == ",":
+            vals = [v.replace(".", ",") for v in vals]
+        rows.append(sep.join(vals))
+    return header + "\n" + "\n".join(rows) + "\n"
+
+
+def _unit_conflict_log(path: Path) -> Path:
+    """A Parquet log whose column 'y [mm]' is recorded in its metadata as 'm'."""
+    write_log(path, {"t": T, "u [V]": U, "y [mm]": Y}, units={"t": "s", "y [mm]": "m"})
+    return path
 
 
 def _huge_plant(text: str) -> str:
