@@ -403,11 +403,13 @@ def test_check_certifies_with_a16_on_an_integrating_plant(tmp_path):
     res = check_loop(ctrl, near)
     assert res.robustness.m_stable
     assert "M(s) stable (a valid certificate)" in res.message
-    far = StateSpaceModel(A=[[0.0, 1.0], [0.0, -5.0]], B=[[0.0], [20000.0]], C=[[1.0, 0.0]])
-    res = check_loop(ctrl, far)
-    assert res.robustness.m_stable
-    if not res.robustness.small_gain_holds:
-        assert "small gain (A.16)" in res.failed and not res.success
+    assert res.success, res.message
+    # four times the gain: still stable, but (A.16) fails on a stable M(s) and so do the gates
+    hot = StateSpaceModel(A=[[0.0, 1.0], [0.0, -50.0]], B=[[0.0], [8000.0]], C=[[1.0, 0.0]])
+    res = check_loop(ctrl, hot)
+    assert res.stable and res.robustness.m_stable and not res.robustness.small_gain_holds
+    assert res.failed[-1] == "small gain (A.16)" and not res.success
+    assert res.failed[0].startswith("phase margin 15.26 deg")
 
 
 # ----------------------------------------------------------------- identify hints
