@@ -65,11 +65,9 @@ def check(
     Exit 0 when everything holds, 1 naming what failed. (A.16) fails the check only where
     M(s) is stable; elsewhere its violation is a warning.
     """
-    from ..design.loop_check import CheckGates
-
-    gates = CheckGates(min_phase_margin=min_phase_margin, min_gain_margin=min_gain_margin,
-                       max_sensitivity=max_sensitivity, min_delay_margin=min_delay_margin)
-    res = wf_design.check_file(controller, plant, gates)
+    res = wf_design.check_file(controller, plant, min_phase_margin=min_phase_margin,
+                               min_gain_margin=min_gain_margin, max_sensitivity=max_sensitivity,
+                               min_delay_margin=min_delay_margin)
     typer.echo(res.message)
     if not res.success:
         failed = res.failed

@@ -49,17 +49,24 @@ def design_file(model_path: Path, output: Path, config_path: Path | None = None,
     return ctrl
 
 
-def check_file(controller_path: Path, plant_path: Path, gates=None):
+def check_file(controller_path: Path, plant_path: Path, *, min_phase_margin: float = 30.0,
+               min_gain_margin: float = 6.0, max_sensitivity: float = 2.0,
+               min_delay_margin: float | None = None):
     """Stability, practical gates and (A.16) of a controller spec (any kind) on a plant spec.
 
-    Returns a :class:`~atbmw_tool.design.loop_check.LoopCheck`; its ``warnings`` are emitted
-    as :class:`~atbmw_tool.errors.AtbmwWarning` (one line each in the CLI).
+    The thresholds are those of :class:`~atbmw_tool.design.loop_check.CheckGates` (degrees,
+    dB both ways, Ms, seconds; ``min_delay_margin=None`` is twice the spec's ``dt``). Returns
+    a :class:`~atbmw_tool.design.loop_check.LoopCheck`; its ``warnings`` are emitted as
+    :class:`~atbmw_tool.errors.AtbmwWarning` (one line each in the CLI).
     """
     import warnings
 
-    from ..design.loop_check import check_loop
+    from ..design.loop_check import CheckGates, check_loop
     from ..errors import AtbmwWarning
     from .simulate import check_controller_units
+
+    gates = CheckGates(min_phase_margin=min_phase_margin, min_gain_margin=min_gain_margin,
+                       max_sensitivity=max_sensitivity, min_delay_margin=min_delay_margin)
 
     ctrl = load(controller_path, expect=("uie_lqg", "lqg", "pid"))
     plant = load(plant_path, expect=("state_space",))
