@@ -119,12 +119,17 @@ def test_check_exit_codes(tmp_path):
                   PAPER / "configs" / "table_II_B.yaml", "-o", ctrl).exit_code == 0
     r = invoke("check", ctrl, "--plant", PAPER / "models" / "B_catII.yaml")
     assert r.exit_code == 0 and "stable" in r.output and "holds" in r.output
-    # actuator O's Table II design violates (A.16) at low frequency on its Category II plant
+    # actuator O's Table II design violates (A.16) at low frequency on its Category II plant,
+    # where M(s) is unstable: no certificate either way, so a warning (issue 11), exit 0
     octrl = tmp_path / "o.yaml"
     invoke("design", PAPER / "models" / "O_catI.yaml", "-c", PAPER / "configs" / "table_II_O.yaml",
            "-o", octrl)
     r = invoke("check", octrl, "--plant", PAPER / "models" / "O_catII.yaml")
-    assert r.exit_code == 1 and "VIOLATED" in r.output and "error:" in r.output
+    assert r.exit_code == 0 and "VIOLATED" in r.output and "warning:" in r.output
+    assert "error:" not in r.output
+    # a practical gate that fails exits 1 naming it
+    r = invoke("check", octrl, "--plant", PAPER / "models" / "O_catII.yaml", "--min-phase-margin", "60")
+    assert r.exit_code == 1 and "check fails: phase margin 51.24 deg" in r.output
     # unit mismatch
     plant = tmp_path / "p.yaml"
     plant.write_text(MODEL.replace("unit: mm", "unit: m"))
