@@ -155,7 +155,7 @@ def warn_if_unstable(controller, plant, *, dt: float = 1e-3, mode: str = "discre
         return
     res = closed_loop_stability(controller, plant, dt=dt, mode=mode)
     if not res.stable:
-        warnings.warn(f"simulating an unstable loop: {res.message}", AtbmwWarning, stacklevel=3)
+        warnings.warn(f"simulating an unstable loop: {res.message}", AtbmwWarning, stacklevel=4)
 
 
 def check_state_bound(t, states, *, bound: float = STATE_BOUND,
