@@ -338,6 +338,48 @@ def _bandwidth(closed: LTISystem, w: np.ndarray) -> float:
 
 # ----------------------------------------------------------------- the function
 
+def _phase_crossovers(lp: _Loop, w, Lw, poles_L) -> tuple[np.ndarray, np.ndarray]:
+    """Every phase crossover ``(frequencies, gain margins as ratios)``, by frequency."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        # Im L / |L| = sin(arg L) = 0 with Re L < 0. Roots where the sign flips through a
+        # pole or zero (not a crossing) are discarded below.
+        sinphase = np.imag(Lw) / np.abs(Lw)
+
+        def fs(x):
+            v = lp(np.array([x]))[0]
+            return float(v.imag / abs(v))
+
+        wpc_all = _roots_on_grid(fs, w, np.where(np.isfinite(sinphase), sinphase, 0.0))
+    wpc, gms = [], []
+    for x in wpc_all:
+        v = lp(np.array([x]))[0]
+        if np.isfinite(v) and v.real < 0 and abs(v.imag) <= 1e-7 * abs(v) and abs(v) > 0:
+            wpc.append(x)
+            gms.append(1.0 / abs(v))
+    # A negative real DC gain is a phase crossover at w = 0 (as allmargin reports it);
+    # with a pole at the origin the DC gain is infinite (rounding would make it finite).
+    if lp.A.size == 0 or np.min(np.abs(poles_L)) > 1e-9 * max(1.0, np.max(np.abs(poles_L))):
+        L0 = siso_response(lp.A, lp.B, lp.C, lp.D, np.array([0.0]))[0]
+        if np.isfinite(L0) and L0.real < 0:
+            wpc.insert(0, 0.0)
+            gms.insert(0, -1.0 / L0.real)
+    return np.array(wpc, dtype=float), np.array(gms, dtype=float)
+
+
+def _peaks(lp: _Loop, w, Lw, stable: bool):
+    """``(Ms, w_Ms, Mt, w_Mt, bandwidth)``; infinite peaks (and nan) for an unstable loop."""
+    if not stable:
+        return float("inf"), float("nan"), float("inf"), float("nan"), float("nan")
+    with np.errstate(divide="ignore", invalid="ignore"):
+        Sfun = lambda x: np.abs(1.0 / (1.0 + lp(x)))  # noqa: E731
+        Tfun = lambda x: np.abs(lp(x) / (1.0 + lp(x)))  # noqa: E731
+        Sv, Tv = np.abs(1.0 / (1.0 + Lw)), np.abs(Lw / (1.0 + Lw))
+        Tv = np.where(np.isfinite(Tv), Tv, 1.0)  # at a loop pole T -> 1
+    Ms, w_ms = _peak(Sfun, w, Sv)
+    Mt, w_mt = _peak(Tfun, w, Tv)
+    return Ms, w_ms, Mt, w_mt, _bandwidth(lp.closed, w)
+
+
 def loop_margins(loop, *, plant: StateSpaceModel | None = None, w=None) -> MarginsResult:
     """Gain, phase and delay margins, sensitivity peaks and bandwidth of a SISO loop.
 
@@ -379,30 +421,7 @@ def loop_margins(loop, *, plant: StateSpaceModel | None = None, w=None) -> Margi
                              np.log(np.abs(Lw)))
         Lgc = lp(np.array(wgc)) if wgc else np.zeros(0, complex)
         pms = np.degrees(np.angle(-Lgc))
-        # Phase crossovers: Im L / |L| = sin(arg L) = 0 with Re L < 0. Roots where the
-        # sign flips through a pole or zero (not a crossing) are discarded below.
-        sinphase = np.imag(Lw) / np.abs(Lw)
-
-        def fs(x):
-            v = lp(np.array([x]))[0]
-            return float(v.imag / abs(v))
-
-        wpc_all = _roots_on_grid(fs, w, np.where(np.isfinite(sinphase), sinphase, 0.0))
-    wpc, gms = [], []
-    for x in wpc_all:
-        v = lp(np.array([x]))[0]
-        if np.isfinite(v) and v.real < 0 and abs(v.imag) <= 1e-7 * abs(v) and abs(v) > 0:
-            wpc.append(x)
-            gms.append(1.0 / abs(v))
-    # A negative real DC gain is a phase crossover at w = 0 (as allmargin reports it);
-    # with a pole at the origin the DC gain is infinite (rounding would make it finite).
-    if lp.A.size == 0 or np.min(np.abs(poles_L)) > 1e-9 * max(1.0, np.max(np.abs(poles_L))):
-        L0 = siso_response(lp.A, lp.B, lp.C, lp.D, np.array([0.0]))[0]
-        if np.isfinite(L0) and L0.real < 0:
-            wpc.insert(0, 0.0)
-            gms.insert(0, -1.0 / L0.real)
-    gms = np.array(gms, dtype=float)
-    wpc = np.array(wpc, dtype=float)
+    wpc, gms = _phase_crossovers(lp, w, Lw, poles_L)
     wgc = np.array(wgc, dtype=float)
 
     if gms.size:
@@ -427,18 +446,7 @@ def loop_margins(loop, *, plant: StateSpaceModel | None = None, w=None) -> Margi
     else:
         dm, w_dm = float("inf"), float("nan")
 
-    if stable:
-        with np.errstate(divide="ignore", invalid="ignore"):
-            Sfun = lambda x: np.abs(1.0 / (1.0 + lp(x)))  # noqa: E731
-            Tfun = lambda x: np.abs(lp(x) / (1.0 + lp(x)))  # noqa: E731
-            Sv, Tv = np.abs(1.0 / (1.0 + Lw)), np.abs(Lw / (1.0 + Lw))
-            Tv = np.where(np.isfinite(Tv), Tv, 1.0)  # at a loop pole T -> 1
-        Ms, w_ms = _peak(Sfun, w, Sv)
-        Mt, w_mt = _peak(Tfun, w, Tv)
-        bw = _bandwidth(lp.closed, w)
-    else:
-        Ms = Mt = float("inf")
-        w_ms = w_mt = bw = float("nan")
+    Ms, w_ms, Mt, w_mt, bw = _peaks(lp, w, Lw, stable)
 
     return MarginsResult(
         gain_margin=gm,
