@@ -54,9 +54,10 @@ def run_styles(runs: list, ctrls: list = ()) -> tuple[dict, dict]:
     colours = F.colour_map([_key(r) for r in runs] + [c.sha256 for c in ctrls])
     labels = {id(r): F.curve_label(r.controller_kind, _meta_str(r.meta, "plant", "path"))
               for r in runs}
+    base = dict(labels)
     for r in runs:  # two controllers of one kind on one plant: add the controller's name
-        if any(labels[id(o)] == labels[id(r)] and _key(o) != _key(r) for o in runs):
-            labels[id(r)] += f" ({r.controller_name.split(' (')[0]})"
+        if any(base[id(o)] == base[id(r)] and _key(o) != _key(r) for o in runs):
+            labels[id(r)] = f"{base[id(r)]} ({r.controller_name.split(' (')[0]})"
     plants: dict = {}
     styles = {}
     for r in runs:
