@@ -19,7 +19,8 @@ import numpy as np
 from ..errors import AtbmwWarning, SimulationFailure
 from ..models import StateSpaceModel, zoh
 
-__all__ = ["LoopStability", "closed_loop_stability", "warn_if_unstable", "check_state_bound",
+__all__ = ["LoopStability", "closed_loop_stability", "matrix_stability", "warn_if_unstable",
+           "check_state_bound",
            "STATE_BOUND", "POLE_TOLERANCE"]
 
 #: A plant state (in SI units: m, m/s, Pa, ...) beyond this magnitude means the run diverged.
@@ -114,8 +115,37 @@ def closed_loop_stability(controller, plant: StateSpaceModel, *, dt: float = 1e-
         worst = complex(np.max(np.linalg.eigvals(plant.A).real)) if np.isfinite(plant.A).all() \
             else complex(np.inf)
         return LoopStability(stable=False, poles=np.array([np.inf + 0j]), dt=dt, worst=worst)
+    return matrix_stability(A, dt=dt if mode == "discrete" else None)
+
+
+def matrix_stability(A, *, dt: float | None = None) -> LoopStability:
+    """Stability of a closed loop given by its state matrix (``z`` poles when ``dt`` is given).
+
+    For a caller that already holds the loop matrix (the simulation engine builds it), this
+    avoids discretizing the controller and plant a second time.
+
+    Parameters
+    ----------
+    A : (n, n) array
+        Closed-loop state matrix: discrete (sample time ``dt``) or continuous (``dt=None``).
+    dt : float, optional
+
+    Returns
+    -------
+    LoopStability
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> matrix_stability(np.diag([0.5, 1.01]), dt=1e-3).stable
+    False
+    """
+    A = np.asarray(A, dtype=float)
+    if not np.all(np.isfinite(A)):
+        return LoopStability(stable=False, poles=np.array([np.inf + 0j]), dt=dt,
+                             worst=complex(np.inf))
     poles = np.linalg.eigvals(A) if A.size else np.zeros(0, complex)
-    if mode == "discrete":
+    if dt is not None:
         with np.errstate(divide="ignore"):
             s = np.log(poles.astype(complex)) / dt
         unstable = np.abs(poles) > 1.0 + POLE_TOLERANCE
@@ -124,8 +154,7 @@ def closed_loop_stability(controller, plant: StateSpaceModel, *, dt: float = 1e-
         scale = max(1.0, float(np.max(np.abs(s)))) if s.size else 1.0
         unstable = s.real > POLE_TOLERANCE * scale
     worst = complex(s[int(np.argmax(s.real))]) if s.size else complex(-np.inf)
-    return LoopStability(stable=not bool(np.any(unstable)), poles=poles,
-                         dt=dt if mode == "discrete" else None, worst=worst)
+    return LoopStability(stable=not bool(np.any(unstable)), poles=poles, dt=dt, worst=worst)
 
 
 def warn_if_unstable(controller, plant, *, dt: float = 1e-3, mode: str = "discrete") -> None:
