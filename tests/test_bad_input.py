@@ -534,6 +534,8 @@ CASES = [
     C("simulate-output-unknown-extension", lambda c: ["simulate", c.fx.ctrl, "--plant", B_CATII, "-r",
                                                       "step", "-o", c.bad(c.out)],
       r"cannot write a log as '\.txt' \(name the output \.parquet or \.csv\)", out="run.txt"),
+    C("replay-output-unknown-extension", lambda c: ["replay", c.fx.ctrl, c.fx.run, "-o", c.bad(c.out)],
+      r"cannot write a log as '\.txt' \(name the output \.parquet or \.csv\)", out="replay.txt"),
     C("simulate-output-no-extension", lambda c: ["simulate", c.fx.ctrl, "--plant", B_CATII, "-r",
                                                  "step", "-o", c.bad(c.out)],
       r"cannot write a log as '\(no extension\)'", out="run"),

@@ -291,8 +291,8 @@ def export_file(controller_path: Path, output_dir: Path, *, fmt: str = "c",
 # ------------------------------------------------------------------ replay
 
 def _log_columns(log, y_column: str | None):
-    """(t, r, y, y column name, u or None) of a log, checked."""
-    t, r = log.column("t"), log.column("r")
+    """(t, r, y, y column name, u or None) of a log, checked; t in seconds (issue 11)."""
+    t, r = log.time_seconds("t")[0], log.column("r")
     if y_column is None:
         y_column = "y_meas" if "y_meas" in log.columns else "y"
     y = log.column(y_column)
@@ -370,7 +370,10 @@ def replay(controller, log, *, y_column: str | None = None, tolerance: float | N
     """
     ctrl, path = _load_controller(controller)
     if output is not None:
+        from ..io.logs import check_log_path
+
         check_output_path(output)
+        check_log_path(output)  # .parquet or .csv, refused before any work otherwise
     lg = _as_log(log)
     t, r, y, y_col, u_log = _log_columns(lg, y_column)
     _check_units(ctrl, lg, y_col, u_log is not None)
