@@ -482,3 +482,19 @@ def test_did_you_mean_in_nested_blocks(tmp_path):
     r = invoke("design", MODELS / "B_catI.yaml", "-c", bad, "-o", tmp_path / "c.yaml")
     assert "kalmann: unknown key (did you mean `kalman`?)" in r.output
     assert not (tmp_path / "c.yaml").exists()
+
+
+def test_report_reads_a_run_logged_in_ms(designs, tmp_path):
+    from atbmw_tool.report.runs import load_run
+
+    ok("simulate", designs / "uie.yaml", "-p", MODELS / "B_catII.yaml", "-r", "step", "--duration",
+       "1", "-o", tmp_path / "s.parquet")
+    log = read_log(tmp_path / "s.parquet")
+    cols = dict(log.columns)
+    cols["t"] = np.arange(log.n_rows, dtype=float)  # integer milliseconds
+    units = {**log.units, "t": "ms"}
+    write_log(tmp_path / "ms.csv", cols, units=units,
+              metadata={k: v for k, v in log.metadata.items() if k != "units"})
+    run = load_run(tmp_path / "ms.csv")
+    assert run.units["t"] == "s"
+    np.testing.assert_allclose(run.t, log.column("t"), rtol=0, atol=1e-12)  # k/1000 vs k*0.001

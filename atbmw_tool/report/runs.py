@@ -118,7 +118,11 @@ def load_run(path: Path) -> Run:
             if bad.size:
                 raise DataError(f"column '{name}' has NaN or Inf (first at row {bad[0]})",
                                 source=src, field=name)
-    t = cols["t"]
+    t, conversion = log.time_seconds("t")  # a run logged in ms is plotted in s (issue 11)
+    cols["t"] = t
+    units = dict(log.units)
+    if conversion is not None:
+        units["t"] = "s"
     if t.size < 2:
         raise DataError("a simulation log needs at least two samples", source=src, field="t")
     steps = np.diff(t)
@@ -127,7 +131,7 @@ def load_run(path: Path) -> Run:
         raise DataError(f"time is not strictly increasing at row {k + 1}", source=src, field="t")
     meta = log.metadata if isinstance(log.metadata, dict) else {}
     return Run(path=path, label=path.name, sha256=file_sha256(path), columns=cols,
-                units=dict(log.units), meta=meta)
+                units=units, meta=meta)
 
 
 @dataclass(eq=False)
