@@ -219,7 +219,7 @@ def test_readme_example_after_every_submodule_import():
 
 # Being rewritten on open branches (the kernel and the check gates); removed when they land.
 SIZE_PENDING = {"atbmw_tool.simulation.engine", "atbmw_tool.simulation.engine.simulate_batch",
-                "atbmw_tool.design.margins.loop_margins"}
+                }
 
 
 @pytest.mark.parametrize("limit_lines, what", [(80, "function"), (600, "module")])

@@ -45,6 +45,7 @@ def design(
     form: Annotated[str, typer.Option("--form", help="PID: pidf, pid, pi or pd.")] = "pidf",
     b: Annotated[float, typer.Option("--b", help="PID: P setpoint weight.")] = 1.0,
     c: Annotated[float, typer.Option("--c", help="PID: D setpoint weight.")] = 1.0,
+    dt: Annotated[float, typer.Option("--dt", help="Sample time [s] the controller will run at (recorded in the spec).")] = 0.001,
 ):
     """Design a controller from a model: UIE-integrated LQG (default), plain LQG, or PID.
 
@@ -55,23 +56,24 @@ def design(
         or bool(robust_to) or best_effort
     if targeted:
         _design_by_targets(model, output, config, kind, bandwidth, phase_margin, gain_margin,
-                           max_sensitivity, u_max, step, robust_to, best_effort, wc)
+                           max_sensitivity, u_max, step, robust_to, best_effort, wc, dt)
         return
     if kind is ControllerKind.pid:
         if config is not None:
             raise typer.BadParameter("--config applies to uie-lqg and lqg, not pid", param_hint="--config")
         from .pid_cmd import tune
 
-        tune(model, output, 60.0 if phase_margin is None else phase_margin, wc, form, b, c)
+        tune(model, output, 60.0 if phase_margin is None else phase_margin, wc, form, b, c, dt)
         return
-    ctrl = wf_design.design_file(model, output, config, kind=kind.value, command=command_line())
+    ctrl = wf_design.design_file(model, output, config, kind=kind.value, command=command_line(),
+                                 dt=dt)
     g = ctrl.gains.as_dict()
     typer.echo(f"wrote {output}: K_x={_fmt(g['K_x'])} K_w={g['K_w']:.4g} K_r={g['K_r']:.4g} "
                f"L={_fmt(g['L'])} K_d={g['K_d']:.4g}")
 
 
 def _design_by_targets(model, output, config, kind, bandwidth, phase_margin, gain_margin,
-                       max_sensitivity, u_max, step, robust_to, best_effort, wc):
+                       max_sensitivity, u_max, step, robust_to, best_effort, wc, dt):
     if bandwidth is None:
         raise typer.BadParameter("the targets --gain-margin, --max-sensitivity, --u-max, --step, "
                                  "--robust-to and --best-effort need --bandwidth",
@@ -89,7 +91,7 @@ def _design_by_targets(model, output, config, kind, bandwidth, phase_margin, gai
     # Values out of range (bandwidth <= 0 or above Nyquist, ...) are bad input: exit 1.
     targets = wf_targets.make_targets(bandwidth=bandwidth, phase_margin=phase_margin,
                                       gain_margin=gain_margin, max_sensitivity=max_sensitivity,
-                                      u_max=u_max, step=step)
+                                      u_max=u_max, step=step, dt=dt)
     res = wf_targets.design_targets_file(model, output, targets, kind=kind.value,
                                          robust_to=list(robust_to or []), best_effort=best_effort,
                                          command=command_line())
@@ -104,17 +106,28 @@ def _fmt(v):
 @app.command()
 @boundary
 def check(
-    controller: Annotated[Path, typer.Argument(help="Controller spec.")],
+    controller: Annotated[Path, typer.Argument(help="Controller spec (uie_lqg, lqg or pid).")],
     plant: Annotated[Path, typer.Option("--plant", "-p", help="Actual plant (model spec).")],
+    min_phase_margin: Annotated[float, typer.Option("--min-phase-margin", help="Gate [deg].")] = 30.0,
+    min_gain_margin: Annotated[float, typer.Option(
+        "--min-gain-margin", help="Gate [dB], upwards and downwards.")] = 6.0,
+    max_sensitivity: Annotated[float, typer.Option("--max-sensitivity", help="Gate on Ms.")] = 2.0,
+    min_delay_margin: Annotated[Optional[float], typer.Option(
+        "--min-delay-margin", help="Gate [s] (default: twice the spec's dt).")] = None,
 ):
-    """Check a controller against an actual plant: closed-loop poles and small gain (A.16).
+    """Check a controller against an actual plant: closed-loop poles, practical gates
+    (phase margin, two-sided gain margin, Ms, delay margin) and small gain (A.16).
 
-    Exit 0 when the check holds, 1 when it does not.
+    Exit 0 when everything holds, 1 naming what failed. (A.16) fails the check only where
+    M(s) is stable; elsewhere its violation is a warning.
     """
-    res = wf_design.check_file(controller, plant)
+    res = wf_design.check_file(controller, plant, min_phase_margin=min_phase_margin,
+                               min_gain_margin=min_gain_margin, max_sensitivity=max_sensitivity,
+                               min_delay_margin=min_delay_margin)
     typer.echo(res.message)
     if not res.success:
-        raise CheckFailed("robustness check does not hold", source=str(controller),
+        failed = res.failed
+        raise CheckFailed(f"check fails: {', '.join(failed)}", source=str(controller),
                           hint=f"against {plant}")
 
 

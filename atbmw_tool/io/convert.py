@@ -53,7 +53,8 @@ def dependency_versions() -> dict[str, str]:
     return out
 
 
-def provenance(inputs: list[str | Path] = (), command: str | None = None) -> dict:
+def provenance(inputs: list[str | Path] = (), command: str | None = None,
+               conversions: list[str] | None = None) -> dict:
     """A provenance block: tool and dependency versions, input paths and their sha256.
 
     Parameters
@@ -62,6 +63,9 @@ def provenance(inputs: list[str | Path] = (), command: str | None = None) -> dic
         Files the output was made from.
     command : str, optional
         The command line, as typed.
+    conversions : list of str, optional
+        Every explicit conversion made on the inputs (e.g. a time column read in ms and
+        divided by 1000); written only when there is one.
 
     Returns
     -------
@@ -75,14 +79,86 @@ def provenance(inputs: list[str | Path] = (), command: str | None = None) -> dic
     >>> sorted(block), block["inputs"]
     (['command', 'dependencies', 'inputs', 'tool_version'], [])
     """
-    return {"tool_version": __version__, "command": command,
-            "inputs": [{"path": str(p), "sha256": sha256_file(p)} for p in inputs],
-            "dependencies": dependency_versions()}
+    out = {"tool_version": __version__, "command": command,
+           "inputs": [{"path": str(p), "sha256": sha256_file(p)} for p in inputs],
+           "dependencies": dependency_versions()}
+    if conversions:
+        out["conversions"] = list(conversions)
+    return out
 
 
-def validation_message(exc: pydantic.ValidationError) -> tuple[str, str]:
-    """``(field.path, message)`` of the first error, with a count of the others."""
+def _fields_at(cls, path) -> list[str]:
+    """The field names of the (nested) pydantic model reached from ``cls`` along ``path``."""
+    import typing
+
+    current = [cls]
+    for key in path:
+        nxt = []
+        for c in current:
+            if isinstance(key, int):
+                # a list element: the list's item types
+                nxt += [a for a in typing.get_args(c) if isinstance(a, type)] if not (
+                    isinstance(c, type) and issubclass(c, pydantic.BaseModel)) else [c]
+                continue
+            f = getattr(c, "model_fields", {}).get(key) if isinstance(c, type) else None
+            if f is not None:
+                nxt += _model_types(f.annotation)
+        current = nxt
+    names: list[str] = []
+    for c in current:
+        if isinstance(c, type) and issubclass(c, pydantic.BaseModel):
+            names += [n for n in c.model_fields if n not in names]
+    return names
+
+
+def _model_types(annotation) -> list:
+    """The pydantic model classes inside an annotation (Optional, Union, list[...])."""
+    import typing
+
+    if isinstance(annotation, type) and issubclass(annotation, pydantic.BaseModel):
+        return [annotation]
+    out = []
+    for a in typing.get_args(annotation):
+        out += _model_types(a)
+    return out
+
+
+def did_you_mean(key: str, candidates) -> str:
+    """`` (did you mean `q`?)`` for the closest candidate (difflib), or ``""``.
+
+    Parameters
+    ----------
+    key : str
+        The unknown key.
+    candidates : iterable of str
+        The keys allowed there.
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> did_you_mean("qn_", ["qn", "rn"])
+    ' (did you mean `qn`?)'
+    >>> did_you_mean("zzz", ["qn", "rn"])
+    ''
+    """
+    import difflib
+
+    best = difflib.get_close_matches(str(key), list(candidates), n=1, cutoff=0.6)
+    return f" (did you mean `{best[0]}`?)" if best else ""
+
+
+def validation_message(exc: pydantic.ValidationError, cls=None) -> tuple[str, str]:
+    """``(field.path, message)`` of the first error, with a count of the others.
+
+    With the spec class ``cls``, an unknown key gets the closest allowed key as a
+    suggestion ("did you mean `tau`?").
+    """
     errs = exc.errors()
+    # A misspelt key also makes the real one "missing": name the misspelling first.
+    errs = sorted(errs, key=lambda x: x["type"] != "extra_forbidden")
     e = errs[0]
     # Drop pydantic's union-member tags ('constrained-float', 'list[...]'): not field names.
     loc = ".".join(str(x) for x in e["loc"]
@@ -92,6 +168,9 @@ def validation_message(exc: pydantic.ValidationError) -> tuple[str, str]:
         msg = msg[len("Value error, "):]
     if e["type"] == "extra_forbidden":
         msg = "unknown key (not part of this spec)"
+        if cls is not None and e["loc"]:
+            msg = "unknown key" + (did_you_mean(e["loc"][-1], _fields_at(cls, e["loc"][:-1]))
+                                   or " (not part of this spec)")
     elif e["type"] == "literal_error" and e["loc"] and e["loc"][-1] == "schema_version":
         msg = f"unsupported schema_version {e.get('input')!r}; this tool reads schema_version 1"
     if len(errs) > 1:
@@ -103,7 +182,7 @@ def _validate(cls, data: dict, source: str | None):
     try:
         return cls.model_validate(data)
     except pydantic.ValidationError as exc:
-        loc, msg = validation_message(exc)
+        loc, msg = validation_message(exc, cls)
         raise SpecError(msg, source=source, field=loc or None) from None
 
 
@@ -231,7 +310,8 @@ def controller_from_spec(spec: S.ControllerSpec) -> UieLqgController:
     return UieLqgController(
         nominal_model=model_from_spec(spec.nominal_model), gains=gains,
         filter=_filter_from_spec(spec.filter),
-        config=None if spec.config is None else config_from_spec(spec.config), checks=checks)
+        config=None if spec.config is None else config_from_spec(spec.config), checks=checks,
+        dt=spec.dt)
 
 
 def _finite_or_none(x: float) -> float | None:
@@ -247,6 +327,7 @@ def spec_from_controller(ctrl: UieLqgController, *, name: str | None = None,
     if description:
         d["description"] = description
     d["nominal_model"] = spec_from_model(ctrl.nominal_model)
+    d["dt"] = float(getattr(ctrl, "dt", 0.001))
     if ctrl.config is not None:
         d["config"] = _weights_dict(ctrl.config)
     d["gains"] = ctrl.gains.as_dict()
@@ -425,7 +506,7 @@ def pid_from_spec(spec: S.PidSpec):
 
     g = spec.gains
     return PidController(K_P=g.K_P, K_I=g.K_I, K_D=g.K_D, N=g.N, b=spec.b, c=spec.c,
-                         form=spec.form, aw_gain=spec.aw_gain)
+                         form=spec.form, aw_gain=spec.aw_gain, dt=spec.dt)
 
 
 def spec_from_pid(pid, *, name: str | None = None, description: str | None = None,
@@ -437,6 +518,7 @@ def spec_from_pid(pid, *, name: str | None = None, description: str | None = Non
     if description:
         d["description"] = description
     d["form"] = pid.form
+    d["dt"] = float(getattr(pid, "dt", 0.001))
     d["gains"] = {"K_P": pid.K_P, "K_I": pid.K_I, "K_D": pid.K_D, "N": pid.N}
     d["b"], d["c"] = pid.b, pid.c
     if pid.aw_gain is not None:

@@ -5,6 +5,8 @@ writes its outputs atomically.
 """
 
 from __future__ import annotations
+import math
+from dataclasses import replace
 from pathlib import Path
 from ..design import design_uie_lqg
 from ..errors import AtbmwError
@@ -15,10 +17,22 @@ from ..io.convert import load, provenance, save
 _WEIGHT_FIELDS = ("lqi", "kalman", "uie")
 
 
+def _check_dt(dt: float) -> None:
+    from ..errors import DesignError
+
+    if not (isinstance(dt, (int, float)) and math.isfinite(dt) and 0 < dt <= 10.0):
+        raise DesignError(f"the sample time must be in (0, 10] s, got {dt}", field="--dt")
+
+
 def design_file(model_path: Path, output: Path, config_path: Path | None = None, *,
-                kind: str = "uie-lqg", command: str | None = None):
-    """Design a controller from a model spec (and optional design config) into ``output``."""
+                kind: str = "uie-lqg", command: str | None = None, dt: float = 0.001):
+    """Design a controller from a model spec (and optional design config) into ``output``.
+
+    ``dt`` is the sample time (s) the controller is meant to run at; it is recorded in the
+    spec (``check`` gates the delay margin on it, ``simulate`` runs at it).
+    """
     check_output_path(output)
+    _check_dt(dt)
     nominal = load(model_path, expect=("state_space",))
     cfg = load(config_path, expect=("design_config",)) if config_path else None
     try:
@@ -29,19 +43,41 @@ def design_file(model_path: Path, output: Path, config_path: Path | None = None,
         raise exc.with_context(source=str(source)) from None
     if kind == "lqg":
         ctrl = ctrl.without_uie()
+    ctrl = replace(ctrl, dt=float(dt))
     inputs = [model_path] + ([config_path] if config_path else [])
     save(ctrl, output, prov=provenance(inputs, command))
     return ctrl
 
 
-def check_file(controller_path: Path, plant_path: Path):
-    """Robustness of a controller spec on a plant spec; returns the result."""
-    ctrl = load(controller_path, expect=("uie_lqg", "lqg"))
+def check_file(controller_path: Path, plant_path: Path, *, min_phase_margin: float = 30.0,
+               min_gain_margin: float = 6.0, max_sensitivity: float = 2.0,
+               min_delay_margin: float | None = None):
+    """Stability, practical gates and (A.16) of a controller spec (any kind) on a plant spec.
+
+    The thresholds are those of :class:`~atbmw_tool.design.loop_check.CheckGates` (degrees,
+    dB both ways, Ms, seconds; ``min_delay_margin=None`` is twice the spec's ``dt``). Returns
+    a :class:`~atbmw_tool.design.loop_check.LoopCheck`; its ``warnings`` are emitted as
+    :class:`~atbmw_tool.errors.AtbmwWarning` (one line each in the CLI).
+    """
+    import warnings
+
+    from ..design.loop_check import CheckGates, check_loop
+    from ..errors import AtbmwWarning
+    from .simulate import check_controller_units
+
+    gates = CheckGates(min_phase_margin=min_phase_margin, min_gain_margin=min_gain_margin,
+                       max_sensitivity=max_sensitivity, min_delay_margin=min_delay_margin)
+
+    ctrl = load(controller_path, expect=("uie_lqg", "lqg", "pid"))
     plant = load(plant_path, expect=("state_space",))
+    check_controller_units(controller_path, plant_path, plant)
     try:
-        return ctrl.check_against(plant)
+        res = check_loop(ctrl, plant, gates=gates)
     except AtbmwError as exc:
         raise exc.with_context(source=str(plant_path)) from None
+    for w in res.warnings:
+        warnings.warn(w, AtbmwWarning, stacklevel=2)
+    return res
 
 
 def write_schemas(output: Path) -> list[Path]:

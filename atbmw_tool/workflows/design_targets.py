@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import math
 import warnings
 from pathlib import Path
@@ -278,11 +280,12 @@ def design_targets_file(model_path: Path, output: Path, targets, *, kind: str = 
                       stacklevel=2)
     inputs = [model_path] + [Path(p) for p in robust_to if str(p) != "identified"]
     block = _plain_spec(res.spec_block())
+    controller = replace(res.controller, dt=float(targets.dt))  # the rate it was designed for
     prov = provenance(inputs, command)
     if kind == "pid":
-        save(res.controller, output, nominal_model=nominal, spec=block, prov=prov,
+        save(controller, output, nominal_model=nominal, spec=block, prov=prov,
              description=f"PIDF designed by targets ({res.objective})")
     else:
-        save(res.controller, output, spec=block, prov=prov,
+        save(controller, output, spec=block, prov=prov,
              description=f"{kind} designed by targets ({res.objective})")
     return res
