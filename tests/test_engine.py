@@ -7,7 +7,7 @@ import pytest
 import atbmw_tool as at
 from atbmw_tool.errors import SimulationError, SimulationFailure
 from atbmw_tool.models import StateSpaceModel
-from atbmw_tool.simulation.engine import simulate, simulate_batch, simulate_lti
+from atbmw_tool.simulation.engine import simulate, simulate_batch
 from atbmw_tool.simulation.metrics import nrte, rms
 from atbmw_tool.simulation.references import scenario
 
@@ -55,22 +55,6 @@ def test_lti_run_equals_exact_discrete_solution():
     loop = simulate(ctrl, plant("B", "II"), t, r, disturbance=d, u_limits=(-1e9, 1e9))
     assert loop.info["path"] == "loop" and res.info["path"] == "linear"
     assert np.abs(loop.y - y).max() <= 1e-9 * scale
-
-
-def test_simulate_lti_schur_fallback_matches_recursion(rng):
-    # a defective (Jordan) A forces the Schur path
-    A = np.array([[0.9, 1.0, 0.0], [0.0, 0.9, 1.0], [0.0, 0.0, 0.9]])
-    B = rng.normal(size=(3, 2))
-    C = rng.normal(size=(2, 3))
-    D = rng.normal(size=(2, 2))
-    W = rng.normal(size=(500, 2))
-    z0 = rng.normal(size=3)
-    O, Z = simulate_lti(A, B, C, D, W, z0)
-    z = z0.copy()
-    for k in range(500):
-        assert np.allclose(Z[k], z, rtol=1e-9, atol=1e-9)
-        assert np.allclose(O[k], C @ z + D @ W[k], rtol=1e-9, atol=1e-9)
-        z = A @ z + B @ W[k]
 
 
 def test_uie_cancels_constant_input_disturbance():

@@ -356,65 +356,40 @@ class PneumaticCylinder:
         dp_b = k / V_b * (RT * m_b + p_b * A_b * vel)
         return np.stack([vel, acc, dp_a, dp_b], axis=-1)
 
-    def _derivatives_scalar(self, pos, vel, p_a, p_b, u, force):
-        """:meth:`derivatives` for one state in plain floats: a single closed-loop run calls
-        it 4 x substeps times per sample, where numpy's per-call overhead would dominate."""
+    def kernel_parameters(self) -> np.ndarray:
+        """The constants of the compiled kernel's cylinder model, as one float array.
+
+        Order (SI units): ``A_a, A_b, A_r, b, d, C1/sqrt(T), root norm, max_voltage,
+        valve_max_area, supply leakage, exhaust leakage, P_s, P_atm, V_a0, V_b0, stroke,
+        beta, mass, k, R T`` -- read by :func:`atbmw_tool.simulation.kernel.pneumatic_step`.
+
+        Returns
+        -------
+        (20,) array
+
+        Examples
+        --------
+        >>> P = PneumaticCylinder().kernel_parameters()
+        >>> P.shape, float(P[15])
+        ((20,), 0.15)
+        """
         p = self.params
         A_a, A_b, A_r = self._A
         b, d = p.critical_pressure_ratio, p.root_band
-        kf = self._k_flow
         norm = ((1 - b) ** 2 + d * d) ** 0.25 / math.sqrt(1 - b)
-
-        def orifice(p1, p2, area):
-            p_up = p1 if p1 > p2 else p2
-            xr = (p1 - p2) / p_up
-            r = 1.0 - abs(xr)
-            if r <= b:
-                phi = (xr > 0) - (xr < 0)
-            else:
-                root = norm * xr / (xr * xr + d * d) ** 0.25
-                phi = root * math.sqrt(max(1 + r - 2 * b, 0.0)) / (1 - b)
-            return area * kf * p_up * phi
-
-        vmax = p.max_voltage
-        sc = (vmax if u > vmax else -vmax if u < -vmax else u) / vmax
-        A_max, l_s, l_e = p.valve_max_area, self._leak_supply, p.valve_leakage
-        o_sp = 0.5 * (sc + math.sqrt(sc * sc + 4 * l_s * l_s))
-        o_sn = 0.5 * (-sc + math.sqrt(sc * sc + 4 * l_s * l_s))
-        o_ep = 0.5 * (sc + math.sqrt(sc * sc + 4 * l_e * l_e))
-        o_en = 0.5 * (-sc + math.sqrt(sc * sc + 4 * l_e * l_e))
-        P_s, P_atm = p.supply_pressure, p.atmospheric_pressure
-        m_a = orifice(P_s, p_a, A_max * o_sp) - orifice(p_a, P_atm, A_max * o_en)
-        m_b = orifice(P_s, p_b, A_max * o_sn) - orifice(p_b, P_atm, A_max * o_ep)
-        V_a = p.dead_volume_a + A_a * pos
-        V_b = p.dead_volume_b + A_b * (p.stroke - pos)
-        acc = (p_a * A_a - p_b * A_b - P_atm * A_r - p.viscous_friction * vel - force) / p.mass
-        k, RT = p.polytropic_index, p.gas_constant * p.temperature
-        return (vel, acc, k / V_a * (RT * m_a - p_a * A_a * vel),
-                k / V_b * (RT * m_b + p_b * A_b * vel))
+        return np.array([A_a, A_b, A_r, b, d, self._k_flow, norm, p.max_voltage,
+                         p.valve_max_area, self._leak_supply, p.valve_leakage, p.supply_pressure,
+                         p.atmospheric_pressure, p.dead_volume_a, p.dead_volume_b, p.stroke,
+                         p.viscous_friction, p.mass, p.polytropic_index,
+                         p.gas_constant * p.temperature], dtype=float)
 
     def _step_scalar(self, x, u, force, dt, substeps):
-        h = dt / substeps
-        L = self.params.stroke
-        f = self._derivatives_scalar
-        x0, x1, x2, x3 = (float(v) for v in x)
-        u, force = float(u), float(force)
-        for _ in range(substeps):
-            a0, a1, a2, a3 = f(x0, x1, x2, x3, u, force)
-            b0, b1, b2, b3 = f(x0 + 0.5 * h * a0, x1 + 0.5 * h * a1, x2 + 0.5 * h * a2,
-                               x3 + 0.5 * h * a3, u, force)
-            c0, c1, c2, c3 = f(x0 + 0.5 * h * b0, x1 + 0.5 * h * b1, x2 + 0.5 * h * b2,
-                               x3 + 0.5 * h * b3, u, force)
-            d0, d1, d2, d3 = f(x0 + h * c0, x1 + h * c1, x2 + h * c2, x3 + h * c3, u, force)
-            x0 += h / 6 * (a0 + 2 * b0 + 2 * c0 + d0)
-            x1 += h / 6 * (a1 + 2 * b1 + 2 * c1 + d1)
-            x2 += h / 6 * (a2 + 2 * b2 + 2 * c2 + d2)
-            x3 += h / 6 * (a3 + 2 * b3 + 2 * c3 + d3)
-            if (x0 <= 0 and x1 < 0) or (x0 >= L and x1 > 0):
-                x1 = 0.0
-            x0 = 0.0 if x0 < 0 else (L if x0 > L else x0)
-        out = np.array([x0, x1, x2, x3])
-        if not np.all(np.isfinite(out)):
+        # One state: the compiled RK4 of the closed-loop kernel (numba imported only here).
+        from .kernel import pneumatic_step
+
+        out = np.array(x, dtype=float)
+        if not pneumatic_step(out, float(u), float(force), float(dt), int(substeps),
+                              self.kernel_parameters()):
             raise SimulationFailure("the pneumatic cylinder integration blew up (non-finite state)",
                                   field="dt", hint="use a smaller dt or more substeps")
         return out

@@ -1,0 +1,401 @@
+"""The compiled closed-loop kernel: one per-sample loop over plain arrays.
+
+Every discrete closed-loop run of :mod:`atbmw_tool.simulation.engine` goes through
+:func:`closed_loop` (one run, every log channel in the same pass) or
+:func:`closed_loop_metrics` (many LTI plants in parallel, running sums only). Both are
+``numba.njit(cache=True)`` functions of arrays and numbers; no Python object enters them.
+Noise and disturbances are evaluated with numpy before the call, so the results do not
+depend on the JIT: with ``NUMBA_DISABLE_JIT=1`` the same functions run as plain Python
+(the tests' oracle).
+
+The compiled code is cached on disk. numba writes the cache into ``__pycache__`` next to
+this file when that directory is writable and falls back to the user-wide cache directory
+(``$NUMBA_CACHE_DIR`` when set, else ``$XDG_CACHE_HOME/numba`` or ``~/.cache/numba``) when
+it is not, e.g. for a read-only site-packages.
+
+Per sample ``i`` (and sub-sample ``j < fine``; the controller runs at ``h = dt / fine``)::
+
+    y   = C_p x + y_p0                 (pneumatic: 1e3 x[0], the rod position in mm)
+    y_m = Q(y + n_i)                   (quantization Q: q * rint(y / q), skipped when q = 0)
+    o   = C_k xi + D_kr r_i + D_ky (y_m - y_c0)     (+ C_x x in the closed-loop form)
+    u   = o_0 + u_c0,   u_s = min(max(u, lo), hi)
+    xi' = A_k xi + B_kr r_i + B_ky (y_m - y_c0) [+ B_kaw (u_s - u) when u_s != u]
+    x'  = A_d x + B_d (u_s - u_p0 + d_i)          (pneumatic: RK4 sub-steps with force d_i)
+
+The plant kinds are :data:`LTI`, :data:`PNEUMATIC` (the cylinder of
+:mod:`~atbmw_tool.simulation.pneumatic`, parameters from its ``kernel_parameters()``) and
+:data:`CLOSED_LOOP`: an already closed LTI loop (the exactly discretized continuous-time
+loop), whose state carries plant and controller and whose inputs are ``(r, d, n)``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+__all__ = ["LTI", "PNEUMATIC", "CLOSED_LOOP", "OK", "BLEW_UP", "PLANT_NON_FINITE",
+           "closed_loop", "closed_loop_metrics", "pneumatic_step"]
+
+#: Plant kinds.
+LTI, PNEUMATIC, CLOSED_LOOP = 0, 1, 2
+#: Status codes written to ``status[0]``; ``status[1]`` is the sample index.
+OK, BLEW_UP, PLANT_NON_FINITE = 0, 1, 2
+
+
+# ------------------------------------------------------------------ pneumatic plant
+
+@njit(cache=True)
+def _orifice(p1, p2, area, P):
+    """ISO 6358 mass flow from ``p1`` to ``p2`` (see PneumaticCylinder._orifice)."""
+    b, d, kf, norm = P[3], P[4], P[5], P[6]
+    p_up = p1 if p1 > p2 else p2
+    xr = (p1 - p2) / p_up
+    r = 1.0 - abs(xr)
+    if r <= b:
+        phi = float((xr > 0) - (xr < 0))
+    else:
+        root = norm * xr / (xr * xr + d * d) ** 0.25
+        phi = root * math.sqrt(max(1 + r - 2 * b, 0.0)) / (1 - b)
+    return area * kf * p_up * phi
+
+
+@njit(cache=True)
+def _pneumatic_derivatives(pos, vel, p_a, p_b, u, force, P):
+    """``(v, a, p_a', p_b')`` of the cylinder; ``P`` from ``kernel_parameters()``."""
+    A_a, A_b, A_r = P[0], P[1], P[2]
+    vmax, A_max, l_s, l_e, P_s, P_atm = P[7], P[8], P[9], P[10], P[11], P[12]
+    sc = (vmax if u > vmax else -vmax if u < -vmax else u) / vmax
+    o_sp = 0.5 * (sc + math.sqrt(sc * sc + 4 * l_s * l_s))
+    o_sn = 0.5 * (-sc + math.sqrt(sc * sc + 4 * l_s * l_s))
+    o_ep = 0.5 * (sc + math.sqrt(sc * sc + 4 * l_e * l_e))
+    o_en = 0.5 * (-sc + math.sqrt(sc * sc + 4 * l_e * l_e))
+    m_a = _orifice(P_s, p_a, A_max * o_sp, P) - _orifice(p_a, P_atm, A_max * o_en, P)
+    m_b = _orifice(P_s, p_b, A_max * o_sn, P) - _orifice(p_b, P_atm, A_max * o_ep, P)
+    V_a = P[13] + A_a * pos
+    V_b = P[14] + A_b * (P[15] - pos)
+    acc = (p_a * A_a - p_b * A_b - P_atm * A_r - P[16] * vel - force) / P[17]
+    k, RT = P[18], P[19]
+    return (vel, acc, k / V_a * (RT * m_a - p_a * A_a * vel),
+            k / V_b * (RT * m_b + p_b * A_b * vel))
+
+
+@njit(cache=True)
+def pneumatic_step(x, u, force, dt, substeps, P):
+    """Advance the cylinder state ``x`` (4,) in place by ``dt`` with RK4 sub-steps.
+
+    After each sub-step the rod is clipped to the stroke ``[0, P[15]]`` and a velocity into
+    a stop is zeroed.
+
+    Parameters
+    ----------
+    x : (4,) float array
+        ``(x [m], v [m/s], p_a [Pa], p_b [Pa])``; overwritten.
+    u, force : float
+        Valve command [V] and load force [N], held over the step.
+    dt : float
+        Step [s].
+    substeps : int
+        RK4 steps of ``dt / substeps``.
+    P : (20,) float array
+        ``PneumaticCylinder.kernel_parameters()``.
+
+    Returns
+    -------
+    bool
+        True when the new state is finite.
+
+    Examples
+    --------
+    >>> from atbmw_tool.simulation.pneumatic import PneumaticCylinder
+    >>> cyl = PneumaticCylinder()
+    >>> x = cyl.initial_state()
+    >>> bool(pneumatic_step(x, 1.0, 0.0, 1e-3, 10, cyl.kernel_parameters()))
+    True
+    >>> bool(x[1] > 0)  # a positive command pushes the rod out
+    True
+    """
+    h = dt / substeps
+    L = P[15]
+    f = _pneumatic_derivatives
+    x0, x1, x2, x3 = x[0], x[1], x[2], x[3]
+    for _ in range(substeps):
+        a0, a1, a2, a3 = f(x0, x1, x2, x3, u, force, P)
+        b0, b1, b2, b3 = f(x0 + 0.5 * h * a0, x1 + 0.5 * h * a1, x2 + 0.5 * h * a2,
+                           x3 + 0.5 * h * a3, u, force, P)
+        c0, c1, c2, c3 = f(x0 + 0.5 * h * b0, x1 + 0.5 * h * b1, x2 + 0.5 * h * b2,
+                           x3 + 0.5 * h * b3, u, force, P)
+        d0, d1, d2, d3 = f(x0 + h * c0, x1 + h * c1, x2 + h * c2, x3 + h * c3, u, force, P)
+        x0 += h / 6 * (a0 + 2 * b0 + 2 * c0 + d0)
+        x1 += h / 6 * (a1 + 2 * b1 + 2 * c1 + d1)
+        x2 += h / 6 * (a2 + 2 * b2 + 2 * c2 + d2)
+        x3 += h / 6 * (a3 + 2 * b3 + 2 * c3 + d3)
+        if (x0 <= 0 and x1 < 0) or (x0 >= L and x1 > 0):
+            x1 = 0.0
+        x0 = 0.0 if x0 < 0 else (L if x0 > L else x0)
+    x[0], x[1], x[2], x[3] = x0, x1, x2, x3
+    return math.isfinite(x0) and math.isfinite(x1) and math.isfinite(x2) and math.isfinite(x3)
+
+
+# ------------------------------------------------------------------ per-sample pieces
+
+@njit(cache=True)
+def _controller_output(Ck, Dk, xi, r, e, o):
+    """``o = C_k xi + D_kr r + D_ky e`` into ``o`` (n_o,)."""
+    for m in range(o.size):
+        acc = 0.0
+        for l in range(xi.size):
+            acc += Ck[m, l] * xi[l]
+        o[m] = acc + Dk[m, 0] * r + Dk[m, 1] * e
+
+
+@njit(cache=True)
+def _controller_update(Ak, Bk, xi, r, e, aw, use_aw, nxt):
+    """``xi <- A_k xi + B_kr r + B_ky e [+ B_kaw aw]`` (``nxt`` is scratch of xi's size)."""
+    for m in range(xi.size):
+        acc = 0.0
+        for l in range(xi.size):
+            acc += Ak[m, l] * xi[l]
+        acc += Bk[m, 0] * r + Bk[m, 1] * e
+        if use_aw:
+            acc += Bk[m, 2] * aw
+        nxt[m] = acc
+    for m in range(xi.size):
+        xi[m] = nxt[m]
+
+
+@njit(cache=True)
+def _lti_update(Ad, Bd, x, w, nxt):
+    """``x <- A_d x + B_d w`` (``nxt`` is scratch of x's size)."""
+    for m in range(x.size):
+        acc = 0.0
+        for l in range(x.size):
+            acc += Ad[m, l] * x[l]
+        nxt[m] = acc + Bd[m] * w
+    for m in range(x.size):
+        x[m] = nxt[m]
+
+
+@njit(cache=True)
+def _closed_form_update(Ad, G, x, r, d, n, nxt):
+    """``z <- A z + G[:, 0] r + G[:, 1] d + G[:, 2] n`` of an already closed loop."""
+    for m in range(x.size):
+        acc = 0.0
+        for l in range(x.size):
+            acc += Ad[m, l] * x[l]
+        nxt[m] = acc + G[m, 0] * r + G[m, 1] * d + G[m, 2] * n
+    for m in range(x.size):
+        x[m] = nxt[m]
+
+
+@njit(cache=True)
+def _dot(c, x):
+    acc = 0.0
+    for l in range(x.size):
+        acc += c[l] * x[l]
+    return acc
+
+
+@njit(cache=True)
+def _all_finite(x):
+    for v in x:
+        if not math.isfinite(v):
+            return False
+    return True
+
+
+# ------------------------------------------------------------------ one run
+
+@njit(cache=True)
+def closed_loop(ctrl, plant, signals, setup, ints, logs, status):  # noqa: C901
+    """Run one closed loop sample by sample and write every log channel.
+
+    Parameters
+    ----------
+    ctrl : tuple ``(Ak (n_k, n_k), Bk (n_k, 3), Ck (n_o, n_k), Dk (n_o, 2), Cx (n_o, n_x))``
+        The controller at ``h``; ``Bk``'s columns are r, y and the anti-windup input
+        (zeros when there is none); ``Cx`` is read by :data:`CLOSED_LOOP` only.
+    plant : tuple ``(Ad (n_x, n_x), G (n_x, 3), Cp (n_x,), P (20,), x0 (n_x,))``
+        LTI: ``Ad``, ``G[:, 0] = B_d`` and ``Cp``; PNEUMATIC: ``P``; CLOSED_LOOP: the loop's
+        ``Ad``, ``G`` (inputs r, d, n) and ``Cp`` (the y row). ``x0`` is the initial state.
+    signals : tuple ``(r, d, noise)`` of (N,) arrays
+        ``r`` already minus ``y_c0``.
+    setup : (8,) float array
+        ``lo, hi, q, h, y_p0, y_c0, u_c0, u_p0`` (``q = 0``: no quantization).
+    ints : (8,) int array
+        ``kind, fine, substeps, check_every, use_aw, i_uc, i_de`` and an unused slot
+        (``i_uc``/``i_de`` are the rows of u_c and d_e_hat in ``o``, -1 when absent).
+    logs : tuple ``(y, y_meas, u, u_c, d_e_hat)`` of (N,) arrays, then ``x_hat (N, n_h)``,
+        ``x_hat_index (n_h,)`` int array and ``plant_states (N, n_x)``
+        Written in place.
+    status : (2,) int array
+        Set to ``(code, sample)``: :data:`OK`, :data:`BLEW_UP` (non-finite state seen at a
+        check) or :data:`PLANT_NON_FINITE` (the pneumatic integration).
+
+    Examples
+    --------
+    A pure gain ``u = r - y`` on ``x' = u`` (ZOH at 0.1 s), five samples:
+
+    >>> import numpy as np
+    >>> N = 5
+    >>> ctrl = (np.zeros((0, 0)), np.zeros((0, 3)), np.zeros((1, 0)), np.array([[1.0, -1.0]]),
+    ...         np.zeros((1, 1)))
+    >>> plant = (np.array([[1.0]]), np.array([[0.1, 0.0, 0.0]]), np.array([1.0]), np.zeros(20),
+    ...          np.zeros(1))
+    >>> z = lambda: np.zeros(N)
+    >>> logs = (z(), z(), z(), z(), z(), np.zeros((N, 0)), np.zeros(0, np.int64), np.zeros((N, 1)))
+    >>> status = np.zeros(2, np.int64)
+    >>> closed_loop(ctrl, plant, (np.ones(N), z(), z()),
+    ...             np.array([-np.inf, np.inf, 0.0, 0.1, 0.0, 0.0, 0.0, 0.0]),
+    ...             np.array([0, 1, 1, 1000, 0, -1, -1, 0]), logs, status)
+    >>> np.round(logs[0], 4).tolist()
+    [0.0, 0.1, 0.19, 0.271, 0.3439]
+    """
+    Ak, Bk, Ck, Dk, Cx = ctrl
+    Ad, G, Cp, P, x0 = plant
+    r, d, noise = signals
+    lo, hi, q, h = setup[0], setup[1], setup[2], setup[3]
+    y_p0, y_c0, u_c0, u_p0 = setup[4], setup[5], setup[6], setup[7]
+    kind, fine, sub, check_every = ints[0], ints[1], ints[2], ints[3]
+    use_aw, i_uc, i_de = ints[4] != 0, ints[5], ints[6]
+    ys, yms, us, ucs, des, xhat, xh_index, xp = logs
+    N = r.size
+    x = x0.copy()
+    xi = np.zeros(Ak.shape[0])
+    o = np.zeros(Ck.shape[0])
+    nxt_x = np.zeros(x.size)
+    nxt_k = np.zeros(xi.size)
+    Bd = G[:, 0].copy()
+    status[0], status[1] = OK, 0
+    for i in range(N):
+        for j in range(fine):
+            if kind == PNEUMATIC:
+                y = 1e3 * x[0]
+            else:
+                y = _dot(Cp, x) + y_p0
+            ym = y + noise[i]
+            if q > 0:
+                ym = q * np.rint(ym / q)
+            e = ym - y_c0
+            _controller_output(Ck, Dk, xi, r[i], e, o)
+            if kind == CLOSED_LOOP:
+                for m in range(o.size):
+                    o[m] += _dot(Cx[m], x)
+            u = o[0] + u_c0
+            u_s = min(max(u, lo), hi)
+            if j == 0:
+                ys[i], yms[i], us[i] = y, ym, u_s
+                ucs[i] = (o[i_uc] if i_uc >= 0 else o[0]) + u_c0
+                des[i] = o[i_de] if i_de >= 0 else 0.0
+                for m in range(xh_index.size):
+                    xhat[i, m] = xi[xh_index[m]]
+                for m in range(x.size):
+                    xp[i, m] = x[m]
+            _controller_update(Ak, Bk, xi, r[i], e, u_s - u, use_aw and u_s != u, nxt_k)
+            if kind == LTI:
+                _lti_update(Ad, Bd, x, u_s - u_p0 + d[i], nxt_x)
+            elif kind == CLOSED_LOOP:
+                _closed_form_update(Ad, G, x, r[i], d[i] + u_c0 - u_p0,
+                                    noise[i] + y_p0 - y_c0, nxt_x)
+            elif not pneumatic_step(x, u_s, d[i], h, sub, P):
+                status[0], status[1] = PLANT_NON_FINITE, i
+                return
+        if (i + 1) % check_every == 0 or i == N - 1:
+            if not (_all_finite(x) and _all_finite(xi)):
+                status[0], status[1] = BLEW_UP, i
+                return
+
+
+# ------------------------------------------------------------------ many plants
+
+@njit(cache=True)
+def _advance_plant(ctrl, Ad, Bd, Cp, signals, setup, use_aw, check_every, x, xi, s):
+    """One plant of :func:`closed_loop_metrics` over the chunk; False when it blew up."""
+    Ak, Bk, Ck, Dk = ctrl
+    r_dev, r, d, y_ref, noise = signals
+    lo, hi, q = setup[0], setup[1], setup[2]
+    y_p0, y_c0, u_c0, u_p0, limit = setup[3], setup[4], setup[5], setup[6], setup[7]
+    o = np.zeros(Ck.shape[0])
+    nxt_x = np.zeros(x.size)
+    nxt_k = np.zeros(xi.size)
+    for i in range(r.size):
+        y = _dot(Cp, x) + y_p0
+        ym = y + noise[i] if noise.size else y
+        if q > 0:
+            ym = q * np.rint(ym / q)
+        e_m = ym - y_c0
+        _controller_output(Ck, Dk, xi, r_dev[i], e_m, o)
+        u = o[0] + u_c0
+        u_s = min(max(u, lo), hi)
+        e = y - r[i]
+        s[0] += e * e
+        s[1] = max(s[1], abs(e))
+        s[2] += abs(e)
+        e_ref = y - y_ref[i]
+        s[3] += e_ref * e_ref
+        s[4] = max(s[4], abs(u_s))
+        if u_s != u:
+            s[5] += 1.0
+        _controller_update(Ak, Bk, xi, r_dev[i], e_m, u_s - u, use_aw and u_s != u, nxt_k)
+        _lti_update(Ad, Bd, x, u_s - u_p0 + d[i], nxt_x)
+        if (i + 1) % check_every == 0 or i == r.size - 1:
+            big = 0.0
+            for v in x:
+                big = max(big, abs(v))
+            if not (_all_finite(x) and _all_finite(xi)) or big > limit:
+                return False
+    return True
+
+
+@njit(cache=True, parallel=True)
+def closed_loop_metrics(ctrl, plants, signals, setup, ints, X, XI, alive, sums):
+    """Advance many LTI plants in parallel over one chunk of samples, keeping running sums.
+
+    Each plant is independent of the others, so the results do not depend on the number
+    of threads.
+
+    Parameters
+    ----------
+    ctrl : tuple ``(Ak (n_k, n_k), Bk (n_k, 3), Ck (n_o, n_k), Dk (n_o, 2))``
+    plants : tuple ``(Ad (b, n_x, n_x), Bd (b, n_x), Cp (b, n_x))``
+    signals : tuple ``(r_dev (c,), r (c,), d (c,), y_ref (c,), noise (b, c))``
+        The chunk's samples: the reference minus ``y_c0`` (controller input), the
+        reference, the input disturbance, the reference run's output, and each plant's
+        sensor noise (``(b, 0)`` for none).
+    setup : (8,) float array
+        ``lo, hi, q, y_p0, y_c0, u_c0, u_p0, blowup_limit`` (``q = 0``: no quantization).
+    ints : (2,) int array
+        ``use_aw`` and ``check_every``.
+    X, XI, alive : (b, n_x), (b, n_k) float and (b,) bool arrays
+        Plant and controller states and the live flags, carried from chunk to chunk
+        (separate arguments: numba's parallel loops drop writes to arrays passed in a
+        tuple); a plant whose state turns non-finite or exceeds ``blowup_limit`` at a
+        check is marked dead and no longer advanced.
+    sums : (b, 6) float array
+        Per plant: sum of e^2, max |e|, sum |e|, sum of (y - y_ref)^2, max |u_s|, and the
+        number of saturated samples (``u_s != u``); updated in place.
+
+    Examples
+    --------
+    Two copies of the loop of :func:`closed_loop`'s example, one sample:
+
+    >>> import numpy as np
+    >>> ctrl = (np.zeros((0, 0)), np.zeros((0, 3)), np.zeros((1, 0)), np.array([[1.0, -1.0]]))
+    >>> plants = (np.ones((2, 1, 1)), np.full((2, 1), 0.1), np.ones((2, 1)))
+    >>> X, XI, alive = np.array([[0.0], [0.5]]), np.zeros((2, 0)), np.ones(2, np.bool_)
+    >>> sums = np.zeros((2, 6))
+    >>> one = np.ones(1)
+    >>> closed_loop_metrics(ctrl, plants, (one, one, 0 * one, one, np.zeros((2, 0))),
+    ...                     np.array([-np.inf, np.inf, 0.0, 0.0, 0.0, 0.0, 0.0, 1e9]),
+    ...                     np.array([0, 1000]), state, sums)
+    >>> sums[:, 0].tolist(), np.round(state[0][:, 0], 3).tolist()
+    ([1.0, 0.25], [0.1, 0.55])
+    """
+    Ad, Bd, Cp = plants
+    r_dev, r, d, y_ref, noise = signals
+    use_aw, check_every = ints[0] != 0, ints[1]
+    for p in prange(X.shape[0]):
+        if alive[p]:
+            alive[p] = _advance_plant(ctrl, Ad[p], Bd[p], Cp[p], (r_dev, r, d, y_ref, noise[p]), setup,
+                                      use_aw, check_every, X[p], XI[p], sums[p])
