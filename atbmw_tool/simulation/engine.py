@@ -549,6 +549,13 @@ def simulate_batch(controller, plants, t, r, *, disturbance=None, dt: float = DE
         if y_I.size != N:
             raise SimulationError(f"reference_output has {y_I.size} samples, the grid {N}")
     alpha_I = rms(y_I - r_grid)
+    if not alpha_I > 0:
+        import warnings
+
+        from ..errors import AtbmwWarning
+
+        warnings.warn("the reference run tracks r exactly (alpha_I = 0): NRTE is undefined (NaN) for "
+                      "every plant", AtbmwWarning, stacklevel=2)
     sums, alive = _batch_sums(controller, plants, t_grid, r_grid, d, y_I, dt, opts,
                               float(blowup_limit), progress)
     nan = np.where(alive, 1.0, np.nan)

@@ -54,7 +54,7 @@ def _orifice(p1, p2, area, P):
     xr = (p1 - p2) / p_up
     r = 1.0 - abs(xr)
     if r <= b:
-        phi = float((xr > 0) - (xr < 0))
+        phi = 1.0 if xr > 0 else (-1.0 if xr < 0 else 0.0)
     else:
         root = norm * xr / (xr * xr + d * d) ** 0.25
         phi = root * math.sqrt(max(1 + r - 2 * b, 0.0)) / (1 - b)
