@@ -210,7 +210,10 @@ def write_log(path: str | Path, columns: dict[str, np.ndarray], *, units: dict[s
     n = {np.asarray(columns[k]).size for k in names}
     if len(n) != 1:
         raise DataError(f"columns differ in length: {({k: np.asarray(columns[k]).size for k in names})}")
-    arrays = [pa.array(np.ascontiguousarray(np.asarray(columns[k], dtype=float))) for k in names]
+    # From the buffer, not pa.array(): that one imports pandas (0.6 s) to check array types.
+    arrays = [pa.Array.from_buffers(pa.float64(), len(col), [None, pa.py_buffer(col)])
+              for col in (np.ascontiguousarray(np.asarray(columns[k], dtype=float)).ravel()
+                          for k in names)]
     meta = {"units": dict(units or {}), **(metadata or {})}
     text = json.dumps(meta, sort_keys=True, default=_json_default)
     schema = pa.schema([pa.field(k, pa.float64()) for k in names], metadata={META_KEY: text.encode()})

@@ -28,6 +28,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Callable
 
+import functools
+
 import numpy as np
 
 from ..errors import SimulationError, SimulationFailure
@@ -42,6 +44,30 @@ __all__ = ["SimResult", "BatchResult", "simulate", "simulate_batch", "closed_loo
 DEFAULT_DT = 1e-3
 #: Samples between the blow-up checks of simulate_batch (and its time chunks).
 BATCH_CHUNK = 1000
+
+
+def _single_blas_thread(fn):
+    """Run ``fn`` with BLAS limited to one thread.
+
+    The set-up multiplies small matrices (the matrix exponentials of a few states); for
+    those, OpenBLAS's thread pool costs far more than it gains (measured 22 ms per 3x3
+    ``expm`` on a loaded 2-core machine, against well under 1 ms single-threaded).
+    """
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        with _blas_controller().limit(limits=1, user_api="blas"):
+            return fn(*args, **kwargs)
+
+    return wrapper
+
+
+@functools.cache
+def _blas_controller():
+    # Inspecting the loaded libraries is the slow part of threadpoolctl; do it once.
+    from threadpoolctl import ThreadpoolController
+
+    return ThreadpoolController()
 
 
 # ------------------------------------------------------------------ results
@@ -404,6 +430,7 @@ def _raise_on_status(status, y, u, dt: float) -> None:
 
 # ------------------------------------------------------------------ main entry
 
+@_single_blas_thread
 def simulate(controller, plant, t, r, *, disturbance=None, dt: float = DEFAULT_DT,
              u_limits: tuple[float, float] | None = None, quantization: float | None = None,
              noise_std: float = 0.0, seed: int | None = None, mode: str = "discrete",
@@ -487,6 +514,7 @@ def _xhat_cols(k: LTISystem):
 
 # ------------------------------------------------------------------ batch
 
+@_single_blas_thread
 def simulate_batch(controller, plants, t, r, *, disturbance=None, dt: float = DEFAULT_DT,
                    u_limits: tuple[float, float] | None = None, quantization: float | None = None,
                    noise_std: float = 0.0, seed: int | None = None, reference_output=None,
