@@ -103,7 +103,7 @@ from atbmw_tool.simulation import kernel
 t = np.linspace(0, 1, 1001)
 simulate(PidController(K_P=2.0, K_I=1.0, K_D=0.0, N=1.0), StateSpaceModel(A=[[-1.0]], B=[[1.0]],
          C=[[1.0]]), t, np.ones_like(t), u_limits=(-1, 1))
-print(sum(kernel.closed_loop.stats.cache_hits.values()), sum(kernel.closed_loop.stats.cache_misses.values()))
+print(sum(kernel._closed_loop_lti.stats.cache_hits.values()), sum(kernel._closed_loop_lti.stats.cache_misses.values()))
 """
 
 
@@ -137,7 +137,7 @@ def test_jit_cache_falls_back_to_a_user_directory_when_the_package_is_read_only(
         (hits0, misses0), (hits1, misses1) = (map(int, p.stdout.split()) for p in runs)
         assert misses0 == 1 and hits0 == 0      # compiled and written to the fallback
         assert hits1 == 1 and misses1 == 0      # loaded from it by a fresh process
-        index = list(cache.rglob("kernel.closed_loop-*.nbi"))
+        index = list(cache.rglob("kernel._closed_loop_lti-*.nbi"))
         assert index, "no cache index in the user directory"
         if how == "NUMBA_CACHE_DIR":
             assert all("numba-dir" in str(p) for p in index)

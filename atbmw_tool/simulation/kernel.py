@@ -140,7 +140,7 @@ def pneumatic_step(x, u, force, dt, substeps, P):
 
 # ------------------------------------------------------------------ per-sample pieces
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _controller_output(Ck, Dk, xi, r, e, o):
     """``o = C_k xi + D_kr r + D_ky e`` into ``o`` (n_o,)."""
     for m in range(o.size):
@@ -150,7 +150,7 @@ def _controller_output(Ck, Dk, xi, r, e, o):
         o[m] = acc + Dk[m, 0] * r + Dk[m, 1] * e
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _controller_update(Ak, Bk, xi, r, e, aw, use_aw, nxt):
     """``xi <- A_k xi + B_kr r + B_ky e [+ B_kaw aw]`` (``nxt`` is scratch of xi's size)."""
     for m in range(xi.size):
@@ -165,7 +165,7 @@ def _controller_update(Ak, Bk, xi, r, e, aw, use_aw, nxt):
         xi[m] = nxt[m]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _lti_update(Ad, Bd, x, w, nxt):
     """``x <- A_d x + B_d w`` (``nxt`` is scratch of x's size)."""
     for m in range(x.size):
@@ -177,7 +177,7 @@ def _lti_update(Ad, Bd, x, w, nxt):
         x[m] = nxt[m]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _closed_form_update(Ad, G, x, r, d, n, nxt):
     """``z <- A z + G[:, 0] r + G[:, 1] d + G[:, 2] n`` of an already closed loop."""
     for m in range(x.size):
@@ -189,7 +189,7 @@ def _closed_form_update(Ad, G, x, r, d, n, nxt):
         x[m] = nxt[m]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _dot(c, x):
     acc = 0.0
     for l in range(x.size):
@@ -197,7 +197,7 @@ def _dot(c, x):
     return acc
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _all_finite(x):
     for v in x:
         if not math.isfinite(v):
@@ -207,9 +207,92 @@ def _all_finite(x):
 
 # ------------------------------------------------------------------ one run
 
+@njit(cache=True, inline="always")
+def _loop(kind, ctrl, plant, signals, setup, ints, logs, status):  # noqa: C901
+    """The body of :func:`closed_loop` for one plant ``kind``."""
+    Ak, Bk, Ck, Dk, Cx = ctrl
+    Ad, G, Cp, P, x0 = plant
+    r, d, noise = signals
+    lo, hi, q, h = setup[0], setup[1], setup[2], setup[3]
+    y_p0, y_c0, u_c0, u_p0 = setup[4], setup[5], setup[6], setup[7]
+    fine, sub, check_every = ints[1], ints[2], ints[3]
+    use_aw, i_uc, i_de = ints[4] != 0, ints[5], ints[6]
+    ys, yms, us, ucs, des, xhat, xh_index, xp = logs
+    N = r.size
+    x = x0.copy()
+    xi = np.zeros(Ak.shape[0])
+    o = np.zeros(Ck.shape[0])
+    nxt_x = np.zeros(x.size)
+    nxt_k = np.zeros(xi.size)
+    Bd = G[:, 0].copy()
+    countdown = check_every  # a counter, not i % check_every: no division per sample
+    status[0], status[1] = OK, 0
+    for i in range(N):
+        for j in range(fine):
+            if kind == PNEUMATIC:
+                y = 1e3 * x[0]
+            else:
+                y = _dot(Cp, x) + y_p0
+            ym = y + noise[i]
+            if q > 0:
+                ym = q * np.rint(ym / q)
+            e = ym - y_c0
+            _controller_output(Ck, Dk, xi, r[i], e, o)
+            if kind == CLOSED_LOOP:
+                for m in range(o.size):
+                    o[m] += _dot(Cx[m], x)
+            u = o[0] + u_c0
+            u_s = min(max(u, lo), hi)
+            if j == 0:
+                ys[i], yms[i], us[i] = y, ym, u_s
+                ucs[i] = (o[i_uc] if i_uc >= 0 else o[0]) + u_c0
+                des[i] = o[i_de] if i_de >= 0 else 0.0
+                for m in range(xh_index.size):
+                    xhat[i, m] = xi[xh_index[m]]
+                for m in range(x.size):
+                    xp[i, m] = x[m]
+            _controller_update(Ak, Bk, xi, r[i], e, u_s - u, use_aw and u_s != u, nxt_k)
+            if kind == LTI:
+                _lti_update(Ad, Bd, x, u_s - u_p0 + d[i], nxt_x)
+            elif kind == CLOSED_LOOP:
+                _closed_form_update(Ad, G, x, r[i], d[i] + u_c0 - u_p0,
+                                    noise[i] + y_p0 - y_c0, nxt_x)
+            elif not pneumatic_step(x, u_s, d[i], h, sub, P):
+                status[0], status[1] = PLANT_NON_FINITE, i
+                return
+        countdown -= 1
+        if countdown == 0 or i == N - 1:
+            countdown = check_every
+            if not (_all_finite(x) and _all_finite(xi)):
+                status[0], status[1] = BLEW_UP, i
+                return
+
+
 @njit(cache=True)
+def _closed_loop_lti(ctrl, plant, signals, setup, ints, logs, status):
+    _loop(LTI, ctrl, plant, signals, setup, ints, logs, status)
+
+
+@njit(cache=True)
+def _closed_loop_pneumatic(ctrl, plant, signals, setup, ints, logs, status):
+    _loop(PNEUMATIC, ctrl, plant, signals, setup, ints, logs, status)
+
+
+@njit(cache=True)
+def _closed_loop_form(ctrl, plant, signals, setup, ints, logs, status):
+    _loop(CLOSED_LOOP, ctrl, plant, signals, setup, ints, logs, status)
+
+
+#: The compiled loop of each plant kind (index: LTI, PNEUMATIC, CLOSED_LOOP).
+_ENTRIES = (_closed_loop_lti, _closed_loop_pneumatic, _closed_loop_form)
+
+
 def closed_loop(ctrl, plant, signals, setup, ints, logs, status):  # noqa: C901
     """Run one closed loop sample by sample and write every log channel.
+
+    One loop body (``_loop``) compiled once per plant kind with the kind a constant, so each
+    compiled loop carries only its own plant's branch (the pneumatic RK4 in the LTI loop
+    slowed it by 25 %) and a first run compiles only the kind it needs.
 
     Parameters
     ----------
@@ -252,59 +335,7 @@ def closed_loop(ctrl, plant, signals, setup, ints, logs, status):  # noqa: C901
     >>> np.round(logs[0], 4).tolist()
     [0.0, 0.1, 0.19, 0.271, 0.3439]
     """
-    Ak, Bk, Ck, Dk, Cx = ctrl
-    Ad, G, Cp, P, x0 = plant
-    r, d, noise = signals
-    lo, hi, q, h = setup[0], setup[1], setup[2], setup[3]
-    y_p0, y_c0, u_c0, u_p0 = setup[4], setup[5], setup[6], setup[7]
-    kind, fine, sub, check_every = ints[0], ints[1], ints[2], ints[3]
-    use_aw, i_uc, i_de = ints[4] != 0, ints[5], ints[6]
-    ys, yms, us, ucs, des, xhat, xh_index, xp = logs
-    N = r.size
-    x = x0.copy()
-    xi = np.zeros(Ak.shape[0])
-    o = np.zeros(Ck.shape[0])
-    nxt_x = np.zeros(x.size)
-    nxt_k = np.zeros(xi.size)
-    Bd = G[:, 0].copy()
-    status[0], status[1] = OK, 0
-    for i in range(N):
-        for j in range(fine):
-            if kind == PNEUMATIC:
-                y = 1e3 * x[0]
-            else:
-                y = _dot(Cp, x) + y_p0
-            ym = y + noise[i]
-            if q > 0:
-                ym = q * np.rint(ym / q)
-            e = ym - y_c0
-            _controller_output(Ck, Dk, xi, r[i], e, o)
-            if kind == CLOSED_LOOP:
-                for m in range(o.size):
-                    o[m] += _dot(Cx[m], x)
-            u = o[0] + u_c0
-            u_s = min(max(u, lo), hi)
-            if j == 0:
-                ys[i], yms[i], us[i] = y, ym, u_s
-                ucs[i] = (o[i_uc] if i_uc >= 0 else o[0]) + u_c0
-                des[i] = o[i_de] if i_de >= 0 else 0.0
-                for m in range(xh_index.size):
-                    xhat[i, m] = xi[xh_index[m]]
-                for m in range(x.size):
-                    xp[i, m] = x[m]
-            _controller_update(Ak, Bk, xi, r[i], e, u_s - u, use_aw and u_s != u, nxt_k)
-            if kind == LTI:
-                _lti_update(Ad, Bd, x, u_s - u_p0 + d[i], nxt_x)
-            elif kind == CLOSED_LOOP:
-                _closed_form_update(Ad, G, x, r[i], d[i] + u_c0 - u_p0,
-                                    noise[i] + y_p0 - y_c0, nxt_x)
-            elif not pneumatic_step(x, u_s, d[i], h, sub, P):
-                status[0], status[1] = PLANT_NON_FINITE, i
-                return
-        if (i + 1) % check_every == 0 or i == N - 1:
-            if not (_all_finite(x) and _all_finite(xi)):
-                status[0], status[1] = BLEW_UP, i
-                return
+    _ENTRIES[int(ints[0])](ctrl, plant, signals, setup, ints, logs, status)
 
 
 # ------------------------------------------------------------------ many plants
@@ -319,6 +350,7 @@ def _advance_plant(ctrl, Ad, Bd, Cp, signals, setup, use_aw, check_every, x, xi,
     o = np.zeros(Ck.shape[0])
     nxt_x = np.zeros(x.size)
     nxt_k = np.zeros(xi.size)
+    countdown = check_every
     for i in range(r.size):
         y = _dot(Cp, x) + y_p0
         ym = y + noise[i] if noise.size else y
@@ -339,7 +371,9 @@ def _advance_plant(ctrl, Ad, Bd, Cp, signals, setup, use_aw, check_every, x, xi,
             s[5] += 1.0
         _controller_update(Ak, Bk, xi, r_dev[i], e_m, u_s - u, use_aw and u_s != u, nxt_k)
         _lti_update(Ad, Bd, x, u_s - u_p0 + d[i], nxt_x)
-        if (i + 1) % check_every == 0 or i == r.size - 1:
+        countdown -= 1
+        if countdown == 0 or i == r.size - 1:
+            countdown = check_every
             big = 0.0
             for v in x:
                 big = max(big, abs(v))
@@ -388,8 +422,8 @@ def closed_loop_metrics(ctrl, plants, signals, setup, ints, X, XI, alive, sums):
     >>> one = np.ones(1)
     >>> closed_loop_metrics(ctrl, plants, (one, one, 0 * one, one, np.zeros((2, 0))),
     ...                     np.array([-np.inf, np.inf, 0.0, 0.0, 0.0, 0.0, 0.0, 1e9]),
-    ...                     np.array([0, 1000]), state, sums)
-    >>> sums[:, 0].tolist(), np.round(state[0][:, 0], 3).tolist()
+    ...                     np.array([0, 1000]), X, XI, alive, sums)
+    >>> sums[:, 0].tolist(), np.round(X[:, 0], 3).tolist()
     ([1.0, 0.25], [0.1, 0.55])
     """
     Ad, Bd, Cp = plants
