@@ -1,9 +1,12 @@
-"""Batch: 1000 perturbed plants, 60 s at 1 kHz, saturation on -- time and peak memory.
+"""Batch: 1000 perturbed plants, 60 s at 1 kHz, saturation on -- time, peak memory, ratio.
 
 One Table II UIE-LQG (actuator B) runs on 1000 Category II plants whose A and B entries are
 perturbed by +-20 % (uniform, seeded), with |u| <= 10 V. The baseline, measured in the same
-run, is a loop of single `simulate` calls on the first 20 plants, extrapolated to 1000.
-Targets: at most 10 s and at most 1 GB peak memory (resident set, read from the kernel).
+run, is a copy of the numpy loop that ``simulate_batch`` used before the compiled kernel
+(time-major, vectorized over the plants; commit 77e90cc), kept here and not in the package.
+The numba thread count is printed (NUMBA_NUM_THREADS sets it; default: the cores).
+Targets: at most 1.5 s on 2 cores and at most 1 GB peak memory (resident set, read from
+the kernel after the batch, before the baseline runs).
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ sys.path.insert(0, str(__import__("pathlib").Path(__file__).resolve().parent))
 from _common import PAPER  # noqa: E402
 
 import atbmw_tool as at  # noqa: E402
+from atbmw_tool.models import zoh  # noqa: E402
 from atbmw_tool.simulation.engine import simulate, simulate_batch  # noqa: E402
 from atbmw_tool.simulation.references import scenario  # noqa: E402
 
@@ -34,31 +38,67 @@ def perturbed(base, n, seed):
     return out
 
 
+def baseline_batch(controller, plants, r, u_limits, dt=1e-3):
+    """The pre-kernel vectorized loop (no noise, no quantization): RMS error per plant."""
+    k = controller.as_lti(dt)
+    b, n_p = len(plants), plants[0].n_states
+    AdT, Bd, Cp = np.empty((b, n_p, n_p)), np.empty((b, n_p)), np.empty((b, n_p))
+    for j, p in enumerate(plants):
+        A_, B_ = zoh(p.A, p.B, dt)
+        AdT[j], Bd[j], Cp[j] = A_.T, B_[:, 0], p.C[0]
+    AkT, Ck0 = k.A.T, k.C[0]
+    Bkr, Bky = k.B[:, 0], k.B[:, 1]
+    Dkr0, Dky0 = k.D[0, 0], k.D[0, 1]
+    lo, hi = u_limits
+    x, xi, sse = np.zeros((b, n_p)), np.zeros((b, k.A.shape[0])), np.zeros(b)
+    for i in range(r.size):
+        y = np.einsum("bj,bj->b", Cp, x)
+        u = xi @ Ck0 + Dkr0 * r[i] + Dky0 * y
+        us = np.clip(u, lo, hi)
+        e = y - r[i]
+        sse += e * e
+        xi = xi @ AkT + np.outer(y, Bky) + r[i] * Bkr
+        x = np.einsum("bij,bi->bj", AdT, x) + Bd * us[:, None]
+    return np.sqrt(sse / r.size)
+
+
 def main() -> int:
+    import numba
+
     ctrl = at.design_uie_lqg(at.load(PAPER / "models" / "B_catI.yaml"),
                              at.load(PAPER / "configs" / "table_II_B.yaml"))
     plants = perturbed(at.load(PAPER / "models" / "B_catII.yaml"), 1000, seed=1)
     t, r = scenario("high-lift", actuator="B")
     limits = (-10.0, 10.0)
-    t0 = time.perf_counter()
-    res = simulate_batch(ctrl, plants, t, r, u_limits=limits)
-    batch_s = time.perf_counter() - t0
+    simulate_batch(ctrl, plants[:2], t[:2000], r[:2000], u_limits=limits)  # load the JIT cache
+    times = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        res = simulate_batch(ctrl, plants, t, r, u_limits=limits)
+        times.append(time.perf_counter() - t0)
+    batch_s = min(times)
     peak_gb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e6  # KiB -> GB
-    k = 20
     t0 = time.perf_counter()
-    singles = [simulate(ctrl, p, t, r, u_limits=limits) for p in plants[:k]]
-    loop_s = (time.perf_counter() - t0) * len(plants) / k
+    rms_base = baseline_batch(ctrl, plants, r, limits)
+    base_s = time.perf_counter() - t0
+    k = 5
     y_I = simulate(ctrl, ctrl.nominal_model, t, r, u_limits=limits).y
-    dev = max(abs(res.nrte[j] - 100 * np.sqrt(np.mean((s.y - y_I) ** 2)) / res.alpha_I)
-              for j, s in enumerate(singles))
-    print(f"plants: {len(plants)}, samples: {t.size}, saturation {limits} V")
-    print(f"batch: {batch_s:.2f} s   single-run loop (extrapolated from {k}): {loop_s:.1f} s   "
-          f"ratio {loop_s / batch_s:.1f}x")
-    print(f"peak memory (max RSS): {peak_gb:.2f} GB")
+    dev = max(abs(res.nrte[j] - 100 * np.sqrt(np.mean((simulate(ctrl, p, t, r, u_limits=limits).y
+                                                        - y_I) ** 2)) / res.alpha_I)
+              for j, p in enumerate(plants[:k]))
+    dev_base = np.abs(res.rms_error - rms_base).max() / np.abs(rms_base).max()
+    print(f"plants: {len(plants)}, samples: {t.size}, saturation {limits} V, "
+          f"numba threads: {numba.get_num_threads()}")
+    print(f"batch (kernel): {batch_s:.3f} s (best of 3: {', '.join(f'{x:.3f}' for x in times)})   "
+          f"pre-kernel numpy batch: {base_s:.2f} s   ratio {base_s / batch_s:.1f}x")
+    print(f"peak memory (max RSS): {peak_gb:.3f} GB")
     print(f"NRTE over the batch: median {np.nanmedian(res.nrte):.3f} %, max {np.nanmax(res.nrte):.3f} %, "
-          f"unstable runs {int((~res.stable).sum())}; batch vs single max |dNRTE| {dev:.2e} %")
-    ok = batch_s <= 10.0 and peak_gb <= 1.0
-    print("target: <= 10 s and <= 1 GB ->", "met" if ok else "NOT met")
+          f"unstable runs {int((~res.stable).sum())}, saturated samples median "
+          f"{100 * np.nanmedian(res.saturated_fraction):.2f} %")
+    print(f"batch vs single runs (first {k}) max |dNRTE| {dev:.2e} %; vs pre-kernel RMS error "
+          f"max rel. dev {dev_base:.2e}")
+    ok = batch_s <= 1.5 and peak_gb <= 1.0 and dev <= 1e-9 and dev_base <= 1e-9
+    print("target: <= 1.5 s and <= 1 GB ->", "met" if ok else "NOT met")
     return 0 if ok else 1
 
 
