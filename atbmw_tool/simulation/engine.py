@@ -88,6 +88,20 @@ class SimResult:
     plant_states : (N, n_p) array
     info : dict
         Units, options, and the names of the columns.
+
+    Examples
+    --------
+    >>> import numpy as np, atbmw_tool as at
+    >>> from atbmw_tool.design import KalmanWeights, LqiWeights, UieWeights
+    >>> paper_B = at.DesignConfig(lqi=LqiWeights(q=[350, 0, 9e-4]), kalman=KalmanWeights(qn=[5e4, 5e4]),
+    ...                           uie=UieWeights(qd=2e8, tau=0.01))
+    >>> cat_I = at.StateSpaceModel(A=[[0, 1], [0.0006, -14.75]], B=[[0.099], [11.36]], C=[[1, 0]])
+    >>> cat_II = at.StateSpaceModel(A=[[0, 1], [5.49, -59.61]], B=[[0.113], [26.7]], C=[[1, 0]])
+    >>> ctrl = at.design_uie_lqg(cat_I, paper_B)
+    >>> t = np.arange(0, 2, 1e-3); r = np.where(t >= 0.5, 5.0, 0.0)
+    >>> run = at.simulate(ctrl, cat_I, t, r)
+    >>> sorted(run.columns())[:4], run.y.shape
+    (['d', 'd_e_hat', 'r', 't'], (2000,))
     """
 
     t: np.ndarray
@@ -475,15 +489,20 @@ def simulate(controller, plant, t, r, *, disturbance=None, dt: float = DEFAULT_D
 
     Examples
     --------
-    A first-order plant ``y' = -y + u`` under ``u = 2 (r - y)`` settles at ``2/3`` of a step:
+    Actuator B's UIE-LQG of Table II on its nominal model: no mismatch, so the unknown-input
+    estimate stays at zero (the paper's Fig. 7), and y settles on the 5 mm step.
 
-    >>> import numpy as np
-    >>> from atbmw_tool.design.pid import PidController
-    >>> plant = StateSpaceModel(A=[[-1.0]], B=[[1.0]], C=[[1.0]])
-    >>> t = np.linspace(0.0, 10.0, 10001)
-    >>> res = simulate(PidController(K_P=2.0, K_I=0.0, K_D=0.0, N=1.0), plant, t, np.ones_like(t))
-    >>> round(float(res.y[-1]), 6)
-    0.666667
+    >>> import numpy as np, atbmw_tool as at
+    >>> from atbmw_tool.design import KalmanWeights, LqiWeights, UieWeights
+    >>> paper_B = at.DesignConfig(lqi=LqiWeights(q=[350, 0, 9e-4]), kalman=KalmanWeights(qn=[5e4, 5e4]),
+    ...                           uie=UieWeights(qd=2e8, tau=0.01))
+    >>> cat_I = at.StateSpaceModel(A=[[0, 1], [0.0006, -14.75]], B=[[0.099], [11.36]], C=[[1, 0]])
+    >>> cat_II = at.StateSpaceModel(A=[[0, 1], [5.49, -59.61]], B=[[0.113], [26.7]], C=[[1, 0]])
+    >>> ctrl = at.design_uie_lqg(cat_I, paper_B)
+    >>> t = np.arange(0, 2, 1e-3); r = np.where(t >= 0.5, 5.0, 0.0)
+    >>> run = at.simulate(ctrl, cat_I, t, r)
+    >>> round(float(run.y[-1]), 3), bool(np.abs(run.d_e_hat).max() < 1e-9)
+    (5.001, True)
     """
     opts = check_simulation_options(mode=mode, u_limits=u_limits, quantization=quantization,
                                     noise_std=noise_std, substeps=substeps, seed=seed)
@@ -551,7 +570,23 @@ def simulate_batch(controller, plants, t, r, *, disturbance=None, dt: float = DE
 
     Examples
     --------
-    >>> import numpy as np
+    The nominal model and the Category II plant (the wing's un-modelled dynamics) in one
+    call; NRTE is against the nominal run, so it is 0 for the first plant.
+
+    >>> import numpy as np, atbmw_tool as at
+    >>> from atbmw_tool.design import KalmanWeights, LqiWeights, UieWeights
+    >>> paper_B = at.DesignConfig(lqi=LqiWeights(q=[350, 0, 9e-4]), kalman=KalmanWeights(qn=[5e4, 5e4]),
+    ...                           uie=UieWeights(qd=2e8, tau=0.01))
+    >>> cat_I = at.StateSpaceModel(A=[[0, 1], [0.0006, -14.75]], B=[[0.099], [11.36]], C=[[1, 0]])
+    >>> cat_II = at.StateSpaceModel(A=[[0, 1], [5.49, -59.61]], B=[[0.113], [26.7]], C=[[1, 0]])
+    >>> ctrl = at.design_uie_lqg(cat_I, paper_B)
+    >>> t = np.arange(0, 2, 1e-3); r = np.where(t >= 0.5, 5.0, 0.0)
+    >>> batch = at.simulate_batch(ctrl, [cat_I, cat_II], t, r)
+    >>> np.round(batch.nrte, 2).tolist(), batch.stable.tolist()
+    ([0.0, 17.17], [True, True])
+
+    Saturation is counted per plant:
+
     >>> from atbmw_tool.design.pid import PidController
     >>> plants = [StateSpaceModel(A=[[-a]], B=[[1.0]], C=[[1.0]]) for a in (1.0, 2.0)]
     >>> t = np.linspace(0.0, 10.0, 10001)
