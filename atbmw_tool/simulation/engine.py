@@ -655,31 +655,41 @@ def _batch_sums(controller, plants, t_grid, r_grid, d, y_I, dt, opts, blowup_lim
     k = _controller_lti(controller, dt)
     (Ak, Bk, Ck, Dk), use_aw, _, _ = _controller_arrays(k)
     b, n_p, N = len(plants), plants[0].n_states, t_grid.size
-    Ad = np.empty((b, n_p, n_p))
-    Bd = np.empty((b, n_p))
-    Cp = np.empty((b, n_p))
-    alive = np.ones(b, dtype=bool)
+    B = kernel.BLOCK
+    n_blk = -(-b // B)
+    # Plant-last blocks; the padding plants (zeros) are dropped at the end.
+    Ad = np.zeros((n_blk * B, n_p, n_p))
+    Bd = np.zeros((n_blk * B, n_p))
+    Cp = np.zeros((n_blk * B, n_p))
     with np.errstate(over="ignore", invalid="ignore"):  # a non-finite step marks the plant
         for j, p in enumerate(plants):
             A_, B_ = zoh(p.A, p.B, dt)
             Ad[j], Bd[j], Cp[j] = A_, B_[:, 0], p.C[0]
-    alive &= np.isfinite(Ad).all(axis=(1, 2)) & np.isfinite(Bd).all(axis=1)
+    alive = np.isfinite(Ad).all(axis=(1, 2)) & np.isfinite(Bd).all(axis=1)
+    alive[b:] = True
+    blocks = lambda a: np.ascontiguousarray(np.moveaxis(a.reshape((n_blk, B) + a.shape[1:]), 1, -1))  # noqa: E731
+    plants_blk = (blocks(Ad), blocks(Bd), blocks(Cp))
+    alive_blk = np.ascontiguousarray(alive.reshape(n_blk, B))
     u_c0, y_c0, u_p0, y_p0 = _offsets(controller, plants[0])
     lo, hi = opts.u_limits if opts.u_limits is not None else (-np.inf, np.inf)
     setup = np.array([lo, hi, opts.quantization or 0.0, y_p0, y_c0, u_c0, u_p0, blowup_limit])
     ints = np.array([use_aw, BATCH_CHUNK], dtype=np.int64)
-    X, XI = np.zeros((b, n_p)), np.zeros((b, Ak.shape[0]))
-    sums = np.zeros((b, 6))
+    X, XI = np.zeros((n_blk, n_p, B)), np.zeros((n_blk, Ak.shape[0], B))
+    sums = np.zeros((n_blk, 6, B))
     rng = np.random.default_rng(opts.seed)
     r_dev = r_grid - y_c0
-    no_noise = np.zeros((b, 0))
+    no_noise = np.zeros((n_blk, 0, B))
     for c0 in range(0, N, BATCH_CHUNK):
         c1 = min(N, c0 + BATCH_CHUNK)
-        noise = (np.ascontiguousarray((rng.standard_normal((c1 - c0, b)) * opts.noise_std).T)
-                 if opts.noise_std > 0 else no_noise)
-        kernel.closed_loop_metrics((Ak, Bk, Ck, Dk), (Ad, Bd, Cp),
-                                   (r_dev[c0:c1], r_grid[c0:c1], d[c0:c1], y_I[c0:c1], noise),
-                                   setup, ints, X, XI, alive, sums)
+        noise = no_noise
+        if opts.noise_std > 0:  # drawn (samples, plants) as before; padded, then per block
+            draw = np.zeros((c1 - c0, n_blk * B))
+            draw[:, :b] = rng.standard_normal((c1 - c0, b)) * opts.noise_std
+            noise = np.ascontiguousarray(draw.reshape(c1 - c0, n_blk, B).transpose(1, 0, 2))
+        kernel.closed_loop_metrics((Ak, Bk, Ck, Dk), plants_blk,
+                                   (r_dev[c0:c1], r_grid[c0:c1], d[c0:c1], y_I[c0:c1]), noise,
+                                   setup, ints, X, XI, sums, alive_blk)
         if progress is not None:
             progress(c1, N)
-    return sums, alive
+    sums = np.moveaxis(sums, 2, 1).reshape(n_blk * B, 6)[:b]
+    return sums, alive_blk.reshape(-1)[:b].copy()

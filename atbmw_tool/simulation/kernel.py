@@ -340,96 +340,164 @@ def closed_loop(ctrl, plant, signals, setup, ints, logs, status):  # noqa: C901
 
 # ------------------------------------------------------------------ many plants
 
+#: Plants advanced together by one task of :func:`closed_loop_metrics`, stored plant-last
+#: so that the per-sample arithmetic runs as SIMD across them (3x faster than plant by plant).
+BLOCK = 16
+
+
+@njit(cache=True, inline="always")
+def _block_output(Cp, X, y_p0, y):
+    """``y[p] = C_p[:, p] . x[:, p] + y_p0`` for the block (same summation order as _dot)."""
+    for p in range(y.size):
+        y[p] = 0.0
+    for l in range(X.shape[0]):
+        for p in range(y.size):
+            y[p] += Cp[l, p] * X[l, p]
+    for p in range(y.size):
+        y[p] += y_p0
+
+
+@njit(cache=True, inline="always")
+def _block_update(A, X, nxt):
+    """``nxt[m, p] = sum_l A[m, l] X[l, p]`` (``A`` shared: the controller)."""
+    for m in range(nxt.shape[0]):
+        for p in range(nxt.shape[1]):
+            nxt[m, p] = 0.0
+        for l in range(X.shape[0]):
+            a = A[m, l]
+            for p in range(nxt.shape[1]):
+                nxt[m, p] += a * X[l, p]
+
+
 @njit(cache=True)
-def _advance_plant(ctrl, Ad, Bd, Cp, signals, setup, use_aw, check_every, x, xi, s):
-    """One plant of :func:`closed_loop_metrics` over the chunk; False when it blew up."""
+def _advance_block(ctrl, Ad, Bd, Cp, signals, noise, setup, use_aw, check_every, X, XI, S, alive):
+    """One block of plants over the chunk (arrays plant-last: X (n_x, B), S (6, B), ...)."""
     Ak, Bk, Ck, Dk = ctrl
-    r_dev, r, d, y_ref, noise = signals
+    r_dev, r, d, y_ref = signals
     lo, hi, q = setup[0], setup[1], setup[2]
     y_p0, y_c0, u_c0, u_p0, limit = setup[3], setup[4], setup[5], setup[6], setup[7]
-    o = np.zeros(Ck.shape[0])
-    nxt_x = np.zeros(x.size)
-    nxt_k = np.zeros(xi.size)
+    n_x, B = X.shape
+    y, e, u, us = np.empty(B), np.empty(B), np.empty(B), np.empty(B)
+    nx, nk = np.empty((n_x, B)), np.empty((XI.shape[0], B))
+    has_noise = noise.shape[0] > 0
     countdown = check_every
     for i in range(r.size):
-        y = _dot(Cp, x) + y_p0
-        ym = y + noise[i] if noise.size else y
-        if q > 0:
-            ym = q * np.rint(ym / q)
-        e_m = ym - y_c0
-        _controller_output(Ck, Dk, xi, r_dev[i], e_m, o)
-        u = o[0] + u_c0
-        u_s = min(max(u, lo), hi)
-        e = y - r[i]
-        s[0] += e * e
-        s[1] = max(s[1], abs(e))
-        s[2] += abs(e)
-        e_ref = y - y_ref[i]
-        s[3] += e_ref * e_ref
-        s[4] = max(s[4], abs(u_s))
-        if u_s != u:
-            s[5] += 1.0
-        _controller_update(Ak, Bk, xi, r_dev[i], e_m, u_s - u, use_aw and u_s != u, nxt_k)
-        _lti_update(Ad, Bd, x, u_s - u_p0 + d[i], nxt_x)
+        _block_output(Cp, X, y_p0, y)
+        for p in range(B):
+            ym = y[p] + noise[i, p] if has_noise else y[p]
+            if q > 0:
+                ym = q * np.rint(ym / q)
+            e[p] = ym - y_c0
+            u[p] = 0.0
+        for l in range(XI.shape[0]):
+            c = Ck[0, l]
+            for p in range(B):
+                u[p] += c * XI[l, p]
+        for p in range(B):
+            uu = u[p] + Dk[0, 0] * r_dev[i] + Dk[0, 1] * e[p] + u_c0
+            u[p] = uu
+            u_s = min(max(uu, lo), hi)
+            us[p] = u_s
+            er = y[p] - r[i]
+            S[0, p] += er * er
+            S[1, p] = max(S[1, p], abs(er))
+            S[2, p] += abs(er)
+            e_ref = y[p] - y_ref[i]
+            S[3, p] += e_ref * e_ref
+            S[4, p] = max(S[4, p], abs(u_s))
+            S[5, p] += 1.0 if u_s != uu else 0.0
+        _block_update(Ak, XI, nk)
+        for m in range(nk.shape[0]):
+            for p in range(B):
+                v = nk[m, p] + (Bk[m, 0] * r_dev[i] + Bk[m, 1] * e[p])
+                if use_aw and us[p] != u[p]:
+                    v += Bk[m, 2] * (us[p] - u[p])
+                XI[m, p] = v
+        for m in range(n_x):
+            for p in range(B):
+                nx[m, p] = 0.0
+            for l in range(n_x):
+                for p in range(B):
+                    nx[m, p] += Ad[m, l, p] * X[l, p]
+        for m in range(n_x):
+            for p in range(B):
+                X[m, p] = nx[m, p] + Bd[m, p] * (us[p] - u_p0 + d[i])
         countdown -= 1
         if countdown == 0 or i == r.size - 1:
             countdown = check_every
-            big = 0.0
-            for v in x:
-                big = max(big, abs(v))
-            if not (_all_finite(x) and _all_finite(xi)) or big > limit:
-                return False
-    return True
+            _check_block(X, XI, limit, alive)
+
+
+@njit(cache=True, inline="always")
+def _check_block(X, XI, limit, alive):
+    """Mark plants whose state is non-finite or beyond ``limit`` dead, and zero their state."""
+    for p in range(X.shape[1]):
+        ok = True
+        for m in range(X.shape[0]):
+            v = X[m, p]
+            if not math.isfinite(v) or abs(v) > limit:
+                ok = False
+        for m in range(XI.shape[0]):
+            if not math.isfinite(XI[m, p]):
+                ok = False
+        if not ok:
+            alive[p] = False
+            for m in range(X.shape[0]):
+                X[m, p] = 0.0
+            for m in range(XI.shape[0]):
+                XI[m, p] = 0.0
 
 
 @njit(cache=True, parallel=True)
-def closed_loop_metrics(ctrl, plants, signals, setup, ints, X, XI, alive, sums):
+def closed_loop_metrics(ctrl, plants, signals, noise, setup, ints, X, XI, sums, alive):
     """Advance many LTI plants in parallel over one chunk of samples, keeping running sums.
 
-    Each plant is independent of the others, so the results do not depend on the number
-    of threads.
+    Plants come in blocks of :data:`BLOCK`, stored plant-last; each block is one parallel
+    task and independent of the others, so the results do not depend on the number of
+    threads. Per plant the arithmetic is that of :func:`closed_loop`, in the same order.
 
     Parameters
     ----------
     ctrl : tuple ``(Ak (n_k, n_k), Bk (n_k, 3), Ck (n_o, n_k), Dk (n_o, 2))``
-    plants : tuple ``(Ad (b, n_x, n_x), Bd (b, n_x), Cp (b, n_x))``
-    signals : tuple ``(r_dev (c,), r (c,), d (c,), y_ref (c,), noise (b, c))``
+    plants : tuple ``(Ad (n_blk, n_x, n_x, B), Bd (n_blk, n_x, B), Cp (n_blk, n_x, B))``
+    signals : tuple ``(r_dev (c,), r (c,), d (c,), y_ref (c,))``
         The chunk's samples: the reference minus ``y_c0`` (controller input), the
-        reference, the input disturbance, the reference run's output, and each plant's
-        sensor noise (``(b, 0)`` for none).
+        reference, the input disturbance and the reference run's output.
+    noise : (n_blk, c, B) array
+        Each plant's sensor noise; ``(n_blk, 0, B)`` for none.
     setup : (8,) float array
         ``lo, hi, q, y_p0, y_c0, u_c0, u_p0, blowup_limit`` (``q = 0``: no quantization).
     ints : (2,) int array
         ``use_aw`` and ``check_every``.
-    X, XI, alive : (b, n_x), (b, n_k) float and (b,) bool arrays
-        Plant and controller states and the live flags, carried from chunk to chunk
-        (separate arguments: numba's parallel loops drop writes to arrays passed in a
-        tuple); a plant whose state turns non-finite or exceeds ``blowup_limit`` at a
-        check is marked dead and no longer advanced.
-    sums : (b, 6) float array
+    X, XI : (n_blk, n_x, B), (n_blk, n_k, B) arrays
+        Plant and controller states, carried from chunk to chunk (separate arguments:
+        numba's parallel loops drop writes to arrays passed in a tuple).
+    sums : (n_blk, 6, B) array
         Per plant: sum of e^2, max |e|, sum |e|, sum of (y - y_ref)^2, max |u_s|, and the
         number of saturated samples (``u_s != u``); updated in place.
+    alive : (n_blk, B) bool array
+        A plant whose state turns non-finite or exceeds ``blowup_limit`` at a check is
+        marked dead (its state is zeroed; its sums are meaningless from then on).
 
     Examples
     --------
-    Two copies of the loop of :func:`closed_loop`'s example, one sample:
+    Two copies of the loop of :func:`closed_loop`'s example (``u = r - y`` on ``x' = u``,
+    ZOH at 0.1 s), starting from 0 and 0.5, one sample:
 
     >>> import numpy as np
     >>> ctrl = (np.zeros((0, 0)), np.zeros((0, 3)), np.zeros((1, 0)), np.array([[1.0, -1.0]]))
-    >>> plants = (np.ones((2, 1, 1)), np.full((2, 1), 0.1), np.ones((2, 1)))
-    >>> X, XI, alive = np.array([[0.0], [0.5]]), np.zeros((2, 0)), np.ones(2, np.bool_)
-    >>> sums = np.zeros((2, 6))
+    >>> plants = (np.ones((1, 1, 1, 2)), np.full((1, 1, 2), 0.1), np.ones((1, 1, 2)))
+    >>> X, XI = np.array([[[0.0, 0.5]]]), np.zeros((1, 0, 2))
+    >>> sums, alive = np.zeros((1, 6, 2)), np.ones((1, 2), np.bool_)
     >>> one = np.ones(1)
-    >>> closed_loop_metrics(ctrl, plants, (one, one, 0 * one, one, np.zeros((2, 0))),
+    >>> closed_loop_metrics(ctrl, plants, (one, one, 0 * one, one), np.zeros((1, 0, 2)),
     ...                     np.array([-np.inf, np.inf, 0.0, 0.0, 0.0, 0.0, 0.0, 1e9]),
-    ...                     np.array([0, 1000]), X, XI, alive, sums)
-    >>> sums[:, 0].tolist(), np.round(X[:, 0], 3).tolist()
+    ...                     np.array([0, 1000]), X, XI, sums, alive)
+    >>> sums[0, 0].tolist(), np.round(X[0, 0], 3).tolist()
     ([1.0, 0.25], [0.1, 0.55])
     """
     Ad, Bd, Cp = plants
-    r_dev, r, d, y_ref, noise = signals
     use_aw, check_every = ints[0] != 0, ints[1]
-    for p in prange(X.shape[0]):
-        if alive[p]:
-            alive[p] = _advance_plant(ctrl, Ad[p], Bd[p], Cp[p], (r_dev, r, d, y_ref, noise[p]), setup,
-                                      use_aw, check_every, X[p], XI[p], sums[p])
+    for k in prange(X.shape[0]):
+        _advance_block(ctrl, Ad[k], Bd[k], Cp[k], signals, noise[k], setup, use_aw, check_every,
+                       X[k], XI[k], sums[k], alive[k])
