@@ -71,11 +71,12 @@ def main() -> int:
     t, r = scenario("high-lift", actuator="B")
     limits = (-10.0, 10.0)
     simulate_batch(ctrl, plants[:2], t[:2000], r[:2000], u_limits=limits)  # load the JIT cache
-    times = []
+    times, cpu = [], []
     for _ in range(3):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         res = simulate_batch(ctrl, plants, t, r, u_limits=limits)
         times.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
     batch_s = min(times)
     peak_gb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e6  # KiB -> GB
     t0 = time.perf_counter()
@@ -91,6 +92,8 @@ def main() -> int:
           f"numba threads: {numba.get_num_threads()}")
     print(f"batch (kernel): {batch_s:.3f} s (best of 3: {', '.join(f'{x:.3f}' for x in times)})   "
           f"pre-kernel numpy batch: {base_s:.2f} s   ratio {base_s / batch_s:.1f}x")
+    print(f"CPU time of the batch (all threads): {min(cpu):.3f} s, "
+          f"{min(cpu) / (len(plants) * t.size) * 1e9:.1f} ns per plant-sample")
     print(f"peak memory (max RSS): {peak_gb:.3f} GB")
     print(f"NRTE over the batch: median {np.nanmedian(res.nrte):.3f} %, max {np.nanmax(res.nrte):.3f} %, "
           f"unstable runs {int((~res.stable).sum())}, saturated samples median "
