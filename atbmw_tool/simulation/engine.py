@@ -418,7 +418,8 @@ def _run(controller, plant, r, d, noise, dt, opts, x0, check_every, offsets):
     logs = tuple(np.empty(N) for _ in range(5)) + (np.empty((N, xh_index.size)), xh_index,
                                                     np.empty((N, n_x)))
     status = np.zeros(2, dtype=np.int64)
-    kernel.closed_loop(ctrl, plant_args, (r - y_c0, d, noise), setup, ints, logs, status)
+    r_dev = r - y_c0 if y_c0 else r  # no copy of a long reference when there is no offset
+    kernel.closed_loop(ctrl, plant_args, (r_dev, d, noise), setup, ints, logs, status)
     y, y_meas, u, u_c, de, xhat, _, xp = logs
     _raise_on_status(status, y, u, dt)
     if exact:
