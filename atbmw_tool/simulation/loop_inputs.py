@@ -1,0 +1,241 @@
+"""Input checks of the simulator and the compiled kernel's arguments.
+
+:mod:`~atbmw_tool.simulation.engine` validates its inputs here (the reference grid, the
+disturbance, the plant and its units) and turns controllers and plants into the plain
+arrays that :mod:`~atbmw_tool.simulation.kernel` takes. No numba here: the kernel module is
+imported inside the functions that need its constants.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import SimulationError, SimulationFailure
+from ..models import LTISystem, StateSpaceModel, zoh
+from ..timegrid import check_run_length
+
+__all__ = ["closed_loop_discrete", "plant_units"]
+
+
+# ------------------------------------------------------------------ helpers
+
+def _index(names, name):
+    return names.index(name) if name in names else None
+
+
+def _controller_lti(controller, dt: float | None) -> LTISystem:
+    try:
+        k = controller.as_lti(dt)
+    except AttributeError:
+        raise SimulationError(f"{type(controller).__name__} is not a controller (no as_lti)") from None
+    if k.input_names[:2] != ("r", "y") or k.output_names[0] != "u":
+        raise SimulationError("controller must take inputs (r, y) and give u first")
+    return k
+
+
+def _grid(t, r, dt):
+    t = np.asarray(t, dtype=float).ravel()
+    r = np.asarray(r, dtype=float).ravel()
+    if t.size != r.size:
+        raise SimulationError(f"t and r differ in length ({t.size} and {r.size})", field="reference")
+    if t.size < 2:
+        raise SimulationError("the reference needs at least two samples", field="reference")
+    if not np.isfinite(t).all():
+        raise SimulationError("t contains NaN or Inf", field="reference.t")
+    if not np.isfinite(r).all():
+        bad = np.flatnonzero(~np.isfinite(r))
+        raise SimulationError(f"r contains NaN or Inf (first at t = {t[bad[0]]:.6g} s)",
+                              field="reference.r")
+    steps = np.diff(t)
+    if steps.min() <= 0:
+        k = int(np.flatnonzero(steps <= 0)[0])
+        raise SimulationError(f"t is not strictly increasing (at sample {k + 1}, t = {t[k + 1]:.6g} s)",
+                              field="reference.t")
+    if not (np.isfinite(dt) and dt > 0):
+        raise SimulationError(f"dt must be a positive sample time, got {dt}", field="dt")
+    check_run_length(float(t[-1] - t[0]), dt, field="reference.t")
+    n = int(np.floor((t[-1] - t[0]) / dt + 1e-9)) + 1
+    grid = t[0] + np.arange(n) * dt
+    if t.size == n:
+        off = t - grid
+        np.abs(off, out=off)
+        if off.max() <= 1e-9 * max(1.0, abs(t[-1])):
+            return grid, r
+    return grid, np.interp(grid, t, r)
+
+
+def _disturbance(disturbance, t_grid, t_ref):
+    if disturbance is None:
+        return np.zeros_like(t_grid)
+    if callable(disturbance):
+        evaluate = getattr(disturbance, "evaluate", None)
+        d = np.asarray(evaluate(t_grid) if evaluate else disturbance(t_grid), dtype=float)
+        d = np.broadcast_to(d, t_grid.shape).astype(float)
+    else:
+        d = np.asarray(disturbance, dtype=float).ravel()
+        if d.size == t_grid.size:
+            pass
+        elif d.size == np.asarray(t_ref).size:
+            d = np.interp(t_grid, np.asarray(t_ref, dtype=float).ravel(), d)
+        else:
+            raise SimulationError(f"disturbance has {d.size} samples, the reference {np.size(t_ref)}",
+                                  field="disturbance")
+    bad = np.flatnonzero(~np.isfinite(d))
+    if bad.size:
+        raise SimulationError(f"disturbance is NaN or Inf at t = {t_grid[bad[0]]:.6g} s",
+                              field="disturbance")
+    return d
+
+
+def _is_lti(plant) -> bool:
+    return isinstance(plant, StateSpaceModel)
+
+
+def _check_plant(plant):
+    if _is_lti(plant):
+        if plant.dt is not None:
+            raise SimulationError("the plant must be a continuous-time model", field="domain")
+        if not plant.is_siso:
+            raise SimulationError("the plant must be SISO", field="B")
+        if np.any(plant.D):
+            raise SimulationError("the plant must be strictly proper (D = 0)", field="D")
+    elif not all(hasattr(plant, a) for a in ("step", "output", "initial_state")):
+        raise SimulationError(f"{type(plant).__name__} is not a plant")
+
+
+def _offsets(controller, plant) -> tuple[float, float, float, float]:
+    """``(u_c0, y_c0, u_p0, y_p0)``: operating points of the controller's nominal model and of
+    an LTI plant (a linearization maps ``u - u0`` to ``y - y0``); zeros otherwise."""
+    nom = getattr(controller, "nominal_model", None)
+    u_c0, y_c0 = (nom.u0, nom.y0) if nom is not None else (0.0, 0.0)
+    u_p0, y_p0 = (plant.u0, plant.y0) if _is_lti(plant) else (0.0, 0.0)
+    return u_c0, y_c0, u_p0, y_p0
+
+
+def plant_units(plant) -> tuple[str, str]:
+    """(input unit, output unit) of an LTI model or a nonlinear plant."""
+    if _is_lti(plant):
+        return plant.input.unit, plant.output.unit
+    return plant.input_unit, plant.output_unit
+
+
+def _check_units(controller, plant):
+    nominal = getattr(controller, "nominal_model", None)
+    if nominal is None:
+        return
+    for what, a, b in zip(("input", "output"), (nominal.input.unit, nominal.output.unit),
+                          plant_units(plant)):
+        if a != b:
+            raise SimulationError(f"plant {what} unit '{b}' differs from the controller's "
+                                  f"nominal model '{a}'", field=f"{what}.unit",
+                                  hint="convert the plant to the controller's units")
+
+
+# ------------------------------------------------------------------ linear fast path
+
+def closed_loop_discrete(k: LTISystem, Ad, Bd, Cp) -> LTISystem:
+    """Discrete closed loop of controller ``k`` and ZOH plant ``(Ad, Bd, Cp)``.
+
+    Inputs ``(r, d, n)`` (reference, input disturbance, measurement noise); outputs
+    ``(y, y_meas, <controller outputs>)``; states ``[x_plant; x_controller]``.
+    """
+    n_p, n_k = Ad.shape[0], k.A.shape[0]
+    ir, iy = 0, 1
+    Bkr, Bky = k.B[:, ir:ir + 1], k.B[:, iy:iy + 1]
+    Dkr, Dky = k.D[:, ir:ir + 1], k.D[:, iy:iy + 1]
+    # u = Ck xi + Dkr r + Dky (Cp x + n)
+    Cu_x, Cu_k = Dky[0:1] @ Cp, k.C[0:1]
+    A = np.block([[Ad + Bd @ Cu_x, Bd @ Cu_k], [Bky @ Cp, k.A]])
+    B = np.block([[Bd @ Dkr[0:1], Bd, Bd @ Dky[0:1]], [Bkr, np.zeros((n_k, 1)), Bky]])
+    C = np.vstack([np.hstack([Cp, np.zeros((1, n_k))]), np.hstack([Cp, np.zeros((1, n_k))]),
+                   np.hstack([Dky @ Cp, k.C])])
+    D = np.vstack([np.zeros((1, 3)), [[0.0, 0.0, 1.0]],
+                   np.hstack([Dkr, np.zeros((k.C.shape[0], 1)), Dky])])
+    states = tuple(f"x_{i + 1}" for i in range(n_p)) + k.state_names
+    return LTISystem(A, B, C, D, k.dt, ("r", "d", "n"), ("y", "y_meas") + k.output_names, states)
+
+
+# ------------------------------------------------------------------ kernel arguments
+
+def _controller_arrays(k: LTISystem):
+    """``(Ak, Bk (n_k, 3), Ck, Dk (n_o, 2))`` with Bk's columns r, y, aw, and the flags."""
+    iaw = _index(k.input_names, "aw")
+    n_k = k.A.shape[0]
+    Bk = np.zeros((n_k, 3))
+    Bk[:, :2] = k.B[:, :2]
+    if iaw is not None:
+        Bk[:, 2] = k.B[:, iaw]
+    arrays = (np.ascontiguousarray(k.A, dtype=float), Bk, np.ascontiguousarray(k.C, dtype=float),
+              np.ascontiguousarray(k.D[:, :2], dtype=float))
+    i_uc, i_de = _index(k.output_names, "u_c"), _index(k.output_names, "d_e_hat")
+    return arrays, iaw is not None, -1 if i_uc is None else i_uc, -1 if i_de is None else i_de
+
+
+def _require_finite_step(Ad, Bd, plant: StateSpaceModel, dt: float) -> None:
+    """The one-sample transition must be finite, or the run blows up at the first step."""
+    if np.all(np.isfinite(Ad)) and np.all(np.isfinite(Bd)):
+        return
+    growth = float(np.max(np.linalg.eigvals(plant.A).real)) if np.isfinite(plant.A).all() else np.inf
+    raise SimulationFailure(f"simulation blew up: non-finite state at t = {dt:.6g} s (the one-sample "
+                          f"transition overflows; the plant has a pole with real part {growth:.3g} "
+                          "rad/s)", field="A", hint="check the plant's A matrix and its units")
+
+
+def _zoh_checked(plant: StateSpaceModel, A, B, h: float):
+    with np.errstate(over="ignore", invalid="ignore"):  # an overflow is reported below
+        Ad, Bd = zoh(A, B, h)
+    _require_finite_step(Ad, Bd, plant, h)
+    return Ad, Bd
+
+
+def _plant_arrays(plant, h: float, x0):
+    """``(kind, (Ad, G, Cp, P, x0))`` of an LTI plant at ``h`` or the pneumatic cylinder."""
+    from . import kernel
+
+    if _is_lti(plant):
+        n_p = plant.n_states
+        Ad, Bd = _zoh_checked(plant, plant.A, plant.B, h)
+        G = np.zeros((n_p, 3))
+        G[:, 0] = Bd[:, 0]
+        z0 = np.zeros(n_p) if x0 is None else np.asarray(x0, dtype=float).ravel()
+        return kernel.LTI, (np.ascontiguousarray(Ad), G, np.ascontiguousarray(plant.C[0], dtype=float),
+                            np.zeros(20), z0)
+    if not hasattr(plant, "kernel_parameters"):
+        raise SimulationError(f"{type(plant).__name__} has no compiled model: the simulator takes "
+                              "LTI plants (StateSpaceModel) and the pneumatic cylinder", field="kind")
+    z0 = plant.initial_state() if x0 is None else np.asarray(x0, dtype=float).ravel()
+    return kernel.PNEUMATIC, (np.zeros((4, 4)), np.zeros((4, 3)), np.zeros(4),
+                              plant.kernel_parameters(), z0.astype(float).copy())
+
+
+def _check_x0(x0, n: int):
+    if x0 is None:
+        return None
+    x0 = np.asarray(x0, dtype=float).ravel()
+    if x0.size != n or not np.isfinite(x0).all():
+        raise SimulationError(f"x0 must be {n} finite numbers (the plant's states), got {x0.size}",
+                              field="x0")
+    return x0
+
+
+def _exact_continuous(controller, plant, dt: float, x0):
+    """The continuous closed loop discretized exactly, as the kernel's CLOSED_LOOP plant."""
+    from . import kernel
+
+    k = _controller_lti(controller, None)
+    clc = closed_loop_discrete(k, plant.A, plant.B, plant.C)  # continuous: same algebra
+    Ad, Bd = _zoh_checked(plant, clc.A, clc.B, dt)
+    n_p, n_k, n_o = plant.n_states, k.A.shape[0], k.C.shape[0]
+    z0 = np.zeros(n_p + n_k)
+    if x0 is not None:
+        z0[:n_p] = x0
+    (_, _, _, Dk), _, i_uc, i_de = _controller_arrays(k)
+    Cx = np.hstack([np.zeros((n_o, n_p)), k.C])
+    ctrl = (np.zeros((0, 0)), np.zeros((0, 3)), np.zeros((n_o, 0)), Dk, np.ascontiguousarray(Cx))
+    plant_args = (np.ascontiguousarray(Ad), np.ascontiguousarray(Bd), np.ascontiguousarray(clc.C[0]),
+                  np.zeros(20), z0)
+    return k, ctrl, (kernel.CLOSED_LOOP, plant_args), (False, i_uc, i_de)
+
+
+def _xhat_cols(k: LTISystem):
+    return [i for i, s in enumerate(k.state_names) if s.startswith("x_hat_")]
