@@ -67,32 +67,23 @@ def run_controller(k: DiscreteController, r, y) -> ReplayResult:
     y = np.asarray(y, dtype=float).ravel()
     if r.size != y.size:
         raise DataError(f"r and y differ in length ({r.size} and {y.size})", field="y")
-    # The simulator's loop, on the same arrays in the same order.
+    # The simulator's own controller pieces (simulation.kernel), so the order of every
+    # floating-point operation is the closed loop's and a simulate log replays exactly.
+    from ..simulation.kernel import controller_replay
+
     n_out = k.n_outputs
-    Ak, Ck = k.A, k.C[:n_out]
-    Bkr, Bky, Bkaw = k.B[:, 0].copy(), k.B[:, 1].copy(), k.B[:, 2].copy()
-    Dkr, Dky = k.D[:n_out, 0].copy(), k.D[:n_out, 1].copy()
-    has_aw = k.has_aw
-    lo, hi = k.u_limits if k.u_limits is not None else (-np.inf, np.inf)
-    u_c0, y_c0 = k.u0, k.y0
     N = r.size
-    xi = np.zeros(k.n_states)
-    out = np.empty((N, n_out))
-    us = np.empty(N)
-    states = np.empty((N, k.n_states))
-    rd = r - y_c0
-    for i in range(N):
-        o = Ck @ xi + Dkr * rd[i] + Dky * (y[i] - y_c0)
-        u = o[0] + u_c0
-        us_ = min(max(u, lo), hi)
-        out[i], us[i], states[i] = o, us_, xi
-        nxt = Ak @ xi + Bkr * rd[i] + Bky * (y[i] - y_c0)
-        if has_aw and us_ != u:
-            nxt = nxt + Bkaw * (us_ - u)
-        xi = nxt
+    Ak = np.ascontiguousarray(k.A, dtype=float)
+    Bk = np.ascontiguousarray(k.B[:, :3], dtype=float)
+    Ck = np.ascontiguousarray(k.C[:n_out], dtype=float)
+    Dk = np.ascontiguousarray(k.D[:n_out, :2], dtype=float)
+    lo, hi = k.u_limits if k.u_limits is not None else (-np.inf, np.inf)
+    us, out, states = np.empty(N), np.empty((N, n_out)), np.empty((N, k.n_states))
+    controller_replay(Ak, Bk, Ck, Dk, r - k.y0, y - k.y0, float(lo), float(hi), float(k.u0),
+                      bool(k.has_aw), us, out, states)
     u_c = out[:, 1] if n_out > 1 else out[:, 0]
     d_e_hat = out[:, 2] if n_out > 2 else np.zeros(N)
-    return ReplayResult(u=us, u_c=u_c + u_c0, d_e_hat=d_e_hat, states=states)
+    return ReplayResult(u=us, u_c=u_c + k.u0, d_e_hat=d_e_hat, states=states)
 
 
 def compare_inputs(result: ReplayResult, u_log) -> ReplayResult:
