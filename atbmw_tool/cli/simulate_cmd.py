@@ -34,12 +34,19 @@ def simulate(
     duration: Annotated[Optional[float], typer.Option("--duration", help="Seconds.")] = None,
     dt: Annotated[float, typer.Option("--dt", help="Controller sample time [s].")] = 1e-3,
     mode: Annotated[Mode, typer.Option("--mode", help="Sampled or continuous-time controller.")] = Mode.discrete,
+    scenario: Annotated[Optional[str], typer.Option(
+        "--scenario", help="wind-tunnel (configs/wind_tunnel.yaml) or a scenario spec file: the "
+                           "aerodynamic load, 0.1 mm precision and run seed; with -r high-lift or "
+                           "-r case2 and --actuator.")] = None,
+    wind: Annotated[bool, typer.Option("--wind/--no-wind",
+                                       help="With --scenario: Group 2 (wind) or Group 1 (none).")] = True,
 ):
     """Simulate a controller on a plant and write a Parquet log (t, r, y, u, u_c, d_e_hat, x_hat_*)."""
     res = wf_simulate.simulate_file(controller, plant, reference, output, actuator=actuator,
                                   disturbance=disturbance, quantization=quantization,
                                   noise_std=noise_std, seed=seed, u_limits=u_limits,
-                                  duration=duration, dt=dt, mode=mode.value, command=command_line())
+                                  duration=duration, dt=dt, mode=mode.value, command=command_line(),
+                                  scenario=scenario, wind=wind)
     import numpy as np
 
     e = res.y - res.r

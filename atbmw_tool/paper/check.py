@@ -20,7 +20,7 @@ from .simulation_tables import pneumatic_case, table_iv
 
 
 #: Stages of ``run_paper``, in order.
-STAGES = ("design", "robustness", "pid", "simulate", "identify")
+STAGES = ("design", "robustness", "pid", "simulate", "identify", "wind-tunnel")
 
 
 class _Context:
@@ -83,11 +83,18 @@ def _stage_identify(ctx: _Context) -> list[Table]:
     return identified_tables(ctx)
 
 
+def _stage_wind_tunnel(ctx: _Context) -> list[Table]:
+    from .wind_tunnel import wind_tunnel_stage
+
+    return wind_tunnel_stage(ctx)
+
+
 _STAGE_FUNCS = {"design": ("Tables II and V", _stage_design),
                 "robustness": ("robustness", _stage_robustness),
                 "pid": ("Tables III and VI", _stage_pid),
                 "simulate": ("Table IV, pneumatic", _stage_simulate),
-                "identify": ("identified models", _stage_identify)}
+                "identify": ("identified models", _stage_identify),
+                "wind-tunnel": ("Tables VII and VIII", _stage_wind_tunnel)}
 
 
 def run_paper(out_dir: str | Path, data_dir: str | Path | None = None, config_dir=None,
@@ -150,7 +157,8 @@ def check_existing(out_dir: str | Path, stages: tuple[str, ...] = STAGES) -> Pap
 
 _STAGE_TABLES = {"design": ("table_II", "table_V"), "robustness": ("robustness_table_II",),
                  "pid": ("table_III", "table_VI"), "simulate": ("table_IV", "pneumatic_case"),
-                 "identify": ("table_I_identified", "table_II_identified", "table_V_identified")}
+                 "identify": ("table_I_identified", "table_II_identified", "table_V_identified"),
+                 "wind-tunnel": ("table_VII", "table_VIII")}
 
 
 def _TABLES_OF_STAGE_ORDER(stages):  # noqa: N802 - a small helper, named for what it returns

@@ -97,11 +97,15 @@ def simulate_file(controller_path: Path, plant_path: Path, reference: str, outpu
                   actuator: str | None = None, disturbance: str | None = None,
                   quantization: float | None = None, noise_std: float = 0.0, seed: int | None = None,
                   u_limits: tuple[float, float] | None = None, duration: float | None = None,
-                  dt: float = 1e-3, mode: str = "discrete", command: str | None = None):
-    """Simulate a controller spec on a plant spec and write the Parquet log."""
-    from ..io.convert import load_plant, sha256_file
-    from ..io.logs import write_log
-    from ..simulation.engine import simulate
+                  dt: float = 1e-3, mode: str = "discrete", command: str | None = None,
+                  scenario: str | None = None, wind: bool = True):
+    """Simulate a controller spec on a plant spec and write the Parquet log.
+
+    With ``scenario`` (``"wind-tunnel"`` or a scenario spec file), ``reference`` is ``high-lift``
+    (Case 1) or ``case2`` and the load, precision and seed come from the scenario
+    (:mod:`atbmw_tool.simulation.scenarios`); ``wind=False`` runs Group 1 (no load).
+    """
+    from ..io.convert import load_plant
 
     check_output_path(output)
     ctrl = load(controller_path, expect=("uie_lqg", "lqg", "pid"))
@@ -110,7 +114,32 @@ def simulate_file(controller_path: Path, plant_path: Path, reference: str, outpu
     from ..simulation.engine import plant_units
 
     u_unit, y_unit = plant_units(plant)
-    t, r, ref_src = _reference(reference, actuator=actuator, duration=duration, dt=dt, unit=y_unit)
+    if scenario is not None:
+        others = {"--disturbance": disturbance, "--quantization": quantization,
+                  "--noise-std": noise_std or None, "--u-limits": u_limits,
+                  "--mode continuous": None if mode == "discrete" else mode}
+        res, seed, disturbance, dist_src = _simulate_scenario(ctrl, plant, plant_path, scenario, reference,
+                                                    others, actuator=actuator, duration=duration,
+                                                    dt=dt, seed=seed, wind=wind)
+        ref_src = None
+    else:
+        res, ref_src, dist_src = _simulate_plain(ctrl, plant, plant_path, reference, actuator=actuator,
+                                                 disturbance=disturbance, duration=duration, dt=dt,
+                                                 unit=y_unit, u_limits=u_limits, mode=mode,
+                                                 quantization=quantization, noise_std=noise_std,
+                                                 seed=seed)
+    _write_simulation_log(output, res, ctrl, controller_path, plant_path, plant, reference=reference,
+                          actuator=actuator, disturbance=disturbance, seed=seed, ref_src=ref_src,
+                          dist_src=dist_src, command=command)
+    return res
+
+
+def _simulate_plain(ctrl, plant, plant_path, reference, *, actuator, disturbance, duration, dt, unit,
+                    u_limits, mode, quantization, noise_std, seed):
+    """A run without a scenario: (SimResult, reference file or None, disturbance file or None)."""
+    from ..simulation.engine import simulate
+
+    t, r, ref_src = _reference(reference, actuator=actuator, duration=duration, dt=dt, unit=unit)
     dist, dist_src = _disturbance_arg(disturbance, t)
     try:
         res = simulate(ctrl, plant, t, r, disturbance=dist, dt=dt, u_limits=u_limits,
@@ -121,7 +150,63 @@ def simulate_file(controller_path: Path, plant_path: Path, reference: str, outpu
         about_plant = exc.field and (exc.field.endswith(".unit") or exc.field in ("A", "B", "C", "D"))
         src = plant_path if about_plant else None
         raise exc.with_context(source=str(src) if src else None) from None
+    return res, ref_src, dist_src
 
+
+def default_scenario_duration(reference: str) -> float:
+    """Seconds of a wind-tunnel run: 60 for ``high-lift`` (Case 1), 30 for ``case2``."""
+    return 60.0 if reference == "high-lift" else 30.0
+
+
+def _simulate_scenario(ctrl, plant, plant_path, scenario, reference, others, *, actuator, duration,
+                       dt, seed, wind):
+    """A wind-tunnel run: (SimResult, the run's seed, a load description, the spec file)."""
+    import numpy as np
+
+    from ..io.scenario_spec import default_wind_tunnel_spec, load_wind_tunnel_scenario
+    from ..simulation.scenarios import (CASES, aerodynamic_load, run_seed, simulate_wind_tunnel,
+                                        wind_reference)
+    from ..timegrid import check_run_length
+
+    spec = default_wind_tunnel_spec() if scenario == "wind-tunnel" else Path(scenario)
+    if scenario != "wind-tunnel" and not _is_file(scenario):
+        raise DataError(f"unknown scenario {scenario!r}", field="--scenario",
+                        hint="give 'wind-tunnel' or a scenario spec file (kind: wind_tunnel_scenario)")
+    sc = load_wind_tunnel_scenario(spec)
+    for flag, value in others.items():
+        if value is not None:
+            raise DataError(f"{flag} cannot be combined with --scenario", field=flag,
+                            hint="the scenario spec sets the load, the precision and the dither")
+    if reference not in CASES:
+        raise DataError(f"the wind-tunnel scenario runs -r {' or -r '.join(CASES)}, not {reference!r}",
+                        field="--reference")
+    if actuator is None:
+        raise DataError("the wind-tunnel scenario needs an actuator", field="--actuator",
+                        hint="give --actuator B (or L, M, N, O)")
+    T = default_scenario_duration(reference) if duration is None else float(duration)
+    if not (np.isfinite(T) and T > 0):
+        raise DataError(f"duration must be positive, got {duration}", field="--duration")
+    check_run_length(T, dt)
+    t = np.arange(int(round(T / dt)) + 1) * dt
+    try:
+        r = wind_reference(reference, actuator, t, sc)
+        load = aerodynamic_load(sc if wind else sc.replace(wind_speed=0.0), reference, actuator, t)
+        run = run_seed(sc, actuator, "A", 0) if seed is None else int(seed)
+        res = simulate_wind_tunnel(ctrl, plant, t, r, load=load, scenario=sc, seed=run, dt=dt)
+    except AtbmwError as exc:
+        about_plant = exc.field and (exc.field.endswith(".unit") or exc.field in ("A", "B", "C", "D", "plant"))
+        raise exc.with_context(source=str(plant_path) if about_plant else None) from None
+    what = f"wind-tunnel scenario {spec} ({sc.wind_speed if wind else 0.0:g} m/s)"
+    return res, run, what, str(spec)
+
+
+def _write_simulation_log(output, res, ctrl, controller_path, plant_path, plant, *, reference, actuator,
+                          disturbance, seed, ref_src, dist_src, command):
+    from ..io.convert import sha256_file
+    from ..io.logs import write_log
+    from ..simulation.engine import plant_units
+
+    u_unit, y_unit = plant_units(plant)
     d_unit = getattr(plant, "force_unit", u_unit)
     units = {"t": "s", "r": y_unit, "y": y_unit, "y_meas": y_unit, "u": u_unit, "u_c": u_unit,
              "d_e_hat": u_unit, "d": d_unit}
@@ -138,7 +223,6 @@ def simulate_file(controller_path: Path, plant_path: Path, reference: str, outpu
             "reference": reference, "actuator": actuator, "disturbance": disturbance,
             "seed": seed, "options": res.info, "provenance": provenance(inputs, command)}
     write_log(output, cols, units=units, metadata=meta)
-    return res
 
 
 def check_controller_units(controller_path, plant_path, plant) -> None:
