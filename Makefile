@@ -24,11 +24,16 @@ T_DESIGN   := $(PAPER)/table_II.csv
 T_ROBUST   := $(PAPER)/robustness_table_II.csv
 T_TUNE     := $(PAPER)/table_III.csv
 T_SIM      := $(PAPER)/table_IV.csv
+# issue 16: the wind-tunnel experiments (Tables VII, VIII; Case 2 figures 10-13)
+WIND_SPEC  := configs/wind_tunnel.yaml
+T_WIND     := $(PAPER)/table_VII.csv $(PAPER)/table_VIII.csv
+WIND_FIGS  := $(addprefix $(PAPER)/wind_tunnel/,fig10_case2_load.png fig11_case2_test_A.png \
+                fig12_case2_test_B.png fig13_case2_test_C.png)
 REPORT     := $(PAPER)/report/report.html
 INDEX      := $(PAPER)/index.html
 CHECK      := $(PAPER)/check.txt
 
-.PHONY: help venv test test-slow paper datasets identify design tune simulate report schema bench fuzz clean
+.PHONY: help venv test test-slow paper datasets identify design tune simulate wind-tunnel report schema bench fuzz clean
 
 help:
 	@echo "make paper      the whole pipeline into $(PAPER)/, ending with 'atbmw paper --check'"
@@ -38,6 +43,7 @@ help:
 	@echo "make design     Tables II and V from the printed and the identified models"
 	@echo "make tune       Tables III and VI (PIDF tuned to a 60 deg phase margin)"
 	@echo "make simulate   Groups 1 and 2 for every actuator and controller, the pneumatic case"
+	@echo "make wind-tunnel  Tables VII and VIII, the Case 2 figures (the wind-tunnel scenario)"
 	@echo "make report     $(PAPER)/report/report.html and $(PAPER)/index.html"
 	@echo "make schema     JSON Schemas of the specs into configs/schemas/"
 	@echo "make bench      every benchmark (each prints its ratio to a baseline)"
@@ -90,6 +96,14 @@ simulate: $(T_SIM)
 $(PAPER)/table_IV.csv $(PAPER)/pneumatic_case.csv &: $(T_DESIGN) $(T_TUNE) $(PNEU) | $(STAMP)
 	$(ATBMW) paper --stage simulate -o $(PAPER) > /dev/null
 
+# issue 16: Case 1 runs for Tables VII and VIII, Case 2 runs of B for the figures.
+wind-tunnel: $(T_WIND) $(WIND_FIGS)
+$(T_WIND) &: $(T_DESIGN) $(MODELS) $(PUB) $(WIND_SPEC) | $(STAMP)
+	$(ATBMW) paper --stage wind-tunnel -o $(PAPER) > /dev/null
+$(WIND_FIGS) &: $(T_WIND) $(WIND_SPEC) | $(STAMP)
+	$(PY) -c "from atbmw_tool.report.wind_tunnel_figures import case2_figures; \
+	  case2_figures('$(PAPER)/runs', '$(PAPER)/wind_tunnel', '$(WIND_SPEC)')"
+
 # The report covers actuator B (all its controllers, Groups 1 and 2) and the pneumatic case.
 REPORT_RUNS = $(sort $(wildcard $(PAPER)/runs/B_*.parquet)) $(sort $(wildcard $(PAPER)/runs/pneumatic_*.parquet))
 report: $(INDEX)
@@ -97,11 +111,11 @@ $(REPORT): $(T_SIM) | $(STAMP)
 	$(ATBMW) report $(REPORT_RUNS) -c $(PAPER)/controllers/table_II_B.yaml \
 	  -c $(PAPER)/controllers/pid_table_III_B.yaml --plant $(DATA)/models/B_catII.yaml \
 	  --title "atbmw: the paper's simulations, actuator B and the pneumatic cylinder" -o $(PAPER)/report
-$(INDEX): $(REPORT) $(T_DESIGN) $(T_ROBUST) $(T_TUNE) $(T_IDENT) | $(STAMP)
+$(INDEX): $(REPORT) $(T_DESIGN) $(T_ROBUST) $(T_TUNE) $(T_IDENT) $(T_WIND) $(WIND_FIGS) | $(STAMP)
 	$(PY) -c "from atbmw_tool.report.build import report_index; report_index('$(PAPER)')"
 
 # The gate: every table regenerated above, against the published values.
-$(CHECK): $(INDEX) $(T_SIM) $(T_DESIGN) $(T_ROBUST) $(T_TUNE) $(T_IDENT) | $(STAMP)
+$(CHECK): $(INDEX) $(T_SIM) $(T_DESIGN) $(T_ROBUST) $(T_TUNE) $(T_IDENT) $(T_WIND) | $(STAMP)
 	$(ATBMW) paper --check --reuse -o $(PAPER) > $@.tmp || (cat $@.tmp; rm -f $@.tmp; exit 1)
 	@mv $@.tmp $@
 	@cat $@
