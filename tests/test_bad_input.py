@@ -46,6 +46,7 @@ B_CATI = PAPER / "models" / "B_catI.yaml"
 B_CATII = PAPER / "models" / "B_catII.yaml"
 CONFIG_B = PAPER / "configs" / "table_II_B.yaml"
 CYLINDER = ROOT / "configs" / "pneumatic_cylinder.yaml"
+WIND_SPEC = ROOT / "configs" / "wind_tunnel.yaml"  # issue 16
 
 UNITS = {"t": "s", "u": "V", "y": "mm", "r": "mm"}
 T = np.arange(0, 2.0, 1e-3)
@@ -503,6 +504,33 @@ CASES = [
     C("replay-output-is-a-directory", lambda c: ["replay", c.fx.ctrl, c.fx.run, "-o",
                                                  c.bad(_mkdir(c.work / "replay.parquet"))],
       r"output path is a directory", out=None),
+
+    # issue 16: the wind-tunnel scenario of simulate --------------------------------------------
+    C("simulate-scenario-unknown-actuator", lambda c: ["simulate", c.fx.ctrl, "--plant", B_CATII, "-r",
+                                                       "case2", "--actuator", "B", "--scenario", c.text(
+        "wt.yaml", WIND_SPEC.read_text().replace("{B: 0.2,", "{X: 0.2,")), "-o", c.out],
+      r"strut_share\.X: unknown actuator 'X'", out="out.parquet"),
+    C("simulate-scenario-negative-precision", lambda c: ["simulate", c.fx.ctrl, "--plant", B_CATII, "-r",
+                                                         "case2", "--actuator", "B", "--scenario", c.text(
+        "wt.yaml", WIND_SPEC.read_text().replace("precision_mm: 0.1", "precision_mm: -0.1")), "-o", c.out],
+      r"precision_mm: precision_mm must be at least 0, got -0\.1", out="out.parquet"),
+    C("simulate-scenario-wind-speed-not-a-number", lambda c: ["simulate", c.fx.ctrl, "--plant", B_CATII,
+                                                              "-r", "case2", "--actuator", "B", "--scenario",
+                                                              c.text("wt.yaml", WIND_SPEC.read_text().replace(
+        "wind_speed: 20.0", "wind_speed: twenty")), "-o", c.out],
+      r"wind_speed: wind_speed must be a number, got 'twenty'", out="out.parquet"),
+    C("simulate-scenario-actuator-not-on-the-wing", lambda c: ["simulate", c.fx.ctrl, "--plant", B_CATII,
+                                                               "-r", "high-lift", "--actuator", "Q",
+                                                               "--scenario", "wind-tunnel", "-o", c.out],
+      r"unknown actuator 'Q'", out="out.parquet"),
+    C("simulate-scenario-with-quantization", lambda c: ["simulate", c.fx.ctrl, "--plant", B_CATII, "-r",
+                                                        "case2", "--actuator", "B", "--scenario",
+                                                        "wind-tunnel", "--quantization", "0.1", "-o", c.out],
+      r"--quantization cannot be combined with --scenario", out="out.parquet"),
+    C("simulate-scenario-unknown-name", lambda c: ["simulate", c.fx.ctrl, "--plant", B_CATII, "-r",
+                                                   "case2", "--actuator", "B", "--scenario", "storm",
+                                                   "-o", c.out], r"unknown scenario 'storm'",
+      out="out.parquet"),
 ]
 
 
