@@ -44,9 +44,12 @@ wind_ramp_s: 2.0
 # quantizer of the measured position whose grid offset from the wing's zero is uniform in
 # [-0.05, 0.05) mm, drawn anew for every run (the actuator is re-homed to within its precision).
 precision_mm: 0.1
-# No dither noise: the paper quotes no sensor noise, and the grid offset alone makes the repeats
-# differ. Set e.g. 0.03 to add white noise (mm) before the quantizer.
-noise_std_mm: 0.0
+# The manufacturer's precision read as a random position error per reading, uniform over one
+# step: standard deviation q / sqrt(12) = 0.0289 mm, applied as white (Gaussian) dither before the
+# quantizer (the motor drive's PWM ripple and the sensor's own noise dither the hardware's reading).
+# It also makes the quantizer's error nearly independent of the signal. Without it (0.0) the
+# quantized loops settle into deterministic limit cycles; see the README for both results.
+noise_std_mm: 0.028867513459481287
 # run_seed = base_seed + 100 i_actuator + 10 i_test + repeat (i: index in B, L, M, N, O and in
 # A, B, C); Groups 1 and 2 of one repeat share it.
 base_seed: 16000

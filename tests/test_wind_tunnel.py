@@ -113,7 +113,8 @@ def test_quantization_step_shows_in_y_meas(b_setup):
     assert levels.size >= 5  # r climbs to ~0.5 mm in 4 s: several 0.1 mm levels
     jumps = np.abs(np.diff(res.y_meas))
     assert set(np.round(jumps[jumps > 1e-12] / 0.1).astype(int)) <= {1, 2}
-    assert np.abs(res.y - res.y_meas).max() <= 0.05 + 1e-9 + 0.02  # within half a step (+ dynamics)
+    # quantization (q / sqrt(12)) and dither (q / sqrt(12)) add up to about q / sqrt(6)
+    assert np.sqrt(np.mean((res.y - res.y_meas) ** 2)) == pytest.approx(0.1 / math.sqrt(6), rel=0.15)
 
 
 def test_same_seed_identical_other_seeds_differ(b_setup):

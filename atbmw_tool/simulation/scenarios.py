@@ -22,8 +22,8 @@ no load model. This module states one, every number a field of :class:`WindTunne
 
 * **Positioning precision.** The measured position is quantized to ``precision_mm`` on a grid
   whose offset ``c_k`` from the wing's zero is drawn uniformly in ``[-q/2, q/2)`` for every run
-  (the actuator is re-homed before each run only to within its precision), optionally with white
-  dither noise ``noise_std_mm`` before the quantizer.
+  (the actuator is re-homed before each run only to within its precision), with white dither
+  noise of ``noise_std_mm`` (``q / sqrt(12)``) before the quantizer.
 * **Seeds.** ``run_seed = base_seed + 100 i_actuator + 10 i_test + repeat`` (``i`` the index in
   :data:`ACTUATORS` and :data:`TESTS`); Groups 1 and 2 of one repeat share it, so a zero load
   gives Group 2 = Group 1 exactly.
@@ -101,7 +101,8 @@ class WindTunnelScenario:
     precision_mm : float
         Positioning precision (quantization step) in mm; 0: no quantization.
     noise_std_mm : float
-        White dither noise before the quantizer, in mm.
+        White dither noise before the quantizer, in mm (``precision_mm / sqrt(12)``, the standard
+        deviation of a position error uniform over one step).
     base_seed : int
         Offset of :func:`run_seed`.
 
@@ -129,7 +130,7 @@ class WindTunnelScenario:
     force_per_volt: float = 50.0 / 12.0
     wind_ramp_s: float = 2.0
     precision_mm: float = 0.1
-    noise_std_mm: float = 0.0
+    noise_std_mm: float = 0.1 / math.sqrt(12.0)
     base_seed: int = 16000
 
     def __post_init__(self):
