@@ -199,10 +199,12 @@ def test_pair_nrte_is_the_mean_over_ordered_pairs():
     rng = np.random.default_rng(0)
     r = np.zeros(50)
     ys = rng.normal(size=(4, 50))
-    mean, alpha = pair_nrte(ys, r)
+    mean, alpha, diff = pair_nrte(ys, r)
     ref = np.mean([np.sqrt(np.mean((ys[j] - ys[i]) ** 2)) / np.sqrt(np.mean(ys[i] ** 2)) * 100
                    for i in range(4) for j in range(4) if i != j])
     assert mean == pytest.approx(ref, rel=1e-12) and alpha.shape == (4,)
+    assert diff == pytest.approx(np.mean([np.sqrt(np.mean((ys[j] - ys[i]) ** 2)) for i in range(4)
+                                          for j in range(4) if i != j]), rel=1e-12)
 
 
 @pytest.mark.slow

@@ -90,8 +90,9 @@ def case1_runs(controllers: dict, plants: dict, scenario: WindTunnelScenario, *,
     return Case1Runs(t=t, r=refs, y=y)
 
 
-def pair_nrte(ys: np.ndarray, r: np.ndarray) -> tuple[float, np.ndarray]:
-    """Appendix B: mean NRTE (%) over the ordered pairs of repeats, and each run's RMS error.
+def pair_nrte(ys: np.ndarray, r: np.ndarray) -> tuple[float, np.ndarray, float]:
+    """Appendix B: mean NRTE (%) over the ordered pairs of repeats, each run's RMS error, and the
+    mean RMS difference between repeats.
 
     Parameters
     ----------
@@ -104,19 +105,23 @@ def pair_nrte(ys: np.ndarray, r: np.ndarray) -> tuple[float, np.ndarray]:
         Mean over ``i != j`` of ``RMS(y_j - y_i) / RMS(y_i - r) * 100``.
     alpha_I : (n_repeats,) array
         ``RMS(y_i - r)``, the denominators.
+    mean_difference : float
+        Mean over the pairs of ``RMS(y_j - y_i)``, the numerators.
 
     Examples
     --------
     >>> import numpy as np
     >>> r = np.zeros(4)
     >>> ys = np.array([[1.0, 1, 1, 1], [1.0, 1, 1, 1], [2.0, 2, 2, 2]])
-    >>> m, a = pair_nrte(ys, r)
-    >>> round(m, 3), a.tolist()
-    (58.333, [1.0, 1.0, 2.0])
+    >>> m, a, d = pair_nrte(ys, r)
+    >>> round(m, 3), a.tolist(), round(d, 3)
+    (50.0, [1.0, 1.0, 2.0], 0.667)
     """
     alpha = np.array([rms(y - r) for y in ys])
-    vals = [rms(ys[j] - ys[i]) / alpha[i] * 100.0 for i, j in permutations(range(len(ys)), 2)]
-    return float(np.mean(vals)), alpha
+    pairs = list(permutations(range(len(ys)), 2))
+    diffs = np.array([rms(ys[j] - ys[i]) for i, j in pairs])
+    vals = [diffs[k] / alpha[i] * 100.0 for k, (i, _) in enumerate(pairs)]
+    return float(np.mean(vals)), alpha, float(np.mean(diffs))
 
 
 def _table(name: str, title: str, acts: list[str], extra: list[str]) -> Table:
@@ -129,23 +134,39 @@ def table_viii(runs: Case1Runs, published: dict) -> Table:
     acts = list(runs.r)
     printed = published["table_VIII_percent"]
     t = _table("table_VIII", "Table VIII: NRTE (%) between repeated runs (0.1 mm precision, Case 1, "
-               "Group 1)", acts, [f"{a} RMS error [mm]" for a in acts])
+               "Group 1)", acts, [f"{a} RMS error [mm]" for a in acts]
+               + [f"{a} RMS(y_j - y_i) [mm]" for a in acts])
+    implied = {}
     for test, by_act in runs.y[1].items():
-        vals, alphas = {}, {}
+        vals, alphas, diffs = {}, {}, {}
         for a in acts:
-            vals[a], alpha = pair_nrte(by_act[a], runs.r[a])
+            vals[a], alpha, diffs[a] = pair_nrte(by_act[a], runs.r[a])
             alphas[a] = float(np.mean(alpha))
         t.rows.append([TEST_LABELS[test]] + [vals[a] for a in acts]
-                      + [printed[test][a] for a in acts] + [alphas[a] for a in acts])
+                      + [printed[test][a] for a in acts] + [alphas[a] for a in acts]
+                      + [diffs[a] for a in acts])
         others = max(vals[a] for a in acts if a != "O")
         t.gates.append(Gate("table_VIII", f"Test {test}: O / largest other NRTE", vals["O"] / others, 1.0,
                             mode="at_least", group="O has the largest NRTE"))
-    ranges = ", ".join(f"{a} {np.ptp(runs.r[a]):g} mm" for a in acts)
+        implied[test] = {a: diffs[a] / (printed[test][a] / 100.0) for a in acts}
+    ranges = {a: float(np.ptp(runs.r[a])) for a in acts}
+    mean_printed = {a: np.mean([printed[x][a] for x in runs.y[1]]) for a in acts}
+    first = acts[0]
+    from_printed = ", ".join(f"{a} {ranges[first] * mean_printed[first] / mean_printed[a]:.3g} mm"
+                             for a in acts)
+    hw = "; ".join(f"Test {x}: " + ", ".join(f"{a} {v:.3g} mm" for a, v in d.items())
+                   for x, d in implied.items())
     t.notes += [
         f"Each value: mean over the {REPEATS * (REPEATS - 1)} ordered pairs (i, j) of the {REPEATS} "
-        "repeats of RMS(y_j - y_i) / RMS(y_i - r) x 100 (Appendix B); the RMS error columns are the "
-        "mean of the denominators RMS(y_i - r).",
-        f"Reference ranges of the Fig. 4 reconstruction: {ranges}.",
+        "repeats of RMS(y_j - y_i) / RMS(y_i - r) x 100 (Appendix B); the RMS columns are the means of "
+        "the denominators RMS(y_i - r) and of the numerators RMS(y_j - y_i).",
+        f"Reference ranges of the Fig. 4 reconstruction: "
+        + ", ".join(f"{a} {v:g} mm" for a, v in ranges.items()) + ".",
+        f"The printed values at these numerators would need RMS tracking errors of {hw} "
+        "(the hardware's denominators; the ideal simulation's are in the RMS error columns).",
+        f"Appendix B's range argument (NRTE inversely proportional to the range at a given "
+        f"precision), applied to the printed values averaged over the tests with {first} at "
+        f"{ranges[first]:g} mm, implies ranges of {from_printed}.",
         "Gate (Appendix B): for each test, O (the smallest range) has the largest NRTE.",
     ]
     return t
