@@ -201,7 +201,7 @@ def table_vii(runs: Case1Runs, published: dict) -> Table:
                                 mode="at_least", group="Test A / Test B >= 1/2"))
     t.notes += [
         "Each value: mean over the repeats of RMS(y_II - y_I) / RMS(y_I - r) x 100, Groups 1 and 2 "
-        "of a repeat sharing its seed (grid offset), so the difference is the wind's alone.",
+        "of a repeat sharing its seed (grid offset and dither), so the difference is the wind's alone.",
         f"Gates: Tests A and B at most {UIE_OVER_PID_MAX:g} x Test C; A within a factor "
         f"{A_OVER_B_FACTOR:g} of B. The load's size is an assumption (configs/wind_tunnel.yaml), "
         "so the gate is the paper's ordering, not its magnitudes.",
