@@ -35,12 +35,15 @@ def test_paper_builds_every_output(built):
     paper = tmp / "paper"
     for name in ("table_II", "table_V", "table_III", "table_VI", "table_IV", "pneumatic_case",
                  "table_I_identified", "table_II_identified", "table_V_identified",
-                 "robustness_table_II"):
+                 "robustness_table_II", "table_VII", "table_VIII"):
         assert (paper / f"{name}.csv").exists(), name
+    for fig in ("fig10_case2_load", "fig11_case2_test_A", "fig12_case2_test_B", "fig13_case2_test_C"):
+        assert (paper / "wind_tunnel" / f"{fig}.png").stat().st_size > 1000, fig  # issue 16
     assert (paper / "index.html").exists() and (paper / "report" / "report.html").exists()
     assert "all within tolerance" in (paper / "check.txt").read_text()
     index = (paper / "index.html").read_text()
     assert "report/report.html" in index and "table_IV" in index
+    assert "wind_tunnel/fig13_case2_test_C.png" in index and "table_VIII" in index
 
 
 def test_second_run_reruns_nothing(built):

@@ -69,7 +69,8 @@ def paper(
     check_: Annotated[bool, typer.Option("--check", help="Exit 1 when a table drifts.")] = False,
     data: Annotated[Optional[Path], typer.Option("--data", help="datasets/paper directory.")] = None,
     stage: Annotated[Optional[list[str]], typer.Option(
-        "--stage", help="Only these stages (design, robustness, pid, simulate, identify).")] = None,
+        "--stage", help="Only these stages (design, robustness, pid, simulate, identify, "
+                        "wind-tunnel).")] = None,
     synthetic: Annotated[Optional[Path], typer.Option(
         "--synthetic", help="Synthetic logs for the identify stage (default datasets/synthetic).")] = None,
     reuse: Annotated[bool, typer.Option(
