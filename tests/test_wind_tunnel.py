@@ -258,3 +258,23 @@ def test_printed_pid_runs_under_the_scenario(b_setup):
     res = simulate_wind_tunnel(pid, plant, t, r, load=aerodynamic_load(s, "case2", "B", t), scenario=s,
                                seed=1)
     assert np.isfinite(res.y).all() and np.abs(res.y - r).max() < 1.0
+
+
+@pytest.mark.parametrize("actuator, reference", [("N", "case2"), ("O", "high-lift"), ("M", "case2")])
+def test_cli_scenario_for_any_actuator(tmp_path, actuator, reference):
+    ctrl = tmp_path / "c.yaml"
+    r = runner.invoke(app, ["design", str(PAPER / "models" / f"{actuator}_catI.yaml"), "-c",
+                            str(PAPER / "configs" / f"table_II_{actuator}.yaml"), "-o", str(ctrl)])
+    assert r.exit_code == 0, r.output
+    out = tmp_path / "run.parquet"
+    r = runner.invoke(app, ["simulate", str(ctrl), "-p", str(PAPER / "models" / f"{actuator}_catII.yaml"),
+                            "-r", reference, "--actuator", actuator, "--scenario", "wind-tunnel",
+                            "--duration", "3", "-o", str(out)])
+    assert r.exit_code == 0, r.output
+    log = read_log(out)
+    s = WindTunnelScenario()
+    np.testing.assert_allclose(log.column("r"), wind_reference(reference, actuator, log.column("t"), s),
+                               atol=1e-12)
+    np.testing.assert_allclose(log.column("d"), aerodynamic_load(s, reference, actuator, log.column("t")),
+                               atol=1e-12)
+    assert log.metadata["seed"] == run_seed(s, actuator, "A", 0)
