@@ -35,6 +35,12 @@ def simulate(
     dt: Annotated[Optional[float], typer.Option("--dt", help="Controller sample time [s] (default: the spec's dt, 0.001 s for older specs).")] = None,
     mode: Annotated[Mode, typer.Option("--mode", help="Sampled or continuous-time controller.")] = Mode.discrete,
     allow_unstable: Annotated[bool, typer.Option("--allow-unstable", help="Simulate an unstable closed loop anyway (with a warning).")] = False,
+    scenario: Annotated[Optional[str], typer.Option(
+        "--scenario", help="wind-tunnel (configs/wind_tunnel.yaml) or a scenario spec file: the "
+                           "aerodynamic load, 0.1 mm precision and run seed; with -r high-lift or "
+                           "-r case2 and --actuator.")] = None,
+    wind: Annotated[bool, typer.Option("--wind/--no-wind",
+                                       help="With --scenario: Group 2 (wind) or Group 1 (none).")] = True,
 ):
     """Simulate a controller on a plant and write a log (t, r, y, u, u_c, d_e_hat, x_hat_*).
 
@@ -45,7 +51,7 @@ def simulate(
                                   disturbance=disturbance, quantization=quantization,
                                   noise_std=noise_std, seed=seed, u_limits=u_limits,
                                   duration=duration, dt=dt, mode=mode.value, command=command_line(),
-                                  allow_unstable=allow_unstable)
+                                  allow_unstable=allow_unstable, scenario=scenario, wind=wind)
     import numpy as np
 
     e = res.y - res.r

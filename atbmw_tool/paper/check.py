@@ -20,7 +20,7 @@ from .simulation_tables import pneumatic_case, table_iv
 
 
 #: Stages of ``run_paper``, in order.
-STAGES = ("design", "robustness", "pid", "simulate", "identify", "spec_design")
+STAGES = ("design", "robustness", "pid", "simulate", "identify", "spec_design", "wind-tunnel")
 
 
 class _Context:
@@ -89,12 +89,19 @@ def _stage_spec_design(ctx: _Context) -> list[Table]:
     return [spec_design_table(ctx.data_dir, ctx.actuators, ctx.controllers)]
 
 
+def _stage_wind_tunnel(ctx: _Context) -> list[Table]:
+    from .wind_tunnel import wind_tunnel_stage
+
+    return wind_tunnel_stage(ctx)
+
+
 _STAGE_FUNCS = {"design": ("Tables II and V", _stage_design),
                 "robustness": ("robustness", _stage_robustness),
                 "pid": ("Tables III and VI", _stage_pid),
                 "simulate": ("Table IV, pneumatic", _stage_simulate),
                 "identify": ("identified models", _stage_identify),
-                "spec_design": ("design by targets", _stage_spec_design)}
+                "spec_design": ("design by targets", _stage_spec_design),
+                "wind-tunnel": ("Tables VII and VIII", _stage_wind_tunnel)}
 
 
 def run_paper(out_dir: str | Path, data_dir: str | Path | None = None, config_dir=None,
@@ -158,7 +165,8 @@ def check_existing(out_dir: str | Path, stages: tuple[str, ...] = STAGES) -> Pap
 _STAGE_TABLES = {"design": ("table_II", "table_V"), "robustness": ("robustness_table_II",),
                  "pid": ("table_III", "table_VI"), "simulate": ("table_IV", "pneumatic_case"),
                  "identify": ("table_I_identified", "table_II_identified", "table_V_identified"),
-                 "spec_design": ("table_spec_design",)}
+                 "spec_design": ("table_spec_design",),
+                 "wind-tunnel": ("table_VII", "table_VIII")}
 
 
 def _TABLES_OF_STAGE_ORDER(stages):  # noqa: N802 - a small helper, named for what it returns
