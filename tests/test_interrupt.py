@@ -2,8 +2,8 @@
 
 The real entry point runs in a subprocess (``python -m atbmw_tool``, the same ``main()``
 as the ``atbmw`` console script, which turns SIGTERM into a clean interruption). Each run
-is long (the pneumatic cylinder simulated over the high-lift-pneumatic reference, several
-seconds; a 600 s, 1 kHz log identified, over ten seconds); it is signalled mid-way and must
+is long (the pneumatic cylinder simulated for an hour over the high-lift-pneumatic reference,
+several seconds; a 600 s, 1 kHz log identified, over ten seconds); it is signalled mid-way and must
 exit non-zero without a traceback, leave no output and no ``.*.tmp`` file, and keep the
 bytes and mtime of the output a previous run left at the same path.
 """
@@ -66,8 +66,10 @@ def inputs(tmp_path_factory):
 
 
 COMMANDS = {
+    # One hour of the pneumatic cylinder: the compiled kernel runs 60 s in about 0.1 s, so a
+    # run long enough to be signalled mid-way is this long (about 8 s, 0.8 GB here).
     "simulate-pneumatic": lambda i, out: ["simulate", i["ctrl"], "--plant", CYLINDER, "-r",
-                                          "high-lift-pneumatic", "-o", out],
+                                          "high-lift-pneumatic", "--duration", "3600", "-o", out],
     "identify-600s": lambda i, out: ["identify", i["log"], "--quiet", "-o", out],
 }
 OUTPUT = {"simulate-pneumatic": "run.parquet", "identify-600s": "model.yaml"}
