@@ -472,3 +472,36 @@ def test_small_gain_on_the_nominal_plant_draws_without_mismatch(inputs, tmp_path
     (fig,) = res.figures_by_kind["small_gain"]
     assert fig.stat().st_size > 5_000
     assert res.controllers[0].small_gain_holds
+
+
+# ----------------------------------------------------------------- step metrics (issue 12)
+
+def test_step_metrics_section_for_runs_with_steps(inputs, tmp_path):
+    """A step run gets stepinfo's numbers in the report; the high-lift runs (no step) none."""
+    from atbmw_tool.io.logs import read_log
+    from atbmw_tool.simulation.step_metrics import stepinfo
+
+    step_run = tmp_path / "uie_step.parquet"
+    invoke("simulate", inputs["uie"], "--plant", PLANT_II, "-r", "step:5:0.5", "--duration", 3,
+           "-o", step_run)
+    res = build_report(inputs["runs"] + [step_run], tmp_path / "out", controllers=[inputs["uie"]],
+                       plant=PLANT_II)
+    log = read_log(step_run)
+    expected = stepinfo(log.column("t"), log.column("y"), log.column("r"))
+    assert [label for label, _ in res.steps] == ["uie_step.parquet"] * len(expected) == \
+        ["uie_step.parquet"]
+    got = res.steps[0][1]
+    assert got.rise_time == pytest.approx(expected[0].rise_time, rel=1e-12)
+    assert got.step_time == pytest.approx(0.5, abs=1e-3) and got.r_after == 5.0
+    assert 0 < got.rise_time < 1 and abs(got.steady_state_error) < 0.05
+    md = res.markdown.read_text()
+    assert "## Step response" in md
+    rows = _md_table(md[md.index("## Step response"):], "run")
+    assert rows[0][3].replace("\\", "") == "rise time [s]"
+    assert [r[0] for r in rows[1:]] == ["uie_step.parquet"]
+    assert rows[1][3] == f"{got.rise_time:.4g}" and rows[1][5] == f"{got.overshoot:.4g}"
+
+
+def test_no_step_section_without_steps(report):
+    assert report.steps == ()
+    assert "Step response" not in report.markdown.read_text()

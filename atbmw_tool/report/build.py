@@ -52,7 +52,7 @@ from .runs import (REQUIRED_COLUMNS, disambiguate_labels, file_sha256, load_cont
                    pair_runs, ref_groups)
 from .styles import run_styles
 from .sections import (ReportContext, controller_numbers, margins_section, provenance_section,
-                       tracking_section, unmodelled_section)
+                       step_section, tracking_section, unmodelled_section)
 from .tables import Bullets, Heading, Paragraph, csv_table, to_markdown
 
 __all__ = ["build_report", "report_index", "ReportResult", "RunMetrics", "PairMetrics",
@@ -140,6 +140,7 @@ def build_report(runs: list[Path], out_dir: Path, *, controllers: list[Path] = (
         f"{len(ctrls)} controller(s)" + (f" on plant {Path(plant).name}." if plant else "."))]
     groups = ref_groups(loaded)
     run_rows = tracking_section(ctx, loaded, groups)
+    step_rows = step_section(ctx, loaded)
     pair_rows = unmodelled_section(ctx, loaded, groups, pairs)
     ctrl_rows = margins_section(ctx, ctrls, plant, numbers)
     if ctx.notes:
@@ -151,7 +152,7 @@ def build_report(runs: list[Path], out_dir: Path, *, controllers: list[Path] = (
     all_figs = tuple(p for k in ctx.figures for p in ctx.figures[k])
     return ReportResult(markdown=md_path, html=html_path, figures=all_figs,
                         figures_by_kind={k: tuple(v) for k, v in ctx.figures.items()},
-                        runs=tuple(run_rows), pairs=tuple(pair_rows), controllers=tuple(ctrl_rows),
+                        runs=tuple(run_rows), steps=tuple(step_rows), pairs=tuple(pair_rows), controllers=tuple(ctrl_rows),
                         notes=tuple(ctx.notes))
 
 

@@ -77,6 +77,8 @@ class ReportResult:
         The numbers in the tables, unformatted.
     notes : tuple of str
         Why something was left out (unpaired runs, skipped figures).
+    steps : tuple of (str, StepMetrics)
+        Step metrics of every step of every run whose reference has steps.
     """
 
     markdown: Path
@@ -87,3 +89,4 @@ class ReportResult:
     pairs: tuple[PairMetrics, ...]
     controllers: tuple[ControllerMetrics, ...]
     notes: tuple[str, ...] = ()
+    steps: tuple = ()

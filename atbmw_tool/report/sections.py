@@ -404,3 +404,37 @@ def margins_section(ctx: ReportContext, ctrls: list[ControllerInput], plant: Pat
     ctx.blocks.append(_margins_table(rows))
     ctx.blocks += fig_blocks
     return rows
+
+
+def step_section(ctx: ReportContext, runs: list[Run]) -> list[tuple[str, object]]:
+    """MATLAB ``stepinfo`` metrics for every step of every run whose reference has steps.
+
+    Returns ``(run label, StepMetrics)`` pairs; runs without a step (high-lift) are left out,
+    and the section is omitted when no run has one.
+    """
+    from ..simulation.step_metrics import find_steps, stepinfo
+
+    rows = []
+    for run in runs:
+        if find_steps(run.r).size:
+            rows += [(run.label, m) for m in stepinfo(run.t, run.y, run.r, source=str(run.path))]
+    if not rows:
+        return rows
+    ctx.blocks.append(Heading("Step response", 2, "steps"))
+    ctx.blocks.append(Paragraph(
+        "For every step of a run's reference (a jump within one sample larger than 1 % of its "
+        "range): rise time 10-90 %, settling time to 2 %, overshoot and undershoot in % of the "
+        "step in y, peak and peak time, steady-state error r - y at the end of the segment "
+        "(times from the step instant), as MATLAB's stepinfo."))
+    ctx.blocks.append(Table(
+        headers=("run", "step at [s]", "r before -> after", "rise time [s]", "settling time [s]",
+                 "overshoot [%]", "undershoot [%]", "peak", "peak time [s]",
+                 "steady-state error"),
+        rows=tuple((label, fmt(m.step_time, ".6g"), f"{fmt(m.r_before, '.4g')} -> "
+                    f"{fmt(m.r_after, '.4g')}", fmt(m.rise_time, ".4g"),
+                    fmt(m.settling_time, ".4g"), fmt(m.overshoot, ".4g"),
+                    fmt(m.undershoot, ".4g"), fmt(m.peak, ".6g"), fmt(m.peak_time, ".4g"),
+                    fmt(m.steady_state_error, ".4g")) for label, m in rows),
+        caption="Step metrics per step of the reference (atbmw stepinfo).",
+        code_columns=frozenset({0}), numeric_columns=frozenset({1, 3, 4, 5, 6, 7, 8, 9})))
+    return rows
