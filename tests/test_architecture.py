@@ -248,3 +248,23 @@ def test_cli_start_does_not_import_the_numerics():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "", f"CLI start imports {out.stdout.strip()}"
+
+
+def test_long_signatures_are_keyword_only():
+    """Past eight parameters, the rest are keyword-only (Typer commands and numba kernels,
+    which take no keyword-only arguments, are exempt)."""
+    bad = []
+    for m, f in MODULES.items():
+        if layer_of(m) == "cli":
+            continue
+        for node in ast.walk(ast.parse(f.read_text())):
+            if not isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                continue
+            if any("njit" in ast.unparse(d) or "jit" in ast.unparse(d) for d in node.decorator_list):
+                continue
+            positional = [a.arg for a in node.args.posonlyargs + node.args.args
+                          if a.arg not in ("self", "cls")]
+            if len(positional) > 8:
+                bad.append(f"{m}.{node.name}: {len(positional)} positional parameters")
+    assert not bad, bad
+

@@ -173,7 +173,7 @@ class BatchResult:
     saturated_fraction: np.ndarray
 
 
-def _run(controller, plant, r, d, noise, dt, opts, x0, check_every, offsets):
+def _run(controller, plant, r, d, noise, *, dt, opts, x0, check_every, offsets):
     """Build the kernel's arguments, run it, and return the log channels."""
     from . import kernel
 
@@ -306,8 +306,9 @@ def simulate(controller, plant, t, r, *, disturbance=None, dt: float = DEFAULT_D
             "noise_std": opts.noise_std, "seed": opts.seed, "substeps": substeps}
     linear = _is_lti(plant) and opts.u_limits is None and opts.quantization is None
     with np.errstate(over="ignore", invalid="ignore"):  # blow-ups are detected and reported
-        y, y_meas, u, u_c, de, x_hat, xp = _run(controller, plant, r_grid, d, noise, dt, opts, x0,
-                                                int(check_every), _offsets(controller, plant))
+        y, y_meas, u, u_c, de, x_hat, xp = _run(controller, plant, r_grid, d, noise, dt=dt,
+                                                opts=opts, x0=x0, check_every=int(check_every),
+                                                offsets=_offsets(controller, plant))
     return SimResult(t=t_grid, r=r_grid, y=y, y_meas=y_meas, u=u, u_c=u_c, d_e_hat=de, d=d,
                      x_hat=x_hat, plant_states=xp, info={**info, "path": "linear" if linear else "loop"})
 
@@ -400,8 +401,8 @@ def simulate_batch(controller, plants, t, r, *, disturbance=None, dt: float = DE
 
         warnings.warn("the reference run tracks r exactly (alpha_I = 0): NRTE is undefined (NaN) for "
                       "every plant", AtbmwWarning, stacklevel=2)
-    sums, alive = _batch_sums(controller, plants, t_grid, r_grid, d, y_I, dt, opts,
-                              float(blowup_limit), progress)
+    sums, alive = _batch_sums(controller, plants, t_grid, r_grid, d, y_I, dt=dt, opts=opts,
+                              blowup_limit=float(blowup_limit), progress=progress)
     nan = np.where(alive, 1.0, np.nan)
     a2 = np.sqrt(sums[:, 3] / N) * nan
     return BatchResult(rms_error=np.sqrt(sums[:, 0] / N) * nan, max_error=sums[:, 1] * nan,
@@ -429,7 +430,7 @@ def _check_batch_plants(controller, plants) -> list:
     return plants
 
 
-def _batch_sums(controller, plants, t_grid, r_grid, d, y_I, dt, opts, blowup_limit, progress):
+def _batch_sums(controller, plants, t_grid, r_grid, d, y_I, *, dt, opts, blowup_limit, progress):
     """Run the batch kernel chunk by chunk: ``(sums (b, 6), alive (b,))``."""
     from . import kernel
 

@@ -401,7 +401,8 @@ def replay(controller, log, *, y_column: str | None = None, tolerance: float | N
         tol = float(tolerance) if tolerance is not None else 1e-9 * max(1.0, float(np.abs(u_log).max()))
         passed = dev <= tol
     if output is not None:
-        _write_replay(output, lg, t, r, y, y_col, u_log, res, path, command)
+        _write_replay(output, lg, t, r, y, y_col=y_col, u_log=u_log, res=res, path=path,
+                      command=command)
     return ReplayReport(result=res, t=t, max_deviation=dev, t_max_deviation=t_dev, tolerance=tol,
                         passed=passed, y_column=y_col, u_limits=u_limits, u_limits_source=source,
                         output=Path(output) if output is not None else None)
@@ -434,7 +435,7 @@ def _check_sample_time(t, dt, source):
                              "controller at the log's")
 
 
-def _write_replay(output, lg, t, r, y, y_col, u_log, res, path, command):
+def _write_replay(output, lg, t, r, y, *, y_col, u_log, res, path, command):
     from ..io.convert import provenance
     from ..io.logs import write_log
 
