@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from . import (commands, export_cmd, identify_cmd, init_cmd, pid_cmd,  # noqa: F401 - register
-               simulate_cmd, stepinfo_cmd)
+               simulate_cmd, stepinfo_cmd, sweep_cmd)
 from ._core import app, boundary, command_line
 
 

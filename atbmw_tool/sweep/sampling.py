@@ -1,0 +1,433 @@
+"""Plant populations of a sweep: each plant drawn from its own seed, ``SeedSequence([seed, id])``.
+
+A population is a :class:`SamplingPlan`: the nominal model, how its parameters are
+perturbed (``NAME=±P%`` intervals, the identification covariance, or a given list of
+plants), and the un-modelled dynamics appended at the plant input (a first-order lag
+``1 / (tau s + 1)`` and a Padé approximation of a delay ``exp(-D s)``). Plant ``id``
+depends only on ``(seed, id)``, so any chunking or worker count gives the same plants.
+
+Parameter names (1-based, like the paper's ``a21``): ``aIJ`` or ``A[I,J]`` is ``A[I-1, J-1]``,
+``bI`` or ``B[I,1]`` an entry of the input matrix, ``cJ`` or ``C[1,J]`` of the output row.
+
+Sampling: ``uniform`` over ``value * (1 ± P/100)``; ``normal`` with ``P`` as 3 sigma,
+truncated at ``±3 sigma`` (the same interval, so the sign checks below hold for both).
+From an identification: a multivariate normal with the stored covariance, truncated
+at ``sigma_limit`` standard deviations per parameter (rejection, per plant).
+
+A perturbation of 100 % or more lets an entry pass through zero. Where that flips the sign
+of a coefficient of the plant's transfer-function numerator (its gain direction: any entry
+of ``B`` or ``C``, the companion form's ``A[1,2]``), the loop's sign would flip: refused.
+Entries that only move poles (``a21``, ``a22`` of the companion form) may cross zero.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import DataError
+from ..models import StateSpaceModel
+
+__all__ = ["Perturbation", "SamplingPlan", "parse_perturbation", "parse_range", "parameter_entry",
+           "sample_plants", "append_dynamics", "plant_rng", "DISTRIBUTIONS", "PADE_ORDER"]
+
+DISTRIBUTIONS = ("uniform", "normal")
+#: Order of the Padé approximation of ``--delay``.
+PADE_ORDER = 3
+#: Rejection-sampling attempts per plant for a truncated normal before giving up.
+_MAX_TRIES = 10_000
+
+_NAME_RE = re.compile(r"^(?:([abc])(\d+)|([ABC])\[\s*(\d+)\s*,\s*(\d+)\s*\])$")
+_PERTURB_RE = re.compile(r"^\s*([A-Za-z][A-Za-z0-9_]*(?:\[[^\]]*\])?)\s*=\s*(?:±|\+-|\+/-)\s*"
+                         r"((?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?)\s*%\s*$")
+
+
+@dataclass(frozen=True)
+class Perturbation:
+    """One perturbed entry: ``matrix[row, col]`` (0-based) within ``±percent`` of its value.
+
+    Attributes
+    ----------
+    name : str
+        As given, e.g. ``"a22"`` or ``"A[2,1]"``.
+    matrix : {"A", "B", "C"}
+    row, col : int
+        0-based indices.
+    percent : float
+        Half-width of the interval in percent of the nominal value (3 sigma for normal).
+    """
+
+    name: str
+    matrix: str
+    row: int
+    col: int
+    percent: float
+
+    @property
+    def column(self) -> str:
+        """The column name of the sampled value in the sweep's rows, e.g. ``"A[2,1]"``."""
+        return f"{self.matrix}[{self.row + 1},{self.col + 1}]"
+
+
+def parameter_entry(name: str, model: StateSpaceModel) -> tuple[str, int, int]:
+    """``(matrix, row, col)`` (0-based) of a parameter name of ``model``.
+
+    Parameters
+    ----------
+    name : str
+        ``aIJ`` / ``A[I,J]``, ``bI`` / ``B[I,1]`` or ``cJ`` / ``C[1,J]`` (1-based).
+    model : StateSpaceModel
+
+    Returns
+    -------
+    (str, int, int)
+
+    Examples
+    --------
+    >>> m = StateSpaceModel([[0, 1], [0.0006, -14.75]], [[0.099], [11.36]], [[1, 0]])
+    >>> parameter_entry("a22", m), parameter_entry("A[2,1]", m), parameter_entry("b2", m)
+    (('A', 1, 1), ('A', 1, 0), ('B', 1, 0))
+    """
+    n = model.n_states
+    valid = (f"a11..a{n}{n}, b1..b{n}, c1..c{n} or A[i,j], B[i,1], C[1,j] with i, j in 1..{n}")
+    m = _NAME_RE.match(name.strip())
+    if m is None:
+        raise DataError(f"unknown parameter {name!r}", field="--perturb", hint=f"use {valid}")
+    if m.group(1):
+        letter, digits = m.group(1), m.group(2)
+        if letter == "a":
+            if len(digits) != 2:
+                raise DataError(f"unknown parameter {name!r}", field="--perturb",
+                                hint=f"use {valid}")
+            mat, i, j = "A", int(digits[0]), int(digits[1])
+        elif letter == "b":
+            mat, i, j = "B", int(digits), 1
+        else:
+            mat, i, j = "C", 1, int(digits)
+    else:
+        mat, i, j = m.group(3), int(m.group(4)), int(m.group(5))
+    shape = getattr(model, mat).shape
+    if not (1 <= i <= shape[0] and 1 <= j <= shape[1]):
+        raise DataError(f"unknown parameter {name!r}: {mat} is {shape[0]}x{shape[1]}",
+                        field="--perturb", hint=f"use {valid}")
+    return mat, i - 1, j - 1
+
+
+def parse_perturbation(text: str, model: StateSpaceModel) -> Perturbation:
+    """Parse ``NAME=±P%`` (or ``NAME=+-P%``) against ``model`` and check it.
+
+    Parameters
+    ----------
+    text : str
+    model : StateSpaceModel
+        The nominal model whose entries are perturbed.
+
+    Returns
+    -------
+    Perturbation
+
+    Examples
+    --------
+    >>> m = StateSpaceModel([[0, 1], [0.0006, -14.75]], [[0.099], [11.36]], [[1, 0]])
+    >>> parse_perturbation("a22=+-20%", m)
+    Perturbation(name='a22', matrix='A', row=1, col=1, percent=20.0)
+    """
+    m = _PERTURB_RE.match(text)
+    if m is None:
+        raise DataError(f"--perturb expects NAME=±P%, got {text!r}", field="--perturb",
+                        hint="e.g. --perturb a22=±20% or --perturb 'A[2,1]=+-10%'")
+    name, percent = m.group(1), float(m.group(2))
+    mat, i, j = parameter_entry(name, model)
+    if not (math.isfinite(percent) and percent > 0):
+        raise DataError(f"{name}: the perturbation must be a positive percentage, got {percent:g} %",
+                        field="--perturb")
+    value = float(getattr(model, mat)[i, j])
+    if value == 0.0:
+        raise DataError(f"{name} is 0 in the nominal model: a relative perturbation leaves it at 0",
+                        field="--perturb", hint="perturb a nonzero entry")
+    if percent >= 100.0 and _flips_gain_sign(model, mat, i, j, 1.0 - percent / 100.0):
+        raise DataError(f"{name}=±{percent:g}% lets {name} = {value:g} reach 0 and change sign, which "
+                        "flips the sign of the plant's gain (a numerator coefficient of its transfer "
+                        "function) that the loop needs", field="--perturb",
+                        hint="use a perturbation below 100 %")
+    return Perturbation(name=name, matrix=mat, row=i, col=j, percent=percent)
+
+
+def _numerator(A, B, C) -> np.ndarray:
+    import scipy.signal as ss
+
+    num, _ = ss.ss2tf(A, B, C, np.zeros((1, 1)))
+    return np.atleast_2d(num)[0]
+
+
+def _flips_gain_sign(model: StateSpaceModel, mat: str, i: int, j: int, factor: float) -> bool:
+    """Whether scaling ``mat[i, j]`` by ``factor`` (and by 0 on the way) changes the sign of,
+    or zeroes, a numerator coefficient that is nonzero in the nominal model."""
+    ref = _numerator(model.A, model.B, model.C)
+    tol = 1e-9 * max(np.abs(ref).max(), 1e-300)
+    for f in (0.0, factor):
+        mats = {"A": np.array(model.A), "B": np.array(model.B), "C": np.array(model.C)}
+        mats[mat][i, j] *= f
+        num = _numerator(mats["A"], mats["B"], mats["C"])
+        keep = np.abs(ref) > tol
+        if np.any(np.sign(num[keep]) != np.sign(ref[keep])):
+            return True
+    return False
+
+
+def parse_range(text: str, what: str) -> tuple[float, float]:
+    """``"LO:HI"`` -> ``(LO, HI)`` with ``0 < LO <= HI``, finite (seconds).
+
+    Parameters
+    ----------
+    text : str
+    what : str
+        The option, for messages (``"--extra-lag"``).
+
+    Returns
+    -------
+    (float, float)
+
+    Examples
+    --------
+    >>> parse_range("0.001:0.005", "--extra-lag")
+    (0.001, 0.005)
+    """
+    lo_s, sep, hi_s = str(text).partition(":")
+    try:
+        if not sep:
+            raise ValueError
+        lo, hi = float(lo_s), float(hi_s)
+    except ValueError:
+        raise DataError(f"{what} expects MIN:MAX in seconds, got {text!r}", field=what,
+                        hint=f"e.g. {what} 0.001:0.005") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo <= hi):
+        raise DataError(f"{what} needs 0 < MIN <= MAX (seconds), got {text!r}", field=what)
+    return lo, hi
+
+
+@dataclass(frozen=True, eq=False)
+class SamplingPlan:
+    """How plant ``id`` is drawn.
+
+    Attributes
+    ----------
+    nominal : StateSpaceModel
+        The plant every sample starts from (``--plant``).
+    perturbations : tuple of Perturbation
+    distribution : {"uniform", "normal"}
+    covariance_entries : tuple of (name, matrix, row, col, sign)
+        With ``--from-identification``: the sampled parameters and where they go
+        (``sign`` -1 for the free structure's ``A[i,1] = -a_i``).
+    mean, covariance : (k,), (k, k) arrays, optional
+        Of those parameters.
+    sigma_limit : float
+        Truncation of the identification normal, in standard deviations.
+    plants : tuple of StateSpaceModel
+        Given plants (``--plants``); plant ``id`` is ``plants[id]``.
+    extra_lag, delay : (lo, hi) or None
+        Uniform ranges of the lag time constant and the delay (s).
+    seed : int
+    """
+
+    nominal: StateSpaceModel
+    perturbations: tuple = ()
+    distribution: str = "uniform"
+    covariance_entries: tuple = ()
+    mean: np.ndarray | None = None
+    covariance: np.ndarray | None = None
+    sigma_limit: float = 3.0
+    plants: tuple = ()
+    extra_lag: tuple | None = None
+    delay: tuple | None = None
+    seed: int = 0
+    _chol: np.ndarray | None = field(default=None, repr=False)
+
+    def __post_init__(self):
+        if self.distribution not in DISTRIBUTIONS:
+            raise DataError(f"unknown distribution {self.distribution!r}", field="--distribution",
+                            hint="uniform or normal")
+        if self.covariance is not None:
+            cov = np.asarray(self.covariance, dtype=float)
+            w, V = np.linalg.eigh(cov)
+            if w.min() < -1e-9 * max(w.max(), 1e-300):
+                raise DataError("the identification covariance is not positive semi-definite",
+                                field="identification.covariance")
+            object.__setattr__(self, "_chol", V * np.sqrt(np.clip(w, 0.0, None)))
+
+    @property
+    def columns(self) -> tuple[str, ...]:
+        """Names of the sampled-parameter columns, in order."""
+        cols = tuple(p.column for p in self.perturbations)
+        cols += tuple(f"{m}[{i + 1},{j + 1}]" for _, m, i, j, _ in self.covariance_entries)
+        cols += ("extra_lag",) if self.extra_lag else ()
+        cols += ("delay",) if self.delay else ()
+        return cols
+
+
+def plant_rng(seed: int, plant_id: int) -> np.random.Generator:
+    """The generator of plant ``plant_id``: ``default_rng(SeedSequence([seed, plant_id]))``.
+
+    Parameters
+    ----------
+    seed, plant_id : int
+
+    Examples
+    --------
+    >>> float(plant_rng(1, 5).random()) == float(plant_rng(1, 5).random())
+    True
+    """
+    return np.random.default_rng(np.random.SeedSequence([int(seed), int(plant_id)]))
+
+
+def _truncated_normal(rng, size, limit):
+    z = rng.standard_normal(size)
+    bad = np.abs(z) > limit
+    while bad.any():
+        z[bad] = rng.standard_normal(int(bad.sum()))
+        bad = np.abs(z) > limit
+    return z
+
+
+def _draw(plan: SamplingPlan, rng) -> tuple[StateSpaceModel, list[float]]:
+    """One plant and its sampled values (in :attr:`SamplingPlan.columns` order)."""
+    mats = {"A": np.array(plan.nominal.A), "B": np.array(plan.nominal.B),
+            "C": np.array(plan.nominal.C)}
+    values: list[float] = []
+    if plan.perturbations:
+        k = len(plan.perturbations)
+        if plan.distribution == "uniform":
+            x = rng.uniform(-1.0, 1.0, k)
+        else:
+            x = _truncated_normal(rng, k, 3.0) / 3.0
+        for p, xi in zip(plan.perturbations, x):
+            v = mats[p.matrix][p.row, p.col] * (1.0 + xi * p.percent / 100.0)
+            mats[p.matrix][p.row, p.col] = v
+            values.append(float(v))
+    if plan.covariance_entries:
+        std = np.sqrt(np.clip(np.diag(plan.covariance), 0.0, None))
+        for _ in range(_MAX_TRIES):
+            theta = plan.mean + plan._chol @ rng.standard_normal(plan.mean.size)
+            if np.all(np.abs(theta - plan.mean) <= plan.sigma_limit * std + 1e-300):
+                break
+        for (_, mat, i, j, sign), th in zip(plan.covariance_entries, theta):
+            mats[mat][i, j] = sign * th
+            values.append(float(sign * th))
+    model = plan.nominal.replace(A=mats["A"], B=mats["B"], C=mats["C"])
+    tau = rng.uniform(*plan.extra_lag) if plan.extra_lag else None
+    delay = rng.uniform(*plan.delay) if plan.delay else None
+    values += [float(v) for v in (tau, delay) if v is not None]
+    return model, values
+
+
+def append_dynamics(model: StateSpaceModel, *, tau: float | None = None,
+                    delay: float | None = None, order: int = PADE_ORDER) -> StateSpaceModel:
+    """``model`` preceded at its input by ``1/(tau s + 1)`` and a Padé ``exp(-delay s)``.
+
+    The added states come first: ``[x_lag, x_pade, x_model]``.
+
+    Parameters
+    ----------
+    model : StateSpaceModel
+        Continuous SISO, D = 0.
+    tau : float, optional
+        Lag time constant (s), > 0.
+    delay : float, optional
+        Delay (s), > 0, approximated by a Padé approximant of ``order``.
+    order : int
+
+    Returns
+    -------
+    StateSpaceModel
+
+    Examples
+    --------
+    >>> m = StateSpaceModel([[-1.0]], [[1.0]], [[1.0]])
+    >>> append_dynamics(m, tau=0.01, delay=0.002).n_states
+    5
+    >>> round(float(append_dynamics(m, tau=0.01).dcgain()[0, 0]), 12)
+    1.0
+    """
+    import scipy.signal as ss
+
+    blocks = []
+    if tau is not None:
+        blocks.append((np.array([[-1.0 / tau]]), np.array([[1.0 / tau]]), np.array([[1.0]]),
+                       np.zeros((1, 1))))
+    if delay is not None:
+        num, den = _pade(delay, order)
+        Af, Bf, Cf, Df = ss.tf2ss(num, den)
+        # The companion form of a short delay is badly scaled (coefficients ~ delay^k):
+        # balance it so eigenvectors and the ZOH stay well conditioned.
+        from scipy.linalg import matrix_balance
+
+        Af, (scale, _) = matrix_balance(Af, permute=False, separate=True)
+        blocks.append((Af, Bf / scale[:, None], Cf * scale[None, :], Df))
+    A, B, C, D = model.A, model.B, model.C, model.D
+    for Af, Bf, Cf, Df in reversed(blocks):
+        # series: filter first, then the plant: u -> filter -> plant
+        nf, n = Af.shape[0], A.shape[0]
+        A = np.block([[Af, np.zeros((nf, n))], [B @ Cf, A]])
+        B = np.vstack([Bf, B @ Df])
+        C = np.hstack([D @ Cf, C])
+        D = D @ Df
+    return model.replace(A=A, B=B, C=C, D=D)
+
+
+def _pade(delay: float, order: int) -> tuple[np.ndarray, np.ndarray]:
+    """Numerator and denominator of the [order/order] Padé approximant of ``exp(-delay s)``."""
+    n = order
+    c = [math.factorial(2 * n - k) * math.factorial(n) / (math.factorial(2 * n) * math.factorial(k)
+         * math.factorial(n - k)) for k in range(n + 1)]
+    den = np.array([c[k] * delay ** k for k in range(n, -1, -1)])
+    num = np.array([c[k] * (-delay) ** k for k in range(n, -1, -1)])
+    return num / den[0], den / den[0]
+
+
+def sample_plants(plan: SamplingPlan, ids) -> tuple[list[StateSpaceModel], np.ndarray]:
+    """The plants of ``ids`` and their sampled values.
+
+    Parameters
+    ----------
+    plan : SamplingPlan
+    ids : (k,) int array
+        Plant ids, each drawn from ``plant_rng(plan.seed, id)``.
+
+    Returns
+    -------
+    plants : list of StateSpaceModel
+        With the lag and delay appended.
+    values : (k, len(plan.columns)) array
+        The sampled parameters, lag and delay.
+
+    Examples
+    --------
+    >>> m = StateSpaceModel([[0, 1], [0.0006, -14.75]], [[0.099], [11.36]], [[1, 0]])
+    >>> plan = SamplingPlan(m, perturbations=(parse_perturbation("a22=±20%", m),), seed=3)
+    >>> plants, values = sample_plants(plan, [0, 1])
+    >>> bool(abs(values[0, 0] / -14.75 - 1) <= 0.2), values.shape
+    (True, (2, 1))
+    >>> bool(sample_plants(plan, [1])[1][0, 0] == values[1, 0])
+    True
+    """
+    ids = np.asarray(ids, dtype=np.int64).ravel()
+    plants, rows = [], []
+    for pid in ids:
+        rng = plant_rng(plan.seed, int(pid))
+        if plan.plants:
+            base, vals = plan.plants[int(pid)], []
+            tau = rng.uniform(*plan.extra_lag) if plan.extra_lag else None
+            delay = rng.uniform(*plan.delay) if plan.delay else None
+            vals = [float(v) for v in (tau, delay) if v is not None]
+        else:
+            base, vals = _draw(plan, rng)
+            n_extra = bool(plan.extra_lag) + bool(plan.delay)
+            extra = vals[len(vals) - n_extra:] if n_extra else []
+            tau = extra[0] if plan.extra_lag else None
+            delay = extra[-1] if plan.delay else None
+        plants.append(append_dynamics(base, tau=tau, delay=delay))
+        rows.append(vals)
+    return plants, np.array(rows, dtype=float).reshape(ids.size, len(plan.columns))

@@ -1,0 +1,538 @@
+"""``atbmw sweep``: a controller on a sampled population of plants, chunk by chunk on Dask.
+
+Layout of the output directory::
+
+    DIR/sweep.json                the manifest: everything that determines the rows
+    DIR/runs/part-<chunk>.parquet one row per plant, written by the worker, atomically
+    DIR/summary.json, summary.md  n, failures, yields, quantiles, worst cases, the bound
+
+A part file exists only when complete (temporary file, then rename), so an interrupted
+sweep resumes from the parts present (``resume=True``); the manifest must match.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import time
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import AtbmwWarning, DataError
+from ..io.atomic import check_output_dir, write_text_atomic, write_with
+
+__all__ = ["SweepJob", "SweepResult", "run_chunk", "sweep_file", "read_rows", "NOISE_GROUP",
+           "DEFAULT_CHUNK", "ROW_COLUMNS"]
+
+#: With sensor noise, plants are simulated in aligned groups of this many, each group's noise
+#: seeded from ``SeedSequence([seed, 1, group])``; chunks are then multiples of it.
+NOISE_GROUP = 16
+DEFAULT_CHUNK = 1000
+#: Metric columns of every row (after id and the sampled parameters).
+ROW_COLUMNS = ("stable", "max_pole_radius", "bounded", "nrte", "rms_error", "max_error", "iae",
+               "max_abs_u", "saturated_fraction")
+_MANIFEST = "sweep.json"
+
+
+@dataclass(frozen=True, eq=False)
+class SweepJob:
+    """Everything a worker needs to run a chunk (scattered once to every worker)."""
+
+    controller: object
+    plan: object
+    t: np.ndarray
+    r: np.ndarray
+    d: np.ndarray
+    y_nominal: np.ndarray
+    dt: float
+    u_limits: tuple | None
+    quantization: float | None
+    noise_std: float
+    seed: int
+    margins: bool
+    runs_dir: str
+    meta: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """What a sweep wrote and its summary."""
+
+    directory: Path
+    summary: dict
+    n_chunks: int
+    chunks_run: int
+    seconds: float
+    plants_per_second: float
+
+
+def _part_path(runs_dir, chunk: int) -> Path:
+    return Path(runs_dir) / f"part-{chunk:06d}.parquet"
+
+
+def _saturated_fraction(job: SweepJob, plants, res, seed) -> np.ndarray:
+    got = getattr(res, "saturated_fraction", None)
+    if got is not None:
+        return np.asarray(got, dtype=float)
+    if job.u_limits is None:
+        return np.zeros(len(plants))
+    # simulate_batch without the compiled kernel does not count saturation: run each plant.
+    from ..simulation.engine import simulate
+
+    out = np.full(len(plants), np.nan)
+    lo, hi = job.u_limits
+    for j, p in enumerate(plants):
+        if not res.stable[j]:
+            continue
+        run = simulate(job.controller, p, job.t, job.r, disturbance=job.d, dt=job.dt,
+                       u_limits=job.u_limits, quantization=job.quantization,
+                       noise_std=job.noise_std, seed=seed)
+        out[j] = float(np.mean((run.u <= lo) | (run.u >= hi)))
+    return out
+
+
+def _simulate_groups(job: SweepJob, plants, ids):
+    """simulate_batch over the chunk, in aligned noise groups when there is noise."""
+    from ..simulation.engine import simulate_batch
+
+    kw = dict(disturbance=job.d, dt=job.dt, u_limits=job.u_limits, quantization=job.quantization,
+              noise_std=job.noise_std, reference_output=job.y_nominal)
+    if job.noise_std <= 0:
+        groups = [np.arange(len(plants))]
+    else:
+        g = ids // NOISE_GROUP
+        groups = [np.flatnonzero(g == v) for v in np.unique(g)]
+    cols = {k: np.empty(len(plants)) for k in ("nrte", "rms_error", "max_error", "iae",
+                                                "max_abs_u", "saturated_fraction")}
+    bounded = np.empty(len(plants), dtype=bool)
+    for grp in groups:
+        sub = [plants[i] for i in grp]
+        seed = None
+        if job.noise_std > 0:
+            ss = np.random.SeedSequence([job.seed, 1, int(ids[grp[0]] // NOISE_GROUP)])
+            seed = int(ss.generate_state(1)[0])
+        res = simulate_batch(job.controller, sub, job.t, job.r, seed=seed, **kw)
+        for k in ("nrte", "rms_error", "max_error", "iae", "max_abs_u"):
+            cols[k][grp] = getattr(res, k)
+        cols["saturated_fraction"][grp] = _saturated_fraction(job, sub, res, seed)
+        bounded[grp] = res.stable
+    return cols, bounded
+
+
+def run_chunk(job: SweepJob, chunk: int, start: int, stop: int) -> dict:
+    """Run plants ``start..stop-1`` and write ``runs/part-<chunk>.parquet`` atomically.
+
+    Parameters
+    ----------
+    job : SweepJob
+    chunk : int
+        Chunk id (names the part file).
+    start, stop : int
+        Plant ids ``[start, stop)``.
+
+    Returns
+    -------
+    dict
+        ``chunk``, ``n``, ``seconds``, ``margins_seconds``, ``path``.
+
+    Examples
+    --------
+    >>> run_chunk  # doctest: +ELLIPSIS
+    <function run_chunk at ...>
+    """
+    from ..sweep.loops import batch_margins, closed_loop_radius
+    from ..sweep.sampling import sample_plants
+
+    t0 = time.perf_counter()
+    ids = np.arange(start, stop, dtype=np.int64)
+    plants, values = sample_plants(job.plan, ids)
+    radius = closed_loop_radius(job.controller, plants, job.dt)
+    metrics, bounded = _simulate_groups(job, plants, ids)
+    cols: dict = {"id": ids}
+    for j, c in enumerate(job.plan.columns):
+        cols[c] = values[:, j]
+    cols.update(stable=(radius < 1.0) & bounded, max_pole_radius=radius, bounded=bounded)
+    cols.update(metrics)
+    t_m = 0.0
+    if job.margins:
+        t1 = time.perf_counter()
+        m = batch_margins(job.controller, job.controller.nominal_model, plants)
+        cols.update(phase_margin=m.phase_margin, gain_margin_db=m.gain_margin_db,
+                    small_gain_margin=m.small_gain_margin)
+        t_m = time.perf_counter() - t1
+    path = _part_path(job.runs_dir, chunk)
+    _write_part(path, cols, job.meta)
+    return {"chunk": int(chunk), "n": int(ids.size), "seconds": time.perf_counter() - t0,
+            "margins_seconds": t_m, "path": str(path)}
+
+
+def _write_part(path: Path, cols: dict, meta: dict) -> None:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table = pa.table({k: np.asarray(v) for k, v in cols.items()})
+    table = table.replace_schema_metadata({"atbmw": json.dumps(meta)})
+    write_with(path, lambda tmp: pq.write_table(table, tmp))
+
+
+def read_rows(directory: str | Path) -> dict:
+    """Every row of a sweep directory as ``{column: (n,) array}``, sorted by id.
+
+    Parameters
+    ----------
+    directory : str or Path
+        A sweep output directory (with ``runs/part-*.parquet``).
+
+    Returns
+    -------
+    dict of str to (n,) array
+
+    Examples
+    --------
+    >>> read_rows  # doctest: +ELLIPSIS
+    <function read_rows at ...>
+    """
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    parts = sorted((Path(directory) / "runs").glob("part-*.parquet"))
+    if not parts:
+        raise DataError("no part files", source=str(Path(directory) / "runs"),
+                        hint="run `atbmw sweep ... -o DIR` first")
+    table = pa.concat_tables([pq.read_table(p) for p in parts])
+    cols = {name: table.column(name).to_numpy() for name in table.column_names}
+    order = np.argsort(cols["id"], kind="stable")
+    return {k: v[order] for k, v in cols.items()}
+
+
+# ------------------------------------------------------------------ the driver
+
+def _load_plants(path: Path, nominal) -> tuple:
+    """``--plants FILE_OR_DIR``: one model spec, or every ``*.yaml`` of a directory (sorted)."""
+    from ..io.convert import load
+
+    p = Path(path)
+    files = sorted(p.glob("*.yaml")) + sorted(p.glob("*.yml")) if p.is_dir() else [p]
+    if not files:
+        raise DataError("no model specs (*.yaml) in the directory", source=str(p), field="--plants")
+    plants = []
+    for f in files:
+        m = load(f, expect=("state_space",))
+        if m.n_states != nominal.n_states:
+            raise DataError(f"{m.n_states} states, the --plant model {nominal.n_states}",
+                            source=str(f), field="A", hint="all plants of a sweep need the same order")
+        if (m.input.unit, m.output.unit) != (nominal.input.unit, nominal.output.unit):
+            raise DataError(f"units ({m.input.unit}, {m.output.unit}) differ from the --plant "
+                            f"model's ({nominal.input.unit}, {nominal.output.unit})", source=str(f),
+                            field="input.unit")
+        plants.append(m)
+    return tuple(plants), [str(f) for f in files]
+
+
+def _covariance_entries(block: dict, model, source: str) -> tuple:
+    """(entries, mean, covariance) of the identified model parameters from the block."""
+    cov = block.get("covariance")
+    if cov is None:
+        raise DataError("the identification block stores only standard deviations, not the full "
+                        "parameter covariance that --from-identification samples from",
+                        source=source, field="identification.covariance",
+                        hint="re-identify the model with this atbmw version, or use --perturb")
+    if isinstance(cov, dict) and ("matrix" in cov or "values" in cov):
+        names = list(cov.get("parameters") or cov.get("names") or [])
+        matrix = np.asarray(cov.get("matrix", cov.get("values")), dtype=float)
+    elif isinstance(cov, dict):
+        names = list(cov)
+        matrix = np.array([[float(cov[a].get(b, 0.0)) for b in names] for a in names])
+    else:
+        raise DataError("unreadable covariance", source=source, field="identification.covariance")
+    if matrix.shape != (len(names), len(names)) or not np.isfinite(matrix).all():
+        raise DataError(f"covariance is {matrix.shape} for {len(names)} parameters or not finite",
+                        source=source, field="identification.covariance")
+    structure = block.get("structure", "companion")
+    params = block.get("parameters") or {}
+    entries, keep = [], []
+    for k, name in enumerate(names):
+        if name not in params:
+            continue  # innovations gain, initial state: not part of the plant
+        entry = _structure_entry(structure, name, model.n_states)
+        if entry is None:
+            continue
+        keep.append(k)
+        entries.append((name,) + entry)
+    if not entries:
+        raise DataError("the covariance names none of the model's parameters", source=source,
+                        field="identification.covariance")
+    idx = np.array(keep)
+    mean = np.array([e[4] * getattr(model, e[1])[e[2], e[3]] for e in entries])
+    return tuple(entries), mean, matrix[np.ix_(idx, idx)]
+
+
+def _structure_entry(structure: str, name: str, n: int):
+    """(matrix, row, col, sign) of an identified parameter: A = sign * theta at that entry."""
+    if structure == "companion":
+        return {"a21": ("A", 1, 0, 1.0), "a22": ("A", 1, 1, 1.0), "b1": ("B", 0, 0, 1.0),
+                "b2": ("B", 1, 0, 1.0)}.get(name)
+    if structure == "free" and len(name) > 1 and name[0] in "ab" and name[1:].isdigit():
+        i = int(name[1:]) - 1
+        if 0 <= i < n:
+            return ("A", i, 0, -1.0) if name[0] == "a" else ("B", i, 0, 1.0)
+    return None
+
+
+def _build_plan(plant_path, nominal, *, perturb, distribution, from_identification, sigma_limit,
+                plants, extra_lag, delay, seed):
+    from ..io.yamlio import read_yaml
+    from ..sweep.sampling import SamplingPlan, parse_perturbation, parse_range
+
+    given = [bool(perturb), bool(from_identification), plants is not None]
+    if sum(given) != 1:
+        raise DataError("give exactly one of --perturb, --from-identification or --plants",
+                        field="--perturb")
+    lag = parse_range(extra_lag, "--extra-lag") if extra_lag else None
+    dly = parse_range(delay, "--delay") if delay else None
+    kw = dict(extra_lag=lag, delay=dly, seed=seed, distribution=distribution)
+    info: dict = {}
+    try:
+        if perturb:
+            perts = tuple(parse_perturbation(p, nominal) for p in perturb)
+            names = [p.column for p in perts]
+            if len(set(names)) != len(names):
+                raise DataError("the same entry is perturbed twice", field="--perturb")
+            return SamplingPlan(nominal, perturbations=perts, **kw), info
+        if from_identification:
+            if not (math.isfinite(sigma_limit) and sigma_limit > 0):
+                raise DataError(f"--sigma-limit must be positive, got {sigma_limit:g}",
+                                field="--sigma-limit")
+            block = read_yaml(plant_path).get("identification")
+            if not block:
+                raise DataError("the model has no identification block", field="identification",
+                                hint="--from-identification needs a model written by `atbmw identify`")
+            entries, mean, cov = _covariance_entries(block, nominal, str(plant_path))
+            return SamplingPlan(nominal, covariance_entries=entries, mean=mean, covariance=cov,
+                                sigma_limit=float(sigma_limit), **kw), info
+    except DataError as exc:
+        raise exc.with_context(source=str(plant_path) if from_identification else None) from None
+    given_plants, files = _load_plants(plants, nominal)
+    info["plants"] = files
+    return SamplingPlan(nominal, plants=given_plants, **kw), info
+
+
+def _check_counts(n, chunk, noise_std, n_given):
+    if n_given is not None:
+        if n is None:
+            n = n_given
+        elif n != n_given:
+            raise DataError(f"--n {n} differs from the {n_given} plants given", field="--n",
+                            hint="drop --n with --plants")
+    if n is None:
+        raise DataError("give the number of plants with --n", field="--n")
+    if isinstance(n, bool) or int(n) != n or int(n) <= 0:
+        raise DataError(f"--n must be a positive number of plants, got {n}", field="--n")
+    chunk = DEFAULT_CHUNK if chunk is None else chunk
+    if isinstance(chunk, bool) or int(chunk) != chunk or int(chunk) <= 0:
+        raise DataError(f"--chunk must be a positive number of plants, got {chunk}", field="--chunk")
+    chunk = int(chunk)
+    if noise_std > 0 and chunk % NOISE_GROUP:
+        rounded = -(-chunk // NOISE_GROUP) * NOISE_GROUP
+        warnings.warn(f"--chunk {chunk} rounded up to {rounded}: with sensor noise, chunks are "
+                      f"multiples of {NOISE_GROUP} plants (noise seeded per group)", AtbmwWarning,
+                      stacklevel=3)
+        chunk = rounded
+    return int(n), chunk
+
+
+def _digest(*arrays) -> str:
+    h = hashlib.sha256()
+    for a in arrays:
+        h.update(np.ascontiguousarray(a, dtype=float).tobytes())
+    return h.hexdigest()
+
+
+def _prepare_dir(out: Path, key: dict, resume: bool) -> dict | None:
+    """Check ``out`` before any work; the stored manifest when resuming."""
+    check_output_dir(out, "sweep output")
+    manifest = out / _MANIFEST
+    if manifest.exists():
+        if not resume:
+            raise DataError("the directory holds another sweep (sweep.json)", source=str(out),
+                            hint="pass --resume to continue it, or choose another -o directory")
+        try:
+            stored = json.loads(manifest.read_text())
+        except (OSError, ValueError):
+            raise DataError("unreadable sweep.json", source=str(manifest)) from None
+        differ = [k for k in sorted(set(key) | set(stored.get("key", {})))
+                  if stored.get("key", {}).get(k) != key.get(k)]
+        if differ:
+            raise DataError(f"--resume: this sweep differs from the one in the directory in "
+                            f"{', '.join(differ)}", source=str(manifest),
+                            hint="rerun with the same options, or choose another -o directory")
+        return stored
+    if resume:
+        raise DataError("--resume: the directory holds no sweep to continue", source=str(out),
+                        hint="drop --resume to start one")
+    if out.exists() and any(out.iterdir()):
+        raise DataError("the directory is not empty and holds no sweep", source=str(out),
+                        hint="choose a new or empty -o directory")
+    return None
+
+
+def _clean_temporaries(runs: Path) -> None:
+    for tmp in runs.glob(".part-*.tmp"):
+        try:
+            tmp.unlink()
+        except OSError:
+            pass
+
+
+def sweep_file(controller_path, plant_path, output, *, seed: int, reference: str,
+               n: int | None = None, perturb=None, distribution: str = "uniform",
+               from_identification: bool = False, sigma_limit: float = 3.0, plants=None,
+               extra_lag: str | None = None, delay: str | None = None,
+               actuator: str | None = None, duration: float | None = None,
+               disturbance: str | None = None, u_limits=None, quantization=None,
+               noise_std: float = 0.0, specs=(), workers: int | None = None,
+               scheduler: str | None = None, chunk: int | None = None, resume: bool = False,
+               margins: bool = False, dt: float = 1e-3, progress=None,
+               command: str | None = None) -> SweepResult:
+    """Run a sweep and write ``DIR/runs/part-*.parquet``, ``summary.json`` and ``summary.md``.
+
+    See :func:`atbmw_tool.api.sweep` for the parameters; paths in, the result out.
+    """
+    from ..io.convert import load, sha256_file
+    from ..models import require_siso_continuous
+    from ..options import check_simulation_options
+    from ..simulation.engine import simulate
+    from ..sweep.engine import dask_client, run_chunks
+    from ..sweep.summary import parse_spec
+    from .simulate import _disturbance_arg, _reference, check_controller_units
+
+    opts = check_simulation_options(u_limits=u_limits, quantization=quantization,
+                                    noise_std=noise_std, seed=seed)
+    if opts.seed is None:
+        raise DataError("give the sweep's seed with --seed K", field="--seed")
+    spec_list = [parse_spec(s) for s in specs or ()]
+    out = Path(output)
+    check_output_dir(out, "sweep output")
+    ctrl = load(controller_path, expect=("uie_lqg", "lqg", "pid"))
+    nominal = load(plant_path, expect=("state_space",))
+    require_siso_continuous(nominal, "a sweep", error=DataError, strictly_proper=True)
+    check_controller_units(controller_path, plant_path, nominal)
+    if getattr(ctrl, "nominal_model", None) is None:
+        raise DataError("the controller records no nominal model, so there is no nominal run for "
+                        "NRTE", source=str(controller_path), field="nominal_model")
+    plan, plan_info = _build_plan(plant_path, nominal, perturb=perturb, distribution=distribution,
+                                  from_identification=from_identification,
+                                  sigma_limit=sigma_limit, plants=plants, extra_lag=extra_lag,
+                                  delay=delay, seed=opts.seed)
+    n, chunk = _check_counts(n, chunk, opts.noise_std, len(plan.plants) if plan.plants else None)
+    t, r, _ = _reference(reference, actuator=actuator, duration=duration, dt=dt,
+                         unit=nominal.output.unit)
+    dist, _ = _disturbance_arg(disturbance, t)
+    nom_run = simulate(ctrl, ctrl.nominal_model, t, r, disturbance=dist, dt=dt,
+                       u_limits=opts.u_limits, quantization=opts.quantization)
+    key = {"version": 1, "controller_sha256": sha256_file(controller_path),
+           "plant_sha256": sha256_file(plant_path), "perturb": list(perturb or []),
+           "distribution": distribution, "from_identification": bool(from_identification),
+           "sigma_limit": float(sigma_limit) if from_identification else None,
+           "plants": [sha256_file(f) for f in plan_info.get("plants", [])],
+           "extra_lag": extra_lag, "delay": delay, "n": n, "chunk": chunk,
+           "signals_sha256": _digest(nom_run.t, nom_run.r, nom_run.d), "dt": float(dt),
+           "u_limits": list(opts.u_limits) if opts.u_limits else None,
+           "quantization": opts.quantization, "noise_std": opts.noise_std, "seed": opts.seed,
+           "margins": bool(margins)}
+    _prepare_dir(out, key, resume)
+    chunks = [(c, a, min(n, a + chunk)) for c, a in enumerate(range(0, n, chunk))]
+    meta = {"controller": str(controller_path), "plant": str(plant_path), "reference": reference,
+            "columns": list(plan.columns), "seed": opts.seed}
+    job = SweepJob(controller=ctrl, plan=plan, t=nom_run.t, r=nom_run.r, d=nom_run.d,
+                   y_nominal=nom_run.y, dt=float(dt), u_limits=opts.u_limits,
+                   quantization=opts.quantization, noise_std=opts.noise_std, seed=opts.seed,
+                   margins=bool(margins), runs_dir=str((out / "runs").resolve()), meta=meta)
+    t0 = time.perf_counter()
+    with dask_client(workers=workers, scheduler=scheduler) as client:
+        runs = out / "runs"
+        runs.mkdir(parents=True, exist_ok=True)
+        manifest = {"kind": "sweep", "key": key, "command": command, "columns": list(plan.columns),
+                    "reference": reference, "actuator": actuator, "duration": duration,
+                    "disturbance": disturbance, "controller": str(controller_path),
+                    "plant": str(plant_path), "n_chunks": len(chunks), **plan_info}
+        if not (out / _MANIFEST).exists():
+            write_text_atomic(out / _MANIFEST, json.dumps(manifest, indent=2))
+        todo = [c for c in chunks if not _part_path(runs, c[0]).exists()]
+        name = f"sweep-{hashlib.sha256(json.dumps(key).encode()).hexdigest()[:10]}-{time.time_ns()}"
+        try:
+            records = run_chunks(client, run_chunk, job, todo, progress=progress, name=name)
+        finally:
+            _clean_temporaries(runs)
+    seconds = time.perf_counter() - t0
+    summary = write_summary(out, spec_list, plan.columns, n=n, records=records, seconds=seconds,
+                            units=(nominal.input.unit, nominal.output.unit))
+    done = sum(r["n"] for r in records)
+    return SweepResult(directory=out, summary=summary, n_chunks=len(chunks), chunks_run=len(todo),
+                       seconds=seconds, plants_per_second=done / seconds if seconds > 0 else 0.0)
+
+
+def write_summary(out: Path, specs, param_columns, *, n: int, records=(), seconds=None,
+                  units=("", "")) -> dict:
+    """Read every part, check each plant is there exactly once, write summary.json/.md."""
+    from ..sweep.summary import summarize
+
+    cols = read_rows(out)
+    ids = cols["id"]
+    if ids.size != n or not np.array_equal(ids, np.arange(n)):
+        dup = int(ids.size - np.unique(ids).size)
+        raise DataError(f"the parts hold {ids.size} rows ({dup} duplicated) for {n} plants",
+                        source=str(out / "runs"), hint="rerun with --resume")
+    summary = summarize(cols, specs, param_columns)
+    summary["specs"] = [s.text for s in specs]
+    summary["units"] = {"input": units[0], "output": units[1], "nrte": "%"}
+    if records:
+        margins_s = sum(r.get("margins_seconds", 0.0) for r in records)
+        done = sum(r["n"] for r in records)
+        summary["timing"] = {"seconds": seconds, "plants_run": done,
+                             "task_seconds": sum(r["seconds"] for r in records),
+                             "margins_seconds_per_plant": margins_s / done if done else None}
+    write_text_atomic(out / "summary.json", json.dumps(summary, indent=2, allow_nan=False,
+                                                       default=_json_default))
+    write_text_atomic(out / "summary.md", summary_markdown(summary))
+    return summary
+
+
+def _json_default(x):
+    if isinstance(x, (np.floating, np.integer)):
+        return x.item()
+    raise TypeError(type(x).__name__)
+
+
+def _fmt(v) -> str:
+    if v is None:
+        return "–"
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)
+
+
+def summary_markdown(s: dict) -> str:
+    """The summary as Markdown: counts, yields, the bound, quantiles and worst cases."""
+    lines = ["# Sweep summary", "",
+             f"- plants: {s['n']}, failures: {s['failures']} (unstable: {s['unstable']})",
+             f"- overall yield: {100 * s['overall_yield']:.2f} %",
+             f"- failure probability <= {100 * s['failure_probability_upper']:.3g} % "
+             f"(one-sided Clopper-Pearson, {100 * s['confidence']:.0f} %)", ""]
+    if s["yield"]:
+        lines += ["| spec | yield [%] |", "|---|---|"]
+        lines += [f"| `{k}` | {100 * v:.2f} |" for k, v in s["yield"].items()] + [""]
+    lines += ["| metric | p5 | p50 | p95 | p99 | worst | worst id |", "|---|---|---|---|---|---|---|"]
+    for m, q in s["quantiles"].items():
+        w = s["worst"].get(m) or {}
+        lines.append(f"| {m} | " + " | ".join(_fmt(q.get(f"p{p}")) for p in (5, 50, 95, 99))
+                     + f" | {_fmt(w.get('value'))} | {_fmt(w.get('id'))} |")
+    worst = s["worst"].get("nrte")
+    if worst and worst["parameters"]:
+        lines += ["", f"Worst NRTE (plant {worst['id']}): " + ", ".join(
+            f"{k} = {v:.6g}" for k, v in worst["parameters"].items())]
+    return "\n".join(lines) + "\n"
