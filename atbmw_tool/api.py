@@ -10,6 +10,7 @@ command                function
 ``atbmw simulate``     :func:`simulate`, :func:`simulate_batch`
 ``atbmw export``       :func:`export` (C99, ``.mat``, JSON)
 ``atbmw replay``       :func:`replay`
+``atbmw sweep``        :func:`sweep`
 =====================  ===========================================
 
 ``load`` and ``save`` read and write every spec kind.
@@ -30,7 +31,7 @@ from .workflows.export import export, replay
 __all__ = ["load", "load_model", "save", "identify", "design_uie_lqg", "tune_pid", "margins",
            "simulate", "simulate_batch", "provenance", "DesignConfig", "UieLqgController",
            "PidController", "StateSpaceModel", "SimResult", "IdentResult", "AtbmwError",
-           "export", "replay", "stepinfo"]
+           "export", "replay", "stepinfo", "sweep"]
 
 
 def margins(controller, plant) -> MarginsResult:
@@ -93,3 +94,77 @@ def stepinfo(t, y, r, **kwargs):
     from .simulation.step_metrics import stepinfo as _stepinfo
 
     return _stepinfo(t, y, r, **kwargs)
+
+
+def sweep(controller, plant, output, *, seed: int, reference: str, n: int | None = None,
+          perturb=None, distribution: str = "uniform", from_identification: bool = False,
+          sigma_limit: float = 3.0, plants=None, extra_lag: str | None = None,
+          delay: str | None = None, actuator: str | None = None, duration: float | None = None,
+          disturbance: str | None = None, u_limits=None, quantization=None, noise_std: float = 0.0,
+          specs=(), margins: bool = False, workers: int | None = None,
+          scheduler: str | None = None, chunk: int | None = None, resume: bool = False,
+          dt: float = 1e-3, progress=None):
+    """Run ``controller`` on a sampled population of plants, like ``atbmw sweep``.
+
+    Parameters
+    ----------
+    controller, plant : str or Path
+        Controller spec and the nominal plant's model spec.
+    output : str or Path
+        Sweep directory: ``runs/part-*.parquet``, ``summary.json``, ``summary.md``, ``sweep.json``.
+    seed : int
+        Plant ``i`` is drawn from ``SeedSequence([seed, i])``.
+    reference : str
+        Scenario or log, as ``simulate -r``.
+    n : int, optional
+        Number of plants (the count of ``plants`` by default).
+    perturb : list of str, optional
+        ``NAME=±P%`` items (``a22``, ``A[2,1]``, 1-based; ``+-`` accepted).
+    distribution : {"uniform", "normal"}
+        Of ``perturb``; normal reads P as 3 sigma (truncated there).
+    from_identification : bool
+        Sample the identification block's full parameter covariance instead.
+    sigma_limit : float
+        Truncation of those samples, in standard deviations.
+    plants : str or Path, optional
+        A model spec or a directory of them: the population itself.
+    extra_lag, delay : str, optional
+        ``"MIN:MAX"`` seconds: a first-order lag and a Padé delay at each plant's input.
+    actuator, duration, disturbance, u_limits, quantization, noise_std, dt
+        As in :func:`atbmw_tool.workflows.simulate.simulate_file`.
+    specs : sequence of str
+        Requirements such as ``"nrte<=5"`` (NRTE in %).
+    margins : bool
+        Add phase, gain and small-gain margins to every row.
+    workers : int, optional
+        Worker processes of the embedded LocalCluster (one per core by default).
+    scheduler : str, optional
+        ``tcp://HOST:PORT`` of an existing Dask cluster.
+    chunk : int, optional
+        Plants per task (1000 by default).
+    resume : bool
+        Continue the sweep in ``output`` from its complete part files.
+    progress : callable(done, total, elapsed), optional
+
+    Returns
+    -------
+    SweepResult
+        ``directory``, ``summary`` (the dict of ``summary.json``), chunk counts, timing.
+
+    Examples
+    --------
+    >>> res = sweep("ctrl.yaml", "B_catI.yaml", "out", seed=1, reference="step", n=100,
+    ...             perturb=["a22=±20%"], specs=["nrte<=6"])  # doctest: +SKIP
+    >>> res.summary["yield"]["nrte<=6"]  # doctest: +SKIP
+    1.0
+    """
+    from .workflows.sweep import sweep_file
+
+    return sweep_file(controller, plant, output, seed=seed, reference=reference, n=n,
+                      perturb=perturb, distribution=distribution,
+                      from_identification=from_identification, sigma_limit=sigma_limit,
+                      plants=plants, extra_lag=extra_lag, delay=delay, actuator=actuator,
+                      duration=duration, disturbance=disturbance, u_limits=u_limits,
+                      quantization=quantization, noise_std=noise_std, specs=specs,
+                      margins=margins, workers=workers, scheduler=scheduler, chunk=chunk,
+                      resume=resume, dt=dt, progress=progress)

@@ -638,6 +638,77 @@ def _unit_conflict_log(path: Path) -> Path:
     write_log(path, {"t": T, "u [V]": U, "y [mm]": Y}, units={"t": "s", "y [mm]": "m"})
     return path
 
+    # --- issue 14: sweep --------------------------------------------------------------------
+    C("sweep-unknown-parameter", lambda c: ["sweep", c.fx.ctrl, "--plant", B_CATI, "-r", "step",
+                                            "--perturb", "k3=±10%", "--n", "10", "--seed", "1",
+                                            "-o", c.out],
+      r"--perturb: unknown parameter 'k3' \(use a11\.\.a22", out="sweep", out_is_dir=True,
+      precious=False),
+    C("sweep-n-zero", lambda c: ["sweep", c.fx.ctrl, "--plant", B_CATI, "-r", "step", "--perturb",
+                                 "a22=±10%", "--n", "0", "--seed", "1", "-o", c.out],
+      r"--n: --n must be a positive number of plants, got 0", out="sweep", out_is_dir=True,
+      precious=False),
+    C("sweep-n-negative", lambda c: ["sweep", c.fx.ctrl, "--plant", B_CATI, "-r", "step", "--perturb",
+                                     "a22=±10%", "--n", "-3", "--seed", "1", "-o", c.out],
+      r"--n must be a positive number of plants, got -3", out="sweep", out_is_dir=True,
+      precious=False),
+    C("sweep-gain-sign-flip", lambda c: ["sweep", c.fx.ctrl, "--plant", B_CATI, "-r", "step",
+                                         "--perturb", "b2=+-150%", "--n", "10", "--seed", "1",
+                                         "-o", c.out],
+      r"b2=±150% lets b2 = 11\.36 reach 0 and change sign, which flips the sign of the plant's gain",
+      out="sweep", out_is_dir=True, precious=False),
+    C("sweep-leading-gain-zero", lambda c: ["sweep", c.fx.ctrl, "--plant", B_CATI, "-r", "step",
+                                            "--perturb", "b1=±100%", "--n", "10", "--seed", "1",
+                                            "-o", c.out],
+      r"b1=±100% lets b1 = 0\.099 reach 0", out="sweep", out_is_dir=True, precious=False),
+    C("sweep-structural-one-flip", lambda c: ["sweep", c.fx.ctrl, "--plant", B_CATI, "-r", "step",
+                                              "--perturb", "A[1,2]=±150%", "--n", "10", "--seed", "1",
+                                              "-o", c.out],
+      r"flips the sign of the plant's gain", out="sweep", out_is_dir=True, precious=False),
+    C("sweep-unreachable-scheduler", lambda c: ["sweep", c.fx.ctrl, "--plant", B_CATI, "-r", "step",
+                                                "--perturb", "a22=±10%", "--n", "10", "--seed", "1",
+                                                "--scheduler", f"tcp://127.0.0.1:{_closed_port()}",
+                                                "-o", c.out],
+      r"--scheduler: cannot reach the Dask scheduler at tcp://127\.0\.0\.1:\d+ within 4 s",
+      out="sweep", out_is_dir=True, precious=False),
+    C("sweep-holds-another-sweep", lambda c: ["sweep", c.fx.ctrl, "--plant", B_CATI, "-r", "step",
+                                              "--perturb", "a22=±10%", "--n", "10", "--seed", "1",
+                                              "-o", _other_sweep(c)],
+      r"the directory holds another sweep \(sweep\.json\) \(pass --resume", out=None),
+    C("sweep-resume-nothing", lambda c: ["sweep", c.fx.ctrl, "--plant", B_CATI, "-r", "step",
+                                         "--perturb", "a22=±10%", "--n", "10", "--seed", "1",
+                                         "--resume", "-o", c.bad(_mkdir(c.work / "empty"))],
+      r"--resume: the directory holds no sweep to continue", out=None),
+    C("sweep-spec-not-grammar", lambda c: ["sweep", c.fx.ctrl, "--plant", B_CATI, "-r", "step",
+                                           "--perturb", "a22=±10%", "--n", "10", "--seed", "1",
+                                           "--spec", "nrte<=__import__('os').getpid()", "-o", c.out],
+      r"--spec: --spec expects METRIC OP NUMBER", out="sweep", out_is_dir=True, precious=False),
+    C("sweep-identification-std-only", lambda c: ["sweep", c.fx.ctrl, "--plant", c.text(
+        "ident.yaml", MODEL + "identification:\n  structure: companion\n  parameters:\n"
+        "    a22: {value: -14.75, std: 0.2, fixed: false}\n"), "-r", "step",
+        "--from-identification", "--n", "10", "--seed", "1", "-o", c.out],
+      r"identification\.covariance: the identification block stores only standard deviations",
+      out="sweep", out_is_dir=True, precious=False),
+]
+
+
+def _closed_port() -> int:
+    """A local TCP port nobody listens on (bound, then released)."""
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _other_sweep(c: Ctx) -> Path:
+    """A directory holding a previous sweep's manifest and one part file."""
+    out = _mkdir(c.work / "previous_sweep")
+    (out / "sweep.json").write_text('{"kind": "sweep", "key": {"n": 5}}\n')
+    _mkdir(out / "runs")
+    (out / "runs" / "part-000000.parquet").write_bytes(PRECIOUS)
+    return c.bad(out)
+
 
 def _huge_plant(text: str) -> str:
     """B_catII with a21 = 1e15: inside the spec's bounds, but the loop overflows."""

@@ -144,8 +144,8 @@ def run_chunk(job: SweepJob, chunk: int, start: int, stop: int) -> dict:
     >>> run_chunk  # doctest: +ELLIPSIS
     <function run_chunk at ...>
     """
-    from ..sweep.loops import batch_margins, closed_loop_radius
-    from ..sweep.sampling import sample_plants
+    from ..sweeps.loops import batch_margins, closed_loop_radius
+    from ..sweeps.sampling import sample_plants
 
     t0 = time.perf_counter()
     ids = np.arange(start, stop, dtype=np.int64)
@@ -286,7 +286,7 @@ def _structure_entry(structure: str, name: str, n: int):
 def _build_plan(plant_path, nominal, *, perturb, distribution, from_identification, sigma_limit,
                 plants, extra_lag, delay, seed):
     from ..io.yamlio import read_yaml
-    from ..sweep.sampling import SamplingPlan, parse_perturbation, parse_range
+    from ..sweeps.sampling import SamplingPlan, parse_perturbation, parse_range
 
     given = [bool(perturb), bool(from_identification), plants is not None]
     if sum(given) != 1:
@@ -406,8 +406,8 @@ def sweep_file(controller_path, plant_path, output, *, seed: int, reference: str
     from ..models import require_siso_continuous
     from ..options import check_simulation_options
     from ..simulation.engine import simulate
-    from ..sweep.engine import dask_client, run_chunks
-    from ..sweep.summary import parse_spec
+    from ..sweeps.engine import dask_client, run_chunks
+    from ..sweeps.summary import parse_spec
     from .simulate import _disturbance_arg, _reference, check_controller_units
 
     opts = check_simulation_options(u_limits=u_limits, quantization=quantization,
@@ -479,7 +479,7 @@ def sweep_file(controller_path, plant_path, output, *, seed: int, reference: str
 def write_summary(out: Path, specs, param_columns, *, n: int, records=(), seconds=None,
                   units=("", "")) -> dict:
     """Read every part, check each plant is there exactly once, write summary.json/.md."""
-    from ..sweep.summary import summarize
+    from ..sweeps.summary import summarize
 
     cols = read_rows(out)
     ids = cols["id"]

@@ -1,4 +1,5 @@
-"""Robustness sweeps: sample a population of plants, run them in chunks, summarize.
+"""Robustness sweeps (the numerics of ``atbmw sweep``; the package is ``sweeps`` because the
+public API function is ``sweep``, and no public name may equal a module's name): sample a population of plants, run them in chunks, summarize.
 
 :mod:`.sampling` draws the plants (perturbations, identification covariance, given
 plants, un-modelled lag and delay), :mod:`.margins` evaluates loop margins of many
