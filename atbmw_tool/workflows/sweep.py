@@ -32,6 +32,8 @@ __all__ = ["SweepJob", "SweepResult", "run_chunk", "sweep_file", "read_rows", "N
 #: seeded from ``SeedSequence([seed, 1, group])``; chunks are then multiples of it.
 NOISE_GROUP = 16
 DEFAULT_CHUNK = 1000
+#: Margins are evaluated in id-aligned groups of this many plants (bit-identical rows).
+MARGIN_GROUP = 64
 #: Metric columns of every row (after id and the sampled parameters).
 ROW_COLUMNS = ("stable", "max_pole_radius", "bounded", "nrte", "rms_error", "max_error", "iae",
                "max_abs_u", "saturated_fraction")
@@ -55,6 +57,7 @@ class SweepJob:
     seed: int
     margins: bool
     runs_dir: str
+    n: int = 0
     meta: dict = field(default_factory=dict)
 
 
@@ -144,7 +147,7 @@ def run_chunk(job: SweepJob, chunk: int, start: int, stop: int) -> dict:
     >>> run_chunk  # doctest: +ELLIPSIS
     <function run_chunk at ...>
     """
-    from ..sweeps.loops import batch_margins, closed_loop_radius
+    from ..sweeps.loops import closed_loop_radius
     from ..sweeps.sampling import sample_plants
 
     t0 = time.perf_counter()
@@ -160,14 +163,36 @@ def run_chunk(job: SweepJob, chunk: int, start: int, stop: int) -> dict:
     t_m = 0.0
     if job.margins:
         t1 = time.perf_counter()
-        m = batch_margins(job.controller, job.controller.nominal_model, plants)
-        cols.update(phase_margin=m.phase_margin, gain_margin_db=m.gain_margin_db,
-                    small_gain_margin=m.small_gain_margin)
+        cols.update(_aligned_margins(job, plants, start, stop))
         t_m = time.perf_counter() - t1
     path = _part_path(job.runs_dir, chunk)
     _write_part(path, cols, job.meta)
     return {"chunk": int(chunk), "n": int(ids.size), "seconds": time.perf_counter() - t0,
             "margins_seconds": t_m, "path": str(path)}
+
+
+def _aligned_margins(job: SweepJob, plants, start: int, stop: int) -> dict:
+    """Margins computed in id-aligned groups of :data:`MARGIN_GROUP` plants.
+
+    A vectorized evaluation may round the last bit differently with the batch's size and
+    contents; evaluating always the same groups (sampling the few plants of a group that
+    fall outside this chunk) keeps every row bit-identical for any chunking.
+    """
+    from ..sweeps.loops import batch_margins
+    from ..sweeps.sampling import sample_plants
+
+    g0 = start // MARGIN_GROUP * MARGIN_GROUP
+    g1 = min(job.n, -(-stop // MARGIN_GROUP) * MARGIN_GROUP)
+    before, _ = sample_plants(job.plan, np.arange(g0, start)) if g0 < start else ([], None)
+    after, _ = sample_plants(job.plan, np.arange(stop, g1)) if stop < g1 else ([], None)
+    every = list(before) + list(plants) + list(after)
+    out = {k: np.empty(len(every)) for k in ("phase_margin", "gain_margin_db", "small_gain_margin")}
+    for a in range(0, len(every), MARGIN_GROUP):
+        m = batch_margins(job.controller, job.controller.nominal_model, every[a:a + MARGIN_GROUP])
+        for k in out:
+            out[k][a:a + MARGIN_GROUP] = getattr(m, k)
+    keep = slice(start - g0, start - g0 + len(plants))
+    return {k: v[keep] for k, v in out.items()}
 
 
 def _write_part(path: Path, cols: dict, meta: dict) -> None:
@@ -434,6 +459,11 @@ def sweep_file(controller_path, plant_path, output, *, seed: int, reference: str
     dist, _ = _disturbance_arg(disturbance, t)
     nom_run = simulate(ctrl, ctrl.nominal_model, t, r, disturbance=dist, dt=dt,
                        u_limits=opts.u_limits, quantization=opts.quantization)
+    alpha_I = float(np.sqrt(np.mean((nom_run.y - nom_run.r) ** 2)))
+    if not (np.isfinite(alpha_I) and alpha_I > 0):
+        raise DataError(f"the nominal run's tracking error alpha_I is {alpha_I:g}, so NRTE (relative "
+                        "to it) is undefined", field="--reference",
+                        hint="use a reference that moves within --duration")
     key = {"version": 1, "controller_sha256": sha256_file(controller_path),
            "plant_sha256": sha256_file(plant_path), "perturb": list(perturb or []),
            "distribution": distribution, "from_identification": bool(from_identification),
@@ -451,7 +481,7 @@ def sweep_file(controller_path, plant_path, output, *, seed: int, reference: str
     job = SweepJob(controller=ctrl, plan=plan, t=nom_run.t, r=nom_run.r, d=nom_run.d,
                    y_nominal=nom_run.y, dt=float(dt), u_limits=opts.u_limits,
                    quantization=opts.quantization, noise_std=opts.noise_std, seed=opts.seed,
-                   margins=bool(margins), runs_dir=str((out / "runs").resolve()), meta=meta)
+                   margins=bool(margins), runs_dir=str((out / "runs").resolve()), n=n, meta=meta)
     t0 = time.perf_counter()
     with dask_client(workers=workers, scheduler=scheduler) as client:
         runs = out / "runs"

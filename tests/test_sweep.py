@@ -1,0 +1,401 @@
+"""atbmw sweep (issue 14): sampling, batched margins, the summary, and the Dask engine.
+
+The engine tests run a real embedded LocalCluster and a real ``dask scheduler`` plus
+``dask worker`` processes started here on 127.0.0.1 (and stopped): determinism across
+worker counts, chunk sizes and an external scheduler; a worker killed mid-sweep; Ctrl-C and
+``--resume``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.stats import binom
+from typer.testing import CliRunner
+
+from atbmw_tool.cli.app import app
+from atbmw_tool.design import design_uie_lqg
+from atbmw_tool.design.margins import loop_margins
+from atbmw_tool.design.robustness import check_robustness
+from atbmw_tool.errors import DataError
+from atbmw_tool.io.convert import load, save
+from atbmw_tool.simulation.engine import closed_loop_discrete, simulate
+from atbmw_tool.simulation.metrics import nrte
+from atbmw_tool.sweeps.loops import batch_margins, closed_loop_radius
+from atbmw_tool.sweeps.sampling import (SamplingPlan, append_dynamics, parse_perturbation,
+                                        parameter_entry, sample_plants)
+from atbmw_tool.sweeps.summary import clopper_pearson_upper, parse_spec, summarize
+from atbmw_tool.workflows.sweep import read_rows, sweep_file
+
+from .conftest import PAPER
+
+B_CATI = PAPER / "models" / "B_catI.yaml"
+B_CATII = PAPER / "models" / "B_catII.yaml"
+CONFIG_B = PAPER / "configs" / "table_II_B.yaml"
+PERTURB = ["a21=±20%", "a22=±20%", "b1=+-20%", "b2=±20%"]
+VENV_BIN = Path(sys.executable).parent
+runner = CliRunner()
+
+
+@pytest.fixture(scope="module")
+def nominal():
+    return load(B_CATI)
+
+
+@pytest.fixture(scope="module")
+def controller(nominal):
+    return design_uie_lqg(nominal, load(CONFIG_B))
+
+
+@pytest.fixture(scope="module")
+def ctrl_path(tmp_path_factory, controller):
+    p = tmp_path_factory.mktemp("ctrl") / "ctrl_B.yaml"
+    save(controller, p)
+    return p
+
+
+def _plan(nominal, **kw):
+    return SamplingPlan(nominal, perturbations=tuple(parse_perturbation(p, nominal) for p in PERTURB),
+                        **kw)
+
+
+# ----------------------------------------------------------------- sampling
+
+def test_parameter_names_are_one_based(nominal):
+    assert parameter_entry("a21", nominal) == ("A", 1, 0)
+    assert parameter_entry("A[2,1]", nominal) == ("A", 1, 0)
+    assert parameter_entry("b2", nominal) == ("B", 1, 0)
+    assert parameter_entry("C[1,2]", nominal) == ("C", 0, 1)
+    for bad in ("a31", "A[0,1]", "b3", "k1", "a2", "A[2]"):
+        with pytest.raises(DataError, match="unknown parameter"):
+            parameter_entry(bad, nominal)
+
+
+def test_perturbation_syntax_and_sign_rule(nominal):
+    assert parse_perturbation("a22=±20%", nominal) == parse_perturbation(" a22 = +-20 % ", nominal)
+    with pytest.raises(DataError, match="expects NAME=±P%"):
+        parse_perturbation("a22=20", nominal)
+    with pytest.raises(DataError, match="is 0 in the nominal model"):
+        parse_perturbation("A[1,1]=±10%", nominal)
+    # a22 and a21 only move poles: allowed past 100 %; the gain entries are not.
+    assert parse_perturbation("a22=±150%", nominal).percent == 150
+    assert parse_perturbation("a21=±300%", nominal).percent == 300
+    for text in ("b1=±100%", "b2=±150%", "A[1,2]=±150%", "c1=±100%"):
+        with pytest.raises(DataError, match="flips the sign of the plant's gain"):
+            parse_perturbation(text, nominal)
+    # b2 reaching exactly 0 leaves b2 - a22 b1 > 0: the gain keeps its sign.
+    assert parse_perturbation("b2=±100%", nominal).percent == 100
+
+
+def test_each_plant_depends_only_on_seed_and_id(nominal):
+    plan = _plan(nominal, seed=7, extra_lag=(1e-3, 4e-3), delay=(5e-4, 2e-3))
+    _, all_values = sample_plants(plan, np.arange(50))
+    _, some = sample_plants(plan, [41, 3])
+    np.testing.assert_array_equal(some, all_values[[41, 3]])
+    _, other_seed = sample_plants(_plan(nominal, seed=8), np.arange(50))
+    assert not np.allclose(other_seed[:, :4], all_values[:, :4])
+    # uniform within ±20 %, and filling it
+    rel = all_values[:, :4] / np.array([0.0006, -14.75, 0.099, 11.36]) - 1
+    assert np.abs(rel).max() <= 0.2 and np.abs(rel).max() > 0.17
+    assert np.all((all_values[:, 4] >= 1e-3) & (all_values[:, 4] <= 4e-3))
+
+
+def test_normal_reads_p_as_three_sigma(nominal):
+    plan = SamplingPlan(nominal, perturbations=(parse_perturbation("a22=±30%", nominal),),
+                        distribution="normal", seed=1)
+    _, v = sample_plants(plan, np.arange(4000))
+    rel = v[:, 0] / -14.75 - 1
+    assert np.abs(rel).max() <= 0.3
+    assert abs(rel.std() - 0.1) < 0.005      # sigma = P / 3 (truncation at 3 sigma: -1.4 %)
+
+
+def test_appended_lag_and_pade_delay(nominal):
+    tau, d = 3e-3, 2e-3
+    aug = append_dynamics(nominal, tau=tau, delay=d)
+    assert aug.n_states == nominal.n_states + 4
+    w = np.array([1.0, 30.0, 200.0])
+    from atbmw_tool.design.margins import siso_response
+
+    def resp(m):
+        return siso_response(m.A, m.B, m.C, m.D, 1j * w)
+
+    exact = np.exp(-1j * w * d) / (1j * w * tau + 1)
+    # Padé (3,3): relative error (w d)^7 / 4.3e5 = 1.6e-8 at w d = 0.4
+    np.testing.assert_allclose(resp(aug) / resp(nominal), exact, rtol=3e-8)
+
+
+# ----------------------------------------------------------------- loops and margins
+
+def test_closed_loop_radius_matches_the_sampled_closed_loop(controller, nominal):
+    from atbmw_tool.models import zoh
+
+    plants, _ = sample_plants(_plan(nominal, seed=2, delay=(1e-3, 3e-3)), np.arange(6))
+    radius = closed_loop_radius(controller, plants, 1e-3)
+    k = controller.as_lti(1e-3)
+    for p, rad in zip(plants, radius):
+        Ad, Bd = zoh(p.A, p.B, 1e-3)
+        ref = np.abs(np.linalg.eigvals(closed_loop_discrete(k, Ad, Bd, p.C).A)).max()
+        assert rad == pytest.approx(ref, rel=1e-12)
+
+
+def test_batch_margins_match_loop_margins_and_check_robustness(controller, nominal):
+    plan = _plan(nominal, seed=4, extra_lag=(1e-3, 5e-3), delay=(5e-4, 2e-3))
+    plants, _ = sample_plants(plan, np.arange(40))
+    bare, _ = sample_plants(_plan(nominal, seed=4), np.arange(3))
+    for group in (plants[-3:], bare + [load(B_CATII)]):
+        bm = batch_margins(controller, nominal, group)
+        for j, p in enumerate(group):
+            lm = loop_margins(controller, plant=p)
+            rb = check_robustness(controller, p)
+            assert bm.phase_margin[j] == pytest.approx(lm.phase_margin, abs=1e-6)
+            assert bm.gain_margin_db[j] == pytest.approx(lm.gain_margin_db, abs=1e-6)
+            assert bm.small_gain_margin[j] == pytest.approx(rb.margin, abs=1e-6)
+
+
+# ----------------------------------------------------------------- summary
+
+def test_clopper_pearson_against_the_binomial():
+    assert clopper_pearson_upper(0, 300) == pytest.approx(1 - 0.05 ** (1 / 300), rel=1e-12)
+    for k, n in ((3, 100), (17, 400), (1, 10)):
+        p = clopper_pearson_upper(k, n)
+        assert binom.cdf(k, n, p) == pytest.approx(0.05, abs=1e-9)
+    assert clopper_pearson_upper(5, 5) == 1.0
+
+
+def test_spec_grammar_is_strict():
+    assert parse_spec("nrte<=5").passes(np.array([5.0, 5.1])).tolist() == [True, False]
+    assert parse_spec("phase_margin > 30").passes(np.array([30.0, 31.0])).tolist() == [False, True]
+    for bad in ("nrte<=5; import os", "nrte == 5", "__import__('os')<=1", "nrte<=1e999", "foo<=1",
+                "nrte<=x"):
+        with pytest.raises(DataError):
+            parse_spec(bad)
+
+
+def test_summary_counts_yields_quantiles_worst():
+    rng = np.random.default_rng(0)
+    v = rng.uniform(0, 10, 1000)
+    cols = {"id": np.arange(1000), "stable": np.ones(1000, bool), "nrte": v, "a": v * 2}
+    cols["stable"][7] = False
+    s = summarize(cols, [parse_spec("nrte<=5")], ["a"])
+    fails = int(np.sum(~((v <= 5) & cols["stable"])))
+    assert s["failures"] == fails and s["unstable"] == 1
+    assert s["yield"]["nrte<=5"] == pytest.approx(1 - fails / 1000)
+    assert s["quantiles"]["nrte"]["p95"] == pytest.approx(np.percentile(np.delete(v, []), 95))
+    assert s["worst"]["nrte"]["id"] == 7 and s["worst"]["nrte"]["parameters"]["a"] == 2 * v[7]
+    assert s["failure_probability_upper"] == pytest.approx(clopper_pearson_upper(fails, 1000))
+
+
+# ----------------------------------------------------------------- the engine
+
+DURATION = 2.0   # the step is at t = 1 s
+COMMON = dict(reference="step", duration=DURATION, n=60, perturb=PERTURB, specs=["nrte<=6"],
+              extra_lag="0.001:0.003")
+
+
+def _rows(directory):
+    return read_rows(directory)
+
+
+def _same_rows(a, b):
+    assert set(a) == set(b)
+    for k in a:
+        np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+
+
+@pytest.fixture(scope="module")
+def reference_sweep(tmp_path_factory, ctrl_path):
+    out = tmp_path_factory.mktemp("ref") / "sweep"
+    res = sweep_file(ctrl_path, B_CATI, out, seed=11, workers=1, chunk=60, margins=True, **COMMON)
+    return out, res
+
+
+def test_rows_are_real_simulations(reference_sweep, controller):
+    out, res = reference_sweep
+    rows = _rows(out)
+    assert rows["id"].tolist() == list(range(60))
+    assert res.summary["n"] == 60 and res.summary["failures"] == int(np.sum(
+        ~(rows["stable"] & (rows["nrte"] <= 6))))
+    # An independent single run of plant 5 gives the row's NRTE and error norms.
+    plan = _plan(load(B_CATI), seed=11, extra_lag=(1e-3, 3e-3))
+    plants, values = sample_plants(plan, [5])
+    np.testing.assert_array_equal(values[0], [rows[c][5] for c in plan.columns])
+    from atbmw_tool.simulation.references import scenario
+
+    t, r = scenario("step", duration=DURATION, dt=1e-3)
+    nom = simulate(controller, controller.nominal_model, t, r)
+    run = simulate(controller, plants[0], t, r)
+    assert rows["nrte"][5] > 0.1
+    assert rows["nrte"][5] == pytest.approx(nrte(nom.y, run.y, nom.r), rel=1e-6)
+    assert rows["rms_error"][5] == pytest.approx(np.sqrt(np.mean((run.y - run.r) ** 2)), rel=1e-6)
+    assert rows["max_abs_u"][5] == pytest.approx(np.abs(run.u).max(), rel=1e-6)
+    lm = loop_margins(controller, plant=plants[0])
+    assert rows["phase_margin"][5] == pytest.approx(lm.phase_margin, abs=1e-6)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["yield"]["nrte<=6"] == pytest.approx(np.mean(rows["stable"] & (rows["nrte"] <= 6)))
+    assert "Clopper-Pearson" in (out / "summary.md").read_text()
+
+
+def test_deterministic_across_workers_and_chunks(reference_sweep, ctrl_path, tmp_path):
+    ref = _rows(reference_sweep[0])
+    sweep_file(ctrl_path, B_CATI, tmp_path / "w2", seed=11, workers=2, chunk=7, margins=True,
+               **COMMON)
+    _same_rows(_rows(tmp_path / "w2"), ref)
+    assert len(list((tmp_path / "w2" / "runs").glob("part-*.parquet"))) == 9
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class DaskCluster:
+    """A real ``dask scheduler`` and ``dask worker`` processes on 127.0.0.1."""
+
+    def __init__(self, n_workers: int, tmp: Path):
+        self.port = _free_port()
+        self.address = f"tcp://127.0.0.1:{self.port}"
+        dask = str(VENV_BIN / "dask")
+        self.log = open(tmp / "dask.log", "w")
+        self.scheduler = subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port",
+                                           str(self.port), "--no-dashboard"], stdout=self.log,
+                                          stderr=subprocess.STDOUT)
+        self.workers = [subprocess.Popen([dask, "worker", self.address, "--nthreads", "1",
+                                          "--no-nanny", "--no-dashboard", "--host", "127.0.0.1"],
+                                         stdout=self.log, stderr=subprocess.STDOUT)
+                        for _ in range(n_workers)]
+        from distributed import Client
+
+        with Client(self.address, timeout="30s") as c:
+            c.wait_for_workers(n_workers, timeout=60)
+
+    def stop(self):
+        for p in self.workers + [self.scheduler]:
+            if p.poll() is None:
+                p.terminate()
+        for p in self.workers + [self.scheduler]:
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()
+        self.log.close()
+
+
+def test_external_scheduler_gives_the_same_rows(reference_sweep, ctrl_path, tmp_path):
+    cluster = DaskCluster(1, tmp_path)
+    try:
+        sweep_file(ctrl_path, B_CATI, tmp_path / "ext", seed=11, scheduler=cluster.address,
+                   chunk=25, margins=True, **COMMON)
+    finally:
+        cluster.stop()
+    _same_rows(_rows(tmp_path / "ext"), _rows(reference_sweep[0]))
+
+
+@pytest.mark.slow
+def test_worker_killed_mid_sweep(ctrl_path, tmp_path):
+    kw = dict(COMMON, n=48, duration=4.0)
+    sweep_file(ctrl_path, B_CATI, tmp_path / "ref", seed=3, workers=1, chunk=48, **kw)
+    cluster = DaskCluster(2, tmp_path)
+    out = tmp_path / "killed"
+    errors = []
+
+    def run():
+        try:
+            sweep_file(ctrl_path, B_CATI, out, seed=3, scheduler=cluster.address, chunk=4, **kw)
+        except BaseException as exc:  # noqa: BLE001 - reported below
+            errors.append(exc)
+
+    th = threading.Thread(target=run)
+    try:
+        th.start()
+        deadline = time.time() + 120
+        while time.time() < deadline and not list((out / "runs").glob("part-*.parquet")):
+            time.sleep(0.05)
+        assert list((out / "runs").glob("part-*.parquet")), "no part file appeared"
+        cluster.workers[0].send_signal(signal.SIGKILL)
+        th.join(timeout=300)
+        assert not th.is_alive()
+    finally:
+        cluster.stop()
+    assert not errors, errors
+    rows = _rows(out)
+    assert rows["id"].tolist() == list(range(48))      # every plant exactly once
+    _same_rows(rows, _rows(tmp_path / "ref"))
+    assert cluster.workers[0].returncode == -signal.SIGKILL
+
+
+@pytest.mark.slow
+def test_ctrl_c_leaves_complete_parts_and_resume_finishes(ctrl_path, tmp_path):
+    out = tmp_path / "sweep"
+    args = [str(VENV_BIN / "atbmw"), "sweep", str(ctrl_path), "--plant", str(B_CATI), "-r", "step",
+            "--duration", "3", "--n", "40", "--chunk", "2", "--seed", "5", "--workers", "1",
+            "--quiet", "-o", str(out)] + sum((["--perturb", p] for p in PERTURB), [])
+    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 120
+    while time.time() < deadline and len(list((out / "runs").glob("part-*.parquet"))) < 2:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130, (stdout, stderr)
+    assert "rerun with --resume" in stderr
+    parts = sorted((out / "runs").glob("part-*.parquet"))
+    assert 2 <= len(parts) < 20
+    assert not list((out / "runs").glob(".*.tmp"))
+    import pyarrow.parquet as pq
+
+    for p in parts:  # complete files only
+        assert pq.read_table(p).num_rows == 2
+    r = subprocess.run(args + ["--resume"], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert f"of 20 chunks run" in r.stdout
+    rows = _rows(out)
+    assert rows["id"].tolist() == list(range(40))
+    sweep_file(ctrl_path, B_CATI, tmp_path / "ref", seed=5, workers=1, chunk=40, reference="step",
+               duration=3.0, n=40, perturb=PERTURB)
+    _same_rows(rows, _rows(tmp_path / "ref"))
+
+
+def test_cli_sweep_and_resume_refusals(ctrl_path, tmp_path):
+    out = tmp_path / "s"
+    r = runner.invoke(app, ["sweep", str(ctrl_path), "--plant", str(B_CATI), "-r", "step",
+                            "--duration", "0.5", "--n", "8", "--seed", "1", "--perturb", "a22=±10%",
+                            "-o", str(out)])
+    assert r.exit_code == 1 and "alpha_I is 0, so NRTE" in r.output and not out.exists(), r.output
+    base = ["sweep", str(ctrl_path), "--plant", str(B_CATI), "-r", "step", "--duration", "1.5",
+            "--n", "8", "--seed", "1", "--perturb", "a22=±10%", "--workers", "1", "-o", str(out)]
+    r = runner.invoke(app, base + ["--spec", "nrte<=50"])
+    assert r.exit_code == 0, r.output
+    assert "8 plants" in r.output and "yield nrte<=50: 100.00 %" in r.output
+    r = runner.invoke(app, base + ["--resume", "--seed", "2"])
+    assert r.exit_code == 1 and "differs from the one in the directory in key seed" not in r.output
+    assert "--resume: this sweep differs from the one in the directory in seed" in r.output
+    r = runner.invoke(app, base + ["--resume"])  # nothing left to run: just the summary again
+    assert r.exit_code == 0 and "0 of 1 chunks run" in r.output, r.output
+
+
+def test_plants_from_a_directory(ctrl_path, tmp_path, controller):
+    d = tmp_path / "plants"
+    d.mkdir()
+    for name in ("B_catI", "B_catII"):
+        (d / f"{name}.yaml").write_text((PAPER / "models" / f"{name}.yaml").read_text())
+    sweep_file(ctrl_path, B_CATI, tmp_path / "out", seed=0, workers=1, reference="step",
+               duration=DURATION, plants=d)
+    rows = _rows(tmp_path / "out")
+    assert rows["nrte"][0] == pytest.approx(0.0, abs=1e-9)   # the nominal plant itself
+    from atbmw_tool.simulation.references import scenario
+
+    t, r = scenario("step", duration=DURATION, dt=1e-3)
+    nom = simulate(controller, controller.nominal_model, t, r)
+    run = simulate(controller, load(B_CATII), t, r)
+    assert rows["nrte"][1] > 1.0
+    assert rows["nrte"][1] == pytest.approx(nrte(nom.y, run.y, nom.r), rel=1e-6)
