@@ -24,10 +24,12 @@ LAYERS = {
     "core": ["atbmw_tool._version", "atbmw_tool.errors", "atbmw_tool.options", "atbmw_tool.linalg",
              "atbmw_tool.models", "atbmw_tool.timegrid"],
     "numerics": ["atbmw_tool.design", "atbmw_tool.identification", "atbmw_tool.simulation",
-                 "atbmw_tool.deploy"],  # deploy: issue 15
+                 "atbmw_tool.deploy",  # deploy: issue 15
+                 "atbmw_tool.sweeps"],  # issue 14: the sweep's numerics ...
     "io": ["atbmw_tool.io"],
     "report": ["atbmw_tool.report"],
-    "workflows": ["atbmw_tool.workflows", "atbmw_tool.paper"],
+    "workflows": ["atbmw_tool.workflows", "atbmw_tool.paper",
+                  "atbmw_tool.sweeps.engine"],  # ... and its Dask engine (imports distributed)
     "api": ["atbmw_tool.api", "atbmw_tool"],
     "cli": ["atbmw_tool.cli", "atbmw_tool.__main__"],
 }

@@ -413,6 +413,25 @@ def _clean_temporaries(runs: Path) -> None:
             pass
 
 
+def _load_pair(controller_path, plant_path):
+    """The controller (with a nominal model, for NRTE) and the LTI nominal plant."""
+    from ..io.convert import load
+    from ..models import require_siso_continuous
+    from .simulate import check_controller_units
+
+    ctrl = load(controller_path, expect=("uie_lqg", "lqg", "pid"))
+    nominal = load(plant_path, expect=("state_space",))
+    try:
+        require_siso_continuous(nominal, "a sweep", error=DataError, strictly_proper=True)
+    except DataError as exc:
+        raise exc.with_context(source=str(plant_path)) from None
+    check_controller_units(controller_path, plant_path, nominal)
+    if getattr(ctrl, "nominal_model", None) is None:
+        raise DataError("the controller records no nominal model, so there is no nominal run for "
+                        "NRTE", source=str(controller_path), field="nominal_model")
+    return ctrl, nominal
+
+
 def sweep_file(controller_path, plant_path, output, *, seed: int, reference: str,
                n: int | None = None, perturb=None, distribution: str = "uniform",
                from_identification: bool = False, sigma_limit: float = 3.0, plants=None,
@@ -427,13 +446,12 @@ def sweep_file(controller_path, plant_path, output, *, seed: int, reference: str
 
     See :func:`atbmw_tool.api.sweep` for the parameters; paths in, the result out.
     """
-    from ..io.convert import load, sha256_file
-    from ..models import require_siso_continuous
+    from ..io.convert import sha256_file
     from ..options import check_simulation_options
     from ..simulation.engine import simulate
     from ..sweeps.engine import dask_client, run_chunks
     from ..sweeps.summary import parse_spec
-    from .simulate import _disturbance_arg, _reference, check_controller_units
+    from .simulate import _disturbance_arg, _reference
 
     opts = check_simulation_options(u_limits=u_limits, quantization=quantization,
                                     noise_std=noise_std, seed=seed)
@@ -442,13 +460,7 @@ def sweep_file(controller_path, plant_path, output, *, seed: int, reference: str
     spec_list = [parse_spec(s) for s in specs or ()]
     out = Path(output)
     check_output_dir(out, "sweep output")
-    ctrl = load(controller_path, expect=("uie_lqg", "lqg", "pid"))
-    nominal = load(plant_path, expect=("state_space",))
-    require_siso_continuous(nominal, "a sweep", error=DataError, strictly_proper=True)
-    check_controller_units(controller_path, plant_path, nominal)
-    if getattr(ctrl, "nominal_model", None) is None:
-        raise DataError("the controller records no nominal model, so there is no nominal run for "
-                        "NRTE", source=str(controller_path), field="nominal_model")
+    ctrl, nominal = _load_pair(controller_path, plant_path)
     plan, plan_info = _build_plan(plant_path, nominal, perturb=perturb, distribution=distribution,
                                   from_identification=from_identification,
                                   sigma_limit=sigma_limit, plants=plants, extra_lag=extra_lag,
