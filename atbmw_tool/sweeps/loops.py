@@ -65,7 +65,7 @@ def closed_loop_radius(controller, plants, dt: float) -> np.ndarray:
     --------
     >>> from atbmw_tool.design.pid import PidController
     >>> from atbmw_tool.models import StateSpaceModel
-    >>> pid = PidController(kp=1.0, ki=0.5, kd=0.0, tf=0.01)
+    >>> pid = PidController(K_P=1.0, K_I=0.5, K_D=0.0, N=100.0)
     >>> bool(closed_loop_radius(pid, [StateSpaceModel([[-1.0]], [[1.0]], [[1.0]])], 1e-3)[0] < 1)
     True
     """
@@ -292,7 +292,7 @@ def batch_margins(controller, nominal, plants, *, w=None, w_small_gain=None) -> 
     >>> from atbmw_tool.design.pid import PidController
     >>> from atbmw_tool.models import StateSpaceModel
     >>> plant = StateSpaceModel([[0.0, 1.0], [0.0, -10.0]], [[0.0], [10.0]], [[1.0, 0.0]])
-    >>> pid = PidController(kp=2.0, ki=0.5, kd=0.05, tf=0.01)
+    >>> pid = PidController(K_P=2.0, K_I=0.5, K_D=0.05, N=100.0)
     >>> m = batch_margins(pid, plant, [plant])
     >>> bool(0 < m.phase_margin[0] < 90)
     True
