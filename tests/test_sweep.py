@@ -399,3 +399,18 @@ def test_plants_from_a_directory(ctrl_path, tmp_path, controller):
     run = simulate(controller, load(B_CATII), t, r)
     assert rows["nrte"][1] > 1.0
     assert rows["nrte"][1] == pytest.approx(nrte(nom.y, run.y, nom.r), rel=1e-6)
+
+
+def test_report_sweep(reference_sweep, tmp_path):
+    out, _ = reference_sweep
+    r = runner.invoke(app, ["report", "--sweep", str(out), "-o", str(tmp_path / "rep")])
+    assert r.exit_code == 0, r.output
+    figs = sorted(p.name for p in (tmp_path / "rep" / "figures").glob("*.png"))
+    assert "parameters.png" in figs and "hist_nrte.png" in figs and "hist_phase_margin.png" in figs
+    md = (tmp_path / "rep" / "report.md").read_text()
+    summary = json.loads((out / "summary.json").read_text())
+    assert f"failures: {summary['failures']}" in md and "nrte<=6" in md
+    assert "figures/parameters.png" in (tmp_path / "rep" / "report.html").read_text()
+    r = runner.invoke(app, ["report", "--sweep", str(out), str(out / "x.parquet"), "-o",
+                            str(tmp_path / "rep2")])
+    assert r.exit_code == 2 and not (tmp_path / "rep2").exists()

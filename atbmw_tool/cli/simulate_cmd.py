@@ -98,17 +98,29 @@ def linearize(
 @app.command()
 @boundary
 def report(
-    runs: Annotated[list[Path], typer.Argument(help="Simulation logs (Parquet).")],
-    output: Annotated[Path, typer.Option("-o", "--output", help="Report directory.")],
+    runs: Annotated[Optional[list[Path]], typer.Argument(help="Simulation logs (Parquet).")] = None,
+    output: Annotated[Path, typer.Option("-o", "--output", help="Report directory.")] = ...,
     controller: Annotated[Optional[list[Path]], typer.Option(
         "--controller", "-c", help="Controller spec (repeatable): Bode plot, margins, small gain.")] = None,
     plant: Annotated[Optional[Path], typer.Option("--plant", "-p", help="Plant for the loop analysis.")] = None,
     title: Annotated[str, typer.Option("--title")] = "atbmw report",
     index: Annotated[Optional[Path], typer.Option(
         "--index", help="Also write DIR/index.html linking every table, figure and report under DIR.")] = None,
+    sweep: Annotated[Optional[Path], typer.Option(
+        "--sweep", help="A sweep directory instead of runs: histograms and a parameter scatter.")] = None,
 ):
     """Write report.md and a self-contained report.html with tracking, RTD, d_e_hat, u_c, Bode and
-    small-gain figures, metric tables and provenance."""
+    small-gain figures, metric tables and provenance (or, with --sweep, a sweep report)."""
+    if sweep is not None:  # issue 14
+        if runs or controller or plant:
+            raise typer.BadParameter("--sweep takes no RUNS, --controller or --plant")
+        from .lazy import _Lazy
+
+        rep = _Lazy("atbmw_tool.workflows.sweep").sweep_report_file(sweep, output, title=title)
+        typer.echo(f"wrote {rep.html} ({len(rep.figures)} figures) and {rep.markdown}")
+        return
+    if not runs:
+        raise typer.BadParameter("give simulation logs (RUNS...) or --sweep DIR")
     res = wf_report.report_files(list(runs), output, controllers=list(controller or ()),
                                  plant=plant, title=title, command=command_line())
     typer.echo(f"wrote {res.html} ({len(res.figures)} figures) and {res.markdown}")

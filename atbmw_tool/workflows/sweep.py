@@ -23,9 +23,10 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import AtbmwWarning, DataError
-from ..io.atomic import check_output_dir, write_text_atomic, write_with
+from ..io.atomic import check_output_dir, write_text_atomic
+from ..io.sweep_parts import part_path as _part_path, read_rows, write_part
 
-__all__ = ["SweepJob", "SweepResult", "run_chunk", "sweep_file", "read_rows", "NOISE_GROUP",
+__all__ = ["SweepJob", "SweepResult", "run_chunk", "sweep_file", "sweep_report_file", "read_rows", "NOISE_GROUP",
            "DEFAULT_CHUNK", "ROW_COLUMNS"]
 
 #: With sensor noise, plants are simulated in aligned groups of this many, each group's noise
@@ -71,10 +72,6 @@ class SweepResult:
     chunks_run: int
     seconds: float
     plants_per_second: float
-
-
-def _part_path(runs_dir, chunk: int) -> Path:
-    return Path(runs_dir) / f"part-{chunk:06d}.parquet"
 
 
 def _saturated_fraction(job: SweepJob, plants, res, seed) -> np.ndarray:
@@ -166,7 +163,7 @@ def run_chunk(job: SweepJob, chunk: int, start: int, stop: int) -> dict:
         cols.update(_aligned_margins(job, plants, start, stop))
         t_m = time.perf_counter() - t1
     path = _part_path(job.runs_dir, chunk)
-    _write_part(path, cols, job.meta)
+    write_part(path, cols, job.meta)
     return {"chunk": int(chunk), "n": int(ids.size), "seconds": time.perf_counter() - t0,
             "margins_seconds": t_m, "path": str(path)}
 
@@ -193,45 +190,6 @@ def _aligned_margins(job: SweepJob, plants, start: int, stop: int) -> dict:
             out[k][a:a + MARGIN_GROUP] = getattr(m, k)
     keep = slice(start - g0, start - g0 + len(plants))
     return {k: v[keep] for k, v in out.items()}
-
-
-def _write_part(path: Path, cols: dict, meta: dict) -> None:
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
-    table = pa.table({k: np.asarray(v) for k, v in cols.items()})
-    table = table.replace_schema_metadata({"atbmw": json.dumps(meta)})
-    write_with(path, lambda tmp: pq.write_table(table, tmp))
-
-
-def read_rows(directory: str | Path) -> dict:
-    """Every row of a sweep directory as ``{column: (n,) array}``, sorted by id.
-
-    Parameters
-    ----------
-    directory : str or Path
-        A sweep output directory (with ``runs/part-*.parquet``).
-
-    Returns
-    -------
-    dict of str to (n,) array
-
-    Examples
-    --------
-    >>> read_rows  # doctest: +ELLIPSIS
-    <function read_rows at ...>
-    """
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
-    parts = sorted((Path(directory) / "runs").glob("part-*.parquet"))
-    if not parts:
-        raise DataError("no part files", source=str(Path(directory) / "runs"),
-                        hint="run `atbmw sweep ... -o DIR` first")
-    table = pa.concat_tables([pq.read_table(p) for p in parts])
-    cols = {name: table.column(name).to_numpy() for name in table.column_names}
-    order = np.argsort(cols["id"], kind="stable")
-    return {k: v[order] for k, v in cols.items()}
 
 
 # ------------------------------------------------------------------ the driver
@@ -578,3 +536,10 @@ def summary_markdown(s: dict) -> str:
         lines += ["", f"Worst NRTE (plant {worst['id']}): " + ", ".join(
             f"{k} = {v:.6g}" for k, v in worst["parameters"].items())]
     return "\n".join(lines) + "\n"
+
+
+def sweep_report_file(sweep_dir, output, *, title: str = "atbmw sweep report"):
+    """``atbmw report --sweep DIR -o OUT``: see :func:`atbmw_tool.report.sweep_report.build_sweep_report`."""
+    from ..report.sweep_report import build_sweep_report
+
+    return build_sweep_report(sweep_dir, output, title=title)
