@@ -30,11 +30,12 @@ WIND_SPEC  := configs/wind_tunnel.yaml
 T_WIND     := $(PAPER)/table_VII.csv $(PAPER)/table_VIII.csv
 WIND_FIGS  := $(addprefix $(PAPER)/wind_tunnel/,fig10_case2_load.png fig11_case2_test_A.png \
                 fig12_case2_test_B.png fig13_case2_test_C.png)
+T_SWEEP    := $(PAPER)/table_sweep.csv
 REPORT     := $(PAPER)/report/report.html
 INDEX      := $(PAPER)/index.html
 CHECK      := $(PAPER)/check.txt
 
-.PHONY: help venv test test-slow paper datasets identify design tune simulate wind-tunnel report schema bench fuzz clean
+.PHONY: help venv test test-slow paper datasets identify design tune simulate wind-tunnel sweep report schema bench fuzz clean
 
 help:
 	@echo "make paper      the whole pipeline into $(PAPER)/, ending with 'atbmw paper --check'"
@@ -45,6 +46,7 @@ help:
 	@echo "make tune       Tables III and VI (PIDF tuned to a 60 deg phase margin)"
 	@echo "make simulate   Groups 1 and 2 for every actuator and controller, the pneumatic case"
 	@echo "make wind-tunnel  Tables VII and VIII, the Case 2 figures (the wind-tunnel scenario)"
+	@echo "make sweep      table_sweep: B's Table II design over ±20 % of its parameters (Dask)"
 	@echo "make report     $(PAPER)/report/report.html and $(PAPER)/index.html"
 	@echo "make schema     JSON Schemas of the specs into configs/schemas/"
 	@echo "make bench      every benchmark (each prints its ratio to a baseline)"
@@ -109,6 +111,11 @@ $(WIND_FIGS) &: $(T_WIND) $(WIND_SPEC) | $(STAMP)
 	$(PY) -c "from atbmw_tool.report.wind_tunnel_figures import case2_figures; \
 	  case2_figures('$(PAPER)/runs', '$(PAPER)/wind_tunnel', '$(WIND_SPEC)')"
 
+# issue 14: a sweep of B's Table II design over ±20 % of its Category I parameters.
+sweep: $(T_SWEEP)
+$(T_SWEEP): $(T_DESIGN) | $(STAMP)
+	$(ATBMW) paper --stage sweep -o $(PAPER) > /dev/null
+
 # The report covers actuator B (all its controllers, Groups 1 and 2) and the pneumatic case.
 REPORT_RUNS = $(sort $(wildcard $(PAPER)/runs/B_*.parquet)) $(sort $(wildcard $(PAPER)/runs/pneumatic_*.parquet))
 report: $(INDEX)
@@ -120,7 +127,7 @@ $(INDEX): $(REPORT) $(T_DESIGN) $(T_ROBUST) $(T_TUNE) $(T_IDENT) $(T_SPEC) $(T_W
 	$(PY) -c "from atbmw_tool.report.build import report_index; report_index('$(PAPER)')"
 
 # The gate: every table regenerated above, against the published values.
-$(CHECK): $(INDEX) $(T_SIM) $(T_DESIGN) $(T_ROBUST) $(T_TUNE) $(T_IDENT) $(T_SPEC) $(T_WIND) | $(STAMP)
+$(CHECK): $(INDEX) $(T_SIM) $(T_DESIGN) $(T_ROBUST) $(T_TUNE) $(T_IDENT) $(T_SPEC) $(T_WIND) $(T_SWEEP) | $(STAMP)
 	$(ATBMW) paper --check --reuse -o $(PAPER) > $@.tmp || (cat $@.tmp; rm -f $@.tmp; exit 1)
 	@mv $@.tmp $@
 	@cat $@

@@ -33,7 +33,8 @@ def test_full_paper_run_passes_every_gate(full_run):
     assert res.success, [(g.item, g.describe()) for g in res.failures]
     for name in ("table_II", "table_V", "robustness_table_II", "table_III", "table_VI", "table_IV",
                  "pneumatic_case", "table_I_identified", "table_II_identified", "table_V_identified",
-                 "table_VII", "table_VIII"):  # issue 16: the wind-tunnel tables
+                 "table_VII", "table_VIII",  # issue 16: the wind-tunnel tables
+                 "table_sweep"):  # table_sweep: issue 14
         assert (out / f"{name}.csv").stat().st_size > 100
         assert (out / f"{name}.md").read_text().startswith("# ")
     iv = {g.item: g for g in res.gates if g.table == "table_IV"}

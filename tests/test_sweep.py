@@ -414,3 +414,17 @@ def test_report_sweep(reference_sweep, tmp_path):
     r = runner.invoke(app, ["report", "--sweep", str(out), str(out / "x.parquet"), "-o",
                             str(tmp_path / "rep2")])
     assert r.exit_code == 2 and not (tmp_path / "rep2").exists()
+
+
+@pytest.mark.slow
+def test_paper_table_sweep_stage(tmp_path):
+    from atbmw_tool.paper.check import run_paper
+
+    res = run_paper(tmp_path, stages=("sweep",))
+    assert res.success, [(g.item, g.describe()) for g in res.failures]
+    gates = {g.item: g for g in res.gates if g.table == "table_sweep"}
+    assert gates["worst NRTE [%]"].value <= 6.0
+    assert gates["failure probability bound"].value == pytest.approx(
+        clopper_pearson_upper(0, 300), rel=1e-12)
+    summary = json.loads((tmp_path / "sweep_table_II_B" / "summary.json").read_text())
+    assert summary["n"] == 300 and summary["yield"]["nrte<=6"] == 1.0

@@ -139,7 +139,7 @@ def paper(
     data: Annotated[Optional[Path], typer.Option("--data", help="datasets/paper directory.")] = None,
     stage: Annotated[Optional[list[str]], typer.Option(
         "--stage", help="Only these stages (design, robustness, pid, simulate, identify, "
-                         "spec_design, wind-tunnel).")] = None,
+                         "spec_design, wind-tunnel, sweep).")] = None,
     synthetic: Annotated[Optional[Path], typer.Option(
         "--synthetic", help="Synthetic logs for the identify stage (default datasets/synthetic).")] = None,
     reuse: Annotated[bool, typer.Option(

@@ -20,7 +20,7 @@ from .simulation_tables import pneumatic_case, table_iv
 
 
 #: Stages of ``run_paper``, in order.
-STAGES = ("design", "robustness", "pid", "simulate", "identify", "spec_design", "wind-tunnel")
+STAGES = ("design", "robustness", "pid", "simulate", "identify", "spec_design", "wind-tunnel", "sweep")
 
 
 class _Context:
@@ -95,13 +95,21 @@ def _stage_wind_tunnel(ctx: _Context) -> list[Table]:
     return wind_tunnel_stage(ctx)
 
 
+def _stage_sweep(ctx: _Context) -> list[Table]:  # issue 14
+    from .sweep_table import sweep_table
+
+    _table_ii_controllers(ctx)
+    return [sweep_table(ctx.controllers / "table_II_B.yaml", ctx.data_dir, ctx.out)]
+
+
 _STAGE_FUNCS = {"design": ("Tables II and V", _stage_design),
                 "robustness": ("robustness", _stage_robustness),
                 "pid": ("Tables III and VI", _stage_pid),
                 "simulate": ("Table IV, pneumatic", _stage_simulate),
                 "identify": ("identified models", _stage_identify),
                 "spec_design": ("design by targets", _stage_spec_design),
-                "wind-tunnel": ("Tables VII and VIII", _stage_wind_tunnel)}
+                "wind-tunnel": ("Tables VII and VIII", _stage_wind_tunnel),
+                "sweep": ("sweep of B over ±20 %", _stage_sweep)}
 
 
 def run_paper(out_dir: str | Path, data_dir: str | Path | None = None, config_dir=None,
@@ -166,7 +174,8 @@ _STAGE_TABLES = {"design": ("table_II", "table_V"), "robustness": ("robustness_t
                  "pid": ("table_III", "table_VI"), "simulate": ("table_IV", "pneumatic_case"),
                  "identify": ("table_I_identified", "table_II_identified", "table_V_identified"),
                  "spec_design": ("table_spec_design",),
-                 "wind-tunnel": ("table_VII", "table_VIII")}
+                 "wind-tunnel": ("table_VII", "table_VIII"),
+                 "sweep": ("table_sweep",)}
 
 
 def _TABLES_OF_STAGE_ORDER(stages):  # noqa: N802 - a small helper, named for what it returns
