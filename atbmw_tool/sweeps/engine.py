@@ -23,6 +23,9 @@ __all__ = ["dask_client", "run_chunks", "CONNECT_TIMEOUT", "default_workers"]
 #: Seconds to wait for an external scheduler before giving up.
 CONNECT_TIMEOUT = 4.0
 
+_SINGLE_THREAD = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
+                  "MKL_NUM_THREADS": "1"}
+
 _ADDRESS_RE = re.compile(r"^(tcp|tls|inproc|ucx)://[^\s:/]+(:\d{1,5})?/?$")
 
 
@@ -97,9 +100,10 @@ def dask_client(*, workers: int | None = None, scheduler: str | None = None,
             client.close()
         return
     n = int(workers) if workers is not None else default_workers()
+    # One thread per worker for every pool (BLAS, OpenMP, numba): the workers are the parallelism.
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                            dashboard_address=None, silence_logs=logging.ERROR,
-                           host="127.0.0.1")
+                           host="127.0.0.1", env=dict(_SINGLE_THREAD))
     try:
         client = Client(cluster, set_as_default=False)
         try:

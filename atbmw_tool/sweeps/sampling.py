@@ -22,6 +22,7 @@ Entries that only move poles (``a21``, ``a22`` of the companion form) may cross 
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 from dataclasses import dataclass, field
@@ -32,7 +33,7 @@ from ..errors import DataError
 from ..models import StateSpaceModel
 
 __all__ = ["Perturbation", "SamplingPlan", "parse_perturbation", "parse_range", "parameter_entry",
-           "sample_plants", "append_dynamics", "plant_rng", "DISTRIBUTIONS", "PADE_ORDER"]
+           "sample_plants", "append_dynamics", "plant_rng", "plant_uniforms", "DISTRIBUTIONS", "PADE_ORDER"]
 
 DISTRIBUTIONS = ("uniform", "normal")
 #: Order of the Padé approximation of ``--delay``.
@@ -271,6 +272,9 @@ class SamplingPlan:
 def plant_rng(seed: int, plant_id: int) -> np.random.Generator:
     """The generator of plant ``plant_id``: ``default_rng(SeedSequence([seed, plant_id]))``.
 
+    Used where a plant needs an open-ended stream (rejection sampling of the identification
+    normal); the fixed draws come from :func:`plant_uniforms`, of the same seed sequence.
+
     Parameters
     ----------
     seed, plant_id : int
@@ -283,51 +287,129 @@ def plant_rng(seed: int, plant_id: int) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence([int(seed), int(plant_id)]))
 
 
-def _truncated_normal(rng, size, limit):
-    z = rng.standard_normal(size)
-    bad = np.abs(z) > limit
-    while bad.any():
-        z[bad] = rng.standard_normal(int(bad.sum()))
-        bad = np.abs(z) > limit
-    return z
+def plant_uniforms(seed: int, ids, k: int) -> np.ndarray:
+    """``k`` uniforms in [0, 1) per plant, from ``SeedSequence([seed, id]).generate_state(k)``.
+
+    Each 64-bit word keeps its top 53 bits (``(w >> 11) * 2**-53``), as numpy's own doubles.
+
+    Parameters
+    ----------
+    seed : int
+    ids : (b,) int array
+    k : int
+
+    Returns
+    -------
+    (b, k) array
+
+    Examples
+    --------
+    >>> u = plant_uniforms(1, [3, 4], 2)
+    >>> u.shape, bool(np.all(plant_uniforms(1, [4], 2)[0] == u[1]))
+    ((2, 2), True)
+    """
+    ids = np.asarray(ids, dtype=np.int64).ravel()
+    words = np.empty((ids.size, k), dtype=np.uint64)
+    for j, pid in enumerate(ids):
+        words[j] = np.random.SeedSequence([int(seed), int(pid)]).generate_state(k, np.uint64)
+    return (words >> np.uint64(11)).astype(float) * 2.0 ** -53
 
 
-def _draw(plan: SamplingPlan, rng) -> tuple[StateSpaceModel, list[float]]:
-    """One plant and its sampled values (in :attr:`SamplingPlan.columns` order)."""
-    mats = {"A": np.array(plan.nominal.A), "B": np.array(plan.nominal.B),
-            "C": np.array(plan.nominal.C)}
-    values: list[float] = []
-    if plan.perturbations:
-        k = len(plan.perturbations)
-        if plan.distribution == "uniform":
-            x = rng.uniform(-1.0, 1.0, k)
-        else:
-            x = _truncated_normal(rng, k, 3.0) / 3.0
-        for p, xi in zip(plan.perturbations, x):
-            v = mats[p.matrix][p.row, p.col] * (1.0 + xi * p.percent / 100.0)
-            mats[p.matrix][p.row, p.col] = v
-            values.append(float(v))
-    if plan.covariance_entries:
-        std = np.sqrt(np.clip(np.diag(plan.covariance), 0.0, None))
+def _perturbation_factors(plan: SamplingPlan, u: np.ndarray) -> np.ndarray:
+    """``(b, k)`` relative deviations ``x`` in [-1, 1] (value * (1 + x P/100))."""
+    if plan.distribution == "uniform":
+        return 2.0 * u - 1.0
+    from scipy.special import ndtr, ndtri
+
+    # Inverse CDF of the normal truncated at ±3 sigma: exact, no rejection, one word each.
+    lo, hi = ndtr(-3.0), ndtr(3.0)
+    return np.clip(ndtri(lo + u * (hi - lo)), -3.0, 3.0) / 3.0
+
+
+def _identified(plan: SamplingPlan, ids) -> np.ndarray:
+    """``(b, k)`` identified parameters, truncated at ``sigma_limit`` sigma (rejection)."""
+    std = np.sqrt(np.clip(np.diag(plan.covariance), 0.0, None))
+    out = np.empty((len(ids), plan.mean.size))
+    for j, pid in enumerate(ids):
+        rng = plant_rng(plan.seed, int(pid))
         for _ in range(_MAX_TRIES):
             theta = plan.mean + plan._chol @ rng.standard_normal(plan.mean.size)
-            if np.all(np.abs(theta - plan.mean) <= plan.sigma_limit * std + 1e-300):
+            if np.all(np.abs(theta - plan.mean) <= plan.sigma_limit * std):
                 break
-        for (_, mat, i, j, sign), th in zip(plan.covariance_entries, theta):
-            mats[mat][i, j] = sign * th
-            values.append(float(sign * th))
-    model = plan.nominal.replace(A=mats["A"], B=mats["B"], C=mats["C"])
-    tau = rng.uniform(*plan.extra_lag) if plan.extra_lag else None
-    delay = rng.uniform(*plan.delay) if plan.delay else None
-    values += [float(v) for v in (tau, delay) if v is not None]
-    return model, values
+        out[j] = theta
+    return out
+
+
+@functools.cache
+def _pade_unit(order: int = PADE_ORDER):
+    """Padé approximant of ``exp(-x)`` in ``x = s D`` as a balanced state space (A0, B0, C0, D0);
+    a delay D scales it to ``(A0 / D, B0 / D, C0, D0)``."""
+    import scipy.signal as ss
+    from scipy.linalg import matrix_balance
+
+    num, den = _pade(1.0, order)
+    Af, Bf, Cf, Df = ss.tf2ss(num, den)
+    Af, (scale, _) = matrix_balance(Af, permute=False, separate=True)
+    return Af, Bf / scale[:, None], Cf * scale[None, :], Df
+
+
+def _series(first, second):
+    """Batched series connection: ``u -> first -> second``; each a (A, B, C, D) of stacks."""
+    A1, B1, C1, D1 = first
+    A2, B2, C2, D2 = second
+    b, n1, n2 = A1.shape[0], A1.shape[1], A2.shape[1]
+    A = np.zeros((b, n1 + n2, n1 + n2))
+    A[:, :n1, :n1] = A1
+    A[:, n1:, :n1] = B2 @ C1
+    A[:, n1:, n1:] = A2
+    B = np.concatenate([B1, B2 @ D1], axis=1)
+    C = np.concatenate([D2 @ C1, C2], axis=2)
+    return A, B, C, D2 @ D1
+
+
+def _with_dynamics(A, B, C, D, tau=None, delay=None):
+    """Stacks ``(b, ...)`` with the lag and the Padé delay put before each plant's input."""
+    b = A.shape[0]
+    blocks = []
+    if tau is not None:
+        t = np.asarray(tau, dtype=float).reshape(b, 1, 1)
+        blocks.append((-1.0 / t, 1.0 / t, np.ones((b, 1, 1)), np.zeros((b, 1, 1))))
+    if delay is not None:
+        d = np.asarray(delay, dtype=float).reshape(b, 1, 1)
+        A0, B0, C0, D0 = _pade_unit()
+        blocks.append((A0[None] / d, B0[None] / d, np.broadcast_to(C0, (b,) + C0.shape),
+                       np.broadcast_to(D0, (b,) + D0.shape)))
+    sys_ = (A, B, C, D)
+    for blk in reversed(blocks):
+        sys_ = _series(blk, sys_)
+    return sys_
+
+
+def _models(template: StateSpaceModel, A, B, C, D) -> list[StateSpaceModel]:
+    """StateSpaceModels from stacks, without re-validating each (the template was validated,
+    and sampled entries are finite by construction): a sweep builds 10^5 of them."""
+    from dataclasses import fields
+
+    keep = {f.name: getattr(template, f.name) for f in fields(StateSpaceModel)}
+    out = []
+    for j in range(A.shape[0]):
+        m = object.__new__(StateSpaceModel)
+        for key, val in keep.items():
+            object.__setattr__(m, key, val)
+        for key, val in (("A", A[j]), ("B", B[j]), ("C", C[j]), ("D", D[j])):
+            arr = np.array(val, dtype=float)
+            arr.setflags(write=False)
+            object.__setattr__(m, key, arr)
+        out.append(m)
+    return out
 
 
 def append_dynamics(model: StateSpaceModel, *, tau: float | None = None,
-                    delay: float | None = None, order: int = PADE_ORDER) -> StateSpaceModel:
+                    delay: float | None = None) -> StateSpaceModel:
     """``model`` preceded at its input by ``1/(tau s + 1)`` and a Padé ``exp(-delay s)``.
 
-    The added states come first: ``[x_lag, x_pade, x_model]``.
+    The added states come first: ``[x_lag, x_pade, x_model]``; the Padé approximant is of
+    order :data:`PADE_ORDER`, realized in balanced form.
 
     Parameters
     ----------
@@ -336,8 +418,7 @@ def append_dynamics(model: StateSpaceModel, *, tau: float | None = None,
     tau : float, optional
         Lag time constant (s), > 0.
     delay : float, optional
-        Delay (s), > 0, approximated by a Padé approximant of ``order``.
-    order : int
+        Delay (s), > 0.
 
     Returns
     -------
@@ -351,30 +432,9 @@ def append_dynamics(model: StateSpaceModel, *, tau: float | None = None,
     >>> round(float(append_dynamics(m, tau=0.01).dcgain()[0, 0]), 12)
     1.0
     """
-    import scipy.signal as ss
-
-    blocks = []
-    if tau is not None:
-        blocks.append((np.array([[-1.0 / tau]]), np.array([[1.0 / tau]]), np.array([[1.0]]),
-                       np.zeros((1, 1))))
-    if delay is not None:
-        num, den = _pade(delay, order)
-        Af, Bf, Cf, Df = ss.tf2ss(num, den)
-        # The companion form of a short delay is badly scaled (coefficients ~ delay^k):
-        # balance it so eigenvectors and the ZOH stay well conditioned.
-        from scipy.linalg import matrix_balance
-
-        Af, (scale, _) = matrix_balance(Af, permute=False, separate=True)
-        blocks.append((Af, Bf / scale[:, None], Cf * scale[None, :], Df))
-    A, B, C, D = model.A, model.B, model.C, model.D
-    for Af, Bf, Cf, Df in reversed(blocks):
-        # series: filter first, then the plant: u -> filter -> plant
-        nf, n = Af.shape[0], A.shape[0]
-        A = np.block([[Af, np.zeros((nf, n))], [B @ Cf, A]])
-        B = np.vstack([Bf, B @ Df])
-        C = np.hstack([D @ Cf, C])
-        D = D @ Df
-    return model.replace(A=A, B=B, C=C, D=D)
+    A, B, C, D = _with_dynamics(model.A[None], model.B[None], model.C[None], model.D[None],
+                                None if tau is None else [tau], None if delay is None else [delay])
+    return model.replace(A=A[0], B=B[0], C=C[0], D=D[0])
 
 
 def _pade(delay: float, order: int) -> tuple[np.ndarray, np.ndarray]:
@@ -390,11 +450,13 @@ def _pade(delay: float, order: int) -> tuple[np.ndarray, np.ndarray]:
 def sample_plants(plan: SamplingPlan, ids) -> tuple[list[StateSpaceModel], np.ndarray]:
     """The plants of ``ids`` and their sampled values.
 
+    Plant ``id`` takes its draws from ``SeedSequence([plan.seed, id])`` only, so it does not
+    depend on which other ids are drawn with it.
+
     Parameters
     ----------
     plan : SamplingPlan
     ids : (k,) int array
-        Plant ids, each drawn from ``plant_rng(plan.seed, id)``.
 
     Returns
     -------
@@ -414,20 +476,44 @@ def sample_plants(plan: SamplingPlan, ids) -> tuple[list[StateSpaceModel], np.nd
     True
     """
     ids = np.asarray(ids, dtype=np.int64).ravel()
-    plants, rows = [], []
-    for pid in ids:
-        rng = plant_rng(plan.seed, int(pid))
-        if plan.plants:
-            base, vals = plan.plants[int(pid)], []
-            tau = rng.uniform(*plan.extra_lag) if plan.extra_lag else None
-            delay = rng.uniform(*plan.delay) if plan.delay else None
-            vals = [float(v) for v in (tau, delay) if v is not None]
-        else:
-            base, vals = _draw(plan, rng)
-            n_extra = bool(plan.extra_lag) + bool(plan.delay)
-            extra = vals[len(vals) - n_extra:] if n_extra else []
-            tau = extra[0] if plan.extra_lag else None
-            delay = extra[-1] if plan.delay else None
-        plants.append(append_dynamics(base, tau=tau, delay=delay))
-        rows.append(vals)
-    return plants, np.array(rows, dtype=float).reshape(ids.size, len(plan.columns))
+    b = ids.size
+    k_p = len(plan.perturbations)
+    n_extra = bool(plan.extra_lag) + bool(plan.delay)
+    u = plant_uniforms(plan.seed, ids, k_p + n_extra)
+    if plan.plants:
+        base = [plan.plants[int(i)] for i in ids]
+        A = np.stack([p.A for p in base]) if b else np.zeros((0,) + plan.nominal.A.shape)
+        B = np.stack([p.B for p in base]) if b else np.zeros((0,) + plan.nominal.B.shape)
+        C = np.stack([p.C for p in base]) if b else np.zeros((0,) + plan.nominal.C.shape)
+    else:
+        A = np.repeat(plan.nominal.A[None], b, axis=0)
+        B = np.repeat(plan.nominal.B[None], b, axis=0)
+        C = np.repeat(plan.nominal.C[None], b, axis=0)
+    mats = {"A": A, "B": B, "C": C}
+    values = []
+    if k_p:
+        x = _perturbation_factors(plan, u[:, :k_p])
+        for j, p in enumerate(plan.perturbations):
+            v = mats[p.matrix][:, p.row, p.col] * (1.0 + x[:, j] * p.percent / 100.0)
+            mats[p.matrix][:, p.row, p.col] = v
+            values.append(v)
+    if plan.covariance_entries:
+        theta = _identified(plan, ids)
+        for j, (_, mat, i, jj, sign) in enumerate(plan.covariance_entries):
+            mats[mat][:, i, jj] = sign * theta[:, j]
+            values.append(sign * theta[:, j])
+    extra = u[:, k_p:]
+    tau = delay = None
+    if plan.extra_lag:
+        lo, hi = plan.extra_lag
+        tau = lo + extra[:, 0] * (hi - lo)
+        values.append(tau)
+    if plan.delay:
+        lo, hi = plan.delay
+        delay = lo + extra[:, -1] * (hi - lo)
+        values.append(delay)
+    D = np.zeros((b, 1, 1))
+    A, B, C, D = _with_dynamics(A, B, C, D, tau, delay)
+    plants = _models(plan.nominal, A, B, C, D)
+    cols = np.column_stack(values) if values else np.zeros((b, 0))
+    return plants, cols
