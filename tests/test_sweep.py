@@ -428,3 +428,45 @@ def test_paper_table_sweep_stage(tmp_path):
         clopper_pearson_upper(0, 300), rel=1e-12)
     summary = json.loads((tmp_path / "sweep_table_II_B" / "summary.json").read_text())
     assert summary["n"] == 300 and summary["yield"]["nrte<=6"] == 1.0
+
+
+IDENT_BLOCK = """identification:
+  structure: companion
+  parameters:
+    a21: {value: 0.0006, std: 0.0001, fixed: false}
+    a22: {value: -14.75, std: 0.5, fixed: false}
+    b1: {value: 0.099, std: 0.004, fixed: false}
+    b2: {value: 11.36, std: 0.3, fixed: false}
+  covariance:
+    parameters: [a21, a22, b1, b2, K1]
+    matrix:
+      - [1.0e-8, 0, 0, 0, 0]
+      - [0, 0.25, 0, 0.12, 0]
+      - [0, 0, 1.6e-5, 0, 0]
+      - [0, 0.12, 0, 0.09, 0]
+      - [0, 0, 0, 0, 7.0]
+"""
+
+
+def test_from_identification_samples_the_covariance(tmp_path, ctrl_path):
+    from atbmw_tool.workflows.sweep import _build_plan
+
+    spec = tmp_path / "ident.yaml"
+    spec.write_text(B_CATI.read_text().rstrip() + "\n" + IDENT_BLOCK)
+    nominal = load(spec)
+    plan, _ = _build_plan(spec, nominal, perturb=None, distribution="uniform",
+                          from_identification=True, sigma_limit=3.0, plants=None, extra_lag=None,
+                          delay=None, seed=4)
+    assert plan.columns == ("A[2,1]", "A[2,2]", "B[1,1]", "B[2,1]")   # K1 is not a plant entry
+    _, v = sample_plants(plan, np.arange(3000))
+    std = np.array([1e-4, 0.5, 4e-3, 0.3])
+    z = (v - [0.0006, -14.75, 0.099, 11.36]) / std
+    assert np.abs(z).max() <= 3.0
+    assert np.abs(v.std(axis=0) / std - 1).max() < 0.06            # truncation at 3 sigma: -1.4 %
+    assert np.corrcoef(v[:, 1], v[:, 3])[0, 1] == pytest.approx(0.8, abs=0.03)
+    # and the command runs on it
+    sweep_file(ctrl_path, spec, tmp_path / "out", seed=4, workers=1, reference="step",
+               duration=DURATION, n=6, from_identification=True)
+    rows = _rows(tmp_path / "out")
+    _, v6 = sample_plants(plan, np.arange(6))
+    np.testing.assert_array_equal(rows["A[2,2]"], v6[:, 1])

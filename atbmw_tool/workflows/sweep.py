@@ -224,14 +224,19 @@ def _covariance_entries(block: dict, model, source: str) -> tuple:
                         "parameter covariance that --from-identification samples from",
                         source=source, field="identification.covariance",
                         hint="re-identify the model with this atbmw version, or use --perturb")
-    if isinstance(cov, dict) and ("matrix" in cov or "values" in cov):
-        names = list(cov.get("parameters") or cov.get("names") or [])
-        matrix = np.asarray(cov.get("matrix", cov.get("values")), dtype=float)
-    elif isinstance(cov, dict):
-        names = list(cov)
-        matrix = np.array([[float(cov[a].get(b, 0.0)) for b in names] for a in names])
-    else:
-        raise DataError("unreadable covariance", source=source, field="identification.covariance")
+    try:
+        if isinstance(cov, dict) and ("matrix" in cov or "values" in cov):
+            names = [str(n) for n in (cov.get("parameters") or cov.get("names") or [])]
+            raw = cov.get("matrix", cov.get("values"))
+            matrix = np.array([[np.nan if v is None else float(v) for v in row] for row in raw])
+        elif isinstance(cov, dict):
+            names = list(cov)
+            matrix = np.array([[float(cov[a].get(b, 0.0)) for b in names] for a in names])
+        else:
+            raise TypeError
+    except (TypeError, ValueError, AttributeError):
+        raise DataError("unreadable covariance: expected {parameters: [...], matrix: [[...]]}",
+                        source=source, field="identification.covariance") from None
     if matrix.shape != (len(names), len(names)) or not np.isfinite(matrix).all():
         raise DataError(f"covariance is {matrix.shape} for {len(names)} parameters or not finite",
                         source=source, field="identification.covariance")
