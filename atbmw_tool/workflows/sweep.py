@@ -147,7 +147,7 @@ def run_chunk(job: SweepJob, chunk: int, start: int, stop: int) -> dict:
     from ..sweeps.loops import closed_loop_radius
     from ..sweeps.sampling import sample_plants
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     ids = np.arange(start, stop, dtype=np.int64)
     plants, values = sample_plants(job.plan, ids)
     radius = closed_loop_radius(job.controller, plants, job.dt)
@@ -165,7 +165,7 @@ def run_chunk(job: SweepJob, chunk: int, start: int, stop: int) -> dict:
     path = _part_path(job.runs_dir, chunk)
     write_part(path, cols, job.meta)
     return {"chunk": int(chunk), "n": int(ids.size), "seconds": time.perf_counter() - t0,
-            "margins_seconds": t_m, "path": str(path)}
+            "cpu_seconds": time.process_time() - c0, "margins_seconds": t_m, "path": str(path)}
 
 
 def _aligned_margins(job: SweepJob, plants, start: int, stop: int) -> dict:
@@ -500,6 +500,7 @@ def write_summary(out: Path, specs, param_columns, *, n: int, records=(), second
         done = sum(r["n"] for r in records)
         summary["timing"] = {"seconds": seconds, "plants_run": done,
                              "task_seconds": sum(r["seconds"] for r in records),
+                             "task_cpu_seconds": sum(r.get("cpu_seconds", 0.0) for r in records),
                              "margins_seconds_per_plant": margins_s / done if done else None}
     write_text_atomic(out / "summary.json", json.dumps(summary, indent=2, allow_nan=False,
                                                        default=_json_default))
