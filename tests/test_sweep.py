@@ -470,3 +470,25 @@ def test_from_identification_samples_the_covariance(tmp_path, ctrl_path):
     rows = _rows(tmp_path / "out")
     _, v6 = sample_plants(plan, np.arange(6))
     np.testing.assert_array_equal(rows["A[2,2]"], v6[:, 1])
+
+
+def test_noise_groups_and_saturation(ctrl_path, tmp_path, controller):
+    kw = dict(reference="step", duration=DURATION, n=40, perturb=PERTURB, workers=1,
+              noise_std=0.002, u_limits=(-6.0, 6.0))
+    with pytest.warns(Warning, match="--chunk 10 rounded up to 16"):
+        sweep_file(ctrl_path, B_CATI, tmp_path / "a", seed=9, chunk=10, **kw)
+    sweep_file(ctrl_path, B_CATI, tmp_path / "b", seed=9, chunk=48, **kw)
+    a, b = _rows(tmp_path / "a"), _rows(tmp_path / "b")
+    _same_rows(a, b)
+    assert np.all(a["saturated_fraction"] > 0) and np.all(a["max_abs_u"] <= 6.0)
+    # saturated_fraction against an independent single run (no noise, to compare exactly)
+    kw.update(noise_std=0.0, n=3)
+    sweep_file(ctrl_path, B_CATI, tmp_path / "c", seed=9, chunk=3, **kw)
+    c = _rows(tmp_path / "c")
+    plants, _ = sample_plants(_plan(load(B_CATI), seed=9), [2])
+    from atbmw_tool.simulation.references import scenario
+
+    t, r = scenario("step", duration=DURATION, dt=1e-3)
+    run = simulate(controller, plants[0], t, r, u_limits=(-6.0, 6.0))
+    frac = np.mean((run.u <= -6.0) | (run.u >= 6.0))
+    assert frac > 0 and c["saturated_fraction"][2] == pytest.approx(frac, abs=2e-4)
