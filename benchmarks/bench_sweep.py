@@ -123,13 +123,16 @@ def main() -> None:
 
     r1, w1, m1 = run(ctrl, tmp / "w1", n_speed, 1, label="1 worker")
     r2, w2, m2 = run(ctrl, tmp / "w2", n_speed, 2, label="2 workers")
+    cpu1, cpu2 = (r.summary["timing"]["task_cpu_seconds"] for r in (r1, r2))
     print(f"speed-up, {n_speed:,} plants x 10 s: 1 worker {w1:.1f} s ({n_speed / w1:,.0f} plants/s), "
-          f"2 workers {w2:.1f} s ({n_speed / w2:,.0f} plants/s): {w1 / w2:.2f}x (target >= 1.6x)")
+          f"2 workers {w2:.1f} s ({n_speed / w2:,.0f} plants/s): {w1 / w2:.2f}x (target >= 1.6x); "
+          f"task CPU {cpu1:.1f} s / {cpu2:.1f} s, i.e. {cpu2 / w2:.2f} cores obtained with 2 workers")
 
     rs, ws, ms = run(ctrl, tmp / "small", max(1, n // 10), 2, label="N/10")
     rn, wn, mn = run(ctrl, tmp / "scale", n, 2, label="N")
     samples = n * 10_001
-    print(f"scale: {n:,} plants x 10 s at 1 kHz ({samples:.3g} samples) in {wn:.1f} s "
+    print(f"scale: {n:,} plants x 10 s at 1 kHz ({samples:.3g} samples) in {wn:.1f} s, task CPU "
+          f"{rn.summary['timing']['task_cpu_seconds']:.1f} s "
           f"({n / wn:,.0f} plants/s; target <= 120 s for 100,000); yield nrte<=6 "
           f"{100 * rn.summary['yield']['nrte<=6']:.2f} %, worst NRTE "
           f"{rn.summary['worst']['nrte']['value']:.3g} %")

@@ -492,3 +492,16 @@ def test_noise_groups_and_saturation(ctrl_path, tmp_path, controller):
     run = simulate(controller, plants[0], t, r, u_limits=(-6.0, 6.0))
     frac = np.mean((run.u <= -6.0) | (run.u >= 6.0))
     assert frac > 0 and c["saturated_fraction"][2] == pytest.approx(frac, abs=2e-4)
+
+
+def test_unreachable_scheduler_is_one_line_within_ten_seconds(ctrl_path, tmp_path):
+    port = _free_port()
+    out = tmp_path / "never"
+    t0 = time.perf_counter()
+    r = runner.invoke(app, ["sweep", str(ctrl_path), "--plant", str(B_CATI), "-r", "step",
+                            "--duration", "2", "--n", "10", "--seed", "1", "--perturb", "a22=±10%",
+                            "--scheduler", f"tcp://127.0.0.1:{port}", "-o", str(out)])
+    elapsed = time.perf_counter() - t0
+    assert r.exit_code == 1 and elapsed < 10.0, (elapsed, r.output)
+    assert r.output.count("\n") == 1 and "cannot reach the Dask scheduler" in r.output
+    assert not out.exists()
