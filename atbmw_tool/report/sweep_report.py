@@ -40,11 +40,18 @@ class SweepReport:
 
 
 def _failed(rows: dict, summary: dict) -> np.ndarray:
-    failed = np.zeros(rows["id"].size, dtype=bool)
-    failed[np.searchsorted(rows["id"], np.asarray(summary.get("failed_ids", []), dtype=int))] = True
-    if summary["failures"] > len(summary.get("failed_ids", [])):  # the list is capped
-        failed |= ~rows["stable"].astype(bool)
-    return failed
+    """Failures recomputed from the rows and the summary's specs (its id list is capped)."""
+    from ..sweeps.summary import parse_spec
+
+    ok = rows["stable"].astype(bool).copy()
+    for text in summary.get("specs", []):
+        spec = parse_spec(text)
+        ok &= spec.passes(rows[spec.metric])
+    if int((~ok).sum()) != summary["failures"]:
+        raise DataError(f"the rows give {int((~ok).sum())} failures, the summary {summary['failures']}",
+                        source=str(summary.get("_source", "summary.json")),
+                        hint="the summary is stale: rerun the sweep with --resume")
+    return ~ok
 
 
 def _spec_bounds(summary: dict, metric: str) -> list[float]:
