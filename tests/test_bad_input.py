@@ -689,6 +689,22 @@ def _unit_conflict_log(path: Path) -> Path:
         "--from-identification", "--n", "10", "--seed", "1", "-o", c.out],
       r"identification\.covariance: the identification block stores only standard deviations",
       out="sweep", out_is_dir=True, precious=False),
+    C("sweep-bad-extra-lag", lambda c: ["sweep", c.fx.ctrl, "--plant", B_CATI, "-r", "step",
+                                        "--perturb", "a22=±10%", "--extra-lag", "0.005:0.001",
+                                        "--n", "10", "--seed", "1", "-o", c.out],
+      r"--extra-lag: --extra-lag needs 0 < MIN <= MAX \(seconds\)", out="sweep", out_is_dir=True,
+      precious=False),
+    C("sweep-two-populations", lambda c: ["sweep", c.fx.ctrl, "--plant", B_CATI, "-r", "step",
+                                          "--perturb", "a22=±10%", "--plants", B_CATII, "--n", "10",
+                                          "--seed", "1", "-o", c.out],
+      r"give exactly one of --perturb, --from-identification or --plants", out="sweep",
+      out_is_dir=True, precious=False),
+    C("sweep-workers-and-scheduler", lambda c: ["sweep", c.fx.ctrl, "--plant", B_CATI, "-r", "step",
+                                                "--perturb", "a22=±10%", "--n", "10", "--seed", "1",
+                                                "--workers", "2", "--scheduler",
+                                                "tcp://127.0.0.1:8786", "-o", c.out],
+      r"--workers: give --workers or --scheduler, not both", out="sweep", out_is_dir=True,
+      precious=False),
 ]
 
 
