@@ -125,10 +125,8 @@ def main() -> None:
     run(ctrl, tmp / "warm", 20, 1, label="warm-up")
     r1, w1, m1 = run(ctrl, tmp / "w1", n_speed, 1, label="1 worker")
     r2, w2, m2 = run(ctrl, tmp / "w2", n_speed, 2, label="2 workers")
-    cpu1, cpu2 = (r.summary["timing"]["task_cpu_seconds"] for r in (r1, r2))
     print(f"speed-up, {n_speed:,} plants x 10 s: 1 worker {w1:.1f} s ({n_speed / w1:,.0f} plants/s), "
-          f"2 workers {w2:.1f} s ({n_speed / w2:,.0f} plants/s): {w1 / w2:.2f}x (target >= 1.6x); "
-          f"task CPU {cpu1:.1f} s / {cpu2:.1f} s")
+          f"2 workers {w2:.1f} s ({n_speed / w2:,.0f} plants/s): {w1 / w2:.2f}x (target >= 1.6x)")
 
     rs, ws, ms = run(ctrl, tmp / "small", max(1, n // 10), 2, label="N/10")
     rn, wn, mn = run(ctrl, tmp / "scale", n, 2, label="N")
