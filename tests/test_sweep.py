@@ -505,3 +505,33 @@ def test_unreachable_scheduler_is_one_line_within_ten_seconds(ctrl_path, tmp_pat
     assert r.exit_code == 1 and elapsed < 10.0, (elapsed, r.output)
     assert r.output.count("\n") == 1 and "cannot reach the Dask scheduler" in r.output
     assert not out.exists()
+
+
+def test_from_identification_on_an_identified_model(tmp_path, ctrl_path):
+    """Round trip with the identification block that `atbmw identify` writes (issue 12)."""
+    from atbmw_tool.identification import prbs, synthetic_record
+    from atbmw_tool.io.logs import write_log
+    from atbmw_tool.io.yamlio import read_yaml
+
+    truth = load(B_CATI)
+    t = np.arange(0, 30, 1e-3)
+    u = prbs(t.size, 1e-3, seed=1, max_integral_s=0.2)
+    y, _ = synthetic_record(truth, t, u, snr_db=40, seed=2)
+    log = tmp_path / "ident.parquet"
+    write_log(log, {"t": t, "u": u, "y": y}, units={"t": "s", "u": "V", "y": "mm"})
+    model = tmp_path / "identified.yaml"
+    r = runner.invoke(app, ["identify", str(log), "--quiet", "-o", str(model)])
+    assert r.exit_code == 0, r.output
+    block = read_yaml(model)["identification"]
+    res = sweep_file(ctrl_path, model, tmp_path / "out", seed=2, workers=1, reference="step",
+                     duration=DURATION, n=200, chunk=200, from_identification=True,
+                     sigma_limit=2.0)
+    rows = _rows(tmp_path / "out")
+    names = block["covariance"]["parameters"]
+    cov = np.array(block["covariance"]["matrix"], dtype=float)
+    for name, col in (("a22", "A[2,2]"), ("b2", "B[2,1]")):
+        k = names.index(name)
+        sd = np.sqrt(cov[k, k])
+        z = (rows[col] - block["parameters"][name]["value"]) / sd
+        assert np.abs(z).max() <= 2.0 and 0.7 < z.std() < 1.0   # truncated at 2 sigma: 0.77
+    assert res.summary["n"] == 200
