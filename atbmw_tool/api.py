@@ -103,7 +103,7 @@ def sweep(controller, plant, output, *, seed: int, reference: str, n: int | None
           disturbance: str | None = None, u_limits=None, quantization=None, noise_std: float = 0.0,
           specs=(), margins: bool = False, workers: int | None = None,
           scheduler: str | None = None, chunk: int | None = None, resume: bool = False,
-          dt: float = 1e-3, progress=None):
+          dt: float | None = None, progress=None):
     """Run ``controller`` on a sampled population of plants, like ``atbmw sweep``.
 
     Parameters
@@ -131,7 +131,8 @@ def sweep(controller, plant, output, *, seed: int, reference: str, n: int | None
     extra_lag, delay : str, optional
         ``"MIN:MAX"`` seconds: a first-order lag and a Padé delay at each plant's input.
     actuator, duration, disturbance, u_limits, quantization, noise_std, dt
-        As in :func:`atbmw_tool.workflows.simulate.simulate_file`.
+        As in :func:`atbmw_tool.workflows.simulate.simulate_file` (``dt``: the controller's
+        sample time by default).
     specs : sequence of str
         Requirements such as ``"nrte<=5"`` (NRTE in %).
     margins : bool

@@ -612,31 +612,6 @@ CASES = [
                                                    "case2", "--actuator", "B", "--scenario", "storm",
                                                    "-o", c.out], r"unknown scenario 'storm'",
       out="out.parquet"),
-]
-
-
-#: A PI with a negative gain: its loop on B Cat II has a real pole at +0.647 rad/s.
-UNSTABLE_PID = """schema_version: 1
-kind: pid
-form: pi
-gains: {K_P: -1.0, K_I: 0.0, K_D: 0.0, N: 0.0}
-"""
-
-
-def _csv(header: str, *, sep: str = ",", decimal: str = ".", t_scale: float = 1.0) -> str:
-    rows = []
-    for t, u, y in zip(T[:200], U[:200], Y[:200]):
-        vals = [repr(float(t * t_scale)), repr(float(u)), repr(float(y))]
-        if decimal == ",":
-            vals = [v.replace(".", ",") for v in vals]
-        rows.append(sep.join(vals))
-    return header + "\n" + "\n".join(rows) + "\n"
-
-
-def _unit_conflict_log(path: Path) -> Path:
-    """A Parquet log whose column 'y [mm]' is recorded in its metadata as 'm'."""
-    write_log(path, {"t": T, "u [V]": U, "y [mm]": Y}, units={"t": "s", "y [mm]": "m"})
-    return path
 
     # --- issue 14: sweep --------------------------------------------------------------------
     C("sweep-unknown-parameter", lambda c: ["sweep", c.fx.ctrl, "--plant", B_CATI, "-r", "step",
@@ -706,6 +681,54 @@ def _unit_conflict_log(path: Path) -> Path:
       r"--workers: give --workers or --scheduler, not both", out="sweep", out_is_dir=True,
       precious=False),
 ]
+
+
+#: A PI with a negative gain: its loop on B Cat II has a real pole at +0.647 rad/s.
+UNSTABLE_PID = """schema_version: 1
+kind: pid
+form: pi
+gains: {K_P: -1.0, K_I: 0.0, K_D: 0.0, N: 0.0}
+"""
+
+
+def _csv(header: str, *, sep: str = ",", decimal: str = ".", t_scale: float = 1.0) -> str:
+    rows = []
+    for t, u, y in zip(T[:200], U[:200], Y[:200]):
+        vals = [repr(float(t * t_scale)), repr(float(u)), repr(float(y))]
+        if decimal == ",":
+            vals = [v.replace(".", ",") for v in vals]
+        rows.append(sep.join(vals))
+    return header + "\n" + "\n".join(rows) + "\n"
+
+
+def _unit_conflict_log(path: Path) -> Path:
+    """A Parquet log whose column 'y [mm]' is recorded in its metadata as 'm'."""
+    write_log(path, {"t": T, "u [V]": U, "y [mm]": Y}, units={"t": "s", "y [mm]": "m"})
+    return path
+
+
+#: A PI with a negative gain: its loop on B Cat II has a real pole at +0.647 rad/s.
+UNSTABLE_PID = """schema_version: 1
+kind: pid
+form: pi
+gains: {K_P: -1.0, K_I: 0.0, K_D: 0.0, N: 0.0}
+"""
+
+
+def _csv(header: str, *, sep: str = ",", decimal: str = ".", t_scale: float = 1.0) -> str:
+    rows = []
+    for t, u, y in zip(T[:200], U[:200], Y[:200]):
+        vals = [repr(float(t * t_scale)), repr(float(u)), repr(float(y))]
+        if decimal == ",":
+            vals = [v.replace(".", ",") for v in vals]
+        rows.append(sep.join(vals))
+    return header + "\n" + "\n".join(rows) + "\n"
+
+
+def _unit_conflict_log(path: Path) -> Path:
+    """A Parquet log whose column 'y [mm]' is recorded in its metadata as 'm'."""
+    write_log(path, {"t": T, "u [V]": U, "y [mm]": Y}, units={"t": "s", "y [mm]": "m"})
+    return path
 
 
 def _closed_port() -> int:

@@ -86,7 +86,8 @@ def sweep(
         "--scheduler", help="tcp://HOST:PORT of a running `dask scheduler`.")] = None,
     chunk: Annotated[Optional[int], typer.Option("--chunk", help="Plants per task (default 1000).")] = None,
     resume: Annotated[bool, typer.Option("--resume", help="Continue the sweep in -o from its part files.")] = False,
-    dt: Annotated[float, typer.Option("--dt", help="Controller sample time [s].")] = 1e-3,
+    dt: Annotated[Optional[float], typer.Option(
+        "--dt", help="Controller sample time [s] (default: the spec's dt, 0.001 s for older specs).")] = None,
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress bar.")] = False,
 ):
     """Run a controller on N sampled plants (Dask) and write DIR/runs/part-*.parquet and a summary."""

@@ -20,7 +20,8 @@ from .simulation_tables import pneumatic_case, table_iv
 
 
 #: Stages of ``run_paper``, in order.
-STAGES = ("design", "robustness", "pid", "simulate", "identify", "spec_design", "wind-tunnel", "sweep")
+STAGES = ("design", "robustness", "pid", "simulate", "identify", "spec_design", "wind-tunnel",
+          "sweep")
 
 
 class _Context:

@@ -395,6 +395,23 @@ def _load_pair(controller_path, plant_path):
     return ctrl, nominal
 
 
+def _sweep_key(controller_path, plant_path, plan_info, nom_run, opts, *, perturb, distribution,
+               from_identification, sigma_limit, extra_lag, delay, n, chunk, dt, margins) -> dict:
+    """Everything that shapes the rows (a resume must match it); recorded in sweep.json."""
+    from ..io.convert import sha256_file
+
+    return {"version": 1, "controller_sha256": sha256_file(controller_path),
+            "plant_sha256": sha256_file(plant_path), "perturb": list(perturb or []),
+            "distribution": distribution, "from_identification": bool(from_identification),
+            "sigma_limit": float(sigma_limit) if from_identification else None,
+            "plants": [sha256_file(f) for f in plan_info.get("plants", [])],
+            "extra_lag": extra_lag, "delay": delay, "n": n, "chunk": chunk,
+            "signals_sha256": _digest(nom_run.t, nom_run.r, nom_run.d), "dt": float(dt),
+            "u_limits": list(opts.u_limits) if opts.u_limits else None,
+            "quantization": opts.quantization, "noise_std": opts.noise_std, "seed": opts.seed,
+            "margins": bool(margins)}
+
+
 def sweep_file(controller_path, plant_path, output, *, seed: int, reference: str,
                n: int | None = None, perturb=None, distribution: str = "uniform",
                from_identification: bool = False, sigma_limit: float = 3.0, plants=None,
@@ -403,13 +420,12 @@ def sweep_file(controller_path, plant_path, output, *, seed: int, reference: str
                disturbance: str | None = None, u_limits=None, quantization=None,
                noise_std: float = 0.0, specs=(), workers: int | None = None,
                scheduler: str | None = None, chunk: int | None = None, resume: bool = False,
-               margins: bool = False, dt: float = 1e-3, progress=None,
+               margins: bool = False, dt: float | None = None, progress=None,
                command: str | None = None) -> SweepResult:
     """Run a sweep and write ``DIR/runs/part-*.parquet``, ``summary.json`` and ``summary.md``.
 
     See :func:`atbmw_tool.api.sweep` for the parameters; paths in, the result out.
     """
-    from ..io.convert import sha256_file
     from ..options import check_simulation_options
     from ..simulation.engine import simulate
     from ..sweeps.engine import dask_client, run_chunks
@@ -424,6 +440,8 @@ def sweep_file(controller_path, plant_path, output, *, seed: int, reference: str
     out = Path(output)
     check_output_dir(out, "sweep output")
     ctrl, nominal = _load_pair(controller_path, plant_path)
+    if dt is None:  # as `simulate`: the controller's sample time (1 ms for older specs)
+        dt = float(getattr(ctrl, "dt", 1e-3))
     plan, plan_info = _build_plan(plant_path, nominal, perturb=perturb, distribution=distribution,
                                   from_identification=from_identification,
                                   sigma_limit=sigma_limit, plants=plants, extra_lag=extra_lag,
@@ -439,16 +457,10 @@ def sweep_file(controller_path, plant_path, output, *, seed: int, reference: str
         raise DataError(f"the nominal run's tracking error alpha_I is {alpha_I:g}, so NRTE (relative "
                         "to it) is undefined", field="--reference",
                         hint="use a reference that moves within --duration")
-    key = {"version": 1, "controller_sha256": sha256_file(controller_path),
-           "plant_sha256": sha256_file(plant_path), "perturb": list(perturb or []),
-           "distribution": distribution, "from_identification": bool(from_identification),
-           "sigma_limit": float(sigma_limit) if from_identification else None,
-           "plants": [sha256_file(f) for f in plan_info.get("plants", [])],
-           "extra_lag": extra_lag, "delay": delay, "n": n, "chunk": chunk,
-           "signals_sha256": _digest(nom_run.t, nom_run.r, nom_run.d), "dt": float(dt),
-           "u_limits": list(opts.u_limits) if opts.u_limits else None,
-           "quantization": opts.quantization, "noise_std": opts.noise_std, "seed": opts.seed,
-           "margins": bool(margins)}
+    key = _sweep_key(controller_path, plant_path, plan_info, nom_run, opts, perturb=perturb,
+                     distribution=distribution, from_identification=from_identification,
+                     sigma_limit=sigma_limit, extra_lag=extra_lag, delay=delay, n=n, chunk=chunk,
+                     dt=dt, margins=margins)
     _prepare_dir(out, key, resume)
     chunks = [(c, a, min(n, a + chunk)) for c, a in enumerate(range(0, n, chunk))]
     meta = {"controller": str(controller_path), "plant": str(plant_path), "reference": reference,
