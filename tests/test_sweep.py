@@ -301,10 +301,9 @@ def test_external_scheduler_gives_the_same_rows(reference_sweep, ctrl_path, tmp_
     _same_rows(_rows(tmp_path / "ext"), _rows(reference_sweep[0]))
 
 
-@pytest.mark.slow
 def test_worker_killed_mid_sweep(ctrl_path, tmp_path):
-    kw = dict(COMMON, n=48, duration=4.0)
-    sweep_file(ctrl_path, B_CATI, tmp_path / "ref", seed=3, workers=1, chunk=48, **kw)
+    kw = dict(COMMON, n=64, duration=30.0)
+    sweep_file(ctrl_path, B_CATI, tmp_path / "ref", seed=3, workers=1, chunk=64, **kw)
     cluster = DaskCluster(2, tmp_path)
     out = tmp_path / "killed"
     errors = []
@@ -321,24 +320,24 @@ def test_worker_killed_mid_sweep(ctrl_path, tmp_path):
         deadline = time.time() + 120
         while time.time() < deadline and not list((out / "runs").glob("part-*.parquet")):
             time.sleep(0.05)
-        assert list((out / "runs").glob("part-*.parquet")), "no part file appeared"
+        at_kill = len(list((out / "runs").glob("part-*.parquet")))
         cluster.workers[0].send_signal(signal.SIGKILL)
+        assert 1 <= at_kill < 16, at_kill      # killed while tasks were still running
         th.join(timeout=300)
         assert not th.is_alive()
     finally:
         cluster.stop()
     assert not errors, errors
     rows = _rows(out)
-    assert rows["id"].tolist() == list(range(48))      # every plant exactly once
+    assert rows["id"].tolist() == list(range(64))      # every plant exactly once
     _same_rows(rows, _rows(tmp_path / "ref"))
     assert cluster.workers[0].returncode == -signal.SIGKILL
 
 
-@pytest.mark.slow
 def test_ctrl_c_leaves_complete_parts_and_resume_finishes(ctrl_path, tmp_path):
     out = tmp_path / "sweep"
     args = [str(VENV_BIN / "atbmw"), "sweep", str(ctrl_path), "--plant", str(B_CATI), "-r", "step",
-            "--duration", "3", "--n", "40", "--chunk", "2", "--seed", "5", "--workers", "1",
+            "--duration", "20", "--n", "40", "--chunk", "2", "--seed", "5", "--workers", "1",
             "--quiet", "-o", str(out)] + sum((["--perturb", p] for p in PERTURB), [])
     proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 120
@@ -361,7 +360,7 @@ def test_ctrl_c_leaves_complete_parts_and_resume_finishes(ctrl_path, tmp_path):
     rows = _rows(out)
     assert rows["id"].tolist() == list(range(40))
     sweep_file(ctrl_path, B_CATI, tmp_path / "ref", seed=5, workers=1, chunk=40, reference="step",
-               duration=3.0, n=40, perturb=PERTURB)
+               duration=20.0, n=40, perturb=PERTURB)
     _same_rows(rows, _rows(tmp_path / "ref"))
 
 
