@@ -4,8 +4,9 @@ Actuator B's Table II UIE-LQG on B_catI perturbed by ±20 % in a21, a22, b1, b2 
 seed 1), tracking a 10 s chirp at 1 kHz, with the default row (no margins). Measured in the
 same run:
 
-* speed-up: N_SPEEDUP plants on an embedded LocalCluster with 1 worker (the baseline) and
-  with 2 workers; target >= 1.6x;
+* speed-up: N_SPEEDUP plants (default N) on an embedded LocalCluster with 1 worker (the
+  baseline) and with 2 workers, after a warm-up that fills the kernel's on-disk cache; the
+  cluster start-up (about 2 s) is in both; target >= 1.6x;
 * scale: N plants (default 100,000, i.e. 10^9 samples) with 2 workers; target <= 120 s;
 * peak memory: the resident set of this process and all its descendants (the Dask
   scheduler, nannies and workers), polled from /proc every 0.2 s, at N/10 and at N;
@@ -112,7 +113,7 @@ def per_plant_margins_baseline(ctrl_obj, plants) -> float:
 
 def main() -> None:
     n = int(sys.argv[1]) if len(sys.argv) > 1 else 100_000
-    n_speed = int(sys.argv[2]) if len(sys.argv) > 2 else min(n, 8000)
+    n_speed = int(sys.argv[2]) if len(sys.argv) > 2 else n
     tmp = Path(tempfile.mkdtemp(prefix="bench_sweep_"))
     model = at.load(PAPER / "models" / "B_catI.yaml")
     ctrl_obj = at.design_uie_lqg(model, at.load(PAPER / "configs" / "table_II_B.yaml"))
