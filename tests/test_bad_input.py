@@ -612,6 +612,74 @@ CASES = [
                                                    "case2", "--actuator", "B", "--scenario", "storm",
                                                    "-o", c.out], r"unknown scenario 'storm'",
       out="out.parquet"),
+
+    # --- issue 14: sweep --------------------------------------------------------------------
+    C("sweep-unknown-parameter", lambda c: ["sweep", c.fx.ctrl, "--plant", B_CATI, "-r", "step",
+                                            "--perturb", "k3=±10%", "--n", "10", "--seed", "1",
+                                            "-o", c.out],
+      r"--perturb: unknown parameter 'k3' \(use a11\.\.a22", out="sweep", out_is_dir=True,
+      precious=False),
+    C("sweep-n-zero", lambda c: ["sweep", c.fx.ctrl, "--plant", B_CATI, "-r", "step", "--perturb",
+                                 "a22=±10%", "--n", "0", "--seed", "1", "-o", c.out],
+      r"--n: --n must be a positive number of plants, got 0", out="sweep", out_is_dir=True,
+      precious=False),
+    C("sweep-n-negative", lambda c: ["sweep", c.fx.ctrl, "--plant", B_CATI, "-r", "step", "--perturb",
+                                     "a22=±10%", "--n", "-3", "--seed", "1", "-o", c.out],
+      r"--n must be a positive number of plants, got -3", out="sweep", out_is_dir=True,
+      precious=False),
+    C("sweep-gain-sign-flip", lambda c: ["sweep", c.fx.ctrl, "--plant", B_CATI, "-r", "step",
+                                         "--perturb", "b2=+-150%", "--n", "10", "--seed", "1",
+                                         "-o", c.out],
+      r"b2=±150% lets b2 = 11\.36 reach 0 and change sign, which flips the sign of the plant's gain",
+      out="sweep", out_is_dir=True, precious=False),
+    C("sweep-leading-gain-zero", lambda c: ["sweep", c.fx.ctrl, "--plant", B_CATI, "-r", "step",
+                                            "--perturb", "b1=±100%", "--n", "10", "--seed", "1",
+                                            "-o", c.out],
+      r"b1=±100% lets b1 = 0\.099 reach 0", out="sweep", out_is_dir=True, precious=False),
+    C("sweep-structural-one-flip", lambda c: ["sweep", c.fx.ctrl, "--plant", B_CATI, "-r", "step",
+                                              "--perturb", "A[1,2]=±150%", "--n", "10", "--seed", "1",
+                                              "-o", c.out],
+      r"flips the sign of the plant's gain", out="sweep", out_is_dir=True, precious=False),
+    C("sweep-unreachable-scheduler", lambda c: ["sweep", c.fx.ctrl, "--plant", B_CATI, "-r", "step",
+                                                "--perturb", "a22=±10%", "--n", "10", "--seed", "1",
+                                                "--scheduler", f"tcp://127.0.0.1:{_closed_port()}",
+                                                "-o", c.out],
+      r"--scheduler: cannot reach the Dask scheduler at tcp://127\.0\.0\.1:\d+ within 4 s",
+      out="sweep", out_is_dir=True, precious=False),
+    C("sweep-holds-another-sweep", lambda c: ["sweep", c.fx.ctrl, "--plant", B_CATI, "-r", "step",
+                                              "--perturb", "a22=±10%", "--n", "10", "--seed", "1",
+                                              "-o", _other_sweep(c)],
+      r"the directory holds another sweep \(sweep\.json\) \(pass --resume", out=None),
+    C("sweep-resume-nothing", lambda c: ["sweep", c.fx.ctrl, "--plant", B_CATI, "-r", "step",
+                                         "--perturb", "a22=±10%", "--n", "10", "--seed", "1",
+                                         "--resume", "-o", c.bad(_mkdir(c.work / "empty"))],
+      r"--resume: the directory holds no sweep to continue", out=None),
+    C("sweep-spec-not-grammar", lambda c: ["sweep", c.fx.ctrl, "--plant", B_CATI, "-r", "step",
+                                           "--perturb", "a22=±10%", "--n", "10", "--seed", "1",
+                                           "--spec", "nrte<=__import__('os').getpid()", "-o", c.out],
+      r"--spec: --spec expects METRIC OP NUMBER", out="sweep", out_is_dir=True, precious=False),
+    C("sweep-identification-std-only", lambda c: ["sweep", c.fx.ctrl, "--plant", c.text(
+        "ident.yaml", MODEL + "identification:\n  structure: companion\n  parameters:\n"
+        "    a22: {value: -14.75, std: 0.2, fixed: false}\n"), "-r", "step",
+        "--from-identification", "--n", "10", "--seed", "1", "-o", c.out],
+      r"identification\.covariance: the identification block stores only standard deviations",
+      out="sweep", out_is_dir=True, precious=False),
+    C("sweep-bad-extra-lag", lambda c: ["sweep", c.fx.ctrl, "--plant", B_CATI, "-r", "step",
+                                        "--perturb", "a22=±10%", "--extra-lag", "0.005:0.001",
+                                        "--n", "10", "--seed", "1", "-o", c.out],
+      r"--extra-lag: --extra-lag needs 0 < MIN <= MAX \(seconds\)", out="sweep", out_is_dir=True,
+      precious=False),
+    C("sweep-two-populations", lambda c: ["sweep", c.fx.ctrl, "--plant", B_CATI, "-r", "step",
+                                          "--perturb", "a22=±10%", "--plants", B_CATII, "--n", "10",
+                                          "--seed", "1", "-o", c.out],
+      r"give exactly one of --perturb, --from-identification or --plants", out="sweep",
+      out_is_dir=True, precious=False),
+    C("sweep-workers-and-scheduler", lambda c: ["sweep", c.fx.ctrl, "--plant", B_CATI, "-r", "step",
+                                                "--perturb", "a22=±10%", "--n", "10", "--seed", "1",
+                                                "--workers", "2", "--scheduler",
+                                                "tcp://127.0.0.1:8786", "-o", c.out],
+      r"--workers: give --workers or --scheduler, not both", out="sweep", out_is_dir=True,
+      precious=False),
 ]
 
 
@@ -637,6 +705,48 @@ def _unit_conflict_log(path: Path) -> Path:
     """A Parquet log whose column 'y [mm]' is recorded in its metadata as 'm'."""
     write_log(path, {"t": T, "u [V]": U, "y [mm]": Y}, units={"t": "s", "y [mm]": "m"})
     return path
+
+
+#: A PI with a negative gain: its loop on B Cat II has a real pole at +0.647 rad/s.
+UNSTABLE_PID = """schema_version: 1
+kind: pid
+form: pi
+gains: {K_P: -1.0, K_I: 0.0, K_D: 0.0, N: 0.0}
+"""
+
+
+def _csv(header: str, *, sep: str = ",", decimal: str = ".", t_scale: float = 1.0) -> str:
+    rows = []
+    for t, u, y in zip(T[:200], U[:200], Y[:200]):
+        vals = [repr(float(t * t_scale)), repr(float(u)), repr(float(y))]
+        if decimal == ",":
+            vals = [v.replace(".", ",") for v in vals]
+        rows.append(sep.join(vals))
+    return header + "\n" + "\n".join(rows) + "\n"
+
+
+def _unit_conflict_log(path: Path) -> Path:
+    """A Parquet log whose column 'y [mm]' is recorded in its metadata as 'm'."""
+    write_log(path, {"t": T, "u [V]": U, "y [mm]": Y}, units={"t": "s", "y [mm]": "m"})
+    return path
+
+
+def _closed_port() -> int:
+    """A local TCP port nobody listens on (bound, then released)."""
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _other_sweep(c: Ctx) -> Path:
+    """A directory holding a previous sweep's manifest and one part file."""
+    out = _mkdir(c.work / "previous_sweep")
+    (out / "sweep.json").write_text('{"kind": "sweep", "key": {"n": 5}}\n')
+    _mkdir(out / "runs")
+    (out / "runs" / "part-000000.parquet").write_bytes(PRECIOUS)
+    return c.bad(out)
 
 
 def _huge_plant(text: str) -> str:
