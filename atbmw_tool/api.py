@@ -21,6 +21,7 @@ from __future__ import annotations
 from .design import (DesignConfig, PidController, UieLqgController, design_uie_lqg, loop_margins,
                      tune_pid)
 from .design.margins import MarginsResult
+from .design.targets import DesignTargets, design_to_targets
 from .errors import AtbmwError
 from .identification import IdentResult, identify
 from .io.convert import load, load_model, provenance, save
@@ -31,7 +32,7 @@ from .workflows.export import export, replay
 __all__ = ["load", "load_model", "save", "identify", "design_uie_lqg", "tune_pid", "margins",
            "simulate", "simulate_batch", "provenance", "DesignConfig", "UieLqgController",
            "PidController", "StateSpaceModel", "SimResult", "IdentResult", "AtbmwError",
-           "export", "replay", "stepinfo", "sweep"]
+           "export", "replay", "stepinfo", "sweep", "design_to_targets", "DesignTargets"]
 
 
 def margins(controller, plant) -> MarginsResult:
