@@ -119,16 +119,24 @@ def plant_units(plant) -> tuple[str, str]:
     return plant.input_unit, plant.output_unit
 
 
-def _check_units(controller, plant):
-    nominal = getattr(controller, "nominal_model", None)
+def check_nominal_units(nominal, plant, *, error=SimulationError,
+                        hint: str = "convert the plant to the controller's units", source=None):
+    """The plant's (input, output) units must be those of the controller's nominal model.
+
+    ``nominal`` is a model or a model spec (anything with ``input.unit`` and ``output.unit``),
+    or None (nothing to check). The one unit check of simulate and of the simulate workflow.
+    """
     if nominal is None:
         return
     for what, a, b in zip(("input", "output"), (nominal.input.unit, nominal.output.unit),
                           plant_units(plant)):
         if a != b:
-            raise SimulationError(f"plant {what} unit '{b}' differs from the controller's "
-                                  f"nominal model '{a}'", field=f"{what}.unit",
-                                  hint="convert the plant to the controller's units")
+            raise error(f"plant {what} unit '{b}' differs from the controller's nominal model "
+                        f"'{a}'", source=source, field=f"{what}.unit", hint=hint)
+
+
+def _check_units(controller, plant):
+    check_nominal_units(getattr(controller, "nominal_model", None), plant)
 
 
 # ------------------------------------------------------------------ linear fast path

@@ -259,18 +259,11 @@ def check_controller_units(controller_path, plant_path, plant) -> None:
     checked.
     """
     from ..io.convert import load_spec
-    from ..simulation.engine import plant_units
+    from ..simulation.loop_inputs import check_nominal_units
 
     _, spec = load_spec(controller_path)
-    nominal = getattr(spec, "nominal_model", None)
-    if nominal is None:
-        return
-    for what, a, b in zip(("input", "output"), (nominal.input.unit, nominal.output.unit),
-                          plant_units(plant)):
-        if a != b:
-            raise DataError(f"plant {what} unit '{b}' differs from the controller's nominal model "
-                            f"'{a}'", source=str(plant_path), field=f"{what}.unit",
-                            hint="convert the plant model to the same units")
+    check_nominal_units(getattr(spec, "nominal_model", None), plant, error=DataError,
+                        hint="convert the plant model to the same units", source=str(plant_path))
 
 
 def nrte_files(run_I: Path, run_II: Path) -> dict:
