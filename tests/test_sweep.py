@@ -337,7 +337,7 @@ def test_worker_killed_mid_sweep(ctrl_path, tmp_path):
 def test_ctrl_c_leaves_complete_parts_and_resume_finishes(ctrl_path, tmp_path):
     out = tmp_path / "sweep"
     args = [str(VENV_BIN / "atbmw"), "sweep", str(ctrl_path), "--plant", str(B_CATI), "-r", "step",
-            "--duration", "20", "--n", "40", "--chunk", "2", "--seed", "5", "--workers", "1",
+            "--duration", "20", "--n", "200", "--chunk", "2", "--seed", "5", "--workers", "1",
             "--quiet", "-o", str(out)] + sum((["--perturb", p] for p in PERTURB), [])
     proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 120
@@ -348,7 +348,7 @@ def test_ctrl_c_leaves_complete_parts_and_resume_finishes(ctrl_path, tmp_path):
     assert proc.returncode == 130, (stdout, stderr)
     assert "rerun with --resume" in stderr
     parts = sorted((out / "runs").glob("part-*.parquet"))
-    assert 2 <= len(parts) < 20
+    assert 2 <= len(parts) < 100  # 100 chunks: the signal comes well before the end
     assert not list((out / "runs").glob(".*.tmp"))
     import pyarrow.parquet as pq
 
@@ -356,11 +356,11 @@ def test_ctrl_c_leaves_complete_parts_and_resume_finishes(ctrl_path, tmp_path):
         assert pq.read_table(p).num_rows == 2
     r = subprocess.run(args + ["--resume"], capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
-    assert f"of 20 chunks run" in r.stdout
+    assert "of 100 chunks run" in r.stdout
     rows = _rows(out)
-    assert rows["id"].tolist() == list(range(40))
+    assert rows["id"].tolist() == list(range(200))
     sweep_file(ctrl_path, B_CATI, tmp_path / "ref", seed=5, workers=1, chunk=40, reference="step",
-               duration=20.0, n=40, perturb=PERTURB)
+               duration=20.0, n=200, perturb=PERTURB)
     _same_rows(rows, _rows(tmp_path / "ref"))
 
 
