@@ -339,7 +339,10 @@ def test_ctrl_c_leaves_complete_parts_and_resume_finishes(ctrl_path, tmp_path):
     args = [str(VENV_BIN / "atbmw"), "sweep", str(ctrl_path), "--plant", str(B_CATI), "-r", "step",
             "--duration", "20", "--n", "200", "--chunk", "2", "--seed", "5", "--workers", "1",
             "--quiet", "-o", str(out)] + sum((["--perturb", p] for p in PERTURB), [])
-    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # A child of a background job inherits SIGINT ignored (CI runs so); restore the default
+    # so the child installs Python's handler, as in a terminal.
+    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.time() + 120
     while time.time() < deadline and len(list((out / "runs").glob("part-*.parquet"))) < 2:
         time.sleep(0.05)
