@@ -25,10 +25,7 @@ from ..errors import DesignError
 from ..models import zoh
 
 __all__ = ["DiscreteController", "ObserverForm", "discrete_controller", "nyquist_dt",
-           "DEFAULT_DT", "controller_dt"]
-
-#: Sample time of a controller (and spec) that records none (the paper's 1 ms).
-DEFAULT_DT = 1e-3
+           "controller_dt"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -117,7 +114,7 @@ class DiscreteController:
 
 
 def controller_dt(controller) -> float:
-    """The sample time a controller records (``DEFAULT_DT`` if it records none).
+    """The sample time a controller records (specs without one read as 1 ms).
 
     Parameters
     ----------
@@ -133,8 +130,7 @@ def controller_dt(controller) -> float:
     >>> controller_dt(PidController(K_P=1.0, K_I=0.5, K_D=0.0, N=0.0))
     0.001
     """
-    dt = getattr(controller, "dt", None)
-    return DEFAULT_DT if dt is None else float(dt)
+    return float(controller.dt)
 
 
 def nyquist_dt(controller) -> float:

@@ -230,7 +230,7 @@ def check_loop(controller, plant, *, gates: CheckGates | None = None) -> LoopChe
     (True, [])
     """
     gates = gates or CheckGates()
-    dt = float(getattr(controller, "dt", 0.001))
+    dt = float(controller.dt)
     nominal = getattr(controller, "nominal_model", None)
     rob = check_robustness(controller, plant) if nominal is not None else None
     m = loop_margins(controller, plant=plant)

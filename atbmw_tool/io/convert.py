@@ -327,7 +327,7 @@ def spec_from_controller(ctrl: UieLqgController, *, name: str | None = None,
     if description:
         d["description"] = description
     d["nominal_model"] = spec_from_model(ctrl.nominal_model)
-    d["dt"] = float(getattr(ctrl, "dt", 0.001))
+    d["dt"] = float(ctrl.dt)
     if ctrl.config is not None:
         d["config"] = _weights_dict(ctrl.config)
     d["gains"] = ctrl.gains.as_dict()
@@ -518,7 +518,7 @@ def spec_from_pid(pid, *, name: str | None = None, description: str | None = Non
     if description:
         d["description"] = description
     d["form"] = pid.form
-    d["dt"] = float(getattr(pid, "dt", 0.001))
+    d["dt"] = float(pid.dt)
     d["gains"] = {"K_P": pid.K_P, "K_I": pid.K_I, "K_D": pid.K_D, "N": pid.N}
     d["b"], d["c"] = pid.b, pid.c
     if pid.aw_gain is not None:

@@ -121,7 +121,7 @@ def simulate_file(controller_path: Path, plant_path: Path, reference: str, outpu
     ctrl = load(controller_path, expect=("uie_lqg", "lqg", "pid"))
     plant = load_plant(plant_path)
     check_controller_units(controller_path, plant_path, plant)
-    dt = float(getattr(ctrl, "dt", 1e-3)) if dt is None else dt
+    dt = float(ctrl.dt) if dt is None else dt
     lti = isinstance(plant, StateSpaceModel)
     if lti and not allow_unstable:
         _refuse_unstable(ctrl, plant, controller_path, plant_path, dt=dt, mode=mode)

@@ -74,27 +74,6 @@ class SweepResult:
     plants_per_second: float
 
 
-def _saturated_fraction(job: SweepJob, plants, res, seed) -> np.ndarray:
-    got = getattr(res, "saturated_fraction", None)
-    if got is not None:
-        return np.asarray(got, dtype=float)
-    if job.u_limits is None:
-        return np.zeros(len(plants))
-    # simulate_batch without the compiled kernel does not count saturation: run each plant.
-    from ..simulation.engine import simulate
-
-    out = np.full(len(plants), np.nan)
-    lo, hi = job.u_limits
-    for j, p in enumerate(plants):
-        if not res.stable[j]:
-            continue
-        run = simulate(job.controller, p, job.t, job.r, disturbance=job.d, dt=job.dt,
-                       u_limits=job.u_limits, quantization=job.quantization,
-                       noise_std=job.noise_std, seed=seed)
-        out[j] = float(np.mean((run.u <= lo) | (run.u >= hi)))
-    return out
-
-
 def _simulate_groups(job: SweepJob, plants, ids):
     """simulate_batch over the chunk, in aligned noise groups when there is noise."""
     from ..simulation.engine import simulate_batch
@@ -116,9 +95,8 @@ def _simulate_groups(job: SweepJob, plants, ids):
             ss = np.random.SeedSequence([job.seed, 1, int(ids[grp[0]] // NOISE_GROUP)])
             seed = int(ss.generate_state(1)[0])
         res = simulate_batch(job.controller, sub, job.t, job.r, seed=seed, **kw)
-        for k in ("nrte", "rms_error", "max_error", "iae", "max_abs_u"):
+        for k in cols:
             cols[k][grp] = getattr(res, k)
-        cols["saturated_fraction"][grp] = _saturated_fraction(job, sub, res, seed)
         bounded[grp] = res.stable
     return cols, bounded
 
@@ -441,7 +419,7 @@ def sweep_file(controller_path, plant_path, output, *, seed: int, reference: str
     check_output_dir(out, "sweep output")
     ctrl, nominal = _load_pair(controller_path, plant_path)
     if dt is None:  # as `simulate`: the controller's sample time (1 ms for older specs)
-        dt = float(getattr(ctrl, "dt", 1e-3))
+        dt = float(ctrl.dt)
     plan, plan_info = _build_plan(plant_path, nominal, perturb=perturb, distribution=distribution,
                                   from_identification=from_identification,
                                   sigma_limit=sigma_limit, plants=plants, extra_lag=extra_lag,
