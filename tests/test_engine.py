@@ -10,6 +10,7 @@ from atbmw_tool.models import StateSpaceModel
 from atbmw_tool.simulation.engine import simulate, simulate_batch
 from atbmw_tool.simulation.metrics import nrte, rms
 from atbmw_tool.simulation.references import scenario
+from atbmw_tool.timegrid import resampled_onto
 
 from .conftest import PAPER
 
@@ -119,9 +120,11 @@ def test_continuous_mode_converges_to_discrete_as_dt_shrinks():
     t, r = scenario("case2", duration=10.0)
     errs = []
     for dt in (1e-3, 2.5e-4):
-        # same held reference in both, so only the controller's sampling differs
-        cont = simulate(ctrl, plant("N", "II"), t, r, mode="continuous", dt=dt)
-        disc = simulate(ctrl, plant("N", "II"), t, r, dt=dt)
+        # same reference in both, so only the controller's sampling differs; simulate refuses a
+        # grid of another step than dt, so the 1 ms reference is resampled here, explicitly
+        tt, rr = resampled_onto(t, r, dt)
+        cont = simulate(ctrl, plant("N", "II"), tt, rr, mode="continuous", dt=dt)
+        disc = simulate(ctrl, plant("N", "II"), tt, rr, dt=dt)
         errs.append(np.abs(disc.y - cont.y).max())
     assert errs[1] < 0.35 * errs[0]
     # the continuous loop with nonlinear elements (sub-stepped) agrees with its exact form

@@ -173,6 +173,18 @@ class BatchResult:
     saturated_fraction: np.ndarray
 
 
+def _sample_time(controller, dt) -> tuple[float, str]:
+    """``(dt, where it comes from)``: the given one, else the controller's (every controller
+    records the sample time it runs at)."""
+    if dt is not None:
+        return dt, "dt"
+    own = getattr(controller, "dt", None)
+    if own is None:
+        raise SimulationError(f"{type(controller).__name__} records no sample time", field="dt",
+                              hint="give dt=")
+    return float(own), "the controller's dt"
+
+
 def _run(controller, plant, r, d, noise, *, dt, opts, x0, check_every, offsets):
     """Build the kernel's arguments, run it, and return the log channels."""
     from . import kernel
@@ -229,7 +241,7 @@ def _raise_on_status(status, y, u, dt: float) -> None:
 # ------------------------------------------------------------------ main entry
 
 @_single_blas_thread
-def simulate(controller, plant, t, r, *, disturbance=None, dt: float = DEFAULT_DT,
+def simulate(controller, plant, t, r, *, disturbance=None, dt: float | None = None,
              u_limits: tuple[float, float] | None = None, quantization: float | None = None,
              noise_std: float = 0.0, seed: int | None = None, mode: str = "discrete",
              substeps: int = 10, x0=None, check_every: int = 1000) -> SimResult:
@@ -242,12 +254,14 @@ def simulate(controller, plant, t, r, *, disturbance=None, dt: float = DEFAULT_D
     plant : StateSpaceModel or PneumaticCylinder
         Continuous-time SISO LTI model (D = 0), or the nonlinear pneumatic cylinder.
     t, r : (N,) arrays
-        Reference samples; resampled linearly onto a grid of step ``dt`` from ``t[0]``.
+        Reference samples on a uniform grid of step ``dt`` (a grid of another step is
+        refused: resample it first, e.g. with ``np.interp``).
     disturbance : callable, (N,) array or None
         ``d(t)``: at the plant input (LTI, input units) or the load force (pneumatic, N).
         An :class:`~atbmw_tool.simulation.expressions.Expression` is evaluated with checks.
-    dt : float
-        Controller sample time in s.
+    dt : float, optional
+        Controller sample time in s; by default the controller's own ``dt`` (as ``atbmw
+        simulate``), so a 2 ms controller runs at 2 ms.
     u_limits : (lo, hi), optional
         Actuator saturation in input units.
     quantization : float, optional
@@ -296,8 +310,9 @@ def simulate(controller, plant, t, r, *, disturbance=None, dt: float = DEFAULT_D
         raise SimulationError(f"check_every must be a positive integer, got {check_every!r}",
                               field="check_every")
     x0 = _check_x0(x0, plant.n_states)
+    dt, dt_from = _sample_time(controller, dt)
+    t_grid, r_grid = _grid(t, r, dt, dt_from=dt_from)
     warn_if_unstable(controller, plant, dt=dt, mode=opts.mode)  # the library runs it anyway
-    t_grid, r_grid = _grid(t, r, dt)
     d = _disturbance(disturbance, t_grid, t)
     N = t_grid.size
     rng = np.random.default_rng(opts.seed)
@@ -316,7 +331,7 @@ def simulate(controller, plant, t, r, *, disturbance=None, dt: float = DEFAULT_D
 # ------------------------------------------------------------------ batch
 
 @_single_blas_thread
-def simulate_batch(controller, plants, t, r, *, disturbance=None, dt: float = DEFAULT_DT,
+def simulate_batch(controller, plants, t, r, *, disturbance=None, dt: float | None = None,
                    u_limits: tuple[float, float] | None = None, quantization: float | None = None,
                    noise_std: float = 0.0, seed: int | None = None, reference_output=None,
                    blowup_limit: float = 1e9, progress: Callable[[int, int], None] | None = None
@@ -334,8 +349,9 @@ def simulate_batch(controller, plants, t, r, *, disturbance=None, dt: float = DE
     plants : sequence of StateSpaceModel
         All with the same number of states and operating point (continuous, SISO, D = 0).
     t, r : (N,) arrays
+        On a uniform grid of step ``dt``.
     disturbance, dt, u_limits, quantization, noise_std, seed
-        As for :func:`simulate`.
+        As for :func:`simulate` (``dt``: the controller's by default).
     reference_output : (N,) array, optional
         ``y_I`` for alpha_II and NRTE; by default the run on the controller's nominal model
         (same options, no noise).
@@ -380,7 +396,8 @@ def simulate_batch(controller, plants, t, r, *, disturbance=None, dt: float = DE
     opts = check_simulation_options(u_limits=u_limits, quantization=quantization,
                                     noise_std=noise_std, seed=seed)
     plants = _check_batch_plants(controller, plants)
-    t_grid, r_grid = _grid(t, r, dt)
+    dt, dt_from = _sample_time(controller, dt)
+    t_grid, r_grid = _grid(t, r, dt, dt_from=dt_from)
     d = _disturbance(disturbance, t_grid, t)
     N = t_grid.size
     if reference_output is None:

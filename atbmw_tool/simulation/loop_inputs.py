@@ -12,7 +12,7 @@ import numpy as np
 
 from ..errors import SimulationError, SimulationFailure
 from ..models import LTISystem, StateSpaceModel, zoh
-from ..timegrid import check_run_length
+from ..timegrid import check_run_length, grid_step_mismatch
 
 __all__ = ["closed_loop_discrete", "plant_units"]
 
@@ -33,7 +33,9 @@ def _controller_lti(controller, dt: float | None) -> LTISystem:
     return k
 
 
-def _grid(t, r, dt):
+def _grid(t, r, dt, *, dt_from: str = "dt"):
+    """``(grid, r on it)``: ``t`` must be a uniform grid of step ``dt`` (``dt_from`` names where
+    that dt comes from, for the message); a grid that is not is refused, never resampled."""
     t = np.asarray(t, dtype=float).ravel()
     r = np.asarray(r, dtype=float).ravel()
     if t.size != r.size:
@@ -54,6 +56,11 @@ def _grid(t, r, dt):
     if not (np.isfinite(dt) and dt > 0):
         raise SimulationError(f"dt must be a positive sample time, got {dt}", field="dt")
     check_run_length(float(t[-1] - t[0]), dt, field="reference.t")
+    why = grid_step_mismatch(t, dt)
+    if why is not None:
+        raise SimulationError(f"{why}, {dt_from} is {dt:.6g} s", field="reference.t",
+                              hint=f"give t on a {dt:.6g} s grid (np.arange(t0, t1 + dt / 2, dt)), or "
+                                   "resample r onto it first")
     n = int(np.floor((t[-1] - t[0]) / dt + 1e-9)) + 1
     grid = t[0] + np.arange(n) * dt
     if t.size == n:

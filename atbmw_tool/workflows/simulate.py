@@ -65,7 +65,22 @@ def _reference(reference: str, *, actuator, duration, dt, unit=None):
                             hint="shorten --duration or extend the reference")
         keep = t <= t[0] + duration + 1e-9
         t, r = t[keep], r[keep]
-    return t, r, reference
+    return (*_on_run_grid(t, r, dt, reference), reference)
+
+
+def _on_run_grid(t, r, dt, source):
+    """A reference log sampled at another rate than the run is resampled, and says so."""
+    import warnings
+
+    from ..errors import AtbmwWarning
+    from ..timegrid import grid_step_mismatch, resampled_onto
+
+    why = grid_step_mismatch(t, dt)
+    if why is None:
+        return t, r
+    warnings.warn(f"{source}: {why}; the reference is resampled linearly onto the run's "
+                  f"{dt:.6g} s grid", AtbmwWarning, stacklevel=3)
+    return resampled_onto(t, r, dt)
 
 
 def _disturbance_arg(text: str | None, t_ref):
