@@ -9,6 +9,7 @@ from scipy.optimize import minimize_scalar
 
 from ..errors import DesignError
 from ..models import LTISystem, StateSpaceModel, evaluate_transfer
+from ..models import check_units as _check_units
 
 __all__ = ["closed_loop", "check_robustness", "RobustnessResult", "check_units", "mismatch_poles",
            "CANCEL_TOLERANCE"]
@@ -18,13 +19,14 @@ __all__ = ["closed_loop", "check_robustness", "RobustnessResult", "check_units",
 CANCEL_TOLERANCE = 1e-6
 
 
-def check_units(nominal: StateSpaceModel, plant: StateSpaceModel) -> None:
-    """Raise when the plant's input/output units differ from the nominal model's."""
-    for what, a, b in (("input", nominal.input, plant.input), ("output", nominal.output, plant.output)):
-        if a.unit != b.unit:
-            raise DesignError(
-                f"plant {what} unit '{b.unit}' differs from the controller's nominal model "
-                f"'{a.unit}'", field=f"{what}.unit", hint="convert the plant model to the same units")
+def check_units(nominal: StateSpaceModel, plant: StateSpaceModel, *, plant_name: str | None = None,
+                nominal_name: str = "the controller's nominal model") -> None:
+    """Raise when the plant's input/output units differ from the nominal model's.
+
+    :func:`atbmw_tool.models.check_units` (the one unit check) on two models.
+    """
+    _check_units(nominal, (plant.input.unit, plant.output.unit), error=DesignError,
+                 nominal_name=nominal_name, plant_name=plant_name)
 
 
 def closed_loop(controller, plant: StateSpaceModel) -> LTISystem:

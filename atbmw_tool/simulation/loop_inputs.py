@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import SimulationError, SimulationFailure
-from ..models import LTISystem, StateSpaceModel, zoh
+from ..models import LTISystem, StateSpaceModel, check_units, zoh
 from ..timegrid import check_run_length, grid_step_mismatch
 
 __all__ = ["closed_loop_discrete", "plant_units"]
@@ -126,20 +126,17 @@ def plant_units(plant) -> tuple[str, str]:
     return plant.input_unit, plant.output_unit
 
 
-def check_nominal_units(nominal, plant, *, error=SimulationError,
-                        hint: str = "convert the plant to the controller's units", source=None):
+def check_nominal_units(nominal, plant, *, error=SimulationError, plant_name: str | None = None,
+                        nominal_name: str = "the controller's nominal model",
+                        controller_name: str | None = None, source=None):
     """The plant's (input, output) units must be those of the controller's nominal model.
 
     ``nominal`` is a model or a model spec (anything with ``input.unit`` and ``output.unit``),
-    or None (nothing to check). The one unit check of simulate and of the simulate workflow.
+    or None (nothing to check). Simulate's side of :func:`atbmw_tool.models.check_units`, the
+    one unit check; ``plant_name`` is the file the hint names as the one to convert.
     """
-    if nominal is None:
-        return
-    for what, a, b in zip(("input", "output"), (nominal.input.unit, nominal.output.unit),
-                          plant_units(plant)):
-        if a != b:
-            raise error(f"plant {what} unit '{b}' differs from the controller's nominal model "
-                        f"'{a}'", source=source, field=f"{what}.unit", hint=hint)
+    check_units(nominal, plant_units(plant), error=error, nominal_name=nominal_name,
+                plant_name=plant_name, controller_name=controller_name, source=source)
 
 
 def _check_units(controller, plant):

@@ -151,7 +151,7 @@ def _load_robust(paths, nominal, model_path):
             continue
         plant = load(p, expect=("state_space",))
         try:
-            check_units(nominal, plant)
+            check_units(nominal, plant, plant_name=str(p), nominal_name=f"the model {model_path}")
         except AtbmwError as exc:
             raise exc.with_context(source=str(p)) from None
         name = Path(p).stem

@@ -278,7 +278,9 @@ def check_controller_units(controller_path, plant_path, plant) -> None:
 
     _, spec = load_spec(controller_path)
     check_nominal_units(getattr(spec, "nominal_model", None), plant, error=DataError,
-                        hint="convert the plant model to the same units", source=str(plant_path))
+                        plant_name=str(plant_path), controller_name=str(controller_path),
+                        nominal_name=f"the model {controller_path} was designed from",
+                        source=str(plant_path))
 
 
 def nrte_files(run_I: Path, run_II: Path) -> dict:
