@@ -249,8 +249,13 @@ def require_siso_continuous(model, what: str, *, error=DesignError, strictly_pro
     """Check ``model`` is a continuous-time SISO :class:`StateSpaceModel` for ``what``.
 
     ``what`` completes the messages ("the design", "tuning", "loop margins"); ``error`` is
-    the exception class to raise.
+    the exception class to raise. A python-control ``StateSpace`` or ``TransferFunction`` is
+    converted (:func:`as_model`, unitless) and returned.
     """
+    try:
+        model = as_model(model, field=field)
+    except DesignError as exc:
+        raise error(exc.message, field=exc.field, hint=exc.hint) from None
     if not isinstance(model, StateSpaceModel):
         raise error(f"{what} needs a state-space model, got {type(model).__name__}", field=field)
     if model.dt is not None:

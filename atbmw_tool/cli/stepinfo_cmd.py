@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Optional
 
 import typer
 
@@ -21,12 +21,19 @@ def stepinfo(
     threshold: Annotated[float, typer.Option(
         "--settling-threshold", help="Settling band as a fraction of the step.")] = 0.02,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON instead of a table.")] = False,
+    y_init: Annotated[Optional[float], typer.Option(
+        "--y-init", help="Initial output of a step at t[0] (a reference that starts at a non-zero "
+                         "constant); default y[0]. MATLAB's stepinfo(y, t) default is 0.")] = None,
 ):
-    """Step metrics (MATLAB stepinfo) for every step of the run's reference r."""
+    """Step metrics (MATLAB stepinfo) for every step of the run's reference r.
+
+    A reference that starts at a non-zero constant (a recorded step response) is a step at
+    t[0] from y[0], or from --y-init: MATLAB's stepinfo(y, t, y(end), y(1)).
+    """
     if not 0 < threshold < 1:
         raise typer.BadParameter("must be in (0, 1), e.g. 0.02 for 2 %",
                                  param_hint="--settling-threshold")
-    metrics, unit = wf_step.stepinfo_file(run, settling_threshold=threshold)
+    metrics, unit = wf_step.stepinfo_file(run, settling_threshold=threshold, y_init=y_init)
     if as_json:
         typer.echo(json.dumps({"unit": unit, "steps": [m.as_dict() for m in metrics]}, indent=2))
     else:

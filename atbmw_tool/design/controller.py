@@ -22,6 +22,7 @@ import numpy as np
 from ..errors import AtbmwWarning, DesignError, DesignFailure
 from ..linalg import as_matrix, controllability, is_hurwitz, observability, transmission_zeros
 from ..models import LTISystem, StateSpaceModel, require_siso_continuous, zoh
+from ..models import _poles_text, html_repr, short_repr
 from .config import DesignConfig
 from .kalman import kalman_gain
 from .lqi import feedforward_gain, lqi_gains
@@ -162,6 +163,25 @@ class UieLqgController:
         """``"uie_lqg"``, or ``"lqg"`` when ``K_d = 0``."""
         return "lqg" if not np.any(self.gains.K_d) else "uie_lqg"
 
+    __repr__ = short_repr
+    _repr_html_ = html_repr
+
+    def _summary(self) -> dict:
+        g, m = self.gains.as_dict(), self.nominal_model
+        num = lambda v: "[" + ", ".join(f"{x:.4g}" for x in v) + "]"  # noqa: E731
+        d = {"kind": "UIE-LQG controller" if self.kind == "uie_lqg" else "LQG controller",
+             "dt": f"{self.dt:g} s",
+             "model": (f"'{m.name}' " if m.name else "") + f"{m.n_states} states, "
+                      f"{m.input.unit} -> {m.output.unit}",
+             "gains": f"K_x {num(g['K_x'])}, K_w {g['K_w']:.4g}, K_r {g['K_r']:.4g}, "
+                      f"L {num(g['L'])}" + (f", K_d {g['K_d']:.4g}" if self.kind == "uie_lqg" else "")}
+        if self.kind == "uie_lqg":
+            d["filter"] = f"tau {self.filter.tau:g} s" if self.filter.tau is not None else \
+                f"{self.filter.A_f.shape[0]}-state G_f"
+        if self.checks is not None:
+            d["closed-loop poles"] = _poles_text(self.checks.closed_loop_poles)
+        return d
+
     def without_uie(self) -> "UieLqgController":
         """The same LQG with the UIE switched off (``K_d = 0``)."""
         return replace(self, gains=replace(self.gains, K_d=np.zeros((1, 1))), checks=None)
@@ -301,7 +321,7 @@ def design_uie_lqg(model: StateSpaceModel, config: DesignConfig | None = None) -
     >>> round(g["K_r"], 2), round(g["K_d"], 1), bool(ctrl.checks.nominal_stable)  # printed: 18.71, 52.12
     (18.71, 52.2, True)
     """
-    require_siso_continuous(model, "the design", strictly_proper=True)
+    model = require_siso_continuous(model, "the design", strictly_proper=True)
     config = config or DesignConfig()
     A, B, C = model.A, model.B, model.C
     n = model.n_states

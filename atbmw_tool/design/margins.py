@@ -122,8 +122,8 @@ class _Loop:
         return siso_response(self.A, self.B, self.C, self.D, 1j * np.asarray(w, dtype=float))
 
 
-def _check_plant(plant) -> None:
-    require_siso_continuous(plant, "computing loop margins", field="plant")
+def _check_plant(plant) -> StateSpaceModel:
+    return require_siso_continuous(plant, "computing loop margins", field="plant")
 
 
 def _build_loop(loop, plant) -> _Loop:
@@ -145,7 +145,7 @@ def _build_loop(loop, plant) -> _Loop:
                            tuple(f"x_{i + 1}" for i in range(A.shape[0])))
         return _Loop(A, B, C, D, closed)
 
-    _check_plant(plant)
+    plant = _check_plant(plant)
     if not hasattr(loop, "as_lti"):
         raise DesignError(f"cannot compute margins of a {type(loop).__name__}; need a controller "
                           "with as_lti() or a state-space open loop")

@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import DesignError
-from ..models import LTISystem
+from ..models import LTISystem, _poles_text, html_repr, short_repr
 from ..options import PidForm
 
 __all__ = ["PidController", "PID_FORMS", "checked_number"]
@@ -127,6 +127,20 @@ class PidController:
     @property
     def kind(self) -> str:
         return "pid"
+
+    __repr__ = short_repr
+    _repr_html_ = html_repr
+
+    def _summary(self) -> dict:
+        d = {"kind": f"{self.form.upper()} controller", "dt": f"{self.dt:g} s",
+             "gains": f"K_P {self.K_P:.4g}, K_I {self.K_I:.4g}, K_D {self.K_D:.4g}"
+                      + (f", N {self.N:.4g}" if self.has_derivative else "")}
+        if (self.b, self.c) != (1.0, 1.0):
+            d["setpoint weights"] = f"b {self.b:g}, c {self.c:g}"
+        poles = ([0.0] if self.has_integrator else []) + ([-self.N] if self.has_derivative else [])
+        d["poles"] = _poles_text(poles)
+        d["anti-windup"] = f"{self.anti_windup_gain:.4g} 1/s"
+        return d
 
     @property
     def has_integrator(self) -> bool:

@@ -150,7 +150,7 @@ _FORM_LABEL = {"pidf": "PIDF", "pid": "PID", "pi": "PI", "pd": "PD"}
 
 
 def _validate(model, phase_margin, wc, form, b, c, dt):
-    require_siso_continuous(model, "tuning")
+    model = require_siso_continuous(model, "tuning")
     dt = checked_number("dt", dt)
     if dt <= 0:
         raise DesignError(f"dt must be a positive sample time (s), got {dt:g}", field="dt")
@@ -274,6 +274,7 @@ def tune_pid(model: StateSpaceModel, phase_margin: float = 60.0, wc: float | Non
     >>> round(res.controller.K_P, 3), round(res.controller.K_I, 3), round(res.phase_margin, 6)
     (1.137, 0.454, 60.0)
     """
+    model = require_siso_continuous(model, "tuning")
     pm, wc_req, b, c = _validate(model, phase_margin, wc, form, b, c, dt)
     label = _FORM_LABEL[form]
     limit = None if wc_req is not None else crossover_limit(model, dt)

@@ -44,7 +44,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..errors import DesignError, DesignFailure
-from ..models import StateSpaceModel, require_siso_continuous
+from ..models import StateSpaceModel, as_model, require_siso_continuous
 from .controller import design_uie_lqg
 from .loop_batch import PlantBatch, loop_figures
 from .target_search import search_pid, search_uie, uie_config
@@ -310,10 +310,10 @@ def design_to_targets(model: StateSpaceModel, targets: DesignTargets, *, kind: s
     >>> r.success, abs(r.achieved["nominal"]["bandwidth"] / 10.0 - 1) < 0.1
     (True, True)
     """
-    require_siso_continuous(model, "the design", strictly_proper=True)
+    model = require_siso_continuous(model, "the design", strictly_proper=True)
     if kind not in KINDS:
         raise DesignError(f"must be one of {', '.join(KINDS)}, got {kind!r}", field="kind")
-    robust_to = dict(robust_to or {})
+    robust_to = {k: as_model(v) for k, v in (robust_to or {}).items()}
     samples = list(samples or [])
     names = ["nominal"] + list(robust_to) + [f"identified[{i}]" for i in range(len(samples))]
     plants = [model] + list(robust_to.values()) + samples

@@ -34,7 +34,7 @@ import numpy as np
 
 from ..errors import SimulationError, SimulationFailure
 from ..options import check_simulation_options
-from ..models import zoh
+from ..models import as_model, html_repr, short_repr, zoh
 from .loop_inputs import (_check_plant, _check_units, _check_x0, _controller_arrays, _controller_lti,
                           _disturbance, _exact_continuous, _grid, _is_lti, _offsets, _plant_arrays,
                           _xhat_cols, closed_loop_discrete, plant_units)
@@ -137,6 +137,80 @@ class SimResult:
     @property
     def error(self) -> np.ndarray:
         return self.y - self.r
+
+    __repr__ = short_repr
+    _repr_html_ = html_repr
+
+    def _summary(self) -> dict:
+        info, n = self.info, self.t.size
+        dt = info.get("dt", float(self.t[1] - self.t[0]) if n > 1 else float("nan"))
+        yu, uu = info.get("output_unit", ""), info.get("input_unit", "")
+        e = self.error
+        d = {"kind": "simulation", "samples": f"{n} ({float(self.t[-1] - self.t[0]):g} s)",
+             "dt": f"{dt:g} s", "mode": str(info.get("mode", "discrete")),
+             "RMS error": f"{rms(e):.4g} {yu}".strip(),
+             "max |u|": f"{float(np.abs(self.u).max()):.4g} {uu}".strip()}
+        lim = info.get("u_limits")
+        d["limits"] = "none" if lim is None else f"u in [{lim[0]:g}, {lim[1]:g}] {uu}".strip()
+        if info.get("quantization"):
+            d["quantization"] = f"{info['quantization']:g} {yu}".strip()
+        if info.get("noise_std"):
+            d["noise"] = f"std {info['noise_std']:g} {yu}, seed {info.get('seed')}"
+        return d
+
+    def stepinfo(self, *, settling_threshold: float = 0.02, y_init: float | None = None):
+        """Step metrics (MATLAB ``stepinfo``) of every step of the run's reference.
+
+        Parameters
+        ----------
+        settling_threshold : float
+            Settling band as a fraction of each step (0.02 = 2 %).
+        y_init : float, optional
+            Initial value of a step at ``t[0]`` (a reference that starts at a non-zero
+            constant); ``y[0]`` by default. See :func:`atbmw_tool.simulation.step_metrics.stepinfo`.
+
+        Returns
+        -------
+        list of StepMetrics
+        """
+        from .step_metrics import stepinfo
+
+        return stepinfo(self.t, self.y, self.r, settling_threshold=settling_threshold, y_init=y_init)
+
+    def plot(self, path=None):
+        """Tracking (y, r) and control effort (u, with the saturation limits) against time.
+
+        Parameters
+        ----------
+        path : str or Path, optional
+            Also write the figure there (PNG, SVG or PDF, by extension).
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            Made without pyplot (no window); Jupyter shows it inline.
+        """
+        from matplotlib.figure import Figure
+
+        yu, uu = self.info.get("output_unit", ""), self.info.get("input_unit", "")
+        fig = Figure(figsize=(7.0, 4.8), layout="constrained")
+        ax_y, ax_u = fig.subplots(2, 1, sharex=True)
+        ax_y.plot(self.t, self.r, "--", color="0.4", label="r")
+        ax_y.plot(self.t, self.y, color="C0", label="y")
+        ax_y.set_ylabel(f"output [{yu}]" if yu else "output")
+        ax_u.plot(self.t, self.u, color="C1", label="u")
+        lim = self.info.get("u_limits")
+        if lim is not None:
+            for v in lim:
+                ax_u.axhline(v, color="C3", lw=0.8, ls=":")
+        ax_u.set_ylabel(f"input [{uu}]" if uu else "input")
+        ax_u.set_xlabel("t [s]")
+        for ax in (ax_y, ax_u):
+            ax.grid(True, alpha=0.3)
+            ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
+        if path is not None:
+            fig.savefig(path)
+        return fig
 
 
 @dataclass(frozen=True, eq=False)
@@ -304,7 +378,7 @@ def simulate(controller, plant, t, r, *, disturbance=None, dt: float | None = No
     """
     opts = check_simulation_options(mode=mode, u_limits=u_limits, quantization=quantization,
                                     noise_std=noise_std, substeps=substeps, seed=seed)
-    _check_plant(plant)
+    plant = _check_plant(plant)
     _check_units(controller, plant)
     if isinstance(check_every, bool) or int(check_every) != check_every or check_every < 1:
         raise SimulationError(f"check_every must be a positive integer, got {check_every!r}",
@@ -317,8 +391,10 @@ def simulate(controller, plant, t, r, *, disturbance=None, dt: float | None = No
     N = t_grid.size
     rng = np.random.default_rng(opts.seed)
     noise = rng.standard_normal(N) * opts.noise_std if opts.noise_std > 0 else np.zeros(N)
+    u_unit, y_unit = plant_units(plant)
     info = {"dt": dt, "mode": opts.mode, "u_limits": opts.u_limits, "quantization": opts.quantization,
-            "noise_std": opts.noise_std, "seed": opts.seed, "substeps": substeps}
+            "noise_std": opts.noise_std, "seed": opts.seed, "substeps": substeps,
+            "input_unit": u_unit, "output_unit": y_unit}
     linear = _is_lti(plant) and opts.u_limits is None and opts.quantization is None
     with np.errstate(over="ignore", invalid="ignore"):  # blow-ups are detected and reported
         y, y_meas, u, u_c, de, x_hat, xp = _run(controller, plant, r_grid, d, noise, dt=dt,
@@ -433,6 +509,7 @@ def _check_batch_plants(controller, plants) -> list:
     plants = list(plants)
     if not plants:
         raise SimulationError("simulate_batch needs at least one plant")
+    plants = [as_model(p) for p in plants]
     for p in plants:
         if not _is_lti(p):
             raise SimulationError("simulate_batch takes LTI plants (StateSpaceModel)")

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import SimulationError, SimulationFailure
-from ..models import LTISystem, StateSpaceModel, check_units, zoh
+from ..models import LTISystem, StateSpaceModel, as_model, check_units, zoh
 from ..timegrid import check_run_length, grid_step_mismatch
 
 __all__ = ["closed_loop_discrete", "plant_units"]
@@ -99,6 +99,8 @@ def _is_lti(plant) -> bool:
 
 
 def _check_plant(plant):
+    """The plant, checked: a python-control system is converted (:func:`~atbmw_tool.models.as_model`)."""
+    plant = as_model(plant, field="plant")
     if _is_lti(plant):
         if plant.dt is not None:
             raise SimulationError("the plant must be a continuous-time model", field="domain")
@@ -108,6 +110,7 @@ def _check_plant(plant):
             raise SimulationError("the plant must be strictly proper (D = 0)", field="D")
     elif not all(hasattr(plant, a) for a in ("step", "output", "initial_state")):
         raise SimulationError(f"{type(plant).__name__} is not a plant")
+    return plant
 
 
 def _offsets(controller, plant) -> tuple[float, float, float, float]:

@@ -12,6 +12,14 @@ the jump (time 0) to the next step (or the end of the run). On that segment, wit
   (reported as the output value) and the time it first occurs;
 * steady-state error: ``r_after - y_final``.
 
+A reference that starts at a non-zero constant (a recorded step response: r = 1 from the
+first sample) is a step at ``t[0]`` from ``y_init = y[0]``, or from the ``y_init`` given, when
+that jump from ``y_init`` to ``r[0]`` counts as a step (1 % as above; an output that starts on
+the reference has nothing to measure):
+MATLAB's ``stepinfo(y, t, y(end), y(1))``. MATLAB's own default, ``stepinfo(y, t)``, takes
+``y_init = 0``, which reads an output that starts away from 0 as part of the step; give
+``y_init=0`` (``--y-init 0``) for that reading. Its ``r_before`` is reported as ``y_init``.
+
 The metrics are python-control's :func:`control.step_info` on the segment shifted
 to start at 0 (which is MATLAB's definition), with the crossing and settling
 instants refined by linear interpolation between samples, so they do not depend on
@@ -159,8 +167,20 @@ def _segment_metrics(t, y, y_init, *, threshold, rise_limits):
                 peak=y_init + s * float(info["Peak"]), peak_time=float(info["PeakTime"]))
 
 
+def _initial_step(r, steps, y0: float) -> bool:
+    """Whether the run starts with a step at t[0]: r constant up to its first jump, and the
+    jump from ``y0`` to it larger than :data:`STEP_JUMP_FRACTION` of r's scale (as any step)."""
+    first = int(steps[0]) if steps.size else r.size - 1
+    if first < 2:
+        return False
+    if not np.all(np.abs(r[:first + 1] - r[0]) <= 1e-9 * max(1.0, abs(r[0]))):
+        return False
+    scale = max(float(r.max() - r.min()), abs(float(r[0])))
+    return abs(float(r[0]) - y0) > STEP_JUMP_FRACTION * scale
+
+
 def stepinfo(t, y, r, *, settling_threshold: float = 0.02,
-             rise_limits: tuple[float, float] = (0.1, 0.9),
+             rise_limits: tuple[float, float] = (0.1, 0.9), y_init: float | None = None,
              source: str | None = None) -> list[StepMetrics]:
     """Step metrics for each step of the reference ``r`` in a run.
 
@@ -176,6 +196,9 @@ def stepinfo(t, y, r, *, settling_threshold: float = 0.02,
         Settling band as a fraction of the step in ``y`` (MATLAB's 2 % by default).
     rise_limits : (2,) tuple of float
         Rise-time levels as fractions of the step (10 % to 90 %).
+    y_init : float, optional
+        Initial output of the step at ``t[0]`` that a reference starting at a non-zero
+        constant makes (default ``y[0]``; MATLAB's default is 0, see the module notes).
     source : str, optional
         File the run came from, for the error message.
 
@@ -198,6 +221,13 @@ def stepinfo(t, y, r, *, settling_threshold: float = 0.02,
     >>> m = stepinfo(t, y, r)[0]
     >>> round(m.rise_time, 3), round(m.settling_time, 3), m.overshoot
     (0.22, 0.391, 0.0)
+
+    A recorded step response, r = 2 from the first sample, is a step at t[0] from y[0]:
+
+    >>> y0 = 2.0 * (1 - np.exp(-t / 0.1))
+    >>> m = stepinfo(t, y0, np.full(t.size, 2.0))[0]
+    >>> m.step_time, round(m.rise_time, 3), m.r_before
+    (0.0, 0.22, 0.0)
     """
     t, y, r = (np.asarray(a, dtype=float).ravel() for a in (t, y, r))
     if not (t.shape == y.shape == r.shape) or t.size < 3:
@@ -211,23 +241,36 @@ def stepinfo(t, y, r, *, settling_threshold: float = 0.02,
     if not (0 < settling_threshold < 1) or not (0 <= rise_limits[0] < rise_limits[1] <= 1):
         raise DataError("settling threshold must be in (0, 1) and rise limits 0 <= lo < hi <= 1",
                         source=source, field="settling_threshold")
+    if y_init is not None and not (isinstance(y_init, (int, float)) and np.isfinite(y_init)):
+        raise DataError(f"y_init must be a finite number, got {y_init!r}", source=source,
+                        field="y_init")
     steps = find_steps(r)
-    if steps.size == 0:
+    initial = _initial_step(r, steps, float(y[0]) if y_init is None else float(y_init))
+    if steps.size == 0 and not initial:
         raise DataError(f"the reference has no step (no jump within one sample larger than "
-                        f"{100 * STEP_JUMP_FRACTION:g} % of its range)", source=source, field="r",
+                        f"{100 * STEP_JUMP_FRACTION:g} % of its range, and it does not start at "
+                        "a non-zero constant)", source=source, field="r",
                         hint="stepinfo needs a step reference; use tracking metrics (NRTE, RMS) "
                              "for smooth ones such as high-lift")
-    ends = np.concatenate([steps[1:] + 1, [t.size]])
+    if y_init is not None and not initial:
+        raise DataError(f"y_init = {y_init:g} makes no step at t[0]: the reference does not start "
+                        "at a constant, or starts at y_init", source=source, field="y_init",
+                        hint="drop y_init: each later step starts from the output before it")
+    # (first response sample, y_init, r before, r after); each response ends at the next step
+    starts = [(int(k) + 1, float(y[k]), float(r[k]), float(r[k + 1])) for k in steps]
+    if initial:
+        y0 = float(y[0]) if y_init is None else float(y_init)
+        starts.insert(0, (0, y0, y0, float(r[0])))
+    ends = [a for a, *_ in starts[1:]] + [t.size]
     out = []
-    for k, end in zip(steps, ends):
-        if end - k < 3:
+    for (a, y0, r_before, r_after), end in zip(starts, ends):
+        if end - a < 2:
             continue  # a step on the last samples has no response to measure
-        seg = slice(int(k) + 1, int(end))
-        m = _segment_metrics(t[seg] - t[k + 1], y[seg], float(y[k]), threshold=settling_threshold,
+        seg = slice(a, end)
+        m = _segment_metrics(t[seg] - t[a], y[seg], y0, threshold=settling_threshold,
                              rise_limits=rise_limits)
         y_final = float(y[end - 1])
-        out.append(StepMetrics(step_time=float(t[k + 1]), r_before=float(r[k]),
-                               r_after=float(r[k + 1]),
+        out.append(StepMetrics(step_time=float(t[a]), r_before=r_before, r_after=r_after,
                                steady_state_value=y_final,
                                steady_state_error=float(r[end - 1]) - y_final, **m))
     return out

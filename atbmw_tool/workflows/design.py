@@ -63,14 +63,11 @@ def check_file(controller_path: Path, plant_path: Path, *, min_phase_margin: flo
 
     from ..design.loop_check import CheckGates, check_loop
     from ..errors import AtbmwWarning
-    from .simulate import check_controller_units
 
     gates = CheckGates(min_phase_margin=min_phase_margin, min_gain_margin=min_gain_margin,
                        max_sensitivity=max_sensitivity, min_delay_margin=min_delay_margin)
 
-    ctrl = load(controller_path, expect=("uie_lqg", "lqg", "pid"))
-    plant = load(plant_path, expect=("state_space",))
-    check_controller_units(controller_path, plant_path, plant)
+    ctrl, plant = _controller_and_plant(controller_path, plant_path)
     try:
         res = check_loop(ctrl, plant, gates=gates)
     except AtbmwError as exc:
@@ -78,6 +75,30 @@ def check_file(controller_path: Path, plant_path: Path, *, min_phase_margin: flo
     for w in res.warnings:
         warnings.warn(w, AtbmwWarning, stacklevel=2)
     return res
+
+
+def _controller_and_plant(controller, plant):
+    """The controller and the plant of a check, each a spec file or an object (the API's),
+    with their units checked (a python-control plant is converted, unitless)."""
+    from ..models import as_model
+    from ..simulation.loop_inputs import check_nominal_units
+    from .simulate import check_controller_units
+
+    ctrl = load(controller, expect=("uie_lqg", "lqg", "pid")) if isinstance(controller, (str, Path)) \
+        else controller
+    if isinstance(plant, (str, Path)):
+        model = load(plant, expect=("state_space",))
+    else:
+        model = as_model(plant, field="plant")
+    if isinstance(controller, (str, Path)) and isinstance(plant, (str, Path)):
+        check_controller_units(controller, plant, model)
+    else:
+        from ..errors import DataError
+
+        check_nominal_units(getattr(ctrl, "nominal_model", None), model, error=DataError,
+                            plant_name=str(plant) if isinstance(plant, (str, Path)) else None,
+                            source=str(plant) if isinstance(plant, (str, Path)) else None)
+    return ctrl, model
 
 
 def write_schemas(output: Path) -> list[Path]:

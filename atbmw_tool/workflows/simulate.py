@@ -283,28 +283,57 @@ def check_controller_units(controller_path, plant_path, plant) -> None:
                         source=str(plant_path))
 
 
-def nrte_files(run_I: Path, run_II: Path) -> dict:
-    """alpha_I, alpha_II, NRTE and error norms from two simulation logs."""
+def _run_signals(run):
+    """``(t, y, r, unit of y, source)`` of a run: a log file or a :class:`SimResult`."""
+    if isinstance(run, (str, Path)):
+        from ..io.logs import read_log
+
+        lg = read_log(run)
+        return lg.time_seconds("t")[0], lg.column("y"), lg.column("r"), lg.unit("y"), str(run)
+    if all(hasattr(run, a) for a in ("t", "y", "r")):
+        unit = (getattr(run, "info", None) or {}).get("output_unit")
+        return run.t, run.y, run.r, unit, "(in-memory run)"
+    raise DataError(f"a run is a log file or a SimResult, got {type(run).__name__}", field="run")
+
+
+def nrte_files(run_I, run_II) -> dict:
+    """alpha_I, alpha_II, NRTE and error norms from two runs (log files or SimResults)."""
     import numpy as np
 
-    from ..io.logs import read_log
     from ..simulation.metrics import alpha_I, alpha_II, nrte, tracking_metrics
 
-    a, b = read_log(run_I), read_log(run_II)
-    ta, tb = a.time_seconds("t")[0], b.time_seconds("t")[0]
+    ta, ya, ra, ua, _ = _run_signals(run_I)
+    tb, yb, rb, ub, src = _run_signals(run_II)
     if ta.size != tb.size or not np.allclose(ta, tb, rtol=0, atol=1e-9):
-        raise DataError("the two runs are not on the same time grid", source=str(run_II), field="t",
+        raise DataError("the two runs are not on the same time grid", source=src, field="t",
                         hint="simulate both with the same reference, duration and dt")
-    ra, rb = a.column("r"), b.column("r")
     if not np.allclose(ra, rb, rtol=0, atol=1e-12):
-        raise DataError("the two runs track different references", source=str(run_II), field="r")
-    ya, yb = a.column("y"), b.column("y")
-    if a.unit("y") and b.unit("y") and a.unit("y") != b.unit("y"):
-        raise DataError(f"output units differ: '{a.unit('y')}' and '{b.unit('y')}'",
-                        source=str(run_II), field="y")
+        raise DataError("the two runs track different references", source=src, field="r")
+    if ua and ub and ua != ub:
+        raise DataError(f"output units differ: '{ua}' and '{ub}'", source=src, field="y")
     return {"alpha_I": alpha_I(ya, ra), "alpha_II": alpha_II(yb, ya), "nrte_percent": nrte(ya, yb, ra),
             "run_I": tracking_metrics(ta, ya, ra), "run_II": tracking_metrics(tb, yb, rb),
-            "unit": a.unit("y") or "?"}
+            "unit": ua or "?"}
+
+
+def linearize_plant(plant, *, position_mm: float | None = None, u0: float = 0.0,
+                    force0: float = 0.0, source: str | None = None):
+    """``(model, description)``: a nonlinear plant linearized at an operating point.
+
+    The one implementation behind ``atbmw linearize`` and :func:`atbmw_tool.api.linearize`.
+    """
+    try:
+        x0 = plant.initial_state(position_mm)
+        model = plant.linearize(x0, u0, force0)
+    except AtbmwError as exc:
+        raise exc.with_context(source=source) from None
+    from ..simulation.pneumatic import LINEAR_STATE_UNITS
+
+    pos = plant.rest_position_mm if position_mm is None else position_mm
+    desc = (f"Linearization of {source or 'the plant'} at x = {pos:g} mm, v = 0, p_a = p_b = "
+            f"{plant.params.null_pressure:g} Pa, u = {u0:g} V, F_L = {force0:g} N. "
+            f"States: {', '.join(f'{n} [{u}]' for n, u in zip(plant.state_names, LINEAR_STATE_UNITS))}.")
+    return model, desc
 
 
 def linearize_file(plant_path: Path, output: Path, *, position_mm: float | None = None,
@@ -312,18 +341,8 @@ def linearize_file(plant_path: Path, output: Path, *, position_mm: float | None 
     """Linearize a nonlinear plant spec at an operating point into a model spec."""
     check_output_path(output)
     plant = load(plant_path, expect=("pneumatic_cylinder",))
-    try:
-        x0 = plant.initial_state(position_mm)
-        model = plant.linearize(x0, u0, force0)
-    except AtbmwError as exc:
-        raise exc.with_context(source=str(plant_path)) from None
-    from ..simulation.pneumatic import LINEAR_STATE_UNITS
-
-    pos = plant.rest_position_mm if position_mm is None else position_mm
-    desc = (f"Linearization of {plant_path} at x = {pos:g} mm, v = 0, p_a = p_b = "
-            f"{plant.params.null_pressure:g} Pa, u = {u0:g} V, F_L = {force0:g} N. "
-            f"States: {', '.join(f'{n} [{u}]' for n, u in zip(plant.state_names, LINEAR_STATE_UNITS))}.")
+    model, desc = linearize_plant(plant, position_mm=position_mm, u0=u0, force0=force0,
+                                  source=str(plant_path))
     save(model.replace(name=f"{Path(plant_path).stem}_linearized"), output, description=desc,
          prov=provenance([plant_path], command))
     return model
-

@@ -8,7 +8,7 @@ __all__ = ["stepinfo_file", "format_stepinfo"]
 
 
 def stepinfo_file(run_path: Path, *, settling_threshold: float = 0.02, y_column: str = "y",
-                  r_column: str = "r"):
+                  r_column: str = "r", y_init: float | None = None):
     """Step metrics of every step of ``r`` in a run log (Parquet or CSV with t, r, y).
 
     Parameters
@@ -19,6 +19,9 @@ def stepinfo_file(run_path: Path, *, settling_threshold: float = 0.02, y_column:
         Settling band as a fraction of each step (0.02 = 2 %).
     y_column, r_column : str
         Column names of the output and the reference.
+    y_init : float, optional
+        Initial output of a step at ``t[0]`` (a reference that starts at a non-zero
+        constant); ``y[0]`` by default.
 
     Returns
     -------
@@ -43,8 +46,8 @@ def stepinfo_file(run_path: Path, *, settling_threshold: float = 0.02, y_column:
 
     log = read_log(run_path)
     t, y, r = log.column("t"), log.column(y_column), log.column(r_column)
-    return (stepinfo(t, y, r, settling_threshold=settling_threshold, source=str(run_path)),
-            log.unit(y_column))
+    return (stepinfo(t, y, r, settling_threshold=settling_threshold, y_init=y_init,
+                     source=str(run_path)), log.unit(y_column))
 
 
 def format_stepinfo(metrics, unit: str | None = None) -> str:
