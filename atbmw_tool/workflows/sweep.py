@@ -60,6 +60,8 @@ class SweepJob:
     runs_dir: str
     n: int = 0
     meta: dict = field(default_factory=dict)
+    #: The controller's nominal model P_n (a PID's comes from its spec), for the small-gain gap.
+    nominal_model: object = None
 
 
 @dataclass(frozen=True)
@@ -163,7 +165,7 @@ def _aligned_margins(job: SweepJob, plants, start: int, stop: int) -> dict:
     every = list(before) + list(plants) + list(after)
     out = {k: np.empty(len(every)) for k in ("phase_margin", "gain_margin_db", "small_gain_margin")}
     for a in range(0, len(every), MARGIN_GROUP):
-        m = batch_margins(job.controller, job.controller.nominal_model, every[a:a + MARGIN_GROUP])
+        m = batch_margins(job.controller, job.nominal_model, every[a:a + MARGIN_GROUP])
         for k in out:
             out[k][a:a + MARGIN_GROUP] = getattr(m, k)
     keep = slice(start - g0, start - g0 + len(plants))
@@ -355,8 +357,13 @@ def _clean_temporaries(runs: Path) -> None:
 
 
 def _load_pair(controller_path, plant_path):
-    """The controller (with a nominal model, for NRTE) and the LTI nominal plant."""
-    from ..io.convert import load
+    """The controller, the LTI nominal plant and the controller's nominal model (for NRTE).
+
+    A UIE-LQG carries its nominal model; a PID spec records it (``tune-pid`` and
+    ``design --kind pid`` write ``nominal_model:``) and, without one, the nominal run is on
+    the ``--plant`` model, as the warning says.
+    """
+    from ..io.convert import load, load_spec, model_from_spec
     from ..models import require_siso_continuous
     from .simulate import check_controller_units
 
@@ -367,10 +374,16 @@ def _load_pair(controller_path, plant_path):
     except DataError as exc:
         raise exc.with_context(source=str(plant_path)) from None
     check_controller_units(controller_path, plant_path, nominal)
-    if getattr(ctrl, "nominal_model", None) is None:
-        raise DataError("the controller records no nominal model, so there is no nominal run for "
-                        "NRTE", source=str(controller_path), field="nominal_model")
-    return ctrl, nominal
+    own = getattr(ctrl, "nominal_model", None)
+    if own is None:
+        recorded = getattr(load_spec(controller_path)[1], "nominal_model", None)
+        own = model_from_spec(recorded) if recorded is not None else None
+    if own is None:
+        warnings.warn(f"{controller_path} records no nominal model: the nominal run (NRTE's "
+                      f"reference) and the small-gain gap use the --plant model {plant_path}",
+                      AtbmwWarning, stacklevel=3)
+        own = nominal
+    return ctrl, nominal, own
 
 
 def _sweep_key(controller_path, plant_path, plan_info, nom_run, opts, *, perturb, distribution,
@@ -417,7 +430,7 @@ def sweep_file(controller_path, plant_path, output, *, seed: int, reference: str
     spec_list = [parse_spec(s) for s in specs or ()]
     out = Path(output)
     check_output_dir(out, "sweep output")
-    ctrl, nominal = _load_pair(controller_path, plant_path)
+    ctrl, nominal, ctrl_nominal = _load_pair(controller_path, plant_path)
     if dt is None:  # as `simulate`: the controller's sample time (1 ms for older specs)
         dt = float(ctrl.dt)
     plan, plan_info = _build_plan(plant_path, nominal, perturb=perturb, distribution=distribution,
@@ -428,7 +441,7 @@ def sweep_file(controller_path, plant_path, output, *, seed: int, reference: str
     t, r, _ = _reference(reference, actuator=actuator, duration=duration, dt=dt,
                          unit=nominal.output.unit)
     dist, _ = _disturbance_arg(disturbance, t)
-    nom_run = simulate(ctrl, ctrl.nominal_model, t, r, disturbance=dist, dt=dt,
+    nom_run = simulate(ctrl, ctrl_nominal, t, r, disturbance=dist, dt=dt,
                        u_limits=opts.u_limits, quantization=opts.quantization)
     alpha_I = float(np.sqrt(np.mean((nom_run.y - nom_run.r) ** 2)))
     if not (np.isfinite(alpha_I) and alpha_I > 0):
@@ -446,7 +459,8 @@ def sweep_file(controller_path, plant_path, output, *, seed: int, reference: str
     job = SweepJob(controller=ctrl, plan=plan, t=nom_run.t, r=nom_run.r, d=nom_run.d,
                    y_nominal=nom_run.y, dt=float(dt), u_limits=opts.u_limits,
                    quantization=opts.quantization, noise_std=opts.noise_std, seed=opts.seed,
-                   margins=bool(margins), runs_dir=str((out / "runs").resolve()), n=n, meta=meta)
+                   margins=bool(margins), runs_dir=str((out / "runs").resolve()), n=n, meta=meta,
+                   nominal_model=ctrl_nominal)
     t0 = time.perf_counter()
     with dask_client(workers=workers, scheduler=scheduler) as client:
         runs = out / "runs"
