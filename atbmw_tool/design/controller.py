@@ -339,7 +339,8 @@ def design_uie_lqg(model: StateSpaceModel, config: DesignConfig | None = None) -
         if cond > NEAR_SINGULAR_COND:
             import warnings
 
-            warnings.warn(f"the model is nearly un{what}: condition number {cond:.3g} (above "
+            label = f"the model '{model.name}'" if model.name else "the model"
+            warnings.warn(f"{label} is nearly un{what}: condition number {cond:.3g} (above "
                           f"{NEAR_SINGULAR_COND:.0e}); the gains may be large and fragile",
                           AtbmwWarning, stacklevel=2)
     zeros = transmission_zeros(A, B, C, model.D)

@@ -24,6 +24,11 @@ def _check_dt(dt: float) -> None:
         raise DesignError(f"the sample time must be in (0, 10] s, got {dt}", field="--dt")
 
 
+def named_after_file(model, path):
+    """The model, named after its file when its spec gives no name (warnings name it)."""
+    return model if model.name else model.replace(name=Path(path).stem)
+
+
 def design_file(model_path: Path, output: Path, config_path: Path | None = None, *,
                 kind: str = "uie-lqg", command: str | None = None, dt: float = 0.001):
     """Design a controller from a model spec (and optional design config) into ``output``.
@@ -33,7 +38,7 @@ def design_file(model_path: Path, output: Path, config_path: Path | None = None,
     """
     check_output_path(output)
     _check_dt(dt)
-    nominal = load(model_path, expect=("state_space",))
+    nominal = named_after_file(load(model_path, expect=("state_space",)), model_path)
     cfg = load(config_path, expect=("design_config",)) if config_path else None
     try:
         ctrl = design_uie_lqg(nominal, cfg)

@@ -263,9 +263,10 @@ def design_targets_file(model_path: Path, output: Path, targets, *, kind: str = 
     """
     from ..design.targets import design_to_targets
     from ..errors import AtbmwError
+    from .design import named_after_file
 
     check_output_path(output)
-    nominal = load(model_path, expect=("state_space",))
+    nominal = named_after_file(load(model_path, expect=("state_space",)), model_path)
     plants, samples = _load_robust(robust_to, nominal, model_path)
     try:
         res = design_to_targets(nominal, targets, kind=kind, robust_to=plants, samples=samples)
