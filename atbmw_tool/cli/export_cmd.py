@@ -58,7 +58,8 @@ def replay(
         "--y-column", help="Measured output column (default: y_meas, else y).")] = None,
     tolerance: Annotated[Optional[float], typer.Option(
         "--tolerance", help="Largest accepted max |u_replay - u_log| (input units; default "
-                            "1e-9 x max(1, max |u_log|)).")] = None,
+                            "1e-9 x max(1, max |u_log|), 5e-3 x max(1, max |u_log|) when the log "
+                            "records float precision).")] = None,
     u_limits: Annotated[Optional[tuple[float, float]], typer.Option(
         "--u-limits", help="Saturation LO HI (default: the log's recorded one).")] = None,
 ):
@@ -76,4 +77,4 @@ def replay(
         raise CheckFailed(f"max |u_replay - u_log| = {rep.max_deviation:.6g} at t = "
                           f"{rep.t_max_deviation:.6g} s exceeds the tolerance {rep.tolerance:.3g}",
                           source=str(log), field="u",
-                          hint="the log was not produced by this controller, or with other limits")
+                          hint=rep.likely_cause)

@@ -31,6 +31,10 @@ PRECISIONS = ("double", "float")
 CONTROLLER_KINDS = ("uie_lqg", "lqg", "pid")
 #: Largest relative difference between a log's sample time and the controller's dt.
 DT_MATCH_TOL = 1e-6
+#: Default replay tolerance, times max(1, max |u_log|), by the arithmetic the log records:
+#: double replays a simulate log exactly (0); float C code is held to export --check's limit
+#: (it reaches 1.5e-3 x max|u| for a UIE-LQG replayed open loop, tests/test_export.py).
+REPLAY_TOLERANCE = {"double": 1e-9, "float": 5e-3}
 
 
 @dataclass(frozen=True, eq=False)
@@ -76,6 +80,11 @@ class ReplayReport:
     u_limits_source : str
         ``"--u-limits"``, ``"log metadata"`` or ``"none"``.
     output : Path or None
+    precision : str
+        The arithmetic the log records (``"float"`` or ``"double"``), which sets the
+        default tolerance.
+    likely_cause : str or None
+        When the replay fails: what most likely explains the deviation.
     """
 
     result: ReplayResult
@@ -88,6 +97,8 @@ class ReplayReport:
     u_limits: tuple | None
     u_limits_source: str
     output: Path | None = None
+    precision: str = "double"
+    likely_cause: str | None = None
 
 
 def _choice(value, allowed, what):
@@ -347,7 +358,8 @@ def replay(controller, log, *, y_column: str | None = None, tolerance: float | N
         The measured output; ``y_meas`` if present, else ``y``.
     tolerance : float, optional
         Largest accepted ``max |u_replay - u_log|`` in input units; default
-        ``1e-9 * max(1, max |u_log|)``.
+        ``1e-9 * max(1, max |u_log|)``, or ``5e-3 * max(1, max |u_log|)`` when the log records
+        float precision (metadata ``precision: float``, or a float32 ``u`` column).
     u_limits : (lo, hi), optional
         Saturation; by default the one a ``simulate`` log records in its metadata.
     output : str or Path, optional
@@ -393,19 +405,58 @@ def replay(controller, log, *, y_column: str | None = None, tolerance: float | N
                       "continuous); the sampled controller replayed here differs from it by design",
                       AtbmwWarning, stacklevel=2)
     res = run_controller(k, r, y)
-    dev = t_dev = tol = None
+    dev = t_dev = tol = cause = None
     passed = True
+    precision = _recorded_precision(lg)
     if u_log is not None:
         res = compare_inputs(res, u_log)
         dev, t_dev = res.max_deviation, float(t[res.index_max_deviation])
-        tol = float(tolerance) if tolerance is not None else 1e-9 * max(1.0, float(np.abs(u_log).max()))
+        scale = max(1.0, float(np.abs(u_log).max()))
+        tol = float(tolerance) if tolerance is not None else REPLAY_TOLERANCE[precision] * scale
         passed = dev <= tol
+        if not passed:
+            cause = _likely_cause(dev, scale, precision, u_limits, u_log)
     if output is not None:
         _write_replay(output, lg, t, r, y, y_col=y_col, u_log=u_log, res=res, path=path,
                       command=command)
     return ReplayReport(result=res, t=t, max_deviation=dev, t_max_deviation=t_dev, tolerance=tol,
                         passed=passed, y_column=y_col, u_limits=u_limits, u_limits_source=source,
-                        output=Path(output) if output is not None else None)
+                        output=Path(output) if output is not None else None, precision=precision,
+                        likely_cause=cause)
+
+
+def _recorded_precision(lg) -> str:
+    """``"float"`` when the log says it comes from float arithmetic (metadata ``precision``, or
+    a float32 ``u`` column in a Parquet log), else ``"double"``."""
+    said = (lg.metadata or {}).get("precision")
+    if isinstance(said, str) and said.lower() in ("float", "float32", "single"):
+        return "float"
+    src = Path(lg.source) if lg.source else None
+    if src is not None and src.suffix.lower() == ".parquet" and src.is_file():
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        from ..io.logs import split_unit
+
+        for f in pq.read_schema(src):
+            if split_unit(f.name)[0] == "u" and pa.types.is_float32(f.type):
+                return "float"
+    return "double"
+
+
+def _likely_cause(dev: float, scale: float, precision: str, u_limits, u_log) -> str:
+    """What most likely explains a replay that exceeds its tolerance, in one clause."""
+    rel = dev / scale
+    if precision == "double" and rel <= REPLAY_TOLERANCE["float"]:
+        return (f"a deviation of {rel:.2g} x max|u| is the size of float arithmetic: if the log "
+                "comes from the float C code (export --precision float), record 'precision: float' "
+                f"in its metadata or give --tolerance {REPLAY_TOLERANCE['float'] * scale:.3g}")
+    peak = float(np.abs(u_log).max())
+    if u_limits is None and peak > 0 and np.mean(np.abs(u_log) >= peak * (1 - 1e-9)) > 0.01:
+        return (f"u_log stays at |u| = {peak:.4g} on {100 * np.mean(np.abs(u_log) >= peak * (1 - 1e-9)):.0f} "
+                "% of the samples, as a saturated actuator does: give its --u-limits")
+    return ("the log was not produced by this controller (another spec, dt or measured column), "
+            "or with other limits")
 
 
 def _check_units(ctrl, lg, y_col, has_u):
