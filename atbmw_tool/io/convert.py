@@ -88,27 +88,52 @@ def provenance(inputs: list[str | Path] = (), command: str | None = None,
 
 
 def _fields_at(cls, path) -> list[str]:
-    """The field names of the (nested) pydantic model reached from ``cls`` along ``path``."""
+    """The field names of the (nested) pydantic model reached from ``cls`` along ``path``.
+
+    The path follows model fields, list items (int keys) and the values of dict-valued
+    fields (any key, e.g. an actuator's name in ``actuators.yaml``).
+    """
     import typing
 
-    current = [cls]
+    current = [cls]  # annotations reached so far
     for key in path:
         nxt = []
         for c in current:
-            if isinstance(key, int):
-                # a list element: the list's item types
-                nxt += [a for a in typing.get_args(c) if isinstance(a, type)] if not (
-                    isinstance(c, type) and issubclass(c, pydantic.BaseModel)) else [c]
+            if isinstance(c, type) and issubclass(c, pydantic.BaseModel):
+                f = c.model_fields.get(key) if isinstance(key, str) else None
+                if f is not None:
+                    nxt.append(f.annotation)
                 continue
-            f = getattr(c, "model_fields", {}).get(key) if isinstance(c, type) else None
-            if f is not None:
-                nxt += _model_types(f.annotation)
+            for a in _unwrapped(c):
+                origin = typing.get_origin(a)
+                args = typing.get_args(a)
+                if origin is dict and len(args) == 2:
+                    nxt.append(args[1])
+                elif origin in (list, tuple) and isinstance(key, int) and args:
+                    nxt.append(args[0])
+                elif isinstance(a, type) and issubclass(a, pydantic.BaseModel):
+                    f = a.model_fields.get(key) if isinstance(key, str) else None
+                    if f is not None:
+                        nxt.append(f.annotation)
         current = nxt
     names: list[str] = []
     for c in current:
-        if isinstance(c, type) and issubclass(c, pydantic.BaseModel):
-            names += [n for n in c.model_fields if n not in names]
+        for m in _model_types(c):
+            names += [n for n in m.model_fields if n not in names]
     return names
+
+
+def _unwrapped(annotation) -> list:
+    """The members of an Optional/Union annotation (the annotation itself otherwise)."""
+    import types
+    import typing
+
+    if typing.get_origin(annotation) in (typing.Union, types.UnionType):
+        out = []
+        for a in typing.get_args(annotation):
+            out += _unwrapped(a)
+        return out
+    return [annotation]
 
 
 def _model_types(annotation) -> list:

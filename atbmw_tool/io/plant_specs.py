@@ -103,10 +103,11 @@ def spec_classes() -> dict:
     Examples
     --------
     >>> sorted(spec_classes())
-    ['controller', 'design_config', 'model', 'pid', 'pneumatic_cylinder']
+    ['actuators', 'controller', 'design_config', 'model', 'pid', 'pneumatic_cylinder']
     """
     from . import specs as S
+    from .actuators_spec import ActuatorsSpec
 
     return {"model": S.ModelSpec, "design_config": S.DesignConfigSpec,
             "controller": S.ControllerSpec, "pid": S.PidSpec,
-            "pneumatic_cylinder": PneumaticCylinderSpec}
+            "pneumatic_cylinder": PneumaticCylinderSpec, "actuators": ActuatorsSpec}
