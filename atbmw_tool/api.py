@@ -4,38 +4,180 @@
 command                function
 =====================  ===========================================
 ``atbmw identify``     :func:`identify`
-``atbmw design``       :func:`design_uie_lqg` (and ``kind="lqg"``)
+``atbmw design``       :func:`design_uie_lqg` (and ``kind="lqg"``), :func:`design_to_targets`
 ``atbmw tune-pid``     :func:`tune_pid`
+``atbmw check``        :func:`check`
 ``atbmw margins``      :func:`margins`
 ``atbmw simulate``     :func:`simulate`, :func:`simulate_batch`
+``atbmw nrte``         :func:`nrte`
+``atbmw stepinfo``     :func:`stepinfo` (and :meth:`SimResult.stepinfo`)
+``atbmw linearize``    :func:`linearize`
+``atbmw report``       :func:`report`
 ``atbmw export``       :func:`export` (C99, ``.mat``, JSON)
 ``atbmw replay``       :func:`replay`
 ``atbmw sweep``        :func:`sweep`
 =====================  ===========================================
 
-``load`` and ``save`` read and write every spec kind.
+``load`` and ``save`` read and write every spec kind. Every function that takes a model
+also takes a python-control ``StateSpace`` or ``TransferFunction`` (recognised by its
+attributes; python-control is not imported for it) with its units as ``input_unit=`` and
+``output_unit=``; without them the model is unitless and the unit checks say so once.
+Controllers and plants may also be given as spec files, as on the command line.
 """
 
 from __future__ import annotations
 
-from .design import (DesignConfig, PidController, UieLqgController, design_uie_lqg, loop_margins,
-                     tune_pid)
+from pathlib import Path
+
+from .design import DesignConfig, PidController, UieLqgController, loop_margins
+from .design import design_uie_lqg as _design_uie_lqg
+from .design import tune_pid as _tune_pid
 from .design.margins import MarginsResult
-from .design.targets import DesignTargets, design_to_targets
+from .design.targets import DesignTargets
+from .design.targets import design_to_targets as _design_to_targets
 from .errors import AtbmwError
 from .identification import IdentResult, identify
 from .io.convert import load, load_model, provenance, save
-from .models import StateSpaceModel
-from .simulation.engine import SimResult, simulate, simulate_batch
+from .models import StateSpaceModel, as_model
+from .simulation.engine import SimResult
+from .simulation.engine import simulate as _simulate
+from .simulation.engine import simulate_batch as _simulate_batch
 from .workflows.export import export, replay
 
 __all__ = ["load", "load_model", "save", "identify", "design_uie_lqg", "tune_pid", "margins",
            "simulate", "simulate_batch", "provenance", "DesignConfig", "UieLqgController",
            "PidController", "StateSpaceModel", "SimResult", "IdentResult", "AtbmwError",
-           "export", "replay", "stepinfo", "sweep", "design_to_targets", "DesignTargets"]
+           "export", "replay", "stepinfo", "sweep", "design_to_targets", "DesignTargets",
+           "check", "nrte", "report", "linearize"]
+
+_CONTROLLERS = ("uie_lqg", "lqg", "pid")
 
 
-def margins(controller, plant) -> MarginsResult:
+def _controller(obj):
+    """A controller object, or the one a controller spec file holds."""
+    return load(obj, expect=_CONTROLLERS) if isinstance(obj, (str, Path)) else obj
+
+
+def _model(obj, input_unit, output_unit, *, plants: bool = False):
+    """A model (or, with ``plants``, a plant: a nonlinear one too) from an object or a spec file."""
+    if isinstance(obj, (str, Path)):
+        from .io.convert import load_plant
+
+        obj = load_plant(obj) if plants else load_model(obj)
+    return as_model(obj, input_unit=input_unit, output_unit=output_unit)
+
+
+def design_uie_lqg(model, config=None, *, input_unit: str | None = None,
+                   output_unit: str | None = None) -> UieLqgController:
+    """Design the UIE-integrated LQG servo for ``model``, like ``atbmw design``.
+
+    See :func:`atbmw_tool.design.controller.design_uie_lqg` for the steps and checks.
+
+    Parameters
+    ----------
+    model : StateSpaceModel, control.StateSpace, control.TransferFunction, str or Path
+        Continuous-time, SISO, strictly proper nominal model (or its spec file).
+    config : DesignConfig, str or Path, optional
+        Weights (or a design config spec); the documented defaults otherwise.
+    input_unit, output_unit : str, optional
+        Units of a python-control model (unitless without them).
+
+    Returns
+    -------
+    UieLqgController
+
+    Examples
+    --------
+    A python-control transfer function, actuator B's Category I model in V -> mm:
+
+    >>> import control, atbmw_tool as at
+    >>> G = control.tf([0.099, 12.82], [1, 14.75, -0.0006])
+    >>> ctrl = at.design_uie_lqg(G, input_unit="V", output_unit="mm")
+    >>> ctrl.kind, ctrl.nominal_model.output.unit, ctrl.dt
+    ('uie_lqg', 'mm', 0.001)
+    """
+    if isinstance(config, (str, Path)):
+        config = load(config, expect=("design_config",))
+    return _design_uie_lqg(_model(model, input_unit, output_unit), config)
+
+
+def tune_pid(model, phase_margin: float = 60.0, wc: float | None = None, form: str = "pidf",
+             b: float = 1.0, c: float = 1.0, *, dt: float = 0.001, input_unit: str | None = None,
+             output_unit: str | None = None):
+    """Tune a PID to a phase margin (MATLAB ``pidtune``-like), like ``atbmw tune-pid``.
+
+    See :func:`atbmw_tool.design.pid_tuning.tune_pid` for the rule and MATLAB's parity.
+
+    Parameters
+    ----------
+    model : StateSpaceModel, control.StateSpace, control.TransferFunction, str or Path
+        Continuous-time SISO plant (may be unstable or integrating).
+    phase_margin : float
+        Target phase margin in degrees, strictly between 0 and 90.
+    wc : float, optional
+        Gain-crossover frequency (rad/s); the largest admissible one by default.
+    form : {"pidf", "pid", "pi", "pd"}
+    b, c : float
+        Setpoint weights of the proportional and derivative terms.
+    dt : float
+        Sample time (s) the controller will run at.
+    input_unit, output_unit : str, optional
+        Units of a python-control model.
+
+    Returns
+    -------
+    PidTuneResult
+
+    Examples
+    --------
+    MATLAB's ``pidtune(tf(1, [1 3 3 1]), 'PI', 0.5205)`` gives K_P = 1.14, K_I = 0.454:
+
+    >>> import control, atbmw_tool as at
+    >>> res = at.tune_pid(control.tf(1, [1, 3, 3, 1]), phase_margin=60, wc=0.5205, form="pi")
+    >>> round(res.controller.K_P, 3), round(res.controller.K_I, 3)
+    (1.137, 0.454)
+    """
+    return _tune_pid(_model(model, input_unit, output_unit), phase_margin, wc, form, b, c, dt=dt)
+
+
+def design_to_targets(model, targets: DesignTargets, *, kind: str = "uie-lqg", robust_to=None,
+                      samples=None, input_unit: str | None = None, output_unit: str | None = None):
+    """Search the design knobs until every target holds, like ``atbmw design --bandwidth``.
+
+    See :func:`atbmw_tool.design.targets.design_to_targets` for the targets and the search.
+
+    Parameters
+    ----------
+    model : StateSpaceModel, control.StateSpace, control.TransferFunction, str or Path
+        Continuous-time SISO nominal model.
+    targets : DesignTargets
+    kind : {"uie-lqg", "lqg", "pid"}
+    robust_to : dict of str to model, optional
+        Plants the targets must also hold on (python-control systems too).
+    samples : list of StateSpaceModel, optional
+        Models drawn from the identification covariance (``--robust-to identified``).
+    input_unit, output_unit : str, optional
+        Units of the python-control models given.
+
+    Returns
+    -------
+    TargetDesign
+
+    Examples
+    --------
+    >>> import control, atbmw_tool as at
+    >>> res = at.design_to_targets(control.tf([400.0], [1, 20, 0]), at.DesignTargets(bandwidth=10.0),
+    ...                            kind="lqg")
+    >>> res.success, abs(res.achieved["nominal"]["bandwidth"] / 10.0 - 1) < 0.1
+    (True, True)
+    """
+    robust_to = {k: _model(v, input_unit, output_unit) for k, v in (robust_to or {}).items()}
+    return _design_to_targets(_model(model, input_unit, output_unit), targets, kind=kind,
+                              robust_to=robust_to, samples=samples)
+
+
+def margins(controller, plant, *, input_unit: str | None = None,
+            output_unit: str | None = None) -> MarginsResult:
     """Loop margins (MATLAB ``allmargin``-style) of ``controller`` on ``plant`` at the plant input.
 
     The loop is broken at the plant input, ``L = -G_uy P``, so a UIE-LQG's observer and
@@ -43,10 +185,12 @@ def margins(controller, plant) -> MarginsResult:
 
     Parameters
     ----------
-    controller : UieLqgController or PidController
-        The controller (continuous-time form).
-    plant : StateSpaceModel
+    controller : UieLqgController, PidController, str or Path
+        The controller (continuous-time form), or its spec file.
+    plant : StateSpaceModel, control.StateSpace, control.TransferFunction, str or Path
         The SISO plant the loop is closed on.
+    input_unit, output_unit : str, optional
+        Units of a python-control plant.
 
     Returns
     -------
@@ -63,22 +207,307 @@ def margins(controller, plant) -> MarginsResult:
     >>> round(m.phase_margin, 3), round(m.gain_crossover_frequency, 3), m.stable
     (60.0, 5.0, True)
     """
-    return loop_margins(controller, plant=plant)
+    ctrl = _controller(controller)
+    model = _model(plant, input_unit, output_unit)
+    from .simulation.loop_inputs import check_nominal_units
+
+    check_nominal_units(getattr(ctrl, "nominal_model", None), model)
+    return loop_margins(ctrl, plant=model)
 
 
-def stepinfo(t, y, r, **kwargs):
-    """Step metrics (MATLAB ``stepinfo``) for every step of the reference ``r`` of a run.
+def simulate(controller, plant, t, r, *, disturbance=None, dt: float | None = None,
+             u_limits: tuple[float, float] | None = None, quantization: float | None = None,
+             noise_std: float = 0.0, seed: int | None = None, mode: str = "discrete",
+             substeps: int = 10, x0=None, check_every: int = 1000, input_unit: str | None = None,
+             output_unit: str | None = None) -> SimResult:
+    """Simulate ``controller`` on ``plant`` tracking ``r``, like ``atbmw simulate``.
+
+    The controller runs at its own sample time (``controller.dt``) unless ``dt`` is given,
+    and ``t`` must be a uniform grid of that step: a grid of another step is refused with
+    one line naming both (the CLI resamples a reference log instead, and says so). See
+    :func:`atbmw_tool.simulation.engine.simulate` for the loop.
 
     Parameters
     ----------
-    t : (N,) array
-        Time (s), strictly increasing.
-    y : (N,) array
+    controller : UieLqgController, PidController, str or Path
+    plant : StateSpaceModel, PneumaticCylinder, control.StateSpace, control.TransferFunction, str or Path
+    t, r : (N,) arrays
+        Reference samples on a uniform grid of step ``dt``.
+    disturbance : callable, (N,) array or None
+        ``d(t)`` at the plant input (input units), or the load force of the pneumatic plant.
+    dt : float, optional
+        Sample time (s); the controller's by default.
+    u_limits : (lo, hi), optional
+        Actuator saturation (input units).
+    quantization : float, optional
+        Sensor resolution (output units).
+    noise_std : float
+        White sensor noise (output units), seeded by ``seed``.
+    seed : int, optional
+    mode : {"discrete", "continuous"}
+    substeps : int
+        RK4 sub-steps per sample of the pneumatic plant.
+    x0 : (n_p,) array, optional
+        Initial plant state.
+    check_every : int
+        Samples between the checks for a non-finite state.
+    input_unit, output_unit : str, optional
+        Units of a python-control plant.
+
+    Returns
+    -------
+    SimResult
+
+    Examples
+    --------
+    A 2 ms controller on a 2 ms grid: 2 s is 1001 samples, as ``atbmw simulate`` gives.
+
+    >>> import numpy as np, control, atbmw_tool as at
+    >>> from dataclasses import replace
+    >>> plant = at.StateSpaceModel(A=[[0, 1], [0, -10]], B=[[0], [10]], C=[[1, 0]])
+    >>> ctrl = replace(at.design_uie_lqg(plant), dt=0.002)
+    >>> t = np.arange(1001) * 0.002
+    >>> run = at.simulate(ctrl, plant, t, np.ones_like(t))
+    >>> run.t.size, run.info["dt"]
+    (1001, 0.002)
+    >>> at.simulate(ctrl, plant, np.arange(0, 2, 1e-3), np.ones(2000))
+    Traceback (most recent call last):
+    ...
+    atbmw_tool.errors.SimulationError: reference.t: t steps by 0.001 s, the controller's dt is 0.002 s (give t on a 0.002 s grid (np.arange(t0, t1 + dt / 2, dt)), or resample r onto it first)
+    """
+    return _simulate(_controller(controller), _model(plant, input_unit, output_unit, plants=True),
+                     t, r, disturbance=disturbance, dt=dt, u_limits=u_limits,
+                     quantization=quantization, noise_std=noise_std, seed=seed, mode=mode,
+                     substeps=substeps, x0=x0, check_every=check_every)
+
+
+def simulate_batch(controller, plants, t, r, *, disturbance=None, dt: float | None = None,
+                   u_limits: tuple[float, float] | None = None, quantization: float | None = None,
+                   noise_std: float = 0.0, seed: int | None = None, reference_output=None,
+                   blowup_limit: float = 1e9, progress=None, input_unit: str | None = None,
+                   output_unit: str | None = None):
+    """Run one controller on many LTI plants at once and return their metrics.
+
+    See :func:`atbmw_tool.simulation.engine.simulate_batch`.
+
+    Parameters
+    ----------
+    controller : UieLqgController, PidController, str or Path
+    plants : sequence of StateSpaceModel, control.StateSpace or control.TransferFunction
+        All with the same number of states and operating point.
+    t, r : (N,) arrays
+        On a uniform grid of step ``dt``.
+    disturbance, dt, u_limits, quantization, noise_std, seed
+        As for :func:`simulate`.
+    reference_output : (N,) array, optional
+        ``y_I`` for NRTE; the run on the controller's nominal model by default.
+    blowup_limit : float
+        A plant state beyond this magnitude marks the run unstable.
+    progress : callable(done, total), optional
+    input_unit, output_unit : str, optional
+        Units of python-control plants.
+
+    Returns
+    -------
+    BatchResult
+
+    Examples
+    --------
+    >>> import numpy as np, control, atbmw_tool as at
+    >>> plant = at.StateSpaceModel(A=[[0, 1], [0, -10]], B=[[0], [10]], C=[[1, 0]])
+    >>> ctrl = at.design_uie_lqg(plant)
+    >>> t = np.arange(2001) * 1e-3
+    >>> res = at.simulate_batch(ctrl, [plant, control.tf(11, [1, 11, 0])], t, np.ones_like(t),
+    ...                         input_unit="V", output_unit="mm")
+    >>> res.stable.tolist(), float(res.nrte[0])
+    ([True, True], 0.0)
+    """
+    return _simulate_batch(_controller(controller),
+                           [_model(p, input_unit, output_unit) for p in plants], t, r,
+                           disturbance=disturbance, dt=dt, u_limits=u_limits,
+                           quantization=quantization, noise_std=noise_std, seed=seed,
+                           reference_output=reference_output, blowup_limit=blowup_limit,
+                           progress=progress)
+
+
+def check(controller, plant, *, min_phase_margin: float = 30.0, min_gain_margin: float = 6.0,
+          max_sensitivity: float = 2.0, min_delay_margin: float | None = None,
+          input_unit: str | None = None, output_unit: str | None = None):
+    """Judge a controller on an actual plant, like ``atbmw check`` (the same gates and code).
+
+    Closed-loop stability, the practical gates on the loop broken at the plant input and the
+    small-gain condition (A.16); its ``warnings`` are also issued as ``AtbmwWarning``. This is
+    :func:`atbmw_tool.workflows.design.check_file` on objects or files.
+
+    Parameters
+    ----------
+    controller : UieLqgController, PidController, str or Path
+    plant : StateSpaceModel, control.StateSpace, control.TransferFunction, str or Path
+    min_phase_margin : float
+        Gate in degrees.
+    min_gain_margin : float
+        Gate in dB, upwards and downwards.
+    max_sensitivity : float
+        Gate on Ms.
+    min_delay_margin : float, optional
+        Gate in seconds (twice the controller's dt by default).
+    input_unit, output_unit : str, optional
+        Units of a python-control plant.
+
+    Returns
+    -------
+    LoopCheck
+        ``success``, ``failed`` (what failed), ``message`` (the table ``atbmw check`` prints).
+
+    Examples
+    --------
+    >>> import atbmw_tool as at
+    >>> ctrl = at.design_uie_lqg("datasets/paper/models/B_catI.yaml",
+    ...                          "datasets/paper/configs/table_II_B.yaml")  # doctest: +SKIP
+    >>> at.check(ctrl, "datasets/paper/models/B_catII.yaml").success  # doctest: +SKIP
+    True
+    >>> plant = at.StateSpaceModel(A=[[-1.0]], B=[[1.0]], C=[[1.0]])
+    >>> res = at.check(at.PidController(K_P=1.0, K_I=1.0, K_D=0.0, N=0.0, form="pi"), plant)
+    >>> res.success, res.failed
+    (True, [])
+    """
+    from .workflows.design import check_file
+
+    if not isinstance(plant, (str, Path)):
+        plant = as_model(plant, input_unit=input_unit, output_unit=output_unit, field="plant")
+    return check_file(controller, plant, min_phase_margin=min_phase_margin,
+                      min_gain_margin=min_gain_margin, max_sensitivity=max_sensitivity,
+                      min_delay_margin=min_delay_margin)
+
+
+def nrte(run_I, run_II) -> dict:
+    """NRTE of eq. (17)-(18) between two runs, with RMS error, max error and IAE (``atbmw nrte``).
+
+    Parameters
+    ----------
+    run_I, run_II : SimResult, str or Path
+        The run without (Group 1) and with (Group 2) the un-modelled dynamics, on one grid
+        and reference; runs or their logs.
+
+    Returns
+    -------
+    dict
+        ``alpha_I``, ``alpha_II``, ``nrte_percent``, ``run_I``/``run_II`` (TrackingMetrics:
+        rms_error, max_error, iae) and the output ``unit``.
+
+    Examples
+    --------
+    >>> import numpy as np, atbmw_tool as at
+    >>> cat_I = at.StateSpaceModel(A=[[0, 1], [0.0006, -14.75]], B=[[0.099], [11.36]], C=[[1, 0]])
+    >>> cat_II = at.StateSpaceModel(A=[[0, 1], [5.49, -59.61]], B=[[0.113], [26.7]], C=[[1, 0]])
+    >>> ctrl = at.design_uie_lqg(cat_I)
+    >>> t = np.arange(3001) * 1e-3; r = np.where(t >= 0.5, 5.0, 0.0)
+    >>> m = at.nrte(at.simulate(ctrl, cat_I, t, r), at.simulate(ctrl, cat_II, t, r))
+    >>> sorted(m), bool(0 < m["nrte_percent"] < 100)
+    (['alpha_I', 'alpha_II', 'nrte_percent', 'run_I', 'run_II', 'unit'], True)
+    """
+    from .workflows.simulate import nrte_files
+
+    return nrte_files(run_I, run_II)
+
+
+def report(runs, output, *, controllers=(), plant=None, title: str = "atbmw report"):
+    """Write ``report.md`` and a self-contained ``report.html``, like ``atbmw report``.
+
+    Parameters
+    ----------
+    runs : list of str or Path
+        Simulation logs written by ``atbmw simulate`` (they carry the metadata the report
+        pairs and labels runs by).
+    output : str or Path
+        The report directory.
+    controllers : list of str or Path
+        Controller specs for the margins and small-gain section.
+    plant : str or Path, optional
+        The plant the loop analysis is computed on.
+    title : str
+
+    Returns
+    -------
+    ReportResult
+        ``html``, ``markdown``, ``figures``.
+
+    Examples
+    --------
+    >>> res = at.report(["run_I.parquet", "run_II.parquet"], "report",
+    ...                 controllers=["B.yaml"], plant="B_catII.yaml")  # doctest: +SKIP
+    >>> res.html.name  # doctest: +SKIP
+    'report.html'
+    >>> report  # doctest: +ELLIPSIS
+    <function report at ...>
+    """
+    from .workflows.report import report_files
+
+    return report_files([Path(r) for r in runs], Path(output),
+                        controllers=[Path(c) for c in controllers],
+                        plant=Path(plant) if plant is not None else None, title=title)
+
+
+def linearize(plant, *, position: float | None = None, u0: float = 0.0,
+              force: float = 0.0) -> StateSpaceModel:
+    """Linearize a nonlinear plant at an operating point, like ``atbmw linearize``.
+
+    Parameters
+    ----------
+    plant : PneumaticCylinder, str or Path
+        The nonlinear plant, or its spec (``kind: pneumatic_cylinder``).
+    position : float, optional
+        Rod position (mm); the spec's rest position by default.
+    u0 : float
+        Valve command (V).
+    force : float
+        Load force (N).
+
+    Returns
+    -------
+    StateSpaceModel
+        In deviations from the operating point, which it records (``u0``, ``y0``).
+
+    Examples
+    --------
+    >>> import atbmw_tool as at
+    >>> m = at.linearize("configs/pneumatic_cylinder.yaml")
+    >>> m.n_states, m.input.unit, m.output.unit
+    (4, 'V', 'mm')
+    """
+    from .workflows.simulate import linearize_plant
+
+    source = str(plant) if isinstance(plant, (str, Path)) else None
+    if source is not None:
+        plant = load(plant, expect=("pneumatic_cylinder",))
+    if not hasattr(plant, "linearize"):
+        from .errors import SpecError
+
+        raise SpecError(f"{type(plant).__name__} is not a nonlinear plant (it has no "
+                        "linearization)", field="plant")
+    model, _ = linearize_plant(plant, position_mm=position, u0=u0, force0=force, source=source)
+    return model
+
+
+def stepinfo(t, y=None, r=None, *, settling_threshold: float = 0.02,
+             rise_limits: tuple[float, float] = (0.1, 0.9), y_init: float | None = None):
+    """Step metrics (MATLAB ``stepinfo``) for every step of a run's reference (``atbmw stepinfo``).
+
+    Parameters
+    ----------
+    t : (N,) array, SimResult, str or Path
+        Time (s), strictly increasing; or a run (then ``y`` and ``r`` are its own), or a run log.
+    y : (N,) array, optional
         Output.
-    r : (N,) array
-        Reference; a step is a jump within one sample larger than 1 % of its range.
-    **kwargs
-        ``settling_threshold`` (0.02), ``rise_limits`` ((0.1, 0.9)), ``source``.
+    r : (N,) array, optional
+        Reference; a step is a jump within one sample larger than 1 % of its range, and a
+        reference that starts at a non-zero constant is a step at ``t[0]``.
+    settling_threshold : float
+        Settling band as a fraction of each step (0.02).
+    rise_limits : (float, float)
+        Rise-time levels as fractions of the step ((0.1, 0.9)).
+    y_init : float, optional
+        Initial output of the step at ``t[0]``; ``y[0]`` by default (MATLAB's default is 0).
 
     Returns
     -------
@@ -91,10 +520,20 @@ def stepinfo(t, y, r, **kwargs):
     >>> t = np.arange(0, 1, 1e-3); r = (t >= 0.1) * 1.0
     >>> len(stepinfo(t, r, r))
     1
+    >>> y = 1 - np.exp(-t / 0.05)  # a recorded step response: r = 1 from the first sample
+    >>> round(stepinfo(t, y, np.ones_like(t))[0].rise_time, 4)
+    0.1099
     """
     from .simulation.step_metrics import stepinfo as _stepinfo
 
-    return _stepinfo(t, y, r, **kwargs)
+    if isinstance(t, (str, Path)):
+        from .workflows.step_metrics import stepinfo_file
+
+        return stepinfo_file(Path(t), settling_threshold=settling_threshold, y_init=y_init)[0]
+    if isinstance(t, SimResult):
+        t, y, r = t.t, t.y, t.r
+    return _stepinfo(t, y, r, settling_threshold=settling_threshold, rise_limits=rise_limits,
+                     y_init=y_init)
 
 
 def sweep(controller, plant, output, *, seed: int, reference: str, n: int | None = None,

@@ -4,7 +4,7 @@ Every block maps one to one onto a command's options (``identify``, ``design`` b
 ``simulate``), and every value is validated when the file is read, by the same functions
 the commands use (:func:`~atbmw_tool.options.check_simulation_options`, the identification
 choices, :class:`~atbmw_tool.design.targets.DesignTargets`), so a misspelt key or a bad
-value stops ``atbmw init --makefile`` (and so ``make``) with one line naming the field,
+value stops ``atbmw init --makefile`` (:func:`atbmw_tool.workflows.init.load_actuators`) (and so ``make``) with one line naming the field,
 before any stage runs. Unknown keys are refused with the closest allowed one.
 """
 
@@ -16,7 +16,7 @@ from pydantic import Field, field_validator, model_validator
 
 from .specs import Number, PositiveNumber, Strict
 
-__all__ = ["ActuatorsSpec", "ActuatorSpec", "load_actuators", "ACTUATOR_NAME"]
+__all__ = ["ActuatorsSpec", "ActuatorSpec", "ACTUATOR_NAME"]
 
 #: Actuator names: they name make targets and build folders.
 ACTUATOR_NAME = r"^[A-Za-z0-9][A-Za-z0-9_-]*$"
@@ -151,41 +151,3 @@ class ActuatorsSpec(Strict):
             if not re.match(ACTUATOR_NAME, name):
                 raise ValueError(f"actuator name {name!r} must be letters, digits, '_' or '-'")
         return v
-
-
-def load_actuators(path) -> ActuatorsSpec:
-    """Read and validate an ``actuators.yaml``.
-
-    Parameters
-    ----------
-    path : str or Path
-
-    Returns
-    -------
-    ActuatorsSpec
-
-    Raises
-    ------
-    SpecError
-        One line naming the file and the field; an unknown key gets the closest allowed one.
-
-    Examples
-    --------
-    >>> import tempfile, pathlib
-    >>> p = pathlib.Path(tempfile.mkdtemp()) / "actuators.yaml"
-    >>> _ = p.write_text("schema_version: 1\\nkind: actuators\\nactuators:\\n  a:\\n    log: a.csv\\n"
-    ...                  "    units: {input: V, output: mm}\\n    design: {bandwdith: 5}\\n")
-    >>> load_actuators(p)
-    Traceback (most recent call last):
-    ...
-    atbmw_tool.errors.SpecError: ...actuators.yaml: actuators.a.design.bandwdith: unknown key (did you mean `bandwidth`?) (and 1 more problem)
-    """
-    from ..errors import SpecError
-    from .convert import _validate
-    from .yamlio import read_yaml
-
-    data = read_yaml(path)
-    if data.get("kind") != "actuators":
-        raise SpecError(f"this is not an actuators file (kind: {data.get('kind')!r})",
-                        source=str(path), field="kind", hint="kind: actuators")
-    return _validate(ActuatorsSpec, data, str(path))

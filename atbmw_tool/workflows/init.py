@@ -21,7 +21,7 @@ from ..errors import SpecError
 from ..io.atomic import write_text_atomic
 from ..io.yamlio import dump_yaml
 
-__all__ = ["init_project", "write_actuators_mk", "DEFAULT_TARGETS"]
+__all__ = ["init_project", "write_actuators_mk", "load_actuators", "DEFAULT_TARGETS"]
 
 #: Design targets written for a new actuator (edit them in actuators.yaml).
 DEFAULT_TARGETS = {"kind": "uie-lqg", "bandwidth": 10.0, "phase_margin": 45.0,
@@ -289,8 +289,6 @@ def write_actuators_mk(directory: Path) -> Path:
     >>> text[1], text[-1]
     ('ACTUATORS := a', 'a_SIMULATE := -r step --duration 5 --u-limits -2 2 --seed 3')
     """
-    from ..io.actuators_spec import load_actuators
-
     src = directory / "actuators.yaml"
     spec = load_actuators(src)
     lines = ["# Generated from actuators.yaml by `atbmw init --makefile`; do not edit.",
@@ -307,3 +305,42 @@ def write_actuators_mk(directory: Path) -> Path:
 def _make_text(text: str) -> str:
     """A value for a make variable: ``$`` doubled, so make passes it through."""
     return str(text).replace("$", "$$")
+
+
+def load_actuators(path) -> ActuatorsSpec:
+    """Read and validate an ``actuators.yaml``.
+
+    Parameters
+    ----------
+    path : str or Path
+
+    Returns
+    -------
+    ActuatorsSpec
+
+    Raises
+    ------
+    SpecError
+        One line naming the file and the field; an unknown key gets the closest allowed one.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "actuators.yaml"
+    >>> _ = p.write_text("schema_version: 1\\nkind: actuators\\nactuators:\\n  a:\\n    log: a.csv\\n"
+    ...                  "    units: {input: V, output: mm}\\n    design: {bandwdith: 5}\\n")
+    >>> load_actuators(p)
+    Traceback (most recent call last):
+    ...
+    atbmw_tool.errors.SpecError: ...actuators.yaml: actuators.a.design.bandwdith: unknown key (did you mean `bandwidth`?) (and 1 more problem)
+    """
+    from ..errors import SpecError
+    from ..io.actuators_spec import ActuatorsSpec
+    from ..io.convert import _validate
+    from ..io.yamlio import read_yaml
+
+    data = read_yaml(path)
+    if data.get("kind") != "actuators":
+        raise SpecError(f"this is not an actuators file (kind: {data.get('kind')!r})",
+                        source=str(path), field="kind", hint="kind: actuators")
+    return _validate(ActuatorsSpec, data, str(path))
