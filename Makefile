@@ -108,7 +108,7 @@ wind-tunnel: $(T_WIND) $(WIND_FIGS)
 $(T_WIND) &: $(T_DESIGN) $(MODELS) $(PUB) $(WIND_SPEC) | $(STAMP)
 	$(ATBMW) paper --stage wind-tunnel -o $(PAPER) > /dev/null
 $(WIND_FIGS) &: $(T_WIND) $(WIND_SPEC) | $(STAMP)
-	$(PY) -c "from atbmw_tool.report.wind_tunnel_figures import case2_figures; \
+	$(PY) -c "from atbmw_tool.reports.wind_tunnel_figures import case2_figures; \
 	  case2_figures('$(PAPER)/runs', '$(PAPER)/wind_tunnel', '$(WIND_SPEC)')"
 
 # issue 14: a sweep of B's Table II design over ±20 % of its Category I parameters.
@@ -124,7 +124,7 @@ $(REPORT): $(T_SIM) | $(STAMP)
 	  -c $(PAPER)/controllers/pid_table_III_B.yaml --plant $(DATA)/models/B_catII.yaml \
 	  --title "atbmw: the paper's simulations, actuator B and the pneumatic cylinder" -o $(PAPER)/report
 $(INDEX): $(REPORT) $(T_DESIGN) $(T_ROBUST) $(T_TUNE) $(T_IDENT) $(T_SPEC) $(T_WIND) $(WIND_FIGS) | $(STAMP)
-	$(PY) -c "from atbmw_tool.report.build import report_index; report_index('$(PAPER)')"
+	$(PY) -c "from atbmw_tool.reports.build import report_index; report_index('$(PAPER)')"
 
 # The gate: every table regenerated above, against the published values.
 $(CHECK): $(INDEX) $(T_SIM) $(T_DESIGN) $(T_ROBUST) $(T_TUNE) $(T_IDENT) $(T_SPEC) $(T_WIND) $(T_SWEEP) | $(STAMP)

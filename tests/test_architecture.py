@@ -27,7 +27,7 @@ LAYERS = {
                  "atbmw_tool.deploy",  # deploy: issue 15
                  "atbmw_tool.sweeps"],  # issue 14: the sweep's numerics ...
     "io": ["atbmw_tool.io"],
-    "report": ["atbmw_tool.report"],
+    "report": ["atbmw_tool.reports"],
     "workflows": ["atbmw_tool.workflows", "atbmw_tool.paper",
                   "atbmw_tool.sweeps.engine"],  # ... and its Dask engine (imports distributed)
     "api": ["atbmw_tool.api", "atbmw_tool"],

@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-import atbmw_tool.report.figures as F
-import atbmw_tool.report.ident_figures as IF
+import atbmw_tool.reports.figures as F
+import atbmw_tool.reports.ident_figures as IF
 from atbmw_tool.cli.app import app
 from atbmw_tool.io.logs import write_log
 
@@ -118,7 +118,7 @@ def test_curves_are_labelled_by_kind_and_plant(figures):
 
 def test_one_colour_per_controller_across_figures(tmp_path):
     """Same controller, same colour, in the tracking figure and in its Bode plot."""
-    from atbmw_tool.report.figures import colour_map
+    from atbmw_tool.reports.figures import colour_map
 
     colours = colour_map(["sha-pid", "sha-uie", "sha-pid", "sha-uie"])
     assert colours == {"sha-pid": "C0", "sha-uie": "C1"}

@@ -486,7 +486,7 @@ def test_did_you_mean_in_nested_blocks(tmp_path):
 
 
 def test_report_reads_a_run_logged_in_ms(designs, tmp_path):
-    from atbmw_tool.report.runs import load_run
+    from atbmw_tool.reports.runs import load_run
 
     ok("simulate", designs / "uie.yaml", "-p", MODELS / "B_catII.yaml", "-r", "step", "--duration",
        "1", "-o", tmp_path / "s.parquet")

@@ -17,9 +17,9 @@ import atbmw_tool
 from atbmw_tool.cli.app import app
 from atbmw_tool.errors import AtbmwError, DataError, SpecError
 from atbmw_tool.io.logs import read_log, write_log
-from atbmw_tool.report.build import build_report, report_index
-from atbmw_tool.report.figures import envelope
-from atbmw_tool.report.tables import Table, csv_table, fmt, fmt_at, to_markdown
+from atbmw_tool.reports.build import build_report, report_index
+from atbmw_tool.reports.figures import envelope
+from atbmw_tool.reports.tables import Table, csv_table, fmt, fmt_at, to_markdown
 from atbmw_tool.simulation.metrics import alpha_I, alpha_II, nrte, tracking_metrics
 
 from .conftest import PAPER
@@ -372,8 +372,8 @@ def test_controllers_without_plant_only_note_it(inputs, tmp_path):
 
 
 def test_report_modules_do_not_import_matplotlib():
-    code = ("import sys, atbmw_tool.report.build, atbmw_tool.report.html, "
-            "atbmw_tool.report.tables, atbmw_tool.report.figures; "
+    code = ("import sys, atbmw_tool.reports.build, atbmw_tool.reports.html, "
+            "atbmw_tool.reports.tables, atbmw_tool.reports.figures; "
             "print(any(m.startswith('matplotlib') for m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"

@@ -24,8 +24,8 @@ from pathlib import Path
 
 import pytest
 
-from atbmw_tool.report.build import build_report, report_index
-from atbmw_tool.report.html import CSP
+from atbmw_tool.reports.build import build_report, report_index
+from atbmw_tool.reports.html import CSP
 
 from .conftest import PAPER
 from .test_report import simulate_inputs

@@ -230,7 +230,7 @@ def identify_file(log_path: Path, output: Path, sel: LogSelection, *, structure:
     for hint in identification_hints(t, u, y, np.linalg.eigvals(res.model.A), res.fit):
         warnings.warn(f"hint: {hint}", AtbmwWarning, stacklevel=2)
     if plot_dir is not None:
-        from ..report.ident_figures import identification_figures
+        from ..reports.ident_figures import identification_figures
 
         Path(plot_dir).mkdir(exist_ok=True)
         identification_figures(res, t, u, y, Path(plot_dir), val)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..report.build import ReportResult, build_report, report_index
+from ..reports.build import ReportResult, build_report, report_index
 
 __all__ = ["report_files", "index_file"]
 

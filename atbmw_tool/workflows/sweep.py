@@ -549,7 +549,7 @@ def summary_markdown(s: dict) -> str:
 
 
 def sweep_report_file(sweep_dir, output, *, title: str = "atbmw sweep report"):
-    """``atbmw report --sweep DIR -o OUT``: see :func:`atbmw_tool.report.sweep_report.build_sweep_report`."""
-    from ..report.sweep_report import build_sweep_report
+    """``atbmw report --sweep DIR -o OUT``: see :func:`atbmw_tool.reports.sweep_report.build_sweep_report`."""
+    from ..reports.sweep_report import build_sweep_report
 
     return build_sweep_report(sweep_dir, output, title=title)

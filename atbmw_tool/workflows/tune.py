@@ -68,7 +68,7 @@ def margins_file(controller_path: Path, plant_path: Path, plot: Path | None = No
     except AtbmwError as exc:
         raise exc.with_context(source=str(plant_path)) from None
     if plot is not None:
-        from ..report.figures import bode_margins
+        from ..reports.figures import bode_margins
 
         bode_margins(res, plot, title=f"{Path(controller_path).stem} on {Path(plant_path).stem}")
     return res

@@ -1,7 +1,7 @@
 """The blocks of a report document (headings, text, tables, figures) and their Markdown form.
 
 A report is built once as a list of blocks and rendered twice, to Markdown here and to
-HTML in :mod:`atbmw_tool.report.html`, so both always say the same thing. Every value
+HTML in :mod:`atbmw_tool.reports.html`, so both always say the same thing. Every value
 in a block is already a string: numbers are formatted by :func:`fmt` at build time, so
 the two renderings cannot disagree on rounding.
 """
