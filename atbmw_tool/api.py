@@ -237,13 +237,9 @@ def simulate(controller, plant, t, r, *, disturbance=None, dt: float | None = No
         ``d(t)`` at the plant input (input units), or the load force of the pneumatic plant.
     dt : float, optional
         Sample time (s); the controller's by default.
-    u_limits : (lo, hi), optional
-        Actuator saturation (input units).
-    quantization : float, optional
-        Sensor resolution (output units).
-    noise_std : float
-        White sensor noise (output units), seeded by ``seed``.
-    seed : int, optional
+    u_limits, quantization, noise_std, seed : optional
+        Saturation (lo, hi) in input units, sensor resolution and white-noise std (output
+        units), the noise seed.
     mode : {"discrete", "continuous"}
     substeps : int
         RK4 sub-steps per sample of the pneumatic plant.
@@ -362,10 +358,6 @@ def check(controller, plant, *, min_phase_margin: float = 30.0, min_gain_margin:
     Examples
     --------
     >>> import atbmw_tool as at
-    >>> ctrl = at.design_uie_lqg("datasets/paper/models/B_catI.yaml",
-    ...                          "datasets/paper/configs/table_II_B.yaml")  # doctest: +SKIP
-    >>> at.check(ctrl, "datasets/paper/models/B_catII.yaml").success  # doctest: +SKIP
-    True
     >>> plant = at.StateSpaceModel(A=[[-1.0]], B=[[1.0]], C=[[1.0]])
     >>> res = at.check(at.PidController(K_P=1.0, K_I=1.0, K_D=0.0, N=0.0, form="pi"), plant)
     >>> res.success, res.failed
@@ -434,10 +426,7 @@ def report(runs, output, *, controllers=(), plant=None, title: str = "atbmw repo
 
     Examples
     --------
-    >>> res = at.report(["run_I.parquet", "run_II.parquet"], "report",
-    ...                 controllers=["B.yaml"], plant="B_catII.yaml")  # doctest: +SKIP
-    >>> res.html.name  # doctest: +SKIP
-    'report.html'
+    >>> res = report(["run_I.parquet"], "out", controllers=["B.yaml"])  # doctest: +SKIP
     >>> report  # doctest: +ELLIPSIS
     <function report at ...>
     """
@@ -483,8 +472,7 @@ def linearize(plant, *, position: float | None = None, u0: float = 0.0,
     if not hasattr(plant, "linearize"):
         from .errors import SpecError
 
-        raise SpecError(f"{type(plant).__name__} is not a nonlinear plant (it has no "
-                        "linearization)", field="plant")
+        raise SpecError(f"{type(plant).__name__} is not a nonlinear plant", field="plant")
     model, _ = linearize_plant(plant, position_mm=position, u0=u0, force0=force, source=source)
     return model
 
@@ -544,7 +532,7 @@ def sweep(controller, plant, output, *, seed: int, reference: str, n: int | None
           specs=(), margins: bool = False, workers: int | None = None,
           scheduler: str | None = None, chunk: int | None = None, resume: bool = False,
           dt: float | None = None, progress=None):
-    """Run ``controller`` on a sampled population of plants, like ``atbmw sweep``.
+    """Run ``controller`` on a sampled population of plants, like ``atbmw sweep`` (spec files in).
 
     Parameters
     ----------
