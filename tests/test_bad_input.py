@@ -680,7 +680,34 @@ CASES = [
                                                 "tcp://127.0.0.1:8786", "-o", c.out],
       r"--workers: give --workers or --scheduler, not both", out="sweep", out_is_dir=True,
       precious=False),
+
+    # --- stepinfo --y-init and init's actuators.yaml ----------------------------------------
+    C("stepinfo-y-init-not-finite", lambda c: ["stepinfo", c.bad(c.fx.run), "--y-init", "nan"],
+      r"y_init: y_init must be a finite number, got nan", out=None),
+    C("stepinfo-y-init-makes-no-step", lambda c: ["stepinfo", c.bad(c.fx.run), "--y-init", "0"],
+      r"y_init: y_init = 0 makes no step at t\[0\]", out=None),
+    C("init-actuators-misspelt-key", lambda c: ["init", _project_with(c, "design: {bandwdith: 8}"),
+                                                "--makefile"],
+      r"actuators\.flap\.design\.bandwdith: unknown key \(did you mean `bandwidth`\?\)",
+      out="proj/actuators.mk"),
+    C("init-actuators-bad-u-limits", lambda c: ["init", _project_with(
+        c, "design: {bandwidth: 8}\n    simulate: {u_limits: [2, -2]}"), "--makefile"],
+      r"actuators\.flap\.simulate: u_limits: u_limits must be two finite numbers lo < hi",
+      out="proj/actuators.mk"),
+    C("init-actuators-unknown-simulate-option", lambda c: ["init", _project_with(
+        c, "design: {bandwidth: 8}\n    simulate: {noise: 0.1}"), "--makefile"],
+      r"actuators\.flap\.simulate\.noise: unknown key \(did you mean `noise_std`\?\)",
+      out="proj/actuators.mk"),
 ]
+
+
+def _project_with(c: Ctx, blocks: str) -> Path:
+    """An `atbmw init` folder whose actuators.yaml has the given design/simulate blocks."""
+    proj = c.work / "proj"
+    proj.mkdir()
+    c.text("proj/actuators.yaml", "schema_version: 1\nkind: actuators\nactuators:\n  flap:\n"
+           "    log: logs/flap.parquet\n    units: {input: V, output: mm}\n    " + blocks + "\n")
+    return proj
 
 
 #: A PI with a negative gain: its loop on B Cat II has a real pole at +0.647 rad/s.

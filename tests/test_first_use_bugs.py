@@ -105,11 +105,6 @@ def test_stepinfo_of_a_recorded_step_response(tmp_path):
         at.stepinfo(t2, y2, r2, y_init=0.0)
 
 
-def test_stepinfo_y_init_and_the_high_lift_run(tmp_path):
-    r = invoke("stepinfo", tmp_path / "none.parquet", "--y-init", "inf")
-    assert r.exit_code == 1
-
-
 # ----------------------------------------------------------------- replay of the float C code
 
 @pytest.fixture(scope="module")
