@@ -14,6 +14,7 @@ Times are the best of a few runs; this machine is shared, so they are measured u
 
 from __future__ import annotations
 
+import os
 import sys
 import tempfile
 import time
@@ -29,7 +30,7 @@ from atbmw_tool.design import DesignConfig, KalmanWeights, LqiWeights, UieWeight
 from atbmw_tool.design.loop_batch import PlantBatch, loop_figures  # noqa: E402
 from atbmw_tool.design.targets import DesignTargets, design_to_targets  # noqa: E402
 
-EMPS = ROOT.parent / "shared" / "datasets" / "emps" / "DATA_EMPS.mat"
+EMPS = Path(os.environ.get("ATBMW_EMPS") or ROOT.parent / "shared" / "datasets" / "emps") / "DATA_EMPS.mat"
 
 
 def perturbed(m, scale_a, scale_b):

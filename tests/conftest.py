@@ -1,3 +1,4 @@
+import os
 from pathlib import Path
 
 import numpy as np
@@ -6,6 +7,9 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = ROOT / "datasets" / "paper"
 SHARED = ROOT.parent / "shared"
+#: The EMPS benchmark's data (nonlinearbenchmark.org): never in the repository. $ATBMW_EMPS names
+#: the folder holding DATA_EMPS.mat; by default ../shared/datasets/emps next to the checkout.
+EMPS_DIR = Path(os.environ.get("ATBMW_EMPS") or SHARED / "datasets" / "emps")
 
 #: A Category I-like model spec and a design config, as YAML text for the CLI and io tests.
 MODEL = """\

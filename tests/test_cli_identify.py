@@ -9,10 +9,10 @@ from atbmw_tool import load
 from atbmw_tool.cli.app import app
 from atbmw_tool.io.logs import write_log
 
-from .conftest import PAPER, SHARED
+from .conftest import EMPS_DIR, PAPER, SHARED
 
 runner = CliRunner()
-EMPS = SHARED / "datasets" / "emps"
+EMPS = EMPS_DIR
 
 
 def invoke(*args):

@@ -16,7 +16,9 @@ from atbmw_tool.cli.app import app
 from atbmw_tool.design import loop_margins
 from atbmw_tool.io.convert import load
 
-EMPS = Path(__file__).resolve().parents[2] / "shared" / "datasets" / "emps" / "DATA_EMPS.mat"
+from .conftest import EMPS_DIR
+
+EMPS = EMPS_DIR / "DATA_EMPS.mat"
 pytestmark = pytest.mark.skipif(not EMPS.exists(), reason="EMPS data not available")
 runner = CliRunner()
 TARGETS = ["--bandwidth", "20", "--phase-margin", "45", "--gain-margin", "6", "--u-max", "10"]

@@ -26,7 +26,9 @@ from atbmw_tool.identification.structures import (companion, discretize, expm_fr
                                             transfer_coefficients)
 from atbmw_tool.models import Signal, StateSpaceModel
 
-EMPS = Path(__file__).resolve().parents[2] / "shared" / "datasets" / "emps"
+from .conftest import EMPS_DIR
+
+EMPS = EMPS_DIR
 
 # Table I of the paper (shared/paper/tables.yaml): a21, a22, b1, b2
 TABLE_I = {
