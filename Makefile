@@ -35,7 +35,7 @@ REPORT     := $(PAPER)/report/report.html
 INDEX      := $(PAPER)/index.html
 CHECK      := $(PAPER)/check.txt
 
-.PHONY: help venv test test-slow paper datasets identify design tune simulate wind-tunnel sweep report schema bench fuzz clean
+.PHONY: help venv test test-slow paper datasets identify design tune simulate wind-tunnel sweep report schema docs bench fuzz clean
 
 help:
 	@echo "make paper      the whole pipeline into $(PAPER)/, ending with 'atbmw paper --check'"
@@ -49,6 +49,7 @@ help:
 	@echo "make sweep      table_sweep: B's Table II design over ±20 % of its parameters (Dask)"
 	@echo "make report     $(PAPER)/report/report.html and $(PAPER)/index.html"
 	@echo "make schema     JSON Schemas of the specs into configs/schemas/"
+	@echo "make docs       the documentation site into build/site/ (mkdocs build --strict)"
 	@echo "make bench      every benchmark (each prints its ratio to a baseline)"
 	@echo "make fuzz       a long hypothesis campaign (ATBMW_FUZZ_EXAMPLES=20000)"
 	@echo "make clean      remove build/, the synthetic logs and .venv/"
@@ -57,7 +58,7 @@ help:
 $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e ".[test]"
+	$(PY) -m pip install --quiet -e ".[test,docs]"
 	@touch $@
 
 venv: $(STAMP)
@@ -138,6 +139,11 @@ paper: $(CHECK)
 
 schema: $(STAMP)
 	$(ATBMW) schema -o configs/schemas
+
+# The site: guides in docs/, the API, command and spec pages generated at build time.
+docs: $(STAMP)
+	NO_MKDOCS_2_WARNING=1 $(PY) -m mkdocs build --strict --site-dir build/site
+	@echo "documentation: build/site/index.html"
 
 bench: $(STAMP)
 	@status=0; for b in benchmarks/bench_*.py; do echo "== $$b"; $(PY) $$b || status=1; done; exit $$status

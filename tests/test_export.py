@@ -327,10 +327,10 @@ def test_api_is_exported():
 
 @needs_cc
 def test_readme_firmware_loop_compiles_and_runs(tmp_path, controllers):
-    """The README's ten-line firmware loop, against a real export, with stub I/O."""
+    """The export page's ten-line firmware loop, against a real export, with stub I/O."""
     from .conftest import ROOT
 
-    text = (ROOT / "README.md").read_text().split("## Export to the real-time target", 1)[1]
+    text = (ROOT / "docs" / "export.md").read_text()
     loop = text.split("```c\n", 1)[1].split("```", 1)[0]
     assert len(loop.strip().splitlines()) == 10 and "B_uie_init(&s)" in loop
     export(controllers["uie_lqg"], "c", tmp_path, name="B_uie", u_limits=LIMITS)

@@ -1,0 +1,68 @@
+# The documentation site: `make docs` builds it into build/site (mkdocs build --strict).
+# The nav lists every page, here and only here: add a new docs/*.md page below (a page left
+# out of the nav fails the strict build, naming the file). `GENERATED: commands` and
+# `GENERATED: specs` expand into the pages tools/docs_reference.py writes at build time from
+# the Typer app and the JSON Schemas; reference/api.md is generated from the docstrings.
+site_name: atbmw
+site_description: Actuator models to verified controllers (UIE-integrated LQG for active-truss morphing wings)
+docs_dir: docs
+site_dir: build/site
+strict: true
+theme:
+  name: material
+  features:
+    - navigation.sections
+    - content.code.copy
+hooks:
+  - tools/docs_reference.py
+plugins:
+  - search
+  - mkdocstrings:
+      handlers:
+        python:
+          paths: [.]
+          options:
+            docstring_style: numpy
+            show_root_heading: true
+            show_root_full_path: false
+            show_source: false
+            heading_level: 2
+            members_order: source
+            merge_init_into_class: true
+markdown_extensions:
+  - tables
+  - admonition
+  - toc:
+      permalink: true
+  - pymdownx.superfences
+validation:
+  nav:
+    omitted_files: warn
+    not_found: warn
+  links:
+    not_found: warn
+    anchors: warn
+nav:
+  - Home: index.md
+  - Guides:
+      - Design: design.md
+      - Check: check.md
+      - Simulate: simulate.md
+      - Identify: identify.md
+      - Tune a PID, read the margins: pid-and-margins.md
+      - Your own actuators (init): init.md
+      - Report: report.md
+      - Export and replay: export.md
+      - Sweep: sweep.md
+  - The paper:
+      - Reproducing the paper: paper.md
+      - Paper data: paper-data.md
+      - The wind-tunnel experiments: wind-tunnel.md
+      - The method and its conventions: method.md
+  - Reference:
+      - Python API: reference/api.md
+      - Commands: "GENERATED: commands"
+      - Specs: reference/specs.md
+      - Spec kinds: "GENERATED: specs"
+      - Log format: reference/log-format.md
+      - Architecture: architecture.md

@@ -1,0 +1,80 @@
+"""The documentation site builds strictly (no broken link, no page outside the nav), and its
+generated reference covers every API name, every command and every spec kind."""
+
+import importlib.util
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+import atbmw_tool
+
+from .conftest import ROOT
+
+_spec = importlib.util.spec_from_file_location("docs_reference", ROOT / "tools" / "docs_reference.py")
+docs_reference = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(docs_reference)
+
+needs_mkdocs = pytest.mark.skipif(
+    importlib.util.find_spec("mkdocs") is None or importlib.util.find_spec("mkdocstrings") is None,
+    reason="the docs extra is not installed (pip install -e '.[docs]'; make test installs it)")
+
+
+@needs_mkdocs
+def test_the_site_builds_strictly(tmp_path):
+    env = dict(os.environ, NO_MKDOCS_2_WARNING="1")
+    res = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "--site-dir",
+                          str(tmp_path / "site")], cwd=ROOT, capture_output=True, text=True, env=env)
+    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
+    api = (tmp_path / "site" / "reference" / "api" / "index.html").read_text()
+    for name in atbmw_tool.__all__:
+        if name != "__version__":
+            obj = getattr(atbmw_tool, name)
+            assert f'id="{obj.__module__}.{obj.__qualname__}"' in api, name
+    for command, _ in docs_reference._commands():
+        page = tmp_path / "site" / "reference" / "commands" / command.replace(" ", "-") / "index.html"
+        assert f"Usage: atbmw {command}" in page.read_text(), command
+
+
+def test_every_command_has_a_generated_page_with_its_help():
+    pages = docs_reference.command_pages()
+    import typer
+
+    from atbmw_tool.cli.app import app
+
+    group = typer.main.get_command(app)
+    for name, cmd in group.commands.items():
+        subs = getattr(cmd, "commands", None) or {None: cmd}
+        for sub in subs:
+            command = name if sub is None else f"{name} {sub}"
+            text = pages[f"reference/commands/{command.replace(' ', '-')}.md"]
+            assert f"Usage: atbmw {command} [OPTIONS]" in text
+    assert "| [`atbmw simulate`](simulate.md) |" in pages["reference/commands/index.md"]
+
+
+def test_spec_pages_follow_the_committed_json_schemas():
+    from atbmw_tool.io.plant_specs import spec_classes
+
+    pages = docs_reference.spec_pages()
+    for name, cls in spec_classes().items():
+        committed = json.loads((ROOT / "configs" / "schemas" / f"{name}.schema.json").read_text())
+        generated = cls.model_json_schema()
+        committed.pop("$schema"), committed.pop("title")
+        generated.pop("title", None)
+        assert committed == generated, f"configs/schemas/{name}.schema.json is stale: run make schema"
+        page = pages[f"reference/specs/{name}.md"]
+        for key in generated.get("properties", {}):
+            assert f"| `{key}` |" in page, (name, key)
+    actuators = pages["reference/specs/actuators.md"]
+    assert "## SimulateBlock" in actuators and "| `u_limits` |" in actuators
+
+
+def test_the_api_page_lists_every_public_name():
+    page = docs_reference.api_page()["reference/api.md"]
+    names = [n for n in atbmw_tool.__all__ if n != "__version__"]
+    for name in names:
+        obj = getattr(atbmw_tool, name)
+        assert f"::: {obj.__module__}.{obj.__qualname__}\n" in page, name
+    assert page.count(":::") == len(names)
