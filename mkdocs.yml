@@ -54,6 +54,7 @@ nav:
       - Report: report.md
       - Export and replay: export.md
       - Sweep: sweep.md
+      - The Python API: python.md
   - The paper:
       - Reproducing the paper: paper.md
       - Paper data: paper-data.md
