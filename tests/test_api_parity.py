@@ -216,7 +216,16 @@ def test_short_reprs_and_html():
     t = np.arange(2001) * 1e-3
     run = at.simulate(paper, at.load(B_CATII), t, np.ones_like(t), u_limits=(-30, 30))
     assert repr(run).startswith("<simulation: samples 2001 (2 s), dt 0.001 s") and "u in [-30, 30] V" in repr(run)
-    for obj in (paper, pid, model, run):
+    tuned = at.tune_pid(at.load(B_CATI))
+    checked = at.check(paper, at.load(B_CATII))
+    margins = at.margins(paper, at.load(B_CATII))
+    batch = at.simulate_batch(paper, [at.load(B_CATI), at.load(B_CATII)], t, np.ones_like(t))
+    assert repr(tuned).startswith("<PID tuning: success True, phase margin 60 deg")
+    assert repr(checked).startswith("<check: result passes, stable True, phase margin 68.93 deg")
+    assert repr(margins).startswith("<loop margins: stable True, gain margin -43.36 dB")
+    assert repr(batch).startswith("<batch: plants 2 (2 stable), NRTE [%] p5")
+    for obj in (paper, pid, model, run, tuned, checked, margins, batch):
+        assert len(repr(obj)) < 400 and "\n" not in repr(obj)
         html = obj._repr_html_()
         assert html.startswith("<table>") and "</table>" in html and "<script" not in html
 

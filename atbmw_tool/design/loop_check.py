@@ -29,6 +29,7 @@ import numpy as np
 from ..errors import DesignError
 from .margins import MarginsResult, loop_margins
 from .robustness import RobustnessResult, check_robustness
+from ..models import html_repr, short_repr
 
 __all__ = ["CheckGates", "GateResult", "LoopCheck", "check_loop", "two_sided_gain_margins"]
 
@@ -108,6 +109,15 @@ class LoopCheck:
     robustness: RobustnessResult | None
     dt: float
     warnings: list = field(default_factory=list)
+
+    __repr__ = short_repr
+    _repr_html_ = html_repr
+
+    def _summary(self) -> dict:
+        m = self.margins
+        return {"kind": "check", "result": "passes" if self.success else f"fails: {', '.join(self.failed)}",
+                "stable": str(self.stable), "phase margin": f"{m.phase_margin:.4g} deg",
+                "gain margin": f"{m.gain_margin_db:.4g} dB", "Ms": f"{m.Ms:.4g}", "dt": f"{self.dt:g} s"}
 
     @property
     def failed(self) -> list:

@@ -32,6 +32,7 @@ from scipy.optimize import brentq, minimize_scalar
 from ..errors import DesignError
 from ..linalg import transmission_zeros
 from ..models import LTISystem, StateSpaceModel, evaluate_transfer, require_siso_continuous
+from ..models import html_repr, short_repr
 
 __all__ = ["MarginsResult", "loop_margins", "frequency_grid", "BANDWIDTH_DROP_DB"]
 
@@ -233,6 +234,16 @@ class MarginsResult:
     delay_margins: np.ndarray
     frequencies: np.ndarray
     loop_response: np.ndarray
+
+    __repr__ = short_repr
+    _repr_html_ = html_repr
+
+    def _summary(self) -> dict:
+        return {"kind": "loop margins", "stable": str(self.stable),
+                "gain margin": f"{self.gain_margin_db:.4g} dB at {self.phase_crossover_frequency:.4g} rad/s",
+                "phase margin": f"{self.phase_margin:.4g} deg at {self.gain_crossover_frequency:.4g} rad/s",
+                "delay margin": f"{self.delay_margin:.4g} s", "Ms": f"{self.Ms:.4g}",
+                "bandwidth": f"{self.bandwidth:.4g} rad/s"}
 
     @property
     def success(self) -> bool:

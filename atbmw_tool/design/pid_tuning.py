@@ -53,6 +53,7 @@ import numpy as np
 from ..errors import DesignError
 from ..linalg import transmission_zeros
 from ..models import StateSpaceModel, require_siso_continuous
+from ..models import html_repr, short_repr
 from .margins import MarginsResult
 from ._pid_screen import (GM_MIN_DB, MIN_INTEGRAL_SHARE, MS_MAX, PID_FILTER_FACTOR, Tuner,
                           dc_numerator_sign, hf_sign)
@@ -100,6 +101,17 @@ class PidTuneResult:
     message: str
     target_phase_margin: float = 60.0
     wc_limit: float | None = None
+
+    __repr__ = short_repr
+    _repr_html_ = html_repr
+
+    def _summary(self) -> dict:
+        c = self.controller
+        return {"kind": "PID tuning", "success": str(self.success),
+                "phase margin": f"{self.phase_margin:.4g} deg at {self.wc:.4g} rad/s "
+                                f"(target {self.target_phase_margin:g})",
+                "gains": f"K_P {c.K_P:.4g}, K_I {c.K_I:.4g}, K_D {c.K_D:.4g}, N {c.N:.4g}",
+                "Ms": f"{self.margins.Ms:.4g}"}
 
     def as_dict(self) -> dict:
         return {"controller": self.controller.as_dict(), "phase_margin": float(self.phase_margin),

@@ -9,6 +9,7 @@ from scipy.optimize import minimize_scalar
 
 from ..errors import DesignError
 from ..models import LTISystem, StateSpaceModel, evaluate_transfer
+from ..models import as_model as _as_model
 from ..models import check_units as _check_units
 
 __all__ = ["closed_loop", "check_robustness", "RobustnessResult", "check_units", "mismatch_poles",
@@ -217,6 +218,7 @@ def check_robustness(controller, plant: StateSpaceModel, *, w_min: float = 1e-3,
     if not (0 < w_min < w_max) or n_points < 10:
         raise DesignError("frequency grid needs 0 < w_min < w_max and n_points >= 10")
     nom = controller.nominal_model
+    plant = _as_model(plant, field="plant")
     check_units(nom, plant)
     if plant.n_inputs != 1 or plant.n_outputs != 1:
         raise DesignError("the plant must be SISO like the nominal model", field="B")

@@ -45,6 +45,7 @@ import numpy as np
 
 from ..errors import DesignError, DesignFailure
 from ..models import StateSpaceModel, as_model, require_siso_continuous
+from ..models import html_repr, short_repr
 from .controller import design_uie_lqg
 from .loop_batch import PlantBatch, loop_figures
 from .target_search import search_pid, search_uie, uie_config
@@ -183,6 +184,18 @@ class TargetDesign:
     message: str
     evaluations: int
     targets: DesignTargets = field(default=None)
+
+    __repr__ = short_repr
+    _repr_html_ = html_repr
+
+    def _summary(self) -> dict:
+        nominal = self.achieved.get("nominal", {})
+        return {"kind": "design by targets", "success": str(self.success),
+                "controller": f"{getattr(self.controller, 'kind', '?')}, dt {self.controller.dt:g} s",
+                "binding": str(self.binding),
+                "nominal": ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}"
+                                     for k, v in nominal.items()),
+                "objective": self.objective}
 
     def spec_block(self) -> dict:
         """The controller spec's ``spec`` block: targets, achieved, weights."""

@@ -52,6 +52,7 @@ from .. import options as O
 from ..errors import DataError, IdentificationFailure
 from ..options import check_choice, check_order
 from ..models import Signal, StateSpaceModel
+from ..models import html_repr, short_repr
 from . import diagnostics as dg
 from .init import candidates
 from .predictor import Predictor, perturb, place_gain, x0_least_squares
@@ -147,6 +148,14 @@ class IdentResult:
     focus: str = "prediction"
     init: str = ""
     starts: tuple = field(default_factory=tuple)
+
+    __repr__, _repr_html_ = short_repr, html_repr
+
+    def _summary(self) -> dict:
+        fit = self.fit.get("validation") or self.fit.get("estimation") or {}
+        par = ", ".join(f"{k} {v:.4g} ± {self.std.get(k, 0.0):.2g}" for k, v in self.parameters.items())
+        return {"kind": "identification", "success": str(self.success), "parameters": par,
+                "fit": ", ".join(f"{k} {v:.3g} %" for k, v in fit.items())}
 
 
 # ----------------------------------------------------------------------------------------------

@@ -246,6 +246,16 @@ class BatchResult:
     max_abs_u: np.ndarray
     saturated_fraction: np.ndarray
 
+    __repr__ = short_repr
+    _repr_html_ = html_repr
+
+    def _summary(self) -> dict:
+        ok = self.stable
+        q = (lambda a: "-" if not ok.any() else  # noqa: E731
+             ", ".join(f"p{p} {np.nanpercentile(a[ok], p):.4g}" for p in (5, 50, 95)))
+        return {"kind": "batch", "plants": f"{ok.size} ({int(ok.sum())} stable)",
+                "NRTE [%]": q(self.nrte), "max |u|": q(self.max_abs_u)}
+
 
 def _sample_time(controller, dt) -> tuple[float, str]:
     """``(dt, where it comes from)``: the given one, else the controller's (every controller
