@@ -163,7 +163,8 @@ def test_nearly_uncontrollable_model_warns_with_condition_number(tmp_path):
     m.write_text(MODEL.replace("A: [[0, 1], [0.0006, -14.75]]", "A: [[-1, 0], [0, -1.0001]]")
                  .replace("B: [[0.099], [11.36]]", "B: [[1], [1.0e-5]]").replace("C: [[1, 0]]", "C: [[1, 1]]"))
     r = runner.invoke(app, ["design", str(m), "-o", str(tmp_path / "c.yaml")])
-    assert "warning: the model is nearly uncontrollable: condition number" in r.output
+    # the warning names the model (an unnamed spec by its file)
+    assert "warning: the model 'm' is nearly uncontrollable: condition number" in r.output
 
 
 def test_nearly_unobservable_model_warns_with_condition_number(tmp_path):
@@ -172,7 +173,7 @@ def test_nearly_unobservable_model_warns_with_condition_number(tmp_path):
     m.write_text(MODEL.replace("A: [[0, 1], [0.0006, -14.75]]", "A: [[-1, 0], [0, -1.0001]]")
                  .replace("B: [[0.099], [11.36]]", "B: [[1], [1]]").replace("C: [[1, 0]]", "C: [[1, 1.0e-5]]"))
     r = runner.invoke(app, ["design", str(m), "-o", str(tmp_path / "c.yaml")])
-    assert re.search(r"warning: the model is nearly unobservable: condition number 2e\+09 "
+    assert re.search(r"warning: the model 'm' is nearly unobservable: condition number 2e\+09 "
                      r"\(above 1e\+08\)", r.output), r.output
 
 
