@@ -15,7 +15,7 @@ from .errors import IdentificationError, SimulationError
 
 __all__ = ["Structure", "Focus", "Init", "Method", "Jacobian", "InitialState", "Detrend",
            "ORDER_RANGE", "ControllerKind", "PidForm", "SimulationMode", "SimulationOptions", "check_choice",
-           "check_order", "check_simulation_options", "check_seed"]
+           "check_u_limits", "check_order", "check_simulation_options", "check_seed"]
 
 
 class Structure(str, Enum):
@@ -182,6 +182,49 @@ def check_seed(seed) -> int | None:
     return int(seed)
 
 
+def check_u_limits(u_limits, error=SimulationError, field: str = "u_limits"):
+    """An actuator saturation ``(lo, hi)``: two finite numbers with ``lo < hi``, or None.
+
+    The one check of ``--u-limits`` wherever it is taken (design, tune-pid, simulate,
+    export, replay, sweep, check) and of the limits a spec records.
+
+    Parameters
+    ----------
+    u_limits : (lo, hi) or None
+        In input units.
+    error : exception class
+        The bad-input error to raise.
+    field : str
+        Field name for the message.
+
+    Returns
+    -------
+    (float, float) or None
+
+    Examples
+    --------
+    >>> check_u_limits([-12, 12])
+    (-12.0, 12.0)
+    >>> check_u_limits((5, -5))
+    Traceback (most recent call last):
+    ...
+    atbmw_tool.errors.SimulationError: u_limits: u_limits must be two finite numbers lo < hi, got (5, -5) (e.g. --u-limits -12 12, in input units)
+    """
+    if u_limits is None:
+        return None
+    try:
+        lo, hi = (float(u_limits[0]), float(u_limits[1]))
+        if len(u_limits) != 2:
+            raise ValueError
+    except (TypeError, ValueError, IndexError):
+        lo = hi = math.nan
+    if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+        shown = tuple(u_limits) if isinstance(u_limits, (list, tuple)) else u_limits
+        raise error(f"u_limits must be two finite numbers lo < hi, got {shown}", field=field,
+                    hint="e.g. --u-limits -12 12, in input units")
+    return lo, hi
+
+
 def check_simulation_options(*, mode: str = "discrete", u_limits=None, quantization=None,
                              noise_std: float = 0.0, substeps: int = 4,
                              seed=None) -> SimulationOptions:
@@ -216,15 +259,7 @@ def check_simulation_options(*, mode: str = "discrete", u_limits=None, quantizat
     atbmw_tool.errors.SimulationError: noise_std: noise_std must be >= 0, got -1
     """
     mode = check_choice("mode", mode, SimulationMode, SimulationError)
-    if u_limits is not None:
-        try:
-            lo, hi = (float(u_limits[0]), float(u_limits[1]))
-        except (TypeError, ValueError, IndexError):
-            lo = hi = math.nan
-        if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
-            raise SimulationError(f"u_limits must be two finite numbers lo < hi, got {u_limits}",
-                                  field="u_limits")
-        u_limits = (lo, hi)
+    u_limits = check_u_limits(u_limits)
     if quantization is not None:
         quantization = float(quantization)
         if not (math.isfinite(quantization) and quantization > 0):

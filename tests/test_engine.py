@@ -32,11 +32,11 @@ def exact_discrete_run(ctrl, model, r, d, dt):
     ys, us, des = [], [], []
     for k in range(r.size):
         y = (P.C @ x)[0]
-        out = K.C @ xi + K.D @ np.array([r[k], y])
+        out = K.C @ xi + K.D[:, :2] @ np.array([r[k], y])  # no saturation: aw = 0
         ys.append(y)
         us.append(out[0])
         des.append(out[2])
-        xi = K.A @ xi + K.B @ np.array([r[k], y])
+        xi = K.A @ xi + K.B[:, :2] @ np.array([r[k], y])
         x = P.A @ x + P.B[:, 0] * (out[0] + d[k])
     return np.array(ys), np.array(us), np.array(des)
 

@@ -42,14 +42,17 @@ class ReplayResult:
     index_max_deviation: int | None = None
 
 
-def run_controller(k: DiscreteController, r, y) -> ReplayResult:
-    """Run ``k`` over references ``r`` and measurements ``y`` from zero initial state.
+def run_controller(k: DiscreteController, r, y, x0=None) -> ReplayResult:
+    """Run ``k`` over references ``r`` and measurements ``y``.
 
     Parameters
     ----------
     k : DiscreteController
     r, y : (N,) arrays
         Reference and measured output (``y_meas`` of a simulation log), one per sample.
+    x0 : (n,) array, optional
+        Initial controller state (zeros by default; a bumpless start:
+        :func:`~atbmw_tool.design.bumpless.bumpless_state`).
 
     Returns
     -------
@@ -79,8 +82,11 @@ def run_controller(k: DiscreteController, r, y) -> ReplayResult:
     Dk = np.ascontiguousarray(k.D[:n_out, :2], dtype=float)
     lo, hi = k.u_limits if k.u_limits is not None else (-np.inf, np.inf)
     us, out, states = np.empty(N), np.empty((N, n_out)), np.empty((N, k.n_states))
+    xi0 = np.zeros(k.n_states) if x0 is None else np.array(x0, dtype=float).ravel()
+    if xi0.size != k.n_states or not np.isfinite(xi0).all():
+        raise DataError(f"the initial state must be {k.n_states} finite numbers", field="x0")
     controller_replay(Ak, Bk, Ck, Dk, r - k.y0, y - k.y0, float(lo), float(hi), float(k.u0),
-                      bool(k.has_aw), us, out, states)
+                      bool(k.has_aw), xi0, us, out, states)
     u_c = out[:, 1] if n_out > 1 else out[:, 0]
     d_e_hat = out[:, 2] if n_out > 2 else np.zeros(N)
     return ReplayResult(u=us, u_c=u_c + k.u0, d_e_hat=d_e_hat, states=states)

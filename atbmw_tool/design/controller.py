@@ -11,6 +11,24 @@ Controller equations, with ``e_y = y - C x_hat``:
 
 With ``K_d = 0`` this is the plain LQG servo (the filter states are then dropped,
 since they would only add an uncontrollable pole at the origin).
+
+Anti-windup (input ``aw = u_s - u``, the saturated minus the computed input; zero unless
+the actuator saturates). The observer is fed what reached the plant, ``u_c + aw`` (the
+observer approach of Astrom and Rundqwist, 1989; Astrom and Wittenmark, *Computer-Controlled
+Systems*), so that ``d_e_hat`` is counted once and neither the observer nor the UIE mistakes
+the saturation for a disturbance; the integral state is conditioned on the realizable
+reference (Hanus, Kinnaert and Henrotte, Automatica 23(6), 1987)::
+
+    x_hat' = A x_hat + B (u_c + aw) + L e_y
+    x_w'   = (r - y) + K_aw aw,      K_aw = 1 / K_r
+
+``r + aw / K_r`` is the reference for which the computed input would have been ``u_s``, so
+the integrator integrates the error the actuator can act on. It is back-calculation with the
+tracking time constant ``Tt = Ti = K_r / (-K_w)``, the LQI's own gain ratio (the integral
+time of the equivalent PI on ``r - y``); both gains are invariant under state coordinates.
+When ``K_r K_w >= 0`` (no positive integral time) the integral state gets no back-calculation
+(``K_aw = 0``); the observer is fed ``u_c + aw`` always. Without saturation ``aw = 0`` and
+nothing changes.
 """
 
 from __future__ import annotations
@@ -22,6 +40,7 @@ import numpy as np
 from ..errors import AtbmwWarning, DesignError, DesignFailure
 from ..linalg import as_matrix, controllability, is_hurwitz, observability, transmission_zeros
 from ..models import LTISystem, StateSpaceModel, require_siso_continuous, zoh
+from ..options import check_u_limits
 from .config import DesignConfig
 from .kalman import kalman_gain
 from .lqi import feedforward_gain, lqi_gains
@@ -132,13 +151,20 @@ class UieLqgController:
         Assumptions 1-3, estimator and nominal closed-loop poles, Riccati residuals.
     dt : float
         Sample time (s) the controller is meant to run at; 0.001 by default.
+    u_limits : (lo, hi), optional
+        The actuator's saturation in input units, as the spec records it (``design
+        --u-limits``); ``simulate``, ``export``, ``replay`` and ``sweep`` use it unless told
+        otherwise. Not used by the design itself.
+    anti_windup : bool
+        Feed the saturation back (input ``aw``, see the module docstring); True by default.
+        False gives the controller as it was before anti-windup, for comparisons.
 
     Examples
     --------
     >>> import atbmw_tool as at
     >>> ctrl = at.design_uie_lqg(at.StateSpaceModel(A=[[0, 1], [0, -10]], B=[[0], [10]], C=[[1, 0]]))
-    >>> ctrl.kind, ctrl.as_lti(dt=1e-3).input_names[:2], ctrl.as_lti(dt=1e-3).output_names
-    ('uie_lqg', ('r', 'y'), ('u', 'u_c', 'd_e_hat'))
+    >>> ctrl.kind, ctrl.as_lti(dt=1e-3).input_names, ctrl.as_lti(dt=1e-3).output_names
+    ('uie_lqg', ('r', 'y', 'aw'), ('u', 'u_c', 'd_e_hat'))
     """
 
     nominal_model: StateSpaceModel
@@ -147,6 +173,8 @@ class UieLqgController:
     config: DesignConfig | None = None
     checks: DesignChecks | None = None
     dt: float = 0.001
+    u_limits: tuple[float, float] | None = None
+    anti_windup: bool = True
 
     def __post_init__(self):
         if not (isinstance(self.dt, (int, float)) and np.isfinite(self.dt) and self.dt > 0):
@@ -156,6 +184,25 @@ class UieLqgController:
         if self.gains.K_x.shape[1] != n:
             raise DesignError(f"must have {n} entries for a {n}-state nominal model, "
                               f"got {self.gains.K_x.shape[1]}", field="gains.K_x")
+        object.__setattr__(self, "u_limits", check_u_limits(self.u_limits, DesignError))
+
+    @property
+    def anti_windup_gain(self) -> float:
+        """``K_aw = 1 / K_r`` of the integral state's back-calculation (0 without a positive
+        integral time ``K_r / (-K_w)``, or with ``anti_windup=False``).
+
+        Examples
+        --------
+        >>> import atbmw_tool as at
+        >>> ctrl = at.design_uie_lqg(at.StateSpaceModel(A=[[0, 1], [0, -10]], B=[[0], [10]],
+        ...                                             C=[[1, 0]]))
+        >>> bool(ctrl.anti_windup_gain == 1 / ctrl.gains.K_r[0, 0])
+        True
+        """
+        K_r, K_w = float(self.gains.K_r[0, 0]), float(self.gains.K_w[0, 0])
+        if not self.anti_windup or not (K_r * K_w < 0):
+            return 0.0
+        return 1.0 / K_r
 
     @property
     def kind(self) -> str:
@@ -167,10 +214,11 @@ class UieLqgController:
         return replace(self, gains=replace(self.gains, K_d=np.zeros((1, 1))), checks=None)
 
     def as_lti(self, dt: float | None = None) -> LTISystem:
-        """The controller as one LTI system with inputs ``(r, y)``.
+        """The controller as one LTI system with inputs ``(r, y, aw)``.
 
         Outputs are ``(u, u_c, d_e_hat)``; states ``[x_hat; x_w; x_f]`` (no ``x_f``
-        when ``K_d = 0``).
+        when ``K_d = 0``). ``aw = u_s - u`` is the anti-windup input (module docstring);
+        with ``anti_windup=False`` the inputs are ``(r, y)`` only.
 
         Parameters
         ----------
@@ -195,10 +243,11 @@ class UieLqgController:
         nf = self.filter.order if use_uie else 0
         A_f, B_f, C_f = self.filter.A_f, self.filter.B_f, self.filter.C_f
         N = n + 1 + nf
+        m = 3 if self.anti_windup else 2
         Ak = np.zeros((N, N))
-        Bk = np.zeros((N, 2))  # inputs r, y
+        Bk = np.zeros((N, m))  # inputs r, y[, aw]
         Ck = np.zeros((3, N))  # outputs u, u_c, d_e_hat
-        Dk = np.zeros((3, 2))
+        Dk = np.zeros((3, m))
         ix, iw, iff = slice(0, n), slice(n, n + 1), slice(n + 1, N)
         Ak[ix, ix] = A - B @ K_x - L @ C
         Ak[ix, iw] = -B @ K_w
@@ -206,6 +255,9 @@ class UieLqgController:
         Bk[ix, 1:2] = L
         Bk[iw, 0] = 1.0
         Bk[iw, 1] = -1.0
+        if self.anti_windup:  # the observer sees u_c + aw; the integrator is conditioned
+            Bk[ix, 2] = B[:, 0]
+            Bk[iw, 2] = self.anti_windup_gain
         # u_c
         Ck[1, ix] = -K_x[0]
         Ck[1, iw] = -K_w[0]
@@ -221,7 +273,8 @@ class UieLqgController:
         Dk[0] = Dk[1] - Dk[2]
         states = tuple(f"x_hat_{i + 1}" for i in range(n)) + ("x_w",) + tuple(
             f"x_f_{i + 1}" for i in range(nf))
-        return LTISystem(Ak, Bk, Ck, Dk, None, ("r", "y"), ("u", "u_c", "d_e_hat"), states)
+        inputs = ("r", "y", "aw")[:m]
+        return LTISystem(Ak, Bk, Ck, Dk, None, inputs, ("u", "u_c", "d_e_hat"), states)
 
     def _discrete_lti(self, dt: float) -> LTISystem:
         cont = self.as_lti()
@@ -235,7 +288,7 @@ class UieLqgController:
         _, Gamma = zoh(A, np.eye(n), dt)
         Ld = Gamma @ g.L
         Ak = np.zeros((N, N))
-        Bk = np.zeros((N, 2))
+        Bk = np.zeros((N, cont.B.shape[1]))
         ix, iw, iff = slice(0, n), slice(n, n + 1), slice(n + 1, N)
         Ak[ix, ix] = Ad - Bd @ g.K_x - Ld @ C
         Ak[ix, iw] = -Bd @ g.K_w
@@ -244,6 +297,9 @@ class UieLqgController:
         Ak[iw, iw] = 1.0
         Bk[iw, 0] = dt
         Bk[iw, 1] = -dt
+        if self.anti_windup:  # aw held over the sample, as u_c
+            Bk[ix, 2] = Bd[:, 0]
+            Bk[iw, 2] = dt * self.anti_windup_gain
         if nf:
             f = self.filter
             Phi_f, Gf = zoh(f.A_f, f.B_f, dt)

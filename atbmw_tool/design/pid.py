@@ -35,7 +35,7 @@ import numpy as np
 
 from ..errors import DesignError
 from ..models import LTISystem
-from ..options import PidForm
+from ..options import PidForm, check_u_limits
 
 __all__ = ["PidController", "PID_FORMS", "checked_number"]
 
@@ -80,6 +80,10 @@ class PidController:
         ``K_D``); 0 if ``Ti`` is not positive either (no back-calculation).
     dt : float
         Sample time (s) the controller is meant to run at; 0.001 by default.
+    u_limits : (lo, hi), optional
+        The actuator's saturation in input units, as the spec records it (``tune-pid
+        --u-limits``); ``simulate``, ``export``, ``replay`` and ``sweep`` use it unless told
+        otherwise. Not used by the tuning itself.
 
     Examples
     --------
@@ -99,6 +103,7 @@ class PidController:
     form: str = "pidf"
     aw_gain: float | None = None
     dt: float = 0.001
+    u_limits: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
         if not (isinstance(self.dt, (int, float)) and np.isfinite(self.dt) and self.dt > 0):
@@ -122,6 +127,7 @@ class PidController:
             raise DesignError(f"a PD has K_I = 0, got {self.K_I}", field="K_I")
         if self.aw_gain is not None and self.aw_gain < 0:
             raise DesignError(f"must be >= 0, got {self.aw_gain}", field="aw_gain")
+        object.__setattr__(self, "u_limits", check_u_limits(self.u_limits, DesignError))
 
     # ---- derived quantities
     @property

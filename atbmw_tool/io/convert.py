@@ -311,7 +311,8 @@ def controller_from_spec(spec: S.ControllerSpec) -> UieLqgController:
         nominal_model=model_from_spec(spec.nominal_model), gains=gains,
         filter=_filter_from_spec(spec.filter),
         config=None if spec.config is None else config_from_spec(spec.config), checks=checks,
-        dt=spec.dt)
+        dt=spec.dt, u_limits=None if spec.u_limits is None else tuple(spec.u_limits),
+        anti_windup=spec.anti_windup)
 
 
 def _finite_or_none(x: float) -> float | None:
@@ -351,6 +352,10 @@ def spec_from_controller(ctrl: UieLqgController, *, name: str | None = None,
             "riccati_residuals": {k: float(v) for k, v in c.riccati_residuals.items()},
             "filter_dcgain": float(c.filter_dcgain),
         }
+    if ctrl.u_limits is not None:
+        d["u_limits"] = [float(v) for v in ctrl.u_limits]
+    if not ctrl.anti_windup:
+        d["anti_windup"] = False
     if spec:
         d["spec"] = spec  # design by targets: targets, achieved, weights
     if prov:
@@ -506,7 +511,8 @@ def pid_from_spec(spec: S.PidSpec):
 
     g = spec.gains
     return PidController(K_P=g.K_P, K_I=g.K_I, K_D=g.K_D, N=g.N, b=spec.b, c=spec.c,
-                         form=spec.form, aw_gain=spec.aw_gain, dt=spec.dt)
+                         form=spec.form, aw_gain=spec.aw_gain, dt=spec.dt,
+                         u_limits=None if spec.u_limits is None else tuple(spec.u_limits))
 
 
 def spec_from_pid(pid, *, name: str | None = None, description: str | None = None,
@@ -523,6 +529,8 @@ def spec_from_pid(pid, *, name: str | None = None, description: str | None = Non
     d["b"], d["c"] = pid.b, pid.c
     if pid.aw_gain is not None:
         d["aw_gain"] = pid.aw_gain
+    if pid.u_limits is not None:
+        d["u_limits"] = [float(v) for v in pid.u_limits]
     if nominal_model is not None:
         d["nominal_model"] = spec_from_model(nominal_model)
     if tuning:

@@ -244,6 +244,17 @@ class ChecksSpec(Strict):
     filter_dcgain: Number
 
 
+def _ordered_limits(v, info):
+    if v is not None and not v[0] < v[1]:
+        raise ValueError(f"u_limits must be [LO, HI] with LO < HI, got {list(v)}")
+    return v
+
+
+#: The actuator's saturation ``[LO, HI]`` (input units) recorded by ``design --u-limits`` or
+#: ``tune-pid --u-limits``; ``simulate``, ``export``, ``replay`` and ``sweep`` use it.
+ULimits = Annotated[list[Number], Field(min_length=2, max_length=2)]
+
+
 class ControllerSpec(Strict):
     """``kind: uie_lqg`` (or ``lqg`` with ``K_d = 0``): a designed controller."""
 
@@ -257,8 +268,13 @@ class ControllerSpec(Strict):
     gains: GainsSpec
     filter: FilterSpec
     checks: ChecksSpec | None = None
+    u_limits: ULimits | None = Field(None, description="actuator saturation [LO, HI] (input units)")
+    anti_windup: bool = Field(True, description="feed the saturation back (false: as before "
+                                                 "anti-windup, for comparisons)")
     spec: dict | None = Field(None, description="design by targets: targets, achieved, weights")
     provenance: Provenance | None = None
+
+    _limits = field_validator("u_limits")(_ordered_limits)
 
     @model_validator(mode="after")
     def _sizes(self):
@@ -295,7 +311,10 @@ class PidSpec(Strict):
     b: Number = 1.0
     c: Number = 1.0
     aw_gain: Number | None = Field(None, ge=0, description="anti-windup back-calculation gain [1/s]")
+    u_limits: ULimits | None = Field(None, description="actuator saturation [LO, HI] (input units)")
     nominal_model: ModelSpec | None = Field(None, description="the model it was tuned on")
     tuning: dict | None = Field(None, description="target and achieved margins")
     spec: dict | None = Field(None, description="design by targets: targets, achieved, weights")
     provenance: Provenance | None = None
+
+    _limits = field_validator("u_limits")(_ordered_limits)

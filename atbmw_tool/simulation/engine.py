@@ -37,8 +37,9 @@ from ..options import check_simulation_options
 from ..models import zoh
 from .loop_inputs import (_check_plant, _check_units, _check_x0, _controller_arrays, _controller_lti,
                           _disturbance, _exact_continuous, _grid, _is_lti, _offsets, _plant_arrays,
-                          _xhat_cols, closed_loop_discrete, plant_units)
+                          _xhat_cols, bumpless_start, closed_loop_discrete, plant_units)
 from .metrics import rms
+from .saturation import tail_samples, wound_up_from_sums
 from .stability import warn_if_unstable
 
 __all__ = ["SimResult", "BatchResult", "simulate", "simulate_batch", "closed_loop_discrete",
@@ -158,6 +159,9 @@ class BatchResult:
         Largest applied ``|u|`` (after saturation).
     saturated_fraction : (n_plants,) array
         Fraction of the samples where the command was clipped (``|u|`` beyond the limits).
+    wound_up : (n_plants,) bool array
+        The run wound up (:mod:`~atbmw_tool.simulation.saturation`: it ends saturated, or
+        its error at the end is larger than at its first saturation); False where unstable.
 
     Unstable members have NaN metrics; ``stable`` says which.
     """
@@ -171,9 +175,10 @@ class BatchResult:
     stable: np.ndarray
     max_abs_u: np.ndarray
     saturated_fraction: np.ndarray
+    wound_up: np.ndarray
 
 
-def _run(controller, plant, r, d, noise, *, dt, opts, x0, check_every, offsets):
+def _run(controller, plant, r, d, noise, *, dt, opts, x0, check_every, offsets, xi0=None):
     """Build the kernel's arguments, run it, and return the log channels."""
     from . import kernel
 
@@ -184,12 +189,14 @@ def _run(controller, plant, r, d, noise, *, dt, opts, x0, check_every, offsets):
     fine = int(opts.substeps) if opts.mode == "continuous" and not exact else 1
     h = dt / fine
     if exact:
-        k, ctrl, (kind, plant_args), (use_aw, i_uc, i_de) = _exact_continuous(controller, plant, dt, x0)
+        k, ctrl, (kind, plant_args), (use_aw, i_uc, i_de) = _exact_continuous(controller, plant, dt,
+                                                                               x0, xi0)
         xh_index = np.zeros(0, dtype=np.int64)
     else:
         k = _controller_lti(controller, h)
         arrays, use_aw, i_uc, i_de = _controller_arrays(k)
-        ctrl = arrays + (np.zeros((arrays[2].shape[0], n_p)),)
+        z0 = np.zeros(k.A.shape[0]) if xi0 is None else np.array(xi0, dtype=float)
+        ctrl = arrays + (np.zeros((arrays[2].shape[0], n_p)), z0)
         kind, plant_args = _plant_arrays(plant, h, x0)
         xh_index = np.asarray(_xhat_cols(k), dtype=np.int64)
     sub = max(1, int(opts.substeps) // fine) if not lti else 1
@@ -232,7 +239,8 @@ def _raise_on_status(status, y, u, dt: float) -> None:
 def simulate(controller, plant, t, r, *, disturbance=None, dt: float = DEFAULT_DT,
              u_limits: tuple[float, float] | None = None, quantization: float | None = None,
              noise_std: float = 0.0, seed: int | None = None, mode: str = "discrete",
-             substeps: int = 10, x0=None, check_every: int = 1000) -> SimResult:
+             substeps: int = 10, x0=None, check_every: int = 1000, y0: float | None = None,
+             u0: float | None = None) -> SimResult:
     """Simulate ``controller`` on ``plant`` tracking ``r``.
 
     Parameters
@@ -264,12 +272,21 @@ def simulate(controller, plant, t, r, *, disturbance=None, dt: float = DEFAULT_D
         Initial plant state (LTI: zeros; pneumatic: rest at its ``initial_state()``).
     check_every : int
         Samples between the checks for a non-finite state.
+    y0 : float, optional
+        A bumpless start at rest at ``y0`` (output units; LTI plants, not with ``x0``): the
+        plant at its rest state there, the controller at
+        :func:`~atbmw_tool.design.bumpless.bumpless_state` with the input that holds the
+        plant there (``u0``), as ``NAME_init_at(&s, y0, u0)`` of the exported C.
+    u0 : float, optional
+        With ``y0``: the input the controller starts at, by default the plant's holding
+        input (what a measurement on the actuator gives).
 
     Returns
     -------
     SimResult
         ``info["path"]`` is ``"linear"`` for an LTI plant without saturation and
-        quantization, ``"loop"`` otherwise (both run the compiled kernel).
+        quantization, ``"loop"`` otherwise (both run the compiled kernel); with ``y0``,
+        ``info["y0"]`` and ``info["u0"]`` record the start.
 
     Examples
     --------
@@ -296,6 +313,9 @@ def simulate(controller, plant, t, r, *, disturbance=None, dt: float = DEFAULT_D
         raise SimulationError(f"check_every must be a positive integer, got {check_every!r}",
                               field="check_every")
     x0 = _check_x0(x0, plant.n_states)
+    xi0 = None
+    if y0 is not None or u0 is not None:
+        x0, xi0, y0, u0 = bumpless_start(controller, plant, y0, u0, x0, opts.u_limits)
     warn_if_unstable(controller, plant, dt=dt, mode=opts.mode)  # the library runs it anyway
     t_grid, r_grid = _grid(t, r, dt)
     d = _disturbance(disturbance, t_grid, t)
@@ -304,11 +324,13 @@ def simulate(controller, plant, t, r, *, disturbance=None, dt: float = DEFAULT_D
     noise = rng.standard_normal(N) * opts.noise_std if opts.noise_std > 0 else np.zeros(N)
     info = {"dt": dt, "mode": opts.mode, "u_limits": opts.u_limits, "quantization": opts.quantization,
             "noise_std": opts.noise_std, "seed": opts.seed, "substeps": substeps}
+    if xi0 is not None:
+        info.update(y0=y0, u0=u0)
     linear = _is_lti(plant) and opts.u_limits is None and opts.quantization is None
     with np.errstate(over="ignore", invalid="ignore"):  # blow-ups are detected and reported
         y, y_meas, u, u_c, de, x_hat, xp = _run(controller, plant, r_grid, d, noise, dt=dt,
                                                 opts=opts, x0=x0, check_every=int(check_every),
-                                                offsets=_offsets(controller, plant))
+                                                offsets=_offsets(controller, plant), xi0=xi0)
     return SimResult(t=t_grid, r=r_grid, y=y, y_meas=y_meas, u=u, u_c=u_c, d_e_hat=de, d=d,
                      x_hat=x_hat, plant_states=xp, info={**info, "path": "linear" if linear else "loop"})
 
@@ -405,11 +427,12 @@ def simulate_batch(controller, plants, t, r, *, disturbance=None, dt: float = DE
                               blowup_limit=float(blowup_limit), progress=progress)
     nan = np.where(alive, 1.0, np.nan)
     a2 = np.sqrt(sums[:, 3] / N) * nan
+    wound = wound_up_from_sums(sums[:, 6], sums[:, 7], sums[:, 1], sums[:, 8], tail_samples(N))
     return BatchResult(rms_error=np.sqrt(sums[:, 0] / N) * nan, max_error=sums[:, 1] * nan,
                        iae=sums[:, 2] * dt * nan, alpha_II=a2,
                        nrte=100.0 * a2 / alpha_I if alpha_I > 0 else a2 * np.nan,
                        alpha_I=alpha_I, stable=alive, max_abs_u=sums[:, 4] * nan,
-                       saturated_fraction=sums[:, 5] / N * nan)
+                       saturated_fraction=sums[:, 5] / N * nan, wound_up=wound & alive)
 
 
 def _check_batch_plants(controller, plants) -> list:
@@ -431,7 +454,7 @@ def _check_batch_plants(controller, plants) -> list:
 
 
 def _batch_sums(controller, plants, t_grid, r_grid, d, y_I, *, dt, opts, blowup_limit, progress):
-    """Run the batch kernel chunk by chunk: ``(sums (b, 6), alive (b,))``."""
+    """Run the batch kernel chunk by chunk: ``(sums (b, 9), alive (b,))``."""
     from . import kernel
 
     k = _controller_lti(controller, dt)
@@ -455,9 +478,10 @@ def _batch_sums(controller, plants, t_grid, r_grid, d, y_I, *, dt, opts, blowup_
     u_c0, y_c0, u_p0, y_p0 = _offsets(controller, plants[0])
     lo, hi = opts.u_limits if opts.u_limits is not None else (-np.inf, np.inf)
     setup = np.array([lo, hi, opts.quantization or 0.0, y_p0, y_c0, u_c0, u_p0, blowup_limit])
-    ints = np.array([use_aw, BATCH_CHUNK], dtype=np.int64)
+    tail_start = N - tail_samples(N)
     X, XI = np.zeros((n_blk, n_p, B)), np.zeros((n_blk, Ak.shape[0], B))
-    sums = np.zeros((n_blk, 6, B))
+    sums = np.zeros((n_blk, 9, B))
+    sums[:, 6] = -1.0  # |e| at the first saturation: none yet
     rng = np.random.default_rng(opts.seed)
     r_dev = r_grid - y_c0
     no_noise = np.zeros((n_blk, 0, B))
@@ -468,10 +492,11 @@ def _batch_sums(controller, plants, t_grid, r_grid, d, y_I, *, dt, opts, blowup_
             draw = np.zeros((c1 - c0, n_blk * B))
             draw[:, :b] = rng.standard_normal((c1 - c0, b)) * opts.noise_std
             noise = np.ascontiguousarray(draw.reshape(c1 - c0, n_blk, B).transpose(1, 0, 2))
+        ints = np.array([use_aw, BATCH_CHUNK, c0, tail_start], dtype=np.int64)
         kernel.closed_loop_metrics((Ak, Bk, Ck, Dk), plants_blk,
                                    (r_dev[c0:c1], r_grid[c0:c1], d[c0:c1], y_I[c0:c1]), noise,
                                    setup, ints, X, XI, sums, alive_blk)
         if progress is not None:
             progress(c1, N)
-    sums = np.moveaxis(sums, 2, 1).reshape(n_blk * B, 6)[:b]
+    sums = np.moveaxis(sums, 2, 1).reshape(n_blk * B, 9)[:b]
     return sums, alive_blk.reshape(-1)[:b].copy()

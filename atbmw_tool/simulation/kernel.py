@@ -166,14 +166,15 @@ def _controller_update(Ak, Bk, xi, r, e, aw, use_aw, nxt):
 
 
 @njit(cache=True)
-def controller_replay(Ak, Bk, Ck, Dk, r, e, lo, hi, u_c0, use_aw, us, outs, states):
+def controller_replay(Ak, Bk, Ck, Dk, r, e, lo, hi, u_c0, use_aw, xi0, us, outs, states):
     """The controller of :func:`closed_loop` alone, over recorded ``r`` and ``e = y_meas - y0``.
 
     The same per-sample pieces in the same order as the closed loop, so replaying a
-    simulation log reproduces its ``u`` bit for bit. Fills ``us`` (N,), ``outs`` (N, n_o)
-    and ``states`` (N, n_k, the state before each sample).
+    simulation log reproduces its ``u`` bit for bit. Starts from the state ``xi0`` (n_k,);
+    fills ``us`` (N,), ``outs`` (N, n_o) and ``states`` (N, n_k, the state before each
+    sample).
     """
-    xi = np.zeros(Ak.shape[0])
+    xi = xi0.copy()
     o = np.zeros(Ck.shape[0])
     nxt = np.zeros(xi.size)
     for i in range(r.size):
@@ -233,7 +234,7 @@ def _all_finite(x):
 @njit(cache=True, inline="always")
 def _loop(kind, ctrl, plant, signals, setup, ints, logs, status):  # noqa: C901
     """The body of :func:`closed_loop` for one plant ``kind``."""
-    Ak, Bk, Ck, Dk, Cx = ctrl
+    Ak, Bk, Ck, Dk, Cx, xi0 = ctrl
     Ad, G, Cp, P, x0 = plant
     r, d, noise = signals
     lo, hi, q, h = setup[0], setup[1], setup[2], setup[3]
@@ -243,7 +244,7 @@ def _loop(kind, ctrl, plant, signals, setup, ints, logs, status):  # noqa: C901
     ys, yms, us, ucs, des, xhat, xh_index, xp = logs
     N = r.size
     x = x0.copy()
-    xi = np.zeros(Ak.shape[0])
+    xi = xi0.copy()
     o = np.zeros(Ck.shape[0])
     nxt_x = np.zeros(x.size)
     nxt_k = np.zeros(xi.size)
@@ -319,9 +320,10 @@ def closed_loop(ctrl, plant, signals, setup, ints, logs, status):  # noqa: C901
 
     Parameters
     ----------
-    ctrl : tuple ``(Ak (n_k, n_k), Bk (n_k, 3), Ck (n_o, n_k), Dk (n_o, 2), Cx (n_o, n_x))``
+    ctrl : tuple ``(Ak (n_k, n_k), Bk (n_k, 3), Ck (n_o, n_k), Dk (n_o, 2), Cx (n_o, n_x), xi0 (n_k,))``
         The controller at ``h``; ``Bk``'s columns are r, y and the anti-windup input
-        (zeros when there is none); ``Cx`` is read by :data:`CLOSED_LOOP` only.
+        (zeros when there is none); ``Cx`` is read by :data:`CLOSED_LOOP` only; ``xi0`` is
+        the controller's initial state (zeros, or a bumpless start).
     plant : tuple ``(Ad (n_x, n_x), G (n_x, 3), Cp (n_x,), P (20,), x0 (n_x,))``
         LTI: ``Ad``, ``G[:, 0] = B_d`` and ``Cp``; PNEUMATIC: ``P``; CLOSED_LOOP: the loop's
         ``Ad``, ``G`` (inputs r, d, n) and ``Cp`` (the y row). ``x0`` is the initial state.
@@ -346,7 +348,7 @@ def closed_loop(ctrl, plant, signals, setup, ints, logs, status):  # noqa: C901
     >>> import numpy as np
     >>> N = 5
     >>> ctrl = (np.zeros((0, 0)), np.zeros((0, 3)), np.zeros((1, 0)), np.array([[1.0, -1.0]]),
-    ...         np.zeros((1, 1)))
+    ...         np.zeros((1, 1)), np.zeros(0))
     >>> plant = (np.array([[1.0]]), np.array([[0.1, 0.0, 0.0]]), np.array([1.0]), np.zeros(20),
     ...          np.zeros(1))
     >>> z = lambda: np.zeros(N)
@@ -393,18 +395,20 @@ def _block_update(A, X, nxt):
 
 
 @njit(cache=True)
-def _advance_block(ctrl, Ad, Bd, Cp, signals, noise, setup, use_aw, check_every, X, XI, S, alive):
-    """One block of plants over the chunk (arrays plant-last: X (n_x, B), S (6, B), ...)."""
+def _advance_block(ctrl, Ad, Bd, Cp, signals, noise, setup, ints, X, XI, S, alive):
+    """One block of plants over the chunk (arrays plant-last: X (n_x, B), S (9, B), ...)."""
     Ak, Bk, Ck, Dk = ctrl
     r_dev, r, d, y_ref = signals
     lo, hi, q = setup[0], setup[1], setup[2]
     y_p0, y_c0, u_c0, u_p0, limit = setup[3], setup[4], setup[5], setup[6], setup[7]
+    use_aw, check_every, start, tail = ints[0] != 0, ints[1], ints[2], ints[3]
     n_x, B = X.shape
     y, e, u, us = np.empty(B), np.empty(B), np.empty(B), np.empty(B)
     nx, nk = np.empty((n_x, B)), np.empty((XI.shape[0], B))
     has_noise = noise.shape[0] > 0
     countdown = check_every
     for i in range(r.size):
+        in_tail = start + i >= tail
         _block_output(Cp, X, y_p0, y)
         for p in range(B):
             ym = y[p] + noise[i, p] if has_noise else y[p]
@@ -428,7 +432,13 @@ def _advance_block(ctrl, Ad, Bd, Cp, signals, noise, setup, use_aw, check_every,
             e_ref = y[p] - y_ref[i]
             S[3, p] += e_ref * e_ref
             S[4, p] = max(S[4, p], abs(u_s))
-            S[5, p] += 1.0 if u_s != uu else 0.0
+            sat = u_s != uu
+            S[5, p] += 1.0 if sat else 0.0
+            if sat and S[6, p] < 0:  # |e| at the first saturated sample
+                S[6, p] = abs(er)
+            if in_tail:
+                S[7, p] = max(S[7, p], abs(er))
+                S[8, p] += 1.0 if sat else 0.0
         _block_update(Ak, XI, nk)
         for m in range(nk.shape[0]):
             for p in range(B):
@@ -490,14 +500,17 @@ def closed_loop_metrics(ctrl, plants, signals, noise, setup, ints, X, XI, sums, 
         Each plant's sensor noise; ``(n_blk, 0, B)`` for none.
     setup : (8,) float array
         ``lo, hi, q, y_p0, y_c0, u_c0, u_p0, blowup_limit`` (``q = 0``: no quantization).
-    ints : (2,) int array
-        ``use_aw`` and ``check_every``.
+    ints : (4,) int array
+        ``use_aw``, ``check_every``, the chunk's first sample index in the run and the
+        index where the run's end (its last 10 %, for the wind-up verdict) begins.
     X, XI : (n_blk, n_x, B), (n_blk, n_k, B) arrays
         Plant and controller states, carried from chunk to chunk (separate arguments:
         numba's parallel loops drop writes to arrays passed in a tuple).
-    sums : (n_blk, 6, B) array
-        Per plant: sum of e^2, max |e|, sum |e|, sum of (y - y_ref)^2, max |u_s|, and the
-        number of saturated samples (``u_s != u``); updated in place.
+    sums : (n_blk, 9, B) array
+        Per plant: sum of e^2, max |e|, sum |e|, sum of (y - y_ref)^2, max |u_s|, the
+        number of saturated samples (``u_s != u``), |e| at the first saturated sample
+        (start it at -1: none yet), max |e| over the run's end and the number of saturated
+        samples there; updated in place.
     alive : (n_blk, B) bool array
         A plant whose state turns non-finite or exceeds ``blowup_limit`` at a check is
         marked dead (its state is zeroed; its sums are meaningless from then on).
@@ -511,16 +524,16 @@ def closed_loop_metrics(ctrl, plants, signals, noise, setup, ints, X, XI, sums, 
     >>> ctrl = (np.zeros((0, 0)), np.zeros((0, 3)), np.zeros((1, 0)), np.array([[1.0, -1.0]]))
     >>> plants = (np.ones((1, 1, 1, 2)), np.full((1, 1, 2), 0.1), np.ones((1, 1, 2)))
     >>> X, XI = np.array([[[0.0, 0.5]]]), np.zeros((1, 0, 2))
-    >>> sums, alive = np.zeros((1, 6, 2)), np.ones((1, 2), np.bool_)
+    >>> sums, alive = np.zeros((1, 9, 2)), np.ones((1, 2), np.bool_)
+    >>> sums[:, 6] = -1.0
     >>> one = np.ones(1)
     >>> closed_loop_metrics(ctrl, plants, (one, one, 0 * one, one), np.zeros((1, 0, 2)),
     ...                     np.array([-np.inf, np.inf, 0.0, 0.0, 0.0, 0.0, 0.0, 1e9]),
-    ...                     np.array([0, 1000]), X, XI, sums, alive)
+    ...                     np.array([0, 1000, 0, 0]), X, XI, sums, alive)
     >>> sums[0, 0].tolist(), np.round(X[0, 0], 3).tolist()
     ([1.0, 0.25], [0.1, 0.55])
     """
     Ad, Bd, Cp = plants
-    use_aw, check_every = ints[0] != 0, ints[1]
     for k in prange(X.shape[0]):
-        _advance_block(ctrl, Ad[k], Bd[k], Cp[k], signals, noise[k], setup, use_aw, check_every,
+        _advance_block(ctrl, Ad[k], Bd[k], Cp[k], signals, noise[k], setup, ints,
                        X[k], XI[k], sums[k], alive[k])

@@ -14,7 +14,7 @@ from ..errors import SimulationError, SimulationFailure
 from ..models import LTISystem, StateSpaceModel, zoh
 from ..timegrid import check_run_length
 
-__all__ = ["closed_loop_discrete", "plant_units"]
+__all__ = ["closed_loop_discrete", "plant_units", "bumpless_start"]
 
 
 # ------------------------------------------------------------------ helpers
@@ -226,7 +226,36 @@ def _check_x0(x0, n: int):
     return x0
 
 
-def _exact_continuous(controller, plant, dt: float, x0):
+def bumpless_start(controller, plant, y0, u0, x0, u_limits):
+    """``(x0, xi0, y0, u0)`` of a start at rest at ``y0`` (see ``simulate``)."""
+    from ..design.bumpless import bumpless_state, rest_state
+    from ..errors import AtbmwError
+
+    if y0 is None:
+        raise SimulationError("u0 needs y0 (the position the run starts at rest at)", field="u0")
+    if x0 is not None:
+        raise SimulationError("give x0 or y0, not both", field="y0")
+    if not _is_lti(plant):
+        raise SimulationError("a start at rest at y0 needs an LTI plant (the pneumatic cylinder "
+                              "starts at its spec's rest position)", field="y0")
+    try:
+        x_p, u_hold = rest_state(plant, y0)
+        u_start = u_hold if u0 is None else u0
+        xi0 = bumpless_state(controller, y0, u_start)
+    except AtbmwError as exc:
+        raise SimulationError(exc.message, field=exc.field, hint=exc.hint) from None
+    if u_limits is not None and not (u_limits[0] <= u_start <= u_limits[1]):
+        import warnings
+
+        from ..errors import AtbmwWarning
+
+        warnings.warn(f"the input that holds the plant at y0 = {y0:g}, {u_start:.4g}, is beyond "
+                      f"the u limits [{u_limits[0]:g}, {u_limits[1]:g}]: the start cannot be at "
+                      "rest", AtbmwWarning, stacklevel=3)
+    return x_p, xi0, float(y0), float(u_start)
+
+
+def _exact_continuous(controller, plant, dt: float, x0, xi0=None):
     """The continuous closed loop discretized exactly, as the kernel's CLOSED_LOOP plant."""
     from . import kernel
 
@@ -237,9 +266,12 @@ def _exact_continuous(controller, plant, dt: float, x0):
     z0 = np.zeros(n_p + n_k)
     if x0 is not None:
         z0[:n_p] = x0
+    if xi0 is not None:
+        z0[n_p:] = xi0
     (_, _, _, Dk), _, i_uc, i_de = _controller_arrays(k)
     Cx = np.hstack([np.zeros((n_o, n_p)), k.C])
-    ctrl = (np.zeros((0, 0)), np.zeros((0, 3)), np.zeros((n_o, 0)), Dk, np.ascontiguousarray(Cx))
+    ctrl = (np.zeros((0, 0)), np.zeros((0, 3)), np.zeros((n_o, 0)), Dk, np.ascontiguousarray(Cx),
+            np.zeros(0))
     plant_args = (np.ascontiguousarray(Ad), np.ascontiguousarray(Bd), np.ascontiguousarray(clc.C[0]),
                   np.zeros(20), z0)
     return k, ctrl, (kernel.CLOSED_LOOP, plant_args), (False, i_uc, i_de)
