@@ -181,7 +181,7 @@ def test_header_comment_and_constants(tmp_path, controllers, monkeypatch):
 
 def test_coefficients_round_trip(controllers, rng):
     """Every coefficient is printed %.17g (double) or %.9g (float) and parses back exactly."""
-    from atbmw_tool.deploy.c import _lit
+    from atbmw_tool.deploy.c_body import lit as _lit
 
     values = np.concatenate([rng.standard_normal(500) * 10.0 ** rng.integers(-12, 12, 500),
                              [1.0, -0.0, 1e15, 5e-324, 0.1, 1 / 3]])

@@ -41,6 +41,10 @@ def simulate(
                            "-r case2 and --actuator.")] = None,
     wind: Annotated[bool, typer.Option("--wind/--no-wind",
                                        help="With --scenario: Group 2 (wind) or Group 1 (none).")] = True,
+    y0: Annotated[Optional[float], typer.Option(
+        "--y0", help="Start at rest at this output (LTI plants): the plant at its rest state, the "
+                     "controller bumplessly (NAME_init_at of the exported C); a scenario "
+                     "reference starts there too.")] = None,
 ):
     """Simulate a controller on a plant and write a log (t, r, y, u, u_c, d_e_hat, x_hat_*).
 
@@ -51,12 +55,14 @@ def simulate(
                                   disturbance=disturbance, quantization=quantization,
                                   noise_std=noise_std, seed=seed, u_limits=u_limits,
                                   duration=duration, dt=dt, mode=mode.value, command=command_line(),
-                                  allow_unstable=allow_unstable, scenario=scenario, wind=wind)
+                                  allow_unstable=allow_unstable, scenario=scenario, wind=wind,
+                                  y0=y0)
     import numpy as np
 
     e = res.y - res.r
     typer.echo(f"wrote {output}: {res.t.size} samples, RMS error {np.sqrt(np.mean(e * e)):.4g}, "
                f"max |error| {np.abs(e).max():.4g}, max |u| {np.abs(res.u).max():.4g}")
+    typer.echo(wf_simulate.saturation_of(res).line())
 
 
 @app.command()

@@ -108,6 +108,7 @@ def sweep(
     s = res.summary
     typer.echo(f"wrote {output}: {s['n']} plants ({res.chunks_run} of {res.n_chunks} chunks run, "
                f"{res.plants_per_second:,.0f} plants/s), {s['failures']} failures, "
+               f"{s['wound_up']} wound up, "
                f"failure probability <= {100 * s['failure_probability_upper']:.3g} % (95 %)")
     for text, y in s["yield"].items():
         typer.echo(f"  yield {text}: {100 * y:.2f} %")

@@ -1,13 +1,24 @@
 """C99 code for a sampled controller: ``NAME.h`` and ``NAME.c``.
 
-Interface (``T`` is ``double`` or ``float``)::
+Interface (``T`` is ``double`` or ``float``; r and y in the nominal model's output unit, u in
+its input unit, both stated in the header)::
 
-    typedef struct {...} NAME_state;      every controller state, then u, u_c, d_e_hat
-    void NAME_init(NAME_state *s);        zero state
-    T    NAME_step(NAME_state *s, T r, T y);   one sample: returns the saturated u
+    typedef struct {...} NAME_state;            the controller's states by name, c[], u, u_c[, d_e_hat]
+    void NAME_init(NAME_state *s);              zero state (rest at the nominal operating point)
+    void NAME_init_at(NAME_state *s, T y0, T u0);   bumpless start at rest at y0, holding input u0
+    void NAME_reset(NAME_state *s, T y, T u);   the same, at run time (take over from y, u)
+    T    NAME_hold_input(T y0);                 the nominal model's holding input at y0
+    T    NAME_step(NAME_state *s, T r, T y);    one sample: returns the saturated u
 
-``NAME_DT``, ``NAME_U_MIN`` and ``NAME_U_MAX`` are constants. The code has no malloc, no
-global mutable state (coefficients are literals) and calls no libm function.
+``NAME_init_at`` puts the controller at its steady state for ``r = y = y0`` with output
+``u0`` (:mod:`atbmw_tool.design.bumpless`): with ``r = y = y0`` held, ``u`` stays ``u0``.
+``NAME_DT``, ``NAME_U_MIN``, ``NAME_U_MAX``, ``NAME_N_STATES`` and ``NAME_HAS_UIE`` are
+constants. One struct layout serves both precisions (:mod:`.c_body`). The code has no
+malloc, no global mutable state (coefficients are literals) and calls no libm function.
+
+Anti-windup: ``aw = us - u`` (zero unless the input saturates) feeds the observer
+(``u_c + aw``) and the integral state (``K_aw aw``) of a UIE-LQG/LQG, the integrator of a
+PID (``aw / Tt``), exactly as ``atbmw simulate`` runs it.
 
 Realizations:
 
@@ -32,6 +43,8 @@ import numpy as np
 
 from ..errors import DataError
 from ..models import zoh
+from .c_body import (double_step, float_generic_step, float_observer_step, has_uie, init_bodies,
+                     kahan_helper, lit, struct_fields)
 from .realization import DiscreteController
 
 __all__ = ["c_identifier", "check_c_name", "c_sources", "observer_deltas", "C_KEYWORDS",
@@ -42,8 +55,8 @@ C_KEYWORDS = frozenset(
     "auto break case char const continue default do double else enum extern float for goto if "
     "inline int long register restrict return short signed sizeof static struct switch typedef "
     "union unsigned void volatile while _Bool _Complex _Imaginary bool true false NULL".split())
-#: C99 guarantees 31 significant characters of an external name; NAME_init must fit.
-MAX_NAME_LENGTH = 26
+#: C99 guarantees 31 significant characters of an external name; NAME_hold_input must fit.
+MAX_NAME_LENGTH = 20
 
 _IDENT = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
 
@@ -72,7 +85,7 @@ def check_c_name(name: str) -> str:
                         hint="choose another name, e.g. ctrl_" + name)
     if len(name) > MAX_NAME_LENGTH:
         raise DataError(f"invalid name {name!r}: longer than {MAX_NAME_LENGTH} characters (C99 "
-                        "guarantees 31 significant characters of NAME_init)", field="--name")
+                        "guarantees 31 significant characters of NAME_hold_input)", field="--name")
     return name
 
 
@@ -103,226 +116,91 @@ def c_identifier(stem: str) -> str:
     return text[:MAX_NAME_LENGTH].rstrip("_") or "controller"
 
 
-# ------------------------------------------------------------------ literals and sums
-
-def _lit(value: float, precision: str) -> str:
-    """A C literal that round-trips: ``%.17g`` (double) or ``%.9g`` with ``f`` (float)."""
-    v = float(value)
-    if precision == "float":
-        v = float(np.float32(v))
-        text = f"{v:.9g}"
-    else:
-        text = f"{v:.17g}"
-    if not any(ch in text for ch in ".en"):
-        text += ".0"
-    return text + ("f" if precision == "float" else "")
-
-
-def _sum(terms: list[tuple[float, str]], precision: str) -> str:
-    """``c1*v1 + c2*v2 + ...`` left to right, exact zeros dropped; ``0.0`` if nothing is left."""
-    parts = []
-    for coef, var in terms:
-        if coef == 0:
-            continue
-        lit = _lit(abs(coef), precision)
-        if not parts:
-            parts.append(f"{'-' if coef < 0 else ''}{lit} * {var}")
-        else:
-            parts.append(f"{'-' if coef < 0 else '+'} {lit} * {var}")
-    return " ".join(parts) if parts else _lit(0.0, precision)
-
+# ------------------------------------------------------------------ header
 
 def _comment_safe(text: str) -> str:
     text = str(text).encode("ascii", "replace").decode()
     return text.replace("*/", "* /").replace("/*", "/ *").replace("\\", "/")
 
 
-# ------------------------------------------------------------------ header
+def _anti_windup(k: DiscreteController) -> str:
+    if k.observer is not None:
+        if not k.has_aw:
+            return "none (built without: u_s is not fed back)"
+        return ("observer fed u_c + aw, integral x_w += dt ((r - y) + K_aw aw), aw = u_s - u "
+                f"(0 unless saturated), K_aw = 1/K_r = {k.aw_gain:.17g} (conditioning, Hanus 1987)")
+    if not k.has_aw:
+        return "none"
+    return f"back-calculation x_i += dt (K_I (r - y) + aw / Tt), 1/Tt = {k.aw_gain:.17g} 1/s"
+
 
 def _header_comment(k: DiscreteController, name: str, precision: str, info: dict, what: str) -> str:
     disc = ("exact zero-order hold, block by block as atbmw simulate: the observer uses the ZOH "
-            "plant model (x_hat+ = Ad x_hat + Bd u_c + Gamma L e_y), the integrator "
-            "x_w+ = x_w + dt (r - y), the UIE filter its own ZOH"
+            "plant model (x_hat+ = Ad x_hat + Bd (u_c + aw) + Gamma L e_y), the integrator "
+            "x_w+ = x_w + dt ((r - y) + K_aw aw), the UIE filter its own ZOH"
             if k.observer is not None else "exact zero-order hold of (r, y, aw) as atbmw simulate")
     real = ("state-space matrices of atbmw simulate, same operation order" if precision == "double"
             else ("observer form, delta updates (Ad - I = Gamma A), compensated (Kahan) sums"
                   if k.observer is not None else "delta form x += (Ad - I) x + Bd w, compensated "
                                                   "(Kahan) sums"))
-    lim = ("none" if k.u_limits is None else f"[{k.u_limits[0]:.17g}, {k.u_limits[1]:.17g}]")
+    u_unit, y_unit = k.units if k.units else ("?", "?")
+    lim = ("none" if k.u_limits is None
+           else f"[{k.u_limits[0]:.17g}, {k.u_limits[1]:.17g}] {u_unit}")
+    hold = (f"{name}_hold_input(y0) = u at rest at y0 on the nominal model" if k.hold is not None
+            else f"{name}_hold_input returns 0 (no nominal model recorded)")
     lines = [f"{name}.{what}: {k.kind} controller exported by atbmw {info.get('tool_version', '?')}"
              " -- generated, do not edit.",
              f"spec: {info.get('spec', '?')}",
              f"spec sha256: {info.get('spec_sha256', '?')}",
-             f"dt = {k.dt:.17g} s; precision: {precision}; u limits: {lim}",
+             f"units: r and y in {y_unit}, u in {u_unit}; sample time {name}_DT = {k.dt:.17g} s",
+             f"precision: {precision}; u limits: {lim}",
              f"operating point: u0 = {k.u0:.17g}, y0 = {k.y0:.17g} (deviation coordinates)",
+             f"anti-windup: {_anti_windup(k)}",
              f"discretization: {disc}",
              f"realization: {real}",
              f"states: {', '.join(k.state_names)}",
              f"command: {info.get('command') or '?'}",
-             f"Use: {name}_init(&s) once, then u = {name}_step(&s, r, y) every {name}_DT seconds."]
+             f"Use: {name}_init_at(&s, y, u) once with the measured position y and the input u that "
+             f"holds it ({hold}; {name}_init(&s) starts at the nominal operating point), then "
+             f"u = {name}_step(&s, r, y) every {name}_DT seconds; {name}_reset(&s, y, u) takes "
+             "over bumplessly at run time."]
     return "/*\n" + "".join(f" * {_comment_safe(line)}\n" for line in lines) + " */\n"
-
-
-def _struct_fields(k: DiscreteController, precision: str) -> list[str]:
-    T = precision
-    if precision == "float" and k.observer is not None:
-        n, nf = k.observer.Ad.shape[0], k.observer.Phi_f.shape[0]
-        fields = [f"{T} x_hat[{n}];   /* observer states */", f"{T} x_w;   /* integral of r - y */"]
-        fields += [f"{T} x_f[{nf}];   /* UIE filter states */"] if nf else []
-        fields += [f"{T} c_hat[{n}];   /* compensation terms of the sums */", f"{T} c_w;"]
-        fields += [f"{T} c_f[{nf}];"] if nf else []
-    elif k.n_states == 0:  # a P controller: no state
-        fields = []
-    else:
-        fields = [f"{T} x[{k.n_states}];   /* {', '.join(k.state_names)} */"]
-        if precision == "float":
-            fields.append(f"{T} c[{k.n_states}];   /* compensation terms of the sums */")
-    return fields + [f"{T} u;   /* applied input after saturation (last step) */",
-                     f"{T} u_c;   /* LQG effort (PID: output before saturation) */",
-                     f"{T} d_e_hat;   /* UIE estimate of the equivalent input disturbance */"]
-
-
-def _zero_fields(k: DiscreteController, precision: str) -> list[str]:
-    zero = _lit(0.0, precision)
-    names = []
-    if precision == "float" and k.observer is not None:
-        n, nf = k.observer.Ad.shape[0], k.observer.Phi_f.shape[0]
-        names += [f"x_hat[{j}]" for j in range(n)] + [f"c_hat[{j}]" for j in range(n)]
-        names += ["x_w", "c_w"] + [f"x_f[{j}]" for j in range(nf)] + [f"c_f[{j}]" for j in range(nf)]
-    else:
-        names += [f"x[{j}]" for j in range(k.n_states)]
-        if precision == "float":
-            names += [f"c[{j}]" for j in range(k.n_states)]
-    return [f"    s->{v} = {zero};" for v in names + ["u", "u_c", "d_e_hat"]]
 
 
 def _header(k: DiscreteController, name: str, precision: str, info: dict) -> str:
     T = precision
     guard = f"{name.upper()}_H"
     big = "DBL_MAX" if T == "double" else "FLT_MAX"
-    lo = f"({_lit(k.u_limits[0], T)})" if k.u_limits else f"(-{big})"
-    hi = f"({_lit(k.u_limits[1], T)})" if k.u_limits else f"({big})"
-    body = "\n".join(f"    {f}" for f in _struct_fields(k, precision))
+    lo = f"({lit(k.u_limits[0], T)})" if k.u_limits else f"(-{big})"
+    hi = f"({lit(k.u_limits[1], T)})" if k.u_limits else f"({big})"
+    body = "\n".join(f"    {f}" for f in struct_fields(k, precision))
+    u_unit, y_unit = k.units if k.units else ("input units", "output units")
     return (_header_comment(k, name, precision, info, "h")
             + f"#ifndef {guard}\n#define {guard}\n\n"
             + ("#include <float.h>\n\n" if not k.u_limits else "")
-            + f"/* Sample time [s]. */\n#define {name}_DT ({_lit(k.dt, T)})\n"
-            + f"/* Saturation of u (input units){'' if k.u_limits else ': none'}. */\n"
+            + f"/* Sample time [s]. */\n#define {name}_DT ({lit(k.dt, T)})\n"
+            + f"/* Saturation of u [{u_unit}]{'' if k.u_limits else ': none'}. */\n"
             + f"#define {name}_U_MIN {lo}\n#define {name}_U_MAX {hi}\n"
-            + f"#define {name}_HAS_U_LIMITS {1 if k.u_limits else 0}\n\n"
+            + f"#define {name}_HAS_U_LIMITS {1 if k.u_limits else 0}\n"
+            + f"/* Controller states (entries of c[]); 1 when the state carries d_e_hat. */\n"
+            + f"#define {name}_N_STATES {k.n_states}\n#define {name}_HAS_UIE {int(has_uie(k))}\n\n"
             + f"typedef struct {{\n{body}\n}} {name}_state;\n\n"
-            + f"/* Zero every state; call once before the first {name}_step. */\n"
+            + f"/* Zero every state: at rest at the nominal operating point. */\n"
             + f"void {name}_init({name}_state *s);\n"
-            + f"/* One sample: reference r and measured output y in, saturated input u out. */\n"
+            + f"/* Bumpless start at rest at y0 [{y_unit}] with the holding input u0 [{u_unit}]: "
+              f"with r = y = y0 held, u stays u0. */\n"
+            + f"void {name}_init_at({name}_state *s, {T} y0, {T} u0);\n"
+            + f"/* The same at run time: take over from the measured y and the applied u. */\n"
+            + f"void {name}_reset({name}_state *s, {T} y, {T} u);\n"
+            + f"/* The input [{u_unit}] that holds the nominal model at rest at y0 [{y_unit}]. */\n"
+            + f"{T} {name}_hold_input({T} y0);\n"
+            + f"/* One sample: reference r and measured output y in [{y_unit}], saturated input "
+              f"u [{u_unit}] out. */\n"
             + f"{T} {name}_step({name}_state *s, {T} r, {T} y);\n\n"
             + f"#endif /* {guard} */\n")
 
 
-# ------------------------------------------------------------------ step bodies
-
-def _clamp(name: str, T: str) -> list[str]:
-    return [f"    us = u < {name}_U_MIN ? {name}_U_MIN : (u > {name}_U_MAX ? {name}_U_MAX : u);"]
-
-
-def _offsets(k: DiscreteController, T: str) -> list[str]:
-    if k.y0:
-        return [f"    const {T} rd = r - {_lit(k.y0, T)};", f"    const {T} yd = y - {_lit(k.y0, T)};"]
-    return [f"    const {T} rd = r;", f"    const {T} yd = y;"]
-
-
-def _plus_u0(k, T):
-    return f" + {_lit(k.u0, T)}" if k.u0 else ""
-
-
-def _double_step(k: DiscreteController, name: str) -> list[str]:
-    T, n = "double", k.n_states
-    xs = [f"s->x[{j}]" for j in range(n)]
-    lines = [f"{T} {name}_step({name}_state *s, {T} r, {T} y)", "{"] + _offsets(k, T)
-    lines += [f"    {T} o[3], u, us, aw{f', xn[{n}]' if n else ''};"] + (["    int i;"] if n else [])
-    for i in range(3):  # o = (C x + D_r rd) + D_y yd, as simulate
-        expr = _sum(list(zip(k.C[i], xs)), T)
-        extra = _sum([(k.D[i, 0], "rd")], T), _sum([(k.D[i, 1], "yd")], T)
-        tail = "".join(f" + ({e})" for e, c in zip(extra, k.D[i, :2]) if c != 0)
-        lines.append(f"    o[{i}] = ({expr}){tail};")
-    lines += [f"    u = o[0]{_plus_u0(k, T)};"] + _clamp(name, T) + ["    aw = us - u;"]
-    if not k.has_aw:
-        lines.append("    (void)aw;")
-    for j in range(n):
-        expr = _sum(list(zip(k.A[j], xs)), T)
-        tail = "".join(f" + ({_sum([(c, v)], T)})" for c, v in zip(k.B[j], ("rd", "yd", "aw"))
-                       if c != 0)
-        lines.append(f"    xn[{j}] = ({expr}){tail};")
-    if n:
-        lines += [f"    for (i = 0; i < {n}; ++i) {{", "        s->x[i] = xn[i];", "    }"]
-    lines += ["    s->u = us;", f"    s->u_c = o[1]{_plus_u0(k, T)};", "    s->d_e_hat = o[2];",
-              "    return us;", "}"]
-    return lines
-
-
-def _acc(name: str) -> list[str]:
-    return ["/* Compensated (Kahan) update x += inc: keeps the low-order bits a float sum loses. */",
-            f"static void {name}_acc(float *x, float *c, float inc)", "{",
-            "    const float y = inc - *c;", "    const float t = *x + y;",
-            "    *c = (t - *x) - y;", "    *x = t;", "}", ""]
-
-
-def _float_generic_step(k: DiscreteController, name: str) -> list[str]:
-    T, n = "float", k.n_states
-    xs = [f"s->x[{j}]" for j in range(n)]
-    delta = k.A - np.eye(n)
-    lines = [f"{T} {name}_step({name}_state *s, {T} r, {T} y)", "{"] + _offsets(k, T)
-    lines += [f"    {T} o[3], u, us, aw{f', inc[{n}]' if n else ''};"] + (["    int i;"] if n else [])
-    for i in range(3):
-        terms = list(zip(k.C[i], xs)) + [(k.D[i, 0], "rd"), (k.D[i, 1], "yd")]
-        lines.append(f"    o[{i}] = {_sum(terms, T)};")
-    lines += [f"    u = o[0]{_plus_u0(k, T)};"] + _clamp(name, T) + ["    aw = us - u;"]
-    if not k.has_aw:
-        lines.append("    (void)aw;")
-    for j in range(n):
-        terms = list(zip(delta[j], xs)) + list(zip(k.B[j], ("rd", "yd", "aw")))
-        lines.append(f"    inc[{j}] = {_sum(terms, T)};")
-    if n:
-        lines += [f"    for (i = 0; i < {n}; ++i) {{",
-                  f"        {name}_acc(&s->x[i], &s->c[i], inc[i]);", "    }"]
-    lines += ["    s->u = us;", f"    s->u_c = o[1]{_plus_u0(k, T)};", "    s->d_e_hat = o[2];",
-              "    return us;", "}"]
-    return lines
-
-
-def _float_observer_step(k: DiscreteController, name: str, deltas) -> list[str]:
-    T, ob = "float", k.observer
-    n, nf = ob.Ad.shape[0], ob.Phi_f.shape[0]
-    AdI, Mf = deltas
-    xh = [f"s->x_hat[{j}]" for j in range(n)]
-    xf = [f"s->x_f[{j}]" for j in range(nf)]
-    lines = [f"{T} {name}_step({name}_state *s, {T} r, {T} y)", "{"] + _offsets(k, T)
-    lines += [f"    {T} e_y, d_e_hat, u_c, u, us;", f"    {T} inc_hat[{n}];", "    int i;"]
-    if nf:
-        lines.append(f"    {T} inc_f[{nf}];")
-    lines.append(f"    e_y = yd - ({_sum(list(zip(ob.C, xh)), T)});")
-    if nf:
-        lines.append(f"    d_e_hat = {_sum(list(zip(ob.C_f, xf)) + [(ob.K_d, 'e_y')], T)};")
-    else:
-        lines.append(f"    d_e_hat = {_lit(0.0, T)};")
-    uc_terms = [(ob.K_r, "rd")] + [(-v, x) for v, x in zip(ob.K_x, xh)] + [(-ob.K_w, "s->x_w")]
-    lines += [f"    u_c = {_sum(uc_terms, T)};", f"    u = (u_c - d_e_hat){_plus_u0(k, T)};"]
-    lines += _clamp(name, T)
-    for j in range(n):
-        terms = list(zip(AdI[j], xh)) + [(ob.Bd[j], "u_c"), (ob.Ld[j], "e_y")]
-        lines.append(f"    inc_hat[{j}] = {_sum(terms, T)};")
-    for j in range(nf):
-        terms = list(zip(Mf[j], xf)) + [(ob.G_f[j] * ob.K_d, "e_y")]
-        lines.append(f"    inc_f[{j}] = {_sum(terms, T)};")
-    lines += [f"    for (i = 0; i < {n}; ++i) {{",
-              f"        {name}_acc(&s->x_hat[i], &s->c_hat[i], inc_hat[i]);", "    }",
-              f"    {name}_acc(&s->x_w, &s->c_w, {_lit(k.dt, T)} * (r - y));"]
-    if nf:
-        lines += [f"    for (i = 0; i < {nf}; ++i) {{",
-                  f"        {name}_acc(&s->x_f[i], &s->c_f[i], inc_f[i]);", "    }"]
-    lines += ["    s->u = us;", f"    s->u_c = u_c{_plus_u0(k, T)};", "    s->d_e_hat = d_e_hat;",
-              "    return us;", "}"]
-    return lines
-
+# ------------------------------------------------------------------ sources
 
 def observer_deltas(k: DiscreteController, controller) -> tuple[np.ndarray, np.ndarray]:
     """``Ad - I`` and ``Phi_f - I + G_f C_f`` of an observer-form controller, without cancellation.
@@ -402,15 +280,14 @@ def c_sources(k: DiscreteController, name: str, precision: str = "double", *,
     header = _header(k, name, precision, info)
     lines = [f'#include "{name}.h"', ""]
     if precision == "float" and (k.n_states or k.observer is not None):
-        lines += _acc(name)
-    init = [f"void {name}_init({name}_state *s)", "{"] + _zero_fields(k, precision) + ["}", ""]
-    lines += init
+        lines += kahan_helper(name)
+    lines += init_bodies(k, name, precision) + [""]
     if precision == "double":
-        lines += _double_step(k, name)
+        lines += double_step(k, name)
     elif k.observer is not None:
         if controller is None:
             raise DataError("the float observer form needs the controller", field="controller")
-        lines += _float_observer_step(k, name, observer_deltas(k, controller))
+        lines += float_observer_step(k, name, observer_deltas(k, controller))
     else:
-        lines += _float_generic_step(k, name)
+        lines += float_generic_step(k, name)
     return header, _header_comment(k, name, precision, info, "c") + "\n".join(lines) + "\n"

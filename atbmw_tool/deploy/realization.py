@@ -88,6 +88,19 @@ class DiscreteController:
         first ``n_outputs`` rows of ``C`` as the simulator does.
     observer : ObserverForm or None
         Set for UIE-LQG and LQG controllers.
+    units : (input unit, output unit) or None
+        Of the nominal model: u, and r and y.
+    bumpless : (P_y (n,), P_u (n,)) or None
+        The bumpless start: state ``P_y (y0 - y_c0) + P_u (u0 - u_c0)``
+        (:func:`~atbmw_tool.design.bumpless.bumpless_coefficients`); None when the controller
+        has none (no unique steady state).
+    hold : (y_ref, u_ref, gain) or None
+        The nominal model's holding input, ``u = u_ref + gain (y - y_ref)``
+        (:func:`~atbmw_tool.design.bumpless.hold_input`; ``y_ref, u_ref`` its operating
+        point); None without a nominal model.
+    aw_gain : float
+        Gain of ``aw`` into the integral state (UIE-LQG/LQG ``K_aw``, PID ``1/Tt``), in
+        continuous time.
     """
 
     kind: str
@@ -102,6 +115,10 @@ class DiscreteController:
     state_names: tuple[str, ...]
     n_outputs: int = 3
     observer: ObserverForm | None = None
+    units: tuple[str, str] | None = None
+    bumpless: tuple[np.ndarray, np.ndarray] | None = None
+    hold: tuple[float, float, float] | None = None
+    aw_gain: float = 0.0
 
     @property
     def n_states(self) -> int:
@@ -168,12 +185,28 @@ def _check_dt(controller, dt: float) -> float:
 
 
 def _check_limits(u_limits):
-    if u_limits is None:
-        return None
-    lo, hi = (float(v) for v in u_limits)
-    if not (np.isfinite(lo) and np.isfinite(hi) and lo < hi):
-        raise DesignError(f"must be finite with LO < HI, got ({lo:g}, {hi:g})", field="u_limits")
-    return lo, hi
+    from ..options import check_u_limits
+
+    return check_u_limits(u_limits, DesignError)
+
+
+def _start(controller, nominal):
+    """``(bumpless, hold_gain)`` of a controller and its nominal model (either may be None)."""
+    from .. import errors
+    from ..design.bumpless import bumpless_coefficients, hold_input
+
+    try:
+        bumpless = bumpless_coefficients(controller)
+    except errors.DesignError:
+        bumpless = None
+    hold = None
+    if nominal is not None:
+        y_ref, u_ref = float(nominal.y0), float(nominal.u0)
+        try:
+            hold = (y_ref, u_ref, hold_input(nominal, y_ref + 1.0) - u_ref)
+        except errors.DesignError:
+            hold = None
+    return bumpless, hold
 
 
 def _observer_form(controller, dt: float) -> ObserverForm:
@@ -192,7 +225,8 @@ def _observer_form(controller, dt: float) -> ObserverForm:
 
 
 def discrete_controller(controller, dt: float | None = None,
-                        u_limits: tuple[float, float] | None = None) -> DiscreteController:
+                        u_limits: tuple[float, float] | None = None, *,
+                        nominal=None) -> DiscreteController:
     """The sampled controller ``simulate(controller, ..., dt=dt, u_limits=u_limits)`` runs.
 
     Parameters
@@ -203,6 +237,9 @@ def discrete_controller(controller, dt: float | None = None,
         above ``nyquist_dt(controller)``.
     u_limits : (lo, hi), optional
         Saturation of the applied input, in input units.
+    nominal : StateSpaceModel, optional
+        The model a PID was tuned on (its spec's ``nominal_model``), for the units and the
+        holding input; a UIE-LQG/LQG carries its own.
 
     Returns
     -------
@@ -233,10 +270,15 @@ def discrete_controller(controller, dt: float | None = None,
             C[row], D[row, :2] = k.C[j], k.D[j, :2]
         elif name == "u_c":  # a PID's u_c is its output before saturation
             C[row], D[row, :2] = k.C[0], k.D[0, :2]
-    nominal = getattr(controller, "nominal_model", None)
-    u0, y0 = (float(nominal.u0), float(nominal.y0)) if nominal is not None else (0.0, 0.0)
+    own = getattr(controller, "nominal_model", None)
+    u0, y0 = (float(own.u0), float(own.y0)) if own is not None else (0.0, 0.0)
+    nominal = own if own is not None else nominal
     kind = getattr(controller, "kind", "pid")
     observer = _observer_form(controller, dt) if kind in ("uie_lqg", "lqg") else None
+    bumpless, hold = _start(controller, nominal)
+    units = (nominal.input.unit, nominal.output.unit) if nominal is not None else None
     return DiscreteController(kind=kind, A=np.array(k.A), B=B, C=C, D=D, dt=dt, u0=u0, y0=y0,
                               u_limits=u_limits, state_names=tuple(k.state_names),
-                              n_outputs=len(k.output_names), observer=observer)
+                              n_outputs=len(k.output_names), observer=observer, units=units,
+                              bumpless=bumpless, hold=hold,
+                              aw_gain=float(getattr(controller, "anti_windup_gain", 0.0)))

@@ -418,7 +418,7 @@ def _noise_seed(seed: int) -> int:
 
 def simulate_wind_tunnel(controller, plant, t, r, *, load=None,
                          scenario: WindTunnelScenario | None = None, seed: int = 0,
-                         dt: float = 1e-3) -> SimResult:
+                         dt: float = 1e-3, u_limits=None) -> SimResult:
     """One run: ``controller`` on ``plant`` under ``load`` with the scenario's positioning precision.
 
     The quantizer's grid is shifted by :func:`grid_offset` (``y_meas = c + q round((y - c)/q)``,
@@ -442,6 +442,8 @@ def simulate_wind_tunnel(controller, plant, t, r, *, load=None,
         The run's seed (:func:`run_seed`); equal seeds give equal offsets and noise.
     dt : float
         Controller sample time in s.
+    u_limits : (lo, hi), optional
+        Actuator saturation (V); none by default.
 
     Returns
     -------
@@ -470,6 +472,6 @@ def simulate_wind_tunnel(controller, plant, t, r, *, load=None,
     r = np.asarray(r, dtype=float)
     res = simulate(controller, plant.replace(y0=plant.y0 - c), t, r - c, disturbance=load, dt=dt,
                    quantization=s.precision_mm if s.precision_mm > 0 else None,
-                   noise_std=s.noise_std_mm, seed=_noise_seed(seed))
+                   noise_std=s.noise_std_mm, seed=_noise_seed(seed), u_limits=u_limits)
     return dataclasses.replace(res, r=res.r + c, y=res.y + c, y_meas=res.y_meas + c,
                                info={**res.info, "grid_offset": c, "run_seed": int(seed)})

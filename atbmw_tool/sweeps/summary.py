@@ -173,8 +173,10 @@ def summarize(columns: dict, specs=(), param_columns=(), confidence: float = 0.9
     Returns
     -------
     dict
-        ``n``, ``failures``, ``unstable``, ``yield`` per spec, ``quantiles`` per metric,
-        ``worst`` per metric, ``failure_probability_upper``.
+        ``n``, ``failures``, ``unstable``, ``wound_up`` (rows whose run wound up, when the
+        rows have that column; they count as failures only through a spec they miss),
+        ``yield`` per spec, ``quantiles`` per metric, ``worst`` per metric,
+        ``failure_probability_upper``.
 
     Examples
     --------
@@ -202,6 +204,8 @@ def summarize(columns: dict, specs=(), param_columns=(), confidence: float = 0.9
     metrics = [m for m in METRICS if m in columns]
     return {
         "n": n, "failures": failures, "unstable": int(n - stable.sum()),
+        "wound_up": (int(np.asarray(columns["wound_up"], dtype=bool).sum())
+                     if "wound_up" in columns else None),
         "yield": yields, "overall_yield": float(ok.mean()),
         "quantiles": {m: _quantiles(np.asarray(columns[m], dtype=float)) for m in metrics},
         "worst": {m: _worst(columns, m, param_columns) for m in metrics},

@@ -37,7 +37,22 @@ void {name}_run(const {T} *r, const {T} *y, {T} *u, {T} *u_c, {T} *d_e_hat, long
     for (i = 0; i < n; ++i) {{
         u[i] = {name}_step(&s, r[i], y[i]);
         u_c[i] = s.u_c;
+#if {name}_HAS_UIE
         d_e_hat[i] = s.d_e_hat;
+#else
+        d_e_hat[i] = 0;
+#endif
+    }}
+}}
+
+/* The same from a bumpless start at (y0, u0). */
+void {name}_run_from(const {T} *r, const {T} *y, {T} *u, long n, {T} y0, {T} u0)
+{{
+    {name}_state s;
+    long i;
+    {name}_init_at(&s, y0, u0);
+    for (i = 0; i < n; ++i) {{
+        u[i] = {name}_step(&s, r[i], y[i]);
     }}
 }}
 
@@ -118,6 +133,25 @@ class CompiledController:
         fn.restype = None
         fn(r, y, *out, r.size)
         return tuple(a.astype(float) for a in out)
+
+    def run_from(self, r, y, y0: float, u0: float) -> np.ndarray:
+        """``u`` of ``NAME_step`` over ``r``, ``y`` after ``NAME_init_at(&s, y0, u0)`` (loop in C)."""
+        r = np.ascontiguousarray(r, dtype=self._dtype)
+        y = np.ascontiguousarray(y, dtype=self._dtype)
+        u = np.empty(r.size, dtype=self._dtype)
+        ptr = np.ctypeslib.ndpointer(dtype=self._dtype, flags="C_CONTIGUOUS")
+        fn = getattr(self.library, f"{self.name}_run_from")
+        fn.argtypes = [ptr] * 3 + [ctypes.c_long, self._ctype, self._ctype]
+        fn.restype = None
+        fn(r, y, u, r.size, y0, u0)
+        return u.astype(float)
+
+    def hold_input(self, y0: float) -> float:
+        """``NAME_hold_input(y0)``."""
+        fn = getattr(self.library, f"{self.name}_hold_input")
+        fn.argtypes = [self._ctype]
+        fn.restype = self._ctype
+        return float(fn(y0))
 
     def bench(self, r, y, repeat: int) -> float:
         """Run ``repeat`` passes over ``r``, ``y`` in C; returns a checksum of u."""

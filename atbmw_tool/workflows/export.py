@@ -74,7 +74,7 @@ class ReplayReport:
     y_column : str
     u_limits : (lo, hi) or None
     u_limits_source : str
-        ``"--u-limits"``, ``"log metadata"`` or ``"none"``.
+        ``"--u-limits"``, ``"log metadata"``, ``"spec"`` or ``"none"``.
     output : Path or None
     """
 
@@ -104,6 +104,28 @@ def _load_controller(controller):
     if not hasattr(controller, "as_lti"):
         raise SpecError(f"{type(controller).__name__} is not a controller", field="controller")
     return controller, None
+
+
+def _spec_nominal(ctrl, path):
+    """The model a PID spec records it was tuned on (units, holding input), else None."""
+    if path is None or getattr(ctrl, "nominal_model", None) is not None:
+        return None
+    from ..io.convert import load_spec, model_from_spec
+
+    _, spec = load_spec(path)
+    return model_from_spec(spec.nominal_model) if spec.nominal_model is not None else None
+
+
+def _export_limits(ctrl, u_limits):
+    """The spec's limits unless ``u_limits`` overrides them (one warning when they differ)."""
+    import warnings
+
+    from ..simulation.saturation import resolve_u_limits
+
+    choice = resolve_u_limits(getattr(ctrl, "u_limits", None), u_limits)
+    if choice.warning:
+        warnings.warn(choice.warning, AtbmwWarning, stacklevel=3)
+    return choice.limits
 
 
 def _info(path: Path | None, command: str | None) -> dict:
@@ -140,7 +162,8 @@ def export(controller, fmt: str = "c", output_dir=None, *, dt: float | None = No
         C identifier prefix and file stem; the spec file's stem made a C identifier
         (``"controller"`` for an object) by default.
     u_limits : (lo, hi), optional
-        Saturation of u in input units.
+        Saturation of u in input units; by default the one the spec records (an override
+        that differs from it is warned about in one line).
     command : str, optional
         Recorded in the header comment.
     check : bool
@@ -172,7 +195,8 @@ def export(controller, fmt: str = "c", output_dir=None, *, dt: float | None = No
     ctrl, path = _load_controller(controller)
     name = name or (c_identifier(path.stem) if path else "controller")
     try:
-        k = discrete_controller(ctrl, dt, u_limits)
+        k = discrete_controller(ctrl, dt, _export_limits(ctrl, u_limits),
+                                nominal=_spec_nominal(ctrl, path))
     except AtbmwError as exc:
         raise _with_source(exc, path) from None
     info = _info(path, command)
@@ -315,7 +339,41 @@ def _limits_from_log(log):
     except (TypeError, ValueError):
         raise DataError(f"metadata options.u_limits is not two numbers: {lim!r}", source=log.source,
                         field="options.u_limits", hint="give --u-limits LO HI") from None
-    return lo, hi
+    from ..options import check_u_limits
+
+    try:
+        return check_u_limits((lo, hi), DataError, "options.u_limits")
+    except DataError as exc:
+        raise exc.with_context(source=log.source) from None
+
+
+def _replay_limits(ctrl, override, lg):
+    """``(limits, source)``: ``--u-limits``, else the log's, else the spec's (warned when the
+    limits used differ from the spec's)."""
+    import warnings
+
+    from ..simulation.saturation import resolve_u_limits
+
+    choice = resolve_u_limits(getattr(ctrl, "u_limits", None), override,
+                              fallback=_limits_from_log(lg))
+    if choice.warning:
+        warnings.warn(choice.warning, AtbmwWarning, stacklevel=3)
+    return choice.limits, choice.source
+
+
+def _start_state(ctrl, lg):
+    """The controller's initial state: bumpless at the log's ``y0``/``u0`` (a ``simulate --y0``
+    run records them), else zero."""
+    opts = (lg.metadata or {}).get("options") or {}
+    if opts.get("y0") is None:
+        return None
+    from ..design.bumpless import bumpless_state
+
+    try:
+        return bumpless_state(ctrl, float(opts["y0"]), float(opts["u0"]))
+    except (TypeError, ValueError, KeyError):
+        raise DataError(f"metadata options.y0/u0 are not two numbers: {opts.get('y0')!r}, "
+                        f"{opts.get('u0')!r}", source=lg.source, field="options.y0") from None
 
 
 def _as_log(log):
@@ -349,7 +407,10 @@ def replay(controller, log, *, y_column: str | None = None, tolerance: float | N
         Largest accepted ``max |u_replay - u_log|`` in input units; default
         ``1e-9 * max(1, max |u_log|)``.
     u_limits : (lo, hi), optional
-        Saturation; by default the one a ``simulate`` log records in its metadata.
+        Saturation; by default the one a ``simulate`` log records in its metadata, else the
+        one the controller spec records (a choice that differs from the spec's is warned
+        about in one line). A log of ``simulate --y0`` starts the controller bumplessly at
+        the ``y0``, ``u0`` it records.
     output : str or Path, optional
         Parquet log of the replay to write.
     command : str, optional
@@ -377,10 +438,7 @@ def replay(controller, log, *, y_column: str | None = None, tolerance: float | N
     lg = _as_log(log)
     t, r, y, y_col, u_log = _log_columns(lg, y_column)
     _check_units(ctrl, lg, y_col, u_log is not None)
-    source = "--u-limits" if u_limits is not None else "none"
-    if u_limits is None:
-        u_limits = _limits_from_log(lg)
-        source = "log metadata" if u_limits is not None else "none"
+    u_limits, source = _replay_limits(ctrl, u_limits, lg)
     try:
         k = discrete_controller(ctrl, None, u_limits)
     except AtbmwError as exc:
@@ -392,7 +450,7 @@ def replay(controller, log, *, y_column: str | None = None, tolerance: float | N
         warnings.warn(f"{lg.source}: the log simulated the continuous-time controller (--mode "
                       "continuous); the sampled controller replayed here differs from it by design",
                       AtbmwWarning, stacklevel=2)
-    res = run_controller(k, r, y)
+    res = run_controller(k, r, y, _start_state(ctrl, lg))
     dev = t_dev = tol = None
     passed = True
     if u_log is not None:

@@ -98,13 +98,21 @@ def simulate_file(controller_path: Path, plant_path: Path, reference: str, outpu
                   quantization: float | None = None, noise_std: float = 0.0, seed: int | None = None,
                   u_limits: tuple[float, float] | None = None, duration: float | None = None,
                   dt: float | None = None, mode: str = "discrete", command: str | None = None,
-                  allow_unstable: bool = False, scenario: str | None = None, wind: bool = True):
+                  allow_unstable: bool = False, scenario: str | None = None, wind: bool = True,
+                  y0: float | None = None):
     """Simulate a controller spec on a plant spec and write the log (.parquet or .csv).
 
     ``dt`` defaults to the controller's sample time. On an LTI plant the closed-loop poles
     come first: an unstable loop is refused (nothing written) unless ``allow_unstable``,
     and then simulated with a warning. A nonlinear plant's run whose state leaves the
     documented bound (:data:`atbmw_tool.simulation.stability.STATE_BOUND`) is refused.
+
+    The saturation is the one the spec records unless ``u_limits`` overrides it (an override
+    that differs is warned about in one line). A run that winds up
+    (:mod:`atbmw_tool.simulation.saturation`) is warned about in one line; see
+    :func:`saturation_of` for its fractions. ``y0`` starts the plant at rest there and the
+    controller bumplessly (``simulate(..., y0=...)``); a scenario reference is then moved to
+    start at ``y0`` (``-r step:5 --y0 10`` steps from 10 to 15), a log's is used as recorded.
 
     With ``scenario`` (``"wind-tunnel"`` or a scenario spec file), ``reference`` is ``high-lift``
     (Case 1) or ``case2`` and the load, precision and seed come from the scenario
@@ -126,26 +134,58 @@ def simulate_file(controller_path: Path, plant_path: Path, reference: str, outpu
     if lti and not allow_unstable:
         _refuse_unstable(ctrl, plant, controller_path, plant_path, dt=dt, mode=mode)
     u_unit, y_unit = plant_units(plant)
+    limits = _limits(ctrl, u_limits)
     if scenario is not None:
         others = {"--disturbance": disturbance, "--quantization": quantization,
-                  "--noise-std": noise_std or None, "--u-limits": u_limits,
+                  "--noise-std": noise_std or None, "--u-limits": u_limits, "--y0": y0,
                   "--mode continuous": None if mode == "discrete" else mode}
         res, seed, disturbance, dist_src = _simulate_scenario(
             ctrl, plant, plant_path, scenario, reference, others, actuator=actuator,
-            duration=duration, dt=dt, seed=seed, wind=wind)
+            duration=duration, dt=dt, seed=seed, wind=wind, u_limits=limits)
         ref_src = None
     else:
         res, ref_src, dist_src = _simulate_plain(ctrl, plant, plant_path, reference, actuator=actuator,
                                                  disturbance=disturbance, duration=duration, dt=dt,
-                                                 unit=y_unit, u_limits=u_limits, mode=mode,
+                                                 unit=y_unit, u_limits=limits, mode=mode,
                                                  quantization=quantization, noise_std=noise_std,
-                                                 seed=seed)
+                                                 seed=seed, y0=y0)
     if not lti:
         check_state_bound(res.t, res.plant_states, names=tuple(getattr(plant, "state_names", ())))
+    _warn_wind_up(res, y_unit)
     _write_simulation_log(output, res, ctrl, controller_path, plant_path, plant, reference=reference,
                           actuator=actuator, disturbance=disturbance, seed=seed, ref_src=ref_src,
                           dist_src=dist_src, command=command)
     return res
+
+
+def _limits(ctrl, override):
+    """The spec's limits unless ``--u-limits`` overrides them (warned when they differ)."""
+    import warnings
+
+    from ..errors import AtbmwWarning
+    from ..simulation.saturation import resolve_u_limits
+
+    choice = resolve_u_limits(getattr(ctrl, "u_limits", None), override)
+    if choice.warning:
+        warnings.warn(choice.warning, AtbmwWarning, stacklevel=3)
+    return choice.limits
+
+
+def saturation_of(res):
+    """The :class:`~atbmw_tool.simulation.saturation.SaturationSummary` of a simulated run."""
+    from ..simulation.saturation import saturation_summary
+
+    return saturation_summary(res.t, res.y - res.r, res.u, res.info.get("u_limits"))
+
+
+def _warn_wind_up(res, unit: str) -> None:
+    import warnings
+
+    from ..errors import AtbmwWarning
+
+    line = saturation_of(res).warning(unit)
+    if line:
+        warnings.warn(line, AtbmwWarning, stacklevel=3)
 
 
 def _refuse_unstable(ctrl, plant, controller_path, plant_path, *, dt: float, mode: str) -> None:
@@ -162,15 +202,18 @@ def _refuse_unstable(ctrl, plant, controller_path, plant_path, *, dt: float, mod
 
 
 def _simulate_plain(ctrl, plant, plant_path, reference, *, actuator, disturbance, duration, dt, unit,
-                    u_limits, mode, quantization, noise_std, seed):
+                    u_limits, mode, quantization, noise_std, seed, y0=None):
     """A run without a scenario: (SimResult, reference file or None, disturbance file or None)."""
     from ..simulation.engine import simulate
 
     t, r, ref_src = _reference(reference, actuator=actuator, duration=duration, dt=dt, unit=unit)
+    if y0 is not None and ref_src is None:
+        r = r + y0  # a scenario starts where the actuator rests (a log's r is used as recorded)
     dist, dist_src = _disturbance_arg(disturbance, t)
     try:
         res = simulate(ctrl, plant, t, r, disturbance=dist, dt=dt, u_limits=u_limits,
-                       quantization=quantization, noise_std=noise_std, seed=seed, mode=mode)
+                       quantization=quantization, noise_std=noise_std, seed=seed, mode=mode,
+                       y0=y0)
     except ExpressionError as exc:
         raise exc.with_context(field="--disturbance") from None
     except AtbmwError as exc:
@@ -186,7 +229,7 @@ def default_scenario_duration(reference: str) -> float:
 
 
 def _simulate_scenario(ctrl, plant, plant_path, scenario, reference, others, *, actuator, duration,
-                       dt, seed, wind):
+                       dt, seed, wind, u_limits=None):
     """A wind-tunnel run: (SimResult, the run's seed, a load description, the spec file)."""
     import numpy as np
 
@@ -219,7 +262,8 @@ def _simulate_scenario(ctrl, plant, plant_path, scenario, reference, others, *, 
         r = wind_reference(reference, actuator, t, sc)
         load = aerodynamic_load(sc if wind else sc.replace(wind_speed=0.0), reference, actuator, t)
         run = run_seed(sc, actuator, "A", 0) if seed is None else int(seed)
-        res = simulate_wind_tunnel(ctrl, plant, t, r, load=load, scenario=sc, seed=run, dt=dt)
+        res = simulate_wind_tunnel(ctrl, plant, t, r, load=load, scenario=sc, seed=run, dt=dt,
+                                   u_limits=u_limits)
     except AtbmwError as exc:
         about_plant = exc.field and (exc.field.endswith(".unit") or exc.field in ("A", "B", "C", "D", "plant"))
         raise exc.with_context(source=str(plant_path) if about_plant else None) from None

@@ -37,7 +37,7 @@ DEFAULT_CHUNK = 1000
 MARGIN_GROUP = 64
 #: Metric columns of every row (after id and the sampled parameters).
 ROW_COLUMNS = ("stable", "max_pole_radius", "bounded", "nrte", "rms_error", "max_error", "iae",
-               "max_abs_u", "saturated_fraction")
+               "max_abs_u", "saturated_fraction", "wound_up")
 _MANIFEST = "sweep.json"
 
 
@@ -88,6 +88,7 @@ def _simulate_groups(job: SweepJob, plants, ids):
     cols = {k: np.empty(len(plants)) for k in ("nrte", "rms_error", "max_error", "iae",
                                                 "max_abs_u", "saturated_fraction")}
     bounded = np.empty(len(plants), dtype=bool)
+    wound_up = np.zeros(len(plants), dtype=bool)
     for grp in groups:
         sub = [plants[i] for i in grp]
         seed = None
@@ -98,6 +99,8 @@ def _simulate_groups(job: SweepJob, plants, ids):
         for k in cols:
             cols[k][grp] = getattr(res, k)
         bounded[grp] = res.stable
+        wound_up[grp] = res.wound_up
+    cols["wound_up"] = wound_up
     return cols, bounded
 
 
@@ -373,6 +376,18 @@ def _load_pair(controller_path, plant_path):
     return ctrl, nominal
 
 
+def _with_spec_limits(opts, ctrl):
+    """The limits the spec records unless ``--u-limits`` overrides them (warned when different)."""
+    from dataclasses import replace
+
+    from ..simulation.saturation import resolve_u_limits
+
+    choice = resolve_u_limits(ctrl.u_limits, opts.u_limits)
+    if choice.warning:
+        warnings.warn(choice.warning, AtbmwWarning, stacklevel=3)
+    return replace(opts, u_limits=choice.limits)
+
+
 def _sweep_key(controller_path, plant_path, plan_info, nom_run, opts, *, perturb, distribution,
                from_identification, sigma_limit, extra_lag, delay, n, chunk, dt, margins) -> dict:
     """Everything that shapes the rows (a resume must match it); recorded in sweep.json."""
@@ -418,6 +433,7 @@ def sweep_file(controller_path, plant_path, output, *, seed: int, reference: str
     out = Path(output)
     check_output_dir(out, "sweep output")
     ctrl, nominal = _load_pair(controller_path, plant_path)
+    opts = _with_spec_limits(opts, ctrl)
     if dt is None:  # as `simulate`: the controller's sample time (1 ms for older specs)
         dt = float(ctrl.dt)
     plan, plan_info = _build_plan(plant_path, nominal, perturb=perturb, distribution=distribution,
@@ -515,7 +531,8 @@ def _fmt(v) -> str:
 def summary_markdown(s: dict) -> str:
     """The summary as Markdown: counts, yields, the bound, quantiles and worst cases."""
     lines = ["# Sweep summary", "",
-             f"- plants: {s['n']}, failures: {s['failures']} (unstable: {s['unstable']})",
+             f"- plants: {s['n']}, failures: {s['failures']} (unstable: {s['unstable']})"
+             + (f", wound up: {s['wound_up']}" if s.get("wound_up") is not None else ""),
              f"- overall yield: {100 * s['overall_yield']:.2f} %",
              f"- failure probability <= {100 * s['failure_probability_upper']:.3g} % "
              f"(one-sided Clopper-Pearson, {100 * s['confidence']:.0f} %)", ""]
