@@ -154,7 +154,8 @@ def test_no_libm_no_malloc_no_mutable_globals(tmp_path, controllers, precision, 
         table = [line.split()[-2:] for line in symbols.splitlines() if line.strip()]
         assert not [s for kind_, s in table if kind_ == "U"], symbols  # no call out: no libm, no libc
         assert not [s for kind_, s in table if kind_ in "DdBbCG"], symbols  # no mutable globals
-        assert {s for kind_, s in table if kind_ == "T"} == {f"{name}_init", f"{name}_step"}
+        assert {s for kind_, s in table if kind_ == "T"} == {
+            f"{name}_{f}" for f in ("init", "init_at", "reset", "hold_input", "step")}
 
 def test_header_comment_and_constants(tmp_path, controllers, monkeypatch):
     spec = tmp_path / "B uie-lqg.yaml"

@@ -46,37 +46,65 @@ def design(
     b: Annotated[float, typer.Option("--b", help="PID: P setpoint weight.")] = 1.0,
     c: Annotated[float, typer.Option("--c", help="PID: D setpoint weight.")] = 1.0,
     dt: Annotated[float, typer.Option("--dt", help="Sample time [s] the controller will run at (recorded in the spec).")] = 0.001,
+    u_limits: Annotated[Optional[tuple[float, float]], typer.Option(
+        "--u-limits", help="The actuator's saturation LO HI (input units), recorded in the spec "
+                           "for simulate, export, replay and sweep.")] = None,
+    max_step: Annotated[Optional[float], typer.Option(
+        "--max-step", help="With --bandwidth and --u-limits: recovery from saturation after "
+                           "steps of +A and -A, a final gate (docs/saturation.md).")] = None,
+    settling_time: Annotated[Optional[float], typer.Option(
+        "--settling-time", help="Recovery: |y - r| <= 2 % of A from T s after the step (2.5).")] = None,
+    max_overshoot: Annotated[Optional[float], typer.Option(
+        "--max-overshoot", help="Recovery: largest overshoot [% of A] (25).")] = None,
 ):
     """Design a controller from a model: UIE-integrated LQG (default), plain LQG, or PID.
 
     With --bandwidth (and optional margin, Ms and effort targets) the weights are searched
     so that every target holds; without it, the weights come from --config or the defaults.
     """
+    recovery = _recovery_targets(u_limits, max_step, settling_time, max_overshoot)
     targeted = any(v is not None for v in (bandwidth, gain_margin, max_sensitivity, u_max, step)) \
-        or bool(robust_to) or best_effort
+        or bool(robust_to) or best_effort or recovery is not None
     if targeted:
         _design_by_targets(model, output, config, kind, bandwidth, phase_margin, gain_margin,
-                           max_sensitivity, u_max, step, robust_to, best_effort, wc, dt)
+                           max_sensitivity, u_max, step, robust_to, best_effort, wc, dt,
+                           u_limits=u_limits, recovery=recovery)
         return
     if kind is ControllerKind.pid:
         if config is not None:
             raise typer.BadParameter("--config applies to uie-lqg and lqg, not pid", param_hint="--config")
         from .pid_cmd import tune
 
-        tune(model, output, 60.0 if phase_margin is None else phase_margin, wc, form, b, c, dt)
+        tune(model, output, 60.0 if phase_margin is None else phase_margin, wc, form, b, c, dt,
+             u_limits=u_limits)
         return
     ctrl = wf_design.design_file(model, output, config, kind=kind.value, command=command_line(),
-                                 dt=dt)
+                                 dt=dt, u_limits=u_limits)
     g = ctrl.gains.as_dict()
     typer.echo(f"wrote {output}: K_x={_fmt(g['K_x'])} K_w={g['K_w']:.4g} K_r={g['K_r']:.4g} "
                f"L={_fmt(g['L'])} K_d={g['K_d']:.4g}")
 
 
+def _recovery_targets(u_limits, max_step, settling_time, max_overshoot):
+    """The recovery gate's targets (None without --max-step); bad values are one line, exit 1."""
+    if max_step is None:
+        if settling_time is not None or max_overshoot is not None:
+            raise typer.BadParameter("--settling-time and --max-overshoot need --max-step",
+                                     param_hint="--max-step")
+        return None
+    if u_limits is None:
+        raise typer.BadParameter("--max-step needs --u-limits: recovery is from the actuator's "
+                                 "saturation", param_hint="--u-limits")
+    return wf_targets.make_recovery(u_limits=u_limits, max_step=max_step,
+                                    settling_time=settling_time, max_overshoot=max_overshoot)
+
+
 def _design_by_targets(model, output, config, kind, bandwidth, phase_margin, gain_margin,
-                       max_sensitivity, u_max, step, robust_to, best_effort, wc, dt):
+                       max_sensitivity, u_max, step, robust_to, best_effort, wc, dt, *,
+                       u_limits=None, recovery=None):
     if bandwidth is None:
         raise typer.BadParameter("the targets --gain-margin, --max-sensitivity, --u-max, --step, "
-                                 "--robust-to and --best-effort need --bandwidth",
+                                 "--max-step, --robust-to and --best-effort need --bandwidth",
                                  param_hint="--bandwidth")
     if wc is not None:
         raise typer.BadParameter("--wc and --bandwidth exclude each other: give the crossover or "
@@ -94,8 +122,12 @@ def _design_by_targets(model, output, config, kind, bandwidth, phase_margin, gai
                                       u_max=u_max, step=step, dt=dt)
     res = wf_targets.design_targets_file(model, output, targets, kind=kind.value,
                                          robust_to=list(robust_to or []), best_effort=best_effort,
-                                         command=command_line())
+                                         command=command_line(), u_limits=u_limits,
+                                         recovery=recovery)
     typer.echo(wf_targets.targets_table(res))
+    if res.gate is not None:
+        typer.echo(f"{res.gate.name} [{'met' if res.gate.success else 'NOT met'}]: "
+                   f"{res.gate.summary}")
     typer.echo(f"wrote {output}: {res.message}")
 
 
@@ -114,19 +146,38 @@ def check(
     max_sensitivity: Annotated[float, typer.Option("--max-sensitivity", help="Gate on Ms.")] = 2.0,
     min_delay_margin: Annotated[Optional[float], typer.Option(
         "--min-delay-margin", help="Gate [s] (default: twice the spec's dt).")] = None,
+    u_limits: Annotated[Optional[tuple[float, float]], typer.Option(
+        "--u-limits", help="Recovery check: actuator saturation LO HI (default: the spec's).")] = None,
+    max_step: Annotated[Optional[float], typer.Option(
+        "--max-step", help="Recovery check: steps of +A and -A under the limits (output units).")] = None,
+    settling_time: Annotated[Optional[float], typer.Option(
+        "--settling-time", help="Recovery: |y - r| <= 2 % of A from T s after the step (2.5).")] = None,
+    max_overshoot: Annotated[Optional[float], typer.Option(
+        "--max-overshoot", help="Recovery: largest overshoot [% of A] (25).")] = None,
 ):
     """Check a controller against an actual plant: closed-loop poles, practical gates
-    (phase margin, two-sided gain margin, Ms, delay margin) and small gain (A.16).
+    (phase margin, two-sided gain margin, Ms, delay margin) and small gain (A.16); with
+    --max-step, recovery from saturation (steps of +A and -A under --u-limits on the nominal
+    model and the plant; docs/saturation.md).
 
     Exit 0 when everything holds, 1 naming what failed. (A.16) fails the check only where
     M(s) is stable; elsewhere its violation is a warning.
     """
+    if max_step is None and (settling_time, max_overshoot, u_limits) != (None, None, None):
+        raise typer.BadParameter("--u-limits, --settling-time and --max-overshoot are options of "
+                                 "the recovery check: give --max-step", param_hint="--max-step")
+    rec = None
+    if max_step is not None:  # checked (bad values: one line) before the loop check runs
+        rec = wf_design.recovery_file(controller, plant, u_limits=u_limits, max_step=max_step,
+                                      settling_time=settling_time, max_overshoot=max_overshoot)
     res = wf_design.check_file(controller, plant, min_phase_margin=min_phase_margin,
                                min_gain_margin=min_gain_margin, max_sensitivity=max_sensitivity,
                                min_delay_margin=min_delay_margin)
     typer.echo(res.message)
-    if not res.success:
-        failed = res.failed
+    if rec is not None:
+        typer.echo(rec.message)
+    if not res.success or (rec is not None and not rec.success):
+        failed = res.failed + ([] if rec is None else rec.failed)
         raise CheckFailed(f"check fails: {', '.join(failed)}", source=str(controller),
                           hint=f"against {plant}")
 

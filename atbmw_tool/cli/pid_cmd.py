@@ -13,9 +13,9 @@ from .lazy import wf_tune
 
 
 def tune(model: Path, output: Path, phase_margin: float, wc: Optional[float], form: str,
-         b: float, c: float, dt: float = 0.001) -> None:
+         b: float, c: float, dt: float = 0.001, u_limits=None) -> None:
     res = wf_tune.tune_pid_file(model, output, phase_margin=phase_margin, wc=wc, form=form, b=b,
-                                  c=c, command=command_line(), dt=dt)
+                                  c=c, command=command_line(), dt=dt, u_limits=u_limits)
     g = res.controller
     typer.echo(f"wrote {output}: K_P={g.K_P:.4g} K_I={g.K_I:.4g} K_D={g.K_D:.4g} N={g.N:.4g}; "
                f"PM {res.phase_margin:.2f} deg at {res.wc:.4g} rad/s, Ms {res.margins.Ms:.3f}")
@@ -32,9 +32,11 @@ def tune_pid(
     b: Annotated[float, typer.Option("--b", help="Setpoint weight of the P term.")] = 1.0,
     c: Annotated[float, typer.Option("--c", help="Setpoint weight of the D term.")] = 1.0,
     dt: Annotated[float, typer.Option("--dt", help="Sample time [s] the PID will run at (recorded in the spec).")] = 0.001,
+    u_limits: Annotated[Optional[tuple[float, float]], typer.Option(
+        "--u-limits", help="The actuator's saturation LO HI (input units), recorded in the spec.")] = None,
 ):
     """Tune a PIDF C(s) = K_P + K_I/s + K_D N s/(s+N) to a phase-margin target (MATLAB pidtune)."""
-    tune(model, output, phase_margin, wc, form.value, b, c, dt)
+    tune(model, output, phase_margin, wc, form.value, b, c, dt, u_limits=u_limits)
 
 
 @app.command()

@@ -152,7 +152,8 @@ def _header_comment(k: DiscreteController, name: str, precision: str, info: dict
              " -- generated, do not edit.",
              f"spec: {info.get('spec', '?')}",
              f"spec sha256: {info.get('spec_sha256', '?')}",
-             f"units: r and y in {y_unit}, u in {u_unit}; sample time {name}_DT = {k.dt:.17g} s",
+             f"units: r and y in {y_unit}, u in {u_unit}; sample time dt = {k.dt:.17g} s "
+             f"({name}_DT)",
              f"precision: {precision}; u limits: {lim}",
              f"operating point: u0 = {k.u0:.17g}, y0 = {k.y0:.17g} (deviation coordinates)",
              f"anti-windup: {_anti_windup(k)}",

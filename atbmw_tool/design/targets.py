@@ -183,12 +183,16 @@ class TargetDesign:
     message: str
     evaluations: int
     targets: DesignTargets = field(default=None)
+    gate: object = None  # the final gate's verdict on this design (e.g. recovery), if any
 
     def spec_block(self) -> dict:
         """The controller spec's ``spec`` block: targets, achieved, weights."""
-        return {"targets": self.targets.as_dict(), "achieved": self.achieved,
-                "weights": self.weights, "objective": self.objective,
-                "feasible": bool(self.success)}
+        block = {"targets": self.targets.as_dict(), "achieved": self.achieved,
+                 "weights": self.weights, "objective": self.objective,
+                 "feasible": bool(self.success)}
+        if self.gate is not None:
+            block[self.gate.name] = self.gate.figures
+        return block
 
 
 # ----------------------------------------------------------------- slack of a candidate
@@ -280,7 +284,7 @@ def _concat(figs):
 # ----------------------------------------------------------------- the function
 
 def design_to_targets(model: StateSpaceModel, targets: DesignTargets, *, kind: str = "uie-lqg",
-                      robust_to: dict | None = None, samples=None) -> TargetDesign:
+                      robust_to: dict | None = None, samples=None, final_gate=None) -> TargetDesign:
     """Search the design knobs so that every target holds on the nominal and robust-to plants.
 
     Parameters
@@ -295,6 +299,12 @@ def design_to_targets(model: StateSpaceModel, targets: DesignTargets, *, kind: s
     samples : list of StateSpaceModel, optional
         Sampled plants (e.g. from the identification covariance), checked like
         ``robust_to`` but on the frequency grid only; named ``identified[i]``.
+    final_gate : callable, optional
+        ``final_gate(controller)`` -> a verdict with ``success``, ``name``, ``figures`` and
+        ``summary``, run on the designs that meet every other target, in the order of the
+        objective (e.g. the recovery check of
+        :func:`atbmw_tool.simulation.recovery.recovery_gate`); the first that passes wins,
+        and when none does the gate's ``name`` binds.
 
     Returns
     -------
@@ -323,7 +333,7 @@ def design_to_targets(model: StateSpaceModel, targets: DesignTargets, *, kind: s
         full = _Problem(model, targets, plants, names, n_named)
         if not samples:
             search(full)
-            return _finish(full, kind, names, plants, full)[0]
+            return _finish(full, kind, names, plants, full, final_gate)[0]
         # Active set: search on the named plants and the first samples (the ±3 sigma corners),
         # verify on all of them, add the samples that fail, search again.
         active = list(range(min(_FIRST_SAMPLES, len(samples))))
@@ -332,7 +342,7 @@ def design_to_targets(model: StateSpaceModel, targets: DesignTargets, *, kind: s
             prob = _Problem(model, targets, [plants[i] for i in idx], [names[i] for i in idx],
                             n_named)
             search(prob)
-            res, failing = _finish(prob, kind, names, plants, full)
+            res, failing = _finish(prob, kind, names, plants, full, final_gate)
             new = [i - n_named for i in failing if i >= n_named and i - n_named not in active]
             if res.success or not new:
                 return res
@@ -422,7 +432,7 @@ def _weights(ctrl, knobs, kind) -> dict:
     return out
 
 
-def _finish(prob: _Problem, kind: str, names, plants, verify: _Problem):
+def _finish(prob: _Problem, kind: str, names, plants, verify: _Problem, final_gate=None):
     """The best feasible design that the exact check on every plant confirms, or the closest.
 
     Returns the TargetDesign and the indices of the plants where the last candidate failed.
@@ -431,6 +441,7 @@ def _finish(prob: _Problem, kind: str, names, plants, verify: _Problem):
     obj_name = {"uie-lqg": "|K_d|/tau (UIE integral gain)", "lqg": "|K_w| (integral gain)",
                 "pid": "K_I (integral gain)"}[kind]
     failing: list[int] = []
+    gated = None  # the best design that met every target but the final gate
     for objective, ctrl, knobs, _fig in sorted(best.feasible, key=lambda c: -c[0])[:_VERIFY]:
         if kind != "pid":
             try:  # the full design with every check of (A.12) and Assumptions 1-3
@@ -442,6 +453,10 @@ def _finish(prob: _Problem, kind: str, names, plants, verify: _Problem):
         sl = _exact_slacks(achieved, t)
         failing = [i for i, n in enumerate(names) if not _entry_ok(achieved[n], t)]
         if min(sl.values()) >= -1e-3 and not failing:
+            verdict = final_gate(ctrl) if final_gate is not None else None
+            if verdict is not None and not verdict.success:
+                gated = gated or (ctrl, knobs, achieved, verdict)
+                continue
             tight = _tightest(sl)
             return TargetDesign(
                 controller=ctrl, success=True, binding=tight, achieved=achieved,
@@ -450,7 +465,16 @@ def _finish(prob: _Problem, kind: str, names, plants, verify: _Problem):
                           f"{objective:.6g}",
                 message=f"every target met on {len(names)} plant(s); largest {obj_name} "
                         f"{objective:.4g}; tightest target: {tight}",
-                evaluations=best.evaluations, targets=t), []
+                evaluations=best.evaluations, targets=t, gate=verdict), []
+    if gated is not None:  # every other target holds; the final gate binds
+        ctrl, knobs, achieved, verdict = gated
+        return TargetDesign(
+            controller=ctrl, success=False, binding=verdict.name, achieved=achieved,
+            weights=_weights(ctrl, knobs, kind),
+            objective=f"largest {obj_name} among the designs meeting every other target",
+            message=f"no design meets every target: {verdict.name} binds; best reached "
+                    f"{verdict.summary}", evaluations=best.evaluations, targets=t,
+            gate=verdict), []
     if best.closest is None:
         raise DesignFailure("no candidate design could be computed for these targets",
                             field="bandwidth", hint="check the model and the bandwidth")

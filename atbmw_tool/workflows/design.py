@@ -25,14 +25,19 @@ def _check_dt(dt: float) -> None:
 
 
 def design_file(model_path: Path, output: Path, config_path: Path | None = None, *,
-                kind: str = "uie-lqg", command: str | None = None, dt: float = 0.001):
+                kind: str = "uie-lqg", command: str | None = None, dt: float = 0.001,
+                u_limits=None):
     """Design a controller from a model spec (and optional design config) into ``output``.
 
     ``dt`` is the sample time (s) the controller is meant to run at; it is recorded in the
-    spec (``check`` gates the delay margin on it, ``simulate`` runs at it).
+    spec (``check`` gates the delay margin on it, ``simulate`` runs at it). ``u_limits`` is
+    the actuator's saturation, recorded for ``simulate``, ``export``, ``replay`` and ``sweep``.
     """
+    from ..options import check_u_limits
+
     check_output_path(output)
     _check_dt(dt)
+    u_limits = check_u_limits(u_limits, field="--u-limits")
     nominal = load(model_path, expect=("state_space",))
     cfg = load(config_path, expect=("design_config",)) if config_path else None
     try:
@@ -43,7 +48,7 @@ def design_file(model_path: Path, output: Path, config_path: Path | None = None,
         raise exc.with_context(source=str(source)) from None
     if kind == "lqg":
         ctrl = ctrl.without_uie()
-    ctrl = replace(ctrl, dt=float(dt))
+    ctrl = replace(ctrl, dt=float(dt), u_limits=u_limits)
     inputs = [model_path] + ([config_path] if config_path else [])
     save(ctrl, output, prov=provenance(inputs, command))
     return ctrl
@@ -78,6 +83,40 @@ def check_file(controller_path: Path, plant_path: Path, *, min_phase_margin: flo
     for w in res.warnings:
         warnings.warn(w, AtbmwWarning, stacklevel=2)
     return res
+
+
+def recovery_file(controller_path: Path, plant_path: Path, *, u_limits=None, max_step: float,
+                  settling_time: float | None = None, max_overshoot: float | None = None):
+    """``atbmw check --max-step A``: recovery from saturation on the spec's nominal model (when
+    it records one) and the plant (:func:`~atbmw_tool.simulation.recovery.check_recovery`).
+
+    ``u_limits`` defaults to the limits the spec records; without either it is bad input.
+    """
+    from ..errors import DataError
+    from ..io.convert import load_spec, model_from_spec
+    from ..simulation.recovery import MAX_OVERSHOOT, SETTLING_TIME, RecoveryTargets, check_recovery
+    from .simulate import check_controller_units
+
+    ctrl = load(controller_path, expect=("uie_lqg", "lqg", "pid"))
+    limits = ctrl.u_limits if u_limits is None else u_limits
+    if limits is None:
+        raise DataError("the recovery check needs the actuator's limits: the spec records none",
+                        source=str(controller_path), field="--u-limits",
+                        hint="give --u-limits LO HI, or design with --u-limits")
+    targets = RecoveryTargets(u_limits=limits, max_step=max_step,
+                              settling_time=SETTLING_TIME if settling_time is None else settling_time,
+                              max_overshoot=MAX_OVERSHOOT if max_overshoot is None else max_overshoot)
+    _, spec = load_spec(controller_path)
+    plants = {}
+    if getattr(spec, "nominal_model", None) is not None:
+        plants["nominal"] = model_from_spec(spec.nominal_model)
+    plant = load(plant_path, expect=("state_space",))
+    check_controller_units(controller_path, plant_path, plant)
+    plants[Path(plant_path).stem] = plant
+    try:
+        return check_recovery(ctrl, plants, targets)
+    except AtbmwError as exc:
+        raise exc.with_context(source=str(controller_path)) from None
 
 
 def write_schemas(output: Path) -> list[Path]:

@@ -15,7 +15,7 @@ from ..io.atomic import check_output_path
 from ..io.convert import load, load_spec, provenance, save
 
 __all__ = ["design_targets_file", "identified_samples", "targets_table", "make_targets",
-           "N_IDENTIFIED_SAMPLES"]
+           "make_recovery", "N_IDENTIFIED_SAMPLES"]
 
 #: Parameter samples of ``--robust-to identified`` (the ±3σ corners included).
 N_IDENTIFIED_SAMPLES = 200
@@ -46,6 +46,21 @@ def make_targets(*, bandwidth: float, phase_margin: float | None = None, **kw):
 
     return DesignTargets(bandwidth=bandwidth, phase_margin=45.0 if phase_margin is None
                          else phase_margin, **{k: v for k, v in kw.items() if v is not None})
+
+
+def make_recovery(*, u_limits, max_step, settling_time=None, max_overshoot=None):
+    """:class:`~atbmw_tool.simulation.recovery.RecoveryTargets` with the documented defaults.
+
+    Examples
+    --------
+    >>> make_recovery(u_limits=(-12, 12), max_step=5.0).max_overshoot
+    25.0
+    """
+    from ..simulation.recovery import MAX_OVERSHOOT, SETTLING_TIME, RecoveryTargets
+
+    return RecoveryTargets(u_limits=u_limits, max_step=max_step,
+                           settling_time=SETTLING_TIME if settling_time is None else settling_time,
+                           max_overshoot=MAX_OVERSHOOT if max_overshoot is None else max_overshoot)
 
 
 def identified_samples(model, block: dict, *, n: int = N_IDENTIFIED_SAMPLES, seed: int = 0,
@@ -238,8 +253,18 @@ def _plain_spec(block: dict) -> dict:
     return fix(block)
 
 
+def _recovery_gate(recovery, nominal, plants, dt):
+    """The recovery check on the nominal model and the named robust-to plants, or None."""
+    if recovery is None:
+        return None
+    from ..simulation.recovery import recovery_gate
+
+    return recovery_gate({"nominal": nominal, **plants}, recovery, dt=dt)
+
+
 def design_targets_file(model_path: Path, output: Path, targets, *, kind: str = "uie-lqg",
-                        robust_to=(), best_effort: bool = False, command: str | None = None):
+                        robust_to=(), best_effort: bool = False, command: str | None = None,
+                        u_limits=None, recovery=None):
     """Design by targets from a model spec and write the controller spec with its ``spec`` block.
 
     Parameters
@@ -251,6 +276,11 @@ def design_targets_file(model_path: Path, output: Path, targets, *, kind: str = 
     best_effort : bool
         Write the closest design (with a warning) when the targets are infeasible.
     command : str, optional
+    u_limits : (lo, hi), optional
+        The actuator's saturation, recorded in the spec.
+    recovery : RecoveryTargets, optional
+        Recovery from saturation, a final gate on the nominal model and the named
+        robust-to plants (:func:`~atbmw_tool.simulation.recovery.recovery_gate`).
 
     Returns
     -------
@@ -264,11 +294,16 @@ def design_targets_file(model_path: Path, output: Path, targets, *, kind: str = 
     from ..design.targets import design_to_targets
     from ..errors import AtbmwError
 
+    from ..options import check_u_limits
+
     check_output_path(output)
+    u_limits = check_u_limits(u_limits, field="--u-limits")
     nominal = load(model_path, expect=("state_space",))
     plants, samples = _load_robust(robust_to, nominal, model_path)
+    gate = _recovery_gate(recovery, nominal, plants, float(targets.dt))
     try:
-        res = design_to_targets(nominal, targets, kind=kind, robust_to=plants, samples=samples)
+        res = design_to_targets(nominal, targets, kind=kind, robust_to=plants, samples=samples,
+                                final_gate=gate)
     except AtbmwError as exc:
         raise exc.with_context(source=str(model_path)) from None
     if not res.success:
@@ -280,7 +315,9 @@ def design_targets_file(model_path: Path, output: Path, targets, *, kind: str = 
                       stacklevel=2)
     inputs = [model_path] + [Path(p) for p in robust_to if str(p) != "identified"]
     block = _plain_spec(res.spec_block())
-    controller = replace(res.controller, dt=float(targets.dt))  # the rate it was designed for
+    if recovery is not None:
+        block["targets"]["recovery"] = recovery.as_dict()
+    controller = replace(res.controller, dt=float(targets.dt), u_limits=u_limits)
     prov = provenance(inputs, command)
     if kind == "pid":
         save(controller, output, nominal_model=nominal, spec=block, prov=prov,

@@ -14,18 +14,21 @@ from .simulate import check_controller_units
 
 def tune_pid_file(model_path: Path, output: Path, *, phase_margin: float = 60.0,
                   wc: float | None = None, form: str = "pidf", b: float = 1.0, c: float = 1.0,
-                  command: str | None = None, dt: float = 0.001):
+                  command: str | None = None, dt: float = 0.001, u_limits=None):
     """Tune a PIDF on a model spec and write the PID spec with the margins achieved.
 
-    ``dt`` is the sample time (s) the PID is meant to run at, recorded in the spec.
+    ``dt`` is the sample time (s) the PID is meant to run at, recorded in the spec, as is
+    ``u_limits``, the actuator's saturation (not used by the tuning).
     """
     from dataclasses import replace
 
     from ..design.pid_tuning import tune_pid
+    from ..options import check_u_limits
     from .design import _check_dt
 
     check_output_path(output)
     _check_dt(dt)
+    u_limits = check_u_limits(u_limits, field="--u-limits")
     model = load(model_path, expect=("state_space",))
     try:
         res = tune_pid(model, phase_margin=phase_margin, wc=wc, form=form, b=b, c=c)
@@ -42,7 +45,8 @@ def tune_pid_file(model_path: Path, output: Path, *, phase_margin: float = 60.0,
 
         raise CheckFailed(f"tuning did not meet its requirements: {res.message}", source=str(model_path),
                           hint="relax --phase-margin, choose another --wc or --form; nothing was written")
-    save(replace(res.controller, dt=float(dt)), output, nominal_model=model, tuning=tuning,
+    save(replace(res.controller, dt=float(dt), u_limits=u_limits), output, nominal_model=model,
+         tuning=tuning,
          description=f"PIDF tuned by atbmw to a {phase_margin:g} deg phase margin",
          prov=provenance([model_path], command))
     return res
