@@ -17,7 +17,8 @@ from ._version import __version__
 __all__ = ["__version__", "load", "load_model", "save", "identify", "design_uie_lqg", "tune_pid",
            "margins", "simulate", "simulate_batch", "provenance", "stepinfo", "DesignConfig",
            "StateSpaceModel", "UieLqgController", "PidController", "SimResult", "IdentResult",
-           "AtbmwError", "export", "replay", "sweep", "design_to_targets", "DesignTargets"]
+           "AtbmwError", "export", "replay", "sweep", "design_to_targets", "DesignTargets",
+           "check_recovery", "RecoveryTargets", "bumpless_state", "hold_input"]
 
 
 def __getattr__(name: str):

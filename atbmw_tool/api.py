@@ -11,6 +11,8 @@ command                function
 ``atbmw export``       :func:`export` (C99, ``.mat``, JSON)
 ``atbmw replay``       :func:`replay`
 ``atbmw sweep``        :func:`sweep`
+``atbmw check``        :func:`check_recovery` (``--max-step``, recovery from saturation)
+``NAME_init_at``       :func:`bumpless_state`, :func:`hold_input` (the C export's bumpless start)
 =====================  ===========================================
 
 ``load`` and ``save`` read and write every spec kind.
@@ -20,6 +22,7 @@ from __future__ import annotations
 
 from .design import (DesignConfig, PidController, UieLqgController, design_uie_lqg, loop_margins,
                      tune_pid)
+from .design.bumpless import bumpless_state, hold_input
 from .design.margins import MarginsResult
 from .design.targets import DesignTargets, design_to_targets
 from .errors import AtbmwError
@@ -27,12 +30,14 @@ from .identification import IdentResult, identify
 from .io.convert import load, load_model, provenance, save
 from .models import StateSpaceModel
 from .simulation.engine import SimResult, simulate, simulate_batch
+from .simulation.recovery import RecoveryTargets, check_recovery
 from .workflows.export import export, replay
 
 __all__ = ["load", "load_model", "save", "identify", "design_uie_lqg", "tune_pid", "margins",
            "simulate", "simulate_batch", "provenance", "DesignConfig", "UieLqgController",
            "PidController", "StateSpaceModel", "SimResult", "IdentResult", "AtbmwError",
-           "export", "replay", "stepinfo", "sweep", "design_to_targets", "DesignTargets"]
+           "export", "replay", "stepinfo", "sweep", "design_to_targets", "DesignTargets",
+           "check_recovery", "RecoveryTargets", "bumpless_state", "hold_input"]
 
 
 def margins(controller, plant) -> MarginsResult:
