@@ -42,6 +42,7 @@ def cases() -> dict[str, np.ndarray]:
         "continuous_exact": simulate(uie, plant, t, r, mode="continuous"),
         "continuous_substeps": simulate(uie, plant, t, r, mode="continuous", u_limits=(-10.0, 10.0),
                                         substeps=3),
+        "bumpless": simulate(uie.without_uie(), plant, t, r + 10.0, y0=10.0, u_limits=(-3.0, 3.0)),
     }
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the cylinder's near-uncontrollable design warning
@@ -65,7 +66,7 @@ def cases() -> dict[str, np.ndarray]:
     batch = simulate_batch(uie, plants, t, r, u_limits=(-10.0, 10.0), quantization=0.1,
                            noise_std=0.02, seed=11)
     for key in ("rms_error", "max_error", "iae", "alpha_II", "nrte", "stable", "max_abs_u",
-                "saturated_fraction"):
+                "saturated_fraction", "wound_up"):
         out[f"batch/{key}"] = np.asarray(getattr(batch, key))
     return out
 

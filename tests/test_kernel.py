@@ -37,7 +37,7 @@ def test_kernel_matches_pure_python_oracle(jitted, tmp_path):
     assert set(oracle) == set(jitted)
     cases = {k.split("/")[0] for k in jitted}
     assert cases == {"lti", "lqg", "saturation", "quantization_noise", "pid_anti_windup",
-                     "continuous_exact", "continuous_substeps", "pneumatic", "batch"}
+                     "continuous_exact", "continuous_substeps", "pneumatic", "batch", "bumpless"}
     for key, ref in oracle.items():
         got = jitted[key]
         assert got.shape == ref.shape, key
@@ -60,6 +60,12 @@ def test_cases_exercise_what_they_claim(jitted):
     assert stable[:-1].all() and not stable[-1] and np.isnan(jitted["batch/nrte"][-1])
     frac = jitted["batch/saturated_fraction"][:-1]
     assert ((frac > 0) & (frac < 1)).all()
+    assert not jitted["batch/wound_up"][-1]  # the unstable member is not counted as wound up
+    # the bumpless start: the LQG's observer and integral state start at rest at 10 mm
+    assert jitted["bumpless/y"][0] == 10.0  # B Cat II is held at 10 mm by -1.642 V
+    a21, a22, b1, b2 = 5.49, -59.61, 0.113, 26.7  # A x + B u = 0 with x1 = 10
+    assert jitted["bumpless/u"][0] == pytest.approx(-a21 * 10 / (b2 - a22 * b1), rel=1e-9)
+    assert np.mean(np.abs(jitted["bumpless/u"]) == 3.0) > 0.05  # and the chirp saturates it
 
 
 def test_byte_identical_across_runs_and_thread_counts(jitted, tmp_path):
