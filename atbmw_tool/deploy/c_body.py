@@ -186,10 +186,11 @@ def double_step(k: DiscreteController, name: str) -> list[str]:
     lines += [f"    u = o[0]{_plus_u0(k, T)};"] + _clamp(name) + ["    aw = us - u;"]
     if not k.has_aw:
         lines.append("    (void)aw;")
-    for j in range(n):  # aw is 0 unless saturated: the term changes nothing then
-        expr = linear_sum(list(zip(k.A[j], xs)), T)
-        tail = "".join(f" + ({linear_sum([(c, v)], T)})" for c, v in zip(k.B[j], ("rd", "yd", "aw"))
-                       if c != 0)
+    for j in range(n):  # (A x) + (B_r rd + B_y yd) + B_aw aw, grouped as simulate's kernel;
+        expr = linear_sum(list(zip(k.A[j], xs)), T)  # aw is 0 unless saturated: no change then
+        inputs = linear_sum(list(zip(k.B[j, :2], ("rd", "yd"))), T)
+        tail = f" + ({inputs})" if np.any(k.B[j, :2]) else ""
+        tail += f" + ({linear_sum([(k.B[j, 2], 'aw')], T)})" if k.B[j, 2] else ""
         lines.append(f"    xn[{j}] = ({expr}){tail};")
     lines += [f"    {v} = xn[{j}];" for j, v in enumerate(xs)]
     lines += _store_outputs(k, f"o[1]{_plus_u0(k, T)}", "o[2]") + ["    return us;", "}"]

@@ -432,13 +432,9 @@ def _advance_block(ctrl, Ad, Bd, Cp, signals, noise, setup, ints, X, XI, S, aliv
             e_ref = y[p] - y_ref[i]
             S[3, p] += e_ref * e_ref
             S[4, p] = max(S[4, p], abs(u_s))
-            sat = u_s != uu
-            S[5, p] += 1.0 if sat else 0.0
-            if sat and S[6, p] < 0:  # |e| at the first saturated sample
-                S[6, p] = abs(er)
-            if in_tail:
-                S[7, p] = max(S[7, p], abs(er))
-                S[8, p] += 1.0 if sat else 0.0
+            S[5, p] += 1.0 if u_s != uu else 0.0
+        if in_tail or S[5].sum() > 0:  # the wind-up sums: none before a first saturation
+            _wind_up_sums(S, y, r[i], u, us, in_tail)
         _block_update(Ak, XI, nk)
         for m in range(nk.shape[0]):
             for p in range(B):
@@ -459,6 +455,19 @@ def _advance_block(ctrl, Ad, Bd, Cp, signals, noise, setup, ints, X, XI, S, aliv
         if countdown == 0 or i == r.size - 1:
             countdown = check_every
             _check_block(X, XI, limit, alive)
+
+
+@njit(cache=True, inline="always")
+def _wind_up_sums(S, y, r, u, us, in_tail):
+    """|e| at the first saturated sample (S[6], -1 until then) and, over the run's end, the
+    largest |e| (S[7]) and the saturated samples (S[8])."""
+    for p in range(y.size):
+        if S[6, p] < 0 and us[p] != u[p]:
+            S[6, p] = abs(y[p] - r)
+    if in_tail:
+        for p in range(y.size):
+            S[7, p] = max(S[7, p], abs(y[p] - r))
+            S[8, p] += 1.0 if us[p] != u[p] else 0.0
 
 
 @njit(cache=True, inline="always")
