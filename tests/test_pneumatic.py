@@ -233,8 +233,8 @@ def test_uie_lqg_design_on_the_linearization():
     ys, us = [], []
     for _ in range(600):
         e = np.array([10.0, CYL.output(x) - 75.0])
-        u = float(k.C[0] @ xc + k.D[0] @ e)
-        xc = k.A @ xc + k.B @ e
+        u = float(k.C[0] @ xc + k.D[0, :2] @ e)  # inputs (r, y, aw): never saturated here
+        xc = k.A @ xc + k.B[:, :2] @ e
         x = CYL.step(x, u, 0.0, 1e-3)
         assert CYL.check_state(x) is None
         ys.append(CYL.output(x))
