@@ -126,7 +126,7 @@ class DiscreteController:
 
     @property
     def has_aw(self) -> bool:
-        """True when the saturation feeds back into the states (PID back-calculation)."""
+        """True when the saturation feeds back into the states (anti-windup input ``aw``)."""
         return bool(np.any(self.B[:, 2]))
 
 
