@@ -407,6 +407,7 @@ def _advance_block(ctrl, Ad, Bd, Cp, signals, noise, setup, ints, X, XI, S, aliv
     nx, nk = np.empty((n_x, B)), np.empty((XI.shape[0], B))
     has_noise = noise.shape[0] > 0
     countdown = check_every
+    seen = S[5].sum() > 0  # some plant of the block has saturated (in an earlier chunk)
     for i in range(r.size):
         in_tail = start + i >= tail
         _block_output(Cp, X, y_p0, y)
@@ -433,13 +434,18 @@ def _advance_block(ctrl, Ad, Bd, Cp, signals, noise, setup, ints, X, XI, S, aliv
             S[3, p] += e_ref * e_ref
             S[4, p] = max(S[4, p], abs(u_s))
             S[5, p] += 1.0 if u_s != uu else 0.0
-        if in_tail or S[5].sum() > 0:  # the wind-up sums: none before a first saturation
+        now = False  # a plant saturates at this sample: per sample, so the loops below
+        for p in range(B):  # keep their branch-free (vectorized) form otherwise
+            now = now or us[p] != u[p]
+        seen = seen or now
+        if in_tail or seen:  # the wind-up sums: none before a first saturation
             _wind_up_sums(S, y, r[i], u, us, in_tail)
         _block_update(Ak, XI, nk)
+        aw_now = use_aw and now
         for m in range(nk.shape[0]):
             for p in range(B):
                 v = nk[m, p] + (Bk[m, 0] * r_dev[i] + Bk[m, 1] * e[p])
-                if use_aw and us[p] != u[p]:
+                if aw_now and us[p] != u[p]:
                     v += Bk[m, 2] * (us[p] - u[p])
                 XI[m, p] = v
         for m in range(n_x):
