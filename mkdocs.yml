@@ -47,6 +47,7 @@ nav:
   - Guides:
       - Design: design.md
       - Check: check.md
+      - Saturation, anti-windup, bumpless start: saturation.md
       - Simulate: simulate.md
       - Identify: identify.md
       - Tune a PID, read the margins: pid-and-margins.md

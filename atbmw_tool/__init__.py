@@ -18,7 +18,8 @@ __all__ = ["__version__", "load", "load_model", "save", "identify", "design_uie_
            "margins", "simulate", "simulate_batch", "provenance", "stepinfo", "DesignConfig",
            "StateSpaceModel", "UieLqgController", "PidController", "SimResult", "IdentResult",
            "AtbmwError", "export", "replay", "sweep", "design_to_targets", "DesignTargets",
-           "check", "nrte", "report", "linearize"]
+           "check", "nrte", "report", "linearize",
+           "check_recovery", "RecoveryTargets", "bumpless_state", "hold_input"]
 
 
 def __getattr__(name: str):

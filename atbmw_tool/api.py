@@ -6,7 +6,7 @@ command                function
 ``atbmw identify``     :func:`identify`
 ``atbmw design``       :func:`design_uie_lqg` (and ``kind="lqg"``), :func:`design_to_targets`
 ``atbmw tune-pid``     :func:`tune_pid`
-``atbmw check``        :func:`check`
+``atbmw check``        :func:`check`, :func:`check_recovery` (``--max-step``)
 ``atbmw margins``      :func:`margins`
 ``atbmw simulate``     :func:`simulate`, :func:`simulate_batch`
 ``atbmw nrte``         :func:`nrte`
@@ -16,6 +16,7 @@ command                function
 ``atbmw export``       :func:`export` (C99, ``.mat``, JSON)
 ``atbmw replay``       :func:`replay`
 ``atbmw sweep``        :func:`sweep`
+``NAME_init_at``       :func:`bumpless_state`, :func:`hold_input` (the C export's bumpless start)
 =====================  ===========================================
 
 ``load`` and ``save`` read and write every spec kind. Every function that takes a model
@@ -30,8 +31,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from .design import DesignConfig, PidController, UieLqgController, loop_margins
-from .design import design_uie_lqg as _design_uie_lqg
-from .design import tune_pid as _tune_pid
+from .design import design_uie_lqg as _design_uie_lqg, tune_pid as _tune_pid
+from .design.bumpless import bumpless_state, hold_input
 from .design.margins import MarginsResult
 from .design.targets import DesignTargets
 from .design.targets import design_to_targets as _design_to_targets
@@ -39,16 +40,16 @@ from .errors import AtbmwError
 from .identification import IdentResult, identify
 from .io.convert import load, load_model, provenance, save
 from .models import StateSpaceModel, as_model
-from .simulation.engine import SimResult
-from .simulation.engine import simulate as _simulate
-from .simulation.engine import simulate_batch as _simulate_batch
+from .simulation.engine import SimResult, simulate as _simulate, simulate_batch as _simulate_batch
+from .simulation.recovery import RecoveryTargets, check_recovery
 from .workflows.export import export, replay
 
 __all__ = ["load", "load_model", "save", "identify", "design_uie_lqg", "tune_pid", "margins",
            "simulate", "simulate_batch", "provenance", "DesignConfig", "UieLqgController",
            "PidController", "StateSpaceModel", "SimResult", "IdentResult", "AtbmwError",
            "export", "replay", "stepinfo", "sweep", "design_to_targets", "DesignTargets",
-           "check", "nrte", "report", "linearize"]
+           "check", "nrte", "report", "linearize", "check_recovery", "RecoveryTargets",
+           "bumpless_state", "hold_input"]
 
 _CONTROLLERS = ("uie_lqg", "lqg", "pid")
 

@@ -154,7 +154,8 @@ def test_no_libm_no_malloc_no_mutable_globals(tmp_path, controllers, precision, 
         table = [line.split()[-2:] for line in symbols.splitlines() if line.strip()]
         assert not [s for kind_, s in table if kind_ == "U"], symbols  # no call out: no libm, no libc
         assert not [s for kind_, s in table if kind_ in "DdBbCG"], symbols  # no mutable globals
-        assert {s for kind_, s in table if kind_ == "T"} == {f"{name}_init", f"{name}_step"}
+        assert {s for kind_, s in table if kind_ == "T"} == {
+            f"{name}_{f}" for f in ("init", "init_at", "reset", "hold_input", "step")}
 
 def test_header_comment_and_constants(tmp_path, controllers, monkeypatch):
     spec = tmp_path / "B uie-lqg.yaml"
@@ -181,7 +182,7 @@ def test_header_comment_and_constants(tmp_path, controllers, monkeypatch):
 
 def test_coefficients_round_trip(controllers, rng):
     """Every coefficient is printed %.17g (double) or %.9g (float) and parses back exactly."""
-    from atbmw_tool.deploy.c import _lit
+    from atbmw_tool.deploy.c_body import lit as _lit
 
     values = np.concatenate([rng.standard_normal(500) * 10.0 ** rng.integers(-12, 12, 500),
                              [1.0, -0.0, 1e15, 5e-324, 0.1, 1 / 3]])
