@@ -3,6 +3,9 @@
 Conventions: every matrix is a 2-D ``float64`` array. Signals elsewhere in the
 package are 1-D arrays over time, and state trajectories are ``(n_samples, n_states)``
 (time along axis 0).
+
+scipy.linalg is imported by the functions that call it, not with this module: loading a
+spec or a log (every command) needs :func:`as_matrix` only.
 """
 
 from __future__ import annotations
@@ -10,7 +13,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg as sla
 
 from .errors import DesignError, DesignFailure
 
@@ -93,6 +95,8 @@ def weight_matrix(name: str, value, size: int, error=DesignError) -> np.ndarray:
 
 def _gramian_like_rank(M: np.ndarray, n: int) -> tuple[int, float]:
     """Numerical rank of ``M`` (n rows) and the condition number of its n largest singular values."""
+    import scipy.linalg as sla
+
     sv = sla.svdvals(M)
     tol = max(M.shape) * np.finfo(float).eps * (sv[0] if sv.size else 0.0)
     rank = int(np.sum(sv > tol))
@@ -102,6 +106,8 @@ def _gramian_like_rank(M: np.ndarray, n: int) -> tuple[int, float]:
 
 def _balanced(A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     # Diagonal scaling only makes the condition number meaningful across unit choices.
+    import scipy.linalg as sla
+
     _, (scale, _perm) = sla.matrix_balance(A, permute=False, separate=True)
     T = np.diag(scale)
     Ti = np.diag(1.0 / scale)
@@ -123,6 +129,8 @@ def controllability(A: np.ndarray, B: np.ndarray) -> tuple[bool, float]:
         ``sigma_max / sigma_n`` of ``[B, AB, ..., A^(n-1) B]`` after diagonal balancing.
         Values above ~1e12 mean the pair is nearly uncontrollable.
     """
+    import scipy.linalg as sla
+
     n = A.shape[0]
     Ab, Bb = _balanced(A, B)
     cols = [Bb]
@@ -159,6 +167,8 @@ def transmission_zeros(A, B, C, D) -> np.ndarray:
     N[:n, :n] = np.eye(n)
     if n + p != n + m:
         raise DesignError("transmission zeros are computed for square systems only")
+    import scipy.linalg as sla
+
     alpha, beta = sla.eigvals(M, N, homogeneous_eigvals=True)
     finite = np.abs(beta) > 1e-10 * np.maximum(np.abs(alpha), 1.0)
     return np.sort_complex(alpha[finite] / beta[finite])
@@ -221,6 +231,8 @@ def solve_care(A, B, Q, R, *, name: str = "Riccati") -> RiccatiSolution:
     name : str
         Which equation this is, for error messages (``"LQI"``, ``"Kalman"``, ``"UIE"``).
     """
+    import scipy.linalg as sla
+
     n = A.shape[0]
     if np.linalg.eigvalsh(R).min() <= 0:
         raise DesignError(f"{name}: R must be positive definite", hint="use a weight r > 0")

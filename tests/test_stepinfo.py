@@ -60,6 +60,38 @@ def test_grid_independent_and_python_control_parity():
     assert fine.overshoot == pytest.approx(ref["Overshoot"], abs=1e-3)
 
 
+def _oracle_responses():
+    """Segments (t, dy) of several shapes: overshoot, undershoot (non-minimum phase),
+    negative steps, a first-order lag and a noisy oscillation."""
+    T = np.arange(0, 8, 1e-3)
+    rng = np.random.default_rng(7)
+    out = [(T, control.step_response(H, T)[1])]
+    out.append((T, -2.5 * control.step_response(control.tf([-1, 2], [1, 2, 2]), T)[1]))
+    out.append((T, 3.0 * (1 - np.exp(-T / 0.4))))
+    osc = 1 - np.exp(-T) * np.cos(9 * T) + 0.01 * rng.standard_normal(T.size)
+    out.append((T, osc - osc[0]))
+    out.append((T, -(osc - osc[0])))
+    return out
+
+
+@pytest.mark.parametrize("case", range(5))
+@pytest.mark.parametrize("threshold, limits", [(0.02, (0.1, 0.9)), (0.005, (0.05, 0.95))])
+def test_grid_metrics_equal_python_control_step_info(case, threshold, limits):
+    """The numpy grid metrics are python-control's step_info values, bit for bit."""
+    from atbmw_tool.simulation.step_metrics import _grid_metrics
+
+    T, dy = _oracle_responses()[case]
+    final = float(dy[-1])
+    ref = control.step_info(dy, T=T, yfinal=final, SettlingTimeThreshold=threshold,
+                            RiseTimeLimits=limits)
+    ours = _grid_metrics(T, dy, final, limits[1])
+    assert ours == {"settling_min": ref["SettlingMin"], "settling_max": ref["SettlingMax"],
+                    "overshoot": ref["Overshoot"], "undershoot": ref["Undershoot"],
+                    "peak": ref["Peak"], "peak_time": ref["PeakTime"]}
+    if case == 1:
+        assert ours["undershoot"] > 10  # the non-minimum-phase case does exercise undershoot
+
+
 def test_each_step_of_a_staircase_with_offsets_and_negative_steps():
     dt = 1e-3
     t = np.arange(0, 12, dt)

@@ -136,11 +136,18 @@ def _curves(controller, plant, w):
 
 
 def _tf(model: StateSpaceModel) -> tuple[np.ndarray, np.ndarray]:
-    from scipy.signal import ss2tf
-
-    D = model.D if model.D is not None else np.zeros((1, 1))
-    num, den = ss2tf(model.A, model.B, model.C, D)
-    num = np.trim_zeros(np.atleast_1d(num[0]), "f")
+    """Numerator and denominator of a SISO model, as :func:`scipy.signal.ss2tf` forms them
+    (``den = poly(A)``, ``num = poly(A - B C) + (D - 1) den``) without importing
+    scipy.signal (0.5 s); the tests compare the two."""
+    A = np.atleast_2d(np.asarray(model.A, dtype=float))
+    D = float(np.asarray(model.D).ravel()[0]) if model.D is not None else 0.0
+    if A.size == 0:
+        return np.array([D]), np.zeros(0)
+    B = np.asarray(model.B, dtype=float)[:, :1]
+    C = np.atleast_2d(np.asarray(model.C, dtype=float))[:1]
+    den = np.poly(A)
+    num = np.poly(A - B @ C) + (D - 1.0) * den
+    num = np.trim_zeros(np.atleast_1d(num), "f")
     return (num if num.size else np.zeros(1)), np.atleast_1d(den)
 
 

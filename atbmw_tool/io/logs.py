@@ -329,10 +329,31 @@ def _read_parquet(p: Path, src: str) -> Log:
         col = table.column(name)
         if not (pa.types.is_floating(col.type) or pa.types.is_integer(col.type)):
             raise DataError(f"column '{name}' is not numeric ({col.type})", source=src, field=name)
-        cols[keys[name]] = np.asarray(col.to_numpy(zero_copy_only=False), dtype=float)
+        cols[keys[name]] = _float_column(col)
     if not cols or table.num_rows == 0:
         raise DataError("log has no rows", source=src)
     return Log(columns=cols, units=units, metadata=meta, source=src)
+
+
+def _float_column(col) -> np.ndarray:
+    """A numeric Arrow column as a float64 array.
+
+    float64 chunks without nulls (every log atbmw writes) are read from their buffer:
+    ``to_numpy`` imports pandas (0.3-0.6 s) to look for extension types. Other types and
+    nulls (NaN, refused later) take ``to_numpy``.
+    """
+    import pyarrow as pa
+
+    parts = []
+    for chunk in col.chunks:
+        if chunk.type == pa.float64() and chunk.null_count == 0:
+            parts.append(np.frombuffer(chunk.buffers()[1], dtype=np.float64, count=len(chunk),
+                                       offset=chunk.offset * 8))
+        else:
+            parts.append(np.asarray(chunk.to_numpy(zero_copy_only=False), dtype=float))
+    if len(parts) == 1:
+        return parts[0]
+    return np.concatenate(parts) if parts else np.zeros(0)
 
 
 def _csv_preamble(p: Path, src: str) -> tuple[dict, int, str]:

@@ -12,10 +12,11 @@ the jump (time 0) to the next step (or the end of the run). On that segment, wit
   (reported as the output value) and the time it first occurs;
 * steady-state error: ``r_after - y_final``.
 
-The metrics are python-control's :func:`control.step_info` on the segment shifted
-to start at 0 (which is MATLAB's definition), with the crossing and settling
-instants refined by linear interpolation between samples, so they do not depend on
-the sample grid to first order.
+The metrics are those of python-control's :func:`control.step_info` on the segment
+shifted to start at 0 (which is MATLAB's definition), computed here with numpy (the tests
+keep ``control.step_info`` as the oracle; importing python-control costs seconds), with
+the crossing and settling instants refined by linear interpolation between samples, so
+they do not depend on the sample grid to first order.
 """
 
 from __future__ import annotations
@@ -137,26 +138,43 @@ def _settling(t, e, band) -> float:
     return float(t[k] + frac * (t[k + 1] - t[k]))
 
 
-def _segment_metrics(t, y, y_init, *, threshold, rise_limits):
-    import control
+def _grid_metrics(t, dy, final, rise_upper):
+    """python-control's ``step_info`` of ``dy`` (yfinal = ``final``, nonzero and finite):
+    SettlingMin, SettlingMax, Overshoot, Undershoot, Peak and PeakTime on the sample grid.
 
+    The same expressions in the same order as ``control.step_info`` (0.10), so the values
+    agree to the last bit; the tests compare them.
+    """
+    s = np.sign(final)
+    upper = int(np.flatnonzero(s * (dy - rise_upper * final) >= 0)[0])
+    tail = dy[upper:]
+    y_os = (s * dy).max()
+    d_os = np.abs(y_os) - np.abs(final)
+    y_us = dy[(s * dy).argmin()]
+    peak = np.abs(dy).argmax()
+    return dict(settling_min=float(min(tail.min(), final)), settling_max=float(max(tail.max(), final)),
+                overshoot=float(np.abs(100.0 * d_os / final)) if d_os > 0 else 0.0,
+                undershoot=float(-100.0 * y_us / final) if s * y_us < 0 else 0.0,
+                peak=float(np.abs(dy[peak])), peak_time=float(t[peak]))
+
+
+def _segment_metrics(t, y, y_init, *, threshold, rise_limits):
     dy = y - y_init
     final = float(dy[-1])
     if final == 0 or not np.isfinite(final):
         nan = float("nan")
         return dict(rise_time=nan, settling_time=nan, settling_min=nan, settling_max=nan,
                     overshoot=nan, undershoot=nan, peak=float(y_init), peak_time=nan)
-    info = control.step_info(dy, T=t, yfinal=final, SettlingTimeThreshold=threshold,
-                             RiseTimeLimits=rise_limits)
+    info = _grid_metrics(t, dy, final, rise_limits[1])
     s = np.sign(final)
     x = s * dy  # rises towards |final|
     rise = _crossing(t, x, rise_limits[1] * abs(final)) - _crossing(t, x, rise_limits[0] * abs(final))
     settle = _settling(t, dy - final, threshold * abs(final))
     return dict(rise_time=rise, settling_time=settle,
-                settling_min=float(info["SettlingMin"]) + y_init,
-                settling_max=float(info["SettlingMax"]) + y_init,
-                overshoot=float(info["Overshoot"]), undershoot=float(info["Undershoot"]),
-                peak=y_init + s * float(info["Peak"]), peak_time=float(info["PeakTime"]))
+                settling_min=info["settling_min"] + y_init,
+                settling_max=info["settling_max"] + y_init,
+                overshoot=info["overshoot"], undershoot=info["undershoot"],
+                peak=y_init + s * info["peak"], peak_time=info["peak_time"])
 
 
 def stepinfo(t, y, r, *, settling_threshold: float = 0.02,

@@ -1,0 +1,54 @@
+"""Formulas computed with numpy in the commands, against the library each one replaces.
+
+Importing scipy.signal (0.5 s) or python-control (2 s) for one formula costs more than the
+command's work; the commands compute it with numpy and these tests keep the library as the
+oracle.
+"""
+
+import numpy as np
+import pytest
+from scipy.signal import ss2tf
+
+from atbmw_tool.design.robustness import _tf, mismatch_poles
+from atbmw_tool.io.convert import load
+from atbmw_tool.models import StateSpaceModel
+
+from .conftest import PAPER
+
+
+def _scipy_tf(model):
+    D = model.D if model.D is not None else np.zeros((1, 1))
+    num, den = ss2tf(model.A, model.B, model.C, D)
+    num = np.trim_zeros(np.atleast_1d(num[0]), "f")
+    return (num if num.size else np.zeros(1)), np.atleast_1d(den)
+
+
+MODELS = [PAPER / "models" / f"{a}_cat{c}.yaml" for a in "BLMNO" for c in ("I", "II")]
+
+
+@pytest.mark.parametrize("path", MODELS, ids=lambda p: p.stem)
+def test_transfer_function_equals_scipy_ss2tf(path):
+    model = load(path)
+    num, den = _tf(model)
+    ref_num, ref_den = _scipy_tf(model)
+    np.testing.assert_array_equal(num, ref_num)
+    np.testing.assert_array_equal(den, ref_den)
+
+
+def test_transfer_function_with_feedthrough_and_random_models():
+    rng = np.random.default_rng(3)
+    for n in (1, 2, 4, 6):
+        A = rng.standard_normal((n, n))
+        model = StateSpaceModel(A=A, B=rng.standard_normal((n, 1)), C=rng.standard_normal((1, n)),
+                                D=[[0.7]])
+        for ours, ref in zip(_tf(model), _scipy_tf(model)):
+            np.testing.assert_allclose(ours, ref, rtol=1e-12, atol=1e-12)
+
+
+def test_mismatch_poles_of_the_paper_plants_unchanged():
+    """M(s) poles of B (Category II against I) from the numpy polynomials."""
+    poles = mismatch_poles(load(PAPER / "models" / "B_catI.yaml"), load(PAPER / "models" / "B_catII.yaml"))
+    nP, dP = _scipy_tf(load(PAPER / "models" / "B_catII.yaml"))
+    nN, dN = _scipy_tf(load(PAPER / "models" / "B_catI.yaml"))
+    den = np.polymul(dP, nN)
+    assert np.all(np.min(np.abs(poles[:, None] - np.roots(den)[None, :]), axis=1) < 1e-9)
