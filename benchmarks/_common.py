@@ -17,3 +17,10 @@ def best_of(fn, repeat: int = 5) -> float:
         fn()
         best = min(best, time.perf_counter() - t0)
     return best
+
+
+def load_average() -> str:
+    """The 1-, 5- and 15-minute load averages, as ``uptime`` prints them."""
+    import os
+
+    return ", ".join(f"{x:.2f}" for x in os.getloadavg())

@@ -9,7 +9,9 @@ import typer
 
 from ..options import SimulationMode as Mode
 from ._core import app, boundary, command_line
-from .lazy import wf_report, wf_simulate
+from .lazy import _Lazy, wf_report, wf_simulate
+
+wf_tracking = _Lazy("atbmw_tool.workflows.tracking")
 
 
 @app.command()
@@ -66,7 +68,7 @@ def nrte(
     run_II: Annotated[Path, typer.Argument(help="Group 2 run (actual plant).")],
 ):
     """NRTE of eq. (17)-(18) between two runs, with RMS error, max error and IAE."""
-    m = wf_simulate.nrte_files(run_I, run_II)
+    m = wf_tracking.nrte_files(run_I, run_II)
     u = m["unit"]
     typer.echo(f"alpha_I  = {m['alpha_I']:.6g} {u}")
     typer.echo(f"alpha_II = {m['alpha_II']:.6g} {u}")
