@@ -173,8 +173,9 @@ class BatchResult:
     saturated_fraction: np.ndarray
 
 
-def _run(controller, plant, r, d, noise, *, dt, opts, x0, check_every, offsets):
-    """Build the kernel's arguments, run it, and return the log channels."""
+def _run(controller, plant, r, d, noise, *, dt, opts, x0, check_every, offsets, k_dt=None):
+    """Build the kernel's arguments, run it, and return the log channels (``k_dt``: the
+    controller at ``dt`` when the caller holds it)."""
     from . import kernel
 
     u_c0, y_c0, u_p0, y_p0 = offsets
@@ -187,7 +188,7 @@ def _run(controller, plant, r, d, noise, *, dt, opts, x0, check_every, offsets):
         k, ctrl, (kind, plant_args), (use_aw, i_uc, i_de) = _exact_continuous(controller, plant, dt, x0)
         xh_index = np.zeros(0, dtype=np.int64)
     else:
-        k = _controller_lti(controller, h)
+        k = k_dt if k_dt is not None and fine == 1 else _controller_lti(controller, h)
         arrays, use_aw, i_uc, i_de = _controller_arrays(k)
         ctrl = arrays + (np.zeros((arrays[2].shape[0], n_p)),)
         kind, plant_args = _plant_arrays(plant, h, x0)
@@ -296,7 +297,9 @@ def simulate(controller, plant, t, r, *, disturbance=None, dt: float = DEFAULT_D
         raise SimulationError(f"check_every must be a positive integer, got {check_every!r}",
                               field="check_every")
     x0 = _check_x0(x0, plant.n_states)
-    warn_if_unstable(controller, plant, dt=dt, mode=opts.mode)  # the library runs it anyway
+    # The discrete controller, built once for the stability check and the run.
+    k = _controller_lti(controller, dt) if opts.mode == "discrete" else None
+    warn_if_unstable(controller, plant, dt=dt, mode=opts.mode, lti=k)  # the library runs it anyway
     t_grid, r_grid = _grid(t, r, dt)
     d = _disturbance(disturbance, t_grid, t)
     N = t_grid.size
@@ -308,7 +311,7 @@ def simulate(controller, plant, t, r, *, disturbance=None, dt: float = DEFAULT_D
     with np.errstate(over="ignore", invalid="ignore"):  # blow-ups are detected and reported
         y, y_meas, u, u_c, de, x_hat, xp = _run(controller, plant, r_grid, d, noise, dt=dt,
                                                 opts=opts, x0=x0, check_every=int(check_every),
-                                                offsets=_offsets(controller, plant))
+                                                offsets=_offsets(controller, plant), k_dt=k)
     return SimResult(t=t_grid, r=r_grid, y=y, y_meas=y_meas, u=u, u_c=u_c, d_e_hat=de, d=d,
                      x_hat=x_hat, plant_states=xp, info={**info, "path": "linear" if linear else "loop"})
 

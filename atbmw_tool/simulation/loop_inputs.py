@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import SimulationError, SimulationFailure
+from ..errors import AtbmwError, SimulationError, SimulationFailure
 from ..models import LTISystem, StateSpaceModel, zoh
 from ..timegrid import check_run_length
 
@@ -40,6 +40,9 @@ def _grid(t, r, dt):
         raise SimulationError(f"t and r differ in length ({t.size} and {r.size})", field="reference")
     if t.size < 2:
         raise SimulationError("the reference needs at least two samples", field="reference")
+    on_grid = _on_grid(t, r, dt)
+    if on_grid is not None:
+        return on_grid, r
     if not np.isfinite(t).all():
         raise SimulationError("t contains NaN or Inf", field="reference.t")
     if not np.isfinite(r).all():
@@ -62,6 +65,33 @@ def _grid(t, r, dt):
         if off.max() <= 1e-9 * max(1.0, abs(t[-1])):
             return grid, r
     return grid, np.interp(grid, t, r)
+
+
+def _on_grid(t, r, dt):
+    """The grid when ``t`` already lies on it and ``r`` is finite, else None (then
+    :func:`_grid`'s full checks run and name what is wrong).
+
+    Three passes over the samples instead of seven: ``t`` within the tolerance of a grid
+    of step ``dt > 2 tol`` is finite and strictly increasing, and a finite sum of ``r``
+    means every sample is finite (one non-finite sample makes the sum non-finite).
+    """
+    t0, t1 = float(t[0]), float(t[-1])
+    if not (np.isfinite(dt) and dt > 0 and np.isfinite(t0) and np.isfinite(t1) and t1 > t0):
+        return None
+    tol = 1e-9 * max(1.0, abs(t1))
+    try:
+        check_run_length(t1 - t0, dt, field="reference.t")
+    except AtbmwError:
+        return None
+    n = int(np.floor((t1 - t0) / dt + 1e-9)) + 1
+    if n != t.size or not dt > 2 * tol:
+        return None
+    grid = t0 + np.arange(n) * dt
+    off = t - grid
+    np.abs(off, out=off)
+    if not off.max() <= tol or not np.isfinite(r.sum()):
+        return None
+    return grid
 
 
 def _disturbance(disturbance, t_grid, t_ref):

@@ -71,7 +71,7 @@ def _loop_matrix(k, Ap, Bp, Cp) -> np.ndarray:
 
 
 def closed_loop_stability(controller, plant: StateSpaceModel, *, dt: float = 1e-3,
-                          mode: str = "discrete") -> LoopStability:
+                          mode: str = "discrete", lti=None) -> LoopStability:
     """Poles of the loop ``simulate`` runs for ``controller`` on the LTI ``plant``.
 
     Parameters
@@ -84,6 +84,8 @@ def closed_loop_stability(controller, plant: StateSpaceModel, *, dt: float = 1e-
         Controller sample time in s.
     mode : {"discrete", "continuous"}
         The sampled loop (ZOH controller and plant) or the continuous one.
+    lti : LTISystem, optional
+        ``controller.as_lti(dt)`` (discrete mode) when the caller already holds it.
 
     Returns
     -------
@@ -104,7 +106,7 @@ def closed_loop_stability(controller, plant: StateSpaceModel, *, dt: float = 1e-
     with np.errstate(all="ignore"), warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         if mode == "discrete":
-            k = controller.as_lti(dt)
+            k = lti if lti is not None else controller.as_lti(dt)
             Ad, Bd = zoh(plant.A, plant.B, dt)
             A = _loop_matrix(k, Ad, Bd, plant.C)
         else:
@@ -157,7 +159,8 @@ def matrix_stability(A, *, dt: float | None = None) -> LoopStability:
     return LoopStability(stable=not bool(np.any(unstable)), poles=poles, dt=dt, worst=worst)
 
 
-def warn_if_unstable(controller, plant, *, dt: float = 1e-3, mode: str = "discrete") -> None:
+def warn_if_unstable(controller, plant, *, dt: float = 1e-3, mode: str = "discrete",
+                     lti=None) -> None:
     """Warn (:class:`AtbmwWarning`) when the LTI loop about to be simulated is unstable.
 
     The library runs it anyway: a user may want to see an unstable run. Nonlinear plants
@@ -165,7 +168,7 @@ def warn_if_unstable(controller, plant, *, dt: float = 1e-3, mode: str = "discre
 
     Parameters
     ----------
-    controller, plant, dt, mode
+    controller, plant, dt, mode, lti
         As for :func:`closed_loop_stability`.
 
     Examples
@@ -182,7 +185,7 @@ def warn_if_unstable(controller, plant, *, dt: float = 1e-3, mode: str = "discre
     """
     if not isinstance(plant, StateSpaceModel):
         return
-    res = closed_loop_stability(controller, plant, dt=dt, mode=mode)
+    res = closed_loop_stability(controller, plant, dt=dt, mode=mode, lti=lti)
     if not res.stable:
         warnings.warn(f"simulating an unstable loop: {res.message}", AtbmwWarning, stacklevel=4)
 
