@@ -58,6 +58,8 @@ $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e ".[test]"
+	@# Compile the numba kernels into their cache now, so no run pays for it later.
+	$(PY) -m atbmw_tool.simulation.warm
 	@touch $@
 
 venv: $(STAMP)
@@ -70,9 +72,11 @@ test-slow: $(STAMP)
 
 # --- the paper pipeline. Stages exchange files; `make` reruns only what changed.
 datasets: $(DATASETS)
-$(SYN)/%.stamp: $(DATA)/models/%.yaml | $(STAMP)
-	$(ATBMW) datasets generate --model $* -o $(SYN)
-	@touch $@
+# One process writes every model's logs (each log depends on its own model and name only):
+# ten processes paid ten times for the imports, 1.3 s of CPU each.
+$(DATASETS) &: $(MODELS) | $(STAMP)
+	$(ATBMW) datasets generate $(NAMES:%=--model %) -o $(SYN)
+	@touch $(DATASETS)
 
 identify: $(IDENTIFIED) $(T_IDENT)
 $(PAPER)/identified/%.yaml: $(SYN)/%.stamp | $(STAMP)
