@@ -49,9 +49,6 @@ def simulate(
     On an LTI plant the closed-loop poles are computed first: an unstable loop exits 1,
     naming the pole, unless --allow-unstable.
     """
-    from ..simulation.warm import start_lti_kernel
-
-    start_lti_kernel()  # loads (or compiles) the kernel while the specs are read
     res = wf_simulate.simulate_file(controller, plant, reference, output, actuator=actuator,
                                   disturbance=disturbance, quantization=quantization,
                                   noise_std=noise_std, seed=seed, u_limits=u_limits,

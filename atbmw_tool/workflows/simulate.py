@@ -110,6 +110,9 @@ def simulate_file(controller_path: Path, plant_path: Path, reference: str, outpu
     (Case 1) or ``case2`` and the load, precision and seed come from the scenario
     (:mod:`atbmw_tool.simulation.scenarios`); ``wind=False`` runs Group 1 (no load).
     """
+    from ..simulation.warm import start_lti_kernel
+
+    start_lti_kernel()  # loads (or compiles) the kernel while the inputs below are read
     from ..io.convert import load_plant
     from ..io.logs import check_log_path
     from ..models import StateSpaceModel
