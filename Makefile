@@ -79,10 +79,20 @@ $(DATASETS) &: $(MODELS) | $(STAMP)
 	@touch $(DATASETS)
 
 identify: $(IDENTIFIED) $(T_IDENT)
-$(PAPER)/identified/%.yaml: $(SYN)/%.stamp | $(STAMP)
-	@mkdir -p $(@D)
-	$(ATBMW) identify $(SYN)/$*_prbs_40dB_estimation.parquet \
-	  --validation $(SYN)/$*_prbs_40dB_validation.parquet --quiet -o $@
+# Each model is identified as `atbmw identify LOG --validation VLOG --quiet -o SPEC` would,
+# Category I and Category II models in one process each (a process per model paid ten times
+# for scipy's imports, 1.2 s of CPU each), and only those whose spec is missing or older
+# than their logs: $(call stale,NAMES) lists them when the recipe runs.
+stale = $(foreach n,$($(1)),$(if $(shell test $(PAPER)/identified/$(n).yaml -nt $(SYN)/$(n).stamp \
+          && echo fresh),,$(SYN)/$(n)_prbs_40dB_estimation.parquet))
+NAMES_I  := $(filter %_catI,$(NAMES))
+NAMES_II := $(filter %_catII,$(NAMES))
+$(NAMES_I:%=$(PAPER)/identified/%.yaml) &: $(DATASETS) | $(STAMP)
+	@mkdir -p $(PAPER)/identified
+	$(PY) -m atbmw_tool.paper.identify_logs $(PAPER)/identified $(call stale,NAMES_I)
+$(NAMES_II:%=$(PAPER)/identified/%.yaml) &: $(DATASETS) | $(STAMP)
+	@mkdir -p $(PAPER)/identified
+	$(PY) -m atbmw_tool.paper.identify_logs $(PAPER)/identified $(call stale,NAMES_II)
 
 # The identified models, compared with the printed ones and redesigned into Tables II and V.
 $(PAPER)/table_I_identified.csv $(PAPER)/table_II_identified.csv $(PAPER)/table_V_identified.csv &: \
