@@ -59,6 +59,8 @@ $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e ".[test,docs]"
+	@# Compile the numba kernels into their cache now, so no run pays for it later.
+	$(PY) -m atbmw_tool.simulation.warm
 	@touch $@
 
 venv: $(STAMP)
@@ -71,15 +73,27 @@ test-slow: $(STAMP)
 
 # --- the paper pipeline. Stages exchange files; `make` reruns only what changed.
 datasets: $(DATASETS)
-$(SYN)/%.stamp: $(DATA)/models/%.yaml | $(STAMP)
-	$(ATBMW) datasets generate --model $* -o $(SYN)
-	@touch $@
+# One process writes every model's logs (each log depends on its own model and name only):
+# ten processes paid ten times for the imports, 1.3 s of CPU each.
+$(DATASETS) &: $(MODELS) | $(STAMP)
+	$(ATBMW) datasets generate $(NAMES:%=--model %) -o $(SYN)
+	@touch $(DATASETS)
 
 identify: $(IDENTIFIED) $(T_IDENT)
-$(PAPER)/identified/%.yaml: $(SYN)/%.stamp | $(STAMP)
-	@mkdir -p $(@D)
-	$(ATBMW) identify $(SYN)/$*_prbs_40dB_estimation.parquet \
-	  --validation $(SYN)/$*_prbs_40dB_validation.parquet --quiet -o $@
+# Each model is identified as `atbmw identify LOG --validation VLOG --quiet -o SPEC` would,
+# Category I and Category II models in one process each (a process per model paid ten times
+# for scipy's imports, 1.2 s of CPU each), and only those whose spec is missing or older
+# than their logs: $(call stale,NAMES) lists them when the recipe runs.
+stale = $(foreach n,$($(1)),$(if $(shell test $(PAPER)/identified/$(n).yaml -nt $(SYN)/$(n).stamp \
+          && echo fresh),,$(SYN)/$(n)_prbs_40dB_estimation.parquet))
+NAMES_I  := $(filter %_catI,$(NAMES))
+NAMES_II := $(filter %_catII,$(NAMES))
+$(NAMES_I:%=$(PAPER)/identified/%.yaml) &: $(DATASETS) | $(STAMP)
+	@mkdir -p $(PAPER)/identified
+	$(PY) -m atbmw_tool.paper.identify_logs $(PAPER)/identified $(call stale,NAMES_I)
+$(NAMES_II:%=$(PAPER)/identified/%.yaml) &: $(DATASETS) | $(STAMP)
+	@mkdir -p $(PAPER)/identified
+	$(PY) -m atbmw_tool.paper.identify_logs $(PAPER)/identified $(call stale,NAMES_II)
 
 # The identified models, compared with the printed ones and redesigned into Tables II and V.
 $(PAPER)/table_I_identified.csv $(PAPER)/table_II_identified.csv $(PAPER)/table_V_identified.csv &: \

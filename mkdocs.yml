@@ -68,3 +68,4 @@ nav:
       - Spec kinds: "GENERATED: specs"
       - Log format: reference/log-format.md
       - Architecture: architecture.md
+      - Benchmarks: benchmarks.md

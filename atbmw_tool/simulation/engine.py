@@ -263,8 +263,10 @@ class BatchResult:
                 "NRTE [%]": q(self.nrte), "max |u|": q(self.max_abs_u)}
 
 
-def _run(controller, plant, r, d, noise, *, dt, opts, x0, check_every, offsets, xi0=None):
-    """Build the kernel's arguments, run it, and return the log channels."""
+def _run(controller, plant, r, d, noise, *, dt, opts, x0, check_every, offsets, xi0=None,
+         k_dt=None):
+    """Build the kernel's arguments, run it, and return the log channels (``k_dt``: the
+    controller at ``dt`` when the caller holds it)."""
     from . import kernel
 
     u_c0, y_c0, u_p0, y_p0 = offsets
@@ -278,7 +280,7 @@ def _run(controller, plant, r, d, noise, *, dt, opts, x0, check_every, offsets, 
                                                                                x0, xi0)
         xh_index = np.zeros(0, dtype=np.int64)
     else:
-        k = _controller_lti(controller, h)
+        k = k_dt if k_dt is not None and fine == 1 else _controller_lti(controller, h)
         arrays, use_aw, i_uc, i_de = _controller_arrays(k)
         z0 = np.zeros(k.A.shape[0]) if xi0 is None else np.array(xi0, dtype=float)
         ctrl = arrays + (np.zeros((arrays[2].shape[0], n_p)), z0)
@@ -390,7 +392,9 @@ def simulate(controller, plant, t, r, *, disturbance=None, dt: float | None = No
         x0, xi0, y0, u0 = bumpless_start(controller, plant, y0, u0, x0, opts.u_limits)
     dt, dt_from = _sample_time(controller, dt)
     t_grid, r_grid = _grid(t, r, dt, dt_from=dt_from)
-    warn_if_unstable(controller, plant, dt=dt, mode=opts.mode)  # the library runs it anyway
+    # The discrete controller, built once for the stability check and the run.
+    k = _controller_lti(controller, dt) if opts.mode == "discrete" else None
+    warn_if_unstable(controller, plant, dt=dt, mode=opts.mode, lti=k)  # the library runs it anyway
     d = _disturbance(disturbance, t_grid, t)
     N = t_grid.size
     rng = np.random.default_rng(opts.seed)
@@ -405,7 +409,8 @@ def simulate(controller, plant, t, r, *, disturbance=None, dt: float | None = No
     with np.errstate(over="ignore", invalid="ignore"):  # blow-ups are detected and reported
         y, y_meas, u, u_c, de, x_hat, xp = _run(controller, plant, r_grid, d, noise, dt=dt,
                                                 opts=opts, x0=x0, check_every=int(check_every),
-                                                offsets=_offsets(controller, plant), xi0=xi0)
+                                                offsets=_offsets(controller, plant), xi0=xi0,
+                                                k_dt=k)
     return SimResult(t=t_grid, r=r_grid, y=y, y_meas=y_meas, u=u, u_c=u_c, d_e_hat=de, d=d,
                      x_hat=x_hat, plant_states=xp, info={**info, "path": "linear" if linear else "loop"})
 

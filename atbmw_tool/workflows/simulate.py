@@ -133,6 +133,9 @@ def simulate_file(controller_path: Path, plant_path: Path, reference: str, outpu
     (Case 1) or ``case2`` and the load, precision and seed come from the scenario
     (:mod:`atbmw_tool.simulation.scenarios`); ``wind=False`` runs Group 1 (no load).
     """
+    from ..simulation.warm import start_lti_kernel
+
+    start_lti_kernel()  # loads (or compiles) the kernel while the inputs below are read
     from ..io.convert import load_plant
     from ..io.logs import check_log_path
     from ..models import StateSpaceModel
@@ -325,39 +328,6 @@ def check_controller_units(controller_path, plant_path, plant) -> None:
                         plant_name=str(plant_path), controller_name=str(controller_path),
                         nominal_name=f"the model {controller_path} was designed from",
                         source=str(plant_path))
-
-
-def _run_signals(run):
-    """``(t, y, r, unit of y, source)`` of a run: a log file or a :class:`SimResult`."""
-    if isinstance(run, (str, Path)):
-        from ..io.logs import read_log
-
-        lg = read_log(run)
-        return lg.time_seconds("t")[0], lg.column("y"), lg.column("r"), lg.unit("y"), str(run)
-    if all(hasattr(run, a) for a in ("t", "y", "r")):
-        unit = (getattr(run, "info", None) or {}).get("output_unit")
-        return run.t, run.y, run.r, unit, "(in-memory run)"
-    raise DataError(f"a run is a log file or a SimResult, got {type(run).__name__}", field="run")
-
-
-def nrte_files(run_I, run_II) -> dict:
-    """alpha_I, alpha_II, NRTE and error norms from two runs (log files or SimResults)."""
-    import numpy as np
-
-    from ..simulation.metrics import alpha_I, alpha_II, nrte, tracking_metrics
-
-    ta, ya, ra, ua, _ = _run_signals(run_I)
-    tb, yb, rb, ub, src = _run_signals(run_II)
-    if ta.size != tb.size or not np.allclose(ta, tb, rtol=0, atol=1e-9):
-        raise DataError("the two runs are not on the same time grid", source=src, field="t",
-                        hint="simulate both with the same reference, duration and dt")
-    if not np.allclose(ra, rb, rtol=0, atol=1e-12):
-        raise DataError("the two runs track different references", source=src, field="r")
-    if ua and ub and ua != ub:
-        raise DataError(f"output units differ: '{ua}' and '{ub}'", source=src, field="y")
-    return {"alpha_I": alpha_I(ya, ra), "alpha_II": alpha_II(yb, ya), "nrte_percent": nrte(ya, yb, ra),
-            "run_I": tracking_metrics(ta, ya, ra), "run_II": tracking_metrics(tb, yb, rb),
-            "unit": ua or "?"}
 
 
 def linearize_plant(plant, *, position_mm: float | None = None, u0: float = 0.0,
