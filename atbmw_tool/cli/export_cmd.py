@@ -1,4 +1,4 @@
-"""The deployment commands: export (C99, .mat, JSON) and replay (check a log against the design)."""
+"""The deployment commands: export (C99, .mat, JSON, FMU) and replay (check a log against the design)."""
 
 from __future__ import annotations
 
@@ -17,11 +17,16 @@ wf_export = _Lazy("atbmw_tool.workflows.export")
 @app.command()
 @boundary
 def export(
-    controller: Annotated[Path, typer.Argument(help="Controller spec (uie_lqg, lqg or pid).")],
+    controller: Annotated[Path, typer.Argument(
+        help="Controller spec (uie_lqg, lqg or pid); with --format fmu also an LTI plant "
+             "(state_space).")],
     output: Annotated[Path, typer.Option("-o", "--output", help="Directory to write into.")],
-    fmt: Annotated[str, typer.Option("--format", "-f", help="c (NAME.h, NAME.c), mat or json.")] = "c",
+    fmt: Annotated[str, typer.Option(
+        "--format", "-f", help="c (NAME.h, NAME.c), mat, json or fmu (NAME.fmu, co-simulation; "
+                               "needs the extra atbmw_tool[fmu]).")] = "c",
     dt: Annotated[Optional[float], typer.Option(
-        "--dt", help="Sample time [s] (default: the controller's, 0.001 if it records none).")] = None,
+        "--dt", help="Sample time [s] (default: the controller's, 0.001 if it records none; "
+                     "a plant FMU needs it).")] = None,
     precision: Annotated[str, typer.Option("--precision", help="C arithmetic: double or float.")] = "double",
     name: Annotated[Optional[str], typer.Option(
         "--name", help="C identifier prefix and file stem (default: the spec's file stem).")] = None,
@@ -31,13 +36,24 @@ def export(
         "--check", help="Compile the C on this host (strict flags) and compare NAME_step with the "
                         "design over a 10 s test run; exit 1 beyond 1e-10 (double) or 5e-3 "
                         "(float) x max|u|.")] = False,
+    fmi: Annotated[Optional[int], typer.Option(
+        "--fmi", help="FMU: FMI version, 2 (default) or 3.")] = None,
+    sources_only: Annotated[bool, typer.Option(
+        "--sources-only", help="FMU: sources only, no binary (nothing is compiled).")] = False,
 ):
-    """Write the sampled controller (the exact ZOH that simulate runs) as C99, .mat or JSON."""
+    """Write the sampled controller (the exact ZOH that simulate runs) as C99, .mat, JSON or an FMU."""
     res = wf_export.export_file(controller, output, fmt=fmt, dt=dt, precision=precision, name=name,
-                                u_limits=u_limits, command=command_line(), check=check)
+                                u_limits=u_limits, command=command_line(), check=check, fmi=fmi,
+                                sources_only=sources_only)
     k = res.realization
+    what = (f", {precision}, {res.name}_step" if fmt == "c" else "")
+    if res.fmu is not None:
+        f = res.fmu
+        what = (f", {precision}, FMI {f['fmi']}.0 co-simulation, "
+                + (f"binary {f['platform']}" if f["platform"] else "sources only")
+                + f", {f['size']} bytes")
     typer.echo(f"wrote {', '.join(str(p) for p in res.paths)}: {k.kind}, {k.n_states} states, "
-               f"dt = {k.dt:g} s" + (f", {precision}, {res.name}_step" if fmt == "c" else ""))
+               f"dt = {k.dt:g} s" + what)
     if res.check is not None:
         c = res.check
         typer.echo(f"check: {c['command']} compiles cleanly; max |u_C - u_design| / max |u| = "

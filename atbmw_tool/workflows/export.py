@@ -14,21 +14,22 @@ from pathlib import Path
 
 import numpy as np
 
-from .._version import __version__
-from ..errors import AtbmwError, AtbmwWarning, DataError, SpecError
+from ..errors import AtbmwError, AtbmwWarning, DataError
 from ..deploy.c import c_identifier, c_sources, check_c_name
 from ..deploy.matfile import json_document, mat_variables
 from ..deploy.realization import DiscreteController, discrete_controller
 from ..deploy.replay import ReplayResult, compare_inputs, run_controller
-from ..io.atomic import atomic_path, check_output_dir, check_output_path, write_text_atomic
-from ..io.convert import load, sha256_file
+from ..io.atomic import (atomic_path, check_output_dir, check_output_path, write_bytes_atomic,
+                         write_text_atomic)
+from .export_spec import (CONTROLLER_KINDS, choice as _choice, export_info as _info,
+                          export_limits as _export_limits, load_controller as _load_controller,
+                          spec_nominal as _spec_nominal, with_source as _with_source)
 
 __all__ = ["EXPORT_FORMATS", "PRECISIONS", "ExportResult", "ReplayReport", "export", "replay",
            "export_file", "replay_file", "check_c_export", "DT_MATCH_TOL"]
 
-EXPORT_FORMATS = ("c", "mat", "json")
+EXPORT_FORMATS = ("c", "mat", "json", "fmu")
 PRECISIONS = ("double", "float")
-CONTROLLER_KINDS = ("uie_lqg", "lqg", "pid")
 #: Largest relative difference between a log's sample time and the controller's dt.
 DT_MATCH_TOL = 1e-6
 #: Default replay tolerance, times max(1, max |u_log|), by the arithmetic the log records:
@@ -46,13 +47,16 @@ class ExportResult:
     name : str
         The C identifier prefix (and file stem).
     files : dict
-        File name -> text (C, JSON) or variables (``.mat``).
+        File name -> text (C, JSON), variables (``.mat``) or bytes (``.fmu``).
     paths : list of Path
         Files written (empty when no output directory was given).
     realization : DiscreteController
     check : dict or None
         With ``check=True``: ``deviation`` (max |u_C - u_design| / max |u_design|),
         ``limit``, ``samples``, ``passed`` and the compiler ``command``.
+    fmu : dict or None
+        For an FMU: ``fmi``, ``platform`` (its binary's folder, None for sources only),
+        ``guid``, ``size`` (bytes) and ``start``.
     """
 
     name: str
@@ -60,6 +64,7 @@ class ExportResult:
     paths: list = field(default_factory=list)
     realization: DiscreteController | None = None
     check: dict | None = None
+    fmu: dict | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -101,67 +106,21 @@ class ReplayReport:
     likely_cause: str | None = None
 
 
-def _choice(value, allowed, what):
-    if value not in allowed:
-        raise DataError(f"unknown {what} {value!r}", field=f"--{what}",
-                        hint=f"one of: {', '.join(allowed)}")
-    return value
-
-
-def _load_controller(controller):
-    """(controller object, path or None)."""
-    if isinstance(controller, (str, Path)):
-        return load(controller, expect=CONTROLLER_KINDS), Path(controller)
-    if not hasattr(controller, "as_lti"):
-        raise SpecError(f"{type(controller).__name__} is not a controller", field="controller")
-    return controller, None
-
-
-def _spec_nominal(ctrl, path):
-    """The model a PID spec records it was tuned on (units, holding input), else None."""
-    if path is None or getattr(ctrl, "nominal_model", None) is not None:
-        return None
-    from ..io.convert import load_spec, model_from_spec
-
-    _, spec = load_spec(path)
-    return model_from_spec(spec.nominal_model) if spec.nominal_model is not None else None
-
-
-def _export_limits(ctrl, u_limits):
-    """The spec's limits unless ``u_limits`` overrides them (one warning when they differ)."""
-    import warnings
-
-    from ..simulation.saturation import resolve_u_limits
-
-    choice = resolve_u_limits(getattr(ctrl, "u_limits", None), u_limits)
-    if choice.warning:
-        warnings.warn(choice.warning, AtbmwWarning, stacklevel=3)
-    return choice.limits
-
-
-def _info(path: Path | None, command: str | None) -> dict:
-    return {"spec": str(path) if path else "(in-memory controller)",
-            "spec_sha256": sha256_file(path) if path else "n/a", "tool_version": __version__,
-            "command": command or "atbmw_tool.export()"}
-
-
-def _with_source(exc, path):
-    if exc.field in ("dt", "u_limits", "kind") and path is not None:
-        return exc.with_context(source=str(path))
-    return exc
-
-
-def export(controller, fmt: str = "c", output_dir=None, *, dt: float | None = None,
-           precision: str = "double", name: str | None = None,
+def export(controller, fmt: str = "c", output_dir=None, *, format: str | None = None,
+           dt: float | None = None, precision: str = "double", name: str | None = None,
            u_limits: tuple[float, float] | None = None, command: str | None = None,
-           check: bool = False) -> ExportResult:
-    """Export a controller as C99, ``.mat`` or JSON (the API of ``atbmw export``).
+           check: bool = False, fmi: int | None = None, sources_only: bool = False) -> ExportResult:
+    """Export a controller as C99, ``.mat``, JSON or an FMU (the API of ``atbmw export``).
 
     Parameters
     ----------
-    controller : UieLqgController, PidController, str or Path
-        The controller, or its spec file.
-    fmt : {"c", "mat", "json"}
+    controller : UieLqgController, PidController, StateSpaceModel, str or Path
+        The controller, or its spec file; for ``"fmu"`` also an LTI plant (or its spec).
+    fmt : {"c", "mat", "json", "fmu"}
+        ``"fmu"``: a co-simulation FMU built on the C (:mod:`atbmw_tool.workflows.fmu`,
+        ``docs/fmu.md``); it needs the extra ``atbmw_tool[fmu]``.
+    format : str, optional
+        The same as ``fmt``, by keyword (``format="fmu"``).
     output_dir : str or Path, optional
         Directory to write into (created if missing; its parent must exist). Nothing is
         written without it.
@@ -180,6 +139,10 @@ def export(controller, fmt: str = "c", output_dir=None, *, dt: float | None = No
     check : bool
         C only: compile the code with the strict flags on this host and compare ``NAME_step``
         with the design over a 10 s test run (see :func:`check_c_export`).
+    fmi : {2, 3}, optional
+        FMU only: the FMI version (2 by default).
+    sources_only : bool
+        FMU only: no binary (nothing is compiled).
 
     Returns
     -------
@@ -192,17 +155,31 @@ def export(controller, fmt: str = "c", output_dir=None, *, dt: float | None = No
     >>> sorted(res.files)
     ['pi.c', 'pi.h']
     """
+    if format is not None and format != fmt and fmt != "c":
+        raise DataError(f"two formats given: {fmt!r} and format={format!r}", field="format")
+    fmt = format if format is not None else fmt
     _choice(fmt, EXPORT_FORMATS, "format")
     _choice(precision, PRECISIONS, "precision")
     if check and fmt != "c":
         raise DataError(f"compiles C code; it does not apply to --format {fmt}",
                         field="--check")
+    if fmt != "fmu" and (fmi is not None or sources_only):
+        raise DataError(f"applies to --format fmu, not {fmt}",
+                        field="--fmi" if fmi is not None else "--sources-only")
     if check:
         _require_cc()
     if name is not None:
         check_c_name(name)
     if output_dir is not None:
         check_output_dir(output_dir)
+    if fmt == "fmu":
+        from .fmu import fmu_export  # fmpy's headers, the compiler, zip: this format only
+
+        name, files, k, details = fmu_export(controller, fmi=fmi, dt=dt, precision=precision,
+                                             name=name, u_limits=u_limits,
+                                             sources_only=sources_only)
+        paths = _write(files, Path(output_dir)) if output_dir is not None else []
+        return ExportResult(name=name, files=files, paths=paths, realization=k, fmu=details)
     ctrl, path = _load_controller(controller)
     name = name or (c_identifier(path.stem) if path else "controller")
     try:
@@ -309,6 +286,8 @@ def _write(files: dict, out: Path) -> list:
             with atomic_path(target) as tmp:
                 with open(tmp, "wb") as fh:
                     scipy.io.savemat(fh, content)
+        elif isinstance(content, bytes):
+            write_bytes_atomic(target, content)
         else:
             write_text_atomic(target, content)
         paths.append(target)
@@ -317,10 +296,12 @@ def _write(files: dict, out: Path) -> list:
 
 def export_file(controller_path: Path, output_dir: Path, *, fmt: str = "c",
                 dt: float | None = None, precision: str = "double", name: str | None = None,
-                u_limits=None, command: str | None = None, check: bool = False) -> ExportResult:
+                u_limits=None, command: str | None = None, check: bool = False,
+                fmi: int | None = None, sources_only: bool = False) -> ExportResult:
     """``atbmw export``: a controller spec file into ``output_dir`` (see :func:`export`)."""
     return export(Path(controller_path), fmt, output_dir, dt=dt, precision=precision, name=name,
-                  u_limits=u_limits, command=command, check=check)
+                  u_limits=u_limits, command=command, check=check, fmi=fmi,
+                  sources_only=sources_only)
 
 
 # ------------------------------------------------------------------ replay
