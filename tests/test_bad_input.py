@@ -477,7 +477,8 @@ CASES = [
 
     # --- issue 15: export, replay -----------------------------------------------------------
     C("export-unknown-format", lambda c: ["export", c.fx.ctrl, "--format", "xyz", "-o", c.out],
-      r"--format: unknown format 'xyz' \(one of: c, mat, json\)", out="exported", out_is_dir=True),
+      r"--format: unknown format 'xyz' \(one of: c, mat, json, fmu\)", out="exported",
+      out_is_dir=True),
     C("export-invalid-name", lambda c: ["export", c.fx.ctrl, "--name", "3-way", "-o", c.out],
       r"--name: invalid name '3-way': a C identifier", out="exported", out_is_dir=True),
     C("export-name-is-a-keyword", lambda c: ["export", c.fx.ctrl, "--name", "double", "-o", c.out],
@@ -490,6 +491,29 @@ CASES = [
       r"--check: compiles C code; it does not apply to --format json", out="exported", out_is_dir=True),
     C("export-output-is-a-file", lambda c: ["export", c.fx.ctrl, "-o", c.text("exported", "a file\n")],
       r"the output path exists and is not a directory", out=None),
+    # --- the FMU export ---------------------------------------------------------------------
+    C("export-fmu-fmi-4", lambda c: ["export", c.fx.ctrl, "--format", "fmu", "--fmi", "4",
+                                     "-o", c.out],
+      r"--fmi: unknown fmi 4 \(one of: 2, 3\)", out="exported", out_is_dir=True),
+    C("export-fmu-name-not-a-c-identifier", lambda c: ["export", c.fx.ctrl, "--format", "fmu",
+                                                       "--name", "B-uie", "-o", c.out],
+      r"--name: invalid name 'B-uie': a C identifier", out="exported", out_is_dir=True),
+    C("export-fmu-pneumatic-plant", lambda c: ["export", c.bad(CYLINDER), "--format", "fmu", "--dt",
+                                               "0.001", "-o", c.out],
+      r"kind: a 'pneumatic_cylinder' spec is not an LTI model: --format fmu exports controllers "
+      r"and LTI plants", out="exported", out_is_dir=True),
+    C("export-fmu-friction-plant", lambda c: ["export", c.text("B_friction.yaml", B_CATII.read_text()
+                                                               + "friction: {coulomb: 0.2}\n"),
+                                              "--format", "fmu", "--dt", "0.001", "-o", c.out],
+      r"friction: a plant with a friction block is nonlinear", out="exported", out_is_dir=True),
+    C("export-fmu-plant-without-dt", lambda c: ["export", c.bad(B_CATII), "--format", "fmu",
+                                                "-o", c.out],
+      r"--dt: a continuous-time plant needs the sample time of its FMU", out="exported",
+      out_is_dir=True),
+    C("export-fmu-no-compiler", lambda c: ["export", _without_compiler(c, c.fx.ctrl), "--format",
+                                           "fmu", "-o", c.out],
+      r"no C compiler \(cc, gcc or clang\) on PATH .*--sources-only", out="exported",
+      out_is_dir=True),
     C("replay-log-dt-differs", lambda c: ["replay", c.fx.ctrl, c.log(
         "hw.parquet", t=T[::2], r=np.ones(T[::2].size), y=Y[::2], u=U[::2]), "-o", c.out],
       r"t: sample time 0.002 s differs from the controller's dt 0.001 s", out="replay.parquet"),
@@ -804,6 +828,14 @@ def _unit_conflict_log(path: Path) -> Path:
     """A Parquet log whose column 'y [mm]' is recorded in its metadata as 'm'."""
     write_log(path, {"t": T, "u [V]": U, "y [mm]": Y}, units={"t": "s", "y [mm]": "m"})
     return path
+
+
+def _without_compiler(c: Ctx, arg):
+    """``arg``, with PATH emptied for the run (restored after): no cc, gcc or clang."""
+    old = os.environ.get("PATH", "")
+    os.environ["PATH"] = str(c.work.parent / "no-such-bin")
+    c.cleanups.append(lambda: os.environ.__setitem__("PATH", old))
+    return arg
 
 
 def _closed_port() -> int:
