@@ -58,7 +58,8 @@ help:
 $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e ".[test,docs]"
+	@# fmu: the FMU export's FMI headers and FMPy, so that make test runs the FMU tests.
+	$(PY) -m pip install --quiet -e ".[test,docs,fmu]"
 	@# Compile the numba kernels into their cache now, so no run pays for it later.
 	$(PY) -m atbmw_tool.simulation.warm
 	@touch $@

@@ -54,6 +54,7 @@ nav:
       - Your own actuators (init): init.md
       - Report: report.md
       - Export and replay: export.md
+      - FMUs (FMI 2.0 and 3.0 co-simulation): fmu.md
       - Sweep: sweep.md
       - The Python API: python.md
   - The paper:

@@ -13,7 +13,7 @@ command                function
 ``atbmw stepinfo``     :func:`stepinfo` (and :meth:`SimResult.stepinfo`)
 ``atbmw linearize``    :func:`linearize`
 ``atbmw report``       :func:`report`
-``atbmw export``       :func:`export` (C99, ``.mat``, JSON)
+``atbmw export``       :func:`export` (C99, ``.mat``, JSON, FMU)
 ``atbmw replay``       :func:`replay`
 ``atbmw sweep``        :func:`sweep`
 ``NAME_init_at``       :func:`bumpless_state`, :func:`hold_input` (the C export's bumpless start)

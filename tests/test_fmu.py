@@ -421,3 +421,19 @@ def test_a_plant_needs_dt_and_has_no_limits(controllers):
         at.export(B_CATII, format="fmu", dt=DT, u_limits=LIMITS, sources_only=True)
     with pytest.raises(DataError, match=r"--fmi: applies to --format fmu"):
         at.export(controllers["pid"], "c", fmi=3)
+
+
+# ----------------------------------------------------------------- the docs page
+
+@needs_cc
+def test_the_docs_python_examples_run(tmp_path):
+    """docs/fmu.md's Python blocks, run in order from a directory that sees datasets/."""
+    text = (ROOT / "docs" / "fmu.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", text, re.S)
+    assert len(blocks) == 2
+    (tmp_path / "datasets").symlink_to(ROOT / "datasets")
+    code = "\n".join(blocks)
+    p = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True,
+                       text=True, timeout=600)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.split() == ["[]", "0.0", "0.0"], p.stdout

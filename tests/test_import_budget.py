@@ -9,7 +9,8 @@ it nor a module that imported it is in the command's allowance; a scipy subpacka
 by an allowed one (scipy.sparse by scipy.optimize) is charged to that one.
 
 The budget: ``--help``, ``--version``, stepinfo, nrte, schema, check, margins, export and
-replay never import python-control or dask; matplotlib only with ``--plot`` or in ``report``;
+replay never import python-control or dask; no command imports fmpy (``export --format fmu``
+only reads its FMI headers); matplotlib only with ``--plot`` or in ``report``;
 numba only where the command runs a compiled loop (simulate, replay); a scipy subpackage
 only where a function of the command calls into it.
 """
@@ -30,7 +31,7 @@ from atbmw_tool.cli.app import app
 
 from .conftest import PAPER, ROOT
 
-HEAVY = ("control", "dask", "distributed", "matplotlib", "numba", "llvmlite", "pandas")
+HEAVY = ("control", "dask", "distributed", "matplotlib", "numba", "llvmlite", "pandas", "fmpy")
 SCIPY = ("scipy.constants", "scipy.fft", "scipy.integrate", "scipy.interpolate", "scipy.io",
          "scipy.linalg", "scipy.ndimage", "scipy.optimize", "scipy.signal", "scipy.sparse",
          "scipy.spatial", "scipy.special", "scipy.stats")
@@ -53,6 +54,10 @@ BUDGET = [
     ("export-c", ["export", "{ctrl}", "-o", "{tmp}/c"], ("scipy.linalg",)),
     ("export-mat", ["export", "{ctrl}", "-o", "{tmp}/mat", "--format", "mat"],
      ("scipy.linalg", "scipy.io")),
+    # the FMU export finds fmpy's FMI headers without importing fmpy
+    ("export-fmu", ["export", "{ctrl}", "-o", "{tmp}/fmu", "--format", "fmu"], ("scipy.linalg",)),
+    ("export-fmu-plant", ["export", "{catII}", "-o", "{tmp}/plant", "--format", "fmu", "--dt",
+                          "0.001"], ("scipy.linalg",)),
     ("replay", ["replay", "{ctrl}", "{run_II}", "-o", "{tmp}/replay.parquet"],
      ("scipy.linalg",) + JIT),
     ("simulate", ["simulate", "{ctrl}", "--plant", "{catII}", "-r", "step", "--duration", "1",
