@@ -21,7 +21,7 @@ from ..deploy.realization import DiscreteController, discrete_controller
 from ..deploy.replay import ReplayResult, compare_inputs, run_controller
 from ..io.atomic import (atomic_path, check_output_dir, check_output_path, write_bytes_atomic,
                          write_text_atomic)
-from .export_spec import (CONTROLLER_KINDS, choice as _choice, export_info as _info,
+from .export_spec import (choice as _choice, export_info as _info,
                           export_limits as _export_limits, load_controller as _load_controller,
                           spec_nominal as _spec_nominal, with_source as _with_source)
 

@@ -35,8 +35,7 @@ from ..deploy.plant_c import discrete_plant, plant_c_sources
 from ..deploy.realization import discrete_controller
 from ..errors import AtbmwError, DataError, SpecError
 from ..io.convert import load, load_model, sha256_file
-from .export_spec import (CONTROLLER_KINDS, choice, export_limits, load_controller,
-                          spec_nominal, with_source)
+from .export_spec import CONTROLLER_KINDS, choice, export_limits, spec_nominal, with_source
 
 __all__ = ["FMI_VERSIONS", "FMU_EXTRA", "fmi_headers", "binary_platform", "fmu_export",
            "zip_entries"]
@@ -63,7 +62,7 @@ def fmi_headers(fmi: int) -> Path:
     where = list(spec.submodule_search_locations or []) if spec is not None else []
     if not where:
         raise DataError("needs fmpy, whose package holds the FMI 2.0 and 3.0 headers the FMU is "
-                        f"compiled against; it is not installed", field="--format fmu",
+                        "compiled against; it is not installed", field="--format fmu",
                         hint=f"install the extra {FMU_EXTRA}: pip install '{FMU_EXTRA}' "
                              "(in a checkout: pip install -e '.[fmu]')")
     d = Path(where[0]) / "c-code"
@@ -112,7 +111,7 @@ def _subject(subject):
             return "controller", load(path, expect=CONTROLLER_KINDS), path
         if kind == "state_space" and "friction" not in data:
             return "plant", load_model(path), path
-        what, field = ((f"a plant with a friction block is nonlinear", "friction")
+        what, field = (("a plant with a friction block is nonlinear", "friction")
                        if kind == "state_space" else (f"a '{kind}' spec is not an LTI model",
                                                       "kind"))
         raise SpecError(f"{what}: --format fmu exports controllers and LTI plants (kind: "
