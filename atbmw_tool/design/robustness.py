@@ -5,10 +5,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import minimize_scalar
 
 from ..errors import DesignError
-from ..models import LTISystem, StateSpaceModel, evaluate_transfer
+from ..models import LTISystem, StateSpaceModel
+from .small_gain import _poles_zeros, _response, asymptote, small_gain_grid, small_gain_infimum
 
 __all__ = ["closed_loop", "check_robustness", "RobustnessResult", "check_units", "mismatch_poles",
            "CANCEL_TOLERANCE"]
@@ -79,15 +79,25 @@ class RobustnessResult:
     small_gain_holds : bool
         ``|M(jw)| < |1 + 1/(H P_n)|`` on the whole grid (A.16).
     margin : float
-        ``min_w (|1 + 1/(H(jw) P_n(jw))| - |M(jw)|)``; positive when (A.16) holds.
+        ``inf_w (|1 + 1/(H(jw) P_n(jw))| - |M(jw)|)`` over ``w`` in ``[0, inf)``; positive
+        when (A.16) holds.
     worst_frequency : float
-        Frequency (rad/s) of that minimum, refined between grid points.
+        Where it binds (rad/s): ``0.0`` when the ``w -> 0`` limit binds, ``inf`` for
+        ``w -> inf``, else the refined interior minimum.
     m_stable : bool
         Whether ``M(s) = P/P_n - 1`` is stable, judged on its minimal realization (poles
         that plant and model share cancel; see :func:`mismatch_poles`). The small-gain
         theorem assumes it; when it is not, the pole check is the authoritative answer.
     frequencies, m_magnitude, bound : arrays
         The grid and the two curves of (A.16), for plotting.
+    binding : {"dc", "interior", "high_frequency", "grid_edge"}
+        What gives the margin: the closed-form ``w -> 0`` or ``w -> inf`` limit, an interior
+        minimum, or (when a closed-form limit could not be confirmed) the grid's end.
+    dc_limit : float
+        The gap as ``w -> 0``, in closed form (``nan`` when not determined).
+    interior_margin, interior_frequency : float
+        The lowest interior local minimum of the gap and its frequency (``nan`` if none),
+        the near-touch a figure marks even when a limit binds.
     """
 
     stable: bool
@@ -99,6 +109,10 @@ class RobustnessResult:
     frequencies: np.ndarray
     m_magnitude: np.ndarray
     bound: np.ndarray
+    binding: str = "interior"
+    dc_limit: float = float("nan")
+    interior_margin: float = float("nan")
+    interior_frequency: float = float("nan")
 
     @property
     def success(self) -> bool:
@@ -111,27 +125,42 @@ class RobustnessResult:
         return 0 if self.success else (1 if self.stable else 2)
 
     @property
+    def where(self) -> str:
+        """Where the margin binds, in words: ``"as w -> 0 (closed form)"``, ``"at 16.3 rad/s"``."""
+        if self.binding == "dc":
+            return "as w -> 0 (closed form)"
+        if self.binding == "high_frequency":
+            return "as w -> inf (closed form)"
+        return f"at {self.worst_frequency:.4g} rad/s"
+
+    @property
     def message(self) -> str:
         most = self.closed_loop_poles.real.max()
         parts = [f"closed loop {'stable' if self.stable else 'UNSTABLE'} on the plant "
                  f"(max Re pole {most:.4g})",
                  f"small-gain (A.16) {'holds' if self.small_gain_holds else 'VIOLATED'}: "
-                 f"margin {self.margin:.4g} at {self.worst_frequency:.4g} rad/s"]
+                 f"margin {self.margin:.4g} {self.where}"]
         if not self.m_stable:
             parts.append("M(s) is unstable, so (A.16) is indicative only")
         return "; ".join(parts)
 
 
-def _curves(controller, plant, w):
+def _loop_terms(controller, plant):
+    """``(H, P_n, P)`` as SISO ``(A, B, C, D)`` tuples, ``H = -G_uy`` the controller's y -> u."""
     k = controller.as_lti()
+    H = (k.A, k.B[:, 1:2], -k.C[0:1], -k.D[0:1, 1:2])
+    models = (controller.nominal_model, plant)
+    return (H,) + tuple((m.A, m.B, m.C, m.D if m.D is not None else np.zeros((1, 1)))
+                        for m in models)
+
+
+def _curves(terms, w):
+    """``|M(jw)|`` and ``|1 + 1/(H P_n)|`` on ``w``, from :func:`_loop_terms`."""
     s = 1j * np.asarray(w, dtype=float)
-    G_uy = evaluate_transfer(k.A, k.B[:, 1:2], k.C[0:1], k.D[0:1, 1:2], s)[:, 0, 0]
-    H = -G_uy
-    nom = controller.nominal_model
-    Pn = evaluate_transfer(nom.A, nom.B, nom.C, nom.D, s)[:, 0, 0]
-    P = evaluate_transfer(plant.A, plant.B, plant.C, plant.D, s)[:, 0, 0]
-    M = P / Pn - 1.0
-    bound = np.abs(1.0 + 1.0 / (H * Pn))
+    H, Pn, P = (_response(*t, s) for t in terms)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        M = P / Pn - 1.0
+        bound = np.abs(1.0 + 1.0 / (H * Pn))
     return np.abs(M), bound
 
 
@@ -202,15 +231,21 @@ def check_robustness(controller, plant: StateSpaceModel, *, w_min: float = 1e-3,
                      w_max: float = 1e4, n_points: int = 4000) -> RobustnessResult:
     """Closed-loop stability on ``plant`` and the small-gain condition (A.14)-(A.16).
 
+    The margin is the infimum of the gap over ``w`` in ``[0, inf)``
+    (:mod:`atbmw_tool.design.small_gain`): the ``w -> 0`` or ``w -> inf`` limit in closed
+    form where that binds, else the lowest interior minimum on the grid, refined.
+
     Parameters
     ----------
     controller : UieLqgController
     plant : StateSpaceModel
         The actual plant, continuous time, same units as the nominal model.
     w_min, w_max : float
-        Frequency range in rad/s of the log-spaced grid.
+        Frequency range in rad/s that the log-spaced grid covers at least; it reaches two
+        decades beyond every pole and zero of ``H``, ``P_n`` and ``P``
+        (:func:`~atbmw_tool.design.small_gain.small_gain_grid`).
     n_points : int
-        Grid size; the minimum of the margin is then refined by a bounded scalar search.
+        Grid points over ``[w_min, w_max]`` (the extension keeps the density).
     """
     if not (0 < w_min < w_max) or n_points < 10:
         raise DesignError("frequency grid needs 0 < w_min < w_max and n_points >= 10")
@@ -222,20 +257,23 @@ def check_robustness(controller, plant: StateSpaceModel, *, w_min: float = 1e-3,
     poles = np.sort_complex(np.linalg.eigvals(cl.A))
     stable = bool(np.all(poles.real < 0))
 
-    w = np.logspace(np.log10(w_min), np.log10(w_max), n_points)
-    m_mag, bound = _curves(controller, plant, w)
-    gap = bound - m_mag
-    i = int(np.nanargmin(gap))
-    lo = np.log10(w[max(i - 1, 0)])
-    hi = np.log10(w[min(i + 1, w.size - 1)])
-    worst_w, margin = w[i], float(gap[i])
-    if hi > lo:
-        res = minimize_scalar(lambda lw: float(np.subtract(*_curves(controller, plant, [10 ** lw])[::-1])[0]),
-                              bounds=(lo, hi), method="bounded", options={"xatol": 1e-10})
-        if res.success and res.fun < margin:
-            worst_w, margin = 10 ** res.x, float(res.fun)
+    terms = _loop_terms(controller, plant)
+    characteristic = np.concatenate([np.concatenate(_poles_zeros(*t)) for t in terms])
+    w = small_gain_grid(characteristic, w_min=w_min, w_max=w_max, n_points=n_points)
+    m_mag, bound = _curves(terms, w)
+
+    def gap_fun(x):
+        mm, bb = _curves(terms, x)
+        return bb - mm
+
+    with np.errstate(all="ignore"):
+        inf = small_gain_infimum(gap_fun, w, bound - m_mag,
+                                 tuple(asymptote(*t, at="zero") for t in terms),
+                                 tuple(asymptote(*t, at="infinity") for t in terms), characteristic)
     m_poles = mismatch_poles(nom, plant)
     return RobustnessResult(stable=stable, closed_loop_poles=poles,
-                            small_gain_holds=bool(margin > 0), margin=margin,
-                            worst_frequency=float(worst_w), m_stable=bool(np.all(m_poles.real < 0)),
-                            frequencies=w, m_magnitude=m_mag, bound=bound)
+                            small_gain_holds=bool(inf.margin > 0), margin=inf.margin,
+                            worst_frequency=inf.frequency, m_stable=bool(np.all(m_poles.real < 0)),
+                            frequencies=w, m_magnitude=m_mag, bound=bound, binding=inf.binding,
+                            dc_limit=inf.dc_limit, interior_margin=inf.interior_margin,
+                            interior_frequency=inf.interior_frequency)

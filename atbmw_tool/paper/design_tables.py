@@ -66,8 +66,10 @@ def robustness_table(controllers: dict, data_dir: Path) -> Table:
             t.rows.append([act, label, r.stable, float(r.closed_loop_poles.real.max()),
                            r.small_gain_holds, r.margin, r.worst_frequency, r.m_stable])
     t.notes += [
-        "margin = min over w of |1 + 1/(H P_n)| - |M|, with M = P/P_n - 1, on 4000 log-spaced "
-        "points over 1e-3..1e4 rad/s, refined at the minimum.",
+        "margin = infimum over w in [0, inf) of |1 + 1/(H P_n)| - |M|, with M = P/P_n - 1: the "
+        "w -> 0 limit in closed form where it binds (worst w = 0), else the lowest interior "
+        "minimum of a log grid (4000 points over 1e-3..1e4 rad/s, extended two decades beyond "
+        "every pole and zero of H, P_n and P), refined.",
         "Both Table I categories have an open-loop pole in the right half-plane, so M(s) is "
         "unstable and (A.16) is only indicative; the closed-loop poles decide stability.",
     ]

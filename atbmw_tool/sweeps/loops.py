@@ -253,7 +253,40 @@ def _margins_sub(controller, nominal, plants, w, w_sg):
         gm = _reduce(rows[keep], gm_db, np.abs(gm_db), b)
         gm = _dc_gain_margin(gm, controller, resp, H)
         sg = _small_gain(H, nominal, resp, w_sg)
+        sg = _small_gain_dc(sg, k, nominal, plants, resp)
     return pm, gm, sg
+
+
+def _small_gain_dc(sg, k, nominal, plants, resp):
+    """The gap's closed-form w -> 0 limit where it is below the grid's minimum (as check_robustness).
+
+    A limit is used only when the exact gap six decades below the slowest nonzero pole or zero
+    agrees with it (:func:`~atbmw_tool.design.small_gain.small_gain_infimum`).
+    """
+    from ..design.small_gain import (CHECK_REACH, LIMIT_CHECK_RTOL, ORIGIN_TOL, _poles_zeros,
+                                     _response, asymptote, gap_limit)
+
+    def dd(m):
+        return m.D if m.D is not None else np.zeros((1, 1))
+
+    Ht = (k.A, k.B[:, 1:2], -k.C[0:1], -k.D[0:1, 1:2])
+    Nt = (nominal.A, nominal.B, nominal.C, dd(nominal))
+    h0, n0 = asymptote(*Ht), asymptote(*Nt)
+    fixed = np.abs(np.concatenate([np.concatenate(_poles_zeros(*t)) for t in (Ht, Nt)]))
+    out = sg.copy()
+    for j, p in enumerate(plants):
+        Pt = (p.A, p.B, p.C, dd(p))
+        limit = gap_limit(h0, n0, asymptote(*Pt))
+        if not np.isfinite(limit) or limit >= out[j]:
+            continue
+        mag = np.concatenate([fixed, np.abs(np.concatenate(_poles_zeros(*Pt)))])
+        mag = mag[mag > ORIGIN_TOL * max(1.0, float(mag.max()))]
+        sx = 1j * np.array([float(mag.min()) / CHECK_REACH])
+        Pn, P = _response(*Nt, sx), resp.at(np.array([j]), sx)
+        g = float(np.abs(1.0 + 1.0 / (_response(*Ht, sx) * Pn))[0] - np.abs(P / Pn - 1.0)[0])
+        if abs(g - limit) <= LIMIT_CHECK_RTOL * (1.0 + abs(limit)):
+            out[j] = limit
+    return out
 
 
 def _dc_gain_margin(gm, controller, resp, H):
@@ -317,8 +350,10 @@ def batch_margins(controller, nominal, plants, *, w=None, w_small_gain=None) -> 
         :func:`~atbmw_tool.design.margins.frequency_grid` of the controller's, the nominal
         model's and the first plant's poles (200 points a decade).
     w_small_gain : (k,) array, optional
-        Grid of the small-gain gap; by default ``check_robustness``'s (1e-3..1e4 rad/s,
-        4000 log-spaced points).
+        Grid of the small-gain gap; by default ``check_robustness``'s (4000 log-spaced points
+        over 1e-3..1e4 rad/s, extended two decades beyond the poles and zeros of the
+        controller, the nominal model and the first plant). The gap's closed-form ``w -> 0``
+        limit counts too, so the value is the infimum ``check_robustness`` reports.
 
     Returns
     -------
@@ -342,7 +377,12 @@ def batch_margins(controller, nominal, plants, *, w=None, w_small_gain=None) -> 
         w = frequency_grid(np.concatenate([np.linalg.eigvals(k.A), np.linalg.eigvals(nominal.A),
                                            np.linalg.eigvals(plants[0].A)]))
     if w_small_gain is None:
-        w_small_gain = np.logspace(-3, 4, 4000)
+        from ..design.small_gain import _poles_zeros, small_gain_grid
+
+        k = controller.as_lti()
+        terms = [(k.A, k.B[:, 1:2], k.C[0:1], k.D[0:1, 1:2])] + [
+            (m.A, m.B, m.C, m.D if m.D is not None else np.zeros((1, 1))) for m in (nominal, plants[0])]
+        w_small_gain = small_gain_grid(np.concatenate([np.concatenate(_poles_zeros(*t)) for t in terms]))
     w = np.asarray(w, dtype=float)
     out = [np.empty(len(plants)) for _ in range(3)]
     for a in range(0, len(plants), _SUB_BATCH):
