@@ -107,22 +107,30 @@ $(T_SPEC): $(MODELS) $(CONFIGS) $(PUB) | $(STAMP)
 wind-tunnel: $(T_WIND) $(WIND_FIGS)
 $(T_WIND) &: $(T_DESIGN) $(MODELS) $(PUB) $(WIND_SPEC) | $(STAMP)
 	$(ATBMW) paper --stage wind-tunnel -o $(PAPER) > /dev/null
-$(WIND_FIGS) &: $(T_WIND) $(WIND_SPEC) | $(STAMP)
-	$(PY) -c "from atbmw_tool.report.wind_tunnel_figures import case2_figures; \
-	  case2_figures('$(PAPER)/runs', '$(PAPER)/wind_tunnel', '$(WIND_SPEC)')"
+# The report draws the Case 2 figures (on shared y-limits, in its colours); they are copied here.
+$(WIND_FIGS) &: $(REPORT)
+	@mkdir -p $(PAPER)/wind_tunnel
+	cp $(addprefix $(PAPER)/report/figures/,$(notdir $(WIND_FIGS))) $(PAPER)/wind_tunnel/
 
 # issue 14: a sweep of B's Table II design over ±20 % of its Category I parameters.
 sweep: $(T_SWEEP)
 $(T_SWEEP): $(T_DESIGN) | $(STAMP)
 	$(ATBMW) paper --stage sweep -o $(PAPER) > /dev/null
 
-# The report covers actuator B (all its controllers, Groups 1 and 2) and the pneumatic case.
-REPORT_RUNS = $(sort $(wildcard $(PAPER)/runs/B_*.parquet)) $(sort $(wildcard $(PAPER)/runs/pneumatic_*.parquet))
+# The report: every actuator's runs (Table IV's four controllers on Categories I and II) and the
+# pneumatic case, each controller's loop on its actuator's Category II plant, judged against
+# Table IV's gate; then the wind tunnel (Tables VII, VIII, Figs. 10-13) and the sweep.
+ACTS        := B L M N O
+REPORT_RUNS  = $(sort $(wildcard $(ACTS:%=$(PAPER)/runs/%_*.parquet))) \
+               $(sort $(wildcard $(PAPER)/runs/pneumatic_*.parquet))
+REPORT_CTRLS = $(foreach a,$(ACTS),$(foreach c,uie_lqg_table_ii lqg_k_d_0_table_ii pid_paper_table_iii \
+                 pid_atbmw_table_iii,-c $(PAPER)/controllers/$(c)_$(a).yaml))
 report: $(INDEX)
-$(REPORT): $(T_SIM) | $(STAMP)
-	$(ATBMW) report $(REPORT_RUNS) -c $(PAPER)/controllers/table_II_B.yaml \
-	  -c $(PAPER)/controllers/pid_table_III_B.yaml --plant $(DATA)/models/B_catII.yaml \
-	  --title "atbmw: the paper's simulations, actuator B and the pneumatic cylinder" -o $(PAPER)/report
+$(REPORT): $(T_SIM) $(T_WIND) $(T_SWEEP) | $(STAMP)
+	$(ATBMW) report $(REPORT_RUNS) $(REPORT_CTRLS) $(ACTS:%=--plant $(DATA)/models/%_catII.yaml) \
+	  --spec 'nrte<=6' --wind-tunnel $(PAPER) --sweep $(PAPER)/sweep_table_II_B \
+	  --title "atbmw: the paper's simulations, actuators B, L, M, N, O and the pneumatic cylinder" \
+	  -o $(PAPER)/report
 $(INDEX): $(REPORT) $(T_DESIGN) $(T_ROBUST) $(T_TUNE) $(T_IDENT) $(T_SPEC) $(T_WIND) $(WIND_FIGS) | $(STAMP)
 	$(PY) -c "from atbmw_tool.report.build import report_index; report_index('$(PAPER)')"
 

@@ -101,28 +101,46 @@ def report(
     runs: Annotated[Optional[list[Path]], typer.Argument(help="Simulation logs (Parquet).")] = None,
     output: Annotated[Path, typer.Option("-o", "--output", help="Report directory.")] = ...,
     controller: Annotated[Optional[list[Path]], typer.Option(
-        "--controller", "-c", help="Controller spec (repeatable): Bode plot, margins, small gain.")] = None,
-    plant: Annotated[Optional[Path], typer.Option("--plant", "-p", help="Plant for the loop analysis.")] = None,
+        "--controller", "-c", help="Controller spec (repeatable): margins, Bode, Nyquist, small gain, step.")] = None,
+    plant: Annotated[Optional[list[Path]], typer.Option(
+        "--plant", "-p", help="Plant for the loop analysis (repeatable: each controller on the "
+                              "plants its runs used).")] = None,
     title: Annotated[str, typer.Option("--title")] = "atbmw report",
+    label: Annotated[Optional[list[str]], typer.Option(
+        "--label", help="KEY=TEXT: name a controller (KEY: its file name, stem or spec name); repeatable.")] = None,
+    spec: Annotated[Optional[list[str]], typer.Option(
+        "--spec", help="Gate METRIC OP NUMBER for the summary, e.g. 'nrte<=6' (as sweep); repeatable.")] = None,
+    wind_tunnel: Annotated[Optional[Path], typer.Option(
+        "--wind-tunnel", help="The output of 'atbmw paper --stage wind-tunnel': Tables VII, VIII, Figs. 10-13.")] = None,
+    identified: Annotated[Optional[list[Path]], typer.Option(
+        "--identified", help="An identified model spec (repeatable): the identification section.")] = None,
+    self_contained: Annotated[bool, typer.Option(
+        "--self-contained", help="Embed the figures in report.html (one file to share).")] = False,
+    jobs: Annotated[Optional[int], typer.Option(
+        "--jobs", min=1, help="Processes drawing the figures (default: the cores, at most 4).")] = None,
     index: Annotated[Optional[Path], typer.Option(
         "--index", help="Also write DIR/index.html linking every table, figure and report under DIR.")] = None,
     sweep: Annotated[Optional[Path], typer.Option(
-        "--sweep", help="A sweep directory instead of runs: histograms and a parameter scatter.")] = None,
+        "--sweep", help="A sweep directory: alone, a sweep report (histograms, parameter scatter); "
+                        "with runs, a sweep section.")] = None,
 ):
-    """Write report.md and a self-contained report.html with tracking, RTD, d_e_hat, u_c, Bode and
-    small-gain figures, metric tables and provenance (or, with --sweep, a sweep report)."""
-    if sweep is not None:  # issue 14
-        if runs or controller or plant:
-            raise typer.BadParameter("--sweep takes no RUNS, --controller or --plant")
+    """Write report.md and report.html: a summary against the gates, then a section per actuator
+    (tracking, effort, margins, robustness, steps), identification, wind tunnel and sweep
+    (or, with --sweep alone, a sweep report)."""
+    if sweep is not None and not (runs or controller or plant or wind_tunnel or identified):
         from .lazy import _Lazy
 
         rep = _Lazy("atbmw_tool.workflows.sweep").sweep_report_file(sweep, output, title=title)
         typer.echo(f"wrote {rep.html} ({len(rep.figures)} figures) and {rep.markdown}")
         return
-    if not runs:
-        raise typer.BadParameter("give simulation logs (RUNS...) or --sweep DIR")
-    res = wf_report.report_files(list(runs), output, controllers=list(controller or ()),
-                                 plant=plant, title=title, command=command_line())
+    if not (runs or controller or wind_tunnel or identified):
+        raise typer.BadParameter("give simulation logs (RUNS...), --controller with --plant, "
+                                 "--wind-tunnel, --identified or --sweep DIR")
+    res = wf_report.report_files(list(runs or ()), output, controllers=list(controller or ()),
+                                 plant=list(plant or ()) or None, title=title, command=command_line(),
+                                 labels=list(label or ()), specs=list(spec or ()),
+                                 wind_tunnel=wind_tunnel, sweep=sweep, identified=list(identified or ()),
+                                 self_contained=self_contained, jobs=jobs)
     typer.echo(f"wrote {res.html} ({len(res.figures)} figures) and {res.markdown}")
     if index is not None:
         typer.echo(f"wrote {wf_report.index_file(index)}")

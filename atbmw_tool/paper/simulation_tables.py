@@ -31,14 +31,20 @@ def _slug(label: str) -> str:
 
 
 def write_run(path: Path, res, controller, controller_path: Path, plant_path: Path, *,
-              reference: str, actuator: str | None, label: str, disturbance: str | None = None):
-    """Write one simulation as a Parquet log like ``atbmw simulate`` does (saving the controller)."""
+              reference: str, actuator: str | None, label: str, disturbance: str | None = None,
+              controller_name: str | None = None):
+    """Write one simulation as a Parquet log like ``atbmw simulate`` does (saving the controller).
+
+    The controller is saved (when its file is missing) with the spec ``name``
+    ``controller_name`` (default: ``label``), which names it in reports.
+    """
     from ..io.convert import provenance, sha256_file
     from ..io.logs import write_log
     from ..simulation.engine import plant_units
 
+    name = controller_name or label
     if not controller_path.exists():
-        save(controller, controller_path, description=f"{label} for actuator {actuator}")
+        save(controller, controller_path, name=name, description=f"{name} for actuator {actuator}")
     plant = load(plant_path)
     u_unit, y_unit = plant_units(plant)
     d_unit = getattr(plant, "force_unit", u_unit)
@@ -148,7 +154,8 @@ def pneumatic_case(config_dir: Path, runs_out: Path | None = None):  # noqa: C90
             write_run(runs_out / f"pneumatic_{_slug(label)}.parquet", res, ctrl,
                       runs_out.parent / "controllers" / f"pneumatic_{_slug(label)}.yaml",
                       config_dir / "pneumatic_cylinder.yaml", reference="high-lift-pneumatic",
-                      actuator="B", label=f"pneumatic {label}", disturbance=PAPER_FD)
+                      actuator="pneumatic", label=f"pneumatic {label}", disturbance=PAPER_FD,
+                      controller_name=f"{label} (pneumatic)")
         e = res.y - res.r
         pressures = res.plant_states[:, 2:4]
         table.rows.append([label, float(np.sqrt(np.mean(e * e))), float(np.abs(e).max()),

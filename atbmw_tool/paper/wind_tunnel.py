@@ -34,6 +34,10 @@ A_OVER_B_FACTOR = 2.0
 TEST_LABELS = {"A": "Test A: UIE-LQG (Table II, actuator dynamics)",
                "B": "Test B: UIE-LQG (Table V, wing dynamics)",
                "C": "Test C: PID (Table VI, printed gains)"}
+#: The name of each test's controller in its spec (and so in reports); Test A's is the Table IV
+#: run's controller itself (the same file).
+TEST_CONTROLLER_NAMES = {"A": "UIE-LQG (Table II)", "B": "UIE-LQG (Table V)",
+                         "C": "PID (Table VI, printed gains)"}
 CASE1_DURATION = 60.0
 CASE2_DURATION = 30.0
 
@@ -279,13 +283,16 @@ def wind_tunnel_stage(ctx) -> list[Table]:
     case2 = case2_runs({k: v["B"] for k, v in controllers.items()}, plants["B"], scenario)
     for (test, group), res in case2.items():
         label = f"{TEST_LABELS[test].split(':')[0]}, Group {group} ({'wind' if group == 2 else 'no wind'})"
+        name = TEST_CONTROLLER_NAMES[test]
+        file = f"{_slug(name)}_B.yaml" if test == "A" else \
+            f"wind_tunnel_{_slug(TEST_LABELS[test].split(':')[0])}_B.yaml"
         write_run(runs_dir / f"wind_tunnel_case2_B_test_{test}_group_{group}.parquet", res,
-                  controllers[test]["B"],
-                  ctx.controllers / f"wind_tunnel_{_slug(TEST_LABELS[test].split(':')[0])}_B.yaml",
-                  plant_paths["B"], reference="case2 (wind-tunnel)", actuator="B", label=label,
-                  disturbance=f"wind-tunnel scenario {spec.name}" if group == 2 else None)
+                  controllers[test]["B"], ctx.controllers / file, plant_paths["B"],
+                  reference="case2 (wind-tunnel)", actuator="B", label=label,
+                  disturbance=f"wind-tunnel scenario {spec.name}" if group == 2 else None,
+                  controller_name=name)
     return [t7, t8]
 
 
-__all__ = ["REPEATS", "TESTS", "Case1Runs", "case1_runs", "pair_nrte", "table_vii", "table_viii",
+__all__ = ["REPEATS", "TESTS", "TEST_CONTROLLER_NAMES", "Case1Runs", "case1_runs", "pair_nrte", "table_vii", "table_viii",
            "case2_runs", "wind_tunnel_tables", "wind_tunnel_stage"]

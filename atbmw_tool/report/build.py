@@ -2,63 +2,70 @@
 
 This is a presentation layer: every number comes from the tool's own numerics
 (:mod:`atbmw_tool.simulation.metrics`, :func:`~atbmw_tool.design.margins.loop_margins`,
-:func:`~atbmw_tool.design.robustness.check_robustness`); here they are only arranged,
-formatted and drawn.
+:func:`~atbmw_tool.design.nyquist.nyquist`, :func:`~atbmw_tool.design.robustness.check_robustness`,
+:func:`~atbmw_tool.design.step_response.sampled_step`); here they are arranged and drawn.
+
+The report reads top-down:
+
+1. a title block: what was run, when (the inputs' date), on what;
+2. the summary: one row per actuator and controller, its key metric, its verdict against
+   the gates given with ``specs`` (``--spec``);
+3. the contents, and an overview figure;
+4. a section per actuator (in the order its runs were given): tracking, un-modelled
+   dynamics (NRTE, Figs. 6-8), control effort, loop margins (Bode and Nyquist), the
+   small-gain test (A.16), step responses;
+5. identification, the wind tunnel (Tables VII and VIII, Figs. 10-13) and the sweep, where
+   given; notes; and an appendix with the provenance, the only place that names files
+   (relative to the report).
 
 Output layout (``out_dir``)::
 
-    report.md          Markdown (GitHub-flavoured), figures linked by relative path
-    report.html        one self-contained page: inline CSS, no JavaScript, no external URL
-    figures/*.png      one PNG per figure, referenced as ``figures/NAME.png`` by both
+    report.md           Markdown (GitHub-flavoured), figures linked by relative path
+    report.html         one page, inline CSS, no JavaScript; figures linked, or embedded as
+                        data URIs with ``self_contained`` (then the page alone is the report)
+    figures/*.png       one PNG per figure
+    figures/captions.json   what each figure shows (for the index page)
 
-The figures are separate PNG files referenced by relative path (not base64-embedded):
-the directory opens offline in any browser, the Markdown renders on any forge, and each
-figure can be reused on its own. Copy the directory as a whole.
-
-Runs with and without un-modelled dynamics
-------------------------------------------
-Runs are paired when they share the controller (its sha256 recorded in the log), the
-reference and the actuator, and differ in plant. Within such a set the Group 1 run
-(nominal plant, "without un-modelled dynamics") is chosen by the first rule that
-applies:
-
-1. its plant's sha256 is one of the inputs recorded in the provenance of the controller
-   spec, i.e. the controller was designed from that very file (only when the controller
-   file is given with ``controllers``);
-2. exactly one of the runs has a plant file named ``*catI*`` (not ``*catII*``), the
-   paper's Category I (nominal) models;
-3. otherwise, the first of them in the order given.
-
-Every other run of the set is a Group 2 run paired with it, provided both are on the
-same time grid and track the same reference (a note in the report says why not
-otherwise). ``RTD(t) = y_II(t) - y_I(t)``; ``alpha_I``, ``alpha_II`` and NRTE follow
-eq. (17)-(18).
-
-Everything written is deterministic: no timestamps, inputs named as given, PNGs without
-a software tag. Building twice from the same inputs gives identical files.
+Runs with and without un-modelled dynamics are paired as :mod:`atbmw_tool.report.runs`
+describes; controllers are named as :mod:`atbmw_tool.report.naming` describes.
+Everything written is deterministic: the same inputs give the same files.
 """
 
 from __future__ import annotations
 
+import base64
+import json
 import os
+from dataclasses import replace
 from pathlib import Path
 
-from .._version import __version__
 from ..errors import DataError
 from ..io.atomic import check_output_dir, write_text_atomic
-from .html import esc, href, page, render_block, render_blocks
-from .results import ControllerMetrics, PairMetrics, ReportResult, RunMetrics
-from .runs import (REQUIRED_COLUMNS, disambiguate_labels, file_sha256, load_controller, load_run,
-                   pair_runs, ref_groups)
-from .styles import run_styles
-from .sections import (ReportContext, controller_numbers, margins_section, provenance_section,
-                       step_section, tracking_section, unmodelled_section)
-from .tables import Bullets, Heading, Paragraph, csv_table, to_markdown
+from .analysis import PlantInput, analyse_loops
+from .extra_sections import (check_wind_tunnel_dir, identification_section, load_identified,
+                             sweep_section, wind_tunnel_section)
+from .front import contents, inputs_date, overview_figure, summary_rows, summary_section, title_block
+from .html import page, render_blocks
+from .loop_sections import margins_section, robustness_section, step_section
+from .naming import parse_labels, resolve_controllers
+from .provenance import provenance_section
+from .render import draw_figures
+from .results import ControllerMetrics, PairMetrics, ReportResult, RunMetrics, SummaryRow
+from .runs import REQUIRED_COLUMNS, file_sha256, load_controller, load_run, pair_runs, ref_groups
+from .sections import (ReportContext, actuator_title, anchor, effort_section, pair_rows,
+                       tracking_section, unmodelled_section)
+from .tables import Bullets, Heading, to_markdown
+from .visual import visual_language
 
 __all__ = ["build_report", "report_index", "ReportResult", "RunMetrics", "PairMetrics",
-           "ControllerMetrics", "REQUIRED_COLUMNS"]
+           "ControllerMetrics", "SummaryRow", "REQUIRED_COLUMNS"]
 
-_FIGURE_SUFFIXES = {".png", ".svg", ".jpg", ".jpeg", ".gif", ".webp"}
+
+def report_index(paper_dir, *, title: str = "atbmw outputs"):
+    """See :func:`atbmw_tool.report.index_page.report_index`."""
+    from .index_page import report_index as _index
+
+    return _index(paper_dir, title=title)
 
 
 def _make_out_dirs(out: Path) -> None:
@@ -69,98 +76,11 @@ def _make_out_dirs(out: Path) -> None:
         raise DataError(f"cannot create the report directory ({exc.strerror})", source=str(out)) from None
 
 
-def build_report(runs: list[Path], out_dir: Path, *, controllers: list[Path] = (),
-                 plant: Path | None = None, title: str = "atbmw report",
-                 command: str | None = None) -> ReportResult:
-    """Write ``report.md``, ``report.html`` and ``figures/*.png`` into ``out_dir``.
-
-    Parameters
-    ----------
-    runs : list of Path
-        Simulation logs written by ``atbmw simulate`` (columns ``t, r, y, u``; ``u_c``
-        and ``d_e_hat`` are drawn when present). Order matters only for the fallback
-        Group 1 rule (see the module docstring).
-    out_dir : Path
-        Created if missing; its parent must exist.
-    controllers : list of Path, optional
-        Controller specs (``uie_lqg``, ``lqg``, ``pid``). With ``plant``, each gets a
-        Bode plot with its margins and a margins table row; UIE-LQG and LQG controllers
-        also get the small-gain curve of (A.16). They also settle which run of a pair has
-        the nominal plant.
-    plant : Path, optional
-        A ``state_space`` model spec: the plant the loop margins are computed on.
-    title : str
-        Report title.
-    command : str, optional
-        The command line that built the report, shown in the provenance block.
-
-    Returns
-    -------
-    ReportResult
-
-    Raises
-    ------
-    DataError
-        A log is unreadable or not a simulation log (names the file and the column), the
-        output directory's parent is missing, or there is nothing to report.
-    SpecError, DesignError
-        A controller or plant spec is invalid, or margins cannot be computed on it.
-
-    Figures
-    -------
-    Per reference (and actuator): tracking ``r, y`` and ``e = y - r`` (Figs. 5, 11-13);
-    when pairs exist, ``RTD(t)`` (Fig. 6), and for UIE-LQG runs ``d_e_hat(t)`` (Fig. 7)
-    and ``u_c(t)`` (Fig. 8). Per controller on ``plant``: Bode with margins and, for
-    UIE-LQG/LQG, the small-gain curve.
-    """
-    run_paths, ctrl_paths = _distinct_inputs(runs, controllers, out_dir)
-    out = check_output_dir(out_dir, "report")  # before any work
-    loaded = [load_run(p) for p in run_paths]
-    disambiguate_labels(loaded)
-    ctrls = [load_controller(p) for p in ctrl_paths]
-    plant_model, plant_sha, numbers = None, None, {}
-    if plant is not None:
-        from ..io.convert import load_model
-
-        plant_model = load_model(plant)
-        plant_sha = file_sha256(Path(plant))
-        # Margins first: a controller they fail on stops the build before any file is written.
-        numbers = {id(c): controller_numbers(c, plant_model, Path(plant)) for c in ctrls}
-    # Every input is read and validated before anything is created on disk.
-    _make_out_dirs(out)
-    by_sha = {}
-    for c in ctrls:
-        by_sha.setdefault(c.sha256, c)
-
-    ctx = ReportContext(fig_dir=out / "figures")
-    ctx.styles, ctx.colours = run_styles(loaded, ctrls)
-    pairs = pair_runs(loaded, by_sha, ctx.notes)
-    ctx.blocks += [Heading(title, 1), Paragraph(
-        f"{len(loaded)} run(s), {len(pairs)} pair(s) with/without un-modelled dynamics, "
-        f"{len(ctrls)} controller(s)" + (f" on plant {Path(plant).name}." if plant else "."))]
-    groups = ref_groups(loaded)
-    run_rows = tracking_section(ctx, loaded, groups)
-    step_rows = step_section(ctx, loaded)
-    pair_rows = unmodelled_section(ctx, loaded, groups, pairs)
-    ctrl_rows = margins_section(ctx, ctrls, plant, numbers)
-    if ctx.notes:
-        ctx.blocks += [Heading("Notes", 2, "notes"), Bullets(tuple(ctx.notes))]
-    ctx.blocks += provenance_section(loaded, ctrls, plant, plant_sha, command)
-
-    md_path = write_text_atomic(out / "report.md", to_markdown(ctx.blocks))
-    html_path = write_text_atomic(out / "report.html", page(title, render_blocks(ctx.blocks)))
-    all_figs = tuple(p for k in ctx.figures for p in ctx.figures[k])
-    return ReportResult(markdown=md_path, html=html_path, figures=all_figs,
-                        figures_by_kind={k: tuple(v) for k, v in ctx.figures.items()},
-                        runs=tuple(run_rows), steps=tuple(step_rows), pairs=tuple(pair_rows), controllers=tuple(ctrl_rows),
-                        notes=tuple(ctx.notes))
-
-
-def _distinct_inputs(runs, controllers, out_dir) -> tuple[list[Path], list[Path]]:
+def _distinct_inputs(runs, controllers, out_dir, others: bool) -> tuple[list[Path], list[Path]]:
     """The run and controller paths, refused when empty or when a file is given twice."""
     run_paths = [Path(p) for p in runs]
     ctrl_paths = [Path(p) for p in controllers]
-    if not run_paths and not ctrl_paths:
+    if not run_paths and not ctrl_paths and not others:
         raise DataError("nothing to report: give at least one run or a controller with a plant",
                         source=str(out_dir))
     for group, what in ((run_paths, "run"), (ctrl_paths, "controller")):
@@ -173,85 +93,232 @@ def _distinct_inputs(runs, controllers, out_dir) -> tuple[list[Path], list[Path]
     return run_paths, ctrl_paths
 
 
-# ----------------------------------------------------------------- the index page
+def _plants(plant) -> list[PlantInput]:
+    from ..io.convert import load_model
 
-def _walk_files(root: Path) -> list[Path]:
-    out = []
-    # os.walk without following links: a symlink loop cannot hang the index.
-    for dirpath, dirnames, filenames in os.walk(root, followlinks=False):
-        dirnames[:] = sorted(d for d in dirnames if not d.startswith("."))
-        for f in filenames:
-            if not f.startswith("."):
-                out.append(Path(dirpath) / f)
-    return sorted(out, key=lambda p: p.relative_to(root).as_posix())
+    paths = [] if plant is None else ([plant] if isinstance(plant, (str, Path)) else list(plant))
+    return [PlantInput(path=Path(p), model=load_model(p), sha256=file_sha256(Path(p))) for p in paths]
 
 
-def report_index(paper_dir: Path, *, title: str = "atbmw outputs") -> Path:
-    """Write ``paper_dir/index.html`` linking every table, figure and report found under it.
+def _specs(specs) -> list:
+    from ..sweeps.summary import parse_spec
 
-    CSV files are rendered as HTML tables (up to 200 rows each) and linked; Markdown
-    tables are linked; figures (PNG, SVG, JPEG, GIF, WebP) are shown as thumbnails
-    linking to the full image; HTML pages and ``report.md`` files are listed as reports.
-    Hidden files and folders (``.name``) are ignored. Entries are sorted by their path
-    relative to ``paper_dir``, so the page is deterministic.
+    return [s if hasattr(s, "passes") else parse_spec(s) for s in specs or ()]
+
+
+def _wind_runs(wind: Path | None) -> tuple[list, dict]:
+    """The Case 2 runs of a wind-tunnel directory (for naming) and ``{test: [runs]}``."""
+    if wind is None:
+        return [], {}
+    from .wind_tunnel_figures import CASE2_RUN
+
+    out, by_test = [], {}
+    for test in "ABC":
+        for g in (1, 2):
+            p = wind / "runs" / CASE2_RUN.format(test=test, group=g)
+            if p.is_file():
+                run = load_run(p)
+                out.append(run)
+                by_test.setdefault(test, []).append(run)
+    return out, by_test
+
+
+def _actuators(runs, loops) -> list:
+    acts = list(dict.fromkeys(r.actuator for r in runs))
+    for a in loops:
+        if a.actuator not in acts:
+            acts.append(a.actuator)
+    return acts
+
+
+def _loop_actuator(a) -> str | None:
+    for r in a.ref.runs:
+        if r.plant_sha == a.plant.sha256:
+            return r.actuator
+    return a.ref.actuators[0] if a.ref.actuators else None
+
+
+def _actuator_section(ctx, act, runs, pairs, loops, out) -> None:
+    """One actuator: tracking, un-modelled dynamics, effort, margins, robustness, steps."""
+    mine = [r for r in runs if r.actuator == act]
+    my_pairs = [p for p in pairs if p.g1.actuator == act]
+    my_loops = [a for a in loops if a.actuator == act]
+    ctx.blocks.append(Heading(actuator_title(act), 2, anchor("actuator", act or "runs")))
+    groups = ref_groups(mine)
+    prs = pair_rows(ctx, my_pairs)
+    by_ref = {}
+    for p, row in zip(my_pairs, prs):
+        by_ref[ctx.ref(p.g1).ident] = max(by_ref.get(ctx.ref(p.g1).ident, float("-inf")),
+                                          row.nrte_percent)
+    if mine:
+        out["runs"] += tracking_section(ctx, act, groups, by_ref)
+        unmodelled_section(ctx, act, groups, my_pairs, prs)
+        out["pairs"] += prs
+        out["effort"] += [{**e, "actuator": act} for e in effort_section(ctx, act, groups)]
+    if my_loops:
+        out["loops"] += margins_section(ctx, act, my_loops)
+        robustness_section(ctx, act, my_loops)
+    out["steps"] += step_section(ctx, act, mine, my_loops)
+
+
+def build_report(runs: list[Path], out_dir: Path, *, controllers: list[Path] = (),
+                 plant=None, title: str = "atbmw report", command: str | None = None,
+                 labels=None, specs=(), wind_tunnel=None, sweep=None, identified=(),
+                 self_contained: bool = False, jobs: int | None = None) -> ReportResult:
+    """Write ``report.md``, ``report.html`` and ``figures/*.png`` into ``out_dir``.
 
     Parameters
     ----------
-    paper_dir : Path
-        An existing directory, e.g. the output of ``atbmw paper``.
+    runs : list of Path
+        Simulation logs written by ``atbmw simulate`` (columns ``t, r, y, u``; ``u_c`` and
+        ``d_e_hat`` are drawn when present), grouped into sections by the actuator they record.
+    out_dir : Path
+        Created if missing; its parent must exist.
+    controllers : list of Path, optional
+        Controller specs (``uie_lqg``, ``lqg``, ``pid``): their loops are analysed on ``plant``.
+    plant : Path or list of Path, optional
+        ``state_space`` model specs the loops are analysed on (see
+        :mod:`atbmw_tool.report.analysis` for which controller goes with which plant).
     title : str
+    command : str, optional
+        The command line that built the report, for the provenance appendix.
+    labels : dict or list of "KEY=TEXT", optional
+        Controller names (see :mod:`atbmw_tool.report.naming`).
+    specs : list of str, optional
+        Gates ``METRIC OP NUMBER`` (``"nrte<=6"``) the summary judges each row against.
+    wind_tunnel, sweep : Path, optional
+        A ``wind-tunnel`` paper stage directory and a sweep directory, each a section.
+    identified : list of Path, optional
+        Identified model specs, for the identification section.
+    self_contained : bool
+        Embed the figures in ``report.html`` as data URIs.
+    jobs : int, optional
+        Processes drawing the figures (default: the cores available, at most 4; 1 draws here).
 
     Returns
     -------
-    Path
-        ``paper_dir/index.html``.
-    """
-    root = Path(paper_dir)
-    if not root.is_dir():
-        raise DataError("not an existing directory" if not root.exists() else "not a directory",
-                        source=str(root), hint="give the output directory of 'atbmw paper'")
-    index = root / "index.html"
-    tables, markdown, figures, reports = [], [], [], []
-    for p in _walk_files(root):
-        rel = p.relative_to(root).as_posix()
-        suffix = p.suffix.lower()
-        if p == index:
-            continue
-        if suffix == ".csv":
-            tables.append((rel, p))
-        elif suffix == ".md":
-            (reports if p.name.lower() == "report.md" else markdown).append(rel)
-        elif suffix in _FIGURE_SUFFIXES:
-            figures.append(rel)
-        elif suffix in (".html", ".htm"):
-            reports.append(rel)
+    ReportResult
 
-    parts = [f"<h1>{esc(title)}</h1>",
-             f"<p>{len(tables)} CSV table(s), {len(markdown)} Markdown table(s), "
-             f"{len(figures)} figure(s), {len(reports)} report(s) under this directory.</p>"]
-    if tables or markdown:
-        parts.append('<h2 id="tables">Tables</h2>')
-        for rel, p in tables:
-            parts.append(f'<h3><a href="{esc(href(rel))}">{esc(rel)}</a></h3>')
-            try:
-                parts.append(render_block(csv_table(p)))
-            except DataError as exc:
-                parts.append(f"<p>(not rendered: {esc(exc.message)})</p>")
-        if markdown:
-            parts.append("<h3>Markdown</h3>")
-            parts.append('<ul class="files">' + "".join(
-                f'<li><a href="{esc(href(rel))}">{esc(rel)}</a></li>' for rel in markdown) + "</ul>")
-    if figures:
-        parts.append('<h2 id="figures">Figures</h2><div class="thumbs">')
-        for rel in figures:
-            parts.append(f'<figure><a href="{esc(href(rel))}"><img src="{esc(href(rel))}" '
-                         f'alt="{esc(rel)}"></a><figcaption>{esc(rel)}</figcaption></figure>')
-        parts.append("</div>")
-    if reports:
-        parts.append('<h2 id="reports">Reports</h2>')
-        parts.append("<ul>" + "".join(f'<li><a href="{esc(href(rel))}">{esc(rel)}</a></li>'
-                                      for rel in reports) + "</ul>")
-    if not (tables or markdown or figures or reports):
-        parts.append("<p>No tables, figures or reports were found.</p>")
-    parts.append(f"<p><small>atbmw_tool {esc(__version__)}</small></p>")
-    return write_text_atomic(index, page(title, "\n".join(parts)))
+    Raises
+    ------
+    DataError
+        A log is unreadable or not a simulation log (names the file and the column), a
+        directory is not what it should be, a ``--spec`` or ``--label`` is malformed, or there
+        is nothing to report.
+    SpecError, DesignError
+        A controller or plant spec is invalid, or margins cannot be computed on it.
+    """
+    others = bool(wind_tunnel or sweep or identified)
+    run_paths, ctrl_paths = _distinct_inputs(runs, controllers, out_dir, others)
+    out = check_output_dir(out_dir, "report")  # before any work
+    gates = _specs(specs)
+    label_map = labels if isinstance(labels, dict) else parse_labels(labels)
+    loaded = [load_run(p) for p in run_paths]
+    ctrls = [load_controller(p) for p in ctrl_paths]
+    plants = _plants(plant)
+    wind = check_wind_tunnel_dir(wind_tunnel) if wind_tunnel is not None else None
+    wind_runs, wind_by_test = _wind_runs(wind)
+    sweep_data = _sweep(sweep) if sweep is not None else None
+    models = load_identified(identified)
+    notes: list = []
+    refs, run_ref = resolve_controllers(loaded + wind_runs, ctrls, label_map)
+    pairs = pair_runs(loaded, {c.sha256: c for c in ctrls}, notes)
+    # Margins first: a controller they fail on stops the build before any file is written.
+    loops = [replace(a, actuator=_loop_actuator(a))
+             for a in analyse_loops(refs.values(), plants, notes)]
+    _make_out_dirs(out)
+
+    vl = visual_language([(r.kind, r.label) for r in refs.values()],
+                         [_plant_name(r) for r in loaded + wind_runs]
+                         + [p.label for p in plants],
+                         [r.actuator for r in loaded if r.actuator])
+    ctx = ReportContext(fig_dir=out / "figures", vl=vl, run_ref=run_ref, notes=notes)
+    acts = _actuators(loaded, loops)
+    rows = {"runs": [], "pairs": [], "effort": [], "loops": [], "steps": []}
+    for act in acts:
+        _actuator_section(ctx, act, loaded, pairs, loops, rows)
+    if models:
+        identification_section(ctx, models)
+    if wind is not None:
+        wind_tunnel_section(ctx, wind, {t: run_ref[id(rs[0])] for t, rs in wind_by_test.items()})
+    if sweep_data is not None:
+        sweep_section(ctx, Path(sweep), *sweep_data)
+    if ctx.notes:
+        ctx.blocks += [Heading("Notes", 2, "notes"), Bullets(tuple(ctx.notes))]
+    extra = [("wind tunnel", p.path, p.sha256) for p in wind_runs]
+    extra += [("identified model", p, file_sha256(p)) for p, _ in models]
+    ctx.blocks += provenance_section(out, runs=loaded, refs=list(refs.values()), run_ref=run_ref,
+                                     plants=plants, extra=extra, command=command)
+    body, ctx.blocks = ctx.blocks, []
+
+    order = [(act, ref) for act in acts for ref in _refs_in(ctx, refs, act, loaded, loops)]
+    summary = summary_rows(order, runs_rows=rows["runs"], pair_rows=rows["pairs"],
+                           effort_rows=rows["effort"], loop_rows=rows["loops"], specs=gates)
+    overview_figure(ctx, summary, gates)
+    extras = _extras_text(wind, sweep_data, models)
+    front = title_block(title, runs=loaded, refs=list(refs.values()), plants=plants, actuators=acts,
+                        references={r.reference for r in loaded}, extras=extras,
+                        date=inputs_date(run_paths + ctrl_paths + [p.path for p in plants]))
+    front += summary_section(summary, gates)
+    blocks = front + contents(_headings(ctx.blocks + body)) + ctx.blocks + body
+    draw_figures(ctx.jobs, jobs)
+    return _write(out, title, blocks, ctx, rows, summary, self_contained)
+
+
+def _plant_name(run) -> str:
+    return ReportContext.plant(run)
+
+
+def _refs_in(ctx, refs, act, runs, loops) -> list:
+    present = {ctx.ref(r).ident for r in runs if r.actuator == act}
+    present |= {a.ref.ident for a in loops if a.actuator == act}
+    order = [k for k, _ in ctx.vl.colours]
+    chosen = [r for r in refs.values() if r.ident in present]
+    return sorted(chosen, key=lambda r: order.index(r.key) if r.key in order else len(order))
+
+
+def _headings(blocks) -> list:
+    return [(b.text, b.anchor, b.level - 1) for b in blocks
+            if isinstance(b, Heading) and b.anchor and b.level in (2, 3)]
+
+
+def _extras_text(wind, sweep_data, models) -> list:
+    out = []
+    if models:
+        out.append(f"identification of {len(models)} model(s)")
+    if wind is not None:
+        out.append("the wind tunnel: Tables VII and VIII, Case 2")
+    if sweep_data is not None:
+        out.append(f"a sweep of {sweep_data[0]['n']} plants")
+    return out
+
+
+def _sweep(directory) -> tuple[dict, dict]:
+    from ..io.sweep_parts import read_rows, read_summary
+
+    summary = read_summary(directory)
+    rows = read_rows(directory)
+    if rows["id"].size != summary.get("n"):
+        raise DataError(f"{rows['id'].size} rows for the summary's {summary.get('n')} plants",
+                        source=str(Path(directory) / "runs"), field="--sweep",
+                        hint="rerun the sweep with --resume")
+    return summary, rows
+
+
+def _write(out: Path, title: str, blocks, ctx, rows, summary, self_contained: bool) -> ReportResult:
+    embed = None
+    if self_contained:
+        def embed(src: str) -> str:
+            data = base64.b64encode((out / src).read_bytes()).decode("ascii")
+            return f"data:image/png;base64,{data}"
+    captions = {b.src.split("/", 1)[1]: b.caption for b in blocks if hasattr(b, "src")}
+    write_text_atomic(out / "figures" / "captions.json", json.dumps(captions, indent=1, sort_keys=True) + "\n")
+    md_path = write_text_atomic(out / "report.md", to_markdown(blocks))
+    html_path = write_text_atomic(out / "report.html", page(title, render_blocks(blocks, embed)))
+    all_figs = tuple(p for k in ctx.figures for p in ctx.figures[k])
+    return ReportResult(markdown=md_path, html=html_path, figures=all_figs,
+                        figures_by_kind={k: tuple(v) for k, v in ctx.figures.items()},
+                        runs=tuple(rows["runs"]), steps=tuple(rows["steps"]), pairs=tuple(rows["pairs"]),
+                        controllers=tuple(rows["loops"]), notes=tuple(ctx.notes),
+                        summary=tuple(summary))
+

@@ -11,7 +11,7 @@ from __future__ import annotations
 import html as _html
 from urllib.parse import quote
 
-from .tables import NA, Bullets, Code, Figure, Heading, Paragraph, Table
+from .tables import NA, Bullets, Code, Figure, Heading, Paragraph, Table, Toc
 
 __all__ = ["CSS", "CSP", "page", "render_blocks", "document", "esc", "href"]
 
@@ -46,6 +46,9 @@ figcaption { color: var(--muted); font-size: 13.5px; margin-top: .3rem; }
 ul.files { columns: 2; }
 .thumbs { display: flex; flex-wrap: wrap; gap: 1rem; }
 .thumbs figure { width: 22rem; margin: 0; }
+nav.toc ul { margin: .2rem 0; padding-left: 1.2rem; }
+nav.toc > ul { columns: 2; }
+.summary td.fail { color: #b31b1b; font-weight: 600; }
 @media print { body { max-width: none; padding: 0; } a { color: inherit; } }
 """.strip()
 
@@ -77,8 +80,24 @@ def _table(t: Table) -> str:
     return "\n".join(out)
 
 
-def render_block(b) -> str:
-    """One block as HTML."""
+def _toc(t: Toc) -> str:
+    out, depth = ['<nav class="toc">'], 0
+    for text, anchor, level in t.items:
+        while depth < level:
+            out.append("<ul>")
+            depth += 1
+        while depth > level:
+            out.append("</ul>")
+            depth -= 1
+        out.append(f'<li><a href="#{esc(anchor)}">{esc(text)}</a></li>')
+    out += ["</ul>"] * depth + ["</nav>"]
+    return "".join(out)
+
+
+def render_block(b, embed=None) -> str:
+    """One block as HTML; ``embed(src)`` gives a figure's data URI (self-contained pages)."""
+    if isinstance(b, Toc):
+        return _toc(b)
     if isinstance(b, Heading):
         level = max(1, min(b.level, 6))
         anchor = f' id="{esc(b.anchor)}"' if b.anchor else ""
@@ -90,16 +109,17 @@ def render_block(b) -> str:
     if isinstance(b, Code):
         return f"<pre><code>{esc(b.text)}</code></pre>"
     if isinstance(b, Figure):
-        return (f'<figure><img src="{esc(href(b.src))}" alt="{esc(b.alt or b.caption)}" '
+        src = embed(b.src) if embed is not None else href(b.src)
+        return (f'<figure><img src="{esc(src)}" alt="{esc(b.alt or b.caption)}" '
                 f'loading="eager"><figcaption>{esc(b.caption)}</figcaption></figure>')
     if isinstance(b, Table):
         return _table(b)
     raise TypeError(f"not a report block: {type(b).__name__}")
 
 
-def render_blocks(blocks) -> str:
-    """All blocks as an HTML fragment, one per line."""
-    return "\n".join(render_block(b) for b in blocks)
+def render_blocks(blocks, embed=None) -> str:
+    """All blocks as an HTML fragment, one per line (``embed``: see :func:`render_block`)."""
+    return "\n".join(render_block(b, embed) for b in blocks)
 
 
 def page(title: str, body_html: str) -> str:

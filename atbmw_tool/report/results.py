@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-__all__ = ["RunMetrics", "PairMetrics", "ControllerMetrics", "ReportResult"]
+__all__ = ["RunMetrics", "PairMetrics", "ControllerMetrics", "ReportResult", "SummaryRow"]
 
 
 @dataclass(frozen=True)
@@ -21,6 +21,7 @@ class RunMetrics:
     rms_error: float
     max_error: float
     iae: float
+    actuator: str | None = None
 
 
 @dataclass(frozen=True)
@@ -36,6 +37,7 @@ class PairMetrics:
     alpha_I: float
     alpha_II: float
     nrte_percent: float
+    actuator: str | None = None
 
 
 @dataclass(frozen=True)
@@ -59,6 +61,33 @@ class ControllerMetrics:
     small_gain_frequency: float | None = None
     small_gain_holds: bool | None = None
     m_stable: bool | None = None
+    actuator: str | None = None
+    small_gain_binding: str | None = None
+    nyquist_encirclements: int | None = None
+    open_loop_rhp_poles: int | None = None
+    closed_loop_rhp_poles: int | None = None
+    rise_time: float | None = None
+    settling_time: float | None = None
+    overshoot: float | None = None
+    max_pole_radius: float | None = None
+
+
+@dataclass(frozen=True)
+class SummaryRow:
+    """One row of the report's summary: an actuator's controller, its key numbers, its verdict.
+
+    ``metrics`` holds the values the gates may name (the sweep's metric names: ``nrte`` in %,
+    ``rms_error``, ``max_error``, ``max_abs_u``, ``saturated_fraction``, ``phase_margin``,
+    ``gain_margin_db``, ``small_gain_margin``, ``max_pole_radius``); ``verdict`` is
+    ``"pass"``, ``"FAIL"``, ``"not judged"`` (a gate's metric is missing) or ``"no gates"``.
+    """
+
+    actuator: str | None
+    controller: str
+    kind: str | None
+    metrics: dict
+    verdict: str
+    failed: tuple = ()
 
 
 @dataclass(frozen=True)
@@ -72,13 +101,16 @@ class ReportResult:
     figures : tuple of Path
         Every PNG written, in report order.
     figures_by_kind : dict
-        ``"tracking" | "rtd" | "d_e_hat" | "u_c" | "bode" | "small_gain"`` -> tuple of Path.
+        Kind (``"overview"``, ``"tracking"``, ``"rtd"``, ``"uie"``, ``"u"``, ``"loop"``,
+        ``"small_gain"``, ``"step"``, ``"wind_tunnel"``, ``"sweep"``) -> tuple of Path.
     runs, pairs, controllers : tuples of RunMetrics, PairMetrics, ControllerMetrics
         The numbers in the tables, unformatted.
     notes : tuple of str
         Why something was left out (unpaired runs, skipped figures).
     steps : tuple of (str, StepMetrics)
-        Step metrics of every step of every run whose reference has steps.
+        Step metrics of every step of every run whose reference has steps, by run name.
+    summary : tuple of SummaryRow
+        The summary table, one row per actuator and controller.
     """
 
     markdown: Path
@@ -90,3 +122,4 @@ class ReportResult:
     controllers: tuple[ControllerMetrics, ...]
     notes: tuple[str, ...] = ()
     steps: tuple = ()
+    summary: tuple = ()

@@ -143,6 +143,7 @@ class ControllerInput:
     sha256: str
     design_inputs: frozenset  # sha256 of the files it was designed from
     nominal_units: tuple | None  # (input unit, output unit) of the nominal model
+    spec_name: str | None = None  # the spec's ``name``
 
 
 def load_controller(path: Path) -> ControllerInput:
@@ -155,8 +156,10 @@ def load_controller(path: Path) -> ControllerInput:
     inputs = frozenset(i.sha256 for i in prov.inputs) if prov is not None else frozenset()
     nom = getattr(spec, "nominal_model", None)
     units = (nom.input.unit, nom.output.unit) if nom is not None else None
+    name = getattr(spec, "name", None)
     return ControllerInput(path=path, name=path.stem, kind=kind, obj=obj, sha256=file_sha256(path),
-                       design_inputs=inputs, nominal_units=units)
+                           design_inputs=inputs, nominal_units=units,
+                           spec_name=name if isinstance(name, str) and name.strip() else None)
 
 
 # ----------------------------------------------------------------- pairing

@@ -15,8 +15,8 @@ from pathlib import Path
 
 from ..errors import DataError
 
-__all__ = ["Heading", "Paragraph", "Table", "Figure", "Code", "Bullets", "fmt", "fmt_at",
-           "to_markdown", "md_escape", "csv_table"]
+__all__ = ["Heading", "Paragraph", "Table", "Figure", "Code", "Bullets", "Toc", "fmt", "fmt_at",
+           "to_markdown", "md_escape", "csv_table", "github_slug"]
 
 #: Placeholder shown for a value that does not exist (NaN, missing).
 NA = "n/a"
@@ -50,6 +50,13 @@ class Code:
     """Preformatted text, e.g. a command line."""
 
     text: str
+
+
+@dataclass(frozen=True)
+class Toc:
+    """A table of contents: ``(text, anchor, level)`` entries linking to headings."""
+
+    items: tuple[tuple[str, str, int], ...]
 
 
 @dataclass(frozen=True)
@@ -158,7 +165,23 @@ def _md_table(t: Table) -> str:
     return "\n".join(lines)
 
 
+def github_slug(text: str) -> str:
+    """The anchor GitHub gives a Markdown heading: lower case, punctuation dropped, spaces to -.
+
+    Examples
+    --------
+    >>> github_slug("Actuator B: tracking (Fig. 5)")
+    'actuator-b-tracking-fig-5'
+    """
+    import re
+
+    return re.sub(r"[^\w\- ]", "", text.strip().lower()).replace(" ", "-")
+
+
 def _md_block(b) -> str:
+    if isinstance(b, Toc):
+        return "\n".join(f"{'  ' * (lvl - 1)}- [{md_escape(text)}](#{github_slug(text)})"
+                         for text, _, lvl in b.items)
     if isinstance(b, Heading):
         return "#" * max(1, min(b.level, 6)) + " " + md_escape(b.text)
     if isinstance(b, Paragraph):

@@ -2,30 +2,51 @@
 
 * ``fig10_case2_load.png``: the quasi-steady lift coefficient and the load on actuator B;
 * ``fig11_case2_test_A.png``, ``fig12_case2_test_B.png``, ``fig13_case2_test_C.png``: B's tracking
-  under Tests A, B and C with and without wind, and the wind's effect ``y_II - y_I``.
+  under Tests A, B and C, Group 1 (no wind) and Group 2 (wind) both visible, their errors and
+  the wind's effect ``y_II - y_I``. The three figures share their y-limits panel by panel, so
+  the tenfold gap between the UIE-LQG tests (A, B) and the PID (C) shows.
 
 They read the runs the paper stage ``wind-tunnel`` writes
-(``runs/wind_tunnel_case2_B_test_<X>_group_<g>.parquet``) and the scenario spec.
+(``runs/wind_tunnel_case2_B_test_<X>_group_<g>.parquet``) and the scenario spec. Colours
+follow :mod:`~atbmw_tool.report.visual`: one per test's controller; Group 1 is drawn like a
+Category I run (solid, wide and light underneath) and Group 2 like Category II (dashed).
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 
 from ..errors import DataError
 from ..io.logs import read_log
 from ..io.scenario_spec import default_wind_tunnel_spec, load_wind_tunnel_scenario
-from ..simulation.scenarios import lift_coefficient
-from .figures import envelope, report_style, save_figure
+from .figures import envelope, legend_outside, report_style, save_figure
+from .visual import (CATEGORY_STYLES, NEUTRAL_COLOUR, REFERENCE_COLOUR, controller_key, data_line,
+                     ref_hline, ref_line, visual_language)
 
-__all__ = ["CASE2_RUN", "FIGURE_NAMES", "case2_figures"]
+__all__ = ["CASE2_RUN", "FIGURE_NAMES", "FIGURE_CAPTIONS", "TEST_CONTROLLERS", "case2_figures",
+           "case2_load_figure", "case2_test_figure", "shared_limits"]
 
 #: File name of a Case 2 run of actuator B, by test and group.
 CASE2_RUN = "wind_tunnel_case2_B_test_{test}_group_{group}.parquet"
 #: The figures, in the paper's order.
 FIGURE_NAMES = ("fig10_case2_load.png", "fig11_case2_test_A.png", "fig12_case2_test_B.png",
                 "fig13_case2_test_C.png")
+#: What each figure shows.
+FIGURE_CAPTIONS = {
+    FIGURE_NAMES[0]: "Case 2 (Fig. 10): the quasi-steady lift coefficient and the load it puts "
+                     "on actuator B while B moves out to 6 mm and back and N and O flap.",
+    FIGURE_NAMES[1]: "Case 2, Test A (Fig. 11): B tracking with the UIE-LQG of Table II, without "
+                     "and with wind, the errors and the wind's effect y_II - y_I.",
+    FIGURE_NAMES[2]: "Case 2, Test B (Fig. 12): the same with the UIE-LQG of Table V (wing "
+                     "dynamics), on the y-limits of Figs. 11 and 13.",
+    FIGURE_NAMES[3]: "Case 2, Test C (Fig. 13): the same with the PID of Table VI's printed "
+                     "gains, on the y-limits of Figs. 11 and 12.",
+}
+#: The controller of each test: (kind, label), as the paper stage names them.
+TEST_CONTROLLERS = {"A": ("uie_lqg", "UIE-LQG (Table II)"), "B": ("uie_lqg", "UIE-LQG (Table V)"),
+                    "C": ("pid", "PID (Table VI, printed gains)")}
 _TITLES = {"A": "Test A: UIE-LQG of Table II (actuator dynamics)",
            "B": "Test B: UIE-LQG of Table V (wing dynamics)",
            "C": "Test C: PID of Table VI (printed gains)"}
@@ -39,37 +60,69 @@ def _run(runs_dir: Path, test: str, group: int):
     return read_log(path)
 
 
-def _load_figure(path: Path, t, cl, d):
+def shared_limits(tests: dict) -> dict:
+    """Panel y-limits shared by Figs. 11-13: ``{"y": (lo, hi), "e": ..., "d": ...}``.
+
+    ``tests`` maps a test to ``(t, r, y1, y2)``; the error panels are symmetric about 0.
+    """
+    ys = np.concatenate([np.concatenate([r, y1, y2]) for _, r, y1, y2 in tests.values()])
+    e = max(float(np.max(np.abs(np.concatenate([y1 - r, y2 - r])))) for _, r, y1, y2 in tests.values())
+    d = max(float(np.max(np.abs(y2 - y1))) for _, _, y1, y2 in tests.values())
+    pad = 0.05 * float(np.ptp(ys) or 1.0)
+    return {"y": (float(ys.min()) - pad, float(ys.max()) + pad), "e": (-1.1 * e, 1.1 * e),
+            "d": (-1.1 * d, 1.1 * d)}
+
+
+def case2_load_figure(path, *, t, cl, d, unit: str = "V"):
+    """Fig. 10: the lift coefficient (top) and the load on actuator B (bottom)."""
     with report_style() as plt:
-        fig, (ax1, ax2) = plt.subplots(2, 1, sharex=True, figsize=(7.5, 5.0))
-        ax1.plot(*envelope(t, cl), color="C0")
-        ax1.set_ylabel("C_L (quasi-steady)")
+        fig, (ax1, ax2) = plt.subplots(2, 1, sharex=True, figsize=(8.5, 5.0))
+        data_line(ax1, *envelope(t, cl), key="other:lift coefficient", colour=NEUTRAL_COLOUR,
+                  label="C_L (quasi-steady)")
+        ax1.set_ylabel("C_L [-]")
         ax1.set_title("Case 2: lift coefficient (B out to 6 mm and back, N and O flapping)")
-        ax1.grid(True, alpha=0.3)
-        ax2.plot(*envelope(t, d), color="C3")
-        ax2.set_ylabel("load on B [V]")
-        ax2.set_xlabel("t [s]")
-        ax2.grid(True, alpha=0.3)
+        data_line(ax2, *envelope(t, d), key="other:load", colour=NEUTRAL_COLOUR, label="load on B")
+        ax2.set_ylabel(f"load on B [{unit}]")
+        ax2.set_xlabel("time t [s]")
+        for ax in (ax1, ax2):
+            ax.grid(True, alpha=0.3)
+            legend_outside(ax)
         return save_figure(fig, path)
 
 
-def _tracking_figure(path: Path, test: str, calm, windy):
-    t = calm.column("t")
+def case2_test_figure(path, *, t, r, y1, y2, colour: str, key: str, title: str, limits: dict,
+                      unit: str = "mm"):
+    """Figs. 11-13: y of Groups 1 and 2 with r, their errors, and y_II - y_I, on shared limits."""
+    g1 = {"color": colour, "ls": CATEGORY_STYLES["I"], "lw": 2.6, "alpha": 0.45}
+    g2 = {"color": colour, "ls": CATEGORY_STYLES["II"], "lw": 1.0}
     with report_style() as plt:
-        fig, (ax1, ax2) = plt.subplots(2, 1, sharex=True, figsize=(7.5, 5.5),
-                                       gridspec_kw={"height_ratios": [2, 1]})
-        ax1.plot(t, calm.column("r"), color="0.4", ls="--", lw=1.0, label="reference r")
-        ax1.plot(*envelope(t, calm.column("y")), color="C0", lw=1.0, label="Group 1 (no wind)")
-        ax1.plot(*envelope(t, windy.column("y")), color="C3", lw=1.0, label="Group 2 (20 m/s, 8 deg)")
-        ax1.set_ylabel("B position [mm]")
-        ax1.set_title(f"Case 2, actuator B: {_TITLES[test]}")
-        ax1.legend(loc="upper right", fontsize=8)
-        ax1.grid(True, alpha=0.3)
-        ax2.plot(*envelope(t, windy.column("y") - calm.column("y")), color="C2", lw=1.0)
-        ax2.set_ylabel("y_II - y_I [mm]")
-        ax2.set_xlabel("t [s]")
-        ax2.grid(True, alpha=0.3)
+        fig, (ax1, ax2, ax3) = plt.subplots(3, 1, sharex=True, figsize=(8.5, 6.6),
+                                            gridspec_kw={"height_ratios": [1.6, 1.0, 1.0]})
+        ref_line(ax1, *envelope(t, r), what="reference", colour=REFERENCE_COLOUR, lw=0.9,
+                 label="reference r")
+        for ax, a, b, what in ((ax1, y1, y2, "y"), (ax2, y1 - r, y2 - r, "e")):
+            data_line(ax, *envelope(t, a), key=key, label=f"Group 1 (no wind): {what}", **_kw(g1))
+            data_line(ax, *envelope(t, b), key=key, label=f"Group 2 (wind): {what}", **_kw(g2))
+        data_line(ax3, *envelope(t, y2 - y1), key=key, label="y_II - y_I", **_kw(g2))
+        for ax in (ax2, ax3):
+            ref_hline(ax, 0.0, what="zero")
+        ax1.set_ylim(*limits["y"])
+        ax2.set_ylim(*limits["e"])
+        ax3.set_ylim(*limits["d"])
+        ax1.set_ylabel(f"B position [{unit}]")
+        ax2.set_ylabel(f"e = y - r [{unit}]")
+        ax3.set_ylabel(f"y_II - y_I [{unit}]")
+        ax3.set_xlabel("time t [s]")
+        ax1.set_title(f"Case 2, actuator B: {title}\n(y-limits shared by Figs. 11-13)")
+        for ax in (ax1, ax2, ax3):
+            ax.grid(True, alpha=0.3)
+            legend_outside(ax)
         return save_figure(fig, path)
+
+
+def _kw(style: dict) -> dict:
+    return {"colour": style["color"], "ls": style["ls"], "lw": style["lw"],
+            **({"alpha": style["alpha"]} if "alpha" in style else {})}
 
 
 def case2_figures(runs_dir: str | Path, out_dir: str | Path, spec: str | Path | None = None) -> list[Path]:
@@ -96,14 +149,23 @@ def case2_figures(runs_dir: str | Path, out_dir: str | Path, spec: str | Path | 
     ...
     atbmw_tool.errors.DataError: /nonexistent/wind_tunnel_case2_B_test_A_group_2.parquet: Case 2 run is missing (run the paper stage first: atbmw paper --stage wind-tunnel)
     """
+    from ..simulation.scenarios import lift_coefficient
+
     runs_dir, out = Path(runs_dir), Path(out_dir)
     scenario = load_wind_tunnel_scenario(spec or default_wind_tunnel_spec())
     runs = {(test, g): _run(runs_dir, test, g) for test in ("A", "B", "C") for g in (2, 1)}
     out.mkdir(parents=True, exist_ok=True)
     windy = runs[("A", 2)]
     t = windy.column("t")
-    paths = [_load_figure(out / FIGURE_NAMES[0], t, lift_coefficient(scenario, "case2", t),
-                          windy.column("d"))]
+    vl = visual_language(TEST_CONTROLLERS.values())
+    paths = [case2_load_figure(out / FIGURE_NAMES[0], t=t, cl=lift_coefficient(scenario, "case2", t),
+                               d=windy.column("d"))]
+    tests = {x: (runs[(x, 1)].column("t"), runs[(x, 1)].column("r"), runs[(x, 1)].column("y"),
+                 runs[(x, 2)].column("y")) for x in ("A", "B", "C")}
+    limits = shared_limits(tests)
     for name, test in zip(FIGURE_NAMES[1:], ("A", "B", "C")):
-        paths.append(_tracking_figure(out / name, test, runs[(test, 1)], runs[(test, 2)]))
+        key = controller_key(*TEST_CONTROLLERS[test])
+        tt, r, y1, y2 = tests[test]
+        paths.append(case2_test_figure(out / name, t=tt, r=r, y1=y1, y2=y2, colour=vl.colour(key),
+                                       key=key, title=_TITLES[test], limits=limits))
     return paths

@@ -10,8 +10,8 @@ __all__ = ["report_files", "index_file"]
 
 
 def report_files(runs: list[Path], output: Path, *, controllers: list[Path] = (),
-                 plant: Path | None = None, title: str = "atbmw report",
-                 command: str | None = None) -> ReportResult:
+                 plant=None, title: str = "atbmw report", command: str | None = None,
+                 **options) -> ReportResult:
     """Write ``output/report.md``, ``report.html`` and its figures (see :func:`build_report`).
 
     Parameters
@@ -21,16 +21,19 @@ def report_files(runs: list[Path], output: Path, *, controllers: list[Path] = ()
     output : Path
         The report directory.
     controllers : list of Path
-        Controller specs for the margins section.
-    plant : Path, optional
-        The plant the loop margins are computed on.
+        Controller specs for the loop analysis.
+    plant : Path or list of Path, optional
+        The plants the loops are analysed on.
     title : str
         Report title.
     command : str, optional
-        The command line, for the provenance block.
+        The command line, for the provenance appendix.
+    **options
+        ``labels``, ``specs``, ``wind_tunnel``, ``sweep``, ``identified``, ``self_contained``,
+        ``jobs``: see :func:`~atbmw_tool.report.build.build_report`.
     """
     return build_report(list(runs), output, controllers=list(controllers), plant=plant,
-                        title=title, command=command)
+                        title=title, command=command, **options)
 
 
 def index_file(directory: Path) -> Path:

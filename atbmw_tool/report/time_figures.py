@@ -1,0 +1,206 @@
+"""Time-domain figures: small multiples (tracking, errors, effort, UIE signals), a few curves on
+one axes (deviations, overviews), and step responses with their characteristics marked.
+
+The data arrive as :class:`~atbmw_tool.report.figures.Panel` and
+:class:`~atbmw_tool.report.figures.Curve` objects whose colours, line styles and keys come
+from :mod:`~atbmw_tool.report.visual`; these functions only lay them out. Each is a pure
+function of its arguments (plain arrays and strings), so a report can draw its figures in
+several processes and get the same files.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .figures import legend_below, legend_outside, report_style, save_figure
+from .visual import GUIDE_COLOUR, data_line, ref_hline, ref_line, ref_point, ref_vline
+
+__all__ = ["panels_figure", "curves_figure", "markers_figure", "step_marks"]
+
+
+def _draw_curve(ax, c) -> None:
+    props = {"colour": c.style.get("color", GUIDE_COLOUR), "ls": c.style.get("ls", "-"),
+             "lw": c.style.get("lw", 1.1)}
+    extra = {k: v for k, v in c.style.items() if k not in ("color", "ls", "lw")}
+    if c.role == "ref":
+        ref_line(ax, c.x, c.y, what=c.key, label=c.label, **props, **extra)
+    else:
+        data_line(ax, c.x, c.y, key=c.key, label=c.label, **props, **extra)
+
+
+def _draw_panel(ax, p) -> None:
+    for t0, t1 in p.shade:
+        ax.axvspan(t0, t1, color=p.title_colour, alpha=0.15, lw=0, gid="ref|saturated")
+    for value, what in p.hlines:
+        ref_hline(ax, value, what=what)
+    for value, what in p.vlines:
+        ref_vline(ax, value, what=what, colour="#D55E00", ls="--")
+    for c in p.curves:
+        _draw_curve(ax, c)
+    for x, y, what, marker in p.marks:
+        ref_point(ax, x, y, what=what, colour=p.title_colour, marker=marker, ms=6,
+                  mfc="white" if marker in ("o", "s") else p.title_colour)
+    ax.set_title(p.title, color=p.title_colour, loc="left")
+    ax.grid(True, alpha=0.3)
+
+
+def panels_figure(path, *, rows, column_labels, share_y, x_label: str, title: str,
+                  legend=(), width: float = 5.4, height: float = 1.75, sharex: bool = True):
+    """Small multiples: ``rows[i][j]`` is the panel of row ``i``, column ``j`` (None: empty).
+
+    Parameters
+    ----------
+    path : str or Path
+    rows : list of list of Panel or None
+        Typically one row per controller and one column per quantity.
+    column_labels : list of str
+        The y-axis label of each column.
+    share_y : list of bool
+        Whether each column's panels share one y scale (e.g. the errors, to compare them).
+    x_label, title : str
+    legend : list of (label, line properties)
+        A figure legend below the panels (line styles and the reference).
+    width, height : float
+        Inches per column and per row.
+    sharex : bool
+        One x scale for every panel (time); False for panels of different quantities.
+
+    Returns
+    -------
+    Path
+    """
+    n_rows, n_cols = len(rows), len(column_labels)
+    with report_style() as plt:
+        fig, axes = plt.subplots(n_rows, n_cols, sharex=sharex, squeeze=False,
+                                 figsize=(width * n_cols, height * n_rows + 0.9))
+        for j in range(n_cols):
+            col = [axes[i, j] for i in range(n_rows) if rows[i][j] is not None]
+            if share_y[j]:
+                for ax in col[1:]:
+                    ax.sharey(col[0])
+        for i, row in enumerate(rows):
+            for j, panel in enumerate(row):
+                ax = axes[i, j]
+                if panel is None:
+                    ax.set_visible(False)
+                    continue
+                _draw_panel(ax, panel)
+                ax.set_ylabel(column_labels[j])
+        for j in range(n_cols):
+            for i in range(n_rows):
+                if rows[i][j] is not None and (not sharex or i == n_rows - 1 or rows[i + 1][j] is None):
+                    axes[i, j].set_xlabel(x_label)
+        fig.suptitle(title, fontsize=11)
+        fig.subplots_adjust(hspace=0.55, wspace=0.28, top=1.0 - 0.55 / (height * n_rows + 0.9))
+        legend_below(fig, list(legend))
+        return save_figure(fig, path)
+
+
+def curves_figure(path, *, curves, x_label: str, y_label: str, title: str,
+                  hlines=(), xscale: str = "linear", yscale: str = "linear"):
+    """At most four data curves (plus references) on one axes, legend to the right.
+
+    Parameters
+    ----------
+    path : str or Path
+    curves : list of Curve
+    x_label, y_label, title : str
+    hlines : list of (value, what)
+    xscale, yscale : str
+
+    Returns
+    -------
+    Path
+    """
+    with report_style() as plt:
+        fig, ax = plt.subplots(figsize=(9.5, 4.0))
+        for value, what in hlines:
+            ref_hline(ax, value, what=what)
+        for c in curves:
+            _draw_curve(ax, c)
+        ax.set_xscale(xscale)
+        ax.set_yscale(yscale)
+        ax.set_xlabel(x_label)
+        ax.set_ylabel(y_label)
+        ax.set_title(title)
+        ax.grid(True, alpha=0.3)
+        legend_outside(ax)
+        return save_figure(fig, path)
+
+
+def markers_figure(path, *, panels, categories, title: str, legend=()):
+    """Points per category (x): colour per controller, marker per actuator, one axes per panel.
+
+    Parameters
+    ----------
+    path : str or Path
+    panels : list of dict
+        ``{"y_label", "yscale", "points", "limits"}``; ``points`` are dicts ``{"category",
+        "value", "key", "colour", "marker"}`` (markers only: points, not curves) and
+        ``limits`` are ``(value, text)`` guides (gates).
+    categories : list of str
+        The x-axis categories, in order (shared by the panels).
+    title : str
+    legend : list of (label, line properties)
+        Proxies below the panels (the actuators' markers, the gates).
+
+    Returns
+    -------
+    Path
+    """
+    with report_style() as plt:
+        fig, axes = plt.subplots(1, len(panels), squeeze=False,
+                                 figsize=(max(4.8, 1.15 * len(categories) + 1.5) * len(panels), 4.0))
+        x = {c: i for i, c in enumerate(categories)}
+        for ax, p in zip(axes[0], panels):
+            for value, text in p.get("limits", ()):
+                ref_hline(ax, value, what=f"limit {text}", ls="-.", colour=GUIDE_COLOUR)
+            seen: dict = {}
+            for pt in p["points"]:
+                if pt["category"] not in x or not np.isfinite(pt["value"]):
+                    continue
+                k = seen.setdefault(pt["category"], [0])
+                dx = 0.07 * (k[0] - 2)
+                k[0] += 1
+                data_line(ax, [x[pt["category"]] + dx], [pt["value"]], key=pt["key"],
+                          colour=pt["colour"], ls="none", marker=pt["marker"], ms=7)
+            ax.set_xticks(range(len(categories)), categories, rotation=20, ha="right")
+            ax.set_xlim(-0.6, len(categories) - 0.4)
+            ax.set_yscale(p.get("yscale", "linear"))
+            ax.set_ylabel(p["y_label"])
+            ax.grid(True, axis="y", alpha=0.3)
+        fig.suptitle(title, fontsize=11)
+        fig.subplots_adjust(bottom=0.3, wspace=0.3)
+        legend_below(fig, list(legend), ncol=min(len(legend), 6))
+        return save_figure(fig, path)
+
+
+def step_marks(t, y, m) -> tuple:
+    """The marked points of a step response: 10 % and 90 % crossings, settling, peak.
+
+    ``m`` is a :class:`~atbmw_tool.simulation.step_metrics.StepMetrics` of the segment
+    starting at ``m.step_time``; returns ``(x, y, what, marker)`` tuples in the run's clock.
+    """
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    seg = t >= m.step_time
+    ts, ys = t[seg], y[seg]
+    y0 = float(y[~seg][-1]) if (~seg).any() else float(ys[0])
+    dy = m.steady_state_value - y0
+    out = []
+    for frac, what in ((0.1, "rise_10"), (0.9, "rise_90")):
+        level = y0 + frac * dy
+        hit = np.flatnonzero((ys - level) * np.sign(dy) >= 0)
+        if hit.size and np.isfinite(m.rise_time):
+            k = int(hit[0])
+            tk = ts[k] if k == 0 else float(np.interp(level, sorted([ys[k - 1], ys[k]]),
+                                                      sorted([ts[k - 1], ts[k]])))
+            out.append((tk, level, what, "^"))
+    if np.isfinite(m.settling_time):
+        tset = m.step_time + m.settling_time
+        out.append((tset, float(np.interp(tset, ts, ys)), "settling", "s"))
+    if np.isfinite(m.peak_time):
+        out.append((m.step_time + m.peak_time, m.peak, "peak", "o"))
+    return tuple(out)
+
+
