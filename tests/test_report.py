@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import hashlib
+import html as html_lib
 import json
+import os
+import re
 import subprocess
 import sys
 from html.parser import HTMLParser
@@ -27,6 +30,8 @@ from .conftest import PAPER
 MODELS = PAPER / "models"
 PLANT_II = MODELS / "B_catII.yaml"
 runner = CliRunner()
+#: The start of an absolute POSIX path (a slash not preceded by a path character).
+ABSOLUTE = re.compile(r"(?<![\w.~-])/(tmp|work|root|home|usr|var|opt|mnt)/")
 
 
 def invoke(*args):
@@ -67,6 +72,7 @@ def _build(inputs, out: Path, **kw):
     kw.setdefault("controllers", [inputs["uie"], inputs["lqg"], inputs["pid"]])
     kw.setdefault("plant", PLANT_II)
     kw.setdefault("command", "atbmw report runs -o out")
+    kw.setdefault("jobs", 2)
     return build_report(inputs["runs"], out, **kw)
 
 
@@ -109,7 +115,11 @@ def _md_table(md: str, first_header: str) -> list[list[str]]:
 
 # ----------------------------------------------------------------- figures
 
-EXPECTED_COUNTS = {"tracking": 1, "u": 1, "rtd": 1, "d_e_hat": 1, "u_c": 1, "bode": 3, "small_gain": 2}
+EXPECTED_COUNTS = {"overview": 1, "tracking": 1, "rtd": 1, "uie": 1, "u": 1, "loop": 3,
+                   "small_gain": 1, "step": 1, "wind_tunnel": 0, "sweep": 0}
+#: The runs' names in the report: controller (its file stem: the specs have no name) and plant.
+NAMES = ["B \u00b7 B Cat I", "B \u00b7 B Cat II", "B_lqg \u00b7 B Cat I", "B_lqg \u00b7 B Cat II",
+         "pid \u00b7 B Cat I"]
 
 
 def test_every_expected_figure_is_written(report):
@@ -135,7 +145,7 @@ def test_figures_are_nontrivial_pngs(report):
         assert b"Software" not in data, p
 
 
-def test_html_is_self_contained_and_shows_every_figure(report):
+def test_html_links_every_figure_and_loads_nothing_from_the_network(report):
     text = report.html.read_text()
     parsed = _imgs(text)
     rel = sorted(p.relative_to(report.html.parent).as_posix() for p in report.figures)
@@ -157,42 +167,40 @@ def test_markdown_links_every_figure(report):
 
 def test_nrte_table_equals_independent_metric(report, inputs):
     md = report.markdown.read_text()
-    table = _md_table(md, "controller")
-    head, rows = table[0], table[1:]
-    assert head[-1] == "NRTE \\[%\\]"
-    by_runs = {(r[head.index("Group 1 run")], r[head.index("Group 2 run")]): r for r in rows}
-    for key in ("uie", "lqg"):
+    for key, label in (("uie", "B"), ("lqg", "B_lqg")):
         log_I = read_log(inputs["runs"][0 if key == "uie" else 2])
         log_II = read_log(inputs["runs"][1 if key == "uie" else 3])
         y1, y2, r = log_I.columns["y"], log_II.columns["y"], log_I.columns["r"]
         value = nrte(y1, y2, r)
-        row = by_runs[(f"{key}_catI.parquet", f"{key}_catII.parquet")]
-        assert row[-1] == f"{value:.4f}"
-        pair = next(p for p in report.pairs if p.group1 == f"{key}_catI.parquet")
-        assert pair.nrte_percent == value
+        pair = next(p for p in report.pairs if p.controller == label)
+        assert (pair.group1, pair.group2) == (f"{label} \u00b7 B Cat I", f"{label} \u00b7 B Cat II")
+        assert pair.nrte_percent == value and pair.actuator == "B"
         assert pair.alpha_I == alpha_I(y1, r) and pair.alpha_II == alpha_II(y2, y1)
-    uie = next(p for p in report.pairs if p.group1 == "uie_catI.parquet")
-    lqg = next(p for p in report.pairs if p.group1 == "lqg_catI.parquet")
+        assert f"| {label} | high-lift | B Cat I | B Cat II |" in md.replace("\\_", "_")
+        assert f"| {value:.4g} | mm |" in md
+    uie = next(p for p in report.pairs if p.controller == "B")
+    lqg = next(p for p in report.pairs if p.controller == "B_lqg")
     # The point of the paper: the UIE makes the loop far less sensitive to the mismatch.
     assert uie.nrte_percent < lqg.nrte_percent
 
 
 def test_run_table_equals_tracking_metrics(report, inputs):
-    assert [r.run for r in report.runs] == [p.name for p in inputs["runs"]]
+    assert [r.run for r in report.runs] == NAMES
     for row, path in zip(report.runs, inputs["runs"]):
         log = read_log(path)
         m = tracking_metrics(log.columns["t"], log.columns["y"], log.columns["r"])
         assert (row.rms_error, row.max_error, row.iae) == (m.rms_error, m.max_error, m.iae)
-        assert row.unit == "mm"
-    table = _md_table(report.markdown.read_text(), "run")
-    assert table[1][table[0].index("RMS error")] == f"{report.runs[0].rms_error:.6g}"
+        assert row.unit == "mm" and row.actuator == "B"
+    table = _md_table(report.markdown.read_text(), "controller")
+    assert table[0][:2] == ["controller", "plant"]
+    assert table[1][table[0].index("RMS error")] == f"{report.runs[0].rms_error:.4g}"
 
 
 def test_group_1_is_the_nominal_plant_run(report):
     roles = {r.run: r.role for r in report.runs}
-    assert roles["uie_catI.parquet"].startswith("Group 1")
-    assert roles["uie_catII.parquet"].startswith("Group 2")
-    assert roles["pid_catI.parquet"] == "unpaired"
+    assert roles["B \u00b7 B Cat I"].startswith("Group 1")
+    assert roles["B \u00b7 B Cat II"].startswith("Group 2")
+    assert roles["pid \u00b7 B Cat I"] == "unpaired"
     assert all("nominal model" in p.rule for p in report.pairs)
 
 
@@ -200,9 +208,9 @@ def test_group_1_by_file_name_without_controllers_and_in_any_order(inputs, tmp_p
     runs = list(reversed(inputs["runs"]))
     res = build_report(runs, tmp_path / "out")
     assert {(p.group1, p.group2) for p in res.pairs} == {
-        ("uie_catI.parquet", "uie_catII.parquet"), ("lqg_catI.parquet", "lqg_catII.parquet")}
+        ("B \u00b7 B Cat I", "B \u00b7 B Cat II"), ("B_lqg \u00b7 B Cat I", "B_lqg \u00b7 B Cat II")}
     assert all(p.rule == "plant file named *catI*" for p in res.pairs)
-    assert res.controllers == () and res.figures_by_kind["bode"] == ()
+    assert res.controllers == () and res.figures_by_kind["loop"] == ()
 
 
 def test_margins_table_matches_the_numerics(report, inputs):
@@ -215,13 +223,15 @@ def test_margins_table_matches_the_numerics(report, inputs):
     row = next(r for r in report.controllers if r.controller == "B")
     assert row.phase_margin == m.phase_margin and row.Ms == m.Ms and row.stable
     assert row.small_gain_margin == rob.margin and row.small_gain_holds == rob.small_gain_holds
+    assert row.small_gain_binding == rob.binding and row.small_gain_frequency == rob.worst_frequency
     pid = next(r for r in report.controllers if r.kind == "pid")
     assert pid.small_gain_margin is None
-    table = _md_table(report.markdown.read_text(), "controller")  # the first such table is NRTE
     md = report.markdown.read_text()
     assert f"{m.phase_margin:.2f} deg @ {m.gain_crossover_frequency:.4g} rad/s" in md
     assert f"{m.gain_margin_db:.2f} dB @ {m.phase_crossover_frequency:.4g} rad/s" in md
-    assert table
+    # B Cat II is open-loop unstable: every loop gets its Nyquist count, Z = 0 for a stable loop.
+    assert all(r.open_loop_rhp_poles == 1 and r.closed_loop_rhp_poles == 0 and r.stable
+               for r in report.controllers)
 
 
 def test_provenance_block(report, inputs):
@@ -234,6 +244,75 @@ def test_provenance_block(report, inputs):
     deps = _md_table(md, "package")
     assert ["numpy", meta["provenance"]["dependencies"]["numpy"], "all runs"] in deps
     assert "atbmw report runs -o out" in md
+
+
+def test_file_names_appear_only_in_the_appendix_and_relative(report, inputs):
+    md = report.markdown.read_text()
+    html = report.html.read_text()
+    body, appendix = md.split("## Appendix: provenance")
+    for p in [*inputs["runs"], inputs["uie"], inputs["pid"]]:
+        assert Path(p).name not in body.replace("\\_", "_"), p
+        assert Path(p).name in appendix.replace("\\_", "_"), p
+    out = report.html.parent
+    assert Path(os.path.relpath(inputs["runs"][0], out)).as_posix() in appendix.replace("\\_", "_")
+    for text in (md, html):
+        # No absolute path: every "/..." of a path is preceded by a relative part (..).
+        assert not ABSOLUTE.search(text), ABSOLUTE.search(text)
+
+
+def test_the_page_reads_top_down(report):
+    html = report.html.read_text()
+    order = [html.index(x) for x in ('id="summary"', 'id="contents"', "<img ",
+                                     'id="actuator-b"', 'id="provenance"')]
+    assert order == sorted(order)
+    toc = re.findall(r'<a href="#([^"]+)"', html)
+    ids = set(re.findall(r' id="([^"]+)"', html))
+    assert toc and set(toc) <= ids
+    assert {"actuator-b-tracking", "actuator-b-margins", "actuator-b-robustness",
+            "actuator-b-steps"} <= set(toc)
+
+
+def test_summary_row_per_controller_and_gates(inputs, tmp_path):
+    res = _build(inputs, tmp_path / "out", specs=["nrte<=6", "phase_margin>=30"],
+                 labels=["B.yaml=UIE-LQG (ours)"])
+    by = {r.controller: r for r in res.summary}
+    assert list(by) == ["UIE-LQG (ours)", "B_lqg", "pid"]
+    uie = by["UIE-LQG (ours)"]
+    pair = next(p for p in res.pairs if p.controller == "UIE-LQG (ours)")
+    assert uie.metrics["nrte"] == pair.nrte_percent and uie.verdict == "pass"
+    assert by["B_lqg"].verdict == "FAIL" and "nrte" in by["B_lqg"].failed[0]
+    # The PID was run on Cat I only: no pair, so the NRTE gate cannot judge it.
+    assert by["pid"].metrics["nrte"] is None and "not judged: nrte<=6" in by["pid"].failed
+    assert by["pid"].verdict == "pass"  # its phase margin gate holds
+    md = res.markdown.read_text()
+    assert "Gates (--spec): nrte&lt;=6, phase_margin&gt;=30." in res.html.read_text()
+    assert md.index("## Summary") < md.index("![")
+
+
+def test_bad_gates_and_labels_are_refused_before_writing(inputs, tmp_path):
+    with pytest.raises(DataError, match="--spec expects METRIC OP NUMBER"):
+        _build(inputs, tmp_path / "o1", specs=["nrte=6"])
+    with pytest.raises(DataError, match="--label expects KEY=TEXT"):
+        _build(inputs, tmp_path / "o2", labels=["B.yaml"])
+    with pytest.raises(DataError, match="no controller of the report"):
+        _build(inputs, tmp_path / "o3", labels=["nope.yaml=X"])
+    assert not any((tmp_path / f"o{i}").exists() for i in (1, 2, 3))
+
+
+def test_two_controllers_with_one_name_are_told_apart(inputs, tmp_path):
+    res = _build(inputs, tmp_path / "out", labels=["B.yaml=Ours", "B_lqg.yaml=Ours"])
+    labels = {r.controller for r in res.summary}
+    assert labels == {"Ours [B]", "Ours [B_lqg]", "pid"}
+
+
+def test_self_contained_embeds_every_figure(inputs, tmp_path):
+    res = _build(inputs, tmp_path / "out", self_contained=True)
+    srcs = _imgs(res.html.read_text()).srcs
+    assert len(srcs) == len(res.figures) and all(s.startswith("data:image/png;base64,") for s in srcs)
+    import base64
+
+    first = base64.b64decode(srcs[0].split(",", 1)[1])
+    assert first == res.figures[0].read_bytes()
 
 
 # ----------------------------------------------------------------- determinism
@@ -268,10 +347,12 @@ def test_runs_on_different_time_grids_are_not_paired(inputs, tmp_path):
               metadata={k: v for k, v in log.metadata.items() if k != "units"})
     res = build_report([inputs["runs"][0], short], tmp_path / "out")
     assert res.pairs == () and any("different time grids" in n for n in res.notes)
+    assert "B \u00b7 B Cat I: " not in res.notes  # runs are named, not their files
+    assert "uie_catII_short" not in " ".join(res.notes)
     assert "different time grids" in res.markdown.read_text()
     assert res.figures_by_kind["rtd"] == ()
     # The UIE estimate is still shown for both runs (unpaired).
-    assert len(res.figures_by_kind["d_e_hat"]) == 1
+    assert len(res.figures_by_kind["uie"]) == 1
 
 
 def test_csv_log_without_metadata(tmp_path):
@@ -282,7 +363,7 @@ def test_csv_log_without_metadata(tmp_path):
     res = build_report([p], tmp_path / "out")
     assert res.runs[0].unit == "mm" and res.pairs == ()
     assert res.runs[0].controller == "unknown controller"
-    assert len(res.figures_by_kind["tracking"]) == 1 and res.figures_by_kind["d_e_hat"] == ()
+    assert len(res.figures_by_kind["tracking"]) == 1 and res.figures_by_kind["uie"] == ()
 
 
 # ----------------------------------------------------------------- bad inputs
@@ -368,7 +449,8 @@ def test_nothing_to_report_and_duplicates(inputs, tmp_path):
 
 def test_controllers_without_plant_only_note_it(inputs, tmp_path):
     res = build_report([], tmp_path / "out", controllers=[inputs["uie"]])
-    assert res.controllers == () and "No plant was given" in res.markdown.read_text()
+    assert res.controllers == () and "without --plant, so no loop is analysed" in \
+        res.markdown.read_text()
 
 
 def test_report_modules_do_not_import_matplotlib():
@@ -408,8 +490,15 @@ def test_envelope_keeps_extremes():
 def test_report_index(tmp_path, report):
     root = tmp_path / "paper"
     (root / "sub").mkdir(parents=True)
+    (root / "table_IV.csv").write_text("controller,B [%]\nUIE-LQG,1.09\n")
+    (root / "table_IV.md").write_text("# Table IV: NRTE of Category I designs\n\n| a |\n|---|\n\n"
+                                      "- Gate: UIE-LQG <= 6 %.\n")
+    (root / "table_IV.gates.json").write_text(json.dumps([{"value": 1.09, "reference": 6.0,
+                                                           "mode": "at_most", "tolerance": 0}]))
     (root / "table_II.csv").write_text("actuator,gain,value\nB,K_x[1],18.71\nB,<script>,1\n")
     (root / "table_II.md").write_text("| a |\n|---|\n| 1 |\n")
+    (root / "robustness_table_II.csv").write_text("a\n1\n")
+    (root / "table_I_identified.csv").write_text("a\n1\n")
     (root / "sub" / "b.csv").write_text("x\n1\n")
     (root / "sub" / "fig a.png").write_bytes(report.figures[0].read_bytes())
     (root / ".hidden.csv").write_text("h\n1\n")
@@ -423,8 +512,17 @@ def test_report_index(tmp_path, report):
     assert "18.71" in text and ".hidden" not in text
     assert 'href="sub/fig%20a.png"' in text and 'src="sub/fig%20a.png"' in text
     assert 'href="report_B/report.html"' in text and 'href="table_II.md"' in text
-    hrefs = [line for line in text.splitlines() if line.startswith("<h3><a href=")]
-    assert hrefs == sorted(hrefs, key=lambda s: s.split('"')[1]) and len(hrefs) == 2
+    # The paper's order (I ... VIII), then the project's own tables, then the rest.
+    hrefs = [line.split('"')[1] for line in text.splitlines() if line.startswith("<h3><a href=")]
+    assert hrefs == ["table_I_identified.csv", "table_II.csv", "table_IV.csv",
+                     "robustness_table_II.csv", "sub/b.csv"]
+    assert "Table IV: NRTE of Category I designs</a>" in text
+    assert "Gate: UIE-LQG &lt;= 6 %. (1 of 1 gates hold)" in text
+    # Figures are captioned by what they show (the report's captions), not by their paths.
+    caption = json.loads((report.html.parent / "figures" / "captions.json").read_text())
+    name = report.figures[0].name
+    assert f"<figcaption>{html_lib.escape(caption[name], quote=True)}</figcaption>" in text
+    assert f"<figcaption>report_B/figures/{name}</figcaption>" not in text
     assert "http://" not in text and "https://" not in text
     first = out.read_bytes()
     assert report_index(root).read_bytes() == first  # its own index.html is not listed
@@ -477,31 +575,41 @@ def test_small_gain_on_the_nominal_plant_draws_without_mismatch(inputs, tmp_path
 # ----------------------------------------------------------------- step metrics (issue 12)
 
 def test_step_metrics_section_for_runs_with_steps(inputs, tmp_path):
-    """A step run gets stepinfo's numbers in the report; the high-lift runs (no step) none."""
-    from atbmw_tool.io.logs import read_log
+    """A step run gets stepinfo's numbers in the report (its actuator's section)."""
     from atbmw_tool.simulation.step_metrics import stepinfo
 
     step_run = tmp_path / "uie_step.parquet"
     invoke("simulate", inputs["uie"], "--plant", PLANT_II, "-r", "step:5:0.5", "--duration", 3,
-           "-o", step_run)
+           "--actuator", "B", "-o", step_run)
     res = build_report(inputs["runs"] + [step_run], tmp_path / "out", controllers=[inputs["uie"]],
                        plant=PLANT_II)
     log = read_log(step_run)
     expected = stepinfo(log.column("t"), log.column("y"), log.column("r"))
-    assert [label for label, _ in res.steps] == ["uie_step.parquet"] * len(expected) == \
-        ["uie_step.parquet"]
+    assert [label for label, _ in res.steps] == ["B \u00b7 B Cat II"] * len(expected)
     got = res.steps[0][1]
     assert got.rise_time == pytest.approx(expected[0].rise_time, rel=1e-12)
     assert got.step_time == pytest.approx(0.5, abs=1e-3) and got.r_after == 5.0
     assert 0 < got.rise_time < 1 and abs(got.steady_state_error) < 0.05
     md = res.markdown.read_text()
-    assert "## Step response" in md
-    rows = _md_table(md[md.index("## Step response"):], "run")
-    assert rows[0][3].replace("\\", "") == "rise time [s]"
-    assert [r[0] for r in rows[1:]] == ["uie_step.parquet"]
-    assert rows[1][3] == f"{got.rise_time:.4g}" and rows[1][5] == f"{got.overshoot:.4g}"
+    assert "### Actuator B: step response" in md
+    rows = _md_table(md[md.index("### Actuator B: step response"):], "controller")
+    assert rows[0][4].replace("\\", "") == "rise time [s]" and rows[1][2] == "run"
+    assert rows[1][4] == f"{got.rise_time:.4g}" and rows[1][6] == f"{got.overshoot:.4g}"
 
 
-def test_no_step_section_without_steps(report):
-    assert report.steps == ()
-    assert "Step response" not in report.markdown.read_text()
+def test_without_steps_the_sampled_loop_is_stepped(report, inputs):
+    """The high-lift runs have no step: the report steps each analysed loop as simulate runs it."""
+    from atbmw_tool.design.step_response import sampled_step, step_horizon
+    from atbmw_tool.simulation.engine import simulate
+    from atbmw_tool.simulation.step_metrics import stepinfo
+
+    assert [label for label, _ in report.steps] == ["B \u00b7 B Cat II", "B_lqg \u00b7 B Cat II",
+                                                    "pid \u00b7 B Cat II"]
+    ctrl, plant = atbmw_tool.load(inputs["uie"]), atbmw_tool.load(PLANT_II)
+    m = atbmw_tool.margins(ctrl, plant)
+    step = sampled_step(ctrl, plant, t_end=step_horizon(m.bandwidth, m.gain_crossover_frequency))
+    run = simulate(ctrl, plant, step.t, step.r)  # the engine, independently
+    np.testing.assert_allclose(step.y, run.y, rtol=0, atol=1e-12)
+    expected = stepinfo(run.t, run.y, run.r)[0]
+    assert report.steps[0][1].settling_time == pytest.approx(expected.settling_time, rel=1e-9)
+    assert "sampled loop" in report.markdown.read_text()

@@ -32,6 +32,8 @@ __all__ = ["NyquistResult", "nyquist", "loop_state_space", "INDENT_RADIUS"]
 INDENT_RADIUS = 1e-4
 #: Refine the contour until the angle of 1 + L turns by less than this between samples.
 MAX_ANGLE_STEP = np.pi / 8
+#: ... and L moves by less than this, relative to 1 + |L|.
+MAX_STEP = 0.1
 _INDENT_POINTS = 50
 
 
@@ -136,7 +138,9 @@ def _refine(A, B, C, D, s: np.ndarray, L: np.ndarray, mark: np.ndarray, passes: 
     """Insert midpoints (on the imaginary axis) where the angle of 1 + L jumps."""
     for _ in range(passes):
         step = np.abs(np.diff(np.unwrap(np.angle(1.0 + L))))
-        bad = np.flatnonzero((step > MAX_ANGLE_STEP) & ~mark[:-1] & ~mark[1:])
+        # ... and, so the plotted curve is smooth, where L itself jumps (relative to |L| or 1).
+        jump = np.abs(np.diff(L)) > MAX_STEP * (1.0 + np.minimum(np.abs(L[:-1]), np.abs(L[1:])))
+        bad = np.flatnonzero(((step > MAX_ANGLE_STEP) | jump) & ~mark[:-1] & ~mark[1:])
         if not bad.size:
             break
         mid = np.where(s[bad].imag > 0, 1j * np.sqrt(np.abs(s[bad].imag * s[bad + 1].imag)),

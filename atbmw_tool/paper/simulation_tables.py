@@ -155,7 +155,7 @@ def pneumatic_case(config_dir: Path, runs_out: Path | None = None):  # noqa: C90
                       runs_out.parent / "controllers" / f"pneumatic_{_slug(label)}.yaml",
                       config_dir / "pneumatic_cylinder.yaml", reference="high-lift-pneumatic",
                       actuator="pneumatic", label=f"pneumatic {label}", disturbance=PAPER_FD,
-                      controller_name=f"{label} (pneumatic)")
+                      controller_name=f"{label}, pneumatic case")
         e = res.y - res.r
         pressures = res.plant_states[:, 2:4]
         table.rows.append([label, float(np.sqrt(np.mean(e * e))), float(np.abs(e).max()),

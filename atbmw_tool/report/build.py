@@ -36,7 +36,7 @@ from __future__ import annotations
 import base64
 import json
 import os
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from ..errors import DataError
@@ -49,7 +49,7 @@ from .html import page, render_blocks
 from .loop_sections import margins_section, robustness_section, step_section
 from .naming import parse_labels, resolve_controllers
 from .provenance import provenance_section
-from .render import draw_figures
+from .render import FigurePool
 from .results import ControllerMetrics, PairMetrics, ReportResult, RunMetrics, SummaryRow
 from .runs import REQUIRED_COLUMNS, file_sha256, load_controller, load_run, pair_runs, ref_groups
 from .sections import (ReportContext, actuator_title, anchor, effort_section, pair_rows,
@@ -211,6 +211,38 @@ def build_report(runs: list[Path], out_dir: Path, *, controllers: list[Path] = (
     others = bool(wind_tunnel or sweep or identified)
     run_paths, ctrl_paths = _distinct_inputs(runs, controllers, out_dir, others)
     out = check_output_dir(out_dir, "report")  # before any work
+    # The drawing processes start first: they get ready while the inputs are read.
+    with FigurePool(jobs, expected=len(run_paths) + 2 * len(ctrl_paths) + 2) as pool:
+        inp = _read_inputs(run_paths, ctrl_paths, plant=plant, labels=labels, specs=specs,
+                           wind_tunnel=wind_tunnel, sweep=sweep, identified=identified)
+        _make_out_dirs(out)
+        return _build(out, inp, title=title, command=command, pool=pool,
+                      self_contained=self_contained)
+
+
+@dataclass(eq=False)
+class _Inputs:
+    """Everything a report reads, validated before any file is written."""
+
+    paths: list
+    runs: list
+    refs: dict
+    run_ref: dict
+    pairs: list
+    loops: list
+    plants: list
+    notes: list
+    gates: list
+    wind: Path | None
+    wind_runs: list
+    wind_by_test: dict
+    sweep: Path | None
+    sweep_data: tuple | None
+    models: list
+
+
+def _read_inputs(run_paths, ctrl_paths, *, plant, labels, specs, wind_tunnel, sweep,
+                 identified) -> _Inputs:
     gates = _specs(specs)
     label_map = labels if isinstance(labels, dict) else parse_labels(labels)
     loaded = [load_run(p) for p in run_paths]
@@ -222,46 +254,65 @@ def build_report(runs: list[Path], out_dir: Path, *, controllers: list[Path] = (
     models = load_identified(identified)
     notes: list = []
     refs, run_ref = resolve_controllers(loaded + wind_runs, ctrls, label_map)
-    pairs = pair_runs(loaded, {c.sha256: c for c in ctrls}, notes)
+    pairs = pair_runs(loaded, {c.sha256: c for c in ctrls}, notes,
+                      name=lambda r: f"{run_ref[id(r)].label} \u00b7 {_plant_name(r)}")
+    if ctrls and not plants:
+        notes.append("Controllers were given without --plant, so no loop is analysed "
+                     "(margins, Nyquist, small gain, step response).")
     # Margins first: a controller they fail on stops the build before any file is written.
     loops = [replace(a, actuator=_loop_actuator(a))
              for a in analyse_loops(refs.values(), plants, notes)]
-    _make_out_dirs(out)
+    return _Inputs(paths=run_paths + ctrl_paths + [p.path for p in plants], runs=loaded,
+                   refs=refs, run_ref=run_ref, pairs=pairs, loops=loops, plants=plants,
+                   notes=notes, gates=gates, wind=wind, wind_runs=wind_runs,
+                   wind_by_test=wind_by_test, sweep=Path(sweep) if sweep is not None else None,
+                   sweep_data=sweep_data, models=models)
 
-    vl = visual_language([(r.kind, r.label) for r in refs.values()],
-                         [_plant_name(r) for r in loaded + wind_runs]
-                         + [p.label for p in plants],
-                         [r.actuator for r in loaded if r.actuator])
-    ctx = ReportContext(fig_dir=out / "figures", vl=vl, run_ref=run_ref, notes=notes)
-    acts = _actuators(loaded, loops)
-    rows = {"runs": [], "pairs": [], "effort": [], "loops": [], "steps": []}
+
+def _sections(ctx, inp: _Inputs, acts, rows, out, command) -> list:
+    """The body: actuators, identification, wind tunnel, sweep, notes, provenance."""
     for act in acts:
-        _actuator_section(ctx, act, loaded, pairs, loops, rows)
-    if models:
-        identification_section(ctx, models)
-    if wind is not None:
-        wind_tunnel_section(ctx, wind, {t: run_ref[id(rs[0])] for t, rs in wind_by_test.items()})
-    if sweep_data is not None:
-        sweep_section(ctx, Path(sweep), *sweep_data)
+        _actuator_section(ctx, act, inp.runs, inp.pairs, inp.loops, rows)
+    if inp.models:
+        identification_section(ctx, inp.models)
+    if inp.wind is not None:
+        wind_tunnel_section(ctx, inp.wind, {t: inp.run_ref[id(rs[0])]
+                                            for t, rs in inp.wind_by_test.items()})
+    if inp.sweep_data is not None:
+        sweep_section(ctx, inp.sweep, *inp.sweep_data)
     if ctx.notes:
         ctx.blocks += [Heading("Notes", 2, "notes"), Bullets(tuple(ctx.notes))]
-    extra = [("wind tunnel", p.path, p.sha256) for p in wind_runs]
-    extra += [("identified model", p, file_sha256(p)) for p, _ in models]
-    ctx.blocks += provenance_section(out, runs=loaded, refs=list(refs.values()), run_ref=run_ref,
-                                     plants=plants, extra=extra, command=command)
+    extra = [("wind tunnel", p.path, p.sha256) for p in inp.wind_runs]
+    extra += [("identified model", p, file_sha256(p)) for p, _ in inp.models]
+    ctx.blocks += provenance_section(out, runs=inp.runs, refs=list(inp.refs.values()),
+                                     run_ref=inp.run_ref, plants=inp.plants, extra=extra,
+                                     command=command)
     body, ctx.blocks = ctx.blocks, []
+    return body
 
-    order = [(act, ref) for act in acts for ref in _refs_in(ctx, refs, act, loaded, loops)]
+
+def _build(out: Path, inp: _Inputs, *, title, command, pool, self_contained) -> ReportResult:
+    """The sections in reading order, with the figures drawn by ``pool`` meanwhile."""
+    vl = visual_language([(r.kind, r.label) for r in inp.refs.values()],
+                         [_plant_name(r) for r in inp.runs + inp.wind_runs]
+                         + [p.label for p in inp.plants],
+                         [r.actuator for r in inp.runs if r.actuator])
+    ctx = ReportContext(fig_dir=out / "figures", vl=vl, run_ref=inp.run_ref, notes=inp.notes,
+                        pool=pool)
+    acts = _actuators(inp.runs, inp.loops)
+    rows = {"runs": [], "pairs": [], "effort": [], "loops": [], "steps": []}
+    body = _sections(ctx, inp, acts, rows, out, command)
+    order = [(act, ref) for act in acts for ref in _refs_in(ctx, inp.refs, act, inp.runs, inp.loops)]
     summary = summary_rows(order, runs_rows=rows["runs"], pair_rows=rows["pairs"],
-                           effort_rows=rows["effort"], loop_rows=rows["loops"], specs=gates)
-    overview_figure(ctx, summary, gates)
-    extras = _extras_text(wind, sweep_data, models)
-    front = title_block(title, runs=loaded, refs=list(refs.values()), plants=plants, actuators=acts,
-                        references={r.reference for r in loaded}, extras=extras,
-                        date=inputs_date(run_paths + ctrl_paths + [p.path for p in plants]))
-    front += summary_section(summary, gates)
+                           effort_rows=rows["effort"], loop_rows=rows["loops"], specs=inp.gates)
+    overview_figure(ctx, summary, inp.gates)
+    front = title_block(title, runs=inp.runs, refs=list(inp.refs.values()), plants=inp.plants,
+                        actuators=acts, references={r.reference for r in inp.runs},
+                        extras=_extras_text(inp.wind, inp.sweep_data, inp.models),
+                        date=inputs_date(inp.paths))
+    front += summary_section(summary, inp.gates)
     blocks = front + contents(_headings(ctx.blocks + body)) + ctx.blocks + body
-    draw_figures(ctx.jobs, jobs)
+    pool.finish()
     return _write(out, title, blocks, ctx, rows, summary, self_contained)
 
 

@@ -247,7 +247,7 @@ def sweep_section(ctx, directory: Path, summary: dict, rows: dict) -> None:
                "Histograms of the sweep's metrics over its plants (counts of plants per bin).",
                rows=grid, column_labels=["plants"] * cols, share_y=[False] * cols,
                x_label="value (see the panel title)", title="Sweep: distribution of each metric", legend=(),
-               width=4.2, height=2.4, sharex=False)
+               width=3.3, height=1.9, sharex=False)
     if summary.get("failures"):
         ctx.blocks.append(Bullets((f"{summary['failures']} plant(s) fail; see the sweep's own "
                                    "report (atbmw report --sweep DIR) for where they fall.",)))

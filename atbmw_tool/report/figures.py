@@ -31,6 +31,7 @@ from ..io.atomic import atomic_path
 
 __all__ = ["save_figure", "report_style", "Curve", "Panel", "envelope", "PNG_DPI", "curve_label",
            "plant_label", "kind_label", "legend_outside", "legend_below", "bode_margins", "reduced",
+           "lean_log_axis",
            "PANEL_POINTS", "BODE_DECADES", "BODE_MAX_DB"]
 
 #: Resolution of every saved PNG.
@@ -204,6 +205,29 @@ def report_style():
         yield plt
 
 
+def lean_log_axis(axis) -> None:
+    """A log axis without minor ticks and with plain labels (``0.01``, ``1``, ``1e+04``).
+
+    matplotlib's default labels a log axis in mathtext (``10^{-2}``) and adds eight minor
+    ticks per decade; both are most of a Bode plot's drawing time.
+    """
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullLocator
+
+    axis.set_major_locator(LogLocator(base=10.0, numticks=8))
+    axis.set_minor_locator(NullLocator())
+    axis.set_major_formatter(FuncFormatter(_log_label))
+
+
+def _log_label(v: float, _pos=None) -> str:
+    """``0.01``, ``1``, ``1000``; ``1e-05`` and ``1e+06`` written ``1e-5`` and ``1e6``."""
+    if v <= 0 or not np.isfinite(v):
+        return ""
+    if 1e-3 <= v < 1e4:
+        return f"{v:g}"
+    m, e = f"{v:.0e}".split("e")
+    return f"{m}e{int(e)}"
+
+
 def legend_outside(ax, ncol: int = 1, **kwargs):
     """A legend to the right of ``ax``, outside its data area (None when nothing is labelled).
 
@@ -239,21 +263,27 @@ def legend_below(fig, entries, ncol: int | None = None):
     handles = [Line2D([], [], **props) for _, props in entries]
     labels = [label for label, _ in entries]
     bottom = min(ax.get_position().y0 for ax in fig.axes if ax.get_visible())
+    # Below the bottom axes' tick labels and x label: about 0.6 inch under its frame.
+    below = bottom - 0.6 / fig.get_figheight()
     return fig.legend(handles, labels, loc="upper center", ncol=ncol or min(len(entries), 4),
-                      bbox_to_anchor=(0.5, bottom - 0.07), bbox_transform=fig.transFigure,
+                      bbox_to_anchor=(0.5, below), bbox_transform=fig.transFigure,
                       fontsize=8, frameon=False)
 
 
-def save_figure(fig, path: str | Path) -> Path:
+def save_figure(fig, path: str | Path, tight: bool = True) -> Path:
     """Write ``fig`` as PNG atomically and close it.
 
     The PNG carries no ``Software`` chunk and a white background, so it is reproducible.
+    ``tight=False`` keeps the figure's own size: for figures laid out by
+    :func:`~atbmw_tool.report.layout.arrange` (``bbox_inches="tight"`` draws them twice).
     """
     plt = _plt()
     try:
         with atomic_path(path) as tmp:
-            fig.savefig(tmp, format="png", dpi=PNG_DPI, bbox_inches="tight", facecolor="white",
-                        metadata={"Software": None})
+            # zlib level 3: a third of the default level 6's encoding time, files ~10 % larger.
+            fig.savefig(tmp, format="png", dpi=PNG_DPI, bbox_inches="tight" if tight else None,
+                        facecolor="white", metadata={"Software": None},
+                        pil_kwargs={"compress_level": 3})
     finally:
         plt.close(fig)
     return Path(path)

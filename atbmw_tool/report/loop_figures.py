@@ -20,7 +20,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .figures import BODE_DECADES, BODE_MAX_DB, legend_outside, report_style, save_figure
+from .figures import BODE_DECADES, BODE_MAX_DB, lean_log_axis, legend_outside, report_style, save_figure
+from .layout import TITLE_LINE, arrange, text_width
 from .visual import (GUIDE_COLOUR, NEUTRAL_COLOUR, REFERENCE_COLOUR, data_line, ref_hline, ref_line,
                      ref_point, ref_vline)
 
@@ -153,9 +154,9 @@ def _nyquist(ax, ny, colour: str, key: str) -> None:
     where = ", ".join(sorted({f"s = {p.imag:+.3g}j" if p.imag else "s = 0" for p in poles})) or "none"
     ax.set_title(f"Nyquist: N = {ny.encirclements}, P = {ny.open_loop_rhp_poles}, "
                  f"Z = N + P = {ny.closed_loop_rhp_poles} ({stable})\n"
-                 f"N counts clockwise encirclements of -1; indented right of {poles.size} "
-                 f"imaginary-axis pole(s) ({where}), indent_radius {ny.indent_radius:g}",
-                 fontsize=8)
+                 "N: clockwise encirclements of -1; P, Z: open- and closed-loop RHP poles\n"
+                 f"indented right of {poles.size} imaginary-axis pole(s) ({where}), "
+                 f"indent_radius {ny.indent_radius:g}", fontsize=8)
 
 
 def loop_figure(path, *, margins, nyquist=None, title: str, colour: str, key: str):
@@ -178,16 +179,13 @@ def loop_figure(path, *, margins, nyquist=None, title: str, colour: str, key: st
     Path
     """
     with report_style() as plt:
-        if nyquist is None:
-            fig, (ax1, ax2) = plt.subplots(2, 1, sharex=True, figsize=(8.0, 5.4))
-        else:
-            fig = plt.figure(figsize=(13.0, 5.4))
-            gs = fig.add_gridspec(2, 2, width_ratios=[1.35, 1.0], wspace=0.75)
-            ax1 = fig.add_subplot(gs[0, 0])
-            ax2 = fig.add_subplot(gs[1, 0], sharex=ax1)
-            _nyquist(fig.add_subplot(gs[:, 1]), nyquist, colour, key)
+        fig = plt.figure()
+        ax1 = fig.add_subplot()
+        ax2 = fig.add_subplot(sharex=ax1)
+        ax1.tick_params(labelbottom=False)
         _bode(ax1, ax2, margins, colour, key)
         ax1.set_xscale("log")
+        lean_log_axis(ax1.xaxis)
         w_lo, w_hi = bode_window(margins)
         ax1.set_xlim(w_lo, w_hi)
         w = np.asarray(margins.frequencies)
@@ -201,10 +199,22 @@ def loop_figure(path, *, margins, nyquist=None, title: str, colour: str, key: st
         ax2.set_ylabel("phase [deg]")
         ax2.set_xlabel("frequency [rad/s]")
         ax1.set_title(f"{title}\n{margin_title(margins)}", fontsize=9)
+        legs = []
         for ax in (ax1, ax2):
             ax.grid(True, which="major", alpha=0.3)
-            legend_outside(ax)
-        return save_figure(fig, path)
+            legs.append(legend_outside(ax))
+        room = max((text_width(fig, leg) for leg in legs if leg is not None), default=0.0) + 0.3
+        cells = [(ax1, (0, 1), (0, 1)), (ax2, (1, 2), (0, 1))]
+        widths, wgaps = [5.2], []
+        if nyquist is not None:
+            ax3 = fig.add_subplot()
+            _nyquist(ax3, nyquist, colour, key)
+            cells.append((ax3, (0, 2), (1, 2)))
+            widths.append(4.4)
+            wgaps.append(room + 0.85)
+        arrange(fig, cells, widths=widths, heights=[2.1, 2.1], hgaps=[0.2], wgaps=wgaps,
+                top=0.3 + 3 * TITLE_LINE, right=0.25 if nyquist is not None else room + 0.1)
+        return save_figure(fig, path, tight=False)
 
 
 # ----------------------------------------------------------------- small gain (A.16)
@@ -217,6 +227,7 @@ def _gap_axis(ax, gaps) -> None:
     v = v[np.isfinite(v)]
     if v.size and v.min() > 0:
         ax.set_yscale("log")
+        lean_log_axis(ax.yaxis)
         return
     ref_hline(ax, 0.0, what="zero gap", colour=REFERENCE_COLOUR, ls="-")
     nonzero = np.abs(v[v != 0])
@@ -268,8 +279,7 @@ def small_gain_figure(path, *, entries, title: str):
     Path
     """
     with report_style() as plt:
-        fig, (ax1, ax2) = plt.subplots(2, 1, sharex=True, figsize=(9.5, 6.2),
-                                       gridspec_kw={"height_ratios": [1.3, 1.0]})
+        fig, (ax1, ax2) = plt.subplots(2, 1, sharex=True)
         drawn_m = []
         for e in entries:
             rob = e["robustness"]
@@ -289,6 +299,8 @@ def small_gain_figure(path, *, entries, title: str):
             _worst_marks(ax1, ax2, e, w0)
         ax1.set_xscale("log")
         ax1.set_yscale("log")
+        lean_log_axis(ax1.xaxis)
+        lean_log_axis(ax1.yaxis)
         _gap_axis(ax2, [np.asarray(e["robustness"].bound) - np.asarray(e["robustness"].m_magnitude)
                         for e in entries] + [[e["robustness"].margin for e in entries]])
         ax1.set_ylabel("magnitude [-]")
@@ -296,7 +308,11 @@ def small_gain_figure(path, *, entries, title: str):
         ax2.set_xlabel("frequency w [rad/s] (the left edge stands for w -> 0)")
         unstable = [e for e in entries if not e["robustness"].m_stable]
         ax1.set_title(title + ("\nM(s) unstable: (A.16) is indicative only" if unstable else ""))
+        legs = []
         for ax in (ax1, ax2):
             ax.grid(True, which="major", alpha=0.3)
-            legend_outside(ax)
-        return save_figure(fig, path)
+            legs.append(legend_outside(ax))
+        room = max((text_width(fig, leg) for leg in legs if leg is not None), default=0.0) + 0.3
+        arrange(fig, [(ax1, (0, 1), (0, 1)), (ax2, (1, 2), (0, 1))], widths=[6.3],
+                heights=[2.6, 2.0], hgaps=[0.2], top=0.3 + 2 * TITLE_LINE, right=room + 0.1)
+        return save_figure(fig, path, tight=False)

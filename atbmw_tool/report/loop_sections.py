@@ -169,7 +169,7 @@ def _step_figure(ctx, actuator, items) -> None:
     for ref, plant, t, y, r, m, _ in items[:16]:
         final, band = m.steady_state_value, 0.02 * abs(m.steady_state_value - m.r_before)
         seg = (t >= m.step_time - 0.05 * (t[-1] - t[0]))
-        title = (f"{ref.label} on {plant}: rise {fmt(m.rise_time, '.3g')} s, settling "
+        title = (f"{ref.label} on {plant}\nrise {fmt(m.rise_time, '.3g')} s, settling "
                  f"{fmt(m.settling_time, '.3g')} s, overshoot {fmt(m.overshoot, '.3g')} %")
         p = Panel(title, (reduced(Curve("r", t[seg], r[seg], {"color": REFERENCE_COLOUR, "lw": 0.9},
                                         "reference", "ref")),

@@ -9,8 +9,8 @@ given with ``--controller``). Its label is, by the first rule that applies:
    recorded, when that file exists and still has the recorded sha256;
 3. the stem of the recorded (or given) file.
 
-Two different controllers of one kind and label driving the same actuator get their file
-stems appended, so no two curves of a figure share a label. Plants are named by
+Two different controllers with one label driving the same actuator get their file stems
+appended, so no two rows or curves share a label. Plants are named by
 :func:`~atbmw_tool.report.figures.plant_label` (``B_catII.yaml`` -> ``B Cat II``) and a run
 as ``"<controller> · <plant>"``.
 """
@@ -146,11 +146,11 @@ def resolve_controllers(runs, ctrls, labels: dict | None = None) -> tuple[dict, 
 
 
 def _disambiguate(refs: dict) -> None:
-    """Two controllers of one kind and label on one actuator: append their file stems."""
+    """Two controllers of one label on one actuator: append their file stems."""
     seen: dict = {}
     for ref in refs.values():
         for act in ref.actuators or [None]:
-            seen.setdefault((ref.kind, ref.label, act), []).append(ref)
+            seen.setdefault((ref.label, act), []).append(ref)
     for group in seen.values():
         if len({r.ident for r in group}) > 1:
             for r in group:

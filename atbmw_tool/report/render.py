@@ -1,13 +1,17 @@
 """Drawing a report's figures, in parallel processes when there are several cores.
 
-A report collects :class:`FigureJob` objects (a drawing function of this package, its output
-path and plain-data arguments) while it computes its tables, then draws them all. Each
-drawing function is a pure function of its arguments, so the files are the same byte for
-byte whether they are drawn here or in worker processes, in any order.
+A report queues :class:`FigureJob` objects (a drawing function of this package, its output
+path and plain-data arguments) on a :class:`FigurePool` as it computes its tables; worker
+processes draw them meanwhile. Each drawing function is a pure function of its arguments,
+so the files are the same byte for byte whether they are drawn here or in worker
+processes, in any order.
 
-Workers come from a ``forkserver`` that imports matplotlib once (a fresh process, so the
-report's own threads, e.g. pyarrow's, are not forked); where that start method does not
-exist, or with one job or one core, the figures are drawn in this process.
+The workers are forked (with matplotlib and the drawing modules already imported, so they
+start at once) when the pool is made, before the report reads any log, so no reader thread
+is forked; forking also leaves the main module alone (``spawn`` and ``forkserver`` import it
+again in each worker, which breaks a script without an ``if __name__ == "__main__"``
+guard). Where ``fork`` does not exist, or with one job or one core, the figures are drawn
+in this process.
 """
 
 from __future__ import annotations
@@ -17,7 +21,7 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["FigureJob", "draw_figures", "default_jobs", "MAX_JOBS"]
+__all__ = ["FigureJob", "FigurePool", "draw_figures", "default_jobs", "MAX_JOBS"]
 
 #: At most this many drawing processes by default.
 MAX_JOBS = 4
@@ -58,6 +62,67 @@ def default_jobs() -> int:
     return max(1, min(MAX_JOBS, n))
 
 
+def _warm() -> None:
+    """Nothing: makes a worker start (and import matplotlib) while the report is computed."""
+
+
+class FigurePool:
+    """Draws figures as they are queued, in ``processes`` worker processes (or here, at the end).
+
+    Use as a context manager; :meth:`submit` a job as soon as its data is ready, then
+    :meth:`finish` waits for every figure (and raises the first drawing error).
+    """
+
+    def __init__(self, processes: int | None = None, expected: int = 2):
+        n = default_jobs() if processes is None else max(1, int(processes))
+        self.processes = max(1, min(n, expected))
+        self.jobs: list[FigureJob] = []
+        self._futures: list = []
+        self._pool = None
+        if self.processes > 1:
+            import multiprocessing as mp
+            from concurrent.futures import ProcessPoolExecutor
+
+            try:
+                ctx = mp.get_context("fork")
+            except ValueError:  # no fork (Windows, macOS without it): draw here
+                return
+            for name in _PRELOAD:  # imported once, here: the forked workers inherit them
+                importlib.import_module(name)
+            from .figures import _plt
+
+            _plt()
+            self._pool = ProcessPoolExecutor(max_workers=self.processes, mp_context=ctx)
+            for _ in range(self.processes):  # fork now, before any reader thread exists
+                self._pool.submit(_warm)
+
+    def submit(self, job: FigureJob) -> None:
+        self.jobs.append(job)
+        if self._pool is not None:
+            self._futures.append(self._pool.submit(_run, job))
+
+    def finish(self) -> list[Path]:
+        """Every figure drawn; their paths in the order submitted."""
+        if self._pool is None:
+            return [_run(j) for j in self.jobs]
+        try:
+            return [f.result() for f in self._futures]
+        finally:
+            self.close()
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False
+
+
 def draw_figures(jobs: list[FigureJob], processes: int | None = None) -> list[Path]:
     """Draw every job; return the paths in the order of ``jobs``.
 
@@ -71,30 +136,7 @@ def draw_figures(jobs: list[FigureJob], processes: int | None = None) -> list[Pa
     -------
     list of Path
     """
-    n = default_jobs() if processes is None else max(1, int(processes))
-    n = min(n, len(jobs))
-    if n <= 1:
-        return [_run(j) for j in jobs]
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor
-
-    try:
-        ctx = mp.get_context("forkserver")
-    except ValueError:  # no forkserver (Windows): draw here
-        return [_run(j) for j in jobs]
-    ctx.set_forkserver_preload(_PRELOAD)
-    # The largest figures first, so the last one to finish is a small one.
-    order = sorted(range(len(jobs)), key=lambda i: -_weight(jobs[i]))
-    out: list = [None] * len(jobs)
-    with ProcessPoolExecutor(max_workers=n, mp_context=ctx) as pool:
-        futures = {i: pool.submit(_run, jobs[i]) for i in order}
-        for i, f in futures.items():
-            out[i] = f.result()
-    return out
-
-
-def _weight(job: FigureJob) -> int:
-    rows = job.kwargs.get("rows")
-    if rows:
-        return sum(p is not None for r in rows for p in r)
-    return 3 if job.kwargs.get("nyquist") is not None else 2
+    with FigurePool(processes, expected=len(jobs)) as pool:
+        for j in jobs:
+            pool.submit(j)
+        return pool.finish()

@@ -183,11 +183,13 @@ def _group1(runs: list[Run], controller: ControllerInput | None) -> tuple[Run, s
 
 
 def pair_runs(runs: list[Run], controllers: dict[str, ControllerInput],
-               notes: list[str]) -> list[Pair]:
+               notes: list[str], name=None) -> list[Pair]:
+    """Pair each Group 1 run with its Group 2 runs; ``name(run)`` names runs in ``notes``."""
+    name = name or (lambda run: run.label)
     sets: dict[tuple, list[Run]] = {}
     for run in runs:
         if run.controller_sha is None or run.plant_sha is None:
-            notes.append(f"{run.label}: no controller/plant sha256 recorded, so it is not paired.")
+            notes.append(f"{name(run)}: no controller/plant sha256 recorded, so it is not paired.")
             continue
         sets.setdefault((run.controller_sha, run.reference, run.actuator), []).append(run)
     pairs = []
@@ -198,19 +200,19 @@ def pair_runs(runs: list[Run], controllers: dict[str, ControllerInput],
         for other in members:
             if other is g1:
                 continue
+            a, b = name(other), name(g1)
             if other.plant_sha == g1.plant_sha:
-                notes.append(f"{other.label}: same controller, plant and reference as {g1.label}; "
-                             "not paired.")
+                notes.append(f"{a}: same controller, plant and reference as {b}; not paired.")
                 continue
             if other.t.size != g1.t.size or not np.allclose(other.t, g1.t, rtol=0, atol=1e-9):
-                notes.append(f"{other.label} and {g1.label}: different time grids, not paired "
+                notes.append(f"{a} and {b}: different time grids, not paired "
                              "(simulate both with the same reference, duration and dt).")
                 continue
             if not np.allclose(other.r, g1.r, rtol=0, atol=1e-12):
-                notes.append(f"{other.label} and {g1.label}: different reference signals, not paired.")
+                notes.append(f"{a} and {b}: different reference signals, not paired.")
                 continue
             if other.units.get("y") != g1.units.get("y"):
-                notes.append(f"{other.label} and {g1.label}: output units differ, not paired.")
+                notes.append(f"{a} and {b}: output units differ, not paired.")
                 continue
             g1.role = "Group 1 (without un-modelled dynamics)"
             other.role = "Group 2 (with un-modelled dynamics)"

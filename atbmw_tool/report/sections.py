@@ -75,6 +75,7 @@ class ReportContext:
     jobs: list = field(default_factory=list)
     names: _Names = field(default_factory=_Names)
     figures: dict = field(default_factory=lambda: {k: [] for k in FIGURE_KINDS})
+    pool: object = None  # FigurePool: figures are drawn as they are queued
 
     def ref(self, run):
         return self.run_ref[id(run)]
@@ -95,7 +96,10 @@ class ReportContext:
     def figure(self, kind: str, name: str, function: str, caption: str, **kwargs) -> None:
         """Queue ``function(fig_dir/name, **kwargs)`` and add the figure to the page."""
         path = self.fig_dir / name
-        self.jobs.append(FigureJob(function, path, kwargs))
+        job = FigureJob(function, path, kwargs)
+        self.jobs.append(job)
+        if self.pool is not None:
+            self.pool.submit(job)
         self.figures[kind].append(path)
         self.blocks.append(Figure(f"figures/{name}", caption, alt=caption))
 
@@ -228,6 +232,8 @@ def unmodelled_section(ctx: ReportContext, actuator, groups, pairs, rows) -> Non
 
 
 def _rtd_figure(ctx, actuator, g, gp, nrte_by_run) -> None:
+    order = [k for k, _ in ctx.vl.colours]
+    gp = sorted(gp, key=lambda p: order.index(ctx.ref(p.g1).key) if ctx.ref(p.g1).key in order else 99)
     curves = [reduced(Curve(f"{ctx.ref(p.g1).label} (NRTE {fmt(nrte_by_run.get(ctx.run_name(p.g1)), '.3g')} %)",
                             p.g1.t, rtd(p.g2.y, p.g1.y),
                             {"color": ctx.colour(ctx.ref(p.g1)), "ls": "-"}, ctx.ref(p.g1).key))
@@ -334,7 +340,7 @@ def effort_section(ctx: ReportContext, actuator, groups) -> list[dict]:
                    "scale" + ("; the saturation limits each run had are drawn and the time on a "
                               "limit is shaded." if any_lim else "; the runs had no saturation limits."),
                    rows=panel_rows, column_labels=[f"u [{unit}]"], share_y=[True],
-                   x_label=f"time t [{g.t_unit or 's'}]", width=9.0, height=1.6,
+                   x_label=f"time t [{g.t_unit or 's'}]", width=8.4, height=1.25,
                    title=f"Control effort, actuator {actuator or '-'}, reference {g.reference}",
                    legend=_style_legend(ctx, g.runs, reference=False))
     ctx.blocks.append(Table(

@@ -12,7 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .figures import legend_below, legend_outside, report_style, save_figure
+from .figures import legend_outside, report_style, save_figure
+from .layout import TITLE_LINE, arrange, text_width
 from .visual import GUIDE_COLOUR, data_line, ref_hline, ref_line, ref_point, ref_vline
 
 __all__ = ["panels_figure", "curves_figure", "markers_figure", "step_marks"]
@@ -45,7 +46,7 @@ def _draw_panel(ax, p) -> None:
 
 
 def panels_figure(path, *, rows, column_labels, share_y, x_label: str, title: str,
-                  legend=(), width: float = 5.4, height: float = 1.75, sharex: bool = True):
+                  legend=(), width: float = 4.4, height: float = 1.35, sharex: bool = True):
     """Small multiples: ``rows[i][j]`` is the panel of row ``i``, column ``j`` (None: empty).
 
     Parameters
@@ -61,7 +62,7 @@ def panels_figure(path, *, rows, column_labels, share_y, x_label: str, title: st
     legend : list of (label, line properties)
         A figure legend below the panels (line styles and the reference).
     width, height : float
-        Inches per column and per row.
+        Inches of one panel's axes.
     sharex : bool
         One x scale for every panel (time); False for panels of different quantities.
 
@@ -70,9 +71,9 @@ def panels_figure(path, *, rows, column_labels, share_y, x_label: str, title: st
     Path
     """
     n_rows, n_cols = len(rows), len(column_labels)
+    lines = [max((p.title.count("\n") + 1 for p in r if p is not None), default=1) for r in rows]
     with report_style() as plt:
-        fig, axes = plt.subplots(n_rows, n_cols, sharex=sharex, squeeze=False,
-                                 figsize=(width * n_cols, height * n_rows + 0.9))
+        fig, axes = plt.subplots(n_rows, n_cols, sharex=sharex, squeeze=False)
         for j in range(n_cols):
             col = [axes[i, j] for i in range(n_rows) if rows[i][j] is not None]
             if share_y[j]:
@@ -90,10 +91,22 @@ def panels_figure(path, *, rows, column_labels, share_y, x_label: str, title: st
             for i in range(n_rows):
                 if rows[i][j] is not None and (not sharex or i == n_rows - 1 or rows[i + 1][j] is None):
                     axes[i, j].set_xlabel(x_label)
-        fig.suptitle(title, fontsize=11)
-        fig.subplots_adjust(hspace=0.55, wspace=0.28, top=1.0 - 0.55 / (height * n_rows + 0.9))
-        legend_below(fig, list(legend))
-        return save_figure(fig, path)
+        n_leg = -(-len(legend) // 4) if legend else 0
+        ticks = 0.12 if sharex else 0.5
+        W, H = arrange(fig, [(axes[i, j], (i, i + 1), (j, j + 1)) for i in range(n_rows)
+                             for j in range(n_cols)],
+                       widths=[width] * n_cols, heights=[height] * n_rows,
+                       top=0.42 + TITLE_LINE * lines[0] + 0.05, bottom=0.6 + 0.2 * n_leg,
+                       hgaps=[ticks + TITLE_LINE * lines[i + 1] + 0.1 for i in range(n_rows - 1)])
+        fig.suptitle(title, fontsize=11, y=1.0 - 0.1 / H, va="top")
+        if legend:
+            from matplotlib.lines import Line2D
+
+            fig.legend([Line2D([], [], **props) for _, props in legend],
+                       [label for label, _ in legend], loc="lower center",
+                       ncol=min(len(legend), 4), bbox_to_anchor=(0.5, 0.05 / H),
+                       bbox_transform=fig.transFigure, fontsize=8, frameon=False)
+        return save_figure(fig, path, tight=False)
 
 
 def curves_figure(path, *, curves, x_label: str, y_label: str, title: str,
@@ -113,7 +126,7 @@ def curves_figure(path, *, curves, x_label: str, y_label: str, title: str,
     Path
     """
     with report_style() as plt:
-        fig, ax = plt.subplots(figsize=(9.5, 4.0))
+        fig, ax = plt.subplots()
         for value, what in hlines:
             ref_hline(ax, value, what=what)
         for c in curves:
@@ -124,8 +137,15 @@ def curves_figure(path, *, curves, x_label: str, y_label: str, title: str,
         ax.set_ylabel(y_label)
         ax.set_title(title)
         ax.grid(True, alpha=0.3)
-        legend_outside(ax)
-        return save_figure(fig, path)
+        leg = legend_outside(ax)
+        extra = text_width(fig, leg) + 0.25 if leg is not None else 0.0
+        arrange(fig, [(ax, (0, 1), (0, 1))], widths=[7.0], heights=[3.0],
+                top=0.3 + TITLE_LINE, right=0.2 + extra)
+        return save_figure(fig, path, tight=False)
+
+
+def _wrap(label: str) -> str:
+    return label.replace(" (", "\n(", 1) if len(label) > 14 else label
 
 
 def markers_figure(path, *, panels, categories, title: str, legend=()):
@@ -139,19 +159,23 @@ def markers_figure(path, *, panels, categories, title: str, legend=()):
         "value", "key", "colour", "marker"}`` (markers only: points, not curves) and
         ``limits`` are ``(value, text)`` guides (gates).
     categories : list of str
-        The x-axis categories, in order (shared by the panels).
+        The x-axis categories, in order (shared by the panels); those without a finite value
+        in any panel are left out.
     title : str
     legend : list of (label, line properties)
-        Proxies below the panels (the actuators' markers, the gates).
+        Proxies to the right of the last panel (the actuators' markers, the gates).
 
     Returns
     -------
     Path
     """
+    from matplotlib.lines import Line2D
+
+    have = {pt["category"] for p in panels for pt in p["points"] if np.isfinite(pt["value"])}
+    cats = [c for c in categories if c in have]
     with report_style() as plt:
-        fig, axes = plt.subplots(1, len(panels), squeeze=False,
-                                 figsize=(max(4.8, 1.15 * len(categories) + 1.5) * len(panels), 4.0))
-        x = {c: i for i, c in enumerate(categories)}
+        fig, axes = plt.subplots(1, len(panels), squeeze=False)
+        x = {c: i for i, c in enumerate(cats)}
         for ax, p in zip(axes[0], panels):
             for value, text in p.get("limits", ()):
                 ref_hline(ax, value, what=f"limit {text}", ls="-.", colour=GUIDE_COLOUR)
@@ -164,15 +188,26 @@ def markers_figure(path, *, panels, categories, title: str, legend=()):
                 k[0] += 1
                 data_line(ax, [x[pt["category"]] + dx], [pt["value"]], key=pt["key"],
                           colour=pt["colour"], ls="none", marker=pt["marker"], ms=7)
-            ax.set_xticks(range(len(categories)), categories, rotation=20, ha="right")
-            ax.set_xlim(-0.6, len(categories) - 0.4)
+            ax.set_xticks(range(len(cats)), [_wrap(c) for c in cats], fontsize=7.5)
+            colours = {pt["category"]: pt["colour"] for pt in p["points"]}
+            for tick, c in zip(ax.get_xticklabels(), cats):
+                tick.set_color(colours.get(c, "black"))
+            ax.set_xlim(-0.6, len(cats) - 0.4)
             ax.set_yscale(p.get("yscale", "linear"))
             ax.set_ylabel(p["y_label"])
             ax.grid(True, axis="y", alpha=0.3)
-        fig.suptitle(title, fontsize=11)
-        fig.subplots_adjust(bottom=0.3, wspace=0.3)
-        legend_below(fig, list(legend), ncol=min(len(legend), 6))
-        return save_figure(fig, path)
+        leg = None
+        if legend:
+            leg = axes[0, -1].legend([Line2D([], [], **props) for _, props in legend],
+                                     [label for label, _ in legend], loc="upper left",
+                                     bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, fontsize=8,
+                                     frameon=False)
+        extra = text_width(fig, leg) + 0.25 if leg is not None else 0.0
+        W, H = arrange(fig, [(ax, (0, 1), (k, k + 1)) for k, ax in enumerate(axes[0])],
+                       widths=[max(3.0, 0.95 * len(cats))] * len(panels), heights=[2.9],
+                       top=0.55, bottom=0.75, right=0.2 + extra)
+        fig.suptitle(title, fontsize=11, y=1.0 - 0.08 / H, va="top")
+        return save_figure(fig, path, tight=False)
 
 
 def step_marks(t, y, m) -> tuple:

@@ -22,6 +22,7 @@ from ..errors import DataError
 from ..io.logs import read_log
 from ..io.scenario_spec import default_wind_tunnel_spec, load_wind_tunnel_scenario
 from .figures import envelope, legend_outside, report_style, save_figure
+from .layout import TITLE_LINE, arrange, text_width
 from .visual import (CATEGORY_STYLES, NEUTRAL_COLOUR, REFERENCE_COLOUR, controller_key, data_line,
                      ref_hline, ref_line, visual_language)
 
@@ -76,7 +77,7 @@ def shared_limits(tests: dict) -> dict:
 def case2_load_figure(path, *, t, cl, d, unit: str = "V"):
     """Fig. 10: the lift coefficient (top) and the load on actuator B (bottom)."""
     with report_style() as plt:
-        fig, (ax1, ax2) = plt.subplots(2, 1, sharex=True, figsize=(8.5, 5.0))
+        fig, (ax1, ax2) = plt.subplots(2, 1, sharex=True)
         data_line(ax1, *envelope(t, cl), key="other:lift coefficient", colour=NEUTRAL_COLOUR,
                   label="C_L (quasi-steady)")
         ax1.set_ylabel("C_L [-]")
@@ -84,10 +85,7 @@ def case2_load_figure(path, *, t, cl, d, unit: str = "V"):
         data_line(ax2, *envelope(t, d), key="other:load", colour=NEUTRAL_COLOUR, label="load on B")
         ax2.set_ylabel(f"load on B [{unit}]")
         ax2.set_xlabel("time t [s]")
-        for ax in (ax1, ax2):
-            ax.grid(True, alpha=0.3)
-            legend_outside(ax)
-        return save_figure(fig, path)
+        return _finish(fig, (ax1, ax2), [2.0, 2.0], path, title_lines=1)
 
 
 def case2_test_figure(path, *, t, r, y1, y2, colour: str, key: str, title: str, limits: dict,
@@ -96,8 +94,7 @@ def case2_test_figure(path, *, t, r, y1, y2, colour: str, key: str, title: str, 
     g1 = {"color": colour, "ls": CATEGORY_STYLES["I"], "lw": 2.6, "alpha": 0.45}
     g2 = {"color": colour, "ls": CATEGORY_STYLES["II"], "lw": 1.0}
     with report_style() as plt:
-        fig, (ax1, ax2, ax3) = plt.subplots(3, 1, sharex=True, figsize=(8.5, 6.6),
-                                            gridspec_kw={"height_ratios": [1.6, 1.0, 1.0]})
+        fig, (ax1, ax2, ax3) = plt.subplots(3, 1, sharex=True)
         ref_line(ax1, *envelope(t, r), what="reference", colour=REFERENCE_COLOUR, lw=0.9,
                  label="reference r")
         for ax, a, b, what in ((ax1, y1, y2, "y"), (ax2, y1 - r, y2 - r, "e")):
@@ -114,10 +111,19 @@ def case2_test_figure(path, *, t, r, y1, y2, colour: str, key: str, title: str, 
         ax3.set_ylabel(f"y_II - y_I [{unit}]")
         ax3.set_xlabel("time t [s]")
         ax1.set_title(f"Case 2, actuator B: {title}\n(y-limits shared by Figs. 11-13)")
-        for ax in (ax1, ax2, ax3):
-            ax.grid(True, alpha=0.3)
-            legend_outside(ax)
-        return save_figure(fig, path)
+        return _finish(fig, (ax1, ax2, ax3), [2.3, 1.4, 1.4], path, title_lines=2)
+
+
+def _finish(fig, axes, heights, path, *, title_lines: int):
+    legs = []
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+        legs.append(legend_outside(ax))
+    room = max((text_width(fig, leg) for leg in legs if leg is not None), default=0.0) + 0.3
+    arrange(fig, [(ax, (k, k + 1), (0, 1)) for k, ax in enumerate(axes)], widths=[6.4],
+            heights=heights, hgaps=[0.2] * (len(axes) - 1), top=0.3 + title_lines * TITLE_LINE,
+            right=room + 0.1)
+    return save_figure(fig, path, tight=False)
 
 
 def _kw(style: dict) -> dict:
