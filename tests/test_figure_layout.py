@@ -1,25 +1,42 @@
-"""Issue 11: every figure is laid out by matplotlib's renderer and checked for readability.
+"""Every figure is laid out by matplotlib's renderer and checked for readability and meaning.
 
-No legend may overlap any axes' data area, and no text (title, axis label, legend entry)
-may name a file (an extension such as ``.yaml`` or ``.parquet``). The figures come from
-the real commands: ``report`` (tracking, control effort, RTD, d_e_hat, u_c, Bode, small
-gain), ``margins --plot`` and ``identify --plot``.
+The figures come from the real commands: ``report`` (overview, tracking, deviations, UIE
+signals, effort, Bode with Nyquist, small gain, steps, the wind tunnel, the sweep),
+``margins --plot`` and ``identify --plot``. For each we check that
+
+* no legend overlaps any axes, and every text lies inside the saved figure;
+* no text names a file;
+* every line is tagged by the visual language (``data|...`` or ``ref|...``), at most four
+  data curves share an axes, and a controller's curves have one colour in every figure;
+* every gain and phase crossover that ``atbmw_tool.margins`` returns is marked on the Bode
+  plot, and the delay margin's crossover;
+* the small-gain worst point is where the infimum binds: at the closed-form w -> 0 limit
+  (computed here from python-control's DC gains) or at a refined interior minimum (brute
+  force on a dense grid of python-control frequency responses).
 """
 
 from __future__ import annotations
 
 import re
 
+import control
 import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+import atbmw_tool as at
 import atbmw_tool.report.figures as F
 import atbmw_tool.report.ident_figures as IF
+import atbmw_tool.report.loop_figures as LF
+import atbmw_tool.report.sweep_report as SR
+import atbmw_tool.report.time_figures as TF
+import atbmw_tool.report.wind_tunnel_figures as WF
 from atbmw_tool.cli.app import app
 from atbmw_tool.io.logs import write_log
+from atbmw_tool.report.visual import KIND_COLOURS, MAX_CURVES
 
 from .conftest import PAPER
+from .report_inputs import small_sweep, wind_tunnel_dir
 
 runner = CliRunner()
 MODELS = PAPER / "models"
@@ -32,7 +49,13 @@ def invoke(*args):
     return r
 
 
-def _inspect(fig) -> dict:
+def _colour(c) -> str:
+    from matplotlib.colors import to_hex
+
+    return to_hex(c)
+
+
+def _inspect(fig, tight: bool) -> dict:
     import matplotlib.text
 
     fig.canvas.draw()
@@ -48,36 +71,63 @@ def _inspect(fig) -> dict:
             if lb.x0 < ab.x1 and ab.x0 < lb.x1 and lb.y0 < ab.y1 and ab.y0 < lb.y1:
                 overlaps.append((ax.get_title() or ax.get_ylabel(),
                                  [t.get_text() for t in leg.get_texts()][:3]))
-    texts = [t.get_text() for t in fig.findobj(matplotlib.text.Text) if t.get_text()]
-    return {"overlaps": overlaps, "texts": texts, "n_legends": len(legends)}
+    texts = [t for t in fig.findobj(matplotlib.text.Text) if t.get_text() and t.get_visible()]
+    outside = []
+    if not tight:  # the figure keeps its size: every drawn axes, label and legend lies on it
+        W, H = fig.bbox.width, fig.bbox.height
+        boxes = [(ax.get_title() or ax.get_ylabel(), ax.get_tightbbox(renderer)) for ax in axes]
+        boxes += [("legend", leg.get_window_extent(renderer)) for leg in legends]
+        boxes += [(t.get_text(), t.get_window_extent(renderer)) for t in fig.texts]
+        for what, b in boxes:
+            if b.x0 < -1 or b.y0 < -1 or b.x1 > W + 1 or b.y1 > H + 1:
+                outside.append(what)
+    lines = []
+    for k, ax in enumerate(axes):
+        for ln in ax.get_lines():
+            lines.append({"axes": k, "gid": ln.get_gid(), "colour": _colour(ln.get_color()),
+                          "ls": ln.get_linestyle(), "x": np.asarray(ln.get_xdata(), float),
+                          "y": np.asarray(ln.get_ydata(), float)})
+    return {"overlaps": overlaps, "texts": [t.get_text() for t in texts], "outside": outside,
+            "n_legends": len(legends), "lines": lines, "n_axes": len(axes),
+            "titles": [ax.get_title() for ax in axes]}
 
 
 @pytest.fixture(scope="module")
-def figures(tmp_path_factory):
-    """Every figure the commands draw, inspected just before it is saved."""
+def made(tmp_path_factory):
+    """Controllers, plants and runs: B's UIE-LQG and PID on Category I and II, steps with limits."""
     d = tmp_path_factory.mktemp("figs")
+    invoke("design", MODELS / "B_catI.yaml", "-c", PAPER / "configs" / "table_II_B.yaml",
+           "-o", d / "B_uie.yaml")
+    invoke("tune-pid", MODELS / "B_catI.yaml", "-o", d / "B_pid.yaml")
+    runs = []
+    for c in ("uie", "pid"):
+        for p in ("catI", "catII"):
+            runs.append(d / f"{c}_{p}.parquet")
+            invoke("simulate", d / f"B_{c}.yaml", "-p", MODELS / f"B_{p}.yaml", "-r", "step",
+                   "--duration", "2", "--u-limits", "-10", "10", "--actuator", "B", "-o", runs[-1])
+    return d, runs
+
+
+@pytest.fixture(scope="module")
+def figures(made, tmp_path_factory):
+    """Every figure the commands draw, inspected just before it is saved."""
+    d, runs = made
+    wind = wind_tunnel_dir(tmp_path_factory.mktemp("wind"), d / "B_uie.yaml", d / "B_pid.yaml")
+    sweep = small_sweep(tmp_path_factory.mktemp("sweep") / "sweep", d / "B_uie.yaml")
     seen = {}
     real_save = F.save_figure
 
-    def spy(fig, path):
-        seen[str(path)] = _inspect(fig)
-        return real_save(fig, path)
+    def spy(fig, path, tight=True):
+        seen[str(path)] = _inspect(fig, tight)
+        return real_save(fig, path, tight=tight)
 
     mp = pytest.MonkeyPatch()
-    mp.setattr(F, "save_figure", spy)
-    mp.setattr(IF, "save_figure", spy)
+    for module in (F, IF, LF, SR, TF, WF):
+        mp.setattr(module, "save_figure", spy)
     try:
-        invoke("design", MODELS / "B_catI.yaml", "-c", PAPER / "configs" / "table_II_B.yaml",
-               "-o", d / "B_uie.yaml")
-        invoke("tune-pid", MODELS / "B_catI.yaml", "-o", d / "B_pid.yaml")
-        runs = []
-        for c in ("uie", "pid"):
-            for p in ("catI", "catII"):
-                runs.append(d / f"{c}_{p}.parquet")
-                invoke("simulate", d / f"B_{c}.yaml", "-p", MODELS / f"B_{p}.yaml", "-r", "step",
-                       "--duration", "2", "--u-limits", "-10", "10", "-o", runs[-1])
         invoke("report", *runs, "-c", d / "B_uie.yaml", "-c", d / "B_pid.yaml", "-p",
-               MODELS / "B_catII.yaml", "-o", d / "report")
+               MODELS / "B_catII.yaml", "--wind-tunnel", wind, "--sweep", sweep,
+               "--spec", "nrte<=6", "--jobs", "1", "-o", d / "report")
         invoke("margins", d / "B_pid.yaml", "-p", MODELS / "B_catII.yaml", "--plot", d / "bode.png")
         t = np.arange(0, 2.0, 1e-3)
         u = np.sign(np.sin(7 * t))
@@ -89,16 +139,25 @@ def figures(tmp_path_factory):
     return seen
 
 
+def _kind(path: str) -> str:
+    return re.sub(r"_.*", "", path.rsplit("/", 1)[-1].removesuffix(".png"))
+
+
 def test_every_kind_of_figure_was_drawn(figures):
-    names = {re.sub(r"_.*", "", p.rsplit("/", 1)[-1].removesuffix(".png")) for p in figures}
-    assert {"tracking", "u", "rtd", "d", "bode", "small", "fit", "residuals"} <= names, names
-    assert len(figures) >= 11
+    names = {_kind(p) for p in figures}
+    assert {"overview", "tracking", "rtd", "uie", "u", "loop", "small", "step", "fig10", "fig11",
+            "fig12", "fig13", "wind", "sweep", "bode", "fit", "residuals"} <= names, names
+    assert len(figures) == 18
 
 
 def test_no_legend_overlaps_a_data_area(figures):
     bad = {p: f["overlaps"] for p, f in figures.items() if f["overlaps"]}
     assert not bad, bad
-    assert all(f["n_legends"] >= 1 for f in figures.values())
+
+
+def test_every_text_lies_inside_the_figure(figures):
+    bad = {p: f["outside"] for p, f in figures.items() if f["outside"]}
+    assert not bad, bad
 
 
 def test_no_label_names_a_file(figures):
@@ -107,47 +166,145 @@ def test_no_label_names_a_file(figures):
     assert not bad, bad
 
 
-def test_curves_are_labelled_by_kind_and_plant(figures):
-    tracking = next(f for p, f in figures.items() if "tracking" in p)
-    for label in ("UIE-LQG \u00b7 B Cat I", "UIE-LQG \u00b7 B Cat II", "PID \u00b7 B Cat I",
-                  "PID \u00b7 B Cat II"):
-        assert any(label in t for t in tracking["texts"]), tracking["texts"]
-    u = next(f for p, f in figures.items() if "/u_" in p)
-    assert any(t == "saturation [-10, 10] V" for t in u["texts"]), u["texts"]
+def test_every_line_is_tagged_by_the_visual_language(figures):
+    bad = {p: sorted({str(ln["gid"]) for ln in f["lines"]
+                      if not str(ln["gid"]).startswith(("data|", "ref|"))})
+           for p, f in figures.items()}
+    bad = {p: v for p, v in bad.items() if v}
+    assert not bad, bad
 
 
-def test_one_colour_per_controller_across_figures(tmp_path):
-    """Same controller, same colour, in the tracking figure and in its Bode plot."""
-    from atbmw_tool.report.figures import colour_map
+def test_at_most_four_data_curves_per_axes(figures):
+    """Points (markers without a line) are not curves; reference lines are not data."""
+    worst = {}
+    for p, f in figures.items():
+        for k in range(f["n_axes"]):
+            n = sum(1 for ln in f["lines"] if ln["axes"] == k and str(ln["gid"]).startswith("data|")
+                    and ln["ls"] not in ("None", "none", "", " "))
+            worst[p] = max(worst.get(p, 0), n)
+    assert max(worst.values()) <= MAX_CURVES, {p: n for p, n in worst.items() if n > MAX_CURVES}
+    # The tracking figure draws r(t) in every panel: one reference per y panel.
+    tracking = next(f for p, f in figures.items() if _kind(p) == "tracking")
+    refs = {ln["axes"] for ln in tracking["lines"] if ln["gid"] == "ref|reference"}
+    assert len(refs) == tracking["n_axes"] // 2
 
-    colours = colour_map(["sha-pid", "sha-uie", "sha-pid", "sha-uie"])
-    assert colours == {"sha-pid": "C0", "sha-uie": "C1"}
+
+def test_a_controller_has_one_colour_in_every_figure(figures):
+    colours: dict = {}
+    for p, f in figures.items():
+        for ln in f["lines"]:
+            gid = str(ln["gid"])
+            if gid.startswith("data|") and not gid.startswith("data|other:"):
+                colours.setdefault(gid[5:], {}).setdefault(ln["colour"], set()).add(_kind(p))
+    assert {"uie_lqg:B_uie", "pid:B_pid"} <= set(colours), colours.keys()
+    bad = {k: v for k, v in colours.items() if len(v) > 1}
+    assert not bad, bad
+    # The first UIE-LQG is Okabe-Ito blue, the first PID bluish green: never red next to green.
+    assert set(colours["uie_lqg:B_uie"]) == {KIND_COLOURS["uie_lqg"][0].lower()}
+    assert set(colours["pid:B_pid"]) == {KIND_COLOURS["pid"][0].lower()}
+    # ... and each appears in the tracking, effort, loop and step figures alike.
+    assert {"tracking", "u", "loop", "step", "overview"} <= set().union(*colours["pid:B_pid"].values())
 
 
-def test_bode_window_is_centred_on_the_crossover(tmp_path):
+def _marks(f, prefix: str) -> list[float]:
+    return sorted(float(str(ln["gid"]).split(":")[-1]) for ln in f["lines"]
+                  if str(ln["gid"]).startswith(f"ref|{prefix}:"))
+
+
+@pytest.mark.parametrize("which", ["uie", "pid"])
+def test_every_crossover_of_margins_is_marked_on_the_bode_plot(figures, made, which):
+    d, _ = made
+    m = at.margins(at.load(d / f"B_{which}.yaml"), at.load(MODELS / "B_catII.yaml"))
+    fig = next(f for p, f in figures.items() if _kind(p) == "loop" and f"B_{which}" in p)
+    gc = _marks(fig, "gain_crossover")
+    pc = _marks(fig, "phase_crossover")
+    # each crossover once on |L| and once on arg L
+    np.testing.assert_allclose(gc[::2], np.sort(m.gain_crossover_frequencies), rtol=1e-12)
+    assert len(gc) == 2 * m.gain_crossover_frequencies.size
+    positive = np.sort(m.phase_crossover_frequencies[m.phase_crossover_frequencies > 0])
+    np.testing.assert_allclose(pc[::2], positive, rtol=1e-12)
+    assert _marks(fig, "delay_margin") == pytest.approx([m.delay_margin_frequency], rel=1e-12)
+    title = fig["titles"][0]
+    assert f"Gm = {m.gain_margin_db:.3g} dB (at {m.phase_crossover_frequency:.3g} rad/s)" in title
+    assert f"Pm = {m.phase_margin:.3g} deg (at {m.gain_crossover_frequency:.3g} rad/s)" in title
+    assert f"delay margin {m.delay_margin * 1e3:.3g} ms (at {m.delay_margin_frequency:.3g} rad/s)" in title
+    # B Cat II is open-loop unstable: the Nyquist plot is there, -1 marked, its count stated.
+    assert any(str(ln["gid"]) == "ref|minus_one" for ln in fig["lines"])
+    assert any("N = -1, P = 1, Z = N + P = 0" in t and "indent_radius 0.0001" in t
+               for t in fig["titles"])
+
+
+def test_the_pid_bode_of_margins_plot_marks_its_three_gain_crossovers(figures):
+    bode = next(f for p, f in figures.items() if _kind(p) == "bode")
+    assert len(_marks(bode, "gain_crossover")) == 6  # 12.9, 19.7 and 62.6 rad/s, twice
+
+
+def test_small_gain_worst_point_is_the_true_infimum(figures, made):
+    d, _ = made
+    ctrl, plant = at.load(d / "B_uie.yaml"), at.load(MODELS / "B_catII.yaml")
+    k = ctrl.as_lti()
+    H = control.ss(k.A, k.B[:, 1:2], -k.C[0:1], -k.D[0:1, 1:2])
+    nom = ctrl.nominal_model
+    Pn, P = control.ss(nom.A, nom.B, nom.C, nom.D), control.ss(plant.A, plant.B, plant.C, plant.D)
+    assert np.min(np.abs(H.poles())) < 1e-9
+    limit = 1.0 - abs(control.dcgain(P) / control.dcgain(Pn) - 1.0)   # bound -> 1: H integrates
+    fig = next(f for p, f in figures.items() if _kind(p) == "small")
+    (worst,) = [ln for ln in fig["lines"] if str(ln["gid"]).startswith("ref|small_gain_worst:uie")
+                and ln["ls"] in ("None", "none")]
+    assert ":dc:" in worst["gid"]
+    assert worst["y"][0] == pytest.approx(limit, rel=1e-9)
+    gap = next(ln for ln in fig["lines"] if ln["gid"] == "data|uie_lqg:B_uie" and ln["axes"] == 1)
+    assert worst["x"][0] == gap["x"][0]  # at the left edge, standing for w -> 0
+    # The near-touch is the refined interior minimum: brute force agrees.
+    (near,) = [ln for ln in fig["lines"] if str(ln["gid"]).startswith("ref|small_gain_near:uie")
+               and ln["ls"] in ("None", "none")]
+    w = np.geomspace(1.0, 100.0, 200_001)
+    g = (np.abs(1 + 1 / (np.asarray(H(1j * w)).ravel() * np.asarray(Pn(1j * w)).ravel()))
+         - np.abs(np.asarray(P(1j * w)).ravel() / np.asarray(Pn(1j * w)).ravel() - 1))
+    i = int(np.argmin(g))
+    assert near["x"][0] == pytest.approx(w[i], rel=1e-4) and near["y"][0] == pytest.approx(g[i], abs=1e-9)
+
+
+def test_wind_tunnel_figures_share_their_y_limits(figures):
+    """Figs. 11-13 on one scale per panel, with Group 1 and Group 2 both drawn."""
+    tests = [f for p, f in figures.items() if _kind(p) in ("fig11", "fig12", "fig13")]
+    assert len(tests) == 3
+    for f in tests:
+        groups = {ln["ls"] for ln in f["lines"] if ln["axes"] == 0 and str(ln["gid"]).startswith("data|")}
+        assert groups == {"-", "--"}  # Group 1 solid (wide, light), Group 2 dashed
+
+
+def test_effort_draws_limits_only_when_there_are_some(figures):
+    u = next(f for p, f in figures.items() if _kind(p) == "u")
+    assert any(str(ln["gid"]) == "ref|limit 10" for ln in u["lines"])
+    assert not any("no saturation limits" in t for t in u["texts"])
+
+
+def test_bode_window_spans_every_crossover(tmp_path):
     from atbmw_tool.design.margins import loop_margins
     from atbmw_tool.io.convert import load
 
     captured = {}
     real = F.save_figure
 
-    def spy(fig, path):
+    def spy(fig, path, tight=True):
         captured["xlim"] = fig.axes[0].get_xlim()
         captured["ylim"] = fig.axes[0].get_ylim()
-        return real(fig, path)
+        return real(fig, path, tight=tight)
 
     mp = pytest.MonkeyPatch()
-    mp.setattr(F, "save_figure", spy)
+    mp.setattr(LF, "save_figure", spy)
     try:
         invoke("tune-pid", MODELS / "B_catI.yaml", "-o", tmp_path / "pid.yaml")
         m = loop_margins(load(tmp_path / "pid.yaml"), plant=load(MODELS / "B_catII.yaml"))
         F.bode_margins(m, tmp_path / "b.png")
     finally:
         mp.undo()
-    wc = m.gain_crossover_frequency
+    marks = np.concatenate([m.gain_crossover_frequencies, m.phase_crossover_frequencies])
+    marks = marks[marks > 0]
     lo, hi = captured["xlim"]
-    assert np.log10(wc / lo) == pytest.approx(F.BODE_DECADES)
-    assert np.log10(hi / wc) == pytest.approx(F.BODE_DECADES)
+    assert np.log10(marks.min() / lo) == pytest.approx(F.BODE_DECADES)
+    assert np.log10(hi / marks.max()) == pytest.approx(F.BODE_DECADES)
     assert m.frequencies[0] < lo and hi < m.frequencies[-1]  # the grid spans far more
     y0, y1 = captured["ylim"]
     assert -F.BODE_MAX_DB - 10 <= y0 < 0 < y1 <= F.BODE_MAX_DB + 10

@@ -1,10 +1,15 @@
-"""Figures of an identification: measured against predicted output, residual tests."""
+"""Figures of an identification: measured against predicted output, residual tests.
+
+Lines are tagged and coloured by the visual language (:mod:`atbmw_tool.report.visual`): the
+measured output neutral, the simulated and one-step predictions Okabe-Ito blue and vermillion.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 from .figures import _plt, legend_outside, save_figure
+from .visual import NEUTRAL_COLOUR, OKABE_ITO, data_line, ref_gid
 
 __all__ = ["identification_figures"]
 
@@ -22,9 +27,11 @@ def identification_figures(res, t, u, y, out_dir: Path, validation=None) -> list
         x0 = res.x0 if label == "estimation" else None
         y_sim, fit_sim = compare(res.model, tt, uu, yy, horizon="simulation", x0=x0)
         y_one, fit_one = compare(res.model, tt, uu, yy, horizon=1, K=res.K, x0=x0)
-        ax.plot(tt, yy, color="0.3", lw=1.0, label="measured")
-        ax.plot(tt, y_sim, color="C0", lw=1.0, label=f"simulation, fit {fit_sim:.1f} %")
-        ax.plot(tt, y_one, color="C1", lw=0.8, ls="--", label=f"one-step, fit {fit_one:.1f} %")
+        data_line(ax, tt, yy, key="other:measured", colour=NEUTRAL_COLOUR, lw=1.0, label="measured")
+        data_line(ax, tt, y_sim, key="other:simulation", colour=OKABE_ITO[5], lw=1.0,
+                  label=f"simulation, fit {fit_sim:.1f} %")
+        data_line(ax, tt, y_one, key="other:one-step", colour=OKABE_ITO[6], lw=0.8, ls="--",
+                  label=f"one-step, fit {fit_one:.1f} %")
         ax.set_title(f"{label} data")
         ax.set_xlabel("time [s]")
         ax.set_ylabel(f"{res.model.output.name} [{unit}]")
@@ -33,10 +40,17 @@ def identification_figures(res, t, u, y, out_dir: Path, validation=None) -> list
     paths = [save_figure(fig, Path(out_dir) / "fit.png")]
     rt = res.residual_tests
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 5.5), layout="constrained")
-    a1.stem(rt.lags_auto, rt.autocorr, basefmt=" ", label="residual autocorrelation")
-    a2.stem(rt.lags_cross, rt.crosscorr, basefmt=" ", label="residual-input cross-correlation")
+    for ax, lags, values, what in ((a1, rt.lags_auto, rt.autocorr, "residual autocorrelation"),
+                                   (a2, rt.lags_cross, rt.crosscorr,
+                                    "residual-input cross-correlation")):
+        stem = ax.stem(lags, values, basefmt=" ", label=what)
+        stem.markerline.set_gid(f"data|other:{what}")
+        stem.baseline.set_gid(ref_gid("baseline"))
+        stem.stemlines.set_gid(f"data|other:{what}")
+        stem.markerline.set_color(OKABE_ITO[5])
+        stem.stemlines.set_color(OKABE_ITO[5])
     for ax, passed in ((a1, rt.auto_passed), (a2, rt.cross_passed)):
-        ax.axhspan(-rt.band, rt.band, color="C2", alpha=0.2,
+        ax.axhspan(-rt.band, rt.band, color=OKABE_ITO[3], alpha=0.2, gid=ref_gid("band"),
                    label=f"{rt.confidence * 100:.0f} % band ({'pass' if passed else 'FAIL'})")
         ax.set_xlabel("lag [samples]")
         ax.set_ylabel("correlation [-]")

@@ -104,10 +104,10 @@ def _bode(ax1, ax2, m, colour: str, key: str) -> None:
         reported = np.isclose(x, m.gain_crossover_frequency, rtol=1e-12)
         ph = at(phase, x)
         fill = colour if reported else "white"
-        ref_point(ax1, x, 0.0, what=f"gain_crossover:{x!r}", colour=colour, mfc=fill,
+        ref_point(ax1, x, 0.0, what=f"gain_crossover:{float(x)!r}", colour=colour, mfc=fill,
                   label=f"gain crossover {_fmt_w(x)}" + (" (Pm)" if reported else ""))
-        ref_line(ax2, [x, x], [-180.0, ph], what=f"phase_margin:{x!r}", colour=GUIDE_COLOUR, lw=1.6)
-        ref_point(ax2, x, ph, what=f"gain_crossover:{x!r}", colour=colour, mfc=fill,
+        ref_line(ax2, [x, x], [-180.0, ph], what=f"phase_margin:{float(x)!r}", colour=GUIDE_COLOUR, lw=1.6)
+        ref_point(ax2, x, ph, what=f"gain_crossover:{float(x)!r}", colour=colour, mfc=fill,
                   label=f"PM {pm:.3g} deg at {_fmt_w(x)}")
     for x, gm in zip(m.phase_crossover_frequencies, m.gain_margins):
         if not x > 0:
@@ -115,14 +115,14 @@ def _bode(ax1, ax2, m, colour: str, key: str) -> None:
         reported = np.isclose(x, m.phase_crossover_frequency, rtol=1e-12)
         fill = colour if reported else "white"
         mg = at(mag, x)
-        ref_line(ax1, [x, x], [0.0, mg], what=f"gain_margin:{x!r}", colour=GUIDE_COLOUR, lw=1.6)
-        ref_point(ax1, x, mg, what=f"phase_crossover:{x!r}", colour=colour, marker="s", mfc=fill,
+        ref_line(ax1, [x, x], [0.0, mg], what=f"gain_margin:{float(x)!r}", colour=GUIDE_COLOUR, lw=1.6)
+        ref_point(ax1, x, mg, what=f"phase_crossover:{float(x)!r}", colour=colour, marker="s", mfc=fill,
                   label=f"GM {20 * np.log10(gm):.3g} dB at {_fmt_w(x)}")
-        ref_point(ax2, x, -180.0, what=f"phase_crossover:{x!r}", colour=colour, marker="s",
+        ref_point(ax2, x, -180.0, what=f"phase_crossover:{float(x)!r}", colour=colour, marker="s",
                   mfc=fill, label=f"phase crossover {_fmt_w(x)}" + (" (Gm)" if reported else ""))
     if m.stable and np.isfinite(m.delay_margin_frequency):
         x = m.delay_margin_frequency
-        ref_point(ax1, x, 0.0, what=f"delay_margin:{x!r}", colour=REFERENCE_COLOUR, marker="D",
+        ref_point(ax1, x, 0.0, what=f"delay_margin:{float(x)!r}", colour=REFERENCE_COLOUR, marker="D",
                   ms=9, mfc="none", mew=1.3,
                   label=f"delay margin {m.delay_margin * 1e3:.3g} ms (binds at {_fmt_w(x)})")
 
@@ -250,12 +250,12 @@ def _worst_marks(ax_top, ax_gap, entry, w0: float) -> None:
     else:
         x, where = float(rob.worst_frequency), _fmt_w(rob.worst_frequency)
     holds = "holds" if rob.small_gain_holds else "VIOLATED"
-    ref_point(ax_gap, x, rob.margin, what=f"small_gain_worst:{key}:{rob.binding}:{x!r}",
+    ref_point(ax_gap, x, rob.margin, what=f"small_gain_worst:{key}:{rob.binding}:{float(x)!r}",
               colour=colour, marker="*", ms=12, label=f"{entry['label']}: infimum {rob.margin:.3g} "
               f"at {where} ({holds})")
     if rob.binding != "interior" and np.isfinite(rob.interior_frequency):
         xi = float(rob.interior_frequency)
-        ref_point(ax_gap, xi, rob.interior_margin, what=f"small_gain_near:{key}:{xi!r}",
+        ref_point(ax_gap, xi, rob.interior_margin, what=f"small_gain_near:{key}:{float(xi)!r}",
                   colour=colour, marker="o", mfc="white", ms=7,
                   label=f"{entry['label']}: near-touch {rob.interior_margin:.3g} at {_fmt_w(xi)}")
         ref_vline(ax_top, xi, what=f"small_gain_near:{key}", colour=colour)

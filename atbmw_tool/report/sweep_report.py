@@ -2,8 +2,8 @@
 
 The scatter draws every pair of sampled parameters (or each parameter against NRTE when
 only one was sampled): passing plants as small grey dots, failures (unstable, or missing a
-``--spec``) as red crosses, and the worst plant in NRTE and in each spec'd metric as a
-black star.
+``--spec``) as vermillion crosses, and the worst plant in NRTE and in each spec'd metric as a
+black star (colours of :mod:`atbmw_tool.report.visual`).
 """
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ from ..errors import DataError
 from ..io.atomic import check_output_dir, write_text_atomic
 from ..io.sweep_parts import read_rows, read_summary
 from .figures import report_style, save_figure
+from .visual import OKABE_ITO
 from .html import document
 from .tables import Bullets, Figure, Heading, Paragraph, Table, fmt, to_markdown
 
@@ -67,13 +68,15 @@ def _histograms(rows, summary, fig_dir: Path) -> list[Path]:
         for m in present:
             v = rows[m][np.isfinite(rows[m])]
             fig, ax = plt.subplots(figsize=(6.0, 3.2))
-            ax.hist(v, bins=min(60, max(10, int(math.sqrt(v.size)))), color="#4c72b0")
+            ax.hist(v, bins=min(60, max(10, int(math.sqrt(v.size)))), color=OKABE_ITO[5],
+                    gid=f"data|other:{m}")
             for b in _spec_bounds(summary, m):
-                ax.axvline(b, color="#c44e52", ls="--", label=f"spec {b:g}")
+                ax.axvline(b, color=OKABE_ITO[6], ls="--", label=f"spec {b:g}", gid="ref|spec")
             q = summary["quantiles"].get(m, {})
             for p, style in (("p95", ":"), ("p99", "-.")):
                 if q.get(p) is not None:
-                    ax.axvline(q[p], color="k", ls=style, lw=0.8, label=f"{p[1:]} % {q[p]:.4g}")
+                    ax.axvline(q[p], color="k", ls=style, lw=0.8, label=f"{p[1:]} % {q[p]:.4g}",
+                               gid=f"ref|{p}")
             ax.set_xlabel(_label(m, summary))
             ax.set_ylabel("plants")
             ax.legend(fontsize=8)
@@ -106,9 +109,12 @@ def _scatter(rows, summary, params, fig_dir: Path) -> Path | None:
         fig, axes = plt.subplots(nrows, cols, figsize=(4.2 * cols, 3.6 * nrows), squeeze=False)
         for ax, (a, b) in zip(axes.flat, pairs):
             ok = ~failed
-            ax.plot(rows[a][ok], rows[b][ok], ".", color="0.6", ms=3, label="pass")
-            ax.plot(rows[a][failed], rows[b][failed], "x", color="#c44e52", ms=5, label="fail")
-            ax.plot(rows[a][worst], rows[b][worst], "*", color="k", ms=11, label="worst case")
+            ax.plot(rows[a][ok], rows[b][ok], ".", color="0.6", ms=3, label="pass",
+                    gid="data|other:pass")
+            ax.plot(rows[a][failed], rows[b][failed], "x", color=OKABE_ITO[6], ms=5, label="fail",
+                    gid="data|other:fail")
+            ax.plot(rows[a][worst], rows[b][worst], "*", color="k", ms=11, label="worst case",
+                    gid="ref|worst case")
             ax.set_xlabel(a)
             ax.set_ylabel(b)
         for ax in list(axes.flat)[len(pairs):]:
@@ -186,7 +192,7 @@ def build_sweep_report(sweep_dir: str | Path, out_dir: str | Path, *,
     blocks += [Figure(f"figures/{p.name}", f"Histogram of {p.stem[5:]}") for p in hists]
     if scatter is not None:
         blocks += [Heading("Where failures fall"),
-                   Figure("figures/parameters.png", "Sampled parameters: pass (grey), fail (red x), "
+                   Figure("figures/parameters.png", "Sampled parameters: pass (grey), fail (vermillion x), "
                           "worst cases (black star)")]
     md = write_text_atomic(out / "report.md", to_markdown(blocks))
     html = write_text_atomic(out / "report.html", document(title, blocks))
