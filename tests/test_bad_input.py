@@ -123,6 +123,12 @@ class Ctx:
         return self.text(name, text)
 
 
+def _empty_dir(c) -> Path:
+    d = c.work / "wind"
+    d.mkdir()
+    return d
+
+
 def model_text(**replace) -> str:
     text = MODEL
     for old, new in replace.items():
@@ -461,6 +467,21 @@ CASES = [
       r"does not exist", out="nodir/report", out_is_dir=True, precious=False),
     C("report-output-is-a-file", lambda c: ["report", c.fx.run, "-o", c.text("report", "a file\n")],
       r"not a directory", out=None),
+    C("report-spec-without-op", lambda c: ["report", c.fx.run, "--spec", "nrte=6", "-o", c.out],
+      r"--spec expects METRIC OP NUMBER", out="report", out_is_dir=True),
+    C("report-spec-unknown-metric", lambda c: ["report", c.fx.run, "--spec", "bandwidth>=3", "-o",
+                                               c.out], r"unknown metric 'bandwidth'", out="report",
+      out_is_dir=True),
+    C("report-label-without-text", lambda c: ["report", c.fx.run, "--label", "ctrl.yaml", "-o", c.out],
+      r"--label expects KEY=TEXT", out="report", out_is_dir=True),
+    C("report-label-names-no-controller", lambda c: ["report", c.fx.run, "--label", "nope.yaml=X",
+                                                     "-o", c.out],
+      r"no controller of the report", out="report", out_is_dir=True),
+    C("report-wind-tunnel-without-tables", lambda c: ["report", c.fx.run, "--wind-tunnel",
+                                                      c.bad(_empty_dir(c)), "-o", c.out],
+      r"table_VII.csv is missing", out="report", out_is_dir=True),
+    C("report-jobs-zero", lambda c: ["report", c.fx.run, "--jobs", "0", "-o", c.out],
+      r"--jobs", code=2, out="report", out_is_dir=True),
 
     # --- datasets generate, paper -----------------------------------------------------------
     C("datasets-bad-spec-after-good-one", lambda c: ["datasets", "generate", "--models",

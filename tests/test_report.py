@@ -613,3 +613,25 @@ def test_without_steps_the_sampled_loop_is_stepped(report, inputs):
     expected = stepinfo(run.t, run.y, run.r)[0]
     assert report.steps[0][1].settling_time == pytest.approx(expected.settling_time, rel=1e-9)
     assert "sampled loop" in report.markdown.read_text()
+
+
+def test_identification_section(tmp_path):
+    """Identified models: their parameters with standard deviations and fit, from their specs."""
+    t = np.arange(0, 4.0, 1e-3)
+    u = np.sign(np.sin(7 * t))
+    write_log(tmp_path / "ident.parquet", {"t": t, "u": u, "y": np.cumsum(u) * 1e-3},
+              units={"t": "s", "u": "V", "y": "mm"})
+    invoke("identify", tmp_path / "ident.parquet", "-q", "-o", tmp_path / "m.yaml")
+    from atbmw_tool.io.convert import load_spec
+
+    _, spec = load_spec(tmp_path / "m.yaml")
+    ident = spec.identification
+    res = build_report([], tmp_path / "out", identified=[tmp_path / "m.yaml"])
+    md = res.markdown.read_text()
+    assert "## Identification" in md and res.figures == ()
+    rows = _md_table(md[md.index("## Identification"):], "model")
+    a22 = ident["parameters"]["a22"]
+    assert f"a22 = {a22['value']:.5g} \u00b1 {a22['std']:.2g}" in rows[1][2].replace("\\", "")
+    assert rows[1][3] == f"{ident['fit_percent']['estimation']['simulation']:.4g}"
+    with pytest.raises(DataError, match="records no identification"):
+        build_report([], tmp_path / "o2", identified=[MODELS / "B_catI.yaml"])

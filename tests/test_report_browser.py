@@ -28,7 +28,8 @@ from atbmw_tool.report.build import build_report, report_index
 from atbmw_tool.report.html import CSP
 
 from .conftest import PAPER
-from .test_report import simulate_inputs
+from .report_inputs import wind_tunnel_dir
+from .test_report import ABSOLUTE, invoke, simulate_inputs
 
 CONSOLE_ERRORS = ("Uncaught", "Failed to load", "Refused to", "net::ERR_", "Not allowed to load",
                   "Content Security Policy")
@@ -82,19 +83,83 @@ def browser(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def built(tmp_path_factory):
-    inputs = simulate_inputs(tmp_path_factory.mktemp("inputs"))
+    """Actuators B (three controllers) and L (one), each on its Category II plant, the wind tunnel."""
+    d = tmp_path_factory.mktemp("inputs")
+    inputs = simulate_inputs(d)
+    invoke("design", PAPER / "models" / "L_catI.yaml", "-c", PAPER / "configs" / "table_II_L.yaml",
+           "-o", d / "L.yaml")
+    l_runs = []
+    for cat in ("I", "II"):
+        l_runs.append(d / f"L_cat{cat}.parquet")
+        invoke("simulate", d / "L.yaml", "--plant", PAPER / "models" / f"L_cat{cat}.yaml", "-r",
+               "high-lift", "--actuator", "L", "--duration", 20, "-o", l_runs[-1])
+    wind = wind_tunnel_dir(tmp_path_factory.mktemp("wind"), inputs["uie"], inputs["pid"])
     out = tmp_path_factory.mktemp("report") / "out"
-    return build_report(inputs["runs"], out, controllers=[inputs["uie"], inputs["lqg"], inputs["pid"]],
-                        plant=PAPER / "models" / "B_catII.yaml", command="atbmw report")
+    return build_report(inputs["runs"] + l_runs, out,
+                        controllers=[inputs["uie"], inputs["lqg"], inputs["pid"], d / "L.yaml"],
+                        plant=[PAPER / "models" / "B_catII.yaml", PAPER / "models" / "L_catII.yaml"],
+                        specs=["nrte<=6"], wind_tunnel=wind, command="atbmw report")
 
 
-def test_report_renders_without_console_errors(browser, built, tmp_path):
-    res = _run(browser, built.html.resolve().as_uri(), tmp_path / "profile")
+class _Dom(HTMLParser):
+    """The rendered page's headings, ids, links and images, in document order."""
+
+    def __init__(self):
+        super().__init__()
+        self.events, self.ids, self.links, self._h = [], set(), [], None
+        self.text = []
+
+    def handle_starttag(self, tag, attrs):
+        a = dict(attrs)
+        if "id" in a:
+            self.ids.add(a["id"])
+            self.events.append(("id", a["id"]))
+        if tag == "img":
+            self.events.append(("img", a.get("src", "")))
+        if tag == "a" and a.get("href", "").startswith("#"):
+            self.links.append(a["href"][1:])
+        if tag in ("h1", "h2", "h3"):
+            self._h = tag
+
+    def handle_data(self, data):
+        self.text.append(data)
+        if self._h:
+            self.events.append((self._h, data.strip()))
+            self._h = None
+
+
+@pytest.fixture(scope="module")
+def dom(browser, built, tmp_path_factory):
+    res = _run(browser, built.html.resolve().as_uri(), tmp_path_factory.mktemp("profile"))
     assert res.returncode == 0, res.stderr[-2000:]
-    dom = res.stdout
-    assert "<h1>atbmw report</h1>" in dom and dom.count("<img ") == len(built.figures)
-    bad = [line for line in _console(res.stderr) if any(e in line for e in CONSOLE_ERRORS)]
+    return res
+
+
+def test_report_renders_without_console_errors(dom, built):
+    page = dom.stdout
+    assert "<h1>atbmw report</h1>" in page and page.count("<img ") == len(built.figures)
+    bad = [line for line in _console(dom.stderr) if any(e in line for e in CONSOLE_ERRORS)]
     assert not bad, bad
+
+
+def test_rendered_page_reads_top_down(dom):
+    """Summary before the first figure; contents that resolve; a section per actuator; the wind
+    tunnel; no absolute path anywhere on the page."""
+    p = _Dom()
+    p.feed(dom.stdout)
+    order = [e for e in p.events]
+    first_img = next(i for i, e in enumerate(order) if e[0] == "img")
+    summary = order.index(("id", "summary"))
+    assert summary < first_img
+    assert order.index(("id", "contents")) < first_img
+    assert p.links and not set(p.links) - p.ids, set(p.links) - p.ids
+    h2 = [text for tag, text in order if tag == "h2"]
+    assert "Actuator B" in h2 and "Actuator L" in h2 and "Wind tunnel" in h2
+    assert h2.index("Actuator B") < h2.index("Actuator L") < h2.index("Wind tunnel")
+    assert {"actuator-b", "actuator-l", "wind-tunnel", "provenance"} <= set(p.links)
+    assert not ABSOLUTE.search(dom.stdout), ABSOLUTE.search(dom.stdout)
+    text = " ".join(p.text)
+    assert "Table VII" in text and "Table VIII" in text
 
 
 def test_every_image_loads(browser, built, tmp_path):
