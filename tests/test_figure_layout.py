@@ -297,7 +297,7 @@ def test_bode_window_spans_every_crossover(tmp_path):
     try:
         invoke("tune-pid", MODELS / "B_catI.yaml", "-o", tmp_path / "pid.yaml")
         m = loop_margins(load(tmp_path / "pid.yaml"), plant=load(MODELS / "B_catII.yaml"))
-        F.bode_margins(m, tmp_path / "b.png")
+        LF.bode_margins(m, tmp_path / "b.png")
     finally:
         mp.undo()
     marks = np.concatenate([m.gain_crossover_frequencies, m.phase_crossover_frequencies])

@@ -30,8 +30,7 @@ import numpy as np
 from ..io.atomic import atomic_path
 
 __all__ = ["save_figure", "report_style", "Curve", "Panel", "envelope", "PNG_DPI", "curve_label",
-           "plant_label", "kind_label", "legend_outside", "legend_below", "bode_margins", "reduced",
-           "lean_log_axis",
+           "plant_label", "kind_label", "legend_outside", "legend_below", "reduced", "lean_log_axis",
            "PANEL_POINTS", "BODE_DECADES", "BODE_MAX_DB"]
 
 #: Resolution of every saved PNG.
@@ -287,16 +286,3 @@ def save_figure(fig, path: str | Path, tight: bool = True) -> Path:
     finally:
         plt.close(fig)
     return Path(path)
-
-
-def bode_margins(margins, path: str | Path, title: str = "Loop at the plant input",
-                 colour: str | None = None, nyquist=None) -> Path:
-    """Bode plot of ``L(jw)`` with every crossover marked (and its Nyquist plot when given).
-
-    See :func:`atbmw_tool.report.loop_figures.loop_figure`.
-    """
-    from .loop_figures import loop_figure
-    from .visual import CONTROLLER_COLOURS
-
-    return loop_figure(path, margins=margins, nyquist=nyquist, title=title,
-                       colour=colour or CONTROLLER_COLOURS[0], key="other:loop")

@@ -25,7 +25,7 @@ from .layout import TITLE_LINE, arrange, text_width
 from .visual import (GUIDE_COLOUR, NEUTRAL_COLOUR, REFERENCE_COLOUR, data_line, ref_hline, ref_line,
                      ref_point, ref_vline)
 
-__all__ = ["loop_figure", "small_gain_figure", "margin_title", "bode_window",
+__all__ = ["loop_figure", "small_gain_figure", "margin_title", "bode_window", "bode_margins",
            "NYQUIST_MAX_MAGNITUDE"]
 
 #: |L| beyond this is drawn on the circle of this radius (dotted), as python-control's
@@ -215,6 +215,30 @@ def loop_figure(path, *, margins, nyquist=None, title: str, colour: str, key: st
         arrange(fig, cells, widths=widths, heights=[2.1, 2.1], hgaps=[0.2], wgaps=wgaps,
                 top=0.3 + 3 * TITLE_LINE, right=0.25 if nyquist is not None else room + 0.1)
         return save_figure(fig, path, tight=False)
+
+
+def bode_margins(margins, path, title: str = "Loop at the plant input", colour: str | None = None,
+                 nyquist=None):
+    """Bode plot of ``L(jw)`` with every crossover marked (and its Nyquist plot when given).
+
+    The figure of ``atbmw margins --plot``: :func:`loop_figure` in the first UIE-LQG colour.
+
+    Parameters
+    ----------
+    margins : MarginsResult
+    path : str or Path
+    title : str
+    colour : str, optional
+    nyquist : NyquistResult, optional
+
+    Returns
+    -------
+    Path
+    """
+    from .visual import CONTROLLER_COLOURS
+
+    return loop_figure(path, margins=margins, nyquist=nyquist, title=title,
+                       colour=colour or CONTROLLER_COLOURS[0], key="other:loop")
 
 
 # ----------------------------------------------------------------- small gain (A.16)

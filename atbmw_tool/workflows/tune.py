@@ -68,8 +68,15 @@ def margins_file(controller_path: Path, plant_path: Path, plot: Path | None = No
     except AtbmwError as exc:
         raise exc.with_context(source=str(plant_path)) from None
     if plot is not None:
-        from ..report.figures import bode_margins
+        import numpy as np
 
-        bode_margins(res, plot, title=f"{Path(controller_path).stem} on {Path(plant_path).stem}")
+        from ..design.nyquist import nyquist
+        from ..report.figures import plant_label
+        from ..report.loop_figures import bode_margins
+
+        # An open-loop-unstable plant: the Nyquist count beside the Bode plot.
+        ny = nyquist(ctrl, plant) if np.any(np.linalg.eigvals(plant.A).real > 0) else None
+        bode_margins(res, plot, title=f"{Path(controller_path).stem} on {plant_label(str(plant_path))}",
+                     nyquist=ny)
     return res
 
