@@ -30,7 +30,7 @@ import numpy as np
 from ..io.atomic import atomic_path
 
 __all__ = ["save_figure", "report_style", "Curve", "Panel", "envelope", "PNG_DPI", "curve_label",
-           "plant_label", "kind_label", "legend_outside", "legend_below", "reduced", "lean_log_axis",
+           "plant_label", "kind_label", "legend_outside", "reduced", "lean_log_axis",
            "PANEL_POINTS", "BODE_DECADES", "BODE_MAX_DB"]
 
 #: Resolution of every saved PNG.
@@ -247,26 +247,6 @@ def legend_outside(ax, ncol: int = 1, **kwargs):
     opts = {"loc": "upper left", "bbox_to_anchor": (1.02, 1.0), "borderaxespad": 0.0,
             "fontsize": 8, "ncol": ncol, "frameon": False}
     return ax.legend(**{**opts, **kwargs})
-
-
-def legend_below(fig, entries, ncol: int | None = None):
-    """A figure legend below every axes: ``entries`` are ``(label, line properties)``.
-
-    The handles are proxies (not drawn in any axes), so the legend explains colours and
-    line styles without counting as data.
-    """
-    from matplotlib.lines import Line2D
-
-    if not entries:
-        return None
-    handles = [Line2D([], [], **props) for _, props in entries]
-    labels = [label for label, _ in entries]
-    bottom = min(ax.get_position().y0 for ax in fig.axes if ax.get_visible())
-    # Below the bottom axes' tick labels and x label: about 0.6 inch under its frame.
-    below = bottom - 0.6 / fig.get_figheight()
-    return fig.legend(handles, labels, loc="upper center", ncol=ncol or min(len(entries), 4),
-                      bbox_to_anchor=(0.5, below), bbox_transform=fig.transFigure,
-                      fontsize=8, frameon=False)
 
 
 def save_figure(fig, path: str | Path, tight: bool = True) -> Path:

@@ -135,6 +135,9 @@ def summary_section(rows: list[SummaryRow], specs) -> list:
                 f" ({m['plants']})")
 
     def verdict(r):
+        if r.verdict == "not judged":
+            return "not judged (" + "; ".join(t.removeprefix("not judged: ") for t in r.failed) + \
+                " has no value)"
         if r.verdict in ("pass", "no gates"):
             return r.verdict + (f" ({'; '.join(r.failed)})" if r.failed else "")
         return f"{r.verdict}: " + "; ".join(r.failed) if r.failed else r.verdict
@@ -183,7 +186,8 @@ def overview_figure(ctx, rows: list[SummaryRow], specs) -> None:
         panels.append({"y_label": "phase margin [deg]", "yscale": "linear",
                        "points": points("phase_margin"),
                        "limits": [(s.bound, s.text) for s in specs if s.metric == "phase_margin"]})
-    acts = list(dict.fromkeys(r.actuator for r in rows))
+    acts = list(dict.fromkeys(r.actuator for r in rows if any(
+        r.metrics[m] is not None for m in (metric, "phase_margin"))))
     legend = [(actuator_title(a), {"color": "0.3", "ls": "none", "marker": ctx.vl.marker(a)})
               for a in acts] + [(f"gate {t}", {"color": "0.45", "ls": "-."}) for _, t in limits]
     ctx.blocks.append(Heading("At a glance", 2, "overview"))

@@ -72,7 +72,6 @@ class ReportContext:
     run_ref: dict = field(default_factory=dict)  # id(run) -> ControllerRef
     blocks: list = field(default_factory=list)
     notes: list = field(default_factory=list)
-    jobs: list = field(default_factory=list)
     names: _Names = field(default_factory=_Names)
     figures: dict = field(default_factory=lambda: {k: [] for k in FIGURE_KINDS})
     pool: object = None  # FigurePool: figures are drawn as they are queued
@@ -90,6 +89,11 @@ class ReportContext:
     def colour(self, ref) -> str:
         return self.vl.colour(ref.key)
 
+    def rank(self, label: str) -> int:
+        """A controller's place in the visual language's order (tables follow it)."""
+        order = [k.split(":", 1)[1] for k, _ in self.vl.colours]
+        return order.index(label) if label in order else len(order)
+
     def style(self, run) -> dict:
         return {"color": self.colour(self.ref(run)), "ls": self.vl.line_style(self.plant(run))}
 
@@ -97,9 +101,12 @@ class ReportContext:
         """Queue ``function(fig_dir/name, **kwargs)`` and add the figure to the page."""
         path = self.fig_dir / name
         job = FigureJob(function, path, kwargs)
-        self.jobs.append(job)
         if self.pool is not None:
             self.pool.submit(job)
+        else:  # no pool (a section built on its own): draw now
+            from .render import _run
+
+            _run(job)
         self.figures[kind].append(path)
         self.blocks.append(Figure(f"figures/{name}", caption, alt=caption))
 
@@ -171,10 +178,11 @@ def tracking_section(ctx: ReportContext, actuator, groups, pairs_nrte: dict) -> 
                                    plant=ctx.plant(run), reference=run.reference, role=run.role,
                                    unit=run.units.get("y") or NA, rms_error=m.rms_error,
                                    max_error=m.max_error, iae=m.iae, actuator=actuator))
+    rows.sort(key=lambda r: (ctx.rank(r.controller), r.reference, r.plant))
     ctx.blocks.append(Table(
-        headers=("controller", "plant", "reference", "role", "RMS error", "max |error|",
+        headers=("controller", "plant", "reference", "group", "RMS error", "max |error|",
                  "IAE [unit s]", "unit"),
-        rows=tuple((r.controller, r.plant, r.reference, r.role, fmt(r.rms_error, ".4g"),
+        rows=tuple((r.controller, r.plant, r.reference, r.role.split(" (")[0], fmt(r.rms_error, ".4g"),
                     fmt(r.max_error, ".4g"), fmt(r.iae, ".4g"), r.unit) for r in rows),
         caption="Tracking error norms per run (e = y - r; IAE by the rectangle rule).",
         numeric_columns=frozenset({4, 5, 6})))
@@ -211,6 +219,7 @@ def unmodelled_section(ctx: ReportContext, actuator, groups, pairs, rows) -> Non
     ctx.blocks.append(Heading(f"{_title(actuator)}: un-modelled dynamics", 3,
                               anchor("actuator", actuator or "runs", "unmodelled")))
     if rows:
+        rows = sorted(rows, key=lambda r: (ctx.rank(r.controller), r.reference))
         ctx.blocks.append(Table(
             headers=("controller", "reference", "Group 1 (without)", "Group 2 (with)", "alpha_I",
                      "alpha_II", "NRTE [%]", "unit"),
@@ -343,6 +352,7 @@ def effort_section(ctx: ReportContext, actuator, groups) -> list[dict]:
                    x_label=f"time t [{g.t_unit or 's'}]", width=8.4, height=1.25,
                    title=f"Control effort, actuator {actuator or '-'}, reference {g.reference}",
                    legend=_style_legend(ctx, g.runs, reference=False))
+    rows.sort(key=lambda r: (ctx.rank(r["controller"]), r["plant"]))
     ctx.blocks.append(Table(
         headers=("controller", "plant", "max |u|", "saturation limits", "time saturated [%]", "unit"),
         rows=tuple((r["controller"], r["plant"], fmt(r["max_abs_u"], ".4g"),

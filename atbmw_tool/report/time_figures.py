@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .figures import legend_outside, report_style, save_figure
+from .figures import lean_log_axis, legend_outside, report_style, save_figure
 from .layout import TITLE_LINE, arrange, text_width
 from .visual import GUIDE_COLOUR, data_line, ref_hline, ref_line, ref_point, ref_vline
 
@@ -194,6 +194,8 @@ def markers_figure(path, *, panels, categories, title: str, legend=()):
                 tick.set_color(colours.get(c, "black"))
             ax.set_xlim(-0.6, len(cats) - 0.4)
             ax.set_yscale(p.get("yscale", "linear"))
+            if p.get("yscale") == "log":
+                lean_log_axis(ax.yaxis)
             ax.set_ylabel(p["y_label"])
             ax.grid(True, axis="y", alpha=0.3)
         leg = None
