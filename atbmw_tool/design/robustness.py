@@ -165,14 +165,12 @@ def _curves(terms, w):
 
 
 def _tf(model: StateSpaceModel) -> tuple[np.ndarray, np.ndarray]:
-    """``(num, den)`` of a SISO model, as scipy's ``ss2tf`` computes them (without importing
-    scipy.signal): ``den = poly(A)``, ``num = poly(A - B C) + (D - 1) den``."""
-    D = float(model.D[0, 0]) if model.D is not None else 0.0
-    den = np.atleast_1d(np.poly(model.A)) if model.A.size else np.ones(1)
-    num = np.atleast_1d(np.poly(model.A - model.B @ model.C)) + (D - 1.0) * den \
-        if model.A.size else np.array([D])
-    num = np.trim_zeros(np.real_if_close(num), "f")
-    return (num if num.size else np.zeros(1)), np.real_if_close(den)
+    from scipy.signal import ss2tf
+
+    D = model.D if model.D is not None else np.zeros((1, 1))
+    num, den = ss2tf(model.A, model.B, model.C, D)
+    num = np.trim_zeros(np.atleast_1d(num[0]), "f")
+    return (num if num.size else np.zeros(1)), np.atleast_1d(den)
 
 
 def _cancel(poles: np.ndarray, zeros: np.ndarray, tol: float) -> np.ndarray:
