@@ -181,7 +181,8 @@ def test_csv_simulation_log_round_trips_and_feeds_nrte_and_report(designs, tmp_p
     rep = ok("report", tmp_path / "g1.csv", tmp_path / "g2.csv", "-o", tmp_path / "rep").output
     assert "figures" in rep
     md = (tmp_path / "rep" / "report.md").read_text()
-    assert "1 pair(s)" in md and "UIE-LQG" not in md.split("## Tracking")[0]  # paired by metadata
+    # paired by the metadata of the CSV comment block: one NRTE row, Group 1 on Cat I
+    assert md.count("| uie | step | B Cat I | B Cat II |") == 1
 
 
 # ----------------------------------------------------------------- unstable loops

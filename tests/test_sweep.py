@@ -413,9 +413,10 @@ def test_report_sweep(reference_sweep, tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     assert f"failures: {summary['failures']}" in md and "nrte<=6" in md
     assert "figures/parameters.png" in (tmp_path / "rep" / "report.html").read_text()
+    # With runs, --sweep is a section of the report: a missing run is one line, nothing written.
     r = runner.invoke(app, ["report", "--sweep", str(out), str(out / "x.parquet"), "-o",
                             str(tmp_path / "rep2")])
-    assert r.exit_code == 2 and not (tmp_path / "rep2").exists()
+    assert r.exit_code == 1 and "x.parquet" in r.output and not (tmp_path / "rep2").exists()
 
 
 @pytest.mark.slow

@@ -93,9 +93,11 @@ def asymptote(A, B, C, D, *, at: str = "zero") -> tuple[int, float]:
     >>> import numpy as np
     >>> A = np.array([[0.0, 1.0], [0.0, -2.0]]); B = np.array([[0.0], [3.0]])
     >>> C = np.array([[1.0, 0.0]]); D = np.zeros((1, 1))
-    >>> asymptote(A, B, C, D)              # 3 / (s (s + 2)) ~ 1.5 / s
+    >>> k, c = asymptote(A, B, C, D)               # 3 / (s (s + 2)) ~ 1.5 / s
+    >>> k, round(c, 12)
     (-1, 1.5)
-    >>> asymptote(A, B, C, D, at="infinity")   # ~ 3 / s^2
+    >>> k, c = asymptote(A, B, C, D, at="infinity")   # ~ 3 / s^2
+    >>> k, round(c, 12)
     (-2, 3.0)
     """
     poles, zeros = (np.asarray(v, dtype=complex) for v in _poles_zeros(A, B, C, D))
@@ -138,7 +140,7 @@ def gap_limit(h, pn, p, *, at: str = "zero") -> float:
 
     Examples
     --------
-    >>> gap_limit((-1, 5.0), (0, 2.0), (0, 2.2))   # integrator in H: bound 1, |M| = 0.1
+    >>> round(gap_limit((-1, 5.0), (0, 2.0), (0, 2.2)), 12)   # integrator in H: bound 1, |M| = 0.1
     0.9
     >>> gap_limit((0, 5.0), (-1, 2.0), (-2, 1.0), at="infinity")   # bound -> inf, |M| -> 1
     inf

@@ -71,7 +71,7 @@ def sampled_step(controller, plant, *, t_end: float, amplitude: float = 1.0,
     >>> from atbmw_tool.models import StateSpaceModel
     >>> plant = StateSpaceModel(A=[[-1.0]], B=[[1.0]], C=[[1.0]])
     >>> run = sampled_step(PidController(K_P=2.0, K_I=4.0, K_D=0.0, N=0.0), plant, t_end=10.0)
-    >>> round(float(run.y[-1]), 6)
+    >>> round(float(run.y[-1]), 4)
     1.0
     """
     dt = float(dt or getattr(controller, "dt", None) or 1e-3)

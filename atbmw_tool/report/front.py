@@ -43,7 +43,7 @@ def title_block(title: str, *, runs, refs, plants, actuators, references, extras
     import matplotlib
 
     what = [f"{len(runs)} simulation run(s) of {len(refs)} controller(s)"]
-    if actuators:
+    if any(actuators):
         what.append("actuators " + ", ".join(str(a) for a in actuators if a))
     if references:
         what.append("references " + ", ".join(sorted(references)))
