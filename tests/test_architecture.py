@@ -22,7 +22,7 @@ ROOT = "atbmw_tool"
 #: Layer of every module, by dotted-name prefix (longest match wins); rank = position.
 LAYERS = {
     "core": ["atbmw_tool._version", "atbmw_tool.errors", "atbmw_tool.options", "atbmw_tool.linalg",
-             "atbmw_tool.models", "atbmw_tool.timegrid"],
+             "atbmw_tool.models", "atbmw_tool.timegrid", "atbmw_tool.stop"],
     "numerics": ["atbmw_tool.design", "atbmw_tool.identification", "atbmw_tool.simulation",
                  "atbmw_tool.deploy",  # deploy: issue 15
                  "atbmw_tool.sweeps"],  # issue 14: the sweep's numerics ...
@@ -43,7 +43,7 @@ MAY_IMPORT = {
     "api": {"core", "numerics", "io", "report", "workflows", "api"},
     # The CLI uses the public API and the workflows, plus the shared errors and options.
     "cli": {"api", "workflows", "cli", "atbmw_tool.errors", "atbmw_tool.options",
-            "atbmw_tool._version"},
+            "atbmw_tool._version", "atbmw_tool.stop"},
 }
 #: Third-party packages that the numerics never import, and those only inside a function.
 NUMERICS_FORBIDDEN = {"typer", "pyarrow", "pydantic", "yaml", "rich", "dask", "distributed"}

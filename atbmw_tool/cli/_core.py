@@ -17,7 +17,7 @@ from typing import Annotated, Optional
 
 import typer
 
-from .. import __version__
+from .. import __version__, stop
 from ..errors import AtbmwError, CheckFailed
 
 app = typer.Typer(
@@ -68,28 +68,57 @@ def boundary(fn):
 
 
 def _run(fn, args, kwargs):
-    """Call a command; the tool's errors become one line on stderr and an exit code."""
+    """Call a command; the tool's errors become one line on stderr and an exit code.
+
+    A stop request (SIGINT, SIGTERM) ends the command with 130 or 143 even when the
+    KeyboardInterrupt was swallowed on the way (see :mod:`atbmw_tool.stop`).
+    """
+    stop.begin(fn.__name__)
     try:
-        return fn(*args, **kwargs)
-    except typer.Exit:
+        stop.check()
+        result = fn(*args, **kwargs)
+    except BaseException as exc:  # noqa: BLE001 - a stop request outranks any other outcome
+        if isinstance(exc, typer.Exit) and exc.exit_code == stop.exit_code():
+            raise  # the command has reported its interruption itself (sweep: --resume)
+        if isinstance(exc, KeyboardInterrupt) or stop.pending():
+            _interrupted()
+        _fail(exc)
         raise
-    except AtbmwError as exc:
-        if _debug():
-            raise
+    finally:
+        late = stop.finish()
+    if stop.pending():
+        _interrupted()
+    if late:
+        _err(f"note: {stop.signal_name(stop.requested())} came after the output was written; "
+             "nothing was left to stop")
+    return result
+
+
+def _interrupted():
+    done = stop.written()
+    how = "" if stop.requested() is None else f" by {stop.signal_name(stop.requested())}"
+    if done:
+        _err(f"error: interrupted{how} after writing {', '.join(done)} (complete); "
+             "nothing else was written")
+    else:
+        _err(f"error: interrupted{how}; no output was written and existing outputs are untouched")
+    raise typer.Exit(stop.exit_code()) from None
+
+
+def _fail(exc: BaseException):
+    """The one line and the exit code of a tool error; other exceptions go on (tracebacks)."""
+    if isinstance(exc, typer.Exit) or _debug():
+        return
+    if isinstance(exc, AtbmwError):
         _err(f"error: {exc.one_line()}")
-        raise typer.Exit(1) from None
-    except OSError as exc:
-        if _debug():
-            raise
+    elif isinstance(exc, OSError):
         where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
         _err(f"error: {where}{exc.strerror or exc}")
-        raise typer.Exit(1) from None
-    except KeyboardInterrupt:
-        _err("error: interrupted; no output was written and existing outputs are untouched")
-        raise typer.Exit(130) from None
-    except MemoryError:
+    elif isinstance(exc, MemoryError):
         _err("error: out of memory (cut the log with --range or use a shorter run)")
-        raise typer.Exit(1) from None
+    else:
+        return
+    raise typer.Exit(1) from None
 
 
 def command_line() -> str:

@@ -1,7 +1,9 @@
 """Atomic file output: a temporary file in the target's directory, fsync, rename.
 
 An existing output is never truncated: it is replaced only once the new content is
-complete on disk. Interrupted writes leave no partial file behind.
+complete on disk. Interrupted writes leave no partial file behind, and a write never
+lands after a stop request (SIGINT, SIGTERM; :mod:`atbmw_tool.stop`): the request is
+checked on entry and immediately before the rename, which it aborts.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ import tempfile
 from pathlib import Path
 from typing import Callable, Iterator
 
+from .. import stop
 from ..errors import DataError
 
 __all__ = ["atomic_path", "write_text_atomic", "write_bytes_atomic", "check_output_path",
@@ -54,7 +57,12 @@ def check_output_dir(path: str | os.PathLike, what: str = "output") -> Path:
 
 @contextlib.contextmanager
 def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
-    """Yield a temporary path next to ``path``; on success fsync and rename it into place."""
+    """Yield a temporary path next to ``path``; on success fsync and rename it into place.
+
+    A stop request (:func:`atbmw_tool.stop.check`) aborts the write on entry and right
+    before the rename; the temporary file is removed and ``path`` keeps its old content.
+    """
+    stop.check()
     target = check_output_path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
     os.close(fd)
@@ -67,7 +75,8 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
             os.chmod(tmp_path, target.stat().st_mode & 0o7777)
         else:
             os.chmod(tmp_path, 0o666 & ~_umask())
-        os.replace(tmp_path, target)
+        with stop.committing(target):
+            os.replace(tmp_path, target)
         with contextlib.suppress(OSError):
             dfd = os.open(target.parent, os.O_RDONLY)
             try:
