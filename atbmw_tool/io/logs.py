@@ -324,6 +324,11 @@ def _read_parquet(p: Path, src: str) -> Log:
             meta = {}
     recorded = meta.get("units") if isinstance(meta.get("units"), dict) else {}
     keys, units = _named_units(table.column_names, recorded, src)
+    # Arrow's C++ converter imports pandas on first use and drops any Python error of that
+    # import, a KeyboardInterrupt included: a stop request landing there vanished and the
+    # command went on. Imported here, in Python, the interrupt propagates.
+    import pandas  # noqa: F401
+
     cols = {}
     for name in table.column_names:
         col = table.column(name)

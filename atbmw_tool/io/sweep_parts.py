@@ -97,6 +97,8 @@ def read_rows(directory: str | Path) -> dict:
     except pa.ArrowException:
         raise DataError("the part files have different columns", source=str(runs),
                         hint="the directory mixes sweeps; rerun into a new directory") from None
+    import pandas  # noqa: F401 - before Arrow's C++ import of it, which drops a KeyboardInterrupt
+
     cols = {name: table.column(name).to_numpy() for name in table.column_names}
     order = np.argsort(cols["id"], kind="stable")
     return {k: v[order] for k, v in cols.items()}
