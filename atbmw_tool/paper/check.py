@@ -10,6 +10,7 @@ with these tolerances:
 
 from __future__ import annotations
 from pathlib import Path
+from .. import stop
 from ..errors import SpecError
 from ..io.atomic import write_text_atomic
 from ..io.convert import load
@@ -145,6 +146,7 @@ def run_paper(out_dir: str | Path, data_dir: str | Path | None = None, config_di
     tables: list[Table] = []
     for i, key in enumerate(plan):
         name, fn = _STAGE_FUNCS[key]
+        stop.check(f"paper {key}")
         if progress is not None:
             progress(name, i, len(plan))
         tables += fn(ctx)

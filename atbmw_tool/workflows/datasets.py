@@ -7,6 +7,7 @@ Kept apart from :mod:`atbmw_tool.workflows` because identification has its own o
 from __future__ import annotations
 from pathlib import Path
 import numpy as np
+from .. import stop
 from ..errors import DataError
 from ..io.atomic import check_output_dir
 from ..io.convert import load, provenance, sha256_file
@@ -69,6 +70,7 @@ def generate_datasets(models_dir: Path, out_dir: Path, *, only: list[str] | None
                     else:  # a different sweep, so validation is not the estimation input again
                         u = chirp(n, DATASET_DT, amplitude=1.0, f0_hz=0.2, f1_hz=10.0,
                                   method="linear")
+                    stop.check("datasets")
                     y, y_clean = synthetic_record(model, t, u, snr_db=snr, seed=seed + 1)
                     name = f"{path.stem}_{kind}_{snr:g}dB_{role}.parquet"
                     meta = {"kind": "synthetic", "model": {"path": str(path), "sha256": sha256_file(path)},

@@ -9,6 +9,7 @@ import math
 import warnings
 from pathlib import Path
 import numpy as np
+from .. import stop
 from ..errors import AtbmwWarning, DataError, IdentificationError
 from ..io.atomic import check_output_dir, check_output_path
 from ..io.convert import provenance, save, sha256_file
@@ -188,6 +189,16 @@ def identification_block(res, info: dict, val_info: dict | None, options: dict) 
     }
 
 
+def _stoppable(progress):
+    """The fit's per-evaluation callback: a stop request ends the fit there, then ``progress``."""
+    def step(nfev: int, cost: float) -> None:
+        stop.check("identify")
+        if progress is not None:
+            progress(nfev, cost)
+
+    return step
+
+
 def identify_file(log_path: Path, output: Path, sel: LogSelection, *, structure: str = "companion",
                   order: int = 2, fix: dict | None = None, focus: str = "prediction",
                   initial_state: str = "estimate", init: str = "auto",
@@ -214,17 +225,10 @@ def identify_file(log_path: Path, output: Path, sel: LogSelection, *, structure:
                "initial_state": initial_state, "init": init}
     try:
         res = identify(t, u, y, structure=structure, order=order, fix=fix, focus=focus,
-                       initial_state=initial_state, init=init, progress=progress,
+                       initial_state=initial_state, init=init, progress=_stoppable(progress),
                        input=sig_in, output=sig_out, validation=val)
     except (DataError, IdentificationError) as exc:
         raise exc.with_context(source=str(log_path)) from None
-    block = identification_block(res, info, val_info, options)
-    model = res.model.replace(name=Path(output).stem)
-    save(model, output, identification=block,
-         description=f"Identified from {log_path} ({structure}, focus {focus})",
-         prov=provenance([log_path] + ([validation] if validation else []), command,
-                         conversions=[i["time_conversion"] for i in (info, val_info or {})
-                                      if "time_conversion" in i]))
     from ..identification.hints import identification_hints
 
     for hint in identification_hints(t, u, y, np.linalg.eigvals(res.model.A), res.fit):
@@ -234,6 +238,14 @@ def identify_file(log_path: Path, output: Path, sel: LogSelection, *, structure:
 
         Path(plot_dir).mkdir(exist_ok=True)
         identification_figures(res, t, u, y, Path(plot_dir), val)
+    # The model last: once it is in place the command has only its summary left to print.
+    block = identification_block(res, info, val_info, options)
+    model = res.model.replace(name=Path(output).stem)
+    save(model, output, identification=block,
+         description=f"Identified from {log_path} ({structure}, focus {focus})",
+         prov=provenance([log_path] + ([validation] if validation else []), command,
+                         conversions=[i["time_conversion"] for i in (info, val_info or {})
+                                      if "time_conversion" in i]))
     if not res.success and not allow_poor_fit:
         # Kept, as a non-converged fit is: its starting point, marked, for inspection.
         what = "identification diverged" if res.status == DIVERGED else "the fit did not converge"

@@ -6,6 +6,7 @@ writes its outputs atomically.
 
 from __future__ import annotations
 from pathlib import Path
+from .. import stop
 from ..errors import AtbmwError, DataError, ExpressionError, SimulationError
 from ..io.atomic import check_output_path
 from ..io.convert import load, provenance, save
@@ -126,6 +127,7 @@ def simulate_file(controller_path: Path, plant_path: Path, reference: str, outpu
     if lti and not allow_unstable:
         _refuse_unstable(ctrl, plant, controller_path, plant_path, dt=dt, mode=mode)
     u_unit, y_unit = plant_units(plant)
+    stop.check("simulate")
     if scenario is not None:
         others = {"--disturbance": disturbance, "--quantization": quantization,
                   "--noise-std": noise_std or None, "--u-limits": u_limits,
