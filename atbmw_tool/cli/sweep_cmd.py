@@ -102,9 +102,11 @@ def sweep(
                 workers=workers, scheduler=scheduler, chunk=chunk, resume=resume, margins=margins,
                 dt=dt, progress=progress, command=command_line())
         except KeyboardInterrupt:
+            from .. import stop
+
             typer.echo(f"error: interrupted; the complete part files stay in {output / 'runs'}; "
                        "rerun with --resume to continue", err=True)
-            raise typer.Exit(130) from None
+            raise typer.Exit(stop.exit_code()) from None
     s = res.summary
     typer.echo(f"wrote {output}: {s['n']} plants ({res.chunks_run} of {res.n_chunks} chunks run, "
                f"{res.plants_per_second:,.0f} plants/s), {s['failures']} failures, "

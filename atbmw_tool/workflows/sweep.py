@@ -5,6 +5,7 @@ Layout of the output directory::
     DIR/sweep.json                the manifest: everything that determines the rows
     DIR/runs/part-<chunk>.parquet one row per plant, written by the worker, atomically
     DIR/summary.json, summary.md  n, failures, yields, quantiles, worst cases, the bound
+    DIR/worker.log                the Dask workers' WARNING-and-above records (never the terminal)
 
 A part file exists only when complete (temporary file, then rename), so an interrupted
 sweep resumes from the parts present (``resume=True``); the manifest must match.
@@ -12,6 +13,7 @@ sweep resumes from the parts present (``resume=True``); the manifest must match.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import math
@@ -39,6 +41,8 @@ MARGIN_GROUP = 64
 ROW_COLUMNS = ("stable", "max_pole_radius", "bounded", "nrte", "rms_error", "max_error", "iae",
                "max_abs_u", "saturated_fraction")
 _MANIFEST = "sweep.json"
+#: The Dask workers' log in the sweep directory: WARNING and above, never the terminal.
+WORKER_LOG = "worker.log"
 
 
 @dataclass(frozen=True, eq=False)
@@ -340,10 +344,26 @@ def _prepare_dir(out: Path, key: dict, resume: bool) -> dict | None:
     if resume:
         raise DataError("--resume: the directory holds no sweep to continue", source=str(out),
                         hint="drop --resume to start one")
-    if out.exists() and any(out.iterdir()):
+    if out.exists() and any(p.name != WORKER_LOG for p in out.iterdir()):
         raise DataError("the directory is not empty and holds no sweep", source=str(out),
                         hint="choose a new or empty -o directory")
     return None
+
+
+@contextlib.contextmanager
+def _worker_log(out: Path):
+    """``DIR/worker.log``; DIR, made here if missing, goes again when no sweep started in it."""
+    made = not out.exists()
+    out.mkdir(exist_ok=True)
+    log = out / WORKER_LOG
+    try:
+        yield log
+    except BaseException:
+        if made and not (out / _MANIFEST).exists():
+            with contextlib.suppress(OSError):
+                log.unlink(missing_ok=True)
+                out.rmdir()
+        raise
 
 
 def _clean_temporaries(runs: Path) -> None:
@@ -448,7 +468,8 @@ def sweep_file(controller_path, plant_path, output, *, seed: int, reference: str
                    quantization=opts.quantization, noise_std=opts.noise_std, seed=opts.seed,
                    margins=bool(margins), runs_dir=str((out / "runs").resolve()), n=n, meta=meta)
     t0 = time.perf_counter()
-    with dask_client(workers=workers, scheduler=scheduler) as client:
+    with _worker_log(out) as log, dask_client(workers=workers, scheduler=scheduler,
+                                               log_path=log) as client:
         runs = out / "runs"
         runs.mkdir(parents=True, exist_ok=True)
         manifest = {"kind": "sweep", "key": key, "command": command, "columns": list(plan.columns),
@@ -460,7 +481,8 @@ def sweep_file(controller_path, plant_path, output, *, seed: int, reference: str
         todo = [c for c in chunks if not _part_path(runs, c[0]).exists()]
         name = f"sweep-{hashlib.sha256(json.dumps(key).encode()).hexdigest()[:10]}-{time.time_ns()}"
         try:
-            records = run_chunks(client, run_chunk, job, todo, progress=progress, name=name)
+            records = run_chunks(client, run_chunk, job, todo, progress=progress, name=name,
+                                 log_path=log)
         finally:
             _clean_temporaries(runs)
     seconds = time.perf_counter() - t0
