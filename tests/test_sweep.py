@@ -291,6 +291,7 @@ class DaskCluster:
         self.log.close()
 
 
+@pytest.mark.slow  # starts `dask scheduler` and a `dask worker`: about 10 s
 def test_external_scheduler_gives_the_same_rows(reference_sweep, ctrl_path, tmp_path):
     cluster = DaskCluster(1, tmp_path)
     try:
@@ -301,6 +302,7 @@ def test_external_scheduler_gives_the_same_rows(reference_sweep, ctrl_path, tmp_
     _same_rows(_rows(tmp_path / "ext"), _rows(reference_sweep[0]))
 
 
+@pytest.mark.slow  # an external cluster of two workers, one killed: about 15 s
 def test_worker_killed_mid_sweep(ctrl_path, tmp_path):
     kw = dict(COMMON, n=64, duration=30.0)
     sweep_file(ctrl_path, B_CATI, tmp_path / "ref", seed=3, workers=1, chunk=64, **kw)
@@ -337,21 +339,25 @@ def test_worker_killed_mid_sweep(ctrl_path, tmp_path):
 def test_ctrl_c_leaves_complete_parts_and_resume_finishes(ctrl_path, tmp_path):
     out = tmp_path / "sweep"
     args = [str(VENV_BIN / "atbmw"), "sweep", str(ctrl_path), "--plant", str(B_CATI), "-r", "step",
-            "--duration", "20", "--n", "200", "--chunk", "2", "--seed", "5", "--workers", "1",
+            "--duration", "5", "--n", "40", "--chunk", "2", "--seed", "5", "--workers", "1",
             "--quiet", "-o", str(out)] + sum((["--perturb", p] for p in PERTURB), [])
     # A child of a background job inherits SIGINT ignored (CI runs so); restore the default
-    # so the child installs Python's handler, as in a terminal.
+    # so the child installs its handler, as in a terminal. The readiness marker: the sweep
+    # prints "atbmw-trace: step sweep" before the first chunk and after each one.
     proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, "ATBMW_TRACE": "1"},
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-    deadline = time.time() + 120
-    while time.time() < deadline and len(list((out / "runs").glob("part-*.parquet"))) < 2:
-        time.sleep(0.05)
+    steps = 0
+    for line in proc.stderr:
+        steps += line.strip() == "atbmw-trace: step sweep"
+        if steps == 3:  # two chunks done
+            break
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 130, (stdout, stderr)
     assert "rerun with --resume" in stderr
     parts = sorted((out / "runs").glob("part-*.parquet"))
-    assert 2 <= len(parts) < 100  # 100 chunks: the signal comes well before the end
+    assert 2 <= len(parts) < 20  # the signal comes well before the end
     assert not list((out / "runs").glob(".*.tmp"))
     import pyarrow.parquet as pq
 
@@ -359,11 +365,11 @@ def test_ctrl_c_leaves_complete_parts_and_resume_finishes(ctrl_path, tmp_path):
         assert pq.read_table(p).num_rows == 2
     r = subprocess.run(args + ["--resume"], capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
-    assert "of 100 chunks run" in r.stdout
+    assert "of 20 chunks run" in r.stdout
     rows = _rows(out)
-    assert rows["id"].tolist() == list(range(200))
+    assert rows["id"].tolist() == list(range(40))
     sweep_file(ctrl_path, B_CATI, tmp_path / "ref", seed=5, workers=1, chunk=40, reference="step",
-               duration=20.0, n=200, perturb=PERTURB)
+               duration=5.0, n=40, perturb=PERTURB)
     _same_rows(rows, _rows(tmp_path / "ref"))
 
 
