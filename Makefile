@@ -35,11 +35,12 @@ REPORT     := $(PAPER)/report/report.html
 INDEX      := $(PAPER)/index.html
 CHECK      := $(PAPER)/check.txt
 
-.PHONY: help venv test test-slow paper datasets identify design tune simulate wind-tunnel sweep report schema bench fuzz clean
+.PHONY: help venv test test-slow test-slow-only paper datasets identify design tune simulate wind-tunnel sweep report schema bench fuzz clean
 
 help:
 	@echo "make paper      the whole pipeline into $(PAPER)/, ending with 'atbmw paper --check'"
-	@echo "make test       the test suite (fast; the slow checks: make test-slow)"
+	@echo "make test       the test suite within its time budget (docs/testing.md)"
+	@echo "make test-slow-only  the slow checks alone (CI's last step); make test-slow: everything"
 	@echo "make datasets   synthetic PRBS/chirp logs of every Table I model ($(SYN)/)"
 	@echo "make identify   Table I identified back from those logs ($(PAPER)/identified/)"
 	@echo "make design     Tables II and V from the printed and the identified models"
@@ -67,6 +68,10 @@ test: $(STAMP)
 
 test-slow: $(STAMP)
 	$(PY) -m pytest -m "slow or not slow"
+
+# The checks marked slow, alone: .ci/run's step after `make test` and `make paper`.
+test-slow-only: $(STAMP)
+	$(PY) -m pytest -m slow
 
 # --- the paper pipeline. Stages exchange files; `make` reruns only what changed.
 datasets: $(DATASETS)

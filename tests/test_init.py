@@ -44,6 +44,7 @@ def make(directory, *args):
                           capture_output=True, text=True)
 
 
+@pytest.mark.slow  # a whole project through make: about 12 s
 def test_init_then_make_builds_every_output_and_reruns_nothing(tmp_path):
     proj = tmp_path / "wing"
     (proj / "logs").mkdir(parents=True)

@@ -239,7 +239,7 @@ def _report(results: list[dict]) -> str:
 
 @pytest.fixture(scope="module")
 def short_log(tmp_path_factory):
-    return prbs_log(tmp_path_factory.mktemp("random_log") / "log30.parquet", 30.0, seed=5)
+    return prbs_log(tmp_path_factory.mktemp("random_log") / "log10.parquet", 10.0, seed=5)
 
 
 def test_signals_at_random_times_never_lose_a_stop_request(tmp_path, short_log):

@@ -62,6 +62,7 @@ def test_cases_exercise_what_they_claim(jitted):
     assert ((frac > 0) & (frac < 1)).all()
 
 
+@pytest.mark.slow  # the kernels in two fresh processes (1 and 2 threads): about 5 s
 def test_byte_identical_across_runs_and_thread_counts(jitted, tmp_path):
     one = run_cases(tmp_path, "one", NUMBA_NUM_THREADS="1")
     two = run_cases(tmp_path, "two", NUMBA_NUM_THREADS="2")

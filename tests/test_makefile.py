@@ -10,7 +10,9 @@ import pytest
 
 from .conftest import ROOT
 
-pytestmark = pytest.mark.skipif(shutil.which("make") is None, reason="GNU make not installed")
+# The whole paper through make, twice and a rebuild: minutes. `make paper` runs in CI anyway.
+pytestmark = [pytest.mark.skipif(shutil.which("make") is None, reason="GNU make not installed"),
+              pytest.mark.slow]
 
 
 def make(*args, **kw):

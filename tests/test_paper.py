@@ -28,6 +28,7 @@ def test_gain_tables_within_tolerance(tmp_path):
     assert (tmp_path / "controllers" / "table_II_B.yaml").exists()
 
 
+@pytest.mark.slow  # the whole paper in-process: a minute
 def test_full_paper_run_passes_every_gate(full_run):
     out, res = full_run
     assert res.success, [(g.item, g.describe()) for g in res.failures]
@@ -51,6 +52,7 @@ def test_full_paper_run_passes_every_gate(full_run):
     assert len(viii) == 3 and all(g.value >= 1.0 for g in viii)
 
 
+@pytest.mark.slow  # the whole paper in-process: a minute
 def test_tables_are_deterministic(tmp_path, full_run):
     out, _ = full_run
     run_paper(tmp_path, stages=("design", "robustness", "pid", "simulate"))
@@ -73,6 +75,7 @@ def test_check_gate_fails_on_drift(tmp_path):
     assert r.exit_code == 0, r.output
 
 
+@pytest.mark.slow  # the whole paper in-process: a minute
 def test_reuse_checks_existing_gates(tmp_path, full_run):
     out, _ = full_run
     r = runner.invoke(app, ["paper", "--check", "--reuse", "-o", str(out)])
@@ -81,6 +84,7 @@ def test_reuse_checks_existing_gates(tmp_path, full_run):
     assert r.exit_code == 1 and "regenerated table is missing" in r.output
 
 
+@pytest.mark.slow  # the whole paper in-process: a minute
 def test_identified_models_round_trip(full_run):
     out, res = full_run
     gates = [g for g in res.gates if g.table == "table_I_identified"]

@@ -30,6 +30,9 @@ from atbmw_tool.report.html import CSP
 from .conftest import PAPER
 from .test_report import simulate_inputs
 
+# Builds reports and drives a headless Chromium over them: about 8 s on CI's machine.
+pytestmark = pytest.mark.slow
+
 CONSOLE_ERRORS = ("Uncaught", "Failed to load", "Refused to", "net::ERR_", "Not allowed to load",
                   "Content Security Policy")
 

@@ -28,6 +28,8 @@ from atbmw_tool.io.logs import write_log
 
 from .conftest import PAPER
 
+# Eleven real processes at once, some twice: about 15 s on CI's machine.
+pytestmark = pytest.mark.slow
 runner = CliRunner()
 B_CATI = PAPER / "models" / "B_catI.yaml"
 B_CATII = PAPER / "models" / "B_catII.yaml"

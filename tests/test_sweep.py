@@ -245,6 +245,7 @@ def test_rows_are_real_simulations(reference_sweep, controller):
     assert "Clopper-Pearson" in (out / "summary.md").read_text()
 
 
+@pytest.mark.slow  # sweeps on one and on two workers, several chunk sizes: about 8 s
 def test_deterministic_across_workers_and_chunks(reference_sweep, ctrl_path, tmp_path):
     ref = _rows(reference_sweep[0])
     sweep_file(ctrl_path, B_CATI, tmp_path / "w2", seed=11, workers=2, chunk=7, margins=True,

@@ -59,6 +59,7 @@ def check_met(model, res, t: DesignTargets):
     return m
 
 
+@pytest.mark.slow  # 20 searches: about 20 s on CI's machine
 def test_targets_met_on_20_random_stable_and_unstable_plants():
     rng = np.random.default_rng(12)
     met, infeasible = 0, []
