@@ -277,3 +277,24 @@ def test_cli_signal_after_the_output_was_written_exits_0(tmp_path, short_log):
     trace = r.stderr.splitlines()
     assert trace.index(f"atbmw-trace: wrote {out}") < trace.index("atbmw-trace: signal SIGTERM in written")
     assert "note: SIGTERM came after the output was written; nothing was left to stop" in r.stderr
+
+
+def test_cli_stopped_between_two_outputs_names_the_complete_ones(tmp_path):
+    """A signal after the second of eight logs: the loop's next check stops the command."""
+    out = tmp_path / "logs"
+    code = WRAPPED.format(module="atbmw_tool.workflows.datasets", name="write_log", body=textwrap.indent(
+        textwrap.dedent("""
+        path = original(*args, **kwargs)
+        if len(list(path.parent.glob("*.parquet"))) == 2:
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(0.05)
+        return path
+        """), "    "))
+    r = subprocess.run([sys.executable, "-c", code, "datasets", "generate", "--model", "B_catI",
+                        "-o", str(out)], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 143, r.stdout + r.stderr
+    written = sorted(p.name for p in out.glob("*.parquet"))
+    assert len(written) == 2 and not _no_temporaries(out), written
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "interrupted by SIGTERM after writing" in lines[0], r.stderr
+    assert all(name in lines[0] for name in written) and "nothing else was written" in lines[0]

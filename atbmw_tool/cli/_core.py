@@ -98,8 +98,8 @@ def _interrupted():
     done = stop.written()
     how = "" if stop.requested() is None else f" by {stop.signal_name(stop.requested())}"
     if done:
-        _err(f"error: interrupted{how} after writing {', '.join(done)} (complete); "
-             "nothing else was written")
+        what = ", ".join(done) if len(done) <= 3 else f"{len(done)} files (the last {done[-1]})"
+        _err(f"error: interrupted{how} after writing {what} (complete); nothing else was written")
     else:
         _err(f"error: interrupted{how}; no output was written and existing outputs are untouched")
     raise typer.Exit(stop.exit_code()) from None
