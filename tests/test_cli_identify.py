@@ -113,6 +113,7 @@ def test_identify_mat_without_variables(tmp_path):
     assert r.exit_code == 1 and "variable(s) pos not found in the .mat file" in r.output
 
 
+@pytest.mark.slow  # two fits that run out of evaluations (600 each): about 6 s
 def test_identify_poor_fit_writes_model_and_exits_1(tmp_path, synthetic):
     """White noise as output: the fit runs out of evaluations; the model is kept, marked."""
     rng = np.random.default_rng(0)

@@ -31,6 +31,7 @@ def jitted(tmp_path_factory):
     return run_cases(tmp_path_factory.mktemp("jit"), "jit", NUMBA_DISABLE_JIT="0")
 
 
+@pytest.mark.slow  # every case through the pure Python oracle (NUMBA_DISABLE_JIT): about 6 s
 def test_kernel_matches_pure_python_oracle(jitted, tmp_path):
     """The same kernel run as plain Python (NUMBA_DISABLE_JIT=1), every case."""
     oracle = run_cases(tmp_path, "oracle", NUMBA_DISABLE_JIT="1")

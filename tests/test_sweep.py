@@ -337,6 +337,7 @@ def test_worker_killed_mid_sweep(ctrl_path, tmp_path):
     assert cluster.workers[0].returncode == -signal.SIGKILL
 
 
+@pytest.mark.slow  # three sweeps (signalled, resumed, reference): about 12 s
 def test_ctrl_c_leaves_complete_parts_and_resume_finishes(ctrl_path, tmp_path):
     out = tmp_path / "sweep"
     args = [str(VENV_BIN / "atbmw"), "sweep", str(ctrl_path), "--plant", str(B_CATI), "-r", "step",
@@ -481,6 +482,7 @@ def test_from_identification_samples_the_covariance(tmp_path, ctrl_path):
     np.testing.assert_array_equal(rows["A[2,2]"], v6[:, 1])
 
 
+@pytest.mark.slow  # several noisy and saturated sweeps: about 8 s
 def test_noise_groups_and_saturation(ctrl_path, tmp_path, controller):
     kw = dict(reference="step", duration=DURATION, n=40, perturb=PERTURB, workers=1,
               noise_std=0.002, u_limits=(-6.0, 6.0))

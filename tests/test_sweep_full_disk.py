@@ -48,6 +48,7 @@ def small_disk(tmp_path):
         subprocess.run(["umount", "-l", str(mnt)], capture_output=True)
 
 
+@pytest.mark.slow  # a real sweep until the disk is full: about 10 s
 def test_sweep_on_a_full_disk_prints_one_line_and_logs_the_worker_report(tmp_path, small_disk):
     ctrl = tmp_path / "ctrl_B.yaml"
     save(design_uie_lqg(load(B_CATI), load(CONFIG_B)), ctrl)
