@@ -69,3 +69,5 @@ nav:
       - Log format: reference/log-format.md
       - Architecture: architecture.md
       - Benchmarks: benchmarks.md
+      - Testing and its time budget: testing.md
+      - Interrupts and stop requests: interrupts.md

@@ -31,6 +31,7 @@ def jitted(tmp_path_factory):
     return run_cases(tmp_path_factory.mktemp("jit"), "jit", NUMBA_DISABLE_JIT="0")
 
 
+@pytest.mark.slow  # every case through the pure Python oracle (NUMBA_DISABLE_JIT): about 6 s
 def test_kernel_matches_pure_python_oracle(jitted, tmp_path):
     """The same kernel run as plain Python (NUMBA_DISABLE_JIT=1), every case."""
     oracle = run_cases(tmp_path, "oracle", NUMBA_DISABLE_JIT="1")
@@ -68,6 +69,7 @@ def test_cases_exercise_what_they_claim(jitted):
     assert np.mean(np.abs(jitted["bumpless/u"]) == 3.0) > 0.05  # and the chirp saturates it
 
 
+@pytest.mark.slow  # the kernels in two fresh processes (1 and 2 threads): about 5 s
 def test_byte_identical_across_runs_and_thread_counts(jitted, tmp_path):
     one = run_cases(tmp_path, "one", NUMBA_NUM_THREADS="1")
     two = run_cases(tmp_path, "two", NUMBA_NUM_THREADS="2")

@@ -31,6 +31,9 @@ from .conftest import PAPER
 from .report_inputs import wind_tunnel_dir
 from .test_report import ABSOLUTE, invoke, simulate_inputs
 
+# Builds reports and drives a headless Chromium over them: about 8 s on CI's machine.
+pytestmark = pytest.mark.slow
+
 CONSOLE_ERRORS = ("Uncaught", "Failed to load", "Refused to", "net::ERR_", "Not allowed to load",
                   "Content Security Policy")
 
