@@ -243,7 +243,17 @@ def test_cli_exits_with_the_signal_even_when_the_interrupt_was_swallowed(tmp_pat
 
 
 def test_cli_signal_inside_the_pandas_import_of_the_log_reader(tmp_path, short_log):
-    # The import that Arrow's C++ converter used to do (and whose interrupt it dropped).
+    # The import that Arrow's C++ converter does (and whose interrupt it dropped). float64
+    # columns are read from their buffers; a float32 column still takes Arrow's converter.
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(short_log)
+    i = table.column_names.index("u")
+    table = table.set_column(i, table.schema.field(i).with_type(pa.float32()),
+                             table.column("u").cast(pa.float32()))
+    short_log = tmp_path / "log_f32.parquet"
+    pq.write_table(table, short_log)
     code = """
 import os, signal, sys, time
 class SignalInPandas:

@@ -324,11 +324,6 @@ def _read_parquet(p: Path, src: str) -> Log:
             meta = {}
     recorded = meta.get("units") if isinstance(meta.get("units"), dict) else {}
     keys, units = _named_units(table.column_names, recorded, src)
-    # Arrow's C++ converter imports pandas on first use and drops any Python error of that
-    # import, a KeyboardInterrupt included: a stop request landing there vanished and the
-    # command went on. Imported here, in Python, the interrupt propagates.
-    import pandas  # noqa: F401
-
     cols = {}
     for name in table.column_names:
         col = table.column(name)
@@ -355,6 +350,11 @@ def _float_column(col) -> np.ndarray:
             parts.append(np.frombuffer(chunk.buffers()[1], dtype=np.float64, count=len(chunk),
                                        offset=chunk.offset * 8))
         else:
+            # Arrow's C++ converter imports pandas on first use and drops any Python error of
+            # that import, a KeyboardInterrupt included: a stop request landing there vanished
+            # and the command went on. Imported here, in Python, the interrupt propagates.
+            import pandas  # noqa: F401
+
             parts.append(np.asarray(chunk.to_numpy(zero_copy_only=False), dtype=float))
     if len(parts) == 1:
         return parts[0]
