@@ -202,6 +202,12 @@ def closed_loop_discrete(k: LTISystem, Ad, Bd, Cp) -> LTISystem:
 
 # ------------------------------------------------------------------ kernel arguments
 
+def _kernel_array(a) -> np.ndarray:
+    """A writable C-contiguous float64 copy: numba compiles one kernel per array type, and a
+    read-only view (a frozen model's matrix) is another type than a fresh array."""
+    return np.array(a, dtype=float, order="C")
+
+
 def _controller_arrays(k: LTISystem):
     """``(Ak, Bk (n_k, 3), Ck, Dk (n_o, 2))`` with Bk's columns r, y, aw, and the flags."""
     iaw = _index(k.input_names, "aw")
@@ -210,8 +216,7 @@ def _controller_arrays(k: LTISystem):
     Bk[:, :2] = k.B[:, :2]
     if iaw is not None:
         Bk[:, 2] = k.B[:, iaw]
-    arrays = (np.ascontiguousarray(k.A, dtype=float), Bk, np.ascontiguousarray(k.C, dtype=float),
-              np.ascontiguousarray(k.D[:, :2], dtype=float))
+    arrays = (_kernel_array(k.A), Bk, _kernel_array(k.C), _kernel_array(k.D[:, :2]))
     i_uc, i_de = _index(k.output_names, "u_c"), _index(k.output_names, "d_e_hat")
     return arrays, iaw is not None, -1 if i_uc is None else i_uc, -1 if i_de is None else i_de
 
@@ -242,9 +247,8 @@ def _plant_arrays(plant, h: float, x0):
         Ad, Bd = _zoh_checked(plant, plant.A, plant.B, h)
         G = np.zeros((n_p, 3))
         G[:, 0] = Bd[:, 0]
-        z0 = np.zeros(n_p) if x0 is None else np.asarray(x0, dtype=float).ravel()
-        return kernel.LTI, (np.ascontiguousarray(Ad), G, np.ascontiguousarray(plant.C[0], dtype=float),
-                            np.zeros(20), z0)
+        z0 = np.zeros(n_p) if x0 is None else _kernel_array(np.ravel(x0))
+        return kernel.LTI, (_kernel_array(Ad), G, _kernel_array(plant.C[0]), np.zeros(20), z0)
     if not hasattr(plant, "kernel_parameters"):
         raise SimulationError(f"{type(plant).__name__} has no compiled model: the simulator takes "
                               "LTI plants (StateSpaceModel) and the pneumatic cylinder", field="kind")
