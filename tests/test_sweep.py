@@ -245,6 +245,7 @@ def test_rows_are_real_simulations(reference_sweep, controller):
     assert "Clopper-Pearson" in (out / "summary.md").read_text()
 
 
+@pytest.mark.slow  # sweeps on one and on two workers, several chunk sizes: about 8 s
 def test_deterministic_across_workers_and_chunks(reference_sweep, ctrl_path, tmp_path):
     ref = _rows(reference_sweep[0])
     sweep_file(ctrl_path, B_CATI, tmp_path / "w2", seed=11, workers=2, chunk=7, margins=True,
@@ -291,6 +292,7 @@ class DaskCluster:
         self.log.close()
 
 
+@pytest.mark.slow  # starts `dask scheduler` and a `dask worker`: about 10 s
 def test_external_scheduler_gives_the_same_rows(reference_sweep, ctrl_path, tmp_path):
     cluster = DaskCluster(1, tmp_path)
     try:
@@ -301,6 +303,7 @@ def test_external_scheduler_gives_the_same_rows(reference_sweep, ctrl_path, tmp_
     _same_rows(_rows(tmp_path / "ext"), _rows(reference_sweep[0]))
 
 
+@pytest.mark.slow  # an external cluster of two workers, one killed: about 15 s
 def test_worker_killed_mid_sweep(ctrl_path, tmp_path):
     kw = dict(COMMON, n=64, duration=30.0)
     sweep_file(ctrl_path, B_CATI, tmp_path / "ref", seed=3, workers=1, chunk=64, **kw)
@@ -334,24 +337,29 @@ def test_worker_killed_mid_sweep(ctrl_path, tmp_path):
     assert cluster.workers[0].returncode == -signal.SIGKILL
 
 
+@pytest.mark.slow  # three sweeps (signalled, resumed, reference): about 12 s
 def test_ctrl_c_leaves_complete_parts_and_resume_finishes(ctrl_path, tmp_path):
     out = tmp_path / "sweep"
     args = [str(VENV_BIN / "atbmw"), "sweep", str(ctrl_path), "--plant", str(B_CATI), "-r", "step",
-            "--duration", "20", "--n", "200", "--chunk", "2", "--seed", "5", "--workers", "1",
+            "--duration", "5", "--n", "40", "--chunk", "2", "--seed", "5", "--workers", "1",
             "--quiet", "-o", str(out)] + sum((["--perturb", p] for p in PERTURB), [])
     # A child of a background job inherits SIGINT ignored (CI runs so); restore the default
-    # so the child installs Python's handler, as in a terminal.
+    # so the child installs its handler, as in a terminal. The readiness marker: the sweep
+    # prints "atbmw-trace: step sweep" before the first chunk and after each one.
     proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, "ATBMW_TRACE": "1"},
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-    deadline = time.time() + 120
-    while time.time() < deadline and len(list((out / "runs").glob("part-*.parquet"))) < 2:
-        time.sleep(0.05)
+    steps = 0
+    for line in proc.stderr:
+        steps += line.strip() == "atbmw-trace: step sweep"
+        if steps == 3:  # two chunks done
+            break
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 130, (stdout, stderr)
     assert "rerun with --resume" in stderr
     parts = sorted((out / "runs").glob("part-*.parquet"))
-    assert 2 <= len(parts) < 100  # 100 chunks: the signal comes well before the end
+    assert 2 <= len(parts) < 20  # the signal comes well before the end
     assert not list((out / "runs").glob(".*.tmp"))
     import pyarrow.parquet as pq
 
@@ -359,11 +367,11 @@ def test_ctrl_c_leaves_complete_parts_and_resume_finishes(ctrl_path, tmp_path):
         assert pq.read_table(p).num_rows == 2
     r = subprocess.run(args + ["--resume"], capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
-    assert "of 100 chunks run" in r.stdout
+    assert "of 20 chunks run" in r.stdout
     rows = _rows(out)
-    assert rows["id"].tolist() == list(range(200))
+    assert rows["id"].tolist() == list(range(40))
     sweep_file(ctrl_path, B_CATI, tmp_path / "ref", seed=5, workers=1, chunk=40, reference="step",
-               duration=20.0, n=200, perturb=PERTURB)
+               duration=5.0, n=40, perturb=PERTURB)
     _same_rows(rows, _rows(tmp_path / "ref"))
 
 
@@ -413,9 +421,10 @@ def test_report_sweep(reference_sweep, tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     assert f"failures: {summary['failures']}" in md and "nrte<=6" in md
     assert "figures/parameters.png" in (tmp_path / "rep" / "report.html").read_text()
+    # With runs, --sweep is a section of the report: a missing run is one line, nothing written.
     r = runner.invoke(app, ["report", "--sweep", str(out), str(out / "x.parquet"), "-o",
                             str(tmp_path / "rep2")])
-    assert r.exit_code == 2 and not (tmp_path / "rep2").exists()
+    assert r.exit_code == 1 and "x.parquet" in r.output and not (tmp_path / "rep2").exists()
 
 
 @pytest.mark.slow
@@ -474,6 +483,7 @@ def test_from_identification_samples_the_covariance(tmp_path, ctrl_path):
     np.testing.assert_array_equal(rows["A[2,2]"], v6[:, 1])
 
 
+@pytest.mark.slow  # several noisy and saturated sweeps: about 8 s
 def test_noise_groups_and_saturation(ctrl_path, tmp_path, controller):
     kw = dict(reference="step", duration=DURATION, n=40, perturb=PERTURB, workers=1,
               noise_std=0.002, u_limits=(-6.0, 6.0))
