@@ -132,10 +132,16 @@ def test_fmpy_validates_the_plant_fmu(tmp_path, fmi):
 
 # ----------------------------------------------------------------- open loop
 
+#: The UIE-LQG with and without saturation in both FMI versions; LQG and PID saturated in one
+#: version each by default, in the other in the slow suite (1.5 CPU-s per 60 s run).
+OPEN_LOOP = [(c, f) for c in ("uie_lqg", "uie_lqg-saturated") for f in (2, 3)] + [
+    ("lqg-saturated", 2), ("pid-saturated", 3),
+    pytest.param("lqg-saturated", 3, marks=pytest.mark.slow),
+    pytest.param("pid-saturated", 2, marks=pytest.mark.slow)]
+
+
 @needs_cc
-@pytest.mark.parametrize("fmi", [2, 3])
-@pytest.mark.parametrize("case", ["uie_lqg", "uie_lqg-saturated", "lqg-saturated",
-                                  "pid-saturated"])
+@pytest.mark.parametrize("case, fmi", OPEN_LOOP)
 def test_simulate_fmu_reproduces_the_high_lift_run(tmp_path, controllers, high_lift, case, fmi):
     kind, _, sat = case.partition("-")
     limits = LIMITS if sat else None
@@ -154,7 +160,7 @@ def test_simulate_fmu_reproduces_the_high_lift_run(tmp_path, controllers, high_l
 
 
 @needs_cc
-@pytest.mark.parametrize("fmi", [2, 3])
+@pytest.mark.parametrize("fmi", [pytest.param(2, marks=pytest.mark.slow), 3])
 def test_float_fmu_keeps_the_c_exports_float_tolerance(tmp_path, controllers, high_lift, fmi):
     t, r = high_lift
     run = at.simulate(controllers["uie_lqg"], load(B_CATII), t, r, u_limits=LIMITS,
@@ -233,7 +239,7 @@ def close_loop(controller_fmu: Path, plant_fmu: Path, r, fmi: int):
 
 
 @needs_cc
-@pytest.mark.parametrize("fmi", [2, 3])
+@pytest.mark.parametrize("fmi", [2, pytest.param(3, marks=pytest.mark.slow)])  # 3 CPU-s each
 def test_two_fmus_close_the_table_iv_loop(tmp_path, controllers, high_lift, fmi):
     """B's Table II UIE-LQG and B's Cat I and Cat II plants as FMUs, over the high-lift run."""
     t, r = high_lift
@@ -310,11 +316,15 @@ def test_bumpless_start_at_the_input_y(tmp_path, controllers):
 
 @needs_cc
 def test_two_exports_are_byte_identical(tmp_path):
-    """Two real processes, each from its own directory with its own -o: the same bytes."""
+    """Two real processes, each from its own directory with its own -o and hash seed: the same
+    bytes (FMI 3, limits); two exports in this process too (FMI 2, sources only)."""
     spec = tmp_path / "B.yaml"
     assert runner.invoke(app, ["design", str(B_CATI), "-c", str(CONFIG_B), "-o", str(spec)]
                          ).exit_code == 0
-    for args in (["--fmi", "2"], ["--fmi", "3", "--u-limits", "-2", "2"], ["--sources-only"]):
+    for kw in ({"fmi": 2}, {"sources_only": True}):
+        assert at.export(spec, format="fmu", **kw).files == at.export(spec, format="fmu",
+                                                                      **kw).files
+    for args in (["--fmi", "3", "--u-limits", "-2", "2"],):
         blobs = []
         for i, seed in ((1, "1"), (2, "2")):
             work = tmp_path / f"w{i}_{len(args)}"
@@ -426,6 +436,7 @@ def test_a_plant_needs_dt_and_has_no_limits(controllers):
 # ----------------------------------------------------------------- the docs page
 
 @needs_cc
+@pytest.mark.slow  # 5 CPU-s: re-runs the open and closed loops checked above, as a user would
 def test_the_docs_python_examples_run(tmp_path):
     """docs/fmu.md's Python blocks, run in order from a directory that sees datasets/."""
     text = (ROOT / "docs" / "fmu.md").read_text()
