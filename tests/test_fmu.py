@@ -20,6 +20,7 @@ import re
 import subprocess
 import sys
 import zipfile
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -32,9 +33,11 @@ from atbmw_tool.deploy.replay import run_controller
 from atbmw_tool.design import tune_pid
 from atbmw_tool.errors import DataError, SpecError
 from atbmw_tool.io.convert import load, sha256_file
+from atbmw_tool.models import StateSpaceModel
 from atbmw_tool.simulation.metrics import nrte
 from atbmw_tool.simulation.references import scenario
 from atbmw_tool.workflows.cbuild import find_cc
+from atbmw_tool.workflows.fmu import LTI_FIELDS, nonlinear_fields
 
 from .conftest import PAPER, ROOT
 
@@ -411,6 +414,26 @@ def test_a_nonlinear_plant_is_refused_in_one_line(tmp_path):
     assert e.value.field == "friction"
     with pytest.raises(SpecError, match="not a controller or an LTI plant"):
         at.export(load(CYLINDER), format="fmu", dt=DT)
+
+
+@dataclass(frozen=True, eq=False)
+class _Backlashed(StateSpaceModel):
+    """A model class that carries one more (non-linear) block than the LTI fields."""
+
+    backlash: float | None = None
+
+
+def test_any_nonlinear_block_of_a_model_is_refused():
+    """Not a list of known blocks: any field of a model beyond the LTI ones, when set, is
+    refused by name (in memory; a spec's blocks load into such fields)."""
+    lti = load(B_CATII)
+    assert nonlinear_fields(lti) == []
+    same = _Backlashed(**{f: getattr(lti, f) for f in LTI_FIELDS})
+    assert nonlinear_fields(same) == []
+    assert at.export(same, format="fmu", dt=DT, sources_only=True).files  # unset: LTI
+    with pytest.raises(SpecError, match=r"a plant with a backlash block is nonlinear") as e:
+        at.export(same.replace(backlash=0.05), format="fmu", dt=DT, sources_only=True)
+    assert e.value.field == "backlash" and "\n" not in e.value.one_line()
 
 
 def test_without_fmpy_the_export_names_the_extra(monkeypatch, tmp_path, controllers):

@@ -37,8 +37,8 @@ from ..errors import AtbmwError, DataError, SpecError
 from ..io.convert import load, load_model, sha256_file
 from .export_spec import CONTROLLER_KINDS, choice, export_limits, spec_nominal, with_source
 
-__all__ = ["FMI_VERSIONS", "FMU_EXTRA", "fmi_headers", "binary_platform", "fmu_export",
-           "zip_entries"]
+__all__ = ["FMI_VERSIONS", "FMU_EXTRA", "LTI_FIELDS", "NONLINEAR_BLOCKS", "fmi_headers",
+           "binary_platform", "fmu_export", "nonlinear_fields", "zip_entries"]
 
 FMI_VERSIONS = (2, 3)
 #: The optional dependency that brings the FMI headers (and FMPy to validate and run FMUs).
@@ -99,6 +99,58 @@ def binary_platform(fmi: int) -> tuple[str, str] | None:
     return f"{arch}-{system}", suffix
 
 
+#: The fields of a model that an LTI plant FMU realizes. Any other field of the model's
+#: dataclass not at its default (a friction block, or any non-linearity a model carries) is
+#: refused: the FMU would drop it without a word.
+LTI_FIELDS = frozenset({"A", "B", "C", "D", "dt", "name", "input", "output", "u0", "y0"})
+#: Spec blocks of a ``state_space`` spec known to be non-linear: refused before the spec is
+#: read, so that the message is the same whether or not this version's schema knows them.
+NONLINEAR_BLOCKS = ("friction",)
+
+
+def nonlinear_fields(model) -> list:
+    """The fields of ``model`` beyond :data:`LTI_FIELDS` that are set (not at their default).
+
+    Examples
+    --------
+    >>> from atbmw_tool.models import StateSpaceModel
+    >>> nonlinear_fields(StateSpaceModel(A=[[-1.0]], B=[[1.0]], C=[[1.0]]))
+    []
+    """
+    import dataclasses
+
+    found = []
+    for f in dataclasses.fields(model):
+        value = getattr(model, f.name)
+        if f.name in LTI_FIELDS or value is None:
+            continue
+        default = (f.default if f.default is not dataclasses.MISSING else
+                   f.default_factory() if f.default_factory is not dataclasses.MISSING else None)
+        try:
+            at_default = default is not None and bool(value == default)
+        except (TypeError, ValueError):  # arrays and the like: set, so refused
+            at_default = False
+        if not at_default:
+            found.append(f.name)
+    return found
+
+
+def _refuse_nonlinear(what: str, field: str, path) -> SpecError:
+    return SpecError(f"{what}: --format fmu exports controllers and LTI plants (kind: "
+                     "state_space) only, and never linearizes one without a word",
+                     source=str(path) if path else None, field=field,
+                     hint="export an LTI model of it (e.g. from atbmw linearize) instead")
+
+
+def _lti_plant(model, path):
+    """``model`` if it is LTI, else the one-line refusal naming its non-linear field."""
+    extra = nonlinear_fields(model)
+    if extra:
+        raise _refuse_nonlinear(f"a plant with a {', '.join(extra)} block is nonlinear", extra[0],
+                                path)
+    return model
+
+
 def _subject(subject):
     """``("controller" | "plant", object, spec path or None)``; a nonlinear plant is refused."""
     if isinstance(subject, (str, Path)):
@@ -109,21 +161,21 @@ def _subject(subject):
         kind = data.get("kind")
         if kind in CONTROLLER_KINDS:
             return "controller", load(path, expect=CONTROLLER_KINDS), path
-        if kind == "state_space" and "friction" not in data:
-            return "plant", load_model(path), path
-        what, field = (("a plant with a friction block is nonlinear", "friction")
-                       if kind == "state_space" else (f"a '{kind}' spec is not an LTI model",
-                                                      "kind"))
-        raise SpecError(f"{what}: --format fmu exports controllers and LTI plants (kind: "
-                        "state_space) only, and never linearizes one without a word",
-                        source=str(path), field=field,
-                        hint="export an LTI model of it (e.g. from atbmw linearize) instead")
+        if kind == "state_space":
+            blocks = [b for b in NONLINEAR_BLOCKS if data.get(b) is not None]
+            if blocks:
+                raise _refuse_nonlinear(f"a plant with a {blocks[0]} block is nonlinear",
+                                        blocks[0], path)
+            return "plant", _lti_plant(load_model(path), path), path
+        if not isinstance(kind, str):
+            load(path)  # no kind: load's own one-line message
+        raise _refuse_nonlinear(f"a '{kind}' spec is not an LTI model", "kind", path)
     if hasattr(subject, "as_lti"):
         return "controller", subject, None
     from ..models import StateSpaceModel
 
-    if isinstance(subject, StateSpaceModel) and getattr(subject, "friction", None) is None:
-        return "plant", subject, None
+    if isinstance(subject, StateSpaceModel):
+        return "plant", _lti_plant(subject, None), None
     raise SpecError(f"a {type(subject).__name__} is not a controller or an LTI plant: "
                     "--format fmu exports those only", field="controller")
 
