@@ -190,6 +190,33 @@ def test_u_limits_are_parameters(tmp_path, controllers, high_lift):
         run_open_loop(fmu, run.r[:10], run.y_meas[:10], start_values={"u_min": 2.0, "u_max": 1.0})
 
 
+@needs_cc
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_the_plant_fmu_is_scipys_exact_zoh(tmp_path, fmi):
+    """The plant FMU driven open loop by a 5 s input (steps and a chirp) is scipy's
+    cont2discrete(zoh) + dlsim of B Cat II: simulate_fmu records at t_(k+1) the y_(k+1) of the
+    u_k applied over the step (y at t_0 is the start at rest)."""
+    from scipy.signal import cont2discrete, dlsim
+
+    model = load(B_CATII)
+    n = 5_000
+    t = np.arange(n) * DT
+    u = np.where(t >= 1.0, 0.8, 0.0) - np.where(t >= 3.0, 1.5, 0.0) + 0.3 * np.sin(
+        2 * np.pi * (0.5 + 2.0 * t) * t)
+    ad, bd, cd, dd, _ = cont2discrete((model.A, model.B, model.C, model.D), DT, method="zoh")
+    _, y_ref, _ = dlsim((ad, bd, cd, dd, DT), np.append(u, 0.0))
+    fmu = write_fmu(tmp_path, B_CATII, name="plant", fmi=fmi, dt=DT)
+    sig = np.zeros(n, dtype=[("time", float), ("u", float)])
+    sig["time"], sig["u"] = t, u
+    out = simulate_fmu(str(fmu), start_time=0.0, stop_time=n * DT, output_interval=DT,
+                       input=sig)
+    y_ref = y_ref[:, 0] + model.y0
+    dev = np.abs(out["y"] - y_ref).max() / np.ptp(y_ref)
+    print(f"plant FMI {fmi}.0 vs scipy ZOH: max |y_FMU - y_scipy| / range = {dev:.3g}; "
+          f"FMU {fmu.stat().st_size} bytes")
+    assert out["y"][0] == model.y0 and dev <= 1e-9
+
+
 # ----------------------------------------------------------------- closed loop of two FMUs
 
 class Slave:
