@@ -139,7 +139,7 @@ def _refuse_nonlinear(what: str, field: str, path) -> SpecError:
     return SpecError(f"{what}: --format fmu exports controllers and LTI plants (kind: "
                      "state_space) only, and never linearizes one without a word",
                      source=str(path) if path else None, field=field,
-                     hint="export an LTI model of it (e.g. from atbmw linearize) instead")
+                     hint="export an LTI model of it instead, e.g. from atbmw linearize")
 
 
 def _lti_plant(model, path):
