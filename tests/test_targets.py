@@ -10,6 +10,7 @@ from typer.testing import CliRunner
 from atbmw_tool.cli.app import app
 from atbmw_tool.design import design_uie_lqg, loop_margins
 from atbmw_tool.design.loop_batch import PlantBatch, loop_figures
+from atbmw_tool.design.sampled import sampled_margins
 from atbmw_tool.design.targets import DesignTargets, design_to_targets
 from atbmw_tool.errors import DesignError
 from atbmw_tool.io.convert import load
@@ -50,7 +51,8 @@ def random_actuator(rng, unstable: bool):
 
 
 def check_met(model, res, t: DesignTargets):
-    m = loop_margins(res.controller, plant=model)
+    """The targets hold on the sampled loop (the loop that runs), which they are judged on."""
+    m = sampled_margins(res.controller, model, dt=t.dt)
     assert m.stable
     assert abs(m.bandwidth / t.bandwidth - 1) <= t.bandwidth_tolerance + 1e-6
     assert m.phase_margin >= t.phase_margin - 0.05
@@ -106,7 +108,7 @@ def test_robust_to_plants_hold_there_too():
     t = DesignTargets(bandwidth=12.0, phase_margin=45, gain_margin=6)
     res = design_to_targets(model, t, robust_to={"B_catII": plant})
     assert res.success, res.message
-    m2 = loop_margins(res.controller, plant=plant)
+    m2 = sampled_margins(res.controller, plant)
     assert m2.stable and m2.phase_margin >= 44.95 and abs(m2.gain_margin_db) >= 5.95
     assert set(res.achieved) == {"nominal", "B_catII"}
 
@@ -173,7 +175,7 @@ def test_cli_writes_spec_block_and_table(tmp_path):
     ctrl = load(out)  # the spec loads back, and its config reproduces the gains
     again = design_uie_lqg(ctrl.nominal_model, ctrl.config)
     np.testing.assert_allclose(again.gains.K_d, ctrl.gains.K_d, rtol=1e-9)
-    m = loop_margins(ctrl, plant=ctrl.nominal_model)
+    m = sampled_margins(ctrl, ctrl.nominal_model)
     assert m.phase_margin == pytest.approx(spec["achieved"]["nominal"]["phase_margin"], abs=1e-6)
 
 

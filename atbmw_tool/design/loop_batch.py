@@ -16,7 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["PlantBatch", "LoopFigures", "controller_response", "loop_figures", "step_peak"]
+__all__ = ["PlantBatch", "LoopFigures", "controller_response", "loop_figures", "step_peak",
+           "frequency_figures"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -228,6 +229,74 @@ def _crossings(x: np.ndarray, f: np.ndarray, mask=None):
     return rows, cols, frac, xc
 
 
+def frequency_figures(L, T, dc, w, stable, *, nyquist: bool = False) -> dict:
+    """Margins, Ms, bandwidth and delay margin of loops given on a frequency grid.
+
+    Parameters
+    ----------
+    L : (k, N) complex array
+        Return ratios on the grid ``w`` (``L(jw)``, or ``L(exp(j w dt))`` for a sampled
+        loop, whose grid then ends at Nyquist).
+    T : (k, N) complex array
+        ``r -> y`` on the same grid.
+    dc : (k,) array
+        ``|T|`` at DC.
+    w : (N,) array
+    stable : (k,) bool array
+    nyquist : bool
+        The grid's last point is Nyquist, where a sampled ``L`` is real: a negative real
+        value there is a phase crossover.
+
+    Returns
+    -------
+    dict of (k,) arrays
+        ``phase_margin`` (deg, the crossover of smallest ``|PM|``), ``gain_margin_db``
+        (two-sided: the smallest ``|GM|`` in dB), ``Ms``, ``bandwidth``, ``crossover``
+        (the highest gain crossover), ``delay_margin`` (s, ``min PM_i / w_i``).
+    """
+    x = np.log(w)
+    kk = L.shape[0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        magL = np.abs(L)
+        rows, cols, frac, xc = _crossings(x, np.log(magL))
+        ph = np.angle(-L)
+        dph = np.angle(np.exp(1j * (ph[rows, cols + 1] - ph[rows, cols])))
+        pm_i = np.degrees(np.angle(np.exp(1j * (ph[rows, cols] + frac * dph))))
+        pm = np.full(kk, np.inf)
+        wgc = np.zeros(kk)
+        dm = np.full(kk, np.inf)
+        if rows.size:
+            np.maximum.at(wgc, rows, np.exp(xc))
+            order = np.lexsort((np.abs(pm_i), rows))
+            first = np.unique(rows[order], return_index=True)[1]
+            pm[rows[order][first]] = pm_i[order][first]
+            np.minimum.at(dm, rows, np.mod(np.radians(pm_i), 2 * np.pi) / np.exp(xc))
+        neg = (L.real[:, :-1] < 0) & (L.real[:, 1:] < 0)
+        rows, cols, frac, xc = _crossings(x, L.imag / magL, mask=neg)
+        lg = np.log(magL)
+        gm_i = -20 / np.log(10) * (lg[rows, cols] + frac * (lg[rows, cols + 1] - lg[rows, cols]))
+        gm = np.full(kk, np.inf)
+        if rows.size:
+            np.minimum.at(gm, rows, np.abs(gm_i))
+        if nyquist:
+            at_nyq = L[:, -1].real < 0
+            gm = np.where(at_nyq, np.minimum(gm, np.abs(20 * np.log10(magL[:, -1]))), gm)
+        S = np.abs(1.0 / (1.0 + L))
+        Ms = np.where(stable, np.nanmax(S, axis=1), np.inf)
+        level = dc * 10 ** (-3 / 20)
+        below = np.abs(T) < level[:, None]
+        first = np.argmax(below, axis=1)
+        has = below.any(axis=1)
+        i1 = np.maximum(first, 1)
+        m0, m1 = np.abs(T[np.arange(kk), i1 - 1]), np.abs(T[np.arange(kk), i1])
+        fr = (m0 - level) / (m0 - m1)
+        bw = np.exp(x[i1 - 1] + fr * (x[i1] - x[i1 - 1]))
+        bw = np.where(has, bw, np.inf)
+        bw = np.where(stable, bw, np.nan)
+    return {"phase_margin": pm, "gain_margin_db": gm, "Ms": Ms, "bandwidth": bw,
+            "crossover": wgc, "delay_margin": np.where(stable, dm, 0.0)}
+
+
 def loop_figures(k, plants: PlantBatch, *, step: float | None = None,
                  t_end: float | None = None, sampled=None) -> LoopFigures:
     """Stability, margins, Ms, bandwidth and step effort of one controller on a plant batch.
@@ -260,7 +329,6 @@ def loop_figures(k, plants: PlantBatch, *, step: float | None = None,
     (True, 38.7)
     """
     w = plants.w
-    x = np.log(w)
     gr, gy = controller_response(k, w)
     P = plants.P
     L = -gy[None, :] * P
@@ -271,43 +339,12 @@ def loop_figures(k, plants: PlantBatch, *, step: float | None = None,
     stable = max_pole < 0
     kk = P.shape[0]
     with np.errstate(divide="ignore", invalid="ignore"):
-        magL = np.abs(L)
-        # gain crossovers
-        rows, cols, frac, xc = _crossings(x, np.log(magL))
-        ph = np.angle(-L)
-        dph = np.angle(np.exp(1j * (ph[rows, cols + 1] - ph[rows, cols])))
-        pm_i = np.degrees(np.angle(np.exp(1j * (ph[rows, cols] + frac * dph))))
-        pm = np.full(kk, np.inf)
-        wgc = np.zeros(kk)
-        if rows.size:
-            np.maximum.at(wgc, rows, np.exp(xc))
-            order = np.lexsort((np.abs(pm_i), rows))
-            first = np.unique(rows[order], return_index=True)[1]
-            pm[rows[order][first]] = pm_i[order][first]
-        # phase crossovers: Im L = 0 with Re L < 0
-        neg = (L.real[:, :-1] < 0) & (L.real[:, 1:] < 0)
-        rows, cols, frac, xc = _crossings(x, L.imag / magL, mask=neg)
-        lg = np.log(magL)
-        gm_i = -20 / np.log(10) * (lg[rows, cols] + frac * (lg[rows, cols + 1] - lg[rows, cols]))
-        gm = np.full(kk, np.inf)
-        if rows.size:
-            np.minimum.at(gm, rows, np.abs(gm_i))
-        S = np.abs(1.0 / (1.0 + L))
-        Ms = np.where(stable, np.nanmax(S, axis=1), np.inf)
         T = P * gr[None, :] / (1.0 + L)
         # DC of r -> y from the state space (the integrator makes the grid's low end ~1)
-        Cy = Yx
-        dc = np.abs(-(Cy @ np.linalg.solve(A, Br))[:, 0, 0] + Yr[:, 0, 0])
-        level = dc * 10 ** (-3 / 20)
-        below = np.abs(T) < level[:, None]
-        first = np.argmax(below, axis=1)
-        has = below.any(axis=1)
-        i1 = np.maximum(first, 1)
-        m0, m1 = np.abs(T[np.arange(kk), i1 - 1]), np.abs(T[np.arange(kk), i1])
-        fr = (m0 - level) / (m0 - m1)
-        bw = np.exp(x[i1 - 1] + fr * (x[i1] - x[i1 - 1]))
-        bw = np.where(has, bw, np.inf)
-        bw = np.where(stable, bw, np.nan)
+        dc = np.abs(-(Yx @ np.linalg.solve(A, Br))[:, 0, 0] + Yr[:, 0, 0])
+    fr = frequency_figures(L, T, dc, w, stable)
+    pm, gm, Ms, bw, wgc = fr["phase_margin"], fr["gain_margin_db"], fr["Ms"], fr["bandwidth"], \
+        fr["crossover"]
     peak = np.full(kk, np.nan)
     if step is not None and np.any(stable):
         te = t_end if t_end is not None else 60.0 / np.sqrt(w[0] * w[-1])

@@ -209,7 +209,13 @@ class MarginsResult:
     frequencies : (N,) array
         The grid used (rad/s).
     loop_response : (N,) complex array
-        ``L(j w)`` on that grid, for plotting.
+        ``L(j w)`` on that grid, for plotting (``L(exp(j w dt))`` for a sampled loop).
+    domain : {"continuous", "sampled"}
+        Which loop the figures describe: the continuous one (this module), or the sampled
+        one that runs (:func:`atbmw_tool.design.sampled.sampled_margins`), whose
+        ``closed_loop_poles`` are then the eigenvalues ``z`` of the sampled closed loop.
+    dt : float or None
+        The sample time of a sampled loop (s).
     """
 
     gain_margin: float
@@ -233,6 +239,23 @@ class MarginsResult:
     delay_margins: np.ndarray
     frequencies: np.ndarray
     loop_response: np.ndarray
+    domain: str = "continuous"
+    dt: float | None = None
+
+    @property
+    def spectral_radius(self) -> float:
+        """Largest ``|z|`` of a sampled closed loop (nan for a continuous one)."""
+        if self.domain != "sampled":
+            return float("nan")
+        return float(np.abs(self.closed_loop_poles).max()) if self.closed_loop_poles.size else 0.0
+
+    @property
+    def pole_summary(self) -> str:
+        """``max Re pole ...`` (continuous) or ``spectral radius ...`` (sampled)."""
+        if self.domain == "sampled":
+            return f"spectral radius {self.spectral_radius:.6g}"
+        most = float(self.closed_loop_poles.real.max()) if self.closed_loop_poles.size else -np.inf
+        return f"max Re pole {most:.4g}"
 
     @property
     def success(self) -> bool:
@@ -248,8 +271,7 @@ class MarginsResult:
 
     @property
     def message(self) -> str:
-        most = float(self.closed_loop_poles.real.max()) if self.closed_loop_poles.size else -np.inf
-        parts = [f"closed loop {'stable' if self.stable else 'UNSTABLE'} (max Re pole {most:.4g})"]
+        parts = [f"closed loop {'stable' if self.stable else 'UNSTABLE'} ({self.pole_summary})"]
         if self.gain_crossover_frequencies.size:
             parts.append(f"PM {self.phase_margin:.2f} deg at "
                          f"{self.gain_crossover_frequency:.4g} rad/s")
@@ -271,8 +293,12 @@ class MarginsResult:
             "gain_crossover_frequency", "delay_margin", "delay_margin_frequency", "Ms",
             "Ms_frequency", "Mt", "Mt_frequency", "bandwidth")}
         out["stable"] = bool(self.stable)
-        out["max_closed_loop_pole_real"] = float(self.closed_loop_poles.real.max()) \
-            if self.closed_loop_poles.size else float("-inf")
+        if self.domain == "sampled":
+            out["domain"], out["dt"] = "sampled", float(self.dt)
+            out["spectral_radius"] = self.spectral_radius
+        else:
+            out["max_closed_loop_pole_real"] = float(self.closed_loop_poles.real.max()) \
+                if self.closed_loop_poles.size else float("-inf")
         for k in ("gain_margins", "phase_crossover_frequencies", "phase_margins",
                   "gain_crossover_frequencies", "delay_margins"):
             out[k] = [float(v) for v in getattr(self, k)]

@@ -1,7 +1,13 @@
-"""The knob searches behind :func:`atbmw_tool.design.targets.design_to_targets`.
+"""The UIE-LQG and LQG knob search behind :func:`atbmw_tool.design.targets.design_to_targets`.
 
 ``problem`` is the target module's search state: ``model``, ``targets``, ``w`` (the
 frequency grid), ``cache``, ``best`` and ``evaluate(controller, knobs, objective)``.
+
+A coarse grid over the integral ratio, the Kalman noise ratio and the UIE filter ratio,
+the LQI output weight solved (brentq) for the bandwidth and ``q_d`` bisected to the largest
+value that keeps every target; then, where no candidate met every target but some nearly
+did, the knobs around the nearest ones are refined (each ratio stepped both ways and the
+bandwidth aimed inside its tolerance), a few rounds of a pattern search on the worst slack.
 """
 
 from __future__ import annotations
@@ -15,7 +21,7 @@ from ..errors import DesignError, DesignFailure
 from .config import DesignConfig, KalmanWeights, LqiWeights, UieWeights
 from .lqi import feedforward_gain, lqi_gains
 
-__all__ = ["search_uie", "search_pid", "uie_config"]
+__all__ = ["search_uie", "uie_config"]
 
 _INTEGRAL_GRID = (0.1, 0.25)
 _LQG_INTEGRAL_GRID = (0.05, 0.1, 0.2, 0.35, 0.5)
@@ -23,27 +29,40 @@ _NOISE_GRID = (30.0, 300.0, 3000.0, 30000.0)
 _TAU_GRID = (0.05, 0.15, 0.5)
 _LOG_QD = (-3.0, 8.0)
 _BISECTIONS = 9
-_PID_PM_OFFSETS = (3.0, 10.0, 20.0)
-_PID_SHARES = (0.1, 0.2, 0.35, 0.5, 0.7)
-_PID_N_RATIO = 10.0
+#: Refinement: candidates whose worst normalized slack is above this are "nearly met".
+_NEAR = -0.3
+_REFINE_SEEDS = 3
+_REFINE_MOVES = 4
+_OBJECTIVE_SEEDS = 2
+_STEPS = {"integral_ratio": 1.6, "noise_ratio": 3.0, "tau_ratio": 1.7, "aim": 1.05}
 
 
 # ----------------------------------------------------------------- UIE-LQG / LQG search
 
-def _lqi_bandwidth(model, output_weight, integral_ratio, w0, w) -> float:
-    """Nominal -3 dB bandwidth of r -> y (it depends on the LQI only: separation)."""
+def _lqi_bandwidth(model, output_weight, integral_ratio, w0, w, dt=None) -> float:
+    """Nominal -3 dB bandwidth of r -> y (it depends on the LQI only: separation holds for
+    the continuous loop and for the sampled one, whose observer is the exact ZOH model)."""
     cfg = LqiWeights(output_weight=output_weight, integral_ratio=integral_ratio)
     W = DesignConfig(lqi=cfg, frequency=w0).resolve(model.A, model.B, model.C)
-    K_x, K_w, _ = lqi_gains(model.A, model.B, model.C, W.Q, W.R)
+    K_x, K_w = _lqi_fast(model.A, model.B, model.C, W.Q, W.R)
     K_r = feedforward_gain(model.A, model.B, model.C, K_x)
     n = model.n_states
-    A = np.block([[model.A - model.B @ K_x, -model.B @ K_w], [-model.C, np.zeros((1, 1))]])
-    B = np.vstack([model.B @ K_r, [[1.0]]])
     C = np.hstack([model.C, np.zeros((1, 1))])
-    X = np.linalg.solve(1j * w[:, None, None] * np.eye(n + 1) - A,
+    if dt is None:
+        A = np.block([[model.A - model.B @ K_x, -model.B @ K_w], [-model.C, np.zeros((1, 1))]])
+        B = np.vstack([model.B @ K_r, [[1.0]]])
+        s, dc_shift = 1j * w, np.zeros((n + 1, n + 1))
+    else:
+        from ..models import zoh
+
+        Ad, Bd = zoh(model.A, model.B, dt)
+        A = np.block([[Ad - Bd @ K_x, -Bd @ K_w], [-dt * model.C, np.ones((1, 1))]])
+        B = np.vstack([Bd @ K_r, [[dt]]])
+        s, dc_shift = np.exp(1j * w * dt), np.eye(n + 1)
+    X = np.linalg.solve(s[:, None, None] * np.eye(n + 1) - A,
                         np.broadcast_to(B.astype(complex), (w.size, n + 1, 1)))
     mag = np.abs((C @ X)[:, 0, 0])
-    dc = abs((-C @ np.linalg.solve(A, B))[0, 0])
+    dc = abs((C @ np.linalg.solve(dc_shift - A, B))[0, 0])
     level = dc * 10 ** (-3 / 20)
     below = np.flatnonzero(mag < level)
     if below.size == 0:
@@ -54,13 +73,56 @@ def _lqi_bandwidth(model, output_weight, integral_ratio, w0, w) -> float:
     return float(np.exp(x[i - 1] + fr * (x[i] - x[i - 1])))
 
 
-def _output_weight_for_bandwidth(model, integral_ratio, w0, w, target) -> float | None:
+def _hamiltonian_care(A, B, Q, R):
+    """The stabilizing solution of ``A'X + XA - XBR^-1B'X + Q = 0`` from the stable invariant
+    subspace of the Hamiltonian (small n: one eigen-decomposition instead of a QZ); None
+    when the residual is not small (then the checked solver is used)."""
+    n = A.shape[0]
+    Ri = np.linalg.inv(R)
+    G = B @ Ri @ B.T
+    lam, V = np.linalg.eig(np.block([[A, -G], [-Q, -A.T]]))
+    stable = np.argsort(lam.real)[:n]
+    if np.any(lam.real[stable] >= 0):
+        return None
+    try:
+        X = np.real(V[n:, stable] @ np.linalg.inv(V[:n, stable]))
+    except np.linalg.LinAlgError:
+        return None
+    X = 0.5 * (X + X.T)
+    res = A.T @ X + X @ A - X @ G @ X + Q
+    scale = np.linalg.norm(Q) + 2 * np.linalg.norm(A.T @ X) + np.linalg.norm(X @ G @ X)
+    if not np.all(np.isfinite(X)) or np.linalg.norm(res) > 1e-8 * scale:
+        return None
+    return X
+
+
+def _lqi_fast(A, B, C, Q, R):
+    """``(K_x, K_w)`` of :func:`lqi_gains`, by :func:`_hamiltonian_care` when it is accurate."""
+    n = A.shape[0]
+    A_a = np.block([[A, np.zeros((n, 1))], [-C, np.zeros((1, 1))]])
+    B_a = np.vstack([B, np.zeros((1, 1))])
+    X = _hamiltonian_care(A_a, B_a, Q, R)
+    if X is None:
+        K_x, K_w, _ = lqi_gains(A, B, C, Q, R)
+        return K_x, K_w
+    K = np.linalg.solve(R, B_a.T @ X)
+    return K[:, :n], K[:, n:]
+
+
+def _output_weight_for_bandwidth(model, integral_ratio, w0, w, target, dt=None,
+                                 guess: float | None = None) -> float | None:
     def f(lrho):
         try:
-            return math.log(_lqi_bandwidth(model, 10.0 ** lrho, integral_ratio, w0, w) / target)
+            bw = _lqi_bandwidth(model, 10.0 ** lrho, integral_ratio, w0, w, dt)
+            return math.log(bw / target) if np.isfinite(bw) else float("nan")
         except (DesignError, DesignFailure, np.linalg.LinAlgError, ValueError):
             return float("nan")
 
+    if guess is not None:  # the bandwidth grows with the weight: bracket around a neighbour's
+        lg = math.log10(guess)
+        a, b = f(lg - 1.0), f(lg + 1.0)
+        if np.isfinite(a) and np.isfinite(b) and a < 0 < b:
+            return 10.0 ** brentq(f, lg - 1.0, lg + 1.0, xtol=1e-4)
     grid = np.linspace(-6, 8, 15)
     vals = np.array([f(x) for x in grid])
     ok = np.isfinite(vals)
@@ -119,7 +181,7 @@ def _fast_controller(prob, knobs, lqg: bool):
     W = uie_config(knobs).resolve(A, B, C)
     key_lqi = (knobs["output_weight"], knobs["integral_ratio"])
     if key_lqi not in prob.cache:
-        K_x, K_w, _ = lqi_gains(A, B, C, W.Q, W.R)
+        K_x, K_w = _lqi_fast(A, B, C, W.Q, W.R)
         prob.cache[key_lqi] = (K_x, K_w, feedforward_gain(A, B, C, K_x))
     K_x, K_w, K_r = prob.cache[key_lqi]
     key_kal = ("kalman", knobs["noise_ratio"])
@@ -151,98 +213,153 @@ def _objective(ctrl, lqg: bool) -> float:
     return abs(float(ctrl.gains.K_d[0, 0])) / ctrl.filter.tau
 
 
-def _try(prob, knobs, lqg: bool):
+def _rho(prob, ir: float, aim: float):
+    """The LQI output weight giving ``aim`` times the target bandwidth (cached)."""
+    key = ("rho", ir, aim)
+    if key not in prob.cache:
+        t = prob.targets
+        if "bandwidth grid" not in prob.cache:  # the bandwidth's own grid (W/20 .. 20 W)
+            w = np.logspace(np.log10(t.bandwidth) - 1.3, np.log10(t.bandwidth) + 1.3, 209)
+            prob.cache["bandwidth grid"] = w if t.continuous else w[w < np.pi / t.dt]
+        known = [v for k, v in prob.cache.items()
+                 if isinstance(k, tuple) and k[0] == "rho" and v is not None]
+        prob.cache[key] = _output_weight_for_bandwidth(
+            prob.model, ir, t.bandwidth, prob.cache["bandwidth grid"], aim * t.bandwidth,
+            None if t.continuous else t.dt, guess=known[-1] if known else None)
+    return prob.cache[key]
+
+
+def _run(prob, point: dict, lqg: bool, hint: float | None = None) -> tuple:
+    """Design at one knob point (``integral_ratio``, ``noise_ratio``, ``tau_ratio``, ``aim``);
+    for the UIE ``log10 q_d`` bisected to the largest value that meets every target (in a
+    bracket around ``hint`` when given). Returns ``(met, value, log10 q_d)``: ``value`` the
+    objective of the best design that met every target, else the best worst-slack."""
+    key = ("point", lqg) + tuple(sorted(point.items()))
+    if key in prob.cache:
+        return prob.cache[key]
+    t = prob.targets
+    rho = _rho(prob, point["integral_ratio"], point["aim"])
+    if rho is None:
+        prob.cache[key] = (False, -1e3, None)
+        return prob.cache[key]
+    knobs = {"frequency": t.bandwidth, "output_weight": rho,
+             "integral_ratio": point["integral_ratio"], "noise_ratio": point["noise_ratio"]}
+    if lqg:
+        w, obj = _worst(prob, {**knobs, "qd_ratio": 1.0, "tau_ratio": 0.1}, True)
+        out = (w >= 0, obj if w >= 0 else w, None)
+    else:
+        out = _bisect_qd(prob, {**knobs, "tau_ratio": point["tau_ratio"]}, hint)
+    prob.cache[key] = out
+    return out
+
+
+def _bisect_qd(prob, knobs: dict, hint) -> tuple:
+    lo, hi = _LOG_QD
+    steps = _BISECTIONS
+    if hint is not None:  # a neighbour of a point that met: start around its q_d
+        lo, hi, steps = max(lo, hint - 1.5), min(hi, hint + 1.5), _BISECTIONS - 3
+    w_lo, obj = _worst(prob, {**knobs, "qd_ratio": 10.0 ** lo}, False)
+    if w_lo < 0 and hint is not None and lo > _LOG_QD[0]:
+        return _bisect_qd(prob, knobs, None)
+    if w_lo < 0:
+        return False, w_lo, None
+    best = (obj, lo)
+    w_hi, obj_hi = _worst(prob, {**knobs, "qd_ratio": 10.0 ** hi}, False)
+    if w_hi >= 0:
+        return True, obj_hi, hi
+    for _ in range(steps):
+        mid = 0.5 * (lo + hi)
+        w_m, obj_m = _worst(prob, {**knobs, "qd_ratio": 10.0 ** mid}, False)
+        if w_m >= 0:
+            lo, best = mid, max(best, (obj_m, mid))
+        else:
+            hi = mid
+    return True, best[0], best[1]
+
+
+def _worst(prob, knobs, lqg: bool) -> tuple[float, float]:
+    """``(worst slack, objective)`` of one candidate."""
     try:
         ctrl = _fast_controller(prob, knobs, lqg)
     except (DesignError, DesignFailure, np.linalg.LinAlgError):
         ctrl = None
     if ctrl is None:
         prob.best.evaluations += 1
-        return None, False
-    objective = _objective(ctrl, lqg)
-    ok, _ = prob.evaluate(ctrl, dict(knobs), objective)
-    return ctrl, ok
+        return -1e3, 0.0
+    obj = _objective(ctrl, lqg)
+    _, sl = prob.evaluate(ctrl, dict(knobs), obj)
+    return min(sl.values()), obj
 
 
 def search_uie(prob, lqg: bool) -> None:
-    """Grid over (integral, noise, tau) knobs, bandwidth by brentq, qd by bisection."""
-    t = prob.targets
-    w0 = t.bandwidth
+    """Grid over (integral, noise, tau) knobs, bandwidth by brentq, qd by bisection; then a
+    pattern search: on the worst slack around the nearly met points when nothing met every
+    target, on the objective around the best points when the UIE found does nothing."""
     grid = _LQG_INTEGRAL_GRID if lqg else _INTEGRAL_GRID
+    taus = (0.1,) if lqg else _TAU_GRID
+    scores = []
     for ir in grid:
-        rho = _output_weight_for_bandwidth(prob.model, ir, w0, prob.w, t.bandwidth)
-        if rho is None:
-            continue
-        base = {"frequency": w0, "output_weight": rho, "integral_ratio": ir}
         for nr in _NOISE_GRID:
-            if lqg:
-                _try(prob, {**base, "noise_ratio": nr, "qd_ratio": 1.0, "tau_ratio": 0.1}, True)
-                continue
-            for tr in _TAU_GRID:
-                knobs = {**base, "noise_ratio": nr, "tau_ratio": tr}
-                lo, hi = _LOG_QD
-                _, ok = _try(prob, {**knobs, "qd_ratio": 10.0 ** lo}, False)
-                if not ok:
+            for tr in taus:
+                point = {"integral_ratio": ir, "noise_ratio": nr, "tau_ratio": tr, "aim": 1.0}
+                scores.append((_run(prob, point, lqg), point))
+    if not prob.best.feasible:
+        seeds = [p for r, p in sorted(scores, key=lambda sp: -sp[0][1])[:_REFINE_SEEDS]
+                 if r[1] > _NEAR]
+        for point in seeds:
+            _refine(prob, point, lqg)
+            if prob.best.feasible:
+                break
+        scores = [(prob.cache[k], dict(k[2:])) for k in prob.cache
+                  if isinstance(k, tuple) and k[:2] == ("point", lqg)]
+    if lqg or not prob.best.feasible or _uie_effective(prob):
+        return
+    met = sorted([sp for sp in scores if sp[0][0]], key=lambda sp: -sp[0][1])
+    for _, point in met[:_OBJECTIVE_SEEDS]:
+        _refine(prob, point, lqg, objective=True)
+        if _uie_effective(prob):
+            return
+
+
+def _uie_effective(prob) -> bool:
+    """Whether the best design found so far is a UIE worth its name (see target_verify)."""
+    from .target_verify import UIE_EFFECT_DB, uie_effect_db
+
+    objective, ctrl, _ = max(prob.best.feasible, key=lambda c: c[0])
+    return abs(uie_effect_db(ctrl, prob.model, prob.targets)) >= UIE_EFFECT_DB
+
+
+def _refine(prob, point: dict, lqg: bool, objective: bool = False) -> None:
+    """Pattern search: step each knob both ways, move to the best neighbour, halve the
+    steps (in log) when none is better; the score is the worst slack (stop at the first
+    point that meets every target) or, with ``objective``, the objective among the points
+    that meet every target."""
+    res = _run(prob, point, lqg)
+    keys = [k for k in _STEPS if not (lqg and k == "tau_ratio")]
+    scale, moves = 1.0, 0
+    while moves < _REFINE_MOVES and scale >= 0.25:
+        best_res, best_point = res, point
+        for k in keys:
+            for up in (True, False):
+                q = _step(point, k, up, scale)
+                if q is None:
                     continue
-                _, ok = _try(prob, {**knobs, "qd_ratio": 10.0 ** hi}, False)
-                if ok:
-                    continue
-                for _ in range(_BISECTIONS):
-                    mid = 0.5 * (lo + hi)
-                    _, ok = _try(prob, {**knobs, "qd_ratio": 10.0 ** mid}, False)
-                    lo, hi = (mid, hi) if ok else (lo, mid)
-
-
-# ----------------------------------------------------------------- PID search
-
-def _pid_at(P_wc: complex, wc: float, pm: float, share: float):
-    """PIDF gains with ``L(j wc) = -exp(j pm)`` and ``K_I = share * wc * |C(j wc)|``
-    (``N = 10 wc``); None when the derivative or proportional gain would be negative."""
-    c = np.exp(1j * (np.radians(pm) - np.pi)) / P_wc
-    N = _PID_N_RATIO * wc
-    d = N * 1j * wc / (1j * wc + N)
-    K_I = share * wc * abs(c)
-    K_D = (c.imag + K_I / wc) / d.imag
-    K_P = c.real - K_D * d.real
-    if K_D < 0 or K_P < 0:
-        return None
-    return float(K_P), float(K_I), float(K_D), float(N)
-
-
-def search_pid(prob) -> None:
-    """PIDF by loop shaping at crossover: phase ``pm`` at ``wc`` with an integral share;
-    ``wc`` solved (brentq) for the bandwidth; the objective is the largest K_I."""
-    from .pid import PidController
-
-    t, m = prob.targets, prob.model
-
-    def pid(lwc, pm, share):
-        wc = 10.0 ** lwc
-        P_wc = (m.C @ np.linalg.solve(1j * wc * np.eye(m.n_states) - m.A, m.B))[0, 0]
-        g = _pid_at(complex(P_wc), wc, pm, share)
-        return None if g is None else PidController(*g, form="pidf")
-
-    def f(lwc, pm, share):
-        c = pid(lwc, pm, share)
-        if c is None:
-            return float("nan")
-        fig = prob.figures(c)
-        bw = fig.bandwidth[0]
-        return math.log(bw / t.bandwidth) if fig.stable[0] and np.isfinite(bw) else float("nan")
-
-    for pm in (t.phase_margin + o for o in _PID_PM_OFFSETS):
-        if pm >= 89.0:
+                r = _run(prob, q, lqg, hint=res[2] if objective else None)
+                if r[0] and not objective:
+                    return
+                if r[:2] > best_res[:2]:
+                    best_res, best_point = r, q
+        if best_point is point:
+            scale *= 0.5
             continue
-        for share in _PID_SHARES:
-            grid = np.log10(t.bandwidth) + np.linspace(-0.7, 0.3, 6)
-            vals = np.array([f(x, pm, share) for x in grid])
-            ok = np.isfinite(vals)
-            idx = np.flatnonzero(ok[:-1] & ok[1:] & (np.sign(vals[:-1]) != np.sign(vals[1:])))
-            if idx.size == 0:
-                continue
-            i = int(idx[0])
-            lwc = brentq(f, grid[i], grid[i + 1], args=(pm, share), xtol=1e-4)
-            c = pid(lwc, pm, share)
-            if c is not None:
-                prob.evaluate(c, {"crossover_phase": float(pm), "integral_share": float(share),
-                                  "wc": float(10.0 ** lwc)}, float(c.K_I))
+        res, point, moves = best_res, best_point, moves + 1
+
+
+def _step(point: dict, key: str, up: bool, scale: float = 1.0) -> dict | None:
+    f = _STEPS[key] ** scale
+    v = point[key] * (f if up else 1.0 / f)
+    if key == "aim":
+        v = round(v, 6)
+        if abs(v - 1.0) > 0.08:
+            return None
+    return {**point, key: round(v, 9)}

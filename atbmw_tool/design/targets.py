@@ -1,38 +1,43 @@
 """Design by specification: search a few invariant knobs until every target holds.
 
-Targets (:class:`DesignTargets`): the -3 dB bandwidth of ``r -> y`` on the nominal
-model (MATLAB ``bandwidth``) within ``bandwidth_tolerance`` (10 %) of the request; a
-minimum phase margin, a two-sided gain margin (the lower gain margin of an
-open-loop-unstable loop counts as a distance below 0 dB), a maximum sensitivity
-peak Ms, and the peak ``|u|`` for a reference step of amplitude ``step`` at most
-``u_max``. Margins, Ms and effort must hold, with a stable closed loop, on the
-nominal model and on every ``robust_to`` plant; margins are those of
-:func:`atbmw_tool.design.margins.loop_margins` (the loop broken at the plant input).
+Targets (:class:`DesignTargets`), judged on **the loop that runs**: the exact ZOH plant
+at ``dt`` under the discrete controller that ``atbmw simulate`` and ``atbmw export`` run
+(:mod:`atbmw_tool.design.sampled`); ``continuous=True`` judges the continuous loop instead.
 
-Knobs (all invariant under state coordinates and output units, see
-:mod:`atbmw_tool.design.config`), with ``frequency = w0`` set to the target bandwidth:
+* the -3 dB bandwidth of ``r -> y`` on the nominal model within ``bandwidth_tolerance``
+  (10 %) of the request;
+* a minimum phase margin (45 deg), a two-sided gain margin (6 dB; the lower gain margin of
+  an open-loop-unstable loop counts as a distance below 0 dB), a maximum sensitivity peak
+  ``Ms`` (2) and a delay margin ``min_i PM_i / w_i`` (``2 dt``) -- the defaults are the
+  gates of ``atbmw check``, so that design and check agree; each can be overridden (0 dB,
+  ``inf`` and 0 s switch them off);
+* optionally the peak ``|u|`` for a reference step of amplitude ``step`` at most ``u_max``.
 
-* ``uie-lqg``: ``lqi.output_weight`` (solved by :func:`scipy.optimize.brentq` so that
-  the nominal bandwidth equals the target; ``R = 1`` since only the ratio matters),
-  ``lqi.integral_ratio``, ``kalman.noise_ratio``, ``uie.tau_ratio`` on a small grid,
-  and ``uie.qd_ratio``, bisected to the largest value that keeps every target. The
-  objective: among designs that meet every target, the largest UIE gain ``|K_d|``
-  (the strongest disturbance rejection).
-* ``lqg``: the same without the UIE; objective the largest integral gain ``|K_w|``.
-* ``pid``: a PIDF (``N = 10 wc``) shaped at its crossover ``wc``: the loop phase
-  there (the requested minimum plus 3, 10 or 20 deg) and the integral share
-  ``K_I / (wc |C(j wc)|)`` on a small grid, ``wc`` solved by ``brentq`` for the
-  bandwidth; objective the largest ``K_I``.
+Every target but the bandwidth holds on the nominal model and on every robust-to plant:
+named plants, the members of a delay or lag family (``robust_delay``, ``robust_lag``),
+and samples of the identification covariance.
 
-An implicit target keeps every closed-loop pole within :data:`SAMPLE_RATE_LIMIT` / dt
-rad/s, so that the controller sampled at ``dt`` behaves as designed, and the sampled
-loop (ZOH plants under the controller discretized at ``dt``, as ``atbmw simulate``
-runs it) must be stable on every plant.
+Implicit guards keep the result implementable; they follow physics:
 
-The search evaluates every candidate on all plants at once with
-:func:`atbmw_tool.design.loop_batch.loop_figures` (vectorized over frequency and
-plants); the winner is verified with the exact ``loop_margins`` on the nominal model
-and each named robust-to plant.
+* ``sample_rate``: the eigenvalues of the controller itself (observer, UIE filter, PID
+  derivative filter) and the closed-loop poles that the feedback *moved* lie within
+  :data:`SAMPLE_RATE_LIMIT` / dt rad/s. A closed-loop pole is unmoved when a stable
+  open-loop plant pole ``p`` lies within ``0.05 |p|`` of it
+  (:data:`~atbmw_tool.design.target_eval.UNMOVED_TOLERANCE`): a drive lag or the poles of
+  a Pade delay that no controller moves never make a design infeasible;
+* ``sampled_stability``: the sampled loop is stable on every plant (no margin from the
+  unit circle is added: slow closed-loop poles are normal here);
+* ``crossover``: the loop crosses over below :data:`CROSSOVER_RATIO` times the bandwidth.
+
+Knobs (all invariant under state coordinates and output units), with ``w0`` the target
+bandwidth: for ``uie-lqg`` and ``lqg`` the LQI output weight (solved for the bandwidth),
+integral ratio, Kalman noise ratio, UIE filter ratio and ``q_d`` (bisected), refined where
+a target is nearly met (:mod:`.target_search`); for ``pid`` a PIDF shaped at its
+crossover: phase, derivative filter ``N / w_c`` and integral share searched, ``w_c``
+solved for the bandwidth (:mod:`.target_pid`). The objective -- the largest UIE integral
+gain ``|K_d|/tau``, integral gain ``|K_w|`` or ``K_I`` among the designs that meet every
+target -- is recorded in ``spec.objective``. The winner is verified exactly
+(:mod:`.target_verify`), then passes the final gates (a list of callables).
 """
 
 from __future__ import annotations
@@ -43,24 +48,22 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ..errors import DesignError, DesignFailure
+from ..errors import DesignError
 from ..models import StateSpaceModel, require_siso_continuous
-from .controller import design_uie_lqg
-from .loop_batch import PlantBatch, loop_figures
-from .target_search import search_pid, search_uie, uie_config
+from .target_eval import AnalysisPlant, ControllerStack, PlantSet, evaluate
 
-__all__ = ["DesignTargets", "TargetDesign", "design_to_targets", "KINDS"]
+__all__ = ["DesignTargets", "TargetDesign", "design_to_targets", "KINDS", "SAMPLE_RATE_LIMIT",
+           "CROSSOVER_RATIO", "family_members"]
 
 KINDS = ("uie-lqg", "lqg", "pid")
-#: Implicit target: every closed-loop pole within ``SAMPLE_RATE_LIMIT / dt`` rad/s, so
-#: that the controller sampled at ``dt`` behaves as designed (0.5 rad per sample).
+#: Implicit guard: what the controller places within ``SAMPLE_RATE_LIMIT / dt`` rad/s.
 SAMPLE_RATE_LIMIT = 0.5
-#: Implicit target: the loop broken at the plant input crosses over (|L| = 1) below
-#: ``CROSSOVER_RATIO`` times the bandwidth target, so that the bandwidth describes the loop
-#: and a large UIE gain does not push the crossover towards unmodelled dynamics.
+#: Implicit guard: the loop crosses over below ``CROSSOVER_RATIO`` times the bandwidth.
 CROSSOVER_RATIO = 6.0
-_VERIFY = 20
-_USER_TARGETS = ("bandwidth", "phase_margin", "gain_margin", "max_sensitivity", "u_max")
+#: The members of a delay or lag family that are checked: these fractions of its maximum.
+FAMILY_FRACTIONS = (0.25, 0.5, 0.75, 1.0)
+_USER_TARGETS = ("bandwidth", "phase_margin", "gain_margin", "max_sensitivity",
+                 "delay_margin", "u_max")
 _FIRST_SAMPLES = 16
 _ACTIVE_ROUNDS = 4
 _ADD_SAMPLES = 24
@@ -73,6 +76,10 @@ def _blas():
     return ThreadpoolController()
 
 
+def _finite_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
 @dataclass(frozen=True)
 class DesignTargets:
     """What the design must achieve.
@@ -83,21 +90,26 @@ class DesignTargets:
         -3 dB bandwidth of ``r -> y`` on the nominal model (rad/s).
     phase_margin : float
         Minimum phase margin (deg), in (0, 90).
-    gain_margin : float, optional
-        Minimum two-sided gain margin (dB).
-    max_sensitivity : float, optional
-        Maximum Ms (> 1).
+    gain_margin : float or None
+        Minimum two-sided gain margin (dB), default 6 (``check``'s gate); 0 or None: none.
+    max_sensitivity : float or None
+        Maximum Ms, default 2 (``check``'s gate); ``inf`` or None: none.
+    delay_margin : float or None
+        Minimum delay margin (s); None: twice ``dt`` (``check``'s gate); 0: none.
     u_max, step : float, optional
         Peak ``|u|`` for a reference step of ``step`` at most ``u_max``; both or neither.
     bandwidth_tolerance : float
         Relative tolerance on the bandwidth (0.1).
     dt : float
         The controller's sample time (s); the bandwidth must stay below Nyquist ``pi/dt``.
+    continuous : bool
+        Judge the continuous loop instead of the sampled one.
 
     Examples
     --------
-    >>> DesignTargets(bandwidth=12.0).phase_margin
-    45.0
+    >>> t = DesignTargets(bandwidth=12.0)
+    >>> t.phase_margin, t.gain_margin, t.max_sensitivity, t.min_delay_margin
+    (45.0, 6.0, 2.0, 0.002)
     >>> DesignTargets(bandwidth=12.0, step=1.0)
     Traceback (most recent call last):
     ...
@@ -106,16 +118,21 @@ class DesignTargets:
 
     bandwidth: float
     phase_margin: float = 45.0
-    gain_margin: float | None = None
-    max_sensitivity: float | None = None
+    gain_margin: float | None = 6.0
+    max_sensitivity: float | None = 2.0
+    delay_margin: float | None = None
     u_max: float | None = None
     step: float | None = None
     bandwidth_tolerance: float = 0.1
     dt: float = 0.001
+    continuous: bool = False
 
     def __post_init__(self):
         bw = self.bandwidth
-        if not (isinstance(bw, (int, float)) and math.isfinite(bw) and bw > 0):
+        if not (_finite_number(self.dt) and self.dt > 0):
+            raise DesignError(f"must be a positive sample time in seconds, got {self.dt}",
+                              field="dt", hint="e.g. --dt 0.001")
+        if not (_finite_number(bw) and bw > 0):
             raise DesignError(f"must be a positive frequency in rad/s, got {bw}", field="bandwidth",
                               hint="e.g. --bandwidth 12")
         nyq = math.pi / self.dt
@@ -123,30 +140,59 @@ class DesignTargets:
             raise DesignError(f"{bw:g} rad/s is at or above the Nyquist frequency {nyq:.4g} rad/s "
                               f"of the {self.dt:g} s sample time", field="bandwidth",
                               hint="lower --bandwidth (a tenth of Nyquist is a practical limit)")
-        if not (0 < self.phase_margin < 90):
+        if not (_finite_number(self.phase_margin) and 0 < self.phase_margin < 90):
             raise DesignError(f"must be in (0, 90) deg, got {self.phase_margin}",
                               field="phase_margin")
-        if self.gain_margin is not None and not (math.isfinite(self.gain_margin)
-                                                 and self.gain_margin > 0):
-            raise DesignError(f"must be a positive number of dB, got {self.gain_margin}",
-                              field="gain_margin")
-        if self.max_sensitivity is not None and not (self.max_sensitivity > 1):
-            raise DesignError(f"must be > 1, got {self.max_sensitivity}", field="max_sensitivity")
+        if self.gain_margin is not None and not (_finite_number(self.gain_margin)
+                                                 and self.gain_margin >= 0):
+            raise DesignError(f"must be a number of dB >= 0, got {self.gain_margin}",
+                              field="gain_margin", hint="0 switches the target off")
+        if self.max_sensitivity is not None and not (
+                isinstance(self.max_sensitivity, (int, float)) and self.max_sensitivity > 1):
+            raise DesignError(f"must be > 1, got {self.max_sensitivity}", field="max_sensitivity",
+                              hint="inf switches the target off")
+        if self.delay_margin is not None and not (_finite_number(self.delay_margin)
+                                                  and self.delay_margin >= 0):
+            raise DesignError(f"must be a number of seconds >= 0, got {self.delay_margin}",
+                              field="delay_margin", hint="0 switches the target off")
         if (self.u_max is None) != (self.step is None):
             which, other = ("step", "u_max") if self.u_max is None else ("u_max", "step")
             raise DesignError(f"needs {other} (the effort limit for that step)", field=which,
                               hint="give both --u-max and --step")
-        if self.u_max is not None and not (self.u_max > 0 and self.step != 0
-                                           and math.isfinite(self.step)):
+        if self.u_max is not None and not (_finite_number(self.u_max) and self.u_max > 0
+                                           and _finite_number(self.step) and self.step != 0):
             raise DesignError("u_max must be > 0 and step nonzero", field="u_max")
 
+    @property
+    def min_delay_margin(self) -> float:
+        """The delay-margin target in seconds (``2 dt`` unless given)."""
+        return 2.0 * self.dt if self.delay_margin is None else float(self.delay_margin)
+
+    @property
+    def loop(self) -> str:
+        """``"sampled"`` or ``"continuous"``: which loop the targets are judged on."""
+        return "continuous" if self.continuous else "sampled"
+
+    def active(self) -> dict:
+        """The optional targets in force: name -> threshold."""
+        out = {}
+        if self.gain_margin:
+            out["gain_margin"] = float(self.gain_margin)
+        if self.max_sensitivity is not None and math.isfinite(self.max_sensitivity):
+            out["max_sensitivity"] = float(self.max_sensitivity)
+        if self.min_delay_margin > 0:
+            out["delay_margin"] = self.min_delay_margin
+        if self.u_max is not None:
+            out["u_max"] = float(self.u_max)
+        return out
+
     def as_dict(self) -> dict:
-        """The targets that are set, as plain numbers."""
+        """The targets in force, as plain numbers, and the loop they are judged on."""
         d = {"bandwidth": self.bandwidth, "bandwidth_tolerance": self.bandwidth_tolerance,
-             "phase_margin": self.phase_margin}
-        for k in ("gain_margin", "max_sensitivity", "u_max", "step"):
-            if getattr(self, k) is not None:
-                d[k] = float(getattr(self, k))
+             "phase_margin": self.phase_margin, **self.active(), "loop": self.loop,
+             "dt": float(self.dt)}
+        if self.step is not None:
+            d["step"] = float(self.step)
         return d
 
 
@@ -163,8 +209,9 @@ class TargetDesign:
     binding : str or None
         The target that binds (the worst slack) when infeasible, else the tightest one.
     achieved : dict
-        Plant name -> achieved figures (``bandwidth``, ``phase_margin``,
-        ``gain_margin`` in dB, two-sided, ``Ms``, ``peak_u``, ``stable``).
+        Plant name -> achieved figures on the judged loop (``bandwidth``,
+        ``phase_margin``, ``gain_margin`` in dB, two-sided, ``Ms``, ``delay_margin``,
+        ``peak_u``, ``stable``, the guards' figures) and ``met``: target -> bool.
     weights : dict
         The knobs found (and, for a PID, its gains).
     objective : str
@@ -172,6 +219,11 @@ class TargetDesign:
     message : str
     evaluations : int
         Candidates evaluated.
+    targets : DesignTargets
+    families : dict
+        The delay and lag families checked (maximum and members).
+    notes : list of str
+        What the user should know (e.g. a UIE written as a plain LQG).
     """
 
     controller: object
@@ -183,104 +235,165 @@ class TargetDesign:
     message: str
     evaluations: int
     targets: DesignTargets = field(default=None)
+    families: dict = field(default_factory=dict)
+    notes: list = field(default_factory=list)
 
     def spec_block(self) -> dict:
-        """The controller spec's ``spec`` block: targets, achieved, weights."""
-        return {"targets": self.targets.as_dict(), "achieved": self.achieved,
-                "weights": self.weights, "objective": self.objective,
-                "feasible": bool(self.success)}
+        """The controller spec's ``spec`` block: targets, achieved, weights, objective."""
+        out = {"targets": self.targets.as_dict(), "achieved": self.achieved,
+               "weights": self.weights, "objective": self.objective,
+               "feasible": bool(self.success)}
+        if self.families:
+            out["robust_to_families"] = self.families
+        return out
 
 
-# ----------------------------------------------------------------- slack of a candidate
+def family_members(maximum: float) -> list[float]:
+    """The members of a delay or lag family that are checked (:data:`FAMILY_FRACTIONS`).
 
-def _slacks(fig, targets: DesignTargets, nominal_index: int = 0) -> dict:
-    """Normalized slack of each target, worst over plants (>= 0: met)."""
+    Examples
+    --------
+    >>> family_members(0.004)
+    [0.001, 0.002, 0.003, 0.004]
+    """
+    return [round(f * maximum, 15) for f in FAMILY_FRACTIONS]
+
+
+def _lagged(model: StateSpaceModel, tau: float) -> StateSpaceModel:
+    """``model`` behind an input lag ``1 / (tau s + 1)``."""
+    n = model.n_states
+    A = np.zeros((n + 1, n + 1))
+    A[:n, :n] = model.A
+    A[:n, n:] = model.B
+    A[n, n] = -1.0 / tau
+    B = np.zeros((n + 1, 1))
+    B[n, 0] = 1.0 / tau
+    C = np.hstack([model.C, model.D])
+    return model.replace(A=A, B=B, C=C, D=np.zeros((1, 1)), name=None)
+
+
+def _analysis_plants(model, robust_to, samples, robust_delay, robust_lag):
+    plants = [AnalysisPlant("nominal", model)]
+    plants += [AnalysisPlant(k, v) for k, v in robust_to.items()]
+    families = {}
+    if robust_delay:
+        members = family_members(robust_delay)
+        plants += [AnalysisPlant(f"delay {d * 1e3:.4g} ms", model, delay=d, group="delay")
+                   for d in members]
+        families["delay"] = {"max": float(robust_delay), "members": members,
+                             "applied_to": "nominal", "exact": "modified z-transform"}
+    if robust_lag:
+        members = family_members(robust_lag)
+        plants += [AnalysisPlant(f"lag {t * 1e3:.4g} ms", _lagged(model, t), group="lag")
+                   for t in members]
+        families["lag"] = {"max": float(robust_lag), "members": members, "applied_to": "nominal"}
+    plants += [AnalysisPlant(f"identified[{i}]", s, group="identified")
+               for i, s in enumerate(samples)]
+    return plants, families
+
+
+# ----------------------------------------------------------------- slack of candidates
+
+def slacks(fig, t: DesignTargets) -> dict:
+    """Normalized slack of each target and guard, worst over plants, ``(K,)`` arrays (>= 0 met)."""
     s = {}
-    unstable = ~fig.stable
-    s["stability"] = float(np.min(np.where(unstable, -1.0 - np.maximum(fig.max_pole, 0), 1.0)))
-    bw = fig.bandwidth[nominal_index]
-    s["bandwidth"] = (1.0 - abs(bw / targets.bandwidth - 1.0) / targets.bandwidth_tolerance
-                      if np.isfinite(bw) else -1.0)
-    s["phase_margin"] = float(np.min(fig.phase_margin) / targets.phase_margin - 1.0)
-    s["sample_rate"] = float(1.0 - np.max(fig.fastest_pole) * targets.dt / SAMPLE_RATE_LIMIT)
-    s["sampled_stability"] = float(1.0 - np.max(fig.sampled_radius))
-    s["crossover"] = float(1.0 - np.max(fig.crossover) / (CROSSOVER_RATIO * targets.bandwidth))
-    if targets.gain_margin is not None:
-        s["gain_margin"] = float(np.min(fig.gain_margin_db) / targets.gain_margin - 1.0)
-    if targets.max_sensitivity is not None:
-        s["max_sensitivity"] = float(1.0 - np.max(fig.Ms) / targets.max_sensitivity)
-    if targets.u_max is not None:
-        s["u_max"] = float(1.0 - np.nanmax(np.where(fig.stable, fig.peak_u, np.inf)) / targets.u_max)
+    stab = np.where(fig.stable, 1.0, -1.0)
+    if t.continuous:
+        s["stability"] = stab.min(axis=1)
+    s["sampled_stability"] = np.where(fig.radius < 1.0, 1.0,
+                                      -1.0 - np.minimum(fig.radius - 1.0, 1e3)).min(axis=1)
+    bw = fig.bandwidth[:, 0]
+    with np.errstate(invalid="ignore"):
+        s["bandwidth"] = np.where(np.isfinite(bw), 1.0 - np.abs(bw / t.bandwidth - 1.0)
+                                  / t.bandwidth_tolerance, -1.0)
+        s["phase_margin"] = fig.phase_margin.min(axis=1) / t.phase_margin - 1.0
+        guard = fig.controller_pole
+        if t.continuous:  # on the sampled loop the moved poles are judged exactly already
+            guard = np.maximum(guard, np.nanmax(
+                np.where(np.isnan(fig.moved_pole), 0.0, fig.moved_pole), axis=1))
+        s["sample_rate"] = 1.0 - guard * t.dt / SAMPLE_RATE_LIMIT
+        s["crossover"] = 1.0 - fig.crossover.max(axis=1) / (CROSSOVER_RATIO * t.bandwidth)
+        act = t.active()
+        if "gain_margin" in act:
+            s["gain_margin"] = fig.gain_margin_db.min(axis=1) / act["gain_margin"] - 1.0
+        if "max_sensitivity" in act:
+            s["max_sensitivity"] = 1.0 - fig.Ms.max(axis=1) / act["max_sensitivity"]
+        if "delay_margin" in act:
+            s["delay_margin"] = fig.delay_margin.min(axis=1) / act["delay_margin"] - 1.0
+        if "u_max" in act:
+            pk = np.where(fig.stable, fig.peak_u, np.inf)
+            s["u_max"] = 1.0 - np.nanmax(pk, axis=1) / act["u_max"]
     # +inf (no phase crossover: an infinite gain margin) is met; nan is not
-    return {k: (min(v, 1e3) if not np.isnan(v) else -1e3) for k, v in s.items()}
+    return {k: np.where(np.isnan(v), -1e3, np.minimum(v, 1e3)) for k, v in s.items()}
 
 
 @dataclass
 class _Best:
-    feasible: list = field(default_factory=list)   # (objective, ctrl, knobs, fig)
-    closest: tuple | None = None                    # (min slack, ctrl, knobs, fig, slacks)
+    feasible: list = field(default_factory=list)   # (objective, ctrl, knobs)
+    closest: tuple | None = None                    # (min slack, ctrl, knobs, slacks)
+    near: list = field(default_factory=list)        # (min slack, knobs) of nearly met ones
     evaluations: int = 0
 
-    def offer(self, ctrl, knobs, fig, slacks, objective):
+    def offer(self, ctrl, knobs, sl: dict, objective: float) -> bool:
         self.evaluations += 1
-        worst = min(slacks.values())
+        worst = min(sl.values())
         if worst >= 0:
-            self.feasible.append((objective, ctrl, knobs, fig))
+            self.feasible.append((objective, ctrl, knobs))
         if self.closest is None or worst > self.closest[0]:
-            self.closest = (worst, ctrl, knobs, fig, slacks)
+            self.closest = (worst, ctrl, knobs, sl)
+        self.near.append((worst, knobs))
         return worst >= 0
 
 
 class _Problem:
-    def __init__(self, model, targets, plants, names, n_exact=1):
+    """The search state that :mod:`.target_search` and :mod:`.target_pid` drive."""
+
+    def __init__(self, model, targets: DesignTargets, plants, n_exact: int):
         self.model, self.targets = model, targets
-        wb = targets.bandwidth
-        self.w = np.logspace(np.log10(wb) - 3, np.log10(wb) + 3, 601)
-        self.batches = _group(plants, names, self.w)
+        self.plants = list(plants)
+        self.names = [p.name for p in self.plants]
+        self.pset = PlantSet(self.plants, targets.dt, targets.bandwidth,
+                             sampled=not targets.continuous)
+        self.w = self.pset.w
         self.best = _Best()
         self.cache: dict = {}
         self.n_exact = n_exact
 
-    def figures(self, ctrl):
-        k = ctrl.as_lti()
-        dt = self.targets.dt
-        sampled = (ctrl.as_lti(dt), dt)
-        figs = [loop_figures(k, b, step=self.targets.step, t_end=60.0 / self.targets.bandwidth,
-                             sampled=sampled) for b in self.batches]
-        return _concat(figs)
+    @property
+    def sampled(self) -> bool:
+        return not self.targets.continuous
+
+    def figures(self, stack: ControllerStack):
+        t = self.targets
+        return evaluate(stack, self.pset, step=t.step, t_end=60.0 / t.bandwidth)
 
     def evaluate(self, ctrl, knobs, objective) -> tuple[bool, dict]:
-        fig = self.figures(ctrl)
-        sl = _slacks(fig, self.targets)
-        return self.best.offer(ctrl, knobs, fig, sl, objective), sl
+        """Offer one controller; returns (met, slacks)."""
+        sl = {k: float(v[0]) for k, v in slacks(self.figures(
+            ControllerStack.of([ctrl], self.targets.dt)), self.targets).items()}
+        return self.best.offer(ctrl, knobs, sl, objective), sl
 
-
-def _group(plants, names, w):
-    """PlantBatch per state dimension, keeping the order (nominal first) recoverable."""
-    by_n: dict[int, list] = {}
-    for i, p in enumerate(plants):
-        by_n.setdefault(p.n_states, []).append(i)
-    out = []
-    for idx in by_n.values():
-        b = PlantBatch.from_models([plants[i] for i in idx], w, [names[i] for i in idx])
-        object.__setattr__(b, "index", np.array(idx))
-        out.append(b)
-    return out
-
-
-def _concat(figs):
-    if len(figs) == 1:
-        return figs[0]
-    from .loop_batch import LoopFigures
-
-    return LoopFigures(**{f: np.concatenate([getattr(x, f) for x in figs])
-                          for f in LoopFigures.__dataclass_fields__})
+    def evaluate_stack(self, stack: ControllerStack, make, knobs: list, objectives) -> np.ndarray:
+        """Offer ``K`` candidates at once; ``make(i)`` builds controller ``i`` when kept."""
+        sl = slacks(self.figures(stack), self.targets)
+        worst = np.min(np.vstack(list(sl.values())), axis=0)
+        for i in range(stack.K):
+            one = {k: float(v[i]) for k, v in sl.items()}
+            self.best.evaluations += 1
+            self.best.near.append((float(worst[i]), knobs[i]))
+            if worst[i] >= 0:
+                self.best.feasible.append((float(objectives[i]), make(i), knobs[i]))
+            if self.best.closest is None or worst[i] > self.best.closest[0]:
+                self.best.closest = (float(worst[i]), make(i), knobs[i], one)
+        return worst
 
 
 # ----------------------------------------------------------------- the function
 
 def design_to_targets(model: StateSpaceModel, targets: DesignTargets, *, kind: str = "uie-lqg",
-                      robust_to: dict | None = None, samples=None) -> TargetDesign:
+                      robust_to: dict | None = None, samples=None,
+                      robust_delay: float | None = None, robust_lag: float | None = None,
+                      final_gates=()) -> TargetDesign:
     """Search the design knobs so that every target holds on the nominal and robust-to plants.
 
     Parameters
@@ -291,10 +404,20 @@ def design_to_targets(model: StateSpaceModel, targets: DesignTargets, *, kind: s
     kind : {"uie-lqg", "lqg", "pid"}
     robust_to : dict of str -> StateSpaceModel, optional
         Other plants (same units) on which stability, margins, Ms and effort must hold;
-        the winner is verified on each with the exact ``loop_margins``.
+        the winner is verified on each exactly.
     samples : list of StateSpaceModel, optional
         Sampled plants (e.g. from the identification covariance), checked like
         ``robust_to`` but on the frequency grid only; named ``identified[i]``.
+    robust_delay : float, optional
+        An input delay up to this many seconds on the nominal model (members
+        :func:`family_members`, each exact in the sampled loop).
+    robust_lag : float, optional
+        An extra first-order input lag up to this time constant (s) on the nominal model.
+    final_gates : sequence of callables
+        Applied, in objective order, to the candidates that met every target:
+        ``gate(controller, plants, targets)`` with ``plants`` the named plants
+        (name -> ``AnalysisPlant``) returns a :class:`~.target_verify.GateOutcome`; the
+        first candidate that passes them all wins.
 
     Returns
     -------
@@ -304,35 +427,38 @@ def design_to_targets(model: StateSpaceModel, targets: DesignTargets, *, kind: s
 
     Examples
     --------
-    >>> from atbmw_tool.models import StateSpaceModel
     >>> m = StateSpaceModel(A=[[0.0, 1.0], [0.0, -20.0]], B=[[0.0], [400.0]], C=[[1.0, 0.0]])
     >>> r = design_to_targets(m, DesignTargets(bandwidth=10.0), kind="lqg")
     >>> r.success, abs(r.achieved["nominal"]["bandwidth"] / 10.0 - 1) < 0.1
     (True, True)
     """
+    from .target_pid import search_pid
+    from .target_search import search_uie
+    from .target_verify import finish
+
     require_siso_continuous(model, "the design", strictly_proper=True)
     if kind not in KINDS:
         raise DesignError(f"must be one of {', '.join(KINDS)}, got {kind!r}", field="kind")
+    _check_families(targets, robust_delay, robust_lag)
     robust_to = dict(robust_to or {})
     samples = list(samples or [])
-    names = ["nominal"] + list(robust_to) + [f"identified[{i}]" for i in range(len(samples))]
-    plants = [model] + list(robust_to.values()) + samples
-    n_named = 1 + len(robust_to)
+    plants, families = _analysis_plants(model, robust_to, samples, robust_delay, robust_lag)
+    n_named = sum(p.group != "identified" for p in plants)
     search = search_pid if kind == "pid" else functools.partial(search_uie, lqg=(kind == "lqg"))
     with _blas().limit(limits=1, user_api="blas"):
-        full = _Problem(model, targets, plants, names, n_named)
         if not samples:
-            search(full)
-            return _finish(full, kind, names, plants, full)[0]
+            prob = _Problem(model, targets, plants, n_named)
+            search(prob)
+            return finish(prob, kind, prob, final_gates, families)[0]
         # Active set: search on the named plants and the first samples (the ±3 sigma corners),
         # verify on all of them, add the samples that fail, search again.
+        full = _Problem(model, targets, plants, n_named)
         active = list(range(min(_FIRST_SAMPLES, len(samples))))
         for _ in range(_ACTIVE_ROUNDS):
             idx = list(range(n_named)) + [n_named + i for i in active]
-            prob = _Problem(model, targets, [plants[i] for i in idx], [names[i] for i in idx],
-                            n_named)
+            prob = _Problem(model, targets, [plants[i] for i in idx], n_named)
             search(prob)
-            res, failing = _finish(prob, kind, names, plants, full)
+            res, failing = finish(prob, kind, full, final_gates, families)
             new = [i - n_named for i in failing if i >= n_named and i - n_named not in active]
             if res.success or not new:
                 return res
@@ -340,158 +466,20 @@ def design_to_targets(model: StateSpaceModel, targets: DesignTargets, *, kind: s
         return res
 
 
-def _entry_ok(a: dict, t: DesignTargets) -> bool:
-    """One plant's achieved figures against the targets (bandwidth is nominal-only)."""
-    ok = a["stable"] and a.get("sampled_radius", 0.0) < 1.0
-    ok &= a.get("phase_margin", -math.inf) >= t.phase_margin * (1 - 1e-3)
-    ok &= a.get("fastest_pole", 0.0) * t.dt <= SAMPLE_RATE_LIMIT * (1 + 1e-3)
-    ok &= a.get("crossover", 0.0) <= CROSSOVER_RATIO * t.bandwidth * (1 + 1e-3)
-    if t.gain_margin is not None:
-        ok &= a.get("gain_margin", 0.0) >= t.gain_margin * (1 - 1e-3)
-    if t.max_sensitivity is not None:
-        ok &= a.get("Ms", math.inf) <= t.max_sensitivity * (1 + 1e-3)
-    if t.u_max is not None:
-        ok &= a.get("peak_u", math.inf) <= t.u_max * (1 + 1e-3)
-    return bool(ok)
-
-
-def _achieved(prob: _Problem, ctrl, names, plants) -> dict:
-    """Exact figures (loop_margins) on each named plant; grid figures for sampled ones."""
-    from .margins import loop_margins
-
-    fig = prob.figures(ctrl)
-    order = np.concatenate([b.index for b in prob.batches])
-    out = {}
-    exact_names = set(names[:prob.n_exact])
-    for pos, i in enumerate(order):
-        name = names[i]
-        entry = {"stable": bool(fig.stable[pos]), "fastest_pole": _num(fig.fastest_pole[pos]),
-                 "sampled_radius": _num(fig.sampled_radius[pos]),
-                 "crossover": _num(fig.crossover[pos]),
-                 "peak_u": _num(fig.peak_u[pos]) if prob.targets.u_max is not None else None}
-        if name in exact_names:
-            m = loop_margins(ctrl, plant=plants[i])
-            entry.update(stable=bool(m.stable), phase_margin=_num(m.phase_margin),
-                         gain_margin=_num(abs(m.gain_margin_db)), Ms=_num(m.Ms),
-                         bandwidth=_num(m.bandwidth))
-        else:
-            entry.update(phase_margin=_num(fig.phase_margin[pos]),
-                         gain_margin=_num(fig.gain_margin_db[pos]), Ms=_num(fig.Ms[pos]),
-                         bandwidth=_num(fig.bandwidth[pos]))
-        out[name] = {k: v for k, v in entry.items() if v is not None}
-    return out
-
-
-def _num(x) -> float | None:
-    x = float(x)
-    return x if math.isfinite(x) else (None if math.isnan(x) else x)
-
-
-def _exact_slacks(achieved: dict, targets: DesignTargets) -> dict:
-    s = {"stability": min(1.0 if a["stable"] else -1.0 for a in achieved.values())}
-    s["sample_rate"] = 1.0 - max(a.get("fastest_pole", 0.0) for a in achieved.values()) \
-        * targets.dt / SAMPLE_RATE_LIMIT
-    s["sampled_stability"] = 1.0 - max(a.get("sampled_radius", 0.0) for a in achieved.values())
-    s["crossover"] = 1.0 - max(a.get("crossover", 0.0) for a in achieved.values()) \
-        / (CROSSOVER_RATIO * targets.bandwidth)
-    bw = achieved["nominal"].get("bandwidth")
-    s["bandwidth"] = (1.0 - abs(bw / targets.bandwidth - 1.0) / targets.bandwidth_tolerance
-                      if bw is not None and math.isfinite(bw) else -1.0)
-    s["phase_margin"] = min(a.get("phase_margin", -math.inf) for a in achieved.values()) \
-        / targets.phase_margin - 1.0
-    if targets.gain_margin is not None:
-        s["gain_margin"] = min(a.get("gain_margin", 0.0) for a in achieved.values()) \
-            / targets.gain_margin - 1.0
-    if targets.max_sensitivity is not None:
-        s["max_sensitivity"] = 1.0 - max(a.get("Ms", math.inf) for a in achieved.values()) \
-            / targets.max_sensitivity
-    if targets.u_max is not None:
-        s["u_max"] = 1.0 - max(a.get("peak_u", math.inf) for a in achieved.values()) / targets.u_max
-    return s
-
-
-def _weights(ctrl, knobs, kind) -> dict:
-    if kind == "pid":
-        return {**knobs, "K_P": float(ctrl.K_P), "K_I": float(ctrl.K_I), "K_D": float(ctrl.K_D),
-                "N": float(ctrl.N)}
-    out = {k: float(v) for k, v in knobs.items()}
-    out["r"] = 1.0
-    if kind == "lqg":
-        out.pop("qd_ratio", None)
-        out.pop("tau_ratio", None)
-    return out
-
-
-def _finish(prob: _Problem, kind: str, names, plants, verify: _Problem):
-    """The best feasible design that the exact check on every plant confirms, or the closest.
-
-    Returns the TargetDesign and the indices of the plants where the last candidate failed.
-    """
-    best, t = prob.best, prob.targets
-    obj_name = {"uie-lqg": "|K_d|/tau (UIE integral gain)", "lqg": "|K_w| (integral gain)",
-                "pid": "K_I (integral gain)"}[kind]
-    failing: list[int] = []
-    for objective, ctrl, knobs, _fig in sorted(best.feasible, key=lambda c: -c[0])[:_VERIFY]:
-        if kind != "pid":
-            try:  # the full design with every check of (A.12) and Assumptions 1-3
-                ctrl = design_uie_lqg(prob.model, uie_config(knobs))
-            except (DesignError, DesignFailure):
-                continue
-            ctrl = ctrl.without_uie() if kind == "lqg" else ctrl
-        achieved = _achieved(verify, ctrl, names, plants)
-        sl = _exact_slacks(achieved, t)
-        failing = [i for i, n in enumerate(names) if not _entry_ok(achieved[n], t)]
-        if min(sl.values()) >= -1e-3 and not failing:
-            tight = _tightest(sl)
-            return TargetDesign(
-                controller=ctrl, success=True, binding=tight, achieved=achieved,
-                weights=_weights(ctrl, knobs, kind),
-                objective=f"largest {obj_name} among the designs meeting every target: "
-                          f"{objective:.6g}",
-                message=f"every target met on {len(names)} plant(s); largest {obj_name} "
-                        f"{objective:.4g}; tightest target: {tight}",
-                evaluations=best.evaluations, targets=t), []
-    if best.closest is None:
-        raise DesignFailure("no candidate design could be computed for these targets",
-                            field="bandwidth", hint="check the model and the bandwidth")
-    _, ctrl, knobs, _fig, sl = best.closest
-    achieved = _achieved(verify, ctrl, names, plants)
-    if not failing:
-        failing = [i for i, n in enumerate(names) if not _entry_ok(achieved[n], t)]
-    sl = _exact_slacks(achieved, t) if best.feasible else sl
-    binding = min(sl, key=sl.get)
-    return TargetDesign(
-        controller=ctrl, success=False, binding=binding, achieved=achieved,
-        weights=_weights(ctrl, knobs, kind), objective="closest design (max of the worst slack)",
-        message=f"no design meets every target: {binding} binds; best reached "
-                + _best_values(achieved, t),
-        evaluations=best.evaluations, targets=t), failing
-
-
-def _tightest(slacks: dict) -> str:
-    """The user target with the least slack (the implicit guards only when they bind)."""
-    user = {k: v for k, v in slacks.items() if k in _USER_TARGETS}
-    return min(user, key=user.get)
-
-
-def _best_values(achieved: dict, t: DesignTargets) -> str:
-    nom = achieved["nominal"]
-    parts = [f"bandwidth {nom.get('bandwidth', float('nan')):.4g} rad/s (target {t.bandwidth:g})"]
-    pm = min(a.get("phase_margin", -math.inf) for a in achieved.values())
-    parts.append(f"PM {pm:.1f} deg (min {t.phase_margin:g})")
-    if t.gain_margin is not None:
-        gm = min(a.get("gain_margin", 0.0) for a in achieved.values())
-        parts.append(f"GM {gm:.1f} dB (min {t.gain_margin:g})")
-    if t.max_sensitivity is not None:
-        ms = max(a.get("Ms", math.inf) for a in achieved.values())
-        parts.append(f"Ms {ms:.3g} (max {t.max_sensitivity:g})")
-    if t.u_max is not None:
-        pu = max(a.get("peak_u", math.inf) for a in achieved.values())
-        parts.append(f"peak |u| {pu:.4g} (max {t.u_max:g})")
-    unstable = [k for k, a in achieved.items() if not a["stable"]]
-    if unstable:
-        parts.append(f"unstable on {len(unstable)} plant(s) ({', '.join(unstable[:3])})")
-    return ", ".join(parts)
+def _check_families(t: DesignTargets, delay, lag) -> None:
+    for name, v in (("robust_delay", delay), ("robust_lag", lag)):
+        if v is None:
+            continue
+        if not (_finite_number(v) and v > 0):
+            raise DesignError(f"must be a positive number of seconds, got {v}", field=name,
+                              hint="e.g. --" + name.replace("_", "-to-") + " 0.003")
+        if v > 1.0 / t.bandwidth:
+            raise DesignError(f"{v:g} s is longer than 1/bandwidth = {1 / t.bandwidth:.4g} s: no "
+                              "loop at that bandwidth survives it", field=name,
+                              hint="lower --bandwidth or the family's maximum")
+    if delay and t.continuous:
+        raise DesignError("an exact delay is a property of the sampled loop; with --continuous "
+                          "give a plant file with a Pade delay to --robust-to", field="robust_delay")
 
 
 def replace_targets(t: DesignTargets, **kw) -> DesignTargets:

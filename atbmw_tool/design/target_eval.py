@@ -1,0 +1,398 @@
+"""Figures of candidate controllers on every plant of a design-by-targets problem, batched.
+
+A :class:`ControllerStack` holds ``K`` candidate controllers of one structure (their
+continuous and discrete ``(r, y) -> u`` realizations); a :class:`PlantSet` holds every
+plant the targets must hold on, each with its sampled model at ``dt`` (an input delay
+exact: :func:`atbmw_tool.design.sampled.delayed_zoh`). :func:`evaluate` returns
+``(K, n_plants)`` arrays of the figures the targets and the implicit guards read, in the
+judged domain (the sampled loop by default, the continuous one on request):
+
+* ``stable`` (the judged loop), ``radius`` (spectral radius of the sampled loop);
+* ``phase_margin``, ``gain_margin_db`` (two-sided), ``Ms``, ``delay_margin`` (s),
+  ``bandwidth``, ``crossover`` (highest gain crossover), ``peak_u`` (reference step);
+* ``moved_pole``: the fastest continuous closed-loop pole that the feedback moved -- a
+  pole ``lam`` is *unmoved* when a stable open-loop plant pole ``p`` has
+  ``|lam - p| <= UNMOVED_TOLERANCE |p|`` (a drive lag or a Pade pair the loop barely
+  touches); nan for a plant known only by its sampled model (an exact delay);
+* ``controller_pole`` (``(K,)``): the fastest eigenvalue of the controller itself.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .loop_batch import frequency_figures, step_peak
+from .sampled import delayed_zoh
+
+__all__ = ["ControllerStack", "PlantSet", "AnalysisPlant", "evaluate", "UNMOVED_TOLERANCE",
+           "Figures"]
+
+#: A closed-loop pole within this relative distance of a stable open-loop plant pole is
+#: one that the feedback did not move (it never counts against the sample rate).
+UNMOVED_TOLERANCE = 0.05
+_DENSE_STEPS = 600
+_SPARSE_STEPS = 300
+
+
+@dataclass(frozen=True, eq=False)
+class AnalysisPlant:
+    """One plant of the problem: a continuous model and an extra input delay (s)."""
+
+    name: str
+    model: object
+    delay: float = 0.0
+    group: str = "named"   # "named", "identified", "delay" or "lag"
+
+
+@dataclass(frozen=True, eq=False)
+class ControllerStack:
+    """``K`` controllers of one structure: ``(r, y) -> u`` continuous and discrete.
+
+    Arrays ``Ac (K, nk, nk)``, ``Bc (K, nk, 2)``, ``Cc (K, 1, nk)``, ``Dc (K, 1, 2)`` and the
+    same with ``d`` for the discrete realization at ``dt``; ``objects`` the controllers
+    (None for a PID stack built from gain arrays until one is picked).
+    """
+
+    Ac: np.ndarray
+    Bc: np.ndarray
+    Cc: np.ndarray
+    Dc: np.ndarray
+    Ad: np.ndarray
+    Bd: np.ndarray
+    Cd: np.ndarray
+    Dd: np.ndarray
+    dt: float
+    objects: list = field(default_factory=list)
+    pid: tuple | None = None   # (KP, KI, KD, N) arrays of a PID stack
+
+    @property
+    def K(self) -> int:
+        return self.Ac.shape[0]
+
+    @classmethod
+    def of(cls, controllers, dt: float) -> "ControllerStack":
+        """Stack controller objects of one structure (``as_lti()`` and ``as_lti(dt)``)."""
+        cs = [c.as_lti() for c in controllers]
+        ds = [c.as_lti(dt) for c in controllers]
+
+        def st(sys, attr, rows=slice(0, 1), cols=slice(0, 2)):
+            return np.stack([getattr(s, attr)[rows, cols] if attr in ("C", "D") else
+                             (getattr(s, attr)[:, cols] if attr == "B" else getattr(s, attr))
+                             for s in sys])
+
+        return cls(Ac=st(cs, "A"), Bc=st(cs, "B"), Cc=st(cs, "C", cols=slice(None)),
+                   Dc=st(cs, "D"), Ad=st(ds, "A"), Bd=st(ds, "B"),
+                   Cd=st(ds, "C", cols=slice(None)), Dd=st(ds, "D"), dt=float(dt),
+                   objects=list(controllers))
+
+    @classmethod
+    def pid_gains(cls, KP, KI, KD, N, dt: float) -> "ControllerStack":
+        """PIDF candidates ``u = K_P e + K_I/s e + K_D N s/(s+N) e`` (``e = r - y``).
+
+        States ``[x_i, x_d]`` as :meth:`PidController.as_lti` (``b = c = 1``); the
+        discrete realization is its exact ZOH.
+        """
+        KP, KI, KD, N = (np.atleast_1d(np.asarray(v, dtype=float)) for v in (KP, KI, KD, N))
+        K = KP.size
+        a = np.exp(-N * dt)
+        Ac = np.zeros((K, 2, 2))
+        Ac[:, 1, 1] = -N
+        Bc = np.zeros((K, 2, 2))
+        Bc[:, 0, 0], Bc[:, 0, 1] = KI, -KI
+        Bc[:, 1, 0], Bc[:, 1, 1] = N, -N
+        Cc = np.zeros((K, 1, 2))
+        Cc[:, 0, 0], Cc[:, 0, 1] = 1.0, -KD * N
+        Dc = np.zeros((K, 1, 2))
+        Dc[:, 0, 0], Dc[:, 0, 1] = KP + KD * N, -(KP + KD * N)
+        Ad = np.zeros((K, 2, 2))
+        Ad[:, 0, 0], Ad[:, 1, 1] = 1.0, a
+        Bd = np.zeros((K, 2, 2))
+        Bd[:, 0, 0], Bd[:, 0, 1] = KI * dt, -KI * dt
+        Bd[:, 1, 0], Bd[:, 1, 1] = 1 - a, -(1 - a)
+        return cls(Ac=Ac, Bc=Bc, Cc=Cc, Dc=Dc, Ad=Ad, Bd=Bd, Cd=Cc.copy(), Dd=Dc.copy(),
+                   dt=float(dt), pid=(KP, KI, KD, N))
+
+    def response(self, w, sampled: bool):
+        """``G_ur, G_uy`` on the grid, ``(K, N)`` each."""
+        if self.pid is not None:
+            KP, KI, KD, N = (v[:, None] for v in self.pid)
+            if sampled:
+                z = np.exp(1j * w * self.dt)[None, :]
+                a = np.exp(-N * self.dt)
+                C = KP + KI * self.dt / (z - 1.0) + KD * N * (z - 1.0) / (z - a)
+            else:
+                s = 1j * w[None, :]
+                C = KP + KI / s + KD * N * s / (s + N)
+            return C, -C
+        A, B, Cm, D = (self.Ad, self.Bd, self.Cd, self.Dd) if sampled else \
+            (self.Ac, self.Bc, self.Cc, self.Dc)
+        s = np.exp(1j * w * self.dt) if sampled else 1j * w
+        nk = A.shape[1]
+        M = s[None, :, None, None] * np.eye(nk) - A[:, None]
+        X = np.linalg.solve(M, np.broadcast_to(B[:, None].astype(complex),
+                                               (A.shape[0], s.size, nk, 2)))
+        G = (Cm[:, None] @ X)[:, :, 0, :] + D[:, None, 0, :]
+        return G[..., 0], G[..., 1]
+
+
+def _feedback(Ak, Bk, Ck, Dk, Ap, Bp, Cp, Dp):
+    """Stacked closed loops of aligned controllers and plants (first axes equal)."""
+    M, n = Ap.shape[0], Ap.shape[1]
+    nk = Ak.shape[1]
+    dky, dkr = Dk[:, 0, 1], Dk[:, 0, 0]
+    g = 1.0 - dky * Dp
+    Ux = np.concatenate([dky[:, None, None] * Cp, Ck], axis=2) / g[:, None, None]
+    Ur = (dkr / g)[:, None, None]
+    Yx = np.concatenate([Cp, np.zeros((M, 1, nk))], axis=2) + Dp[:, None, None] * Ux
+    Yr = Dp[:, None, None] * Ur
+    A = np.zeros((M, n + nk, n + nk))
+    A[:, :n] = np.concatenate([Ap, np.zeros((M, n, nk))], axis=2) + Bp @ Ux
+    A[:, n:] = np.concatenate([np.zeros((M, nk, n)), Ak], axis=2) + Bk[:, :, 1:2] @ Yx
+    Br = np.zeros((M, n + nk, 1))
+    Br[:, :n] = Bp @ Ur
+    Br[:, n:] = Bk[:, :, 0:1] + Bk[:, :, 1:2] @ Yr
+    return A, Br, Yx, Yr, Ux, Ur
+
+
+@dataclass(eq=False)
+class _Group:
+    """Plants of one state dimension (continuous or sampled), stacked."""
+
+    index: np.ndarray
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    P: np.ndarray               # response on the grid, (k, N)
+    stable_poles: np.ndarray | None = None   # (k, m) stable open-loop poles, nan padded
+
+
+def _stack_group(index, mats, points=None, poles=None):
+    """Stack plants of one dimension; their responses at the complex ``points`` if given."""
+    A = np.stack([m[0] for m in mats])
+    B = np.stack([m[1] for m in mats])
+    C = np.stack([m[2] for m in mats])
+    D = np.array([float(m[3][0, 0]) for m in mats])
+    P = None
+    if points is not None:
+        n = A.shape[1]
+        M = points[None, :, None, None] * np.eye(n) - A[:, None]
+        X = np.linalg.solve(M, np.broadcast_to(B[:, None].astype(complex),
+                                               (A.shape[0], points.size, n, 1)))
+        P = (C[:, None] @ X)[..., 0, 0] + D[:, None]
+    return _Group(np.asarray(index), A, B, C, D, P, poles)
+
+
+def _grid(plants, bandwidth, dt, sampled: bool) -> np.ndarray:
+    lo, hi = np.log10(bandwidth) - 3, np.log10(bandwidth) + 3
+    nyq = np.pi / dt
+    if sampled:
+        hi = min(hi, np.log10(nyq))
+    w = [np.logspace(lo, hi, int(round(100 * (hi - lo))) + 1)]
+    for p in plants:
+        for lam in np.linalg.eigvals(p.model.A):
+            wn, sig = abs(lam), abs(lam.real)
+            if abs(lam.imag) > 0 and sig < 0.3 * wn:
+                c = abs(lam.imag)
+                w.append(np.linspace(max(c - 6 * sig, 10 ** lo), c + 6 * sig, 41))
+    w = np.unique(np.concatenate(w))
+    w = w[(w >= 10 ** lo) & (w <= 10 ** hi)]
+    if sampled:
+        w = w[w < nyq * (1 - 1e-6)]
+        w = np.unique(np.concatenate([w, nyq * (1 - np.geomspace(3e-2, 1e-6, 12)), [nyq]]))
+    return w
+
+
+class PlantSet:
+    """Every plant of a problem, grouped by state dimension, with responses on the grids.
+
+    Parameters
+    ----------
+    plants : list of AnalysisPlant
+        The nominal model first.
+    dt : float
+    bandwidth : float
+        Centre of the frequency grids (rad/s).
+    sampled : bool
+        The judged domain: the sampled loop (True) or the continuous one.
+    """
+
+    def __init__(self, plants, dt: float, bandwidth: float, sampled: bool = True):
+        self.plants, self.dt, self.sampled = list(plants), float(dt), bool(sampled)
+        self.names = [p.name for p in self.plants]
+        self.w = _grid(self.plants, bandwidth, dt, sampled)
+        z = np.exp(1j * self.w * dt) if sampled else None
+        by_n: dict = {}
+        zoh = []
+        for i, p in enumerate(self.plants):
+            m = p.model
+            zoh.append(delayed_zoh(m.A, m.B, m.C, m.D, dt, p.delay))
+            by_n.setdefault(zoh[-1][0].shape[0], []).append(i)
+        self.dgroups = [_stack_group(idx, [zoh[i] for i in idx], z) for idx in by_n.values()]
+        by_c: dict = {}
+        for i, p in enumerate(self.plants):
+            if p.delay == 0:
+                by_c.setdefault(p.model.n_states, []).append(i)
+        self.cgroups = []
+        for idx in by_c.values():
+            models = [self.plants[i].model for i in idx]
+            stab = [lam[lam.real < 0] for lam in (np.linalg.eigvals(m.A) for m in models)]
+            pad = np.full((len(idx), max([len(q) for q in stab] + [1])), np.nan + 0j)
+            for j, q in enumerate(stab):
+                pad[j, :len(q)] = q
+            self.cgroups.append(_stack_group(idx, [(m.A, m.B, m.C, m.D) for m in models],
+                                             None if sampled else 1j * self.w, pad))
+
+    @property
+    def n(self) -> int:
+        return len(self.plants)
+
+
+@dataclass(frozen=True, eq=False)
+class Figures:
+    """``(K, n_plants)`` arrays (``controller_pole`` ``(K,)``); see the module docstring."""
+
+    stable: np.ndarray
+    radius: np.ndarray
+    phase_margin: np.ndarray
+    gain_margin_db: np.ndarray
+    Ms: np.ndarray
+    delay_margin: np.ndarray
+    bandwidth: np.ndarray
+    crossover: np.ndarray
+    peak_u: np.ndarray
+    moved_pole: np.ndarray
+    controller_pole: np.ndarray
+
+    def row(self, k: int) -> "Figures":
+        """Candidate ``k`` alone, as ``(1, n_plants)`` arrays."""
+        return Figures(**{f: getattr(self, f)[k:k + 1] for f in self.__dataclass_fields__})
+
+
+def _tile(stack: ControllerStack, k: int, sampled: bool):
+    A, B, C, D = (stack.Ad, stack.Bd, stack.Cd, stack.Dd) if sampled else \
+        (stack.Ac, stack.Bc, stack.Cc, stack.Dc)
+    return tuple(np.repeat(M, k, axis=0) for M in (A, B, C, D))
+
+
+def _plants(g: _Group, K: int):
+    return tuple(np.tile(M, (K,) + (1,) * (M.ndim - 1)) for M in (g.A, g.B, g.C, g.D))
+
+
+def _sampled_peak(A, Br, Cu, Du, n_end: int) -> np.ndarray:
+    """Peak ``|u[k]|`` of the sampled step responses (stable loops), by eigen-decomposition;
+    exact at every sample up to ``_DENSE_STEPS``, then on a geometric set of samples."""
+    ks = np.arange(0, min(n_end, _DENSE_STEPS) + 1)
+    if n_end > _DENSE_STEPS:
+        ks = np.unique(np.concatenate([ks, np.geomspace(_DENSE_STEPS, n_end, _SPARSE_STEPS)
+                                       .astype(int)]))
+    out = np.full(A.shape[0], np.nan)
+    lam, V = np.linalg.eig(A)
+    cond = np.linalg.cond(V)
+    good = np.isfinite(cond) & (cond < 1e9)
+    if np.any(good):
+        lg, Vg = lam[good], V[good]
+        coef = np.linalg.solve(Vg, Br[good].astype(complex))[..., 0]
+        ow = (Cu[good].astype(complex) @ Vg)[:, 0, :]
+        with np.errstate(all="ignore"):
+            loglam = np.log(np.where(lg == 0, 1e-300, lg))
+            # x[k] = sum_{j<k} A^j B: (1 - lam^k) / (1 - lam) per mode
+            phi = -np.expm1(ks[None, :, None] * loglam[:, None, :]) / (1.0 - lg)[:, None, :]
+        u = np.real(np.einsum("kmn,kn->km", phi, ow * coef)) + Du[good][:, 0, 0][:, None]
+        out[good] = np.max(np.abs(u), axis=1)
+    for i in np.flatnonzero(~good):  # defective: iterate
+        x = np.zeros(A.shape[1])
+        peak = abs(Du[i, 0, 0])
+        for _ in range(n_end):
+            x = A[i] @ x + Br[i, :, 0]
+            peak = max(peak, abs(float(Cu[i, 0] @ x + Du[i, 0, 0])))
+        out[i] = peak
+    return out
+
+
+def _moved(poles, stable_poles):
+    """Largest ``|pole|`` among those no stable open-loop pole is within tolerance of."""
+    d = np.abs(poles[:, :, None] - stable_poles[:, None, :])
+    near = d <= UNMOVED_TOLERANCE * np.abs(stable_poles)[:, None, :]
+    moved = ~np.any(np.where(np.isnan(d), False, near), axis=2)
+    return np.max(np.where(moved, np.abs(poles), 0.0), axis=1)
+
+
+def evaluate(stack: ControllerStack, pset: PlantSet, *, step: float | None = None,
+             t_end: float | None = None) -> Figures:
+    """The figures of every candidate of ``stack`` on every plant of ``pset``.
+
+    Parameters
+    ----------
+    stack : ControllerStack
+    pset : PlantSet
+    step : float, optional
+        Reference step amplitude for ``peak_u`` (nan when not given).
+    t_end : float, optional
+        Horizon of the step response (s).
+
+    Returns
+    -------
+    Figures
+    """
+    K, n = stack.K, pset.n
+    out = {k: np.full((K, n), np.nan) for k in (
+        "radius", "phase_margin", "gain_margin_db", "Ms", "delay_margin", "bandwidth",
+        "crossover", "peak_u", "moved_pole")}
+    cont_stable = np.ones((K, n), dtype=bool)
+    ctrl_pole = np.abs(np.linalg.eigvals(stack.Ac)).max(axis=1) if stack.Ac.shape[1] else \
+        np.zeros(K)
+    sampled = pset.sampled
+    resp = stack.response(pset.w, sampled)
+    for g in pset.cgroups:
+        k = g.index.size
+        cl = _feedback(*_tile(stack, k, False), *_plants(g, K))
+        poles = np.linalg.eigvals(cl[0])
+        sp = np.tile(g.stable_poles, (K, 1))
+        out["moved_pole"][:, g.index] = _moved(poles, sp).reshape(K, k)
+        cont_stable[:, g.index] = (poles.real.max(axis=1) < 0).reshape(K, k)
+        if not sampled:
+            _fill(out, g, cl, resp, pset, K, step, t_end, cont_stable[:, g.index].ravel(), False)
+    for g in pset.dgroups:
+        k = g.index.size
+        cl = _feedback(*_tile(stack, k, True), *_plants(g, K))
+        radius = np.abs(np.linalg.eigvals(cl[0])).max(axis=1)
+        out["radius"][:, g.index] = radius.reshape(K, k)
+        if sampled:
+            _fill(out, g, cl, resp, pset, K, step, t_end, radius < 1.0, True)
+    stable = out["radius"] < 1.0 if sampled else cont_stable
+    return Figures(stable=stable, controller_pole=ctrl_pole, **out)
+
+
+def _fill(out, g, cl, resp, pset, K, step, t_end, stable, sampled: bool):
+    """Frequency figures and step peaks of one plant group, into ``out[:, g.index]``."""
+    k = g.index.size
+    A, Br, Yx, Yr, Ux, Ur = cl
+    gr, gy = resp
+    L = (-gy[:, None, :] * g.P[None]).reshape(K * k, -1)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        T = (g.P[None] * gr[:, None, :]).reshape(K * k, -1) / (1.0 + L)
+        n = A.shape[1]
+        shift = np.eye(n) if sampled else np.zeros((n, n))
+        try:  # DC of r -> y: C (I - A)^-1 B + D (sampled), -C A^-1 B + D (continuous)
+            dc = np.abs((Yx @ np.linalg.solve(shift - A, Br))[:, 0, 0] + Yr[:, 0, 0])
+        except np.linalg.LinAlgError:
+            dc = np.abs(T[:, 0])
+    fr = frequency_figures(L, T, dc, pset.w, stable, nyquist=sampled)
+    for key, v in fr.items():
+        out[key][:, g.index] = v.reshape(K, k)
+    if step is not None and np.any(stable):
+        s = np.flatnonzero(stable)
+        te = t_end if t_end is not None else 60.0 / np.sqrt(pset.w[0] * pset.w[-1])
+        if sampled:
+            pk = _sampled_peak(A[s], Br[s], Ux[s], Ur[s], int(np.ceil(te / pset.dt)))
+        else:
+            pk = step_peak(A[s], Br[s], Ux[s], Ur[s], np.linspace(0.0, te, 1500))
+        flat = np.full(K * k, np.nan)
+        flat[s] = abs(step) * pk
+        out["peak_u"][:, g.index] = flat.reshape(K, k)
+    st = stable.reshape(K, k)
+    out["phase_margin"][:, g.index] = np.where(st, out["phase_margin"][:, g.index], -np.inf)
+    out["gain_margin_db"][:, g.index] = np.where(st, out["gain_margin_db"][:, g.index], 0.0)

@@ -1,0 +1,413 @@
+"""The exact verification of design by targets, its final gates and its messages.
+
+The search (:mod:`.target_search`, :mod:`.target_pid`) ranks candidates on a frequency
+grid; :func:`finish` then takes those that met every target in objective order, checks each
+exactly on every named plant (:func:`~atbmw_tool.design.sampled.sampled_margins`, or
+:func:`~atbmw_tool.design.margins.loop_margins` when the continuous loop is judged), and
+applies the final gates. A final gate is any callable
+``gate(controller, plants, targets) -> GateOutcome``; the honesty check of the UIE
+(:func:`uie_effect_db`) is one, built in.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from ..errors import DesignError, DesignFailure
+from .target_eval import ControllerStack, PlantSet, evaluate
+
+__all__ = ["GateOutcome", "finish", "uie_effect_db", "UIE_EFFECT_DB", "exact_achieved"]
+
+#: A UIE that changes ``|S|`` at a tenth of the bandwidth by less than this (dB), against
+#: the same design with ``K_d = 0``, is not a UIE: the design is written as a plain LQG.
+UIE_EFFECT_DB = 1.0
+_VERIFY = 20
+_TOL = 1e-3
+_OBJECTIVES = {"uie-lqg": "|K_d|/tau (UIE integral gain)", "lqg": "|K_w| (integral gain)",
+               "pid": "K_I (integral gain)"}
+
+
+@dataclass(frozen=True)
+class GateOutcome:
+    """What a final gate found.
+
+    Attributes
+    ----------
+    met : bool
+    name : str
+        The gate's name (the binding target when it fails).
+    value : float
+        Its figure for this candidate (the best one is reported when all fail).
+    text : str
+        One line for the message.
+    """
+
+    met: bool
+    name: str
+    value: float = float("nan")
+    text: str = ""
+
+
+def _num(x) -> float | None:
+    x = float(x)
+    return x if math.isfinite(x) else (None if math.isnan(x) else x)
+
+
+def _margins(ctrl, plant, targets):
+    if targets.continuous:
+        from .margins import loop_margins
+
+        return loop_margins(ctrl, plant=plant.model)
+    from .sampled import sampled_margins
+
+    return sampled_margins(ctrl, plant.model, dt=targets.dt, delay=plant.delay)
+
+
+def _two_sided_db(m) -> float:
+    g = np.asarray(m.gain_margins, dtype=float)
+    g = g[np.isfinite(g) & (g > 0)]
+    return float(np.min(np.abs(20 * np.log10(g)))) if g.size else math.inf
+
+
+def exact_achieved(verify, ctrl, *, with_continuous: bool = False) -> dict:
+    """Figures of ``ctrl`` on every plant of ``verify`` (a search problem): exact margins
+    on the named plants, grid figures on identification samples; guards from the poles."""
+    t = verify.targets
+    fig = evaluate(ControllerStack.of([ctrl], t.dt), verify.pset, step=t.step,
+                   t_end=60.0 / t.bandwidth).row(0)
+    out = {}
+    for j, p in enumerate(verify.plants):
+        e = {"stable": bool(fig.stable[0, j]), "sampled_radius": _num(fig.radius[0, j]),
+             "controller_pole": _num(fig.controller_pole[0]),
+             "moved_pole": _num(fig.moved_pole[0, j]),
+             "crossover": _num(fig.crossover[0, j]),
+             "peak_u": _num(fig.peak_u[0, j]) if t.u_max is not None else None}
+        if p.group != "identified":
+            m = _margins(ctrl, p, t)
+            e.update(stable=bool(m.stable), phase_margin=_num(m.phase_margin),
+                     gain_margin=_num(_two_sided_db(m)), Ms=_num(m.Ms),
+                     delay_margin=_num(m.delay_margin), bandwidth=_num(m.bandwidth),
+                     crossover=_num(max(m.gain_crossover_frequencies, default=0.0)))
+            if with_continuous and not t.continuous and p.delay == 0:
+                from .margins import loop_margins
+
+                c = loop_margins(ctrl, plant=p.model)
+                e["continuous"] = {"phase_margin": _num(c.phase_margin),
+                                   "gain_margin": _num(_two_sided_db(c)), "Ms": _num(c.Ms),
+                                   "delay_margin": _num(c.delay_margin),
+                                   "bandwidth": _num(c.bandwidth), "stable": bool(c.stable)}
+        else:
+            e.update(phase_margin=_num(fig.phase_margin[0, j]),
+                     gain_margin=_num(fig.gain_margin_db[0, j]), Ms=_num(fig.Ms[0, j]),
+                     delay_margin=_num(fig.delay_margin[0, j]),
+                     bandwidth=_num(fig.bandwidth[0, j]))
+        out[p.name] = {k: v for k, v in e.items() if v is not None}
+    for name, e in out.items():
+        e["met"] = _met(e, t, name == "nominal")
+    return out
+
+
+def _met(a: dict, t, nominal: bool) -> dict:
+    """Each target and guard on one plant: met or not (bandwidth on the nominal only)."""
+    from .targets import CROSSOVER_RATIO, SAMPLE_RATE_LIMIT
+
+    act = t.active()
+    out = {"stable": bool(a["stable"]), "sampled_stability": a.get("sampled_radius", 2.0) < 1.0,
+           "phase_margin": a.get("phase_margin", -math.inf) >= t.phase_margin * (1 - _TOL)}
+    if nominal:
+        bw = a.get("bandwidth", math.nan)
+        out["bandwidth"] = bool(math.isfinite(bw) and abs(bw / t.bandwidth - 1)
+                                <= t.bandwidth_tolerance * (1 + _TOL))
+    if "gain_margin" in act:
+        out["gain_margin"] = a.get("gain_margin", 0.0) >= act["gain_margin"] * (1 - _TOL)
+    if "max_sensitivity" in act:
+        out["max_sensitivity"] = a.get("Ms", math.inf) <= act["max_sensitivity"] * (1 + _TOL)
+    if "delay_margin" in act:
+        out["delay_margin"] = a.get("delay_margin", 0.0) >= act["delay_margin"] * (1 - _TOL)
+    if "u_max" in act:
+        out["u_max"] = a.get("peak_u", math.inf) <= act["u_max"] * (1 + _TOL)
+    fastest = _guarded_pole(a, t)
+    out["sample_rate"] = fastest * t.dt <= SAMPLE_RATE_LIMIT * (1 + _TOL)
+    out["crossover"] = a.get("crossover", 0.0) <= CROSSOVER_RATIO * t.bandwidth * (1 + _TOL)
+    return {k: bool(v) for k, v in out.items()}
+
+
+def _guarded_pole(a: dict, t) -> float:
+    """The fastest pole the sample-rate guard counts: the controller's own, and with the
+    continuous loop judged also the closed-loop poles the feedback moved."""
+    fast = a.get("controller_pole", 0.0)
+    return max(fast, a.get("moved_pole", 0.0)) if t.continuous else fast
+
+
+def _exact_slacks(achieved: dict, t) -> dict:
+    from .targets import CROSSOVER_RATIO, SAMPLE_RATE_LIMIT
+
+    vals = list(achieved.values())
+    act = t.active()
+    s = {"sampled_stability": min(1.0 if a.get("sampled_radius", 2.0) < 1 else -1.0 for a in vals)}
+    if t.continuous:
+        s["stability"] = min(1.0 if a["stable"] else -1.0 for a in vals)
+    fastest = max(_guarded_pole(a, t) for a in vals)
+    s["sample_rate"] = 1.0 - fastest * t.dt / SAMPLE_RATE_LIMIT
+    s["crossover"] = 1.0 - max(a.get("crossover", 0.0) for a in vals) / (
+        CROSSOVER_RATIO * t.bandwidth)
+    bw = achieved["nominal"].get("bandwidth")
+    s["bandwidth"] = (1.0 - abs(bw / t.bandwidth - 1.0) / t.bandwidth_tolerance
+                      if bw is not None and math.isfinite(bw) else -1.0)
+    s["phase_margin"] = min(a.get("phase_margin", -math.inf) for a in vals) / t.phase_margin - 1
+    if "gain_margin" in act:
+        s["gain_margin"] = min(a.get("gain_margin", 0.0) for a in vals) / act["gain_margin"] - 1
+    if "max_sensitivity" in act:
+        s["max_sensitivity"] = 1 - max(a.get("Ms", math.inf) for a in vals) / act["max_sensitivity"]
+    if "delay_margin" in act:
+        s["delay_margin"] = min(a.get("delay_margin", 0.0) for a in vals) / act["delay_margin"] - 1
+    if "u_max" in act:
+        s["u_max"] = 1 - max(a.get("peak_u", math.inf) for a in vals) / act["u_max"]
+    return s
+
+
+def uie_effect_db(ctrl, model, targets) -> float:
+    """How much the UIE changes ``|S|`` at a tenth of the bandwidth on the nominal loop (dB),
+    against the same design with ``K_d = 0`` (positive: the UIE lowers the sensitivity)."""
+    w = np.array([targets.bandwidth / 10.0])
+    pset = PlantSet([_Nominal(model)], targets.dt, targets.bandwidth,
+                    sampled=not targets.continuous)
+    vals = []
+    for c in (ctrl, ctrl.without_uie()):
+        gr, gy = ControllerStack.of([c], targets.dt).response(w, pset.sampled)
+        P = _response(pset, w)
+        vals.append(abs(1.0 / (1.0 - gy[0, 0] * P)))
+    return float(20 * np.log10(vals[1] / vals[0]))
+
+
+@dataclass(frozen=True)
+class _Nominal:
+    model: object
+    name: str = "nominal"
+    delay: float = 0.0
+    group: str = "named"
+
+
+def _response(pset: PlantSet, w):
+    g = pset.dgroups[0] if pset.sampled else pset.cgroups[0]
+    s = np.exp(1j * w * pset.dt) if pset.sampled else 1j * w
+    n = g.A.shape[1]
+    return complex((g.C[0] @ np.linalg.solve(s[0] * np.eye(n) - g.A[0], g.B[0]))[0, 0] + g.D[0])
+
+
+def _uie_gate(model):
+    def gate(ctrl, plants, targets) -> GateOutcome:
+        if getattr(ctrl, "kind", "") != "uie_lqg":
+            return GateOutcome(True, "uie_effect")
+        d = uie_effect_db(ctrl, model, targets)
+        return GateOutcome(abs(d) >= UIE_EFFECT_DB, "uie_effect", abs(d),
+                           f"the UIE changes |S| at bandwidth/10 by {abs(d):.2f} dB "
+                           f"(less than {UIE_EFFECT_DB:g} dB against K_d = 0)")
+    return gate
+
+
+def _full_design(prob, kind, ctrl, knobs):
+    """The full design of a UIE/LQG candidate (every check of (A.12)), at ``dt``."""
+    from .controller import design_uie_lqg
+    from .target_search import uie_config
+
+    dt = prob.targets.dt
+    if kind == "pid":
+        return replace(ctrl, dt=dt)
+    full = design_uie_lqg(prob.model, uie_config(knobs))
+    return replace(full.without_uie() if kind == "lqg" else full, dt=dt)
+
+
+def finish(prob, kind: str, verify, final_gates=(), families=None):
+    """The best feasible design that the exact check and the final gates confirm, or the closest.
+
+    Returns the TargetDesign and the indices (into ``verify.plants``) of the plants where
+    the last candidate failed.
+    """
+    from .targets import TargetDesign
+
+    best, t = prob.best, prob.targets
+    gates = list(final_gates)
+    named = {p.name: p for p in verify.plants if p.group != "identified"}
+    uie_gate = _uie_gate(prob.model) if kind == "uie-lqg" else None
+    failing, gate_best, lqg_fallback = [], {}, None
+    for objective, ctrl, knobs in sorted(best.feasible, key=lambda c: -c[0])[:_VERIFY]:
+        try:
+            ctrl = _full_design(prob, kind, ctrl, knobs)
+        except (DesignError, DesignFailure):
+            continue
+        achieved = exact_achieved(verify, ctrl)
+        failing = [i for i, p in enumerate(verify.plants) if not all(achieved[p.name]["met"].values())]
+        if failing:
+            continue
+        outs = [g(ctrl, named, t) for g in gates]
+        bad = [o for o in outs if not o.met]
+        for o in bad:
+            if o.name not in gate_best or o.value > gate_best[o.name].value:
+                gate_best[o.name] = o
+        if bad:
+            continue
+        if uie_gate is not None:
+            o = uie_gate(ctrl, named, t)
+            if not o.met:
+                if lqg_fallback is None:
+                    lqg_fallback = _lqg_version(verify, ctrl, knobs, objective, o)
+                continue
+        return _success(prob, verify, kind, ctrl, knobs, objective, families), []
+    if lqg_fallback is not None:
+        ctrl, knobs, objective, o = lqg_fallback
+        res = _success(prob, verify, "lqg", ctrl, knobs, objective, families)
+        note = (f"{o.text}: written as a plain LQG (kind: lqg) that meets every target; "
+                "the UIE-LQG objective is not reachable here")
+        return replace(res, notes=res.notes + [note], message=res.message + "; " + note), []
+    return _closest(prob, verify, kind, failing, gate_best, families)
+
+
+def _lqg_version(verify, ctrl, knobs, objective, outcome):
+    lqg = ctrl.without_uie()
+    ach = exact_achieved(verify, lqg)
+    if all(all(a["met"].values()) for a in ach.values()):
+        return lqg, knobs, abs(float(lqg.gains.K_w[0, 0])), outcome
+    return None
+
+
+def _success(prob, verify, kind, ctrl, knobs, objective, families):
+    from .targets import TargetDesign
+
+    t = prob.targets
+    achieved = exact_achieved(verify, ctrl, with_continuous=True)
+    tight = _tightest(_exact_slacks(achieved, t))
+    name = _OBJECTIVES[kind]
+    return TargetDesign(
+        controller=ctrl, success=True, binding=tight, achieved=achieved,
+        weights=_weights(ctrl, knobs, kind),
+        objective=f"largest {name} among the designs meeting every target: {objective:.6g}",
+        message=f"every target met on {len(verify.plants)} plant(s) ({t.loop} loop at dt = "
+                f"{t.dt:g} s); largest {name} {objective:.4g}; tightest target: {tight}",
+        evaluations=prob.best.evaluations, targets=t, families=dict(families or {}))
+
+
+def _closest(prob, verify, kind, failing, gate_best, families):
+    from .targets import TargetDesign
+
+    best, t = prob.best, prob.targets
+    if best.closest is None:
+        raise DesignFailure("no candidate design could be computed for these targets",
+                            field="bandwidth", hint="check the model and the bandwidth")
+    _, ctrl, knobs, sl = best.closest
+    notes = []
+    try:
+        ctrl = _full_design(prob, kind, ctrl, knobs)
+    except (DesignError, DesignFailure):
+        ctrl = replace(ctrl, dt=t.dt)
+    if kind == "uie-lqg" and abs(uie_effect_db(ctrl, prob.model, t)) < UIE_EFFECT_DB:
+        ctrl = ctrl.without_uie()
+        notes.append("the closest design's UIE changes |S| at bandwidth/10 by less than "
+                     f"{UIE_EFFECT_DB:g} dB: it is a plain LQG (kind: lqg)")
+        kind = "lqg"
+    achieved = exact_achieved(verify, ctrl, with_continuous=True)
+    if not failing:
+        failing = [i for i, p in enumerate(verify.plants) if not all(achieved[p.name]["met"].values())]
+    sl = _exact_slacks(achieved, t)
+    binding = min(sl, key=sl.get)
+    if sl[binding] >= 0 and gate_best:
+        binding = next(iter(gate_best))
+        text = f"{binding} binds: {gate_best[binding].text}"
+    else:
+        text = f"{binding} binds{guard_detail(binding, achieved, t)}; best reached " \
+            + best_values(achieved, t)
+    return TargetDesign(
+        controller=ctrl, success=False, binding=binding, achieved=achieved,
+        weights=_weights(ctrl, knobs, kind), objective="closest design (max of the worst slack)",
+        message=f"no design meets every target ({t.loop} loop at dt = {t.dt:g} s): {text}",
+        evaluations=best.evaluations, targets=t, families=dict(families or {}),
+        notes=notes), failing
+
+
+def _tightest(slacks: dict) -> str:
+    """The user target with the least slack (the implicit guards only when they bind)."""
+    from .targets import _USER_TARGETS
+
+    user = {k: v for k, v in slacks.items() if k in _USER_TARGETS}
+    return min(user, key=user.get)
+
+
+def _weights(ctrl, knobs, kind) -> dict:
+    if kind == "pid":
+        return {**knobs, "K_P": float(ctrl.K_P), "K_I": float(ctrl.K_I), "K_D": float(ctrl.K_D),
+                "N": float(ctrl.N)}
+    out = {k: float(v) for k, v in knobs.items()}
+    out["r"] = 1.0
+    if kind == "lqg":
+        out.pop("qd_ratio", None)
+        out.pop("tau_ratio", None)
+    return out
+
+
+def guard_detail(binding: str, achieved: dict, t) -> str:
+    """For an implicit guard: which pole or plant binds, and a concrete fix (``: ...``)."""
+    from .targets import CROSSOVER_RATIO, SAMPLE_RATE_LIMIT
+
+    limit = SAMPLE_RATE_LIMIT / t.dt
+    if binding == "sample_rate":
+        ctrl_pole = max(a.get("controller_pole", 0.0) for a in achieved.values())
+        plant, moved = max(((k, a.get("moved_pole", 0.0) if t.continuous else 0.0)
+                            for k, a in achieved.items()), key=lambda kv: kv[1])
+        if ctrl_pole >= moved:
+            what, fast = f"the controller's own pole at {ctrl_pole:.4g} rad/s", ctrl_pole
+        else:
+            what, fast = (f"a closed-loop pole at {moved:.4g} rad/s on plant '{plant}' (moved "
+                          "by the feedback)"), moved
+        return (f": {what} is faster than {SAMPLE_RATE_LIMIT:g}/dt = {limit:.4g} rad/s; use "
+                f"--dt {_round_down(SAMPLE_RATE_LIMIT / fast)} or a lower --bandwidth")
+    if binding == "sampled_stability":
+        bad = [(k, a.get("sampled_radius", 2.0)) for k, a in achieved.items()
+               if a.get("sampled_radius", 2.0) >= 1.0]
+        plant, r = max(bad, key=lambda kv: kv[1]) if bad else ("nominal", 1.0)
+        drop = "" if plant == "nominal" else f", or drop the robust-to plant '{plant}'"
+        return (f": the sampled loop at dt = {t.dt:g} s is unstable on plant '{plant}' "
+                f"(spectral radius {r:.4g}); use --dt {_round_down(t.dt / 2)} or a lower "
+                f"--bandwidth{drop}")
+    if binding == "crossover":
+        plant, wc = max(((k, a.get("crossover", 0.0)) for k, a in achieved.items()),
+                        key=lambda kv: kv[1])
+        drop = "" if plant == "nominal" else f", or drop the robust-to plant '{plant}'"
+        return (f": the loop on plant '{plant}' crosses over at {wc:.4g} rad/s, above "
+                f"{CROSSOVER_RATIO:g}x the bandwidth; lower --bandwidth{drop}")
+    worst = [k for k, a in achieved.items() if not a.get("met", {}).get(binding, True)]
+    return f" (on {', '.join(worst[:3])})" if worst else ""
+
+
+def _round_down(x: float) -> str:
+    """``x`` rounded down to two significant digits, as an option value."""
+    e = math.floor(math.log10(x))
+    return f"{math.floor(x / 10 ** (e - 1)) * 10 ** (e - 1):.2g}"
+
+
+def best_values(achieved: dict, t) -> str:
+    """The worst achieved value of each target over the plants, against the target."""
+    nom = achieved["nominal"]
+    vals = list(achieved.values())
+    act = t.active()
+    parts = [f"bandwidth {nom.get('bandwidth', float('nan')):.4g} rad/s (target {t.bandwidth:g})"]
+    pm = min(a.get("phase_margin", -math.inf) for a in vals)
+    parts.append(f"PM {pm:.1f} deg (min {t.phase_margin:g})")
+    if "gain_margin" in act:
+        gm = min(a.get("gain_margin", 0.0) for a in vals)
+        parts.append(f"GM {gm:.1f} dB (min {act['gain_margin']:g})")
+    if "max_sensitivity" in act:
+        ms = max(a.get("Ms", math.inf) for a in vals)
+        parts.append(f"Ms {ms:.3g} (max {act['max_sensitivity']:g})")
+    if "delay_margin" in act:
+        dm = min(a.get("delay_margin", 0.0) for a in vals)
+        parts.append(f"delay margin {dm * 1e3:.3g} ms (min {act['delay_margin'] * 1e3:g})")
+    if "u_max" in act:
+        pu = max(a.get("peak_u", math.inf) for a in vals)
+        parts.append(f"peak |u| {pu:.4g} (max {act['u_max']:g})")
+    unstable = [k for k, a in achieved.items() if not a["stable"]]
+    if unstable:
+        parts.append(f"unstable on {len(unstable)} plant(s) ({', '.join(unstable[:3])})")
+    return ", ".join(parts)

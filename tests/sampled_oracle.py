@@ -1,0 +1,221 @@
+"""An independent judge of the sampled loop, and a simple PIDF search that proves feasibility.
+
+Nothing here uses atbmw's margins, discretization or search. The plant is discretized by
+python-control's ``c2d(P, dt, 'zoh')``; a PIDF by ``c2d(C, dt, 'zoh')`` of its transfer
+function (what ``PidController.as_lti(dt)`` must equal); any other controller enters as
+the discrete state space that runs (``controller.as_lti(dt)``), converted to python-control.
+The loop ``L = C_d P_d`` (broken at the plant input) is evaluated by python-control on a
+dense grid of the unit circle, crossings are refined by ``scipy.optimize.brentq`` on
+python-control's own evaluation, stability comes from python-control's closed-loop poles.
+
+:func:`feasible_pidf` is a plain scipy ``differential_evolution`` over four normalized
+PIDF gains that maximizes the worst normalized slack of the same targets and guards
+(PM, two-sided GM, Ms, delay margin, bandwidth +-10 %, crossover below 6x the bandwidth,
+controller and moved closed-loop poles within 0.5/dt, sampled stability) on the nominal
+and the true plant -- a feasibility certificate made without atbmw's search.
+"""
+
+from __future__ import annotations
+
+import math
+
+import control as ct
+import numpy as np
+from scipy.optimize import brentq, differential_evolution
+
+UNMOVED = 0.05
+RATE = 0.5
+
+
+def plant_ct(model):
+    return ct.ss(model.A, model.B, model.C, model.D)
+
+
+def pidf_tf(KP, KI, KD, N):
+    """``C(s) = K_P + K_I/s + K_D N s/(s + N)`` as a python-control transfer function."""
+    s = ct.tf("s")
+    return KP + KI / s + KD * N * s / (s + N)
+
+
+def pidf_d(KP, KI, KD, N, dt):
+    """The PIDF's ``c2d(C, dt, 'zoh')``, as a state space (polynomials lose the accuracy
+    near ``z = 1`` that the margins need)."""
+    return ct.c2d(ct.ss(pidf_tf(KP, KI, KD, N)), dt, "zoh")
+
+
+def controller_yu(ctrl, dt):
+    """The discrete feedback controller ``u / (-y)`` that runs, in python-control."""
+    if getattr(ctrl, "kind", "") == "pid":
+        return pidf_d(ctrl.K_P, ctrl.K_I, ctrl.K_D, ctrl.N, dt)
+    k = ctrl.as_lti(dt)
+    return -ct.ss(k.A, k.B[:, 1:2], k.C[0:1], k.D[0:1, 1:2], dt)
+
+
+def controller_ru(ctrl, dt):
+    if getattr(ctrl, "kind", "") == "pid":
+        return controller_yu(ctrl, dt)  # b = c = 1
+    k = ctrl.as_lti(dt)
+    return ct.ss(k.A, k.B[:, 0:1], k.C[0:1], k.D[0:1, 0:1], dt)
+
+
+def _resp(sys, w, dt):
+    return np.asarray(sys(np.exp(1j * np.asarray(w) * dt)), dtype=complex).ravel()
+
+
+def judge(Cyu, Cru, model, dt):
+    """Margins of the sampled loop on a plant: dict of PM (deg), GM (two-sided, the smallest
+    ``|dB|``), Ms, DM (s), bandwidth (``r -> y``, rad/s), stable, radius, crossover."""
+    Pd = ct.c2d(plant_ct(model), dt, "zoh")
+    L = Cyu * Pd
+    cl_poles = ct.poles(ct.feedback(L, 1))
+    stable = bool(np.all(np.abs(cl_poles) < 1))
+    nyq = math.pi / dt
+    w = np.unique(np.concatenate([np.geomspace(1e-3, nyq * 0.999, 40000),
+                                  nyq * (1 - np.geomspace(1e-3, 1e-9, 200)), [nyq]]))
+    Lw = _resp(L, w, dt)
+    f_mag = lambda x: math.log(abs(_resp(L, [x], dt)[0]))  # noqa: E731
+    wgc = _roots(f_mag, w, np.log(np.abs(Lw)))
+    pms = [math.degrees(np.angle(-_resp(L, [x], dt)[0])) for x in wgc]
+    f_im = lambda x: float(_resp(L, [x], dt)[0].imag)  # noqa: E731
+    wpc = [x for x in _roots(f_im, w[:-1], Lw[:-1].imag) if _resp(L, [x], dt)[0].real < 0]
+    gms = [abs(20 * math.log10(abs(_resp(L, [x], dt)[0]))) for x in wpc]
+    v = complex(np.asarray(L(-1.0)).ravel()[0])  # z = -1: L is real there
+    if v.real < 0:
+        gms.append(abs(20 * math.log10(abs(v))))
+    Ms = _refine_max(lambda x: abs(1 / (1 + _resp(L, [x], dt)[0])), w,
+                     int(np.argmax(np.abs(1 / (1 + Lw)))))
+
+    def T(x):
+        return _resp(Pd, x, dt) * _resp(Cru, x, dt) / (1 + _resp(L, x, dt))
+
+    Tw = T(w)
+    level = abs(Tw[0]) / math.sqrt(2)  # |T| at 1e-3 rad/s: the DC value of integral action
+    below = np.flatnonzero(np.abs(Tw) < level)
+    bw = math.inf
+    if below.size:
+        j = int(below[0])
+        bw = brentq(lambda x: abs(T([x])[0]) - level, w[j - 1], w[j], xtol=1e-12)
+    dms = [math.radians(p % 360) / x for p, x in zip(pms, wgc)]
+    return {"stable": stable, "radius": float(np.max(np.abs(cl_poles))),
+            "PM": min(pms, key=abs) if pms else math.inf,
+            "GM": min(gms) if gms else math.inf, "Ms": Ms,
+            "DM": min(dms) if dms else math.inf, "bandwidth": bw,
+            "crossover": max(wgc) if wgc else 0.0}
+
+
+def _roots(f, w, v):
+    out = []
+    idx = np.flatnonzero(np.sign(v[:-1]) * np.sign(v[1:]) < 0)
+    for i in idx:
+        a, b = f(w[i]), f(w[i + 1])
+        if a * b < 0:
+            out.append(brentq(f, w[i], w[i + 1], xtol=1e-12 * w[i]))
+    return out
+
+
+def _refine_max(f, w, i):
+    from scipy.optimize import minimize_scalar
+
+    lo, hi = w[max(i - 1, 0)], w[min(i + 1, w.size - 1)]
+    r = minimize_scalar(lambda x: -f(x), bounds=(lo, hi), method="bounded",
+                        options={"xatol": 1e-10 * hi})
+    return max(-r.fun, f(w[i]))
+
+
+def moved_fastest(C_s, model):
+    """Fastest continuous closed-loop pole that is not within 5 % of a stable plant pole."""
+    P = plant_ct(model)
+    cl = ct.poles(ct.feedback(C_s * P, 1))
+    pp = np.linalg.eigvals(model.A)
+    pp = pp[pp.real < 0]
+    moved = [p for p in cl if not np.any(np.abs(p - pp) <= UNMOVED * np.abs(pp))]
+    return max([abs(p) for p in moved], default=0.0)
+
+
+# ----------------------------------------------------------------- the feasibility search
+
+def _fast_figures(gains, Pw_list, w, dt, W):
+    """Grid figures of a PIDF (numpy, for the search only; the result is judged above)."""
+    KP, KI, KD, N = gains
+    z = np.exp(1j * w * dt)
+    a = math.exp(-N * dt)
+    C = KP + KI * dt / (z - 1) + KD * N * (z - 1) / (z - a)
+    out = []
+    for Pw in Pw_list:
+        L = C * Pw
+        with np.errstate(all="ignore"):
+            S = 1 / (1 + L)
+            mag = np.abs(L)
+            lg = np.log(mag)
+            cross = np.flatnonzero(np.sign(lg[:-1]) != np.sign(lg[1:]))
+            pm = [180 + math.degrees(np.angle(L[i])) for i in cross]
+            pm = [((p + 180) % 360) - 180 for p in pm]
+            ph = np.flatnonzero((np.sign(L.imag[:-1]) != np.sign(L.imag[1:])) & (L.real[:-1] < 0))
+            gm = [abs(20 * math.log10(mag[i])) for i in ph]
+            T = np.abs(L / (1 + L))
+            b = np.flatnonzero(T < 1 / math.sqrt(2))
+            out.append({"pm": min(pm, key=abs) if pm else 90, "gm": min(gm) if gm else 60,
+                        "ms": float(np.max(np.abs(S))),
+                        "dm": min([math.radians(p % 360) / w[i] for p, i in zip(pm, cross)],
+                                  default=1.0),
+                        "bw": w[b[0]] if b.size else math.inf,
+                        "wc": w[cross].max() if cross.size else 0.0})
+    return out
+
+
+def _slack(gains, P_list, Pw_list, w, dt, W, tg):
+    KP, KI, KD, N = gains
+    if N > RATE / dt:
+        return -1 - (N * dt - RATE)
+    z_stable = []
+    for P in P_list:
+        Pd = P["d"]
+        # sampled closed-loop stability: characteristic polynomial of the discrete loop
+        a = math.exp(-N * dt)
+        num_c = np.polyadd(np.polyadd(np.polymul([KP], np.polymul([1, -1], [1, -a])),
+                                      np.polymul([KI * dt], [1, -a])),
+                           np.polymul([KD * N], np.polymul([1, -1], [1, -1])))
+        den_c = np.polymul([1, -1], [1, -a])
+        char = np.polyadd(np.polymul(den_c, Pd[1]), np.polymul(num_c, Pd[0]))
+        z_stable.append(np.max(np.abs(np.roots(char))))
+    if max(z_stable) >= 1:
+        return -1 - (max(z_stable) - 1)
+    figs = _fast_figures(gains, Pw_list, w, dt, W)
+    s = [1 - abs(figs[0]["bw"] / W - 1) / 0.1]
+    for f in figs:
+        s += [f["pm"] / tg["pm"] - 1, f["gm"] / tg["gm"] - 1, 1 - f["ms"] / tg["ms"],
+              f["dm"] / tg["dm"] - 1, 1 - f["wc"] / (6 * W)]
+    return min(s)
+
+
+def feasible_pidf(nominal, true, W, dt, *, pm=45.0, gm=6.0, ms=2.0, dm=None, seed=0,
+                  margin=0.01):
+    """A PIDF meeting every target with normalized slack >= ``margin`` on the grid, found by
+    scipy's differential evolution, or None. Returns ``(KP, KI, KD, N)``."""
+    tg = {"pm": pm, "gm": gm, "ms": ms, "dm": 2 * dt if dm is None else dm}
+    nyq = math.pi / dt
+    w = np.unique(np.concatenate([np.geomspace(W / 1000, nyq * 0.9999, 3000), [nyq]]))
+    P_list, Pw_list = [], []
+    for m in (nominal, true):
+        Pd = ct.c2d(ct.tf(plant_ct(m)), dt, "zoh")
+        num, den = np.asarray(Pd.num[0][0], float), np.asarray(Pd.den[0][0], float)
+        P_list.append({"d": (num, den)})
+        Pw_list.append(np.polyval(num, np.exp(1j * w * dt)) / np.polyval(den, np.exp(1j * w * dt)))
+    scale = 1.0 / abs(np.interp(W, w, np.abs(Pw_list[0])))
+
+    def gains(x):
+        return (10 ** x[0] * scale, 10 ** x[1] * scale * W, 10 ** x[2] * scale / W,
+                10 ** x[3] * W)
+
+    best = {"x": None, "s": -np.inf}
+
+    def cost(x):
+        s = _slack(gains(x), P_list, Pw_list, w, dt, W, tg)
+        if s > best["s"]:
+            best.update(x=x.copy(), s=s)
+        return -s
+
+    bounds = [(-1.5, 1.5), (-2.5, 1.0), (-2.5, 1.0), (-0.5, math.log10(RATE / (dt * W)))]
+    differential_evolution(cost, bounds, seed=seed, popsize=20, maxiter=150, tol=1e-8,
+                           polish=False, callback=lambda *a, **k: best["s"] >= margin)
+    return gains(best["x"]) if best["s"] >= margin else None, best["s"]
