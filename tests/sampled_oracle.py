@@ -52,19 +52,23 @@ def controller_yu(ctrl, dt):
 
 
 def controller_ru(ctrl, dt):
-    if getattr(ctrl, "kind", "") == "pid":
-        return controller_yu(ctrl, dt)  # b = c = 1
+    """The discrete controller with inputs ``(r, y)`` and output ``u``."""
+    if getattr(ctrl, "kind", "") == "pid":  # b = c = 1: u = C (r - y)
+        Cd = controller_yu(ctrl, dt)
+        return ct.ss(Cd.A, np.hstack([Cd.B, -Cd.B]), Cd.C, np.hstack([Cd.D, -Cd.D]), dt)
     k = ctrl.as_lti(dt)
-    return ct.ss(k.A, k.B[:, 0:1], k.C[0:1], k.D[0:1, 0:1], dt)
+    return ct.ss(k.A, k.B[:, 0:2], k.C[0:1], k.D[0:1, 0:2], dt)
 
 
 def _resp(sys, w, dt):
     return np.asarray(sys(np.exp(1j * np.asarray(w) * dt)), dtype=complex).ravel()
 
 
-def judge(Cyu, Cru, model, dt):
+def judge(Cyu, K, model, dt):
     """Margins of the sampled loop on a plant: dict of PM (deg), GM (two-sided, the smallest
-    ``|dB|``), Ms, DM (s), bandwidth (``r -> y``, rad/s), stable, radius, crossover."""
+    ``|dB|``), Ms, DM (s), bandwidth (``r -> y``, rad/s), stable, radius, crossover.
+
+    ``Cyu`` is the feedback controller ``u/(-y)``, ``K`` the controller ``(r, y) -> u``."""
     Pd = ct.c2d(plant_ct(model), dt, "zoh")
     L = Cyu * Pd
     cl_poles = ct.poles(ct.feedback(L, 1))
@@ -85,11 +89,16 @@ def judge(Cyu, Cru, model, dt):
     Ms = _refine_max(lambda x: abs(1 / (1 + _resp(L, [x], dt)[0])), w,
                      int(np.argmax(np.abs(1 / (1 + Lw)))))
 
+    Kc = ct.ss(K.A, K.B, K.C, K.D, dt, inputs=["r", "y"], outputs=["u"])
+    Pc = ct.ss(Pd.A, Pd.B, Pd.C, Pd.D, dt, inputs=["u"], outputs=["y"])
+    Try = ct.interconnect([Kc, Pc], inplist=["r"], outlist=["y"])
+
     def T(x):
-        return _resp(Pd, x, dt) * _resp(Cru, x, dt) / (1 + _resp(L, x, dt))
+        return _resp(Try, x, dt)
 
     Tw = T(w)
-    level = abs(Tw[0]) / math.sqrt(2)  # |T| at 1e-3 rad/s: the DC value of integral action
+    # MATLAB bandwidth: 3 dB below the DC gain (at z = 1)
+    level = abs(complex(np.asarray(Try(1.0)).ravel()[0])) * 10 ** (-3 / 20)
     below = np.flatnonzero(np.abs(Tw) < level)
     bw = math.inf
     if below.size:
@@ -153,7 +162,7 @@ def _fast_figures(gains, Pw_list, w, dt, W):
             ph = np.flatnonzero((np.sign(L.imag[:-1]) != np.sign(L.imag[1:])) & (L.real[:-1] < 0))
             gm = [abs(20 * math.log10(mag[i])) for i in ph]
             T = np.abs(L / (1 + L))
-            b = np.flatnonzero(T < 1 / math.sqrt(2))
+            b = np.flatnonzero(T < 10 ** (-3 / 20))
             out.append({"pm": min(pm, key=abs) if pm else 90, "gm": min(gm) if gm else 60,
                         "ms": float(np.max(np.abs(S))),
                         "dm": min([math.radians(p % 360) / w[i] for p, i in zip(pm, cross)],
@@ -219,3 +228,97 @@ def feasible_pidf(nominal, true, W, dt, *, pm=45.0, gm=6.0, ms=2.0, dm=None, see
     differential_evolution(cost, bounds, seed=seed, popsize=20, maxiter=150, tol=1e-8,
                            polish=False, callback=lambda *a, **k: best["s"] >= margin)
     return gains(best["x"]) if best["s"] >= margin else None, best["s"]
+
+
+# ----------------------------------------------------------------- an observer-based proof
+
+def lqg_controller(model, qy, qi, qn):
+    """An integral-action LQG servo from python-control's ``lqr`` and ``lqe`` (continuous,
+    inputs ``(r, y)``, output ``u``): ``x_hat' = A x_hat + B u + L (y - C x_hat)``,
+    ``x_w' = r - y``, ``u = -K_x x_hat - K_w x_w + K_r r``."""
+    A, B, C = model.A, model.B, model.C
+    n = A.shape[0]
+    Aa = np.block([[A, np.zeros((n, 1))], [-C, np.zeros((1, 1))]])
+    Ba = np.vstack([B, np.zeros((1, 1))])
+    Q = np.zeros((n + 1, n + 1))
+    Q[:n, :n] = qy * C.T @ C
+    Q[n, n] = qi
+    K, _, _ = ct.lqr(Aa, Ba, Q, np.eye(1))
+    Kx, Kw = K[:, :n], K[:, n:]
+    Lg, _, _ = ct.lqe(A, B, C, qn * np.eye(1), np.eye(1))
+    Kr = -np.linalg.inv(C @ np.linalg.solve(A - B @ Kx, B))
+    Ak = np.block([[A - B @ Kx - Lg @ C, -B @ Kw], [np.zeros((1, n)), np.zeros((1, 1))]])
+    Bk = np.block([[B @ Kr, Lg], [np.ones((1, 1)), -np.ones((1, 1))]])
+    Ck = np.hstack([-Kx, -Kw])
+    Dk = np.hstack([Kr, np.zeros((1, 1))])
+    return ct.ss(Ak, Bk, Ck, Dk)
+
+
+def _lqg_slack(x, nominal, true, W, dt, tg, g0, w):
+    try:
+        k = lqg_controller(nominal, 10 ** x[0] / g0 ** 2, 10 ** x[1] * W ** 2 / g0 ** 2,
+                           10 ** x[2] / g0 ** 2)
+    except Exception:  # noqa: BLE001 - a failed Riccati solve is just a bad candidate
+        return -10.0
+    pole = np.abs(np.linalg.eigvals(k.A)).max()
+    if pole > RATE / dt:
+        return -1 - (pole * dt - RATE)
+    kd = ct.c2d(k, dt, "zoh")
+    s = []
+    for i, m in enumerate((nominal, true)):
+        Pd = ct.c2d(plant_ct(m), dt, "zoh")
+        Cyu = -ct.ss(kd.A, kd.B[:, 1:2], kd.C, kd.D[:, 1:2], dt)
+        if np.max(np.abs(ct.poles(ct.feedback(Cyu * Pd, 1)))) >= 1:
+            return -5.0
+        Lw = _resp(Cyu * Pd, w, dt)
+        f = _fast_from_L(Lw, w)
+        if i == 0:
+            Kc = ct.ss(kd.A, kd.B, kd.C, kd.D, dt, inputs=["r", "y"], outputs=["u"])
+            Pc = ct.ss(Pd.A, Pd.B, Pd.C, Pd.D, dt, inputs=["u"], outputs=["y"])
+            T = np.abs(_resp(ct.interconnect([Kc, Pc], inplist=["r"], outlist=["y"]), w, dt))
+            b = np.flatnonzero(T < T[0] * 10 ** (-3 / 20))
+            s.append(1 - abs((w[b[0]] if b.size else np.inf) / W - 1) / 0.1)
+        s += [f["pm"] / tg["pm"] - 1, f["gm"] / tg["gm"] - 1, 1 - f["ms"] / tg["ms"],
+              f["dm"] / tg["dm"] - 1, 1 - f["wc"] / (6 * W)]
+    return min(s)
+
+
+def _fast_from_L(L, w):
+    with np.errstate(all="ignore"):
+        mag = np.abs(L)
+        lg = np.log(mag)
+        cross = np.flatnonzero(np.sign(lg[:-1]) != np.sign(lg[1:]))
+        pm = [((180 + math.degrees(np.angle(L[i])) + 180) % 360) - 180 for i in cross]
+        ph = np.flatnonzero((np.sign(L.imag[:-1]) != np.sign(L.imag[1:])) & (L.real[:-1] < 0))
+        gm = [abs(20 * math.log10(mag[i])) for i in ph]
+    return {"pm": min(pm, key=abs) if pm else 90, "gm": min(gm) if gm else 60,
+            "ms": float(np.max(np.abs(1 / (1 + L)))),
+            "dm": min([math.radians(p % 360) / w[i] for p, i in zip(pm, cross)], default=1.0),
+            "wc": w[cross].max() if cross.size else 0.0}
+
+
+def feasible_lqg(nominal, true, W, dt, *, pm=45.0, gm=6.0, ms=2.0, seed=0, margin=0.01):
+    """An LQG servo (python-control ``lqr``/``lqe``, discretized by ``c2d``) meeting every
+    target with normalized slack >= ``margin`` on the grid, found by scipy's differential
+    evolution over three normalized weights; ``(controller, slack)`` or ``(None, slack)``."""
+    tg = {"pm": pm, "gm": gm, "ms": ms, "dm": 2 * dt}
+    nyq = math.pi / dt
+    w = np.unique(np.concatenate([np.geomspace(W / 300, nyq * 0.9999, 1200), [nyq]]))
+    g0 = abs(complex(np.asarray(plant_ct(nominal)(1j * W)).ravel()[0]))
+    best = {"x": None, "s": -np.inf}
+
+    def cost(x):
+        s = _lqg_slack(x, nominal, true, W, dt, tg, g0, w)
+        if s > best["s"]:
+            best.update(x=np.array(x), s=s)
+        return -s
+
+    differential_evolution(cost, [(-3, 4), (-4, 2), (-1, 6)], seed=seed, popsize=12,
+                           maxiter=40, tol=1e-8, polish=False,
+                           callback=lambda *a, **k: best["s"] >= margin)
+    if best["s"] < margin:
+        return None, best["s"]
+    x = best["x"]
+    k = lqg_controller(nominal, 10 ** x[0] / g0 ** 2, 10 ** x[1] * W ** 2 / g0 ** 2,
+                       10 ** x[2] / g0 ** 2)
+    return k, best["s"]

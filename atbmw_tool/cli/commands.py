@@ -29,9 +29,11 @@ def design(
         "--phase-margin", help="Minimum [deg] with --bandwidth (default 45); PID target otherwise "
                                "(default 60).")] = None,
     gain_margin: Annotated[Optional[float], typer.Option(
-        "--gain-margin", help="With --bandwidth: minimum two-sided gain margin [dB].")] = None,
+        "--gain-margin", help="With --bandwidth: minimum two-sided gain margin [dB] (default 6; 0: none).")] = None,
     max_sensitivity: Annotated[Optional[float], typer.Option(
-        "--max-sensitivity", help="With --bandwidth: maximum Ms.")] = None,
+        "--max-sensitivity", help="With --bandwidth: maximum Ms (default 2; inf: none).")] = None,
+    delay_margin: Annotated[Optional[float], typer.Option(
+        "--delay-margin", help="With --bandwidth: minimum delay margin [s] (default 2 dt; 0: none).")] = None,
     u_max: Annotated[Optional[float], typer.Option(
         "--u-max", help="With --bandwidth: peak |u| allowed for a reference step of --step.")] = None,
     step: Annotated[Optional[float], typer.Option(
@@ -39,6 +41,14 @@ def design(
     robust_to: Annotated[Optional[list[str]], typer.Option(
         "--robust-to", help="Plant spec the targets must also hold on (repeatable), or "
                             "'identified' for the model's identification covariance.")] = None,
+    robust_to_delay: Annotated[Optional[float], typer.Option(
+        "--robust-to-delay", help="With --bandwidth: an input delay up to D [s] on the model "
+                                  "(exact in the sampled loop).")] = None,
+    robust_to_lag: Annotated[Optional[float], typer.Option(
+        "--robust-to-lag", help="With --bandwidth: an extra first-order lag up to TAU [s].")] = None,
+    continuous: Annotated[bool, typer.Option(
+        "--continuous", help="With --bandwidth: judge the targets on the continuous loop instead "
+                             "of the sampled one.")] = False,
     best_effort: Annotated[bool, typer.Option(
         "--best-effort", help="Infeasible targets: write the closest design with a warning.")] = False,
     wc: Annotated[Optional[float], typer.Option("--wc", help="PID: crossover [rad/s].")] = None,
@@ -52,11 +62,15 @@ def design(
     With --bandwidth (and optional margin, Ms and effort targets) the weights are searched
     so that every target holds; without it, the weights come from --config or the defaults.
     """
-    targeted = any(v is not None for v in (bandwidth, gain_margin, max_sensitivity, u_max, step)) \
-        or bool(robust_to) or best_effort
+    targets = dict(gain_margin=gain_margin, max_sensitivity=max_sensitivity,
+                   delay_margin=delay_margin, u_max=u_max, step=step)
+    families = dict(robust_delay=robust_to_delay, robust_lag=robust_to_lag)
+    targeted = bandwidth is not None or any(v is not None for v in (*targets.values(),
+                                                                    *families.values())) \
+        or bool(robust_to) or best_effort or continuous
     if targeted:
-        _design_by_targets(model, output, config, kind, bandwidth, phase_margin, gain_margin,
-                           max_sensitivity, u_max, step, robust_to, best_effort, wc, dt)
+        _design_by_targets(model, output, config, kind, bandwidth, phase_margin, targets,
+                           families, robust_to, best_effort, wc, dt, continuous)
         return
     if kind is ControllerKind.pid:
         if config is not None:
@@ -72,29 +86,30 @@ def design(
                f"L={_fmt(g['L'])} K_d={g['K_d']:.4g}")
 
 
-def _design_by_targets(model, output, config, kind, bandwidth, phase_margin, gain_margin,
-                       max_sensitivity, u_max, step, robust_to, best_effort, wc, dt):
+def _design_by_targets(model, output, config, kind, bandwidth, phase_margin, targets, families,
+                       robust_to, best_effort, wc, dt, continuous):
     if bandwidth is None:
-        raise typer.BadParameter("the targets --gain-margin, --max-sensitivity, --u-max, --step, "
-                                 "--robust-to and --best-effort need --bandwidth",
-                                 param_hint="--bandwidth")
+        raise typer.BadParameter("the targets --gain-margin, --max-sensitivity, --delay-margin, "
+                                 "--u-max, --step, --robust-to, --robust-to-delay, "
+                                 "--robust-to-lag, --continuous and --best-effort need "
+                                 "--bandwidth", param_hint="--bandwidth")
     if wc is not None:
         raise typer.BadParameter("--wc and --bandwidth exclude each other: give the crossover or "
                                  "the bandwidth target", param_hint="--wc")
     if config is not None:
         raise typer.BadParameter("--config and --bandwidth exclude each other: weights or targets",
                                  param_hint="--config")
+    step, u_max = targets["step"], targets["u_max"]
     if (step is None) != (u_max is None):
         missing, given = ("--u-max", "--step") if u_max is None else ("--step", "--u-max")
         raise typer.BadParameter(f"{given} needs {missing}: the effort target is the peak |u| "
                                  "for a reference step", param_hint=missing)
     # Values out of range (bandwidth <= 0 or above Nyquist, ...) are bad input: exit 1.
-    targets = wf_targets.make_targets(bandwidth=bandwidth, phase_margin=phase_margin,
-                                      gain_margin=gain_margin, max_sensitivity=max_sensitivity,
-                                      u_max=u_max, step=step, dt=dt)
-    res = wf_targets.design_targets_file(model, output, targets, kind=kind.value,
+    t = wf_targets.make_targets(bandwidth=bandwidth, phase_margin=phase_margin, dt=dt,
+                                continuous=continuous, **targets)
+    res = wf_targets.design_targets_file(model, output, t, kind=kind.value,
                                          robust_to=list(robust_to or []), best_effort=best_effort,
-                                         command=command_line())
+                                         command=command_line(), **families)
     typer.echo(wf_targets.targets_table(res))
     typer.echo(f"wrote {output}: {res.message}")
 
@@ -114,21 +129,25 @@ def check(
     max_sensitivity: Annotated[float, typer.Option("--max-sensitivity", help="Gate on Ms.")] = 2.0,
     min_delay_margin: Annotated[Optional[float], typer.Option(
         "--min-delay-margin", help="Gate [s] (default: twice the spec's dt).")] = None,
+    continuous: Annotated[bool, typer.Option(
+        "--continuous", help="Gate the continuous loop instead of the sampled one.")] = False,
 ):
     """Check a controller against an actual plant: closed-loop poles, practical gates
     (phase margin, two-sided gain margin, Ms, delay margin) and small gain (A.16).
 
+    The gates judge the sampled loop that runs (the ZOH plant at the spec's dt under the
+    discrete controller); the continuous loop's values are printed beside them, labelled.
     Exit 0 when everything holds, 1 naming what failed. (A.16) fails the check only where
     M(s) is stable; elsewhere its violation is a warning.
     """
     res = wf_design.check_file(controller, plant, min_phase_margin=min_phase_margin,
                                min_gain_margin=min_gain_margin, max_sensitivity=max_sensitivity,
-                               min_delay_margin=min_delay_margin)
+                               min_delay_margin=min_delay_margin, continuous=continuous)
     typer.echo(res.message)
     if not res.success:
         failed = res.failed
-        raise CheckFailed(f"check fails: {', '.join(failed)}", source=str(controller),
-                          hint=f"against {plant}")
+        raise CheckFailed(f"check fails on the {res.judged}: {', '.join(failed)}",
+                          source=str(controller), hint=f"against {plant}")
 
 
 @app.command()

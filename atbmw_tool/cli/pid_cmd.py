@@ -44,20 +44,28 @@ def margins(
     plant: Annotated[Path, typer.Option("--plant", "-p", help="Plant (model spec).")],
     plot: Annotated[Optional[Path], typer.Option("--plot", help="Bode plot PNG with the margins.")] = None,
 ):
-    """Gain, phase and delay margins, Ms, Mt, bandwidth and stability of the loop (allmargin)."""
+    """Gain, phase and delay margins, Ms, Mt, bandwidth and stability of the loop (allmargin):
+    the sampled loop that runs (ZOH plant at the spec's dt, discrete controller) beside the
+    continuous one."""
     import math
 
-    res = wf_tune.margins_file(controller, plant, plot)
+    sampled, cont = wf_tune.margins_file(controller, plant, plot, both=True)
 
     def f(x, unit="", scale=1.0):
         return "none" if not math.isfinite(x) else f"{x * scale:.4g}{unit}"
 
-    typer.echo(f"stable:        {'yes' if res.stable else 'NO'} (max Re pole "
-               f"{res.closed_loop_poles.real.max():.4g})")
-    typer.echo(f"gain margin:   {f(res.gain_margin_db, ' dB')} at {f(res.phase_crossover_frequency, ' rad/s')}")
-    typer.echo(f"phase margin:  {f(res.phase_margin, ' deg')} at {f(res.gain_crossover_frequency, ' rad/s')}")
-    typer.echo(f"delay margin:  {f(res.delay_margin, ' ms', 1e3)}")
-    typer.echo(f"Ms, Mt:        {f(res.Ms)}, {f(res.Mt)}")
-    typer.echo(f"bandwidth:     {f(res.bandwidth, ' rad/s')}")
+    def rows(m):
+        return [f"{'yes' if m.stable else 'NO'} ({m.pole_summary})",
+                f"{f(m.gain_margin_db, ' dB')} at {f(m.phase_crossover_frequency, ' rad/s')}",
+                f"{f(m.phase_margin, ' deg')} at {f(m.gain_crossover_frequency, ' rad/s')}",
+                f(m.delay_margin, " ms", 1e3), f"{f(m.Ms)}, {f(m.Mt)}",
+                f(m.bandwidth, " rad/s")]
+
+    labels = ["stable:", "gain margin:", "phase margin:", "delay margin:", "Ms, Mt:", "bandwidth:"]
+    left, right = rows(sampled), rows(cont)
+    width = max(len(x) for x in left + [f"sampled (dt = {sampled.dt:g} s)"]) + 2
+    typer.echo(f"{'':<15}{f'sampled (dt = {sampled.dt:g} s)':<{width}}continuous")
+    for lab, a, c in zip(labels, left, right):
+        typer.echo(f"{lab:<15}{a:<{width}}{c}")
     if plot is not None:
-        typer.echo(f"wrote {plot}")
+        typer.echo(f"wrote {plot} (continuous loop)")

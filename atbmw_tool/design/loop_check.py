@@ -13,6 +13,11 @@ the target. The gates, checked first, on the loop broken at the plant input:
 * sensitivity peak ``Ms <= 2``;
 * delay margin ``>= 2 dt`` (``dt`` the controller's sample time).
 
+The gates are judged on **the sampled loop** -- the exact ZOH plant at the controller's
+``dt`` under the discrete controller that ``simulate`` and ``export`` run
+(:func:`~atbmw_tool.design.sampled.sampled_margins`); ``continuous=True`` judges the
+continuous loop instead. Both are computed and printed side by side, labelled.
+
 Each threshold can be overridden. The small-gain test (A.16) is a certificate only where
 ``M(s) = P/P_n - 1`` is stable (judged on its minimal realization): a violation there fails
 the check, elsewhere it is reported and warned about only. PID specs have no nominal
@@ -47,6 +52,8 @@ class CheckGates:
         Largest admissible Ms (default 2).
     min_delay_margin : float or None
         Seconds; None means twice the controller's sample time.
+    continuous : bool
+        Judge the continuous loop instead of the sampled one.
 
     Examples
     --------
@@ -58,8 +65,10 @@ class CheckGates:
     min_gain_margin: float = 6.0
     max_sensitivity: float = 2.0
     min_delay_margin: float | None = None
+    continuous: bool = False
 
     def __post_init__(self):
+        object.__setattr__(self, "continuous", bool(self.continuous))
         for name in ("min_phase_margin", "min_gain_margin", "max_sensitivity", "min_delay_margin"):
             v = getattr(self, name)
             if v is None and name == "min_delay_margin":
@@ -72,16 +81,23 @@ class CheckGates:
 
 @dataclass(frozen=True)
 class GateResult:
-    """One gate: its name, the measured value, the requirement and whether it passed."""
+    """One gate: its name, the measured value, the requirement and whether it passed.
+
+    ``other`` is the same figure on the loop that is not gated (continuous when the
+    sampled loop is judged, and the reverse), printed beside it with its label.
+    """
 
     name: str
     value: str
     requirement: str
     passed: bool
+    other: str = ""
 
     @property
     def line(self) -> str:
-        return f"{self.name}: {self.value} (gate {self.requirement}): {'ok' if self.passed else 'FAILS'}"
+        extra = f" [{self.other}]" if self.other else ""
+        return (f"{self.name}: {self.value}{extra} (gate {self.requirement}): "
+                f"{'ok' if self.passed else 'FAILS'}")
 
 
 @dataclass(frozen=True, eq=False)
@@ -91,15 +107,18 @@ class LoopCheck:
     Attributes
     ----------
     stable : bool
-        Closed loop stable on the actual plant.
+        Closed loop stable on the actual plant (the gated loop).
     gates : list of GateResult
     margins : MarginsResult
+        The gated loop's margins (the sampled loop unless ``continuous`` was asked).
     robustness : RobustnessResult or None
         None for controllers without a nominal observer model (PID).
     dt : float
         The controller's sample time (s).
     warnings : list of str
         Soft findings (an (A.16) violation where M(s) is unstable).
+    other : MarginsResult or None
+        The loop that is not gated (continuous, or sampled with ``continuous``).
     """
 
     stable: bool
@@ -108,11 +127,23 @@ class LoopCheck:
     robustness: RobustnessResult | None
     dt: float
     warnings: list = field(default_factory=list)
+    other: MarginsResult | None = None
+
+    @property
+    def sampled(self) -> MarginsResult | None:
+        """The sampled loop's margins."""
+        return self.margins if self.margins.domain == "sampled" else self.other
+
+    @property
+    def continuous(self) -> MarginsResult | None:
+        """The continuous loop's margins."""
+        return self.margins if self.margins.domain != "sampled" else self.other
 
     @property
     def failed(self) -> list:
         """Names of what failed: "closed-loop stability", a gate, or "small gain (A.16)"."""
-        out = [] if self.stable else ["closed-loop stability"]
+        out = [] if self.stable else [("sampled " if self.margins.domain == "sampled" else "")
+                                      + "closed-loop stability"]
         out += [f"{g.name} {g.value} (gate {g.requirement})" if self.stable else g.name
                 for g in self.gates if not g.passed]
         r = self.robustness
@@ -126,9 +157,14 @@ class LoopCheck:
 
     @property
     def lines(self) -> list:
-        most = float(self.margins.closed_loop_poles.real.max())
-        out = [f"closed loop {'stable' if self.stable else 'UNSTABLE'} on the plant "
-               f"(max Re pole {most:.4g})"]
+        out = []
+        for m in (self.margins, self.other):
+            if m is not None:
+                out.append(f"{_label(m)}: closed loop {'stable' if m.stable else 'UNSTABLE'} "
+                           f"on the plant ({m.pole_summary})")
+        if self.other is not None:
+            out.append(f"gates judged on the {_label(self.margins)}; the {_label(self.other)} "
+                       "in brackets")
         out += [g.line for g in self.gates]
         r = self.robustness
         if r is None:
@@ -143,6 +179,11 @@ class LoopCheck:
     @property
     def message(self) -> str:
         return "\n".join(self.lines)
+
+    @property
+    def judged(self) -> str:
+        """Which loop the gates judged: ``sampled loop (dt = ... s)`` or ``continuous loop``."""
+        return _label(self.margins)
 
 
 def two_sided_gain_margins(margins: MarginsResult) -> tuple[float, float]:
@@ -184,23 +225,41 @@ def _fmt(x: float, unit: str = "", scale: float = 1.0, signed: bool = False) -> 
     return f"{x * scale:+.4g}{unit}" if signed else f"{x * scale:.4g}{unit}"
 
 
-def _gates(m: MarginsResult, dt: float, gates: CheckGates) -> list:
+def _label(m: MarginsResult) -> str:
+    if m.domain == "sampled":
+        return f"sampled loop (dt = {m.dt:g} s)"
+    return "continuous loop"
+
+
+def _values(m: MarginsResult) -> dict:
+    up, down = two_sided_gain_margins(m)
+    pm = _fmt(m.phase_margin, " deg") + (
+        f" at {m.gain_crossover_frequency:.4g} rad/s" if m.gain_crossover_frequencies.size else "")
+    return {"phase margin": pm,
+            "gain margin": f"{_fmt(up, ' dB', signed=True)} / {_fmt(down, ' dB', signed=True)}",
+            "sensitivity peak Ms": _fmt(m.Ms), "delay margin": _fmt(m.delay_margin, " ms", 1e3)}
+
+
+def _gates(m: MarginsResult, dt: float, gates: CheckGates, other: MarginsResult | None = None
+           ) -> list:
     pm_ok = (not m.gain_crossover_frequencies.size) or abs(m.phase_margin) >= gates.min_phase_margin
     up, down = two_sided_gain_margins(m)
     gm = gates.min_gain_margin
     dm_min = gates.min_delay_margin if gates.min_delay_margin is not None else 2.0 * dt
     dm_req = (f">= {dm_min * 1e3:.4g} ms" + (f" = 2 dt" if gates.min_delay_margin is None else ""))
+    v = _values(m)
+    o = {k: f"{'continuous' if other.domain != 'sampled' else 'sampled'} {x}"
+         for k, x in _values(other).items()} if other is not None else {}
     return [
-        GateResult("phase margin", _fmt(m.phase_margin, " deg") + (
-            f" at {m.gain_crossover_frequency:.4g} rad/s" if m.gain_crossover_frequencies.size else ""),
-            f">= {gates.min_phase_margin:g} deg", bool(m.stable and pm_ok)),
-        GateResult("gain margin", f"{_fmt(up, ' dB', signed=True)} / {_fmt(down, ' dB', signed=True)}",
-                   f"+{gm:g} dB up and -{gm:g} dB down",
-                   bool(m.stable and up >= gm and down <= -gm)),
-        GateResult("sensitivity peak Ms", _fmt(m.Ms), f"<= {gates.max_sensitivity:g}",
-                   bool(m.stable and m.Ms <= gates.max_sensitivity)),
-        GateResult("delay margin", _fmt(m.delay_margin, " ms", 1e3), dm_req,
-                   bool(m.stable and m.delay_margin >= dm_min)),
+        GateResult("phase margin", v["phase margin"], f">= {gates.min_phase_margin:g} deg",
+                   bool(m.stable and pm_ok), o.get("phase margin", "")),
+        GateResult("gain margin", v["gain margin"], f"+{gm:g} dB up and -{gm:g} dB down",
+                   bool(m.stable and up >= gm and down <= -gm), o.get("gain margin", "")),
+        GateResult("sensitivity peak Ms", v["sensitivity peak Ms"], f"<= {gates.max_sensitivity:g}",
+                   bool(m.stable and m.Ms <= gates.max_sensitivity),
+                   o.get("sensitivity peak Ms", "")),
+        GateResult("delay margin", v["delay margin"], dm_req,
+                   bool(m.stable and m.delay_margin >= dm_min), o.get("delay margin", "")),
     ]
 
 
@@ -214,7 +273,8 @@ def check_loop(controller, plant, *, gates: CheckGates | None = None) -> LoopChe
     plant : StateSpaceModel
         The actual plant: continuous time, SISO, the controller's units.
     gates : CheckGates, optional
-        Thresholds; the defaults of :class:`CheckGates` when omitted.
+        Thresholds (and which loop is judged); the defaults of :class:`CheckGates` when
+        omitted: the sampled loop at the controller's ``dt``.
 
     Returns
     -------
@@ -233,11 +293,15 @@ def check_loop(controller, plant, *, gates: CheckGates | None = None) -> LoopChe
     dt = float(controller.dt)
     nominal = getattr(controller, "nominal_model", None)
     rob = check_robustness(controller, plant) if nominal is not None else None
-    m = loop_margins(controller, plant=plant)
+    from .sampled import sampled_margins
+
+    cont = loop_margins(controller, plant=plant)
+    samp = sampled_margins(controller, plant, dt=dt)
+    m, other = (cont, samp) if gates.continuous else (samp, cont)
     warn = []
     if rob is not None and not rob.small_gain_holds and not rob.m_stable:
         warn.append(f"small-gain condition (A.16) violated (margin {rob.margin:.4g} at "
                     f"{rob.worst_frequency:.4g} rad/s) but M(s) is unstable, so it is no "
                     "certificate either way; the closed-loop poles decide")
-    return LoopCheck(stable=bool(m.stable), gates=_gates(m, dt, gates), margins=m, robustness=rob,
-                     dt=dt, warnings=warn)
+    return LoopCheck(stable=bool(m.stable), gates=_gates(m, dt, gates, other), margins=m,
+                     robustness=rob, dt=dt, warnings=warn, other=other)

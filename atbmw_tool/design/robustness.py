@@ -136,12 +136,14 @@ def _curves(controller, plant, w):
 
 
 def _tf(model: StateSpaceModel) -> tuple[np.ndarray, np.ndarray]:
-    from scipy.signal import ss2tf
-
-    D = model.D if model.D is not None else np.zeros((1, 1))
-    num, den = ss2tf(model.A, model.B, model.C, D)
-    num = np.trim_zeros(np.atleast_1d(num[0]), "f")
-    return (num if num.size else np.zeros(1)), np.atleast_1d(den)
+    """SISO ``num, den`` as scipy's ``ss2tf`` gives them: ``den = det(sI - A)`` and
+    ``num = det(sI - A + B C) + (D - 1) det(sI - A)`` (numpy only: ``check`` stays light)."""
+    D = float(model.D[0, 0]) if model.D is not None else 0.0
+    A, B, C = model.A, model.B, model.C
+    den = np.atleast_1d(np.poly(A)) if A.size else np.ones(1)
+    num = (np.atleast_1d(np.poly(A - B @ C)) if A.size else np.ones(1)) + (D - 1.0) * den
+    num = np.trim_zeros(np.atleast_1d(num), "f")
+    return (num if num.size else np.zeros(1)), den
 
 
 def _cancel(poles: np.ndarray, zeros: np.ndarray, tol: float) -> np.ndarray:

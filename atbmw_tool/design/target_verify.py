@@ -313,6 +313,9 @@ def _closest(prob, verify, kind, failing, gate_best, families):
         failing = [i for i, p in enumerate(verify.plants) if not all(achieved[p.name]["met"].values())]
     sl = _exact_slacks(achieved, t)
     binding = min(sl, key=sl.get)
+    unstable = "stability" if t.continuous else "sampled_stability"
+    if sl[unstable] < 0:  # an unstable loop: its margins mean nothing, stability binds
+        binding = unstable
     if sl[binding] >= 0 and gate_best:
         binding = next(iter(gate_best))
         text = f"{binding} binds: {gate_best[binding].text}"
@@ -364,9 +367,10 @@ def guard_detail(binding: str, achieved: dict, t) -> str:
         return (f": {what} is faster than {SAMPLE_RATE_LIMIT:g}/dt = {limit:.4g} rad/s; use "
                 f"--dt {_round_down(SAMPLE_RATE_LIMIT / fast)} or a lower --bandwidth")
     if binding == "sampled_stability":
-        bad = [(k, a.get("sampled_radius", 2.0)) for k, a in achieved.items()
-               if a.get("sampled_radius", 2.0) >= 1.0]
-        plant, r = max(bad, key=lambda kv: kv[1]) if bad else ("nominal", 1.0)
+        bad = {k: a.get("sampled_radius", 2.0) for k, a in achieved.items()
+               if a.get("sampled_radius", 2.0) >= 1.0}
+        plant = "nominal" if "nominal" in bad or not bad else max(bad, key=bad.get)
+        r = bad.get(plant, 1.0)
         drop = "" if plant == "nominal" else f", or drop the robust-to plant '{plant}'"
         return (f": the sampled loop at dt = {t.dt:g} s is unstable on plant '{plant}' "
                 f"(spectral radius {r:.4g}); use --dt {_round_down(t.dt / 2)} or a lower "

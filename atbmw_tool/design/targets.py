@@ -53,7 +53,7 @@ from ..models import StateSpaceModel, require_siso_continuous
 from .target_eval import AnalysisPlant, ControllerStack, PlantSet, evaluate
 
 __all__ = ["DesignTargets", "TargetDesign", "design_to_targets", "KINDS", "SAMPLE_RATE_LIMIT",
-           "CROSSOVER_RATIO", "family_members"]
+           "CROSSOVER_RATIO", "family_members", "check_families"]
 
 KINDS = ("uie-lqg", "lqg", "pid")
 #: Implicit guard: what the controller places within ``SAMPLE_RATE_LIMIT / dt`` rad/s.
@@ -64,6 +64,8 @@ CROSSOVER_RATIO = 6.0
 FAMILY_FRACTIONS = (0.25, 0.5, 0.75, 1.0)
 _USER_TARGETS = ("bandwidth", "phase_margin", "gain_margin", "max_sensitivity",
                  "delay_margin", "u_max")
+_FLOOR = 5.0
+_STABILITY = ("stability", "sampled_stability")
 _FIRST_SAMPLES = 16
 _ACTIVE_ROUNDS = 4
 _ADD_SAMPLES = 24
@@ -297,11 +299,12 @@ def _analysis_plants(model, robust_to, samples, robust_delay, robust_lag):
 def slacks(fig, t: DesignTargets) -> dict:
     """Normalized slack of each target and guard, worst over plants, ``(K,)`` arrays (>= 0 met)."""
     s = {}
-    stab = np.where(fig.stable, 1.0, -1.0)
+    # An unstable loop ranks below every stable one, and by how unstable it is; the other
+    # slacks are clipped at -FLOOR (their figures mean little there).
     if t.continuous:
-        s["stability"] = stab.min(axis=1)
-    s["sampled_stability"] = np.where(fig.radius < 1.0, 1.0,
-                                      -1.0 - np.minimum(fig.radius - 1.0, 1e3)).min(axis=1)
+        s["stability"] = np.where(fig.stable, 1.0, -_FLOOR - 1.0).min(axis=1)
+    s["sampled_stability"] = np.where(fig.radius < 1.0, 1.0, -_FLOOR - 1.0 - np.minimum(
+        fig.radius - 1.0, 1e3)).min(axis=1)
     bw = fig.bandwidth[:, 0]
     with np.errstate(invalid="ignore"):
         s["bandwidth"] = np.where(np.isfinite(bw), 1.0 - np.abs(bw / t.bandwidth - 1.0)
@@ -324,7 +327,8 @@ def slacks(fig, t: DesignTargets) -> dict:
             pk = np.where(fig.stable, fig.peak_u, np.inf)
             s["u_max"] = 1.0 - np.nanmax(pk, axis=1) / act["u_max"]
     # +inf (no phase crossover: an infinite gain margin) is met; nan is not
-    return {k: np.where(np.isnan(v), -1e3, np.minimum(v, 1e3)) for k, v in s.items()}
+    return {k: np.where(np.isnan(v), -_FLOOR, np.clip(v, -_FLOOR if k not in _STABILITY else
+                                                      -np.inf, 1e3)) for k, v in s.items()}
 
 
 @dataclass
@@ -439,7 +443,7 @@ def design_to_targets(model: StateSpaceModel, targets: DesignTargets, *, kind: s
     require_siso_continuous(model, "the design", strictly_proper=True)
     if kind not in KINDS:
         raise DesignError(f"must be one of {', '.join(KINDS)}, got {kind!r}", field="kind")
-    _check_families(targets, robust_delay, robust_lag)
+    check_families(targets, robust_delay, robust_lag)
     robust_to = dict(robust_to or {})
     samples = list(samples or [])
     plants, families = _analysis_plants(model, robust_to, samples, robust_delay, robust_lag)
@@ -466,20 +470,23 @@ def design_to_targets(model: StateSpaceModel, targets: DesignTargets, *, kind: s
         return res
 
 
-def _check_families(t: DesignTargets, delay, lag) -> None:
+def check_families(t: DesignTargets, delay, lag) -> None:
+    """Validate ``--robust-to-delay`` and ``--robust-to-lag`` against the targets (ValueError)."""
     for name, v in (("robust_delay", delay), ("robust_lag", lag)):
         if v is None:
             continue
         if not (_finite_number(v) and v > 0):
-            raise DesignError(f"must be a positive number of seconds, got {v}", field=name,
-                              hint="e.g. --" + name.replace("_", "-to-") + " 0.003")
+            raise DesignError(f"must be a positive number of seconds, got {v}",
+                              field="--" + name.replace("_", "-to-"), hint="e.g. 0.003")
         if v > 1.0 / t.bandwidth:
             raise DesignError(f"{v:g} s is longer than 1/bandwidth = {1 / t.bandwidth:.4g} s: no "
-                              "loop at that bandwidth survives it", field=name,
+                              "loop at that bandwidth survives it",
+                              field="--" + name.replace("_", "-to-"),
                               hint="lower --bandwidth or the family's maximum")
     if delay and t.continuous:
         raise DesignError("an exact delay is a property of the sampled loop; with --continuous "
-                          "give a plant file with a Pade delay to --robust-to", field="robust_delay")
+                          "give a plant file with a Pade delay to --robust-to",
+                          field="--robust-to-delay")
 
 
 def replace_targets(t: DesignTargets, **kw) -> DesignTargets:

@@ -51,11 +51,12 @@ def design_file(model_path: Path, output: Path, config_path: Path | None = None,
 
 def check_file(controller_path: Path, plant_path: Path, *, min_phase_margin: float = 30.0,
                min_gain_margin: float = 6.0, max_sensitivity: float = 2.0,
-               min_delay_margin: float | None = None):
+               min_delay_margin: float | None = None, continuous: bool = False):
     """Stability, practical gates and (A.16) of a controller spec (any kind) on a plant spec.
 
     The thresholds are those of :class:`~atbmw_tool.design.loop_check.CheckGates` (degrees,
-    dB both ways, Ms, seconds; ``min_delay_margin=None`` is twice the spec's ``dt``). Returns
+    dB both ways, Ms, seconds; ``min_delay_margin=None`` is twice the spec's ``dt``), judged
+    on the sampled loop at the spec's ``dt`` (``continuous``: on the continuous loop). Returns
     a :class:`~atbmw_tool.design.loop_check.LoopCheck`; its ``warnings`` are emitted as
     :class:`~atbmw_tool.errors.AtbmwWarning` (one line each in the CLI).
     """
@@ -66,7 +67,8 @@ def check_file(controller_path: Path, plant_path: Path, *, min_phase_margin: flo
     from .simulate import check_controller_units
 
     gates = CheckGates(min_phase_margin=min_phase_margin, min_gain_margin=min_gain_margin,
-                       max_sensitivity=max_sensitivity, min_delay_margin=min_delay_margin)
+                       max_sensitivity=max_sensitivity, min_delay_margin=min_delay_margin,
+                       continuous=continuous)
 
     ctrl = load(controller_path, expect=("uie_lqg", "lqg", "pid"))
     plant = load(plant_path, expect=("state_space",))

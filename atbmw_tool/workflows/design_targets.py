@@ -31,7 +31,8 @@ def make_targets(*, bandwidth: float, phase_margin: float | None = None, **kw):
         rad/s.
     phase_margin : float, optional
     **kw
-        ``gain_margin``, ``max_sensitivity``, ``u_max``, ``step``, ``dt``.
+        ``gain_margin``, ``max_sensitivity``, ``delay_margin``, ``u_max``, ``step``, ``dt``,
+        ``continuous``; None keeps the default (``check``'s gates: 6 dB, 2, ``2 dt``).
 
     Returns
     -------
@@ -39,8 +40,9 @@ def make_targets(*, bandwidth: float, phase_margin: float | None = None, **kw):
 
     Examples
     --------
-    >>> make_targets(bandwidth=20.0).phase_margin
-    45.0
+    >>> t = make_targets(bandwidth=20.0)
+    >>> t.phase_margin, t.gain_margin, t.max_sensitivity, t.loop
+    (45.0, 6.0, 2.0, 'sampled')
     """
     from ..design.targets import DesignTargets
 
@@ -161,8 +163,44 @@ def _load_robust(paths, nominal, model_path):
     return plants, samples
 
 
+_ROWS = (("bandwidth [rad/s]", "bandwidth", None, 1.0),
+         ("phase margin [deg]", "phase_margin", min, 1.0),
+         ("gain margin [dB]", "gain_margin", min, 1.0),
+         ("Ms", "max_sensitivity", max, 1.0),
+         ("delay margin [ms]", "delay_margin", min, 1e3),
+         ("peak |u|", "u_max", max, 1.0))
+_VALUE_KEY = {"max_sensitivity": "Ms", "u_max": "peak_u"}
+
+
+def _columns(achieved: dict, families: dict) -> list:
+    """``(label, [plant names])``: named plants one by one, each family and the identified
+    samples as one column (their worst member)."""
+    groups: dict = {}
+    for name in achieved:
+        if name.startswith("identified["):
+            groups.setdefault("identified", []).append(name)
+        elif name.startswith("delay ") and "delay" in families:
+            groups.setdefault("delay", []).append(name)
+        elif name.startswith("lag ") and "lag" in families:
+            groups.setdefault("lag", []).append(name)
+        else:
+            groups[name] = [name]
+    out = []
+    for key, names in groups.items():
+        if key == "identified":
+            label = f"{len(names)} identified (worst)"
+        elif key in ("delay", "lag"):
+            label = f"{key} <= {families[key]['max'] * 1e3:g} ms ({len(names)}, worst)"
+        else:
+            label = key
+        out.append((label, names))
+    return out
+
+
 def targets_table(result) -> str:
-    """Targets against what was achieved, one row per target, one column per named plant.
+    """Targets against what was achieved: one row per target, one column per named plant
+    (a family or the identification samples: their worst member), each cell marked met or
+    MISSED.
 
     Parameters
     ----------
@@ -178,51 +216,48 @@ def targets_table(result) -> str:
     >>> from atbmw_tool.design.targets import DesignTargets, design_to_targets
     >>> m = StateSpaceModel(A=[[0.0, 1.0], [0.0, -20.0]], B=[[0.0], [400.0]], C=[[1.0, 0.0]])
     >>> r = design_to_targets(m, DesignTargets(bandwidth=10.0), kind="lqg")
-    >>> targets_table(r).splitlines()[0].split()[:3]
+    >>> targets_table(r).splitlines()[1].split()[:3]
     ['target', 'required', 'nominal']
     """
     t = result.targets
     ach = result.achieved
-    named = [k for k in ach if not k.startswith("identified[")]
-    sampled = [k for k in ach if k.startswith("identified[")]
-    rows = [("bandwidth [rad/s]", f"{t.bandwidth:g} ±{100 * t.bandwidth_tolerance:g}%",
-             "bandwidth", min, True),
-            ("phase margin [deg]", f">= {t.phase_margin:g}", "phase_margin", min, False)]
-    if t.gain_margin is not None:
-        rows.append(("gain margin [dB]", f">= {t.gain_margin:g}", "gain_margin", min, False))
-    if t.max_sensitivity is not None:
-        rows.append(("Ms", f"<= {t.max_sensitivity:g}", "Ms", max, False))
-    if t.u_max is not None:
-        rows.append((f"peak |u| (step {t.step:g})", f"<= {t.u_max:g}", "peak_u", max, False))
-    rows.append(("stable", "yes", "stable", None, False))
-    cols = named + ([f"{len(sampled)} identified (worst)"] if sampled else [])
-    width = max(12, *(len(c) for c in cols))
-    head = f"{'target':<24} {'required':<14} " + " ".join(f"{c:>{width}}" for c in cols)
-    lines = [head]
-    for label, req, key, worst, nominal_only in rows:
-        cells = []
-        for c in named:
-            v = ach[c].get(key)
-            cells.append(_cell(v) if not (nominal_only and c != "nominal") or v is not None else "-")
-        if sampled:
-            vals = [ach[c].get(key) for c in sampled]
-            if key == "stable":
-                cells.append(f"{sum(bool(v) for v in vals)}/{len(vals)}")
-            else:
-                finite = [v for v in vals if isinstance(v, (int, float))]
-                cells.append(_cell(worst(finite)) if finite and worst else "-")
-        lines.append(f"{label:<24} {req:<14} " + " ".join(f"{x:>{width}}" for x in cells))
+    cols = _columns(ach, result.families or {})
+    req = {"bandwidth": f"{t.bandwidth:g} ±{100 * t.bandwidth_tolerance:g}%",
+           "phase_margin": f">= {t.phase_margin:g}"}
+    for k, v in t.active().items():
+        req[k] = (f"<= {v:g}" if k in ("max_sensitivity", "u_max")
+                  else f">= {v * (1e3 if k == 'delay_margin' else 1):g}")
+    width = max(14, *(len(c[0]) for c in cols))
+    head = f"{'target':<24} {'required':<14} " + " ".join(f"{c[0]:>{width}}" for c in cols)
+    loop = f"sampled loop (dt = {t.dt:g} s)" if not t.continuous else "continuous loop"
+    lines = [f"targets judged on the {loop}", head]
+    for label, key, worst, scale in _ROWS:
+        if key not in req:
+            continue
+        if key == "u_max":
+            label = f"peak |u| (step {t.step:g})"
+        cells = [_cell(ach, names, key, worst, scale) for _, names in cols]
+        lines.append(f"{label:<24} {req[key]:<14} " + " ".join(f"{x:>{width}}" for x in cells))
+    cells = []
+    for _, names in cols:
+        bad = sum(not ach[n]["stable"] for n in names)
+        cells.append("yes met" if not bad else
+                     (f"NO ({bad}/{len(names)}) MISSED" if len(names) > 1 else "NO MISSED"))
+    lines.append(f"{'stable':<24} {'yes':<14} " + " ".join(f"{x:>{width}}" for x in cells))
     return "\n".join(lines)
 
 
-def _cell(v) -> str:
-    if isinstance(v, bool):
-        return "yes" if v else "NO"
-    if v is None:
+def _cell(ach: dict, names: list, key: str, worst, scale: float) -> str:
+    if key == "bandwidth" and names != ["nominal"]:
         return "-"
-    if isinstance(v, str):
-        return v
-    return "inf" if math.isinf(v) else f"{v:.4g}"
+    vk = _VALUE_KEY.get(key, key)
+    vals = [ach[n].get(vk) for n in names]
+    vals = [v for v in vals if isinstance(v, (int, float)) and not isinstance(v, bool)]
+    if not vals:
+        return "-"
+    v = (worst or min)(vals) * scale
+    met = all(ach[n].get("met", {}).get(key, True) for n in names)
+    return ("inf" if math.isinf(v) else f"{v:.4g}") + (" met" if met else " MISSED")
 
 
 def _plain_spec(block: dict) -> dict:
@@ -238,8 +273,16 @@ def _plain_spec(block: dict) -> dict:
     return fix(block)
 
 
+#: What ``--robust-to identified`` says about itself.
+IDENTIFIED_COVERAGE = ("--robust-to identified covers the parameter uncertainty of the "
+                       "identification only, not dynamics the model cannot see (a delay, a "
+                       "drive lag): add --robust-to-delay D and/or --robust-to-lag TAU for those")
+
+
 def design_targets_file(model_path: Path, output: Path, targets, *, kind: str = "uie-lqg",
-                        robust_to=(), best_effort: bool = False, command: str | None = None):
+                        robust_to=(), robust_delay: float | None = None,
+                        robust_lag: float | None = None, best_effort: bool = False,
+                        command: str | None = None):
     """Design by targets from a model spec and write the controller spec with its ``spec`` block.
 
     Parameters
@@ -248,6 +291,9 @@ def design_targets_file(model_path: Path, output: Path, targets, *, kind: str = 
     targets : DesignTargets
     kind : {"uie-lqg", "lqg", "pid"}
     robust_to : sequence of Path or "identified"
+    robust_delay, robust_lag : float, optional
+        An input delay, an extra first-order lag up to this many seconds on the model
+        (families, see :func:`~atbmw_tool.design.targets.design_to_targets`).
     best_effort : bool
         Write the closest design (with a warning) when the targets are infeasible.
     command : str, optional
@@ -261,14 +307,18 @@ def design_targets_file(model_path: Path, output: Path, targets, *, kind: str = 
     CheckFailed
         Infeasible targets without ``best_effort`` (nothing written).
     """
-    from ..design.targets import design_to_targets
+    from ..design.targets import check_families, design_to_targets
     from ..errors import AtbmwError
 
     check_output_path(output)
+    check_families(targets, robust_delay, robust_lag)
     nominal = load(model_path, expect=("state_space",))
     plants, samples = _load_robust(robust_to, nominal, model_path)
+    if samples:
+        warnings.warn(IDENTIFIED_COVERAGE, AtbmwWarning, stacklevel=2)
     try:
-        res = design_to_targets(nominal, targets, kind=kind, robust_to=plants, samples=samples)
+        res = design_to_targets(nominal, targets, kind=kind, robust_to=plants, samples=samples,
+                                robust_delay=robust_delay, robust_lag=robust_lag)
     except AtbmwError as exc:
         raise exc.with_context(source=str(model_path)) from None
     if not res.success:
@@ -278,14 +328,22 @@ def design_targets_file(model_path: Path, output: Path, targets, *, kind: str = 
                                    "closest design; nothing was written")
         warnings.warn(f"targets not met, writing the closest design: {res.message}", AtbmwWarning,
                       stacklevel=2)
+    for note in res.notes:
+        warnings.warn(note, AtbmwWarning, stacklevel=2)
     inputs = [model_path] + [Path(p) for p in robust_to if str(p) != "identified"]
     block = _plain_spec(res.spec_block())
+    block["robust_to"] = {"plants": [str(p) for p in robust_to if str(p) != "identified"],
+                          "identified": len(samples), "delay": robust_delay, "lag": robust_lag}
+    if samples:
+        block["robust_to"]["identified_covers"] = "parameter uncertainty only"
     controller = replace(res.controller, dt=float(targets.dt))  # the rate it was designed for
     prov = provenance(inputs, command)
+    what = {"pid": "PIDF", "lqg": "plain LQG", "uie_lqg": "UIE-LQG"}.get(
+        getattr(controller, "kind", kind), kind)
     if kind == "pid":
         save(controller, output, nominal_model=nominal, spec=block, prov=prov,
-             description=f"PIDF designed by targets ({res.objective})")
+             description=f"{what} designed by targets ({res.objective})")
     else:
         save(controller, output, spec=block, prov=prov,
-             description=f"{kind} designed by targets ({res.objective})")
+             description=f"{what} designed by targets ({res.objective})")
     return res

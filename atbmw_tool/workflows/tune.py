@@ -54,9 +54,16 @@ def _finite(x):
     return float(x) if math.isfinite(x) else None
 
 
-def margins_file(controller_path: Path, plant_path: Path, plot: Path | None = None):
-    """Loop margins of a controller spec on a plant spec (and a Bode plot)."""
+def margins_file(controller_path: Path, plant_path: Path, plot: Path | None = None, *,
+                 both: bool = False):
+    """Loop margins of a controller spec on a plant spec (and a Bode plot of the continuous loop).
+
+    Returns the continuous loop's :class:`~atbmw_tool.design.margins.MarginsResult`, or with
+    ``both`` the pair ``(sampled, continuous)``: the sampled loop at the spec's ``dt`` (the
+    ZOH plant under the discrete controller that runs) first.
+    """
     from ..design.margins import loop_margins
+    from ..design.sampled import sampled_margins
 
     ctrl = load(controller_path, expect=("uie_lqg", "lqg", "pid"))
     plant = load(plant_path, expect=("state_space",))
@@ -71,5 +78,10 @@ def margins_file(controller_path: Path, plant_path: Path, plot: Path | None = No
         from ..report.figures import bode_margins
 
         bode_margins(res, plot, title=f"{Path(controller_path).stem} on {Path(plant_path).stem}")
+    if both:
+        try:
+            return sampled_margins(ctrl, plant, dt=float(ctrl.dt)), res
+        except AtbmwError as exc:
+            raise exc.with_context(source=str(plant_path)) from None
     return res
 
