@@ -136,6 +136,21 @@ def b_catii_in(unit_from: str, unit_to: str) -> str:
     return text.replace(unit_from, unit_to)
 
 
+def _pade_model_text(delay: float) -> str:
+    """40/(s (0.02 s + 1)) mm/V behind a 2nd-order Pade approximation of an input delay."""
+    import yaml
+
+    from .realistic_actuators import _block, _model
+
+    T = delay
+    m = _model([_block([T ** 2 / 12, -T / 2, 1.0], [T ** 2 / 12, T / 2, 1.0]),
+                _block([1.0], [0.02, 1.0]), _block([40.0], [1.0, 0.0])], "mm", "delayed")
+    return yaml.safe_dump({"schema_version": 1, "kind": "state_space", "A": m.A.tolist(),
+                           "B": m.B.tolist(), "C": m.C.tolist(), "D": m.D.tolist(),
+                           "input": {"name": "voltage", "unit": "V"},
+                           "output": {"name": "position", "unit": "mm"}})
+
+
 def _readonly_target(c: Ctx) -> Path:
     """An output path that cannot be written.
 
@@ -528,6 +543,21 @@ CASES = [
                                                             "10", "--robust-to", "identified",
                                                             "-o", c.out],
       r"identification: has no identification block"),
+    # design by targets on the sampled loop: delay and lag families, an infeasible target
+    C("design-targets-robust-to-delay-negative", lambda c: [
+        "design", B_CATI, "--bandwidth", "10", "--robust-to-delay", "-1", "-o", c.out],
+      r"^error: --robust-to-delay: must be a positive number of seconds, got -1"),
+    C("design-targets-robust-to-lag-nan", lambda c: [
+        "design", B_CATI, "--bandwidth", "10", "--robust-to-lag", "nan", "-o", c.out],
+      r"^error: --robust-to-lag: must be a positive number of seconds, got nan"),
+    C("design-targets-delay-longer-than-1-over-bandwidth", lambda c: [
+        "design", B_CATI, "--bandwidth", "10", "--robust-to-delay", "0.2", "-o", c.out],
+      r"^error: --robust-to-delay: 0.2 s is longer than 1/bandwidth = 0.1 s"),
+    C("design-targets-2000-rad-s-through-a-3-ms-delay", lambda c: [
+        "design", c.text("delayed.yaml", _pade_model_text(0.003)), "--bandwidth", "2000",
+        "-o", c.out],
+      r"no design meets every target \(sampled loop at dt = 0.001 s\): sampled_stability binds"
+      r".*best reached bandwidth .* PM .* GM .* Ms .* delay margin"),
 
     # --- issue 11: time units, column units, formats, CSV dialect, unstable loops, dt, check
     C("identify-unknown-time-unit", lambda c: ["identify", c.csv("log.csv", _csv("t [h],u [V],y [mm]")),

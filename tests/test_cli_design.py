@@ -129,6 +129,9 @@ def test_check_exit_codes(tmp_path):
     assert "error:" not in r.output
     # a practical gate that fails exits 1 naming it
     r = invoke("check", octrl, "--plant", PAPER / "models" / "O_catII.yaml", "--min-phase-margin", "60")
+    assert r.exit_code == 1 and "check fails: phase margin 50.96 deg" in r.output  # sampled
+    r = invoke("check", octrl, "--plant", PAPER / "models" / "O_catII.yaml", "--min-phase-margin",
+               "60", "--continuous")
     assert r.exit_code == 1 and "check fails: phase margin 51.24 deg" in r.output
     # unit mismatch
     plant = tmp_path / "p.yaml"

@@ -308,12 +308,12 @@ def test_B_lower_gain_margin_is_minus_43_dB(designs):
     from atbmw_tool.design.loop_check import check_loop, two_sided_gain_margins
 
     res = check_loop(load(designs / "uie.yaml"), load(MODELS / "B_catII.yaml"))
-    up, down = two_sided_gain_margins(res.margins)
+    up, down = two_sided_gain_margins(res.continuous)  # the continuous loop's figure
     assert up == np.inf and down == pytest.approx(-43.36, abs=0.01)
     # independent: |L| at the phase crossover by python-control
     import control
 
-    m = res.margins
+    m = res.continuous
     wpc = m.phase_crossover_frequencies[m.gain_margins < 1].max()
     k = load(designs / "uie.yaml").as_lti().to_control()
     plant = load(MODELS / "B_catII.yaml").to_control() if hasattr(load(MODELS / "B_catII.yaml"),
@@ -325,17 +325,23 @@ def test_B_lower_gain_margin_is_minus_43_dB(designs):
 
 
 def test_check_pid_spec_and_its_failing_gate(tmp_path):
-    """N's PID (60 deg on Cat I) has Ms 2.05 on Cat II: check names the gate; the override passes."""
+    """N's PID (60 deg on Cat I) has Ms 2.05 on Cat II in the continuous loop: check
+    --continuous names the gate; the override passes. The sampled loop that runs (the ZOH
+    PIDF at 1 ms) has Ms 1.89 there, so the default check passes, showing both."""
     pid = tmp_path / "pid.yaml"
     ok("tune-pid", MODELS / "N_catI.yaml", "-o", pid)
-    r = invoke("check", pid, "--plant", MODELS / "N_catII.yaml")
+    r = invoke("check", pid, "--plant", MODELS / "N_catII.yaml", "--continuous")
     assert r.exit_code == 1
     assert r.output.strip().splitlines()[-1] == (
-        f"error: {pid}: check fails: sensitivity peak Ms 2.05 (gate <= 2) (against "
-        f"{MODELS / 'N_catII.yaml'})")
+        f"error: {pid}: check fails: sensitivity peak Ms 2.05 (gate <= 2) on the continuous "
+        f"loop (against {MODELS / 'N_catII.yaml'})")
     assert "small gain (A.16): not applicable" in r.output
-    r = invoke("check", pid, "--plant", MODELS / "N_catII.yaml", "--max-sensitivity", "2.1")
+    r = invoke("check", pid, "--plant", MODELS / "N_catII.yaml", "--max-sensitivity", "2.1",
+               "--continuous")
     assert r.exit_code == 0, r.output
+    r = invoke("check", pid, "--plant", MODELS / "N_catII.yaml")
+    assert r.exit_code == 0, r.output
+    assert "sensitivity peak Ms: 1.892 [continuous 2.05] (gate <= 2): ok" in r.output
 
 
 def test_check_gate_overrides(designs):
@@ -351,11 +357,15 @@ def test_check_gate_overrides(designs):
 
 
 def test_delay_margin_gate_follows_dt(tmp_path):
-    """Delay margin 68 ms: passes at dt = 1 ms (gate 2 ms), fails at dt = 40 ms (gate 80 ms)."""
+    """Continuous delay margin 68 ms: passes at dt = 1 ms (gate 2 ms), fails at dt = 40 ms
+    (gate 80 ms); the sampled loop at 40 ms, which is what would run, is unstable."""
     ok("design", MODELS / "B_catI.yaml", "-c", CONFIGS / "table_II_B.yaml", "--dt", "0.04",
        "-o", tmp_path / "c.yaml")
-    r = invoke("check", tmp_path / "c.yaml", "--plant", MODELS / "B_catII.yaml")
+    r = invoke("check", tmp_path / "c.yaml", "--plant", MODELS / "B_catII.yaml", "--continuous")
     assert r.exit_code == 1 and "check fails: delay margin 68.19 ms (gate >= 80 ms = 2 dt)" in r.output
+    r = invoke("check", tmp_path / "c.yaml", "--plant", MODELS / "B_catII.yaml")
+    assert r.exit_code == 1 and "check fails: sampled closed-loop stability" in r.output
+    assert "on the sampled loop (dt = 0.04 s)" in r.output
 
 
 def test_check_a16_is_a_warning_where_m_is_unstable(tmp_path):

@@ -146,7 +146,7 @@ def check(
     typer.echo(res.message)
     if not res.success:
         failed = res.failed
-        raise CheckFailed(f"check fails on the {res.judged}: {', '.join(failed)}",
+        raise CheckFailed(f"check fails: {', '.join(failed)} on the {res.judged}",
                           source=str(controller), hint=f"against {plant}")
 
 

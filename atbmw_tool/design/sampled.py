@@ -316,10 +316,11 @@ def sampled_margins(controller, plant: StateSpaceModel, *, dt: float | None = No
     poles = poles[np.argsort(-np.abs(poles), kind="stable")]
     stable = bool(np.all(np.abs(poles) < 1.0))
     wgc, pms, wpc, gms = _crossovers(lp, w, Lw, nyq)
-    return _result(lp, cl, w, Lw, poles, stable, wgc, pms, wpc, gms, dt)
+    return _result(lp, cl, w, Lw, poles, stable, crossings=(wgc, pms, wpc, gms), dt=dt)
 
 
-def _result(lp, cl, w, Lw, poles, stable, wgc, pms, wpc, gms, dt) -> MarginsResult:
+def _result(lp, cl, w, Lw, poles, stable, *, crossings, dt) -> MarginsResult:
+    wgc, pms, wpc, gms = crossings
     if gms.size:
         i = int(np.argmin(np.abs(np.log(gms))))
         gm, w_gm = float(gms[i]), float(wpc[i])

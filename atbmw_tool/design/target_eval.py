@@ -27,11 +27,22 @@ from .loop_batch import frequency_figures, step_peak
 from .sampled import delayed_zoh
 
 __all__ = ["ControllerStack", "PlantSet", "AnalysisPlant", "evaluate", "UNMOVED_TOLERANCE",
-           "Figures"]
+           "Figures", "SAMPLE_RATE_LIMIT", "CROSSOVER_RATIO", "USER_TARGETS", "UIE_EFFECT_DB",
+           "uie_effect_db"]
 
 #: A closed-loop pole within this relative distance of a stable open-loop plant pole is
 #: one that the feedback did not move (it never counts against the sample rate).
 UNMOVED_TOLERANCE = 0.05
+#: Implicit guard: what the controller places within ``SAMPLE_RATE_LIMIT / dt`` rad/s.
+SAMPLE_RATE_LIMIT = 0.5
+#: Implicit guard: the loop crosses over below ``CROSSOVER_RATIO`` times the bandwidth.
+CROSSOVER_RATIO = 6.0
+#: A UIE that changes ``|S|`` at a tenth of the bandwidth by less than this (dB), against
+#: the same design with ``K_d = 0``, is not a UIE: the design is written as a plain LQG.
+UIE_EFFECT_DB = 1.0
+#: The targets a user sets (the others are implicit guards).
+USER_TARGETS = ("bandwidth", "phase_margin", "gain_margin", "max_sensitivity",
+                "delay_margin", "u_max")
 _DENSE_STEPS = 600
 _SPARSE_STEPS = 300
 
@@ -354,19 +365,21 @@ def evaluate(stack: ControllerStack, pset: PlantSet, *, step: float | None = Non
         out["moved_pole"][:, g.index] = _moved(poles, sp).reshape(K, k)
         cont_stable[:, g.index] = (poles.real.max(axis=1) < 0).reshape(K, k)
         if not sampled:
-            _fill(out, g, cl, resp, pset, K, step, t_end, cont_stable[:, g.index].ravel(), False)
+            _fill(out, g, cl, resp, pset, K, step=step, t_end=t_end,
+                  stable=cont_stable[:, g.index].ravel(), sampled=False)
     for g in pset.dgroups:
         k = g.index.size
         cl = _feedback(*_tile(stack, k, True), *_plants(g, K))
         radius = np.abs(np.linalg.eigvals(cl[0])).max(axis=1)
         out["radius"][:, g.index] = radius.reshape(K, k)
         if sampled:
-            _fill(out, g, cl, resp, pset, K, step, t_end, radius < 1.0, True)
+            _fill(out, g, cl, resp, pset, K, step=step, t_end=t_end, stable=radius < 1.0,
+                  sampled=True)
     stable = out["radius"] < 1.0 if sampled else cont_stable
     return Figures(stable=stable, controller_pole=ctrl_pole, **out)
 
 
-def _fill(out, g, cl, resp, pset, K, step, t_end, stable, sampled: bool):
+def _fill(out, g, cl, resp, pset, K, *, step, t_end, stable, sampled: bool):
     """Frequency figures and step peaks of one plant group, into ``out[:, g.index]``."""
     k = g.index.size
     A, Br, Yx, Yr, Ux, Ur = cl
@@ -396,3 +409,32 @@ def _fill(out, g, cl, resp, pset, K, step, t_end, stable, sampled: bool):
     st = stable.reshape(K, k)
     out["phase_margin"][:, g.index] = np.where(st, out["phase_margin"][:, g.index], -np.inf)
     out["gain_margin_db"][:, g.index] = np.where(st, out["gain_margin_db"][:, g.index], 0.0)
+
+
+def uie_effect_db(ctrl, model, targets) -> float:
+    """How much the UIE changes ``|S|`` at a tenth of the bandwidth on the nominal loop (dB),
+    against the same design with ``K_d = 0`` (positive: the UIE lowers the sensitivity)."""
+    w = np.array([targets.bandwidth / 10.0])
+    pset = PlantSet([_Nominal(model)], targets.dt, targets.bandwidth,
+                    sampled=not targets.continuous)
+    vals = []
+    for c in (ctrl, ctrl.without_uie()):
+        gr, gy = ControllerStack.of([c], targets.dt).response(w, pset.sampled)
+        P = _response(pset, w)
+        vals.append(abs(1.0 / (1.0 - gy[0, 0] * P)))
+    return float(20 * np.log10(vals[1] / vals[0]))
+
+
+@dataclass(frozen=True)
+class _Nominal:
+    model: object
+    name: str = "nominal"
+    delay: float = 0.0
+    group: str = "named"
+
+
+def _response(pset: PlantSet, w):
+    g = pset.dgroups[0] if pset.sampled else pset.cgroups[0]
+    s = np.exp(1j * w * pset.dt) if pset.sampled else 1j * w
+    n = g.A.shape[1]
+    return complex((g.C[0] @ np.linalg.solve(s[0] * np.eye(n) - g.A[0], g.B[0]))[0, 0] + g.D[0])

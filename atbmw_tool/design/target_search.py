@@ -127,8 +127,8 @@ def _output_weight_for_bandwidth(model, integral_ratio, w0, w, target, dt=None,
     vals = np.array([f(x) for x in grid])
     ok = np.isfinite(vals)
     idx = np.flatnonzero(ok[:-1] & ok[1:] & (np.sign(vals[:-1]) != np.sign(vals[1:])))
-    if idx.size == 0:
-        return None
+    if idx.size == 0:  # out of reach: the weight that comes closest (a near miss, reported)
+        return 10.0 ** grid[int(np.nanargmin(np.abs(vals)))] if ok.any() else None
     i = int(idx[0])
     return 10.0 ** brentq(f, grid[i], grid[i + 1], xtol=1e-4)
 
@@ -323,7 +323,7 @@ def search_uie(prob, lqg: bool) -> None:
 
 def _uie_effective(prob) -> bool:
     """Whether the best design found so far is a UIE worth its name (see target_verify)."""
-    from .target_verify import UIE_EFFECT_DB, uie_effect_db
+    from .target_eval import UIE_EFFECT_DB, uie_effect_db
 
     objective, ctrl, _ = max(prob.best.feasible, key=lambda c: c[0])
     return abs(uie_effect_db(ctrl, prob.model, prob.targets)) >= UIE_EFFECT_DB

@@ -12,18 +12,17 @@ applies the final gates. A final gate is any callable
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from ..errors import DesignError, DesignFailure
-from .target_eval import ControllerStack, PlantSet, evaluate
+from .target_eval import (CROSSOVER_RATIO, SAMPLE_RATE_LIMIT, UIE_EFFECT_DB, USER_TARGETS,
+                          ControllerStack, evaluate, uie_effect_db)
 
-__all__ = ["GateOutcome", "finish", "uie_effect_db", "UIE_EFFECT_DB", "exact_achieved"]
+__all__ = ["GateOutcome", "TargetDesign", "finish", "uie_effect_db", "UIE_EFFECT_DB",
+           "exact_achieved"]
 
-#: A UIE that changes ``|S|`` at a tenth of the bandwidth by less than this (dB), against
-#: the same design with ``K_d = 0``, is not a UIE: the design is written as a plain LQG.
-UIE_EFFECT_DB = 1.0
 _VERIFY = 20
 _TOL = 1e-3
 _OBJECTIVES = {"uie-lqg": "|K_d|/tau (UIE integral gain)", "lqg": "|K_w| (integral gain)",
@@ -49,6 +48,58 @@ class GateOutcome:
     name: str
     value: float = float("nan")
     text: str = ""
+
+
+@dataclass(frozen=True, eq=False)
+class TargetDesign:
+    """The result of :func:`design_to_targets`.
+
+    Attributes
+    ----------
+    controller : UieLqgController or PidController
+        The design (the closest one when ``success`` is False).
+    success : bool
+        Every target holds on every plant.
+    binding : str or None
+        The target that binds (the worst slack) when infeasible, else the tightest one.
+    achieved : dict
+        Plant name -> achieved figures on the judged loop (``bandwidth``,
+        ``phase_margin``, ``gain_margin`` in dB, two-sided, ``Ms``, ``delay_margin``,
+        ``peak_u``, ``stable``, the guards' figures) and ``met``: target -> bool.
+    weights : dict
+        The knobs found (and, for a PID, its gains).
+    objective : str
+        What was maximised among the feasible designs, and its value.
+    message : str
+    evaluations : int
+        Candidates evaluated.
+    targets : DesignTargets
+    families : dict
+        The delay and lag families checked (maximum and members).
+    notes : list of str
+        What the user should know (e.g. a UIE written as a plain LQG).
+    """
+
+    controller: object
+    success: bool
+    binding: str | None
+    achieved: dict
+    weights: dict
+    objective: str
+    message: str
+    evaluations: int
+    targets: DesignTargets = field(default=None)
+    families: dict = field(default_factory=dict)
+    notes: list = field(default_factory=list)
+
+    def spec_block(self) -> dict:
+        """The controller spec's ``spec`` block: targets, achieved, weights, objective."""
+        out = {"targets": self.targets.as_dict(), "achieved": self.achieved,
+               "weights": self.weights, "objective": self.objective,
+               "feasible": bool(self.success)}
+        if self.families:
+            out["robust_to_families"] = self.families
+        return out
 
 
 def _num(x) -> float | None:
@@ -112,8 +163,6 @@ def exact_achieved(verify, ctrl, *, with_continuous: bool = False) -> dict:
 
 def _met(a: dict, t, nominal: bool) -> dict:
     """Each target and guard on one plant: met or not (bandwidth on the nominal only)."""
-    from .targets import CROSSOVER_RATIO, SAMPLE_RATE_LIMIT
-
     act = t.active()
     out = {"stable": bool(a["stable"]), "sampled_stability": a.get("sampled_radius", 2.0) < 1.0,
            "phase_margin": a.get("phase_margin", -math.inf) >= t.phase_margin * (1 - _TOL)}
@@ -143,8 +192,6 @@ def _guarded_pole(a: dict, t) -> float:
 
 
 def _exact_slacks(achieved: dict, t) -> dict:
-    from .targets import CROSSOVER_RATIO, SAMPLE_RATE_LIMIT
-
     vals = list(achieved.values())
     act = t.active()
     s = {"sampled_stability": min(1.0 if a.get("sampled_radius", 2.0) < 1 else -1.0 for a in vals)}
@@ -167,35 +214,6 @@ def _exact_slacks(achieved: dict, t) -> dict:
     if "u_max" in act:
         s["u_max"] = 1 - max(a.get("peak_u", math.inf) for a in vals) / act["u_max"]
     return s
-
-
-def uie_effect_db(ctrl, model, targets) -> float:
-    """How much the UIE changes ``|S|`` at a tenth of the bandwidth on the nominal loop (dB),
-    against the same design with ``K_d = 0`` (positive: the UIE lowers the sensitivity)."""
-    w = np.array([targets.bandwidth / 10.0])
-    pset = PlantSet([_Nominal(model)], targets.dt, targets.bandwidth,
-                    sampled=not targets.continuous)
-    vals = []
-    for c in (ctrl, ctrl.without_uie()):
-        gr, gy = ControllerStack.of([c], targets.dt).response(w, pset.sampled)
-        P = _response(pset, w)
-        vals.append(abs(1.0 / (1.0 - gy[0, 0] * P)))
-    return float(20 * np.log10(vals[1] / vals[0]))
-
-
-@dataclass(frozen=True)
-class _Nominal:
-    model: object
-    name: str = "nominal"
-    delay: float = 0.0
-    group: str = "named"
-
-
-def _response(pset: PlantSet, w):
-    g = pset.dgroups[0] if pset.sampled else pset.cgroups[0]
-    s = np.exp(1j * w * pset.dt) if pset.sampled else 1j * w
-    n = g.A.shape[1]
-    return complex((g.C[0] @ np.linalg.solve(s[0] * np.eye(n) - g.A[0], g.B[0]))[0, 0] + g.D[0])
 
 
 def _uie_gate(model):
@@ -225,10 +243,27 @@ def finish(prob, kind: str, verify, final_gates=(), families=None):
     """The best feasible design that the exact check and the final gates confirm, or the closest.
 
     Returns the TargetDesign and the indices (into ``verify.plants``) of the plants where
-    the last candidate failed.
+    the last candidate failed. Warnings of the full designs (a nearly uncontrollable
+    model, ...) are collected once each into the result's ``notes``, which the caller
+    shows when it writes the design.
     """
-    from .targets import TargetDesign
+    import warnings
 
+    from ..errors import AtbmwWarning
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", AtbmwWarning)
+        res, failing = _finish(prob, kind, verify, final_gates, families)
+    seen = []
+    for w in caught:
+        if not issubclass(w.category, AtbmwWarning):
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+        elif str(w.message) not in seen:
+            seen.append(str(w.message))
+    return (replace(res, notes=seen + list(res.notes)) if seen else res), failing
+
+
+def _finish(prob, kind: str, verify, final_gates, families):
     best, t = prob.best, prob.targets
     gates = list(final_gates)
     named = {p.name: p for p in verify.plants if p.group != "identified"}
@@ -275,8 +310,6 @@ def _lqg_version(verify, ctrl, knobs, objective, outcome):
 
 
 def _success(prob, verify, kind, ctrl, knobs, objective, families):
-    from .targets import TargetDesign
-
     t = prob.targets
     achieved = exact_achieved(verify, ctrl, with_continuous=True)
     tight = _tightest(_exact_slacks(achieved, t))
@@ -291,8 +324,6 @@ def _success(prob, verify, kind, ctrl, knobs, objective, families):
 
 
 def _closest(prob, verify, kind, failing, gate_best, families):
-    from .targets import TargetDesign
-
     best, t = prob.best, prob.targets
     if best.closest is None:
         raise DesignFailure("no candidate design could be computed for these targets",
@@ -332,9 +363,7 @@ def _closest(prob, verify, kind, failing, gate_best, families):
 
 def _tightest(slacks: dict) -> str:
     """The user target with the least slack (the implicit guards only when they bind)."""
-    from .targets import _USER_TARGETS
-
-    user = {k: v for k, v in slacks.items() if k in _USER_TARGETS}
+    user = {k: v for k, v in slacks.items() if k in USER_TARGETS}
     return min(user, key=user.get)
 
 
@@ -352,8 +381,6 @@ def _weights(ctrl, knobs, kind) -> dict:
 
 def guard_detail(binding: str, achieved: dict, t) -> str:
     """For an implicit guard: which pole or plant binds, and a concrete fix (``: ...``)."""
-    from .targets import CROSSOVER_RATIO, SAMPLE_RATE_LIMIT
-
     limit = SAMPLE_RATE_LIMIT / t.dt
     if binding == "sample_rate":
         ctrl_pole = max(a.get("controller_pole", 0.0) for a in achieved.values())

@@ -50,20 +50,17 @@ import numpy as np
 
 from ..errors import DesignError
 from ..models import StateSpaceModel, require_siso_continuous
-from .target_eval import AnalysisPlant, ControllerStack, PlantSet, evaluate
+from .target_eval import (CROSSOVER_RATIO, SAMPLE_RATE_LIMIT, USER_TARGETS, AnalysisPlant,
+                          ControllerStack, PlantSet, evaluate)
+from .target_verify import TargetDesign
 
 __all__ = ["DesignTargets", "TargetDesign", "design_to_targets", "KINDS", "SAMPLE_RATE_LIMIT",
            "CROSSOVER_RATIO", "family_members", "check_families"]
 
 KINDS = ("uie-lqg", "lqg", "pid")
-#: Implicit guard: what the controller places within ``SAMPLE_RATE_LIMIT / dt`` rad/s.
-SAMPLE_RATE_LIMIT = 0.5
-#: Implicit guard: the loop crosses over below ``CROSSOVER_RATIO`` times the bandwidth.
-CROSSOVER_RATIO = 6.0
 #: The members of a delay or lag family that are checked: these fractions of its maximum.
 FAMILY_FRACTIONS = (0.25, 0.5, 0.75, 1.0)
-_USER_TARGETS = ("bandwidth", "phase_margin", "gain_margin", "max_sensitivity",
-                 "delay_margin", "u_max")
+_USER_TARGETS = USER_TARGETS
 _FLOOR = 5.0
 _STABILITY = ("stability", "sampled_stability")
 _FIRST_SAMPLES = 16
@@ -196,58 +193,6 @@ class DesignTargets:
         if self.step is not None:
             d["step"] = float(self.step)
         return d
-
-
-@dataclass(frozen=True, eq=False)
-class TargetDesign:
-    """The result of :func:`design_to_targets`.
-
-    Attributes
-    ----------
-    controller : UieLqgController or PidController
-        The design (the closest one when ``success`` is False).
-    success : bool
-        Every target holds on every plant.
-    binding : str or None
-        The target that binds (the worst slack) when infeasible, else the tightest one.
-    achieved : dict
-        Plant name -> achieved figures on the judged loop (``bandwidth``,
-        ``phase_margin``, ``gain_margin`` in dB, two-sided, ``Ms``, ``delay_margin``,
-        ``peak_u``, ``stable``, the guards' figures) and ``met``: target -> bool.
-    weights : dict
-        The knobs found (and, for a PID, its gains).
-    objective : str
-        What was maximised among the feasible designs, and its value.
-    message : str
-    evaluations : int
-        Candidates evaluated.
-    targets : DesignTargets
-    families : dict
-        The delay and lag families checked (maximum and members).
-    notes : list of str
-        What the user should know (e.g. a UIE written as a plain LQG).
-    """
-
-    controller: object
-    success: bool
-    binding: str | None
-    achieved: dict
-    weights: dict
-    objective: str
-    message: str
-    evaluations: int
-    targets: DesignTargets = field(default=None)
-    families: dict = field(default_factory=dict)
-    notes: list = field(default_factory=list)
-
-    def spec_block(self) -> dict:
-        """The controller spec's ``spec`` block: targets, achieved, weights, objective."""
-        out = {"targets": self.targets.as_dict(), "achieved": self.achieved,
-               "weights": self.weights, "objective": self.objective,
-               "feasible": bool(self.success)}
-        if self.families:
-            out["robust_to_families"] = self.families
-        return out
 
 
 def family_members(maximum: float) -> list[float]:
