@@ -35,11 +35,12 @@ REPORT     := $(PAPER)/report/report.html
 INDEX      := $(PAPER)/index.html
 CHECK      := $(PAPER)/check.txt
 
-.PHONY: help venv test test-slow paper datasets identify design tune simulate wind-tunnel sweep report schema bench fuzz clean
+.PHONY: help venv test test-slow test-realistic paper datasets identify design tune simulate wind-tunnel sweep report schema bench fuzz clean
 
 help:
 	@echo "make paper      the whole pipeline into $(PAPER)/, ending with 'atbmw paper --check'"
 	@echo "make test       the test suite (fast; the slow checks: make test-slow)"
+	@echo "make test-realistic  design by targets on the 24 realistic actuators (slow; .ci/run runs it)"
 	@echo "make datasets   synthetic PRBS/chirp logs of every Table I model ($(SYN)/)"
 	@echo "make identify   Table I identified back from those logs ($(PAPER)/identified/)"
 	@echo "make design     Tables II and V from the printed and the identified models"
@@ -67,6 +68,9 @@ test: $(STAMP)
 
 test-slow: $(STAMP)
 	$(PY) -m pytest -m "slow or not slow"
+
+test-realistic: $(STAMP)
+	$(PY) -m pytest -m slow tests/test_realistic_targets.py
 
 # --- the paper pipeline. Stages exchange files; `make` reruns only what changed.
 datasets: $(DATASETS)

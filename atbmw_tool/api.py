@@ -35,7 +35,7 @@ __all__ = ["load", "load_model", "save", "identify", "design_uie_lqg", "tune_pid
            "export", "replay", "stepinfo", "sweep", "design_to_targets", "DesignTargets"]
 
 
-def margins(controller, plant) -> MarginsResult:
+def margins(controller, plant, *, sampled: bool = False) -> MarginsResult:
     """Loop margins (MATLAB ``allmargin``-style) of ``controller`` on ``plant`` at the plant input.
 
     The loop is broken at the plant input, ``L = -G_uy P``, so a UIE-LQG's observer and
@@ -47,6 +47,9 @@ def margins(controller, plant) -> MarginsResult:
         The controller (continuous-time form).
     plant : StateSpaceModel
         The SISO plant the loop is closed on.
+    sampled : bool
+        The sampled loop that runs instead (the ZOH plant at the controller's ``dt`` under
+        its discrete form), as ``atbmw check`` gates it (``domain == "sampled"``).
 
     Returns
     -------
@@ -63,6 +66,10 @@ def margins(controller, plant) -> MarginsResult:
     >>> round(m.phase_margin, 3), round(m.gain_crossover_frequency, 3), m.stable
     (60.0, 5.0, True)
     """
+    if sampled:
+        from .design.sampled import sampled_margins
+
+        return sampled_margins(controller, plant)
     return loop_margins(controller, plant=plant)
 
 

@@ -13,6 +13,7 @@ _EXPORTS = {
     "pid": ("PID_FORMS", "PidController"),
     "pid_tuning": ("PidTuneResult", "crossover_limit", "tune_pid"),
     "robustness": ("RobustnessResult", "check_robustness", "closed_loop"),
+    "sampled": ("sampled_margins",),
     "uie": ("LowPassFilter", "uie_gain"),
 }
 _WHERE = {name: module for module, names in _EXPORTS.items() for name in names}

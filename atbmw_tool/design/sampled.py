@@ -26,7 +26,7 @@ Only numpy and scipy (``expm``, ``brentq``); python-control is the tests' oracle
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -360,7 +360,3 @@ def _result(lp, cl, w, Lw, poles, stable, *, crossings, dt) -> MarginsResult:
         phase_margins=_ro(pms), gain_crossover_frequencies=_ro(wgc), delay_margins=_ro(dms),
         frequencies=_ro(w), loop_response=_ro(Lw), domain="sampled", dt=dt)
 
-
-def with_dt(controller, dt: float):
-    """``controller`` with its sample time set (a frozen dataclass copy)."""
-    return replace(controller, dt=float(dt))
