@@ -35,7 +35,7 @@ REPORT     := $(PAPER)/report/report.html
 INDEX      := $(PAPER)/index.html
 CHECK      := $(PAPER)/check.txt
 
-.PHONY: help venv test test-slow test-realistic paper datasets identify design tune simulate wind-tunnel sweep report schema bench fuzz clean
+.PHONY: help venv test test-slow test-realistic paper datasets identify design tune simulate wind-tunnel sweep report schema docs bench fuzz clean
 
 help:
 	@echo "make paper      the whole pipeline into $(PAPER)/, ending with 'atbmw paper --check'"
@@ -50,6 +50,7 @@ help:
 	@echo "make sweep      table_sweep: B's Table II design over ±20 % of its parameters (Dask)"
 	@echo "make report     $(PAPER)/report/report.html and $(PAPER)/index.html"
 	@echo "make schema     JSON Schemas of the specs into configs/schemas/"
+	@echo "make docs       the documentation site into build/site/ (mkdocs build --strict)"
 	@echo "make bench      every benchmark (each prints its ratio to a baseline)"
 	@echo "make fuzz       a long hypothesis campaign (ATBMW_FUZZ_EXAMPLES=20000)"
 	@echo "make clean      remove build/, the synthetic logs and .venv/"
@@ -58,7 +59,7 @@ help:
 $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e ".[test]"
+	$(PY) -m pip install --quiet -e ".[test,docs]"
 	@touch $@
 
 venv: $(STAMP)
@@ -112,7 +113,7 @@ wind-tunnel: $(T_WIND) $(WIND_FIGS)
 $(T_WIND) &: $(T_DESIGN) $(MODELS) $(PUB) $(WIND_SPEC) | $(STAMP)
 	$(ATBMW) paper --stage wind-tunnel -o $(PAPER) > /dev/null
 $(WIND_FIGS) &: $(T_WIND) $(WIND_SPEC) | $(STAMP)
-	$(PY) -c "from atbmw_tool.report.wind_tunnel_figures import case2_figures; \
+	$(PY) -c "from atbmw_tool.reports.wind_tunnel_figures import case2_figures; \
 	  case2_figures('$(PAPER)/runs', '$(PAPER)/wind_tunnel', '$(WIND_SPEC)')"
 
 # issue 14: a sweep of B's Table II design over ±20 % of its Category I parameters.
@@ -128,7 +129,7 @@ $(REPORT): $(T_SIM) | $(STAMP)
 	  -c $(PAPER)/controllers/pid_table_III_B.yaml --plant $(DATA)/models/B_catII.yaml \
 	  --title "atbmw: the paper's simulations, actuator B and the pneumatic cylinder" -o $(PAPER)/report
 $(INDEX): $(REPORT) $(T_DESIGN) $(T_ROBUST) $(T_TUNE) $(T_IDENT) $(T_SPEC) $(T_WIND) $(WIND_FIGS) | $(STAMP)
-	$(PY) -c "from atbmw_tool.report.build import report_index; report_index('$(PAPER)')"
+	$(PY) -c "from atbmw_tool.reports.build import report_index; report_index('$(PAPER)')"
 
 # The gate: every table regenerated above, against the published values.
 $(CHECK): $(INDEX) $(T_SIM) $(T_DESIGN) $(T_ROBUST) $(T_TUNE) $(T_IDENT) $(T_SPEC) $(T_WIND) $(T_SWEEP) | $(STAMP)
@@ -142,6 +143,11 @@ paper: $(CHECK)
 
 schema: $(STAMP)
 	$(ATBMW) schema -o configs/schemas
+
+# The site: guides in docs/, the API, command and spec pages generated at build time.
+docs: $(STAMP)
+	NO_MKDOCS_2_WARNING=1 $(PY) -m mkdocs build --strict --site-dir build/site
+	@echo "documentation: build/site/index.html"
 
 bench: $(STAMP)
 	@status=0; for b in benchmarks/bench_*.py; do echo "== $$b"; $(PY) $$b || status=1; done; exit $$status

@@ -34,6 +34,7 @@ import numpy as np
 from ..errors import DesignError
 from .margins import MarginsResult, loop_margins
 from .robustness import RobustnessResult, check_robustness
+from ..models import html_repr, short_repr
 
 __all__ = ["CheckGates", "GateResult", "LoopCheck", "check_loop", "two_sided_gain_margins"]
 
@@ -138,6 +139,15 @@ class LoopCheck:
     def continuous(self) -> MarginsResult | None:
         """The continuous loop's margins."""
         return self.margins if self.margins.domain != "sampled" else self.other
+
+    __repr__ = short_repr
+    _repr_html_ = html_repr
+
+    def _summary(self) -> dict:
+        m = self.margins
+        return {"kind": "check", "result": "passes" if self.success else f"fails: {', '.join(self.failed)}",
+                "stable": str(self.stable), "phase margin": f"{m.phase_margin:.4g} deg",
+                "gain margin": f"{m.gain_margin_db:.4g} dB", "Ms": f"{m.Ms:.4g}", "dt": f"{self.dt:g} s"}
 
     @property
     def failed(self) -> list:

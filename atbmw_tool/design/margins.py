@@ -32,6 +32,7 @@ from scipy.optimize import brentq, minimize_scalar
 from ..errors import DesignError
 from ..linalg import transmission_zeros
 from ..models import LTISystem, StateSpaceModel, evaluate_transfer, require_siso_continuous
+from ..models import html_repr, short_repr
 
 __all__ = ["MarginsResult", "loop_margins", "frequency_grid", "BANDWIDTH_DROP_DB"]
 
@@ -122,8 +123,8 @@ class _Loop:
         return siso_response(self.A, self.B, self.C, self.D, 1j * np.asarray(w, dtype=float))
 
 
-def _check_plant(plant) -> None:
-    require_siso_continuous(plant, "computing loop margins", field="plant")
+def _check_plant(plant) -> StateSpaceModel:
+    return require_siso_continuous(plant, "computing loop margins", field="plant")
 
 
 def _build_loop(loop, plant) -> _Loop:
@@ -145,7 +146,7 @@ def _build_loop(loop, plant) -> _Loop:
                            tuple(f"x_{i + 1}" for i in range(A.shape[0])))
         return _Loop(A, B, C, D, closed)
 
-    _check_plant(plant)
+    plant = _check_plant(plant)
     if not hasattr(loop, "as_lti"):
         raise DesignError(f"cannot compute margins of a {type(loop).__name__}; need a controller "
                           "with as_lti() or a state-space open loop")
@@ -256,6 +257,16 @@ class MarginsResult:
             return f"spectral radius {self.spectral_radius:.6g}"
         most = float(self.closed_loop_poles.real.max()) if self.closed_loop_poles.size else -np.inf
         return f"max Re pole {most:.4g}"
+
+    __repr__ = short_repr
+    _repr_html_ = html_repr
+
+    def _summary(self) -> dict:
+        return {"kind": "loop margins", "stable": str(self.stable),
+                "gain margin": f"{self.gain_margin_db:.4g} dB at {self.phase_crossover_frequency:.4g} rad/s",
+                "phase margin": f"{self.phase_margin:.4g} deg at {self.gain_crossover_frequency:.4g} rad/s",
+                "delay margin": f"{self.delay_margin:.4g} s", "Ms": f"{self.Ms:.4g}",
+                "bandwidth": f"{self.bandwidth:.4g} rad/s"}
 
     @property
     def success(self) -> bool:

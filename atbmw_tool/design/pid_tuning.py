@@ -53,6 +53,7 @@ import numpy as np
 from ..errors import DesignError
 from ..linalg import transmission_zeros
 from ..models import StateSpaceModel, require_siso_continuous
+from ..models import html_repr, short_repr
 from .margins import MarginsResult
 from ._pid_screen import (GM_MIN_DB, MIN_INTEGRAL_SHARE, MS_MAX, PID_FILTER_FACTOR, Tuner,
                           dc_numerator_sign, hf_sign)
@@ -100,6 +101,17 @@ class PidTuneResult:
     message: str
     target_phase_margin: float = 60.0
     wc_limit: float | None = None
+
+    __repr__ = short_repr
+    _repr_html_ = html_repr
+
+    def _summary(self) -> dict:
+        c = self.controller
+        return {"kind": "PID tuning", "success": str(self.success),
+                "phase margin": f"{self.phase_margin:.4g} deg at {self.wc:.4g} rad/s "
+                                f"(target {self.target_phase_margin:g})",
+                "gains": f"K_P {c.K_P:.4g}, K_I {c.K_I:.4g}, K_D {c.K_D:.4g}, N {c.N:.4g}",
+                "Ms": f"{self.margins.Ms:.4g}"}
 
     def as_dict(self) -> dict:
         return {"controller": self.controller.as_dict(), "phase_margin": float(self.phase_margin),
@@ -150,7 +162,7 @@ _FORM_LABEL = {"pidf": "PIDF", "pid": "PID", "pi": "PI", "pd": "PD"}
 
 
 def _validate(model, phase_margin, wc, form, b, c, dt):
-    require_siso_continuous(model, "tuning")
+    model = require_siso_continuous(model, "tuning")
     dt = checked_number("dt", dt)
     if dt <= 0:
         raise DesignError(f"dt must be a positive sample time (s), got {dt:g}", field="dt")
@@ -274,6 +286,7 @@ def tune_pid(model: StateSpaceModel, phase_margin: float = 60.0, wc: float | Non
     >>> round(res.controller.K_P, 3), round(res.controller.K_I, 3), round(res.phase_margin, 6)
     (1.137, 0.454, 60.0)
     """
+    model = require_siso_continuous(model, "tuning")
     pm, wc_req, b, c = _validate(model, phase_margin, wc, form, b, c, dt)
     label = _FORM_LABEL[form]
     limit = None if wc_req is not None else crossover_limit(model, dt)

@@ -9,6 +9,8 @@ from scipy.optimize import minimize_scalar
 
 from ..errors import DesignError
 from ..models import LTISystem, StateSpaceModel, evaluate_transfer
+from ..models import as_model as _as_model
+from ..models import check_units as _check_units
 
 __all__ = ["closed_loop", "check_robustness", "RobustnessResult", "check_units", "mismatch_poles",
            "CANCEL_TOLERANCE"]
@@ -18,13 +20,14 @@ __all__ = ["closed_loop", "check_robustness", "RobustnessResult", "check_units",
 CANCEL_TOLERANCE = 1e-6
 
 
-def check_units(nominal: StateSpaceModel, plant: StateSpaceModel) -> None:
-    """Raise when the plant's input/output units differ from the nominal model's."""
-    for what, a, b in (("input", nominal.input, plant.input), ("output", nominal.output, plant.output)):
-        if a.unit != b.unit:
-            raise DesignError(
-                f"plant {what} unit '{b.unit}' differs from the controller's nominal model "
-                f"'{a.unit}'", field=f"{what}.unit", hint="convert the plant model to the same units")
+def check_units(nominal: StateSpaceModel, plant: StateSpaceModel, *, plant_name: str | None = None,
+                nominal_name: str = "the controller's nominal model") -> None:
+    """Raise when the plant's input/output units differ from the nominal model's.
+
+    :func:`atbmw_tool.models.check_units` (the one unit check) on two models.
+    """
+    _check_units(nominal, (plant.input.unit, plant.output.unit), error=DesignError,
+                 nominal_name=nominal_name, plant_name=plant_name)
 
 
 def closed_loop(controller, plant: StateSpaceModel) -> LTISystem:
@@ -217,6 +220,7 @@ def check_robustness(controller, plant: StateSpaceModel, *, w_min: float = 1e-3,
     if not (0 < w_min < w_max) or n_points < 10:
         raise DesignError("frequency grid needs 0 < w_min < w_max and n_points >= 10")
     nom = controller.nominal_model
+    plant = _as_model(plant, field="plant")
     check_units(nom, plant)
     if plant.n_inputs != 1 or plant.n_outputs != 1:
         raise DesignError("the plant must be SISO like the nominal model", field="B")

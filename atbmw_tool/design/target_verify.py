@@ -17,6 +17,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..errors import DesignError, DesignFailure
+from ..models import html_repr, short_repr
 from .target_eval import (CROSSOVER_RATIO, SAMPLE_RATE_LIMIT, UIE_EFFECT_DB, USER_TARGETS,
                           ControllerStack, evaluate, uie_effect_db)
 
@@ -91,6 +92,20 @@ class TargetDesign:
     targets: DesignTargets = field(default=None)
     families: dict = field(default_factory=dict)
     notes: list = field(default_factory=list)
+
+    __repr__ = short_repr
+    _repr_html_ = html_repr
+
+    def _summary(self) -> dict:
+        nominal = {k: v for k, v in self.achieved.get("nominal", {}).items()
+                   if not isinstance(v, dict)}
+        return {"kind": "design by targets", "success": str(self.success),
+                "controller": f"{getattr(self.controller, 'kind', '?')}, dt {self.controller.dt:g} s",
+                "loop": self.targets.loop if self.targets is not None else "?",
+                "binding": str(self.binding),
+                "nominal": ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}"
+                                     for k, v in nominal.items()),
+                "objective": self.objective}
 
     def spec_block(self) -> dict:
         """The controller spec's ``spec`` block: targets, achieved, weights, objective."""

@@ -49,7 +49,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..errors import DesignError
-from ..models import StateSpaceModel, require_siso_continuous
+from ..models import StateSpaceModel, as_model, require_siso_continuous
 from .target_eval import (CROSSOVER_RATIO, SAMPLE_RATE_LIMIT, USER_TARGETS, AnalysisPlant,
                           ControllerStack, PlantSet, evaluate)
 from .target_verify import TargetDesign
@@ -385,11 +385,11 @@ def design_to_targets(model: StateSpaceModel, targets: DesignTargets, *, kind: s
     from .target_search import search_uie
     from .target_verify import finish
 
-    require_siso_continuous(model, "the design", strictly_proper=True)
+    model = require_siso_continuous(model, "the design", strictly_proper=True)
     if kind not in KINDS:
         raise DesignError(f"must be one of {', '.join(KINDS)}, got {kind!r}", field="kind")
     check_families(targets, robust_delay, robust_lag)
-    robust_to = dict(robust_to or {})
+    robust_to = {k: as_model(v) for k, v in (robust_to or {}).items()}
     samples = list(samples or [])
     plants, families = _analysis_plants(model, robust_to, samples, robust_delay, robust_lag)
     n_named = sum(p.group != "identified" for p in plants)

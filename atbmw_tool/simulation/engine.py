@@ -34,7 +34,7 @@ import numpy as np
 
 from ..errors import SimulationError, SimulationFailure
 from ..options import check_simulation_options
-from ..models import zoh
+from ..models import as_model, html_repr, short_repr, zoh
 from .loop_inputs import (_check_plant, _check_units, _check_x0, _controller_arrays, _controller_lti,
                           _disturbance, _exact_continuous, _grid, _is_lti, _offsets, _plant_arrays,
                           _xhat_cols, closed_loop_discrete, plant_units)
@@ -138,6 +138,80 @@ class SimResult:
     def error(self) -> np.ndarray:
         return self.y - self.r
 
+    __repr__ = short_repr
+    _repr_html_ = html_repr
+
+    def _summary(self) -> dict:
+        info, n = self.info, self.t.size
+        dt = info.get("dt", float(self.t[1] - self.t[0]) if n > 1 else float("nan"))
+        yu, uu = info.get("output_unit", ""), info.get("input_unit", "")
+        e = self.error
+        d = {"kind": "simulation", "samples": f"{n} ({float(self.t[-1] - self.t[0]):g} s)",
+             "dt": f"{dt:g} s", "mode": str(info.get("mode", "discrete")),
+             "RMS error": f"{rms(e):.4g} {yu}".strip(),
+             "max |u|": f"{float(np.abs(self.u).max()):.4g} {uu}".strip()}
+        lim = info.get("u_limits")
+        d["limits"] = "none" if lim is None else f"u in [{lim[0]:g}, {lim[1]:g}] {uu}".strip()
+        if info.get("quantization"):
+            d["quantization"] = f"{info['quantization']:g} {yu}".strip()
+        if info.get("noise_std"):
+            d["noise"] = f"std {info['noise_std']:g} {yu}, seed {info.get('seed')}"
+        return d
+
+    def stepinfo(self, *, settling_threshold: float = 0.02, y_init: float | None = None):
+        """Step metrics (MATLAB ``stepinfo``) of every step of the run's reference.
+
+        Parameters
+        ----------
+        settling_threshold : float
+            Settling band as a fraction of each step (0.02 = 2 %).
+        y_init : float, optional
+            Initial value of a step at ``t[0]`` (a reference that starts at a non-zero
+            constant); ``y[0]`` by default. See :func:`atbmw_tool.simulation.step_metrics.stepinfo`.
+
+        Returns
+        -------
+        list of StepMetrics
+        """
+        from .step_metrics import stepinfo
+
+        return stepinfo(self.t, self.y, self.r, settling_threshold=settling_threshold, y_init=y_init)
+
+    def plot(self, path=None):
+        """Tracking (y, r) and control effort (u, with the saturation limits) against time.
+
+        Parameters
+        ----------
+        path : str or Path, optional
+            Also write the figure there (PNG, SVG or PDF, by extension).
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            Made without pyplot (no window); Jupyter shows it inline.
+        """
+        from matplotlib.figure import Figure
+
+        yu, uu = self.info.get("output_unit", ""), self.info.get("input_unit", "")
+        fig = Figure(figsize=(7.0, 4.8), layout="constrained")
+        ax_y, ax_u = fig.subplots(2, 1, sharex=True)
+        ax_y.plot(self.t, self.r, "--", color="0.4", label="r")
+        ax_y.plot(self.t, self.y, color="C0", label="y")
+        ax_y.set_ylabel(f"output [{yu}]" if yu else "output")
+        ax_u.plot(self.t, self.u, color="C1", label="u")
+        lim = self.info.get("u_limits")
+        if lim is not None:
+            for v in lim:
+                ax_u.axhline(v, color="C3", lw=0.8, ls=":")
+        ax_u.set_ylabel(f"input [{uu}]" if uu else "input")
+        ax_u.set_xlabel("t [s]")
+        for ax in (ax_y, ax_u):
+            ax.grid(True, alpha=0.3)
+            ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
+        if path is not None:
+            fig.savefig(path)
+        return fig
+
 
 @dataclass(frozen=True, eq=False)
 class BatchResult:
@@ -171,6 +245,28 @@ class BatchResult:
     stable: np.ndarray
     max_abs_u: np.ndarray
     saturated_fraction: np.ndarray
+
+    __repr__ = short_repr
+    _repr_html_ = html_repr
+
+    def _summary(self) -> dict:
+        ok = self.stable
+        q = (lambda a: "-" if not ok.any() else  # noqa: E731
+             ", ".join(f"p{p} {np.nanpercentile(a[ok], p):.4g}" for p in (5, 50, 95)))
+        return {"kind": "batch", "plants": f"{ok.size} ({int(ok.sum())} stable)",
+                "NRTE [%]": q(self.nrte), "max |u|": q(self.max_abs_u)}
+
+
+def _sample_time(controller, dt) -> tuple[float, str]:
+    """``(dt, where it comes from)``: the given one, else the controller's (every controller
+    records the sample time it runs at)."""
+    if dt is not None:
+        return dt, "dt"
+    own = getattr(controller, "dt", None)
+    if own is None:
+        raise SimulationError(f"{type(controller).__name__} records no sample time", field="dt",
+                              hint="give dt=")
+    return float(own), "the controller's dt"
 
 
 def _run(controller, plant, r, d, noise, *, dt, opts, x0, check_every, offsets):
@@ -229,7 +325,7 @@ def _raise_on_status(status, y, u, dt: float) -> None:
 # ------------------------------------------------------------------ main entry
 
 @_single_blas_thread
-def simulate(controller, plant, t, r, *, disturbance=None, dt: float = DEFAULT_DT,
+def simulate(controller, plant, t, r, *, disturbance=None, dt: float | None = None,
              u_limits: tuple[float, float] | None = None, quantization: float | None = None,
              noise_std: float = 0.0, seed: int | None = None, mode: str = "discrete",
              substeps: int = 10, x0=None, check_every: int = 1000) -> SimResult:
@@ -242,12 +338,14 @@ def simulate(controller, plant, t, r, *, disturbance=None, dt: float = DEFAULT_D
     plant : StateSpaceModel or PneumaticCylinder
         Continuous-time SISO LTI model (D = 0), or the nonlinear pneumatic cylinder.
     t, r : (N,) arrays
-        Reference samples; resampled linearly onto a grid of step ``dt`` from ``t[0]``.
+        Reference samples on a uniform grid of step ``dt`` (a grid of another step is
+        refused: resample it first, e.g. with ``np.interp``).
     disturbance : callable, (N,) array or None
         ``d(t)``: at the plant input (LTI, input units) or the load force (pneumatic, N).
         An :class:`~atbmw_tool.simulation.expressions.Expression` is evaluated with checks.
-    dt : float
-        Controller sample time in s.
+    dt : float, optional
+        Controller sample time in s; by default the controller's own ``dt`` (as ``atbmw
+        simulate``), so a 2 ms controller runs at 2 ms.
     u_limits : (lo, hi), optional
         Actuator saturation in input units.
     quantization : float, optional
@@ -290,20 +388,23 @@ def simulate(controller, plant, t, r, *, disturbance=None, dt: float = DEFAULT_D
     """
     opts = check_simulation_options(mode=mode, u_limits=u_limits, quantization=quantization,
                                     noise_std=noise_std, substeps=substeps, seed=seed)
-    _check_plant(plant)
+    plant = _check_plant(plant)
     _check_units(controller, plant)
     if isinstance(check_every, bool) or int(check_every) != check_every or check_every < 1:
         raise SimulationError(f"check_every must be a positive integer, got {check_every!r}",
                               field="check_every")
     x0 = _check_x0(x0, plant.n_states)
+    dt, dt_from = _sample_time(controller, dt)
+    t_grid, r_grid = _grid(t, r, dt, dt_from=dt_from)
     warn_if_unstable(controller, plant, dt=dt, mode=opts.mode)  # the library runs it anyway
-    t_grid, r_grid = _grid(t, r, dt)
     d = _disturbance(disturbance, t_grid, t)
     N = t_grid.size
     rng = np.random.default_rng(opts.seed)
     noise = rng.standard_normal(N) * opts.noise_std if opts.noise_std > 0 else np.zeros(N)
+    u_unit, y_unit = plant_units(plant)
     info = {"dt": dt, "mode": opts.mode, "u_limits": opts.u_limits, "quantization": opts.quantization,
-            "noise_std": opts.noise_std, "seed": opts.seed, "substeps": substeps}
+            "noise_std": opts.noise_std, "seed": opts.seed, "substeps": substeps,
+            "input_unit": u_unit, "output_unit": y_unit}
     linear = _is_lti(plant) and opts.u_limits is None and opts.quantization is None
     with np.errstate(over="ignore", invalid="ignore"):  # blow-ups are detected and reported
         y, y_meas, u, u_c, de, x_hat, xp = _run(controller, plant, r_grid, d, noise, dt=dt,
@@ -316,7 +417,7 @@ def simulate(controller, plant, t, r, *, disturbance=None, dt: float = DEFAULT_D
 # ------------------------------------------------------------------ batch
 
 @_single_blas_thread
-def simulate_batch(controller, plants, t, r, *, disturbance=None, dt: float = DEFAULT_DT,
+def simulate_batch(controller, plants, t, r, *, disturbance=None, dt: float | None = None,
                    u_limits: tuple[float, float] | None = None, quantization: float | None = None,
                    noise_std: float = 0.0, seed: int | None = None, reference_output=None,
                    blowup_limit: float = 1e9, progress: Callable[[int, int], None] | None = None
@@ -334,8 +435,9 @@ def simulate_batch(controller, plants, t, r, *, disturbance=None, dt: float = DE
     plants : sequence of StateSpaceModel
         All with the same number of states and operating point (continuous, SISO, D = 0).
     t, r : (N,) arrays
+        On a uniform grid of step ``dt``.
     disturbance, dt, u_limits, quantization, noise_std, seed
-        As for :func:`simulate`.
+        As for :func:`simulate` (``dt``: the controller's by default).
     reference_output : (N,) array, optional
         ``y_I`` for alpha_II and NRTE; by default the run on the controller's nominal model
         (same options, no noise).
@@ -380,7 +482,8 @@ def simulate_batch(controller, plants, t, r, *, disturbance=None, dt: float = DE
     opts = check_simulation_options(u_limits=u_limits, quantization=quantization,
                                     noise_std=noise_std, seed=seed)
     plants = _check_batch_plants(controller, plants)
-    t_grid, r_grid = _grid(t, r, dt)
+    dt, dt_from = _sample_time(controller, dt)
+    t_grid, r_grid = _grid(t, r, dt, dt_from=dt_from)
     d = _disturbance(disturbance, t_grid, t)
     N = t_grid.size
     if reference_output is None:
@@ -416,6 +519,7 @@ def _check_batch_plants(controller, plants) -> list:
     plants = list(plants)
     if not plants:
         raise SimulationError("simulate_batch needs at least one plant")
+    plants = [as_model(p) for p in plants]
     for p in plants:
         if not _is_lti(p):
             raise SimulationError("simulate_batch takes LTI plants (StateSpaceModel)")

@@ -11,8 +11,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import SimulationError, SimulationFailure
-from ..models import LTISystem, StateSpaceModel, zoh
-from ..timegrid import check_run_length
+from ..models import LTISystem, StateSpaceModel, as_model, check_units, zoh
+from ..timegrid import check_run_length, grid_step_mismatch
 
 __all__ = ["closed_loop_discrete", "plant_units"]
 
@@ -33,7 +33,9 @@ def _controller_lti(controller, dt: float | None) -> LTISystem:
     return k
 
 
-def _grid(t, r, dt):
+def _grid(t, r, dt, *, dt_from: str = "dt"):
+    """``(grid, r on it)``: ``t`` must be a uniform grid of step ``dt`` (``dt_from`` names where
+    that dt comes from, for the message); a grid that is not is refused, never resampled."""
     t = np.asarray(t, dtype=float).ravel()
     r = np.asarray(r, dtype=float).ravel()
     if t.size != r.size:
@@ -54,6 +56,11 @@ def _grid(t, r, dt):
     if not (np.isfinite(dt) and dt > 0):
         raise SimulationError(f"dt must be a positive sample time, got {dt}", field="dt")
     check_run_length(float(t[-1] - t[0]), dt, field="reference.t")
+    why = grid_step_mismatch(t, dt)
+    if why is not None:
+        raise SimulationError(f"{why}, {dt_from} is {dt:.6g} s", field="reference.t",
+                              hint=f"give t on a {dt:.6g} s grid (np.arange(t0, t1 + dt / 2, dt)), or "
+                                   "resample r onto it first")
     n = int(np.floor((t[-1] - t[0]) / dt + 1e-9)) + 1
     grid = t[0] + np.arange(n) * dt
     if t.size == n:
@@ -92,6 +99,8 @@ def _is_lti(plant) -> bool:
 
 
 def _check_plant(plant):
+    """The plant, checked: a python-control system is converted (:func:`~atbmw_tool.models.as_model`)."""
+    plant = as_model(plant, field="plant")
     if _is_lti(plant):
         if plant.dt is not None:
             raise SimulationError("the plant must be a continuous-time model", field="domain")
@@ -101,6 +110,7 @@ def _check_plant(plant):
             raise SimulationError("the plant must be strictly proper (D = 0)", field="D")
     elif not all(hasattr(plant, a) for a in ("step", "output", "initial_state")):
         raise SimulationError(f"{type(plant).__name__} is not a plant")
+    return plant
 
 
 def _offsets(controller, plant) -> tuple[float, float, float, float]:
@@ -119,20 +129,17 @@ def plant_units(plant) -> tuple[str, str]:
     return plant.input_unit, plant.output_unit
 
 
-def check_nominal_units(nominal, plant, *, error=SimulationError,
-                        hint: str = "convert the plant to the controller's units", source=None):
+def check_nominal_units(nominal, plant, *, error=SimulationError, plant_name: str | None = None,
+                        nominal_name: str = "the controller's nominal model",
+                        controller_name: str | None = None, source=None):
     """The plant's (input, output) units must be those of the controller's nominal model.
 
     ``nominal`` is a model or a model spec (anything with ``input.unit`` and ``output.unit``),
-    or None (nothing to check). The one unit check of simulate and of the simulate workflow.
+    or None (nothing to check). Simulate's side of :func:`atbmw_tool.models.check_units`, the
+    one unit check; ``plant_name`` is the file the hint names as the one to convert.
     """
-    if nominal is None:
-        return
-    for what, a, b in zip(("input", "output"), (nominal.input.unit, nominal.output.unit),
-                          plant_units(plant)):
-        if a != b:
-            raise error(f"plant {what} unit '{b}' differs from the controller's nominal model "
-                        f"'{a}'", source=source, field=f"{what}.unit", hint=hint)
+    check_units(nominal, plant_units(plant), error=error, nominal_name=nominal_name,
+                plant_name=plant_name, controller_name=controller_name, source=source)
 
 
 def _check_units(controller, plant):

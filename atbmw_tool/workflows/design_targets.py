@@ -153,7 +153,7 @@ def _load_robust(paths, nominal, model_path):
             continue
         plant = load(p, expect=("state_space",))
         try:
-            check_units(nominal, plant)
+            check_units(nominal, plant, plant_name=str(p), nominal_name=f"the model {model_path}")
         except AtbmwError as exc:
             raise exc.with_context(source=str(p)) from None
         name = Path(p).stem
@@ -309,10 +309,11 @@ def design_targets_file(model_path: Path, output: Path, targets, *, kind: str = 
     """
     from ..design.targets import check_families, design_to_targets
     from ..errors import AtbmwError
+    from .design import named_after_file
 
     check_output_path(output)
     check_families(targets, robust_delay, robust_lag)
-    nominal = load(model_path, expect=("state_space",))
+    nominal = named_after_file(load(model_path, expect=("state_space",)), model_path)
     plants, samples = _load_robust(robust_to, nominal, model_path)
     if samples:
         warnings.warn(IDENTIFIED_COVERAGE, AtbmwWarning, stacklevel=2)
