@@ -141,9 +141,7 @@ def tune_pid(model, phase_margin: float = 60.0, wc: float | None = None, form: s
 
 
 def design_to_targets(model, targets: DesignTargets, *, kind: str = "uie-lqg", robust_to=None,
-                      samples=None, input_unit: str | None = None, output_unit: str | None = None,
-                      robust_delay: float | None = None, robust_lag: float | None = None,
-                      final_gates=()):
+                      samples=None, input_unit: str | None = None, output_unit: str | None = None):
     """Search the design knobs until every target holds, like ``atbmw design --bandwidth``.
 
     See :func:`atbmw_tool.design.targets.design_to_targets` for the targets and the search.
@@ -160,10 +158,6 @@ def design_to_targets(model, targets: DesignTargets, *, kind: str = "uie-lqg", r
         Models drawn from the identification covariance (``--robust-to identified``).
     input_unit, output_unit : str, optional
         Units of the python-control models given.
-    robust_delay, robust_lag : float, optional
-        ``--robust-to-delay`` and ``--robust-to-lag`` (s).
-    final_gates : sequence of callables, optional
-        Gates applied to the ranked candidates (see the numerics' function).
 
     Returns
     -------
@@ -179,12 +173,11 @@ def design_to_targets(model, targets: DesignTargets, *, kind: str = "uie-lqg", r
     """
     robust_to = {k: _model(v, input_unit, output_unit) for k, v in (robust_to or {}).items()}
     return _design_to_targets(_model(model, input_unit, output_unit), targets, kind=kind,
-                              robust_to=robust_to, samples=samples, robust_delay=robust_delay,
-                              robust_lag=robust_lag, final_gates=final_gates)
+                              robust_to=robust_to, samples=samples)
 
 
 def margins(controller, plant, *, input_unit: str | None = None,
-            output_unit: str | None = None, sampled: bool = False) -> MarginsResult:
+            output_unit: str | None = None) -> MarginsResult:
     """Loop margins (MATLAB ``allmargin``-style) of ``controller`` on ``plant`` at the plant input.
 
     The loop is broken at the plant input, ``L = -G_uy P``, so a UIE-LQG's observer and
@@ -198,9 +191,6 @@ def margins(controller, plant, *, input_unit: str | None = None,
         The SISO plant the loop is closed on.
     input_unit, output_unit : str, optional
         Units of a python-control plant.
-    sampled : bool
-        The sampled loop that runs instead (the ZOH plant at the controller's ``dt`` under
-        its discrete form), as ``atbmw check`` gates it (``domain == "sampled"``).
 
     Returns
     -------
@@ -222,10 +212,6 @@ def margins(controller, plant, *, input_unit: str | None = None,
     from .simulation.loop_inputs import check_nominal_units
 
     check_nominal_units(getattr(ctrl, "nominal_model", None), model)
-    if sampled:
-        from .design.sampled import sampled_margins
-
-        return sampled_margins(ctrl, model)
     return loop_margins(ctrl, plant=model)
 
 

@@ -221,7 +221,9 @@ def test_short_reprs_and_html():
     margins = at.margins(paper, at.load(B_CATII))
     batch = at.simulate_batch(paper, [at.load(B_CATI), at.load(B_CATII)], t, np.ones_like(t))
     assert repr(tuned).startswith("<PID tuning: success True, phase margin 60 deg")
-    assert repr(checked).startswith("<check: result passes, stable True, phase margin 68.93 deg")
+    # check gates the sampled loop (68.93 deg on the continuous one)
+    assert repr(checked).startswith("<check: result passes, stable True, phase margin 68.64 deg")
+    assert "judged on sampled loop (dt = 0.001 s)" in repr(checked)
     assert repr(margins).startswith("<loop margins: stable True, gain margin -43.36 dB")
     assert repr(batch).startswith("<batch: plants 2 (2 stable), NRTE [%] p5")
     for obj in (paper, pid, model, run, tuned, checked, margins, batch):

@@ -147,7 +147,8 @@ class LoopCheck:
         m = self.margins
         return {"kind": "check", "result": "passes" if self.success else f"fails: {', '.join(self.failed)}",
                 "stable": str(self.stable), "phase margin": f"{m.phase_margin:.4g} deg",
-                "gain margin": f"{m.gain_margin_db:.4g} dB", "Ms": f"{m.Ms:.4g}", "dt": f"{self.dt:g} s"}
+                "gain margin": f"{m.gain_margin_db:.4g} dB", "Ms": f"{m.Ms:.4g}", "dt": f"{self.dt:g} s",
+                "judged on": self.judged}
 
     @property
     def failed(self) -> list:
