@@ -48,6 +48,7 @@ nav:
       - Design: design.md
       - Design by targets, on the sampled loop: design-targets.md
       - Check: check.md
+      - Saturation, anti-windup, bumpless start: saturation.md
       - Simulate: simulate.md
       - Identify: identify.md
       - Tune a PID, read the margins: pid-and-margins.md
@@ -68,3 +69,4 @@ nav:
       - Spec kinds: "GENERATED: specs"
       - Log format: reference/log-format.md
       - Architecture: architecture.md
+      - Benchmarks: benchmarks.md

@@ -198,7 +198,7 @@ def test_check_nrte_linearize_report_and_stepinfo_match_the_commands(tmp_path):
 def test_report_is_the_function_after_the_report_package_is_imported():
     import atbmw_tool.reports.build  # noqa: F401
 
-    assert callable(at.report) and at.report.__module__ == "atbmw_tool.api"
+    assert callable(at.report) and at.report.__module__ == "atbmw_tool.api_runs"
 
 
 # ----------------------------------------------------------------- reprs and plots

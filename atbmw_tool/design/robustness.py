@@ -139,14 +139,19 @@ def _curves(controller, plant, w):
 
 
 def _tf(model: StateSpaceModel) -> tuple[np.ndarray, np.ndarray]:
-    """SISO ``num, den`` as scipy's ``ss2tf`` gives them: ``den = det(sI - A)`` and
-    ``num = det(sI - A + B C) + (D - 1) det(sI - A)`` (numpy only: ``check`` stays light)."""
-    D = float(model.D[0, 0]) if model.D is not None else 0.0
-    A, B, C = model.A, model.B, model.C
-    den = np.atleast_1d(np.poly(A)) if A.size else np.ones(1)
-    num = (np.atleast_1d(np.poly(A - B @ C)) if A.size else np.ones(1)) + (D - 1.0) * den
+    """Numerator and denominator of a SISO model, as :func:`scipy.signal.ss2tf` forms them
+    (``den = poly(A)``, ``num = poly(A - B C) + (D - 1) den``) without importing
+    scipy.signal (0.5 s); the tests compare the two."""
+    A = np.atleast_2d(np.asarray(model.A, dtype=float))
+    D = float(np.asarray(model.D).ravel()[0]) if model.D is not None else 0.0
+    if A.size == 0:
+        return np.array([D]), np.zeros(0)
+    B = np.asarray(model.B, dtype=float)[:, :1]
+    C = np.atleast_2d(np.asarray(model.C, dtype=float))[:1]
+    den = np.poly(A)
+    num = np.poly(A - B @ C) + (D - 1.0) * den
     num = np.trim_zeros(np.atleast_1d(num), "f")
-    return (num if num.size else np.zeros(1)), den
+    return (num if num.size else np.zeros(1)), np.atleast_1d(den)
 
 
 def _cancel(poles: np.ndarray, zeros: np.ndarray, tol: float) -> np.ndarray:

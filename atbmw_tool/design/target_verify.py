@@ -22,7 +22,7 @@ from .target_eval import (CROSSOVER_RATIO, SAMPLE_RATE_LIMIT, UIE_EFFECT_DB, USE
                           ControllerStack, evaluate, uie_effect_db)
 
 __all__ = ["GateOutcome", "TargetDesign", "finish", "uie_effect_db", "UIE_EFFECT_DB",
-           "exact_achieved"]
+           "exact_achieved", "verdict_gate"]
 
 _VERIFY = 20
 _TOL = 1e-3
@@ -49,6 +49,17 @@ class GateOutcome:
     name: str
     value: float = float("nan")
     text: str = ""
+    verdict: object = None
+
+
+def verdict_gate(gate):
+    """A final gate ``gate(controller) -> verdict`` (``success``, ``name``, ``figures``,
+    ``summary``), such as the recovery check, as a gate of this module's form."""
+    def wrapped(ctrl, plants, targets) -> GateOutcome:
+        v = gate(ctrl)
+        return GateOutcome(bool(v.success), v.name, 1.0 if v.success else 0.0, v.summary,
+                           verdict=v)
+    return wrapped
 
 
 @dataclass(frozen=True, eq=False)
@@ -79,6 +90,8 @@ class TargetDesign:
         The delay and lag families checked (maximum and members).
     notes : list of str
         What the user should know (e.g. a UIE written as a plain LQG).
+    gate : object or None
+        The verdict of a ``final_gate`` (e.g. recovery) on this design.
     """
 
     controller: object
@@ -92,6 +105,7 @@ class TargetDesign:
     targets: DesignTargets = field(default=None)
     families: dict = field(default_factory=dict)
     notes: list = field(default_factory=list)
+    gate: object = None
 
     __repr__ = short_repr
     _repr_html_ = html_repr
@@ -114,6 +128,8 @@ class TargetDesign:
                "feasible": bool(self.success)}
         if self.families:
             out["robust_to_families"] = self.families
+        if self.gate is not None:
+            out[self.gate.name] = self.gate.figures
         return out
 
 
@@ -283,7 +299,7 @@ def _finish(prob, kind: str, verify, final_gates, families):
     gates = list(final_gates)
     named = {p.name: p for p in verify.plants if p.group != "identified"}
     uie_gate = _uie_gate(prob.model) if kind == "uie-lqg" else None
-    failing, gate_best, lqg_fallback = [], {}, None
+    failing, gate_best, lqg_fallback, gated = [], {}, None, None
     for objective, ctrl, knobs in sorted(best.feasible, key=lambda c: -c[0])[:_VERIFY]:
         try:
             ctrl = _full_design(prob, kind, ctrl, knobs)
@@ -299,32 +315,54 @@ def _finish(prob, kind: str, verify, final_gates, families):
             if o.name not in gate_best or o.value > gate_best[o.name].value:
                 gate_best[o.name] = o
         if bad:
+            gated = gated or (ctrl, knobs, bad[0])
             continue
         if uie_gate is not None:
             o = uie_gate(ctrl, named, t)
             if not o.met:
                 if lqg_fallback is None:
-                    lqg_fallback = _lqg_version(verify, ctrl, knobs, objective, o)
+                    lqg_fallback = _lqg_version(verify, ctrl, knobs, o, gates, named)
                 continue
-        return _success(prob, verify, kind, ctrl, knobs, objective, families), []
+        return _success(prob, verify, kind, ctrl, knobs, objective, families, outs), []
     if lqg_fallback is not None:
-        ctrl, knobs, objective, o = lqg_fallback
-        res = _success(prob, verify, "lqg", ctrl, knobs, objective, families)
+        ctrl, knobs, o, outs = lqg_fallback
+        res = _success(prob, verify, "lqg", ctrl, knobs, abs(float(ctrl.gains.K_w[0, 0])),
+                       families, outs)
         note = (f"{o.text}: written as a plain LQG (kind: lqg) that meets every target; "
                 "the UIE-LQG objective is not reachable here")
         return replace(res, notes=res.notes + [note], message=res.message + "; " + note), []
+    if gated is not None:
+        return _gated(prob, verify, kind, gated, families), []
     return _closest(prob, verify, kind, failing, gate_best, families)
 
 
-def _lqg_version(verify, ctrl, knobs, objective, outcome):
+def _lqg_version(verify, ctrl, knobs, outcome, gates, named):
+    """The candidate without its UIE, when it meets every target and gate as well."""
     lqg = ctrl.without_uie()
     ach = exact_achieved(verify, lqg)
     if all(all(a["met"].values()) for a in ach.values()):
-        return lqg, knobs, abs(float(lqg.gains.K_w[0, 0])), outcome
+        outs = [g(lqg, named, verify.targets) for g in gates]
+        if all(o.met for o in outs):
+            return lqg, knobs, outcome, outs
     return None
 
 
-def _success(prob, verify, kind, ctrl, knobs, objective, families):
+def _gated(prob, verify, kind, gated, families):
+    """Every target holds, but a final gate refuses every candidate: it binds."""
+    ctrl, knobs, outcome = gated
+    t = prob.targets
+    return TargetDesign(
+        controller=ctrl, success=False, binding=outcome.name,
+        achieved=exact_achieved(verify, ctrl, with_continuous=True),
+        weights=_weights(ctrl, knobs, kind),
+        objective=f"largest {_OBJECTIVES[kind]} among the designs meeting every other target",
+        message=f"no design meets every target ({t.loop} loop at dt = {t.dt:g} s): "
+                f"{outcome.name} binds; best reached {outcome.text}",
+        evaluations=prob.best.evaluations, targets=t, families=dict(families or {}),
+        gate=outcome.verdict)
+
+
+def _success(prob, verify, kind, ctrl, knobs, objective, families, outs=()):
     t = prob.targets
     achieved = exact_achieved(verify, ctrl, with_continuous=True)
     tight = _tightest(_exact_slacks(achieved, t))
@@ -335,7 +373,8 @@ def _success(prob, verify, kind, ctrl, knobs, objective, families):
         objective=f"largest {name} among the designs meeting every target: {objective:.6g}",
         message=f"every target met on {len(verify.plants)} plant(s) ({t.loop} loop at dt = "
                 f"{t.dt:g} s); largest {name} {objective:.4g}; tightest target: {tight}",
-        evaluations=prob.best.evaluations, targets=t, families=dict(families or {}))
+        evaluations=prob.best.evaluations, targets=t, families=dict(families or {}),
+        gate=next((o.verdict for o in outs if o.verdict is not None), None))
 
 
 def _closest(prob, verify, kind, failing, gate_best, families):

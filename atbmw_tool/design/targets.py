@@ -52,7 +52,7 @@ from ..errors import DesignError
 from ..models import StateSpaceModel, as_model, require_siso_continuous
 from .target_eval import (CROSSOVER_RATIO, SAMPLE_RATE_LIMIT, USER_TARGETS, AnalysisPlant,
                           ControllerStack, PlantSet, evaluate)
-from .target_verify import TargetDesign
+from .target_verify import TargetDesign, verdict_gate
 
 __all__ = ["DesignTargets", "TargetDesign", "design_to_targets", "KINDS", "SAMPLE_RATE_LIMIT",
            "CROSSOVER_RATIO", "family_members", "check_families"]
@@ -342,7 +342,7 @@ class _Problem:
 def design_to_targets(model: StateSpaceModel, targets: DesignTargets, *, kind: str = "uie-lqg",
                       robust_to: dict | None = None, samples=None,
                       robust_delay: float | None = None, robust_lag: float | None = None,
-                      final_gates=()) -> TargetDesign:
+                      final_gates=(), final_gate=None) -> TargetDesign:
     """Search the design knobs so that every target holds on the nominal and robust-to plants.
 
     Parameters
@@ -367,6 +367,11 @@ def design_to_targets(model: StateSpaceModel, targets: DesignTargets, *, kind: s
         ``gate(controller, plants, targets)`` with ``plants`` the named plants
         (name -> ``AnalysisPlant``) returns a :class:`~.target_verify.GateOutcome`; the
         first candidate that passes them all wins.
+    final_gate : callable, optional
+        One more gate in the form ``final_gate(controller)`` -> a verdict with ``success``,
+        ``name``, ``figures`` and ``summary`` (e.g. the recovery check of
+        :func:`atbmw_tool.simulation.recovery.recovery_gate`); the winner's verdict is the
+        result's ``gate``, and its ``figures`` go into the spec block under its ``name``.
 
     Returns
     -------
@@ -389,6 +394,7 @@ def design_to_targets(model: StateSpaceModel, targets: DesignTargets, *, kind: s
     if kind not in KINDS:
         raise DesignError(f"must be one of {', '.join(KINDS)}, got {kind!r}", field="kind")
     check_families(targets, robust_delay, robust_lag)
+    final_gates = list(final_gates) + ([verdict_gate(final_gate)] if final_gate else [])
     robust_to = {k: as_model(v) for k, v in (robust_to or {}).items()}
     samples = list(samples or [])
     plants, families = _analysis_plants(model, robust_to, samples, robust_delay, robust_lag)

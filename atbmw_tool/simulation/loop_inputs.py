@@ -10,11 +10,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import SimulationError, SimulationFailure
+from ..errors import AtbmwError, SimulationError, SimulationFailure
 from ..models import LTISystem, StateSpaceModel, as_model, check_units, zoh
 from ..timegrid import check_run_length, grid_step_mismatch
 
-__all__ = ["closed_loop_discrete", "plant_units"]
+__all__ = ["closed_loop_discrete", "plant_units", "bumpless_start"]
 
 
 # ------------------------------------------------------------------ helpers
@@ -42,6 +42,9 @@ def _grid(t, r, dt, *, dt_from: str = "dt"):
         raise SimulationError(f"t and r differ in length ({t.size} and {r.size})", field="reference")
     if t.size < 2:
         raise SimulationError("the reference needs at least two samples", field="reference")
+    on_grid = _on_grid(t, r, dt)
+    if on_grid is not None:
+        return on_grid, r
     if not np.isfinite(t).all():
         raise SimulationError("t contains NaN or Inf", field="reference.t")
     if not np.isfinite(r).all():
@@ -69,6 +72,33 @@ def _grid(t, r, dt, *, dt_from: str = "dt"):
         if off.max() <= 1e-9 * max(1.0, abs(t[-1])):
             return grid, r
     return grid, np.interp(grid, t, r)
+
+
+def _on_grid(t, r, dt):
+    """The grid when ``t`` already lies on it and ``r`` is finite, else None (then
+    :func:`_grid`'s full checks run and name what is wrong).
+
+    Three passes over the samples instead of seven: ``t`` within the tolerance of a grid
+    of step ``dt > 2 tol`` is finite and strictly increasing, and a finite sum of ``r``
+    means every sample is finite (one non-finite sample makes the sum non-finite).
+    """
+    t0, t1 = float(t[0]), float(t[-1])
+    if not (np.isfinite(dt) and dt > 0 and np.isfinite(t0) and np.isfinite(t1) and t1 > t0):
+        return None
+    tol = 1e-9 * max(1.0, abs(t1))
+    try:
+        check_run_length(t1 - t0, dt, field="reference.t")
+    except AtbmwError:
+        return None
+    n = int(np.floor((t1 - t0) / dt + 1e-9)) + 1
+    if n != t.size or not dt > 2 * tol:
+        return None
+    grid = t0 + np.arange(n) * dt
+    off = t - grid
+    np.abs(off, out=off)
+    if not off.max() <= tol or not np.isfinite(r.sum()):
+        return None
+    return grid
 
 
 def _disturbance(disturbance, t_grid, t_ref):
@@ -233,7 +263,36 @@ def _check_x0(x0, n: int):
     return x0
 
 
-def _exact_continuous(controller, plant, dt: float, x0):
+def bumpless_start(controller, plant, y0, u0, x0, u_limits):
+    """``(x0, xi0, y0, u0)`` of a start at rest at ``y0`` (see ``simulate``)."""
+    from ..design.bumpless import bumpless_state, rest_state
+    from ..errors import AtbmwError
+
+    if y0 is None:
+        raise SimulationError("u0 needs y0 (the position the run starts at rest at)", field="u0")
+    if x0 is not None:
+        raise SimulationError("give x0 or y0, not both", field="y0")
+    if not _is_lti(plant):
+        raise SimulationError("a start at rest at y0 needs an LTI plant (the pneumatic cylinder "
+                              "starts at its spec's rest position)", field="y0")
+    try:
+        x_p, u_hold = rest_state(plant, y0)
+        u_start = u_hold if u0 is None else u0
+        xi0 = bumpless_state(controller, y0, u_start)
+    except AtbmwError as exc:
+        raise SimulationError(exc.message, field=exc.field, hint=exc.hint) from None
+    if u_limits is not None and not (u_limits[0] <= u_start <= u_limits[1]):
+        import warnings
+
+        from ..errors import AtbmwWarning
+
+        warnings.warn(f"the input that holds the plant at y0 = {y0:g}, {u_start:.4g}, is beyond "
+                      f"the u limits [{u_limits[0]:g}, {u_limits[1]:g}]: the start cannot be at "
+                      "rest", AtbmwWarning, stacklevel=3)
+    return x_p, xi0, float(y0), float(u_start)
+
+
+def _exact_continuous(controller, plant, dt: float, x0, xi0=None):
     """The continuous closed loop discretized exactly, as the kernel's CLOSED_LOOP plant."""
     from . import kernel
 
@@ -244,9 +303,12 @@ def _exact_continuous(controller, plant, dt: float, x0):
     z0 = np.zeros(n_p + n_k)
     if x0 is not None:
         z0[:n_p] = x0
+    if xi0 is not None:
+        z0[n_p:] = xi0
     (_, _, _, Dk), _, i_uc, i_de = _controller_arrays(k)
     Cx = np.hstack([np.zeros((n_o, n_p)), k.C])
-    ctrl = (np.zeros((0, 0)), np.zeros((0, 3)), np.zeros((n_o, 0)), Dk, np.ascontiguousarray(Cx))
+    ctrl = (np.zeros((0, 0)), np.zeros((0, 3)), np.zeros((n_o, 0)), Dk, np.ascontiguousarray(Cx),
+            np.zeros(0))
     plant_args = (np.ascontiguousarray(Ad), np.ascontiguousarray(Bd), np.ascontiguousarray(clc.C[0]),
                   np.zeros(20), z0)
     return k, ctrl, (kernel.CLOSED_LOOP, plant_args), (False, i_uc, i_de)
@@ -254,3 +316,30 @@ def _exact_continuous(controller, plant, dt: float, x0):
 
 def _xhat_cols(k: LTISystem):
     return [i for i, s in enumerate(k.state_names) if s.startswith("x_hat_")]
+
+
+def _sample_time(controller, dt) -> tuple[float, str]:
+    """``(dt, where it comes from)``: the given one, else the controller's (every controller
+    records the sample time it runs at)."""
+    if dt is not None:
+        return dt, "dt"
+    own = getattr(controller, "dt", None)
+    if own is None:
+        raise SimulationError(f"{type(controller).__name__} records no sample time", field="dt",
+                              hint="give dt=")
+    return float(own), "the controller's dt"
+
+
+def _raise_on_status(status, y, u, dt: float) -> None:
+    from . import kernel
+
+    code, i = int(status[0]), int(status[1])
+    if code == kernel.OK:
+        return
+    if code == kernel.PLANT_NON_FINITE:
+        raise SimulationFailure("the pneumatic cylinder integration blew up (non-finite state) at "
+                                f"t = {i * dt:.6g} s", field="dt", hint="use a smaller dt or more substeps")
+    seen = np.flatnonzero(~np.isfinite(y[: i + 1]) | ~np.isfinite(u[: i + 1]))
+    when = (seen[0] if seen.size else i) * dt
+    raise SimulationFailure(f"simulation blew up: non-finite state at t = {when:.6g} s",
+                            hint="the loop is unstable on this plant; check the controller")

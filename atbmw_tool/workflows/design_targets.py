@@ -15,7 +15,7 @@ from ..io.atomic import check_output_path
 from ..io.convert import load, load_spec, provenance, save
 
 __all__ = ["design_targets_file", "identified_samples", "targets_table", "make_targets",
-           "N_IDENTIFIED_SAMPLES"]
+           "make_recovery", "N_IDENTIFIED_SAMPLES"]
 
 #: Parameter samples of ``--robust-to identified`` (the ±3σ corners included).
 N_IDENTIFIED_SAMPLES = 200
@@ -48,6 +48,21 @@ def make_targets(*, bandwidth: float, phase_margin: float | None = None, **kw):
 
     return DesignTargets(bandwidth=bandwidth, phase_margin=45.0 if phase_margin is None
                          else phase_margin, **{k: v for k, v in kw.items() if v is not None})
+
+
+def make_recovery(*, u_limits, max_step, settling_time=None, max_overshoot=None):
+    """:class:`~atbmw_tool.simulation.recovery.RecoveryTargets` with the documented defaults.
+
+    Examples
+    --------
+    >>> make_recovery(u_limits=(-12, 12), max_step=5.0).max_overshoot
+    25.0
+    """
+    from ..simulation.recovery import MAX_OVERSHOOT, SETTLING_TIME, RecoveryTargets
+
+    return RecoveryTargets(u_limits=u_limits, max_step=max_step,
+                           settling_time=SETTLING_TIME if settling_time is None else settling_time,
+                           max_overshoot=MAX_OVERSHOOT if max_overshoot is None else max_overshoot)
 
 
 def identified_samples(model, block: dict, *, n: int = N_IDENTIFIED_SAMPLES, seed: int = 0,
@@ -279,10 +294,19 @@ IDENTIFIED_COVERAGE = ("--robust-to identified covers the parameter uncertainty 
                        "drive lag): add --robust-to-delay D and/or --robust-to-lag TAU for those")
 
 
+def _recovery_gate(recovery, nominal, plants, dt):
+    """The recovery check on the nominal model and the named robust-to plants, or None."""
+    if recovery is None:
+        return None
+    from ..simulation.recovery import recovery_gate
+
+    return recovery_gate({"nominal": nominal, **plants}, recovery, dt=dt)
+
+
 def design_targets_file(model_path: Path, output: Path, targets, *, kind: str = "uie-lqg",
                         robust_to=(), robust_delay: float | None = None,
                         robust_lag: float | None = None, best_effort: bool = False,
-                        command: str | None = None):
+                        command: str | None = None, u_limits=None, recovery=None):
     """Design by targets from a model spec and write the controller spec with its ``spec`` block.
 
     Parameters
@@ -297,6 +321,11 @@ def design_targets_file(model_path: Path, output: Path, targets, *, kind: str = 
     best_effort : bool
         Write the closest design (with a warning) when the targets are infeasible.
     command : str, optional
+    u_limits : (lo, hi), optional
+        The actuator's saturation, recorded in the spec.
+    recovery : RecoveryTargets, optional
+        Recovery from saturation, a final gate on the nominal model and the named
+        robust-to plants (:func:`~atbmw_tool.simulation.recovery.recovery_gate`).
 
     Returns
     -------
@@ -311,15 +340,20 @@ def design_targets_file(model_path: Path, output: Path, targets, *, kind: str = 
     from ..errors import AtbmwError
     from .design import named_after_file
 
+    from ..options import check_u_limits
+
     check_output_path(output)
     check_families(targets, robust_delay, robust_lag)
+    u_limits = check_u_limits(u_limits, field="--u-limits")
     nominal = named_after_file(load(model_path, expect=("state_space",)), model_path)
     plants, samples = _load_robust(robust_to, nominal, model_path)
     if samples:
         warnings.warn(IDENTIFIED_COVERAGE, AtbmwWarning, stacklevel=2)
+    gate = _recovery_gate(recovery, nominal, plants, float(targets.dt))
     try:
         res = design_to_targets(nominal, targets, kind=kind, robust_to=plants, samples=samples,
-                                robust_delay=robust_delay, robust_lag=robust_lag)
+                                robust_delay=robust_delay, robust_lag=robust_lag,
+                                final_gate=gate)
     except AtbmwError as exc:
         raise exc.with_context(source=str(model_path)) from None
     if not res.success:
@@ -337,7 +371,9 @@ def design_targets_file(model_path: Path, output: Path, targets, *, kind: str = 
                           "identified": len(samples), "delay": robust_delay, "lag": robust_lag}
     if samples:
         block["robust_to"]["identified_covers"] = "parameter uncertainty only"
-    controller = replace(res.controller, dt=float(targets.dt))  # the rate it was designed for
+    if recovery is not None:
+        block["targets"]["recovery"] = recovery.as_dict()
+    controller = replace(res.controller, dt=float(targets.dt), u_limits=u_limits)
     prov = provenance(inputs, command)
     what = {"pid": "PIDF", "lqg": "plain LQG", "uie_lqg": "UIE-LQG"}.get(
         getattr(controller, "kind", kind), kind)
