@@ -46,6 +46,7 @@ nav:
   - Home: index.md
   - Guides:
       - Design: design.md
+      - Design by targets, on the sampled loop: design-targets.md
       - Check: check.md
       - Saturation, anti-windup, bumpless start: saturation.md
       - Simulate: simulate.md
