@@ -325,6 +325,37 @@ def test_feedthrough_and_steps(tmp_path, controllers, fmi):
 
 
 @needs_cc
+@pytest.mark.parametrize("fmi", [2, 3])
+@pytest.mark.parametrize("kind", ["uie_lqg", "lqg", "pid"])
+def test_model_structure_lists_what_the_binary_depends_on(tmp_path, controllers, kind, fmi):
+    """ModelStructure's output dependencies are the inputs whose current value moves the
+    output in the compiled FMU (perturbed one at a time, mid-run, without a step)."""
+    fmu = write_fmu(tmp_path, controllers[kind], fmi=fmi)
+    declared = {o.variable.name: sorted(d.name for d in o.dependencies)
+                for o in read_model_description(str(fmu)).outputs}
+    c = Slave(fmu, fmi, "c")
+    c.fmu.exitInitializationMode()
+    for k in range(50):
+        c.put(r=5.0, y=4.0 * (1 - np.exp(-k / 10)))
+        c.fmu.doStep(k * DT, DT)
+    base = {"r": 5.0, "y": 3.0}
+    c.put(**base)
+    ref = {o: c.value(o) for o in declared}
+    moved = {o: [] for o in declared}
+    for name in ("r", "y"):
+        c.put(**{**base, name: base[name] + 1.0})
+        for o in declared:
+            if c.value(o) != ref[o]:
+                moved[o].append(name)
+        c.put(**base)
+    c.close()
+    assert moved == declared
+    # the LQG's y enters through its observer and integrator states only (no feedthrough)
+    assert declared["u"] == (["r"] if kind == "lqg" else ["r", "y"])
+    assert declared.get("d_e_hat", ["y"]) == ["y"]
+
+
+@needs_cc
 def test_bumpless_start_at_the_input_y(tmp_path, controllers):
     """Initialized at r = y = 10 mm, the UIE-LQG FMU starts at NAME_init_at(10, hold(10)):
     u stays at the holding input while r = y = 10 is held."""
