@@ -155,15 +155,24 @@ def _build_loop(loop, plant) -> _Loop:
         raise DesignError("loop margins need a continuous-time controller", field="domain")
     if k.input_names[:2] != ("r", "y"):
         raise DesignError(f"the controller inputs must start with (r, y), got {k.input_names}")
-    Ap, Bp, Cp, Dp = plant.A, plant.B, plant.C, plant.D
+    return _Loop(*loop_at_plant_input(k, plant), closed_loop(loop, plant))
+
+
+def loop_at_plant_input(k: LTISystem, plant: StateSpaceModel):
+    """(A, B, C, D) of the loop broken at the plant input, L = -G_uy P.
+
+    ``k`` is the controller's continuous realization with inputs (r, y, ...) and u as its
+    first output; the plant comes first, then the controller's y -> u channel, negated.
+    """
+    Ap, Bp, Cp = plant.A, plant.B, plant.C
+    Dp = plant.D if plant.D is not None else np.zeros((1, 1))
     Ak, Bky, Cku, Dky = k.A, k.B[:, 1:2], k.C[0:1], k.D[0:1, 1:2]
     npl, nk = Ap.shape[0], Ak.shape[0]
-    # L = -G_uy P in series: the plant first, then the controller's y -> u channel, negated.
     A = np.block([[Ap, np.zeros((npl, nk))], [Bky @ Cp, Ak]])
     B = np.vstack([Bp, Bky @ Dp])
     C = -np.hstack([Dky @ Cp, Cku])
     D = -(Dky @ Dp)
-    return _Loop(A, B, C, D, closed_loop(loop, plant))
+    return A, B, C, D
 
 
 # ----------------------------------------------------------------- the result
@@ -417,6 +426,37 @@ def _peaks(lp: _Loop, w, Lw, stable: bool):
     return Ms, w_ms, Mt, w_mt, _bandwidth(lp.closed, w)
 
 
+def headline_margins(wgc, pms, wpc, gms, stable: bool):
+    """The headline margins from every crossing of a loop (continuous or sampled).
+
+    The gain margin closest to 1 (in log), the phase margin smallest in magnitude, and the
+    delay margin min_i PM_i/w_i (0 for an unstable loop); each with its frequency, or
+    (inf, nan) when the loop has no such crossing; last, the delay margin of every gain
+    crossover.
+    """
+    if gms.size:
+        i = int(np.argmin(np.abs(np.log(gms))))
+        gm, w_gm = float(gms[i]), float(wpc[i])
+    else:
+        gm, w_gm = float("inf"), float("nan")
+    if pms.size:
+        j = int(np.argmin(np.abs(pms)))
+        pm, w_pm = float(pms[j]), float(wgc[j])
+    else:
+        pm, w_pm = float("inf"), float("nan")
+    # A delay rotates L(jw_i) clockwise by w_i tau; it reaches -180 deg after PM_i
+    # (or PM_i + 360 deg when PM_i < 0).
+    dms = np.mod(np.radians(pms), 2 * np.pi) / wgc if wgc.size else np.zeros(0)
+    if not stable:
+        dm, w_dm = 0.0, float("nan")
+    elif dms.size:
+        k = int(np.argmin(dms))
+        dm, w_dm = float(dms[k]), float(wgc[k])
+    else:
+        dm, w_dm = float("inf"), float("nan")
+    return gm, w_gm, pm, w_pm, dm, w_dm, dms
+
+
 def loop_margins(loop, *, plant: StateSpaceModel | None = None, w=None) -> MarginsResult:
     """Gain, phase and delay margins, sensitivity peaks and bandwidth of a SISO loop.
 
@@ -461,27 +501,7 @@ def loop_margins(loop, *, plant: StateSpaceModel | None = None, w=None) -> Margi
     wpc, gms = _phase_crossovers(lp, w, Lw, poles_L)
     wgc = np.array(wgc, dtype=float)
 
-    if gms.size:
-        i = int(np.argmin(np.abs(np.log(gms))))
-        gm, w_gm = float(gms[i]), float(wpc[i])
-    else:
-        gm, w_gm = float("inf"), float("nan")
-    if pms.size:
-        j = int(np.argmin(np.abs(pms)))
-        pm, w_pm = float(pms[j]), float(wgc[j])
-    else:
-        pm, w_pm = float("inf"), float("nan")
-
-    # A delay rotates L(jw_i) clockwise by w_i tau; it reaches -180 deg after PM_i
-    # (or PM_i + 360 deg when PM_i < 0).
-    dms = np.mod(np.radians(pms), 2 * np.pi) / wgc if wgc.size else np.zeros(0)
-    if not stable:
-        dm, w_dm = 0.0, float("nan")
-    elif dms.size:
-        k = int(np.argmin(dms))
-        dm, w_dm = float(dms[k]), float(wgc[k])
-    else:
-        dm, w_dm = float("inf"), float("nan")
+    gm, w_gm, pm, w_pm, dm, w_dm, dms = headline_margins(wgc, pms, wpc, gms, stable)
 
     Ms, w_ms, Mt, w_mt, bw = _peaks(lp, w, Lw, stable)
 

@@ -23,7 +23,7 @@ import numpy as np
 
 from ..errors import DesignError
 from ..linalg import transmission_zeros
-from .margins import frequency_grid
+from .margins import frequency_grid, loop_at_plant_input
 from .small_gain import _response
 
 __all__ = ["NyquistResult", "nyquist", "loop_state_space", "INDENT_RADIUS"]
@@ -54,15 +54,7 @@ def loop_state_space(controller, plant) -> tuple:
     k = controller.as_lti()
     if k.dt is not None or plant.dt is not None:
         raise DesignError("the Nyquist criterion here needs continuous-time systems", field="domain")
-    Ap, Bp, Cp = plant.A, plant.B, plant.C
-    Dp = plant.D if plant.D is not None else np.zeros((1, 1))
-    Ak, Bky, Cku, Dky = k.A, k.B[:, 1:2], k.C[0:1], k.D[0:1, 1:2]
-    npl, nk = Ap.shape[0], Ak.shape[0]
-    A = np.block([[Ap, np.zeros((npl, nk))], [Bky @ Cp, Ak]])
-    B = np.vstack([Bp, Bky @ Dp])
-    C = -np.hstack([Dky @ Cp, Cku])
-    D = -(Dky @ Dp)
-    return A, B, C, D
+    return loop_at_plant_input(k, plant)
 
 
 @dataclass(frozen=True, eq=False)

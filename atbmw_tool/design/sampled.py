@@ -32,7 +32,7 @@ import numpy as np
 
 from ..errors import DesignError
 from ..models import LTISystem, StateSpaceModel, require_siso_continuous
-from .margins import MarginsResult, _peak, _ro, _roots_on_grid, frequency_grid
+from .margins import MarginsResult, _peak, headline_margins, _ro, _roots_on_grid, frequency_grid
 
 __all__ = ["delayed_zoh", "sampled_plant", "sampled_margins", "unit_circle_grid",
            "discrete_feedback"]
@@ -321,24 +321,7 @@ def sampled_margins(controller, plant: StateSpaceModel, *, dt: float | None = No
 
 def _result(lp, cl, w, Lw, poles, stable, *, crossings, dt) -> MarginsResult:
     wgc, pms, wpc, gms = crossings
-    if gms.size:
-        i = int(np.argmin(np.abs(np.log(gms))))
-        gm, w_gm = float(gms[i]), float(wpc[i])
-    else:
-        gm, w_gm = float("inf"), float("nan")
-    if pms.size:
-        j = int(np.argmin(np.abs(pms)))
-        pm, w_pm = float(pms[j]), float(wgc[j])
-    else:
-        pm, w_pm = float("inf"), float("nan")
-    dms = np.mod(np.radians(pms), 2 * np.pi) / wgc if wgc.size else np.zeros(0)
-    if not stable:
-        dm, w_dm = 0.0, float("nan")
-    elif dms.size:
-        k = int(np.argmin(dms))
-        dm, w_dm = float(dms[k]), float(wgc[k])
-    else:
-        dm, w_dm = float("inf"), float("nan")
+    gm, w_gm, pm, w_pm, dm, w_dm, dms = headline_margins(wgc, pms, wpc, gms, stable)
     if stable:
         with np.errstate(divide="ignore", invalid="ignore"):
             Sv, Tv = np.abs(1.0 / (1.0 + Lw)), np.abs(Lw / (1.0 + Lw))
