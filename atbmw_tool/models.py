@@ -54,6 +54,10 @@ class StateSpaceModel:
     u0, y0 : float
         Operating point of a linearization: the model maps ``u - u0`` to ``y - y0``
         (both 0 for a model identified around zero).
+    friction : Friction, optional
+        Friction at the input channel (:mod:`atbmw_tool.friction`): the simulation runs
+        ``x' = A x + B (u - u0 - F(C A x))``; design, margins and checks use the linear
+        part (:attr:`linear_part`).
 
     Examples
     --------
@@ -75,6 +79,7 @@ class StateSpaceModel:
     output: Signal = field(default_factory=lambda: Signal("y", "mm"))
     u0: float = 0.0
     y0: float = 0.0
+    friction: "Friction | None" = None
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.u0) and np.isfinite(self.y0)):
@@ -93,6 +98,13 @@ class StateSpaceModel:
             raise DesignError(f"dt must be a positive number of seconds, got {self.dt}", field="dt")
         for key, val in (("A", A), ("B", B), ("C", C), ("D", D)):
             object.__setattr__(self, key, _frozen(val))
+        if self.friction is not None:
+            _check_friction(self)
+
+    @property
+    def linear_part(self) -> "StateSpaceModel":
+        """The model without its friction (itself when it has none)."""
+        return self if self.friction is None else self.replace(friction=None)
 
     @property
     def n_states(self) -> int:
@@ -147,6 +159,17 @@ class StateSpaceModel:
 
     def _repr_html_(self) -> str:
         return html_repr(self)
+
+
+def _check_friction(model: StateSpaceModel) -> None:
+    from .friction import Friction
+
+    if not isinstance(model.friction, Friction):
+        raise DesignError(f"friction must be a Friction, got {type(model.friction).__name__}",
+                          field="friction")
+    if model.dt is not None or not model.is_siso or model.n_states < 2 or np.any(model.D):
+        raise DesignError("friction needs a continuous-time SISO model with D = 0 and at least two "
+                          "states (it acts on the velocity v = C A x)", field="friction")
 
 
 def evaluate_transfer(A, B, C, D, s) -> np.ndarray:
@@ -263,7 +286,8 @@ def require_siso_continuous(model, what: str, *, error=DesignError, strictly_pro
 
     ``what`` completes the messages ("the design", "tuning", "loop margins"); ``error`` is
     the exception class to raise. A python-control ``StateSpace`` or ``TransferFunction`` is
-    converted (:func:`as_model`, unitless) and returned.
+    converted (:func:`as_model`, unitless) and returned; a model with friction is returned
+    as its linear part (what a design, a tuning and the margins are made from).
     """
     try:
         model = as_model(model, field=field)
@@ -279,7 +303,7 @@ def require_siso_continuous(model, what: str, *, error=DesignError, strictly_pro
                     f"{model.n_inputs} inputs and {model.n_outputs} outputs", field="B")
     if strictly_proper and np.any(model.D):
         raise error(f"{what} needs a strictly proper model (D = 0)", field="D")
-    return model
+    return model.linear_part  # design and margins see a friction plant's linear part
 
 
 # ------------------------------------------------------------------ python-control interop
@@ -508,6 +532,8 @@ def summary_fields(obj) -> dict:
             d["poles"] = _poles_text(np.linalg.eigvals(obj.A))
         if obj.u0 or obj.y0:
             d["operating point"] = f"u0 = {obj.u0:g}, y0 = {obj.y0:g}"
+        if obj.friction is not None:
+            d["friction"] = obj.friction.describe(obj.input.unit, obj.output.unit)
         return d
     return dict(obj._summary())
 

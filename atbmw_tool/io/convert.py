@@ -213,6 +213,21 @@ def _validate(cls, data: dict, source: str | None):
 
 # ---------------------------------------------------------------- models
 
+def friction_from_spec(spec: S.FrictionSpec):
+    """The :class:`~atbmw_tool.friction.Friction` of a spec's ``friction`` block (forces given
+    with ``unit`` and ``gain`` are divided by the gain: the model keeps input units)."""
+    from ..friction import Friction
+
+    d = spec.model_dump()
+    unit, gain = d.pop("unit"), d.pop("gain")
+    if gain is not None and not gain > 0:
+        raise SpecError(f"must be > 0 (force per input unit), got {gain:g}", field="friction.gain")
+    if gain is not None:
+        d.update({k: (v / gain if v is not None else None)
+                  for k, v in d.items() if k in ("coulomb", "viscous", "offset", "static")})
+    return Friction(**d, unit=unit, gain=gain)
+
+
 def model_from_spec(spec: S.ModelSpec) -> StateSpaceModel:
     return StateSpaceModel(
         A=np.array(spec.A), B=np.array(spec.B), C=np.array(spec.C),
@@ -221,11 +236,13 @@ def model_from_spec(spec: S.ModelSpec) -> StateSpaceModel:
         input=Signal(spec.input.name, spec.input.unit),
         output=Signal(spec.output.name, spec.output.unit),
         u0=spec.operating_point.input if spec.operating_point else 0.0,
-        y0=spec.operating_point.output if spec.operating_point else 0.0)
+        y0=spec.operating_point.output if spec.operating_point else 0.0,
+        friction=None if spec.friction is None else friction_from_spec(spec.friction))
 
 
 def spec_from_model(model: StateSpaceModel, *, description: str | None = None,
-                    prov: dict | None = None, identification: dict | None = None) -> dict:
+                    prov: dict | None = None, identification: dict | None = None,
+                    physical: dict | None = None) -> dict:
     d: dict[str, Any] = {"schema_version": 1, "kind": "state_space"}
     if model.name:
         d["name"] = model.name
@@ -239,6 +256,10 @@ def spec_from_model(model: StateSpaceModel, *, description: str | None = None,
              output={"name": model.output.name, "unit": model.output.unit})
     if model.u0 or model.y0:
         d["operating_point"] = {"input": model.u0, "output": model.y0}
+    if model.friction is not None:
+        d["friction"] = model.friction.as_dict()
+    if physical:
+        d["physical"] = physical
     if prov:
         d["provenance"] = prov
     if identification:

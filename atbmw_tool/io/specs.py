@@ -13,6 +13,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 
 __all__ = [
     "MAX_ABS", "Number", "Matrix", "SignalSpec", "InputFile", "Provenance", "ModelSpec",
+    "FrictionSpec", "PhysicalSpec",
     "LqiBlock", "KalmanBlock", "UieBlock", "FilterSpec", "DesignWeights", "DesignConfigSpec",
     "GainsSpec", "ChecksSpec", "ControllerSpec",
 ]
@@ -71,6 +72,47 @@ class OperatingPoint(Strict):
     output: Number = 0.0
 
 
+class FrictionSpec(Strict):
+    """Friction at the input channel: ``x' = A x + B (u - F(v))``, ``v = C A x``.
+
+    ``F(v) = (coulomb + (static - coulomb) exp(-(v/stribeck_velocity)^2)) tanh(v/smoothing)
+    + viscous v + offset``, in the model's input units; or, with ``unit`` (e.g. ``N``) and
+    ``gain`` (force per input unit, e.g. 35.15 N/V), as forces. The values are checked by
+    ``atbmw_tool.friction.Friction`` (signs, a smoothing with a Coulomb level); see
+    docs/friction.md.
+    """
+
+    coulomb: Number = Field(0.0, description="Coulomb level F_c >= 0 (input units, or unit)")
+    viscous: Number = Field(0.0, description="viscous F_v >= 0 per (output unit/s)")
+    offset: Number = Field(0.0, description="constant force (either sign)")
+    smoothing: Number | None = Field(
+        None, description="v_s > 0 of the smooth sign tanh(v/v_s) [output unit/s]")
+    static: Number | None = Field(None, description="Stribeck static level F_s >= 0")
+    stribeck_velocity: Number | None = Field(None, description="Stribeck v_st > 0 [output unit/s]")
+    unit: str | None = Field(None, min_length=1, max_length=40,
+                             description="force unit of the coefficients (with gain)")
+    gain: Number | None = Field(None, description="force per input unit (with unit), > 0")
+
+    @model_validator(mode="after")
+    def _complete(self):
+        if (self.unit is None) != (self.gain is None):
+            raise ValueError("unit and gain go together: coefficients given as forces need the "
+                             "gain (force per input unit) that converts them")
+        return self
+
+
+class PhysicalSpec(Strict):
+    """``M q'' = gtau u - Fv q' - Fc sign(q') - offset``: the physical parameters of a fit."""
+
+    gtau: PositiveNumber = Field(description="drive gain, force per input unit")
+    M: Number
+    Fv: Number
+    Fc: Number
+    offset: Number
+    units: dict[str, str] = Field(default_factory=dict)
+    std: dict[str, Number] = Field(default_factory=dict)
+
+
 class ModelSpec(Strict):
     """``kind: state_space``: ``x' = A x + B u``, ``y = C x + D u``."""
 
@@ -87,6 +129,8 @@ class ModelSpec(Strict):
     input: SignalSpec
     output: SignalSpec
     operating_point: OperatingPoint | None = Field(None, description="for linearizations")
+    friction: FrictionSpec | None = Field(None, description="friction at the input channel")
+    physical: PhysicalSpec | None = Field(None, description="from identify --physical")
     provenance: Provenance | None = None
     identification: dict | None = Field(None, description="estimation results, from atbmw identify")
 
@@ -111,6 +155,9 @@ class ModelSpec(Strict):
             raise ValueError("a discrete model needs dt (the sample time in s)")
         if self.domain == "continuous" and self.dt is not None:
             raise ValueError("dt is only allowed with domain: discrete")
+        if self.friction is not None and (self.domain == "discrete" or n < 2):
+            raise ValueError("friction needs a continuous-time model with at least two states "
+                             "(it acts on the velocity v = C A x)")
         return self
 
 

@@ -36,9 +36,10 @@ from ..errors import SimulationError, SimulationFailure
 from ..options import check_simulation_options
 from ..models import as_model, html_repr, short_repr, zoh
 from .loop_inputs import (_check_plant, _check_units, _check_x0, _controller_arrays, _controller_lti,
-                          _disturbance, _exact_continuous, _grid, _is_lti, _offsets, _plant_arrays,
-                          _raise_on_status, _sample_time, _xhat_cols, bumpless_start,
-                          closed_loop_discrete, plant_units)
+                          _disturbance, _exact_continuous, _grid, _has_friction, _is_lti, _offsets,
+                          _plant_arrays, _raise_on_status, _sample_time, _xhat_cols,
+                          bumpless_start, closed_loop_discrete, friction_batch_arrays,
+                          friction_info, friction_substeps_at, plant_units)
 from .metrics import rms
 from .saturation import tail_samples, wound_up_from_sums
 from .stability import warn_if_unstable
@@ -270,7 +271,8 @@ def _run(controller, plant, r, d, noise, *, dt, opts, x0, check_every, offsets, 
     from . import kernel
 
     u_c0, y_c0, u_p0, y_p0 = offsets
-    lti = _is_lti(plant)
+    friction = _has_friction(plant)
+    lti = _is_lti(plant) and not friction
     n_p = plant.n_states
     exact = opts.mode == "continuous" and lti and opts.u_limits is None and opts.quantization is None
     fine = int(opts.substeps) if opts.mode == "continuous" and not exact else 1
@@ -287,6 +289,8 @@ def _run(controller, plant, r, d, noise, *, dt, opts, x0, check_every, offsets, 
         kind, plant_args = _plant_arrays(plant, h, x0)
         xh_index = np.asarray(_xhat_cols(k), dtype=np.int64)
     sub = max(1, int(opts.substeps) // fine) if not lti else 1
+    if friction:  # the stability rule of the smooth sign at the step the input is held over
+        sub = friction_substeps_at(plant, h)
     lo, hi = opts.u_limits if opts.u_limits is not None else (-np.inf, np.inf)
     setup = np.array([lo, hi, opts.quantization or 0.0, h, y_p0, y_c0, u_c0, u_p0])
     ints = np.array([kind, fine, sub, check_every, use_aw, i_uc, i_de, 0], dtype=np.int64)
@@ -405,7 +409,8 @@ def simulate(controller, plant, t, r, *, disturbance=None, dt: float | None = No
             "input_unit": u_unit, "output_unit": y_unit}
     if xi0 is not None:
         info.update(y0=y0, u0=u0)
-    linear = _is_lti(plant) and opts.u_limits is None and opts.quantization is None
+    info.update(friction_info(plant, dt, opts))  # nothing without friction
+    linear = _is_lti(plant) and not (opts.u_limits or opts.quantization or "friction" in info)
     with np.errstate(over="ignore", invalid="ignore"):  # blow-ups are detected and reported
         y, y_meas, u, u_c, de, x_hat, xp = _run(controller, plant, r_grid, d, noise, dt=dt,
                                                 opts=opts, x0=x0, check_every=int(check_every),
@@ -549,14 +554,19 @@ def _batch_sums(controller, plants, t_grid, r_grid, d, y_I, *, dt, opts, blowup_
     Ad = np.zeros((n_blk * B, n_p, n_p))
     Bd = np.zeros((n_blk * B, n_p))
     Cp = np.zeros((n_blk * B, n_p))
+    fric = None  # friction plants: continuous A, B with (C A, P) and one sub-step count
     with np.errstate(over="ignore", invalid="ignore"):  # a non-finite step marks the plant
-        for j, p in enumerate(plants):
-            A_, B_ = zoh(p.A, p.B, dt)
-            Ad[j], Bd[j], Cp[j] = A_, B_[:, 0], p.C[0]
+        if any(_has_friction(p) for p in plants):
+            fric, sub = friction_batch_arrays(plants, dt, Ad, Bd, Cp)
+        else:
+            for j, p in enumerate(plants):
+                A_, B_ = zoh(p.A, p.B, dt)
+                Ad[j], Bd[j], Cp[j] = A_, B_[:, 0], p.C[0]
     alive = np.isfinite(Ad).all(axis=(1, 2)) & np.isfinite(Bd).all(axis=1)
     alive[b:] = True
     blocks = lambda a: np.ascontiguousarray(np.moveaxis(a.reshape((n_blk, B) + a.shape[1:]), 1, -1))  # noqa: E731
     plants_blk = (blocks(Ad), blocks(Bd), blocks(Cp))
+    fric_blk = None if fric is None else tuple(blocks(a) for a in fric)
     alive_blk = np.ascontiguousarray(alive.reshape(n_blk, B))
     u_c0, y_c0, u_p0, y_p0 = _offsets(controller, plants[0])
     lo, hi = opts.u_limits if opts.u_limits is not None else (-np.inf, np.inf)
@@ -576,9 +586,14 @@ def _batch_sums(controller, plants, t_grid, r_grid, d, y_I, *, dt, opts, blowup_
             draw[:, :b] = rng.standard_normal((c1 - c0, b)) * opts.noise_std
             noise = np.ascontiguousarray(draw.reshape(c1 - c0, n_blk, B).transpose(1, 0, 2))
         ints = np.array([use_aw, BATCH_CHUNK, c0, tail_start], dtype=np.int64)
-        kernel.closed_loop_metrics((Ak, Bk, Ck, Dk), plants_blk,
-                                   (r_dev[c0:c1], r_grid[c0:c1], d[c0:c1], y_I[c0:c1]), noise,
-                                   setup, ints, X, XI, sums, alive_blk)
+        chunk = (r_dev[c0:c1], r_grid[c0:c1], d[c0:c1], y_I[c0:c1])
+        if fric_blk is None:
+            kernel.closed_loop_metrics((Ak, Bk, Ck, Dk), plants_blk, chunk, noise, setup, ints,
+                                       X, XI, sums, alive_blk)
+        else:
+            kernel.closed_loop_metrics_friction((Ak, Bk, Ck, Dk), plants_blk, fric_blk, chunk, noise,
+                                                np.append(setup, dt), np.append(ints, sub),
+                                                X, XI, sums, alive_blk)
         if progress is not None:
             progress(c1, N)
     sums = np.moveaxis(sums, 2, 1).reshape(n_blk * B, 9)[:b]

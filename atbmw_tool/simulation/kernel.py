@@ -23,9 +23,11 @@ Per sample ``i`` (and sub-sample ``j < fine``; the controller runs at ``h = dt /
     x'  = A_d x + B_d (u_s - u_p0 + d_i)          (pneumatic: RK4 sub-steps with force d_i)
 
 The plant kinds are :data:`LTI`, :data:`PNEUMATIC` (the cylinder of
-:mod:`~atbmw_tool.simulation.pneumatic`, parameters from its ``kernel_parameters()``) and
+:mod:`~atbmw_tool.simulation.pneumatic`, parameters from its ``kernel_parameters()``),
 :data:`CLOSED_LOOP`: an already closed LTI loop (the exactly discretized continuous-time
-loop), whose state carries plant and controller and whose inputs are ``(r, d, n)``.
+loop), whose state carries plant and controller and whose inputs are ``(r, d, n)``, and
+:data:`FRICTION`: an LTI model with friction at its input (RK4 sub-steps of the
+continuous-time plant). The nonlinear plants' compiled models are in :mod:`.plant_kernels`.
 """
 
 from __future__ import annotations
@@ -35,107 +37,16 @@ import math
 import numpy as np
 from numba import njit, prange
 
-__all__ = ["LTI", "PNEUMATIC", "CLOSED_LOOP", "OK", "BLEW_UP", "PLANT_NON_FINITE",
-           "closed_loop", "closed_loop_metrics", "controller_replay", "pneumatic_step"]
+from .plant_kernels import friction_block_step, friction_step, pneumatic_step
+
+__all__ = ["LTI", "PNEUMATIC", "CLOSED_LOOP", "FRICTION", "OK", "BLEW_UP", "PLANT_NON_FINITE",
+           "closed_loop", "closed_loop_metrics", "closed_loop_metrics_friction",
+           "controller_replay", "pneumatic_step"]
 
 #: Plant kinds.
-LTI, PNEUMATIC, CLOSED_LOOP = 0, 1, 2
+LTI, PNEUMATIC, CLOSED_LOOP, FRICTION = 0, 1, 2, 3
 #: Status codes written to ``status[0]``; ``status[1]`` is the sample index.
 OK, BLEW_UP, PLANT_NON_FINITE = 0, 1, 2
-
-
-# ------------------------------------------------------------------ pneumatic plant
-
-@njit(cache=True)
-def _orifice(p1, p2, area, P):
-    """ISO 6358 mass flow from ``p1`` to ``p2`` (see PneumaticCylinder._orifice)."""
-    b, d, kf, norm = P[3], P[4], P[5], P[6]
-    p_up = p1 if p1 > p2 else p2
-    xr = (p1 - p2) / p_up
-    r = 1.0 - abs(xr)
-    if r <= b:
-        phi = 1.0 if xr > 0 else (-1.0 if xr < 0 else 0.0)
-    else:
-        root = norm * xr / (xr * xr + d * d) ** 0.25
-        phi = root * math.sqrt(max(1 + r - 2 * b, 0.0)) / (1 - b)
-    return area * kf * p_up * phi
-
-
-@njit(cache=True)
-def _pneumatic_derivatives(pos, vel, p_a, p_b, u, force, P):
-    """``(v, a, p_a', p_b')`` of the cylinder; ``P`` from ``kernel_parameters()``."""
-    A_a, A_b, A_r = P[0], P[1], P[2]
-    vmax, A_max, l_s, l_e, P_s, P_atm = P[7], P[8], P[9], P[10], P[11], P[12]
-    sc = (vmax if u > vmax else -vmax if u < -vmax else u) / vmax
-    o_sp = 0.5 * (sc + math.sqrt(sc * sc + 4 * l_s * l_s))
-    o_sn = 0.5 * (-sc + math.sqrt(sc * sc + 4 * l_s * l_s))
-    o_ep = 0.5 * (sc + math.sqrt(sc * sc + 4 * l_e * l_e))
-    o_en = 0.5 * (-sc + math.sqrt(sc * sc + 4 * l_e * l_e))
-    m_a = _orifice(P_s, p_a, A_max * o_sp, P) - _orifice(p_a, P_atm, A_max * o_en, P)
-    m_b = _orifice(P_s, p_b, A_max * o_sn, P) - _orifice(p_b, P_atm, A_max * o_ep, P)
-    V_a = P[13] + A_a * pos
-    V_b = P[14] + A_b * (P[15] - pos)
-    acc = (p_a * A_a - p_b * A_b - P_atm * A_r - P[16] * vel - force) / P[17]
-    k, RT = P[18], P[19]
-    return (vel, acc, k / V_a * (RT * m_a - p_a * A_a * vel),
-            k / V_b * (RT * m_b + p_b * A_b * vel))
-
-
-@njit(cache=True)
-def pneumatic_step(x, u, force, dt, substeps, P):
-    """Advance the cylinder state ``x`` (4,) in place by ``dt`` with RK4 sub-steps.
-
-    After each sub-step the rod is clipped to the stroke ``[0, P[15]]`` and a velocity into
-    a stop is zeroed.
-
-    Parameters
-    ----------
-    x : (4,) float array
-        ``(x [m], v [m/s], p_a [Pa], p_b [Pa])``; overwritten.
-    u, force : float
-        Valve command [V] and load force [N], held over the step.
-    dt : float
-        Step [s].
-    substeps : int
-        RK4 steps of ``dt / substeps``.
-    P : (20,) float array
-        ``PneumaticCylinder.kernel_parameters()``.
-
-    Returns
-    -------
-    bool
-        True when the new state is finite.
-
-    Examples
-    --------
-    >>> from atbmw_tool.simulation.pneumatic import PneumaticCylinder
-    >>> cyl = PneumaticCylinder()
-    >>> x = cyl.initial_state()
-    >>> bool(pneumatic_step(x, 1.0, 0.0, 1e-3, 10, cyl.kernel_parameters()))
-    True
-    >>> bool(x[1] > 0)  # a positive command pushes the rod out
-    True
-    """
-    h = dt / substeps
-    L = P[15]
-    f = _pneumatic_derivatives
-    x0, x1, x2, x3 = x[0], x[1], x[2], x[3]
-    for _ in range(substeps):
-        a0, a1, a2, a3 = f(x0, x1, x2, x3, u, force, P)
-        b0, b1, b2, b3 = f(x0 + 0.5 * h * a0, x1 + 0.5 * h * a1, x2 + 0.5 * h * a2,
-                           x3 + 0.5 * h * a3, u, force, P)
-        c0, c1, c2, c3 = f(x0 + 0.5 * h * b0, x1 + 0.5 * h * b1, x2 + 0.5 * h * b2,
-                           x3 + 0.5 * h * b3, u, force, P)
-        d0, d1, d2, d3 = f(x0 + h * c0, x1 + h * c1, x2 + h * c2, x3 + h * c3, u, force, P)
-        x0 += h / 6 * (a0 + 2 * b0 + 2 * c0 + d0)
-        x1 += h / 6 * (a1 + 2 * b1 + 2 * c1 + d1)
-        x2 += h / 6 * (a2 + 2 * b2 + 2 * c2 + d2)
-        x3 += h / 6 * (a3 + 2 * b3 + 2 * c3 + d3)
-        if (x0 <= 0 and x1 < 0) or (x0 >= L and x1 > 0):
-            x1 = 0.0
-        x0 = 0.0 if x0 < 0 else (L if x0 > L else x0)
-    x[0], x[1], x[2], x[3] = x0, x1, x2, x3
-    return math.isfinite(x0) and math.isfinite(x1) and math.isfinite(x2) and math.isfinite(x3)
 
 
 # ------------------------------------------------------------------ per-sample pieces
@@ -249,6 +160,8 @@ def _loop(kind, ctrl, plant, signals, setup, ints, logs, status):  # noqa: C901
     nxt_x = np.zeros(x.size)
     nxt_k = np.zeros(xi.size)
     Bd = G[:, 0].copy()
+    cv = G[:, 1].copy()  # FRICTION: the velocity row C A (Ad is then the continuous A)
+    K = np.zeros((5, x.size))
     countdown = check_every  # a counter, not i % check_every: no division per sample
     status[0], status[1] = OK, 0
     for i in range(N):
@@ -281,6 +194,8 @@ def _loop(kind, ctrl, plant, signals, setup, ints, logs, status):  # noqa: C901
             elif kind == CLOSED_LOOP:
                 _closed_form_update(Ad, G, x, r[i], d[i] + u_c0 - u_p0,
                                     noise[i] + y_p0 - y_c0, nxt_x)
+            elif kind == FRICTION:
+                friction_step(Ad, Bd, cv, x, u_s - u_p0 + d[i], h, sub, P, K)
             elif not pneumatic_step(x, u_s, d[i], h, sub, P):
                 status[0], status[1] = PLANT_NON_FINITE, i
                 return
@@ -307,8 +222,13 @@ def _closed_loop_form(ctrl, plant, signals, setup, ints, logs, status):
     _loop(CLOSED_LOOP, ctrl, plant, signals, setup, ints, logs, status)
 
 
-#: The compiled loop of each plant kind (index: LTI, PNEUMATIC, CLOSED_LOOP).
-_ENTRIES = (_closed_loop_lti, _closed_loop_pneumatic, _closed_loop_form)
+@njit(cache=True)
+def _closed_loop_friction(ctrl, plant, signals, setup, ints, logs, status):
+    _loop(FRICTION, ctrl, plant, signals, setup, ints, logs, status)
+
+
+#: The compiled loop of each plant kind (index: LTI, PNEUMATIC, CLOSED_LOOP, FRICTION).
+_ENTRIES = (_closed_loop_lti, _closed_loop_pneumatic, _closed_loop_form, _closed_loop_friction)
 
 
 def closed_loop(ctrl, plant, signals, setup, ints, logs, status):  # noqa: C901
@@ -326,7 +246,9 @@ def closed_loop(ctrl, plant, signals, setup, ints, logs, status):  # noqa: C901
         the controller's initial state (zeros, or a bumpless start).
     plant : tuple ``(Ad (n_x, n_x), G (n_x, 3), Cp (n_x,), P (20,), x0 (n_x,))``
         LTI: ``Ad``, ``G[:, 0] = B_d`` and ``Cp``; PNEUMATIC: ``P``; CLOSED_LOOP: the loop's
-        ``Ad``, ``G`` (inputs r, d, n) and ``Cp`` (the y row). ``x0`` is the initial state.
+        ``Ad``, ``G`` (inputs r, d, n) and ``Cp`` (the y row); FRICTION: the continuous ``A``
+        in ``Ad``, ``G[:, 0] = B``, ``G[:, 1] = C A``, ``Cp = C`` and the friction in
+        ``P[:8]``. ``x0`` is the initial state.
     signals : tuple ``(r, d, noise)`` of (N,) arrays
         ``r`` already minus ``y_c0``.
     setup : (8,) float array
@@ -394,9 +316,13 @@ def _block_update(A, X, nxt):
                 nxt[m, p] += a * X[l, p]
 
 
-@njit(cache=True)
-def _advance_block(ctrl, Ad, Bd, Cp, signals, noise, setup, ints, X, XI, S, alive):
-    """One block of plants over the chunk (arrays plant-last: X (n_x, B), S (9, B), ...)."""
+@njit(cache=True, inline="always")
+def _advance(kind, ctrl, Ad, Bd, Cp, fric, signals, noise, setup, ints, X, XI, S, alive):  # noqa: C901
+    """One block of plants over the chunk (arrays plant-last: X (n_x, B), S (9, B), ...).
+
+    ``kind`` LTI: ``Ad``/``Bd`` are the ZOH matrices; FRICTION: the continuous ``A`` and
+    ``B``, with ``fric = (C A (n_x, B), P (8, B))``, the step ``setup[8]`` and the RK4
+    sub-steps ``ints[4]``."""
     Ak, Bk, Ck, Dk = ctrl
     r_dev, r, d, y_ref = signals
     lo, hi, q = setup[0], setup[1], setup[2]
@@ -405,6 +331,7 @@ def _advance_block(ctrl, Ad, Bd, Cp, signals, noise, setup, ints, X, XI, S, aliv
     n_x, B = X.shape
     y, e, u, us = np.empty(B), np.empty(B), np.empty(B), np.empty(B)
     nx, nk = np.empty((n_x, B)), np.empty((XI.shape[0], B))
+    KS, vs = np.empty((5, n_x, B)), np.empty(B)  # FRICTION's scratch
     has_noise = noise.shape[0] > 0
     countdown = check_every
     seen = S[5].sum() > 0  # some plant of the block has saturated (in an earlier chunk)
@@ -448,19 +375,34 @@ def _advance_block(ctrl, Ad, Bd, Cp, signals, noise, setup, ints, X, XI, S, aliv
                 if aw_now and us[p] != u[p]:
                     v += Bk[m, 2] * (us[p] - u[p])
                 XI[m, p] = v
-        for m in range(n_x):
+        if kind == FRICTION:
             for p in range(B):
-                nx[m, p] = 0.0
-            for l in range(n_x):
+                u[p] = us[p] - u_p0 + d[i]  # u is free again: the held plant input
+            friction_block_step(Ad, Bd, fric[0], fric[1], X, u, setup[8], ints[4], KS, vs)
+        else:
+            for m in range(n_x):
                 for p in range(B):
-                    nx[m, p] += Ad[m, l, p] * X[l, p]
-        for m in range(n_x):
-            for p in range(B):
-                X[m, p] = nx[m, p] + Bd[m, p] * (us[p] - u_p0 + d[i])
+                    nx[m, p] = 0.0
+                for l in range(n_x):
+                    for p in range(B):
+                        nx[m, p] += Ad[m, l, p] * X[l, p]
+            for m in range(n_x):
+                for p in range(B):
+                    X[m, p] = nx[m, p] + Bd[m, p] * (us[p] - u_p0 + d[i])
         countdown -= 1
         if countdown == 0 or i == r.size - 1:
             countdown = check_every
             _check_block(X, XI, limit, alive)
+
+
+@njit(cache=True)
+def _advance_block(ctrl, Ad, Bd, Cp, signals, noise, setup, ints, X, XI, S, alive):
+    _advance(LTI, ctrl, Ad, Bd, Cp, (Ad[0], Ad[0]), signals, noise, setup, ints, X, XI, S, alive)
+
+
+@njit(cache=True)
+def _advance_block_friction(ctrl, Ad, Bd, Cp, fric, signals, noise, setup, ints, X, XI, S, alive):
+    _advance(FRICTION, ctrl, Ad, Bd, Cp, fric, signals, noise, setup, ints, X, XI, S, alive)
 
 
 @njit(cache=True, inline="always")
@@ -552,3 +494,21 @@ def closed_loop_metrics(ctrl, plants, signals, noise, setup, ints, X, XI, sums, 
     for k in prange(X.shape[0]):
         _advance_block(ctrl, Ad[k], Bd[k], Cp[k], signals, noise[k], setup, ints,
                        X[k], XI[k], sums[k], alive[k])
+
+
+@njit(cache=True, parallel=True)
+def closed_loop_metrics_friction(ctrl, plants, fric, signals, noise, setup, ints, X, XI, sums,
+                                 alive):
+    """:func:`closed_loop_metrics` for LTI plants with friction at their input.
+
+    ``plants = (A (n_blk, n_x, n_x, B), B (n_blk, n_x, B), Cp (n_blk, n_x, B))`` are the
+    continuous-time matrices, ``fric = (C A (n_blk, n_x, B), P (n_blk, 8, B))``; ``setup``
+    has a 9th entry, the step ``h``, and ``ints`` a 5th, the RK4 sub-steps per sample (one
+    for the whole batch). Per plant the arithmetic is that of :func:`closed_loop`'s
+    FRICTION loop, in the same order.
+    """
+    Ad, Bd, Cp = plants
+    CV, PF = fric
+    for k in prange(X.shape[0]):
+        _advance_block_friction(ctrl, Ad[k], Bd[k], Cp[k], (CV[k], PF[k]), signals, noise[k],
+                                setup, ints, X[k], XI[k], sums[k], alive[k])

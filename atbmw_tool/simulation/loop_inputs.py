@@ -128,6 +128,18 @@ def _is_lti(plant) -> bool:
     return isinstance(plant, StateSpaceModel)
 
 
+def _has_friction(plant) -> bool:
+    """An LTI model with friction at its input (simulated by RK4, not by its ZOH)."""
+    return isinstance(plant, StateSpaceModel) and plant.friction is not None
+
+
+def friction_substeps_at(plant, h: float) -> int:
+    """RK4 sub-steps per step ``h`` of a friction plant (:func:`~atbmw_tool.friction.friction_substeps`)."""
+    from ..friction import friction_substeps
+
+    return friction_substeps(plant.A, plant.B, plant.C, plant.friction, h)
+
+
 def _check_plant(plant):
     """The plant, checked: a python-control system is converted (:func:`~atbmw_tool.models.as_model`)."""
     plant = as_model(plant, field="plant")
@@ -234,9 +246,23 @@ def _zoh_checked(plant: StateSpaceModel, A, B, h: float):
 
 
 def _plant_arrays(plant, h: float, x0):
-    """``(kind, (Ad, G, Cp, P, x0))`` of an LTI plant at ``h`` or the pneumatic cylinder."""
+    """``(kind, (Ad, G, Cp, P, x0))`` of an LTI plant at ``h``, a friction plant (its
+    continuous ``A``, ``B``, ``C A`` and friction) or the pneumatic cylinder."""
     from . import kernel
 
+    if _has_friction(plant):
+        from ..friction import velocity_row
+
+        n_p = plant.n_states
+        if not (np.isfinite(plant.A).all() and np.isfinite(plant.B).all()):
+            raise SimulationError("the plant's A and B must be finite", field="A")
+        G = np.zeros((n_p, 3))
+        G[:, 0], G[:, 1] = plant.B[:, 0], velocity_row(plant.A, plant.C)
+        P = np.zeros(20)
+        P[:8] = plant.friction.kernel_parameters()
+        z0 = np.zeros(n_p) if x0 is None else np.asarray(x0, dtype=float).ravel()
+        return kernel.FRICTION, (np.ascontiguousarray(plant.A, dtype=float), G,
+                                 np.ascontiguousarray(plant.C[0], dtype=float), P, z0)
     if _is_lti(plant):
         n_p = plant.n_states
         Ad, Bd = _zoh_checked(plant, plant.A, plant.B, h)
@@ -251,6 +277,35 @@ def _plant_arrays(plant, h: float, x0):
     z0 = plant.initial_state() if x0 is None else np.asarray(x0, dtype=float).ravel()
     return kernel.PNEUMATIC, (np.zeros((4, 4)), np.zeros((4, 3)), np.zeros(4),
                               plant.kernel_parameters(), z0.astype(float).copy())
+
+
+def friction_info(plant, dt: float, opts) -> dict:
+    """``{friction, friction_substeps}`` of a run on a friction plant (``{}`` otherwise)."""
+    if not _has_friction(plant):
+        return {}
+    h = dt / (int(opts.substeps) if opts.mode == "continuous" else 1)
+    return {"friction": plant.friction.as_dict(), "friction_substeps": friction_substeps_at(plant, h)}
+
+
+def friction_batch_arrays(plants, dt: float, A, B, C):
+    """Fill ``A``, ``B``, ``C`` (padded stacks) with the plants' continuous matrices; return
+    ``((C A (b, n), P (b, 8)), substeps)`` for the batch kernel's friction branch.
+
+    A plant without friction gets ``F = 0`` (integrated by the same RK4); the sub-steps are
+    the largest any plant needs at ``dt``.
+    """
+    from ..friction import Friction, velocity_row
+
+    CV = np.zeros(B.shape)
+    P = np.tile(Friction().kernel_parameters(), (B.shape[0], 1))
+    sub = 1
+    for j, p in enumerate(plants):
+        A[j], B[j], C[j] = p.A, p.B[:, 0], p.C[0]
+        CV[j] = velocity_row(p.A, p.C)
+        if p.friction is not None:
+            P[j] = p.friction.kernel_parameters()
+            sub = max(sub, friction_substeps_at(p, dt))
+    return (CV, P), sub
 
 
 def _check_x0(x0, n: int):
@@ -276,7 +331,9 @@ def bumpless_start(controller, plant, y0, u0, x0, u_limits):
         raise SimulationError("a start at rest at y0 needs an LTI plant (the pneumatic cylinder "
                               "starts at its spec's rest position)", field="y0")
     try:
-        x_p, u_hold = rest_state(plant, y0)
+        x_p, u_hold = rest_state(plant.linear_part, y0)
+        if plant.friction is not None:  # at rest F(0) = offset: the input holds that too
+            u_hold += plant.friction.offset
         u_start = u_hold if u0 is None else u0
         xi0 = bumpless_state(controller, y0, u_start)
     except AtbmwError as exc:

@@ -361,7 +361,7 @@ class PneumaticCylinder:
 
         Order (SI units): ``A_a, A_b, A_r, b, d, C1/sqrt(T), root norm, max_voltage,
         valve_max_area, supply leakage, exhaust leakage, P_s, P_atm, V_a0, V_b0, stroke,
-        beta, mass, k, R T`` -- read by :func:`atbmw_tool.simulation.kernel.pneumatic_step`.
+        beta, mass, k, R T`` -- read by :func:`atbmw_tool.simulation.plant_kernels.pneumatic_step`.
 
         Returns
         -------
@@ -385,7 +385,7 @@ class PneumaticCylinder:
 
     def _step_scalar(self, x, u, force, dt, substeps):
         # One state: the compiled RK4 of the closed-loop kernel (numba imported only here).
-        from .kernel import pneumatic_step
+        from .plant_kernels import pneumatic_step
 
         out = np.array(x, dtype=float)
         if not pneumatic_step(out, float(u), float(force), float(dt), int(substeps),
