@@ -175,7 +175,8 @@ def margins(controller, plant, *, input_unit: str | None = None,
     controller : UieLqgController, PidController, str or Path
         The controller (continuous-time form), or its spec file.
     plant : StateSpaceModel, control.StateSpace, control.TransferFunction, str or Path
-        The SISO plant the loop is closed on.
+        The SISO plant the loop is closed on; a plant with friction gives the margins of
+        its linear part (``plant.linear_part``), which is what margins can describe.
     input_unit, output_unit : str, optional
         Units of a python-control plant.
 

@@ -59,6 +59,7 @@ def cases() -> dict[str, np.ndarray]:
         for col, v in res.columns().items():
             out[f"{name}/{col}"] = v
         out[f"{name}/plant_states"] = res.plant_states
+    out.update(friction_cases())
     rng = np.random.default_rng(5)
     plants = [plant.replace(A=plant.A * rng.uniform(0.8, 1.2), B=plant.B * rng.uniform(0.8, 1.2))
               for _ in range(6)]
@@ -68,6 +69,34 @@ def cases() -> dict[str, np.ndarray]:
     for key in ("rms_error", "max_error", "iae", "alpha_II", "nrte", "stable", "max_abs_u",
                 "saturated_fraction", "wound_up"):
         out[f"batch/{key}"] = np.asarray(getattr(batch, key))
+    return out
+
+
+def friction_cases() -> dict[str, np.ndarray]:
+    """The lead-screw actuator 40/(s (0.02 s + 1)) mm/V with Coulomb, Stribeck, viscous and
+    offset friction: a 10 s closed-loop run (step, then a 0.5 Hz triangle) under saturation
+    with an input disturbance, and a batch of four friction plants with quantization."""
+    import atbmw_tool as at
+    from atbmw_tool.friction import Friction
+    from atbmw_tool.simulation.engine import simulate, simulate_batch
+
+    linear = at.StateSpaceModel(A=[[0, 1], [0, -50]], B=[[0], [2000]], C=[[1, 0]])
+    law = Friction(coulomb=0.25, viscous=0.002, offset=0.03, smoothing=0.5, static=0.32,
+                   stribeck_velocity=3.0)
+    plant = linear.replace(friction=law)
+    ctrl = at.design_uie_lqg(linear)
+    t = np.arange(10000) * 1e-3
+    tri = 5.0 * (2 / np.pi) * np.arcsin(np.sin(np.pi * (t - 3.0)))
+    r = np.where(t < 1.0, 0.0, 5.0) + np.where(t >= 3.0, tri, 0.0)
+    run = simulate(ctrl, plant, t, r, u_limits=(-4.0, 4.0), disturbance=0.05 * np.sin(2.0 * t))
+    out = {f"friction/{col}": v for col, v in run.columns().items()}
+    out["friction/plant_states"] = run.plant_states
+    plants = [plant.replace(friction=law.scaled(coulomb=f)) for f in (0.8, 1.0, 1.2)]
+    plants.append(linear.replace(A=[[0, 1], [0, -40]]))  # no friction: F = 0, the same RK4
+    n = 1200
+    batch = simulate_batch(ctrl, plants, t[:n], r[:n], u_limits=(-4.0, 4.0), quantization=0.01)
+    for key in ("rms_error", "max_error", "iae", "alpha_II", "max_abs_u", "saturated_fraction"):
+        out[f"friction_batch/{key}"] = np.asarray(getattr(batch, key))
     return out
 
 

@@ -37,7 +37,8 @@ def test_kernel_matches_pure_python_oracle(jitted, tmp_path):
     assert set(oracle) == set(jitted)
     cases = {k.split("/")[0] for k in jitted}
     assert cases == {"lti", "lqg", "saturation", "quantization_noise", "pid_anti_windup",
-                     "continuous_exact", "continuous_substeps", "pneumatic", "batch", "bumpless"}
+                     "continuous_exact", "continuous_substeps", "pneumatic", "batch", "bumpless",
+                     "friction", "friction_batch"}
     for key, ref in oracle.items():
         got = jitted[key]
         assert got.shape == ref.shape, key

@@ -54,6 +54,9 @@ def margins(
     def f(x, unit="", scale=1.0):
         return "none" if not math.isfinite(x) else f"{x * scale:.4g}{unit}"
 
+    note = wf_tune.friction_note(plant)
+    if note:
+        typer.echo(f"plant:         {note}")
     typer.echo(f"stable:        {'yes' if res.stable else 'NO'} (max Re pole "
                f"{res.closed_loop_poles.real.max():.4g})")
     typer.echo(f"gain margin:   {f(res.gain_margin_db, ' dB')} at {f(res.phase_crossover_frequency, ' rad/s')}")

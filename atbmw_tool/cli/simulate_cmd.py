@@ -65,6 +65,10 @@ def simulate(
     typer.echo(f"wrote {output}: {res.t.size} samples, RMS error {np.sqrt(np.mean(e * e)):.4g}, "
                f"max |error| {np.abs(e).max():.4g}, max |u| {np.abs(res.u).max():.4g}")
     typer.echo(wf_simulate.saturation_of(res).line())
+    if res.info.get("friction"):
+        law = ", ".join(f"{k} {v:g}" if isinstance(v, float) else f"{k} {v}"
+                        for k, v in res.info["friction"].items())
+        typer.echo(f"friction: {law} (RK4, {res.info['friction_substeps']} sub-steps per sample)")
 
 
 @app.command()

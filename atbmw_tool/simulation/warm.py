@@ -27,8 +27,9 @@ import numpy as np
 __all__ = ["KERNELS", "precompile", "start_lti_kernel"]
 
 #: What :func:`precompile` warms: the sampled LTI loop, the pneumatic loop, the exactly
-#: discretized continuous loop, the many-plant batch and the controller replay.
-KERNELS = ("lti", "pneumatic", "continuous", "batch", "replay")
+#: discretized continuous loop, the many-plant batch, the controller replay, and the loop
+#: and the batch of a plant with friction.
+KERNELS = ("lti", "pneumatic", "continuous", "batch", "replay", "friction", "friction_batch")
 
 
 def _tiny_loop():
@@ -42,6 +43,7 @@ def _tiny_loop():
 
 
 def _warm(kind: str) -> None:
+    from ..models import StateSpaceModel
     from . import engine
 
     ctrl, plant, t, r = _tiny_loop()
@@ -55,6 +57,15 @@ def _warm(kind: str) -> None:
         from .pneumatic import PneumaticCylinder
 
         engine.simulate(ctrl, PneumaticCylinder(), t, np.full(t.size, 100.0))
+    elif kind in ("friction", "friction_batch"):
+        from ..friction import Friction
+
+        rough = StateSpaceModel(A=[[0.0, 1.0], [0.0, -10.0]], B=[[0.0], [10.0]], C=[[1.0, 0.0]],
+                                friction=Friction(coulomb=0.1, smoothing=1.0))
+        if kind == "friction":
+            engine.simulate(ctrl, rough, t, r)
+        else:
+            engine.simulate_batch(ctrl, [rough, rough], t, r, reference_output=np.zeros(t.size))
     elif kind == "replay":
         from ..deploy.realization import discrete_controller
         from ..deploy.replay import run_controller

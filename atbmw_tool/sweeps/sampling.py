@@ -7,7 +7,9 @@ plants), and the un-modelled dynamics appended at the plant input (a first-order
 depends only on ``(seed, id)``, so any chunking or worker count gives the same plants.
 
 Parameter names (1-based, like the paper's ``a21``): ``aIJ`` or ``A[I,J]`` is ``A[I-1, J-1]``,
-``bI`` or ``B[I,1]`` an entry of the input matrix, ``cJ`` or ``C[1,J]`` of the output row.
+``bI`` or ``B[I,1]`` an entry of the input matrix, ``cJ`` or ``C[1,J]`` of the output row;
+``friction.coulomb`` (``viscous``, ``offset``, ``static``, ``smoothing``) a coefficient of the
+plant's friction block (:mod:`atbmw_tool.friction`), which must stay >= 0 (below 100 %).
 
 Sampling: ``uniform`` over ``value * (1 ± P/100)``; ``normal`` with ``P`` as 3 sigma,
 truncated at ``±3 sigma`` (the same interval, so the sign checks below hold for both).
@@ -42,8 +44,8 @@ PADE_ORDER = 3
 _MAX_TRIES = 10_000
 
 _NAME_RE = re.compile(r"^(?:([abc])(\d+)|([ABC])\[\s*(\d+)\s*,\s*(\d+)\s*\])$")
-_PERTURB_RE = re.compile(r"^\s*([A-Za-z][A-Za-z0-9_]*(?:\[[^\]]*\])?)\s*=\s*(?:±|\+-|\+/-)\s*"
-                         r"((?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?)\s*%\s*$")
+_PERTURB_RE = re.compile(r"^\s*([A-Za-z][A-Za-z0-9_]*(?:\.[a-z_]+|\[[^\]]*\])?)\s*=\s*"
+                         r"(?:±|\+-|\+/-)\s*((?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?)\s*%\s*$")
 
 
 @dataclass(frozen=True)
@@ -70,7 +72,31 @@ class Perturbation:
     @property
     def column(self) -> str:
         """The column name of the sampled value in the sweep's rows, e.g. ``"A[2,1]"``."""
+        if self.matrix == "friction":
+            return self.name
         return f"{self.matrix}[{self.row + 1},{self.col + 1}]"
+
+
+#: Friction coefficients ``--perturb`` can scale (``friction.NAME``).
+FRICTION_PARAMETERS = ("coulomb", "viscous", "offset", "static", "smoothing")
+
+
+def _friction_perturbation(name: str, percent: float, model: StateSpaceModel) -> Perturbation:
+    key = name.split(".", 1)[1]
+    if key not in FRICTION_PARAMETERS:
+        raise DataError(f"unknown parameter {name!r}", field="--perturb",
+                        hint=f"friction.{', friction.'.join(FRICTION_PARAMETERS)}")
+    if model.friction is None:
+        raise DataError(f"{name}: the plant has no friction block", field="--perturb",
+                        hint="add friction: {coulomb: ..., smoothing: ...} to the model spec")
+    value = getattr(model.friction, key)
+    if not value:
+        raise DataError(f"{name} is {value} in the plant: a relative perturbation leaves it there",
+                        field="--perturb", hint="perturb a nonzero coefficient")
+    if percent >= 100.0 and key != "offset":
+        raise DataError(f"{name}=±{percent:g}% lets {name} reach 0 or below; it must stay positive",
+                        field="--perturb", hint="use a perturbation below 100 %")
+    return Perturbation(name=name, matrix="friction", row=0, col=0, percent=percent)
 
 
 def parameter_entry(name: str, model: StateSpaceModel) -> tuple[str, int, int]:
@@ -141,10 +167,12 @@ def parse_perturbation(text: str, model: StateSpaceModel) -> Perturbation:
         raise DataError(f"--perturb expects NAME=±P%, got {text!r}", field="--perturb",
                         hint="e.g. --perturb a22=±20% or --perturb 'A[2,1]=+-10%'")
     name, percent = m.group(1), float(m.group(2))
-    mat, i, j = parameter_entry(name, model)
     if not (math.isfinite(percent) and percent > 0):
         raise DataError(f"{name}: the perturbation must be a positive percentage, got {percent:g} %",
                         field="--perturb")
+    if name.startswith("friction."):
+        return _friction_perturbation(name, percent, model)
+    mat, i, j = parameter_entry(name, model)
     value = float(getattr(model, mat)[i, j])
     if value == 0.0:
         raise DataError(f"{name} is 0 in the nominal model: a relative perturbation leaves it at 0",
@@ -248,6 +276,10 @@ class SamplingPlan:
     _chol: np.ndarray | None = field(default=None, repr=False)
 
     def __post_init__(self):
+        if getattr(self.nominal, "friction", None) is not None and (self.extra_lag or self.delay):
+            raise DataError("--extra-lag and --delay are not available on a plant with friction "
+                            "(the appended dynamics would come between the friction and the "
+                            "plant)", field="--extra-lag")
         if self.distribution not in DISTRIBUTIONS:
             raise DataError(f"unknown distribution {self.distribution!r}", field="--distribution",
                             hint="uniform or normal")
@@ -490,10 +522,15 @@ def sample_plants(plan: SamplingPlan, ids) -> tuple[list[StateSpaceModel], np.nd
         B = np.repeat(plan.nominal.B[None], b, axis=0)
         C = np.repeat(plan.nominal.C[None], b, axis=0)
     mats = {"A": A, "B": B, "C": C}
-    values = []
+    values, friction = [], {}
     if k_p:
         x = _perturbation_factors(plan, u[:, :k_p])
         for j, p in enumerate(plan.perturbations):
+            if p.matrix == "friction":
+                key = p.name.split(".", 1)[1]
+                friction[key] = getattr(plan.nominal.friction, key) * (1.0 + x[:, j] * p.percent / 100.0)
+                values.append(friction[key])
+                continue
             v = mats[p.matrix][:, p.row, p.col] * (1.0 + x[:, j] * p.percent / 100.0)
             mats[p.matrix][:, p.row, p.col] = v
             values.append(v)
@@ -515,5 +552,11 @@ def sample_plants(plan: SamplingPlan, ids) -> tuple[list[StateSpaceModel], np.nd
     D = np.zeros((b, 1, 1))
     A, B, C, D = _with_dynamics(A, B, C, D, tau, delay)
     plants = _models(plan.nominal, A, B, C, D)
+    if friction:
+        from dataclasses import replace
+
+        for j, m in enumerate(plants):
+            law = replace(plan.nominal.friction, **{k: float(v[j]) for k, v in friction.items()})
+            object.__setattr__(m, "friction", law)
     cols = np.column_stack(values) if values else np.zeros((b, 0))
     return plants, cols

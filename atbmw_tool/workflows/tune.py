@@ -58,6 +58,18 @@ def _finite(x):
     return float(x) if math.isfinite(x) else None
 
 
+def friction_note(plant_path: Path) -> str | None:
+    """``"linear part (friction not in the margins: ...)"`` for a model spec with friction."""
+    from ..io.convert import load_spec
+
+    spec = load_spec(plant_path, expect=("state_space",))[1]
+    if spec.friction is None:
+        return None
+    fields = ", ".join(f"{k} {v:g}" if isinstance(v, float) else f"{k} {v}"
+                       for k, v in spec.friction.model_dump(exclude_none=True).items())
+    return f"its linear part (the margins do not see its friction: {fields})"
+
+
 def margins_file(controller_path: Path, plant_path: Path, plot: Path | None = None):
     """Loop margins of a controller spec on a plant spec (and a Bode plot)."""
     from ..design.margins import loop_margins
