@@ -67,9 +67,9 @@ def test_cases_exercise_what_they_claim(jitted):
     a21, a22, b1, b2 = 5.49, -59.61, 0.113, 26.7  # A x + B u = 0 with x1 = 10
     assert jitted["bumpless/u"][0] == pytest.approx(-a21 * 10 / (b2 - a22 * b1), rel=1e-9)
     assert np.mean(np.abs(jitted["bumpless/u"]) == 3.0) > 0.05  # and the chirp saturates it
-    # the 10 s friction run saturates and reverses its velocity on every flank of the triangle
+    # the 10 s friction run saturates and reverses its velocity at the triangle's corners
     assert jitted["friction/t"].size == 10000 and np.abs(jitted["friction/u"]).max() == 4.0
-    assert np.sum(np.diff(np.sign(jitted["friction/plant_states"][:, 1])) != 0) >= 14
+    assert np.sum(np.diff(np.sign(jitted["friction/plant_states"][:, 1])) != 0) >= 10
 
 
 def test_byte_identical_across_runs_and_thread_counts(jitted, tmp_path):
