@@ -40,11 +40,25 @@ def identify(
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress display.")] = False,
     max_memory: Annotated[Optional[float], typer.Option(
         "--max-memory", help="Refuse fits estimated to need more GB (default: 80 % of RAM).")] = None,
+    friction: Annotated[Optional[str], typer.Option("--friction", help="Estimate friction at the input (output error): coulomb[,viscous][,offset][,stribeck=V_ST]. See docs/friction.md.")] = None,
+    loop: Annotated[Optional[str], typer.Option("--loop", help="Known loop of a closed-loop record, e.g. pd:kp=160.18,kv=243.45,u_limits=-10:10 (with --friction).")] = None,
+    reference: Annotated[Optional[str], typer.Option("--reference", help="Reference column driving --loop.")] = None,
+    physical: Annotated[Optional[str], typer.Option("--physical", help="gtau=G (force per input unit): report M, Fv, Fc, offset (with --friction).")] = None,
+    friction_smoothing: Annotated[Optional[float], typer.Option("--friction-smoothing", help="v_s of the smooth Coulomb sign [output unit/s] (default 1 % of the typical speed).")] = None,
 ):
     """Identify a continuous-time state-space model (prediction-error method, like ssest/pem)."""
     sel = wf_identify.LogSelection(time=None if dt is not None else time, input=input, output=output_col,
                           dt=dt, input_unit=input_unit, output_unit=output_unit, t_range=t_range,
                           detrend=detrend.value, time_unit=time_unit, decimal=decimal)
+    if friction is None and (loop or reference or physical or friction_smoothing is not None):
+        from ..errors import DataError
+
+        raise DataError("--loop, --reference, --physical and --friction-smoothing need --friction",
+                        field="--friction", hint="e.g. --friction coulomb")
+    if friction is not None:
+        _identify_friction(log, output, sel, friction, loop, reference, physical, friction_smoothing,
+                           structure.value, order, fix, validation, allow_poor_fit, max_memory)
+        return
     with count_progress("identifying", quiet) as bar:
         progress = (lambda nfev, cost: bar(min(nfev, 200), 200)) if bar else None
         res = wf_identify.identify_file(log, output, sel, structure=structure.value, order=order,
@@ -68,6 +82,33 @@ def identify(
         warnings.warn(f"residual tests failed (autocorrelation max {rt.max_auto:.3g}, "
                       f"cross-correlation max {rt.max_cross:.3g}, band {rt.band:.3g}); normal on real "
                       "data with friction or closed-loop records", AtbmwWarning, stacklevel=1)
+
+
+def _identify_friction(log, output, sel, friction, loop, reference, physical, smoothing, structure,
+                       order, fix, validation, allow_poor_fit, max_memory):
+    from .lazy import wf_identify_friction as wf
+
+    opts = wf.FrictionOptions(friction, loop=loop, reference=reference, physical=physical,
+                              smoothing=smoothing)
+    res = wf.identify_friction_file(log, output, sel, opts, structure=structure, order=order,
+                                    fix=wf_identify.parse_fix(fix), validation=validation,
+                                    allow_poor_fit=allow_poor_fit, command=command_line(),
+                                    max_memory=None if max_memory is None else int(max_memory * 1e9))
+    params = ", ".join(f"{k} = {v:.6g} +- {res.std.get(k, 0.0):.2g}" for k, v in res.parameters.items())
+    terms = ", ".join(f"{k} = {res.term_value(k):.6g} +- {res.std.get(k, 0.0):.2g}" for k in opts.terms)
+    typer.echo(f"wrote {output}: {params}; friction {terms} {res.model.input.unit} "
+               f"(smoothing v_s = {res.friction.smoothing:g} {res.model.output.unit}/s, "
+               f"{res.substeps} RK4 sub-steps)")
+    fit = res.fit
+    typer.echo(f"fit: simulation {fit['estimation']['simulation']:.4f} %"
+               + (f" (validation: {fit['validation']['simulation']:.4f} %)" if fit.get("validation") else ""))
+    if res.input_check:
+        typer.echo(f"known loop: simulated input vs logged, {res.input_check['input_rms_error_percent']:.3g} % "
+                   f"(relative RMS)")
+    if res.physical:
+        ph, sd = res.physical, res.physical["std"]
+        typer.echo("physical (gtau = {:g}): ".format(ph["gtau"]) + ", ".join(
+            f"{k} = {ph[k]:.6g} +- {sd[k]:.2g}" for k in ("M", "Fv", "Fc", "offset")))
 
 
 datasets_app = typer.Typer(help="Synthetic datasets.", no_args_is_help=True)

@@ -1,0 +1,384 @@
+"""Output-error identification of a structured model with friction at its input.
+
+Model (:mod:`atbmw_tool.friction`; the structure of :mod:`.structures`)::
+
+    x' = A(p) x + B(p) (u - F(C A x)),   y = C x + e,
+    F(v) = F_c tanh(v / v_s) [+ Stribeck] + F_v v + F_0
+
+Open loop, ``u`` is the logged input. In a known loop (:class:`.known_loop.KnownLoop`) the
+record is closed-loop: the simulation runs the loop from the logged reference ``r`` to
+``y``, and the logged input only checks the simulated one.
+
+Criterion: output error (simulation focus), ``V = mean(e^2)`` with ``e = y - y_sim(theta)``,
+``theta = [p_free, friction terms, x0]``. A friction plant has no closed-form
+sensitivities (the linear ones through ``lfilter`` do not carry over), so the Jacobian is
+**central finite differences of the compiled simulation** (:func:`kernel.closed_loop`, the
+simulator's own FRICTION plant; ``2 d`` runs per Jacobian), and the optimiser is
+:func:`scipy.optimize.least_squares` (``trf``, with ``F_c, F_v, F_s >= 0`` as bounds). The
+covariance is Gauss-Newton's ``sigma^2 (J^T J)^-1``, ``sigma^2 = sum e^2 / (N - d)``.
+
+Starts: the linear prediction-error fit (:func:`.pem.identify`) of the same structure; the
+Coulomb level from a short scan of the loss; viscous friction, when estimated, takes over
+the linear damping (``a22`` is held at 0 unless fixed). The RK4 sub-steps are fixed for a
+start (the rule of :func:`~atbmw_tool.friction.friction_substeps` with a margin), so the
+loss is a smooth function of ``theta``, and checked at the end.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from ..errors import DataError
+from ..friction import Friction, friction_substeps, velocity_row
+from ..models import Signal, StateSpaceModel
+from . import diagnostics as dg
+from .known_loop import KnownLoop, default_smoothing
+from .pem import IdentResult
+from .structures import make_structure
+
+__all__ = ["FrictionIdentResult", "identify_friction", "simulate_record", "JACOBIAN"]
+
+#: How the Jacobian is computed (recorded in the identification block).
+JACOBIAN = "central finite differences of the compiled simulation (kernel FRICTION plant)"
+#: Relative finite-difference step (of max(|theta_i|, its scale)).
+_FD_STEP = 1e-6
+#: Sub-steps held during a start: the rule's count at the start times this margin.
+_SUBSTEP_MARGIN = 1.5
+#: Coulomb levels scanned for a start, as fractions of the input's RMS.
+_COULOMB_SCAN = (0.02, 0.05, 0.1, 0.2, 0.35)
+
+
+@dataclass(frozen=True, eq=False)
+class FrictionIdentResult(IdentResult):
+    """:class:`~atbmw_tool.identification.pem.IdentResult` of a fit with friction.
+
+    Additional attributes
+    ---------------------
+    friction : Friction
+        The estimated law (also ``model.friction``), in input units.
+    substeps : int
+        RK4 sub-steps per sample of the fit's simulation.
+    jacobian : str
+    loop : dict or None
+        The known loop (``KnownLoop.as_dict()``).
+    input_check : dict or None
+        In a known loop: the simulated input against the logged one (relative error, %).
+    physical : dict or None
+        ``M, Fv, Fc, offset`` and their std, with ``gtau``.
+    """
+
+    friction: Friction | None = None
+    substeps: int = 1
+    jacobian: str = JACOBIAN
+    loop: dict | None = None
+    input_check: dict | None = None
+    physical: dict | None = None
+
+    def term_value(self, term: str) -> float:
+        """The estimate of a friction term (``stribeck`` is the static level ``F_s``)."""
+        return float(getattr(self.friction, "static" if term == "stribeck" else term) or 0.0)
+
+
+class _Simulator:
+    """The record's simulation at a parameter vector, through the compiled kernel."""
+
+    def __init__(self, st, dt: float, drive: np.ndarray, loop: KnownLoop | None, *, v_s: float,
+                 v_st: float | None, d: np.ndarray | None = None):
+        from ..simulation.loop_inputs import _controller_arrays
+
+        self.st, self.dt, self.drive, self.v_s, self.v_st = st, dt, drive, v_s, v_st
+        N, n = drive.size, st.order
+        if loop is None:  # u = r: the logged input drives the plant
+            self.ctrl = (np.zeros((0, 0)), np.zeros((0, 3)), np.zeros((1, 0)),
+                         np.array([[1.0, 0.0]]))
+            self.limits = (-np.inf, np.inf)
+        else:
+            self.ctrl = _controller_arrays(loop.as_lti(dt))[0]
+            self.limits = loop.u_limits or (-np.inf, np.inf)
+        self.d = np.zeros(N) if d is None else d
+        self.noise = np.zeros(N)
+        self.logs = tuple(np.empty(N) for _ in range(5)) + (
+            np.empty((N, 0)), np.zeros(0, dtype=np.int64), np.empty((N, n)))
+        self.sub = 1
+        self.runs = 0
+
+    def plant(self, p, fvals: dict):
+        A, B, C = self.st.matrices(p)
+        law = Friction(coulomb=max(fvals.get("coulomb", 0.0), 0.0),
+                       viscous=max(fvals.get("viscous", 0.0), 0.0), offset=fvals.get("offset", 0.0),
+                       smoothing=self.v_s,
+                       static=None if self.v_st is None else max(fvals.get("stribeck", 0.0), 0.0),
+                       stribeck_velocity=self.v_st)
+        return A, B, C, law
+
+    def run(self, p, fvals: dict, x0) -> tuple[np.ndarray, np.ndarray]:
+        """``(y, u)`` simulated (``y`` non-finite where the run blew up)."""
+        from ..simulation import kernel
+
+        A, B, C, law = self.plant(p, fvals)
+        n = self.st.order
+        G = np.zeros((n, 3))
+        G[:, 0], G[:, 1] = B[:, 0], velocity_row(A, C)
+        P = np.zeros(20)
+        P[:8] = law.kernel_parameters()
+        y0 = float(C[0] @ x0)
+        xi0 = np.full(self.ctrl[0].shape[0], y0)  # the PD memory starts at the output
+        ctrl = self.ctrl + (np.zeros((self.ctrl[2].shape[0], n)), xi0)
+        plant = (np.ascontiguousarray(A), G, np.ascontiguousarray(C[0]), P,
+                 np.array(x0, dtype=float))
+        setup = np.array([self.limits[0], self.limits[1], 0.0, self.dt, 0.0, 0.0, 0.0, 0.0])
+        ints = np.array([kernel.FRICTION, 1, self.sub, 1000, 0, -1, -1, 0], dtype=np.int64)
+        status = np.zeros(2, dtype=np.int64)
+        with np.errstate(all="ignore"):
+            kernel.closed_loop(ctrl, plant, (self.drive, self.d, self.noise), setup, ints,
+                               self.logs, status)
+        self.runs += 1
+        y, u = self.logs[0].copy(), self.logs[2].copy()
+        if status[0] != kernel.OK:
+            y[int(status[1]):] = np.nan
+        return y, u
+
+    def substeps_at(self, p, fvals: dict) -> int:
+        A, B, C, law = self.plant(p, fvals)
+        return friction_substeps(A, B, C, law, self.dt)
+
+
+@dataclass(frozen=True)
+class _Layout:
+    """Where each part of ``theta`` sits: free structure parameters, friction terms, x0."""
+
+    free: np.ndarray
+    terms: tuple
+    n_x0: int
+    p_fixed: np.ndarray
+
+    def split(self, theta):
+        k = self.free.size
+        p = self.p_fixed.copy()
+        p[self.free] = theta[:k]
+        fvals = dict(zip(self.terms, theta[k:k + len(self.terms)]))
+        x0 = theta[k + len(self.terms):]
+        return p, fvals, x0 if self.n_x0 else np.zeros(self.p_fixed.size and 0)
+
+    def names(self, st) -> tuple:
+        return (tuple(st.param_names[i] for i in self.free) + self.terms
+                + tuple(f"x0_{i + 1}" for i in range(self.n_x0)))
+
+
+def simulate_record(model: StateSpaceModel, t, drive, *, loop: KnownLoop | None = None,
+                    x0=None, disturbance=None) -> tuple[np.ndarray, np.ndarray]:
+    """Simulate a record of ``model`` (with its friction) as the fit does: ``(y, u)``.
+
+    Parameters
+    ----------
+    model : StateSpaceModel
+        With or without friction (its linear structure as it is).
+    t : (N,) array
+    drive : (N,) array
+        The input (open loop) or the loop's reference (with ``loop``).
+    loop : KnownLoop, optional
+    x0 : (n,) array, optional
+    disturbance : (N,) array, optional
+        Added at the input (input units), e.g. a force over the drive gain.
+    """
+    from ..simulation.engine import simulate
+
+    class _OpenLoop:  # u = r
+        dt = float(t[1] - t[0])
+
+        def as_lti(self, dt):
+            from ..models import LTISystem
+
+            return LTISystem(np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((1, 0)),
+                             np.array([[1.0, 0.0]]), dt, ("r", "y"), ("u",), ())
+
+    ctrl = loop if loop is not None else _OpenLoop()
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # an open-loop integrator is not asymptotically stable
+        run = simulate(ctrl, model, t, drive, disturbance=disturbance, x0=x0,
+                       u_limits=None if loop is None else loop.u_limits)
+    return run.y, run.u
+
+
+# ----------------------------------------------------------------------------------------------
+
+def _linear_start(t, u, y, st, fix, loop, input, output):
+    """The linear prediction-error fit of the structure: the start of the friction fit."""
+    from .pem import identify
+
+    res = identify(t, u, y, structure=st.name, order=st.order, fix=fix, input=input, output=output)
+    if not np.all(np.isfinite(list(res.parameters.values()))):
+        raise DataError("the linear start of the friction fit failed: " + res.message,
+                        field="--friction", hint="check the log, --fix and --structure first")
+    return np.array([res.parameters[n] for n in st.param_names]), res
+
+
+def _layout(st, fix: dict, terms: tuple, p_lin: np.ndarray) -> _Layout:
+    p = p_lin.copy()
+    held = dict(fix)
+    if "viscous" in terms and "a22" in st.param_names and "a22" not in held:
+        held["a22"] = 0.0  # the viscous term takes over the linear damping
+    for k, v in held.items():
+        p[st.param_names.index(k)] = float(v)
+    free = np.array([i for i, n in enumerate(st.param_names) if n not in held], dtype=int)
+    return _Layout(free=free, terms=tuple(terms), n_x0=st.order, p_fixed=p)
+
+
+def _start_terms(terms, p_lin, st, u) -> list[dict]:
+    """Friction starts: a scan of Coulomb levels (viscous from the linear damping)."""
+    base = {"viscous": 0.0, "offset": 0.0, "stribeck": 0.0}
+    if "viscous" in terms and "a22" in st.param_names and "b2" in st.param_names:
+        a22, b2 = p_lin[st.param_names.index("a22")], p_lin[st.param_names.index("b2")]
+        base["viscous"] = max(0.0, -0.5 * a22 / b2) if b2 else 0.0
+    rms = float(np.sqrt(np.mean(np.asarray(u) ** 2)))
+    scan = _COULOMB_SCAN if "coulomb" in terms else (0.0,)
+    out = []
+    for f in scan:
+        s = dict(base, coulomb=f * rms)
+        s["stribeck"] = s["coulomb"]
+        out.append({k: s[k] for k in terms})
+    return out
+
+
+def _fit_start(sim: _Simulator, lay: _Layout, theta0, y, bounds, max_nfev):
+    """One ``least_squares`` run (central differences of the compiled simulation)."""
+    scale = np.std(y) + 1e-300
+
+    def fun(theta):
+        p, fvals, x0 = lay.split(theta)
+        ys, _ = sim.run(p, fvals, x0)
+        e = (ys - y) / scale
+        return np.where(np.isfinite(e), e, 1e6)
+
+    res = least_squares(fun, theta0, jac="3-point", bounds=bounds, method="trf", x_scale="jac",
+                        diff_step=_FD_STEP ** 0.5, max_nfev=max_nfev)
+    return res, scale
+
+
+def identify_friction(t, u, y, *, terms=("coulomb",), stribeck_velocity: float | None = None,
+                      structure: str = "companion", order: int = 2, fix: dict | None = None,
+                      loop: KnownLoop | None = None, reference=None, smoothing: float | None = None,
+                      gtau: float | None = None, validation: tuple | None = None,
+                      max_nfev: int = 60, input: Signal = Signal("u", "V"),
+                      output: Signal = Signal("y", "mm")) -> FrictionIdentResult:
+    """Output-error fit of a structured model with friction at its input (module docstring).
+
+    Parameters
+    ----------
+    t, u, y : (N,) arrays
+        The record: time [s], logged input, output.
+    terms : tuple of str
+        Friction terms to estimate: ``coulomb``, ``viscous``, ``offset``, ``stribeck``.
+    stribeck_velocity : float, optional
+        ``v_st`` (needed with ``stribeck``; the static level is estimated).
+    structure : {"companion", "free"}
+    order : int
+        States of the ``free`` structure.
+    fix : dict, optional
+        Structure parameters held, e.g. ``{"a21": 0, "b1": 0}``.
+    loop : KnownLoop, optional
+        The controller of a closed-loop record; then ``reference`` drives the simulation.
+    reference : (N,) array, optional
+    smoothing : float, optional
+        ``v_s`` of the smooth sign; default :func:`.known_loop.default_smoothing`.
+    gtau : float, optional
+        Force per input unit: adds the physical parameters ``M, Fv, Fc, offset``.
+    validation : (t, u, y[, reference]) tuple, optional
+    max_nfev : int
+        Residual evaluations per start (each is ``2 d + 1`` simulations).
+
+    Returns
+    -------
+    FrictionIdentResult
+    """
+    from .pem import _check_record, _covariance
+
+    t, u, y, dt = _check_record(t, u, y)
+    if loop is not None and reference is None:
+        raise DataError("a known loop needs the reference it was driven by", field="--reference")
+    drive = u if loop is None else np.asarray(reference, dtype=float).ravel()
+    if drive.size != t.size or not np.all(np.isfinite(drive)):
+        raise DataError(f"the reference must have {t.size} finite samples", field="--reference")
+    v_s = default_smoothing(t, y) if smoothing is None else float(smoothing)
+    if not v_s > 0:
+        raise DataError(f"the smoothing v_s must be > 0, got {v_s:g}", field="friction.smoothing")
+    st = make_structure(structure, order)
+    fix = dict(fix or {})
+    p_lin, lin = _linear_start(t, u, y, st, fix, loop, input, output)
+    lay = _layout(st, fix, tuple(terms), p_lin)
+    sim = _Simulator(st, dt, drive, loop, v_s=v_s, v_st=stribeck_velocity)
+    x0 = np.array(lin.x0, dtype=float)
+    lo = np.r_[np.full(lay.free.size, -np.inf),
+               [0.0 if k != "offset" else -np.inf for k in lay.terms], np.full(lay.n_x0, -np.inf)]
+    bounds = (lo, np.full(lo.size, np.inf))
+    best = None
+    for fstart in _start_terms(lay.terms, p_lin, st, u):
+        theta0 = np.r_[p_lin[lay.free], [fstart[k] for k in lay.terms], x0]
+        sim.sub = max(1, int(np.ceil(_SUBSTEP_MARGIN * sim.substeps_at(*lay.split(theta0)[:2]))))
+        p, fv, xx = lay.split(theta0)
+        ys, _ = sim.run(p, fv, xx)
+        loss = float(np.mean((ys - y) ** 2)) if np.all(np.isfinite(ys)) else np.inf
+        if best is None or loss < best[0]:
+            best = (loss, theta0, sim.sub)
+    _, theta0, sim.sub = best
+    res, scale = _fit_start(sim, lay, theta0, y, bounds, max_nfev)
+    need = sim.substeps_at(*lay.split(res.x)[:2])
+    if need > sim.sub:  # the fit moved to a stiffer plant: refit at the rule's count
+        sim.sub = int(np.ceil(_SUBSTEP_MARGIN * need))
+        res, scale = _fit_start(sim, lay, res.x, y, bounds, max_nfev)
+    return _friction_result(sim=sim, lay=lay, res=res, scale=scale, st=st, fix=fix, t=t, u=u, y=y,
+                            loop=loop, gtau=gtau, validation=validation, input=input,
+                            output=output, lin=lin, covariance=_covariance)
+
+
+def _friction_result(*, sim, lay, res, scale, st, fix, t, u, y, loop, gtau, validation, input,
+                     output, lin, covariance) -> FrictionIdentResult:
+    p, fvals, x0 = lay.split(res.x)
+    A, B, C, law = sim.plant(p, fvals)
+    ys, us = sim.run(p, fvals, x0)
+    e = y - ys
+    N, d = y.size, res.x.size
+    finite = bool(np.all(np.isfinite(e)))
+    J = res.jac * scale
+    cov = covariance(J.T @ J, float(e @ e) / (N - d)) if finite and N > d \
+        else np.full((d, d), np.nan)
+    names = lay.names(st)
+    sd = dict(zip(names, np.sqrt(np.clip(np.diag(cov), 0.0, None)).tolist()))
+    std = {n: (0.0 if n not in sd else sd[n]) for n in st.param_names}
+    std.update({k: sd[k] for k in names if k not in std})
+    V = float(np.mean(e * e)) if finite else float("inf")
+    crit = dg.information_criteria(V, N, d)
+    model = StateSpaceModel(A, B, C, dt=None, input=input, output=output, friction=law)
+    fit = {"estimation": {"simulation": dg.nrmse_fit(y, ys)}}
+    if validation:
+        tv, uv, yv = validation[:3]
+        drive_v = uv if loop is None else validation[3]
+        yv_sim, _ = simulate_record(model, tv, drive_v, loop=loop, x0=[yv[0]] + [0.0] * (st.order - 1))
+        fit["validation"] = {"simulation": dg.nrmse_fit(yv, yv_sim)}
+    check = None
+    if loop is not None:
+        check = {"input_rms_error_percent": float(100 * np.linalg.norm(us - u) / np.linalg.norm(u)),
+                 "output_error_percent": float(100 * np.linalg.norm(e) / np.linalg.norm(y))}
+    values = dict(zip(st.param_names, p.tolist()), **{k: float(v) for k, v in fvals.items()})
+    phys = None
+    if gtau is not None:
+        from .known_loop import physical_parameters
+
+        phys = dict(physical_parameters(gtau, values, names, cov), gtau=float(gtau))
+    success = bool(res.status > 0 and finite)
+    return FrictionIdentResult(
+        model=model, parameters={n: float(v) for n, v in zip(st.param_names, p)}, std=std,
+        covariance=cov, free_names=names, K=np.zeros(st.order), x0=np.asarray(x0, float).copy(),
+        dt=sim.dt, n_samples=N, loss=V, mse=V, fpe=crit["fpe"], aic=crit["aic"], bic=crit["bic"],
+        fit=fit, residual_tests=dg.residual_tests(e, u) if finite else dg.ResidualTests.unavailable(),
+        success=success, status=int(res.status) if finite else -2,
+        message=str(res.message) if finite else "the friction simulation blew up",
+        nfev=int(sim.runs), structure=st.name, focus="simulation",
+        init=f"linear PEM ({lin.init}) + Coulomb scan", starts=(), friction=law, substeps=sim.sub,
+        loop=None if loop is None else loop.as_dict(), input_check=check, physical=phys)
