@@ -395,6 +395,25 @@ CASES = [
     C("identify-mat-short-time", lambda c: ["identify", c.mat("log.mat", t=T[:-10], u=U, y=Y),
                                             "--input-unit", "V", "--output-unit", "mm", "-o", c.out],
       r"time column 't' has 1990 samples"),
+    # --- friction -----------------------------------------------------------------------------
+    C("simulate-friction-negative-coulomb", lambda c: ["simulate", c.fx.ctrl, "--plant", c.text(
+        "p.yaml", B_CATI.read_text() + "friction: {coulomb: -0.1, smoothing: 0.5}\n"), "-r", "step",
+        "--duration", "1", "-o", c.out], r"friction\.coulomb: must be >= 0", out="out.parquet"),
+    C("simulate-friction-zero-smoothing", lambda c: ["simulate", c.fx.ctrl, "--plant", c.text(
+        "p.yaml", B_CATI.read_text() + "friction: {coulomb: 0.1, smoothing: 0}\n"), "-r", "step",
+        "--duration", "1", "-o", c.out], r"friction\.smoothing: must be > 0", out="out.parquet"),
+    C("identify-friction-negative-smoothing", lambda c: ["identify", c.fx.log, "--friction", "coulomb",
+                                                         "--friction-smoothing", "-1", "-o", c.out],
+      r"--friction-smoothing: the smoothing v_s must be > 0"),
+    C("identify-friction-stribeck-without-velocity", lambda c: ["identify", c.fx.log, "--friction",
+                                                                "coulomb,stribeck", "-o", c.out],
+      r"--friction: --friction stribeck needs its velocity: stribeck=V_ST"),
+    C("identify-friction-without-motion", lambda c: ["identify", c.log(
+        "log.parquet", t=T, u=U, y=1e-4 * np.random.default_rng(1).standard_normal(T.size)),
+        "--friction", "coulomb", "-o", c.out], r"the output does not move .*friction needs velocity"),
+    C("identify-loop-without-friction", lambda c: ["identify", c.fx.log, "--loop", "pd:kp=1,kv=1",
+                                                   "--reference", "y", "-o", c.out],
+      r"--friction: --loop, --reference, --physical and --friction-smoothing need --friction"),
     C("identify-mat-without-variables", lambda c: ["identify", c.mat("log.mat", time=T, volts=U), "--time",
                                                    "time", "--input", "volts", "--y", "pos", "-o", c.out],
       r"variable\(s\) pos not found in the \.mat file"),

@@ -305,7 +305,8 @@ def identify_friction(t, u, y, *, terms=("coulomb",), stribeck_velocity: float |
     drive = u if loop is None else np.asarray(reference, dtype=float).ravel()
     if drive.size != t.size or not np.all(np.isfinite(drive)):
         raise DataError(f"the reference must have {t.size} finite samples", field="--reference")
-    v_s = default_smoothing(t, y) if smoothing is None else float(smoothing)
+    v_s = default_smoothing(t, y)  # refuses a record without motion
+    v_s = v_s if smoothing is None else float(smoothing)
     if not v_s > 0:
         raise DataError(f"the smoothing v_s must be > 0, got {v_s:g}", field="friction.smoothing")
     st = make_structure(structure, order)

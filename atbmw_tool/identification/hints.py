@@ -11,6 +11,15 @@ Two symptoms, each documented by its threshold:
 * **Validation far below estimation.** The simulation fit on the validation log is
   :data:`FIT_GAP` percentage points or more below the estimation log's.
 
+* **Friction likely** (effect sizes, not significance: with 25,000 samples any
+  correlation is significant). Either the simulation residual, its drift removed (a
+  centred moving average over :data:`DRIFT_WINDOW_S` subtracted), correlates with the
+  sign of the simulated velocity beyond :data:`FRICTION_CORRELATION` in magnitude; or the
+  estimation and validation logs give gains (``G(0)``, or ``s G(s)`` at 0 with an
+  integrator) that differ by more than :data:`GAIN_GAP` and 3 σ: friction makes the
+  gain of a linear fit depend on the amplitude. The hint says "friction likely: try
+  --friction coulomb" with the number that triggered it.
+
 Each hint names the options to try: ``--fix a21=0`` (an integrator in the companion
 form), ``--focus simulation`` and ``--structure free --order 3``.
 """
@@ -20,6 +29,8 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["identification_hints", "looks_integrating", "integrator_distance", "FIT_GAP",
+           "friction_correlation", "gain_with_std", "FRICTION_CORRELATION", "GAIN_GAP",
+           "DRIFT_WINDOW_S",
            "DRIFT_CORRELATION", "ZERO_MEAN_RATIO", "OPTIONS_TO_TRY"]
 
 #: |mean(u)| at most this fraction of std(u) counts as a zero-mean input.
@@ -28,6 +39,12 @@ ZERO_MEAN_RATIO = 0.2
 DRIFT_CORRELATION = 0.9
 #: Validation fit this many percentage points below the estimation fit draws a hint.
 FIT_GAP = 20.0
+#: |corr(residual, sign(simulated velocity))| above which friction is likely.
+FRICTION_CORRELATION = 0.2
+#: Window [s] of the moving average that removes the simulation residual's drift.
+DRIFT_WINDOW_S = 0.5
+#: Relative gain difference between estimation and validation fits (with 3 sigma).
+GAIN_GAP = 0.05
 OPTIONS_TO_TRY = "try --fix a21=0, --focus simulation, or --structure free --order 3"
 
 
@@ -81,7 +98,61 @@ def integrator_distance(duration: float) -> float:
     return 1.0 / (10.0 * max(float(duration), 1e-12))
 
 
-def identification_hints(t, u, y, poles, fit: dict) -> list[str]:
+def friction_correlation(t, y, ysim) -> float:
+    """``corr(e - mean_w(e), sign(d ysim / dt))`` with ``e = y - ysim`` (module docstring).
+
+    Examples
+    --------
+    >>> t = np.arange(4000) * 1e-3
+    >>> ysim = np.sin(2 * np.pi * t)
+    >>> y = ysim - 0.01 * np.sign(np.cos(2 * np.pi * t))  # a lag against each motion
+    >>> round(friction_correlation(t, y, ysim), 2)
+    -1.0
+    """
+    t, y, ysim = (np.asarray(a, dtype=float) for a in (t, y, ysim))
+    if t.size < 4 or not np.all(np.isfinite(ysim)):
+        return 0.0
+    dt = float(t[1] - t[0])
+    e = y - ysim
+    w = int(min(max(3, round(DRIFT_WINDOW_S / dt)), e.size))
+    e = e - np.convolve(e, np.ones(w) / w, mode="same")
+    s = np.sign(np.gradient(ysim))
+    if np.std(e) == 0 or np.std(s) == 0:
+        return 0.0
+    return float(np.corrcoef(e, s)[0, 1])
+
+
+def gain_with_std(model, covariance, free_names, parameters, structure: str, order: int,
+                  duration: float) -> tuple[float, float]:
+    """A fit's gain and its σ (delta method): ``G(0)``, or ``s G(s)`` at 0 with an integrator."""
+    from .structures import make_structure, transfer_coefficients
+
+    st = make_structure(structure, order)
+    delta = integrator_distance(duration)
+
+    def gain(p):
+        A, B, C = st.matrices(p)
+        num, den = transfer_coefficients(A, B, C)
+        if abs(den[-1]) <= delta * abs(den[-2]) + 1e-300:  # a pole within delta of 0
+            return float(num[-1] / den[-2])
+        return float(num[-1] / den[-1])
+
+    p = np.array([parameters[n] for n in st.param_names])
+    g = gain(p)
+    J = np.zeros(len(free_names))
+    for j, name in enumerate(free_names):
+        if name in st.param_names:
+            i = st.param_names.index(name)
+            h = 1e-6 * max(abs(p[i]), 1e-9)
+            hi, lo = p.copy(), p.copy()
+            hi[i] += h
+            lo[i] -= h
+            J[j] = (gain(hi) - gain(lo)) / (2 * h)
+    var = float(J @ np.asarray(covariance) @ J) if np.all(np.isfinite(covariance)) else np.nan
+    return g, float(np.sqrt(max(var, 0.0)))
+
+
+def identification_hints(t, u, y, poles, fit: dict, *, ysim=None, gains=None) -> list[str]:
     """The hints that apply to a fit, as one-line strings (empty when none).
 
     Parameters
@@ -93,6 +164,10 @@ def identification_hints(t, u, y, poles, fit: dict) -> list[str]:
     fit : dict
         ``{"estimation": {"simulation": pct, ...}, "validation": {...}}`` as in
         ``IdentResult.fit``.
+    ysim : (N,) array, optional
+        The fit's simulated output (for the friction hint).
+    gains : ((g, sd), (g, sd)), optional
+        The estimation and validation fits' gains with σ (:func:`gain_with_std`).
 
     Returns
     -------
@@ -121,4 +196,18 @@ def identification_hints(t, u, y, poles, fit: dict) -> list[str]:
             and val <= est - FIT_GAP:
         out.append(f"the validation fit ({val:.1f} %) is far below the estimation fit "
                    f"({est:.1f} %): the model does not generalize; {OPTIONS_TO_TRY}")
+    if ysim is not None:
+        r = friction_correlation(t, y, ysim)
+        if abs(r) > FRICTION_CORRELATION:
+            out.append(f"friction likely: try --friction coulomb (the simulation residual "
+                       f"correlates with the sign of the velocity: {r:.2f}, beyond "
+                       f"{FRICTION_CORRELATION})")
+    if gains is not None:
+        (g1, s1), (g2, s2) = gains
+        diff, sd = abs(g1 - g2), float(np.hypot(s1, s2))
+        if diff > GAIN_GAP * max(abs(g1), abs(g2)) and diff > 3 * sd:
+            out.append(f"friction likely: try --friction coulomb (the estimation and validation "
+                       f"gains differ by {100 * diff / max(abs(g1), abs(g2)):.1f} %, {g1:.4g} "
+                       f"against {g2:.4g}, {diff / sd if sd else float('inf'):.1f} sigma: the gain "
+                       "depends on the amplitude)")
     return out

@@ -172,7 +172,8 @@ def motion(t, y) -> dict:
 
     ``speed`` is the 90th percentile of ``|dy/dt|`` after a moving average of
     ``_SPEED_WINDOW`` samples, ``travel`` the path length of that smoothed output and
-    ``noise`` the white-noise level of ``y`` (from the median absolute first difference).
+    ``noise`` the white-noise level of ``y`` (from the median absolute first difference),
+    ``span`` the range of the smoothed output.
     """
     t = np.asarray(t, dtype=float)
     y = np.asarray(y, dtype=float)
@@ -182,15 +183,17 @@ def motion(t, y) -> dict:
     v = np.diff(ys) / dt
     noise = float(np.median(np.abs(np.diff(y)))) / (0.6745 * math.sqrt(2.0))
     speed = float(np.percentile(np.abs(v), 90)) if v.size else 0.0
-    return {"speed": speed, "travel": float(np.sum(np.abs(v)) * dt), "noise": noise}
+    return {"speed": speed, "travel": float(np.sum(np.abs(v)) * dt), "noise": noise,
+            "span": float(np.ptp(ys)) if ys.size else 0.0}
 
 
 def default_smoothing(t, y, source: str | None = None) -> float:
     """``v_s`` = :data:`SMOOTHING_FRACTION` of the typical speed, rounded to 1 significant
-    digit; a record that does not move (travel within 20 noise levels) is refused."""
+    digit; a record that does not move (the smoothed output's range within 20 noise levels)
+    is refused."""
     m = motion(t, y)
-    if not m["speed"] > 0 or m["travel"] <= 20.0 * m["noise"]:
-        raise DataError(f"the output does not move (travel {m['travel']:.3g}, noise {m['noise']:.3g} "
+    if not m["speed"] > 0 or m["span"] <= 20.0 * m["noise"]:
+        raise DataError(f"the output does not move (range {m['span']:.3g}, noise {m['noise']:.3g} "
                         "output units): friction needs velocity to be estimated", source=source,
                         field="--friction", hint="identify friction from a record with motion")
     v = SMOOTHING_FRACTION * m["speed"]

@@ -188,6 +188,36 @@ def identification_block(res, info: dict, val_info: dict | None, options: dict) 
     }
 
 
+def _simulated(res, u) -> np.ndarray:
+    """The fit's simulated output (from its estimated initial state), for the friction hint."""
+    from ..identification import diagnostics as dg
+    from ..identification.structures import discretize
+
+    m = res.model
+    Ad, Bd, _, _ = discretize(m.A, m.B, None, res.dt)
+    with np.errstate(all="ignore"):
+        return dg.predict(Ad, Bd, np.zeros((m.n_states, 1)), m.C, 0.0, u, u, x0=res.x0,
+                          horizon=None)
+
+
+def _gains(res, val, options):
+    """The estimation and validation fits' gains with their σ (None without validation)."""
+    from ..identification import identify
+    from ..identification.hints import gain_with_std
+
+    if val is None or not res.success:
+        return None
+    tv, uv, yv = val
+    rv = identify(tv, uv, yv, structure=options["structure"], order=options["order"],
+                  fix=options["fix"], focus=options["focus"], initial_state=options["initial_state"],
+                  init=options["init"])
+    if not rv.success:
+        return None
+    dur = res.dt * res.n_samples
+    return tuple(gain_with_std(r.model, r.covariance, r.free_names, r.parameters,
+                               options["structure"], options["order"], dur) for r in (res, rv))
+
+
 def identify_file(log_path: Path, output: Path, sel: LogSelection, *, structure: str = "companion",
                   order: int = 2, fix: dict | None = None, focus: str = "prediction",
                   initial_state: str = "estimate", init: str = "auto",
@@ -227,7 +257,8 @@ def identify_file(log_path: Path, output: Path, sel: LogSelection, *, structure:
                                       if "time_conversion" in i]))
     from ..identification.hints import identification_hints
 
-    for hint in identification_hints(t, u, y, np.linalg.eigvals(res.model.A), res.fit):
+    for hint in identification_hints(t, u, y, np.linalg.eigvals(res.model.A), res.fit,
+                                     ysim=_simulated(res, u), gains=_gains(res, val, options)):
         warnings.warn(f"hint: {hint}", AtbmwWarning, stacklevel=2)
     if plot_dir is not None:
         from ..reports.ident_figures import identification_figures
