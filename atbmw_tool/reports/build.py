@@ -142,6 +142,9 @@ def build_report(runs: list[Path], out_dir: Path, *, controllers: list[Path] = (
     run_rows = tracking_section(ctx, loaded, groups)
     step_rows = step_section(ctx, loaded)
     pair_rows = unmodelled_section(ctx, loaded, groups, pairs)
+    from .friction_section import friction_section
+
+    friction_rows = friction_section(ctx, loaded)
     ctrl_rows = margins_section(ctx, ctrls, plant, numbers)
     if ctx.notes:
         ctx.blocks += [Heading("Notes", 2, "notes"), Bullets(tuple(ctx.notes))]
@@ -153,7 +156,7 @@ def build_report(runs: list[Path], out_dir: Path, *, controllers: list[Path] = (
     return ReportResult(markdown=md_path, html=html_path, figures=all_figs,
                         figures_by_kind={k: tuple(v) for k, v in ctx.figures.items()},
                         runs=tuple(run_rows), steps=tuple(step_rows), pairs=tuple(pair_rows), controllers=tuple(ctrl_rows),
-                        notes=tuple(ctx.notes))
+                        notes=tuple(ctx.notes), friction=tuple(friction_rows))
 
 
 def _distinct_inputs(runs, controllers, out_dir) -> tuple[list[Path], list[Path]]:

@@ -79,6 +79,8 @@ class ReportResult:
         Why something was left out (unpaired runs, skipped figures).
     steps : tuple of (str, StepMetrics)
         Step metrics of every step of every run whose reference has steps.
+    friction : tuple of FrictionComparison
+        UIE-LQG against LQG on friction plants (:mod:`.friction_section`).
     """
 
     markdown: Path
@@ -90,3 +92,4 @@ class ReportResult:
     controllers: tuple[ControllerMetrics, ...]
     notes: tuple[str, ...] = ()
     steps: tuple = ()
+    friction: tuple = ()
