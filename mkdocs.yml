@@ -50,6 +50,7 @@ nav:
       - Saturation, anti-windup, bumpless start: saturation.md
       - Simulate: simulate.md
       - Identify: identify.md
+      - Friction: friction.md
       - Tune a PID, read the margins: pid-and-margins.md
       - Your own actuators (init): init.md
       - Report: report.md
