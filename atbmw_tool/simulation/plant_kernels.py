@@ -129,17 +129,22 @@ def friction_force(v, P):
 
 
 @njit(cache=True, inline="always")
-def _rhs(A, b, cv, x, w, P, out):
-    """``out = A x + b (w - F(cv . x))``."""
+def _rhs(A, b, cv, x, w, P, K, row, src, c):
+    """``K[row] = A z + b (w - F(cv . z))`` at ``z = x + c K[src]`` (``z = x`` when ``src < 0``);
+    ``z`` is kept in ``K[4]``. Writing into rows of one scratch array, not views of it, keeps
+    the RK4 stages free of per-call array objects."""
+    n = x.size
     v = 0.0
-    for l in range(x.size):
-        v += cv[l] * x[l]
+    for l in range(n):
+        z = x[l] + c * K[src, l] if src >= 0 else x[l]
+        K[4, l] = z
+        v += cv[l] * z
     f = w - friction_force(v, P)
-    for m in range(x.size):
+    for m in range(n):
         acc = 0.0
-        for l in range(x.size):
-            acc += A[m, l] * x[l]
-        out[m] = acc + b[m] * f
+        for l in range(n):
+            acc += A[m, l] * K[4, l]
+        K[row, m] = acc + b[m] * f
 
 
 @njit(cache=True)
@@ -182,20 +187,13 @@ def friction_step(A, b, cv, x, w, h, sub, P, K):
     """
     hs = h / sub
     n = x.size
-    k1, k2, k3, k4, tmp = K[0], K[1], K[2], K[3], K[4]
     for _ in range(sub):
-        _rhs(A, b, cv, x, w, P, k1)
+        _rhs(A, b, cv, x, w, P, K, 0, -1, 0.0)
+        _rhs(A, b, cv, x, w, P, K, 1, 0, 0.5 * hs)
+        _rhs(A, b, cv, x, w, P, K, 2, 1, 0.5 * hs)
+        _rhs(A, b, cv, x, w, P, K, 3, 2, hs)
         for m in range(n):
-            tmp[m] = x[m] + 0.5 * hs * k1[m]
-        _rhs(A, b, cv, tmp, w, P, k2)
-        for m in range(n):
-            tmp[m] = x[m] + 0.5 * hs * k2[m]
-        _rhs(A, b, cv, tmp, w, P, k3)
-        for m in range(n):
-            tmp[m] = x[m] + hs * k3[m]
-        _rhs(A, b, cv, tmp, w, P, k4)
-        for m in range(n):
-            x[m] += hs / 6 * (k1[m] + 2 * k2[m] + 2 * k3[m] + k4[m])
+            x[m] += hs / 6 * (K[0, m] + 2 * K[1, m] + 2 * K[2, m] + K[3, m])
 
 
 @njit(cache=True, inline="always")
