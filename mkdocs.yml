@@ -46,6 +46,7 @@ nav:
   - Home: index.md
   - Guides:
       - Design: design.md
+      - Design by targets, on the sampled loop: design-targets.md
       - Check: check.md
       - Saturation, anti-windup, bumpless start: saturation.md
       - Simulate: simulate.md
@@ -70,3 +71,5 @@ nav:
       - Log format: reference/log-format.md
       - Architecture: architecture.md
       - Benchmarks: benchmarks.md
+      - Testing and its time budget: testing.md
+      - Interrupts and stop requests: interrupts.md

@@ -123,6 +123,12 @@ class Ctx:
         return self.text(name, text)
 
 
+def _empty_dir(c) -> Path:
+    d = c.work / "wind"
+    d.mkdir()
+    return d
+
+
 def model_text(**replace) -> str:
     text = MODEL
     for old, new in replace.items():
@@ -134,6 +140,21 @@ def b_catii_in(unit_from: str, unit_to: str) -> str:
     text = B_CATII.read_text()
     assert unit_from in text
     return text.replace(unit_from, unit_to)
+
+
+def _pade_model_text(delay: float) -> str:
+    """40/(s (0.02 s + 1)) mm/V behind a 2nd-order Pade approximation of an input delay."""
+    import yaml
+
+    from .realistic_actuators import _block, _model
+
+    T = delay
+    m = _model([_block([T ** 2 / 12, -T / 2, 1.0], [T ** 2 / 12, T / 2, 1.0]),
+                _block([1.0], [0.02, 1.0]), _block([40.0], [1.0, 0.0])], "mm", "delayed")
+    return yaml.safe_dump({"schema_version": 1, "kind": "state_space", "A": m.A.tolist(),
+                           "B": m.B.tolist(), "C": m.C.tolist(), "D": m.D.tolist(),
+                           "input": {"name": "voltage", "unit": "V"},
+                           "output": {"name": "position", "unit": "mm"}})
 
 
 def _readonly_target(c: Ctx) -> Path:
@@ -480,6 +501,21 @@ CASES = [
       r"does not exist", out="nodir/report", out_is_dir=True, precious=False),
     C("report-output-is-a-file", lambda c: ["report", c.fx.run, "-o", c.text("report", "a file\n")],
       r"not a directory", out=None),
+    C("report-spec-without-op", lambda c: ["report", c.fx.run, "--spec", "nrte=6", "-o", c.out],
+      r"--spec expects METRIC OP NUMBER", out="report", out_is_dir=True),
+    C("report-spec-unknown-metric", lambda c: ["report", c.fx.run, "--spec", "bandwidth>=3", "-o",
+                                               c.out], r"unknown metric 'bandwidth'", out="report",
+      out_is_dir=True),
+    C("report-label-without-text", lambda c: ["report", c.fx.run, "--label", "ctrl.yaml", "-o", c.out],
+      r"--label expects KEY=TEXT", out="report", out_is_dir=True),
+    C("report-label-names-no-controller", lambda c: ["report", c.fx.run, "--label", "nope.yaml=X",
+                                                     "-o", c.out],
+      r"no controller of the report", out="report", out_is_dir=True),
+    C("report-wind-tunnel-without-tables", lambda c: ["report", c.fx.run, "--wind-tunnel",
+                                                      c.bad(_empty_dir(c)), "-o", c.out],
+      r"table_VII.csv is missing", out="report", out_is_dir=True),
+    C("report-jobs-zero", lambda c: ["report", c.fx.run, "--jobs", "0", "-o", c.out],
+      r"--jobs", code=2, out="report", out_is_dir=True),
 
     # --- datasets generate, paper -----------------------------------------------------------
     C("datasets-bad-spec-after-good-one", lambda c: ["datasets", "generate", "--models",
@@ -547,6 +583,21 @@ CASES = [
                                                             "10", "--robust-to", "identified",
                                                             "-o", c.out],
       r"identification: has no identification block"),
+    # design by targets on the sampled loop: delay and lag families, an infeasible target
+    C("design-targets-robust-to-delay-negative", lambda c: [
+        "design", B_CATI, "--bandwidth", "10", "--robust-to-delay", "-1", "-o", c.out],
+      r"^error: --robust-to-delay: must be a positive number of seconds, got -1"),
+    C("design-targets-robust-to-lag-nan", lambda c: [
+        "design", B_CATI, "--bandwidth", "10", "--robust-to-lag", "nan", "-o", c.out],
+      r"^error: --robust-to-lag: must be a positive number of seconds, got nan"),
+    C("design-targets-delay-longer-than-1-over-bandwidth", lambda c: [
+        "design", B_CATI, "--bandwidth", "10", "--robust-to-delay", "0.2", "-o", c.out],
+      r"^error: --robust-to-delay: 0.2 s is longer than 1/bandwidth = 0.1 s"),
+    C("design-targets-2000-rad-s-through-a-3-ms-delay", lambda c: [
+        "design", c.text("delayed.yaml", _pade_model_text(0.003)), "--bandwidth", "2000",
+        "-o", c.out],
+      r"no design meets every target \(sampled loop at dt = 0.001 s\): sampled_stability binds"
+      r".*best reached bandwidth .* PM .* GM .* Ms .* delay margin"),
 
     # --- issue 11: time units, column units, formats, CSV dialect, unstable loops, dt, check
     C("identify-unknown-time-unit", lambda c: ["identify", c.csv("log.csv", _csv("t [h],u [V],y [mm]")),

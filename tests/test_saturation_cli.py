@@ -2,10 +2,8 @@
 
 Nominal 40/(s (0.02 s + 1)) mm/V; the true plant adds a 3 ms delay (Pade, order 2) and a
 150 rad/s pole. Each controller is designed by targets (15 rad/s, PM 45 deg, 12 V for a 5 mm
-step) with ``--u-limits -12 12 --max-step 200`` (the recovery gate, on the nominal model).
-The designs are not made robust to the true plant: design by targets refuses that case
-today ("sample_rate binds" from the Pade poles, which are the plant's, not the
-controller's); the recovery on the true plant is checked here instead.
+step) with ``--u-limits -12 12 --max-step 200`` (the recovery gate) and ``--robust-to`` the
+true plant, so every target and the recovery hold on the sampled loop of both plants.
 """
 
 from __future__ import annotations
@@ -58,7 +56,7 @@ def own(tmp_path_factory):
     for kind in KINDS:
         r = invoke("design", paths["nominal"], "--bandwidth", 15, "--phase-margin", 45, "--u-max", 12,
                    "--step", 5, "--kind", kind, "--u-limits", -12, 12, "--max-step", 200,
-                   "-o", d / f"{kind}.yaml")
+                   "--robust-to", paths["true"], "-o", d / f"{kind}.yaml")
         assert r.exit_code == 0, r.output
         assert "recovery [met]" in r.output
         paths[kind] = d / f"{kind}.yaml"
@@ -122,8 +120,7 @@ def test_wind_up_warning_both_ways(own):
     lines = r.output.splitlines()
     assert "recovery true step -200: settles" in r.output, r.output
     assert all(ln.endswith(": ok") for ln in lines if ln.startswith("recovery "))
-    # (the designs are not robust to the true plant: the UIE-LQG's Ms gate may fail there)
-    assert r.exit_code == 0 or "recovery" not in lines[-1].split("check fails:")[1], r.output
+    assert r.exit_code == 0, r.output  # robust to the true plant: every gate holds there
 
 
 @needs_cc

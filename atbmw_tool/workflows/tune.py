@@ -70,9 +70,16 @@ def friction_note(plant_path: Path) -> str | None:
     return f"its linear part (the margins do not see its friction: {fields})"
 
 
-def margins_file(controller_path: Path, plant_path: Path, plot: Path | None = None):
-    """Loop margins of a controller spec on a plant spec (and a Bode plot)."""
+def margins_file(controller_path: Path, plant_path: Path, plot: Path | None = None, *,
+                 both: bool = False):
+    """Loop margins of a controller spec on a plant spec (and a Bode plot of the continuous loop).
+
+    Returns the continuous loop's :class:`~atbmw_tool.design.margins.MarginsResult`, or with
+    ``both`` the pair ``(sampled, continuous)``: the sampled loop at the spec's ``dt`` (the
+    ZOH plant under the discrete controller that runs) first.
+    """
     from ..design.margins import loop_margins
+    from ..design.sampled import sampled_margins
 
     ctrl = load(controller_path, expect=("uie_lqg", "lqg", "pid"))
     plant = load(plant_path, expect=("state_space",))
@@ -84,8 +91,20 @@ def margins_file(controller_path: Path, plant_path: Path, plot: Path | None = No
     except AtbmwError as exc:
         raise exc.with_context(source=str(plant_path)) from None
     if plot is not None:
-        from ..reports.figures import bode_margins
+        import numpy as np
 
-        bode_margins(res, plot, title=f"{Path(controller_path).stem} on {Path(plant_path).stem}")
+        from ..design.nyquist import nyquist
+        from ..reports.figures import plant_label
+        from ..reports.loop_figures import bode_margins
+
+        # An open-loop-unstable plant: the Nyquist count beside the Bode plot.
+        ny = nyquist(ctrl, plant) if np.any(np.linalg.eigvals(plant.A).real > 0) else None
+        bode_margins(res, plot, title=f"{Path(controller_path).stem} on {plant_label(str(plant_path))}",
+                     nyquist=ny)
+    if both:
+        try:
+            return sampled_margins(ctrl, plant, dt=float(ctrl.dt)), res
+        except AtbmwError as exc:
+            raise exc.with_context(source=str(plant_path)) from None
     return res
 
