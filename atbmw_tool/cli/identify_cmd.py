@@ -55,6 +55,11 @@ def identify(
 
         raise DataError("--loop, --reference, --physical and --friction-smoothing need --friction",
                         field="--friction", hint="e.g. --friction coulomb")
+    if friction is not None and plot is not None:
+        from ..errors import DataError
+
+        raise DataError("--plot draws the linear fit's figures; with --friction compare the spec "
+                        "with `atbmw simulate` instead", field="--plot", hint="drop --plot")
     if friction is not None:
         _identify_friction(log, output, sel, friction, loop, reference, physical, friction_smoothing,
                            structure.value, order, fix, validation, allow_poor_fit, max_memory)
