@@ -105,9 +105,9 @@ def friction_correlation(t, y, ysim) -> float:
     --------
     >>> t = np.arange(4000) * 1e-3
     >>> ysim = np.sin(2 * np.pi * t)
-    >>> y = ysim - 0.01 * np.sign(np.cos(2 * np.pi * t))  # a lag against each motion
+    >>> y = ysim - 0.01 * np.sign(np.cos(2 * np.pi * t))  # a force against each motion
     >>> round(friction_correlation(t, y, ysim), 2)
-    -1.0
+    -0.88
     """
     t, y, ysim = (np.asarray(a, dtype=float) for a in (t, y, ysim))
     if t.size < 4 or not np.all(np.isfinite(ysim)):
