@@ -111,6 +111,8 @@ class ReportResult:
         Step metrics of every step of every run whose reference has steps, by run name.
     summary : tuple of SummaryRow
         The summary table, one row per actuator and controller.
+    friction : tuple of FrictionComparison
+        UIE-LQG against LQG on friction plants (:mod:`.friction_section`).
     """
 
     markdown: Path
@@ -123,3 +125,4 @@ class ReportResult:
     notes: tuple[str, ...] = ()
     steps: tuple = ()
     summary: tuple = ()
+    friction: tuple = ()
