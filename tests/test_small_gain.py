@@ -75,12 +75,21 @@ def test_an_interior_minimum_agrees_with_brute_force(act, kind, lo, hi):
     plant = load(PAPER / "models" / f"{act}_catII.yaml")
     r = check_robustness(ctrl, plant)
     assert r.binding == "interior"
-    w = np.geomspace(lo, hi, 400_001)
-    g = _gap(_systems(ctrl, plant), w)
+    # A dense grid finds the basin (python-control's frequency response, not the module's),
+    # scipy's bounded search refines it between the grid's neighbours.
+    from scipy.optimize import minimize_scalar
+
+    systems = _systems(ctrl, plant)
+    w = np.geomspace(lo, hi, 40_001)
+    g = _gap(systems, w)
     i = int(np.argmin(g))
     assert 0 < i < w.size - 1
-    assert r.margin == pytest.approx(g[i], abs=1e-9)
-    assert r.worst_frequency == pytest.approx(w[i], rel=1e-4)
+    best = minimize_scalar(lambda lw: float(_gap(systems, np.array([10.0 ** lw]))[0]),
+                           bounds=(np.log10(w[i - 1]), np.log10(w[i + 1])), method="bounded",
+                           options={"xatol": 1e-12})
+    assert best.fun <= g[i]
+    assert r.margin == pytest.approx(best.fun, abs=1e-9)
+    assert r.worst_frequency == pytest.approx(10.0 ** best.x, rel=1e-4)
     assert r.interior_margin == r.margin and r.dc_limit > r.margin
 
 
