@@ -258,11 +258,18 @@ def test_small_gain_worst_point_is_the_true_infimum(figures, made):
     # The near-touch is the refined interior minimum: brute force agrees.
     (near,) = [ln for ln in fig["lines"] if str(ln["gid"]).startswith("ref|small_gain_near:uie")
                and ln["ls"] in ("None", "none")]
-    w = np.geomspace(1.0, 100.0, 200_001)
-    g = (np.abs(1 + 1 / (np.asarray(H(1j * w)).ravel() * np.asarray(Pn(1j * w)).ravel()))
-         - np.abs(np.asarray(P(1j * w)).ravel() / np.asarray(Pn(1j * w)).ravel() - 1))
-    i = int(np.argmin(g))
-    assert near["x"][0] == pytest.approx(w[i], rel=1e-4) and near["y"][0] == pytest.approx(g[i], abs=1e-9)
+    from scipy.optimize import minimize_scalar
+
+    def gap(w):
+        return (np.abs(1 + 1 / (np.asarray(H(1j * w)).ravel() * np.asarray(Pn(1j * w)).ravel()))
+                - np.abs(np.asarray(P(1j * w)).ravel() / np.asarray(Pn(1j * w)).ravel() - 1))
+
+    w = np.geomspace(1.0, 100.0, 20_001)
+    i = int(np.argmin(gap(w)))  # the basin, refined between the grid's neighbours
+    best = minimize_scalar(lambda lw: float(gap(np.array([10.0 ** lw]))[0]), method="bounded",
+                           bounds=(np.log10(w[i - 1]), np.log10(w[i + 1])), options={"xatol": 1e-12})
+    assert near["x"][0] == pytest.approx(10.0 ** best.x, rel=1e-4)
+    assert near["y"][0] == pytest.approx(best.fun, abs=1e-9)
 
 
 def test_wind_tunnel_figures_share_their_y_limits(figures):
