@@ -75,7 +75,7 @@ class Fixtures:
 def fx(tmp_path_factory) -> Fixtures:
     d = tmp_path_factory.mktemp("fixtures")
     ctrl, pid, run, log = d / "ctrl.yaml", d / "pid.yaml", d / "run.parquet", d / "ident.parquet"
-    for args in (("design", B_CATI, "-c", CONFIG_B, "-o", ctrl),
+    for args in (("design", B_CATI, "--config", CONFIG_B, "-o", ctrl),
                  ("tune-pid", B_CATI, "-o", pid),
                  ("simulate", ctrl, "--plant", B_CATII, "-r", "step", "--duration", "2", "-o", run)):
         r = invoke(*args)
@@ -230,12 +230,12 @@ CASES = [
       r"kind: this is a 'uie_lqg' spec, expected 'state_space'"),
     C("design-config-as-model", lambda c: ["design", c.bad(CONFIG_B), "-o", c.out],
       r"kind: this is a 'design_config' spec, expected 'state_space'"),
-    C("design-model-as-config", lambda c: ["design", B_CATI, "-c", c.bad(B_CATII), "-o", c.out],
+    C("design-model-as-config", lambda c: ["design", B_CATI, "--config", c.bad(B_CATII), "-o", c.out],
       r"kind: this is a 'state_space' spec, expected 'design_config'"),
-    C("design-config-ragged-q", lambda c: ["design", B_CATI, "-c", c.text(
+    C("design-config-ragged-q", lambda c: ["design", B_CATI, "--config", c.text(
         "cfg.yaml", CONFIG.replace("q: [350, 0, 9e-4]", "q: [[350, 0, 0], [0, 1], [0, 0, 9e-4]]")),
         "-o", c.out], r"lqi\.q.*ragged|ragged.*lqi\.q"),
-    C("design-config-string-weight", lambda c: ["design", B_CATI, "-c", c.text(
+    C("design-config-string-weight", lambda c: ["design", B_CATI, "--config", c.text(
         "cfg.yaml", CONFIG.replace("rn: 1", "rn: one")), "-o", c.out], r"kalman\.rn"),
     C("design-output-dir-missing", lambda c: ["design", B_CATI, "-o", c.bad(c.out)],
       r"output directory '.*nodir' does not exist", out="nodir/out.yaml", precious=False),
@@ -518,7 +518,7 @@ CASES = [
                                          "-o", c.out], r"r: column 'r' not found", out="replay.parquet"),
     C("replay-log-without-y", lambda c: ["replay", c.fx.ctrl, c.log("hw.parquet", t=T, r=Y, u=U),
                                          "-o", c.out], r"y: column 'y' not found", out="replay.parquet"),
-    C("replay-missing-y-column", lambda c: ["replay", c.fx.ctrl, c.bad(c.fx.run), "--y-column",
+    C("replay-missing-y-column", lambda c: ["replay", c.fx.ctrl, c.bad(c.fx.run), "--output-col",
                                             "y_sensor", "-o", c.out],
       r"y_sensor: column 'y_sensor' not found", out="replay.parquet"),
     C("replay-log-in-other-units", lambda c: ["replay", c.fx.ctrl, c.log(
@@ -602,7 +602,7 @@ CASES = [
     C("check-pid-plant-unit-differs", lambda c: ["check", c.fx.pid, "--plant", c.text(
         "p.yaml", b_catii_in("unit: mm", "unit: m"))], r"output\.unit: plant output unit 'm' differs",
       out=None),
-    C("design-config-typo-did-you-mean", lambda c: ["design", B_CATI, "-c", c.text(
+    C("design-config-typo-did-you-mean", lambda c: ["design", B_CATI, "--config", c.text(
         "cfg.yaml", CONFIG.replace("rn: 1", "rnn: 1")), "-o", c.out],
       r"kalman\.rnn: unknown key \(did you mean `rn`\?\)"),
     C("design-model-typo-did-you-mean", lambda c: ["design", c.text("m.yaml", MODEL.replace(
@@ -720,7 +720,7 @@ CASES = [
       r"actuators\.flap\.simulate\.noise: unknown key \(did you mean `noise_std`\?\)",
       out="proj/actuators.mk"),
     # --- saturation: limits that belong to the controller, recovery, a bumpless start -----
-    C("design-u-limits-reversed", lambda c: ["design", B_CATI, "-c", CONFIG_B, "--u-limits", "5", "-5",
+    C("design-u-limits-reversed", lambda c: ["design", B_CATI, "--config", CONFIG_B, "--u-limits", "5", "-5",
                                              "-o", c.out], r"--u-limits: u_limits must be two finite"),
     C("design-targets-u-limits-reversed", lambda c: ["design", B_CATI, "--bandwidth", "10",
                                                      "--u-limits", "5", "-5", "-o", c.out],

@@ -115,14 +115,14 @@ def test_usage_error_exit_2():
 
 def test_check_exit_codes(tmp_path):
     ctrl = tmp_path / "c.yaml"
-    assert invoke("design", PAPER / "models" / "B_catI.yaml", "-c",
+    assert invoke("design", PAPER / "models" / "B_catI.yaml", "--config",
                   PAPER / "configs" / "table_II_B.yaml", "-o", ctrl).exit_code == 0
     r = invoke("check", ctrl, "--plant", PAPER / "models" / "B_catII.yaml")
     assert r.exit_code == 0 and "stable" in r.output and "holds" in r.output
     # actuator O's Table II design violates (A.16) at low frequency on its Category II plant,
     # where M(s) is unstable: no certificate either way, so a warning (issue 11), exit 0
     octrl = tmp_path / "o.yaml"
-    invoke("design", PAPER / "models" / "O_catI.yaml", "-c", PAPER / "configs" / "table_II_O.yaml",
+    invoke("design", PAPER / "models" / "O_catI.yaml", "--config", PAPER / "configs" / "table_II_O.yaml",
            "-o", octrl)
     r = invoke("check", octrl, "--plant", PAPER / "models" / "O_catII.yaml")
     assert r.exit_code == 0 and "VIOLATED" in r.output and "warning:" in r.output

@@ -70,6 +70,6 @@ def test_margins_on_paper_pid_and_uie(tmp_path):
     assert 69.0 <= pm <= 73.0  # design-weights.md: the printed gains give 69-73 deg
     assert png.stat().st_size > 10_000 and png.read_bytes()[:4] == b"\x89PNG"
     ctrl = tmp_path / "c.yaml"
-    invoke("design", PAPER / "models" / "B_catI.yaml", "-c", PAPER / "configs" / "table_II_B.yaml", "-o", ctrl)
+    invoke("design", PAPER / "models" / "B_catI.yaml", "--config", PAPER / "configs" / "table_II_B.yaml", "-o", ctrl)
     r = invoke("margins", ctrl, "--plant", PAPER / "models" / "B_catII.yaml")
     assert r.exit_code == 0 and "stable:        yes" in r.output

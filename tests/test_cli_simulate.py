@@ -22,7 +22,7 @@ def invoke(*args):
 @pytest.fixture(scope="module")
 def ctrl_B(tmp_path_factory):
     out = tmp_path_factory.mktemp("c") / "B.yaml"
-    r = invoke("design", PAPER / "models" / "B_catI.yaml", "-c", PAPER / "configs" / "table_II_B.yaml",
+    r = invoke("design", PAPER / "models" / "B_catI.yaml", "--config", PAPER / "configs" / "table_II_B.yaml",
                "-o", out)
     assert r.exit_code == 0, r.output
     return out
@@ -83,7 +83,7 @@ def test_linearize_and_pneumatic_run(tmp_path):
     r = invoke("linearize", ROOT / "configs" / "pneumatic_cylinder.yaml", "-o", lin)
     assert r.exit_code == 0 and "4 states" in r.output
     ctrl = tmp_path / "c.yaml"
-    assert invoke("design", lin, "-c", ROOT / "configs" / "pneumatic_design.yaml", "-o", ctrl).exit_code == 0
+    assert invoke("design", lin, "--config", ROOT / "configs" / "pneumatic_design.yaml", "-o", ctrl).exit_code == 0
     out = tmp_path / "p.parquet"
     r = invoke("simulate", ctrl, "--plant", ROOT / "configs" / "pneumatic_cylinder.yaml", "-r",
                "high-lift-pneumatic", "--duration", "3", "-o", out)

@@ -273,7 +273,7 @@ def test_replay_of_a_simulate_log_is_exact(tmp_path, controllers, runs):
 def cli_run(tmp_path_factory):
     d = tmp_path_factory.mktemp("replay")
     ctrl, pid, run = d / "B_uie.yaml", d / "B_pid.yaml", d / "run.parquet"
-    for args in (("design", B_CATI, "-c", CONFIG_B, "-o", ctrl), ("tune-pid", B_CATI, "-o", pid),
+    for args in (("design", B_CATI, "--config", CONFIG_B, "-o", ctrl), ("tune-pid", B_CATI, "-o", pid),
                  ("simulate", ctrl, "--plant", B_CATII, "-r", "high-lift", "--actuator", "B",
                   "--u-limits", "-2", "2", "--quantization", "0.01", "-o", run)):
         r = invoke(*args)
@@ -408,7 +408,7 @@ def test_replay_warns_on_a_continuous_mode_log(tmp_path, cli_run):
 @pytest.mark.parametrize("precision", ["double", "float"])
 def test_export_check_compiles_on_the_host(tmp_path, precision):
     ctrl = tmp_path / "B_uie.yaml"
-    assert invoke("design", B_CATI, "-c", CONFIG_B, "-o", ctrl).exit_code == 0
+    assert invoke("design", B_CATI, "--config", CONFIG_B, "-o", ctrl).exit_code == 0
     r = invoke("export", ctrl, "--precision", precision, "--u-limits", "-2", "2", "--check",
                "-o", tmp_path / "fw")
     assert r.exit_code == 0, r.output

@@ -96,7 +96,7 @@ def _inspect(fig, tight: bool) -> dict:
 def made(tmp_path_factory):
     """Controllers, plants and runs: B's UIE-LQG and PID on Category I and II, steps with limits."""
     d = tmp_path_factory.mktemp("figs")
-    invoke("design", MODELS / "B_catI.yaml", "-c", PAPER / "configs" / "table_II_B.yaml",
+    invoke("design", MODELS / "B_catI.yaml", "--config", PAPER / "configs" / "table_II_B.yaml",
            "-o", d / "B_uie.yaml")
     invoke("tune-pid", MODELS / "B_catI.yaml", "-o", d / "B_pid.yaml")
     runs = []

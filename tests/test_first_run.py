@@ -27,7 +27,7 @@ def _atbmw() -> list[str]:
 
 def test_warm_up_caches_the_signature_of_a_real_simulate(tmp_path):
     ctrl = tmp_path / "B.yaml"
-    r = CliRunner().invoke(app, ["design", str(PAPER / "models" / "B_catI.yaml"), "-c",
+    r = CliRunner().invoke(app, ["design", str(PAPER / "models" / "B_catI.yaml"), "--config",
                                  str(PAPER / "configs" / "table_II_B.yaml"), "-o", str(ctrl)])
     assert r.exit_code == 0, r.output
     cache = tmp_path / "numba-cache"

@@ -111,7 +111,7 @@ def test_stepinfo_of_a_recorded_step_response(tmp_path):
 def sim_log(tmp_path_factory):
     d = tmp_path_factory.mktemp("replay_float")
     ctrl, run = d / "B_uie.yaml", d / "run.parquet"
-    for args in (("design", B_CATI, "-c", CONFIG_B, "-o", ctrl),
+    for args in (("design", B_CATI, "--config", CONFIG_B, "-o", ctrl),
                  ("simulate", ctrl, "--plant", B_CATII, "-r", "high-lift", "--actuator", "B",
                   "--duration", "20", "--u-limits", "-2", "2", "--quantization", "0.01", "-o", run)):
         assert invoke(*args).exit_code == 0

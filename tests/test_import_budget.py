@@ -77,7 +77,7 @@ def files(tmp_path_factory) -> dict:
     f = {"tmp": d, "ctrl": d / "B.yaml", "pid": d / "pid.yaml", "catII": models / "B_catII.yaml",
          "step": d / "step.parquet", "run_I": d / "run_I.parquet", "run_II": d / "run_II.parquet",
          "ident": d / "ident.parquet"}
-    steps = [["design", str(models / "B_catI.yaml"), "-c", str(PAPER / "configs" / "table_II_B.yaml"),
+    steps = [["design", str(models / "B_catI.yaml"), "--config", str(PAPER / "configs" / "table_II_B.yaml"),
               "-o", str(f["ctrl"])],
              ["tune-pid", str(models / "B_catI.yaml"), "-o", str(f["pid"])],
              ["simulate", str(f["ctrl"]), "--plant", str(f["catII"]), "-r", "step:5:0.5",

@@ -70,7 +70,7 @@ def inputs(tmp_path_factory):
     lin, ctrl = d / "lin.yaml", d / "pneumatic_ctrl.yaml"
     r = invoke("linearize", CYLINDER, "-o", lin)
     assert r.exit_code == 0, r.output
-    r = invoke("design", lin, "-c", PNEUMATIC_DESIGN, "-o", ctrl)
+    r = invoke("design", lin, "--config", PNEUMATIC_DESIGN, "-o", ctrl)
     assert r.exit_code == 0, r.output
     return {"ctrl": ctrl, "log": prbs_log(d / "long.parquet", 120.0)}
 

@@ -155,7 +155,7 @@ def test_column_units_in_names_for_every_format(tmp_path):
 @pytest.fixture(scope="module")
 def designs(tmp_path_factory):
     d = tmp_path_factory.mktemp("designs")
-    ok("design", MODELS / "B_catI.yaml", "-c", CONFIGS / "table_II_B.yaml", "-o", d / "uie.yaml")
+    ok("design", MODELS / "B_catI.yaml", "--config", CONFIGS / "table_II_B.yaml", "-o", d / "uie.yaml")
     ok("tune-pid", MODELS / "B_catI.yaml", "-o", d / "pid.yaml")
     return d
 
@@ -297,7 +297,7 @@ def test_dataclasses_have_dt():
 @pytest.mark.parametrize("act", ACTUATORS)
 def test_table_II_uie_lqg_designs_pass_check_on_cat_II(tmp_path, act):
     ctrl = tmp_path / "c.yaml"
-    ok("design", MODELS / f"{act}_catI.yaml", "-c", CONFIGS / f"table_II_{act}.yaml", "-o", ctrl)
+    ok("design", MODELS / f"{act}_catI.yaml", "--config", CONFIGS / f"table_II_{act}.yaml", "-o", ctrl)
     r = invoke("check", ctrl, "--plant", MODELS / f"{act}_catII.yaml")
     assert r.exit_code == 0, r.output
     for gate in ("phase margin", "gain margin", "sensitivity peak Ms", "delay margin"):
@@ -353,7 +353,7 @@ def test_check_gate_overrides(designs):
 
 def test_delay_margin_gate_follows_dt(tmp_path):
     """Delay margin 68 ms: passes at dt = 1 ms (gate 2 ms), fails at dt = 40 ms (gate 80 ms)."""
-    ok("design", MODELS / "B_catI.yaml", "-c", CONFIGS / "table_II_B.yaml", "--dt", "0.04",
+    ok("design", MODELS / "B_catI.yaml", "--config", CONFIGS / "table_II_B.yaml", "--dt", "0.04",
        "-o", tmp_path / "c.yaml")
     r = invoke("check", tmp_path / "c.yaml", "--plant", MODELS / "B_catII.yaml")
     assert r.exit_code == 1 and "check fails: delay margin 68.19 ms (gate >= 80 ms = 2 dt)" in r.output
@@ -362,7 +362,7 @@ def test_delay_margin_gate_follows_dt(tmp_path):
 def test_check_a16_is_a_warning_where_m_is_unstable(tmp_path):
     """O's UIE-LQG violates (A.16) on Cat II, where M(s) is unstable: one warning, exit 0."""
     ctrl = tmp_path / "o.yaml"
-    ok("design", MODELS / "O_catI.yaml", "-c", CONFIGS / "table_II_O.yaml", "-o", ctrl)
+    ok("design", MODELS / "O_catI.yaml", "--config", CONFIGS / "table_II_O.yaml", "-o", ctrl)
     r = invoke("check", ctrl, "--plant", MODELS / "O_catII.yaml")
     assert r.exit_code == 0, r.output
     warns = [x for x in r.output.splitlines() if x.startswith("warning: ")]
@@ -477,11 +477,11 @@ def test_did_you_mean_in_nested_blocks(tmp_path):
     assert "\n  tau:" in cfg or "tau:" in cfg
     bad = tmp_path / "cfg.yaml"
     bad.write_text(cfg.replace("tau:", "tua:", 1))
-    r = invoke("design", MODELS / "B_catI.yaml", "-c", bad, "-o", tmp_path / "c.yaml")
+    r = invoke("design", MODELS / "B_catI.yaml", "--config", bad, "-o", tmp_path / "c.yaml")
     assert r.exit_code == 1
     assert re.search(r"uie\.tua: unknown key \(did you mean `tau`\?\)", r.output), r.output
     bad.write_text(cfg.replace("kalman:", "kalmann:", 1))
-    r = invoke("design", MODELS / "B_catI.yaml", "-c", bad, "-o", tmp_path / "c.yaml")
+    r = invoke("design", MODELS / "B_catI.yaml", "--config", bad, "-o", tmp_path / "c.yaml")
     assert "kalmann: unknown key (did you mean `kalman`?)" in r.output
     assert not (tmp_path / "c.yaml").exists()
 

@@ -169,7 +169,7 @@ print("numba" in sys.modules)
 
 @pytest.mark.parametrize("args,imports_numba", [
     (["--help"], False),
-    (["design", "{models}/B_catI.yaml", "-c", "{configs}/table_II_B.yaml", "-o", "{tmp}/c.yaml"], False),
+    (["design", "{models}/B_catI.yaml", "--config", "{configs}/table_II_B.yaml", "-o", "{tmp}/c.yaml"], False),
     (["linearize", "{root}/configs/pneumatic_cylinder.yaml", "-o", "{tmp}/lin.yaml"], False),
     (["simulate", "{tmp}/c.yaml", "--plant", "{models}/B_catII.yaml", "-r", "step", "--duration", "1",
       "-o", "{tmp}/run.parquet"], True),
@@ -179,7 +179,7 @@ def test_commands_that_do_not_simulate_never_import_numba(tmp_path, args, import
 
     if args[0] == "simulate":  # needs the controller of the design row
         subprocess.run([sys.executable, "-c", IMPORT_PROBE, "design", str(PAPER / "models" / "B_catI.yaml"),
-                        "-c", str(PAPER / "configs" / "table_II_B.yaml"), "-o", str(tmp_path / "c.yaml")],
+                        "--config", str(PAPER / "configs" / "table_II_B.yaml"), "-o", str(tmp_path / "c.yaml")],
                        check=True, capture_output=True, cwd=ROOT)
     fmt = {"models": PAPER / "models", "configs": PAPER / "configs", "tmp": tmp_path, "root": ROOT}
     p = subprocess.run([sys.executable, "-c", IMPORT_PROBE] + [a.format(**fmt) for a in args],

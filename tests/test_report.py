@@ -49,8 +49,8 @@ def simulate_inputs(dest: Path, *, duration: float = 20.0) -> dict:
     dest.mkdir(parents=True, exist_ok=True)
     cfg = PAPER / "configs" / "table_II_B.yaml"
     paths = {"uie": dest / "B.yaml", "lqg": dest / "B_lqg.yaml", "pid": dest / "pid.yaml"}
-    invoke("design", MODELS / "B_catI.yaml", "-c", cfg, "-o", paths["uie"])
-    invoke("design", MODELS / "B_catI.yaml", "-c", cfg, "--kind", "lqg", "-o", paths["lqg"])
+    invoke("design", MODELS / "B_catI.yaml", "--config", cfg, "-o", paths["uie"])
+    invoke("design", MODELS / "B_catI.yaml", "--config", cfg, "--kind", "lqg", "-o", paths["lqg"])
     invoke("tune-pid", MODELS / "B_catI.yaml", "-o", paths["pid"])
     runs = []
     for key, cats in (("uie", ("I", "II")), ("lqg", ("I", "II")), ("pid", ("I",))):

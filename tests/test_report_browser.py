@@ -89,7 +89,7 @@ def built(tmp_path_factory):
     """Actuators B (three controllers) and L (one), each on its Category II plant, the wind tunnel."""
     d = tmp_path_factory.mktemp("inputs")
     inputs = simulate_inputs(d)
-    invoke("design", PAPER / "models" / "L_catI.yaml", "-c", PAPER / "configs" / "table_II_L.yaml",
+    invoke("design", PAPER / "models" / "L_catI.yaml", "--config", PAPER / "configs" / "table_II_L.yaml",
            "-o", d / "L.yaml")
     l_runs = []
     for cat in ("I", "II"):

@@ -50,7 +50,7 @@ def runs(tmp_path_factory):
     inputs = base / "inputs"
     inputs.mkdir()
     ctrl = inputs / "B_ctrl.yaml"
-    r = runner.invoke(app, ["design", str(B_CATI), "-c", str(CONFIG_B), "-o", str(ctrl)])
+    r = runner.invoke(app, ["design", str(B_CATI), "--config", str(CONFIG_B), "-o", str(ctrl)])
     assert r.exit_code == 0, r.output
     rng = np.random.default_rng(11)
     t = np.arange(20_000) * 1e-3
@@ -63,7 +63,7 @@ def runs(tmp_path_factory):
     write_log(log, {"t": t, "u": u, "y": y}, units={"t": "s", "u": "V", "y": "mm"})
 
     jobs = {
-        "design": ["design", B_CATI, "-c", CONFIG_B, "-o", "ctrl.yaml"],
+        "design": ["design", B_CATI, "--config", CONFIG_B, "-o", "ctrl.yaml"],
         "tune-pid": ["tune-pid", B_CATI, "-o", "pid.yaml"],
         "identify": ["identify", log, "--quiet", "-o", "model.yaml"],
         "datasets": ["datasets", "generate", "--model", "B_catI", "-o", "synthetic"],

@@ -215,7 +215,7 @@ def test_simulate_y0_cli_and_its_replay(own, tmp_path):
 def test_limits_belong_to_the_spec(own, tmp_path):
     _, p = own
     b = PAPER / "models" / "B_catI.yaml"
-    for args in (("design", b, "-c", PAPER / "configs" / "table_II_B.yaml"), ("tune-pid", b),
+    for args in (("design", b, "--config", PAPER / "configs" / "table_II_B.yaml"), ("tune-pid", b),
                  ("design", b, "--kind", "lqg")):
         out = tmp_path / "c.yaml"
         r = invoke(*args, "--u-limits", -3, 4.5, "-o", out)

@@ -132,7 +132,7 @@ def test_no_step_is_a_clear_message():
 
 def test_cli_on_a_simulated_step_run(tmp_path):
     ctrl = tmp_path / "B.yaml"
-    r = runner.invoke(app, ["design", str(PAPER / "models" / "B_catI.yaml"), "-c",
+    r = runner.invoke(app, ["design", str(PAPER / "models" / "B_catI.yaml"), "--config",
                             str(PAPER / "configs" / "table_II_B.yaml"), "-o", str(ctrl)])
     assert r.exit_code == 0, r.output
     run = tmp_path / "run.parquet"

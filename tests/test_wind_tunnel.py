@@ -227,7 +227,7 @@ def test_cli_scenario_runs_and_groups_share_the_seed(tmp_path):
     ctrl = tmp_path / "c.yaml"
     pid = PAPER / "published.yaml"
     assert pid.exists()
-    r = runner.invoke(app, ["design", str(PAPER / "models" / "B_catI.yaml"), "-c",
+    r = runner.invoke(app, ["design", str(PAPER / "models" / "B_catI.yaml"), "--config",
                             str(PAPER / "configs" / "table_II_B.yaml"), "-o", str(ctrl)])
     assert r.exit_code == 0, r.output
     common = [str(ctrl), "-p", str(PAPER / "models" / "B_catII.yaml"), "-r", "case2", "--actuator", "B",
@@ -263,7 +263,7 @@ def test_printed_pid_runs_under_the_scenario(b_setup):
 @pytest.mark.parametrize("actuator, reference", [("N", "case2"), ("O", "high-lift"), ("M", "case2")])
 def test_cli_scenario_for_any_actuator(tmp_path, actuator, reference):
     ctrl = tmp_path / "c.yaml"
-    r = runner.invoke(app, ["design", str(PAPER / "models" / f"{actuator}_catI.yaml"), "-c",
+    r = runner.invoke(app, ["design", str(PAPER / "models" / f"{actuator}_catI.yaml"), "--config",
                             str(PAPER / "configs" / f"table_II_{actuator}.yaml"), "-o", str(ctrl)])
     assert r.exit_code == 0, r.output
     out = tmp_path / "run.parquet"

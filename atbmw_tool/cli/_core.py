@@ -19,8 +19,11 @@ import typer
 
 from .. import __version__, stop
 from ..errors import AtbmwError, CheckFailed
+from .conventions import AtbmwTyper
 
-app = typer.Typer(
+# The conventions of every command (-h, -q/--quiet, examples and exit status in the help,
+# metavars, old spellings) come from AtbmwTyper: see cli/conventions.py.
+app = AtbmwTyper(
     name="atbmw",
     help="Actuator identification, UIE-integrated LQG design, simulation and reports.",
     no_args_is_help=True,
@@ -29,6 +32,11 @@ app = typer.Typer(
     # Plain help text: rich markup would eat every unit in brackets ("Sample time [s]").
     rich_markup_mode=None,
 )
+
+#: ``--json``, on the commands whose result is a table of numbers (cli/json_output.py).
+JsonOption = Annotated[bool, typer.Option(
+    "--json", help="Print the result as one JSON object (its schema: the command's reference "
+                   "page, docs/reference/json.md).")]
 
 # The parsed --debug flag of the current invocation, set by the callback each time. Typer
 # (0.29) vendors click and exposes no public way to reach the current context from here.
@@ -144,4 +152,4 @@ def main_callback(
     _invocation["debug"] = debug
 
 
-__all__ = ["app", "boundary", "command_line", "CheckFailed"]
+__all__ = ["app", "boundary", "command_line", "CheckFailed", "JsonOption"]

@@ -9,7 +9,8 @@ import typer
 
 from ..errors import CheckFailed
 from ..options import ControllerKind
-from ._core import app, boundary, command_line
+from . import json_output
+from ._core import JsonOption, app, boundary, command_line
 from .lazy import _Lazy, wf_design
 
 wf_targets = _Lazy("atbmw_tool.workflows.design_targets")
@@ -20,7 +21,7 @@ wf_targets = _Lazy("atbmw_tool.workflows.design_targets")
 def design(
     model: Annotated[Path, typer.Argument(help="Model spec (kind: state_space).")],
     output: Annotated[Path, typer.Option("-o", "--output", help="Controller spec to write.")],
-    config: Annotated[Optional[Path], typer.Option("--config", "-c",
+    config: Annotated[Optional[Path], typer.Option("--config",
                                                    help="Design config (kind: design_config).")] = None,
     kind: Annotated[ControllerKind, typer.Option("--kind", help="Controller kind.")] = ControllerKind.uie_lqg,
     bandwidth: Annotated[Optional[float], typer.Option(
@@ -56,6 +57,7 @@ def design(
         "--settling-time", help="Recovery: |y - r| <= 2 % of A from T s after the step (2.5).")] = None,
     max_overshoot: Annotated[Optional[float], typer.Option(
         "--max-overshoot", help="Recovery: largest overshoot [% of A] (25).")] = None,
+    as_json: JsonOption = False,
 ):
     """Design a controller from a model: UIE-integrated LQG (default), plain LQG, or PID.
 
@@ -68,7 +70,7 @@ def design(
     if targeted:
         _design_by_targets(model, output, config, kind, bandwidth, phase_margin, gain_margin,
                            max_sensitivity, u_max, step, robust_to, best_effort, wc, dt,
-                           u_limits=u_limits, recovery=recovery)
+                           u_limits=u_limits, recovery=recovery, as_json=as_json)
         return
     if kind is ControllerKind.pid:
         if config is not None:
@@ -76,10 +78,13 @@ def design(
         from .pid_cmd import tune
 
         tune(model, output, 60.0 if phase_margin is None else phase_margin, wc, form, b, c, dt,
-             u_limits=u_limits)
+             u_limits=u_limits, as_json=as_json)
         return
     ctrl = wf_design.design_file(model, output, config, kind=kind.value, command=command_line(),
                                  dt=dt, u_limits=u_limits)
+    if as_json:
+        typer.echo(json_output.dumps(json_output.design(ctrl, output)))
+        return
     g = ctrl.gains.as_dict()
     typer.echo(f"wrote {output}: K_x={_fmt(g['K_x'])} K_w={g['K_w']:.4g} K_r={g['K_r']:.4g} "
                f"L={_fmt(g['L'])} K_d={g['K_d']:.4g}")
@@ -101,7 +106,7 @@ def _recovery_targets(u_limits, max_step, settling_time, max_overshoot):
 
 def _design_by_targets(model, output, config, kind, bandwidth, phase_margin, gain_margin,
                        max_sensitivity, u_max, step, robust_to, best_effort, wc, dt, *,
-                       u_limits=None, recovery=None):
+                       u_limits=None, recovery=None, as_json=False):
     if bandwidth is None:
         raise typer.BadParameter("the targets --gain-margin, --max-sensitivity, --u-max, --step, "
                                  "--max-step, --robust-to and --best-effort need --bandwidth",
@@ -124,6 +129,9 @@ def _design_by_targets(model, output, config, kind, bandwidth, phase_margin, gai
                                          robust_to=list(robust_to or []), best_effort=best_effort,
                                          command=command_line(), u_limits=u_limits,
                                          recovery=recovery)
+    if as_json:
+        typer.echo(json_output.dumps(json_output.design(res.controller, output, res)))
+        return
     typer.echo(wf_targets.targets_table(res))
     if res.gate is not None:
         typer.echo(f"{res.gate.name} [{'met' if res.gate.success else 'NOT met'}]: "
@@ -154,6 +162,7 @@ def check(
         "--settling-time", help="Recovery: |y - r| <= 2 % of A from T s after the step (2.5).")] = None,
     max_overshoot: Annotated[Optional[float], typer.Option(
         "--max-overshoot", help="Recovery: largest overshoot [% of A] (25).")] = None,
+    as_json: JsonOption = False,
 ):
     """Check a controller against an actual plant: closed-loop poles, practical gates
     (phase margin, two-sided gain margin, Ms, delay margin) and small gain (A.16); with
@@ -173,9 +182,12 @@ def check(
     res = wf_design.check_file(controller, plant, min_phase_margin=min_phase_margin,
                                min_gain_margin=min_gain_margin, max_sensitivity=max_sensitivity,
                                min_delay_margin=min_delay_margin)
-    typer.echo(res.message)
-    if rec is not None:
-        typer.echo(rec.message)
+    if as_json:
+        typer.echo(json_output.dumps(json_output.check(res, rec, controller, plant)))
+    else:
+        typer.echo(res.message)
+        if rec is not None:
+            typer.echo(rec.message)
     if not res.success or (rec is not None and not rec.success):
         failed = res.failed + ([] if rec is None else rec.failed)
         raise CheckFailed(f"check fails: {', '.join(failed)}", source=str(controller),

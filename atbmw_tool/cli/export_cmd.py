@@ -55,7 +55,7 @@ def replay(
     log: Annotated[Path, typer.Argument(help="Log with columns t, r, the measured output and u.")],
     output: Annotated[Path, typer.Option("-o", "--output", help="Parquet log of the replay.")],
     y_column: Annotated[Optional[str], typer.Option(
-        "--y-column", help="Measured output column (default: y_meas, else y).")] = None,
+        "--output-col", "--y", help="Measured output column (default: y_meas, else y).")] = None,
     tolerance: Annotated[Optional[float], typer.Option(
         "--tolerance", help="Largest accepted max |u_replay - u_log| (input units; default "
                             "1e-9 x max(1, max |u_log|), 5e-3 x max(1, max |u_log|) when the log "

@@ -8,7 +8,9 @@ from typing import Annotated, Optional
 import typer
 
 from ..options import ORDER_RANGE, Detrend, Focus, Init, InitialState, Structure
-from ._core import app, boundary, command_line
+from . import json_output
+from ._core import JsonOption, app, boundary, command_line
+from .conventions import QUIET_HELP, AtbmwTyper
 from .lazy import wf_datasets, wf_identify
 from .progress import count_progress
 
@@ -37,15 +39,16 @@ def identify(
     validation: Annotated[Optional[Path], typer.Option("--validation", help="Validation log.")] = None,
     plot: Annotated[Optional[Path], typer.Option("--plot", help="Directory for fit.png and residuals.png.")] = None,
     allow_poor_fit: Annotated[bool, typer.Option("--allow-poor-fit", help="Exit 0 even if the fit failed.")] = False,
-    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress display.")] = False,
+    quiet: Annotated[bool, typer.Option("-q", "--quiet", help=QUIET_HELP)] = False,
     max_memory: Annotated[Optional[float], typer.Option(
         "--max-memory", help="Refuse fits estimated to need more GB (default: 80 % of RAM).")] = None,
+    as_json: JsonOption = False,
 ):
     """Identify a continuous-time state-space model (prediction-error method, like ssest/pem)."""
     sel = wf_identify.LogSelection(time=None if dt is not None else time, input=input, output=output_col,
                           dt=dt, input_unit=input_unit, output_unit=output_unit, t_range=t_range,
                           detrend=detrend.value, time_unit=time_unit, decimal=decimal)
-    with count_progress("identifying", quiet) as bar:
+    with count_progress("identifying", quiet, unit="evaluations") as bar:
         progress = (lambda nfev, cost: bar(min(nfev, 200), 200)) if bar else None
         res = wf_identify.identify_file(log, output, sel, structure=structure.value, order=order,
                                fix=wf_identify.parse_fix(fix), focus=focus.value,
@@ -53,12 +56,10 @@ def identify(
                                validation=validation, plot_dir=plot, allow_poor_fit=allow_poor_fit,
                                progress=progress, command=command_line(),
                                max_memory=None if max_memory is None else int(max_memory * 1e9))
-    params = ", ".join(f"{k} = {v:.6g} +- {res.std.get(k, 0.0):.2g}" for k, v in res.parameters.items())
-    fit = res.fit.get("estimation", {})
-    typer.echo(f"wrote {output}: {params}")
-    typer.echo("fit: " + ", ".join(f"{h} {v:.2f} %" for h, v in fit.items())
-               + (" (validation: " + ", ".join(f"{h} {v:.2f} %" for h, v in res.fit["validation"].items())
-                  + ")" if res.fit.get("validation") else ""))
+    if as_json:
+        typer.echo(json_output.dumps(json_output.identify(res, output)))
+    else:
+        _fit_summary(res, output)
     rt = res.residual_tests
     if not rt.passed:
         import warnings
@@ -70,7 +71,16 @@ def identify(
                       "data with friction or closed-loop records", AtbmwWarning, stacklevel=1)
 
 
-datasets_app = typer.Typer(help="Synthetic datasets.", no_args_is_help=True)
+def _fit_summary(res, output) -> None:
+    params = ", ".join(f"{k} = {v:.6g} +- {res.std.get(k, 0.0):.2g}" for k, v in res.parameters.items())
+    fit = res.fit.get("estimation", {})
+    typer.echo(f"wrote {output}: {params}")
+    typer.echo("fit: " + ", ".join(f"{h} {v:.2f} %" for h, v in fit.items())
+               + (" (validation: " + ", ".join(f"{h} {v:.2f} %" for h, v in res.fit["validation"].items())
+                  + ")" if res.fit.get("validation") else ""))
+
+
+datasets_app = AtbmwTyper(help="Synthetic datasets.", no_args_is_help=True, prefix="datasets")
 app.add_typer(datasets_app, name="datasets")
 
 
@@ -85,6 +95,6 @@ def generate(
     from ..paper import default_data_dir
 
     src = models or default_data_dir() / "models"
-    with count_progress("generating") as bar:
+    with count_progress("generating", unit="logs") as bar:
         paths = wf_datasets.generate_datasets(src, output, only=only, progress=bar)
     typer.echo(f"wrote {len(paths)} logs to {output}/")

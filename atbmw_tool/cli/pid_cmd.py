@@ -8,14 +8,18 @@ from typing import Annotated, Optional
 import typer
 
 from ..options import PidForm
-from ._core import app, boundary, command_line
+from . import json_output
+from ._core import JsonOption, app, boundary, command_line
 from .lazy import wf_tune
 
 
 def tune(model: Path, output: Path, phase_margin: float, wc: Optional[float], form: str,
-         b: float, c: float, dt: float = 0.001, u_limits=None) -> None:
+         b: float, c: float, dt: float = 0.001, u_limits=None, as_json: bool = False) -> None:
     res = wf_tune.tune_pid_file(model, output, phase_margin=phase_margin, wc=wc, form=form, b=b,
                                   c=c, command=command_line(), dt=dt, u_limits=u_limits)
+    if as_json:
+        typer.echo(json_output.dumps(json_output.design(res.controller, output)))
+        return
     g = res.controller
     typer.echo(f"wrote {output}: K_P={g.K_P:.4g} K_I={g.K_I:.4g} K_D={g.K_D:.4g} N={g.N:.4g}; "
                f"PM {res.phase_margin:.2f} deg at {res.wc:.4g} rad/s, Ms {res.margins.Ms:.3f}")
@@ -45,11 +49,15 @@ def margins(
     controller: Annotated[Path, typer.Argument(help="Controller spec (uie_lqg, lqg or pid).")],
     plant: Annotated[Path, typer.Option("--plant", "-p", help="Plant (model spec).")],
     plot: Annotated[Optional[Path], typer.Option("--plot", help="Bode plot PNG with the margins.")] = None,
+    as_json: JsonOption = False,
 ):
     """Gain, phase and delay margins, Ms, Mt, bandwidth and stability of the loop (allmargin)."""
     import math
 
     res = wf_tune.margins_file(controller, plant, plot)
+    if as_json:
+        typer.echo(json_output.dumps(json_output.margins(res, controller, plant)))
+        return
 
     def f(x, unit="", scale=1.0):
         return "none" if not math.isfinite(x) else f"{x * scale:.4g}{unit}"

@@ -8,7 +8,8 @@ from typing import Annotated, Optional
 import typer
 
 from ..options import SimulationMode as Mode
-from ._core import app, boundary, command_line
+from . import json_output
+from ._core import JsonOption, app, boundary, command_line
 from .lazy import _Lazy, wf_report, wf_simulate
 
 wf_tracking = _Lazy("atbmw_tool.workflows.tracking")
@@ -72,9 +73,13 @@ def simulate(
 def nrte(
     run_I: Annotated[Path, typer.Argument(help="Group 1 run (nominal plant).")],
     run_II: Annotated[Path, typer.Argument(help="Group 2 run (actual plant).")],
+    as_json: JsonOption = False,
 ):
-    """NRTE of eq. (17)-(18) between two runs, with RMS error, max error and IAE."""
+    """Normalized tracking error (NRTE, eq. 17-18) between two runs, with RMS error, max error and IAE."""
     m = wf_tracking.nrte_files(run_I, run_II)
+    if as_json:
+        typer.echo(json_output.dumps(json_output.nrte(m)))
+        return
     u = m["unit"]
     typer.echo(f"alpha_I  = {m['alpha_I']:.6g} {u}")
     typer.echo(f"alpha_II = {m['alpha_II']:.6g} {u}")

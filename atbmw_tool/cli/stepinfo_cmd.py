@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
 
-from ._core import app, boundary
+from . import json_output
+from ._core import JsonOption, app, boundary
 from .lazy import _Lazy
 
 wf_step = _Lazy("atbmw_tool.workflows.step_metrics")
@@ -20,7 +20,7 @@ def stepinfo(
     run: Annotated[Path, typer.Argument(help="Run log (Parquet or CSV with t, r, y).")],
     threshold: Annotated[float, typer.Option(
         "--settling-threshold", help="Settling band as a fraction of the step.")] = 0.02,
-    as_json: Annotated[bool, typer.Option("--json", help="Print JSON instead of a table.")] = False,
+    as_json: JsonOption = False,
     y_init: Annotated[Optional[float], typer.Option(
         "--y-init", help="Initial output of a step at t[0] (a reference that starts at a non-zero "
                          "constant); default y[0]. MATLAB's stepinfo(y, t) default is 0.")] = None,
@@ -35,6 +35,6 @@ def stepinfo(
                                  param_hint="--settling-threshold")
     metrics, unit = wf_step.stepinfo_file(run, settling_threshold=threshold, y_init=y_init)
     if as_json:
-        typer.echo(json.dumps({"unit": unit, "steps": [m.as_dict() for m in metrics]}, indent=2))
+        typer.echo(json_output.dumps(json_output.stepinfo(metrics, unit)))
     else:
         typer.echo(wf_step.format_stepinfo(metrics, unit))

@@ -1,0 +1,195 @@
+"""The examples and the "Exit status" paragraph of every command's help.
+
+One entry per command (its full name: ``"datasets generate"``), in the order in which the
+examples run: each example may use files an earlier one wrote (``B.yaml`` is the first
+``design`` example's), all from the root of a checkout of the repository. The help-example
+test (``tests/test_shell_examples.py``) runs them all, in this order, in a temporary copy of
+the repository; ``tests/test_cli_conventions.py`` checks that every command has an entry.
+
+An example is a comment (what it shows) and one or more command lines; a long line may go on
+after a trailing backslash, as in a shell.
+"""
+
+from __future__ import annotations
+
+import textwrap
+from typing import NamedTuple
+
+#: Paths of the examples.
+B_I = "datasets/paper/models/B_catI.yaml"
+B_II = "datasets/paper/models/B_catII.yaml"
+CONFIG_B = "datasets/paper/configs/table_II_B.yaml"
+LOG_B = "datasets/synthetic/B_catI_prbs_40dB"
+
+
+class Help(NamedTuple):
+    """A command's examples ``((comment, lines), ...)`` and what its exit codes 1 mean."""
+
+    examples: tuple
+    failure: str = "bad input: one line on stderr names the file, the field and the fix"
+
+
+#: The exit codes every command shares; ``{failure}`` is the command's own meaning of 1.
+EXIT_STATUS = (("0", "success"),
+               ("1", "{failure}; nothing is written or changed"),
+               ("2", "usage error: an unknown option, a missing argument"),
+               ("130", "interrupted (143: SIGTERM); every output is complete or absent"))
+
+HELP: dict[str, Help] = {
+    "schema": Help(examples=(
+        ("the JSON Schemas of every spec, for an editor", ("atbmw schema -o configs/schemas",)),
+    )),
+    "datasets generate": Help(examples=(
+        ("PRBS and chirp logs of one Table I model (60 s at 1 kHz, 40 and 20 dB SNR)",
+         ("atbmw datasets generate --model B_catI -o datasets/synthetic",)),
+    )),
+    "identify": Help(examples=(
+        ("a model from a PRBS log, judged on a second log",
+         (f"atbmw identify {LOG_B}_estimation.parquet \\",
+          f"    --validation {LOG_B}_validation.parquet -o B_id.yaml",)),
+        ("the fit summary as JSON", (f"atbmw identify {LOG_B}_estimation.parquet -q --json -o B_id.yaml",)),
+    ), failure="bad input, or a fit that fails its checks (the model is written; --allow-poor-fit "
+               "exits 0)"),
+    "design": Help(examples=(
+        ("the paper's weights (Table II, actuator B)",
+         (f"atbmw design {B_I} --config {CONFIG_B} -o B.yaml",)),
+        ("by targets: a 12 rad/s loop that also holds on the Category II plant, as JSON",
+         (f"atbmw design {B_I} --bandwidth 12 --robust-to {B_II} --json -o B_targets.yaml",)),
+    ), failure="bad input, or targets that no design meets (the binding target is named; "
+               "--best-effort writes the closest design)"),
+    "tune-pid": Help(examples=(
+        ("a PIDF tuned to a 60 deg phase margin", (f"atbmw tune-pid {B_I} -o B_pid.yaml",)),
+    )),
+    "check": Help(examples=(
+        ("the design against the plant it will drive", (f"atbmw check B.yaml --plant {B_II}",)),
+        ("the same as JSON, and recovery from saturation", (
+            f"atbmw check B.yaml -p {B_II} --json",
+            f"atbmw check B.yaml -p {B_II} --u-limits -10 10 --max-step 5",)),
+    ), failure="a gate, the closed-loop stability or (A.16) fails (named on stderr), or bad input"),
+    "margins": Help(examples=(
+        ("loop margins at the plant input, with a Bode plot",
+         (f"atbmw margins B_pid.yaml --plant {B_II} --plot bode.png",)),
+        ("as JSON", (f"atbmw margins B.yaml -p {B_II} --json",)),
+    )),
+    "simulate": Help(examples=(
+        ("the high-lift scenario on the nominal and on the actual plant", (
+            f"atbmw simulate B.yaml --plant {B_I} -r high-lift --actuator B -o run_I.parquet",
+            f"atbmw simulate B.yaml --plant {B_II} -r high-lift --actuator B -o run_II.parquet",)),
+        ("a 5 mm step at 0.5 s under a +-10 V saturation",
+         (f"atbmw simulate B.yaml -p {B_II} -r step:5:0.5 --duration 3 --u-limits -10 10 "
+          "-o step.parquet",)),
+    ), failure="bad input, or an unstable closed loop (the pole is named; --allow-unstable runs it)"),
+    "nrte": Help(examples=(
+        ("tracking on the actual plant against the nominal run (eq. 17-18)",
+         ("atbmw nrte run_I.parquet run_II.parquet",)),
+        ("as JSON", ("atbmw nrte run_I.parquet run_II.parquet --json",)),
+    )),
+    "stepinfo": Help(examples=(
+        ("rise, settling, overshoot of every step of a run", ("atbmw stepinfo step.parquet",)),
+        ("as JSON, with a 5 % settling band", ("atbmw stepinfo step.parquet --settling-threshold 0.05 --json",)),
+    )),
+    "linearize": Help(examples=(
+        ("the pneumatic cylinder at mid-stroke, then a design for it", (
+            "atbmw linearize configs/pneumatic_cylinder.yaml --position 100 -o cylinder.yaml",
+            "atbmw design cylinder.yaml --config configs/pneumatic_design.yaml -o cylinder_uie.yaml",)),
+    )),
+    "report": Help(examples=(
+        ("the runs, the loop and the NRTE gate in one page",
+         (f"atbmw report run_I.parquet run_II.parquet -c B.yaml --plant {B_II} --spec 'nrte<=6' "
+          "-o report",)),
+    )),
+    "export": Help(examples=(
+        ("C99 for the target, with the actuator's limits (firmware/B.h, firmware/B.c)",
+         ("atbmw export B.yaml --u-limits -10 10 -o firmware",)),
+        ("single precision, compiled here and compared with the design",
+         ("atbmw export B.yaml --u-limits -10 10 --precision float --check -o firmware-f32",)),
+    ), failure="bad input, or (--check) compiled code that deviates from the design"),
+    "replay": Help(examples=(
+        ("the sampled controller over a recorded log; exit 1 if u deviates",
+         ("atbmw replay B.yaml run_II.parquet -o replay.parquet",)),
+    ), failure="u deviates beyond --tolerance (the likely cause is named), or bad input"),
+    "sweep": Help(examples=(
+        ("the design on 200 plants within +-20 % of B's parameters, then its report", (
+            f"atbmw sweep B.yaml --plant {B_I} --perturb 'a22=±20%' --perturb 'b2=±20%' \\",
+            "    --n 200 -r step --duration 2 --spec 'nrte<=6' --seed 1 -o sweep_B",
+            "atbmw report --sweep sweep_B -o sweep_B/report",)),
+    ), failure="bad input or a failed task (the complete part files stay: rerun with --resume); "
+               "an interrupted sweep keeps its complete parts"),
+    "init": Help(examples=(
+        ("a project for your own actuator from its log, then its pipeline with make", (
+            "mkdir -p wing/logs",
+            f"cp {LOG_B}_estimation.parquet wing/logs/flap.parquet",
+            "atbmw init wing --bandwidth 8",)),
+    )),
+    "paper": Help(examples=(
+        ("Tables II and V regenerated and gated against the printed values",
+         ("atbmw paper --stage design --check -o paper_tables",)),
+    ), failure="a table drifted from the printed values (--check; the first drift is named), or "
+               "bad input"),
+}
+
+
+def epilog(command: str) -> str | None:
+    """The help's closing text of ``command``: its examples, then the exit status.
+
+    Click rewraps paragraphs; a paragraph that starts with a ``\\b`` line keeps its lines.
+
+    Examples
+    --------
+    >>> print(epilog("tune-pid"))  # doctest: +NORMALIZE_WHITESPACE
+    Examples (from the repository's root):
+    <BLANKLINE>
+    \b
+      # a PIDF tuned to a 60 deg phase margin
+      atbmw tune-pid datasets/paper/models/B_catI.yaml -o B_pid.yaml
+    <BLANKLINE>
+    \b
+    Exit status:
+      0    success
+      1    bad input: one line on stderr names the file, the field and the fix; nothing is
+           written or changed
+      2    usage error: an unknown option, a missing argument
+      130  interrupted (143: SIGTERM); every output is complete or absent
+    """
+    entry = HELP.get(command)
+    if entry is None:
+        return None
+    blocks = ["Examples (from the repository's root):"]
+    for comment, lines in entry.examples:
+        shown = [w for x in lines for w in _wrap(x)]
+        blocks.append("\b\n" + "\n".join([f"  # {comment}", *(f"  {x}" for x in shown)]))
+    status = []
+    for code, text in EXIT_STATUS:
+        wrapped = textwrap.wrap(text.format(failure=entry.failure), 86)
+        status += [f"  {code:<5}{wrapped[0]}", *(f"       {x}" for x in wrapped[1:])]
+    blocks.append("\b\nExit status:\n" + "\n".join(status))
+    return "\n\n".join(blocks)
+
+
+def _wrap(line: str, width: int = 94) -> list[str]:
+    """A long command line cut before an option, shell style (a trailing backslash)."""
+    if len(line) <= width or line.endswith("\\"):
+        return [line]
+    groups = []  # each option with its values
+    for w in line.split(" "):
+        if w.startswith("-") or not groups:
+            groups.append(w)
+        else:
+            groups[-1] += " " + w
+    out, cur = [], ""
+    for g in groups:
+        if cur.strip() and len(cur) + 1 + len(g) > width - 2:
+            out.append(cur + " \\")
+            cur = "    " + g
+        else:
+            cur = f"{cur} {g}" if cur else g
+    return out + [cur]
+
+
+def example_lines(command: str) -> list[str]:
+    """The command lines of ``command``'s examples, continuation lines joined."""
+    out = []
+    for _, lines in HELP[command].examples:
+        text = "\n".join(lines).replace("\\\n", " ")
+        out += [" ".join(line.split()) for line in text.splitlines()]
+    return out
