@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import contextlib
-import sys
 from enum import Enum
 from pathlib import Path
 from typing import Annotated, Optional
@@ -11,6 +9,8 @@ from typing import Annotated, Optional
 import typer
 
 from ._core import app, boundary, command_line
+from .conventions import QUIET_HELP
+from .progress import progress as plant_progress
 from .lazy import _Lazy
 
 wf_sweep = _Lazy("atbmw_tool.workflows.sweep")
@@ -19,28 +19,6 @@ wf_sweep = _Lazy("atbmw_tool.workflows.sweep")
 class Distribution(str, Enum):
     uniform = "uniform"
     normal = "normal"
-
-
-@contextlib.contextmanager
-def _progress_bar(quiet: bool):
-    """``progress(done, total, elapsed)`` drawing plants, plants/s and the ETA on stderr."""
-    if quiet or not sys.stderr.isatty():
-        yield None
-        return
-    from rich.console import Console
-    from rich.progress import BarColumn, Progress, TextColumn
-
-    with Progress(TextColumn("sweep"), BarColumn(), TextColumn("{task.completed}/{task.total} plants"),
-                  TextColumn("{task.fields[rate]}"), TextColumn("ETA {task.fields[eta]}"),
-                  console=Console(stderr=True), transient=True) as bar:
-        task = bar.add_task("sweep", total=1, rate="", eta="?")
-
-        def update(done: int, total: int, elapsed: float) -> None:
-            rate = done / elapsed if elapsed > 0 and done else 0.0
-            eta = f"{(total - done) / rate:.0f} s" if rate > 0 else "?"
-            bar.update(task, completed=done, total=total, rate=f"{rate:,.0f} plants/s", eta=eta)
-
-        yield update
 
 
 @app.command()
@@ -88,10 +66,11 @@ def sweep(
     resume: Annotated[bool, typer.Option("--resume", help="Continue the sweep in -o from its part files.")] = False,
     dt: Annotated[Optional[float], typer.Option(
         "--dt", help="Controller sample time [s] (default: the spec's dt, 0.001 s for older specs).")] = None,
-    quiet: Annotated[bool, typer.Option("--quiet", help="No progress bar.")] = False,
+    quiet: Annotated[bool, typer.Option("-q", "--quiet", help=QUIET_HELP)] = False,
 ):
     """Run a controller on N sampled plants (Dask) and write DIR/runs/part-*.parquet and a summary."""
-    with _progress_bar(quiet) as progress:
+    with plant_progress("sweep", "plants", quiet=quiet, rate=True) as update:
+        progress = None if update is None else (lambda done, total, elapsed: update(done, total))
         try:
             res = wf_sweep.sweep_file(
                 controller, plant, output, seed=seed, reference=reference, n=n, perturb=perturb,

@@ -27,10 +27,13 @@ from typing import Callable, Iterator
 from .. import stop
 from ..errors import AtbmwError, DataError, NumericalFailure
 
-__all__ = ["dask_client", "run_chunks", "CONNECT_TIMEOUT", "default_workers"]
+__all__ = ["dask_client", "run_chunks", "chunk_reporter", "CONNECT_TIMEOUT", "default_workers"]
 
 #: Seconds to wait for an external scheduler before giving up.
 CONNECT_TIMEOUT = 4.0
+
+#: Seconds between two progress events of a running chunk (they go through the scheduler).
+PROGRESS_EVERY_S = 0.25
 
 _SINGLE_THREAD = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
                   "MKL_NUM_THREADS": "1"}
@@ -255,8 +258,67 @@ def _redirect_stderr(path: str) -> None:
     logging.getLogger("distributed").setLevel(logging.WARNING)
 
 
+def chunk_reporter(topic: str | None, chunk: int):
+    """``report(done)``, the plants of ``chunk`` done so far, for the driver's progress.
+
+    Inside a Dask worker, each call (at most one per :data:`PROGRESS_EVERY_S`) is an event on
+    ``topic`` that :func:`run_chunks` adds to the finished chunks' count, so progress moves
+    within a chunk, in plants. None without a topic or outside a worker.
+
+    Examples
+    --------
+    >>> chunk_reporter("sweep-progress", 0) is None  # not in a worker
+    True
+    """
+    if topic is None:
+        return None
+    try:
+        from distributed import get_worker
+
+        worker = get_worker()
+    except (ImportError, ValueError):
+        return None
+    last = [-PROGRESS_EVERY_S]
+
+    def report(done: float) -> None:
+        now = time.monotonic()
+        if now - last[0] >= PROGRESS_EVERY_S:
+            last[0] = now
+            worker.log_event(topic, {"chunk": int(chunk), "done": float(done)})
+
+    return report
+
+
+class _Tally:
+    """Plants done: finished chunks plus the running chunks' events (thread-safe)."""
+
+    def __init__(self, progress, total, t0):
+        import threading
+
+        self.progress, self.total, self.t0 = progress, total, t0
+        self.done, self.partial, self.finished = 0, {}, set()
+        self.lock = threading.Lock()
+
+    def event(self, event) -> None:
+        msg = event[1]
+        with self.lock:
+            if msg["chunk"] in self.finished:
+                return
+            self.partial[msg["chunk"]] = msg["done"]
+            done = self.done + sum(self.partial.values())
+        self.progress(done, self.total, time.perf_counter() - self.t0)
+
+    def chunk_done(self, rec) -> None:
+        with self.lock:
+            self.finished.add(rec["chunk"])
+            self.partial.pop(rec["chunk"], None)
+            self.done += int(rec["n"])
+            done = self.done + sum(self.partial.values())
+        self.progress(done, self.total, time.perf_counter() - self.t0)
+
+
 def run_chunks(client, task: Callable, job, chunks, *, progress=None, name: str = "sweep",
-               retries: int = 0, log_path=None) -> list[dict]:
+               retries: int = 0, log_path=None, progress_topic: str | None = None) -> list[dict]:
     """Submit ``task(job, chunk_id, start, stop)`` for every chunk and wait for all.
 
     Parameters
@@ -276,6 +338,9 @@ def run_chunks(client, task: Callable, job, chunks, *, progress=None, name: str 
         Extra attempts of a task that raised (a lost worker is handled by the scheduler).
     log_path : path, optional
         The workers' log, named in the error of a failed task.
+    progress_topic : str, optional
+        The topic of the tasks' :func:`chunk_reporter` events: with ``progress``, the count
+        moves within a chunk (plants done so far), not only when a chunk ends.
 
     Returns
     -------
@@ -297,10 +362,13 @@ def run_chunks(client, task: Callable, job, chunks, *, progress=None, name: str 
         progress(0, total, 0.0)
     if not chunks:
         return []
+    tally = _Tally(progress, total, t0) if progress is not None else None
+    if tally is not None and progress_topic is not None:
+        client.subscribe_topic(progress_topic, tally.event)
     shared = client.scatter(job, broadcast=True, hash=False)
     futures = [client.submit(task, shared, cid, a, b, key=f"{name}-{cid}", pure=False,
                              retries=retries) for cid, a, b in chunks]
-    done, records = 0, []
+    records = []
     try:
         with client.as_current():
             completed = as_completed(futures)
@@ -313,12 +381,14 @@ def run_chunks(client, task: Callable, job, chunks, *, progress=None, name: str 
                 raise _task_failure(exc, log_path) from None
             stop.check("sweep")
             records.append(rec)
-            done += int(rec["n"])
-            if progress is not None:
-                progress(done, total, time.perf_counter() - t0)
+            if tally is not None:
+                tally.chunk_done(rec)
     except BaseException:
         client.cancel(futures, force=True)
         raise
+    finally:
+        if tally is not None and progress_topic is not None:
+            client.unsubscribe_topic(progress_topic)
     return sorted(records, key=lambda r: r["chunk"])
 
 

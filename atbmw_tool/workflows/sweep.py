@@ -66,6 +66,7 @@ class SweepJob:
     meta: dict = field(default_factory=dict)
     #: The controller's nominal model P_n (a PID's comes from its spec), for the small-gain gap.
     nominal_model: object = None
+    progress_topic: str | None = None  # the driver's progress events (chunk_reporter)
 
 
 @dataclass(frozen=True)
@@ -80,7 +81,7 @@ class SweepResult:
     plants_per_second: float
 
 
-def _simulate_groups(job: SweepJob, plants, ids):
+def _simulate_groups(job: SweepJob, plants, ids, report=None):
     """simulate_batch over the chunk, in aligned noise groups when there is noise."""
     from ..simulation.engine import simulate_batch
 
@@ -95,13 +96,15 @@ def _simulate_groups(job: SweepJob, plants, ids):
                                                 "max_abs_u", "saturated_fraction")}
     bounded = np.empty(len(plants), dtype=bool)
     wound_up = np.zeros(len(plants), dtype=bool)
-    for grp in groups:
-        sub = [plants[i] for i in grp]
+    for g0, grp in zip(np.cumsum([0] + [len(g) for g in groups]), groups):
+        sub, prog = [plants[i] for i in grp], None
+        if report is not None:  # plants done so far: the group's share of the samples run
+            prog = lambda c1, N, g0=g0, k=len(grp): report(g0 + k * c1 / N)  # noqa: E731
         seed = None
         if job.noise_std > 0:
             ss = np.random.SeedSequence([job.seed, 1, int(ids[grp[0]] // NOISE_GROUP)])
             seed = int(ss.generate_state(1)[0])
-        res = simulate_batch(job.controller, sub, job.t, job.r, seed=seed, **kw)
+        res = simulate_batch(job.controller, sub, job.t, job.r, seed=seed, progress=prog, **kw)
         for k in cols:
             cols[k][grp] = getattr(res, k)
         bounded[grp] = res.stable
@@ -131,6 +134,7 @@ def run_chunk(job: SweepJob, chunk: int, start: int, stop: int) -> dict:
     >>> run_chunk  # doctest: +ELLIPSIS
     <function run_chunk at ...>
     """
+    from ..sweeps.engine import chunk_reporter
     from ..sweeps.loops import closed_loop_radius
     from ..sweeps.sampling import sample_plants
 
@@ -138,7 +142,8 @@ def run_chunk(job: SweepJob, chunk: int, start: int, stop: int) -> dict:
     ids = np.arange(start, stop, dtype=np.int64)
     plants, values = sample_plants(job.plan, ids)
     radius = closed_loop_radius(job.controller, plants, job.dt)
-    metrics, bounded = _simulate_groups(job, plants, ids)
+    report = chunk_reporter(job.progress_topic, chunk)
+    metrics, bounded = _simulate_groups(job, plants, ids, report)
     cols: dict = {"id": ids}
     for j, c in enumerate(job.plan.columns):
         cols[c] = values[:, j]
@@ -490,13 +495,14 @@ def sweep_file(controller_path, plant_path, output, *, seed: int, reference: str
                      dt=dt, margins=margins)
     _prepare_dir(out, key, resume)
     chunks = [(c, a, min(n, a + chunk)) for c, a in enumerate(range(0, n, chunk))]
+    name = f"sweep-{hashlib.sha256(json.dumps(key).encode()).hexdigest()[:10]}-{time.time_ns()}"
     meta = {"controller": str(controller_path), "plant": str(plant_path), "reference": reference,
             "columns": list(plan.columns), "seed": opts.seed}
     job = SweepJob(controller=ctrl, plan=plan, t=nom_run.t, r=nom_run.r, d=nom_run.d,
                    y_nominal=nom_run.y, dt=float(dt), u_limits=opts.u_limits,
                    quantization=opts.quantization, noise_std=opts.noise_std, seed=opts.seed,
                    margins=bool(margins), runs_dir=str((out / "runs").resolve()), n=n, meta=meta,
-                   nominal_model=ctrl_nominal)
+                   nominal_model=ctrl_nominal, progress_topic=f"{name}-progress")
     t0 = time.perf_counter()
     with _worker_log(out) as log, dask_client(workers=workers, scheduler=scheduler,
                                                log_path=log) as client:
@@ -509,10 +515,9 @@ def sweep_file(controller_path, plant_path, output, *, seed: int, reference: str
         if not (out / _MANIFEST).exists():
             write_text_atomic(out / _MANIFEST, json.dumps(manifest, indent=2))
         todo = [c for c in chunks if not _part_path(runs, c[0]).exists()]
-        name = f"sweep-{hashlib.sha256(json.dumps(key).encode()).hexdigest()[:10]}-{time.time_ns()}"
         try:
             records = run_chunks(client, run_chunk, job, todo, progress=progress, name=name,
-                                 log_path=log)
+                                 log_path=log, progress_topic=job.progress_topic)
         finally:
             _clean_temporaries(runs)
     seconds = time.perf_counter() - t0

@@ -1,0 +1,186 @@
+"""The conventions every command follows: -h, examples and an "Exit status" paragraph in every
+help, -q/--quiet everywhere, one meaning of -c, metavars that name values, the old spellings as
+hidden aliases, --json outputs that follow their documented schemas, and progress lines off a
+terminal."""
+
+import json
+import re
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from atbmw_tool.cli import conventions, help_texts, json_output, progress
+from atbmw_tool.cli.app import app
+
+from .conftest import PAPER
+
+runner = CliRunner()
+B_I, B_II = PAPER / "models" / "B_catI.yaml", PAPER / "models" / "B_catII.yaml"
+CONFIG_B = PAPER / "configs" / "table_II_B.yaml"
+COMMANDS = conventions.command_names(app)
+
+
+def invoke(*args):
+    return runner.invoke(app, [str(a) for a in args])
+
+
+def test_every_command_is_listed_once_with_examples():
+    assert sorted(help_texts.HELP) == sorted(COMMANDS)
+    for command in COMMANDS:
+        assert help_texts.example_lines(command), command
+        assert all(x.startswith(("atbmw ", "mkdir ", "cp ")) for x in help_texts.example_lines(command))
+
+
+@pytest.mark.parametrize("command", COMMANDS)
+def test_help_has_examples_exit_status_quiet_and_named_metavars(command):
+    for flag in ("-h", "--help"):
+        r = invoke(*command.split(), flag)
+        assert r.exit_code == 0, r.output
+    text = r.output
+    assert "Examples (from the repository's root):" in text
+    for line in help_texts.example_lines(command):
+        assert line.split()[0] in text
+    assert "Exit status:" in text and re.search(r"^\s+2\s+usage error", text, re.M)
+    assert re.search(r"^\s+1\s+\S", text, re.M)
+    assert "-q, --quiet" in text
+    options = text.split("Options:")[1].split("Examples")[0]
+    names = [re.split(r"\s{2,}", x.strip())[0] for x in options.splitlines()
+             if x.strip().startswith("-")]  # each option with its metavar
+    usage = text.split("\n\n")[0]
+    for bad in ("<", "{", "FLOAT", "INTEGER", "PATH", "list[", "BOOLEAN"):
+        assert not any(bad in x for x in names + [usage]), (command, bad, names, usage)
+
+
+def test_minus_c_means_controller_in_every_command():
+    import typer
+
+    group = typer.main.get_command(app)
+    for command in COMMANDS:
+        cmd = group.commands[command.split()[0]]
+        cmd = cmd.commands[command.split()[1]] if " " in command else cmd
+        for p in cmd.params:
+            if "-c" in getattr(p, "opts", ()) and not p.hidden:  # hidden: an old spelling
+                assert p.name in ("controller", "controllers") and "--controller" in p.opts, command
+    r = invoke("design", "-h")
+    assert "-c," not in r.output and "--config DESIGN.yaml" in r.output
+
+
+def test_old_spelling_still_works_with_one_warning(tmp_path):
+    new, old = tmp_path / "new.yaml", tmp_path / "old.yaml"
+    assert invoke("design", B_I, "--config", CONFIG_B, "-o", new).exit_code == 0
+    r = invoke("design", B_I, "-c", CONFIG_B, "-o", old)
+    assert r.exit_code == 0, r.output
+    warning = [x for x in r.output.splitlines() if x.startswith("warning:")]
+    assert len(warning) == 1 and "-c is the old spelling of --config" in warning[0]
+    strip = lambda p: re.sub(r"(?m)^.*(command|created|hash|path).*$", "", p.read_text())  # noqa: E731
+    assert strip(old) == strip(new)
+    r = invoke("design", B_I, "-c", CONFIG_B, "--config", CONFIG_B, "-o", tmp_path / "x.yaml")
+    assert r.exit_code == 2 and "give one of them" in r.output
+    assert not (tmp_path / "x.yaml").exists()
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory):
+    d = tmp_path_factory.mktemp("json")
+    f = {"ctrl": d / "B.yaml", "pid": d / "pid.yaml", "run": d / "run.parquet",
+         "run2": d / "run2.parquet", "log": d / "log.parquet", "dir": d}
+    assert invoke("design", B_I, "--config", CONFIG_B, "-o", f["ctrl"]).exit_code == 0
+    assert invoke("tune-pid", B_I, "-o", f["pid"]).exit_code == 0
+    for plant, run in ((B_I, f["run"]), (B_II, f["run2"])):
+        r = invoke("simulate", f["ctrl"], "--plant", plant, "-r", "step:5:0.5", "--duration", "2",
+                   "-o", run)
+        assert r.exit_code == 0, r.output
+    from atbmw_tool import load
+    from atbmw_tool.identification import prbs, synthetic_record
+    from atbmw_tool.io.logs import write_log
+
+    t = np.arange(8000) * 1e-3
+    u = prbs(len(t), 1e-3, seed=3)
+    y, _ = synthetic_record(load(B_I), t, u, snr_db=40, seed=4)
+    write_log(f["log"], {"t": t, "u": u, "y": y}, units={"t": "s", "u": "V", "y": "mm"})
+    return f
+
+
+def _json_cases(f):
+    d = f["dir"]
+    return {
+        "check": ["check", f["ctrl"], "-p", B_II, "--u-limits", "-30", "30", "--max-step", "1"],
+        "margins": ["margins", f["pid"], "-p", B_II],
+        "nrte": ["nrte", f["run"], f["run2"]],
+        "stepinfo": ["stepinfo", f["run2"]],
+        "identify": ["identify", f["log"], "--validation", f["log"], "-o", d / "id.yaml"],
+        "design": ["design", B_I, "--bandwidth", "12", "--robust-to", B_II, "-o", d / "t.yaml"],
+    }
+
+
+@pytest.mark.parametrize("command", sorted(json_output.SCHEMAS))
+def test_json_output_parses_and_follows_its_schema(files, command):
+    r = runner.invoke(app, [str(a) for a in _json_cases(files)[command]] + ["--json", "-q"])
+    assert r.exit_code in (0, 1), r.output
+    start = r.stdout.index("{")
+    obj = json.loads(r.stdout[start:])
+    assert json_output.check_against(json_output.SCHEMAS[command], obj) == []
+    assert set(obj) == set(json_output.SCHEMAS[command]["properties"])
+    if command == "check":
+        assert obj["success"] is (r.exit_code == 0) and obj["recovery"]["cases"]
+        assert obj["loops"]["continuous"]["phase_margin"] > 30
+    if command == "design":
+        assert obj["by_targets"] and obj["feasible"] and "nominal" in obj["achieved"]
+    if command == "stepinfo":
+        assert len(obj["steps"]) == 1 and abs(obj["steps"][0]["r_after"] - 5) < 1e-12
+    if command == "identify":
+        assert obj["fit"]["validation"] and obj["units"] == {"input": "V", "output": "mm"}
+
+
+def test_design_json_of_weights_and_of_a_pid(tmp_path):
+    r = invoke("design", B_I, "--config", CONFIG_B, "--json", "-o", tmp_path / "c.yaml")
+    obj = json.loads(r.stdout)
+    assert json_output.check_against(json_output.SCHEMAS["design"], obj) == []
+    assert not obj["by_targets"] and obj["targets"] is None
+    assert np.allclose(obj["gains"]["K_x"], [18.71, 0.87], atol=0.01)
+    r = invoke("design", B_I, "--kind", "pid", "--json", "-o", tmp_path / "p.yaml")
+    obj = json.loads(r.stdout)
+    assert json_output.check_against(json_output.SCHEMAS["design"], obj) == []
+    assert obj["gains"]["K_P"] > 0
+
+
+def test_schema_check_finds_what_is_missing_or_wrong():
+    schema = json_output.SCHEMAS["stepinfo"]
+    assert json_output.check_against(schema, {"unit": "mm", "steps": []}) == []
+    assert json_output.check_against(schema, {"unit": "mm"}) == ["$: missing key steps"]
+    assert json_output.check_against(schema, {"unit": 3, "steps": []}) == [
+        "$.unit: int where the schema says string"]
+    assert json_output.check_against(schema, {"unit": "mm", "steps": [], "x": 1}) == [
+        "$: key x is not in the schema"]
+    assert json_output.plain({"a": float("nan")}) == {"a": None}
+
+
+def test_progress_lines_per_tenth_after_the_delay():
+    now, lines = [0.0], []
+    p = progress.LineProgress("sweep", "plants", delay=2.0, write=lines.append,
+                              clock=lambda: now[0])
+    p.update(50, 400)
+    assert lines == []  # quick work prints nothing
+    for k in range(60, 401, 5):
+        now[0] = k / 20
+        p.update(k, 400)
+    assert len(lines) == 10 and lines[-1].startswith("sweep: 400/400 plants (100 %)")
+    assert [int(re.search(r"\((\d+) %\)", x).group(1)) // 10 for x in lines] == list(range(1, 11))
+    few = []
+    q = progress.LineProgress("paper", "stages", delay=0, write=few.append)
+    for k in range(1, 5):
+        q.update(k, 4, "design")
+    assert few == [f"paper (design): {k}/4 stages ({25 * k} %), 0 s" for k in range(1, 5)]
+
+
+def test_sweep_progress_lines_off_a_terminal_and_quiet(files, tmp_path, monkeypatch):
+    monkeypatch.setattr(progress, "DELAY_S", 0.0)
+    base = ["sweep", files["ctrl"], "--plant", B_I, "-r", "step", "--duration", "1", "--n", "40",
+            "--chunk", "4", "--seed", "1", "--perturb", "a22=±10%", "--workers", "1"]
+    r = invoke(*base, "-o", tmp_path / "a")
+    assert r.exit_code == 0, r.output
+    lines = [x for x in r.stderr.splitlines() if x.startswith("sweep: ")]
+    assert 5 <= len(lines) <= 11 and lines[-1].startswith("sweep: 40/40 plants (100 %)"), r.stderr
+    r = invoke(*base, "-q", "-o", tmp_path / "b")
+    assert r.exit_code == 0 and "sweep: " not in r.stderr
