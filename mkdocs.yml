@@ -64,6 +64,7 @@ nav:
   - Reference:
       - Python API: reference/api.md
       - Commands: "GENERATED: commands"
+      - JSON output: reference/json.md
       - Specs: reference/specs.md
       - Spec kinds: "GENERATED: specs"
       - Log format: reference/log-format.md

@@ -69,7 +69,7 @@ def command_pages() -> dict[str, str]:
         pages[f"reference/commands/{_slug(command)}.md"] = (
             f"# atbmw {command}\n\n{summary}\n\n"
             f"The command's own help (`atbmw {command} --help`), generated from the code:\n\n"
-            f"```text\n{_help(command.split())}```\n")
+            f"```text\n{_help(command.split())}```\n" + _json_section(command))
     intro = ("# Commands\n\nEvery command of `atbmw`, with its `--help` as the code prints it. "
              "`python -m atbmw_tool` is the same as `atbmw`. Every error is one line, "
              "`error: FILE: field: what is wrong (what to do)`, exit code 1 (2 for usage errors); "
@@ -77,6 +77,69 @@ def command_pages() -> dict[str, str]:
              "```text\n" + _help([]) + "```\n\n")
     pages["reference/commands/index.md"] = intro + "\n".join(rows) + "\n"
     return pages
+
+
+def _json_section(command: str) -> str:
+    """The ``--json`` output's fields of a command's page ("" without ``--json``)."""
+    from atbmw_tool.cli.json_output import SCHEMAS
+
+    if command not in SCHEMAS:
+        return ""
+    return (f"\n## JSON output\n\n`atbmw {command} --json` prints one JSON object (strict JSON: "
+            "a value that is not a finite number is `null`). Its keys, from the schema the "
+            "tests check the output against ([all outputs](../json.md)):\n\n"
+            + _json_table(SCHEMAS[command]))
+
+
+def _json_rows(schema: dict, path: str) -> list:
+    """``(key path, type, description)`` of a JSON output schema, nested keys dotted."""
+    if "anyOf" in schema:
+        (inner,) = [s for s in schema["anyOf"] if s.get("type") != "null"]
+        rows = _json_rows(inner, path)
+        if rows and rows[0][0] == path:
+            rows[0] = (path, rows[0][1] + " or null", rows[0][2])
+        return rows
+    kinds = schema.get("type", "any")
+    kinds = " or ".join(kinds) if isinstance(kinds, list) else kinds
+    rows = [(path, kinds, schema.get("description", ""))] if path else []
+    for key, sub in schema.get("properties", {}).items():
+        rows += _json_rows(sub, f"{path}.{key}" if path else key)
+    if isinstance(schema.get("additionalProperties"), dict):
+        rows += _json_rows(schema["additionalProperties"], f"{path}.NAME")[0 if path else 0:]
+    if "items" in schema:
+        rows += _json_rows(schema["items"], f"{path}[]")[1:] if schema["items"].get(
+            "properties") else []
+    return rows
+
+
+def _json_table(schema: dict) -> str:
+    rows = ["| key | type | description |", "|---|---|---|"]
+    for key, kind, desc in _json_rows(schema, ""):
+        rows.append(f"| `{key}` | {kind} | {desc.replace('|', chr(92) + '|')} |")
+    return "\n".join(rows) + "\n"
+
+
+def json_page() -> dict[str, str]:
+    """``{path: markdown}``: every ``--json`` output's schema on one page."""
+    from atbmw_tool.cli.json_output import SCHEMAS
+
+    parts = ["# JSON output\n\n",
+             "Six commands print their result as one JSON object with `--json`: "
+             + ", ".join(f"[`{c}`](commands/{c}.md)" for c in SCHEMAS) + ". The object goes to "
+             "stdout, alone; warnings and errors stay one line each on stderr, and the exit "
+             "status is the command's own (`check --json` prints its verdict, then exits 1 when "
+             "a gate fails). The JSON is strict: a value that is not a finite number (a gain "
+             "margin without phase crossover, a bandwidth that never drops) is `null`, where "
+             "the text output prints `none`. Keys are never removed within a release; new "
+             "keys may appear. `tests/test_cli_conventions.py` runs every command with `--json` "
+             "and checks its output against the schema below (`atbmw_tool/cli/json_output.py`)."
+             "\n\n```sh\natbmw check B.yaml -p datasets/paper/models/B_catII.yaml --json "
+             "| python3 -c 'import json, sys; print(json.load(sys.stdin)[\"success\"])'\n```\n"]
+    for command, schema in SCHEMAS.items():
+        parts += [f"\n## {command}\n\n{schema.get('description', '')}\n\n", _json_table(schema),
+                  "\n<details><summary>The JSON Schema</summary>\n\n```json\n",
+                  json.dumps(schema, indent=2), "\n```\n\n</details>\n"]
+    return {"reference/json.md": "".join(parts)}
 
 
 def _type_text(prop: dict, defs: dict) -> str:
@@ -165,7 +228,7 @@ def _defined_at(obj) -> str:
 
 def generated_pages() -> dict[str, str]:
     """Every generated page, ``{path under docs/: markdown}``."""
-    return {**api_page(), **command_pages(), **spec_pages()}
+    return {**api_page(), **command_pages(), **spec_pages(), **json_page()}
 
 
 # ----------------------------------------------------------------- the mkdocs hook
