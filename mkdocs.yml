@@ -44,6 +44,11 @@ validation:
     anchors: warn
 nav:
   - Home: index.md
+  - Tutorials:
+      - "Your own actuator: from a log to C code": tutorials/own-actuator.md
+      - Reproducing the paper: tutorials/paper.md
+      - Sweeps on a laptop and on a cluster: tutorials/sweeps.md
+      - "Real data: the EMPS drive": tutorials/emps.md
   - Guides:
       - Design: design.md
       - Check: check.md
