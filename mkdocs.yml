@@ -51,6 +51,7 @@ nav:
       - "Real data: the EMPS drive": tutorials/emps.md
   - Guides:
       - Design: design.md
+      - Design by targets, on the sampled loop: design-targets.md
       - Check: check.md
       - Saturation, anti-windup, bumpless start: saturation.md
       - Simulate: simulate.md

@@ -54,7 +54,7 @@ METAVARS = {
     "extra_lag": "TAU_MIN:TAU_MAX", "delay": "D_MIN:D_MAX", "n": "N", "workers": "N",
     "scheduler": "tcp://HOST:PORT", "chunk": "N", "data": "DIR", "stage": "STAGE",
     "synthetic": "DIR", "models": "DIR", "only": "NAME", "position": "MM", "u0": "V",
-    "force": "NEWTON",
+    "force": "NEWTON", "robust_to_delay": "D", "robust_to_lag": "TAU",
 }
 
 #: Metavars that differ by command (what ``-o`` writes, above all).

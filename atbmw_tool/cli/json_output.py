@@ -49,8 +49,13 @@ def _nullable(schema: dict) -> dict:
 
 LOOP = _object("The margins of one loop broken at the plant input, as `atbmw margins` prints "
                "them.", {
+    "domain": _str("continuous, or sampled (the discrete loop that runs, at dt)"),
+    "dt": _num("the sample time of a sampled loop [s]; null for the continuous one"),
     "stable": _bool("every closed-loop pole stable"),
-    "max_real_pole": _num("the largest real part of a closed-loop pole [1/s]"),
+    "max_real_pole": _num("continuous loop: the largest real part of a closed-loop pole "
+                          "[1/s]; null for a sampled loop"),
+    "spectral_radius": _num("sampled loop: the largest |z| of a closed-loop pole (< 1 when "
+                            "stable); null for the continuous loop"),
     "gain_margin_db": _num("the reported gain margin [dB] (null: the phase never crosses "
                            "-180 deg)"),
     "phase_crossover_frequency": _num("its frequency [rad/s]"),
@@ -96,10 +101,12 @@ SCHEMAS = {
     "check": _object("The verdict of `atbmw check`.", {
         "controller": _str("the controller spec"), "plant": _str("the plant spec"),
         "success": _bool("everything holds (the exit status is 0)"),
+        "judged": _str("the loop the gates judged: \"sampled loop (dt = ... s)\", or "
+                       "\"continuous loop\" with --continuous"),
         "failed": {**STRINGS, "description": "what failed, as the error line names it"},
         "dt": _num("the controller's sample time [s]"),
-        "loops": _mapping("the margins of each loop computed, by name: continuous, and "
-                          "sampled where the check judges the sampled loop", LOOP),
+        "loops": _mapping("the margins of each loop, by its domain: sampled (judged by "
+                          "default) and continuous", LOOP),
         "gates": {"type": "array", "description": "the practical gates", "items": _GATE},
         "small_gain": _nullable(_object("The small-gain condition (A.16); null for a PID "
                                         "(no nominal observer model).", {
@@ -185,9 +192,13 @@ def dumps(obj) -> str:
 
 def loop(m) -> dict:
     """A :class:`~atbmw_tool.design.margins.MarginsResult` as the ``LOOP`` schema says."""
-    poles = m.closed_loop_poles
-    return {"stable": bool(m.stable),
-            "max_real_pole": float(poles.real.max()) if len(poles) else None,
+    import numpy as np
+
+    poles, sampled = m.closed_loop_poles, getattr(m, "domain", "continuous") == "sampled"
+    return {"domain": "sampled" if sampled else "continuous",
+            "dt": float(m.dt) if sampled else None, "stable": bool(m.stable),
+            "max_real_pole": None if sampled or not len(poles) else float(poles.real.max()),
+            "spectral_radius": float(np.abs(poles).max()) if sampled and len(poles) else None,
             "gain_margin_db": m.gain_margin_db,
             "phase_crossover_frequency": m.phase_crossover_frequency,
             "phase_margin": m.phase_margin, "gain_crossover_frequency": m.gain_crossover_frequency,
@@ -207,6 +218,7 @@ def check(res, rec, controller, plant) -> dict:
     r = res.robustness
     return {"controller": str(controller), "plant": str(plant),
             "success": bool(res.success and (rec is None or rec.success)),
+            "judged": str(getattr(res, "judged", "continuous loop")),
             "failed": list(res.failed) + ([] if rec is None else list(rec.failed)),
             "dt": res.dt, "loops": _loops(res.margins, getattr(res, "other", None)),
             "gates": [{"name": g.name, "value": g.value, "requirement": g.requirement,
