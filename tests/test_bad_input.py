@@ -797,6 +797,33 @@ CASES = [
                                                                      + "u_limits: [5.0, -5.0]\n"),
                                                   "--plant", B_CATII, "-r", "step", "-o", c.out],
       r"u_limits: .*LO < HI", out="out.parquet"),
+    # --- the CLI conventions: --json prints nothing on bad input, -q never hides an error, and
+    # an old spelling given with its new one is a usage error ----------------------------------
+    C("check-json-plant-unit-differs", lambda c: ["check", c.fx.ctrl, "--json", "--plant", c.text(
+        "p.yaml", b_catii_in("unit: mm", "unit: m"))], r"output\.unit: plant output unit 'm' differs",
+      out=None),
+    C("margins-json-model-as-controller", lambda c: ["margins", c.bad(B_CATI), "--plant", B_CATII,
+                                                     "--json"], r"state_space", out=None),
+    C("nrte-json-truncated-run", lambda c: ["nrte", c.raw("run.parquet", c.fx.run.read_bytes()[
+        :c.fx.run.stat().st_size // 2]), c.fx.run, "--json"], r"not a readable Parquet file", out=None),
+    C("stepinfo-json-y-init-not-finite", lambda c: ["stepinfo", c.bad(c.fx.run), "--y-init", "nan",
+                                                    "--json"],
+      r"y_init: y_init must be a finite number, got nan", out=None),
+    C("identify-json-fewer-samples-than-parameters", lambda c: ["identify", c.log(
+        "log.parquet", t=T[:5], u=U[:5], y=Y[:5]), "--json", "-o", c.out], r"fewer samples than"),
+    C("design-json-bandwidth-above-nyquist", lambda c: ["design", B_CATI, "--bandwidth", "5000",
+                                                        "--json", "-o", c.out],
+      r"^error: bandwidth: 5000 rad/s is at or above the Nyquist frequency 3142 rad/s"),
+    C("simulate-quiet-still-prints-the-error", lambda c: ["simulate", c.fx.ctrl, "-q", "--plant",
+                                                          B_CATII, "-r", "step", "--y0", "nan",
+                                                          "-o", c.out], r"y0: must be finite",
+      out="out.parquet"),
+    C("design-old-and-new-config-spelling", lambda c: ["design", B_CATI, "-c", CONFIG_B, "--config",
+                                                       CONFIG_B, "-o", c.out],
+      r"-c is the old spelling of --config: give one of them", code=2),
+    C("replay-old-and-new-output-column-spelling", lambda c: [
+        "replay", c.fx.ctrl, c.fx.run, "--y-column", "y", "--output-col", "y", "-o", c.out],
+      r"--y-column is the old spelling of --output-col", code=2, out="out.parquet"),
 ]
 
 
