@@ -7,6 +7,10 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = ROOT / "datasets" / "paper"
 SHARED = ROOT.parent / "shared"
+
+# Progress lines go to stderr once work has run 2 s, so a slow machine would add lines to the
+# outputs tests compare: off for the whole session (the progress tests turn it back on).
+os.environ.setdefault("ATBMW_PROGRESS", "off")
 #: The EMPS benchmark's data (nonlinearbenchmark.org): never in the repository. $ATBMW_EMPS names
 #: the folder holding DATA_EMPS.mat; by default ../shared/datasets/emps next to the checkout.
 EMPS_DIR = Path(os.environ.get("ATBMW_EMPS") or SHARED / "datasets" / "emps")

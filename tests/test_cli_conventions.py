@@ -176,6 +176,7 @@ def test_progress_lines_per_tenth_after_the_delay():
 
 def test_sweep_progress_lines_off_a_terminal_and_quiet(files, tmp_path, monkeypatch):
     monkeypatch.setattr(progress, "DELAY_S", 0.0)
+    monkeypatch.delenv("ATBMW_PROGRESS", raising=False)
     base = ["sweep", files["ctrl"], "--plant", B_I, "-r", "step", "--duration", "1", "--n", "40",
             "--chunk", "4", "--seed", "1", "--perturb", "a22=±10%", "--workers", "1"]
     r = invoke(*base, "-o", tmp_path / "a")
@@ -184,3 +185,20 @@ def test_sweep_progress_lines_off_a_terminal_and_quiet(files, tmp_path, monkeypa
     assert 5 <= len(lines) <= 11 and lines[-1].startswith("sweep: 40/40 plants (100 %)"), r.stderr
     r = invoke(*base, "-q", "-o", tmp_path / "b")
     assert r.exit_code == 0 and "sweep: " not in r.stderr
+
+
+def test_activity_lines_for_work_of_no_known_size(monkeypatch, capsys):
+    import time
+
+    monkeypatch.setattr(progress, "DELAY_S", 0.0)
+    monkeypatch.delenv("ATBMW_PROGRESS", raising=False)
+    capsys.readouterr()  # what earlier tests' threads (Dask) may have left
+    with progress.activity("design by targets", every=0.05):
+        time.sleep(0.3)
+    lines = [x for x in capsys.readouterr().err.splitlines() if x.startswith("design by")]
+    assert len(lines) >= 2 and all(re.fullmatch(r"design by targets: running, \d+ s", x)
+                                   for x in lines), lines
+    monkeypatch.setenv("ATBMW_PROGRESS", "off")
+    with progress.activity("design by targets", every=0.05):
+        time.sleep(0.15)
+    assert "design by targets" not in capsys.readouterr().err

@@ -140,10 +140,13 @@ def _design_by_targets(model, output, config, kind, bandwidth, phase_margin, tar
     # Values out of range (bandwidth <= 0 or above Nyquist, ...) are bad input: exit 1.
     t = wf_targets.make_targets(bandwidth=bandwidth, phase_margin=phase_margin, dt=dt,
                                 continuous=continuous, **targets)
-    res = wf_targets.design_targets_file(model, output, t, kind=kind.value,
-                                         robust_to=list(robust_to or []), best_effort=best_effort,
-                                         command=command_line(), u_limits=u_limits,
-                                         recovery=recovery, **families)
+    from .progress import activity
+
+    with activity("design by targets"):
+        res = wf_targets.design_targets_file(model, output, t, kind=kind.value,
+                                             robust_to=list(robust_to or []), best_effort=best_effort,
+                                             command=command_line(), u_limits=u_limits,
+                                             recovery=recovery, **families)
     if as_json:
         typer.echo(json_output.dumps(json_output.design(res.controller, output, res)))
         return

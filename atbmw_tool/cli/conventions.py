@@ -147,7 +147,10 @@ class AtbmwCommand(TyperCommand):
             typer.echo(f"warning: {alias.old} is the old spelling of {alias.new} ({alias.why}); "
                        f"use {alias.new}: {alias.old} goes in the next release", err=True)
             ctx.params[alias.target] = value
-        return super().invoke(ctx)
+        try:
+            return super().invoke(ctx)
+        finally:
+            _state["quiet"] = False  # one invocation's flag (CliRunner runs many in a process)
 
 
 def _fallback(param) -> str:

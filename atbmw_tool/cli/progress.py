@@ -7,12 +7,15 @@ so quick runs print nothing::
 
     sweep: 120/400 plants (30 %), 6 s, 20 plants/s, about 14 s left
 
-``-q/--quiet`` (:func:`~atbmw_tool.cli.conventions.quiet`) turns both off.
+``-q/--quiet`` (:func:`~atbmw_tool.cli.conventions.quiet`) turns both off, as does the
+environment variable ``ATBMW_PROGRESS=off`` (for a whole session: the test suite sets it, so
+that a slow machine never adds lines to an output a test compares).
 """
 
 from __future__ import annotations
 
 import contextlib
+import os
 import sys
 import threading
 import time
@@ -21,6 +24,12 @@ from .conventions import quiet as _quiet_flag
 
 #: Off a terminal, no line before the work has run this long [s].
 DELAY_S = 2.0
+
+
+def _off(quiet: bool) -> bool:
+    """No progress: ``quiet``, ``-q`` on the command line, or ``ATBMW_PROGRESS=off``."""
+    return quiet or _quiet_flag() or os.environ.get("ATBMW_PROGRESS", "").lower() in (
+        "off", "0", "no")
 
 
 class LineProgress:
@@ -50,6 +59,11 @@ class LineProgress:
     sweep: 150/400 plants (37 %), 3 s, 50 plants/s, about 5 s left
     >>> now[0] = 8.0; p.update(400, 400)
     sweep: 400/400 plants (100 %), 8 s, 50 plants/s
+    >>> q = LineProgress("identifying", "evaluations", delay=0, write=print, clock=lambda: 3.0)
+    >>> q.update(20, 200); q.update(62, 200); q.finish()
+    identifying: 20/200 evaluations (10 %), 0 s
+    identifying: 62/200 evaluations (31 %), 0 s
+    identifying: done, 62 evaluations, 0 s
     """
 
     def __init__(self, description: str, unit: str = "", *, delay: float | None = None,
@@ -60,11 +74,13 @@ class LineProgress:
         self._clock = clock
         self._t0 = clock()
         self._last = None  # the step of the last line printed
+        self._last_done = self._total = None  # the last update's count and total
         self._lock = threading.Lock()
 
     def update(self, done: float, total: float, label: str | None = None) -> None:
         """Report ``done`` of ``total`` (``label``: what runs now, e.g. a stage's name)."""
         with self._lock:
+            self._last_done, self._total = done, total
             elapsed = self._clock() - self._t0
             if total <= 0 or elapsed < self.delay:
                 return
@@ -76,6 +92,16 @@ class LineProgress:
                 return
             self._last = step
             self._write(self._line(done, total, elapsed, label))
+
+    def finish(self) -> None:
+        """A last line when lines were printed but the count stopped short of its total (an
+        estimated total, such as an identification's evaluation budget)."""
+        with self._lock:
+            if self._last is None or self._last_done is None or self._last_done >= self._total:
+                return
+            unit = f" {self.unit}" if self.unit else ""
+            self._write(f"{self.description}: done, {int(self._last_done):,}{unit}, "
+                        f"{self._clock() - self._t0:.0f} s")
 
     def _line(self, done, total, elapsed, label) -> str:
         what = f"{self.description} ({label})" if label else self.description
@@ -97,11 +123,13 @@ def progress(description: str, unit: str = "", *, quiet: bool = False, rate: boo
 
     A rich bar on a terminal, :class:`LineProgress` lines otherwise.
     """
-    if quiet or _quiet_flag():
+    if _off(quiet):
         yield None
         return
     if not sys.stderr.isatty():
-        yield LineProgress(description, unit, rate=rate).update
+        lines = LineProgress(description, unit, rate=rate)
+        yield lines.update
+        lines.finish()
         return
     from rich.console import Console
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
@@ -141,3 +169,41 @@ def count_progress(description: str, quiet: bool = False, unit: str = ""):
     """Yield ``progress(done, total)`` for loops with a known length."""
     with progress(description, unit, quiet=quiet) as update:
         yield None if update is None else (lambda done, total: update(done, total))
+
+
+@contextlib.contextmanager
+def activity(description: str, *, every: float = 10.0, quiet: bool = False):
+    """Show that work of no known size is running: a spinner with the elapsed time on a
+    terminal; off a terminal, a line every ``every`` seconds once :data:`DELAY_S` have
+    passed (``design: running, 12 s``). Nothing under ``-q``, and nothing for quick work.
+
+    Examples
+    --------
+    >>> with activity("design", quiet=True):
+    ...     pass
+    """
+    if _off(quiet):
+        yield
+        return
+    if sys.stderr.isatty():
+        from rich.console import Console
+
+        with Console(stderr=True).status(f"{description}..."):
+            yield
+        return
+    done, t0 = threading.Event(), time.monotonic()
+
+    def beat():
+        wait = max(DELAY_S, every)
+        while not done.wait(wait):
+            print(f"{description}: running, {time.monotonic() - t0:.0f} s", file=sys.stderr,
+                  flush=True)
+            wait = every
+
+    thread = threading.Thread(target=beat, name="atbmw-activity", daemon=True)
+    thread.start()
+    try:
+        yield
+    finally:
+        done.set()
+        thread.join()

@@ -149,11 +149,14 @@ def report(
     if not (runs or controller or wind_tunnel or identified):
         raise typer.BadParameter("give simulation logs (RUNS...), --controller with --plant, "
                                  "--wind-tunnel, --identified or --sweep DIR")
-    res = wf_report.report_files(list(runs or ()), output, controllers=list(controller or ()),
-                                 plant=list(plant or ()) or None, title=title, command=command_line(),
-                                 labels=list(label or ()), specs=list(spec or ()),
-                                 wind_tunnel=wind_tunnel, sweep=sweep, identified=list(identified or ()),
-                                 self_contained=self_contained, jobs=jobs)
+    from .progress import activity
+
+    with activity("report"):
+        res = wf_report.report_files(list(runs or ()), output, controllers=list(controller or ()),
+                                     plant=list(plant or ()) or None, title=title, command=command_line(),
+                                     labels=list(label or ()), specs=list(spec or ()),
+                                     wind_tunnel=wind_tunnel, sweep=sweep, identified=list(identified or ()),
+                                     self_contained=self_contained, jobs=jobs)
     typer.echo(f"wrote {res.html} ({len(res.figures)} figures) and {res.markdown}")
     if index is not None:
         typer.echo(f"wrote {wf_report.index_file(index)}")
