@@ -74,6 +74,17 @@ def command_pages() -> dict[str, str]:
              "`python -m atbmw_tool` is the same as `atbmw`. Every error is one line, "
              "`error: FILE: field: what is wrong (what to do)`, exit code 1 (2 for usage errors); "
              "`atbmw --debug COMMAND ...` shows the traceback instead.\n\n"
+             "The conventions every command shares (`atbmw_tool/cli/conventions.py`): `-h` as "
+             "well as `--help`, each help ending with examples (run by "
+             "`tests/test_shell_examples.py`) and an \"Exit status\" paragraph; `-q/--quiet` "
+             "turns progress off (`ATBMW_PROGRESS=off` for a whole session); `-c` always means "
+             "`--controller`; values are named by what they are (`PLANT.yaml`, `LO HI`). "
+             "Progress goes to stderr once work has run about 2 s: on a terminal a bar counted "
+             "in what the work is made of (plants, evaluations, stages) or a spinner; in a log "
+             "file a line per tenth of the work, or a line every 10 s for work of no known "
+             "size (design by targets, report). An old spelling of an option still works for "
+             "one release, hidden, with one warning line: `design -c` (now `--config`) and "
+             "`replay --y-column` (now `--output-col`).\n\n"
              "```text\n" + _help([]) + "```\n\n")
     pages["reference/commands/index.md"] = intro + "\n".join(rows) + "\n"
     return pages
