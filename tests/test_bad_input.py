@@ -821,6 +821,9 @@ CASES = [
     C("design-old-and-new-config-spelling", lambda c: ["design", B_CATI, "-c", CONFIG_B, "--config",
                                                        CONFIG_B, "-o", c.out],
       r"-c is the old spelling of --config: give one of them", code=2),
+    C("replay-old-spelling-missing-column", lambda c: ["replay", c.fx.ctrl, c.bad(c.fx.run),
+                                                       "--y-column", "y_sensor", "-o", c.out],
+      r"y_sensor: column 'y_sensor' not found", out="out.parquet"),
     C("replay-old-and-new-output-column-spelling", lambda c: [
         "replay", c.fx.ctrl, c.fx.run, "--y-column", "y", "--output-col", "y", "-o", c.out],
       r"--y-column is the old spelling of --output-col", code=2, out="out.parquet"),

@@ -11,7 +11,8 @@ default class), which, when Typer builds it:
   by a Python type: :data:`METAVARS` by parameter name, :data:`COMMAND_METAVARS` per command,
   then a fallback by type for an option not listed;
 * keeps an old spelling of an option working for one release as a hidden alias
-  (:data:`ALIASES`), with one warning line naming the new spelling.
+  (:data:`ALIASES`), with one warning line naming the new spelling once the command has
+  succeeded (a failure stays one error line).
 
 ``-h`` is accepted as well as ``--help`` (the app's context settings, inherited by every
 command).
@@ -137,6 +138,7 @@ class AtbmwCommand(TyperCommand):
         _state["quiet"] = bool(ctx.params.get("quiet", False))
         for key in self._injected:
             ctx.params.pop(key, None)
+        notes = []
         for key, alias in self._aliases:
             value = ctx.params.pop(key, None)
             if value is None or value == ():
@@ -144,13 +146,16 @@ class AtbmwCommand(TyperCommand):
             if ctx.params.get(alias.target) not in (None, ()):
                 raise typer.BadParameter(f"{alias.old} is the old spelling of {alias.new}: give "
                                          "one of them", param_hint=alias.new)
-            typer.echo(f"warning: {alias.old} is the old spelling of {alias.new} ({alias.why}); "
-                       f"use {alias.new}: {alias.old} goes in the next release", err=True)
+            notes.append(f"warning: {alias.old} is the old spelling of {alias.new} "
+                         f"({alias.why}); use {alias.new}: {alias.old} goes in the next release")
             ctx.params[alias.target] = value
         try:
-            return super().invoke(ctx)
+            result = super().invoke(ctx)
         finally:
             _state["quiet"] = False  # one invocation's flag (CliRunner runs many in a process)
+        for note in notes:  # after success only: an error stays one line
+            typer.echo(note, err=True)
+        return result
 
 
 def _fallback(param) -> str:
