@@ -103,6 +103,8 @@ HELP: dict[str, Help] = {
          ("atbmw export B.yaml --u-limits -10 10 -o firmware",)),
         ("single precision, compiled here and compared with the design",
          ("atbmw export B.yaml --u-limits -10 10 --precision float --check -o firmware-f32",)),
+        ("an FMI 3.0 co-simulation FMU of the controller, for Simulink or a Python master",
+         ("atbmw export B.yaml --format fmu --fmi 3 -o fmu",)),
     ), failure="bad input, or (--check) compiled code that deviates from the design"),
     "replay": Help(examples=(
         ("the sampled controller over a recorded log; exit 1 if u deviates",
