@@ -380,7 +380,7 @@ def test_two_exports_are_byte_identical(tmp_path):
     """Two real processes, each from its own directory with its own -o and hash seed: the same
     bytes (FMI 3, limits); two exports in this process too (FMI 2, sources only)."""
     spec = tmp_path / "B.yaml"
-    assert runner.invoke(app, ["design", str(B_CATI), "-c", str(CONFIG_B), "-o", str(spec)]
+    assert runner.invoke(app, ["design", str(B_CATI), "--config", str(CONFIG_B), "-o", str(spec)]
                          ).exit_code == 0
     for kw in ({"fmi": 2}, {"sources_only": True}):
         assert at.export(spec, format="fmu", **kw).files == at.export(spec, format="fmu",
@@ -403,7 +403,7 @@ def test_two_exports_are_byte_identical(tmp_path):
 @pytest.mark.parametrize("fmi", [2, 3])
 def test_archive_contents_and_metadata(tmp_path, fmi):
     spec = tmp_path / "B.yaml"
-    assert runner.invoke(app, ["design", str(B_CATI), "-c", str(CONFIG_B), "-o", str(spec)]
+    assert runner.invoke(app, ["design", str(B_CATI), "--config", str(CONFIG_B), "-o", str(spec)]
                          ).exit_code == 0
     r = runner.invoke(app, ["export", str(spec), "--format", "fmu", "--fmi", str(fmi), "-o",
                             str(tmp_path / "out")])
