@@ -56,12 +56,15 @@ METAVARS = {
     "scheduler": "tcp://HOST:PORT", "chunk": "N", "data": "DIR", "stage": "STAGE",
     "synthetic": "DIR", "models": "DIR", "only": "NAME", "position": "MM", "u0": "V",
     "force": "NEWTON", "robust_to_delay": "D", "robust_to_lag": "TAU",
+    "friction": "TERMS", "loop": "pd:kp=KP,kv=KV", "physical": "gtau=G",
+    "friction_smoothing": "V_S",
 }
 
 #: Metavars that differ by command (what ``-o`` writes, above all).
 COMMAND_METAVARS = {
     "design": {"output": "CONTROLLER.yaml"}, "tune-pid": {"output": "PID.yaml"},
-    "identify": {"output": "MODEL.yaml", "log": "LOG.parquet|csv|mat"},
+    "identify": {"output": "MODEL.yaml", "log": "LOG.parquet|csv|mat",
+                 "reference": "COLUMN"},
     "linearize": {"output": "MODEL.yaml"}, "simulate": {"output": "RUN.parquet|csv"},
     "replay": {"output": "RUN.parquet", "log": "LOG.parquet"}, "export": {"output": "DIR", "fmt": "c|mat|json|fmu", "fmi": "2|3"},
     "sweep": {"output": "DIR"}, "report": {"output": "DIR"}, "paper": {"output": "DIR"},

@@ -64,6 +64,9 @@ def margins(
     def f(x, unit="", scale=1.0):
         return "none" if not math.isfinite(x) else f"{x * scale:.4g}{unit}"
 
+    note = wf_tune.friction_note(plant)
+    if note:
+        typer.echo(f"plant:         {note}")
     def rows(m):
         return [f"{'yes' if m.stable else 'NO'} ({m.pole_summary})",
                 f"{f(m.gain_margin_db, ' dB')} at {f(m.phase_crossover_frequency, ' rad/s')}",

@@ -273,6 +273,9 @@ def _sections(ctx, inp: _Inputs, acts, rows, out, command) -> list:
     """The body: actuators, identification, wind tunnel, sweep, notes, provenance."""
     for act in acts:
         _actuator_section(ctx, act, inp.runs, inp.pairs, inp.loops, rows)
+    from .friction_section import friction_section
+
+    rows["friction"] = friction_section(ctx, inp.runs)
     if inp.models:
         identification_section(ctx, inp.models)
     if inp.wind is not None:
@@ -300,7 +303,7 @@ def _build(out: Path, inp: _Inputs, *, title, command, pool, self_contained) -> 
     ctx = ReportContext(fig_dir=out / "figures", vl=vl, run_ref=inp.run_ref, notes=inp.notes,
                         pool=pool)
     acts = _actuators(inp.runs, inp.loops)
-    rows = {"runs": [], "pairs": [], "effort": [], "loops": [], "steps": []}
+    rows = {"runs": [], "pairs": [], "effort": [], "loops": [], "steps": [], "friction": []}
     body = _sections(ctx, inp, acts, rows, out, command)
     order = [(act, ref) for act in acts for ref in _refs_in(ctx, inp.refs, act, inp.runs, inp.loops)]
     summary = summary_rows(order, runs_rows=rows["runs"], pair_rows=rows["pairs"],
@@ -371,5 +374,5 @@ def _write(out: Path, title: str, blocks, ctx, rows, summary, self_contained: bo
                         figures_by_kind={k: tuple(v) for k, v in ctx.figures.items()},
                         runs=tuple(rows["runs"]), steps=tuple(rows["steps"]), pairs=tuple(rows["pairs"]),
                         controllers=tuple(rows["loops"]), notes=tuple(ctx.notes),
-                        summary=tuple(summary))
+                        summary=tuple(summary), friction=tuple(rows["friction"]))
 
