@@ -44,6 +44,11 @@ validation:
     anchors: warn
 nav:
   - Home: index.md
+  - Tutorials:
+      - "Your own actuator: from a log to C code": tutorials/own-actuator.md
+      - Reproducing the paper: tutorials/paper.md
+      - Sweeps on a laptop and on a cluster: tutorials/sweeps.md
+      - "Real data: the EMPS drive": tutorials/emps.md
   - Guides:
       - Design: design.md
       - Design by targets, on the sampled loop: design-targets.md
@@ -67,6 +72,7 @@ nav:
   - Reference:
       - Python API: reference/api.md
       - Commands: "GENERATED: commands"
+      - JSON output: reference/json.md
       - Specs: reference/specs.md
       - Spec kinds: "GENERATED: specs"
       - Log format: reference/log-format.md

@@ -168,7 +168,7 @@ def test_sampled_step_peak_is_the_simulation_peak():
 
 def _design_b(tmp_path):
     ctrl = tmp_path / "b.yaml"
-    r = runner.invoke(app, ["design", str(MODELS / "B_catI.yaml"), "-c",
+    r = runner.invoke(app, ["design", str(MODELS / "B_catI.yaml"), "--config",
                             str(CONFIGS / "table_II_B.yaml"), "-o", str(ctrl)])
     assert r.exit_code == 0, r.output
     return ctrl

@@ -8,7 +8,8 @@ from typing import Annotated, Optional
 import typer
 
 from ..options import SimulationMode as Mode
-from ._core import app, boundary, command_line
+from . import json_output
+from ._core import JsonOption, app, boundary, command_line
 from .lazy import _Lazy, wf_report, wf_simulate
 
 wf_tracking = _Lazy("atbmw_tool.workflows.tracking")
@@ -76,9 +77,13 @@ def simulate(
 def nrte(
     run_I: Annotated[Path, typer.Argument(help="Group 1 run (nominal plant).")],
     run_II: Annotated[Path, typer.Argument(help="Group 2 run (actual plant).")],
+    as_json: JsonOption = False,
 ):
-    """NRTE of eq. (17)-(18) between two runs, with RMS error, max error and IAE."""
+    """Normalized tracking error (NRTE, eq. 17-18) between two runs, with RMS error, max error and IAE."""
     m = wf_tracking.nrte_files(run_I, run_II)
+    if as_json:
+        typer.echo(json_output.dumps(json_output.nrte(m)))
+        return
     u = m["unit"]
     typer.echo(f"alpha_I  = {m['alpha_I']:.6g} {u}")
     typer.echo(f"alpha_II = {m['alpha_II']:.6g} {u}")
@@ -148,11 +153,14 @@ def report(
     if not (runs or controller or wind_tunnel or identified):
         raise typer.BadParameter("give simulation logs (RUNS...), --controller with --plant, "
                                  "--wind-tunnel, --identified or --sweep DIR")
-    res = wf_report.report_files(list(runs or ()), output, controllers=list(controller or ()),
-                                 plant=list(plant or ()) or None, title=title, command=command_line(),
-                                 labels=list(label or ()), specs=list(spec or ()),
-                                 wind_tunnel=wind_tunnel, sweep=sweep, identified=list(identified or ()),
-                                 self_contained=self_contained, jobs=jobs)
+    from .progress import activity
+
+    with activity("report"):
+        res = wf_report.report_files(list(runs or ()), output, controllers=list(controller or ()),
+                                     plant=list(plant or ()) or None, title=title, command=command_line(),
+                                     labels=list(label or ()), specs=list(spec or ()),
+                                     wind_tunnel=wind_tunnel, sweep=sweep, identified=list(identified or ()),
+                                     self_contained=self_contained, jobs=jobs)
     typer.echo(f"wrote {res.html} ({len(res.figures)} figures) and {res.markdown}")
     if index is not None:
         typer.echo(f"wrote {wf_report.index_file(index)}")
