@@ -18,6 +18,7 @@ from .progress import count_progress
 @app.command()
 @boundary
 def identify(
+    ctx: typer.Context,
     log: Annotated[Path, typer.Argument(help="Log: Parquet (native), CSV or MATLAB .mat.")],
     output: Annotated[Path, typer.Option("-o", "--output", help="Model spec to write.")],
     time: Annotated[str, typer.Option("--time", help="Time column; its unit comes from a 't [ms]' name or the log's metadata (ms, us and ns are converted to [s]).")] = "t",
@@ -67,6 +68,16 @@ def identify(
         raise typer.BadParameter("--json prints the linear fit's summary; with --friction read "
                                  "the written spec", param_hint="--json")
     if friction is not None:
+        from typer._click.core import ParameterSource
+
+        # The friction fit is always output error estimating x0, from its own start: these
+        # options of the linear fit would be silently ignored.
+        given = [f"--{n.replace('_', '-')}" for n in ("focus", "initial_state", "init")
+                 if ctx.get_parameter_source(n) not in (ParameterSource.DEFAULT, None)]
+        if given:
+            raise typer.BadParameter(f"{', '.join(given)} set(s) the linear fit; the friction fit "
+                                     "is always output error (docs/friction.md)",
+                                     param_hint=given[0])
         _identify_friction(log, output, sel, friction, loop, reference, physical, friction_smoothing,
                            structure.value, order, fix, validation, allow_poor_fit, max_memory)
         return
