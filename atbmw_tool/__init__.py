@@ -19,7 +19,7 @@ __all__ = ["__version__", "load", "load_model", "save", "identify", "design_uie_
            "StateSpaceModel", "UieLqgController", "PidController", "SimResult", "IdentResult",
            "AtbmwError", "export", "replay", "sweep", "design_to_targets", "DesignTargets",
            "check", "nrte", "report", "linearize",
-           "check_recovery", "RecoveryTargets", "bumpless_state", "hold_input"]
+           "check_recovery", "RecoveryTargets", "bumpless_state", "hold_input", "identify_friction"]
 
 
 def __getattr__(name: str):

@@ -3,7 +3,7 @@
 =====================  ===========================================
 command                function
 =====================  ===========================================
-``atbmw identify``     :func:`identify`
+``atbmw identify``     :func:`identify`, :func:`identify_friction` (``--friction``)
 ``atbmw design``       :func:`design_uie_lqg` (and ``kind="lqg"``), :func:`design_to_targets`
 ``atbmw tune-pid``     :func:`tune_pid`
 ``atbmw check``        :func:`check`, :func:`check_recovery` (``--max-step``)
@@ -38,6 +38,7 @@ from .design.targets import DesignTargets
 from .design.targets import design_to_targets as _design_to_targets
 from .errors import AtbmwError
 from .identification import IdentResult, identify
+from .identification.friction_fit import identify_friction
 from .io.convert import load, load_model, provenance, save
 from .models import StateSpaceModel, as_model
 from .simulation.engine import SimResult
@@ -51,7 +52,7 @@ __all__ = ["load", "load_model", "save", "identify", "design_uie_lqg", "tune_pid
            "PidController", "StateSpaceModel", "SimResult", "IdentResult", "AtbmwError",
            "export", "replay", "stepinfo", "sweep", "design_to_targets", "DesignTargets",
            "check", "nrte", "report", "linearize", "check_recovery", "RecoveryTargets",
-           "bumpless_state", "hold_input"]
+           "bumpless_state", "hold_input", "identify_friction"]
 
 
 def design_uie_lqg(model, config=None, *, input_unit: str | None = None,

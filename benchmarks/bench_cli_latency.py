@@ -66,7 +66,7 @@ def fixtures(d: Path) -> dict[str, Path]:
          "step": d / "step.parquet", "run_I": d / "run_I.parquet", "run_II": d / "run_II.parquet",
          "ident": d / "ident.parquet"}
     a = atbmw()
-    run(a + ["design", str(f["catI"]), "-c", str(PAPER / "configs" / "table_II_B.yaml"),
+    run(a + ["design", str(f["catI"]), "--config", str(PAPER / "configs" / "table_II_B.yaml"),
              "-o", str(f["ctrl"])])
     run(a + ["simulate", str(f["ctrl"]), "--plant", str(f["catII"]), "-r", "step:5:0.5",
              "--duration", "3", "-o", str(f["step"])])

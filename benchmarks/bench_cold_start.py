@@ -43,7 +43,7 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory(prefix="atbmw-cold-") as tmp:
         d = Path(tmp)
         ctrl = d / "B.yaml"
-        run(a + ["design", str(models / "B_catI.yaml"), "-c", str(PAPER / "configs" / "table_II_B.yaml"),
+        run(a + ["design", str(models / "B_catI.yaml"), "--config", str(PAPER / "configs" / "table_II_B.yaml"),
                  "-o", str(ctrl)])
         sim = a + ["simulate", str(ctrl), "--plant", str(models / "B_catII.yaml"), "-r", "high-lift",
                    "--actuator", "B", "-o", str(d / "run.parquet")]

@@ -54,30 +54,9 @@ def identify(
     sel = wf_identify.LogSelection(time=None if dt is not None else time, input=input, output=output_col,
                           dt=dt, input_unit=input_unit, output_unit=output_unit, t_range=t_range,
                           detrend=detrend.value, time_unit=time_unit, decimal=decimal)
-    if friction is None and (loop or reference or physical or friction_smoothing is not None):
-        from ..errors import DataError
-
-        raise DataError("--loop, --reference, --physical and --friction-smoothing need --friction",
-                        field="--friction", hint="e.g. --friction coulomb")
-    if friction is not None and plot is not None:
-        from ..errors import DataError
-
-        raise DataError("--plot draws the linear fit's figures; with --friction compare the spec "
-                        "with `atbmw simulate` instead", field="--plot", hint="drop --plot")
-    if friction is not None and as_json:
-        raise typer.BadParameter("--json prints the linear fit's summary; with --friction read "
-                                 "the written spec", param_hint="--json")
+    _check_friction_options(ctx, friction, plot, as_json,
+                            loop or reference or physical or friction_smoothing is not None)
     if friction is not None:
-        from typer._click.core import ParameterSource
-
-        # The friction fit is always output error estimating x0, from its own start: these
-        # options of the linear fit would be silently ignored.
-        given = [f"--{n.replace('_', '-')}" for n in ("focus", "initial_state", "init")
-                 if ctx.get_parameter_source(n) not in (ParameterSource.DEFAULT, None)]
-        if given:
-            raise typer.BadParameter(f"{', '.join(given)} set(s) the linear fit; the friction fit "
-                                     "is always output error (docs/friction.md)",
-                                     param_hint=given[0])
         _identify_friction(log, output, sel, friction, loop, reference, physical, friction_smoothing,
                            structure.value, order, fix, validation, allow_poor_fit, max_memory)
         return
@@ -102,6 +81,32 @@ def identify(
         warnings.warn(f"residual tests failed (autocorrelation max {rt.max_auto:.3g}, "
                       f"cross-correlation max {rt.max_cross:.3g}, band {rt.band:.3g}); normal on real "
                       "data with friction or closed-loop records", AtbmwWarning, stacklevel=1)
+
+
+def _check_friction_options(ctx: typer.Context, friction, plot, as_json, friction_only: bool):
+    """The options that need --friction, and those of the linear fit that it cannot take."""
+    from ..errors import DataError
+
+    if friction is None and friction_only:
+        raise DataError("--loop, --reference, --physical and --friction-smoothing need --friction",
+                        field="--friction", hint="e.g. --friction coulomb")
+    if friction is None:
+        return
+    if plot is not None:
+        raise DataError("--plot draws the linear fit's figures; with --friction compare the spec "
+                        "with `atbmw simulate` instead", field="--plot", hint="drop --plot")
+    if as_json:
+        raise typer.BadParameter("--json prints the linear fit's summary; with --friction read "
+                                 "the written spec", param_hint="--json")
+    from typer._click.core import ParameterSource
+
+    # The friction fit is always output error estimating x0, from its own start: these
+    # options of the linear fit would be silently ignored.
+    given = [f"--{n.replace('_', '-')}" for n in ("focus", "initial_state", "init")
+             if ctx.get_parameter_source(n) not in (ParameterSource.DEFAULT, None)]
+    if given:
+        raise typer.BadParameter(f"{', '.join(given)} set(s) the linear fit; the friction fit "
+                                 "is always output error (docs/friction.md)", param_hint=given[0])
 
 
 def _identify_friction(log, output, sel, friction, loop, reference, physical, smoothing, structure,

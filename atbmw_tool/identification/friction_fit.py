@@ -292,10 +292,29 @@ def identify_friction(t, u, y, *, terms=("coulomb",), stribeck_velocity: float |
     validation : (t, u, y[, reference]) tuple, optional
     max_nfev : int
         Residual evaluations per start (each is ``2 d + 1`` simulations).
+    input, output : Signal
+        Names and units of the input and the output (the model's signals).
 
     Returns
     -------
     FrictionIdentResult
+        The linear part as the model, its ``friction`` block, every estimate's σ.
+
+    Examples
+    --------
+    The lead screw 40/(s (0.02 s + 1)) mm/V with 0.25 V of Coulomb friction, 5 s of PRBS:
+
+    >>> import numpy as np
+    >>> import atbmw_tool as at
+    >>> from atbmw_tool.friction import Friction
+    >>> from atbmw_tool.identification import prbs
+    >>> t = np.arange(5000) * 1e-3
+    >>> u = prbs(t.size, 1e-3, seed=1)
+    >>> screw = at.StateSpaceModel(A=[[0, 1], [0, -50]], B=[[0], [2000]], C=[[1, 0]])
+    >>> y, _ = simulate_record(screw.replace(friction=Friction(coulomb=0.25, smoothing=0.5)), t, u)
+    >>> res = at.identify_friction(t, u, y, fix={"a21": 0.0, "b1": 0.0})
+    >>> round(res.term_value("coulomb"), 2), round(res.parameters["b2"] / -res.parameters["a22"])
+    (0.25, 40)
     """
     from .pem import _check_record, _covariance
 
