@@ -25,7 +25,7 @@ T_ROBUST   := $(PAPER)/robustness_table_II.csv
 T_TUNE     := $(PAPER)/table_III.csv
 T_SIM      := $(PAPER)/table_IV.csv
 T_SPEC     := $(PAPER)/table_spec_design.csv
-# issue 16: the wind-tunnel experiments (Tables VII, VIII; Case 2 figures 10-13)
+# the wind-tunnel experiments (Tables VII, VIII; Case 2 figures 10-13)
 WIND_SPEC  := configs/wind_tunnel.yaml
 T_WIND     := $(PAPER)/table_VII.csv $(PAPER)/table_VIII.csv
 WIND_FIGS  := $(addprefix $(PAPER)/wind_tunnel/,fig10_case2_load.png fig11_case2_test_A.png \
@@ -124,11 +124,11 @@ simulate: $(T_SIM)
 $(PAPER)/table_IV.csv $(PAPER)/pneumatic_case.csv &: $(T_DESIGN) $(T_TUNE) $(PNEU) | $(STAMP)
 	$(ATBMW) paper --stage simulate -o $(PAPER) > /dev/null
 
-# Design by targets (issue 12): from Cat I alone, gated on NRTE against the paper's weights.
+# Design by targets: from Cat I alone, gated on NRTE against the paper's weights.
 $(T_SPEC): $(MODELS) $(CONFIGS) $(PUB) | $(STAMP)
 	$(ATBMW) paper --stage spec_design -o $(PAPER) > /dev/null
 
-# issue 16: Case 1 runs for Tables VII and VIII, Case 2 runs of B for the figures.
+# Case 1 runs for Tables VII and VIII, Case 2 runs of B for the figures.
 wind-tunnel: $(T_WIND) $(WIND_FIGS)
 $(T_WIND) &: $(T_DESIGN) $(MODELS) $(PUB) $(WIND_SPEC) | $(STAMP)
 	$(ATBMW) paper --stage wind-tunnel -o $(PAPER) > /dev/null
@@ -137,7 +137,7 @@ $(WIND_FIGS) &: $(REPORT)
 	@mkdir -p $(PAPER)/wind_tunnel
 	cp $(addprefix $(PAPER)/report/figures/,$(notdir $(WIND_FIGS))) $(PAPER)/wind_tunnel/
 
-# issue 14: a sweep of B's Table II design over ±20 % of its Category I parameters.
+# a sweep of B's Table II design over ±20 % of its Category I parameters.
 sweep: $(T_SWEEP)
 $(T_SWEEP): $(T_DESIGN) | $(STAMP)
 	$(ATBMW) paper --stage sweep -o $(PAPER) > /dev/null

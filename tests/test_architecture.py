@@ -24,8 +24,8 @@ LAYERS = {
     "core": ["atbmw_tool._version", "atbmw_tool.errors", "atbmw_tool.options", "atbmw_tool.linalg",
              "atbmw_tool.models", "atbmw_tool.timegrid", "atbmw_tool.friction", "atbmw_tool.stop"],
     "numerics": ["atbmw_tool.design", "atbmw_tool.identification", "atbmw_tool.simulation",
-                 "atbmw_tool.deploy",  # deploy: issue 15
-                 "atbmw_tool.sweeps"],  # issue 14: the sweep's numerics ...
+                 "atbmw_tool.deploy",  # deploy: the exported controller code
+                 "atbmw_tool.sweeps"],  # the sweep's numerics ...
     "io": ["atbmw_tool.io"],
     "report": ["atbmw_tool.reports"],
     "workflows": ["atbmw_tool.workflows", "atbmw_tool.paper",

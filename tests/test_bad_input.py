@@ -46,7 +46,7 @@ B_CATI = PAPER / "models" / "B_catI.yaml"
 B_CATII = PAPER / "models" / "B_catII.yaml"
 CONFIG_B = PAPER / "configs" / "table_II_B.yaml"
 CYLINDER = ROOT / "configs" / "pneumatic_cylinder.yaml"
-WIND_SPEC = ROOT / "configs" / "wind_tunnel.yaml"  # issue 16
+WIND_SPEC = ROOT / "configs" / "wind_tunnel.yaml"
 
 UNITS = {"t": "s", "u": "V", "y": "mm", "r": "mm"}
 T = np.arange(0, 2.0, 1e-3)
@@ -354,7 +354,7 @@ CASES = [
     C("simulate-u-limits-reversed", lambda c: ["simulate", c.fx.ctrl, "--plant", B_CATII, "-r", "step",
                                                "--u-limits", "5", "-5", "-o", c.out],
       r"u_limits must be two finite numbers", out="out.parquet"),
-    # issue 11: the closed-loop poles come first, so the message names the unstable pole
+    # the closed-loop poles come first, so the message names the unstable pole
     C("simulate-plant-1e15-blows-up", lambda c: ["simulate", c.fx.ctrl, "--plant", c.text(
         "p.yaml", _huge_plant(B_CATII.read_text()), blame=False), "-r", "step", "--duration", "1",
                                                  "-o", c.out],
@@ -536,7 +536,7 @@ CASES = [
                                            "-o", c.out], r"published values not found", out="paper",
       out_is_dir=True),
 
-    # --- issue 15: export, replay -----------------------------------------------------------
+    # --- export, replay -----------------------------------------------------------
     C("export-unknown-format", lambda c: ["export", c.fx.ctrl, "--format", "xyz", "-o", c.out],
       r"--format: unknown format 'xyz' \(one of: c, mat, json, fmu\)", out="exported",
       out_is_dir=True),
@@ -593,7 +593,7 @@ CASES = [
                                                  c.bad(_mkdir(c.work / "replay.parquet"))],
       r"output path is a directory", out=None),
 
-    # issue 12: design by targets ----------------------------------------------------------
+    # design by targets ----------------------------------------------------------
     C("design-targets-zero-bandwidth", lambda c: ["design", B_CATI, "--bandwidth", "0", "-o", c.out],
       r"^error: bandwidth: must be a positive frequency in rad/s, got 0"),
     C("design-targets-negative-bandwidth", lambda c: ["design", B_CATI, "--bandwidth", "-3", "-o",
@@ -629,7 +629,7 @@ CASES = [
       r"no design meets every target \(sampled loop at dt = 0.001 s\): sampled_stability binds"
       r".*best reached bandwidth .* PM .* GM .* Ms .* delay margin"),
 
-    # --- issue 11: time units, column units, formats, CSV dialect, unstable loops, dt, check
+    # --- time units, column units, formats, CSV dialect, unstable loops, dt, check
     C("identify-unknown-time-unit", lambda c: ["identify", c.csv("log.csv", _csv("t [h],u [V],y [mm]")),
                                               "-o", c.out], r"t: unknown time unit 'h'.*ms"),
     C("identify-time-unit-flag-conflict", lambda c: ["identify", c.csv("log.csv", _csv(
@@ -686,7 +686,7 @@ CASES = [
       r"kalman\.rnn: unknown key \(did you mean `rn`\?\)"),
     C("design-model-typo-did-you-mean", lambda c: ["design", c.text("m.yaml", MODEL.replace(
         "output:", "outptu:")), "-o", c.out], r"outptu: unknown key \(did you mean `output`\?\)"),
-    # issue 16: the wind-tunnel scenario of simulate --------------------------------------------
+    # the wind-tunnel scenario of simulate --------------------------------------------
     C("simulate-scenario-unknown-actuator", lambda c: ["simulate", c.fx.ctrl, "--plant", B_CATII, "-r",
                                                        "case2", "--actuator", "B", "--scenario", c.text(
         "wt.yaml", WIND_SPEC.read_text().replace("{B: 0.2,", "{X: 0.2,")), "-o", c.out],
@@ -713,7 +713,7 @@ CASES = [
                                                    "-o", c.out], r"unknown scenario 'storm'",
       out="out.parquet"),
 
-    # --- issue 14: sweep --------------------------------------------------------------------
+    # --- sweep --------------------------------------------------------------------
     C("sweep-unknown-parameter", lambda c: ["sweep", c.fx.ctrl, "--plant", B_CATI, "-r", "step",
                                             "--perturb", "k3=±10%", "--n", "10", "--seed", "1",
                                             "-o", c.out],

@@ -120,7 +120,7 @@ def test_check_exit_codes(tmp_path):
     r = invoke("check", ctrl, "--plant", PAPER / "models" / "B_catII.yaml")
     assert r.exit_code == 0 and "stable" in r.output and "holds" in r.output
     # actuator O's Table II design violates (A.16) at low frequency on its Category II plant,
-    # where M(s) is unstable: no certificate either way, so a warning (issue 11), exit 0
+    # where M(s) is unstable: no certificate either way, so a warning, exit 0
     octrl = tmp_path / "o.yaml"
     invoke("design", PAPER / "models" / "O_catI.yaml", "--config", PAPER / "configs" / "table_II_O.yaml",
            "-o", octrl)

@@ -1,4 +1,4 @@
-"""Issue 12, proof on real data: design by targets from the identified EMPS drive model.
+"""Proof on real data: design by targets from the identified EMPS drive model.
 
 The model is identified as the README shows (metres, volts, a21 = b1 = 0). The servo
 targets are 20 rad/s, 45 deg, 6 dB, with the drive's 10 V limit for a reference step,

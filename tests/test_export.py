@@ -1,4 +1,4 @@
-"""Issue 15: ``atbmw export`` (C99, .mat, JSON) and ``atbmw replay``.
+"""``atbmw export`` (C99, .mat, JSON) and ``atbmw replay``.
 
 The generated C is compiled with the strict flags it promises, loaded by ctypes and driven
 over the (r, y_meas) of 60 s saturated, quantized simulate logs; a closed loop with the C
@@ -359,7 +359,7 @@ def test_readme_firmware_loop_compiles_and_runs(tmp_path, controllers):
 
 
 class _WithDt:
-    """A controller that records its own sample time (issue 11's ``dt`` attribute)."""
+    """A controller that records its own sample time (its ``dt`` attribute)."""
 
     def __init__(self, controller, dt):
         self._controller, self.dt = controller, dt

@@ -1,4 +1,4 @@
-"""Issue 12: `atbmw init DIR` scaffolds a project; `make` runs identify -> design (by targets)
+"""`atbmw init DIR` scaffolds a project; `make` runs identify -> design (by targets)
 -> check -> simulate -> stepinfo -> report for each actuator, and a second `make` reruns nothing."""
 
 import shutil

@@ -1,4 +1,4 @@
-"""Issue 12: the default design does not depend on the state coordinates nor the output unit.
+"""The default design does not depend on the state coordinates nor the output unit.
 
 Three minimal realizations (companion form, the paper's (y, v) form with a zero, and a
 random similarity transform) x two output units (mm and m) must give the same closed

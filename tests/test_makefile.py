@@ -38,10 +38,10 @@ def test_paper_builds_every_output(built):
     for name in ("table_II", "table_V", "table_III", "table_VI", "table_IV", "pneumatic_case",
                  "table_I_identified", "table_II_identified", "table_V_identified",
                  "robustness_table_II", "table_spec_design",
-                 "table_VII", "table_VIII", "table_sweep"):  # table_sweep: issue 14
+                 "table_VII", "table_VIII", "table_sweep"):  # table_sweep: the robustness sweep
         assert (paper / f"{name}.csv").exists(), name
     for fig in ("fig10_case2_load", "fig11_case2_test_A", "fig12_case2_test_B", "fig13_case2_test_C"):
-        assert (paper / "wind_tunnel" / f"{fig}.png").stat().st_size > 1000, fig  # issue 16
+        assert (paper / "wind_tunnel" / f"{fig}.png").stat().st_size > 1000, fig
     assert (paper / "index.html").exists() and (paper / "report" / "report.html").exists()
     assert "all within tolerance" in (paper / "check.txt").read_text()
     index = (paper / "index.html").read_text()

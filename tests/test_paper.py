@@ -34,8 +34,8 @@ def test_full_paper_run_passes_every_gate(full_run):
     assert res.success, [(g.item, g.describe()) for g in res.failures]
     for name in ("table_II", "table_V", "robustness_table_II", "table_III", "table_VI", "table_IV",
                  "pneumatic_case", "table_I_identified", "table_II_identified", "table_V_identified",
-                 "table_VII", "table_VIII",  # issue 16: the wind-tunnel tables
-                 "table_sweep"):  # table_sweep: issue 14
+                 "table_VII", "table_VIII",  # the wind-tunnel tables
+                 "table_sweep"):  # table_sweep: the robustness sweep
         assert (out / f"{name}.csv").stat().st_size > 100
         assert (out / f"{name}.md").read_text().startswith("# ")
     iv = {g.item: g for g in res.gates if g.table == "table_IV"}
@@ -45,7 +45,7 @@ def test_full_paper_run_passes_every_gate(full_run):
         assert iv[f"{act} PID / UIE-LQG"].value >= 5.0
     pn = {g.item: g for g in res.gates if g.table == "pneumatic_case"}
     assert pn["PID / UIE-LQG RMS error"].value >= 3.0
-    # issue 16: Table VII's ordering per actuator, Table VIII's O-largest per test
+    # Table VII's ordering per actuator, Table VIII's O-largest per test
     vii = {g.item: g for g in res.gates if g.table == "table_VII"}
     assert len(vii) == 20 and all(vii[f"{a} Test {x} / Test C"].value <= 0.5 for a in "BLMNO" for x in "AB")
     viii = [g for g in res.gates if g.table == "table_VIII"]

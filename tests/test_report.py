@@ -572,7 +572,7 @@ def test_small_gain_on_the_nominal_plant_draws_without_mismatch(inputs, tmp_path
     assert res.controllers[0].small_gain_holds
 
 
-# ----------------------------------------------------------------- step metrics (issue 12)
+# ----------------------------------------------------------------- step metrics
 
 def test_step_metrics_section_for_runs_with_steps(inputs, tmp_path):
     """A step run gets stepinfo's numbers in the report (its actuator's section)."""

@@ -1,4 +1,4 @@
-"""Issue 12: step metrics per reference step, parity with MATLAB's documented stepinfo example."""
+"""Step metrics per reference step, parity with MATLAB's documented stepinfo example."""
 
 import json
 

@@ -1,4 +1,4 @@
-"""atbmw sweep (issue 14): sampling, batched margins, the summary, and the Dask engine.
+"""atbmw sweep: sampling, batched margins, the summary, and the Dask engine.
 
 The engine tests run a real embedded LocalCluster and a real ``dask scheduler`` plus
 ``dask worker`` processes started here on 127.0.0.1 (and stopped): determinism across
@@ -520,7 +520,7 @@ def test_unreachable_scheduler_is_one_line_within_ten_seconds(ctrl_path, tmp_pat
 
 
 def test_from_identification_on_an_identified_model(tmp_path, ctrl_path):
-    """Round trip with the identification block that `atbmw identify` writes (issue 12)."""
+    """Round trip with the identification block that `atbmw identify` writes."""
     from atbmw_tool.identification import prbs, synthetic_record
     from atbmw_tool.io.logs import write_log
     from atbmw_tool.io.yamlio import read_yaml

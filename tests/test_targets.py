@@ -1,4 +1,4 @@
-"""Issue 12: design by targets -- bandwidth, margins, Ms and effort met on random plants,
+"""Design by targets -- bandwidth, margins, Ms and effort met on random plants,
 the batched loop figures against loop_margins, the CLI (spec block, infeasible, best effort)."""
 
 

@@ -1,4 +1,4 @@
-"""The wind-tunnel scenario (issue 16): load, precision, seeds, Tables VII and VIII and their gates."""
+"""The wind-tunnel scenario: load, precision, seeds, Tables VII and VIII and their gates."""
 
 from __future__ import annotations
 

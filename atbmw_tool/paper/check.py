@@ -97,7 +97,7 @@ def _stage_wind_tunnel(ctx: _Context) -> list[Table]:
     return wind_tunnel_stage(ctx)
 
 
-def _stage_sweep(ctx: _Context) -> list[Table]:  # issue 14
+def _stage_sweep(ctx: _Context) -> list[Table]:
     from .sweep_table import sweep_table
 
     _table_ii_controllers(ctx)

@@ -118,7 +118,7 @@ def load_run(path: Path) -> Run:
             if bad.size:
                 raise DataError(f"column '{name}' has NaN or Inf (first at row {bad[0]})",
                                 source=src, field=name)
-    t, conversion = log.time_seconds("t")  # a run logged in ms is plotted in s (issue 11)
+    t, conversion = log.time_seconds("t")  # a run logged in ms is plotted in s
     cols["t"] = t
     units = dict(log.units)
     if conversion is not None:

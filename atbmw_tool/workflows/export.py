@@ -307,7 +307,7 @@ def export_file(controller_path: Path, output_dir: Path, *, fmt: str = "c",
 # ------------------------------------------------------------------ replay
 
 def _log_columns(log, y_column: str | None):
-    """(t, r, y, y column name, u or None) of a log, checked; t in seconds (issue 11)."""
+    """(t, r, y, y column name, u or None) of a log, checked; t in seconds."""
     t, r = log.time_seconds("t")[0], log.column("r")
     if y_column is None:
         y_column = "y_meas" if "y_meas" in log.columns else "y"

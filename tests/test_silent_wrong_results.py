@@ -1,9 +1,9 @@
-"""Issue 11: never a silent wrong result.
+"""Never a silent wrong result.
 
 Time units, column units, formats by extension, CSV dialects, unstable loops, the
 controller's sample time, check's practical gates, identify hints, help texts with units,
 figures and "did you mean". The bad-input side of each item is in tests/test_bad_input.py
-(block "issue 11"); here are the good sides and the numbers.
+(block "time units, column units, formats, ..."); here are the good sides and the numbers.
 """
 
 from __future__ import annotations
