@@ -161,8 +161,9 @@ def _build_loop(loop, plant) -> _Loop:
 def loop_at_plant_input(k: LTISystem, plant: StateSpaceModel):
     """(A, B, C, D) of the loop broken at the plant input, L = -G_uy P.
 
-    ``k`` is the controller's continuous realization with inputs (r, y, ...) and u as its
-    first output; the plant comes first, then the controller's y -> u channel, negated.
+    ``k`` is the controller's realization with inputs (r, y, ...) and u as its first output,
+    continuous or sampled with ``plant`` in the same domain; the plant comes first, then the
+    controller's y -> u channel, negated.
     """
     Ap, Bp, Cp = plant.A, plant.B, plant.C
     Dp = plant.D if plant.D is not None else np.zeros((1, 1))

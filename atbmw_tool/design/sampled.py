@@ -32,7 +32,8 @@ import numpy as np
 
 from ..errors import DesignError
 from ..models import LTISystem, StateSpaceModel, require_siso_continuous
-from .margins import MarginsResult, _peak, headline_margins, _ro, _roots_on_grid, frequency_grid
+from .margins import (MarginsResult, _peak, _ro, _roots_on_grid, frequency_grid, headline_margins,
+                      loop_at_plant_input)
 
 __all__ = ["delayed_zoh", "sampled_plant", "sampled_margins", "unit_circle_grid",
            "discrete_feedback"]
@@ -208,15 +209,8 @@ def _loop_and_closed(controller, plant, dt, delay):
     if kd.input_names[:2] != ("r", "y"):
         raise DesignError(f"the controller inputs must start with (r, y), got {kd.input_names}")
     pd = sampled_plant(plant, dt, delay)
-    Ap, Bp, Cp, Dp = pd.A, pd.B, pd.C, pd.D
-    Ak, Bky, Cku, Dky = kd.A, kd.B[:, 1:2], kd.C[0:1], kd.D[0:1, 1:2]
-    npl, nk = Ap.shape[0], Ak.shape[0]
-    A = np.block([[Ap, np.zeros((npl, nk))], [Bky @ Cp, Ak]])
-    B = np.vstack([Bp, Bky @ Dp])
-    C = -np.hstack([Dky @ Cp, Cku])
-    D = -(Dky @ Dp)
-    Acl, Br, Yx, Yr, _, _ = discrete_feedback(kd, Ap, Bp, Cp, Dp)
-    return _ZLoop(A, B, C, D, dt), _ZLoop(Acl, Br, Yx, Yr, dt)
+    Acl, Br, Yx, Yr, _, _ = discrete_feedback(kd, pd.A, pd.B, pd.C, pd.D)
+    return _ZLoop(*loop_at_plant_input(kd, pd), dt), _ZLoop(Acl, Br, Yx, Yr, dt)
 
 
 def _crossovers(lp: _ZLoop, w, Lw, nyq):
