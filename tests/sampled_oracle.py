@@ -4,9 +4,11 @@ Nothing here uses atbmw's margins, discretization or search. The plant is discre
 python-control's ``c2d(P, dt, 'zoh')``; a PIDF by ``c2d(C, dt, 'zoh')`` of its transfer
 function (what ``PidController.as_lti(dt)`` must equal); any other controller enters as
 the discrete state space that runs (``controller.as_lti(dt)``), converted to python-control.
-The loop ``L = C_d P_d`` (broken at the plant input) is evaluated by python-control on a
-dense grid of the unit circle, crossings are refined by ``scipy.optimize.brentq`` on
-python-control's own evaluation, stability comes from python-control's closed-loop poles.
+The loop ``L = C_d P_d`` (broken at the plant input) is evaluated on a dense grid of the unit
+circle by python-control's formula on python-control's matrices (one stacked solve,
+spot-checked against python-control's own evaluation: see :func:`_resp`), crossings are
+refined by ``scipy.optimize.brentq`` on python-control's own evaluation, stability comes
+from python-control's closed-loop poles.
 
 :func:`feasible_pidf` is a plain scipy ``differential_evolution`` over four normalized
 PIDF gains that maximizes the worst normalized slack of the same targets and guards
@@ -60,8 +62,46 @@ def controller_ru(ctrl, dt):
     return ct.ss(k.A, k.B[:, 0:2], k.C[0:1], k.D[0:1, 0:2], dt)
 
 
+def _resp_control(sys, z):
+    """python-control's own evaluation of a SISO ``sys`` at the points ``z``."""
+    return np.asarray(sys(z), dtype=complex).ravel()
+
+
+#: Points per batched solve (bounds the memory of the stacked ``z I - A``).
+_CHUNK = 4096
+#: Every this many points of a grid, python-control's evaluation is compared with the batch.
+_SPOT = 1000
+
+
 def _resp(sys, w, dt):
-    return np.asarray(sys(np.exp(1j * np.asarray(w) * dt)), dtype=complex).ravel()
+    """``sys(exp(j w dt))`` of a SISO python-control system on the points ``w``.
+
+    On a grid this is python-control's formula ``C (z I - A)^-1 B + D`` (``StateSpace.horner``
+    without slycot solves it point by point in a Python loop) as one stacked LAPACK solve
+    per chunk, on python-control's own matrices, and checked against python-control's
+    evaluation every ``_SPOT`` points to 1e-9 (relative): the same numbers at a hundredth of
+    the cost. Single points, one-state systems and singular points (a pole on the grid) are
+    left to python-control.
+    """
+    z = np.exp(1j * np.asarray(w, dtype=float).ravel() * dt)
+    A, B, C, D = (np.asarray(m, dtype=float) for m in (sys.A, sys.B, sys.C, sys.D))
+    n = A.shape[0]
+    if z.size < 2 * _SPOT or n < 2 or B.shape[1] != 1 or C.shape[0] != 1:
+        return _resp_control(sys, z)
+    out = np.empty(z.size, dtype=complex)
+    eye = np.eye(n)
+    for a in range(0, z.size, _CHUNK):
+        zc = z[a:a + _CHUNK]
+        try:
+            x = np.linalg.solve(zc[:, None, None] * eye - A, np.broadcast_to(B, (zc.size, n, 1)))
+        except np.linalg.LinAlgError:
+            out[a:a + _CHUNK] = _resp_control(sys, zc)
+            continue
+        out[a:a + _CHUNK] = (C @ x)[:, 0, 0] + D[0, 0]
+    spot = np.r_[0:z.size:_SPOT, z.size - 1]
+    ref = _resp_control(sys, z[spot])
+    assert np.allclose(out[spot], ref, rtol=1e-9, atol=0), "the batch differs from python-control"
+    return out
 
 
 def judge(Cyu, K, model, dt):

@@ -221,3 +221,22 @@ def test_check_and_margins_import_neither_control_nor_dask(tmp_path):
             "print('BAD', bad)\n").format(c=str(ctrl), p=str(MODELS / "B_catII.yaml"))
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert "BAD []" in out.stdout, out.stdout + out.stderr
+
+
+def test_the_oracles_grid_response_is_python_controls(monkeypatch):
+    """The judge's batched grid evaluation gives python-control's own values at every point
+    (it solves the same ``(z I - A) x = B`` as python-control's loop), and a batch that
+    differed from python-control's spot checks would stop the judge."""
+    from . import sampled_oracle
+
+    uie = design_uie_lqg(load(MODELS / "B_catI.yaml"), load(CONFIGS / "table_II_B.yaml"))
+    Pd = ct.c2d(ct.ss(*(getattr(load(MODELS / "B_catII.yaml"), m) for m in "ABCD")), 1e-3, "zoh")
+    L = controller_yu(uie, 1e-3) * Pd
+    w = np.geomspace(1e-2, math.pi / 1e-3 * 0.999, 5000)
+    got = sampled_oracle._resp(L, w, 1e-3)
+    want = np.asarray(L(np.exp(1j * w * 1e-3)), dtype=complex).ravel()
+    np.testing.assert_allclose(got, want, rtol=1e-12, atol=0)
+    real_solve = np.linalg.solve  # python-control holds its own reference to numpy's solve
+    monkeypatch.setattr(np.linalg, "solve", lambda a, b: 1.001 * real_solve(a, b))
+    with pytest.raises(AssertionError, match="differs from python-control"):
+        sampled_oracle._resp(L, w, 1e-3)
