@@ -68,8 +68,10 @@ $(STAMP): pyproject.toml
 
 venv: $(STAMP)
 
+# On both cores, one test file per worker at a time (module fixtures are built once); the slow
+# suite stays in one process (it times thread counts and runs make itself).
 test: $(STAMP)
-	$(PY) -m pytest
+	$(PY) -m pytest -n 2 --dist loadfile
 
 test-slow: $(STAMP)
 	$(PY) -m pytest -m "slow or not slow"

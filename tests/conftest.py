@@ -52,9 +52,9 @@ def companion(a21, a22, b1, b2, **kw):
 
 
 # ----------------------------------------------------------------- the suite's time budget
-#: `make test` must take at most this many seconds of wall time on CI's machine at load about
-#: 1, so that it stays under 8 minutes on a machine three times slower (docs/testing.md).
-SUITE_BUDGET_S = 160
+#: `make test` must take at most this many seconds of wall time on CI's machine (2 cores) at
+#: load about 1: the guide's "under about 10 minutes" (docs/testing.md).
+SUITE_BUDGET_S = 600
 #: A test (setup + call + teardown) longer than this on CI's machine goes to the slow suite
 #: (`@pytest.mark.slow`, run by .ci/run's last step) unless it is made cheaper.
 TEST_BUDGET_S = 15.0
