@@ -245,7 +245,7 @@ def residual_tests(e, u, max_lag: int = 25, confidence: float = 0.99) -> Residua
     model. The input is the full record, so for closed-loop data (input correlated
     with past noise) the negative-lag cross-correlation is expected to fail.
     """
-    from scipy.stats import norm
+    from scipy.special import ndtri  # the normal quantile (scipy.stats.norm.ppf) without scipy.stats
 
     e = np.asarray(e, dtype=float) - np.mean(e)
     u = np.asarray(u, dtype=float) - np.mean(u)
@@ -258,7 +258,7 @@ def residual_tests(e, u, max_lag: int = 25, confidence: float = 0.99) -> Residua
     lags = np.arange(-L, L + 1)
     cross = np.array([dot(e[k:], u[:N - k]) if k >= 0 else dot(e[:N + k], u[-k:])
                       for k in lags]) / norm_c
-    band = float(norm.ppf(0.5 + confidence / 2) / np.sqrt(N))
+    band = float(ndtri(0.5 + confidence / 2) / np.sqrt(N))
     ma = float(np.max(np.abs(auto[1:]))) if L >= 1 else 0.0
     mc = float(np.max(np.abs(cross)))
     return ResidualTests(np.arange(L + 1), auto, lags, cross, band, confidence, ma, mc,

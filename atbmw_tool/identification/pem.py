@@ -25,7 +25,7 @@ for each parameter ``th``, again an LTI recursion with the same ``F = Ad - Kd C`
     dxh[k+1] = F dxh[k] + (dAd - dKd C) xh[k] + dBd u[k] + dKd y[k],   dxh[0] = dx0/dth
 
 with ``dAd``, ``dGamma`` the Frechet derivatives of the block exponential. All
-recursions run through :func:`scipy.signal.lfilter` (see :mod:`.structures`), so a
+recursions run as short FIR sums and one all-pole pass (see :mod:`.structures`), so a
 residual plus Jacobian costs a few vectorised filter passes, not a Python loop over the
 samples.
 

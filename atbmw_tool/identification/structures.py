@@ -4,12 +4,14 @@ A structure maps a parameter vector ``p`` (length ``n_params``) to continuous-ti
 matrices ``A(p)`` (n, n), ``B(p)`` (n, 1), ``C`` (1, n) with ``D = 0``. Both structures
 offered here are affine in ``p``, so ``dA/dp_i`` and ``dB/dp_i`` are constant matrices.
 
-The second half of the module runs linear recursions ``x[k+1] = F x[k] + v[k]`` with
-:func:`scipy.signal.lfilter` instead of a Python loop over the samples: the recursion
-is split into the ``n x n`` scalar transfer functions of ``z (zI - F)^-1``, which share
-the denominator ``det(zI - F)``. For the low orders used here (n <= ~6) the polynomial
-form is accurate, and it also covers defective ``F`` (a double integrator has a Jordan
-block, so diagonalisation would fail).
+The second half of the module runs linear recursions ``x[k+1] = F x[k] + v[k]`` without
+a Python loop over the samples: the recursion is split into the ``n x n`` scalar transfer
+functions of ``z (zI - F)^-1``, which share the denominator ``det(zI - F)``; the numerators
+are short FIR sums and the common all-pole part is one banded triangular solve (LAPACK
+``dtbtrs``, the same arithmetic as :func:`scipy.signal.lfilter` with ``b = [1]``, sample
+for sample, without importing ``scipy.signal``, which costs more than a whole fit). For the
+low orders used here (n <= ~6) the polynomial form is accurate, and it also covers
+defective ``F`` (a double integrator has a Jordan block, so diagonalisation would fail).
 """
 
 from __future__ import annotations
@@ -17,11 +19,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import lfilter
 
 __all__ = ["Structure", "companion", "free", "make_structure", "STRUCTURES",
            "transfer_coefficients", "discretize", "discretize_with_derivatives",
-           "state_filter", "output_filter", "simulate_discrete", "mix", "gram", "dot",
+           "all_pole", "state_filter", "output_filter", "simulate_discrete", "mix", "gram", "dot",
            "lstsq_tall", "expm_small", "expm_frechet_small", "logm_small"]
 
 
@@ -374,7 +375,50 @@ def discretize_with_derivatives(A, B, K, dt, dA, dB):
 
 
 # ----------------------------------------------------------------------------------------------
-# Linear recursions with lfilter
+# Linear recursions: FIR numerators and one all-pole pass
+
+def all_pole(den: np.ndarray, U: np.ndarray) -> np.ndarray:
+    """``y[k] = (u[k] - den[1] y[k-1] - ... - den[n] y[k-n]) / den[0]`` along the last axis.
+
+    The same as ``scipy.signal.lfilter([1.0], den, U, axis=-1)`` from rest, computed as the
+    banded triangular system ``T y = u`` (``T`` lower triangular Toeplitz with the
+    coefficients ``den`` on its diagonals) by LAPACK ``dtbtrs`` in its transposed,
+    dot-product form: each output is its input minus the dot product of the coefficients
+    with the previous outputs, divided by ``den[0]``, in lfilter's order of operations.
+
+    Parameters
+    ----------
+    den : (n + 1,) array
+        Denominator coefficients, ``den[0] != 0``.
+    U : (..., N) array
+
+    Returns
+    -------
+    (..., N) array, C-contiguous
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> all_pole(np.array([1.0, -0.5]), np.array([1.0, 0.0, 0.0, 2.0]))
+    array([1.   , 0.5  , 0.25 , 2.125])
+    """
+    from scipy.linalg.lapack import dtbtrs
+
+    den = np.asarray(den, dtype=float)
+    U = np.asarray(U, dtype=float)
+    shape = U.shape
+    N = shape[-1]
+    if N == 0 or U.size == 0:
+        return np.zeros(shape)
+    # upper band storage of T^T: row n - i holds den[i] (ab[kd + i - j, j] = T^T[i, j])
+    ab = np.empty((den.size, N), order="F")
+    ab[:] = den[::-1, None]
+    rhs = np.array(U.reshape(-1, N).T, order="F")   # (N, R), Fortran order: a fresh copy
+    x, info = dtbtrs(ab, rhs, uplo="U", trans="T", diag="N", overwrite_b=1)
+    if info != 0:
+        raise ValueError(f"all-pole filter: dtbtrs returned info={info} (den[0] = {den[0]})")
+    return np.ascontiguousarray(x.T).reshape(shape)
+
 
 def _recursion_filters(F: np.ndarray, rows: np.ndarray):
     """Numerators and denominator of ``r z (zI - F)^-1 e_l`` for every row r of ``rows``, every l.
@@ -432,12 +476,12 @@ def state_filter(F: np.ndarray, V: np.ndarray) -> np.ndarray:
     Notes
     -----
     Each state is ``sum_l num_jl(z) / den(z) v_l``: the numerators are applied as short
-    FIR sums of shifted arrays and the common all-pole part in one lfilter pass.
+    FIR sums of shifted arrays and the common all-pole part in one :func:`all_pole` pass.
     """
     n = F.shape[0]
     num, den = _recursion_filters(F, np.eye(n))
     U = np.stack([_fir(num[j], V) for j in range(n)])
-    return lfilter(np.ones(1), den, U, axis=-1)
+    return all_pole(den, U)
 
 
 def output_filter(F: np.ndarray, C: np.ndarray, V: np.ndarray) -> np.ndarray:
@@ -454,7 +498,7 @@ def output_filter(F: np.ndarray, C: np.ndarray, V: np.ndarray) -> np.ndarray:
     (..., N) array
     """
     num, den = _recursion_filters(F, np.atleast_2d(C))
-    return lfilter(np.ones(1), den, _fir(num[0], V), axis=-1)
+    return all_pole(den, _fir(num[0], V))
 
 
 def simulate_discrete(Ad, Bd, C, u, x0=None, *, states: bool = False):
