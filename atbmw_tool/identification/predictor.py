@@ -73,6 +73,7 @@ class Predictor:
         self.size = free.size + self.nK + self.nx
         self.fd = fd
         self._key = self._jkey = self._ckey = self._mkey = None
+        self._gain_cache: dict = {}
         self.names = (tuple(st.param_names[i] for i in free)
                       + tuple(f"K{i + 1}" for i in range(self.nK))
                       + tuple(f"x0_{i + 1}" for i in range(self.nx)))
@@ -84,8 +85,21 @@ class Predictor:
         return p
 
     def _gain(self, p, r) -> np.ndarray:
-        """``K`` (n, 1) giving the predictor polynomial with reflection coefficients tanh(r)."""
-        return place_gain(self.st, p, self.dt, np.roots(_reflection_to_poly(np.tanh(r))))
+        """``K`` (n, 1) giving the predictor polynomial with reflection coefficients tanh(r).
+
+        The central differences of :meth:`_map_jacobian` move either ``p`` or ``r``, so the
+        part that depends on ``p`` (a discretisation) and the roots of ``r`` are kept per
+        value: the same numbers, computed once.
+        """
+        kp, kr = np.asarray(p, dtype=float).tobytes(), np.asarray(r, dtype=float).tobytes()
+        cache = self._gain_cache
+        if len(cache) > 256:
+            cache.clear()
+        if ("p", kp) not in cache:
+            cache["p", kp] = _gain_basis(self.st, p, self.dt)
+        if ("r", kr) not in cache:
+            cache["r", kr] = np.roots(_reflection_to_poly(np.tanh(r)))
+        return _placed_gain(cache["p", kp], cache["r", kr])
 
     def natural(self, theta) -> np.ndarray:
         """``[p_free, K, x0]`` from ``theta``."""
@@ -349,13 +363,24 @@ def place_gain(st: Structure, p, dt: float, roots: np.ndarray) -> np.ndarray:
     as the product ``prod (Ad - z_i I)``, which stays accurate when ``Ad ~ I`` and the
     roots are near 1 (fast sampling), unlike the sum of powers.
     """
+    return _placed_gain(_gain_basis(st, p, dt), roots)
+
+
+def _gain_basis(st: Structure, p, dt: float):
+    """The parts of :func:`place_gain` that depend on ``p`` only: ``Ad``, ``Gamma``, ``O^-1 e_n``."""
     A, B, C = st.matrices(p)
     n = st.order
     Ad, _, _, G = discretize(A, B, None, dt)
-    phi = np.eye(n, dtype=complex)
-    for z in roots:
-        phi = phi @ (Ad - z * np.eye(n))
     O = np.vstack([C @ np.linalg.matrix_power(Ad, k) for k in range(n)])
     en = np.zeros((n, 1))
     en[-1, 0] = 1.0
-    return np.linalg.solve(G, phi.real @ np.linalg.solve(O, en))
+    return Ad, G, np.linalg.solve(O, en)
+
+
+def _placed_gain(basis, roots: np.ndarray) -> np.ndarray:
+    Ad, G, w = basis
+    n = Ad.shape[0]
+    phi = np.eye(n, dtype=complex)
+    for z in roots:
+        phi = phi @ (Ad - z * np.eye(n))
+    return np.linalg.solve(G, phi.real @ w)
