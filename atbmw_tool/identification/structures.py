@@ -447,15 +447,19 @@ def _fir(num: np.ndarray, V: np.ndarray) -> np.ndarray:
     """``sum_l sum_m num[l, m] V[l, ..., k - m]`` (the numerators as FIR filters), (..., N)."""
     n = num.shape[0]
     out = np.zeros(V.shape[1:], dtype=float)
+    tmp = np.empty_like(out)       # one product buffer: no (..., N) temporary per term
     for l in range(n):
         for m in range(num.shape[1]):
             c = num[l, m]
             if c == 0.0:
                 continue
             if m == 0:
-                out += c * V[l]
+                np.multiply(V[l], c, out=tmp)
+                out += tmp
             else:
-                out[..., m:] += c * V[l, ..., :-m]
+                t = tmp[..., m:]
+                np.multiply(V[l, ..., :-m], c, out=t)
+                out[..., m:] += t
     return out
 
 
