@@ -62,8 +62,9 @@ BUDGET = [
      ("scipy.linalg",) + JIT),
     ("simulate", ["simulate", "{ctrl}", "--plant", "{catII}", "-r", "step", "--duration", "1",
                   "-o", "{tmp}/sim.parquet"], ("scipy.linalg",) + JIT),
+    # the fit: least_squares, LAPACK's banded solve for its recursions, the normal quantile
     ("identify", ["identify", "{ident}", "--quiet", "-o", "{tmp}/identified.yaml"],
-     ("scipy.linalg", "scipy.optimize", "scipy.signal", "scipy.stats", "scipy.special")),
+     ("scipy.linalg", "scipy.optimize", "scipy.special")),
     ("report", ["report", "{run_I}", "-o", "{tmp}/report"], ("matplotlib",)),
 ]
 
