@@ -244,17 +244,32 @@ class Predictor:
         n, u, y = self.n, self.u, self.y
         N = u.size
         nf = self.free.size
-        W = np.zeros((n, self.size, N))
+        W = self._sensitivity_inputs()
         with np.errstate(all="ignore"):
             for i in range(nf):
                 dF = dAd[i] - dKd[i] @ C
-                W[:, i, 1:] = mix(dF, X[:, :-1]) + dBd[i] * u[None, :-1] + dKd[i] * y[None, :-1]
+                if np.any(dF) or np.any(dKd[i]):
+                    W[:, i, 1:] = (mix(dF, X[:, :-1]) + dBd[i] * u[None, :-1]
+                                   + dKd[i] * y[None, :-1])
+                else:   # a parameter of B only: dF and dKd are exactly zero
+                    np.multiply(dBd[i], u[None, :-1], out=W[:, i, 1:])
             for j in range(self.nK):
                 # dKd/dK_j = Gamma e_j and dF = -Gamma e_j C: the input is Gamma e_j e[k]
                 W[:, nf + j, 1:] = G[:, j:j + 1] * e[None, :-1]
             for j in range(self.nx):
                 W[j, nf + self.nK + j, 0] = 1.0
             return output_filter(F, C, W)
+
+    def _sensitivity_inputs(self) -> np.ndarray:
+        """The (n, d, N) input buffer of the sensitivity recursions, allocated once.
+
+        Every evaluation overwrites the samples ``1..N-1`` of the structure and gain rows
+        and writes the same unit entries of the initial-state rows; sample 0 of the others
+        stays zero.
+        """
+        if getattr(self, "_W", None) is None:
+            self._W = np.zeros((self.n, self.size, self.u.size))
+        return self._W
 
     def _fd(self, theta, e):
         theta = np.asarray(theta, dtype=float)
