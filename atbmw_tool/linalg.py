@@ -19,6 +19,7 @@ from .errors import DesignError, DesignFailure
 __all__ = [
     "as_matrix",
     "weight_matrix",
+    "expm",
     "controllability",
     "observability",
     "transmission_zeros",
@@ -93,6 +94,59 @@ def weight_matrix(name: str, value, size: int, error=DesignError) -> np.ndarray:
     return arr
 
 
+def expm(M) -> np.ndarray:
+    """Matrix exponential of one square matrix or of a stack ``(b, n, n)``, numpy only.
+
+    Scaling and squaring of a degree-18 Taylor sum: each matrix is scaled by its own
+    ``2^-s`` to a 1-norm <= 1, where the truncation error is below ``1/19! = 8e-18``
+    relative, and squared back ``s`` times, so a matrix's result does not depend on the
+    others of the stack. It agrees with :func:`scipy.linalg.expm` to rounding (the tests
+    compare them) without importing scipy.linalg, whose import costs a command more than
+    its ZOH discretizations (about 0.3 s against tens of microseconds); and scipy's stacked
+    ``expm`` loops in Python (0.4 ms per 3x3 matrix measured) where this costs a few
+    microseconds.
+
+    Parameters
+    ----------
+    M : (n, n) or (b, n, n) array_like
+
+    Returns
+    -------
+    array of the shape of ``M``
+
+    Examples
+    --------
+    >>> from scipy.linalg import expm as scipy_expm
+    >>> M = np.array([[0.0, 1.0], [-2.0, -3.0]]) * 0.7
+    >>> bool(np.allclose(expm(M), scipy_expm(M), rtol=1e-14, atol=1e-15))
+    True
+    >>> expm(np.zeros((3, 2, 2))).shape
+    (3, 2, 2)
+    """
+    M = np.asarray(M, dtype=float)
+    if M.ndim == 2:
+        return expm(M[None])[0]
+    if M.ndim != 3 or M.shape[1] != M.shape[2]:
+        raise ValueError(f"expm needs square matrices, got shape {M.shape}")
+    b, n, _ = M.shape
+    if b == 0 or n == 0:
+        return np.zeros_like(M)
+    norm = np.abs(M).sum(axis=1).max(axis=1)
+    if not np.all(np.isfinite(norm)):
+        raise ValueError("expm: the matrix contains NaN or Inf")
+    with np.errstate(divide="ignore"):
+        s = np.where(norm > 1.0, np.ceil(np.log2(np.where(norm > 1.0, norm, 1.0))), 0.0).astype(int)
+    X = M / (2.0 ** s)[:, None, None]
+    eye = np.broadcast_to(np.eye(n), (b, n, n))
+    E = eye + X / 18.0
+    for k in range(17, 0, -1):
+        E = eye + (X @ E) / k
+    for step in range(int(s.max(initial=0))):
+        sq = s > step
+        E[sq] = E[sq] @ E[sq]
+    return E
+
+
 def _gramian_like_rank(M: np.ndarray, n: int) -> tuple[int, float]:
     """Numerical rank of ``M`` (n rows) and the condition number of its n largest singular values."""
     import scipy.linalg as sla
@@ -156,22 +210,67 @@ def observability(A: np.ndarray, C: np.ndarray) -> tuple[bool, float]:
 def transmission_zeros(A, B, C, D) -> np.ndarray:
     """Finite invariant zeros of (A, B, C, D), square systems.
 
-    Computed as the finite generalized eigenvalues of the Rosenbrock pencil
-    ``[[A, B], [C, D]] - s [[I, 0], [0, 0]]``.
+    The finite generalized eigenvalues of the Rosenbrock pencil
+    ``[[A, B], [C, D]] - s [[I, 0], [0, 0]]``. A SISO system (every one the designs and
+    margins meet) is reduced with numpy alone (:func:`_siso_zeros`); a MIMO one goes to
+    scipy's QZ. Zeros beyond ``1e10`` in magnitude count as infinite.
     """
     n = A.shape[0]
     m = B.shape[1]
     p = C.shape[0]
+    if n + p != n + m:
+        raise DesignError("transmission zeros are computed for square systems only")
+    if m == 1:
+        z = _siso_zeros(np.asarray(A, float), np.asarray(B, float)[:, 0],
+                        np.asarray(C, float)[0], float(np.asarray(D, float)[0, 0]))
+        return np.sort_complex(z[np.isfinite(z) & (np.abs(z) < _INFINITE_ZERO)].astype(complex))
+    import scipy.linalg as sla
+
     M = np.block([[A, B], [C, D]])
     N = np.zeros((n + p, n + m))
     N[:n, :n] = np.eye(n)
-    if n + p != n + m:
-        raise DesignError("transmission zeros are computed for square systems only")
-    import scipy.linalg as sla
-
     alpha, beta = sla.eigvals(M, N, homogeneous_eigvals=True)
     finite = np.abs(beta) > 1e-10 * np.maximum(np.abs(alpha), 1.0)
     return np.sort_complex(alpha[finite] / beta[finite])
+
+
+#: A zero of larger magnitude is taken as one at infinity (a rounding artefact of a
+#: relative degree, or of a feedthrough that is zero to rounding).
+_INFINITE_ZERO = 1e10
+#: ``|C B| <= this * ||C|| ||B||`` counts as zero when the relative degree is read off: the
+#: zero it would give lies beyond ``||A|| / this`` (infinite at ``||A|| ~ 1``); 1e-12 took
+#: rounding left by two deflations for a relative degree one (tested against QZ).
+_REL_DEGREE_TOL = 1e-10
+
+
+def _siso_zeros(A: np.ndarray, b: np.ndarray, c: np.ndarray, d: float) -> np.ndarray:
+    """Invariant zeros of a SISO system by orthogonal deflation of its relative degree.
+
+    With ``d != 0`` the zeros are the eigenvalues of ``A - b c / d``. Otherwise a
+    Householder reflection puts ``b`` on the last state: ``x1' = A11 x1 + a12 x2``,
+    ``x2' = a21 x1 + a22 x2 + beta u``, ``y = c1 x1 + c2 x2``. When ``c2 = c b / |b|`` is
+    nonzero (relative degree one) the zeros are the eigenvalues of ``A11 - a12 c1 / c2``;
+    when it is zero, ``u`` steers ``x2`` freely, so the zeros are those of
+    ``(A11, a12, c1, 0)``, one state fewer: the same step again (Emami-Naeini and Van
+    Dooren's reduction, 1982, for one input and one output).
+    """
+    while True:
+        n = A.shape[0]
+        if n == 0:
+            return np.zeros(0, complex)
+        if d != 0.0:
+            return np.linalg.eigvals(A - np.outer(b, c) / d)
+        nb, nc = np.linalg.norm(b), np.linalg.norm(c)
+        if nb == 0.0 or nc == 0.0:
+            return np.zeros(0, complex)  # a transfer that is identically zero has no zeros
+        v = b.copy()
+        v[-1] += np.copysign(nb, b[-1])
+        v /= np.linalg.norm(v)
+        H = np.eye(n) - 2.0 * np.outer(v, v)
+        At, ct = H @ A @ H, c @ H
+        if abs(ct[-1]) > _REL_DEGREE_TOL * nc:
+            return np.linalg.eigvals(At[:-1, :-1] - np.outer(At[:-1, -1], ct[:-1]) / ct[-1])
+        A, b, c, d = At[:-1, :-1], At[:-1, -1], ct[:-1], 0.0
 
 
 def is_hurwitz(M: np.ndarray) -> bool:

@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import DesignError
-from .linalg import as_matrix
+from .linalg import as_matrix, expm
 
 __all__ = ["Signal", "StateSpaceModel", "UNITLESS", "as_model", "is_control_system", "check_units"]
 
@@ -268,15 +268,13 @@ class LTISystem:
 
 def zoh(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """Exact ZOH discretization ``(exp(A dt), int_0^dt exp(A s) ds B)`` by one block expm."""
-    import scipy.linalg as sla
-
     if not (np.isfinite(dt) and dt > 0):
         raise DesignError(f"dt must be a positive sample time in seconds, got {dt}", field="dt")
     n, m = B.shape
     M = np.zeros((n + m, n + m))
     M[:n, :n] = A
     M[:n, n:] = B
-    E = sla.expm(M * dt)
+    E = expm(M * dt)
     return E[:n, :n], E[:n, n:]
 
 

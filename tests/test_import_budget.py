@@ -12,7 +12,8 @@ The budget: ``--help``, ``--version``, stepinfo, nrte, schema, check, margins, e
 replay never import python-control or dask; no command imports fmpy (``export --format fmu``
 only reads its FMI headers); matplotlib only with ``--plot`` or in ``report``;
 numba only where the command runs a compiled loop (simulate, replay); a scipy subpackage
-only where a function of the command calls into it.
+only where a function of the command calls into it: none for check, margins, simulate,
+replay and the C and FMU exports (their ZOH, zeros and margin refinements are numpy's).
 """
 
 from __future__ import annotations
@@ -36,7 +37,6 @@ SCIPY = ("scipy.constants", "scipy.fft", "scipy.integrate", "scipy.interpolate",
          "scipy.linalg", "scipy.ndimage", "scipy.optimize", "scipy.signal", "scipy.sparse",
          "scipy.spatial", "scipy.special", "scipy.stats")
 JIT = ("numba", "llvmlite")
-MARGINS = ("scipy.linalg", "scipy.optimize")  # the margins' root refinement (brentq)
 
 #: (id, argv with {placeholders}, allowed heavy modules)
 BUDGET = [
@@ -46,22 +46,22 @@ BUDGET = [
     ("stepinfo-json", ["stepinfo", "{step}", "--json"], ()),
     ("nrte", ["nrte", "{run_I}", "{run_II}"], ()),
     ("schema", ["schema", "-o", "{tmp}/schemas"], ()),
-    ("check", ["check", "{ctrl}", "--plant", "{catII}"], MARGINS),
-    ("check-pid", ["check", "{pid}", "--plant", "{catII}"], MARGINS),
-    ("margins", ["margins", "{ctrl}", "--plant", "{catII}"], MARGINS),
+    ("check", ["check", "{ctrl}", "--plant", "{catII}"], ()),
+    ("check-pid", ["check", "{pid}", "--plant", "{catII}"], ()),
+    ("margins", ["margins", "{ctrl}", "--plant", "{catII}"], ()),
     ("margins-plot", ["margins", "{ctrl}", "--plant", "{catII}", "--plot", "{tmp}/bode.png"],
-     MARGINS + ("matplotlib",)),
-    ("export-c", ["export", "{ctrl}", "-o", "{tmp}/c"], ("scipy.linalg",)),
+     ("matplotlib",)),
+    ("export-c", ["export", "{ctrl}", "-o", "{tmp}/c"], ()),
     ("export-mat", ["export", "{ctrl}", "-o", "{tmp}/mat", "--format", "mat"],
-     ("scipy.linalg", "scipy.io")),
+     ("scipy.io",)),
     # the FMU export finds fmpy's FMI headers without importing fmpy
-    ("export-fmu", ["export", "{ctrl}", "-o", "{tmp}/fmu", "--format", "fmu"], ("scipy.linalg",)),
+    ("export-fmu", ["export", "{ctrl}", "-o", "{tmp}/fmu", "--format", "fmu"], ()),
     ("export-fmu-plant", ["export", "{catII}", "-o", "{tmp}/plant", "--format", "fmu", "--dt",
-                          "0.001"], ("scipy.linalg",)),
+                          "0.001"], ()),
     ("replay", ["replay", "{ctrl}", "{run_II}", "-o", "{tmp}/replay.parquet"],
-     ("scipy.linalg",) + JIT),
+     JIT),
     ("simulate", ["simulate", "{ctrl}", "--plant", "{catII}", "-r", "step", "--duration", "1",
-                  "-o", "{tmp}/sim.parquet"], ("scipy.linalg",) + JIT),
+                  "-o", "{tmp}/sim.parquet"], JIT),
     ("identify", ["identify", "{ident}", "--quiet", "-o", "{tmp}/identified.yaml"],
      ("scipy.linalg", "scipy.optimize", "scipy.signal", "scipy.stats", "scipy.special")),
     ("report", ["report", "{run_I}", "-o", "{tmp}/report"], ("matplotlib",)),

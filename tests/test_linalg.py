@@ -83,3 +83,90 @@ def test_solve_care_rejects_unstabilizable():
         solve_care(A, B, np.eye(2), np.eye(1), name="LQI")
     with pytest.raises(DesignError, match="R must be positive definite"):
         solve_care(A, B, np.eye(2), np.zeros((1, 1)))
+
+
+def _qz_zeros(A, B, C, D):
+    """Finite zeros from scipy's QZ on the Rosenbrock pencil (the independent oracle)."""
+    n = A.shape[0]
+    M = np.block([[A, B], [C, D]])
+    N = np.zeros((n + 1, n + 1))
+    N[:n, :n] = np.eye(n)
+    alpha, beta = sla.eigvals(M, N, homogeneous_eigvals=True)
+    finite = np.abs(beta) > 1e-10 * np.maximum(np.abs(alpha), 1.0)
+    return alpha[finite] / beta[finite]
+
+
+def _matched_error(z, truth):
+    """Largest relative distance of each true zero to its nearest computed one (each used once)."""
+    z, worst = list(z), 0.0
+    for t in truth:
+        k = int(np.argmin(np.abs(np.array(z) - t)))
+        worst = max(worst, abs(z.pop(k) - t) / max(abs(t), 1.0))
+    return worst
+
+
+@pytest.mark.parametrize("rel_degree", [0, 1, 2, 3])
+def test_siso_zeros_match_the_numerator_roots_as_closely_as_qz(rel_degree):
+    """Random SISO systems in rotated and scaled coordinates, relative degree 0-3: the zeros
+    below 1e4 are the numerator's roots (known by construction), to the accuracy of scipy's QZ
+    on the same pencil or better, and the same number of them."""
+    rng = np.random.default_rng(7 + rel_degree)
+    ours, qz = [], []
+    for _ in range(60):
+        n = int(rng.integers(max(rel_degree, 1), 8))
+        roots = rng.normal(size=n - rel_degree) * 10
+        num = np.atleast_1d(np.poly(roots)) * rng.uniform(0.1, 10)
+        den = np.poly(rng.normal(size=n) * 10)
+        # controllable canonical form, then a random orthogonal-times-diagonal change of basis
+        A = np.zeros((n, n))
+        A[0] = -den[1:]
+        A[1:, :-1] = np.eye(n - 1)
+        b = np.zeros((n, 1))
+        b[0, 0] = 1.0
+        full = np.concatenate([np.zeros(n + 1 - num.size), num])
+        d = full[0]
+        c = (full[1:] - d * den[1:])[None, :]
+        Q, _ = np.linalg.qr(rng.normal(size=(n, n)))
+        T = Q @ np.diag(rng.uniform(0.5, 2.0, n))
+        At, bt, ct = np.linalg.solve(T, A @ T), np.linalg.solve(T, b), c @ T
+        z = transmission_zeros(At, bt, ct, np.array([[d]]))
+        zq = _qz_zeros(At, bt, ct, np.array([[d]]))
+        z, zq = z[np.abs(z) < 1e4], zq[np.abs(zq) < 1e4]
+        assert z.size == roots.size == zq.size
+        ours.append(_matched_error(z, roots))
+        qz.append(_matched_error(zq, roots))
+    assert np.median(ours) < 1e-10
+    assert np.median(ours) <= 2 * np.median(qz) + 1e-13
+    assert max(ours) <= 10 * max(qz) + 1e-10
+
+
+def test_mimo_zeros_still_use_the_pencil():
+    """A square 2x2 system goes to QZ: diag(1/(s+1), (s+3)/(s+2)) has its zero at -3."""
+    A = np.diag([-1.0, -2.0])
+    B, C, D = np.eye(2), np.diag([1.0, 1.0]), np.diag([0.0, 1.0])
+    np.testing.assert_allclose(transmission_zeros(A, B, C, D), [-3.0], rtol=1e-12)
+
+
+def test_expm_matches_scipy_on_stiff_and_stacked_matrices():
+    """The numpy matrix exponential equals scipy's to rounding: random matrices of norm up to
+    ~100, stable ones of norm up to ~1e5 (many squarings), a stiff block like the UIE designs'
+    discretizations, a defective (Jordan) block, and a stack whose members need different
+    scalings."""
+    from atbmw_tool.linalg import expm
+
+    rng = np.random.default_rng(3)
+    cases = [rng.normal(size=(n, n)) * s for n in (1, 3, 6, 10) for s in (1e-3, 0.7, 10.0)]
+    for n in (2, 5, 8):
+        G = rng.normal(size=(n, n))
+        cases += [-(G @ G.T + np.eye(n)) * s + rng.normal(size=(n, n)) for s in (1e2, 1e4)]
+    cases.append(np.array([[-1e4, 1e3, 0.0], [0.0, -5.0, 1.0], [0.0, 0.0, -1e-3]]) * 1e-3)
+    cases.append(np.array([[-2.0, 1.0, 0.0], [0.0, -2.0, 1.0], [0.0, 0.0, -2.0]]))
+    for M in cases:
+        ref = sla.expm(M)
+        scale = max(np.abs(ref).max(), 1e-300)
+        assert np.abs(expm(M) - ref).max() <= 1e-12 * scale * max(1.0, np.abs(M).sum(0).max()) ** 0.5
+    stack = np.stack([rng.normal(size=(4, 4)) * s for s in (0.1, 5.0, 200.0)])
+    for M, E in zip(stack, expm(stack)):
+        np.testing.assert_allclose(E, sla.expm(M), rtol=1e-11, atol=1e-13 * np.abs(sla.expm(M)).max())
+    with pytest.raises(ValueError, match="square"):
+        expm(np.zeros((2, 3)))

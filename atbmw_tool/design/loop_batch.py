@@ -16,6 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..linalg import expm
+
 __all__ = ["PlantBatch", "LoopFigures", "controller_response", "loop_figures", "step_peak",
            "frequency_figures"]
 
@@ -148,8 +150,6 @@ def sampled_radius(kd, plants: PlantBatch, dt: float) -> np.ndarray:
     >>> bool(sampled_radius(ki, b, 1e-3)[0] < 1)
     True
     """
-    from scipy.linalg import expm
-
     kk, n = plants.A.shape[0], plants.A.shape[1]
     cache = plants.__dict__.setdefault("_zoh", {})
     if dt not in cache:  # the plants' ZOH does not depend on the candidate controller

@@ -16,7 +16,7 @@ the gain margin with the smallest ``|log GM|`` and the phase margin with the
 smallest ``|PM|``; all of them are kept in the result.
 
 Crossings are located on a dense logarithmic grid adapted to the loop's poles and
-zeros, then refined by :func:`scipy.optimize.brentq` on the exact response
+zeros, then refined by Brent's method (:mod:`atbmw_tool.scalar_search`) on the exact response
 ``C_L (jw I - A_L)^-1 B_L + D_L``; the sensitivity peaks are refined by a bounded
 scalar search. Closed-loop stability is decided from the closed-loop poles, never
 from the margins.
@@ -27,12 +27,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq, minimize_scalar
 
 from ..errors import DesignError
 from ..linalg import transmission_zeros
 from ..models import LTISystem, StateSpaceModel, evaluate_transfer, require_siso_continuous
 from ..models import html_repr, short_repr
+from ..scalar_search import find_root, minimize_bounded
 
 __all__ = ["MarginsResult", "loop_margins", "frequency_grid", "BANDWIDTH_DROP_DB"]
 
@@ -345,8 +345,8 @@ def _roots_on_grid(f, w: np.ndarray, values: np.ndarray) -> list[float]:
             # The grid value sat on the root to rounding: take the end nearer to zero.
             roots.append(float(w[i] if abs(fa) <= abs(fb) else w[i + 1]))
             continue
-        r = brentq(lambda lx: f(np.exp(lx)), x[i], x[i + 1], xtol=1e-14,
-                   rtol=4 * np.finfo(float).eps, maxiter=200)
+        r = find_root(lambda lx: f(np.exp(lx)), x[i], x[i + 1], xtol=1e-14,
+                      rtol=4 * np.finfo(float).eps, maxiter=200)
         roots.append(float(np.exp(r)))
     return sorted(set(roots))
 
@@ -357,8 +357,8 @@ def _peak(fun, w: np.ndarray, values: np.ndarray) -> tuple[float, float]:
     best_w, best = float(w[i]), float(values[i])
     lo, hi = np.log10(w[max(i - 1, 0)]), np.log10(w[min(i + 1, w.size - 1)])
     if hi > lo:
-        res = minimize_scalar(lambda lw: -float(fun(np.array([10.0 ** lw]))[0]), bounds=(lo, hi),
-                              method="bounded", options={"xatol": 1e-12})
+        res = minimize_bounded(lambda lw: -float(fun(np.array([10.0 ** lw]))[0]), lo, hi,
+                               xatol=1e-12)
         if np.isfinite(res.fun) and -res.fun > best:
             best_w, best = float(10.0 ** res.x), float(-res.fun)
     return best, best_w
@@ -380,7 +380,7 @@ def _bandwidth(closed: LTISystem, w: np.ndarray) -> float:
     def g(x):
         return abs(siso_response(A, B, C, D, np.array([1j * x]))[0]) - level
 
-    return float(brentq(g, lo, float(w[i]), xtol=1e-14 * max(float(w[i]), 1.0), maxiter=200))
+    return float(find_root(g, lo, float(w[i]), xtol=1e-14 * max(float(w[i]), 1.0), maxiter=200))
 
 
 # ----------------------------------------------------------------- the function

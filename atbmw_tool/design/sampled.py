@@ -21,7 +21,8 @@ modified z-transform ``x[k+1] = Ad x[k] + G0 u[k-m] + G1 u[k-m-1]`` with
 ``G0 = int_0^{dt-f} e^{As} ds B`` and ``G1 = e^{A(dt-f)} int_0^f e^{As} ds B``, realized
 with ``m`` (``m + 1`` when ``f > 0``) delay states.
 
-Only numpy and scipy (``expm``, ``brentq``); python-control is the tests' oracle.
+Only numpy (:func:`atbmw_tool.linalg.expm`, Brent's root finder of
+:mod:`atbmw_tool.scalar_search`); python-control is the tests' oracle.
 """
 
 from __future__ import annotations
@@ -31,7 +32,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import DesignError
+from ..linalg import expm
 from ..models import LTISystem, StateSpaceModel, require_siso_continuous
+from ..scalar_search import find_root
 from .margins import (MarginsResult, _peak, _ro, _roots_on_grid, frequency_grid, headline_margins,
                       loop_at_plant_input)
 
@@ -41,8 +44,6 @@ __all__ = ["delayed_zoh", "sampled_plant", "sampled_margins", "unit_circle_grid"
 
 def _expm_pair(A, B, t):
     """``(e^{A t}, int_0^t e^{A s} ds B)`` by one block matrix exponential."""
-    from scipy.linalg import expm
-
     n, m = B.shape
     if t == 0.0:
         return np.eye(n), np.zeros((n, m))
@@ -245,8 +246,6 @@ def _crossovers(lp: _ZLoop, w, Lw, nyq):
 
 
 def _bandwidth(cl: _ZLoop, w) -> float:
-    from scipy.optimize import brentq
-
     dc = abs(cl.at([1.0])[0])
     if not np.isfinite(dc) or dc == 0:
         return float("nan")
@@ -257,8 +256,8 @@ def _bandwidth(cl: _ZLoop, w) -> float:
         return float("inf")
     i = int(below[0])
     lo = 0.0 if i == 0 else float(w[i - 1])
-    return float(brentq(lambda x: abs(cl(np.array([x]))[0]) - level, lo, float(w[i]),
-                        xtol=1e-14 * max(float(w[i]), 1.0), maxiter=200))
+    return float(find_root(lambda x: abs(cl(np.array([x]))[0]) - level, lo, float(w[i]),
+                           xtol=1e-14 * max(float(w[i]), 1.0), maxiter=200))
 
 
 def sampled_margins(controller, plant: StateSpaceModel, *, dt: float | None = None,

@@ -22,9 +22,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import minimize_scalar
 
 from ..linalg import transmission_zeros
+from ..scalar_search import minimize_bounded
 
 __all__ = ["asymptote", "SmallGainInfimum", "small_gain_infimum", "small_gain_grid",
            "gap_limit", "LIMIT_CHECK_RTOL", "CHECK_REACH"]
@@ -245,8 +245,8 @@ def _interior(gap_fun, w: np.ndarray, gap: np.ndarray) -> tuple[float, float]:
     i = int(inner[np.argmin(g[inner])])
     best_w, best = float(w[i]), float(g[i])
     lo, hi = np.log10(w[i - 1]), np.log10(w[i + 1])
-    res = minimize_scalar(lambda lw: float(gap_fun(np.array([10.0 ** lw]))[0]), bounds=(lo, hi),
-                          method="bounded", options={"xatol": 1e-10})
+    res = minimize_bounded(lambda lw: float(gap_fun(np.array([10.0 ** lw]))[0]), lo, hi,
+                           xatol=1e-10)
     if res.success and res.fun < best:
         best_w, best = float(10.0 ** res.x), float(res.fun)
     return best, best_w

@@ -4,8 +4,8 @@
 frequency grid), ``cache``, ``best`` and ``evaluate(controller, knobs, objective)``.
 
 A coarse grid over the integral ratio, the Kalman noise ratio and the UIE filter ratio,
-the LQI output weight solved (brentq) for the bandwidth and ``q_d`` bisected to the largest
-value that keeps every target; then, where no candidate met every target but some nearly
+the LQI output weight solved (Brent's root finder) for the bandwidth and ``q_d`` bisected to
+the largest value that keeps every target; then, where no candidate met every target but some nearly
 did, the knobs around the nearest ones are refined (each ratio stepped both ways and the
 bandwidth aimed inside its tolerance), a few rounds of a pattern search on the worst slack.
 """
@@ -15,9 +15,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.optimize import brentq
 
 from ..errors import DesignError, DesignFailure
+from ..scalar_search import find_root
 from .config import DesignConfig, KalmanWeights, LqiWeights, UieWeights
 from .lqi import feedforward_gain, lqi_gains
 
@@ -122,7 +122,7 @@ def _output_weight_for_bandwidth(model, integral_ratio, w0, w, target, dt=None,
         lg = math.log10(guess)
         a, b = f(lg - 1.0), f(lg + 1.0)
         if np.isfinite(a) and np.isfinite(b) and a < 0 < b:
-            return 10.0 ** brentq(f, lg - 1.0, lg + 1.0, xtol=1e-4)
+            return 10.0 ** find_root(f, lg - 1.0, lg + 1.0, xtol=1e-4)
     grid = np.linspace(-6, 8, 15)
     vals = np.array([f(x) for x in grid])
     ok = np.isfinite(vals)
@@ -130,7 +130,7 @@ def _output_weight_for_bandwidth(model, integral_ratio, w0, w, target, dt=None,
     if idx.size == 0:  # out of reach: the weight that comes closest (a near miss, reported)
         return 10.0 ** grid[int(np.nanargmin(np.abs(vals)))] if ok.any() else None
     i = int(idx[0])
-    return 10.0 ** brentq(f, grid[i], grid[i + 1], xtol=1e-4)
+    return 10.0 ** find_root(f, grid[i], grid[i + 1], xtol=1e-4)
 
 
 def uie_config(knobs) -> DesignConfig:
@@ -292,7 +292,7 @@ def _worst(prob, knobs, lqg: bool) -> tuple[float, float]:
 
 
 def search_uie(prob, lqg: bool) -> None:
-    """Grid over (integral, noise, tau) knobs, bandwidth by brentq, qd by bisection; then a
+    """Grid over (integral, noise, tau) knobs, bandwidth by a root finder, qd by bisection; then a
     pattern search: on the worst slack around the nearly met points when nothing met every
     target, on the objective around the best points when the UIE found does nothing."""
     grid = _LQG_INTEGRAL_GRID if lqg else _INTEGRAL_GRID

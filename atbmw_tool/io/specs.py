@@ -29,7 +29,9 @@ Complex = Annotated[list[Number], Field(min_length=2, max_length=2)]
 
 
 class Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    # defer_build: a spec's validator is built when it first validates, so a command pays
+    # for the two or three kinds it reads, not for all of them at import.
+    model_config = ConfigDict(extra="forbid", frozen=True, defer_build=True)
 
 
 def _rectangular(name: str, m: list[list[float]]) -> list[list[float]]:

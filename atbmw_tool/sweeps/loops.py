@@ -19,7 +19,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["expm_batch", "closed_loop_radius", "BatchMargins", "batch_margins", "MARGIN_COLUMNS"]
+from ..linalg import expm
+
+__all__ = ["closed_loop_radius", "BatchMargins", "batch_margins", "MARGIN_COLUMNS"]
 
 #: Row columns added by ``--margins``.
 MARGIN_COLUMNS = ("phase_margin", "gain_margin_db", "small_gain_margin")
@@ -34,51 +36,12 @@ def _stack(plants):
     return A, B, C
 
 
-def expm_batch(M: np.ndarray) -> np.ndarray:
-    """Matrix exponentials of a stack ``(b, n, n)``: scaling and squaring, Taylor degree 18.
-
-    Each matrix is scaled by its own ``2^-s`` to a 1-norm <= 1 (the truncation error is then
-    below ``1/19! = 8e-18`` relative) and squared back ``s`` times, so a matrix's result does
-    not depend on the others of the stack. scipy's batched ``expm`` loops in Python
-    (0.4 ms per 3x3 matrix measured); this costs a few microseconds.
-
-    Parameters
-    ----------
-    M : (b, n, n) array
-
-    Returns
-    -------
-    (b, n, n) array
-
-    Examples
-    --------
-    >>> from scipy.linalg import expm
-    >>> M = np.array([[[0.0, 1.0], [-2.0, -3.0]]]) * 0.7
-    >>> bool(np.allclose(expm_batch(M)[0], expm(M[0]), rtol=1e-14, atol=1e-15))
-    True
-    """
-    M = np.asarray(M, dtype=float)
-    b, n, _ = M.shape
-    norm = np.abs(M).sum(axis=1).max(axis=1)
-    with np.errstate(divide="ignore"):
-        s = np.where(norm > 1.0, np.ceil(np.log2(np.where(norm > 1.0, norm, 1.0))), 0.0).astype(int)
-    X = M / (2.0 ** s)[:, None, None]
-    eye = np.broadcast_to(np.eye(n), (b, n, n))
-    E = eye + X / 18.0
-    for k in range(17, 0, -1):
-        E = eye + (X @ E) / k
-    for step in range(int(s.max(initial=0))):
-        sq = s > step
-        E[sq] = E[sq] @ E[sq]
-    return E
-
-
 def _zoh_batch(A, B, dt):
     b, n, _ = A.shape
     M = np.zeros((b, n + 1, n + 1))
     M[:, :n, :n] = A * dt
     M[:, :n, n] = B * dt
-    E = expm_batch(M)
+    E = expm(M)
     return E[:, :n, :n], E[:, :n, n]
 
 
