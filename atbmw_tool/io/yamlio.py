@@ -22,15 +22,40 @@ __all__ = ["read_yaml", "dump_yaml", "write_yaml", "MAX_YAML_BYTES"]
 MAX_YAML_BYTES = 2_000_000
 
 
-class _StrictLoader(yaml.SafeLoader):
+# libyaml's parser and composer when PyYAML has them (5x faster on a spec, which every
+# command reads); the constructor stays PyYAML's safe one either way.
+_BaseLoader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+class _StrictLoader(_BaseLoader):
     """SafeLoader without aliases: every node is written out once."""
 
-    def compose_node(self, parent, index):  # noqa: D401 - PyYAML hook
+    def compose_node(self, parent, index):  # noqa: D401 - PyYAML hook (pure-Python parser)
         if self.check_event(yaml.AliasEvent):
             event = self.peek_event()
-            raise SpecError(f"YAML aliases are not allowed (line {event.start_mark.line + 1})",
-                            hint="write the value out instead of using *alias")
+            _refuse_alias(event.start_mark)
         return super().compose_node(parent, index)
+
+
+def _refuse_alias(mark):
+    raise SpecError(f"YAML aliases are not allowed (line {mark.line + 1})",
+                    hint="write the value out instead of using *alias")
+
+
+def _refuse_shared_nodes(root) -> None:
+    """libyaml composes an alias as a second reference to its anchor's node: refuse any node
+    met twice (before anything is constructed, so an alias bomb never expands)."""
+    seen, stack = set(), [root]
+    while stack:
+        node = stack.pop()
+        if id(node) in seen:
+            _refuse_alias(node.start_mark)
+        seen.add(id(node))
+        if isinstance(node, yaml.MappingNode):
+            for key, value in node.value:
+                stack.extend((key, value))
+        elif isinstance(node, yaml.SequenceNode):
+            stack.extend(node.value)
 
 
 # YAML 1.1 reads 1e9 as a string; engineers mean a number (as YAML 1.2 does).
@@ -44,7 +69,11 @@ def _parse(text: str, source: str):
         # reading 1e9 as a number; this is what safe_load does with SafeLoader.
         loader = _StrictLoader(text)
         try:
-            return loader.get_single_data()
+            node = loader.get_single_node()
+            if node is None:
+                return None
+            _refuse_shared_nodes(node)
+            return loader.construct_document(node)
         finally:
             loader.dispose()
     except SpecError as exc:
