@@ -10,9 +10,14 @@ from __future__ import annotations
 
 def main() -> None:
     """Console-script entry point."""
+    import os
     import sys
 
     from .. import stop
+
+    # The CLI validates its own specs and uses no pydantic plugin: skip the entry-point scan
+    # of every installed package that pydantic's first validator would make (20-100 ms).
+    os.environ.setdefault("PYDANTIC_DISABLE_PLUGINS", "__all__")
 
     stop.install()
     try:
