@@ -253,7 +253,12 @@ class UieLqgController:
             and the filter's integrator (``A_f + B_f C_f = 0``) stays an exact integrator.
         """
         if dt is not None:
-            return self._discrete_lti(float(dt))
+            # Kept per sample time: a run asks for it more than once (the loop, its
+            # stability check), and the controller is frozen.
+            cache = self.__dict__.setdefault("_discrete_lti_at", {})
+            if float(dt) not in cache:
+                cache[float(dt)] = self._discrete_lti(float(dt))
+            return cache[float(dt)]
         m = self.nominal_model
         A, B, C = m.A, m.B, m.C
         g = self.gains

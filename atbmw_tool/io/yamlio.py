@@ -22,7 +22,7 @@ __all__ = ["read_yaml", "dump_yaml", "write_yaml", "MAX_YAML_BYTES"]
 MAX_YAML_BYTES = 2_000_000
 
 
-# libyaml's parser and composer when PyYAML has them (5x faster on a spec, which every
+# libyaml's parser and composer when PyYAML has them (16x faster on a spec, which every
 # command reads); the constructor stays PyYAML's safe one either way.
 _BaseLoader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
