@@ -2,7 +2,7 @@
 
 A sweep of :data:`N_PLANTS` plants (a21, a22, b1, b2 each uniform within ±20 % of Table I,
 seed :data:`SEED`) tracking the high-lift reference, run by ``atbmw sweep``'s engine (an
-embedded Dask LocalCluster). The paper checks the design on one Category II plant; this table
+embedded Dask LocalCluster with one worker). The paper checks the design on one Category II plant; this table
 gives its yield against the Table IV bound (NRTE <= 6 %) across the box, and the worst NRTE.
 
 Gates (assumptions, the paper prints no sweep): every plant of the box meets the Table IV
@@ -76,9 +76,13 @@ def sweep_table(controller_path: Path, data_dir: Path, out_dir: Path,
     target = Path(out_dir) / "sweep_table_II_B"
     if target.exists():  # the paper's own output: regenerated whole
         shutil.rmtree(target)
+    # One worker: the Makefile runs this stage beside another, and each extra worker is a
+    # spawned process (and its nanny) importing numpy, numba and the kernels again, ~3.5 s of
+    # CPU for 300 runs of about 5 ms each. The parts are the same with any number of workers.
     res = sweep_file(controller_path, data_dir / "models" / "B_catI.yaml", target, seed=SEED,
                      reference="high-lift", actuator="B", n=n_plants, perturb=list(PERTURBATIONS),
-                     specs=[f"nrte<={UIE_NRTE_MAX:g}"], chunk=max(1, n_plants // 4))
+                     specs=[f"nrte<={UIE_NRTE_MAX:g}"], chunk=max(1, n_plants // 4),
+                     workers=1)
     s = res.summary
     worst = s["worst"]["nrte"]
     columns = list(worst["parameters"])

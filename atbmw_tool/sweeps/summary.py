@@ -122,13 +122,15 @@ def clopper_pearson_upper(failures: int, n: int, confidence: float = 0.95) -> fl
     >>> round(clopper_pearson_upper(0, 100), 6)  # 1 - 0.05 ** (1 / 100)
     0.029513
     """
-    from scipy.stats import beta
+    # beta.ppf(confidence, failures + 1, n - failures) is this function; scipy.special has it
+    # without importing scipy.stats (1.5 s).
+    from scipy.special import betaincinv
 
     if not (0 <= failures <= n and n >= 1):
         raise DataError(f"need 0 <= failures <= n, n >= 1; got {failures}, {n}")
     if failures == n:
         return 1.0
-    return float(beta.ppf(confidence, failures + 1, n - failures))
+    return float(betaincinv(failures + 1, n - failures, confidence))
 
 
 def _quantiles(v: np.ndarray) -> dict:
