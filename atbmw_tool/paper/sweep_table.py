@@ -2,8 +2,9 @@
 
 A sweep of :data:`N_PLANTS` plants (a21, a22, b1, b2 each uniform within ±20 % of Table I,
 seed :data:`SEED`) tracking the high-lift reference, run by ``atbmw sweep``'s engine (an
-embedded Dask LocalCluster with one worker). The paper checks the design on one Category II plant; this table
-gives its yield against the Table IV bound (NRTE <= 6 %) across the box, and the worst NRTE.
+embedded Dask LocalCluster with one worker). The paper checks the design on one Category II
+plant; this table gives its yield against the Table IV bound (NRTE <= 6 %) across the box,
+and the worst NRTE.
 
 Gates (assumptions, the paper prints no sweep): every plant of the box meets the Table IV
 bound (the worst NRTE <= 6 %), the Clopper-Pearson 95 % upper bound on the failure probability
