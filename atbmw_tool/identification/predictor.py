@@ -73,6 +73,7 @@ class Predictor:
         self.size = free.size + self.nK + self.nx
         self.fd = fd
         self._key = self._jkey = self._ckey = self._mkey = None
+        self._gain_cache: dict = {}
         self.names = (tuple(st.param_names[i] for i in free)
                       + tuple(f"K{i + 1}" for i in range(self.nK))
                       + tuple(f"x0_{i + 1}" for i in range(self.nx)))
@@ -84,8 +85,21 @@ class Predictor:
         return p
 
     def _gain(self, p, r) -> np.ndarray:
-        """``K`` (n, 1) giving the predictor polynomial with reflection coefficients tanh(r)."""
-        return place_gain(self.st, p, self.dt, np.roots(_reflection_to_poly(np.tanh(r))))
+        """``K`` (n, 1) giving the predictor polynomial with reflection coefficients tanh(r).
+
+        The central differences of :meth:`_map_jacobian` move either ``p`` or ``r``, so the
+        part that depends on ``p`` (a discretisation) and the roots of ``r`` are kept per
+        value: the same numbers, computed once.
+        """
+        kp, kr = np.asarray(p, dtype=float).tobytes(), np.asarray(r, dtype=float).tobytes()
+        cache = self._gain_cache
+        if len(cache) > 256:
+            cache.clear()
+        if ("p", kp) not in cache:
+            cache["p", kp] = _gain_basis(self.st, p, self.dt)
+        if ("r", kr) not in cache:
+            cache["r", kr] = np.roots(_reflection_to_poly(np.tanh(r)))
+        return _placed_gain(cache["p", kp], cache["r", kr])
 
     def natural(self, theta) -> np.ndarray:
         """``[p_free, K, x0]`` from ``theta``."""
@@ -230,17 +244,32 @@ class Predictor:
         n, u, y = self.n, self.u, self.y
         N = u.size
         nf = self.free.size
-        W = np.zeros((n, self.size, N))
+        W = self._sensitivity_inputs()
         with np.errstate(all="ignore"):
             for i in range(nf):
                 dF = dAd[i] - dKd[i] @ C
-                W[:, i, 1:] = mix(dF, X[:, :-1]) + dBd[i] * u[None, :-1] + dKd[i] * y[None, :-1]
+                if np.any(dF) or np.any(dKd[i]):
+                    W[:, i, 1:] = (mix(dF, X[:, :-1]) + dBd[i] * u[None, :-1]
+                                   + dKd[i] * y[None, :-1])
+                else:   # a parameter of B only: dF and dKd are exactly zero
+                    np.multiply(dBd[i], u[None, :-1], out=W[:, i, 1:])
             for j in range(self.nK):
                 # dKd/dK_j = Gamma e_j and dF = -Gamma e_j C: the input is Gamma e_j e[k]
                 W[:, nf + j, 1:] = G[:, j:j + 1] * e[None, :-1]
             for j in range(self.nx):
                 W[j, nf + self.nK + j, 0] = 1.0
             return output_filter(F, C, W)
+
+    def _sensitivity_inputs(self) -> np.ndarray:
+        """The (n, d, N) input buffer of the sensitivity recursions, allocated once.
+
+        Every evaluation overwrites the samples ``1..N-1`` of the structure and gain rows
+        and writes the same unit entries of the initial-state rows; sample 0 of the others
+        stays zero.
+        """
+        if getattr(self, "_W", None) is None:
+            self._W = np.zeros((self.n, self.size, self.u.size))
+        return self._W
 
     def _fd(self, theta, e):
         theta = np.asarray(theta, dtype=float)
@@ -349,13 +378,24 @@ def place_gain(st: Structure, p, dt: float, roots: np.ndarray) -> np.ndarray:
     as the product ``prod (Ad - z_i I)``, which stays accurate when ``Ad ~ I`` and the
     roots are near 1 (fast sampling), unlike the sum of powers.
     """
+    return _placed_gain(_gain_basis(st, p, dt), roots)
+
+
+def _gain_basis(st: Structure, p, dt: float):
+    """The parts of :func:`place_gain` that depend on ``p`` only: ``Ad``, ``Gamma``, ``O^-1 e_n``."""
     A, B, C = st.matrices(p)
     n = st.order
     Ad, _, _, G = discretize(A, B, None, dt)
-    phi = np.eye(n, dtype=complex)
-    for z in roots:
-        phi = phi @ (Ad - z * np.eye(n))
     O = np.vstack([C @ np.linalg.matrix_power(Ad, k) for k in range(n)])
     en = np.zeros((n, 1))
     en[-1, 0] = 1.0
-    return np.linalg.solve(G, phi.real @ np.linalg.solve(O, en))
+    return Ad, G, np.linalg.solve(O, en)
+
+
+def _placed_gain(basis, roots: np.ndarray) -> np.ndarray:
+    Ad, G, w = basis
+    n = Ad.shape[0]
+    phi = np.eye(n, dtype=complex)
+    for z in roots:
+        phi = phi @ (Ad - z * np.eye(n))
+    return np.linalg.solve(G, phi.real @ w)
