@@ -249,49 +249,6 @@ def legend_outside(ax, ncol: int = 1, **kwargs):
     return ax.legend(**{**opts, **kwargs})
 
 
-def _title_stays(ax, renderer) -> bool:
-    """Whether matplotlib's title placement would leave ``ax``'s titles where they are.
-
-    Before drawing an axes matplotlib lifts its titles above whatever could overlap them: x
-    tick labels or an x label on top, or the y axis's offset text (``1e-5``), which it finds by
-    laying out every y tick label of the axes (again when it draws them), a fifth of a report's
-    drawing time. With no x tick label, x label or x offset text on top, the usual aspect and
-    no y offset text, the titles stay at the top of the axes when they clear its frame: that is
-    checked here without the layout.
-    """
-    twins = getattr(ax, "_twinned_axes", None)
-    if (ax.get_aspect() != "auto" or ax.get_axes_locator() is not None or ax.child_axes
-            or (twins is not None and len(twins.get_siblings(ax)) > 1)
-            or ax.xaxis.get_label_position() != "bottom"
-            or getattr(ax.xaxis, "offset_text_position", "bottom") != "bottom"
-            or any(t.label2.get_visible() for t in (ax.xaxis.majorTicks[0],
-                                                    ax.xaxis.minorTicks[0]))):
-        return False
-    yaxis = ax.yaxis
-    if yaxis.offsetText.get_visible():
-        formatter = yaxis.get_major_formatter()
-        formatter.format_ticks(yaxis.get_majorticklocs())  # as the draw does, so the same offset
-        if formatter.get_offset():
-            return False
-    top = ax.get_window_extent().ymax
-    titles = [ax.title] + [t for t in (getattr(ax, "_left_title", None),
-                                       getattr(ax, "_right_title", None)) if t is not None]
-    for title in titles:
-        if title.get_position()[1] != 1.0:
-            return False
-        if title.get_text() and title.get_window_extent(renderer).ymin < top:
-            return False
-    return True
-
-
-def _settle_titles(fig) -> None:
-    """Tell matplotlib not to re-place the titles :func:`_title_stays` vouches for."""
-    renderer = fig.canvas.get_renderer()
-    for ax in fig.axes:
-        if ax.get_visible() and getattr(ax, "_autotitlepos", None) and _title_stays(ax, renderer):
-            ax._autotitlepos = False  # matplotlib's own flag: a title placed by the caller
-
-
 def save_figure(fig, path: str | Path, tight: bool = True) -> Path:
     """Write ``fig`` as PNG atomically and close it.
 
@@ -301,7 +258,6 @@ def save_figure(fig, path: str | Path, tight: bool = True) -> Path:
     """
     plt = _plt()
     try:
-        _settle_titles(fig)
         with atomic_path(path) as tmp:
             # zlib level 3: a third of the default level 6's encoding time, files ~10 % larger.
             fig.savefig(tmp, format="png", dpi=PNG_DPI, bbox_inches="tight" if tight else None,
