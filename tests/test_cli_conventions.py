@@ -202,3 +202,43 @@ def test_activity_lines_for_work_of_no_known_size(monkeypatch, capsys):
     with progress.activity("design by targets", every=0.05):
         time.sleep(0.15)
     assert "design by targets" not in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("args,registered", [
+    (["check", "c.yaml"], ["check"]),
+    (["--debug", "stepinfo", "--help"], ["stepinfo"]),
+    (["datasets", "generate"], ["datasets"]),
+    (["--help"], None), (["chek"], None), ([], None), (["--version"], None),
+])
+def test_the_console_script_builds_only_the_command_it_runs(args, registered):
+    """The command line names one command: only it is turned into Click parameters; any other
+    line (help of the app, a misspelt name that wants suggestions) sees the whole app, and the
+    app is whole again afterwards."""
+    from atbmw_tool.cli.app import _only_the_invoked_command
+
+    def names():
+        return ([c.name or c.callback.__name__.replace("_", "-") for c in app.registered_commands]
+                + [g.name for g in app.registered_groups])
+
+    whole = names()
+    with _only_the_invoked_command(args):
+        assert names() == (whole if registered is None else registered)
+    assert names() == whole
+
+
+def test_the_narrowed_command_helps_and_fails_as_the_whole_app_does():
+    """``atbmw check --help`` and a usage error of ``atbmw check`` from the console script are
+    the whole app's to the byte (the reference: the same process calling the whole app)."""
+    import subprocess
+    import sys
+
+    def run(code, argv):
+        return subprocess.run([sys.executable, "-c", "import sys; sys.argv[0] = 'atbmw'; " + code,
+                               *argv], capture_output=True, text=True, timeout=60)
+
+    for argv in (["check", "--help"], ["check"], ["datasets", "generate", "--help"]):
+        narrowed = run("from atbmw_tool.cli.entry import main; main()", argv)
+        whole = run("from atbmw_tool.cli.app import app; app()", argv)
+        assert narrowed.returncode == whole.returncode
+        assert (narrowed.stdout, narrowed.stderr) == (whole.stdout, whole.stderr)
+        assert "Usage: atbmw " in narrowed.stdout + narrowed.stderr
