@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import hashlib
 from pathlib import Path
 from typing import Any, Callable
@@ -42,15 +43,23 @@ def sha256_file(path: str | Path) -> str:
 
 
 def dependency_versions() -> dict[str, str]:
+    """The installed versions of the numerical dependencies (a fresh dict each call)."""
+    return dict(_installed_versions())
+
+
+@functools.lru_cache(maxsize=1)
+def _installed_versions() -> tuple[tuple[str, str], ...]:
+    # Read once per process: the paper's stages write dozens of provenance blocks, and each
+    # lookup walks the installed distributions.
     from importlib import metadata
 
-    out = {}
+    out = []
     for pkg in ("numpy", "scipy", "control", "pandas", "pyarrow", "pydantic"):
         try:
-            out[pkg] = metadata.version(pkg)
+            out.append((pkg, metadata.version(pkg)))
         except metadata.PackageNotFoundError:  # pragma: no cover
-            out[pkg] = "unknown"
-    return out
+            out.append((pkg, "unknown"))
+    return tuple(out)
 
 
 def provenance(inputs: list[str | Path] = (), command: str | None = None,
