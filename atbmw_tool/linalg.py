@@ -94,6 +94,10 @@ def weight_matrix(name: str, value, size: int, error=DesignError) -> np.ndarray:
     return arr
 
 
+#: Largest 1-norm of ``M`` :func:`expm` accepts (``M = A dt``: 1e3 s^-1 poles at 1 kHz are 1).
+_EXPM_NORM_LIMIT = 1e100
+
+
 def expm(M) -> np.ndarray:
     """Matrix exponential of one square matrix or of a stack ``(b, n, n)``, numpy only.
 
@@ -134,9 +138,15 @@ def expm(M) -> np.ndarray:
     norm = np.abs(M).sum(axis=1).max(axis=1)
     if not np.all(np.isfinite(norm)):
         raise ValueError("expm: the matrix contains NaN or Inf")
+    if np.any(norm > _EXPM_NORM_LIMIT):
+        # 2^-s would flush the matrix's small entries to zero and the squarings return
+        # garbage; such a matrix times a sample time means a wrong dt or wrong units.
+        raise DesignError(f"the matrix exponential of a matrix of norm {norm.max():.3g} (over "
+                          f"{_EXPM_NORM_LIMIT:.0e}) is not representable",
+                          hint="check the sample time and the model's units")
     with np.errstate(divide="ignore"):
         s = np.where(norm > 1.0, np.ceil(np.log2(np.where(norm > 1.0, norm, 1.0))), 0.0).astype(int)
-    X = M / (2.0 ** s)[:, None, None]
+    X = np.ldexp(M, -s[:, None, None])  # M / 2^s without overflowing 2^s
     eye = np.broadcast_to(np.eye(n), (b, n, n))
     E = eye + X / 18.0
     for k in range(17, 0, -1):
@@ -212,17 +222,17 @@ def transmission_zeros(A, B, C, D) -> np.ndarray:
 
     The finite generalized eigenvalues of the Rosenbrock pencil
     ``[[A, B], [C, D]] - s [[I, 0], [0, 0]]``. A SISO system (every one the designs and
-    margins meet) is reduced with numpy alone (:func:`_siso_zeros`); a MIMO one goes to
-    scipy's QZ. Zeros beyond ``1e10`` in magnitude count as infinite.
+    margins meet) is reduced with numpy alone (:func:`_siso_zeros`); a MIMO one, and a SISO
+    one whose feedthrough is tiny but not zero, go to scipy's QZ. Zeros beyond ``1e10`` in magnitude count as infinite.
     """
     n = A.shape[0]
     m = B.shape[1]
     p = C.shape[0]
     if n + p != n + m:
         raise DesignError("transmission zeros are computed for square systems only")
-    if m == 1:
-        z = _siso_zeros(np.asarray(A, float), np.asarray(B, float)[:, 0],
-                        np.asarray(C, float)[0], float(np.asarray(D, float)[0, 0]))
+    z = None if m != 1 else _siso_zeros(np.asarray(A, float), np.asarray(B, float)[:, 0],
+                                        np.asarray(C, float)[0], float(np.asarray(D, float)[0, 0]))
+    if z is not None:
         return np.sort_complex(z[np.isfinite(z) & (np.abs(z) < _INFINITE_ZERO)].astype(complex))
     import scipy.linalg as sla
 
@@ -237,6 +247,9 @@ def transmission_zeros(A, B, C, D) -> np.ndarray:
 #: A zero of larger magnitude is taken as one at infinity (a rounding artefact of a
 #: relative degree, or of a feedthrough that is zero to rounding).
 _INFINITE_ZERO = 1e10
+#: A feedthrough below this times ``||B|| ||C|| / max(||A||, 1)`` goes to QZ: ``A - B C / D``
+#: would be dominated by ``B C / D`` and lose the finite zeros to rounding.
+_SMALL_FEEDTHROUGH = 1e-8
 #: ``|C B| <= this * ||C|| ||B||`` counts as zero when the relative degree is read off: the
 #: zero it would give lies beyond ``||A|| / this`` (infinite at ``||A|| ~ 1``); 1e-12 took
 #: rounding left by two deflations for a relative degree one (tested against QZ).
@@ -252,15 +265,18 @@ def _siso_zeros(A: np.ndarray, b: np.ndarray, c: np.ndarray, d: float) -> np.nda
     nonzero (relative degree one) the zeros are the eigenvalues of ``A11 - a12 c1 / c2``;
     when it is zero, ``u`` steers ``x2`` freely, so the zeros are those of
     ``(A11, a12, c1, 0)``, one state fewer: the same step again (Emami-Naeini and Van
-    Dooren's reduction, 1982, for one input and one output).
+    Dooren's reduction, 1982, for one input and one output). ``None`` when ``d`` is too small
+    for ``A - b c / d`` to keep the finite zeros (the caller uses QZ then).
     """
     while True:
         n = A.shape[0]
         if n == 0:
             return np.zeros(0, complex)
-        if d != 0.0:
-            return np.linalg.eigvals(A - np.outer(b, c) / d)
         nb, nc = np.linalg.norm(b), np.linalg.norm(c)
+        if d != 0.0:
+            if abs(d) < _SMALL_FEEDTHROUGH * nb * nc / max(np.linalg.norm(A, 1), 1.0):
+                return None  # A - b c / d would drown the finite zeros: the pencil's QZ
+            return np.linalg.eigvals(A - np.outer(b, c) / d)
         if nb == 0.0 or nc == 0.0:
             return np.zeros(0, complex)  # a transfer that is identically zero has no zeros
         v = b.copy()

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 __all__ = ["find_root", "ScalarMinimum", "minimize_bounded"]
 
-_EPS = 2.220446049250313e-16
+_EPS = 2.2e-16  # the machine epsilon as scipy's bounded search rounds it (same steps)
 _GOLDEN = 0.5 * (3.0 - math.sqrt(5.0))
 
 
@@ -43,7 +43,9 @@ def find_root(f, a: float, b: float, *, xtol: float = 2e-12, rtol: float = 4 * _
     Raises
     ------
     ValueError
-        If ``f(a)`` and ``f(b)`` have the same sign.
+        If ``f(a)`` and ``f(b)`` have the same sign, ``f`` returns NaN (as
+        :func:`scipy.optimize.brentq` does: a NaN has no sign to bracket with), or a
+        tolerance is not positive.
     RuntimeError
         If the tolerance is not reached within ``maxiter`` iterations.
 
@@ -52,14 +54,23 @@ def find_root(f, a: float, b: float, *, xtol: float = 2e-12, rtol: float = 4 * _
     >>> round(find_root(lambda x: x * x - 2.0, 0.0, 2.0), 12)
     1.414213562373
     """
+    if not (xtol > 0 and rtol >= 4 * _EPS):
+        raise ValueError(f"find_root: needs xtol > 0 and rtol >= 4 eps, got {xtol}, {rtol}")
+
+    def value(x):
+        fx = float(f(x))
+        if math.isnan(fx):
+            raise ValueError(f"find_root: f({x!r}) is NaN")
+        return fx
+
     x_pre, x_cur = float(a), float(b)
-    f_pre, f_cur = float(f(x_pre)), float(f(x_cur))
-    if f_pre * f_cur > 0:
-        raise ValueError("find_root: f(a) and f(b) must have opposite signs")
+    f_pre, f_cur = value(x_pre), value(x_cur)
     if f_pre == 0:
         return x_pre
     if f_cur == 0:
         return x_cur
+    if (f_pre < 0) == (f_cur < 0):  # signs, not the product, which can underflow
+        raise ValueError("find_root: f(a) and f(b) must have opposite signs")
     x_blk = f_blk = s_pre = s_cur = 0.0
     for _ in range(maxiter):
         if f_pre != 0 and f_cur != 0 and (f_pre < 0) != (f_cur < 0):
@@ -87,7 +98,7 @@ def find_root(f, a: float, b: float, *, xtol: float = 2e-12, rtol: float = 4 * _
             s_pre = s_cur = s_bis
         x_pre, f_pre = x_cur, f_cur
         x_cur += s_cur if abs(s_cur) > delta else math.copysign(delta, s_bis)
-        f_cur = float(f(x_cur))
+        f_cur = value(x_cur)
     raise RuntimeError(f"find_root: no convergence in {maxiter} iterations")
 
 
@@ -155,8 +166,8 @@ def minimize_bounded(f, lo: float, hi: float, *, xatol: float = 1e-5,
     (1.0, True)
     """
     a, b = float(lo), float(hi)
-    if not a < b:
-        raise ValueError(f"minimize_bounded: needs lo < hi, got {lo}, {hi}")
+    if not (a < b and math.isfinite(a) and math.isfinite(b)):
+        raise ValueError(f"minimize_bounded: needs finite lo < hi, got {lo}, {hi}")
     sqrt_eps = math.sqrt(_EPS)
     x = w = v = a + _GOLDEN * (b - a)
     fx = fw = fv = float(f(x))

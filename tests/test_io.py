@@ -115,3 +115,15 @@ def test_dump_is_deterministic_and_exact():
 
     back = yaml.safe_load(text)
     assert back["x"] == 0.1 + 0.2 and back["y"] == [1e-5, 3.16e10]
+
+
+def test_an_alias_is_refused_naming_its_own_line(tmp_path):
+    """libyaml shares the anchor's node: the message still names the alias's line."""
+    from atbmw_tool.io.yamlio import read_yaml
+
+    for text, line in (("a: &x 1\nb: *x\n", 2), ("base: &b {k: 1}\nother:\n  <<: *b\n", 3),
+                       ("a: &x\n  - *x\n", 2)):
+        p = tmp_path / "a.yaml"
+        p.write_text(text)
+        with pytest.raises(SpecError, match=rf"aliases are not allowed \(line {line}\)"):
+            read_yaml(p)

@@ -170,3 +170,23 @@ def test_expm_matches_scipy_on_stiff_and_stacked_matrices():
         np.testing.assert_allclose(E, sla.expm(M), rtol=1e-11, atol=1e-13 * np.abs(sla.expm(M)).max())
     with pytest.raises(ValueError, match="square"):
         expm(np.zeros((2, 3)))
+
+
+def test_siso_zeros_with_a_tiny_feedthrough_are_the_pencils():
+    """(s+3)/((s+1)(s+2)) + d: a feedthrough of 1e-20..1e-12 would drown A - b c / d in
+    b c / d; such a system goes to QZ and keeps its zero at -3 (a large d: the closed form)."""
+    A = np.array([[-3.0, -2.0], [1.0, 0.0]])
+    B, C = np.array([[1.0], [0.0]]), np.array([[1.0, 3.0]])
+    for d in (1e-20, 1e-14, 1e-12):
+        z = transmission_zeros(A, B, C, np.array([[d]]))
+        np.testing.assert_allclose(z[np.abs(z) < 1e4], [-3.0], rtol=1e-9)
+    # d = 1: the zeros of s^2 + 4 s + 5, i.e. -2 +- 1j
+    np.testing.assert_allclose(transmission_zeros(A, B, C, np.array([[1.0]])),
+                               [-2 - 1j, -2 + 1j], rtol=1e-12)
+
+
+def test_expm_refuses_a_norm_it_cannot_scale():
+    from atbmw_tool.linalg import expm
+
+    with pytest.raises(DesignError, match="not representable"):
+        expm(np.array([[-1e308, 0.0], [0.0, -100.0]]))

@@ -69,3 +69,16 @@ def test_minimize_bounded_reports_failure():
     assert not m.success
     with pytest.raises(ValueError, match="lo < hi"):
         minimize_bounded(lambda x: x, 1.0, 1.0)
+
+
+def test_find_root_refuses_nan_and_a_same_sign_bracket_whose_product_underflows():
+    """A NaN has no sign (scipy's brentq refuses it too), and 1e-170 * 1e-170 underflows to 0:
+    the bracket check compares signs, not the product."""
+    with pytest.raises(ValueError, match="NaN"):
+        find_root(lambda x: math.nan if 0.3 < x < 0.6 else x - 0.45, 0.0, 1.0)
+    with pytest.raises(ValueError, match="opposite signs"):
+        find_root(lambda x: 1e-170 * (1 + x * x), 1.0, 2.0)
+    with pytest.raises(ValueError, match="xtol"):
+        find_root(lambda x: x, -1.0, 1.0, xtol=0.0)
+    with pytest.raises(ValueError, match="finite"):
+        minimize_bounded(lambda x: x, 0.0, math.inf)

@@ -380,8 +380,10 @@ def discretize_with_derivatives(A, B, K, dt, dA, dB):
 def all_pole(den: np.ndarray, U: np.ndarray) -> np.ndarray:
     """``y[k] = (u[k] - den[1] y[k-1] - ... - den[n] y[k-n]) / den[0]`` along the last axis.
 
-    The same as ``scipy.signal.lfilter([1.0], den, U, axis=-1)`` from rest, computed as the
-    banded triangular system ``T y = u`` (``T`` lower triangular Toeplitz with the
+    For a monic ``den`` (``np.poly`` gives one; every caller's is) the same as
+    ``scipy.signal.lfilter([1.0], den, U, axis=-1)`` from rest, to the bit (lfilter divides
+    every coefficient by ``den[0]`` first, so another ``den[0]`` agrees to rounding);
+    computed as the banded triangular system ``T y = u`` (``T`` lower triangular Toeplitz with the
     coefficients ``den`` on its diagonals) by LAPACK ``dtbtrs`` in its transposed,
     dot-product form: each output is its input minus the dot product of the coefficients
     with the previous outputs, divided by ``den[0]``, in lfilter's order of operations.

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-import functools
 import hashlib
+from functools import lru_cache
 from pathlib import Path
 from typing import Any, Callable
 
@@ -42,24 +42,17 @@ def sha256_file(path: str | Path) -> str:
         return hashlib.file_digest(fh, "sha256").hexdigest()
 
 
+@lru_cache(maxsize=1)  # once per process: each lookup walks the installed packages
 def dependency_versions() -> dict[str, str]:
-    """The installed versions of the numerical dependencies (a fresh dict each call)."""
-    return dict(_installed_versions())
-
-
-@functools.lru_cache(maxsize=1)
-def _installed_versions() -> tuple[tuple[str, str], ...]:
-    # Read once per process: the paper's stages write dozens of provenance blocks, and each
-    # lookup walks the installed distributions.
     from importlib import metadata
 
-    out = []
+    out = {}
     for pkg in ("numpy", "scipy", "control", "pandas", "pyarrow", "pydantic"):
         try:
-            out.append((pkg, metadata.version(pkg)))
+            out[pkg] = metadata.version(pkg)
         except metadata.PackageNotFoundError:  # pragma: no cover
-            out.append((pkg, "unknown"))
-    return tuple(out)
+            out[pkg] = "unknown"
+    return out
 
 
 def provenance(inputs: list[str | Path] = (), command: str | None = None,
@@ -90,10 +83,8 @@ def provenance(inputs: list[str | Path] = (), command: str | None = None,
     """
     out = {"tool_version": __version__, "command": command,
            "inputs": [{"path": str(p), "sha256": sha256_file(p)} for p in inputs],
-           "dependencies": dependency_versions()}
-    if conversions:
-        out["conversions"] = list(conversions)
-    return out
+           "dependencies": dict(dependency_versions())}
+    return {**out, "conversions": list(conversions)} if conversions else out
 
 
 def _fields_at(cls, path) -> list[str]:

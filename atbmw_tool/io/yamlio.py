@@ -42,14 +42,17 @@ def _refuse_alias(mark):
                     hint="write the value out instead of using *alias")
 
 
-def _refuse_shared_nodes(root) -> None:
+def _refuse_shared_nodes(root, text: str) -> None:
     """libyaml composes an alias as a second reference to its anchor's node: refuse any node
-    met twice (before anything is constructed, so an alias bomb never expands)."""
+    met twice (before anything is constructed, so an alias bomb never expands), naming the
+    line of the first alias (the shared node only knows its anchor's)."""
     seen, stack = set(), [root]
     while stack:
         node = stack.pop()
         if id(node) in seen:
-            _refuse_alias(node.start_mark)
+            alias = next(e for e in yaml.parse(text, Loader=_BaseLoader)
+                         if isinstance(e, yaml.AliasEvent))
+            _refuse_alias(alias.start_mark)
         seen.add(id(node))
         if isinstance(node, yaml.MappingNode):
             for key, value in node.value:
@@ -72,7 +75,7 @@ def _parse(text: str, source: str):
             node = loader.get_single_node()
             if node is None:
                 return None
-            _refuse_shared_nodes(node)
+            _refuse_shared_nodes(node, text)
             return loader.construct_document(node)
         finally:
             loader.dispose()
