@@ -267,15 +267,18 @@ class LTISystem:
 
 
 def zoh(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """Exact ZOH discretization ``(exp(A dt), int_0^dt exp(A s) ds B)`` by one block expm."""
+    """Exact ZOH discretization ``(exp(A dt), int_0^dt exp(A s) ds B)`` by one block expm.
+
+    ``A`` (..., n, n) and ``B`` (..., n, m): a stack of systems is discretized at once.
+    """
     if not (np.isfinite(dt) and dt > 0):
         raise DesignError(f"dt must be a positive sample time in seconds, got {dt}", field="dt")
-    n, m = B.shape
-    M = np.zeros((n + m, n + m))
-    M[:n, :n] = A
-    M[:n, n:] = B
+    n, m = B.shape[-2:]
+    M = np.zeros(A.shape[:-2] + (n + m, n + m))
+    M[..., :n, :n] = A
+    M[..., :n, n:] = B
     E = expm(M * dt)
-    return E[:n, :n], E[:n, n:]
+    return E[..., :n, :n], E[..., :n, n:]
 
 
 def require_siso_continuous(model, what: str, *, error=DesignError, strictly_proper: bool = False,

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..linalg import expm
+from ..models import zoh
 
 __all__ = ["PlantBatch", "LoopFigures", "controller_response", "loop_figures", "step_peak",
            "frequency_figures"]
@@ -150,15 +150,11 @@ def sampled_radius(kd, plants: PlantBatch, dt: float) -> np.ndarray:
     >>> bool(sampled_radius(ki, b, 1e-3)[0] < 1)
     True
     """
-    kk, n = plants.A.shape[0], plants.A.shape[1]
     cache = plants.__dict__.setdefault("_zoh", {})
     if dt not in cache:  # the plants' ZOH does not depend on the candidate controller
-        M = np.zeros((kk, n + 1, n + 1))
-        M[:, :n, :n] = plants.A * dt
-        M[:, :n, n:] = plants.B * dt
-        cache[dt] = expm(M)
-    E = cache[dt]
-    A, *_ = _feedback(kd, E[:, :n, :n], E[:, :n, n:], plants.C, plants.D)
+        cache[dt] = zoh(plants.A, plants.B, dt)
+    Ad, Bd = cache[dt]
+    A, *_ = _feedback(kd, Ad, Bd, plants.C, plants.D)
     return np.abs(np.linalg.eigvals(A)).max(axis=1)
 
 

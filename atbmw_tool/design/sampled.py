@@ -32,8 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import DesignError
-from ..linalg import expm
-from ..models import LTISystem, StateSpaceModel, require_siso_continuous
+from ..models import LTISystem, StateSpaceModel, require_siso_continuous, zoh
 from ..scalar_search import find_root
 from .margins import (MarginsResult, _peak, _ro, _roots_on_grid, frequency_grid, headline_margins,
                       loop_at_plant_input)
@@ -44,14 +43,9 @@ __all__ = ["delayed_zoh", "sampled_plant", "sampled_margins", "unit_circle_grid"
 
 def _expm_pair(A, B, t):
     """``(e^{A t}, int_0^t e^{A s} ds B)`` by one block matrix exponential."""
-    n, m = B.shape
     if t == 0.0:
-        return np.eye(n), np.zeros((n, m))
-    M = np.zeros((n + m, n + m))
-    M[:n, :n] = A * t
-    M[:n, n:] = B * t
-    E = expm(M)
-    return E[:n, :n], E[:n, n:]
+        return np.eye(A.shape[0]), np.zeros(B.shape)
+    return zoh(A, B, t)
 
 
 def delayed_zoh(A, B, C, D, dt: float, delay: float = 0.0):

@@ -74,6 +74,7 @@ class Predictor:
         self.fd = fd
         self._key = self._jkey = self._ckey = self._mkey = None
         self._gain_cache: dict = {}
+        self._W = None  # the sensitivity recursions' input buffer, allocated on first use
         self.names = (tuple(st.param_names[i] for i in free)
                       + tuple(f"K{i + 1}" for i in range(self.nK))
                       + tuple(f"x0_{i + 1}" for i in range(self.nx)))
@@ -267,7 +268,7 @@ class Predictor:
         and writes the same unit entries of the initial-state rows; sample 0 of the others
         stays zero.
         """
-        if getattr(self, "_W", None) is None:
+        if self._W is None:
             self._W = np.zeros((self.n, self.size, self.u.size))
         return self._W
 

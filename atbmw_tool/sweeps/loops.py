@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..linalg import expm
+from ..models import zoh
 
 __all__ = ["closed_loop_radius", "BatchMargins", "batch_margins", "MARGIN_COLUMNS"]
 
@@ -34,15 +34,6 @@ def _stack(plants):
     B = np.stack([p.B[:, 0] for p in plants])
     C = np.stack([p.C[0] for p in plants])
     return A, B, C
-
-
-def _zoh_batch(A, B, dt):
-    b, n, _ = A.shape
-    M = np.zeros((b, n + 1, n + 1))
-    M[:, :n, :n] = A * dt
-    M[:, :n, n] = B * dt
-    E = expm(M)
-    return E[:, :n, :n], E[:, :n, n]
 
 
 def closed_loop_radius(controller, plants, dt: float) -> np.ndarray:
@@ -71,7 +62,8 @@ def closed_loop_radius(controller, plants, dt: float) -> np.ndarray:
     """
     k = controller.as_lti(dt)
     A, B, C = _stack(plants)
-    Ad, Bd = _zoh_batch(A, B, dt)
+    Ad, Bd = zoh(A, B[:, :, None], dt)
+    Bd = Bd[:, :, 0]
     b, n = B.shape
     nk = k.A.shape[0]
     dky, ck = k.D[0, 1], k.C[0]
