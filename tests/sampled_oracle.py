@@ -149,7 +149,7 @@ def judge(Cyu, K, model, dt):
             "PM": min(pms, key=abs) if pms else math.inf,
             "GM": min(gms) if gms else math.inf, "Ms": Ms,
             "DM": min(dms) if dms else math.inf, "bandwidth": bw,
-            "crossover": max(wgc) if wgc else 0.0}
+            "crossover": max(wgc) if wgc else 0.0, "phase_crossovers": wpc}
 
 
 def _roots(f, w, v):

@@ -65,6 +65,21 @@ def test_sampled_margins_match_python_control(name, ctrl, plant):
     assert m.bandwidth == pytest.approx(o["bandwidth"], rel=1e-5)
 
 
+@pytest.mark.parametrize("name,ctrl,plant", _cases(), ids=[c[0] for c in _cases()])
+def test_every_phase_crossover_is_found(name, ctrl, plant):
+    """Every crossing of the negative real axis inside (0, pi/dt), against the oracle's
+    brute force (brentq on every sign change of Im L on its 40,000-point grid, kept where
+    Re L < 0): the search skips intervals with Re L > 0 at both ends, and loses none."""
+    dt = ctrl.dt
+    m = sampled_margins(ctrl, plant)
+    o = judge(controller_yu(ctrl, dt), controller_ru(ctrl, dt), plant, dt)
+    inside = lambda x: x[(x > 1e-3) & (x < np.pi / dt * 0.999)]  # noqa: E731 - oracle's grid
+    w, ref = inside(np.asarray(m.phase_crossover_frequencies)), inside(
+        np.sort(o["phase_crossovers"]))
+    assert w.size == ref.size
+    assert w == pytest.approx(ref, rel=1e-8)
+
+
 def test_pid_discretization_is_c2d_of_its_transfer_function():
     pid = PidController(K_P=2.0, K_I=4.0, K_D=0.05, N=300.0, dt=1e-3)
     k = pid.as_lti(1e-3)

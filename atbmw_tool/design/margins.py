@@ -68,6 +68,13 @@ def siso_response(A, B, C, D, s) -> np.ndarray:
     return (C @ X)[:, 0, 0] + D[0, 0]
 
 
+def _sorted_distinct(x: np.ndarray) -> np.ndarray:
+    """The distinct values of a 1-D float array, ascending (``np.unique`` without its
+    ``np.ma`` check, whose first use imports numpy.ma: 10 ms of a margins command)."""
+    x = np.sort(x)
+    return x[np.concatenate(([True], x[1:] != x[:-1]))] if x.size else x
+
+
 def frequency_grid(characteristic, *, w_min: float = 1e-4, w_max: float = 1e5,
                    points_per_decade: int = _POINTS_PER_DECADE) -> np.ndarray:
     """A sorted log-spaced grid (rad/s) covering the given poles/zeros.
@@ -103,7 +110,7 @@ def frequency_grid(characteristic, *, w_min: float = 1e-4, w_max: float = 1e5,
             centre = abs(p.imag)
             w.append(np.linspace(max(centre - 8 * sigma, lo), centre + 8 * sigma, 161))
             w.append(np.array([centre]))
-    w = np.unique(np.concatenate(w))
+    w = _sorted_distinct(np.concatenate(w))
     return w[(w > 0) & np.isfinite(w)]
 
 
@@ -328,14 +335,19 @@ class MarginsResult:
 
 # ----------------------------------------------------------------- crossings
 
-def _roots_on_grid(f, w: np.ndarray, values: np.ndarray) -> list[float]:
-    """Roots of ``f(w)`` (scalar function of w > 0) bracketed by sign changes of ``values``."""
+def _roots_on_grid(f, w: np.ndarray, values: np.ndarray, bracket=None) -> list[float]:
+    """Roots of ``f(w)`` (scalar function of w > 0) bracketed by sign changes of ``values``.
+
+    ``bracket`` (``w.size - 1`` booleans), when given, says which grid intervals may hold a
+    wanted root; the others are not refined.
+    """
     x = np.log(w)
     roots = []
     sign = np.sign(values)
     exact = np.flatnonzero(sign == 0)
     roots.extend(float(w[i]) for i in exact)
-    idx = np.flatnonzero(sign[:-1] * sign[1:] < 0)
+    change = sign[:-1] * sign[1:] < 0
+    idx = np.flatnonzero(change if bracket is None else change & bracket)
     for i in idx:
         # Work in log-frequency so the tolerance is relative.
         fa, fb = f(np.exp(x[i])), f(np.exp(x[i + 1]))
@@ -385,6 +397,14 @@ def _bandwidth(closed: LTISystem, w: np.ndarray) -> float:
 
 # ----------------------------------------------------------------- the function
 
+def _may_cross_negative_axis(Lw: np.ndarray) -> np.ndarray:
+    """Grid intervals where ``L`` may cross the negative real axis: not both ends with
+    ``Re L > 0`` (a sign change of ``Im L`` there is a crossing of the positive axis, which
+    the acceptance test rejects anyway; refining it is most of a phase-crossover search)."""
+    right = np.real(Lw) > 0
+    return ~(right[:-1] & right[1:])
+
+
 def _phase_crossovers(lp: _Loop, w, Lw, poles_L) -> tuple[np.ndarray, np.ndarray]:
     """Every phase crossover ``(frequencies, gain margins as ratios)``, by frequency."""
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -396,7 +416,8 @@ def _phase_crossovers(lp: _Loop, w, Lw, poles_L) -> tuple[np.ndarray, np.ndarray
             v = lp(np.array([x]))[0]
             return float(v.imag / abs(v))
 
-        wpc_all = _roots_on_grid(fs, w, np.where(np.isfinite(sinphase), sinphase, 0.0))
+        wpc_all = _roots_on_grid(fs, w, np.where(np.isfinite(sinphase), sinphase, 0.0),
+                                 bracket=_may_cross_negative_axis(Lw))
     wpc, gms = [], []
     for x in wpc_all:
         v = lp(np.array([x]))[0]
@@ -484,7 +505,7 @@ def loop_margins(loop, *, plant: StateSpaceModel | None = None, w=None) -> Margi
         zeros_L = transmission_zeros(lp.A, lp.B, lp.C, lp.D) if lp.A.size else np.zeros(0)
         w = frequency_grid(np.concatenate([poles_L, zeros_L]))
     else:
-        w = np.unique(np.asarray(w, dtype=float).ravel())
+        w = _sorted_distinct(np.asarray(w, dtype=float).ravel())
         if w.size < 10 or not np.all(np.isfinite(w)) or w[0] <= 0:
             raise DesignError("the frequency grid needs at least 10 finite positive frequencies",
                               field="w")

@@ -34,8 +34,8 @@ import numpy as np
 from ..errors import DesignError
 from ..models import LTISystem, StateSpaceModel, require_siso_continuous, zoh
 from ..scalar_search import find_root
-from .margins import (MarginsResult, _peak, _ro, _roots_on_grid, frequency_grid, headline_margins,
-                      loop_at_plant_input)
+from .margins import (MarginsResult, _may_cross_negative_axis, _peak, _ro, _roots_on_grid,
+                      frequency_grid, headline_margins, loop_at_plant_input, _sorted_distinct)
 
 __all__ = ["delayed_zoh", "sampled_plant", "sampled_margins", "unit_circle_grid",
            "discrete_feedback"]
@@ -169,7 +169,7 @@ def unit_circle_grid(dt: float, characteristic, *, w_min: float = 1e-4,
                        points_per_decade=points_per_decade)
     w = w[w < nyq * (1 - 1e-9)]
     tail = nyq * (1 - np.geomspace(1e-2, 1e-7, 40))  # approach Nyquist densely
-    return np.unique(np.concatenate([w, tail, [nyq]]))
+    return _sorted_distinct(np.concatenate([w, tail, [nyq]]))
 
 
 @dataclass(frozen=True, eq=False)
@@ -223,7 +223,8 @@ def _crossovers(lp: _ZLoop, w, Lw, nyq):
 
         inner = w < nyq * (1 - 1e-7)
         cand = _roots_on_grid(fs, w[inner], np.where(np.isfinite(sinphase[inner]),
-                                                     sinphase[inner], 0.0))
+                                                     sinphase[inner], 0.0),
+                              bracket=_may_cross_negative_axis(Lw[inner]))
     wpc, gms = [], []
     for x in cand:
         v = lp(np.array([x]))[0]
@@ -294,7 +295,7 @@ def sampled_margins(controller, plant: StateSpaceModel, *, dt: float | None = No
         nz = zp[np.abs(zp) > 1e-12]
         w = unit_circle_grid(dt, np.log(nz.astype(complex)) / dt)
     else:
-        w = np.unique(np.asarray(w, dtype=float).ravel())
+        w = _sorted_distinct(np.asarray(w, dtype=float).ravel())
         if w.size < 10 or not np.all(np.isfinite(w)) or w[0] <= 0 or w[-1] > nyq * (1 + 1e-12):
             raise DesignError("the frequency grid needs at least 10 frequencies in (0, pi/dt]",
                               field="w")
