@@ -62,6 +62,9 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet --upgrade pip
 	@# fmu: the FMU export's FMI headers and FMPy, so that make test runs the FMU tests.
 	$(PY) -m pip install --quiet -e ".[test,docs,fmu]"
+	@# Byte code, as pip writes it for an installed wheel: with PYTHONDONTWRITEBYTECODE set, an
+	@# editable install would compile the package from source in every run (0.15-0.2 s each).
+	$(PY) -m compileall -q atbmw_tool
 	@# Compile the numba kernels into their cache now, so no run pays for it later.
 	$(PY) -m atbmw_tool.simulation.warm
 	@touch $@

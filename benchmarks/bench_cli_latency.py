@@ -3,8 +3,9 @@
 Each command runs as a user runs it (the ``atbmw`` console script in a fresh process, on
 real files: actuator B's Table II design, its Category II plant, 3 s and 60 s runs, a
 60,000-sample identification log) after one untimed round that warms the numba cache and
-the file cache. The rounds are interleaved (every command once per round, the baseline
-first), so a load change hits all of them alike; each figure is the median of the rounds.
+the file cache, with the package's byte code written as an installed wheel has it. The
+rounds are interleaved (every command once per round, the baseline first), so a load
+change hits all of them alike; each figure is the median of the rounds.
 The goals are on wall time; the CPU time (user + system) is printed beside it because it
 barely moves with the load, which tells a busy machine from a slow command.
 
@@ -27,7 +28,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import PAPER, load_average  # noqa: E402
+from _common import PAPER, byte_compile_package, load_average  # noqa: E402
 
 GOALS = {"stepinfo": 2.5, "nrte": 2.5, "check": 2.5, "margins": 2.5, "simulate": 5.0,
          "identify": 6.0}
@@ -113,7 +114,8 @@ def main(argv=None) -> int:
             keep = {"numpy", *args.only.split(",")}
             cmds = {k: v for k, v in cmds.items() if k in keep}
         load0 = load_average()
-        for argv_ in cmds.values():  # warm: numba cache, file cache, byte code
+        byte_compile_package()
+        for argv_ in cmds.values():  # warm: numba cache, file cache
             run(argv_)
         times: dict[str, list[tuple[float, float]]] = {k: [] for k in cmds}
         for _ in range(args.repeat):

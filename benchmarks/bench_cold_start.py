@@ -27,7 +27,7 @@ import tempfile
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import PAPER, load_average  # noqa: E402
+from _common import PAPER, byte_compile_package, load_average  # noqa: E402
 from bench_cli_latency import atbmw, run  # noqa: E402
 
 COLD_GOAL_S = 2.0
@@ -49,6 +49,7 @@ def main(argv=None) -> int:
                    "--actuator", "B", "-o", str(d / "run.parquet")]
         warm_up = [sys.executable, "-m", "atbmw_tool.simulation.warm"]
         env0 = dict(os.environ)
+        byte_compile_package()  # pip writes it when it installs the package
         times = {"numpy": [], "cold": [], "install warm-up": [], "installed": [], "warm": []}
         load0 = load_average()
         for i in range(args.repeat):
