@@ -223,7 +223,8 @@ def transmission_zeros(A, B, C, D) -> np.ndarray:
     The finite generalized eigenvalues of the Rosenbrock pencil
     ``[[A, B], [C, D]] - s [[I, 0], [0, 0]]``. A SISO system (every one the designs and
     margins meet) is reduced with numpy alone (:func:`_siso_zeros`); a MIMO one, and a SISO
-    one whose feedthrough is tiny but not zero, go to scipy's QZ. Zeros beyond ``1e10`` in magnitude count as infinite.
+    one whose feedthrough is tiny but not zero, go to scipy's QZ. Zeros beyond ``1e10`` in
+    magnitude count as infinite.
     """
     n = A.shape[0]
     m = B.shape[1]

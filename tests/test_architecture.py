@@ -22,7 +22,8 @@ ROOT = "atbmw_tool"
 #: Layer of every module, by dotted-name prefix (longest match wins); rank = position.
 LAYERS = {
     "core": ["atbmw_tool._version", "atbmw_tool.errors", "atbmw_tool.options", "atbmw_tool.linalg",
-             "atbmw_tool.scalar_search", "atbmw_tool.models", "atbmw_tool.timegrid", "atbmw_tool.friction", "atbmw_tool.stop"],
+             "atbmw_tool.scalar_search", "atbmw_tool.models", "atbmw_tool.timegrid",
+             "atbmw_tool.friction", "atbmw_tool.stop"],
     "numerics": ["atbmw_tool.design", "atbmw_tool.identification", "atbmw_tool.simulation",
                  "atbmw_tool.deploy",  # deploy: the exported controller code
                  "atbmw_tool.sweeps"],  # the sweep's numerics ...

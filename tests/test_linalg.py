@@ -164,10 +164,12 @@ def test_expm_matches_scipy_on_stiff_and_stacked_matrices():
     for M in cases:
         ref = sla.expm(M)
         scale = max(np.abs(ref).max(), 1e-300)
-        assert np.abs(expm(M) - ref).max() <= 1e-12 * scale * max(1.0, np.abs(M).sum(0).max()) ** 0.5
+        growth = max(1.0, np.abs(M).sum(0).max()) ** 0.5
+        assert np.abs(expm(M) - ref).max() <= 1e-12 * scale * growth
     stack = np.stack([rng.normal(size=(4, 4)) * s for s in (0.1, 5.0, 200.0)])
     for M, E in zip(stack, expm(stack)):
-        np.testing.assert_allclose(E, sla.expm(M), rtol=1e-11, atol=1e-13 * np.abs(sla.expm(M)).max())
+        ref = sla.expm(M)
+        np.testing.assert_allclose(E, ref, rtol=1e-11, atol=1e-13 * np.abs(ref).max())
     with pytest.raises(ValueError, match="square"):
         expm(np.zeros((2, 3)))
 

@@ -397,33 +397,37 @@ def _bandwidth(closed: LTISystem, w: np.ndarray) -> float:
 
 # ----------------------------------------------------------------- the function
 
-def _may_cross_negative_axis(Lw: np.ndarray) -> np.ndarray:
-    """Grid intervals where ``L`` may cross the negative real axis: not both ends with
-    ``Re L > 0`` (a sign change of ``Im L`` there is a crossing of the positive axis, which
-    the acceptance test rejects anyway; refining it is most of a phase-crossover search)."""
-    right = np.real(Lw) > 0
-    return ~(right[:-1] & right[1:])
+def _negative_axis_crossings(lp, w, Lw) -> tuple[list[float], list[float]]:
+    """Crossings of the negative real axis inside the grid ``w`` (``Lw = lp(w)``):
+    ``(frequencies, gain margins as ratios)``, by frequency. ``lp(w)`` evaluates the loop.
 
-
-def _phase_crossovers(lp: _Loop, w, Lw, poles_L) -> tuple[np.ndarray, np.ndarray]:
-    """Every phase crossover ``(frequencies, gain margins as ratios)``, by frequency."""
+    The roots of ``Im L / |L| = sin(arg L)`` kept where ``Re L < 0``; roots where the sign
+    flips through a pole or zero (not a crossing) are discarded. Only grid intervals with
+    ``Re L`` not positive at both ends are refined: a sign change there is a crossing of the
+    positive axis, which would be discarded, and refining those was most of the search.
+    """
     with np.errstate(divide="ignore", invalid="ignore"):
-        # Im L / |L| = sin(arg L) = 0 with Re L < 0. Roots where the sign flips through a
-        # pole or zero (not a crossing) are discarded below.
         sinphase = np.imag(Lw) / np.abs(Lw)
 
         def fs(x):
             v = lp(np.array([x]))[0]
             return float(v.imag / abs(v))
 
-        wpc_all = _roots_on_grid(fs, w, np.where(np.isfinite(sinphase), sinphase, 0.0),
-                                 bracket=_may_cross_negative_axis(Lw))
+        right = np.real(Lw) > 0
+        roots = _roots_on_grid(fs, w, np.where(np.isfinite(sinphase), sinphase, 0.0),
+                               bracket=~(right[:-1] & right[1:]))
     wpc, gms = [], []
-    for x in wpc_all:
+    for x in roots:
         v = lp(np.array([x]))[0]
         if np.isfinite(v) and v.real < 0 and abs(v.imag) <= 1e-7 * abs(v) and abs(v) > 0:
             wpc.append(x)
             gms.append(1.0 / abs(v))
+    return wpc, gms
+
+
+def _phase_crossovers(lp: _Loop, w, Lw, poles_L) -> tuple[np.ndarray, np.ndarray]:
+    """Every phase crossover ``(frequencies, gain margins as ratios)``, by frequency."""
+    wpc, gms = _negative_axis_crossings(lp, w, Lw)
     # A negative real DC gain is a phase crossover at w = 0 (as allmargin reports it);
     # with a pole at the origin the DC gain is infinite (rounding would make it finite).
     if lp.A.size == 0 or np.min(np.abs(poles_L)) > 1e-9 * max(1.0, np.max(np.abs(poles_L))):

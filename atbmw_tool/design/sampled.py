@@ -34,8 +34,8 @@ import numpy as np
 from ..errors import DesignError
 from ..models import LTISystem, StateSpaceModel, require_siso_continuous, zoh
 from ..scalar_search import find_root
-from .margins import (MarginsResult, _may_cross_negative_axis, _peak, _ro, _roots_on_grid,
-                      frequency_grid, headline_margins, loop_at_plant_input, _sorted_distinct)
+from .margins import (MarginsResult, _negative_axis_crossings, _peak, _ro, _roots_on_grid,
+                      _sorted_distinct, frequency_grid, headline_margins, loop_at_plant_input)
 
 __all__ = ["delayed_zoh", "sampled_plant", "sampled_margins", "unit_circle_grid",
            "discrete_feedback"]
@@ -215,22 +215,8 @@ def _crossovers(lp: _ZLoop, w, Lw, nyq):
                              np.log(np.abs(Lw)))
         wgc = [x for x in wgc if x < nyq]
         pms = np.degrees(np.angle(-lp(np.array(wgc)))) if wgc else np.zeros(0)
-        sinphase = np.imag(Lw) / np.abs(Lw)
-
-        def fs(x):
-            v = lp(np.array([x]))[0]
-            return float(v.imag / abs(v))
-
-        inner = w < nyq * (1 - 1e-7)
-        cand = _roots_on_grid(fs, w[inner], np.where(np.isfinite(sinphase[inner]),
-                                                     sinphase[inner], 0.0),
-                              bracket=_may_cross_negative_axis(Lw[inner]))
-    wpc, gms = [], []
-    for x in cand:
-        v = lp(np.array([x]))[0]
-        if np.isfinite(v) and v.real < 0 and abs(v.imag) <= 1e-7 * abs(v) and abs(v) > 0:
-            wpc.append(x)
-            gms.append(1.0 / abs(v))
+    inner = w < nyq * (1 - 1e-7)
+    wpc, gms = _negative_axis_crossings(lp, w[inner], Lw[inner])
     for x, z in ((0.0, 1.0), (nyq, -1.0)):  # L is real at z = 1 and z = -1
         v = lp.at([z])[0]
         if np.isfinite(v) and v.real < 0 and abs(v.imag) <= 1e-9 * max(abs(v), 1.0):

@@ -245,7 +245,7 @@ def residual_tests(e, u, max_lag: int = 25, confidence: float = 0.99) -> Residua
     model. The input is the full record, so for closed-loop data (input correlated
     with past noise) the negative-lag cross-correlation is expected to fail.
     """
-    from scipy.special import ndtri  # the normal quantile (scipy.stats.norm.ppf) without scipy.stats
+    from scipy.special import ndtri  # scipy.stats.norm.ppf, without importing scipy.stats
 
     e = np.asarray(e, dtype=float) - np.mean(e)
     u = np.asarray(u, dtype=float) - np.mean(u)

@@ -383,7 +383,8 @@ def place_gain(st: Structure, p, dt: float, roots: np.ndarray) -> np.ndarray:
 
 
 def _gain_basis(st: Structure, p, dt: float):
-    """The parts of :func:`place_gain` that depend on ``p`` only: ``Ad``, ``Gamma``, ``O^-1 e_n``."""
+    """The parts of :func:`place_gain` that depend on ``p`` only: ``Ad``, ``Gamma``,
+    ``O^-1 e_n``."""
     A, B, C = st.matrices(p)
     n = st.order
     Ad, _, _, G = discretize(A, B, None, dt)

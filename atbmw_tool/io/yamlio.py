@@ -28,31 +28,22 @@ _BaseLoader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
 class _StrictLoader(_BaseLoader):
-    """SafeLoader without aliases: every node is written out once."""
-
-    def compose_node(self, parent, index):  # noqa: D401 - PyYAML hook (pure-Python parser)
-        if self.check_event(yaml.AliasEvent):
-            event = self.peek_event()
-            _refuse_alias(event.start_mark)
-        return super().compose_node(parent, index)
-
-
-def _refuse_alias(mark):
-    raise SpecError(f"YAML aliases are not allowed (line {mark.line + 1})",
-                    hint="write the value out instead of using *alias")
+    """The safe loader; aliases are refused by :func:`_refuse_shared_nodes`."""
 
 
 def _refuse_shared_nodes(root, text: str) -> None:
-    """libyaml composes an alias as a second reference to its anchor's node: refuse any node
-    met twice (before anything is constructed, so an alias bomb never expands), naming the
-    line of the first alias (the shared node only knows its anchor's)."""
+    """Both composers (libyaml's and PyYAML's) make an alias a second reference to its
+    anchor's node: refuse any node met twice (before anything is constructed, so an alias
+    bomb never expands), naming the line of the first alias (the shared node only knows its
+    anchor's)."""
     seen, stack = set(), [root]
     while stack:
         node = stack.pop()
         if id(node) in seen:
             alias = next(e for e in yaml.parse(text, Loader=_BaseLoader)
                          if isinstance(e, yaml.AliasEvent))
-            _refuse_alias(alias.start_mark)
+            raise SpecError(f"YAML aliases are not allowed (line {alias.start_mark.line + 1})",
+                            hint="write the value out instead of using *alias")
         seen.add(id(node))
         if isinstance(node, yaml.MappingNode):
             for key, value in node.value:
