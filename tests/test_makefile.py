@@ -1,5 +1,9 @@
 """The `make paper` pipeline: real file dependencies, nothing rerun when up to date, and only
-the dependants of a deleted model spec rerun. Builds into a temporary directory."""
+the dependants of a deleted model spec rerun.
+
+The paper is not built again here: these tests read ``build/paper`` from the ``make paper``
+that ``.ci/run`` runs before the slow suite (``tests/paper_build.py``), and rebuild in a copy
+of it (with its file times, so that ``make`` sees the same state) in a temporary directory."""
 
 import shutil
 import subprocess
@@ -9,8 +13,9 @@ from pathlib import Path
 import pytest
 
 from .conftest import ROOT
+from .paper_build import SYNTHETIC, built_paper
 
-# The whole paper through make, twice and a rebuild: minutes. `make paper` runs in CI anyway.
+# make's plans on a copy of make paper's build, and one model's identification again: 10 s.
 pytestmark = [pytest.mark.skipif(shutil.which("make") is None, reason="GNU make not installed"),
               pytest.mark.slow]
 
@@ -23,12 +28,14 @@ def make(*args, **kw):
 
 @pytest.fixture(scope="module")
 def built(tmp_path_factory):
+    """A copy of ``build/paper`` and its synthetic logs, file times kept, and make's paths to it."""
+    paper = built_paper()
     tmp = tmp_path_factory.mktemp("make")
-    paths = [f"PAPER={tmp / 'paper'}", f"SYN={tmp / 'synthetic'}"]
+    shutil.copytree(paper, tmp / "paper", copy_function=shutil.copy2, symlinks=True)
+    shutil.copytree(SYNTHETIC, tmp / "synthetic", copy_function=shutil.copy2)
     venv = Path(sys.executable).parent.parent
     (venv / ".stamp").touch()  # the suite runs inside an installed venv
-    r = make("paper", *paths)
-    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    paths = [f"PAPER={tmp / 'paper'}", f"SYN={tmp / 'synthetic'}"]
     return tmp, paths
 
 

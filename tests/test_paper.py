@@ -5,17 +5,19 @@ import yaml
 from typer.testing import CliRunner
 
 from atbmw_tool.cli.app import app
-from atbmw_tool.paper import GAIN_ABS_TOL, KD_REL_TOL, run_paper
+from atbmw_tool.paper import GAIN_ABS_TOL, KD_REL_TOL, STAGES, check_existing, run_paper
 
-from .conftest import PAPER
+from .conftest import PAPER, ROOT
+from .paper_build import built_paper
 
 runner = CliRunner()
 
 
 @pytest.fixture(scope="module")
-def full_run(tmp_path_factory):
-    out = tmp_path_factory.mktemp("paper")
-    return out, run_paper(out, synthetic_dir=out / "synthetic")
+def built():
+    """``build/paper`` from ``make paper`` and its gates, read back as ``paper --check --reuse`` does."""
+    out = built_paper()
+    return out, check_existing(out)
 
 
 def test_gain_tables_within_tolerance(tmp_path):
@@ -28,9 +30,9 @@ def test_gain_tables_within_tolerance(tmp_path):
     assert (tmp_path / "controllers" / "table_II_B.yaml").exists()
 
 
-@pytest.mark.slow  # the whole paper in-process: a minute
-def test_full_paper_run_passes_every_gate(full_run):
-    out, res = full_run
+@pytest.mark.slow  # reads build/paper, which make paper builds before the slow suite
+def test_full_paper_run_passes_every_gate(built):
+    out, res = built
     assert res.success, [(g.item, g.describe()) for g in res.failures]
     for name in ("table_II", "table_V", "robustness_table_II", "table_III", "table_VI", "table_IV",
                  "pneumatic_case", "table_I_identified", "table_II_identified", "table_V_identified",
@@ -52,13 +54,17 @@ def test_full_paper_run_passes_every_gate(full_run):
     assert len(viii) == 3 and all(g.value >= 1.0 for g in viii)
 
 
-@pytest.mark.slow  # the whole paper in-process: a minute
-def test_tables_are_deterministic(tmp_path, full_run):
-    out, _ = full_run
-    run_paper(tmp_path, stages=("design", "robustness", "pid", "simulate"))
-    for name in ("table_II.csv", "table_V.csv", "robustness_table_II.csv", "table_III.csv",
-                 "table_VI.csv", "table_IV.csv", "pneumatic_case.csv"):
-        assert (tmp_path / name).read_bytes() == (out / name).read_bytes()
+@pytest.mark.slow  # the design and PID stages again, compared with make paper's (10 s)
+def test_tables_are_deterministic(tmp_path, built):
+    """A stage computed again, in this process, gives make paper's bytes (the simulations'
+    bytes: tests/test_reproducible.py). One stage per directory, so the paper is not
+    computed twice."""
+    out, _ = built
+    for stage, names in (("design", ("table_II.csv", "table_V.csv")),
+                         ("pid", ("table_III.csv", "table_VI.csv"))):
+        run_paper(tmp_path / stage, stages=(stage,))
+        for name in names:
+            assert (tmp_path / stage / name).read_bytes() == (out / name).read_bytes(), name
 
 
 def test_check_gate_fails_on_drift(tmp_path):
@@ -75,18 +81,18 @@ def test_check_gate_fails_on_drift(tmp_path):
     assert r.exit_code == 0, r.output
 
 
-@pytest.mark.slow  # the whole paper in-process: a minute
-def test_reuse_checks_existing_gates(tmp_path, full_run):
-    out, _ = full_run
+@pytest.mark.slow  # reads build/paper
+def test_reuse_checks_existing_gates(tmp_path, built):
+    out, _ = built
     r = runner.invoke(app, ["paper", "--check", "--reuse", "-o", str(out)])
     assert r.exit_code == 0, r.output
     r = runner.invoke(app, ["paper", "--check", "--reuse", "-o", str(tmp_path)])
     assert r.exit_code == 1 and "regenerated table is missing" in r.output
 
 
-@pytest.mark.slow  # the whole paper in-process: a minute
-def test_identified_models_round_trip(full_run):
-    out, res = full_run
+@pytest.mark.slow  # reads build/paper
+def test_identified_models_round_trip(built):
+    out, res = built
     gates = [g for g in res.gates if g.table == "table_I_identified"]
     assert len(gates) == 50 and all(g.ok for g in gates)
     assert (out / "identified" / "B_catI.yaml").exists()
@@ -95,3 +101,41 @@ def test_identified_models_round_trip(full_run):
 def test_unknown_stage_is_an_error(tmp_path):
     r = runner.invoke(app, ["paper", "-o", str(tmp_path), "--stage", "nope"])
     assert r.exit_code == 1 and "unknown paper stage" in r.output
+
+
+def _paper_runs():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("paper_runs", ROOT / "tools" / "paper_runs.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_a_stage_computed_records_one_line_where_the_log_is_asked_for(tmp_path, monkeypatch):
+    log = tmp_path / "runs.log"
+    monkeypatch.setenv("ATBMW_PAPER_LOG", str(log))
+    run_paper(tmp_path / "out", stages=("design",))
+    assert log.read_text() == f"design\t{(tmp_path / 'out').resolve()}\n"
+    monkeypatch.delenv("ATBMW_PAPER_LOG")
+    run_paper(tmp_path / "out2", stages=("design",))
+    assert log.read_text().count("\n") == 1
+
+
+def test_the_once_per_run_rule_names_what_broke_it(tmp_path):
+    judge = _paper_runs().judge
+    build = tmp_path / "paper"
+    build.mkdir()
+    once = [f"{s}\t{build}" for s in STAGES] + [f"identify_logs {m}\t{build}" for m in ("B", "L")]
+    report, breaches = judge(once + [f"design\t{tmp_path / 'a'}", f"pid\t{tmp_path / 'b'}"],
+                             build, STAGES)
+    assert breaches == [] and report[0].endswith("2 models identified")
+    _, breaches = judge(once + [f"simulate\t{build}"], build, STAGES)
+    assert breaches == [f"{build}: stage simulate computed 2 times, not once"]
+    _, breaches = judge(once[1:], build, STAGES)
+    assert breaches == [f"{build}: stage design computed 0 times, not once"]
+    again = [f"{s}\t{tmp_path / 'x'}" for s in ("design", "wind-tunnel")]
+    _, breaches = judge(once + again, build, STAGES)
+    assert len(breaches) == 1 and "2 stages (design, wind-tunnel)" in breaches[0]
+    twice = [f"identify_logs {m}\t{tmp_path / 'y'}" for m in ("B", "L")]
+    assert "identified the paper's models again" in judge(once + twice, build, STAGES)[1][0]

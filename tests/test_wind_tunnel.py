@@ -207,18 +207,19 @@ def test_pair_nrte_is_the_mean_over_ordered_pairs():
                                           for j in range(4) if i != j]), rel=1e-12)
 
 
-@pytest.mark.slow
-def test_wind_tunnel_stage_gates_pass(tmp_path):
-    from atbmw_tool.paper import run_paper
+@pytest.mark.slow  # reads build/paper, which make paper builds before the slow suite
+def test_wind_tunnel_stage_gates_pass():
+    from atbmw_tool.paper import check_existing
 
-    res = run_paper(tmp_path, stages=("design", "wind-tunnel"))
-    names = {t.name for t in res.tables}
-    assert {"table_VII", "table_VIII"} <= names
+    from .paper_build import built_paper
+
+    out = built_paper()
+    res = check_existing(out, stages=("wind-tunnel",))
+    assert {t.name for t in res.tables} == {"table_VII", "table_VIII"}
     for t in res.tables:
-        if t.name in ("table_VII", "table_VIII"):
-            failed = [g.item for g in t.gates if not g.ok]
-            assert not failed, failed
-    assert (tmp_path / "runs" / "wind_tunnel_case2_B_test_C_group_2.parquet").exists()
+        failed = [g.item for g in t.gates if not g.ok]
+        assert t.gates and not failed, failed
+    assert (out / "runs" / "wind_tunnel_case2_B_test_C_group_2.parquet").exists()
 
 
 # ----------------------------------------------------------------- the CLI

@@ -9,6 +9,8 @@ with these tolerances:
 """
 
 from __future__ import annotations
+
+import os
 from pathlib import Path
 from .. import stop
 from ..errors import SpecError
@@ -150,6 +152,7 @@ def run_paper(out_dir: str | Path, data_dir: str | Path | None = None, config_di
         if progress is not None:
             progress(name, i, len(plan))
         tables += fn(ctx)
+        record_computation(key, ctx.out)
     if progress is not None:
         progress("done", len(plan), len(plan))
     files: list[Path] = []
@@ -158,6 +161,19 @@ def run_paper(out_dir: str | Path, data_dir: str | Path | None = None, config_di
         files.append(write_text_atomic(ctx.out / f"{t.name}.md", t.markdown()))
         files.append(write_text_atomic(ctx.out / f"{t.name}.gates.json", t.gates_json()))
     return PaperResult(tables=tables, files=files)
+
+
+def record_computation(stage: str, out_dir: str | Path) -> None:
+    """Append ``STAGE<TAB>OUT_DIR`` to the file ``$ATBMW_PAPER_LOG`` names, when it is set.
+
+    ``.ci/run`` sets it, and ``tools/paper_runs.py`` reads the lines back to show that one CI
+    run computes each stage of the paper once, into ``build/paper``, and that no test computes
+    the paper again. Without the variable nothing is written.
+    """
+    path = os.environ.get("ATBMW_PAPER_LOG")
+    if path:
+        with open(path, "a", encoding="utf-8") as fh:
+            fh.write(f"{stage}\t{Path(out_dir).resolve()}\n")
 
 
 def check_existing(out_dir: str | Path, stages: tuple[str, ...] = STAGES) -> PaperResult:

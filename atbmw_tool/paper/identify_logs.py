@@ -25,6 +25,7 @@ def identify_logs(out_dir, estimation_logs) -> list[Path]:
     Paths are used as given, as ``make`` gives them to ``atbmw identify``.
     """
     from ..workflows.identify import LogSelection, identify_file
+    from .check import record_computation
 
     suffix = "_prbs_40dB_estimation.parquet"
     written = []
@@ -38,6 +39,7 @@ def identify_logs(out_dir, estimation_logs) -> list[Path]:
         identify_file(Path(est), Path(out), LogSelection(), fix={}, validation=Path(val),
                       command=command)
         written.append(Path(out))
+        record_computation(f"identify_logs {Path(out).stem}", out_dir)
     return written
 
 
