@@ -207,7 +207,8 @@ def test_no_public_name_is_shadowed_by_a_submodule():
 
 
 def test_readme_example_after_every_submodule_import():
-    """The first wave's bug: ``at.simulate`` became the subpackage once it was imported."""
+    """``at.simulate`` stays the function after every submodule is imported (a subpackage of
+    that name once replaced it)."""
     code = ("import importlib, pkgutil, numpy as np, atbmw_tool as at\n"
             "for m in pkgutil.walk_packages(at.__path__, 'atbmw_tool.'):\n"
             "    m.name.endswith('__main__') or importlib.import_module(m.name)\n"

@@ -16,6 +16,13 @@ Each case builds its inputs in a fresh directory, runs the command in-process th
    precreated "precious" output, present for about half of the cases) keeps its bytes
    and mtime; no ``.*.tmp`` leftovers.
 
+Each row's pytest id starts with its subject: the command it runs (``identify-…``,
+``design-…``, ``check-…``, ``margins-…``, ``simulate-…``, ``tune-pid-…``, ``report-…``,
+``export-…``, ``replay-…``, ``sweep-…``, ...), or, before the command, ``io-`` (reading and
+writing logs and spec files) or ``cli-`` (the conventions every command follows). Select one
+subject's rows with ``-k``: ``pytest tests/test_bad_input.py -k identify`` (every row that runs
+identify, its io- and cli- rows included), or ``-k "[io-"`` for one id prefix only.
+
 Cases that describe the correct behaviour and fail on the current tool are bugs to fix,
 not assertions to relax.
 """
@@ -208,12 +215,32 @@ class Case:
     code: int = 1
     precious: bool | None = None  # None: every other case with an output gets a precious file
     out_is_dir: bool = False      # report -o and datasets generate -o take directories
+    subject: str | None = None    # None: the command it runs, the first word(s) of the id
+
+    @property
+    def test_id(self) -> str:
+        """The pytest id: the subject, when it is not the command, before the case's id."""
+        return f"{self.subject}-{self.id}" if self.subject else self.id
 
 
 C = Case
+
+
+def IO(*args, **kw) -> Case:
+    """A case whose subject is reading or writing a file: log formats and their units, CSV
+    dialects, YAML safety, output extensions (the good side is in tests/test_io.py)."""
+    return Case(*args, subject="io", **kw)
+
+
+def CLI(*args, **kw) -> Case:
+    """A case whose subject is a convention every command follows: --json, -q, an old spelling
+    with its new one (the good side is in tests/test_cli_conventions.py)."""
+    return Case(*args, subject="cli", **kw)
+
+
 CASES = [
     # --- spec files (design) ------------------------------------------------------------
-    C("design-empty-yaml", lambda c: ["design", c.text("m.yaml", ""), "-o", c.out], "file is empty"),
+    IO("design-empty-yaml", lambda c: ["design", c.text("m.yaml", ""), "-o", c.out], "file is empty"),
     C("design-ragged-matrix", lambda c: ["design", c.text("m.yaml", model_text(
         **{"A: [[0, 1], [0.0006, -14.75]]": "A: [[0, 1], [0.0006]]"})), "-o", c.out], r"A: A is ragged"),
     C("design-string-for-number", lambda c: ["design", c.text("m.yaml", model_text(
@@ -225,18 +252,18 @@ CASES = [
       r"schema_version: unsupported schema_version 2"),
     C("design-missing-kind", lambda c: ["design", c.text("m.yaml", model_text(
         **{"kind: state_space\n": ""})), "-o", c.out], r"kind: missing 'kind'"),
-    C("design-yaml-alias-bomb", lambda c: ["design", c.text("m.yaml", MODEL + "".join(
+    IO("design-yaml-alias-bomb", lambda c: ["design", c.text("m.yaml", MODEL + "".join(
         f"l{i}: &l{i} [" + ", ".join([f"*l{i - 1}" if i else '"lol"'] * 9) + "]\n" for i in range(9))),
         "-o", c.out], r"YAML aliases are not allowed"),
-    C("design-yaml-python-tag", lambda c: ["design", c.text(
+    IO("design-yaml-python-tag", lambda c: ["design", c.text(
         "m.yaml", f"!!python/object/apply:os.system ['touch {c.work}/PWNED']\n"), "-o", c.out],
-      r"YAML tag not allowed"),
-    C("design-yaml-python-tag-in-field", lambda c: ["design", c.text("m.yaml", MODEL.replace(
+       r"YAML tag not allowed"),
+    IO("design-yaml-python-tag-in-field", lambda c: ["design", c.text("m.yaml", MODEL.replace(
         "C: [[1, 0]]", f"C: !!python/object/apply:os.system ['touch {c.work}/PWNED']")), "-o", c.out],
-      r"YAML tag not allowed"),
-    C("design-yaml-over-2MB", lambda c: ["design", c.text(
+       r"YAML tag not allowed"),
+    IO("design-yaml-over-2MB", lambda c: ["design", c.text(
         "m.yaml", MODEL + "description: '" + "x" * 2_100_000 + "'\n"), "-o", c.out],
-      r"larger than the 2000000-byte limit"),
+       r"larger than the 2000000-byte limit"),
     C("design-1e300-in-matrix", lambda c: ["design", c.text("m.yaml", model_text(
         **{"-14.75": "1e300"})), "-o", c.out], r"A\.1\.1: Input should be less than or equal to"),
     C("design-1e400-reads-as-inf", lambda c: ["design", c.text("m.yaml", model_text(
@@ -314,13 +341,13 @@ CASES = [
     C("simulate-reference-duplicate-t", lambda c: ["simulate", c.fx.ctrl, "--plant", B_CATII, "-r", c.log(
         "ref.parquet", t=np.r_[T[:5], T[4], T[6:]], r=np.zeros_like(T)), "-o", c.out],
       r"row 5", out="out.parquet"),
-    C("simulate-reference-csv-header-only", lambda c: ["simulate", c.fx.ctrl, "--plant", B_CATII, "-r",
-                                                        c.csv("ref.csv", "t,r\n"), "-o", c.out],
-      r"header but no data rows", out="out.parquet"),
-    C("simulate-reference-truncated-parquet", lambda c: ["simulate", c.fx.ctrl, "--plant", B_CATII, "-r",
-                                                          c.raw("ref.parquet", c.fx.run.read_bytes()[
-                                                              :c.fx.run.stat().st_size // 2]), "-o", c.out],
-      r"not a readable Parquet file", out="out.parquet"),
+    IO("simulate-reference-csv-header-only", lambda c: ["simulate", c.fx.ctrl, "--plant", B_CATII, "-r",
+                                                         c.csv("ref.csv", "t,r\n"), "-o", c.out],
+       r"header but no data rows", out="out.parquet"),
+    IO("simulate-reference-truncated-parquet", lambda c: ["simulate", c.fx.ctrl, "--plant", B_CATII, "-r",
+                                                           c.raw("ref.parquet", c.fx.run.read_bytes()[
+                                                               :c.fx.run.stat().st_size // 2]), "-o", c.out],
+       r"not a readable Parquet file", out="out.parquet"),
     C("simulate-disturbance-attribute", lambda c: ["simulate", c.fx.ctrl, "--plant", B_CATII, "-r", "step",
                                                     "--disturbance", "t.__class__", "-o", c.out],
       r"--disturbance: at column 2", out="out.parquet"),
@@ -368,26 +395,26 @@ CASES = [
       out="nodir/out.parquet", precious=False),
 
     # --- identify ---------------------------------------------------------------------------
-    C("identify-empty-parquet", lambda c: ["identify", c.raw("log.parquet", b""), "-o", c.out],
-      r"file is empty"),
-    C("identify-truncated-parquet", lambda c: ["identify", c.raw("log.parquet", c.fx.log.read_bytes()[
+    IO("identify-empty-parquet", lambda c: ["identify", c.raw("log.parquet", b""), "-o", c.out],
+       r"file is empty"),
+    IO("identify-truncated-parquet", lambda c: ["identify", c.raw("log.parquet", c.fx.log.read_bytes()[
         :c.fx.log.stat().st_size // 2]), "-o", c.out], r"not a readable Parquet file"),
-    C("identify-empty-csv", lambda c: ["identify", c.csv("log.csv", ""), "-o", c.out], r"file is empty"),
-    C("identify-csv-header-only", lambda c: ["identify", c.csv("log.csv", "t,u,y\n"), "-o", c.out],
-      r"header but no data rows"),
+    IO("identify-empty-csv", lambda c: ["identify", c.csv("log.csv", ""), "-o", c.out], r"file is empty"),
+    IO("identify-csv-header-only", lambda c: ["identify", c.csv("log.csv", "t,u,y\n"), "-o", c.out],
+       r"header but no data rows"),
     # pandas reads a short row as NaN in the missing field: the message must point at it
-    C("identify-csv-short-column", lambda c: ["identify", c.csv(
+    IO("identify-csv-short-column", lambda c: ["identify", c.csv(
         "log.csv", "t,u,y\n0,1,0\n0.001,-1,0.1\n0.002,1\n0.003,-1,0.2\n"), "-o", c.out],
-      r"column 'y'.*row 2"),
-    C("identify-csv-non-number", lambda c: ["identify", c.csv(
+       r"column 'y'.*row 2"),
+    IO("identify-csv-non-number", lambda c: ["identify", c.csv(
         "log.csv", "t,u,y\n0,1,0\n0.001,oops,0.1\n0.002,1,0.2\n"), "-o", c.out],
-      r"column 'u' has a non-number at row 1"),
-    C("identify-conflicting-unit-flag", lambda c: ["identify", c.bad(c.fx.log), "--input-unit", "A",
-                                                   "-o", c.out], r"records input unit 'V'.*'A'"),
-    C("identify-csv-header-unit-conflict", lambda c: ["identify", c.csv(
+       r"column 'u' has a non-number at row 1"),
+    IO("identify-conflicting-unit-flag", lambda c: ["identify", c.bad(c.fx.log), "--input-unit", "A",
+                                                    "-o", c.out], r"records input unit 'V'.*'A'"),
+    IO("identify-csv-header-unit-conflict", lambda c: ["identify", c.csv(
         "log.csv", "t [s],u [V],y [mm]\n" + "".join(f"{t:.3f},{u:g},{y:.6g}\n" for t, u, y in
-                                                     zip(T, U, Y))), "--output-unit", "m", "-o", c.out],
-      r"records output unit 'mm'.*'m'"),
+                                                      zip(T, U, Y))), "--output-unit", "m", "-o", c.out],
+       r"records output unit 'mm'.*'m'"),
     C("identify-validation-without-units", lambda c: ["identify", c.fx.log, "--validation", c.bad(
         c.log("val.parquet", units={}, t=T, u=U, y=Y)), "-o", c.out], r"validation units"),
     C("identify-duplicate-timestamp", lambda c: ["identify", c.log(
@@ -410,12 +437,12 @@ CASES = [
                                                         y=Y), "-o", c.out], r"t: time has NaN or Inf"),
     C("identify-1e300-in-y", lambda c: ["identify", c.log("log.parquet", t=T, u=U, y=Y * 1e300), "-o",
                                         c.out], r"y"),
-    C("identify-mat-different-lengths", lambda c: ["identify", c.mat("log.mat", t=T, u=U, y=Y[:-10]),
-                                                   "--input-unit", "V", "--output-unit", "mm", "-o", c.out],
-      r"'u' \(2000 samples\) and 'y' \(1990\) differ in length"),
-    C("identify-mat-short-time", lambda c: ["identify", c.mat("log.mat", t=T[:-10], u=U, y=Y),
-                                            "--input-unit", "V", "--output-unit", "mm", "-o", c.out],
-      r"time column 't' has 1990 samples"),
+    IO("identify-mat-different-lengths", lambda c: ["identify", c.mat("log.mat", t=T, u=U, y=Y[:-10]),
+                                                    "--input-unit", "V", "--output-unit", "mm", "-o", c.out],
+       r"'u' \(2000 samples\) and 'y' \(1990\) differ in length"),
+    IO("identify-mat-short-time", lambda c: ["identify", c.mat("log.mat", t=T[:-10], u=U, y=Y),
+                                             "--input-unit", "V", "--output-unit", "mm", "-o", c.out],
+       r"time column 't' has 1990 samples"),
     # --- friction -----------------------------------------------------------------------------
     C("simulate-friction-negative-coulomb", lambda c: ["simulate", c.fx.ctrl, "--plant", c.text(
         "p.yaml", B_CATI.read_text() + "friction: {coulomb: -0.1, smoothing: 0.5}\n"), "-r", "step",
@@ -441,9 +468,9 @@ CASES = [
     C("identify-loop-without-friction", lambda c: ["identify", c.fx.log, "--loop", "pd:kp=1,kv=1",
                                                    "--reference", "y", "-o", c.out],
       r"--friction: --loop, --reference, --physical and --friction-smoothing need --friction"),
-    C("identify-mat-without-variables", lambda c: ["identify", c.mat("log.mat", time=T, volts=U), "--time",
-                                                   "time", "--input", "volts", "--y", "pos", "-o", c.out],
-      r"variable\(s\) pos not found in the \.mat file"),
+    IO("identify-mat-without-variables", lambda c: ["identify", c.mat("log.mat", time=T, volts=U), "--time",
+                                                    "time", "--input", "volts", "--y", "pos", "-o", c.out],
+       r"variable\(s\) pos not found in the \.mat file"),
     C("identify-missing-column", lambda c: ["identify", c.log("log.parquet", t=T, u=U), "-o", c.out],
       r"column 'y' not found"),
     C("identify-fewer-samples-than-parameters", lambda c: ["identify", c.log(
@@ -488,9 +515,9 @@ CASES = [
       r"not a simulation log", out="report", out_is_dir=True),
     C("report-missing-run", lambda c: ["report", c.bad(c.work / "missing.parquet"), "-o", c.out],
       r"file not found", out="report", out_is_dir=True),
-    C("report-truncated-run", lambda c: ["report", c.raw("run.parquet", c.fx.run.read_bytes()[
+    IO("report-truncated-run", lambda c: ["report", c.raw("run.parquet", c.fx.run.read_bytes()[
         :c.fx.run.stat().st_size // 2]), "-o", c.out], r"not a readable Parquet file", out="report",
-      out_is_dir=True),
+       out_is_dir=True),
     C("report-model-as-controller", lambda c: ["report", c.fx.run, "-c", c.bad(B_CATI), "--plant", B_CATII,
                                                "-o", c.out],
       r"this is a 'state_space' spec, expected 'uie_lqg' or 'lqg' or 'pid'", out="report", out_is_dir=True),
@@ -630,37 +657,37 @@ CASES = [
       r".*best reached bandwidth .* PM .* GM .* Ms .* delay margin"),
 
     # --- time units, column units, formats, CSV dialect, unstable loops, dt, check
-    C("identify-unknown-time-unit", lambda c: ["identify", c.csv("log.csv", _csv("t [h],u [V],y [mm]")),
-                                              "-o", c.out], r"t: unknown time unit 'h'.*ms"),
-    C("identify-time-unit-flag-conflict", lambda c: ["identify", c.csv("log.csv", _csv(
+    IO("identify-unknown-time-unit", lambda c: ["identify", c.csv("log.csv", _csv("t [h],u [V],y [mm]")),
+                                               "-o", c.out], r"t: unknown time unit 'h'.*ms"),
+    IO("identify-time-unit-flag-conflict", lambda c: ["identify", c.csv("log.csv", _csv(
         "t [ms],u [V],y [mm]", t_scale=1e3)), "--time-unit", "s", "-o", c.out],
-      r"records time unit 'ms' for 't', --time-unit says 's'"),
-    C("identify-time-unit-flag-unknown", lambda c: ["identify", c.csv("log.csv", _csv("t,u [V],y [mm]")),
-                                                    "--time-unit", "fortnight", "-o", c.out],
-      r"unknown time unit 'fortnight'"),
-    C("identify-parquet-name-and-metadata-disagree", lambda c: ["identify", c.bad(_unit_conflict_log(
+       r"records time unit 'ms' for 't', --time-unit says 's'"),
+    IO("identify-time-unit-flag-unknown", lambda c: ["identify", c.csv("log.csv", _csv("t,u [V],y [mm]")),
+                                                     "--time-unit", "fortnight", "-o", c.out],
+       r"unknown time unit 'fortnight'"),
+    IO("identify-parquet-name-and-metadata-disagree", lambda c: ["identify", c.bad(_unit_conflict_log(
         c.work / "log.parquet")), "-o", c.out], r"column 'y \[mm\]' names unit 'mm' but the log's "
-                                                r"metadata records 'm'"),
-    C("identify-csv-name-and-metadata-disagree", lambda c: ["identify", c.csv(
+                                                 r"metadata records 'm'"),
+    IO("identify-csv-name-and-metadata-disagree", lambda c: ["identify", c.csv(
         "log.csv", '# atbmw units: {"y": "m"}\n' + _csv("t [s],u [V],y [mm]")), "-o", c.out],
-      r"names unit 'mm' but the log's metadata records 'm'"),
-    C("identify-csv-decimal-comma-refused", lambda c: ["identify", c.csv(
+       r"names unit 'mm' but the log's metadata records 'm'"),
+    IO("identify-csv-decimal-comma-refused", lambda c: ["identify", c.csv(
         "log.csv", _csv("t [s];u [V];y [mm]", sep=";", decimal=",")), "-o", c.out],
-      r"non-number at row 0: '0,0'.*decimal comma.*--decimal ,"),
-    C("identify-csv-decimal-comma-with-comma-delimiter", lambda c: ["identify", c.csv(
+       r"non-number at row 0: '0,0'.*decimal comma.*--decimal ,"),
+    IO("identify-csv-decimal-comma-with-comma-delimiter", lambda c: ["identify", c.csv(
         "log.csv", _csv("t [s],u [V],y [mm]")), "--decimal", ",", "-o", c.out],
-      r"a decimal comma needs ';' or tab between the columns"),
-    C("identify-csv-bad-metadata-line", lambda c: ["identify", c.csv(
+       r"a decimal comma needs ';' or tab between the columns"),
+    IO("identify-csv-bad-metadata-line", lambda c: ["identify", c.csv(
         "log.csv", "# atbmw units: {oops\n" + _csv("t [s],u [V],y [mm]")), "-o", c.out],
-      r"metadata line 1 \('units'\) is not valid JSON"),
-    C("simulate-output-unknown-extension", lambda c: ["simulate", c.fx.ctrl, "--plant", B_CATII, "-r",
-                                                      "step", "-o", c.bad(c.out)],
-      r"cannot write a log as '\.txt' \(name the output \.parquet or \.csv\)", out="run.txt"),
-    C("replay-output-unknown-extension", lambda c: ["replay", c.fx.ctrl, c.fx.run, "-o", c.bad(c.out)],
-      r"cannot write a log as '\.txt' \(name the output \.parquet or \.csv\)", out="replay.txt"),
-    C("simulate-output-no-extension", lambda c: ["simulate", c.fx.ctrl, "--plant", B_CATII, "-r",
-                                                 "step", "-o", c.bad(c.out)],
-      r"cannot write a log as '\(no extension\)'", out="run"),
+       r"metadata line 1 \('units'\) is not valid JSON"),
+    IO("simulate-output-unknown-extension", lambda c: ["simulate", c.fx.ctrl, "--plant", B_CATII, "-r",
+                                                       "step", "-o", c.bad(c.out)],
+       r"cannot write a log as '\.txt' \(name the output \.parquet or \.csv\)", out="run.txt"),
+    IO("replay-output-unknown-extension", lambda c: ["replay", c.fx.ctrl, c.fx.run, "-o", c.bad(c.out)],
+       r"cannot write a log as '\.txt' \(name the output \.parquet or \.csv\)", out="replay.txt"),
+    IO("simulate-output-no-extension", lambda c: ["simulate", c.fx.ctrl, "--plant", B_CATII, "-r",
+                                                  "step", "-o", c.bad(c.out)],
+       r"cannot write a log as '\(no extension\)'", out="run"),
     C("simulate-unstable-loop-refused", lambda c: ["simulate", c.text("pid.yaml", UNSTABLE_PID), "--plant",
                                                    B_CATII, "-r", "step", "-o", c.out],
       r"closed loop UNSTABLE: least stable pole at s = 0\.647 rad/s, \|z\| = 1\.00065 at dt = "
@@ -848,37 +875,37 @@ CASES = [
       r"u_limits: .*LO < HI", out="out.parquet"),
     # --- the CLI conventions: --json prints nothing on bad input, -q never hides an error, and
     # an old spelling given with its new one is a usage error ----------------------------------
-    C("check-json-plant-unit-differs", lambda c: ["check", c.fx.ctrl, "--json", "--plant", c.text(
+    CLI("check-json-plant-unit-differs", lambda c: ["check", c.fx.ctrl, "--json", "--plant", c.text(
         "p.yaml", b_catii_in("unit: mm", "unit: m"))], r"output\.unit: plant output unit 'm' differs",
-      out=None),
-    C("margins-json-model-as-controller", lambda c: ["margins", c.bad(B_CATI), "--plant", B_CATII,
-                                                     "--json"], r"state_space", out=None),
-    C("nrte-json-truncated-run", lambda c: ["nrte", c.raw("run.parquet", c.fx.run.read_bytes()[
+        out=None),
+    CLI("margins-json-model-as-controller", lambda c: ["margins", c.bad(B_CATI), "--plant", B_CATII,
+                                                       "--json"], r"state_space", out=None),
+    CLI("nrte-json-truncated-run", lambda c: ["nrte", c.raw("run.parquet", c.fx.run.read_bytes()[
         :c.fx.run.stat().st_size // 2]), c.fx.run, "--json"], r"not a readable Parquet file", out=None),
-    C("stepinfo-json-y-init-not-finite", lambda c: ["stepinfo", c.bad(c.fx.run), "--y-init", "nan",
-                                                    "--json"],
-      r"y_init: y_init must be a finite number, got nan", out=None),
-    C("identify-json-fewer-samples-than-parameters", lambda c: ["identify", c.log(
+    CLI("stepinfo-json-y-init-not-finite", lambda c: ["stepinfo", c.bad(c.fx.run), "--y-init", "nan",
+                                                      "--json"],
+        r"y_init: y_init must be a finite number, got nan", out=None),
+    CLI("identify-json-fewer-samples-than-parameters", lambda c: ["identify", c.log(
         "log.parquet", t=T[:5], u=U[:5], y=Y[:5]), "--json", "-o", c.out], r"fewer samples than"),
-    C("design-json-bandwidth-above-nyquist", lambda c: ["design", B_CATI, "--bandwidth", "5000",
-                                                        "--json", "-o", c.out],
-      r"^error: bandwidth: 5000 rad/s is at or above the Nyquist frequency 3142 rad/s"),
-    C("simulate-quiet-still-prints-the-error", lambda c: ["simulate", c.fx.ctrl, "-q", "--plant",
-                                                          B_CATII, "-r", "step", "--y0", "nan",
-                                                          "-o", c.out], r"y0: must be finite",
-      out="out.parquet"),
-    C("design-old-and-new-config-spelling", lambda c: ["design", B_CATI, "-c", CONFIG_B, "--config",
-                                                       CONFIG_B, "-o", c.out],
-      r"-c is the old spelling of --config: give one of them", code=2),
-    C("identify-json-with-friction", lambda c: ["identify", c.fx.log, "--friction", "coulomb",
-                                                "--json", "-o", c.out],
-      r"--json prints the linear fit's summary", code=2),
-    C("replay-old-spelling-missing-column", lambda c: ["replay", c.fx.ctrl, c.bad(c.fx.run),
-                                                       "--y-column", "y_sensor", "-o", c.out],
-      r"y_sensor: column 'y_sensor' not found", out="out.parquet"),
-    C("replay-old-and-new-output-column-spelling", lambda c: [
+    CLI("design-json-bandwidth-above-nyquist", lambda c: ["design", B_CATI, "--bandwidth", "5000",
+                                                          "--json", "-o", c.out],
+        r"^error: bandwidth: 5000 rad/s is at or above the Nyquist frequency 3142 rad/s"),
+    CLI("simulate-quiet-still-prints-the-error", lambda c: ["simulate", c.fx.ctrl, "-q", "--plant",
+                                                            B_CATII, "-r", "step", "--y0", "nan",
+                                                            "-o", c.out], r"y0: must be finite",
+        out="out.parquet"),
+    CLI("design-old-and-new-config-spelling", lambda c: ["design", B_CATI, "-c", CONFIG_B, "--config",
+                                                         CONFIG_B, "-o", c.out],
+        r"-c is the old spelling of --config: give one of them", code=2),
+    CLI("identify-json-with-friction", lambda c: ["identify", c.fx.log, "--friction", "coulomb",
+                                                  "--json", "-o", c.out],
+        r"--json prints the linear fit's summary", code=2),
+    CLI("replay-old-spelling-missing-column", lambda c: ["replay", c.fx.ctrl, c.bad(c.fx.run),
+                                                         "--y-column", "y_sensor", "-o", c.out],
+        r"y_sensor: column 'y_sensor' not found", out="out.parquet"),
+    CLI("replay-old-and-new-output-column-spelling", lambda c: [
         "replay", c.fx.ctrl, c.fx.run, "--y-column", "y", "--output-col", "y", "-o", c.out],
-      r"--y-column is the old spelling of --output-col", code=2, out="out.parquet"),
+        r"--y-column is the old spelling of --output-col", code=2, out="out.parquet"),
 ]
 
 
@@ -889,30 +916,6 @@ def _project_with(c: Ctx, blocks: str) -> Path:
     c.text("proj/actuators.yaml", "schema_version: 1\nkind: actuators\nactuators:\n  flap:\n"
            "    log: logs/flap.parquet\n    units: {input: V, output: mm}\n    " + blocks + "\n")
     return proj
-
-
-#: A PI with a negative gain: its loop on B Cat II has a real pole at +0.647 rad/s.
-UNSTABLE_PID = """schema_version: 1
-kind: pid
-form: pi
-gains: {K_P: -1.0, K_I: 0.0, K_D: 0.0, N: 0.0}
-"""
-
-
-def _csv(header: str, *, sep: str = ",", decimal: str = ".", t_scale: float = 1.0) -> str:
-    rows = []
-    for t, u, y in zip(T[:200], U[:200], Y[:200]):
-        vals = [repr(float(t * t_scale)), repr(float(u)), repr(float(y))]
-        if decimal == ",":
-            vals = [v.replace(".", ",") for v in vals]
-        rows.append(sep.join(vals))
-    return header + "\n" + "\n".join(rows) + "\n"
-
-
-def _unit_conflict_log(path: Path) -> Path:
-    """A Parquet log whose column 'y [mm]' is recorded in its metadata as 'm'."""
-    write_log(path, {"t": T, "u [V]": U, "y [mm]": Y}, units={"t": "s", "y [mm]": "m"})
-    return path
 
 
 #: A PI with a negative gain: its loop on B Cat II has a real pole at +0.647 rad/s.
@@ -1005,7 +1008,7 @@ def _plant_precious(case: Case, out: Path) -> Path | None:
     return target
 
 
-@pytest.mark.parametrize("index", range(len(CASES)), ids=[c.id for c in CASES])
+@pytest.mark.parametrize("index", range(len(CASES)), ids=[c.test_id for c in CASES])
 def test_bad_input(tmp_path, fx, index):
     case = CASES[index]
     work = tmp_path / "work"
@@ -1054,7 +1057,7 @@ def test_bad_input(tmp_path, fx, index):
 
 def test_battery_size():
     commands = {c.id.split("-")[0] for c in CASES}
-    assert len(CASES) >= 45
+    assert len(CASES) >= 219  # docs/simulate.md gives the count: grow both together
     assert {"design", "identify", "tune", "simulate", "check", "margins", "report"} <= commands
     assert sum(1 for i, c in enumerate(CASES) if (c.precious if c.precious is not None else i % 2 == 0)
                and c.out) >= len(CASES) // 3

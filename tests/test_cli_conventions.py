@@ -1,7 +1,7 @@
 """The conventions every command follows: -h, examples and an "Exit status" paragraph in every
 help, -q/--quiet everywhere, one meaning of -c, metavars that name values, the old spellings as
-hidden aliases, --json outputs that follow their documented schemas, and progress lines off a
-terminal."""
+hidden aliases, --json outputs that follow their documented schemas, progress lines off a
+terminal, and every unit of an option's help shown in brackets."""
 
 import json
 import re
@@ -242,3 +242,31 @@ def test_the_narrowed_command_helps_and_fails_as_the_whole_app_does():
         assert narrowed.returncode == whole.returncode
         assert (narrowed.stdout, narrowed.stderr) == (whole.stdout, whole.stderr)
         assert "Usage: atbmw " in narrowed.stdout + narrowed.stderr
+
+
+# ----------------------------------------------------------------- help texts with units
+
+def _commands(group, prefix=()):
+    import click
+
+    for name, cmd in sorted(group.commands.items()):
+        if isinstance(cmd, click.Group):
+            yield from _commands(cmd, prefix + (name,))
+        else:
+            yield prefix + (name,), cmd
+
+
+def test_help_shows_every_unit_in_brackets():
+    import typer
+
+    root = typer.main.get_command(app)
+    n_units = 0
+    for path, cmd in _commands(root):
+        r = runner.invoke(app, [*path, "--help"], terminal_width=200)
+        assert r.exit_code == 0, r.output
+        text = " ".join(r.output.split())
+        for param in cmd.params:
+            for unit in re.findall(r"\[[^\[\]]+\]", getattr(param, "help", None) or ""):
+                n_units += 1
+                assert unit in text, f"{' '.join(path)} --help lost {unit}:\n{r.output}"
+    assert n_units >= 12

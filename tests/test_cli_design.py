@@ -1,22 +1,34 @@
-"""CLI tests of design, check, paper, schema: exit codes, one-line messages, no partial outputs."""
+"""CLI tests of design, paper, schema: exit codes, one-line messages, no partial outputs, warnings
+that name their model, the controller's sample time, "did you mean"."""
 
 import json
 import re
+import warnings
 
 import pytest
 from typer.testing import CliRunner
 
+import atbmw_tool as at
 from atbmw_tool import __version__, load
 from atbmw_tool.cli.app import app
+from atbmw_tool.errors import AtbmwWarning
+from atbmw_tool.io.logs import read_log
 
-from .conftest import CONFIG, MODEL, PAPER
+from .conftest import CONFIG, MODEL, PAPER, ROOT
 
 runner = CliRunner()
-
+MODELS = PAPER / "models"
+CONFIGS = PAPER / "configs"
 
 
 def invoke(*args):
     return runner.invoke(app, [str(a) for a in args])
+
+
+def ok(*args):
+    r = invoke(*args)
+    assert r.exit_code == 0, r.output
+    return r
 
 
 def test_version():
@@ -113,36 +125,6 @@ def test_usage_error_exit_2():
     assert r.exit_code == 2
 
 
-def test_check_exit_codes(tmp_path):
-    ctrl = tmp_path / "c.yaml"
-    assert invoke("design", PAPER / "models" / "B_catI.yaml", "--config",
-                  PAPER / "configs" / "table_II_B.yaml", "-o", ctrl).exit_code == 0
-    r = invoke("check", ctrl, "--plant", PAPER / "models" / "B_catII.yaml")
-    assert r.exit_code == 0 and "stable" in r.output and "holds" in r.output
-    # actuator O's Table II design violates (A.16) at low frequency on its Category II plant,
-    # where M(s) is unstable: no certificate either way, so a warning, exit 0
-    octrl = tmp_path / "o.yaml"
-    invoke("design", PAPER / "models" / "O_catI.yaml", "--config", PAPER / "configs" / "table_II_O.yaml",
-           "-o", octrl)
-    r = invoke("check", octrl, "--plant", PAPER / "models" / "O_catII.yaml")
-    assert r.exit_code == 0 and "VIOLATED" in r.output and "warning:" in r.output
-    assert "error:" not in r.output
-    # a practical gate that fails exits 1 naming it
-    r = invoke("check", octrl, "--plant", PAPER / "models" / "O_catII.yaml", "--min-phase-margin", "60")
-    assert r.exit_code == 1 and "check fails: phase margin 50.96 deg" in r.output  # sampled
-    r = invoke("check", octrl, "--plant", PAPER / "models" / "O_catII.yaml", "--min-phase-margin",
-               "60", "--continuous")
-    assert r.exit_code == 1 and "check fails: phase margin 51.24 deg" in r.output
-    # unit mismatch
-    plant = tmp_path / "p.yaml"
-    plant.write_text(MODEL.replace("unit: mm", "unit: m"))
-    r = invoke("check", ctrl, "--plant", plant)
-    assert r.exit_code == 1 and "output unit 'm' differs" in r.output
-    # a model given where a controller is expected
-    r = invoke("check", plant, "--plant", plant)
-    assert r.exit_code == 1 and "expected 'uie_lqg' or 'lqg'" in r.output
-
-
 def test_schema_writes_json(tmp_path):
     r = invoke("schema", "-o", tmp_path)
     assert r.exit_code == 0
@@ -180,6 +162,26 @@ def test_nearly_unobservable_model_warns_with_condition_number(tmp_path):
                      r"\(above 1e\+08\)", r.output), r.output
 
 
+def test_the_uncontrollability_warning_names_its_model(tmp_path):
+    lin = tmp_path / "lin.yaml"
+    assert invoke("linearize", ROOT / "configs" / "pneumatic_cylinder.yaml", "-o", lin).exit_code == 0
+    r = invoke("design", lin, "--config", ROOT / "configs" / "pneumatic_design.yaml", "-o", tmp_path / "c.yaml")
+    assert r.exit_code == 0
+    assert "warning: the model 'lin_linearized' is nearly uncontrollable" in r.output or \
+        "warning: the model 'pneumatic_cylinder_linearized' is nearly uncontrollable" in r.output, r.output
+    unnamed = tmp_path / "unnamed.yaml"
+    unnamed.write_text("\n".join(ln for ln in lin.read_text().splitlines() if not ln.startswith("name:")))
+    r = invoke("design", unnamed, "--config", ROOT / "configs" / "pneumatic_design.yaml", "-o", tmp_path / "d.yaml")
+    assert "warning: the model 'unnamed' is nearly uncontrollable" in r.output, r.output
+    # the paper's pneumatic case (atbmw paper --check) designs on the in-memory linearization
+    cyl = at.load(ROOT / "configs" / "pneumatic_cylinder.yaml")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        at.design_uie_lqg(cyl.linearize(cyl.initial_state()), at.load(ROOT / "configs" / "pneumatic_design.yaml"))
+    texts = [str(w.message) for w in caught if issubclass(w.category, AtbmwWarning)]
+    assert any("the model 'pneumatic_cylinder' is nearly uncontrollable" in t for t in texts), texts
+
+
 def test_debug_flag_shows_the_traceback(tmp_path):
     from atbmw_tool.errors import SpecError
 
@@ -187,3 +189,40 @@ def test_debug_flag_shows_the_traceback(tmp_path):
     assert r.exit_code != 0 and isinstance(r.exception, SpecError)
     r = runner.invoke(app, ["design", str(tmp_path / "missing.yaml"), "-o", str(tmp_path / "c.yaml")])
     assert r.exit_code == 1 and r.exception is None or isinstance(r.exception, SystemExit)
+
+
+# ----------------------------------------------------------------- dt of the controller
+
+def test_controller_spec_records_dt(tmp_path):
+    ok("design", MODELS / "B_catI.yaml", "--dt", "0.002", "-o", tmp_path / "c.yaml")
+    ok("design", MODELS / "B_catI.yaml", "--kind", "pid", "--dt", "0.0005", "-o", tmp_path / "p.yaml")
+    ok("tune-pid", MODELS / "B_catI.yaml", "--dt", "0.004", "-o", tmp_path / "q.yaml")
+    assert load(tmp_path / "c.yaml").dt == 0.002
+    assert load(tmp_path / "p.yaml").dt == 0.0005
+    assert load(tmp_path / "q.yaml").dt == 0.004
+    # an old spec without dt reads as 0.001 s
+    old = tmp_path / "old.yaml"
+    old.write_text(re.sub(r"\ndt: [^\n]+\n", "\n", (tmp_path / "c.yaml").read_text(), count=1))
+    assert "\ndt:" not in old.read_text()
+    assert load(old).dt == 0.001
+    # simulate runs at the spec's dt by default
+    ok("simulate", tmp_path / "c.yaml", "-p", MODELS / "B_catII.yaml", "-r", "step", "--duration",
+       "1", "-o", tmp_path / "run.parquet")
+    log = read_log(tmp_path / "run.parquet")
+    assert log.metadata["options"]["dt"] == 0.002 and log.n_rows == 501
+
+
+# ----------------------------------------------------------------- did you mean
+
+def test_did_you_mean_in_nested_blocks(tmp_path):
+    cfg = (CONFIGS / "table_II_B.yaml").read_text()
+    assert "\n  tau:" in cfg or "tau:" in cfg
+    bad = tmp_path / "cfg.yaml"
+    bad.write_text(cfg.replace("tau:", "tua:", 1))
+    r = invoke("design", MODELS / "B_catI.yaml", "--config", bad, "-o", tmp_path / "c.yaml")
+    assert r.exit_code == 1
+    assert re.search(r"uie\.tua: unknown key \(did you mean `tau`\?\)", r.output), r.output
+    bad.write_text(cfg.replace("kalman:", "kalmann:", 1))
+    r = invoke("design", MODELS / "B_catI.yaml", "--config", bad, "-o", tmp_path / "c.yaml")
+    assert "kalmann: unknown key (did you mean `kalman`?)" in r.output
+    assert not (tmp_path / "c.yaml").exists()

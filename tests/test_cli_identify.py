@@ -1,4 +1,5 @@
-"""CLI: identify and datasets generate, on synthetic truth and on the real EMPS data."""
+"""CLI: identify and datasets generate, on synthetic truth and on the real EMPS data; the hints
+identify prints on a poor fit."""
 
 import numpy as np
 import pytest
@@ -9,7 +10,8 @@ from atbmw_tool import load
 from atbmw_tool.cli.app import app
 from atbmw_tool.io.logs import write_log
 
-from .conftest import EMPS_DIR, PAPER, SHARED
+from .conftest import EMPS_DIR, PAPER
+from .dc_motor_logs import dc_motor_logs
 
 runner = CliRunner()
 EMPS = EMPS_DIR
@@ -192,3 +194,24 @@ def test_ten_million_samples_fit_within_memory(tmp_path):
     assert r.exit_code == 0, r.output
     assert resource.getrusage(resource.RUSAGE_SELF).ru_maxrss < 24e6  # KiB: under 24 GB
     assert load(tmp_path / "big.yaml").A[1, 1] == pytest.approx(truth.A[1, 1], rel=1e-3)
+
+
+# ----------------------------------------------------------------- hints
+
+@pytest.fixture(scope="module")
+def dc_motor(tmp_path_factory):
+    return dc_motor_logs(tmp_path_factory.mktemp("dc"))
+
+
+def test_identify_hints_on_a_non_integrating_fit(dc_motor, tmp_path):
+    r = invoke("identify", dc_motor["est"], "--validation", dc_motor["val"], "--fix", "a21=-1.44",
+               "-q", "-o", tmp_path / "m.yaml")
+    assert r.exit_code == 0, r.output
+    hints = [x for x in r.output.splitlines() if x.startswith("warning: hint: ")]
+    assert len(hints) == 1, r.output
+    assert "looks integrating" in hints[0] and "none within 0.01 rad/s of 0" in hints[0]
+    for option in ("--fix a21=0", "--focus simulation", "--structure free --order 3"):
+        assert option in hints[0]
+    r = invoke("identify", dc_motor["est"], "--validation", dc_motor["val"], "-q",
+               "-o", tmp_path / "good.yaml")
+    assert r.exit_code == 0 and "hint:" not in r.output, r.output

@@ -1,4 +1,4 @@
-"""CLI: tune-pid, design --kind pid, margins (with the Bode plot)."""
+"""CLI: tune-pid and design --kind pid (the margins command is in test_margins.py)."""
 
 import pytest
 from typer.testing import CliRunner
@@ -58,18 +58,3 @@ def test_tune_pid_no_io_path(tmp_path):
     r = invoke("tune-pid", m, "-o", tmp_path / "pid.yaml")
     assert r.exit_code == 1 and "error:" in r.output
     assert not (tmp_path / "pid.yaml").exists()
-
-
-def test_margins_on_paper_pid_and_uie(tmp_path):
-    pid = tmp_path / "pid.yaml"
-    pid.write_text("schema_version: 1\nkind: pid\ngains: {K_P: 10.57, K_I: 0.80, K_D: 0.26, N: 18.43}\n")
-    png = tmp_path / "bode.png"
-    r = invoke("margins", pid, "--plant", PAPER / "models" / "B_catI.yaml", "--plot", png)
-    assert r.exit_code == 0, r.output
-    pm = float(r.output.split("phase margin:")[1].split("deg")[0])
-    assert 69.0 <= pm <= 73.0  # design-weights.md: the printed gains give 69-73 deg
-    assert png.stat().st_size > 10_000 and png.read_bytes()[:4] == b"\x89PNG"
-    ctrl = tmp_path / "c.yaml"
-    invoke("design", PAPER / "models" / "B_catI.yaml", "--config", PAPER / "configs" / "table_II_B.yaml", "-o", ctrl)
-    r = invoke("margins", ctrl, "--plant", PAPER / "models" / "B_catII.yaml")
-    assert r.exit_code == 0 and "stable:        yes" in r.output

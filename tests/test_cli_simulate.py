@@ -1,4 +1,5 @@
-"""CLI: simulate, nrte, linearize -- outputs, metadata, and bad input (exit 1, no file)."""
+"""CLI: simulate, nrte, linearize -- outputs, metadata, and bad input (exit 1, no file); a unit
+mismatch names the file to convert (simulate, check, design --robust-to)."""
 
 import json
 
@@ -13,6 +14,9 @@ from atbmw_tool.io.logs import read_log, write_log
 from .conftest import PAPER, ROOT
 
 runner = CliRunner()
+B_CATI = PAPER / "models" / "B_catI.yaml"
+B_CATII = PAPER / "models" / "B_catII.yaml"
+CONFIG_B = PAPER / "configs" / "table_II_B.yaml"
 
 
 def invoke(*args):
@@ -128,6 +132,21 @@ def test_simulate_unit_mismatch(tmp_path, ctrl_B):
     r = invoke("simulate", ctrl_B, "--plant", plant, "-r", "step", "-o", out)
     assert r.exit_code == 1 and "output unit 'm' differs" in r.output and str(plant) in r.output
     assert not out.exists()
+
+
+def test_unit_mismatch_names_the_file_to_convert(tmp_path):
+    ctrl = tmp_path / "ctrl.yaml"
+    assert invoke("design", B_CATI, "--config", CONFIG_B, "-o", ctrl).exit_code == 0
+    plant = tmp_path / "plant_m.yaml"
+    plant.write_text(B_CATII.read_text().replace("unit: mm", "unit: m"))
+    for args in (["check", ctrl, "--plant", plant],
+                 ["simulate", ctrl, "--plant", plant, "-r", "step", "-o", tmp_path / "r.parquet"]):
+        r = invoke(*args)
+        assert r.exit_code == 1
+        assert f"(convert {plant} to mm, or redesign {ctrl} from a model in m)" in r.output, r.output
+        assert f"the output unit of the model {ctrl} was designed from" in r.output
+    r = invoke("design", B_CATI, "--bandwidth", "10", "--robust-to", plant, "-o", tmp_path / "x.yaml")
+    assert r.exit_code == 1 and f"convert {plant} to mm" in r.output and str(B_CATI) in r.output
 
 
 def test_simulate_metadata_is_json(tmp_path, ctrl_B):

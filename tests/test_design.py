@@ -1,4 +1,5 @@
-"""Design numerics against independent python-control / scipy computations and the paper."""
+"""Design numerics against independent python-control / scipy computations and the paper;
+the controllers' default sample time."""
 
 import control
 import numpy as np
@@ -248,3 +249,11 @@ def test_full_matrix_weights_equal_diagonal():
                                        uie=UieWeights(qd=[1e9, 1e9])))
     for k in ("K_x", "K_w", "K_r", "L", "K_d"):
         np.testing.assert_allclose(getattr(a.gains, k), getattr(b.gains, k), rtol=1e-12)
+
+
+def test_dataclasses_have_dt():
+    from atbmw_tool.design.controller import UieLqgController
+    from atbmw_tool.design.pid import PidController
+
+    assert PidController(K_P=1.0, K_I=0.0, K_D=0.0, N=0.0).dt == 0.001
+    assert UieLqgController.__dataclass_fields__["dt"].default == 0.001

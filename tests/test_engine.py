@@ -1,11 +1,17 @@
-"""Closed-loop simulator: exactness, UIE behaviour of the paper's Figs. 6-8, batch, errors."""
+"""Closed-loop simulator: exactness, UIE behaviour of the paper's Figs. 6-8, batch, errors,
+unstable loops (refused, or run with a warning)."""
+
+import warnings
 
 import control
 import numpy as np
 import pytest
+from typer.testing import CliRunner
 
 import atbmw_tool as at
-from atbmw_tool.errors import SimulationError, SimulationFailure
+from atbmw_tool.cli.app import app
+from atbmw_tool.errors import AtbmwWarning, SimulationError, SimulationFailure
+from atbmw_tool.io.convert import load
 from atbmw_tool.models import StateSpaceModel
 from atbmw_tool.simulation.engine import simulate, simulate_batch
 from atbmw_tool.simulation.metrics import nrte, rms
@@ -13,6 +19,14 @@ from atbmw_tool.simulation.references import scenario
 from atbmw_tool.timegrid import resampled_onto
 
 from .conftest import PAPER
+
+runner = CliRunner()
+MODELS = PAPER / "models"
+CONFIGS = PAPER / "configs"
+
+
+def invoke(*args):
+    return runner.invoke(app, [str(a) for a in args])
 
 
 def paper_ctrl(act="B"):
@@ -222,3 +236,90 @@ def test_overflowing_plant_reports_the_first_sample():
     t, r = scenario("step", duration=0.5)
     with pytest.raises(SimulationFailure, match=r"blew up: non-finite state at t = 0.001 s .*3.16e\+07"):
         simulate(paper_ctrl(), p.replace(A=A), t, r)
+
+
+# ----------------------------------------------------------------- unstable loops
+
+def ok(*args):
+    r = invoke(*args)
+    assert r.exit_code == 0, r.output
+    return r
+
+
+@pytest.fixture(scope="module")
+def designs(tmp_path_factory):
+    d = tmp_path_factory.mktemp("designs")
+    ok("design", MODELS / "B_catI.yaml", "--config", CONFIGS / "table_II_B.yaml", "-o", d / "uie.yaml")
+    ok("tune-pid", MODELS / "B_catI.yaml", "-o", d / "pid.yaml")
+    return d
+
+
+UNSTABLE_PID = "schema_version: 1\nkind: pid\nform: pi\ngains: {K_P: -1.0, K_I: 0.0, K_D: 0.0, N: 0.0}\n"
+
+
+def test_allow_unstable_runs_and_warns(tmp_path):
+    spec = tmp_path / "pid.yaml"
+    spec.write_text(UNSTABLE_PID)
+    out = tmp_path / "run.parquet"
+    r = invoke("simulate", spec, "-p", MODELS / "B_catII.yaml", "-r", "step", "--duration", "1",
+               "--allow-unstable", "-o", out)
+    assert r.exit_code == 0 and out.exists(), r.output
+    warns = [x for x in r.output.splitlines() if x.startswith("warning: ")]
+    assert warns == ["warning: simulating an unstable loop: closed loop UNSTABLE: least stable pole "
+                     "at s = 0.647 rad/s, |z| = 1.00065 at dt = 0.001 s"], r.output
+
+
+def test_unstable_pole_matches_the_plant_algebra():
+    """K_P = -1 on B Cat II: the continuous closed loop is A + B C, an independent eigenvalue."""
+    from atbmw_tool.design.pid import PidController
+    from atbmw_tool.simulation.stability import closed_loop_stability
+
+    plant = load(MODELS / "B_catII.yaml")
+    pid = PidController(K_P=-1.0, K_I=0.0, K_D=0.0, N=0.0, form="pi")
+    cont = closed_loop_stability(pid, plant, mode="continuous")
+    # u = -K_P y: A_cl = A - B K_P C (K_P = -1 -> A + B C)
+    expected = np.linalg.eigvals(plant.A + plant.B @ plant.C).real.max()
+    assert cont.worst.real == pytest.approx(expected, rel=1e-12)
+    disc = closed_loop_stability(pid, plant, dt=1e-3)
+    # the sampled loop (ZOH, 1 ms) moves the pole by O(dt)
+    assert not disc.stable and disc.worst.real == pytest.approx(expected, rel=1e-3)
+
+
+def test_api_simulate_warns_and_runs():
+    from atbmw_tool.design.pid import PidController
+
+    plant = load(MODELS / "B_catII.yaml")
+    pid = PidController(K_P=-1.0, K_I=0.0, K_D=0.0, N=0.0, form="pi")
+    t = np.arange(0, 1, 1e-3)
+    with pytest.warns(AtbmwWarning, match=r"unstable loop: closed loop UNSTABLE: least stable pole"):
+        res = simulate(pid, plant, t, np.ones_like(t))
+    assert np.all(np.isfinite(res.y)) and abs(res.y[-1]) > abs(res.y[100])
+
+
+def test_stable_api_simulate_does_not_warn(designs):
+    t = np.arange(0, 0.5, 1e-3)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", AtbmwWarning)
+        simulate(load(designs / "uie.yaml"), load(MODELS / "B_catII.yaml"), t, np.ones_like(t))
+
+
+def test_batch_reports_its_unstable_member(designs):
+    good = load(MODELS / "B_catII.yaml")
+    bad = good.replace(A=good.A + np.array([[0.0, 0.0], [5000.0, 0.0]]))
+    t = np.arange(0, 1.0, 1e-3)
+    res = simulate_batch(load(designs / "uie.yaml"), [good, bad], t, np.ones_like(t))
+    assert list(res.stable) == [True, False]
+    assert np.isfinite(res.rms_error[0])
+
+
+def test_nonlinear_run_leaving_the_state_bound_names_the_time():
+    from atbmw_tool.simulation.stability import STATE_BOUND, check_state_bound
+
+    t = np.arange(6) * 1e-3
+    x = np.zeros((6, 4))
+    x[4:, 2] = 2 * STATE_BOUND
+    with pytest.raises(SimulationFailure, match=r"plant state p_a left \|x\| <= 1e\+09 at t = 0\.004 s"):
+        check_state_bound(t, x, names=("x", "v", "p_a", "p_b"))
+    x[3, 1] = np.nan
+    with pytest.raises(SimulationFailure, match=r"state v .* at t = 0\.003 s"):
+        check_state_bound(t, x, names=("x", "v", "p_a", "p_b"))

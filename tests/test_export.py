@@ -2,7 +2,8 @@
 
 The generated C is compiled with the strict flags it promises, loaded by ctypes and driven
 over the (r, y_meas) of 60 s saturated, quantized simulate logs; a closed loop with the C
-controller reproduces simulate's NRTE on B's Table IV case.
+controller reproduces simulate's NRTE on B's Table IV case. The float C code replays within its
+default tolerance, and a failed replay names its likely cause.
 """
 
 from __future__ import annotations
@@ -12,6 +13,8 @@ import re
 import subprocess
 
 import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
 import pytest
 import scipy.io
 from typer.testing import CliRunner
@@ -417,3 +420,72 @@ def test_export_check_compiles_on_the_host(tmp_path, precision):
     assert m, r.output
     assert float(m.group(1)) <= (1e-10 if precision == "double" else 5e-3)
     assert ("-Wconversion" in r.output) == (precision == "float")
+
+
+# ----------------------------------------------------------------- replay of the float C code
+
+@pytest.fixture(scope="module")
+def sim_log(tmp_path_factory):
+    d = tmp_path_factory.mktemp("replay_float")
+    ctrl, run = d / "B_uie.yaml", d / "run.parquet"
+    for args in (("design", B_CATI, "--config", CONFIG_B, "-o", ctrl),
+                 ("simulate", ctrl, "--plant", B_CATII, "-r", "high-lift", "--actuator", "B",
+                  "--duration", "20", "--u-limits", "-2", "2", "--quantization", "0.01", "-o", run)):
+        assert invoke(*args).exit_code == 0
+    return ctrl, run
+
+
+def _hardware_log(path, src, u, *, float32: bool, metadata=None):
+    """A log as firmware would record it: t, r, y_meas and the u the C code computed."""
+    lg = read_log(src)
+    cols = {"t": lg.column("t"), "r": lg.column("r"), "y_meas": lg.column("y_meas")}
+    arrays = {f"{k} [{'s' if k == 't' else 'mm'}]": pa.array(v) for k, v in cols.items()}
+    arrays["u [V]"] = pa.array(np.asarray(u, np.float32 if float32 else np.float64))
+    meta = {"options": lg.metadata["options"], **(metadata or {})}
+    table = pa.table(arrays).replace_schema_metadata({b"atbmw": json.dumps(meta).encode()})
+    pq.write_table(table, path)
+    return path
+
+
+@pytest.mark.skipif(find_cc() is None, reason="no C compiler (.ci/run installs gcc)")
+def test_replay_of_the_float_c_code_passes_at_its_default_tolerance(tmp_path, sim_log):
+    ctrl, run = sim_log
+    at.export(at.load(ctrl), "c", tmp_path, precision="float", name="b_f32", u_limits=(-2, 2))
+    lg = read_log(run)
+    u_f32, _, _ = compile_controller(tmp_path, "b_f32", "float").run(lg.column("r"), lg.column("y_meas"))
+    log = _hardware_log(tmp_path / "hw.parquet", run, u_f32, float32=True)
+    r = invoke("replay", ctrl, log, "-o", tmp_path / "rep.parquet")
+    assert r.exit_code == 0, r.output
+    m = re.search(r"max \|u_replay - u_log\| = ([0-9.e+-]+) .*\(tolerance ([0-9.e+-]+)\)", r.output)
+    dev, tol = float(m.group(1)), float(m.group(2))
+    assert 1e-6 < dev < tol and tol == pytest.approx(5e-3 * max(1.0, np.abs(u_f32).max()), rel=1e-3)
+    # the same numbers stored as double, without a precision record: refused, naming the cause
+    log64 = _hardware_log(tmp_path / "hw64.parquet", run, u_f32, float32=False)
+    r = invoke("replay", ctrl, log64, "-o", tmp_path / "rep64.parquet")
+    assert r.exit_code == 1
+    assert "the size of float arithmetic" in r.output and "precision: float" in r.output, r.output
+    # ... and accepted once the log records its precision
+    log_meta = _hardware_log(tmp_path / "hwm.parquet", run, u_f32, float32=False,
+                             metadata={"precision": "float"})
+    assert invoke("replay", ctrl, log_meta, "-o", tmp_path / "repm.parquet").exit_code == 0
+
+
+def test_replay_hint_names_the_likely_cause(tmp_path, sim_log):
+    ctrl, run = sim_log
+    lg = read_log(run)
+    u = lg.column("u")
+    # far off: another controller
+    rep = at.replay(at.load(ctrl), _hardware_log(tmp_path / "a.parquet", run, u + 0.5, float32=False))
+    assert not rep.passed and "not produced by this controller" in rep.likely_cause
+    # a clipped log replayed without limits (the simulate log's record of them removed)
+    tight = tmp_path / "tight.parquet"
+    assert invoke("simulate", ctrl, "--plant", B_CATII, "-r", "high-lift", "--actuator", "B",
+                  "--duration", "20", "--u-limits", "-0.5", "0.5", "-o", tight).exit_code == 0
+    lg_opts = dict(read_log(tight).metadata["options"], u_limits=None)
+    table = pq.read_table(tight)
+    meta = json.loads(table.schema.metadata[b"atbmw"])
+    meta["options"] = lg_opts
+    clipped = tmp_path / "clipped.parquet"
+    pq.write_table(table.replace_schema_metadata({b"atbmw": json.dumps(meta).encode()}), clipped)
+    rep = at.replay(at.load(ctrl), clipped)
+    assert not rep.passed and "--u-limits" in rep.likely_cause, rep.likely_cause

@@ -1,14 +1,14 @@
 """atbmw identify: structured continuous-time prediction-error identification.
 
 Default run: round trips on three Table I models, EMPS real data, input validation,
-non-convergence, and the building blocks. ``-m slow``: all ten models, a reduced Monte
-Carlo efficiency check (the full one is benchmarks/bench_identify_efficiency.py).
+non-convergence, the hint on a poor validation fit, and the building blocks. ``-m slow``: all
+ten models, a reduced Monte Carlo efficiency check (the full one is
+benchmarks/bench_identify_efficiency.py).
 """
 
 from __future__ import annotations
 
 from dataclasses import FrozenInstanceError
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -568,3 +568,15 @@ def test_chirp_sweeps_from_zero():
     assert u[0] == pytest.approx(0.0, abs=1e-12) and np.max(np.abs(u)) <= 3.0
     zero_crossings = np.flatnonzero(np.diff(np.sign(u)) != 0)
     assert np.diff(zero_crossings)[-1] < np.diff(zero_crossings)[0]    # rising frequency
+
+
+def test_validation_gap_hint():
+    from atbmw_tool.identification.hints import FIT_GAP, identification_hints
+
+    t = np.arange(1000) * 1e-3
+    u = np.sin(40 * t)
+    fit = {"estimation": {"simulation": 87.0}, "validation": {"simulation": -44.0}}
+    hints = identification_hints(t, u, u, np.array([-3.0]), fit)
+    assert len(hints) == 1 and "validation fit (-44.0 %) is far below the estimation fit (87.0 %)" in hints[0]
+    fit["validation"]["simulation"] = 87.0 - FIT_GAP + 0.1
+    assert identification_hints(t, u, u, np.array([-3.0]), fit) == []

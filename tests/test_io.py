@@ -1,13 +1,34 @@
+"""Spec files and logs: round trips, spec errors, YAML safety, kinds; time and column units,
+CSV dialects and log formats by extension."""
+
 import numpy as np
 import pytest
+import scipy.io
+from typer.testing import CliRunner
 
 from atbmw_tool import design_uie_lqg, load, save
+from atbmw_tool.cli.app import app
 from atbmw_tool.errors import SpecError
 from atbmw_tool.io.convert import load_spec
+from atbmw_tool.io.logs import read_log, write_log
 from atbmw_tool.io.yamlio import dump_yaml, read_yaml
 
 from .conftest import MODEL, PAPER
+from .dc_motor_logs import dc_motor_logs
 
+runner = CliRunner()
+MODELS = PAPER / "models"
+CONFIGS = PAPER / "configs"
+
+
+def invoke(*args):
+    return runner.invoke(app, [str(a) for a in args])
+
+
+def ok(*args):
+    r = invoke(*args)
+    assert r.exit_code == 0, r.output
+    return r
 
 
 def write(tmp_path, text, name="m.yaml"):
@@ -127,3 +148,122 @@ def test_an_alias_is_refused_naming_its_own_line(tmp_path):
         p.write_text(text)
         with pytest.raises(SpecError, match=rf"aliases are not allowed \(line {line}\)"):
             read_yaml(p)
+
+
+# ----------------------------------------------------------------- time units, column units, CSV
+
+@pytest.fixture(scope="module")
+def dc_motor(tmp_path_factory):
+    return dc_motor_logs(tmp_path_factory.mktemp("dc"))
+
+
+def _model_numbers(path):
+    m = load(path)
+    return m.A, m.B, m.C, m.D
+
+
+def test_time_in_ms_gives_the_same_model_as_seconds(dc_motor, tmp_path):
+    """A `t [ms]` log: converted to seconds, recorded, and the model is identical."""
+    ok("identify", dc_motor["s"], "-q", "-o", tmp_path / "s.yaml")
+    r = ok("identify", dc_motor["ms"], "-q", "-o", tmp_path / "ms.yaml")
+    assert "records no unit" not in r.output
+    for a, b in zip(_model_numbers(tmp_path / "s.yaml"), _model_numbers(tmp_path / "ms.yaml")):
+        np.testing.assert_array_equal(a, b)  # bit for bit: k / 1000 is what '0.001 k' reads as
+    _, spec = load_spec(tmp_path / "ms.yaml")
+    assert spec.identification["sample_time"] == pytest.approx(1e-3, rel=1e-12)
+    assert spec.identification["estimation_log"]["time_unit"] == "ms"
+    assert spec.provenance.conversions == [f"{dc_motor['ms']}: column 't' converted from ms to s "
+                                           "(divided by 1000)"]
+    _, s_spec = load_spec(tmp_path / "s.yaml")
+    assert s_spec.provenance.conversions == []
+    # a21 = 0 within its std for an integrating actuator, a22 ~ -1/0.02 s - lag: not -0.05
+    m = load(tmp_path / "ms.yaml")
+    assert -60 < m.A[1, 1] < -40
+
+
+def test_semicolon_csv_with_decimal_comma(dc_motor, tmp_path):
+    ok("identify", dc_motor["s"], "-q", "-o", tmp_path / "s.yaml")
+    ok("identify", dc_motor["ms_semicolon"], "--decimal", ",", "-q", "-o", tmp_path / "sc.yaml")
+    for a, b in zip(_model_numbers(tmp_path / "s.yaml"), _model_numbers(tmp_path / "sc.yaml")):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_time_unit_flag_and_parquet_metadata(dc_motor, tmp_path):
+    """`--time-unit ms` on a unitless log, and 'ms' in the Parquet metadata, both convert."""
+    log = read_log(dc_motor["est"])
+    t_ms = np.arange(log.n_rows, dtype=float)
+    write_log(tmp_path / "nounit.parquet", {"t": t_ms, "u": log.column("u"), "y": log.column("y")},
+              units={"u": "V", "y": "mm"})
+    write_log(tmp_path / "meta.parquet", {"t": t_ms, "u": log.column("u"), "y": log.column("y")},
+              units={"t": "ms", "u": "V", "y": "mm"})
+    ok("identify", dc_motor["est"], "-q", "-o", tmp_path / "s.yaml")
+    ok("identify", tmp_path / "nounit.parquet", "--time-unit", "ms", "-q", "-o", tmp_path / "f.yaml")
+    ok("identify", tmp_path / "meta.parquet", "-q", "-o", tmp_path / "m.yaml")
+    ref = _model_numbers(tmp_path / "s.yaml")
+    for other in ("f.yaml", "m.yaml"):
+        for a, b in zip(ref, _model_numbers(tmp_path / other)):
+            np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-12)
+
+
+def test_unitless_time_with_a_large_step_warns(dc_motor, tmp_path):
+    log = read_log(dc_motor["est"])
+    p = tmp_path / "ms_nounit.parquet"
+    write_log(p, {"t": np.arange(log.n_rows, dtype=float), "u": log.column("u"),
+                  "y": log.column("y")}, units={"u": "V", "y": "mm"})
+    r = invoke("identify", p, "-q", "-o", tmp_path / "m.yaml")
+    lines = [x for x in r.output.splitlines() if "records no unit" in x]
+    assert len(lines) == 1 and lines[0].startswith("warning: "), r.output
+    assert "steps by 1; read as seconds" in lines[0] and "--time-unit ms" in lines[0]
+
+
+def test_column_units_in_names_for_every_format(tmp_path):
+    """`u [V]`/`y [mm]` columns mean u and y with units in Parquet, CSV and .mat alike."""
+    t = np.arange(5) * 1e-3
+    cols = {"t [s]": t, "u [V]": np.ones(5), "y [mm]": np.arange(5.0)}
+    write_log(tmp_path / "a.parquet", cols)
+    (tmp_path / "a.csv").write_text("t [s]\tu [V]\ty [mm]\n" + "".join(
+        f"{float(a)!r}\t1.0\t{float(b)!r}\n" for a, b in zip(t, range(5))))
+    scipy.io.savemat(tmp_path / "a.mat", {k: v[:, None] for k, v in cols.items()})
+    for name in ("a.parquet", "a.csv", "a.mat"):
+        log = read_log(tmp_path / name)
+        assert log.units == {"t": "s", "u": "V", "y": "mm"}, name
+        np.testing.assert_array_equal(log.column("y"), np.arange(5.0))
+        np.testing.assert_array_equal(log.column("y [mm]"), np.arange(5.0))
+    # The name's unit agrees with the metadata's: accepted.
+    write_log(tmp_path / "b.parquet", cols, units={"y [mm]": "mm"})
+    assert read_log(tmp_path / "b.parquet").unit("y") == "mm"
+
+
+# ----------------------------------------------------------------- formats by extension
+
+@pytest.fixture(scope="module")
+def designs(tmp_path_factory):
+    d = tmp_path_factory.mktemp("designs")
+    ok("design", MODELS / "B_catI.yaml", "--config", CONFIGS / "table_II_B.yaml", "-o", d / "uie.yaml")
+    ok("tune-pid", MODELS / "B_catI.yaml", "-o", d / "pid.yaml")
+    return d
+
+
+def test_csv_simulation_log_round_trips_and_feeds_nrte_and_report(designs, tmp_path):
+    ctrl = designs / "uie.yaml"
+    for plant, name in (("B_catI", "g1"), ("B_catII", "g2")):
+        for ext in ("csv", "parquet"):
+            ok("simulate", ctrl, "-p", MODELS / f"{plant}.yaml", "-r", "step", "--duration", "1",
+               "--u-limits", "-10", "10", "-o", tmp_path / f"{name}.{ext}")
+    text = (tmp_path / "g1.csv").read_text()
+    assert not text.startswith("PAR1") and "\nt [s],r [mm],y [mm]," in text
+    assert '# atbmw kind: "simulation"' in text
+    a, b = read_log(tmp_path / "g1.csv"), read_log(tmp_path / "g1.parquet")
+    assert a.units == b.units and set(a.columns) == set(b.columns)
+    for k in b.columns:
+        np.testing.assert_array_equal(a.columns[k], b.columns[k])  # bit for bit
+    meta_b = {k: v for k, v in b.metadata.items() if k != "units"}
+    assert a.metadata == meta_b
+    r_csv = ok("nrte", tmp_path / "g1.csv", tmp_path / "g2.csv").output
+    r_pq = ok("nrte", tmp_path / "g1.parquet", tmp_path / "g2.parquet").output
+    assert r_csv == r_pq
+    rep = ok("report", tmp_path / "g1.csv", tmp_path / "g2.csv", "-o", tmp_path / "rep").output
+    assert "figures" in rep
+    md = (tmp_path / "rep" / "report.md").read_text()
+    # paired by the metadata of the CSV comment block: one NRTE row, Group 1 on Cat I
+    assert md.count("| uie | step | B Cat I | B Cat II |") == 1

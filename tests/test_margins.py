@@ -1,20 +1,31 @@
-"""Loop margins against python-control, closed forms and the paper's PID tables."""
+"""Loop margins against python-control, closed forms and the paper's PID tables; the margins
+command (sampled and continuous loops side by side, the Bode plot)."""
 
 import control
 import numpy as np
 import pytest
 import yaml
+from typer.testing import CliRunner
 
+from atbmw_tool.cli.app import app
 from atbmw_tool.design import design_uie_lqg
 from atbmw_tool.design.margins import BANDWIDTH_DROP_DB, loop_margins
 from atbmw_tool.design.pid import PidController
+from atbmw_tool.design.sampled import sampled_margins
 from atbmw_tool.errors import DesignError
+from atbmw_tool.io.convert import load
 from atbmw_tool.models import StateSpaceModel
 
 from .conftest import PAPER, companion
 
 PUBLISHED = yaml.safe_load((PAPER / "published.yaml").read_text())
 ACTUATORS = PUBLISHED["actuators"]
+MODELS, CONFIGS = PAPER / "models", PAPER / "configs"
+runner = CliRunner()
+
+
+def invoke(*args):
+    return runner.invoke(app, [str(a) for a in args])
 
 
 def model(cat, act):
@@ -182,3 +193,41 @@ def test_margin_errors():
         loop_margins(pid, plant=StateSpaceModel(A=[[-1.0]], B=[[1.0, 2.0]], C=[[1.0]]))
     with pytest.raises(DesignError, match="at least 10 finite positive"):
         loop_margins(pid, plant=plant, w=[0.0, 1.0])
+
+
+# ----------------------------------------------------------------- the margins command
+
+def _design_b(tmp_path):
+    ctrl = tmp_path / "b.yaml"
+    r = runner.invoke(app, ["design", str(MODELS / "B_catI.yaml"), "--config",
+                            str(CONFIGS / "table_II_B.yaml"), "-o", str(ctrl)])
+    assert r.exit_code == 0, r.output
+    return ctrl
+
+
+def test_margins_on_paper_pid_and_uie(tmp_path):
+    pid = tmp_path / "pid.yaml"
+    pid.write_text("schema_version: 1\nkind: pid\ngains: {K_P: 10.57, K_I: 0.80, K_D: 0.26, N: 18.43}\n")
+    png = tmp_path / "bode.png"
+    r = invoke("margins", pid, "--plant", PAPER / "models" / "B_catI.yaml", "--plot", png)
+    assert r.exit_code == 0, r.output
+    pm = float(r.output.split("phase margin:")[1].split("deg")[0])
+    assert 69.0 <= pm <= 73.0  # design-weights.md: the printed gains give 69-73 deg
+    assert png.stat().st_size > 10_000 and png.read_bytes()[:4] == b"\x89PNG"
+    ctrl = tmp_path / "c.yaml"
+    invoke("design", PAPER / "models" / "B_catI.yaml", "--config", PAPER / "configs" / "table_II_B.yaml", "-o", ctrl)
+    r = invoke("margins", ctrl, "--plant", PAPER / "models" / "B_catII.yaml")
+    assert r.exit_code == 0 and "stable:        yes" in r.output
+
+
+def test_margins_prints_sampled_and_continuous_side_by_side(tmp_path):
+    ctrl = _design_b(tmp_path)
+    r = runner.invoke(app, ["margins", str(ctrl), "--plant", str(MODELS / "B_catII.yaml")])
+    assert r.exit_code == 0, r.output
+    head = r.output.splitlines()[0]
+    assert "sampled (dt = 0.001 s)" in head and "continuous" in head
+    s = sampled_margins(load(ctrl), load(MODELS / "B_catII.yaml"))
+    c = loop_margins(load(ctrl), plant=load(MODELS / "B_catII.yaml"))
+    line = next(x for x in r.output.splitlines() if x.startswith("phase margin:"))
+    assert f"{s.phase_margin:.4g} deg" in line and f"{c.phase_margin:.4g} deg" in line
+    assert line.index(f"{s.phase_margin:.4g}") < line.index(f"{c.phase_margin:.4g}")

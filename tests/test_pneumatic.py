@@ -245,9 +245,9 @@ def test_uie_lqg_design_on_the_linearization():
 
 
 def test_default_weights_are_unreasonable_here():
-    """Documented: the pre-issue-12 paper-style weights (300 C'C, qn = 5e4 per state) ask
-    ~170 V for a 10 mm step, and qd = 1e9 per state fails; the invariant default is
-    checked and refused the same way (A.12) rather than returned unstable."""
+    """Documented: the paper-style weights used before the invariant default (300 C'C,
+    qn = 5e4 per state) ask ~170 V for a 10 mm step, and qd = 1e9 per state fails; the
+    invariant default is checked and refused the same way (A.12) rather than returned unstable."""
     m = CYL.linearize()
     paper_style = DesignConfig(lqi=LqiWeights(q=[300.0, 0, 0, 0, 9e-4]),
                                kalman=KalmanWeights(qn=5e4), uie=UieWeights(qd=1e9, tau=0.01))

@@ -1,4 +1,5 @@
-"""The report: figures, tables, HTML/Markdown, provenance, determinism, bad inputs, index page."""
+"""The report: figures, tables, HTML/Markdown, provenance, determinism, bad inputs, index page,
+runs logged in milliseconds."""
 
 from __future__ import annotations
 
@@ -28,6 +29,7 @@ from atbmw_tool.simulation.metrics import alpha_I, alpha_II, nrte, tracking_metr
 from .conftest import PAPER
 
 MODELS = PAPER / "models"
+CONFIGS = PAPER / "configs"
 PLANT_II = MODELS / "B_catII.yaml"
 runner = CliRunner()
 #: The start of an absolute POSIX path (a slash not preceded by a path character).
@@ -635,3 +637,32 @@ def test_identification_section(tmp_path):
     assert rows[1][3] == f"{ident['fit_percent']['estimation']['simulation']:.4g}"
     with pytest.raises(DataError, match="records no identification"):
         build_report([], tmp_path / "o2", identified=[MODELS / "B_catI.yaml"])
+
+
+# ----------------------------------------------------------------- a run logged in ms
+
+ok = invoke  # this module's invoke already asserts exit code 0
+
+
+@pytest.fixture(scope="module")
+def designs(tmp_path_factory):
+    d = tmp_path_factory.mktemp("designs")
+    ok("design", MODELS / "B_catI.yaml", "--config", CONFIGS / "table_II_B.yaml", "-o", d / "uie.yaml")
+    ok("tune-pid", MODELS / "B_catI.yaml", "-o", d / "pid.yaml")
+    return d
+
+
+def test_report_reads_a_run_logged_in_ms(designs, tmp_path):
+    from atbmw_tool.reports.runs import load_run
+
+    ok("simulate", designs / "uie.yaml", "-p", MODELS / "B_catII.yaml", "-r", "step", "--duration",
+       "1", "-o", tmp_path / "s.parquet")
+    log = read_log(tmp_path / "s.parquet")
+    cols = dict(log.columns)
+    cols["t"] = np.arange(log.n_rows, dtype=float)  # integer milliseconds
+    units = {**log.units, "t": "ms"}
+    write_log(tmp_path / "ms.csv", cols, units=units,
+              metadata={k: v for k, v in log.metadata.items() if k != "units"})
+    run = load_run(tmp_path / "ms.csv")
+    assert run.units["t"] == "s"
+    np.testing.assert_allclose(run.t, log.column("t"), rtol=0, atol=1e-12)  # k/1000 vs k*0.001

@@ -1,10 +1,10 @@
 """The sampled loop: margins of the ZOH plant under the discrete controller, against
 python-control (the oracle), the exact delay (modified z-transform) against the plant's own
-step response, the batched search figures against the exact ones, and check / margins
-printing both loops."""
+step response, the batched search figures against the exact ones, and check and margins
+importing neither python-control nor dask (their printing of both loops is in test_check.py
+and test_margins.py)."""
 
 import math
-import re
 
 import control as ct
 import numpy as np
@@ -13,12 +13,11 @@ from scipy.linalg import expm
 from typer.testing import CliRunner
 
 from atbmw_tool.cli.app import app
-from atbmw_tool.design import design_uie_lqg, loop_margins
+from atbmw_tool.design import design_uie_lqg
 from atbmw_tool.design.pid import PidController
 from atbmw_tool.design.sampled import delayed_zoh, sampled_margins
 from atbmw_tool.design.target_eval import AnalysisPlant, ControllerStack, PlantSet, evaluate
 from atbmw_tool.io.convert import load
-from atbmw_tool.models import StateSpaceModel
 
 from .conftest import PAPER
 from .realistic_actuators import realistic_set
@@ -179,7 +178,7 @@ def test_sampled_step_peak_is_the_simulation_peak():
     assert f.peak_u[0, 0] == pytest.approx(np.abs(run.u).max(), rel=1e-6)
 
 
-# ----------------------------------------------------------------- CLI: both loops, labelled
+# ----------------------------------------------------------------- CLI: what check and margins import
 
 def _design_b(tmp_path):
     ctrl = tmp_path / "b.yaml"
@@ -187,41 +186,6 @@ def _design_b(tmp_path):
                             str(CONFIGS / "table_II_B.yaml"), "-o", str(ctrl)])
     assert r.exit_code == 0, r.output
     return ctrl
-
-
-def test_margins_prints_sampled_and_continuous_side_by_side(tmp_path):
-    ctrl = _design_b(tmp_path)
-    r = runner.invoke(app, ["margins", str(ctrl), "--plant", str(MODELS / "B_catII.yaml")])
-    assert r.exit_code == 0, r.output
-    head = r.output.splitlines()[0]
-    assert "sampled (dt = 0.001 s)" in head and "continuous" in head
-    s = sampled_margins(load(ctrl), load(MODELS / "B_catII.yaml"))
-    c = loop_margins(load(ctrl), plant=load(MODELS / "B_catII.yaml"))
-    line = next(x for x in r.output.splitlines() if x.startswith("phase margin:"))
-    assert f"{s.phase_margin:.4g} deg" in line and f"{c.phase_margin:.4g} deg" in line
-    assert line.index(f"{s.phase_margin:.4g}") < line.index(f"{c.phase_margin:.4g}")
-
-
-def test_check_gates_the_sampled_loop_and_switches_with_continuous(tmp_path):
-    ctrl = _design_b(tmp_path)
-    plant = MODELS / "B_catII.yaml"
-    s = sampled_margins(load(ctrl), load(plant))
-    c = loop_margins(load(ctrl), plant=load(plant))
-    r = runner.invoke(app, ["check", str(ctrl), "--plant", str(plant)])
-    assert r.exit_code == 0, r.output
-    assert "gates judged on the sampled loop (dt = 0.001 s)" in r.output
-    pm = next(x for x in r.output.splitlines() if x.startswith("phase margin:"))
-    assert re.match(rf"phase margin: {s.phase_margin:.4g} deg .*\[continuous "
-                    rf"{c.phase_margin:.4g} deg", pm), pm
-    # a gate between the two values: passes on one loop, fails on the other
-    gate = f"{0.5 * (s.Ms + c.Ms):.6f}"
-    lo_on_sampled = s.Ms < c.Ms
-    r = runner.invoke(app, ["check", str(ctrl), "--plant", str(plant), "--max-sensitivity", gate])
-    assert (r.exit_code == 0) == lo_on_sampled, r.output
-    r = runner.invoke(app, ["check", str(ctrl), "--plant", str(plant), "--max-sensitivity", gate,
-                            "--continuous"])
-    assert (r.exit_code == 0) != lo_on_sampled, r.output
-    assert "gates judged on the continuous loop" in r.output
 
 
 def test_check_and_margins_import_neither_control_nor_dask(tmp_path):

@@ -2,7 +2,8 @@
 
 Every expectation is computed independently: the w -> 0 limit from python-control's DC gains
 (an integrator in H sends the bound to 1), interior minima by brute force on a dense grid of
-python-control frequency responses.
+python-control frequency responses. The mismatch M(s) of an integrating plant behind a lag
+and a delay is stable (its poles are the lag's and the Pade's), so (A.16) is a certificate there.
 """
 
 from __future__ import annotations
@@ -123,3 +124,26 @@ def test_the_grid_keeps_the_core_points_and_reaches_beyond_the_dynamics():
     i = int(np.searchsorted(w, core[0]))
     np.testing.assert_array_equal(w[i:i + core.size], core)
     assert w[0] <= 4e-7 * 1.01 and w[-1] >= 3e4
+
+
+# ----------------------------------------------------------------- where (A.16) is a certificate
+
+def _integrating(a22=-50.0, b2=2000.0):
+    from atbmw_tool.models import StateSpaceModel
+
+    return StateSpaceModel(A=[[0.0, 1.0], [0.0, a22]], B=[[0.0], [b2]], C=[[1.0, 0.0]])
+
+
+def test_m_of_an_integrating_plant_is_stable_after_cancellation():
+    """Plant = model behind a 3 ms lag and a Pade delay: M = lag * Pade - 1 is stable."""
+    from atbmw_tool.design.robustness import mismatch_poles
+    from atbmw_tool.models import StateSpaceModel
+
+    nominal = _integrating()
+    lag = control.tf([1.0], [0.003, 1.0]) * control.tf(*control.pade(0.002, 2))
+    P = control.ss(control.ss2tf(nominal.to_control()) * lag)
+    plant = StateSpaceModel(A=P.A, B=P.B, C=P.C)
+    poles = mismatch_poles(nominal, plant)
+    expected = np.concatenate([np.roots([0.003, 1.0]), np.roots(control.pade(0.002, 2)[1])])
+    np.testing.assert_allclose(np.sort_complex(poles), np.sort_complex(expected), rtol=1e-6)
+    assert np.all(poles.real < 0)

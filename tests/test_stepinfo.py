@@ -1,4 +1,5 @@
-"""Step metrics per reference step, parity with MATLAB's documented stepinfo example."""
+"""Step metrics per reference step, parity with MATLAB's documented stepinfo example, and a
+recorded step response (a step at t[0] from y[0], or from --y-init)."""
 
 import json
 
@@ -7,6 +8,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+import atbmw_tool as at
 from atbmw_tool import stepinfo
 from atbmw_tool.cli.app import app
 from atbmw_tool.errors import DataError
@@ -17,6 +19,10 @@ from .conftest import PAPER
 
 runner = CliRunner()
 H = control.tf([8, 18, 32], [1, 6, 14, 24])
+
+
+def invoke(*args):
+    return runner.invoke(app, [str(a) for a in args])
 
 
 def matlab_example(dt=1e-3, t_end=20.0):
@@ -156,3 +162,36 @@ def test_cli_no_step_exit_1_one_line(tmp_path):
     assert r.exit_code == 1
     lines = [ln for ln in r.output.splitlines() if ln.strip()]
     assert len(lines) == 1 and "no step" in lines[0] and str(p) in lines[0], r.output
+
+
+# ----------------------------------------------------------------- a recorded step response
+
+def _first_order(t, y0, y1, tau=0.1):
+    return y1 + (y0 - y1) * np.exp(-(t - t[0]) / tau)
+
+
+def test_stepinfo_of_a_recorded_step_response(tmp_path):
+    """r = 1 from the first sample: a step at t[0] from y[0] (MATLAB stepinfo(y, t, y(end), y(1)))."""
+    t = np.arange(0, 3, 1e-3) + 10.0  # a log's own clock
+    y = _first_order(t, 0.2, 1.0)
+    log = tmp_path / "step.parquet"
+    write_log(log, {"t": t, "r": np.ones_like(t), "y": y}, units={"t": "s", "r": "mm", "y": "mm"})
+    r = invoke("stepinfo", log, "--json")
+    assert r.exit_code == 0, r.output
+    step = json.loads(r.output)["steps"][0]
+    assert step["step_time"] == 10.0 and step["r_before"] == pytest.approx(0.2) and step["r_after"] == 1.0
+    ref = control.step_info(y - 0.2, T=t - t[0], yfinal=0.8)  # independent: python-control
+    assert step["rise_time"] == pytest.approx(ref["RiseTime"], abs=2e-3)
+    assert step["rise_time"] == pytest.approx(0.1 * np.log(9), abs=1e-4)  # the closed form
+    # MATLAB's default y_init = 0 is --y-init 0: the step is then 0 -> 1
+    r0 = json.loads(invoke("stepinfo", log, "--json", "--y-init", "0").output)["steps"][0]
+    assert r0["r_before"] == 0.0 and r0["rise_time"] < step["rise_time"]
+    # a reference that starts at 0 has no step at t[0]; the later steps are unchanged
+    t2 = np.arange(0, 4, 1e-3)
+    r2 = np.where(t2 >= 1.0, 1.0, 0.0)
+    y2 = np.where(t2 >= 1.0, 1 - np.exp(-(t2 - 1.0) / 0.1), 0.0)
+    ms = at.stepinfo(t2, y2, r2)
+    assert [m.step_time for m in ms] == [1.0]
+    # a y_init that makes no step at t[0] is refused with one line
+    with pytest.raises(at.AtbmwError, match="y_init"):
+        at.stepinfo(t2, y2, r2, y_init=0.0)

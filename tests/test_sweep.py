@@ -1,4 +1,5 @@
-"""atbmw sweep: sampling, batched margins, the summary, and the Dask engine.
+"""atbmw sweep: sampling, batched margins, the summary, the Dask engine, and a PID swept (on
+the nominal model it records, or on the plant, with a warning, when it records none).
 
 The engine tests run a real embedded LocalCluster and a real ``dask scheduler`` plus
 ``dask worker`` processes started here on 127.0.0.1 (and stopped): determinism across
@@ -10,6 +11,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import socket
 import subprocess
@@ -19,10 +21,12 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pyarrow.parquet as pq
 import pytest
 from scipy.stats import binom
 from typer.testing import CliRunner
 
+import atbmw_tool as at
 from atbmw_tool.cli.app import app
 from atbmw_tool.design import design_uie_lqg
 from atbmw_tool.design.margins import loop_margins
@@ -45,6 +49,10 @@ CONFIG_B = PAPER / "configs" / "table_II_B.yaml"
 PERTURB = ["a21=±20%", "a22=±20%", "b1=+-20%", "b2=±20%"]
 VENV_BIN = Path(sys.executable).parent
 runner = CliRunner()
+
+
+def invoke(*args):
+    return runner.invoke(app, [str(a) for a in args])
 
 
 @pytest.fixture(scope="module")
@@ -427,17 +435,20 @@ def test_report_sweep(reference_sweep, tmp_path):
     assert r.exit_code == 1 and "x.parquet" in r.output and not (tmp_path / "rep2").exists()
 
 
-@pytest.mark.slow
-def test_paper_table_sweep_stage(tmp_path):
-    from atbmw_tool.paper.check import run_paper
+@pytest.mark.slow  # reads build/paper, which make paper builds before the slow suite
+def test_paper_table_sweep_stage():
+    from atbmw_tool.paper import check_existing
 
-    res = run_paper(tmp_path, stages=("sweep",))
+    from .paper_build import built_paper
+
+    out = built_paper()
+    res = check_existing(out, stages=("sweep",))
     assert res.success, [(g.item, g.describe()) for g in res.failures]
     gates = {g.item: g for g in res.gates if g.table == "table_sweep"}
     assert gates["worst NRTE [%]"].value <= 6.0
     assert gates["failure probability bound"].value == pytest.approx(
         clopper_pearson_upper(0, 300), rel=1e-12)
-    summary = json.loads((tmp_path / "sweep_table_II_B" / "summary.json").read_text())
+    summary = json.loads((out / "sweep_table_II_B" / "summary.json").read_text())
     assert summary["n"] == 300 and summary["yield"]["nrte<=6"] == 1.0
 
 
@@ -547,3 +558,44 @@ def test_from_identification_on_an_identified_model(tmp_path, ctrl_path):
         z = (rows[col] - block["parameters"][name]["value"]) / sd
         assert np.abs(z).max() <= 2.0 and 0.7 < z.std() < 1.0   # truncated at 2 sigma: 0.77
     assert res.summary["n"] == 200
+
+
+# ----------------------------------------------------------------- a PID swept
+
+@pytest.mark.parametrize("make_pid", [["tune-pid", B_CATI], ["design", B_CATI, "--kind", "pid"]],
+                         ids=["tune-pid", "design-kind-pid"])
+def test_sweep_takes_a_pid_with_its_recorded_nominal_model(tmp_path, make_pid):
+    pid = tmp_path / "pid.yaml"
+    assert invoke(*make_pid, "-o", pid).exit_code == 0
+    out = tmp_path / "sweep"
+    r = invoke("sweep", pid, "--plant", B_CATI, "--perturb", "a22=±10%", "--n", "16", "-r", "step",
+               "--duration", "2", "--seed", "1", "--margins", "--workers", "1", "-o", out)
+    assert r.exit_code == 0, r.output
+    assert "warning" not in r.output
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["n"] == 16 and summary["unstable"] == 0
+    rows = pq.read_table(sorted((out / "runs").glob("part-*.parquet"))[0]).to_pydict()
+    # the nominal run is on the PID's recorded model: plant 0's NRTE, recomputed from two single
+    # runs (the PID on its nominal model and on plant 0) with the same reference
+    from atbmw_tool.simulation.references import scenario
+
+    ctrl, nominal = at.load(pid), at.load(B_CATI)
+    t, ref = scenario("step", duration=2.0, dt=1e-3)
+    y_I = at.simulate(ctrl, nominal, t, ref).y
+    A = nominal.A.copy()
+    A[1, 1] = rows["A[2,2]"][0]
+    y_II = at.simulate(ctrl, nominal.replace(A=A), t, ref).y
+    e = np.sqrt(np.mean((y_II - y_I) ** 2)) / np.sqrt(np.mean((y_I - ref) ** 2)) * 100
+    assert rows["nrte"][0] == pytest.approx(e, rel=1e-6)
+    assert all(np.isfinite(rows["phase_margin"])) and all(np.isfinite(rows["small_gain_margin"]))
+
+
+def test_sweep_of_a_pid_without_nominal_model_uses_the_plant_and_says_so(tmp_path):
+    pid = tmp_path / "pid.yaml"
+    pid.write_text("schema_version: 1\nkind: pid\nform: pi\ngains: {K_P: 5.0, K_I: 2.0, K_D: 0.0, "
+                   "N: 0.0}\n")
+    out = tmp_path / "sweep"
+    r = invoke("sweep", pid, "--plant", B_CATI, "--perturb", "a22=±10%", "--n", "16", "-r", "step",
+               "--duration", "2", "--seed", "1", "--workers", "1", "-o", out)
+    assert r.exit_code == 0, r.output
+    assert re.search(r"warning: .*pid\.yaml records no nominal model: .*--plant model", r.output)
