@@ -53,13 +53,14 @@ def companion(a21, a22, b1, b2, **kw):
 
 # ----------------------------------------------------------------- the suite's time budget
 #: `make test` must take at most this many seconds of wall time on CI's machine (2 cores) at
-#: load about 1: the guide's "under about 10 minutes" (docs/testing.md).
-SUITE_BUDGET_S = 600
-#: A test (setup + call + teardown) longer than this on CI's machine goes to the slow suite
-#: (`@pytest.mark.slow`, run by .ci/run's last step) unless it is made cheaper.
+#: load 1.5 or less, numba cache cold (docs/testing.md).
+SUITE_BUDGET_S = 240
+#: A test (setup + call + teardown) over this many CPU seconds (its process and the children
+#: it waited for) goes to the slow suite (`@pytest.mark.slow`, .ci/run's last step) unless it
+#: is made cheaper.
 TEST_BUDGET_S = 15.0
 
-_timing = {"start": None, "tests": {}}
+_timing = {"start": None, "wall": {}, "cpu": {}}
 
 
 def pytest_sessionstart(session):
@@ -68,15 +69,36 @@ def pytest_sessionstart(session):
     _timing["start"] = time.monotonic()
 
 
-def pytest_runtest_logreport(report):
-    _timing["tests"][report.nodeid] = _timing["tests"].get(report.nodeid, 0.0) + report.duration
-
-
 def _cpu_seconds() -> float:
     import resource
 
     own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
     return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_runtest_setup(item):
+    item.stash[_CPU_AT_SETUP] = _cpu_seconds()
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    """The teardown report carries the test's CPU seconds (to the controller under xdist)."""
+    outcome = yield
+    if call.when == "teardown" and _CPU_AT_SETUP in item.stash:
+        outcome.get_result().user_properties.append(
+            ("cpu_s", _cpu_seconds() - item.stash[_CPU_AT_SETUP]))
+
+
+_CPU_AT_SETUP = pytest.StashKey[float]()
+
+
+def pytest_runtest_logreport(report):
+    wall = _timing["wall"]
+    wall[report.nodeid] = wall.get(report.nodeid, 0.0) + report.duration
+    for key, value in report.user_properties:
+        if key == "cpu_s":
+            _timing["cpu"][report.nodeid] = value
 
 
 @pytest.hookimpl(hookwrapper=True)
@@ -97,23 +119,44 @@ def pytest_runtest_protocol(item, nextitem):
 
 
 def pytest_terminal_summary(terminalreporter, exitstatus, config):
-    """After a whole default run (`make test`) over its budget: say so and name the slowest."""
+    """After a default run (`make test`): name the tests over their CPU budget, and when the
+    whole run is over its budget, say so and name the ten slowest."""
     import os
     import time
 
-    if _timing["start"] is None or config.args_source != pytest.Config.ArgsSource.TESTPATHS:
+    if _timing["start"] is None:
+        return
+    tr = terminalreporter
+    if config.getoption("markexpr") == "slow":
+        _slow_seconds_per_file(tr)
         return
     if config.getoption("markexpr") != "not slow":
         return
+    heavy = sorted(((c, n) for n, c in _timing["cpu"].items() if c > TEST_BUDGET_S), reverse=True)
+    if heavy:
+        tr.write_sep("-", f"{len(heavy)} test(s) over {TEST_BUDGET_S:g} CPU-s: mark them "
+                          "@pytest.mark.slow or make them cheaper (docs/testing.md)")
+        for cpu, nodeid in heavy:
+            tr.write_line(f"{cpu:7.1f} CPU-s  {nodeid}")
     wall = time.monotonic() - _timing["start"]
-    if wall <= SUITE_BUDGET_S:
+    if config.args_source != pytest.Config.ArgsSource.TESTPATHS or wall <= SUITE_BUDGET_S:
         return
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    slowest = sorted(_timing["tests"].items(), key=lambda kv: -kv[1])[:10]
-    tr = terminalreporter
+    slowest = sorted(_timing["wall"].items(), key=lambda kv: -kv[1])[:10]
     tr.write_sep("-", f"make test took {wall:.0f} s, over its {SUITE_BUDGET_S} s budget on CI's "
                       f"machine (load here: {load:.1f} on {os.cpu_count()} cores; see docs/testing.md)")
-    tr.write_line(f"the slowest (over {TEST_BUDGET_S:g} s on a quiet CI machine, a test goes to "
-                  "@pytest.mark.slow or is made cheaper):")
+    tr.write_line("the slowest (wall s, CPU s):")
     for nodeid, seconds in slowest:
-        tr.write_line(f"{seconds:7.1f} s  {nodeid}")
+        tr.write_line(f"{seconds:7.1f} s {_timing['cpu'].get(nodeid, float('nan')):7.1f} CPU-s  {nodeid}")
+
+
+def _slow_seconds_per_file(tr) -> None:
+    """The slow suite's wall seconds per test file: each capability's slow tests must stay
+    within 90 s of it (docs/testing.md)."""
+    per_file: dict[str, float] = {}
+    for nodeid, seconds in _timing["wall"].items():
+        name = nodeid.split("::")[0]
+        per_file[name] = per_file.get(name, 0.0) + seconds
+    tr.write_sep("-", f"slow suite: {sum(per_file.values()):.0f} s of tests, per file")
+    for name, seconds in sorted(per_file.items(), key=lambda kv: -kv[1]):
+        tr.write_line(f"{seconds:7.1f} s  {name}")

@@ -23,6 +23,32 @@ needs_mkdocs = pytest.mark.skipif(
 
 
 @needs_mkdocs
+def test_one_api_page_builds_strictly_with_the_sites_configuration(tmp_path):
+    """The site's theme, plugins and extensions, strict, on one page: ``at.simulate``'s API
+    reference, rendered from its docstring. The whole site builds in the slow suite."""
+    import yaml
+
+    config = yaml.safe_load((ROOT / "mkdocs.yml").read_text())
+    docs = tmp_path / "docs"
+    docs.mkdir()
+    obj = atbmw_tool.simulate
+    (docs / "index.md").write_text(f"# Python API\n\n::: {obj.__module__}.{obj.__qualname__}\n")
+    config.update(docs_dir=str(docs), site_dir=str(tmp_path / "site"), nav=[{"API": "index.md"}])
+    config.pop("hooks")
+    config["plugins"][1]["mkdocstrings"]["handlers"]["python"]["paths"] = [str(ROOT)]
+    (tmp_path / "mkdocs.yml").write_text(yaml.safe_dump(config, sort_keys=False))
+    env = dict(os.environ, NO_MKDOCS_2_WARNING="1")
+    res = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "-f",
+                          str(tmp_path / "mkdocs.yml")], cwd=tmp_path, capture_output=True,
+                         text=True, env=env)
+    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
+    page = (tmp_path / "site" / "index.html").read_text()
+    assert f'id="{obj.__module__}.{obj.__qualname__}"' in page
+    assert "Parameters" in page and "Examples" in page
+
+
+@needs_mkdocs
+@pytest.mark.slow  # the whole site: every API name and command page (10 s)
 def test_the_site_builds_strictly(tmp_path):
     env = dict(os.environ, NO_MKDOCS_2_WARNING="1")
     res = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "--site-dir",

@@ -199,8 +199,10 @@ def random_signal_campaign(tmp_path: Path, log: Path, n: int, seed: int) -> list
     """``n`` runs of ``atbmw identify LOG``, each signalled at a uniform random time.
 
     The times span 0 to 1.15 times the duration of an unsignalled run, so they cover the
-    interpreter's start, the imports, the fit, the write and the exit; SIGINT and SIGTERM
-    alternate. Two runs go at a time.
+    interpreter's start, the imports, the fit, the write and the exit. They are stratified:
+    that span is cut into ``n`` equal parts and each run's time is uniform in its own part,
+    so that a few runs cover it as evenly as many. SIGINT and SIGTERM alternate. Two runs go
+    at a time.
     """
     calib = tmp_path / "calibration"
     calib.mkdir()
@@ -211,8 +213,10 @@ def random_signal_campaign(tmp_path: Path, log: Path, n: int, seed: int) -> list
     duration = time.monotonic() - t0
     assert r.returncode == 0, r.stderr.decode()
     rng = random.Random(seed)
-    plan = [(rng.uniform(0.0, 1.15 * duration), (signal.SIGINT, signal.SIGTERM)[i % 2])
+    width = 1.15 * duration / n
+    plan = [(rng.uniform(i * width, (i + 1) * width), (signal.SIGINT, signal.SIGTERM)[i % 2])
             for i in range(n)]
+    rng.shuffle(plan)
 
     def one(i):
         d = tmp_path / f"run{i:03d}"
@@ -243,14 +247,24 @@ def short_log(tmp_path_factory):
 
 
 def test_signals_at_random_times_never_lose_a_stop_request(tmp_path, short_log):
+    """Five signals over a run's whole life (the slow suite sends 30, and 200 to a long run)."""
+    results = random_signal_campaign(tmp_path, short_log, n=5, seed=2024)
+    assert all(r["ok"] for r in results), _report(results)
+    assert any(r["rc"] in (130, 143) for r in results), _report(results)
+
+
+@pytest.mark.slow  # 31 identify processes: 25 s
+def test_thirty_signals_at_random_times(tmp_path, short_log):
     results = random_signal_campaign(tmp_path, short_log, n=30, seed=2024)
     assert all(r["ok"] for r in results), _report(results)
     assert any(r["rc"] in (130, 143) for r in results), _report(results)
 
 
-@pytest.mark.slow
-def test_two_hundred_signals_at_random_times(tmp_path):
+@pytest.mark.slow  # 101 identify processes on a long log: 2 minutes
+def test_a_hundred_signals_at_random_times_in_a_long_run(tmp_path):
+    """A hundred signals over the life of a run with a long fit (a 300 s log), one in each
+    hundredth of it (stratified: as even a cover as 200 uniform times, at half the cost)."""
     log = prbs_log(tmp_path / "log300.parquet", 300.0)
-    results = random_signal_campaign(tmp_path, log, n=200, seed=26)
+    results = random_signal_campaign(tmp_path, log, n=100, seed=26)
     print(_report(results))
     assert all(r["ok"] for r in results), _report(results)

@@ -25,7 +25,22 @@ def _atbmw() -> list[str]:
     return [str(exe)] if exe.exists() else [sys.executable, "-m", "atbmw_tool"]
 
 
+HIGH_LIFT = ["-r", "high-lift", "--actuator", "B", "--duration", "2"]
+SATURATED = ["-r", "step", "--duration", "1", "--u-limits", "-5", "5", "--quantization", "0.1",
+             "--noise-std", "0.01", "--seed", "3"]
+
+
 def test_warm_up_caches_the_signature_of_a_real_simulate(tmp_path):
+    """The README's simulate, a high-lift run, compiles nothing after the warm-up."""
+    _first_runs_compile_nothing(tmp_path, [HIGH_LIFT])
+
+
+@pytest.mark.slow  # a second process, saturated, quantized and noisy (6 s)
+def test_warm_up_caches_the_signatures_of_saturated_and_noisy_runs(tmp_path):
+    _first_runs_compile_nothing(tmp_path, [HIGH_LIFT, SATURATED])
+
+
+def _first_runs_compile_nothing(tmp_path, runs):
     ctrl = tmp_path / "B.yaml"
     r = CliRunner().invoke(app, ["design", str(PAPER / "models" / "B_catI.yaml"), "--config",
                                  str(PAPER / "configs" / "table_II_B.yaml"), "-o", str(ctrl)])
@@ -37,9 +52,7 @@ def test_warm_up_caches_the_signature_of_a_real_simulate(tmp_path):
     assert warm.returncode == 0, warm.stderr
     before = _entries(cache)
     assert any(n.startswith("kernel._closed_loop_lti") for n in before), before
-    for reference in (["-r", "high-lift", "--actuator", "B", "--duration", "2"],
-                      ["-r", "step", "--duration", "1", "--u-limits", "-5", "5",
-                       "--quantization", "0.1", "--noise-std", "0.01", "--seed", "3"]):
+    for reference in runs:
         run = subprocess.run(_atbmw() + ["simulate", str(ctrl), "--plant",
                                          str(PAPER / "models" / "B_catII.yaml"), *reference,
                                          "-o", str(tmp_path / "run.parquet")],

@@ -1,5 +1,6 @@
 """Every shell example runs as written: the README's, the tutorials' and the ones in the
-commands' ``--help``.
+commands' ``--help``. ``make test`` runs the README's first block; the rest is in the slow
+suite (``.ci/run`` runs it on every submission).
 
 Each document's ``sh`` blocks run in order, with ``bash -e -o pipefail``, from the root of a
 fresh temporary copy of the repository (so a block may use what an earlier one wrote, and
@@ -88,9 +89,10 @@ def _env() -> dict:
     return env
 
 
-def run_blocks(blocks: list[Block], work: Path) -> list[str]:
-    """Run the blocks in ``work``, in order; return what was skipped, fail on the first error."""
-    env, skipped = _env(), []
+def run_blocks(blocks: list[Block], work: Path, **env_vars: str) -> list[str]:
+    """Run the blocks in ``work``, in order (with ``env_vars`` added to the environment);
+    return what was skipped, fail on the first error."""
+    env, skipped = {**_env(), **env_vars}, []
     for b in blocks:
         where = f"{b.path.relative_to(ROOT)}:{b.line}"
         if b.marker == "skip":
@@ -105,10 +107,10 @@ def run_blocks(blocks: list[Block], work: Path) -> list[str]:
     return skipped
 
 
-def _run_document(path: Path, tmp_path: Path) -> None:
+def _run_document(path: Path, tmp_path: Path, **env_vars: str) -> None:
     blocks = shell_blocks(path)
     assert [b for b in blocks if b.marker != "skip"], f"{path}: no shell block to run"
-    skipped = run_blocks(blocks, _copy(tmp_path))
+    skipped = run_blocks(blocks, _copy(tmp_path), **env_vars)
     if skipped:
         if len(skipped) == len([b for b in blocks if b.marker != "skip"]):
             pytest.skip("; ".join(skipped))
@@ -137,9 +139,28 @@ def test_readme_links_point_at_files():
             assert (ROOT / target).exists(), f"README links to {target}, which does not exist"
 
 
+def test_readme_first_quick_start_block_runs(tmp_path):
+    """The README's first command block (design by targets, then check), as written: what a
+    newcomer types first. The whole README runs in the slow suite."""
+    first = next(b for b in shell_blocks(ROOT / "README.md") if b.marker is None)
+    assert "atbmw design" in first.text and "atbmw check" in first.text, first.text
+    assert run_blocks([first], _copy(tmp_path)) == []
+
+
+@pytest.mark.slow  # the set-up's kernel warm-up, then the whole README as written: 50 s
 def test_readme_shell_blocks_run_in_order(tmp_path):
-    """The README's Quick start and "Your own actuator", as written (about 30 s of commands)."""
-    _run_document(ROOT / "README.md", tmp_path)
+    """The README's Quick start and "Your own actuator", as written, after the set-up's numba
+    warm-up into an empty cache: they compile no kernel signature that it did not."""
+    cache = tmp_path / "numba-cache"
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(cache)}
+    warm = subprocess.run([sys.executable, "-m", "atbmw_tool.simulation.warm"], env=env,
+                          capture_output=True, text=True, cwd=ROOT, timeout=900)
+    assert warm.returncode == 0, warm.stderr
+    warmed = sorted(p.name for p in cache.rglob("*.nbc"))
+    assert warmed, "the warm-up cached nothing"
+    _run_document(ROOT / "README.md", tmp_path, NUMBA_CACHE_DIR=str(cache))
+    assert sorted(p.name for p in cache.rglob("*.nbc")) == warmed, \
+        "a README command compiled a kernel signature that the set-up's warm-up does not"
 
 
 @pytest.mark.slow  # every tutorial end to end: identification, searches, sweeps (minutes)
