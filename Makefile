@@ -38,6 +38,7 @@ CHECK      := $(PAPER)/check.txt
 .PHONY: help venv test test-slow test-slow-only test-realistic paper datasets identify design tune simulate wind-tunnel sweep report schema docs bench fuzz clean
 
 help:
+	@echo "make venv       the set-up alone: .venv with atbmw installed, its first kernels compiled"
 	@echo "make paper      the whole pipeline into $(PAPER)/, ending with 'atbmw paper --check'"
 	@echo "make test       the test suite within its time budget (docs/testing.md)"
 	@echo "make test-slow-only  the slow checks alone (CI's last step); make test-slow: everything"
@@ -65,7 +66,8 @@ $(STAMP): pyproject.toml
 	@# Byte code, as pip writes it for an installed wheel: with PYTHONDONTWRITEBYTECODE set, an
 	@# editable install would compile the package from source in every run (0.15-0.2 s each).
 	$(PY) -m compileall -q atbmw_tool
-	@# Compile the numba kernels into their cache now, so no run pays for it later.
+	@# Compile the numba kernels of make paper and the README's commands into their cache now
+	@# (20-30 s), so that neither pays for it; the others compile on first use and are cached.
 	$(PY) -m atbmw_tool.simulation.warm
 	@touch $@
 

@@ -4,9 +4,11 @@ A first run compiles the kernel it needs (2-3 s of CPU for the LTI loop); later 
 it from the cache (:mod:`.kernel` says where it lives). Two ways to keep that off the
 user's clock:
 
-* :func:`precompile` runs every compiled kernel once on a tiny loop, through the public
+* :func:`precompile` runs compiled kernels once on a tiny loop, through the public
   functions a real run uses, so the cached signatures are those of real runs. The set-up
-  calls it (``make`` runs ``python -m atbmw_tool.simulation.warm`` right after installing).
+  calls it for :data:`FIRST_COMMANDS` (``make`` runs ``python -m atbmw_tool.simulation.warm``
+  right after installing): the kernels of ``make paper`` and of the README's commands. The
+  others compile on their first use and are cached then.
 * :func:`start_lti_kernel` does the same for the LTI loop in a daemon thread: ``atbmw
   simulate`` starts it first, so that loading (or compiling) the kernel overlaps with
   reading the specs and building the reference. A failure there is left to the real run.
@@ -24,12 +26,17 @@ import threading
 
 import numpy as np
 
-__all__ = ["KERNELS", "precompile", "start_lti_kernel"]
+__all__ = ["FIRST_COMMANDS", "KERNELS", "precompile", "start_lti_kernel"]
 
 #: What :func:`precompile` warms: the sampled LTI loop, the pneumatic loop, the exactly
 #: discretized continuous loop, the many-plant batch, the controller replay, and the loop
 #: and the batch of a plant with friction.
 KERNELS = ("lti", "pneumatic", "continuous", "batch", "replay", "friction", "friction_batch")
+#: What the set-up warms: every signature that ``make paper`` and the README's commands
+#: compile (the paper's Table IV and wind-tunnel runs, its pneumatic case and its sweep).
+#: Measured by running both into an empty ``NUMBA_CACHE_DIR``: they write exactly the cache
+#: entries of these three; the slow suite's README test checks it on every CI run.
+FIRST_COMMANDS = ("lti", "pneumatic", "batch")
 
 
 def _tiny_loop():
@@ -104,5 +111,5 @@ if __name__ == "__main__":
     import time
 
     t0 = time.perf_counter()
-    done = precompile(tuple(sys.argv[1:]) or KERNELS)
+    done = precompile(tuple(sys.argv[1:]) or FIRST_COMMANDS)
     print(f"numba kernels ready ({', '.join(done)}) in {time.perf_counter() - t0:.1f} s")
