@@ -126,7 +126,8 @@ def test_the_once_per_run_rule_names_what_broke_it(tmp_path):
     judge = _paper_runs().judge
     build = tmp_path / "paper"
     build.mkdir()
-    once = [f"{s}\t{build}" for s in STAGES] + [f"identify_logs {m}\t{build}" for m in ("B", "L")]
+    once = [f"{s}\t{build}" for s in STAGES] + [f"identify_logs {m}\t{build / 'identified'}"
+                                                 for m in ("B", "L")]
     report, breaches = judge(once + [f"design\t{tmp_path / 'a'}", f"pid\t{tmp_path / 'b'}"],
                              build, STAGES)
     assert breaches == [] and report[0].endswith("2 models identified")

@@ -11,7 +11,11 @@ right before a block's fence (documented in the README's "Documentation" section
 - ``<!-- shell-test: skip (why) -->``: not run (the install block, which would run this test
   suite inside itself; the cluster tutorial);
 - ``<!-- shell-test: needs-emps -->``: run only where the EMPS data are (``$ATBMW_EMPS``, by
-  default ``../shared/datasets/emps``), else skipped with a message.
+  default ``../shared/datasets/emps``), else skipped with a message;
+- ``<!-- shell-test: needs-paper -->``: a block that reads ``build/paper`` (the paper that
+  ``make paper`` built; the copy links it, read as it is, never computed again), run once
+  ``make paper`` has run, else skipped with a message (failed under CI, which runs
+  ``make paper`` first: ``tests/paper_build.py``).
 """
 
 from __future__ import annotations
@@ -29,8 +33,9 @@ import pytest
 from atbmw_tool.cli import help_texts
 
 from .conftest import EMPS_DIR, ROOT
+from .paper_build import BUILD, built_paper
 
-MARKER = re.compile(r"^<!--\s*shell-test:\s*(?P<kind>skip|needs-emps)\b(?P<why>[^>]*)-->\s*$")
+MARKER = re.compile(r"^<!--\s*shell-test:\s*(?P<kind>skip|needs-emps|needs-paper)\b(?P<why>[^>]*)-->\s*$")
 TUTORIALS = sorted((ROOT / "docs" / "tutorials").glob("*.md"))
 _IGNORE = shutil.ignore_patterns(".venv", "build", ".git", "__pycache__", "*.egg-info", "site",
                                  ".pytest_cache", ".hypothesis", "*.parquet", "*.stamp")
@@ -100,6 +105,15 @@ def run_blocks(blocks: list[Block], work: Path, **env_vars: str) -> list[str]:
         if b.marker == "needs-emps" and "ATBMW_EMPS" not in env:
             skipped.append(f"{where}: the EMPS data are absent ({EMPS_DIR}; set ATBMW_EMPS)")
             continue
+        if b.marker == "needs-paper":
+            if not (BUILD / "check.txt").exists():
+                built_paper()  # fails under CI
+                skipped.append(f"{where}: {BUILD.relative_to(ROOT)}: `make paper` has not run")
+                continue
+            link = work / "build" / "paper"
+            if not link.exists():
+                link.parent.mkdir(exist_ok=True)
+                link.symlink_to(BUILD, target_is_directory=True)
         r = subprocess.run(["bash", "-e", "-o", "pipefail", "-c", b.text], cwd=work, env=env,
                            capture_output=True, text=True, timeout=900)
         assert r.returncode == 0, (f"{where}: the block exits {r.returncode}:\n{b.text}\n"
@@ -120,6 +134,7 @@ def _run_document(path: Path, tmp_path: Path, **env_vars: str) -> None:
 def test_markers_are_well_formed_and_documented():
     readme = (ROOT / "README.md").read_text()
     assert "<!-- shell-test: skip (why) -->" in readme and "<!-- shell-test: needs-emps -->" in readme
+    assert "<!-- shell-test: needs-paper -->" in readme
     for path in [ROOT / "README.md", *TUTORIALS]:
         for n, line in enumerate(path.read_text().splitlines(), 1):
             if "shell-test" in line and "`" not in line:

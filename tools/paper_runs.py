@@ -28,7 +28,7 @@ def judge(lines: list[str], build: Path, stages: tuple[str, ...]) -> tuple[list[
     Examples
     --------
     >>> from pathlib import Path
-    >>> log = ["design\\t/b", "pid\\t/b", "identify_logs B_catI\\t/b", "design\\t/tmp/x"]
+    >>> log = ["design\\t/b", "pid\\t/b", "identify_logs B_catI\\t/b/identified", "design\\t/tmp/x"]
     >>> report, breaches = judge(log, Path("/b"), ("design", "pid"))
     >>> breaches
     []
@@ -41,7 +41,9 @@ def judge(lines: list[str], build: Path, stages: tuple[str, ...]) -> tuple[list[
             what, out = line.rstrip("\n").split("\t")
             per_dir[out][what] += 1
     home = str(build.resolve()) if build.exists() else str(build)
-    built = per_dir.pop(home, Counter())
+    built: Counter = Counter()
+    for out in [d for d in per_dir if d == home or d.startswith(home + "/")]:
+        built.update(per_dir.pop(out))  # build/paper and build/paper/identified
     breaches = [f"{home}: stage {s} computed {built[s]} times, not once"
                 for s in stages if built[s] != 1]
     breaches += [f"{home}: {w} computed {n} times, not once" for w, n in built.items()
