@@ -272,3 +272,17 @@ def test_long_signatures_are_keyword_only():
                 bad.append(f"{m}.{node.name}: {len(positional)} positional parameters")
     assert not bad, bad
 
+
+
+def test_test_files_are_named_by_subject():
+    """Tests are filed by what they test (docs/testing.md, section 4), never by an issue,
+    a wave or where a bug was found."""
+    import re
+
+    origin = re.compile(r"issue|wave|bug|first_use|silent_wrong|regression|\d{2,}")
+    tests = Path(__file__).resolve().parent
+    named = [p.name for p in tests.glob("test_*.py") if origin.search(p.stem)]
+    assert not named, f"test files named after an origin, not a subject: {named}"
+    listed = (tests.parent / "docs" / "testing.md").read_text()
+    unlisted = [p.name for p in tests.glob("test_*.py") if p.name not in listed]
+    assert not unlisted, f"test files missing from docs/testing.md's table of subjects: {unlisted}"
