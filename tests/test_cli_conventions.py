@@ -270,3 +270,25 @@ def test_help_shows_every_unit_in_brackets():
                 n_units += 1
                 assert unit in text, f"{' '.join(path)} --help lost {unit}:\n{r.output}"
     assert n_units >= 12
+
+
+def test_soft_problems_are_one_line_each_and_an_unclosed_file_is_not_one(capsys):
+    """The error boundary prints each warning of a command once, as one line, after its
+    output; a ResourceWarning (an unclosed file, as a signal landing in an import leaves)
+    is ignored, as Python's default filters do."""
+    import warnings
+
+    from atbmw_tool.cli._core import boundary
+    from atbmw_tool.errors import AtbmwWarning
+
+    @boundary
+    def command():
+        warnings.warn("the model is nearly uncontrollable", AtbmwWarning)
+        warnings.warn("the model is nearly uncontrollable", AtbmwWarning)
+        warnings.warn("unclosed file <_io.BufferedReader name='x.pyc'>", ResourceWarning)
+        print("result")
+
+    command()
+    out, err = capsys.readouterr()
+    assert out == "result\n"
+    assert err == "warning: the model is nearly uncontrollable\n"

@@ -60,6 +60,10 @@ def boundary(fn):
 
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
+            # As Python's default filters do: an unclosed file is a note for the developer of
+            # the code that left it open (a signal landing in an import leaves one), not a
+            # soft problem of the user's input.
+            warnings.simplefilter("ignore", ResourceWarning)
             try:
                 return _run(fn, args, kwargs)
             finally:
