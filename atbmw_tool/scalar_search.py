@@ -19,12 +19,35 @@ _EPS = 2.2e-16  # the machine epsilon as scipy's bounded search rounds it (same 
 _GOLDEN = 0.5 * (3.0 - math.sqrt(5.0))
 
 
+def _ieee_divide(num: float, den: float) -> float:
+    """``num / den`` as IEEE 754 arithmetic (and so scipy's C code) computes it.
+
+    Python raises :class:`ZeroDivisionError` on a zero divisor; IEEE 754 gives ``±inf``
+    (signed by both operands) for a nonzero numerator and NaN for ``0 / 0`` or ``NaN / 0``.
+
+    Parameters
+    ----------
+    num, den : float
+        Numerator and divisor.
+
+    Returns
+    -------
+    float
+    """
+    if den != 0:  # also a NaN divisor: Python gives NaN without raising
+        return num / den
+    if num == 0 or math.isnan(num):
+        return math.nan
+    return math.copysign(math.inf, num) * math.copysign(1.0, den)
+
+
 def find_root(f, a: float, b: float, *, xtol: float = 2e-12, rtol: float = 4 * _EPS,
               maxiter: int = 100) -> float:
     """A root of ``f`` in ``[a, b]`` by Brent's method (``f(a)`` and ``f(b)`` of opposite sign).
 
     Inverse quadratic interpolation or the secant step where it shortens the bracket fast
-    enough, bisection otherwise; the result is within ``xtol + rtol * |x|`` of a sign change.
+    enough, bisection otherwise; the result is within ``xtol + rtol * |x|`` of a sign change,
+    or a point where ``f`` is exactly 0.
 
     Parameters
     ----------
@@ -35,6 +58,8 @@ def find_root(f, a: float, b: float, *, xtol: float = 2e-12, rtol: float = 4 * _
     xtol, rtol : float
         Absolute and relative tolerance on the root.
     maxiter : int
+        Most iterations; each evaluates ``f`` once but the one that finds the tolerance
+        met, so ``f`` is called ``maxiter + 2`` times at most.
 
     Returns
     -------
@@ -44,15 +69,26 @@ def find_root(f, a: float, b: float, *, xtol: float = 2e-12, rtol: float = 4 * _
     ------
     ValueError
         If ``f(a)`` and ``f(b)`` have the same sign, ``f`` returns NaN (as
-        :func:`scipy.optimize.brentq` does: a NaN has no sign to bracket with), or a
-        tolerance is not positive.
+        :func:`scipy.optimize.brentq` does: a NaN has no sign to bracket with), or
+        ``xtol <= 0`` or ``rtol < 4 * 2.2e-16``.
     RuntimeError
         If the tolerance is not reached within ``maxiter`` iterations.
+
+    Notes
+    -----
+    A line-by-line port of scipy's ``scipy/optimize/Zeros/brentq.c``, evaluating ``f`` at
+    the same points in the same order. Where an interpolation denominator vanishes (the
+    function values, or their divided differences, underflow: e.g. ``x**19`` near 0) the
+    C code's IEEE division gives ``±inf`` or NaN, the step fails the acceptance test and
+    the iteration bisects; :func:`_ieee_divide` reproduces that division here, and a step
+    that is not finite is refused before the test.
 
     Examples
     --------
     >>> round(find_root(lambda x: x * x - 2.0, 0.0, 2.0), 12)
     1.414213562373
+    >>> abs(find_root(lambda x: x ** 19, -1.0, 4.0)) < 2e-12  # bisects where x**19 underflows
+    True
     """
     if not (xtol > 0 and rtol >= 4 * _EPS):
         raise ValueError(f"find_root: needs xtol > 0 and rtol >= 4 eps, got {xtol}, {rtol}")
@@ -85,19 +121,26 @@ def find_root(f, a: float, b: float, *, xtol: float = 2e-12, rtol: float = 4 * _
             return x_cur
         if abs(s_pre) > delta and abs(f_cur) < abs(f_pre):
             if x_pre == x_blk:  # secant
-                s_try = -f_cur * (x_cur - x_pre) / (f_cur - f_pre)
+                s_try = _ieee_divide(-f_cur * (x_cur - x_pre), f_cur - f_pre)
             else:  # inverse quadratic interpolation
-                d_pre = (f_pre - f_cur) / (x_pre - x_cur)
-                d_blk = (f_blk - f_cur) / (x_blk - x_cur)
-                s_try = -f_cur * (f_blk * d_blk - f_pre * d_pre) / (d_blk * d_pre * (f_blk - f_pre))
-            if 2 * abs(s_try) < min(abs(s_pre), 3 * abs(s_bis) - delta):
+                d_pre = _ieee_divide(f_pre - f_cur, x_pre - x_cur)
+                d_blk = _ieee_divide(f_blk - f_cur, x_blk - x_cur)
+                s_try = _ieee_divide(-f_cur * (f_blk * d_blk - f_pre * d_pre),
+                                     d_blk * d_pre * (f_blk - f_pre))
+            # MIN(|s_pre|, 3 |s_bis| - delta) as C's macro takes it: the second unless the
+            # first is smaller (Python's min keeps the first where either is NaN)
+            s_max = 3 * abs(s_bis) - delta
+            s_max = abs(s_pre) if abs(s_pre) < s_max else s_max
+            # a step that is not finite (a vanishing denominator) bisects; in C it fails
+            # the comparison
+            if math.isfinite(s_try) and 2 * abs(s_try) < s_max:
                 s_pre, s_cur = s_cur, s_try
             else:
                 s_pre = s_cur = s_bis
         else:
             s_pre = s_cur = s_bis
         x_pre, f_pre = x_cur, f_cur
-        x_cur += s_cur if abs(s_cur) > delta else math.copysign(delta, s_bis)
+        x_cur += s_cur if abs(s_cur) > delta else (delta if s_bis > 0 else -delta)
         f_cur = value(x_cur)
     raise RuntimeError(f"find_root: no convergence in {maxiter} iterations")
 
@@ -183,7 +226,7 @@ def minimize_bounded(f, lo: float, hi: float, *, xatol: float = 1e-5,
                 else None)
         if step is not None:
             e, d = d, step
-            if (x + d - a) < tol2 or (b - x - d) < tol2:
+            if (x + d - a) < tol2 or (b - (x + d)) < tol2:  # the trial point near a bound
                 d = tol1 if xm >= x else -tol1
         else:
             e = (a - x) if x >= xm else (b - x)
