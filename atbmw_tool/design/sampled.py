@@ -9,8 +9,10 @@ circle ``z = exp(j w dt)``, ``0 <= w <= pi/dt``:
 
 * the loop is broken at the plant input, ``L(z) = -G_uy(z) P_d(z)``;
 * gain crossovers ``|L| = 1``, phase margins ``180 deg + arg L``; phase crossovers
-  ``arg L = -180 deg`` including ``w = 0`` and ``w = pi/dt`` (where ``L`` is real), the
-  gain margin two-sided as in ``check``;
+  ``arg L = -180 deg`` including ``w = 0`` and ``w = pi/dt`` (where ``L`` is real, unless
+  a loop pole is there, or ``|L|`` is zero there to rounding, as the ZOH zero at ``z = -1``
+  of a double integrator makes it), the gain margin two-sided as in ``check``; the search
+  is the continuous loop's (:mod:`atbmw_tool.design.margins`), degenerate loops included;
 * the delay margin in seconds, ``min_i PM_i / w_i``;
 * ``Ms``, ``Mt`` the peaks of ``|1/(1 + L)|`` and ``|L/(1 + L)|`` on the circle;
 * the bandwidth: the first frequency where the sampled ``|T_ry|`` is 3 dB below DC;
@@ -196,7 +198,11 @@ class _ZLoop:
         return (self.C @ X)[:, 0, 0] + self.D[0, 0]
 
     def __call__(self, w) -> np.ndarray:
-        return self.at(np.exp(1j * np.asarray(w, dtype=float) * self.dt))
+        return self.at(self.point(w))
+
+    def point(self, w) -> np.ndarray:
+        """The points ``z = exp(j w dt)`` of the frequencies ``w``."""
+        return np.exp(1j * np.asarray(w, dtype=float) * self.dt)
 
 
 def _loop_and_closed(controller, plant, dt, delay):
@@ -208,7 +214,7 @@ def _loop_and_closed(controller, plant, dt, delay):
     return _ZLoop(*loop_at_plant_input(kd, pd), dt), _ZLoop(Acl, Br, Yx, Yr, dt)
 
 
-def _crossovers(lp: _ZLoop, w, Lw, nyq):
+def _crossovers(lp: _ZLoop, w, Lw, nyq, zp):
     """Gain crossovers (w, PM deg) and phase crossovers (w, GM ratio), by frequency."""
     with np.errstate(divide="ignore", invalid="ignore"):
         wgc = _roots_on_grid(lambda x: float(np.log(abs(lp(np.array([x]))[0]))), w,
@@ -216,13 +222,9 @@ def _crossovers(lp: _ZLoop, w, Lw, nyq):
         wgc = [x for x in wgc if x < nyq]
         pms = np.degrees(np.angle(-lp(np.array(wgc)))) if wgc else np.zeros(0)
     inner = w < nyq * (1 - 1e-7)
-    wpc, gms = _negative_axis_crossings(lp, w[inner], Lw[inner])
-    for x, z in ((0.0, 1.0), (nyq, -1.0)):  # L is real at z = 1 and z = -1
-        v = lp.at([z])[0]
-        if np.isfinite(v) and v.real < 0 and abs(v.imag) <= 1e-9 * max(abs(v), 1.0):
-            at = 0 if x == 0.0 else len(wpc)
-            wpc.insert(at, x)
-            gms.insert(at, -1.0 / v.real)
+    # L is real at z = 1 and z = -1
+    wpc, gms = _negative_axis_crossings(lp, w[inner], Lw[inner],
+                                        ends=[(0.0, 1.0 + 0j), (nyq, -1.0 + 0j)], poles=zp)
     return np.array(wgc, float), np.asarray(pms, float), np.array(wpc, float), np.array(gms, float)
 
 
@@ -289,7 +291,7 @@ def sampled_margins(controller, plant: StateSpaceModel, *, dt: float | None = No
     poles = np.linalg.eigvals(cl.A) if cl.A.size else np.zeros(0, complex)
     poles = poles[np.argsort(-np.abs(poles), kind="stable")]
     stable = bool(np.all(np.abs(poles) < 1.0))
-    wgc, pms, wpc, gms = _crossovers(lp, w, Lw, nyq)
+    wgc, pms, wpc, gms = _crossovers(lp, w, Lw, nyq, zp)
     return _result(lp, cl, w, Lw, poles, stable, crossings=(wgc, pms, wpc, gms), dt=dt)
 
 
