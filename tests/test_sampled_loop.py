@@ -1,8 +1,8 @@
 """The sampled loop: margins of the ZOH plant under the discrete controller, against
 python-control (the oracle), the exact delay (modified z-transform) against the plant's own
-step response, the batched search figures against the exact ones, and check and margins
-importing neither python-control nor dask (their printing of both loops is in test_check.py
-and test_margins.py)."""
+step response and the batched search figures against the exact ones (check's and margins'
+printing of both loops is in test_check.py and test_margins.py; what they import, in
+test_import_budget.py)."""
 
 import math
 
@@ -10,9 +10,7 @@ import control as ct
 import numpy as np
 import pytest
 from scipy.linalg import expm
-from typer.testing import CliRunner
 
-from atbmw_tool.cli.app import app
 from atbmw_tool.design import design_uie_lqg
 from atbmw_tool.design.pid import PidController
 from atbmw_tool.design.sampled import delayed_zoh, sampled_margins
@@ -23,7 +21,6 @@ from .conftest import PAPER
 from .realistic_actuators import realistic_set
 from .sampled_oracle import controller_ru, controller_yu, judge
 
-runner = CliRunner()
 MODELS, CONFIGS = PAPER / "models", PAPER / "configs"
 
 
@@ -176,30 +173,6 @@ def test_sampled_step_peak_is_the_simulation_peak():
     t = np.arange(0, 3.0, 1e-3)
     run = simulate(pid, c.nominal, t, np.full(t.size, 0.5))
     assert f.peak_u[0, 0] == pytest.approx(np.abs(run.u).max(), rel=1e-6)
-
-
-# ----------------------------------------------------------------- CLI: what check and margins import
-
-def _design_b(tmp_path):
-    ctrl = tmp_path / "b.yaml"
-    r = runner.invoke(app, ["design", str(MODELS / "B_catI.yaml"), "--config",
-                            str(CONFIGS / "table_II_B.yaml"), "-o", str(ctrl)])
-    assert r.exit_code == 0, r.output
-    return ctrl
-
-
-def test_check_and_margins_import_neither_control_nor_dask(tmp_path):
-    import subprocess
-    import sys
-
-    ctrl = _design_b(tmp_path)
-    code = ("import sys\nfrom atbmw_tool.cli.app import app\n"
-            "for args in (['check', {c!r}, '--plant', {p!r}], ['margins', {c!r}, '--plant', {p!r}]):\n"
-            "    try:\n        app(args)\n    except SystemExit:\n        pass\n"
-            "bad = [m for m in ('control', 'dask', 'distributed', 'scipy.signal') if m in sys.modules]\n"
-            "print('BAD', bad)\n").format(c=str(ctrl), p=str(MODELS / "B_catII.yaml"))
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
-    assert "BAD []" in out.stdout, out.stdout + out.stderr
 
 
 def test_the_oracles_grid_response_is_python_controls(monkeypatch):
