@@ -4,6 +4,10 @@ Conventions: every matrix is a 2-D ``float64`` array. Signals elsewhere in the
 package are 1-D arrays over time, and state trajectories are ``(n_samples, n_states)``
 (time along axis 0).
 
+The numerics are scipy's: the matrix exponential (:func:`scipy.linalg.expm`), the QZ of
+the zeros' pencil (:func:`scipy.linalg.eigvals`) and the CARE's Schur solver
+(:func:`scipy.linalg.solve_continuous_are`), which :func:`solve_care` checks by its residual;
+every continuous algebraic Riccati equation of the designs goes through :func:`solve_care`.
 scipy.linalg is imported by the functions that call it, not with this module: loading a
 spec or a log (every command) needs :func:`as_matrix` only.
 """
@@ -99,62 +103,68 @@ _EXPM_NORM_LIMIT = 1e100
 
 
 def expm(M) -> np.ndarray:
-    """Matrix exponential of one square matrix or of a stack ``(b, n, n)``, numpy only.
+    """Matrix exponential of a square matrix or of a stack ``(..., n, n)`` of them.
 
-    Scaling and squaring of a degree-18 Taylor sum: each matrix is scaled by its own
-    ``2^-s`` to a 1-norm <= 1, where the truncation error is below ``1/19! = 8e-18``
-    relative, and squared back ``s`` times, so a matrix's result does not depend on the
-    others of the stack. It agrees with :func:`scipy.linalg.expm` to rounding (the tests
-    compare them) without importing scipy.linalg, whose import costs a command more than
-    its ZOH discretizations (about 0.3 s against tens of microseconds); and scipy's stacked
-    ``expm`` loops in Python (0.4 ms per 3x3 matrix measured) where this costs a few
-    microseconds.
+    :func:`scipy.linalg.expm`: Al-Mohy and Higham's scaling and squaring of Pade
+    approximants (2009), which picks the degree and the scaling from norms of powers of
+    each matrix (so one matrix of a stack does not change another's result) and recomputes
+    the diagonal and first off-diagonal of a triangular matrix exactly at every squaring.
 
     Parameters
     ----------
-    M : (n, n) or (b, n, n) array_like
+    M : (..., n, n) array_like
+        Real or complex. A real (or integer) input gives a float64 result, a complex one a
+        complex128 result.
 
     Returns
     -------
-    array of the shape of ``M``
+    ndarray of the shape of ``M``
+
+    Raises
+    ------
+    ValueError
+        ``M`` is not a square matrix or a stack of them, or contains NaN or Inf.
+    DesignError
+        A matrix's 1-norm is above ``1e100``. In this package ``M`` is ``A dt``, so such a
+        norm means a wrong sample time or wrong units; and the scaling would take more than
+        330 squarings, each compounding the rounding of the one before.
 
     Examples
     --------
-    >>> from scipy.linalg import expm as scipy_expm
-    >>> M = np.array([[0.0, 1.0], [-2.0, -3.0]]) * 0.7
-    >>> bool(np.allclose(expm(M), scipy_expm(M), rtol=1e-14, atol=1e-15))
+    Laub's example, ``exp`` of a matrix with eigenvalues -1 and -39 (the closed form is
+    Burkardt's test 3):
+
+    >>> A = np.array([[0.0, 1.0], [-39.0, -40.0]])
+    >>> exact = np.array([[39 * np.exp(-1) - np.exp(-39), np.exp(-1) - np.exp(-39)],
+    ...                   [39 * (np.exp(-39) - np.exp(-1)), 39 * np.exp(-39) - np.exp(-1)]]) / 38
+    >>> bool(np.allclose(expm(A), exact, rtol=1e-13, atol=0))
     True
+
+    A rotation generator: a complex input keeps its imaginary part.
+
+    >>> E = expm(np.array([[0.0, 1j * np.pi / 2], [1j * np.pi / 2, 0.0]]))
+    >>> np.round(E, 12) + 0.0
+    array([[0.+0.j, 0.+1.j],
+           [0.+1.j, 0.+0.j]])
     >>> expm(np.zeros((3, 2, 2))).shape
     (3, 2, 2)
     """
-    M = np.asarray(M, dtype=float)
-    if M.ndim == 2:
-        return expm(M[None])[0]
-    if M.ndim != 3 or M.shape[1] != M.shape[2]:
+    M = np.asarray(M)
+    M = M.astype(complex if np.iscomplexobj(M) else float, copy=False)
+    if M.ndim < 2 or M.shape[-1] != M.shape[-2]:
         raise ValueError(f"expm needs square matrices, got shape {M.shape}")
-    b, n, _ = M.shape
-    if b == 0 or n == 0:
+    if M.size == 0:
         return np.zeros_like(M)
-    norm = np.abs(M).sum(axis=1).max(axis=1)
+    norm = np.abs(M).sum(axis=-2).max(axis=-1)
     if not np.all(np.isfinite(norm)):
         raise ValueError("expm: the matrix contains NaN or Inf")
     if np.any(norm > _EXPM_NORM_LIMIT):
-        # 2^-s would flush the matrix's small entries to zero and the squarings return
-        # garbage; such a matrix times a sample time means a wrong dt or wrong units.
         raise DesignError(f"the matrix exponential of a matrix of norm {norm.max():.3g} (over "
                           f"{_EXPM_NORM_LIMIT:.0e}) is not representable",
                           hint="check the sample time and the model's units")
-    with np.errstate(divide="ignore"):
-        s = np.where(norm > 1.0, np.ceil(np.log2(np.where(norm > 1.0, norm, 1.0))), 0.0).astype(int)
-    X = np.ldexp(M, -s[:, None, None])  # M / 2^s without overflowing 2^s
-    eye = np.broadcast_to(np.eye(n), (b, n, n))
-    E = eye + X / 18.0
-    for k in range(17, 0, -1):
-        E = eye + (X @ E) / k
-    for step in range(int(s.max(initial=0))):
-        sq = s > step
-        E[sq] = E[sq] @ E[sq]
-    return E
+    import scipy.linalg as sla
+
+    return sla.expm(M)
 
 
 def _gramian_like_rank(M: np.ndarray, n: int) -> tuple[int, float]:
@@ -218,76 +228,224 @@ def observability(A: np.ndarray, C: np.ndarray) -> tuple[bool, float]:
 
 
 def transmission_zeros(A, B, C, D) -> np.ndarray:
-    """Finite invariant zeros of (A, B, C, D), square systems.
+    """Finite invariant zeros of a square system (A, B, C, D).
 
-    The finite generalized eigenvalues of the Rosenbrock pencil
-    ``[[A, B], [C, D]] - s [[I, 0], [0, 0]]``. A SISO system (every one the designs and
-    margins meet) is reduced with numpy alone (:func:`_siso_zeros`); a MIMO one, and a SISO
-    one whose feedthrough is tiny but not zero, go to scipy's QZ. Zeros beyond ``1e10`` in
-    magnitude count as infinite.
+    The zeros are the finite generalized eigenvalues of the Rosenbrock pencil
+    ``[[A, B], [C, D]] - s [[I, 0], [0, 0]]``. A QZ of that pencil alone cannot tell its
+    infinite eigenvalues from finite ones: a SISO relative degree ``r`` is an infinite
+    eigenvalue with a Jordan block of order ``r + 1``, whose computed values scatter to
+    about ``||A|| eps^(-1/(r+1))`` (``r = 8``: some 60 times ``||A||``), where genuine zeros
+    also lie. So the pencil is first balanced (a diagonal similarity of ``[[A, B], [C, D]]``
+    by powers of two, exact, which leaves ``[[I, 0], [0, 0]]`` unchanged) and compressed to
+    a system with the same finite zeros and an invertible feedthrough by Emami-Naeini and
+    Van Dooren's reduction (1982), as SLICOT ``AB08ND`` does: orthogonal transformations
+    whose rank decisions count the singular values above ``10 (n+p)(n+m) eps`` times the
+    balanced system matrix's Frobenius norm (:data:`_RANK_TOL`). The QZ of the
+    compressed pencil has only finite eigenvalues: they are the zeros, and they say which
+    eigenvalues of the QZ of the whole balanced pencil (homogeneous, ``alpha / beta``) are
+    finite. Those are returned, as they keep digits the compression's rounding loses
+    (:func:`_matching_eigenvalues`; the QZ of the pencil as given is also searched, which
+    is the more accurate of the two on some ill-conditioned zeros).
+
+    Parameters
+    ----------
+    A : (n, n) array_like
+    B : (n, m) array_like
+    C : (m, n) array_like
+    D : (m, m) array_like
+
+    Returns
+    -------
+    (k,) complex ndarray
+        The zeros, sorted (:func:`numpy.sort_complex`), ``k <= n``; for a SISO system
+        ``k`` is ``n`` minus the relative degree (when ``(A, B, C)`` is minimal).
+
+    Raises
+    ------
+    DesignError
+        The system is not square (``p != m``).
+    DesignFailure
+        The reduction's rank decisions disagree (a system within rounding of one whose
+        transfer matrix is singular for every ``s``).
+
+    Examples
+    --------
+    ``(s + 3) / ((s + 1) (s + 2))`` has its zero at -3; the same plus 1 has the zeros of
+    ``s^2 + 4 s + 5``; ``1 / (s + 1)^3`` has none.
+
+    >>> A = np.array([[-3.0, -2.0], [1.0, 0.0]]); B = np.array([[1.0], [0.0]])
+    >>> C = np.array([[1.0, 3.0]])
+    >>> transmission_zeros(A, B, C, np.zeros((1, 1))).round(12) + 0.0
+    array([-3.+0.j])
+    >>> transmission_zeros(A, B, C, np.ones((1, 1))).round(12) + 0.0
+    array([-2.-1.j, -2.+1.j])
+    >>> A3 = -np.eye(3) + np.eye(3, k=-1)
+    >>> transmission_zeros(A3, np.eye(3, 1), np.eye(3)[-1:], np.zeros((1, 1)))
+    array([], dtype=complex128)
     """
-    n = A.shape[0]
-    m = B.shape[1]
-    p = C.shape[0]
-    if n + p != n + m:
+    A, B, C, D = (np.atleast_2d(np.asarray(X, dtype=float)) for X in (A, B, C, D))
+    n, m, p = A.shape[0], B.shape[1], C.shape[0]
+    if p != m:
         raise DesignError("transmission zeros are computed for square systems only")
-    z = None if m != 1 else _siso_zeros(np.asarray(A, float), np.asarray(B, float)[:, 0],
-                                        np.asarray(C, float)[0], float(np.asarray(D, float)[0, 0]))
-    if z is not None:
-        return np.sort_complex(z[np.isfinite(z) & (np.abs(z) < _INFINITE_ZERO)].astype(complex))
+    if n == 0:
+        return np.zeros(0, complex)
     import scipy.linalg as sla
 
     M = np.block([[A, B], [C, D]])
-    N = np.zeros((n + p, n + m))
+    S, _ = sla.matrix_balance(M, permute=False)
+    size = np.linalg.norm(S)
+    rel = _RANK_TOL * (n + p) * (n + m) * np.finfo(float).eps
+    estimates = _compressed_pencil_zeros(S, n, rel, size)
+    if estimates.size == 0:
+        return estimates
+    N = np.zeros_like(S)
     N[:n, :n] = np.eye(n)
-    alpha, beta = sla.eigvals(M, N, homogeneous_eigvals=True)
-    finite = np.abs(beta) > 1e-10 * np.maximum(np.abs(alpha), 1.0)
-    return np.sort_complex(alpha[finite] / beta[finite])
+    pencils = (S,) if np.array_equal(S, M) else (S, M)
+    eigs = [sla.eigvals(X, N, homogeneous_eigvals=True, check_finite=False) for X in pencils]
+    alpha, beta = (np.concatenate(v) for v in zip(*eigs))
+    return np.sort_complex(_matching_eigenvalues(estimates, alpha, beta, size))
 
 
-#: A zero of larger magnitude is taken as one at infinity (a rounding artefact of a
-#: relative degree, or of a feedthrough that is zero to rounding).
-_INFINITE_ZERO = 1e10
-#: A feedthrough below this times ``||B|| ||C|| / max(||A||, 1)`` goes to QZ: ``A - B C / D``
-#: would be dominated by ``B C / D`` and lose the finite zeros to rounding.
-_SMALL_FEEDTHROUGH = 1e-8
-#: ``|C B| <= this * ||C|| ||B||`` counts as zero when the relative degree is read off: the
-#: zero it would give lies beyond ``||A|| / this`` (infinite at ``||A|| ~ 1``); 1e-12 took
-#: rounding left by two deflations for a relative degree one (tested against QZ).
-_REL_DEGREE_TOL = 1e-10
+#: Rank decisions of the zeros' compression count singular values above this times
+#: ``(n+p)(n+m) eps ||S||_F``: ``(n+p)(n+m) eps ||S||`` bounds the rounding that up to ``n``
+#: orthogonal reduction steps accumulate, and the factor covers the rounding already in the
+#: data (a realization in rotated coordinates carries up to ``11 (n+1) eps ||S||`` in Markov
+#: parameters that are zero, measured on 2400 random systems of the tests' kind; SLICOT
+#: AB08ND's default, ``sqrt((n+p)(n+m)) eps``, took 9 % of them for a lower relative degree,
+#: this 0.2 %). A zero beyond ``||S||`` over this relative tolerance counts as infinite.
+_RANK_TOL = 10.0
+#: An eigenvalue of the whole pencil this close (relative) to a compressed pencil's zero is
+#: that zero: the two differ by the compression's rounding (1e-10 to 2e-8 relative measured
+#: on the tests' actuator chains, up to 5e-5 on ill-conditioned random ones), the infinite
+#: eigenvalues scatter orders of magnitude away.
+_ZERO_MATCH = 1e-4
 
 
-def _siso_zeros(A: np.ndarray, b: np.ndarray, c: np.ndarray, d: float) -> np.ndarray:
-    """Invariant zeros of a SISO system by orthogonal deflation of its relative degree.
+def _compressed_pencil_zeros(S, n, rel, size):
+    """The finite zeros of the balanced system matrix ``S`` from its compressed pencil."""
+    import scipy.linalg as sla
 
-    With ``d != 0`` the zeros are the eigenvalues of ``A - b c / d``. Otherwise a
-    Householder reflection puts ``b`` on the last state: ``x1' = A11 x1 + a12 x2``,
-    ``x2' = a21 x1 + a22 x2 + beta u``, ``y = c1 x1 + c2 x2``. When ``c2 = c b / |b|`` is
-    nonzero (relative degree one) the zeros are the eigenvalues of ``A11 - a12 c1 / c2``;
-    when it is zero, ``u`` steers ``x2`` freely, so the zeros are those of
-    ``(A11, a12, c1, 0)``, one state fewer: the same step again (Emami-Naeini and Van
-    Dooren's reduction, 1982, for one input and one output). ``None`` when ``d`` is too small
-    for ``A - b c / d`` to keep the finite zeros (the caller uses QZ then).
+    A, B, C, D = S[:n, :n], S[:n, n:], S[n:, :n], S[n:, n:]
+    A, B, C, D = _reduce_to_full_row_rank_feedthrough(A, B, C, D, rel * size)
+    At, Ct, Bt, Dt = _reduce_to_full_row_rank_feedthrough(A.T, C.T, B.T, D.T, rel * size)
+    A, B, C, D = At.T, Bt.T, Ct.T, Dt.T
+    nf = A.shape[0]
+    if nf == 0:
+        return np.zeros(0, complex)
+    if D.shape[0] != D.shape[1]:
+        # D has full row and full column rank after the two reductions, so it is square
+        # unless a rank decision went the other way in the second one.
+        raise DesignFailure("the zeros' pencil reduction left a non-square feedthrough "
+                            f"{D.shape}: the system is too close to a singular one")
+    # [C D] W = [0 Df] with W orthogonal and Df invertible: the zeros are the eigenvalues of
+    # the leading nf x nf blocks of [A B] W and [I 0] W. With no outputs left (a transfer
+    # matrix that is zero for every s) W = I: the zeros are the eigenvalues of what is left,
+    # the modes neither reachable nor observable that the pencil's rank loses.
+    W = _column_compression(np.hstack([C, D]), 0.0)[0] if D.size else np.eye(nf)
+    alpha, beta = sla.eigvals((np.hstack([A, B]) @ W)[:, :nf], W[:nf, :nf],
+                              homogeneous_eigvals=True, check_finite=False)
+    # An invertible Df leaves no infinite eigenvalue; |beta| down at the rank tolerance
+    # means a Df just above it: a zero beyond ||S|| / rel, counted as infinite.
+    finite = np.abs(beta) * size > rel * np.abs(alpha)
+    return (alpha[finite] / beta[finite]).astype(complex)
+
+
+def _matching_eigenvalues(estimates, alpha, beta, size):
+    """For each estimate, the nearest finite ``alpha / beta`` within :data:`_ZERO_MATCH`.
+
+    The compression rounds the system it reduces (its last feedthrough can be as small as a
+    high Markov parameter relative to ``||S||``), and the zeros it gives lose digits to it;
+    the QZ of the whole pencil keeps them (the tests' actuator chain with a Pade(4) delay:
+    5e-15 relative against 1.5e-9). ``alpha, beta`` hold the eigenvalues of the balanced
+    pencil and of the pencil as given: balancing makes the first accurate on badly scaled
+    systems (the Pade(5) chain: 4e-14 against 1), and where the two disagree (ill-conditioned
+    zeros) the one nearer the independent estimate is taken. The closest pairs (relative to
+    the tolerance) are taken first, each eigenvalue once; an estimate without an eigenvalue
+    that close is kept as it is.
+    """
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cand = np.where(beta != 0, alpha / np.where(beta != 0, beta, 1.0), np.inf)
+    out = estimates.copy()
+    tol = _ZERO_MATCH * np.maximum(np.abs(estimates), _ZERO_MATCH * size)
+    with np.errstate(invalid="ignore"):
+        ratio = np.abs(estimates[:, None] - cand[None, :]) / tol[:, None]
+    ratio[~np.isfinite(ratio)] = np.inf
+    for _ in range(estimates.size):
+        i, j = np.unravel_index(np.argmin(ratio), ratio.shape)
+        if not ratio[i, j] <= 1.0:
+            break
+        out[i] = cand[j]
+        ratio[i, :] = np.inf
+        ratio[:, j] = np.inf
+    return out
+
+
+def _reduce_to_full_row_rank_feedthrough(A, B, C, D, tol):
+    """A system with the zeros of (A, B, C, D) whose feedthrough has full row rank.
+
+    Emami-Naeini and Van Dooren's REDUCE. Rotate the outputs so that ``D = [Dbar; 0]`` with
+    ``Dbar`` of full row rank; the outputs ``Ctilde x`` without feedthrough then pin the
+    part ``x2 = V2' x`` of the state that ``Ctilde`` sees (``Ctilde V = [0, S]``, ``S`` of
+    full column rank): in the pencil, the rows ``[0, S, 0]`` eliminate the columns of
+    ``x2``, which leaves the system of ``x1 = V1' x`` whose outputs are ``x2' = A21 x1 +
+    B2 u`` and ``Dbar``'s. Repeat until the feedthrough has full row rank. Every rank is the
+    number of singular values above ``tol``; outputs that are zero to ``tol`` are dropped.
     """
     while True:
-        n = A.shape[0]
+        n, p = A.shape[0], C.shape[0]
+        if D.size:
+            U, sigma = _row_compression(D, tol)
+            C, D = U.T @ C, U.T @ D
+        else:
+            sigma = 0
+        if sigma == p:
+            return A, B, C, D
+        C_bar, D_bar, C_tilde = C[:sigma], D[:sigma], C[sigma:]
         if n == 0:
-            return np.zeros(0, complex)
-        nb, nc = np.linalg.norm(b), np.linalg.norm(c)
-        if d != 0.0:
-            if abs(d) < _SMALL_FEEDTHROUGH * nb * nc / max(np.linalg.norm(A, 1), 1.0):
-                return None  # A - b c / d would drown the finite zeros: the pencil's QZ
-            return np.linalg.eigvals(A - np.outer(b, c) / d)
-        if nb == 0.0 or nc == 0.0:
-            return np.zeros(0, complex)  # a transfer that is identically zero has no zeros
-        v = b.copy()
-        v[-1] += np.copysign(nb, b[-1])
-        v /= np.linalg.norm(v)
-        H = np.eye(n) - 2.0 * np.outer(v, v)
-        At, ct = H @ A @ H, c @ H
-        if abs(ct[-1]) > _REL_DEGREE_TOL * nc:
-            return np.linalg.eigvals(At[:-1, :-1] - np.outer(At[:-1, -1], ct[:-1]) / ct[-1])
-        A, b, c, d = At[:-1, :-1], At[:-1, -1], ct[:-1], 0.0
+            return A, B, C_bar, D_bar
+        V, rho = _column_compression(C_tilde, tol)   # C_tilde V = [0, S]: x2 is the last rho
+        if rho == 0:
+            return A, B, C_bar, D_bar
+        nu = n - rho
+        A, B, C_bar = V.T @ A @ V, V.T @ B, C_bar @ V
+        C = np.vstack([A[nu:, :nu], C_bar[:, :nu]])
+        D = np.vstack([B[nu:], D_bar])
+        A, B = A[:nu, :nu], B[:nu]
+
+
+def _row_compression(D, tol):
+    """``(U, r)``: ``U' D = [Dbar; 0]``, ``U`` orthogonal, ``Dbar`` the first ``r`` rows, of full
+    row rank (``r`` singular values above ``tol``). A single column by a Householder
+    reflection (its norm is its singular value), otherwise by the SVD."""
+    if D.shape[1] == 1:
+        H, norm = _householder(D[:, 0], last=False)
+        return H, int(norm > tol)
+    U, sv, _ = np.linalg.svd(D)
+    return U, int(np.sum(sv > tol))
+
+
+def _column_compression(C, tol):
+    """``(V, r)``: ``C V = [0, S]``, ``V`` orthogonal, ``S`` the last ``r`` columns, of full column
+    rank (``r`` singular values above ``tol``); a single row by a Householder reflection."""
+    if C.shape[0] == 1:
+        H, norm = _householder(C[0], last=True)
+        return H, int(norm > tol)
+    _, sv, Vt = np.linalg.svd(C)
+    return Vt.T[:, ::-1], int(np.sum(sv > tol))
+
+
+def _householder(x, *, last: bool):
+    """The symmetric orthogonal ``H`` with ``H x = -+||x|| e`` (``e`` the last or the first unit
+    vector; the sign that avoids cancellation), and ``||x||``."""
+    H = np.eye(x.size)
+    norm = float(np.linalg.norm(x))
+    if norm == 0.0:
+        return H, norm
+    j = x.size - 1 if last else 0
+    v = np.array(x, dtype=float)
+    v[j] += np.copysign(norm, v[j])
+    H -= (2.0 / (v @ v)) * np.outer(v, v)
+    return H, norm
 
 
 def is_hurwitz(M: np.ndarray) -> bool:

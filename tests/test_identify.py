@@ -12,7 +12,6 @@ from dataclasses import FrozenInstanceError
 
 import numpy as np
 import pytest
-import scipy.linalg as sla
 from hypothesis import given, settings
 from hypothesis import strategies as hst
 
@@ -21,8 +20,7 @@ from atbmw_tool.identification import (IdentResult, compare, d2c, identify, info
                                  nrmse_fit, prbs, residual_tests, simulate_pd_loop,
                                  synthetic_record)
 from atbmw_tool.identification.predictor import Predictor as _Predictor
-from atbmw_tool.identification.structures import (companion, discretize, expm_frechet_small,
-                                            expm_small, free, logm_small,
+from atbmw_tool.identification.structures import (companion, discretize, free,
                                             transfer_coefficients)
 from atbmw_tool.models import Signal, StateSpaceModel
 
@@ -504,20 +502,6 @@ def test_d2c_inverts_zoh_and_rejects_negative_real_poles():
         d2c(Adn, np.ones((2, 1)), 0.01, repair=False)
     A3, _ = d2c(Adn, np.ones((2, 1)), 0.01)           # mirrored to +0.5
     assert np.allclose(np.sort(np.linalg.eigvals(A3).real), np.log([0.5, 0.9]) / 0.01)
-
-
-def test_small_matrix_functions_match_scipy():
-    rng = np.random.default_rng(1)
-    for scale in (1e-3, 0.3, 5.0, 60.0):
-        M = rng.standard_normal((4, 4)) * scale
-        E = rng.standard_normal((4, 4))
-        ref = sla.expm(M)
-        assert np.allclose(expm_small(M), ref, rtol=1e-11, atol=1e-12 * np.abs(ref).max())
-        _, L = expm_frechet_small(M, E)
-        ref = sla.expm_frechet(M, E, compute_expm=False)
-        assert np.allclose(L, ref, rtol=1e-10, atol=1e-11 * np.abs(ref).max())
-    X = sla.expm(np.array([[0.0, 1.0, 0.2], [-0.5, -3.0, 1.0], [0.0, 0.0, 0.0]]))
-    assert np.allclose(logm_small(X), sla.logm(X).real, atol=1e-12)
 
 
 @settings(max_examples=40, deadline=None)

@@ -141,17 +141,17 @@ def test_siso_zeros_match_the_numerator_roots_as_closely_as_qz(rel_degree):
 
 
 def test_mimo_zeros_still_use_the_pencil():
-    """A square 2x2 system goes to QZ: diag(1/(s+1), (s+3)/(s+2)) has its zero at -3."""
+    """A square 2x2 system: diag(1/(s+1), (s+3)/(s+2)) has its zero at -3."""
     A = np.diag([-1.0, -2.0])
     B, C, D = np.eye(2), np.diag([1.0, 1.0]), np.diag([0.0, 1.0])
     np.testing.assert_allclose(transmission_zeros(A, B, C, D), [-3.0], rtol=1e-12)
 
 
 def test_expm_matches_scipy_on_stiff_and_stacked_matrices():
-    """The numpy matrix exponential equals scipy's to rounding: random matrices of norm up to
-    ~100, stable ones of norm up to ~1e5 (many squarings), a stiff block like the UIE designs'
-    discretizations, a defective (Jordan) block, and a stack whose members need different
-    scalings."""
+    """The matrix exponential is scipy's, also through the stack and the checks: random
+    matrices of norm up to ~100, stable ones of norm up to ~1e5 (many squarings), a stiff
+    block like the UIE designs' discretizations, a defective (Jordan) block, and a stack whose
+    members need different scalings, each member as if alone."""
     from atbmw_tool.linalg import expm
 
     rng = np.random.default_rng(3)
@@ -176,7 +176,7 @@ def test_expm_matches_scipy_on_stiff_and_stacked_matrices():
 
 def test_siso_zeros_with_a_tiny_feedthrough_are_the_pencils():
     """(s+3)/((s+1)(s+2)) + d: a feedthrough of 1e-20..1e-12 would drown A - b c / d in
-    b c / d; such a system goes to QZ and keeps its zero at -3 (a large d: the closed form)."""
+    b c / d; the compressed pencil keeps the zero at -3 (d = 1: the zeros of s^2 + 4 s + 5)."""
     A = np.array([[-3.0, -2.0], [1.0, 0.0]])
     B, C = np.array([[1.0], [0.0]]), np.array([[1.0, 3.0]])
     for d in (1e-20, 1e-14, 1e-12):

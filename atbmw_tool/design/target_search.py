@@ -8,6 +8,10 @@ the LQI output weight solved (Brent's root finder) for the bandwidth and ``q_d``
 the largest value that keeps every target; then, where no candidate met every target but some nearly
 did, the knobs around the nearest ones are refined (each ratio stepped both ways and the
 bandwidth aimed inside its tolerance), a few rounds of a pattern search on the worst slack.
+Every Riccati equation of a candidate is solved and checked by
+:func:`atbmw_tool.linalg.solve_care` (through :func:`~atbmw_tool.design.lqi.lqi_gains`,
+:func:`~atbmw_tool.design.kalman.kalman_gain` and :func:`~atbmw_tool.design.uie.uie_gain`),
+as in the final design.
 """
 
 from __future__ import annotations
@@ -44,7 +48,7 @@ def _lqi_bandwidth(model, output_weight, integral_ratio, w0, w, dt=None) -> floa
     the continuous loop and for the sampled one, whose observer is the exact ZOH model)."""
     cfg = LqiWeights(output_weight=output_weight, integral_ratio=integral_ratio)
     W = DesignConfig(lqi=cfg, frequency=w0).resolve(model.A, model.B, model.C)
-    K_x, K_w = _lqi_fast(model.A, model.B, model.C, W.Q, W.R)
+    K_x, K_w, _ = lqi_gains(model.A, model.B, model.C, W.Q, W.R)
     K_r = feedforward_gain(model.A, model.B, model.C, K_x)
     n = model.n_states
     C = np.hstack([model.C, np.zeros((1, 1))])
@@ -71,42 +75,6 @@ def _lqi_bandwidth(model, output_weight, integral_ratio, w0, w, dt=None) -> floa
     x = np.log(w)
     fr = (mag[i - 1] - level) / (mag[i - 1] - mag[i])
     return float(np.exp(x[i - 1] + fr * (x[i] - x[i - 1])))
-
-
-def _hamiltonian_care(A, B, Q, R):
-    """The stabilizing solution of ``A'X + XA - XBR^-1B'X + Q = 0`` from the stable invariant
-    subspace of the Hamiltonian (small n: one eigen-decomposition instead of a QZ); None
-    when the residual is not small (then the checked solver is used)."""
-    n = A.shape[0]
-    Ri = np.linalg.inv(R)
-    G = B @ Ri @ B.T
-    lam, V = np.linalg.eig(np.block([[A, -G], [-Q, -A.T]]))
-    stable = np.argsort(lam.real)[:n]
-    if np.any(lam.real[stable] >= 0):
-        return None
-    try:
-        X = np.real(V[n:, stable] @ np.linalg.inv(V[:n, stable]))
-    except np.linalg.LinAlgError:
-        return None
-    X = 0.5 * (X + X.T)
-    res = A.T @ X + X @ A - X @ G @ X + Q
-    scale = np.linalg.norm(Q) + 2 * np.linalg.norm(A.T @ X) + np.linalg.norm(X @ G @ X)
-    if not np.all(np.isfinite(X)) or np.linalg.norm(res) > 1e-8 * scale:
-        return None
-    return X
-
-
-def _lqi_fast(A, B, C, Q, R):
-    """``(K_x, K_w)`` of :func:`lqi_gains`, by :func:`_hamiltonian_care` when it is accurate."""
-    n = A.shape[0]
-    A_a = np.block([[A, np.zeros((n, 1))], [-C, np.zeros((1, 1))]])
-    B_a = np.vstack([B, np.zeros((1, 1))])
-    X = _hamiltonian_care(A_a, B_a, Q, R)
-    if X is None:
-        K_x, K_w, _ = lqi_gains(A, B, C, Q, R)
-        return K_x, K_w
-    K = np.linalg.solve(R, B_a.T @ X)
-    return K[:, :n], K[:, n:]
 
 
 def _output_weight_for_bandwidth(model, integral_ratio, w0, w, target, dt=None,
@@ -142,30 +110,6 @@ def uie_config(knobs) -> DesignConfig:
         frequency=knobs["frequency"])
 
 
-def _dual_gain(Ao, C, Qd, Rd):
-    """``K_v' = X C' Rd^-1`` of the filter Riccati equation, from the stable invariant
-    subspace of its Hamiltonian (small n: one eigen-decomposition instead of a QZ);
-    None when the residual is not small (then the checked solver is used)."""
-    n = Ao.shape[0]
-    Ri = np.linalg.inv(Rd)
-    H = np.block([[Ao.T, -C.T @ Ri @ C], [-Qd, -Ao]])
-    lam, V = np.linalg.eig(H)
-    stable = np.argsort(lam.real)[:n]
-    if np.any(lam.real[stable] >= 0):
-        return None
-    U1, U2 = V[:n, stable], V[n:, stable]
-    try:
-        X = np.real(U2 @ np.linalg.inv(U1))
-    except np.linalg.LinAlgError:
-        return None
-    X = 0.5 * (X + X.T)
-    res = Ao @ X + X @ Ao.T - X @ C.T @ Ri @ C @ X + Qd
-    scale = np.linalg.norm(Qd) + 2 * np.linalg.norm(Ao @ X) + np.linalg.norm(X @ C.T @ Ri @ C @ X)
-    if not np.all(np.isfinite(X)) or np.linalg.norm(res) > 1e-8 * scale:
-        return None
-    return X @ C.T @ Ri
-
-
 def _fast_controller(prob, knobs, lqg: bool):
     """The candidate's controller, reusing the LQI and Kalman gains across ``qd`` values.
 
@@ -181,7 +125,7 @@ def _fast_controller(prob, knobs, lqg: bool):
     W = uie_config(knobs).resolve(A, B, C)
     key_lqi = (knobs["output_weight"], knobs["integral_ratio"])
     if key_lqi not in prob.cache:
-        K_x, K_w = _lqi_fast(A, B, C, W.Q, W.R)
+        K_x, K_w, _ = lqi_gains(A, B, C, W.Q, W.R)
         prob.cache[key_lqi] = (K_x, K_w, feedforward_gain(A, B, C, K_x))
     K_x, K_w, K_r = prob.cache[key_lqi]
     key_kal = ("kalman", knobs["noise_ratio"])
@@ -192,12 +136,7 @@ def _fast_controller(prob, knobs, lqg: bool):
     if lqg:
         K_d = np.zeros((1, 1))
     else:
-        K_v = _dual_gain(A - L @ C, C, W.Qd, W.Rd)
-        if K_v is None:
-            K_d, _ = uie_gain(A, B, C, L, W.Qd, W.Rd, W=metric)
-        else:
-            BtW = B.T @ metric
-            K_d = np.linalg.solve(BtW @ B, BtW @ K_v)
+        K_d, _ = uie_gain(A, B, C, L, W.Qd, W.Rd, W=metric)
         if not np.all(np.linalg.eigvals(A - L @ C - B @ K_d @ C).real < 0):
             return None
     gains = UieLqgGains(K_x=K_x, K_w=K_w, K_r=K_r, L=L, K_d=K_d)

@@ -14,7 +14,7 @@ then subsampled); every candidate is scored by the output error on the full-rate
 from __future__ import annotations
 
 import numpy as np
-from .structures import Structure, gram, logm_small, lstsq_tall, transfer_coefficients
+from .structures import Structure, gram, lstsq_tall, transfer_coefficients
 
 __all__ = ["arx", "subspace", "d2c", "decimate", "candidates"]
 
@@ -166,10 +166,38 @@ def d2c(Ad: np.ndarray, Bd: np.ndarray, dt: float, *, repair: bool = True):
     M[:n, :n] = Ad
     M[:n, n:] = Bd
     M[n, n] = 1.0
-    Lg = logm_small(M) / dt
-    if not np.all(np.isfinite(Lg)):
-        raise ValueError("the matrix logarithm is not finite")
+    Lg = _real_logm(M) / dt
     return Lg[:n, :n], Lg[:n, n:]
+
+
+def _real_logm(M: np.ndarray) -> np.ndarray:
+    """The principal logarithm of a real matrix, real, by :func:`scipy.linalg.logm`.
+
+    scipy returns a complex array when the imaginary part it computed is not negligible in
+    absolute terms (2e-10); here it is dropped when it is rounding relative to the result
+    (an eigenvalue on the negative real axis, the only source of a non-real principal
+    logarithm of a real matrix, is mirrored or refused by :func:`d2c` before). logm's
+    warnings (its own error estimate is large, the matrix is nearly singular: a discrete
+    pole near 0, a very fast continuous one) are left to the caller's check: every
+    candidate is scored on the data, and a badly converted one scores badly.
+    """
+    import warnings
+
+    from scipy.linalg import logm
+
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="logm result may be inaccurate",
+                                category=RuntimeWarning)
+        warnings.filterwarnings("ignore", message="The logm input matrix")
+        L = logm(M)
+    if not np.all(np.isfinite(L)):
+        raise ValueError("the matrix logarithm is not finite")
+    if np.iscomplexobj(L):
+        if np.abs(L.imag).max() > 1e-8 * max(1.0, float(np.abs(L.real).max())):
+            raise ValueError("the discrete model's matrix logarithm is not real: it has no "
+                             "real continuous-time equivalent")
+        L = L.real
+    return L
 
 
 def candidates(structure: Structure, dt: float, u: np.ndarray, y: np.ndarray,

@@ -12,6 +12,9 @@ are short FIR sums and the common all-pole part is one banded triangular solve (
 for sample, without importing ``scipy.signal``, which costs more than a whole fit). For the
 low orders used here (n <= ~6) the polynomial form is accurate, and it also covers
 defective ``F`` (a double integrator has a Jordan block, so diagonalisation would fail).
+
+The discretisation and its parameter derivatives are :func:`scipy.linalg.expm` and
+:func:`scipy.linalg.expm_frechet` of the block matrix ``[[A dt, I dt], [0, 0]]``.
 """
 
 from __future__ import annotations
@@ -23,7 +26,7 @@ import numpy as np
 __all__ = ["Structure", "companion", "free", "make_structure", "STRUCTURES",
            "transfer_coefficients", "discretize", "discretize_with_derivatives",
            "all_pole", "state_filter", "output_filter", "simulate_discrete", "mix", "gram", "dot",
-           "lstsq_tall", "expm_small", "expm_frechet_small", "logm_small"]
+           "lstsq_tall"]
 
 
 # ----------------------------------------------------------------------------------------------
@@ -231,86 +234,19 @@ def _charpoly(M: np.ndarray) -> np.ndarray:
 
 
 # ----------------------------------------------------------------------------------------------
-# Matrix exponential and logarithm of small matrices with matmul/inverse only.
-#
-# Why not scipy.linalg.expm/expm_frechet/logm: re-measured with benchmarks/bench_expm.py
-# (scipy 1.16, 2-core machine under load): per call, 3x3 47 us here against 65 us, 6x6
-# 47 us against 100 us; inside the 60,000-sample companion fit 0.70 s here against 2.82 s
-# (its LAPACK calls wait for BLAS worker threads). Alone and one-threaded scipy can win
-# (4x4: 13 us), but these sit in the fit's innermost loop, so the Taylor sum stays.
+# Discretisation: scipy's matrix exponential and its Frechet derivative (Al-Mohy and Higham's
+# scaling and squaring of Pade approximants, 2009), imported at the first call.
 
-def expm_small(M: np.ndarray) -> np.ndarray:
-    """``exp(M)`` of a small square matrix by scaling and squaring a degree-12 Taylor sum.
-
-    The argument is scaled to ``||M / 2^s||_1 <= 1/4``, where the truncation error is
-    below ``0.25^13 / 13! ~ 2e-18`` relative, then squared ``s`` times.
-    """
-    nrm = np.max(np.sum(np.abs(M), axis=0)) if M.size else 0.0
-    s = 0 if nrm <= 0.25 else int(np.ceil(np.log2(nrm / 0.25)))
-    X = M / (2.0 ** s)
-    n = M.shape[0]
-    E = np.eye(n)
-    term = np.eye(n)
-    for k in range(1, 13):
-        term = term @ X / k
-        E = E + term
-    for _ in range(s):
-        E = E @ E
-    return E
-
-
-def expm_frechet_small(M: np.ndarray, dM: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``exp(M)`` and its Frechet derivative in direction ``dM`` (the upper-right block of
-    ``exp([[M, dM], [0, M]])``)."""
-    n = M.shape[0]
-    Z = np.zeros((2 * n, 2 * n))
-    Z[:n, :n] = M
-    Z[n:, n:] = M
-    Z[:n, n:] = dM
-    E = expm_small(Z)
-    return E[:n, :n], E[:n, n:]
-
-
-def logm_small(M: np.ndarray) -> np.ndarray:
-    """Principal logarithm of a small real matrix without eigenvalues on the closed negative
-    real axis: inverse scaling and squaring (Denman-Beavers square roots until
-    ``||X - I||_1 <= 0.1``, then the series of ``log(I + Y)``)."""
-    n = M.shape[0]
-    eye = np.eye(n)
-    X = np.array(M, dtype=float)
-    k = 0
-    while np.max(np.sum(np.abs(X - eye), axis=0)) > 0.1:
-        if k > 60:
-            raise ValueError("matrix logarithm did not converge")
-        Y, Z = X, eye
-        for _ in range(100):
-            Yn = 0.5 * (Y + np.linalg.inv(Z))
-            Z = 0.5 * (Z + np.linalg.inv(Y))
-            done = np.max(np.abs(Yn - Y)) <= 1e-15 * max(1.0, np.max(np.abs(Yn)))
-            Y = Yn
-            if done:
-                break
-        X = Y
-        k += 1
-    Yd = X - eye
-    L = np.zeros((n, n))
-    P = eye
-    for j in range(1, 40):
-        P = P @ Yd
-        L = L + ((-1.0) ** (j + 1) / j) * P
-    return L * (2.0 ** k)
-
-
-# ----------------------------------------------------------------------------------------------
-# Discretisation
 
 def _gamma_blocks(A: np.ndarray, dt: float):
     """``M = [[A dt, I dt], [0, 0]]`` and the blocks ``exp(A dt)``, ``Gamma`` of ``expm(M)``."""
+    from scipy.linalg import expm
+
     n = A.shape[0]
     M = np.zeros((2 * n, 2 * n))
     M[:n, :n] = A * dt
     M[:n, n:] = np.eye(n) * dt
-    E = expm_small(M)
+    E = expm(M)
     return M, E[:n, :n], E[:n, n:]
 
 
@@ -356,6 +292,8 @@ def discretize_with_derivatives(A, B, K, dt, dA, dB):
     dBd : (P, n, 1) array
     dKd : (P, n, 1) array
     """
+    from scipy.linalg import expm_frechet
+
     n = A.shape[0]
     M, Ad, G = _gamma_blocks(A, dt)
     P = dA.shape[0]
@@ -366,7 +304,7 @@ def discretize_with_derivatives(A, B, K, dt, dA, dB):
             # d/dp expm(M) is the Frechet derivative in the direction dM = [[dA dt, 0], [0, 0]]
             dM = np.zeros((2 * n, 2 * n))
             dM[:n, :n] = dA[i] * dt
-            _, dE = expm_frechet_small(M, dM)
+            dE = expm_frechet(M, dM, compute_expm=False)
             dAd[i], dG[i] = dE[:n, :n], dE[:n, n:]
     Bd, Kd = G @ B, G @ K
     dBd = dG @ B + G @ dB
