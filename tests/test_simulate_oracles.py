@@ -1,9 +1,8 @@
 """Every compiled kernel path of ``simulate`` / ``simulate_batch`` against an independent oracle.
 
 The oracles use none of the simulation package's code. Plants are discretized by
-``scipy.linalg.expm`` of the block matrix ``[[A, B], [0, 0]] h`` (ZOH; the package has its
-own numpy ``expm``); the controllers run as the per-sample equations their documentation
-states, written out from their gains (``UieLqgController.as_lti`` and ``PidController.as_lti``
+``scipy.linalg.expm`` of the block matrix ``[[A, B], [0, 0]] h`` (ZOH, built here); the
+controllers run as the per-sample equations their documentation states, written out from their gains (``UieLqgController.as_lti`` and ``PidController.as_lti``
 docstrings, docs/saturation.md section 2), not from ``as_lti``; saturation, anti-windup,
 quantization and noise follow docs/saturation.md, docs/simulate.md and the engine's
 docstring; the nonlinear plants are integrated by ``scipy.integrate.solve_ivp`` (DOP853, rtol

@@ -23,8 +23,9 @@ modified z-transform ``x[k+1] = Ad x[k] + G0 u[k-m] + G1 u[k-m-1]`` with
 ``G0 = int_0^{dt-f} e^{As} ds B`` and ``G1 = e^{A(dt-f)} int_0^f e^{As} ds B``, realized
 with ``m`` (``m + 1`` when ``f > 0``) delay states.
 
-Only numpy (:func:`atbmw_tool.linalg.expm`, Brent's root finder of
-:mod:`atbmw_tool.scalar_search`); python-control is the tests' oracle.
+The ZOH is :func:`atbmw_tool.linalg.expm` (scipy's), the crossings are refined by Brent's
+root finder of :mod:`atbmw_tool.scalar_search` (:mod:`.crossings`); python-control is the
+tests' oracle.
 """
 
 from __future__ import annotations
@@ -36,8 +37,9 @@ import numpy as np
 from ..errors import DesignError
 from ..models import LTISystem, StateSpaceModel, require_siso_continuous, zoh
 from ..scalar_search import find_root
-from .margins import (MarginsResult, _negative_axis_crossings, _peak, _ro, _roots_on_grid,
-                      _sorted_distinct, frequency_grid, headline_margins, loop_at_plant_input)
+from .crossings import negative_axis_crossings, refine_peak, roots_on_grid
+from .margins import (MarginsResult, _ro, _sorted_distinct, frequency_grid, headline_margins,
+                      loop_at_plant_input)
 
 __all__ = ["delayed_zoh", "sampled_plant", "sampled_margins", "unit_circle_grid",
            "discrete_feedback"]
@@ -217,13 +219,13 @@ def _loop_and_closed(controller, plant, dt, delay):
 def _crossovers(lp: _ZLoop, w, Lw, nyq, zp):
     """Gain crossovers (w, PM deg) and phase crossovers (w, GM ratio), by frequency."""
     with np.errstate(divide="ignore", invalid="ignore"):
-        wgc = _roots_on_grid(lambda x: float(np.log(abs(lp(np.array([x]))[0]))), w,
+        wgc = roots_on_grid(lambda x: float(np.log(abs(lp(np.array([x]))[0]))), w,
                              np.log(np.abs(Lw)))
         wgc = [x for x in wgc if x < nyq]
         pms = np.degrees(np.angle(-lp(np.array(wgc)))) if wgc else np.zeros(0)
     inner = w < nyq * (1 - 1e-7)
     # L is real at z = 1 and z = -1
-    wpc, gms = _negative_axis_crossings(lp, w[inner], Lw[inner],
+    wpc, gms = negative_axis_crossings(lp, w[inner], Lw[inner],
                                         ends=[(0.0, 1.0 + 0j), (nyq, -1.0 + 0j)], poles=zp)
     return np.array(wgc, float), np.asarray(pms, float), np.array(wpc, float), np.array(gms, float)
 
@@ -304,8 +306,8 @@ def _result(lp, cl, w, Lw, poles, stable, *, crossings, dt) -> MarginsResult:
             Tv = np.where(np.isfinite(Tv), Tv, 1.0)
             nyq = np.pi / dt
             clip = lambda x: np.minimum(x, nyq)  # noqa: E731
-            Ms, w_ms = _peak(lambda x: np.abs(1.0 / (1.0 + lp(clip(x)))), w, Sv)
-            Mt, w_mt = _peak(lambda x: np.abs(lp(clip(x)) / (1.0 + lp(clip(x)))), w, Tv)
+            Ms, w_ms = refine_peak(lambda x: np.abs(1.0 / (1.0 + lp(clip(x)))), w, Sv)
+            Mt, w_mt = refine_peak(lambda x: np.abs(lp(clip(x)) / (1.0 + lp(clip(x)))), w, Tv)
         bw = _bandwidth(cl, w)
     else:
         Ms, w_ms, Mt, w_mt, bw = float("inf"), float("nan"), float("inf"), float("nan"), \
