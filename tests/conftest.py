@@ -51,6 +51,42 @@ def companion(a21, a22, b1, b2, **kw):
     return StateSpaceModel(A=[[0, 1], [a21, a22]], B=[[b1], [b2]], C=[[1, 0]], **kw)
 
 
+# ----------------------------------------------------------------- the CLI, and designs from it
+
+def invoke(*args):
+    """``atbmw ARGS...`` through Typer's CliRunner (each argument as a string)."""
+    from typer.testing import CliRunner
+
+    from atbmw_tool.cli.app import app
+
+    return CliRunner().invoke(app, [str(a) for a in args])
+
+
+def ok(*args):
+    """:func:`invoke`, asserting exit code 0."""
+    r = invoke(*args)
+    assert r.exit_code == 0, r.output
+    return r
+
+
+def design_table_ii_b(directory: Path) -> Path:
+    """``directory/b.yaml``: actuator B's UIE-LQG from its Category I model and Table II's weights."""
+    ctrl = directory / "b.yaml"
+    ok("design", PAPER / "models" / "B_catI.yaml", "--config", PAPER / "configs" / "table_II_B.yaml",
+       "-o", ctrl)
+    return ctrl
+
+
+@pytest.fixture(scope="module")
+def designs(tmp_path_factory):
+    """A directory with B's Table II UIE-LQG (``uie.yaml``) and its tuned PIDF (``pid.yaml``)."""
+    d = tmp_path_factory.mktemp("designs")
+    ok("design", PAPER / "models" / "B_catI.yaml", "--config", PAPER / "configs" / "table_II_B.yaml",
+       "-o", d / "uie.yaml")
+    ok("tune-pid", PAPER / "models" / "B_catI.yaml", "-o", d / "pid.yaml")
+    return d
+
+
 # ----------------------------------------------------------------- the suite's time budget
 #: `make test` must take at most this many seconds of wall time on CI's machine (2 cores) at
 #: load 1.5 or less, numba cache cold (docs/testing.md).

@@ -18,38 +18,12 @@ from atbmw_tool.design import loop_margins
 from atbmw_tool.design.sampled import sampled_margins
 from atbmw_tool.io.convert import load
 
-from .conftest import MODEL, PAPER
+from .conftest import MODEL, PAPER, design_table_ii_b, invoke, ok
 
 runner = CliRunner()
 MODELS = PAPER / "models"
 CONFIGS = PAPER / "configs"
 ACTUATORS = ("B", "L", "M", "N", "O")
-
-
-def invoke(*args):
-    return runner.invoke(app, [str(a) for a in args])
-
-
-def ok(*args):
-    r = invoke(*args)
-    assert r.exit_code == 0, r.output
-    return r
-
-
-@pytest.fixture(scope="module")
-def designs(tmp_path_factory):
-    d = tmp_path_factory.mktemp("designs")
-    ok("design", MODELS / "B_catI.yaml", "--config", CONFIGS / "table_II_B.yaml", "-o", d / "uie.yaml")
-    ok("tune-pid", MODELS / "B_catI.yaml", "-o", d / "pid.yaml")
-    return d
-
-
-def _design_b(tmp_path):
-    ctrl = tmp_path / "b.yaml"
-    r = runner.invoke(app, ["design", str(MODELS / "B_catI.yaml"), "--config",
-                            str(CONFIGS / "table_II_B.yaml"), "-o", str(ctrl)])
-    assert r.exit_code == 0, r.output
-    return ctrl
 
 
 # ----------------------------------------------------------------- exit codes
@@ -164,7 +138,7 @@ def test_delay_margin_gate_follows_dt(tmp_path):
 # ----------------------------------------------------------------- the sampled loop and --continuous
 
 def test_check_gates_the_sampled_loop_and_switches_with_continuous(tmp_path):
-    ctrl = _design_b(tmp_path)
+    ctrl = design_table_ii_b(tmp_path)
     plant = MODELS / "B_catII.yaml"
     s = sampled_margins(load(ctrl), load(plant))
     c = loop_margins(load(ctrl), plant=load(plant))

@@ -14,21 +14,11 @@ from atbmw_tool.cli.app import app
 from atbmw_tool.errors import AtbmwWarning
 from atbmw_tool.io.logs import read_log
 
-from .conftest import CONFIG, MODEL, PAPER, ROOT
+from .conftest import CONFIG, MODEL, PAPER, ROOT, invoke, ok
 
 runner = CliRunner()
 MODELS = PAPER / "models"
 CONFIGS = PAPER / "configs"
-
-
-def invoke(*args):
-    return runner.invoke(app, [str(a) for a in args])
-
-
-def ok(*args):
-    r = invoke(*args)
-    assert r.exit_code == 0, r.output
-    return r
 
 
 def test_version():

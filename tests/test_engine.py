@@ -6,10 +6,8 @@ import warnings
 import control
 import numpy as np
 import pytest
-from typer.testing import CliRunner
 
 import atbmw_tool as at
-from atbmw_tool.cli.app import app
 from atbmw_tool.errors import AtbmwWarning, SimulationError, SimulationFailure
 from atbmw_tool.io.convert import load
 from atbmw_tool.models import StateSpaceModel
@@ -18,15 +16,10 @@ from atbmw_tool.simulation.metrics import nrte, rms
 from atbmw_tool.simulation.references import scenario
 from atbmw_tool.timegrid import resampled_onto
 
-from .conftest import PAPER
+from .conftest import PAPER, invoke, ok
 
-runner = CliRunner()
 MODELS = PAPER / "models"
 CONFIGS = PAPER / "configs"
-
-
-def invoke(*args):
-    return runner.invoke(app, [str(a) for a in args])
 
 
 def paper_ctrl(act="B"):
@@ -239,20 +232,6 @@ def test_overflowing_plant_reports_the_first_sample():
 
 
 # ----------------------------------------------------------------- unstable loops
-
-def ok(*args):
-    r = invoke(*args)
-    assert r.exit_code == 0, r.output
-    return r
-
-
-@pytest.fixture(scope="module")
-def designs(tmp_path_factory):
-    d = tmp_path_factory.mktemp("designs")
-    ok("design", MODELS / "B_catI.yaml", "--config", CONFIGS / "table_II_B.yaml", "-o", d / "uie.yaml")
-    ok("tune-pid", MODELS / "B_catI.yaml", "-o", d / "pid.yaml")
-    return d
-
 
 UNSTABLE_PID = "schema_version: 1\nkind: pid\nform: pi\ngains: {K_P: -1.0, K_I: 0.0, K_D: 0.0, N: 0.0}\n"
 

@@ -4,31 +4,18 @@ CSV dialects and log formats by extension."""
 import numpy as np
 import pytest
 import scipy.io
-from typer.testing import CliRunner
 
 from atbmw_tool import design_uie_lqg, load, save
-from atbmw_tool.cli.app import app
 from atbmw_tool.errors import SpecError
 from atbmw_tool.io.convert import load_spec
 from atbmw_tool.io.logs import read_log, write_log
 from atbmw_tool.io.yamlio import dump_yaml, read_yaml
 
-from .conftest import MODEL, PAPER
+from .conftest import MODEL, PAPER, invoke, ok
 from .dc_motor_logs import dc_motor_logs
 
-runner = CliRunner()
 MODELS = PAPER / "models"
 CONFIGS = PAPER / "configs"
-
-
-def invoke(*args):
-    return runner.invoke(app, [str(a) for a in args])
-
-
-def ok(*args):
-    r = invoke(*args)
-    assert r.exit_code == 0, r.output
-    return r
 
 
 def write(tmp_path, text, name="m.yaml"):
@@ -235,14 +222,6 @@ def test_column_units_in_names_for_every_format(tmp_path):
 
 
 # ----------------------------------------------------------------- formats by extension
-
-@pytest.fixture(scope="module")
-def designs(tmp_path_factory):
-    d = tmp_path_factory.mktemp("designs")
-    ok("design", MODELS / "B_catI.yaml", "--config", CONFIGS / "table_II_B.yaml", "-o", d / "uie.yaml")
-    ok("tune-pid", MODELS / "B_catI.yaml", "-o", d / "pid.yaml")
-    return d
-
 
 def test_csv_simulation_log_round_trips_and_feeds_nrte_and_report(designs, tmp_path):
     ctrl = designs / "uie.yaml"

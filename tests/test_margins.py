@@ -16,7 +16,7 @@ from atbmw_tool.errors import DesignError
 from atbmw_tool.io.convert import load
 from atbmw_tool.models import StateSpaceModel
 
-from .conftest import PAPER, companion
+from .conftest import PAPER, companion, design_table_ii_b
 
 PUBLISHED = yaml.safe_load((PAPER / "published.yaml").read_text())
 ACTUATORS = PUBLISHED["actuators"]
@@ -197,14 +197,6 @@ def test_margin_errors():
 
 # ----------------------------------------------------------------- the margins command
 
-def _design_b(tmp_path):
-    ctrl = tmp_path / "b.yaml"
-    r = runner.invoke(app, ["design", str(MODELS / "B_catI.yaml"), "--config",
-                            str(CONFIGS / "table_II_B.yaml"), "-o", str(ctrl)])
-    assert r.exit_code == 0, r.output
-    return ctrl
-
-
 def test_margins_on_paper_pid_and_uie(tmp_path):
     pid = tmp_path / "pid.yaml"
     pid.write_text("schema_version: 1\nkind: pid\ngains: {K_P: 10.57, K_I: 0.80, K_D: 0.26, N: 18.43}\n")
@@ -221,7 +213,7 @@ def test_margins_on_paper_pid_and_uie(tmp_path):
 
 
 def test_margins_prints_sampled_and_continuous_side_by_side(tmp_path):
-    ctrl = _design_b(tmp_path)
+    ctrl = design_table_ii_b(tmp_path)
     r = runner.invoke(app, ["margins", str(ctrl), "--plant", str(MODELS / "B_catII.yaml")])
     assert r.exit_code == 0, r.output
     head = r.output.splitlines()[0]

@@ -644,14 +644,6 @@ def test_identification_section(tmp_path):
 ok = invoke  # this module's invoke already asserts exit code 0
 
 
-@pytest.fixture(scope="module")
-def designs(tmp_path_factory):
-    d = tmp_path_factory.mktemp("designs")
-    ok("design", MODELS / "B_catI.yaml", "--config", CONFIGS / "table_II_B.yaml", "-o", d / "uie.yaml")
-    ok("tune-pid", MODELS / "B_catI.yaml", "-o", d / "pid.yaml")
-    return d
-
-
 def test_report_reads_a_run_logged_in_ms(designs, tmp_path):
     from atbmw_tool.reports.runs import load_run
 
