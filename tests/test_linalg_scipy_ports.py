@@ -39,6 +39,8 @@ from atbmw_tool.identification.structures import (companion, discretize,
 from atbmw_tool.linalg import expm, transmission_zeros
 from atbmw_tool.models import zoh
 
+from .realistic_actuators import _series as series_blocks
+
 # ============================================================================ expm
 
 E = np.e
@@ -384,15 +386,7 @@ def test_d2c_refuses_a_pole_without_a_real_logarithm():
 
 def _series(*blocks):
     """``blocks[-1] ... blocks[0]`` in series (the first block is driven by u), SISO."""
-    A, B, C, D = (np.asarray(M, dtype=float) for M in blocks[0])
-    for blk in blocks[1:]:
-        A2, B2, C2, D2 = (np.asarray(M, dtype=float) for M in blk)
-        n1, n2 = A.shape[0], A2.shape[0]
-        A = np.block([[A, np.zeros((n1, n2))], [B2 @ C, A2]])
-        B = np.vstack([B, B2 @ D])
-        C = np.hstack([D2 @ C, C2])
-        D = D2 @ D
-    return A, B, C, D
+    return series_blocks([tuple(np.asarray(M, dtype=float) for M in blk) for blk in blocks])
 
 
 def _first_order(pole, gain):
