@@ -76,6 +76,10 @@ venv: $(STAMP)
 # On both cores, one test file per worker at a time (module fixtures are built once); the slow
 # suite stays in one process (it times thread counts and runs make itself).
 test: $(STAMP)
+	@# The kernels the set-up leaves to their first use (friction, its batch, the continuous
+	@# loop, the replay) are compiled here, once per cache (15-25 s the first time, 2 s after),
+	@# so that no test pays for a compilation and the two workers never compile one twice.
+	$(PY) -m atbmw_tool.simulation.warm later
 	$(PY) -m pytest -n 2 --dist loadfile
 
 test-slow: $(STAMP)

@@ -26,7 +26,7 @@ import threading
 
 import numpy as np
 
-__all__ = ["FIRST_COMMANDS", "KERNELS", "precompile", "start_lti_kernel"]
+__all__ = ["FIRST_COMMANDS", "KERNELS", "LATER", "precompile", "start_lti_kernel"]
 
 #: What :func:`precompile` warms: the sampled LTI loop, the pneumatic loop, the exactly
 #: discretized continuous loop, the many-plant batch, the controller replay, and the loop
@@ -37,6 +37,9 @@ KERNELS = ("lti", "pneumatic", "continuous", "batch", "replay", "friction", "fri
 #: Measured by running both into an empty ``NUMBA_CACHE_DIR``: they write exactly the cache
 #: entries of these three; the slow suite's README test checks it on every CI run.
 FIRST_COMMANDS = ("lti", "pneumatic", "batch")
+#: The others, which compile on their first use: ``make test`` warms them before its tests
+#: (``python -m atbmw_tool.simulation.warm later``), so that no test pays for a compilation.
+LATER = tuple(k for k in KERNELS if k not in FIRST_COMMANDS)
 
 
 def _tiny_loop():
@@ -111,5 +114,6 @@ if __name__ == "__main__":
     import time
 
     t0 = time.perf_counter()
-    done = precompile(tuple(sys.argv[1:]) or FIRST_COMMANDS)
+    asked = tuple(sys.argv[1:]) or FIRST_COMMANDS
+    done = precompile(LATER if asked == ("later",) else asked)
     print(f"numba kernels ready ({', '.join(done)}) in {time.perf_counter() - t0:.1f} s")
