@@ -192,7 +192,8 @@ bench: $(STAMP)
 	@status=0; for b in benchmarks/bench_*.py; do echo "== $$b"; $(PY) $$b || status=1; done; exit $$status
 
 fuzz: $(STAMP)
-	ATBMW_FUZZ_EXAMPLES=20000 $(PY) -m pytest tests/test_fuzz_loaders.py tests/test_expressions.py -q
+	ATBMW_FUZZ_EXAMPLES=20000 $(PY) -m pytest tests/test_fuzz_loaders.py tests/test_expressions.py \
+	  tests/test_lti_against_libraries.py -q
 
 clean:
 	rm -rf build $(VENV) $(SYN)/*.parquet $(SYN)/*.stamp
