@@ -77,10 +77,11 @@ venv: $(STAMP)
 # suite stays in one process (it times thread counts and runs make itself).
 test: $(STAMP)
 	@# The kernels the set-up leaves to their first use (friction, its batch, the continuous
-	@# loop, the replay) are compiled here, once per cache (15-25 s the first time, 2 s after),
-	@# so that no test pays for a compilation and the two workers never compile one twice.
-	$(PY) -m atbmw_tool.simulation.warm later
-	$(PY) -m pytest -n 2 --dist loadfile
+	@# loop, the replay) are compiled beside the workers' start and collection, once per cache
+	@# (15-25 s the first time, 1 s after), so that no test pays for a compilation.
+	@$(PY) -m atbmw_tool.simulation.warm later & warm=$$!; \
+	  $(PY) -m pytest -n 2 --dist loadfile; status=$$?; \
+	  wait $$warm || { echo "the kernels' warm-up failed"; exit 1; }; exit $$status
 
 test-slow: $(STAMP)
 	$(PY) -m pytest -m "slow or not slow"
