@@ -80,8 +80,7 @@ def find_root(f, a: float, b: float, *, xtol: float = 2e-12, rtol: float = 4 * _
     the same points in the same order. Where an interpolation denominator vanishes (the
     function values, or their divided differences, underflow: e.g. ``x**19`` near 0) the
     C code's IEEE division gives ``±inf`` or NaN, the step fails the acceptance test and
-    the iteration bisects; :func:`_ieee_divide` reproduces that division here, and a step
-    that is not finite is refused before the test.
+    the iteration bisects; :func:`_ieee_divide` reproduces that division here.
 
     Examples
     --------
@@ -131,9 +130,9 @@ def find_root(f, a: float, b: float, *, xtol: float = 2e-12, rtol: float = 4 * _
             # first is smaller (Python's min keeps the first where either is NaN)
             s_max = 3 * abs(s_bis) - delta
             s_max = abs(s_pre) if abs(s_pre) < s_max else s_max
-            # a step that is not finite (a vanishing denominator) bisects; in C it fails
-            # the comparison
-            if math.isfinite(s_try) and 2 * abs(s_try) < s_max:
+            # a step that is not finite (a vanishing denominator) fails the comparison, as
+            # in C, and bisects
+            if 2 * abs(s_try) < s_max:
                 s_pre, s_cur = s_cur, s_try
             else:
                 s_pre = s_cur = s_bis

@@ -112,21 +112,35 @@ def _cpu_seconds() -> float:
     return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
 
 
+_STARTED = pytest.StashKey[tuple[float, float]]()
+
+
 @pytest.hookimpl(tryfirst=True)
 def pytest_runtest_setup(item):
-    item.stash[_CPU_AT_SETUP] = _cpu_seconds()
+    import time
+
+    item.stash[_STARTED] = (time.monotonic(), _cpu_seconds())
 
 
 @pytest.hookimpl(hookwrapper=True)
 def pytest_runtest_makereport(item, call):
-    """The teardown report carries the test's CPU seconds (to the controller under xdist)."""
+    """The teardown report carries the test's CPU seconds (setup to teardown, its process and
+    the children it waited for) to the controller under xdist; with
+    ATBMW_TEST_PROFILE=FILE the test's wall and CPU seconds are also appended to FILE (both
+    workers append to the same file), a profile that a shared machine's load hardly changes."""
+    import os
+    import time
+
     outcome = yield
-    if call.when == "teardown" and _CPU_AT_SETUP in item.stash:
-        outcome.get_result().user_properties.append(
-            ("cpu_s", _cpu_seconds() - item.stash[_CPU_AT_SETUP]))
-
-
-_CPU_AT_SETUP = pytest.StashKey[float]()
+    if call.when != "teardown" or _STARTED not in item.stash:
+        return
+    wall0, cpu0 = item.stash[_STARTED]
+    cpu = _cpu_seconds() - cpu0
+    outcome.get_result().user_properties.append(("cpu_s", cpu))
+    path = os.environ.get("ATBMW_TEST_PROFILE")
+    if path:
+        with open(path, "a", encoding="utf-8") as fh:
+            fh.write(f"{time.monotonic() - wall0:.3f}\t{cpu:.3f}\t{item.nodeid}\n")
 
 
 def pytest_runtest_logreport(report):
@@ -135,23 +149,6 @@ def pytest_runtest_logreport(report):
     for key, value in report.user_properties:
         if key == "cpu_s":
             _timing["cpu"][report.nodeid] = value
-
-
-@pytest.hookimpl(hookwrapper=True)
-def pytest_runtest_protocol(item, nextitem):
-    """With ATBMW_TEST_PROFILE=FILE: each test's wall and CPU seconds (this process and the
-    children it waited for), a profile that a shared machine's load hardly changes."""
-    import os
-    import time
-
-    path = os.environ.get("ATBMW_TEST_PROFILE")
-    if not path:
-        yield
-        return
-    wall, cpu = time.monotonic(), _cpu_seconds()
-    yield
-    with open(path, "a", encoding="utf-8") as fh:
-        fh.write(f"{time.monotonic() - wall:.3f}\t{_cpu_seconds() - cpu:.3f}\t{item.nodeid}\n")
 
 
 def pytest_terminal_summary(terminalreporter, exitstatus, config):

@@ -458,7 +458,7 @@ def loop_margins(loop, *, plant: StateSpaceModel | None = None, w=None) -> Margi
     with np.errstate(divide="ignore", invalid="ignore"):
         # Gain crossovers: log|L| = 0.
         wgc = roots_on_grid(lambda x: float(np.log(abs(lp(np.array([x]))[0]))), w,
-                             np.log(np.abs(Lw)))
+                            np.log(np.abs(Lw)))
         Lgc = lp(np.array(wgc)) if wgc else np.zeros(0, complex)
         pms = np.degrees(np.angle(-Lgc))
     wpc, gms = _phase_crossovers(lp, w, Lw, poles_L)

@@ -220,13 +220,13 @@ def _crossovers(lp: _ZLoop, w, Lw, nyq, zp):
     """Gain crossovers (w, PM deg) and phase crossovers (w, GM ratio), by frequency."""
     with np.errstate(divide="ignore", invalid="ignore"):
         wgc = roots_on_grid(lambda x: float(np.log(abs(lp(np.array([x]))[0]))), w,
-                             np.log(np.abs(Lw)))
+                            np.log(np.abs(Lw)))
         wgc = [x for x in wgc if x < nyq]
         pms = np.degrees(np.angle(-lp(np.array(wgc)))) if wgc else np.zeros(0)
     inner = w < nyq * (1 - 1e-7)
     # L is real at z = 1 and z = -1
     wpc, gms = negative_axis_crossings(lp, w[inner], Lw[inner],
-                                        ends=[(0.0, 1.0 + 0j), (nyq, -1.0 + 0j)], poles=zp)
+                                       ends=[(0.0, 1.0 + 0j), (nyq, -1.0 + 0j)], poles=zp)
     return np.array(wgc, float), np.asarray(pms, float), np.array(wpc, float), np.array(gms, float)
 
 
