@@ -30,12 +30,15 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .design import DesignConfig, PidController, UieLqgController, loop_margins
-from .design import design_uie_lqg as _design_uie_lqg, tune_pid as _tune_pid
-from .design.bumpless import bumpless_state, hold_input
-from .design.margins import MarginsResult
-from .design.targets import DesignTargets
-from .design.targets import design_to_targets as _design_to_targets
+from .synthesis import DesignConfig, PidController, UieLqgController
+
+from .analysis import loop_margins
+from .synthesis import design_uie_lqg as _design_uie_lqg
+from .tuning import tune_pid as _tune_pid
+from .synthesis.bumpless import bumpless_state, hold_input
+from .analysis.margins import MarginsResult
+from .tuning.targets import DesignTargets
+from .tuning.targets import design_to_targets as _design_to_targets
 from .errors import AtbmwError
 from .identification import IdentResult, identify
 from .identification.friction_fit import identify_friction
@@ -59,7 +62,7 @@ def design_uie_lqg(model, config=None, *, input_unit: str | None = None,
                    output_unit: str | None = None) -> UieLqgController:
     """Design the UIE-integrated LQG servo for ``model``, like ``atbmw design``.
 
-    See :func:`atbmw_tool.design.controller.design_uie_lqg` for the steps and checks.
+    See :func:`atbmw_tool.synthesis.controller.design_uie_lqg` for the steps and checks.
 
     Parameters
     ----------
@@ -94,7 +97,7 @@ def tune_pid(model, phase_margin: float = 60.0, wc: float | None = None, form: s
              output_unit: str | None = None):
     """Tune a PID to a phase margin (MATLAB ``pidtune``-like), like ``atbmw tune-pid``.
 
-    See :func:`atbmw_tool.design.pid_tuning.tune_pid` for the rule and MATLAB's parity.
+    See :func:`atbmw_tool.tuning.pid_tuning.tune_pid` for the rule and MATLAB's parity.
 
     Parameters
     ----------
@@ -132,7 +135,7 @@ def design_to_targets(model, targets: DesignTargets, *, kind: str = "uie-lqg", r
                       samples=None, input_unit: str | None = None, output_unit: str | None = None):
     """Search the design knobs until every target holds, like ``atbmw design --bandwidth``.
 
-    See :func:`atbmw_tool.design.targets.design_to_targets` for the targets and the search.
+    See :func:`atbmw_tool.tuning.targets.design_to_targets` for the targets and the search.
 
     Parameters
     ----------

@@ -10,7 +10,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import DesignError
-from .linalg import as_matrix, expm
+from .linalg import as_matrix
+from .lti.freqresp import evaluation_points, frequency_response
+from .lti.systems import LTISystem, frozen_array
 
 __all__ = ["Signal", "StateSpaceModel", "UNITLESS", "as_model", "is_control_system", "check_units"]
 
@@ -18,12 +20,6 @@ __all__ = ["Signal", "StateSpaceModel", "UNITLESS", "as_model", "is_control_syst
 #: ``input_unit=``/``output_unit=``): SI's symbol for "dimensionless", so it can be saved.
 #: The unit checks skip such a channel, and say so once.
 UNITLESS = "1"
-
-
-def _frozen(a: np.ndarray) -> np.ndarray:
-    a = np.array(a, dtype=float, copy=True)
-    a.setflags(write=False)
-    return a
 
 
 @dataclass(frozen=True)
@@ -97,7 +93,7 @@ class StateSpaceModel:
         if self.dt is not None and not (np.isfinite(self.dt) and self.dt > 0):
             raise DesignError(f"dt must be a positive number of seconds, got {self.dt}", field="dt")
         for key, val in (("A", A), ("B", B), ("C", C), ("D", D)):
-            object.__setattr__(self, key, _frozen(val))
+            object.__setattr__(self, key, frozen_array(val))
         if self.friction is not None:
             _check_friction(self)
 
@@ -132,14 +128,12 @@ class StateSpaceModel:
 
         Continuous models are evaluated at ``s = jw``; discrete ones at ``z = exp(jw dt)``.
         """
-        w = np.asarray(w, dtype=float).ravel()
-        s = np.exp(1j * w * self.dt) if self.dt else 1j * w
-        return evaluate_transfer(self.A, self.B, self.C, self.D, s)
+        return frequency_response(self.A, self.B, self.C, self.D, evaluation_points(w, self.dt))
 
     def dcgain(self) -> np.ndarray:
         """Static gain ``C (-A)^-1 B + D`` (or its discrete analogue), ``(p, m)``."""
         s0 = np.array([1.0 if self.dt else 0.0])
-        return evaluate_transfer(self.A, self.B, self.C, self.D, s0)[0].real
+        return frequency_response(self.A, self.B, self.C, self.D, s0)[0].real
 
     def to_control(self):
         """The model as a python-control ``StateSpace``."""
@@ -172,113 +166,12 @@ def _check_friction(model: StateSpaceModel) -> None:
                           "states (it acts on the velocity v = C A x)", field="friction")
 
 
-def evaluate_transfer(A, B, C, D, s) -> np.ndarray:
-    """``C (sI - A)^-1 B + D`` at each complex point of ``s``; shape ``(len(s), p, m)``.
-
-    Uses a Hessenberg reduction once, so many frequencies cost O(n^2) each. The points
-    are solved in stacked blocks (one LAPACK solve per point, as a loop would, so the
-    values are the loop's to the bit, 5-18x faster); a block with a singular point is
-    redone point by point, and that point is ``inf``.
-    """
-    import scipy.linalg as sla
-
-    s = np.atleast_1d(np.asarray(s, dtype=complex))
-    H, Q = sla.hessenberg(A, calc_q=True)
-    Bq = Q.T @ B
-    Cq = C @ Q
-    n = A.shape[0]
-    out = np.empty((s.size, C.shape[0], B.shape[1]), dtype=complex)
-    eye = np.eye(n)
-    for k0 in range(0, s.size, _TRANSFER_BLOCK):
-        sk = s[k0:k0 + _TRANSFER_BLOCK]
-        try:
-            X = np.linalg.solve(sk[:, None, None] * eye - H, np.broadcast_to(Bq, (sk.size,) + Bq.shape))
-            out[k0:k0 + sk.size] = Cq @ X + D
-        except np.linalg.LinAlgError:
-            for k in range(k0, k0 + sk.size):
-                try:
-                    out[k] = Cq @ np.linalg.solve(s[k] * eye - H, Bq) + D
-                except np.linalg.LinAlgError:
-                    out[k] = np.inf
-    return out
 
 
-#: Frequency points per stacked solve of :func:`evaluate_transfer` (bounds its memory).
-_TRANSFER_BLOCK = 2048
 
 
-@dataclass(frozen=True, eq=False)
-class LTISystem:
-    """A multi-input multi-output LTI system with named channels.
-
-    Used for controllers, whose inputs are ``(r, y)`` and outputs ``(u, u_c, d_e_hat)``.
-
-    Parameters
-    ----------
-    A : (n, n) array
-    B : (n, m) array
-    C : (p, n) array
-    D : (p, m) array
-    dt : float or None
-        ``None`` for continuous time.
-    input_names, output_names, state_names : tuple of str
-    """
-
-    A: np.ndarray
-    B: np.ndarray
-    C: np.ndarray
-    D: np.ndarray
-    dt: float | None
-    input_names: tuple[str, ...]
-    output_names: tuple[str, ...]
-    state_names: tuple[str, ...]
-
-    def __post_init__(self) -> None:
-        for key in ("A", "B", "C", "D"):
-            object.__setattr__(self, key, _frozen(getattr(self, key)))
-        n, m, p = self.A.shape[0], self.B.shape[1], self.C.shape[0]
-        if (self.A.shape != (n, n) or self.B.shape != (n, m) or self.C.shape != (p, n)
-                or self.D.shape != (p, m) or len(self.input_names) != m
-                or len(self.output_names) != p or len(self.state_names) != n):
-            raise DesignError("inconsistent LTI system dimensions")
-
-    def discretize(self, dt: float) -> "LTISystem":
-        """Exact zero-order-hold discretization (inputs held over each sample)."""
-        from dataclasses import replace
-
-        if self.dt is not None:
-            raise DesignError("system is already discrete")
-        Ad, Bd = zoh(self.A, self.B, dt)
-        return replace(self, A=Ad, B=Bd, dt=float(dt))
-
-    def to_control(self):
-        """The system as a python-control ``StateSpace`` with named signals."""
-        import control
-
-        return control.ss(self.A, self.B, self.C, self.D, self.dt if self.dt else 0,
-                          inputs=list(self.input_names), outputs=list(self.output_names),
-                          states=list(self.state_names))
-
-    def frequency_response(self, w: np.ndarray) -> np.ndarray:
-        """Complex response ``(len(w), p, m)`` at angular frequencies ``w``."""
-        w = np.asarray(w, dtype=float).ravel()
-        s = np.exp(1j * w * self.dt) if self.dt else 1j * w
-        return evaluate_transfer(self.A, self.B, self.C, self.D, s)
 
 
-def zoh(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """Exact ZOH discretization ``(exp(A dt), int_0^dt exp(A s) ds B)`` by one block expm.
-
-    ``A`` (..., n, n) and ``B`` (..., n, m): a stack of systems is discretized at once.
-    """
-    if not (np.isfinite(dt) and dt > 0):
-        raise DesignError(f"dt must be a positive sample time in seconds, got {dt}", field="dt")
-    n, m = B.shape[-2:]
-    M = np.zeros(A.shape[:-2] + (n + m, n + m))
-    M[..., :n, :n] = A
-    M[..., :n, n:] = B
-    E = expm(M * dt)
-    return E[..., :n, :n], E[..., :n, n:]
 
 
 def require_siso_continuous(model, what: str, *, error=DesignError, strictly_proper: bool = False,

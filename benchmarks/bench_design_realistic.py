@@ -24,7 +24,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from atbmw_tool.design.targets import DesignTargets, design_to_targets  # noqa: E402
+from atbmw_tool.tuning.targets import DesignTargets, design_to_targets  # noqa: E402
 from tests.realistic_actuators import SEED, realistic_set  # noqa: E402
 
 MEDIAN_TARGET, MAX_TARGET, LOW_LOAD = 3.0, 10.0, 1.5

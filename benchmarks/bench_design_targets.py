@@ -26,9 +26,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import PAPER, ROOT, best_of  # noqa: E402
 
 import atbmw_tool as at  # noqa: E402
-from atbmw_tool.design import DesignConfig, KalmanWeights, LqiWeights, UieWeights, loop_margins  # noqa: E402
-from atbmw_tool.design.loop_batch import PlantBatch, loop_figures  # noqa: E402
-from atbmw_tool.design.targets import DesignTargets, design_to_targets  # noqa: E402
+from atbmw_tool.synthesis import DesignConfig, KalmanWeights, LqiWeights, UieWeights
+from atbmw_tool.analysis import loop_margins  # noqa: E402
+from atbmw_tool.analysis.loop_batch import PlantBatch, loop_figures  # noqa: E402
+from atbmw_tool.tuning.targets import DesignTargets, design_to_targets  # noqa: E402
 
 EMPS = Path(os.environ.get("ATBMW_EMPS") or ROOT.parent / "shared" / "datasets" / "emps") / "DATA_EMPS.mat"
 

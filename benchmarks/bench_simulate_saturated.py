@@ -22,7 +22,7 @@ sys.path.insert(0, str(__import__("pathlib").Path(__file__).resolve().parent))
 from _common import PAPER, best_of  # noqa: E402
 
 import atbmw_tool as at  # noqa: E402
-from atbmw_tool.models import zoh  # noqa: E402
+from atbmw_tool.lti.discretize import zoh
 from atbmw_tool.simulation.engine import simulate  # noqa: E402
 from atbmw_tool.simulation.references import high_lift  # noqa: E402
 

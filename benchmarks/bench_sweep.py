@@ -101,8 +101,8 @@ def run(ctrl, out, n, workers, margins=False, label=""):
 
 
 def per_plant_margins_baseline(ctrl_obj, plants) -> float:
-    from atbmw_tool.design.margins import loop_margins
-    from atbmw_tool.design.robustness import check_robustness
+    from atbmw_tool.analysis.margins import loop_margins
+    from atbmw_tool.analysis.robustness import check_robustness
 
     t0 = time.perf_counter()
     for p in plants:

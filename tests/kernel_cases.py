@@ -19,7 +19,7 @@ PAPER = ROOT / "datasets" / "paper"
 
 def cases() -> dict[str, np.ndarray]:
     import atbmw_tool as at
-    from atbmw_tool.design.pid_tuning import tune_pid
+    from atbmw_tool.tuning.pid_tuning import tune_pid
     from atbmw_tool.io.convert import load
     from atbmw_tool.simulation.engine import simulate, simulate_batch
     from atbmw_tool.simulation.expressions import parse_expression

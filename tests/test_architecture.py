@@ -21,10 +21,14 @@ ROOT = "atbmw_tool"
 
 #: Layer of every module, by dotted-name prefix (longest match wins); rank = position.
 LAYERS = {
-    "core": ["atbmw_tool._version", "atbmw_tool.errors", "atbmw_tool.options", "atbmw_tool.linalg",
-             "atbmw_tool.scalar_search", "atbmw_tool.models", "atbmw_tool.timegrid",
-             "atbmw_tool.friction", "atbmw_tool.stop"],
-    "numerics": ["atbmw_tool.design", "atbmw_tool.identification", "atbmw_tool.simulation",
+    "base": ["atbmw_tool._version", "atbmw_tool.errors", "atbmw_tool.options", "atbmw_tool.linalg",
+             "atbmw_tool.timegrid", "atbmw_tool.stop"],
+    # the linear-systems core: nothing above re-derives a response, a loop or a crossing
+    "lti": ["atbmw_tool.lti"],
+    "models": ["atbmw_tool.models", "atbmw_tool.friction"],
+    "analysis": ["atbmw_tool.analysis"],
+    "synthesis": ["atbmw_tool.synthesis"],
+    "numerics": ["atbmw_tool.tuning", "atbmw_tool.identification", "atbmw_tool.simulation",
                  "atbmw_tool.deploy",  # deploy: the exported controller code
                  "atbmw_tool.sweeps"],  # the sweep's numerics ...
     "io": ["atbmw_tool.io"],
@@ -34,18 +38,12 @@ LAYERS = {
     "api": ["atbmw_tool.api", "atbmw_tool"],
     "cli": ["atbmw_tool.cli", "atbmw_tool.__main__"],
 }
-#: Which layers each layer may import (besides itself).
-MAY_IMPORT = {
-    "core": {"core"},
-    "numerics": {"core", "numerics"},
-    "io": {"core", "numerics", "io"},
-    "report": {"core", "numerics", "io", "report"},
-    "workflows": {"core", "numerics", "io", "report", "workflows"},
-    "api": {"core", "numerics", "io", "report", "workflows", "api"},
-    # The CLI uses the public API and the workflows, plus the shared errors and options.
-    "cli": {"api", "workflows", "cli", "atbmw_tool.errors", "atbmw_tool.options",
-            "atbmw_tool._version", "atbmw_tool.stop"},
-}
+_ORDER = list(LAYERS)
+#: Which layers each layer may import (besides itself): every layer below it, in order.
+MAY_IMPORT = {layer: set(_ORDER[:i + 1]) for i, layer in enumerate(_ORDER)}
+# The CLI uses the public API and the workflows, plus the shared errors and options.
+MAY_IMPORT["cli"] = {"api", "workflows", "cli", "atbmw_tool.errors", "atbmw_tool.options",
+                     "atbmw_tool._version", "atbmw_tool.stop"}
 #: Third-party packages that the numerics never import, and those only inside a function.
 NUMERICS_FORBIDDEN = {"typer", "pyarrow", "pydantic", "yaml", "rich", "dask", "distributed"}
 LAZY_ONLY = {"pandas", "matplotlib"}
@@ -171,7 +169,7 @@ def test_imports_point_one_way():
 def test_numerics_keep_to_numpy_scipy_control_numba():
     bad = []
     for m, f in MODULES.items():
-        if layer_of(m) not in ("core", "numerics"):
+        if layer_of(m) not in ("base", "lti", "models", "analysis", "synthesis", "numerics"):
             continue
         for name, line, at_top in imports_of(m, f):
             root = name.split(".")[0]
@@ -247,7 +245,7 @@ def test_size_limits(limit_lines, what):
 def test_cli_start_does_not_import_the_numerics():
     code = ("import sys; from atbmw_tool.cli.app import app\n"
             "heavy = [m for m in ('scipy', 'control', 'pandas', 'pyarrow', 'matplotlib', 'numba', "
-            "'dask', 'atbmw_tool.design', 'atbmw_tool.simulation') if m in sys.modules]\n"
+            "'dask', 'atbmw_tool.synthesis', 'atbmw_tool.analysis', 'atbmw_tool.tuning', 'atbmw_tool.simulation') if m in sys.modules]\n"
             "print(','.join(heavy))\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr

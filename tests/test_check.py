@@ -14,8 +14,8 @@ import pytest
 from typer.testing import CliRunner
 
 from atbmw_tool.cli.app import app
-from atbmw_tool.design import loop_margins
-from atbmw_tool.design.sampled import sampled_margins
+from atbmw_tool.analysis import loop_margins
+from atbmw_tool.analysis.sampled import sampled_margins
 from atbmw_tool.io.convert import load
 
 from .conftest import MODEL, PAPER, design_table_ii_b, invoke, ok
@@ -72,7 +72,7 @@ def test_table_II_uie_lqg_designs_pass_check_on_cat_II(tmp_path, act):
 
 def test_B_lower_gain_margin_is_minus_43_dB(designs):
     """B's Table II design on Cat II may lose 43 dB of loop gain."""
-    from atbmw_tool.design.loop_check import check_loop, two_sided_gain_margins
+    from atbmw_tool.analysis.loop_check import check_loop, two_sided_gain_margins
 
     res = check_loop(load(designs / "uie.yaml"), load(MODELS / "B_catII.yaml"))
     up, down = two_sided_gain_margins(res.continuous)  # the continuous loop's figure
@@ -179,8 +179,8 @@ def _integrating(a22=-50.0, b2=2000.0):
 
 def test_check_certifies_with_a16_on_an_integrating_plant(tmp_path):
     """Stable M(s): (A.16) is a valid certificate, and its violation fails the check."""
-    from atbmw_tool.design import design_uie_lqg
-    from atbmw_tool.design.loop_check import check_loop
+    from atbmw_tool.synthesis import design_uie_lqg
+    from atbmw_tool.analysis.loop_check import check_loop
     from atbmw_tool.models import StateSpaceModel
 
     nominal = _integrating()

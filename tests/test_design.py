@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 import yaml
 
-from atbmw_tool.design import (DesignConfig, KalmanWeights, LowPassFilter, LqiWeights, UieWeights,
-                               closed_loop, design_uie_lqg)
-from atbmw_tool.design.lqi import augment_integral, feedforward_gain
+from atbmw_tool.synthesis import DesignConfig, KalmanWeights, LowPassFilter, LqiWeights, UieWeights, design_uie_lqg
+from atbmw_tool.analysis import closed_loop
+from atbmw_tool.synthesis.lqi import augment_integral, feedforward_gain
 from atbmw_tool.errors import DesignError, DesignFailure
 from atbmw_tool.io import load
 from atbmw_tool.models import StateSpaceModel
@@ -252,8 +252,8 @@ def test_full_matrix_weights_equal_diagonal():
 
 
 def test_dataclasses_have_dt():
-    from atbmw_tool.design.controller import UieLqgController
-    from atbmw_tool.design.pid import PidController
+    from atbmw_tool.synthesis.controller import UieLqgController
+    from atbmw_tool.synthesis.pid import PidController
 
     assert PidController(K_P=1.0, K_I=0.0, K_D=0.0, N=0.0).dt == 0.001
     assert UieLqgController.__dataclass_fields__["dt"].default == 0.001

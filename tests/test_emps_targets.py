@@ -13,7 +13,7 @@ import yaml
 from typer.testing import CliRunner
 
 from atbmw_tool.cli.app import app
-from atbmw_tool.design import loop_margins
+from atbmw_tool.analysis import loop_margins
 from atbmw_tool.io.convert import load
 
 from .conftest import EMPS_DIR

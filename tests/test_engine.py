@@ -250,7 +250,7 @@ def test_allow_unstable_runs_and_warns(tmp_path):
 
 def test_unstable_pole_matches_the_plant_algebra():
     """K_P = -1 on B Cat II: the continuous closed loop is A + B C, an independent eigenvalue."""
-    from atbmw_tool.design.pid import PidController
+    from atbmw_tool.synthesis.pid import PidController
     from atbmw_tool.simulation.stability import closed_loop_stability
 
     plant = load(MODELS / "B_catII.yaml")
@@ -265,7 +265,7 @@ def test_unstable_pole_matches_the_plant_algebra():
 
 
 def test_api_simulate_warns_and_runs():
-    from atbmw_tool.design.pid import PidController
+    from atbmw_tool.synthesis.pid import PidController
 
     plant = load(MODELS / "B_catII.yaml")
     pid = PidController(K_P=-1.0, K_I=0.0, K_D=0.0, N=0.0, form="pi")

@@ -21,14 +21,15 @@ from typer.testing import CliRunner
 
 import atbmw_tool as at
 from atbmw_tool.cli.app import app
-from atbmw_tool.design import PidController, design_uie_lqg, tune_pid
+from atbmw_tool.synthesis import PidController, design_uie_lqg
+from atbmw_tool.tuning import tune_pid
 from atbmw_tool.errors import DataError, DesignError
 from atbmw_tool.deploy.c import c_identifier, c_sources, check_c_name
 from atbmw_tool.deploy.realization import discrete_controller, nyquist_dt
 from atbmw_tool.deploy.replay import run_controller
 from atbmw_tool.io.convert import load, save, sha256_file
 from atbmw_tool.io.logs import read_log
-from atbmw_tool.models import zoh
+from atbmw_tool.lti.discretize import zoh
 from atbmw_tool.simulation.metrics import nrte
 from atbmw_tool.simulation.references import scenario
 from atbmw_tool.workflows.cbuild import FLOAT_FLAGS, STRICT_FLAGS, compile_controller, find_cc

@@ -288,7 +288,7 @@ def test_effort_draws_limits_only_when_there_are_some(figures):
 
 
 def test_bode_window_spans_every_crossover(tmp_path):
-    from atbmw_tool.design.margins import loop_margins
+    from atbmw_tool.analysis.margins import loop_margins
     from atbmw_tool.io.convert import load
 
     captured = {}

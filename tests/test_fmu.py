@@ -30,7 +30,7 @@ from typer.testing import CliRunner
 import atbmw_tool as at
 from atbmw_tool.cli.app import app
 from atbmw_tool.deploy.replay import run_controller
-from atbmw_tool.design import tune_pid
+from atbmw_tool.tuning import tune_pid
 from atbmw_tool.errors import DataError, SpecError
 from atbmw_tool.io.convert import load, sha256_file
 from atbmw_tool.models import StateSpaceModel

@@ -18,7 +18,7 @@ import atbmw_tool as at
 from atbmw_tool.cli.app import app
 from atbmw_tool.errors import DesignError, SpecError
 from atbmw_tool.friction import RK4_STEP_LIMIT, Friction, friction_substeps
-from atbmw_tool.models import LTISystem
+from atbmw_tool.lti.systems import LTISystem
 
 LINEAR = at.StateSpaceModel(A=[[0, 1], [0, -50]], B=[[0], [2000]], C=[[1, 0]])  # 40/(s(0.02s+1))
 LAW = Friction(coulomb=0.25, viscous=0.001, offset=0.02, smoothing=0.5, static=0.3,

@@ -9,7 +9,7 @@ import pytest
 from typer.testing import CliRunner
 
 from atbmw_tool.cli.app import app
-from atbmw_tool.design.targets import DesignTargets
+from atbmw_tool.tuning.targets import DesignTargets
 from atbmw_tool.friction import Friction
 from atbmw_tool.io.logs import write_log
 from atbmw_tool.models import StateSpaceModel

@@ -185,13 +185,13 @@ def test_charging_rules_on_a_recorded_log():
         "import time:        5 |          5 |       scipy.sparse._base",
         "import time:       10 |         15 |     scipy.sparse",
         "import time:       20 |         35 |   scipy.optimize",
-        "import time:        1 |         36 | atbmw_tool.design.margins",
+        "import time:        1 |         36 | atbmw_tool.analysis.margins",
         "import time:       30 |         30 | scipy.signal",
         "import time:        2 |          2 |   control.iosys",
         "import time:        3 |          5 | control",
     ])
     names = dict(imported_modules(log))
-    assert names["scipy.sparse._base"] == ["scipy.sparse", "scipy.optimize", "atbmw_tool.design.margins"]
+    assert names["scipy.sparse._base"] == ["scipy.sparse", "scipy.optimize", "atbmw_tool.analysis.margins"]
     assert names["scipy.signal"] == []
     bad = charged(log, allowed=("scipy.optimize",))
     assert sorted(bad) == ["control", "scipy.signal"]

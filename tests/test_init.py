@@ -13,7 +13,7 @@ from typer.testing import CliRunner
 
 from atbmw_tool.cli.app import app
 from atbmw_tool.io.logs import read_log, write_log
-from atbmw_tool.models import zoh
+from atbmw_tool.lti.discretize import zoh
 
 runner = CliRunner()
 pytestmark = pytest.mark.skipif(shutil.which("make") is None, reason="GNU make not installed")

@@ -9,9 +9,9 @@ config. Explicit paper configs keep pinv(B) and stay coordinate-dependent (docum
 import numpy as np
 import pytest
 
-from atbmw_tool.design import DesignConfig, UieWeights, design_uie_lqg
-from atbmw_tool.design.margins import loop_margins, siso_response
-from atbmw_tool.design.robustness import closed_loop
+from atbmw_tool.synthesis import DesignConfig, UieWeights, design_uie_lqg
+from atbmw_tool.analysis.margins import loop_margins, siso_response
+from atbmw_tool.analysis.robustness import closed_loop
 from atbmw_tool.models import Signal, StateSpaceModel
 
 # G(s) = (0.099 s + 12.82) / (s^2 + 14.75 s - 0.0006): paper actuator B, Category I, in mm/V.
@@ -42,7 +42,7 @@ def model(A, B, C, unit):
 def responses(ctrl, plant, w):
     cl = closed_loop(ctrl, plant)
     T = siso_response(cl.A, cl.B, cl.C[0:1], cl.D[0:1], 1j * w)
-    from atbmw_tool.design.margins import _build_loop
+    from atbmw_tool.analysis.margins import _build_loop
 
     loop = _build_loop(ctrl, plant)
     return T, loop(w)

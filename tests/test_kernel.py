@@ -109,7 +109,7 @@ def test_batch_matches_single_runs_with_noise_and_quantization():
 SNIPPET = """
 import numpy as np
 from atbmw_tool.models import StateSpaceModel
-from atbmw_tool.design.pid import PidController
+from atbmw_tool.synthesis.pid import PidController
 from atbmw_tool.simulation.engine import simulate
 from atbmw_tool.simulation import kernel
 t = np.linspace(0, 1, 1001)

@@ -3,8 +3,8 @@ import pytest
 import scipy.linalg as sla
 
 from atbmw_tool.errors import DesignError, DesignFailure
-from atbmw_tool.linalg import (as_matrix, controllability, is_hurwitz, observability, solve_care,
-                               transmission_zeros, weight_matrix)
+from atbmw_tool.linalg import as_matrix, is_hurwitz, solve_care, weight_matrix
+from atbmw_tool.lti.zeros import controllability, observability, transmission_zeros
 
 
 def test_as_matrix_names_matrix_and_shape():
@@ -152,7 +152,7 @@ def test_expm_matches_scipy_on_stiff_and_stacked_matrices():
     matrices of norm up to ~100, stable ones of norm up to ~1e5 (many squarings), a stiff
     block like the UIE designs' discretizations, a defective (Jordan) block, and a stack whose
     members need different scalings, each member as if alone."""
-    from atbmw_tool.linalg import expm
+    from atbmw_tool.lti.discretize import expm
 
     rng = np.random.default_rng(3)
     cases = [rng.normal(size=(n, n)) * s for n in (1, 3, 6, 10) for s in (1e-3, 0.7, 10.0)]
@@ -188,7 +188,7 @@ def test_siso_zeros_with_a_tiny_feedthrough_are_the_pencils():
 
 
 def test_expm_refuses_a_norm_it_cannot_scale():
-    from atbmw_tool.linalg import expm
+    from atbmw_tool.lti.discretize import expm
 
     with pytest.raises(DesignError, match="not representable"):
         expm(np.array([[-1e308, 0.0], [0.0, -100.0]]))

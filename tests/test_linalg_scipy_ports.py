@@ -6,7 +6,7 @@ Sources of the cases:
 * scipy's ``TestExpM``, ``TestExpmFrechet`` and ``TestLogM``
   (``scipy/linalg/tests/test_matfuncs.py``) and the dense ``TestExpM`` of
   ``scipy/sparse/linalg/tests/test_matfuncs.py`` (scipy commit 3dbf660a, August 2026), run
-  against :func:`atbmw_tool.linalg.expm` and the identification's discretisation and ``d2c``;
+  against :func:`atbmw_tool.lti.discretize.expm` and the identification's discretisation and ``d2c``;
 * John Burkardt's ``test_matrix_exponential`` collection (tests 1-14, exact values as scipy
   ports them; test 14 is Moler's badly scaled matrix, Cleve's Corner "A Balancing Act for the
   Matrix Exponential", 2012);
@@ -31,13 +31,14 @@ import scipy.linalg as sla
 import scipy.signal
 from scipy.special import binom, factorial
 
-from atbmw_tool.design import small_gain
+from atbmw_tool.analysis import small_gain
 from atbmw_tool.errors import DesignError
 from atbmw_tool.identification.init import d2c
 from atbmw_tool.identification.structures import (companion, discretize,
                                                   discretize_with_derivatives, free)
-from atbmw_tool.linalg import expm, transmission_zeros
-from atbmw_tool.models import zoh
+from atbmw_tool.lti.discretize import expm
+from atbmw_tool.lti.zeros import transmission_zeros
+from atbmw_tool.lti.discretize import zoh
 
 from .realistic_actuators import _series as series_blocks
 
@@ -605,8 +606,8 @@ def test_plain_qz_of_the_pencil_cannot_classify_infinite_eigenvalues():
 def test_search_candidates_use_the_checked_riccati_solutions():
     """The target search's candidate controller has the gains of the checked design
     (:func:`design_uie_lqg`) at the same knobs, to rounding: one Riccati solver."""
-    from atbmw_tool.design import design_uie_lqg
-    from atbmw_tool.design.target_search import _fast_controller, uie_config
+    from atbmw_tool.synthesis import design_uie_lqg
+    from atbmw_tool.tuning.target_search import _fast_controller, uie_config
     from atbmw_tool.models import StateSpaceModel
 
     model = StateSpaceModel(A=[[0, 1], [0.0006, -14.75]], B=[[0.099], [11.36]], C=[[1, 0]])

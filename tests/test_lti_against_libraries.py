@@ -19,8 +19,10 @@ import scipy.signal
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from atbmw_tool.linalg import transmission_zeros
-from atbmw_tool.models import StateSpaceModel, evaluate_transfer, zoh
+from atbmw_tool.lti.zeros import transmission_zeros
+from atbmw_tool.models import StateSpaceModel
+from atbmw_tool.lti.freqresp import frequency_response
+from atbmw_tool.lti.discretize import zoh
 
 EXAMPLES = int(os.environ.get("ATBMW_FUZZ_EXAMPLES", "40"))
 FUZZ = settings(max_examples=EXAMPLES, deadline=None, derandomize=True, database=None,
@@ -139,7 +141,7 @@ RTOL_RESPONSE_SCALED = 1e-8
 def test_continuous_response_matches_numpy_and_python_control(system):
     A, B, C, D, _ = system
     s = 1j * W
-    got = evaluate_transfer(A, B, C, D, s)
+    got = frequency_response(A, B, C, D, s)
     assert got.shape == (W.size, C.shape[0], B.shape[1])
     bound = response_bound(A, B, C, D, s)
     assert_response_close(got, numpy_response(A, B, C, D, s), bound, RTOL_RESPONSE, "numpy")
@@ -151,7 +153,7 @@ def test_continuous_response_matches_numpy_and_python_control(system):
     assert_response_close(got, ref, bound, RTOL_RESPONSE, "control frequency_response")
     np.testing.assert_array_equal(StateSpaceModel(A=A, B=B, C=C, D=D).frequency_response(W), got)
     As, Bs, Cs = scaled(A, B, C, scaling(A.shape[0]))
-    assert_response_close(evaluate_transfer(As, Bs, Cs, D, s), got, bound,
+    assert_response_close(frequency_response(As, Bs, Cs, D, s), got, bound,
                           RTOL_RESPONSE_SCALED, "badly scaled twin")
 
 
@@ -162,7 +164,7 @@ def test_discrete_response_matches_numpy_and_python_control(system, dt):
     Ad, Bd = zoh(A, B, dt)
     w = W[W * dt < np.pi]  # up to the Nyquist frequency
     z = np.exp(1j * w * dt)
-    got = evaluate_transfer(Ad, Bd, C, D, z)
+    got = frequency_response(Ad, Bd, C, D, z)
     # The discrete poles are exp(lam dt), 1 - exp(-0.1 dt) >= 1e-3 from the unit circle, and
     # Ad is normal too: the resolvent is at most ~1e3, hence the error scale response_bound.
     bound = response_bound(Ad, Bd, C, D, z)

@@ -8,10 +8,10 @@ import yaml
 from typer.testing import CliRunner
 
 from atbmw_tool.cli.app import app
-from atbmw_tool.design import design_uie_lqg
-from atbmw_tool.design.margins import BANDWIDTH_DROP_DB, loop_margins
-from atbmw_tool.design.pid import PidController
-from atbmw_tool.design.sampled import sampled_margins
+from atbmw_tool.synthesis import design_uie_lqg
+from atbmw_tool.analysis.margins import BANDWIDTH_DROP_DB, loop_margins
+from atbmw_tool.synthesis.pid import PidController
+from atbmw_tool.analysis.sampled import sampled_margins
 from atbmw_tool.errors import DesignError
 from atbmw_tool.io.convert import load
 from atbmw_tool.models import StateSpaceModel

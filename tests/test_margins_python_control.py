@@ -56,11 +56,12 @@ from numpy import inf, nan
 from numpy.testing import assert_allclose
 
 import atbmw_tool as at
-from atbmw_tool.design.loop_check import two_sided_gain_margins
-from atbmw_tool.design.margins import loop_margins
-from atbmw_tool.design.pid import PidController
-from atbmw_tool.design.sampled import sampled_margins
-from atbmw_tool.models import LTISystem, StateSpaceModel
+from atbmw_tool.analysis.loop_check import two_sided_gain_margins
+from atbmw_tool.analysis.margins import loop_margins
+from atbmw_tool.synthesis.pid import PidController
+from atbmw_tool.analysis.sampled import sampled_margins
+from atbmw_tool.models import StateSpaceModel
+from atbmw_tool.lti.systems import LTISystem
 
 s = ct.TransferFunction.s
 

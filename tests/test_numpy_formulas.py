@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from scipy.signal import ss2tf
 
-from atbmw_tool.design.robustness import _tf, mismatch_poles
+from atbmw_tool.analysis.robustness import _tf, mismatch_poles
 from atbmw_tool.io.convert import load
 from atbmw_tool.models import StateSpaceModel
 
@@ -55,21 +55,24 @@ def test_mismatch_poles_of_the_paper_plants_unchanged():
 
 
 def test_stacked_frequency_response_equals_the_point_loop():
-    """evaluate_transfer's stacked solves give the per-point loop's values to the bit, and a
-    singular point (a pole on the grid) is inf without disturbing the others."""
-    import scipy.linalg as sla
-
-    from atbmw_tool.models import evaluate_transfer
+    """frequency_response's stacked solves give a plain per-point loop's values to the bit, for
+    one system and for a stack of them, and a singular point (a pole on the grid) is inf
+    without disturbing the others."""
+    from atbmw_tool.lti.freqresp import frequency_response
 
     rng = np.random.default_rng(11)
     for n, p, m in ((1, 1, 1), (2, 1, 1), (6, 3, 2), (9, 1, 2)):
         A, B = rng.standard_normal((n, n)) * 20, rng.standard_normal((n, m))
         C, D = rng.standard_normal((p, n)), rng.standard_normal((p, m))
         s = 1j * np.logspace(-3, 4, 5000)
-        H, Q = sla.hessenberg(A, calc_q=True)
-        loop = np.array([C @ Q @ np.linalg.solve(sk * np.eye(n) - H, Q.T @ B) + D for sk in s])
-        np.testing.assert_array_equal(evaluate_transfer(A, B, C, D, s), loop)
+        loop = np.array([C @ np.linalg.solve(sk * np.eye(n) - A, B) + D for sk in s])
+        np.testing.assert_array_equal(frequency_response(A, B, C, D, s), loop)
+        stack = np.stack([A, 2 * A, -A])
+        out = frequency_response(stack, B, C, D, s[:50])
+        for j, Aj in enumerate(stack):
+            np.testing.assert_array_equal(
+                out[j], [C @ np.linalg.solve(sk * np.eye(n) - Aj, B) + D for sk in s[:50]])
     A = np.diag([0.0, -2.0])
-    out = evaluate_transfer(A, np.ones((2, 1)), np.ones((1, 2)), np.zeros((1, 1)), [1j, 0.0, 2j])
+    out = frequency_response(A, np.ones((2, 1)), np.ones((1, 2)), np.zeros((1, 1)), [1j, 0.0, 2j])
     assert np.isinf(out[1, 0, 0]) and np.all(np.isfinite(out[[0, 2], 0, 0]))
     assert out[0, 0, 0] == pytest.approx(1 / 1j + 1 / (1j + 2))

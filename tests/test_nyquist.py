@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 
 import atbmw_tool as at
-from atbmw_tool.design import design_uie_lqg
-from atbmw_tool.design.margins import loop_margins
-from atbmw_tool.design.nyquist import INDENT_RADIUS, loop_state_space, nyquist
-from atbmw_tool.design.pid import PidController
-from atbmw_tool.design.pid_tuning import tune_pid
+from atbmw_tool.synthesis import design_uie_lqg
+from atbmw_tool.analysis.margins import loop_margins
+from atbmw_tool.analysis.nyquist import INDENT_RADIUS, loop_state_space, nyquist
+from atbmw_tool.synthesis.pid import PidController
+from atbmw_tool.tuning.pid_tuning import tune_pid
 from atbmw_tool.io.convert import load
 from atbmw_tool.models import StateSpaceModel
 

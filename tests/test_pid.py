@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 import yaml
 
-from atbmw_tool.design.margins import loop_margins
-from atbmw_tool.design.pid import PidController
-from atbmw_tool.design.pid_tuning import MS_MAX, PID_FILTER_FACTOR, crossover_limit, tune_pid
+from atbmw_tool.analysis.margins import loop_margins
+from atbmw_tool.synthesis.pid import PidController
+from atbmw_tool.tuning.pid_tuning import MS_MAX, PID_FILTER_FACTOR, crossover_limit, tune_pid
 from atbmw_tool.errors import DesignError
 from atbmw_tool.models import StateSpaceModel
 

@@ -6,10 +6,10 @@ import control
 import numpy as np
 import pytest
 
-from atbmw_tool.design import (DesignConfig, KalmanWeights, LqiWeights, UieWeights, closed_loop,
-                               design_uie_lqg)
+from atbmw_tool.synthesis import DesignConfig, KalmanWeights, LqiWeights, UieWeights, design_uie_lqg
+from atbmw_tool.analysis import closed_loop
 from atbmw_tool.errors import DesignFailure, SimulationError
-from atbmw_tool.linalg import controllability, observability
+from atbmw_tool.lti.zeros import controllability, observability
 from atbmw_tool.simulation.pneumatic import (GAMMA_AIR, LINEAR_STATE_SCALE, PneumaticCylinder,
                                            PneumaticParameters)
 

@@ -25,8 +25,8 @@ import control as ct
 import numpy as np
 import pytest
 
-from atbmw_tool.design.loop_check import CheckGates, check_loop
-from atbmw_tool.design.targets import DesignTargets, design_to_targets
+from atbmw_tool.analysis.loop_check import CheckGates, check_loop
+from atbmw_tool.tuning.targets import DesignTargets, design_to_targets
 
 from .realistic_actuators import DT, realistic_set
 from .sampled_oracle import (controller_ru, controller_yu, feasible_lqg, feasible_pidf, judge,

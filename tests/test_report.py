@@ -219,7 +219,7 @@ def test_margins_table_matches_the_numerics(report, inputs):
     ctrl = atbmw_tool.load(inputs["uie"])
     plant = atbmw_tool.load(PLANT_II)
     m = atbmw_tool.margins(ctrl, plant)
-    from atbmw_tool.design.robustness import check_robustness
+    from atbmw_tool.analysis.robustness import check_robustness
 
     rob = check_robustness(ctrl, plant)
     row = next(r for r in report.controllers if r.controller == "B")
@@ -601,7 +601,7 @@ def test_step_metrics_section_for_runs_with_steps(inputs, tmp_path):
 
 def test_without_steps_the_sampled_loop_is_stepped(report, inputs):
     """The high-lift runs have no step: the report steps each analysed loop as simulate runs it."""
-    from atbmw_tool.design.step_response import sampled_step, step_horizon
+    from atbmw_tool.analysis.step_response import sampled_step, step_horizon
     from atbmw_tool.simulation.engine import simulate
     from atbmw_tool.simulation.step_metrics import stepinfo
 

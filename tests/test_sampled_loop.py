@@ -11,10 +11,11 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from atbmw_tool.design import design_uie_lqg
-from atbmw_tool.design.pid import PidController
-from atbmw_tool.design.sampled import delayed_zoh, sampled_margins
-from atbmw_tool.design.target_eval import AnalysisPlant, ControllerStack, PlantSet, evaluate
+from atbmw_tool.synthesis import design_uie_lqg
+from atbmw_tool.synthesis.pid import PidController
+from atbmw_tool.analysis.sampled import sampled_margins
+from atbmw_tool.lti.discretize import delayed_zoh
+from atbmw_tool.tuning.target_eval import AnalysisPlant, ControllerStack, PlantSet, evaluate
 from atbmw_tool.io.convert import load
 
 from .conftest import PAPER

@@ -14,10 +14,11 @@ import numpy as np
 import pytest
 
 import atbmw_tool as at
-from atbmw_tool.design.bumpless import bumpless_state, hold_input, rest_state
-from atbmw_tool.design.pid import PidController
+from atbmw_tool.synthesis.bumpless import bumpless_state, hold_input, rest_state
+from atbmw_tool.synthesis.pid import PidController
 from atbmw_tool.errors import SimulationError
-from atbmw_tool.models import StateSpaceModel, zoh
+from atbmw_tool.models import StateSpaceModel
+from atbmw_tool.lti.discretize import zoh
 from atbmw_tool.simulation.recovery import RecoveryTargets, check_recovery
 from atbmw_tool.simulation.saturation import (resolve_u_limits, saturation_summary,
                                               wound_up_from_sums)
@@ -41,7 +42,7 @@ def cat_ii(act):
 @pytest.fixture(scope="module")
 def own_uie():
     """The trial's UIE-LQG: designed by targets at 15 rad/s, PM 45 deg, 12 V for a 5 mm step."""
-    from atbmw_tool.design.targets import DesignTargets, design_to_targets
+    from atbmw_tool.tuning.targets import DesignTargets, design_to_targets
 
     res = design_to_targets(OWN, DesignTargets(bandwidth=15.0, phase_margin=45.0, u_max=12.0,
                                                step=5.0), kind="uie-lqg")

@@ -18,7 +18,7 @@ from typer.testing import CliRunner
 
 import atbmw_tool as at
 from atbmw_tool.cli.app import app
-from atbmw_tool.design.bumpless import hold_input
+from atbmw_tool.synthesis.bumpless import hold_input
 from atbmw_tool.io.logs import read_log
 from atbmw_tool.models import Signal, StateSpaceModel
 from atbmw_tool.workflows.cbuild import compile_controller, find_cc

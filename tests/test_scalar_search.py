@@ -41,8 +41,8 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq, minimize_scalar
 
-import atbmw_tool.scalar_search as scalar_search
-from atbmw_tool.scalar_search import find_root, minimize_bounded
+import atbmw_tool.lti.roots as scalar_search
+from atbmw_tool.lti.roots import find_root, minimize_bounded
 
 try:
     from scipy.optimize._tstutils import get_tests

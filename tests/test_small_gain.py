@@ -12,9 +12,9 @@ import control
 import numpy as np
 import pytest
 
-from atbmw_tool.design import design_uie_lqg
-from atbmw_tool.design import small_gain as SG
-from atbmw_tool.design.robustness import check_robustness
+from atbmw_tool.synthesis import design_uie_lqg
+from atbmw_tool.analysis import small_gain as SG
+from atbmw_tool.analysis.robustness import check_robustness
 from atbmw_tool.io.convert import load
 
 from .conftest import PAPER
@@ -136,7 +136,7 @@ def _integrating(a22=-50.0, b2=2000.0):
 
 def test_m_of_an_integrating_plant_is_stable_after_cancellation():
     """Plant = model behind a 3 ms lag and a Pade delay: M = lag * Pade - 1 is stable."""
-    from atbmw_tool.design.robustness import mismatch_poles
+    from atbmw_tool.analysis.robustness import mismatch_poles
     from atbmw_tool.models import StateSpaceModel
 
     nominal = _integrating()

@@ -28,9 +28,9 @@ from typer.testing import CliRunner
 
 import atbmw_tool as at
 from atbmw_tool.cli.app import app
-from atbmw_tool.design import design_uie_lqg
-from atbmw_tool.design.margins import loop_margins
-from atbmw_tool.design.robustness import check_robustness
+from atbmw_tool.synthesis import design_uie_lqg
+from atbmw_tool.analysis.margins import loop_margins
+from atbmw_tool.analysis.robustness import check_robustness
 from atbmw_tool.errors import DataError
 from atbmw_tool.io.convert import load, save
 from atbmw_tool.simulation.engine import closed_loop_discrete, simulate
@@ -132,7 +132,7 @@ def test_appended_lag_and_pade_delay(nominal):
     aug = append_dynamics(nominal, tau=tau, delay=d)
     assert aug.n_states == nominal.n_states + 4
     w = np.array([1.0, 30.0, 200.0])
-    from atbmw_tool.design.margins import siso_response
+    from atbmw_tool.analysis.margins import siso_response
 
     def resp(m):
         return siso_response(m.A, m.B, m.C, m.D, 1j * w)
@@ -145,7 +145,7 @@ def test_appended_lag_and_pade_delay(nominal):
 # ----------------------------------------------------------------- loops and margins
 
 def test_closed_loop_radius_matches_the_sampled_closed_loop(controller, nominal):
-    from atbmw_tool.models import zoh
+    from atbmw_tool.lti.discretize import zoh
 
     plants, _ = sample_plants(_plan(nominal, seed=2, delay=(1e-3, 3e-3)), np.arange(6))
     radius = closed_loop_radius(controller, plants, 1e-3)

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from atbmw_tool.design import design_uie_lqg
+from atbmw_tool.synthesis import design_uie_lqg
 from atbmw_tool.io.convert import load, save
 
 from .conftest import PAPER

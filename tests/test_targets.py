@@ -8,10 +8,11 @@ import yaml
 from typer.testing import CliRunner
 
 from atbmw_tool.cli.app import app
-from atbmw_tool.design import design_uie_lqg, loop_margins
-from atbmw_tool.design.loop_batch import PlantBatch, loop_figures
-from atbmw_tool.design.sampled import sampled_margins
-from atbmw_tool.design.targets import DesignTargets, design_to_targets
+from atbmw_tool.synthesis import design_uie_lqg
+from atbmw_tool.analysis import loop_margins
+from atbmw_tool.analysis.loop_batch import PlantBatch, loop_figures
+from atbmw_tool.analysis.sampled import sampled_margins
+from atbmw_tool.tuning.targets import DesignTargets, design_to_targets
 from atbmw_tool.errors import DesignError
 from atbmw_tool.io.convert import load
 from atbmw_tool.models import Signal, StateSpaceModel

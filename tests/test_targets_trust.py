@@ -10,10 +10,10 @@ import yaml
 from typer.testing import CliRunner
 
 from atbmw_tool.cli.app import app
-from atbmw_tool.design.loop_check import CheckGates, check_loop
-from atbmw_tool.design.sampled import sampled_margins
-from atbmw_tool.design.target_verify import GateOutcome
-from atbmw_tool.design.targets import DesignTargets, design_to_targets, family_members
+from atbmw_tool.analysis.loop_check import CheckGates, check_loop
+from atbmw_tool.analysis.sampled import sampled_margins
+from atbmw_tool.tuning.target_verify import GateOutcome
+from atbmw_tool.tuning.targets import DesignTargets, design_to_targets, family_members
 from atbmw_tool.errors import DesignError
 from atbmw_tool.io.convert import load, save
 
@@ -90,7 +90,7 @@ def test_family_members_between_the_checked_ones_hold(family, kind):
     assert res.success, res.message
     assert res.families[family]["members"] == family_members(list(kw.values())[0])
     assert sum(k.startswith(family) for k in res.achieved) == 4
-    from atbmw_tool.design.targets import _lagged
+    from atbmw_tool.tuning.targets import _lagged
 
     for x in np.linspace(0, list(kw.values())[0], 33):
         if family == "delay":
@@ -187,7 +187,7 @@ def test_uie_that_does_nothing_is_written_as_a_plain_lqg(tmp_path):
     assert line.split()[-1] == "MISSED" and "(max 1)" in r.output
     doc = yaml.safe_load(out.read_text())
     if doc["kind"] == "uie_lqg":  # then its UIE really acts
-        from atbmw_tool.design.target_eval import uie_effect_db
+        from atbmw_tool.tuning.target_eval import uie_effect_db
 
         ctrl = load(out)
         assert abs(uie_effect_db(ctrl, ctrl.nominal_model, DesignTargets(bandwidth=60.0))) >= 1

@@ -9,7 +9,7 @@ import pytest
 from typer.testing import CliRunner
 
 from atbmw_tool.cli.app import app
-from atbmw_tool.design import design_uie_lqg
+from atbmw_tool.synthesis import design_uie_lqg
 from atbmw_tool.errors import SimulationError
 from atbmw_tool.io.convert import load, load_model
 from atbmw_tool.io.logs import read_log

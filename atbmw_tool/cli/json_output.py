@@ -191,7 +191,7 @@ def dumps(obj) -> str:
 
 
 def loop(m) -> dict:
-    """A :class:`~atbmw_tool.design.margins.MarginsResult` as the ``LOOP`` schema says."""
+    """A :class:`~atbmw_tool.analysis.margins.MarginsResult` as the ``LOOP`` schema says."""
     import numpy as np
 
     poles, sampled = m.closed_loop_poles, getattr(m, "domain", "continuous") == "sampled"

@@ -11,7 +11,7 @@ its input unit, both stated in the header)::
     T    NAME_step(NAME_state *s, T r, T y);    one sample: returns the saturated u
 
 ``NAME_init_at`` puts the controller at its steady state for ``r = y = y0`` with output
-``u0`` (:mod:`atbmw_tool.design.bumpless`): with ``r = y = y0`` held, ``u`` stays ``u0``.
+``u0`` (:mod:`atbmw_tool.synthesis.bumpless`): with ``r = y = y0`` held, ``u`` stays ``u0``.
 ``NAME_DT``, ``NAME_U_MIN``, ``NAME_U_MAX``, ``NAME_N_STATES`` and ``NAME_HAS_UIE`` are
 constants. One struct layout serves both precisions (:mod:`.c_body`). The code has no
 malloc, no global mutable state (coefficients are literals) and calls no libm function.
@@ -42,7 +42,7 @@ import re
 import numpy as np
 
 from ..errors import DataError
-from ..models import zoh
+from ..lti.discretize import zoh
 from .c_body import (double_step, float_generic_step, float_observer_step, has_uie, init_bodies,
                      kahan_helper, lit, struct_fields)
 from .realization import DiscreteController
@@ -223,7 +223,7 @@ def observer_deltas(k: DiscreteController, controller) -> tuple[np.ndarray, np.n
     Examples
     --------
     >>> import numpy as np
-    >>> from atbmw_tool.design import design_uie_lqg
+    >>> from atbmw_tool.synthesis import design_uie_lqg
     >>> from atbmw_tool.deploy.realization import discrete_controller
     >>> from atbmw_tool.models import StateSpaceModel
     >>> ctrl = design_uie_lqg(StateSpaceModel(A=[[0, 1], [0, -10]], B=[[0], [10]], C=[[1, 0]]))
@@ -267,7 +267,7 @@ def c_sources(k: DiscreteController, name: str, precision: str = "double", *,
 
     Examples
     --------
-    >>> from atbmw_tool.design import PidController
+    >>> from atbmw_tool.synthesis import PidController
     >>> from atbmw_tool.deploy.realization import discrete_controller
     >>> h, c = c_sources(discrete_controller(PidController(K_P=2.0, K_I=1.0, K_D=0.0, N=0.0)), "pi")
     >>> "double pi_step(pi_state *s, double r, double y);" in h

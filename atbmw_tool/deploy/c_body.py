@@ -71,7 +71,7 @@ def state_lvalues(k: DiscreteController) -> list[str]:
 
     Examples
     --------
-    >>> from atbmw_tool.design import PidController
+    >>> from atbmw_tool.synthesis import PidController
     >>> from atbmw_tool.deploy.realization import discrete_controller
     >>> state_lvalues(discrete_controller(PidController(K_P=1.0, K_I=1.0, K_D=0.1, N=50.0)))
     ['s->x_i', 's->x_d']

@@ -259,7 +259,7 @@ def controller_core(k: DiscreteController, name: str, precision: str) -> str:
 
     Examples
     --------
-    >>> from atbmw_tool.design import PidController
+    >>> from atbmw_tool.synthesis import PidController
     >>> from atbmw_tool.deploy.realization import discrete_controller
     >>> text = controller_core(discrete_controller(PidController(K_P=2.0, K_I=1.0, K_D=0.0,
     ...                                                          N=0.0)), "pi", "double")

@@ -58,7 +58,7 @@ def controller_interface(k: DiscreteController, precision: str = "double") -> Fm
 
     Examples
     --------
-    >>> from atbmw_tool.design import PidController
+    >>> from atbmw_tool.synthesis import PidController
     >>> from atbmw_tool.deploy.realization import discrete_controller
     >>> f = controller_interface(discrete_controller(PidController(K_P=2.0, K_I=1.0, K_D=0.0, N=0.0)))
     >>> [v.name for v in f.variables], f.outputs

@@ -35,7 +35,7 @@ def matrices(k: DiscreteController) -> dict:
 
     Examples
     --------
-    >>> from atbmw_tool.design import PidController
+    >>> from atbmw_tool.synthesis import PidController
     >>> from atbmw_tool.deploy.realization import discrete_controller
     >>> m = matrices(discrete_controller(PidController(K_P=2.0, K_I=1.0, K_D=0.0, N=0.0)))
     >>> m["Ad"].shape, m["Bd"].shape, m["limits"].tolist()
@@ -62,7 +62,7 @@ def mat_variables(k: DiscreteController, info: dict | None = None) -> dict:
 
     Examples
     --------
-    >>> from atbmw_tool.design import PidController
+    >>> from atbmw_tool.synthesis import PidController
     >>> from atbmw_tool.deploy.realization import discrete_controller
     >>> v = mat_variables(discrete_controller(PidController(K_P=2.0, K_I=1.0, K_D=0.0, N=0.0)))
     >>> v["inputs"], v["kind"]
@@ -90,7 +90,7 @@ def json_document(k: DiscreteController, info: dict | None = None) -> dict:
 
     Examples
     --------
-    >>> from atbmw_tool.design import PidController
+    >>> from atbmw_tool.synthesis import PidController
     >>> from atbmw_tool.deploy.realization import discrete_controller
     >>> d = json_document(discrete_controller(PidController(K_P=2.0, K_I=1.0, K_D=0.0, N=0.0),
     ...                                       u_limits=(-1, 1)))

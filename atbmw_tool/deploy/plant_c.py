@@ -8,7 +8,7 @@ unit, y in its output unit, both stated in the header)::
     double NAME_output(const NAME_state *s, double u);   y = y0 + C x + D (u - u0)
     void   NAME_update(NAME_state *s, double u);     x <- Ad x + Bd (u - u0), one sample
 
-``Ad, Bd`` are the exact ZOH of ``(A, B)`` at ``dt`` (:func:`~atbmw_tool.models.zoh`, one
+``Ad, Bd`` are the exact ZOH of ``(A, B)`` at ``dt`` (:func:`~atbmw_tool.lti.discretize.zoh`, one
 block matrix exponential), as ``atbmw simulate`` samples a plant; a discrete-time model is
 used as it is. Numerics only: returns text, writes nothing.
 """
@@ -20,7 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import DesignError
-from ..models import StateSpaceModel, zoh
+from ..models import StateSpaceModel
+from ..lti.discretize import zoh
 from .c import _comment_safe, check_c_name
 from .c_body import linear_sum, lit
 

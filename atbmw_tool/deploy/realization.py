@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import DesignError
-from ..models import zoh
+from ..lti.discretize import zoh
 
 __all__ = ["DiscreteController", "ObserverForm", "discrete_controller", "nyquist_dt",
            "controller_dt"]
@@ -92,11 +92,11 @@ class DiscreteController:
         Of the nominal model: u, and r and y.
     bumpless : (P_y (n,), P_u (n,)) or None
         The bumpless start: state ``P_y (y0 - y_c0) + P_u (u0 - u_c0)``
-        (:func:`~atbmw_tool.design.bumpless.bumpless_coefficients`); None when the controller
+        (:func:`~atbmw_tool.synthesis.bumpless.bumpless_coefficients`); None when the controller
         has none (no unique steady state).
     hold : (y_ref, u_ref, gain) or None
         The nominal model's holding input, ``u = u_ref + gain (y - y_ref)``
-        (:func:`~atbmw_tool.design.bumpless.hold_input`; ``y_ref, u_ref`` its operating
+        (:func:`~atbmw_tool.synthesis.bumpless.hold_input`; ``y_ref, u_ref`` its operating
         point); None without a nominal model.
     aw_gain : float
         Gain of ``aw`` into the integral state (UIE-LQG/LQG ``K_aw``, PID ``1/Tt``), in
@@ -143,7 +143,7 @@ def controller_dt(controller) -> float:
 
     Examples
     --------
-    >>> from atbmw_tool.design import PidController
+    >>> from atbmw_tool.synthesis import PidController
     >>> controller_dt(PidController(K_P=1.0, K_I=0.5, K_D=0.0, N=0.0))
     0.001
     """
@@ -164,7 +164,7 @@ def nyquist_dt(controller) -> float:
 
     Examples
     --------
-    >>> from atbmw_tool.design import PidController
+    >>> from atbmw_tool.synthesis import PidController
     >>> round(nyquist_dt(PidController(K_P=1.0, K_I=0.5, K_D=0.1, N=100.0)), 6)
     0.031416
     """
@@ -193,7 +193,7 @@ def _check_limits(u_limits):
 def _start(controller, nominal):
     """``(bumpless, hold_gain)`` of a controller and its nominal model (either may be None)."""
     from .. import errors
-    from ..design.bumpless import bumpless_coefficients, hold_input
+    from ..synthesis.bumpless import bumpless_coefficients, hold_input
 
     try:
         bumpless = bumpless_coefficients(controller)
@@ -247,7 +247,7 @@ def discrete_controller(controller, dt: float | None = None,
 
     Examples
     --------
-    >>> from atbmw_tool.design import PidController
+    >>> from atbmw_tool.synthesis import PidController
     >>> k = discrete_controller(PidController(K_P=2.0, K_I=1.0, K_D=0.0, N=0.0), u_limits=(-1, 1))
     >>> k.A.tolist(), k.B[0].tolist(), k.D[0].tolist()
     ([[1.0]], [0.001, -0.001, 0.0005], [2.0, -2.0, 0.0])

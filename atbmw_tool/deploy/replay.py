@@ -52,7 +52,7 @@ def run_controller(k: DiscreteController, r, y, x0=None) -> ReplayResult:
         Reference and measured output (``y_meas`` of a simulation log), one per sample.
     x0 : (n,) array, optional
         Initial controller state (zeros by default; a bumpless start:
-        :func:`~atbmw_tool.design.bumpless.bumpless_state`).
+        :func:`~atbmw_tool.synthesis.bumpless.bumpless_state`).
 
     Returns
     -------
@@ -60,7 +60,7 @@ def run_controller(k: DiscreteController, r, y, x0=None) -> ReplayResult:
 
     Examples
     --------
-    >>> from atbmw_tool.design import PidController
+    >>> from atbmw_tool.synthesis import PidController
     >>> from atbmw_tool.deploy.realization import discrete_controller
     >>> k = discrete_controller(PidController(K_P=2.0, K_I=100.0, K_D=0.0, N=0.0), u_limits=(-1, 1))
     >>> run_controller(k, [1.0, 1.0, 1.0], [0.0, 0.0, 0.0]).u.tolist()

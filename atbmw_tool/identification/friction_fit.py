@@ -191,7 +191,7 @@ def simulate_record(model: StateSpaceModel, t, drive, *, loop: KnownLoop | None 
         dt = float(t[1] - t[0])
 
         def as_lti(self, dt):
-            from ..models import LTISystem
+            from ..lti.systems import LTISystem
 
             return LTISystem(np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((1, 0)),
                              np.array([[1.0, 0.0]]), dt, ("r", "y"), ("u",), ())

@@ -67,7 +67,7 @@ class KnownLoop:
     def as_lti(self, dt):
         """The loop as a discrete LTI system at its own ``dt`` (states ``y[k-1], y[k-2]``)."""
         from ..errors import SimulationError
-        from ..models import LTISystem
+        from ..lti.systems import LTISystem
 
         if dt is not None and abs(dt - self.dt) > 1e-12 * self.dt:
             raise SimulationError(f"the known loop runs at {self.dt:g} s, not {dt:g} s", field="dt")

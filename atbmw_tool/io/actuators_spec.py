@@ -3,7 +3,7 @@
 Every block maps one to one onto a command's options (``identify``, ``design`` by targets,
 ``simulate``), and every value is validated when the file is read, by the same functions
 the commands use (:func:`~atbmw_tool.options.check_simulation_options`, the identification
-choices, :class:`~atbmw_tool.design.targets.DesignTargets`), so a misspelt key or a bad
+choices, :class:`~atbmw_tool.tuning.targets.DesignTargets`), so a misspelt key or a bad
 value stops ``atbmw init --makefile`` (:func:`atbmw_tool.workflows.init.load_actuators`) (and so ``make``) with one line naming the field,
 before any stage runs. Unknown keys are refused with the closest allowed one.
 """
@@ -91,7 +91,7 @@ class DesignBlock(Strict):
 
     @model_validator(mode="after")
     def _targets(self):
-        from ..design.targets import DesignTargets
+        from ..tuning.targets import DesignTargets
 
         given = {k: getattr(self, k) for k in ("phase_margin", "gain_margin", "max_sensitivity",
                                                  "u_max", "step", "dt") if getattr(self, k) is not None}

@@ -11,9 +11,9 @@ import numpy as np
 import pydantic
 
 from .._version import __version__
-from ..design.config import DesignConfig, KalmanWeights, LqiWeights, UieWeights
-from ..design.controller import DesignChecks, UieLqgController, UieLqgGains
-from ..design.uie import LowPassFilter
+from ..synthesis.config import DesignConfig, KalmanWeights, LqiWeights, UieWeights
+from ..synthesis.controller import DesignChecks, UieLqgController, UieLqgGains
+from ..synthesis.uie import LowPassFilter
 from ..errors import AtbmwError, SpecError
 from ..models import Signal, StateSpaceModel
 from . import specs as S
@@ -553,7 +553,7 @@ _PLANT_KINDS: set[str] = {"pneumatic_cylinder"}
 
 
 def pid_from_spec(spec: S.PidSpec):
-    from ..design.pid import PidController
+    from ..synthesis.pid import PidController
 
     g = spec.gains
     return PidController(K_P=g.K_P, K_I=g.K_I, K_D=g.K_D, N=g.N, b=spec.b, c=spec.c,

@@ -177,7 +177,7 @@ class LqiBlock(Strict):
     """Integral-action LQR: ``Q = diag(q)`` (or a full matrix) over ``[x; x_w]``, ``R = r``.
 
     Without ``q``: Bryson-scaled ``Q = (output_weight / g0^2) blkdiag(C'C, (integral_ratio w0)^2)``
-    (invariant; see atbmw_tool.design.config). Default ``r``: 1.
+    (invariant; see atbmw_tool.synthesis.config). Default ``r``: 1.
     """
 
     q: list[Number] | Matrix | None = None

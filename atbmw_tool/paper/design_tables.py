@@ -10,7 +10,7 @@ with these tolerances:
 
 from __future__ import annotations
 from pathlib import Path
-from ..design import design_uie_lqg
+from ..synthesis import design_uie_lqg
 from ..io.convert import load, load_model, save
 from .gates import GAIN_ABS_TOL, KD_REL_TOL, Gate, Table
 

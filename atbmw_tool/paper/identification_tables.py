@@ -9,7 +9,7 @@ values. The identified Category I / II models are then used to redesign Tables I
 from __future__ import annotations
 from pathlib import Path
 import numpy as np
-from ..design import design_uie_lqg
+from ..synthesis import design_uie_lqg
 from ..io.convert import load, load_model
 
 

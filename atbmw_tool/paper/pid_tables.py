@@ -20,7 +20,7 @@ PM_TOL_DEG = 0.5
 
 def pid_from_printed_gains(gains: dict):
     """A :class:`PidController` from a printed row of Table III or VI."""
-    from ..design.pid import PidController
+    from ..synthesis.pid import PidController
 
     return PidController(K_P=gains["K_P"], K_I=gains["K_I"], K_D=gains["K_D"], N=gains["N"])
 
@@ -30,8 +30,8 @@ def pid_table(table: str, data_dir: Path, published: dict, controllers_out: Path
 
     Both are evaluated on the same model: phase margin, crossover, Ms and stability.
     """
-    from ..design.margins import loop_margins
-    from ..design.pid_tuning import tune_pid
+    from ..analysis.margins import loop_margins
+    from ..tuning.pid_tuning import tune_pid
 
     cat = {"III": "I", "VI": "II"}[table]
     printed = published[f"table_{table}"]

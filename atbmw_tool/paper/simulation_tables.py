@@ -11,7 +11,7 @@ with these tolerances:
 from __future__ import annotations
 from pathlib import Path
 import numpy as np
-from ..design import design_uie_lqg
+from ..synthesis import design_uie_lqg
 from ..io.convert import load, load_model, save
 from .gates import Gate, Table
 from .pid_tables import pid_from_printed_gains
@@ -130,7 +130,7 @@ PNEUMATIC_SUBSTEPS = 4
 
 def pneumatic_case(config_dir: Path, runs_out: Path | None = None):  # noqa: C901
     """UIE-LQG against PID on the nonlinear cylinder under F_d, both designed on the linearization."""
-    from ..design.pid_tuning import tune_pid
+    from ..tuning.pid_tuning import tune_pid
     from ..simulation.engine import simulate
     from ..simulation.expressions import parse_expression
     from ..simulation.references import scenario

@@ -14,8 +14,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..design import design_uie_lqg, loop_margins
-from ..design.targets import DesignTargets, design_to_targets
+from ..synthesis import design_uie_lqg
+
+from ..analysis import loop_margins
+from ..tuning.targets import DesignTargets, design_to_targets
 from ..io.convert import load, save
 from .gates import Gate, Table
 
@@ -100,7 +102,7 @@ def spec_design_table(data_dir: Path, actuators, controllers_dir: Path | None = 
     t.notes += [
         "Spec design: atbmw design MODEL_catI --bandwidth <bandwidth of the Table II design on "
         "Cat I> --phase-margin 45; the weights are the invariant knobs of "
-        "atbmw_tool.design.config (frequency w0 = the bandwidth target).",
+        "atbmw_tool.synthesis.config (frequency w0 = the bandwidth target).",
         f"Gate: targets met, NRTE (eq. 17-18, high-lift at 1 ms) at most {NRTE_FACTOR:g}x the "
         "paper-weight design's, and the loop on Category II stable.",
     ]

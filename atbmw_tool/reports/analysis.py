@@ -5,11 +5,11 @@ analysed on the given plants its runs were simulated on (matched by sha256); a c
 without such a run is left out with a note. For each (controller, plant):
 
 * the margins of the loop broken at the plant input
-  (:func:`~atbmw_tool.design.margins.loop_margins`) and, when the plant is open-loop
-  unstable, the Nyquist count (:func:`~atbmw_tool.design.nyquist.nyquist`);
+  (:func:`~atbmw_tool.analysis.margins.loop_margins`) and, when the plant is open-loop
+  unstable, the Nyquist count (:func:`~atbmw_tool.analysis.nyquist.nyquist`);
 * for UIE-LQG and LQG, the small-gain test (A.16) as its infimum over ``[0, inf)``
-  (:func:`~atbmw_tool.design.robustness.check_robustness`);
-* the step response of the sampled loop (:func:`~atbmw_tool.design.step_response.sampled_step`)
+  (:func:`~atbmw_tool.analysis.robustness.check_robustness`);
+* the step response of the sampled loop (:func:`~atbmw_tool.analysis.step_response.sampled_step`)
   and its ``stepinfo`` characteristics.
 """
 
@@ -67,11 +67,11 @@ def _units_agree(c, plant: PlantInput) -> None:
 
 
 def _one(ref, plant: PlantInput) -> LoopAnalysis:
-    from ..design.margins import loop_margins
-    from ..design.nyquist import nyquist
-    from ..design.robustness import check_robustness
-    from ..design.step_response import sampled_step, step_horizon
-    from ..models import zoh
+    from ..analysis.margins import loop_margins
+    from ..analysis.nyquist import nyquist
+    from ..analysis.robustness import check_robustness
+    from ..analysis.step_response import sampled_step, step_horizon
+    from ..lti.discretize import zoh
     from ..simulation.step_metrics import stepinfo
 
     c = ref.given

@@ -1,9 +1,9 @@
 """``atbmw report``: simulation logs and controller specs in, a Markdown + HTML report out.
 
 This is a presentation layer: every number comes from the tool's own numerics
-(:mod:`atbmw_tool.simulation.metrics`, :func:`~atbmw_tool.design.margins.loop_margins`,
-:func:`~atbmw_tool.design.nyquist.nyquist`, :func:`~atbmw_tool.design.robustness.check_robustness`,
-:func:`~atbmw_tool.design.step_response.sampled_step`); here they are arranged and drawn.
+(:mod:`atbmw_tool.simulation.metrics`, :func:`~atbmw_tool.analysis.margins.loop_margins`,
+:func:`~atbmw_tool.analysis.nyquist.nyquist`, :func:`~atbmw_tool.analysis.robustness.check_robustness`,
+:func:`~atbmw_tool.analysis.step_response.sampled_step`); here they are arranged and drawn.
 
 The report reads top-down:
 

@@ -2,9 +2,9 @@
 
 * :func:`loop_figure`: ``|L|`` and ``arg L`` with every gain crossover (0 dB, with its phase
   margin) and every phase crossover (-180 deg, with its gain margin) of
-  :func:`~atbmw_tool.design.margins.loop_margins` marked, the crossover that sets the delay
+  :func:`~atbmw_tool.analysis.margins.loop_margins` marked, the crossover that sets the delay
   margin marked apart, and a title in the form of MATLAB's ``margin``; with a
-  :class:`~atbmw_tool.design.nyquist.NyquistResult`, the Nyquist plot beside it, the -1 point,
+  :class:`~atbmw_tool.analysis.nyquist.NyquistResult`, the Nyquist plot beside it, the -1 point,
   the count and its convention, and the indentation stated.
 * :func:`small_gain_figure`: ``|M(jw)|`` against each controller's bound
   ``|1 + 1/(H P_n)|`` (top) and the gap (bottom), the point where the infimum binds marked
@@ -294,7 +294,7 @@ def small_gain_figure(path, *, entries, title: str):
     path : str or Path
     entries : list of dict
         ``{"label", "key", "colour", "robustness"}`` per controller (a RobustnessResult of
-        :func:`~atbmw_tool.design.robustness.check_robustness`); controllers sharing a
+        :func:`~atbmw_tool.analysis.robustness.check_robustness`); controllers sharing a
         nominal model share ``|M|``, drawn once.
     title : str
 

@@ -27,14 +27,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from typing import Callable
-
 import functools
 
 import numpy as np
 
 from ..errors import SimulationError, SimulationFailure
 from ..options import check_simulation_options
-from ..models import as_model, html_repr, short_repr, zoh
+from ..models import as_model, html_repr, short_repr
+from ..lti.discretize import zoh
 from .loop_inputs import (_check_plant, _check_units, _check_x0, _controller_arrays, _controller_lti,
                           _disturbance, _exact_continuous, _grid, _has_friction, _is_lti, _offsets,
                           _plant_arrays, _raise_on_status, _sample_time, _xhat_cols,
@@ -98,7 +98,7 @@ class SimResult:
     Examples
     --------
     >>> import numpy as np, atbmw_tool as at
-    >>> from atbmw_tool.design import KalmanWeights, LqiWeights, UieWeights
+    >>> from atbmw_tool.synthesis import KalmanWeights, LqiWeights, UieWeights
     >>> paper_B = at.DesignConfig(lqi=LqiWeights(q=[350, 0, 9e-4]), kalman=KalmanWeights(qn=[5e4, 5e4]),
     ...                           uie=UieWeights(qd=2e8, tau=0.01))
     >>> cat_I = at.StateSpaceModel(A=[[0, 1], [0.0006, -14.75]], B=[[0.099], [11.36]], C=[[1, 0]])
@@ -353,7 +353,7 @@ def simulate(controller, plant, t, r, *, disturbance=None, dt: float | None = No
     y0 : float, optional
         A bumpless start at rest at ``y0`` (output units; LTI plants, not with ``x0``): the
         plant at its rest state there, the controller at
-        :func:`~atbmw_tool.design.bumpless.bumpless_state` with the input that holds the
+        :func:`~atbmw_tool.synthesis.bumpless.bumpless_state` with the input that holds the
         plant there (``u0``), as ``NAME_init_at(&s, y0, u0)`` of the exported C.
     u0 : float, optional
         With ``y0``: the input the controller starts at, by default the plant's holding
@@ -372,7 +372,7 @@ def simulate(controller, plant, t, r, *, disturbance=None, dt: float | None = No
     estimate stays at zero (the paper's Fig. 7), and y settles on the 5 mm step.
 
     >>> import numpy as np, atbmw_tool as at
-    >>> from atbmw_tool.design import KalmanWeights, LqiWeights, UieWeights
+    >>> from atbmw_tool.synthesis import KalmanWeights, LqiWeights, UieWeights
     >>> paper_B = at.DesignConfig(lqi=LqiWeights(q=[350, 0, 9e-4]), kalman=KalmanWeights(qn=[5e4, 5e4]),
     ...                           uie=UieWeights(qd=2e8, tau=0.01))
     >>> cat_I = at.StateSpaceModel(A=[[0, 1], [0.0006, -14.75]], B=[[0.099], [11.36]], C=[[1, 0]])
@@ -464,7 +464,7 @@ def simulate_batch(controller, plants, t, r, *, disturbance=None, dt: float | No
     call; NRTE is against the nominal run, so it is 0 for the first plant.
 
     >>> import numpy as np, atbmw_tool as at
-    >>> from atbmw_tool.design import KalmanWeights, LqiWeights, UieWeights
+    >>> from atbmw_tool.synthesis import KalmanWeights, LqiWeights, UieWeights
     >>> paper_B = at.DesignConfig(lqi=LqiWeights(q=[350, 0, 9e-4]), kalman=KalmanWeights(qn=[5e4, 5e4]),
     ...                           uie=UieWeights(qd=2e8, tau=0.01))
     >>> cat_I = at.StateSpaceModel(A=[[0, 1], [0.0006, -14.75]], B=[[0.099], [11.36]], C=[[1, 0]])
@@ -477,7 +477,7 @@ def simulate_batch(controller, plants, t, r, *, disturbance=None, dt: float | No
 
     Saturation is counted per plant:
 
-    >>> from atbmw_tool.design.pid import PidController
+    >>> from atbmw_tool.synthesis.pid import PidController
     >>> plants = [at.StateSpaceModel(A=[[-a]], B=[[1.0]], C=[[1.0]]) for a in (1.0, 2.0)]
     >>> t = np.linspace(0.0, 10.0, 10001)
     >>> res = simulate_batch(PidController(K_P=2.0, K_I=0.0, K_D=0.0, N=1.0), plants, t, np.ones_like(t),

@@ -11,7 +11,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import AtbmwError, SimulationError, SimulationFailure
-from ..models import LTISystem, StateSpaceModel, as_model, check_units, zoh
+from ..models import StateSpaceModel, as_model, check_units
+from ..lti.systems import LTISystem
+from ..lti.discretize import zoh
 from ..timegrid import check_run_length, grid_step_mismatch
 
 __all__ = ["closed_loop_discrete", "plant_units", "bumpless_start"]
@@ -324,7 +326,7 @@ def _check_x0(x0, n: int):
 
 def bumpless_start(controller, plant, y0, u0, x0, u_limits):
     """``(x0, xi0, y0, u0)`` of a start at rest at ``y0`` (see ``simulate``)."""
-    from ..design.bumpless import bumpless_state, rest_state
+    from ..synthesis.bumpless import bumpless_state, rest_state
     from ..errors import AtbmwError
 
     if y0 is None:

@@ -247,7 +247,7 @@ def check_recovery(controller, plants: dict, targets: RecoveryTargets, *,
     --------
     A PI on a first-order lag, limits at 1.5 times the holding input of the step:
 
-    >>> from atbmw_tool.design.pid import PidController
+    >>> from atbmw_tool.synthesis.pid import PidController
     >>> from atbmw_tool.models import StateSpaceModel
     >>> plant = StateSpaceModel(A=[[-1.0]], B=[[1.0]], C=[[1.0]])
     >>> res = check_recovery(PidController(K_P=2.0, K_I=2.0, K_D=0.0, N=0.0, form="pi"),
@@ -302,7 +302,7 @@ def recovery_gate(plants: dict, targets: RecoveryTargets, *, dt: float | None = 
 
     Examples
     --------
-    >>> from atbmw_tool.design.pid import PidController
+    >>> from atbmw_tool.synthesis.pid import PidController
     >>> from atbmw_tool.models import StateSpaceModel
     >>> gate = recovery_gate({"lag": StateSpaceModel(A=[[-1.0]], B=[[1.0]], C=[[1.0]])},
     ...                      RecoveryTargets(u_limits=(-1.5, 1.5), max_step=1.0))

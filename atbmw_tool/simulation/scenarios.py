@@ -454,7 +454,7 @@ def simulate_wind_tunnel(controller, plant, t, r, *, load=None,
     --------
     >>> import numpy as np
     >>> from atbmw_tool.models import StateSpaceModel
-    >>> from atbmw_tool.design.pid import PidController
+    >>> from atbmw_tool.synthesis.pid import PidController
     >>> plant = StateSpaceModel(A=[[0, 1], [0, -15]], B=[[0], [11]], C=[[1, 0]], D=[[0]])
     >>> t = np.arange(0, 1.0, 1e-3)
     >>> res = simulate_wind_tunnel(PidController(K_P=10, K_I=1, K_D=0, N=10), plant, t, 2 + 0 * t,

@@ -17,7 +17,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import AtbmwWarning, SimulationFailure
-from ..models import StateSpaceModel, zoh
+from ..models import StateSpaceModel
+from ..lti.discretize import zoh
 
 __all__ = ["LoopStability", "closed_loop_stability", "matrix_stability", "warn_if_unstable",
            "check_state_bound",
@@ -94,7 +95,7 @@ def closed_loop_stability(controller, plant: StateSpaceModel, *, dt: float = 1e-
     Examples
     --------
     >>> import numpy as np
-    >>> from atbmw_tool.design.pid import PidController
+    >>> from atbmw_tool.synthesis.pid import PidController
     >>> from atbmw_tool.models import StateSpaceModel
     >>> plant = StateSpaceModel(A=[[1.0]], B=[[1.0]], C=[[1.0]])   # 1/(s - 1)
     >>> closed_loop_stability(PidController(K_P=3.0, K_I=1.0, K_D=0.0, N=0.0), plant).stable
@@ -174,7 +175,7 @@ def warn_if_unstable(controller, plant, *, dt: float = 1e-3, mode: str = "discre
     Examples
     --------
     >>> import warnings
-    >>> from atbmw_tool.design.pid import PidController
+    >>> from atbmw_tool.synthesis.pid import PidController
     >>> from atbmw_tool.models import StateSpaceModel
     >>> plant = StateSpaceModel(A=[[1.0]], B=[[1.0]], C=[[1.0]])
     >>> with warnings.catch_warnings(record=True) as w:

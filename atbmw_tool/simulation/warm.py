@@ -43,7 +43,7 @@ LATER = tuple(k for k in KERNELS if k not in FIRST_COMMANDS)
 
 
 def _tiny_loop():
-    from ..design.pid import PidController
+    from ..synthesis.pid import PidController
     from ..models import StateSpaceModel
 
     plant = StateSpaceModel(A=[[-1.0]], B=[[1.0]], C=[[1.0]])

@@ -3,9 +3,9 @@
 Stability is decided from the poles of the sampled closed loop that the simulation runs
 (controller discretized at ``dt``, plant by exact ZOH): one batched eigenvalue problem.
 
-Margins (``--margins``) follow :func:`atbmw_tool.design.margins.loop_margins` (loop broken at
+Margins (``--margins``) follow :func:`atbmw_tool.analysis.margins.loop_margins` (loop broken at
 the plant input, ``L = -G_uy P``, the crossover closest to instability reported) and the
-small-gain gap of :func:`atbmw_tool.design.robustness.check_robustness`
+small-gain gap of :func:`atbmw_tool.analysis.robustness.check_robustness`
 (``min_w |1 + 1/(H P_n)| - |P/P_n - 1|``), but every plant's frequency response is evaluated
 on one shared grid in a single vectorized pass: ``P(jw) = sum_i r_i / (jw - lambda_i)`` from a
 batched eigendecomposition (a batched linear solve for the rare plant with ill-conditioned
@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..models import zoh
+from ..lti.discretize import zoh
 
 __all__ = ["closed_loop_radius", "BatchMargins", "batch_margins", "MARGIN_COLUMNS"]
 
@@ -54,7 +54,7 @@ def closed_loop_radius(controller, plants, dt: float) -> np.ndarray:
 
     Examples
     --------
-    >>> from atbmw_tool.design.pid import PidController
+    >>> from atbmw_tool.synthesis.pid import PidController
     >>> from atbmw_tool.models import StateSpaceModel
     >>> pid = PidController(K_P=1.0, K_I=0.5, K_D=0.0, N=100.0)
     >>> bool(closed_loop_radius(pid, [StateSpaceModel([[-1.0]], [[1.0]], [[1.0]])], 1e-3)[0] < 1)
@@ -177,7 +177,7 @@ def _reduce(rows, values, key, b):
 
 def _margins_sub(controller, nominal, plants, w, w_sg):
     k = controller.as_lti()
-    from ..design.margins import siso_response
+    from ..analysis.margins import siso_response
 
     def H(s):
         return -siso_response(k.A, k.B[:, 1:2], k.C[0:1], k.D[0:1, 1:2], s)
@@ -216,9 +216,9 @@ def _small_gain_dc(sg, k, nominal, plants, resp):
     """The gap's closed-form w -> 0 limit where it is below the grid's minimum (as check_robustness).
 
     A limit is used only when the exact gap six decades below the slowest nonzero pole or zero
-    agrees with it (:func:`~atbmw_tool.design.small_gain.small_gain_infimum`).
+    agrees with it (:func:`~atbmw_tool.analysis.small_gain.small_gain_infimum`).
     """
-    from ..design.small_gain import (CHECK_REACH, LIMIT_CHECK_RTOL, ORIGIN_TOL, _poles_zeros,
+    from ..analysis.small_gain import (CHECK_REACH, LIMIT_CHECK_RTOL, ORIGIN_TOL, _poles_zeros,
                                      _response, asymptote, gap_limit)
 
     def dd(m):
@@ -262,7 +262,7 @@ def _dc_gain_margin(gm, controller, resp, H):
 
 
 def _small_gain(H, nominal, resp, w):
-    from ..design.margins import siso_response
+    from ..analysis.margins import siso_response
 
     s = 1j * w
     Hs = H(s)
@@ -302,7 +302,7 @@ def batch_margins(controller, nominal, plants, *, w=None, w_small_gain=None) -> 
         Continuous SISO plants, all with the same number of states.
     w : (k,) array, optional
         Shared grid (rad/s) for the crossings; by default
-        :func:`~atbmw_tool.design.margins.frequency_grid` of the controller's, the nominal
+        :func:`~atbmw_tool.analysis.margins.frequency_grid` of the controller's, the nominal
         model's and the first plant's poles (200 points a decade).
     w_small_gain : (k,) array, optional
         Grid of the small-gain gap; by default ``check_robustness``'s (4000 log-spaced points
@@ -316,7 +316,7 @@ def batch_margins(controller, nominal, plants, *, w=None, w_small_gain=None) -> 
 
     Examples
     --------
-    >>> from atbmw_tool.design.pid import PidController
+    >>> from atbmw_tool.synthesis.pid import PidController
     >>> from atbmw_tool.models import StateSpaceModel
     >>> plant = StateSpaceModel([[0.0, 1.0], [0.0, -10.0]], [[0.0], [10.0]], [[1.0, 0.0]])
     >>> pid = PidController(K_P=2.0, K_I=0.5, K_D=0.05, N=100.0)
@@ -324,7 +324,7 @@ def batch_margins(controller, nominal, plants, *, w=None, w_small_gain=None) -> 
     >>> bool(0 < m.phase_margin[0] < 90)
     True
     """
-    from ..design.margins import frequency_grid
+    from ..analysis.margins import frequency_grid
 
     plants = list(plants)
     if w is None:
@@ -332,7 +332,7 @@ def batch_margins(controller, nominal, plants, *, w=None, w_small_gain=None) -> 
         w = frequency_grid(np.concatenate([np.linalg.eigvals(k.A), np.linalg.eigvals(nominal.A),
                                            np.linalg.eigvals(plants[0].A)]))
     if w_small_gain is None:
-        from ..design.small_gain import _poles_zeros, small_gain_grid
+        from ..analysis.small_gain import _poles_zeros, small_gain_grid
 
         k = controller.as_lti()
         terms = [(k.A, k.B[:, 1:2], k.C[0:1], k.D[0:1, 1:2])] + [

@@ -203,7 +203,7 @@ def compile_controller(directory, name: str, precision: str = "double", *,
     Examples
     --------
     >>> import tempfile
-    >>> from atbmw_tool.design import PidController
+    >>> from atbmw_tool.synthesis import PidController
     >>> from atbmw_tool.workflows.export import export
     >>> with tempfile.TemporaryDirectory() as d:
     ...     _ = export(PidController(K_P=2.0, K_I=1.0, K_D=0.0, N=0.0), "c", d, name="pi")

@@ -8,7 +8,7 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 from pathlib import Path
-from ..design import design_uie_lqg
+from ..synthesis import design_uie_lqg
 from ..errors import AtbmwError
 from ..io.atomic import check_output_path, write_text_atomic
 from ..io.convert import load, provenance, save
@@ -64,15 +64,15 @@ def check_file(controller_path: Path, plant_path: Path, *, min_phase_margin: flo
                min_delay_margin: float | None = None, continuous: bool = False):
     """Stability, practical gates and (A.16) of a controller spec (any kind) on a plant spec.
 
-    The thresholds are those of :class:`~atbmw_tool.design.loop_check.CheckGates` (degrees,
+    The thresholds are those of :class:`~atbmw_tool.analysis.loop_check.CheckGates` (degrees,
     dB both ways, Ms, seconds; ``min_delay_margin=None`` is twice the spec's ``dt``), judged
     on the sampled loop at the spec's ``dt`` (``continuous``: on the continuous loop). Returns
-    a :class:`~atbmw_tool.design.loop_check.LoopCheck`; its ``warnings`` are emitted as
+    a :class:`~atbmw_tool.analysis.loop_check.LoopCheck`; its ``warnings`` are emitted as
     :class:`~atbmw_tool.errors.AtbmwWarning` (one line each in the CLI).
     """
     import warnings
 
-    from ..design.loop_check import CheckGates, check_loop
+    from ..analysis.loop_check import CheckGates, check_loop
     from ..errors import AtbmwWarning
 
     gates = CheckGates(min_phase_margin=min_phase_margin, min_gain_margin=min_gain_margin,

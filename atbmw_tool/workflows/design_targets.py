@@ -23,7 +23,7 @@ _MAX_CORNER_PARAMS = 6
 
 
 def make_targets(*, bandwidth: float, phase_margin: float | None = None, **kw):
-    """:class:`~atbmw_tool.design.targets.DesignTargets` (phase margin 45 deg by default).
+    """:class:`~atbmw_tool.tuning.targets.DesignTargets` (phase margin 45 deg by default).
 
     Parameters
     ----------
@@ -44,7 +44,7 @@ def make_targets(*, bandwidth: float, phase_margin: float | None = None, **kw):
     >>> t.phase_margin, t.gain_margin, t.max_sensitivity, t.loop
     (45.0, 6.0, 2.0, 'sampled')
     """
-    from ..design.targets import DesignTargets
+    from ..tuning.targets import DesignTargets
 
     return DesignTargets(bandwidth=bandwidth, phase_margin=45.0 if phase_margin is None
                          else phase_margin, **{k: v for k, v in kw.items() if v is not None})
@@ -152,7 +152,7 @@ def identified_samples(model, block: dict, *, n: int = N_IDENTIFIED_SAMPLES, see
 
 
 def _load_robust(paths, nominal, model_path):
-    from ..design.robustness import check_units
+    from ..analysis.robustness import check_units
     from ..errors import AtbmwError
 
     plants, samples = {}, []
@@ -228,7 +228,7 @@ def targets_table(result) -> str:
     Examples
     --------
     >>> from atbmw_tool.models import StateSpaceModel
-    >>> from atbmw_tool.design.targets import DesignTargets, design_to_targets
+    >>> from atbmw_tool.tuning.targets import DesignTargets, design_to_targets
     >>> m = StateSpaceModel(A=[[0.0, 1.0], [0.0, -20.0]], B=[[0.0], [400.0]], C=[[1.0, 0.0]])
     >>> r = design_to_targets(m, DesignTargets(bandwidth=10.0), kind="lqg")
     >>> targets_table(r).splitlines()[1].split()[:3]
@@ -317,7 +317,7 @@ def design_targets_file(model_path: Path, output: Path, targets, *, kind: str = 
     robust_to : sequence of Path or "identified"
     robust_delay, robust_lag : float, optional
         An input delay, an extra first-order lag up to this many seconds on the model
-        (families, see :func:`~atbmw_tool.design.targets.design_to_targets`).
+        (families, see :func:`~atbmw_tool.tuning.targets.design_to_targets`).
     best_effort : bool
         Write the closest design (with a warning) when the targets are infeasible.
     command : str, optional
@@ -336,7 +336,7 @@ def design_targets_file(model_path: Path, output: Path, targets, *, kind: str = 
     CheckFailed
         Infeasible targets without ``best_effort`` (nothing written).
     """
-    from ..design.targets import check_families, design_to_targets
+    from ..tuning.targets import check_families, design_to_targets
     from ..errors import AtbmwError
     from .design import named_after_file
 

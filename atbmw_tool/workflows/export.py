@@ -150,7 +150,7 @@ def export(controller, fmt: str = "c", output_dir=None, *, format: str | None = 
 
     Examples
     --------
-    >>> from atbmw_tool.design import PidController
+    >>> from atbmw_tool.synthesis import PidController
     >>> res = export(PidController(K_P=2.0, K_I=1.0, K_D=0.0, N=0.0), "c", name="pi")
     >>> sorted(res.files)
     ['pi.c', 'pi.h']
@@ -247,7 +247,7 @@ def check_c_export(ctrl, k: DiscreteController, files: dict, name: str, precisio
 
     Examples
     --------
-    >>> from atbmw_tool.design import PidController
+    >>> from atbmw_tool.synthesis import PidController
     >>> from atbmw_tool.workflows.cbuild import find_cc
     >>> res = export(PidController(K_P=2.0, K_I=1.0, K_D=0.0, N=0.0), "c", name="pi")
     >>> rep = check_c_export(None, res.realization, res.files, "pi", "double") if find_cc() else None
@@ -359,7 +359,7 @@ def _start_state(ctrl, lg):
     opts = (lg.metadata or {}).get("options") or {}
     if opts.get("y0") is None:
         return None
-    from ..design.bumpless import bumpless_state
+    from ..synthesis.bumpless import bumpless_state
 
     try:
         return bumpless_state(ctrl, float(opts["y0"]), float(opts["u0"]))
@@ -415,7 +415,7 @@ def replay(controller, log, *, y_column: str | None = None, tolerance: float | N
     Examples
     --------
     >>> import numpy as np
-    >>> from atbmw_tool.design import PidController
+    >>> from atbmw_tool.synthesis import PidController
     >>> t = np.arange(5) * 1e-3
     >>> rep = replay(PidController(K_P=2.0, K_I=1.0, K_D=0.0, N=0.0),
     ...              {"t": t, "r": np.ones(5), "y": np.zeros(5), "u": np.full(5, 2.0)})

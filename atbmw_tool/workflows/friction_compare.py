@@ -1,6 +1,6 @@
 """A UIE-LQG against a plain LQG of the same targets on a plant with friction.
 
-Both are designed from the plant's linear part (:func:`atbmw_tool.design.targets.design_to_targets`)
+Both are designed from the plant's linear part (:func:`atbmw_tool.tuning.targets.design_to_targets`)
 and simulated on the friction plant; the reference :func:`reversal_reference` is a step
 followed by a triangle wave (velocity reversals, where Coulomb friction bites).
 """
@@ -58,7 +58,7 @@ def compare_on_friction(plant, targets, t=None, r=None) -> FrictionCompareResult
     -------
     FrictionCompareResult
     """
-    from ..design.targets import design_to_targets
+    from ..tuning.targets import design_to_targets
     from ..errors import DesignError
     from ..simulation.engine import simulate
 

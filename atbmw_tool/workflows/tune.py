@@ -22,7 +22,7 @@ def tune_pid_file(model_path: Path, output: Path, *, phase_margin: float = 60.0,
     """
     from dataclasses import replace
 
-    from ..design.pid_tuning import tune_pid
+    from ..tuning.pid_tuning import tune_pid
     from ..options import check_u_limits
     from .design import _check_dt
 
@@ -74,12 +74,12 @@ def margins_file(controller_path: Path, plant_path: Path, plot: Path | None = No
                  both: bool = False):
     """Loop margins of a controller spec on a plant spec (and a Bode plot of the continuous loop).
 
-    Returns the continuous loop's :class:`~atbmw_tool.design.margins.MarginsResult`, or with
+    Returns the continuous loop's :class:`~atbmw_tool.analysis.margins.MarginsResult`, or with
     ``both`` the pair ``(sampled, continuous)``: the sampled loop at the spec's ``dt`` (the
     ZOH plant under the discrete controller that runs) first.
     """
-    from ..design.margins import loop_margins
-    from ..design.sampled import sampled_margins
+    from ..analysis.margins import loop_margins
+    from ..analysis.sampled import sampled_margins
 
     ctrl = load(controller_path, expect=("uie_lqg", "lqg", "pid"))
     plant = load(plant_path, expect=("state_space",))
@@ -93,7 +93,7 @@ def margins_file(controller_path: Path, plant_path: Path, plot: Path | None = No
     if plot is not None:
         import numpy as np
 
-        from ..design.nyquist import nyquist
+        from ..analysis.nyquist import nyquist
         from ..reports.figures import plant_label
         from ..reports.loop_figures import bode_margins
 

@@ -4,7 +4,7 @@
 (each sample: read ``y[k]``, output ``u[k]``, hold it over the sample). The loop that
 really runs is therefore the discrete system formed by that controller and the exact
 zero-order-hold model of the plant at ``dt``. Its margins are computed here the way
-:func:`~atbmw_tool.design.margins.loop_margins` computes the continuous ones, on the unit
+:func:`~atbmw_tool.analysis.margins.loop_margins` computes the continuous ones, on the unit
 circle ``z = exp(j w dt)``, ``0 <= w <= pi/dt``:
 
 * the loop is broken at the plant input, ``L(z) = -G_uy(z) P_d(z)``;
@@ -12,7 +12,7 @@ circle ``z = exp(j w dt)``, ``0 <= w <= pi/dt``:
   ``arg L = -180 deg`` including ``w = 0`` and ``w = pi/dt`` (where ``L`` is real, unless
   a loop pole is there, or ``|L|`` is zero there to rounding, as the ZOH zero at ``z = -1``
   of a double integrator makes it), the gain margin two-sided as in ``check``; the search
-  is the continuous loop's (:mod:`atbmw_tool.design.margins`), degenerate loops included;
+  is the continuous loop's (:mod:`atbmw_tool.analysis.margins`), degenerate loops included;
 * the delay margin in seconds, ``min_i PM_i / w_i``;
 * ``Ms``, ``Mt`` the peaks of ``|1/(1 + L)|`` and ``|L/(1 + L)|`` on the circle;
 * the bandwidth: the first frequency where the sampled ``|T_ry|`` is 3 dB below DC;
@@ -23,8 +23,8 @@ modified z-transform ``x[k+1] = Ad x[k] + G0 u[k-m] + G1 u[k-m-1]`` with
 ``G0 = int_0^{dt-f} e^{As} ds B`` and ``G1 = e^{A(dt-f)} int_0^f e^{As} ds B``, realized
 with ``m`` (``m + 1`` when ``f > 0``) delay states.
 
-The ZOH is :func:`atbmw_tool.linalg.expm` (scipy's), the crossings are refined by Brent's
-root finder of :mod:`atbmw_tool.scalar_search` (:mod:`.crossings`); python-control is the
+The ZOH is :func:`atbmw_tool.lti.discretize.expm` (scipy's), the crossings are refined by Brent's
+root finder of :mod:`atbmw_tool.lti.roots` (:mod:`.crossings`); python-control is the
 tests' oracle.
 """
 
@@ -35,9 +35,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import DesignError
-from ..models import LTISystem, StateSpaceModel, require_siso_continuous, zoh
-from ..scalar_search import find_root
-from .crossings import negative_axis_crossings, refine_peak, roots_on_grid
+from ..models import StateSpaceModel, require_siso_continuous
+from ..lti.systems import LTISystem
+from ..lti.discretize import zoh
+from ..lti.discretize import delayed_zoh
+from ..lti.roots import find_root
+from ..lti.crossings import negative_axis_crossings, refine_peak, roots_on_grid
 from .margins import (MarginsResult, _ro, _sorted_distinct, frequency_grid, headline_margins,
                       loop_at_plant_input)
 
@@ -45,86 +48,8 @@ __all__ = ["delayed_zoh", "sampled_plant", "sampled_margins", "unit_circle_grid"
            "discrete_feedback"]
 
 
-def _expm_pair(A, B, t):
-    """``(e^{A t}, int_0^t e^{A s} ds B)`` by one block matrix exponential."""
-    if t == 0.0:
-        return np.eye(A.shape[0]), np.zeros(B.shape)
-    return zoh(A, B, t)
 
 
-def delayed_zoh(A, B, C, D, dt: float, delay: float = 0.0):
-    """Exact ZOH discretization of a SISO plant behind an input delay (modified z-transform).
-
-    Parameters
-    ----------
-    A, B, C, D : arrays
-        Continuous SISO plant, ``(n, n), (n, 1), (1, n), (1, 1)``.
-    dt : float
-        Sample time (s).
-    delay : float
-        Input delay (s), ``>= 0``.
-
-    Returns
-    -------
-    Ad, Bd, Cd, Dd : arrays
-        The discrete plant ``u[k] -> y[k]``; states ``[x; u[k-1], ..., u[k-q]]`` with
-        ``q = m`` delay states when the delay is ``m`` whole samples, ``m + 1`` otherwise.
-
-    Examples
-    --------
-    One and a half samples of delay in front of an integrator: the output steps by
-    ``dt/2`` after one sample and by ``dt`` from the second on.
-
-    >>> Ad, Bd, Cd, Dd = delayed_zoh(np.zeros((1, 1)), np.ones((1, 1)), np.ones((1, 1)),
-    ...                              np.zeros((1, 1)), 1.0, 1.5)
-    >>> x = np.zeros(Ad.shape[0]); out = []
-    >>> for k in range(4):
-    ...     out.append(float((Cd @ x)[0])); x = Ad @ x + Bd[:, 0] * 1.0
-    >>> out
-    [0.0, 0.0, 0.5, 1.5]
-    """
-    if not (np.isfinite(dt) and dt > 0):
-        raise DesignError(f"dt must be a positive sample time in seconds, got {dt}", field="dt")
-    if not (np.isfinite(delay) and delay >= 0):
-        raise DesignError(f"the input delay must be a finite number >= 0 s, got {delay}",
-                          field="delay")
-    A, B, C, D = (np.asarray(M, dtype=float) for M in (A, B, C, D))
-    n = A.shape[0]
-    m = int(np.floor(delay / dt + 1e-9))
-    f = delay - m * dt
-    if f < 1e-9 * dt:
-        f = 0.0
-    E1, G0 = _expm_pair(A, B, dt - f)
-    Ef, Gf = _expm_pair(A, B, f)
-    Ad = E1 @ Ef
-    G1 = E1 @ Gf
-    q = m + (1 if f > 0 else 0)
-    if q == 0:
-        return Ad, G0, C, D
-    N = n + q
-    Aa = np.zeros((N, N))
-    Ba = np.zeros((N, 1))
-    Aa[:n, :n] = Ad
-    # delay line z_1 = u[k-1], ..., z_q = u[k-q]
-    Ba[n, 0] = 1.0
-    for i in range(1, q):
-        Aa[n + i, n + i - 1] = 1.0
-    if m == 0:
-        Ba[:n] = G0
-    else:
-        Aa[:n, n + m - 1] += G0[:, 0]
-    if f > 0:
-        Aa[:n, n + m] += G1[:, 0]
-    Ca = np.zeros((1, N))
-    Ca[0, :n] = C[0]
-    Da = np.zeros((1, 1))
-    # y[k] = C x[k] + D u(k dt - delay): u[k-m] for whole samples, u[k-m-1] otherwise
-    lag = m + (1 if f > 0 else 0)
-    if lag == 0:
-        Da = D.copy()
-    else:
-        Ca[0, n + lag - 1] += D[0, 0]
-    return Aa, Ba, Ca, Da
 
 
 def sampled_plant(plant: StateSpaceModel, dt: float, delay: float = 0.0) -> LTISystem:
@@ -270,7 +195,7 @@ def sampled_margins(controller, plant: StateSpaceModel, *, dt: float | None = No
 
     Examples
     --------
-    >>> from atbmw_tool.design.pid import PidController
+    >>> from atbmw_tool.synthesis.pid import PidController
     >>> P = StateSpaceModel(A=[[0.0, 1.0], [0.0, -20.0]], B=[[0.0], [400.0]], C=[[1.0, 0.0]])
     >>> pid = PidController(K_P=0.5, K_I=0.5, K_D=0.01, N=200.0, dt=1e-3)
     >>> m = sampled_margins(pid, P)

@@ -24,7 +24,7 @@ def kalman_gain(A, C, Qn, Rn, G=None) -> tuple[np.ndarray, RiccatiSolution]:
         Noise input matrix; identity by default (noise on every state, the paper's
         form). ``G = B`` (noise entering with the input) makes ``L`` independent of the
         state coordinates: under ``x = T z``, ``L -> T^-1 L`` (the invariant default of
-        :mod:`atbmw_tool.design.config`).
+        :mod:`atbmw_tool.synthesis.config`).
 
     Returns
     -------

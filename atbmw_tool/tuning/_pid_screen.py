@@ -1,8 +1,8 @@
 """The PIDF tuner's search engine: candidates screened on a grid of the exact plant response.
 
 Vectorized over candidates (closed-loop poles by batched eigenvalues); the chosen controller
-is verified with :func:`~atbmw_tool.design.margins.loop_margins`. See
-:mod:`atbmw_tool.design.pid_tuning` for the rule it implements.
+is verified with :func:`~atbmw_tool.analysis.margins.loop_margins`. See
+:mod:`atbmw_tool.tuning.pid_tuning` for the rule it implements.
 """
 
 from __future__ import annotations
@@ -11,10 +11,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..linalg import transmission_zeros
+from ..lti.zeros import transmission_zeros
 from ..models import StateSpaceModel
-from .margins import frequency_grid, loop_margins, siso_response
-from .pid import PidController
+from ..analysis.margins import frequency_grid, loop_margins, siso_response
+from ..synthesis.pid import PidController
 
 #: Upper bound on the sensitivity peak max |1/(1 + L)|.
 MS_MAX = 2.0

@@ -23,8 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..linalg import transmission_zeros
-from ..scalar_search import minimize_bounded
+from ..lti.zeros import transmission_zeros
+from ..lti.roots import minimize_bounded
 
 __all__ = ["asymptote", "SmallGainInfimum", "small_gain_infimum", "small_gain_grid",
            "gap_limit", "LIMIT_CHECK_RTOL", "CHECK_REACH"]

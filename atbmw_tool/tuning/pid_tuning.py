@@ -41,7 +41,7 @@ margin closest to the target ("best phase margin found ...").
 
 The search screens candidates on a 100-points-a-decade grid of the exact plant
 response (vectorized; closed-loop poles by batched eigenvalues) and verifies the
-chosen controller with :func:`~atbmw_tool.design.margins.loop_margins`.
+chosen controller with :func:`~atbmw_tool.analysis.margins.loop_margins`.
 """
 
 from __future__ import annotations
@@ -51,13 +51,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import DesignError
-from ..linalg import transmission_zeros
+from ..lti.zeros import transmission_zeros
 from ..models import StateSpaceModel, require_siso_continuous
 from ..models import html_repr, short_repr
-from .margins import MarginsResult
+from ..analysis.margins import MarginsResult
 from ._pid_screen import (GM_MIN_DB, MIN_INTEGRAL_SHARE, MS_MAX, PID_FILTER_FACTOR, Tuner,
                           dc_numerator_sign, hf_sign)
-from .pid import PID_FORMS, PidController, checked_number
+from ..synthesis.pid import PID_FORMS, PidController, checked_number
 
 __all__ = ["PidTuneResult", "tune_pid", "crossover_limit", "MS_MAX", "GM_MIN_DB",
            "MIN_INTEGRAL_SHARE", "PID_FILTER_FACTOR", "SIMULATION_DT", "NYQUIST_FRACTION"]

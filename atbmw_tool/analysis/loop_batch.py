@@ -1,8 +1,8 @@
 """Loop figures of one controller on many plants at once, vectorized over frequency and plants.
 
-The design-by-targets search (:mod:`atbmw_tool.design.targets`) evaluates hundreds of
+The design-by-targets search (:mod:`atbmw_tool.tuning.targets`) evaluates hundreds of
 candidate controllers on up to a few hundred plants. Each figure here is the grid
-version of what :func:`atbmw_tool.design.margins.loop_margins` computes exactly
+version of what :func:`atbmw_tool.analysis.margins.loop_margins` computes exactly
 (same conventions: the loop broken at the plant input, ``L = -G_uy P``; the reported
 phase margin is the crossover with the smallest ``|PM|``; the gain margin is
 two-sided, the phase crossover with the smallest ``|GM in dB|``). Crossings are
@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..models import zoh
+from ..lti.discretize import zoh
 
 __all__ = ["PlantBatch", "LoopFigures", "controller_response", "loop_figures", "step_peak",
            "frequency_figures"]

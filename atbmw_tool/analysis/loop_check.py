@@ -15,7 +15,7 @@ the target. The gates, checked first, on the loop broken at the plant input:
 
 The gates are judged on **the sampled loop** -- the exact ZOH plant at the controller's
 ``dt`` under the discrete controller that ``simulate`` and ``export`` run
-(:func:`~atbmw_tool.design.sampled.sampled_margins`); ``continuous=True`` judges the
+(:func:`~atbmw_tool.analysis.sampled.sampled_margins`); ``continuous=True`` judges the
 continuous loop instead. Both are computed and printed side by side, labelled.
 
 Each threshold can be overridden. The small-gain test (A.16) is a certificate only where
@@ -215,7 +215,7 @@ def two_sided_gain_margins(margins: MarginsResult) -> tuple[float, float]:
     Examples
     --------
     >>> from atbmw_tool.models import StateSpaceModel
-    >>> from atbmw_tool.design.margins import loop_margins
+    >>> from atbmw_tool.analysis.margins import loop_margins
     >>> L = StateSpaceModel(A=[[-1.0, 0, 0], [1, -1, 0], [0, 1, -1]], B=[[1.0], [0], [0]],
     ...                     C=[[0, 0, 4.0]])   # 4/(s+1)^3: GM = 2 (6.02 dB) upwards
     >>> up, down = two_sided_gain_margins(loop_margins(L))
@@ -293,7 +293,7 @@ def check_loop(controller, plant, *, gates: CheckGates | None = None) -> LoopChe
 
     Examples
     --------
-    >>> from atbmw_tool.design.pid import PidController
+    >>> from atbmw_tool.synthesis.pid import PidController
     >>> from atbmw_tool.models import StateSpaceModel
     >>> plant = StateSpaceModel(A=[[-1.0]], B=[[1.0]], C=[[1.0]])
     >>> res = check_loop(PidController(K_P=1.0, K_I=1.0, K_D=0.0, N=0.0, form="pi"), plant)

@@ -3,7 +3,7 @@
 A :class:`ControllerStack` holds ``K`` candidate controllers of one structure (their
 continuous and discrete ``(r, y) -> u`` realizations); a :class:`PlantSet` holds every
 plant the targets must hold on, each with its sampled model at ``dt`` (an input delay
-exact: :func:`atbmw_tool.design.sampled.delayed_zoh`). :func:`evaluate` returns
+exact: :func:`atbmw_tool.lti.discretize.delayed_zoh`). :func:`evaluate` returns
 ``(K, n_plants)`` arrays of the figures the targets and the implicit guards read, in the
 judged domain (the sampled loop by default, the continuous one on request):
 
@@ -23,8 +23,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .loop_batch import frequency_figures, step_peak
-from .sampled import delayed_zoh
+from ..analysis.loop_batch import frequency_figures, step_peak
+from ..lti.discretize import delayed_zoh
 
 __all__ = ["ControllerStack", "PlantSet", "AnalysisPlant", "evaluate", "UNMOVED_TOLERANCE",
            "Figures", "SAMPLE_RATE_LIMIT", "CROSSOVER_RATIO", "USER_TARGETS", "UIE_EFFECT_DB",

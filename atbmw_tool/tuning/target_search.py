@@ -1,4 +1,4 @@
-"""The UIE-LQG and LQG knob search behind :func:`atbmw_tool.design.targets.design_to_targets`.
+"""The UIE-LQG and LQG knob search behind :func:`atbmw_tool.tuning.targets.design_to_targets`.
 
 ``problem`` is the target module's search state: ``model``, ``targets``, ``w`` (the
 frequency grid), ``cache``, ``best`` and ``evaluate(controller, knobs, objective)``.
@@ -9,8 +9,8 @@ the largest value that keeps every target; then, where no candidate met every ta
 did, the knobs around the nearest ones are refined (each ratio stepped both ways and the
 bandwidth aimed inside its tolerance), a few rounds of a pattern search on the worst slack.
 Every Riccati equation of a candidate is solved and checked by
-:func:`atbmw_tool.linalg.solve_care` (through :func:`~atbmw_tool.design.lqi.lqi_gains`,
-:func:`~atbmw_tool.design.kalman.kalman_gain` and :func:`~atbmw_tool.design.uie.uie_gain`),
+:func:`atbmw_tool.linalg.solve_care` (through :func:`~atbmw_tool.synthesis.lqi.lqi_gains`,
+:func:`~atbmw_tool.synthesis.kalman.kalman_gain` and :func:`~atbmw_tool.synthesis.uie.uie_gain`),
 as in the final design.
 """
 
@@ -21,9 +21,9 @@ import math
 import numpy as np
 
 from ..errors import DesignError, DesignFailure
-from ..scalar_search import find_root
-from .config import DesignConfig, KalmanWeights, LqiWeights, UieWeights
-from .lqi import feedforward_gain, lqi_gains
+from ..lti.roots import find_root
+from ..synthesis.config import DesignConfig, KalmanWeights, LqiWeights, UieWeights
+from ..synthesis.lqi import feedforward_gain, lqi_gains
 
 __all__ = ["search_uie", "uie_config"]
 
@@ -57,7 +57,7 @@ def _lqi_bandwidth(model, output_weight, integral_ratio, w0, w, dt=None) -> floa
         B = np.vstack([model.B @ K_r, [[1.0]]])
         s, dc_shift = 1j * w, np.zeros((n + 1, n + 1))
     else:
-        from ..models import zoh
+        from ..lti.discretize import zoh
 
         Ad, Bd = zoh(model.A, model.B, dt)
         A = np.block([[Ad - Bd @ K_x, -Bd @ K_w], [-dt * model.C, np.ones((1, 1))]])
@@ -116,9 +116,9 @@ def _fast_controller(prob, knobs, lqg: bool):
     Only the UIE's dual Riccati equation changes along a ``qd`` bisection; the full
     checks of :func:`design_uie_lqg` run on the winner.
     """
-    from .controller import UieLqgController, UieLqgGains
-    from .kalman import kalman_gain
-    from .uie import uie_gain
+    from ..synthesis.controller import UieLqgController, UieLqgGains
+    from ..synthesis.kalman import kalman_gain
+    from ..synthesis.uie import uie_gain
 
     m = prob.model
     A, B, C = m.A, m.B, m.C

@@ -293,7 +293,7 @@ class DesignConfig:
     Examples
     --------
     >>> import numpy as np, atbmw_tool as at
-    >>> from atbmw_tool.design import LqiWeights, UieWeights
+    >>> from atbmw_tool.synthesis import LqiWeights, UieWeights
     >>> cfg = at.DesignConfig(lqi=LqiWeights(q=[350, 0, 9e-4]), uie=UieWeights(qd=2e8))
     >>> w = cfg.resolve(np.array([[0.0, 1.0], [0.0, -14.75]]), np.array([[0.1], [11.4]]),
     ...                 np.array([[1.0, 0.0]]))

@@ -1,6 +1,6 @@
 """The Nyquist criterion for the loop broken at the plant input, as python-control counts it.
 
-The loop is ``L = -G_uy P`` (see :mod:`atbmw_tool.design.margins`). The contour runs up the
+The loop is ``L = -G_uy P`` (see :mod:`atbmw_tool.analysis.margins`). The contour runs up the
 imaginary axis from ``s = 0`` to ``j w_max``; open-loop poles on the imaginary axis (within
 ``indent_radius`` of it) are passed on a circle of radius ``indent_radius``: to their right
 when ``Re p <= 0`` (so a pole on the axis, an integrator, counts as stable) and to their left
@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import DesignError
-from ..linalg import transmission_zeros
+from ..lti.zeros import transmission_zeros
 from .margins import frequency_grid, loop_at_plant_input
 from .small_gain import _response
 
@@ -160,7 +160,7 @@ def nyquist(controller, plant, *, indent_radius: float = INDENT_RADIUS) -> Nyqui
 
     Examples
     --------
-    >>> from atbmw_tool.design.pid import PidController
+    >>> from atbmw_tool.synthesis.pid import PidController
     >>> from atbmw_tool.models import StateSpaceModel
     >>> plant = StateSpaceModel(A=[[1.0]], B=[[1.0]], C=[[1.0]])      # 1/(s - 1): P = 1
     >>> res = nyquist(PidController(K_P=3.0, K_I=1.0, K_D=0.0, N=0.0), plant)

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import DesignError
-from ..models import zoh
+from ..lti.discretize import zoh
 
 __all__ = ["StepRun", "sampled_step", "step_horizon"]
 
@@ -67,7 +67,7 @@ def sampled_step(controller, plant, *, t_end: float, amplitude: float = 1.0,
 
     Examples
     --------
-    >>> from atbmw_tool.design.pid import PidController
+    >>> from atbmw_tool.synthesis.pid import PidController
     >>> from atbmw_tool.models import StateSpaceModel
     >>> plant = StateSpaceModel(A=[[-1.0]], B=[[1.0]], C=[[1.0]])
     >>> run = sampled_step(PidController(K_P=2.0, K_I=4.0, K_D=0.0, N=0.0), plant, t_end=10.0)

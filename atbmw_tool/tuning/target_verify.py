@@ -2,8 +2,8 @@
 
 The search (:mod:`.target_search`, :mod:`.target_pid`) ranks candidates on a frequency
 grid; :func:`finish` then takes those that met every target in objective order, checks each
-exactly on every named plant (:func:`~atbmw_tool.design.sampled.sampled_margins`, or
-:func:`~atbmw_tool.design.margins.loop_margins` when the continuous loop is judged), and
+exactly on every named plant (:func:`~atbmw_tool.analysis.sampled.sampled_margins`, or
+:func:`~atbmw_tool.analysis.margins.loop_margins` when the continuous loop is judged), and
 applies the final gates. A final gate is any callable
 ``gate(controller, plants, targets) -> GateOutcome``; the honesty check of the UIE
 (:func:`uie_effect_db`) is one, built in.
@@ -140,10 +140,10 @@ def _num(x) -> float | None:
 
 def _margins(ctrl, plant, targets):
     if targets.continuous:
-        from .margins import loop_margins
+        from ..analysis.margins import loop_margins
 
         return loop_margins(ctrl, plant=plant.model)
-    from .sampled import sampled_margins
+    from ..analysis.sampled import sampled_margins
 
     return sampled_margins(ctrl, plant.model, dt=targets.dt, delay=plant.delay)
 
@@ -174,7 +174,7 @@ def exact_achieved(verify, ctrl, *, with_continuous: bool = False) -> dict:
                      delay_margin=_num(m.delay_margin), bandwidth=_num(m.bandwidth),
                      crossover=_num(max(m.gain_crossover_frequencies, default=0.0)))
             if with_continuous and not t.continuous and p.delay == 0:
-                from .margins import loop_margins
+                from ..analysis.margins import loop_margins
 
                 c = loop_margins(ctrl, plant=p.model)
                 e["continuous"] = {"phase_margin": _num(c.phase_margin),
@@ -260,7 +260,7 @@ def _uie_gate(model):
 
 def _full_design(prob, kind, ctrl, knobs):
     """The full design of a UIE/LQG candidate (every check of (A.12)), at ``dt``."""
-    from .controller import design_uie_lqg
+    from ..synthesis.controller import design_uie_lqg
     from .target_search import uie_config
 
     dt = prob.targets.dt

@@ -16,13 +16,13 @@ the gain margin with the smallest ``|log GM|`` and the phase margin with the
 smallest ``|PM|``; all of them are kept in the result.
 
 Crossings are located on a dense logarithmic grid adapted to the loop's poles and
-zeros, then refined by Brent's method (:mod:`atbmw_tool.scalar_search`) on the exact response
+zeros, then refined by Brent's method (:mod:`atbmw_tool.lti.roots`) on the exact response
 ``C_L (jw I - A_L)^-1 B_L + D_L``; the sensitivity peaks are refined by a bounded
 scalar search. Closed-loop stability is decided from the closed-loop poles, never
 from the margins.
 
 Degenerate loops (a phase identically -180 deg, a zero on the axis, an integrator) are read
-as python-control reads them: :mod:`atbmw_tool.design.crossings`, the crossing engine.
+as python-control reads them: :mod:`atbmw_tool.lti.crossings`, the crossing engine.
 """
 
 from __future__ import annotations
@@ -32,11 +32,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import DesignError
-from ..linalg import transmission_zeros
-from ..models import LTISystem, StateSpaceModel, evaluate_transfer, require_siso_continuous
+from ..lti.zeros import transmission_zeros
+from ..models import StateSpaceModel, require_siso_continuous
+from ..lti.systems import LTISystem
+from ..lti.freqresp import frequency_response
 from ..models import html_repr, short_repr
-from ..scalar_search import find_root
-from .crossings import negative_axis_crossings, refine_peak, roots_on_grid
+from ..lti.roots import find_root
+from ..lti.crossings import negative_axis_crossings, refine_peak, roots_on_grid
 
 __all__ = ["MarginsResult", "loop_margins", "frequency_grid", "BANDWIDTH_DROP_DB"]
 
@@ -57,7 +59,7 @@ def siso_response(A, B, C, D, s) -> np.ndarray:
     """``C (sI - A)^-1 B + D`` of a SISO system at the complex points ``s``, shape ``(len(s),)``.
 
     All points are solved in one batched call; if one of them hits a pole exactly,
-    :func:`atbmw_tool.models.evaluate_transfer` (which returns ``inf`` there) is used.
+    :func:`atbmw_tool.lti.freqresp.frequency_response` (which returns ``inf`` there) is used.
     """
     s = np.atleast_1d(np.asarray(s, dtype=complex)).ravel()
     n = A.shape[0]
@@ -67,7 +69,7 @@ def siso_response(A, B, C, D, s) -> np.ndarray:
     try:
         X = np.linalg.solve(M, np.broadcast_to(B.astype(complex), (s.size, n, 1)))
     except np.linalg.LinAlgError:
-        return evaluate_transfer(A, B, C, D, s)[:, 0, 0]
+        return frequency_response(A, B, C, D, s)[:, 0, 0]
     return (C @ X)[:, 0, 0] + D[0, 0]
 
 
@@ -241,7 +243,7 @@ class MarginsResult:
         ``L(j w)`` on that grid, for plotting (``L(exp(j w dt))`` for a sampled loop).
     domain : {"continuous", "sampled"}
         Which loop the figures describe: the continuous one (this module), or the sampled
-        one that runs (:func:`atbmw_tool.design.sampled.sampled_margins`), whose
+        one that runs (:func:`atbmw_tool.analysis.sampled.sampled_margins`), whose
         ``closed_loop_poles`` are then the eigenvalues ``z`` of the sampled closed loop.
     dt : float or None
         The sample time of a sampled loop (s).
@@ -427,7 +429,7 @@ def loop_margins(loop, *, plant: StateSpaceModel | None = None, w=None) -> Margi
     ----------
     loop : PidController, controller, StateSpaceModel or LTISystem
         A controller whose ``as_lti()`` has inputs ``(r, y, ...)`` and output 0 = ``u``
-        (a :class:`~atbmw_tool.design.pid.PidController`, a UIE-LQG, ...), used with
+        (a :class:`~atbmw_tool.synthesis.pid.PidController`, a UIE-LQG, ...), used with
         ``plant``; or, with ``plant=None``, the open loop ``L`` itself as a SISO
         continuous state space (unity negative feedback is then assumed).
     plant : StateSpaceModel, optional

@@ -1,8 +1,8 @@
 """The crossing engine of the loop margins: roots of a loop's response on a frequency grid,
 refined by Brent's method, and the crossings of the negative real axis, continuous or sampled.
 
-One search serves :func:`atbmw_tool.design.margins.loop_margins` and
-:func:`atbmw_tool.design.sampled.sampled_margins`. Degenerate loops are read as
+One search serves :func:`atbmw_tool.analysis.margins.loop_margins` and
+:func:`atbmw_tool.analysis.sampled.sampled_margins`. Degenerate loops are read as
 python-control's ``stability_margins`` reads them: a phase that is -180 deg to rounding over
 an interval (``1/s^2``) has no phase crossover there, a point where ``|L|`` is zero to
 rounding (a loop zero on the axis, the ZOH zero at ``z = -1`` of a double integrator) is no
@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..scalar_search import find_root, minimize_bounded
+from .roots import find_root, minimize_bounded
 
 __all__ = ["ROUNDING", "negative_axis_crossings", "refine_peak", "response_scale",
            "roots_on_grid"]
@@ -161,8 +161,8 @@ def _on_pole(poles, p) -> bool:
 def negative_axis_crossings(lp, w, Lw, ends=(), poles=()) -> tuple[list[float], list[float]]:
     """Crossings of the negative real axis: ``(frequencies, gain margins as ratios)``.
 
-    The one search of the continuous loop (:func:`atbmw_tool.design.margins.loop_margins`) and of the sampled loop
-    (:func:`atbmw_tool.design.sampled.sampled_margins`).
+    The one search of the continuous loop (:func:`atbmw_tool.analysis.margins.loop_margins`) and of the sampled loop
+    (:func:`atbmw_tool.analysis.sampled.sampled_margins`).
 
     Parameters
     ----------

@@ -24,7 +24,7 @@ Forms (the label a controller carries and the structure :func:`tune_pid` searche
 Negative ``K_D`` is allowed (the paper's Tables III and VI have it): the "derivative"
 term is then a first-order lag.
 
-The tuner is :func:`atbmw_tool.design.pid_tuning.tune_pid`.
+The tuner is :func:`atbmw_tool.tuning.pid_tuning.tune_pid`.
 """
 
 from __future__ import annotations
@@ -34,7 +34,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import DesignError
-from ..models import LTISystem, _poles_text, html_repr, short_repr
+from ..models import _poles_text, html_repr, short_repr
+from ..lti.systems import LTISystem
 from ..options import PidForm, check_u_limits
 
 __all__ = ["PidController", "PID_FORMS", "checked_number"]

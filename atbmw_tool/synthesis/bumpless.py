@@ -146,7 +146,7 @@ def bumpless_coefficients(controller) -> tuple[np.ndarray, np.ndarray]:
     --------
     A PI (``b = 1``): the integrator holds ``u0``, independent of ``y0``.
 
-    >>> from atbmw_tool.design.pid import PidController
+    >>> from atbmw_tool.synthesis.pid import PidController
     >>> P_y, P_u = bumpless_coefficients(PidController(K_P=2.0, K_I=1.0, K_D=0.0, N=0.0))
     >>> P_y.tolist(), P_u.tolist()
     ([0.0], [1.0])
@@ -188,7 +188,7 @@ def bumpless_state(controller, y0: float, u0: float | None = None) -> np.ndarray
     Examples
     --------
     >>> import numpy as np
-    >>> from atbmw_tool.design import design_uie_lqg
+    >>> from atbmw_tool.synthesis import design_uie_lqg
     >>> from atbmw_tool.models import StateSpaceModel
     >>> ctrl = design_uie_lqg(StateSpaceModel(A=[[0, 1], [0, -50]], B=[[0], [2000]], C=[[1, 0]]))
     >>> x = bumpless_state(ctrl, 10.0)

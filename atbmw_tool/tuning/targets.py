@@ -2,7 +2,7 @@
 
 Targets (:class:`DesignTargets`), judged on **the loop that runs**: the exact ZOH plant
 at ``dt`` under the discrete controller that ``atbmw simulate`` and ``atbmw export`` run
-(:mod:`atbmw_tool.design.sampled`); ``continuous=True`` judges the continuous loop instead.
+(:mod:`atbmw_tool.analysis.sampled`); ``continuous=True`` judges the continuous loop instead.
 
 * the -3 dB bandwidth of ``r -> y`` on the nominal model within ``bandwidth_tolerance``
   (10 %) of the request;
@@ -23,7 +23,7 @@ Implicit guards keep the result implementable; they follow physics:
   derivative filter) and the closed-loop poles that the feedback *moved* lie within
   :data:`SAMPLE_RATE_LIMIT` / dt rad/s. A closed-loop pole is unmoved when a stable
   open-loop plant pole ``p`` lies within ``0.05 |p|`` of it
-  (:data:`~atbmw_tool.design.target_eval.UNMOVED_TOLERANCE`): a drive lag or the poles of
+  (:data:`~atbmw_tool.tuning.target_eval.UNMOVED_TOLERANCE`): a drive lag or the poles of
   a Pade delay that no controller moves never make a design infeasible;
 * ``sampled_stability``: the sampled loop is stable on every plant (no margin from the
   unit circle is added: slow closed-loop poles are normal here);

@@ -7,7 +7,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import DesignError
-from ..models import LTISystem, StateSpaceModel
+from ..models import StateSpaceModel
+from ..lti.systems import LTISystem
 from ..models import as_model as _as_model
 from ..models import check_units as _check_units
 from .small_gain import _poles_zeros, _response, asymptote, small_gain_grid, small_gain_infimum
@@ -242,7 +243,7 @@ def check_robustness(controller, plant: StateSpaceModel, *, w_min: float = 1e-3,
     """Closed-loop stability on ``plant`` and the small-gain condition (A.14)-(A.16).
 
     The margin is the infimum of the gap over ``w`` in ``[0, inf)``
-    (:mod:`atbmw_tool.design.small_gain`): the ``w -> 0`` or ``w -> inf`` limit in closed
+    (:mod:`atbmw_tool.analysis.small_gain`): the ``w -> 0`` or ``w -> inf`` limit in closed
     form where that binds, else the lowest interior minimum on the grid, refined.
 
     Parameters
@@ -253,7 +254,7 @@ def check_robustness(controller, plant: StateSpaceModel, *, w_min: float = 1e-3,
     w_min, w_max : float
         Frequency range in rad/s that the log-spaced grid covers at least; it reaches two
         decades beyond every pole and zero of ``H``, ``P_n`` and ``P``
-        (:func:`~atbmw_tool.design.small_gain.small_gain_grid`).
+        (:func:`~atbmw_tool.analysis.small_gain.small_gain_grid`).
     n_points : int
         Grid points over ``[w_min, w_max]`` (the extension keeps the density).
     """

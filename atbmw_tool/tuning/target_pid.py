@@ -41,7 +41,7 @@ class _Shaper:
 
     def __init__(self, prob):
         from ._pid_screen import dc_numerator_sign, hf_sign
-        from .sampled import delayed_zoh
+        from ..lti.discretize import delayed_zoh
 
         m, t = prob.model, prob.targets
         self.t, self.dt, self.sampled = t, t.dt, prob.sampled
@@ -173,7 +173,7 @@ class _Shaper:
 def _evaluate(prob, sh: _Shaper, combos: list) -> list:
     """Solve, build and evaluate combinations ``(phi, n_ratio, share, aim)``; returns
     ``(worst slack, combo)`` for each."""
-    from .pid import PidController
+    from ..synthesis.pid import PidController
 
     if not combos:
         return []

@@ -38,8 +38,11 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..errors import AtbmwWarning, DesignError, DesignFailure
-from ..linalg import as_matrix, controllability, is_hurwitz, observability, transmission_zeros
-from ..models import LTISystem, StateSpaceModel, require_siso_continuous, zoh
+from ..linalg import as_matrix, is_hurwitz
+from ..lti.zeros import controllability, observability, transmission_zeros
+from ..models import StateSpaceModel, require_siso_continuous
+from ..lti.systems import LTISystem
+from ..lti.discretize import zoh
 from ..models import _poles_text, html_repr, short_repr
 from ..options import check_u_limits
 from .config import DesignConfig
@@ -341,8 +344,8 @@ class UieLqgController:
 
     def check_against(self, plant: StateSpaceModel, **kwargs):
         """Robustness of this controller on an actual plant; see
-        :func:`atbmw_tool.design.robustness.check_robustness`."""
-        from .robustness import check_robustness
+        :func:`atbmw_tool.analysis.robustness.check_robustness`."""
+        from ..analysis.robustness import check_robustness
 
         return check_robustness(self, plant, **kwargs)
 
@@ -374,7 +377,7 @@ def design_uie_lqg(model: StateSpaceModel, config: DesignConfig | None = None) -
 
     >>> import atbmw_tool as at
     >>> model = at.StateSpaceModel(A=[[0, 1], [0.0006, -14.75]], B=[[0.099], [11.36]], C=[[1, 0]])
-    >>> from atbmw_tool.design import KalmanWeights, LqiWeights, UieWeights
+    >>> from atbmw_tool.synthesis import KalmanWeights, LqiWeights, UieWeights
     >>> paper_B = at.DesignConfig(lqi=LqiWeights(q=[350, 0, 9e-4]), kalman=KalmanWeights(qn=[5e4, 5e4]),
     ...                           uie=UieWeights(qd=2e8, tau=0.01))
     >>> ctrl = at.design_uie_lqg(model, paper_B)
@@ -427,7 +430,7 @@ def design_uie_lqg(model: StateSpaceModel, config: DesignConfig | None = None) -
 
     gains = UieLqgGains(K_x=K_x, K_w=K_w, K_r=K_r, L=L, K_d=K_d)
     ctrl = UieLqgController(nominal_model=model, gains=gains, filter=w.filter, config=config)
-    from .robustness import closed_loop
+    from ..analysis.robustness import closed_loop
 
     cl = closed_loop(ctrl, model)
     cl_poles = np.linalg.eigvals(cl.A)
