@@ -71,7 +71,8 @@ def _one(ref, plant: PlantInput) -> LoopAnalysis:
     from ..analysis.nyquist import nyquist
     from ..analysis.robustness import check_robustness
     from ..analysis.step_response import sampled_step, step_horizon
-    from ..lti.discretize import zoh
+    from ..analysis.sampled import sampled_plant
+    from ..lti.connect import servo_loop
     from ..simulation.step_metrics import stepinfo
 
     c = ref.given
@@ -85,9 +86,7 @@ def _one(ref, plant: PlantInput) -> LoopAnalysis:
                             t_end=step_horizon(m.bandwidth, m.gain_crossover_frequency))
         dt = float(getattr(c.obj, "dt", None) or 1e-3)
         k = c.obj.as_lti(dt)
-        Ad, Bd = zoh(plant.model.A, plant.model.B, dt)
-        Acl = np.block([[Ad + k.D[0, 1] * Bd @ plant.model.C, Bd @ k.C[0:1]],
-                        [k.B[:, 1:2] @ plant.model.C, k.A]])
+        Acl = servo_loop(k, sampled_plant(plant.model, dt))[0]
         radius = float(np.abs(np.linalg.eigvals(Acl)).max())
     except AtbmwError as exc:
         raise exc.with_context(source=str(c.path)) from None

@@ -18,7 +18,8 @@ import numpy as np
 
 from ..errors import AtbmwWarning, SimulationFailure
 from ..models import StateSpaceModel
-from ..lti.discretize import zoh
+from ..lti.connect import servo_loop
+from ..lti.discretize import delayed_zoh
 
 __all__ = ["LoopStability", "closed_loop_stability", "matrix_stability", "warn_if_unstable",
            "check_state_bound",
@@ -65,12 +66,6 @@ class LoopStability:
         return f"closed loop {state}: least stable pole at {where}"
 
 
-def _loop_matrix(k, Ap, Bp, Cp) -> np.ndarray:
-    """State matrix of controller ``k`` (inputs r, y; output u first) closed around (Ap, Bp, Cp)."""
-    Bky, Dky = k.B[:, 1:2], k.D[0:1, 1:2]
-    return np.block([[Ap + Bp @ Dky @ Cp, Bp @ k.C[0:1]], [Bky @ Cp, k.A]])
-
-
 def closed_loop_stability(controller, plant: StateSpaceModel, *, dt: float = 1e-3,
                           mode: str = "discrete", lti=None) -> LoopStability:
     """Poles of the loop ``simulate`` runs for ``controller`` on the LTI ``plant``.
@@ -108,11 +103,11 @@ def closed_loop_stability(controller, plant: StateSpaceModel, *, dt: float = 1e-
         warnings.simplefilter("ignore", RuntimeWarning)
         if mode == "discrete":
             k = lti if lti is not None else controller.as_lti(dt)
-            Ad, Bd = zoh(plant.A, plant.B, dt)
-            A = _loop_matrix(k, Ad, Bd, plant.C)
+            A = servo_loop(k, delayed_zoh(plant.A, plant.B, plant.C, plant.D, dt,
+                                          getattr(plant, "delay", 0.0)))[0]
         else:
             k = controller.as_lti(None)
-            A = _loop_matrix(k, plant.A, plant.B, plant.C)
+            A = servo_loop(k, plant)[0]
     if not np.all(np.isfinite(A)):
         # The one-sample transition overflows: as unstable as a loop gets.
         worst = complex(np.max(np.linalg.eigvals(plant.A).real)) if np.isfinite(plant.A).all() \
