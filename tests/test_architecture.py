@@ -21,7 +21,7 @@ ROOT = "atbmw_tool"
 
 #: Layer of every module, by dotted-name prefix (longest match wins); rank = position.
 LAYERS = {
-    "base": ["atbmw_tool._version", "atbmw_tool.errors", "atbmw_tool.options", "atbmw_tool.linalg",
+    "base": ["atbmw_tool._version", "atbmw_tool._lazy", "atbmw_tool.errors", "atbmw_tool.options", "atbmw_tool.linalg",
              "atbmw_tool.timegrid", "atbmw_tool.stop"],
     # the linear-systems core: nothing above re-derives a response, a loop or a crossing
     "lti": ["atbmw_tool.lti"],
