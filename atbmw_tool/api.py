@@ -167,12 +167,14 @@ def design_to_targets(model, targets: DesignTargets, *, kind: str = "uie-lqg", r
                               robust_to=robust_to, samples=samples)
 
 
-def margins(controller, plant, *, input_unit: str | None = None,
-            output_unit: str | None = None) -> MarginsResult:
+def margins(controller, plant, *, dt: float | None = None, continuous: bool = False,
+            input_unit: str | None = None, output_unit: str | None = None) -> MarginsResult:
     """Loop margins (MATLAB ``allmargin``-style) of ``controller`` on ``plant`` at the plant input.
 
     The loop is broken at the plant input, ``L = -G_uy P``, so a UIE-LQG's observer and
     unknown-input estimator are inside the loop (the r -> y transfer does not see them).
+    By default the loop is the sampled one that runs, as ``atbmw margins`` prints first: the
+    ZOH plant (its input delay exact) under the discrete controller at ``dt``.
 
     Parameters
     ----------
@@ -181,6 +183,12 @@ def margins(controller, plant, *, input_unit: str | None = None,
     plant : StateSpaceModel, control.StateSpace, control.TransferFunction, str or Path
         The SISO plant the loop is closed on; a plant with friction gives the margins of
         its linear part (``plant.linear_part``), which is what margins can describe.
+    dt : float, optional
+        Sample time (s) of the sampled loop; the controller's ``dt`` by default.
+    continuous : bool
+        The continuous loop instead (what a design on the continuous model, such as the
+        paper's 60-degree PID of Table III, is stated on). A plant with an input delay has
+        no exact continuous margins and is refused.
     input_unit, output_unit : str, optional
         Units of a python-control plant.
 
@@ -195,16 +203,22 @@ def margins(controller, plant, *, input_unit: str | None = None,
     >>> import atbmw_tool as at
     >>> plant = at.StateSpaceModel(A=[[0, 1], [0, -10]], B=[[0], [10]], C=[[1, 0]])
     >>> pid = at.tune_pid(plant, phase_margin=60, wc=5).controller
-    >>> m = at.margins(pid, plant)
+    >>> m = at.margins(pid, plant, continuous=True)
     >>> round(m.phase_margin, 3), round(m.gain_crossover_frequency, 3), m.stable
     (60.0, 5.0, True)
+    >>> round(at.margins(pid, plant).phase_margin, 1)   # sampled, at the PID's 1 ms
+    61.7
     """
     ctrl = _controller(controller)
     model = _model(plant, input_unit, output_unit)
     from .simulation.loop_inputs import check_nominal_units
 
     check_nominal_units(getattr(ctrl, "nominal_model", None), model)
-    return loop_margins(ctrl, plant=model)
+    if continuous:
+        return loop_margins(ctrl, plant=model)
+    from .analysis.sampled import sampled_margins
+
+    return sampled_margins(ctrl, model, dt=dt)
 
 
 def check(controller, plant, *, min_phase_margin: float = 30.0, min_gain_margin: float = 6.0,

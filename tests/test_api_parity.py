@@ -224,7 +224,9 @@ def test_short_reprs_and_html():
     # check gates the sampled loop (68.93 deg on the continuous one)
     assert repr(checked).startswith("<check: result passes, stable True, phase margin 68.64 deg")
     assert "judged on sampled loop (dt = 0.001 s)" in repr(checked)
-    assert repr(margins).startswith("<loop margins: stable True, gain margin -43.36 dB")
+    # margins, like check, are those of the sampled loop by default
+    assert repr(margins).startswith("<loop margins: stable True, gain margin -43.1 dB at 0.9004 rad/s, "
+                                    "phase margin 68.64 deg")
     assert repr(batch).startswith("<batch: plants 2 (2 stable), NRTE [%] p5")
     for obj in (paper, pid, model, run, tuned, checked, margins, batch):
         assert len(repr(obj)) < 400 and "\n" not in repr(obj)

@@ -194,7 +194,7 @@ def test_margin_sys(sys, refout, refoutall):
     """python-control's ``test_margin_sys``: ``margin(sys) = (gm, pm, wcg, wcp)`` at 1.5e-3,
     on ``L`` itself and on the loop of a unity controller broken at the plant input."""
     ref = np.array(refout)[[0, 1, 3, 4]]
-    for m in (loop_margins(ss_model(sys)), at.margins(unity(), sys)):
+    for m in (loop_margins(ss_model(sys)), at.margins(unity(), sys, continuous=True)):
         out = as_python_control(m)[[0, 1, 3, 4]]
         assert_allclose(out, ref, atol=1.5e-3)
         assert_allclose(out, ct.margin(sys), atol=1e-7)
@@ -344,7 +344,8 @@ def test_double_integrator_has_no_phase_crossover(K):
     ref = ct.margin(sys)
     assert ref[0] == inf and np.isnan(ref[2])
     for m in (loop_margins(ss_model(sys)), loop_margins(double_integrator(K)),
-              at.margins(unity(), sys), at.margins(PidController(K, 0.0, 0.0, 0.0), 1 / s**2)):
+              at.margins(unity(), sys, continuous=True),
+              at.margins(PidController(K, 0.0, 0.0, 0.0), 1 / s**2, continuous=True)):
         assert m.phase_crossover_frequencies.size == 0 and m.gain_margins.size == 0
         assert m.gain_margin == inf and m.gain_margin_db == inf
         assert np.isnan(m.phase_crossover_frequency)

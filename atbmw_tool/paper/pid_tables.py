@@ -64,6 +64,9 @@ def pid_table(table: str, data_dir: Path, published: dict, controllers_out: Path
             save(res.controller, controllers_out / f"pid_table_{table}_{act}.yaml", nominal_model=model,
                  description=f"PIDF for actuator {act} tuned on Category {cat} (Table {table})")
     t.notes += [
+        "Every margin of this table is the continuous loop's (loop_margins, margins(..., "
+        "continuous=True)): the paper states its 60 deg target on the continuous loop, and "
+        "tune_pid tunes on it; the sampled loop that runs is judged by check.",
         "atbmw: tune_pid without --wc (the largest crossover meeting 60 deg with Ms <= 2, capped by "
         "the model's fastest pole, twice its unstable pole and 0.1 pi/dt at dt = 1 ms; the remaining "
         "freedom goes to the largest K_I with Ms <= 2 and gain margins >= 6 dB).",
