@@ -75,10 +75,12 @@ def margins(
                 f(m.bandwidth, " rad/s")]
 
     labels = ["stable:", "gain margin:", "phase margin:", "delay margin:", "Ms, Mt:", "bandwidth:"]
-    left, right = rows(sampled), rows(cont)
+    left = rows(sampled)
+    right = rows(cont) if cont is not None else ["n/a: the plant's input delay is exact only "
+                                                 "on the sampled loop"] + [""] * 5
     width = max(len(x) for x in left + [f"sampled (dt = {sampled.dt:g} s)"]) + 2
     typer.echo(f"{'':<15}{f'sampled (dt = {sampled.dt:g} s)':<{width}}continuous")
     for lab, a, c in zip(labels, left, right):
         typer.echo(f"{lab:<15}{a:<{width}}{c}")
     if plot is not None:
-        typer.echo(f"wrote {plot} (continuous loop)")
+        typer.echo(f"wrote {plot} ({'continuous' if cont is not None else 'sampled'} loop)")

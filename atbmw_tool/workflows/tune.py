@@ -72,11 +72,13 @@ def friction_note(plant_path: Path) -> str | None:
 
 def margins_file(controller_path: Path, plant_path: Path, plot: Path | None = None, *,
                  both: bool = False):
-    """Loop margins of a controller spec on a plant spec (and a Bode plot of the continuous loop).
+    """Loop margins of a controller spec on a plant spec (and a Bode plot of the loop).
 
     Returns the continuous loop's :class:`~atbmw_tool.analysis.margins.MarginsResult`, or with
     ``both`` the pair ``(sampled, continuous)``: the sampled loop at the spec's ``dt`` (the
-    ZOH plant under the discrete controller that runs) first.
+    ZOH plant under the discrete controller that runs) first. A plant with an input delay
+    has exact margins on the sampled loop only: its continuous result is ``None`` (and
+    without ``both`` it is refused), and the plot is the sampled loop's.
     """
     from ..analysis.margins import loop_margins
     from ..analysis.sampled import sampled_margins
@@ -86,8 +88,10 @@ def margins_file(controller_path: Path, plant_path: Path, plot: Path | None = No
     if plot is not None:
         check_output_path(plot)
     check_controller_units(controller_path, plant_path, plant)
+    delayed = bool(getattr(plant, "delay", 0.0))
     try:
-        res = loop_margins(ctrl, plant=plant)
+        cont = None if delayed and both else loop_margins(ctrl, plant=plant)
+        sampled = sampled_margins(ctrl, plant, dt=float(ctrl.dt)) if both else None
     except AtbmwError as exc:
         raise exc.with_context(source=str(plant_path)) from None
     if plot is not None:
@@ -98,13 +102,10 @@ def margins_file(controller_path: Path, plant_path: Path, plot: Path | None = No
         from ..reports.loop_figures import bode_margins
 
         # An open-loop-unstable plant: the Nyquist count beside the Bode plot.
-        ny = nyquist(ctrl, plant) if np.any(np.linalg.eigvals(plant.A).real > 0) else None
-        bode_margins(res, plot, title=f"{Path(controller_path).stem} on {plant_label(str(plant_path))}",
+        ny = (nyquist(ctrl, plant) if cont is not None and np.any(np.linalg.eigvals(plant.A).real > 0)
+              else None)
+        bode_margins(cont if cont is not None else sampled, plot,
+                     title=f"{Path(controller_path).stem} on {plant_label(str(plant_path))}",
                      nyquist=ny)
-    if both:
-        try:
-            return sampled_margins(ctrl, plant, dt=float(ctrl.dt)), res
-        except AtbmwError as exc:
-            raise exc.with_context(source=str(plant_path)) from None
-    return res
+    return (sampled, cont) if both else cont
 
