@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from atbmw_tool.synthesis import DesignConfig, UieWeights, design_uie_lqg
-from atbmw_tool.analysis.margins import loop_margins, siso_response
+from atbmw_tool.analysis.margins import loop_margins
+from atbmw_tool.lti.freqresp import siso_response
 from atbmw_tool.analysis.robustness import closed_loop
 from atbmw_tool.models import Signal, StateSpaceModel
 

@@ -218,7 +218,7 @@ def test_group_1_by_file_name_without_controllers_and_in_any_order(inputs, tmp_p
 def test_margins_table_matches_the_numerics(report, inputs):
     ctrl = atbmw_tool.load(inputs["uie"])
     plant = atbmw_tool.load(PLANT_II)
-    m = atbmw_tool.margins(ctrl, plant)
+    m = atbmw_tool.margins(ctrl, plant, continuous=True)  # the report's table: the continuous loop
     from atbmw_tool.analysis.robustness import check_robustness
 
     rob = check_robustness(ctrl, plant)
@@ -608,7 +608,7 @@ def test_without_steps_the_sampled_loop_is_stepped(report, inputs):
     assert [label for label, _ in report.steps] == ["B \u00b7 B Cat II", "B_lqg \u00b7 B Cat II",
                                                     "pid \u00b7 B Cat II"]
     ctrl, plant = atbmw_tool.load(inputs["uie"]), atbmw_tool.load(PLANT_II)
-    m = atbmw_tool.margins(ctrl, plant)
+    m = atbmw_tool.margins(ctrl, plant, continuous=True)  # the report's loop margins
     step = sampled_step(ctrl, plant, t_end=step_horizon(m.bandwidth, m.gain_crossover_frequency))
     run = simulate(ctrl, plant, step.t, step.r)  # the engine, independently
     np.testing.assert_allclose(step.y, run.y, rtol=0, atol=1e-12)

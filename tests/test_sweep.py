@@ -132,7 +132,7 @@ def test_appended_lag_and_pade_delay(nominal):
     aug = append_dynamics(nominal, tau=tau, delay=d)
     assert aug.n_states == nominal.n_states + 4
     w = np.array([1.0, 30.0, 200.0])
-    from atbmw_tool.analysis.margins import siso_response
+    from atbmw_tool.lti.freqresp import siso_response
 
     def resp(m):
         return siso_response(m.A, m.B, m.C, m.D, 1j * w)

@@ -16,7 +16,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..lti.connect import servo_loop
 from ..lti.discretize import zoh
+from ..lti.freqresp import frequency_response, siso_response
 
 __all__ = ["PlantBatch", "LoopFigures", "controller_response", "loop_figures", "step_peak",
            "frequency_figures"]
@@ -46,12 +48,7 @@ class PlantBatch:
     names: tuple
 
     def __post_init__(self):
-        s = 1j * self.w
-        n = self.A.shape[1]
-        M = s[None, :, None, None] * np.eye(n) - self.A[:, None]
-        X = np.linalg.solve(M, np.broadcast_to(self.B[:, None].astype(complex),
-                                               (self.A.shape[0], s.size, n, 1)))
-        P = (self.C[:, None] @ X)[..., 0, 0] + self.D[:, None]
+        P = siso_response(self.A, self.B, self.C, self.D[:, None, None], 1j * self.w)
         object.__setattr__(self, "P", P)  # (k, N)
 
     @classmethod
@@ -112,17 +109,15 @@ def controller_response(k, w) -> tuple[np.ndarray, np.ndarray]:
     >>> complex(gr[0]), complex(gy[0])
     (-1j, 1j)
     """
-    s = 1j * np.asarray(w, dtype=float)
-    n = k.A.shape[0]
-    X = np.linalg.solve(s[:, None, None] * np.eye(n) - k.A,
-                        np.broadcast_to(k.B[:, :2].astype(complex), (s.size, n, 2)))
-    G = k.C[0] @ X + k.D[0, :2]  # (N, 2)
-    return G[:, 0], G[:, 1]
+    G = frequency_response(k.A, k.B[:, :2], k.C[0:1], k.D[0:1, :2], 1j * np.asarray(w, float))
+    return G[:, 0, 0], G[:, 0, 1]
 
 
-def _closed_loop(k, plants: PlantBatch):
-    """Stacked closed-loop ``(A (k, N, N), B_r (k, N, 1), C_y, D_y, C_u, D_u)``."""
-    return _feedback(k, plants.A, plants.B, plants.C, plants.D)
+def _closed_loop(k, Ap, Bp, Cp, Dp):
+    """Stacked servo loops ``(A, B_r, C_y, D_y, C_u, D_u)`` of ``k`` on plants ``(k,)``-stacked
+    (``Dp`` of shape ``(k,)``), :func:`~atbmw_tool.lti.connect.servo_loop`."""
+    A, B, C, D = servo_loop(k, (Ap, Bp, Cp, Dp[:, None, None]))
+    return A, B[..., 0:1], C[..., 0:1, :], D[..., 0:1, 0:1], C[..., 1:2, :], D[..., 1:2, 0:1]
 
 
 def sampled_radius(kd, plants: PlantBatch, dt: float) -> np.ndarray:
@@ -154,27 +149,8 @@ def sampled_radius(kd, plants: PlantBatch, dt: float) -> np.ndarray:
     if dt not in cache:  # the plants' ZOH does not depend on the candidate controller
         cache[dt] = zoh(plants.A, plants.B, dt)
     Ad, Bd = cache[dt]
-    A, *_ = _feedback(kd, Ad, Bd, plants.C, plants.D)
+    A, *_ = _closed_loop(kd, Ad, Bd, plants.C, plants.D)
     return np.abs(np.linalg.eigvals(A)).max(axis=1)
-
-
-def _feedback(k, Ap, Bp, Cp, Dp):
-    kk, n = Ap.shape[0], Ap.shape[1]
-    nk = k.A.shape[0]
-    dky, dkr = k.D[0, 1], k.D[0, 0]
-    g = 1.0 - dky * Dp  # (kk,)
-    Ux = np.concatenate([dky * Cp, np.broadcast_to(k.C[0:1], (kk, 1, nk))], axis=2) / g[:, None, None]
-    Ur = (dkr / g)[:, None, None]
-    Yx = np.concatenate([Cp, np.zeros((kk, 1, nk))], axis=2) + Dp[:, None, None] * Ux
-    Yr = Dp[:, None, None] * Ur
-    A = np.zeros((kk, n + nk, n + nk))
-    A[:, :n] = np.concatenate([Ap, np.zeros((kk, n, nk))], axis=2) + Bp @ Ux
-    A[:, n:] = np.concatenate([np.zeros((kk, nk, n)), np.broadcast_to(k.A, (kk, nk, nk))],
-                              axis=2) + k.B[:, 1:2] @ Yx
-    Br = np.zeros((kk, n + nk, 1))
-    Br[:, :n] = Bp @ Ur
-    Br[:, n:] = k.B[:, 0:1] + k.B[:, 1:2] @ Yr
-    return A, Br, Yx, Yr, Ux, Ur
 
 
 def step_peak(A, Br, Cu, Du, t) -> np.ndarray:
@@ -328,7 +304,7 @@ def loop_figures(k, plants: PlantBatch, *, step: float | None = None,
     gr, gy = controller_response(k, w)
     P = plants.P
     L = -gy[None, :] * P
-    A, Br, Yx, Yr, Ux, Ur = _closed_loop(k, plants)
+    A, Br, Yx, Yr, Ux, Ur = _closed_loop(k, plants.A, plants.B, plants.C, plants.D)
     poles = np.linalg.eigvals(A)
     max_pole = poles.real.max(axis=1)
     fastest = np.abs(poles).max(axis=1)
@@ -337,7 +313,7 @@ def loop_figures(k, plants: PlantBatch, *, step: float | None = None,
     with np.errstate(divide="ignore", invalid="ignore"):
         T = P * gr[None, :] / (1.0 + L)
         # DC of r -> y from the state space (the integrator makes the grid's low end ~1)
-        dc = np.abs(-(Yx @ np.linalg.solve(A, Br))[:, 0, 0] + Yr[:, 0, 0])
+        dc = np.abs(siso_response(A, Br, Yx, Yr, [0.0])[:, 0])
     fr = frequency_figures(L, T, dc, w, stable)
     pm, gm, Ms, bw, wgc = fr["phase_margin"], fr["gain_margin_db"], fr["Ms"], fr["bandwidth"], \
         fr["crossover"]

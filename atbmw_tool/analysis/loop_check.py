@@ -16,7 +16,8 @@ the target. The gates, checked first, on the loop broken at the plant input:
 The gates are judged on **the sampled loop** -- the exact ZOH plant at the controller's
 ``dt`` under the discrete controller that ``simulate`` and ``export`` run
 (:func:`~atbmw_tool.analysis.sampled.sampled_margins`); ``continuous=True`` judges the
-continuous loop instead. Both are computed and printed side by side, labelled.
+continuous loop instead. Both are computed and printed side by side, labelled; for a plant
+with an input ``delay`` only the sampled loop is (the continuous margins cannot represent it).
 
 Each threshold can be overridden. The small-gain test (A.16) is a certificate only where
 ``M(s) = P/P_n - 1`` is stable (judged on its minimal realization): a violation there fails
@@ -306,8 +307,10 @@ def check_loop(controller, plant, *, gates: CheckGates | None = None) -> LoopChe
     rob = check_robustness(controller, plant) if nominal is not None else None
     from .sampled import sampled_margins
 
-    cont = loop_margins(controller, plant=plant)
     samp = sampled_margins(controller, plant, dt=dt)
+    # A plant with an input delay has sampled margins only (loop_margins says so if asked).
+    delayed = bool(getattr(plant, "delay", 0.0)) and not gates.continuous
+    cont = None if delayed else loop_margins(controller, plant=plant)
     m, other = (cont, samp) if gates.continuous else (samp, cont)
     warn = []
     if rob is not None and not rob.small_gain_holds and not rob.m_stable:

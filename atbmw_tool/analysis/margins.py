@@ -32,13 +32,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import DesignError
-from ..lti.zeros import transmission_zeros
-from ..models import StateSpaceModel, require_siso_continuous
+from ..lti.connect import feedback, loop_at_input, servo_loop
+from ..lti.crossings import bandwidth, gain_crossovers, negative_axis_crossings, sensitivity_peaks
+from ..lti.freqresp import evaluation_points, siso_response
 from ..lti.systems import LTISystem
-from ..lti.freqresp import frequency_response
-from ..models import html_repr, short_repr
-from ..lti.roots import find_root
-from ..lti.crossings import negative_axis_crossings, refine_peak, roots_on_grid
+from ..lti.zeros import transmission_zeros
+from ..models import StateSpaceModel, html_repr, require_siso_continuous, short_repr
 
 __all__ = ["MarginsResult", "loop_margins", "frequency_grid", "BANDWIDTH_DROP_DB"]
 
@@ -51,26 +50,6 @@ def _ro(a) -> np.ndarray:
     a = np.array(a, copy=True)
     a.setflags(write=False)
     return a
-
-
-# ----------------------------------------------------------------- frequency response
-
-def siso_response(A, B, C, D, s) -> np.ndarray:
-    """``C (sI - A)^-1 B + D`` of a SISO system at the complex points ``s``, shape ``(len(s),)``.
-
-    All points are solved in one batched call; if one of them hits a pole exactly,
-    :func:`atbmw_tool.lti.freqresp.frequency_response` (which returns ``inf`` there) is used.
-    """
-    s = np.atleast_1d(np.asarray(s, dtype=complex)).ravel()
-    n = A.shape[0]
-    if n == 0:
-        return np.full(s.shape, complex(D[0, 0]))
-    M = s[:, None, None] * np.eye(n) - A
-    try:
-        X = np.linalg.solve(M, np.broadcast_to(B.astype(complex), (s.size, n, 1)))
-    except np.linalg.LinAlgError:
-        return frequency_response(A, B, C, D, s)[:, 0, 0]
-    return (C @ X)[:, 0, 0] + D[0, 0]
 
 
 def _sorted_distinct(x: np.ndarray) -> np.ndarray:
@@ -123,33 +102,49 @@ def frequency_grid(characteristic, *, w_min: float = 1e-4, w_max: float = 1e5,
 
 @dataclass(frozen=True, eq=False)
 class _Loop:
-    """The return ratio ``L`` as a SISO state space, and the closed loop it comes from."""
+    """The return ratio ``L`` as a SISO state space, and the closed loop ``r -> y`` it comes
+    from, continuous (``dt`` None) or sampled (the crossing engine's loop,
+    :mod:`atbmw_tool.lti.crossings`)."""
 
     A: np.ndarray
     B: np.ndarray
     C: np.ndarray
     D: np.ndarray
-    closed: LTISystem  # input r, output 0 = y
+    closed: tuple  # (A, B_r, C_y, D_yr) of the closed loop
+    dt: float | None = None
 
     def __call__(self, w) -> np.ndarray:
-        return siso_response(self.A, self.B, self.C, self.D, 1j * np.asarray(w, dtype=float))
+        return self.at(self.point(w))
 
-    def at(self, s) -> np.ndarray:
-        """``L`` at the complex points ``s``."""
-        return siso_response(self.A, self.B, self.C, self.D, s)
+    def at(self, p) -> np.ndarray:
+        """``L`` at the complex points ``p`` (``s``, or ``z`` for a sampled loop)."""
+        return siso_response(self.A, self.B, self.C, self.D, p)
 
     def point(self, w) -> np.ndarray:
-        """The points ``s = j w`` of the frequencies ``w``."""
-        return 1j * np.asarray(w, dtype=float)
+        """The points ``s = j w`` (``z = exp(j w dt)``) of the frequencies ``w``."""
+        return evaluation_points(w, self.dt)
+
+    def closed_response(self, w) -> np.ndarray:
+        """The closed loop ``r -> y`` at the frequencies ``w``."""
+        return siso_response(*self.closed, self.point(w))
 
 
 def _check_plant(plant) -> StateSpaceModel:
-    return require_siso_continuous(plant, "computing loop margins", field="plant")
+    plant = require_siso_continuous(plant, "computing loop margins", field="plant")
+    refuse_delay(plant)
+    return plant
+
+
+def refuse_delay(system, what: str = "the continuous margins") -> None:
+    """Raise when ``system`` has an input delay, which ``what`` (a continuous-time analysis)
+    cannot represent exactly: the sampled loop (modified z-transform) is the exact one."""
+    if getattr(system, "delay", 0.0):
+        raise DesignError(f"{what} cannot represent the plant's input delay exactly; "
+                          "use the sampled loop (sampled_margins, check at the controller's dt)",
+                          field="delay")
 
 
 def _build_loop(loop, plant) -> _Loop:
-    from .robustness import closed_loop
-
     if plant is None:
         if not isinstance(loop, (StateSpaceModel, LTISystem)) or not hasattr(loop, "A"):
             raise DesignError("a plant is needed to break the loop of a controller", field="plant")
@@ -157,14 +152,10 @@ def _build_loop(loop, plant) -> _Loop:
             raise DesignError("loop margins need a continuous-time loop", field="domain")
         if loop.B.shape[1] != 1 or loop.C.shape[0] != 1:
             raise DesignError("the open loop L must be SISO", field="B")
-        A, B, C, D = loop.A, loop.B, loop.C, loop.D if loop.D is not None else np.zeros((1, 1))
-        den = 1.0 + D[0, 0]
-        if abs(den) < 1e-12:
-            raise DesignError("the loop has an algebraic loop with unit gain (1 + D = 0)")
+        refuse_delay(loop)
+        D = loop.D if loop.D is not None else np.zeros((1, 1))
         # Unity negative feedback around L: T = L / (1 + L).
-        closed = LTISystem(A - B @ C / den, B / den, C / den, D / den, None, ("r",), ("y",),
-                           tuple(f"x_{i + 1}" for i in range(A.shape[0])))
-        return _Loop(A, B, C, D, closed)
+        return _Loop(loop.A, loop.B, loop.C, D, feedback((loop.A, loop.B, loop.C, D)))
 
     plant = _check_plant(plant)
     if not hasattr(loop, "as_lti"):
@@ -173,27 +164,18 @@ def _build_loop(loop, plant) -> _Loop:
     k = loop.as_lti()
     if k.dt is not None:
         raise DesignError("loop margins need a continuous-time controller", field="domain")
+    return controller_loop(k, plant)
+
+
+def controller_loop(k: LTISystem, plant, dt: float | None = None) -> _Loop:
+    """The loop of the controller realization ``k`` (inputs ``(r, y, ...)``, output 0 ``u``)
+    on ``plant``, both continuous or both sampled at ``dt``: broken at the plant input
+    (:func:`~atbmw_tool.lti.connect.loop_at_input`), and closed
+    (:func:`~atbmw_tool.lti.connect.servo_loop`)."""
     if k.input_names[:2] != ("r", "y"):
         raise DesignError(f"the controller inputs must start with (r, y), got {k.input_names}")
-    return _Loop(*loop_at_plant_input(k, plant), closed_loop(loop, plant))
-
-
-def loop_at_plant_input(k: LTISystem, plant: StateSpaceModel):
-    """(A, B, C, D) of the loop broken at the plant input, L = -G_uy P.
-
-    ``k`` is the controller's realization with inputs (r, y, ...) and u as its first output,
-    continuous or sampled with ``plant`` in the same domain; the plant comes first, then the
-    controller's y -> u channel, negated.
-    """
-    Ap, Bp, Cp = plant.A, plant.B, plant.C
-    Dp = plant.D if plant.D is not None else np.zeros((1, 1))
-    Ak, Bky, Cku, Dky = k.A, k.B[:, 1:2], k.C[0:1], k.D[0:1, 1:2]
-    npl, nk = Ap.shape[0], Ak.shape[0]
-    A = np.block([[Ap, np.zeros((npl, nk))], [Bky @ Cp, Ak]])
-    B = np.vstack([Bp, Bky @ Dp])
-    C = -np.hstack([Dky @ Cp, Cku])
-    D = -(Dky @ Dp)
-    return A, B, C, D
+    A, B, C, D = servo_loop(k, plant)
+    return _Loop(*loop_at_input(k, plant), (A, B[:, 0:1], C[0:1], D[0:1, 0:1]), dt)
 
 
 # ----------------------------------------------------------------- the result
@@ -346,50 +328,7 @@ class MarginsResult:
         return out
 
 
-# ----------------------------------------------------------------- crossings
-
-def _bandwidth(closed: LTISystem, w: np.ndarray) -> float:
-    A, B, C, D = closed.A, closed.B[:, 0:1], closed.C[0:1], closed.D[0:1, 0:1]
-    dc = abs(siso_response(A, B, C, D, np.array([0.0]))[0])
-    if not np.isfinite(dc) or dc == 0:
-        return float("nan")
-    level = dc * 10.0 ** (-BANDWIDTH_DROP_DB / 20.0)
-    mag = np.abs(siso_response(A, B, C, D, 1j * w))
-    below = np.flatnonzero(mag < level)
-    if below.size == 0:
-        return float("inf")
-    i = int(below[0])
-    lo = 0.0 if i == 0 else float(w[i - 1])
-
-    def g(x):
-        return abs(siso_response(A, B, C, D, np.array([1j * x]))[0]) - level
-
-    return float(find_root(g, lo, float(w[i]), xtol=1e-14 * max(float(w[i]), 1.0), maxiter=200))
-
-
 # ----------------------------------------------------------------- the function
-
-def _phase_crossovers(lp: _Loop, w, Lw, poles_L) -> tuple[np.ndarray, np.ndarray]:
-    """Every phase crossover ``(frequencies, gain margins as ratios)``, by frequency."""
-    # A negative real DC gain is a phase crossover at w = 0 (as allmargin reports it);
-    # with a pole at the origin the DC gain is infinite (rounding would make it finite).
-    wpc, gms = negative_axis_crossings(lp, w, Lw, ends=[(0.0, 0j)], poles=poles_L)
-    return np.array(wpc, dtype=float), np.array(gms, dtype=float)
-
-
-def _peaks(lp: _Loop, w, Lw, stable: bool):
-    """``(Ms, w_Ms, Mt, w_Mt, bandwidth)``; infinite peaks (and nan) for an unstable loop."""
-    if not stable:
-        return float("inf"), float("nan"), float("inf"), float("nan"), float("nan")
-    with np.errstate(divide="ignore", invalid="ignore"):
-        Sfun = lambda x: np.abs(1.0 / (1.0 + lp(x)))  # noqa: E731
-        Tfun = lambda x: np.abs(lp(x) / (1.0 + lp(x)))  # noqa: E731
-        Sv, Tv = np.abs(1.0 / (1.0 + Lw)), np.abs(Lw / (1.0 + Lw))
-        Tv = np.where(np.isfinite(Tv), Tv, 1.0)  # at a loop pole T -> 1
-    Ms, w_ms = refine_peak(Sfun, w, Sv)
-    Mt, w_mt = refine_peak(Tfun, w, Tv)
-    return Ms, w_ms, Mt, w_mt, _bandwidth(lp.closed, w)
-
 
 def headline_margins(wgc, pms, wpc, gms, stable: bool):
     """The headline margins from every crossing of a loop (continuous or sampled).
@@ -441,6 +380,13 @@ def loop_margins(loop, *, plant: StateSpaceModel | None = None, w=None) -> Margi
     Returns
     -------
     MarginsResult
+
+    Raises
+    ------
+    DesignError
+        The plant (or the open loop) has an input ``delay``: a continuous state space cannot
+        represent it exactly, and its margins are the sampled loop's
+        (:func:`~atbmw_tool.analysis.sampled.sampled_margins`).
     """
     lp = _build_loop(loop, plant)
     poles_L = np.linalg.eigvals(lp.A) if lp.A.size else np.zeros(0, dtype=complex)
@@ -448,28 +394,49 @@ def loop_margins(loop, *, plant: StateSpaceModel | None = None, w=None) -> Margi
         zeros_L = transmission_zeros(lp.A, lp.B, lp.C, lp.D) if lp.A.size else np.zeros(0)
         w = frequency_grid(np.concatenate([poles_L, zeros_L]))
     else:
-        w = _sorted_distinct(np.asarray(w, dtype=float).ravel())
-        if w.size < 10 or not np.all(np.isfinite(w)) or w[0] <= 0:
-            raise DesignError("the frequency grid needs at least 10 finite positive frequencies",
-                              field="w")
-    Lw = lp(w)
-    closed_poles = np.sort_complex(np.linalg.eigvals(lp.closed.A)) if lp.closed.A.size \
+        w = user_grid(w)
+    A_cl = lp.closed[0]
+    closed_poles = np.sort_complex(np.linalg.eigvals(A_cl)) if A_cl.size \
         else np.zeros(0, dtype=complex)
-    stable = bool(np.all(closed_poles.real < 0))
+    return margins_of(lp, w, poles_L, closed_poles, bool(np.all(closed_poles.real < 0)))
 
-    with np.errstate(divide="ignore", invalid="ignore"):
-        # Gain crossovers: log|L| = 0.
-        wgc = roots_on_grid(lambda x: float(np.log(abs(lp(np.array([x]))[0]))), w,
-                            np.log(np.abs(Lw)))
-        Lgc = lp(np.array(wgc)) if wgc else np.zeros(0, complex)
-        pms = np.degrees(np.angle(-Lgc))
-    wpc, gms = _phase_crossovers(lp, w, Lw, poles_L)
-    wgc = np.array(wgc, dtype=float)
 
+def user_grid(w, w_max: float = np.inf) -> np.ndarray:
+    """A frequency grid given by the user, sorted and checked: at least 10 distinct finite
+    frequencies in ``(0, w_max]``."""
+    w = _sorted_distinct(np.asarray(w, dtype=float).ravel())
+    if w.size < 10 or not np.all(np.isfinite(w)) or w[0] <= 0 or w[-1] > w_max * (1 + 1e-12):
+        what = "frequencies in (0, pi/dt]" if np.isfinite(w_max) else "finite positive frequencies"
+        raise DesignError(f"the frequency grid needs at least 10 {what}", field="w")
+    return w
+
+
+def margins_of(lp: _Loop, w, loop_poles, closed_poles, stable: bool) -> MarginsResult:
+    """Every figure of the loop ``lp`` on the grid ``w``: continuous, or sampled when
+    ``lp.dt`` is set (the grid then ends at Nyquist, ``pi/dt``).
+
+    A sampled ``L`` is real at ``z = 1`` and ``z = -1``, a continuous one at ``s = 0``: those
+    ends are tested as phase crossovers (as ``allmargin`` reports a negative real DC gain),
+    unless a loop pole sits on them (:func:`~atbmw_tool.lti.crossings.negative_axis_crossings`).
+    """
+    Lw = lp(w)
+    if lp.dt:
+        nyq = np.pi / lp.dt
+        inner = w < nyq * (1 - 1e-7)
+        ends = [(0.0, 1.0 + 0j), (nyq, -1.0 + 0j)]
+    else:
+        nyq, inner, ends = np.inf, slice(None), [(0.0, 0j)]
+    wgc, pms = gain_crossovers(lp, w, Lw, w_max=nyq)
+    wpc, gms = negative_axis_crossings(lp, w[inner], Lw[inner], ends=ends, poles=loop_poles)
+    wpc, gms = np.array(wpc, dtype=float), np.array(gms, dtype=float)
     gm, w_gm, pm, w_pm, dm, w_dm, dms = headline_margins(wgc, pms, wpc, gms, stable)
-
-    Ms, w_ms, Mt, w_mt, bw = _peaks(lp, w, Lw, stable)
-
+    if stable:
+        Ms, w_ms, Mt, w_mt = sensitivity_peaks(lp, w, Lw, w_max=nyq)
+        dc = abs(lp.closed_response(np.zeros(1))[0])
+        bw = bandwidth(lp.closed_response, w, dc, drop_db=BANDWIDTH_DROP_DB)
+    else:
+        Ms, w_ms, Mt, w_mt, bw = (float("inf"), float("nan"), float("inf"), float("nan"),
+                                  float("nan"))
     return MarginsResult(
         gain_margin=gm,
         gain_margin_db=float(20 * np.log10(gm)) if np.isfinite(gm) else float("inf"),
@@ -478,4 +445,4 @@ def loop_margins(loop, *, plant: StateSpaceModel | None = None, w=None) -> Margi
         Mt_frequency=w_mt, bandwidth=bw, stable=stable, closed_loop_poles=_ro(closed_poles),
         gain_margins=_ro(gms), phase_crossover_frequencies=_ro(wpc), phase_margins=_ro(pms),
         gain_crossover_frequencies=_ro(wgc), delay_margins=_ro(dms), frequencies=_ro(w),
-        loop_response=_ro(Lw))
+        loop_response=_ro(Lw), domain="sampled" if lp.dt else "continuous", dt=lp.dt)

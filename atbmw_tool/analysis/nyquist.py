@@ -22,9 +22,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import DesignError
+from ..lti.connect import loop_at_input
+from ..lti.freqresp import siso_response
 from ..lti.zeros import transmission_zeros
-from .margins import frequency_grid, loop_at_plant_input
-from .small_gain import _response
+from .margins import frequency_grid, refuse_delay
 
 __all__ = ["NyquistResult", "nyquist", "loop_state_space", "INDENT_RADIUS"]
 
@@ -38,7 +39,8 @@ _INDENT_POINTS = 50
 
 
 def loop_state_space(controller, plant) -> tuple:
-    """``(A, B, C, D)`` of ``L = -G_uy P``: the plant, then the controller's y -> u, negated.
+    """``(A, B, C, D)`` of ``L = -G_uy P``: the plant, then the controller's y -> u, negated
+    (:func:`~atbmw_tool.lti.connect.loop_at_input`), for continuous-time systems.
 
     Parameters
     ----------
@@ -54,7 +56,8 @@ def loop_state_space(controller, plant) -> tuple:
     k = controller.as_lti()
     if k.dt is not None or plant.dt is not None:
         raise DesignError("the Nyquist criterion here needs continuous-time systems", field="domain")
-    return loop_at_plant_input(k, plant)
+    refuse_delay(plant, "the continuous Nyquist count")
+    return loop_at_input(k, plant)
 
 
 @dataclass(frozen=True, eq=False)
@@ -138,7 +141,8 @@ def _refine(A, B, C, D, s: np.ndarray, L: np.ndarray, mark: np.ndarray, passes: 
         mid = np.where(s[bad].imag > 0, 1j * np.sqrt(np.abs(s[bad].imag * s[bad + 1].imag)),
                        0.5 * (s[bad] + s[bad + 1]))
         s = np.insert(s, bad + 1, mid)
-        L = np.insert(L, bad + 1, _response(A, B, C, D, mid))
+        with np.errstate(all="ignore"):
+            L = np.insert(L, bad + 1, siso_response(A, B, C, D, mid))
         mark = np.insert(mark, bad + 1, False)
     return s, L, mark
 
@@ -177,7 +181,8 @@ def nyquist(controller, plant, *, indent_radius: float = INDENT_RADIUS) -> Nyqui
     on_axis = poles[np.abs(poles.real) <= indent_radius]
     w = frequency_grid(np.concatenate([poles, zeros]), points_per_decade=60)
     s, mark = _indent(np.concatenate([[0j], 1j * w]), on_axis, indent_radius)
-    L = _response(A, B, C, D, s)
+    with np.errstate(all="ignore"):
+        L = siso_response(A, B, C, D, s)
     s, L, mark = _refine(A, B, C, D, s, L, mark)
     exact = float(-np.sum(np.diff(np.unwrap(np.angle(1.0 + L)))) / np.pi)
     n_cw = int(np.round(exact))

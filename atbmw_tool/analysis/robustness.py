@@ -11,7 +11,10 @@ from ..models import StateSpaceModel
 from ..lti.systems import LTISystem
 from ..models import as_model as _as_model
 from ..models import check_units as _check_units
-from .small_gain import _poles_zeros, _response, asymptote, small_gain_grid, small_gain_infimum
+from ..lti.connect import servo_loop
+from ..lti.freqresp import siso_response
+from .margins import refuse_delay
+from .small_gain import _poles_zeros, asymptote, small_gain_grid, small_gain_infimum
 
 __all__ = ["closed_loop", "check_robustness", "RobustnessResult", "check_units", "mismatch_poles",
            "CANCEL_TOLERANCE"]
@@ -40,35 +43,9 @@ def closed_loop(controller, plant: StateSpaceModel) -> LTISystem:
     k = controller.as_lti()
     if plant.dt is not None:
         raise DesignError("closed_loop needs a continuous-time plant", field="domain")
-    Ap, Bp, Cp, Dp = plant.A, plant.B, plant.C, plant.D
-    np_, nk = Ap.shape[0], k.A.shape[0]
-    # u = Ck xk + Dkr r + Dky y,  y = Cp xp + Dp u  ->  solve the algebraic loop once.
-    dky = k.D[0, 1]
-    gain = 1.0 - dky * Dp[0, 0]
-    if abs(gain) < 1e-12:
-        raise DesignError("the loop has an algebraic loop with unit gain (ill-posed)")
-    # u = (Ck xk + Dkr r + dky Cp xp) / gain
-    Ux = np.hstack([dky * Cp, k.C[0:1]]) / gain
-    Ur = k.D[0:1, 0:1] / gain
-    Yx = np.hstack([Cp, np.zeros((1, nk))]) + Dp @ Ux
-    Yr = Dp @ Ur
-    A = np.zeros((np_ + nk, np_ + nk))
-    Bm = np.zeros((np_ + nk, 1))
-    A[:np_] = np.hstack([Ap, np.zeros((np_, nk))]) + Bp @ Ux
-    Bm[:np_] = Bp @ Ur
-    A[np_:] = np.hstack([np.zeros((nk, np_)), k.A]) + k.B[:, 1:2] @ Yx
-    Bm[np_:] = k.B[:, 0:1] + k.B[:, 1:2] @ Yr
-    # other controller outputs
-    rows_x = [Yx, Ux]
-    rows_r = [Yr, Ur]
-    for j in range(1, k.C.shape[0]):
-        rows_x.append(np.hstack([np.zeros((1, np_)), k.C[j:j + 1]]) + k.D[j, 1] * Yx)
-        rows_r.append(k.D[j:j + 1, 0:1] + k.D[j, 1] * Yr)
-    Cm = np.vstack(rows_x)
-    Dm = np.vstack(rows_r)
-    states = tuple(f"x_{i + 1}" for i in range(np_)) + k.state_names
-    outputs = ("y",) + k.output_names
-    return LTISystem(A, Bm, Cm, Dm, None, ("r",), outputs, states)
+    A, B, C, D = servo_loop(k, plant)
+    states = tuple(f"x_{i + 1}" for i in range(plant.A.shape[0])) + k.state_names
+    return LTISystem(A, B[:, 0:1], C, D[:, 0:1], None, ("r",), ("y",) + k.output_names, states)
 
 
 @dataclass(frozen=True, eq=False)
@@ -161,8 +138,8 @@ def _loop_terms(controller, plant):
 def _curves(terms, w):
     """``|M(jw)|`` and ``|1 + 1/(H P_n)|`` on ``w``, from :func:`_loop_terms`."""
     s = 1j * np.asarray(w, dtype=float)
-    H, Pn, P = (_response(*t, s) for t in terms)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(all="ignore"):
+        H, Pn, P = (siso_response(*t, s) for t in terms)
         M = P / Pn - 1.0
         bound = np.abs(1.0 + 1.0 / (H * Pn))
     return np.abs(M), bound
@@ -262,6 +239,7 @@ def check_robustness(controller, plant: StateSpaceModel, *, w_min: float = 1e-3,
         raise DesignError("frequency grid needs 0 < w_min < w_max and n_points >= 10")
     nom = controller.nominal_model
     plant = _as_model(plant, field="plant")
+    refuse_delay(plant, "the small-gain test (A.16, on the continuous loop)")
     check_units(nom, plant)
     if plant.n_inputs != 1 or plant.n_outputs != 1:
         raise DesignError("the plant must be SISO like the nominal model", field="B")

@@ -23,8 +23,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..lti.zeros import transmission_zeros
+from ..lti.freqresp import siso_response
 from ..lti.roots import minimize_bounded
+from ..lti.zeros import transmission_zeros
 
 __all__ = ["asymptote", "SmallGainInfimum", "small_gain_infimum", "small_gain_grid",
            "gap_limit", "LIMIT_CHECK_RTOL", "CHECK_REACH"]
@@ -39,27 +40,6 @@ ORIGIN_TOL = 1e-9
 MIN_DEPTH = 1e-12
 #: The grid reaches this factor beyond the slowest and the fastest nonzero pole or zero.
 GRID_REACH = 100.0
-
-
-def _response(A, B, C, D, s) -> np.ndarray:
-    """``C (sI - A)^-1 B + D`` (SISO) at the complex points ``s``, one batched solve."""
-    s = np.atleast_1d(np.asarray(s, dtype=complex))
-    n = A.shape[0]
-    if n == 0:
-        return np.full(s.shape, complex(D[0, 0]))
-    with np.errstate(all="ignore"):
-        M = s[:, None, None] * np.eye(n) - A
-        try:
-            X = np.linalg.solve(M, np.broadcast_to(B.astype(complex), (s.size, n, 1)))
-        except np.linalg.LinAlgError:  # a point on a pole: one at a time
-            out = np.empty(s.size, dtype=complex)
-            for i, si in enumerate(s):
-                try:
-                    out[i] = (C @ np.linalg.solve(si * np.eye(n) - A, B))[0, 0] + D[0, 0]
-                except np.linalg.LinAlgError:
-                    out[i] = np.inf
-            return out
-    return (C @ X)[:, 0, 0] + D[0, 0]
 
 
 def _poles_zeros(A, B, C, D) -> tuple[np.ndarray, np.ndarray]:
@@ -107,7 +87,8 @@ def asymptote(A, B, C, D, *, at: str = "zero") -> tuple[int, float]:
     mid = mid[mid > ORIGIN_TOL * scale]
     r0 = float(np.exp(np.mean(np.log(mid)))) if mid.size else 1.0
     s0 = r0 * np.exp(0.3j * np.pi)
-    f0 = _response(A, B, C, D, [s0])[0]
+    with np.errstate(all="ignore"):
+        f0 = siso_response(A, B, C, D, [s0])[0]
     if f0 == 0 or not np.isfinite(f0):
         return 0, 0.0
     log_g = np.log(f0) + np.sum(np.log(s0 - poles)) - np.sum(np.log(s0 - zeros))

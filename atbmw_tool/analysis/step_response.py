@@ -3,7 +3,9 @@
 This is the loop ``simulate`` runs (discrete mode, no saturation, quantization or noise),
 written as one linear recursion: with ``k = controller.as_lti(dt)``, the plant held and
 sampled exactly (``A_d = e^{A dt}``), ``y_k = C x_k``, ``u_k = C_k xc_k + D_kr r_k + D_ky y_k``,
-``x_{k+1} = A_d x_k + B_d u_k`` and ``xc_{k+1} = A_k xc_k + B_kr r_k + B_ky y_k``.
+``x_{k+1} = A_d x_k + B_d u_k`` and ``xc_{k+1} = A_k xc_k + B_kr r_k + B_ky y_k``: the
+servo loop (:func:`~atbmw_tool.lti.connect.servo_loop`) of the controller on
+:func:`~atbmw_tool.analysis.sampled.sampled_plant` (with the plant's input delay, if it has one).
 """
 
 from __future__ import annotations
@@ -13,7 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import DesignError
-from ..lti.discretize import zoh
+from ..lti.connect import servo_loop
+from .sampled import sampled_plant
 
 __all__ = ["StepRun", "sampled_step", "step_horizon"]
 
@@ -81,21 +84,13 @@ def sampled_step(controller, plant, *, t_end: float, amplitude: float = 1.0,
     t = np.arange(n) * dt
     t0 = t_end / 20.0 if t_step is None else float(t_step)
     r = np.where(t >= t0, float(amplitude), 0.0)
-    k = controller.as_lti(dt)
-    Ad, Bd = zoh(plant.A, plant.B, dt)
-    Cp = plant.C
-    Bkr, Bky, Ck = k.B[:, 0:1], k.B[:, 1:2], k.C[0:1]
-    dkr, dky = float(k.D[0, 0]), float(k.D[0, 1])
-    A = np.block([[Ad + dky * Bd @ Cp, Bd @ Ck], [Bky @ Cp, k.A]])
-    B = np.vstack([dkr * Bd, Bkr])
-    Cy = np.hstack([Cp, np.zeros((1, k.A.shape[0]))])
-    Cu = np.hstack([dky * Cp, Ck])
+    A, B, C, D = servo_loop(controller.as_lti(dt), sampled_plant(plant, dt))
     x = np.zeros(A.shape[0])
     X = np.empty((n, x.size))
     b = B[:, 0]
     for i in range(n):
         X[i] = x
         x = A @ x + b * r[i]
-    y = X @ Cy[0]
-    u = X @ Cu[0] + dkr * r
+    y = X @ C[0]
+    u = X @ C[1] + D[1, 0] * r
     return StepRun(t=t, r=r, y=y, u=u)

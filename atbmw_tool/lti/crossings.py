@@ -2,7 +2,10 @@
 refined by Brent's method, and the crossings of the negative real axis, continuous or sampled.
 
 One search serves :func:`atbmw_tool.analysis.margins.loop_margins` and
-:func:`atbmw_tool.analysis.sampled.sampled_margins`. Degenerate loops are read as
+:func:`atbmw_tool.analysis.sampled.sampled_margins`: the gain crossovers
+(:func:`gain_crossovers`), the phase crossovers (:func:`negative_axis_crossings`), the
+sensitivity peaks (:func:`sensitivity_peaks`) and the bandwidth (:func:`bandwidth`), where
+the sampled loop differs from the continuous one only by its Nyquist end (``w_max``). Degenerate loops are read as
 python-control's ``stability_margins`` reads them: a phase that is -180 deg to rounding over
 an interval (``1/s^2``) has no phase crossover there, a point where ``|L|`` is zero to
 rounding (a loop zero on the axis, the ZOH zero at ``z = -1`` of a double integrator) is no
@@ -17,8 +20,8 @@ import numpy as np
 
 from .roots import find_root, minimize_bounded
 
-__all__ = ["ROUNDING", "negative_axis_crossings", "refine_peak", "response_scale",
-           "roots_on_grid"]
+__all__ = ["ROUNDING", "bandwidth", "gain_crossovers", "negative_axis_crossings", "refine_peak",
+           "response_scale", "roots_on_grid", "sensitivity_peaks"]
 
 #: A response value (or its imaginary part) at most this fraction of
 #: :func:`response_scale` is zero to rounding: four orders above the error of the solve
@@ -120,6 +123,126 @@ def refine_peak(fun, w: np.ndarray, values: np.ndarray) -> tuple[float, float]:
     return best, best_w
 
 
+def gain_crossovers(lp, w, Lw, *, w_max: float = np.inf) -> tuple[np.ndarray, np.ndarray]:
+    """Gain crossovers ``|L| = 1`` below ``w_max``: ``(frequencies, phase margins in deg)``.
+
+    The roots of ``log |L|`` bracketed on the grid, refined by :func:`roots_on_grid`; the
+    phase margin of each is ``180 deg + arg L`` wrapped into ``(-180, 180]``.
+
+    Parameters
+    ----------
+    lp : callable
+        ``lp(w)`` is the loop at the frequencies ``w`` (continuous or sampled).
+    w, Lw : (N,) arrays
+        The grid (rad/s) and ``lp(w)``.
+    w_max : float
+        Crossovers at or above it are dropped (Nyquist, ``pi/dt``, for a sampled loop).
+
+    Returns
+    -------
+    (k,) float array, (k,) float array
+
+    Examples
+    --------
+    ``L = 1/s`` crosses over at 1 rad/s with 90 deg of phase margin:
+
+    >>> lp = lambda x: 1.0 / (1j * np.asarray(x))
+    >>> w = np.logspace(-2, 2, 41)
+    >>> wgc, pm = gain_crossovers(lp, w, lp(w))
+    >>> wgc.round(9).tolist(), pm.round(9).tolist()
+    ([1.0], [90.0])
+    """
+    with np.errstate(divide="ignore", invalid="ignore"):
+        wgc = roots_on_grid(lambda x: float(np.log(abs(lp(np.array([x]))[0]))), w,
+                            np.log(np.abs(Lw)))
+        wgc = [x for x in wgc if x < w_max]
+        pms = np.degrees(np.angle(-lp(np.array(wgc)))) if wgc else np.zeros(0)
+    return np.array(wgc, dtype=float), np.asarray(pms, dtype=float)
+
+
+def sensitivity_peaks(lp, w, Lw, *, w_max: float = np.inf) -> tuple[float, float, float, float]:
+    """The peaks of ``|1/(1 + L)|`` and ``|L/(1 + L)|``: ``(Ms, w_Ms, Mt, w_Mt)``.
+
+    Each is the grid maximum refined by :func:`refine_peak`; the search never evaluates
+    the loop above ``w_max`` (Nyquist for a sampled loop), and the frequencies are clipped
+    to it. At a loop pole on the grid ``|T|`` is taken as 1.
+
+    Parameters
+    ----------
+    lp : callable
+        ``lp(w)`` is the loop at the frequencies ``w``.
+    w, Lw : (N,) arrays
+        The grid (rad/s) and ``lp(w)``.
+    w_max : float
+
+    Returns
+    -------
+    (float, float, float, float)
+
+    Examples
+    --------
+    ``L = 1/s``: ``|S| = w / |1 + jw|`` and ``|T| = 1 / |1 + jw|`` peak at 1, at the grid's
+    ends.
+
+    >>> lp = lambda x: 1.0 / (1j * np.asarray(x))
+    >>> w = np.logspace(-3, 3, 61)
+    >>> [round(v, 5) for v in sensitivity_peaks(lp, w, lp(w))]
+    [1.0, 1000.0, 1.0, 0.001]
+    """
+    with np.errstate(divide="ignore", invalid="ignore"):
+        Sv, Tv = np.abs(1.0 / (1.0 + Lw)), np.abs(Lw / (1.0 + Lw))
+        Tv = np.where(np.isfinite(Tv), Tv, 1.0)
+
+        def clip(x):
+            return np.minimum(x, w_max)
+
+        Ms, w_ms = refine_peak(lambda x: np.abs(1.0 / (1.0 + lp(clip(x)))), w, Sv)
+        Mt, w_mt = refine_peak(lambda x: np.abs(lp(clip(x)) / (1.0 + lp(clip(x)))), w, Tv)
+    return Ms, min(w_ms, w_max), Mt, min(w_mt, w_max)
+
+
+def bandwidth(fun, w, dc: float, *, drop_db: float = 3.0) -> float:
+    """The first frequency where ``|fun|`` falls ``drop_db`` below ``dc``, refined by Brent.
+
+    The first grid point below the level brackets the crossing with the point before it
+    (or ``w = 0``), and :func:`~atbmw_tool.lti.roots.find_root` refines it.
+
+    Parameters
+    ----------
+    fun : callable
+        ``fun(w)`` is the closed-loop response ``r -> y`` at the frequencies ``w``
+        (continuous or sampled).
+    w : (N,) array
+        The grid (rad/s).
+    dc : float
+        ``|fun|`` at DC.
+    drop_db : float
+
+    Returns
+    -------
+    float
+        ``inf`` if ``|fun|`` never drops on the grid, ``nan`` if ``dc`` is zero or not finite.
+
+    Examples
+    --------
+    ``1/(s + 1)`` is 3 dB down at ``sqrt(10^0.3 - 1)``, just below 1 rad/s:
+
+    >>> T = lambda x: 1.0 / (1.0 + 1j * np.asarray(x))
+    >>> round(bandwidth(T, np.logspace(-2, 2, 41), 1.0), 9)
+    0.997628345
+    """
+    if not np.isfinite(dc) or dc == 0:
+        return float("nan")
+    level = dc * 10.0 ** (-drop_db / 20.0)
+    below = np.flatnonzero(np.abs(fun(w)) < level)
+    if below.size == 0:
+        return float("inf")
+    i = int(below[0])
+    lo = 0.0 if i == 0 else float(w[i - 1])
+    return float(find_root(lambda x: abs(fun(np.array([x]))[0]) - level, lo, float(w[i]),
+                           xtol=1e-14 * max(float(w[i]), 1.0), maxiter=200))
+
+
 def _rounding_zero(lp, points, values) -> np.ndarray:
     """Which ``values`` (parts of ``L`` at ``points``) are zero to rounding (``ROUNDING``)."""
     scale = response_scale(lp.A, lp.B, lp.C, lp.D, points)
@@ -166,8 +289,9 @@ def negative_axis_crossings(lp, w, Lw, ends=(), poles=()) -> tuple[list[float], 
 
     Parameters
     ----------
-    lp : _Loop or sampled loop
-        ``lp(w)`` evaluates the loop at frequencies, ``lp.at(p)`` at points ``s`` (``z``),
+    lp : loop
+        The loop of :mod:`atbmw_tool.analysis.margins` (continuous or sampled):
+        ``lp(w)`` evaluates it at frequencies, ``lp.at(p)`` at points ``s`` (``z``),
         ``lp.point(w)`` maps frequencies to points; ``lp.A, lp.B, lp.C, lp.D`` realize it.
     w, Lw : (N,) arrays
         The grid (rad/s) and ``lp(w)``.

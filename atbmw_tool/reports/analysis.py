@@ -71,17 +71,22 @@ def _one(ref, plant: PlantInput) -> LoopAnalysis:
     from ..analysis.nyquist import nyquist
     from ..analysis.robustness import check_robustness
     from ..analysis.step_response import sampled_step, step_horizon
-    from ..analysis.sampled import sampled_plant
+    from ..analysis.sampled import sampled_margins, sampled_plant
     from ..lti.connect import servo_loop
     from ..simulation.step_metrics import stepinfo
 
     c = ref.given
     _units_agree(c, plant)
+    # An input delay is exact on the sampled loop only: its margins, and no continuous
+    # Nyquist count or small-gain test (analyse_loops says so in a note).
+    delayed = bool(getattr(plant.model, "delay", 0.0))
     try:
-        m = loop_margins(c.obj, plant=plant.model)
+        m = (sampled_margins(c.obj, plant.model) if delayed
+             else loop_margins(c.obj, plant=plant.model))
         unstable = bool(np.any(np.linalg.eigvals(plant.model.A).real > 0))
-        ny = nyquist(c.obj, plant.model) if unstable else None
-        rob = check_robustness(c.obj, plant.model) if c.kind in OBSERVER_KINDS else None
+        ny = nyquist(c.obj, plant.model) if unstable and not delayed else None
+        rob = (check_robustness(c.obj, plant.model)
+               if c.kind in OBSERVER_KINDS and not delayed else None)
         step = sampled_step(c.obj, plant.model,
                             t_end=step_horizon(m.bandwidth, m.gain_crossover_frequency))
         dt = float(getattr(c.obj, "dt", None) or 1e-3)
@@ -123,4 +128,8 @@ def analyse_loops(refs, plants: list[PlantInput], notes: list) -> list[LoopAnaly
                 notes.append(f"{ref.label}: none of its runs used a given --plant, so its loop "
                              "is not analysed (give one --plant, or a run on one of them).")
         out += [_one(ref, p) for p in chosen]
+        notes += [f"{ref.label} on {p.path.name}: the plant has an input delay of "
+                  f"{p.model.delay * 1e3:g} ms, exact on the sampled loop only: its margins are the "
+                  "sampled loop's, without the continuous Nyquist count and small-gain test."
+                  for p in chosen if getattr(p.model, "delay", 0.0)]
     return out

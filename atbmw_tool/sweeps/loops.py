@@ -7,10 +7,9 @@ Margins (``--margins``) follow :func:`atbmw_tool.analysis.margins.loop_margins` 
 the plant input, ``L = -G_uy P``, the crossover closest to instability reported) and the
 small-gain gap of :func:`atbmw_tool.analysis.robustness.check_robustness`
 (``min_w |1 + 1/(H P_n)| - |P/P_n - 1|``), but every plant's frequency response is evaluated
-on one shared grid in a single vectorized pass: ``P(jw) = sum_i r_i / (jw - lambda_i)`` from a
-batched eigendecomposition (a batched linear solve for the rare plant with ill-conditioned
-eigenvectors). Crossings are located on the grid and refined by two regula-falsi steps on
-the exact response, also batched.
+on one shared grid in a single batched pass (:func:`atbmw_tool.lti.freqresp.siso_response` over
+the stack). Crossings are located on the grid and refined by two regula-falsi steps on the
+exact response, also batched.
 """
 
 from __future__ import annotations
@@ -19,21 +18,34 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..lti.discretize import zoh
+from ..lti.connect import servo_loop
+from ..lti.discretize import delayed_zoh, zoh
+from ..lti.freqresp import siso_response
 
 __all__ = ["closed_loop_radius", "BatchMargins", "batch_margins", "MARGIN_COLUMNS"]
 
 #: Row columns added by ``--margins``.
 MARGIN_COLUMNS = ("phase_margin", "gain_margin_db", "small_gain_margin")
-_COND_LIMIT = 1e8
 _SUB_BATCH = 256
 
 
 def _stack(plants):
-    A = np.stack([p.A for p in plants])
-    B = np.stack([p.B[:, 0] for p in plants])
-    C = np.stack([p.C[0] for p in plants])
-    return A, B, C
+    """``(A, B, C, D)`` stacks ``(b, n, n), (b, n, 1), (b, 1, n), (b, 1, 1)`` of SISO plants."""
+    return tuple(np.stack([getattr(p, key) for p in plants]) for key in "ABCD")
+
+
+def _sampled_stacks(plants, dt: float) -> list:
+    """The plants at ``dt`` (exact ZOH, behind each one's own input delay), stacked by state
+    dimension: ``(rows, (A, B, C, D))`` pairs."""
+    if not any(getattr(p, "delay", 0.0) for p in plants):
+        A, B, C, D = _stack(plants)
+        return [(np.arange(len(plants)), zoh(A, B, dt) + (C, D))]
+    sampled = [delayed_zoh(p.A, p.B, p.C, p.D, dt, p.delay) for p in plants]
+    by_n: dict = {}
+    for i, m in enumerate(sampled):
+        by_n.setdefault(m[0].shape[0], []).append(i)
+    return [(np.array(rows), tuple(np.stack([sampled[i][j] for i in rows]) for j in range(4)))
+            for rows in by_n.values()]
 
 
 def closed_loop_radius(controller, plants, dt: float) -> np.ndarray:
@@ -44,7 +56,8 @@ def closed_loop_radius(controller, plants, dt: float) -> np.ndarray:
     controller : UieLqgController or PidController
         ``as_lti(dt)`` with inputs ``(r, y, ...)``, output 0 = ``u``.
     plants : sequence of StateSpaceModel
-        Continuous SISO, D = 0, all with the same number of states.
+        Continuous SISO, all with the same number of states; a plant's own input ``delay``
+        (if any) is exact in its sampled model.
     dt : float
         Sample time (s).
 
@@ -61,66 +74,31 @@ def closed_loop_radius(controller, plants, dt: float) -> np.ndarray:
     True
     """
     k = controller.as_lti(dt)
-    A, B, C = _stack(plants)
-    Ad, Bd = zoh(A, B[:, :, None], dt)
-    Bd = Bd[:, :, 0]
-    b, n = B.shape
-    nk = k.A.shape[0]
-    dky, ck = k.D[0, 1], k.C[0]
-    bky = k.B[:, 1]
-    Acl = np.empty((b, n + nk, n + nk))
-    Acl[:, :n, :n] = Ad + dky * Bd[:, :, None] * C[:, None, :]
-    Acl[:, :n, n:] = Bd[:, :, None] * ck[None, None, :]
-    Acl[:, n:, :n] = bky[None, :, None] * C[:, None, :]
-    Acl[:, n:, n:] = k.A
-    with np.errstate(all="ignore"):
-        ok = np.isfinite(Acl).all(axis=(1, 2))
-        radius = np.full(b, np.inf)
-        if ok.any():
-            radius[ok] = np.abs(np.linalg.eigvals(Acl[ok])).max(axis=1)
+    radius = np.full(len(plants), np.inf)
+    for rows, plant in _sampled_stacks(plants, dt):
+        with np.errstate(all="ignore"):
+            Acl = servo_loop(k, plant)[0]
+            ok = np.isfinite(Acl).all(axis=(1, 2))
+            if ok.any():
+                radius[rows[ok]] = np.abs(np.linalg.eigvals(Acl[ok])).max(axis=1)
     return radius
 
 
-class _Responses:
-    """``P_j(s)`` of a batch of SISO plants, by residues (solve for ill-conditioned ones)."""
+class _Plants:
+    """A stack of SISO plants, their poles and their responses (:mod:`atbmw_tool.lti.freqresp`)."""
 
-    def __init__(self, A, B, C):
-        self.A, self.B, self.C = A, B, C
-        lam, V = np.linalg.eig(A)
-        with np.errstate(all="ignore"):
-            cond = np.linalg.cond(V)
-        self.good = np.isfinite(cond) & (cond < _COND_LIMIT)
-        self.lam = lam
-        res = np.zeros(lam.shape, dtype=complex)
-        if self.good.any():
-            Vi = np.linalg.inv(V[self.good])
-            res[self.good] = (np.einsum("bj,bji->bi", C[self.good].astype(complex), V[self.good])
-                              * np.einsum("bij,bj->bi", Vi, B[self.good].astype(complex)))
-        self.res = res
+    def __init__(self, plants):
+        self.A, self.B, self.C, self.D = _stack(plants)
+        self.lam = np.linalg.eigvals(self.A)
 
     def on_grid(self, s: np.ndarray) -> np.ndarray:
         """``(b, len(s))`` responses at the shared points ``s``."""
-        out = np.einsum("bi,bki->bk", self.res, 1.0 / (s[None, :, None] - self.lam[:, None, :]))
-        for j in np.flatnonzero(~self.good):
-            out[j] = self._solve(j, s)
-        return out
+        return siso_response(self.A, self.B, self.C, self.D, s)
 
     def at(self, rows: np.ndarray, s: np.ndarray) -> np.ndarray:
-        """Response of plant ``rows[k]`` at ``s[k]``."""
-        out = np.einsum("ki,ki->k", self.res[rows], 1.0 / (s[:, None] - self.lam[rows]))
-        for k in np.flatnonzero(~self.good[rows]):
-            out[k] = self._solve(rows[k], s[k:k + 1])[0]
-        return out
-
-    def _solve(self, j, s):
-        n = self.A.shape[1]
-        M = s[:, None, None] * np.eye(n) - self.A[j]
-        with np.errstate(all="ignore"):
-            try:
-                X = np.linalg.solve(M, np.broadcast_to(self.B[j].astype(complex)[:, None], (s.size, n, 1)))
-            except np.linalg.LinAlgError:
-                return np.full(s.size, np.inf + 0j)
-        return X[:, :, 0] @ self.C[j]
+        """Response of plant ``rows[k]`` at ``s[k]``: that of ``A - s[k] I`` at 0."""
+        A = self.A[rows] - s[:, None, None] * np.eye(self.A.shape[-1])
+        return siso_response(A, self.B[rows], self.C[rows], self.D[rows], [0.0])[:, 0]
 
 
 @dataclass(frozen=True, eq=False)
@@ -177,12 +155,11 @@ def _reduce(rows, values, key, b):
 
 def _margins_sub(controller, nominal, plants, w, w_sg):
     k = controller.as_lti()
-    from ..analysis.margins import siso_response
 
     def H(s):
         return -siso_response(k.A, k.B[:, 1:2], k.C[0:1], k.D[0:1, 1:2], s)
 
-    resp = _Responses(*_stack(plants))
+    resp = _Plants(plants)
     b = len(plants)
     s = 1j * w
     lw = np.log(w)
@@ -219,7 +196,7 @@ def _small_gain_dc(sg, k, nominal, plants, resp):
     agrees with it (:func:`~atbmw_tool.analysis.small_gain.small_gain_infimum`).
     """
     from ..analysis.small_gain import (CHECK_REACH, LIMIT_CHECK_RTOL, ORIGIN_TOL, _poles_zeros,
-                                     _response, asymptote, gap_limit)
+                                       asymptote, gap_limit)
 
     def dd(m):
         return m.D if m.D is not None else np.zeros((1, 1))
@@ -237,8 +214,8 @@ def _small_gain_dc(sg, k, nominal, plants, resp):
         mag = np.concatenate([fixed, np.abs(np.concatenate(_poles_zeros(*Pt)))])
         mag = mag[mag > ORIGIN_TOL * max(1.0, float(mag.max()))]
         sx = 1j * np.array([float(mag.min()) / CHECK_REACH])
-        Pn, P = _response(*Nt, sx), resp.at(np.array([j]), sx)
-        g = float(np.abs(1.0 + 1.0 / (_response(*Ht, sx) * Pn))[0] - np.abs(P / Pn - 1.0)[0])
+        Pn, P = siso_response(*Nt, sx), resp.at(np.array([j]), sx)
+        g = float(np.abs(1.0 + 1.0 / (siso_response(*Ht, sx) * Pn))[0] - np.abs(P / Pn - 1.0)[0])
         if abs(g - limit) <= LIMIT_CHECK_RTOL * (1.0 + abs(limit)):
             out[j] = limit
     return out
@@ -262,8 +239,6 @@ def _dc_gain_margin(gm, controller, resp, H):
 
 
 def _small_gain(H, nominal, resp, w):
-    from ..analysis.margins import siso_response
-
     s = 1j * w
     Hs = H(s)
     Pn = siso_response(nominal.A, nominal.B, nominal.C, nominal.D, s)

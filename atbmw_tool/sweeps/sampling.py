@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import DataError
+from ..lti.connect import series
 from ..models import StateSpaceModel
 
 __all__ = ["Perturbation", "SamplingPlan", "parse_perturbation", "parse_range", "parameter_entry",
@@ -385,20 +386,6 @@ def _pade_unit(order: int = PADE_ORDER):
     return Af, Bf / scale[:, None], Cf * scale[None, :], Df
 
 
-def _series(first, second):
-    """Batched series connection: ``u -> first -> second``; each a (A, B, C, D) of stacks."""
-    A1, B1, C1, D1 = first
-    A2, B2, C2, D2 = second
-    b, n1, n2 = A1.shape[0], A1.shape[1], A2.shape[1]
-    A = np.zeros((b, n1 + n2, n1 + n2))
-    A[:, :n1, :n1] = A1
-    A[:, n1:, :n1] = B2 @ C1
-    A[:, n1:, n1:] = A2
-    B = np.concatenate([B1, B2 @ D1], axis=1)
-    C = np.concatenate([D2 @ C1, C2], axis=2)
-    return A, B, C, D2 @ D1
-
-
 def _with_dynamics(A, B, C, D, tau=None, delay=None):
     """Stacks ``(b, ...)`` with the lag and the Padé delay put before each plant's input."""
     b = A.shape[0]
@@ -413,7 +400,7 @@ def _with_dynamics(A, B, C, D, tau=None, delay=None):
                        np.broadcast_to(D0, (b,) + D0.shape)))
     sys_ = (A, B, C, D)
     for blk in reversed(blocks):
-        sys_ = _series(blk, sys_)
+        sys_ = series(blk, sys_)
     return sys_
 
 

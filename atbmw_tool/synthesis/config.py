@@ -45,6 +45,7 @@ import numpy as np
 
 from ..errors import DesignError
 from ..linalg import weight_matrix
+from ..lti.freqresp import siso_response
 from .uie import LowPassFilter
 
 __all__ = ["LqiWeights", "KalmanWeights", "UieWeights", "DesignConfig", "ResolvedWeights",
@@ -263,12 +264,8 @@ def reference_frequency(A: np.ndarray, B: np.ndarray, C: np.ndarray,
         mag = np.abs(np.linalg.eigvals(A))
         frequency = float(mag.max()) if mag.size and mag.max() > 1e-9 else 1.0
     w0 = float(frequency)
-    n = A.shape[0]
     for w in (w0, 1.1 * w0, 0.9 * w0):
-        try:
-            g0 = float(abs((C @ np.linalg.solve(1j * w * np.eye(n) - A, B))[0, 0]))
-        except np.linalg.LinAlgError:
-            continue
+        g0 = float(abs(siso_response(A, B, C, np.zeros((1, 1)), [1j * w])[0]))
         if np.isfinite(g0) and g0 > 0:
             return w0, g0
     raise DesignError(f"the plant gain at the reference frequency {w0:.4g} rad/s is 0 or "

@@ -42,6 +42,7 @@ from ..linalg import as_matrix, is_hurwitz
 from ..lti.zeros import controllability, observability, transmission_zeros
 from ..models import StateSpaceModel, require_siso_continuous
 from ..lti.systems import LTISystem
+from ..lti.connect import servo_loop
 from ..lti.discretize import zoh
 from ..models import _poles_text, html_repr, short_repr
 from ..options import check_u_limits
@@ -430,10 +431,7 @@ def design_uie_lqg(model: StateSpaceModel, config: DesignConfig | None = None) -
 
     gains = UieLqgGains(K_x=K_x, K_w=K_w, K_r=K_r, L=L, K_d=K_d)
     ctrl = UieLqgController(nominal_model=model, gains=gains, filter=w.filter, config=config)
-    from ..analysis.robustness import closed_loop
-
-    cl = closed_loop(ctrl, model)
-    cl_poles = np.linalg.eigvals(cl.A)
+    cl_poles = np.linalg.eigvals(servo_loop(ctrl.as_lti(), model)[0])
     if not np.all(cl_poles.real < 0):
         raise DesignFailure("the nominal closed loop is unstable "
                           f"(pole at {cl_poles[np.argmax(cl_poles.real)]:.4g})",

@@ -12,6 +12,7 @@ import numpy as np
 
 from ..errors import DesignError
 from ..linalg import RiccatiSolution, solve_care
+from ..lti.freqresp import frequency_response
 
 __all__ = ["augment_integral", "lqi_gains", "feedforward_gain"]
 
@@ -77,12 +78,11 @@ def feedforward_gain(A, B, C, K_x) -> np.ndarray:
     -------
     K_r : (m, p) array
     """
-    Acl = A - B @ K_x
-    try:
-        dc = C @ np.linalg.solve(Acl, B)
-        return -np.linalg.inv(dc)
-    except np.linalg.LinAlgError:
+    # K_r is the inverse of the DC gain -C (A - B K_x)^-1 B of the state-feedback loop
+    dc = frequency_response(A - B @ K_x, B, C, np.zeros((C.shape[0], B.shape[1])), [0.0])[0].real
+    if not (np.all(np.isfinite(dc)) and np.linalg.det(dc) != 0):
         raise DesignError(
             "feed-forward gain K_r is undefined: C (A - B K_x)^-1 B is singular",
             hint="the state-feedback loop has a zero at s = 0",
-        ) from None
+        )
+    return np.linalg.inv(dc)

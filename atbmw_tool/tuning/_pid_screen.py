@@ -13,7 +13,9 @@ import numpy as np
 
 from ..lti.zeros import transmission_zeros
 from ..models import StateSpaceModel
-from ..analysis.margins import frequency_grid, loop_margins, siso_response
+from ..analysis.margins import frequency_grid, loop_margins
+from ..lti.connect import feedback
+from ..lti.freqresp import siso_response
 from ..synthesis.pid import PidController
 
 #: Upper bound on the sensitivity peak max |1/(1 + L)|.
@@ -141,8 +143,6 @@ class Tuner:
     # ---- closed-loop poles, batched
     def stable(self, KP, KI, KD, N) -> np.ndarray:
         m = self.model
-        Ap, Bp, Cp, Dp = m.A, m.B, m.C, float(m.D[0, 0])
-        n = Ap.shape[0]
         k = KP.size
         nc = int(self.has_i) + int(self.has_d)
         Ac = np.zeros((k, nc, nc))
@@ -158,14 +158,12 @@ class Tuner:
             Bc[:, j, 0] = -N
             Cc[:, 0, j] = -KD * N
         Dc = -(KP + (KD * N if self.has_d else 0.0))
-        g = 1.0 - Dc * Dp
-        g = np.where(np.abs(g) < 1e-12, np.nan, g)
-        # u = (Cc xc + Dc Cp xp)/g ; y = Cp xp + Dp u
-        Acl = np.zeros((k, n + nc, n + nc))
-        Acl[:, :n, :n] = Ap + (Dc / g)[:, None, None] * (Bp @ Cp)
-        Acl[:, :n, n:] = Bp[None] @ Cc / g[:, None, None]
-        Acl[:, n:, :n] = Bc @ Cp[None] * (1.0 + Dp * Dc / g)[:, None, None]
-        Acl[:, n:, n:] = Ac + Dp * (Bc @ Cc) / g[:, None, None]
+        # u = C(y) fed back positively; an ill-posed loop (1 - Dc D = 0) counts as unstable
+        posed = np.abs(1.0 - Dc * float(m.D[0, 0])) >= 1e-12
+        Acl = np.full((k, m.n_states + nc, m.n_states + nc), np.nan)
+        if posed.any():
+            Acl[posed] = feedback(m, (Ac[posed], Bc[posed], Cc[posed], Dc[posed, None, None]),
+                                  sign=1.0)[0]
         ok = np.all(np.isfinite(Acl), axis=(1, 2))
         out = np.zeros(k, dtype=bool)
         if ok.any():

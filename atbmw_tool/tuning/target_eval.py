@@ -2,10 +2,10 @@
 
 A :class:`ControllerStack` holds ``K`` candidate controllers of one structure (their
 continuous and discrete ``(r, y) -> u`` realizations); a :class:`PlantSet` holds every
-plant the targets must hold on, each with its sampled model at ``dt`` (an input delay
-exact: :func:`atbmw_tool.lti.discretize.delayed_zoh`). :func:`evaluate` returns
-``(K, n_plants)`` arrays of the figures the targets and the implicit guards read, in the
-judged domain (the sampled loop by default, the continuous one on request):
+plant the targets must hold on, each with its sampled model at ``dt`` (the model's own input
+delay plus the plant's extra one, exact: :func:`atbmw_tool.lti.discretize.delayed_zoh`).
+:func:`evaluate` returns ``(K, n_plants)`` arrays of the figures the targets and the implicit
+guards read, in the judged domain (the sampled loop by default, the continuous one on request):
 
 * ``stable`` (the judged loop), ``radius`` (spectral radius of the sampled loop);
 * ``phase_margin``, ``gain_margin_db`` (two-sided), ``Ms``, ``delay_margin`` (s),
@@ -24,7 +24,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..analysis.loop_batch import frequency_figures, step_peak
+from ..lti.connect import servo_loop
 from ..lti.discretize import delayed_zoh
+from ..lti.freqresp import evaluation_points, frequency_response, siso_response
 
 __all__ = ["ControllerStack", "PlantSet", "AnalysisPlant", "evaluate", "UNMOVED_TOLERANCE",
            "Figures", "SAMPLE_RATE_LIMIT", "CROSSOVER_RATIO", "USER_TARGETS", "UIE_EFFECT_DB",
@@ -49,7 +51,7 @@ _SPARSE_STEPS = 300
 
 @dataclass(frozen=True, eq=False)
 class AnalysisPlant:
-    """One plant of the problem: a continuous model and an extra input delay (s)."""
+    """One plant of the problem: a continuous model and an input delay (s) added to its own."""
 
     name: str
     model: object
@@ -137,34 +139,14 @@ class ControllerStack:
                 s = 1j * w[None, :]
                 C = KP + KI / s + KD * N * s / (s + N)
             return C, -C
-        A, B, Cm, D = (self.Ad, self.Bd, self.Cd, self.Dd) if sampled else \
-            (self.Ac, self.Bc, self.Cc, self.Dc)
-        s = np.exp(1j * w * self.dt) if sampled else 1j * w
-        nk = A.shape[1]
-        M = s[None, :, None, None] * np.eye(nk) - A[:, None]
-        X = np.linalg.solve(M, np.broadcast_to(B[:, None].astype(complex),
-                                               (A.shape[0], s.size, nk, 2)))
-        G = (Cm[:, None] @ X)[:, :, 0, :] + D[:, None, 0, :]
+        G = frequency_response(*self.realization(sampled),
+                               evaluation_points(w, self.dt if sampled else None))[:, :, 0, :]
         return G[..., 0], G[..., 1]
 
-
-def _feedback(Ak, Bk, Ck, Dk, Ap, Bp, Cp, Dp):
-    """Stacked closed loops of aligned controllers and plants (first axes equal)."""
-    M, n = Ap.shape[0], Ap.shape[1]
-    nk = Ak.shape[1]
-    dky, dkr = Dk[:, 0, 1], Dk[:, 0, 0]
-    g = 1.0 - dky * Dp
-    Ux = np.concatenate([dky[:, None, None] * Cp, Ck], axis=2) / g[:, None, None]
-    Ur = (dkr / g)[:, None, None]
-    Yx = np.concatenate([Cp, np.zeros((M, 1, nk))], axis=2) + Dp[:, None, None] * Ux
-    Yr = Dp[:, None, None] * Ur
-    A = np.zeros((M, n + nk, n + nk))
-    A[:, :n] = np.concatenate([Ap, np.zeros((M, n, nk))], axis=2) + Bp @ Ux
-    A[:, n:] = np.concatenate([np.zeros((M, nk, n)), Ak], axis=2) + Bk[:, :, 1:2] @ Yx
-    Br = np.zeros((M, n + nk, 1))
-    Br[:, :n] = Bp @ Ur
-    Br[:, n:] = Bk[:, :, 0:1] + Bk[:, :, 1:2] @ Yr
-    return A, Br, Yx, Yr, Ux, Ur
+    def realization(self, sampled: bool) -> tuple:
+        """``(A, B, C, D)`` of the discrete (``sampled``) or the continuous controllers."""
+        return (self.Ad, self.Bd, self.Cd, self.Dd) if sampled else \
+            (self.Ac, self.Bc, self.Cc, self.Dc)
 
 
 @dataclass(eq=False)
@@ -175,7 +157,7 @@ class _Group:
     A: np.ndarray
     B: np.ndarray
     C: np.ndarray
-    D: np.ndarray
+    D: np.ndarray               # (k, 1, 1)
     P: np.ndarray               # response on the grid, (k, N)
     stable_poles: np.ndarray | None = None   # (k, m) stable open-loop poles, nan padded
 
@@ -185,14 +167,8 @@ def _stack_group(index, mats, points=None, poles=None):
     A = np.stack([m[0] for m in mats])
     B = np.stack([m[1] for m in mats])
     C = np.stack([m[2] for m in mats])
-    D = np.array([float(m[3][0, 0]) for m in mats])
-    P = None
-    if points is not None:
-        n = A.shape[1]
-        M = points[None, :, None, None] * np.eye(n) - A[:, None]
-        X = np.linalg.solve(M, np.broadcast_to(B[:, None].astype(complex),
-                                               (A.shape[0], points.size, n, 1)))
-        P = (C[:, None] @ X)[..., 0, 0] + D[:, None]
+    D = np.stack([np.asarray(m[3], dtype=float).reshape(1, 1) for m in mats])
+    P = None if points is None else siso_response(A, B, C, D, points)
     return _Group(np.asarray(index), A, B, C, D, P, poles)
 
 
@@ -234,17 +210,18 @@ class PlantSet:
         self.plants, self.dt, self.sampled = list(plants), float(dt), bool(sampled)
         self.names = [p.name for p in self.plants]
         self.w = _grid(self.plants, bandwidth, dt, sampled)
-        z = np.exp(1j * self.w * dt) if sampled else None
+        z = evaluation_points(self.w, dt) if sampled else None
         by_n: dict = {}
         zoh = []
+        delays = [p.delay + getattr(p.model, "delay", 0.0) for p in self.plants]
         for i, p in enumerate(self.plants):
             m = p.model
-            zoh.append(delayed_zoh(m.A, m.B, m.C, m.D, dt, p.delay))
+            zoh.append(delayed_zoh(m.A, m.B, m.C, m.D, dt, delays[i]))
             by_n.setdefault(zoh[-1][0].shape[0], []).append(i)
         self.dgroups = [_stack_group(idx, [zoh[i] for i in idx], z) for idx in by_n.values()]
         by_c: dict = {}
         for i, p in enumerate(self.plants):
-            if p.delay == 0:
+            if delays[i] == 0:
                 by_c.setdefault(p.model.n_states, []).append(i)
         self.cgroups = []
         for idx in by_c.values():
@@ -254,7 +231,8 @@ class PlantSet:
             for j, q in enumerate(stab):
                 pad[j, :len(q)] = q
             self.cgroups.append(_stack_group(idx, [(m.A, m.B, m.C, m.D) for m in models],
-                                             None if sampled else 1j * self.w, pad))
+                                             None if sampled else evaluation_points(self.w),
+                                             pad))
 
     @property
     def n(self) -> int:
@@ -282,14 +260,12 @@ class Figures:
         return Figures(**{f: getattr(self, f)[k:k + 1] for f in self.__dataclass_fields__})
 
 
-def _tile(stack: ControllerStack, k: int, sampled: bool):
-    A, B, C, D = (stack.Ad, stack.Bd, stack.Cd, stack.Dd) if sampled else \
-        (stack.Ac, stack.Bc, stack.Cc, stack.Dc)
-    return tuple(np.repeat(M, k, axis=0) for M in (A, B, C, D))
-
-
-def _plants(g: _Group, K: int):
-    return tuple(np.tile(M, (K,) + (1,) * (M.ndim - 1)) for M in (g.A, g.B, g.C, g.D))
+def _loops(stack: ControllerStack, g: _Group, sampled: bool) -> tuple:
+    """The servo loops of every candidate on every plant of ``g``, candidate-major: ``(K k,
+    ...)`` arrays ``(A, B, C, D)`` with input ``r`` and outputs ``(y, u)``."""
+    ctrl = tuple(M[:, None] for M in stack.realization(sampled))
+    cl = servo_loop(ctrl, (g.A[None], g.B[None], g.C[None], g.D[None]))
+    return tuple(M.reshape((-1,) + M.shape[2:]) for M in cl)
 
 
 def _sampled_peak(A, Br, Cu, Du, n_end: int) -> np.ndarray:
@@ -359,7 +335,7 @@ def evaluate(stack: ControllerStack, pset: PlantSet, *, step: float | None = Non
     resp = stack.response(pset.w, sampled)
     for g in pset.cgroups:
         k = g.index.size
-        cl = _feedback(*_tile(stack, k, False), *_plants(g, K))
+        cl = _loops(stack, g, False)
         poles = np.linalg.eigvals(cl[0])
         sp = np.tile(g.stable_poles, (K, 1))
         out["moved_pole"][:, g.index] = _moved(poles, sp).reshape(K, k)
@@ -369,7 +345,7 @@ def evaluate(stack: ControllerStack, pset: PlantSet, *, step: float | None = Non
                   stable=cont_stable[:, g.index].ravel(), sampled=False)
     for g in pset.dgroups:
         k = g.index.size
-        cl = _feedback(*_tile(stack, k, True), *_plants(g, K))
+        cl = _loops(stack, g, True)
         radius = np.abs(np.linalg.eigvals(cl[0])).max(axis=1)
         out["radius"][:, g.index] = radius.reshape(K, k)
         if sampled:
@@ -382,17 +358,15 @@ def evaluate(stack: ControllerStack, pset: PlantSet, *, step: float | None = Non
 def _fill(out, g, cl, resp, pset, K, *, step, t_end, stable, sampled: bool):
     """Frequency figures and step peaks of one plant group, into ``out[:, g.index]``."""
     k = g.index.size
-    A, Br, Yx, Yr, Ux, Ur = cl
+    A, Br, Ccl, Dcl = cl
+    Ux, Ur = Ccl[:, 1:2], Dcl[:, 1:2]
     gr, gy = resp
     L = (-gy[:, None, :] * g.P[None]).reshape(K * k, -1)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         T = (g.P[None] * gr[:, None, :]).reshape(K * k, -1) / (1.0 + L)
-        n = A.shape[1]
-        shift = np.eye(n) if sampled else np.zeros((n, n))
-        try:  # DC of r -> y: C (I - A)^-1 B + D (sampled), -C A^-1 B + D (continuous)
-            dc = np.abs((Yx @ np.linalg.solve(shift - A, Br))[:, 0, 0] + Yr[:, 0, 0])
-        except np.linalg.LinAlgError:
-            dc = np.abs(T[:, 0])
+        # DC of r -> y: the response at z = 1 (sampled) or s = 0; on a pole there, T's first point
+        dc = np.abs(siso_response(A, Br, Ccl[:, :1], Dcl[:, :1], [1.0 if sampled else 0.0])[:, 0])
+        dc = np.where(np.isfinite(dc), dc, np.abs(T[:, 0]))
     fr = frequency_figures(L, T, dc, pset.w, stable, nyquist=sampled)
     for key, v in fr.items():
         out[key][:, g.index] = v.reshape(K, k)
@@ -417,10 +391,12 @@ def uie_effect_db(ctrl, model, targets) -> float:
     w = np.array([targets.bandwidth / 10.0])
     pset = PlantSet([_Nominal(model)], targets.dt, targets.bandwidth,
                     sampled=not targets.continuous)
+    g = pset.dgroups[0] if pset.sampled else pset.cgroups[0]
+    P = siso_response(g.A[0], g.B[0], g.C[0], g.D[0],
+                      evaluation_points(w, pset.dt if pset.sampled else None))[0]
     vals = []
     for c in (ctrl, ctrl.without_uie()):
         gr, gy = ControllerStack.of([c], targets.dt).response(w, pset.sampled)
-        P = _response(pset, w)
         vals.append(abs(1.0 / (1.0 - gy[0, 0] * P)))
     return float(20 * np.log10(vals[1] / vals[0]))
 
@@ -431,10 +407,3 @@ class _Nominal:
     name: str = "nominal"
     delay: float = 0.0
     group: str = "named"
-
-
-def _response(pset: PlantSet, w):
-    g = pset.dgroups[0] if pset.sampled else pset.cgroups[0]
-    s = np.exp(1j * w * pset.dt) if pset.sampled else 1j * w
-    n = g.A.shape[1]
-    return complex((g.C[0] @ np.linalg.solve(s[0] * np.eye(n) - g.A[0], g.B[0]))[0, 0] + g.D[0])

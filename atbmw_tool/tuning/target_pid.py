@@ -20,6 +20,8 @@ import itertools
 
 import numpy as np
 
+from ..lti.connect import servo_loop
+from ..lti.freqresp import siso_response
 from .target_eval import ControllerStack
 
 __all__ = ["search_pid"]
@@ -46,7 +48,8 @@ class _Shaper:
         m, t = prob.model, prob.targets
         self.t, self.dt, self.sampled = t, t.dt, prob.sampled
         self.sigma = dc_numerator_sign(m) or hf_sign(m) or 1
-        self.Ad, self.Bd, self.Cd, self.Dd = delayed_zoh(m.A, m.B, m.C, m.D, t.dt) \
+        self.Ad, self.Bd, self.Cd, self.Dd = \
+            delayed_zoh(m.A, m.B, m.C, m.D, t.dt, getattr(m, "delay", 0.0)) \
             if self.sampled else (m.A, m.B, m.C, m.D)
         # the bandwidth's own grid: a bandwidth outside W/20..20 W is far off anyway
         self.w = np.logspace(np.log10(t.bandwidth) - 1.3, np.log10(t.bandwidth) + 1.3, 209)
@@ -60,12 +63,7 @@ class _Shaper:
         return np.exp(1j * w * self.dt) if self.sampled else 1j * w
 
     def P(self, w):
-        w = np.atleast_1d(w)
-        s = self.point(w)
-        n = self.Ad.shape[0]
-        X = np.linalg.solve(s[:, None, None] * np.eye(n) - self.Ad,
-                            np.broadcast_to(self.Bd.astype(complex), (w.size, n, 1)))
-        return (self.Cd @ X)[:, 0, 0] + self.Dd[0, 0]
+        return siso_response(self.Ad, self.Bd, self.Cd, self.Dd, self.point(np.atleast_1d(w)))
 
     def basis(self, w, N):
         """``(b_I, b_D)`` at the frequencies ``w`` for filters ``N`` (broadcast)."""
@@ -116,15 +114,8 @@ class _Shaper:
 
     def _stable(self, KP, KI, KD, N):
         stack = ControllerStack.pid_gains(KP, KI, KD, N, self.dt)
-        A, B, Cp, D = (self.Ad, self.Bd, self.Cd, self.Dd)
-        from .target_eval import _feedback
-
-        K = KP.size
-        Ak, Bk, Ck, Dk = (stack.Ad, stack.Bd, stack.Cd, stack.Dd) if self.sampled else \
-            (stack.Ac, stack.Bc, stack.Cc, stack.Dc)
-        rep = lambda M: np.broadcast_to(M, (K,) + M.shape).copy()  # noqa: E731
-        cl = _feedback(Ak, Bk, Ck, Dk, rep(A), rep(B), rep(Cp), np.full(K, float(D[0, 0])))
-        ev = np.linalg.eigvals(cl[0])
+        A = servo_loop(stack.realization(self.sampled), (self.Ad, self.Bd, self.Cd, self.Dd))[0]
+        ev = np.linalg.eigvals(A)
         return np.abs(ev).max(axis=1) < 1.0 if self.sampled else ev.real.max(axis=1) < 0
 
     def solve_wc(self, phi, nr, share, aim):

@@ -21,9 +21,12 @@ import math
 import numpy as np
 
 from ..errors import DesignError, DesignFailure
+from ..lti.connect import feedback
+from ..lti.discretize import zoh
+from ..lti.freqresp import evaluation_points, siso_response
 from ..lti.roots import find_root
 from ..synthesis.config import DesignConfig, KalmanWeights, LqiWeights, UieWeights
-from ..synthesis.lqi import feedforward_gain, lqi_gains
+from ..synthesis.lqi import augment_integral, feedforward_gain, lqi_gains
 
 __all__ = ["search_uie", "uie_config"]
 
@@ -51,22 +54,20 @@ def _lqi_bandwidth(model, output_weight, integral_ratio, w0, w, dt=None) -> floa
     K_x, K_w, _ = lqi_gains(model.A, model.B, model.C, W.Q, W.R)
     K_r = feedforward_gain(model.A, model.B, model.C, K_x)
     n = model.n_states
-    C = np.hstack([model.C, np.zeros((1, 1))])
     if dt is None:
-        A = np.block([[model.A - model.B @ K_x, -model.B @ K_w], [-model.C, np.zeros((1, 1))]])
-        B = np.vstack([model.B @ K_r, [[1.0]]])
-        s, dc_shift = 1j * w, np.zeros((n + 1, n + 1))
+        A_a, B_a = augment_integral(model.A, model.B, model.C)
     else:
-        from ..lti.discretize import zoh
-
         Ad, Bd = zoh(model.A, model.B, dt)
-        A = np.block([[Ad - Bd @ K_x, -Bd @ K_w], [-dt * model.C, np.ones((1, 1))]])
-        B = np.vstack([Bd @ K_r, [[dt]]])
-        s, dc_shift = np.exp(1j * w * dt), np.eye(n + 1)
-    X = np.linalg.solve(s[:, None, None] * np.eye(n + 1) - A,
-                        np.broadcast_to(B.astype(complex), (w.size, n + 1, 1)))
-    mag = np.abs((C @ X)[:, 0, 0])
-    dc = abs((C @ np.linalg.solve(dc_shift - A, B))[0, 0])
+        A_a = np.block([[Ad, np.zeros((n, 1))], [-dt * model.C, np.ones((1, 1))]])
+        B_a = np.vstack([Bd, np.zeros((1, 1))])
+    # u = K_r r - [K_x, K_w] [x; x_w]; r also drives the integrator (1, or dt per sample)
+    A, B_u, _, _ = feedback((A_a, B_a, np.hstack([K_x, K_w]), np.zeros((1, 1))))
+    B = B_u @ K_r + np.vstack([np.zeros((n, 1)), [[1.0 if dt is None else dt]]])
+    C, D = np.hstack([model.C, np.zeros((1, 1))]), np.zeros((1, 1))
+    mag = np.abs(siso_response(A, B, C, D, evaluation_points(w, dt)))
+    dc = abs(siso_response(A, B, C, D, [0.0 if dt is None else 1.0])[0])
+    if not np.isfinite(dc):  # a closed-loop pole at DC
+        return float("nan")
     level = dc * 10 ** (-3 / 20)
     below = np.flatnonzero(mag < level)
     if below.size == 0:

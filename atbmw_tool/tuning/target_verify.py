@@ -173,7 +173,8 @@ def exact_achieved(verify, ctrl, *, with_continuous: bool = False) -> dict:
                      gain_margin=_num(_two_sided_db(m)), Ms=_num(m.Ms),
                      delay_margin=_num(m.delay_margin), bandwidth=_num(m.bandwidth),
                      crossover=_num(max(m.gain_crossover_frequencies, default=0.0)))
-            if with_continuous and not t.continuous and p.delay == 0:
+            if with_continuous and not t.continuous and p.delay == 0 \
+                    and not getattr(p.model, "delay", 0.0):
                 from ..analysis.margins import loop_margins
 
                 c = loop_margins(ctrl, plant=p.model)

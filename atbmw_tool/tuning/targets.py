@@ -49,6 +49,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..errors import DesignError
+from ..lti.connect import series
 from ..models import StateSpaceModel, as_model, require_siso_continuous
 from .target_eval import (CROSSOVER_RATIO, SAMPLE_RATE_LIMIT, USER_TARGETS, AnalysisPlant,
                           ControllerStack, PlantSet, evaluate)
@@ -207,16 +208,9 @@ def family_members(maximum: float) -> list[float]:
 
 
 def _lagged(model: StateSpaceModel, tau: float) -> StateSpaceModel:
-    """``model`` behind an input lag ``1 / (tau s + 1)``."""
-    n = model.n_states
-    A = np.zeros((n + 1, n + 1))
-    A[:n, :n] = model.A
-    A[:n, n:] = model.B
-    A[n, n] = -1.0 / tau
-    B = np.zeros((n + 1, 1))
-    B[n, 0] = 1.0 / tau
-    C = np.hstack([model.C, model.D])
-    return model.replace(A=A, B=B, C=C, D=np.zeros((1, 1)), name=None)
+    """``model`` behind an input lag ``1 / (tau s + 1)`` (states ``[x_lag; x]``)."""
+    A, B, C, D = series(([[-1.0 / tau]], [[1.0 / tau]], [[1.0]], [[0.0]]), model)
+    return model.replace(A=A, B=B, C=C, D=D, name=None)
 
 
 def _analysis_plants(model, robust_to, samples, robust_delay, robust_lag):
