@@ -54,6 +54,12 @@ class StateSpaceModel:
         Friction at the input channel (:mod:`atbmw_tool.friction`): the simulation runs
         ``x' = A x + B (u - u0 - F(C A x))``; design, margins and checks use the linear
         part (:attr:`linear_part`).
+    delay : float
+        An exact input dead time in seconds (``>= 0``): the model is ``G(s) e^{-s delay}``.
+        The matrices are those of ``G``; :meth:`frequency_response` includes the factor
+        ``e^{-j w delay}``, and the sampled loop (margins, checks, simulation) realizes the
+        delay exactly at the sample time (:func:`atbmw_tool.lti.discretize.delayed_zoh`).
+        Continuous-time models only.
 
     Examples
     --------
@@ -76,10 +82,22 @@ class StateSpaceModel:
     u0: float = 0.0
     y0: float = 0.0
     friction: "Friction | None" = None
+    delay: float = 0.0
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.u0) and np.isfinite(self.y0)):
             raise DesignError("operating point must be finite", field="operating_point")
+        try:
+            delay = float("nan") if isinstance(self.delay, bool) else float(self.delay)
+        except (TypeError, ValueError):
+            delay = float("nan")
+        if not (np.isfinite(delay) and delay >= 0):
+            raise DesignError(f"the input delay must be a finite number of seconds >= 0, got "
+                              f"{self.delay!r}", field="delay")
+        object.__setattr__(self, "delay", delay)
+        if self.delay and self.dt is not None:
+            raise DesignError("an input delay needs a continuous-time model", field="delay",
+                              hint="give the delay as delay states of the discrete model")
         A = as_matrix("A", self.A)
         n = A.shape[0]
         if A.shape != (n, n):
@@ -127,8 +145,12 @@ class StateSpaceModel:
         """Complex response at angular frequencies ``w`` (rad/s), shape ``(len(w), p, m)``.
 
         Continuous models are evaluated at ``s = jw``; discrete ones at ``z = exp(jw dt)``.
+        An input delay multiplies the response by ``exp(-jw delay)``.
         """
-        return frequency_response(self.A, self.B, self.C, self.D, evaluation_points(w, self.dt))
+        G = frequency_response(self.A, self.B, self.C, self.D, evaluation_points(w, self.dt))
+        if self.delay:
+            G = G * np.exp(-1j * np.asarray(w, dtype=float) * self.delay)[..., None, None]
+        return G
 
     def dcgain(self) -> np.ndarray:
         """Static gain ``C (-A)^-1 B + D`` (or its discrete analogue), ``(p, m)``."""
@@ -136,7 +158,12 @@ class StateSpaceModel:
         return frequency_response(self.A, self.B, self.C, self.D, s0)[0].real
 
     def to_control(self):
-        """The model as a python-control ``StateSpace``."""
+        """The model as a python-control ``StateSpace`` (refused with a delay: python-control
+        has no exact dead time)."""
+        if self.delay:
+            raise DesignError(f"python-control has no exact delay; this model has an input delay "
+                              f"of {self.delay:g} s", field="delay",
+                              hint="use atbmw_tool.lti.discretize.delayed_zoh, the sampled model")
         import control
 
         return control.ss(self.A, self.B, self.C, self.D, self.dt if self.dt else 0,
@@ -428,6 +455,8 @@ def summary_fields(obj) -> dict:
             d["operating point"] = f"u0 = {obj.u0:g}, y0 = {obj.y0:g}"
         if obj.friction is not None:
             d["friction"] = obj.friction.describe(obj.input.unit, obj.output.unit)
+        if obj.delay:
+            d["delay"] = f"{obj.delay:g} s"
         return d
     return dict(obj._summary())
 

@@ -19,7 +19,7 @@ wf_targets = _Lazy("atbmw_tool.workflows.design_targets")
 @app.command()
 @boundary
 def design(
-    model: Annotated[Path, typer.Argument(help="Model spec (kind: state_space).")],
+    model: Annotated[Path, typer.Argument(help="Model spec (kind: state_space or zpk).")],
     output: Annotated[Path, typer.Option("-o", "--output", help="Controller spec to write.")],
     config: Annotated[Optional[Path], typer.Option("--config",
                                                    help="Design config (kind: design_config).")] = None,

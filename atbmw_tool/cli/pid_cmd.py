@@ -28,7 +28,7 @@ def tune(model: Path, output: Path, phase_margin: float, wc: Optional[float], fo
 @app.command("tune-pid")
 @boundary
 def tune_pid(
-    model: Annotated[Path, typer.Argument(help="Model spec (kind: state_space).")],
+    model: Annotated[Path, typer.Argument(help="Model spec (kind: state_space or zpk).")],
     output: Annotated[Path, typer.Option("-o", "--output", help="PID spec to write.")],
     phase_margin: Annotated[float, typer.Option("--phase-margin", help="Target [deg], in (0, 90).")] = 60.0,
     wc: Annotated[Optional[float], typer.Option("--wc", help="Crossover [rad/s]; chosen if omitted.")] = None,

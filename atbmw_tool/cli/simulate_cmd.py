@@ -19,7 +19,7 @@ wf_tracking = _Lazy("atbmw_tool.workflows.tracking")
 @boundary
 def simulate(
     controller: Annotated[Path, typer.Argument(help="Controller spec (uie_lqg, lqg or pid).")],
-    plant: Annotated[Path, typer.Option("--plant", "-p", help="Plant spec (state_space or pneumatic_cylinder).")],
+    plant: Annotated[Path, typer.Option("--plant", "-p", help="Plant spec (state_space, zpk or pneumatic_cylinder).")],
     reference: Annotated[str, typer.Option("--reference", "-r",
                                            help="Scenario (high-lift, case2, step[:A[:T0]], "
                                                 "chirp[:A[:F0[:F1]]]) or a log with columns t, r.")],

@@ -25,7 +25,7 @@ class Distribution(str, Enum):
 @boundary
 def sweep(
     controller: Annotated[Path, typer.Argument(help="Controller spec (uie_lqg, lqg or pid).")],
-    plant: Annotated[Path, typer.Option("--plant", "-p", help="Nominal plant model spec (state_space).")],
+    plant: Annotated[Path, typer.Option("--plant", "-p", help="Nominal plant model spec (state_space or zpk).")],
     reference: Annotated[str, typer.Option("--reference", "-r", help="As in `atbmw simulate`.")],
     output: Annotated[Path, typer.Option("-o", "--output", help="Sweep directory to write.")],
     seed: Annotated[int, typer.Option("--seed", help="Seed K: plant i is drawn from SeedSequence([K, i]).")],

@@ -198,6 +198,8 @@ def validation_message(exc: pydantic.ValidationError, cls=None) -> tuple[str, st
                                    or " (not part of this spec)")
     elif e["type"] == "literal_error" and e["loc"] and e["loc"][-1] == "schema_version":
         msg = f"unsupported schema_version {e.get('input')!r}; this tool reads schema_version 1"
+    elif e["type"].endswith("than_equal") and e["loc"][-3:-2] in (("A",), ("B",), ("C",), ("D",)):
+        msg += f" ({S.STIFF_HINT})"  # a model's coefficient beyond MAX_ABS
     if len(errs) > 1:
         msg += f" (and {len(errs) - 1} more problem{'s' if len(errs) > 2 else ''})"
     return loc, msg
@@ -236,24 +238,27 @@ def model_from_spec(spec: S.ModelSpec) -> StateSpaceModel:
         input=Signal(spec.input.name, spec.input.unit),
         output=Signal(spec.output.name, spec.output.unit),
         u0=spec.operating_point.input if spec.operating_point else 0.0,
-        y0=spec.operating_point.output if spec.operating_point else 0.0,
+        y0=spec.operating_point.output if spec.operating_point else 0.0, delay=spec.delay,
         friction=None if spec.friction is None else friction_from_spec(spec.friction))
+
+
+def _header(kind: str, name: str | None, description: str | None) -> dict[str, Any]:
+    """A spec's ``schema_version`` and ``kind``, with its name and description when given."""
+    return {"schema_version": 1, "kind": kind,
+            **{k: v for k, v in (("name", name), ("description", description)) if v}}
 
 
 def spec_from_model(model: StateSpaceModel, *, description: str | None = None,
                     prov: dict | None = None, identification: dict | None = None,
                     physical: dict | None = None) -> dict:
-    d: dict[str, Any] = {"schema_version": 1, "kind": "state_space"}
-    if model.name:
-        d["name"] = model.name
-    if description:
-        d["description"] = description
+    d = _header("state_space", model.name, description)
     d["domain"] = "discrete" if model.dt else "continuous"
     if model.dt:
         d["dt"] = model.dt
     d.update(A=model.A, B=model.B, C=model.C, D=model.D,
              input={"name": model.input.name, "unit": model.input.unit},
-             output={"name": model.output.name, "unit": model.output.unit})
+             output={"name": model.output.name, "unit": model.output.unit},
+             **({"delay": model.delay} if model.delay else {}))
     if model.u0 or model.y0:
         d["operating_point"] = {"input": model.u0, "output": model.y0}
     if model.friction is not None:
@@ -368,11 +373,7 @@ def _finite_or_none(x: float) -> float | None:
 def spec_from_controller(ctrl: UieLqgController, *, name: str | None = None,
                          description: str | None = None, prov: dict | None = None,
                          spec: dict | None = None) -> dict:
-    d: dict[str, Any] = {"schema_version": 1, "kind": ctrl.kind}
-    if name:
-        d["name"] = name
-    if description:
-        d["description"] = description
+    d = _header(ctrl.kind, name, description)
     d["nominal_model"] = spec_from_model(ctrl.nominal_model)
     d["dt"] = float(ctrl.dt)
     if ctrl.config is not None:
@@ -446,6 +447,8 @@ def load_spec(path: str | Path, expect: tuple[str, ...] | None = None):
     if not isinstance(kind, str) or kind not in _KINDS:
         raise SpecError(f"unknown kind {kind!r}", source=src, field="kind",
                         hint=f"one of: {', '.join(sorted(_KINDS))}")
+    if expect is not None and "state_space" in expect:
+        expect = tuple(expect) + _LTI_KINDS  # any LTI model spec loads as a StateSpaceModel
     if expect is not None and kind not in expect:
         raise SpecError(f"this is a '{kind}' spec, expected {' or '.join(repr(k) for k in expect)}",
                         source=src, field="kind")
@@ -483,7 +486,7 @@ def load(path: str | Path, expect: tuple[str, ...] | None = None):
 
 
 def load_model(path: str | Path) -> StateSpaceModel:
-    """Load a ``kind: state_space`` spec; any other kind is a :class:`SpecError`.
+    """Load a model spec (``kind: state_space`` or ``zpk``); any other kind is a :class:`SpecError`.
 
     Parameters
     ----------
@@ -544,12 +547,12 @@ def save(obj, path: str | Path, **kwargs) -> Path:
 
 def load_plant(path: str | Path):
     """A plant for simulation: a model spec (LTI) or a nonlinear plant spec."""
-    plant_kinds = tuple(k for k in _KINDS if k == "state_space" or k in _PLANT_KINDS)
-    return load(path, expect=plant_kinds)
+    return load(path, expect=tuple(k for k in _KINDS if k in _LTI_KINDS or k in _PLANT_KINDS))
 
 
-#: Spec kinds that load as nonlinear plants.
+#: Spec kinds that load as nonlinear plants, and those that load as a StateSpaceModel.
 _PLANT_KINDS: set[str] = {"pneumatic_cylinder"}
+_LTI_KINDS = ("state_space", "zpk")
 
 
 def pid_from_spec(spec: S.PidSpec):
@@ -564,11 +567,7 @@ def pid_from_spec(spec: S.PidSpec):
 def spec_from_pid(pid, *, name: str | None = None, description: str | None = None,
                   nominal_model: StateSpaceModel | None = None, tuning: dict | None = None,
                   prov: dict | None = None, spec: dict | None = None) -> dict:
-    d: dict[str, Any] = {"schema_version": 1, "kind": "pid"}
-    if name:
-        d["name"] = name
-    if description:
-        d["description"] = description
+    d = _header("pid", name, description)
     d["form"] = pid.form
     d["dt"] = float(pid.dt)
     d["gains"] = {"K_P": pid.K_P, "K_I": pid.K_I, "K_D": pid.K_D, "N": pid.N}
@@ -589,10 +588,12 @@ def spec_from_pid(pid, *, name: str | None = None, description: str | None = Non
 
 
 def _register_builtin_kinds() -> None:
-    from .plant_specs import PneumaticCylinderSpec, cylinder_from_spec, spec_from_cylinder
+    from .plant_specs import (PneumaticCylinderSpec, cylinder_from_spec, model_from_zpk_spec,
+                              spec_from_cylinder)
 
     register_kind("pneumatic_cylinder", PneumaticCylinderSpec, cylinder_from_spec,
                   "PneumaticCylinder", spec_from_cylinder)
+    register_kind("zpk", S.ZpkSpec, model_from_zpk_spec)
     register_kind("pid", S.PidSpec, pid_from_spec, "PidController", spec_from_pid)
 
 

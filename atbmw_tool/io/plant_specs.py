@@ -1,4 +1,6 @@
-"""Specs of nonlinear plants (``kind: pneumatic_cylinder``) and their conversion."""
+"""Plant specs beyond ``kind: state_space`` and their conversion: the zero-pole-gain model
+(``kind: zpk``, loaded as a balanced real realization) and the nonlinear pneumatic cylinder
+(``kind: pneumatic_cylinder``)."""
 
 from __future__ import annotations
 
@@ -9,10 +11,10 @@ from pydantic import Field
 
 from ..errors import AtbmwError
 from ..simulation.pneumatic import PneumaticCylinder, PneumaticParameters
-from .specs import Number, Provenance, Strict
+from .specs import Number, Provenance, Strict, ZpkSpec
 
 __all__ = ["PneumaticParametersSpec", "PneumaticCylinderSpec", "cylinder_from_spec",
-           "spec_from_cylinder"]
+           "spec_from_cylinder", "model_from_zpk_spec"]
 
 _DEFAULTS = PneumaticParameters()
 
@@ -97,17 +99,44 @@ def spec_from_cylinder(cyl: PneumaticCylinder, *, name: str | None = None,
     return d
 
 
+def model_from_zpk_spec(spec: ZpkSpec):
+    """The :class:`~atbmw_tool.models.StateSpaceModel` of a ``kind: zpk`` spec.
+
+    Realized by :func:`atbmw_tool.lti.zpk.zpk_realization` (balanced real sections), with
+    the spec's delay, channels and operating point.
+
+    Examples
+    --------
+    >>> spec = ZpkSpec(schema_version=1, kind="zpk", poles=[0.0, -14.75], gain=11.36,
+    ...                delay=0.003, input={"name": "u", "unit": "V"},
+    ...                output={"name": "y", "unit": "mm"})
+    >>> m = model_from_zpk_spec(spec)
+    >>> m.n_states, m.delay, sorted(m.poles.real.round(9).tolist())
+    (2, 0.003, [-14.75, 0.0])
+    """
+    from ..lti.zpk import zpk_realization
+    from ..models import Signal, StateSpaceModel
+
+    A, B, C, D = zpk_realization(spec.roots("zeros"), spec.roots("poles"), spec.gain)
+    op = spec.operating_point
+    return StateSpaceModel(A=A, B=B, C=C, D=D, name=spec.name, delay=spec.delay,
+                           input=Signal(spec.input.name, spec.input.unit),
+                           output=Signal(spec.output.name, spec.output.unit),
+                           u0=op.input if op else 0.0, y0=op.output if op else 0.0)
+
+
 def spec_classes() -> dict:
     """Name -> pydantic class of every spec kind, for JSON Schema export.
 
     Examples
     --------
     >>> sorted(spec_classes())
-    ['actuators', 'controller', 'design_config', 'model', 'pid', 'pneumatic_cylinder']
+    ['actuators', 'controller', 'design_config', 'model', 'pid', 'pneumatic_cylinder', 'zpk']
     """
     from . import specs as S
     from .actuators_spec import ActuatorsSpec
 
     return {"model": S.ModelSpec, "design_config": S.DesignConfigSpec,
             "controller": S.ControllerSpec, "pid": S.PidSpec,
-            "pneumatic_cylinder": PneumaticCylinderSpec, "actuators": ActuatorsSpec}
+            "pneumatic_cylinder": PneumaticCylinderSpec, "actuators": ActuatorsSpec,
+            "zpk": S.ZpkSpec}

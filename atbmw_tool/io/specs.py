@@ -7,12 +7,12 @@ overflow deep inside a solver.
 
 from __future__ import annotations
 
-from typing import Annotated, Literal, Union
+from typing import Annotated, ClassVar, Literal, Union
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 __all__ = [
-    "MAX_ABS", "Number", "Matrix", "SignalSpec", "InputFile", "Provenance", "ModelSpec",
+    "MAX_ABS", "Number", "Matrix", "SignalSpec", "InputFile", "Provenance", "ModelSpec", "ZpkSpec",
     "FrictionSpec", "PhysicalSpec",
     "LqiBlock", "KalmanBlock", "UieBlock", "FilterSpec", "DesignWeights", "DesignConfigSpec",
     "GainsSpec", "ChecksSpec", "ControllerSpec",
@@ -26,6 +26,11 @@ PositiveNumber = Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0, 
 Row = list[Number]
 Matrix = list[Row]
 Complex = Annotated[list[Number], Field(min_length=2, max_length=2)]
+Delay = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0, le=MAX_ABS,
+                               description="exact input dead time [s] (>= 0)")]
+#: The way out for a state_space spec with a coefficient beyond :data:`MAX_ABS` (a stiff
+#: chain's companion form, typically): the hint of that refusal.
+STIFF_HINT = "give it as kind: zpk (poles, zeros, gain) or as a balanced realization"
 
 
 class Strict(BaseModel):
@@ -132,6 +137,7 @@ class ModelSpec(Strict):
     output: SignalSpec
     operating_point: OperatingPoint | None = Field(None, description="for linearizations")
     friction: FrictionSpec | None = Field(None, description="friction at the input channel")
+    delay: Delay = 0.0
     physical: PhysicalSpec | None = Field(None, description="from identify --physical")
     provenance: Provenance | None = None
     identification: dict | None = Field(None, description="estimation results, from atbmw identify")
@@ -160,7 +166,72 @@ class ModelSpec(Strict):
         if self.friction is not None and (self.domain == "discrete" or n < 2):
             raise ValueError("friction needs a continuous-time model with at least two states "
                              "(it acts on the velocity v = C A x)")
+        if self.delay and self.domain == "discrete":
+            raise ValueError("delay needs domain: continuous (a discrete model holds its delay "
+                             "as delay states)")
         return self
+
+
+#: A root of a zpk spec: ``[re, im]``, or a plain number for a real root.
+Root = Union[Number, Complex]
+
+
+class ZpkSpec(Strict):
+    """``kind: zpk``: ``G(s) = gain prod(s - zeros) / prod(s - poles)``, times ``e^{-s delay}``.
+
+    Roots are ``[re, im]`` pairs (a plain number is a real root); complex ones come in
+    conjugate pairs. It loads as a state-space model in a balanced real series form
+    (:func:`atbmw_tool.lti.zpk.zpk_realization`), never the companion form of the
+    expanded polynomials.
+    """
+
+    schema_version: Literal[1]
+    kind: Literal["zpk"]
+    name: str | None = None
+    description: str | None = None
+    poles: list[Root] = Field(min_length=1, description="[re, im] or a real number")
+    zeros: list[Root] = Field(default_factory=list, description="[re, im] or a real number")
+    gain: Number = Field(description="k of k prod(s - z) / prod(s - p), not the static gain")
+    delay: Delay = 0.0
+    input: SignalSpec
+    output: SignalSpec
+    operating_point: OperatingPoint | None = Field(None, description="for linearizations")
+    provenance: Provenance | None = None
+    #: A zpk model is linear and identified by no one: readers of a model spec's blocks see none.
+    friction: ClassVar[None] = None
+    physical: ClassVar[None] = None
+    identification: ClassVar[None] = None
+
+    def roots(self, which: str) -> list[complex]:
+        """The ``zeros`` or ``poles`` as complex numbers."""
+        return _complex(getattr(self, which))
+
+    @field_validator("poles", "zeros")
+    @classmethod
+    def _pairs(cls, v, info):
+        from ..errors import AtbmwError
+        from ..lti.zpk import conjugate_pairs
+
+        try:
+            conjugate_pairs(_complex(v), info.field_name)
+        except AtbmwError as exc:
+            raise ValueError(f"{exc.message} ({exc.hint})") from None
+        poles = info.data.get("poles")
+        if info.field_name == "zeros" and poles is not None and len(v) > len(poles):
+            raise ValueError(f"improper: {len(v)} zeros, {len(poles)} poles (give at most as "
+                             "many zeros as poles)")
+        return v
+
+    @field_validator("gain")
+    @classmethod
+    def _nonzero(cls, v):
+        if v == 0:
+            raise ValueError("must be nonzero (k of k prod(s - z) / prod(s - p))")
+        return v
+
+
+def _complex(roots) -> list[complex]:
+    return [complex(*r) if isinstance(r, list) else complex(r) for r in roots]
 
 
 Weight = Union[Number, list[Number], Matrix]

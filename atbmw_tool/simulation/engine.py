@@ -92,6 +92,7 @@ class SimResult:
     x_hat : (N, n) array or None
         Observer states of an LQG/UIE-LQG controller.
     plant_states : (N, n_p) array
+        The plant's own states (an input delay's line of past inputs is not included).
     info : dict
         Units, options, and the names of the columns.
 
@@ -294,8 +295,7 @@ def _run(controller, plant, r, d, noise, *, dt, opts, x0, check_every, offsets, 
     lo, hi = opts.u_limits if opts.u_limits is not None else (-np.inf, np.inf)
     setup = np.array([lo, hi, opts.quantization or 0.0, h, y_p0, y_c0, u_c0, u_p0])
     ints = np.array([kind, fine, sub, check_every, use_aw, i_uc, i_de, 0], dtype=np.int64)
-    N = r.size
-    n_x = plant_args[0].shape[0]
+    N, n_x = r.size, plant_args[0].shape[0]  # n_x: the plant's states and its delay line
     logs = tuple(np.empty(N) for _ in range(5)) + (np.empty((N, xh_index.size)), xh_index,
                                                     np.empty((N, n_x)))
     status = np.zeros(2, dtype=np.int64)
@@ -305,8 +305,8 @@ def _run(controller, plant, r, d, noise, *, dt, opts, x0, check_every, offsets, 
     _raise_on_status(status, y, u, dt)
     if exact:
         xi = [n_p + i for i in _xhat_cols(k)]
-        xhat, xp = xp[:, xi], xp[:, :n_p]
-    return y, y_meas, u, u_c, de, (xhat if xhat.shape[1] else None), xp
+        xhat = xp[:, xi]
+    return y, y_meas, u, u_c, de, (xhat if xhat.shape[1] else None), xp[:, :n_p]
 
 
 # ------------------------------------------------------------------ main entry
@@ -530,7 +530,7 @@ def _check_batch_plants(controller, plants) -> list:
     for p in plants:
         if not _is_lti(p):
             raise SimulationError("simulate_batch takes LTI plants (StateSpaceModel)")
-        _check_plant(p)
+        _check_plant(p, batch=True)
         _check_units(controller, p)
     n_p = plants[0].n_states
     if any(p.n_states != n_p for p in plants):

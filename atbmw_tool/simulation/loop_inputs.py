@@ -13,7 +13,7 @@ import numpy as np
 from ..errors import AtbmwError, SimulationError, SimulationFailure
 from ..models import StateSpaceModel, as_model, check_units
 from ..lti.systems import LTISystem
-from ..lti.discretize import zoh
+from ..lti.discretize import delayed_zoh, zoh
 from ..timegrid import check_run_length, grid_step_mismatch
 
 __all__ = ["closed_loop_discrete", "plant_units", "bumpless_start"]
@@ -142,8 +142,12 @@ def friction_substeps_at(plant, h: float) -> int:
     return friction_substeps(plant.A, plant.B, plant.C, plant.friction, h)
 
 
-def _check_plant(plant):
-    """The plant, checked: a python-control system is converted (:func:`~atbmw_tool.models.as_model`)."""
+def _check_plant(plant, batch: bool = False):
+    """The plant, checked: a python-control system is converted (:func:`~atbmw_tool.models.as_model`).
+
+    An input delay is simulated exactly (:func:`sampled_lti_plant`) by :func:`simulate`; a
+    plant with friction and a delay, or a delayed plant in a batch, is refused.
+    """
     plant = as_model(plant, field="plant")
     if _is_lti(plant):
         if plant.dt is not None:
@@ -152,6 +156,11 @@ def _check_plant(plant):
             raise SimulationError("the plant must be SISO", field="B")
         if np.any(plant.D):
             raise SimulationError("the plant must be strictly proper (D = 0)", field="D")
+        if plant.delay and (batch or plant.friction is not None):
+            what = "simulate_batch" if batch else "the friction simulation (RK4 at the input)"
+            raise SimulationError(f"{what} cannot hold the plant's input delay of {plant.delay:g} "
+                                  "s exactly", field="delay",
+                                  hint="simulate the delayed linear plant with simulate()")
     elif not all(hasattr(plant, a) for a in ("step", "output", "initial_state")):
         raise SimulationError(f"{type(plant).__name__} is not a plant")
     return plant
@@ -252,6 +261,41 @@ def _zoh_checked(plant: StateSpaceModel, A, B, h: float):
     return Ad, Bd
 
 
+def sampled_lti_plant(plant: StateSpaceModel, h: float, x0=None):
+    """``(Ad, Bd, Cd, z0)``: the LTI plant as the simulation steps it at ``h``, exactly.
+
+    Without an input delay: the ZOH ``(exp(A h), int exp(A s) ds B, C)``. With one: the
+    modified z-transform of :func:`atbmw_tool.lti.discretize.delayed_zoh`, states
+    ``[x; u[k-1], ..., u[k-q]]`` (the plant's first, then the delay line). ``z0`` starts
+    the plant at ``x0`` (zeros by default); the delay line holds the input that holds
+    ``x0`` at rest when ``x0`` is an equilibrium (a start at rest has been held there),
+    zeros otherwise.
+
+    Examples
+    --------
+    >>> from atbmw_tool.models import StateSpaceModel
+    >>> plant = StateSpaceModel(A=[[-1.0]], B=[[1.0]], C=[[1.0]], delay=0.0035)
+    >>> Ad, Bd, Cd, z0 = sampled_lti_plant(plant, 1e-3)
+    >>> Ad.shape, z0.tolist()
+    ((5, 5), [0.0, 0.0, 0.0, 0.0, 0.0])
+    """
+    n_p = plant.n_states
+    x = np.zeros(n_p) if x0 is None else np.asarray(x0, dtype=float).ravel()
+    if not plant.delay:
+        Ad, Bd = _zoh_checked(plant, plant.A, plant.B, h)
+        return Ad, Bd, plant.C, _kernel_array(x)
+    with np.errstate(over="ignore", invalid="ignore"):  # an overflow is reported below
+        Ad, Bd, Cd, _ = delayed_zoh(plant.A, plant.B, plant.C, plant.D, h, plant.delay)
+    _require_finite_step(Ad, Bd, plant, h)
+    z0 = np.zeros(Ad.shape[0])
+    z0[:n_p] = x
+    if x.any():
+        u, *_ = np.linalg.lstsq(plant.B, -plant.A @ x, rcond=None)
+        if np.allclose(plant.A @ x + plant.B @ u, 0.0, atol=1e-9 * np.abs(plant.A @ x).max()):
+            z0[n_p:] = u[0]
+    return Ad, Bd, Cd, z0
+
+
 def _plant_arrays(plant, h: float, x0):
     """``(kind, (Ad, G, Cp, P, x0))`` of an LTI plant at ``h``, a friction plant (its
     continuous ``A``, ``B``, ``C A`` and friction) or the pneumatic cylinder."""
@@ -271,12 +315,10 @@ def _plant_arrays(plant, h: float, x0):
         return kernel.FRICTION, (np.ascontiguousarray(plant.A, dtype=float), G,
                                  np.ascontiguousarray(plant.C[0], dtype=float), P, z0)
     if _is_lti(plant):
-        n_p = plant.n_states
-        Ad, Bd = _zoh_checked(plant, plant.A, plant.B, h)
-        G = np.zeros((n_p, 3))
+        Ad, Bd, Cd, z0 = sampled_lti_plant(plant, h, x0)
+        G = np.zeros((Ad.shape[0], 3))
         G[:, 0] = Bd[:, 0]
-        z0 = np.zeros(n_p) if x0 is None else _kernel_array(np.ravel(x0))
-        return kernel.LTI, (_kernel_array(Ad), G, _kernel_array(plant.C[0]), np.zeros(20), z0)
+        return kernel.LTI, (_kernel_array(Ad), G, _kernel_array(Cd[0]), np.zeros(20), z0)
     if not hasattr(plant, "kernel_parameters"):
         raise SimulationError(f"{type(plant).__name__} has no compiled model: the simulator takes "
                               "LTI plants (StateSpaceModel) and the pneumatic cylinder", field="kind")
@@ -356,8 +398,14 @@ def bumpless_start(controller, plant, y0, u0, x0, u_limits):
 
 
 def _exact_continuous(controller, plant, dt: float, x0, xi0=None):
-    """The continuous closed loop discretized exactly, as the kernel's CLOSED_LOOP plant."""
+    """The continuous closed loop discretized exactly, as the kernel's CLOSED_LOOP plant (a
+    plant with an input delay is refused: a dead time is no finite state)."""
     from . import kernel
+
+    if plant.delay:
+        raise SimulationError(f"the continuous mode cannot hold the plant's input delay of "
+                              f"{plant.delay:g} s exactly", field="delay",
+                              hint="simulate the sampled loop (mode discrete), where it is exact")
 
     k = _controller_lti(controller, None)
     clc = closed_loop_discrete(k, plant.A, plant.B, plant.C)  # continuous: same algebra

@@ -102,7 +102,7 @@ def binary_platform(fmi: int) -> tuple[str, str] | None:
 #: The fields of a model that an LTI plant FMU realizes. Any other field of the model's
 #: dataclass not at its default (a friction block, or any non-linearity a model carries) is
 #: refused: the FMU would drop it without a word.
-LTI_FIELDS = frozenset({"A", "B", "C", "D", "dt", "name", "input", "output", "u0", "y0"})
+LTI_FIELDS = frozenset({"A", "B", "C", "D", "dt", "name", "input", "output", "u0", "y0", "delay"})
 #: Spec blocks of a ``state_space`` spec known to be non-linear: refused before the spec is
 #: read, so that the message is the same whether or not this version's schema knows them.
 NONLINEAR_BLOCKS = ("friction",)
@@ -137,13 +137,19 @@ def nonlinear_fields(model) -> list:
 
 def _refuse_nonlinear(what: str, field: str, path) -> SpecError:
     return SpecError(f"{what}: --format fmu exports controllers and LTI plants (kind: "
-                     "state_space) only, and never linearizes one without a word",
+                     "state_space or zpk) only, and never linearizes one without a word",
                      source=str(path) if path else None, field=field,
                      hint="export an LTI model of it instead, e.g. from atbmw linearize")
 
 
 def _lti_plant(model, path):
     """``model`` if it is LTI, else the one-line refusal naming its non-linear field."""
+    if getattr(model, "delay", 0.0):
+        raise SpecError("a plant with an input delay: the plant FMU realizes a delay-free LTI "
+                        "model (its continuous states cannot hold an exact dead time)",
+                        source=str(path) if path else None, field="delay",
+                        hint="export the plant without `delay` and give the delay to the "
+                             "importing tool, or export the controller")
     extra = nonlinear_fields(model)
     if extra:
         raise _refuse_nonlinear(f"a plant with a {', '.join(extra)} block is nonlinear", extra[0],
@@ -161,7 +167,7 @@ def _subject(subject):
         kind = data.get("kind")
         if kind in CONTROLLER_KINDS:
             return "controller", load(path, expect=CONTROLLER_KINDS), path
-        if kind == "state_space":
+        if kind in ("state_space", "zpk"):
             blocks = [b for b in NONLINEAR_BLOCKS if data.get(b) is not None]
             if blocks:
                 raise _refuse_nonlinear(f"a plant with a {blocks[0]} block is nonlinear",
