@@ -12,6 +12,7 @@ import numpy as np
 
 from ..errors import AtbmwError, SimulationError, SimulationFailure
 from ..models import StateSpaceModel, as_model, check_units
+from ..lti.connect import interconnect
 from ..lti.systems import LTISystem
 from ..lti.discretize import delayed_zoh, zoh
 from ..timegrid import check_run_length, grid_step_mismatch
@@ -207,18 +208,15 @@ def closed_loop_discrete(k: LTISystem, Ad, Bd, Cp) -> LTISystem:
     Inputs ``(r, d, n)`` (reference, input disturbance, measurement noise); outputs
     ``(y, y_meas, <controller outputs>)``; states ``[x_plant; x_controller]``.
     """
-    n_p, n_k = Ad.shape[0], k.A.shape[0]
-    ir, iy = 0, 1
-    Bkr, Bky = k.B[:, ir:ir + 1], k.B[:, iy:iy + 1]
-    Dkr, Dky = k.D[:, ir:ir + 1], k.D[:, iy:iy + 1]
-    # u = Ck xi + Dkr r + Dky (Cp x + n)
-    Cu_x, Cu_k = Dky[0:1] @ Cp, k.C[0:1]
-    A = np.block([[Ad + Bd @ Cu_x, Bd @ Cu_k], [Bky @ Cp, k.A]])
-    B = np.block([[Bd @ Dkr[0:1], Bd, Bd @ Dky[0:1]], [Bkr, np.zeros((n_k, 1)), Bky]])
-    C = np.vstack([np.hstack([Cp, np.zeros((1, n_k))]), np.hstack([Cp, np.zeros((1, n_k))]),
-                   np.hstack([Dky @ Cp, k.C])])
-    D = np.vstack([np.zeros((1, 3)), [[0.0, 0.0, 1.0]],
-                   np.hstack([Dkr, np.zeros((k.C.shape[0], 1)), Dky])])
+    n_p, q = Ad.shape[0], k.C.shape[0]
+    adder = (np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((1, 0)), np.ones((1, 2)))
+    k_out = ("u",) + tuple(f"_k{j}" for j in range(1, q))
+    A, B, C, D = interconnect(
+        [((Ad, Bd, Cp, np.zeros((1, 1))), ("u_p",), ("y",)),
+         (adder, ("u", "d"), ("u_p",)),  # the input disturbance adds to u
+         (adder, ("y", "n"), ("y_meas",)),  # the measurement noise adds to y
+         ((k.A, k.B[:, :2], k.C, k.D[:, :2]), ("r", "y_meas"), k_out)],
+        inputs=("r", "d", "n"), outputs=("y", "y_meas") + k_out)
     states = tuple(f"x_{i + 1}" for i in range(n_p)) + k.state_names
     return LTISystem(A, B, C, D, k.dt, ("r", "d", "n"), ("y", "y_meas") + k.output_names, states)
 
