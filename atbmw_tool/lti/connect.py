@@ -57,13 +57,31 @@ def _close(A, B, C, D, F, G, H):
     (``det(I - D F)`` zero) raises :class:`~atbmw_tool.errors.DesignError`.
     """
     p = C.shape[-2]
-    L = np.eye(p) - D @ F
-    if np.any(np.abs(np.linalg.det(L)) < _ILL_POSED):
-        raise DesignError("the loop has an algebraic loop with unit gain (ill-posed)")
-    Wc = np.linalg.solve(L, C)
-    Wd = np.linalg.solve(L, D @ G)
+    N = D @ F
+    W = _neumann_inverse(N, p)
+    if W is not None:  # no algebraic loop: the closed form is sums of products, exactly
+        Wc, Wd = W @ C, W @ (D @ G)
+    else:
+        L = np.eye(p) - N
+        if np.any(np.abs(np.linalg.det(L)) < _ILL_POSED):
+            raise DesignError("the loop has an algebraic loop with unit gain (ill-posed)")
+        Wc = np.linalg.solve(L, C)
+        Wd = np.linalg.solve(L, D @ G)
     BF = B @ F
     return A + BF @ Wc, B @ G + BF @ Wd, H @ Wc, H @ Wd
+
+
+def _neumann_inverse(N, p: int):
+    """``(I - N)^-1 = I + N + N^2 + ...`` when ``N`` is nilpotent (the signals' direct paths
+    form no loop, as when a strictly proper plant is in every loop), else ``None``."""
+    W = np.broadcast_to(np.eye(p), N.shape).copy()
+    term = W
+    for _ in range(p):
+        term = term @ N
+        if not np.any(term):
+            return W
+        W = W + term
+    return None
 
 
 def series(first, second) -> tuple:
