@@ -76,3 +76,27 @@ def test_stacked_frequency_response_equals_the_point_loop():
     out = frequency_response(A, np.ones((2, 1)), np.ones((1, 2)), np.zeros((1, 1)), [1j, 0.0, 2j])
     assert np.isinf(out[1, 0, 0]) and np.all(np.isfinite(out[[0, 2], 0, 0]))
     assert out[0, 0, 0] == pytest.approx(1 / 1j + 1 / (1j + 2))
+
+
+def test_modal_frequency_response_equals_the_point_loop_and_falls_back_on_a_jordan_block():
+    """The modal expansion (the sweep's many plants on one grid) against a plain per-point
+    numpy solve: stable, unstable and lightly damped systems to 1e-10; a Jordan block
+    (eigenvectors singular) is solved instead, to the bit; a pole on the grid is inf."""
+    from atbmw_tool.lti.freqresp import modal_frequency_response
+
+    rng = np.random.default_rng(4)
+    s = 1j * np.logspace(-2, 3, 300)
+    stack = [rng.standard_normal((4, 4)) * 10 for _ in range(5)]
+    stack.append(np.array([[-1.0, 1.0, 0, 0], [0, -1.0, 1.0, 0], [0, 0, -1.0, 0], [0, 0, 0, -3.0]]))
+    A = np.stack(stack)
+    B, C, D = rng.standard_normal((4, 2)), rng.standard_normal((3, 4)), rng.standard_normal((3, 2))
+    out = modal_frequency_response(A, B, C, D, s)
+    for j, Aj in enumerate(A):
+        loop = np.array([C @ np.linalg.solve(sk * np.eye(4) - Aj, B) + D for sk in s])
+        if j < 5:
+            np.testing.assert_allclose(out[j], loop, rtol=1e-10, atol=1e-12 * np.abs(loop).max())
+        else:
+            np.testing.assert_array_equal(out[j], loop)
+    single = modal_frequency_response(np.diag([0.0, -2.0]), np.ones((2, 1)), np.ones((1, 2)),
+                                      np.zeros((1, 1)), [1j, 0.0])
+    assert np.isinf(single[1, 0, 0]) and single[0, 0, 0] == pytest.approx(1 / 1j + 1 / (1j + 2))

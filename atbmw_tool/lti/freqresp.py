@@ -9,10 +9,14 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["evaluation_points", "frequency_response", "siso_response"]
+__all__ = ["evaluation_points", "frequency_response", "modal_frequency_response",
+           "siso_response"]
 
 #: Complex points per stacked solve (bounds the memory of one call: points x systems x n^2).
 _BLOCK = 2048
+#: Largest condition number of the eigenvector matrix for which the modal evaluation is
+#: used (its relative error is about this times the machine epsilon: 2e-8 at 1e8).
+MODAL_COND_LIMIT = 1e8
 
 
 def evaluation_points(w, dt: float | None = None) -> np.ndarray:
@@ -119,3 +123,58 @@ def siso_response(A, B, C, D, s) -> np.ndarray:
     array([0.-1.j , 0.-0.5j])
     """
     return frequency_response(A, B, C, D, s)[..., 0, 0]
+
+
+def modal_frequency_response(A, B, C, D, s, *, cond_limit: float = MODAL_COND_LIMIT) -> np.ndarray:
+    """:func:`frequency_response` by the modal expansion, for a stack over many points.
+
+    ``C V diag(1 / (s - lambda)) V^-1 B + D`` costs ``O(n)`` per point and system (after one
+    eigendecomposition of each), against ``O(n^3)`` for a solve. A system whose eigenvector
+    matrix ``V`` has a condition number over ``cond_limit`` (a defective or nearly defective
+    ``A``, where the expansion loses accuracy) is evaluated by :func:`frequency_response`.
+
+    Parameters
+    ----------
+    A, B, C, D : array_like
+        As for :func:`frequency_response` (stacks over leading axes).
+    s : (k,) array_like
+        Complex points.
+    cond_limit : float
+        See above; the relative error of the expansion is about ``cond(V) eps``.
+
+    Returns
+    -------
+    (..., k, p, m) complex array; ``inf`` at a pole.
+
+    Examples
+    --------
+    >>> A = np.stack([np.diag([-1.0, -2.0]), [[0.0, 1.0], [-4.0, -0.4]]])
+    >>> B, C, D = np.ones((2, 1)), np.ones((1, 2)), np.zeros((1, 1))
+    >>> s = 1j * np.logspace(-1, 2, 5)
+    >>> bool(np.allclose(modal_frequency_response(A, B, C, D, s), frequency_response(A, B, C, D, s),
+    ...                  rtol=1e-12))
+    True
+    """
+    A, B, C, D = (np.asarray(x, dtype=float) for x in (A, B, C, D))
+    s = np.atleast_1d(np.asarray(s, dtype=complex)).ravel()
+    lead = np.broadcast_shapes(A.shape[:-2], B.shape[:-2], C.shape[:-2], D.shape[:-2])
+    n, m, p = A.shape[-1], B.shape[-1], C.shape[-2]
+    if n == 0:
+        return frequency_response(A, B, C, D, s)
+    if not lead:
+        return modal_frequency_response(A[None], B, C, D, s, cond_limit=cond_limit)[0]
+    A, B, C, D = (np.broadcast_to(x, lead + x.shape[-2:]) for x in (A, B, C, D))
+    lam, V = np.linalg.eig(A)
+    good = np.linalg.cond(V) <= cond_limit
+    out = np.empty(lead + (s.size, p, m), dtype=complex)
+    if np.any(good):
+        Vg = V[good]
+        left = C[good] @ Vg  # (g, p, n)
+        right = np.linalg.solve(Vg, B[good].astype(complex))  # (g, n, m)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv = 1.0 / (s[None, :, None] - lam[good][:, None, :])  # (g, k, n)
+            resp = np.einsum("gpi,gki,gim->gkpm", left, inv, right) + D[good][:, None]
+        out[good] = np.where(np.isfinite(resp), resp, np.inf)
+    for idx in zip(*np.nonzero(~good)):
+        out[idx] = frequency_response(A[idx], B[idx], C[idx], D[idx], s)
+    return out

@@ -20,7 +20,7 @@ import numpy as np
 
 from ..lti.connect import servo_loop
 from ..lti.discretize import delayed_zoh, zoh
-from ..lti.freqresp import siso_response
+from ..lti.freqresp import modal_frequency_response, siso_response
 
 __all__ = ["closed_loop_radius", "BatchMargins", "batch_margins", "MARGIN_COLUMNS"]
 
@@ -93,7 +93,7 @@ class _Plants:
 
     def on_grid(self, s: np.ndarray) -> np.ndarray:
         """``(b, len(s))`` responses at the shared points ``s``."""
-        return siso_response(self.A, self.B, self.C, self.D, s)
+        return modal_frequency_response(self.A, self.B, self.C, self.D, s)[..., 0, 0]
 
     def at(self, rows: np.ndarray, s: np.ndarray) -> np.ndarray:
         """Response of plant ``rows[k]`` at ``s[k]``: that of ``A - s[k] I`` at 0."""
