@@ -22,7 +22,7 @@ from typer.testing import CliRunner
 
 import atbmw_tool as at
 from atbmw_tool.cli.app import app
-from atbmw_tool.errors import DesignError, SimulationError, SpecError
+from atbmw_tool.errors import AtbmwWarning, DesignError, SimulationError, SpecError
 from atbmw_tool.lti.zeros import transmission_zeros
 from atbmw_tool.lti.zpk import zpk_realization
 from atbmw_tool.models import Signal
@@ -366,3 +366,21 @@ def test_a_delayed_plant_is_refused_as_a_plant_fmu(tmp_path):
     assert r.exit_code == 1 and "delay" in r.output and "Traceback" not in r.output
     assert len(r.output.strip().splitlines()) == 1
     assert not (tmp_path / "p.fmu").exists()
+
+
+def test_check_of_an_observer_controller_on_a_delayed_plant_judges_the_sampled_loop():
+    """A UIE-LQG (whose check also runs the small-gain test, a continuous one) on a plant with
+    a 2 ms delay: checked on the sampled loop, which equals the delay-free plant's sampled loop
+    behind an extra 2 ms; the small-gain test is skipped with one warning line, not refused."""
+    from atbmw_tool.analysis.sampled import sampled_margins
+
+    from .conftest import PAPER
+
+    model = at.load(PAPER / "models" / "B_catI.yaml")
+    ctrl = at.design_uie_lqg(model)
+    with pytest.warns(AtbmwWarning, match="small-gain condition \\(A.16\\) not tested"):
+        res = at.check(ctrl, model.replace(delay=2e-3))
+    assert res.robustness is None and res.other is None
+    ref = sampled_margins(ctrl, model, delay=2e-3)
+    assert res.margins.phase_margin == pytest.approx(ref.phase_margin, rel=1e-12)
+    assert res.margins.gain_margin_db == pytest.approx(ref.gain_margin_db, rel=1e-12)

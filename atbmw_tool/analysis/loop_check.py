@@ -304,15 +304,19 @@ def check_loop(controller, plant, *, gates: CheckGates | None = None) -> LoopChe
     gates = gates or CheckGates()
     dt = float(controller.dt)
     nominal = getattr(controller, "nominal_model", None)
-    rob = check_robustness(controller, plant) if nominal is not None else None
+    # A plant with an input delay is exact on the sampled loop only: no small-gain test and
+    # no continuous margins (loop_margins refuses it if the continuous loop is gated).
+    delayed = bool(plant.delay)
+    rob = check_robustness(controller, plant) if nominal is not None and not delayed else None
     from .sampled import sampled_margins
 
     samp = sampled_margins(controller, plant, dt=dt)
-    # A plant with an input delay has sampled margins only (loop_margins says so if asked).
-    delayed = bool(getattr(plant, "delay", 0.0)) and not gates.continuous
-    cont = None if delayed else loop_margins(controller, plant=plant)
+    cont = None if delayed and not gates.continuous else loop_margins(controller, plant=plant)
     m, other = (cont, samp) if gates.continuous else (samp, cont)
     warn = []
+    if delayed and nominal is not None:
+        warn.append(f"small-gain condition (A.16) not tested: the plant's input delay of "
+                    f"{plant.delay:g} s is exact on the sampled loop only, which is judged")
     if rob is not None and not rob.small_gain_holds and not rob.m_stable:
         warn.append(f"small-gain condition (A.16) violated (margin {rob.margin:.4g} at "
                     f"{rob.worst_frequency:.4g} rad/s) but M(s) is unstable, so it is no "

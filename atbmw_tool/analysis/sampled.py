@@ -69,8 +69,8 @@ def sampled_plant(plant: StateSpaceModel, dt: float, delay: float = 0.0) -> LTIS
     >>> sampled_plant(P, 0.1, delay=0.15).state_names
     ('x_1', 'u_lag_1', 'u_lag_2')
     """
-    require_siso_continuous(plant, "the sampled loop", field="plant")
-    delay = float(delay) + float(getattr(plant, "delay", 0.0) or 0.0)
+    plant = require_siso_continuous(plant, "the sampled loop", field="plant")
+    delay = float(delay) + plant.delay
     Ad, Bd, Cd, Dd = delayed_zoh(plant.A, plant.B, plant.C, plant.D, dt, delay)
     nq = Ad.shape[0] - plant.n_states
     names = tuple(f"x_{i + 1}" for i in range(plant.n_states)) + tuple(

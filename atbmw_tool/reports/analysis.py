@@ -79,7 +79,7 @@ def _one(ref, plant: PlantInput) -> LoopAnalysis:
     _units_agree(c, plant)
     # An input delay is exact on the sampled loop only: its margins, and no continuous
     # Nyquist count or small-gain test (analyse_loops says so in a note).
-    delayed = bool(getattr(plant.model, "delay", 0.0))
+    delayed = bool(plant.model.delay)
     try:
         m = (sampled_margins(c.obj, plant.model) if delayed
              else loop_margins(c.obj, plant=plant.model))
@@ -131,5 +131,5 @@ def analyse_loops(refs, plants: list[PlantInput], notes: list) -> list[LoopAnaly
         notes += [f"{ref.label} on {p.path.name}: the plant has an input delay of "
                   f"{p.model.delay * 1e3:g} ms, exact on the sampled loop only: its margins are the "
                   "sampled loop's, without the continuous Nyquist count and small-gain test."
-                  for p in chosen if getattr(p.model, "delay", 0.0)]
+                  for p in chosen if p.model.delay]
     return out

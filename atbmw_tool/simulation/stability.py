@@ -104,7 +104,7 @@ def closed_loop_stability(controller, plant: StateSpaceModel, *, dt: float = 1e-
         if mode == "discrete":
             k = lti if lti is not None else controller.as_lti(dt)
             A = servo_loop(k, delayed_zoh(plant.A, plant.B, plant.C, plant.D, dt,
-                                          getattr(plant, "delay", 0.0)))[0]
+                                          plant.delay))[0]
         else:
             k = controller.as_lti(None)
             A = servo_loop(k, plant)[0]

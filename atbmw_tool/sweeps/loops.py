@@ -37,7 +37,7 @@ def _stack(plants):
 def _sampled_stacks(plants, dt: float) -> list:
     """The plants at ``dt`` (exact ZOH, behind each one's own input delay), stacked by state
     dimension: ``(rows, (A, B, C, D))`` pairs."""
-    if not any(getattr(p, "delay", 0.0) for p in plants):
+    if not any(p.delay for p in plants):
         A, B, C, D = _stack(plants)
         return [(np.arange(len(plants)), zoh(A, B, dt) + (C, D))]
     sampled = [delayed_zoh(p.A, p.B, p.C, p.D, dt, p.delay) for p in plants]

@@ -213,7 +213,7 @@ class PlantSet:
         z = evaluation_points(self.w, dt) if sampled else None
         by_n: dict = {}
         zoh = []
-        delays = [p.delay + getattr(p.model, "delay", 0.0) for p in self.plants]
+        delays = [p.delay + p.model.delay for p in self.plants]
         for i, p in enumerate(self.plants):
             m = p.model
             zoh.append(delayed_zoh(m.A, m.B, m.C, m.D, dt, delays[i]))

@@ -49,7 +49,7 @@ class _Shaper:
         self.t, self.dt, self.sampled = t, t.dt, prob.sampled
         self.sigma = dc_numerator_sign(m) or hf_sign(m) or 1
         self.Ad, self.Bd, self.Cd, self.Dd = \
-            delayed_zoh(m.A, m.B, m.C, m.D, t.dt, getattr(m, "delay", 0.0)) \
+            delayed_zoh(m.A, m.B, m.C, m.D, t.dt, m.delay) \
             if self.sampled else (m.A, m.B, m.C, m.D)
         # the bandwidth's own grid: a bandwidth outside W/20..20 W is far off anyway
         self.w = np.logspace(np.log10(t.bandwidth) - 1.3, np.log10(t.bandwidth) + 1.3, 209)

@@ -174,7 +174,7 @@ def exact_achieved(verify, ctrl, *, with_continuous: bool = False) -> dict:
                      delay_margin=_num(m.delay_margin), bandwidth=_num(m.bandwidth),
                      crossover=_num(max(m.gain_crossover_frequencies, default=0.0)))
             if with_continuous and not t.continuous and p.delay == 0 \
-                    and not getattr(p.model, "delay", 0.0):
+                    and not p.model.delay:
                 from ..analysis.margins import loop_margins
 
                 c = loop_margins(ctrl, plant=p.model)

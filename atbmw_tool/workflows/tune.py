@@ -88,7 +88,7 @@ def margins_file(controller_path: Path, plant_path: Path, plot: Path | None = No
     if plot is not None:
         check_output_path(plot)
     check_controller_units(controller_path, plant_path, plant)
-    delayed = bool(getattr(plant, "delay", 0.0))
+    delayed = bool(plant.delay)
     try:
         cont = None if delayed and both else loop_margins(ctrl, plant=plant)
         sampled = sampled_margins(ctrl, plant, dt=float(ctrl.dt)) if both else None
