@@ -20,345 +20,90 @@ FMU). Semantics, for a controller (inputs r, y; outputs u and, for a UIE-LQG, d_
 
 A plant (input u, output y) keeps its ZOH state at the operating point at the start, gives
 ``y = NAME_output(&s, u)`` for the current u and runs ``NAME_update`` once per ``DoStep``.
-Numerics only: returns text, writes nothing.
+The C is in ``deploy/templates/`` (package data): ``fmu_codes.h`` (the error codes),
+the model's core (``fmu_controller.c`` or ``fmu_plant.c``, :mod:`.fmu_core`), the instance
+both versions share (``fmu_instance.c``: life cycle, errors, get/set of reals, the step)
+inside the version's glue (``fmi2.c``, ``fmi3.c``), and a stub for every other function of
+the version's standard, made from the prototypes of ``fmi2_stubs.h``/``fmi3_stubs.h``. FMI 3
+requires every function of the standard to be exported; the compiler checks each
+definition against the importer's ``fmiNFunctions.h``. Numerics only: returns text, writes
+nothing.
 """
 
 from __future__ import annotations
 
+import re
+
 from .c_body import lit
-from .fmu_core import ERRORS, c_stub, fill
+from .fmu_core import fill, template
 
-__all__ = ["fmi2_api", "fmu_source"]
+__all__ = ["fmu_source", "stubs", "param_names"]
 
-
-_FMI2_API = """\
-#define MODE_INSTANTIATED 0
-#define MODE_INIT 1
-#define MODE_STEP 2
-#define MODE_TERMINATED 3
-
-typedef struct {
-    core_t m;
-    int mode;
-    double t0;
-    unsigned long steps;
-    fmi2CallbackLogger logger;
-    fmi2ComponentEnvironment env;
-    fmi2Boolean logging;
-    char name[80];
-} inst_t;
-
-static const char *const ERRORS[] = {@ERRORS@};
-
-static fmi2Status fail(inst_t *c, const char *fn, const char *what)
-{
-    char msg[400];
-    if (c == NULL) {
-        return fmi2Error;
-    }
-    snprintf(msg, sizeof msg, "%s: %s", fn, what);
-    if (c->logger != NULL) {
-        c->logger(c->env, c->name, fmi2Error, "logStatusError", "%s", msg);
-    }
-    return fmi2Error;
-}
-
-static fmi2Status fail_vr(inst_t *c, const char *fn, unsigned int vr, int code)
-{
-    char what[200];
-    snprintf(what, sizeof what, "value reference %u: %s", vr, ERRORS[code]);
-    return fail(c, fn, what);
-}
-
-static int phase(const inst_t *c)
-{
-    return c->mode == MODE_INSTANTIATED ? 0 : (c->mode == MODE_INIT ? 1 : 2);
-}
-
-static void reset(inst_t *c)
-{
-    core_defaults(&c->m);
-    c->mode = MODE_INSTANTIATED;
-    c->t0 = 0.0;
-    c->steps = 0;
-}
-
-const char *fmi2GetTypesPlatform(void)
-{
-    return fmi2TypesPlatform;
-}
-
-const char *fmi2GetVersion(void)
-{
-    return fmi2Version;
-}
-
-fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
-                               const fmi2String categories[])
-{
-    (void)nCategories;
-    (void)categories;
-    if (c == NULL) {
-        return fmi2Error;
-    }
-    ((inst_t *)c)->logging = loggingOn;
-    return fmi2OK;
-}
-
-fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
-                              fmi2String fmuResourceLocation,
-                              const fmi2CallbackFunctions *functions, fmi2Boolean visible,
-                              fmi2Boolean loggingOn)
-{
-    inst_t *c;
-    const char *why = NULL;
-    (void)fmuResourceLocation;
-    (void)visible;
-    if (fmuType != fmi2CoSimulation) {
-        why = "fmi2Instantiate: this FMU is for co-simulation only";
-    } else if (fmuGUID == NULL || strcmp(fmuGUID, "@GUID@") != 0) {
-        why = "fmi2Instantiate: the GUID is not this binary's (@GUID@)";
-    }
-    if (why != NULL) {
-        if (functions != NULL && functions->logger != NULL) {
-            functions->logger(functions->componentEnvironment, instanceName, fmi2Error,
-                              "logStatusError", "%s", why);
-        }
-        return NULL;
-    }
-    c = (inst_t *)calloc(1, sizeof *c);
-    if (c == NULL) {
-        return NULL;
-    }
-    if (functions != NULL) {
-        c->logger = functions->logger;
-        c->env = functions->componentEnvironment;
-    }
-    strncpy(c->name, instanceName != NULL ? instanceName : "@N@", sizeof c->name - 1);
-    c->logging = loggingOn;
-    reset(c);
-    return c;
-}
-
-void fmi2FreeInstance(fmi2Component c)
-{
-    free(c);
-}
-
-fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined,
-                               fmi2Real tolerance, fmi2Real startTime,
-                               fmi2Boolean stopTimeDefined, fmi2Real stopTime)
-{
-    inst_t *i = (inst_t *)c;
-    (void)toleranceDefined;
-    (void)tolerance;
-    (void)stopTimeDefined;
-    (void)stopTime;
-    if (i == NULL) {
-        return fmi2Error;
-    }
-    if (i->mode != MODE_INSTANTIATED) {
-        return fail(i, "fmi2SetupExperiment", "only after fmi2Instantiate or fmi2Reset");
-    }
-    i->t0 = startTime;
-    return fmi2OK;
-}
-
-fmi2Status fmi2EnterInitializationMode(fmi2Component c)
-{
-    inst_t *i = (inst_t *)c;
-    if (i == NULL) {
-        return fmi2Error;
-    }
-    if (i->mode != MODE_INSTANTIATED) {
-        return fail(i, "fmi2EnterInitializationMode", "only after fmi2Instantiate or fmi2Reset");
-    }
-    i->mode = MODE_INIT;
-    return fmi2OK;
-}
-
-fmi2Status fmi2ExitInitializationMode(fmi2Component c)
-{
-    inst_t *i = (inst_t *)c;
-    const char *bad;
-    if (i == NULL) {
-        return fmi2Error;
-    }
-    if (i->mode != MODE_INIT) {
-        return fail(i, "fmi2ExitInitializationMode", "not in initialization mode");
-    }
-    bad = core_check(&i->m);
-    if (bad != NULL) {
-        return fail(i, "fmi2ExitInitializationMode", bad);
-    }
-    core_start(&i->m);
-    i->mode = MODE_STEP;
-    return fmi2OK;
-}
-
-fmi2Status fmi2Terminate(fmi2Component c)
-{
-    if (c == NULL) {
-        return fmi2Error;
-    }
-    ((inst_t *)c)->mode = MODE_TERMINATED;
-    return fmi2OK;
-}
-
-fmi2Status fmi2Reset(fmi2Component c)
-{
-    if (c == NULL) {
-        return fmi2Error;
-    }
-    reset((inst_t *)c);
-    return fmi2OK;
-}
-
-fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                       fmi2Real value[])
-{
-    inst_t *i = (inst_t *)c;
-    size_t k;
-    if (i == NULL) {
-        return fmi2Error;
-    }
-    for (k = 0; k < nvr; ++k) {
-        const int e = core_get(&i->m, vr[k], &value[k], phase(i));
-        if (e != 0) {
-            return fail_vr(i, "fmi2GetReal", vr[k], e);
-        }
-    }
-    return fmi2OK;
-}
-
-fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                       const fmi2Real value[])
-{
-    inst_t *i = (inst_t *)c;
-    size_t k;
-    if (i == NULL) {
-        return fmi2Error;
-    }
-    if (i->mode == MODE_TERMINATED) {
-        return fail(i, "fmi2SetReal", "the instance is terminated");
-    }
-    for (k = 0; k < nvr; ++k) {
-        const int e = core_set(&i->m, vr[k], value[k], phase(i));
-        if (e != 0) {
-            return fail_vr(i, "fmi2SetReal", vr[k], e);
-        }
-    }
-    return fmi2OK;
-}
-
-@NO_VARS@
-fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
-                      fmi2Real communicationStepSize,
-                      fmi2Boolean noSetFMUStatePriorToCurrentCommunicationPoint)
-{
-    inst_t *i = (inst_t *)c;
-    double off = communicationStepSize - @DT@;
-    char what[240];
-    (void)currentCommunicationPoint;
-    (void)noSetFMUStatePriorToCurrentCommunicationPoint;
-    if (i == NULL) {
-        return fmi2Error;
-    }
-    if (i->mode != MODE_STEP) {
-        return fail(i, "fmi2DoStep", "not in step mode (fmi2ExitInitializationMode first)");
-    }
-    if (!((off < 0 ? -off : off) <= 1e-6 * @DT@)) {
-        snprintf(what, sizeof what, "the communication step %.17g s is not this FMU's fixed "
-                 "step dt = %.17g s (step the master at dt, or export the FMU at the master's "
-                 "step with --dt)", communicationStepSize, @DT@);
-        return fail(i, "fmi2DoStep", what);
-    }
-    core_advance(&i->m);
-    i->steps += 1;
-    return fmi2OK;
-}
-
-fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value)
-{
-    inst_t *i = (inst_t *)c;
-    if (i == NULL) {
-        return fmi2Error;
-    }
-    if (s != fmi2LastSuccessfulTime) {
-        return fail(i, "fmi2GetRealStatus", "only fmi2LastSuccessfulTime is provided");
-    }
-    *value = i->t0 + (double)i->steps * @DT@;
-    return fmi2OK;
-}
-
-fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value)
-{
-    inst_t *i = (inst_t *)c;
-    if (i == NULL) {
-        return fmi2Error;
-    }
-    if (s != fmi2Terminated) {
-        return fail(i, "fmi2GetBooleanStatus", "only fmi2Terminated is provided");
-    }
-    *value = fmi2False;
-    return fmi2OK;
-}
-@STUBS@"""
-
-#: FMI 2 functions with no variables behind them: (name, parameters).
-_FMI2_TYPED = [("GetInteger", "fmi2Integer value[]"), ("GetBoolean", "fmi2Boolean value[]"),
-               ("GetString", "fmi2String value[]"), ("SetInteger", "const fmi2Integer value[]"),
-               ("SetBoolean", "const fmi2Boolean value[]"),
-               ("SetString", "const fmi2String value[]")]
-#: FMI 2 functions this FMU does not support (canGetAndSetFMUstate=false, no derivatives,
-#: no asynchronous steps).
-_FMI2_UNSUPPORTED = [
-    ("GetFMUstate", "fmi2FMUstate *FMUstate"), ("SetFMUstate", "fmi2FMUstate FMUstate"),
-    ("FreeFMUstate", "fmi2FMUstate *FMUstate"),
-    ("SerializedFMUstateSize", "fmi2FMUstate FMUstate, size_t *size"),
-    ("SerializeFMUstate", "fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size"),
-    ("DeSerializeFMUstate", "const fmi2Byte serializedState[], size_t size, "
-                            "fmi2FMUstate *FMUstate"),
-    ("GetDirectionalDerivative", "const fmi2ValueReference vUnknown_ref[], size_t nUnknown, "
-                                 "const fmi2ValueReference vKnown_ref[], size_t nKnown, "
-                                 "const fmi2Real dvKnown[], fmi2Real dvUnknown[]"),
-    ("SetRealInputDerivatives", "const fmi2ValueReference vr[], size_t nvr, "
-                                "const fmi2Integer order[], const fmi2Real value[]"),
-    ("GetRealOutputDerivatives", "const fmi2ValueReference vr[], size_t nvr, "
-                                 "const fmi2Integer order[], fmi2Real value[]"),
-    ("CancelStep", ""), ("GetStatus", "const fmi2StatusKind s, fmi2Status *value"),
-    ("GetIntegerStatus", "const fmi2StatusKind s, fmi2Integer *value"),
-    ("GetStringStatus", "const fmi2StatusKind s, fmi2String *value")]
+#: What the shared instance (``fmu_instance.c``) takes from each FMI version: the prefix of
+#: its names, its instance type, whether value reference 0 is the time, what it calls the
+#: token an instance must be made with, the trailing count of its typed get/set, its real
+#: type, and the function that takes the start time (and the mode it leaves the FMU in).
+_VERSIONS = {
+    2: {"FMI": "fmi2", "FMI_INSTANCE": "fmi2Component", "HAS_TIME": 0, "TOKEN_NAME": "GUID",
+        "N_VALUES": "", "VOID_N_VALUES": "", "REAL": "fmi2Real",
+        "EXPERIMENT": "SetupExperiment", "EXPERIMENT_MODE": "MODE_INSTANTIATED"},
+    3: {"FMI": "fmi3", "FMI_INSTANCE": "fmi3Instance", "HAS_TIME": 1,
+        "TOKEN_NAME": "instantiation token", "N_VALUES": ", size_t nValues",
+        "VOID_N_VALUES": " (void)nValues;", "REAL": "fmi3Float64",
+        "EXPERIMENT": "EnterInitializationMode", "EXPERIMENT_MODE": "MODE_INIT"}}
+_GROUP = re.compile(r"/\* stubs: (\w+)\(([^)]*)\) \*/")
+_PROTOTYPE = re.compile(r"(\w+)\s+(\w+)\(([^)]*)\);")
 
 
-def _fmi2_stubs() -> str:
+def param_names(params: str) -> list[str]:
+    """The parameter names of a C parameter list (``"const int a[], size_t n"`` -> a, n).
+
+    Examples
+    --------
+    >>> param_names("const fmi2Byte serializedState[], size_t *size")
+    ['serializedState', 'size']
+    """
     out = []
-    for fn, arr in _FMI2_TYPED:
-        body = ("    if (nvr == 0) {\n        return fmi2OK;\n    }\n"
-                f"    return fail((inst_t *)c, \"fmi2{fn}\", \"this FMU has no such variables\");\n")
-        out.append(c_stub("fmi2Status", f"fmi2{fn}", "fmi2Component c",
-                          f"const fmi2ValueReference vr[], size_t nvr, {arr}", body)
-                   .replace("    (void)nvr;\n", ""))
-    for fn, params in _FMI2_UNSUPPORTED:
-        body = f"    return fail((inst_t *)c, \"fmi2{fn}\", \"not supported by this FMU\");\n"
-        out.append(c_stub("fmi2Status", f"fmi2{fn}", "fmi2Component c", params, body))
+    for p in filter(None, (x.strip() for x in params.split(","))):
+        out.append(p.replace("[]", "").replace("*", " ").split()[-1])
+    return out
+
+
+def stubs(prototypes: str) -> str:
+    r"""A definition of each C prototype in ``prototypes``, under its ``/* stubs: F(ARGS) */``.
+
+    The body casts the parameters not in ARGS to void and returns ``F(ARGS, "NAME")``.
+
+    Examples
+    --------
+    >>> print(stubs("/* stubs: unsupported(c) */\nint fmi2CancelStep(void *c, int n);"))
+    <BLANKLINE>
+    int fmi2CancelStep(void *c, int n)
+    {
+        (void)n;
+        return unsupported(c, "fmi2CancelStep");
+    }
+    <BLANKLINE>
+    """
+    parts = _GROUP.split(prototypes)  # text, then (function, arguments, prototypes) per group
+    out = []
+    for fn, args, text in zip(parts[1::3], parts[2::3], parts[3::3]):
+        passed = [a.strip() for a in args.split(",")]
+        for ret, name, params in _PROTOTYPE.findall(text):
+            params = " ".join(params.split())
+            voids = "".join(f"    (void){p};\n" for p in param_names(params) if p not in passed)
+            call = ", ".join(passed + [f'"{name}"'])
+            out.append(f"\n{ret} {name}({params})\n{{\n{voids}    return {fn}({call});\n}}\n")
     return "".join(out)
 
 
-def fmi2_api(name: str, guid: str, dt: float) -> str:
-    """The FMI 2.0 co-simulation functions over the core (every one FMPy's FMU2Slave loads)."""
-    errors = ", ".join(f'"{e}"' for e in ERRORS)
-    return fill(_FMI2_API, N=name, GUID=guid, DT=f"({lit(dt, 'double')})", ERRORS=errors,
-                 NO_VARS="", STUBS=_fmi2_stubs())
-
-
 def fmu_source(core: str, name: str, guid: str, dt: float, fmi: int, comment: str) -> str:
-    """``NAME_fmu.c``: the comment, the includes, the core and the FMI ``fmi`` API.
+    r"""``NAME_fmu.c``: the comment, the includes, the core and the FMI ``fmi`` API.
 
     Parameters
     ----------
     core : str
-        :func:`controller_core` or :func:`plant_core`.
+        :func:`~.fmu_core.controller_core` or :func:`~.fmu_core.plant_core`.
     name, guid : str
         Model identifier and GUID (FMI 3: instantiation token).
     dt : float
@@ -370,13 +115,16 @@ def fmu_source(core: str, name: str, guid: str, dt: float, fmi: int, comment: st
     Returns
     -------
     str
-    """
-    if fmi == 2:
-        api, header = fmi2_api(name, guid, dt), "fmi2Functions.h"
-    else:
-        from .fmu3_c import fmi3_api
 
-        api, header = fmi3_api(name, guid, dt, ERRORS), "fmi3Functions.h"
+    Examples
+    --------
+    >>> text = fmu_source("", "pi", "{0}", 0.001, 3, "/* pi */\n")
+    >>> "fmi3Status fmi3GetClock(fmi3Instance instance," in text, "@" in text
+    (True, False)
+    """
+    api = fill(template(f"fmi{fmi}.c"), INSTANCE=template("fmu_instance.c"))
+    api = fill(api, N=name, GUID=guid, DT=f"({lit(dt, 'double')})", **_VERSIONS[fmi])
     includes = ("#include <float.h>\n#include <stdio.h>\n#include <stdlib.h>\n#include <string.h>\n"
-                f'#include "{header}"\n#include "{name}.h"\n')
-    return comment + "\n" + includes + "\n" + core + "\n" + api
+                f'#include "fmi{fmi}Functions.h"\n#include "{name}.h"\n')
+    return (comment + "\n" + includes + "\n" + template("fmu_codes.h") + "\n" + core + "\n" + api
+            + stubs(template(f"fmi{fmi}_stubs.h")))
