@@ -8,9 +8,11 @@ import re
 
 import numpy as np
 import pytest
+from pydantic import ValidationError
 from typer.testing import CliRunner
 
-from atbmw_tool.cli import conventions, help_texts, json_output, progress
+from atbmw_tool.cli import conventions, help_texts, progress
+from atbmw_tool.workflows import json_output
 from atbmw_tool.cli.app import app
 
 from .conftest import PAPER
@@ -120,8 +122,9 @@ def test_json_output_parses_and_follows_its_schema(files, command):
     assert r.exit_code in (0, 1), r.output
     start = r.stdout.index("{")
     obj = json.loads(r.stdout[start:])
-    assert json_output.check_against(json_output.SCHEMAS[command], obj) == []
-    assert set(obj) == set(json_output.SCHEMAS[command]["properties"])
+    model = json_output.SCHEMAS[command]
+    model.model_validate_json(r.stdout[start:], strict=True)  # every key, of its type, no other
+    assert list(obj) == list(model.model_json_schema()["properties"])
     if command == "check":
         assert obj["success"] is (r.exit_code == 0) and obj["recovery"]["cases"]
         assert obj["loops"]["continuous"]["phase_margin"] > 30
@@ -136,24 +139,38 @@ def test_json_output_parses_and_follows_its_schema(files, command):
 def test_design_json_of_weights_and_of_a_pid(tmp_path):
     r = invoke("design", B_I, "--config", CONFIG_B, "--json", "-o", tmp_path / "c.yaml")
     obj = json.loads(r.stdout)
-    assert json_output.check_against(json_output.SCHEMAS["design"], obj) == []
+    json_output.Design.model_validate_json(r.stdout, strict=True)
     assert not obj["by_targets"] and obj["targets"] is None
     assert np.allclose(obj["gains"]["K_x"], [18.71, 0.87], atol=0.01)
     r = invoke("design", B_I, "--kind", "pid", "--json", "-o", tmp_path / "p.yaml")
     obj = json.loads(r.stdout)
-    assert json_output.check_against(json_output.SCHEMAS["design"], obj) == []
+    json_output.Design.model_validate_json(r.stdout, strict=True)
     assert obj["gains"]["K_P"] > 0
 
 
-def test_schema_check_finds_what_is_missing_or_wrong():
-    schema = json_output.SCHEMAS["stepinfo"]
-    assert json_output.check_against(schema, {"unit": "mm", "steps": []}) == []
-    assert json_output.check_against(schema, {"unit": "mm"}) == ["$: missing key steps"]
-    assert json_output.check_against(schema, {"unit": 3, "steps": []}) == [
-        "$.unit: int where the schema says string"]
-    assert json_output.check_against(schema, {"unit": "mm", "steps": [], "x": 1}) == [
-        "$: key x is not in the schema"]
+def test_an_output_model_refuses_what_is_missing_wrong_or_extra():
+    model = json_output.StepInfo
+    assert model.model_validate_json('{"unit": "mm", "steps": []}', strict=True).steps == []
+    with pytest.raises(ValidationError, match=r"steps\n  Field required"):
+        model.model_validate_json('{"unit": "mm"}', strict=True)
+    with pytest.raises(ValidationError, match=r"unit\n  Input should be a valid string"):
+        model.model_validate_json('{"unit": 3, "steps": []}', strict=True)
+    with pytest.raises(ValidationError, match=r"x\n  Extra inputs are not permitted"):
+        model.model_validate_json('{"unit": "mm", "steps": [], "x": 1}', strict=True)
     assert json_output.plain({"a": float("nan")}) == {"a": None}
+
+
+def test_loop_margins_are_the_described_fields_of_a_margins_result():
+    import dataclasses
+
+    from atbmw_tool.analysis.margins import MarginsResult
+
+    described = [f.name for f in dataclasses.fields(MarginsResult) if "description" in f.metadata]
+    assert list(json_output.LoopMargins.model_fields) == described + ["max_real_pole",
+                                                                      "spectral_radius"]
+    props = json_output.LoopMargins.model_json_schema()["properties"]
+    ms = {f.name: f for f in dataclasses.fields(MarginsResult)}["Ms"]
+    assert props["Ms"]["description"] == ms.metadata["description"] != ""
 
 
 def test_progress_lines_per_tenth_after_the_delay():

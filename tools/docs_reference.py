@@ -92,21 +92,35 @@ def command_pages() -> dict[str, str]:
 
 def _json_section(command: str) -> str:
     """The ``--json`` output's fields of a command's page ("" without ``--json``)."""
-    from atbmw_tool.cli.json_output import SCHEMAS
+    from atbmw_tool.workflows.json_output import SCHEMAS
 
     if command not in SCHEMAS:
         return ""
     return (f"\n## JSON output\n\n`atbmw {command} --json` prints one JSON object (strict JSON: "
             "a value that is not a finite number is `null`). Its keys, from the schema the "
             "tests check the output against ([all outputs](../json.md)):\n\n"
-            + _json_table(SCHEMAS[command]))
+            + _json_table(_inlined(SCHEMAS[command].model_json_schema())))
+
+
+def _inlined(schema: dict, defs: dict | None = None) -> dict:
+    """A pydantic model's JSON Schema with every ``$ref`` replaced by its definition (a
+    description beside the reference kept over the definition's own)."""
+    defs = schema.get("$defs", {}) if defs is None else defs
+    if isinstance(schema, list):
+        return [_inlined(s, defs) for s in schema]
+    if not isinstance(schema, dict):
+        return schema
+    if "$ref" in schema:
+        here = {k: v for k, v in schema.items() if k != "$ref"}
+        return {**_inlined(defs[schema["$ref"].rsplit("/", 1)[-1]], defs), **here}
+    return {k: _inlined(v, defs) for k, v in schema.items() if k != "$defs"}
 
 
 def _json_rows(schema: dict, path: str) -> list:
     """``(key path, type, description)`` of a JSON output schema, nested keys dotted."""
     if "anyOf" in schema:
         (inner,) = [s for s in schema["anyOf"] if s.get("type") != "null"]
-        rows = _json_rows(inner, path)
+        rows = _json_rows({**inner, **{k: v for k, v in schema.items() if k != "anyOf"}}, path)
         if rows and rows[0][0] == path:
             rows[0] = (path, rows[0][1] + " or null", rows[0][2])
         return rows
@@ -132,7 +146,7 @@ def _json_table(schema: dict) -> str:
 
 def json_page() -> dict[str, str]:
     """``{path: markdown}``: every ``--json`` output's schema on one page."""
-    from atbmw_tool.cli.json_output import SCHEMAS
+    from atbmw_tool.workflows.json_output import SCHEMAS
 
     parts = ["# JSON output\n\n",
              "Six commands print their result as one JSON object with `--json`: "
@@ -143,11 +157,13 @@ def json_page() -> dict[str, str]:
              "margin without phase crossover, a bandwidth that never drops) is `null`, where "
              "the text output prints `none`. Keys are never removed within a release; new "
              "keys may appear. `tests/test_cli_conventions.py` runs every command with `--json` "
-             "and checks its output against the schema below (`atbmw_tool/cli/json_output.py`)."
+             "and checks its output against the schema below (`atbmw_tool/workflows/json_output.py`, one pydantic model per output)."
              "\n\n```sh\natbmw check B.yaml -p datasets/paper/models/B_catII.yaml --json "
              "| python3 -c 'import json, sys; print(json.load(sys.stdin)[\"success\"])'\n```\n"]
-    for command, schema in SCHEMAS.items():
-        parts += [f"\n## {command}\n\n{schema.get('description', '')}\n\n", _json_table(schema),
+    for command, model in SCHEMAS.items():
+        schema = model.model_json_schema()
+        parts += [f"\n## {command}\n\n{schema.get('description', '')}\n\n",
+                  _json_table(_inlined(schema)),
                   "\n<details><summary>The JSON Schema</summary>\n\n```json\n",
                   json.dumps(schema, indent=2), "\n```\n\n</details>\n"]
     return {"reference/json.md": "".join(parts)}

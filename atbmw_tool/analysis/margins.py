@@ -27,7 +27,7 @@ as python-control reads them: :mod:`atbmw_tool.lti.crossings`, the crossing engi
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -184,6 +184,9 @@ def controller_loop(k: LTISystem, plant, dt: float | None = None) -> _Loop:
 class MarginsResult:
     """Margins of a loop broken at the plant input.
 
+    The fields with a ``description`` in their metadata, with :attr:`max_real_pole` and
+    :attr:`spectral_radius`, are the loop's summary that ``--json`` prints.
+
     Attributes
     ----------
     gain_margin : float
@@ -232,18 +235,21 @@ class MarginsResult:
     """
 
     gain_margin: float
-    gain_margin_db: float
-    phase_crossover_frequency: float
-    phase_margin: float
-    gain_crossover_frequency: float
-    delay_margin: float
+    gain_margin_db: float = field(metadata={
+        "description": "the reported gain margin [dB] (null: the phase never crosses -180 deg)"})
+    phase_crossover_frequency: float = field(metadata={"description": "its frequency [rad/s]"})
+    phase_margin: float = field(metadata={
+        "description": "the reported phase margin [deg] (null: |L| never crosses 1)"})
+    gain_crossover_frequency: float = field(metadata={"description": "its frequency [rad/s]"})
+    delay_margin: float = field(metadata={
+        "description": "the smallest extra loop delay that destabilizes the loop [s]"})
     delay_margin_frequency: float
-    Ms: float
+    Ms: float = field(metadata={"description": "peak of the sensitivity |1/(1 + L)|"})
     Ms_frequency: float
-    Mt: float
+    Mt: float = field(metadata={"description": "peak of the complementary sensitivity |L/(1 + L)|"})
     Mt_frequency: float
-    bandwidth: float
-    stable: bool
+    bandwidth: float = field(metadata={"description": "-3 dB bandwidth of r -> y [rad/s]"})
+    stable: bool = field(metadata={"description": "every closed-loop pole stable"})
     closed_loop_poles: np.ndarray
     gain_margins: np.ndarray
     phase_crossover_frequencies: np.ndarray
@@ -252,8 +258,10 @@ class MarginsResult:
     delay_margins: np.ndarray
     frequencies: np.ndarray
     loop_response: np.ndarray
-    domain: str = "continuous"
-    dt: float | None = None
+    domain: str = field(default="continuous", metadata={
+        "description": "continuous, or sampled (the discrete loop that runs, at dt)"})
+    dt: float | None = field(default=None, metadata={
+        "description": "the sample time of a sampled loop [s]; null for the continuous one"})
 
     @property
     def spectral_radius(self) -> float:
@@ -263,12 +271,18 @@ class MarginsResult:
         return float(np.abs(self.closed_loop_poles).max()) if self.closed_loop_poles.size else 0.0
 
     @property
+    def max_real_pole(self) -> float:
+        """Largest real part of a continuous closed loop's pole (nan for a sampled one)."""
+        if self.domain == "sampled":
+            return float("nan")
+        return float(self.closed_loop_poles.real.max()) if self.closed_loop_poles.size else -np.inf
+
+    @property
     def pole_summary(self) -> str:
         """``max Re pole ...`` (continuous) or ``spectral radius ...`` (sampled)."""
         if self.domain == "sampled":
             return f"spectral radius {self.spectral_radius:.6g}"
-        most = float(self.closed_loop_poles.real.max()) if self.closed_loop_poles.size else -np.inf
-        return f"max Re pole {most:.4g}"
+        return f"max Re pole {self.max_real_pole:.4g}"
 
     __repr__ = short_repr
     _repr_html_ = html_repr
@@ -320,8 +334,7 @@ class MarginsResult:
             out["domain"], out["dt"] = "sampled", float(self.dt)
             out["spectral_radius"] = self.spectral_radius
         else:
-            out["max_closed_loop_pole_real"] = float(self.closed_loop_poles.real.max()) \
-                if self.closed_loop_poles.size else float("-inf")
+            out["max_closed_loop_pole_real"] = self.max_real_pole
         for k in ("gain_margins", "phase_crossover_frequencies", "phase_margins",
                   "gain_crossover_frequencies", "delay_margins"):
             out[k] = [float(v) for v in getattr(self, k)]

@@ -33,7 +33,7 @@ app = AtbmwTyper(
     rich_markup_mode=None,
 )
 
-#: ``--json``, on the commands whose result is a table of numbers (cli/json_output.py).
+#: ``--json``, on the commands whose result is a table of numbers (workflows/json_output.py).
 JsonOption = Annotated[bool, typer.Option(
     "--json", help="Print the result as one JSON object (its schema: the command's reference "
                    "page, docs/reference/json.md).")]

@@ -9,9 +9,8 @@ import typer
 
 from ..errors import CheckFailed
 from ..options import ControllerKind
-from . import json_output
 from ._core import JsonOption, app, boundary, command_line
-from .lazy import _Lazy, wf_design
+from .lazy import _Lazy, json_output, wf_design
 
 wf_targets = _Lazy("atbmw_tool.workflows.design_targets")
 

@@ -8,10 +8,9 @@ from typing import Annotated, Optional
 import typer
 
 from ..options import ORDER_RANGE, Detrend, Focus, Init, InitialState, Structure
-from . import json_output
 from ._core import JsonOption, app, boundary, command_line
 from .conventions import QUIET_HELP, AtbmwTyper
-from .lazy import wf_datasets, wf_identify
+from .lazy import json_output, wf_datasets, wf_identify
 from .progress import count_progress
 
 

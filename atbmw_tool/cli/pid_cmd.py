@@ -8,9 +8,8 @@ from typing import Annotated, Optional
 import typer
 
 from ..options import PidForm
-from . import json_output
 from ._core import JsonOption, app, boundary, command_line
-from .lazy import wf_tune
+from .lazy import json_output, wf_tune
 
 
 def tune(model: Path, output: Path, phase_margin: float, wc: Optional[float], form: str,
@@ -58,7 +57,8 @@ def margins(
 
     sampled, cont = wf_tune.margins_file(controller, plant, plot, both=True)
     if as_json:
-        typer.echo(json_output.dumps(json_output.margins([sampled, cont], controller, plant)))
+        typer.echo(json_output.dumps(json_output.Margins(
+            controller=str(controller), plant=str(plant), loops=[sampled, cont])))
         return
 
     def f(x, unit="", scale=1.0):

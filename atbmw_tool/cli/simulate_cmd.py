@@ -8,9 +8,8 @@ from typing import Annotated, Optional
 import typer
 
 from ..options import SimulationMode as Mode
-from . import json_output
 from ._core import JsonOption, app, boundary, command_line
-from .lazy import _Lazy, wf_report, wf_simulate
+from .lazy import _Lazy, json_output, wf_report, wf_simulate
 
 wf_tracking = _Lazy("atbmw_tool.workflows.tracking")
 
@@ -82,7 +81,7 @@ def nrte(
     """Normalized tracking error (NRTE, eq. 17-18) between two runs, with RMS error, max error and IAE."""
     m = wf_tracking.nrte_files(run_I, run_II)
     if as_json:
-        typer.echo(json_output.dumps(json_output.nrte(m)))
+        typer.echo(json_output.dumps(json_output.Nrte.model_validate(m)))
         return
     u = m["unit"]
     typer.echo(f"alpha_I  = {m['alpha_I']:.6g} {u}")

@@ -7,9 +7,8 @@ from typing import Annotated, Optional
 
 import typer
 
-from . import json_output
 from ._core import JsonOption, app, boundary
-from .lazy import _Lazy
+from .lazy import _Lazy, json_output
 
 wf_step = _Lazy("atbmw_tool.workflows.step_metrics")
 
@@ -35,6 +34,6 @@ def stepinfo(
                                  param_hint="--settling-threshold")
     metrics, unit = wf_step.stepinfo_file(run, settling_threshold=threshold, y_init=y_init)
     if as_json:
-        typer.echo(json_output.dumps(json_output.stepinfo(metrics, unit)))
+        typer.echo(json_output.dumps(json_output.StepInfo(unit=unit, steps=metrics)))
     else:
         typer.echo(wf_step.format_stepinfo(metrics, unit))
