@@ -214,8 +214,7 @@ def _marks(f, prefix: str) -> list[float]:
 @pytest.mark.parametrize("which", ["uie", "pid"])
 def test_every_crossover_of_margins_is_marked_on_the_bode_plot(figures, made, which):
     d, _ = made
-    m = at.margins(at.load(d / f"B_{which}.yaml"), at.load(MODELS / "B_catII.yaml"),
-                   continuous=True)
+    m = at.margins(at.load(d / f"B_{which}.yaml"), at.load(MODELS / "B_catII.yaml"))  # sampled
     fig = next(f for p, f in figures.items() if _kind(p) == "loop" and f"B_{which}" in p)
     gc = _marks(fig, "gain_crossover")
     pc = _marks(fig, "phase_crossover")

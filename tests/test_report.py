@@ -218,22 +218,24 @@ def test_group_1_by_file_name_without_controllers_and_in_any_order(inputs, tmp_p
 def test_margins_table_matches_the_numerics(report, inputs):
     ctrl = atbmw_tool.load(inputs["uie"])
     plant = atbmw_tool.load(PLANT_II)
-    m = atbmw_tool.margins(ctrl, plant, continuous=True)  # the report's table: the continuous loop
+    m = atbmw_tool.margins(ctrl, plant)  # the report's table: the sampled loop check judges
+    assert m.domain == "sampled"
     from atbmw_tool.analysis.robustness import check_robustness
 
     rob = check_robustness(ctrl, plant)
     row = next(r for r in report.controllers if r.controller == "B")
-    assert row.phase_margin == m.phase_margin and row.Ms == m.Ms and row.stable
-    assert row.small_gain_margin == rob.margin and row.small_gain_holds == rob.small_gain_holds
-    assert row.small_gain_binding == rob.binding and row.small_gain_frequency == rob.worst_frequency
+    assert row.margins.domain == "sampled" and row.margins.dt == ctrl.dt
+    assert row.margins.phase_margin == m.phase_margin and row.margins.Ms == m.Ms
+    assert row.margins.gain_margin_db == m.gain_margin_db and row.margins.stable
+    assert row.robustness.margin == rob.margin and row.robustness.binding == rob.binding
     pid = next(r for r in report.controllers if r.kind == "pid")
-    assert pid.small_gain_margin is None
+    assert pid.robustness is None
     md = report.markdown.read_text()
     assert f"{m.phase_margin:.2f} deg @ {m.gain_crossover_frequency:.4g} rad/s" in md
     assert f"{m.gain_margin_db:.2f} dB @ {m.phase_crossover_frequency:.4g} rad/s" in md
     # B Cat II is open-loop unstable: every loop gets its Nyquist count, Z = 0 for a stable loop.
-    assert all(r.open_loop_rhp_poles == 1 and r.closed_loop_rhp_poles == 0 and r.stable
-               for r in report.controllers)
+    assert all(r.nyquist.open_loop_rhp_poles == 1 and r.nyquist.closed_loop_rhp_poles == 0
+               and r.margins.stable for r in report.controllers)
 
 
 def test_provenance_block(report, inputs):
@@ -554,7 +556,8 @@ def test_metadata_is_plain_json(report):
     # The result is plain data: usable from a notebook or serialized by a CLI.
     from dataclasses import asdict
 
-    json.dumps([asdict(r) for r in (*report.runs, *report.pairs, *report.controllers)])
+    json.dumps([asdict(r) for r in (*report.runs, *report.pairs)]
+               + [r.as_dict() for r in report.controllers])
 
 
 def test_plant_in_other_units_is_refused_before_writing(inputs, tmp_path):
@@ -571,7 +574,7 @@ def test_small_gain_on_the_nominal_plant_draws_without_mismatch(inputs, tmp_path
     res = build_report([], tmp_path / "out", controllers=[inputs["uie"]], plant=MODELS / "B_catI.yaml")
     (fig,) = res.figures_by_kind["small_gain"]
     assert fig.stat().st_size > 5_000
-    assert res.controllers[0].small_gain_holds
+    assert res.controllers[0].robustness.small_gain_holds
 
 
 # ----------------------------------------------------------------- step metrics
@@ -608,7 +611,7 @@ def test_without_steps_the_sampled_loop_is_stepped(report, inputs):
     assert [label for label, _ in report.steps] == ["B \u00b7 B Cat II", "B_lqg \u00b7 B Cat II",
                                                     "pid \u00b7 B Cat II"]
     ctrl, plant = atbmw_tool.load(inputs["uie"]), atbmw_tool.load(PLANT_II)
-    m = atbmw_tool.margins(ctrl, plant, continuous=True)  # the report's loop margins
+    m = atbmw_tool.margins(ctrl, plant)  # the report's loop margins: the sampled loop
     step = sampled_step(ctrl, plant, t_end=step_horizon(m.bandwidth, m.gain_crossover_frequency))
     run = simulate(ctrl, plant, step.t, step.r)  # the engine, independently
     np.testing.assert_allclose(step.y, run.y, rtol=0, atol=1e-12)

@@ -4,9 +4,11 @@ With one ``--plant``, every controller is analysed on it. With several, a contro
 analysed on the given plants its runs were simulated on (matched by sha256); a controller
 without such a run is left out with a note. For each (controller, plant):
 
-* the margins of the loop broken at the plant input
-  (:func:`~atbmw_tool.analysis.margins.loop_margins`) and, when the plant is open-loop
-  unstable, the Nyquist count (:func:`~atbmw_tool.analysis.nyquist.nyquist`);
+* the margins of the sampled loop broken at the plant input, the loop that runs and that
+  ``atbmw check`` judges (:func:`~atbmw_tool.analysis.sampled.sampled_margins`: the
+  controller at its ``dt``, the plant by exact ZOH behind its input delay) and, when the
+  plant is open-loop unstable, the Nyquist count of the continuous loop
+  (:func:`~atbmw_tool.analysis.nyquist.nyquist`);
 * for UIE-LQG and LQG, the small-gain test (A.16) as its infimum over ``[0, inf)``
   (:func:`~atbmw_tool.analysis.robustness.check_robustness`);
 * the step response of the sampled loop (:func:`~atbmw_tool.analysis.step_response.sampled_step`)
@@ -67,7 +69,6 @@ def _units_agree(c, plant: PlantInput) -> None:
 
 
 def _one(ref, plant: PlantInput) -> LoopAnalysis:
-    from ..analysis.margins import loop_margins
     from ..analysis.nyquist import nyquist
     from ..analysis.robustness import check_robustness
     from ..analysis.step_response import sampled_step, step_horizon
@@ -77,12 +78,11 @@ def _one(ref, plant: PlantInput) -> LoopAnalysis:
 
     c = ref.given
     _units_agree(c, plant)
-    # An input delay is exact on the sampled loop only: its margins, and no continuous
-    # Nyquist count or small-gain test (analyse_loops says so in a note).
+    # An input delay is exact on the sampled loop only: no continuous Nyquist count or
+    # small-gain test (analyse_loops says so in a note).
     delayed = bool(plant.model.delay)
     try:
-        m = (sampled_margins(c.obj, plant.model) if delayed
-             else loop_margins(c.obj, plant=plant.model))
+        m = sampled_margins(c.obj, plant.model)
         unstable = bool(np.any(np.linalg.eigvals(plant.model.A).real > 0))
         ny = nyquist(c.obj, plant.model) if unstable and not delayed else None
         rob = (check_robustness(c.obj, plant.model)
@@ -129,7 +129,7 @@ def analyse_loops(refs, plants: list[PlantInput], notes: list) -> list[LoopAnaly
                              "is not analysed (give one --plant, or a run on one of them).")
         out += [_one(ref, p) for p in chosen]
         notes += [f"{ref.label} on {p.path.name}: the plant has an input delay of "
-                  f"{p.model.delay * 1e3:g} ms, exact on the sampled loop only: its margins are the "
-                  "sampled loop's, without the continuous Nyquist count and small-gain test."
+                  f"{p.model.delay * 1e3:g} ms, exact on the sampled loop only: no continuous Nyquist count or "
+                  "small-gain test."
                   for p in chosen if p.model.delay]
     return out

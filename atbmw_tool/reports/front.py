@@ -87,11 +87,12 @@ def summary_rows(order, *, runs_rows, pair_rows, effort_rows, loop_rows, specs) 
              "rms_error": _worst(r.rms_error for r in g1), "max_error": _worst(r.max_error for r in g1),
              "max_abs_u": _worst(e["max_abs_u"] for e in er),
              "saturated_fraction": _worst(e["saturated_fraction"] for e in er if e["limits"]),
-             "phase_margin": _worst((r.phase_margin for r in lr), key=abs),
-             "gain_margin_db": _worst((r.gain_margin_db for r in lr), key=abs),
-             "small_gain_margin": _worst((r.small_gain_margin for r in lr), key=lambda x: x),
+             "phase_margin": _worst((r.margins.phase_margin for r in lr), key=abs),
+             "gain_margin_db": _worst((r.margins.gain_margin_db for r in lr), key=abs),
+             "small_gain_margin": _worst((r.robustness.margin for r in lr
+                                          if r.robustness is not None), key=lambda x: x),
              "max_pole_radius": _worst(r.max_pole_radius for r in lr),
-             "stable": None if not lr else all(r.stable for r in lr),
+             "stable": None if not lr else all(r.margins.stable for r in lr),
              "unit": (rr[0].unit if rr else NA), "plants": ", ".join(r.plant for r in lr)}
         verdict, failed = _verdict(m, specs)
         rows.append(SummaryRow(actuator=act, controller=ref.label, kind=ref.kind, metrics=m,

@@ -21,24 +21,10 @@ __all__ = ["margins_section", "robustness_section", "step_section", "controller_
 
 def controller_metrics(a, actuator) -> ControllerMetrics:
     """The numbers of one analysed loop, unformatted."""
-    m, rob, ny, sm = a.margins, a.robustness, a.nyquist, a.step_metrics
-    return ControllerMetrics(
-        controller=a.ref.label, kind=a.ref.kind, plant=a.plant.label, gain_margin_db=m.gain_margin_db,
-        phase_crossover_frequency=m.phase_crossover_frequency, phase_margin=m.phase_margin,
-        gain_crossover_frequency=m.gain_crossover_frequency, delay_margin=m.delay_margin,
-        delay_margin_frequency=m.delay_margin_frequency, Ms=m.Ms, Mt=m.Mt, bandwidth=m.bandwidth,
-        stable=m.stable,
-        small_gain_margin=None if rob is None else float(rob.margin),
-        small_gain_frequency=None if rob is None else float(rob.worst_frequency),
-        small_gain_holds=None if rob is None else bool(rob.small_gain_holds),
-        m_stable=None if rob is None else bool(rob.m_stable), actuator=actuator,
-        small_gain_binding=None if rob is None else rob.binding,
-        nyquist_encirclements=None if ny is None else ny.encirclements,
-        open_loop_rhp_poles=None if ny is None else ny.open_loop_rhp_poles,
-        closed_loop_rhp_poles=None if ny is None else ny.closed_loop_rhp_poles,
-        rise_time=None if sm is None else sm.rise_time,
-        settling_time=None if sm is None else sm.settling_time,
-        overshoot=None if sm is None else sm.overshoot, max_pole_radius=a.sampled_radius)
+    return ControllerMetrics(controller=a.ref.label, kind=a.ref.kind, plant=a.plant.label,
+                             margins=a.margins, robustness=a.robustness, nyquist=a.nyquist,
+                             step=a.step_metrics, max_pole_radius=a.sampled_radius,
+                             actuator=actuator)
 
 
 def _crossings(values, unit="rad/s") -> str:
@@ -50,25 +36,31 @@ def margins_section(ctx: ReportContext, actuator, loops) -> list[ControllerMetri
     """Margins table (every crossover listed) and a Bode (+ Nyquist) figure per loop."""
     ctx.blocks.append(Heading(f"{_title(actuator)}: loop margins", 3, anchor("actuator", actuator or "runs", "margins")))
     ctx.blocks.append(Paragraph(
-        "The loop is broken at the plant input (L = -G_uy P). GM and PM are MATLAB margin's (the "
+        "The loop is the sampled one that runs, as atbmw check judges it (the controller at "
+        "its dt, the plant by exact ZOH), broken at the plant input (L = -G_uy P), on the unit "
+        "circle up to the Nyquist frequency. GM and PM are MATLAB margin's (the "
         "crossover nearest instability; for an open-loop-unstable plant the GM is a lower margin, "
         "below 0 dB); the delay margin is the smallest extra loop delay that destabilizes the "
         "loop, at the crossover marked on the plot. Nyquist: N clockwise encirclements of -1, P "
         "open-loop right-half-plane poles, Z = N + P closed-loop ones (python-control's count "
-        "and indentation)."))
+        "and indentation), on the continuous loop."))
     rows = [controller_metrics(a, actuator) for a in loops]
     ctx.blocks.append(Table(
         headers=("controller", "plant", "GM", "PM", "delay margin", "gain crossovers",
                  "phase crossovers", "Ms", "bandwidth [rad/s]", "Nyquist N, P, Z", "closed loop"),
         rows=tuple((r.controller, r.plant,
-                    fmt_at(r.gain_margin_db, r.phase_crossover_frequency, ".2f", "dB"),
-                    fmt_at(r.phase_margin, r.gain_crossover_frequency, ".2f", "deg"),
-                    fmt_at(r.delay_margin * 1e3, r.delay_margin_frequency, ".4g", "ms"),
-                    _crossings(a.margins.gain_crossover_frequencies),
-                    _crossings(a.margins.phase_crossover_frequencies), fmt(r.Ms), fmt(r.bandwidth),
-                    NA if r.nyquist_encirclements is None else
-                    f"{r.nyquist_encirclements}, {r.open_loop_rhp_poles}, {r.closed_loop_rhp_poles}",
-                    "stable" if r.stable else "UNSTABLE") for r, a in zip(rows, loops)),
+                    fmt_at(r.margins.gain_margin_db, r.margins.phase_crossover_frequency, ".2f",
+                           "dB"),
+                    fmt_at(r.margins.phase_margin, r.margins.gain_crossover_frequency, ".2f", "deg"),
+                    fmt_at(r.margins.delay_margin * 1e3, r.margins.delay_margin_frequency, ".4g",
+                           "ms"),
+                    _crossings(r.margins.gain_crossover_frequencies),
+                    _crossings(r.margins.phase_crossover_frequencies), fmt(r.margins.Ms),
+                    fmt(r.margins.bandwidth),
+                    NA if r.nyquist is None else
+                    f"{r.nyquist.encirclements}, {r.nyquist.open_loop_rhp_poles}, "
+                    f"{r.nyquist.closed_loop_rhp_poles}",
+                    "stable" if r.margins.stable else "UNSTABLE") for r in rows),
         caption="Margins at the plant input, every crossover, and the Nyquist count.",
         numeric_columns=frozenset({2, 3, 4, 7, 8})))
     for a in loops:

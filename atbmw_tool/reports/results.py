@@ -2,8 +2,17 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from ..analysis.margins import MarginsResult
+    from ..analysis.nyquist import NyquistResult
+    from ..analysis.robustness import RobustnessResult
+    from ..simulation.step_metrics import StepMetrics
 
 __all__ = ["RunMetrics", "PairMetrics", "ControllerMetrics", "ReportResult", "SummaryRow"]
 
@@ -42,34 +51,56 @@ class PairMetrics:
 
 @dataclass(frozen=True)
 class ControllerMetrics:
-    """Loop margins of a controller on the plant, and the small-gain test when it applies."""
+    """The analysis of one controller's loop on one plant, as the report's tables show it.
+
+    Attributes
+    ----------
+    controller, kind, plant : str
+        The controller's label and kind, and the plant's label.
+    margins : MarginsResult
+        The loop broken at the plant input: the sampled loop that runs (the controller at
+        its ``dt``, the plant by exact ZOH), as ``atbmw check`` judges it.
+    robustness : RobustnessResult or None
+        The small-gain test (A.16) on the continuous loop; None for a PID or a delayed plant.
+    nyquist : NyquistResult or None
+        python-control's Nyquist count of the continuous loop, for an open-loop unstable plant.
+    step : StepMetrics or None
+        stepinfo of the sampled unit step (None when the loop is unstable).
+    max_pole_radius : float
+        Spectral radius of the sampled closed loop.
+    actuator : str or None
+    """
 
     controller: str
     kind: str
     plant: str
-    gain_margin_db: float
-    phase_crossover_frequency: float
-    phase_margin: float
-    gain_crossover_frequency: float
-    delay_margin: float
-    delay_margin_frequency: float
-    Ms: float
-    Mt: float
-    bandwidth: float
-    stable: bool
-    small_gain_margin: float | None = None
-    small_gain_frequency: float | None = None
-    small_gain_holds: bool | None = None
-    m_stable: bool | None = None
-    actuator: str | None = None
-    small_gain_binding: str | None = None
-    nyquist_encirclements: int | None = None
-    open_loop_rhp_poles: int | None = None
-    closed_loop_rhp_poles: int | None = None
-    rise_time: float | None = None
-    settling_time: float | None = None
-    overshoot: float | None = None
+    margins: MarginsResult
+    robustness: RobustnessResult | None = None
+    nyquist: NyquistResult | None = None
+    step: StepMetrics | None = None
     max_pole_radius: float | None = None
+    actuator: str | None = None
+
+    def as_dict(self) -> dict:
+        """Plain data: the labels, the margins' :meth:`~MarginsResult.as_dict`, and the scalar
+        fields of the small-gain test, the Nyquist count and the step metrics (None where
+        there is none)."""
+        return {"controller": self.controller, "kind": self.kind, "plant": self.plant,
+                "actuator": self.actuator, "max_pole_radius": self.max_pole_radius,
+                "margins": self.margins.as_dict(), "robustness": _scalars(self.robustness),
+                "nyquist": _scalars(self.nyquist), "step": _scalars(self.step)}
+
+
+def _scalars(result) -> dict | None:
+    """The fields of a result dataclass that are not arrays, as Python scalars."""
+    if result is None:
+        return None
+    out = {}
+    for f in fields(result):
+        v = getattr(result, f.name)
+        if not isinstance(v, np.ndarray):
+            out[f.name] = v.item() if isinstance(v, np.generic) else v
+    return out
 
 
 @dataclass(frozen=True)
