@@ -11,11 +11,16 @@ same run:
 * peak memory: the resident set of this process and all its descendants (the Dask
   scheduler, nannies and workers), polled from /proc every 0.2 s, at N/10 and at N;
   target <= 2 GB and independent of N;
-* --margins: the extra cost per plant of the batched margins, against one `loop_margins`
-  plus one `check_robustness` per plant on 20 plants (the per-plant baseline).
+* --margins: the extra cost per plant of the batched margins in the sweep, against one
+  `sampled_margins` plus one `check_robustness` per plant on 20 plants (the per-plant
+  baseline, what `atbmw check` computes);
+* margins alone (in this process, no cluster): `batch_margins` on 256 plants in the sweep's
+  groups of `MARGIN_GROUP`, sampled (the default, what the sweep records) and continuous,
+  against `sampled_margins` alone per plant on 20 plants (the baseline).
 
-Usage: python benchmarks/bench_sweep.py [N] [N_SPEEDUP]. The progress lines (plants/s, ETA)
-are what the CLI's progress bar shows on a terminal.
+Usage: python benchmarks/bench_sweep.py [N] [N_SPEEDUP], or python benchmarks/bench_sweep.py
+margins for the last item only. The progress lines (plants/s, ETA) are what the CLI's
+progress bar shows on a terminal.
 """
 
 from __future__ import annotations
@@ -100,23 +105,57 @@ def run(ctrl, out, n, workers, margins=False, label=""):
     return res, wall, mem.peak
 
 
-def per_plant_margins_baseline(ctrl_obj, plants) -> float:
-    from atbmw_tool.analysis.margins import loop_margins
+def per_plant_margins_baseline(ctrl_obj, plants, robustness=True) -> float:
+    """Seconds per plant of ``sampled_margins`` (and ``check_robustness``) one plant at a time."""
     from atbmw_tool.analysis.robustness import check_robustness
+    from atbmw_tool.analysis.sampled import sampled_margins
 
     t0 = time.perf_counter()
     for p in plants:
-        loop_margins(ctrl_obj, plant=p)
-        check_robustness(ctrl_obj, p)
+        sampled_margins(ctrl_obj, p)
+        if robustness:
+            check_robustness(ctrl_obj, p)
     return (time.perf_counter() - t0) / len(plants)
 
 
+def _plants(model, n):
+    from atbmw_tool.sweeps.sampling import SamplingPlan, parse_perturbation, sample_plants
+
+    plan = SamplingPlan(model, perturbations=tuple(parse_perturbation(p, model) for p in PERTURB),
+                        seed=1)
+    return sample_plants(plan, np.arange(n))[0]
+
+
+def margins_cost(model, ctrl_obj, n=256) -> None:
+    """Per-plant cost of ``batch_margins`` (sampled and continuous), in the sweep's groups of
+    ``MARGIN_GROUP`` plants, against the baseline."""
+    from atbmw_tool.sweeps.loops import batch_margins
+    from atbmw_tool.workflows.sweep import MARGIN_GROUP
+
+    plants = _plants(model, n)
+    batch_margins(ctrl_obj, model, plants[:16])      # warm-up (imports, caches)
+    per_plant_margins_baseline(ctrl_obj, plants[:2], robustness=False)
+    base = per_plant_margins_baseline(ctrl_obj, plants[:20], robustness=False)
+    for continuous in (False, True):
+        t0 = time.perf_counter()
+        for a in range(0, n, MARGIN_GROUP):
+            batch_margins(ctrl_obj, model, plants[a:a + MARGIN_GROUP], continuous=continuous)
+        per = (time.perf_counter() - t0) / n
+        print(f"batch_margins ({'continuous' if continuous else 'sampled'}, with the small-gain "
+              f"gap), {n} plants in groups of {MARGIN_GROUP}: {1e3 * per:.2f} ms per plant against "
+              f"{1e3 * base:.2f} ms per plant for sampled_margins one plant at a time: "
+              f"{base / per:.1f}x")
+
+
 def main() -> None:
+    model = at.load(PAPER / "models" / "B_catI.yaml")
+    ctrl_obj = at.design_uie_lqg(model, at.load(PAPER / "configs" / "table_II_B.yaml"))
+    if sys.argv[1:] == ["margins"]:
+        margins_cost(model, ctrl_obj)
+        return
     n = int(sys.argv[1]) if len(sys.argv) > 1 else 100_000
     n_speed = int(sys.argv[2]) if len(sys.argv) > 2 else n
     tmp = Path(tempfile.mkdtemp(prefix="bench_sweep_"))
-    model = at.load(PAPER / "models" / "B_catI.yaml")
-    ctrl_obj = at.design_uie_lqg(model, at.load(PAPER / "configs" / "table_II_B.yaml"))
     ctrl = tmp / "ctrl_B.yaml"
     at.save(ctrl_obj, ctrl)
     kernel = "compiled kernel" if "saturated_fraction" in at.simulate_batch.__doc__ else "numpy loop"
@@ -144,14 +183,10 @@ def main() -> None:
     n_m = min(n_speed, 2000)
     rm, wm, _ = run(ctrl, tmp / "margins", n_m, 2, margins=True, label="margins")
     per = rm.summary["timing"]["margins_seconds_per_plant"]
-    from atbmw_tool.sweeps.sampling import SamplingPlan, parse_perturbation, sample_plants
-
-    plan = SamplingPlan(model, perturbations=tuple(parse_perturbation(p, model) for p in PERTURB),
-                        seed=1)
-    base = per_plant_margins_baseline(ctrl_obj, sample_plants(plan, np.arange(20))[0])
+    base = per_plant_margins_baseline(ctrl_obj, _plants(model, 20))
     print(f"--margins: {1e3 * per:.3f} ms per plant batched (worker CPU) against "
-          f"{1e3 * base:.1f} ms per plant for loop_margins + check_robustness: {base / per:.0f}x")
-
+          f"{1e3 * base:.1f} ms per plant for sampled_margins + check_robustness: {base / per:.0f}x")
+    margins_cost(model, ctrl_obj)
 
 if __name__ == "__main__":
     main()

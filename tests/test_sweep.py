@@ -18,6 +18,7 @@ import subprocess
 import sys
 import threading
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -31,7 +32,8 @@ from atbmw_tool.cli.app import app
 from atbmw_tool.synthesis import design_uie_lqg
 from atbmw_tool.analysis.margins import loop_margins
 from atbmw_tool.analysis.robustness import check_robustness
-from atbmw_tool.errors import DataError
+from atbmw_tool.analysis.sampled import sampled_margins
+from atbmw_tool.errors import DataError, DesignError
 from atbmw_tool.io.convert import load, save
 from atbmw_tool.simulation.engine import closed_loop_discrete, simulate
 from atbmw_tool.simulation.metrics import nrte
@@ -156,18 +158,59 @@ def test_closed_loop_radius_matches_the_sampled_closed_loop(controller, nominal)
         assert rad == pytest.approx(ref, rel=1e-12)
 
 
-def test_batch_margins_match_loop_margins_and_check_robustness(controller, nominal):
+def _same(a, b, tol=1e-6):
+    """Equal to ``tol``, or both the same infinity."""
+    return a == b if np.isinf(a) or np.isinf(b) else abs(a - b) <= tol
+
+
+def test_batch_margins_match_sampled_margins_loop_margins_and_robustness(controller, nominal):
     plan = _plan(nominal, seed=4, extra_lag=(1e-3, 5e-3), delay=(5e-4, 2e-3))
     plants, _ = sample_plants(plan, np.arange(40))
     bare, _ = sample_plants(_plan(nominal, seed=4), np.arange(3))
-    for group in (plants[-3:], bare + [load(B_CATII)]):
+    cat2 = load(B_CATII)
+    for group in (plants[-3:], bare + [cat2, replace(cat2, delay=2.5e-3)]):
         bm = batch_margins(controller, nominal, group)
         for j, p in enumerate(group):
+            sm = sampled_margins(controller, p)
+            assert _same(bm.phase_margin[j], sm.phase_margin)
+            assert _same(bm.gain_margin_db[j], sm.gain_margin_db)
+            if p.delay:
+                assert np.isnan(bm.small_gain_margin[j])
+                continue
+            assert bm.small_gain_margin[j] == pytest.approx(check_robustness(controller, p).margin,
+                                                            abs=1e-6)
+        group = [p for p in group if not p.delay]
+        bc = batch_margins(controller, nominal, group, continuous=True)
+        for j, p in enumerate(group):
             lm = loop_margins(controller, plant=p)
-            rb = check_robustness(controller, p)
-            assert bm.phase_margin[j] == pytest.approx(lm.phase_margin, abs=1e-6)
-            assert bm.gain_margin_db[j] == pytest.approx(lm.gain_margin_db, abs=1e-6)
-            assert bm.small_gain_margin[j] == pytest.approx(rb.margin, abs=1e-6)
+            assert _same(bc.phase_margin[j], lm.phase_margin)
+            assert _same(bc.gain_margin_db[j], lm.gain_margin_db)
+    # B Cat II: the sampled loop's gain margin is two-sided (a lower one, and an upper one at
+    # a phase crossover the sampling adds, which the continuous loop lacks), and its headline
+    # margins are not the continuous loop's.
+    gms = sampled_margins(controller, cat2).gain_margins
+    assert (gms < 1).any() and (gms > 1).any()
+    assert not (loop_margins(controller, plant=cat2).gain_margins > 1).any()
+    sampled, continuous = (batch_margins(controller, nominal, [cat2], continuous=c)
+                           for c in (False, True))
+    assert abs(sampled.gain_margin_db[0] - continuous.gain_margin_db[0]) > 0.1
+    assert abs(sampled.phase_margin[0] - continuous.phase_margin[0]) > 0.1
+
+
+def test_batch_margins_no_crossover_is_infinite_as_sampled_margins():
+    from atbmw_tool.models import StateSpaceModel
+    from atbmw_tool.synthesis.pid import PidController
+
+    low_gain = PidController(K_P=0.1, K_I=0.0, K_D=0.0, N=100.0, dt=1e-3)
+    plant = StateSpaceModel([[-1.0]], [[1.0]], [[1.0]])
+    bm = batch_margins(low_gain, plant, [plant])
+    sm = sampled_margins(low_gain, plant)
+    assert bm.phase_margin[0] == sm.phase_margin == np.inf       # |L| < 1 everywhere
+    assert _same(bm.gain_margin_db[0], sm.gain_margin_db)        # z = -1 is a phase crossover
+    bc = batch_margins(low_gain, plant, [plant], continuous=True)
+    assert bc.phase_margin[0] == bc.gain_margin_db[0] == np.inf
+    with pytest.raises(DesignError, match="delay"):
+        batch_margins(low_gain, plant, [replace(plant, delay=1e-3)], continuous=True)
 
 
 # ----------------------------------------------------------------- summary
@@ -246,8 +289,9 @@ def test_rows_are_real_simulations(reference_sweep, controller):
     assert rows["nrte"][5] == pytest.approx(nrte(nom.y, run.y, nom.r), rel=1e-6)
     assert rows["rms_error"][5] == pytest.approx(np.sqrt(np.mean((run.y - run.r) ** 2)), rel=1e-6)
     assert rows["max_abs_u"][5] == pytest.approx(np.abs(run.u).max(), rel=1e-6)
-    lm = loop_margins(controller, plant=plants[0])
-    assert rows["phase_margin"][5] == pytest.approx(lm.phase_margin, abs=1e-6)
+    sm = sampled_margins(controller, plants[0], dt=1e-3)      # the loop that ran, as check
+    assert rows["phase_margin"][5] == pytest.approx(sm.phase_margin, abs=1e-6)
+    assert rows["gain_margin_db"][5] == pytest.approx(sm.gain_margin_db, abs=1e-6)
     summary = json.loads((out / "summary.json").read_text())
     assert summary["yield"]["nrte<=6"] == pytest.approx(np.mean(rows["stable"] & (rows["nrte"] <= 6)))
     assert "Clopper-Pearson" in (out / "summary.md").read_text()

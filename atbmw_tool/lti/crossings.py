@@ -20,8 +20,9 @@ import numpy as np
 
 from .roots import find_root, minimize_bounded
 
-__all__ = ["ROUNDING", "bandwidth", "gain_crossovers", "negative_axis_crossings", "refine_peak",
-           "response_scale", "roots_on_grid", "sensitivity_peaks"]
+__all__ = ["ROUNDING", "PHASE_SCREEN", "bandwidth", "flat_runs", "gain_crossovers",
+           "negative_axis_crossings", "refine_peak", "response_scale", "roots_on_grid",
+           "sensitivity_peaks"]
 
 #: A response value (or its imaginary part) at most this fraction of
 #: :func:`response_scale` is zero to rounding: four orders above the error of the solve
@@ -29,10 +30,10 @@ __all__ = ["ROUNDING", "bandwidth", "gain_crossovers", "negative_axis_crossings"
 #: cancelling to 1e-8 leaves.
 ROUNDING = 1e-12
 
-#: Grid points with ``|Im L| <= _PHASE_SCREEN |L|`` are the only ones whose imaginary part
+#: Grid points with ``|Im L| <= PHASE_SCREEN |L|`` are the only ones whose imaginary part
 #: is compared with the rounding level (on a normal loop: none, or the few points next to
 #: a crossing).
-_PHASE_SCREEN = 1e-4
+PHASE_SCREEN = 1e-4
 
 
 def response_scale(A, B, C, D, p) -> np.ndarray:
@@ -249,16 +250,39 @@ def _rounding_zero(lp, points, values) -> np.ndarray:
     return np.abs(values) <= ROUNDING * scale
 
 
-def _flat_runs(lp, w, Lw) -> np.ndarray:
+def flat_runs(lp, w, Lw) -> np.ndarray:
     """Grid points inside a stretch where ``L`` is real and negative to rounding.
 
     A point is flat when ``Re L < 0`` and ``|Im L|`` is zero to rounding; a flat point
     next to another flat one lies where the phase is -180 deg to rounding over an interval
     (``1/s^2``), where the sign of ``Im L`` is noise and there is no crossing.
+
+    Parameters
+    ----------
+    lp : loop
+        Its state space ``A, B, C, D`` and ``point(w)``, the evaluation point of ``w``
+        (``s = j w`` or ``z = exp(j w dt)``).
+    w : (k,) array
+        The grid's frequencies [rad/s].
+    Lw : (k,) complex array
+        The loop's response on the grid.
+
+    Returns
+    -------
+    (k,) bool array
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace
+    >>> lp = SimpleNamespace(A=np.array([[0.0, 1.0], [0.0, 0.0]]), B=np.array([[0.0], [1.0]]),
+    ...                      C=np.array([[1.0, 0.0]]), D=np.zeros((1, 1)), point=lambda w: 1j * w)
+    >>> w = np.logspace(-1, 1, 5)
+    >>> flat_runs(lp, w, 1.0 / (1j * w) ** 2).tolist()   # 1/s^2: -180 deg everywhere
+    [True, True, True, True, True]
     """
     flat = np.zeros(w.size, dtype=bool)
     with np.errstate(divide="ignore", invalid="ignore"):
-        near = np.isfinite(Lw) & (np.real(Lw) < 0) & (np.abs(np.imag(Lw)) <= _PHASE_SCREEN
+        near = np.isfinite(Lw) & (np.real(Lw) < 0) & (np.abs(np.imag(Lw)) <= PHASE_SCREEN
                                                        * np.abs(Lw))
     idx = np.flatnonzero(near)
     if idx.size < 2 or not np.any(np.diff(idx) == 1):
@@ -314,7 +338,7 @@ def negative_axis_crossings(lp, w, Lw, ends=(), poles=()) -> tuple[list[float], 
     grid intervals with ``Re L`` not positive at both ends are refined: a sign change there
     is a crossing of the positive axis, which would be discarded, and refining those was
     most of the search. Nor are intervals inside a stretch where the phase is -180 deg to
-    rounding (:func:`_flat_runs`): the sign of ``Im L`` flips there on noise alone. A root
+    rounding (:func:`flat_runs`): the sign of ``Im L`` flips there on noise alone. A root
     or an end where ``|L|`` is zero to rounding is no crossing (its gain margin would be
     ``1/rounding``).
     """
@@ -327,7 +351,7 @@ def negative_axis_crossings(lp, w, Lw, ends=(), poles=()) -> tuple[list[float], 
 
         right = np.real(Lw) > 0
         values = np.where(np.isfinite(sinphase), sinphase, 0.0)
-        run = _flat_runs(lp, w, Lw)
+        run = flat_runs(lp, w, Lw)
         if run.any():
             values = np.where(run, np.nan, values)  # neither a root nor a sign change
         roots = roots_on_grid(fs, w, values, bracket=~(right[:-1] & right[1:]))

@@ -3,13 +3,17 @@
 Stability is decided from the poles of the sampled closed loop that the simulation runs
 (controller discretized at ``dt``, plant by exact ZOH): one batched eigenvalue problem.
 
-Margins (``--margins``) follow :func:`atbmw_tool.analysis.margins.loop_margins` (loop broken at
-the plant input, ``L = -G_uy P``, the crossover closest to instability reported) and the
-small-gain gap of :func:`atbmw_tool.analysis.robustness.check_robustness`
-(``min_w |1 + 1/(H P_n)| - |P/P_n - 1|``), but every plant's frequency response is evaluated
-on one shared grid in a single batched pass (:func:`atbmw_tool.lti.freqresp.siso_response` over
-the stack). Crossings are located on the grid and refined by two regula-falsi steps on the
-exact response, also batched.
+Margins (``--margins``) are by default those of that same sampled loop, as
+:func:`atbmw_tool.analysis.sampled.sampled_margins` (what ``atbmw check`` and
+``atbmw margins`` print) computes them: loop broken at the plant input, ``L = -G_uy P_d`` on
+the unit circle up to Nyquist, the crossover closest to instability reported. On request
+they are those of the continuous loop instead
+(:func:`atbmw_tool.analysis.margins.loop_margins`). Every plant's response is evaluated on a
+shared grid in one batched pass and the crossings refined together
+(:mod:`atbmw_tool.sweeps.stacked_margins`). The small-gain gap of
+:func:`atbmw_tool.analysis.robustness.check_robustness`
+(``min_w |1 + 1/(H P_n)| - |P/P_n - 1|``, condition (A.16)) is a continuous-time test, defined
+on the continuous nominal model: it is computed on the continuous loops in both cases.
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ import numpy as np
 from ..lti.connect import servo_loop
 from ..lti.discretize import delayed_zoh, zoh
 from ..lti.freqresp import modal_frequency_response, siso_response
+from .stacked_margins import stack_margins
 
 __all__ = ["closed_loop_radius", "BatchMargins", "batch_margins", "MARGIN_COLUMNS"]
 
@@ -89,7 +94,6 @@ class _Plants:
 
     def __init__(self, plants):
         self.A, self.B, self.C, self.D = _stack(plants)
-        self.lam = np.linalg.eigvals(self.A)
 
     def on_grid(self, s: np.ndarray) -> np.ndarray:
         """``(b, len(s))`` responses at the shared points ``s``."""
@@ -112,81 +116,34 @@ class BatchMargins:
     gain_margin_db : (b,) array
         dB, the phase crossover with the smallest ``|log GM|``; ``inf`` without crossover.
     small_gain_margin : (b,) array
-        ``min_w |1 + 1/(H P_n)| - |P/P_n - 1|`` (positive when (A.16) holds).
+        ``min_w |1 + 1/(H P_n)| - |P/P_n - 1|`` on the continuous loops (positive when
+        (A.16) holds); ``nan`` for a plant with an input ``delay``.
+    domain : {"sampled", "continuous"}
+        Which loop the phase and gain margins are of.
+    dt : float or None
+        The sample time of the sampled loops (s).
     """
 
     phase_margin: np.ndarray
     gain_margin_db: np.ndarray
     small_gain_margin: np.ndarray
+    domain: str = "sampled"
+    dt: float | None = None
 
 
-def _crossings(f_grid, lw, refine):
-    """Sign changes of ``f_grid`` (b, k) along log-frequency ``lw``; refined log-frequencies.
-
-    Returns ``(rows, lx)``: plant index and log-frequency of each crossing.
-    """
-    fa, fb = f_grid[:, :-1], f_grid[:, 1:]
-    with np.errstate(invalid="ignore"):
-        hit = np.isfinite(fa) & np.isfinite(fb) & (np.sign(fa) * np.sign(fb) < 0)
-    rows, k = np.nonzero(hit)
-    xa, xb = lw[k].copy(), lw[k + 1].copy()
-    ya, yb = fa[rows, k].copy(), fb[rows, k].copy()
-    x = xa - ya * (xb - xa) / (yb - ya)
-    for _ in range(2):
-        y = refine(rows, x)
-        left = np.sign(y) == np.sign(ya)
-        xa, ya = np.where(left, x, xa), np.where(left, y, ya)
-        xb, yb = np.where(left, xb, x), np.where(left, yb, y)
-        with np.errstate(all="ignore"):
-            x_new = xa - ya * (xb - xa) / (yb - ya)
-        x = np.where(np.isfinite(x_new), x_new, x)
-    return rows, x
-
-
-def _reduce(rows, values, key, b):
-    """Per plant, the value whose ``key`` is smallest (``inf`` where none)."""
-    out = np.full(b, np.inf)
-    best = np.full(b, np.inf)
-    for r, v, kk in zip(rows, values, key):
-        if kk < best[r]:
-            best[r], out[r] = kk, v
-    return out
-
-
-def _margins_sub(controller, nominal, plants, w, w_sg):
+def _small_gain_sub(controller, nominal, plants, w_sg):
+    """The small-gain gap of each plant (continuous loops; ``nan`` for a plant with a delay,
+    which a continuous model cannot represent, as ``check_robustness`` refuses it)."""
     k = controller.as_lti()
 
     def H(s):
         return -siso_response(k.A, k.B[:, 1:2], k.C[0:1], k.D[0:1, 1:2], s)
 
     resp = _Plants(plants)
-    b = len(plants)
-    s = 1j * w
-    lw = np.log(w)
     with np.errstate(all="ignore"):
-        L = H(s)[None, :] * resp.on_grid(s)
-
-        def L_at(rows, x):
-            sx = 1j * np.exp(x)
-            return H(sx) * resp.at(rows, sx)
-
-        rows, x = _crossings(np.log(np.abs(L)), lw, lambda r, x: np.log(np.abs(L_at(r, x))))
-        pms = np.degrees(np.angle(-L_at(rows, x)))
-        pm = _reduce(rows, pms, np.abs(pms), b)
-
-        def sinph(r, x):
-            v = L_at(r, x)
-            return v.imag / np.abs(v)
-
-        rows, x = _crossings(L.imag / np.abs(L), lw, sinph)
-        v = L_at(rows, x)
-        keep = np.isfinite(v) & (v.real < 0)
-        gm_db = -20.0 * np.log10(np.abs(v[keep]))
-        gm = _reduce(rows[keep], gm_db, np.abs(gm_db), b)
-        gm = _dc_gain_margin(gm, controller, resp, H)
         sg = _small_gain(H, nominal, resp, w_sg)
         sg = _small_gain_dc(sg, k, nominal, plants, resp)
-    return pm, gm, sg
+    return np.where([bool(p.delay) for p in plants], np.nan, sg)
 
 
 def _small_gain_dc(sg, k, nominal, plants, resp):
@@ -221,23 +178,6 @@ def _small_gain_dc(sg, k, nominal, plants, resp):
     return out
 
 
-def _dc_gain_margin(gm, controller, resp, H):
-    """A negative real finite DC loop gain is a phase crossover at w = 0 (as loop_margins)."""
-    k = controller.as_lti()
-    if np.abs(np.linalg.eigvals(k.A)).min(initial=np.inf) <= 1e-9:
-        return gm
-    with np.errstate(all="ignore"):
-        far = np.abs(resp.lam).min(axis=1) > 1e-9 * np.maximum(1.0, np.abs(resp.lam).max(axis=1))
-        rows = np.flatnonzero(far)
-        L0 = H(np.zeros(1))[0] * resp.at(rows, np.zeros(rows.size, dtype=complex))
-        for r, v in zip(rows, L0):
-            if np.isfinite(v) and v.real < 0:
-                cand = 20.0 * np.log10(-1.0 / v.real)
-                if abs(cand) < abs(gm[r]):
-                    gm[r] = cand
-    return gm
-
-
 def _small_gain(H, nominal, resp, w):
     s = 1j * w
     Hs = H(s)
@@ -264,19 +204,35 @@ def _small_gain(H, nominal, resp, w):
     return best
 
 
-def batch_margins(controller, nominal, plants, *, w=None, w_small_gain=None) -> BatchMargins:
+def batch_margins(controller, nominal, plants, *, dt: float | None = None,
+                  continuous: bool = False, w=None, w_small_gain=None) -> BatchMargins:
     """Phase and gain margins (loop broken at the plant input) and the small-gain gap.
+
+    By default the margins are those of the sampled loop that runs, as
+    :func:`~atbmw_tool.analysis.sampled.sampled_margins` computes them plant by plant (and
+    ``atbmw check`` and ``atbmw margins`` print them): the controller ``as_lti(dt)``, each
+    plant by exact ZOH behind its own input ``delay``, on the unit circle ``z = exp(j w dt)``
+    up to Nyquist with the ends ``z = 1`` and ``z = -1`` tested as phase crossovers. With
+    ``continuous=True`` they are those of the continuous loop
+    (:func:`~atbmw_tool.analysis.margins.loop_margins`). The small-gain gap (A.16) is a
+    continuous-time test, defined on the continuous nominal model, in both cases.
 
     Parameters
     ----------
     controller : UieLqgController or PidController
-        Continuous ``as_lti()`` with inputs ``(r, y, ...)``.
+        ``as_lti(dt)`` and ``as_lti()`` with inputs ``(r, y, ...)``, output 0 ``u``.
     nominal : StateSpaceModel
         The controller's nominal model ``P_n`` (for the small-gain gap).
     plants : sequence of StateSpaceModel
         Continuous SISO plants, all with the same number of states.
+    dt : float, optional
+        Sample time of the sampled loops (s); the controller's ``dt`` by default.
+    continuous : bool
+        The continuous loops' margins instead of the sampled ones'.
     w : (k,) array, optional
-        Shared grid (rad/s) for the crossings; by default
+        Shared grid (rad/s) for the crossings. Sampled: in ``(0, pi/dt]``; by default
+        :func:`~atbmw_tool.analysis.sampled.unit_circle_grid` of the controller's and the
+        plants' poles. Continuous: by default
         :func:`~atbmw_tool.analysis.margins.frequency_grid` of the controller's, the nominal
         model's and the first plant's poles (200 points a decade).
     w_small_gain : (k,) array, optional
@@ -288,36 +244,70 @@ def batch_margins(controller, nominal, plants, *, w=None, w_small_gain=None) -> 
     Returns
     -------
     BatchMargins
+        ``small_gain_margin`` is ``nan`` for a plant with an input ``delay`` (which
+        ``check_robustness`` refuses: a continuous model cannot represent it).
+
+    Raises
+    ------
+    DesignError
+        ``continuous=True`` and a plant has an input ``delay`` (as ``loop_margins``).
 
     Examples
     --------
     >>> from atbmw_tool.synthesis.pid import PidController
     >>> from atbmw_tool.models import StateSpaceModel
     >>> plant = StateSpaceModel([[0.0, 1.0], [0.0, -10.0]], [[0.0], [10.0]], [[1.0, 0.0]])
-    >>> pid = PidController(K_P=2.0, K_I=0.5, K_D=0.05, N=100.0)
+    >>> pid = PidController(K_P=2.0, K_I=0.5, K_D=0.05, N=100.0, dt=1e-3)
     >>> m = batch_margins(pid, plant, [plant])
-    >>> bool(0 < m.phase_margin[0] < 90)
-    True
+    >>> m.domain, bool(0 < m.phase_margin[0] < 90)
+    ('sampled', True)
+    >>> batch_margins(pid, plant, [plant], continuous=True).domain
+    'continuous'
     """
-    from ..analysis.margins import frequency_grid
-
     plants = list(plants)
-    if w is None:
-        k = controller.as_lti()
-        w = frequency_grid(np.concatenate([np.linalg.eigvals(k.A), np.linalg.eigvals(nominal.A),
-                                           np.linalg.eigvals(plants[0].A)]))
-    if w_small_gain is None:
-        from ..analysis.small_gain import _poles_zeros, small_gain_grid
+    dt = None if continuous else float(controller.dt if dt is None else dt)
+    w_sg = _small_gain_grid(controller, nominal, plants[0]) if w_small_gain is None \
+        else np.asarray(w_small_gain, dtype=float)
+    if continuous:
+        from ..analysis.margins import refuse_delay
 
+        for p in plants:
+            refuse_delay(p, "the continuous margins (continuous=True)")
         k = controller.as_lti()
-        terms = [(k.A, k.B[:, 1:2], k.C[0:1], k.D[0:1, 1:2])] + [
-            (m.A, m.B, m.C, m.D if m.D is not None else np.zeros((1, 1))) for m in (nominal, plants[0])]
-        w_small_gain = small_gain_grid(np.concatenate([np.concatenate(_poles_zeros(*t)) for t in terms]))
-    w = np.asarray(w, dtype=float)
+        if w is None:
+            w = _continuous_grid(k, nominal, plants[0])
+    else:
+        k = controller.as_lti(dt)
+        if w is not None:
+            from ..analysis.margins import user_grid
+
+            w = user_grid(w, np.pi / dt)
     out = [np.empty(len(plants)) for _ in range(3)]
     for a in range(0, len(plants), _SUB_BATCH):
-        part = _margins_sub(controller, nominal, plants[a:a + _SUB_BATCH], w,
-                            np.asarray(w_small_gain, dtype=float))
+        sub = plants[a:a + _SUB_BATCH]
+        stacks = _sampled_stacks(sub, dt) if dt else [(np.arange(len(sub)), _stack(sub))]
+        part = stack_margins(k, stacks, dt, len(sub), w) + (
+            _small_gain_sub(controller, nominal, sub, w_sg),)
         for o, v in zip(out, part):
             o[a:a + _SUB_BATCH] = v
-    return BatchMargins(*out)
+    return BatchMargins(*out, domain="continuous" if continuous else "sampled", dt=dt)
+
+
+def _continuous_grid(k, nominal, plant) -> np.ndarray:
+    """The default crossing grid of the continuous loops: the controller's, the nominal
+    model's and the first plant's poles (:func:`~atbmw_tool.analysis.margins.frequency_grid`)."""
+    from ..analysis.margins import frequency_grid
+
+    return frequency_grid(np.concatenate([np.linalg.eigvals(k.A), np.linalg.eigvals(nominal.A),
+                                          np.linalg.eigvals(plant.A)]))
+
+
+def _small_gain_grid(controller, nominal, plant) -> np.ndarray:
+    """``check_robustness``'s grid of the gap for the controller, the nominal model and
+    ``plant`` (:func:`~atbmw_tool.analysis.small_gain.small_gain_grid`)."""
+    from ..analysis.small_gain import _poles_zeros, small_gain_grid
+
+    k = controller.as_lti()
+    terms = [(k.A, k.B[:, 1:2], k.C[0:1], k.D[0:1, 1:2])] + [
+        (m.A, m.B, m.C, m.D if m.D is not None else np.zeros((1, 1))) for m in (nominal, plant)]
+    return small_gain_grid(np.concatenate([np.concatenate(_poles_zeros(*t)) for t in terms]))

@@ -161,7 +161,7 @@ def run_chunk(job: SweepJob, chunk: int, start: int, stop: int) -> dict:
 
 
 def _aligned_margins(job: SweepJob, plants, start: int, stop: int) -> dict:
-    """Margins computed in id-aligned groups of :data:`MARGIN_GROUP` plants.
+    """The sampled loops' margins (as ``atbmw check``) in id-aligned groups of MARGIN_GROUP plants.
 
     A vectorized evaluation may round the last bit differently with the batch's size and
     contents; evaluating always the same groups (sampling the few plants of a group that
@@ -177,7 +177,7 @@ def _aligned_margins(job: SweepJob, plants, start: int, stop: int) -> dict:
     every = list(before) + list(plants) + list(after)
     out = {k: np.empty(len(every)) for k in ("phase_margin", "gain_margin_db", "small_gain_margin")}
     for a in range(0, len(every), MARGIN_GROUP):
-        m = batch_margins(job.controller, job.nominal_model, every[a:a + MARGIN_GROUP])
+        m = batch_margins(job.controller, job.nominal_model, every[a:a + MARGIN_GROUP], dt=job.dt)
         for k in out:
             out[k][a:a + MARGIN_GROUP] = getattr(m, k)
     keep = slice(start - g0, start - g0 + len(plants))
