@@ -284,3 +284,40 @@ def test_test_files_are_named_by_subject():
     listed = (tests.parent / "docs" / "testing.md").read_text()
     unlisted = [p.name for p in tests.glob("test_*.py") if p.name not in listed]
     assert not unlisted, f"test files missing from docs/testing.md's table of subjects: {unlisted}"
+
+
+
+#: Models of io/specs.py still written out over a numerics dataclass's fields, and why.
+SPEC_DUPLICATES_LEFT = {
+    ("ControllerSpec", "UieLqgController"): "file spec: header, model, sizes checked across blocks",
+    ("PidSpec", "PidController"): "file spec: header, model, the gains block beside form and dt",
+    ("FrictionSpec", "Friction"): "its descriptions and unit bounds are not field metadata yet",
+    ("SignalSpec", "Signal"): "its length bounds are not field metadata yet",
+}
+
+
+def test_no_spec_model_restates_a_dataclass_field_list():
+    """A spec block holding the fields of a numerics dataclass (models, friction, synthesis) is
+    derived from it by ``io.derived.spec_model``, not written out again in io/specs.py: no model
+    written there has all the fields of such a dataclass, or of one of its blocks."""
+    import dataclasses
+
+    import pydantic
+
+    from atbmw_tool.io import specs
+
+    modules = ["atbmw_tool.models", "atbmw_tool.friction"] + [
+        f"atbmw_tool.synthesis.{m.name}" for m in pkgutil.iter_modules([str(PKG / "synthesis")])]
+    blocks = {}  # (dataclass, block) -> its field names
+    for name in modules:
+        for cls in vars(importlib.import_module(name)).values():
+            if isinstance(cls, type) and dataclasses.is_dataclass(cls) and cls.__module__ == name:
+                for f in dataclasses.fields(cls):
+                    blocks.setdefault((cls.__name__, f.metadata.get("block")), set()).add(f.name)
+    written = {n: set(c.model_fields) for n, c in vars(specs).items()  # not derived nor inherited
+               if isinstance(c, type) and issubclass(c, pydantic.BaseModel)
+               and c.__module__ == specs.__name__ and not hasattr(c, "__dataclass__")}
+    found = {(model, cls) for model, fields in written.items()
+             for (cls, _), names in blocks.items() if len(names) > 1 and names <= fields}
+    assert found <= set(SPEC_DUPLICATES_LEFT), sorted(found - set(SPEC_DUPLICATES_LEFT))
+    assert found == set(SPEC_DUPLICATES_LEFT), f"derived now: {set(SPEC_DUPLICATES_LEFT) - found}"

@@ -115,6 +115,30 @@ def test_design_config_forms(tmp_path):
         load(write(tmp_path, base + "kalman: {qn: [[1, 0], [0]]}\n"))
 
 
+@pytest.mark.parametrize("weights, uie, lqi", [
+    ("lqi: {q: [350.0, 0.0, 0.0009]}\nkalman: {qn: [5e4, 5e4]}\nuie: {qd: 2e8, tau: 0.01}",
+     ["rd", "projection", "qd", "tau"], ["q", "r"]),
+    ("lqi: {output_weight: 2.0}\nuie: {qd_ratio: 5.0, filter: {A_f: [[-50.0]], B_f: [[50.0]], "
+     "C_f: [[1.0]]}}", ["rd", "projection", "qd_ratio", "filter"], ["r", "output_weight",
+                                                                     "integral_ratio"]),
+    ("uie: {projection: pinv}", ["rd", "projection", "qd_ratio", "tau_ratio"],
+     ["r", "output_weight", "integral_ratio"]),
+])
+def test_design_config_writes_what_it_read(tmp_path, weights, uie, lqi):
+    """The weights a controller spec records read back to the same config; a knob is written
+    only where no explicit weight overrides it, and the projection as resolved."""
+    cfg = load(write(tmp_path, f"schema_version: 1\nkind: design_config\n{weights}\n"))
+    ctrl = design_uie_lqg(load(MODELS / "B_catI.yaml"), cfg)
+    block = read_yaml(save(ctrl, tmp_path / "c.yaml"))["config"]
+    assert list(block["uie"]) == uie and list(block["lqi"]) == lqi
+    back = load(tmp_path / "c.yaml").config
+    assert back.lqi.output_weight == cfg.lqi.output_weight and back.uie.tau == cfg.uie.tau
+    assert repr(back.uie.filter) == repr(cfg.uie.filter)
+    assert back.uie.resolved_projection == cfg.uie.resolved_projection
+    assert save(load(tmp_path / "c.yaml"), tmp_path / "again.yaml").read_bytes() == \
+        (tmp_path / "c.yaml").read_bytes()
+
+
 def test_dump_is_deterministic_and_exact():
     data = {"x": 0.1 + 0.2, "y": [1e-5, 3.16e10], "m": np.eye(2)}
     text = dump_yaml(data)

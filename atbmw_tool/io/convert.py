@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import hashlib
+import types
+import typing
 from functools import lru_cache
 from pathlib import Path
 from typing import Any, Callable
@@ -11,12 +13,12 @@ import numpy as np
 import pydantic
 
 from .._version import __version__
-from ..synthesis.config import DesignConfig, KalmanWeights, LqiWeights, UieWeights
-from ..synthesis.controller import DesignChecks, UieLqgController, UieLqgGains
-from ..synthesis.uie import LowPassFilter
+from ..synthesis.config import DesignConfig
+from ..synthesis.controller import UieLqgController
 from ..errors import AtbmwError, SpecError
 from ..models import Signal, StateSpaceModel
 from . import specs as S
+from .derived import from_spec, to_spec
 from .yamlio import plain, read_yaml, write_yaml
 
 __all__ = ["load", "save", "load_model", "model_from_spec", "spec_from_model",
@@ -93,59 +95,34 @@ def _fields_at(cls, path) -> list[str]:
     The path follows model fields, list items (int keys) and the values of dict-valued
     fields (any key, e.g. an actuator's name in ``actuators.yaml``).
     """
-    import typing
-
     current = [cls]  # annotations reached so far
     for key in path:
         nxt = []
-        for c in current:
-            if isinstance(c, type) and issubclass(c, pydantic.BaseModel):
-                f = c.model_fields.get(key) if isinstance(key, str) else None
-                if f is not None:
-                    nxt.append(f.annotation)
-                continue
-            for a in _unwrapped(c):
-                origin = typing.get_origin(a)
-                args = typing.get_args(a)
-                if origin is dict and len(args) == 2:
-                    nxt.append(args[1])
-                elif origin in (list, tuple) and isinstance(key, int) and args:
-                    nxt.append(args[0])
-                elif isinstance(a, type) and issubclass(a, pydantic.BaseModel):
-                    f = a.model_fields.get(key) if isinstance(key, str) else None
-                    if f is not None:
-                        nxt.append(f.annotation)
+        for a in (member for c in current for member in _unwrapped(c)):
+            args = typing.get_args(a)
+            if isinstance(a, type) and issubclass(a, pydantic.BaseModel):
+                if isinstance(key, str) and key in a.model_fields:
+                    nxt.append(a.model_fields[key].annotation)
+            elif typing.get_origin(a) is dict and len(args) == 2:
+                nxt.append(args[1])
+            elif typing.get_origin(a) in (list, tuple) and isinstance(key, int) and args:
+                nxt.append(args[0])
         current = nxt
-    names: list[str] = []
-    for c in current:
-        for m in _model_types(c):
-            names += [n for n in m.model_fields if n not in names]
-    return names
+    return list(dict.fromkeys(n for c in current for m in _model_types(c) for n in m.model_fields))
 
 
 def _unwrapped(annotation) -> list:
     """The members of an Optional/Union annotation (the annotation itself otherwise)."""
-    import types
-    import typing
-
     if typing.get_origin(annotation) in (typing.Union, types.UnionType):
-        out = []
-        for a in typing.get_args(annotation):
-            out += _unwrapped(a)
-        return out
+        return [m for a in typing.get_args(annotation) for m in _unwrapped(a)]
     return [annotation]
 
 
 def _model_types(annotation) -> list:
     """The pydantic model classes inside an annotation (Optional, Union, list[...])."""
-    import typing
-
     if isinstance(annotation, type) and issubclass(annotation, pydantic.BaseModel):
         return [annotation]
-    out = []
-    for a in typing.get_args(annotation):
-        out += _model_types(a)
-    return out
+    return [m for a in typing.get_args(annotation) for m in _model_types(a)]
 
 
 def did_you_mean(key: str, candidates) -> str:
@@ -272,142 +249,83 @@ def spec_from_model(model: StateSpaceModel, *, description: str | None = None,
     return d
 
 
-# ---------------------------------------------------------------- configs
-
-def _filter_from_spec(f: S.FilterSpec) -> LowPassFilter:
-    if f.tau is not None:
-        return LowPassFilter.first_order(f.tau)
-    return LowPassFilter(A_f=np.array(f.A_f), B_f=np.array(f.B_f), C_f=np.array(f.C_f))
-
-
-def _given(**kw) -> dict:
-    return {k: v for k, v in kw.items() if v is not None}
-
+# ---------------------------------------------------------------- configs and controllers
 
 def config_from_spec(spec: S.DesignWeights) -> DesignConfig:
-    u, q, k = spec.uie, spec.lqi, spec.kalman
-    return DesignConfig(
-        lqi=LqiWeights(q=q.q, r=q.r, **_given(output_weight=q.output_weight,
-                                            integral_ratio=q.integral_ratio)),
-        kalman=KalmanWeights(qn=k.qn, rn=k.rn, **_given(noise_ratio=k.noise_ratio)),
-        uie=UieWeights(qd=u.qd, rd=u.rd, tau=None if u.filter is not None else u.tau,
-                       filter=None if u.filter is None else _filter_from_spec(u.filter),
-                       projection=u.projection,
-                       **_given(qd_ratio=u.qd_ratio, tau_ratio=u.tau_ratio)),
-        frequency=spec.frequency)
+    """The :class:`DesignConfig` of a spec's weights (a ``design_config`` or a controller's
+    ``config`` block); the conversion is the one derived from the dataclasses' fields.
 
-
-def _weights_dict(cfg: DesignConfig) -> dict:
-    def v(x):
-        return None if x is None else (x.tolist() if isinstance(x, np.ndarray) else float(x))
-
-    uie: dict[str, Any] = {"rd": v(cfg.uie.rd), "projection": cfg.uie.resolved_projection}
-    if cfg.uie.qd is not None:
-        uie["qd"] = v(cfg.uie.qd)
-    else:
-        uie["qd_ratio"] = cfg.uie.qd_ratio
-    if cfg.uie.filter is not None:
-        uie["filter"] = _filter_dict(cfg.uie.filter)
-    elif cfg.uie.tau is not None:
-        uie["tau"] = float(cfg.uie.tau)
-    else:
-        uie["tau_ratio"] = cfg.uie.tau_ratio
-    lqi: dict[str, Any] = {"r": v(cfg.lqi.r)}
-    if cfg.lqi.q is not None:
-        lqi = {"q": v(cfg.lqi.q), **lqi}
-    else:
-        lqi.update(output_weight=cfg.lqi.output_weight, integral_ratio=cfg.lqi.integral_ratio)
-    kalman: dict[str, Any] = {"rn": v(cfg.kalman.rn)}
-    if cfg.kalman.qn is not None:
-        kalman = {"qn": v(cfg.kalman.qn), **kalman}
-    else:
-        kalman["noise_ratio"] = cfg.kalman.noise_ratio
-    out = {"lqi": lqi, "kalman": kalman, "uie": uie}
-    if cfg.frequency is not None:
-        out["frequency"] = float(cfg.frequency)
-    return out
-
-
-def _filter_dict(f: LowPassFilter) -> dict:
-    if f.tau is not None:
-        return {"tau": f.tau}
-    return {"A_f": f.A_f, "B_f": f.B_f, "C_f": f.C_f}
-
-
-# ---------------------------------------------------------------- controllers
-
-def _cplx(z) -> list[list[float]]:
-    return [[float(np.real(x)), float(np.imag(x))] for x in np.atleast_1d(z)]
-
-
-def _uncplx(pairs) -> np.ndarray:
-    return np.array([complex(a, b) for a, b in pairs], dtype=complex)
+    Examples
+    --------
+    >>> cfg = config_from_spec(S.DesignWeights(uie={"tau": 0.02}))
+    >>> cfg.uie.tau, cfg.lqi.output_weight
+    (0.02, 0.25)
+    """
+    return from_spec(spec)
 
 
 def controller_from_spec(spec: S.ControllerSpec) -> UieLqgController:
-    g = spec.gains
-    gains = UieLqgGains(K_x=[g.K_x], K_w=[[g.K_w]], K_r=[[g.K_r]],
-                        L=np.array(g.L).reshape(-1, 1), K_d=[[g.K_d]])
-    checks = None
-    if spec.checks is not None:
-        c = spec.checks
-        checks = DesignChecks(
-            controllability_condition=c.controllability_condition or float("inf"),
-            observability_condition=c.observability_condition or float("inf"),
-            transmission_zeros=_uncplx(c.transmission_zeros), lqi_poles=_uncplx(c.lqi_poles),
-            observer_poles=_uncplx(c.observer_poles), estimator_poles=_uncplx(c.estimator_poles),
-            closed_loop_poles=_uncplx(c.closed_loop_poles),
-            riccati_residuals=dict(c.riccati_residuals), filter_dcgain=c.filter_dcgain)
+    """The :class:`UieLqgController` of a ``uie_lqg``/``lqg`` spec.
+
+    Its blocks are read by :func:`~atbmw_tool.io.derived.from_spec`, its nominal model by
+    :func:`model_from_spec`; :func:`spec_from_controller` is the inverse.
+
+    Examples
+    --------
+    >>> import atbmw_tool as at
+    >>> ctrl = at.design_uie_lqg(at.StateSpaceModel(A=[[0, 1], [0, -10]], B=[[0], [10]],
+    ...                                             C=[[1, 0]]))
+    >>> spec = S.ControllerSpec.model_validate(plain(spec_from_controller(ctrl)))
+    >>> back = controller_from_spec(spec)
+    >>> bool((back.gains.K_x == ctrl.gains.K_x).all()), back.filter.tau == ctrl.filter.tau
+    (True, True)
+    """
     return UieLqgController(
-        nominal_model=model_from_spec(spec.nominal_model), gains=gains,
-        filter=_filter_from_spec(spec.filter),
-        config=None if spec.config is None else config_from_spec(spec.config), checks=checks,
-        dt=spec.dt, u_limits=None if spec.u_limits is None else tuple(spec.u_limits),
+        nominal_model=model_from_spec(spec.nominal_model), gains=from_spec(spec.gains),
+        filter=from_spec(spec.filter), dt=spec.dt,
+        config=None if spec.config is None else from_spec(spec.config),
+        checks=None if spec.checks is None else from_spec(spec.checks),
+        u_limits=None if spec.u_limits is None else tuple(spec.u_limits),
         anti_windup=spec.anti_windup)
-
-
-def _finite_or_none(x: float) -> float | None:
-    return float(x) if np.isfinite(x) and abs(x) <= S.MAX_ABS else None
 
 
 def spec_from_controller(ctrl: UieLqgController, *, name: str | None = None,
                          description: str | None = None, prov: dict | None = None,
                          spec: dict | None = None) -> dict:
+    """The spec of a controller: header, nominal model, ``dt``, then its derived blocks.
+
+    Parameters
+    ----------
+    ctrl : UieLqgController
+    name, description : str, optional
+    prov : dict, optional
+        The provenance block.
+    spec : dict, optional
+        The design-by-targets record (targets, achieved, weights).
+
+    Returns
+    -------
+    dict
+        ``anti_windup`` is written only when it is off.
+
+    Examples
+    --------
+    >>> import atbmw_tool as at
+    >>> ctrl = at.design_uie_lqg(at.StateSpaceModel(A=[[-2.0]], B=[[2.0]], C=[[1.0]]))
+    >>> list(spec_from_controller(ctrl, name="c"))[:6]
+    ['schema_version', 'kind', 'name', 'nominal_model', 'dt', 'config']
+    """
     d = _header(ctrl.kind, name, description)
     d["nominal_model"] = spec_from_model(ctrl.nominal_model)
     d["dt"] = float(ctrl.dt)
-    if ctrl.config is not None:
-        d["config"] = _weights_dict(ctrl.config)
-    d["gains"] = ctrl.gains.as_dict()
-    d["filter"] = _filter_dict(ctrl.filter)
-    c = ctrl.checks
-    if c is not None:
-        zeros = c.transmission_zeros
-        d["checks"] = {
-            "controllable": True,
-            "controllability_condition": _finite_or_none(c.controllability_condition),
-            "observable": True,
-            "observability_condition": _finite_or_none(c.observability_condition),
-            "transmission_zeros": _cplx(zeros),
-            "imaginary_axis_zeros": False,
-            "lqi_poles": _cplx(c.lqi_poles),
-            "observer_poles": _cplx(c.observer_poles),
-            "estimator_poles": _cplx(c.estimator_poles),
-            "estimator_hurwitz": bool(np.all(c.estimator_poles.real < 0)),
-            "closed_loop_poles": _cplx(c.closed_loop_poles),
-            "nominal_stable": c.nominal_stable,
-            "riccati_residuals": {k: float(v) for k, v in c.riccati_residuals.items()},
-            "filter_dcgain": float(c.filter_dcgain),
-        }
+    for key in ("config", "gains", "filter", "checks"):
+        if getattr(ctrl, key) is not None:
+            d[key] = to_spec(getattr(ctrl, key))
     if ctrl.u_limits is not None:
         d["u_limits"] = [float(v) for v in ctrl.u_limits]
     if not ctrl.anti_windup:
         d["anti_windup"] = False
-    if spec:
-        d["spec"] = spec  # design by targets: targets, achieved, weights
-    if prov:
-        d["provenance"] = prov
-    return d
+    return {**d, **({"spec": spec} if spec else {}), **({"provenance": prov} if prov else {})}
 
 
 # ---------------------------------------------------------------- dispatch
@@ -556,12 +474,9 @@ _LTI_KINDS = ("state_space", "zpk")
 
 
 def pid_from_spec(spec: S.PidSpec):
-    from ..synthesis.pid import PidController
-
-    g = spec.gains
-    return PidController(K_P=g.K_P, K_I=g.K_I, K_D=g.K_D, N=g.N, b=spec.b, c=spec.c,
-                         form=spec.form, aw_gain=spec.aw_gain, dt=spec.dt,
-                         u_limits=None if spec.u_limits is None else tuple(spec.u_limits))
+    """The :class:`~atbmw_tool.synthesis.pid.PidController` of a ``pid`` spec."""
+    return from_spec(spec.gains, b=spec.b, c=spec.c, form=spec.form, aw_gain=spec.aw_gain,
+                     dt=spec.dt, u_limits=None if spec.u_limits is None else tuple(spec.u_limits))
 
 
 def spec_from_pid(pid, *, name: str | None = None, description: str | None = None,
@@ -570,7 +485,7 @@ def spec_from_pid(pid, *, name: str | None = None, description: str | None = Non
     d = _header("pid", name, description)
     d["form"] = pid.form
     d["dt"] = float(pid.dt)
-    d["gains"] = {"K_P": pid.K_P, "K_I": pid.K_I, "K_D": pid.K_D, "N": pid.N}
+    d["gains"] = to_spec(pid, block="gains")
     d["b"], d["c"] = pid.b, pid.c
     if pid.aw_gain is not None:
         d["aw_gain"] = pid.aw_gain

@@ -2,14 +2,22 @@
 
 All models forbid unknown keys. Numbers are strict (a string is never a number),
 finite, and bounded by :data:`MAX_ABS` in magnitude, so a typo cannot turn into an
-overflow deep inside a solver.
+overflow deep inside a solver. The blocks that hold a dataclass's fields (weights,
+filter, gains, checks) are derived from it (:mod:`atbmw_tool.io.derived`).
 """
 
 from __future__ import annotations
 
 from typing import Annotated, ClassVar, Literal, Union
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import Field, field_validator, model_validator
+
+from ..synthesis.config import DesignConfig, KalmanWeights, LqiWeights, UieWeights
+from ..synthesis.controller import DesignChecks, UieLqgGains
+from ..synthesis.pid import PidController
+from ..synthesis.uie import LowPassFilter
+from .derived import spec_model
+from .spec_types import MAX_ABS, Complex, Matrix, Number, PositiveNumber, Strict, rectangular
 
 __all__ = [
     "MAX_ABS", "Number", "Matrix", "SignalSpec", "InputFile", "Provenance", "ModelSpec", "ZpkSpec",
@@ -18,35 +26,11 @@ __all__ = [
     "GainsSpec", "ChecksSpec", "ControllerSpec",
 ]
 
-#: Largest magnitude accepted for any number in a spec.
-MAX_ABS = 1e15
-
-Number = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=-MAX_ABS, le=MAX_ABS)]
-PositiveNumber = Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0, le=MAX_ABS)]
-Row = list[Number]
-Matrix = list[Row]
-Complex = Annotated[list[Number], Field(min_length=2, max_length=2)]
 Delay = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0, le=MAX_ABS,
                                description="exact input dead time [s] (>= 0)")]
 #: The way out for a state_space spec with a coefficient beyond :data:`MAX_ABS` (a stiff
 #: chain's companion form, typically): the hint of that refusal.
 STIFF_HINT = "give it as kind: zpk (poles, zeros, gain) or as a balanced realization"
-
-
-class Strict(BaseModel):
-    # defer_build: a spec's validator is built when it first validates, so a command pays
-    # for the two or three kinds it reads, not for all of them at import.
-    model_config = ConfigDict(extra="forbid", frozen=True, defer_build=True)
-
-
-def _rectangular(name: str, m: list[list[float]]) -> list[list[float]]:
-    if not m or not m[0]:
-        raise ValueError(f"{name} must be a non-empty nested list of numbers")
-    width = len(m[0])
-    for i, row in enumerate(m):
-        if len(row) != width:
-            raise ValueError(f"{name} is ragged: row {i} has {len(row)} entries, row 0 has {width}")
-    return m
 
 
 class SignalSpec(Strict):
@@ -145,7 +129,7 @@ class ModelSpec(Strict):
     @field_validator("A", "B", "C", "D")
     @classmethod
     def _rect(cls, v, info):
-        return None if v is None else _rectangular(info.field_name, v)
+        return None if v is None else rectangular(info.field_name, v)
 
     @model_validator(mode="after")
     def _shapes(self):
@@ -234,95 +218,45 @@ def _complex(roots) -> list[complex]:
     return [complex(*r) if isinstance(r, list) else complex(r) for r in roots]
 
 
-Weight = Union[Number, list[Number], Matrix]
+def _one_form(self):
+    general = [self.A_f, self.B_f, self.C_f]
+    if self.tau is not None and any(x is not None for x in general):
+        raise ValueError("give either tau or A_f, B_f, C_f, not both")
+    if self.tau is None and any(x is None for x in general):
+        raise ValueError("give tau, or all of A_f, B_f and C_f")
+    return self
 
 
-def _rectangular_weight(value, info):
-    """A weight given as a full matrix must be rectangular (its size is checked at design)."""
-    if isinstance(value, list) and value and isinstance(value[0], list):
-        _rectangular(info.field_name, value)
-    return value
+def _filter_or_tau(self):
+    if self.filter is not None and self.tau is not None:
+        raise ValueError("give either uie.tau or uie.filter, not both")
+    return self
 
 
-class LqiBlock(Strict):
-    """Integral-action LQR: ``Q = diag(q)`` (or a full matrix) over ``[x; x_w]``, ``R = r``.
+LqiBlock = spec_model(LqiWeights, "LqiBlock", """\
+    Integral-action LQR: ``Q = diag(q)`` (or a full matrix) over ``[x; x_w]``, ``R = r``.
 
     Without ``q``: Bryson-scaled ``Q = (output_weight / g0^2) blkdiag(C'C, (integral_ratio w0)^2)``
     (invariant; see atbmw_tool.synthesis.config). Default ``r``: 1.
-    """
-
-    q: list[Number] | Matrix | None = None
-    r: Number | Matrix = 1.0
-    output_weight: PositiveNumber | None = None
-    integral_ratio: PositiveNumber | None = None
-
-    _rect = field_validator("q", "r")(_rectangular_weight)
-
-
-class KalmanBlock(Strict):
-    """Kalman observer. ``qn`` given: noise on every state (G = I), the paper's form.
+    """)
+KalmanBlock = spec_model(KalmanWeights, "KalmanBlock", """\
+    Kalman observer. ``qn`` given: noise on every state (G = I), the paper's form.
 
     Without ``qn``: noise through B of intensity ``noise_ratio rn / g0^2`` (invariant).
-    """
-
-    qn: Weight | None = None
-    rn: Number | Matrix = 1.0
-    noise_ratio: PositiveNumber | None = None
-
-    _rect = field_validator("qn", "rn")(_rectangular_weight)
-
-
-class FilterSpec(Strict):
-    """UIE filter: ``{tau}`` for ``1/(tau s + 1)``, or the general ``{A_f, B_f, C_f}``."""
-
-    tau: PositiveNumber | None = None
-    A_f: Matrix | None = None
-    B_f: Matrix | None = None
-    C_f: Matrix | None = None
-
-    @model_validator(mode="after")
-    def _one_form(self):
-        general = [self.A_f, self.B_f, self.C_f]
-        if self.tau is not None and any(x is not None for x in general):
-            raise ValueError("give either tau or A_f, B_f, C_f, not both")
-        if self.tau is None and any(x is None for x in general):
-            raise ValueError("give tau, or all of A_f, B_f and C_f")
-        return self
-
-
-class UieBlock(Strict):
-    """Dual LQR of the UIE: ``Q_d = qd I`` (or diagonal/full), ``R_d = rd``; filter ``tau``.
+    """)
+FilterSpec = spec_model(
+    LowPassFilter, "FilterSpec",
+    """UIE filter: ``{tau}`` for ``1/(tau s + 1)``, or the general ``{A_f, B_f, C_f}``.""",
+    build=LowPassFilter.of, validators={"_one_form": model_validator(mode="after")(_one_form)})
+UieBlock = spec_model(UieWeights, "UieBlock", """\
+    Dual LQR of the UIE: ``Q_d = qd I`` (or diagonal/full), ``R_d = rd``; filter ``tau``.
 
     Without ``qd``: ``Q_d = (qd_ratio rd / g0^2) B B'``; without ``tau``: ``tau_ratio / w0``.
     ``projection``: ``pinv`` (the paper's ``K_d = pinv(B) K_v'``, default with ``qd``) or
     ``invariant`` (``(B'WB)^-1 B'W K_v'``, ``W = P^-1``; default without ``qd``).
-    """
-
-    qd: Weight | None = None
-    rd: Number | Matrix = 1.0
-    tau: PositiveNumber | None = None
-    filter: FilterSpec | None = None
-    qd_ratio: PositiveNumber | None = None
-    tau_ratio: PositiveNumber | None = None
-    projection: Literal["pinv", "invariant"] | None = None
-
-    _rect = field_validator("qd", "rd")(_rectangular_weight)
-
-    @model_validator(mode="after")
-    def _filter(self):
-        if self.filter is not None and self.tau is not None:
-            raise ValueError("give either uie.tau or uie.filter, not both")
-        return self
-
-
-class DesignWeights(Strict):
-    """The three weight blocks of a UIE-LQG design."""
-
-    lqi: LqiBlock = Field(default_factory=LqiBlock)
-    kalman: KalmanBlock = Field(default_factory=KalmanBlock)
-    uie: UieBlock = Field(default_factory=UieBlock)
-    frequency: PositiveNumber | None = Field(
-        None, description="reference frequency w0 [rad/s] of the invariant defaults")
+    """, validators={"_filter": model_validator(mode="after")(_filter_or_tau)})
+DesignWeights = spec_model(DesignConfig, "DesignWeights",
+                           """The three weight blocks of a UIE-LQG design.""")
 
 
 class DesignConfigSpec(DesignWeights):
@@ -335,33 +269,11 @@ class DesignConfigSpec(DesignWeights):
     provenance: Provenance | None = None
 
 
-class GainsSpec(Strict):
-    """``u_c = -K_x x_hat - K_w x_w + K_r r``; observer ``L``; UIE gain ``K_d``."""
-
-    K_x: list[Number] = Field(min_length=1)
-    K_w: Number
-    K_r: Number
-    L: list[Number] = Field(min_length=1)
-    K_d: Number
-
-
-class ChecksSpec(Strict):
-    """What the design verified. Complex numbers are written as ``[re, im]``."""
-
-    controllable: bool
-    controllability_condition: Number | None
-    observable: bool
-    observability_condition: Number | None
-    transmission_zeros: list[Complex]
-    imaginary_axis_zeros: bool
-    lqi_poles: list[Complex]
-    observer_poles: list[Complex]
-    estimator_poles: list[Complex]
-    estimator_hurwitz: bool
-    closed_loop_poles: list[Complex]
-    nominal_stable: bool
-    riccati_residuals: dict[str, Number]
-    filter_dcgain: Number
+GainsSpec = spec_model(UieLqgGains, "GainsSpec",
+                       """``u_c = -K_x x_hat - K_w x_w + K_r r``; observer ``L``; UIE gain ``K_d``.""")
+ChecksSpec = spec_model(DesignChecks, "ChecksSpec",
+                        """What the design verified. Complex numbers are written as ``[re, im]``.""",
+                        required=True)
 
 
 def _ordered_limits(v, info):
@@ -409,13 +321,9 @@ class ControllerSpec(Strict):
         return self
 
 
-class PidGainsSpec(Strict):
-    """Parallel PIDF gains: ``C(s) = K_P + K_I/s + K_D N s/(s + N)``."""
-
-    K_P: Number
-    K_I: Number
-    K_D: Number
-    N: Number = Field(ge=0, description="derivative filter [rad/s], N = 1/Tf")
+PidGainsSpec = spec_model(PidController, "PidGainsSpec",
+                          """Parallel PIDF gains: ``C(s) = K_P + K_I/s + K_D N s/(s + N)``.""",
+                          block="gains")
 
 
 class PidSpec(Strict):

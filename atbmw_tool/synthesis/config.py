@@ -105,10 +105,13 @@ class LqiWeights:
     2.0
     """
 
-    q: object = None
-    r: object = 1.0
-    output_weight: float = DEFAULT_OUTPUT_WEIGHT
-    integral_ratio: float = DEFAULT_INTEGRAL_RATIO
+    # metadata: each weight's spec form; a knob is not written beside its explicit weight
+    q: object = field(default=None, metadata={"spec": "diagonal"})
+    r: object = field(default=1.0, metadata={"spec": "scalar_or_matrix"})
+    output_weight: float = field(default=DEFAULT_OUTPUT_WEIGHT,
+                                 metadata={"spec": "positive", "unless": ("q",)})
+    integral_ratio: float = field(default=DEFAULT_INTEGRAL_RATIO,
+                                  metadata={"spec": "positive", "unless": ("q",)})
 
     def __post_init__(self):
         object.__setattr__(self, "q", _freeze(self.q, "lqi.q"))
@@ -139,9 +142,10 @@ class KalmanWeights:
     50000.0
     """
 
-    qn: object = None
-    rn: object = 1.0
-    noise_ratio: float = DEFAULT_NOISE_RATIO
+    qn: object = field(default=None, metadata={"spec": "weight"})
+    rn: object = field(default=1.0, metadata={"spec": "scalar_or_matrix"})
+    noise_ratio: float = field(default=DEFAULT_NOISE_RATIO,
+                               metadata={"spec": "positive", "unless": ("qn",)})
 
     def __post_init__(self):
         object.__setattr__(self, "qn", _freeze(self.qn, "kalman.qn"))
@@ -176,13 +180,16 @@ class UieWeights:
     0.01
     """
 
-    qd: object = None
-    rd: object = 1.0
-    tau: float | None = None
+    qd: object = field(default=None, metadata={"spec": "weight"})
+    rd: object = field(default=1.0, metadata={"spec": "scalar_or_matrix"})
+    tau: float | None = field(default=None, metadata={"spec": "positive"})
     filter: LowPassFilter | None = None
-    qd_ratio: float = DEFAULT_QD_RATIO
-    tau_ratio: float = DEFAULT_TAU_RATIO
-    projection: str | None = None
+    qd_ratio: float = field(default=DEFAULT_QD_RATIO,
+                            metadata={"spec": "positive", "unless": ("qd",)})
+    tau_ratio: float = field(default=DEFAULT_TAU_RATIO,
+                             metadata={"spec": "positive", "unless": ("tau", "filter")})
+    projection: str | None = field(default=None, metadata={
+        "choices": PROJECTIONS, "written_as": "resolved_projection"})
 
     def __post_init__(self):
         object.__setattr__(self, "qd", _freeze(self.qd, "uie.qd"))
@@ -302,8 +309,11 @@ class DesignConfig:
 
     lqi: LqiWeights = field(default_factory=LqiWeights)
     kalman: KalmanWeights = field(default_factory=KalmanWeights)
-    uie: UieWeights = field(default_factory=UieWeights)
-    frequency: float | None = None
+    # metadata "order": the keys a spec's uie block begins with
+    uie: UieWeights = field(default_factory=UieWeights,
+                            metadata={"order": ("rd", "projection", "qd", "qd_ratio")})
+    frequency: float | None = field(default=None, metadata={
+        "spec": "positive", "description": "reference frequency w0 [rad/s] of the invariant defaults"})
 
     def __post_init__(self):
         if self.frequency is not None:

@@ -79,11 +79,12 @@ class UieLqgGains:
     K_d : (1, 1) array
     """
 
-    K_x: np.ndarray
-    K_w: np.ndarray
-    K_r: np.ndarray
-    L: np.ndarray
-    K_d: np.ndarray
+    # metadata: the shape a spec writes each gain in (K_x and L as lists, the rest as numbers)
+    K_x: np.ndarray = field(metadata={"spec": "row"})
+    K_w: np.ndarray = field(metadata={"spec": "scalar"})
+    K_r: np.ndarray = field(metadata={"spec": "scalar"})
+    L: np.ndarray = field(metadata={"spec": "column"})
+    K_d: np.ndarray = field(metadata={"spec": "scalar"})
 
     def __post_init__(self):
         K_x = as_matrix("gains.K_x", self.K_x, (1, None))
@@ -124,19 +125,33 @@ class DesignChecks:
         ``G_f(0)`` (condition (a) of Theorem 1 wants it at, and not above, 1).
     """
 
-    controllability_condition: float
-    observability_condition: float
-    transmission_zeros: np.ndarray
-    lqi_poles: np.ndarray
-    observer_poles: np.ndarray
-    estimator_poles: np.ndarray
-    closed_loop_poles: np.ndarray
+    # metadata: how a spec writes each field, and the flags it records beside them
+    controllability_condition: float = field(
+        metadata={"spec": "condition", "flag_before": "controllable"})
+    observability_condition: float = field(
+        metadata={"spec": "condition", "flag_before": "observable"})
+    transmission_zeros: np.ndarray = field(
+        metadata={"spec": "complex", "flag_after": "imaginary_axis_zeros"})
+    lqi_poles: np.ndarray = field(metadata={"spec": "complex"})
+    observer_poles: np.ndarray = field(metadata={"spec": "complex"})
+    estimator_poles: np.ndarray = field(
+        metadata={"spec": "complex", "flag_after": "estimator_hurwitz"})
+    closed_loop_poles: np.ndarray = field(
+        metadata={"spec": "complex", "flag_after": "nominal_stable"})
     riccati_residuals: dict = field(default_factory=dict)
     filter_dcgain: float = 1.0
+
+    #: Assumptions 1-3 hold: the design refuses an uncontrollable or unobservable model and
+    #: transmission zeros on the imaginary axis.
+    controllable, observable, imaginary_axis_zeros = True, True, False
 
     @property
     def nominal_stable(self) -> bool:
         return bool(np.all(self.closed_loop_poles.real < 0))
+
+    @property
+    def estimator_hurwitz(self) -> bool:
+        return bool(np.all(self.estimator_poles.real < 0))
 
 
 @dataclass(frozen=True, eq=False)

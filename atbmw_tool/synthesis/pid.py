@@ -29,7 +29,7 @@ The tuner is :func:`atbmw_tool.tuning.pid_tuning.tune_pid`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -95,10 +95,12 @@ class PidController:
     (('r', 'y', 'aw'), 'u')
     """
 
-    K_P: float
-    K_I: float
-    K_D: float
-    N: float
+    # metadata: the gains are the spec's gains block
+    K_P: float = field(metadata={"block": "gains"})
+    K_I: float = field(metadata={"block": "gains"})
+    K_D: float = field(metadata={"block": "gains"})
+    N: float = field(metadata={"block": "gains",
+                               "description": "derivative filter [rad/s], N = 1/Tf"})
     b: float = 1.0
     c: float = 1.0
     form: str = "pidf"

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -78,10 +78,11 @@ class LowPassFilter:
         Set when the filter is the first-order ``1/(tau s + 1)``.
     """
 
-    A_f: np.ndarray
-    B_f: np.ndarray
-    C_f: np.ndarray
-    tau: float | None = None
+    # metadata: a spec gives either tau or the three matrices
+    A_f: np.ndarray = field(metadata={"spec": "matrix", "unless": ("tau",)})
+    B_f: np.ndarray = field(metadata={"spec": "matrix", "unless": ("tau",)})
+    C_f: np.ndarray = field(metadata={"spec": "matrix", "unless": ("tau",)})
+    tau: float | None = field(default=None, metadata={"spec": "positive"})
 
     def __post_init__(self) -> None:
         A_f = as_matrix("A_f", self.A_f)
@@ -104,6 +105,11 @@ class LowPassFilter:
             raise DesignError(f"tau must be a positive time constant in seconds, got {tau}",
                               field="uie.tau", hint="e.g. tau: 0.01")
         return cls(A_f=[[-1.0 / tau]], B_f=[[1.0 / tau]], C_f=[[1.0]], tau=float(tau))
+
+    @classmethod
+    def of(cls, A_f=None, B_f=None, C_f=None, tau: float | None = None) -> "LowPassFilter":
+        """:meth:`first_order` of ``tau`` when it is given, else the general filter."""
+        return cls.first_order(tau) if tau is not None else cls(A_f=A_f, B_f=B_f, C_f=C_f)
 
     @property
     def order(self) -> int:
