@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import DataError
-from .figures import Curve, Panel, plant_label
+from .figures import Column, Curve, Panel, plant_label
 from .tables import NA, Bullets, Heading, Paragraph, Table, fmt
 from .visual import NEUTRAL_COLOUR, controller_key
 
@@ -205,9 +205,8 @@ def _case2(ctx, directory: Path, test_refs: dict) -> None:
     for fig, x in zip(W.FIGURE_NAMES[1:], "ABC"):
         ref = test_refs.get(x)
         key = ref.key if ref is not None else controller_key(*W.TEST_CONTROLLERS[x])
-        tt, r, y1, y2 = tests[x]
         ctx.figure("wind_tunnel", ctx.names.take(fig[:-4]), "wind_tunnel_figures.case2_test_figure",
-                   W.FIGURE_CAPTIONS[fig], t=tt, r=r, y1=y1, y2=y2, colour=ctx.vl.colour(key),
+                   W.FIGURE_CAPTIONS[fig], test=tests[x], colour=ctx.vl.colour(key),
                    key=key, title=W._TITLES[x], limits=limits,
                    unit=logs[(x, 1)].units.get("y") or "mm")
 
@@ -245,9 +244,9 @@ def sweep_section(ctx, directory: Path, summary: dict, rows: dict) -> None:
             for i in range(0, len(panels), cols)]
     ctx.figure("sweep", ctx.names.take("sweep_histograms"), "time_figures.panels_figure",
                "Histograms of the sweep's metrics over its plants (counts of plants per bin).",
-               rows=grid, column_labels=["plants"] * cols, share_y=[False] * cols,
+               rows=grid, columns=[Column("plants", shared=False)] * cols,
                x_label="value (see the panel title)", title="Sweep: distribution of each metric", legend=(),
-               width=3.3, height=1.9, sharex=False)
+               size=(3.3, 1.9), sharex=False)
     if summary.get("failures"):
         ctx.blocks.append(Bullets((f"{summary['failures']} plant(s) fail; see the sweep's own "
                                    "report (atbmw report --sweep DIR) for where they fall.",)))

@@ -20,6 +20,8 @@ keeps every peak visible and the drawing time bounded.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import contextlib
 import re
 from dataclasses import dataclass, field
@@ -29,7 +31,7 @@ import numpy as np
 
 from ..io.atomic import atomic_path
 
-__all__ = ["save_figure", "report_style", "Curve", "Panel", "envelope", "PNG_DPI", "curve_label",
+__all__ = ["save_figure", "report_style", "Curve", "Panel", "Column", "envelope", "PNG_DPI", "curve_label",
            "plant_label", "kind_label", "legend_outside", "reduced", "lean_log_axis",
            "PANEL_POINTS", "BODE_DECADES", "BODE_MAX_DB"]
 
@@ -151,6 +153,14 @@ class Panel:
     hlines: tuple = ()
     marks: tuple = ()
     vlines: tuple = ()
+
+
+class Column(NamedTuple):
+    """One column of small multiples: its y-axis label, and whether its panels share one
+    y scale (the errors, to compare them)."""
+
+    label: str
+    shared: bool = True
 
 
 def envelope(x, y, max_points: int = MAX_PLOT_POINTS) -> tuple[np.ndarray, np.ndarray]:

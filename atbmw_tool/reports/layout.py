@@ -9,7 +9,10 @@ checks that every legend, title and label lies inside the saved figure.
 
 from __future__ import annotations
 
-__all__ = ["arrange", "text_width", "LEFT", "RIGHT", "TOP", "BOTTOM", "TITLE_LINE", "GAP_W"]
+from typing import NamedTuple
+
+__all__ = ["arrange", "text_width", "Edges", "LEFT", "RIGHT", "TOP", "BOTTOM", "TITLE_LINE",
+           "GAP_W"]
 
 #: Margins in inches: y tick labels and label (left), x tick labels and label (bottom).
 LEFT, RIGHT, TOP, BOTTOM = 0.85, 0.2, 0.3, 0.55
@@ -25,8 +28,23 @@ def text_width(fig, artist) -> float:
     return artist.get_window_extent(renderer).width / fig.dpi
 
 
-def arrange(fig, cells, *, widths, heights, left: float = LEFT, right: float = RIGHT,
-            top: float = TOP, bottom: float = BOTTOM, wgaps=None, hgaps=None) -> tuple[float, float]:
+class Edges(NamedTuple):
+    """The figure's margins around its grid of axes, in inches.
+
+    Examples
+    --------
+    >>> Edges(top=0.5)
+    Edges(left=0.85, right=0.2, top=0.5, bottom=0.55)
+    """
+
+    left: float = LEFT
+    right: float = RIGHT
+    top: float = TOP
+    bottom: float = BOTTOM
+
+
+def arrange(fig, cells, *, widths, heights, edges: Edges = Edges(), wgaps=None,
+            hgaps=None) -> tuple[float, float]:
     """Place axes on a grid given in inches and size the figure to it.
 
     Parameters
@@ -36,8 +54,8 @@ def arrange(fig, cells, *, widths, heights, left: float = LEFT, right: float = R
         Each axes spans rows ``row0..row1 - 1`` and columns ``col0..col1 - 1`` (top row 0).
     widths, heights : list of float
         Column widths and row heights (inches).
-    left, right, top, bottom : float
-        Margins (inches).
+    edges : Edges
+        The margins (inches).
     wgaps, hgaps : list of float, optional
         Gaps after each column but the last, and below each row but the last (inches);
         default :data:`GAP_W` and 0.5.
@@ -49,6 +67,7 @@ def arrange(fig, cells, *, widths, heights, left: float = LEFT, right: float = R
     """
     wgaps = list(wgaps) if wgaps is not None else [GAP_W] * (len(widths) - 1)
     hgaps = list(hgaps) if hgaps is not None else [0.5] * (len(heights) - 1)
+    left, right, top, bottom = edges
     xs = [left]
     for w, g in zip(widths[:-1], wgaps):
         xs.append(xs[-1] + w + g)

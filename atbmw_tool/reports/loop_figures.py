@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from .figures import BODE_DECADES, BODE_MAX_DB, lean_log_axis, legend_outside, report_style, save_figure
-from .layout import TITLE_LINE, arrange, text_width
+from .layout import TITLE_LINE, Edges, arrange, text_width
 from .visual import (GUIDE_COLOUR, NEUTRAL_COLOUR, REFERENCE_COLOUR, data_line, ref_hline, ref_line,
                      ref_point, ref_vline)
 
@@ -213,7 +213,8 @@ def loop_figure(path, *, margins, nyquist=None, title: str, colour: str, key: st
             widths.append(4.4)
             wgaps.append(room + 0.85)
         arrange(fig, cells, widths=widths, heights=[2.1, 2.1], hgaps=[0.2], wgaps=wgaps,
-                top=0.3 + 3 * TITLE_LINE, right=0.25 if nyquist is not None else room + 0.1)
+                edges=Edges(top=0.3 + 3 * TITLE_LINE,
+                            right=0.25 if nyquist is not None else room + 0.1))
         return save_figure(fig, path, tight=False)
 
 
@@ -338,5 +339,6 @@ def small_gain_figure(path, *, entries, title: str):
             legs.append(legend_outside(ax))
         room = max((text_width(fig, leg) for leg in legs if leg is not None), default=0.0) + 0.3
         arrange(fig, [(ax1, (0, 1), (0, 1)), (ax2, (1, 2), (0, 1))], widths=[6.3],
-                heights=[2.6, 2.0], hgaps=[0.2], top=0.3 + 2 * TITLE_LINE, right=room + 0.1)
+                heights=[2.6, 2.0], hgaps=[0.2],
+                edges=Edges(top=0.3 + 2 * TITLE_LINE, right=room + 0.1))
         return save_figure(fig, path, tight=False)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .figures import Curve, Panel, reduced
+from .figures import Column, Curve, Panel, reduced
 from .results import ControllerMetrics
 from .sections import ReportContext, anchor
 from .sections import actuator_title as _title
@@ -178,7 +178,7 @@ def _step_figure(ctx, actuator, items) -> None:
     ctx.figure("step", name, "time_figures.panels_figure",
                f"Step responses, actuator {actuator or '-'}: rise (10 % and 90 % triangles), "
                "settling into the 2 % band (square) and the peak (circle) marked.",
-               rows=rows, column_labels=["y"] * cols, share_y=[False] * cols, x_label="time t [s]",
+               rows=rows, columns=[Column("y", shared=False)] * cols, x_label="time t [s]",
                sharex=False,
                title=f"Step responses, actuator {actuator or '-'}",
                legend=[("r(t), the step", {"color": REFERENCE_COLOUR, "lw": 0.9}),

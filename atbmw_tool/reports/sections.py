@@ -17,7 +17,7 @@ import numpy as np
 
 from ..errors import DataError
 from ..simulation.metrics import alpha_I, alpha_II, nrte, rtd, tracking_metrics
-from .figures import Curve, Panel, plant_label, reduced
+from .figures import Column, Curve, Panel, plant_label, reduced
 from .render import FigureJob
 from .results import PairMetrics, RunMetrics
 from .runs import _meta_str
@@ -168,8 +168,8 @@ def tracking_section(ctx: ReportContext, actuator, groups, pairs_nrte: dict) -> 
                    f"Tracking on actuator {actuator or '-'}, reference {g.reference}: r(t) and y(t) "
                    f"per controller (left) and the error e = y - r on one shared scale (right), "
                    f"each plant in its line style.",
-                   rows=panel_rows, column_labels=[f"r, y [{unit}]", f"e = y - r [{unit}]"],
-                   share_y=[True, True], x_label=f"time t [{g.t_unit or 's'}]",
+                   rows=panel_rows, columns=[Column(f"r, y [{unit}]"), Column(f"e = y - r [{unit}]")],
+                   x_label=f"time t [{g.t_unit or 's'}]",
                    title=f"Tracking, actuator {actuator or '-'}, reference {g.reference}",
                    legend=_style_legend(ctx, g.runs))
         for run in g.runs:
@@ -276,8 +276,8 @@ def _uie_figure(ctx, actuator, g) -> None:
     ctx.figure("uie", name, "time_figures.panels_figure",
                f"The UIE-LQG's estimate of the equivalent unknown input d_e_hat(t) (Fig. 7) and its "
                f"LQG component u_c(t) (Fig. 8), actuator {actuator or '-'}, per plant.",
-               rows=rows, column_labels=[f"d_e_hat [{unit}]", f"u_c [{unit}]"],
-               share_y=[True, True], x_label=f"time t [{g.t_unit or 's'}]",
+               rows=rows, columns=[Column(f"d_e_hat [{unit}]"), Column(f"u_c [{unit}]")],
+               x_label=f"time t [{g.t_unit or 's'}]",
                title=f"UIE signals, actuator {actuator or '-'}, reference {g.reference}",
                legend=_style_legend(ctx, uie, reference=False))
 
@@ -348,8 +348,8 @@ def effort_section(ctx: ReportContext, actuator, groups) -> list[dict]:
                    f"Control effort u(t) per controller, actuator {actuator or '-'}, on one shared "
                    "scale" + ("; the saturation limits each run had are drawn and the time on a "
                               "limit is shaded." if any_lim else "; the runs had no saturation limits."),
-                   rows=panel_rows, column_labels=[f"u [{unit}]"], share_y=[True],
-                   x_label=f"time t [{g.t_unit or 's'}]", width=8.4, height=1.25,
+                   rows=panel_rows, columns=[Column(f"u [{unit}]")],
+                   x_label=f"time t [{g.t_unit or 's'}]", size=(8.4, 1.25),
                    title=f"Control effort, actuator {actuator or '-'}, reference {g.reference}",
                    legend=_style_legend(ctx, g.runs, reference=False))
     rows.sort(key=lambda r: (ctx.rank(r["controller"]), r["plant"]))

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from .figures import lean_log_axis, legend_outside, report_style, save_figure
-from .layout import TITLE_LINE, arrange, text_width
+from .layout import TITLE_LINE, Edges, arrange, text_width
 from .visual import GUIDE_COLOUR, data_line, ref_hline, ref_line, ref_point, ref_vline
 
 __all__ = ["panels_figure", "curves_figure", "markers_figure", "step_marks"]
@@ -45,8 +45,8 @@ def _draw_panel(ax, p) -> None:
     ax.grid(True, alpha=0.3)
 
 
-def panels_figure(path, *, rows, column_labels, share_y, x_label: str, title: str,
-                  legend=(), width: float = 4.4, height: float = 1.35, sharex: bool = True):
+def panels_figure(path, *, rows, columns, x_label: str, title: str, legend=(),
+                  size: tuple[float, float] = (4.4, 1.35), sharex: bool = True):
     """Small multiples: ``rows[i][j]`` is the panel of row ``i``, column ``j`` (None: empty).
 
     Parameters
@@ -54,15 +54,13 @@ def panels_figure(path, *, rows, column_labels, share_y, x_label: str, title: st
     path : str or Path
     rows : list of list of Panel or None
         Typically one row per controller and one column per quantity.
-    column_labels : list of str
-        The y-axis label of each column.
-    share_y : list of bool
-        Whether each column's panels share one y scale (e.g. the errors, to compare them).
+    columns : list of Column
+        Each column's y-axis label and whether its panels share one y scale.
     x_label, title : str
     legend : list of (label, line properties)
         A figure legend below the panels (line styles and the reference).
-    width, height : float
-        Inches of one panel's axes.
+    size : (float, float)
+        Width and height of one panel's axes (inches).
     sharex : bool
         One x scale for every panel (time); False for panels of different quantities.
 
@@ -70,13 +68,14 @@ def panels_figure(path, *, rows, column_labels, share_y, x_label: str, title: st
     -------
     Path
     """
-    n_rows, n_cols = len(rows), len(column_labels)
+    n_rows, n_cols = len(rows), len(columns)
+    width, height = size
     lines = [max((p.title.count("\n") + 1 for p in r if p is not None), default=1) for r in rows]
     with report_style() as plt:
         fig, axes = plt.subplots(n_rows, n_cols, sharex=sharex, squeeze=False)
         for j in range(n_cols):
             col = [axes[i, j] for i in range(n_rows) if rows[i][j] is not None]
-            if share_y[j]:
+            if columns[j].shared:
                 for ax in col[1:]:
                     ax.sharey(col[0])
         for i, row in enumerate(rows):
@@ -86,7 +85,7 @@ def panels_figure(path, *, rows, column_labels, share_y, x_label: str, title: st
                     ax.set_visible(False)
                     continue
                 _draw_panel(ax, panel)
-                ax.set_ylabel(column_labels[j])
+                ax.set_ylabel(columns[j].label)
         for j in range(n_cols):
             for i in range(n_rows):
                 if rows[i][j] is not None and (not sharex or i == n_rows - 1 or rows[i + 1][j] is None):
@@ -96,7 +95,8 @@ def panels_figure(path, *, rows, column_labels, share_y, x_label: str, title: st
         W, H = arrange(fig, [(axes[i, j], (i, i + 1), (j, j + 1)) for i in range(n_rows)
                              for j in range(n_cols)],
                        widths=[width] * n_cols, heights=[height] * n_rows,
-                       top=0.42 + TITLE_LINE * lines[0] + 0.05, bottom=0.6 + 0.2 * n_leg,
+                       edges=Edges(top=0.42 + TITLE_LINE * lines[0] + 0.05,
+                                   bottom=0.6 + 0.2 * n_leg),
                        hgaps=[ticks + TITLE_LINE * lines[i + 1] + 0.1 for i in range(n_rows - 1)])
         fig.suptitle(title, fontsize=11, y=1.0 - 0.1 / H, va="top")
         if legend:
@@ -140,7 +140,7 @@ def curves_figure(path, *, curves, x_label: str, y_label: str, title: str,
         leg = legend_outside(ax)
         extra = text_width(fig, leg) + 0.25 if leg is not None else 0.0
         arrange(fig, [(ax, (0, 1), (0, 1))], widths=[7.0], heights=[3.0],
-                top=0.3 + TITLE_LINE, right=0.2 + extra)
+                edges=Edges(top=0.3 + TITLE_LINE, right=0.2 + extra))
         return save_figure(fig, path, tight=False)
 
 
@@ -207,7 +207,7 @@ def markers_figure(path, *, panels, categories, title: str, legend=()):
         extra = text_width(fig, leg) + 0.25 if leg is not None else 0.0
         W, H = arrange(fig, [(ax, (0, 1), (k, k + 1)) for k, ax in enumerate(axes[0])],
                        widths=[max(3.0, 0.95 * len(cats))] * len(panels), heights=[2.9],
-                       top=0.55, bottom=0.75, right=0.2 + extra)
+                       edges=Edges(top=0.55, bottom=0.75, right=0.2 + extra))
         fig.suptitle(title, fontsize=11, y=1.0 - 0.08 / H, va="top")
         return save_figure(fig, path, tight=False)
 

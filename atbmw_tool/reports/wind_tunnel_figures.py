@@ -22,7 +22,7 @@ from ..errors import DataError
 from ..io.logs import read_log
 from ..io.scenario_spec import default_wind_tunnel_spec, load_wind_tunnel_scenario
 from .figures import envelope, legend_outside, report_style, save_figure
-from .layout import TITLE_LINE, arrange, text_width
+from .layout import TITLE_LINE, Edges, arrange, text_width
 from .visual import (CATEGORY_STYLES, NEUTRAL_COLOUR, REFERENCE_COLOUR, controller_key, data_line,
                      ref_hline, ref_line, visual_language)
 
@@ -88,9 +88,15 @@ def case2_load_figure(path, *, t, cl, d, unit: str = "V"):
         return _finish(fig, (ax1, ax2), [2.0, 2.0], path, title_lines=1)
 
 
-def case2_test_figure(path, *, t, r, y1, y2, colour: str, key: str, title: str, limits: dict,
+def case2_test_figure(path, *, test, colour: str, key: str, title: str, limits: dict,
                       unit: str = "mm"):
-    """Figs. 11-13: y of Groups 1 and 2 with r, their errors, and y_II - y_I, on shared limits."""
+    """Figs. 11-13: y of Groups 1 and 2 with r, their errors, and y_II - y_I, on shared limits.
+
+    ``test`` is ``(t, r, y1, y2)``: the time, the reference and the outputs of the Group 1
+    and Group 2 runs on that time grid (what :func:`shared_limits` reads); ``limits`` is
+    :func:`shared_limits`'s result, ``colour`` and ``key`` the controller's visual language.
+    """
+    t, r, y1, y2 = test
     g1 = {"color": colour, "ls": CATEGORY_STYLES["I"], "lw": 2.6, "alpha": 0.45}
     g2 = {"color": colour, "ls": CATEGORY_STYLES["II"], "lw": 1.0}
     with report_style() as plt:
@@ -121,8 +127,8 @@ def _finish(fig, axes, heights, path, *, title_lines: int):
         legs.append(legend_outside(ax))
     room = max((text_width(fig, leg) for leg in legs if leg is not None), default=0.0) + 0.3
     arrange(fig, [(ax, (k, k + 1), (0, 1)) for k, ax in enumerate(axes)], widths=[6.4],
-            heights=heights, hgaps=[0.2] * (len(axes) - 1), top=0.3 + title_lines * TITLE_LINE,
-            right=room + 0.1)
+            heights=heights, hgaps=[0.2] * (len(axes) - 1),
+            edges=Edges(top=0.3 + title_lines * TITLE_LINE, right=room + 0.1))
     return save_figure(fig, path, tight=False)
 
 
@@ -171,7 +177,6 @@ def case2_figures(runs_dir: str | Path, out_dir: str | Path, spec: str | Path | 
     limits = shared_limits(tests)
     for name, test in zip(FIGURE_NAMES[1:], ("A", "B", "C")):
         key = controller_key(*TEST_CONTROLLERS[test])
-        tt, r, y1, y2 = tests[test]
-        paths.append(case2_test_figure(out / name, t=tt, r=r, y1=y1, y2=y2, colour=vl.colour(key),
+        paths.append(case2_test_figure(out / name, test=tests[test], colour=vl.colour(key),
                                        key=key, title=_TITLES[test], limits=limits))
     return paths
