@@ -204,11 +204,13 @@ def report(runs, output, *, controllers=(), plant=None, title: str = "atbmw repo
     >>> report  # doctest: +ELLIPSIS
     <function report at ...>
     """
+    from .options import ReportOptions
     from .workflows.report import report_files
 
     return report_files([Path(r) for r in runs], Path(output),
                         controllers=[Path(c) for c in controllers],
-                        plant=Path(plant) if plant is not None else None, title=title)
+                        plant=Path(plant) if plant is not None else None,
+                        options=ReportOptions(title=title))
 
 
 def linearize(plant, *, position: float | None = None, u0: float = 0.0,

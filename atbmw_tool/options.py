@@ -15,7 +15,7 @@ from .errors import IdentificationError, SimulationError
 
 __all__ = ["Structure", "Focus", "Init", "Method", "Jacobian", "InitialState", "Detrend",
            "ORDER_RANGE", "ControllerKind", "PidForm", "SimulationMode", "SimulationOptions", "check_choice",
-           "check_u_limits", "check_order", "check_simulation_options", "check_seed"]
+           "check_u_limits", "check_order", "check_simulation_options", "check_seed", "ReportOptions"]
 
 
 class Structure(str, Enum):
@@ -272,3 +272,39 @@ def check_simulation_options(*, mode: str = "discrete", u_limits=None, quantizat
         raise SimulationError("substeps must be at least 1", field="substeps")
     return SimulationOptions(mode=mode, u_limits=u_limits, quantization=quantization,
                              noise_std=noise_std, substeps=int(substeps), seed=check_seed(seed))
+
+
+@dataclass(frozen=True)
+class ReportOptions:
+    """The options of ``atbmw report`` besides its runs, controllers, plants and output.
+
+    Attributes
+    ----------
+    title : str
+    labels : dict or list of str
+        Controller names, ``KEY=TEXT`` (:mod:`atbmw_tool.reports.naming`).
+    specs : list of str
+        Gates ``METRIC OP NUMBER`` (``"nrte<=6"``) the summary judges each row against.
+    wind_tunnel, sweep : Path, optional
+        A ``wind-tunnel`` paper stage directory and a sweep directory, each a section.
+    identified : list of Path
+        Identified model specs, for the identification section.
+    self_contained : bool
+        Embed the figures in ``report.html`` as data URIs.
+    jobs : int, optional
+        Processes drawing the figures (default: the cores available, at most 4; 1 draws here).
+
+    Examples
+    --------
+    >>> ReportOptions(specs=["nrte<=6"]).title
+    'atbmw report'
+    """
+
+    title: str = "atbmw report"
+    labels: object = ()
+    specs: tuple = ()
+    wind_tunnel: object = None
+    sweep: object = None
+    identified: tuple = ()
+    self_contained: bool = False
+    jobs: int | None = None

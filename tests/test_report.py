@@ -21,6 +21,7 @@ import atbmw_tool
 from atbmw_tool.cli.app import app
 from atbmw_tool.errors import AtbmwError, DataError, SpecError
 from atbmw_tool.io.logs import read_log, write_log
+from atbmw_tool.options import ReportOptions
 from atbmw_tool.reports.build import build_report, report_index
 from atbmw_tool.reports.figures import envelope
 from atbmw_tool.reports.tables import Table, csv_table, fmt, fmt_at, to_markdown
@@ -70,12 +71,12 @@ def inputs(tmp_path_factory):
     return simulate_inputs(tmp_path_factory.mktemp("inputs"))
 
 
-def _build(inputs, out: Path, **kw):
-    kw.setdefault("controllers", [inputs["uie"], inputs["lqg"], inputs["pid"]])
-    kw.setdefault("plant", PLANT_II)
-    kw.setdefault("command", "atbmw report runs -o out")
-    kw.setdefault("jobs", 2)
-    return build_report(inputs["runs"], out, **kw)
+def _build(inputs, out: Path, **options):
+    """The report of the shared inputs, the three controllers on B Cat II; ``options`` are
+    ReportOptions fields."""
+    return build_report(inputs["runs"], out, controllers=[inputs["uie"], inputs["lqg"], inputs["pid"]],
+                        plant=PLANT_II, options=ReportOptions(**{"jobs": 2, **options}),
+                        command="atbmw report runs -o out")
 
 
 @pytest.fixture(scope="module")
@@ -631,7 +632,7 @@ def test_identification_section(tmp_path):
 
     _, spec = load_spec(tmp_path / "m.yaml")
     ident = spec.identification
-    res = build_report([], tmp_path / "out", identified=[tmp_path / "m.yaml"])
+    res = build_report([], tmp_path / "out", options=ReportOptions(identified=[tmp_path / "m.yaml"]))
     md = res.markdown.read_text()
     assert "## Identification" in md and res.figures == ()
     rows = _md_table(md[md.index("## Identification"):], "model")
@@ -639,7 +640,7 @@ def test_identification_section(tmp_path):
     assert f"a22 = {a22['value']:.5g} \u00b1 {a22['std']:.2g}" in rows[1][2].replace("\\", "")
     assert rows[1][3] == f"{ident['fit_percent']['estimation']['simulation']:.4g}"
     with pytest.raises(DataError, match="records no identification"):
-        build_report([], tmp_path / "o2", identified=[MODELS / "B_catI.yaml"])
+        build_report([], tmp_path / "o2", options=ReportOptions(identified=[MODELS / "B_catI.yaml"]))
 
 
 # ----------------------------------------------------------------- a run logged in ms

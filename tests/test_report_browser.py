@@ -24,6 +24,7 @@ from pathlib import Path
 
 import pytest
 
+from atbmw_tool.options import ReportOptions
 from atbmw_tool.reports.build import build_report, report_index
 from atbmw_tool.reports.html import CSP
 
@@ -101,7 +102,8 @@ def built(tmp_path_factory):
     return build_report(inputs["runs"] + l_runs, out,
                         controllers=[inputs["uie"], inputs["lqg"], inputs["pid"], d / "L.yaml"],
                         plant=[PAPER / "models" / "B_catII.yaml", PAPER / "models" / "L_catII.yaml"],
-                        specs=["nrte<=6"], wind_tunnel=wind, command="atbmw report")
+                        options=ReportOptions(specs=["nrte<=6"], wind_tunnel=wind),
+                        command="atbmw report")
 
 
 class _Dom(HTMLParser):

@@ -155,11 +155,15 @@ def report(
     from .progress import activity
 
     with activity("report"):
+        from ..options import ReportOptions
+
+        options = ReportOptions(title=title, labels=list(label or ()), specs=list(spec or ()),
+                                wind_tunnel=wind_tunnel, sweep=sweep,
+                                identified=list(identified or ()),
+                                self_contained=self_contained, jobs=jobs)
         res = wf_report.report_files(list(runs or ()), output, controllers=list(controller or ()),
-                                     plant=list(plant or ()) or None, title=title, command=command_line(),
-                                     labels=list(label or ()), specs=list(spec or ()),
-                                     wind_tunnel=wind_tunnel, sweep=sweep, identified=list(identified or ()),
-                                     self_contained=self_contained, jobs=jobs)
+                                     plant=list(plant or ()) or None, options=options,
+                                     command=command_line())
     typer.echo(f"wrote {res.html} ({len(res.figures)} figures) and {res.markdown}")
     if index is not None:
         typer.echo(f"wrote {wf_report.index_file(index)}")

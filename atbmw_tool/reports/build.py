@@ -41,6 +41,7 @@ from pathlib import Path
 
 from ..errors import DataError
 from ..io.atomic import check_output_dir, write_text_atomic
+from ..options import ReportOptions
 from .analysis import PlantInput, analyse_loops
 from .extra_sections import (check_wind_tunnel_dir, identification_section, load_identified,
                              sweep_section, wind_tunnel_section)
@@ -162,9 +163,8 @@ def _actuator_section(ctx, act, runs, pairs, loops, out) -> None:
 
 
 def build_report(runs: list[Path], out_dir: Path, *, controllers: list[Path] = (),
-                 plant=None, title: str = "atbmw report", command: str | None = None,
-                 labels=None, specs=(), wind_tunnel=None, sweep=None, identified=(),
-                 self_contained: bool = False, jobs: int | None = None) -> ReportResult:
+                 plant=None, options: ReportOptions = ReportOptions(),
+                 command: str | None = None) -> ReportResult:
     """Write ``report.md``, ``report.html`` and ``figures/*.png`` into ``out_dir``.
 
     Parameters
@@ -179,21 +179,11 @@ def build_report(runs: list[Path], out_dir: Path, *, controllers: list[Path] = (
     plant : Path or list of Path, optional
         ``state_space`` model specs the loops are analysed on (see
         :mod:`atbmw_tool.reports.analysis` for which controller goes with which plant).
-    title : str
+    options : ReportOptions
+        The title, labels, gates, the wind-tunnel, sweep and identification sections, and
+        how the figures are drawn and embedded.
     command : str, optional
         The command line that built the report, for the provenance appendix.
-    labels : dict or list of "KEY=TEXT", optional
-        Controller names (see :mod:`atbmw_tool.reports.naming`).
-    specs : list of str, optional
-        Gates ``METRIC OP NUMBER`` (``"nrte<=6"``) the summary judges each row against.
-    wind_tunnel, sweep : Path, optional
-        A ``wind-tunnel`` paper stage directory and a sweep directory, each a section.
-    identified : list of Path, optional
-        Identified model specs, for the identification section.
-    self_contained : bool
-        Embed the figures in ``report.html`` as data URIs.
-    jobs : int, optional
-        Processes drawing the figures (default: the cores available, at most 4; 1 draws here).
 
     Returns
     -------
@@ -208,16 +198,16 @@ def build_report(runs: list[Path], out_dir: Path, *, controllers: list[Path] = (
     SpecError, DesignError
         A controller or plant spec is invalid, or margins cannot be computed on it.
     """
-    others = bool(wind_tunnel or sweep or identified)
+    o = options
+    others = bool(o.wind_tunnel or o.sweep or o.identified)
     run_paths, ctrl_paths = _distinct_inputs(runs, controllers, out_dir, others)
     out = check_output_dir(out_dir, "report")  # before any work
     # The drawing processes start first: they get ready while the inputs are read.
-    with FigurePool(jobs, expected=len(run_paths) + 2 * len(ctrl_paths) + 2) as pool:
-        inp = _read_inputs(run_paths, ctrl_paths, plant=plant, labels=labels, specs=specs,
-                           wind_tunnel=wind_tunnel, sweep=sweep, identified=identified)
+    with FigurePool(o.jobs, expected=len(run_paths) + 2 * len(ctrl_paths) + 2) as pool:
+        inp = _read_inputs(run_paths, ctrl_paths, plant=plant, options=o)
         _make_out_dirs(out)
-        return _build(out, inp, title=title, command=command, pool=pool,
-                      self_contained=self_contained)
+        return _build(out, inp, title=o.title, command=command, pool=pool,
+                      self_contained=o.self_contained)
 
 
 @dataclass(eq=False)
@@ -241,9 +231,10 @@ class _Inputs:
     models: list
 
 
-def _read_inputs(run_paths, ctrl_paths, *, plant, labels, specs, wind_tunnel, sweep,
-                 identified) -> _Inputs:
-    gates = _specs(specs)
+def _read_inputs(run_paths, ctrl_paths, *, plant, options: ReportOptions) -> _Inputs:
+    wind_tunnel, sweep = options.wind_tunnel, options.sweep
+    gates = _specs(options.specs)
+    labels = options.labels
     label_map = labels if isinstance(labels, dict) else parse_labels(labels)
     loaded = [load_run(p) for p in run_paths]
     ctrls = [load_controller(p) for p in ctrl_paths]
@@ -251,7 +242,7 @@ def _read_inputs(run_paths, ctrl_paths, *, plant, labels, specs, wind_tunnel, sw
     wind = check_wind_tunnel_dir(wind_tunnel) if wind_tunnel is not None else None
     wind_runs, wind_by_test = _wind_runs(wind)
     sweep_data = _sweep(sweep) if sweep is not None else None
-    models = load_identified(identified)
+    models = load_identified(options.identified)
     notes: list = []
     refs, run_ref = resolve_controllers(loaded + wind_runs, ctrls, label_map)
     pairs = pair_runs(loaded, {c.sha256: c for c in ctrls}, notes,

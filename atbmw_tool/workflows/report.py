@@ -4,14 +4,15 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..options import ReportOptions
 from ..reports.build import ReportResult, build_report, report_index
 
 __all__ = ["report_files", "index_file"]
 
 
 def report_files(runs: list[Path], output: Path, *, controllers: list[Path] = (),
-                 plant=None, title: str = "atbmw report", command: str | None = None,
-                 **options) -> ReportResult:
+                 plant=None, options: ReportOptions = ReportOptions(),
+                 command: str | None = None) -> ReportResult:
     """Write ``output/report.md``, ``report.html`` and its figures (see :func:`build_report`).
 
     Parameters
@@ -24,16 +25,13 @@ def report_files(runs: list[Path], output: Path, *, controllers: list[Path] = ()
         Controller specs for the loop analysis.
     plant : Path or list of Path, optional
         The plants the loops are analysed on.
-    title : str
-        Report title.
+    options : ReportOptions
+        The title, labels, gates, extra sections, embedding and drawing processes.
     command : str, optional
         The command line, for the provenance appendix.
-    **options
-        ``labels``, ``specs``, ``wind_tunnel``, ``sweep``, ``identified``, ``self_contained``,
-        ``jobs``: see :func:`~atbmw_tool.reports.build.build_report`.
     """
     return build_report(list(runs), output, controllers=list(controllers), plant=plant,
-                        title=title, command=command, **options)
+                        options=options, command=command)
 
 
 def index_file(directory: Path) -> Path:
