@@ -225,7 +225,7 @@ def test_short_reprs_and_html():
     assert repr(checked).startswith("<check: result passes, stable True, phase margin 68.64 deg")
     assert "judged on sampled loop (dt = 0.001 s)" in repr(checked)
     # margins, like check, are those of the sampled loop by default
-    assert repr(margins).startswith("<loop margins: stable True, gain margin -43.1 dB at 0.9004 rad/s, "
+    assert repr(margins).startswith("<loop margins: stable True, gain margin upward 50.37 dB, downward 43.1 dB, "
                                     "phase margin 68.64 deg")
     assert repr(batch).startswith("<batch: plants 2 (2 stable), NRTE [%] p5")
     for obj in (paper, pid, model, run, tuned, checked, margins, batch):

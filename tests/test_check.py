@@ -70,13 +70,15 @@ def test_table_II_uie_lqg_designs_pass_check_on_cat_II(tmp_path, act):
         assert re.search(rf"^{gate}: .*: ok$", r.output, re.M), r.output
 
 
-def test_B_lower_gain_margin_is_minus_43_dB(designs):
+def test_B_downward_gain_margin_is_43_dB(designs):
     """B's Table II design on Cat II may lose 43 dB of loop gain."""
-    from atbmw_tool.analysis.loop_check import check_loop, two_sided_gain_margins
+    from atbmw_tool.analysis.loop_check import check_loop
 
     res = check_loop(load(designs / "uie.yaml"), load(MODELS / "B_catII.yaml"))
-    up, down = two_sided_gain_margins(res.continuous)  # the continuous loop's figure
-    assert up == np.inf and down == pytest.approx(-43.36, abs=0.01)
+    m = res.continuous  # the continuous loop's figure
+    assert m.upward_gain_margin_db == np.inf
+    assert m.downward_gain_margin_db == pytest.approx(43.36, abs=0.01)
+    assert m.gain_margin_summary == "upward inf, downward 43.36 dB"
     # independent: |L| at the phase crossover by python-control
     import control
 
@@ -88,7 +90,7 @@ def test_B_lower_gain_margin_is_minus_43_dB(designs):
     if plant is not None:
         L = -control.series(plant, k[0, 1])
         mag = abs(L(1j * wpc))
-        assert 20 * np.log10(1 / mag) == pytest.approx(down, abs=1e-6)
+        assert -20 * np.log10(1 / mag) == pytest.approx(m.downward_gain_margin_db, abs=1e-6)
 
 
 def test_check_pid_spec_and_its_failing_gate(tmp_path):

@@ -166,8 +166,9 @@ def test_loop_margins_are_the_described_fields_of_a_margins_result():
     from atbmw_tool.analysis.margins import MarginsResult
 
     described = [f.name for f in dataclasses.fields(MarginsResult) if "description" in f.metadata]
-    assert list(json_output.LoopMargins.model_fields) == described + ["max_real_pole",
-                                                                      "spectral_radius"]
+    assert list(json_output.LoopMargins.model_fields) == described + [
+        "upward_gain_margin_db", "upward_gain_margin_frequency", "downward_gain_margin_db",
+        "downward_gain_margin_frequency", "max_real_pole", "spectral_radius"]
     props = json_output.LoopMargins.model_json_schema()["properties"]
     ms = {f.name: f for f in dataclasses.fields(MarginsResult)}["Ms"]
     assert props["Ms"]["description"] == ms.metadata["description"] != ""

@@ -225,7 +225,10 @@ def test_every_crossover_of_margins_is_marked_on_the_bode_plot(figures, made, wh
     np.testing.assert_allclose(pc[::2], positive, rtol=1e-12)
     assert _marks(fig, "delay_margin") == pytest.approx([m.delay_margin_frequency], rel=1e-12)
     title = fig["titles"][0]
-    assert f"Gm = {m.gain_margin_db:.3g} dB (at {m.phase_crossover_frequency:.3g} rad/s)" in title
+    up = (f"{m.upward_gain_margin_db:.3g} dB (at {m.upward_gain_margin_frequency:.3g} rad/s)"
+          if np.isfinite(m.upward_gain_margin_db) else "Inf")
+    assert (f"Gm up {up}, down {m.downward_gain_margin_db:.3g} dB "
+            f"(at {m.downward_gain_margin_frequency:.3g} rad/s)") in title
     assert f"Pm = {m.phase_margin:.3g} deg (at {m.gain_crossover_frequency:.3g} rad/s)" in title
     assert f"delay margin {m.delay_margin * 1e3:.3g} ms (at {m.delay_margin_frequency:.3g} rad/s)" in title
     # B Cat II is open-loop unstable: the Nyquist plot is there, -1 marked, its count stated.

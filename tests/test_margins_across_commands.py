@@ -93,6 +93,8 @@ def test_check_and_margins_json_print_at_margins(controllers, reference, kind):
     for out in (judged, printed):
         assert out["phase_margin"] == m.phase_margin
         assert out["gain_margin_db"] == m.gain_margin_db
+        assert out["upward_gain_margin_db"] == m.upward_gain_margin_db
+        assert out["downward_gain_margin_db"] == m.downward_gain_margin_db
         assert out["gain_crossover_frequency"] == m.gain_crossover_frequency
         assert out["delay_margin"] == m.delay_margin and out["Ms"] == m.Ms
 
@@ -105,11 +107,14 @@ def test_the_report_summary_and_margins_table_show_at_margins(controllers, refer
         row = next(r for r in res.summary if r.controller == labels[kind])
         assert row.metrics["phase_margin"] == m.phase_margin
         assert row.metrics["gain_margin_db"] == m.gain_margin_db
+        assert row.metrics["upward_gain_margin_db"] == m.upward_gain_margin_db
+        assert row.metrics["downward_gain_margin_db"] == m.downward_gain_margin_db
         loop = next(c for c in res.controllers if c.controller == labels[kind])
         assert loop.margins.gain_margins.tolist() == m.gain_margins.tolist()
     md = res.markdown.read_text()
     m = reference["uie"]
-    assert f"{m.gain_margin_db:.2f} dB @ {m.phase_crossover_frequency:.4g} rad/s" in md
+    assert (f"{m.downward_gain_margin_db:.2f} dB @ {m.downward_gain_margin_frequency:.4g} "
+            "rad/s") in md
 
 
 def test_sweep_margins_of_the_plant_itself_are_at_margins(controllers, reference, tmp_path):

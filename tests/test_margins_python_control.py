@@ -56,7 +56,6 @@ from numpy import inf, nan
 from numpy.testing import assert_allclose
 
 import atbmw_tool as at
-from atbmw_tool.analysis.loop_check import two_sided_gain_margins
 from atbmw_tool.analysis.margins import loop_margins
 from atbmw_tool.synthesis.pid import PidController
 from atbmw_tool.analysis.sampled import sampled_margins
@@ -349,10 +348,10 @@ def test_double_integrator_has_no_phase_crossover(K):
         assert m.phase_crossover_frequencies.size == 0 and m.gain_margins.size == 0
         assert m.gain_margin == inf and m.gain_margin_db == inf
         assert np.isnan(m.phase_crossover_frequency)
-        assert two_sided_gain_margins(m) == (inf, -inf)
+        assert (m.upward_gain_margin_db, m.downward_gain_margin_db) == (inf, inf)
         assert m.phase_margin == pytest.approx(ref[1], abs=1e-9)
         assert m.gain_crossover_frequency == pytest.approx(np.sqrt(K), rel=1e-12)
-        assert not m.stable and "GM inf" in m.message
+        assert not m.stable and "GM upward inf, downward inf" in m.message
 
 
 @pytest.mark.parametrize("sys", [1 / (s**2 * (s**2 + 1)), 4 / (s**2 * (s**2 + 1)),
@@ -438,7 +437,7 @@ def test_zoh_zero_at_minus_one_is_no_crossing(b, ctrl, frd):
                         rtol=1e-5)
     if ctrl.K_D == 0:
         assert m.gain_margin == inf and np.isnan(m.phase_crossover_frequency)
-        assert m.gain_margins.size == 0 and two_sided_gain_margins(m) == (inf, -inf)
+        assert m.gain_margins.size == 0 and (m.upward_gain_margin_db, m.downward_gain_margin_db) == (inf, inf)
 
 
 def test_zoh_of_an_integrator_keeps_its_nyquist_crossing():

@@ -233,7 +233,8 @@ def test_margins_table_matches_the_numerics(report, inputs):
     assert pid.robustness is None
     md = report.markdown.read_text()
     assert f"{m.phase_margin:.2f} deg @ {m.gain_crossover_frequency:.4g} rad/s" in md
-    assert f"{m.gain_margin_db:.2f} dB @ {m.phase_crossover_frequency:.4g} rad/s" in md
+    assert (f"{m.downward_gain_margin_db:.2f} dB @ {m.downward_gain_margin_frequency:.4g} "
+            "rad/s") in md
     # B Cat II is open-loop unstable: every loop gets its Nyquist count, Z = 0 for a stable loop.
     assert all(r.nyquist.open_loop_rhp_poles == 1 and r.nyquist.closed_loop_rhp_poles == 0
                and r.margins.stable for r in report.controllers)

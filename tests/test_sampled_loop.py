@@ -25,12 +25,6 @@ from .sampled_oracle import controller_ru, controller_yu, judge
 MODELS, CONFIGS = PAPER / "models", PAPER / "configs"
 
 
-def _two_sided(m):
-    g = np.asarray(m.gain_margins)
-    g = g[np.isfinite(g) & (g > 0)]
-    return float(np.min(np.abs(20 * np.log10(g)))) if g.size else math.inf
-
-
 def _cases():
     b1, b2 = load(MODELS / "B_catI.yaml"), load(MODELS / "B_catII.yaml")
     o1, o2 = load(MODELS / "O_catI.yaml"), load(MODELS / "O_catII.yaml")
@@ -56,7 +50,7 @@ def test_sampled_margins_match_python_control(name, ctrl, plant):
     assert m.stable == o["stable"]
     assert m.spectral_radius == pytest.approx(o["radius"], abs=1e-9)
     assert m.phase_margin == pytest.approx(o["PM"], abs=1e-3)
-    assert min(_two_sided(m), 60) == pytest.approx(min(o["GM"], 60), abs=1e-3)
+    assert min(m.two_sided_gain_margin_db, 60) == pytest.approx(min(o["GM"], 60), abs=1e-3)
     assert m.Ms == pytest.approx(o["Ms"], rel=1e-5)
     assert m.delay_margin == pytest.approx(o["DM"], rel=1e-5)
     assert m.bandwidth == pytest.approx(o["bandwidth"], rel=1e-5)
@@ -144,7 +138,7 @@ def test_batched_search_figures_match_the_exact_sampled_margins():
             if not m.stable:
                 continue
             assert f.phase_margin[0, j] == pytest.approx(m.phase_margin, abs=0.05)
-            assert min(f.gain_margin_db[0, j], 40) == pytest.approx(min(_two_sided(m), 40), abs=0.05)
+            assert min(f.gain_margin_db[0, j], 40) == pytest.approx(min(m.two_sided_gain_margin_db, 40), abs=0.05)
             assert f.Ms[0, j] == pytest.approx(m.Ms, rel=5e-3)
             assert f.bandwidth[0, j] == pytest.approx(m.bandwidth, rel=2e-3)
             assert f.delay_margin[0, j] == pytest.approx(m.delay_margin, rel=2e-3)

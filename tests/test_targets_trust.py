@@ -35,15 +35,9 @@ def own_actuator():
     return nominal, true
 
 
-def _two_sided(m):
-    g = np.asarray(m.gain_margins)
-    g = g[np.isfinite(g) & (g > 0)]
-    return float(np.min(np.abs(20 * np.log10(g)))) if g.size else math.inf
-
-
 def _holds(m, t: DesignTargets, tol_deg=0.1, tol_db=0.1):
     return (m.stable and m.phase_margin >= t.phase_margin - tol_deg
-            and _two_sided(m) >= t.gain_margin - tol_db
+            and m.two_sided_gain_margin_db >= t.gain_margin - tol_db
             and 20 * math.log10(m.Ms / t.max_sensitivity) <= tol_db
             and m.delay_margin >= t.min_delay_margin * (1 - 1e-3))
 

@@ -37,7 +37,7 @@ from .margins import MarginsResult, loop_margins
 from .robustness import RobustnessResult, check_robustness
 from ..models import html_repr, short_repr
 
-__all__ = ["CheckGates", "GateResult", "LoopCheck", "check_loop", "two_sided_gain_margins"]
+__all__ = ["CheckGates", "GateResult", "LoopCheck", "check_loop"]
 
 
 @dataclass(frozen=True)
@@ -148,7 +148,7 @@ class LoopCheck:
         m = self.margins
         return {"kind": "check", "result": "passes" if self.success else f"fails: {', '.join(self.failed)}",
                 "stable": str(self.stable), "phase margin": f"{m.phase_margin:.4g} deg",
-                "gain margin": f"{m.gain_margin_db:.4g} dB", "Ms": f"{m.Ms:.4g}", "dt": f"{self.dt:g} s",
+                "gain margin": m.gain_margin_summary, "Ms": f"{m.Ms:.4g}", "dt": f"{self.dt:g} s",
                 "judged on": self.judged}
 
     @property
@@ -198,43 +198,8 @@ class LoopCheck:
         return _label(self.margins)
 
 
-def two_sided_gain_margins(margins: MarginsResult) -> tuple[float, float]:
-    """``(upper, lower)`` gain margins in dB: how far the loop gain may rise and fall.
-
-    ``upper`` is the smallest phase-crossover ratio above 1 (``inf`` if none), ``lower`` the
-    largest below 1 (``-inf`` if none), both as ``20 log10``. For a stable closed loop the
-    gain may be scaled anywhere strictly between them.
-
-    Parameters
-    ----------
-    margins : MarginsResult
-
-    Returns
-    -------
-    (float, float)
-
-    Examples
-    --------
-    >>> from atbmw_tool.models import StateSpaceModel
-    >>> from atbmw_tool.analysis.margins import loop_margins
-    >>> L = StateSpaceModel(A=[[-1.0, 0, 0], [1, -1, 0], [0, 1, -1]], B=[[1.0], [0], [0]],
-    ...                     C=[[0, 0, 4.0]])   # 4/(s+1)^3: GM = 2 (6.02 dB) upwards
-    >>> up, down = two_sided_gain_margins(loop_margins(L))
-    >>> round(up, 2), down
-    (6.02, -inf)
-    """
-    g = np.asarray(margins.gain_margins, dtype=float)
-    g = g[np.isfinite(g) & (g > 0)]
-    above, below = g[g > 1.0], g[g < 1.0]
-    up = float(20 * np.log10(above.min())) if above.size else math.inf
-    down = float(20 * np.log10(below.max())) if below.size else -math.inf
-    return up, down
-
-
-def _fmt(x: float, unit: str = "", scale: float = 1.0, signed: bool = False) -> str:
-    if not math.isfinite(x):
-        return ("+" if x > 0 else "-") + "inf" if signed else "none"
-    return f"{x * scale:+.4g}{unit}" if signed else f"{x * scale:.4g}{unit}"
+def _fmt(x: float, unit: str = "", scale: float = 1.0) -> str:
+    return f"{x * scale:.4g}{unit}" if math.isfinite(x) else "none"
 
 
 def _label(m: MarginsResult) -> str:
@@ -244,18 +209,16 @@ def _label(m: MarginsResult) -> str:
 
 
 def _values(m: MarginsResult) -> dict:
-    up, down = two_sided_gain_margins(m)
     pm = _fmt(m.phase_margin, " deg") + (
         f" at {m.gain_crossover_frequency:.4g} rad/s" if m.gain_crossover_frequencies.size else "")
-    return {"phase margin": pm,
-            "gain margin": f"{_fmt(up, ' dB', signed=True)} / {_fmt(down, ' dB', signed=True)}",
+    return {"phase margin": pm, "gain margin": m.gain_margin_summary,
             "sensitivity peak Ms": _fmt(m.Ms), "delay margin": _fmt(m.delay_margin, " ms", 1e3)}
 
 
 def _gates(m: MarginsResult, dt: float, gates: CheckGates, other: MarginsResult | None = None
            ) -> list:
     pm_ok = (not m.gain_crossover_frequencies.size) or abs(m.phase_margin) >= gates.min_phase_margin
-    up, down = two_sided_gain_margins(m)
+    up, down = m.upward_gain_margin_db, m.downward_gain_margin_db
     gm = gates.min_gain_margin
     dm_min = gates.min_delay_margin if gates.min_delay_margin is not None else 2.0 * dt
     dm_req = (f">= {dm_min * 1e3:.4g} ms" + (f" = 2 dt" if gates.min_delay_margin is None else ""))
@@ -265,8 +228,8 @@ def _gates(m: MarginsResult, dt: float, gates: CheckGates, other: MarginsResult 
     return [
         GateResult("phase margin", v["phase margin"], f">= {gates.min_phase_margin:g} deg",
                    bool(m.stable and pm_ok), o.get("phase margin", "")),
-        GateResult("gain margin", v["gain margin"], f"+{gm:g} dB up and -{gm:g} dB down",
-                   bool(m.stable and up >= gm and down <= -gm), o.get("gain margin", "")),
+        GateResult("gain margin", v["gain margin"], f">= {gm:g} dB upward and downward",
+                   bool(m.stable and up >= gm and down >= gm), o.get("gain margin", "")),
         GateResult("sensitivity peak Ms", v["sensitivity peak Ms"], f"<= {gates.max_sensitivity:g}",
                    bool(m.stable and m.Ms <= gates.max_sensitivity),
                    o.get("sensitivity peak Ms", "")),

@@ -270,6 +270,63 @@ class MarginsResult:
             return float("nan")
         return float(np.abs(self.closed_loop_poles).max()) if self.closed_loop_poles.size else 0.0
 
+    def _gain_margin_towards(self, up: bool) -> tuple[float, float]:
+        """(ratio, frequency) of the phase crossover nearest 1 above (``up``) or below it."""
+        g = np.asarray(self.gain_margins, dtype=float)
+        w = np.asarray(self.phase_crossover_frequencies, dtype=float)
+        keep = np.isfinite(g) & (g > 1.0 if up else (g > 0.0) & (g < 1.0))
+        if not keep.any():
+            return float("inf") if up else 0.0, float("nan")
+        i = np.flatnonzero(keep)[np.argmin(g[keep]) if up else np.argmax(g[keep])]
+        return float(g[i]), float(w[i])
+
+    @property
+    def upward_gain_margin_db(self) -> float:
+        """How far the loop gain may rise before the loop is unstable [dB, >= 0 for a stable
+        loop]: the phase crossover of the smallest gain margin above 1 (MATLAB ``allmargin``'s
+        list); ``inf`` when no crossover lies above."""
+        return float(20.0 * np.log10(self._gain_margin_towards(True)[0]))
+
+    @property
+    def upward_gain_margin_frequency(self) -> float:
+        """The phase crossover of :attr:`upward_gain_margin_db` [rad/s]; ``nan`` if none."""
+        return self._gain_margin_towards(True)[1]
+
+    @property
+    def downward_gain_margin_db(self) -> float:
+        """How far the loop gain may fall before the loop is unstable [dB, >= 0 for a stable
+        loop]: ``-20 log10`` of the largest gain margin below 1 (an open-loop unstable
+        plant's lower margin); ``inf`` when no crossover lies below."""
+        g = self._gain_margin_towards(False)[0]
+        return float(-20.0 * np.log10(g)) if g > 0 else float("inf")
+
+    @property
+    def downward_gain_margin_frequency(self) -> float:
+        """The phase crossover of :attr:`downward_gain_margin_db` [rad/s]; ``nan`` if none."""
+        return self._gain_margin_towards(False)[1]
+
+    @property
+    def two_sided_gain_margin_db(self) -> float:
+        """The smaller of :attr:`upward_gain_margin_db` and :attr:`downward_gain_margin_db`:
+        how far the gain may move either way (a design target's "two-sided gain margin")."""
+        return min(self.upward_gain_margin_db, self.downward_gain_margin_db)
+
+    @property
+    def gain_margin_summary(self) -> str:
+        """``upward 31.89 dB, downward 23.63 dB`` (``inf`` where the gain may move freely).
+
+        Examples
+        --------
+        >>> from atbmw_tool.models import StateSpaceModel
+        >>> L = StateSpaceModel(A=[[-1.0, 0, 0], [1, -1, 0], [0, 1, -1]], B=[[1.0], [0], [0]],
+        ...                     C=[[0, 0, 4.0]])   # 4/(s+1)^3: the gain may double
+        >>> loop_margins(L).gain_margin_summary
+        'upward 6.021 dB, downward inf'
+        """
+        def db(x):
+            return f"{x:.4g} dB" if np.isfinite(x) else "inf"
+        return f"upward {db(self.upward_gain_margin_db)}, downward {db(self.downward_gain_margin_db)}"
+
     @property
     def max_real_pole(self) -> float:
         """Largest real part of a continuous closed loop's pole (nan for a sampled one)."""
@@ -289,7 +346,7 @@ class MarginsResult:
 
     def _summary(self) -> dict:
         return {"kind": "loop margins", "stable": str(self.stable),
-                "gain margin": f"{self.gain_margin_db:.4g} dB at {self.phase_crossover_frequency:.4g} rad/s",
+                "gain margin": self.gain_margin_summary,
                 "phase margin": f"{self.phase_margin:.4g} deg at {self.gain_crossover_frequency:.4g} rad/s",
                 "delay margin": f"{self.delay_margin:.4g} s", "Ms": f"{self.Ms:.4g}",
                 "bandwidth": f"{self.bandwidth:.4g} rad/s"}
@@ -314,11 +371,7 @@ class MarginsResult:
                          f"{self.gain_crossover_frequency:.4g} rad/s")
         else:
             parts.append("no gain crossover")
-        if self.phase_crossover_frequencies.size:
-            parts.append(f"GM {self.gain_margin_db:.2f} dB at "
-                         f"{self.phase_crossover_frequency:.4g} rad/s")
-        else:
-            parts.append("GM inf")
+        parts.append(f"GM {self.gain_margin_summary}")
         parts.append(f"delay margin {self.delay_margin:.4g} s")
         parts.append(f"Ms {self.Ms:.4g}, Mt {self.Mt:.4g}")
         return "; ".join(parts)

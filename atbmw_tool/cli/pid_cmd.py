@@ -68,16 +68,21 @@ def margins(
     if note:
         typer.echo(f"plant:         {note}")
     def rows(m):
+        def gm(db, w):
+            return f"{f(db, ' dB')} at {f(w, ' rad/s')}" if math.isfinite(db) else "inf"
+
         return [f"{'yes' if m.stable else 'NO'} ({m.pole_summary})",
-                f"{f(m.gain_margin_db, ' dB')} at {f(m.phase_crossover_frequency, ' rad/s')}",
+                gm(m.upward_gain_margin_db, m.upward_gain_margin_frequency),
+                gm(m.downward_gain_margin_db, m.downward_gain_margin_frequency),
                 f"{f(m.phase_margin, ' deg')} at {f(m.gain_crossover_frequency, ' rad/s')}",
                 f(m.delay_margin, " ms", 1e3), f"{f(m.Ms)}, {f(m.Mt)}",
                 f(m.bandwidth, " rad/s")]
 
-    labels = ["stable:", "gain margin:", "phase margin:", "delay margin:", "Ms, Mt:", "bandwidth:"]
+    labels = ["stable:", "GM upward:", "GM downward:", "phase margin:", "delay margin:",
+              "Ms, Mt:", "bandwidth:"]
     left = rows(sampled)
     right = rows(cont) if cont is not None else ["n/a: the plant's input delay is exact only "
-                                                 "on the sampled loop"] + [""] * 5
+                                                 "on the sampled loop"] + [""] * 6
     width = max(len(x) for x in left + [f"sampled (dt = {sampled.dt:g} s)"]) + 2
     typer.echo(f"{'':<15}{f'sampled (dt = {sampled.dt:g} s)':<{width}}continuous")
     for lab, a, c in zip(labels, left, right):

@@ -9,6 +9,7 @@ a row does not have (no pair, no loop analysis) does not judge that row, and say
 
 from __future__ import annotations
 
+import math
 import os
 import platform
 import sys
@@ -89,6 +90,11 @@ def summary_rows(order, *, runs_rows, pair_rows, effort_rows, loop_rows, specs) 
              "saturated_fraction": _worst(e["saturated_fraction"] for e in er if e["limits"]),
              "phase_margin": _worst((r.margins.phase_margin for r in lr), key=abs),
              "gain_margin_db": _worst((r.margins.gain_margin_db for r in lr), key=abs),
+             # the smallest over the plants; inf (no crossover on that side) is a value here
+             "upward_gain_margin_db": min((r.margins.upward_gain_margin_db for r in lr),
+                                          default=None),
+             "downward_gain_margin_db": min((r.margins.downward_gain_margin_db for r in lr),
+                                            default=None),
              "small_gain_margin": _worst((r.robustness.margin for r in lr
                                           if r.robustness is not None), key=lambda x: x),
              "max_pole_radius": _worst(r.max_pole_radius for r in lr),
@@ -132,8 +138,12 @@ def summary_section(rows: list[SummaryRow], specs) -> list:
     def margins(m):
         if m["phase_margin"] is None:
             return NA
-        return (f"PM {fmt(m['phase_margin'], '.3g')} deg, GM {fmt(m['gain_margin_db'], '.3g')} dB"
-                f" ({m['plants']})")
+        def db(x):
+            return fmt(x, ".3g") + (" dB" if x is not None and math.isfinite(x) else "")
+
+        return (f"PM {fmt(m['phase_margin'], '.3g')} deg, GM upward "
+                f"{db(m['upward_gain_margin_db'])}, downward "
+                f"{db(m['downward_gain_margin_db'])} ({m['plants']})")
 
     def verdict(r):
         if r.verdict == "not judged":

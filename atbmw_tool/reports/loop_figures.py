@@ -38,11 +38,15 @@ def _fmt_w(w: float) -> str:
 
 
 def margin_title(m) -> str:
-    """MATLAB ``margin``'s title: ``Gm = 6.02 dB (at 3.1 rad/s), Pm = 45.2 deg (at 1.2 rad/s)``,
-    and a second line with the delay margin, Ms and the closed loop.
+    """MATLAB ``margin``'s title, with the gain margin on each side (``allmargin``'s list):
+    ``Gm up 6.02 dB (at 3.1 rad/s), down Inf, Pm = 45.2 deg (at 1.2 rad/s)``, and a second
+    line with the delay margin, Ms and the closed loop.
     """
-    gm = ("Gm = Inf" if not np.isfinite(m.gain_margin_db) else
-          f"Gm = {m.gain_margin_db:.3g} dB (at {_fmt_w(m.phase_crossover_frequency)})")
+    def side(db, w):
+        return "Inf" if not np.isfinite(db) else f"{db:.3g} dB (at {_fmt_w(w)})"
+
+    gm = (f"Gm up {side(m.upward_gain_margin_db, m.upward_gain_margin_frequency)}, down "
+          f"{side(m.downward_gain_margin_db, m.downward_gain_margin_frequency)}")
     pm = ("Pm = Inf" if not np.isfinite(m.phase_margin) else
           f"Pm = {m.phase_margin:.3g} deg (at {_fmt_w(m.gain_crossover_frequency)})")
     if not m.stable:
@@ -117,7 +121,8 @@ def _bode(ax1, ax2, m, colour: str, key: str) -> None:
         mg = at(mag, x)
         ref_line(ax1, [x, x], [0.0, mg], what=f"gain_margin:{float(x)!r}", colour=GUIDE_COLOUR, lw=1.6)
         ref_point(ax1, x, mg, what=f"phase_crossover:{float(x)!r}", colour=colour, marker="s", mfc=fill,
-                  label=f"GM {20 * np.log10(gm):.3g} dB at {_fmt_w(x)}")
+                  label=f"GM {abs(20 * np.log10(gm)):.3g} dB {'up' if gm > 1 else 'down'} at "
+                        f"{_fmt_w(x)}")
         ref_point(ax2, x, -180.0, what=f"phase_crossover:{float(x)!r}", colour=colour, marker="s",
                   mfc=fill, label=f"phase crossover {_fmt_w(x)}" + (" (Gm)" if reported else ""))
     if m.stable and np.isfinite(m.delay_margin_frequency):

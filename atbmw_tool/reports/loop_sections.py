@@ -38,19 +38,23 @@ def margins_section(ctx: ReportContext, actuator, loops) -> list[ControllerMetri
     ctx.blocks.append(Paragraph(
         "The loop is the sampled one that runs, as atbmw check judges it (the controller at "
         "its dt, the plant by exact ZOH), broken at the plant input (L = -G_uy P), on the unit "
-        "circle up to the Nyquist frequency. GM and PM are MATLAB margin's (the "
-        "crossover nearest instability; for an open-loop-unstable plant the GM is a lower margin, "
-        "below 0 dB); the delay margin is the smallest extra loop delay that destabilizes the "
+        "circle up to the Nyquist frequency. The gain margins are MATLAB allmargin's two sides: "
+        "how far the loop gain may rise (upward) or fall (downward: the lower margin of an "
+        "open-loop-unstable plant) before the loop is unstable, each at the phase crossover "
+        "nearest 1 on its side; PM is the crossover nearest instability; the delay margin is the smallest extra loop delay that destabilizes the "
         "loop, at the crossover marked on the plot. Nyquist: N clockwise encirclements of -1, P "
         "open-loop right-half-plane poles, Z = N + P closed-loop ones (python-control's count "
         "and indentation), on the continuous loop."))
     rows = [controller_metrics(a, actuator) for a in loops]
     ctx.blocks.append(Table(
-        headers=("controller", "plant", "GM", "PM", "delay margin", "gain crossovers",
+        headers=("controller", "plant", "GM upward", "GM downward", "PM", "delay margin",
+                 "gain crossovers",
                  "phase crossovers", "Ms", "bandwidth [rad/s]", "Nyquist N, P, Z", "closed loop"),
         rows=tuple((r.controller, r.plant,
-                    fmt_at(r.margins.gain_margin_db, r.margins.phase_crossover_frequency, ".2f",
-                           "dB"),
+                    fmt_at(r.margins.upward_gain_margin_db,
+                           r.margins.upward_gain_margin_frequency, ".2f", "dB"),
+                    fmt_at(r.margins.downward_gain_margin_db,
+                           r.margins.downward_gain_margin_frequency, ".2f", "dB"),
                     fmt_at(r.margins.phase_margin, r.margins.gain_crossover_frequency, ".2f", "deg"),
                     fmt_at(r.margins.delay_margin * 1e3, r.margins.delay_margin_frequency, ".4g",
                            "ms"),
@@ -62,7 +66,7 @@ def margins_section(ctx: ReportContext, actuator, loops) -> list[ControllerMetri
                     f"{r.nyquist.closed_loop_rhp_poles}",
                     "stable" if r.margins.stable else "UNSTABLE") for r in rows),
         caption="Margins at the plant input, every crossover, and the Nyquist count.",
-        numeric_columns=frozenset({2, 3, 4, 7, 8})))
+        numeric_columns=frozenset({2, 3, 4, 5, 8, 9})))
     for a in loops:
         name = ctx.names.take("loop", actuator or "", a.ref.label, a.plant.label)
         ny = "" if a.nyquist is None else " and its Nyquist plot (the plant is open-loop unstable)"

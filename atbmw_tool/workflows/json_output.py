@@ -9,7 +9,8 @@ fails). :data:`SCHEMAS` maps each command to the model of its output: the JSON S
 command reference pages show is the model's ``model_json_schema()``, and
 ``tests/test_cli_conventions.py`` validates every output by its model. The margins of a loop
 (:data:`LoopMargins`) are the fields of
-:class:`~atbmw_tool.analysis.margins.MarginsResult` that carry a description.
+:class:`~atbmw_tool.analysis.margins.MarginsResult` that carry a description, with its
+upward and downward gain margins (MATLAB ``allmargin``'s two sides) and pole properties.
 """
 
 from __future__ import annotations
@@ -39,21 +40,28 @@ class Output(BaseModel):
 
 # ----------------------------------------------------------------- the loop margins
 
-#: What ``--json`` adds to the described fields of a MarginsResult: its pole properties.
-_POLES = {"max_real_pole": "continuous loop: the largest real part of a closed-loop pole "
-                           "[1/s]; null for a sampled loop",
-          "spectral_radius": "sampled loop: the largest |z| of a closed-loop pole (< 1 when "
-                             "stable); null for the continuous loop"}
+#: What ``--json`` adds to the described fields of a MarginsResult: its properties.
+_PROPERTIES = {
+    "upward_gain_margin_db": "how far the loop gain may rise before instability [dB] (null: "
+                             "no phase crossover above, the gain may rise freely)",
+    "upward_gain_margin_frequency": "its phase crossover [rad/s]",
+    "downward_gain_margin_db": "how far the loop gain may fall before instability [dB] (null: "
+                               "no phase crossover below)",
+    "downward_gain_margin_frequency": "its phase crossover [rad/s]",
+    "max_real_pole": "continuous loop: the largest real part of a closed-loop pole [1/s]; "
+                     "null for a sampled loop",
+    "spectral_radius": "sampled loop: the largest |z| of a closed-loop pole (< 1 when stable); "
+                       "null for the continuous loop"}
 
 
 def _loop_model() -> type[Output]:
     """The model of a loop's margins: every MarginsResult field with a description, then
-    its pole properties."""
+    its upward and downward gain margins and its pole properties."""
     hints = typing.get_type_hints(MarginsResult)
     fields = {f.name: (Num if hints[f.name] in (float, Num) else hints[f.name],
                        Field(description=f.metadata["description"]))
               for f in dataclasses.fields(MarginsResult) if "description" in f.metadata}
-    fields.update({k: (Num, Field(description=d)) for k, d in _POLES.items()})
+    fields.update({k: (Num, Field(description=d)) for k, d in _PROPERTIES.items()})
     return create_model("LoopMargins", __base__=Output, __module__=__name__,
                         __doc__="The margins of one loop broken at the plant input, as "
                                 "`atbmw margins` prints them.", **fields)
