@@ -313,11 +313,12 @@ def spec_from_controller(ctrl: UieLqgController, *, name: str | None = None,
     >>> import atbmw_tool as at
     >>> ctrl = at.design_uie_lqg(at.StateSpaceModel(A=[[-2.0]], B=[[2.0]], C=[[1.0]]))
     >>> list(spec_from_controller(ctrl, name="c"))[:6]
-    ['schema_version', 'kind', 'name', 'nominal_model', 'dt', 'config']
+    ['schema_version', 'kind', 'name', 'nominal_model', 'dt', 'discretization']
     """
     d = _header(ctrl.kind, name, description)
     d["nominal_model"] = spec_from_model(ctrl.nominal_model)
     d["dt"] = float(ctrl.dt)
+    d["discretization"] = "zoh"
     for key in ("config", "gains", "filter", "checks"):
         if getattr(ctrl, key) is not None:
             d[key] = to_spec(getattr(ctrl, key))
@@ -485,6 +486,7 @@ def spec_from_pid(pid, *, name: str | None = None, description: str | None = Non
     d = _header("pid", name, description)
     d["form"] = pid.form
     d["dt"] = float(pid.dt)
+    d["discretization"] = "zoh"
     d["gains"] = to_spec(pid, block="gains")
     d["b"], d["c"] = pid.b, pid.c
     if pid.aw_gain is not None:

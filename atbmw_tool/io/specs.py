@@ -296,6 +296,9 @@ class ControllerSpec(Strict):
     description: str | None = None
     nominal_model: ModelSpec
     dt: PositiveNumber = Field(0.001, description="sample time [s] the controller runs at")
+    discretization: Literal["zoh"] = Field("zoh", description=(
+        "how the controller runs at dt: zoh, every block exact for its inputs held over the "
+        "sample (c2d(..., 'zoh')), the observer on the ZOH model of the plant, the integrator of r - y and the UIE filter each so; the one rule the tool runs"))
     config: DesignWeights | None = None
     gains: GainsSpec
     filter: FilterSpec
@@ -335,6 +338,9 @@ class PidSpec(Strict):
     description: str | None = None
     form: Literal["pidf", "pid", "pi", "pd"] = "pidf"
     dt: PositiveNumber = Field(0.001, description="sample time [s] the controller runs at")
+    discretization: Literal["zoh"] = Field("zoh", description=(
+        "how the controller runs at dt: zoh, every block exact for its inputs held over the "
+        "sample (c2d(..., 'zoh')), the derivative filter N s/(s + N) with the rest of the PIDF's state space; the one rule the tool runs"))
     gains: PidGainsSpec
     b: Number = 1.0
     c: Number = 1.0

@@ -355,7 +355,21 @@ class UieLqgController:
                          cont.state_names)
 
     def to_control(self, dt: float | None = None):
-        """The controller as a python-control ``StateSpace`` (inputs r, y; outputs u, u_c, d_e_hat)."""
+        """The controller as a python-control ``StateSpace``: inputs ``(r, y[, aw])``, outputs
+        ``(u, u_c, d_e_hat)``.
+
+        Without ``dt``, the continuous-time controller of the design (what the paper's
+        equations state); with ``dt``, the sampled controller that runs, :meth:`as_lti`'s
+        block-by-block ZOH at ``dt`` (the spec's ``discretization: zoh``).
+
+        Examples
+        --------
+        >>> import atbmw_tool as at
+        >>> c = at.design_uie_lqg(at.StateSpaceModel(A=[[0, 1], [0, -10]], B=[[0], [10]],
+        ...                                          C=[[1, 0]]))
+        >>> c.to_control().isctime(), c.to_control(1e-3).dt
+        (True, 0.001)
+        """
         return self.as_lti(dt).to_control()
 
     def check_against(self, plant: StateSpaceModel, **kwargs):

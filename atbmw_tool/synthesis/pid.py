@@ -248,7 +248,19 @@ class PidController:
         return sys.discretize(dt) if dt is not None else sys
 
     def to_control(self, dt: float | None = None):
-        """The controller as a python-control ``StateSpace`` (inputs r, y, aw; output u)."""
+        """The controller as a python-control ``StateSpace``: inputs ``(r, y, aw)``, output ``u``.
+
+        Without ``dt``, the continuous-time PIDF; with ``dt``, the sampled controller that
+        runs: the exact zero-order hold of that state space at ``dt``, its derivative filter
+        ``N s/(s + N)`` included (``c2d(..., 'zoh')``; the spec's ``discretization: zoh``).
+
+        Examples
+        --------
+        >>> from atbmw_tool.synthesis.pid import PidController
+        >>> pid = PidController(K_P=1.0, K_I=0.5, K_D=0.1, N=100.0, dt=1e-3)
+        >>> pid.to_control().isctime(), pid.to_control(1e-3).dt
+        (True, 0.001)
+        """
         return self.as_lti(dt).to_control()
 
     def as_dict(self) -> dict:
