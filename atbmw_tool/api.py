@@ -40,13 +40,16 @@ from .analysis.margins import MarginsResult
 from .tuning.targets import DesignTargets
 from .tuning.targets import design_to_targets as _design_to_targets
 from .errors import AtbmwError
-from .identification import IdentResult, identify
-from .identification.friction_fit import identify_friction
+from .identification import IdentResult
+from .identification import identify as _identify
+from .identification.friction_fit import FrictionFitOptions, identify_friction as _identify_friction
 from .io.convert import load, load_model, provenance, save
-from .models import StateSpaceModel, as_model
+from .options import IdentifyOptions
+from .models import Signal, StateSpaceModel, as_model
 from .simulation.engine import SimResult
 from .simulation.recovery import RecoveryTargets, check_recovery
-from .workflows.export import export, replay
+from .workflows.export import ExportOptions, ExportResult, replay
+from .workflows.export import export_controller as _export_controller
 from .api_runs import (_controller, _model, linearize, nrte, report, simulate, simulate_batch,
                        stepinfo, sweep)
 
@@ -128,7 +131,11 @@ def tune_pid(model, phase_margin: float = 60.0, wc: float | None = None, form: s
     >>> round(res.controller.K_P, 3), round(res.controller.K_I, 3)
     (1.137, 0.454)
     """
-    return _tune_pid(_model(model, input_unit, output_unit), phase_margin, wc, form, b, c, dt=dt)
+    from .options import TunePidOptions
+
+    o = TunePidOptions(phase_margin=phase_margin, wc=wc, form=form, b=b, c=c, dt=dt)
+    return _tune_pid(_model(model, input_unit, output_unit), o.phase_margin, o.wc, o.form, o.b,
+                     o.c, dt=o.dt)
 
 
 def design_to_targets(model, targets: DesignTargets, *, kind: str = "uie-lqg", robust_to=None,
@@ -165,6 +172,69 @@ def design_to_targets(model, targets: DesignTargets, *, kind: str = "uie-lqg", r
     robust_to = {k: _model(v, input_unit, output_unit) for k, v in (robust_to or {}).items()}
     return _design_to_targets(_model(model, input_unit, output_unit), targets, kind=kind,
                               robust_to=robust_to, samples=samples)
+
+
+def export(controller, fmt: str = "c", output_dir=None, *, format: str | None = None,
+           dt: float | None = None, precision: str = "double", name: str | None = None,
+           u_limits: tuple[float, float] | None = None, command: str | None = None,
+           check: bool = False, fmi: int | None = None, sources_only: bool = False) -> ExportResult:
+    """Export a controller as C99, ``.mat``, JSON or an FMU, like ``atbmw export``.
+
+    See :func:`atbmw_tool.workflows.export.export_controller` (the options are its
+    :class:`~atbmw_tool.workflows.export.ExportOptions`).
+
+    Parameters
+    ----------
+    controller : UieLqgController, PidController, StateSpaceModel, str or Path
+        The controller, or its spec file; for ``"fmu"`` also an LTI plant (or its spec).
+    fmt : {"c", "mat", "json", "fmu"}
+        ``"fmu"``: a co-simulation FMU built on the C (:mod:`atbmw_tool.workflows.fmu`,
+        ``docs/fmu.md``); it needs the extra ``atbmw_tool[fmu]``.
+    output_dir : str or Path, optional
+        Directory to write into (created if missing; its parent must exist). Nothing is
+        written without it.
+    format : str, optional
+        The same as ``fmt``, by keyword (``format="fmu"``).
+    dt : float, optional
+        Sample time in s; the controller's own by default.
+    precision : {"double", "float"}
+        Arithmetic of the C code.
+    name : str, optional
+        C identifier prefix and file stem; the spec file's stem made a C identifier
+        (``"controller"`` for an object) by default.
+    u_limits : (lo, hi), optional
+        Saturation of u in input units; by default the one the spec records (an override
+        that differs from it is warned about in one line).
+    command : str, optional
+        Recorded in the header comment.
+    check : bool
+        C only: compile the code with the strict flags on this host and compare ``NAME_step``
+        with the design over a 10 s test run (see
+        :func:`~atbmw_tool.workflows.export.check_c_export`).
+    fmi : {2, 3}, optional
+        FMU only: the FMI version (2 by default).
+    sources_only : bool
+        FMU only: no binary (nothing is compiled).
+
+    Returns
+    -------
+    ExportResult
+
+    Examples
+    --------
+    >>> import atbmw_tool as at
+    >>> res = at.export(at.PidController(K_P=2.0, K_I=1.0, K_D=0.0, N=0.0), "c", name="pi")
+    >>> sorted(res.files)
+    ['pi.c', 'pi.h']
+    """
+    from .errors import DataError
+
+    if format is not None and format != fmt and fmt != "c":
+        raise DataError(f"two formats given: {fmt!r} and format={format!r}", field="format")
+    options = ExportOptions(format=format if format is not None else fmt, dt=dt,
+                            precision=precision, name=name, u_limits=u_limits, check=check,
+                            fmi=fmi, sources_only=sources_only)
+    return _export_controller(controller, output_dir, options, command=command)
 
 
 def margins(controller, plant, *, dt: float | None = None, continuous: bool = False,
@@ -265,3 +335,153 @@ def check(controller, plant, *, min_phase_margin: float = 30.0, min_gain_margin:
     return check_file(controller, plant, min_phase_margin=min_phase_margin,
                       min_gain_margin=min_gain_margin, max_sensitivity=max_sensitivity,
                       min_delay_margin=min_delay_margin)
+
+
+def identify(t, u, y, *, structure: str = "companion", order: int = 2, fix: dict | None = None,
+             focus: str = "prediction", initial_state: str = "estimate", init: str = "auto",
+             method: str = "trf", jacobian: str = "sensitivity", n_starts: int = 3,
+             max_nfev: int = 200, progress=None, input: Signal = Signal("u", "V"),
+             output: Signal = Signal("y", "mm"), validation: tuple | None = None) -> IdentResult:
+    """Estimate a continuous-time structured state-space model from one sampled record.
+
+    Like ``atbmw identify``: builds the :class:`~atbmw_tool.options.IdentifyOptions` from the
+    keywords and runs :func:`atbmw_tool.identification.identify`.
+
+    Parameters
+    ----------
+    t, u, y : (N,) arrays
+        Uniformly sampled time (s), input and output.
+    structure : {"companion", "free"}
+        ``companion``: the paper's Table I form (order 2, parameters a21, a22, b1, b2).
+        ``free``: observable canonical form of ``order`` (a1..an, b1..bn).
+    order : int
+        Number of states of the ``free`` structure (``companion`` is always 2).
+    fix : dict, optional
+        Structure parameters held at given values, e.g. ``{"b1": 0.0, "a21": 0.0}``.
+    focus : {"prediction", "simulation"}
+        Minimise one-step prediction errors with the innovations gain ``K`` estimated,
+        or simulation errors (output error, ``K = 0``).
+    initial_state : {"estimate", "zero"}
+        Estimate ``x0`` with the other parameters, or assume it is zero.
+    init : {"auto", "subspace", "arx"}
+        Initial estimate: PO-MOESP subspace or ARX least squares (on the full-rate and
+        block-averaged data), converted to continuous time; ``auto`` keeps the one with
+        the lowest output error.
+    method : {"trf", "lm"}
+        ``least_squares`` algorithm.
+    jacobian : {"sensitivity", "fd"}
+        Analytic forward sensitivities, or finite differences (slower; for checks).
+    n_starts : int
+        Number of starts (a guard against local minima): the best initial estimate, the
+        best one of the other initialisation method, then random log-normal (30 %)
+        perturbations of the best. Each runs to convergence; the lowest loss wins.
+    max_nfev : int
+        Maximum residual evaluations per start.
+    progress : callable(int, float), optional
+        Called after every residual evaluation with the running evaluation count (over
+        all starts) and the cost ``0.5 sum e^2`` of the evaluated point (inf for a
+        rejected one).
+    input, output : Signal
+        Names and units attached to the identified model.
+    validation : tuple of (t, u, y), optional
+        A second record; its simulation and one-step fits go to ``fit["validation"]``
+        (with the initial state re-estimated on that record).
+
+    Returns
+    -------
+    IdentResult
+        A fit that does not converge returns ``success=False`` with a message; only
+        invalid input raises.
+
+    Raises
+    ------
+    DataError
+        Invalid signals (lengths, NaN/Inf, non-monotonic or non-uniform time, constant
+        input, too few samples) or options (unknown names, unknown fixed parameters).
+
+    Examples
+    --------
+    A round trip: simulate a known integrating actuator, identify it back.
+
+    >>> import numpy as np, atbmw_tool as at
+    >>> from atbmw_tool.identification import prbs, synthetic_record
+    >>> true = at.StateSpaceModel(A=[[0, 1], [0, -10]], B=[[0], [20]], C=[[1, 0]])
+    >>> t = np.arange(0, 5, 1e-3)
+    >>> u = prbs(t.size, 1e-3, seed=1, max_integral_s=0.2)
+    >>> y, _ = synthetic_record(true, t, u, snr_db=40, seed=2)
+    >>> res = at.identify(t, u, y, fix={"a21": 0.0, "b1": 0.0})
+    >>> res.success, round(res.parameters["a22"], 1), round(res.parameters["b2"], 1)
+    (True, -10.0, 20.0)
+    >>> abs(res.parameters["b2"] - 20) < 3 * res.std["b2"]
+    True
+    """
+    options = IdentifyOptions(structure=structure, order=order, fix=fix, focus=focus,
+                              initial_state=initial_state, init=init, method=method,
+                              jacobian=jacobian, n_starts=n_starts, max_nfev=max_nfev)
+    return _identify(t, u, y, options, progress=progress, input=input, output=output,
+                     validation=validation)
+
+
+def identify_friction(t, u, y, *, terms=("coulomb",), stribeck_velocity: float | None = None,
+                      structure: str = "companion", order: int = 2, fix: dict | None = None,
+                      loop=None, reference=None, smoothing: float | None = None,
+                      gtau: float | None = None, validation: tuple | None = None,
+                      max_nfev: int = 60, input: Signal = Signal("u", "V"),
+                      output: Signal = Signal("y", "mm")):
+    """Output-error fit of a structured model with friction at its input (``atbmw identify --friction``).
+
+    See :mod:`atbmw_tool.identification.friction_fit` for the method.
+
+    Parameters
+    ----------
+    t, u, y : (N,) arrays
+        The record: time [s], logged input, output.
+    terms : tuple of str
+        Friction terms to estimate: ``coulomb``, ``viscous``, ``offset``, ``stribeck``.
+    stribeck_velocity : float, optional
+        ``v_st`` (needed with ``stribeck``; the static level is estimated).
+    structure : {"companion", "free"}
+    order : int
+        States of the ``free`` structure.
+    fix : dict, optional
+        Structure parameters held, e.g. ``{"a21": 0, "b1": 0}``.
+    loop : KnownLoop, optional
+        The controller of a closed-loop record; then ``reference`` drives the simulation.
+    reference : (N,) array, optional
+    smoothing : float, optional
+        ``v_s`` of the smooth sign; default :func:`.known_loop.default_smoothing`.
+    gtau : float, optional
+        Force per input unit: adds the physical parameters ``M, Fv, Fc, offset``.
+    validation : (t, u, y[, reference]) tuple, optional
+    max_nfev : int
+        Residual evaluations per start (each is ``2 d + 1`` simulations).
+    input, output : Signal
+        Names and units of the input and the output (the model's signals).
+
+    Returns
+    -------
+    FrictionIdentResult
+        The linear part as the model, its ``friction`` block, every estimate's σ.
+
+    Examples
+    --------
+    The lead screw 40/(s (0.02 s + 1)) mm/V with 0.25 V of Coulomb friction, 5 s of PRBS:
+
+    >>> import numpy as np
+    >>> import atbmw_tool as at
+    >>> from atbmw_tool.friction import Friction
+    >>> from atbmw_tool.identification import prbs
+    >>> from atbmw_tool.identification.friction_fit import simulate_record
+    >>> t = np.arange(5000) * 1e-3
+    >>> u = prbs(t.size, 1e-3, seed=1)
+    >>> screw = at.StateSpaceModel(A=[[0, 1], [0, -50]], B=[[0], [2000]], C=[[1, 0]])
+    >>> y, _ = simulate_record(screw.replace(friction=Friction(coulomb=0.25, smoothing=0.5)), t, u)
+    >>> res = at.identify_friction(t, u, y, fix={"a21": 0.0, "b1": 0.0})
+    >>> round(res.term_value("coulomb"), 2), round(res.parameters["b2"] / -res.parameters["a22"])
+    (0.25, 40)
+    """
+    options = FrictionFitOptions(terms=terms, stribeck_velocity=stribeck_velocity, structure=structure,
+                                 order=order, fix=fix, smoothing=smoothing, gtau=gtau,
+                                 max_nfev=max_nfev, input=input, output=output)
+    return _identify_friction(t, u, y, options=options, loop=loop, reference=reference,
+                              validation=validation)

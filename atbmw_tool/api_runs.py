@@ -10,7 +10,9 @@ from pathlib import Path
 
 from .io.convert import load, load_model
 from .models import as_model
+from .options import SimulationOptions
 from .simulation.engine import SimResult, simulate as _simulate, simulate_batch as _simulate_batch
+from .simulation.loop_inputs import StartState
 
 __all__ = ["simulate", "simulate_batch", "nrte", "report", "linearize", "stepinfo", "sweep"]
 
@@ -91,10 +93,12 @@ def simulate(controller, plant, t, r, *, disturbance=None, dt: float | None = No
     ...
     atbmw_tool.errors.SimulationError: reference.t: t steps by 0.001 s, the controller's dt is 0.002 s (give t on a 0.002 s grid (np.arange(t0, t1 + dt / 2, dt)), or resample r onto it first)
     """
+    options = SimulationOptions(mode=mode, u_limits=u_limits, quantization=quantization,
+                                noise_std=noise_std, substeps=substeps, seed=seed, dt=dt,
+                                check_every=check_every)
     return _simulate(_controller(controller), _model(plant, input_unit, output_unit, plants=True),
-                     t, r, disturbance=disturbance, dt=dt, u_limits=u_limits,
-                     quantization=quantization, noise_std=noise_std, seed=seed, mode=mode,
-                     substeps=substeps, x0=x0, check_every=check_every, y0=y0, u0=u0)
+                     t, r, disturbance=disturbance, options=options,
+                     start=StartState(x0=x0, y0=y0, u0=u0))
 
 
 def simulate_batch(controller, plants, t, r, *, disturbance=None, dt: float | None = None,
@@ -138,12 +142,12 @@ def simulate_batch(controller, plants, t, r, *, disturbance=None, dt: float | No
     >>> res.stable.tolist(), float(res.nrte[0])
     ([True, True], 0.0)
     """
+    options = SimulationOptions(u_limits=u_limits, quantization=quantization, noise_std=noise_std,
+                                seed=seed, dt=dt, blowup_limit=blowup_limit)
     return _simulate_batch(_controller(controller),
                            [_model(p, input_unit, output_unit) for p in plants], t, r,
-                           disturbance=disturbance, dt=dt, u_limits=u_limits,
-                           quantization=quantization, noise_std=noise_std, seed=seed,
-                           reference_output=reference_output, blowup_limit=blowup_limit,
-                           progress=progress)
+                           disturbance=disturbance, options=options,
+                           reference_output=reference_output, progress=progress)
 
 
 def nrte(run_I, run_II) -> dict:
@@ -363,13 +367,14 @@ def sweep(controller, plant, output, *, seed: int, reference: str, n: int | None
     >>> res.summary["yield"]["nrte<=6"]  # doctest: +SKIP
     1.0
     """
+    from .options import SweepOptions
     from .workflows.sweep import sweep_file
 
-    return sweep_file(controller, plant, output, seed=seed, reference=reference, n=n,
-                      perturb=perturb, distribution=distribution,
-                      from_identification=from_identification, sigma_limit=sigma_limit,
-                      plants=plants, extra_lag=extra_lag, delay=delay, actuator=actuator,
-                      duration=duration, disturbance=disturbance, u_limits=u_limits,
-                      quantization=quantization, noise_std=noise_std, specs=specs,
-                      margins=margins, workers=workers, scheduler=scheduler, chunk=chunk,
-                      resume=resume, dt=dt, progress=progress)
+    options = SweepOptions(seed=seed, reference=reference, n=n, perturb=tuple(perturb or ()),
+                           distribution=distribution, from_identification=from_identification,
+                           sigma_limit=sigma_limit, plants=plants, extra_lag=extra_lag,
+                           delay=delay, actuator=actuator, duration=duration,
+                           disturbance=disturbance, u_limits=u_limits, quantization=quantization,
+                           noise_std=noise_std, specs=tuple(specs or ()), margins=margins, dt=dt,
+                           workers=workers, scheduler=scheduler, chunk=chunk, resume=resume)
+    return sweep_file(controller, plant, output, options, progress=progress)

@@ -22,7 +22,7 @@ from _common import PAPER  # noqa: E402
 
 import atbmw_tool as at  # noqa: E402
 from atbmw_tool.lti.discretize import zoh
-from atbmw_tool.simulation.engine import simulate, simulate_batch  # noqa: E402
+from atbmw_tool.simulation.engine import SimulationOptions, simulate, simulate_batch  # noqa: E402
 from atbmw_tool.simulation.references import scenario  # noqa: E402
 
 
@@ -70,11 +70,11 @@ def main() -> int:
     plants = perturbed(at.load(PAPER / "models" / "B_catII.yaml"), 1000, seed=1)
     t, r = scenario("high-lift", actuator="B")
     limits = (-10.0, 10.0)
-    simulate_batch(ctrl, plants[:2], t[:2000], r[:2000], u_limits=limits)  # load the JIT cache
+    simulate_batch(ctrl, plants[:2], t[:2000], r[:2000], options=SimulationOptions(u_limits=limits))  # load the JIT cache
     times, cpu = [], []
     for _ in range(3):
         t0, c0 = time.perf_counter(), time.process_time()
-        res = simulate_batch(ctrl, plants, t, r, u_limits=limits)
+        res = simulate_batch(ctrl, plants, t, r, options=SimulationOptions(u_limits=limits))
         times.append(time.perf_counter() - t0)
         cpu.append(time.process_time() - c0)
     batch_s = min(times)
@@ -83,8 +83,8 @@ def main() -> int:
     rms_base = baseline_batch(ctrl, plants, r, limits)
     base_s = time.perf_counter() - t0
     k = 5
-    y_I = simulate(ctrl, ctrl.nominal_model, t, r, u_limits=limits).y
-    dev = max(abs(res.nrte[j] - 100 * np.sqrt(np.mean((simulate(ctrl, p, t, r, u_limits=limits).y
+    y_I = simulate(ctrl, ctrl.nominal_model, t, r, options=SimulationOptions(u_limits=limits)).y
+    dev = max(abs(res.nrte[j] - 100 * np.sqrt(np.mean((simulate(ctrl, p, t, r, options=SimulationOptions(u_limits=limits)).y
                                                         - y_I) ** 2)) / res.alpha_I)
               for j, p in enumerate(plants[:k]))
     dev_base = np.abs(res.rms_error - rms_base).max() / np.abs(rms_base).max()

@@ -42,7 +42,7 @@ from _common import PAPER, load_average  # noqa: E402
 
 import atbmw_tool as at  # noqa: E402
 from atbmw_tool.lti.discretize import zoh
-from atbmw_tool.simulation.engine import closed_loop_discrete, simulate  # noqa: E402
+from atbmw_tool.simulation.engine import SimulationOptions, closed_loop_discrete, simulate  # noqa: E402
 from atbmw_tool.simulation.references import high_lift  # noqa: E402
 
 RATIO_TARGET = 100.0
@@ -118,7 +118,7 @@ def measure(duration, rounds, ctrl, plant, dt, cl, logged):
     W = np.column_stack([r, np.zeros(n), np.zeros(n)])
     sys_d = control.ss(cl.A, cl.B, cl.C, cl.D, dt)
     A, B, C, D = (np.ascontiguousarray(m) for m in (cl.A, cl.B, cl.C, cl.D))
-    calls = {"simulate": lambda: simulate(ctrl, plant, t, r, dt=dt),
+    calls = {"simulate": lambda: simulate(ctrl, plant, t, r, options=SimulationOptions(dt=dt)),
              "recursion": lambda: compiled_recursion(A, B, C, D, r, logged),
              "forced_response": lambda: control.forced_response(sys_d, T=t, U=W.T, return_x=True)}
     calls["simulate"](), calls["recursion"]()  # warm: the JIT caches, first touch of the inputs

@@ -23,7 +23,7 @@ from _common import ROOT, best_of  # noqa: E402
 import atbmw_tool as at  # noqa: E402
 from atbmw_tool.io.convert import load  # noqa: E402
 from atbmw_tool.paper.simulation_tables import PAPER_FD, PNEUMATIC_SUBSTEPS  # noqa: E402
-from atbmw_tool.simulation.engine import simulate  # noqa: E402
+from atbmw_tool.simulation.engine import SimulationOptions, simulate  # noqa: E402
 from atbmw_tool.simulation.expressions import parse_expression  # noqa: E402
 from atbmw_tool.simulation.references import scenario  # noqa: E402
 
@@ -144,7 +144,7 @@ def main() -> int:
                                           expect=("design_config",)))
     t, r = scenario("high-lift-pneumatic")
     fd = parse_expression(PAPER_FD)
-    run = lambda: simulate(uie, cyl, t, r, disturbance=fd, substeps=PNEUMATIC_SUBSTEPS)  # noqa: E731
+    run = lambda: simulate(uie, cyl, t, r, disturbance=fd, options=SimulationOptions(substeps=PNEUMATIC_SUBSTEPS))  # noqa: E731
     ours = best_of(run, repeat=5)
     res = run()
     d = fd.evaluate(res.t)

@@ -23,7 +23,7 @@ from _common import PAPER, best_of  # noqa: E402
 
 import atbmw_tool as at  # noqa: E402
 from atbmw_tool.lti.discretize import zoh
-from atbmw_tool.simulation.engine import simulate  # noqa: E402
+from atbmw_tool.simulation.engine import SimulationOptions, simulate  # noqa: E402
 from atbmw_tool.simulation.references import high_lift  # noqa: E402
 
 
@@ -57,7 +57,7 @@ def main() -> int:
     n = 600_001
     t = np.arange(n) * dt
     r = high_lift(t % 60.0, "B")
-    run = lambda: simulate(ctrl, plant, t, r, dt=dt, u_limits=limits, quantization=q)  # noqa: E731
+    run = lambda: simulate(ctrl, plant, t, r, options=SimulationOptions(dt=dt, u_limits=limits, quantization=q))  # noqa: E731
     ours = best_of(run, repeat=5)
     res = run()
     t0 = time.perf_counter()

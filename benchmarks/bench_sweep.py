@@ -38,6 +38,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import PAPER  # noqa: E402
 
 import atbmw_tool as at  # noqa: E402
+from atbmw_tool.options import SweepOptions  # noqa: E402
 from atbmw_tool.workflows.sweep import sweep_file  # noqa: E402
 
 PERTURB = ["a21=±20%", "a22=±20%", "b1=±20%", "b2=±20%"]
@@ -98,9 +99,10 @@ def progress_printer(label: str):
 def run(ctrl, out, n, workers, margins=False, label=""):
     with PeakMemory() as mem:
         t0 = time.perf_counter()
-        res = sweep_file(ctrl, PAPER / "models" / "B_catI.yaml", out, seed=1, reference="chirp",
-                         duration=10.0, n=n, perturb=PERTURB, specs=["nrte<=6"], workers=workers,
-                         margins=margins, progress=progress_printer(label))
+        res = sweep_file(ctrl, PAPER / "models" / "B_catI.yaml", out, SweepOptions(
+            seed=1, reference="chirp", duration=10.0, n=n, perturb=tuple(PERTURB),
+            specs=("nrte<=6",), workers=workers, margins=margins),
+            progress=progress_printer(label))
         wall = time.perf_counter() - t0
     return res, wall, mem.peak
 
@@ -119,7 +121,8 @@ def per_plant_margins_baseline(ctrl_obj, plants, robustness=True) -> float:
 
 
 def _plants(model, n):
-    from atbmw_tool.sweeps.sampling import SamplingPlan, parse_perturbation, sample_plants
+    from atbmw_tool.io.option_text import parse_perturbation
+    from atbmw_tool.sweeps.sampling import SamplingPlan, sample_plants
 
     plan = SamplingPlan(model, perturbations=tuple(parse_perturbation(p, model) for p in PERTURB),
                         seed=1)

@@ -21,7 +21,7 @@ def cases() -> dict[str, np.ndarray]:
     import atbmw_tool as at
     from atbmw_tool.tuning.pid_tuning import tune_pid
     from atbmw_tool.io.convert import load
-    from atbmw_tool.simulation.engine import simulate, simulate_batch
+    from atbmw_tool.simulation.engine import SimulationOptions, StartState, simulate, simulate_batch
     from atbmw_tool.simulation.expressions import parse_expression
     from atbmw_tool.simulation.references import scenario
 
@@ -36,13 +36,12 @@ def cases() -> dict[str, np.ndarray]:
     runs = {
         "lti": simulate(uie, plant, t, r, disturbance=d),
         "lqg": simulate(uie.without_uie(), plant, t, r),
-        "saturation": simulate(uie, plant, t, r, u_limits=(-10.0, 10.0)),
-        "quantization_noise": simulate(uie, plant, t, r, quantization=0.1, noise_std=0.02, seed=3),
-        "pid_anti_windup": simulate(pid, plant, t, r, u_limits=(-5.0, 5.0)),
-        "continuous_exact": simulate(uie, plant, t, r, mode="continuous"),
-        "continuous_substeps": simulate(uie, plant, t, r, mode="continuous", u_limits=(-10.0, 10.0),
-                                        substeps=3),
-        "bumpless": simulate(uie.without_uie(), plant, t, r + 10.0, y0=10.0, u_limits=(-3.0, 3.0)),
+        "saturation": simulate(uie, plant, t, r, options=SimulationOptions(u_limits=(-10.0, 10.0))),
+        "quantization_noise": simulate(uie, plant, t, r, options=SimulationOptions(quantization=0.1, noise_std=0.02, seed=3)),
+        "pid_anti_windup": simulate(pid, plant, t, r, options=SimulationOptions(u_limits=(-5.0, 5.0))),
+        "continuous_exact": simulate(uie, plant, t, r, options=SimulationOptions(mode="continuous")),
+        "continuous_substeps": simulate(uie, plant, t, r, options=SimulationOptions(mode="continuous", u_limits=(-10.0, 10.0), substeps=3)),
+        "bumpless": simulate(uie.without_uie(), plant, t, r + 10.0, options=SimulationOptions(u_limits=(-3.0, 3.0)), start=StartState(y0=10.0)),
     }
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the cylinder's near-uncontrollable design warning
@@ -52,8 +51,7 @@ def cases() -> dict[str, np.ndarray]:
                                          expect=("design_config",)))
     tp, rp = scenario("high-lift-pneumatic")
     n = 400
-    runs["pneumatic"] = simulate(pn, cyl, tp[:n], rp[:n], substeps=4,
-                                 disturbance=parse_expression("20*sin(3*t)"))
+    runs["pneumatic"] = simulate(pn, cyl, tp[:n], rp[:n], disturbance=parse_expression("20*sin(3*t)"), options=SimulationOptions(substeps=4))
     out = {}
     for name, res in runs.items():
         for col, v in res.columns().items():
@@ -64,8 +62,7 @@ def cases() -> dict[str, np.ndarray]:
     plants = [plant.replace(A=plant.A * rng.uniform(0.8, 1.2), B=plant.B * rng.uniform(0.8, 1.2))
               for _ in range(6)]
     plants.append(plant.replace(A=[[0, 1], [400.0, 50.0]]))  # unstable: reported, not NaN'd silently
-    batch = simulate_batch(uie, plants, t, r, u_limits=(-10.0, 10.0), quantization=0.1,
-                           noise_std=0.02, seed=11)
+    batch = simulate_batch(uie, plants, t, r, options=SimulationOptions(u_limits=(-10.0, 10.0), quantization=0.1, noise_std=0.02, seed=11))
     for key in ("rms_error", "max_error", "iae", "alpha_II", "nrte", "stable", "max_abs_u",
                 "saturated_fraction", "wound_up"):
         out[f"batch/{key}"] = np.asarray(getattr(batch, key))
@@ -78,7 +75,7 @@ def friction_cases() -> dict[str, np.ndarray]:
     with an input disturbance, and a batch of four friction plants with quantization."""
     import atbmw_tool as at
     from atbmw_tool.friction import Friction
-    from atbmw_tool.simulation.engine import simulate, simulate_batch
+    from atbmw_tool.simulation.engine import SimulationOptions, StartState, simulate, simulate_batch
 
     linear = at.StateSpaceModel(A=[[0, 1], [0, -50]], B=[[0], [2000]], C=[[1, 0]])
     law = Friction(coulomb=0.25, viscous=0.002, offset=0.03, smoothing=0.5, static=0.32,
@@ -88,13 +85,13 @@ def friction_cases() -> dict[str, np.ndarray]:
     t = np.arange(10000) * 1e-3
     tri = 5.0 * (2 / np.pi) * np.arcsin(np.sin(np.pi * (t - 3.0)))
     r = np.where(t < 1.0, 0.0, 5.0) + np.where(t >= 3.0, tri, 0.0)
-    run = simulate(ctrl, plant, t, r, u_limits=(-4.0, 4.0), disturbance=0.05 * np.sin(2.0 * t))
+    run = simulate(ctrl, plant, t, r, disturbance=0.05 * np.sin(2.0 * t), options=SimulationOptions(u_limits=(-4.0, 4.0)))
     out = {f"friction/{col}": v for col, v in run.columns().items()}
     out["friction/plant_states"] = run.plant_states
     plants = [plant.replace(friction=law.scaled(coulomb=f)) for f in (0.8, 1.0, 1.2)]
     plants.append(linear.replace(A=[[0, 1], [0, -40]]))  # no friction: F = 0, the same RK4
     n = 1200
-    batch = simulate_batch(ctrl, plants, t[:n], r[:n], u_limits=(-4.0, 4.0), quantization=0.01)
+    batch = simulate_batch(ctrl, plants, t[:n], r[:n], options=SimulationOptions(u_limits=(-4.0, 4.0), quantization=0.01))
     for key in ("rms_error", "max_error", "iae", "alpha_II", "max_abs_u", "saturated_fraction"):
         out[f"friction_batch/{key}"] = np.asarray(getattr(batch, key))
     return out

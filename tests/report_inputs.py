@@ -51,9 +51,10 @@ def wind_tunnel_dir(dest: Path, uie: Path, pid: Path, *, duration: float = 3.0) 
 
 def small_sweep(dest: Path, controller: Path, *, n: int = 12) -> Path:
     """A sweep of ``n`` perturbed B Category I plants (one local worker)."""
+    from atbmw_tool.options import SweepOptions
     from atbmw_tool.workflows.sweep import sweep_file
 
-    sweep_file(controller, PAPER / "models" / "B_catI.yaml", dest, seed=3, workers=1, chunk=n,
-               margins=True, reference="step", duration=1.0, n=n,
-               perturb=["a22=±20%", "b2=±20%"], specs=["nrte<=6"])
+    sweep_file(controller, PAPER / "models" / "B_catI.yaml", dest, SweepOptions(
+        seed=3, workers=1, chunk=n, margins=True, reference="step", duration=1.0, n=n,
+        perturb=("a22=±20%", "b2=±20%"), specs=("nrte<=6",)))
     return dest

@@ -242,6 +242,44 @@ def test_size_limits(limit_lines, what):
     assert not big, sorted(big, reverse=True)
 
 
+#: The public convenience functions keep their keyword options (as scipy's and python-control's
+#: do) and build the command's options object: their modules are exempt from the cap below.
+_KEYWORD_API = ("atbmw_tool.api", "atbmw_tool.api_runs")
+#: At most this many named parameters (positional and keyword-only; self, cls, *args and
+#: **kwargs not counted, and not allowed as a way around it) per function.
+MAX_PARAMETERS = 8
+
+
+def _is_typer_command(node) -> bool:
+    """A function decorated ``@app.command(...)`` / ``@group.callback(...)``: a Typer signature."""
+    for d in node.decorator_list:
+        f = d.func if isinstance(d, ast.Call) else d
+        if isinstance(f, ast.Attribute) and f.attr in ("command", "callback"):
+            return True
+    return False
+
+
+def test_no_function_takes_more_than_eight_parameters():
+    """A command's options travel as one options object (atbmw_tool/options/), built once by
+    the CLI and the public API; numerics take cohesive groups (NamedTuples, frozen dataclasses)."""
+    over, bags = [], []
+    for m, f in MODULES.items():
+        for node in ast.walk(ast.parse(f.read_text())):
+            if not isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                continue
+            a = node.args
+            if a.kwarg is not None and (m.startswith(ROOT + ".workflows") or m in _KEYWORD_API):
+                bags.append(f"{m}.{node.name}")
+            if _is_typer_command(node) or (m in _KEYWORD_API and not node.name.startswith("_")):
+                continue
+            names = [x.arg for x in a.posonlyargs + a.args + a.kwonlyargs
+                     if x.arg not in ("self", "cls")]
+            if len(names) > MAX_PARAMETERS:
+                over.append((len(names), f"{m}.{node.name}"))
+    assert not over, sorted(over, reverse=True)
+    assert not bags, f"options passed as **kwargs through the API or a workflow: {bags}"
+
+
 def test_cli_start_does_not_import_the_numerics():
     code = ("import sys; from atbmw_tool.cli.app import app\n"
             "heavy = [m for m in ('scipy', 'control', 'pandas', 'pyarrow', 'matplotlib', 'numba', "

@@ -90,7 +90,7 @@ BAD = [
      "column 'u' has NaN or Inf (first at row 1001)"),
     ("Inf", lambda p: _log(p, "g.parquet", t=T, u=U, y=np.where(T > 1.5, np.inf, Y)), [],
      "column 'y' has NaN or Inf"),
-    ("bad fix", lambda p: _log(p, "h.parquet", t=T, u=U, y=Y), ["--fix", "b1"], "--fix expects NAME=VALUE"),
+    ("bad fix", lambda p: _log(p, "h.parquet", t=T, u=U, y=Y), ["--fix", "b1"], "--fix: 'b1': expected NAME=VALUE"),
     ("unit conflict", lambda p: _log(p, "i.parquet", t=T, u=U, y=Y), ["--output-unit", "m"],
      "the log records output unit 'mm'"),
 ]

@@ -11,7 +11,7 @@ import atbmw_tool as at
 from atbmw_tool.errors import AtbmwWarning, SimulationError, SimulationFailure
 from atbmw_tool.io.convert import load
 from atbmw_tool.models import StateSpaceModel
-from atbmw_tool.simulation.engine import simulate, simulate_batch
+from atbmw_tool.simulation.engine import SimulationOptions, StartState, simulate, simulate_batch
 from atbmw_tool.simulation.metrics import nrte, rms
 from atbmw_tool.simulation.references import scenario
 from atbmw_tool.timegrid import resampled_onto
@@ -60,7 +60,7 @@ def test_lti_run_equals_exact_discrete_solution():
     assert np.abs(res.u - u).max() <= 1e-9 * np.abs(u).max()
     assert np.abs(res.d_e_hat - de).max() <= 1e-9 * np.abs(de).max()
     # the per-sample loop (forced by inert saturation) agrees too
-    loop = simulate(ctrl, plant("B", "II"), t, r, disturbance=d, u_limits=(-1e9, 1e9))
+    loop = simulate(ctrl, plant("B", "II"), t, r, disturbance=d, options=SimulationOptions(u_limits=(-1e9, 1e9)))
     assert loop.info["path"] == "loop" and res.info["path"] == "linear"
     assert np.abs(loop.y - y).max() <= 1e-9 * scale
 
@@ -71,13 +71,12 @@ def test_uie_cancels_constant_input_disturbance():
     # lingers, so run to steady state: 3000 s at 5 ms.
     dt = 5e-3
     t = np.arange(0, 3000.0 + 1e-9, dt)
-    res = simulate(ctrl, plant("M", "I"), t, np.zeros_like(t), disturbance=np.full_like(t, 2.0), dt=dt)
+    res = simulate(ctrl, plant("M", "I"), t, np.zeros_like(t), disturbance=np.full_like(t, 2.0), options=SimulationOptions(dt=dt))
     assert np.abs(res.y[-1000:]).max() < 1e-6
     assert res.d_e_hat[-1] == pytest.approx(2.0, rel=1e-6)
     # After 30 s the UIE has removed the disturbance's effect; the plain LQG has not.
     k30 = int(30 / dt)
-    lqg = simulate(ctrl.without_uie(), plant("M", "I"), t[: k30 + 1], np.zeros(k30 + 1),
-                   disturbance=np.full(k30 + 1, 2.0), dt=dt)
+    lqg = simulate(ctrl.without_uie(), plant("M", "I"), t[: k30 + 1], np.zeros(k30 + 1), disturbance=np.full(k30 + 1, 2.0), options=SimulationOptions(dt=dt))
     assert abs(lqg.y[-1]) > 100 * abs(res.y[k30])
 
 
@@ -109,16 +108,13 @@ def test_mismatch_is_absorbed_by_d_e_hat_not_u_c():
 def test_saturation_quantization_noise():
     ctrl = paper_ctrl("L")
     t, r = scenario("step:5", duration=3.0)
-    res = simulate(ctrl, plant("L", "II"), t, r, u_limits=(-2.0, 2.0), quantization=0.1,
-                   noise_std=0.01, seed=7)
+    res = simulate(ctrl, plant("L", "II"), t, r, options=SimulationOptions(u_limits=(-2.0, 2.0), quantization=0.1, noise_std=0.01, seed=7))
     assert res.u.max() <= 2.0 and res.u.min() >= -2.0 and res.u_c.max() > 2.0
     q = res.y_meas / 0.1
     np.testing.assert_allclose(q, np.round(q), atol=1e-9)
-    again = simulate(ctrl, plant("L", "II"), t, r, u_limits=(-2.0, 2.0), quantization=0.1,
-                     noise_std=0.01, seed=7)
+    again = simulate(ctrl, plant("L", "II"), t, r, options=SimulationOptions(u_limits=(-2.0, 2.0), quantization=0.1, noise_std=0.01, seed=7))
     np.testing.assert_array_equal(res.y, again.y)
-    other = simulate(ctrl, plant("L", "II"), t, r, u_limits=(-2.0, 2.0), quantization=0.1,
-                     noise_std=0.01, seed=8)
+    other = simulate(ctrl, plant("L", "II"), t, r, options=SimulationOptions(u_limits=(-2.0, 2.0), quantization=0.1, noise_std=0.01, seed=8))
     assert not np.array_equal(res.y_meas, other.y_meas)
 
 
@@ -130,13 +126,13 @@ def test_continuous_mode_converges_to_discrete_as_dt_shrinks():
         # same reference in both, so only the controller's sampling differs; simulate refuses a
         # grid of another step than dt, so the 1 ms reference is resampled here, explicitly
         tt, rr = resampled_onto(t, r, dt)
-        cont = simulate(ctrl, plant("N", "II"), tt, rr, mode="continuous", dt=dt)
-        disc = simulate(ctrl, plant("N", "II"), tt, rr, dt=dt)
+        cont = simulate(ctrl, plant("N", "II"), tt, rr, options=SimulationOptions(mode="continuous", dt=dt))
+        disc = simulate(ctrl, plant("N", "II"), tt, rr, options=SimulationOptions(dt=dt))
         errs.append(np.abs(disc.y - cont.y).max())
     assert errs[1] < 0.35 * errs[0]
     # the continuous loop with nonlinear elements (sub-stepped) agrees with its exact form
-    fine = simulate(ctrl, plant("N", "II"), t, r, mode="continuous", u_limits=(-1e9, 1e9), substeps=20)
-    exact = simulate(ctrl, plant("N", "II"), t, r, mode="continuous")
+    fine = simulate(ctrl, plant("N", "II"), t, r, options=SimulationOptions(mode="continuous", u_limits=(-1e9, 1e9), substeps=20))
+    exact = simulate(ctrl, plant("N", "II"), t, r, options=SimulationOptions(mode="continuous"))
     assert np.abs(fine.y - exact.y).max() < 0.1 * errs[0]
 
 
@@ -145,10 +141,10 @@ def test_batch_matches_single_runs():
     t, r = scenario("high-lift", duration=20.0, actuator="O")
     base = plant("O", "II")
     plants = [base.replace(A=base.A * s) for s in (1.0, 0.9, 1.1)]
-    res = simulate_batch(ctrl, plants, t, r, u_limits=(-10, 10))
-    y_I = simulate(ctrl, plant("O", "I"), t, r, u_limits=(-10, 10)).y
+    res = simulate_batch(ctrl, plants, t, r, options=SimulationOptions(u_limits=(-10, 10)))
+    y_I = simulate(ctrl, plant("O", "I"), t, r, options=SimulationOptions(u_limits=(-10, 10))).y
     for j, p in enumerate(plants):
-        single = simulate(ctrl, p, t, r, u_limits=(-10, 10))
+        single = simulate(ctrl, p, t, r, options=SimulationOptions(u_limits=(-10, 10)))
         assert res.rms_error[j] == pytest.approx(rms(single.y - r), rel=1e-9)
         assert res.nrte[j] == pytest.approx(nrte(y_I, single.y, r), rel=1e-9)
         assert res.max_abs_u[j] == pytest.approx(np.abs(single.u).max(), rel=1e-9)
@@ -168,7 +164,7 @@ def test_blowup_reports_time():
     t, r = scenario("step", duration=30.0)
     bad = StateSpaceModel(A=[[0, 1], [400.0, 50.0]], B=[[0.0], [-30.0]], C=[[1, 0]])
     with pytest.raises(SimulationFailure, match=r"blew up: non-finite state at t = [0-9.]+ s"):
-        simulate(ctrl, bad, t, r, u_limits=(-1e300, 1e300), check_every=10)
+        simulate(ctrl, bad, t, r, options=SimulationOptions(u_limits=(-1e300, 1e300), check_every=10))
 
 
 @pytest.mark.parametrize("t,r,match", [
@@ -207,7 +203,7 @@ def test_scenarios():
 def test_seed_must_be_a_non_negative_integer(seed):
     t, r = scenario("step", duration=0.1)
     with pytest.raises(SimulationError, match="seed must be a non-negative integer"):
-        simulate(paper_ctrl(), plant("B", "II"), t, r, noise_std=0.01, seed=seed)
+        simulate(paper_ctrl(), plant("B", "II"), t, r, options=SimulationOptions(noise_std=0.01, seed=seed))
 
 
 def test_run_length_is_refused_before_allocation():

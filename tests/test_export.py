@@ -33,7 +33,8 @@ from atbmw_tool.lti.discretize import zoh
 from atbmw_tool.simulation.metrics import nrte
 from atbmw_tool.simulation.references import scenario
 from atbmw_tool.workflows.cbuild import FLOAT_FLAGS, STRICT_FLAGS, compile_controller, find_cc
-from atbmw_tool.workflows.export import export, replay
+from atbmw_tool.api import export
+from atbmw_tool.workflows.export import replay
 
 from .conftest import PAPER
 

@@ -242,6 +242,16 @@ def test_the_pid_bode_of_margins_plot_marks_its_three_gain_crossovers(figures):
     assert len(_marks(bode, "gain_crossover")) == 6  # 12.9, 19.7 and 62.6 rad/s, twice
 
 
+def test_every_bode_plot_is_the_sampled_loop_and_ends_at_the_nyquist_frequency(figures):
+    """margins --plot and the report's loop figures draw the loop that runs (1 ms: pi/dt)."""
+    bodes = [f for p, f in figures.items() if _kind(p) in ("bode", "loop")]
+    assert bodes
+    for f in bodes:
+        x = np.concatenate([ln["x"] for ln in f["lines"] if ln["axes"] in (0, 1)
+                            and str(ln["gid"]).startswith("data|")])
+        assert x.max() == pytest.approx(np.pi / 1e-3, rel=1e-9), x.max()
+
+
 def test_small_gain_worst_point_is_the_true_infimum(figures, made):
     d, _ = made
     ctrl, plant = at.load(d / "B_uie.yaml"), at.load(MODELS / "B_catII.yaml")

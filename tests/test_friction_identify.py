@@ -14,8 +14,9 @@ from typer.testing import CliRunner
 from atbmw_tool import load
 from atbmw_tool.cli.app import app
 from atbmw_tool.identification import prbs, simulate_pd_loop
-from atbmw_tool.identification.friction_fit import identify_friction, simulate_record
-from atbmw_tool.identification.known_loop import parse_loop, physical_parameters
+from atbmw_tool.identification.friction_fit import FrictionFitOptions, identify_friction, simulate_record
+from atbmw_tool.identification.known_loop import physical_parameters
+from atbmw_tool.io.option_text import parse_loop
 from atbmw_tool.io.logs import write_log
 from atbmw_tool.models import Signal, StateSpaceModel
 
@@ -76,7 +77,7 @@ def test_round_trip_with_friction_from_the_cli(lead_screw_logs):
 
 def test_round_trip_at_2_volts(lead_screw_logs):
     _, _, _, _, (u, y) = lead_screw_logs
-    res = identify_friction(T, u, y, fix={"a21": 0.0, "b1": 0.0})
+    res = identify_friction(T, u, y, options=FrictionFitOptions(fix={"a21": 0.0, "b1": 0.0}))
     gain = -res.parameters["b2"] / res.parameters["a22"]
     assert abs(gain - 40.0) / 40.0 < 0.02, gain
     assert abs(res.friction.coulomb - 0.25) < min(0.025, 3 * res.std["coulomb"]), res.std
@@ -99,7 +100,7 @@ def test_without_friction_the_hint_appears(lead_screw_logs):
 def test_no_friction_hint_on_a_linear_plant():
     u = 1.5 * prbs(N, DT, seed=5, max_integral_s=0.2)
     y = lead_screw_log(u, DT, coulomb=0.0, static=0.0, noise=0.005, seed=6)
-    from atbmw_tool.identification import identify
+    from atbmw_tool import identify
     from atbmw_tool.identification.hints import friction_correlation
     from atbmw_tool.workflows.identify import _simulated
 
@@ -116,7 +117,7 @@ def test_known_loop_matches_the_pd_loop_simulation():
     qg = 0.1 * np.sin(2 * np.pi * 0.5 * t) + 0.05 * (t > 1)
     loop = parse_loop(LOOP, DT)
     y, u = simulate_record(model, t, qg, loop=loop)
-    y_ref, u_ref = simulate_pd_loop(model, t, qg, 160.18, 243.45, 35.15)
+    y_ref, u_ref = simulate_pd_loop(model, t, qg, loop, 35.15)
     assert np.max(np.abs(y - y_ref)) < 1e-9 * np.ptp(y_ref)
     assert np.max(np.abs(u - u_ref)) < 1e-7 * np.ptp(u_ref)
     assert np.max(np.abs(u)) == pytest.approx(10.0)  # the step saturates the drive

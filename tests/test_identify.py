@@ -15,11 +15,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as hst
 
+from atbmw_tool.api import identify
 from atbmw_tool.errors import DataError
-from atbmw_tool.identification import (IdentResult, compare, d2c, identify, information_criteria,
+from atbmw_tool.identification import (IdentResult, compare, d2c, information_criteria,
                                  nrmse_fit, prbs, residual_tests, simulate_pd_loop,
                                  synthetic_record)
+from atbmw_tool.identification.known_loop import KnownLoop
 from atbmw_tool.identification.predictor import Predictor as _Predictor
+from atbmw_tool.identification.predictor import Unknowns
 from atbmw_tool.identification.structures import (companion, discretize, free,
                                             transfer_coefficients)
 from atbmw_tool.models import Signal, StateSpaceModel
@@ -155,6 +158,20 @@ def test_options_agree(init, method, jac):
         assert abs(res.parameters[k] - ref.parameters[k]) < 0.1 * ref.std[k]
 
 
+def test_keywords_build_the_fit_options():
+    """``at.identify`` runs the numerics on the IdentifyOptions of its keywords: same numbers."""
+    from atbmw_tool import identification
+    from atbmw_tool.options import IdentifyOptions
+
+    model = table_model("I/B")
+    t, u, y, _ = record(model, n=5_000, seed=9)
+    a = identify(t, u, y, fix={"b1": 0.0}, focus="simulation", n_starts=2)
+    b = identification.identify(t, u, y, IdentifyOptions(fix={"b1": 0.0}, focus="simulation",
+                                                         n_starts=2))
+    assert a.parameters == b.parameters and a.std == b.std and a.starts == b.starts
+    assert np.array_equal(a.covariance, b.covariance, equal_nan=True)
+
+
 def test_progress_callback():
     model = table_model("I/B")
     t, u, y, _ = record(model, n=10_000, seed=9)
@@ -186,7 +203,7 @@ def test_efficiency_reduced_monte_carlo():
     p = np.array(TABLE_I["I/M"])
     t, u, _, yc = record(model, n=30_000, seed=1)
     sigma2 = np.var(yc) / 1e4
-    pred = _Predictor(companion(), p, np.arange(4), DT, u, yc, estimate_K=False, estimate_x0=True)
+    pred = _Predictor(companion(), p, Unknowns(np.arange(4), K=False, x0=True), DT, u, yc)
     crb = np.sqrt(np.diag(sigma2 * np.linalg.inv(pred.gram(pred.pack(p)))))[:4]
     est, rep = [], []
     for seed in range(20):
@@ -206,7 +223,7 @@ def test_sensitivities_match_finite_differences():
     model = table_model("II/B")
     t, u, y, _ = record(model, n=3000, seed=12)
     p = np.array(TABLE_I["II/B"]) * 1.05
-    pred = _Predictor(companion(), p, np.arange(4), DT, u, y, estimate_K=True, estimate_x0=True)
+    pred = _Predictor(companion(), p, Unknowns(np.arange(4), K=True, x0=True), DT, u, y)
     theta = pred.pack(p, [40.0, 900.0], [0.01, -0.2])
     S = pred.sensitivities(theta).copy()
     for i in range(theta.size):
@@ -214,8 +231,8 @@ def test_sensitivities_match_finite_differences():
         a, b = theta.copy(), theta.copy()
         a[i] += h
         b[i] -= h
-        ea = _Predictor(companion(), p, np.arange(4), DT, u, y, estimate_K=True, estimate_x0=True).residuals(a)
-        eb = _Predictor(companion(), p, np.arange(4), DT, u, y, estimate_K=True, estimate_x0=True).residuals(b)
+        ea = _Predictor(companion(), p, Unknowns(np.arange(4), K=True, x0=True), DT, u, y).residuals(a)
+        eb = _Predictor(companion(), p, Unknowns(np.arange(4), K=True, x0=True), DT, u, y).residuals(b)
         fd = (eb - ea) / (2 * h)
         assert np.linalg.norm(fd - S[i]) < 1e-5 * np.linalg.norm(S[i]), i
 
@@ -225,7 +242,7 @@ def test_predictor_matches_a_plain_loop():
     t, u, y, _ = record(model, n=2000, seed=13)
     p = np.array(TABLE_I["I/O"])
     K, x0 = np.array([[30.0], [400.0]]), np.array([0.01, -0.3])
-    pred = _Predictor(companion(), p, np.arange(4), DT, u, y, estimate_K=True, estimate_x0=True)
+    pred = _Predictor(companion(), p, Unknowns(np.arange(4), K=True, x0=True), DT, u, y)
     e = pred.residuals(pred.pack(p, K, x0))
     Ad, Bd, Kd, _ = discretize(model.A, model.B, K, DT)
     x, ref = x0.copy(), np.empty(u.size)
@@ -272,9 +289,10 @@ def test_emps_double_integrator_and_pd_loop_validation():
     # Closed-loop check, driven by the reference. The recorded vir jumps by exactly the
     # pulse value at each pulse edge, so pulses_N is added to the drive signal in volts:
     # as a force it is gtau * pulses_N.
-    y_est, _ = simulate_pd_loop(res.model, t, est["qg"], kp, kv, gtau)
+    loop = KnownLoop(kp, kv, (-10.0, 10.0), dt=1e-3)
+    y_est, _ = simulate_pd_loop(res.model, t, est["qg"], loop, gtau)
     err_est = 100 * np.linalg.norm(est["qm"] - y_est) / np.linalg.norm(est["qm"])
-    y_val, u_val = simulate_pd_loop(res.model, t, val["qg"], kp, kv, gtau,
+    y_val, u_val = simulate_pd_loop(res.model, t, val["qg"], loop, gtau,
                                     force=gtau * val["pulses_N"])
     err_val = 100 * np.linalg.norm(val["qm"] - y_val) / np.linalg.norm(val["qm"])
     # published IDIM-LS (with Coulomb friction and offset): 0.0138 % and 0.0080 %
@@ -520,11 +538,12 @@ def test_simulate_pd_loop_tracks_and_saturates():
     model = StateSpaceModel([[0, 1], [0, -2.14]], [[0], [0.37]], [[1, 0]])
     t = np.arange(3000) * DT
     qg = np.where(t > 0.5, 0.01, 0.0)
-    y, u = simulate_pd_loop(model, t, qg, kp=160.18, kv=243.45, gtau=35.15)
+    loop = KnownLoop(kp=160.18, kv=243.45, u_limits=(-10.0, 10.0), dt=DT)
+    y, u = simulate_pd_loop(model, t, qg, loop, gtau=35.15)
     assert abs(y[-1] - 0.01) < 1e-4
     assert np.max(np.abs(u)) == pytest.approx(10.0)   # the step saturates the drive
     # a constant force offsets the position by force / (gtau kp kv)
-    y2, _ = simulate_pd_loop(model, t, qg, 160.18, 243.45, 35.15, force=np.full(t.size, 20.0))
+    y2, _ = simulate_pd_loop(model, t, qg, loop, 35.15, force=np.full(t.size, 20.0))
     assert y2[-1] - y[-1] == pytest.approx(20.0 / (35.15 * 160.18 * 243.45), rel=0.02)
 
 

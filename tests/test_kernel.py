@@ -84,7 +84,7 @@ def test_byte_identical_across_runs_and_thread_counts(jitted, tmp_path):
 
 def test_batch_matches_single_runs_with_noise_and_quantization():
     import atbmw_tool as at
-    from atbmw_tool.simulation.engine import simulate, simulate_batch
+    from atbmw_tool.simulation.engine import SimulationOptions, StartState, simulate, simulate_batch
     from atbmw_tool.simulation.references import scenario
 
     from .conftest import PAPER
@@ -94,9 +94,9 @@ def test_batch_matches_single_runs_with_noise_and_quantization():
     plant = at.load(PAPER / "models" / "L_catII.yaml")
     t, r = scenario("step:5", duration=2.5)
     plants = [plant.replace(A=plant.A * s) for s in (1.0, 0.95)]
-    res = simulate_batch(ctrl, plants, t, r, u_limits=(-2.0, 2.0), quantization=0.1)
+    res = simulate_batch(ctrl, plants, t, r, options=SimulationOptions(u_limits=(-2.0, 2.0), quantization=0.1))
     for j, p in enumerate(plants):
-        single = simulate(ctrl, p, t, r, u_limits=(-2.0, 2.0), quantization=0.1)
+        single = simulate(ctrl, p, t, r, options=SimulationOptions(u_limits=(-2.0, 2.0), quantization=0.1))
         e = single.y - single.r
         assert res.rms_error[j] == pytest.approx(np.sqrt(np.mean(e * e)), rel=1e-12)
         assert res.iae[j] == pytest.approx(np.abs(e).sum() * 1e-3, rel=1e-12)
@@ -110,7 +110,7 @@ SNIPPET = """
 import numpy as np
 from atbmw_tool.models import StateSpaceModel
 from atbmw_tool.synthesis.pid import PidController
-from atbmw_tool.simulation.engine import simulate
+from atbmw_tool.simulation.engine import SimulationOptions, simulate
 from atbmw_tool.simulation import kernel
 t = np.linspace(0, 1, 1001)
 simulate(PidController(K_P=2.0, K_I=1.0, K_D=0.0, N=1.0), StateSpaceModel(A=[[-1.0]], B=[[1.0]],

@@ -296,9 +296,9 @@ def test_summary_row_per_controller_and_gates(inputs, tmp_path):
 
 
 def test_bad_gates_and_labels_are_refused_before_writing(inputs, tmp_path):
-    with pytest.raises(DataError, match="--spec expects METRIC OP NUMBER"):
+    with pytest.raises(DataError, match="--spec: 'nrte=6': expected METRIC OP NUMBER"):
         _build(inputs, tmp_path / "o1", specs=["nrte=6"])
-    with pytest.raises(DataError, match="--label expects KEY=TEXT"):
+    with pytest.raises(DataError, match="--label: 'B.yaml': expected KEY=TEXT"):
         _build(inputs, tmp_path / "o2", labels=["B.yaml"])
     with pytest.raises(DataError, match="no controller of the report"):
         _build(inputs, tmp_path / "o3", labels=["nope.yaml=X"])

@@ -22,7 +22,7 @@ from atbmw_tool.synthesis.bumpless import hold_input
 from atbmw_tool.io.logs import read_log
 from atbmw_tool.models import Signal, StateSpaceModel
 from atbmw_tool.workflows.cbuild import compile_controller, find_cc
-from atbmw_tool.workflows.export import export
+from atbmw_tool.api import export
 
 from .conftest import PAPER
 

@@ -76,7 +76,7 @@ from scipy.signal import cont2discrete, dlsim
 
 import atbmw_tool as at
 from atbmw_tool.friction import Friction
-from atbmw_tool.simulation.engine import simulate, simulate_batch
+from atbmw_tool.simulation.engine import SimulationOptions, StartState, simulate, simulate_batch
 from atbmw_tool.simulation.pneumatic import PneumaticCylinder
 
 from .conftest import PAPER, ROOT
@@ -612,7 +612,7 @@ def test_bumpless_start_at_rest(designs):
     ctrl, plant = designs["uie_lqg"], paper_model("B_catII")
     t = np.arange(1500) * DT
     r = np.where(t >= 0.5, 11.0, 10.0)
-    run = simulate(ctrl, plant, t, r, y0=10.0)
+    run = simulate(ctrl, plant, t, r, start=StartState(y0=10.0))
     x_rest, u_hold = rest_state(plant, 10.0)
     oracle = SampledUieLqg(ctrl, DT)
     oracle.start_at_rest(ctrl, 10.0, u_hold)
@@ -654,7 +654,7 @@ def test_saturated_loop_with_anti_windup(designs, uie_at_operating_point, kind):
     else:
         ctrl, plant = designs["pid"], paper_model("B_catII")
         limits, offsets = (-30.0, 40.0), (0.0, 0.0)
-    run = simulate(ctrl, plant, t, r, disturbance=d, u_limits=limits)
+    run = simulate(ctrl, plant, t, r, disturbance=d, options=SimulationOptions(u_limits=limits))
     ref = sampled_loop(sampled_controller(ctrl, DT), ExpmPlant(plant, DT), r, d=d, u_limits=limits,
                        offsets=offsets)
     assert run.info["path"] == "loop"
@@ -672,8 +672,7 @@ def test_quantized_measurement_and_seeded_noise(designs, q, noise_std, seed):
     """``y_meas = q rint((y + n) / q)``, ``n = default_rng(seed).standard_normal(N) * std``."""
     ctrl, plant = designs["uie_lqg"], paper_model("B_catII")
     t, r, d = tracking_reference()
-    run = simulate(ctrl, plant, t, r, disturbance=d, quantization=q, noise_std=noise_std,
-                   seed=seed)
+    run = simulate(ctrl, plant, t, r, disturbance=d, options=SimulationOptions(quantization=q, noise_std=noise_std, seed=seed))
     noise = (np.random.default_rng(seed).standard_normal(t.size) * noise_std if noise_std
              else None)
     ref = sampled_loop(sampled_controller(ctrl, DT), ExpmPlant(plant, DT), r, d=d, noise=noise,
@@ -697,7 +696,7 @@ def test_friction_plant_against_dop853(designs):
     plant = linear.replace(friction=FRICTION_LAW)
     t, r, d = small_reference(1.5)
     limits = (-8.0, 8.0)
-    run = simulate(ctrl, plant, t, r, disturbance=d, u_limits=limits)
+    run = simulate(ctrl, plant, t, r, disturbance=d, options=SimulationOptions(u_limits=limits))
     ref = sampled_loop(sampled_controller(ctrl, DT), FrictionOde(plant, DT), r, d=d,
                        u_limits=limits)
     # The documented accuracy of the kernel's RK4 rule is the position's (RK4_STEP_LIMIT):
@@ -748,7 +747,7 @@ def test_pneumatic_cylinder_against_dop853(pneumatic):
     r = np.where(t >= 0.05, 80.0, 75.0)
     force = 20.0 * np.sin(3.0 * t)
     limits = (-0.5, 0.5)
-    run = simulate(ctrl, cyl, t, r, disturbance=force, u_limits=limits)
+    run = simulate(ctrl, cyl, t, r, disturbance=force, options=SimulationOptions(u_limits=limits))
     ref = sampled_loop(sampled_controller(ctrl, DT), PneumaticOde(cyl, DT), r, d=force,
                        u_limits=limits, offsets=(ctrl.nominal_model.u0, ctrl.nominal_model.y0))
     assert ctrl.nominal_model.y0 == 75.0
@@ -762,7 +761,7 @@ def test_continuous_mode_exact(designs, kind):
     discretized exactly with r, d and the seeded noise held over each sample."""
     ctrl, plant = designs[kind], paper_model("B_catII")
     t, r, d = tracking_reference()
-    run = simulate(ctrl, plant, t, r, disturbance=d, mode="continuous", noise_std=0.01, seed=5)
+    run = simulate(ctrl, plant, t, r, disturbance=d, options=SimulationOptions(mode="continuous", noise_std=0.01, seed=5))
     noise = np.random.default_rng(5).standard_normal(t.size) * 0.01
     ref = continuous_closed_loop(ctrl, plant, r, d, noise)
     assert_traces(run, ref, LINEAR_TOL, channels=("y", "u", "u_c", "d_e_hat"))
@@ -771,7 +770,7 @@ def test_continuous_mode_exact(designs, kind):
         for i in range(n):
             assert deviation(run.x_hat[:, i], ref["controller_states"][:, i]) <= LINEAR_TOL
     # continuous is not the sampled loop: the difference is far above the tolerance
-    sampled = simulate(ctrl, plant, t, r, disturbance=d, noise_std=0.01, seed=5)
+    sampled = simulate(ctrl, plant, t, r, disturbance=d, options=SimulationOptions(noise_std=0.01, seed=5))
     assert deviation(sampled.u, ref["u"]) > 1e3 * LINEAR_TOL
 
 
@@ -781,8 +780,7 @@ def test_continuous_mode_with_saturation_runs_at_substeps(designs):
     ctrl, plant = designs["uie_lqg"], paper_model("B_catII")
     t, r, d = tracking_reference()
     limits, sub = (-10.0, 10.0), 3
-    run = simulate(ctrl, plant, t, r, disturbance=d, mode="continuous", u_limits=limits,
-                   substeps=sub)
+    run = simulate(ctrl, plant, t, r, disturbance=d, options=SimulationOptions(mode="continuous", u_limits=limits, substeps=sub))
     h = DT / sub
     ref = sampled_loop(sampled_controller(ctrl, h), ExpmPlant(plant, h), r, d=d, u_limits=limits,
                        h=h, fine=sub)
@@ -831,8 +829,7 @@ def test_batch_of_lti_plants(designs, kind):
                          q=q) for p in plants]
     # y_I: the PID has no nominal model, so it is given (the oracle's run on B Cat I)
     y_I = refs[0]["y"] if kind == "pid" else None
-    res = simulate_batch(ctrl, plants, t, r, disturbance=d, u_limits=limits, quantization=q,
-                         reference_output=y_I)
+    res = simulate_batch(ctrl, plants, t, r, disturbance=d, reference_output=y_I, options=SimulationOptions(u_limits=limits, quantization=q))
     metrics = assert_batch(res, refs, refs[0]["y"], r, LINEAR_TOL)
     assert [m["wound_up"] for m in metrics] == [False] * 4 + [True]
     assert min(m["saturated_fraction"] for m in metrics) > 0.01
@@ -848,8 +845,7 @@ def test_batch_of_friction_plants(designs):
     limits = (-8.0, 8.0)
     ref_I = sampled_loop(sampled_controller(ctrl, DT), ExpmPlant(ctrl.nominal_model, DT), r, d=d,
                          u_limits=limits)
-    res = simulate_batch(ctrl, plants, t, r, disturbance=d, u_limits=limits,
-                         reference_output=ref_I["y"])
+    res = simulate_batch(ctrl, plants, t, r, disturbance=d, reference_output=ref_I["y"], options=SimulationOptions(u_limits=limits))
     refs = [sampled_loop(sampled_controller(ctrl, DT), FrictionOde(p, DT), r, d=d,
                          u_limits=limits) for p in plants]
     metrics = assert_batch(res, refs, ref_I["y"], r, ODE_TOL,

@@ -35,13 +35,19 @@ from atbmw_tool.analysis.robustness import check_robustness
 from atbmw_tool.analysis.sampled import sampled_margins
 from atbmw_tool.errors import DataError, DesignError
 from atbmw_tool.io.convert import load, save
-from atbmw_tool.simulation.engine import closed_loop_discrete, simulate
+from atbmw_tool.simulation.engine import SimulationOptions, closed_loop_discrete, simulate
 from atbmw_tool.simulation.metrics import nrte
 from atbmw_tool.sweeps.loops import batch_margins, closed_loop_radius
-from atbmw_tool.sweeps.sampling import (SamplingPlan, append_dynamics, parse_perturbation,
-                                        parameter_entry, sample_plants)
-from atbmw_tool.sweeps.summary import clopper_pearson_upper, parse_spec, summarize
+from atbmw_tool.io.option_text import parse_perturbation, parse_spec
+from atbmw_tool.sweeps.sampling import SamplingPlan, append_dynamics, parameter_entry, sample_plants
+from atbmw_tool.sweeps.summary import clopper_pearson_upper, summarize
+from atbmw_tool.options import SweepOptions
 from atbmw_tool.workflows.sweep import read_rows, sweep_file
+
+
+def run_sweep(controller, plant, out, **options):
+    """``sweep_file`` with the options given by keyword."""
+    return sweep_file(controller, plant, out, SweepOptions(**options))
 
 from .conftest import PAPER
 
@@ -93,7 +99,7 @@ def test_parameter_names_are_one_based(nominal):
 
 def test_perturbation_syntax_and_sign_rule(nominal):
     assert parse_perturbation("a22=±20%", nominal) == parse_perturbation(" a22 = +-20 % ", nominal)
-    with pytest.raises(DataError, match="expects NAME=±P%"):
+    with pytest.raises(DataError, match="expected NAME=±P%"):
         parse_perturbation("a22=20", nominal)
     with pytest.raises(DataError, match="is 0 in the nominal model"):
         parse_perturbation("A[1,1]=±10%", nominal)
@@ -266,7 +272,7 @@ def _same_rows(a, b):
 @pytest.fixture(scope="module")
 def reference_sweep(tmp_path_factory, ctrl_path):
     out = tmp_path_factory.mktemp("ref") / "sweep"
-    res = sweep_file(ctrl_path, B_CATI, out, seed=11, workers=1, chunk=60, margins=True, **COMMON)
+    res = run_sweep(ctrl_path, B_CATI, out, seed=11, workers=1, chunk=60, margins=True, **COMMON)
     return out, res
 
 
@@ -300,7 +306,7 @@ def test_rows_are_real_simulations(reference_sweep, controller):
 @pytest.mark.slow  # sweeps on one and on two workers, several chunk sizes: about 8 s
 def test_deterministic_across_workers_and_chunks(reference_sweep, ctrl_path, tmp_path):
     ref = _rows(reference_sweep[0])
-    sweep_file(ctrl_path, B_CATI, tmp_path / "w2", seed=11, workers=2, chunk=7, margins=True,
+    run_sweep(ctrl_path, B_CATI, tmp_path / "w2", seed=11, workers=2, chunk=7, margins=True,
                **COMMON)
     _same_rows(_rows(tmp_path / "w2"), ref)
     assert len(list((tmp_path / "w2" / "runs").glob("part-*.parquet"))) == 9
@@ -348,7 +354,7 @@ class DaskCluster:
 def test_external_scheduler_gives_the_same_rows(reference_sweep, ctrl_path, tmp_path):
     cluster = DaskCluster(1, tmp_path)
     try:
-        sweep_file(ctrl_path, B_CATI, tmp_path / "ext", seed=11, scheduler=cluster.address,
+        run_sweep(ctrl_path, B_CATI, tmp_path / "ext", seed=11, scheduler=cluster.address,
                    chunk=25, margins=True, **COMMON)
     finally:
         cluster.stop()
@@ -358,14 +364,14 @@ def test_external_scheduler_gives_the_same_rows(reference_sweep, ctrl_path, tmp_
 @pytest.mark.slow  # an external cluster of two workers, one killed: about 15 s
 def test_worker_killed_mid_sweep(ctrl_path, tmp_path):
     kw = dict(COMMON, n=64, duration=30.0)
-    sweep_file(ctrl_path, B_CATI, tmp_path / "ref", seed=3, workers=1, chunk=64, **kw)
+    run_sweep(ctrl_path, B_CATI, tmp_path / "ref", seed=3, workers=1, chunk=64, **kw)
     cluster = DaskCluster(2, tmp_path)
     out = tmp_path / "killed"
     errors = []
 
     def run():
         try:
-            sweep_file(ctrl_path, B_CATI, out, seed=3, scheduler=cluster.address, chunk=4, **kw)
+            run_sweep(ctrl_path, B_CATI, out, seed=3, scheduler=cluster.address, chunk=4, **kw)
         except BaseException as exc:  # noqa: BLE001 - reported below
             errors.append(exc)
 
@@ -422,7 +428,7 @@ def test_ctrl_c_leaves_complete_parts_and_resume_finishes(ctrl_path, tmp_path):
     assert "of 20 chunks run" in r.stdout
     rows = _rows(out)
     assert rows["id"].tolist() == list(range(40))
-    sweep_file(ctrl_path, B_CATI, tmp_path / "ref", seed=5, workers=1, chunk=40, reference="step",
+    run_sweep(ctrl_path, B_CATI, tmp_path / "ref", seed=5, workers=1, chunk=40, reference="step",
                duration=5.0, n=40, perturb=PERTURB)
     _same_rows(rows, _rows(tmp_path / "ref"))
 
@@ -450,7 +456,7 @@ def test_plants_from_a_directory(ctrl_path, tmp_path, controller):
     d.mkdir()
     for name in ("B_catI", "B_catII"):
         (d / f"{name}.yaml").write_text((PAPER / "models" / f"{name}.yaml").read_text())
-    sweep_file(ctrl_path, B_CATI, tmp_path / "out", seed=0, workers=1, reference="step",
+    run_sweep(ctrl_path, B_CATI, tmp_path / "out", seed=0, workers=1, reference="step",
                duration=DURATION, plants=d)
     rows = _rows(tmp_path / "out")
     assert rows["nrte"][0] == pytest.approx(0.0, abs=1e-9)   # the nominal plant itself
@@ -520,9 +526,8 @@ def test_from_identification_samples_the_covariance(tmp_path, ctrl_path):
     spec = tmp_path / "ident.yaml"
     spec.write_text(B_CATI.read_text().rstrip() + "\n" + IDENT_BLOCK)
     nominal = load(spec)
-    plan, _ = _build_plan(spec, nominal, perturb=None, distribution="uniform",
-                          from_identification=True, sigma_limit=3.0, plants=None, extra_lag=None,
-                          delay=None, seed=4)
+    plan, _ = _build_plan(spec, nominal, SweepOptions(seed=4, reference="step",
+                                                      from_identification=True))
     assert plan.columns == ("A[2,1]", "A[2,2]", "B[1,1]", "B[2,1]")   # K1 is not a plant entry
     _, v = sample_plants(plan, np.arange(3000))
     std = np.array([1e-4, 0.5, 4e-3, 0.3])
@@ -531,7 +536,7 @@ def test_from_identification_samples_the_covariance(tmp_path, ctrl_path):
     assert np.abs(v.std(axis=0) / std - 1).max() < 0.06            # truncation at 3 sigma: -1.4 %
     assert np.corrcoef(v[:, 1], v[:, 3])[0, 1] == pytest.approx(0.8, abs=0.03)
     # and the command runs on it
-    sweep_file(ctrl_path, spec, tmp_path / "out", seed=4, workers=1, reference="step",
+    run_sweep(ctrl_path, spec, tmp_path / "out", seed=4, workers=1, reference="step",
                duration=DURATION, n=6, from_identification=True)
     rows = _rows(tmp_path / "out")
     _, v6 = sample_plants(plan, np.arange(6))
@@ -543,20 +548,20 @@ def test_noise_groups_and_saturation(ctrl_path, tmp_path, controller):
     kw = dict(reference="step", duration=DURATION, n=40, perturb=PERTURB, workers=1,
               noise_std=0.002, u_limits=(-6.0, 6.0))
     with pytest.warns(Warning, match="--chunk 10 rounded up to 16"):
-        sweep_file(ctrl_path, B_CATI, tmp_path / "a", seed=9, chunk=10, **kw)
-    sweep_file(ctrl_path, B_CATI, tmp_path / "b", seed=9, chunk=48, **kw)
+        run_sweep(ctrl_path, B_CATI, tmp_path / "a", seed=9, chunk=10, **kw)
+    run_sweep(ctrl_path, B_CATI, tmp_path / "b", seed=9, chunk=48, **kw)
     a, b = _rows(tmp_path / "a"), _rows(tmp_path / "b")
     _same_rows(a, b)
     assert np.all(a["saturated_fraction"] > 0) and np.all(a["max_abs_u"] <= 6.0)
     # saturated_fraction against an independent single run (no noise, to compare exactly)
     kw.update(noise_std=0.0, n=3)
-    sweep_file(ctrl_path, B_CATI, tmp_path / "c", seed=9, chunk=3, **kw)
+    run_sweep(ctrl_path, B_CATI, tmp_path / "c", seed=9, chunk=3, **kw)
     c = _rows(tmp_path / "c")
     plants, _ = sample_plants(_plan(load(B_CATI), seed=9), [2])
     from atbmw_tool.simulation.references import scenario
 
     t, r = scenario("step", duration=DURATION, dt=1e-3)
-    run = simulate(controller, plants[0], t, r, u_limits=(-6.0, 6.0))
+    run = simulate(controller, plants[0], t, r, options=SimulationOptions(u_limits=(-6.0, 6.0)))
     frac = np.mean((run.u <= -6.0) | (run.u >= 6.0))
     assert frac > 0 and c["saturated_fraction"][2] == pytest.approx(frac, abs=2e-4)
 
@@ -590,7 +595,7 @@ def test_from_identification_on_an_identified_model(tmp_path, ctrl_path):
     r = runner.invoke(app, ["identify", str(log), "--quiet", "-o", str(model)])
     assert r.exit_code == 0, r.output
     block = read_yaml(model)["identification"]
-    res = sweep_file(ctrl_path, model, tmp_path / "out", seed=2, workers=1, reference="step",
+    res = run_sweep(ctrl_path, model, tmp_path / "out", seed=2, workers=1, reference="step",
                      duration=DURATION, n=200, chunk=200, from_identification=True,
                      sigma_limit=2.0)
     rows = _rows(tmp_path / "out")

@@ -8,9 +8,10 @@ from typing import Annotated, Optional
 import typer
 
 from ..errors import CheckFailed
-from ..options import ControllerKind
+from ..options import ControllerKind, TunePidOptions
 from ._core import JsonOption, app, boundary, command_line
 from .lazy import _Lazy, json_output, wf_design
+from .pid_cmd import tune
 
 wf_targets = _Lazy("atbmw_tool.workflows.design_targets")
 
@@ -77,21 +78,22 @@ def design(
     targets = dict(gain_margin=gain_margin, max_sensitivity=max_sensitivity,
                    delay_margin=delay_margin, u_max=u_max, step=step)
     families = dict(robust_delay=robust_to_delay, robust_lag=robust_to_lag)
-    targeted = bandwidth is not None or any(v is not None for v in (*targets.values(),
-                                                                    *families.values())) \
-        or bool(robust_to) or best_effort or continuous or recovery is not None
-    if targeted:
-        _design_by_targets(model, output, config, kind, bandwidth, phase_margin, targets,
-                           families, robust_to, best_effort, wc, dt, continuous,
-                           u_limits=u_limits, recovery=recovery, as_json=as_json)
+    given = (bandwidth, recovery, *targets.values(), *families.values())
+    if any(v is not None for v in given) or bool(robust_to) or best_effort or continuous:
+        _refuse_without_bandwidth(bandwidth, wc, config, step=step, u_max=u_max)
+        fields = dict(phase_margin=phase_margin, dt=dt, continuous=continuous, **targets)
+        t = wf_targets.DesignTargets(bandwidth=bandwidth, **{  # None: the default; bad: exit 1
+            k: v for k, v in fields.items() if v is not None})
+        _design_by_targets(model, output, wf_targets.DesignTargetsOptions(
+            t, kind=kind.value, robust_to=tuple(robust_to or ()), best_effort=best_effort,
+            u_limits=u_limits, recovery=recovery, **families), as_json=as_json)
         return
     if kind is ControllerKind.pid:
         if config is not None:
             raise typer.BadParameter("--config applies to uie-lqg and lqg, not pid", param_hint="--config")
-        from .pid_cmd import tune
-
-        tune(model, output, 60.0 if phase_margin is None else phase_margin, wc, form, b, c, dt,
-             u_limits=u_limits, as_json=as_json)
+        tune(model, output, TunePidOptions(
+            phase_margin=60.0 if phase_margin is None else phase_margin, wc=wc, form=form, b=b,
+            c=c, dt=dt, u_limits=u_limits), as_json=as_json)
         return
     ctrl = wf_design.design_file(model, output, config, kind=kind.value, command=command_line(),
                                  dt=dt, u_limits=u_limits)
@@ -117,9 +119,9 @@ def _recovery_targets(u_limits, max_step, settling_time, max_overshoot):
                                     settling_time=settling_time, max_overshoot=max_overshoot)
 
 
-def _design_by_targets(model, output, config, kind, bandwidth, phase_margin, targets, families,
-                       robust_to, best_effort, wc, dt, continuous, *, u_limits=None,
-                       recovery=None, as_json=False):
+def _refuse_without_bandwidth(bandwidth, wc, config, *, step, u_max) -> None:
+    """The options design by targets needs (--bandwidth, --u-max with --step) or excludes
+    (--wc, --config): a usage error naming the option."""
     if bandwidth is None:
         raise typer.BadParameter("the targets --gain-margin, --max-sensitivity, --delay-margin, "
                                  "--u-max, --step, --max-step, --robust-to, --robust-to-delay, "
@@ -131,21 +133,18 @@ def _design_by_targets(model, output, config, kind, bandwidth, phase_margin, tar
     if config is not None:
         raise typer.BadParameter("--config and --bandwidth exclude each other: weights or targets",
                                  param_hint="--config")
-    step, u_max = targets["step"], targets["u_max"]
     if (step is None) != (u_max is None):
         missing, given = ("--u-max", "--step") if u_max is None else ("--step", "--u-max")
         raise typer.BadParameter(f"{given} needs {missing}: the effort target is the peak |u| "
                                  "for a reference step", param_hint=missing)
-    # Values out of range (bandwidth <= 0 or above Nyquist, ...) are bad input: exit 1.
-    t = wf_targets.make_targets(bandwidth=bandwidth, phase_margin=phase_margin, dt=dt,
-                                continuous=continuous, **targets)
+
+
+def _design_by_targets(model, output, options, *, as_json=False):
+    """Design by targets (``options``: the workflow's DesignTargetsOptions) and print the table."""
     from .progress import activity
 
     with activity("design by targets"):
-        res = wf_targets.design_targets_file(model, output, t, kind=kind.value,
-                                             robust_to=list(robust_to or []), best_effort=best_effort,
-                                             command=command_line(), u_limits=u_limits,
-                                             recovery=recovery, **families)
+        res = wf_targets.design_targets_file(model, output, options, command=command_line())
     if as_json:
         typer.echo(json_output.dumps(json_output.design(res.controller, output, res)))
         return

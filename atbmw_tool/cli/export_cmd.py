@@ -42,9 +42,10 @@ def export(
         "--sources-only", help="FMU: sources only, no binary (nothing is compiled).")] = False,
 ):
     """Write the sampled controller (the exact ZOH that simulate runs) as C99, .mat, JSON or an FMU."""
-    res = wf_export.export_file(controller, output, fmt=fmt, dt=dt, precision=precision, name=name,
-                                u_limits=u_limits, command=command_line(), check=check, fmi=fmi,
-                                sources_only=sources_only)
+    options = wf_export.ExportOptions(format=fmt, dt=dt, precision=precision, name=name,
+                                      u_limits=u_limits, check=check, fmi=fmi,
+                                      sources_only=sources_only)
+    res = wf_export.export_file(controller, output, options, command=command_line())
     k = res.realization
     what = (f", {precision}, {res.name}_step" if fmt == "c" else "")
     if res.fmu is not None:

@@ -7,7 +7,9 @@ from typing import Annotated, Optional
 
 import typer
 
-from ..options import ORDER_RANGE, Detrend, Focus, Init, InitialState, Structure
+from ..errors import DataError
+from ..options import (ORDER_RANGE, Detrend, Focus, IdentifyFileOptions, IdentifyOptions, Init,
+                       InitialState, Structure)
 from ._core import JsonOption, app, boundary, command_line
 from .conventions import QUIET_HELP, AtbmwTyper
 from .lazy import json_output, wf_datasets, wf_identify
@@ -56,17 +58,27 @@ def identify(
     _check_friction_options(ctx, friction, plot, as_json,
                             loop or reference or physical or friction_smoothing is not None)
     if friction is not None:
-        _identify_friction(log, output, sel, friction, loop, reference, physical, friction_smoothing,
-                           structure.value, order, fix, validation, allow_poor_fit, max_memory)
+        from .lazy import wf_identify_friction
+
+        opts = wf_identify_friction.FrictionOptions(
+            friction, loop=loop, reference=reference, physical=physical,
+            smoothing=friction_smoothing, structure=structure.value, order=order,
+            fix=wf_identify.parse_fix(fix), allow_poor_fit=allow_poor_fit,
+            max_memory=None if max_memory is None else int(max_memory * 1e9))
+        _identify_friction(log, output, sel, opts, validation)
         return
+    fixed = wf_identify.parse_fix(fix)
+    try:
+        fit = IdentifyOptions(structure=structure, order=order, fix=fixed, focus=focus,
+                              initial_state=initial_state, init=init)
+    except DataError as exc:  # e.g. --order with the companion form: named with the log
+        raise exc.with_context(source=str(log)) from None
+    options = IdentifyFileOptions(fit, allow_poor_fit=allow_poor_fit,
+                                  max_memory=None if max_memory is None else int(max_memory * 1e9))
     with count_progress("identifying", quiet, unit="evaluations") as bar:
         progress = (lambda nfev, cost: bar(min(nfev, 200), 200)) if bar else None
-        res = wf_identify.identify_file(log, output, sel, structure=structure.value, order=order,
-                               fix=wf_identify.parse_fix(fix), focus=focus.value,
-                               initial_state=initial_state.value, init=init.value,
-                               validation=validation, plot_dir=plot, allow_poor_fit=allow_poor_fit,
-                               progress=progress, command=command_line(),
-                               max_memory=None if max_memory is None else int(max_memory * 1e9))
+        res = wf_identify.identify_file(log, output, sel, options, validation=validation,
+                                        plot_dir=plot, progress=progress, command=command_line())
     if as_json:
         typer.echo(json_output.dumps(json_output.identify(res, output)))
     else:
@@ -108,16 +120,12 @@ def _check_friction_options(ctx: typer.Context, friction, plot, as_json, frictio
                                  "is always output error (docs/friction.md)", param_hint=given[0])
 
 
-def _identify_friction(log, output, sel, friction, loop, reference, physical, smoothing, structure,
-                       order, fix, validation, allow_poor_fit, max_memory):
+def _identify_friction(log, output, sel, opts, validation):
+    """The friction fit of ``log`` with its options ``opts``, and its summary lines."""
     from .lazy import wf_identify_friction as wf
 
-    opts = wf.FrictionOptions(friction, loop=loop, reference=reference, physical=physical,
-                              smoothing=smoothing)
-    res = wf.identify_friction_file(log, output, sel, opts, structure=structure, order=order,
-                                    fix=wf_identify.parse_fix(fix), validation=validation,
-                                    allow_poor_fit=allow_poor_fit, command=command_line(),
-                                    max_memory=None if max_memory is None else int(max_memory * 1e9))
+    res = wf.identify_friction_file(log, output, sel, opts, validation=validation,
+                                    command=command_line())
     params = ", ".join(f"{k} = {v:.6g} +- {res.std.get(k, 0.0):.2g}" for k, v in res.parameters.items())
     terms = ", ".join(f"{k} = {res.term_value(k):.6g} +- {res.std.get(k, 0.0):.2g}" for k in opts.terms)
     typer.echo(f"wrote {output}: {params}; friction {terms} {res.model.input.unit} "

@@ -45,9 +45,10 @@ def init(
                 raise typer.BadParameter(f"expected NAME=LOG, got {item!r}", param_hint="--actuator")
             logs[name] = Path(log)
     targets = dict(wf_init.DEFAULT_TARGETS, bandwidth=bandwidth, phase_margin=phase_margin)
-    written = wf_init.init_project(directory, logs, input_col=input_col, output_col=output_col,
-                                   time_col=time_col, input_unit=input_unit,
-                                   output_unit=output_unit, targets=targets, force=force)
+    options = wf_init.InitOptions(input_col=input_col, output_col=output_col, time_col=time_col,
+                                  input_unit=input_unit, output_unit=output_unit,
+                                  targets=targets, force=force)
+    written = wf_init.init_project(directory, logs, options)
     for p in written:
         typer.echo(f"wrote {p}")
     typer.echo(f"next: edit {directory / 'actuators.yaml'} (targets, units), then make -C {directory}")

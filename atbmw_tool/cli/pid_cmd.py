@@ -7,15 +7,14 @@ from typing import Annotated, Optional
 
 import typer
 
-from ..options import PidForm
+from ..options import PidForm, TunePidOptions
 from ._core import JsonOption, app, boundary, command_line
 from .lazy import json_output, wf_tune
 
 
-def tune(model: Path, output: Path, phase_margin: float, wc: Optional[float], form: str,
-         b: float, c: float, dt: float = 0.001, u_limits=None, as_json: bool = False) -> None:
-    res = wf_tune.tune_pid_file(model, output, phase_margin=phase_margin, wc=wc, form=form, b=b,
-                                  c=c, command=command_line(), dt=dt, u_limits=u_limits)
+def tune(model: Path, output: Path, options: TunePidOptions, *, as_json: bool = False) -> None:
+    """Tune a PID (``atbmw tune-pid``, ``atbmw design --kind pid``) and print its gains."""
+    res = wf_tune.tune_pid_file(model, output, options, command=command_line())
     if as_json:
         typer.echo(json_output.dumps(json_output.design(res.controller, output)))
         return
@@ -39,7 +38,8 @@ def tune_pid(
         "--u-limits", help="The actuator's saturation LO HI (input units), recorded in the spec.")] = None,
 ):
     """Tune a PIDF C(s) = K_P + K_I/s + K_D N s/(s+N) to a phase-margin target (MATLAB pidtune)."""
-    tune(model, output, phase_margin, wc, form.value, b, c, dt, u_limits=u_limits)
+    tune(model, output, TunePidOptions(phase_margin=phase_margin, wc=wc, form=form.value, b=b, c=c,
+                                       dt=dt, u_limits=u_limits))
 
 
 @app.command()
@@ -55,7 +55,7 @@ def margins(
     continuous one."""
     import math
 
-    sampled, cont = wf_tune.margins_file(controller, plant, plot, both=True)
+    sampled, cont = wf_tune.margins_file(controller, plant, plot)
     if as_json:
         typer.echo(json_output.dumps(json_output.Margins(
             controller=str(controller), plant=str(plant), loops=[sampled, cont])))
@@ -88,4 +88,4 @@ def margins(
     for lab, a, c in zip(labels, left, right):
         typer.echo(f"{lab:<15}{a:<{width}}{c}")
     if plot is not None:
-        typer.echo(f"wrote {plot} ({'continuous' if cont is not None else 'sampled'} loop)")
+        typer.echo(f"wrote {plot} (the sampled loop at dt = {sampled.dt:g} s)")

@@ -7,6 +7,7 @@ from typing import Annotated, Optional
 
 import typer
 
+from ..options import SimulateOptions, SimulationOptions
 from ..options import SimulationMode as Mode
 from ._core import JsonOption, app, boundary, command_line
 from .lazy import _Lazy, json_output, wf_report, wf_simulate
@@ -53,12 +54,12 @@ def simulate(
     On an LTI plant the closed-loop poles are computed first: an unstable loop exits 1,
     naming the pole, unless --allow-unstable.
     """
-    res = wf_simulate.simulate_file(controller, plant, reference, output, actuator=actuator,
-                                  disturbance=disturbance, quantization=quantization,
-                                  noise_std=noise_std, seed=seed, u_limits=u_limits,
-                                  duration=duration, dt=dt, mode=mode.value, command=command_line(),
-                                  allow_unstable=allow_unstable, scenario=scenario, wind=wind,
-                                  y0=y0)
+    run = SimulationOptions(mode=mode.value, u_limits=u_limits, quantization=quantization,
+                            noise_std=noise_std, seed=seed, dt=dt)
+    options = SimulateOptions(run=run, actuator=actuator, disturbance=disturbance, duration=duration,
+                              y0=y0, allow_unstable=allow_unstable, scenario=scenario, wind=wind)
+    res = wf_simulate.simulate_file(controller, plant, reference, output, options,
+                                    command=command_line())
     import numpy as np
 
     e = res.y - res.r

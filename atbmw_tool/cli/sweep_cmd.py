@@ -8,6 +8,7 @@ from typing import Annotated, Optional
 
 import typer
 
+from ..options import SweepOptions
 from ._core import app, boundary, command_line
 from .conventions import QUIET_HELP
 from .progress import progress as plant_progress
@@ -72,14 +73,16 @@ def sweep(
     with plant_progress("sweep", "plants", quiet=quiet, rate=True) as update:
         progress = None if update is None else (lambda done, total, elapsed: update(done, total))
         try:
-            res = wf_sweep.sweep_file(
-                controller, plant, output, seed=seed, reference=reference, n=n, perturb=perturb,
+            options = SweepOptions(
+                seed=seed, reference=reference, n=n, perturb=tuple(perturb or ()),
                 distribution=distribution.value, from_identification=from_identification,
                 sigma_limit=sigma_limit, plants=plants, extra_lag=extra_lag, delay=delay,
                 actuator=actuator, duration=duration, disturbance=disturbance, u_limits=u_limits,
-                quantization=quantization, noise_std=noise_std, specs=spec or (),
-                workers=workers, scheduler=scheduler, chunk=chunk, resume=resume, margins=margins,
-                dt=dt, progress=progress, command=command_line())
+                quantization=quantization, noise_std=noise_std, specs=tuple(spec or ()),
+                margins=margins, dt=dt, workers=workers, scheduler=scheduler, chunk=chunk,
+                resume=resume)
+            res = wf_sweep.sweep_file(controller, plant, output, options, progress=progress,
+                                      command=command_line())
         except KeyboardInterrupt:
             from .. import stop
 

@@ -16,8 +16,8 @@ from .c_body import has_uie
 from .fmu_core import VR, WRAPPER_FILE
 from .realization import DiscreteController
 
-__all__ = ["FmuVariable", "FmuInterface", "controller_interface", "plant_interface",
-           "model_description", "build_description", "NO_LIMIT"]
+__all__ = ["FmuVariable", "FmuInterface", "FmuIdentity", "controller_interface",
+           "plant_interface", "model_description", "build_description", "NO_LIMIT"]
 
 #: Start values of u_min/u_max when the export has no limits (the C type's largest number).
 NO_LIMIT = {"double": sys.float_info.max, "float": 3.4028234663852886e38}
@@ -47,6 +47,30 @@ class FmuInterface:
     @property
     def units(self) -> list[str]:
         return sorted({v.unit for v in self.variables if v.unit})
+
+
+@dataclass(frozen=True)
+class FmuIdentity:
+    """What an FMU's ``modelDescription.xml`` says it is, beside its variables.
+
+    Attributes
+    ----------
+    name : str
+        Model name and identifier (the binary's and the C symbols' prefix).
+    guid : str
+        FMI 2 ``guid``; FMI 3 ``instantiationToken``.
+    description : str
+    tool : str
+        ``generationTool``.
+    annotation : dict
+        Attributes of the ``<atbmw .../>`` element of the tool's annotation (spec, sha256, ...).
+    """
+
+    name: str
+    guid: str
+    description: str
+    tool: str
+    annotation: dict
 
 
 def _unit(text):
@@ -164,23 +188,18 @@ def _annotation(fields: dict) -> str:
     return "<atbmw" + _attrs(**fields) + "/>"
 
 
-def model_description(iface: FmuInterface, *, fmi: int, name: str, guid: str, description: str,
-                      tool: str, dt: float, annotation: dict, with_sources: bool = True) -> str:
+def model_description(iface: FmuInterface, identity: FmuIdentity, *, fmi: int, dt: float,
+                      with_sources: bool = True) -> str:
     """The ``modelDescription.xml`` text of a co-simulation FMU.
 
     Parameters
     ----------
     iface : FmuInterface
+    identity : FmuIdentity
+        Its name, guid, description, generating tool and the tool's annotation.
     fmi : {2, 3}
-    name : str
-        Model name and identifier (the binary's and the C symbols' prefix).
-    guid : str
-        FMI 2 ``guid``; FMI 3 ``instantiationToken``.
-    description, tool : str
     dt : float
         The fixed communication step (``DefaultExperiment stepSize``).
-    annotation : dict
-        Attributes of the ``<atbmw .../>`` element of the tool's annotation (spec, sha256, ...).
     with_sources : bool
         FMI 2: list the wrapper under ``SourceFiles``.
 
@@ -188,6 +207,8 @@ def model_description(iface: FmuInterface, *, fmi: int, name: str, guid: str, de
     -------
     str
     """
+    name, guid, description, tool, annotation = (
+        identity.name, identity.guid, identity.description, identity.tool, identity.annotation)
     units = "".join(f"    <Unit{_attrs(name=u)}/>\n" for u in iface.units + (["s"] if fmi == 3 else []))
     head = _attrs(fmiVersion=f"{fmi}.0", modelName=name)
     head += _attrs(guid=guid) if fmi == 2 else _attrs(instantiationToken=guid)

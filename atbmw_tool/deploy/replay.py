@@ -72,7 +72,7 @@ def run_controller(k: DiscreteController, r, y, x0=None) -> ReplayResult:
         raise DataError(f"r and y differ in length ({r.size} and {y.size})", field="y")
     # The simulator's own controller pieces (simulation.kernel), so the order of every
     # floating-point operation is the closed loop's and a simulate log replays exactly.
-    from ..simulation.kernel import controller_replay
+    from ..simulation.kernel import Controller, Settings, controller_replay
 
     n_out = k.n_outputs
     N = r.size
@@ -85,8 +85,10 @@ def run_controller(k: DiscreteController, r, y, x0=None) -> ReplayResult:
     xi0 = np.zeros(k.n_states) if x0 is None else np.array(x0, dtype=float).ravel()
     if xi0.size != k.n_states or not np.isfinite(xi0).all():
         raise DataError(f"the initial state must be {k.n_states} finite numbers", field="x0")
-    controller_replay(Ak, Bk, Ck, Dk, r - k.y0, y - k.y0, float(lo), float(hi), float(k.u0),
-                      bool(k.has_aw), xi0, us, out, states)
+    ctrl = Controller(Ak, Bk, Ck, Dk, np.zeros((n_out, 0)), xi0, bool(k.has_aw), float(k.u0),
+                      float(k.y0))
+    limits = Settings(float(lo), float(hi), 0.0, float(k.dt), 1, 1, 1000, np.inf)
+    controller_replay(ctrl, limits, r, y, us, out, states)
     u_c = out[:, 1] if n_out > 1 else out[:, 0]
     d_e_hat = out[:, 2] if n_out > 2 else np.zeros(N)
     return ReplayResult(u=us, u_c=u_c + k.u0, d_e_hat=d_e_hat, states=states)

@@ -5,16 +5,19 @@ Everything here is numerics on 1-D arrays over time; nothing reads files.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 from ..errors import DataError
 from ..timegrid import uniform_dt as _uniform_dt
 from ..models import StateSpaceModel
+from .known_loop import KnownLoop
 from .structures import discretize, dot, lstsq_tall, mix, state_filter
 
-__all__ = ["nrmse_fit", "compare", "predict", "ResidualTests", "residual_tests",
+__all__ = ["nrmse_fit", "compare", "predict", "Innovations", "ResidualTests", "residual_tests",
            "information_criteria", "simulate_pd_loop", "uniform_dt"]
 
 def uniform_dt(t: np.ndarray, name: str = "t") -> float:
@@ -54,7 +57,33 @@ def _siso(model: StateSpaceModel):
         raise DataError("expects a continuous-time model", field="model")
 
 
-def predict(Ad, Bd, Kd, C, D, u, y, *, x0, horizon) -> np.ndarray:
+class Innovations(NamedTuple):
+    """A discrete SISO innovations model ``x[k+1] = Ad x + Bd u + Kd e``, ``y = C x + D u + e``.
+
+    Attributes
+    ----------
+    Ad : (n, n) array
+    Bd, Kd : (n, 1) arrays
+        Input and innovations gains (``Kd = 0``: an output-error model).
+    C : (1, n) array
+    D : float
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> m = Innovations(np.eye(1), np.ones((1, 1)), np.zeros((1, 1)), np.ones((1, 1)), 0.0)
+    >>> predict(m, np.ones(3), np.zeros(3), x0=[0.0], horizon=None)
+    array([0., 1., 2.])
+    """
+
+    Ad: np.ndarray
+    Bd: np.ndarray
+    Kd: np.ndarray
+    C: np.ndarray
+    D: float
+
+
+def predict(model: Innovations, u, y, *, x0, horizon) -> np.ndarray:
     """k-step-ahead prediction ``yhat(t | t - k)`` of a discrete innovations model.
 
     ``x[k+1] = Ad x + Bd u + Kd e``, ``y = C x + D u + e``. The one-step predictor runs
@@ -64,10 +93,8 @@ def predict(Ad, Bd, Kd, C, D, u, y, *, x0, horizon) -> np.ndarray:
 
     Parameters
     ----------
-    Ad : (n, n) array
-    Bd, Kd : (n, 1) arrays
-    C : (1, n) array
-    D : float
+    model : Innovations
+        ``Ad`` (n, n), ``Bd`` and ``Kd`` (n, 1), ``C`` (1, n), ``D``.
     u, y : (N,) arrays
     x0 : (n,) array
     horizon : int or None
@@ -77,6 +104,7 @@ def predict(Ad, Bd, Kd, C, D, u, y, *, x0, horizon) -> np.ndarray:
     -------
     (N,) array
     """
+    Ad, Bd, Kd, C, D = model
     n = Ad.shape[0]
     N = u.size
     x0 = np.ravel(x0).astype(float)
@@ -152,21 +180,22 @@ def compare(model: StateSpaceModel, t, u, y, horizon="simulation", K=None, x0=No
     Ad, Bd, Kd, _ = discretize(model.A, model.B, Kc, dt)
     C = model.C
     D = float(model.D[0, 0])
+    m = Innovations(Ad, Bd, Kd, C, D)
     if x0 is None:
-        x0 = estimate_x0(Ad, Bd, Kd, C, D, u, y, k)
-    yhat = predict(Ad, Bd, Kd, C, D, u, y, x0=x0, horizon=k)
+        x0 = estimate_x0(m, u, y, k)
+    yhat = predict(m, u, y, x0=x0, horizon=k)
     return yhat, nrmse_fit(y, yhat)
 
 
-def estimate_x0(Ad, Bd, Kd, C, D, u, y, horizon) -> np.ndarray:
+def estimate_x0(model: Innovations, u, y, horizon) -> np.ndarray:
     """Least-squares initial state ``(n,)`` for :func:`predict` (the prediction is affine in x0)."""
-    n = Ad.shape[0]
-    base = predict(Ad, Bd, Kd, C, D, u, y, x0=np.zeros(n), horizon=horizon)
+    n = model.Ad.shape[0]
+    base = predict(model, u, y, x0=np.zeros(n), horizon=horizon)
     Phi = np.empty((u.size, n))
     for j in range(n):
         e = np.zeros(n)
         e[j] = 1.0
-        Phi[:, j] = predict(Ad, Bd, Kd, C, D, u, y, x0=e, horizon=horizon) - base
+        Phi[:, j] = predict(model, u, y, x0=e, horizon=horizon) - base
     if not (np.all(np.isfinite(Phi)) and np.all(np.isfinite(base))):
         return np.zeros(n)
     return lstsq_tall(Phi, y - base)
@@ -282,14 +311,15 @@ def information_criteria(V: float, N: int, d: int) -> dict[str, float]:
             "bic": float(N * logV + d * np.log(N) + const)}
 
 
-def simulate_pd_loop(model: StateSpaceModel, t, qg, kp: float, kv: float, gtau: float, *,
-                     force=None, u_limit: float = 10.0, x0=None):
+def simulate_pd_loop(model: StateSpaceModel, t, qg, loop: KnownLoop, gtau: float, *,
+                     force=None, x0=None):
     """Simulate ``model`` inside the EMPS position loop, driven by the reference ``qg``.
 
-    The controller is the benchmark's discrete PD law at the sample time of ``t``::
+    The controller is the benchmark's discrete PD law (a :class:`.known_loop.KnownLoop`)
+    at the sample time of ``t``, which must be the loop's ``dt``::
 
         v[k]   = (q[k] - q[k-2]) / (2 dt)          # derivative of the 2-tap mean filter
-        vir[k] = sat(kp kv (qg[k] - q[k]) - kv v[k], +-u_limit)
+        vir[k] = sat(kp kv (qg[k] - q[k]) - kv v[k], u_limits)
 
     ``vir`` is held over the sample (ZOH) and the plant input is
     ``u_eff = vir + force / gtau``: an external force (N) on the load is an input
@@ -305,16 +335,13 @@ def simulate_pd_loop(model: StateSpaceModel, t, qg, kp: float, kv: float, gtau: 
     model : StateSpaceModel
         Continuous SISO plant from volts to position (in the unit of ``qg``).
     t, qg : (N,) arrays
-    kp : float
-        Position gain, 1/s.
-    kv : float
-        Velocity gain, V per (position unit / s).
+    loop : KnownLoop
+        ``kp`` (1/s), ``kv`` (V per position unit / s), the saturation ``u_limits`` (V;
+        None: none) and the loop's sample time ``dt`` (s).
     gtau : float
         Drive gain, N/V.
     force : (N,) array, optional
         Disturbance force in N, added at the plant input as ``force / gtau``.
-    u_limit : float
-        Saturation of the controller output, V.
     x0 : (n,) array, optional
         Initial plant state (zero by default).
 
@@ -324,6 +351,17 @@ def simulate_pd_loop(model: StateSpaceModel, t, qg, kp: float, kv: float, gtau: 
         Simulated position.
     u : (N,) array
         Saturated controller output ``vir``.
+
+    Examples
+    --------
+    >>> import numpy as np, atbmw_tool as at
+    >>> from atbmw_tool.identification.known_loop import KnownLoop
+    >>> plant = at.StateSpaceModel([[0, 1], [0, -2.14]], [[0], [0.37]], [[1, 0]])
+    >>> t = np.arange(3000) * 1e-3
+    >>> y, u = simulate_pd_loop(plant, t, np.full(t.size, 0.01), KnownLoop(160.18, 243.45,
+    ...                         (-10.0, 10.0)), 35.15)
+    >>> round(float(y[-1]), 4), float(np.max(u))
+    (0.01, 10.0)
     """
     _siso(model)
     t = np.asarray(t, dtype=float)
@@ -332,6 +370,9 @@ def simulate_pd_loop(model: StateSpaceModel, t, qg, kp: float, kv: float, gtau: 
     if qg.size != N:
         raise DataError(f"t and qg must have the same length, got {N} and {qg.size}")
     dt = uniform_dt(t)
+    if abs(dt - loop.dt) > 1e-9 * loop.dt:
+        raise DataError(f"the known loop runs at {loop.dt:g} s, the record at {dt:g} s",
+                        field="dt")
     Ad, Bd, _, _ = discretize(model.A, model.B, None, dt)
     C = model.C[0]
     D = float(model.D[0, 0])
@@ -350,12 +391,14 @@ def simulate_pd_loop(model: StateSpaceModel, t, qg, kp: float, kv: float, gtau: 
     Adl, Cl = Ad.tolist(), C.tolist()
     Bl = Bv.tolist()
     xs = x.tolist()
-    g = kp * kv
+    kv = loop.kv
+    g = loop.kp * kv
+    lo, hi = loop.u_limits if loop.u_limits is not None else (-math.inf, math.inf)
     for k in range(N):
         q = sum(c * xi for c, xi in zip(Cl, xs))
         v = (q - q2) / (2.0 * dt)
         uk = g * (qg[k] - q) - kv * v
-        uk = u_limit if uk > u_limit else (-u_limit if uk < -u_limit else uk)
+        uk = hi if uk > hi else (lo if uk < lo else uk)
         y[k] = q
         u[k] = uk
         ue = uk + d[k]

@@ -40,7 +40,7 @@ from .known_loop import KnownLoop, default_smoothing
 from .pem import IdentResult
 from .structures import make_structure
 
-__all__ = ["FrictionIdentResult", "identify_friction", "simulate_record", "JACOBIAN"]
+__all__ = ["FrictionIdentResult", "FrictionFitOptions", "identify_friction", "simulate_record", "JACOBIAN"]
 
 #: How the Jacobian is computed (recorded in the identification block).
 JACOBIAN = "central finite differences of the compiled simulation (kernel FRICTION plant)"
@@ -92,17 +92,20 @@ class _Simulator:
 
         self.st, self.dt, self.drive, self.v_s, self.v_st = st, dt, drive, v_s, v_st
         N, n = drive.size, st.order
+        from ..simulation.kernel_inputs import Controller, Logs, Signals
+
         if loop is None:  # u = r: the logged input drives the plant
-            self.ctrl = (np.zeros((0, 0)), np.zeros((0, 3)), np.zeros((1, 0)),
-                         np.array([[1.0, 0.0]]))
+            self.ctrl = Controller(np.zeros((0, 0)), np.zeros((0, 3)), np.zeros((1, 0)),
+                                   np.array([[1.0, 0.0]]), np.zeros((1, 0)), np.zeros(0), False,
+                                   0.0, 0.0)
             self.limits = (-np.inf, np.inf)
-        else:
-            self.ctrl = _controller_arrays(loop.as_lti(dt))[0]
+        else:  # the loop's record runs without its anti-windup input
+            self.ctrl = _controller_arrays(loop.as_lti(dt))[0]._replace(use_aw=False)
             self.limits = loop.u_limits or (-np.inf, np.inf)
-        self.d = np.zeros(N) if d is None else d
-        self.noise = np.zeros(N)
-        self.logs = tuple(np.empty(N) for _ in range(5)) + (
-            np.empty((N, 0)), np.zeros(0, dtype=np.int64), np.empty((N, n)))
+        d = np.zeros(N) if d is None else d
+        self.signals = Signals(drive, d, np.zeros(N), np.zeros(0), 0, N)
+        self.logs = Logs(*(np.empty(N) for _ in range(5)), np.empty((N, 0)), np.empty((N, n)),
+                         np.zeros(0, dtype=np.int64), -1, -1)
         self.sub = 1
         self.runs = 0
 
@@ -121,23 +124,21 @@ class _Simulator:
 
         A, B, C, law = self.plant(p, fvals)
         n = self.st.order
-        G = np.zeros((n, 3))
-        G[:, 0], G[:, 1] = B[:, 0], velocity_row(A, C)
-        P = np.zeros(20)
-        P[:8] = law.kernel_parameters()
         y0 = float(C[0] @ x0)
-        xi0 = np.full(self.ctrl[0].shape[0], y0)  # the PD memory starts at the output
-        ctrl = self.ctrl + (np.zeros((self.ctrl[2].shape[0], n)), xi0)
-        plant = (np.ascontiguousarray(A), G, np.ascontiguousarray(C[0]), P,
-                 np.array(x0, dtype=float))
-        setup = np.array([self.limits[0], self.limits[1], 0.0, self.dt, 0.0, 0.0, 0.0, 0.0])
-        ints = np.array([kernel.FRICTION, 1, self.sub, 1000, 0, -1, -1, 0], dtype=np.int64)
+        xi0 = np.full(self.ctrl.A.shape[0], y0)  # the PD memory starts at the output
+        ctrl = self.ctrl._replace(xi0=xi0)
+        plant = kernel.Plant(kernel.FRICTION, np.array(A, dtype=float, order="C"),
+                             np.array(B[:, 0], dtype=float), np.array(C[0], dtype=float),
+                             np.zeros((n, 3)), np.array(velocity_row(A, C), dtype=float),
+                             np.array(law.kernel_parameters(), dtype=float), np.zeros(20),
+                             np.array(x0, dtype=float), 0.0, 0.0)
+        settings = kernel.Settings(float(self.limits[0]), float(self.limits[1]), 0.0, float(self.dt),
+                                   1, int(self.sub), 1000, np.inf)
         status = np.zeros(2, dtype=np.int64)
         with np.errstate(all="ignore"):
-            kernel.closed_loop(ctrl, plant, (self.drive, self.d, self.noise), setup, ints,
-                               self.logs, status)
+            kernel.closed_loop(ctrl, plant, self.signals, settings, self.logs, status)
         self.runs += 1
-        y, u = self.logs[0].copy(), self.logs[2].copy()
+        y, u = self.logs.y.copy(), self.logs.u.copy()
         if status[0] != kernel.OK:
             y[int(status[1]):] = np.nan
         return y, u
@@ -185,7 +186,7 @@ def simulate_record(model: StateSpaceModel, t, drive, *, loop: KnownLoop | None 
     disturbance : (N,) array, optional
         Added at the input (input units), e.g. a force over the drive gain.
     """
-    from ..simulation.engine import simulate
+    from ..simulation.engine import SimulationOptions, StartState, simulate
 
     class _OpenLoop:  # u = r
         dt = float(t[1] - t[0])
@@ -201,8 +202,9 @@ def simulate_record(model: StateSpaceModel, t, drive, *, loop: KnownLoop | None 
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # an open-loop integrator is not asymptotically stable
-        run = simulate(ctrl, model, t, drive, disturbance=disturbance, x0=x0,
-                       u_limits=None if loop is None else loop.u_limits)
+        run = simulate(ctrl, model, t, drive, disturbance=disturbance,
+                       options=SimulationOptions(u_limits=None if loop is None else loop.u_limits),
+                       start=StartState(x0=x0))
     return run.y, run.u
 
 
@@ -210,9 +212,11 @@ def simulate_record(model: StateSpaceModel, t, drive, *, loop: KnownLoop | None 
 
 def _linear_start(t, u, y, st, fix, loop, input, output):
     """The linear prediction-error fit of the structure: the start of the friction fit."""
+    from ..options import IdentifyOptions
     from .pem import identify
 
-    res = identify(t, u, y, structure=st.name, order=st.order, fix=fix, input=input, output=output)
+    res = identify(t, u, y, IdentifyOptions(structure=st.name, order=st.order, fix=fix), input=input,
+                   output=output)
     if not np.all(np.isfinite(list(res.parameters.values()))):
         raise DataError("the linear start of the friction fit failed: " + res.message,
                         field="--friction", hint="check the log, --fix and --structure first")
@@ -261,39 +265,62 @@ def _fit_start(sim: _Simulator, lay: _Layout, theta0, y, bounds, max_nfev):
     return res, scale
 
 
-def identify_friction(t, u, y, *, terms=("coulomb",), stribeck_velocity: float | None = None,
-                      structure: str = "companion", order: int = 2, fix: dict | None = None,
-                      loop: KnownLoop | None = None, reference=None, smoothing: float | None = None,
-                      gtau: float | None = None, validation: tuple | None = None,
-                      max_nfev: int = 60, input: Signal = Signal("u", "V"),
-                      output: Signal = Signal("y", "mm")) -> FrictionIdentResult:
+@dataclass(frozen=True)
+class FrictionFitOptions:
+    """The options of :func:`identify_friction`.
+
+    Attributes
+    ----------
+    terms : tuple of str
+        Friction terms to estimate: ``coulomb``, ``viscous``, ``offset``, ``stribeck``.
+    stribeck_velocity : float or None
+        ``v_st`` (needed with ``stribeck``; the static level is estimated).
+    structure : {"companion", "free"}
+    order : int
+        States of the ``free`` structure.
+    fix : dict or None
+        Structure parameters held, e.g. ``{"a21": 0, "b1": 0}``.
+    smoothing : float or None
+        ``v_s`` of the smooth sign (output units per s); default
+        :func:`.known_loop.default_smoothing`.
+    gtau : float or None
+        Force per input unit: adds the physical parameters ``M, Fv, Fc, offset``.
+    max_nfev : int
+        Residual evaluations per start (each is ``2 d + 1`` simulations).
+    input, output : Signal
+        Names and units of the input and the output (the model's signals).
+    """
+
+    terms: tuple = ("coulomb",)
+    stribeck_velocity: float | None = None
+    structure: str = "companion"
+    order: int = 2
+    fix: dict | None = None
+    smoothing: float | None = None
+    gtau: float | None = None
+    max_nfev: int = 60
+    input: Signal = Signal("u", "V")
+    output: Signal = Signal("y", "mm")
+
+
+def identify_friction(t, u, y, *, options: FrictionFitOptions = FrictionFitOptions(),
+                      loop: KnownLoop | None = None, reference=None,
+                      validation: tuple | None = None) -> FrictionIdentResult:
     """Output-error fit of a structured model with friction at its input (module docstring).
+
+    The public :func:`atbmw_tool.api.identify_friction` takes the options as keywords.
 
     Parameters
     ----------
     t, u, y : (N,) arrays
         The record: time [s], logged input, output.
-    terms : tuple of str
-        Friction terms to estimate: ``coulomb``, ``viscous``, ``offset``, ``stribeck``.
-    stribeck_velocity : float, optional
-        ``v_st`` (needed with ``stribeck``; the static level is estimated).
-    structure : {"companion", "free"}
-    order : int
-        States of the ``free`` structure.
-    fix : dict, optional
-        Structure parameters held, e.g. ``{"a21": 0, "b1": 0}``.
+    options : FrictionFitOptions
+        The friction terms, the structure, the held parameters, the smoothing, the force per
+        input unit, the evaluation budget and the model's signals.
     loop : KnownLoop, optional
         The controller of a closed-loop record; then ``reference`` drives the simulation.
     reference : (N,) array, optional
-    smoothing : float, optional
-        ``v_s`` of the smooth sign; default :func:`.known_loop.default_smoothing`.
-    gtau : float, optional
-        Force per input unit: adds the physical parameters ``M, Fv, Fc, offset``.
     validation : (t, u, y[, reference]) tuple, optional
-    max_nfev : int
-        Residual evaluations per start (each is ``2 d + 1`` simulations).
-    input, output : Signal
-        Names and units of the input and the output (the model's signals).
 
     Returns
     -------
@@ -312,12 +339,13 @@ def identify_friction(t, u, y, *, terms=("coulomb",), stribeck_velocity: float |
     >>> u = prbs(t.size, 1e-3, seed=1)
     >>> screw = at.StateSpaceModel(A=[[0, 1], [0, -50]], B=[[0], [2000]], C=[[1, 0]])
     >>> y, _ = simulate_record(screw.replace(friction=Friction(coulomb=0.25, smoothing=0.5)), t, u)
-    >>> res = at.identify_friction(t, u, y, fix={"a21": 0.0, "b1": 0.0})
+    >>> res = identify_friction(t, u, y, options=FrictionFitOptions(fix={"a21": 0.0, "b1": 0.0}))
     >>> round(res.term_value("coulomb"), 2), round(res.parameters["b2"] / -res.parameters["a22"])
     (0.25, 40)
     """
-    from .pem import _check_record, _covariance
+    from .pem import _check_record
 
+    opts = options
     t, u, y, dt = _check_record(t, u, y)
     if loop is not None and reference is None:
         raise DataError("a known loop needs the reference it was driven by", field="--reference")
@@ -325,14 +353,14 @@ def identify_friction(t, u, y, *, terms=("coulomb",), stribeck_velocity: float |
     if drive.size != t.size or not np.all(np.isfinite(drive)):
         raise DataError(f"the reference must have {t.size} finite samples", field="--reference")
     v_s = default_smoothing(t, y)  # refuses a record without motion
-    v_s = v_s if smoothing is None else float(smoothing)
+    v_s = v_s if opts.smoothing is None else float(opts.smoothing)
     if not v_s > 0:
         raise DataError(f"the smoothing v_s must be > 0, got {v_s:g}", field="friction.smoothing")
-    st = make_structure(structure, order)
-    fix = dict(fix or {})
-    p_lin, lin = _linear_start(t, u, y, st, fix, loop, input, output)
-    lay = _layout(st, fix, tuple(terms), p_lin)
-    sim = _Simulator(st, dt, drive, loop, v_s=v_s, v_st=stribeck_velocity)
+    st = make_structure(opts.structure, opts.order)
+    fix = dict(opts.fix or {})
+    p_lin, lin = _linear_start(t, u, y, st, fix, loop, opts.input, opts.output)
+    lay = _layout(st, fix, tuple(opts.terms), p_lin)
+    sim = _Simulator(st, dt, drive, loop, v_s=v_s, v_st=opts.stribeck_velocity)
     x0 = np.array(lin.x0, dtype=float)
     lo = np.r_[np.full(lay.free.size, -np.inf),
                [0.0 if k != "offset" else -np.inf for k in lay.terms], np.full(lay.n_x0, -np.inf)]
@@ -347,18 +375,20 @@ def identify_friction(t, u, y, *, terms=("coulomb",), stribeck_velocity: float |
         if best is None or loss < best[0]:
             best = (loss, theta0, sim.sub)
     _, theta0, sim.sub = best
-    res, scale = _fit_start(sim, lay, theta0, y, bounds, max_nfev)
+    res, scale = _fit_start(sim, lay, theta0, y, bounds, opts.max_nfev)
     need = sim.substeps_at(*lay.split(res.x)[:2])
     if need > sim.sub:  # the fit moved to a stiffer plant: refit at the rule's count
         sim.sub = int(np.ceil(_SUBSTEP_MARGIN * need))
-        res, scale = _fit_start(sim, lay, res.x, y, bounds, max_nfev)
-    return _friction_result(sim=sim, lay=lay, res=res, scale=scale, st=st, fix=fix, t=t, u=u, y=y,
-                            loop=loop, gtau=gtau, validation=validation, input=input,
-                            output=output, lin=lin, covariance=_covariance)
+        res, scale = _fit_start(sim, lay, res.x, y, bounds, opts.max_nfev)
+    return _friction_result(sim, lay, (res, scale), (t, u, y), opts, loop, validation, lin)
 
 
-def _friction_result(*, sim, lay, res, scale, st, fix, t, u, y, loop, gtau, validation, input,
-                     output, lin, covariance) -> FrictionIdentResult:
+def _friction_result(sim, lay, fitted, record, opts, loop, validation, lin) -> FrictionIdentResult:
+    """The result of the fit ``fitted = (least_squares result, residual scale)`` of ``record =
+    (t, u, y)``, with the fit on ``validation`` and the known loop's input check."""
+    from .pem import _covariance as covariance
+
+    (res, scale), (t, u, y), st, gtau = fitted, record, sim.st, opts.gtau
     p, fvals, x0 = lay.split(res.x)
     A, B, C, law = sim.plant(p, fvals)
     ys, us = sim.run(p, fvals, x0)
@@ -374,7 +404,7 @@ def _friction_result(*, sim, lay, res, scale, st, fix, t, u, y, loop, gtau, vali
     std.update({k: sd[k] for k in names if k not in std})
     V = float(np.mean(e * e)) if finite else float("inf")
     crit = dg.information_criteria(V, N, d)
-    model = StateSpaceModel(A, B, C, dt=None, input=input, output=output, friction=law)
+    model = StateSpaceModel(A, B, C, dt=None, input=opts.input, output=opts.output, friction=law)
     fit = {"estimation": {"simulation": dg.nrmse_fit(y, ys)}}
     if validation:
         tv, uv, yv = validation[:3]

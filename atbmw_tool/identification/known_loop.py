@@ -6,7 +6,8 @@
   derivative of the drive's 2-tap mean filter). It behaves as a controller of the
   simulator (``as_lti(dt)`` with inputs ``(r, y)`` and output ``u``), so the fit simulates
   ``r -> y`` through the loop, the route of the benchmark's own closed-loop check.
-* :func:`parse_friction_terms` reads ``--friction coulomb[,viscous][,offset][,stribeck=V_ST]``.
+* ``--friction coulomb[,viscous][,offset][,stribeck=V_ST]`` is read by
+  :func:`atbmw_tool.io.option_text.parse_friction_terms`.
 * :func:`motion` measures how much a record moves, to choose the smooth sign's ``v_s``
   (:data:`SMOOTHING_FRACTION` of the typical speed) and to refuse a record without motion.
 * :func:`physical_parameters` maps the fit of ``M q'' = gtau u - Fv q' - Fc sign(q') -
@@ -24,8 +25,8 @@ import numpy as np
 from ..errors import DataError
 from ..friction import FRICTION_TERMS
 
-__all__ = ["KnownLoop", "parse_loop", "parse_friction_terms", "motion", "default_smoothing",
-           "physical_parameters", "SMOOTHING_FRACTION", "parse_physical"]
+__all__ = ["KnownLoop", "motion", "default_smoothing", "physical_parameters",
+           "SMOOTHING_FRACTION"]
 
 #: The smooth sign's ``v_s`` as a fraction of the record's typical speed (its 90th
 #: percentile of |dy/dt|): below ``v_s`` the Coulomb force fades, which a speed 100 times
@@ -52,7 +53,7 @@ class KnownLoop:
 
     Examples
     --------
-    >>> loop = parse_loop("pd:kp=160.18,kv=243.45,u_limits=-10:10", 1e-3)
+    >>> loop = KnownLoop(kp=160.18, kv=243.45, u_limits=(-10.0, 10.0), dt=1e-3)
     >>> k = loop.as_lti(1e-3)
     >>> k.input_names, k.output_names, round(float(k.D[0, 0]), 2)
     (('r', 'y'), ('u',), 38995.82)
@@ -81,90 +82,6 @@ class KnownLoop:
         if self.u_limits is not None:
             out["u_limits"] = list(self.u_limits)
         return out
-
-
-def _number(text: str, what: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        v = float("nan")
-    if not math.isfinite(v):
-        raise DataError(f"{what} must be a finite number, got {text!r}", field="--loop")
-    return v
-
-
-def parse_loop(text: str, dt: float) -> KnownLoop:
-    """``pd:kp=K,kv=K[,u_limits=LO:HI]`` as a :class:`KnownLoop` at the record's ``dt``.
-
-    Parameters
-    ----------
-    text : str
-    dt : float
-        The record's sample time [s].
-
-    Returns
-    -------
-    KnownLoop
-    """
-    hint = "e.g. --loop pd:kp=160.18,kv=243.45,u_limits=-10:10"
-    kind, sep, rest = str(text).partition(":")
-    if kind.strip() != "pd" or not sep:
-        raise DataError(f"--loop expects pd:kp=...,kv=...[,u_limits=LO:HI], got {text!r}",
-                        field="--loop", hint=hint)
-    vals: dict = {}
-    for item in rest.split(","):
-        key, eq, value = item.partition("=")
-        key = key.strip()
-        if not eq or key not in ("kp", "kv", "u_limits") or key in vals:
-            raise DataError(f"--loop: unknown or repeated item {item.strip()!r} (kp, kv, u_limits)",
-                            field="--loop", hint=hint)
-        if key == "u_limits":
-            lo, colon, hi = value.partition(":")
-            if not colon:
-                raise DataError(f"--loop: u_limits expects LO:HI, got {value!r}", field="--loop")
-            lim = (_number(lo, "u_limits LO"), _number(hi, "u_limits HI"))
-            if not lim[0] < lim[1]:
-                raise DataError(f"--loop: u_limits needs LO < HI, got {value!r}", field="--loop")
-            vals[key] = lim
-        else:
-            vals[key] = _number(value, key)
-    if "kp" not in vals or "kv" not in vals:
-        raise DataError("--loop pd needs kp and kv", field="--loop", hint=hint)
-    return KnownLoop(kp=vals["kp"], kv=vals["kv"], u_limits=vals.get("u_limits"), dt=float(dt))
-
-
-def parse_friction_terms(text: str) -> tuple[tuple[str, ...], float | None]:
-    """``"coulomb,viscous,offset,stribeck=V_ST"`` -> ``(terms, v_st or None)``.
-
-    Examples
-    --------
-    >>> parse_friction_terms("coulomb,offset")
-    (('coulomb', 'offset'), None)
-    >>> parse_friction_terms("coulomb,stribeck=2.5")
-    (('coulomb', 'stribeck'), 2.5)
-    """
-    terms, v_st = [], None
-    for item in str(text).split(","):
-        name, eq, value = item.strip().partition("=")
-        if name not in FRICTION_TERMS or name in terms:
-            raise DataError(f"--friction: unknown or repeated term {item.strip()!r}",
-                            field="--friction", hint=f"a list of {', '.join(FRICTION_TERMS)}")
-        if name == "stribeck":
-            if not eq:
-                raise DataError("--friction stribeck needs its velocity: stribeck=V_ST (output "
-                                "units per second; the static level F_s is estimated)",
-                                field="--friction", hint="e.g. --friction coulomb,stribeck=2.5")
-            v_st = _number(value, "the Stribeck velocity")
-            if not v_st > 0:
-                raise DataError(f"--friction: the Stribeck velocity must be > 0, got {value}",
-                                field="--friction")
-        elif eq:
-            raise DataError(f"--friction: {name} takes no value", field="--friction")
-        terms.append(name)
-    if "stribeck" in terms and "coulomb" not in terms:
-        raise DataError("--friction stribeck decays to the Coulomb level: give coulomb too",
-                        field="--friction")
-    return tuple(terms), v_st
 
 
 def motion(t, y) -> dict:
@@ -198,18 +115,6 @@ def default_smoothing(t, y, source: str | None = None) -> float:
                         field="--friction", hint="identify friction from a record with motion")
     v = SMOOTHING_FRACTION * m["speed"]
     return float(f"{v:.1g}")
-
-
-def parse_physical(text: str) -> float:
-    """``gtau=G`` -> ``G`` (force per input unit, > 0)."""
-    key, eq, value = str(text).partition("=")
-    if key.strip() != "gtau" or not eq:
-        raise DataError(f"--physical expects gtau=G (force per input unit), got {text!r}",
-                        field="--physical", hint="e.g. --physical gtau=35.15")
-    g = _number(value, "gtau")
-    if not g > 0:
-        raise DataError(f"--physical: gtau must be > 0, got {value}", field="--physical")
-    return g
 
 
 def physical_parameters(gtau: float, values: dict, names: tuple, cov: np.ndarray) -> dict:

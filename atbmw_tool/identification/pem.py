@@ -50,12 +50,11 @@ from scipy.optimize import least_squares
 
 from .. import options as O
 from ..errors import DataError, IdentificationFailure
-from ..options import check_choice, check_order
 from ..models import Signal, StateSpaceModel
 from ..models import html_repr, short_repr
 from . import diagnostics as dg
 from .init import candidates
-from .predictor import Predictor, perturb, place_gain, x0_least_squares
+from .predictor import Predictor, Unknowns, perturb, place_gain, x0_least_squares
 from .structures import (Structure, discretize, dot,
                          make_structure)
 
@@ -205,44 +204,22 @@ def _check_record(t, u, y, where: str | None = None):
 
 # ----------------------------------------------------------------------------------------------
 
-def identify(t, u, y, *, structure: str = "companion", order: int = 2, fix: dict | None = None,
-             focus: str = "prediction", initial_state: str = "estimate", init: str = "auto",
-             method: str = "trf", jacobian: str = "sensitivity", n_starts: int = 3,
-             max_nfev: int = 200, progress: Callable[[int, float], None] | None = None,
+def identify(t, u, y, options: O.IdentifyOptions | None = None, *,
+             progress: Callable[[int, float], None] | None = None,
              input: Signal = Signal("u", "V"), output: Signal = Signal("y", "mm"),
              validation: tuple | None = None) -> IdentResult:
     """Estimate a continuous-time structured state-space model from one sampled record.
+
+    The numerics of :func:`atbmw_tool.identify`, which builds ``options`` from its keywords
+    and documents the method's choices.
 
     Parameters
     ----------
     t, u, y : (N,) arrays
         Uniformly sampled time (s), input and output.
-    structure : {"companion", "free"}
-        ``companion``: the paper's Table I form (order 2, parameters a21, a22, b1, b2).
-        ``free``: observable canonical form of ``order`` (a1..an, b1..bn).
-    order : int
-        Number of states of the ``free`` structure (``companion`` is always 2).
-    fix : dict, optional
-        Structure parameters held at given values, e.g. ``{"b1": 0.0, "a21": 0.0}``.
-    focus : {"prediction", "simulation"}
-        Minimise one-step prediction errors with the innovations gain ``K`` estimated,
-        or simulation errors (output error, ``K = 0``).
-    initial_state : {"estimate", "zero"}
-        Estimate ``x0`` with the other parameters, or assume it is zero.
-    init : {"auto", "subspace", "arx"}
-        Initial estimate: PO-MOESP subspace or ARX least squares (on the full-rate and
-        block-averaged data), converted to continuous time; ``auto`` keeps the one with
-        the lowest output error.
-    method : {"trf", "lm"}
-        ``least_squares`` algorithm.
-    jacobian : {"sensitivity", "fd"}
-        Analytic forward sensitivities, or finite differences (slower; for checks).
-    n_starts : int
-        Number of starts (a guard against local minima): the best initial estimate, the
-        best one of the other initialisation method, then random log-normal (30 %)
-        perturbations of the best. Each runs to convergence; the lowest loss wins.
-    max_nfev : int
-        Maximum residual evaluations per start.
+    options : IdentifyOptions, optional
+        Structure, fixed parameters, focus, initial state, initial estimate, optimiser and
+        its budget (:class:`atbmw_tool.options.IdentifyOptions`); its defaults without.
     progress : callable(int, float), optional
         Called after every residual evaluation with the running evaluation count (over
         all starts) and the cost ``0.5 sum e^2`` of the evaluated point (inf for a
@@ -263,54 +240,29 @@ def identify(t, u, y, *, structure: str = "companion", order: int = 2, fix: dict
     ------
     DataError
         Invalid signals (lengths, NaN/Inf, non-monotonic or non-uniform time, constant
-        input, too few samples) or options (unknown names, unknown fixed parameters).
+        input, too few samples) or fixed parameters (unknown names, non-finite values).
 
     Examples
     --------
-    A round trip: simulate a known integrating actuator, identify it back.
-
     >>> import numpy as np, atbmw_tool as at
     >>> from atbmw_tool.identification import prbs, synthetic_record
+    >>> from atbmw_tool.options import IdentifyOptions
     >>> true = at.StateSpaceModel(A=[[0, 1], [0, -10]], B=[[0], [20]], C=[[1, 0]])
     >>> t = np.arange(0, 5, 1e-3)
     >>> u = prbs(t.size, 1e-3, seed=1, max_integral_s=0.2)
     >>> y, _ = synthetic_record(true, t, u, snr_db=40, seed=2)
-    >>> res = at.identify(t, u, y, fix={"a21": 0.0, "b1": 0.0})
+    >>> res = identify(t, u, y, IdentifyOptions(fix={"a21": 0.0, "b1": 0.0}))
     >>> res.success, round(res.parameters["a22"], 1), round(res.parameters["b2"], 1)
     (True, -10.0, 20.0)
-    >>> abs(res.parameters["b2"] - 20) < 3 * res.std["b2"]
-    True
     """
     # ---- options (checked first: the parameter count depends on them)
-    structure = check_choice("structure", structure, O.Structure, DataError)
-    focus = check_choice("focus", focus, O.Focus, DataError)
-    init = check_choice("init", init, O.Init, DataError)
-    method = check_choice("method", method, O.Method, DataError)
-    jacobian = check_choice("jacobian", jacobian, O.Jacobian, DataError)
-    initial_state = check_choice("initial_state", initial_state, O.InitialState, DataError)
-    order = check_order(structure, order, DataError)
-    if not (isinstance(n_starts, (int, np.integer)) and n_starts >= 1):
-        raise DataError(f"n_starts must be a positive integer, got {n_starts!r}", field="n_starts")
-    if not (isinstance(max_nfev, (int, np.integer)) and max_nfev >= 1):
-        raise DataError(f"max_nfev must be a positive integer, got {max_nfev!r}", field="max_nfev")
-    st = make_structure(structure, order)
-    fix = dict(fix or {})
-    unknown = [k for k in fix if k not in st.param_names]
-    if unknown:
-        raise DataError(f"fix has unknown parameter {unknown[0]!r}; {structure} parameters are "
-                        f"{', '.join(st.param_names)}", field="fix")
-    for k, v in fix.items():
-        try:
-            ok = np.isfinite(float(v))
-        except (TypeError, ValueError):
-            ok = False
-        if not ok:
-            raise DataError(f"fixed value of {k} must be a finite number, got {v!r}",
-                            field=f"fix.{k}")
-    free = np.array([i for i, nme in enumerate(st.param_names) if nme not in fix], dtype=int)
-    estimate_K = focus == "prediction"
-    estimate_x0 = initial_state == "estimate"
-    d = free.size + (st.order if estimate_K else 0) + (st.order if estimate_x0 else 0)
+    options = O.IdentifyOptions() if options is None else options
+    st = make_structure(options.structure, options.order)
+    _check_fix(st, options)
+    free = np.array([i for i, nme in enumerate(st.param_names) if nme not in options.fix],
+                    dtype=int)
+    unknowns = Unknowns(free, K=options.estimate_K, x0=options.estimate_x0)
+    d = free.size + (st.order if unknowns.K else 0) + (st.order if unknowns.x0 else 0)
 
     # ---- signals
     t, u, y, dt = _check_record(t, u, y)
@@ -328,10 +280,8 @@ def identify(t, u, y, *, structure: str = "companion", order: int = 2, fix: dict
     # overflow in a wild trial point is handled by the finiteness checks: no warnings
     try:
         with np.errstate(all="ignore"):
-            setup = _FitSetup(structure=st, structure_name=structure, fix=fix, free=free,
-                              focus=focus, estimate_K=estimate_K, estimate_x0=estimate_x0,
-                              init=init, method=method, jacobian=jacobian, n_starts=n_starts,
-                              max_nfev=max_nfev, progress=progress, input=input, output=output)
+            setup = _FitSetup(options=options, structure=st, unknowns=unknowns,
+                              progress=progress, input=input, output=output)
             record = _Record(t=t, u=u, y=y, dt=dt,
                              validation=(tv, uv, yv) if validation is not None else None)
             return _identify(setup, record)
@@ -341,22 +291,29 @@ def identify(t, u, y, *, structure: str = "companion", order: int = 2, fix: dict
                                   "--structure") from None
 
 
+def _check_fix(st: Structure, options: O.IdentifyOptions) -> None:
+    """Every fixed parameter is one of the structure's and has a finite value."""
+    unknown = [k for k in options.fix if k not in st.param_names]
+    if unknown:
+        raise DataError(f"fix has unknown parameter {unknown[0]!r}; {options.structure} parameters "
+                        f"are {', '.join(st.param_names)}", field="fix")
+    for k, v in options.fix.items():
+        try:
+            ok = np.isfinite(float(v))
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            raise DataError(f"fixed value of {k} must be a finite number, got {v!r}",
+                            field=f"fix.{k}")
+
+
 @dataclass(frozen=True)
 class _FitSetup:
-    """The validated options of one identification (built by keyword in :func:`identify`)."""
+    """One fit's checked options, its structure and unknowns, and the result's signals."""
 
+    options: O.IdentifyOptions
     structure: Structure
-    structure_name: str
-    fix: dict
-    free: np.ndarray
-    focus: str
-    estimate_K: bool
-    estimate_x0: bool
-    init: str
-    method: str
-    jacobian: str
-    n_starts: int
-    max_nfev: int
+    unknowns: Unknowns
     progress: Callable | None
     input: Signal
     output: Signal
@@ -378,10 +335,32 @@ class _Record:
 
 
 def _identify(setup: _FitSetup, rec: _Record) -> IdentResult:
-    st, fix, free = setup.structure, setup.fix, setup.free
-    u, y, dt, N = rec.u, rec.y, rec.dt, rec.N
-    estimate_K, estimate_x0, n_starts = setup.estimate_K, setup.estimate_x0, setup.n_starts
-    # ---- initial estimate
+    """The initial estimates, the optimisation from every start, the best start's result."""
+    scored = _initial_estimates(setup, rec)
+    _, init_label, p_init = scored[0]
+    counter = {"nfev": 0}
+    best = None
+    runs = []
+    for label, p0 in _starts(setup, scored):
+        pred, res = _run_start(setup, rec, p0, counter)
+        runs.append((label, res))
+        if res is not None and np.isfinite(res.cost) and (best is None or res.cost < best[1].cost):
+            best = (label, res, pred)
+
+    start_losses = tuple((lab, (2 * r.cost / rec.N) if r is not None else float("inf"))
+                         for lab, r in runs)
+    if best is None:
+        return _failed_result(setup, rec, p=p_init, nfev=counter["nfev"], init_label=init_label,
+                              starts=start_losses,
+                              message="no start gave finite residuals (the initial model blows up)")
+    label, res, pred = best
+    return _finish(setup, rec, pred=pred, res=res, nfev=counter["nfev"], label=label,
+                   starts=start_losses)
+
+
+def _initial_estimates(setup: _FitSetup, rec: _Record) -> list:
+    """``(output error, label, p)`` of every initial estimate, fixed values set, best first."""
+    st, fix = setup.structure, setup.options.fix
     fixed_vals = np.zeros(st.n_params)
     for k, v in fix.items():
         fixed_vals[st.param_names.index(k)] = float(v)
@@ -392,54 +371,45 @@ def _identify(setup: _FitSetup, rec: _Record) -> IdentResult:
             q[st.param_names.index(k)] = fixed_vals[st.param_names.index(k)]
         return q
 
-    zeroK = np.zeros((st.order, 1))
     scored = []
-    for label, p in candidates(st, dt, u, y, method=setup.init):
+    for label, p in candidates(st, rec.dt, rec.u, rec.y, method=setup.options.init):
         p = with_fixed(p)
-        scored.append((_output_error(st, p, dt, u, y, estimate_x0), label, p))
+        scored.append((_output_error(st, p, rec, setup.unknowns.x0), label, p))
     scored = [s for s in scored if np.isfinite(s[0])]
     if not scored:
         # every fit failed or blows up: a generic slow stable guess scaled to the data
-        scored.append((np.inf, "fallback", with_fixed(_fallback(st, u, y, dt))))
+        scored.append((np.inf, "fallback", with_fixed(_fallback(st, rec.u, rec.y, rec.dt))))
     scored.sort(key=lambda s: s[0])
-    _, init_label, p_init = scored[0]
+    return scored
 
-    # ---- optimisation from several starts: the best initial estimate, the runner-up
-    # from the other method (if any), then random perturbations of the best
+
+def _starts(setup: _FitSetup, scored: list) -> list:
+    """``(label, p)`` of every start: the best initial estimate, the runner-up from the other
+    method (if any), then random perturbations of the best."""
+    n_starts = setup.options.n_starts
+    _, init_label, p_init = scored[0]
     rng = np.random.default_rng(12345)
     starts = [(init_label, p_init)]
     other = [s for s in scored[1:] if s[1].split("/")[0] != init_label.split("/")[0]]
     if n_starts > 1 and other:
         starts.append((other[0][1], other[0][2]))
     while len(starts) < n_starts:
-        starts.append((f"{init_label}+perturbed{len(starts)}", perturb(p_init, free, rng, 0.3)))
+        starts.append((f"{init_label}+perturbed{len(starts)}",
+                       perturb(p_init, setup.unknowns.free, rng, 0.3)))
+    return starts
 
-    counter = {"nfev": 0}
-    best = None
-    runs = []
-    for label, p0 in starts:
-        pred = Predictor(st, p0, free, dt, u, y, estimate_K=estimate_K, estimate_x0=estimate_x0, fd=setup.jacobian == "fd")
-        K0 = _initial_gain(st, p0, dt, N) if estimate_K else zeroK
-        x0 = x0_least_squares(st, p0, K0, dt, u, y) if estimate_x0 else None
-        try:
-            theta0 = pred.pack(p0, K0, x0)
-        except ValueError:              # no stabilising start gain for this start
-            runs.append((label, None))
-            continue
-        res = _optimize(pred, theta0, setup.method, setup.max_nfev, setup.progress, counter)
-        runs.append((label, res))
-        if res is not None and np.isfinite(res.cost) and (best is None or res.cost < best[1].cost):
-            best = (label, res, pred)
 
-    start_losses = tuple((lab, (2 * r.cost / N) if r is not None else float("inf"))
-                         for lab, r in runs)
-    if best is None:
-        return _failed_result(setup, rec, p=p_init, nfev=counter["nfev"], init_label=init_label,
-                              starts=start_losses,
-                              message="no start gave finite residuals (the initial model blows up)")
-    label, res, pred = best
-    return _finish(setup, rec, pred=pred, res=res, nfev=counter["nfev"], label=label,
-                   starts=start_losses)
+def _run_start(setup: _FitSetup, rec: _Record, p0, counter: dict):
+    """The predictor of one start and its optimisation (None: no stabilising start gain)."""
+    st, unknowns = setup.structure, setup.unknowns
+    pred = Predictor(st, p0, unknowns, rec.dt, rec.u, rec.y, fd=setup.options.jacobian == "fd")
+    K0 = _initial_gain(st, p0, rec.dt, rec.N) if unknowns.K else np.zeros((st.order, 1))
+    x0 = x0_least_squares(st, p0, K0, rec.dt, rec.u, rec.y) if unknowns.x0 else None
+    try:
+        theta0 = pred.pack(p0, K0, x0)
+    except ValueError:              # no stabilising start gain for this start
+        return pred, None
+    return pred, _optimize(pred, theta0, setup, counter)
 
 
 def _initial_gain(st: Structure, p, dt: float, N: int) -> np.ndarray:
@@ -461,20 +431,22 @@ def _initial_gain(st: Structure, p, dt: float, N: int) -> np.ndarray:
     return K if np.all(np.isfinite(K)) else np.zeros((st.order, 1))
 
 
-def _output_error(st: Structure, p, dt, u, y, estimate_x0: bool) -> float:
+def _output_error(st: Structure, p, rec: _Record, estimate_x0: bool) -> float:
     """Mean squared simulation error of the structure at ``p`` (x0 by least squares), or inf."""
+    u, y = rec.u, rec.y
     zeroK = np.zeros((st.order, 1))
-    x0 = x0_least_squares(st, p, zeroK, dt, u, y) if estimate_x0 else np.zeros(st.order)
+    x0 = x0_least_squares(st, p, zeroK, rec.dt, u, y) if estimate_x0 else np.zeros(st.order)
     with np.errstate(all="ignore"):
         A, B, C = st.matrices(p)
-        Ad, Bd, _, _ = discretize(A, B, None, dt)
-        e = y - dg.predict(Ad, Bd, zeroK, C, 0.0, u, y, x0=x0, horizon=None)
+        Ad, Bd, _, _ = discretize(A, B, None, rec.dt)
+        e = y - dg.predict(dg.Innovations(Ad, Bd, zeroK, C, 0.0), u, y, x0=x0, horizon=None)
         V = float(np.mean(e * e))
     return V if np.isfinite(V) else np.inf
 
 
-def _optimize(pred: Predictor, theta0, method, max_nfev, progress, counter):
+def _optimize(pred: Predictor, theta0, setup: _FitSetup, counter: dict):
     """One ``least_squares`` run on the compressed system; None if theta0 is not finite."""
+    method, max_nfev, progress = setup.options.method, setup.options.max_nfev, setup.progress
     if not np.all(np.isfinite(pred.residuals(theta0))):
         return None
     big = None
@@ -521,16 +493,16 @@ def _failed_result(setup: _FitSetup, rec: _Record, *, p, nfev: int, init_label: 
     A, B, C = st.matrices(p)
     n = st.order
     model = StateSpaceModel(A, B, C, dt=None, input=setup.input, output=setup.output)
-    names = tuple(st.param_names[i] for i in setup.free)
+    names = tuple(st.param_names[i] for i in setup.unknowns.free)
     nan = float("nan")
     return IdentResult(
         model=model, parameters=_params_dict(st, p),
-        std={nme: (0.0 if nme in setup.fix else nan) for nme in st.param_names},
+        std={nme: (0.0 if nme in setup.options.fix else nan) for nme in st.param_names},
         covariance=np.full((len(names),) * 2, nan), free_names=names, K=np.zeros(n),
         x0=np.zeros(n), dt=rec.dt, n_samples=rec.N, loss=nan, mse=nan, fpe=nan, aic=nan, bic=nan,
         fit={"estimation": {"simulation": nan, "one-step": nan}},
         residual_tests=dg.ResidualTests.unavailable(), success=False, status=-2, message=message,
-        nfev=nfev, structure=setup.structure_name, focus=setup.focus, init=init_label,
+        nfev=nfev, structure=setup.options.structure, focus=setup.options.focus, init=init_label,
         starts=starts)
 
 
@@ -544,22 +516,15 @@ def _covariance(JTJ: np.ndarray, sigma2: float) -> np.ndarray:
 
 def _finish(setup: _FitSetup, rec: _Record, *, pred: Predictor, res, nfev: int, label: str,
             starts: tuple) -> IdentResult:
-    st, fix, max_nfev = setup.structure, setup.fix, setup.max_nfev
-    u, y, dt, N, validation = rec.u, rec.y, rec.dt, rec.N, rec.validation
-    input, output, estimate_K = setup.input, setup.output, setup.estimate_K
+    """The result of the best start: parameters, covariance, criteria, fits, residual tests."""
+    st, y, N = setup.structure, rec.y, rec.N
     theta = res.x
     p, K, x0 = pred.split(theta)
     A, B, C = st.matrices(p)
-    model = StateSpaceModel(A, B, C, dt=None, input=input, output=output)
+    model = StateSpaceModel(A, B, C, dt=None, input=setup.input, output=setup.output)
     e = pred.residuals(theta)
     d = pred.size
-    success = bool(res.status > 0)
-    status = int(res.status)
-    message = str(res.message)
-    if res.status == 0:
-        message = f"not converged: maximum number of evaluations reached (max_nfev={max_nfev})"
-    elif res.status < 0:
-        message = f"optimizer failed: {res.message}"
+    success, status, message = _status(res, setup.options.max_nfev)
     finite = np.all(np.isfinite(e))
     scale = np.max(np.abs(y)) + np.std(y) + 1e-300
     if not finite or np.max(np.abs(y - e)) > BLOWUP_FACTOR * scale:
@@ -572,29 +537,46 @@ def _finish(setup: _FitSetup, rec: _Record, *, pred: Predictor, res, nfev: int, 
     else:
         cov = np.full((d, d), np.nan)
     sd = np.sqrt(np.clip(np.diag(cov), 0, None))
-    std = {nme: 0.0 for nme in st.param_names if nme in fix}
+    std = {nme: 0.0 for nme in st.param_names if nme in setup.options.fix}
     std.update({nme: float(s) for nme, s in zip(pred.names, sd)})
     std = {nme: std[nme] for nme in (*st.param_names, *pred.names[len(pred.free):])}
     crit = dg.information_criteria(V, N, d)
+    rt = dg.residual_tests(e, rec.u) if finite else dg.ResidualTests.unavailable()
+    return IdentResult(model=model, parameters=_params_dict(st, p), std=std, covariance=cov,
+                       free_names=pred.names, K=K.ravel().copy(), x0=np.asarray(x0, float).copy(),
+                       dt=rec.dt, n_samples=N, loss=V, mse=V, fpe=crit["fpe"], aic=crit["aic"],
+                       bic=crit["bic"], fit=_fits(setup, rec, model, p, K, x0, e),
+                       residual_tests=rt, success=success, status=status, message=message, nfev=nfev,
+                       structure=setup.options.structure, focus=setup.options.focus, init=label,
+                       starts=starts)
 
-    # fits: simulation (K = 0, estimated x0) and the one-step predictor
-    Ad, Bd, Kd, _ = discretize(A, B, K, dt)
+
+def _status(res, max_nfev: int) -> tuple[bool, int, str]:
+    """``(success, status, message)`` of a ``least_squares`` result."""
+    message = str(res.message)
+    if res.status == 0:
+        message = f"not converged: maximum number of evaluations reached (max_nfev={max_nfev})"
+    elif res.status < 0:
+        message = f"optimizer failed: {res.message}"
+    return bool(res.status > 0), int(res.status), message
+
+
+def _fits(setup: _FitSetup, rec: _Record, model: StateSpaceModel, p, K, x0, e) -> dict:
+    """NRMSE fits: simulation (K = 0, the estimated x0) and the one-step predictor (residuals
+    ``e``), on the estimation record and, if given, the validation record."""
+    u, y = rec.u, rec.y
+    A, B, C = setup.structure.matrices(p)
+    Ad, Bd, Kd, _ = discretize(A, B, K, rec.dt)
     with np.errstate(all="ignore"):
-        ysim = dg.predict(Ad, Bd, np.zeros_like(Kd), C, 0.0, u, y, x0=x0, horizon=None)
+        ysim = dg.predict(dg.Innovations(Ad, Bd, np.zeros_like(Kd), C, 0.0), u, y, x0=x0,
+                          horizon=None)
         y1 = y - e
     fit = {"estimation": {"simulation": dg.nrmse_fit(y, ysim), "one-step": dg.nrmse_fit(y, y1)}}
-    if validation:
-        tv, uv, yv = validation
-        Kv = K.ravel() if estimate_K else None
+    if rec.validation:
+        tv, uv, yv = rec.validation
+        Kv = K.ravel() if setup.unknowns.K else None
         fit["validation"] = {
             "simulation": dg.compare(model, tv, uv, yv, "simulation")[1],
             "one-step": dg.compare(model, tv, uv, yv, 1, K=Kv)[1],
         }
-    rt = dg.residual_tests(e, u) if finite else dg.ResidualTests.unavailable()
-    return IdentResult(model=model, parameters=_params_dict(st, p), std=std, covariance=cov,
-                       free_names=pred.names, K=K.ravel().copy(), x0=np.asarray(x0, float).copy(),
-                       dt=dt, n_samples=N, loss=V, mse=V, fpe=crit["fpe"], aic=crit["aic"],
-                       bic=crit["bic"], fit=fit, residual_tests=rt, success=success, status=status,
-                       message=message, nfev=nfev, structure=setup.structure_name,
-                       focus=setup.focus, init=label,
-                       starts=starts)
+    return fit

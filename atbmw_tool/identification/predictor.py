@@ -6,6 +6,7 @@ reflection-coefficient parametrization of the gain that keeps every trial point 
 
 from __future__ import annotations
 
+from typing import NamedTuple
 
 import numpy as np
 
@@ -13,7 +14,7 @@ from .structures import (Structure, discretize, discretize_with_derivatives, dot
                          gram, lstsq_tall, mix, output_filter, state_filter)
 
 
-__all__ = ["Predictor", "x0_least_squares", "perturb", "place_gain"]
+__all__ = ["Predictor", "Unknowns", "x0_least_squares", "perturb", "place_gain"]
 
 
 # ----------------------------------------------------------------------------------------------
@@ -44,6 +45,30 @@ def _poly_to_reflection(a: np.ndarray) -> np.ndarray:
     return k
 
 
+class Unknowns(NamedTuple):
+    """What a fit estimates: the layout of the natural parameters ``[p_free, K, x0]``.
+
+    Attributes
+    ----------
+    free : (d_p,) int array
+        Indices of the free structure parameters (the others keep their values).
+    K : bool
+        Whether the innovations gain ``K`` (n,) is estimated (else it is zero).
+    x0 : bool
+        Whether the initial state ``x0`` (n,) is estimated (else it is zero).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> Unknowns(np.array([1, 3]), K=True, x0=False).K
+    True
+    """
+
+    free: np.ndarray
+    K: bool
+    x0: bool
+
+
 class Predictor:
     """Residuals and Jacobian of the one-step predictor for the parameter vector theta.
 
@@ -57,17 +82,31 @@ class Predictor:
     rejected. Sensitivities are computed for the natural parameters by the forward
     recursions and mapped to ``theta`` with the Jacobian of the small map
     ``(p, r) -> K`` (central differences on n-dimensional quantities).
+
+    Parameters
+    ----------
+    st : Structure
+    p_full : (n_params,) array
+        Structure parameters; the fixed ones keep these values.
+    unknowns : Unknowns
+        The free structure parameters and whether ``K`` and ``x0`` are estimated.
+    dt : float
+        Sample time, s.
+    u, y : (N,) arrays
+        Input and output record.
+    fd : bool
+        Finite-difference Jacobian instead of the forward sensitivities.
     """
 
-    def __init__(self, st: Structure, p_full: np.ndarray, free: np.ndarray, dt: float,
-                 u: np.ndarray, y: np.ndarray, *, estimate_K: bool, estimate_x0: bool,
-                 fd: bool = False):
+    def __init__(self, st: Structure, p_full: np.ndarray, unknowns: Unknowns, dt: float,
+                 u: np.ndarray, y: np.ndarray, *, fd: bool = False):
+        free = unknowns.free
         self.st, self.dt, self.u, self.y = st, dt, u, y
         self.p_full = np.array(p_full, dtype=float)
         self.free = free                      # indices of the free structure parameters
         self.n = st.order
-        self.nK = self.n if estimate_K else 0
-        self.nx = self.n if estimate_x0 else 0
+        self.nK = self.n if unknowns.K else 0
+        self.nx = self.n if unknowns.x0 else 0
         self.dA = st.dA[free]
         self.dB = st.dB[free]
         self.size = free.size + self.nK + self.nx

@@ -36,7 +36,7 @@ def identify_logs(out_dir, estimation_logs) -> list[Path]:
         out = f"{out_dir}/{Path(est).name[: -len(suffix)]}.yaml"
         argv = ["identify", est, "--validation", val, "--quiet", "-o", out]
         command = "atbmw " + " ".join(shlex.quote(a) for a in argv)
-        identify_file(Path(est), Path(out), LogSelection(), fix={}, validation=Path(val),
+        identify_file(Path(est), Path(out), LogSelection(), validation=Path(val),
                       command=command)
         written.append(Path(out))
         record_computation(f"identify_logs {Path(out).stem}", out_dir)

@@ -14,6 +14,7 @@ import numpy as np
 from ..synthesis import design_uie_lqg
 from ..io.convert import load, load_model, save
 from .gates import Gate, Table
+from ..workflows.simulate import RunRecord, RunSources
 from .pid_tables import pid_from_printed_gains
 
 
@@ -30,35 +31,22 @@ def _slug(label: str) -> str:
     return "_".join("".join(ch if ch.isalnum() else " " for ch in label.lower()).split())
 
 
-def write_run(path: Path, res, controller, controller_path: Path, plant_path: Path, *,
-              reference: str, actuator: str | None, label: str, disturbance: str | None = None,
-              controller_name: str | None = None):
+def write_run(path: Path, res, controller, sources, run, *, controller_name: str | None = None):
     """Write one simulation as a Parquet log like ``atbmw simulate`` does (saving the controller).
 
-    The controller is saved (when its file is missing) with the spec ``name``
-    ``controller_name`` (default: ``label``), which names it in reports.
+    ``sources`` are the :class:`~atbmw_tool.workflows.simulate.RunSources` (controller and
+    plant spec paths), ``run`` its :class:`~atbmw_tool.workflows.simulate.RunRecord` (with the
+    ``label`` reports name it by). The controller is saved (when its file is missing) with the
+    spec ``name`` ``controller_name`` (default: the label), which names it in reports.
     """
-    from ..io.convert import provenance, sha256_file
-    from ..io.logs import write_log
-    from ..simulation.engine import plant_units
+    from ..workflows.simulate import write_simulation_log
 
-    name = controller_name or label
-    if not controller_path.exists():
-        save(controller, controller_path, name=name, description=f"{name} for actuator {actuator}")
-    plant = load(plant_path)
-    u_unit, y_unit = plant_units(plant)
-    d_unit = getattr(plant, "force_unit", u_unit)
-    cols = res.columns()
-    units = {"t": "s", "r": y_unit, "y": y_unit, "y_meas": y_unit, "u": u_unit, "u_c": u_unit,
-             "d_e_hat": u_unit, "d": d_unit}
-    units.update({k: "state" for k in cols if k.startswith("x_hat_")})
-    meta = {"kind": "simulation", "label": label,
-            "controller": {"path": str(controller_path), "sha256": sha256_file(controller_path),
-                           "kind": getattr(controller, "kind", "pid")},
-            "plant": {"path": str(plant_path), "sha256": sha256_file(plant_path)},
-            "reference": reference, "actuator": actuator, "disturbance": disturbance, "seed": None,
-            "options": res.info, "provenance": provenance([controller_path, plant_path], "atbmw paper")}
-    write_log(path, cols, units=units, metadata=meta)
+    name = controller_name or run.label
+    if not sources.controller.exists():
+        save(controller, sources.controller, name=name,
+             description=f"{name} for actuator {run.actuator}")
+    write_simulation_log(path, res, (controller, load(sources.plant)), sources, run,
+                         "atbmw paper")
 
 
 def table_iv(controllers: dict, data_dir: Path, published: dict, extra: dict | None = None,
@@ -94,8 +82,9 @@ def table_iv(controllers: dict, data_dir: Path, published: dict, extra: dict | N
                 ys[cat] = res.y
                 if runs_out is not None:
                     write_run(runs_out / f"{a}_{_slug(label)}_cat{cat}.parquet", res, ctrls[a],
-                              runs_out.parent / "controllers" / f"{_slug(label)}_{a}.yaml", plant_path,
-                              reference="high-lift", actuator=a, label=label)
+                              RunSources(runs_out.parent / "controllers" / f"{_slug(label)}_{a}.yaml",
+                                         plant_path),
+                              RunRecord("high-lift", actuator=a, label=label))
             values[label][a] = nrte(ys["I"], ys["II"], r)
         pr = printed.get(label, {})
         t.rows.append([label] + [values[label][a] for a in acts] + [pr.get(a, "-") for a in acts])
@@ -131,7 +120,7 @@ PNEUMATIC_SUBSTEPS = 4
 def pneumatic_case(config_dir: Path, runs_out: Path | None = None):  # noqa: C901
     """UIE-LQG against PID on the nonlinear cylinder under F_d, both designed on the linearization."""
     from ..tuning.pid_tuning import tune_pid
-    from ..simulation.engine import simulate
+    from ..simulation.engine import SimulationOptions, simulate
     from ..simulation.expressions import parse_expression
     from ..simulation.references import scenario
 
@@ -148,13 +137,14 @@ def pneumatic_case(config_dir: Path, runs_out: Path | None = None):  # noqa: C90
                           "min p [Pa]", "max p [Pa]", "max |u| [V]"])
     runs = {}
     for label, ctrl in (("UIE-LQG", uie), ("PID", pid)):
-        res = simulate(ctrl, cyl, t, r, disturbance=fd, substeps=PNEUMATIC_SUBSTEPS)
+        res = simulate(ctrl, cyl, t, r, disturbance=fd, options=SimulationOptions(substeps=PNEUMATIC_SUBSTEPS))
         runs[label] = res
         if runs_out is not None:
             write_run(runs_out / f"pneumatic_{_slug(label)}.parquet", res, ctrl,
-                      runs_out.parent / "controllers" / f"pneumatic_{_slug(label)}.yaml",
-                      config_dir / "pneumatic_cylinder.yaml", reference="high-lift-pneumatic",
-                      actuator="pneumatic", label=f"pneumatic {label}", disturbance=PAPER_FD,
+                      RunSources(runs_out.parent / "controllers" / f"pneumatic_{_slug(label)}.yaml",
+                                 config_dir / "pneumatic_cylinder.yaml"),
+                      RunRecord("high-lift-pneumatic", actuator="pneumatic", disturbance=PAPER_FD,
+                                label=f"pneumatic {label}"),
                       controller_name=f"{label}, pneumatic case")
         e = res.y - res.r
         pressures = res.plant_states[:, 2:4]

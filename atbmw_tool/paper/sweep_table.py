@@ -18,6 +18,7 @@ import shutil
 from pathlib import Path
 
 from ..io.convert import load
+from ..options import SweepOptions
 from .gates import Gate, Table
 from .simulation_tables import UIE_NRTE_MAX
 
@@ -80,10 +81,9 @@ def sweep_table(controller_path: Path, data_dir: Path, out_dir: Path,
     # One worker: the Makefile runs this stage beside another, and each extra worker is a
     # spawned process (and its nanny) importing numpy, numba and the kernels again, ~3.5 s of
     # CPU for 300 runs of about 5 ms each. The parts are the same with any number of workers.
-    res = sweep_file(controller_path, data_dir / "models" / "B_catI.yaml", target, seed=SEED,
-                     reference="high-lift", actuator="B", n=n_plants, perturb=list(PERTURBATIONS),
-                     specs=[f"nrte<={UIE_NRTE_MAX:g}"], chunk=max(1, n_plants // 4),
-                     workers=1)
+    res = sweep_file(controller_path, data_dir / "models" / "B_catI.yaml", target, SweepOptions(
+        seed=SEED, reference="high-lift", actuator="B", n=n_plants, perturb=tuple(PERTURBATIONS),
+        specs=(f"nrte<={UIE_NRTE_MAX:g}",), chunk=max(1, n_plants // 4), workers=1))
     s = res.summary
     worst = s["worst"]["nrte"]
     columns = list(worst["parameters"])

@@ -19,6 +19,7 @@ from itertools import permutations
 
 import numpy as np
 
+from ..options import SimulationOptions
 from ..simulation.metrics import rms
 from ..simulation.scenarios import (TESTS, WindTunnelScenario, aerodynamic_load, run_seed,
                                     simulate_wind_tunnel, wind_reference)
@@ -87,7 +88,8 @@ def case1_runs(controllers: dict, plants: dict, scenario: WindTunnelScenario, *,
                     2: aerodynamic_load(scenario, "high-lift", a, t)}
             for g in (1, 2):
                 rows = [simulate_wind_tunnel(ctrls[a], plant, t, refs[a], load=load[g], scenario=scenario,
-                                             seed=run_seed(scenario, a, test, k), dt=dt).y
+                                             seed=run_seed(scenario, a, test, k),
+                                             options=SimulationOptions(dt=dt)).y
                         for k in range(repeats)]
                 y[g][test][a] = np.vstack(rows)
     return Case1Runs(t=t, r=refs, y=y)
@@ -238,7 +240,8 @@ def case2_runs(controllers: dict, plant, scenario: WindTunnelScenario, *, actuat
             out[(test, g)] = simulate_wind_tunnel(ctrl, plant, t, r,
                                                   load=aerodynamic_load(s, "case2", actuator, t),
                                                   scenario=scenario, seed=run_seed(scenario, actuator,
-                                                                                   test, 0), dt=dt)
+                                                                                   test, 0),
+                                                  options=SimulationOptions(dt=dt))
     return out
 
 
@@ -264,6 +267,7 @@ def wind_tunnel_stage(ctx) -> list[Table]:
     from ..io.scenario_spec import load_wind_tunnel_scenario
     from .design_tables import design_table
     from .pid_tables import pid_from_printed_gains
+    from ..workflows.simulate import RunRecord, RunSources
     from .simulation_tables import write_run
 
     spec = ctx.config_dir / "wind_tunnel.yaml"
@@ -287,9 +291,10 @@ def wind_tunnel_stage(ctx) -> list[Table]:
         file = f"{_slug(name)}_B.yaml" if test == "A" else \
             f"wind_tunnel_{_slug(TEST_LABELS[test].split(':')[0])}_B.yaml"
         write_run(runs_dir / f"wind_tunnel_case2_B_test_{test}_group_{group}.parquet", res,
-                  controllers[test]["B"], ctx.controllers / file, plant_paths["B"],
-                  reference="case2 (wind-tunnel)", actuator="B", label=label,
-                  disturbance=f"wind-tunnel scenario {spec.name}" if group == 2 else None,
+                  controllers[test]["B"], RunSources(ctx.controllers / file, plant_paths["B"]),
+                  RunRecord("case2 (wind-tunnel)", actuator="B", label=label,
+                            disturbance=f"wind-tunnel scenario {spec.name}" if group == 2
+                            else None),
                   controller_name=name)
     return [t7, t8]
 

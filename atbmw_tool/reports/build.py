@@ -41,6 +41,7 @@ from pathlib import Path
 
 from ..errors import DataError
 from ..io.atomic import check_output_dir, write_text_atomic
+from ..io.option_text import parse_labels, parse_spec
 from ..options import ReportOptions
 from .analysis import PlantInput, analyse_loops
 from .extra_sections import (check_wind_tunnel_dir, identification_section, load_identified,
@@ -48,7 +49,7 @@ from .extra_sections import (check_wind_tunnel_dir, identification_section, load
 from .front import contents, inputs_date, overview_figure, summary_rows, summary_section, title_block
 from .html import page, render_blocks
 from .loop_sections import margins_section, robustness_section, step_section
-from .naming import parse_labels, resolve_controllers
+from .naming import resolve_controllers
 from .provenance import provenance_section
 from .render import FigurePool
 from .results import ControllerMetrics, PairMetrics, ReportResult, RunMetrics, SummaryRow
@@ -102,8 +103,6 @@ def _plants(plant) -> list[PlantInput]:
 
 
 def _specs(specs) -> list:
-    from ..sweeps.summary import parse_spec
-
     return [s if hasattr(s, "passes") else parse_spec(s) for s in specs or ()]
 
 

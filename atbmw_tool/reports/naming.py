@@ -25,7 +25,7 @@ from .figures import plant_label
 from .runs import _meta_str, file_sha256
 from .visual import controller_key
 
-__all__ = ["ControllerRef", "resolve_controllers", "run_name", "parse_labels"]
+__all__ = ["ControllerRef", "resolve_controllers", "run_name"]
 
 
 @dataclass(eq=False)
@@ -44,25 +44,6 @@ class ControllerRef:
     def key(self) -> str:
         """The visual key (:func:`~atbmw_tool.reports.visual.controller_key`)."""
         return controller_key(self.kind, self.label)
-
-
-def parse_labels(items) -> dict[str, str]:
-    """``["B.yaml=UIE-LQG", ...]`` -> ``{"B.yaml": "UIE-LQG"}``; a malformed item is a DataError.
-
-    Examples
-    --------
-    >>> parse_labels(["uie.yaml=UIE-LQG (ours)"])
-    {'uie.yaml': 'UIE-LQG (ours)'}
-    """
-    out: dict[str, str] = {}
-    for item in items or ():
-        key, sep, text = str(item).partition("=")
-        if not sep or not key.strip() or not text.strip():
-            raise DataError(f"--label expects KEY=TEXT, got {item!r}", field="--label",
-                            hint="KEY is a controller's file name, stem or spec name, e.g. "
-                                 "--label B_uie.yaml='UIE-LQG (ours)'")
-        out[key.strip()] = text.strip()
-    return out
 
 
 def _spec_name(path: str | None, sha: str | None) -> str | None:
@@ -105,8 +86,8 @@ def resolve_controllers(runs, ctrls, labels: dict | None = None) -> tuple[dict, 
     ctrls : list of ControllerInput
         Given with ``--controller``.
     labels : dict, optional
-        ``--label`` KEY -> TEXT (:func:`parse_labels`); a KEY that names no controller is a
-        DataError.
+        ``--label`` KEY -> TEXT (:func:`atbmw_tool.io.option_text.parse_labels`); a KEY that
+        names no controller is a DataError.
 
     Returns
     -------

@@ -42,7 +42,7 @@ class SweepReport:
 
 def _failed(rows: dict, summary: dict) -> np.ndarray:
     """Failures recomputed from the rows and the summary's specs (its id list is capped)."""
-    from ..sweeps.summary import parse_spec
+    from ..io.option_text import parse_spec
 
     ok = rows["stable"].astype(bool).copy()
     for text in summary.get("specs", []):
@@ -56,7 +56,7 @@ def _failed(rows: dict, summary: dict) -> np.ndarray:
 
 
 def _spec_bounds(summary: dict, metric: str) -> list[float]:
-    from ..sweeps.summary import parse_spec
+    from ..io.option_text import parse_spec
 
     return [parse_spec(s).bound for s in summary.get("specs", []) if parse_spec(s).metric == metric]
 
@@ -98,7 +98,7 @@ def _scatter(rows, summary, params, fig_dir: Path) -> Path | None:
     pairs = list(itertools.combinations(params, 2))[:MAX_PAIRS] if len(params) > 1 \
         else [(params[0], "nrte")]
     failed = _failed(rows, summary)
-    from ..sweeps.summary import parse_spec
+    from ..io.option_text import parse_spec
 
     judged = {"nrte"} | {parse_spec(t).metric for t in summary.get("specs", [])}
     worst_ids = {w["id"] for m, w in summary.get("worst", {}).items() if w and m in judged}

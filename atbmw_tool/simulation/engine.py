@@ -25,19 +25,19 @@ Signals are 1-D arrays over time; ``x_hat`` is ``(n_samples, n_states)``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable
 import functools
 
 import numpy as np
 
 from ..errors import SimulationError, SimulationFailure
-from ..options import check_simulation_options
+from ..options import SimulationOptions
 from ..models import as_model, html_repr, short_repr
 from ..lti.discretize import zoh
 from .loop_inputs import (_check_plant, _check_units, _check_x0, _controller_arrays, _controller_lti,
                           _disturbance, _exact_continuous, _grid, _has_friction, _is_lti, _offsets,
-                          _plant_arrays, _raise_on_status, _sample_time, _xhat_cols,
+                          _plant_arrays, _raise_on_status, _sample_time, _xhat_cols, StartState,
                           bumpless_start, closed_loop_discrete, friction_batch_arrays,
                           friction_info, friction_substeps_at, plant_units)
 from .metrics import rms
@@ -45,7 +45,7 @@ from .saturation import tail_samples, wound_up_from_sums
 from .stability import warn_if_unstable
 
 __all__ = ["SimResult", "BatchResult", "simulate", "simulate_batch", "closed_loop_discrete",
-           "plant_units", "DEFAULT_DT"]
+           "plant_units", "DEFAULT_DT", "SimulationOptions", "StartState"]
 
 DEFAULT_DT = 1e-3
 #: Samples between the blow-up checks of simulate_batch (and its time chunks).
@@ -265,13 +265,17 @@ class BatchResult:
                 "NRTE [%]": q(self.nrte), "max |u|": q(self.max_abs_u)}
 
 
-def _run(controller, plant, r, d, noise, *, dt, opts, x0, check_every, offsets, xi0=None,
-         k_dt=None):
-    """Build the kernel's arguments, run it, and return the log channels (``k_dt``: the
-    controller at ``dt`` when the caller holds it)."""
+def _run(controller, plant, signals, opts, x0, xi0=None, k_dt=None):
+    """Build the kernel's arguments, run it, and return the log channels.
+
+    ``signals``: ``(r, d, noise)`` on the grid; ``opts.dt`` is the run's sample time;
+    ``x0``/``xi0`` the plant's and the controller's initial state (``xi0`` None: zeros);
+    ``k_dt``: the controller at ``dt`` when the caller holds it."""
     from . import kernel
 
-    u_c0, y_c0, u_p0, y_p0 = offsets
+    r, d, noise = signals
+    dt = opts.dt
+    offsets = _offsets(controller, plant)
     friction = _has_friction(plant)
     lti = _is_lti(plant) and not friction
     n_p = plant.n_states
@@ -279,44 +283,39 @@ def _run(controller, plant, r, d, noise, *, dt, opts, x0, check_every, offsets, 
     fine = int(opts.substeps) if opts.mode == "continuous" and not exact else 1
     h = dt / fine
     if exact:
-        k, ctrl, (kind, plant_args), (use_aw, i_uc, i_de) = _exact_continuous(controller, plant, dt,
-                                                                               x0, xi0)
+        k, ctrl, loop, (i_uc, i_de) = _exact_continuous(controller, plant, dt, (x0, xi0), offsets)
         xh_index = np.zeros(0, dtype=np.int64)
     else:
         k = k_dt if k_dt is not None and fine == 1 else _controller_lti(controller, h)
-        arrays, use_aw, i_uc, i_de = _controller_arrays(k)
-        z0 = np.zeros(k.A.shape[0]) if xi0 is None else np.array(xi0, dtype=float)
-        ctrl = arrays + (np.zeros((arrays[2].shape[0], n_p)), z0)
-        kind, plant_args = _plant_arrays(plant, h, x0)
+        ctrl, i_uc, i_de = _controller_arrays(k, offsets[:2], xi0)
+        loop = _plant_arrays(plant, h, x0, offsets[2:])
         xh_index = np.asarray(_xhat_cols(k), dtype=np.int64)
     sub = max(1, int(opts.substeps) // fine) if not lti else 1
     if friction:  # the stability rule of the smooth sign at the step the input is held over
         sub = friction_substeps_at(plant, h)
     lo, hi = opts.u_limits if opts.u_limits is not None else (-np.inf, np.inf)
-    setup = np.array([lo, hi, opts.quantization or 0.0, h, y_p0, y_c0, u_c0, u_p0])
-    ints = np.array([kind, fine, sub, check_every, use_aw, i_uc, i_de, 0], dtype=np.int64)
-    N, n_x = r.size, plant_args[0].shape[0]  # n_x: the plant's states and its delay line
-    logs = tuple(np.empty(N) for _ in range(5)) + (np.empty((N, xh_index.size)), xh_index,
-                                                    np.empty((N, n_x)))
+    settings = kernel.Settings(float(lo), float(hi), float(opts.quantization or 0.0), float(h),
+                               fine, int(sub), opts.check_every, np.inf)
+    N, n_x = r.size, loop.A.shape[0]  # n_x: the plant's states and its delay line
+    logs = kernel.Logs(*(np.empty(N) for _ in range(5)), np.empty((N, xh_index.size)),
+                       np.empty((N, n_x)), xh_index, i_uc, i_de)
     status = np.zeros(2, dtype=np.int64)
-    r_dev = r - y_c0 if y_c0 else r  # no copy of a long reference when there is no offset
-    kernel.closed_loop(ctrl, plant_args, (r_dev, d, noise), setup, ints, logs, status)
-    y, y_meas, u, u_c, de, xhat, _, xp = logs
-    _raise_on_status(status, y, u, dt)
+    kernel.closed_loop(ctrl, loop, kernel.Signals(r, d, noise, np.zeros(0), 0, N), settings, logs,
+                       status)
+    _raise_on_status(status, logs.y, logs.u, dt)
+    xhat, xp = logs.x_hat, logs.plant_states
     if exact:
         xi = [n_p + i for i in _xhat_cols(k)]
         xhat = xp[:, xi]
-    return y, y_meas, u, u_c, de, (xhat if xhat.shape[1] else None), xp[:, :n_p]
+    return (logs.y, logs.y_meas, logs.u, logs.u_c, logs.d_e_hat, (xhat if xhat.shape[1] else None),
+            xp[:, :n_p])
 
 
 # ------------------------------------------------------------------ main entry
 
 @_single_blas_thread
-def simulate(controller, plant, t, r, *, disturbance=None, dt: float | None = None,
-             u_limits: tuple[float, float] | None = None, quantization: float | None = None,
-             noise_std: float = 0.0, seed: int | None = None, mode: str = "discrete",
-             substeps: int = 10, x0=None, check_every: int = 1000, y0: float | None = None,
-             u0: float | None = None) -> SimResult:
+def simulate(controller, plant, t, r, *, disturbance=None, options: SimulationOptions = SimulationOptions(),
+             start: StartState = StartState()) -> SimResult:
     """Simulate ``controller`` on ``plant`` tracking ``r``.
 
     Parameters
@@ -331,33 +330,14 @@ def simulate(controller, plant, t, r, *, disturbance=None, dt: float | None = No
     disturbance : callable, (N,) array or None
         ``d(t)``: at the plant input (LTI, input units) or the load force (pneumatic, N).
         An :class:`~atbmw_tool.simulation.expressions.Expression` is evaluated with checks.
-    dt : float, optional
-        Controller sample time in s; by default the controller's own ``dt`` (as ``atbmw
-        simulate``), so a 2 ms controller runs at 2 ms.
-    u_limits : (lo, hi), optional
-        Actuator saturation in input units.
-    quantization : float, optional
-        Sensor resolution in output units (the paper's actuators: 0.1 mm).
-    noise_std : float
-        Standard deviation of white sensor noise (output units), seeded by ``seed``.
-    seed : int, optional
-        Seed of the noise (numpy's default generator).
-    mode : {"discrete", "continuous"}
-    substeps : int
-        RK4 sub-steps per sample for the pneumatic plant (and, in continuous mode with
-        saturation or quantization, controller sub-samples per sample).
-    x0 : (n_p,) array, optional
-        Initial plant state (LTI: zeros; pneumatic: rest at its ``initial_state()``).
-    check_every : int
-        Samples between the checks for a non-finite state.
-    y0 : float, optional
-        A bumpless start at rest at ``y0`` (output units; LTI plants, not with ``x0``): the
-        plant at its rest state there, the controller at
-        :func:`~atbmw_tool.synthesis.bumpless.bumpless_state` with the input that holds the
-        plant there (``u0``), as ``NAME_init_at(&s, y0, u0)`` of the exported C.
-    u0 : float, optional
-        With ``y0``: the input the controller starts at, by default the plant's holding
-        input (what a measurement on the actuator gives).
+    options : SimulationOptions
+        Sample time (``dt``: the controller's own by default, as ``atbmw simulate``, so a
+        2 ms controller runs at 2 ms), saturation, quantization, noise and its seed, mode,
+        RK4 sub-steps (the pneumatic plant) and the samples between the checks for a
+        non-finite state.
+    start : StartState
+        The initial plant state ``x0``, or a bumpless start at rest at ``y0`` (LTI plants)
+        with the controller's input ``u0``.
 
     Returns
     -------
@@ -383,19 +363,16 @@ def simulate(controller, plant, t, r, *, disturbance=None, dt: float | None = No
     >>> round(float(run.y[-1]), 3), bool(np.abs(run.d_e_hat).max() < 1e-9)
     (5.001, True)
     """
-    opts = check_simulation_options(mode=mode, u_limits=u_limits, quantization=quantization,
-                                    noise_std=noise_std, substeps=substeps, seed=seed)
+    opts = options
     plant = _check_plant(plant)
     _check_units(controller, plant)
-    if isinstance(check_every, bool) or int(check_every) != check_every or check_every < 1:
-        raise SimulationError(f"check_every must be a positive integer, got {check_every!r}",
-                              field="check_every")
-    x0 = _check_x0(x0, plant.n_states)
-    xi0 = None
+    x0 = _check_x0(start.x0, plant.n_states)
+    xi0, y0, u0 = None, start.y0, start.u0
     if y0 is not None or u0 is not None:
         x0, xi0, y0, u0 = bumpless_start(controller, plant, y0, u0, x0, opts.u_limits)
-    dt, dt_from = _sample_time(controller, dt)
+    dt, dt_from = _sample_time(controller, opts.dt)
     t_grid, r_grid = _grid(t, r, dt, dt_from=dt_from)
+    opts = replace(opts, dt=dt)
     # The discrete controller, built once for the stability check and the run.
     k = _controller_lti(controller, dt) if opts.mode == "discrete" else None
     warn_if_unstable(controller, plant, dt=dt, mode=opts.mode, lti=k)  # the library runs it anyway
@@ -405,17 +382,15 @@ def simulate(controller, plant, t, r, *, disturbance=None, dt: float | None = No
     noise = rng.standard_normal(N) * opts.noise_std if opts.noise_std > 0 else np.zeros(N)
     u_unit, y_unit = plant_units(plant)
     info = {"dt": dt, "mode": opts.mode, "u_limits": opts.u_limits, "quantization": opts.quantization,
-            "noise_std": opts.noise_std, "seed": opts.seed, "substeps": substeps,
+            "noise_std": opts.noise_std, "seed": opts.seed, "substeps": opts.substeps,
             "input_unit": u_unit, "output_unit": y_unit}
     if xi0 is not None:
         info.update(y0=y0, u0=u0)
     info.update(friction_info(plant, dt, opts))  # nothing without friction
     linear = _is_lti(plant) and not (opts.u_limits or opts.quantization or "friction" in info)
     with np.errstate(over="ignore", invalid="ignore"):  # blow-ups are detected and reported
-        y, y_meas, u, u_c, de, x_hat, xp = _run(controller, plant, r_grid, d, noise, dt=dt,
-                                                opts=opts, x0=x0, check_every=int(check_every),
-                                                offsets=_offsets(controller, plant), xi0=xi0,
-                                                k_dt=k)
+        y, y_meas, u, u_c, de, x_hat, xp = _run(controller, plant, (r_grid, d, noise), opts, x0,
+                                                xi0=xi0, k_dt=k)
     return SimResult(t=t_grid, r=r_grid, y=y, y_meas=y_meas, u=u, u_c=u_c, d_e_hat=de, d=d,
                      x_hat=x_hat, plant_states=xp, info={**info, "path": "linear" if linear else "loop"})
 
@@ -423,11 +398,9 @@ def simulate(controller, plant, t, r, *, disturbance=None, dt: float | None = No
 # ------------------------------------------------------------------ batch
 
 @_single_blas_thread
-def simulate_batch(controller, plants, t, r, *, disturbance=None, dt: float | None = None,
-                   u_limits: tuple[float, float] | None = None, quantization: float | None = None,
-                   noise_std: float = 0.0, seed: int | None = None, reference_output=None,
-                   blowup_limit: float = 1e9, progress: Callable[[int, int], None] | None = None
-                   ) -> BatchResult:
+def simulate_batch(controller, plants, t, r, *, disturbance=None,
+                   options: SimulationOptions = SimulationOptions(), reference_output=None,
+                   progress: Callable[[int, int], None] | None = None) -> BatchResult:
     """Run one controller on many LTI plants at once and return their metrics.
 
     The plants run in parallel (numba threads, one plant per task) and keep only running
@@ -442,14 +415,17 @@ def simulate_batch(controller, plants, t, r, *, disturbance=None, dt: float | No
         All with the same number of states and operating point (continuous, SISO, D = 0).
     t, r : (N,) arrays
         On a uniform grid of step ``dt``.
-    disturbance, dt, u_limits, quantization, noise_std, seed
-        As for :func:`simulate` (``dt``: the controller's by default).
+    disturbance
+        As for :func:`simulate`.
+    options : SimulationOptions
+        ``dt`` (the controller's by default), ``u_limits``, ``quantization``, ``noise_std``
+        and ``seed`` as for :func:`simulate`; ``blowup_limit``: a run whose plant state
+        exceeds this magnitude (or turns non-finite) at a check, every :data:`BATCH_CHUNK`
+        samples, is marked unstable and no longer advanced. ``mode``, ``substeps`` and
+        ``check_every`` are not read (the plants are LTI and run sampled).
     reference_output : (N,) array, optional
         ``y_I`` for alpha_II and NRTE; by default the run on the controller's nominal model
         (same options, no noise).
-    blowup_limit : float
-        A run whose plant state exceeds this magnitude (or turns non-finite) at a check,
-        every :data:`BATCH_CHUNK` samples, is marked unstable and no longer advanced.
     progress : callable(done, total), optional
         Called with the number of samples done after every chunk.
 
@@ -481,14 +457,14 @@ def simulate_batch(controller, plants, t, r, *, disturbance=None, dt: float | No
     >>> plants = [at.StateSpaceModel(A=[[-a]], B=[[1.0]], C=[[1.0]]) for a in (1.0, 2.0)]
     >>> t = np.linspace(0.0, 10.0, 10001)
     >>> res = simulate_batch(PidController(K_P=2.0, K_I=0.0, K_D=0.0, N=1.0), plants, t, np.ones_like(t),
-    ...                      reference_output=np.full(t.size, 2 / 3), u_limits=(-1.5, 1.5))
+    ...                      reference_output=np.full(t.size, 2 / 3),
+    ...                      options=SimulationOptions(u_limits=(-1.5, 1.5)))
     >>> res.stable.tolist(), np.round(res.saturated_fraction, 4).tolist()
     ([True, True], [0.0183, 0.0203])
     """
-    opts = check_simulation_options(u_limits=u_limits, quantization=quantization,
-                                    noise_std=noise_std, seed=seed)
+    opts = options
     plants = _check_batch_plants(controller, plants)
-    dt, dt_from = _sample_time(controller, dt)
+    dt, dt_from = _sample_time(controller, opts.dt)
     t_grid, r_grid = _grid(t, r, dt, dt_from=dt_from)
     d = _disturbance(disturbance, t_grid, t)
     N = t_grid.size
@@ -496,8 +472,8 @@ def simulate_batch(controller, plants, t, r, *, disturbance=None, dt: float | No
         nominal = getattr(controller, "nominal_model", None)
         if nominal is None:
             raise SimulationError("give reference_output (y_I) for a controller without a nominal model")
-        y_I = simulate(controller, nominal, t_grid, r_grid, disturbance=d, dt=dt,
-                       u_limits=opts.u_limits, quantization=opts.quantization).y
+        nominal_opts = SimulationOptions(dt=dt, u_limits=opts.u_limits, quantization=opts.quantization)
+        y_I = simulate(controller, nominal, t_grid, r_grid, disturbance=d, options=nominal_opts).y
     else:
         y_I = np.asarray(reference_output, dtype=float).ravel()
         if y_I.size != N:
@@ -510,8 +486,7 @@ def simulate_batch(controller, plants, t, r, *, disturbance=None, dt: float | No
 
         warnings.warn("the reference run tracks r exactly (alpha_I = 0): NRTE is undefined (NaN) for "
                       "every plant", AtbmwWarning, stacklevel=2)
-    sums, alive = _batch_sums(controller, plants, t_grid, r_grid, d, y_I, dt=dt, opts=opts,
-                              blowup_limit=float(blowup_limit), progress=progress)
+    sums, alive = _batch_sums(controller, plants, (r_grid, d, y_I), replace(opts, dt=dt), progress)
     nan = np.where(alive, 1.0, np.nan)
     a2 = np.sqrt(sums[:, 3] / N) * nan
     wound = wound_up_from_sums(sums[:, 6], sums[:, 7], sums[:, 1], sums[:, 8], tail_samples(N))
@@ -541,20 +516,24 @@ def _check_batch_plants(controller, plants) -> list:
     return plants
 
 
-def _batch_sums(controller, plants, t_grid, r_grid, d, y_I, *, dt, opts, blowup_limit, progress):
-    """Run the batch kernel chunk by chunk: ``(sums (b, 9), alive (b,))``."""
+def _batch_sums(controller, plants, signals, opts, progress):
+    """Run the batch kernel chunk by chunk: ``(sums (b, 9), alive (b,))``.
+
+    ``signals``: ``(r, d, y_I)`` on the grid; ``opts.dt`` is the run's sample time."""
     from . import kernel
 
-    k = _controller_lti(controller, dt)
-    (Ak, Bk, Ck, Dk), use_aw, _, _ = _controller_arrays(k)
-    b, n_p, N = len(plants), plants[0].n_states, t_grid.size
+    r_grid, d, y_I = signals
+    dt = opts.dt
+    u_c0, y_c0, u_p0, y_p0 = _offsets(controller, plants[0])
+    ctrl, _, _ = _controller_arrays(_controller_lti(controller, dt), (u_c0, y_c0))
+    b, n_p, N = len(plants), plants[0].n_states, r_grid.size
     B = kernel.BLOCK
     n_blk = -(-b // B)
     # Plant-last blocks; the padding plants (zeros) are dropped at the end.
     Ad = np.zeros((n_blk * B, n_p, n_p))
     Bd = np.zeros((n_blk * B, n_p))
     Cp = np.zeros((n_blk * B, n_p))
-    fric = None  # friction plants: continuous A, B with (C A, P) and one sub-step count
+    fric, sub = None, 1  # friction plants: continuous A, B with (C A, P) and one sub-step count
     with np.errstate(over="ignore", invalid="ignore"):  # a non-finite step marks the plant
         if any(_has_friction(p) for p in plants):
             fric, sub = friction_batch_arrays(plants, dt, Ad, Bd, Cp)
@@ -565,35 +544,30 @@ def _batch_sums(controller, plants, t_grid, r_grid, d, y_I, *, dt, opts, blowup_
     alive = np.isfinite(Ad).all(axis=(1, 2)) & np.isfinite(Bd).all(axis=1)
     alive[b:] = True
     blocks = lambda a: np.ascontiguousarray(np.moveaxis(a.reshape((n_blk, B) + a.shape[1:]), 1, -1))  # noqa: E731
-    plants_blk = (blocks(Ad), blocks(Bd), blocks(Cp))
-    fric_blk = None if fric is None else tuple(blocks(a) for a in fric)
+    none = np.zeros((n_blk, 0, B))
+    cv, law = (none, none) if fric is None else (blocks(fric[0]), blocks(fric[1]))
+    stack = kernel.Plant(kernel.LTI if fric is None else kernel.FRICTION, blocks(Ad), blocks(Bd),
+                         blocks(Cp), np.zeros((1, 3)), cv, law, np.zeros(20), np.zeros(1),
+                         float(u_p0), float(y_p0))
     alive_blk = np.ascontiguousarray(alive.reshape(n_blk, B))
-    u_c0, y_c0, u_p0, y_p0 = _offsets(controller, plants[0])
     lo, hi = opts.u_limits if opts.u_limits is not None else (-np.inf, np.inf)
-    setup = np.array([lo, hi, opts.quantization or 0.0, y_p0, y_c0, u_c0, u_p0, blowup_limit])
+    settings = kernel.Settings(float(lo), float(hi), float(opts.quantization or 0.0), float(dt), 1,
+                               int(sub), BATCH_CHUNK, opts.blowup_limit)
     tail_start = N - tail_samples(N)
-    X, XI = np.zeros((n_blk, n_p, B)), np.zeros((n_blk, Ak.shape[0], B))
+    X, XI = np.zeros((n_blk, n_p, B)), np.zeros((n_blk, ctrl.A.shape[0], B))
     sums = np.zeros((n_blk, 9, B))
     sums[:, 6] = -1.0  # |e| at the first saturation: none yet
     rng = np.random.default_rng(opts.seed)
-    r_dev = r_grid - y_c0
-    no_noise = np.zeros((n_blk, 0, B))
+    step = kernel.closed_loop_metrics if fric is None else kernel.closed_loop_metrics_friction
     for c0 in range(0, N, BATCH_CHUNK):
         c1 = min(N, c0 + BATCH_CHUNK)
-        noise = no_noise
+        noise = none
         if opts.noise_std > 0:  # drawn (samples, plants) as before; padded, then per block
             draw = np.zeros((c1 - c0, n_blk * B))
             draw[:, :b] = rng.standard_normal((c1 - c0, b)) * opts.noise_std
             noise = np.ascontiguousarray(draw.reshape(c1 - c0, n_blk, B).transpose(1, 0, 2))
-        ints = np.array([use_aw, BATCH_CHUNK, c0, tail_start], dtype=np.int64)
-        chunk = (r_dev[c0:c1], r_grid[c0:c1], d[c0:c1], y_I[c0:c1])
-        if fric_blk is None:
-            kernel.closed_loop_metrics((Ak, Bk, Ck, Dk), plants_blk, chunk, noise, setup, ints,
-                                       X, XI, sums, alive_blk)
-        else:
-            kernel.closed_loop_metrics_friction((Ak, Bk, Ck, Dk), plants_blk, fric_blk, chunk, noise,
-                                                np.append(setup, dt), np.append(ints, sub),
-                                                X, XI, sums, alive_blk)
+        chunk = kernel.Signals(r_grid[c0:c1], d[c0:c1], noise, y_I[c0:c1], c0, tail_start)
+        step(ctrl, stack, chunk, settings, X, XI, sums, alive_blk)
         if progress is not None:
             progress(c1, N)
     sums = np.moveaxis(sums, 2, 1).reshape(n_blk * B, 9)[:b]

@@ -1,10 +1,13 @@
-"""The compiled closed-loop kernel: one per-sample loop over plain arrays.
+"""The compiled closed-loop kernel: one per-sample loop over named, typed inputs.
 
 Every discrete closed-loop run of :mod:`atbmw_tool.simulation.engine` goes through
 :func:`closed_loop` (one run, every log channel in the same pass) or
 :func:`closed_loop_metrics` (many LTI plants in parallel, running sums only). Both are
-``numba.njit(cache=True)`` functions of arrays and numbers; no Python object enters them.
-Noise and disturbances are evaluated with numpy before the call, so the results do not
+``numba.njit(cache=True)`` functions of the named tuples of :mod:`.kernel_inputs` (numba
+compiles a named tuple as a struct, so a field keeps its name inside the loop); no other
+Python object enters them. The single run and the batch share the layout:
+:class:`Controller`, :class:`Plant`, :class:`Settings` and :class:`Signals` (the batch's
+plants stacked plant-last in blocks). Noise and disturbances are evaluated with numpy before the call, so the results do not
 depend on the JIT: with ``NUMBA_DISABLE_JIT=1`` the same functions run as plain Python
 (the tests' oracle).
 
@@ -17,9 +20,9 @@ Per sample ``i`` (and sub-sample ``j < fine``; the controller runs at ``h = dt /
 
     y   = C_p x + y_p0                 (pneumatic: 1e3 x[0], the rod position in mm)
     y_m = Q(y + n_i)                   (quantization Q: q * rint(y / q), skipped when q = 0)
-    o   = C_k xi + D_kr r_i + D_ky (y_m - y_c0)     (+ C_x x in the closed-loop form)
+    o   = C_k xi + D_kr (r_i - y_c0) + D_ky (y_m - y_c0)     (+ C_x x in the closed-loop form)
     u   = o_0 + u_c0,   u_s = min(max(u, lo), hi)
-    xi' = A_k xi + B_kr r_i + B_ky (y_m - y_c0) [+ B_kaw (u_s - u) when u_s != u]
+    xi' = A_k xi + B_kr (r_i - y_c0) + B_ky (y_m - y_c0) [+ B_kaw (u_s - u) when u_s != u]
     x'  = A_d x + B_d (u_s - u_p0 + d_i)          (pneumatic: RK4 sub-steps with force d_i)
 
 The plant kinds are :data:`LTI`, :data:`PNEUMATIC` (the cylinder of
@@ -37,17 +40,14 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from .kernel_inputs import (BLEW_UP, CLOSED_LOOP, FRICTION, LTI, OK, PLANT_NON_FINITE, PNEUMATIC,
+                            BlockState, Controller, Logs, Plant, Settings, Signals)
 from .plant_kernels import friction_block_step, friction_step, pneumatic_step
 
 __all__ = ["LTI", "PNEUMATIC", "CLOSED_LOOP", "FRICTION", "OK", "BLEW_UP", "PLANT_NON_FINITE",
-           "closed_loop", "closed_loop_metrics", "closed_loop_metrics_friction",
-           "controller_replay", "pneumatic_step"]
-
-#: Plant kinds.
-LTI, PNEUMATIC, CLOSED_LOOP, FRICTION = 0, 1, 2, 3
-#: Status codes written to ``status[0]``; ``status[1]`` is the sample index.
-OK, BLEW_UP, PLANT_NON_FINITE = 0, 1, 2
-
+           "Controller", "Plant", "Settings", "Signals", "Logs", "BlockState", "closed_loop",
+           "closed_loop_metrics", "closed_loop_metrics_friction", "controller_replay",
+           "pneumatic_step"]
 
 # ------------------------------------------------------------------ per-sample pieces
 
@@ -77,27 +77,30 @@ def _controller_update(Ak, Bk, xi, r, e, aw, use_aw, nxt):
 
 
 @njit(cache=True)
-def controller_replay(Ak, Bk, Ck, Dk, r, e, lo, hi, u_c0, use_aw, xi0, us, outs, states):
-    """The controller of :func:`closed_loop` alone, over recorded ``r`` and ``e = y_meas - y0``.
+def controller_replay(ctrl, settings, r, y, us, outs, states):
+    """The controller of :func:`closed_loop` alone, over recorded ``r`` and ``y`` (y_meas).
 
     The same per-sample pieces in the same order as the closed loop, so replaying a
-    simulation log reproduces its ``u`` bit for bit. Starts from the state ``xi0`` (n_k,);
+    simulation log reproduces its ``u`` bit for bit. Starts from the state ``ctrl.xi0``
+    (n_k,) and saturates at ``settings.u_min``/``u_max`` (the other settings are not read);
     fills ``us`` (N,), ``outs`` (N, n_o) and ``states`` (N, n_k, the state before each
     sample).
     """
-    xi = xi0.copy()
-    o = np.zeros(Ck.shape[0])
+    xi = ctrl.xi0.copy()
+    o = np.zeros(ctrl.C.shape[0])
     nxt = np.zeros(xi.size)
+    lo, hi = settings.u_min, settings.u_max
     for i in range(r.size):
-        _controller_output(Ck, Dk, xi, r[i], e[i], o)
-        u = o[0] + u_c0
+        r_i, e = r[i] - ctrl.y0, y[i] - ctrl.y0
+        _controller_output(ctrl.C, ctrl.D, xi, r_i, e, o)
+        u = o[0] + ctrl.u0
         u_s = min(max(u, lo), hi)
         us[i] = u_s
         for m in range(o.size):
             outs[i, m] = o[m]
         for m in range(xi.size):
             states[i, m] = xi[m]
-        _controller_update(Ak, Bk, xi, r[i], e[i], u_s - u, use_aw and u_s != u, nxt)
+        _controller_update(ctrl.A, ctrl.B, xi, r_i, e, u_s - u, ctrl.use_aw and u_s != u, nxt)
 
 
 @njit(cache=True, inline="always")
@@ -143,60 +146,56 @@ def _all_finite(x):
 # ------------------------------------------------------------------ one run
 
 @njit(cache=True, inline="always")
-def _loop(kind, ctrl, plant, signals, setup, ints, logs, status):  # noqa: C901
+def _loop(kind, ctrl, plant, signals, settings, logs, status):  # noqa: C901
     """The body of :func:`closed_loop` for one plant ``kind``."""
-    Ak, Bk, Ck, Dk, Cx, xi0 = ctrl
-    Ad, G, Cp, P, x0 = plant
-    r, d, noise = signals
-    lo, hi, q, h = setup[0], setup[1], setup[2], setup[3]
-    y_p0, y_c0, u_c0, u_p0 = setup[4], setup[5], setup[6], setup[7]
-    fine, sub, check_every = ints[1], ints[2], ints[3]
-    use_aw, i_uc, i_de = ints[4] != 0, ints[5], ints[6]
-    ys, yms, us, ucs, des, xhat, xh_index, xp = logs
+    r, d, noise = signals.r, signals.d, signals.noise
+    lo, hi, q, h = settings.u_min, settings.u_max, settings.quantum, settings.h
+    fine, sub, check_every = settings.fine, settings.substeps, settings.check_every
+    y_p0, y_c0, u_c0, u_p0 = plant.y0, ctrl.y0, ctrl.u0, plant.u0
+    use_aw, i_uc, i_de = ctrl.use_aw, logs.u_c_row, logs.d_e_row
     N = r.size
-    x = x0.copy()
-    xi = xi0.copy()
-    o = np.zeros(Ck.shape[0])
+    x = plant.x0.copy()
+    xi = ctrl.xi0.copy()
+    o = np.zeros(ctrl.C.shape[0])
     nxt_x = np.zeros(x.size)
     nxt_k = np.zeros(xi.size)
-    Bd = G[:, 0].copy()
-    cv = G[:, 1].copy()  # FRICTION: the velocity row C A (Ad is then the continuous A)
     K = np.zeros((5, x.size))
     countdown = check_every  # a counter, not i % check_every: no division per sample
     status[0], status[1] = OK, 0
     for i in range(N):
+        r_i = r[i] - y_c0
         for j in range(fine):
             if kind == PNEUMATIC:
                 y = 1e3 * x[0]
             else:
-                y = _dot(Cp, x) + y_p0
+                y = _dot(plant.C, x) + y_p0
             ym = y + noise[i]
             if q > 0:
                 ym = q * np.rint(ym / q)
             e = ym - y_c0
-            _controller_output(Ck, Dk, xi, r[i], e, o)
+            _controller_output(ctrl.C, ctrl.D, xi, r_i, e, o)
             if kind == CLOSED_LOOP:
                 for m in range(o.size):
-                    o[m] += _dot(Cx[m], x)
+                    o[m] += _dot(ctrl.Cx[m], x)
             u = o[0] + u_c0
             u_s = min(max(u, lo), hi)
             if j == 0:
-                ys[i], yms[i], us[i] = y, ym, u_s
-                ucs[i] = (o[i_uc] if i_uc >= 0 else o[0]) + u_c0
-                des[i] = o[i_de] if i_de >= 0 else 0.0
-                for m in range(xh_index.size):
-                    xhat[i, m] = xi[xh_index[m]]
+                logs.y[i], logs.y_meas[i], logs.u[i] = y, ym, u_s
+                logs.u_c[i] = (o[i_uc] if i_uc >= 0 else o[0]) + u_c0
+                logs.d_e_hat[i] = o[i_de] if i_de >= 0 else 0.0
+                for m in range(logs.x_hat_index.size):
+                    logs.x_hat[i, m] = xi[logs.x_hat_index[m]]
                 for m in range(x.size):
-                    xp[i, m] = x[m]
-            _controller_update(Ak, Bk, xi, r[i], e, u_s - u, use_aw and u_s != u, nxt_k)
+                    logs.plant_states[i, m] = x[m]
+            _controller_update(ctrl.A, ctrl.B, xi, r_i, e, u_s - u, use_aw and u_s != u, nxt_k)
             if kind == LTI:
-                _lti_update(Ad, Bd, x, u_s - u_p0 + d[i], nxt_x)
+                _lti_update(plant.A, plant.B, x, u_s - u_p0 + d[i], nxt_x)
             elif kind == CLOSED_LOOP:
-                _closed_form_update(Ad, G, x, r[i], d[i] + u_c0 - u_p0,
+                _closed_form_update(plant.A, plant.G, x, r_i, d[i] + u_c0 - u_p0,
                                     noise[i] + y_p0 - y_c0, nxt_x)
             elif kind == FRICTION:
-                friction_step(Ad, Bd, cv, x, u_s - u_p0 + d[i], h, sub, P, K)
-            elif not pneumatic_step(x, u_s, d[i], h, sub, P):
+                friction_step(plant, x, u_s - u_p0 + d[i], h, sub, K)
+            elif not pneumatic_step(x, u_s, d[i], h, sub, plant.pneumatic):
                 status[0], status[1] = PLANT_NON_FINITE, i
                 return
         countdown -= 1
@@ -208,30 +207,30 @@ def _loop(kind, ctrl, plant, signals, setup, ints, logs, status):  # noqa: C901
 
 
 @njit(cache=True)
-def _closed_loop_lti(ctrl, plant, signals, setup, ints, logs, status):
-    _loop(LTI, ctrl, plant, signals, setup, ints, logs, status)
+def _closed_loop_lti(ctrl, plant, signals, settings, logs, status):
+    _loop(LTI, ctrl, plant, signals, settings, logs, status)
 
 
 @njit(cache=True)
-def _closed_loop_pneumatic(ctrl, plant, signals, setup, ints, logs, status):
-    _loop(PNEUMATIC, ctrl, plant, signals, setup, ints, logs, status)
+def _closed_loop_pneumatic(ctrl, plant, signals, settings, logs, status):
+    _loop(PNEUMATIC, ctrl, plant, signals, settings, logs, status)
 
 
 @njit(cache=True)
-def _closed_loop_form(ctrl, plant, signals, setup, ints, logs, status):
-    _loop(CLOSED_LOOP, ctrl, plant, signals, setup, ints, logs, status)
+def _closed_loop_form(ctrl, plant, signals, settings, logs, status):
+    _loop(CLOSED_LOOP, ctrl, plant, signals, settings, logs, status)
 
 
 @njit(cache=True)
-def _closed_loop_friction(ctrl, plant, signals, setup, ints, logs, status):
-    _loop(FRICTION, ctrl, plant, signals, setup, ints, logs, status)
+def _closed_loop_friction(ctrl, plant, signals, settings, logs, status):
+    _loop(FRICTION, ctrl, plant, signals, settings, logs, status)
 
 
 #: The compiled loop of each plant kind (index: LTI, PNEUMATIC, CLOSED_LOOP, FRICTION).
 _ENTRIES = (_closed_loop_lti, _closed_loop_pneumatic, _closed_loop_form, _closed_loop_friction)
 
 
-def closed_loop(ctrl, plant, signals, setup, ints, logs, status):  # noqa: C901
+def closed_loop(ctrl, plant, signals, settings, logs, status):
     """Run one closed loop sample by sample and write every log channel.
 
     One loop body (``_loop``) compiled once per plant kind with the kind a constant, so each
@@ -240,24 +239,16 @@ def closed_loop(ctrl, plant, signals, setup, ints, logs, status):  # noqa: C901
 
     Parameters
     ----------
-    ctrl : tuple ``(Ak (n_k, n_k), Bk (n_k, 3), Ck (n_o, n_k), Dk (n_o, 2), Cx (n_o, n_x), xi0 (n_k,))``
-        The controller at ``h``; ``Bk``'s columns are r, y and the anti-windup input
-        (zeros when there is none); ``Cx`` is read by :data:`CLOSED_LOOP` only; ``xi0`` is
-        the controller's initial state (zeros, or a bumpless start).
-    plant : tuple ``(Ad (n_x, n_x), G (n_x, 3), Cp (n_x,), P (20,), x0 (n_x,))``
-        LTI: ``Ad``, ``G[:, 0] = B_d`` and ``Cp``; PNEUMATIC: ``P``; CLOSED_LOOP: the loop's
-        ``Ad``, ``G`` (inputs r, d, n) and ``Cp`` (the y row); FRICTION: the continuous ``A``
-        in ``Ad``, ``G[:, 0] = B``, ``G[:, 1] = C A``, ``Cp = C`` and the friction in
-        ``P[:8]``. ``x0`` is the initial state.
-    signals : tuple ``(r, d, noise)`` of (N,) arrays
-        ``r`` already minus ``y_c0``.
-    setup : (8,) float array
-        ``lo, hi, q, h, y_p0, y_c0, u_c0, u_p0`` (``q = 0``: no quantization).
-    ints : (8,) int array
-        ``kind, fine, substeps, check_every, use_aw, i_uc, i_de`` and an unused slot
-        (``i_uc``/``i_de`` are the rows of u_c and d_e_hat in ``o``, -1 when absent).
-    logs : tuple ``(y, y_meas, u, u_c, d_e_hat)`` of (N,) arrays, then ``x_hat (N, n_h)``,
-        ``x_hat_index (n_h,)`` int array and ``plant_states (N, n_x)``
+    ctrl : Controller
+        The controller at ``settings.h`` (``Cx`` is read by :data:`CLOSED_LOOP` only).
+    plant : Plant
+        Its ``kind`` selects the compiled loop.
+    signals : Signals
+        ``r``, ``d`` and ``noise`` of (N,) samples (``y_ref``, ``first`` and ``tail`` are
+        not read).
+    settings : Settings
+        ``blowup_limit`` is not read (a run stops at a non-finite state).
+    logs : Logs
         Written in place.
     status : (2,) int array
         Set to ``(code, sample)``: :data:`OK`, :data:`BLEW_UP` (non-finite state seen at a
@@ -268,21 +259,21 @@ def closed_loop(ctrl, plant, signals, setup, ints, logs, status):  # noqa: C901
     A pure gain ``u = r - y`` on ``x' = u`` (ZOH at 0.1 s), five samples:
 
     >>> import numpy as np
-    >>> N = 5
-    >>> ctrl = (np.zeros((0, 0)), np.zeros((0, 3)), np.zeros((1, 0)), np.array([[1.0, -1.0]]),
-    ...         np.zeros((1, 1)), np.zeros(0))
-    >>> plant = (np.array([[1.0]]), np.array([[0.1, 0.0, 0.0]]), np.array([1.0]), np.zeros(20),
-    ...          np.zeros(1))
-    >>> z = lambda: np.zeros(N)
-    >>> logs = (z(), z(), z(), z(), z(), np.zeros((N, 0)), np.zeros(0, np.int64), np.zeros((N, 1)))
+    >>> N, z = 5, lambda *shape: np.zeros(shape)
+    >>> ctrl = Controller(A=z(0, 0), B=z(0, 3), C=z(1, 0), D=np.array([[1.0, -1.0]]), Cx=z(1, 0),
+    ...                   xi0=z(0), use_aw=False, u0=0.0, y0=0.0)
+    >>> plant = Plant(kind=LTI, A=np.array([[1.0]]), B=np.array([0.1]), C=np.array([1.0]),
+    ...               G=z(1, 3), cv=z(1), friction=z(8), pneumatic=z(20), x0=z(1), u0=0.0, y0=0.0)
+    >>> logs = Logs(z(N), z(N), z(N), z(N), z(N), x_hat=z(N, 0), plant_states=z(N, 1),
+    ...             x_hat_index=np.zeros(0, np.int64), u_c_row=-1, d_e_row=-1)
     >>> status = np.zeros(2, np.int64)
-    >>> closed_loop(ctrl, plant, (np.ones(N), z(), z()),
-    ...             np.array([-np.inf, np.inf, 0.0, 0.1, 0.0, 0.0, 0.0, 0.0]),
-    ...             np.array([0, 1, 1, 1000, 0, -1, -1, 0]), logs, status)
-    >>> np.round(logs[0], 4).tolist()
+    >>> closed_loop(ctrl, plant, Signals(np.ones(N), z(N), z(N), y_ref=z(0), first=0, tail=N),
+    ...             Settings(-np.inf, np.inf, 0.0, 0.1, fine=1, substeps=1, check_every=1000,
+    ...                      blowup_limit=np.inf), logs, status)
+    >>> np.round(logs.y, 4).tolist()
     [0.0, 0.1, 0.19, 0.271, 0.3439]
     """
-    _ENTRIES[int(ints[0])](ctrl, plant, signals, setup, ints, logs, status)
+    _ENTRIES[int(plant.kind)](ctrl, plant, signals, settings, logs, status)
 
 
 # ------------------------------------------------------------------ many plants
@@ -317,17 +308,19 @@ def _block_update(A, X, nxt):
 
 
 @njit(cache=True, inline="always")
-def _advance(kind, ctrl, Ad, Bd, Cp, fric, signals, noise, setup, ints, X, XI, S, alive):  # noqa: C901
-    """One block of plants over the chunk (arrays plant-last: X (n_x, B), S (9, B), ...).
+def _advance(kind, ctrl, plant, signals, settings, state):  # noqa: C901
+    """One block of plants over the chunk (arrays plant-last: X (n_x, B), sums (9, B), ...).
 
-    ``kind`` LTI: ``Ad``/``Bd`` are the ZOH matrices; FRICTION: the continuous ``A`` and
-    ``B``, with ``fric = (C A (n_x, B), P (8, B))``, the step ``setup[8]`` and the RK4
-    sub-steps ``ints[4]``."""
-    Ak, Bk, Ck, Dk = ctrl
-    r_dev, r, d, y_ref = signals
-    lo, hi, q = setup[0], setup[1], setup[2]
-    y_p0, y_c0, u_c0, u_p0, limit = setup[3], setup[4], setup[5], setup[6], setup[7]
-    use_aw, check_every, start, tail = ints[0] != 0, ints[1], ints[2], ints[3]
+    ``kind`` LTI: ``plant.A``/``plant.B`` are the ZOH matrices; FRICTION: the continuous
+    ``A`` and ``B`` with ``cv`` and ``friction``, the step ``settings.h`` and the RK4
+    sub-steps ``settings.substeps``."""
+    Ak, Bk, Ck, Dk = ctrl.A, ctrl.B, ctrl.C, ctrl.D
+    Ad, Bd, Cp = plant.A, plant.B, plant.C
+    r, d, noise, y_ref = signals.r, signals.d, signals.noise, signals.y_ref
+    lo, hi, q = settings.u_min, settings.u_max, settings.quantum
+    y_p0, y_c0, u_c0, u_p0, limit = plant.y0, ctrl.y0, ctrl.u0, plant.u0, settings.blowup_limit
+    use_aw, check_every, start, tail = ctrl.use_aw, settings.check_every, signals.first, signals.tail
+    X, XI, S, alive = state.X, state.XI, state.sums, state.alive
     n_x, B = X.shape
     y, e, u, us = np.empty(B), np.empty(B), np.empty(B), np.empty(B)
     nx, nk = np.empty((n_x, B)), np.empty((XI.shape[0], B))
@@ -337,6 +330,7 @@ def _advance(kind, ctrl, Ad, Bd, Cp, fric, signals, noise, setup, ints, X, XI, S
     seen = S[5].sum() > 0  # some plant of the block has saturated (in an earlier chunk)
     for i in range(r.size):
         in_tail = start + i >= tail
+        r_i = r[i] - y_c0
         _block_output(Cp, X, y_p0, y)
         for p in range(B):
             ym = y[p] + noise[i, p] if has_noise else y[p]
@@ -349,7 +343,7 @@ def _advance(kind, ctrl, Ad, Bd, Cp, fric, signals, noise, setup, ints, X, XI, S
             for p in range(B):
                 u[p] += c * XI[l, p]
         for p in range(B):
-            uu = u[p] + Dk[0, 0] * r_dev[i] + Dk[0, 1] * e[p] + u_c0
+            uu = u[p] + Dk[0, 0] * r_i + Dk[0, 1] * e[p] + u_c0
             u[p] = uu
             u_s = min(max(uu, lo), hi)
             us[p] = u_s
@@ -371,14 +365,14 @@ def _advance(kind, ctrl, Ad, Bd, Cp, fric, signals, noise, setup, ints, X, XI, S
         aw_now = use_aw and now
         for m in range(nk.shape[0]):
             for p in range(B):
-                v = nk[m, p] + (Bk[m, 0] * r_dev[i] + Bk[m, 1] * e[p])
+                v = nk[m, p] + (Bk[m, 0] * r_i + Bk[m, 1] * e[p])
                 if aw_now and us[p] != u[p]:
                     v += Bk[m, 2] * (us[p] - u[p])
                 XI[m, p] = v
         if kind == FRICTION:
             for p in range(B):
                 u[p] = us[p] - u_p0 + d[i]  # u is free again: the held plant input
-            friction_block_step(Ad, Bd, fric[0], fric[1], X, u, setup[8], ints[4], KS, vs)
+            friction_block_step(plant, X, u, settings.h, settings.substeps, KS, vs)
         else:
             for m in range(n_x):
                 for p in range(B):
@@ -395,14 +389,25 @@ def _advance(kind, ctrl, Ad, Bd, Cp, fric, signals, noise, setup, ints, X, XI, S
             _check_block(X, XI, limit, alive)
 
 
-@njit(cache=True)
-def _advance_block(ctrl, Ad, Bd, Cp, signals, noise, setup, ints, X, XI, S, alive):
-    _advance(LTI, ctrl, Ad, Bd, Cp, (Ad[0], Ad[0]), signals, noise, setup, ints, X, XI, S, alive)
+@njit(cache=True, inline="always")
+def _block(kind, ctrl, plants, signals, settings, state, k):
+    """:func:`_advance` on block ``k`` of the stacked plants, the chunk's noise and the state."""
+    plant = Plant(plants.kind, plants.A[k], plants.B[k], plants.C[k], plants.G, plants.cv[k],
+                  plants.friction[k], plants.pneumatic, plants.x0, plants.u0, plants.y0)
+    chunk = Signals(signals.r, signals.d, signals.noise[k], signals.y_ref, signals.first,
+                    signals.tail)
+    block = BlockState(state.X[k], state.XI[k], state.sums[k], state.alive[k])
+    _advance(kind, ctrl, plant, chunk, settings, block)
 
 
 @njit(cache=True)
-def _advance_block_friction(ctrl, Ad, Bd, Cp, fric, signals, noise, setup, ints, X, XI, S, alive):
-    _advance(FRICTION, ctrl, Ad, Bd, Cp, fric, signals, noise, setup, ints, X, XI, S, alive)
+def _advance_block(ctrl, plants, signals, settings, state, k):
+    _block(LTI, ctrl, plants, signals, settings, state, k)
+
+
+@njit(cache=True)
+def _advance_block_friction(ctrl, plants, signals, settings, state, k):
+    _block(FRICTION, ctrl, plants, signals, settings, state, k)
 
 
 @njit(cache=True, inline="always")
@@ -439,7 +444,7 @@ def _check_block(X, XI, limit, alive):
 
 
 @njit(cache=True, parallel=True)
-def closed_loop_metrics(ctrl, plants, signals, noise, setup, ints, X, XI, sums, alive):
+def closed_loop_metrics(ctrl, plants, signals, settings, X, XI, sums, alive):
     """Advance many LTI plants in parallel over one chunk of samples, keeping running sums.
 
     Plants come in blocks of :data:`BLOCK`, stored plant-last; each block is one parallel
@@ -448,18 +453,20 @@ def closed_loop_metrics(ctrl, plants, signals, noise, setup, ints, X, XI, sums, 
 
     Parameters
     ----------
-    ctrl : tuple ``(Ak (n_k, n_k), Bk (n_k, 3), Ck (n_o, n_k), Dk (n_o, 2))``
-    plants : tuple ``(Ad (n_blk, n_x, n_x, B), Bd (n_blk, n_x, B), Cp (n_blk, n_x, B))``
-    signals : tuple ``(r_dev (c,), r (c,), d (c,), y_ref (c,))``
-        The chunk's samples: the reference minus ``y_c0`` (controller input), the
-        reference, the input disturbance and the reference run's output.
-    noise : (n_blk, c, B) array
-        Each plant's sensor noise; ``(n_blk, 0, B)`` for none.
-    setup : (8,) float array
-        ``lo, hi, q, y_p0, y_c0, u_c0, u_p0, blowup_limit`` (``q = 0``: no quantization).
-    ints : (4,) int array
-        ``use_aw``, ``check_every``, the chunk's first sample index in the run and the
-        index where the run's end (its last 10 %, for the wind-up verdict) begins.
+    ctrl : Controller
+        ``Cx`` and ``xi0`` are not read (the states are ``XI``).
+    plants : Plant
+        Kind :data:`LTI`: ``A`` (n_blk, n_x, n_x, B), ``B``, ``C`` (n_blk, n_x, B) the ZOH
+        matrices; ``cv`` and ``friction`` of any (n_blk, ., B) shape; ``G``,
+        ``pneumatic`` and ``x0`` are not read.
+    signals : Signals
+        The chunk's samples: the reference ``r``, the input disturbance ``d``, each plant's
+        sensor noise ``(n_blk, c, B)`` (``(n_blk, 0, B)`` for none), the reference run's
+        output ``y_ref``, the chunk's first sample index in the run and the index where the
+        run's end (its last 10 %, for the wind-up verdict) begins.
+    settings : Settings
+        ``check_every``: the samples between the blow-up checks; ``h``, ``fine`` and
+        ``substeps`` are not read.
     X, XI : (n_blk, n_x, B), (n_blk, n_k, B) arrays
         Plant and controller states, carried from chunk to chunk (separate arguments:
         numba's parallel loops drop writes to arrays passed in a tuple).
@@ -478,37 +485,37 @@ def closed_loop_metrics(ctrl, plants, signals, noise, setup, ints, X, XI, sums, 
     ZOH at 0.1 s), starting from 0 and 0.5, one sample:
 
     >>> import numpy as np
-    >>> ctrl = (np.zeros((0, 0)), np.zeros((0, 3)), np.zeros((1, 0)), np.array([[1.0, -1.0]]))
-    >>> plants = (np.ones((1, 1, 1, 2)), np.full((1, 1, 2), 0.1), np.ones((1, 1, 2)))
-    >>> X, XI = np.array([[[0.0, 0.5]]]), np.zeros((1, 0, 2))
-    >>> sums, alive = np.zeros((1, 9, 2)), np.ones((1, 2), np.bool_)
+    >>> z = lambda *shape: np.zeros(shape)
+    >>> ctrl = Controller(A=z(0, 0), B=z(0, 3), C=z(1, 0), D=np.array([[1.0, -1.0]]), Cx=z(1, 0),
+    ...                   xi0=z(0), use_aw=False, u0=0.0, y0=0.0)
+    >>> plants = Plant(kind=LTI, A=np.ones((1, 1, 1, 2)), B=np.full((1, 1, 2), 0.1),
+    ...                C=np.ones((1, 1, 2)), G=z(1, 3), cv=z(1, 0, 2), friction=z(1, 0, 2),
+    ...                pneumatic=z(20), x0=z(1), u0=0.0, y0=0.0)
+    >>> X, XI = np.array([[[0.0, 0.5]]]), z(1, 0, 2)
+    >>> sums, alive = z(1, 9, 2), np.ones((1, 2), np.bool_)
     >>> sums[:, 6] = -1.0
     >>> one = np.ones(1)
-    >>> closed_loop_metrics(ctrl, plants, (one, one, 0 * one, one), np.zeros((1, 0, 2)),
-    ...                     np.array([-np.inf, np.inf, 0.0, 0.0, 0.0, 0.0, 0.0, 1e9]),
-    ...                     np.array([0, 1000, 0, 0]), X, XI, sums, alive)
+    >>> closed_loop_metrics(ctrl, plants, Signals(one, 0 * one, z(1, 0, 2), y_ref=one, first=0, tail=0),
+    ...                     Settings(-np.inf, np.inf, 0.0, 0.1, fine=1, substeps=1, check_every=1000,
+    ...                              blowup_limit=1e9), X, XI, sums, alive)
     >>> sums[0, 0].tolist(), np.round(X[0, 0], 3).tolist()
     ([1.0, 0.25], [0.1, 0.55])
     """
-    Ad, Bd, Cp = plants
+    state = BlockState(X, XI, sums, alive)
     for k in prange(X.shape[0]):
-        _advance_block(ctrl, Ad[k], Bd[k], Cp[k], signals, noise[k], setup, ints,
-                       X[k], XI[k], sums[k], alive[k])
+        _advance_block(ctrl, plants, signals, settings, state, k)
 
 
 @njit(cache=True, parallel=True)
-def closed_loop_metrics_friction(ctrl, plants, fric, signals, noise, setup, ints, X, XI, sums,
-                                 alive):
+def closed_loop_metrics_friction(ctrl, plants, signals, settings, X, XI, sums, alive):
     """:func:`closed_loop_metrics` for LTI plants with friction at their input.
 
-    ``plants = (A (n_blk, n_x, n_x, B), B (n_blk, n_x, B), Cp (n_blk, n_x, B))`` are the
-    continuous-time matrices, ``fric = (C A (n_blk, n_x, B), P (n_blk, 8, B))``; ``setup``
-    has a 9th entry, the step ``h``, and ``ints`` a 5th, the RK4 sub-steps per sample (one
-    for the whole batch). Per plant the arithmetic is that of :func:`closed_loop`'s
-    FRICTION loop, in the same order.
+    ``plants`` (kind :data:`FRICTION`) holds the continuous-time ``A`` (n_blk, n_x, n_x, B),
+    ``B``, ``C`` (n_blk, n_x, B), the velocity rows ``cv`` (n_blk, n_x, B) and the friction
+    laws (n_blk, 8, B); ``settings.h`` is the step and ``settings.substeps`` the RK4
+    sub-steps per sample (one for the whole batch). Per plant the arithmetic is that of
+    :func:`closed_loop`'s FRICTION loop, in the same order.
     """
-    Ad, Bd, Cp = plants
-    CV, PF = fric
+    state = BlockState(X, XI, sums, alive)
     for k in prange(X.shape[0]):
-        _advance_block_friction(ctrl, Ad[k], Bd[k], Cp[k], (CV[k], PF[k]), signals, noise[k],
-                                setup, ints, X[k], XI[k], sums[k], alive[k])
+        _advance_block_friction(ctrl, plants, signals, settings, state, k)

@@ -8,6 +8,8 @@ imported inside the functions that need its constants.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from ..errors import AtbmwError, SimulationError, SimulationFailure
@@ -17,7 +19,35 @@ from ..lti.systems import LTISystem
 from ..lti.discretize import delayed_zoh, zoh
 from ..timegrid import check_run_length, grid_step_mismatch
 
-__all__ = ["closed_loop_discrete", "plant_units", "bumpless_start"]
+__all__ = ["closed_loop_discrete", "plant_units", "bumpless_start", "StartState"]
+
+
+@dataclass(frozen=True)
+class StartState:
+    """Where a simulation starts.
+
+    Attributes
+    ----------
+    x0 : (n_p,) array or None
+        Initial plant state (LTI: zeros; pneumatic: rest at its ``initial_state()``).
+    y0 : float or None
+        A bumpless start at rest at ``y0`` (output units; LTI plants, not with ``x0``): the
+        plant at its rest state there, the controller at
+        :func:`~atbmw_tool.synthesis.bumpless.bumpless_state` with the input that holds the
+        plant there (``u0``), as ``NAME_init_at(&s, y0, u0)`` of the exported C.
+    u0 : float or None
+        With ``y0``: the input the controller starts at, by default the plant's holding
+        input (what a measurement on the actuator gives).
+
+    Examples
+    --------
+    >>> StartState(y0=10.0).x0 is None
+    True
+    """
+
+    x0: object = None
+    y0: float | None = None
+    u0: float | None = None
 
 
 # ------------------------------------------------------------------ helpers
@@ -229,17 +259,24 @@ def _kernel_array(a) -> np.ndarray:
     return np.array(a, dtype=float, order="C")
 
 
-def _controller_arrays(k: LTISystem):
-    """``(Ak, Bk (n_k, 3), Ck, Dk (n_o, 2))`` with Bk's columns r, y, aw, and the flags."""
+def _controller_arrays(k: LTISystem, offsets=(0.0, 0.0), xi0=None):
+    """``(Controller, i_uc, i_de)``: the kernel's controller (``Bk``'s columns r, y, aw;
+    ``offsets``: its ``(u0, y0)``; ``xi0``: its initial state, zeros by default) and the
+    rows of u_c and d_e_hat in its outputs (-1: absent)."""
+    from .kernel_inputs import Controller
+
     iaw = _index(k.input_names, "aw")
     n_k = k.A.shape[0]
     Bk = np.zeros((n_k, 3))
     Bk[:, :2] = k.B[:, :2]
     if iaw is not None:
         Bk[:, 2] = k.B[:, iaw]
-    arrays = (_kernel_array(k.A), Bk, _kernel_array(k.C), _kernel_array(k.D[:, :2]))
+    z0 = np.zeros(n_k) if xi0 is None else _kernel_array(xi0)
+    ctrl = Controller(_kernel_array(k.A), Bk, _kernel_array(k.C), _kernel_array(k.D[:, :2]),
+                      np.zeros((k.C.shape[0], 0)), z0, iaw is not None, float(offsets[0]),
+                      float(offsets[1]))
     i_uc, i_de = _index(k.output_names, "u_c"), _index(k.output_names, "d_e_hat")
-    return arrays, iaw is not None, -1 if i_uc is None else i_uc, -1 if i_de is None else i_de
+    return ctrl, -1 if i_uc is None else i_uc, -1 if i_de is None else i_de
 
 
 def _require_finite_step(Ad, Bd, plant: StateSpaceModel, dt: float) -> None:
@@ -294,35 +331,36 @@ def sampled_lti_plant(plant: StateSpaceModel, h: float, x0=None):
     return Ad, Bd, Cd, z0
 
 
-def _plant_arrays(plant, h: float, x0):
-    """``(kind, (Ad, G, Cp, P, x0))`` of an LTI plant at ``h``, a friction plant (its
-    continuous ``A``, ``B``, ``C A`` and friction) or the pneumatic cylinder."""
-    from . import kernel
+def _plant_arrays(plant, h: float, x0, offsets=(0.0, 0.0)):
+    """The kernel's :class:`~.kernel_inputs.Plant` of an LTI plant at ``h``, a friction plant
+    (its continuous ``A``, ``B``, ``C A`` and friction) or the pneumatic cylinder
+    (``offsets``: the plant's ``(u0, y0)``)."""
+    from .kernel_inputs import FRICTION, LTI, PNEUMATIC, Plant
 
+    u0, y0 = float(offsets[0]), float(offsets[1])
     if _has_friction(plant):
         from ..friction import velocity_row
 
         n_p = plant.n_states
         if not (np.isfinite(plant.A).all() and np.isfinite(plant.B).all()):
             raise SimulationError("the plant's A and B must be finite", field="A")
-        G = np.zeros((n_p, 3))
-        G[:, 0], G[:, 1] = plant.B[:, 0], velocity_row(plant.A, plant.C)
-        P = np.zeros(20)
-        P[:8] = plant.friction.kernel_parameters()
-        z0 = np.zeros(n_p) if x0 is None else np.asarray(x0, dtype=float).ravel()
-        return kernel.FRICTION, (np.ascontiguousarray(plant.A, dtype=float), G,
-                                 np.ascontiguousarray(plant.C[0], dtype=float), P, z0)
+        z0 = np.zeros(n_p) if x0 is None else _kernel_array(np.ravel(x0))
+        return Plant(FRICTION, _kernel_array(plant.A), _kernel_array(plant.B[:, 0]),
+                     _kernel_array(plant.C[0]), np.zeros((n_p, 3)),
+                     _kernel_array(velocity_row(plant.A, plant.C)),
+                     _kernel_array(plant.friction.kernel_parameters()), np.zeros(20), z0, u0, y0)
     if _is_lti(plant):
         Ad, Bd, Cd, z0 = sampled_lti_plant(plant, h, x0)
-        G = np.zeros((Ad.shape[0], 3))
-        G[:, 0] = Bd[:, 0]
-        return kernel.LTI, (_kernel_array(Ad), G, _kernel_array(Cd[0]), np.zeros(20), z0)
+        n = Ad.shape[0]
+        return Plant(LTI, _kernel_array(Ad), _kernel_array(Bd[:, 0]), _kernel_array(Cd[0]),
+                     np.zeros((n, 3)), np.zeros(n), np.zeros(8), np.zeros(20), z0, u0, y0)
     if not hasattr(plant, "kernel_parameters"):
         raise SimulationError(f"{type(plant).__name__} has no compiled model: the simulator takes "
                               "LTI plants (StateSpaceModel) and the pneumatic cylinder", field="kind")
     z0 = plant.initial_state() if x0 is None else np.asarray(x0, dtype=float).ravel()
-    return kernel.PNEUMATIC, (np.zeros((4, 4)), np.zeros((4, 3)), np.zeros(4),
-                              plant.kernel_parameters(), z0.astype(float).copy())
+    return Plant(PNEUMATIC, np.zeros((4, 4)), np.zeros(4), np.zeros(4), np.zeros((4, 3)),
+                 np.zeros(4), np.zeros(8), _kernel_array(plant.kernel_parameters()),
+                 z0.astype(float).copy(), u0, y0)
 
 
 def friction_info(plant, dt: float, opts) -> dict:
@@ -395,10 +433,12 @@ def bumpless_start(controller, plant, y0, u0, x0, u_limits):
     return x_p, xi0, float(y0), float(u_start)
 
 
-def _exact_continuous(controller, plant, dt: float, x0, xi0=None):
-    """The continuous closed loop discretized exactly, as the kernel's CLOSED_LOOP plant (a
-    plant with an input delay is refused: a dead time is no finite state)."""
-    from . import kernel
+def _exact_continuous(controller, plant, dt: float, start, offsets):
+    """``(k, Controller, Plant, (i_uc, i_de))``: the continuous closed loop discretized
+    exactly, as the kernel's CLOSED_LOOP plant (``start``: ``(x0, xi0)``, either None;
+    ``offsets``: ``(u_c0, y_c0, u_p0, y_p0)``). A plant with an input delay is refused: a
+    dead time is no finite state."""
+    from .kernel_inputs import CLOSED_LOOP, Controller, Plant
 
     if plant.delay:
         raise SimulationError(f"the continuous mode cannot hold the plant's input delay of "
@@ -409,18 +449,21 @@ def _exact_continuous(controller, plant, dt: float, x0, xi0=None):
     clc = closed_loop_discrete(k, plant.A, plant.B, plant.C)  # continuous: same algebra
     Ad, Bd = _zoh_checked(plant, clc.A, clc.B, dt)
     n_p, n_k, n_o = plant.n_states, k.A.shape[0], k.C.shape[0]
+    x0, xi0 = start
+    u_c0, y_c0, u_p0, y_p0 = (float(v) for v in offsets)
     z0 = np.zeros(n_p + n_k)
     if x0 is not None:
         z0[:n_p] = x0
     if xi0 is not None:
         z0[n_p:] = xi0
-    (_, _, _, Dk), _, i_uc, i_de = _controller_arrays(k)
+    k_arrays, i_uc, i_de = _controller_arrays(k)
     Cx = np.hstack([np.zeros((n_o, n_p)), k.C])
-    ctrl = (np.zeros((0, 0)), np.zeros((0, 3)), np.zeros((n_o, 0)), Dk, np.ascontiguousarray(Cx),
-            np.zeros(0))
-    plant_args = (np.ascontiguousarray(Ad), np.ascontiguousarray(Bd), np.ascontiguousarray(clc.C[0]),
-                  np.zeros(20), z0)
-    return k, ctrl, (kernel.CLOSED_LOOP, plant_args), (False, i_uc, i_de)
+    ctrl = Controller(np.zeros((0, 0)), np.zeros((0, 3)), np.zeros((n_o, 0)), k_arrays.D,
+                      _kernel_array(Cx), np.zeros(0), False, u_c0, y_c0)
+    n = Ad.shape[0]
+    loop = Plant(CLOSED_LOOP, _kernel_array(Ad), np.zeros(n), _kernel_array(clc.C[0]),
+                 _kernel_array(Bd), np.zeros(n), np.zeros(8), np.zeros(20), z0, u_p0, y_p0)
+    return k, ctrl, loop, (i_uc, i_de)
 
 
 def _xhat_cols(k: LTISystem):

@@ -7,7 +7,9 @@ each step ``h`` and integrated by ``sub`` fixed RK4 sub-steps::
 
     x' = A x + b (w - F(c_v . x)),   F(v) = (F_c + dS exp(-(v/v_st)^2)) tanh(v/v_s) + F_v v + F_0
 
-``P`` is :meth:`~atbmw_tool.friction.Friction.kernel_parameters`: ``F_c, F_v, F_0, v_s,
+The friction plant is a :class:`FrictionPlant` (or any named tuple with its fields ``A``,
+``B``, ``cv`` and ``friction``, such as :class:`.kernel.Plant`); ``friction`` (``P`` below) is
+:meth:`~atbmw_tool.friction.Friction.kernel_parameters`: ``F_c, F_v, F_0, v_s,
 dS = F_s - F_c, v_st``. Scratch arrays are passed in, so nothing is allocated per step.
 With ``NUMBA_DISABLE_JIT=1`` these are plain Python (the tests' oracle).
 """
@@ -15,10 +17,36 @@ With ``NUMBA_DISABLE_JIT=1`` these are plain Python (the tests' oracle).
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
+import numpy as np
 from numba import njit
 
-__all__ = ["friction_force", "friction_step", "friction_block_step", "pneumatic_step"]
+__all__ = ["FrictionPlant", "friction_force", "friction_step", "friction_block_step", "pneumatic_step"]
+
+
+class FrictionPlant(NamedTuple):
+    """A linear plant with friction at its input, as the compiled steps read it.
+
+    One plant: ``A`` (n, n), ``B``, ``cv`` (n,), ``friction`` (8,); a block of plants stored
+    plant-last: ``A`` (n, n, B), ``B``, ``cv`` (n, B), ``friction`` (8, B).
+
+    Attributes
+    ----------
+    A : array
+        Continuous-time state matrix of the linear part.
+    B : array
+        The input column ``B[:, 0]``.
+    cv : array
+        The velocity row ``C A``.
+    friction : array
+        The friction law's parameters (:meth:`~atbmw_tool.friction.Friction.kernel_parameters`).
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    cv: np.ndarray
+    friction: np.ndarray
 
 
 # ------------------------------------------------------------------ pneumatic cylinder
@@ -129,10 +157,11 @@ def friction_force(v, P):
 
 
 @njit(cache=True, inline="always")
-def _rhs(A, b, cv, x, w, P, K, row, src, c):
+def _rhs(plant, x, w, K, row, src, c):
     """``K[row] = A z + b (w - F(cv . z))`` at ``z = x + c K[src]`` (``z = x`` when ``src < 0``);
     ``z`` is kept in ``K[4]``. Writing into rows of one scratch array, not views of it, keeps
     the RK4 stages free of per-call array objects."""
+    A, b, cv, P = plant.A, plant.B, plant.cv, plant.friction
     n = x.size
     v = 0.0
     for l in range(n):
@@ -148,15 +177,13 @@ def _rhs(A, b, cv, x, w, P, K, row, src, c):
 
 
 @njit(cache=True)
-def friction_step(A, b, cv, x, w, h, sub, P, K):
+def friction_step(plant, x, w, h, sub, K):
     """Advance ``x`` (n,) in place over ``h`` by ``sub`` RK4 steps with the input ``w`` held.
 
     Parameters
     ----------
-    A : (n, n) array
-        Continuous-time state matrix of the linear part.
-    b, cv : (n,) arrays
-        The input column ``B[:, 0]`` and the velocity row ``C A``.
+    plant : FrictionPlant
+        One plant: ``A`` (n, n), ``B``, ``cv`` (n,) and ``friction`` (8,).
     x : (n,) array
         State, overwritten.
     w : float
@@ -165,8 +192,6 @@ def friction_step(A, b, cv, x, w, h, sub, P, K):
         Step [s].
     sub : int
         RK4 sub-steps.
-    P : (8,) array
-        Friction parameters.
     K : (5, n) array
         Scratch.
 
@@ -179,26 +204,27 @@ def friction_step(A, b, cv, x, w, h, sub, P, K):
     >>> from atbmw_tool.friction import Friction
     >>> A, b, cv = np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([0.0, 1.0]), np.array([0.0, 1.0])
     >>> x, K = np.zeros(2), np.zeros((5, 2))
-    >>> P = Friction(coulomb=1.0, smoothing=1e-3).kernel_parameters()
+    >>> plant = FrictionPlant(A, b, cv, Friction(coulomb=1.0, smoothing=1e-3).kernel_parameters())
     >>> for _ in range(1000):
-    ...     friction_step(A, b, cv, x, 2.0, 1e-3, 2, P, K)
+    ...     friction_step(plant, x, 2.0, 1e-3, 2, K)
     >>> round(float(x[1]), 3)
     1.0
     """
     hs = h / sub
     n = x.size
     for _ in range(sub):
-        _rhs(A, b, cv, x, w, P, K, 0, -1, 0.0)
-        _rhs(A, b, cv, x, w, P, K, 1, 0, 0.5 * hs)
-        _rhs(A, b, cv, x, w, P, K, 2, 1, 0.5 * hs)
-        _rhs(A, b, cv, x, w, P, K, 3, 2, hs)
+        _rhs(plant, x, w, K, 0, -1, 0.0)
+        _rhs(plant, x, w, K, 1, 0, 0.5 * hs)
+        _rhs(plant, x, w, K, 2, 1, 0.5 * hs)
+        _rhs(plant, x, w, K, 3, 2, hs)
         for m in range(n):
             x[m] += hs / 6 * (K[0, m] + 2 * K[1, m] + 2 * K[2, m] + K[3, m])
 
 
 @njit(cache=True, inline="always")
-def _block_rhs(A, b, cv, P, X, W, out, v):
+def _block_rhs(plant, X, W, out, v):
     """``out[:, p] = A_p X[:, p] + b_p (W[p] - F_p(cv_p . X[:, p]))`` for a block (plant-last)."""
+    A, b, cv, P = plant.A, plant.B, plant.cv, plant.friction
     n, B = X.shape
     for p in range(B):
         v[p] = 0.0
@@ -218,27 +244,28 @@ def _block_rhs(A, b, cv, P, X, W, out, v):
 
 
 @njit(cache=True)
-def friction_block_step(A, b, cv, P, X, W, h, sub, K, v):
-    """:func:`friction_step` for a block of plants stored plant-last (``X`` (n, B), ``A``
-    (n, n, B), ``b``/``cv`` (n, B), ``P`` (8, B), ``W`` (B,)); ``K`` (5, n, B) and ``v`` (B,)
-    are scratch. Per plant, the arithmetic is :func:`friction_step`'s, in the same order."""
+def friction_block_step(plant, X, W, h, sub, K, v):
+    """:func:`friction_step` for a block of plants stored plant-last (``X`` (n, B), ``plant``
+    a :class:`FrictionPlant` of ``A`` (n, n, B), ``B``/``cv`` (n, B), ``friction`` (8, B),
+    ``W`` (B,)); ``K`` (5, n, B) and ``v`` (B,) are scratch. Per plant, the arithmetic is
+    :func:`friction_step`'s, in the same order."""
     hs = h / sub
     n, B = X.shape
     k1, k2, k3, k4, tmp = K[0], K[1], K[2], K[3], K[4]
     for _ in range(sub):
-        _block_rhs(A, b, cv, P, X, W, k1, v)
+        _block_rhs(plant, X, W, k1, v)
         for m in range(n):
             for p in range(B):
                 tmp[m, p] = X[m, p] + 0.5 * hs * k1[m, p]
-        _block_rhs(A, b, cv, P, tmp, W, k2, v)
+        _block_rhs(plant, tmp, W, k2, v)
         for m in range(n):
             for p in range(B):
                 tmp[m, p] = X[m, p] + 0.5 * hs * k2[m, p]
-        _block_rhs(A, b, cv, P, tmp, W, k3, v)
+        _block_rhs(plant, tmp, W, k3, v)
         for m in range(n):
             for p in range(B):
                 tmp[m, p] = X[m, p] + hs * k3[m, p]
-        _block_rhs(A, b, cv, P, tmp, W, k4, v)
+        _block_rhs(plant, tmp, W, k4, v)
         for m in range(n):
             for p in range(B):
                 X[m, p] += hs / 6 * (k1[m, p] + 2 * k2[m, p] + 2 * k3[m, p] + k4[m, p])

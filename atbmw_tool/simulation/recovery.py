@@ -189,7 +189,7 @@ def _plain(x: float):
 
 
 def _case(controller, plant, name: str, step: float, targets: RecoveryTargets, dt: float):
-    from .engine import simulate
+    from .engine import SimulationOptions, simulate
     from .saturation import saturation_summary
 
     T = targets.settling_time
@@ -204,7 +204,7 @@ def _case(controller, plant, name: str, step: float, targets: RecoveryTargets, d
 
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # an unstable loop fails below, not as a warning
-            res = simulate(controller, plant, t, r, dt=dt, u_limits=targets.u_limits)
+            res = simulate(controller, plant, t, r, options=SimulationOptions(dt=dt, u_limits=targets.u_limits))
     except AtbmwError as exc:
         return RecoveryCase(plant=name, step=step, settling_time=math.inf, overshoot=math.inf,
                             max_error=math.inf, wound_up=True, passed=False,
@@ -265,7 +265,7 @@ def check_recovery(controller, plants: dict, targets: RecoveryTargets, *,
 
 @dataclass(frozen=True)
 class GateVerdict:
-    """A final gate's verdict on one design (see ``design_to_targets(final_gate=...)``).
+    """A final gate's verdict on one design (see ``design_to_targets(final_gates=[verdict_gate(gate)])``).
 
     Attributes
     ----------

@@ -41,7 +41,7 @@ from typing import Mapping
 import numpy as np
 
 from ..errors import SimulationError
-from .engine import SimResult, simulate
+from .engine import SimResult, SimulationOptions, simulate
 from .references import case2, high_lift, min_jerk_profile
 
 __all__ = ["ACTUATORS", "TESTS", "CASES", "WindTunnelScenario", "scenario_from_dict",
@@ -416,9 +416,13 @@ def _noise_seed(seed: int) -> int:
     return int(np.random.SeedSequence(int(seed)).spawn(2)[1].generate_state(1)[0])
 
 
+#: The run options of :func:`simulate_wind_tunnel` by default: 1 ms, no saturation.
+WIND_TUNNEL_RUN = SimulationOptions(dt=1e-3)
+
+
 def simulate_wind_tunnel(controller, plant, t, r, *, load=None,
                          scenario: WindTunnelScenario | None = None, seed: int = 0,
-                         dt: float = 1e-3, u_limits=None) -> SimResult:
+                         options: SimulationOptions = WIND_TUNNEL_RUN) -> SimResult:
     """One run: ``controller`` on ``plant`` under ``load`` with the scenario's positioning precision.
 
     The quantizer's grid is shifted by :func:`grid_offset` (``y_meas = c + q round((y - c)/q)``,
@@ -440,10 +444,11 @@ def simulate_wind_tunnel(controller, plant, t, r, *, load=None,
         Precision, dither and seeds (defaults otherwise).
     seed : int
         The run's seed (:func:`run_seed`); equal seeds give equal offsets and noise.
-    dt : float
-        Controller sample time in s.
-    u_limits : (lo, hi), optional
-        Actuator saturation (V); none by default.
+    options : SimulationOptions
+        The run's ``dt`` (controller sample time in s, 1 ms by default), ``u_limits``
+        (actuator saturation in V, none by default) and the rest of :func:`simulate`'s
+        options except the three the scenario sets: ``quantization`` (its precision),
+        ``noise_std`` (its dither) and ``seed`` (from ``seed``).
 
     Returns
     -------
@@ -470,8 +475,8 @@ def simulate_wind_tunnel(controller, plant, t, r, *, load=None,
     c = grid_offset(s, seed) if s.precision_mm > 0 else 0.0
     t = np.asarray(t, dtype=float)
     r = np.asarray(r, dtype=float)
-    res = simulate(controller, plant.replace(y0=plant.y0 - c), t, r - c, disturbance=load, dt=dt,
-                   quantization=s.precision_mm if s.precision_mm > 0 else None,
-                   noise_std=s.noise_std_mm, seed=_noise_seed(seed), u_limits=u_limits)
+    run = dataclasses.replace(options, quantization=s.precision_mm if s.precision_mm > 0 else None,
+                              noise_std=s.noise_std_mm, seed=_noise_seed(seed))
+    res = simulate(controller, plant.replace(y0=plant.y0 - c), t, r - c, disturbance=load, options=run)
     return dataclasses.replace(res, r=res.r + c, y=res.y + c, y_meas=res.y_meas + c,
                                info={**res.info, "grid_offset": c, "run_seed": int(seed)})

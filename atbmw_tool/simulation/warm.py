@@ -60,7 +60,7 @@ def _warm(kind: str) -> None:
     if kind == "lti":
         engine.simulate(ctrl, plant, t, r)
     elif kind == "continuous":
-        engine.simulate(ctrl, plant, t, r, mode="continuous")
+        engine.simulate(ctrl, plant, t, r, options=engine.SimulationOptions(mode="continuous"))
     elif kind == "batch":
         engine.simulate_batch(ctrl, [plant, plant], t, r, reference_output=np.zeros(t.size))
     elif kind == "pneumatic":

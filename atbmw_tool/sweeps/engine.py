@@ -22,12 +22,13 @@ import os
 import re
 import time
 from pathlib import Path
-from typing import Callable, Iterator
+from typing import Callable, Iterator, NamedTuple
 
 from .. import stop
 from ..errors import AtbmwError, DataError, NumericalFailure
 
-__all__ = ["dask_client", "run_chunks", "chunk_reporter", "CONNECT_TIMEOUT", "default_workers"]
+__all__ = ["dask_client", "run_chunks", "ChunkRun", "chunk_reporter", "CONNECT_TIMEOUT",
+           "default_workers"]
 
 #: Seconds to wait for an external scheduler before giving up.
 CONNECT_TIMEOUT = 4.0
@@ -317,8 +318,30 @@ class _Tally:
         self.progress(done, self.total, time.perf_counter() - self.t0)
 
 
-def run_chunks(client, task: Callable, job, chunks, *, progress=None, name: str = "sweep",
-               retries: int = 0, log_path=None, progress_topic: str | None = None) -> list[dict]:
+class ChunkRun(NamedTuple):
+    """How the tasks of one sweep are named, retried and followed.
+
+    Attributes
+    ----------
+    name : str
+        Prefix of the task keys (distinct per sweep, so reruns never alias).
+    retries : int
+        Extra attempts of a task that raised (a lost worker is handled by the scheduler).
+    log_path : path, optional
+        The workers' log, named in the error of a failed task.
+    progress_topic : str, optional
+        The topic of the tasks' :func:`chunk_reporter` events: with a ``progress`` callback,
+        the count moves within a chunk (plants done so far), not only when a chunk ends.
+    """
+
+    name: str = "sweep"
+    retries: int = 0
+    log_path: object = None
+    progress_topic: str | None = None
+
+
+def run_chunks(client, task: Callable, job, chunks, *, progress=None,
+               run: ChunkRun = ChunkRun()) -> list[dict]:
     """Submit ``task(job, chunk_id, start, stop)`` for every chunk and wait for all.
 
     Parameters
@@ -331,16 +354,9 @@ def run_chunks(client, task: Callable, job, chunks, *, progress=None, name: str 
         Shared, picklable input; scattered to the workers once.
     chunks : sequence of (chunk_id, start, stop)
     progress : callable(done, total, elapsed), optional
-        Called with plants done after each chunk.
-    name : str
-        Prefix of the task keys (distinct per sweep, so reruns never alias).
-    retries : int
-        Extra attempts of a task that raised (a lost worker is handled by the scheduler).
-    log_path : path, optional
-        The workers' log, named in the error of a failed task.
-    progress_topic : str, optional
-        The topic of the tasks' :func:`chunk_reporter` events: with ``progress``, the count
-        moves within a chunk (plants done so far), not only when a chunk ends.
+        Called with plants done after each chunk (and within one, by ``run.progress_topic``).
+    run : ChunkRun
+        The tasks' key prefix, retries, the workers' log and the progress topic.
 
     Returns
     -------
@@ -354,6 +370,7 @@ def run_chunks(client, task: Callable, job, chunks, *, progress=None, name: str 
     """
     from distributed import as_completed
 
+    name, retries, log_path, progress_topic = run
     stop.check("sweep")
     chunks = list(chunks)
     total = sum(b - a for _, a, b in chunks)

@@ -35,7 +35,7 @@ from ..errors import DataError
 from ..lti.connect import series
 from ..models import StateSpaceModel
 
-__all__ = ["Perturbation", "SamplingPlan", "parse_perturbation", "parse_range", "parameter_entry",
+__all__ = ["Perturbation", "SamplingPlan", "perturbation", "parameter_entry",
            "sample_plants", "append_dynamics", "plant_rng", "plant_uniforms", "DISTRIBUTIONS", "PADE_ORDER"]
 
 DISTRIBUTIONS = ("uniform", "normal")
@@ -45,8 +45,6 @@ PADE_ORDER = 3
 _MAX_TRIES = 10_000
 
 _NAME_RE = re.compile(r"^(?:([abc])(\d+)|([ABC])\[\s*(\d+)\s*,\s*(\d+)\s*\])$")
-_PERTURB_RE = re.compile(r"^\s*([A-Za-z][A-Za-z0-9_]*(?:\.[a-z_]+|\[[^\]]*\])?)\s*=\s*"
-                         r"(?:±|\+-|\+/-)\s*((?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?)\s*%\s*$")
 
 
 @dataclass(frozen=True)
@@ -144,12 +142,16 @@ def parameter_entry(name: str, model: StateSpaceModel) -> tuple[str, int, int]:
     return mat, i - 1, j - 1
 
 
-def parse_perturbation(text: str, model: StateSpaceModel) -> Perturbation:
-    """Parse ``NAME=±P%`` (or ``NAME=+-P%``) against ``model`` and check it.
+def perturbation(name: str, percent: float, model: StateSpaceModel) -> Perturbation:
+    """The perturbation ``NAME=±P%`` of ``model``'s entry (or friction coefficient) ``name``,
+    refused when the entry does not exist, is zero, or would change the plant's gain sign.
 
     Parameters
     ----------
-    text : str
+    name : str
+        ``a22``, ``A[2,1]``, ``b2``, ``c1`` (1-based) or ``friction.coulomb``, ...
+    percent : float
+        ``P > 0``.
     model : StateSpaceModel
         The nominal model whose entries are perturbed.
 
@@ -160,17 +162,9 @@ def parse_perturbation(text: str, model: StateSpaceModel) -> Perturbation:
     Examples
     --------
     >>> m = StateSpaceModel([[0, 1], [0.0006, -14.75]], [[0.099], [11.36]], [[1, 0]])
-    >>> parse_perturbation("a22=+-20%", m)
-    Perturbation(name='a22', matrix='A', row=1, col=1, percent=20.0)
+    >>> perturbation("A[2,2]", 20.0, m).matrix
+    'A'
     """
-    m = _PERTURB_RE.match(text)
-    if m is None:
-        raise DataError(f"--perturb expects NAME=±P%, got {text!r}", field="--perturb",
-                        hint="e.g. --perturb a22=±20% or --perturb 'A[2,1]=+-10%'")
-    name, percent = m.group(1), float(m.group(2))
-    if not (math.isfinite(percent) and percent > 0):
-        raise DataError(f"{name}: the perturbation must be a positive percentage, got {percent:g} %",
-                        field="--perturb")
     if name.startswith("friction."):
         return _friction_perturbation(name, percent, model)
     mat, i, j = parameter_entry(name, model)
@@ -206,37 +200,6 @@ def _flips_gain_sign(model: StateSpaceModel, mat: str, i: int, j: int, factor: f
         if np.any(np.sign(num[keep]) != np.sign(ref[keep])):
             return True
     return False
-
-
-def parse_range(text: str, what: str) -> tuple[float, float]:
-    """``"LO:HI"`` -> ``(LO, HI)`` with ``0 < LO <= HI``, finite (seconds).
-
-    Parameters
-    ----------
-    text : str
-    what : str
-        The option, for messages (``"--extra-lag"``).
-
-    Returns
-    -------
-    (float, float)
-
-    Examples
-    --------
-    >>> parse_range("0.001:0.005", "--extra-lag")
-    (0.001, 0.005)
-    """
-    lo_s, sep, hi_s = str(text).partition(":")
-    try:
-        if not sep:
-            raise ValueError
-        lo, hi = float(lo_s), float(hi_s)
-    except ValueError:
-        raise DataError(f"{what} expects MIN:MAX in seconds, got {text!r}", field=what,
-                        hint=f"e.g. {what} 0.001:0.005") from None
-    if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo <= hi):
-        raise DataError(f"{what} needs 0 < MIN <= MAX (seconds), got {text!r}", field=what)
-    return lo, hi
 
 
 @dataclass(frozen=True, eq=False)
@@ -487,7 +450,7 @@ def sample_plants(plan: SamplingPlan, ids) -> tuple[list[StateSpaceModel], np.nd
     Examples
     --------
     >>> m = StateSpaceModel([[0, 1], [0.0006, -14.75]], [[0.099], [11.36]], [[1, 0]])
-    >>> plan = SamplingPlan(m, perturbations=(parse_perturbation("a22=±20%", m),), seed=3)
+    >>> plan = SamplingPlan(m, perturbations=(perturbation("a22", 20.0, m),), seed=3)
     >>> plants, values = sample_plants(plan, [0, 1])
     >>> bool(abs(values[0, 0] / -14.75 - 1) <= 0.2), values.shape
     (True, (2, 1))

@@ -13,15 +13,13 @@ Clopper-Pearson upper bound: with ``k`` failures in ``n`` plants, ``p_up`` solve
 
 from __future__ import annotations
 
-import math
-import re
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import DataError
 
-__all__ = ["Spec", "parse_spec", "METRICS", "QUANTILES", "clopper_pearson_upper", "summarize"]
+__all__ = ["Spec", "METRICS", "QUANTILES", "clopper_pearson_upper", "summarize"]
 
 #: Metric columns a spec may name, with what "worse" means: +1 larger, -1 smaller, 0 closer
 #: to zero (a phase margin or a gain margin in dB, either side: the crossover nearest to
@@ -31,9 +29,6 @@ METRICS = {"nrte": 1, "rms_error": 1, "max_error": 1, "max_abs_u": 1, "saturated
            "max_pole_radius": 1}
 #: Quantiles reported, in percent.
 QUANTILES = (5, 50, 95, 99)
-
-_SPEC_RE = re.compile(r"^\s*([a-z_]+)\s*(<=|>=|<|>)\s*([+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?)"
-                      r"\s*%?\s*$")
 
 
 @dataclass(frozen=True)
@@ -64,7 +59,7 @@ class Spec:
 
         Examples
         --------
-        >>> parse_spec("nrte<=5").passes(np.array([4.0, 6.0, np.nan])).tolist()
+        >>> Spec("nrte", "<=", 5.0, "nrte<=5").passes(np.array([4.0, 6.0, np.nan])).tolist()
         [True, False, False]
         """
         v = np.asarray(values, dtype=float)
@@ -72,36 +67,6 @@ class Spec:
             ok = {"<=": v <= self.bound, "<": v < self.bound, ">=": v >= self.bound,
                   ">": v > self.bound}[self.op]
         return ok & np.isfinite(v)
-
-
-def parse_spec(text: str) -> Spec:
-    """Parse ``"nrte<=5"``-style specs (``METRIC OP NUMBER``, an optional trailing ``%``).
-
-    Parameters
-    ----------
-    text : str
-
-    Returns
-    -------
-    Spec
-
-    Examples
-    --------
-    >>> parse_spec("nrte <= 5")
-    Spec(metric='nrte', op='<=', bound=5.0, text='nrte <= 5')
-    """
-    m = _SPEC_RE.match(str(text))
-    if m is None:
-        raise DataError(f"--spec expects METRIC OP NUMBER, got {text!r}", field="--spec",
-                        hint=f"e.g. 'nrte<=5'; OP is <=, <, >= or >; METRIC one of "
-                             f"{', '.join(METRICS)}")
-    metric, op, bound = m.group(1), m.group(2), float(m.group(3))
-    if metric not in METRICS:
-        raise DataError(f"unknown metric {metric!r} in --spec {text!r}", field="--spec",
-                        hint=f"one of {', '.join(METRICS)}")
-    if not math.isfinite(bound):
-        raise DataError(f"--spec bound must be finite, got {text!r}", field="--spec")
-    return Spec(metric=metric, op=op, bound=bound, text=str(text))
 
 
 def clopper_pearson_upper(failures: int, n: int, confidence: float = 0.95) -> float:
@@ -184,7 +149,7 @@ def summarize(columns: dict, specs=(), param_columns=(), confidence: float = 0.9
     --------
     >>> cols = {"id": np.arange(4), "stable": np.array([True, True, True, False]),
     ...         "nrte": np.array([1.0, 2.0, 7.0, np.nan])}
-    >>> s = summarize(cols, [parse_spec("nrte<=5")])
+    >>> s = summarize(cols, [Spec("nrte", "<=", 5.0, "nrte<=5")])
     >>> s["n"], s["failures"], s["yield"]["nrte<=5"], s["worst"]["nrte"]["id"]
     (4, 2, 0.5, 3)
     """

@@ -315,11 +315,12 @@ def tune_pid(model: StateSpaceModel, phase_margin: float = 60.0, wc: float | Non
     pm_used = float(np.min(m.phase_margins))
     why = f"wc limit {limit:.4g} rad/s" if limit is not None else "requested wc"
     msg = (f"{label} K_P={ctrl.K_P:.5g} K_I={ctrl.K_I:.5g} K_D={ctrl.K_D:.5g} N={ctrl.N:.5g}: "
-           f"PM {pm_used:.2f} deg at {w_used:.4g} rad/s ({why}), GM {m.gain_margin_db:.2f} dB, "
+           f"PM {pm_used:.2f} deg at {w_used:.4g} rad/s ({why}), GM {m.gain_margin_summary}, "
            f"Ms {m.Ms:.3f}, Mt {m.Mt:.3f}")
     problems = []
     if not soft:
-        problems.append(f"Ms <= {MS_MAX:g} and |GM| >= {GM_MIN_DB:g} dB not met")
+        problems.append(f"Ms <= {MS_MAX:g} and GM >= {GM_MIN_DB:g} dB upward and downward "
+                        "not met")
     if limit is not None and ctrl.has_integrator:
         share = abs(ctrl.K_I / w_used) * abs(tuner.P(w_used))
         if share < MIN_INTEGRAL_SHARE * (1 - 1e-9):

@@ -20,6 +20,7 @@ guards read, in the judged domain (the sampled loop by default, the continuous o
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -341,22 +342,31 @@ def evaluate(stack: ControllerStack, pset: PlantSet, *, step: float | None = Non
         out["moved_pole"][:, g.index] = _moved(poles, sp).reshape(K, k)
         cont_stable[:, g.index] = (poles.real.max(axis=1) < 0).reshape(K, k)
         if not sampled:
-            _fill(out, g, cl, resp, pset, K, step=step, t_end=t_end,
-                  stable=cont_stable[:, g.index].ravel(), sampled=False)
+            _fill(out, g, cl, resp, pset, K, step=_StepRun(step, t_end),
+                  stable=cont_stable[:, g.index].ravel())
     for g in pset.dgroups:
         k = g.index.size
         cl = _loops(stack, g, True)
         radius = np.abs(np.linalg.eigvals(cl[0])).max(axis=1)
         out["radius"][:, g.index] = radius.reshape(K, k)
         if sampled:
-            _fill(out, g, cl, resp, pset, K, step=step, t_end=t_end, stable=radius < 1.0,
-                  sampled=True)
+            _fill(out, g, cl, resp, pset, K, step=_StepRun(step, t_end), stable=radius < 1.0)
     stable = out["radius"] < 1.0 if sampled else cont_stable
     return Figures(stable=stable, controller_pole=ctrl_pole, **out)
 
 
-def _fill(out, g, cl, resp, pset, K, *, step, t_end, stable, sampled: bool):
-    """Frequency figures and step peaks of one plant group, into ``out[:, g.index]``."""
+class _StepRun(NamedTuple):
+    """The reference step whose peak ``|u|`` is ``peak_u``."""
+
+    amplitude: float | None  #: the step (None: no ``peak_u``)
+    t_end: float | None  #: horizon in s (None: from the frequency grid)
+
+
+def _fill(out, g, cl, resp, pset, K, *, step: _StepRun, stable):
+    """Frequency figures and step peaks of one plant group, into ``out[:, g.index]``, on the
+    loop ``pset`` judges (sampled or continuous)."""
+    sampled = pset.sampled
+    amplitude, t_end = step
     k = g.index.size
     A, Br, Ccl, Dcl = cl
     Ux, Ur = Ccl[:, 1:2], Dcl[:, 1:2]
@@ -370,7 +380,7 @@ def _fill(out, g, cl, resp, pset, K, *, step, t_end, stable, sampled: bool):
     fr = frequency_figures(L, T, dc, pset.w, stable, nyquist=sampled)
     for key, v in fr.items():
         out[key][:, g.index] = v.reshape(K, k)
-    if step is not None and np.any(stable):
+    if amplitude is not None and np.any(stable):
         s = np.flatnonzero(stable)
         te = t_end if t_end is not None else 60.0 / np.sqrt(pset.w[0] * pset.w[-1])
         if sampled:
@@ -378,7 +388,7 @@ def _fill(out, g, cl, resp, pset, K, *, step, t_end, stable, sampled: bool):
         else:
             pk = step_peak(A[s], Br[s], Ux[s], Ur[s], np.linspace(0.0, te, 1500))
         flat = np.full(K * k, np.nan)
-        flat[s] = abs(step) * pk
+        flat[s] = abs(amplitude) * pk
         out["peak_u"][:, g.index] = flat.reshape(K, k)
     st = stable.reshape(K, k)
     out["phase_margin"][:, g.index] = np.where(st, out["phase_margin"][:, g.index], -np.inf)

@@ -148,12 +148,6 @@ def _margins(ctrl, plant, targets):
     return sampled_margins(ctrl, plant.model, dt=targets.dt, delay=plant.delay)
 
 
-def _two_sided_db(m) -> float:
-    g = np.asarray(m.gain_margins, dtype=float)
-    g = g[np.isfinite(g) & (g > 0)]
-    return float(np.min(np.abs(20 * np.log10(g)))) if g.size else math.inf
-
-
 def exact_achieved(verify, ctrl, *, with_continuous: bool = False) -> dict:
     """Figures of ``ctrl`` on every plant of ``verify`` (a search problem): exact margins
     on the named plants, grid figures on identification samples; guards from the poles."""
@@ -170,7 +164,7 @@ def exact_achieved(verify, ctrl, *, with_continuous: bool = False) -> dict:
         if p.group != "identified":
             m = _margins(ctrl, p, t)
             e.update(stable=bool(m.stable), phase_margin=_num(m.phase_margin),
-                     gain_margin=_num(_two_sided_db(m)), Ms=_num(m.Ms),
+                     gain_margin=_num(m.two_sided_gain_margin_db), Ms=_num(m.Ms),
                      delay_margin=_num(m.delay_margin), bandwidth=_num(m.bandwidth),
                      crossover=_num(max(m.gain_crossover_frequencies, default=0.0)))
             if with_continuous and not t.continuous and p.delay == 0 \
@@ -179,7 +173,7 @@ def exact_achieved(verify, ctrl, *, with_continuous: bool = False) -> dict:
 
                 c = loop_margins(ctrl, plant=p.model)
                 e["continuous"] = {"phase_margin": _num(c.phase_margin),
-                                   "gain_margin": _num(_two_sided_db(c)), "Ms": _num(c.Ms),
+                                   "gain_margin": _num(c.two_sided_gain_margin_db), "Ms": _num(c.Ms),
                                    "delay_margin": _num(c.delay_margin),
                                    "bandwidth": _num(c.bandwidth), "stable": bool(c.stable)}
         else:
@@ -483,7 +477,7 @@ def best_values(achieved: dict, t) -> str:
     parts.append(f"PM {pm:.1f} deg (min {t.phase_margin:g})")
     if "gain_margin" in act:
         gm = min(a.get("gain_margin", 0.0) for a in vals)
-        parts.append(f"GM {gm:.1f} dB (min {act['gain_margin']:g})")
+        parts.append(f"GM {gm:.1f} dB both ways (min {act['gain_margin']:g})")
     if "max_sensitivity" in act:
         ms = max(a.get("Ms", math.inf) for a in vals)
         parts.append(f"Ms {ms:.3g} (max {act['max_sensitivity']:g})")

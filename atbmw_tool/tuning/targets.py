@@ -53,7 +53,7 @@ from ..lti.connect import series
 from ..models import StateSpaceModel, as_model, require_siso_continuous
 from .target_eval import (CROSSOVER_RATIO, SAMPLE_RATE_LIMIT, USER_TARGETS, AnalysisPlant,
                           ControllerStack, PlantSet, evaluate)
-from .target_verify import TargetDesign, verdict_gate
+from .target_verify import TargetDesign
 
 __all__ = ["DesignTargets", "TargetDesign", "design_to_targets", "KINDS", "SAMPLE_RATE_LIMIT",
            "CROSSOVER_RATIO", "family_members", "check_families"]
@@ -336,7 +336,7 @@ class _Problem:
 def design_to_targets(model: StateSpaceModel, targets: DesignTargets, *, kind: str = "uie-lqg",
                       robust_to: dict | None = None, samples=None,
                       robust_delay: float | None = None, robust_lag: float | None = None,
-                      final_gates=(), final_gate=None) -> TargetDesign:
+                      final_gates=()) -> TargetDesign:
     """Search the design knobs so that every target holds on the nominal and robust-to plants.
 
     Parameters
@@ -360,11 +360,11 @@ def design_to_targets(model: StateSpaceModel, targets: DesignTargets, *, kind: s
         Applied, in objective order, to the candidates that met every target:
         ``gate(controller, plants, targets)`` with ``plants`` the named plants
         (name -> ``AnalysisPlant``) returns a :class:`~.target_verify.GateOutcome`; the
-        first candidate that passes them all wins.
-    final_gate : callable, optional
-        One more gate in the form ``final_gate(controller)`` -> a verdict with ``success``,
-        ``name``, ``figures`` and ``summary`` (e.g. the recovery check of
-        :func:`atbmw_tool.simulation.recovery.recovery_gate`); the winner's verdict is the
+        first candidate that passes them all wins. A gate of the form
+        ``gate(controller)`` -> a verdict with ``success``, ``name``, ``figures`` and
+        ``summary`` (e.g. the recovery check of
+        :func:`atbmw_tool.simulation.recovery.recovery_gate`) enters this list as
+        :func:`~.target_verify.verdict_gate` ``(gate)``: the winner's verdict is then the
         result's ``gate``, and its ``figures`` go into the spec block under its ``name``.
 
     Returns
@@ -388,7 +388,7 @@ def design_to_targets(model: StateSpaceModel, targets: DesignTargets, *, kind: s
     if kind not in KINDS:
         raise DesignError(f"must be one of {', '.join(KINDS)}, got {kind!r}", field="kind")
     check_families(targets, robust_delay, robust_lag)
-    final_gates = list(final_gates) + ([verdict_gate(final_gate)] if final_gate else [])
+    final_gates = list(final_gates)
     robust_to = {k: as_model(v) for k, v in (robust_to or {}).items()}
     samples = list(samples or [])
     plants, families = _analysis_plants(model, robust_to, samples, robust_delay, robust_lag)

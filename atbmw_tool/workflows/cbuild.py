@@ -204,7 +204,7 @@ def compile_controller(directory, name: str, precision: str = "double", *,
     --------
     >>> import tempfile
     >>> from atbmw_tool.synthesis import PidController
-    >>> from atbmw_tool.workflows.export import export
+    >>> from atbmw_tool.api import export
     >>> with tempfile.TemporaryDirectory() as d:
     ...     _ = export(PidController(K_P=2.0, K_I=1.0, K_D=0.0, N=0.0), "c", d, name="pi")
     ...     u = compile_controller(d, "pi").run([1.0, 1.0], [0.0, 0.0])[0] if find_cc() else [2, 2.001]

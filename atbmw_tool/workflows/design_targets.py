@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import math
 import warnings
@@ -13,41 +13,14 @@ import numpy as np
 from ..errors import AtbmwWarning, CheckFailed, SpecError
 from ..io.atomic import check_output_path
 from ..io.convert import load, load_spec, provenance, save
+from ..tuning.targets import DesignTargets
 
-__all__ = ["design_targets_file", "identified_samples", "targets_table", "make_targets",
-           "make_recovery", "N_IDENTIFIED_SAMPLES"]
+__all__ = ["DesignTargets", "DesignTargetsOptions", "design_targets_file", "identified_samples",
+           "targets_table", "make_recovery", "N_IDENTIFIED_SAMPLES"]
 
 #: Parameter samples of ``--robust-to identified`` (the ±3σ corners included).
 N_IDENTIFIED_SAMPLES = 200
 _MAX_CORNER_PARAMS = 6
-
-
-def make_targets(*, bandwidth: float, phase_margin: float | None = None, **kw):
-    """:class:`~atbmw_tool.tuning.targets.DesignTargets` (phase margin 45 deg by default).
-
-    Parameters
-    ----------
-    bandwidth : float
-        rad/s.
-    phase_margin : float, optional
-    **kw
-        ``gain_margin``, ``max_sensitivity``, ``delay_margin``, ``u_max``, ``step``, ``dt``,
-        ``continuous``; None keeps the default (``check``'s gates: 6 dB, 2, ``2 dt``).
-
-    Returns
-    -------
-    DesignTargets
-
-    Examples
-    --------
-    >>> t = make_targets(bandwidth=20.0)
-    >>> t.phase_margin, t.gain_margin, t.max_sensitivity, t.loop
-    (45.0, 6.0, 2.0, 'sampled')
-    """
-    from ..tuning.targets import DesignTargets
-
-    return DesignTargets(bandwidth=bandwidth, phase_margin=45.0 if phase_margin is None
-                         else phase_margin, **{k: v for k, v in kw.items() if v is not None})
 
 
 def make_recovery(*, u_limits, max_step, settling_time=None, max_overshoot=None):
@@ -303,29 +276,70 @@ def _recovery_gate(recovery, nominal, plants, dt):
     return recovery_gate({"nominal": nominal, **plants}, recovery, dt=dt)
 
 
-def design_targets_file(model_path: Path, output: Path, targets, *, kind: str = "uie-lqg",
-                        robust_to=(), robust_delay: float | None = None,
-                        robust_lag: float | None = None, best_effort: bool = False,
-                        command: str | None = None, u_limits=None, recovery=None):
+@dataclass(frozen=True)
+class DesignTargetsOptions:
+    """The options of ``atbmw design --bandwidth ...`` (design by targets).
+
+    Validated at construction: the delay and lag families against the targets
+    (:func:`~atbmw_tool.tuning.targets.check_families`, a ``DesignError``) and the
+    saturation (a ``SimulationError`` naming ``--u-limits``).
+
+    Attributes
+    ----------
+    targets : DesignTargets
+        What the design must achieve (None fields of the CLI keep the defaults).
+    kind : {"uie-lqg", "lqg", "pid"}
+    robust_to : tuple of Path or "identified"
+        Plant specs the targets must also hold on; ``"identified"``: samples of the
+        model's identification covariance.
+    robust_delay, robust_lag : float or None
+        An input delay, an extra first-order lag up to this many seconds on the model
+        (families, see :func:`~atbmw_tool.tuning.targets.design_to_targets`).
+    best_effort : bool
+        Write the closest design (with a warning) when the targets are infeasible.
+    u_limits : (float, float) or None
+        The actuator's saturation in input units, recorded in the spec.
+    recovery : RecoveryTargets or None
+        Recovery from saturation, a final gate on the nominal model and the named
+        robust-to plants (:func:`~atbmw_tool.simulation.recovery.recovery_gate`).
+
+    Examples
+    --------
+    >>> o = DesignTargetsOptions(DesignTargets(bandwidth=20.0), kind="lqg", u_limits=[-5, 5])
+    >>> o.kind, o.u_limits, o.robust_to
+    ('lqg', (-5.0, 5.0), ())
+    """
+
+    targets: object
+    kind: str = "uie-lqg"
+    robust_to: tuple = ()
+    robust_delay: float | None = None
+    robust_lag: float | None = None
+    best_effort: bool = False
+    u_limits: tuple[float, float] | None = None
+    recovery: object = None
+
+    def __post_init__(self):
+        from ..options import check_u_limits
+        from ..tuning.targets import check_families
+
+        check_families(self.targets, self.robust_delay, self.robust_lag)
+        object.__setattr__(self, "u_limits", check_u_limits(self.u_limits, field="--u-limits"))
+        object.__setattr__(self, "robust_to", tuple(self.robust_to))
+
+
+def design_targets_file(model_path: Path, output: Path, options: DesignTargetsOptions, *,
+                        command: str | None = None):
     """Design by targets from a model spec and write the controller spec with its ``spec`` block.
 
     Parameters
     ----------
     model_path, output : Path
-    targets : DesignTargets
-    kind : {"uie-lqg", "lqg", "pid"}
-    robust_to : sequence of Path or "identified"
-    robust_delay, robust_lag : float, optional
-        An input delay, an extra first-order lag up to this many seconds on the model
-        (families, see :func:`~atbmw_tool.tuning.targets.design_to_targets`).
-    best_effort : bool
-        Write the closest design (with a warning) when the targets are infeasible.
+    options : DesignTargetsOptions
+        The targets, the controller kind, the robust-to plants and families, the
+        saturation and the recovery gate.
     command : str, optional
-    u_limits : (lo, hi), optional
-        The actuator's saturation, recorded in the spec.
-    recovery : RecoveryTargets, optional
-        Recovery from saturation, a final gate on the nominal model and the named
-        robust-to plants (:func:`~atbmw_tool.simulation.recovery.recovery_gate`).
+        Recorded in the provenance.
 
     Returns
     -------
@@ -336,15 +350,15 @@ def design_targets_file(model_path: Path, output: Path, targets, *, kind: str = 
     CheckFailed
         Infeasible targets without ``best_effort`` (nothing written).
     """
-    from ..tuning.targets import check_families, design_to_targets
+    from ..tuning.target_verify import verdict_gate
+    from ..tuning.targets import design_to_targets
     from ..errors import AtbmwError
     from .design import named_after_file
 
-    from ..options import check_u_limits
-
+    o = options
+    targets, kind, robust_to = o.targets, o.kind, o.robust_to
+    robust_delay, robust_lag, recovery = o.robust_delay, o.robust_lag, o.recovery
     check_output_path(output)
-    check_families(targets, robust_delay, robust_lag)
-    u_limits = check_u_limits(u_limits, field="--u-limits")
     nominal = named_after_file(load(model_path, expect=("state_space",)), model_path)
     plants, samples = _load_robust(robust_to, nominal, model_path)
     if samples:
@@ -353,11 +367,11 @@ def design_targets_file(model_path: Path, output: Path, targets, *, kind: str = 
     try:
         res = design_to_targets(nominal, targets, kind=kind, robust_to=plants, samples=samples,
                                 robust_delay=robust_delay, robust_lag=robust_lag,
-                                final_gate=gate)
+                                final_gates=[verdict_gate(gate)] if gate else ())
     except AtbmwError as exc:
         raise exc.with_context(source=str(model_path)) from None
     if not res.success:
-        if not best_effort:
+        if not o.best_effort:
             raise CheckFailed(res.message, source=str(model_path),
                               hint="relax the binding target, or --best-effort to write the "
                                    "closest design; nothing was written")
@@ -373,7 +387,7 @@ def design_targets_file(model_path: Path, output: Path, targets, *, kind: str = 
         block["robust_to"]["identified_covers"] = "parameter uncertainty only"
     if recovery is not None:
         block["targets"]["recovery"] = recovery.as_dict()
-    controller = replace(res.controller, dt=float(targets.dt), u_limits=u_limits)
+    controller = replace(res.controller, dt=float(targets.dt), u_limits=o.u_limits)
     prov = provenance(inputs, command)
     what = {"pid": "PIDF", "lqg": "plain LQG", "uie_lqg": "UIE-LQG"}.get(
         getattr(controller, "kind", kind), kind)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -25,8 +26,9 @@ from .export_spec import (choice as _choice, export_info as _info,
                           export_limits as _export_limits, load_controller as _load_controller,
                           spec_nominal as _spec_nominal, with_source as _with_source)
 
-__all__ = ["EXPORT_FORMATS", "PRECISIONS", "ExportResult", "ReplayReport", "export", "replay",
-           "export_file", "replay_file", "check_c_export", "DT_MATCH_TOL"]
+__all__ = ["EXPORT_FORMATS", "PRECISIONS", "ExportOptions", "ExportResult", "ReplayReport",
+           "export_controller", "replay", "export_file", "replay_file", "check_c_export",
+           "DT_MATCH_TOL"]
 
 EXPORT_FORMATS = ("c", "mat", "json", "fmu")
 PRECISIONS = ("double", "float")
@@ -106,43 +108,83 @@ class ReplayReport:
     likely_cause: str | None = None
 
 
-def export(controller, fmt: str = "c", output_dir=None, *, format: str | None = None,
-           dt: float | None = None, precision: str = "double", name: str | None = None,
-           u_limits: tuple[float, float] | None = None, command: str | None = None,
-           check: bool = False, fmi: int | None = None, sources_only: bool = False) -> ExportResult:
-    """Export a controller as C99, ``.mat``, JSON or an FMU (the API of ``atbmw export``).
+@dataclass(frozen=True)
+class ExportOptions:
+    """The options of ``atbmw export`` (what :func:`export_controller` writes).
+
+    Validated at construction: an unknown format or precision, ``check`` or the FMU options
+    with a format they do not apply to, or a name that is no C identifier raise the
+    :class:`~atbmw_tool.errors.DataError` naming the option.
+
+    Attributes
+    ----------
+    format : {"c", "mat", "json", "fmu"}
+        ``"fmu"``: a co-simulation FMU built on the C (``docs/fmu.md``).
+    dt : float or None
+        Sample time in s; None: the controller's own.
+    precision : {"double", "float"}
+        Arithmetic of the C code.
+    name : str or None
+        C identifier prefix and file stem; None: the spec file's stem made a C identifier
+        (``"controller"`` for an object).
+    u_limits : (float, float) or None
+        Saturation of u in input units; None: the one the spec records.
+    check : bool
+        C only: compile the code with the strict flags on this host and compare ``NAME_step``
+        with the design over a 10 s test run (see :func:`check_c_export`).
+    fmi : {2, 3} or None
+        FMU only: the FMI version (None: 2).
+    sources_only : bool
+        FMU only: no binary (nothing is compiled).
+
+    Examples
+    --------
+    >>> ExportOptions(format="json").precision
+    'double'
+    >>> ExportOptions(format="mat", check=True)
+    Traceback (most recent call last):
+    ...
+    atbmw_tool.errors.DataError: --check: compiles C code; it does not apply to --format mat
+    """
+
+    format: str = "c"
+    dt: float | None = None
+    precision: str = "double"
+    name: str | None = None
+    u_limits: tuple[float, float] | None = None
+    check: bool = False
+    fmi: int | None = None
+    sources_only: bool = False
+
+    def __post_init__(self):
+        fmt = self.format
+        _choice(fmt, EXPORT_FORMATS, "format")
+        _choice(self.precision, PRECISIONS, "precision")
+        if self.check and fmt != "c":
+            raise DataError(f"compiles C code; it does not apply to --format {fmt}",
+                            field="--check")
+        if fmt != "fmu" and (self.fmi is not None or self.sources_only):
+            raise DataError(f"applies to --format fmu, not {fmt}",
+                            field="--fmi" if self.fmi is not None else "--sources-only")
+        if self.name is not None:
+            check_c_name(self.name)
+
+
+def export_controller(controller, output_dir=None, options: ExportOptions | None = None, *,
+                      command: str | None = None) -> ExportResult:
+    """Export a controller as C99, ``.mat``, JSON or an FMU (:func:`atbmw_tool.export` on options).
 
     Parameters
     ----------
     controller : UieLqgController, PidController, StateSpaceModel, str or Path
-        The controller, or its spec file; for ``"fmu"`` also an LTI plant (or its spec).
-    fmt : {"c", "mat", "json", "fmu"}
-        ``"fmu"``: a co-simulation FMU built on the C (:mod:`atbmw_tool.workflows.fmu`,
-        ``docs/fmu.md``); it needs the extra ``atbmw_tool[fmu]``.
-    format : str, optional
-        The same as ``fmt``, by keyword (``format="fmu"``).
+        The controller, or its spec file; for an FMU also an LTI plant (or its spec).
     output_dir : str or Path, optional
         Directory to write into (created if missing; its parent must exist). Nothing is
         written without it.
-    dt : float, optional
-        Sample time in s; the controller's own by default.
-    precision : {"double", "float"}
-        Arithmetic of the C code.
-    name : str, optional
-        C identifier prefix and file stem; the spec file's stem made a C identifier
-        (``"controller"`` for an object) by default.
-    u_limits : (lo, hi), optional
-        Saturation of u in input units; by default the one the spec records (an override
-        that differs from it is warned about in one line).
+    options : ExportOptions, optional
+        The format and its settings (C99 in double by default).
     command : str, optional
         Recorded in the header comment.
-    check : bool
-        C only: compile the code with the strict flags on this host and compare ``NAME_step``
-        with the design over a 10 s test run (see :func:`check_c_export`).
-    fmi : {2, 3}, optional
-        FMU only: the FMI version (2 by default).
-    sources_only : bool
-        FMU only: no binary (nothing is compiled).
 
     Returns
     -------
@@ -151,52 +193,42 @@ def export(controller, fmt: str = "c", output_dir=None, *, format: str | None = 
     Examples
     --------
     >>> from atbmw_tool.synthesis import PidController
-    >>> res = export(PidController(K_P=2.0, K_I=1.0, K_D=0.0, N=0.0), "c", name="pi")
+    >>> res = export_controller(PidController(K_P=2.0, K_I=1.0, K_D=0.0, N=0.0),
+    ...                         options=ExportOptions(name="pi"))
     >>> sorted(res.files)
     ['pi.c', 'pi.h']
     """
-    if format is not None and format != fmt and fmt != "c":
-        raise DataError(f"two formats given: {fmt!r} and format={format!r}", field="format")
-    fmt = format if format is not None else fmt
-    _choice(fmt, EXPORT_FORMATS, "format")
-    _choice(precision, PRECISIONS, "precision")
-    if check and fmt != "c":
-        raise DataError(f"compiles C code; it does not apply to --format {fmt}",
-                        field="--check")
-    if fmt != "fmu" and (fmi is not None or sources_only):
-        raise DataError(f"applies to --format fmu, not {fmt}",
-                        field="--fmi" if fmi is not None else "--sources-only")
-    if check:
+    o = options if options is not None else ExportOptions()
+    fmt, name = o.format, o.name
+    if o.check:
         _require_cc()
-    if name is not None:
-        check_c_name(name)
     if output_dir is not None:
         check_output_dir(output_dir)
     if fmt == "fmu":
         from .fmu import fmu_export  # fmpy's headers, the compiler, zip: this format only
 
-        name, files, k, details = fmu_export(controller, fmi=fmi, dt=dt, precision=precision,
-                                             name=name, u_limits=u_limits,
-                                             sources_only=sources_only)
+        name, files, k, details = fmu_export(controller, fmi=o.fmi, dt=o.dt,
+                                             precision=o.precision, name=name,
+                                             u_limits=o.u_limits, sources_only=o.sources_only)
         paths = _write(files, Path(output_dir)) if output_dir is not None else []
         return ExportResult(name=name, files=files, paths=paths, realization=k, fmu=details)
     ctrl, path = _load_controller(controller)
     name = name or (c_identifier(path.stem) if path else "controller")
     try:
-        k = discrete_controller(ctrl, dt, _export_limits(ctrl, u_limits),
+        k = discrete_controller(ctrl, o.dt, _export_limits(ctrl, o.u_limits),
                                 nominal=_spec_nominal(ctrl, path))
     except AtbmwError as exc:
         raise _with_source(exc, path) from None
     info = _info(path, command)
     if fmt == "c":
-        h, c = c_sources(k, name, precision, info=info, controller=ctrl)
+        h, c = c_sources(k, name, o.precision, info=info, controller=ctrl)
         files = {f"{name}.h": h, f"{name}.c": c}
     elif fmt == "mat":
         files = {f"{name}.mat": mat_variables(k, info)}
     else:
         files = {f"{name}.json": json.dumps(json_document(k, info), indent=2) + "\n"}
     paths = _write(files, Path(output_dir)) if output_dir is not None else []
-    report = check_c_export(ctrl, k, files, name, precision) if check else None
+    report = check_c_export(ctrl, k, files, name, o.precision) if o.check else None
     return ExportResult(name=name, files=files, paths=paths, realization=k, check=report)
 
 
@@ -216,9 +248,9 @@ def _test_run(ctrl, k: DiscreteController):
     r = k.y0 + np.where(t < 1, 0.0, 1.0) + np.where(t < 4, 0.0, -2.0) + np.clip(t - 7, 0, 2)
     nominal = getattr(ctrl, "nominal_model", None)
     if nominal is not None:
-        from ..simulation.engine import simulate
+        from ..simulation.engine import SimulationOptions, simulate
 
-        res = simulate(ctrl, nominal, t, r, dt=k.dt, u_limits=k.u_limits)
+        res = simulate(ctrl, nominal, t, r, options=SimulationOptions(dt=k.dt, u_limits=k.u_limits))
         return res.r, res.y_meas
     from scipy.signal import lfilter
 
@@ -249,7 +281,8 @@ def check_c_export(ctrl, k: DiscreteController, files: dict, name: str, precisio
     --------
     >>> from atbmw_tool.synthesis import PidController
     >>> from atbmw_tool.workflows.cbuild import find_cc
-    >>> res = export(PidController(K_P=2.0, K_I=1.0, K_D=0.0, N=0.0), "c", name="pi")
+    >>> res = export_controller(PidController(K_P=2.0, K_I=1.0, K_D=0.0, N=0.0),
+    ...                         options=ExportOptions(name="pi"))
     >>> rep = check_c_export(None, res.realization, res.files, "pi", "double") if find_cc() else None
     >>> rep is None or (rep["passed"], rep["samples"]) == (True, 10001)
     True
@@ -294,20 +327,26 @@ def _write(files: dict, out: Path) -> list:
     return paths
 
 
-def export_file(controller_path: Path, output_dir: Path, *, fmt: str = "c",
-                dt: float | None = None, precision: str = "double", name: str | None = None,
-                u_limits=None, command: str | None = None, check: bool = False,
-                fmi: int | None = None, sources_only: bool = False) -> ExportResult:
-    """``atbmw export``: a controller spec file into ``output_dir`` (see :func:`export`)."""
-    return export(Path(controller_path), fmt, output_dir, dt=dt, precision=precision, name=name,
-                  u_limits=u_limits, command=command, check=check, fmi=fmi,
-                  sources_only=sources_only)
+def export_file(controller_path: Path, output_dir: Path, options: ExportOptions | None = None, *,
+                command: str | None = None) -> ExportResult:
+    """``atbmw export``: a controller spec file into ``output_dir`` (see :func:`export_controller`)."""
+    return export_controller(Path(controller_path), output_dir, options, command=command)
 
 
 # ------------------------------------------------------------------ replay
 
-def _log_columns(log, y_column: str | None):
-    """(t, r, y, y column name, u or None) of a log, checked; t in seconds."""
+class _LogColumns(NamedTuple):
+    """The columns of a log that a replay reads, checked finite."""
+
+    t: np.ndarray  #: (N,) time in s
+    r: np.ndarray  #: (N,) reference
+    y: np.ndarray  #: (N,) the measured output
+    y_column: str  #: the measured output's column name
+    u: np.ndarray | None  #: (N,) the recorded input, or None without a ``u`` column
+
+
+def _log_columns(log, y_column: str | None) -> _LogColumns:
+    """The replayed columns of a log, checked; t in seconds."""
     t, r = log.time_seconds("t")[0], log.column("r")
     if y_column is None:
         y_column = "y_meas" if "y_meas" in log.columns else "y"
@@ -318,7 +357,7 @@ def _log_columns(log, y_column: str | None):
         if bad.size:
             raise DataError(f"column '{key}' has NaN or Inf (first at row {bad[0]})",
                             source=log.source, field=key)
-    return t, r, y, y_column, u
+    return _LogColumns(t, r, y, y_column, u)
 
 
 def _limits_from_log(log):
@@ -429,7 +468,8 @@ def replay(controller, log, *, y_column: str | None = None, tolerance: float | N
         check_output_path(output)
         check_log_path(output)  # .parquet or .csv, refused before any work otherwise
     lg = _as_log(log)
-    t, r, y, y_col, u_log = _log_columns(lg, y_column)
+    cols = _log_columns(lg, y_column)
+    t, r, y, y_col, u_log = cols
     _check_units(ctrl, lg, y_col, u_log is not None)
     u_limits, source = _replay_limits(ctrl, u_limits, lg)
     try:
@@ -456,8 +496,7 @@ def replay(controller, log, *, y_column: str | None = None, tolerance: float | N
         if not passed:
             cause = _likely_cause(dev, scale, precision, u_limits, u_log)
     if output is not None:
-        _write_replay(output, lg, t, r, y, y_col=y_col, u_log=u_log, res=res, path=path,
-                      command=command)
+        _write_replay(output, lg, cols, res, path=path, command=command)
     return ReplayReport(result=res, t=t, max_deviation=dev, t_max_deviation=t_dev, tolerance=tol,
                         passed=passed, y_column=y_col, u_limits=u_limits, u_limits_source=source,
                         output=Path(output) if output is not None else None, precision=precision,
@@ -525,21 +564,23 @@ def _check_sample_time(t, dt, source):
                              "controller at the log's")
 
 
-def _write_replay(output, lg, t, r, y, *, y_col, u_log, res, path, command):
+def _write_replay(output, lg, cols: _LogColumns, res: ReplayResult, *, path, command):
+    """The replay's Parquet/CSV log: the log's columns, the replayed signals, the errors."""
     from ..io.convert import provenance
     from ..io.logs import write_log
 
-    cols = {"t": t, "r": r, "y": y, "u": res.u, "u_c": res.u_c, "d_e_hat": res.d_e_hat}
+    t, r, y, y_col, u_log = cols
+    data = {"t": t, "r": r, "y": y, "u": res.u, "u_c": res.u_c, "d_e_hat": res.d_e_hat}
     u_unit = lg.unit("u") or ""
     units = {"t": "s", "r": lg.unit("r") or "", "y": lg.unit(y_col) or "", "u": u_unit,
              "u_c": u_unit, "d_e_hat": u_unit}
     if u_log is not None:
-        cols.update({"u_log": u_log, "u_error": res.u - u_log})
+        data.update({"u_log": u_log, "u_error": res.u - u_log})
         units.update({"u_log": u_unit, "u_error": u_unit})
     inputs = ([path] if path else []) + ([lg.source] if lg.source and Path(lg.source).is_file() else [])
     meta = {"kind": "replay", "y_column": y_col, "max_deviation": res.max_deviation,
             "provenance": provenance(inputs, command)}
-    write_log(output, cols, units={k: v for k, v in units.items() if v}, metadata=meta)
+    write_log(output, data, units={k: v for k, v in units.items() if v}, metadata=meta)
 
 
 def replay_file(controller_path: Path, log_path: Path, output: Path, *, y_column: str | None = None,

@@ -29,8 +29,8 @@ from .._version import __version__
 from ..deploy.c import _comment_safe, c_identifier, c_sources
 from ..deploy.fmu_c import fmu_source
 from ..deploy.fmu_core import WRAPPER_FILE, controller_core, plant_core
-from ..deploy.fmu_xml import (build_description, controller_interface, model_description,
-                              plant_interface)
+from ..deploy.fmu_xml import (FmuIdentity, build_description, controller_interface,
+                              model_description, plant_interface)
 from ..deploy.plant_c import discrete_plant, plant_c_sources
 from ..deploy.realization import discrete_controller
 from ..errors import AtbmwError, DataError, SpecError
@@ -301,7 +301,7 @@ def zip_entries(entries: dict) -> bytes:
 def fmu_export(subject, *, fmi: int | None = None, dt: float | None = None,
                precision: str = "double", name: str | None = None,
                u_limits: tuple[float, float] | None = None, sources_only: bool = False):
-    """Build the FMU of a controller or an LTI plant (see :func:`.export.export`).
+    """Build the FMU of a controller or an LTI plant (see :func:`.export.export_controller`).
 
     Returns
     -------
@@ -346,9 +346,9 @@ def fmu_export(subject, *, fmi: int | None = None, dt: float | None = None,
             (".c", ".h"))}, name, headers, precision, target[1])
         entries[f"binaries/{target[0]}/{name}{target[1]}"] = lib
         note.update(compiler=version, flags=flags)
-    entries["modelDescription.xml"] = model_description(
-        iface, fmi=fmi, name=name, guid=guid, description=text, tool=f"atbmw {__version__}",
-        dt=real.dt, annotation=note)
+    identity = FmuIdentity(name=name, guid=guid, description=text, tool=f"atbmw {__version__}",
+                           annotation=note)
+    entries["modelDescription.xml"] = model_description(iface, identity, fmi=fmi, dt=real.dt)
     data = zip_entries(entries)
     details = {"fmi": fmi, "platform": target[0] if target else None, "guid": guid,
                "size": len(data), "start": start}

@@ -7,16 +7,18 @@ Kept apart from :mod:`atbmw_tool.workflows` because identification has its own o
 from __future__ import annotations
 import math
 import warnings
+from dataclasses import dataclass
 from pathlib import Path
 import numpy as np
 from .. import stop
 from ..errors import AtbmwWarning, DataError, IdentificationError
 from ..io.atomic import check_output_dir, check_output_path
 from ..io.convert import provenance, save, sha256_file
+from ..io.option_text import parse_fix
 from ..io.logs import read_log, require_uniform_time
 from ..io.yamlio import plain
 from ..models import Signal
-from ..options import Detrend
+from ..options import Detrend, IdentifyFileOptions, IdentifyOptions
 
 
 DETRENDS = tuple(d.value for d in Detrend)
@@ -55,24 +57,57 @@ def check_memory(n_samples: int, source: str, max_bytes: int | None = None) -> i
     return need
 
 
+@dataclass(frozen=True, kw_only=True)
 class LogSelection:
-    """Which columns of a log form the record, and how to prepare them."""
+    """Which columns of a log form the record, and how to prepare them.
 
-    def __init__(self, *, time: str | None = "t", input: str = "u", output: str = "y",
-                 dt: float | None = None, input_unit: str | None = None,
-                 output_unit: str | None = None, t_range: tuple[float, float] | None = None,
-                 detrend: str = "none", time_unit: str | None = None, decimal: str = "."):
-        if detrend not in DETRENDS:
-            raise DataError(f"unknown detrend {detrend!r}", field="detrend",
+    Checked at construction (``detrend``, ``dt``, ``t_range``), each raising the
+    :class:`~atbmw_tool.errors.DataError` naming its field.
+
+    Attributes
+    ----------
+    time : str or None
+        Time column (None: the samples are ``dt`` apart).
+    input, output : str
+        Input and output columns.
+    dt : float or None
+        Sample time in s when the log has no time column.
+    input_unit, output_unit : str or None
+        Units of the signals when the log records none.
+    t_range : (float, float) or None
+        The part of the record kept, ``T0 < T1`` in s.
+    detrend : {"none", "mean", "linear"}
+    time_unit : str or None
+        Unit of the time column when the log records none: s, ms, us or ns.
+    decimal : str
+        Decimal separator of a CSV log.
+
+    Examples
+    --------
+    >>> LogSelection(input="vir", output="qm", dt=1e-3).time
+    't'
+    """
+
+    time: str | None = "t"
+    input: str = "u"
+    output: str = "y"
+    dt: float | None = None
+    input_unit: str | None = None
+    output_unit: str | None = None
+    t_range: tuple[float, float] | None = None
+    detrend: str = "none"
+    time_unit: str | None = None
+    decimal: str = "."
+
+    def __post_init__(self):
+        dt, t_range = self.dt, self.t_range
+        if self.detrend not in DETRENDS:
+            raise DataError(f"unknown detrend {self.detrend!r}", field="detrend",
                             hint=f"one of {', '.join(DETRENDS)}")
         if dt is not None and not (math.isfinite(dt) and dt > 0):
             raise DataError(f"dt must be a positive sample time, got {dt}", field="dt")
         if t_range is not None and not (t_range[0] < t_range[1]):
             raise DataError(f"range must be T0 < T1, got {t_range}", field="range")
-        self.time, self.input, self.output, self.dt = time, input, output, dt
-        self.input_unit, self.output_unit = input_unit, output_unit
-        self.t_range, self.detrend = t_range, detrend
-        self.time_unit, self.decimal = time_unit, decimal
 
 
 def _unit(log, column: str, flag: str | None, what: str, path: str, warn: bool = True) -> str:
@@ -144,21 +179,6 @@ def read_record(path: str | Path, sel: LogSelection, *, warn_units: bool = True)
     return t, u, y, sig_in, sig_out, info
 
 
-def parse_fix(items: list[str] | None) -> dict[str, float]:
-    """``["b1=0", "a21=0"]`` -> ``{"b1": 0.0, "a21": 0.0}``."""
-    out: dict[str, float] = {}
-    for item in items or []:
-        name, sep, value = item.partition("=")
-        try:
-            if not sep or not name.strip():
-                raise ValueError
-            out[name.strip()] = float(value)
-        except ValueError:
-            raise DataError(f"--fix expects NAME=VALUE, got {item!r}", field="fix",
-                            hint="e.g. --fix b1=0") from None
-    return out
-
-
 def identification_block(res, info: dict, val_info: dict | None, options: dict) -> dict:
     """The ``identification`` block of the model spec."""
     params = {name: {"value": float(v), "std": plain(res.std.get(name)),
@@ -197,11 +217,11 @@ def _simulated(res, u) -> np.ndarray:
     m = res.model
     Ad, Bd, _, _ = discretize(m.A, m.B, None, res.dt)
     with np.errstate(all="ignore"):
-        return dg.predict(Ad, Bd, np.zeros((m.n_states, 1)), m.C, 0.0, u, u, x0=res.x0,
-                          horizon=None)
+        return dg.predict(dg.Innovations(Ad, Bd, np.zeros((m.n_states, 1)), m.C, 0.0), u, u,
+                          x0=res.x0, horizon=None)
 
 
-def _gains(res, val, options):
+def _gains(res, val, fit: IdentifyOptions):
     """The estimation and validation fits' gains with their σ (None without validation)."""
     from ..identification import identify
     from ..identification.hints import gain_with_std
@@ -209,14 +229,18 @@ def _gains(res, val, options):
     if val is None or not res.success:
         return None
     tv, uv, yv = val
-    rv = identify(tv, uv, yv, structure=options["structure"], order=options["order"],
-                  fix=options["fix"], focus=options["focus"], initial_state=options["initial_state"],
-                  init=options["init"])
+    rv = identify(tv, uv, yv, fit)
     if not rv.success:
         return None
     dur = res.dt * res.n_samples
     return tuple(gain_with_std(r.model, r.covariance, r.free_names, r.parameters,
-                               options["structure"], options["order"], dur) for r in (res, rv))
+                               fit.structure, fit.order, dur) for r in (res, rv))
+
+
+def recorded_options(fit: IdentifyOptions) -> dict:
+    """The fit's options as the model spec records them (``identification.options``)."""
+    return {"structure": fit.structure, "order": fit.order, "fix": fit.fix, "focus": fit.focus,
+            "initial_state": fit.initial_state, "init": fit.init}
 
 
 def _stoppable(progress):
@@ -229,20 +253,43 @@ def _stoppable(progress):
     return step
 
 
-def identify_file(log_path: Path, output: Path, sel: LogSelection, *, structure: str = "companion",
-                  order: int = 2, fix: dict | None = None, focus: str = "prediction",
-                  initial_state: str = "estimate", init: str = "auto",
-                  validation: Path | None = None, plot_dir: Path | None = None,
-                  allow_poor_fit: bool = False, progress=None, command: str | None = None,
-                  max_memory: int | None = None):
-    """Identify a model from a log and write it as a model spec (plus optional plots)."""
+def identify_file(log_path: Path, output: Path, sel: LogSelection,
+                  options: IdentifyFileOptions | None = None, *, validation: Path | None = None,
+                  plot_dir: Path | None = None, progress=None, command: str | None = None):
+    """Identify a model from a log and write it as a model spec (plus optional plots).
+
+    Parameters
+    ----------
+    log_path : Path
+        The estimation log (Parquet, CSV or MATLAB .mat).
+    output : Path
+        The model spec to write.
+    sel : LogSelection
+        The log's columns and their preparation (also applied to ``validation``).
+    options : IdentifyFileOptions, optional
+        The fit, whether a failed fit is accepted, the memory limit; the defaults without.
+    validation : Path, optional
+        A validation log (same columns and units).
+    plot_dir : Path, optional
+        Directory for the fit's figures.
+    progress : callable(int, float), optional
+        Called after every residual evaluation (see :func:`atbmw_tool.identification.identify`).
+    command : str, optional
+        The command line recorded in the spec's provenance.
+
+    Returns
+    -------
+    IdentResult
+    """
     from ..identification import identify
 
+    options = IdentifyFileOptions() if options is None else options
+    fit = options.fit
     check_output_path(output)
     if plot_dir is not None:
         check_output_dir(plot_dir, "plot")
     t, u, y, sig_in, sig_out, info = read_record(log_path, sel)
-    check_memory(t.size, str(log_path), max_memory)
+    check_memory(t.size, str(log_path), options.max_memory)
     val, val_info = None, None
     if validation is not None:
         # Its units are compared with the estimation log's below: no separate warning.
@@ -251,18 +298,15 @@ def identify_file(log_path: Path, output: Path, sel: LogSelection, *, structure:
             raise DataError(f"validation units ({vin.unit}, {vout.unit}) differ from the estimation "
                             f"log's ({sig_in.unit}, {sig_out.unit})", source=str(validation))
         val = (tv, uv, yv)
-    options = {"structure": structure, "order": order, "fix": fix or {}, "focus": focus,
-               "initial_state": initial_state, "init": init}
     try:
-        res = identify(t, u, y, structure=structure, order=order, fix=fix, focus=focus,
-                       initial_state=initial_state, init=init, progress=_stoppable(progress),
-                       input=sig_in, output=sig_out, validation=val)
+        res = identify(t, u, y, fit, progress=_stoppable(progress), input=sig_in, output=sig_out,
+                       validation=val)
     except (DataError, IdentificationError) as exc:
         raise exc.with_context(source=str(log_path)) from None
     from ..identification.hints import identification_hints
 
     for hint in identification_hints(t, u, y, np.linalg.eigvals(res.model.A), res.fit,
-                                     ysim=_simulated(res, u), gains=_gains(res, val, options)):
+                                     ysim=_simulated(res, u), gains=_gains(res, val, fit)):
         warnings.warn(f"hint: {hint}", AtbmwWarning, stacklevel=2)
     if plot_dir is not None:
         from ..reports.ident_figures import identification_figures
@@ -270,14 +314,14 @@ def identify_file(log_path: Path, output: Path, sel: LogSelection, *, structure:
         Path(plot_dir).mkdir(exist_ok=True)
         identification_figures(res, t, u, y, Path(plot_dir), val)
     # The model last: once it is in place the command has only its summary left to print.
-    block = identification_block(res, info, val_info, options)
+    block = identification_block(res, info, val_info, recorded_options(fit))
     model = res.model.replace(name=Path(output).stem)
     save(model, output, identification=block,
-         description=f"Identified from {log_path} ({structure}, focus {focus})",
+         description=f"Identified from {log_path} ({fit.structure}, focus {fit.focus})",
          prov=provenance([log_path] + ([validation] if validation else []), command,
                          conversions=[i["time_conversion"] for i in (info, val_info or {})
                                       if "time_conversion" in i]))
-    if not res.success and not allow_poor_fit:
+    if not res.success and not options.allow_poor_fit:
         # Kept, as a non-converged fit is: its starting point, marked, for inspection.
         what = "identification diverged" if res.status == DIVERGED else "the fit did not converge"
         advice = ("try --focus prediction, another --init, or check the --fix values; "

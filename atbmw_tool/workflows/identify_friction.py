@@ -8,6 +8,7 @@ model spec with its ``friction`` block, the σ of every friction term in the
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -22,24 +23,71 @@ from .identify import DIVERGED, LogSelection, check_memory, identification_block
 __all__ = ["identify_friction_file", "FrictionOptions"]
 
 
+@dataclass(frozen=True)
 class FrictionOptions:
-    """The friction options of ``atbmw identify``, checked together before anything runs."""
+    """The options of ``atbmw identify --friction``, checked together at construction.
 
-    def __init__(self, friction: str, *, loop: str | None = None, reference: str | None = None,
-                 physical: str | None = None, smoothing: float | None = None):
-        from ..identification.known_loop import parse_friction_terms, parse_physical
+    Attributes
+    ----------
+    friction : str
+        The friction terms, e.g. ``coulomb,viscous`` or ``stribeck:v_st=5``; parsed into
+        ``terms`` and ``stribeck_velocity``.
+    loop : str or None
+        The known loop of a closed-loop record (``pd:kp=...,kv=...``); with ``reference``.
+    reference : str or None
+        The record's column that drove the known loop.
+    physical : str or None
+        ``gtau=G`` (force per input unit); parsed into ``gtau``.
+    smoothing : float or None
+        ``v_s`` of the smooth sign (output units per s); > 0.
+    structure : {"companion", "free"}
+    order : int
+        States of the ``free`` structure.
+    fix : dict or None
+        Structure parameters held, e.g. ``{"a21": 0, "b1": 0}``.
+    allow_poor_fit : bool
+        Keep a fit that did not converge (written with ``success: false``) without failing.
+    max_memory : int or None
+        Bytes the identification may use (None: the default budget).
+    """
 
-        self.terms, self.stribeck_velocity = parse_friction_terms(friction)
-        if (loop is None) != (reference is None):
+    friction: str
+    loop: str | None = None
+    reference: str | None = None
+    physical: str | None = None
+    smoothing: float | None = None
+    structure: str = "companion"
+    order: int = 2
+    fix: dict | None = None
+    allow_poor_fit: bool = False
+    max_memory: int | None = None
+    terms: tuple = field(init=False)
+    stribeck_velocity: float | None = field(init=False)
+    gtau: float | None = field(init=False)
+
+    def __post_init__(self):
+        from ..io.option_text import parse_friction_terms, parse_physical
+
+        terms, v_st = parse_friction_terms(self.friction)
+        object.__setattr__(self, "terms", terms)
+        object.__setattr__(self, "stribeck_velocity", v_st)
+        if (self.loop is None) != (self.reference is None):
             raise DataError("--loop and --reference go together: a closed-loop record is simulated "
                             "from its reference through the known loop", field="--loop",
                             hint="e.g. --loop pd:kp=160.18,kv=243.45,u_limits=-10:10 --reference qg")
-        self.loop_text, self.reference = loop, reference
-        self.gtau = None if physical is None else parse_physical(physical)
-        if smoothing is not None and not smoothing > 0:
-            raise DataError(f"the smoothing v_s must be > 0, got {smoothing:g}",
+        object.__setattr__(self, "gtau", None if self.physical is None else parse_physical(self.physical))
+        if self.smoothing is not None and not self.smoothing > 0:
+            raise DataError(f"the smoothing v_s must be > 0, got {self.smoothing:g}",
                             field="--friction-smoothing", hint="a speed in output units per second")
-        self.smoothing = smoothing
+
+    def fit_options(self, input, output):
+        """The :class:`~atbmw_tool.identification.friction_fit.FrictionFitOptions` of the fit
+        (``input``, ``output``: the record's signals)."""
+        from ..identification.friction_fit import FrictionFitOptions
+
+        return FrictionFitOptions(terms=self.terms, stribeck_velocity=self.stribeck_velocity,
+                                  structure=self.structure, order=self.order, fix=self.fix,
+                                  smoothing=self.smoothing, gtau=self.gtau, input=input, output=output)
 
 
 def _reference(path, sel: LogSelection, name: str, n: int) -> np.ndarray:
@@ -83,32 +131,45 @@ def _block(res, info, val_info, options, opts) -> dict:
 
 
 def identify_friction_file(log_path: Path, output: Path, sel: LogSelection, opts: FrictionOptions, *,
-                           structure: str = "companion", order: int = 2, fix: dict | None = None,
-                           validation: Path | None = None, allow_poor_fit: bool = False,
-                           command: str | None = None, max_memory: int | None = None):
-    """Identify a model with friction from a log and write it as a model spec."""
+                           validation: Path | None = None, command: str | None = None):
+    """Identify a model with friction from a log and write it as a model spec.
+
+    Parameters
+    ----------
+    log_path : Path
+        The record (its columns chosen by ``sel``).
+    output : Path
+        The model spec to write.
+    sel : LogSelection
+        Columns, range and detrending of the record.
+    opts : FrictionOptions
+        The command's friction and structure options.
+    validation : Path, optional
+        A second record to report the fit on.
+    command : str, optional
+        The command line, for the spec's provenance.
+    """
     from ..identification.friction_fit import identify_friction
-    from ..identification.known_loop import parse_loop
+    from ..io.option_text import parse_loop
 
     check_output_path(output)
     t, u, y, sig_in, sig_out, info, r = _record(log_path, sel, opts)
-    check_memory(t.size, str(log_path), max_memory)
+    check_memory(t.size, str(log_path), opts.max_memory)
+    structure, order, fix = opts.structure, opts.order, opts.fix
     from ..identification.diagnostics import uniform_dt
 
-    loop = None if opts.loop_text is None else parse_loop(opts.loop_text, uniform_dt(t))
+    loop = None if opts.loop is None else parse_loop(opts.loop, uniform_dt(t))
     val, val_info = None, None
     if validation is not None:
         tv, uv, yv, _, _, val_info, rv = _record(validation, sel, opts)
         val = (tv, uv, yv) + ((rv,) if rv is not None else ())
     try:
-        res = identify_friction(t, u, y, terms=opts.terms, stribeck_velocity=opts.stribeck_velocity,
-                                structure=structure, order=order, fix=fix, loop=loop, reference=r,
-                                smoothing=opts.smoothing, gtau=opts.gtau, validation=val,
-                                input=sig_in, output=sig_out)
+        res = identify_friction(t, u, y, options=opts.fit_options(sig_in, sig_out), loop=loop,
+                                reference=r, validation=val)
     except (DataError, IdentificationError) as exc:
         raise exc.with_context(source=str(log_path)) from None
     options = {"structure": structure, "order": order, "fix": fix or {}, "focus": "simulation",
-               "friction": list(opts.terms), "loop": opts.loop_text, "reference": opts.reference,
+               "friction": list(opts.terms), "loop": opts.loop, "reference": opts.reference,
                "physical_gtau": opts.gtau}
     physical = None
     if res.physical is not None:
@@ -120,7 +181,7 @@ def identify_friction_file(log_path: Path, output: Path, sel: LogSelection, opts
          identification=_block(res, info, val_info, options, opts), physical=physical,
          description=f"Identified with friction from {log_path} ({structure}, output error)",
          prov=provenance([log_path] + ([validation] if validation else []), command))
-    if not res.success and not allow_poor_fit:
+    if not res.success and not opts.allow_poor_fit:
         what = "identification diverged" if res.status == DIVERGED else "the fit did not converge"
         raise IdentificationError(f"{what}: {res.message}", source=str(log_path),
                                   hint=f"the model was written to {output} with success: false; "

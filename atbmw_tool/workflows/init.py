@@ -15,13 +15,15 @@ from __future__ import annotations
 
 import re
 import shlex
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import SpecError
 from ..io.atomic import write_text_atomic
 from ..io.yamlio import dump_yaml
 
-__all__ = ["init_project", "write_actuators_mk", "load_actuators", "DEFAULT_TARGETS"]
+__all__ = ["InitOptions", "init_project", "write_actuators_mk", "load_actuators",
+           "DEFAULT_TARGETS"]
 
 #: Design targets written for a new actuator (edit them in actuators.yaml).
 DEFAULT_TARGETS = {"kind": "uie-lqg", "bandwidth": 10.0, "phase_margin": 45.0,
@@ -119,17 +121,52 @@ that fails leaves none of the actuator's later results behind.
 """
 
 
-def _actuator_entry(name: str, log: Path, root: Path, *, input_col: str, output_col: str,
-                    time_col: str, input_unit: str | None, output_unit: str | None,
-                    targets: dict) -> dict:
+@dataclass(frozen=True)
+class InitOptions:
+    """The options of ``atbmw init DIR``: how to read the logs, what to target.
+
+    Attributes
+    ----------
+    input_col, output_col, time_col : str
+        Column names in the logs.
+    input_unit, output_unit : str or None
+        Units when the logs record none.
+    targets : dict
+        Design targets written for every actuator (``kind``, ``bandwidth`` in rad/s,
+        ``phase_margin`` in deg, ``gain_margin`` in dB, ``max_sensitivity``, ...); by
+        default :data:`DEFAULT_TARGETS`.
+    force : bool
+        Overwrite an existing ``actuators.yaml``.
+
+    Examples
+    --------
+    >>> InitOptions(input_col="v").targets["bandwidth"]
+    10.0
+    """
+
+    input_col: str = "u"
+    output_col: str = "y"
+    time_col: str = "t"
+    input_unit: str | None = None
+    output_unit: str | None = None
+    targets: dict = field(default_factory=lambda: dict(DEFAULT_TARGETS))
+    force: bool = False
+
+
+def _actuator_entry(name: str, log: Path, root: Path, options: InitOptions) -> dict:
+    """The ``actuators.yaml`` entry of actuator ``name``: its log (relative to ``root``),
+    columns, units and the default identification, design and simulation."""
     from ..io.logs import read_log
 
+    o = options
+    input_col, output_col, time_col = o.input_col, o.output_col, o.time_col
     if not _NAME.match(name):
         raise SpecError(f"actuator name {name!r} must be letters, digits, '_' or '-'",
                         field="actuators")
     lg = read_log(log)
     units = {}
-    for what, col, given in (("input", input_col, input_unit), ("output", output_col, output_unit)):
+    for what, col, given in (("input", input_col, o.input_unit),
+                             ("output", output_col, o.output_unit)):
         if col not in lg.columns:
             raise SpecError(f"has no column {col!r} (columns: {', '.join(lg.columns)})",
                             source=str(log), field=col, hint=f"give --{what} COLUMN")
@@ -144,13 +181,12 @@ def _actuator_entry(name: str, log: Path, root: Path, *, input_col: str, output_
         rel = str(log.resolve())
     return {"log": rel, "columns": {"time": time_col, "input": input_col, "output": output_col},
             "units": units, "identify": {"structure": "companion", "fix": {}},
-            "design": dict(targets), "simulate": {"reference": "step", "duration": 5.0}}
+            "design": dict(o.targets or DEFAULT_TARGETS),
+            "simulate": {"reference": "step", "duration": 5.0}}
 
 
-def init_project(directory: Path, logs: dict | None = None, *, input_col: str = "u",
-                 output_col: str = "y", time_col: str = "t", input_unit: str | None = None,
-                 output_unit: str | None = None, targets: dict | None = None,
-                 force: bool = False) -> list[Path]:
+def init_project(directory: Path, logs: dict | None = None,
+                 options: InitOptions | None = None) -> list[Path]:
     """Write the scaffold (actuators.yaml, actuators.mk, Makefile, README.md) into ``directory``.
 
     Parameters
@@ -159,14 +195,8 @@ def init_project(directory: Path, logs: dict | None = None, *, input_col: str = 
         Created if missing.
     logs : dict of str -> Path, optional
         Actuator name -> log file; default every log in ``directory/logs``.
-    input_col, output_col, time_col : str
-        Column names in the logs.
-    input_unit, output_unit : str, optional
-        Units when the logs record none.
-    targets : dict, optional
-        Design targets for every actuator (default :data:`DEFAULT_TARGETS`).
-    force : bool
-        Overwrite an existing ``actuators.yaml``.
+    options : InitOptions, optional
+        The logs' columns and units, the design targets, ``force``; the defaults otherwise.
 
     Returns
     -------
@@ -186,7 +216,8 @@ def init_project(directory: Path, logs: dict | None = None, *, input_col: str = 
     """
     directory = Path(directory)
     spec_path = directory / "actuators.yaml"
-    if spec_path.exists() and not force:
+    options = options if options is not None else InitOptions()
+    if spec_path.exists() and not options.force:
         raise SpecError("already exists; edit it and run make, or give --force to rewrite it",
                         source=str(spec_path))
     if logs is None:
@@ -195,11 +226,7 @@ def init_project(directory: Path, logs: dict | None = None, *, input_col: str = 
             raise SpecError("no logs found (*.parquet, *.csv, *.mat)", source=str(directory / "logs"),
                             hint="put one log per actuator there, or give --actuator NAME=LOG")
         logs = {p.stem: p for p in found}
-    tg = dict(targets or DEFAULT_TARGETS)
-    acts = {name: _actuator_entry(name, Path(p), directory, input_col=input_col,
-                                  output_col=output_col, time_col=time_col, input_unit=input_unit,
-                                  output_unit=output_unit, targets=tg)
-            for name, p in logs.items()}
+    acts = {name: _actuator_entry(name, Path(p), directory, options) for name, p in logs.items()}
     doc = {"schema_version": 1, "kind": "actuators", "actuators": acts}
     from ..io.actuators_spec import ActuatorsSpec
     from ..io.convert import _validate

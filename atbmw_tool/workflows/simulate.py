@@ -5,11 +5,16 @@ writes its outputs atomically.
 """
 
 from __future__ import annotations
+
+from dataclasses import replace
 from pathlib import Path
+from typing import NamedTuple
+
 from .. import stop
 from ..errors import AtbmwError, DataError, ExpressionError, SimulationError
 from ..io.atomic import check_output_path
 from ..io.convert import load, provenance, save
+from ..options import SimulateOptions
 
 
 _LOG_SUFFIXES = (".parquet", ".csv")
@@ -109,30 +114,41 @@ def _disturbance_arg(text: str | None, t_ref):
         raise exc.with_context(field="--disturbance") from None
 
 
-def simulate_file(controller_path: Path, plant_path: Path, reference: str, output: Path, *,
-                  actuator: str | None = None, disturbance: str | None = None,
-                  quantization: float | None = None, noise_std: float = 0.0, seed: int | None = None,
-                  u_limits: tuple[float, float] | None = None, duration: float | None = None,
-                  dt: float | None = None, mode: str = "discrete", command: str | None = None,
-                  allow_unstable: bool = False, scenario: str | None = None, wind: bool = True,
-                  y0: float | None = None):
+def simulate_file(controller_path: Path, plant_path: Path, reference: str, output: Path,
+                  options: SimulateOptions = SimulateOptions(), *, command: str | None = None):
     """Simulate a controller spec on a plant spec and write the log (.parquet or .csv).
 
-    ``dt`` defaults to the controller's sample time. On an LTI plant the closed-loop poles
-    come first: an unstable loop is refused (nothing written) unless ``allow_unstable``,
-    and then simulated with a warning. A nonlinear plant's run whose state leaves the
-    documented bound (:data:`atbmw_tool.simulation.stability.STATE_BOUND`) is refused.
+    ``options.run.dt`` defaults to the controller's sample time. On an LTI plant the
+    closed-loop poles come first: an unstable loop is refused (nothing written) unless
+    ``options.allow_unstable``, and then simulated with a warning. A nonlinear plant's run
+    whose state leaves the documented bound
+    (:data:`atbmw_tool.simulation.stability.STATE_BOUND`) is refused.
 
-    The saturation is the one the spec records unless ``u_limits`` overrides it (an override
-    that differs is warned about in one line). A run that winds up
+    The saturation is the one the spec records unless ``options.run.u_limits`` overrides it
+    (an override that differs is warned about in one line). A run that winds up
     (:mod:`atbmw_tool.simulation.saturation`) is warned about in one line; see
-    :func:`saturation_of` for its fractions. ``y0`` starts the plant at rest there and the
-    controller bumplessly (``simulate(..., y0=...)``); a scenario reference is then moved to
-    start at ``y0`` (``-r step:5 --y0 10`` steps from 10 to 15), a log's is used as recorded.
+    :func:`saturation_of` for its fractions. ``options.y0`` starts the plant at rest there
+    and the controller bumplessly (:class:`~atbmw_tool.simulation.loop_inputs.StartState`);
+    a scenario reference is then moved to start at ``y0`` (``-r step:5 --y0 10`` steps from
+    10 to 15), a log's is used as recorded.
 
-    With ``scenario`` (``"wind-tunnel"`` or a scenario spec file), ``reference`` is ``high-lift``
-    (Case 1) or ``case2`` and the load, precision and seed come from the scenario
-    (:mod:`atbmw_tool.simulation.scenarios`); ``wind=False`` runs Group 1 (no load).
+    With ``options.scenario`` (``"wind-tunnel"`` or a scenario spec file), ``reference`` is
+    ``high-lift`` (Case 1) or ``case2`` and the load, precision and seed come from the
+    scenario (:mod:`atbmw_tool.simulation.scenarios`); ``options.wind=False`` runs Group 1
+    (no load).
+
+    Parameters
+    ----------
+    controller_path, plant_path : Path
+        The controller spec (uie_lqg, lqg or pid) and the plant spec.
+    reference : str
+        A scenario (``step:5``, ``high-lift``, ...) or a log with columns t, r.
+    output : Path
+        The log to write (.parquet or .csv).
+    options : SimulateOptions
+        The command's options.
+    command : str, optional
+        The command line, for the log's provenance.
     """
     from ..simulation.warm import start_lti_kernel
 
@@ -140,7 +156,7 @@ def simulate_file(controller_path: Path, plant_path: Path, reference: str, outpu
     from ..io.convert import load_plant
     from ..io.logs import check_log_path
     from ..models import StateSpaceModel
-    from ..simulation.engine import plant_units
+    from ..simulation.loop_inputs import plant_units
     from ..simulation.stability import check_state_bound
 
     check_output_path(output)
@@ -148,34 +164,46 @@ def simulate_file(controller_path: Path, plant_path: Path, reference: str, outpu
     ctrl = load(controller_path, expect=("uie_lqg", "lqg", "pid"))
     plant = load_plant(plant_path)
     check_controller_units(controller_path, plant_path, plant)
-    dt = float(ctrl.dt) if dt is None else dt
+    dt = float(ctrl.dt) if options.run.dt is None else options.run.dt
     lti = isinstance(plant, StateSpaceModel)
-    if lti and not allow_unstable:
-        _refuse_unstable(ctrl, plant, controller_path, plant_path, dt=dt, mode=mode)
-    u_unit, y_unit = plant_units(plant)
-    limits = _limits(ctrl, u_limits)
+    if lti and not options.allow_unstable:
+        _refuse_unstable(ctrl, plant, controller_path, plant_path, dt=dt, mode=options.run.mode)
+    run = replace(options.run, dt=dt, u_limits=_limits(ctrl, options.run.u_limits))
     stop.check("simulate")
-    if scenario is not None:
-        others = {"--disturbance": disturbance, "--quantization": quantization,
-                  "--noise-std": noise_std or None, "--u-limits": u_limits, "--y0": y0,
-                  "--mode continuous": None if mode == "discrete" else mode}
-        res, seed, disturbance, dist_src = _simulate_scenario(
-            ctrl, plant, plant_path, scenario, reference, others, actuator=actuator,
-            duration=duration, dt=dt, seed=seed, wind=wind, u_limits=limits)
+    if options.scenario is not None:
+        res, seed, disturbance, dist_src = _simulate_scenario(ctrl, plant, plant_path, reference,
+                                                              options, run)
         ref_src = None
     else:
-        res, ref_src, dist_src = _simulate_plain(ctrl, plant, plant_path, reference, actuator=actuator,
-                                                 disturbance=disturbance, duration=duration, dt=dt,
-                                                 unit=y_unit, u_limits=limits, mode=mode,
-                                                 quantization=quantization, noise_std=noise_std,
-                                                 seed=seed, y0=y0)
+        res, ref_src, dist_src = _simulate_plain(ctrl, plant, plant_path, reference, options, run)
+        seed, disturbance = run.seed, options.disturbance
     if not lti:
         check_state_bound(res.t, res.plant_states, names=tuple(getattr(plant, "state_names", ())))
-    _warn_wind_up(res, y_unit)
-    _write_simulation_log(output, res, ctrl, controller_path, plant_path, plant, reference=reference,
-                          actuator=actuator, disturbance=disturbance, seed=seed, ref_src=ref_src,
-                          dist_src=dist_src, command=command)
+    _warn_wind_up(res, plant_units(plant)[1])
+    write_simulation_log(output, res, (ctrl, plant),
+                         RunSources(controller_path, plant_path, ref_src, dist_src),
+                         RunRecord(reference, options.actuator, disturbance, seed), command)
     return res
+
+
+class RunSources(NamedTuple):
+    """The files a run read: the two specs, the reference and the disturbance logs (or None)."""
+
+    controller: Path
+    plant: Path
+    reference: str | None = None
+    disturbance: str | None = None
+
+
+class RunRecord(NamedTuple):
+    """What a simulation log's metadata records of the run: its reference, actuator,
+    disturbance and noise seed as given, and the label a report names it by (if any)."""
+
+    reference: str
+    actuator: str | None = None
+    disturbance: str | None = None
+    seed: int | None = None
+    label: str | None = None
 
 
 def _limits(ctrl, override):
@@ -221,19 +249,21 @@ def _refuse_unstable(ctrl, plant, controller_path, plant_path, *, dt: float, mod
                               hint=f"on {plant_path}; pass --allow-unstable to run it anyway")
 
 
-def _simulate_plain(ctrl, plant, plant_path, reference, *, actuator, disturbance, duration, dt, unit,
-                    u_limits, mode, quantization, noise_std, seed, y0=None):
-    """A run without a scenario: (SimResult, reference file or None, disturbance file or None)."""
-    from ..simulation.engine import simulate
+def _simulate_plain(ctrl, plant, plant_path, reference, options, run):
+    """A run without a scenario: (SimResult, reference file or None, disturbance file or None).
 
-    t, r, ref_src = _reference(reference, actuator=actuator, duration=duration, dt=dt, unit=unit)
+    ``options``: the command's :class:`SimulateOptions`; ``run``: its loop options with the
+    sample time and the limits resolved."""
+    from ..simulation.engine import StartState, plant_units, simulate
+
+    t, r, ref_src = _reference(reference, actuator=options.actuator, duration=options.duration,
+                               dt=run.dt, unit=plant_units(plant)[1])
+    y0 = options.y0
     if y0 is not None and ref_src is None:
         r = r + y0  # a scenario starts where the actuator rests (a log's r is used as recorded)
-    dist, dist_src = _disturbance_arg(disturbance, t)
+    dist, dist_src = _disturbance_arg(options.disturbance, t)
     try:
-        res = simulate(ctrl, plant, t, r, disturbance=dist, dt=dt, u_limits=u_limits,
-                       quantization=quantization, noise_std=noise_std, seed=seed, mode=mode,
-                       y0=y0)
+        res = simulate(ctrl, plant, t, r, disturbance=dist, options=run, start=StartState(y0=y0))
     except ExpressionError as exc:
         raise exc.with_context(field="--disturbance") from None
     except AtbmwError as exc:
@@ -248,9 +278,11 @@ def default_scenario_duration(reference: str) -> float:
     return 60.0 if reference == "high-lift" else 30.0
 
 
-def _simulate_scenario(ctrl, plant, plant_path, scenario, reference, others, *, actuator, duration,
-                       dt, seed, wind, u_limits=None):
-    """A wind-tunnel run: (SimResult, the run's seed, a load description, the spec file)."""
+def _simulate_scenario(ctrl, plant, plant_path, reference, options, run):
+    """A wind-tunnel run: (SimResult, the run's seed, a load description, the spec file).
+
+    ``options``: the command's :class:`SimulateOptions` (the flags a scenario refuses are
+    read there); ``run``: its loop options with the sample time and the limits resolved."""
     import numpy as np
 
     from ..io.scenario_spec import default_wind_tunnel_spec, load_wind_tunnel_scenario
@@ -258,6 +290,11 @@ def _simulate_scenario(ctrl, plant, plant_path, scenario, reference, others, *, 
                                         wind_reference)
     from ..timegrid import check_run_length
 
+    scenario, actuator, wind, dt = options.scenario, options.actuator, options.wind, run.dt
+    given = options.run
+    others = {"--disturbance": options.disturbance, "--quantization": given.quantization,
+              "--noise-std": given.noise_std or None, "--u-limits": given.u_limits,
+              "--y0": options.y0, "--mode continuous": None if given.mode == "discrete" else given.mode}
     spec = default_wind_tunnel_spec() if scenario == "wind-tunnel" else Path(scenario)
     if scenario != "wind-tunnel" and not _is_file(scenario):
         raise DataError(f"unknown scenario {scenario!r}", field="--scenario",
@@ -273,6 +310,7 @@ def _simulate_scenario(ctrl, plant, plant_path, scenario, reference, others, *, 
     if actuator is None:
         raise DataError("the wind-tunnel scenario needs an actuator", field="--actuator",
                         hint="give --actuator B (or L, M, N, O)")
+    duration = options.duration
     T = default_scenario_duration(reference) if duration is None else float(duration)
     if not (np.isfinite(T) and T > 0):
         raise DataError(f"duration must be positive, got {duration}", field="--duration")
@@ -281,39 +319,48 @@ def _simulate_scenario(ctrl, plant, plant_path, scenario, reference, others, *, 
     try:
         r = wind_reference(reference, actuator, t, sc)
         load = aerodynamic_load(sc if wind else sc.replace(wind_speed=0.0), reference, actuator, t)
-        run = run_seed(sc, actuator, "A", 0) if seed is None else int(seed)
-        res = simulate_wind_tunnel(ctrl, plant, t, r, load=load, scenario=sc, seed=run, dt=dt,
-                                   u_limits=u_limits)
+        seed = run_seed(sc, actuator, "A", 0) if run.seed is None else int(run.seed)
+        res = simulate_wind_tunnel(ctrl, plant, t, r, load=load, scenario=sc, seed=seed, options=run)
     except AtbmwError as exc:
         about_plant = exc.field and (exc.field.endswith(".unit") or exc.field in ("A", "B", "C", "D", "plant"))
         raise exc.with_context(source=str(plant_path) if about_plant else None) from None
     what = f"wind-tunnel scenario {spec} ({sc.wind_speed if wind else 0.0:g} m/s)"
-    return res, run, what, str(spec)
+    return res, seed, what, str(spec)
 
 
-def _write_simulation_log(output, res, ctrl, controller_path, plant_path, plant, *, reference, actuator,
-                          disturbance, seed, ref_src, dist_src, command):
+def write_simulation_log(output, res, loop, sources: RunSources, described: RunRecord,
+                         command: str | None) -> Path:
+    """Write the run ``res`` as the log ``atbmw simulate -o OUTPUT`` writes.
+
+    Its columns carry their units (the plant's input and output units, ``state`` for the
+    observer's states); its metadata records the controller and plant specs of ``sources``
+    (path and sha256), ``described``, the run's options and the provenance of every file the
+    run read, with the ``command`` line. ``loop`` is the ``(controller, plant)`` that ran.
+    """
     from ..io.convert import sha256_file
     from ..io.logs import write_log
-    from ..simulation.engine import plant_units
+    from ..simulation.loop_inputs import plant_units
+
+    ctrl, plant = loop
+    controller_path, plant_path = sources.controller, sources.plant
 
     u_unit, y_unit = plant_units(plant)
     d_unit = getattr(plant, "force_unit", u_unit)
     units = {"t": "s", "r": y_unit, "y": y_unit, "y_meas": y_unit, "u": u_unit, "u_c": u_unit,
              "d_e_hat": u_unit, "d": d_unit}
     cols = res.columns()
-    for k_ in cols:
-        if k_.startswith("x_hat_"):
-            units[k_] = "state"
-    inputs = [controller_path, plant_path] + ([Path(ref_src)] if ref_src else []) + (
-        [Path(dist_src)] if dist_src else [])
-    meta = {"kind": "simulation", "controller": {"path": str(controller_path),
+    units.update({k: "state" for k in cols if k.startswith("x_hat_")})
+    inputs = [controller_path, plant_path] + [Path(f) for f in (sources.reference, sources.disturbance)
+                                              if f]
+    meta = {"kind": "simulation", **({"label": described.label} if described.label else {}),
+            "controller": {"path": str(controller_path),
                                                  "sha256": sha256_file(controller_path),
                                                  "kind": getattr(ctrl, "kind", "pid")},
             "plant": {"path": str(plant_path), "sha256": sha256_file(plant_path)},
-            "reference": reference, "actuator": actuator, "disturbance": disturbance,
-            "seed": seed, "options": res.info, "provenance": provenance(inputs, command)}
-    write_log(output, cols, units=units, metadata=meta)
+            "reference": described.reference, "actuator": described.actuator,
+            "disturbance": described.disturbance, "seed": described.seed, "options": res.info,
+            "provenance": provenance(inputs, command)}
+    return write_log(output, cols, units=units, metadata=meta)
 
 
 def check_controller_units(controller_path, plant_path, plant) -> None:

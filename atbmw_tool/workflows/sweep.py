@@ -19,7 +19,7 @@ import json
 import math
 import time
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +27,7 @@ import numpy as np
 from ..errors import AtbmwWarning, DataError
 from ..io.atomic import check_output_dir, write_text_atomic
 from ..io.sweep_parts import part_path as _part_path, read_rows, write_part
+from ..options import SweepOptions
 
 __all__ = ["SweepJob", "SweepResult", "run_chunk", "sweep_file", "sweep_report_file", "read_rows", "NOISE_GROUP",
            "DEFAULT_CHUNK", "ROW_COLUMNS"]
@@ -83,10 +84,9 @@ class SweepResult:
 
 def _simulate_groups(job: SweepJob, plants, ids, report=None):
     """simulate_batch over the chunk, in aligned noise groups when there is noise."""
-    from ..simulation.engine import simulate_batch
+    from ..simulation.engine import SimulationOptions, simulate_batch
 
-    kw = dict(disturbance=job.d, dt=job.dt, u_limits=job.u_limits, quantization=job.quantization,
-              noise_std=job.noise_std, reference_output=job.y_nominal)
+    kw = dict(disturbance=job.d, reference_output=job.y_nominal)
     if job.noise_std <= 0:
         groups = [np.arange(len(plants))]
     else:
@@ -104,7 +104,9 @@ def _simulate_groups(job: SweepJob, plants, ids, report=None):
         if job.noise_std > 0:
             ss = np.random.SeedSequence([job.seed, 1, int(ids[grp[0]] // NOISE_GROUP)])
             seed = int(ss.generate_state(1)[0])
-        res = simulate_batch(job.controller, sub, job.t, job.r, seed=seed, progress=prog, **kw)
+        opts = SimulationOptions(seed=seed, dt=job.dt, u_limits=job.u_limits,
+                                 quantization=job.quantization, noise_std=job.noise_std)
+        res = simulate_batch(job.controller, sub, job.t, job.r, options=opts, progress=prog, **kw)
         for k in cols:
             cols[k][grp] = getattr(res, k)
         bounded[grp] = res.stable
@@ -263,18 +265,21 @@ def _structure_entry(structure: str, name: str, n: int):
     return None
 
 
-def _build_plan(plant_path, nominal, *, perturb, distribution, from_identification, sigma_limit,
-                plants, extra_lag, delay, seed):
+def _build_plan(plant_path, nominal, o: SweepOptions):
+    """The sampling plan of the population ``o`` names, and what it read (``{"plants": files}``)."""
+    from ..io.option_text import parse_perturbation, parse_range
     from ..io.yamlio import read_yaml
-    from ..sweeps.sampling import SamplingPlan, parse_perturbation, parse_range
+    from ..sweeps.sampling import SamplingPlan
 
+    perturb, from_identification, sigma_limit = o.perturb, o.from_identification, o.sigma_limit
+    extra_lag, delay, plants = o.extra_lag, o.delay, o.plants
     given = [bool(perturb), bool(from_identification), plants is not None]
     if sum(given) != 1:
         raise DataError("give exactly one of --perturb, --from-identification or --plants",
                         field="--perturb")
     lag = parse_range(extra_lag, "--extra-lag") if extra_lag else None
     dly = parse_range(delay, "--delay") if delay else None
-    kw = dict(extra_lag=lag, delay=dly, seed=seed, distribution=distribution)
+    kw = dict(extra_lag=lag, delay=dly, seed=o.seed, distribution=o.distribution)
     info: dict = {}
     try:
         if perturb:
@@ -416,8 +421,6 @@ def _load_pair(controller_path, plant_path):
 
 def _with_spec_limits(opts, ctrl):
     """The limits the spec records unless ``--u-limits`` overrides them (warned when different)."""
-    from dataclasses import replace
-
     from ..simulation.saturation import resolve_u_limits
 
     choice = resolve_u_limits(ctrl.u_limits, opts.u_limits)
@@ -426,98 +429,91 @@ def _with_spec_limits(opts, ctrl):
     return replace(opts, u_limits=choice.limits)
 
 
-def _sweep_key(controller_path, plant_path, plan_info, nom_run, opts, *, perturb, distribution,
-               from_identification, sigma_limit, extra_lag, delay, n, chunk, dt, margins) -> dict:
-    """Everything that shapes the rows (a resume must match it); recorded in sweep.json."""
+def _sweep_key(controller_path, plant_path, o: SweepOptions, plan_info, nom_run) -> dict:
+    """Everything that shapes the rows (a resume must match it); recorded in sweep.json.
+    ``o`` is resolved: its dt, limits, n and chunk are the run's."""
     from ..io.convert import sha256_file
 
     return {"version": 1, "controller_sha256": sha256_file(controller_path),
-            "plant_sha256": sha256_file(plant_path), "perturb": list(perturb or []),
-            "distribution": distribution, "from_identification": bool(from_identification),
-            "sigma_limit": float(sigma_limit) if from_identification else None,
+            "plant_sha256": sha256_file(plant_path), "perturb": list(o.perturb or []),
+            "distribution": o.distribution, "from_identification": bool(o.from_identification),
+            "sigma_limit": float(o.sigma_limit) if o.from_identification else None,
             "plants": [sha256_file(f) for f in plan_info.get("plants", [])],
-            "extra_lag": extra_lag, "delay": delay, "n": n, "chunk": chunk,
-            "signals_sha256": _digest(nom_run.t, nom_run.r, nom_run.d), "dt": float(dt),
-            "u_limits": list(opts.u_limits) if opts.u_limits else None,
-            "quantization": opts.quantization, "noise_std": opts.noise_std, "seed": opts.seed,
-            "margins": bool(margins)}
+            "extra_lag": o.extra_lag, "delay": o.delay, "n": o.n, "chunk": o.chunk,
+            "signals_sha256": _digest(nom_run.t, nom_run.r, nom_run.d), "dt": float(o.dt),
+            "u_limits": list(o.u_limits) if o.u_limits else None,
+            "quantization": o.quantization, "noise_std": o.noise_std, "seed": o.seed,
+            "margins": bool(o.margins)}
 
 
-def sweep_file(controller_path, plant_path, output, *, seed: int, reference: str,
-               n: int | None = None, perturb=None, distribution: str = "uniform",
-               from_identification: bool = False, sigma_limit: float = 3.0, plants=None,
-               extra_lag: str | None = None, delay: str | None = None,
-               actuator: str | None = None, duration: float | None = None,
-               disturbance: str | None = None, u_limits=None, quantization=None,
-               noise_std: float = 0.0, specs=(), workers: int | None = None,
-               scheduler: str | None = None, chunk: int | None = None, resume: bool = False,
-               margins: bool = False, dt: float | None = None, progress=None,
+def sweep_file(controller_path, plant_path, output, options: SweepOptions, *, progress=None,
                command: str | None = None) -> SweepResult:
     """Run a sweep and write ``DIR/runs/part-*.parquet``, ``summary.json`` and ``summary.md``.
 
-    See :func:`atbmw_tool.api.sweep` for the parameters; paths in, the result out.
+    Paths in (``controller_path``, ``plant_path``: the nominal model), ``output`` the sweep
+    directory, ``options`` the command's options (:class:`~atbmw_tool.options.SweepOptions`;
+    :func:`atbmw_tool.api.sweep` describes them), ``progress(done, total, elapsed)`` and the
+    command line for the manifest; the result out.
     """
-    from ..options import check_simulation_options
+    from ..options import SimulationOptions, check_simulation_options
     from ..simulation.engine import simulate
-    from ..sweeps.engine import dask_client, run_chunks
-    from ..sweeps.summary import parse_spec
+    from ..sweeps.engine import ChunkRun, dask_client, run_chunks
+    from ..io.option_text import parse_spec
     from .simulate import _disturbance_arg, _reference
 
-    opts = check_simulation_options(u_limits=u_limits, quantization=quantization,
-                                    noise_std=noise_std, seed=seed)
+    o = options
+    opts = check_simulation_options(u_limits=o.u_limits, quantization=o.quantization,
+                                    noise_std=o.noise_std, seed=o.seed)
     if opts.seed is None:
         raise DataError("give the sweep's seed with --seed K", field="--seed")
-    spec_list = [parse_spec(s) for s in specs or ()]
+    spec_list = [parse_spec(s) for s in o.specs or ()]
     out = Path(output)
     check_output_dir(out, "sweep output")
     ctrl, nominal, ctrl_nominal = _load_pair(controller_path, plant_path)
     opts = _with_spec_limits(opts, ctrl)
-    if dt is None:  # as `simulate`: the controller's sample time (1 ms for older specs)
-        dt = float(ctrl.dt)
-    plan, plan_info = _build_plan(plant_path, nominal, perturb=perturb, distribution=distribution,
-                                  from_identification=from_identification,
-                                  sigma_limit=sigma_limit, plants=plants, extra_lag=extra_lag,
-                                  delay=delay, seed=opts.seed)
-    n, chunk = _check_counts(n, chunk, opts.noise_std, len(plan.plants) if plan.plants else None)
-    t, r, _ = _reference(reference, actuator=actuator, duration=duration, dt=dt,
+    # as `simulate`: the controller's sample time by default (1 ms for older specs)
+    dt = float(ctrl.dt) if o.dt is None else o.dt
+    plan, plan_info = _build_plan(plant_path, nominal, replace(o, seed=opts.seed))
+    n, chunk = _check_counts(o.n, o.chunk, opts.noise_std,
+                             len(plan.plants) if plan.plants else None)
+    o = replace(o, dt=dt, n=n, chunk=chunk, u_limits=opts.u_limits, seed=opts.seed)
+    t, r, _ = _reference(o.reference, actuator=o.actuator, duration=o.duration, dt=dt,
                          unit=nominal.output.unit)
-    dist, _ = _disturbance_arg(disturbance, t)
-    nom_run = simulate(ctrl, ctrl_nominal, t, r, disturbance=dist, dt=dt,
-                       u_limits=opts.u_limits, quantization=opts.quantization)
+    dist, _ = _disturbance_arg(o.disturbance, t)
+    nom_run = simulate(ctrl, ctrl_nominal, t, r, disturbance=dist, options=SimulationOptions(
+        dt=dt, u_limits=opts.u_limits, quantization=opts.quantization))
     alpha_I = float(np.sqrt(np.mean((nom_run.y - nom_run.r) ** 2)))
     if not (np.isfinite(alpha_I) and alpha_I > 0):
         raise DataError(f"the nominal run's tracking error alpha_I is {alpha_I:g}, so NRTE (relative "
                         "to it) is undefined", field="--reference",
                         hint="use a reference that moves within --duration")
-    key = _sweep_key(controller_path, plant_path, plan_info, nom_run, opts, perturb=perturb,
-                     distribution=distribution, from_identification=from_identification,
-                     sigma_limit=sigma_limit, extra_lag=extra_lag, delay=delay, n=n, chunk=chunk,
-                     dt=dt, margins=margins)
-    _prepare_dir(out, key, resume)
+    key = _sweep_key(controller_path, plant_path, o, plan_info, nom_run)
+    _prepare_dir(out, key, o.resume)
     chunks = [(c, a, min(n, a + chunk)) for c, a in enumerate(range(0, n, chunk))]
     name = f"sweep-{hashlib.sha256(json.dumps(key).encode()).hexdigest()[:10]}-{time.time_ns()}"
-    meta = {"controller": str(controller_path), "plant": str(plant_path), "reference": reference,
+    meta = {"controller": str(controller_path), "plant": str(plant_path), "reference": o.reference,
             "columns": list(plan.columns), "seed": opts.seed}
     job = SweepJob(controller=ctrl, plan=plan, t=nom_run.t, r=nom_run.r, d=nom_run.d,
                    y_nominal=nom_run.y, dt=float(dt), u_limits=opts.u_limits,
                    quantization=opts.quantization, noise_std=opts.noise_std, seed=opts.seed,
-                   margins=bool(margins), runs_dir=str((out / "runs").resolve()), n=n, meta=meta,
+                   margins=bool(o.margins), runs_dir=str((out / "runs").resolve()), n=n, meta=meta,
                    nominal_model=ctrl_nominal, progress_topic=f"{name}-progress")
     t0 = time.perf_counter()
-    with _worker_log(out) as log, dask_client(workers=workers, scheduler=scheduler,
+    with _worker_log(out) as log, dask_client(workers=o.workers, scheduler=o.scheduler,
                                                log_path=log) as client:
         runs = out / "runs"
         runs.mkdir(parents=True, exist_ok=True)
         manifest = {"kind": "sweep", "key": key, "command": command, "columns": list(plan.columns),
-                    "reference": reference, "actuator": actuator, "duration": duration,
-                    "disturbance": disturbance, "controller": str(controller_path),
+                    "reference": o.reference, "actuator": o.actuator, "duration": o.duration,
+                    "disturbance": o.disturbance, "controller": str(controller_path),
                     "plant": str(plant_path), "n_chunks": len(chunks), **plan_info}
         if not (out / _MANIFEST).exists():
             write_text_atomic(out / _MANIFEST, json.dumps(manifest, indent=2))
         todo = [c for c in chunks if not _part_path(runs, c[0]).exists()]
         try:
-            records = run_chunks(client, run_chunk, job, todo, progress=progress, name=name,
-                                 log_path=log, progress_topic=job.progress_topic)
+            records = run_chunks(client, run_chunk, job, todo, progress=progress,
+                                 run=ChunkRun(name=name, log_path=log,
+                                              progress_topic=job.progress_topic))
         finally:
             _clean_temporaries(runs)
     seconds = time.perf_counter() - t0

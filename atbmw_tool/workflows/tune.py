@@ -9,29 +9,41 @@ from pathlib import Path
 from ..errors import AtbmwError
 from ..io.atomic import check_output_path
 from ..io.convert import load, provenance, save
+from ..options import TunePidOptions
 from .simulate import check_controller_units
 
 
-def tune_pid_file(model_path: Path, output: Path, *, phase_margin: float = 60.0,
-                  wc: float | None = None, form: str = "pidf", b: float = 1.0, c: float = 1.0,
-                  command: str | None = None, dt: float = 0.001, u_limits=None):
+def tune_pid_file(model_path: Path, output: Path, options: TunePidOptions | None = None, *,
+                  command: str | None = None):
     """Tune a PIDF on a model spec and write the PID spec with the margins achieved.
 
-    ``dt`` is the sample time (s) the PID is meant to run at, recorded in the spec, as is
-    ``u_limits``, the actuator's saturation (not used by the tuning).
+    Parameters
+    ----------
+    model_path, output : Path
+        The model spec (``state_space``) and the PID spec to write.
+    options : TunePidOptions, optional
+        The target, crossover, form, setpoint weights, the sample time the PID is meant to
+        run at (in (0, 10] s, recorded in the spec) and the actuator's saturation (recorded,
+        not used by the tuning); the defaults otherwise.
+    command : str, optional
+        Recorded in the provenance.
+
+    Returns
+    -------
+    PidTuneResult
     """
     from dataclasses import replace
 
     from ..tuning.pid_tuning import tune_pid
-    from ..options import check_u_limits
     from .design import _check_dt
 
+    o = options if options is not None else TunePidOptions()
+    phase_margin, wc, dt = o.phase_margin, o.wc, o.dt
     check_output_path(output)
     _check_dt(dt)
-    u_limits = check_u_limits(u_limits, field="--u-limits")
     model = load(model_path, expect=("state_space",))
     try:
-        res = tune_pid(model, phase_margin=phase_margin, wc=wc, form=form, b=b, c=c)
+        res = tune_pid(model, phase_margin=phase_margin, wc=wc, form=o.form, b=o.b, c=o.c)
     except AtbmwError as exc:
         raise exc.with_context(source=str(model_path)) from None
     m = res.margins
@@ -45,7 +57,7 @@ def tune_pid_file(model_path: Path, output: Path, *, phase_margin: float = 60.0,
 
         raise CheckFailed(f"tuning did not meet its requirements: {res.message}", source=str(model_path),
                           hint="relax --phase-margin, choose another --wc or --form; nothing was written")
-    save(replace(res.controller, dt=float(dt), u_limits=u_limits), output, nominal_model=model,
+    save(replace(res.controller, dt=float(dt), u_limits=o.u_limits), output, nominal_model=model,
          tuning=tuning,
          description=f"PIDF tuned by atbmw to a {phase_margin:g} deg phase margin",
          prov=provenance([model_path], command))
@@ -70,15 +82,15 @@ def friction_note(plant_path: Path) -> str | None:
     return f"its linear part (the margins do not see its friction: {fields})"
 
 
-def margins_file(controller_path: Path, plant_path: Path, plot: Path | None = None, *,
-                 both: bool = False):
+def margins_file(controller_path: Path, plant_path: Path, plot: Path | None = None):
     """Loop margins of a controller spec on a plant spec (and a Bode plot of the loop).
 
-    Returns the continuous loop's :class:`~atbmw_tool.analysis.margins.MarginsResult`, or with
-    ``both`` the pair ``(sampled, continuous)``: the sampled loop at the spec's ``dt`` (the
-    ZOH plant under the discrete controller that runs) first. A plant with an input delay
-    has exact margins on the sampled loop only: its continuous result is ``None`` (and
-    without ``both`` it is refused), and the plot is the sampled loop's.
+    Returns the pair ``(sampled, continuous)`` of
+    :class:`~atbmw_tool.analysis.margins.MarginsResult`: the sampled loop at the spec's ``dt``
+    (the ZOH plant under the discrete controller that runs) first, then the continuous one;
+    ``continuous`` is ``None`` for a plant with an input delay (exact only on the sampled
+    loop). The plot is the sampled loop's, up to the Nyquist frequency, with the Nyquist
+    count of the continuous loop beside it for an open-loop-unstable plant.
     """
     from ..analysis.margins import loop_margins
     from ..analysis.sampled import sampled_margins
@@ -88,10 +100,9 @@ def margins_file(controller_path: Path, plant_path: Path, plot: Path | None = No
     if plot is not None:
         check_output_path(plot)
     check_controller_units(controller_path, plant_path, plant)
-    delayed = bool(plant.delay)
     try:
-        cont = None if delayed and both else loop_margins(ctrl, plant=plant)
-        sampled = sampled_margins(ctrl, plant, dt=float(ctrl.dt)) if both else None
+        cont = None if plant.delay else loop_margins(ctrl, plant=plant)
+        sampled = sampled_margins(ctrl, plant, dt=float(ctrl.dt))
     except AtbmwError as exc:
         raise exc.with_context(source=str(plant_path)) from None
     if plot is not None:
@@ -101,11 +112,10 @@ def margins_file(controller_path: Path, plant_path: Path, plot: Path | None = No
         from ..reports.figures import plant_label
         from ..reports.loop_figures import bode_margins
 
-        # An open-loop-unstable plant: the Nyquist count beside the Bode plot.
         ny = (nyquist(ctrl, plant) if cont is not None and np.any(np.linalg.eigvals(plant.A).real > 0)
               else None)
-        bode_margins(cont if cont is not None else sampled, plot,
-                     title=f"{Path(controller_path).stem} on {plant_label(str(plant_path))}",
-                     nyquist=ny)
-    return (sampled, cont) if both else cont
+        bode_margins(sampled, plot, nyquist=ny,
+                     title=f"{Path(controller_path).stem} on {plant_label(str(plant_path))}, "
+                           f"sampled at {float(ctrl.dt):g} s")
+    return sampled, cont
 

@@ -1,4 +1,4 @@
-"""Every option enumeration and range, in one place that the CLI and the numerics share.
+"""Every option enumeration and range, and their checks, shared by the CLI and the numerics.
 
 The CLI builds its choices from these enumerations (Typer accepts ``str`` enums), and the
 numerics validate against the same objects, so a choice or a range can never drift between
@@ -7,15 +7,18 @@ them. Each check raises the bad-input error of its layer (a ``ValueError``) nami
 
 from __future__ import annotations
 
+import functools
 import math
-from dataclasses import dataclass
+import numbers
+from dataclasses import dataclass, field
 from enum import Enum
 
-from .errors import IdentificationError, SimulationError
+from ..errors import DataError, IdentificationError, SimulationError
 
 __all__ = ["Structure", "Focus", "Init", "Method", "Jacobian", "InitialState", "Detrend",
-           "ORDER_RANGE", "ControllerKind", "PidForm", "SimulationMode", "SimulationOptions", "check_choice",
-           "check_u_limits", "check_order", "check_simulation_options", "check_seed", "ReportOptions"]
+           "ORDER_RANGE", "ControllerKind", "PidForm", "SimulationMode", "SimulationOptions",
+           "check_choice", "check_u_limits", "check_order", "check_count",
+           "check_simulation_options", "check_seed"]
 
 
 class Structure(str, Enum):
@@ -151,16 +154,96 @@ def check_order(structure: str, order, error=IdentificationError) -> int:
     return int(order)
 
 
+def check_count(name: str, value):
+    """A positive integer option of the fit (``n_starts``, ``max_nfev``), as given.
+
+    Examples
+    --------
+    >>> check_count("n_starts", 3)
+    3
+    """
+    if not (isinstance(value, numbers.Integral) and value >= 1):
+        raise DataError(f"{name} must be a positive integer, got {value!r}", field=name)
+    return value
+
+
 @dataclass(frozen=True)
 class SimulationOptions:
-    """The validated imperfection options of a simulation (see :func:`check_simulation_options`)."""
+    """The options of one simulation (``simulate``) or of a batch (``simulate_batch``).
+
+    Validated at construction (an invalid value raises the
+    :class:`~atbmw_tool.errors.SimulationError` naming its field); ``u_limits``,
+    ``quantization``, ``noise_std``, ``substeps`` and ``seed`` are normalized to the types
+    listed.
+
+    Attributes
+    ----------
+    mode : {"discrete", "continuous"}
+        Sampled controller (ZOH) or the continuous-time controller.
+    u_limits : (float, float) or None
+        Actuator saturation ``(lo, hi)`` in input units; None: none.
+    quantization : float or None
+        Sensor resolution in output units; None: none.
+    noise_std : float
+        Standard deviation of white sensor noise, output units (0: none).
+    substeps : int
+        RK4 sub-steps per sample for nonlinear plants (and, in continuous mode with
+        saturation or quantization, controller sub-samples per sample).
+    seed : int or None
+        Seed of the noise (numpy's default generator).
+    dt : float or None
+        Controller sample time in s; None: the controller's own.
+    check_every : int
+        Samples between the checks of a single run for a non-finite state.
+    blowup_limit : float
+        A batch member whose plant state exceeds this magnitude at a check is unstable.
+
+    Examples
+    --------
+    >>> SimulationOptions(u_limits=[-10, 10], dt=2e-3).u_limits
+    (-10.0, 10.0)
+    >>> SimulationOptions(check_every=0)
+    Traceback (most recent call last):
+    ...
+    atbmw_tool.errors.SimulationError: check_every: check_every must be a positive integer, got 0
+    """
 
     mode: str = "discrete"
     u_limits: tuple[float, float] | None = None
     quantization: float | None = None
     noise_std: float = 0.0
-    substeps: int = 4
+    substeps: int = 10
     seed: int | None = None
+    dt: float | None = None
+    check_every: int = 1000
+    blowup_limit: float = 1e9
+
+    def __post_init__(self):
+        put = functools.partial(object.__setattr__, self)
+        put("mode", check_choice("mode", self.mode, SimulationMode, SimulationError))
+        put("u_limits", check_u_limits(self.u_limits))
+        quantization = self.quantization
+        if quantization is not None:
+            quantization = float(quantization)
+            if not (math.isfinite(quantization) and quantization > 0):
+                raise SimulationError(f"quantization must be a positive step, got {quantization:g}",
+                                      field="quantization")
+        put("quantization", quantization)
+        noise_std = float(self.noise_std)
+        if not (math.isfinite(noise_std) and noise_std >= 0):
+            raise SimulationError(f"noise_std must be >= 0, got {noise_std:g}", field="noise_std")
+        put("noise_std", noise_std)
+        substeps = self.substeps
+        if isinstance(substeps, bool) or int(substeps) != substeps or int(substeps) < 1:
+            raise SimulationError("substeps must be at least 1", field="substeps")
+        put("substeps", int(substeps))
+        put("seed", check_seed(self.seed))
+        every = self.check_every
+        if isinstance(every, bool) or int(every) != every or every < 1:
+            raise SimulationError(f"check_every must be a positive integer, got {every!r}",
+                                  field="check_every")
+        put("check_every", int(every))
+        put("blowup_limit", float(self.blowup_limit))
 
 
 def check_seed(seed) -> int | None:
@@ -258,53 +341,7 @@ def check_simulation_options(*, mode: str = "discrete", u_limits=None, quantizat
     ...
     atbmw_tool.errors.SimulationError: noise_std: noise_std must be >= 0, got -1
     """
-    mode = check_choice("mode", mode, SimulationMode, SimulationError)
-    u_limits = check_u_limits(u_limits)
-    if quantization is not None:
-        quantization = float(quantization)
-        if not (math.isfinite(quantization) and quantization > 0):
-            raise SimulationError(f"quantization must be a positive step, got {quantization:g}",
-                                  field="quantization")
-    noise_std = float(noise_std)
-    if not (math.isfinite(noise_std) and noise_std >= 0):
-        raise SimulationError(f"noise_std must be >= 0, got {noise_std:g}", field="noise_std")
-    if isinstance(substeps, bool) or int(substeps) != substeps or int(substeps) < 1:
-        raise SimulationError("substeps must be at least 1", field="substeps")
     return SimulationOptions(mode=mode, u_limits=u_limits, quantization=quantization,
-                             noise_std=noise_std, substeps=int(substeps), seed=check_seed(seed))
+                             noise_std=noise_std, substeps=substeps, seed=seed)
 
 
-@dataclass(frozen=True)
-class ReportOptions:
-    """The options of ``atbmw report`` besides its runs, controllers, plants and output.
-
-    Attributes
-    ----------
-    title : str
-    labels : dict or list of str
-        Controller names, ``KEY=TEXT`` (:mod:`atbmw_tool.reports.naming`).
-    specs : list of str
-        Gates ``METRIC OP NUMBER`` (``"nrte<=6"``) the summary judges each row against.
-    wind_tunnel, sweep : Path, optional
-        A ``wind-tunnel`` paper stage directory and a sweep directory, each a section.
-    identified : list of Path
-        Identified model specs, for the identification section.
-    self_contained : bool
-        Embed the figures in ``report.html`` as data URIs.
-    jobs : int, optional
-        Processes drawing the figures (default: the cores available, at most 4; 1 draws here).
-
-    Examples
-    --------
-    >>> ReportOptions(specs=["nrte<=6"]).title
-    'atbmw report'
-    """
-
-    title: str = "atbmw report"
-    labels: object = ()
-    specs: tuple = ()
-    wind_tunnel: object = None
-    sweep: object = None
-    identified: tuple = ()
-    self_contained: bool = False
-    jobs: int | None = None
