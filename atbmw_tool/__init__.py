@@ -19,7 +19,12 @@ __all__ = ["__version__", "load", "load_model", "save", "identify", "design_uie_
            "StateSpaceModel", "UieLqgController", "PidController", "SimResult", "IdentResult",
            "AtbmwError", "export", "replay", "sweep", "design_to_targets", "DesignTargets",
            "check", "nrte", "report", "linearize",
-           "check_recovery", "RecoveryTargets", "bumpless_state", "hold_input", "identify_friction"]
+           "check_recovery", "RecoveryTargets", "bumpless_state", "hold_input", "identify_friction",
+           "scenario", "parse_expression", "rms", "SimulationOptions", "WindTunnelScenario",
+           "load_wind_tunnel_scenario", "wind_reference", "aerodynamic_load", "run_seed",
+           "simulate_wind_tunnel", "write_simulation_log", "RunSources", "RunRecord",
+           "generate_datasets", "identify_file", "LogSelection", "load_spec", "read_yaml",
+           "write_text_atomic", "check_stop", "SpecError"]
 
 
 def __getattr__(name: str):

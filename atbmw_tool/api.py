@@ -17,6 +17,17 @@ command                function
 ``atbmw replay``       :func:`replay`
 ``atbmw sweep``        :func:`sweep`
 ``NAME_init_at``       :func:`bumpless_state`, :func:`hold_input` (the C export's bumpless start)
+``atbmw paper``        what the paper's tables are built from (``atbmw_tool.paper`` uses
+                       only this API): :func:`scenario`, :func:`parse_expression`,
+                       :func:`rms`, :class:`SimulationOptions`, the wind tunnel
+                       (:class:`WindTunnelScenario`, :func:`load_wind_tunnel_scenario`,
+                       :func:`wind_reference`, :func:`aerodynamic_load`, :func:`run_seed`,
+                       :func:`simulate_wind_tunnel`), the files of a run
+                       (:func:`write_simulation_log`, :class:`RunSources`,
+                       :class:`RunRecord`), identification from files
+                       (:func:`generate_datasets`, :func:`identify_file`,
+                       :class:`LogSelection`), :func:`load_spec`, :func:`read_yaml`,
+                       :func:`write_text_atomic`, :func:`check_stop`, :class:`SpecError`
 =====================  ===========================================
 
 ``load`` and ``save`` read and write every spec kind. Every function that takes a model
@@ -39,11 +50,24 @@ from .synthesis.bumpless import bumpless_state, hold_input
 from .analysis.margins import MarginsResult
 from .tuning.targets import DesignTargets
 from .tuning.targets import design_to_targets as _design_to_targets
-from .errors import AtbmwError
+from .errors import AtbmwError, SpecError
+from .io.atomic import write_text_atomic
+from .io.scenario_spec import load_wind_tunnel_scenario
+from .io.yamlio import read_yaml
+from .options import SimulationOptions
+from .simulation.expressions import parse_expression
+from .simulation.metrics import rms
+from .simulation.references import scenario
+from .simulation.scenarios import (WindTunnelScenario, aerodynamic_load, run_seed,
+                                   simulate_wind_tunnel, wind_reference)
+from .stop import check as check_stop
+from .workflows.datasets import generate_datasets
+from .workflows.identify import LogSelection, identify_file
+from .workflows.simulate import RunRecord, RunSources, write_simulation_log
 from .identification import IdentResult
 from .identification import identify as _identify
 from .identification.friction_fit import FrictionFitOptions, identify_friction as _identify_friction
-from .io.convert import load, load_model, provenance, save
+from .io.convert import load, load_model, load_spec, provenance, save
 from .options import IdentifyOptions
 from .models import Signal, StateSpaceModel, as_model
 from .simulation.engine import SimResult
@@ -58,7 +82,13 @@ __all__ = ["load", "load_model", "save", "identify", "design_uie_lqg", "tune_pid
            "PidController", "StateSpaceModel", "SimResult", "IdentResult", "AtbmwError",
            "export", "replay", "stepinfo", "sweep", "design_to_targets", "DesignTargets",
            "check", "nrte", "report", "linearize", "check_recovery", "RecoveryTargets",
-           "bumpless_state", "hold_input", "identify_friction"]
+           "bumpless_state", "hold_input", "identify_friction",
+           # what the paper's tables are built from (atbmw_tool.paper uses only this API)
+           "scenario", "parse_expression", "rms", "SimulationOptions", "WindTunnelScenario",
+           "load_wind_tunnel_scenario", "wind_reference", "aerodynamic_load", "run_seed",
+           "simulate_wind_tunnel", "write_simulation_log", "RunSources", "RunRecord",
+           "generate_datasets", "identify_file", "LogSelection", "load_spec", "read_yaml",
+           "write_text_atomic", "check_stop", "SpecError"]
 
 
 def design_uie_lqg(model, config=None, *, input_unit: str | None = None,

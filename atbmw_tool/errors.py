@@ -71,7 +71,26 @@ class InputError(AtbmwError, ValueError):
 
 
 class SpecError(InputError):
-    """A spec file (YAML) is missing, unreadable or invalid."""
+    """A spec file (YAML) is missing, unreadable or invalid.
+
+    Parameters
+    ----------
+    message : str
+        What is wrong.
+    source : str, optional
+        The spec file.
+    field : str, optional
+        Dotted path of the offending field inside it, e.g. ``uie.tau``.
+    hint : str, optional
+        What the user can do about it.
+
+    Examples
+    --------
+    >>> import atbmw_tool as at
+    >>> err = at.SpecError("must be positive", source="B.yaml", field="uie.tau")
+    >>> err.one_line(), isinstance(err, at.AtbmwError), isinstance(err, ValueError)
+    ('B.yaml: uie.tau: must be positive', True, True)
+    """
 
 
 class DataError(InputError):

@@ -171,7 +171,23 @@ def exit_code() -> int:
 
 
 def check(step: str | None = None) -> None:
-    """Between two steps of a long loop: raise :class:`StopRequested` if a stop was requested."""
+    """Between two steps of a long loop: raise :class:`StopRequested` if a stop was requested.
+
+    A stop is requested by the first Ctrl-C (SIGINT) or SIGTERM of a command run by the CLI,
+    which then finishes the file it is writing and exits; outside that nothing is requested
+    and this returns at once.
+
+    Parameters
+    ----------
+    step : str, optional
+        The step about to start, recorded in the stop trace.
+
+    Examples
+    --------
+    >>> import atbmw_tool as at
+    >>> at.check_stop("paper design") is None
+    True
+    """
     if step is not None:
         trace(f"step {step}")
     if _REQ.phase != _DONE:

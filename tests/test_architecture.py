@@ -33,16 +33,18 @@ LAYERS = {
                  "atbmw_tool.sweeps"],  # the sweep's numerics ...
     "io": ["atbmw_tool.io"],
     "report": ["atbmw_tool.reports"],
-    "workflows": ["atbmw_tool.workflows", "atbmw_tool.paper",
+    "workflows": ["atbmw_tool.workflows",
                   "atbmw_tool.sweeps.engine"],  # ... and its Dask engine (imports distributed)
     "api": ["atbmw_tool.api", "atbmw_tool"],
+    # the paper's tables, built on the public API only (test_the_paper_uses_only_the_public_api)
+    "paper": ["atbmw_tool.paper"],
     "cli": ["atbmw_tool.cli", "atbmw_tool.__main__"],
 }
 _ORDER = list(LAYERS)
 #: Which layers each layer may import (besides itself): every layer below it, in order.
 MAY_IMPORT = {layer: set(_ORDER[:i + 1]) for i, layer in enumerate(_ORDER)}
 # The CLI uses the public API and the workflows, plus the shared errors and options.
-MAY_IMPORT["cli"] = {"api", "workflows", "cli", "atbmw_tool.errors", "atbmw_tool.options",
+MAY_IMPORT["cli"] = {"api", "workflows", "paper", "cli", "atbmw_tool.errors", "atbmw_tool.options",
                      "atbmw_tool._version", "atbmw_tool.stop"}
 #: Third-party packages that the numerics never import, and those only inside a function.
 NUMERICS_FORBIDDEN = {"typer", "pyarrow", "pydantic", "yaml", "rich", "dask", "distributed"}
@@ -164,6 +166,62 @@ def test_imports_point_one_way():
             if layer_of(t) not in allowed and t not in allowed and t != ROOT + "._version":
                 bad.append(f"{m} ({src}) imports {t} ({layer_of(t)})")
     assert not bad, "\n".join(bad)
+
+
+def private_imports_of_the_paper(files: dict[str, Path], root: Path = PKG.parent) -> list[str]:
+    """Imports of ``atbmw_tool`` submodules outside ``atbmw_tool.paper``, function level included.
+
+    Allowed: ``atbmw_tool`` itself, ``atbmw_tool.paper.*`` (relative ``.x`` within the paper),
+    and ``from atbmw_tool import NAME`` (``from .. import NAME``) with NAME in ``__all__``.
+    """
+    public = set(atbmw_tool.__all__)
+    paper = ROOT + ".paper"
+    bad = []
+    for module, path in files.items():
+        base = module.split(".") if path.name == "__init__.py" else module.split(".")[:-1]
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import):
+                targets = [(a.name, None) for a in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                target = node.module or ""
+                if node.level:
+                    anchor = base[: len(base) - node.level + 1]
+                    target = ".".join(anchor + ([node.module] if node.module else []))
+                targets = [(target, a.name) for a in node.names]
+            else:
+                continue
+            for target, name in targets:
+                if target != ROOT and not target.startswith(ROOT + "."):
+                    continue  # numpy, the standard library, ...
+                if target == paper or target.startswith(paper + "."):
+                    continue
+                if target == ROOT and (name is None or name in public):
+                    continue
+                what = f"from {target} import {name}" if name else f"import {target}"
+                bad.append(f"{path.relative_to(root)}:{node.lineno}: {what}")
+    return bad
+
+
+def test_the_paper_uses_only_the_public_api():
+    """A user reproducing the paper has what the paper itself uses: ``atbmw_tool``'s API."""
+    paper = ROOT + ".paper"
+    files = {m: f for m, f in MODULES.items() if m == paper or m.startswith(paper + ".")}
+    assert len(files) > 5, sorted(files)
+    bad = private_imports_of_the_paper(files)
+    assert not bad, "atbmw_tool.paper imports private modules (re-export what it needs from " \
+                    "atbmw_tool.api):\n" + "\n".join(bad)
+
+
+def test_the_paper_check_finds_private_imports(tmp_path):
+    src = tmp_path / "atbmw_tool" / "paper" / "x.py"
+    src.parent.mkdir(parents=True)
+    src.write_text("import atbmw_tool as at\nfrom .. import load, stop\nfrom .gates import Gate\n"
+                   "def f():\n    from ..simulation.engine import simulate\n"
+                   "    import atbmw_tool.io.convert\n")
+    bad = private_imports_of_the_paper({"atbmw_tool.paper.x": src}, root=tmp_path)
+    assert [b.split(": ", 1)[1] for b in bad] == [
+        "from atbmw_tool import stop", "from atbmw_tool.simulation.engine import simulate",
+        "import atbmw_tool.io.convert"], bad
 
 
 def test_numerics_keep_to_numpy_scipy_control_numba():

@@ -114,7 +114,7 @@ from atbmw_tool.simulation.engine import SimulationOptions, simulate
 from atbmw_tool.simulation import kernel
 t = np.linspace(0, 1, 1001)
 simulate(PidController(K_P=2.0, K_I=1.0, K_D=0.0, N=1.0), StateSpaceModel(A=[[-1.0]], B=[[1.0]],
-         C=[[1.0]]), t, np.ones_like(t), u_limits=(-1, 1))
+         C=[[1.0]]), t, np.ones_like(t), options=SimulationOptions(u_limits=(-1, 1)))
 print(sum(kernel._closed_loop_lti.stats.cache_hits.values()), sum(kernel._closed_loop_lti.stats.cache_misses.values()))
 """
 

@@ -102,6 +102,25 @@ def write_bytes_atomic(path: str | os.PathLike, data: bytes) -> Path:
 
 
 def write_text_atomic(path: str | os.PathLike, text: str) -> Path:
+    r"""Write ``text`` (UTF-8) to ``path`` atomically: a temporary file, then a rename.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file to write; a reader never sees it half-written.
+    text : str
+
+    Returns
+    -------
+    Path
+
+    Examples
+    --------
+    >>> import tempfile, pathlib, atbmw_tool as at
+    >>> out = pathlib.Path(tempfile.mkdtemp()) / "table.csv"
+    >>> at.write_text_atomic(out, "a,b\n1,2\n").read_text()
+    'a,b\n1,2\n'
+    """
     return write_bytes_atomic(path, text.encode("utf-8"))
 
 

@@ -356,7 +356,29 @@ def register_kind(kind: str, spec_cls: type, converter: Callable,
 
 
 def load_spec(path: str | Path, expect: tuple[str, ...] | None = None):
-    """Read and validate a spec file; return ``(kind, pydantic spec)``."""
+    """Read and validate a spec file; return ``(kind, pydantic spec)``.
+
+    Parameters
+    ----------
+    path : str or Path
+    expect : tuple of str, optional
+        The spec kinds accepted (any by default); another kind is a one-line ``SpecError``.
+
+    Returns
+    -------
+    kind : str
+    spec : pydantic model
+        The validated spec, every field as written (:func:`load` builds the object from it).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib, atbmw_tool as at
+    >>> f = pathlib.Path(tempfile.mkdtemp()) / "plant.yaml"
+    >>> _ = at.save(at.StateSpaceModel(A=[[0, 1], [0, -10]], B=[[0], [10]], C=[[1, 0]]), f)
+    >>> kind, spec = at.load_spec(f)
+    >>> kind
+    'state_space'
+    """
     src = str(path)
     data = read_yaml(path)
     kind = data.get("kind")

@@ -84,7 +84,26 @@ def _parse(text: str, source: str):
 
 
 def read_yaml(path: str | Path) -> dict:
-    """Read a YAML mapping from ``path`` with the strict safe loader."""
+    r"""Read a YAML mapping from ``path`` with the strict safe loader.
+
+    Parameters
+    ----------
+    path : str or Path
+        A YAML file whose document is a mapping (a missing or malformed file is a
+        one-line :class:`~atbmw_tool.errors.SpecError`).
+
+    Returns
+    -------
+    dict
+
+    Examples
+    --------
+    >>> import tempfile, pathlib, atbmw_tool as at
+    >>> f = pathlib.Path(tempfile.mkdtemp()) / "published.yaml"
+    >>> _ = f.write_text("table_III:\n  B: {K_P: 1.5}\n")
+    >>> at.read_yaml(f)
+    {'table_III': {'B': {'K_P': 1.5}}}
+    """
     p = Path(path)
     src = str(path)
     if not p.exists():

@@ -12,10 +12,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from .. import stop
-from ..errors import SpecError
-from ..io.atomic import write_text_atomic
-from ..io.convert import load
+from .. import SpecError, check_stop, load, write_text_atomic
 from .gates import PaperResult, Table, default_config_dir, default_data_dir, published_values
 from .design_tables import design_table, robustness_table
 from .pid_tables import pid_table
@@ -148,7 +145,7 @@ def run_paper(out_dir: str | Path, data_dir: str | Path | None = None, config_di
     tables: list[Table] = []
     for i, key in enumerate(plan):
         name, fn = _STAGE_FUNCS[key]
-        stop.check(f"paper {key}")
+        check_stop(f"paper {key}")
         if progress is not None:
             progress(name, i, len(plan))
         tables += fn(ctx)

@@ -10,8 +10,7 @@ with these tolerances:
 
 from __future__ import annotations
 from pathlib import Path
-from ..synthesis import design_uie_lqg
-from ..io.convert import load, load_model, save
+from .. import design_uie_lqg, load, load_model, save
 from .gates import GAIN_ABS_TOL, KD_REL_TOL, Gate, Table
 
 

@@ -14,8 +14,7 @@ import io
 from dataclasses import dataclass, field
 from pathlib import Path
 import numpy as np
-from ..errors import SpecError
-from ..io.yamlio import read_yaml
+from .. import SpecError, read_yaml
 
 
 GAIN_ABS_TOL = 0.011

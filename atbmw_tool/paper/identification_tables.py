@@ -9,8 +9,7 @@ values. The identified Category I / II models are then used to redesign Tables I
 from __future__ import annotations
 from pathlib import Path
 import numpy as np
-from ..synthesis import design_uie_lqg
-from ..io.convert import load, load_model
+from .. import design_uie_lqg, load, load_model
 
 
 #: Every identified parameter within this many reported standard deviations of the truth.
@@ -29,8 +28,7 @@ VALIDATION = "prbs_40dB_validation"
 
 def ensure_identified(model_path: Path, syn: Path, out_dir: Path) -> Path:
     """Identify ``model_path``'s synthetic log into ``out_dir`` unless already there."""
-    from ..workflows.datasets import generate_datasets
-    from ..workflows.identify import LogSelection, identify_file
+    from .. import LogSelection, generate_datasets, identify_file
 
     name = model_path.stem
     target = out_dir / f"{name}.yaml"
@@ -67,7 +65,7 @@ def identified_tables(ctx) -> list:
         ident_path = ensure_identified(path, syn, ident_dir)
         model = load_model(ident_path)
         identified[path.stem] = ident_path
-        from ..io.convert import load_spec
+        from .. import load_spec
 
         _, spec = load_spec(ident_path)
         block = spec.identification or {}

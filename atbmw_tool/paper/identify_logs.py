@@ -24,7 +24,7 @@ def identify_logs(out_dir, estimation_logs) -> list[Path]:
 
     Paths are used as given, as ``make`` gives them to ``atbmw identify``.
     """
-    from ..workflows.identify import LogSelection, identify_file
+    from .. import LogSelection, identify_file
     from .check import record_computation
 
     suffix = "_prbs_40dB_estimation.parquet"
@@ -44,7 +44,7 @@ def identify_logs(out_dir, estimation_logs) -> list[Path]:
 
 
 if __name__ == "__main__":
-    from ..errors import AtbmwError
+    from .. import AtbmwError
 
     try:
         for path in identify_logs(sys.argv[1], sys.argv[2:]):

@@ -10,7 +10,7 @@ with these tolerances:
 
 from __future__ import annotations
 from pathlib import Path
-from ..io.convert import load_model, save
+from .. import load_model, save
 from .gates import Gate, Table
 
 
@@ -20,7 +20,7 @@ PM_TOL_DEG = 0.5
 
 def pid_from_printed_gains(gains: dict):
     """A :class:`PidController` from a printed row of Table III or VI."""
-    from ..synthesis.pid import PidController
+    from .. import PidController
 
     return PidController(K_P=gains["K_P"], K_I=gains["K_I"], K_D=gains["K_D"], N=gains["N"])
 
@@ -30,8 +30,7 @@ def pid_table(table: str, data_dir: Path, published: dict, controllers_out: Path
 
     Both are evaluated on the same model: phase margin, crossover, Ms and stability.
     """
-    from ..analysis.margins import loop_margins
-    from ..tuning.pid_tuning import tune_pid
+    from .. import margins, tune_pid
 
     cat = {"III": "I", "VI": "II"}[table]
     printed = published[f"table_{table}"]
@@ -45,7 +44,7 @@ def pid_table(table: str, data_dir: Path, published: dict, controllers_out: Path
         res = tune_pid(model)
         tuned[act] = res.controller
         ours = res.margins
-        theirs = loop_margins(pid_from_printed_gains(printed[act]), plant=model)
+        theirs = margins(pid_from_printed_gains(printed[act]), model, continuous=True)
         g = res.controller
         p = printed[act]
         t.rows.append([act, "atbmw", g.K_P, g.K_I, g.K_D, g.N, ours.phase_margin,

@@ -11,10 +11,8 @@ with these tolerances:
 from __future__ import annotations
 from pathlib import Path
 import numpy as np
-from ..synthesis import design_uie_lqg
-from ..io.convert import load, load_model, save
+from .. import RunRecord, RunSources, design_uie_lqg, load, load_model, save
 from .gates import Gate, Table
-from ..workflows.simulate import RunRecord, RunSources
 from .pid_tables import pid_from_printed_gains
 
 
@@ -39,7 +37,7 @@ def write_run(path: Path, res, controller, sources, run, *, controller_name: str
     ``label`` reports name it by). The controller is saved (when its file is missing) with the
     spec ``name`` ``controller_name`` (default: the label), which names it in reports.
     """
-    from ..workflows.simulate import write_simulation_log
+    from .. import write_simulation_log
 
     name = controller_name or run.label
     if not sources.controller.exists():
@@ -56,9 +54,7 @@ def table_iv(controllers: dict, data_dir: Path, published: dict, extra: dict | N
     ``controllers`` maps actuator -> UIE-LQG (Table II); ``extra`` maps a row label to
     {actuator: controller} for further baselines (e.g. our tuned PIDs).
     """
-    from ..simulation.engine import simulate
-    from ..simulation.metrics import nrte
-    from ..simulation.references import scenario
+    from .. import nrte, scenario, simulate
 
     rows = {"UIE-LQG (Table II)": {a: c for a, c in controllers.items()},
             "LQG, K_d = 0 (Table II)": {a: c.without_uie() for a, c in controllers.items()},
@@ -75,17 +71,17 @@ def table_iv(controllers: dict, data_dir: Path, published: dict, extra: dict | N
         values[label] = {}
         for a in acts:
             time, r = scenario("high-lift", actuator=a)
-            ys = {}
+            runs = {}
             for cat in ("I", "II"):
                 plant_path = data_dir / "models" / f"{a}_cat{cat}.yaml"
                 res = simulate(ctrls[a], load_model(plant_path), time, r)
-                ys[cat] = res.y
+                runs[cat] = res
                 if runs_out is not None:
                     write_run(runs_out / f"{a}_{_slug(label)}_cat{cat}.parquet", res, ctrls[a],
                               RunSources(runs_out.parent / "controllers" / f"{_slug(label)}_{a}.yaml",
                                          plant_path),
                               RunRecord("high-lift", actuator=a, label=label))
-            values[label][a] = nrte(ys["I"], ys["II"], r)
+            values[label][a] = nrte(runs["I"], runs["II"])["nrte_percent"]
         pr = printed.get(label, {})
         t.rows.append([label] + [values[label][a] for a in acts] + [pr.get(a, "-") for a in acts])
     uie = values["UIE-LQG (Table II)"]
@@ -119,10 +115,7 @@ PNEUMATIC_SUBSTEPS = 4
 
 def pneumatic_case(config_dir: Path, runs_out: Path | None = None):  # noqa: C901
     """UIE-LQG against PID on the nonlinear cylinder under F_d, both designed on the linearization."""
-    from ..tuning.pid_tuning import tune_pid
-    from ..simulation.engine import SimulationOptions, simulate
-    from ..simulation.expressions import parse_expression
-    from ..simulation.references import scenario
+    from .. import parse_expression, scenario, simulate, tune_pid
 
     cyl = load(config_dir / "pneumatic_cylinder.yaml", expect=("pneumatic_cylinder",))
     lin = cyl.linearize(cyl.initial_state())
@@ -137,7 +130,7 @@ def pneumatic_case(config_dir: Path, runs_out: Path | None = None):  # noqa: C90
                           "min p [Pa]", "max p [Pa]", "max |u| [V]"])
     runs = {}
     for label, ctrl in (("UIE-LQG", uie), ("PID", pid)):
-        res = simulate(ctrl, cyl, t, r, disturbance=fd, options=SimulationOptions(substeps=PNEUMATIC_SUBSTEPS))
+        res = simulate(ctrl, cyl, t, r, disturbance=fd, substeps=PNEUMATIC_SUBSTEPS)
         runs[label] = res
         if runs_out is not None:
             write_run(runs_out / f"pneumatic_{_slug(label)}.parquet", res, ctrl,

@@ -14,11 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..synthesis import design_uie_lqg
-
-from ..analysis import loop_margins
-from ..tuning.targets import DesignTargets, design_to_targets
-from ..io.convert import load, save
+from .. import DesignTargets, design_to_targets, design_uie_lqg, load, margins, save
 from .gates import Gate, Table
 
 __all__ = ["spec_design_table", "NRTE_FACTOR", "SPEC_PHASE_MARGIN"]
@@ -29,15 +25,13 @@ SPEC_PHASE_MARGIN = 45.0
 
 
 def _nrte(ctrl, cat_i, cat_ii, actuator: str) -> tuple[float, bool]:
-    from ..simulation.engine import simulate
-    from ..simulation.metrics import nrte
-    from ..simulation.references import scenario
+    from .. import nrte, scenario, simulate
 
     t, r = scenario("high-lift", actuator=actuator)
-    y_i = simulate(ctrl, cat_i, t, r).y
+    run_i = simulate(ctrl, cat_i, t, r)
     run_ii = simulate(ctrl, cat_ii, t, r)
     finite = bool(np.all(np.isfinite(run_ii.y)))
-    return (nrte(y_i, run_ii.y, r) if finite else float("inf")), finite
+    return (nrte(run_i, run_ii)["nrte_percent"] if finite else float("inf")), finite
 
 
 def _paper_weights(cfg_path: Path) -> str:
@@ -74,7 +68,7 @@ def spec_design_table(data_dir: Path, actuators, controllers_dir: Path | None = 
         cat_ii = load(data_dir / "models" / f"{a}_catII.yaml", expect=("state_space",))
         cfg_path = data_dir / "configs" / f"table_II_{a}.yaml"
         paper = design_uie_lqg(cat_i, load(cfg_path, expect=("design_config",)))
-        bw = loop_margins(paper, plant=cat_i).bandwidth
+        bw = margins(paper, cat_i, continuous=True).bandwidth
         res = design_to_targets(cat_i, DesignTargets(bandwidth=float(bw),
                                                      phase_margin=SPEC_PHASE_MARGIN))
         if controllers_dir is not None and res.success:
@@ -82,7 +76,7 @@ def spec_design_table(data_dir: Path, actuators, controllers_dir: Path | None = 
                  description=f"actuator {a}, designed by targets ({res.objective})")
         nrte_paper, _ = _nrte(paper, cat_i, cat_ii, a)
         nrte_spec, finite = _nrte(res.controller, cat_i, cat_ii, a)
-        stable_ii = bool(loop_margins(res.controller, plant=cat_ii).stable) and finite
+        stable_ii = bool(margins(res.controller, cat_ii, continuous=True).stable) and finite
         w = res.weights
         found = (f"output_weight {w['output_weight']:.3g}, integral_ratio {w['integral_ratio']:g}, "
                  f"noise_ratio {w['noise_ratio']:g}, qd_ratio {w.get('qd_ratio', 0):.3g}, "

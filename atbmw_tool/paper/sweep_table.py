@@ -17,8 +17,7 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
-from ..io.convert import load
-from ..options import SweepOptions
+from .. import load
 from .gates import Gate, Table
 from .simulation_tables import UIE_NRTE_MAX
 
@@ -35,9 +34,7 @@ def _reproduce_worst(controller, plan_columns, worst: dict, data_dir: Path) -> f
     """NRTE of the worst plant by an independent ``simulate`` of the nominal and that plant."""
     import numpy as np
 
-    from ..simulation.engine import simulate
-    from ..simulation.metrics import nrte
-    from ..simulation.references import scenario
+    from .. import nrte, scenario, simulate
 
     nominal = load(data_dir / "models" / "B_catI.yaml")
     A, B = np.array(nominal.A), np.array(nominal.B)
@@ -45,9 +42,9 @@ def _reproduce_worst(controller, plan_columns, worst: dict, data_dir: Path) -> f
         mat, idx = col[0], tuple(int(i) - 1 for i in col[2:-1].split(","))
         (A if mat == "A" else B)[idx] = worst["parameters"][col]
     t, r = scenario("high-lift", actuator="B")
-    y_I = simulate(controller, controller.nominal_model, t, r).y
-    y_II = simulate(controller, nominal.replace(A=A, B=B), t, r).y
-    return nrte(y_I, y_II, r)
+    run_I = simulate(controller, controller.nominal_model, t, r)
+    run_II = simulate(controller, nominal.replace(A=A, B=B), t, r)
+    return nrte(run_I, run_II)["nrte_percent"]
 
 
 def sweep_table(controller_path: Path, data_dir: Path, out_dir: Path,
@@ -73,7 +70,7 @@ def sweep_table(controller_path: Path, data_dir: Path, out_dir: Path,
     >>> sweep_table  # doctest: +ELLIPSIS
     <function sweep_table at ...>
     """
-    from ..workflows.sweep import sweep_file
+    from .. import sweep
 
     target = Path(out_dir) / "sweep_table_II_B"
     if target.exists():  # the paper's own output: regenerated whole
@@ -81,9 +78,9 @@ def sweep_table(controller_path: Path, data_dir: Path, out_dir: Path,
     # One worker: the Makefile runs this stage beside another, and each extra worker is a
     # spawned process (and its nanny) importing numpy, numba and the kernels again, ~3.5 s of
     # CPU for 300 runs of about 5 ms each. The parts are the same with any number of workers.
-    res = sweep_file(controller_path, data_dir / "models" / "B_catI.yaml", target, SweepOptions(
-        seed=SEED, reference="high-lift", actuator="B", n=n_plants, perturb=tuple(PERTURBATIONS),
-        specs=(f"nrte<={UIE_NRTE_MAX:g}",), chunk=max(1, n_plants // 4), workers=1))
+    res = sweep(controller_path, data_dir / "models" / "B_catI.yaml", target, seed=SEED,
+                reference="high-lift", actuator="B", n=n_plants, perturb=PERTURBATIONS,
+                specs=(f"nrte<={UIE_NRTE_MAX:g}",), chunk=max(1, n_plants // 4), workers=1)
     s = res.summary
     worst = s["worst"]["nrte"]
     columns = list(worst["parameters"])

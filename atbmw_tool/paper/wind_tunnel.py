@@ -19,10 +19,8 @@ from itertools import permutations
 
 import numpy as np
 
-from ..options import SimulationOptions
-from ..simulation.metrics import rms
-from ..simulation.scenarios import (TESTS, WindTunnelScenario, aerodynamic_load, run_seed,
-                                    simulate_wind_tunnel, wind_reference)
+from .. import (SimulationOptions, WindTunnelScenario, aerodynamic_load, rms, run_seed,
+                simulate_wind_tunnel, wind_reference)
 from .gates import Gate, Table
 
 #: Repeats of every test (paper Section V: "repeated for four times").
@@ -263,11 +261,9 @@ def wind_tunnel_stage(ctx) -> list[Table]:
     directories, published values, file-backed controllers). The Case 2 runs are written to
     ``runs/wind_tunnel_case2_B_test_<X>_group_<g>.parquet`` for the figures.
     """
-    from ..io.convert import load_model
-    from ..io.scenario_spec import load_wind_tunnel_scenario
+    from .. import RunRecord, RunSources, load_model, load_wind_tunnel_scenario
     from .design_tables import design_table
     from .pid_tables import pid_from_printed_gains
-    from ..workflows.simulate import RunRecord, RunSources
     from .simulation_tables import write_run
 
     spec = ctx.config_dir / "wind_tunnel.yaml"
@@ -299,5 +295,5 @@ def wind_tunnel_stage(ctx) -> list[Table]:
     return [t7, t8]
 
 
-__all__ = ["REPEATS", "TESTS", "TEST_CONTROLLER_NAMES", "Case1Runs", "case1_runs", "pair_nrte", "table_vii", "table_viii",
-           "case2_runs", "wind_tunnel_tables", "wind_tunnel_stage"]
+__all__ = ["REPEATS", "TEST_CONTROLLER_NAMES", "Case1Runs", "case1_runs", "pair_nrte", "table_vii",
+           "table_viii", "case2_runs", "wind_tunnel_tables", "wind_tunnel_stage"]

@@ -457,5 +457,12 @@ def parse_expression(text: str) -> Expression:
     ExpressionError
         For any text outside the grammar, with a one-line message giving the 1-based column of
         the offending character and what is allowed there. No other exception is raised.
+
+    Examples
+    --------
+    >>> import numpy as np, atbmw_tool as at
+    >>> fd = at.parse_expression("4.29*t + 10*cos(0.63*t)")
+    >>> fd(np.array([0.0, 1.0])).round(3).tolist()
+    [10.0, 12.37]
     """
     return Expression(text)

@@ -25,7 +25,22 @@ def _same(*arrays) -> list[np.ndarray]:
 
 
 def rms(x) -> float:
-    """Root mean square of a 1-D array."""
+    """Root mean square of a 1-D array.
+
+    Parameters
+    ----------
+    x : (N,) array
+
+    Returns
+    -------
+    float
+
+    Examples
+    --------
+    >>> import atbmw_tool as at
+    >>> at.rms([3.0, -3.0, 3.0, -3.0])
+    3.0
+    """
     (x,) = _same(x)
     return float(np.sqrt(np.mean(x * x)))
 

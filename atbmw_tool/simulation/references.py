@@ -107,6 +107,13 @@ def scenario(name: str, duration: float | None = None, dt: float = 0.001,
     Returns
     -------
     t, r : (N,) arrays
+
+    Examples
+    --------
+    >>> import atbmw_tool as at
+    >>> t, r = at.scenario("step:2", duration=1.0)
+    >>> t.size, float(r[-1])
+    (1001, 2.0)
     """
     base, *args = name.split(":")
     if base not in SCENARIOS:

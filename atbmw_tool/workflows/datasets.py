@@ -35,6 +35,28 @@ def generate_datasets(models_dir: Path, out_dir: Path, *, only: list[str] | None
     validation) one Parquet log of 60 s at 1 kHz: columns t [s], u [input unit],
     y [output unit] (noisy) and y_clean. Seeds are derived from the file name, the
     excitation, the SNR and the role, so the logs are reproducible.
+
+    Parameters
+    ----------
+    models_dir : Path
+        Directory of model specs (``datasets/paper/models``).
+    out_dir : Path
+        Where the logs are written.
+    only : list of str, optional
+        Model file stems to generate (all by default).
+    progress : callable, optional
+
+    Returns
+    -------
+    list of Path
+        The logs written.
+
+    Examples
+    --------
+    >>> from pathlib import Path
+    >>> import atbmw_tool as at
+    >>> at.generate_datasets(Path("datasets/paper/models"), Path("synthetic"),
+    ...                      only=["B_catI"])  # doctest: +SKIP
     """
     import zlib
 

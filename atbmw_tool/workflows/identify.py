@@ -280,6 +280,13 @@ def identify_file(log_path: Path, output: Path, sel: LogSelection,
     Returns
     -------
     IdentResult
+
+    Examples
+    --------
+    >>> from pathlib import Path
+    >>> import atbmw_tool as at
+    >>> res = at.identify_file(Path("B_catI_prbs_40dB_est.parquet"), Path("B_identified.yaml"),
+    ...                        at.LogSelection())  # doctest: +SKIP
     """
     from ..identification import identify
 

@@ -187,7 +187,22 @@ def simulate_file(controller_path: Path, plant_path: Path, reference: str, outpu
 
 
 class RunSources(NamedTuple):
-    """The files a run read: the two specs, the reference and the disturbance logs (or None)."""
+    """The files a run read: the two specs, the reference and the disturbance logs (or None).
+
+    Attributes
+    ----------
+    controller, plant : Path
+        The controller and plant spec files.
+    reference, disturbance : str, optional
+        The reference and disturbance logs, when the run read them.
+
+    Examples
+    --------
+    >>> from pathlib import Path
+    >>> import atbmw_tool as at
+    >>> at.RunSources(Path("ctrl.yaml"), Path("B_catII.yaml")).reference is None
+    True
+    """
 
     controller: Path
     plant: Path
@@ -197,7 +212,24 @@ class RunSources(NamedTuple):
 
 class RunRecord(NamedTuple):
     """What a simulation log's metadata records of the run: its reference, actuator,
-    disturbance and noise seed as given, and the label a report names it by (if any)."""
+    disturbance and noise seed as given, and the label a report names it by (if any).
+
+    Attributes
+    ----------
+    reference : str
+        The reference as given (a scenario name or a log).
+    actuator, disturbance : str, optional
+    seed : int, optional
+        The noise seed.
+    label : str, optional
+        The name reports give the run.
+
+    Examples
+    --------
+    >>> import atbmw_tool as at
+    >>> at.RunRecord("high-lift", actuator="B", label="UIE-LQG").label
+    'UIE-LQG'
+    """
 
     reference: str
     actuator: str | None = None
@@ -336,6 +368,36 @@ def write_simulation_log(output, res, loop, sources: RunSources, described: RunR
     observer's states); its metadata records the controller and plant specs of ``sources``
     (path and sha256), ``described``, the run's options and the provenance of every file the
     run read, with the ``command`` line. ``loop`` is the ``(controller, plant)`` that ran.
+
+    Parameters
+    ----------
+    output : str or Path
+        The log to write (``.parquet``, ``.csv`` or ``.mat``).
+    res : SimResult
+    loop : (controller, plant)
+        What ran.
+    sources : RunSources
+    described : RunRecord
+    command : str or None
+        The command line recorded in the provenance.
+
+    Returns
+    -------
+    Path
+
+    Examples
+    --------
+    >>> import tempfile, pathlib, numpy as np, atbmw_tool as at
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> plant = at.StateSpaceModel(A=[[0, 1], [0, -10]], B=[[0], [10]], C=[[1, 0]])
+    >>> ctrl = at.design_uie_lqg(plant)
+    >>> _ = at.save(ctrl, d / "ctrl.yaml"), at.save(plant, d / "plant.yaml")
+    >>> t = np.arange(1001) * 1e-3
+    >>> res = at.simulate(ctrl, plant, t, np.ones_like(t))
+    >>> at.write_simulation_log(d / "run.parquet", res, (ctrl, plant),
+    ...                         at.RunSources(d / "ctrl.yaml", d / "plant.yaml"),
+    ...                         at.RunRecord("step"), "atbmw simulate").name
+    'run.parquet'
     """
     from ..io.convert import sha256_file
     from ..io.logs import write_log
