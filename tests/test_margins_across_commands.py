@@ -127,3 +127,5 @@ def test_sweep_margins_of_the_plant_itself_are_at_margins(controllers, reference
         m = reference[kind]
         assert rows["phase_margin"].iloc[0] == pytest.approx(m.phase_margin, abs=1e-9)
         assert rows["gain_margin_db"].iloc[0] == pytest.approx(m.gain_margin_db, abs=1e-9)
+        for side in ("upward_gain_margin_db", "downward_gain_margin_db"):
+            assert rows[side].iloc[0] == pytest.approx(getattr(m, side), abs=1e-9)

@@ -180,6 +180,8 @@ def test_batch_margins_match_sampled_margins_loop_margins_and_robustness(control
             sm = sampled_margins(controller, p)
             assert _same(bm.phase_margin[j], sm.phase_margin)
             assert _same(bm.gain_margin_db[j], sm.gain_margin_db)
+            assert _same(bm.upward_gain_margin_db[j], sm.upward_gain_margin_db)
+            assert _same(bm.downward_gain_margin_db[j], sm.downward_gain_margin_db)
             if p.delay:
                 assert np.isnan(bm.small_gain_margin[j])
                 continue
@@ -191,6 +193,7 @@ def test_batch_margins_match_sampled_margins_loop_margins_and_robustness(control
             lm = loop_margins(controller, plant=p)
             assert _same(bc.phase_margin[j], lm.phase_margin)
             assert _same(bc.gain_margin_db[j], lm.gain_margin_db)
+            assert _same(bc.downward_gain_margin_db[j], lm.downward_gain_margin_db)
     # B Cat II: the sampled loop's gain margin is two-sided (a lower one, and an upper one at
     # a phase crossover the sampling adds, which the continuous loop lacks), and its headline
     # margins are not the continuous loop's.

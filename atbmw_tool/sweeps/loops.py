@@ -30,7 +30,8 @@ from .stacked_margins import stack_margins
 __all__ = ["closed_loop_radius", "BatchMargins", "batch_margins", "MARGIN_COLUMNS"]
 
 #: Row columns added by ``--margins``.
-MARGIN_COLUMNS = ("phase_margin", "gain_margin_db", "small_gain_margin")
+MARGIN_COLUMNS = ("phase_margin", "gain_margin_db", "upward_gain_margin_db",
+                  "downward_gain_margin_db", "small_gain_margin")
 _SUB_BATCH = 256
 
 
@@ -115,6 +116,9 @@ class BatchMargins:
         Degrees, the gain crossover with the smallest ``|PM|``; ``inf`` without crossover.
     gain_margin_db : (b,) array
         dB, the phase crossover with the smallest ``|log GM|``; ``inf`` without crossover.
+    upward_gain_margin_db, downward_gain_margin_db : (b,) arrays
+        dB, how far the loop gain may rise and fall (both positive for a stable loop; ``inf``
+        without a phase crossover on that side), as ``MarginsResult`` defines them.
     small_gain_margin : (b,) array
         ``min_w |1 + 1/(H P_n)| - |P/P_n - 1|`` on the continuous loops (positive when
         (A.16) holds); ``nan`` for a plant with an input ``delay``.
@@ -126,6 +130,8 @@ class BatchMargins:
 
     phase_margin: np.ndarray
     gain_margin_db: np.ndarray
+    upward_gain_margin_db: np.ndarray
+    downward_gain_margin_db: np.ndarray
     small_gain_margin: np.ndarray
     domain: str = "sampled"
     dt: float | None = None
@@ -282,7 +288,7 @@ def batch_margins(controller, nominal, plants, *, dt: float | None = None,
             from ..analysis.margins import user_grid
 
             w = user_grid(w, np.pi / dt)
-    out = [np.empty(len(plants)) for _ in range(3)]
+    out = [np.empty(len(plants)) for _ in range(5)]
     for a in range(0, len(plants), _SUB_BATCH):
         sub = plants[a:a + _SUB_BATCH]
         stacks = _sampled_stacks(sub, dt) if dt else [(np.arange(len(sub)), _stack(sub))]

@@ -237,15 +237,17 @@ def _phase_crossovers(loops, w, L):
     return tuple(np.concatenate(parts) for parts in zip(*out))
 
 
-def _group_margins(loops, w) -> tuple[np.ndarray, np.ndarray]:
+def _group_margins(loops, w) -> tuple[np.ndarray, ...]:
     """Headline ``(phase margin deg, gain margin dB)`` of every loop of the stack, each chosen
-    from its crossings by :func:`~atbmw_tool.analysis.margins.headline_margins`."""
+    from its crossings by :func:`~atbmw_tool.analysis.margins.headline_margins`, and its
+    upward and downward gain margins (dB, as ``MarginsResult`` defines them)."""
     b = loops.A.shape[0]
     with np.errstate(all="ignore"):
         L = loops.on_grid(w)
     gr, wgc, pms = _gain_crossovers(loops, w, L)
     pr, wpc, gms, v, z = _phase_crossovers(loops, w, L)
     pm, gm_db = np.full(b, np.inf), np.full(b, np.inf)
+    up, down = np.full(b, np.inf), np.full(b, np.inf)
     for r in range(b):
         g, p = gr == r, pr == r
         keep = loops.not_rounding_zero(r, z[p], v[p]) if p.any() else np.zeros(0, bool)
@@ -255,11 +257,18 @@ def _group_margins(loops, w) -> tuple[np.ndarray, np.ndarray]:
         gm, _, pm[r], *_ = headline_margins(wgc[g][gg], pms[g][gg], wpc[p][keep][order],
                                             gms[p][keep][order], True)
         gm_db[r] = 20.0 * np.log10(gm) if np.isfinite(gm) else np.inf
-    return pm, gm_db
+        g_all = gms[p][keep]
+        g_all = g_all[np.isfinite(g_all) & (g_all > 0)]
+        if np.any(g_all > 1):
+            up[r] = 20.0 * np.log10(g_all[g_all > 1].min())
+        if np.any(g_all < 1):
+            down[r] = -20.0 * np.log10(g_all[g_all < 1].max())
+    return pm, gm_db, up, down
 
 
-def stack_margins(k, stacks, dt: float | None, b: int, w=None) -> tuple[np.ndarray, np.ndarray]:
-    """Headline phase (deg) and gain (dB) margins of the loops of many plants.
+def stack_margins(k, stacks, dt: float | None, b: int, w=None) -> tuple[np.ndarray, ...]:
+    """Headline phase (deg) and gain (dB) margins of the loops of many plants, and their
+    upward and downward gain margins (dB).
 
     Parameters
     ----------
@@ -282,8 +291,9 @@ def stack_margins(k, stacks, dt: float | None, b: int, w=None) -> tuple[np.ndarr
 
     Returns
     -------
-    (b,) array, (b,) array
-        ``inf`` where the loop has no gain (phase) crossover.
+    (b,) array, (b,) array, (b,) array, (b,) array
+        Phase margin, headline gain margin, upward and downward gain margins; ``inf`` where
+        the loop has no such crossover.
 
     Examples
     --------
@@ -292,13 +302,13 @@ def stack_margins(k, stacks, dt: float | None, b: int, w=None) -> tuple[np.ndarr
     >>> pid = PidController(K_P=2.0, K_I=0.5, K_D=0.05, N=100.0, dt=1e-3)
     >>> A, B = np.array([[[0.0, 1.0], [0.0, -10.0]]]), np.array([[[0.0], [10.0]]])
     >>> plant = zoh(A, B, 1e-3) + (np.array([[[1.0, 0.0]]]), np.zeros((1, 1, 1)))
-    >>> pm, gm = stack_margins(pid.as_lti(1e-3), [(np.arange(1), plant)], 1e-3, 1)
-    >>> bool(0 < pm[0] < 90), bool(gm[0] > 0)
-    (True, True)
+    >>> pm, gm, up, down = stack_margins(pid.as_lti(1e-3), [(np.arange(1), plant)], 1e-3, 1)
+    >>> bool(0 < pm[0] < 90), bool(gm[0] > 0), bool(up[0] == gm[0]), float(down[0])
+    (True, True, True, inf)
     """
     if w is None and not dt:
         raise DesignError("the continuous loops need a frequency grid", field="w")
-    pm, gm = np.full(b, np.inf), np.full(b, np.inf)
+    out = tuple(np.full(b, np.inf) for _ in range(4))
     for rows, plant in stacks:
         loops = _LoopStack(k, plant, dt)
         grid = w
@@ -306,5 +316,6 @@ def stack_margins(k, stacks, dt: float | None, b: int, w=None) -> tuple[np.ndarr
             z = np.concatenate([loops.controller_poles, loops.plant_poles.ravel()])
             z = z[np.abs(z) > 1e-12]
             grid = unit_circle_grid(dt, np.log(z.astype(complex)) / dt)
-        pm[rows], gm[rows] = _group_margins(loops, np.asarray(grid, dtype=float))
-    return pm, gm
+        for o, v in zip(out, _group_margins(loops, np.asarray(grid, dtype=float))):
+            o[rows] = v
+    return out

@@ -25,7 +25,8 @@ __all__ = ["Spec", "METRICS", "QUANTILES", "clopper_pearson_upper", "summarize"]
 #: to zero (a phase margin or a gain margin in dB, either side: the crossover nearest to
 #: instability, as loop_margins reports it).
 METRICS = {"nrte": 1, "rms_error": 1, "max_error": 1, "max_abs_u": 1, "saturated_fraction": 1,
-           "phase_margin": 0, "gain_margin_db": 0, "small_gain_margin": -1,
+           "phase_margin": 0, "gain_margin_db": 0, "upward_gain_margin_db": -1,
+           "downward_gain_margin_db": -1, "small_gain_margin": -1,
            "max_pole_radius": 1}
 #: Quantiles reported, in percent.
 QUANTILES = (5, 50, 95, 99)

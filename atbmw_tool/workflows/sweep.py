@@ -169,7 +169,7 @@ def _aligned_margins(job: SweepJob, plants, start: int, stop: int) -> dict:
     contents; evaluating always the same groups (sampling the few plants of a group that
     fall outside this chunk) keeps every row bit-identical for any chunking.
     """
-    from ..sweeps.loops import batch_margins
+    from ..sweeps.loops import MARGIN_COLUMNS, batch_margins
     from ..sweeps.sampling import sample_plants
 
     g0 = start // MARGIN_GROUP * MARGIN_GROUP
@@ -177,7 +177,7 @@ def _aligned_margins(job: SweepJob, plants, start: int, stop: int) -> dict:
     before, _ = sample_plants(job.plan, np.arange(g0, start)) if g0 < start else ([], None)
     after, _ = sample_plants(job.plan, np.arange(stop, g1)) if stop < g1 else ([], None)
     every = list(before) + list(plants) + list(after)
-    out = {k: np.empty(len(every)) for k in ("phase_margin", "gain_margin_db", "small_gain_margin")}
+    out = {k: np.empty(len(every)) for k in MARGIN_COLUMNS}
     for a in range(0, len(every), MARGIN_GROUP):
         m = batch_margins(job.controller, job.nominal_model, every[a:a + MARGIN_GROUP], dt=job.dt)
         for k in out:
