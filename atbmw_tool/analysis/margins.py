@@ -39,7 +39,8 @@ from ..lti.systems import LTISystem
 from ..lti.zeros import transmission_zeros
 from ..models import StateSpaceModel, html_repr, require_siso_continuous, short_repr
 
-__all__ = ["MarginsResult", "loop_margins", "frequency_grid", "BANDWIDTH_DROP_DB"]
+__all__ = ["MarginsResult", "loop_margins", "frequency_grid", "gain_margins_by_side",
+           "BANDWIDTH_DROP_DB"]
 
 #: The closed-loop bandwidth is where ``|T_ry|`` first falls this many dB below DC.
 BANDWIDTH_DROP_DB = 3.0
@@ -180,6 +181,38 @@ def controller_loop(k: LTISystem, plant, dt: float | None = None) -> _Loop:
 
 # ----------------------------------------------------------------- the result
 
+def gain_margins_by_side(gains, frequencies) -> tuple[float, float, float, float]:
+    """A loop's gain margins named by their side: ``(upward dB, its frequency, downward dB,
+    its frequency)``.
+
+    Upward is ``20 log10`` of the smallest gain margin above 1 (how far the loop gain may
+    rise), downward ``-20 log10`` of the largest below 1 (how far it may fall); each ``inf``
+    (frequency ``nan``) when no phase crossover lies on that side.
+
+    Parameters
+    ----------
+    gains : (k,) array
+        Every phase crossover's gain margin (ratio); non-finite or non-positive ones ignored.
+    frequencies : (k,) array
+        Their frequencies [rad/s].
+
+    Examples
+    --------
+    >>> gain_margins_by_side([0.1, 10.0, 100.0], [1.0, 50.0, 80.0])
+    (20.0, 50.0, 20.0, 1.0)
+    """
+    g = np.asarray(gains, dtype=float)
+    w = np.asarray(frequencies, dtype=float)
+    ok = np.isfinite(g) & (g > 0.0)
+    up, down = ok & (g > 1.0), ok & (g < 1.0)
+    i = np.flatnonzero(up)[np.argmin(g[up])] if up.any() else None
+    j = np.flatnonzero(down)[np.argmax(g[down])] if down.any() else None
+    return (float(20.0 * np.log10(g[i])) if i is not None else float("inf"),
+            float(w[i]) if i is not None else float("nan"),
+            float(-20.0 * np.log10(g[j])) if j is not None else float("inf"),
+            float(w[j]) if j is not None else float("nan"))
+
+
 @dataclass(frozen=True, eq=False)
 class MarginsResult:
     """Margins of a loop broken at the plant input.
@@ -270,40 +303,29 @@ class MarginsResult:
             return float("nan")
         return float(np.abs(self.closed_loop_poles).max()) if self.closed_loop_poles.size else 0.0
 
-    def _gain_margin_towards(self, up: bool) -> tuple[float, float]:
-        """(ratio, frequency) of the phase crossover nearest 1 above (``up``) or below it."""
-        g = np.asarray(self.gain_margins, dtype=float)
-        w = np.asarray(self.phase_crossover_frequencies, dtype=float)
-        keep = np.isfinite(g) & (g > 1.0 if up else (g > 0.0) & (g < 1.0))
-        if not keep.any():
-            return float("inf") if up else 0.0, float("nan")
-        i = np.flatnonzero(keep)[np.argmin(g[keep]) if up else np.argmax(g[keep])]
-        return float(g[i]), float(w[i])
-
     @property
     def upward_gain_margin_db(self) -> float:
         """How far the loop gain may rise before the loop is unstable [dB, >= 0 for a stable
         loop]: the phase crossover of the smallest gain margin above 1 (MATLAB ``allmargin``'s
-        list); ``inf`` when no crossover lies above."""
-        return float(20.0 * np.log10(self._gain_margin_towards(True)[0]))
+        list); ``inf`` when no crossover lies above (:func:`gain_margins_by_side`)."""
+        return gain_margins_by_side(self.gain_margins, self.phase_crossover_frequencies)[0]
 
     @property
     def upward_gain_margin_frequency(self) -> float:
         """The phase crossover of :attr:`upward_gain_margin_db` [rad/s]; ``nan`` if none."""
-        return self._gain_margin_towards(True)[1]
+        return gain_margins_by_side(self.gain_margins, self.phase_crossover_frequencies)[1]
 
     @property
     def downward_gain_margin_db(self) -> float:
         """How far the loop gain may fall before the loop is unstable [dB, >= 0 for a stable
         loop]: ``-20 log10`` of the largest gain margin below 1 (an open-loop unstable
         plant's lower margin); ``inf`` when no crossover lies below."""
-        g = self._gain_margin_towards(False)[0]
-        return float(-20.0 * np.log10(g)) if g > 0 else float("inf")
+        return gain_margins_by_side(self.gain_margins, self.phase_crossover_frequencies)[2]
 
     @property
     def downward_gain_margin_frequency(self) -> float:
         """The phase crossover of :attr:`downward_gain_margin_db` [rad/s]; ``nan`` if none."""
-        return self._gain_margin_towards(False)[1]
+        return gain_margins_by_side(self.gain_margins, self.phase_crossover_frequencies)[3]
 
     @property
     def two_sided_gain_margin_db(self) -> float:

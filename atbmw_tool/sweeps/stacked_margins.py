@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..analysis.margins import controller_loop, headline_margins
+from ..analysis.margins import controller_loop, gain_margins_by_side, headline_margins
 from ..analysis.sampled import unit_circle_grid
 from ..errors import DesignError
 from ..lti.connect import loop_at_input
@@ -257,12 +257,7 @@ def _group_margins(loops, w) -> tuple[np.ndarray, ...]:
         gm, _, pm[r], *_ = headline_margins(wgc[g][gg], pms[g][gg], wpc[p][keep][order],
                                             gms[p][keep][order], True)
         gm_db[r] = 20.0 * np.log10(gm) if np.isfinite(gm) else np.inf
-        g_all = gms[p][keep]
-        g_all = g_all[np.isfinite(g_all) & (g_all > 0)]
-        if np.any(g_all > 1):
-            up[r] = 20.0 * np.log10(g_all[g_all > 1].min())
-        if np.any(g_all < 1):
-            down[r] = -20.0 * np.log10(g_all[g_all < 1].max())
+        up[r], _, down[r], _ = gain_margins_by_side(gms[p][keep], wpc[p][keep])
     return pm, gm_db, up, down
 
 

@@ -419,16 +419,6 @@ def _load_pair(controller_path, plant_path):
     return ctrl, nominal, own
 
 
-def _with_spec_limits(opts, ctrl):
-    """The limits the spec records unless ``--u-limits`` overrides them (warned when different)."""
-    from ..simulation.saturation import resolve_u_limits
-
-    choice = resolve_u_limits(ctrl.u_limits, opts.u_limits)
-    if choice.warning:
-        warnings.warn(choice.warning, AtbmwWarning, stacklevel=3)
-    return replace(opts, u_limits=choice.limits)
-
-
 def _sweep_key(controller_path, plant_path, o: SweepOptions, plan_info, nom_run) -> dict:
     """Everything that shapes the rows (a resume must match it); recorded in sweep.json.
     ``o`` is resolved: its dt, limits, n and chunk are the run's."""
@@ -459,7 +449,7 @@ def sweep_file(controller_path, plant_path, output, options: SweepOptions, *, pr
     from ..simulation.engine import simulate
     from ..sweeps.engine import ChunkRun, dask_client, run_chunks
     from ..io.option_text import parse_spec
-    from .simulate import _disturbance_arg, _reference
+    from .simulate import _disturbance_arg, _limits, _reference
 
     o = options
     opts = check_simulation_options(u_limits=o.u_limits, quantization=o.quantization,
@@ -470,7 +460,7 @@ def sweep_file(controller_path, plant_path, output, options: SweepOptions, *, pr
     out = Path(output)
     check_output_dir(out, "sweep output")
     ctrl, nominal, ctrl_nominal = _load_pair(controller_path, plant_path)
-    opts = _with_spec_limits(opts, ctrl)
+    opts = replace(opts, u_limits=_limits(ctrl, opts.u_limits))  # the spec's unless overridden
     # as `simulate`: the controller's sample time by default (1 ms for older specs)
     dt = float(ctrl.dt) if o.dt is None else o.dt
     plan, plan_info = _build_plan(plant_path, nominal, replace(o, seed=opts.seed))
