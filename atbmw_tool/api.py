@@ -61,7 +61,7 @@ from .simulation.references import scenario
 from .simulation.scenarios import (WindTunnelScenario, aerodynamic_load, run_seed,
                                    simulate_wind_tunnel, wind_reference)
 from .stop import check as check_stop
-from .workflows.datasets import generate_datasets
+from .workflows.datasets import generate_datasets, generate_lead_screw_datasets
 from .workflows.identify import LogSelection, identify_file
 from .workflows.simulate import RunRecord, RunSources, write_simulation_log
 from .identification import IdentResult
@@ -88,6 +88,7 @@ __all__ = ["load", "load_model", "save", "identify", "design_uie_lqg", "tune_pid
            "load_wind_tunnel_scenario", "wind_reference", "aerodynamic_load", "run_seed",
            "simulate_wind_tunnel", "write_simulation_log", "RunSources", "RunRecord",
            "generate_datasets", "identify_file", "LogSelection", "load_spec", "read_yaml",
+           "generate_lead_screw_datasets",
            "write_text_atomic", "check_stop", "SpecError"]
 
 
@@ -370,12 +371,16 @@ def check(controller, plant, *, min_phase_margin: float = 30.0, min_gain_margin:
 def identify(t, u, y, *, structure: str = "companion", order: int = 2, fix: dict | None = None,
              focus: str = "prediction", initial_state: str = "estimate", init: str = "auto",
              method: str = "trf", jacobian: str = "sensitivity", n_starts: int = 3,
-             max_nfev: int = 200, progress=None, input: Signal = Signal("u", "V"),
-             output: Signal = Signal("y", "mm"), validation: tuple | None = None) -> IdentResult:
+             max_nfev: int = 200, progress=None, input_unit: str | None = None,
+             output_unit: str | None = None, input: Signal | None = None,
+             output: Signal | None = None, validation: tuple | None = None) -> IdentResult:
     """Estimate a continuous-time structured state-space model from one sampled record.
 
     Like ``atbmw identify``: builds the :class:`~atbmw_tool.options.IdentifyOptions` from the
-    keywords and runs :func:`atbmw_tool.identification.identify`.
+    keywords and runs :func:`atbmw_tool.identification.identify`. The units of ``u`` and
+    ``y`` are required (``input_unit=``/``output_unit=``, or the units of ``input=``/
+    ``output=``) and checked against the known ones (:mod:`atbmw_tool.io.units`): they
+    become the model's, and are never guessed.
 
     Parameters
     ----------
@@ -411,8 +416,11 @@ def identify(t, u, y, *, structure: str = "companion", order: int = 2, fix: dict
         Called after every residual evaluation with the running evaluation count (over
         all starts) and the cost ``0.5 sum e^2`` of the evaluated point (inf for a
         rejected one).
-    input, output : Signal
-        Names and units attached to the identified model.
+    input_unit, output_unit : str
+        Units of ``u`` and ``y`` (the model's signals are then named ``u`` and ``y``);
+        required unless ``input``/``output`` give them.
+    input, output : Signal, optional
+        Names and units attached to the identified model (instead of the units alone).
     validation : tuple of (t, u, y), optional
         A second record; its simulation and one-step fits go to ``fit["validation"]``
         (with the initial state re-estimated on that record).
@@ -427,7 +435,8 @@ def identify(t, u, y, *, structure: str = "companion", order: int = 2, fix: dict
     ------
     DataError
         Invalid signals (lengths, NaN/Inf, non-monotonic or non-uniform time, constant
-        input, too few samples) or options (unknown names, unknown fixed parameters).
+        input, too few samples), a missing or unknown unit, or options (unknown names,
+        unknown fixed parameters).
 
     Examples
     --------
@@ -439,12 +448,20 @@ def identify(t, u, y, *, structure: str = "companion", order: int = 2, fix: dict
     >>> t = np.arange(0, 5, 1e-3)
     >>> u = prbs(t.size, 1e-3, seed=1, max_integral_s=0.2)
     >>> y, _ = synthetic_record(true, t, u, snr_db=40, seed=2)
-    >>> res = at.identify(t, u, y, fix={"a21": 0.0, "b1": 0.0})
+    >>> res = at.identify(t, u, y, input_unit="V", output_unit="mm", fix={"a21": 0.0, "b1": 0.0})
     >>> res.success, round(res.parameters["a22"], 1), round(res.parameters["b2"], 1)
     (True, -10.0, 20.0)
     >>> abs(res.parameters["b2"] - 20) < 3 * res.std["b2"]
     True
+    >>> res.model.output
+    Signal(name='y', unit='mm')
     """
+    from .io.units import signal_with_unit
+
+    input = signal_with_unit(input, input_unit, name="u", keyword="input_unit",
+                             function="at.identify")
+    output = signal_with_unit(output, output_unit, name="y", keyword="output_unit",
+                              function="at.identify")
     options = IdentifyOptions(structure=structure, order=order, fix=fix, focus=focus,
                               initial_state=initial_state, init=init, method=method,
                               jacobian=jacobian, n_starts=n_starts, max_nfev=max_nfev)
@@ -456,11 +473,13 @@ def identify_friction(t, u, y, *, terms=("coulomb",), stribeck_velocity: float |
                       structure: str = "companion", order: int = 2, fix: dict | None = None,
                       loop=None, reference=None, smoothing: float | None = None,
                       gtau: float | None = None, validation: tuple | None = None,
-                      max_nfev: int = 60, input: Signal = Signal("u", "V"),
-                      output: Signal = Signal("y", "mm")):
+                      max_nfev: int = 60, input_unit: str | None = None,
+                      output_unit: str | None = None, input: Signal | None = None,
+                      output: Signal | None = None):
     """Output-error fit of a structured model with friction at its input (``atbmw identify --friction``).
 
-    See :mod:`atbmw_tool.identification.friction_fit` for the method.
+    See :mod:`atbmw_tool.identification.friction_fit` for the method. The units are
+    required and checked as by :func:`identify`.
 
     Parameters
     ----------
@@ -485,7 +504,10 @@ def identify_friction(t, u, y, *, terms=("coulomb",), stribeck_velocity: float |
     validation : (t, u, y[, reference]) tuple, optional
     max_nfev : int
         Residual evaluations per start (each is ``2 d + 1`` simulations).
-    input, output : Signal
+    input_unit, output_unit : str
+        Units of ``u`` and ``y`` (signals named ``u`` and ``y``); required unless
+        ``input``/``output`` give them.
+    input, output : Signal, optional
         Names and units of the input and the output (the model's signals).
 
     Returns
@@ -506,10 +528,17 @@ def identify_friction(t, u, y, *, terms=("coulomb",), stribeck_velocity: float |
     >>> u = prbs(t.size, 1e-3, seed=1)
     >>> screw = at.StateSpaceModel(A=[[0, 1], [0, -50]], B=[[0], [2000]], C=[[1, 0]])
     >>> y, _ = simulate_record(screw.replace(friction=Friction(coulomb=0.25, smoothing=0.5)), t, u)
-    >>> res = at.identify_friction(t, u, y, fix={"a21": 0.0, "b1": 0.0})
+    >>> res = at.identify_friction(t, u, y, input_unit="V", output_unit="mm",
+    ...                            fix={"a21": 0.0, "b1": 0.0})
     >>> round(res.term_value("coulomb"), 2), round(res.parameters["b2"] / -res.parameters["a22"])
     (0.25, 40)
     """
+    from .io.units import signal_with_unit
+
+    input = signal_with_unit(input, input_unit, name="u", keyword="input_unit",
+                             function="at.identify_friction")
+    output = signal_with_unit(output, output_unit, name="y", keyword="output_unit",
+                              function="at.identify_friction")
     options = FrictionFitOptions(terms=terms, stribeck_velocity=stribeck_velocity, structure=structure,
                                  order=order, fix=fix, smoothing=smoothing, gtau=gtau,
                                  max_nfev=max_nfev, input=input, output=output)

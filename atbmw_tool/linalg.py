@@ -14,6 +14,7 @@ spec or a log (every command) needs :func:`as_matrix` only.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -21,6 +22,8 @@ import numpy as np
 from .errors import DesignError, DesignFailure
 
 __all__ = [
+    "single_blas_thread",
+    "one_blas_thread",
     "as_matrix",
     "weight_matrix",
     "expm",
@@ -222,3 +225,33 @@ def solve_care(A, B, Q, R, *, name: str = "Riccati") -> RiccatiSolution:
         )
     return RiccatiSolution(X=X, K=K, closed_loop_poles=poles, relative_residual=residual,
                            refinement_steps=steps)
+
+
+def single_blas_thread(fn):
+    """Run ``fn`` with BLAS limited to one thread (a decorator).
+
+    Identification, set-up and design multiply small matrices (the matrix exponentials of a
+    few states); for those, OpenBLAS's thread pool costs far more than it gains (measured
+    22 ms per 3x3 ``expm`` on a loaded 2-core machine, against well under 1 ms
+    single-threaded).
+    """
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        with one_blas_thread():
+            return fn(*args, **kwargs)
+
+    return wrapper
+
+
+def one_blas_thread():
+    """A context in which BLAS runs on one thread (see :func:`single_blas_thread`)."""
+    return _blas_controller().limit(limits=1, user_api="blas")
+
+
+@functools.cache
+def _blas_controller():
+    # Inspecting the loaded libraries is the slow part of threadpoolctl; do it once.
+    from threadpoolctl import ThreadpoolController
+
+    return ThreadpoolController()

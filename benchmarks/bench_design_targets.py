@@ -73,7 +73,7 @@ def main() -> int:
             t0 = time.perf_counter()
             r = CliRunner().invoke(app, ["design", str(model), "--bandwidth", "20", "--gain-margin",
                                          "6", "--u-max", "10", "--step", "0.01", "--robust-to",
-                                         "identified", "-o", str(Path(d) / "c.yaml")])
+                                         "identified", "--force", "-o", str(Path(d) / "c.yaml")])
             sec = time.perf_counter() - t0
         print(f"2. EMPS, --robust-to identified (200 samples): {sec:.2f} s (target <= 30 s); "
               f"exit {r.exit_code}")

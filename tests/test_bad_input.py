@@ -906,6 +906,24 @@ CASES = [
     CLI("replay-old-and-new-output-column-spelling", lambda c: [
         "replay", c.fx.ctrl, c.fx.run, "--y-column", "y", "--output-col", "y", "-o", c.out],
         r"--y-column is the old spelling of --output-col", code=2, out="out.parquet"),
+    # --- units outside the known set (atbmw_tool/io/units.py), from a log or a flag
+    IO("identify-column-unit-typo", lambda c: ["identify", c.csv("log.csv", _csv(
+        "t [s],u [V],y [mmm]")), "-o", c.out], r"y: unknown unit 'mmm' \(did you mean 'mm'\?\)$"),
+    IO("identify-parquet-metadata-unit-unknown", lambda c: ["identify", c.log(
+        "log.parquet", units={"t": "s", "u": "volts", "y": "mm"}, t=T, u=U, y=Y), "-o", c.out],
+       r"u: unknown unit 'volts'"),
+    IO("identify-input-unit-flag-typo", lambda c: ["identify", c.csv("log.csv", _csv("t [s],u,y [mm]")),
+                                                   "--input-unit", "mmm", "-o", c.out],
+       r"--input-unit: unknown unit 'mmm' \(did you mean 'mm'\?\)$"),
+    IO("identify-output-unit-flag-unknown", lambda c: ["identify", c.log(
+        "log.parquet", units={"t": "s", "u": "V"}, t=T, u=U, y=Y), "--output-unit", "furlong", "-o",
+        c.out], r"--output-unit: unknown unit 'furlong'"),
+    IO("identify-time-column-in-a-length-unit", lambda c: ["identify", c.csv("log.csv", _csv(
+        "t [mm],u [V],y [mm]")), "-o", c.out], r"t: 'mm' is a length unit, not a time unit"),
+    IO("identify-validation-unit-typo", lambda c: ["identify", c.fx.log, "--validation", c.csv(
+        "val.csv", _csv("t [s],u [V],y [mmm]")), "-o", c.out], r"y: unknown unit 'mmm'"),
+    IO("identify-friction-unit-typo", lambda c: ["identify", c.csv("log.csv", _csv(
+        "t [s],u [V],y [mmm]")), "--friction", "coulomb", "-o", c.out], r"y: unknown unit 'mmm'"),
 ]
 
 

@@ -57,7 +57,7 @@ def corners(model_path):
 def test_emps_servo_targets_met_and_stable_at_the_3_sigma_corners(emps_model, tmp_path):
     out = tmp_path / "emps_uie_lqg.yaml"
     r = runner.invoke(app, ["design", str(emps_model), *TARGETS, "--step", "0.01",
-                            "--robust-to", "identified", "-o", str(out)])
+                            "--robust-to", "identified", "--force", "-o", str(out)])
     assert r.exit_code == 0, r.output
     assert "200 identified" in r.output
     ctrl = load(out)

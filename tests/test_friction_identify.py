@@ -104,7 +104,7 @@ def test_no_friction_hint_on_a_linear_plant():
     from atbmw_tool.identification.hints import friction_correlation
     from atbmw_tool.workflows.identify import _simulated
 
-    res = identify(T, u, y, fix={"a21": 0.0, "b1": 0.0})
+    res = identify(T, u, y, input_unit="V", output_unit="mm", fix={"a21": 0.0, "b1": 0.0})
     assert abs(friction_correlation(T, y, _simulated(res, u))) < 0.05
 
 

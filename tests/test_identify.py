@@ -15,7 +15,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as hst
 
-from atbmw_tool.api import identify
+from atbmw_tool import api
 from atbmw_tool.errors import DataError
 from atbmw_tool.identification import (IdentResult, compare, d2c, information_criteria,
                                  nrmse_fit, prbs, residual_tests, simulate_pd_loop,
@@ -30,6 +30,15 @@ from atbmw_tool.models import Signal, StateSpaceModel
 from .conftest import EMPS_DIR
 
 EMPS = EMPS_DIR
+
+
+def identify(t, u, y, **kw):
+    """``at.identify`` on this module's records, in V and mm unless a call gives its signals."""
+    if "input" not in kw:
+        kw.setdefault("input_unit", "V")
+    if "output" not in kw:
+        kw.setdefault("output_unit", "mm")
+    return api.identify(t, u, y, **kw)
 
 # Table I of the paper (shared/paper/tables.yaml): a21, a22, b1, b2
 TABLE_I = {

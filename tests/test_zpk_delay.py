@@ -325,11 +325,30 @@ def test_what_cannot_hold_a_delay_exactly_refuses_it():
     r = np.ones_like(t)
     fric = plant.replace(friction=Friction(coulomb=0.1, smoothing=1.0))
     for call in (lambda: at.simulate(pid, plant, t, r, mode="continuous"),
-                 lambda: at.simulate(pid, fric, t, r),
+                 lambda: at.simulate(pid, fric, t, r, mode="continuous"),
                  lambda: at.simulate_batch(pid, [plant], t, r, reference_output=r)):
         with pytest.raises(SimulationError) as exc:
             call()
         assert exc.value.field == "delay" and "\n" not in str(exc.value)
+
+
+def test_a_friction_plant_holds_a_whole_sample_delay_as_the_linear_plant_does():
+    """Without friction, the friction simulation (RK4 sub-steps, the kernel's delayed input)
+    of a plant behind a 2 ms delay is the exact delayed ZOH loop; with friction the delay
+    still moves the response by its 2 samples."""
+    from atbmw_tool.friction import Friction
+
+    plant = at.StateSpaceModel(A=[[0, 1], [0, -14.75]], B=[[0], [11.36]], C=[[1, 0]], delay=2e-3)
+    pid = PidController(K_P=2.0, K_I=0.0, K_D=0.05, N=300.0, form="pd", dt=DT)
+    t = np.arange(0.0, 1.0, DT)
+    r = np.ones_like(t)
+    exact = at.simulate(pid, plant, t, r).y
+    rk4 = at.simulate(pid, plant.replace(friction=Friction(coulomb=0.0, smoothing=1.0)), t, r).y
+    np.testing.assert_allclose(rk4, exact, atol=1e-7 * np.ptp(exact))
+    rough = Friction(coulomb=0.2, smoothing=1e-3)
+    late = at.simulate(pid, plant.replace(friction=rough), t, r).u
+    now = at.simulate(pid, plant.replace(friction=rough, delay=0.0), t, r).u
+    assert not np.allclose(late, now)
 
 
 def test_margins_of_a_delayed_plant_are_the_sampled_loops_only(tmp_path):

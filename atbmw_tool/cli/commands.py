@@ -52,6 +52,9 @@ def design(
                              "of the sampled one.")] = False,
     best_effort: Annotated[bool, typer.Option(
         "--best-effort", help="Infeasible targets: write the closest design with a warning.")] = False,
+    force: Annotated[bool, typer.Option(
+        "--force", help="--robust-to identified: sample the covariance even when the model's "
+                        "residual tests failed.")] = False,
     wc: Annotated[Optional[float], typer.Option("--wc", help="PID: crossover [rad/s].")] = None,
     form: Annotated[str, typer.Option("--form", help="PID: pidf, pid, pi or pd.")] = "pidf",
     b: Annotated[float, typer.Option("--b", help="PID: P setpoint weight.")] = 1.0,
@@ -79,14 +82,14 @@ def design(
                    delay_margin=delay_margin, u_max=u_max, step=step)
     families = dict(robust_delay=robust_to_delay, robust_lag=robust_to_lag)
     given = (bandwidth, recovery, *targets.values(), *families.values())
-    if any(v is not None for v in given) or bool(robust_to) or best_effort or continuous:
+    if any(v is not None for v in given) or bool(robust_to) or best_effort or continuous or force:
         _refuse_without_bandwidth(bandwidth, wc, config, step=step, u_max=u_max)
         fields = dict(phase_margin=phase_margin, dt=dt, continuous=continuous, **targets)
         t = wf_targets.DesignTargets(bandwidth=bandwidth, **{  # None: the default; bad: exit 1
             k: v for k, v in fields.items() if v is not None})
         _design_by_targets(model, output, wf_targets.DesignTargetsOptions(
             t, kind=kind.value, robust_to=tuple(robust_to or ()), best_effort=best_effort,
-            u_limits=u_limits, recovery=recovery, **families), as_json=as_json)
+            u_limits=u_limits, recovery=recovery, force=force, **families), as_json=as_json)
         return
     if kind is ControllerKind.pid:
         if config is not None:
@@ -95,8 +98,13 @@ def design(
             phase_margin=60.0 if phase_margin is None else phase_margin, wc=wc, form=form, b=b,
             c=c, dt=dt, u_limits=u_limits), as_json=as_json)
         return
-    ctrl = wf_design.design_file(model, output, config, kind=kind.value, command=command_line(),
-                                 dt=dt, u_limits=u_limits)
+    _print_design(wf_design.design_file(model, output, config, kind=kind.value,
+                                        command=command_line(), dt=dt, u_limits=u_limits),
+                  output, as_json)
+
+
+def _print_design(ctrl, output, as_json: bool) -> None:
+    """The designed controller's gains, or its JSON summary."""
     if as_json:
         typer.echo(json_output.dumps(json_output.design(ctrl, output)))
         return

@@ -64,11 +64,11 @@ METAVARS = {
 COMMAND_METAVARS = {
     "design": {"output": "CONTROLLER.yaml"}, "tune-pid": {"output": "PID.yaml"},
     "identify": {"output": "MODEL.yaml", "log": "LOG.parquet|csv|mat",
-                 "reference": "COLUMN"},
+                 "reference": "COLUMN", "delay": "auto|SECONDS"},
     "linearize": {"output": "MODEL.yaml"}, "simulate": {"output": "RUN.parquet|csv"},
     "replay": {"output": "RUN.parquet", "log": "LOG.parquet"}, "export": {"output": "DIR", "fmt": "c|mat|json|fmu", "fmi": "2|3"},
     "sweep": {"output": "DIR"}, "report": {"output": "DIR"}, "paper": {"output": "DIR"},
-    "schema": {"output": "DIR"}, "datasets generate": {"output": "DIR"},
+    "schema": {"output": "DIR"}, "datasets generate": {"output": "DIR"}, "datasets lead-screw": {"output": "DIR"},
     "margins": {"plot": "FILE.png"}, "init": {"actuator": "NAME=LOG"},
 }
 

@@ -43,11 +43,18 @@ HELP: dict[str, Help] = {
         ("PRBS and chirp logs of one Table I model (60 s at 1 kHz, 40 and 20 dB SNR)",
          ("atbmw datasets generate --model B_catI -o datasets/synthetic",)),
     )),
+    "datasets lead-screw": Help(examples=(
+        ("the logs of a lead-screw actuator to try identification on (PRBS and chirp, 40 s)",
+         ("atbmw datasets lead-screw -o lead_screw --seed 1",)),
+    )),
     "identify": Help(examples=(
         ("a model from a PRBS log, judged on a second log",
          (f"atbmw identify {LOG_B}_estimation.parquet \\",
           f"    --validation {LOG_B}_validation.parquet -o B_id.yaml",)),
         ("the fit summary as JSON", (f"atbmw identify {LOG_B}_estimation.parquet -q --json -o B_id.yaml",)),
+        ("a dead time, a drive lag and friction estimated together (the lead screw's logs)",
+         ("atbmw identify lead_screw/lead_screw_prbs.parquet --structure lag --delay auto \\",
+          "    --friction coulomb -o screw.yaml",)),
     ), failure="bad input, or a fit that fails its checks (the model is written; --allow-poor-fit "
                "exits 0)"),
     "design": Help(examples=(

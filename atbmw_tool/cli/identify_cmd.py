@@ -1,4 +1,4 @@
-"""Identification commands: identify, datasets generate."""
+"""Identification commands: identify, datasets generate, datasets lead-screw."""
 
 from __future__ import annotations
 
@@ -49,6 +49,7 @@ def identify(
     reference: Annotated[Optional[str], typer.Option("--reference", help="Reference column driving --loop.")] = None,
     physical: Annotated[Optional[str], typer.Option("--physical", help="gtau=G (force per input unit): report M, Fv, Fc, offset (with --friction).")] = None,
     friction_smoothing: Annotated[Optional[float], typer.Option("--friction-smoothing", help="v_s of the smooth Coulomb sign [output unit/s] (default 1 % of the typical speed).")] = None,
+    delay: Annotated[str, typer.Option("--delay", help="Input dead time: 'auto' (estimated) or SECONDS (held); exact, fractional by the modified z-transform.")] = "0",
     as_json: JsonOption = False,
 ):
     """Identify a continuous-time state-space model (prediction-error method, like ssest/pem)."""
@@ -64,13 +65,14 @@ def identify(
             friction, loop=loop, reference=reference, physical=physical,
             smoothing=friction_smoothing, structure=structure.value, order=order,
             fix=wf_identify.parse_fix(fix), allow_poor_fit=allow_poor_fit,
-            max_memory=None if max_memory is None else int(max_memory * 1e9))
+            max_memory=None if max_memory is None else int(max_memory * 1e9),
+            delay=_delay(delay, log))
         _identify_friction(log, output, sel, opts, validation)
         return
     fixed = wf_identify.parse_fix(fix)
     try:
         fit = IdentifyOptions(structure=structure, order=order, fix=fixed, focus=focus,
-                              initial_state=initial_state, init=init)
+                              initial_state=initial_state, init=init, delay=_delay(delay, log))
     except DataError as exc:  # e.g. --order with the companion form: named with the log
         raise exc.with_context(source=str(log)) from None
     options = IdentifyFileOptions(fit, allow_poor_fit=allow_poor_fit,
@@ -83,15 +85,32 @@ def identify(
         typer.echo(json_output.dumps(json_output.identify(res, output)))
     else:
         _fit_summary(res, output)
+    _residual_verdict(res)
+
+
+def _delay(text: str, log) -> float | str:
+    """``--delay`` checked (``auto`` or seconds >= 0), a refusal naming the log."""
+    from ..errors import DataError
+    from ..options import check_delay
+
+    try:
+        return check_delay(text)
+    except DataError as exc:
+        raise exc.with_context(source=str(log)) from None
+
+
+def _residual_verdict(res) -> None:
+    """The residual tests' one line: printed when they pass, a warning when they fail."""
     rt = res.residual_tests
-    if not rt.passed:
-        import warnings
+    verdict = rt.verdict(known_loop=getattr(res, "loop", None) is not None)
+    if rt.passed:
+        typer.echo(verdict, err=True)
+        return
+    import warnings
 
-        from ..errors import AtbmwWarning
+    from ..errors import AtbmwWarning
 
-        warnings.warn(f"residual tests failed (autocorrelation max {rt.max_auto:.3g}, "
-                      f"cross-correlation max {rt.max_cross:.3g}, band {rt.band:.3g}); normal on real "
-                      "data with friction or closed-loop records", AtbmwWarning, stacklevel=1)
+    warnings.warn(verdict, AtbmwWarning, stacklevel=1)
 
 
 def _check_friction_options(ctx: typer.Context, friction, plot, as_json, friction_only: bool):
@@ -141,6 +160,17 @@ def _identify_friction(log, output, sel, opts, validation):
         ph, sd = res.physical, res.physical["std"]
         typer.echo("physical (gtau = {:g}): ".format(ph["gtau"]) + ", ".join(
             f"{k} = {ph[k]:.6g} +- {sd[k]:.2g}" for k in ("M", "Fv", "Fc", "offset")))
+    _delay_line(res)
+    _residual_verdict(res)
+
+
+def _delay_line(res) -> None:
+    """The input dead time of the model, with its σ when it was estimated."""
+    if "delay" in res.std:
+        typer.echo(f"delay: {res.model.delay * 1e3:.4g} ms +- {res.std['delay'] * 1e3:.2g} ms "
+                   "(estimated)")
+    elif res.model.delay:
+        typer.echo(f"delay: {res.model.delay * 1e3:.4g} ms (held)")
 
 
 def _fit_summary(res, output) -> None:
@@ -150,6 +180,7 @@ def _fit_summary(res, output) -> None:
     typer.echo("fit: " + ", ".join(f"{h} {v:.2f} %" for h, v in fit.items())
                + (" (validation: " + ", ".join(f"{h} {v:.2f} %" for h, v in res.fit["validation"].items())
                   + ")" if res.fit.get("validation") else ""))
+    _delay_line(res)
 
 
 datasets_app = AtbmwTyper(help="Synthetic datasets.", no_args_is_help=True, prefix="datasets")
@@ -170,3 +201,21 @@ def generate(
     with count_progress("generating", unit="logs") as bar:
         paths = wf_datasets.generate_datasets(src, output, only=only, progress=bar)
     typer.echo(f"wrote {len(paths)} logs to {output}/")
+
+
+@datasets_app.command("lead-screw")
+@boundary
+def lead_screw(
+    output: Annotated[Path, typer.Option("-o", "--output", help="Directory for the two logs.")],
+    seed: Annotated[int, typer.Option("--seed", help="Seed of the excitation and the noise (>= 0).")] = 0,
+    duration: Annotated[float, typer.Option("--duration", help="Length of each log [s].")] = 40.0,
+):
+    """Write PRBS and chirp logs (1 kHz) of a lead-screw actuator whose truth is known.
+
+    The truth, 40/(s (0.02 s + 1)) mm/V behind a 150 rad/s drive, 3 ms dead time, 0.25 V
+    Coulomb friction, 0.005 mm quantization and 0.02 mm noise, is in the logs' metadata.
+    """
+    with count_progress("generating", unit="logs") as bar:
+        paths = wf_datasets.generate_lead_screw_datasets(output, seed=seed, duration=duration,
+                                                         progress=bar)
+    typer.echo(f"wrote {', '.join(p.name for p in paths)} to {output}/")

@@ -15,9 +15,10 @@ from ..errors import DataError
 from ..timegrid import uniform_dt as _uniform_dt
 from ..models import StateSpaceModel
 from .known_loop import KnownLoop
+from .delayed_input import delay_split, delayed_gains, lagged_inputs
 from .structures import discretize, dot, lstsq_tall, mix, state_filter
 
-__all__ = ["nrmse_fit", "compare", "predict", "Innovations", "ResidualTests", "residual_tests",
+__all__ = ["nrmse_fit", "compare", "predict", "Innovations", "innovations", "ResidualTests", "residual_tests",
            "information_criteria", "simulate_pd_loop", "uniform_dt"]
 
 def uniform_dt(t: np.ndarray, name: str = "t") -> float:
@@ -63,10 +64,16 @@ class Innovations(NamedTuple):
     Attributes
     ----------
     Ad : (n, n) array
-    Bd, Kd : (n, 1) arrays
-        Input and innovations gains (``Kd = 0``: an output-error model).
+    Bd : (n, 1) or (n, 2) array
+        Input gain; behind an input dead time of ``lag`` whole samples and a fraction, the
+        gains ``[G0, G1]`` of ``u[k-lag]`` and ``u[k-lag-1]``
+        (:func:`~.structures.delayed_gains`).
+    Kd : (n, 1) array
+        Innovations gain (``Kd = 0``: an output-error model).
     C : (1, n) array
     D : float
+    lag : int
+        Whole samples of the input dead time.
 
     Examples
     --------
@@ -81,6 +88,33 @@ class Innovations(NamedTuple):
     Kd: np.ndarray
     C: np.ndarray
     D: float
+    lag: int = 0
+
+    def input_term(self, u: np.ndarray) -> np.ndarray:
+        """``Bd u[k]`` (n, N - 1) for the samples ``0..N-2`` (the lagged copies behind a delay)."""
+        if self.lag == 0 and self.Bd.shape[1] == 1:
+            return self.Bd * u[None, :-1]
+        return mix(self.Bd, lagged_inputs(u, self.lag, self.Bd.shape[1] == 2)[:, :-1])
+
+
+def innovations(model: StateSpaceModel, dt: float, K=None) -> Innovations:
+    """The exact sampled innovations model of a continuous SISO ``model`` (its delay included).
+
+    Parameters
+    ----------
+    model : StateSpaceModel
+    dt : float
+    K : (n,) array, optional
+        Continuous-time innovations gain; ``Kd = Gamma K``.
+    """
+    n = model.n_states
+    Kc = None if K is None else np.reshape(np.asarray(K, dtype=float), (n, 1))
+    Ad, Bd, Kd, _ = discretize(model.A, model.B, Kc, dt)
+    lag = 0
+    if model.delay:
+        lag, f = delay_split(model.delay, dt)
+        Bd = delayed_gains(model.A, model.B, dt, f)
+    return Innovations(Ad, Bd, Kd, model.C, float(model.D[0, 0]), lag)
 
 
 def predict(model: Innovations, u, y, *, x0, horizon) -> np.ndarray:
@@ -104,14 +138,14 @@ def predict(model: Innovations, u, y, *, x0, horizon) -> np.ndarray:
     -------
     (N,) array
     """
-    Ad, Bd, Kd, C, D = model
+    Ad, Bd, Kd, C, D = model[:5]
     n = Ad.shape[0]
     N = u.size
     x0 = np.ravel(x0).astype(float)
     with np.errstate(all="ignore"):
         # simulation states from zero
         V = np.zeros((n, N))
-        V[:, 1:] = Bd * u[None, :-1]
+        V[:, 1:] = model.input_term(u)
         S = state_filter(Ad, V)
         if horizon is None or horizon >= N or not np.any(Kd):
             Vx = np.zeros((n, N))
@@ -122,7 +156,7 @@ def predict(model: Innovations, u, y, *, x0, horizon) -> np.ndarray:
         F = Ad - Kd @ C
         Vp = np.zeros((n, N))
         Vp[:, 0] = x0
-        Vp[:, 1:] = Bd * u[None, :-1] + Kd * (y[None, :-1] - D * u[None, :-1])
+        Vp[:, 1:] = model.input_term(u) + Kd * (y[None, :-1] - D * u[None, :-1])
         P = state_filter(F, Vp)
         if k == 1:
             return mix(C, P)[0] + D * u
@@ -175,12 +209,7 @@ def compare(model: StateSpaceModel, t, u, y, horizon="simulation", K=None, x0=No
     else:
         raise DataError(f"horizon must be 'simulation' or a positive integer, got {horizon!r}",
                         field="horizon")
-    n = model.n_states
-    Kc = None if K is None else np.reshape(np.asarray(K, dtype=float), (n, 1))
-    Ad, Bd, Kd, _ = discretize(model.A, model.B, Kc, dt)
-    C = model.C
-    D = float(model.D[0, 0])
-    m = Innovations(Ad, Bd, Kd, C, D)
+    m = innovations(model, dt, K)
     if x0 is None:
         x0 = estimate_x0(m, u, y, k)
     yhat = predict(m, u, y, x0=x0, horizon=k)
@@ -216,13 +245,20 @@ class ResidualTests:
     crosscorr : (2 L + 1,) array
         Normalised residual-input cross-correlation.
     band : float
-        Half-width of the confidence band, ``z / sqrt(N)`` (z = 2.576 for 99 %).
+        Half-width of the pointwise confidence band, ``z / sqrt(N)`` (z = 2.576 for 99 %), the
+        band MATLAB's ``resid`` draws.
     confidence : float
     max_auto : float
         Largest ``|autocorr|`` over lags 1..L.
     max_cross : float
         Largest ``|crosscorr|`` over -L..L.
     auto_passed, cross_passed : bool
+        Whether every correlation of the test stays inside its family band.
+    family_band_auto, family_band_cross : float
+        The bands at which the whole test over its L (2 L + 1) lags has the ``confidence``
+        (Šidák: each lag at ``confidence ** (1 / lags)``): a white record fails the test with
+        probability 1 - confidence, where the pointwise band would fail it with
+        ``1 - 0.99^25 ~ 22 %`` (whiteness) and ``40 %`` (cross-correlation).
     """
 
     lags_auto: np.ndarray
@@ -235,10 +271,52 @@ class ResidualTests:
     max_cross: float
     auto_passed: bool
     cross_passed: bool
+    family_band_auto: float = float("nan")
+    family_band_cross: float = float("nan")
 
     @property
     def passed(self) -> bool:
         return self.auto_passed and self.cross_passed
+
+    def verdict(self, known_loop: bool = False) -> str:
+        """One line: whether the tests pass and, when not, what the failure most likely means.
+
+        The cross-correlation's peak tells the causes apart: at a negative lag the input
+        depends on past residuals (a closed-loop record); at lag >= 0 part of the input's
+        effect is not modelled (a dead time, a lag, friction). Whiteness failing alone means
+        unmodelled dynamics or coloured noise. ``known_loop``: the residuals are a known loop's
+        simulation error, which the loop's own feedback colours.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> rng = np.random.default_rng(0)
+        >>> residual_tests(rng.standard_normal(4000), rng.standard_normal(4000)).verdict()[:22]
+        'residual tests pass: w'
+        """
+        figures = (f"whiteness max |r| {self.max_auto:.3g} (band {self.family_band_auto:.3g}), "
+                   f"input cross-correlation max {self.max_cross:.3g} (band "
+                   f"{self.family_band_cross:.3g}), {self.confidence:.0%} over all lags")
+        if self.passed:
+            return f"residual tests pass: {figures}"
+        if not np.all(np.isfinite(self.crosscorr)):
+            return "residual tests unavailable: the fit failed"
+        peak = int(self.lags_cross[np.argmax(np.abs(self.crosscorr))])
+        if known_loop:
+            cause = ("the known loop's simulation error is coloured: dynamics in the loop the "
+                     "model lacks (a delay, a lag, the friction law) or a drifting record")
+        elif not self.cross_passed and peak < 0:
+            cause = ("the input depends on past residuals, as in a closed-loop record: identify "
+                     "from an open-loop log, or with --friction and --loop")
+        elif not self.cross_passed:
+            cause = (f"the input's effect is not all modelled (cross-correlation peak at lag "
+                     f"{peak}): an unmodelled dead time or lag (try --delay auto, --structure "
+                     "lag or a higher --order) or friction (--friction coulomb)")
+        else:
+            cause = ("the residuals are coloured: unmodelled dynamics (a delay, a lag, friction) "
+                     "or coloured noise")
+        return (f"residual tests FAIL ({figures}): {cause}; the σ are not trustworthy, and "
+                "--robust-to identified refuses this model without --force")
 
     @classmethod
     def unavailable(cls, max_lag: int = 25, confidence: float = 0.99) -> "ResidualTests":
@@ -250,8 +328,12 @@ class ResidualTests:
 
     def as_dict(self) -> dict:
         return {"band": self.band, "confidence": self.confidence,
-                "autocorrelation": {"max": self.max_auto, "passed": self.auto_passed},
-                "cross_correlation": {"max": self.max_cross, "passed": self.cross_passed}}
+                "autocorrelation": {"max": self.max_auto, "passed": self.auto_passed,
+                                    "band": self.family_band_auto},
+                "cross_correlation": {"max": self.max_cross, "passed": self.cross_passed,
+                                      "band": self.family_band_cross},
+                "band_note": "band: pointwise (per lag, as MATLAB resid draws it); each test's "
+                             "band holds the confidence over all its lags (Sidak)"}
 
 
 def residual_tests(e, u, max_lag: int = 25, confidence: float = 0.99) -> ResidualTests:
@@ -288,10 +370,12 @@ def residual_tests(e, u, max_lag: int = 25, confidence: float = 0.99) -> Residua
     cross = np.array([dot(e[k:], u[:N - k]) if k >= 0 else dot(e[:N + k], u[-k:])
                       for k in lags]) / norm_c
     band = float(ndtri(0.5 + confidence / 2) / np.sqrt(N))
+    fam_auto, fam_cross = (float(ndtri(0.5 + confidence ** (1.0 / max(m, 1)) / 2) / np.sqrt(N))
+                           for m in (L, 2 * L + 1))
     ma = float(np.max(np.abs(auto[1:]))) if L >= 1 else 0.0
     mc = float(np.max(np.abs(cross)))
     return ResidualTests(np.arange(L + 1), auto, lags, cross, band, confidence, ma, mc,
-                         ma <= band, mc <= band)
+                         ma <= fam_auto, mc <= fam_cross, fam_auto, fam_cross)
 
 
 def information_criteria(V: float, N: int, d: int) -> dict[str, float]:

@@ -33,10 +33,12 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from ..errors import DataError
+from ..linalg import single_blas_thread
 from ..friction import Friction, friction_substeps, velocity_row
 from ..models import Signal, StateSpaceModel
 from . import diagnostics as dg
 from .known_loop import KnownLoop, default_smoothing
+from .delayed_input import delay_split
 from .pem import IdentResult
 from .structures import make_structure
 
@@ -119,10 +121,12 @@ class _Simulator:
         return A, B, C, law
 
     def run(self, p, fvals: dict, x0) -> tuple[np.ndarray, np.ndarray]:
-        """``(y, u)`` simulated (``y`` non-finite where the run blew up)."""
+        """``(y, u)`` simulated (``y`` non-finite where the run blew up); ``fvals["delay"]``
+        (s) is the plant's input dead time (the kernel's ``Settings.input_lag``)."""
         from ..simulation import kernel
 
         A, B, C, law = self.plant(p, fvals)
+        lag, frac = delay_split(float(fvals.get("delay", 0.0)), self.dt)
         n = self.st.order
         y0 = float(C[0] @ x0)
         xi0 = np.full(self.ctrl.A.shape[0], y0)  # the PD memory starts at the output
@@ -133,7 +137,7 @@ class _Simulator:
                              np.array(law.kernel_parameters(), dtype=float), np.zeros(20),
                              np.array(x0, dtype=float), 0.0, 0.0)
         settings = kernel.Settings(float(self.limits[0]), float(self.limits[1]), 0.0, float(self.dt),
-                                   1, int(self.sub), 1000, np.inf)
+                                   1, int(self.sub), 1000, np.inf, lag, frac / self.dt)
         status = np.zeros(2, dtype=np.int64)
         with np.errstate(all="ignore"):
             kernel.closed_loop(ctrl, plant, self.signals, settings, self.logs, status)
@@ -150,18 +154,20 @@ class _Simulator:
 
 @dataclass(frozen=True)
 class _Layout:
-    """Where each part of ``theta`` sits: free structure parameters, friction terms, x0."""
+    """Where each part of ``theta`` sits: free structure parameters, friction terms (and
+    ``delay`` when it is estimated), x0; ``delay`` is the held dead time otherwise."""
 
     free: np.ndarray
     terms: tuple
     n_x0: int
     p_fixed: np.ndarray
+    delay: float = 0.0
 
     def split(self, theta):
         k = self.free.size
         p = self.p_fixed.copy()
         p[self.free] = theta[:k]
-        fvals = dict(zip(self.terms, theta[k:k + len(self.terms)]))
+        fvals = {"delay": self.delay, **dict(zip(self.terms, theta[k:k + len(self.terms)]))}
         x0 = theta[k + len(self.terms):]
         return p, fvals, x0 if self.n_x0 else np.zeros(self.p_fixed.size and 0)
 
@@ -210,20 +216,26 @@ def simulate_record(model: StateSpaceModel, t, drive, *, loop: KnownLoop | None 
 
 # ----------------------------------------------------------------------------------------------
 
-def _linear_start(t, u, y, st, fix, loop, input, output):
-    """The linear prediction-error fit of the structure: the start of the friction fit."""
+def _linear_start(t, u, y, st, opts):
+    """The linear prediction-error fit of the structure (and of the delay, when it is
+    estimated): the start of the friction fit."""
     from ..options import IdentifyOptions
     from .pem import identify
 
-    res = identify(t, u, y, IdentifyOptions(structure=st.name, order=st.order, fix=fix), input=input,
-                   output=output)
+    fit = IdentifyOptions(structure=st.name, order=st.order, fix=dict(opts.fix or {}),
+                          delay=opts.delay)
+    import warnings
+
+    with warnings.catch_warnings():  # the start's own soft problems are not the fit's
+        warnings.simplefilter("ignore")
+        res = identify(t, u, y, fit, input=opts.input, output=opts.output)
     if not np.all(np.isfinite(list(res.parameters.values()))):
         raise DataError("the linear start of the friction fit failed: " + res.message,
                         field="--friction", hint="check the log, --fix and --structure first")
     return np.array([res.parameters[n] for n in st.param_names]), res
 
 
-def _layout(st, fix: dict, terms: tuple, p_lin: np.ndarray) -> _Layout:
+def _layout(st, fix: dict, terms: tuple, p_lin: np.ndarray, delay: float) -> _Layout:
     p = p_lin.copy()
     held = dict(fix)
     if "viscous" in terms and "a22" in st.param_names and "a22" not in held:
@@ -231,12 +243,13 @@ def _layout(st, fix: dict, terms: tuple, p_lin: np.ndarray) -> _Layout:
     for k, v in held.items():
         p[st.param_names.index(k)] = float(v)
     free = np.array([i for i, n in enumerate(st.param_names) if n not in held], dtype=int)
-    return _Layout(free=free, terms=tuple(terms), n_x0=st.order, p_fixed=p)
+    return _Layout(free=free, terms=tuple(terms), n_x0=st.order, p_fixed=p, delay=delay)
 
 
-def _start_terms(terms, p_lin, st, u) -> list[dict]:
-    """Friction starts: a scan of Coulomb levels (viscous from the linear damping)."""
-    base = {"viscous": 0.0, "offset": 0.0, "stribeck": 0.0}
+def _start_terms(terms, p_lin, st, u, delay: float) -> list[dict]:
+    """Friction starts: a scan of Coulomb levels (viscous from the linear damping, the delay
+    from the linear fit)."""
+    base = {"viscous": 0.0, "offset": 0.0, "stribeck": 0.0, "delay": delay}
     if "viscous" in terms and "a22" in st.param_names and "b2" in st.param_names:
         a22, b2 = p_lin[st.param_names.index("a22")], p_lin[st.param_names.index("b2")]
         base["viscous"] = max(0.0, -0.5 * a22 / b2) if b2 else 0.0
@@ -289,6 +302,9 @@ class FrictionFitOptions:
         Residual evaluations per start (each is ``2 d + 1`` simulations).
     input, output : Signal
         Names and units of the input and the output (the model's signals).
+    delay : float or "auto"
+        The input dead time (s), held; ``"auto"`` estimates it (the linear fit's delay search
+        gives the start, then it is fitted with the other parameters).
     """
 
     terms: tuple = ("coulomb",)
@@ -301,8 +317,15 @@ class FrictionFitOptions:
     max_nfev: int = 60
     input: Signal = Signal("u", "V")
     output: Signal = Signal("y", "mm")
+    delay: float | str = 0.0
+
+    def __post_init__(self):
+        from ..options import check_delay
+
+        object.__setattr__(self, "delay", check_delay(self.delay))
 
 
+@single_blas_thread
 def identify_friction(t, u, y, *, options: FrictionFitOptions = FrictionFitOptions(),
                       loop: KnownLoop | None = None, reference=None,
                       validation: tuple | None = None) -> FrictionIdentResult:
@@ -343,10 +366,10 @@ def identify_friction(t, u, y, *, options: FrictionFitOptions = FrictionFitOptio
     >>> round(res.term_value("coulomb"), 2), round(res.parameters["b2"] / -res.parameters["a22"])
     (0.25, 40)
     """
-    from .pem import _check_record
+    from .record_checks import check_record
 
     opts = options
-    t, u, y, dt = _check_record(t, u, y)
+    t, u, y, dt = check_record(t, u, y)
     if loop is not None and reference is None:
         raise DataError("a known loop needs the reference it was driven by", field="--reference")
     drive = u if loop is None else np.asarray(reference, dtype=float).ravel()
@@ -357,16 +380,25 @@ def identify_friction(t, u, y, *, options: FrictionFitOptions = FrictionFitOptio
     if not v_s > 0:
         raise DataError(f"the smoothing v_s must be > 0, got {v_s:g}", field="friction.smoothing")
     st = make_structure(opts.structure, opts.order)
-    fix = dict(opts.fix or {})
-    p_lin, lin = _linear_start(t, u, y, st, fix, loop, opts.input, opts.output)
-    lay = _layout(st, fix, tuple(opts.terms), p_lin)
+    if opts.delay == "auto" and st.name == "free":
+        from dataclasses import replace
+
+        from .delay_search import hold_zeros_for_delay
+
+        opts = replace(opts, fix=hold_zeros_for_delay(st, dict(opts.fix or {}), opts.delay))
+    p_lin, lin = _linear_start(t, u, y, st, opts)
+    terms = tuple(opts.terms) + (("delay",) if opts.delay == "auto" else ())
+    lay = _layout(st, dict(opts.fix or {}), terms, p_lin, float(lin.model.delay))
     sim = _Simulator(st, dt, drive, loop, v_s=v_s, v_st=opts.stribeck_velocity)
     x0 = np.array(lin.x0, dtype=float)
     lo = np.r_[np.full(lay.free.size, -np.inf),
                [0.0 if k != "offset" else -np.inf for k in lay.terms], np.full(lay.n_x0, -np.inf)]
-    bounds = (lo, np.full(lo.size, np.inf))
+    hi = np.r_[np.full(lay.free.size, np.inf),
+               [0.1 * dt * t.size if k == "delay" else np.inf for k in lay.terms],
+               np.full(lay.n_x0, np.inf)]
+    bounds = (lo, hi)
     best = None
-    for fstart in _start_terms(lay.terms, p_lin, st, u):
+    for fstart in _start_terms(lay.terms, p_lin, st, u, float(lin.model.delay)):
         theta0 = np.r_[p_lin[lay.free], [fstart[k] for k in lay.terms], x0]
         sim.sub = max(1, int(np.ceil(_SUBSTEP_MARGIN * sim.substeps_at(*lay.split(theta0)[:2]))))
         p, fv, xx = lay.split(theta0)
@@ -386,7 +418,7 @@ def identify_friction(t, u, y, *, options: FrictionFitOptions = FrictionFitOptio
 def _friction_result(sim, lay, fitted, record, opts, loop, validation, lin) -> FrictionIdentResult:
     """The result of the fit ``fitted = (least_squares result, residual scale)`` of ``record =
     (t, u, y)``, with the fit on ``validation`` and the known loop's input check."""
-    from .pem import _covariance as covariance
+    from .covariance import sandwich_covariance
 
     (res, scale), (t, u, y), st, gtau = fitted, record, sim.st, opts.gtau
     p, fvals, x0 = lay.split(res.x)
@@ -395,22 +427,20 @@ def _friction_result(sim, lay, fitted, record, opts, loop, validation, lin) -> F
     e = y - ys
     N, d = y.size, res.x.size
     finite = bool(np.all(np.isfinite(e)))
-    J = res.jac * scale
-    cov = covariance(J.T @ J, float(e @ e) / (N - d)) if finite and N > d \
-        else np.full((d, d), np.nan)
+    sandwich = sandwich_covariance(res.jac * scale, e) if finite and N > d else None
+    cov = sandwich.covariance if sandwich is not None else np.full((d, d), np.nan)
     names = lay.names(st)
     sd = dict(zip(names, np.sqrt(np.clip(np.diag(cov), 0.0, None)).tolist()))
     std = {n: (0.0 if n not in sd else sd[n]) for n in st.param_names}
     std.update({k: sd[k] for k in names if k not in std})
     V = float(np.mean(e * e)) if finite else float("inf")
     crit = dg.information_criteria(V, N, d)
-    model = StateSpaceModel(A, B, C, dt=None, input=opts.input, output=opts.output, friction=law)
+    model = StateSpaceModel(A, B, C, dt=None, input=opts.input, output=opts.output, friction=law,
+                            delay=float(fvals["delay"]))
     fit = {"estimation": {"simulation": dg.nrmse_fit(y, ys)}}
     if validation:
-        tv, uv, yv = validation[:3]
-        drive_v = uv if loop is None else validation[3]
-        yv_sim, _ = simulate_record(model, tv, drive_v, loop=loop, x0=[yv[0]] + [0.0] * (st.order - 1))
-        fit["validation"] = {"simulation": dg.nrmse_fit(yv, yv_sim)}
+        fit["validation"] = {"simulation": _validation_fit(sim, (p, fvals, model), validation,
+                                                           loop)}
     check = None
     if loop is not None:
         check = {"input_rms_error_percent": float(100 * np.linalg.norm(us - u) / np.linalg.norm(u)),
@@ -431,4 +461,24 @@ def _friction_result(sim, lay, fitted, record, opts, loop, validation, lin) -> F
         message=str(res.message) if finite else "the friction simulation blew up",
         nfev=int(sim.runs), structure=st.name, focus="simulation",
         init=f"linear PEM ({lin.init}) + Coulomb scan", starts=(), friction=law, substeps=sim.sub,
-        loop=None if loop is None else loop.as_dict(), input_check=check, physical=phys)
+        loop=None if loop is None else loop.as_dict(), input_check=check, physical=phys,
+        covariance_method=sandwich.method if sandwich is not None else "",
+        std_white={} if sandwich is None else dict(zip(names, sandwich.white_std.tolist())))
+
+
+def _validation_fit(sim: _Simulator, fitted: tuple, validation: tuple, loop) -> float:
+    """The simulation fit (%) of the fitted ``(p, fvals, model)`` on ``validation`` =
+    ``(t, u, y[, reference])``, from the record's first output at rest; a delayed model runs on
+    the fit's own simulator (the engine holds no delay with friction)."""
+    p, fvals, model = fitted
+    tv, uv, yv = validation[:3]
+    x0 = [yv[0]] + [0.0] * (sim.st.order - 1)
+    drive_v = uv if loop is None else validation[3]
+    if model.delay:
+        other = _Simulator(sim.st, sim.dt, np.asarray(drive_v, dtype=float), loop, v_s=sim.v_s,
+                           v_st=sim.v_st)
+        other.sub = sim.sub
+        yv_sim, _ = other.run(p, fvals, np.array(x0, dtype=float))
+    else:
+        yv_sim, _ = simulate_record(model, tv, drive_v, loop=loop, x0=x0)
+    return dg.nrmse_fit(yv, yv_sim)

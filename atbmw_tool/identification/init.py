@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 from .structures import Structure, gram, lstsq_tall, transfer_coefficients
 
-__all__ = ["arx", "subspace", "d2c", "decimate", "candidates"]
+__all__ = ["arx", "subspace", "d2c", "decimate", "candidates", "fallback_start"]
 
 
 def decimate(u: np.ndarray, y: np.ndarray, factor: int) -> tuple[np.ndarray, np.ndarray]:
@@ -244,3 +244,14 @@ def candidates(structure: Structure, dt: float, u: np.ndarray, y: np.ndarray,
             if np.all(np.isfinite(p)):
                 out.append((f"{m}/{r}", p))
     return out
+
+
+def fallback_start(st: Structure, u, y, dt) -> np.ndarray:
+    """A slow stable second-order guess scaled to the data (used only if every fit failed)."""
+    T = dt * u.size
+    w = 10.0 / T
+    gain = np.std(y) / (np.std(u) or 1.0) * w
+    den = np.poly(-w * np.ones(st.order))
+    num = np.zeros(st.order)
+    num[-1] = gain * den[-1] / w
+    return st.from_transfer(num, den)

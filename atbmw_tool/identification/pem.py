@@ -42,7 +42,7 @@ Three implementation choices make a 60,000-sample fit take well under a second:
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable
 
 import numpy as np
@@ -50,13 +50,18 @@ from scipy.optimize import least_squares
 
 from .. import options as O
 from ..errors import DataError, IdentificationFailure
+from ..linalg import single_blas_thread
 from ..models import Signal, StateSpaceModel
 from ..models import html_repr, short_repr
 from . import diagnostics as dg
-from .init import candidates
+from .init import candidates, fallback_start
 from .predictor import Predictor, Unknowns, perturb, place_gain, x0_least_squares
-from .structures import (Structure, discretize, dot,
-                         make_structure)
+from .delayed_input import lagged_inputs
+from .covariance import sandwich_covariance
+from .delay_search import (check_delay_length, delay_sensitivity, hold_zeros_for_delay,
+                           identify_with_delay)
+from .record_checks import check_record
+from .structures import Structure, discretize, make_structure
 
 __all__ = ["IdentResult", "identify"]
 
@@ -76,8 +81,9 @@ class IdentResult:
         Structure parameter name -> value (fixed ones included).
     std : dict
         Standard deviation of every parameter: the structure parameters (0 for fixed
-        ones), ``K1..Kn`` and ``x0_1..x0_n`` when estimated. From the Gauss-Newton
-        covariance ``sigma^2 (J^T J)^-1`` with ``sigma^2 = sum e^2 / (N - d)``.
+        ones), ``K1..Kn``, ``x0_1..x0_n`` and ``delay`` when estimated. From the covariance
+        that holds for coloured residuals (``covariance_method``;
+        :func:`atbmw_tool.identification.covariance.sandwich_covariance`).
     covariance : (d, d) array
         Covariance of the free parameters, in the order of ``free_names``.
     free_names : tuple of str
@@ -111,6 +117,13 @@ class IdentResult:
         The initial estimate the best start came from, e.g. ``"subspace/4"``.
     starts : tuple of (str, float)
         Label and final loss of every start.
+    covariance_method : str
+        How ``covariance`` was estimated (the lag window and its number of lags).
+    std_white : dict
+        The σ that white residuals would give, Gauss-Newton's ``sigma^2 (J^T J)^-1`` with
+        ``sigma^2 = sum e^2 / (N - d)``, for comparison with ``std``.
+    validation_residual_tests : ResidualTests or None
+        Of the one-step predictor on the validation record.
 
     Examples
     --------
@@ -118,7 +131,8 @@ class IdentResult:
     >>> from atbmw_tool.identification import prbs, synthetic_record
     >>> true = at.StateSpaceModel(A=[[0, 1], [0, -10]], B=[[0], [20]], C=[[1, 0]])
     >>> t = np.arange(0, 2, 1e-3); u = prbs(t.size, 1e-3, seed=3, max_integral_s=0.2)
-    >>> res = at.identify(t, u, synthetic_record(true, t, u, snr_db=40, seed=4)[0])
+    >>> res = at.identify(t, u, synthetic_record(true, t, u, snr_db=40, seed=4)[0],
+    ...                   input_unit="V", output_unit="mm")
     >>> isinstance(res, at.IdentResult), res.free_names[:4]
     (True, ('a21', 'a22', 'b1', 'b2'))
     """
@@ -147,6 +161,9 @@ class IdentResult:
     focus: str = "prediction"
     init: str = ""
     starts: tuple = field(default_factory=tuple)
+    covariance_method: str = ""
+    std_white: dict = field(default_factory=dict)
+    validation_residual_tests: dg.ResidualTests | None = None
 
     __repr__, _repr_html_ = short_repr, html_repr
 
@@ -158,52 +175,8 @@ class IdentResult:
 
 
 # ----------------------------------------------------------------------------------------------
-# Input validation
 
-#: Largest accepted signal magnitude: 1e7 squares of 1e100 stay far below the float64 limit.
-MAX_SIGNAL_MAGNITUDE = 1e100
-
-
-def _signal(name: str, x, where: str | None = None) -> np.ndarray:
-    try:
-        a = np.asarray(x, dtype=float)
-    except (TypeError, ValueError):
-        raise DataError(f"{name} must be a numeric array", field=name, source=where) from None
-    if a.ndim != 1:
-        raise DataError(f"{name} must be a 1-D array, got shape {a.shape}", field=name,
-                        source=where)
-    bad = np.flatnonzero(~np.isfinite(a))
-    if bad.size:
-        raise DataError(f"{name} contains NaN or Inf (first at index {int(bad[0])})", field=name,
-                        source=where, hint="drop or interpolate the bad samples")
-    big = float(np.max(np.abs(a), initial=0.0))
-    if big > MAX_SIGNAL_MAGNITUDE:
-        raise DataError(f"{name} reaches {big:.3g}, beyond {MAX_SIGNAL_MAGNITUDE:g} where sums of "
-                        "squares overflow", field=name, source=where,
-                        hint="check the log's scale and unit")
-    return a
-
-
-def _check_record(t, u, y, where: str | None = None):
-    t = _signal("t", t, where)
-    u = _signal("u", u, where)
-    y = _signal("y", y, where)
-    if not (t.size == u.size == y.size):
-        raise DataError(f"t, u and y lengths differ ({t.size}, {u.size}, {y.size})", source=where)
-    if t.size < 3:
-        raise DataError(f"fewer samples than parameters: only {t.size} samples", source=where)
-    try:
-        dt = dg.uniform_dt(t)
-    except DataError as exc:
-        raise exc.with_context(source=where)
-    if np.ptp(u) == 0:
-        raise DataError("input u is constant: not persistently exciting", field="u", source=where,
-                        hint="excite the actuator with a PRBS or a chirp")
-    return t, u, y, dt
-
-
-# ----------------------------------------------------------------------------------------------
-
+@single_blas_thread
 def identify(t, u, y, options: O.IdentifyOptions | None = None, *,
              progress: Callable[[int, float], None] | None = None,
              input: Signal = Signal("u", "V"), output: Signal = Signal("y", "mm"),
@@ -259,13 +232,15 @@ def identify(t, u, y, options: O.IdentifyOptions | None = None, *,
     options = O.IdentifyOptions() if options is None else options
     st = make_structure(options.structure, options.order)
     _check_fix(st, options)
+    if options.delay == "auto" and st.name == "free":
+        options = replace(options, fix=hold_zeros_for_delay(st, options.fix, options.delay))
     free = np.array([i for i, nme in enumerate(st.param_names) if nme not in options.fix],
                     dtype=int)
     unknowns = Unknowns(free, K=options.estimate_K, x0=options.estimate_x0)
     d = free.size + (st.order if unknowns.K else 0) + (st.order if unknowns.x0 else 0)
 
     # ---- signals
-    t, u, y, dt = _check_record(t, u, y)
+    t, u, y, dt = check_record(t, u, y)
     N = t.size
     if N < 2 * d:
         raise DataError(f"fewer samples than parameters: {N} samples for {d} free parameters "
@@ -275,15 +250,20 @@ def identify(t, u, y, options: O.IdentifyOptions | None = None, *,
             tv, uv, yv = validation
         except (TypeError, ValueError):
             raise DataError("validation must be a (t, u, y) tuple", field="validation") from None
-        tv, uv, yv, _ = _check_record(tv, uv, yv, where="validation")
+        tv, uv, yv, _ = check_record(tv, uv, yv, where="validation")
+
+    check_delay_length(options.delay, N * dt)
 
     # overflow in a wild trial point is handled by the finiteness checks: no warnings
     try:
         with np.errstate(all="ignore"):
             setup = _FitSetup(options=options, structure=st, unknowns=unknowns,
-                              progress=progress, input=input, output=output)
+                              progress=progress, input=input, output=output,
+                              delay=0.0 if options.delay == "auto" else options.delay)
             record = _Record(t=t, u=u, y=y, dt=dt,
                              validation=(tv, uv, yv) if validation is not None else None)
+            if options.delay == "auto":
+                return identify_with_delay(setup, record, _identify)
             return _identify(setup, record)
     except np.linalg.LinAlgError as exc:  # a start so wild that a matrix became non-finite
         raise IdentificationFailure(f"identification diverged: {exc}",
@@ -309,7 +289,9 @@ def _check_fix(st: Structure, options: O.IdentifyOptions) -> None:
 
 @dataclass(frozen=True)
 class _FitSetup:
-    """One fit's checked options, its structure and unknowns, and the result's signals."""
+    """One fit's checked options, its structure and unknowns, the result's signals, the input
+    dead time (s) the fit holds (``delay_free``: its σ is wanted) and an optional start of
+    the structure parameters (which then replaces the initial estimates)."""
 
     options: O.IdentifyOptions
     structure: Structure
@@ -317,6 +299,9 @@ class _FitSetup:
     progress: Callable | None
     input: Signal
     output: Signal
+    delay: float = 0.0
+    delay_free: bool = False
+    start: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -371,14 +356,20 @@ def _initial_estimates(setup: _FitSetup, rec: _Record) -> list:
             q[st.param_names.index(k)] = fixed_vals[st.param_names.index(k)]
         return q
 
+    if setup.start is not None:
+        p = with_fixed(setup.start)
+        return [(_output_error(st, p, rec, setup.unknowns.x0, setup.delay), "warm start", p)]
     scored = []
-    for label, p in candidates(st, rec.dt, rec.u, rec.y, method=setup.options.init):
+    # behind a delay, the initial fits see the input shifted by the delay's whole samples
+    u = rec.u if not setup.delay else lagged_inputs(rec.u, int(round(setup.delay / rec.dt)),
+                                                    False)[0]
+    for label, p in candidates(st, rec.dt, u, rec.y, method=setup.options.init):
         p = with_fixed(p)
-        scored.append((_output_error(st, p, rec, setup.unknowns.x0), label, p))
+        scored.append((_output_error(st, p, rec, setup.unknowns.x0, setup.delay), label, p))
     scored = [s for s in scored if np.isfinite(s[0])]
     if not scored:
         # every fit failed or blows up: a generic slow stable guess scaled to the data
-        scored.append((np.inf, "fallback", with_fixed(_fallback(st, rec.u, rec.y, rec.dt))))
+        scored.append((np.inf, "fallback", with_fixed(fallback_start(st, rec.u, rec.y, rec.dt))))
     scored.sort(key=lambda s: s[0])
     return scored
 
@@ -402,9 +393,11 @@ def _starts(setup: _FitSetup, scored: list) -> list:
 def _run_start(setup: _FitSetup, rec: _Record, p0, counter: dict):
     """The predictor of one start and its optimisation (None: no stabilising start gain)."""
     st, unknowns = setup.structure, setup.unknowns
-    pred = Predictor(st, p0, unknowns, rec.dt, rec.u, rec.y, fd=setup.options.jacobian == "fd")
+    pred = Predictor(st, p0, unknowns, rec.dt, rec.u, rec.y, fd=setup.options.jacobian == "fd",
+                     delay=setup.delay)
     K0 = _initial_gain(st, p0, rec.dt, rec.N) if unknowns.K else np.zeros((st.order, 1))
-    x0 = x0_least_squares(st, p0, K0, rec.dt, rec.u, rec.y) if unknowns.x0 else None
+    x0 = (x0_least_squares(st, p0, K0, rec.dt, rec.u, rec.y, setup.delay) if unknowns.x0
+          else None)
     try:
         theta0 = pred.pack(p0, K0, x0)
     except ValueError:              # no stabilising start gain for this start
@@ -431,15 +424,21 @@ def _initial_gain(st: Structure, p, dt: float, N: int) -> np.ndarray:
     return K if np.all(np.isfinite(K)) else np.zeros((st.order, 1))
 
 
-def _output_error(st: Structure, p, rec: _Record, estimate_x0: bool) -> float:
-    """Mean squared simulation error of the structure at ``p`` (x0 by least squares), or inf."""
+def _output_error(st: Structure, p, rec: _Record, estimate_x0: bool, delay: float) -> float:
+    """Mean squared simulation error of the structure at ``p`` behind the input dead time
+    ``delay`` (x0 by least squares), or inf."""
     u, y = rec.u, rec.y
     zeroK = np.zeros((st.order, 1))
-    x0 = x0_least_squares(st, p, zeroK, rec.dt, u, y) if estimate_x0 else np.zeros(st.order)
+    x0 = (x0_least_squares(st, p, zeroK, rec.dt, u, y, delay) if estimate_x0
+          else np.zeros(st.order))
     with np.errstate(all="ignore"):
         A, B, C = st.matrices(p)
-        Ad, Bd, _, _ = discretize(A, B, None, rec.dt)
-        e = y - dg.predict(dg.Innovations(Ad, Bd, zeroK, C, 0.0), u, y, x0=x0, horizon=None)
+        if delay:
+            sampled = dg.innovations(StateSpaceModel(A, B, C, delay=delay), rec.dt)
+        else:
+            Ad, Bd, _, _ = discretize(A, B, None, rec.dt)
+            sampled = dg.Innovations(Ad, Bd, zeroK, C, 0.0)
+        e = y - dg.predict(sampled, u, y, x0=x0, horizon=None)
         V = float(np.mean(e * e))
     return V if np.isfinite(V) else np.inf
 
@@ -472,17 +471,6 @@ def _optimize(pred: Predictor, theta0, setup: _FitSetup, counter: dict):
         return None
 
 
-def _fallback(st: Structure, u, y, dt) -> np.ndarray:
-    """A slow stable second-order guess scaled to the data (used only if every fit failed)."""
-    T = dt * u.size
-    w = 10.0 / T
-    gain = np.std(y) / (np.std(u) or 1.0) * w
-    den = np.poly(-w * np.ones(st.order))
-    num = np.zeros(st.order)
-    num[-1] = gain * den[-1] / w
-    return st.from_transfer(num, den)
-
-
 def _params_dict(st: Structure, p) -> dict:
     return {nme: float(v) for nme, v in zip(st.param_names, p)}
 
@@ -492,7 +480,8 @@ def _failed_result(setup: _FitSetup, rec: _Record, *, p, nfev: int, init_label: 
     st = setup.structure
     A, B, C = st.matrices(p)
     n = st.order
-    model = StateSpaceModel(A, B, C, dt=None, input=setup.input, output=setup.output)
+    model = StateSpaceModel(A, B, C, dt=None, input=setup.input, output=setup.output,
+                            delay=setup.delay)
     names = tuple(st.param_names[i] for i in setup.unknowns.free)
     nan = float("nan")
     return IdentResult(
@@ -506,14 +495,6 @@ def _failed_result(setup: _FitSetup, rec: _Record, *, p, nfev: int, init_label: 
         starts=starts)
 
 
-def _covariance(JTJ: np.ndarray, sigma2: float) -> np.ndarray:
-    """``sigma2 (J^T J)^-1`` with diagonal scaling (a pseudo-inverse if rank deficient)."""
-    s = np.sqrt(np.diag(JTJ))
-    s[s == 0] = 1.0
-    Ginv = np.linalg.pinv(JTJ / np.outer(s, s), rcond=1e-13, hermitian=True)
-    return sigma2 * Ginv / np.outer(s, s)
-
-
 def _finish(setup: _FitSetup, rec: _Record, *, pred: Predictor, res, nfev: int, label: str,
             starts: tuple) -> IdentResult:
     """The result of the best start: parameters, covariance, criteria, fits, residual tests."""
@@ -521,7 +502,8 @@ def _finish(setup: _FitSetup, rec: _Record, *, pred: Predictor, res, nfev: int, 
     theta = res.x
     p, K, x0 = pred.split(theta)
     A, B, C = st.matrices(p)
-    model = StateSpaceModel(A, B, C, dt=None, input=setup.input, output=setup.output)
+    model = StateSpaceModel(A, B, C, dt=None, input=setup.input, output=setup.output,
+                            delay=setup.delay)
     e = pred.residuals(theta)
     d = pred.size
     success, status, message = _status(res, setup.options.max_nfev)
@@ -532,23 +514,46 @@ def _finish(setup: _FitSetup, rec: _Record, *, pred: Predictor, res, nfev: int, 
         message = "fit blew up: the predicted output is not finite or diverges"
 
     V = float(np.mean(e * e)) if finite else float("inf")
-    if finite and N > d:
-        cov = _covariance(pred.gram(theta), dot(e, e) / (N - d))
-    else:
-        cov = np.full((d, d), np.nan)
+    sandwich, names = _parameter_covariance(setup, rec, pred, theta, e)
+    cov = sandwich.covariance if sandwich is not None else np.full((len(names),) * 2, np.nan)
     sd = np.sqrt(np.clip(np.diag(cov), 0, None))
     std = {nme: 0.0 for nme in st.param_names if nme in setup.options.fix}
-    std.update({nme: float(s) for nme, s in zip(pred.names, sd)})
-    std = {nme: std[nme] for nme in (*st.param_names, *pred.names[len(pred.free):])}
+    std.update({nme: float(s) for nme, s in zip(names, sd)})
+    std = {nme: std[nme] for nme in (*st.param_names, *names[len(pred.free):])}
+    d = len(names)
+    white = {}
+    if sandwich is not None:
+        white = dict(zip(names, np.sqrt(np.clip(np.diag(sandwich.white), 0, None)).tolist()))
     crit = dg.information_criteria(V, N, d)
     rt = dg.residual_tests(e, rec.u) if finite else dg.ResidualTests.unavailable()
+    fit, val_tests = _fits(setup, rec, model, p, K, x0, e)
     return IdentResult(model=model, parameters=_params_dict(st, p), std=std, covariance=cov,
-                       free_names=pred.names, K=K.ravel().copy(), x0=np.asarray(x0, float).copy(),
+                       free_names=names, K=K.ravel().copy(), x0=np.asarray(x0, float).copy(),
                        dt=rec.dt, n_samples=N, loss=V, mse=V, fpe=crit["fpe"], aic=crit["aic"],
-                       bic=crit["bic"], fit=_fits(setup, rec, model, p, K, x0, e),
+                       bic=crit["bic"], fit=fit, validation_residual_tests=val_tests,
                        residual_tests=rt, success=success, status=status, message=message, nfev=nfev,
                        structure=setup.options.structure, focus=setup.options.focus, init=label,
-                       starts=starts)
+                       starts=starts, std_white=white,
+                       covariance_method=sandwich.method if sandwich is not None else "")
+
+
+def _parameter_covariance(setup: _FitSetup, rec: _Record, pred: Predictor, theta, e):
+    """The covariance of the free parameters ``[p_free, K, x0]`` (and of the delay, last, when
+    the fit estimated it) that holds for coloured residuals, and the parameters' names.
+
+    Returns
+    -------
+    SandwichCovariance or None
+        None where it is undefined (non-finite residuals, fewer samples than parameters).
+    names : tuple of str
+    """
+    names = pred.names + (("delay",) if setup.delay_free else ())
+    if not (np.all(np.isfinite(e)) and rec.N > len(names)):
+        return None, names
+    J = pred.jacobian(theta)
+    if setup.delay_free:
+        J = np.column_stack([J, delay_sensitivity(setup, rec, pred, theta)])
+    return sandwich_covariance(J, e), names
 
 
 def _status(res, max_nfev: int) -> tuple[bool, int, str]:
@@ -563,20 +568,20 @@ def _status(res, max_nfev: int) -> tuple[bool, int, str]:
 
 def _fits(setup: _FitSetup, rec: _Record, model: StateSpaceModel, p, K, x0, e) -> dict:
     """NRMSE fits: simulation (K = 0, the estimated x0) and the one-step predictor (residuals
-    ``e``), on the estimation record and, if given, the validation record."""
+    ``e``), on the estimation record and, if given, the validation record; and the residual
+    tests of the one-step predictor on the validation record (None without one)."""
     u, y = rec.u, rec.y
-    A, B, C = setup.structure.matrices(p)
-    Ad, Bd, Kd, _ = discretize(A, B, K, rec.dt)
     with np.errstate(all="ignore"):
-        ysim = dg.predict(dg.Innovations(Ad, Bd, np.zeros_like(Kd), C, 0.0), u, y, x0=x0,
-                          horizon=None)
+        ysim = dg.predict(dg.innovations(model, rec.dt), u, y, x0=x0, horizon=None)
         y1 = y - e
     fit = {"estimation": {"simulation": dg.nrmse_fit(y, ysim), "one-step": dg.nrmse_fit(y, y1)}}
+    tests = None
     if rec.validation:
         tv, uv, yv = rec.validation
         Kv = K.ravel() if setup.unknowns.K else None
-        fit["validation"] = {
-            "simulation": dg.compare(model, tv, uv, yv, "simulation")[1],
-            "one-step": dg.compare(model, tv, uv, yv, 1, K=Kv)[1],
-        }
-    return fit
+        y1v, fit1v = dg.compare(model, tv, uv, yv, 1, K=Kv)
+        fit["validation"] = {"simulation": dg.compare(model, tv, uv, yv, "simulation")[1],
+                             "one-step": fit1v}
+        ev = yv - y1v
+        tests = dg.residual_tests(ev, uv) if np.all(np.isfinite(ev)) else None
+    return fit, tests

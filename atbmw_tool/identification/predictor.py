@@ -10,8 +10,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .structures import (Structure, discretize, discretize_with_derivatives, dot,
-                         gram, lstsq_tall, mix, output_filter, state_filter)
+from .delayed_input import (delay_split, delayed_gains, delayed_gains_with_derivatives,
+                            lagged_inputs)
+from .structures import (Structure, discretize, discretize_with_derivatives, dot, gram,
+                         lstsq_tall, mix, output_filter, state_filter)
 
 
 __all__ = ["Predictor", "Unknowns", "x0_least_squares", "perturb", "place_gain"]
@@ -96,12 +98,18 @@ class Predictor:
         Input and output record.
     fd : bool
         Finite-difference Jacobian instead of the forward sensitivities.
+    delay : float
+        Input dead time (s), held fixed: the input enters through its lagged copies
+        (:func:`~.structures.lagged_inputs`) and the exact gains of the modified z-transform.
     """
 
     def __init__(self, st: Structure, p_full: np.ndarray, unknowns: Unknowns, dt: float,
-                 u: np.ndarray, y: np.ndarray, *, fd: bool = False):
+                 u: np.ndarray, y: np.ndarray, *, fd: bool = False, delay: float = 0.0):
         free = unknowns.free
         self.st, self.dt, self.u, self.y = st, dt, u, y
+        self.delay = float(delay)
+        self.lag, self.frac = delay_split(self.delay, dt)
+        self.U = lagged_inputs(u, self.lag, self.frac > 0) if self.delay > 0 else None
         self.p_full = np.array(p_full, dtype=float)
         self.free = free                      # indices of the free structure parameters
         self.n = st.order
@@ -212,13 +220,19 @@ class Predictor:
                 else:
                     Ad, Bd, Kd, G = discretize(A, B, K, self.dt)
                     dAd = dBd = dKd = None
+                if self.U is not None:
+                    if derivatives:
+                        Bd, dBd = delayed_gains_with_derivatives(A, B, self.dt, self.frac,
+                                                                 self.dA, self.dB)
+                    else:
+                        Bd = delayed_gains(A, B, self.dt, self.frac)
                 F = Ad - Kd @ C
                 if self.nK and not np.max(np.abs(np.linalg.eigvals(F))) < 1.0:
                     # only reachable through rounding at the boundary: not a valid predictor
                     return np.full(u.size, np.inf), None
                 V = np.empty((n, u.size))
                 V[:, 0] = x0
-                V[:, 1:] = Bd * u[None, :-1] + Kd * y[None, :-1]
+                V[:, 1:] = self._input_term(Bd) + Kd * y[None, :-1]
                 X = state_filter(F, V)
                 e = y - mix(C, X)[0]
             except (ValueError, np.linalg.LinAlgError, OverflowError):
@@ -262,6 +276,14 @@ class Predictor:
             return mix(self._map_jacobian(theta).T, S)
         return S
 
+    def jacobian(self, theta) -> np.ndarray:
+        """``d yhat / d natural`` (N, d) at ``theta``: the predictions' Jacobian in the
+        natural parameters ``[p_free, K, x0]`` (the covariance's coordinates)."""
+        S, natural = self._sens(theta)
+        if not natural and self.nK:
+            S = np.linalg.pinv(self._map_jacobian(theta).T) @ S
+        return S.T
+
     def _grams(self, theta):
         """``J^T J`` and ``-J^T e`` in theta, and ``J^T J`` in the natural parameters.
 
@@ -289,16 +311,25 @@ class Predictor:
             for i in range(nf):
                 dF = dAd[i] - dKd[i] @ C
                 if np.any(dF) or np.any(dKd[i]):
-                    W[:, i, 1:] = (mix(dF, X[:, :-1]) + dBd[i] * u[None, :-1]
+                    W[:, i, 1:] = (mix(dF, X[:, :-1]) + self._input_term(dBd[i])
                                    + dKd[i] * y[None, :-1])
-                else:   # a parameter of B only: dF and dKd are exactly zero
+                elif self.U is None:   # a parameter of B only: dF and dKd are exactly zero
                     np.multiply(dBd[i], u[None, :-1], out=W[:, i, 1:])
+                else:
+                    W[:, i, 1:] = self._input_term(dBd[i])
             for j in range(self.nK):
                 # dKd/dK_j = Gamma e_j and dF = -Gamma e_j C: the input is Gamma e_j e[k]
                 W[:, nf + j, 1:] = G[:, j:j + 1] * e[None, :-1]
             for j in range(self.nx):
                 W[j, nf + self.nK + j, 0] = 1.0
             return output_filter(F, C, W)
+
+    def _input_term(self, gains: np.ndarray) -> np.ndarray:
+        """``gains u[k]`` for samples ``0..N-2``, (n, N - 1): ``gains`` (n, 1) without a delay,
+        (n, p) on the lagged copies of ``u`` with one."""
+        if self.U is None:
+            return gains * self.u[None, :-1]
+        return mix(gains, self.U[:, :-1])
 
     def _sensitivity_inputs(self) -> np.ndarray:
         """The (n, d, N) input buffer of the sensitivity recursions, allocated once.
@@ -380,15 +411,21 @@ class Predictor:
         return self._grams(theta)[2]
 
 
-def x0_least_squares(st: Structure, p, K, dt, u, y) -> np.ndarray:
-    """Initial state minimising the one-step errors for fixed ``p`` and ``K`` (affine in x0)."""
+def x0_least_squares(st: Structure, p, K, dt, u, y, delay: float = 0.0) -> np.ndarray:
+    """Initial state minimising the one-step errors for fixed ``p`` and ``K`` (affine in x0),
+    behind an input dead time ``delay`` (s)."""
     A, B, C = st.matrices(p)
     n = st.order
     with np.errstate(all="ignore"):
         Ad, Bd, Kd, _ = discretize(A, B, K, dt)
         F = Ad - Kd @ C
         V = np.zeros((n, n + 1, u.size))
-        V[:, 0, 1:] = Bd * u[None, :-1] + Kd * y[None, :-1]
+        if delay > 0:
+            m, f = delay_split(delay, dt)
+            V[:, 0, 1:] = mix(delayed_gains(A, B, dt, f), lagged_inputs(u, m, f > 0)[:, :-1])
+        else:
+            V[:, 0, 1:] = Bd * u[None, :-1]
+        V[:, 0, 1:] += Kd * y[None, :-1]
         for j in range(n):
             V[j, j + 1, 0] = 1.0
         out = output_filter(F, C, V)

@@ -23,7 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Structure", "companion", "free", "make_structure", "STRUCTURES",
+__all__ = ["Structure", "companion", "free", "lag", "lag_physical", "make_structure", "STRUCTURES",
+           "block_exponential_with_derivatives",
            "transfer_coefficients", "discretize", "discretize_with_derivatives",
            "all_pole", "state_filter", "output_filter", "simulate_discrete", "mix", "gram", "dot",
            "lstsq_tall"]
@@ -137,6 +138,8 @@ class Structure:
             b1 = num[0]
             b2 = num[1] + a22 * b1
             return np.array([a21, a22, b1, b2])
+        if self.name == "lag":
+            return _lag_from_transfer(num, den)
         # observable canonical: (b1 s^(n-1) + ... + bn) / (s^n + a1 s^(n-1) + ... + an)
         return np.concatenate([den[1:], num])
 
@@ -207,15 +210,110 @@ def free(order: int) -> Structure:
     return Structure("free", n, names, A0, dA, np.zeros((n, 1)), dB, C)
 
 
-STRUCTURES = ("companion", "free")
+def lag() -> Structure:
+    """An integrator, a mechanical pole and a drive lag: ``K / (s (tau1 s + 1) (tau2 s + 1))``.
+
+    States: the output ``x1``, its rate ``x2`` and the drive's output ``x3`` (input units)::
+
+        x1' = x2,   x2' = a22 x2 + k2 x3,   x3' = a33 (x3 - u)
+
+    so ``A = [[0, 1, 0], [0, a22, k2], [0, 0, a33]]``, ``B = [0, 0, -a33]``, ``C = [1, 0, 0]``;
+    parameters ``(a22, k2, a33)``, affine. The physical parameters are
+    ``tau1 = -1/a22`` (the mechanical time constant), ``K = -k2/a22`` (the rate gain) and
+    ``tau2 = -1/a33`` (the drive's); :func:`lag_physical` maps them with their σ. The
+    transfer function is symmetric in the two lags, so a fit may return them either way
+    round; :func:`lag_physical` reports the slower as ``tau1``. Friction of a friction fit
+    acts at the input, like every structure's (``u - F(x2)``, before the drive lag).
+
+    Examples
+    --------
+    >>> st = lag()
+    >>> A, B, C = st.matrices(np.array([-50.0, 2000.0, -150.0]))
+    >>> num, den = transfer_coefficients(A, B, C)
+    >>> round(float(num[-1] / den[-2]), 9), sorted(np.roots(den).real.round(6).tolist())
+    (40.0, [-150.0, -50.0, 0.0])
+    """
+    n = 3
+    dA = np.zeros((3, n, n))
+    dA[0, 1, 1] = 1.0
+    dA[1, 1, 2] = 1.0
+    dA[2, 2, 2] = 1.0
+    dB = np.zeros((3, n, 1))
+    dB[2, 2, 0] = -1.0
+    A0 = np.zeros((n, n))
+    A0[0, 1] = 1.0
+    return Structure("lag", n, ("a22", "k2", "a33"), A0, dA, np.zeros((n, 1)), dB,
+                     np.array([[1.0, 0.0, 0.0]]))
+
+
+def _lag_from_transfer(num: np.ndarray, den: np.ndarray) -> np.ndarray:
+    """The :func:`lag` parameters nearest a third-order ``num/den``: its root nearest 0 is taken
+    as the integrator, the slower of the others as the mechanical pole and the faster as the
+    drive's (a complex pair is split into two real poles of the same product), and ``k2`` keeps
+    the high-frequency gain ``num[-1]``, the only numerator term the structure has."""
+    roots = np.roots(den)
+    rest = np.delete(roots, np.argmin(np.abs(roots)))
+    if np.any(np.abs(rest.imag) > 1e-9 * np.abs(rest)):
+        r = float(np.abs(rest[0]))
+        a22, a33 = -0.5 * r, -2.0 * r
+    else:
+        slow, fast = sorted(-np.abs(rest.real), key=abs)
+        a22, a33 = float(slow), float(fast)
+    return np.array([a22, float(num[-1]) / -a33, a33])
+
+
+def lag_physical(values: dict, covariance: np.ndarray | None = None,
+                 names: tuple = ()) -> dict:
+    """``K``, ``tau1``, ``tau2`` of the :func:`lag` structure, with σ by the delta method.
+
+    Parameters
+    ----------
+    values : dict
+        ``a22``, ``k2``, ``a33``.
+    covariance : (d, d) array, optional
+        Covariance of the free parameters ``names`` (those of the three not in ``names``
+        count as fixed).
+    names : tuple of str
+
+    Returns
+    -------
+    dict
+        ``{"K": value, "tau1": ..., "tau2": ..., "std": {...}}``.
+
+    Examples
+    --------
+    >>> lag_physical({"a22": -50.0, "k2": 2000.0, "a33": -150.0})["K"]
+    40.0
+    """
+    a22, k2, a33 = (float(values[k]) for k in ("a22", "k2", "a33"))
+    # the transfer function is symmetric in the two lags: tau1 is the slower one
+    slow, fast = ("a22", "a33") if abs(a22) <= abs(a33) else ("a33", "a22")
+    vals = {"a22": a22, "a33": a33}
+    out = {"K": -k2 / a22, "tau1": -1.0 / vals[slow], "tau2": -1.0 / vals[fast]}
+    grads = {"K": {"a22": k2 / a22 ** 2, "k2": -1.0 / a22},
+             "tau1": {slow: 1.0 / vals[slow] ** 2}, "tau2": {fast: 1.0 / vals[fast] ** 2}}
+    std = {}
+    for key, g in grads.items():
+        if covariance is None:
+            std[key] = float("nan")
+            continue
+        vec = np.array([g.get(nm, 0.0) for nm in names])
+        std[key] = float(np.sqrt(max(vec @ covariance @ vec, 0.0)))
+    out["std"] = std
+    return out
+
+
+STRUCTURES = ("companion", "free", "lag")
 
 
 def make_structure(name: str, order: int = 2) -> Structure:
-    """The structure called ``name`` (``"companion"`` is always of order 2)."""
+    """The structure called ``name`` (``"companion"`` is always of order 2, ``"lag"`` of 3)."""
     if name == "companion":
         return companion()
     if name == "free":
         return free(order)
+    if name == "lag":
+        return lag()
     raise ValueError(f"unknown structure {name!r}")
 
 
@@ -238,16 +336,37 @@ def _charpoly(M: np.ndarray) -> np.ndarray:
 # scaling and squaring of Pade approximants, 2009), imported at the first call.
 
 
-def _gamma_blocks(A: np.ndarray, dt: float):
-    """``M = [[A dt, I dt], [0, 0]]`` and the blocks ``exp(A dt)``, ``Gamma`` of ``expm(M)``."""
+def _block_exponential(A: np.ndarray, h: float):
+    """``M = [[A h, I h], [0, 0]]`` and the blocks ``exp(A h)``, ``Gamma(h)`` of ``expm(M)``."""
     from scipy.linalg import expm
 
     n = A.shape[0]
     M = np.zeros((2 * n, 2 * n))
-    M[:n, :n] = A * dt
-    M[:n, n:] = np.eye(n) * dt
+    M[:n, :n] = A * h
+    M[:n, n:] = np.eye(n) * h
     E = expm(M)
     return M, E[:n, :n], E[:n, n:]
+
+
+def block_exponential_with_derivatives(A: np.ndarray, h: float, dA: np.ndarray):
+    """``exp(A h)``, ``Gamma(h)`` and their derivatives (P, n, n) along ``dA`` (P, n, n).
+
+    ``d/dp expm(M)`` is the Frechet derivative of the block exponential in the direction
+    ``dM = [[dA h, 0], [0, 0]]`` (:func:`scipy.linalg.expm_frechet`); directions with
+    ``dA = 0`` (parameters of ``B`` only) have zero derivatives.
+    """
+    from scipy.linalg import expm_frechet
+
+    n, P = A.shape[0], dA.shape[0]
+    M, E, G = _block_exponential(A, h)
+    dE, dG = np.zeros((P, n, n)), np.zeros((P, n, n))
+    for i in range(P):
+        if np.any(dA[i]):
+            dM = np.zeros((2 * n, 2 * n))
+            dM[:n, :n] = dA[i] * h
+            D = expm_frechet(M, dM, compute_expm=False)
+            dE[i], dG[i] = D[:n, :n], D[:n, n:]
+    return E, G, dE, dG
 
 
 def discretize(A: np.ndarray, B: np.ndarray, K: np.ndarray | None, dt: float):
@@ -265,7 +384,7 @@ def discretize(A: np.ndarray, B: np.ndarray, K: np.ndarray | None, dt: float):
     Gamma : (n, n) array
     """
     n = A.shape[0]
-    M, Ad, G = _gamma_blocks(A, dt)
+    M, Ad, G = _block_exponential(A, dt)
     Kd = np.zeros((n, 1)) if K is None else G @ np.reshape(K, (n, 1))
     return Ad, G @ B, Kd, G
 
@@ -292,20 +411,7 @@ def discretize_with_derivatives(A, B, K, dt, dA, dB):
     dBd : (P, n, 1) array
     dKd : (P, n, 1) array
     """
-    from scipy.linalg import expm_frechet
-
-    n = A.shape[0]
-    M, Ad, G = _gamma_blocks(A, dt)
-    P = dA.shape[0]
-    dAd = np.zeros((P, n, n))
-    dG = np.zeros((P, n, n))
-    for i in range(P):
-        if np.any(dA[i]):
-            # d/dp expm(M) is the Frechet derivative in the direction dM = [[dA dt, 0], [0, 0]]
-            dM = np.zeros((2 * n, 2 * n))
-            dM[:n, :n] = dA[i] * dt
-            dE = expm_frechet(M, dM, compute_expm=False)
-            dAd[i], dG[i] = dE[:n, :n], dE[:n, n:]
+    Ad, G, dAd, dG = block_exponential_with_derivatives(A, dt, dA)
     Bd, Kd = G @ B, G @ K
     dBd = dG @ B + G @ dB
     dKd = dG @ K

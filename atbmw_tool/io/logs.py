@@ -7,8 +7,9 @@ per key: ``# atbmw KEY: JSON``. The format follows the extension (:func:`check_l
 
 Units: a column named ``name [unit]`` (in Parquet, CSV or ``.mat``) is the column ``name``
 with that unit; when a Parquet log also records the unit in its metadata, both must agree.
-Time: :meth:`Log.time_seconds` converts ``ms``/``us``/``ns`` to seconds (an unknown unit is
-refused) and warns when a unitless time column steps by 1.0 or more.
+Time: :meth:`Log.time_seconds` converts ``ms``/``us``/``ns``/``min`` to seconds (an unknown unit
+is refused) and warns when a unitless time column steps by 1.0 or more. Units are checked
+against the known set of :mod:`atbmw_tool.io.units` (:meth:`Log.check_units`).
 CSV dialect: the delimiter (``,``, ``;`` or tab) is sniffed from the header line; a
 decimal comma needs ``decimal=","`` and is otherwise refused with a message saying so.
 
@@ -29,6 +30,7 @@ import numpy as np
 
 from ..errors import AtbmwWarning, DataError
 from .atomic import atomic_path
+from .units import check_unit, warn_implausible_sampling
 
 __all__ = ["Log", "read_log", "write_log", "require_uniform_time", "MAX_LOG_SAMPLES",
            "split_unit", "check_log_path", "TIME_UNITS", "LOG_FORMATS"]
@@ -39,7 +41,10 @@ MAX_LOG_SAMPLES = 50_000_000
 #: Time units read from a log, as the divisor that turns them into seconds (division, not
 #: multiplication by 1e-3, so integer milliseconds convert to the same floats as decimal
 #: seconds would read).
-TIME_UNITS = {"s": 1.0, "ms": 1e3, "us": 1e6, "\u00b5s": 1e6, "\u03bcs": 1e6, "ns": 1e9}
+TIME_UNITS = {"s": 1.0, "ms": 1e3, "us": 1e6, "\u00b5s": 1e6, "\u03bcs": 1e6, "ns": 1e9,
+              "min": 1 / 60}
+#: Time units longer than a second, as the exact factor that turns them into seconds.
+_TIME_FACTORS = {"min": 60.0}
 #: Formats a log may be written in, by extension.
 LOG_FORMATS = (".parquet", ".csv")
 #: A unitless time column stepping by this much or more draws a warning (probably ms).
@@ -154,6 +159,22 @@ class Log:
     def n_rows(self) -> int:
         return next(iter(self.columns.values())).size if self.columns else 0
 
+    def check_units(self, given: dict[str, tuple[str, str | None]]) -> None:
+        """Check (:func:`~atbmw_tool.io.units.check_unit`) the units of the columns used and
+        the units options give for them: ``given`` maps an option (``"--input-unit"``) to
+        (its column, the unit it gives or None); each is named by the message.
+
+        >>> Log({"y": np.zeros(2)}, units={"y": "mmm"}, source="flap.csv").check_units(
+        ...     {"--output-unit": ("y", None)})
+        Traceback (most recent call last):
+        atbmw_tool.errors.DataError: flap.csv: y: unknown unit 'mmm' (did you mean 'mm'?)
+        """
+        for option, (column, unit) in given.items():
+            recorded = self.unit(column)
+            for value, name in ((recorded, split_unit(column)[0]), (unit, option)):
+                if value is not None:
+                    check_unit(value, source=self.source, field=name)
+
     def time_seconds(self, name: str = "t", unit: str | None = None) -> tuple[np.ndarray, dict | None]:
         """The time column in seconds, and the conversion made (``None`` when none was).
 
@@ -179,6 +200,8 @@ class Log:
         >>> import numpy as np
         >>> Log({"t": np.arange(3.0)}, units={"t": "us"}).time_seconds()[0].tolist()
         [0.0, 1e-06, 2e-06]
+        >>> Log({"t": np.arange(3.0)}, units={"t": "min"}).time_seconds()[0].tolist()
+        [0.0, 60.0, 120.0]
         """
         t = self.column(name)
         key = split_unit(name)[0]
@@ -197,11 +220,19 @@ class Log:
                               f"in ms, give --time-unit ms or name the column '{key} [ms]')",
                               AtbmwWarning, stacklevel=2)
             return t, None
-        if u not in TIME_UNITS:
-            raise DataError(f"unknown time unit '{u}' for column '{key}'", source=self.source,
-                            field=key, hint=f"use one of {', '.join(TIME_UNITS)}")
+        u = check_unit(u, source=self.source, field=key if recorded else "--time-unit",
+                       quantity="time", what="time unit")
         divisor = TIME_UNITS[u]
-        return (t / divisor if divisor != 1.0 else t), {"column": key, "unit": u, "divisor": divisor}
+        if u in _TIME_FACTORS:
+            seconds = t * _TIME_FACTORS[u]
+        else:
+            seconds = t / divisor if divisor != 1.0 else t
+        return seconds, {"column": key, "unit": u, "divisor": divisor}
+
+    def check_sampling(self, t: np.ndarray, name: str = "t", unit: str | None = None) -> None:
+        """Warn when the record ``t`` (s) of column ``name`` read in ``unit`` is implausible for
+        an actuator (:func:`~atbmw_tool.io.units.warn_implausible_sampling`)."""
+        warn_implausible_sampling(t, source=self.source, name=split_unit(name)[0], unit=unit)
 
 
 def _finite_columns(cols: dict[str, np.ndarray], source: str, names=None) -> None:

@@ -8,7 +8,7 @@ import numpy as np
 
 from ..errors import DesignError
 
-__all__ = ["delayed_zoh", "expm", "zoh"]
+__all__ = ["delay_split", "delayed_zoh", "expm", "zoh"]
 
 
 #: Largest 1-norm of ``M`` :func:`expm` accepts (``M = A dt``: 1e3 s^-1 poles at 1 kHz are 1).
@@ -102,6 +102,21 @@ def _expm_pair(A, B, t):
     return zoh(A, B, t)
 
 
+def delay_split(delay: float, dt: float) -> tuple[int, float]:
+    """Whole samples ``m`` and the fraction ``f`` (s, ``0 <= f < dt``) of ``delay = m dt + f``.
+
+    A fraction within 1e-9 dt of a whole sample counts as that sample.
+
+    Examples
+    --------
+    >>> delay_split(3e-3, 1e-3), delay_split(2.5e-3, 1e-3)[0]
+    ((3, 0.0), 2)
+    """
+    m = int(np.floor(delay / dt + 1e-9))
+    f = delay - m * dt
+    return m, (0.0 if f < 1e-9 * dt else float(f))
+
+
 def delayed_zoh(A, B, C, D, dt: float, delay: float = 0.0):
     """Exact ZOH discretization of a SISO plant behind an input delay (modified z-transform).
 
@@ -140,10 +155,7 @@ def delayed_zoh(A, B, C, D, dt: float, delay: float = 0.0):
                           field="delay")
     A, B, C, D = (np.asarray(M, dtype=float) for M in (A, B, C, D))
     n = A.shape[0]
-    m = int(np.floor(delay / dt + 1e-9))
-    f = delay - m * dt
-    if f < 1e-9 * dt:
-        f = 0.0
+    m, f = delay_split(delay, dt)
     E1, G0 = _expm_pair(A, B, dt - f)
     Ef, Gf = _expm_pair(A, B, f)
     Ad = E1 @ Ef

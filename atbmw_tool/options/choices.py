@@ -17,7 +17,7 @@ from ..errors import DataError, IdentificationError, SimulationError
 
 __all__ = ["Structure", "Focus", "Init", "Method", "Jacobian", "InitialState", "Detrend",
            "ORDER_RANGE", "ControllerKind", "PidForm", "SimulationMode", "SimulationOptions",
-           "check_choice", "check_u_limits", "check_order", "check_count",
+           "check_choice", "check_u_limits", "check_order", "check_count", "check_delay",
            "check_simulation_options", "check_seed"]
 
 
@@ -26,6 +26,7 @@ class Structure(str, Enum):
 
     companion = "companion"
     free = "free"
+    lag = "lag"
 
 
 class Focus(str, Enum):
@@ -147,11 +148,35 @@ def check_order(structure: str, order, error=IdentificationError) -> int:
     if structure == Structure.companion.value and order != 2:
         raise error(f"the companion structure has order 2, got order={order}",
                                   field="order")
+    if structure == Structure.lag.value and order not in (2, 3):
+        raise error(f"the lag structure has order 3, got order={order}", field="order")
+    if structure == Structure.lag.value:
+        return 3
     if isinstance(order, bool) or not isinstance(order, int) and not hasattr(order, "__index__"):
         raise error(f"order must be an integer from {lo} to {hi}, got {order!r}", field="order")
     if not lo <= int(order) <= hi:
         raise error(f"order must be an integer from {lo} to {hi}, got {order!r}", field="order")
     return int(order)
+
+
+def check_delay(delay) -> float | str:
+    """An input dead time to fit: ``"auto"`` or a finite number of seconds ``>= 0``.
+
+    Examples
+    --------
+    >>> check_delay("0.003"), check_delay("auto")
+    (0.003, 'auto')
+    """
+    if isinstance(delay, str) and delay.strip().lower() == "auto":
+        return "auto"
+    try:
+        value = float(delay)
+    except (TypeError, ValueError):
+        value = float("nan")
+    if isinstance(delay, bool) or not (math.isfinite(value) and value >= 0):
+        raise DataError(f"the delay must be 'auto' or a number of seconds >= 0, got {delay!r}",
+                        field="delay", hint="e.g. --delay auto or --delay 0.003")
+    return value
 
 
 def check_count(name: str, value):

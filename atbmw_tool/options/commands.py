@@ -13,8 +13,8 @@ from enum import Enum
 
 from ..errors import DataError, SimulationError
 from .choices import (ORDER_RANGE, Focus, Init, InitialState, Jacobian, Method, PidForm,
-                      SimulationOptions, Structure, check_choice, check_count, check_order,
-                      check_u_limits)
+                      SimulationOptions, Structure, check_choice, check_count, check_delay,
+                      check_order, check_u_limits)
 
 __all__ = ["TunePidOptions", "IdentifyOptions", "IdentifyFileOptions", "SimulateOptions",
            "ReportOptions", "SweepOptions"]
@@ -76,11 +76,14 @@ class IdentifyOptions:
 
     Attributes
     ----------
-    structure : {"companion", "free"}
+    structure : {"companion", "free", "lag"}
         ``companion``: the paper's Table I form (order 2, parameters a21, a22, b1, b2).
         ``free``: observable canonical form of ``order`` (a1..an, b1..bn).
+        ``lag``: ``K / (s (tau1 s + 1) (tau2 s + 1))``, an integrator, a mechanical pole and a
+        drive lag (order 3, parameters a22, k2, a33; see
+        :func:`atbmw_tool.identification.structures.lag`).
     order : int
-        Number of states: 2 for ``companion``, :data:`ORDER_RANGE` for ``free``.
+        Number of states: 2 for ``companion``, 3 for ``lag``, :data:`ORDER_RANGE` for ``free``.
     fix : dict of str to float
         Structure parameters held at given values (in the model's units, e.g. 1/s^2 for
         a21), e.g. ``{"b1": 0.0, "a21": 0.0}``.
@@ -99,6 +102,9 @@ class IdentifyOptions:
         Number of optimiser starts (at least 1).
     max_nfev : int
         Maximum residual evaluations per start (at least 1).
+    delay : float or "auto"
+        The input dead time (s, ``>= 0``), exact (the modified z-transform of the zero-order
+        hold); ``"auto"`` estimates it with the other parameters.
 
     Examples
     --------
@@ -121,9 +127,11 @@ class IdentifyOptions:
     jacobian: str = "sensitivity"
     n_starts: int = 3
     max_nfev: int = 200
+    delay: float | str = 0.0
 
     def __post_init__(self):
         put = functools.partial(object.__setattr__, self)
+        put("delay", check_delay(self.delay))
         for name, allowed in (("structure", Structure), ("focus", Focus), ("init", Init),
                               ("method", Method), ("jacobian", Jacobian),
                               ("initial_state", InitialState)):

@@ -85,8 +85,9 @@ def identified_tables(ctx) -> list:
                                  mode="at_most", group="parameter within 3 std"))
         t1.gates.append(Gate("table_I_identified", f"{path.stem} FRF error", frf, FRF_GATE,
                              mode="at_most", group="FRF error <= 1 % (0.1-100 rad/s)"))
-    t1.notes.append("Companion structure, prediction focus, x0 estimated; std from the Gauss-Newton "
-                    "covariance scaled by the residual variance.")
+    t1.notes.append("Companion structure, prediction focus, x0 estimated; std from the sandwich "
+                    "covariance with the residual autocovariance (Gauss-Newton's when the "
+                    "residuals are white).")
     tables = [t1]
     # Tables II and V redesigned on the identified models (informational: the identified
     # models differ from the printed ones within their uncertainty).

@@ -49,9 +49,14 @@ def identification_figures(res, t, u, y, out_dir: Path, validation=None) -> list
         stem.stemlines.set_gid(f"data|other:{what}")
         stem.markerline.set_color(OKABE_ITO[5])
         stem.stemlines.set_color(OKABE_ITO[5])
-    for ax, passed in ((a1, rt.auto_passed), (a2, rt.cross_passed)):
+    for ax, passed, family in ((a1, rt.auto_passed, rt.family_band_auto),
+                               (a2, rt.cross_passed, rt.family_band_cross)):
         ax.axhspan(-rt.band, rt.band, color=OKABE_ITO[3], alpha=0.2, gid=ref_gid("band"),
-                   label=f"{rt.confidence * 100:.0f} % band ({'pass' if passed else 'FAIL'})")
+                   label=f"{rt.confidence * 100:.0f} % band per lag")
+        for sign in (-1.0, 1.0):
+            ax.axhline(sign * family, color=OKABE_ITO[6], linestyle="--", gid=ref_gid("band"),
+                       label=(f"{rt.confidence * 100:.0f} % over all lags "
+                              f"({'pass' if passed else 'FAIL'})") if sign > 0 else None)
         ax.set_xlabel("lag [samples]")
         ax.set_ylabel("correlation [-]")
         legend_outside(ax)

@@ -32,6 +32,7 @@ import functools
 import numpy as np
 
 from ..errors import SimulationError, SimulationFailure
+from ..linalg import single_blas_thread
 from ..options import SimulationOptions
 from ..models import as_model, html_repr, short_repr
 from ..lti.discretize import zoh
@@ -50,30 +51,6 @@ __all__ = ["SimResult", "BatchResult", "simulate", "simulate_batch", "closed_loo
 DEFAULT_DT = 1e-3
 #: Samples between the blow-up checks of simulate_batch (and its time chunks).
 BATCH_CHUNK = 1000
-
-
-def _single_blas_thread(fn):
-    """Run ``fn`` with BLAS limited to one thread.
-
-    The set-up multiplies small matrices (the matrix exponentials of a few states); for
-    those, OpenBLAS's thread pool costs far more than it gains (measured 22 ms per 3x3
-    ``expm`` on a loaded 2-core machine, against well under 1 ms single-threaded).
-    """
-
-    @functools.wraps(fn)
-    def wrapper(*args, **kwargs):
-        with _blas_controller().limit(limits=1, user_api="blas"):
-            return fn(*args, **kwargs)
-
-    return wrapper
-
-
-@functools.cache
-def _blas_controller():
-    # Inspecting the loaded libraries is the slow part of threadpoolctl; do it once.
-    from threadpoolctl import ThreadpoolController
-
-    return ThreadpoolController()
 
 
 # ------------------------------------------------------------------ results
@@ -294,8 +271,9 @@ def _run(controller, plant, signals, opts, x0, xi0=None, k_dt=None):
     if friction:  # the stability rule of the smooth sign at the step the input is held over
         sub = friction_substeps_at(plant, h)
     lo, hi = opts.u_limits if opts.u_limits is not None else (-np.inf, np.inf)
+    lag, weight = _friction_delay(plant, dt, fine) if friction else (0, 0.0)
     settings = kernel.Settings(float(lo), float(hi), float(opts.quantization or 0.0), float(h),
-                               fine, int(sub), opts.check_every, np.inf)
+                               fine, int(sub), opts.check_every, np.inf, lag, weight)
     N, n_x = r.size, loop.A.shape[0]  # n_x: the plant's states and its delay line
     logs = kernel.Logs(*(np.empty(N) for _ in range(5)), np.empty((N, xh_index.size)),
                        np.empty((N, n_x)), xh_index, i_uc, i_de)
@@ -313,7 +291,7 @@ def _run(controller, plant, signals, opts, x0, xi0=None, k_dt=None):
 
 # ------------------------------------------------------------------ main entry
 
-@_single_blas_thread
+@single_blas_thread
 def simulate(controller, plant, t, r, *, disturbance=None, options: SimulationOptions = SimulationOptions(),
              start: StartState = StartState()) -> SimResult:
     """Simulate ``controller`` on ``plant`` tracking ``r``.
@@ -397,7 +375,23 @@ def simulate(controller, plant, t, r, *, disturbance=None, options: SimulationOp
 
 # ------------------------------------------------------------------ batch
 
-@_single_blas_thread
+@single_blas_thread
+def _friction_delay(plant, dt: float, fine: int) -> tuple[int, float]:
+    """The kernel's ``(input_lag, input_lag_weight)`` of a friction plant's input delay: its
+    whole samples and fraction; the delayed input is read from the logged samples, so a
+    controller stepped faster than the sample time (``fine > 1``) is refused with a delay."""
+    if not getattr(plant, "delay", 0.0):
+        return 0, 0.0
+    if fine != 1:
+        raise SimulationError("a friction plant's input delay is held at the sample time: the "
+                              "controller must run at it", field="delay",
+                              hint="simulate with the controller's dt as the sample time")
+    from ..lti.discretize import delay_split
+
+    lag, frac = delay_split(float(plant.delay), dt)
+    return lag, frac / dt
+
+
 def simulate_batch(controller, plants, t, r, *, disturbance=None,
                    options: SimulationOptions = SimulationOptions(), reference_output=None,
                    progress: Callable[[int, int], None] | None = None) -> BatchResult:

@@ -128,6 +128,17 @@ def _closed_form_update(Ad, G, x, r, d, n, nxt):
 
 
 @njit(cache=True, inline="always")
+def _delayed_input(u, i, lag, weight, rest):
+    """The mean over sample ``i`` of the logged input ``u`` delayed by ``lag`` samples and the
+    fraction ``weight`` of one (before the record: ``rest``, the plant's input at rest)."""
+    a = u[i - lag] if i >= lag else rest
+    if weight == 0.0:
+        return a
+    b = u[i - lag - 1] if i >= lag + 1 else rest
+    return (1.0 - weight) * a + weight * b
+
+
+@njit(cache=True, inline="always")
 def _dot(c, x):
     acc = 0.0
     for l in range(x.size):
@@ -194,7 +205,11 @@ def _loop(kind, ctrl, plant, signals, settings, logs, status):  # noqa: C901
                 _closed_form_update(plant.A, plant.G, x, r_i, d[i] + u_c0 - u_p0,
                                     noise[i] + y_p0 - y_c0, nxt_x)
             elif kind == FRICTION:
-                friction_step(plant, x, u_s - u_p0 + d[i], h, sub, K)
+                w = u_s
+                if settings.input_lag > 0 or settings.input_lag_weight > 0.0:
+                    w = _delayed_input(logs.u, i, settings.input_lag, settings.input_lag_weight,
+                                       u_p0)
+                friction_step(plant, x, w - u_p0 + d[i], h, sub, K)
             elif not pneumatic_step(x, u_s, d[i], h, sub, plant.pneumatic):
                 status[0], status[1] = PLANT_NON_FINITE, i
                 return

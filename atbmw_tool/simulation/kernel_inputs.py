@@ -117,6 +117,12 @@ class Settings(NamedTuple):
         Samples between the checks of the state (the batch: the chunk's length).
     blowup_limit : float
         The batch: a plant state beyond it marks the plant dead.
+    input_lag : int
+        FRICTION, one run with ``fine = 1``: the plant's input dead time, its whole samples.
+    input_lag_weight : float
+        ... and its fraction of a sample, in [0, 1): the plant receives the mean over the
+        sample of the delayed held input, ``(1 - w) u[k - m] + w u[k - m - 1]`` (before the
+        record, the plant at rest: ``u0``), which is exact for whole samples.
     """
 
     u_min: float
@@ -127,6 +133,8 @@ class Settings(NamedTuple):
     substeps: int
     check_every: int
     blowup_limit: float
+    input_lag: int = 0
+    input_lag_weight: float = 0.0
 
 
 class Signals(NamedTuple):

@@ -176,8 +176,9 @@ def friction_substeps_at(plant, h: float) -> int:
 def _check_plant(plant, batch: bool = False):
     """The plant, checked: a python-control system is converted (:func:`~atbmw_tool.models.as_model`).
 
-    An input delay is simulated exactly (:func:`sampled_lti_plant`) by :func:`simulate`; a
-    plant with friction and a delay, or a delayed plant in a batch, is refused.
+    An input delay is simulated exactly (:func:`sampled_lti_plant`) by :func:`simulate`, with
+    friction by the kernel's delayed input (``Settings.input_lag``); a delayed plant in a batch
+    is refused.
     """
     plant = as_model(plant, field="plant")
     if _is_lti(plant):
@@ -187,11 +188,10 @@ def _check_plant(plant, batch: bool = False):
             raise SimulationError("the plant must be SISO", field="B")
         if np.any(plant.D):
             raise SimulationError("the plant must be strictly proper (D = 0)", field="D")
-        if plant.delay and (batch or plant.friction is not None):
-            what = "simulate_batch" if batch else "the friction simulation (RK4 at the input)"
-            raise SimulationError(f"{what} cannot hold the plant's input delay of {plant.delay:g} "
-                                  "s exactly", field="delay",
-                                  hint="simulate the delayed linear plant with simulate()")
+        if plant.delay and batch:
+            raise SimulationError(f"simulate_batch cannot hold the plant's input delay of "
+                                  f"{plant.delay:g} s exactly", field="delay",
+                                  hint="simulate the delayed plant with simulate()")
     elif not all(hasattr(plant, a) for a in ("step", "output", "initial_state")):
         raise SimulationError(f"{type(plant).__name__} is not a plant")
     return plant

@@ -49,6 +49,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..errors import DesignError
+from ..linalg import one_blas_thread
 from ..lti.connect import series
 from ..models import StateSpaceModel, as_model, require_siso_continuous
 from .target_eval import (CROSSOVER_RATIO, SAMPLE_RATE_LIMIT, USER_TARGETS, AnalysisPlant,
@@ -67,13 +68,6 @@ _STABILITY = ("stability", "sampled_stability")
 _FIRST_SAMPLES = 16
 _ACTIVE_ROUNDS = 4
 _ADD_SAMPLES = 24
-
-
-@functools.cache
-def _blas():
-    from threadpoolctl import ThreadpoolController
-
-    return ThreadpoolController()
 
 
 def _finite_number(v) -> bool:
@@ -394,7 +388,7 @@ def design_to_targets(model: StateSpaceModel, targets: DesignTargets, *, kind: s
     plants, families = _analysis_plants(model, robust_to, samples, robust_delay, robust_lag)
     n_named = sum(p.group != "identified" for p in plants)
     search = search_pid if kind == "pid" else functools.partial(search_uie, lqg=(kind == "lqg"))
-    with _blas().limit(limits=1, user_api="blas"):
+    with one_blas_thread():
         if not samples:
             prob = _Problem(model, targets, plants, n_named)
             search(prob)

@@ -106,3 +106,74 @@ def generate_datasets(models_dir: Path, out_dir: Path, *, only: list[str] | None
                         progress(len(written), total)
     return written
 
+
+
+#: File names of the lead-screw logs, by excitation.
+LEAD_SCREW_LOGS = {"prbs": "lead_screw_prbs.parquet", "chirp": "lead_screw_chirp.parquet"}
+
+
+def generate_lead_screw_datasets(out_dir: Path, *, seed: int = 0, duration: float = 40.0,
+                                 truth=None, progress=None) -> list[Path]:
+    """PRBS and chirp logs of a lead-screw actuator with a known truth, for trying the tool.
+
+    Writes ``lead_screw_prbs.parquet`` and ``lead_screw_chirp.parquet`` (columns t [s], u [V],
+    y [mm], y_clean [mm]; 1 kHz) with the truth's parameters, their units and the seed in the
+    metadata. The model and the excitations are those of
+    :mod:`atbmw_tool.identification.synthetic_actuator`. Both logs are computed before either
+    is written.
+
+    Parameters
+    ----------
+    out_dir : Path
+        Directory of the logs (made if missing; its parent must exist).
+    seed : int
+        Non-negative seed of the excitation and the noise.
+    duration : float
+        Length of each log, s.
+    truth : LeadScrew, optional
+        The actuator (default :class:`~atbmw_tool.identification.synthetic_actuator.LeadScrew()`).
+    progress : callable, optional
+        ``progress(done, total)`` after each log.
+
+    Returns
+    -------
+    list of Path
+        The logs written (PRBS, then chirp).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import atbmw_tool as at
+    >>> paths = at.generate_lead_screw_datasets(Path(tempfile.mkdtemp()) / "logs", seed=1,
+    ...                                         duration=1.0)
+    >>> [p.name for p in paths]
+    ['lead_screw_prbs.parquet', 'lead_screw_chirp.parquet']
+    """
+    import dataclasses
+
+    from ..identification import synthetic_actuator as sa
+
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise DataError(f"must be a non-negative integer, got {seed!r}", field="--seed")
+    if not (np.isfinite(duration) and duration > 0):
+        raise DataError(f"must be a positive number of seconds, got {duration!r}", field="--duration")
+    truth = sa.LeadScrew() if truth is None else truth
+    out_dir = check_output_dir(out_dir, "dataset")
+    records = {}
+    for kind in LEAD_SCREW_LOGS:
+        stop.check("datasets")
+        records[kind] = sa.lead_screw_record(truth, kind, duration=duration, dt=DATASET_DT, seed=int(seed))
+    out_dir.mkdir(exist_ok=True)
+    written = []
+    for kind, rec in records.items():
+        meta = {"kind": "synthetic", "actuator": "lead_screw", "excitation": kind, "seed": int(seed),
+                "excitation_parameters": sa.EXCITATION_PARAMETERS[kind],
+                "truth": dataclasses.asdict(truth), "truth_units": dict(sa.TRUTH_UNITS),
+                "dt": DATASET_DT, "duration": float(duration)}
+        columns = {"t": rec.t, "u": rec.u, "y": rec.y, "y_clean": rec.y_clean}
+        written.append(write_log(out_dir / LEAD_SCREW_LOGS[kind], columns, metadata=meta,
+                                 units={"t": "s", "u": "V", "y": "mm", "y_clean": "mm"}))
+        if progress is not None:
+            progress(len(written), len(records))
+    return written

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import AtbmwWarning, CheckFailed, SpecError
+from ..errors import DataError, AtbmwWarning, CheckFailed, SpecError
 from ..io.atomic import check_output_path
 from ..io.convert import load, load_spec, provenance, save
 from ..tuning.targets import DesignTargets
@@ -124,7 +124,7 @@ def identified_samples(model, block: dict, *, n: int = N_IDENTIFIED_SAMPLES, see
     return out
 
 
-def _load_robust(paths, nominal, model_path):
+def _load_robust(paths, nominal, model_path, force: bool = False):
     from ..analysis.robustness import check_units
     from ..errors import AtbmwError
 
@@ -137,6 +137,7 @@ def _load_robust(paths, nominal, model_path):
                                 "covariance to sample", source=str(model_path),
                                 field="identification",
                                 hint="use a model written by atbmw identify, or --robust-to PLANT.yaml")
+            _check_trusted(spec.identification, str(model_path), force)
             samples = identified_samples(nominal, spec.identification, source=str(model_path))
             continue
         plant = load(p, expect=("state_space",))
@@ -149,6 +150,30 @@ def _load_robust(paths, nominal, model_path):
             name += "'"
         plants[name] = plant
     return plants, samples
+
+
+def _check_trusted(block: dict, source: str, force: bool) -> None:
+    """Refuse to sample a covariance whose residual tests failed (unless ``force``): its σ
+    describe white noise, not the model's error, so its draws do not cover the true plant."""
+    import warnings
+
+    from ..errors import AtbmwWarning
+
+    tests = block.get("residual_tests") or {}
+    failed = [k for k in ("autocorrelation", "cross_correlation")
+              if isinstance(tests.get(k), dict) and tests[k].get("passed") is False]
+    if not failed:
+        return
+    what = " and ".join(k.replace("_", "-") for k in failed)
+    if not force:
+        raise SpecError(f"its residual tests failed ({what}), so its σ do not describe the model's "
+                        "error and --robust-to identified would sample a region that misses the "
+                        "true plant", source=source, field="identification.residual_tests",
+                        hint="improve the model (--delay auto, --structure lag, --friction), give "
+                             "real alternatives with --robust-to PLANT.yaml, or pass --force")
+    warnings.warn(f"{source}: --force: sampling the covariance of a model whose residual tests "
+                  f"failed ({what}); the design covers parameter uncertainty only",
+                  AtbmwWarning, stacklevel=2)
 
 
 _ROWS = (("bandwidth [rad/s]", "bandwidth", None, 1.0),
@@ -297,6 +322,8 @@ class DesignTargetsOptions:
         (families, see :func:`~atbmw_tool.tuning.targets.design_to_targets`).
     best_effort : bool
         Write the closest design (with a warning) when the targets are infeasible.
+    force : bool
+        Sample ``identified`` even when the model's residual tests failed (refused otherwise).
     u_limits : (float, float) or None
         The actuator's saturation in input units, recorded in the spec.
     recovery : RecoveryTargets or None
@@ -318,6 +345,7 @@ class DesignTargetsOptions:
     best_effort: bool = False
     u_limits: tuple[float, float] | None = None
     recovery: object = None
+    force: bool = False
 
     def __post_init__(self):
         from ..options import check_u_limits
@@ -326,6 +354,9 @@ class DesignTargetsOptions:
         check_families(self.targets, self.robust_delay, self.robust_lag)
         object.__setattr__(self, "u_limits", check_u_limits(self.u_limits, field="--u-limits"))
         object.__setattr__(self, "robust_to", tuple(self.robust_to))
+        if self.force and "identified" not in map(str, self.robust_to):
+            raise DataError("--force applies to --robust-to identified", field="--force",
+                            hint="drop --force, or add --robust-to identified")
 
 
 def design_targets_file(model_path: Path, output: Path, options: DesignTargetsOptions, *,
@@ -360,7 +391,7 @@ def design_targets_file(model_path: Path, output: Path, options: DesignTargetsOp
     robust_delay, robust_lag, recovery = o.robust_delay, o.robust_lag, o.recovery
     check_output_path(output)
     nominal = named_after_file(load(model_path, expect=("state_space",)), model_path)
-    plants, samples = _load_robust(robust_to, nominal, model_path)
+    plants, samples = _load_robust(robust_to, nominal, model_path, o.force)
     if samples:
         warnings.warn(IDENTIFIED_COVERAGE, AtbmwWarning, stacklevel=2)
     gate = _recovery_gate(recovery, nominal, plants, float(targets.dt))

@@ -165,6 +165,10 @@ def read_record(path: str | Path, sel: LogSelection, *, warn_units: bool = True)
     if np.ptp(u) == 0:
         raise DataError(f"input '{sel.input}' is constant: not persistently exciting", source=src,
                         field=sel.input, hint="identification needs an input that varies")
+    log.check_units({"--input-unit": (sel.input, sel.input_unit),
+                     "--output-unit": (sel.output, sel.output_unit)})
+    if sel.dt is None:
+        log.check_sampling(t, sel.time, conversion["unit"] if conversion else None)
     sig_in = Signal(sel.input, _unit(log, sel.input, sel.input_unit, "input", src, warn_units))
     sig_out = Signal(sel.output, _unit(log, sel.output, sel.output_unit, "output", src, warn_units))
     info = {"path": src, "sha256": sha256_file(path), "columns": {"time": sel.time,
@@ -177,6 +181,43 @@ def read_record(path: str | Path, sel: LogSelection, *, warn_units: bool = True)
                                        f"{conversion['unit']} to s (divided by "
                                        f"{conversion['divisor']:g})")
     return t, u, y, sig_in, sig_out, info
+
+
+def check_held_delay(res, delay, source: str) -> None:
+    """Refuse (nothing written) a fit at a held delay that did not converge or that simulates
+    worse than the record's mean: the delay does not describe the log."""
+    if delay in (0.0, "auto"):
+        return
+    sim = res.fit.get("estimation", {}).get("simulation", float("nan"))
+    if res.success and sim >= 0:
+        return
+    what = "did not converge" if not res.success else f"simulates at {sim:.3g} % (below the mean's 0 %)"
+    raise IdentificationError(f"the fit at the held delay of {delay:g} s {what}: the delay does "
+                              "not describe the log", source=source, field="--delay",
+                              hint="try --delay auto, or check the delay's unit (seconds)")
+
+
+def _uncertainty(res) -> dict:
+    """How far the σ can be trusted, the σ white residuals would give, the delay and the
+    physical parameters of the lag structure, for the identification block."""
+    out = {"std_method": res.covariance_method or "Gauss-Newton sigma^2 (J^T J)^-1",
+           "std_trusted": bool(res.residual_tests.passed),
+           "std_white": {k: plain(v) for k, v in res.std_white.items()}}
+    if not res.residual_tests.passed:
+        out["std_note"] = ("not trustworthy: the residual tests failed, so the model's error is "
+                           "not the white noise the σ describe (the model is biased)")
+    if res.validation_residual_tests is not None:
+        out["validation_residual_tests"] = plain(res.validation_residual_tests.as_dict())
+    if res.model.delay or "delay" in res.std:
+        out["delay"] = {"value": float(res.model.delay), "unit": "s",
+                        "std": plain(res.std.get("delay")), "estimated": "delay" in res.std}
+    if res.structure == "lag":
+        from ..identification.structures import lag_physical
+
+        phys = lag_physical(res.parameters, np.atleast_2d(res.covariance), tuple(res.free_names))
+        out["physical"] = {k: {"value": float(phys[k]), "std": plain(phys["std"][k])}
+                           for k in ("K", "tau1", "tau2")}
+    return out
 
 
 def identification_block(res, info: dict, val_info: dict | None, options: dict) -> dict:
@@ -202,6 +243,9 @@ def identification_block(res, info: dict, val_info: dict | None, options: dict) 
         "fit_note": "fit % = 100 (1 - NRMSE); 'simulation' = pure simulation from the estimated x0 "
                     "(MATLAB compare with Inf horizon), 'one-step' = one-step-ahead prediction",
         "residual_tests": plain(res.residual_tests.as_dict()),
+        "residual_verdict": res.residual_tests.verdict(known_loop=getattr(res, "loop", None)
+                                                         is not None),
+        **_uncertainty(res),
         "sample_time": float(res.dt), "n_samples": int(res.n_samples),
         "success": bool(res.success), "status": int(res.status), "message": str(res.message),
         "nfev": int(res.nfev),
@@ -212,13 +256,9 @@ def identification_block(res, info: dict, val_info: dict | None, options: dict) 
 def _simulated(res, u) -> np.ndarray:
     """The fit's simulated output (from its estimated initial state), for the friction hint."""
     from ..identification import diagnostics as dg
-    from ..identification.structures import discretize
 
-    m = res.model
-    Ad, Bd, _, _ = discretize(m.A, m.B, None, res.dt)
     with np.errstate(all="ignore"):
-        return dg.predict(dg.Innovations(Ad, Bd, np.zeros((m.n_states, 1)), m.C, 0.0), u, u,
-                          x0=res.x0, horizon=None)
+        return dg.predict(dg.innovations(res.model, res.dt), u, u, x0=res.x0, horizon=None)
 
 
 def _gains(res, val, fit: IdentifyOptions):
@@ -320,6 +360,7 @@ def identify_file(log_path: Path, output: Path, sel: LogSelection,
 
         Path(plot_dir).mkdir(exist_ok=True)
         identification_figures(res, t, u, y, Path(plot_dir), val)
+    check_held_delay(res, fit.delay, str(log_path))
     # The model last: once it is in place the command has only its summary left to print.
     block = identification_block(res, info, val_info, recorded_options(fit))
     model = res.model.replace(name=Path(output).stem)

@@ -18,7 +18,8 @@ from ..io.atomic import check_output_path
 from ..io.convert import provenance, save
 from ..io.logs import read_log
 from ..io.yamlio import plain
-from .identify import DIVERGED, LogSelection, check_memory, identification_block, read_record
+from .identify import (DIVERGED, LogSelection, check_held_delay, check_memory,
+                       identification_block, read_record)
 
 __all__ = ["identify_friction_file", "FrictionOptions"]
 
@@ -49,6 +50,8 @@ class FrictionOptions:
         Keep a fit that did not converge (written with ``success: false``) without failing.
     max_memory : int or None
         Bytes the identification may use (None: the default budget).
+    delay : float or "auto"
+        The input dead time (s), held, or estimated with ``"auto"``.
     """
 
     friction: str
@@ -61,6 +64,7 @@ class FrictionOptions:
     fix: dict | None = None
     allow_poor_fit: bool = False
     max_memory: int | None = None
+    delay: float | str = 0.0
     terms: tuple = field(init=False)
     stribeck_velocity: float | None = field(init=False)
     gtau: float | None = field(init=False)
@@ -87,7 +91,8 @@ class FrictionOptions:
 
         return FrictionFitOptions(terms=self.terms, stribeck_velocity=self.stribeck_velocity,
                                   structure=self.structure, order=self.order, fix=self.fix,
-                                  smoothing=self.smoothing, gtau=self.gtau, input=input, output=output)
+                                  smoothing=self.smoothing, gtau=self.gtau, input=input, output=output,
+                                  delay=self.delay)
 
 
 def _reference(path, sel: LogSelection, name: str, n: int) -> np.ndarray:
@@ -168,9 +173,10 @@ def identify_friction_file(log_path: Path, output: Path, sel: LogSelection, opts
                                 reference=r, validation=val)
     except (DataError, IdentificationError) as exc:
         raise exc.with_context(source=str(log_path)) from None
+    check_held_delay(res, opts.delay, str(log_path))
     options = {"structure": structure, "order": order, "fix": fix or {}, "focus": "simulation",
                "friction": list(opts.terms), "loop": opts.loop, "reference": opts.reference,
-               "physical_gtau": opts.gtau}
+               "physical_gtau": opts.gtau, "delay": opts.delay}
     physical = None
     if res.physical is not None:
         physical = {k: res.physical[k] for k in ("gtau", "M", "Fv", "Fc", "offset")}

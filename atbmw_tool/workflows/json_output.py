@@ -330,9 +330,11 @@ def identify(res, output) -> Identify:
     >>> from atbmw_tool.identification import prbs, synthetic_record
     >>> true = at.StateSpaceModel(A=[[0, 1], [0, -10]], B=[[0], [20]], C=[[1, 0]])
     >>> t = np.arange(0, 2, 1e-3); u = prbs(t.size, 1e-3, seed=3, max_integral_s=0.2)
-    >>> out = identify(at.identify(t, u, synthetic_record(true, t, u, snr_db=40, seed=4)[0]), "m.yaml")
-    >>> out.n_samples, out.fit.validation
-    (2000, None)
+    >>> res = at.identify(t, u, synthetic_record(true, t, u, snr_db=40, seed=4)[0],
+    ...                   input_unit="V", output_unit="mm")
+    >>> out = identify(res, "m.yaml")
+    >>> out.n_samples, out.fit.validation, out.units.output
+    (2000, None, 'mm')
     """
     fit = res.fit
     return Identify(
