@@ -459,9 +459,6 @@ CASES = [
     C("identify-friction-without-motion", lambda c: ["identify", c.log(
         "log.parquet", t=T, u=U, y=1e-4 * np.random.default_rng(1).standard_normal(T.size)),
         "--friction", "coulomb", "-o", c.out], r"the output does not move .*friction needs velocity"),
-    C("identify-friction-with-plot", lambda c: ["identify", c.fx.log, "--friction", "coulomb",
-                                                "--plot", c.work / "plots", "-o", c.out],
-      r"--plot: --plot draws the linear fit's figures"),
     C("identify-friction-with-linear-fit-options", lambda c: ["identify", c.fx.log, "--friction",
                                                               "coulomb", "--init", "auto", "-o", c.out],
       r"--init set\(s\) the linear fit; the friction fit is always output error", code=2),

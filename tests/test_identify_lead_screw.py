@@ -46,8 +46,9 @@ def test_delay_lag_and_friction_found_together(logs, tmp_path, structure):
     prbs, chirp = logs
     out = tmp_path / "screw.yaml"
     r = invoke("identify", prbs, "--validation", chirp, *structure, "--delay", "auto",
-               "--friction", "coulomb", "-o", out)
+               "--friction", "coulomb", "--plot", tmp_path / "plots", "-o", out)
     assert r.exit_code == 0, r.output
+    assert {p.name for p in (tmp_path / "plots").iterdir()} == {"fit.png", "residuals.png"}
     m = load(out)
     gain, slow, fast = _gain_and_poles(m)
     block = yaml.safe_load(out.read_text())["identification"]

@@ -56,7 +56,7 @@ def identify(
     sel = wf_identify.LogSelection(time=None if dt is not None else time, input=input, output=output_col,
                           dt=dt, input_unit=input_unit, output_unit=output_unit, t_range=t_range,
                           detrend=detrend.value, time_unit=time_unit, decimal=decimal)
-    _check_friction_options(ctx, friction, plot, as_json,
+    _check_friction_options(ctx, friction, as_json,
                             loop or reference or physical or friction_smoothing is not None)
     if friction is not None:
         from .lazy import wf_identify_friction
@@ -67,7 +67,7 @@ def identify(
             fix=wf_identify.parse_fix(fix), allow_poor_fit=allow_poor_fit,
             max_memory=None if max_memory is None else int(max_memory * 1e9),
             delay=_delay(delay, log))
-        _identify_friction(log, output, sel, opts, validation)
+        _identify_friction(log, output, sel, opts, validation, plot)
         return
     fixed = wf_identify.parse_fix(fix)
     try:
@@ -113,7 +113,7 @@ def _residual_verdict(res) -> None:
     warnings.warn(verdict, AtbmwWarning, stacklevel=1)
 
 
-def _check_friction_options(ctx: typer.Context, friction, plot, as_json, friction_only: bool):
+def _check_friction_options(ctx: typer.Context, friction, as_json, friction_only: bool):
     """The options that need --friction, and those of the linear fit that it cannot take."""
     from ..errors import DataError
 
@@ -122,9 +122,6 @@ def _check_friction_options(ctx: typer.Context, friction, plot, as_json, frictio
                         field="--friction", hint="e.g. --friction coulomb")
     if friction is None:
         return
-    if plot is not None:
-        raise DataError("--plot draws the linear fit's figures; with --friction compare the spec "
-                        "with `atbmw simulate` instead", field="--plot", hint="drop --plot")
     if as_json:
         raise typer.BadParameter("--json prints the linear fit's summary; with --friction read "
                                  "the written spec", param_hint="--json")
@@ -139,12 +136,12 @@ def _check_friction_options(ctx: typer.Context, friction, plot, as_json, frictio
                                  "is always output error (docs/friction.md)", param_hint=given[0])
 
 
-def _identify_friction(log, output, sel, opts, validation):
+def _identify_friction(log, output, sel, opts, validation, plot):
     """The friction fit of ``log`` with its options ``opts``, and its summary lines."""
     from .lazy import wf_identify_friction as wf
 
     res = wf.identify_friction_file(log, output, sel, opts, validation=validation,
-                                    command=command_line())
+                                    command=command_line(), plot_dir=plot)
     params = ", ".join(f"{k} = {v:.6g} +- {res.std.get(k, 0.0):.2g}" for k, v in res.parameters.items())
     terms = ", ".join(f"{k} = {res.term_value(k):.6g} +- {res.std.get(k, 0.0):.2g}" for k in opts.terms)
     typer.echo(f"wrote {output}: {params}; friction {terms} {res.model.input.unit} "

@@ -50,6 +50,8 @@ JACOBIAN = "central finite differences of the compiled simulation (kernel FRICTI
 _FD_STEP = 1e-6
 #: Sub-steps held during a start: the rule's count at the start times this margin.
 _SUBSTEP_MARGIN = 1.5
+#: Relative cost change that ends a fit whose delay is estimated (least_squares' ``ftol``).
+_DELAY_FTOL = 1e-6
 #: Coulomb levels scanned for a start, as fractions of the input's RMS.
 _COULOMB_SCAN = (0.02, 0.05, 0.1, 0.2, 0.35)
 
@@ -81,7 +83,10 @@ class FrictionIdentResult(IdentResult):
     physical: dict | None = None
 
     def term_value(self, term: str) -> float:
-        """The estimate of a friction term (``stribeck`` is the static level ``F_s``)."""
+        """The estimate of a friction term (``stribeck`` is the static level ``F_s``) or of the
+        ``delay`` fitted with them."""
+        if term == "delay":
+            return float(self.model.delay)
         return float(getattr(self.friction, "static" if term == "stribeck" else term) or 0.0)
 
 
@@ -273,8 +278,11 @@ def _fit_start(sim: _Simulator, lay: _Layout, theta0, y, bounds, max_nfev):
         e = (ys - y) / scale
         return np.where(np.isfinite(e), e, 1e6)
 
+    # a fitted delay's loss has a kink at whole samples (where the held input's switch crosses
+    # a sample instant), at which the gradient tests cannot be met: stop on the cost instead
+    tol = _DELAY_FTOL if "delay" in lay.terms else 1e-8
     res = least_squares(fun, theta0, jac="3-point", bounds=bounds, method="trf", x_scale="jac",
-                        diff_step=_FD_STEP ** 0.5, max_nfev=max_nfev)
+                        diff_step=_FD_STEP ** 0.5, max_nfev=max_nfev, ftol=tol)
     return res, scale
 
 

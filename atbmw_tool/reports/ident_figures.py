@@ -14,9 +14,14 @@ from .visual import NEUTRAL_COLOUR, OKABE_ITO, data_line, ref_gid
 __all__ = ["identification_figures"]
 
 
-def identification_figures(res, t, u, y, out_dir: Path, validation=None) -> list[Path]:
-    """``fit.png`` (measured vs simulated and one-step predicted) and ``residuals.png``."""
-    from ..identification import compare
+def identification_figures(res, t, u, y, out_dir: Path, validation=None,
+                           simulate=None) -> list[Path]:
+    """``fit.png`` (measured vs simulated and one-step predicted) and ``residuals.png``.
+
+    ``simulate(label, t, u, y) -> y_sim``: the simulation of a model the linear predictor
+    cannot run (friction, a known loop); the fit is then output error and shows it alone.
+    """
+    from ..identification import compare, nrmse_fit
 
     plt = _plt()
     unit = res.model.output.unit
@@ -25,13 +30,18 @@ def identification_figures(res, t, u, y, out_dir: Path, validation=None) -> list
                              layout="constrained")
     for ax, (label, tt, uu, yy) in zip(axes[:, 0], records):
         x0 = res.x0 if label == "estimation" else None
-        y_sim, fit_sim = compare(res.model, tt, uu, yy, horizon="simulation", x0=x0)
-        y_one, fit_one = compare(res.model, tt, uu, yy, horizon=1, K=res.K, x0=x0)
         data_line(ax, tt, yy, key="other:measured", colour=NEUTRAL_COLOUR, lw=1.0, label="measured")
-        data_line(ax, tt, y_sim, key="other:simulation", colour=OKABE_ITO[5], lw=1.0,
-                  label=f"simulation, fit {fit_sim:.1f} %")
-        data_line(ax, tt, y_one, key="other:one-step", colour=OKABE_ITO[6], lw=0.8, ls="--",
-                  label=f"one-step, fit {fit_one:.1f} %")
+        if simulate is not None:
+            y_sim = simulate(label, tt, uu, yy)
+            data_line(ax, tt, y_sim, key="other:simulation", colour=OKABE_ITO[5], lw=1.0,
+                      label=f"simulation, fit {nrmse_fit(yy, y_sim):.1f} %")
+        else:
+            y_sim, fit_sim = compare(res.model, tt, uu, yy, horizon="simulation", x0=x0)
+            y_one, fit_one = compare(res.model, tt, uu, yy, horizon=1, K=res.K, x0=x0)
+            data_line(ax, tt, y_sim, key="other:simulation", colour=OKABE_ITO[5], lw=1.0,
+                      label=f"simulation, fit {fit_sim:.1f} %")
+            data_line(ax, tt, y_one, key="other:one-step", colour=OKABE_ITO[6], lw=0.8, ls="--",
+                      label=f"one-step, fit {fit_one:.1f} %")
         ax.set_title(f"{label} data")
         ax.set_xlabel("time [s]")
         ax.set_ylabel(f"{res.model.output.name} [{unit}]")

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import DataError, IdentificationError
-from ..io.atomic import check_output_path
+from ..io.atomic import check_output_dir, check_output_path
 from ..io.convert import provenance, save
 from ..io.logs import read_log
 from ..io.yamlio import plain
@@ -135,8 +135,28 @@ def _block(res, info, val_info, options, opts) -> dict:
     return block
 
 
+def _figures(res, record: tuple, val: tuple | None, loop, plot_dir: Path) -> None:
+    """The fit's figures: the friction model simulated on each record (through the known loop
+    from its reference), and the residual tests."""
+    from ..identification.friction_fit import simulate_record
+    from ..reports.ident_figures import identification_figures
+
+    t, u, y, r = record
+    drives = {"estimation": u if r is None else r,
+              "validation": None if val is None else (val[1] if len(val) < 4 else val[3])}
+
+    def simulate(label, tt, uu, yy):
+        x0 = res.x0 if label == "estimation" else [yy[0]] + [0.0] * (res.model.n_states - 1)
+        return simulate_record(res.model, tt, drives[label], loop=loop, x0=x0)[0]
+
+    plot_dir.mkdir(exist_ok=True)
+    identification_figures(res, t, u, y, plot_dir, None if val is None else val[:3],
+                           simulate=simulate)
+
+
 def identify_friction_file(log_path: Path, output: Path, sel: LogSelection, opts: FrictionOptions, *,
-                           validation: Path | None = None, command: str | None = None):
+                           validation: Path | None = None, command: str | None = None,
+                           plot_dir: Path | None = None):
     """Identify a model with friction from a log and write it as a model spec.
 
     Parameters
@@ -153,11 +173,16 @@ def identify_friction_file(log_path: Path, output: Path, sel: LogSelection, opts
         A second record to report the fit on.
     command : str, optional
         The command line, for the spec's provenance.
+    plot_dir : Path, optional
+        Directory for ``fit.png`` (the friction model simulated on each record) and
+        ``residuals.png``.
     """
     from ..identification.friction_fit import identify_friction
     from ..io.option_text import parse_loop
 
     check_output_path(output)
+    if plot_dir is not None:
+        check_output_dir(plot_dir, "plot")
     t, u, y, sig_in, sig_out, info, r = _record(log_path, sel, opts)
     check_memory(t.size, str(log_path), opts.max_memory)
     structure, order, fix = opts.structure, opts.order, opts.fix
@@ -174,6 +199,8 @@ def identify_friction_file(log_path: Path, output: Path, sel: LogSelection, opts
     except (DataError, IdentificationError) as exc:
         raise exc.with_context(source=str(log_path)) from None
     check_held_delay(res, opts.delay, str(log_path))
+    if plot_dir is not None:
+        _figures(res, (t, u, y, r), val, loop, Path(plot_dir))
     options = {"structure": structure, "order": order, "fix": fix or {}, "focus": "simulation",
                "friction": list(opts.terms), "loop": opts.loop, "reference": opts.reference,
                "physical_gtau": opts.gtau, "delay": opts.delay}
