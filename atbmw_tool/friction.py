@@ -72,6 +72,12 @@ class Friction:
     unit, gain : optional
         Where the spec gave forces: their unit (e.g. ``"N"``) and the gain (force per input
         unit) they were divided by; kept so the spec is written back as it was read.
+    drive_state : int, optional
+        Where the friction acts. None: at the input, ``x' = A x + B (u - F(v))``. A state
+        index ``j``: on the output of state ``j`` (a drive's lag) where it drives the other
+        states, ``x' = A x + B u - a_j F(v)`` with ``a_j`` the column ``A[:, j]`` without its
+        own entry ``A[j, j]`` (:meth:`column`): the screw's friction past the drive, in the
+        lag structure (:func:`atbmw_tool.identification.structures.lag`, ``j = 2``).
 
     Examples
     --------
@@ -94,11 +100,12 @@ class Friction:
     stribeck_velocity: float | None = None
     unit: str | None = None
     gain: float | None = None
+    drive_state: int | None = None
 
     def __post_init__(self) -> None:
         for f in fields(self):
             val = getattr(self, f.name)
-            if f.name == "unit" or val is None:
+            if f.name in ("unit", "drive_state") or val is None:
                 continue
             if isinstance(val, bool) or not isinstance(val, (int, float, np.floating, np.integer)):
                 _bad(f.name, f"must be a number, got {val!r}")
@@ -126,6 +133,32 @@ class Friction:
                  "sign tanh(v / v_s)", "e.g. smoothing: 0.5 (output units per second)")
         if self.gain is not None and not self.gain > 0:
             _bad("gain", f"must be > 0 (force per input unit), got {self.gain:g}")
+        if self.drive_state is not None:
+            ok = isinstance(self.drive_state, (int, np.integer)) and not isinstance(
+                self.drive_state, bool) and self.drive_state >= 0
+            if not ok:
+                _bad("drive_state", f"must be a state index >= 0, got {self.drive_state!r}")
+            object.__setattr__(self, "drive_state", int(self.drive_state))
+
+    def column(self, A, B) -> np.ndarray:
+        """The column (n,) the friction enters through: ``B[:, 0]`` at the input, else
+        ``A[:, drive_state]`` without ``A[drive_state, drive_state]``.
+
+        Examples
+        --------
+        >>> A = [[0, 1, 0], [0, -50, 2000], [0, 0, -150]]
+        >>> Friction(coulomb=0.25, smoothing=0.5, drive_state=2).column(A, [[0], [0], [150]])
+        array([   0., 2000.,    0.])
+        """
+        if self.drive_state is None:
+            return np.asarray(B, dtype=float)[:, 0].copy()
+        A = np.asarray(A, dtype=float)
+        if not self.drive_state < A.shape[0]:
+            _bad("drive_state", f"must be a state of the {A.shape[0]}-state model, got "
+                 f"{self.drive_state}")
+        col = A[:, self.drive_state].copy()
+        col[self.drive_state] = 0.0
+        return col
 
     @property
     def has_stribeck(self) -> bool:
@@ -153,11 +186,14 @@ class Friction:
         return slope
 
     def kernel_parameters(self) -> np.ndarray:
-        """``(8,)``: ``F_c, F_v, offset, v_s, F_s - F_c, v_st`` and two unused slots.
+        """``(8,)``: ``F_c, F_v, offset, v_s, F_s - F_c, v_st``, 1 when the friction acts past
+        the input (``drive_state``; its column is the kernel plant's ``G[:, 0]``) and an unused
+        slot.
 
         ``v_s = 1`` and ``v_st = 1`` stand in for absent values (their terms are 0 then).
         """
         P = np.zeros(8)
+        P[6] = 0.0 if self.drive_state is None else 1.0
         P[0], P[1], P[2] = self.coulomb, self.viscous, self.offset
         P[3] = self.smoothing if self.smoothing is not None else 1.0
         if self.has_stribeck:
@@ -185,6 +221,8 @@ class Friction:
                 out[key] = getattr(self, key)
         if self.unit is not None:
             out.update(unit=self.unit, gain=self.gain)
+        if self.drive_state is not None:
+            out["drive_state"] = self.drive_state
         return out
 
     def describe(self, input_unit: str = "", output_unit: str = "") -> str:
@@ -233,7 +271,7 @@ def friction_substeps(A, B, C, friction: Friction, h: float) -> int:
     4
     """
     A = np.asarray(A, dtype=float)
-    b = np.asarray(B, dtype=float)[:, 0]
+    b = friction.column(A, B)
     cv = velocity_row(A, C)
     rho = 0.0
     for k in (0.0, friction.max_slope()):

@@ -205,3 +205,23 @@ def test_free_structure_helper_leaves_a_held_delay_alone():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert hold_zeros_for_delay(free(3), {}, 0.003) == {}
+
+
+@pytest.mark.parametrize("where, drive_state", [("input", None), ("plant", 2)])
+def test_friction_at_either_place_simulates_as_the_lead_screws_own_integrator(where, drive_state):
+    """The fit's simulator (the kernel's FRICTION plant, its delayed input, RK4 at 10 sub-steps)
+    against the lead screw's independent RK4 at the same 10 kHz: the same numbers."""
+    from atbmw_tool.identification.friction_fit import _Simulator
+    from atbmw_tool.identification.synthetic_actuator import lead_screw_response
+
+    u = lead_screw_record(LeadScrew(), "prbs", duration=4.0, seed=2).u
+    x = lead_screw_response(LeadScrew(friction_at=where), u)
+    sim = _Simulator(lag(), DT, u, None, v_s=0.5, v_st=None)
+    sim.sub, sim.drive_state = 10, drive_state
+    y, _ = sim.run(np.array([-50.0, 2000.0, -150.0]), {"coulomb": 0.25, "delay": 0.003},
+                   np.zeros(3))
+    np.testing.assert_allclose(y, x, atol=1e-10 * np.ptp(x))
+    sim.drive_state = 2 if drive_state is None else None  # the other place is another plant
+    y_other, _ = sim.run(np.array([-50.0, 2000.0, -150.0]), {"coulomb": 0.25, "delay": 0.003},
+                         np.zeros(3))
+    assert np.max(np.abs(y_other - x)) > 1e-3 * np.ptp(x)

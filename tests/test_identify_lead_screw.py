@@ -27,6 +27,16 @@ def logs(tmp_path_factory):
     return out / "lead_screw_prbs.parquet", out / "lead_screw_chirp.parquet"
 
 
+@pytest.fixture(scope="module")
+def logs_past_the_drive(tmp_path_factory):
+    """The same actuator with its friction where a screw's acts: past the drive's lag."""
+    from atbmw_tool.identification.synthetic_actuator import LeadScrew
+
+    out = tmp_path_factory.mktemp("lead_screw_plant")
+    generate_lead_screw_datasets(out, seed=0, truth=LeadScrew(friction_at="plant"))
+    return out / "lead_screw_prbs.parquet", out / "lead_screw_chirp.parquet"
+
+
 def _gain_and_poles(model):
     """The rate gain ``K`` of ``K / (s (s/p1 + 1) (s/p2 + 1))`` and the poles p1 < p2 (rad/s)
     of a model with no zeros: its pole nearest 0 is the integrator (a free fit leaves it a
@@ -40,10 +50,12 @@ def _gain_and_poles(model):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("structure", [["--structure", "lag"],
-                                       ["--structure", "free", "--order", "3"]])
-def test_delay_lag_and_friction_found_together(logs, tmp_path, structure):
-    prbs, chirp = logs
+@pytest.mark.parametrize("structure, where", [
+    (["--structure", "lag"], "input"), (["--structure", "free", "--order", "3"], "input"),
+    (["--structure", "lag"], "plant")])
+def test_delay_lag_and_friction_found_together(logs, logs_past_the_drive, tmp_path, structure,
+                                               where):
+    prbs, chirp = logs if where == "input" else logs_past_the_drive
     out = tmp_path / "screw.yaml"
     r = invoke("identify", prbs, "--validation", chirp, *structure, "--delay", "auto",
                "--friction", "coulomb", "--plot", tmp_path / "plots", "-o", out)
@@ -63,6 +75,7 @@ def test_delay_lag_and_friction_found_together(logs, tmp_path, structure):
     assert block["residual_tests"]["cross_correlation"]["passed"]
     assert block["std_trusted"] and block["delay"]["estimated"]
     assert "residual tests pass" in r.output
+    assert m.friction.drive_state == (None if where == "input" else 2)  # the data chose it
 
 
 def test_order_two_without_the_delay_fails_the_residual_test_and_says_so(logs, tmp_path):

@@ -90,6 +90,13 @@ class FrictionIdentResult(IdentResult):
         return float(getattr(self.friction, "static" if term == "stribeck" else term) or 0.0)
 
 
+def friction_placements(st) -> tuple:
+    """Where a structure's friction may act (``Friction.drive_state``): at the input in every
+    structure, and in the lag structure also on the drive's output (state 2), where a screw's
+    friction acts, past the drive's lag. The fit's starts try each; the data choose."""
+    return (None, 2) if st.name == "lag" else (None,)
+
+
 class _Simulator:
     """The record's simulation at a parameter vector, through the compiled kernel."""
 
@@ -114,6 +121,7 @@ class _Simulator:
         self.logs = Logs(*(np.empty(N) for _ in range(5)), np.empty((N, 0)), np.empty((N, n)),
                          np.zeros(0, dtype=np.int64), -1, -1)
         self.sub = 1
+        self.drive_state = None  # where the friction acts (set per start)
         self.runs = 0
 
     def plant(self, p, fvals: dict):
@@ -122,7 +130,7 @@ class _Simulator:
                        viscous=max(fvals.get("viscous", 0.0), 0.0), offset=fvals.get("offset", 0.0),
                        smoothing=self.v_s,
                        static=None if self.v_st is None else max(fvals.get("stribeck", 0.0), 0.0),
-                       stribeck_velocity=self.v_st)
+                       stribeck_velocity=self.v_st, drive_state=self.drive_state)
         return A, B, C, law
 
     def run(self, p, fvals: dict, x0) -> tuple[np.ndarray, np.ndarray]:
@@ -136,9 +144,11 @@ class _Simulator:
         y0 = float(C[0] @ x0)
         xi0 = np.full(self.ctrl.A.shape[0], y0)  # the PD memory starts at the output
         ctrl = self.ctrl._replace(xi0=xi0)
+        G = np.zeros((n, 3))
+        G[:, 0] = law.column(A, B)
         plant = kernel.Plant(kernel.FRICTION, np.array(A, dtype=float, order="C"),
                              np.array(B[:, 0], dtype=float), np.array(C[0], dtype=float),
-                             np.zeros((n, 3)), np.array(velocity_row(A, C), dtype=float),
+                             G, np.array(velocity_row(A, C), dtype=float),
                              np.array(law.kernel_parameters(), dtype=float), np.zeros(20),
                              np.array(x0, dtype=float), 0.0, 0.0)
         settings = kernel.Settings(float(self.limits[0]), float(self.limits[1]), 0.0, float(self.dt),
@@ -266,6 +276,45 @@ def _start_terms(terms, p_lin, st, u, delay: float) -> list[dict]:
         s["stribeck"] = s["coulomb"]
         out.append({k: s[k] for k in terms})
     return out
+
+
+def _best_start(sim: _Simulator, lay: _Layout, y, thetas: list) -> np.ndarray:
+    """The start of least output error (each simulated once); sets the simulator's sub-steps
+    to the rule's count at it, with a margin."""
+    best = None
+    for theta0 in thetas:
+        sim.sub = max(1, int(np.ceil(_SUBSTEP_MARGIN * sim.substeps_at(*lay.split(theta0)[:2]))))
+        p, fv, xx = lay.split(theta0)
+        ys, _ = sim.run(p, fv, xx)
+        loss = float(np.mean((ys - y) ** 2)) if np.all(np.isfinite(ys)) else np.inf
+        if best is None or loss < best[0]:
+            best = (loss, theta0, sim.sub)
+    _, theta0, sim.sub = best
+    return theta0
+
+
+def _refine(sim: _Simulator, lay: _Layout, theta0, y, bounds, max_nfev):
+    """The fit from ``theta0``; refitted at the rule's sub-steps if it moved to a stiffer plant."""
+    res, scale = _fit_start(sim, lay, theta0, y, bounds, max_nfev)
+    need = sim.substeps_at(*lay.split(res.x)[:2])
+    if need > sim.sub:
+        sim.sub = int(np.ceil(_SUBSTEP_MARGIN * need))
+        res, scale = _fit_start(sim, lay, res.x, y, bounds, max_nfev)
+    return res, scale
+
+
+def _swapped_lags(p: np.ndarray, x0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The lag structure's other realization of the same linear part, its two lags swapped.
+
+    The transfer function is symmetric in them, so the linear fit cannot tell the drive's lag
+    from the mechanics'; the friction, which acts between them, can: both are friction starts.
+    ``k2`` keeps the numerator ``-k2 a33``; ``x3`` keeps the velocity's rate at the start.
+    """
+    a22, k2, a33 = p
+    k2s = k2 * a33 / a22
+    x = np.array(x0, dtype=float)
+    x[2] = (a22 * x[1] + k2 * x[2] - a33 * x[1]) / k2s
+    return np.array([a33, k2s, a22]), x
 
 
 def _fit_start(sim: _Simulator, lay: _Layout, theta0, y, bounds, max_nfev):
@@ -405,21 +454,16 @@ def identify_friction(t, u, y, *, options: FrictionFitOptions = FrictionFitOptio
                [0.1 * dt * t.size if k == "delay" else np.inf for k in lay.terms],
                np.full(lay.n_x0, np.inf)]
     bounds = (lo, hi)
-    best = None
-    for fstart in _start_terms(lay.terms, p_lin, st, u, float(lin.model.delay)):
-        theta0 = np.r_[p_lin[lay.free], [fstart[k] for k in lay.terms], x0]
-        sim.sub = max(1, int(np.ceil(_SUBSTEP_MARGIN * sim.substeps_at(*lay.split(theta0)[:2]))))
-        p, fv, xx = lay.split(theta0)
-        ys, _ = sim.run(p, fv, xx)
-        loss = float(np.mean((ys - y) ** 2)) if np.all(np.isfinite(ys)) else np.inf
-        if best is None or loss < best[0]:
-            best = (loss, theta0, sim.sub)
-    _, theta0, sim.sub = best
-    res, scale = _fit_start(sim, lay, theta0, y, bounds, opts.max_nfev)
-    need = sim.substeps_at(*lay.split(res.x)[:2])
-    if need > sim.sub:  # the fit moved to a stiffer plant: refit at the rule's count
-        sim.sub = int(np.ceil(_SUBSTEP_MARGIN * need))
-        res, scale = _fit_start(sim, lay, res.x, y, bounds, opts.max_nfev)
+    starts = [(p_lin, x0)] + ([_swapped_lags(p_lin, x0)] if st.name == "lag" and not opts.fix
+                              else [])
+    fits = []
+    for placement in friction_placements(st):  # each refined from its best start; least wins
+        sim.drive_state = placement
+        theta0 = _best_start(sim, lay, y, [np.r_[ps[lay.free], [f[k] for k in lay.terms], xs]
+                                            for ps, xs in starts for f in _start_terms(
+                                                lay.terms, ps, st, u, float(lin.model.delay))])
+        fits.append((*_refine(sim, lay, theta0, y, bounds, opts.max_nfev), sim.sub, placement))
+    res, scale, sim.sub, sim.drive_state = min(fits, key=lambda f: f[0].cost)
     return _friction_result(sim, lay, (res, scale), (t, u, y), opts, loop, validation, lin)
 
 
@@ -485,7 +529,7 @@ def _validation_fit(sim: _Simulator, fitted: tuple, validation: tuple, loop) -> 
     if model.delay:
         other = _Simulator(sim.st, sim.dt, np.asarray(drive_v, dtype=float), loop, v_s=sim.v_s,
                            v_st=sim.v_st)
-        other.sub = sim.sub
+        other.sub, other.drive_state = sim.sub, sim.drive_state
         yv_sim, _ = other.run(p, fvals, np.array(x0, dtype=float))
     else:
         yv_sim, _ = simulate_record(model, tv, drive_v, loop=loop, x0=x0)

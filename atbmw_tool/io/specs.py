@@ -64,7 +64,8 @@ class OperatingPoint(Strict):
 
 
 class FrictionSpec(Strict):
-    """Friction at the input channel: ``x' = A x + B (u - F(v))``, ``v = C A x``.
+    """Friction at the input channel: ``x' = A x + B (u - F(v))``, ``v = C A x``, or, with
+    ``drive_state`` j, on state j's output: ``x' = A x + B u - a_j F(v)``.
 
     ``F(v) = (coulomb + (static - coulomb) exp(-(v/stribeck_velocity)^2)) tanh(v/smoothing)
     + viscous v + offset``, in the model's input units; or, with ``unit`` (e.g. ``N``) and
@@ -83,6 +84,9 @@ class FrictionSpec(Strict):
     unit: str | None = Field(None, min_length=1, max_length=40,
                              description="force unit of the coefficients (with gain)")
     gain: Number | None = Field(None, description="force per input unit (with unit), > 0")
+    drive_state: int | None = Field(
+        None, ge=0, description="the friction acts on this state's output where it drives the "
+        "others (a drive's lag; the lag structure's state 2), not at the input")
 
     @model_validator(mode="after")
     def _complete(self):

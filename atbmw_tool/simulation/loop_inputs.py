@@ -345,8 +345,10 @@ def _plant_arrays(plant, h: float, x0, offsets=(0.0, 0.0)):
         if not (np.isfinite(plant.A).all() and np.isfinite(plant.B).all()):
             raise SimulationError("the plant's A and B must be finite", field="A")
         z0 = np.zeros(n_p) if x0 is None else _kernel_array(np.ravel(x0))
+        G = np.zeros((n_p, 3))
+        G[:, 0] = plant.friction.column(plant.A, plant.B)
         return Plant(FRICTION, _kernel_array(plant.A), _kernel_array(plant.B[:, 0]),
-                     _kernel_array(plant.C[0]), np.zeros((n_p, 3)),
+                     _kernel_array(plant.C[0]), G,
                      _kernel_array(velocity_row(plant.A, plant.C)),
                      _kernel_array(plant.friction.kernel_parameters()), np.zeros(20), z0, u0, y0)
     if _is_lti(plant):
@@ -387,6 +389,11 @@ def friction_batch_arrays(plants, dt: float, A, B, C):
         A[j], B[j], C[j] = p.A, p.B[:, 0], p.C[0]
         CV[j] = velocity_row(p.A, p.C)
         if p.friction is not None:
+            if p.friction.drive_state is not None:
+                raise SimulationError("simulate_batch holds friction at the input only; this "
+                                      "plant's acts past its drive (friction.drive_state)",
+                                      field="friction.drive_state",
+                                      hint="simulate it with simulate()")
             P[j] = p.friction.kernel_parameters()
             sub = max(sub, friction_substeps_at(p, dt))
     return (CV, P), sub

@@ -41,12 +41,16 @@ class FrictionPlant(NamedTuple):
         The velocity row ``C A``.
     friction : array
         The friction law's parameters (:meth:`~atbmw_tool.friction.Friction.kernel_parameters`).
+    G : (n, 3) array
+        One plant: ``G[:, 0]`` is the friction's column when it acts past the input
+        (:meth:`~atbmw_tool.friction.Friction.column`); the block steps hold it at the input.
     """
 
     A: np.ndarray
     B: np.ndarray
     cv: np.ndarray
     friction: np.ndarray
+    G: np.ndarray
 
 
 # ------------------------------------------------------------------ pneumatic cylinder
@@ -158,7 +162,8 @@ def friction_force(v, P):
 
 @njit(cache=True, inline="always")
 def _rhs(plant, x, w, K, row, src, c):
-    """``K[row] = A z + b (w - F(cv . z))`` at ``z = x + c K[src]`` (``z = x`` when ``src < 0``);
+    """``K[row] = A z + b (w - F(cv . z))`` at ``z = x + c K[src]`` (``z = x`` when ``src < 0``),
+    or ``A z + b w - g F`` when the friction acts past the input (``P[6]``, ``g = G[:, 0]``);
     ``z`` is kept in ``K[4]``. Writing into rows of one scratch array, not views of it, keeps
     the RK4 stages free of per-call array objects."""
     A, b, cv, P = plant.A, plant.B, plant.cv, plant.friction
@@ -168,6 +173,15 @@ def _rhs(plant, x, w, K, row, src, c):
         z = x[l] + c * K[src, l] if src >= 0 else x[l]
         K[4, l] = z
         v += cv[l] * z
+    if P[6] != 0.0:  # past the input: A z + b w - g F, g the column plant.G[:, 0]
+        F = friction_force(v, P)
+        g = plant.G
+        for m in range(n):
+            acc = 0.0
+            for l in range(n):
+                acc += A[m, l] * K[4, l]
+            K[row, m] = acc + b[m] * w - g[m, 0] * F
+        return
     f = w - friction_force(v, P)
     for m in range(n):
         acc = 0.0
@@ -204,7 +218,8 @@ def friction_step(plant, x, w, h, sub, K):
     >>> from atbmw_tool.friction import Friction
     >>> A, b, cv = np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([0.0, 1.0]), np.array([0.0, 1.0])
     >>> x, K = np.zeros(2), np.zeros((5, 2))
-    >>> plant = FrictionPlant(A, b, cv, Friction(coulomb=1.0, smoothing=1e-3).kernel_parameters())
+    >>> plant = FrictionPlant(A, b, cv, Friction(coulomb=1.0, smoothing=1e-3).kernel_parameters(),
+    ...                       np.zeros((2, 3)))
     >>> for _ in range(1000):
     ...     friction_step(plant, x, 2.0, 1e-3, 2, K)
     >>> round(float(x[1]), 3)
