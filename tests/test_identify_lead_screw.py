@@ -74,6 +74,7 @@ def test_delay_lag_and_friction_found_together(logs, logs_past_the_drive, tmp_pa
     assert block["residual_tests"]["autocorrelation"]["passed"]
     assert block["residual_tests"]["cross_correlation"]["passed"]
     assert block["std_trusted"] and block["delay"]["estimated"]
+    assert block["validation_residual_tests"]["autocorrelation"]["max"] < 1
     assert "residual tests pass" in r.output
     assert m.friction.drive_state == (None if where == "input" else 2)  # the data chose it
 
@@ -136,7 +137,7 @@ def test_the_reported_intervals_cover_the_truth_under_coloured_noise():
     from atbmw_tool.identification.friction_fit import (FrictionFitOptions, identify_friction,
                                                         simulate_record)
 
-    t = np.arange(10000) * 1e-3
+    t = np.arange(5000) * 1e-3
     screw = at.StateSpaceModel(A=[[0, 1], [0, -50]], B=[[0], [2000]], C=[[1, 0]]).replace(
         friction=Friction(coulomb=0.25, smoothing=0.5))
     covered = {"gain": 0, "coulomb": 0, "coulomb (white σ)": 0}

@@ -44,8 +44,8 @@ HELP: dict[str, Help] = {
          ("atbmw datasets generate --model B_catI -o datasets/synthetic",)),
     )),
     "datasets lead-screw": Help(examples=(
-        ("the logs of a lead-screw actuator to try identification on (PRBS and chirp, 40 s)",
-         ("atbmw datasets lead-screw -o lead_screw --seed 1",)),
+        ("the logs of a lead-screw actuator to try identification on (PRBS and chirp, 10 s)",
+         ("atbmw datasets lead-screw -o lead_screw --seed 1 --duration 10",)),
     )),
     "identify": Help(examples=(
         ("a model from a PRBS log, judged on a second log",

@@ -93,7 +93,8 @@ class FrictionIdentResult(IdentResult):
 def friction_placements(st) -> tuple:
     """Where a structure's friction may act (``Friction.drive_state``): at the input in every
     structure, and in the lag structure also on the drive's output (state 2), where a screw's
-    friction acts, past the drive's lag. The fit's starts try each; the data choose."""
+    friction acts, past the drive's lag. The fit tries each in turn until one passes its
+    residual tests, and keeps the least error of those it tried."""
     return (None, 2) if st.name == "lag" else (None,)
 
 
@@ -278,6 +279,15 @@ def _start_terms(terms, p_lin, st, u, delay: float) -> list[dict]:
     return out
 
 
+def _white(sim: _Simulator, lay: _Layout, res, record: tuple) -> bool:
+    """Whether a fit's simulation error passes the residual tests: then the place its friction
+    acts describes the record, and the other place need not be tried."""
+    u, y = record
+    ys, _ = sim.run(*lay.split(res.x))
+    e = y - ys
+    return bool(np.all(np.isfinite(e)) and dg.residual_tests(e, u).passed)
+
+
 def _best_start(sim: _Simulator, lay: _Layout, y, thetas: list) -> np.ndarray:
     """The start of least output error (each simulated once); sets the simulator's sub-steps
     to the rule's count at it, with a margin."""
@@ -457,12 +467,15 @@ def identify_friction(t, u, y, *, options: FrictionFitOptions = FrictionFitOptio
     starts = [(p_lin, x0)] + ([_swapped_lags(p_lin, x0)] if st.name == "lag" and not opts.fix
                               else [])
     fits = []
-    for placement in friction_placements(st):  # each refined from its best start; least wins
+    for placement in friction_placements(st):  # in turn, until one passes its residual tests
         sim.drive_state = placement
         theta0 = _best_start(sim, lay, y, [np.r_[ps[lay.free], [f[k] for k in lay.terms], xs]
                                             for ps, xs in starts for f in _start_terms(
                                                 lay.terms, ps, st, u, float(lin.model.delay))])
-        fits.append((*_refine(sim, lay, theta0, y, bounds, opts.max_nfev), sim.sub, placement))
+        res, scale = _refine(sim, lay, theta0, y, bounds, opts.max_nfev)
+        fits.append((res, scale, sim.sub, placement))
+        if _white(sim, lay, res, (u, y)):
+            break
     res, scale, sim.sub, sim.drive_state = min(fits, key=lambda f: f[0].cost)
     return _friction_result(sim, lay, (res, scale), (t, u, y), opts, loop, validation, lin)
 
@@ -490,9 +503,10 @@ def _friction_result(sim, lay, fitted, record, opts, loop, validation, lin) -> F
     model = StateSpaceModel(A, B, C, dt=None, input=opts.input, output=opts.output, friction=law,
                             delay=float(fvals["delay"]))
     fit = {"estimation": {"simulation": dg.nrmse_fit(y, ys)}}
+    val_tests = None
     if validation:
-        fit["validation"] = {"simulation": _validation_fit(sim, (p, fvals, model), validation,
-                                                           loop)}
+        val_fit, val_tests = _validation_fit(sim, (p, fvals, model), validation, loop)
+        fit["validation"] = {"simulation": val_fit}
     check = None
     if loop is not None:
         check = {"input_rms_error_percent": float(100 * np.linalg.norm(us - u) / np.linalg.norm(u)),
@@ -515,13 +529,15 @@ def _friction_result(sim, lay, fitted, record, opts, loop, validation, lin) -> F
         init=f"linear PEM ({lin.init}) + Coulomb scan", starts=(), friction=law, substeps=sim.sub,
         loop=None if loop is None else loop.as_dict(), input_check=check, physical=phys,
         covariance_method=sandwich.method if sandwich is not None else "",
+        validation_residual_tests=val_tests,
         std_white={} if sandwich is None else dict(zip(names, sandwich.white_std.tolist())))
 
 
-def _validation_fit(sim: _Simulator, fitted: tuple, validation: tuple, loop) -> float:
+def _validation_fit(sim: _Simulator, fitted: tuple, validation: tuple, loop):
     """The simulation fit (%) of the fitted ``(p, fvals, model)`` on ``validation`` =
-    ``(t, u, y[, reference])``, from the record's first output at rest; a delayed model runs on
-    the fit's own simulator (the engine holds no delay with friction)."""
+    ``(t, u, y[, reference])``, from the record's first output at rest, and the residual tests
+    of that simulation error (None if it is not finite); a delayed model runs on the fit's own
+    simulator."""
     p, fvals, model = fitted
     tv, uv, yv = validation[:3]
     x0 = [yv[0]] + [0.0] * (sim.st.order - 1)
@@ -533,4 +549,6 @@ def _validation_fit(sim: _Simulator, fitted: tuple, validation: tuple, loop) -> 
         yv_sim, _ = other.run(p, fvals, np.array(x0, dtype=float))
     else:
         yv_sim, _ = simulate_record(model, tv, drive_v, loop=loop, x0=x0)
-    return dg.nrmse_fit(yv, yv_sim)
+    ev = np.asarray(yv, dtype=float) - yv_sim
+    tests = dg.residual_tests(ev, uv) if np.all(np.isfinite(ev)) else None
+    return dg.nrmse_fit(yv, yv_sim), tests
