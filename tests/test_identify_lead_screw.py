@@ -187,3 +187,24 @@ def test_emps_with_an_estimated_delay_keeps_its_physical_parameters(tmp_path):
     for key in ("Fv", "Fc", "offset"):
         assert abs(ph[key] - PUBLISHED[key]) < 0.10 * abs(PUBLISHED[key]), (key, ph[key])
     assert abs(ph["M"] - PUBLISHED["M"]) < 0.15 * PUBLISHED["M"]
+
+
+def test_a_held_delay_whose_fit_does_not_converge_is_refused():
+    """The workflow's refusal of a fit at a held delay that ended without converging (a
+    least-squares status 0), before anything is written; a converged one passes."""
+    from dataclasses import replace
+
+    from atbmw_tool.errors import IdentificationError
+    from atbmw_tool.identification.synthetic_actuator import LeadScrew, lead_screw_record
+    from atbmw_tool.identification.pem import identify
+    from atbmw_tool.options import IdentifyOptions
+    from atbmw_tool.workflows.identify import check_held_delay
+
+    rec = lead_screw_record(LeadScrew(coulomb=0.0), "prbs", duration=2.0, seed=1)
+    res = identify(rec.t, rec.u, rec.y, IdentifyOptions(structure="lag", delay=0.003, n_starts=1))
+    assert res.success
+    check_held_delay(res, 0.003, "log.parquet")  # converged and above the mean: kept
+    stalled = replace(res, success=False, status=0, message="max_nfev reached")
+    with pytest.raises(IdentificationError, match=r"held delay of 0.003 s did not converge"):
+        check_held_delay(stalled, 0.003, "log.parquet")
+    check_held_delay(stalled, "auto", "log.parquet")  # an estimated delay: the usual path
