@@ -132,17 +132,12 @@ def identify_with_delay(setup, rec, fit):
     found = minimize_scalar(lambda d: loss(d, start), bounds=(max(best_delay - dt, 0.0),
                                                               best_delay + dt),
                             method="bounded", options={"xatol": XATOL * dt})
-    delay = float(found.x) if found.fun <= grid_loss(grid, best_delay) else best_delay
+    delay = float(found.x) if found.fun <= dict(grid)[best_delay] else best_delay
     start = _parameters(fits.get(delay, fits[best_delay]), setup)
     res = fit(replace(setup, options=replace(setup.options, n_starts=1), delay=delay,
                       delay_free=True, start=start), rec)
     grid_losses = tuple((f"delay {g[0] * 1e3:.6g} ms", g[1]) for g in grid)
     return replace(res, starts=res.starts + grid_losses)
-
-
-def grid_loss(grid, delay: float) -> float:
-    """The loss of the grid point at ``delay``."""
-    return dict(grid)[delay]
 
 
 def _parameters(res, setup) -> np.ndarray:

@@ -19,7 +19,7 @@ import numpy as np
 from ..lti.discretize import delay_split
 from .structures import _block_exponential, block_exponential_with_derivatives
 
-__all__ = ["delay_split", "lagged_inputs", "delayed_gains", "delayed_gains_with_derivatives"]
+__all__ = ["lagged_inputs", "delayed_gains", "delayed_gains_with_derivatives"]
 
 
 def lagged_inputs(u: np.ndarray, m: int, fractional: bool) -> np.ndarray:

@@ -15,7 +15,8 @@ from ..errors import DataError
 from ..timegrid import uniform_dt as _uniform_dt
 from ..models import StateSpaceModel
 from .known_loop import KnownLoop
-from .delayed_input import delay_split, delayed_gains, lagged_inputs
+from ..lti.discretize import delay_split
+from .delayed_input import delayed_gains, lagged_inputs
 from .structures import discretize, dot, lstsq_tall, mix, state_filter
 
 __all__ = ["nrmse_fit", "compare", "predict", "Innovations", "innovations", "ResidualTests", "residual_tests",

@@ -38,7 +38,7 @@ from ..friction import Friction, friction_substeps, velocity_row
 from ..models import Signal, StateSpaceModel
 from . import diagnostics as dg
 from .known_loop import KnownLoop, default_smoothing
-from .delayed_input import delay_split
+from ..lti.discretize import delay_split
 from .pem import IdentResult
 from .structures import make_structure
 
@@ -447,12 +447,11 @@ def identify_friction(t, u, y, *, options: FrictionFitOptions = FrictionFitOptio
     if not v_s > 0:
         raise DataError(f"the smoothing v_s must be > 0, got {v_s:g}", field="friction.smoothing")
     st = make_structure(opts.structure, opts.order)
-    if opts.delay == "auto" and st.name == "free":
-        from dataclasses import replace
+    from dataclasses import replace
 
-        from .delay_search import hold_zeros_for_delay
+    from .delay_search import hold_zeros_for_delay
 
-        opts = replace(opts, fix=hold_zeros_for_delay(st, dict(opts.fix or {}), opts.delay))
+    opts = replace(opts, fix=hold_zeros_for_delay(st, dict(opts.fix or {}), opts.delay))
     p_lin, lin = _linear_start(t, u, y, st, opts)
     terms = tuple(opts.terms) + (("delay",) if opts.delay == "auto" else ())
     lay = _layout(st, dict(opts.fix or {}), terms, p_lin, float(lin.model.delay))

@@ -232,8 +232,7 @@ def identify(t, u, y, options: O.IdentifyOptions | None = None, *,
     options = O.IdentifyOptions() if options is None else options
     st = make_structure(options.structure, options.order)
     _check_fix(st, options)
-    if options.delay == "auto" and st.name == "free":
-        options = replace(options, fix=hold_zeros_for_delay(st, options.fix, options.delay))
+    options = replace(options, fix=hold_zeros_for_delay(st, options.fix, options.delay))
     free = np.array([i for i, nme in enumerate(st.param_names) if nme not in options.fix],
                     dtype=int)
     unknowns = Unknowns(free, K=options.estimate_K, x0=options.estimate_x0)

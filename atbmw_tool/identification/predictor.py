@@ -10,8 +10,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .delayed_input import (delay_split, delayed_gains, delayed_gains_with_derivatives,
-                            lagged_inputs)
+from ..lti.discretize import delay_split
+from .delayed_input import delayed_gains, delayed_gains_with_derivatives, lagged_inputs
 from .structures import (Structure, discretize, discretize_with_derivatives, dot, gram,
                          lstsq_tall, mix, output_filter, state_filter)
 
@@ -220,7 +220,7 @@ class Predictor:
                 else:
                     Ad, Bd, Kd, G = discretize(A, B, K, self.dt)
                     dAd = dBd = dKd = None
-                if self.U is not None:
+                if self.U is not None and self.frac > 0:  # a whole-sample delay keeps Gamma B
                     if derivatives:
                         Bd, dBd = delayed_gains_with_derivatives(A, B, self.dt, self.frac,
                                                                  self.dA, self.dB)
