@@ -10,7 +10,9 @@ below 1.5 on 2 cores); on a loaded machine the times scale with the load and the
 says so.
 
 ``--seed K`` runs another draw of the same generator (the counts then vary: the set is
-realistic, not tuned).
+realistic, not tuned). ``--noise`` adds a noise bound to every design: measurement noise
+of 0.1 % of the output range and at most 5 % of the input range of ``u`` rms (the ranges
+are assumed: ``tests.realistic_actuators.noise_targets``).
 """
 
 from __future__ import annotations
@@ -25,15 +27,16 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from atbmw_tool.tuning.targets import DesignTargets, design_to_targets  # noqa: E402
-from tests.realistic_actuators import SEED, realistic_set  # noqa: E402
+from tests.realistic_actuators import SEED, noise_targets, realistic_set  # noqa: E402
 
 MEDIAN_TARGET, MAX_TARGET, LOW_LOAD = 3.0, 10.0, 1.5
 
 
-def run(kind: str, cases) -> tuple[list, list, dict, dict]:
+def run(kind: str, cases, noise: bool = False) -> tuple[list, list, dict, dict]:
     times, cpu, met, refused = [], [], {}, {}
     for c in cases:
-        t = DesignTargets(bandwidth=c.bandwidth, phase_margin=45.0, gain_margin=6.0)
+        t = DesignTargets(bandwidth=c.bandwidth, phase_margin=45.0, gain_margin=6.0,
+                          **(noise_targets(c) if noise else {}))
         t0, c0 = time.perf_counter(), time.process_time()
         res = design_to_targets(c.nominal, t, kind=kind, robust_to={"true": c.true})
         times.append(time.perf_counter() - t0)
@@ -47,12 +50,13 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seed", type=int, default=SEED)
     ap.add_argument("--kind", action="append", choices=["uie-lqg", "lqg", "pid"])
+    ap.add_argument("--noise", action="store_true", help="add the noise bound to every design")
     args = ap.parse_args()
     cases = realistic_set(seed=args.seed)
     ok = True
     for kind in args.kind or ["uie-lqg", "pid"]:
         load0 = os.getloadavg()[0]
-        times, cpu, met, refused = run(kind, cases)
+        times, cpu, met, refused = run(kind, cases, args.noise)
         load1 = os.getloadavg()[0]
         med, mx = statistics.median(times), max(times)
         low = max(load0, load1) < LOW_LOAD

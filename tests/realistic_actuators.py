@@ -25,6 +25,8 @@ from atbmw_tool.models import Signal, StateSpaceModel
 SEED = 20250919
 N_CASES = 24
 DT = 1e-3
+#: Assumed input range of every actuator (the set has no drive data): +-10 V.
+INPUT_RANGE = 20.0
 
 
 @dataclass(frozen=True)
@@ -146,3 +148,16 @@ def realistic_set(seed: int = SEED, n: int = N_CASES) -> list[Case]:
     """The ``n`` cases of the set, reproducible from ``seed``."""
     rng = np.random.default_rng(np.random.SeedSequence(seed))
     return [make_case(i, rng) for i in range(n)]
+
+
+def noise_targets(case) -> dict:
+    """``noise_std`` 0.1 % of the actuator's output range and ``u_noise_rms`` 5 % of its
+    input range, under stated assumptions (the set records neither range): the input range
+    is :data:`INPUT_RANGE` (+-10 V) and the output range the amplitude that a full-range
+    sinusoid at the design bandwidth ``W`` drives through the nominal model,
+    ``INPUT_RANGE |P(jW)|`` (53 mm for 40/(s (0.02 s + 1)) at 15 rad/s).
+    """
+    m = case.nominal
+    s = 1j * case.bandwidth
+    P = (m.C @ np.linalg.solve(s * np.eye(m.n_states) - m.A, m.B))[0, 0]
+    return {"noise_std": 1e-3 * INPUT_RANGE * abs(P), "u_noise_rms": 0.05 * INPUT_RANGE}

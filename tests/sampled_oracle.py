@@ -54,10 +54,24 @@ def controller_yu(ctrl, dt):
 
 
 def controller_ru(ctrl, dt):
-    """The discrete controller with inputs ``(r, y)`` and output ``u``."""
-    if getattr(ctrl, "kind", "") == "pid":  # b = c = 1: u = C (r - y)
-        Cd = controller_yu(ctrl, dt)
-        return ct.ss(Cd.A, np.hstack([Cd.B, -Cd.B]), Cd.C, np.hstack([Cd.D, -Cd.D]), dt)
+    """The discrete controller with inputs ``(r, y)`` and output ``u``.
+
+    A PIDF ``u = C_r r - C y`` with the set-point weights, ``C_r = b K_P + K_I/s +
+    c K_D N s/(s + N)``: each path the ``c2d(., dt, 'zoh')`` of its transfer function."""
+    if getattr(ctrl, "kind", "") == "pid":  # u = K_I/s (r - y) + R(s) r - Y(s) y
+        s = ct.tf("s")
+        KP, KI, KD, N = ctrl.K_P, ctrl.K_I, ctrl.K_D, ctrl.N
+        integral = ct.c2d(ct.ss([[0.0]], [[KI, -KI]], [[1.0]], [[0.0, 0.0]]), dt, "zoh")
+        paths = [integral]
+        b, c = getattr(ctrl, "b", 1.0), getattr(ctrl, "c", 1.0)
+        for gain, weight_p, weight_d, col in ((1.0, b, c, 0), (-1.0, 1.0, 1.0, 1)):
+            path = gain * (weight_p * KP + (weight_d * KD * N * s / (s + N) if KD else 0))
+            d = ct.c2d(ct.ss(path), dt, "zoh")
+            B = np.zeros((d.nstates, 2))
+            D = np.zeros((1, 2))
+            B[:, col:col + 1], D[:, col:col + 1] = d.B, d.D
+            paths.append(ct.ss(d.A, B, d.C, D, dt))
+        return ct.parallel(*paths)
     k = ctrl.as_lti(dt)
     return ct.ss(k.A, k.B[:, 0:2], k.C[0:1], k.D[0:1, 0:2], dt)
 
@@ -362,3 +376,36 @@ def feasible_lqg(nominal, true, W, dt, *, pm=45.0, gm=6.0, ms=2.0, seed=0, margi
     k = lqg_controller(nominal, 10 ** x[0] / g0 ** 2, 10 ** x[1] * W ** 2 / g0 ** 2,
                        10 ** x[2] / g0 ** 2)
     return k, best["s"]
+
+
+# ----------------------------------------------------------------- noise and overshoot
+
+def noise_to_u_rms(ctrl, model, dt, sigma):
+    """rms of ``u`` caused by white measurement noise of std ``sigma`` per sample, on the
+    sampled loop: ``sigma`` times the H2 norm of ``n -> u`` (the controller reads ``y + n``),
+    from the impulse response of python-control's closed loop summed in a plain numpy loop."""
+    Ky = -controller_yu(ctrl, dt)                       # u = Ky (y + n)
+    Pd = ct.c2d(plant_ct(model), dt, "zoh")
+    T = ct.feedback(Ky, Pd, sign=+1)                    # n -> u
+    A, B, C, D = (np.asarray(m, dtype=float) for m in (T.A, T.B, T.C, T.D))
+    radius = float(np.abs(np.linalg.eigvals(A)).max())
+    assert radius < 1.0, "the loop must be stable"
+    steps = int(np.ceil(np.log(1e-14) / np.log(radius))) + 10
+    x = B[:, 0].copy()
+    total = float(D[0, 0]) ** 2
+    for _ in range(steps):
+        total += float(C[0] @ x) ** 2
+        x = A @ x
+    return sigma * math.sqrt(total)
+
+
+def step_overshoot(ctrl, model, dt, t_end=3.0):
+    """Overshoot (%) of the sampled loop's step ``r -> y`` over its final value (python-control)."""
+    K = controller_ru(ctrl, dt)
+    Pd = ct.c2d(plant_ct(model), dt, "zoh")
+    Kc = ct.ss(K.A, K.B, K.C, K.D, dt, inputs=["r", "y"], outputs=["u"])
+    Pc = ct.ss(Pd.A, Pd.B, Pd.C, Pd.D, dt, inputs=["u"], outputs=["y"])
+    Try = ct.interconnect([Kc, Pc], inplist=["r"], outlist=["y"])
+    y = np.asarray(ct.step_response(Try, np.arange(0.0, t_end, dt)).outputs).ravel()
+    final = float(np.real(np.asarray(Try(1.0)).ravel()[0]))
+    return max(0.0, 100.0 * (y.max() / final - 1.0))

@@ -12,6 +12,11 @@ targets (``--kind uie-lqg`` and ``--kind pid``) must meet at least 22 of the 24,
 it writes must hold when judged the same way (to 0.1 deg and 0.1 dB: no false acceptance),
 and ``check`` with the same limits must pass it on both plants (design and check agree).
 
+With measurement noise of 0.1 % of each actuator's output range and at most 5 % of its
+input range of ``u`` rms (:func:`~tests.realistic_actuators.noise_targets`, its assumed
+ranges), every kind must write at least 20 of the 24, and every written design must also
+meet the noise bound under python-control (:func:`~tests.sampled_oracle.noise_to_u_rms`).
+
 The whole set is slow (``make test-realistic``, run by ``.ci/run``); three cases, one per
 family, run in ``make test``.
 """
@@ -28,9 +33,9 @@ import pytest
 from atbmw_tool.analysis.loop_check import CheckGates, check_loop
 from atbmw_tool.tuning.targets import DesignTargets, design_to_targets
 
-from .realistic_actuators import DT, realistic_set
+from .realistic_actuators import DT, noise_targets, realistic_set
 from .sampled_oracle import (controller_ru, controller_yu, feasible_lqg, feasible_pidf, judge,
-                             pidf_d)
+                             noise_to_u_rms, pidf_d)
 
 CASES = realistic_set()
 PM, GM, MS = 45.0, 6.0, 2.0
@@ -38,8 +43,20 @@ TOL_DEG, TOL_DB = 0.1, 0.1
 QUICK = [0, 3, 9]   # integrating, stable, unstable
 
 
-def targets(case) -> DesignTargets:
-    return DesignTargets(bandwidth=case.bandwidth, phase_margin=PM, gain_margin=GM)
+def targets(case, noise: bool = False) -> DesignTargets:
+    return DesignTargets(bandwidth=case.bandwidth, phase_margin=PM, gain_margin=GM,
+                         **(noise_targets(case) if noise else {}))
+
+
+def noise_failures(ctrl, case) -> list[str]:
+    """Where python-control finds the noise-to-u rms above the case's bound."""
+    nt = noise_targets(case)
+    out = []
+    for name, plant in (("nominal", case.nominal), ("true", case.true)):
+        rms = noise_to_u_rms(ctrl, plant, DT, nt["noise_std"])
+        if rms > nt["u_noise_rms"] * (1 + 1e-6):
+            out.append(f"{name}: noise-to-u rms {rms:.4g} > {nt['u_noise_rms']:g}")
+    return out
 
 
 def independent_failures(Cyu, K, case, controller_pole: float) -> list[str]:
@@ -104,12 +121,13 @@ def _controller_pole(ctrl) -> float:
     return float(np.abs(np.linalg.eigvals(A)).max()) if A.size else 0.0
 
 
-def _design_and_verify(kind: str, indices) -> dict:
+def _design_and_verify(kind: str, indices, noise: bool = False) -> dict:
     met, refused, false_accept, disagree = [], {}, {}, {}
     gates = CheckGates(min_phase_margin=PM, min_gain_margin=GM, max_sensitivity=MS)
     for i in indices:
         c = CASES[i]
-        res = design_to_targets(c.nominal, targets(c), kind=kind, robust_to={"true": c.true})
+        res = design_to_targets(c.nominal, targets(c, noise), kind=kind,
+                                robust_to={"true": c.true})
         if not res.success:
             refused[c.name] = res.binding
             continue
@@ -119,6 +137,7 @@ def _design_and_verify(kind: str, indices) -> dict:
         assert ctrl.kind in (expected, "lqg"), ctrl.kind
         fails = independent_failures(controller_yu(ctrl, DT), controller_ru(ctrl, DT), c,
                                      _controller_pole(ctrl))
+        fails += noise_failures(ctrl, c) if noise else []
         if fails:
             false_accept[c.name] = fails
         for plant in (c.nominal, c.true):
@@ -143,6 +162,12 @@ def test_three_realistic_cases_met_and_verified(kind):
     assert len(r["met"]) == len(QUICK), r
 
 
+def test_three_realistic_cases_with_a_noise_bound():
+    r = _design_and_verify("uie-lqg", QUICK, noise=True)
+    assert not r["false"] and not r["disagree"], r
+    assert len(r["met"]) == len(QUICK), r
+
+
 # ----------------------------------------------------------------- the whole set (slow)
 
 @pytest.mark.slow
@@ -161,3 +186,13 @@ def test_whole_realistic_set_met_verified_and_checked(kind):
     assert len(r["met"]) >= 22, r
     if kind == "uie-lqg":  # honest kinds: a UIE that does nothing is written as an LQG
         assert sum(k == "uie_lqg" for _, k in r["met"]) >= 22, r["met"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", ["uie-lqg", "lqg", "pid"])
+def test_whole_realistic_set_with_a_noise_bound(kind):
+    r = _design_and_verify(kind, range(len(CASES)), noise=True)
+    print(f"\n{kind} with a noise bound: met {len(r['met'])}/24; refused {r['refused']}")
+    assert not r["false"], f"false acceptances: {r['false']}"
+    assert not r["disagree"], f"check disagrees with design: {r['disagree']}"
+    assert len(r["met"]) >= 20, r

@@ -16,9 +16,17 @@ import numpy as np
 
 from ..errors import DesignError
 from ..lti.connect import servo_loop
+from ..lti.freqresp import siso_response
+from ..lti.norms import discrete_h2_norm
 from .sampled import sampled_plant
 
-__all__ = ["StepRun", "sampled_step", "step_horizon"]
+__all__ = ["StepRun", "sampled_step", "step_horizon", "sampled_step_extremes",
+           "noise_to_u_gain", "sampled_overshoot"]
+
+#: :func:`sampled_step_extremes` is exact at every sample up to this one, then it takes
+#: ``_SPARSE_STEPS`` geometrically spaced samples to the end.
+_DENSE_STEPS = 600
+_SPARSE_STEPS = 300
 
 
 @dataclass(frozen=True, eq=False)
@@ -94,3 +102,140 @@ def sampled_step(controller, plant, *, t_end: float, amplitude: float = 1.0,
     y = X @ C[0]
     u = X @ C[1] + D[1, 0] * r
     return StepRun(t=t, r=r, y=y, u=u)
+
+
+def sampled_step_extremes(A, Br, C, D, n_end: int) -> tuple[np.ndarray, np.ndarray]:
+    """Largest and smallest value of each output of the unit-step responses of stacked stable
+    sampled systems, over the samples ``0 .. n_end``.
+
+    By eigen-decomposition, exact at every sample up to ``_DENSE_STEPS`` and then on a
+    geometric set of samples; a defective system is iterated sample by sample.
+
+    Parameters
+    ----------
+    A : (k, N, N) array
+    Br : (k, N, 1) array
+    C : (k, p, N) array
+    D : (k, p, 1) array
+    n_end : int
+
+    Returns
+    -------
+    (high, low) : (k, p) arrays
+
+    Examples
+    --------
+    ``x[k+1] = 0.5 x[k] + 0.5 r``, ``y = x``: the step rises from 0 towards 1.
+
+    >>> hi, lo = sampled_step_extremes(np.array([[[0.5]]]), np.array([[[0.5]]]),
+    ...                                np.array([[[1.0]]]), np.array([[[0.0]]]), 40)
+    >>> round(float(hi[0, 0]), 9), float(lo[0, 0])
+    (1.0, 0.0)
+    """
+    ks = np.arange(0, min(n_end, _DENSE_STEPS) + 1)
+    if n_end > _DENSE_STEPS:
+        ks = np.unique(np.concatenate([ks, np.geomspace(_DENSE_STEPS, n_end, _SPARSE_STEPS)
+                                       .astype(int)]))
+    p = C.shape[1]
+    high, low = np.full((A.shape[0], p), np.nan), np.full((A.shape[0], p), np.nan)
+    lam, V = np.linalg.eig(A)
+    cond = np.linalg.cond(V)
+    good = np.isfinite(cond) & (cond < 1e9)
+    if np.any(good):
+        lg, Vg = lam[good], V[good]
+        coef = np.linalg.solve(Vg, Br[good].astype(complex))[..., 0]
+        ow = C[good].astype(complex) @ Vg                       # (g, p, N)
+        with np.errstate(all="ignore"):
+            loglam = np.log(np.where(lg == 0, 1e-300, lg))
+            # x[k] = sum_{j<k} A^j B: (1 - lam^k) / (1 - lam) per mode
+            phi = -np.expm1(ks[None, :, None] * loglam[:, None, :]) / (1.0 - lg)[:, None, :]
+        out = np.real(np.einsum("kmn,kpn->kpm", phi, ow * coef[:, None, :])) + D[good]
+        high[good], low[good] = out.max(axis=2), out.min(axis=2)
+    for i in np.flatnonzero(~good):  # defective: iterate
+        x = np.zeros(A.shape[1])
+        out = [C[i] @ x + D[i, :, 0]]
+        for _ in range(n_end):
+            x = A[i] @ x + Br[i, :, 0]
+            out.append(C[i] @ x + D[i, :, 0])
+        high[i], low[i] = np.max(out, axis=0), np.min(out, axis=0)
+    return high, low
+
+
+def _sampled_loop(controller, plant, dt, delay):
+    dt = float(dt or getattr(controller, "dt", None) or 1e-3)
+    return servo_loop(controller.as_lti(dt), sampled_plant(plant, dt, delay),
+                      measurement_noise=True), dt
+
+
+def noise_to_u_gain(controller, plant, *, dt: float | None = None, delay: float = 0.0) -> float:
+    """The rms of ``u`` per unit of white measurement noise on the sampled loop that runs.
+
+    The controller reads ``y + n`` at each sample, ``n`` white with standard deviation 1;
+    the figure is the exact H2 norm of the sampled closed loop from ``n`` to ``u``
+    (:func:`~atbmw_tool.lti.norms.discrete_h2_norm`, a discrete Lyapunov equation). A noise
+    of standard deviation ``sigma`` gives ``sigma`` times it.
+
+    Parameters
+    ----------
+    controller : UieLqgController or PidController
+    plant : StateSpaceModel
+        Continuous SISO plant.
+    dt : float, optional
+        The controller's ``dt`` by default.
+    delay : float
+        An extra input delay (s), exact.
+
+    Returns
+    -------
+    float
+        ``inf`` when the sampled loop is unstable.
+
+    Examples
+    --------
+    A proportional gain of 2 on ``1/s`` passes the noise at once and then through the loop:
+
+    >>> from atbmw_tool.synthesis.pid import PidController
+    >>> from atbmw_tool.models import StateSpaceModel
+    >>> P = StateSpaceModel(A=[[0.0]], B=[[1.0]], C=[[1.0]])
+    >>> g = noise_to_u_gain(PidController(K_P=2.0, K_I=0.0, K_D=0.0, N=0.0, dt=0.01), P)
+    >>> # u = -2 (y + n), y[k+1] = 0.98 y[k] - 0.02 n[k]: 2 sqrt(1 + 0.02^2 / (1 - 0.98^2))
+    >>> round(g, 9), round(2 * (1 + 0.02 ** 2 / (1 - 0.98 ** 2)) ** 0.5, 9)
+    (2.010075631, 2.010075631)
+    """
+    (A, B, C, D), _ = _sampled_loop(controller, plant, dt, delay)
+    return float(discrete_h2_norm(A, B[:, -1:], C[1:2], D[1:2, -1:]))
+
+
+def sampled_overshoot(controller, plant, *, dt: float | None = None, delay: float = 0.0,
+                      t_end: float | None = None) -> float:
+    """Overshoot (%) of the sampled loop's step response ``r -> y`` over its final value.
+
+    Every sample up to :data:`_DENSE_STEPS`, then geometrically spaced ones to ``t_end``
+    (by default 60 time constants of the slowest closed-loop pole, at most 600 s).
+
+    Returns
+    -------
+    float
+        ``max(0, 100 (max_k y[k] / y_final - 1))``; nan when the sampled loop is unstable.
+
+    Examples
+    --------
+    >>> from atbmw_tool.synthesis.pid import PidController
+    >>> from atbmw_tool.models import StateSpaceModel
+    >>> P = StateSpaceModel(A=[[0.0, 1.0], [0.0, -1.0]], B=[[0.0], [1.0]], C=[[1.0, 0.0]])
+    >>> c = PidController(K_P=4.0, K_I=0.0, K_D=0.0, N=0.0, dt=0.001)
+    >>> # zeta = 0.25 continuous: 100 exp(-pi zeta / sqrt(1 - zeta^2)) = 44.43 %
+    >>> round(sampled_overshoot(c, P), 1)
+    44.5
+    """
+    (A, B, C, D), dt = _sampled_loop(controller, plant, dt, delay)
+    radius = float(np.abs(np.linalg.eigvals(A)).max())
+    if radius >= 1.0:
+        return float("nan")
+    if t_end is None:
+        t_end = min(60.0 * dt / max(-np.log(max(radius, 1e-300)), 1e-12), 600.0)
+    Br, Cy, Dy = B[None, :, :1], C[None, :1], D[None, :1, :1]
+    final = float(np.real(siso_response(A[None], Br, Cy, Dy, [1.0])[0, 0]))
+    high, low = sampled_step_extremes(A[None], Br, Cy, Dy, int(np.ceil(t_end / dt)))
+    peak = high[0, 0] if final >= 0 else low[0, 0]
+    return float(max(0.0, 100.0 * (peak / final - 1.0)))

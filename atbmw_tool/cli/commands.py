@@ -15,6 +15,29 @@ from .pid_cmd import tune
 
 wf_targets = _Lazy("atbmw_tool.workflows.design_targets")
 
+#: The recovery check's options (design and check).
+SettlingTimeOption = Annotated[Optional[float], typer.Option(
+    "--settling-time", help="Recovery: |y - r| <= 2 % of A from T s after the step (2.5).")]
+MaxOvershootOption = Annotated[Optional[float], typer.Option(
+    "--max-overshoot", help="Recovery: largest overshoot [% of A] of the saturated steps (25); "
+                            "the linear loop's is --overshoot.")]
+_RobustDelay = Annotated[Optional[float], typer.Option(
+    "--robust-to-delay", help="With --bandwidth: an input delay up to D [s] on the model (exact "
+                              "in the sampled loop).")]
+_RobustLag = Annotated[Optional[float], typer.Option(
+    "--robust-to-lag", help="With --bandwidth: an extra first-order lag up to TAU [s].")]
+_NoiseStd = Annotated[Optional[float], typer.Option(
+    "--noise-std", help="With --bandwidth: white measurement noise per sample (output units); "
+                        "reports the rms of u it causes (sampled loop, exact H2).")]
+_UNoiseRms = Annotated[Optional[float], typer.Option(
+    "--u-noise-rms", help="With --noise-std: largest rms of u that noise may cause.")]
+_Overshoot = Annotated[Optional[float], typer.Option(
+    "--overshoot", help="With --bandwidth: largest overshoot [%] of the linear sampled loop's "
+                        "step r -> y (saturated steps: --max-overshoot).")]
+_RollOff = Annotated[Optional[float], typer.Option(
+    "--roll-off", help="With --bandwidth: |K(y -> u)| at Nyquist at least DB below its value "
+                       "at the crossover.")]
+
 
 @app.command()
 @boundary
@@ -39,14 +62,15 @@ def design(
         "--u-max", help="With --bandwidth: peak |u| allowed for a reference step of --step.")] = None,
     step: Annotated[Optional[float], typer.Option(
         "--step", help="Reference step amplitude for --u-max (output units).")] = None,
+    noise_std: _NoiseStd = None,
+    u_noise_rms: _UNoiseRms = None,
+    overshoot: _Overshoot = None,
+    roll_off: _RollOff = None,
     robust_to: Annotated[Optional[list[str]], typer.Option(
         "--robust-to", help="Plant spec the targets must also hold on (repeatable), or "
                             "'identified' for the model's identification covariance.")] = None,
-    robust_to_delay: Annotated[Optional[float], typer.Option(
-        "--robust-to-delay", help="With --bandwidth: an input delay up to D [s] on the model "
-                                  "(exact in the sampled loop).")] = None,
-    robust_to_lag: Annotated[Optional[float], typer.Option(
-        "--robust-to-lag", help="With --bandwidth: an extra first-order lag up to TAU [s].")] = None,
+    robust_to_delay: _RobustDelay = None,
+    robust_to_lag: _RobustLag = None,
     continuous: Annotated[bool, typer.Option(
         "--continuous", help="With --bandwidth: judge the targets on the continuous loop instead "
                              "of the sampled one.")] = False,
@@ -66,10 +90,8 @@ def design(
     max_step: Annotated[Optional[float], typer.Option(
         "--max-step", help="With --bandwidth and --u-limits: recovery from saturation after "
                            "steps of +A and -A, a final gate (docs/saturation.md).")] = None,
-    settling_time: Annotated[Optional[float], typer.Option(
-        "--settling-time", help="Recovery: |y - r| <= 2 % of A from T s after the step (2.5).")] = None,
-    max_overshoot: Annotated[Optional[float], typer.Option(
-        "--max-overshoot", help="Recovery: largest overshoot [% of A] (25).")] = None,
+    settling_time: SettlingTimeOption = None,
+    max_overshoot: MaxOvershootOption = None,
     as_json: JsonOption = False,
 ):
     """Design a controller from a model: UIE-integrated LQG (default), plain LQG, or PID.
@@ -79,11 +101,13 @@ def design(
     """
     recovery = _recovery_targets(u_limits, max_step, settling_time, max_overshoot)
     targets = dict(gain_margin=gain_margin, max_sensitivity=max_sensitivity,
-                   delay_margin=delay_margin, u_max=u_max, step=step)
+                   delay_margin=delay_margin, u_max=u_max, step=step, noise_std=noise_std,
+                   u_noise_rms=u_noise_rms, overshoot=overshoot, roll_off=roll_off)
     families = dict(robust_delay=robust_to_delay, robust_lag=robust_to_lag)
     given = (bandwidth, recovery, *targets.values(), *families.values())
     if any(v is not None for v in given) or bool(robust_to) or best_effort or continuous or force:
-        _refuse_without_bandwidth(bandwidth, wc, config, step=step, u_max=u_max)
+        _refuse_without_bandwidth(bandwidth, wc, config, step=step, u_max=u_max,
+                                  noise=(noise_std, u_noise_rms))
         fields = dict(phase_margin=phase_margin, dt=dt, continuous=continuous, **targets)
         t = wf_targets.DesignTargets(bandwidth=bandwidth, **{  # None: the default; bad: exit 1
             k: v for k, v in fields.items() if v is not None})
@@ -127,12 +151,13 @@ def _recovery_targets(u_limits, max_step, settling_time, max_overshoot):
                                     settling_time=settling_time, max_overshoot=max_overshoot)
 
 
-def _refuse_without_bandwidth(bandwidth, wc, config, *, step, u_max) -> None:
+def _refuse_without_bandwidth(bandwidth, wc, config, *, step, u_max, noise=None) -> None:
     """The options design by targets needs (--bandwidth, --u-max with --step) or excludes
     (--wc, --config): a usage error naming the option."""
     if bandwidth is None:
         raise typer.BadParameter("the targets --gain-margin, --max-sensitivity, --delay-margin, "
-                                 "--u-max, --step, --max-step, --robust-to, --robust-to-delay, "
+                                 "--u-max, --step, --noise-std, --u-noise-rms, --overshoot, "
+                                 "--roll-off, --max-step, --robust-to, --robust-to-delay, "
                                  "--robust-to-lag, --continuous and --best-effort need "
                                  "--bandwidth", param_hint="--bandwidth")
     if wc is not None:
@@ -141,6 +166,9 @@ def _refuse_without_bandwidth(bandwidth, wc, config, *, step, u_max) -> None:
     if config is not None:
         raise typer.BadParameter("--config and --bandwidth exclude each other: weights or targets",
                                  param_hint="--config")
+    if noise is not None and noise[1] is not None and noise[0] is None:
+        raise typer.BadParameter("--u-noise-rms needs --noise-std: it bounds the rms of u that "
+                                 "measurement noise of that std causes", param_hint="--noise-std")
     if (step is None) != (u_max is None):
         missing, given = ("--u-max", "--step") if u_max is None else ("--step", "--u-max")
         raise typer.BadParameter(f"{given} needs {missing}: the effort target is the peak |u| "

@@ -239,7 +239,7 @@ def interconnect(blocks, inputs, outputs) -> tuple:
     return _close(A, B, C, D, F, G, H)
 
 
-def servo_loop(controller, plant) -> tuple:
+def servo_loop(controller, plant, *, measurement_noise: bool = False) -> tuple:
     """The closed loop of a controller and a SISO plant: input ``r``, outputs ``(y, u, ...)``.
 
     Parameters
@@ -247,11 +247,15 @@ def servo_loop(controller, plant) -> tuple:
     controller : system
         Inputs ``(r, y)`` (columns 0 and 1), outputs ``u`` first, then any others.
     plant : system, ``u -> y`` (a stack broadcasts)
+    measurement_noise : bool
+        Add an input ``n`` (the last one) that the controller reads with ``y``: it sees
+        ``y + n``, as a sensor's noise enters the loop.
 
     Returns
     -------
     (A, B, C, D) : arrays
-        States ``[x_plant; x_controller]``; outputs ``y``, then the controller's outputs in
+        States ``[x_plant; x_controller]``; inputs ``r``, the controller's extra inputs and
+        ``n`` (with ``measurement_noise``); outputs ``y``, then the controller's outputs in
         order.
 
     Examples
@@ -262,8 +266,17 @@ def servo_loop(controller, plant) -> tuple:
     >>> A, B, C, D = servo_loop(k, ([[0.0]], [[1.0]], [[1.0]], [[0.0]]))
     >>> A.item(), C.ravel()
     (-2.0, array([ 1., -2.]))
+
+    Noise at the sensor reaches ``u`` as ``-2 n`` at once, then through the loop:
+
+    >>> A, B, C, D = servo_loop(k, ([[0.0]], [[1.0]], [[1.0]], [[0.0]]), measurement_noise=True)
+    >>> B.ravel(), D[1].ravel()
+    (array([ 2., -2.]), array([ 2., -2.]))
     """
     k = _abcd(controller)
+    if measurement_noise:  # the y column once more, as the input n
+        k = (k[0], np.concatenate([k[1], k[1][..., 1:2]], axis=-1), k[2],
+             np.concatenate([k[3], k[3][..., 1:2]], axis=-1))
     q = k[2].shape[-2]
     k_out = ("u",) + tuple(f"_k{j}" for j in range(1, q))
     k_in = ("r", "y") + tuple(f"_in{j}" for j in range(2, k[1].shape[-1]))

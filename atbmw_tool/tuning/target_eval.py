@@ -10,6 +10,13 @@ guards read, in the judged domain (the sampled loop by default, the continuous o
 * ``stable`` (the judged loop), ``radius`` (spectral radius of the sampled loop);
 * ``phase_margin``, ``gain_margin_db`` (two-sided), ``Ms``, ``delay_margin`` (s),
   ``bandwidth``, ``crossover`` (highest gain crossover), ``peak_u`` (reference step);
+* ``roll_off`` (dB): ``|K|`` at the highest gain crossover over ``|K|`` at the Nyquist
+  frequency, ``K`` the sampled controller's feedback path ``y -> u``;
+* on the sampled loop whichever loop is judged (the loop that runs), when asked:
+  ``noise_gain``, the H2 norm of the closed loop from white measurement noise (one
+  unit of standard deviation per sample, read by the controller with ``y``) to ``u``
+  (:func:`~atbmw_tool.lti.norms.discrete_h2_norm`), and ``overshoot`` (%), the largest
+  excess of the step response ``r -> y`` over its final value, at every sample;
 * ``moved_pole``: the fastest continuous closed-loop pole that the feedback moved -- a
   pole ``lam`` is *unmoved* when a stable open-loop plant pole ``p`` has
   ``|lam - p| <= UNMOVED_TOLERANCE |p|`` (a drive lag or a Pade pair the loop barely
@@ -25,13 +32,15 @@ from typing import NamedTuple
 import numpy as np
 
 from ..analysis.loop_batch import frequency_figures, step_peak
+from ..analysis.step_response import sampled_step_extremes
 from ..lti.connect import servo_loop
 from ..lti.discretize import delayed_zoh
 from ..lti.freqresp import evaluation_points, frequency_response, siso_response
+from ..lti.norms import discrete_h2_norm
 
 __all__ = ["ControllerStack", "PlantSet", "AnalysisPlant", "evaluate", "UNMOVED_TOLERANCE",
            "Figures", "SAMPLE_RATE_LIMIT", "CROSSOVER_RATIO", "USER_TARGETS", "UIE_EFFECT_DB",
-           "uie_effect_db"]
+           "uie_effect_db", "overshoot_slack", "roll_off_slack"]
 
 #: A closed-loop pole within this relative distance of a stable open-loop plant pole is
 #: one that the feedback did not move (it never counts against the sample rate).
@@ -45,9 +54,17 @@ CROSSOVER_RATIO = 6.0
 UIE_EFFECT_DB = 1.0
 #: The targets a user sets (the others are implicit guards).
 USER_TARGETS = ("bandwidth", "phase_margin", "gain_margin", "max_sensitivity",
-                "delay_margin", "u_max")
-_DENSE_STEPS = 600
-_SPARSE_STEPS = 300
+                "delay_margin", "u_max", "u_noise_rms", "overshoot", "roll_off")
+
+
+def overshoot_slack(overshoot, limit: float):
+    """Normalized slack of an overshoot (%) against its limit (a 0 % limit counts per 1 %)."""
+    return (limit - np.asarray(overshoot, dtype=float)) / max(limit, 1.0)
+
+
+def roll_off_slack(roll_off, limit: float):
+    """Normalized slack of a roll-off (dB) against its minimum (counted per 3 dB at least)."""
+    return (np.asarray(roll_off, dtype=float) - limit) / max(abs(limit), 3.0)
 
 
 @dataclass(frozen=True, eq=False)
@@ -79,7 +96,7 @@ class ControllerStack:
     Dd: np.ndarray
     dt: float
     objects: list = field(default_factory=list)
-    pid: tuple | None = None   # (KP, KI, KD, N) arrays of a PID stack
+    pid: tuple | None = None   # (KP, KI, KD, N, b, c) arrays of a PID stack
 
     @property
     def K(self) -> int:
@@ -102,44 +119,45 @@ class ControllerStack:
                    objects=list(controllers))
 
     @classmethod
-    def pid_gains(cls, KP, KI, KD, N, dt: float) -> "ControllerStack":
-        """PIDF candidates ``u = K_P e + K_I/s e + K_D N s/(s+N) e`` (``e = r - y``).
+    def pid_gains(cls, KP, KI, KD, N, dt: float, b=1.0, c=1.0) -> "ControllerStack":
+        """PIDF candidates ``u = K_P (b r - y) + K_I/s (r - y) + K_D N s/(s+N) (c r - y)``.
 
-        States ``[x_i, x_d]`` as :meth:`PidController.as_lti` (``b = c = 1``); the
-        discrete realization is its exact ZOH.
+        States ``[x_i, x_d]`` as :meth:`PidController.as_lti`; the discrete realization
+        is its exact ZOH. ``b`` and ``c`` (the set-point weights) broadcast.
         """
         KP, KI, KD, N = (np.atleast_1d(np.asarray(v, dtype=float)) for v in (KP, KI, KD, N))
         K = KP.size
+        b, c = (np.broadcast_to(np.asarray(v, dtype=float), (K,)) for v in (b, c))
         a = np.exp(-N * dt)
         Ac = np.zeros((K, 2, 2))
         Ac[:, 1, 1] = -N
         Bc = np.zeros((K, 2, 2))
         Bc[:, 0, 0], Bc[:, 0, 1] = KI, -KI
-        Bc[:, 1, 0], Bc[:, 1, 1] = N, -N
+        Bc[:, 1, 0], Bc[:, 1, 1] = c * N, -N
         Cc = np.zeros((K, 1, 2))
         Cc[:, 0, 0], Cc[:, 0, 1] = 1.0, -KD * N
         Dc = np.zeros((K, 1, 2))
-        Dc[:, 0, 0], Dc[:, 0, 1] = KP + KD * N, -(KP + KD * N)
+        Dc[:, 0, 0], Dc[:, 0, 1] = b * KP + c * KD * N, -(KP + KD * N)
         Ad = np.zeros((K, 2, 2))
         Ad[:, 0, 0], Ad[:, 1, 1] = 1.0, a
         Bd = np.zeros((K, 2, 2))
         Bd[:, 0, 0], Bd[:, 0, 1] = KI * dt, -KI * dt
-        Bd[:, 1, 0], Bd[:, 1, 1] = 1 - a, -(1 - a)
+        Bd[:, 1, 0], Bd[:, 1, 1] = c * (1 - a), -(1 - a)
         return cls(Ac=Ac, Bc=Bc, Cc=Cc, Dc=Dc, Ad=Ad, Bd=Bd, Cd=Cc.copy(), Dd=Dc.copy(),
-                   dt=float(dt), pid=(KP, KI, KD, N))
+                   dt=float(dt), pid=(KP, KI, KD, N, b.copy(), c.copy()))
 
     def response(self, w, sampled: bool):
         """``G_ur, G_uy`` on the grid, ``(K, N)`` each."""
         if self.pid is not None:
-            KP, KI, KD, N = (v[:, None] for v in self.pid)
+            KP, KI, KD, N, b, c = (v[:, None] for v in self.pid)
             if sampled:
                 z = np.exp(1j * w * self.dt)[None, :]
                 a = np.exp(-N * self.dt)
-                C = KP + KI * self.dt / (z - 1.0) + KD * N * (z - 1.0) / (z - a)
+                bI, bD = self.dt / (z - 1.0), N * (z - 1.0) / (z - a)
             else:
                 s = 1j * w[None, :]
-                C = KP + KI / s + KD * N * s / (s + N)
-            return C, -C
+                bI, bD = 1.0 / s, N * s / (s + N)
+            return b * KP + KI * bI + c * KD * bD, -(KP + KI * bI + KD * bD)
         G = frequency_response(*self.realization(sampled),
                                evaluation_points(w, self.dt if sampled else None))[:, :, 0, :]
         return G[..., 0], G[..., 1]
@@ -255,6 +273,9 @@ class Figures:
     peak_u: np.ndarray
     moved_pole: np.ndarray
     controller_pole: np.ndarray
+    roll_off: np.ndarray
+    noise_gain: np.ndarray
+    overshoot: np.ndarray
 
     def row(self, k: int) -> "Figures":
         """Candidate ``k`` alone, as ``(1, n_plants)`` arrays."""
@@ -263,41 +284,11 @@ class Figures:
 
 def _loops(stack: ControllerStack, g: _Group, sampled: bool) -> tuple:
     """The servo loops of every candidate on every plant of ``g``, candidate-major: ``(K k,
-    ...)`` arrays ``(A, B, C, D)`` with input ``r`` and outputs ``(y, u)``."""
+    ...)`` arrays ``(A, B, C, D)`` with inputs ``(r, n)`` (``n`` the measurement noise) and
+    outputs ``(y, u)``."""
     ctrl = tuple(M[:, None] for M in stack.realization(sampled))
-    cl = servo_loop(ctrl, (g.A[None], g.B[None], g.C[None], g.D[None]))
+    cl = servo_loop(ctrl, (g.A[None], g.B[None], g.C[None], g.D[None]), measurement_noise=True)
     return tuple(M.reshape((-1,) + M.shape[2:]) for M in cl)
-
-
-def _sampled_peak(A, Br, Cu, Du, n_end: int) -> np.ndarray:
-    """Peak ``|u[k]|`` of the sampled step responses (stable loops), by eigen-decomposition;
-    exact at every sample up to ``_DENSE_STEPS``, then on a geometric set of samples."""
-    ks = np.arange(0, min(n_end, _DENSE_STEPS) + 1)
-    if n_end > _DENSE_STEPS:
-        ks = np.unique(np.concatenate([ks, np.geomspace(_DENSE_STEPS, n_end, _SPARSE_STEPS)
-                                       .astype(int)]))
-    out = np.full(A.shape[0], np.nan)
-    lam, V = np.linalg.eig(A)
-    cond = np.linalg.cond(V)
-    good = np.isfinite(cond) & (cond < 1e9)
-    if np.any(good):
-        lg, Vg = lam[good], V[good]
-        coef = np.linalg.solve(Vg, Br[good].astype(complex))[..., 0]
-        ow = (Cu[good].astype(complex) @ Vg)[:, 0, :]
-        with np.errstate(all="ignore"):
-            loglam = np.log(np.where(lg == 0, 1e-300, lg))
-            # x[k] = sum_{j<k} A^j B: (1 - lam^k) / (1 - lam) per mode
-            phi = -np.expm1(ks[None, :, None] * loglam[:, None, :]) / (1.0 - lg)[:, None, :]
-        u = np.real(np.einsum("kmn,kn->km", phi, ow * coef)) + Du[good][:, 0, 0][:, None]
-        out[good] = np.max(np.abs(u), axis=1)
-    for i in np.flatnonzero(~good):  # defective: iterate
-        x = np.zeros(A.shape[1])
-        peak = abs(Du[i, 0, 0])
-        for _ in range(n_end):
-            x = A[i] @ x + Br[i, :, 0]
-            peak = max(peak, abs(float(Cu[i, 0] @ x + Du[i, 0, 0])))
-        out[i] = peak
-    return out
 
 
 def _moved(poles, stable_poles):
@@ -309,7 +300,7 @@ def _moved(poles, stable_poles):
 
 
 def evaluate(stack: ControllerStack, pset: PlantSet, *, step: float | None = None,
-             t_end: float | None = None) -> Figures:
+             t_end: float | None = None, sampled_figures: bool = False) -> Figures:
     """The figures of every candidate of ``stack`` on every plant of ``pset``.
 
     Parameters
@@ -320,6 +311,8 @@ def evaluate(stack: ControllerStack, pset: PlantSet, *, step: float | None = Non
         Reference step amplitude for ``peak_u`` (nan when not given).
     t_end : float, optional
         Horizon of the step response (s).
+    sampled_figures : bool
+        Also compute ``noise_gain`` and ``overshoot`` (nan otherwise).
 
     Returns
     -------
@@ -328,7 +321,7 @@ def evaluate(stack: ControllerStack, pset: PlantSet, *, step: float | None = Non
     K, n = stack.K, pset.n
     out = {k: np.full((K, n), np.nan) for k in (
         "radius", "phase_margin", "gain_margin_db", "Ms", "delay_margin", "bandwidth",
-        "crossover", "peak_u", "moved_pole")}
+        "crossover", "peak_u", "moved_pole", "noise_gain", "overshoot")}
     cont_stable = np.ones((K, n), dtype=bool)
     ctrl_pole = np.abs(np.linalg.eigvals(stack.Ac)).max(axis=1) if stack.Ac.shape[1] else \
         np.zeros(K)
@@ -349,10 +342,59 @@ def evaluate(stack: ControllerStack, pset: PlantSet, *, step: float | None = Non
         cl = _loops(stack, g, True)
         radius = np.abs(np.linalg.eigvals(cl[0])).max(axis=1)
         out["radius"][:, g.index] = radius.reshape(K, k)
+        run = _StepRun(step, t_end, sampled_figures)
         if sampled:
-            _fill(out, g, cl, resp, pset, K, step=_StepRun(step, t_end), stable=radius < 1.0)
+            _fill(out, g, cl, resp, pset, K, step=run, stable=radius < 1.0)
+        if sampled_figures:
+            _fill_sampled(out, g, cl, K, radius < 1.0, pset.dt,
+                          run if sampled else run._replace(amplitude=None))
     stable = out["radius"] < 1.0 if sampled else cont_stable
-    return Figures(stable=stable, controller_pole=ctrl_pole, **out)
+    return Figures(stable=stable, controller_pole=ctrl_pole, roll_off=_roll_off(
+        stack, pset, resp, out["crossover"]), **out)
+
+
+def _roll_off(stack, pset, resp, crossover) -> np.ndarray:
+    """``20 log10 |K(w_c)| / |K(pi/dt)|`` per candidate and plant (``K = G_uy`` sampled,
+    ``w_c`` that plant's highest gain crossover, interpolated on the grid)."""
+    nyq = np.pi / pset.dt
+    k_nyq = np.abs(stack.response(np.array([nyq]), True)[1][:, 0])
+    logk = np.log(np.maximum(np.abs(resp[1]), 1e-300))
+    lw = np.log(pset.w)
+    wc = np.where(np.isfinite(crossover) & (crossover > 0), crossover, np.nan)
+    at = np.stack([np.interp(np.log(wc[i]), lw, logk[i]) for i in range(stack.K)])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return 20.0 / np.log(10.0) * (at - np.log(k_nyq)[:, None])
+
+
+def _fill_sampled(out, g, cl, K, stable, dt, step: _StepRun):
+    """The noise gain (n -> u), the step overshoot (r -> y) and, with ``step.amplitude``, the
+    step's peak ``|u|``, of the sampled loops of one plant group (stable loops only; nan
+    elsewhere), into ``out[:, g.index]``."""
+    A, B, C, D = cl
+    k = g.index.size
+    flat = {key: np.full(K * k, np.nan) for key in ("noise_gain", "overshoot", "peak_u")}
+    s = np.flatnonzero(stable)
+    if s.size:
+        flat["noise_gain"][s] = discrete_h2_norm(A[s], B[s][:, :, 1:2], C[s][:, 1:2],
+                                                 D[s][:, 1:2, 1:2])
+        dc = siso_response(A[s], B[s][:, :, :1], C[s][:, :1], D[s][:, :1, :1], [1.0])[:, 0].real
+        te = 60.0 / _slowest_rate(A[s], dt) if step.t_end is None else step.t_end
+        high, low = sampled_step_extremes(A[s], B[s][:, :, :1], C[s][:, :2], D[s][:, :2, :1],
+                                          int(np.ceil(te / dt)))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            peak = np.where(dc >= 0, high[:, 0], low[:, 0])
+            flat["overshoot"][s] = np.maximum(100.0 * (peak / dc - 1.0), 0.0)
+        flat["peak_u"][s] = abs(step.amplitude or np.nan) * np.maximum(np.abs(high[:, 1]),
+                                                                        np.abs(low[:, 1]))
+    for key, v in flat.items():
+        if key != "peak_u" or step.amplitude is not None:
+            out[key][:, g.index] = v.reshape(K, k)
+
+
+def _slowest_rate(A, dt) -> float:
+    """The slowest decay rate (1/s) among the stacked sampled loops' poles, at least 1e-3/dt."""
+    r = np.abs(np.linalg.eigvals(A)).max()
+    return max(-np.log(max(r, 1e-300)) / dt, 1e-3 / dt)
 
 
 class _StepRun(NamedTuple):
@@ -360,15 +402,16 @@ class _StepRun(NamedTuple):
 
     amplitude: float | None  #: the step (None: no ``peak_u``)
     t_end: float | None  #: horizon in s (None: from the frequency grid)
+    with_overshoot: bool = False  #: the sampled peak comes with the overshoot's step
 
 
 def _fill(out, g, cl, resp, pset, K, *, step: _StepRun, stable):
     """Frequency figures and step peaks of one plant group, into ``out[:, g.index]``, on the
     loop ``pset`` judges (sampled or continuous)."""
     sampled = pset.sampled
-    amplitude, t_end = step
+    amplitude, t_end = step.amplitude, step.t_end
     k = g.index.size
-    A, Br, Ccl, Dcl = cl
+    A, Br, Ccl, Dcl = cl[0], cl[1][:, :, :1], cl[2], cl[3][:, :, :1]   # input r
     Ux, Ur = Ccl[:, 1:2], Dcl[:, 1:2]
     gr, gy = resp
     L = (-gy[:, None, :] * g.P[None]).reshape(K * k, -1)
@@ -380,11 +423,12 @@ def _fill(out, g, cl, resp, pset, K, *, step: _StepRun, stable):
     fr = frequency_figures(L, T, dc, pset.w, stable, nyquist=sampled)
     for key, v in fr.items():
         out[key][:, g.index] = v.reshape(K, k)
-    if amplitude is not None and np.any(stable):
+    if amplitude is not None and np.any(stable) and not (sampled and step.with_overshoot):
         s = np.flatnonzero(stable)
         te = t_end if t_end is not None else 60.0 / np.sqrt(pset.w[0] * pset.w[-1])
         if sampled:
-            pk = _sampled_peak(A[s], Br[s], Ux[s], Ur[s], int(np.ceil(te / pset.dt)))
+            hi, lo = sampled_step_extremes(A[s], Br[s], Ux[s], Ur[s], int(np.ceil(te / pset.dt)))
+            pk = np.maximum(np.abs(hi[:, 0]), np.abs(lo[:, 0]))
         else:
             pk = step_peak(A[s], Br[s], Ux[s], Ur[s], np.linspace(0.0, te, 1500))
         flat = np.full(K * k, np.nan)

@@ -1,6 +1,7 @@
 """The PIDF search behind ``design_to_targets(kind="pid")``: vectorized loop shaping.
 
-A PIDF ``C = K_P + K_I b_I + K_D b_D`` (``b_I = 1/s``, ``b_D = N s/(s + N)``; on the
+A 2-DOF PIDF ``u = K_P (b r - y) + K_I b_I (r - y) + K_D b_D (c r - y)``, with feedback
+path ``C = K_P + K_I b_I + K_D b_D`` (``b_I = 1/s``, ``b_D = N s/(s + N)``; on the
 sampled loop the exact ZOH of each term, ``b_I = dt/(z - 1)`` and
 ``b_D = N (z - 1)/(z - e^{-N dt})``) is shaped at its crossover ``w_c``: the loop
 ``L(w_c) = C P(w_c)`` is put at ``-exp(j phi)`` (phase margin ``phi`` there) with the
@@ -12,6 +13,12 @@ either side, in the refinement). Every combination is then evaluated on every pl
 once; the objective is the largest ``K_I``. Where nothing met every target, the nearest
 combinations are refined (each knob stepped both ways); where something did, the best
 one is refined for a larger ``K_I``.
+
+The set-point weights shape ``r -> y`` only (the margins, the noise figure and the
+roll-off are the feedback path's): ``c = 0``, the derivative on the measurement, so that
+a reference step does not kick ``u`` through the derivative; ``b`` is 1, and with an
+overshoot target also searched (:data:`SETPOINT_WEIGHTS`), since a lower ``b`` moves the
+PI zero off the reference path and trades overshoot for bandwidth.
 """
 
 from __future__ import annotations
@@ -36,6 +43,10 @@ _CHUNK = 160
 _REFINE_ROUNDS = 3
 _SEEDS = 4
 _NEAR = -0.9
+#: The derivative's set-point weight ``c`` of designs by targets: derivative on the measurement.
+DERIVATIVE_WEIGHT = 0.0
+#: The proportional set-point weights ``b`` searched with an overshoot target.
+SETPOINT_WEIGHTS = (1.0, 0.8, 0.6, 0.4)
 
 
 class _Shaper:
@@ -88,18 +99,21 @@ class _Shaper:
         return KP * nan, KI * nan, KD * nan, N * nan
 
     @np.errstate(invalid="ignore", divide="ignore", over="ignore")
-    def bandwidth(self, KP, KI, KD, N, check: bool = True):
-        """Nominal -3 dB bandwidth of each candidate (nan when invalid, or unstable when
-        ``check``)."""
+    def bandwidth(self, KP, KI, KD, N, b, check: bool = True):
+        """Nominal -3 dB bandwidth of ``r -> y`` of each candidate (set-point weights ``b``
+        and :data:`DERIVATIVE_WEIGHT`; nan when invalid, or unstable when ``check``)."""
         good = np.isfinite(KP)
         out = np.full(KP.shape, np.nan)
         if not good.any():
             return out
         g = np.flatnonzero(good)
+        b = np.broadcast_to(b, KP.shape)[g, None]
         bD = self.basis(self.w[None, :], N[g, None])[1]
-        C = KP[g, None] + KI[g, None] * self.bI_w[None, :] + KD[g, None] * bD
+        integral = KI[g, None] * self.bI_w[None, :]
+        C = KP[g, None] + integral + KD[g, None] * bD
         L = C * self.Pw[None, :]
-        T = np.abs(L / (1.0 + L))
+        Cr = b * KP[g, None] + integral + DERIVATIVE_WEIGHT * KD[g, None] * bD
+        T = np.abs(Cr * self.Pw[None, :] / (1.0 + L))
         below = T < 10 ** (-3 / 20)
         first = np.argmax(below, axis=1)
         has = below.any(axis=1)
@@ -118,7 +132,7 @@ class _Shaper:
         ev = np.linalg.eigvals(A)
         return np.abs(ev).max(axis=1) < 1.0 if self.sampled else ev.real.max(axis=1) < 0
 
-    def solve_wc(self, phi, nr, share, aim):
+    def solve_wc(self, phi, nr, share, aim, b):
         """``w_c`` giving ``aim`` times the target bandwidth, per combination (nan if none)."""
         W = self.t.bandwidth
         target = aim * W
@@ -126,7 +140,7 @@ class _Shaper:
         f = np.full((phi.size, lw.size), np.nan)
         for j, x in enumerate(lw):
             wc = np.full(phi.shape, 10.0 ** x)
-            bw = self.bandwidth(*self.gains(wc, phi, nr, share))
+            bw = self.bandwidth(*self.gains(wc, phi, nr, share), b)
             f[:, j] = np.log(bw / target)
         ok = np.isfinite(f[:, :-1]) & np.isfinite(f[:, 1:]) & (np.sign(f[:, :-1]) != np.sign(f[:, 1:]))
         has = ok.any(axis=1)
@@ -141,7 +155,7 @@ class _Shaper:
             with np.errstate(invalid="ignore", divide="ignore"):
                 mid = np.where(has, (lo * fhi - hi * flo) / (fhi - flo), lo)
             mid = np.where(np.isfinite(mid), mid, 0.5 * (lo + hi))
-            fm = np.log(self.bandwidth(*self.gains(10.0 ** mid, phi, nr, share), check=False)
+            fm = np.log(self.bandwidth(*self.gains(10.0 ** mid, phi, nr, share), b, check=False)
                         / target)
             fm = np.where(np.isfinite(fm), fm, 0.0)
             left = np.sign(fm) == np.sign(flo)
@@ -162,7 +176,7 @@ class _Shaper:
 
 
 def _evaluate(prob, sh: _Shaper, combos: list) -> list:
-    """Solve, build and evaluate combinations ``(phi, n_ratio, share, aim)``; returns
+    """Solve, build and evaluate combinations ``(phi, n_ratio, share, aim, b)``; returns
     ``(worst slack, combo)`` for each."""
     from ..synthesis.pid import PidController
 
@@ -172,42 +186,47 @@ def _evaluate(prob, sh: _Shaper, combos: list) -> list:
     out = []
     for aim in np.unique(arr[:, 3]):
         sel = arr[arr[:, 3] == aim]
-        wc = sh.solve_wc(sel[:, 0], sel[:, 1], sel[:, 2], aim)
+        wc = sh.solve_wc(sel[:, 0], sel[:, 1], sel[:, 2], aim, sel[:, 4])
         KP, KI, KD, N = sh.gains(wc, sel[:, 0], sel[:, 1], sel[:, 2])
         keep = np.flatnonzero(np.isfinite(KP) & np.isfinite(wc))
         for i in sel[np.setdiff1d(np.arange(sel.shape[0]), keep)]:
             out.append((-1e3, tuple(i)))
         for c in range(0, keep.size, _CHUNK):
             idx = keep[c:c + _CHUNK]
-            stack = ControllerStack.pid_gains(KP[idx], KI[idx], KD[idx], N[idx], sh.dt)
+            stack = ControllerStack.pid_gains(KP[idx], KI[idx], KD[idx], N[idx], sh.dt,
+                                              b=sel[idx, 4], c=DERIVATIVE_WEIGHT)
             knobs = [{"crossover_phase": float(sel[i, 0]), "filter_ratio": float(sel[i, 1]),
                       "integral_share": float(sel[i, 2]), "bandwidth_aim": float(aim),
-                      "wc": float(wc[i])} for i in idx]
+                      "setpoint_weight": float(sel[i, 4]), "wc": float(wc[i])} for i in idx]
 
             def make(k, idx=idx):
                 i = idx[k]
                 return PidController(float(KP[i]), float(KI[i]), float(KD[i]), float(N[i]),
-                                     form="pidf", dt=sh.dt)
+                                     form="pidf", dt=sh.dt, b=float(sel[i, 4]),
+                                     c=DERIVATIVE_WEIGHT)
 
             worst = prob.evaluate_stack(stack, make, knobs, sh.sigma * KI[idx])
             out += [(float(wv), tuple(sel[i])) for wv, i in zip(worst, idx)]
     return out
 
 
-def _neighbours(combo, pm_min):
-    phi, nr, share, aim = combo
+def _neighbours(combo, pm_min, weights: bool):
+    phi, nr, share, aim, b = combo
     out = []
     for d in (-2.5, 2.5):
         if pm_min + 0.5 <= phi + d <= 88:
-            out.append((phi + d, nr, share, aim))
+            out.append((phi + d, nr, share, aim, b))
     for f in (1 / 1.3, 1.3) if nr > 0 else ():
-        out.append((phi, nr * f, share, aim))
+        out.append((phi, nr * f, share, aim, b))
     for f in (1 / 1.4, 1.4):
         if 0.01 <= share * f <= 0.95:
-            out.append((phi, nr, share * f, aim))
+            out.append((phi, nr, share * f, aim, b))
     for a in (0.95, 1.0, 1.05):
         if a != aim:
-            out.append((phi, nr, share, a))
+            out.append((phi, nr, share, a, b))
+    for d in (-0.1, 0.1) if weights else ():
+        if 0.0 <= b + d <= 1.0:
+            out.append((phi, nr, share, aim, b + d))
     return out
 
 
@@ -216,20 +235,22 @@ def search_pid(prob) -> None:
     then a refinement around the nearest (or the best) combinations."""
     sh = _Shaper(prob)
     pm = prob.targets.phase_margin
-    combos = [(pm + o, n, s, 1.0) for o, n, s in itertools.product(_PHASE_OFFSETS, _N_RATIOS,
-                                                                   _SHARES) if pm + o < 89.0]
+    weights = prob.targets.overshoot is not None
+    combos = [(pm + o, n, s, 1.0, b) for o, n, s, b in itertools.product(
+        _PHASE_OFFSETS, _N_RATIOS, _SHARES, SETPOINT_WEIGHTS if weights else (1.0,))
+        if pm + o < 89.0]
     seen = set(combos)
     scores = _evaluate(prob, sh, combos)
     for _ in range(_REFINE_ROUNDS):
         if prob.best.feasible:
             top = sorted(prob.best.feasible, key=lambda c: -c[0])[:_SEEDS]
             seeds = [(k["crossover_phase"], k["filter_ratio"], k["integral_share"],
-                      k["bandwidth_aim"]) for _, _, k in top]
+                      k["bandwidth_aim"], k["setpoint_weight"]) for _, _, k in top]
         else:
             seeds = [c for w, c in sorted(scores, key=lambda s: -s[0])[:_SEEDS] if w > _NEAR]
         new = []
         for c in seeds:
-            for q in _neighbours(c, pm):
+            for q in _neighbours(c, pm, weights):
                 q = tuple(round(v, 9) for v in q)
                 if q not in seen:
                     seen.add(q)

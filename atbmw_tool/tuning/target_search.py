@@ -28,7 +28,7 @@ from ..lti.roots import find_root
 from ..synthesis.config import DesignConfig, KalmanWeights, LqiWeights, UieWeights
 from ..synthesis.lqi import augment_integral, feedforward_gain, lqi_gains
 
-__all__ = ["search_uie", "uie_config"]
+__all__ = ["search_uie", "uie_config", "design_objective"]
 
 _INTEGRAL_GRID = (0.1, 0.25)
 _LQG_INTEGRAL_GRID = (0.05, 0.1, 0.2, 0.35, 0.5)
@@ -145,7 +145,7 @@ def _fast_controller(prob, knobs, lqg: bool):
                             config=uie_config(knobs))
 
 
-def _objective(ctrl, lqg: bool) -> float:
+def design_objective(ctrl, lqg: bool) -> float:
     """|K_w| for an LQG; for the UIE the integral gain |K_d| / tau of d_e_hat = K_d e_y +
     (K_d / tau) int e_y (A_f + B_f C_f = 0), which sets its low-frequency rejection."""
     if lqg:
@@ -226,7 +226,7 @@ def _worst(prob, knobs, lqg: bool) -> tuple[float, float]:
     if ctrl is None:
         prob.best.evaluations += 1
         return -1e3, 0.0
-    obj = _objective(ctrl, lqg)
+    obj = design_objective(ctrl, lqg)
     _, sl = prob.evaluate(ctrl, dict(knobs), obj)
     return min(sl.values()), obj
 

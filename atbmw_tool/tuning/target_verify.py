@@ -19,13 +19,17 @@ import numpy as np
 from ..errors import DesignError, DesignFailure
 from ..models import html_repr, short_repr
 from .target_eval import (CROSSOVER_RATIO, SAMPLE_RATE_LIMIT, UIE_EFFECT_DB, USER_TARGETS,
-                          ControllerStack, evaluate, uie_effect_db)
+                          ControllerStack, evaluate, overshoot_slack, roll_off_slack,
+                          uie_effect_db)
 
 __all__ = ["GateOutcome", "TargetDesign", "finish", "uie_effect_db", "UIE_EFFECT_DB",
            "exact_achieved", "verdict_gate"]
 
 _VERIFY = 20
 _TOL = 1e-3
+#: Without an overshoot target, a linear step overshoot above this (%) is noted (the
+#: recovery check's default limit for saturated steps).
+OVERSHOOT_NOTE = 25.0
 _OBJECTIVES = {"uie-lqg": "|K_d|/tau (UIE integral gain)", "lqg": "|K_w| (integral gain)",
                "pid": "K_I (integral gain)"}
 
@@ -153,20 +157,25 @@ def exact_achieved(verify, ctrl, *, with_continuous: bool = False) -> dict:
     on the named plants, grid figures on identification samples; guards from the poles."""
     t = verify.targets
     fig = evaluate(ControllerStack.of([ctrl], t.dt), verify.pset, step=t.step,
-                   t_end=60.0 / t.bandwidth).row(0)
+                   t_end=60.0 / t.bandwidth, sampled_figures=True).row(0)
     out = {}
     for j, p in enumerate(verify.plants):
         e = {"stable": bool(fig.stable[0, j]), "sampled_radius": _num(fig.radius[0, j]),
              "controller_pole": _num(fig.controller_pole[0]),
              "moved_pole": _num(fig.moved_pole[0, j]),
              "crossover": _num(fig.crossover[0, j]),
-             "peak_u": _num(fig.peak_u[0, j]) if t.u_max is not None else None}
+             "peak_u": _num(fig.peak_u[0, j]) if t.u_max is not None else None,
+             "overshoot": _num(fig.overshoot[0, j]),
+             "noise_gain": _num(fig.noise_gain[0, j]),
+             "u_noise_rms": (_num(t.noise_std * fig.noise_gain[0, j])
+                             if t.noise_std is not None else None)}
         if p.group != "identified":
             m = _margins(ctrl, p, t)
             e.update(stable=bool(m.stable), phase_margin=_num(m.phase_margin),
                      gain_margin=_num(m.two_sided_gain_margin_db), Ms=_num(m.Ms),
                      delay_margin=_num(m.delay_margin), bandwidth=_num(m.bandwidth),
                      crossover=_num(max(m.gain_crossover_frequencies, default=0.0)))
+            e["roll_off"] = _num(roll_off_db(ctrl, e["crossover"], t.dt))
             if with_continuous and not t.continuous and p.delay == 0 \
                     and not p.model.delay:
                 from ..analysis.margins import loop_margins
@@ -180,11 +189,24 @@ def exact_achieved(verify, ctrl, *, with_continuous: bool = False) -> dict:
             e.update(phase_margin=_num(fig.phase_margin[0, j]),
                      gain_margin=_num(fig.gain_margin_db[0, j]), Ms=_num(fig.Ms[0, j]),
                      delay_margin=_num(fig.delay_margin[0, j]),
-                     bandwidth=_num(fig.bandwidth[0, j]))
+                     bandwidth=_num(fig.bandwidth[0, j]), roll_off=_num(fig.roll_off[0, j]))
         out[p.name] = {k: v for k, v in e.items() if v is not None}
     for name, e in out.items():
         e["met"] = _met(e, t, name == "nominal")
     return out
+
+
+def roll_off_db(ctrl, crossover: float, dt: float) -> float:
+    """``20 log10 |K(w_c)| / |K(pi/dt)|`` of the sampled controller's path ``y -> u``."""
+    from ..lti.freqresp import evaluation_points, frequency_response
+
+    if not (crossover and math.isfinite(crossover)):
+        return math.nan
+    k = ctrl.as_lti(dt)
+    G = frequency_response(k.A, k.B[:, 1:2], k.C[:1], k.D[:1, 1:2],
+                           evaluation_points(np.array([crossover, math.pi / dt]), dt))
+    mag = np.abs(G[:, 0, 0])
+    return float(20.0 * np.log10(mag[0] / mag[1])) if mag[1] > 0 else math.inf
 
 
 def _met(a: dict, t, nominal: bool) -> dict:
@@ -204,6 +226,14 @@ def _met(a: dict, t, nominal: bool) -> dict:
         out["delay_margin"] = a.get("delay_margin", 0.0) >= act["delay_margin"] * (1 - _TOL)
     if "u_max" in act:
         out["u_max"] = a.get("peak_u", math.inf) <= act["u_max"] * (1 + _TOL)
+    if "u_noise_rms" in act:
+        out["u_noise_rms"] = a.get("u_noise_rms", math.inf) <= act["u_noise_rms"] * (1 + _TOL)
+    if "overshoot" in act:
+        out["overshoot"] = a.get("overshoot", math.inf) <= act["overshoot"] + _TOL * max(
+            act["overshoot"], 1.0)
+    if "roll_off" in act:
+        out["roll_off"] = a.get("roll_off", -math.inf) >= act["roll_off"] - _TOL * max(
+            act["roll_off"], 3.0)
     fastest = _guarded_pole(a, t)
     out["sample_rate"] = fastest * t.dt <= SAMPLE_RATE_LIMIT * (1 + _TOL)
     out["crossover"] = a.get("crossover", 0.0) <= CROSSOVER_RATIO * t.bandwidth * (1 + _TOL)
@@ -239,6 +269,14 @@ def _exact_slacks(achieved: dict, t) -> dict:
         s["delay_margin"] = min(a.get("delay_margin", 0.0) for a in vals) / act["delay_margin"] - 1
     if "u_max" in act:
         s["u_max"] = 1 - max(a.get("peak_u", math.inf) for a in vals) / act["u_max"]
+    if "u_noise_rms" in act:
+        s["u_noise_rms"] = 1 - max(a.get("u_noise_rms", math.inf) for a in vals) / act["u_noise_rms"]
+    if "overshoot" in act:
+        s["overshoot"] = float(overshoot_slack(max(a.get("overshoot", math.inf) for a in vals),
+                                               act["overshoot"]))
+    if "roll_off" in act:
+        s["roll_off"] = float(roll_off_slack(min(a.get("roll_off", -math.inf) for a in vals),
+                                             act["roll_off"]))
     return s
 
 
@@ -328,7 +366,7 @@ def _finish(prob, kind: str, verify, final_gates, families):
         return replace(res, notes=res.notes + [note], message=res.message + "; " + note), []
     if gated is not None:
         return _gated(prob, verify, kind, gated, families), []
-    return _closest(prob, verify, kind, failing, gate_best, families)
+    return _closest(prob, verify, kind, failing, gate_best, families, (gates, named))
 
 
 def _lqg_version(verify, ctrl, knobs, outcome, gates, named):
@@ -357,12 +395,25 @@ def _gated(prob, verify, kind, gated, families):
         gate=outcome.verdict)
 
 
+def _overshoot_note(achieved: dict, t) -> list:
+    """A one-line note when the linear step overshoots more than :data:`OVERSHOOT_NOTE` %
+    and no overshoot target bounds it."""
+    if t.overshoot is not None:
+        return []
+    plant, worst = max(((k, a.get("overshoot", 0.0)) for k, a in achieved.items()),
+                       key=lambda kv: kv[1])
+    if not worst > OVERSHOOT_NOTE:
+        return []
+    return [f"the linear sampled step r -> y overshoots by {worst:.3g} % on plant '{plant}' "
+            "(no overshoot target): give --overshoot PCT to bound it"]
+
+
 def _success(prob, verify, kind, ctrl, knobs, objective, families, outs=()):
     t = prob.targets
     achieved = exact_achieved(verify, ctrl, with_continuous=True)
     tight = _tightest(_exact_slacks(achieved, t))
     name = _OBJECTIVES[kind]
-    return TargetDesign(
+    return TargetDesign(notes=_overshoot_note(achieved, t),
         controller=ctrl, success=True, binding=tight, achieved=achieved,
         weights=_weights(ctrl, knobs, kind),
         objective=f"largest {name} among the designs meeting every target: {objective:.6g}",
@@ -372,7 +423,9 @@ def _success(prob, verify, kind, ctrl, knobs, objective, families, outs=()):
         gate=next((o.verdict for o in outs if o.verdict is not None), None))
 
 
-def _closest(prob, verify, kind, failing, gate_best, families):
+def _closest(prob, verify, kind, failing, gate_best, families, gating):
+    """The closest design, refused; or written when its exact figures meet every target and
+    it passes the final gates (the grid screening judged it a near miss)."""
     best, t = prob.best, prob.targets
     if best.closest is None:
         raise DesignFailure("no candidate design could be computed for these targets",
@@ -391,6 +444,14 @@ def _closest(prob, verify, kind, failing, gate_best, families):
     achieved = exact_achieved(verify, ctrl, with_continuous=True)
     if not failing:
         failing = [i for i, p in enumerate(verify.plants) if not all(achieved[p.name]["met"].values())]
+    if all(all(a["met"].values()) for a in achieved.values()) and not notes:
+        outs = [g(ctrl, gating[1], t) for g in gating[0]]
+        if all(o.met for o in outs):
+            from .target_search import design_objective
+
+            objective = (abs(float(ctrl.K_I)) if kind == "pid"
+                         else design_objective(ctrl, kind == "lqg"))
+            return _success(prob, verify, kind, ctrl, knobs, objective, families, outs), []
     sl = _exact_slacks(achieved, t)
     binding = min(sl, key=sl.get)
     unstable = "stability" if t.continuous else "sampled_stability"
@@ -487,6 +548,15 @@ def best_values(achieved: dict, t) -> str:
     if "u_max" in act:
         pu = max(a.get("peak_u", math.inf) for a in vals)
         parts.append(f"peak |u| {pu:.4g} (max {act['u_max']:g})")
+    if "u_noise_rms" in act:
+        nu = max(a.get("u_noise_rms", math.inf) for a in vals)
+        parts.append(f"noise-to-u rms {nu:.4g} (max {act['u_noise_rms']:g})")
+    if "overshoot" in act:
+        ov = max(a.get("overshoot", math.inf) for a in vals)
+        parts.append(f"overshoot {ov:.3g} % (max {act['overshoot']:g})")
+    if "roll_off" in act:
+        ro = min(a.get("roll_off", -math.inf) for a in vals)
+        parts.append(f"roll-off {ro:.3g} dB (min {act['roll_off']:g})")
     unstable = [k for k, a in achieved.items() if not a["stable"]]
     if unstable:
         parts.append(f"unstable on {len(unstable)} plant(s) ({', '.join(unstable[:3])})")

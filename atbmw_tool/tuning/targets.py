@@ -11,7 +11,14 @@ at ``dt`` under the discrete controller that ``atbmw simulate`` and ``atbmw expo
   ``Ms`` (2) and a delay margin ``min_i PM_i / w_i`` (``2 dt``) -- the defaults are the
   gates of ``atbmw check``, so that design and check agree; each can be overridden (0 dB,
   ``inf`` and 0 s switch them off);
-* optionally the peak ``|u|`` for a reference step of amplitude ``step`` at most ``u_max``.
+* optionally the peak ``|u|`` for a reference step of amplitude ``step`` at most ``u_max``;
+* optionally, on the sampled loop that runs (whichever loop is judged): the rms of ``u``
+  caused by white measurement noise of standard deviation ``noise_std`` per sample,
+  ``noise_std`` times the exact H2 norm of the closed loop from the noise to ``u``, at most
+  ``u_noise_rms`` (``noise_std`` alone reports the figure); the overshoot (%) of the step
+  response ``r -> y`` at most ``overshoot``;
+* optionally the roll-off: ``|K|`` at the Nyquist frequency at least ``roll_off`` dB below
+  ``|K|`` at the highest gain crossover (``K`` the controller's path ``y -> u``).
 
 Every target but the bandwidth holds on the nominal model and on every robust-to plant:
 named plants, the members of a delay or lag family (``robust_delay``, ``robust_lag``),
@@ -53,7 +60,7 @@ from ..linalg import one_blas_thread
 from ..lti.connect import series
 from ..models import StateSpaceModel, as_model, require_siso_continuous
 from .target_eval import (CROSSOVER_RATIO, SAMPLE_RATE_LIMIT, USER_TARGETS, AnalysisPlant,
-                          ControllerStack, PlantSet, evaluate)
+                          ControllerStack, PlantSet, evaluate, overshoot_slack, roll_off_slack)
 from .target_verify import TargetDesign
 
 __all__ = ["DesignTargets", "TargetDesign", "design_to_targets", "KINDS", "SAMPLE_RATE_LIMIT",
@@ -92,6 +99,15 @@ class DesignTargets:
         Minimum delay margin (s); None: twice ``dt`` (``check``'s gate); 0: none.
     u_max, step : float, optional
         Peak ``|u|`` for a reference step of ``step`` at most ``u_max``; both or neither.
+    noise_std : float, optional
+        Standard deviation of white measurement noise per sample (output units): the
+        noise-to-``u`` rms is reported (and gated by ``u_noise_rms``).
+    u_noise_rms : float, optional
+        Largest rms of ``u`` caused by that noise (input units); needs ``noise_std``.
+    overshoot : float, optional
+        Largest overshoot (%) of the linear sampled loop's step response ``r -> y``.
+    roll_off : float, optional
+        ``|K(pi/dt)|`` at least this many dB below ``|K|`` at the crossover.
     bandwidth_tolerance : float
         Relative tolerance on the bandwidth (0.1).
     dt : float
@@ -117,6 +133,10 @@ class DesignTargets:
     delay_margin: float | None = None
     u_max: float | None = None
     step: float | None = None
+    noise_std: float | None = None
+    u_noise_rms: float | None = None
+    overshoot: float | None = None
+    roll_off: float | None = None
     bandwidth_tolerance: float = 0.1
     dt: float = 0.001
     continuous: bool = False
@@ -156,6 +176,21 @@ class DesignTargets:
         if self.u_max is not None and not (_finite_number(self.u_max) and self.u_max > 0
                                            and _finite_number(self.step) and self.step != 0):
             raise DesignError("u_max must be > 0 and step nonzero", field="u_max")
+        self._check_noise_and_shape()
+
+    def _check_noise_and_shape(self):
+        for name, positive, hint in (
+                ("noise_std", True, "the sensor's noise per sample, e.g. --noise-std 0.02"),
+                ("u_noise_rms", True, "input units, e.g. --u-noise-rms 0.3"),
+                ("overshoot", False, "a percentage, e.g. --overshoot 10"),
+                ("roll_off", False, "dB, e.g. --roll-off 6")):
+            v = getattr(self, name)
+            if v is not None and not (_finite_number(v) and (v > 0 if positive else v >= 0)):
+                raise DesignError(f"must be a finite number {'> 0' if positive else '>= 0'}, "
+                                  f"got {v}", field=name, hint=hint)
+        if self.u_noise_rms is not None and self.noise_std is None:
+            raise DesignError("needs noise_std (the measurement noise it bounds)",
+                              field="u_noise_rms", hint="give --noise-std SIGMA with --u-noise-rms")
 
     @property
     def min_delay_margin(self) -> float:
@@ -178,7 +213,18 @@ class DesignTargets:
             out["delay_margin"] = self.min_delay_margin
         if self.u_max is not None:
             out["u_max"] = float(self.u_max)
+        if self.u_noise_rms is not None:
+            out["u_noise_rms"] = float(self.u_noise_rms)
+        if self.overshoot is not None:
+            out["overshoot"] = float(self.overshoot)
+        if self.roll_off is not None:
+            out["roll_off"] = float(self.roll_off)
         return out
+
+    @property
+    def sampled_figures(self) -> bool:
+        """Whether the search needs the noise and overshoot figures of the sampled loop."""
+        return self.noise_std is not None or self.overshoot is not None
 
     def as_dict(self) -> dict:
         """The targets in force, as plain numbers, and the loop they are judged on."""
@@ -187,6 +233,8 @@ class DesignTargets:
              "dt": float(self.dt)}
         if self.step is not None:
             d["step"] = float(self.step)
+        if self.noise_std is not None:
+            d["noise_std"] = float(self.noise_std)
         return d
 
 
@@ -259,6 +307,14 @@ def slacks(fig, t: DesignTargets) -> dict:
         if "u_max" in act:
             pk = np.where(fig.stable, fig.peak_u, np.inf)
             s["u_max"] = 1.0 - np.nanmax(pk, axis=1) / act["u_max"]
+        if "u_noise_rms" in act:
+            rms = np.where(fig.stable, t.noise_std * fig.noise_gain, np.inf)
+            s["u_noise_rms"] = 1.0 - np.nanmax(rms, axis=1) / act["u_noise_rms"]
+        if "overshoot" in act:
+            over = np.where(fig.stable, fig.overshoot, np.inf)
+            s["overshoot"] = overshoot_slack(np.nanmax(over, axis=1), act["overshoot"])
+        if "roll_off" in act:
+            s["roll_off"] = roll_off_slack(np.nanmin(fig.roll_off, axis=1), act["roll_off"])
     # +inf (no phase crossover: an infinite gain margin) is met; nan is not
     return {k: np.where(np.isnan(v), -_FLOOR, np.clip(v, -_FLOOR if k not in _STABILITY else
                                                       -np.inf, 1e3)) for k, v in s.items()}
@@ -302,7 +358,8 @@ class _Problem:
 
     def figures(self, stack: ControllerStack):
         t = self.targets
-        return evaluate(stack, self.pset, step=t.step, t_end=60.0 / t.bandwidth)
+        return evaluate(stack, self.pset, step=t.step, t_end=60.0 / t.bandwidth,
+                        sampled_figures=t.sampled_figures)
 
     def evaluate(self, ctrl, knobs, objective) -> tuple[bool, dict]:
         """Offer one controller; returns (met, slacks)."""

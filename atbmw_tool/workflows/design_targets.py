@@ -181,8 +181,15 @@ _ROWS = (("bandwidth [rad/s]", "bandwidth", None, 1.0),
          ("gain margin [dB]", "gain_margin", min, 1.0),
          ("Ms", "max_sensitivity", max, 1.0),
          ("delay margin [ms]", "delay_margin", min, 1e3),
-         ("peak |u|", "u_max", max, 1.0))
+         ("peak |u|", "u_max", max, 1.0),
+         ("noise-to-u rms", "u_noise_rms", max, 1.0),
+         ("overshoot [%]", "overshoot", max, 1.0),
+         ("roll-off [dB]", "roll_off", min, 1.0))
 _VALUE_KEY = {"max_sensitivity": "Ms", "u_max": "peak_u"}
+#: Figures shown without a target: the noise figure with --noise-std alone, the overshoot.
+_REPORTED = {"u_noise_rms": "(report)", "overshoot": "(report)"}
+#: Figures of the sampled loop (or controller) whichever loop the margins are judged on.
+_SAMPLED_ALWAYS = ("u_noise_rms", "overshoot", "roll_off")
 
 
 def _columns(achieved: dict, families: dict) -> list:
@@ -238,8 +245,11 @@ def targets_table(result) -> str:
     req = {"bandwidth": f"{t.bandwidth:g} ±{100 * t.bandwidth_tolerance:g}%",
            "phase_margin": f">= {t.phase_margin:g}"}
     for k, v in t.active().items():
-        req[k] = (f"<= {v:g}" if k in ("max_sensitivity", "u_max")
+        req[k] = (f"<= {v:g}" if k in ("max_sensitivity", "u_max", "u_noise_rms", "overshoot")
                   else f">= {v * (1e3 if k == 'delay_margin' else 1):g}")
+    for k, text in _REPORTED.items():
+        if k not in req and (k != "u_noise_rms" or t.noise_std is not None):
+            req[k] = text
     width = max(14, *(len(c[0]) for c in cols))
     head = f"{'target':<24} {'required':<14} " + " ".join(f"{c[0]:>{width}}" for c in cols)
     loop = f"sampled loop (dt = {t.dt:g} s)" if not t.continuous else "continuous loop"
@@ -249,6 +259,10 @@ def targets_table(result) -> str:
             continue
         if key == "u_max":
             label = f"peak |u| (step {t.step:g})"
+        if key == "u_noise_rms":
+            label = f"u rms (noise {t.noise_std:g})"
+        if t.continuous and key in _SAMPLED_ALWAYS:
+            label += " sampled"
         cells = [_cell(ach, names, key, worst, scale) for _, names in cols]
         lines.append(f"{label:<24} {req[key]:<14} " + " ".join(f"{x:>{width}}" for x in cells))
     cells = []
@@ -269,6 +283,8 @@ def _cell(ach: dict, names: list, key: str, worst, scale: float) -> str:
     if not vals:
         return "-"
     v = (worst or min)(vals) * scale
+    if not any(key in ach[n].get("met", {}) for n in names):   # reported, not a target
+        return "inf" if math.isinf(v) else f"{v:.4g}"
     met = all(ach[n].get("met", {}).get(key, True) for n in names)
     return ("inf" if math.isinf(v) else f"{v:.4g}") + (" met" if met else " MISSED")
 

@@ -1,0 +1,57 @@
+"""The own actuator of the design-target trials, and its designs by targets through the CLI.
+
+Nominal 40/(s (0.02 s + 1)) mm/V as a ``state_space`` spec; the true plant adds a 3 ms
+delay (Pade, order 2) and a 150 rad/s drive pole (python-control builds both). The designs
+are the acceptance command of the noise and overshoot targets: bandwidth 15 rad/s, PM 45
+deg, robust to the true plant, 0.02 mm of measurement noise with at most 0.3 V rms of u,
+10 % overshoot, +-12 V and the recovery of 200 mm steps.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from typer.testing import CliRunner
+
+KINDS = ("uie-lqg", "lqg", "pid")
+NOISE_STD = 0.02
+U_NOISE_RMS = 0.3
+OVERSHOOT = 10.0
+DESIGN_ARGS = ("--bandwidth", 15, "--phase-margin", 45, "--noise-std", NOISE_STD,
+               "--overshoot", OVERSHOOT, "--u-limits", -12, 12, "--max-step", 200)
+
+
+def plants():
+    """``(nominal, true)`` as ``StateSpaceModel`` objects, V -> mm."""
+    import control
+
+    from atbmw_tool.models import Signal, StateSpaceModel
+
+    nominal = control.ss([[0.0, 1.0], [0.0, -50.0]], [[0.0], [2000.0]], [[1.0, 0.0]], [[0.0]])
+    num, den = control.pade(0.003, 2)
+    true = control.series(control.ss(control.tf(num, den)), control.ss(-150.0, 150.0, 1.0, 0.0),
+                          nominal)  # u -> delay -> drive lag -> lead screw
+    V, MM = Signal("voltage", "V"), Signal("position", "mm")
+    return tuple(StateSpaceModel(A=s.A, B=s.B, C=s.C, input=V, output=MM)
+                 for s in (nominal, true))
+
+
+def write_plants(directory: Path) -> dict:
+    """The two plant specs in ``directory``: name -> path."""
+    from atbmw_tool.io.convert import save
+
+    paths = {"nominal": directory / "nominal.yaml", "true": directory / "true.yaml"}
+    for model, path in zip(plants(), paths.values()):
+        save(model, path)
+    return paths
+
+
+def design(directory: Path, kind: str, *extra, u_noise_rms: float = U_NOISE_RMS):
+    """Run the acceptance design command; returns ``(result, output path)``."""
+    from atbmw_tool.cli.app import app
+
+    paths = write_plants(directory)
+    out = directory / f"{kind}{'_' + str(u_noise_rms) if u_noise_rms != U_NOISE_RMS else ''}.yaml"
+    args = ["design", paths["nominal"], *DESIGN_ARGS, "--u-noise-rms", u_noise_rms,
+            "--robust-to", paths["true"], "--kind", kind, "-o", out, *extra]
+    return CliRunner().invoke(app, [str(a) for a in args]), out
