@@ -324,7 +324,9 @@ def margins(controller, plant, *, dt: float | None = None, continuous: bool = Fa
 
 def check(controller, plant, *, min_phase_margin: float = 30.0, min_gain_margin: float = 6.0,
           max_sensitivity: float = 2.0, min_delay_margin: float | None = None,
-          input_unit: str | None = None, output_unit: str | None = None):
+          noise_std: float | None = None, u_noise_rms: float | None = None,
+          overshoot: float | None = None, input_unit: str | None = None,
+          output_unit: str | None = None):
     """Judge a controller on an actual plant, like ``atbmw check`` (the same gates and code).
 
     Closed-loop stability, the practical gates on the loop broken at the plant input and the
@@ -343,13 +345,21 @@ def check(controller, plant, *, min_phase_margin: float = 30.0, min_gain_margin:
         Gate on Ms.
     min_delay_margin : float, optional
         Gate in seconds (twice the controller's dt by default).
+    noise_std : float, optional
+        White measurement noise per sample (output units) the rms of ``u`` is given for;
+        by default the std a controller spec records (``spec.targets.noise_std``).
+    u_noise_rms : float, optional
+        Gate: largest rms of ``u`` (input units) that the noise causes; needs a noise std.
+    overshoot : float, optional
+        Gate: largest overshoot (%) of the linear sampled loop's step ``r -> y``.
     input_unit, output_unit : str, optional
         Units of a python-control plant.
 
     Returns
     -------
     LoopCheck
-        ``success``, ``failed`` (what failed), ``message`` (the table ``atbmw check`` prints).
+        ``success``, ``failed`` (what failed), ``message`` (the table ``atbmw check`` prints),
+        ``overshoot``, ``noise_gain`` and ``u_noise_rms`` (None without a noise std).
 
     Examples
     --------
@@ -359,13 +369,14 @@ def check(controller, plant, *, min_phase_margin: float = 30.0, min_gain_margin:
     >>> res.success, res.failed
     (True, [])
     """
-    from .workflows.design import check_file
+    from .workflows.design import check_file, check_gates
 
+    gates = check_gates(min_phase_margin=min_phase_margin, min_gain_margin=min_gain_margin,
+                        max_sensitivity=max_sensitivity, min_delay_margin=min_delay_margin,
+                        u_noise_rms=u_noise_rms, overshoot=overshoot)
     if not isinstance(plant, (str, Path)):
         plant = as_model(plant, input_unit=input_unit, output_unit=output_unit, field="plant")
-    return check_file(controller, plant, min_phase_margin=min_phase_margin,
-                      min_gain_margin=min_gain_margin, max_sensitivity=max_sensitivity,
-                      min_delay_margin=min_delay_margin)
+    return check_file(controller, plant, gates=gates, noise_std=noise_std)
 
 
 def identify(t, u, y, *, structure: str = "companion", order: int = 2, fix: dict | None = None,

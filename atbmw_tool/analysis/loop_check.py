@@ -19,6 +19,13 @@ The gates are judged on **the sampled loop** -- the exact ZOH plant at the contr
 continuous loop instead. Both are computed and printed side by side, labelled; for a plant
 with an input ``delay`` only the sampled loop is (the continuous margins cannot represent it).
 
+Beside the gates, two figures of the linear sampled loop are always computed, and gated on
+request: the overshoot of its step ``r -> y``
+(:func:`~atbmw_tool.analysis.step_response.sampled_overshoot`; the saturated steps of the
+recovery check are another figure) and the rms of ``u`` that white measurement noise causes
+(:func:`~atbmw_tool.analysis.step_response.noise_to_u_gain`, per unit of noise std, times the
+noise std when one is known).
+
 Each threshold can be overridden. The small-gain test (A.16) is a certificate only where
 ``M(s) = P/P_n - 1`` is stable (judged on its minimal realization): a violation there fails
 the check, elsewhere it is reported and warned about only. PID specs have no nominal
@@ -56,6 +63,11 @@ class CheckGates:
         Seconds; None means twice the controller's sample time.
     continuous : bool
         Judge the continuous loop instead of the sampled one.
+    u_noise_rms : float or None
+        Largest rms of ``u`` (input units) that the measurement noise may cause; needs a noise
+        std (:func:`check_loop`'s ``noise_std``). None: not gated.
+    overshoot : float or None
+        Largest overshoot (%) of the linear sampled loop's step ``r -> y``. None: not gated.
 
     Examples
     --------
@@ -68,12 +80,15 @@ class CheckGates:
     max_sensitivity: float = 2.0
     min_delay_margin: float | None = None
     continuous: bool = False
+    u_noise_rms: float | None = None
+    overshoot: float | None = None
 
     def __post_init__(self):
         object.__setattr__(self, "continuous", bool(self.continuous))
-        for name in ("min_phase_margin", "min_gain_margin", "max_sensitivity", "min_delay_margin"):
+        for name in ("min_phase_margin", "min_gain_margin", "max_sensitivity", "min_delay_margin",
+                     "u_noise_rms", "overshoot"):
             v = getattr(self, name)
-            if v is None and name == "min_delay_margin":
+            if v is None and name in ("min_delay_margin", "u_noise_rms", "overshoot"):
                 continue
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise DesignError(f"must be a finite number >= 0, got {v!r}",
@@ -86,7 +101,8 @@ class GateResult:
     """One gate: its name, the measured value, the requirement and whether it passed.
 
     ``other`` is the same figure on the loop that is not gated (continuous when the
-    sampled loop is judged, and the reverse), printed beside it with its label.
+    sampled loop is judged, and the reverse), printed beside it with its label; ``note``
+    says what the value is of (printed after it, not repeated where it fails).
     """
 
     name: str
@@ -94,11 +110,13 @@ class GateResult:
     requirement: str
     passed: bool
     other: str = ""
+    note: str = ""
 
     @property
     def line(self) -> str:
         extra = f" [{self.other}]" if self.other else ""
-        return (f"{self.name}: {self.value}{extra} (gate {self.requirement}): "
+        note = f" ({self.note})" if self.note else ""
+        return (f"{self.name}: {self.value}{note}{extra} (gate {self.requirement}): "
                 f"{'ok' if self.passed else 'FAILS'}")
 
 
@@ -121,6 +139,19 @@ class LoopCheck:
         Soft findings (an (A.16) violation where M(s) is unstable).
     other : MarginsResult or None
         The loop that is not gated (continuous, or sampled with ``continuous``).
+    overshoot : float
+        Overshoot (%) of the linear sampled loop's step ``r -> y``; nan when it is unstable.
+    noise_gain : float
+        rms of ``u`` per unit std of white measurement noise on the sampled loop (input unit
+        per output unit); inf when it is unstable.
+    noise_std : float or None
+        The measurement noise std the rms is given for (output units), None when unknown.
+    noise_source : str or None
+        Where it comes from: ``"--noise-std"`` or ``"recorded in the spec"``.
+    units : tuple of str
+        ``(input unit, output unit)`` of the plant.
+    figures : list of str
+        The lines of the figures that are not gated (overshoot, noise).
     """
 
     stable: bool
@@ -130,6 +161,17 @@ class LoopCheck:
     dt: float
     warnings: list = field(default_factory=list)
     other: MarginsResult | None = None
+    overshoot: float = math.nan
+    noise_gain: float = math.nan
+    noise_std: float | None = None
+    noise_source: str | None = None
+    units: tuple = ("", "")
+    figures: list = field(default_factory=list)
+
+    @property
+    def u_noise_rms(self) -> float | None:
+        """rms of ``u`` (input units) caused by the noise std; None when no std is known."""
+        return None if self.noise_std is None else self.noise_std * self.noise_gain
 
     @property
     def sampled(self) -> MarginsResult | None:
@@ -178,6 +220,7 @@ class LoopCheck:
             out.append(f"gates judged on the {_label(self.margins)}; the {_label(self.other)} "
                        "in brackets")
         out += [g.line for g in self.gates]
+        out += self.figures
         r = self.robustness
         if r is None:
             out.append("small gain (A.16): not applicable (no nominal observer model)")
@@ -238,7 +281,63 @@ def _gates(m: MarginsResult, dt: float, gates: CheckGates, other: MarginsResult 
     ]
 
 
-def check_loop(controller, plant, *, gates: CheckGates | None = None) -> LoopCheck:
+OVERSHOOT_LOOP = "linear sampled loop, r -> y"
+
+
+def _units(plant) -> tuple:
+    """``(input unit, output unit)`` of the plant, each a placeholder when it records none."""
+    u = getattr(getattr(plant, "input", None), "unit", "") or "input unit"
+    y = getattr(getattr(plant, "output", None), "unit", "") or "output unit"
+    return u, y
+
+
+def _overshoot_value(overshoot: float) -> tuple:
+    """``(value, note)`` of the overshoot as printed (below 1e-6 % it is 0)."""
+    if not math.isfinite(overshoot):
+        return "undefined", "the linear sampled loop is unstable"
+    return f"{round(overshoot, 6):.4g} %", OVERSHOOT_LOOP
+
+
+def _noise_value(gain: float, noise_std: float | None, source: str | None, units) -> tuple:
+    """``(value, note)`` of the noise-to-u figure: the rms for the noise std, else per unit."""
+    u, y = units
+    if not math.isfinite(gain):
+        return "inf", "the sampled loop is unstable"
+    per = f"{gain:.4g} {u} per {y}"
+    if noise_std is None:
+        return per, "of noise std, sampled loop n -> u; give --noise-std for the rms"
+    return (f"{noise_std * gain:.4g} {u}",
+            f"noise std {noise_std:g} {y}, {source}; {per}, sampled loop n -> u")
+
+
+def _figures(controller, plant, dt: float, gates: CheckGates, noise: tuple):
+    """The overshoot and noise-to-u figures of the sampled loop: ``(overshoot, gain, gate
+    results, lines of the figures not gated)``; ``noise`` is ``(std or None, source)``."""
+    from .step_response import noise_to_u_gain, sampled_overshoot
+
+    noise_std, source = noise
+    if gates.u_noise_rms is not None and noise_std is None:
+        raise DesignError("the noise gate needs the measurement noise std: none given and none "
+                          "recorded in the spec", field="--u-noise-rms", hint="give --noise-std")
+    overshoot = sampled_overshoot(controller, plant, dt=dt)
+    gain = noise_to_u_gain(controller, plant, dt=dt)
+    units = _units(plant)
+    rms = math.nan if noise_std is None else noise_std * gain
+    figures = (("overshoot", _overshoot_value(overshoot), gates.overshoot, "%", overshoot),
+               ("u noise rms" if noise_std is not None else "u noise rms per unit noise",
+                _noise_value(gain, noise_std, source, units), gates.u_noise_rms, units[0], rms))
+    results, lines = [], []
+    for name, (value, note), limit, unit, x in figures:
+        if limit is None:
+            lines.append(f"{name}: {value} ({note})")
+        else:
+            results.append(GateResult(name, value, f"<= {limit:g} {unit}",
+                                      bool(math.isfinite(x) and x <= limit), note=note))
+    return overshoot, gain, results, lines
+
+
+def check_loop(controller, plant, *, gates: CheckGates | None = None,
+               noise_std: float | None = None, noise_source: str = "--noise-std") -> LoopCheck:
     """Closed-loop stability, the practical gates and (A.16) of ``controller`` on ``plant``.
 
     Parameters
@@ -250,6 +349,12 @@ def check_loop(controller, plant, *, gates: CheckGates | None = None) -> LoopChe
     gates : CheckGates, optional
         Thresholds (and which loop is judged); the defaults of :class:`CheckGates` when
         omitted: the sampled loop at the controller's ``dt``.
+    noise_std : float, optional
+        Std of the white measurement noise per sample (output units): the noise-to-u figure
+        is then the rms of ``u`` it causes; without it, the rms per unit of noise std.
+    noise_source : str
+        Where the noise std comes from, as printed: ``"--noise-std"`` or
+        ``"recorded in the spec"``.
 
     Returns
     -------
@@ -263,8 +368,12 @@ def check_loop(controller, plant, *, gates: CheckGates | None = None) -> LoopChe
     >>> res = check_loop(PidController(K_P=1.0, K_I=1.0, K_D=0.0, N=0.0, form="pi"), plant)
     >>> res.success, res.failed
     (True, [])
+    >>> res.figures[0]
+    'overshoot: 0 % (linear sampled loop, r -> y)'
     """
     gates = gates or CheckGates()
+    if noise_std is not None and not (math.isfinite(noise_std) and noise_std >= 0):
+        raise DesignError(f"must be a finite number >= 0, got {noise_std!r}", field="--noise-std")
     dt = float(controller.dt)
     nominal = getattr(controller, "nominal_model", None)
     # A plant with an input delay is exact on the sampled loop only: no small-gain test and
@@ -284,5 +393,10 @@ def check_loop(controller, plant, *, gates: CheckGates | None = None) -> LoopChe
         warn.append(f"small-gain condition (A.16) violated (margin {rob.margin:.4g} at "
                     f"{rob.worst_frequency:.4g} rad/s) but M(s) is unstable, so it is no "
                     "certificate either way; the closed-loop poles decide")
-    return LoopCheck(stable=bool(m.stable), gates=_gates(m, dt, gates, other), margins=m,
-                     robustness=rob, dt=dt, warnings=warn, other=other)
+    noise = (None if noise_std is None else float(noise_std), noise_source)
+    overshoot, gain, extra, figures = _figures(controller, plant, dt, gates, noise)
+    return LoopCheck(stable=bool(m.stable), gates=_gates(m, dt, gates, other) + extra, margins=m,
+                     robustness=rob, dt=dt, warnings=warn, other=other, overshoot=overshoot,
+                     noise_gain=gain, noise_std=noise[0],
+                     noise_source=None if noise_std is None else noise_source,
+                     units=_units(plant), figures=figures)

@@ -215,7 +215,17 @@ def check(
     settling_time: Annotated[Optional[float], typer.Option(
         "--settling-time", help="Recovery: |y - r| <= 2 % of A from T s after the step (2.5).")] = None,
     max_overshoot: Annotated[Optional[float], typer.Option(
-        "--max-overshoot", help="Recovery: largest overshoot [% of A] (25).")] = None,
+        "--max-overshoot", help="Recovery: largest overshoot [% of A] of the saturated steps "
+                                "(25); the linear loop's is --overshoot.")] = None,
+    noise_std: Annotated[Optional[float], typer.Option(
+        "--noise-std", help="White measurement noise per sample (output units) the u noise rms "
+                            "is printed for (default: the std the spec records).")] = None,
+    u_noise_rms: Annotated[Optional[float], typer.Option(
+        "--u-noise-rms", help="Gate: largest rms of u that the noise causes (input units); "
+                              "needs --noise-std or a std the spec records.")] = None,
+    overshoot: Annotated[Optional[float], typer.Option(
+        "--overshoot", help="Gate: largest overshoot [%] of the linear sampled loop's step "
+                            "r -> y (saturated steps: --max-overshoot).")] = None,
     as_json: JsonOption = False,
 ):
     """Check a controller against an actual plant: closed-loop poles, practical gates
@@ -225,19 +235,27 @@ def check(
 
     The gates judge the sampled loop that runs (the ZOH plant at the spec's dt under the
     discrete controller); the continuous loop's values are printed beside them, labelled.
+    The linear sampled loop's step overshoot and the rms of u that measurement noise causes
+    (for --noise-std, else the spec's recorded std, else per unit of noise) are printed too,
+    and gated with --overshoot and --u-noise-rms.
     Exit 0 when everything holds, 1 naming what failed. (A.16) fails the check only where
     M(s) is stable; elsewhere its violation is a warning.
     """
     if max_step is None and (settling_time, max_overshoot, u_limits) != (None, None, None):
         raise typer.BadParameter("--u-limits, --settling-time and --max-overshoot are options of "
                                  "the recovery check: give --max-step", param_hint="--max-step")
+    if u_noise_rms is not None and noise_std is None \
+            and wf_design.recorded_noise_std(controller) is None:
+        raise typer.BadParameter("--u-noise-rms needs the measurement noise std: give "
+                                 "--noise-std (the spec records none)", param_hint="--noise-std")
+    gates = wf_design.check_gates(min_phase_margin=min_phase_margin, min_gain_margin=min_gain_margin,
+                                  max_sensitivity=max_sensitivity, min_delay_margin=min_delay_margin,
+                                  continuous=continuous, u_noise_rms=u_noise_rms, overshoot=overshoot)
     rec = None
     if max_step is not None:  # checked (bad values: one line) before the loop check runs
         rec = wf_design.recovery_file(controller, plant, u_limits=u_limits, max_step=max_step,
                                       settling_time=settling_time, max_overshoot=max_overshoot)
-    res = wf_design.check_file(controller, plant, min_phase_margin=min_phase_margin,
-                               min_gain_margin=min_gain_margin, max_sensitivity=max_sensitivity,
-                               min_delay_margin=min_delay_margin, continuous=continuous)
+    res = wf_design.check_file(controller, plant, gates=gates, noise_std=noise_std)
     if as_json:
         typer.echo(json_output.dumps(json_output.check(res, rec, controller, plant)))
     else:

@@ -12,7 +12,9 @@ without such a run is left out with a note. For each (controller, plant):
 * for UIE-LQG and LQG, the small-gain test (A.16) as its infimum over ``[0, inf)``
   (:func:`~atbmw_tool.analysis.robustness.check_robustness`);
 * the step response of the sampled loop (:func:`~atbmw_tool.analysis.step_response.sampled_step`)
-  and its ``stepinfo`` characteristics.
+  and its ``stepinfo`` characteristics;
+* the rms of ``u`` per unit of white measurement noise on the sampled loop
+  (:func:`~atbmw_tool.analysis.step_response.noise_to_u_gain`).
 """
 
 from __future__ import annotations
@@ -57,6 +59,7 @@ class LoopAnalysis:
     step_metrics: object | None
     sampled_radius: float
     actuator: str | None = None
+    noise_gain: float = float("nan")  # rms of u per unit noise std (sampled loop n -> u)
 
 
 def _units_agree(c, plant: PlantInput) -> None:
@@ -71,7 +74,7 @@ def _units_agree(c, plant: PlantInput) -> None:
 def _one(ref, plant: PlantInput) -> LoopAnalysis:
     from ..analysis.nyquist import nyquist
     from ..analysis.robustness import check_robustness
-    from ..analysis.step_response import sampled_step, step_horizon
+    from ..analysis.step_response import noise_to_u_gain, sampled_step, step_horizon
     from ..analysis.sampled import sampled_margins, sampled_plant
     from ..lti.connect import servo_loop
     from ..simulation.step_metrics import stepinfo
@@ -93,11 +96,13 @@ def _one(ref, plant: PlantInput) -> LoopAnalysis:
         k = c.obj.as_lti(dt)
         Acl = servo_loop(k, sampled_plant(plant.model, dt))[0]
         radius = float(np.abs(np.linalg.eigvals(Acl)).max())
+        noise_gain = noise_to_u_gain(c.obj, plant.model, dt=dt)
     except AtbmwError as exc:
         raise exc.with_context(source=str(c.path)) from None
     metrics = stepinfo(step.t, step.y, step.r) if m.stable else []
     return LoopAnalysis(ref=ref, plant=plant, margins=m, nyquist=ny, robustness=rob, step=step,
-                        step_metrics=metrics[0] if metrics else None, sampled_radius=radius)
+                        step_metrics=metrics[0] if metrics else None, sampled_radius=radius,
+                        noise_gain=noise_gain)
 
 
 def analyse_loops(refs, plants: list[PlantInput], notes: list) -> list[LoopAnalysis]:

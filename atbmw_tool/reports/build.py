@@ -13,7 +13,7 @@ The report reads top-down:
 3. the contents, and an overview figure;
 4. a section per actuator (in the order its runs were given): tracking, un-modelled
    dynamics (NRTE, Figs. 6-8), control effort, loop margins (Bode and Nyquist), the
-   small-gain test (A.16), step responses;
+   small-gain test (A.16), the rms of u that measurement noise causes, step responses;
 5. identification, the wind tunnel (Tables VII and VIII, Figs. 10-13) and the sweep, where
    given; notes; and an appendix with the provenance, the only place that names files
    (relative to the report).
@@ -48,7 +48,7 @@ from .extra_sections import (check_wind_tunnel_dir, identification_section, load
                              sweep_section, wind_tunnel_section)
 from .front import contents, inputs_date, overview_figure, summary_rows, summary_section, title_block
 from .html import page, render_blocks
-from .loop_sections import margins_section, robustness_section, step_section
+from .loop_sections import margins_section, noise_section, robustness_section, step_section
 from .naming import resolve_controllers
 from .provenance import provenance_section
 from .render import FigurePool
@@ -158,6 +158,7 @@ def _actuator_section(ctx, act, runs, pairs, loops, out) -> None:
     if my_loops:
         out["loops"] += margins_section(ctx, act, my_loops)
         robustness_section(ctx, act, my_loops)
+        noise_section(ctx, act, my_loops)
     out["steps"] += step_section(ctx, act, mine, my_loops)
 
 

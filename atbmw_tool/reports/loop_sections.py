@@ -16,7 +16,12 @@ from .tables import NA, Heading, Paragraph, Table, fmt, fmt_at
 from .time_figures import step_marks
 from .visual import REFERENCE_COLOUR
 
-__all__ = ["margins_section", "robustness_section", "step_section", "controller_metrics"]
+__all__ = ["margins_section", "robustness_section", "noise_section", "step_section",
+           "controller_metrics", "NOISE_SHARE"]
+
+#: The share of the input range (``u_limits`` hi - lo) above which the rms of ``u`` that the
+#: measurement noise causes is a note of the report.
+NOISE_SHARE = 0.10
 
 
 def controller_metrics(a, actuator) -> ControllerMetrics:
@@ -125,6 +130,62 @@ def robustness_section(ctx: ReportContext, actuator, loops) -> None:
                        entries=[{"label": a.ref.label, "key": a.ref.key, "colour": ctx.colour(a.ref),
                                  "robustness": a.robustness} for a in part],
                        title=f"Small-gain test (A.16), actuator {actuator or '-'} on {plant}")
+
+
+def _noise_std(a) -> tuple:
+    """``(std, where from)``: the std the controller was designed for, else the largest a run
+    of it on this plant (else on any plant) was simulated with; ``(None, "")`` when unknown."""
+    designed = a.ref.given.noise_std if a.ref.given is not None else None
+    if designed is not None:
+        return designed, "the controller spec"
+    runs = a.ref.runs
+    for chosen in ([r for r in runs if r.plant_sha == a.plant.sha256], runs):
+        stds = [r.meta.get("options", {}).get("noise_std") for r in chosen
+                if isinstance(r.meta.get("options"), dict)]
+        stds = [float(x) for x in stds if isinstance(x, (int, float)) and x > 0]
+        if stds:
+            return max(stds), "a run"
+    return None, ""
+
+
+def noise_section(ctx: ReportContext, actuator, loops) -> None:
+    """The rms of u that white measurement noise causes on each sampled loop, for the noise std
+    the controller was designed for (else a run's), else per unit of noise; a note when it
+    exceeds :data:`NOISE_SHARE` of the controller's input range."""
+    if not loops:
+        return
+    rows = []
+    for a in loops:
+        u, y = a.plant.model.input.unit, a.plant.model.output.unit
+        std, source = _noise_std(a)
+        limits = getattr(a.ref.given.obj, "u_limits", None) if a.ref.given is not None else None
+        span = float(limits[1] - limits[0]) if limits is not None else float("nan")
+        rms = std * a.noise_gain if std is not None else float("nan")
+        share = rms / span if np.isfinite(span) and span > 0 else float("nan")
+        rows.append((a.ref.label, a.plant.label,
+                     NA if std is None else f"{fmt(std, '.4g')} {y} ({source})",
+                     NA if std is None else f"{fmt(rms, '.4g')} {u}",
+                     f"{fmt(a.noise_gain, '.4g')} {u} per {y}",
+                     NA if limits is None else f"[{limits[0]:g}, {limits[1]:g}] {u}",
+                     NA if not np.isfinite(share) else f"{fmt(100 * share, '.3g')} %"))
+        if np.isfinite(share) and share > NOISE_SHARE:
+            ctx.notes.append(
+                f"{a.ref.label} on {a.plant.label}: measurement noise of std {std:g} {y} "
+                f"({source}) drives u at {rms:.4g} {u} rms, {100 * share:.3g} % of its input "
+                f"range [{limits[0]:g}, {limits[1]:g}] {u} (more than {100 * NOISE_SHARE:g} %).")
+    ctx.blocks.append(Heading(f"{_title(actuator)}: measurement noise", 3,
+                              anchor("actuator", actuator or "runs", "noise")))
+    ctx.blocks.append(Paragraph(
+        "The rms of u that white measurement noise (one independent sample per dt, read by the "
+        "controller with y) causes on the sampled loop: the exact H2 norm of n -> u, as atbmw "
+        "check prints it, times the noise std the controller was designed for (its spec's "
+        "targets), else the one its runs were simulated with; without either, per unit of "
+        f"noise std. Above {100 * NOISE_SHARE:g} % of the input range it is noted."))
+    ctx.blocks.append(Table(
+        headers=("controller", "plant", "noise std", "u noise rms", "u rms per unit noise",
+                 "input range", "share of the range"),
+        rows=tuple(rows), caption="The rms of u caused by measurement noise (sampled loop).",
+        numeric_columns=frozenset({3, 4, 6})))
 
 
 def step_section(ctx: ReportContext, actuator, runs, loops) -> list:

@@ -144,6 +144,16 @@ class ControllerInput:
     design_inputs: frozenset  # sha256 of the files it was designed from
     nominal_units: tuple | None  # (input unit, output unit) of the nominal model
     spec_name: str | None = None  # the spec's ``name``
+    noise_std: float | None = None  # the measurement noise std it was designed for
+
+
+def _designed_noise_std(spec) -> float | None:
+    """``spec.targets.noise_std`` of a controller designed by targets with ``--noise-std``."""
+    record = getattr(spec, "spec", None)
+    targets = record.get("targets") if isinstance(record, dict) else None
+    value = targets.get("noise_std") if isinstance(targets, dict) else None
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and np.isfinite(value)
+    return float(value) if ok and value >= 0 else None
 
 
 def load_controller(path: Path) -> ControllerInput:
@@ -159,7 +169,8 @@ def load_controller(path: Path) -> ControllerInput:
     name = getattr(spec, "name", None)
     return ControllerInput(path=path, name=path.stem, kind=kind, obj=obj, sha256=file_sha256(path),
                            design_inputs=inputs, nominal_units=units,
-                           spec_name=name if isinstance(name, str) and name.strip() else None)
+                           spec_name=name if isinstance(name, str) and name.strip() else None,
+                           noise_std=_designed_noise_std(spec))
 
 
 # ----------------------------------------------------------------- pairing

@@ -59,31 +59,83 @@ def design_file(model_path: Path, output: Path, config_path: Path | None = None,
     return ctrl
 
 
-def check_file(controller_path: Path, plant_path: Path, *, min_phase_margin: float = 30.0,
-               min_gain_margin: float = 6.0, max_sensitivity: float = 2.0,
-               min_delay_margin: float | None = None, continuous: bool = False):
+def check_gates(*, min_phase_margin: float = 30.0, min_gain_margin: float = 6.0,
+                max_sensitivity: float = 2.0, min_delay_margin: float | None = None,
+                continuous: bool = False, u_noise_rms: float | None = None,
+                overshoot: float | None = None):
+    """The :class:`~atbmw_tool.analysis.loop_check.CheckGates` of ``atbmw check``'s options.
+
+    Degrees, dB both ways, Ms, seconds (``min_delay_margin=None``: twice the spec's ``dt``);
+    ``u_noise_rms`` in input units, ``overshoot`` in % of the linear sampled loop's step
+    (None: not gated). A value that is not a finite number >= 0 is a one-line DesignError.
+
+    Examples
+    --------
+    >>> check_gates(overshoot=10).overshoot
+    10.0
+    """
+    from ..analysis.loop_check import CheckGates
+
+    return CheckGates(min_phase_margin=min_phase_margin, min_gain_margin=min_gain_margin,
+                      max_sensitivity=max_sensitivity, min_delay_margin=min_delay_margin,
+                      continuous=continuous, u_noise_rms=u_noise_rms, overshoot=overshoot)
+
+
+def recorded_noise_std(controller) -> float | None:
+    """The measurement noise std a controller spec was designed for (``spec.targets.noise_std``,
+    written by design by targets with ``--noise-std``); None for an object or a spec without it.
+
+    Examples
+    --------
+    >>> recorded_noise_std("datasets/paper/models/B_catI.yaml") is None
+    True
+    """
+    if not isinstance(controller, (str, Path)):
+        return None
+    from ..errors import DataError
+    from ..io.convert import load_spec
+
+    _, spec = load_spec(controller)
+    record = getattr(spec, "spec", None)
+    targets = record.get("targets") if isinstance(record, dict) else None
+    value = targets.get("noise_std") if isinstance(targets, dict) else None
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float)) \
+            or not (math.isfinite(value) and value >= 0):
+        raise DataError(f"the recorded noise std must be a finite number >= 0, got {value!r}",
+                        source=str(controller), field="spec.targets.noise_std",
+                        hint="give --noise-std, or design again with --noise-std")
+    return float(value)
+
+
+def check_file(controller_path: Path, plant_path: Path, *, gates=None,
+               noise_std: float | None = None):
     """Stability, practical gates and (A.16) of a controller spec (any kind) on a plant spec.
 
-    The thresholds are those of :class:`~atbmw_tool.analysis.loop_check.CheckGates` (degrees,
-    dB both ways, Ms, seconds; ``min_delay_margin=None`` is twice the spec's ``dt``), judged
-    on the sampled loop at the spec's ``dt`` (``continuous``: on the continuous loop). Returns
-    a :class:`~atbmw_tool.analysis.loop_check.LoopCheck`; its ``warnings`` are emitted as
+    ``gates`` are the thresholds (:func:`check_gates`; its defaults when omitted), judged on
+    the sampled loop at the spec's ``dt`` unless ``gates.continuous``. The overshoot and the
+    noise-to-u rms of the linear sampled loop are always computed; the rms is for
+    ``noise_std`` (output units), else for the std the spec records
+    (:func:`recorded_noise_std`), else per unit of noise. Returns a
+    :class:`~atbmw_tool.analysis.loop_check.LoopCheck`; its ``warnings`` are emitted as
     :class:`~atbmw_tool.errors.AtbmwWarning` (one line each in the CLI).
     """
     import warnings
 
-    from ..analysis.loop_check import CheckGates, check_loop
+    from ..analysis.loop_check import check_loop
     from ..errors import AtbmwWarning
 
-    gates = CheckGates(min_phase_margin=min_phase_margin, min_gain_margin=min_gain_margin,
-                       max_sensitivity=max_sensitivity, min_delay_margin=min_delay_margin,
-                       continuous=continuous)
-
+    gates = gates if gates is not None else check_gates()
+    source = "--noise-std"
+    if noise_std is None:
+        noise_std, source = recorded_noise_std(controller_path), "recorded in the spec"
     ctrl, plant = _controller_and_plant(controller_path, plant_path)
     try:
-        res = check_loop(ctrl, plant, gates=gates)
+        res = check_loop(ctrl, plant, gates=gates, noise_std=noise_std, noise_source=source)
     except AtbmwError as exc:
-        raise exc.with_context(source=str(plant_path)) from None
+        src = controller_path if exc.field == "--u-noise-rms" else plant_path
+        raise exc.with_context(source=str(src) if isinstance(src, (str, Path)) else None) from None
     for w in res.warnings:
         warnings.warn(w, AtbmwWarning, stacklevel=2)
     return res

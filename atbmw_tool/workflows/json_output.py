@@ -111,6 +111,21 @@ class Recovery(Output):
     cases: list[RecoveryCase]
 
 
+class NoiseToU(Output):
+    """The rms of u that white measurement noise causes on the linear sampled loop."""
+
+    gain: Num = Field(description="rms of u per unit std of the noise (exact H2 norm of n -> u) "
+                                  "[input unit per output unit]; null when the loop is unstable")
+    noise_std: Num = Field(description="the noise std per sample [output unit]; null when neither "
+                                       "--noise-std nor the spec gives one")
+    source: Optional[str] = Field(description="\"--noise-std\" or \"recorded in the spec\"; "
+                                              "null without a noise std")
+    u_noise_rms: Num = Field(description="noise_std times gain [input unit]; null without a "
+                                         "noise std")
+    input_unit: str = Field(description="the unit of u")
+    output_unit: str = Field(description="the unit of y and of the noise")
+
+
 class Check(Output):
     """The verdict of `atbmw check`."""
 
@@ -123,7 +138,11 @@ class Check(Output):
     dt: Num = Field(description="the controller's sample time [s]")
     loops: Loops = Field(description="the margins of each loop, by its domain: sampled "
                                      "(judged by default) and continuous")
-    gates: list[Gate] = Field(description="the practical gates")
+    gates: list[Gate] = Field(description="the practical gates, then --overshoot and "
+                                          "--u-noise-rms when given")
+    overshoot: Num = Field(description="overshoot of the linear sampled loop's step r -> y [%]; "
+                                       "null when it is unstable")
+    noise: NoiseToU
     small_gain: Optional[SmallGain]
     recovery: Optional[Recovery]
     warnings: list[str] = Field(description="soft findings (also on stderr)")
@@ -306,13 +325,18 @@ def check(res, rec, controller, plant) -> Check:
     >>> out = check(at.check(ctrl, plant), None, "pid.yaml", "B_catII.yaml")
     >>> out.success, sorted(out.loops), out.small_gain, out.recovery
     (True, ['continuous', 'sampled'], None, None)
+    >>> out.noise.noise_std, out.noise.output_unit
+    (None, 'mm')
     """
     r = res.robustness
     return Check(
         controller=str(controller), plant=str(plant),
         success=res.success and (rec is None or rec.success), judged=res.judged,
         failed=[*res.failed, *([] if rec is None else rec.failed)], dt=res.dt,
-        loops=[res.margins, res.other], gates=res.gates,
+        loops=[res.margins, res.other], gates=res.gates, overshoot=res.overshoot,
+        noise=NoiseToU(gain=res.noise_gain, noise_std=res.noise_std, source=res.noise_source,
+                       u_noise_rms=res.u_noise_rms, input_unit=res.units[0],
+                       output_unit=res.units[1]),
         small_gain=None if r is None else SmallGain(
             holds=r.small_gain_holds, margin=r.margin, worst_frequency=r.worst_frequency,
             m_stable=r.m_stable),
