@@ -70,6 +70,8 @@ def simulate(
         law = ", ".join(f"{k} {v:g}" if isinstance(v, float) else f"{k} {v}"
                         for k, v in res.info["friction"].items())
         typer.echo(f"friction: {law} (RK4, {res.info['friction_substeps']} sub-steps per sample)")
+    if res.info.get("noise_at_rest") is not None:
+        typer.echo(res.info["noise_at_rest"].line())
 
 
 @app.command()

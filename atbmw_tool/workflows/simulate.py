@@ -180,6 +180,11 @@ def simulate_file(controller_path: Path, plant_path: Path, reference: str, outpu
     if not lti:
         check_state_bound(res.t, res.plant_states, names=tuple(getattr(plant, "state_names", ())))
     _warn_wind_up(res, plant_units(plant)[1])
+    from .rest_noise import noise_at_rest
+
+    noise = noise_at_rest(res, ctrl, plant)
+    if noise is not None:
+        res.info["noise_at_rest"] = noise
     write_simulation_log(output, res, (ctrl, plant),
                          RunSources(controller_path, plant_path, ref_src, dist_src),
                          RunRecord(reference, options.actuator, disturbance, seed), command)
@@ -420,8 +425,11 @@ def write_simulation_log(output, res, loop, sources: RunSources, described: RunR
                                                  "kind": getattr(ctrl, "kind", "pid")},
             "plant": {"path": str(plant_path), "sha256": sha256_file(plant_path)},
             "reference": described.reference, "actuator": described.actuator,
-            "disturbance": described.disturbance, "seed": described.seed, "options": res.info,
+            "disturbance": described.disturbance, "seed": described.seed,
+            "options": {k: v for k, v in res.info.items() if k != "noise_at_rest"},
             "provenance": provenance(inputs, command)}
+    if res.info.get("noise_at_rest") is not None:
+        meta["noise_at_rest"] = res.info["noise_at_rest"].as_dict()
     return write_log(output, cols, units=units, metadata=meta)
 
 
