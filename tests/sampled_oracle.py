@@ -33,6 +33,15 @@ def plant_ct(model):
     return ct.ss(model.A, model.B, model.C, model.D)
 
 
+def plant_d(model, dt):
+    """``c2d(P, dt, 'zoh')`` times ``z^-m`` for the model's input delay ``m dt`` (whole
+    samples only: anything else is refused, never ignored)."""
+    Pd = ct.c2d(plant_ct(model), dt, "zoh")
+    m = round(getattr(model, "delay", 0.0) / dt)
+    assert abs(getattr(model, "delay", 0.0) - m * dt) < 1e-12, "a delay of whole samples only"
+    return Pd * ct.tf([1.0], [1.0] + [0.0] * m, dt) if m else Pd
+
+
 def pidf_tf(KP, KI, KD, N):
     """``C(s) = K_P + K_I/s + K_D N s/(s + N)`` as a python-control transfer function."""
     s = ct.tf("s")
@@ -123,7 +132,7 @@ def judge(Cyu, K, model, dt):
     ``|dB|``), Ms, DM (s), bandwidth (``r -> y``, rad/s), stable, radius, crossover.
 
     ``Cyu`` is the feedback controller ``u/(-y)``, ``K`` the controller ``(r, y) -> u``."""
-    Pd = ct.c2d(plant_ct(model), dt, "zoh")
+    Pd = plant_d(model, dt)
     L = Cyu * Pd
     cl_poles = ct.poles(ct.feedback(L, 1))
     stable = bool(np.all(np.abs(cl_poles) < 1))
@@ -385,7 +394,7 @@ def noise_to_u_rms(ctrl, model, dt, sigma):
     sampled loop: ``sigma`` times the H2 norm of ``n -> u`` (the controller reads ``y + n``),
     from the impulse response of python-control's closed loop summed in a plain numpy loop."""
     Ky = -controller_yu(ctrl, dt)                       # u = Ky (y + n)
-    Pd = ct.c2d(plant_ct(model), dt, "zoh")
+    Pd = plant_d(model, dt)
     T = ct.feedback(Ky, Pd, sign=+1)                    # n -> u
     A, B, C, D = (np.asarray(m, dtype=float) for m in (T.A, T.B, T.C, T.D))
     radius = float(np.abs(np.linalg.eigvals(A)).max())
@@ -402,7 +411,7 @@ def noise_to_u_rms(ctrl, model, dt, sigma):
 def step_overshoot(ctrl, model, dt, t_end=3.0):
     """Overshoot (%) of the sampled loop's step ``r -> y`` over its final value (python-control)."""
     K = controller_ru(ctrl, dt)
-    Pd = ct.c2d(plant_ct(model), dt, "zoh")
+    Pd = plant_d(model, dt)
     Kc = ct.ss(K.A, K.B, K.C, K.D, dt, inputs=["r", "y"], outputs=["u"])
     Pc = ct.ss(Pd.A, Pd.B, Pd.C, Pd.D, dt, inputs=["u"], outputs=["y"])
     Try = ct.interconnect([Kc, Pc], inplist=["r"], outlist=["y"])

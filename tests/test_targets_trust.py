@@ -16,6 +16,7 @@ from atbmw_tool.tuning.target_verify import GateOutcome
 from atbmw_tool.tuning.targets import DesignTargets, design_to_targets, family_members
 from atbmw_tool.errors import DesignError
 from atbmw_tool.io.convert import load, save
+from atbmw_tool.models import StateSpaceModel
 
 from .conftest import PAPER
 from .realistic_actuators import _block, _model, realistic_set
@@ -190,10 +191,16 @@ def test_uie_that_does_nothing_is_written_as_a_plain_lqg(tmp_path):
 
 
 def test_robust_to_identified_says_it_covers_parameters_only(tmp_path):
-    from atbmw_tool.workflows.design_targets import IDENTIFIED_COVERAGE
+    """The line names what the model already has (a delay, a drive lag), not as missing."""
+    from atbmw_tool.workflows.design_targets import IDENTIFIED_COVERAGE, identified_coverage
 
     assert "--robust-to-delay" in IDENTIFIED_COVERAGE and "--robust-to-lag" in IDENTIFIED_COVERAGE
     assert "parameter uncertainty" in IDENTIFIED_COVERAGE
+    nominal, _ = own_actuator()
+    line = identified_coverage(nominal.replace(delay=0.003), {"structure": "lag"})
+    assert "the model has its 3 ms delay and its drive lag" in line
+    assert "(a delay, a drive lag)" not in line and "--robust-to PLANT.yaml" in line
+    assert identified_coverage(nominal, {"structure": "companion"}) == IDENTIFIED_COVERAGE
 
 
 def test_realistic_case_continuous_and_sampled_margins_differ_and_both_are_recorded():
@@ -204,3 +211,20 @@ def test_realistic_case_continuous_and_sampled_margins_differ_and_both_are_recor
     a = res.achieved["true"]
     assert a["continuous"]["phase_margin"] != pytest.approx(a["phase_margin"], abs=0.05)
     assert a["met"]["phase_margin"]
+
+
+def test_a_near_miss_that_meets_every_target_exactly_is_written_not_refused():
+    """A lead screw with its drive lag and a 3 ms delay at 12 rad/s: no UIE-LQG candidate
+    passes the screening with a UIE worth its name, and the closest design, verified exactly,
+    meets every target as the plain LQG it is. It is written as ``kind: lqg`` with a note,
+    not refused naming a guard that holds ("sample_rate binds" at a slack of 0.44), and
+    python-control agrees on the sampled loop with the exact 3-sample delay."""
+    model = StateSpaceModel(A=[[0.0, 1.0, 0.0], [0.0, -50.0, 2000.0], [0.0, 0.0, -150.0]],
+                            B=[[0.0], [0.0], [150.0]], C=[[1.0, 0.0, 0.0]], delay=0.003)
+    res = design_to_targets(model, DesignTargets(bandwidth=12.0), kind="uie-lqg")
+    assert res.success and res.controller.kind == "lqg", res.message
+    assert any("plain LQG" in n and "meets every target" in n for n in res.notes), res.notes
+    j = judge(controller_yu(res.controller, 1e-3), controller_ru(res.controller, 1e-3), model,
+              1e-3)
+    assert j["stable"] and j["PM"] >= 44.9 and j["GM"] >= 5.9 and j["Ms"] <= 2.0 * 1.0116, j
+    assert abs(j["bandwidth"] / 12.0 - 1) <= 0.1 + 1e-3, j

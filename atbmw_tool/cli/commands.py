@@ -212,11 +212,8 @@ def check(
         "--u-limits", help="Recovery check: actuator saturation LO HI (default: the spec's).")] = None,
     max_step: Annotated[Optional[float], typer.Option(
         "--max-step", help="Recovery check: steps of +A and -A under the limits (output units).")] = None,
-    settling_time: Annotated[Optional[float], typer.Option(
-        "--settling-time", help="Recovery: |y - r| <= 2 % of A from T s after the step (2.5).")] = None,
-    max_overshoot: Annotated[Optional[float], typer.Option(
-        "--max-overshoot", help="Recovery: largest overshoot [% of A] of the saturated steps "
-                                "(25); the linear loop's is --overshoot.")] = None,
+    settling_time: SettlingTimeOption = None,
+    max_overshoot: MaxOvershootOption = None,
     noise_std: Annotated[Optional[float], typer.Option(
         "--noise-std", help="White measurement noise per sample (output units) the u noise rms "
                             "is printed for (default: the std the spec records).")] = None,

@@ -444,19 +444,18 @@ def _closest(prob, verify, kind, failing, gate_best, families, gating):
     achieved = exact_achieved(verify, ctrl, with_continuous=True)
     if not failing:
         failing = [i for i, p in enumerate(verify.plants) if not all(achieved[p.name]["met"].values())]
-    if all(all(a["met"].values()) for a in achieved.values()) and not notes:
+    if all(all(a["met"].values()) for a in achieved.values()):
         outs = [g(ctrl, gating[1], t) for g in gating[0]]
         if all(o.met for o in outs):
-            from .target_search import design_objective
-
-            objective = (abs(float(ctrl.K_I)) if kind == "pid"
-                         else design_objective(ctrl, kind == "lqg"))
-            return _success(prob, verify, kind, ctrl, knobs, objective, families, outs), []
+            return _closest_met(prob, verify, kind, (ctrl, knobs), families, outs, notes), []
     sl = _exact_slacks(achieved, t)
     binding = min(sl, key=sl.get)
     unstable = "stability" if t.continuous else "sampled_stability"
     if sl[unstable] < 0:  # an unstable loop: its margins mean nothing, stability binds
         binding = unstable
+    unmet = [k for a in achieved.values() for k, ok in a["met"].items() if not ok]
+    if sl[binding] >= 0 and unmet:  # a plant's own verdict (an identified sample's grid)
+        binding = unmet[0]
     if sl[binding] >= 0 and gate_best:
         binding = next(iter(gate_best))
         text = f"{binding} binds: {gate_best[binding].text}"
@@ -469,6 +468,22 @@ def _closest(prob, verify, kind, failing, gate_best, families, gating):
         message=f"no design meets every target ({t.loop} loop at dt = {t.dt:g} s): {text}",
         evaluations=best.evaluations, targets=t, families=dict(families or {}),
         notes=notes), failing
+
+
+def _closest_met(prob, verify, kind, design, families, outs, notes):
+    """The closest design when its exact figures meet every target and it passes the final
+    gates (the grid screening judged it a near miss): written, with ``notes`` (a UIE that
+    does nothing is written as the plain LQG it is, as for a feasible one)."""
+    from .target_search import design_objective
+
+    ctrl, knobs = design
+    objective = (abs(float(ctrl.K_I)) if kind == "pid"
+                 else design_objective(ctrl, kind == "lqg"))
+    res = _success(prob, verify, kind, ctrl, knobs, objective, families, outs)
+    if not notes:
+        return res
+    text = notes[0] + "; it meets every target"
+    return replace(res, notes=res.notes + [text], message=res.message + "; " + text)
 
 
 def _tightest(slacks: dict) -> str:

@@ -16,6 +16,7 @@ from ..io.convert import load, load_spec, provenance, save
 from ..tuning.targets import DesignTargets
 
 __all__ = ["DesignTargets", "DesignTargetsOptions", "design_targets_file", "identified_samples",
+           "identified_coverage",
            "targets_table", "make_recovery", "N_IDENTIFIED_SAMPLES"]
 
 #: Parameter samples of ``--robust-to identified`` (the ±3σ corners included).
@@ -302,10 +303,35 @@ def _plain_spec(block: dict) -> dict:
     return fix(block)
 
 
-#: What ``--robust-to identified`` says about itself.
+#: What ``--robust-to identified`` says about itself (for a model without delay or lag).
 IDENTIFIED_COVERAGE = ("--robust-to identified covers the parameter uncertainty of the "
                        "identification only, not dynamics the model cannot see (a delay, a "
                        "drive lag): add --robust-to-delay D and/or --robust-to-lag TAU for those")
+
+
+def identified_coverage(model, block: dict) -> str:
+    """What ``--robust-to identified`` covers for this model, in one line: the parameters
+    (with the delay and the extra lag the model has), not dynamics outside its structure.
+
+    Examples
+    --------
+    >>> from atbmw_tool.models import StateSpaceModel
+    >>> m = StateSpaceModel(A=[[0.0]], B=[[1.0]], C=[[1.0]], delay=0.003)
+    >>> identified_coverage(m, {"structure": "lag"})[84:130]
+    '(the model has its 3 ms delay and its drive lag'
+    >>> identified_coverage(m.replace(delay=0.0), {"structure": "companion"}) == IDENTIFIED_COVERAGE
+    True
+    """
+    has = []
+    if getattr(model, "delay", 0.0):
+        has.append(f"its {model.delay * 1e3:.3g} ms delay")
+    if isinstance(block, dict) and block.get("structure") == "lag":
+        has.append("its drive lag")
+    if not has:
+        return IDENTIFIED_COVERAGE
+    return ("--robust-to identified covers the parameter uncertainty of the identification only "
+            f"(the model has {' and '.join(has)}), not dynamics outside its structure: add "
+            "--robust-to PLANT.yaml, --robust-to-delay D or --robust-to-lag TAU for those")
 
 
 def _recovery_gate(recovery, nominal, plants, dt):
@@ -409,7 +435,9 @@ def design_targets_file(model_path: Path, output: Path, options: DesignTargetsOp
     nominal = named_after_file(load(model_path, expect=("state_space",)), model_path)
     plants, samples = _load_robust(robust_to, nominal, model_path, o.force)
     if samples:
-        warnings.warn(IDENTIFIED_COVERAGE, AtbmwWarning, stacklevel=2)
+        _, spec = load_spec(model_path, expect=("state_space",))
+        warnings.warn(identified_coverage(nominal, spec.identification), AtbmwWarning,
+                      stacklevel=2)
     gate = _recovery_gate(recovery, nominal, plants, float(targets.dt))
     try:
         res = design_to_targets(nominal, targets, kind=kind, robust_to=plants, samples=samples,
