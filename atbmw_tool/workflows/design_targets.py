@@ -317,8 +317,9 @@ def identified_coverage(model, block: dict) -> str:
     --------
     >>> from atbmw_tool.models import StateSpaceModel
     >>> m = StateSpaceModel(A=[[0.0]], B=[[1.0]], C=[[1.0]], delay=0.003)
-    >>> identified_coverage(m, {"structure": "lag"})[84:130]
-    '(the model has its 3 ms delay and its drive lag'
+    >>> "(the model has its 3 ms delay and its drive lag)" in identified_coverage(
+    ...     m, {"structure": "lag"})
+    True
     >>> identified_coverage(m.replace(delay=0.0), {"structure": "companion"}) == IDENTIFIED_COVERAGE
     True
     """
