@@ -87,6 +87,13 @@ def designs(tmp_path_factory):
     return d
 
 
+@pytest.fixture(scope="session")
+def own_actuator_dir(tmp_path_factory, testrun_uid) -> Path:
+    """A directory this test run's workers share for the own actuator's designs
+    (:func:`tests.own_actuator.designed`): each is designed once per run."""
+    return tmp_path_factory.getbasetemp().parent / f"own_actuator_{testrun_uid}"
+
+
 # ----------------------------------------------------------------- the suite's time budget
 #: `make test` must take at most this many seconds of wall time on CI's machine (2 cores) at
 #: load 1.5 or less, numba cache cold (docs/testing.md).

@@ -9,6 +9,7 @@ deg, robust to the true plant, 0.02 mm of measurement noise with at most 0.3 V r
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 from typer.testing import CliRunner
@@ -55,3 +56,29 @@ def design(directory: Path, kind: str, *extra, u_noise_rms: float = U_NOISE_RMS)
     args = ["design", paths["nominal"], *DESIGN_ARGS, "--u-noise-rms", u_noise_rms,
             "--robust-to", paths["true"], "--kind", kind, "-o", out, *extra]
     return CliRunner().invoke(app, [str(a) for a in args]), out
+
+
+@dataclass(frozen=True)
+class Designed:
+    """What a design command printed and returned (a cached result reads the same)."""
+
+    exit_code: int
+    output: str
+
+
+def designed(root: Path, kind: str, *, u_noise_rms: float = U_NOISE_RMS):
+    """:func:`design` once per test run: the first test process to ask designs into ``root``
+    (shared by the run's workers, under a lock), the others read its spec and output.
+    Returns ``(Designed, output path)``; the directory also holds the plant specs."""
+    import fcntl
+    import json
+
+    root.mkdir(parents=True, exist_ok=True)
+    with open(root / ".lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        stem = f"{kind}{'_' + str(u_noise_rms) if u_noise_rms != U_NOISE_RMS else ''}"
+        record = root / f"{stem}.result.json"
+        if not record.exists():
+            r, _ = design(root, kind, u_noise_rms=u_noise_rms)
+            record.write_text(json.dumps({"exit_code": r.exit_code, "output": r.output}))
+        return Designed(**json.loads(record.read_text())), root / f"{stem}.yaml"

@@ -21,18 +21,18 @@ from atbmw_tool.io.yamlio import read_yaml, write_yaml
 from atbmw_tool.options import ReportOptions
 from atbmw_tool.synthesis.pid import PidController
 
-from .own_actuator import NOISE_STD, design, plants, write_plants
+from .own_actuator import NOISE_STD, designed, plants, write_plants
 from .sampled_oracle import noise_to_u_rms, step_overshoot
 
 runner = CliRunner()
 
 
 @pytest.fixture(scope="module")
-def files(tmp_path_factory):
+def files(tmp_path_factory, own_actuator_dir):
     """The acceptance PID (designed for noise 0.02 mm, at most 0.3 V rms), a PID designed by
     bandwidth alone (no noise std recorded; 54 % overshoot on the true plant), the plants."""
     d = tmp_path_factory.mktemp("check_noise")
-    res, noisy = design(d, "pid")
+    res, noisy = designed(own_actuator_dir, "pid")
     assert res.exit_code == 0, res.output
     paths = write_plants(d)
     plain = d / "plain.yaml"

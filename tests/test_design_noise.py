@@ -35,13 +35,9 @@ DT = 1e-3
 
 
 @pytest.fixture(scope="module")
-def designs(tmp_path_factory):
-    d = tmp_path_factory.mktemp("noise")
-    out = {}
-    for kind in own.KINDS:
-        r, path = own.design(d, kind)
-        out[kind] = (r, path)
-    out["pid 0.05"] = own.design(d, "pid", u_noise_rms=0.05)
+def designs(own_actuator_dir):
+    out = {kind: own.designed(own_actuator_dir, kind) for kind in own.KINDS}
+    out["pid 0.05"] = own.designed(own_actuator_dir, "pid", u_noise_rms=0.05)
     return out
 
 

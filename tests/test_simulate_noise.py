@@ -25,7 +25,7 @@ import atbmw_tool as at
 from atbmw_tool.cli.app import app
 from atbmw_tool.io.logs import read_log
 
-from .own_actuator import KINDS, design, plants
+from .own_actuator import KINDS, designed, plants
 from .sampled_oracle import noise_to_u_rms
 
 runner = CliRunner()
@@ -37,14 +37,14 @@ LINE = re.compile(r"u std at rest \(last 1 s, r constant\): measured (\S+) V, pr
 
 
 @pytest.fixture(scope="module")
-def own(tmp_path_factory):
+def own(tmp_path_factory, own_actuator_dir):
     """The three designs, the true plant and the true plant with 0.25 V of Coulomb friction."""
     d = tmp_path_factory.mktemp("noise")
     paths = {}
     for kind in KINDS:
-        r, paths[kind] = design(d, kind)
+        r, paths[kind] = designed(own_actuator_dir, kind)
         assert r.exit_code == 0, r.output
-    paths["true"] = d / "true.yaml"
+    paths["true"] = own_actuator_dir / "true.yaml"
     paths["friction"] = d / "friction.yaml"
     paths["friction"].write_text(paths["true"].read_text()
                                  + "friction: {coulomb: 0.25, smoothing: 0.5}\n")

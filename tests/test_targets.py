@@ -72,7 +72,10 @@ def test_targets_met_on_20_random_stable_and_unstable_plants():
         res = design_to_targets(model, t)
         if res.success:
             check_met(model, res, t)
-            assert res.controller.checks.nominal_stable
+            if res.controller.kind == "uie_lqg":
+                assert res.controller.checks.nominal_stable
+            else:  # a UIE that does nothing is written as the plain LQG it is, and says so
+                assert any("plain LQG" in n for n in res.notes), res.notes
             met += 1
         else:
             assert res.binding and res.message.startswith("no design meets every target")

@@ -380,8 +380,9 @@ class UieLqgController:
         return check_robustness(self, plant, **kwargs)
 
 
-def design_uie_lqg(model: StateSpaceModel, config: DesignConfig | None = None) -> UieLqgController:
-    """Design the UIE-integrated LQG servo for ``model``.
+def design_uie_lqg(model: StateSpaceModel, config: DesignConfig | None = None, *,
+                   uie: bool = True) -> UieLqgController:
+    """Design the UIE-integrated LQG servo for ``model`` (with ``uie=False``: the plain LQG).
 
     Steps: integral-action LQR (``K_x``, ``K_w``), feed-forward ``K_r``, steady-state
     Kalman gain ``L``, UIE gain ``K_d`` by the dual LQR (15)-(16), filter ``G_f``.
@@ -395,6 +396,9 @@ def design_uie_lqg(model: StateSpaceModel, config: DesignConfig | None = None) -
         Continuous-time, SISO, strictly proper nominal model.
     config : DesignConfig, optional
         Weights; the documented defaults otherwise.
+    uie : bool
+        Design the UIE (``K_d``); False gives the plain LQG (``K_d = 0``, kind ``lqg``) with
+        the same checks but the UIE's: its closed loop has no UIE filter state.
 
     Returns
     -------
@@ -449,7 +453,7 @@ def design_uie_lqg(model: StateSpaceModel, config: DesignConfig | None = None) -
     L, kal_sol = kalman_gain(A, C, w.Qn, w.Rn, G=w.G)
     # The invariant projection measures the misfit of B K_d to K_v' in the metric P^-1.
     metric = None if w.projection == "pinv" else np.linalg.inv(kal_sol.X)
-    K_d, uie_sol = uie_gain(A, B, C, L, w.Qd, w.Rd, W=metric)
+    K_d, uie_sol = uie_gain(A, B, C, L, w.Qd, w.Rd, W=metric) if uie else (np.zeros((1, 1)), None)
 
     est = A - L @ C - B @ K_d @ C
     est_poles = np.linalg.eigvals(est)
@@ -474,7 +478,7 @@ def design_uie_lqg(model: StateSpaceModel, config: DesignConfig | None = None) -
         estimator_poles=np.sort_complex(est_poles),
         closed_loop_poles=np.sort_complex(cl_poles),
         riccati_residuals={"lqi": lqi_sol.relative_residual, "kalman": kal_sol.relative_residual,
-                           "uie": uie_sol.relative_residual},
+                           **({"uie": uie_sol.relative_residual} if uie else {})},
         filter_dcgain=w.filter.dcgain(),
     )
     return replace(ctrl, checks=checks)

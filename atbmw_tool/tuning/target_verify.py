@@ -27,6 +27,8 @@ __all__ = ["GateOutcome", "TargetDesign", "finish", "uie_effect_db", "UIE_EFFECT
 
 _VERIFY = 20
 _TOL = 1e-3
+#: The UIE knobs a plain LQG's design config carries (unused: it has no UIE).
+LQG_UIE_KNOBS = {"qd_ratio": 1.0, "tau_ratio": 0.1}
 #: Without an overshoot target, a linear step overshoot above this (%) is noted (the
 #: recovery check's default limit for saturated steps).
 OVERSHOOT_NOTE = 25.0
@@ -299,8 +301,8 @@ def _full_design(prob, kind, ctrl, knobs):
     dt = prob.targets.dt
     if kind == "pid":
         return replace(ctrl, dt=dt)
-    full = design_uie_lqg(prob.model, uie_config(knobs))
-    return replace(full.without_uie() if kind == "lqg" else full, dt=dt)
+    full = design_uie_lqg(prob.model, uie_config({**LQG_UIE_KNOBS, **knobs}), uie=kind != "lqg")
+    return replace(full, dt=dt)
 
 
 def finish(prob, kind: str, verify, final_gates=(), families=None):
@@ -354,7 +356,7 @@ def _finish(prob, kind: str, verify, final_gates, families):
             o = uie_gate(ctrl, named, t)
             if not o.met:
                 if lqg_fallback is None:
-                    lqg_fallback = _lqg_version(verify, ctrl, knobs, o, gates, named)
+                    lqg_fallback = _lqg_version(prob, verify, ctrl, knobs, o, gates, named)
                 continue
         return _success(prob, verify, kind, ctrl, knobs, objective, families, outs), []
     if lqg_fallback is not None:
@@ -369,9 +371,12 @@ def _finish(prob, kind: str, verify, final_gates, families):
     return _closest(prob, verify, kind, failing, gate_best, families, (gates, named))
 
 
-def _lqg_version(verify, ctrl, knobs, outcome, gates, named):
-    """The candidate without its UIE, when it meets every target and gate as well."""
-    lqg = ctrl.without_uie()
+def _lqg_version(prob, verify, ctrl, knobs, outcome, gates, named):
+    """The candidate without its UIE (designed as the plain LQG, with its checks), when it
+    meets every target and gate as well."""
+    lqg, failure = _designed(prob, "lqg", ctrl, knobs)
+    if failure is not None:
+        return None
     ach = exact_achieved(verify, lqg)
     if all(all(a["met"].values()) for a in ach.values()):
         outs = [g(lqg, named, verify.targets) for g in gates]
@@ -432,19 +437,19 @@ def _closest(prob, verify, kind, failing, gate_best, families, gating):
                             field="bandwidth", hint="check the model and the bandwidth")
     _, ctrl, knobs, sl = best.closest
     notes = []
-    try:
-        ctrl = _full_design(prob, kind, ctrl, knobs)
-    except (DesignError, DesignFailure):
-        ctrl = replace(ctrl, dt=t.dt)
+    ctrl, failure = _designed(prob, kind, ctrl, knobs)
     if kind == "uie-lqg" and abs(uie_effect_db(ctrl, prob.model, t)) < UIE_EFFECT_DB:
         ctrl = ctrl.without_uie()
         notes.append("the closest design's UIE changes |S| at bandwidth/10 by less than "
                      f"{UIE_EFFECT_DB:g} dB: it is a plain LQG (kind: lqg)")
-        kind = "lqg"
+        kind = "lqg"  # the LQG's own design and checks, without the UIE's
+        lqg, failure = _designed(prob, kind, ctrl, knobs)
+        ctrl = lqg if failure is None else ctrl
+    designed = failure is None
     achieved = exact_achieved(verify, ctrl, with_continuous=True)
     if not failing:
         failing = [i for i, p in enumerate(verify.plants) if not all(achieved[p.name]["met"].values())]
-    if all(all(a["met"].values()) for a in achieved.values()):
+    if designed and all(all(a["met"].values()) for a in achieved.values()):
         outs = [g(ctrl, gating[1], t) for g in gating[0]]
         if all(o.met for o in outs):
             return _closest_met(prob, verify, kind, (ctrl, knobs), families, outs, notes), []
@@ -456,6 +461,10 @@ def _closest(prob, verify, kind, failing, gate_best, families, gating):
     unmet = [k for a in achieved.values() for k, ok in a["met"].items() if not ok]
     if sl[binding] >= 0 and unmet:  # a plant's own verdict (an identified sample's grid)
         binding = unmet[0]
+    elif sl[binding] >= 0 and not designed:  # every figure holds; its full design does not
+        gate_best = {"design_checks": GateOutcome(
+            False, "design_checks", text=f"the closest design fails the design's own checks: "
+                                         f"{failure}")}
     if sl[binding] >= 0 and gate_best:
         binding = next(iter(gate_best))
         text = f"{binding} binds: {gate_best[binding].text}"
@@ -468,6 +477,15 @@ def _closest(prob, verify, kind, failing, gate_best, families, gating):
         message=f"no design meets every target ({t.loop} loop at dt = {t.dt:g} s): {text}",
         evaluations=best.evaluations, targets=t, families=dict(families or {}),
         notes=notes), failing
+
+
+def _designed(prob, kind, ctrl, knobs):
+    """``(controller, None)`` for the full design of a candidate (every check of (A.12)), or
+    ``(the candidate at dt, the reason)`` when a check fails: it can then only be refused."""
+    try:
+        return _full_design(prob, kind, ctrl, knobs), None
+    except (DesignError, DesignFailure) as exc:
+        return replace(ctrl, dt=prob.targets.dt), str(exc)
 
 
 def _closest_met(prob, verify, kind, design, families, outs, notes):

@@ -46,13 +46,11 @@ def design_file(model_path: Path, output: Path, config_path: Path | None = None,
     nominal = named_after_file(load(model_path, expect=("state_space",)), model_path)
     cfg = load(config_path, expect=("design_config",)) if config_path else None
     try:
-        ctrl = design_uie_lqg(nominal, cfg)
+        ctrl = design_uie_lqg(nominal, cfg, uie=kind != "lqg")
     except AtbmwError as exc:
         is_weight = bool(exc.field) and exc.field.split(".")[0] in _WEIGHT_FIELDS
         source = config_path if (is_weight and config_path) else model_path
         raise exc.with_context(source=str(source)) from None
-    if kind == "lqg":
-        ctrl = ctrl.without_uie()
     ctrl = replace(ctrl, dt=float(dt), u_limits=u_limits)
     inputs = [model_path] + ([config_path] if config_path else [])
     save(ctrl, output, prov=provenance(inputs, command))
