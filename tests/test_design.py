@@ -150,6 +150,28 @@ def test_plain_lqg_drops_filter_states():
     assert np.all(np.linalg.eigvals(closed_loop(lqg, lqg.nominal_model).A).real < 0)
 
 
+@pytest.mark.parametrize("n,unstable,seed", CASES[::4])
+def test_a_plain_lqg_is_designed_with_its_own_checks(n, unstable, seed):
+    """``uie=False``: the UIE design's LQI and Kalman gains, K_d = 0, and the checks of the LQG
+    itself -- its closed-loop poles eig(A11) U eig(A - L C) (the separation principle) and
+    python-control's feedback of the same loop, no UIE residual."""
+    rng = np.random.default_rng(1000 * n + 10 * seed + unstable)
+    model, cfg, ctrl = random_design(rng, n, unstable)
+    lqg = design_uie_lqg(model, cfg, uie=False)
+    assert lqg.kind == "lqg" and np.all(lqg.gains.K_d == 0)
+    for name in ("K_x", "K_w", "K_r", "L"):
+        np.testing.assert_array_equal(getattr(lqg.gains, name), getattr(ctrl.gains, name))
+    g, A, B, C = lqg.gains, model.A, model.B, model.C
+    A11 = np.block([[A - B @ g.K_x, -B @ g.K_w], [-C, np.zeros((1, 1))]])
+    expected = np.sort_complex(np.concatenate([np.linalg.eigvals(A11),
+                                               np.linalg.eigvals(A - g.L @ C)]))
+    np.testing.assert_allclose(np.sort_complex(lqg.checks.closed_loop_poles), expected,
+                               rtol=1e-6, atol=1e-8)
+    cl = control.feedback(model.to_control() * lqg.to_control()[0, 1], 1, sign=+1)
+    np.testing.assert_allclose(np.sort_complex(control.poles(cl)), expected, rtol=1e-6, atol=1e-6)
+    assert set(lqg.checks.riccati_residuals) == {"lqi", "kalman"}
+
+
 def test_feedforward_closed_form():
     A = np.array([[0.0, 1.0], [-2.0, -3.0]])
     B = np.array([[0.0], [1.0]])

@@ -224,6 +224,8 @@ def test_a_near_miss_that_meets_every_target_exactly_is_written_not_refused():
     res = design_to_targets(model, DesignTargets(bandwidth=12.0), kind="uie-lqg")
     assert res.success and res.controller.kind == "lqg", res.message
     assert any("plain LQG" in n and "meets every target" in n for n in res.notes), res.notes
+    # designed as the LQG it is, with the LQG's checks (the UIE's filter fails them here)
+    assert set(res.controller.checks.riccati_residuals) == {"lqi", "kalman"}
     j = judge(controller_yu(res.controller, 1e-3), controller_ru(res.controller, 1e-3), model,
               1e-3)
     assert j["stable"] and j["PM"] >= 44.9 and j["GM"] >= 5.9 and j["Ms"] <= 2.0 * 1.0116, j
