@@ -105,6 +105,10 @@ class SimulationError(InputError):
     """A simulation input or option is invalid."""
 
 
+class WingError(InputError):
+    """A wing's truss is invalid: an unknown node, a zero-length member, a mechanism."""
+
+
 class IdentificationError(InputError):
     """An identification input or option is invalid."""
 

@@ -30,7 +30,8 @@ LAYERS = {
     "synthesis": ["atbmw_tool.synthesis"],
     "numerics": ["atbmw_tool.tuning", "atbmw_tool.identification", "atbmw_tool.simulation",
                  "atbmw_tool.deploy",  # deploy: the exported controller code
-                 "atbmw_tool.sweeps"],  # the sweep's numerics ...
+                 "atbmw_tool.sweeps",  # the sweep's numerics ...
+                 "atbmw_tool.wing"],  # the truss and its coupled plant
     "io": ["atbmw_tool.io"],
     "report": ["atbmw_tool.reports"],
     "workflows": ["atbmw_tool.workflows",
