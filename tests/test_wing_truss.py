@@ -170,3 +170,84 @@ def test_dependent_struts_are_refused():
 def test_bad_members_name_the_member_and_the_field(members, match):
     with pytest.raises(WingError, match=match):
         _truss({"a": (0, 0), "b": (1, 0)}, ["a"], members)
+
+
+# ----------------------------------------------------------------- the coupled plant
+
+def _actuators(names, seed=0):
+    """Lead-screw-like actuators 40/(s (tau s + 1)) mm/V, each its own tau and gain."""
+    from atbmw_tool.models import Signal, StateSpaceModel
+
+    rng = np.random.default_rng(seed)
+    out = {}
+    for n in names:
+        K, tau = rng.uniform(20, 60), rng.uniform(0.01, 0.05)
+        out[n] = StateSpaceModel(A=[[0.0, 1.0], [0.0, -1 / tau]], B=[[0.0], [K / tau]],
+                                 C=[[1.0, 0.0]], input=Signal("voltage", "V"),
+                                 output=Signal("stroke", "mm"))
+    return out
+
+
+def test_coupled_plant_equals_python_controls_feedback_through_the_truss():
+    """python-control: the actuators ``append``ed, in negative feedback through the static
+    ``G^-1 alpha K_c``; the profile ``X delta``. Same frequency response to 1e-12."""
+    import control as ct
+
+    from atbmw_tool.wing.plant import coupled_plant
+
+    nodes, fixed, members = _warren()
+    c = condense(_truss(nodes, fixed, members))
+    acts = _actuators(c.struts)
+    gains = {n: 80.0 + 10 * i for i, n in enumerate(c.struts)}
+    alpha = 0.7
+    P = coupled_plant(c, acts, gains, coupling=alpha)
+    stacked = ct.append(*[ct.ss(m.A, m.B, m.C, m.D) for m in acts.values()])
+    load = np.diag([1 / gains[n] for n in c.struts]) @ (alpha * Kc_of(nodes, fixed, members))
+    ref = ct.feedback(stacked, ct.ss([], [], [], load), sign=-1)
+    w = np.logspace(-1, 3, 7)
+    ours = ct.ss(P.A, P.B, P.C, P.D)
+    m = len(c.struts)
+    for wk in w:
+        got, want = ours(1j * wk), ref(1j * wk)
+        assert np.abs(got[:m] - want).max() <= 1e-12 * np.abs(want).max()
+        assert np.abs(got[m:] - c.profile @ want).max() <= 1e-12 * np.abs(want).max()
+    assert P.output_names[:m] == c.struts and P.input_names[0] == "u.D0"
+
+
+def Kc_of(nodes, fixed, members):
+    return independent(nodes, fixed, members)[0]
+
+
+def test_zero_coupling_is_the_actuators_side_by_side_exactly():
+    from atbmw_tool.wing.plant import coupled_plant
+
+    nodes, fixed, members = _warren(n_bays=2)
+    c = condense(_truss(nodes, fixed, members))
+    acts = _actuators(c.struts, seed=4)
+    P = coupled_plant(c, acts, {n: 100.0 for n in c.struts}, coupling=0.0)
+    m = acts[c.struts[0]]
+    np.testing.assert_array_equal(P.A[:2, :2], m.A)
+    assert not P.A[:2, 2:].any() and not P.A[2:, :2].any()
+    np.testing.assert_array_equal(P.B[:2, :1], m.B)
+
+
+@pytest.mark.parametrize("change,match", [
+    ("unit", r"members\.D0\.actuator: strut 'D0': its actuator's output is in m, the truss in mm"),
+    ("gain", r"members\.D0\.force_gain: strut 'D0': force_gain must be > 0"),
+    ("missing", "strut 'D0' has no actuator model or force_gain"),
+])
+def test_bad_actuators_are_refused_naming_the_strut(change, match):
+    from atbmw_tool.models import Signal
+    from atbmw_tool.wing.plant import coupled_plant
+
+    nodes, fixed, members = _warren(n_bays=1)
+    c = condense(_truss(nodes, fixed, members))
+    acts, gains = _actuators(c.struts), {n: 100.0 for n in c.struts}
+    if change == "unit":
+        acts["D0"] = acts["D0"].replace(output=Signal("stroke", "m"))
+    elif change == "gain":
+        gains["D0"] = 0.0
+    else:
+        del gains["D0"]
+    with pytest.raises(WingError, match=match):
+        coupled_plant(c, acts, gains)
