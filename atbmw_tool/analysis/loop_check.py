@@ -313,14 +313,13 @@ def _noise_value(gain: float, noise_std: float | None, source: str | None, units
 def _figures(controller, plant, dt: float, gates: CheckGates, noise: tuple):
     """The overshoot and noise-to-u figures of the sampled loop: ``(overshoot, gain, gate
     results, lines of the figures not gated)``; ``noise`` is ``(std or None, source)``."""
-    from .step_response import noise_to_u_gain, sampled_overshoot
+    from .step_response import sampled_loop_figures
 
     noise_std, source = noise
     if gates.u_noise_rms is not None and noise_std is None:
         raise DesignError("the noise gate needs the measurement noise std: none given and none "
                           "recorded in the spec", field="--u-noise-rms", hint="give --noise-std")
-    overshoot = sampled_overshoot(controller, plant, dt=dt)
-    gain = noise_to_u_gain(controller, plant, dt=dt)
+    gain, overshoot = sampled_loop_figures(controller, plant, dt=dt)
     units = _units(plant)
     rms = math.nan if noise_std is None else noise_std * gain
     figures = (("overshoot", _overshoot_value(overshoot), gates.overshoot, "%", overshoot),

@@ -21,7 +21,7 @@ from ..lti.norms import discrete_h2_norm
 from .sampled import sampled_plant
 
 __all__ = ["StepRun", "sampled_step", "step_horizon", "sampled_step_extremes",
-           "noise_to_u_gain", "sampled_overshoot"]
+           "noise_to_u_gain", "sampled_overshoot", "overshoot_percent", "sampled_loop_figures"]
 
 #: :func:`sampled_step_extremes` is exact at every sample up to this one, then it takes
 #: ``_SPARSE_STEPS`` geometrically spaced samples to the end.
@@ -202,7 +202,11 @@ def noise_to_u_gain(controller, plant, *, dt: float | None = None, delay: float 
     >>> round(g, 9), round(2 * (1 + 0.02 ** 2 / (1 - 0.98 ** 2)) ** 0.5, 9)
     (2.010075631, 2.010075631)
     """
-    (A, B, C, D), _ = _sampled_loop(controller, plant, dt, delay)
+    return _noise_gain(_sampled_loop(controller, plant, dt, delay)[0])
+
+
+def _noise_gain(loop) -> float:
+    A, B, C, D = loop
     return float(discrete_h2_norm(A, B[:, -1:], C[1:2], D[1:2, -1:]))
 
 
@@ -228,14 +232,48 @@ def sampled_overshoot(controller, plant, *, dt: float | None = None, delay: floa
     >>> round(sampled_overshoot(c, P), 1)
     44.5
     """
-    (A, B, C, D), dt = _sampled_loop(controller, plant, dt, delay)
+    return _overshoot(*_sampled_loop(controller, plant, dt, delay), t_end)
+
+
+def sampled_loop_figures(controller, plant, *, dt: float | None = None,
+                         delay: float = 0.0) -> tuple[float, float]:
+    """:func:`noise_to_u_gain` and :func:`sampled_overshoot` of one sampled loop, built once.
+
+    Examples
+    --------
+    >>> from atbmw_tool.synthesis.pid import PidController
+    >>> from atbmw_tool.models import StateSpaceModel
+    >>> P = StateSpaceModel(A=[[0.0]], B=[[1.0]], C=[[1.0]])
+    >>> c = PidController(K_P=2.0, K_I=0.0, K_D=0.0, N=0.0, dt=0.01)
+    >>> sampled_loop_figures(c, P) == (noise_to_u_gain(c, P), sampled_overshoot(c, P))
+    True
+    """
+    loop, dt = _sampled_loop(controller, plant, dt, delay)
+    return _noise_gain(loop), _overshoot(loop, dt, None)
+
+
+def _overshoot(loop, dt: float, t_end) -> float:
+    A, B, C, D = loop
     radius = float(np.abs(np.linalg.eigvals(A)).max())
     if radius >= 1.0:
         return float("nan")
     if t_end is None:
         t_end = min(60.0 * dt / max(-np.log(max(radius, 1e-300)), 1e-12), 600.0)
     Br, Cy, Dy = B[None, :, :1], C[None, :1], D[None, :1, :1]
-    final = float(np.real(siso_response(A[None], Br, Cy, Dy, [1.0])[0, 0]))
+    final = np.real(siso_response(A[None], Br, Cy, Dy, [1.0])[:, 0])
     high, low = sampled_step_extremes(A[None], Br, Cy, Dy, int(np.ceil(t_end / dt)))
-    peak = high[0, 0] if final >= 0 else low[0, 0]
-    return float(max(0.0, 100.0 * (peak / final - 1.0)))
+    return float(overshoot_percent(high[:, 0], low[:, 0], final)[0])
+
+
+def overshoot_percent(high, low, final) -> np.ndarray:
+    """Overshoot (%) of step responses from their extremes and final values (arrays):
+    ``max(0, 100 (peak / final - 1))``, the peak the extreme on the final value's side.
+
+    Examples
+    --------
+    >>> overshoot_percent(np.array([1.2, 0.1]), np.array([0.0, -2.2]), np.array([1.0, -2.0]))
+    array([20., 10.])
+    """
+    with np.errstate(divide="ignore", invalid="ignore"):
+        peak = np.where(final >= 0, high, low)
+        return np.maximum(100.0 * (peak / final - 1.0), 0.0)

@@ -32,7 +32,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..analysis.loop_batch import frequency_figures, step_peak
-from ..analysis.step_response import sampled_step_extremes
+from ..analysis.step_response import overshoot_percent, sampled_step_extremes
 from ..lti.connect import servo_loop
 from ..lti.discretize import delayed_zoh
 from ..lti.freqresp import evaluation_points, frequency_response, siso_response
@@ -40,7 +40,7 @@ from ..lti.norms import discrete_h2_norm
 
 __all__ = ["ControllerStack", "PlantSet", "AnalysisPlant", "evaluate", "UNMOVED_TOLERANCE",
            "Figures", "SAMPLE_RATE_LIMIT", "CROSSOVER_RATIO", "USER_TARGETS", "UIE_EFFECT_DB",
-           "uie_effect_db", "overshoot_slack", "roll_off_slack"]
+           "uie_effect_db", "overshoot_slack", "roll_off_slack", "roll_off"]
 
 #: A closed-loop pole within this relative distance of a stable open-loop plant pole is
 #: one that the feedback did not move (it never counts against the sample rate).
@@ -300,7 +300,8 @@ def _moved(poles, stable_poles):
 
 
 def evaluate(stack: ControllerStack, pset: PlantSet, *, step: float | None = None,
-             t_end: float | None = None, sampled_figures: bool = False) -> Figures:
+             t_end: float | None = None, sampled_figures: bool = False,
+             with_roll_off: bool = False) -> Figures:
     """The figures of every candidate of ``stack`` on every plant of ``pset``.
 
     Parameters
@@ -313,6 +314,8 @@ def evaluate(stack: ControllerStack, pset: PlantSet, *, step: float | None = Non
         Horizon of the step response (s).
     sampled_figures : bool
         Also compute ``noise_gain`` and ``overshoot`` (nan otherwise).
+    with_roll_off : bool
+        Also compute ``roll_off`` (:func:`roll_off`; nan otherwise).
 
     Returns
     -------
@@ -349,21 +352,34 @@ def evaluate(stack: ControllerStack, pset: PlantSet, *, step: float | None = Non
             _fill_sampled(out, g, cl, K, radius < 1.0, pset.dt,
                           run if sampled else run._replace(amplitude=None))
     stable = out["radius"] < 1.0 if sampled else cont_stable
-    return Figures(stable=stable, controller_pole=ctrl_pole, roll_off=_roll_off(
-        stack, pset, resp, out["crossover"]), **out)
+    return Figures(stable=stable, controller_pole=ctrl_pole, roll_off=(
+        roll_off(stack, out["crossover"]) if with_roll_off else np.full((K, n), np.nan)), **out)
 
 
-def _roll_off(stack, pset, resp, crossover) -> np.ndarray:
-    """``20 log10 |K(w_c)| / |K(pi/dt)|`` per candidate and plant (``K = G_uy`` sampled,
-    ``w_c`` that plant's highest gain crossover, interpolated on the grid)."""
-    nyq = np.pi / pset.dt
-    k_nyq = np.abs(stack.response(np.array([nyq]), True)[1][:, 0])
-    logk = np.log(np.maximum(np.abs(resp[1]), 1e-300))
-    lw = np.log(pset.w)
-    wc = np.where(np.isfinite(crossover) & (crossover > 0), crossover, np.nan)
-    at = np.stack([np.interp(np.log(wc[i]), lw, logk[i]) for i in range(stack.K)])
+def roll_off(stack: ControllerStack, crossover) -> np.ndarray:
+    """``20 log10 |K(w_c)| / |K(pi/dt)|`` of each candidate's sampled path ``y -> u``.
+
+    Parameters
+    ----------
+    stack : ControllerStack
+    crossover : (K, n) array
+        Each plant's highest gain crossover (rad/s) under each candidate; nan or 0 where
+        there is none (the roll-off is then nan).
+
+    Returns
+    -------
+    (K, n) array, dB
+    """
+    crossover = np.asarray(crossover, dtype=float)
+    with np.errstate(invalid="ignore"):
+        ok = np.isfinite(crossover) & (crossover > 0)
+    rows, _ = np.nonzero(ok)
+    points = np.concatenate([[np.pi / stack.dt], crossover[ok]])
+    gain = np.abs(stack.response(points, True)[1])           # (K, 1 + crossovers)
+    at = np.full(crossover.shape, np.nan)
+    at[ok] = gain[rows, 1 + np.arange(rows.size)]
     with np.errstate(divide="ignore", invalid="ignore"):
-        return 20.0 / np.log(10.0) * (at - np.log(k_nyq)[:, None])
+        return 20.0 * np.log10(at / gain[:, :1])
 
 
 def _fill_sampled(out, g, cl, K, stable, dt, step: _StepRun):
@@ -381,9 +397,7 @@ def _fill_sampled(out, g, cl, K, stable, dt, step: _StepRun):
         te = 60.0 / _slowest_rate(A[s], dt) if step.t_end is None else step.t_end
         high, low = sampled_step_extremes(A[s], B[s][:, :, :1], C[s][:, :2], D[s][:, :2, :1],
                                           int(np.ceil(te / dt)))
-        with np.errstate(divide="ignore", invalid="ignore"):
-            peak = np.where(dc >= 0, high[:, 0], low[:, 0])
-            flat["overshoot"][s] = np.maximum(100.0 * (peak / dc - 1.0), 0.0)
+        flat["overshoot"][s] = overshoot_percent(high[:, 0], low[:, 0], dc)
         flat["peak_u"][s] = abs(step.amplitude or np.nan) * np.maximum(np.abs(high[:, 1]),
                                                                         np.abs(low[:, 1]))
     for key, v in flat.items():

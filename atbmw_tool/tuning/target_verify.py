@@ -19,8 +19,8 @@ import numpy as np
 from ..errors import DesignError, DesignFailure
 from ..models import html_repr, short_repr
 from .target_eval import (CROSSOVER_RATIO, SAMPLE_RATE_LIMIT, UIE_EFFECT_DB, USER_TARGETS,
-                          ControllerStack, evaluate, overshoot_slack, roll_off_slack,
-                          uie_effect_db)
+                          ControllerStack, evaluate, overshoot_slack, roll_off,
+                          roll_off_slack, uie_effect_db)
 
 __all__ = ["GateOutcome", "TargetDesign", "finish", "uie_effect_db", "UIE_EFFECT_DB",
            "exact_achieved", "verdict_gate"]
@@ -158,8 +158,9 @@ def exact_achieved(verify, ctrl, *, with_continuous: bool = False) -> dict:
     """Figures of ``ctrl`` on every plant of ``verify`` (a search problem): exact margins
     on the named plants, grid figures on identification samples; guards from the poles."""
     t = verify.targets
-    fig = evaluate(ControllerStack.of([ctrl], t.dt), verify.pset, step=t.step,
-                   t_end=60.0 / t.bandwidth, sampled_figures=True).row(0)
+    stack = ControllerStack.of([ctrl], t.dt)
+    fig = evaluate(stack, verify.pset, step=t.step, t_end=60.0 / t.bandwidth,
+                   sampled_figures=True).row(0)
     out = {}
     for j, p in enumerate(verify.plants):
         e = {"stable": bool(fig.stable[0, j]), "sampled_radius": _num(fig.radius[0, j]),
@@ -177,7 +178,6 @@ def exact_achieved(verify, ctrl, *, with_continuous: bool = False) -> dict:
                      gain_margin=_num(m.two_sided_gain_margin_db), Ms=_num(m.Ms),
                      delay_margin=_num(m.delay_margin), bandwidth=_num(m.bandwidth),
                      crossover=_num(max(m.gain_crossover_frequencies, default=0.0)))
-            e["roll_off"] = _num(roll_off_db(ctrl, e["crossover"], t.dt))
             if with_continuous and not t.continuous and p.delay == 0 \
                     and not p.model.delay:
                 from ..analysis.margins import loop_margins
@@ -191,24 +191,16 @@ def exact_achieved(verify, ctrl, *, with_continuous: bool = False) -> dict:
             e.update(phase_margin=_num(fig.phase_margin[0, j]),
                      gain_margin=_num(fig.gain_margin_db[0, j]), Ms=_num(fig.Ms[0, j]),
                      delay_margin=_num(fig.delay_margin[0, j]),
-                     bandwidth=_num(fig.bandwidth[0, j]), roll_off=_num(fig.roll_off[0, j]))
+                     bandwidth=_num(fig.bandwidth[0, j]))
         out[p.name] = {k: v for k, v in e.items() if v is not None}
+    # the roll-off at each plant's crossover: the exact one on the named plants
+    crossover = np.array([[out[p.name].get("crossover", np.nan) for p in verify.plants]])
+    for name, value in zip(out, roll_off(stack, crossover)[0]):
+        if _num(value) is not None:
+            out[name]["roll_off"] = _num(value)
     for name, e in out.items():
         e["met"] = _met(e, t, name == "nominal")
     return out
-
-
-def roll_off_db(ctrl, crossover: float, dt: float) -> float:
-    """``20 log10 |K(w_c)| / |K(pi/dt)|`` of the sampled controller's path ``y -> u``."""
-    from ..lti.freqresp import evaluation_points, frequency_response
-
-    if not (crossover and math.isfinite(crossover)):
-        return math.nan
-    k = ctrl.as_lti(dt)
-    G = frequency_response(k.A, k.B[:, 1:2], k.C[:1], k.D[:1, 1:2],
-                           evaluation_points(np.array([crossover, math.pi / dt]), dt))
-    mag = np.abs(G[:, 0, 0])
-    return float(20.0 * np.log10(mag[0] / mag[1])) if mag[1] > 0 else math.inf
 
 
 def _met(a: dict, t, nominal: bool) -> dict:

@@ -359,7 +359,7 @@ class _Problem:
     def figures(self, stack: ControllerStack):
         t = self.targets
         return evaluate(stack, self.pset, step=t.step, t_end=60.0 / t.bandwidth,
-                        sampled_figures=t.sampled_figures)
+                        sampled_figures=t.sampled_figures, with_roll_off=t.roll_off is not None)
 
     def evaluate(self, ctrl, knobs, objective) -> tuple[bool, dict]:
         """Offer one controller; returns (met, slacks)."""

@@ -234,8 +234,8 @@ def condense(truss: Truss) -> Condensed:
     U, sv, Vt = np.linalg.svd(M / scale)
     if n + m and sv[-1] < MECHANISM_TOLERANCE * sv[0]:
         _refuse_singular(truss, Vt[-1], n)
-    rhs = np.vstack([np.zeros((n, m)), np.eye(m)])
-    sol = np.linalg.solve(M, rhs)
+    # the struts' columns of M^-1, from the same decomposition: M = scale U diag(sv) Vt
+    sol = Vt.T @ (U.T[:, n:] / sv[:, None]) / scale
     Kc = -sol[n:]
     return Condensed(stiffness=0.5 * (Kc + Kc.T), profile=sol[:n], struts=tuple(
         s.name for s in truss.struts), free_dofs=truss.free_dofs)

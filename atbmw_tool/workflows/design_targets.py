@@ -140,6 +140,9 @@ def _load_robust(paths, nominal, model_path, force: bool = False):
                                 hint="use a model written by atbmw identify, or --robust-to PLANT.yaml")
             _check_trusted(spec.identification, str(model_path), force)
             samples = identified_samples(nominal, spec.identification, source=str(model_path))
+            if samples:
+                warnings.warn(identified_coverage(nominal, spec.identification), AtbmwWarning,
+                              stacklevel=3)
             continue
         plant = load(p, expect=("state_space",))
         try:
@@ -435,10 +438,6 @@ def design_targets_file(model_path: Path, output: Path, options: DesignTargetsOp
     check_output_path(output)
     nominal = named_after_file(load(model_path, expect=("state_space",)), model_path)
     plants, samples = _load_robust(robust_to, nominal, model_path, o.force)
-    if samples:
-        _, spec = load_spec(model_path, expect=("state_space",))
-        warnings.warn(identified_coverage(nominal, spec.identification), AtbmwWarning,
-                      stacklevel=2)
     gate = _recovery_gate(recovery, nominal, plants, float(targets.dt))
     try:
         res = design_to_targets(nominal, targets, kind=kind, robust_to=plants, samples=samples,
