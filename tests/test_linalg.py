@@ -192,3 +192,40 @@ def test_expm_refuses_a_norm_it_cannot_scale():
 
     with pytest.raises(DesignError, match="not representable"):
         expm(np.array([[-1e308, 0.0], [0.0, -100.0]]))
+
+
+# scipy's own CARE benchmark cases (scipy/linalg/tests/test_solvers.py, TestSolveContinuousAre:
+# Benner, Laub and Mehrmann's CAREX collection with default parameters), the ones that need no
+# data file and that scipy passes, with scipy's per-case accuracy (decimals of the residual
+# XA + A'X - XB R^-1 B'X + Q): solve_care wraps solve_continuous_are and may only polish it.
+_CAREX = [
+    (0, np.diag([1.], 1), np.array([[0], [1]]), np.diag([1., 2.]), 1, 14),
+    (1, np.array([[4, 3], [-4.5, -3.5]]), np.array([[1], [-1]]), np.array([[9, 6], [6, 4.]]), 1,
+     12),
+    (2, np.array([[0, 1, 0, 0], [0, -1.89, 0.39, -5.53], [0, -0.034, -2.98, 2.43],
+                  [0.034, -0.0011, -0.99, -0.21]]),
+     np.array([[0, 0], [0.36, -1.6], [-0.95, -0.032], [0.03, 0]]),
+     np.array([[2.313, 2.727, 0.688, 0.023], [2.727, 4.271, 1.148, 0.323],
+               [0.688, 1.148, 0.313, 0.102], [0.023, 0.323, 0.102, 0.083]]), np.eye(2), 13),
+    (7, np.diag([-0.1, -0.02]), np.array([[0.100, 0.000], [0.001, 0.010]]),
+     np.array([[100, 1000], [1000, 10000]]), np.ones((2, 2)) + np.diag([1e-6, 0]), 5),
+    (8, np.array([[0, 1e6], [0, 0]]), np.array([[0], [1.]]), np.eye(2), 1., 7),
+    (9, np.array([[1.0000001, 1], [1., 1.0000001]]), np.eye(2), np.eye(2), np.eye(2), 14),
+    (12, np.array([[0, 0.4, 0, 0], [0, 0, 0.345, 0], [0, -0.524e6, -0.465e6, 0.262e6],
+                   [0, 0, 0, -1e6]]), np.array([[0, 0, 0, 1e6]]).T, np.diag([1., 0, 1, 0]), 1.,
+     9),
+    (13, np.array([[-1e-6, 1, 0, 0], [-1, -1e-6, 0, 0], [0, 0, 1e-6, 1], [0, 0, -1, 1e-6]]),
+     np.ones((4, 1)), np.ones((4, 4)), 1., 14),
+]
+
+
+@pytest.mark.parametrize("case", _CAREX, ids=[f"carex{c[0] + 1}" for c in _CAREX])
+def test_solve_care_on_scipys_carex_cases(case):
+    _, A, B, Q, R, decimals = case
+    A, B, Q = (np.asarray(M, dtype=float) for M in (A, B, Q))
+    R = np.atleast_2d(np.asarray(R, dtype=float))
+    sol = solve_care(A, B, Q, R)
+    X = sol.X
+    res = X @ A + A.T @ X + Q - (X @ B) @ np.linalg.solve(R, (X @ B).T)
+    np.testing.assert_array_almost_equal(res, np.zeros_like(res), decimal=decimals)
+    assert np.all(sol.closed_loop_poles.real < 0)
