@@ -6,7 +6,7 @@ import sys
 from contextlib import contextmanager
 
 from . import (commands, export_cmd, identify_cmd, init_cmd, pid_cmd,  # noqa: F401 - register
-               simulate_cmd, stepinfo_cmd, sweep_cmd)
+               simulate_cmd, stepinfo_cmd, sweep_cmd, wing_cmd)
 import typer
 
 from ._core import app, boundary, command_line

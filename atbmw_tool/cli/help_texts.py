@@ -124,6 +124,18 @@ HELP: dict[str, Help] = {
             "atbmw report --sweep sweep_B -o sweep_B/report",)),
     ), failure="bad input or a failed task (the complete part files stay: rerun with --resume); "
                "an interrupted sweep keeps its complete parts"),
+    "wing simulate": Help(examples=(
+        ("each strut's UIE-LQG from its Category I model, then all five on the prototype wing",
+         tuple(f"atbmw design datasets/paper/models/{s}_catI.yaml --config "
+               f"datasets/paper/configs/table_II_{s}.yaml -q -o wing_{s}.yaml" for s in "BLMNO")
+         + ("atbmw wing simulate configs/wing/prototype.yaml " + " ".join(
+             f"-c {s}=wing_{s}.yaml -r {s}=high-lift" for s in "BLMNO") + " -o wing_run.parquet",)),
+        ("the same at twice the truss's stiffness, B alone stepping 3 mm at 1 s",
+         ("atbmw wing simulate configs/wing/prototype.yaml --coupling 2 " + " ".join(
+             f"-c {s}=wing_{s}.yaml" for s in "BLMNO") + " -r B=step:3:1 --duration 4 "
+          "-o wing_step.parquet",)),
+    ), failure="bad input (an unknown node, a mechanism, a strut without a controller), or an "
+               "unstable coupled loop (--allow-unstable runs it)"),
     "init": Help(examples=(
         ("a project for your own actuator from its log, then its pipeline with make", (
             "mkdir -p wing/logs",

@@ -347,10 +347,20 @@ _WRITERS: dict[str, Callable] = {
 }
 
 
+#: Kinds whose converter also takes the spec's path (their specs name other files by paths
+#: relative to their own).
+_PATH_KINDS: set[str] = set()
+
+
 def register_kind(kind: str, spec_cls: type, converter: Callable,
-                  obj_type: str | None = None, writer: Callable | None = None) -> None:
-    """Make ``load`` understand a new spec ``kind`` (and ``save`` the class named ``obj_type``)."""
+                  obj_type: str | None = None, writer: Callable | None = None, *,
+                  takes_path: bool = False) -> None:
+    """Make ``load`` understand a new spec ``kind`` (and ``save`` the class named ``obj_type``).
+
+    ``takes_path``: the converter is called as ``converter(spec, path)``."""
     _KINDS[kind] = (spec_cls, converter)
+    if takes_path:
+        _PATH_KINDS.add(kind)
     if obj_type is not None and writer is not None:
         _WRITERS[obj_type] = writer
 
@@ -420,6 +430,8 @@ def load(path: str | Path, expect: tuple[str, ...] | None = None):
     array([-10.+0.j,   0.+0.j])
     """
     kind, spec = load_spec(path, expect)
+    if kind in _PATH_KINDS:
+        return _KINDS[kind][1](spec, Path(path))
     try:
         return _KINDS[kind][1](spec)
     except AtbmwError as exc:
@@ -529,11 +541,17 @@ def spec_from_pid(pid, *, name: str | None = None, description: str | None = Non
 def _register_builtin_kinds() -> None:
     from .plant_specs import (PneumaticCylinderSpec, cylinder_from_spec, model_from_zpk_spec,
                               spec_from_cylinder)
+    from .wing_spec import WingSpec, wing_from_spec
 
     register_kind("pneumatic_cylinder", PneumaticCylinderSpec, cylinder_from_spec,
                   "PneumaticCylinder", spec_from_cylinder)
     register_kind("zpk", S.ZpkSpec, model_from_zpk_spec)
     register_kind("pid", S.PidSpec, pid_from_spec, "PidController", spec_from_pid)
+    def inline_model(spec):
+        return model_from_zpk_spec(spec) if spec.kind == "zpk" else model_from_spec(spec)
+
+    register_kind("wing", WingSpec, lambda spec, path: wing_from_spec(
+        spec, path.parent, str(path), (load_model, inline_model)), takes_path=True)
 
 
 _register_builtin_kinds()

@@ -22,7 +22,8 @@ import re
 
 from ..errors import DataError
 
-__all__ = ["refuse", "number", "parse_fix", "parse_labels", "parse_range", "parse_perturbation",
+__all__ = ["refuse", "number", "parse_fix", "parse_labels", "parse_named", "parse_named_limits",
+           "parse_range", "parse_perturbation",
            "parse_spec", "parse_loop", "parse_friction_terms", "parse_physical"]
 
 _NUMBER = r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?"
@@ -111,6 +112,42 @@ def parse_labels(items) -> dict[str, str]:
     return _pairs(items, "--label", "KEY=TEXT",
                   "KEY is a controller's file name, stem or spec name, e.g. "
                   "--label B_uie.yaml='UIE-LQG (ours)'")
+
+
+def parse_named(items, option: str, what: str, example: str) -> dict[str, str]:
+    """A repeatable ``NAME=VALUE`` option (``--controller B=B.yaml``) -> ``{NAME: VALUE}``;
+    a name given twice is refused.
+
+    Examples
+    --------
+    >>> parse_named(["B=B.yaml", "L=L.yaml"], "--controller", "NAME=CTRL.yaml", "B=B.yaml")
+    {'B': 'B.yaml', 'L': 'L.yaml'}
+    """
+    hint = f"e.g. {option} {example}"
+    names = [str(item).partition("=")[0].strip() for item in items or ()]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise refuse(option, f"{twice[0]}=...", f"{what}, each NAME once", hint)
+    return _pairs(items, option, what, hint)
+
+
+def parse_named_limits(items) -> dict[str, tuple[float, float]]:
+    """``--u-limits NAME=LO:HI`` (repeatable) -> ``{NAME: (LO, HI)}``.
+
+    Examples
+    --------
+    >>> parse_named_limits(["B=-10:10"])
+    {'B': (-10.0, 10.0)}
+    """
+    out = {}
+    form, hint = "NAME=LO:HI in input units", "e.g. --u-limits B=-10:10"
+    for name, text in parse_named(items, "--u-limits", form, "B=-10:10").items():
+        lo, sep, hi = text.partition(":")
+        if not sep:
+            raise refuse("--u-limits", f"{name}={text}", form, hint)
+        out[name] = tuple(number(x, "--u-limits", form, hint, given=f"{name}={text}")
+                          for x in (lo, hi))
+    return out
 
 
 def parse_range(text, option: str) -> tuple[float, float]:

@@ -131,12 +131,13 @@ def spec_classes() -> dict:
     Examples
     --------
     >>> sorted(spec_classes())
-    ['actuators', 'controller', 'design_config', 'model', 'pid', 'pneumatic_cylinder', 'zpk']
+    ['actuators', 'controller', 'design_config', 'model', 'pid', 'pneumatic_cylinder', 'wing', 'zpk']
     """
     from . import specs as S
     from .actuators_spec import ActuatorsSpec
+    from .wing_spec import WingSpec
 
     return {"model": S.ModelSpec, "design_config": S.DesignConfigSpec,
             "controller": S.ControllerSpec, "pid": S.PidSpec,
             "pneumatic_cylinder": PneumaticCylinderSpec, "actuators": ActuatorsSpec,
-            "zpk": S.ZpkSpec}
+            "zpk": S.ZpkSpec, "wing": WingSpec}

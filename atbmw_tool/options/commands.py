@@ -17,7 +17,7 @@ from .choices import (ORDER_RANGE, Focus, Init, InitialState, Jacobian, Method, 
                       check_order, check_u_limits)
 
 __all__ = ["TunePidOptions", "IdentifyOptions", "IdentifyFileOptions", "SimulateOptions",
-           "ReportOptions", "SweepOptions"]
+           "ReportOptions", "SweepOptions", "WingSimulateOptions"]
 
 
 @dataclass(frozen=True)
@@ -333,3 +333,50 @@ class SweepOptions:
     scheduler: str | None = None
     chunk: int | None = None
     resume: bool = False
+
+
+@dataclass(frozen=True)
+class WingSimulateOptions:
+    """The options of ``atbmw wing simulate`` (:func:`atbmw_tool.workflows.wing.wing_simulate_file`).
+
+    Attributes
+    ----------
+    coupling : float
+        The factor ``alpha`` on the passive members' and the skin's stiffness (0: none).
+    duration : float or None
+        Run length in s (None: the references' own, which must then agree).
+    u_limits : dict of str -> (lo, hi)
+        Per strut, overrides of the saturation the wing spec gives (input units).
+    noise_std : float
+        Sensor noise std on every stroke (mm); ``seed`` draws it (one stream per strut).
+    seed : int or None
+    allow_unstable : bool
+        Simulate an unstable linear loop anyway (with a warning).
+
+    Examples
+    --------
+    >>> WingSimulateOptions(coupling=2.0, u_limits={"B": (-10, 10)}).u_limits
+    {'B': (-10.0, 10.0)}
+    """
+
+    coupling: float = 1.0
+    duration: float | None = None
+    u_limits: dict = field(default_factory=dict)
+    noise_std: float = 0.0
+    seed: int | None = None
+    allow_unstable: bool = False
+
+    def __post_init__(self):
+        import math
+
+        if not (isinstance(self.coupling, (int, float)) and math.isfinite(self.coupling)
+                and self.coupling >= 0):
+            raise SimulationError(f"must be a finite number >= 0, got {self.coupling}",
+                                  field="--coupling")
+        if self.duration is not None and not (math.isfinite(self.duration) and self.duration > 0):
+            raise SimulationError(f"must be positive, got {self.duration}", field="--duration")
+        if not (math.isfinite(self.noise_std) and self.noise_std >= 0):
+            raise SimulationError(f"must be >= 0, got {self.noise_std}", field="--noise-std")
+        limits = {name: check_u_limits(lim, field=f"--u-limits {name}")
+                  for name, lim in self.u_limits.items()}
+        object.__setattr__(self, "u_limits", limits)

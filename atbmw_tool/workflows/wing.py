@@ -1,0 +1,229 @@
+"""``atbmw wing simulate``: every strut's controller on the coupled wing, one log.
+
+Path in, path out: a ``kind: wing`` spec, one controller spec per active strut, one reference
+per strut (any form ``atbmw simulate -r`` takes; a strut without one holds its drawn length,
+r = 0), and the log to write. The run is :func:`atbmw_tool.simulation.mimo.simulate_mimo` on
+:meth:`Wing.plant <atbmw_tool.wing.section.Wing.plant>` at the coupling factor asked for.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..errors import AtbmwError, DataError, SimulationError, SpecError
+from ..io.atomic import check_output_path
+from ..options import WingSimulateOptions
+
+__all__ = ["parse_wing_options", "load_wing_controllers", "wing_references", "wing_simulate_file", "wing_log_columns"]
+
+CONTROLLER_KINDS = ("uie_lqg", "lqg", "pid")
+
+
+def parse_wing_options(controllers, references, u_limits) -> tuple[dict, dict, dict]:
+    """The command line's ``NAME=VALUE`` lists: ``({strut: controller Path}, {strut: REF},
+    {strut: (lo, hi)})``, each name once (refused in one line otherwise)."""
+    from ..io.option_text import parse_named, parse_named_limits
+
+    ctrls = {k: Path(v) for k, v in parse_named(controllers, "--controller", "NAME=CTRL.yaml",
+                                                  "B=B_uie.yaml").items()}
+    refs = parse_named(references, "--reference", "NAME=REF", "B=high-lift")
+    return ctrls, refs, parse_named_limits(u_limits)
+
+
+def load_wing_controllers(wing, wing_path, controllers: dict) -> list:
+    """The controllers in strut order, from ``{strut: spec path}``.
+
+    A controller for a member that is not an active strut, a strut without one, a controller
+    whose nominal model is not in mm, and controllers at different sample times are refused
+    (one line naming the file and the field).
+    """
+    from ..io.convert import load
+
+    struts = wing.struts
+    for name in controllers:
+        if name not in struts:
+            raise DataError(f"no active strut {name!r} in the wing", source=str(wing_path),
+                            field="--controller", hint=f"the active struts are {', '.join(struts)}")
+    missing = [n for n in struts if n not in controllers]
+    if missing:
+        raise DataError(f"no controller for strut {missing[0]!r}", field="--controller",
+                        hint=f"give --controller {missing[0]}=CTRL.yaml for every active strut "
+                             f"({', '.join(struts)})")
+    out, first = [], None
+    for name in struts:
+        path = Path(controllers[name])
+        ctrl = load(path, expect=CONTROLLER_KINDS)
+        nom = getattr(ctrl, "nominal_model", None)
+        unit = getattr(getattr(nom, "output", None), "unit", None) if nom is not None else None
+        if unit not in (None, "", "mm"):
+            raise SpecError(f"the controller's nominal model outputs {unit}, the wing's strokes mm",
+                            source=str(path), field="nominal_model.output.unit",
+                            hint="design the controller on the actuator's model in mm")
+        dt = float(ctrl.dt)
+        if first is None:
+            first = (name, dt)
+        elif abs(dt - first[1]) > 1e-12 * first[1]:
+            raise SpecError(f"runs at dt = {dt:g} s, the controller of {first[0]} at {first[1]:g} s",
+                            source=str(path), field="dt",
+                            hint="design every strut's controller at the same sample time")
+        out.append(ctrl)
+    return out
+
+
+def wing_references(struts, references: dict, *, duration, dt: float):
+    """``(t, R, sources)``: one reference per strut on the run's grid (``R`` is (N, n)).
+
+    ``references`` maps a strut to a ``simulate -r`` form; a strut without one holds r = 0.
+    Without ``duration`` the references must last equally long.
+    """
+    import numpy as np
+
+    from .simulate import _reference
+
+    for name in references:
+        if name not in struts:
+            raise DataError(f"no active strut {name!r} in the wing", field="--reference",
+                            hint=f"the active struts are {', '.join(struts)}")
+    if not references:
+        raise DataError("no reference", field="--reference",
+                        hint="give -r NAME=REF for the struts that move (step:5, high-lift, a log)")
+    runs, sources = {}, {}
+    for name, text in references.items():
+        try:
+            t, r, src = _reference(text, actuator=name, duration=duration, dt=dt, unit="mm")
+        except AtbmwError as exc:
+            raise exc.with_context(field=f"--reference {name}") from None
+        runs[name], sources[name] = (t, r), src
+    sizes = {name: t.size for name, (t, _) in runs.items()}
+    if len(set(sizes.values())) > 1:
+        longest = max(sizes, key=sizes.get)
+        short = min(sizes, key=sizes.get)
+        raise DataError(f"the references last differently ({short}: {runs[short][0][-1]:.6g} s, "
+                        f"{longest}: {runs[longest][0][-1]:.6g} s)", field="--reference",
+                        hint="give --duration")
+    t = next(iter(runs.values()))[0]
+    R = np.zeros((t.size, len(struts)))
+    for j, name in enumerate(struts):
+        if name in runs:
+            R[:, j] = runs[name][1]
+    return t, R, sources
+
+
+def _limits(wing, overrides: dict) -> list:
+    for name in overrides:
+        if name not in wing.struts:
+            raise DataError(f"no active strut {name!r} in the wing", field="--u-limits",
+                            hint=f"the active struts are {', '.join(wing.struts)}")
+    return [overrides.get(n, wing.u_limits.get(n)) for n in wing.struts]
+
+
+def wing_log_columns(res, units_in: dict) -> tuple[dict, dict]:
+    """``(columns, units)`` of a wing run's log: ``t``; per strut ``NAME.r``, ``NAME.y``,
+    ``NAME.u``, ``NAME.u_c``, ``NAME.d_e_hat``; the profile's ``profile.NODE.dx|dy`` (mm).
+
+    ``units_in`` maps a strut to its input unit."""
+    cols, units = {"t": res.t}, {"t": "s"}
+    for j, name in enumerate(res.channels):
+        for key, arr in (("r", res.r), ("y", res.y), ("u", res.u), ("u_c", res.u_c),
+                         ("d_e_hat", res.d_e_hat)):
+            cols[f"{name}.{key}"] = arr[:, j]
+            units[f"{name}.{key}"] = "mm" if key in ("r", "y") else units_in.get(name, "V")
+    for k, name in enumerate(res.output_names):
+        cols[name] = res.outputs[:, k]
+        units[name] = "mm"
+    return cols, units
+
+
+def _warn_wind_up(res, wing) -> list:
+    import warnings
+
+    from ..errors import AtbmwWarning
+    from ..simulation.saturation import saturation_summary
+
+    summaries = []
+    for j, name in enumerate(res.channels):
+        lim = res.info["u_limits"][j]
+        s = saturation_summary(res.t, res.y[:, j] - res.r[:, j], res.u[:, j],
+                               None if lim is None else tuple(lim))
+        line = s.warning("mm")
+        if line:
+            warnings.warn(f"strut {name}: {line}", AtbmwWarning, stacklevel=3)
+        summaries.append(s)
+    return summaries
+
+
+def wing_simulate_file(wing_path: Path, controllers: dict, references: dict, output: Path,
+                       options: WingSimulateOptions = WingSimulateOptions(), *,
+                       command: str | None = None):
+    """Simulate every strut's controller on the coupled wing and write the log.
+
+    Parameters
+    ----------
+    wing_path : Path
+        The ``kind: wing`` spec.
+    controllers : dict of str -> Path
+        One controller spec (uie_lqg, lqg or pid) per active strut.
+    references : dict of str -> str
+        Per strut, a ``simulate -r`` form (``step:5``, ``high-lift``, a log ``FILE:COLUMN``,
+        an expression); a strut left out holds r = 0.
+    output : Path
+        The log (.parquet or .csv).
+    options : WingSimulateOptions
+    command : str, optional
+        The command line, for the provenance.
+
+    Returns
+    -------
+    (MimoResult, list of SaturationSummary)
+        The run, and each strut's saturation summary.
+    """
+    from ..io.convert import load
+    from ..io.logs import check_log_path
+    from ..simulation.mimo import simulate_mimo
+
+    check_output_path(output)
+    check_log_path(output)
+    wing = load(wing_path, expect=("wing",))
+    ctrls = load_wing_controllers(wing, wing_path, controllers)
+    dt = float(ctrls[0].dt)
+    t, R, ref_sources = wing_references(wing.struts, references, duration=options.duration, dt=dt)
+    plant = wing.plant(options.coupling)
+    res = simulate_mimo(ctrls, plant, t, R, u_limits=_limits(wing, options.u_limits), dt=dt,
+                        noise_std=options.noise_std, seed=options.seed)
+    rho = res.info["spectral_radius"]
+    if rho >= 1.0:
+        msg = (f"the coupled loop at coupling {options.coupling:g} is unstable: its sampled "
+               f"spectral radius is {rho:.6g} >= 1")
+        if not options.allow_unstable:
+            raise SimulationError(f"{msg}; nothing was written", source=str(wing_path),
+                                  hint="lower --coupling, or pass --allow-unstable")
+        import warnings
+
+        from ..errors import AtbmwWarning
+
+        warnings.warn(msg, AtbmwWarning, stacklevel=2)
+    summaries = _warn_wind_up(res, wing)
+    _write_log(output, res, wing, (wing_path, controllers, ref_sources),
+               {"references": references, "coupling": options.coupling, "command": command},
+               ctrls)
+    return res, summaries
+
+
+def _write_log(output, res, wing, sources, described, ctrls):
+    from ..io.convert import provenance, sha256_file
+    from ..io.logs import write_log
+
+    wing_path, controllers, ref_sources = sources
+    units_in = {n: (m.input.unit if m.input is not None else "V") for n, m in wing.actuators.items()}
+    cols, units = wing_log_columns(res, units_in)
+    inputs = [Path(wing_path)] + [Path(controllers[n]) for n in wing.struts] + [
+        Path(s) for s in ref_sources.values() if s]
+    meta = {"kind": "wing_simulation",
+            "wing": {"path": str(wing_path), "sha256": sha256_file(wing_path)},
+            "struts": list(wing.struts),
+            "controllers": {n: {"path": str(controllers[n]), "sha256": sha256_file(controllers[n]),
+                                "kind": getattr(c, "kind", "pid")}
+                            for n, c in zip(wing.struts, ctrls)},
+            "references": dict(described["references"]), "coupling": described["coupling"],
+            "options": res.info, "provenance": provenance(inputs, described["command"])}
+    return write_log(output, cols, units=units, metadata=meta)
