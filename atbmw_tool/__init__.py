@@ -25,7 +25,7 @@ __all__ = ["__version__", "load", "load_model", "save", "identify", "design_uie_
            "simulate_wind_tunnel", "write_simulation_log", "RunSources", "RunRecord",
            "generate_datasets", "identify_file", "LogSelection", "load_spec", "read_yaml",
            "generate_lead_screw_datasets",
-           "write_text_atomic", "check_stop", "SpecError"]
+           "write_text_atomic", "check_stop", "SpecError", "wing_simulate"]
 
 
 def __getattr__(name: str):

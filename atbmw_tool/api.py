@@ -75,7 +75,7 @@ from .simulation.recovery import RecoveryTargets, check_recovery
 from .workflows.export import ExportOptions, ExportResult, replay
 from .workflows.export import export_controller as _export_controller
 from .api_runs import (_controller, _model, linearize, nrte, report, simulate, simulate_batch,
-                       stepinfo, sweep)
+                       stepinfo, sweep, wing_simulate)
 
 __all__ = ["load", "load_model", "save", "identify", "design_uie_lqg", "tune_pid", "margins",
            "simulate", "simulate_batch", "provenance", "DesignConfig", "UieLqgController",
@@ -89,7 +89,7 @@ __all__ = ["load", "load_model", "save", "identify", "design_uie_lqg", "tune_pid
            "simulate_wind_tunnel", "write_simulation_log", "RunSources", "RunRecord",
            "generate_datasets", "identify_file", "LogSelection", "load_spec", "read_yaml",
            "generate_lead_screw_datasets",
-           "write_text_atomic", "check_stop", "SpecError"]
+           "write_text_atomic", "check_stop", "SpecError", "wing_simulate"]
 
 
 def design_uie_lqg(model, config=None, *, input_unit: str | None = None,

@@ -14,7 +14,8 @@ from .options import SimulationOptions
 from .simulation.engine import SimResult, simulate as _simulate, simulate_batch as _simulate_batch
 from .simulation.loop_inputs import StartState
 
-__all__ = ["simulate", "simulate_batch", "nrte", "report", "linearize", "stepinfo", "sweep"]
+__all__ = ["simulate", "simulate_batch", "nrte", "report", "linearize", "stepinfo", "sweep",
+           "wing_simulate"]
 
 _CONTROLLERS = ("uie_lqg", "lqg", "pid")
 
@@ -150,7 +151,7 @@ def simulate_batch(controller, plants, t, r, *, disturbance=None, dt: float | No
                            reference_output=reference_output, progress=progress)
 
 
-def nrte(run_I, run_II) -> dict:
+def nrte(run_I, run_II, *, actuator: str | None = None) -> dict:
     """NRTE of eq. (17)-(18) between two runs, with RMS error, max error and IAE (``atbmw nrte``).
 
     Parameters
@@ -158,6 +159,8 @@ def nrte(run_I, run_II) -> dict:
     run_I, run_II : SimResult, str or Path
         The run without (Group 1) and with (Group 2) the un-modelled dynamics, on one grid
         and reference; runs or their logs.
+    actuator : str, optional
+        The strut of a wing run (``at.wing_simulate``'s result or its log), in either run.
 
     Returns
     -------
@@ -178,7 +181,7 @@ def nrte(run_I, run_II) -> dict:
     """
     from .workflows.tracking import nrte_files
 
-    return nrte_files(run_I, run_II)
+    return nrte_files(run_I, run_II, actuator)
 
 
 def report(runs, output, *, controllers=(), plant=None, title: str = "atbmw report"):
@@ -258,7 +261,8 @@ def linearize(plant, *, position: float | None = None, u0: float = 0.0,
 
 
 def stepinfo(t, y=None, r=None, *, settling_threshold: float = 0.02,
-             rise_limits: tuple[float, float] = (0.1, 0.9), y_init: float | None = None):
+             rise_limits: tuple[float, float] = (0.1, 0.9), y_init: float | None = None,
+             actuator: str | None = None):
     """Step metrics (MATLAB ``stepinfo``) for every step of a run's reference (``atbmw stepinfo``).
 
     Parameters
@@ -276,6 +280,8 @@ def stepinfo(t, y=None, r=None, *, settling_threshold: float = 0.02,
         Rise-time levels as fractions of the step ((0.1, 0.9)).
     y_init : float, optional
         Initial output of the step at ``t[0]``; ``y[0]`` by default (MATLAB's default is 0).
+    actuator : str, optional
+        The strut of a wing run (``at.wing_simulate``'s result or its log).
 
     Returns
     -------
@@ -297,8 +303,17 @@ def stepinfo(t, y=None, r=None, *, settling_threshold: float = 0.02,
     if isinstance(t, (str, Path)):
         from .workflows.step_metrics import stepinfo_file
 
-        return stepinfo_file(Path(t), settling_threshold=settling_threshold, y_init=y_init)[0]
-    if isinstance(t, SimResult):
+        return stepinfo_file(Path(t), settling_threshold=settling_threshold, y_init=y_init,
+                             actuator=actuator)[0]
+    if hasattr(t, "channels"):  # a wing run
+        j = t.index(actuator) if actuator is not None else None
+        if j is None:
+            from .errors import DataError
+
+            raise DataError("a wing run: give the strut (actuator=NAME)", field="actuator",
+                            hint=f"the struts are {', '.join(t.channels)}")
+        t, y, r = t.t, t.y[:, j], t.r[:, j]
+    elif isinstance(t, SimResult):
         t, y, r = t.t, t.y, t.r
     return _stepinfo(t, y, r, settling_threshold=settling_threshold, rise_limits=rise_limits,
                      y_init=y_init)
@@ -378,3 +393,72 @@ def sweep(controller, plant, output, *, seed: int, reference: str, n: int | None
                            noise_std=noise_std, specs=tuple(specs or ()), margins=margins, dt=dt,
                            workers=workers, scheduler=scheduler, chunk=chunk, resume=resume)
     return sweep_file(controller, plant, output, options, progress=progress)
+
+
+def wing_simulate(wing, controllers: dict, references: dict, *, t=None, duration: float | None = None,
+                  coupling: float = 1.0, u_limits: dict | None = None, noise_std: float = 0.0,
+                  seed: int | None = None, allow_unstable: bool = False):
+    """Run every active strut's controller on the coupled wing, like ``atbmw wing simulate``.
+
+    Parameters
+    ----------
+    wing : Wing, str or Path
+        A wing (``at.load`` of a ``kind: wing`` spec) or its spec file.
+    controllers : dict of str -> controller, str or Path
+        One controller (UIE-LQG, LQG, PID, or its spec file) per active strut.
+    references : dict of str -> str or (N,) array
+        Per strut, a ``simulate -r`` form (``"high-lift"``, ``"step:5:1"``, a log
+        ``"FILE:COLUMN"``) or samples on ``t``; a strut left out holds r = 0.
+    t : (N,) array, optional
+        The grid of array references (step: the controllers' dt).
+    duration : float, optional
+        Run length in s for the string forms.
+    coupling : float
+        The factor ``alpha`` on the passive members' and the skin's stiffness (0: none).
+    u_limits : dict of str -> (lo, hi), optional
+        Per strut, over the wing spec's saturation.
+    noise_std, seed : optional
+        Sensor noise std on every stroke (mm) and its seed.
+    allow_unstable : bool
+        Run an unstable linear loop anyway (with a warning).
+
+    Returns
+    -------
+    MimoResult
+        ``y``, ``u``, ``u_c``, ``d_e_hat``, ``r`` (N, n struts), ``outputs`` (the profile).
+
+    Examples
+    --------
+    >>> import numpy as np, atbmw_tool as at
+    >>> wing = at.load("configs/wing/prototype.yaml")
+    >>> ctrls = {n: at.design_uie_lqg(wing.actuators[n]) for n in wing.struts}
+    >>> run = at.wing_simulate(wing, ctrls, {"B": "step:2:0.5"}, duration=8.0)
+    >>> run.channels, round(float(run.y[-1, 0]), 2)
+    (('B', 'L', 'M', 'N', 'O'), 2.0)
+    """
+    import numpy as np
+
+    from .options import WingSimulateOptions
+    from .workflows.wing import order_controllers, run_wing, wing_references
+
+    wing = load(wing, expect=("wing",)) if isinstance(wing, (str, Path)) else wing
+    ctrls = order_controllers(wing, {k: _controller(v) for k, v in controllers.items()},
+                              {k: v for k, v in controllers.items() if isinstance(v, (str, Path))})
+    options = WingSimulateOptions(coupling=coupling, duration=duration, u_limits=dict(u_limits or {}),
+                                  noise_std=noise_std, seed=seed, allow_unstable=allow_unstable)
+    forms = {k: v for k, v in references.items() if isinstance(v, str)}
+    arrays = {k: np.asarray(v, dtype=float) for k, v in references.items() if not isinstance(v, str)}
+    if arrays and forms:
+        from .errors import DataError
+
+        raise DataError("give every reference as a form or every one as samples on t",
+                        field="references")
+    if arrays:
+        grid = np.asarray(t, dtype=float)
+        R = np.zeros((grid.size, len(wing.struts)))
+        for j, name in enumerate(wing.struts):
+            if name in arrays:
+                R[:, j] = arrays[name]
+    else:
+        grid, R, _ = wing_references(wing.struts, forms, duration=duration, dt=float(ctrls[0].dt))
+    return run_wing(wing, ctrls, grid, R, options)

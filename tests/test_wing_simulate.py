@@ -236,3 +236,43 @@ def test_a_name_given_twice_is_a_one_line_refusal(controllers, tmp_path):
     r = invoke("wing", "simulate", PROTOTYPE, *_args(controllers), "-r", "B=step:2",
                "-o", tmp_path / "run.parquet")
     assert r.exit_code == 1 and "each NAME once" in r.stderr
+
+
+def test_the_api_run_is_the_commands_log(controllers, tmp_path):
+    out = tmp_path / "run.parquet"
+    args = [a for n in "BLMNO" for a in ("-c", f"{n}={controllers / (n + '.yaml')}")]
+    ok("wing", "simulate", PROTOTYPE, *args, "-r", "B=step:2:0.5", "-r", "N=high-lift",
+       "--duration", "3", "--coupling", "1.5", "--u-limits", "L=-5:5", "-o", out)
+    run = at.wing_simulate(str(PROTOTYPE), {n: controllers / f"{n}.yaml" for n in "BLMNO"},
+                           {"B": "step:2:0.5", "N": "high-lift"}, duration=3.0, coupling=1.5,
+                           u_limits={"L": (-5, 5)})
+    log = read_log(out)
+    for j, n in enumerate("BLMNO"):
+        np.testing.assert_array_equal(log.column(f"{n}.u"), run.u[:, j])
+        np.testing.assert_array_equal(log.column(f"{n}.r"), run.r[:, j])
+    assert run.info["u_limits"][1] == [-5.0, 5.0] and not run.r[:, 1].any()
+
+
+def test_nrte_and_stepinfo_read_a_struts_columns_of_a_wing_run(controllers, tmp_path):
+    args = [a for n in "BLMNO" for a in ("-c", f"{n}={controllers / (n + '.yaml')}")]
+    runs = {}
+    for alpha in ("0", "1.5"):
+        runs[alpha] = tmp_path / f"run_{alpha}.parquet"
+        ok("wing", "simulate", PROTOTYPE, *args, "-r", "M=step:2:0.5", "--duration", "3",
+           "--coupling", alpha, "-o", runs[alpha])
+    a, b = read_log(runs["0"]), read_log(runs["1.5"])
+    ya, yb, r = a.column("M.y"), b.column("M.y"), a.column("M.r")
+    nrte = np.sqrt(np.mean((yb - ya) ** 2)) / np.sqrt(np.mean((ya - r) ** 2)) * 100
+    out = ok("nrte", runs["0"], runs["1.5"], "--actuator", "M", "--json").output
+    import json
+
+    assert json.loads(out)["nrte_percent"] == pytest.approx(nrte, rel=1e-12)
+    assert at.nrte(runs["0"], runs["1.5"], actuator="M")["nrte_percent"] == pytest.approx(nrte, rel=1e-12)
+    steps = at.stepinfo(runs["1.5"], actuator="M")
+    assert len(steps) == 1 and steps[0].overshoot == pytest.approx(
+        at.stepinfo(b.column("t"), yb, b.column("M.r"))[0].overshoot, rel=1e-12)
+    assert f"{steps[0].rise_time:.4g}" in ok("stepinfo", runs["1.5"], "--actuator", "M").output
+    r = invoke("nrte", runs["0"], runs["1.5"])
+    assert r.exit_code == 1 and "a wing run: give --actuator NAME" in r.stderr and "B, L, M" in r.stderr
+    r = invoke("stepinfo", runs["0"], "--actuator", "Q")
+    assert r.exit_code == 1 and "no strut 'Q'" in r.stderr

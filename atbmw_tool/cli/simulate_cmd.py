@@ -80,9 +80,11 @@ def nrte(
     run_I: Annotated[Path, typer.Argument(help="Group 1 run (nominal plant).")],
     run_II: Annotated[Path, typer.Argument(help="Group 2 run (actual plant).")],
     as_json: JsonOption = False,
+    actuator: Annotated[Optional[str], typer.Option(
+        "--actuator", help="The strut of a wing run (atbmw wing simulate's log), in either run.")] = None,
 ):
     """Normalized tracking error (NRTE, eq. 17-18) between two runs, with RMS error, max error and IAE."""
-    m = wf_tracking.nrte_files(run_I, run_II)
+    m = wf_tracking.nrte_files(run_I, run_II, actuator)
     if as_json:
         typer.echo(json_output.dumps(json_output.Nrte.model_validate(m)))
         return

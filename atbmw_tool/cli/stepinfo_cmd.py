@@ -23,6 +23,8 @@ def stepinfo(
     y_init: Annotated[Optional[float], typer.Option(
         "--y-init", help="Initial output of a step at t[0] (a reference that starts at a non-zero "
                          "constant); default y[0]. MATLAB's stepinfo(y, t) default is 0.")] = None,
+    actuator: Annotated[Optional[str], typer.Option(
+        "--actuator", help="The strut of a wing run (atbmw wing simulate's log).")] = None,
 ):
     """Step metrics (MATLAB stepinfo) for every step of the run's reference r.
 
@@ -32,7 +34,8 @@ def stepinfo(
     if not 0 < threshold < 1:
         raise typer.BadParameter("must be in (0, 1), e.g. 0.02 for 2 %",
                                  param_hint="--settling-threshold")
-    metrics, unit = wf_step.stepinfo_file(run, settling_threshold=threshold, y_init=y_init)
+    metrics, unit = wf_step.stepinfo_file(run, settling_threshold=threshold, y_init=y_init,
+                                         actuator=actuator)
     if as_json:
         typer.echo(json_output.dumps(json_output.StepInfo(unit=unit, steps=metrics)))
     else:

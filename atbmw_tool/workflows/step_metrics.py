@@ -7,8 +7,9 @@ from pathlib import Path
 __all__ = ["stepinfo_file", "format_stepinfo"]
 
 
-def stepinfo_file(run_path: Path, *, settling_threshold: float = 0.02, y_column: str = "y",
-                  r_column: str = "r", y_init: float | None = None):
+def stepinfo_file(run_path: Path, *, settling_threshold: float = 0.02, y_column: str | None = None,
+                  r_column: str | None = None, y_init: float | None = None,
+                  actuator: str | None = None):
     """Step metrics of every step of ``r`` in a run log (Parquet or CSV with t, r, y).
 
     Parameters
@@ -17,11 +18,14 @@ def stepinfo_file(run_path: Path, *, settling_threshold: float = 0.02, y_column:
         A run written by ``atbmw simulate`` (or any log with the columns).
     settling_threshold : float
         Settling band as a fraction of each step (0.02 = 2 %).
-    y_column, r_column : str
-        Column names of the output and the reference.
+    y_column, r_column : str, optional
+        Column names of the output and the reference (default ``y`` and ``r``, or a wing
+        run's ``NAME.y`` and ``NAME.r``).
     y_init : float, optional
         Initial output of a step at ``t[0]`` (a reference that starts at a non-zero
         constant); ``y[0]`` by default.
+    actuator : str, optional
+        The strut of a wing run (``atbmw wing simulate``'s log).
 
     Returns
     -------
@@ -44,7 +48,11 @@ def stepinfo_file(run_path: Path, *, settling_threshold: float = 0.02, y_column:
     from ..io.logs import read_log
     from ..simulation.step_metrics import stepinfo
 
+    from .tracking import run_columns
+
     log = read_log(run_path)
+    y_default, r_default = run_columns(log, actuator)
+    y_column, r_column = y_column or y_default, r_column or r_default
     t, y, r = log.column("t"), log.column(y_column), log.column(r_column)
     return (stepinfo(t, y, r, settling_threshold=settling_threshold, y_init=y_init,
                      source=str(run_path)), log.unit(y_column))

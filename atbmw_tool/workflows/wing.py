@@ -14,7 +14,7 @@ from ..errors import AtbmwError, DataError, SimulationError, SpecError
 from ..io.atomic import check_output_path
 from ..options import WingSimulateOptions
 
-__all__ = ["parse_wing_options", "load_wing_controllers", "wing_references", "wing_simulate_file", "wing_log_columns"]
+__all__ = ["parse_wing_options", "load_wing_controllers", "order_controllers", "run_wing", "wing_references", "wing_simulate_file", "wing_log_columns"]
 
 CONTROLLER_KINDS = ("uie_lqg", "lqg", "pid")
 
@@ -31,40 +31,53 @@ def parse_wing_options(controllers, references, u_limits) -> tuple[dict, dict, d
 
 
 def load_wing_controllers(wing, wing_path, controllers: dict) -> list:
-    """The controllers in strut order, from ``{strut: spec path}``.
-
-    A controller for a member that is not an active strut, a strut without one, a controller
-    whose nominal model is not in mm, and controllers at different sample times are refused
-    (one line naming the file and the field).
-    """
+    """The controllers in strut order, from ``{strut: spec path}`` (see :func:`order_controllers`)."""
     from ..io.convert import load
 
+    _check_names(wing, wing_path, controllers)
+    loaded = {name: load(Path(controllers[name]), expect=CONTROLLER_KINDS) for name in wing.struts}
+    return order_controllers(wing, loaded, {n: Path(controllers[n]) for n in wing.struts})
+
+
+def _check_names(wing, wing_path, controllers: dict) -> None:
     struts = wing.struts
     for name in controllers:
         if name not in struts:
-            raise DataError(f"no active strut {name!r} in the wing", source=str(wing_path),
+            raise DataError(f"no active strut {name!r} in the wing",
+                            source=str(wing_path) if wing_path else None,
                             field="--controller", hint=f"the active struts are {', '.join(struts)}")
     missing = [n for n in struts if n not in controllers]
     if missing:
         raise DataError(f"no controller for strut {missing[0]!r}", field="--controller",
                         hint=f"give --controller {missing[0]}=CTRL.yaml for every active strut "
                              f"({', '.join(struts)})")
+
+
+def order_controllers(wing, controllers: dict, sources: dict | None = None) -> list:
+    """The controllers ``{strut: controller}`` in strut order, checked.
+
+    A controller for a member that is not an active strut, a strut without one, a controller
+    whose nominal model is not in mm, and controllers at different sample times are refused
+    (one line naming the file, from ``sources``, and the field).
+    """
+    _check_names(wing, None, controllers)
+    sources = sources or {}
     out, first = [], None
-    for name in struts:
-        path = Path(controllers[name])
-        ctrl = load(path, expect=CONTROLLER_KINDS)
+    for name in wing.struts:
+        ctrl, src = controllers[name], sources.get(name)
+        where = str(src) if src else f"the controller of {name}"
         nom = getattr(ctrl, "nominal_model", None)
         unit = getattr(getattr(nom, "output", None), "unit", None) if nom is not None else None
         if unit not in (None, "", "mm"):
             raise SpecError(f"the controller's nominal model outputs {unit}, the wing's strokes mm",
-                            source=str(path), field="nominal_model.output.unit",
+                            source=where, field="nominal_model.output.unit",
                             hint="design the controller on the actuator's model in mm")
         dt = float(ctrl.dt)
         if first is None:
             first = (name, dt)
         elif abs(dt - first[1]) > 1e-12 * first[1]:
             raise SpecError(f"runs at dt = {dt:g} s, the controller of {first[0]} at {first[1]:g} s",
-                            source=str(path), field="dt",
+                            source=where, field="dt",
                             hint="design every strut's controller at the same sample time")
         out.append(ctrl)
     return out
@@ -179,7 +192,6 @@ def wing_simulate_file(wing_path: Path, controllers: dict, references: dict, out
     """
     from ..io.convert import load
     from ..io.logs import check_log_path
-    from ..simulation.mimo import simulate_mimo
 
     check_output_path(output)
     check_log_path(output)
@@ -187,26 +199,39 @@ def wing_simulate_file(wing_path: Path, controllers: dict, references: dict, out
     ctrls = load_wing_controllers(wing, wing_path, controllers)
     dt = float(ctrls[0].dt)
     t, R, ref_sources = wing_references(wing.struts, references, duration=options.duration, dt=dt)
-    plant = wing.plant(options.coupling)
-    res = simulate_mimo(ctrls, plant, t, R, u_limits=_limits(wing, options.u_limits), dt=dt,
+    res = run_wing(wing, ctrls, t, R, options, source=wing_path)
+    summaries = _warn_wind_up(res, wing)
+    _write_log(output, res, wing, (wing_path, controllers, ref_sources),
+               {"references": references, "coupling": options.coupling, "command": command},
+               ctrls)
+    return res, summaries
+
+
+def run_wing(wing, ctrls: list, t, R, options: WingSimulateOptions, *, source=None):
+    """The run of ``ctrls`` (strut order) on ``wing`` tracking ``R`` (N, n struts) on ``t``.
+
+    An unstable linear sampled loop is refused unless ``options.allow_unstable`` (then
+    warned about in one line).
+    """
+    from ..simulation.mimo import simulate_mimo
+
+    res = simulate_mimo(ctrls, wing.plant(options.coupling), t, R,
+                        u_limits=_limits(wing, options.u_limits), dt=float(ctrls[0].dt),
                         noise_std=options.noise_std, seed=options.seed)
     rho = res.info["spectral_radius"]
     if rho >= 1.0:
         msg = (f"the coupled loop at coupling {options.coupling:g} is unstable: its sampled "
                f"spectral radius is {rho:.6g} >= 1")
         if not options.allow_unstable:
-            raise SimulationError(f"{msg}; nothing was written", source=str(wing_path),
+            raise SimulationError(f"{msg}; nothing was written",
+                                  source=str(source) if source else None,
                                   hint="lower --coupling, or pass --allow-unstable")
         import warnings
 
         from ..errors import AtbmwWarning
 
-        warnings.warn(msg, AtbmwWarning, stacklevel=2)
-    summaries = _warn_wind_up(res, wing)
-    _write_log(output, res, wing, (wing_path, controllers, ref_sources),
-               {"references": references, "coupling": options.coupling, "command": command},
-               ctrls)
-    return res, summaries
+        warnings.warn(msg, AtbmwWarning, stacklevel=3)
+    return res
 
 
 def _write_log(output, res, wing, sources, described, ctrls):
