@@ -50,11 +50,13 @@ def sampled_plant(plant: StateSpaceModel, dt: float, delay: float = 0.0) -> LTIS
     Parameters
     ----------
     plant : StateSpaceModel
-        Continuous SISO plant.
+        Continuous SISO plant, or a discrete one sampled at ``dt`` (used as is; one at
+        another ``dt`` is refused).
     dt : float
     delay : float
         An input delay (s) added to the plant's own ``delay`` (if it has one): the
         total is exact (modified z-transform, :func:`~atbmw_tool.lti.discretize.delayed_zoh`).
+        Continuous plants only.
 
     Returns
     -------
@@ -69,6 +71,8 @@ def sampled_plant(plant: StateSpaceModel, dt: float, delay: float = 0.0) -> LTIS
     >>> sampled_plant(P, 0.1, delay=0.15).state_names
     ('x_1', 'u_lag_1', 'u_lag_2')
     """
+    if isinstance(plant, StateSpaceModel) and plant.dt is not None:
+        return _sampled_as_is(plant, float(dt), float(delay))
     plant = require_siso_continuous(plant, "the sampled loop", field="plant")
     delay = float(delay) + plant.delay
     Ad, Bd, Cd, Dd = delayed_zoh(plant.A, plant.B, plant.C, plant.D, dt, delay)
@@ -76,6 +80,23 @@ def sampled_plant(plant: StateSpaceModel, dt: float, delay: float = 0.0) -> LTIS
     names = tuple(f"x_{i + 1}" for i in range(plant.n_states)) + tuple(
         f"u_lag_{i + 1}" for i in range(nq))
     return LTISystem(Ad, Bd, Cd, Dd, float(dt), ("u",), ("y",), names)
+
+
+def _sampled_as_is(plant: StateSpaceModel, dt: float, delay: float) -> LTISystem:
+    """A discrete SISO plant already sampled at the loop's ``dt``, as the loop's plant."""
+    if abs(plant.dt - dt) > 1e-12 * dt:
+        raise DesignError(f"the plant is sampled at dt = {plant.dt:g} s, the loop runs at "
+                          f"{dt:g} s", field="dt",
+                          hint="give the continuous plant, or one sampled at the controller's dt")
+    if not plant.is_siso:
+        raise DesignError(f"the sampled loop supports single-input single-output models; this "
+                          f"one has {plant.n_inputs} inputs and {plant.n_outputs} outputs",
+                          field="B")
+    if delay:
+        raise DesignError("an extra input delay needs a continuous plant", field="delay",
+                          hint="give the delay as delay states of the discrete model")
+    names = tuple(f"x_{i + 1}" for i in range(plant.n_states))
+    return LTISystem(plant.A, plant.B, plant.C, plant.D, dt, ("u",), ("y",), names)
 
 
 def unit_circle_grid(dt: float, characteristic, *, w_min: float = 1e-4,
@@ -130,7 +151,10 @@ def sampled_margins(controller, plant: StateSpaceModel, *, dt: float | None = No
     zp = np.linalg.eigvals(lp.A) if lp.A.size else np.zeros(0, complex)
     if w is None:
         nz = zp[np.abs(zp) > 1e-12]
-        w = unit_circle_grid(dt, np.log(nz.astype(complex)) / dt)
+        s = np.log(nz.astype(complex)) / dt
+        # a pole at z = 1 to rounding (a repeated integrator's) is an integrator, not a
+        # frequency: the grid would reach down to where L is rounding noise
+        w = unit_circle_grid(dt, np.where(np.abs(s) * dt < 1e-10, 0.0, s))
     else:
         w = user_grid(w, np.pi / dt)
     A_cl = lp.closed[0]

@@ -136,6 +136,25 @@ HELP: dict[str, Help] = {
           "-o wing_step.parquet",)),
     ), failure="bad input (an unknown node, a mechanism, a strut without a controller), or an "
                "unstable coupled loop (--allow-unstable runs it)"),
+    "wing linearize": Help(examples=(
+        ("the model strut B's actuator sees with the other four unpowered, then held locked",
+         ("atbmw wing linearize configs/wing/prototype.yaml --at B -o B_in_wing.yaml",
+          "atbmw wing linearize configs/wing/prototype.yaml --at B --others locked "
+          "-o B_locked.yaml")),
+        ("with the others under their UIE-LQGs at twice the stiffness (discrete at their dt); "
+         "B's own controller prints its sampled margins on it",
+         ("atbmw wing linearize configs/wing/prototype.yaml --at B --others closed --coupling 2 "
+          + " ".join(f"-c {s}=wing_{s}.yaml" for s in "BLMNO") + " -o B_closed.yaml",)),
+    ), failure="bad input (an unknown strut, --others closed without a controller for some other "
+               "strut, controllers at different sample times)"),
+    "wing sweep": Help(examples=(
+        ("the Table II set on the prototype from alpha 0 to 3, stiffnesses +-10 % (2 draws), "
+         "with the MIMO bound beside it",
+         ("atbmw wing sweep configs/wing/prototype.yaml --set 'Table II=wing_{name}.yaml' "
+          + " ".join(f"-r {s}=step:2:0.5" for s in "BLMNO") + " --duration 3 --alpha-max 3 "
+          "--alphas 4 --perturb 10 --draws 2 --seed 1 --workers 1 -o wing_study",)),
+    ), failure="bad input (a set without a controller for some strut, a gate on a metric the "
+               "study does not record), or a failed task"),
     "init": Help(examples=(
         ("a project for your own actuator from its log, then its pipeline with make", (
             "mkdir -p wing/logs",

@@ -26,7 +26,8 @@ from ..lti.connect import interconnect
 from ..lti.discretize import zoh
 from ..models import html_repr, short_repr
 
-__all__ = ["MimoResult", "simulate_mimo", "block_lti", "closed_loop_lti"]
+__all__ = ["MimoResult", "simulate_mimo", "PreparedLoop", "prepare_loop", "run_loop", "block_lti",
+           "closed_loop_lti"]
 
 #: Samples between the checks for a non-finite state.
 CHECK_EVERY = 1000
@@ -240,57 +241,105 @@ def simulate_mimo(controllers, plant, t, r, *, u_limits=None, dt=None, noise_std
     >>> np.round(run.y[-1], 3).tolist()
     [1.0, 1.0]
     """
-    from .kernel_inputs import BLEW_UP
-    from .mimo_kernel import MimoLogs, MimoPlant, mimo_closed_loop
-
-    A, Bp, Cp, Dp = (np.asarray(getattr(plant, k), dtype=float) for k in ("A", "B", "C", "D"))
-    n = Bp.shape[1]
+    n = np.asarray(plant.B).shape[1]
     names = tuple(nm[2:] if nm.startswith("u.") else nm
                   for nm in (getattr(plant, "input_names", ()) or (f"c{c}" for c in range(n))))
-    if getattr(plant, "dt", None) is not None:
-        raise SimulationError("the MIMO plant must be continuous (it is sampled at dt here)")
-    if Cp.shape[0] < n or np.any(Dp != 0):
-        raise SimulationError(f"the plant needs at least {n} outputs and D = 0")
-    dt = _common_dt(controllers, names, dt)
+    loop = prepare_loop(controllers, n, u_limits=u_limits, dt=_common_dt(controllers, names, dt))
     t = np.asarray(t, dtype=float)
-    r = np.asarray(r, dtype=float).reshape(t.size, n)
-    if t.size > 1 and np.max(np.abs(np.diff(t) - dt)) > 1e-9 * max(1.0, dt):
-        raise SimulationError(f"t is not a uniform grid of step dt = {dt:g} s", field="t")
+    std = np.broadcast_to(np.asarray(noise_std, dtype=float), (n,))
+    noise = None
+    if np.any(std > 0):
+        noise = np.zeros((t.size, n))
+        for c, child in enumerate(np.random.SeedSequence(seed).spawn(n)):
+            noise[:, c] = np.random.default_rng(child).standard_normal(t.size) * std[c]
+    res = run_loop(loop, plant, t, r, noise=noise)
+    res.info.update(noise_std=std.tolist(), seed=seed)
+    return res
+
+
+@dataclass(frozen=True, eq=False)
+class PreparedLoop:
+    """Controllers laid out for the MIMO kernel once, to run on many plants (:func:`run_loop`).
+
+    Attributes
+    ----------
+    blocks : Blocks
+        The kernel's controllers.
+    lti : list of (LTISystem, int)
+        Each controller at ``dt`` and the channels it holds.
+    dt : float
+    limits : list of (lo, hi) or None
+        Per channel.
+    """
+
+    blocks: object
+    lti: list
+    dt: float
+    limits: list
+
+
+def prepare_loop(controllers, n: int, *, u_limits=None, dt: float) -> PreparedLoop:
+    """The controllers at ``dt`` over ``n`` channels with their saturation (per channel)."""
     limits = [None] * n if u_limits is None else list(u_limits)
     if len(limits) != n:
         raise SimulationError(f"u_limits has {len(limits)} entries, the plant {n} channels")
     blocks, lti = _blocks(controllers, dt, limits)
     if sum(m for _, m in lti) != n:
         raise SimulationError(f"the controllers hold {sum(m for _, m in lti)} channels, the plant has {n}")
-    with np.errstate(over="ignore", invalid="ignore"):
-        Ad, Bd = zoh(A, Bp, dt)
+    return PreparedLoop(blocks, lti, float(dt), limits)
+
+
+def run_loop(loop: PreparedLoop, plant, t, r, *, noise=None, sampled=None,
+             outputs: bool = True) -> MimoResult:
+    """Run a :class:`PreparedLoop` on the continuous MIMO ``plant`` (see :func:`simulate_mimo`).
+
+    ``noise`` (N, n) is added to the measured outputs (zeros by default); ``sampled`` is the
+    plant's ZOH ``(Ad, Bd)`` at ``loop.dt`` when the caller holds it; ``outputs=False``
+    leaves the extra outputs out (an empty array).
+    """
+    from .kernel_inputs import BLEW_UP
+    from .mimo_kernel import MimoLogs, MimoPlant, mimo_closed_loop
+
+    A, Bp, Cp, Dp = (np.asarray(getattr(plant, k), dtype=float) for k in ("A", "B", "C", "D"))
+    n, dt = Bp.shape[1], loop.dt
+    names = tuple(nm[2:] if nm.startswith("u.") else nm
+                  for nm in (getattr(plant, "input_names", ()) or (f"c{c}" for c in range(n))))
+    if getattr(plant, "dt", None) is not None:
+        raise SimulationError("the MIMO plant must be continuous (it is sampled at dt here)")
+    if Cp.shape[0] < n or np.any(Dp != 0):
+        raise SimulationError(f"the plant needs at least {n} outputs and D = 0")
+    t = np.asarray(t, dtype=float)
+    r = np.asarray(r, dtype=float).reshape(t.size, n)
+    if t.size > 1 and np.max(np.abs(np.diff(t) - dt)) > 1e-9 * max(1.0, dt):
+        raise SimulationError(f"t is not a uniform grid of step dt = {dt:g} s", field="t")
+    if sampled is None:
+        with np.errstate(over="ignore", invalid="ignore"):
+            sampled = zoh(A, Bp, dt)
+    Ad, Bd = sampled
     if not (np.all(np.isfinite(Ad)) and np.all(np.isfinite(Bd))):
         raise SimulationFailure("the plant's one-sample transition overflows", field="A")
-    Acl, _ = closed_loop_lti(lti, Ad, Bd, Cp[:n])
+    Acl, _ = closed_loop_lti(loop.lti, Ad, Bd, Cp[:n])
     rho = float(np.max(np.abs(np.linalg.eigvals(Acl)))) if Acl.size else 0.0
     N = t.size
-    std = np.broadcast_to(np.asarray(noise_std, dtype=float), (n,))
-    noise = np.zeros((N, n))
-    if np.any(std > 0):
-        for c, child in enumerate(np.random.SeedSequence(seed).spawn(n)):
-            noise[:, c] = np.random.default_rng(child).standard_normal(N) * std[c]
     logs = MimoLogs(*(np.empty((N, n)) for _ in range(5)))
     status = np.zeros(2, dtype=np.int64)
     mplant = MimoPlant(np.ascontiguousarray(Ad), np.ascontiguousarray(Bd),
                        np.ascontiguousarray(Cp[:n]), np.zeros(A.shape[0]))
+    zeros = np.zeros((N, n))
     with np.errstate(over="ignore", invalid="ignore"):
-        mimo_closed_loop(blocks, mplant, np.ascontiguousarray(r), np.zeros((N, n)), noise, logs,
+        mimo_closed_loop(loop.blocks, mplant, np.ascontiguousarray(r), zeros,
+                         zeros if noise is None else np.ascontiguousarray(noise), logs,
                          CHECK_EVERY, status)
     if status[0] == BLEW_UP:
         raise SimulationFailure(f"simulation blew up: non-finite state at t = {t[status[1]]:.6g} s "
                                 f"(the linear sampled loop's spectral radius is {rho:.6g})")
-    outputs = _extra_outputs(Cp[n:], Cp[:n], logs.y)
-    out_names = tuple(getattr(plant, "output_names", ()) or ())[n:]
+    extra = _extra_outputs(Cp[n:] if outputs else Cp[:0], Cp[:n], logs.y)
+    out_names = tuple(getattr(plant, "output_names", ()) or ())[n:] if outputs else ()
     info = {"dt": dt, "u_limits": [None if lim is None else [float(lim[0]), float(lim[1])]
-                                   for lim in limits],
-            "spectral_radius": rho, "noise_std": std.tolist(), "seed": seed}
+                                   for lim in loop.limits],
+            "spectral_radius": rho, "noise_std": [0.0] * n, "seed": None}
     return MimoResult(t=t, channels=names, r=r, y=logs.y, y_meas=logs.y_meas, u=logs.u,
-                      u_c=logs.u_c, d_e_hat=logs.d_e_hat, outputs=outputs,
+                      u_c=logs.u_c, d_e_hat=logs.d_e_hat, outputs=extra,
                       output_names=out_names, info=info)
 
 

@@ -14,7 +14,7 @@ from ..errors import AtbmwError, DataError, SimulationError, SpecError
 from ..io.atomic import check_output_path
 from ..options import WingSimulateOptions
 
-__all__ = ["parse_wing_options", "load_wing_controllers", "order_controllers", "run_wing", "wing_references", "wing_simulate_file", "wing_log_columns"]
+__all__ = ["parse_wing_options", "parse_sets", "load_wing_controllers", "order_controllers", "checked_controllers", "run_wing", "wing_references", "wing_simulate_file", "wing_log_columns"]
 
 CONTROLLER_KINDS = ("uie_lqg", "lqg", "pid")
 
@@ -30,40 +30,59 @@ def parse_wing_options(controllers, references, u_limits) -> tuple[dict, dict, d
     return ctrls, refs, parse_named_limits(u_limits)
 
 
-def load_wing_controllers(wing, wing_path, controllers: dict) -> list:
-    """The controllers in strut order, from ``{strut: spec path}`` (see :func:`order_controllers`)."""
+def parse_sets(items) -> dict[str, str]:
+    """``--set LABEL=DIR`` (repeatable) -> ``{LABEL: DIR}``, each label once."""
+    from ..io.option_text import parse_named
+
+    return parse_named(items, "--set", "LABEL=DIR or LABEL=PATTERN", "UIE-LQG=designs/{name}.yaml")
+
+
+def load_wing_controllers(wing, wing_path, controllers: dict, *, required=None) -> list:
+    """The controllers in strut order, from ``{strut: spec path}`` (see :func:`checked_controllers`)."""
     from ..io.convert import load
 
-    _check_names(wing, wing_path, controllers)
-    loaded = {name: load(Path(controllers[name]), expect=CONTROLLER_KINDS) for name in wing.struts}
-    return order_controllers(wing, loaded, {n: Path(controllers[n]) for n in wing.struts})
+    _check_names(wing, wing_path, controllers, required)
+    loaded = {name: load(Path(controllers[name]), expect=CONTROLLER_KINDS)
+              for name in wing.struts if name in controllers}
+    return list(checked_controllers(wing, loaded, {n: Path(p) for n, p in controllers.items()},
+                                    required=required).values())
 
 
-def _check_names(wing, wing_path, controllers: dict) -> None:
+def _check_names(wing, wing_path, controllers: dict, required=None) -> None:
     struts = wing.struts
     for name in controllers:
         if name not in struts:
             raise DataError(f"no active strut {name!r} in the wing",
                             source=str(wing_path) if wing_path else None,
                             field="--controller", hint=f"the active struts are {', '.join(struts)}")
-    missing = [n for n in struts if n not in controllers]
+    need = struts if required is None else tuple(required)
+    missing = [n for n in need if n not in controllers]
     if missing:
+        which = "every active strut" if required is None else "every other strut"
         raise DataError(f"no controller for strut {missing[0]!r}", field="--controller",
-                        hint=f"give --controller {missing[0]}=CTRL.yaml for every active strut "
-                             f"({', '.join(struts)})")
+                        hint=f"give --controller {missing[0]}=CTRL.yaml for {which} "
+                             f"({', '.join(need)})")
 
 
 def order_controllers(wing, controllers: dict, sources: dict | None = None) -> list:
-    """The controllers ``{strut: controller}`` in strut order, checked.
+    """The controllers ``{strut: controller}``, one per active strut, in strut order, checked
+    (:func:`checked_controllers`)."""
+    return list(checked_controllers(wing, controllers, sources).values())
 
-    A controller for a member that is not an active strut, a strut without one, a controller
-    whose nominal model is not in mm, and controllers at different sample times are refused
-    (one line naming the file, from ``sources``, and the field).
+
+def checked_controllers(wing, controllers: dict, sources: dict | None = None, *,
+                        required=None) -> dict:
+    """``{strut: controller}`` in strut order, checked.
+
+    A controller for a member that is not an active strut, a strut of ``required`` (all by
+    default) without one, a controller whose nominal model is not in mm, and controllers at
+    different sample times are refused (one line naming the file, from ``sources``, and the
+    field).
     """
-    _check_names(wing, None, controllers)
+    _check_names(wing, None, controllers, required)
     sources = sources or {}
-    out, first = [], None
-    for name in wing.struts:
+    out, first = {}, None
+    for name in (n for n in wing.struts if n in controllers):
         ctrl, src = controllers[name], sources.get(name)
         where = str(src) if src else f"the controller of {name}"
         nom = getattr(ctrl, "nominal_model", None)
@@ -79,7 +98,7 @@ def order_controllers(wing, controllers: dict, sources: dict | None = None) -> l
             raise SpecError(f"runs at dt = {dt:g} s, the controller of {first[0]} at {first[1]:g} s",
                             source=where, field="dt",
                             hint="design every strut's controller at the same sample time")
-        out.append(ctrl)
+        out[name] = ctrl
     return out
 
 
