@@ -109,6 +109,12 @@ class WingSpec(Strict):
     fixed: list[NodeName] = Field(min_length=1, description="the nodes fixed to the spar")
     members: list[MemberSpec] = Field(min_length=1)
     skin: list[SkinSpec] = Field(default_factory=list)
+    masses: dict[NodeName, PositiveNumber] = Field(
+        default_factory=dict, description="node -> mass in kg (free nodes): the truss's modes "
+                                          "become states; none: the quasi-static wing")
+    damping: Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0, lt=1)] | None = Field(
+        None, description="with masses: the modal damping ratio of the truss's first internal "
+                          "mode (stiffness-proportional; 0.02 when omitted)")
 
     @model_validator(mode="after")
     def _names(self):
@@ -128,6 +134,13 @@ class WingSpec(Strict):
             for n in s.nodes:
                 if n not in self.nodes:
                     raise ValueError(f"skin {k + 1} names an unknown node {n!r}")
+        for n in self.masses:
+            if n not in self.nodes:
+                raise ValueError(f"masses names an unknown node {n!r}")
+            if n in self.fixed:
+                raise ValueError(f"masses: node {n!r} is fixed (give masses at free nodes)")
+        if self.damping is not None and not self.masses:
+            raise ValueError("damping needs masses (it sets the ratio of the truss's first mode)")
         if not any(m.actuator is not None for m in self.members):
             raise ValueError("the wing has no active member (one with an actuator)")
         return self
@@ -181,8 +194,11 @@ def wing_from_spec(spec: WingSpec, base: Path | None, source: str, loaders):
         truss = Truss({n: tuple(xy) for n, xy in spec.nodes.items()}, spec.fixed, members)
         wing = Wing(truss, actuators, {m.name: m.force_gain for m in active},
                     {m.name: tuple(m.u_limits) for m in active if m.u_limits is not None},
-                    name=spec.name, description=spec.description)
+                    name=spec.name, description=spec.description, masses=dict(spec.masses),
+                    damping=0.02 if spec.damping is None else spec.damping)
         wing.condensed  # a mechanism is refused here, naming the file
+        if wing.masses:
+            wing.plant(1.0)  # and a strut of relative degree 1 that carries mass
     except AtbmwError as exc:
         raise SpecError(exc.message, source=source, field=exc.field, hint=exc.hint) from None
     return wing

@@ -321,7 +321,10 @@ def run_loop(loop: PreparedLoop, plant, t, r, *, noise=None, sampled=None,
     Acl, _ = closed_loop_lti(loop.lti, Ad, Bd, Cp[:n])
     rho = float(np.max(np.abs(np.linalg.eigvals(Acl)))) if Acl.size else 0.0
     N = t.size
-    logs = MimoLogs(*(np.empty((N, n)) for _ in range(5)))
+    coef = _combination(Cp[n:], Cp[:n]) if outputs else np.zeros((n, 0))
+    keep_x = coef is None  # extra outputs beyond the channels' span: from the logged states
+    logs = MimoLogs(*(np.empty((N, n)) for _ in range(5)),
+                    np.empty((N if keep_x else 0, A.shape[0])))
     status = np.zeros(2, dtype=np.int64)
     mplant = MimoPlant(np.ascontiguousarray(Ad), np.ascontiguousarray(Bd),
                        np.ascontiguousarray(Cp[:n]), np.zeros(A.shape[0]))
@@ -333,7 +336,7 @@ def run_loop(loop: PreparedLoop, plant, t, r, *, noise=None, sampled=None,
     if status[0] == BLEW_UP:
         raise SimulationFailure(f"simulation blew up: non-finite state at t = {t[status[1]]:.6g} s "
                                 f"(the linear sampled loop's spectral radius is {rho:.6g})")
-    extra = _extra_outputs(Cp[n:] if outputs else Cp[:0], Cp[:n], logs.y)
+    extra = logs.x @ Cp[n:].T if keep_x else logs.y @ coef
     out_names = tuple(getattr(plant, "output_names", ()) or ())[n:] if outputs else ()
     info = {"dt": dt, "u_limits": [None if lim is None else [float(lim[0]), float(lim[1])]
                                    for lim in loop.limits],
@@ -343,12 +346,12 @@ def run_loop(loop: PreparedLoop, plant, t, r, *, noise=None, sampled=None,
                       output_names=out_names, info=info)
 
 
-def _extra_outputs(extra, Cy, y):
-    """The extra outputs ``extra x`` from the channels' ``y = Cy x``: exact when every extra
-    row is a combination of the channel rows (a wing's profile ``X delta``)."""
+def _combination(extra, Cy):
+    """``coef`` with ``extra = coef' Cy`` when every extra output row is a combination of the
+    channel rows (a quasi-static wing's profile ``X delta``), else None."""
     if extra.shape[0] == 0:
-        return np.zeros((y.shape[0], 0))
+        return np.zeros((Cy.shape[0], 0))
     coef, *_ = np.linalg.lstsq(Cy.T, extra.T, rcond=None)
-    if not np.allclose(Cy.T @ coef, extra.T, atol=1e-12 * max(1.0, np.abs(extra).max())):
-        raise SimulationError("the extra outputs must be combinations of the channel outputs")
-    return y @ coef
+    if not np.allclose(Cy.T @ coef, extra.T, rtol=0, atol=1e-12 * max(1.0, np.abs(extra).max())):
+        return None
+    return coef

@@ -90,13 +90,15 @@ class MimoPlant(NamedTuple):
 
 
 class MimoLogs(NamedTuple):
-    """Per sample and channel (N, n): ``y``, ``y_meas``, ``u`` (applied), ``u_c``, ``d_e_hat``."""
+    """Per sample and channel (N, n): ``y``, ``y_meas``, ``u`` (applied), ``u_c``, ``d_e_hat``;
+    ``x`` (N, n_x) the plant's state before each sample, or (0, n_x) to log none."""
 
     y: np.ndarray
     y_meas: np.ndarray
     u: np.ndarray
     u_c: np.ndarray
     d_e_hat: np.ndarray
+    x: np.ndarray
 
 
 @njit(cache=True, inline="always")
@@ -145,9 +147,13 @@ def mimo_closed_loop(blocks, plant, r, d, noise, logs, check_every, status):  # 
     aw = np.zeros(n)
     m_max = blocks.B.shape[2] // 3
     countdown = check_every
+    keep_x = logs.x.shape[0] > 0
     status[0], status[1] = OK, 0
     for i in range(N):
         _plant_output(plant, x, noise, i, y, ym)
+        if keep_x:
+            for l in range(x.size):
+                logs.x[i, l] = x[l]
         for b in range(n_b):
             nk, no, m, c0 = blocks.n_k[b], blocks.n_o[b], blocks.m[b], blocks.chan0[b]
             for row in range(no):

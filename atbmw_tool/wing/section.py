@@ -33,6 +33,12 @@ class Wing:
     u_limits : dict of str -> (lo, hi) or None
         Each strut's saturation (input units), None for none.
     name, description : str, optional
+    masses : dict of str -> float, optional
+        Node masses in kg (free nodes): the truss's modes become states
+        (:mod:`~atbmw_tool.wing.dynamics`); none: the quasi-static wing.
+    damping : float
+        With masses, the modal damping ratio of the truss's first internal mode
+        (stiffness-proportional damping; 0.02 by default).
 
     Examples
     --------
@@ -54,6 +60,8 @@ class Wing:
     u_limits: dict = field(default_factory=dict)
     name: str | None = None
     description: str | None = None
+    masses: dict = field(default_factory=dict)
+    damping: float = 0.02
 
     def __post_init__(self):
         struts = tuple(m.name for m in self.truss.struts)
@@ -77,10 +85,25 @@ class Wing:
         """The truss condensed onto its struts (raises a :class:`WingError` on a mechanism)."""
         return condense(self.truss)
 
+    @functools.cached_property
+    def modes(self):
+        """The truss's internal modes with its masses (:func:`~atbmw_tool.wing.dynamics.truss_modes`)."""
+        from .dynamics import truss_modes
+
+        return truss_modes(self.truss, self.condensed, self.masses)
+
     def plant(self, coupling: float = 1.0) -> LTISystem:
         """The coupled MIMO plant at the coupling factor ``coupling`` (voltages -> strokes,
-        then the profile; see :func:`~atbmw_tool.wing.plant.coupled_plant`)."""
-        return coupled_plant(self.condensed, self.actuators, self.force_gains, coupling)
+        then the profile): quasi-static (:func:`~atbmw_tool.wing.plant.coupled_plant`), or
+        with the truss's inertia when it has masses (:func:`~atbmw_tool.wing.dynamics.massed_plant`;
+        ``coupling = 0`` is then too the actuators side by side)."""
+        self.condensed.at(coupling)  # checks the factor
+        if not self.masses or coupling == 0:
+            return coupled_plant(self.condensed, self.actuators, self.force_gains, coupling)
+        from .dynamics import massed_plant
+
+        return massed_plant(self.condensed, self.modes, self.actuators, self.force_gains,
+                            coupling, self.damping)
 
     def limits(self) -> list:
         """Each strut's ``(lo, hi)`` or None, in strut order."""
