@@ -144,19 +144,27 @@ def report(
     sweep: Annotated[Optional[Path], typer.Option(
         "--sweep", help="A sweep directory: alone, a sweep report (histograms, parameter scatter); "
                         "with runs, a sweep section.")] = None,
+    actuator: Annotated[Optional[str], typer.Option(
+        "--actuator", help="A strut of the wing runs (atbmw wing simulate's logs): its columns "
+                           "also get the per-actuator section.")] = None,
+    wing_sweep: Annotated[Optional[Path], typer.Option(
+        "--wing-sweep", help="An 'atbmw wing sweep' directory: the coupling table and NRTE "
+                             "against alpha per controller set.")] = None,
 ):
     """Write report.md and report.html: a summary against the gates, then a section per actuator
     (tracking, effort, margins, robustness, steps), identification, wind tunnel and sweep
-    (or, with --sweep alone, a sweep report)."""
-    if sweep is not None and not (runs or controller or plant or wind_tunnel or identified):
+    (or, with --sweep alone, a sweep report); a wing run (atbmw wing simulate) gets a wing
+    section, --wing-sweep a coupling-study section."""
+    if sweep is not None and not (runs or controller or plant or wind_tunnel or identified
+                                  or wing_sweep):
         from .lazy import _Lazy
 
         rep = _Lazy("atbmw_tool.workflows.sweep").sweep_report_file(sweep, output, title=title)
         typer.echo(f"wrote {rep.html} ({len(rep.figures)} figures) and {rep.markdown}")
         return
-    if not (runs or controller or wind_tunnel or identified):
+    if not (runs or controller or wind_tunnel or identified or wing_sweep):
         raise typer.BadParameter("give simulation logs (RUNS...), --controller with --plant, "
-                                 "--wind-tunnel, --identified or --sweep DIR")
+                                 "--wind-tunnel, --identified, --wing-sweep DIR or --sweep DIR")
     from .progress import activity
 
     with activity("report"):
@@ -165,7 +173,8 @@ def report(
         options = ReportOptions(title=title, labels=list(label or ()), specs=list(spec or ()),
                                 wind_tunnel=wind_tunnel, sweep=sweep,
                                 identified=list(identified or ()),
-                                self_contained=self_contained, jobs=jobs)
+                                self_contained=self_contained, jobs=jobs, actuator=actuator,
+                                wing_sweep=wing_sweep)
         res = wf_report.report_files(list(runs or ()), output, controllers=list(controller or ()),
                                      plant=list(plant or ()) or None, options=options,
                                      command=command_line())

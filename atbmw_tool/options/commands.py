@@ -235,6 +235,10 @@ class ReportOptions:
         Embed the figures in ``report.html`` as data URIs.
     jobs : int, optional
         Processes drawing the figures (default: the cores available, at most 4; 1 draws here).
+    actuator : str, optional
+        A strut of the wing runs: its columns also get the per-actuator section.
+    wing_sweep : Path, optional
+        An ``atbmw wing sweep`` directory: the coupling-study section.
 
     Examples
     --------
@@ -250,6 +254,8 @@ class ReportOptions:
     identified: tuple = ()
     self_contained: bool = False
     jobs: int | None = None
+    actuator: str | None = None
+    wing_sweep: object = None
 
 
 @dataclass(frozen=True)

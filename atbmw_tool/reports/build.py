@@ -199,11 +199,11 @@ def build_report(runs: list[Path], out_dir: Path, *, controllers: list[Path] = (
         A controller or plant spec is invalid, or margins cannot be computed on it.
     """
     o = options
-    others = bool(o.wind_tunnel or o.sweep or o.identified)
+    others = bool(o.wind_tunnel or o.sweep or o.identified or o.wing_sweep)
     run_paths, ctrl_paths = _distinct_inputs(runs, controllers, out_dir, others)
     out = check_output_dir(out_dir, "report")  # before any work
     # The drawing processes start first: they get ready while the inputs are read.
-    with FigurePool(o.jobs, expected=len(run_paths) + 2 * len(ctrl_paths) + 2) as pool:
+    with FigurePool(o.jobs, expected=len(run_paths) + 2 * len(ctrl_paths) + 3) as pool:
         inp = _read_inputs(run_paths, ctrl_paths, plant=plant, options=o)
         _make_out_dirs(out)
         return _build(out, inp, title=o.title, command=command, pool=pool,
@@ -229,6 +229,8 @@ class _Inputs:
     sweep: Path | None
     sweep_data: tuple | None
     models: list
+    wings: tuple = ()  # wing runs (atbmw_tool.reports.wing_section.WingRun)
+    study: tuple | None = None  # (directory, summary) of a wing coupling study
 
 
 def _read_inputs(run_paths, ctrl_paths, *, plant, options: ReportOptions) -> _Inputs:
@@ -236,7 +238,11 @@ def _read_inputs(run_paths, ctrl_paths, *, plant, options: ReportOptions) -> _In
     gates = _specs(options.specs)
     labels = options.labels
     label_map = labels if isinstance(labels, dict) else parse_labels(labels)
-    loaded = [load_run(p) for p in run_paths]
+    from .wing_section import read_runs, read_study
+
+    wings, loaded = read_runs(run_paths, options.actuator)
+    study = (Path(options.wing_sweep), read_study(options.wing_sweep)) \
+        if options.wing_sweep is not None else None
     ctrls = [load_controller(p) for p in ctrl_paths]
     plants = _plants(plant)
     wind = check_wind_tunnel_dir(wind_tunnel) if wind_tunnel is not None else None
@@ -257,11 +263,15 @@ def _read_inputs(run_paths, ctrl_paths, *, plant, options: ReportOptions) -> _In
                    refs=refs, run_ref=run_ref, pairs=pairs, loops=loops, plants=plants,
                    notes=notes, gates=gates, wind=wind, wind_runs=wind_runs,
                    wind_by_test=wind_by_test, sweep=Path(sweep) if sweep is not None else None,
-                   sweep_data=sweep_data, models=models)
+                   sweep_data=sweep_data, models=models, wings=tuple(wings), study=study)
 
 
 def _sections(ctx, inp: _Inputs, acts, rows, out, command) -> list:
     """The body: actuators, identification, wind tunnel, sweep, notes, provenance."""
+    if inp.wings:
+        from .wing_section import wing_section
+
+        rows["runs"] += wing_section(ctx, inp.wings)
     for act in acts:
         _actuator_section(ctx, act, inp.runs, inp.pairs, inp.loops, rows)
     from .friction_section import friction_section
@@ -274,10 +284,17 @@ def _sections(ctx, inp: _Inputs, acts, rows, out, command) -> list:
                                             for t, rs in inp.wind_by_test.items()})
     if inp.sweep_data is not None:
         sweep_section(ctx, inp.sweep, *inp.sweep_data)
+    if inp.study is not None:
+        from .wing_section import study_section
+
+        study_section(ctx, *inp.study)
     if ctx.notes:
         ctx.blocks += [Heading("Notes", 2, "notes"), Bullets(tuple(ctx.notes))]
     extra = [("wind tunnel", p.path, p.sha256) for p in inp.wind_runs]
     extra += [("identified model", p, file_sha256(p)) for p, _ in inp.models]
+    from .wing_section import wing_inputs
+
+    extra += wing_inputs(inp.wings, inp.study)
     ctx.blocks += provenance_section(out, runs=inp.runs, refs=list(inp.refs.values()),
                                      run_ref=inp.run_ref, plants=inp.plants, extra=extra,
                                      command=command)
@@ -302,7 +319,8 @@ def _build(out: Path, inp: _Inputs, *, title, command, pool, self_contained) -> 
     overview_figure(ctx, summary, inp.gates)
     front = title_block(title, runs=inp.runs, refs=list(inp.refs.values()), plants=inp.plants,
                         actuators=acts, references={r.reference for r in inp.runs},
-                        extras=_extras_text(inp.wind, inp.sweep_data, inp.models),
+                        extras=_extras_text(inp.wind, inp.sweep_data, inp.models)
+                        + _wing_extras(inp),
                         date=inputs_date(inp.paths))
     front += summary_section(summary, inp.gates)
     blocks = front + contents(_headings(ctx.blocks + body)) + ctx.blocks + body
@@ -338,6 +356,13 @@ def _extras_text(wind, sweep_data, models) -> list:
     return out
 
 
+def _wing_extras(inp: _Inputs) -> list:
+    out = [f"a wing run of {len(w.struts)} struts ({w.label})" for w in inp.wings]
+    if inp.study is not None:
+        out.append(f"a wing coupling study of {len(inp.study[1]['sets'])} controller set(s)")
+    return out
+
+
 def _sweep(directory) -> tuple[dict, dict]:
     from ..io.sweep_parts import read_rows, read_summary
 
@@ -355,7 +380,8 @@ def _write(out: Path, title: str, blocks, ctx, rows, summary, self_contained: bo
     if self_contained:
         def embed(src: str) -> str:
             data = base64.b64encode((out / src).read_bytes()).decode("ascii")
-            return f"data:image/png;base64,{data}"
+            mime = "image/gif" if src.endswith(".gif") else "image/png"
+            return f"data:{mime};base64,{data}"
     captions = {b.src.split("/", 1)[1]: b.caption for b in blocks if hasattr(b, "src")}
     write_text_atomic(out / "figures" / "captions.json", json.dumps(captions, indent=1, sort_keys=True) + "\n")
     md_path = write_text_atomic(out / "report.md", to_markdown(blocks))

@@ -29,7 +29,8 @@ __all__ = ["WingSweepOptions", "load_sets", "wing_sweep_file", "run_study_chunk"
 
 #: Per-strut metrics a gate may name.
 GATE_METRICS = ("nrte", "rms_error", "max_abs_u", "saturated_fraction")
-#: Draws per chunk (a task of the Dask engine).
+#: Most draws per chunk (a task of the Dask engine); fewer, so that every worker gets about
+#: four chunks, when the draws are few.
 CHUNK_DRAWS = 25
 
 
@@ -205,14 +206,16 @@ def wing_sweep_file(wing_path: Path, sets: dict, references: dict, output: Path,
                    float(options.percent), int(options.seed), t, R, bool(options.bound))
     job = replace(job, bases=_bases(job, _loops(job)))
     n_draws = 1 + int(options.draws)
-    chunks = [(k, a, min(a + CHUNK_DRAWS, n_draws))
-              for k, a in enumerate(range(0, n_draws, CHUNK_DRAWS))]
+    workers = options.workers
+    if workers is None and options.scheduler is None:
+        workers = _default_workers()
+    size = max(1, min(CHUNK_DRAWS, math.ceil(n_draws / (4 * (workers or 1)))))
+    chunks = [(k, a, min(a + size, n_draws)) for k, a in enumerate(range(0, n_draws, size))]
+    if options.scheduler is None:
+        workers = max(1, min(len(chunks), workers))
     output.mkdir(exist_ok=True)
     parts = output / "parts"
     parts.mkdir(exist_ok=True)
-    workers = options.workers
-    if workers is None and options.scheduler is None:
-        workers = max(1, min(len(chunks), _default_workers()))
     with dask_client(workers=workers, scheduler=options.scheduler,
                      log_path=output / "worker.log") as client:
         run_chunks(client, run_study_chunk, (job, str(parts)), chunks, progress=progress,
