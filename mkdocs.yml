@@ -49,12 +49,14 @@ nav:
       - Reproducing the paper: tutorials/paper.md
       - Sweeps on a laptop and on a cluster: tutorials/sweeps.md
       - "Real data: the EMPS drive": tutorials/emps.md
+      - "Your own wing: from a drawing to the coupling study": tutorials/own-wing.md
   - Guides:
       - Design: design.md
       - Design by targets, on the sampled loop: design-targets.md
       - Check: check.md
       - Saturation, anti-windup, bumpless start: saturation.md
       - Simulate: simulate.md
+      - "The wing: struts on the coupled truss": wing.md
       - Identify: identify.md
       - Friction: friction.md
       - Tune a PID, read the margins: pid-and-margins.md
