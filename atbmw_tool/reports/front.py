@@ -43,7 +43,7 @@ def title_block(title: str, *, runs, refs, plants, actuators, references, extras
     """The title and what was run, when and on what."""
     import matplotlib
 
-    what = [f"{len(runs)} simulation run(s) of {len(refs)} controller(s)"]
+    what = [f"{len(runs)} simulation run(s) of {len(refs)} controller(s)"] if runs or refs else []
     if any(actuators):
         what.append("actuators " + ", ".join(str(a) for a in actuators if a))
     if references:
@@ -129,6 +129,11 @@ def summary_section(rows: list[SummaryRow], specs) -> list:
     gates = ("Gates (--spec): " + ", ".join(s.text for s in specs) + "." if specs else
              "No gates were given (--spec METRIC OP NUMBER, e.g. 'nrte<=6'), so no row is judged.")
     blocks = [Heading("Summary", 2, "summary"), Paragraph(gates)]
+    if not rows:
+        blocks.append(Paragraph("No single-actuator run or loop analysis to summarize; a wing "
+                                "run's struts and a coupling study are summarized in their own "
+                                "sections below."))
+        return blocks
 
     def key_metric(m):
         if m["nrte"] is not None:
