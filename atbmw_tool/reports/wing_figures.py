@@ -81,6 +81,12 @@ def _legend_entries(geometry, colours) -> list:
     return out
 
 
+def _drawn(geometry, displacements, magnification: float):
+    """The struts' colours, the displaced shapes (magnified) and their extent."""
+    shapes = geometry["xy"][None] + magnification * np.asarray(displacements)
+    return _strut_colours(geometry), shapes, _limits(geometry, shapes)
+
+
 def profile_figure(path, *, geometry, t, displacements, magnification: float, strokes, title: str):
     """The section displaced by the profile at each instant: one panel per instant.
 
@@ -104,9 +110,7 @@ def profile_figure(path, *, geometry, t, displacements, magnification: float, st
     -------
     Path
     """
-    colours = _strut_colours(geometry)
-    shapes = geometry["xy"][None] + magnification * np.asarray(displacements)
-    x0, x1, y0, y1 = _limits(geometry, shapes)
+    colours, shapes, (x0, x1, y0, y1) = _drawn(geometry, displacements, magnification)
     width = 7.4
     height = width * (y1 - y0) / (x1 - x0)
     n = len(t)
@@ -160,9 +164,7 @@ def profile_animation(path, *, geometry, t, displacements, magnification: float,
     """
     from matplotlib.animation import PillowWriter
 
-    colours = _strut_colours(geometry)
-    shapes = geometry["xy"][None] + magnification * np.asarray(displacements)
-    x0, x1, y0, y1 = _limits(geometry, shapes)
+    colours, shapes, (x0, x1, y0, y1) = _drawn(geometry, displacements, magnification)
     x0, x1 = min(x0, limits[0] - 10.0), max(x1, limits[1] + 10.0)
     y0, y1 = min(y0, limits[2] - 10.0), max(y1, limits[3] + 10.0)
     width = 6.0
