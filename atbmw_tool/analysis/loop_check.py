@@ -152,6 +152,9 @@ class LoopCheck:
         ``(input unit, output unit)`` of the plant.
     figures : list of str
         The lines of the figures that are not gated (overshoot, noise).
+    not_computed : str or None
+        The line naming what a discrete plant leaves out (the continuous loop's margins and,
+        with a nominal model, the small-gain test (A.16)); None for a continuous plant.
     """
 
     stable: bool
@@ -167,6 +170,7 @@ class LoopCheck:
     noise_source: str | None = None
     units: tuple = ("", "")
     figures: list = field(default_factory=list)
+    not_computed: str | None = None
 
     @property
     def u_noise_rms(self) -> float | None:
@@ -221,8 +225,12 @@ class LoopCheck:
                        "in brackets")
         out += [g.line for g in self.gates]
         out += self.figures
+        if self.not_computed is not None:
+            out.append(self.not_computed)
         r = self.robustness
-        if r is None:
+        if r is None and "(A.16)" in (self.not_computed or ""):
+            pass  # said on the line above
+        elif r is None:
             out.append("small gain (A.16): not applicable (no nominal observer model)")
         else:
             out.append(f"small gain (A.16): {'holds' if r.small_gain_holds else 'VIOLATED'}, margin "
@@ -344,7 +352,9 @@ def check_loop(controller, plant, *, gates: CheckGates | None = None,
     controller : UieLqgController or PidController
         Its ``dt`` attribute (default 0.001 s) sets the delay-margin gate.
     plant : StateSpaceModel
-        The actual plant: continuous time, SISO, the controller's units.
+        The actual plant: SISO, the controller's units; continuous time, or discrete at the
+        controller's ``dt`` (then the sampled loop only: the continuous margins and (A.16)
+        are not computed, and ``not_computed`` says so).
     gates : CheckGates, optional
         Thresholds (and which loop is judged); the defaults of :class:`CheckGates` when
         omitted: the sampled loop at the controller's ``dt``.
@@ -378,11 +388,15 @@ def check_loop(controller, plant, *, gates: CheckGates | None = None,
     # A plant with an input delay is exact on the sampled loop only: no small-gain test and
     # no continuous margins (loop_margins refuses it if the continuous loop is gated).
     delayed = bool(plant.delay)
-    rob = check_robustness(controller, plant) if nominal is not None and not delayed else None
+    # A discrete plant has the sampled loop only: no continuous margins, no small-gain test.
+    skipped = _discrete_skips(plant, nominal, gates)
+    rob = check_robustness(controller, plant) if nominal is not None and not delayed \
+        and skipped is None else None
     from .sampled import sampled_margins
 
     samp = sampled_margins(controller, plant, dt=dt)
-    cont = None if delayed and not gates.continuous else loop_margins(controller, plant=plant)
+    cont = None if (delayed or skipped is not None) and not gates.continuous \
+        else loop_margins(controller, plant=plant)
     m, other = (cont, samp) if gates.continuous else (samp, cont)
     warn = []
     if delayed and nominal is not None:
@@ -398,4 +412,20 @@ def check_loop(controller, plant, *, gates: CheckGates | None = None,
                      robustness=rob, dt=dt, warnings=warn, other=other, overshoot=overshoot,
                      noise_gain=gain, noise_std=noise[0],
                      noise_source=None if noise_std is None else noise_source,
-                     units=_units(plant), figures=figures)
+                     units=_units(plant), figures=figures, not_computed=skipped)
+
+
+def _discrete_skips(plant, nominal, gates: CheckGates) -> str | None:
+    """The line naming what the check leaves out on a discrete plant (None: a continuous
+    one); ``--continuous`` on a discrete plant is refused in one line."""
+    dt = getattr(plant, "dt", None)
+    if dt is None:
+        return None
+    if gates.continuous:
+        raise DesignError(f"the continuous loop needs a continuous-time plant; this one is "
+                          f"discrete (dt = {dt:g} s)", field="--continuous",
+                          hint="drop --continuous (the sampled loop is judged), or give the "
+                               "continuous plant")
+    what = ("the continuous loop's margins and the small-gain test (A.16): each needs"
+            if nominal is not None else "the continuous loop's margins: needs")
+    return f"not computed: {what} a continuous-time plant (this one is discrete, dt = {dt:g} s)"

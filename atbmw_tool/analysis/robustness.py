@@ -227,7 +227,8 @@ def check_robustness(controller, plant: StateSpaceModel, *, w_min: float = 1e-3,
     ----------
     controller : UieLqgController
     plant : StateSpaceModel
-        The actual plant, continuous time, same units as the nominal model.
+        The actual plant, continuous time (a discrete one is refused in one line), same
+        units as the nominal model.
     w_min, w_max : float
         Frequency range in rad/s that the log-spaced grid covers at least; it reaches two
         decades beyond every pole and zero of ``H``, ``P_n`` and ``P``
@@ -240,6 +241,11 @@ def check_robustness(controller, plant: StateSpaceModel, *, w_min: float = 1e-3,
     nom = controller.nominal_model
     plant = _as_model(plant, field="plant")
     refuse_delay(plant, "the small-gain test (A.16, on the continuous loop)")
+    if plant.dt is not None:
+        raise DesignError(f"the small-gain test (A.16) needs a continuous-time plant; this one is "
+                          f"discrete (dt = {plant.dt:g} s)", field="dt",
+                          hint="give the continuous plant (the sampled loop's margins take the "
+                               "discrete one: atbmw check, at.margins)")
     check_units(nom, plant)
     if plant.n_inputs != 1 or plant.n_outputs != 1:
         raise DesignError("the plant must be SISO like the nominal model", field="B")

@@ -39,7 +39,8 @@ from ..lti.discretize import zoh
 from .loop_inputs import (_check_plant, _check_units, _check_x0, _controller_arrays, _controller_lti,
                           _disturbance, _exact_continuous, _grid, _has_friction, _is_lti, _offsets,
                           _plant_arrays, _raise_on_status, _sample_time, _xhat_cols, StartState,
-                          bumpless_start, closed_loop_discrete, friction_batch_arrays,
+                          bumpless_start, check_discrete_plant, closed_loop_discrete,
+                          friction_batch_arrays,
                           friction_info, friction_substeps_at, plant_units)
 from .metrics import rms
 from .saturation import tail_samples, wound_up_from_sums
@@ -301,7 +302,8 @@ def simulate(controller, plant, t, r, *, disturbance=None, options: SimulationOp
     controller : UieLqgController or PidController
         Anything whose ``as_lti(dt)`` has inputs ``(r, y[, aw])`` and ``u`` as output 0.
     plant : StateSpaceModel or PneumaticCylinder
-        Continuous-time SISO LTI model (D = 0), or the nonlinear pneumatic cylinder.
+        Continuous-time SISO LTI model (D = 0), a discrete one sampled at the run's ``dt``
+        (stepped as is; ``mode="discrete"`` only), or the nonlinear pneumatic cylinder.
     t, r : (N,) arrays
         Reference samples on a uniform grid of step ``dt`` (a grid of another step is
         refused: resample it first, e.g. with ``np.interp``).
@@ -344,11 +346,12 @@ def simulate(controller, plant, t, r, *, disturbance=None, options: SimulationOp
     opts = options
     plant = _check_plant(plant)
     _check_units(controller, plant)
+    dt, dt_from = _sample_time(controller, opts.dt)
+    check_discrete_plant(plant, dt, opts.mode)  # a discrete plant runs as is, at its own dt
     x0 = _check_x0(start.x0, plant.n_states)
     xi0, y0, u0 = None, start.y0, start.u0
     if y0 is not None or u0 is not None:
         x0, xi0, y0, u0 = bumpless_start(controller, plant, y0, u0, x0, opts.u_limits)
-    dt, dt_from = _sample_time(controller, opts.dt)
     t_grid, r_grid = _grid(t, r, dt, dt_from=dt_from)
     opts = replace(opts, dt=dt)
     # The discrete controller, built once for the stability check and the run.

@@ -19,7 +19,8 @@ from ..lti.systems import LTISystem
 from ..lti.discretize import delayed_zoh, zoh
 from ..timegrid import check_run_length, grid_step_mismatch
 
-__all__ = ["closed_loop_discrete", "plant_units", "bumpless_start", "StartState"]
+__all__ = ["closed_loop_discrete", "plant_units", "bumpless_start", "StartState",
+           "check_discrete_plant"]
 
 
 @dataclass(frozen=True)
@@ -178,12 +179,19 @@ def _check_plant(plant, batch: bool = False):
 
     An input delay is simulated exactly (:func:`sampled_lti_plant`) by :func:`simulate`, with
     friction by the kernel's delayed input (``Settings.input_lag``); a delayed plant in a batch
-    is refused.
+    is refused. A discrete plant is stepped as is (:func:`check_discrete_plant` checks its
+    ``dt`` against the run's); one in a batch, or one with friction, is refused.
     """
     plant = as_model(plant, field="plant")
     if _is_lti(plant):
-        if plant.dt is not None:
-            raise SimulationError("the plant must be a continuous-time model", field="domain")
+        if plant.dt is not None and batch:
+            raise SimulationError(f"simulate_batch takes continuous-time plants; this one is "
+                                  f"discrete (dt = {plant.dt:g} s)", field="dt",
+                                  hint="simulate the discrete plant with simulate()")
+        if plant.dt is not None and plant.friction is not None:
+            raise SimulationError("friction needs a continuous-time plant; this one is discrete "
+                                  f"(dt = {plant.dt:g} s)", field="dt",
+                                  hint="give the continuous plant with its friction")
         if not plant.is_siso:
             raise SimulationError("the plant must be SISO", field="B")
         if np.any(plant.D):
@@ -195,6 +203,37 @@ def _check_plant(plant, batch: bool = False):
     elif not all(hasattr(plant, a) for a in ("step", "output", "initial_state")):
         raise SimulationError(f"{type(plant).__name__} is not a plant")
     return plant
+
+
+def check_discrete_plant(plant, dt: float, mode: str = "discrete") -> None:
+    """A discrete LTI plant is stepped as is, so only by a sampled run at its own ``dt``.
+
+    Nothing to check for a continuous plant or a nonlinear one. A discrete plant in
+    ``mode="continuous"``, or sampled at another ``dt`` than the run's, is refused in one
+    line (:class:`~atbmw_tool.errors.SimulationError`, field ``dt``).
+
+    Examples
+    --------
+    >>> from atbmw_tool.models import StateSpaceModel
+    >>> plant = StateSpaceModel(A=[[0.9]], B=[[0.1]], C=[[1.0]], dt=2e-3)
+    >>> check_discrete_plant(plant, 2e-3)
+    >>> check_discrete_plant(plant, 1e-3)
+    Traceback (most recent call last):
+    ...
+    atbmw_tool.errors.SimulationError: dt: the plant is discrete at dt = 0.002 s, the run samples at dt = 0.001 s (run at the plant's dt (--dt 0.002), or give the continuous plant)
+    """
+    if not (_is_lti(plant) and plant.dt is not None):
+        return
+    if mode != "discrete":
+        raise SimulationError(f"the continuous mode needs a continuous-time plant; this one is "
+                              f"discrete (dt = {plant.dt:g} s)", field="dt",
+                              hint="simulate the sampled loop (mode discrete), or give the "
+                                   "continuous plant")
+    if abs(float(plant.dt) - float(dt)) > 1e-12 * float(dt):
+        raise SimulationError(f"the plant is discrete at dt = {plant.dt:g} s, the run samples at "
+                              f"dt = {dt:g} s", field="dt",
+                              hint=f"run at the plant's dt (--dt {plant.dt:g}), or give the "
+                                   "continuous plant")
 
 
 def _offsets(controller, plant) -> tuple[float, float, float, float]:
@@ -299,7 +338,8 @@ def _zoh_checked(plant: StateSpaceModel, A, B, h: float):
 def sampled_lti_plant(plant: StateSpaceModel, h: float, x0=None):
     """``(Ad, Bd, Cd, z0)``: the LTI plant as the simulation steps it at ``h``, exactly.
 
-    Without an input delay: the ZOH ``(exp(A h), int exp(A s) ds B, C)``. With one: the
+    A discrete plant (sampled at ``h``) is its own ``(A, B, C)``. Without an input delay:
+    the ZOH ``(exp(A h), int exp(A s) ds B, C)``. With one: the
     modified z-transform of :func:`atbmw_tool.lti.discretize.delayed_zoh`, states
     ``[x; u[k-1], ..., u[k-q]]`` (the plant's first, then the delay line). ``z0`` starts
     the plant at ``x0`` (zeros by default); the delay line holds the input that holds
@@ -316,6 +356,9 @@ def sampled_lti_plant(plant: StateSpaceModel, h: float, x0=None):
     """
     n_p = plant.n_states
     x = np.zeros(n_p) if x0 is None else np.asarray(x0, dtype=float).ravel()
+    if plant.dt is not None:  # already sampled: its own matrices, at its own dt only
+        check_discrete_plant(plant, h)
+        return plant.A, plant.B, plant.C, _kernel_array(x)
     if not plant.delay:
         Ad, Bd = _zoh_checked(plant, plant.A, plant.B, h)
         return Ad, Bd, plant.C, _kernel_array(x)
@@ -409,6 +452,17 @@ def _check_x0(x0, n: int):
     return x0
 
 
+def _rest_form(plant):
+    """The plant whose ``A x + B u = 0`` is its rest: itself, or for a discrete plant (rest
+    at ``x = A x + B u``) the same with ``A - I``."""
+    if plant.dt is None:
+        return plant
+    from types import SimpleNamespace
+
+    return SimpleNamespace(A=plant.A - np.eye(plant.n_states), B=plant.B, C=plant.C,
+                           y0=plant.y0, u0=plant.u0)
+
+
 def bumpless_start(controller, plant, y0, u0, x0, u_limits):
     """``(x0, xi0, y0, u0)`` of a start at rest at ``y0`` (see ``simulate``)."""
     from ..synthesis.bumpless import bumpless_state, rest_state
@@ -422,7 +476,7 @@ def bumpless_start(controller, plant, y0, u0, x0, u_limits):
         raise SimulationError("a start at rest at y0 needs an LTI plant (the pneumatic cylinder "
                               "starts at its spec's rest position)", field="y0")
     try:
-        x_p, u_hold = rest_state(plant.linear_part, y0)
+        x_p, u_hold = rest_state(_rest_form(plant.linear_part), y0)
         if plant.friction is not None:  # at rest F(0) = offset: the input holds that too
             u_hold += plant.friction.offset
         u_start = u_hold if u0 is None else u0

@@ -20,6 +20,7 @@ from ..errors import AtbmwWarning, SimulationFailure
 from ..models import StateSpaceModel
 from ..lti.connect import servo_loop
 from ..lti.discretize import delayed_zoh
+from .loop_inputs import check_discrete_plant
 
 __all__ = ["LoopStability", "closed_loop_stability", "matrix_stability", "warn_if_unstable",
            "check_state_bound",
@@ -75,7 +76,8 @@ def closed_loop_stability(controller, plant: StateSpaceModel, *, dt: float = 1e-
     controller : UieLqgController or PidController
         Anything with ``as_lti(dt)`` taking inputs ``(r, y, ...)`` and giving ``u`` first.
     plant : StateSpaceModel
-        Continuous-time, SISO, strictly proper.
+        SISO, strictly proper: continuous-time (sampled by ZOH), or discrete at ``dt`` (its
+        matrices as is; another ``dt``, or ``mode="continuous"``, is refused in one line).
     dt : float
         Controller sample time in s.
     mode : {"discrete", "continuous"}
@@ -101,7 +103,12 @@ def closed_loop_stability(controller, plant: StateSpaceModel, *, dt: float = 1e-
     # A plant fast enough to overflow the one-sample transition is reported, not warned about.
     with np.errstate(all="ignore"), warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        if mode == "discrete":
+        if plant.dt is not None:  # sampled already: its own matrices, at its own dt only
+            check_discrete_plant(plant, dt, mode)
+            k = lti if lti is not None else controller.as_lti(dt)
+            D = plant.D if plant.D is not None else np.zeros((1, 1))
+            A = servo_loop(k, (plant.A, plant.B, plant.C, D))[0]
+        elif mode == "discrete":
             k = lti if lti is not None else controller.as_lti(dt)
             A = servo_loop(k, delayed_zoh(plant.A, plant.B, plant.C, plant.D, dt,
                                           plant.delay))[0]

@@ -85,7 +85,8 @@ class Gate(Output):
 
 
 class SmallGain(Output):
-    """The small-gain condition (A.16); null for a PID (no nominal observer model)."""
+    """The small-gain condition (A.16); null for a PID (no nominal observer model), and for a
+    discrete plant or one with an input delay (not computed: it needs a continuous-time plant)."""
 
     holds: bool
     margin: Num = Field(description="inf over w of the gap in (A.16); > 0 when it holds")
@@ -137,7 +138,9 @@ class Check(Output):
     failed: list[str] = Field(description="what failed, as the error line names it")
     dt: Num = Field(description="the controller's sample time [s]")
     loops: Loops = Field(description="the margins of each loop, by its domain: sampled "
-                                     "(judged by default) and continuous")
+                                     "(judged by default) and continuous (absent for a "
+                                     "discrete plant or one with an input delay: not computed, "
+                                     "it needs a continuous-time plant)")
     gates: list[Gate] = Field(description="the practical gates, then --overshoot and "
                                           "--u-noise-rms when given")
     overshoot: Num = Field(description="overshoot of the linear sampled loop's step r -> y [%]; "
