@@ -310,3 +310,23 @@ def test_soft_problems_are_one_line_each_and_an_unclosed_file_is_not_one(capsys)
     out, err = capsys.readouterr()
     assert out == "result\n"
     assert err == "warning: the model is nearly uncontrollable\n"
+
+
+def test_the_top_level_help_lists_the_pipeline_in_order_with_whole_lines_and_examples():
+    from atbmw_tool.cli.help_texts import PIPELINE, SUMMARIES, TOOLS
+
+    r = invoke("-h")
+    assert r.exit_code == 0
+    text = r.output
+    listed = [line.split()[0] for line in text.splitlines()
+              if line.startswith("  ") and line.split() and line.split()[0] in SUMMARIES]
+    assert listed == [c for c in PIPELINE + TOOLS if c in listed] and set(listed) == set(
+        PIPELINE + TOOLS)
+    assert text.index("Pipeline:") < text.index("Tools:") < text.index("Examples")
+    for name in PIPELINE + TOOLS:
+        line = next(x for x in text.splitlines() if x.startswith(f"  {name} "))
+        assert line.rstrip().endswith(".") and "..." not in line, line  # whole, on one line
+        assert len(line) <= 80, line
+    for group in ("datasets", "wing"):
+        out = invoke(group, "-h").output
+        assert "Examples (from the repository's root):" in out and f"atbmw {group} " in out

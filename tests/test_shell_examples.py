@@ -189,4 +189,7 @@ def test_help_examples_run_in_order(tmp_path):
     work = _copy(tmp_path)
     blocks = [Block(ROOT / "atbmw_tool" / "cli" / "help_texts.py", 0,
                     "\n".join(help_texts.example_lines(c)) + "\n", None) for c in help_texts.HELP]
+    blocks += [Block(ROOT / "atbmw_tool" / "cli" / "help_texts.py", 0,
+                     "\n".join(help_texts.group_example_lines(g)) + "\n", None)
+               for g in help_texts.GROUP_EXAMPLES]
     assert run_blocks(blocks, work) == []

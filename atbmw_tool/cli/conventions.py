@@ -23,7 +23,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import typer
-from typer.core import TyperArgument, TyperCommand, TyperOption
+from typer.core import TyperArgument, TyperCommand, TyperGroup, TyperOption
 
 from . import help_texts
 
@@ -175,11 +175,63 @@ def _fallback(param) -> str:
     return " ".join([one] * param.nargs) if param.nargs > 1 else one
 
 
+def first_sentence(text: str) -> str:
+    """The first sentence of a help text, whole (``eq. 17-18`` does not end it).
+
+    Examples
+    --------
+    >>> first_sentence("Normalized tracking error (NRTE, eq. 17-18) between two runs. More.")
+    'Normalized tracking error (NRTE, eq. 17-18) between two runs.'
+    """
+    import re
+
+    para = " ".join((text or "").strip().split("\n\n")[0].split())
+    m = re.search(r"\.(?=\s+[A-Z(`])", para)
+    return para[:m.start() + 1] if m else para
+
+
+class AtbmwGroup(TyperGroup):
+    """A command group whose help lists the commands in pipeline order (:data:`help_texts.PIPELINE`,
+    then the tools), each with its help's whole first sentence, and closes with examples."""
+
+    prefix = ""
+
+    def list_commands(self, ctx):
+        order = help_texts.PIPELINE + help_texts.TOOLS if not self.prefix else help_texts.GROUP_ORDER
+        names = list(self.commands)
+        return sorted(names, key=lambda n: (order.index(n) if n in order else len(order), n))
+
+    def format_commands(self, ctx, formatter):
+        rows = {"Pipeline": [], "Tools": []}
+        for name in self.list_commands(ctx):
+            cmd = self.get_command(ctx, name)
+            if cmd is None or cmd.hidden:
+                continue
+            where = "Tools" if name in help_texts.TOOLS and not self.prefix else "Pipeline"
+            full = f"{self.prefix}{name}".strip()
+            rows[where].append((name, help_texts.SUMMARIES.get(full) or first_sentence(
+                cmd.help or cmd.short_help or "")))
+        if self.prefix:  # a sub-group: one list, in its own order
+            rows = {"Commands": rows["Pipeline"]}
+        for title, items in ((k, v) for k, v in rows.items() if v):
+            with formatter.section(title):
+                formatter.write_dl(items, col_max=16)
+
+    def format_epilog(self, ctx, formatter):
+        text = help_texts.group_epilog(self.prefix.strip())
+        if text:
+            formatter.write_paragraph()
+            formatter.write_text(text)
+
+
 class AtbmwTyper(typer.Typer):
-    """A Typer app whose commands are :class:`AtbmwCommand` s (named ``prefix`` + name)."""
+    """A Typer app whose commands are :class:`AtbmwCommand` s (named ``prefix`` + name) and
+    whose help is an :class:`AtbmwGroup`'s."""
 
     def __init__(self, *args, prefix: str = "", **kwargs):
         kwargs.setdefault("context_settings", CONTEXT_SETTINGS)
+        kwargs.setdefault("cls", type("AtbmwGroup", (AtbmwGroup,),
+                                      {"prefix": f"{prefix} " if prefix else ""}))
         super().__init__(*args, **kwargs)
         self._command_class = type("AtbmwCommand", (AtbmwCommand,),
                                    {"prefix": f"{prefix} " if prefix else ""})

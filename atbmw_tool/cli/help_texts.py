@@ -169,6 +169,83 @@ HELP: dict[str, Help] = {
 }
 
 
+#: The order of the top-level help: the pipeline from a log to the target, then the tools.
+PIPELINE = ("identify", "design", "tune-pid", "check", "margins", "simulate", "nrte", "stepinfo",
+            "report", "export", "replay", "sweep", "wing")
+TOOLS = ("init", "paper", "datasets", "linearize", "schema")
+#: The order of a sub-group's commands.
+GROUP_ORDER = ("generate", "lead-screw", "simulate", "linearize", "sweep")
+
+#: One line per command for the group listings (a command's help opens with more).
+SUMMARIES = {
+    "identify": "Identify a continuous-time model from a log (prediction error).",
+    "design": "Design a UIE-LQG, LQG or PID from a model, by targets or weights.",
+    "tune-pid": "Tune a PIDF to a phase margin (MATLAB pidtune): the baseline.",
+    "check": "Check a controller on an actual plant: stability, margins, gates.",
+    "margins": "Loop margins (allmargin) of the sampled and the continuous loop.",
+    "simulate": "Simulate a controller on a plant and write a log.",
+    "nrte": "The paper's normalized tracking error (eq. 17-18) of two runs.",
+    "stepinfo": "Step metrics (MATLAB stepinfo) of every step of a run.",
+    "report": "An HTML and Markdown report of runs, loops, sweeps and wings.",
+    "export": "The sampled controller as C99, .mat, JSON or an FMU.",
+    "replay": "The sampled controller over a recorded log; exit 1 if u deviates.",
+    "sweep": "A controller on thousands of sampled plants (Dask), with a yield.",
+    "wing": "A truss section's struts, each under its own controller.",
+    "init": "A project for your own actuators, with an incremental Makefile.",
+    "paper": "Regenerate the paper's tables and figures, gated on drift.",
+    "datasets": "Synthetic logs: the Table I models, a lead screw of known truth.",
+    "linearize": "Linearize the pneumatic cylinder at an operating point.",
+    "schema": "JSON Schemas of every spec, for an editor's completion.",
+    "datasets generate": "PRBS and chirp logs of the Table I models (60 s at 1 kHz).",
+    "datasets lead-screw": "PRBS and chirp logs of a lead screw whose truth is known.",
+    "wing simulate": "Every strut's controller at once on the coupled wing.",
+    "wing linearize": "The model one strut's actuator sees inside the wing.",
+    "wing sweep": "The coupling study: controller sets as the truss stiffens.",
+}
+
+#: Examples of the command groups' help (the top level is ``""``), as :data:`HELP`'s; the
+#: help-example test runs them after every command's, so they may use those files.
+GROUP_EXAMPLES: dict[str, tuple] = {
+    "": (
+        ("a model from a log, a controller by targets, its check on the actual plant", (
+            f"atbmw identify {LOG_B}_estimation.parquet -o B_id.yaml",
+            "atbmw design B_id.yaml --bandwidth 12 -o B_uie.yaml",
+            f"atbmw check B_uie.yaml --plant {B_II}")),
+        ("a command's own help, with its examples", ("atbmw simulate -h",)),
+    ),
+    "datasets": (
+        ("PRBS and chirp logs of one Table I model, and a lead screw's with a known truth", (
+            "atbmw datasets generate --model B_catI -o datasets/synthetic",
+            "atbmw datasets lead-screw -o lead_screw --seed 1 --duration 10")),
+    ),
+    "wing": (
+        ("every strut's controller on the prototype wing, B stepping, then the model B sees", (
+            "atbmw wing simulate configs/wing/prototype.yaml " + " ".join(
+                f"-c {s}=wing_{s}.yaml" for s in "BLMNO") + " -r B=step:2:0.5 --duration 2 "
+            "-o wing_B_step.parquet",
+            "atbmw wing linearize configs/wing/prototype.yaml --at B -o B_in_wing.yaml")),
+    ),
+}
+
+
+def group_epilog(group: str) -> str | None:
+    """The examples of a command group's help (``""``: the top level).
+
+    Examples
+    --------
+    >>> print(group_epilog("datasets").splitlines()[0])
+    Examples (from the repository's root):
+    """
+    examples = GROUP_EXAMPLES.get(group)
+    if not examples:
+        return None
+    blocks = ["Examples (from the repository's root):"]
+    for comment, lines in examples:
+        shown = [w for x in lines for w in _wrap(x)]
+        blocks.append("\b\n" + "\n".join([f"  # {comment}", *(f"  {x}" for x in shown)]))
+    return "\n\n".join(blocks)
+
+
 def epilog(command: str) -> str | None:
     """The help's closing text of ``command``: its examples, then the exit status.
 
@@ -228,8 +305,17 @@ def _wrap(line: str, width: int = 94) -> list[str]:
 
 def example_lines(command: str) -> list[str]:
     """The command lines of ``command``'s examples, continuation lines joined."""
+    return _lines(HELP[command].examples)
+
+
+def group_example_lines(group: str) -> list[str]:
+    """The command lines of a command group's examples (``""``: the top level)."""
+    return _lines(GROUP_EXAMPLES[group])
+
+
+def _lines(examples) -> list[str]:
     out = []
-    for _, lines in HELP[command].examples:
+    for _, lines in examples:
         text = "\n".join(lines).replace("\\\n", " ")
         out += [" ".join(line.split()) for line in text.splitlines()]
     return out
