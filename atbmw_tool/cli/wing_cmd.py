@@ -136,7 +136,7 @@ Gate = Annotated[str, typer.Option(
 Bound = Annotated[bool, typer.Option(
     "--bound/--no-bound", help="Also run the centralized MIMO LQI + Kalman bound, designed on "
                                "the full coupled model of every draw and alpha.")]
-Workers = Annotated[Optional[int], typer.Option("--workers", help="Worker processes of the embedded cluster.")]
+Workers = Annotated[Optional[int], typer.Option("--workers", help="Worker processes of the embedded cluster (1: this process, no cluster).")]
 Scheduler = Annotated[Optional[str], typer.Option("--scheduler", help="tcp://HOST:PORT of a running Dask scheduler.")]
 
 

@@ -10,7 +10,6 @@ stated factor: the strokes are a few mm on a chord of some 600 mm.
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
@@ -23,7 +22,7 @@ from .visual import GUIDE_COLOUR, NEUTRAL_COLOUR, data_line, ref_hline, ref_line
 __all__ = ["profile_figure", "profile_animation", "coupling_figure", "GIF_DPI", "GIF_FPS"]
 
 #: Resolution and frame rate of the animation (small files).
-GIF_DPI = 60
+GIF_DPI = 100
 GIF_FPS = 12
 _SKIN = "#000000"
 _DRAWN = "0.82"
@@ -162,7 +161,7 @@ def profile_animation(path, *, geometry, t, displacements, magnification: float,
     -------
     Path
     """
-    from matplotlib.animation import PillowWriter
+    from PIL import Image
 
     colours, shapes, (x0, x1, y0, y1) = _drawn(geometry, displacements, magnification)
     x0, x1 = min(x0, limits[0] - 10.0), max(x1, limits[1] + 10.0)
@@ -180,19 +179,25 @@ def profile_animation(path, *, geometry, t, displacements, magnification: float,
         arrange(fig, [(ax, (0, 1), (0, 1))], widths=[width],
                 heights=[width * (y1 - y0) / (x1 - x0)], edges=Edges(top=0.3 + TITLE_LINE))
         head = ax.set_title("", loc="left")
+        moving = [*lines, *texts, head]
+        for artist in moving:  # drawn per frame over the static rest (blitting)
+            artist.set_animated(True)
+        fig.set_dpi(GIF_DPI)
+        fig.canvas.draw()
+        background = fig.canvas.copy_from_bbox(fig.bbox)
+        frames = []
+        for k in range(len(t)):
+            _move(lines, texts, order, shapes[k])
+            head.set_text(f"{title}: t = {float(t[k]):.2f} s, displacements "
+                          f"magnified x {magnification:g}")
+            fig.canvas.restore_region(background)
+            for artist in moving:
+                fig.draw_artist(artist)
+            rgba = np.asarray(fig.canvas.buffer_rgba())
+            frames.append(Image.fromarray(rgba[..., :3].copy()))
         with atomic_path(path) as tmp:
-            gif = tmp.with_name(tmp.name + ".gif")  # Pillow picks the format by the suffix
-            try:
-                writer = PillowWriter(fps=GIF_FPS)
-                with writer.saving(fig, str(gif), dpi=GIF_DPI):
-                    for k in range(len(t)):
-                        _move(lines, texts, order, shapes[k])
-                        head.set_text(f"{title}: t = {float(t[k]):.2f} s, displacements "
-                                      f"magnified x {magnification:g}")
-                        writer.grab_frame(facecolor="white")
-                os.replace(gif, tmp)
-            finally:
-                gif.unlink(missing_ok=True)
+            frames[0].save(tmp, format="GIF", save_all=True, append_images=frames[1:],
+                           duration=int(round(1000 / GIF_FPS)), loop=0)
         plt.close(fig)
     return Path(path)
 

@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import stop
 from ..errors import DataError
 from ..io.atomic import check_output_dir, write_text_atomic
 
@@ -57,7 +58,8 @@ class WingSweepOptions:
     bound : bool
         Also run the centralized MIMO LQI + Kalman bound on every draw and alpha.
     workers, scheduler : optional
-        The embedded cluster's worker processes, or a running scheduler's address.
+        The embedded cluster's worker processes (1: the draws run in this process, without a
+        cluster), or a running scheduler's address.
 
     Examples
     --------
@@ -216,11 +218,18 @@ def wing_sweep_file(wing_path: Path, sets: dict, references: dict, output: Path,
     output.mkdir(exist_ok=True)
     parts = output / "parts"
     parts.mkdir(exist_ok=True)
-    with dask_client(workers=workers, scheduler=options.scheduler,
-                     log_path=output / "worker.log") as client:
-        run_chunks(client, run_study_chunk, (job, str(parts)), chunks, progress=progress,
-                   run=ChunkRun(name=f"wing-sweep-{options.seed}", log_path=output / "worker.log",
-                                progress_topic="wing-sweep"))
+    if workers == 1 and options.scheduler is None:  # one worker: this process, no cluster
+        for cid, a, b in chunks:
+            stop.check("wing sweep")
+            run_study_chunk((job, str(parts)), cid, a, b)
+            if progress is not None:
+                progress(b, n_draws, 0.0)
+    else:
+        with dask_client(workers=workers, scheduler=options.scheduler,
+                         log_path=output / "worker.log") as client:
+            run_chunks(client, run_study_chunk, (job, str(parts)), chunks, progress=progress,
+                       run=ChunkRun(name=f"wing-sweep-{options.seed}",
+                                    log_path=output / "worker.log", progress_topic="wing-sweep"))
     frame = pd.concat([pd.read_parquet(parts / f"part-{k:05d}.parquet") for k, _, _ in chunks],
                       ignore_index=True)
     from ..io.atomic import write_with
