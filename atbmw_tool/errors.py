@@ -97,6 +97,11 @@ class DataError(InputError):
     """A log (Parquet, CSV, .mat) or a signal array is unusable."""
 
 
+class UsageError(DataError):
+    """An option's value does not follow its grammar or names nothing the option accepts: a
+    usage error of the command line (the CLI exits 2, as for an unknown option)."""
+
+
 class DesignError(InputError):
     """A design input is invalid (weights, model, assumption violated)."""
 

@@ -101,7 +101,7 @@ def test_identify_bad_input(tmp_path, label, make, extra, match):
     log = make(tmp_path)
     out = tmp_path / "model.yaml"
     r = invoke("identify", log, *extra, "-o", out)
-    assert r.exit_code == 1, r.output
+    assert r.exit_code == (2 if label == "bad fix" else 1), r.output  # an option's grammar: usage
     assert r.output.startswith("error: ") and match in r.output and "Traceback" not in r.output
     assert not out.exists()
 

@@ -235,7 +235,7 @@ def test_a_controller_at_another_dt_is_refused(controllers, tmp_path):
 def test_a_name_given_twice_is_a_one_line_refusal(controllers, tmp_path):
     r = invoke("wing", "simulate", PROTOTYPE, *_args(controllers), "-r", "B=step:2",
                "-o", tmp_path / "run.parquet")
-    assert r.exit_code == 1 and "each NAME once" in r.stderr
+    assert r.exit_code == 2 and "each NAME once" in r.stderr  # a usage error
 
 
 def test_the_api_run_is_the_commands_log(controllers, tmp_path):

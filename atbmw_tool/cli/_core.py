@@ -18,7 +18,7 @@ from typing import Annotated, Optional
 import typer
 
 from .. import __version__, stop
-from ..errors import AtbmwError, CheckFailed
+from ..errors import AtbmwError, CheckFailed, UsageError
 from .conventions import AtbmwTyper
 
 # The conventions of every command (-h, -q/--quiet, examples and exit status in the help,
@@ -130,7 +130,7 @@ def _fail(exc: BaseException):
         _err("error: out of memory (cut the log with --range or use a shorter run)")
     else:
         return
-    raise typer.Exit(1) from None
+    raise typer.Exit(2 if isinstance(exc, UsageError) else 1) from None
 
 
 def command_line() -> str:

@@ -32,7 +32,8 @@ class Help(NamedTuple):
 #: The exit codes every command shares; ``{failure}`` is the command's own meaning of 1.
 EXIT_STATUS = (("0", "success"),
                ("1", "{failure}; nothing is written or changed"),
-               ("2", "usage error: an unknown option, a missing argument"),
+               ("2", "usage error: an unknown option, a missing argument, an option value "
+                     "outside its grammar"),
                ("130", "interrupted (143: SIGTERM); every output is complete or absent"))
 
 HELP: dict[str, Help] = {
@@ -265,7 +266,8 @@ def epilog(command: str) -> str | None:
       0    success
       1    bad input: one line on stderr names the file, the field and the fix; nothing is
            written or changed
-      2    usage error: an unknown option, a missing argument
+      2    usage error: an unknown option, a missing argument, an option value outside its
+           grammar
       130  interrupted (143: SIGTERM); every output is complete or absent
     """
     entry = HELP.get(command)

@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 import re
 
-from ..errors import DataError
+from ..errors import UsageError
 
 __all__ = ["refuse", "number", "parse_fix", "parse_labels", "parse_named", "parse_named_limits",
            "parse_range", "parse_perturbation",
@@ -32,8 +32,9 @@ _PERTURB = re.compile(r"^\s*([A-Za-z][A-Za-z0-9_]*(?:\.[a-z_]+|\[[^\]]*\])?)\s*=
 _SPEC = re.compile(rf"^\s*([a-z_]+)\s*(<=|>=|<|>)\s*({_NUMBER})\s*%?\s*$")
 
 
-def refuse(option: str, text, expected: str, hint: str | None = None) -> DataError:
-    """The error of an option value that does not follow its grammar (or means nothing).
+def refuse(option: str, text, expected: str, hint: str | None = None) -> UsageError:
+    """The error of an option value that does not follow its grammar (or means nothing): a
+    :class:`~atbmw_tool.errors.UsageError`, on which the CLI exits 2.
 
     Parameters
     ----------
@@ -48,14 +49,14 @@ def refuse(option: str, text, expected: str, hint: str | None = None) -> DataErr
 
     Returns
     -------
-    DataError
+    UsageError
 
     Examples
     --------
     >>> refuse("--fix", "b1", "NAME=VALUE", "e.g. --fix b1=0").one_line()
     "--fix: 'b1': expected NAME=VALUE (e.g. --fix b1=0)"
     """
-    return DataError(f"{str(text)!r}: expected {expected}", field=option, hint=hint)
+    return UsageError(f"{str(text)!r}: expected {expected}", field=option, hint=hint)
 
 
 def number(text, option: str, what: str, hint: str | None = None, *, given=None) -> float:

@@ -102,8 +102,26 @@ def _plants(plant) -> list[PlantInput]:
     return [PlantInput(path=Path(p), model=load_model(p), sha256=file_sha256(Path(p))) for p in paths]
 
 
+#: The controller kinds a report's gate may name (``uie_lqg: nrte<=6``).
+GATE_KINDS = ("uie_lqg", "lqg", "pid")
+
+
 def _specs(specs) -> list:
-    return [s if hasattr(s, "passes") else parse_spec(s) for s in specs or ()]
+    """The report's gates: ``METRIC OP NUMBER``, optionally after ``KIND:`` (the rows it judges)."""
+    from dataclasses import replace
+
+    out = []
+    for s in specs or ():
+        if hasattr(s, "passes"):
+            out.append(s)
+            continue
+        head, sep, rest = str(s).partition(":")
+        kind = head.strip().replace("-", "_")
+        if sep and kind in GATE_KINDS:
+            out.append(replace(parse_spec(rest), kind=kind, text=str(s).strip()))
+        else:
+            out.append(parse_spec(s))
+    return out
 
 
 def _wind_runs(wind: Path | None) -> tuple[list, dict]:

@@ -73,9 +73,42 @@ def _worst(values, key=None):
     return max(v) if key is None else min(v, key=key)
 
 
+#: The controller kind under test when a report holds it beside others (the baselines).
+UNDER_TEST = "uie_lqg"
+
+
+def gates_for(kind, specs, kinds) -> list:
+    """The gates that judge a row of controller ``kind``: those naming its kind, and the
+    unqualified ones when it is under test (the UIE-LQG beside baselines, else every kind).
+
+    Examples
+    --------
+    >>> from atbmw_tool.sweeps.summary import Spec
+    >>> g = [Spec("nrte", "<=", 6.0, "nrte<=6"), Spec("max_abs_u", "<=", 12.0, "pid: ...", "pid")]
+    >>> [s.text for s in gates_for("pid", g, {"uie_lqg", "pid"})], len(gates_for("pid", g, {"pid"}))
+    (['pid: ...'], 2)
+    """
+    under_test = kind == UNDER_TEST or UNDER_TEST not in kinds
+    return [s for s in specs if s.kind == kind or (s.kind is None and under_test)]
+
+
+def _rival(m: dict, mine: dict | None) -> str:
+    """A baseline's key metric against the UIE-LQG's of the same actuator."""
+    if mine is None:
+        return "baseline"
+    for key, name in (("nrte", "NRTE"), ("rms_error", "RMS error")):
+        a, b = m.get(key), mine.get(key)
+        if a is not None and b is not None and np.isfinite(a) and np.isfinite(b) and b > 0:
+            return f"baseline: {name} {a / b:.3g}x the UIE-LQG's"
+    return "baseline"
+
+
 def summary_rows(order, *, runs_rows, pair_rows, effort_rows, loop_rows, specs) -> list[SummaryRow]:
-    """One :class:`SummaryRow` per (actuator, controller label) of ``order``."""
+    """One :class:`SummaryRow` per (actuator, controller label) of ``order``, judged by the
+    gates that apply to its kind (:func:`gates_for`); a baseline beside the UIE-LQG that no
+    gate names is shown with its ratio to the UIE-LQG's key metric."""
     rows = []
+    kinds = {ref.kind for _, ref in order}
     for act, ref in order:
         def mine(items, get=lambda x: (x.actuator, x.controller)):
             return [x for x in items if get(x) == (act, ref.label)]
@@ -99,11 +132,17 @@ def summary_rows(order, *, runs_rows, pair_rows, effort_rows, loop_rows, specs) 
                                           if r.robustness is not None), key=lambda x: x),
              "max_pole_radius": _worst(r.max_pole_radius for r in lr),
              "stable": None if not lr else all(r.margins.stable for r in lr),
-             "unit": (rr[0].unit if rr else NA), "plants": ", ".join(r.plant for r in lr)}
-        verdict, failed = _verdict(m, specs)
+             "unit": (rr[0].unit if rr else NA), "plants": ", ".join(r.plant for r in lr),
+             "u_unit": er[0].get("unit", NA) if er else NA}
+        mine = gates_for(ref.kind, specs, kinds)
+        rival = ref.kind != UNDER_TEST and UNDER_TEST in kinds
+        verdict, failed = _verdict(m, mine) if mine or not rival else ("baseline", ())
         rows.append(SummaryRow(actuator=act, controller=ref.label, kind=ref.kind, metrics=m,
                                verdict=verdict, failed=failed))
-    return rows
+    under = {r.actuator: r.metrics for r in rows if r.kind == UNDER_TEST}
+    return [r if r.verdict != "baseline" else SummaryRow(
+        actuator=r.actuator, controller=r.controller, kind=r.kind, metrics=r.metrics,
+        verdict=_rival(r.metrics, under.get(r.actuator)), failed=()) for r in rows]
 
 
 def _verdict(m: dict, specs) -> tuple[str, tuple]:
@@ -154,13 +193,19 @@ def summary_section(rows: list[SummaryRow], specs) -> list:
         if r.verdict == "not judged":
             return "not judged (" + "; ".join(t.removeprefix("not judged: ") for t in r.failed) + \
                 " has no value)"
+        if r.verdict.startswith("baseline"):
+            return r.verdict
         if r.verdict in ("pass", "no gates"):
             return r.verdict + (f" ({'; '.join(r.failed)})" if r.failed else "")
         return f"{r.verdict}: " + "; ".join(r.failed) if r.failed else r.verdict
 
+    units = {r.metrics["unit"] for r in rows if r.metrics.get("unit") not in (None, NA)}
+    y_unit = f" [{units.pop()}]" if len(units) == 1 else " [output unit]"
+    u_units = {r.metrics.get("u_unit") for r in rows} - {None, NA}
+    u_unit = f" [{u_units.pop()}]" if len(u_units) == 1 else " [input unit]"
     blocks.append(Table(
-        headers=("actuator", "controller", "key metric", "RMS e (Group 1)", "max |u|", "margins",
-                 "small gain (A.16)", "closed loop", "verdict"),
+        headers=("actuator", "controller", "key metric", f"RMS e, Group 1{y_unit}",
+                 f"max |u|{u_unit}", "margins", "small gain (A.16) [-]", "closed loop", "verdict"),
         rows=tuple((r.actuator or "-", r.controller, key_metric(r.metrics),
                     fmt(r.metrics["rms_error"], ".3g"), fmt(r.metrics["max_abs_u"], ".3g"),
                     margins(r.metrics), fmt(r.metrics["small_gain_margin"], ".3g"),
@@ -168,7 +213,9 @@ def summary_section(rows: list[SummaryRow], specs) -> list:
                     ("stable" if r.metrics["stable"] else "UNSTABLE"), verdict(r)) for r in rows),
         caption="One row per actuator and controller: NRTE (eq. 17-18) where the runs pair with "
                 "and without un-modelled dynamics, else the RMS error; margins and the small-gain "
-                "margin on the analysed plant; the verdict against the gates.",
+                "margin on the analysed plant; the verdict against the gates that apply to the "
+                "row (a gate without KIND: judges the UIE-LQG when baselines are beside it, "
+                "and each baseline is shown with its ratio to the UIE-LQG).",
         numeric_columns=frozenset({3, 4, 6})))
     return blocks
 

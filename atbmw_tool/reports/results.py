@@ -110,7 +110,8 @@ class SummaryRow:
     ``metrics`` holds the values the gates may name (the sweep's metric names: ``nrte`` in %,
     ``rms_error``, ``max_error``, ``max_abs_u``, ``saturated_fraction``, ``phase_margin``,
     ``gain_margin_db``, ``small_gain_margin``, ``max_pole_radius``); ``verdict`` is
-    ``"pass"``, ``"FAIL"``, ``"not judged"`` (a gate's metric is missing) or ``"no gates"``.
+    ``"pass"``, ``"FAIL"``, ``"not judged"`` (a gate's metric is missing), ``"no gates"``, or
+    ``"baseline: ..."`` (a rival beside the UIE-LQG that no gate names, with its ratio to it).
     """
 
     actuator: str | None

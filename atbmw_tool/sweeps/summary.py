@@ -44,12 +44,16 @@ class Spec:
     bound : float
     text : str
         As given.
+    kind : str, optional
+        The report's gates only: the controller kind it judges (``uie_lqg``, ``lqg``,
+        ``pid``), from ``KIND: METRIC OP NUMBER``; None: the controllers under test.
     """
 
     metric: str
     op: str
     bound: float
     text: str
+    kind: str | None = None
 
     def passes(self, values: np.ndarray) -> np.ndarray:
         """Boolean mask of ``values`` meeting the spec (non-finite values fail).
