@@ -330,3 +330,20 @@ def test_the_top_level_help_lists_the_pipeline_in_order_with_whole_lines_and_exa
     for group in ("datasets", "wing"):
         out = invoke(group, "-h").output
         assert "Examples (from the repository's root):" in out and f"atbmw {group} " in out
+
+
+def test_quiet_prints_only_the_final_result_line(tmp_path):
+    from .conftest import PAPER
+
+    loud = invoke("design", PAPER / "models" / "B_catI.yaml", "--bandwidth", "12",
+                  "-o", tmp_path / "a.yaml")
+    quiet = invoke("design", PAPER / "models" / "B_catI.yaml", "--bandwidth", "12", "-q",
+                   "-o", tmp_path / "b.yaml")
+    assert loud.exit_code == quiet.exit_code == 0
+    assert len(loud.stdout.splitlines()) > 3  # the targets table, then the result
+    assert quiet.stdout.splitlines() == [loud.stdout.splitlines()[-1].replace("a.yaml", "b.yaml")]
+    as_json = invoke("design", PAPER / "models" / "B_catI.yaml", "--bandwidth", "12", "-q",
+                     "--json", "-o", tmp_path / "c.yaml")
+    import json
+
+    assert json.loads(as_json.stdout)["output"].endswith("c.yaml")  # --json: the whole object

@@ -4,7 +4,8 @@ Every command of the app is an :class:`AtbmwCommand` (:class:`AtbmwTyper` makes 
 default class), which, when Typer builds it:
 
 * adds ``-q/--quiet`` unless the command declares ``quiet`` itself; :func:`quiet` tells the
-  progress displays (and a command) whether it was given;
+  progress displays (and a command) whether it was given, and the command's standard output
+  is held back to its last line, the result (not with ``--json``, whose object is the result);
 * closes the help with the command's examples and its "Exit status" paragraph
   (:mod:`atbmw_tool.cli.help_texts`);
 * names every value by what it is (``PLANT.yaml``, ``RUN.parquet``, ``LO HI``, ``DEG``), never
@@ -30,7 +31,8 @@ from . import help_texts
 #: The app's context settings: -h as well as --help, on every command.
 CONTEXT_SETTINGS = {"help_option_names": ["-h", "--help"]}
 
-QUIET_HELP = "No progress display (warnings and errors still print)."
+QUIET_HELP = ("Print only the final result line (errors and warnings still print); no "
+              "progress display.")
 
 #: Metavars by parameter name (any command).
 METAVARS = {
@@ -154,12 +156,32 @@ class AtbmwCommand(TyperCommand):
                          f"({alias.why}); use {alias.new}: {alias.old} goes in the next release")
             ctx.params[alias.target] = value
         try:
-            result = super().invoke(ctx)
+            if _state["quiet"] and not ctx.params.get("as_json"):
+                result = _last_line_only(super().invoke, ctx)
+            else:
+                result = super().invoke(ctx)
         finally:
             _state["quiet"] = False  # one invocation's flag (CliRunner runs many in a process)
         for note in notes:  # after success only: an error stays one line
             typer.echo(note, err=True)
         return result
+
+
+def _last_line_only(invoke, ctx):
+    """Run the command with its standard output held back, then print its last line (the
+    result: ``wrote ...``); errors and warnings go to stderr as they come."""
+    import contextlib
+    import io
+    import sys
+
+    held = io.StringIO()
+    try:
+        with contextlib.redirect_stdout(held):
+            return invoke(ctx)
+    finally:
+        lines = [x for x in held.getvalue().splitlines() if x.strip()]
+        if lines:
+            sys.stdout.write(lines[-1] + "\n")
 
 
 def _fallback(param) -> str:

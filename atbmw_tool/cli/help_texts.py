@@ -27,11 +27,13 @@ class Help(NamedTuple):
 
     examples: tuple
     failure: str = "bad input: one line on stderr names the file, the field and the fix"
+    #: Exit 1 may leave an output (the command's failure says which); else nothing is written.
+    written: bool = False
 
 
 #: The exit codes every command shares; ``{failure}`` is the command's own meaning of 1.
 EXIT_STATUS = (("0", "success"),
-               ("1", "{failure}; nothing is written or changed"),
+               ("1", "{failure}"),
                ("2", "usage error: an unknown option, a missing argument, an option value "
                      "outside its grammar"),
                ("130", "interrupted (143: SIGTERM); every output is complete or absent"))
@@ -56,8 +58,9 @@ HELP: dict[str, Help] = {
         ("a dead time, a drive lag and friction estimated together (the lead screw's logs)",
          ("atbmw identify lead_screw/lead_screw_prbs.parquet --structure lag --delay auto \\",
           "    --friction coulomb -o screw.yaml",)),
-    ), failure="bad input, or a fit that fails its checks (the model is written; --allow-poor-fit "
-               "exits 0)"),
+    ), failure="bad input (nothing is written), or a fit that did not converge: its model is "
+               "written, marked success: false, for inspection (--allow-poor-fit exits 0)",
+       written=True),
     "design": Help(examples=(
         ("the paper's weights (Table II, actuator B)",
          (f"atbmw design {B_I} --config {CONFIG_B} -o B.yaml",)),
@@ -279,7 +282,8 @@ def epilog(command: str) -> str | None:
         blocks.append("\b\n" + "\n".join([f"  # {comment}", *(f"  {x}" for x in shown)]))
     status = []
     for code, text in EXIT_STATUS:
-        wrapped = textwrap.wrap(text.format(failure=entry.failure), 86)
+        failure = entry.failure + ("" if entry.written else "; nothing is written or changed")
+        wrapped = textwrap.wrap(text.format(failure=failure), 86)
         status += [f"  {code:<5}{wrapped[0]}", *(f"       {x}" for x in wrapped[1:])]
     blocks.append("\b\nExit status:\n" + "\n".join(status))
     return "\n\n".join(blocks)
