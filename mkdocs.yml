@@ -1,8 +1,8 @@
 # The documentation site: `make docs` builds it into build/site (mkdocs build --strict).
 # The nav lists every page, here and only here: add a new docs/*.md page below (a page left
-# out of the nav fails the strict build, naming the file). `GENERATED: commands` and
-# `GENERATED: specs` expand into the pages tools/docs_reference.py writes at build time from
-# the Typer app and the JSON Schemas; reference/api.md is generated from the docstrings.
+# out of the nav fails the strict build, naming the file). `GENERATED: api`, `GENERATED:
+# commands` and `GENERATED: specs` expand into the pages tools/docs_reference.py writes at
+# build time from the docstrings (a page per stage), the Typer app and the JSON Schemas.
 site_name: atbmw
 site_description: Actuator models to verified controllers (UIE-integrated LQG for active-truss morphing wings)
 docs_dir: docs
@@ -15,6 +15,8 @@ theme:
     - content.code.copy
 hooks:
   - tools/docs_reference.py
+extra_css:
+  - reference.css
 plugins:
   - search
   - mkdocstrings:
@@ -22,6 +24,10 @@ plugins:
         python:
           paths: [.]
           options:
+            # atbmw_tool.simulate & co. resolve to their definitions (the package re-exports
+            # them lazily, which griffe cannot read), so pages render the public paths.
+            extensions:
+              - tools/docs_reference.py:PublicNames
             docstring_style: numpy
             show_root_heading: true
             show_root_full_path: false
@@ -29,8 +35,13 @@ plugins:
             heading_level: 2
             members_order: source
             merge_init_into_class: true
+            separate_signature: true
+            show_signature_annotations: false
+            show_symbol_type_heading: true
+            show_symbol_type_toc: true
 markdown_extensions:
   - tables
+  - attr_list
   - admonition
   - toc:
       permalink: true
@@ -72,7 +83,7 @@ nav:
       - The wind-tunnel experiments: wind-tunnel.md
       - The method and its conventions: method.md
   - Reference:
-      - Python API: reference/api.md
+      - Python API: "GENERATED: api"
       - Commands: "GENERATED: commands"
       - JSON output: reference/json.md
       - Specs: reference/specs.md

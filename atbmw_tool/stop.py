@@ -171,7 +171,7 @@ def exit_code() -> int:
 
 
 def check(step: str | None = None) -> None:
-    """Between two steps of a long loop: raise :class:`StopRequested` if a stop was requested.
+    """Between two steps of a long loop: raise ``StopRequested`` if a stop was requested.
 
     A stop is requested by the first Ctrl-C (SIGINT) or SIGTERM of a command run by the CLI,
     which then finishes the file it is writing and exits; outside that nothing is requested

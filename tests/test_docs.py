@@ -31,11 +31,13 @@ def test_one_api_page_builds_strictly_with_the_sites_configuration(tmp_path):
     config = yaml.safe_load((ROOT / "mkdocs.yml").read_text())
     docs = tmp_path / "docs"
     docs.mkdir()
-    obj = atbmw_tool.simulate
-    (docs / "index.md").write_text(f"# Python API\n\n::: {obj.__module__}.{obj.__qualname__}\n")
+    (docs / "index.md").write_text("# Python API\n\n" + docs_reference.api_block("simulate"))
     config.update(docs_dir=str(docs), site_dir=str(tmp_path / "site"), nav=[{"API": "index.md"}])
     config.pop("hooks")
-    config["plugins"][1]["mkdocstrings"]["handlers"]["python"]["paths"] = [str(ROOT)]
+    config.pop("extra_css")
+    python = config["plugins"][1]["mkdocstrings"]["handlers"]["python"]
+    python["paths"] = [str(ROOT)]
+    python["options"]["extensions"] = [str(ROOT / e) for e in python["options"]["extensions"]]
     (tmp_path / "mkdocs.yml").write_text(yaml.safe_dump(config, sort_keys=False))
     env = dict(os.environ, NO_MKDOCS_2_WARNING="1")
     res = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "-f",
@@ -43,7 +45,7 @@ def test_one_api_page_builds_strictly_with_the_sites_configuration(tmp_path):
                          text=True, env=env)
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
     page = (tmp_path / "site" / "index.html").read_text()
-    assert f'id="{obj.__module__}.{obj.__qualname__}"' in page
+    assert 'id="atbmw_tool.simulate"' in page and 'id="at.simulate"' in page
     assert "Parameters" in page and "Examples" in page
 
 
@@ -54,11 +56,10 @@ def test_the_site_builds_strictly(tmp_path):
     res = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "--site-dir",
                           str(tmp_path / "site")], cwd=ROOT, capture_output=True, text=True, env=env)
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
-    api = (tmp_path / "site" / "reference" / "api" / "index.html").read_text()
+    api = "".join(p.read_text() for p in (tmp_path / "site" / "reference" / "api").glob("*/index.html"))
     for name in atbmw_tool.__all__:
         if name != "__version__":
-            obj = getattr(atbmw_tool, name)
-            assert f'id="{obj.__module__}.{obj.__qualname__}"' in api, name
+            assert api.count(f'id="atbmw_tool.{name}"') == 1, name
     for command, _ in docs_reference._commands():
         page = tmp_path / "site" / "reference" / "commands" / command.replace(" ", "-") / "index.html"
         assert f"Usage: atbmw {command}" in page.read_text(), command
@@ -97,10 +98,10 @@ def test_spec_pages_follow_the_committed_json_schemas():
     assert "## SimulateBlock" in actuators and "| `u_limits` |" in actuators
 
 
-def test_the_api_page_lists_every_public_name():
-    page = docs_reference.api_page()["reference/api.md"]
+def test_the_api_pages_list_every_public_name():
+    pages = docs_reference.api_pages()
+    text = "".join(t for p, t in pages.items() if p.startswith("reference/api/"))
     names = [n for n in atbmw_tool.__all__ if n != "__version__"]
     for name in names:
-        obj = getattr(atbmw_tool, name)
-        assert f"::: {obj.__module__}.{obj.__qualname__}\n" in page, name
-    assert page.count(":::") == len(names)
+        assert text.count(f"::: atbmw_tool.{name}\n") == 1, name
+    assert text.count(":::") == len(names)

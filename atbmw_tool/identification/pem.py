@@ -71,7 +71,7 @@ BLOWUP_FACTOR = 1e6
 
 @dataclass(frozen=True, eq=False)
 class IdentResult:
-    """Result of :func:`identify`.
+    """Result of [at.identify][atbmw_tool.identify].
 
     Attributes
     ----------
@@ -83,7 +83,7 @@ class IdentResult:
         Standard deviation of every parameter: the structure parameters (0 for fixed
         ones), ``K1..Kn``, ``x0_1..x0_n`` and ``delay`` when estimated. From the covariance
         that holds for coloured residuals (``covariance_method``;
-        :func:`atbmw_tool.identification.covariance.sandwich_covariance`).
+        ``atbmw_tool.identification.covariance.sandwich_covariance``).
     covariance : (d, d) array
         Covariance of the free parameters, in the order of ``free_names``.
     free_names : tuple of str
@@ -97,11 +97,18 @@ class IdentResult:
         MATLAB's loss: ``det(E^T E / N)``, the mean squared residual for SISO.
     mse : float
         Mean squared prediction error (= ``loss`` for SISO).
-    fpe, aic, bic : float
-        See :func:`atbmw_tool.identification.diagnostics.information_criteria`.
+    fpe : float
+        Akaike's final prediction error, ``loss (1 + d/N) / (1 - d/N)`` for ``d`` estimated
+        parameters and ``N`` samples (MATLAB's ``fpe``).
+    aic : float
+        Akaike's information criterion, MATLAB's "raw" AIC ``N log(loss) + 2 d + N (log 2 pi
+        + 1)``.
+    bic : float
+        The Bayesian information criterion ``N log(loss) + d log N + N (log 2 pi + 1)``
+        (``atbmw_tool.identification.diagnostics.information_criteria``).
     fit : dict
         ``{"estimation": {"simulation": %, "one-step": %}, "validation": {...}}``, NRMSE
-        fits (see :func:`~atbmw_tool.identification.diagnostics.nrmse_fit`).
+        fits (see ``atbmw_tool.identification.diagnostics.nrmse_fit``).
     residual_tests : ResidualTests
         Of the focus predictor's residuals on the estimation data.
     success : bool

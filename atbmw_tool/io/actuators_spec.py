@@ -39,30 +39,37 @@ def _check(fn, *args, **kwargs):
 class Columns(Strict):
     """Column names of the actuator's log."""
 
-    time: Text = "t"
-    input: Text = "u"
-    output: Text = "y"
+    time: Text = Field("t", description="The time column of the log.")
+    input: Text = Field("u", description="The input column of the log.")
+    output: Text = Field("y", description="The output column of the log.")
 
 
 class Units(Strict):
     """Units of the input and output columns (``identify --input-unit/--output-unit``)."""
 
-    input: Unit
-    output: Unit
+    input: Unit = Field(description="Unit of the input column, e.g. `V`.")
+    output: Unit = Field(description="Unit of the output column, e.g. `mm`.")
 
 
 class IdentifyBlock(Strict):
     """Options of ``atbmw identify`` (same names, underscores for dashes)."""
 
-    structure: Literal["companion", "free"] = "companion"
+    structure: Literal["companion", "free"] = Field("companion",
+        description="Model structure: `companion` (canonical form) or `free` (every entry "
+                    "free, with `order`).")
     order: int | None = Field(None, description="states of structure: free")
     fix: dict[str, Number] = Field(default_factory=dict, description="parameter -> held value")
-    focus: Literal["prediction", "simulation"] | None = None
-    initial_state: Literal["estimate", "zero"] | None = None
-    init: Literal["auto", "subspace", "arx"] | None = None
-    detrend: Literal["none", "mean", "linear"] | None = None
+    focus: Literal["prediction", "simulation"] | None = Field(None,
+        description="Fit the one-step `prediction` or the `simulation` error.")
+    initial_state: Literal["estimate", "zero"] | None = Field(None,
+        description="`estimate` the initial state, or take it `zero`.")
+    init: Literal["auto", "subspace", "arx"] | None = Field(None,
+        description="Initial estimate: `auto`, `subspace` or `arx`.")
+    detrend: Literal["none", "mean", "linear"] | None = Field(None,
+        description="Remove `none`, the `mean` or a `linear` trend before the fit.")
     range: tuple[Number, Number] | None = Field(None, description="T0 T1 [s]")
-    time_unit: Literal["s", "ms", "us", "ns"] | None = None
+    time_unit: Literal["s", "ms", "us", "ns"] | None = Field(None,
+        description="Unit of the time column when the log records none: s, ms, us or ns.")
     validation: Text | None = Field(None, description="a validation log")
 
     @model_validator(mode="after")
@@ -77,16 +84,22 @@ class IdentifyBlock(Strict):
 class DesignBlock(Strict):
     """Targets of ``atbmw design --bandwidth ...`` (design by targets)."""
 
-    kind: Literal["uie-lqg", "lqg", "pid"] = "uie-lqg"
-    bandwidth: PositiveNumber
-    phase_margin: Number | None = None
-    gain_margin: Number | None = None
-    max_sensitivity: Number | None = None
-    u_max: Number | None = None
-    step: Number | None = None
+    kind: Literal["uie-lqg", "lqg", "pid"] = Field("uie-lqg",
+        description="The controller: `uie-lqg`, `lqg` or `pid`.")
+    bandwidth: PositiveNumber = Field(
+        description="-3 dB bandwidth of r -> y on the nominal model [rad/s].")
+    phase_margin: Number | None = Field(None, description="Minimum phase margin [deg].")
+    gain_margin: Number | None = Field(None, description="Minimum gain margin [dB].")
+    max_sensitivity: Number | None = Field(None, description="Maximum peak sensitivity Ms.")
+    u_max: Number | None = Field(None,
+        description="Largest peak |u| (input units) for a reference step of `step`; with "
+                    "`step`.")
+    step: Number | None = Field(None,
+        description="Amplitude (output units) of the step that `u_max` bounds; with `u_max`.")
     robust_to: list[Text] = Field(default_factory=list,
                                   description="plant specs, or 'identified'")
-    best_effort: bool = False
+    best_effort: bool = Field(False,
+        description="Write the closest design when no design meets the targets.")
     dt: PositiveNumber | None = Field(None, description="sample time [s] (default 0.001)")
 
     @model_validator(mode="after")
@@ -102,16 +115,22 @@ class DesignBlock(Strict):
 class SimulateBlock(Strict):
     """Options of ``atbmw simulate`` (same names, underscores for dashes)."""
 
-    reference: Text = "step"
-    duration: PositiveNumber | None = 5.0
-    actuator: Text | None = None
+    reference: Text = Field("step",
+        description="Scenario (`step[:A[:T0]]`, `chirp...`, `high-lift`, `case2`) or a log "
+                    "with columns t, r.")
+    duration: PositiveNumber | None = Field(5.0, description="Run length [s].")
+    actuator: Text | None = Field(None,
+        description="B, L, M, N or O (for the high-lift and case2 references).")
     disturbance: Text | None = Field(None, description="expression of t, or FILE:COLUMN")
-    u_limits: tuple[Number, Number] | None = None
-    quantization: Number | None = None
-    noise_std: Number = 0.0
-    seed: int | None = None
-    dt: PositiveNumber | None = None
-    mode: Literal["discrete", "continuous"] = "discrete"
+    u_limits: tuple[Number, Number] | None = Field(None,
+        description="Actuator saturation [LO, HI] (input units).")
+    quantization: Number | None = Field(None, description="Sensor resolution (output units).")
+    noise_std: Number = Field(0.0, description="Sensor noise standard deviation (output units).")
+    seed: int | None = Field(None, description="Seed of the sensor noise.")
+    dt: PositiveNumber | None = Field(None,
+        description="Controller sample time [s] (default: the controller spec's).")
+    mode: Literal["discrete", "continuous"] = Field("discrete",
+        description="`discrete` (the sampled controller) or `continuous`.")
 
     @model_validator(mode="after")
     def _options(self):
@@ -125,12 +144,16 @@ class SimulateBlock(Strict):
 class ActuatorSpec(Strict):
     """One actuator: its log, columns, units and the options of every stage."""
 
-    log: Text
-    columns: Columns = Field(default_factory=Columns)
-    units: Units
-    identify: IdentifyBlock = Field(default_factory=IdentifyBlock)
-    design: DesignBlock
-    simulate: SimulateBlock = Field(default_factory=SimulateBlock)
+    log: Text = Field(
+        description="The actuator's log (Parquet, CSV or MATLAB .mat), from the project "
+                    "folder.")
+    columns: Columns = Field(default_factory=Columns, description="The log's column names.")
+    units: Units = Field(description="The units of the input and output columns.")
+    identify: IdentifyBlock = Field(default_factory=IdentifyBlock,
+        description="Options of `atbmw identify`.")
+    design: DesignBlock = Field(description="Targets of `atbmw design` (design by targets).")
+    simulate: SimulateBlock = Field(default_factory=SimulateBlock,
+        description="Options of `atbmw simulate`.")
     plant: Text | None = Field(None, description="plant spec for check and simulate "
                                                  "(default: the identified model)")
 
@@ -138,9 +161,10 @@ class ActuatorSpec(Strict):
 class ActuatorsSpec(Strict):
     """``kind: actuators``: the project file of ``atbmw init``."""
 
-    schema_version: Literal[1]
-    kind: Literal["actuators"]
-    actuators: dict[str, ActuatorSpec] = Field(min_length=1)
+    schema_version: Literal[1] = Field(description="The spec format's version: 1.")
+    kind: Literal["actuators"] = Field(description="`actuators`.")
+    actuators: dict[str, ActuatorSpec] = Field(min_length=1,
+        description="Actuator name -> its log, columns, units and the options of every stage.")
 
     @field_validator("actuators")
     @classmethod

@@ -109,6 +109,7 @@ def write_text_atomic(path: str | os.PathLike, text: str) -> Path:
     path : str or path-like
         The file to write; a reader never sees it half-written.
     text : str
+        The content, written as UTF-8.
 
     Returns
     -------

@@ -371,6 +371,7 @@ def load_spec(path: str | Path, expect: tuple[str, ...] | None = None):
     Parameters
     ----------
     path : str or Path
+        A YAML spec file (any kind: model, design config, controller, ...).
     expect : tuple of str, optional
         The spec kinds accepted (any by default); another kind is a one-line ``SpecError``.
 
@@ -378,7 +379,8 @@ def load_spec(path: str | Path, expect: tuple[str, ...] | None = None):
     -------
     kind : str
     spec : pydantic model
-        The validated spec, every field as written (:func:`load` builds the object from it).
+        The validated spec, every field as written ([at.load][atbmw_tool.load] builds the
+        object from it).
 
     Examples
     --------
@@ -415,7 +417,7 @@ def load(path: str | Path, expect: tuple[str, ...] | None = None):
     path : str or Path
         A YAML spec (model, design config, controller, ...).
     expect : tuple of str, optional
-        Accepted ``kind`` values; anything else is a :class:`SpecError`.
+        Accepted ``kind`` values; anything else is a [SpecError][atbmw_tool.SpecError].
 
     Returns
     -------
@@ -439,7 +441,8 @@ def load(path: str | Path, expect: tuple[str, ...] | None = None):
 
 
 def load_model(path: str | Path) -> StateSpaceModel:
-    """Load a model spec (``kind: state_space`` or ``zpk``); any other kind is a :class:`SpecError`.
+    """Load a model spec (``kind: state_space`` or ``zpk``); any other kind is a
+    [SpecError][atbmw_tool.SpecError].
 
     Parameters
     ----------

@@ -26,7 +26,7 @@ from pydantic import AfterValidator, Field
 from .spec_types import (MAX_ABS, Complex, Matrix, Number, PositiveNumber, Strict,
                          rectangular_weight)
 
-__all__ = ["FORMS", "spec_model", "from_spec", "to_spec"]
+__all__ = ["FORMS", "spec_model", "from_spec", "to_spec", "documented_fields"]
 
 
 def _weight(x):
@@ -86,8 +86,55 @@ def _fields(cls, block: str | None):
     return [f for f in dataclasses.fields(cls) if f.metadata.get("block") == block]
 
 
-def _default(f: dataclasses.Field, form: Form | None, required: bool):
-    info = {"description": f.metadata["description"]} if "description" in f.metadata else {}
+def documented_fields(cls) -> dict[str, str]:
+    """The descriptions of a class's numpydoc ``Parameters``/``Attributes`` entries, by name
+    (an entry ``a, b : float`` describes both), one line each.
+
+    Examples
+    --------
+    >>> class Gain:
+    ...     '''A gain.
+    ...
+    ...     Parameters
+    ...     ----------
+    ...     k : float
+    ...         The gain,
+    ...         in V/mm.
+    ...     label : str
+    ...     '''
+    >>> documented_fields(Gain)
+    {'k': 'The gain, in V/mm.', 'label': ''}
+    """
+    import inspect
+    import re
+
+    lines = inspect.cleandoc(cls.__doc__ or "").splitlines() + [""]
+    out: dict[str, str] = {}
+    names: list[str] = []
+    in_section = False
+    for i, line in enumerate(lines[:-1]):
+        if re.fullmatch(r"-{3,}", lines[i + 1].strip()):
+            in_section = line.strip() in ("Parameters", "Attributes")
+            names = []
+        elif not in_section or re.fullmatch(r"-{3,}", line.strip()):
+            continue
+        elif line and not line.startswith(" "):
+            names = [n.strip() for n in line.split(" : ")[0].split(",") if n.strip()]
+            out.update({n: out.get(n, "") for n in names})
+        elif line.strip():
+            for n in names:
+                out[n] = f"{out[n]} {line.strip()}".strip()
+    return out
+
+
+def _flag(documented: dict, name: str):
+    """A required boolean recorded beside a field, described as the class documents it."""
+    return Field(..., description=documented[name]) if documented.get(name) else ...
+
+
+def _default(f: dataclasses.Field, form: Form | None, required: bool, documented: dict):
+    text = f.metadata.get("description") or documented.get(f.name)
+    info = {"description": text} if text else {}
     if required:
         return Field(..., **info)
     if (form and form.optional) or f.default is None:
@@ -134,17 +181,18 @@ def spec_model(cls, name: str, doc: str, *, block: str | None = None, required: 
     (GainSpec(k=2.0, label='u'), Gain(k=2.0, label='u'), {'k': 3.0, 'label': 'u'})
     """
     hints = typing.get_type_hints(cls)
+    documented = documented_fields(cls)  # a field's description, unless its metadata has one
     spec_fields: dict[str, Any] = {}
     for f in _fields(cls, block):
         meta = f.metadata
         form = FORMS.get(meta.get("spec"))
         if meta.get("flag_before"):
-            spec_fields[meta["flag_before"]] = (bool, ...)
+            spec_fields[meta["flag_before"]] = (bool, _flag(documented, meta["flag_before"]))
         spec_fields[f.name] = (form.annotation if form else
                                _annotation(hints[f.name], meta.get("choices")),
-                               _default(f, form, required))
+                               _default(f, form, required, documented))
         if meta.get("flag_after"):
-            spec_fields[meta["flag_after"]] = (bool, ...)
+            spec_fields[meta["flag_after"]] = (bool, _flag(documented, meta["flag_after"]))
     model = pydantic.create_model(name, __doc__=doc, __base__=Strict, __module__=__name__,
                                   __validators__=validators or {}, **spec_fields)
     model.__dataclass__, model.__block__, model.__build__ = cls, block, build or cls

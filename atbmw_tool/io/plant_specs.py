@@ -57,15 +57,21 @@ class PneumaticCylinderSpec(Strict):
     position [mm]; disturbance: load force [N].
     """
 
-    schema_version: Literal[1]
-    kind: Literal["pneumatic_cylinder"]
-    name: str | None = None
-    description: str | None = None
-    parameters: PneumaticParametersSpec = Field(default_factory=PneumaticParametersSpec)
+    schema_version: Literal[1] = Field(description="The spec format's version: 1.")
+    kind: Literal["pneumatic_cylinder"] = Field(description="`pneumatic_cylinder`.")
+    name: str | None = Field(None,
+        description="An optional short label, e.g. the file's stem.")
+    description: str | None = Field(None,
+        description="An optional free-text description of what the spec is.")
+    parameters: PneumaticParametersSpec = Field(default_factory=PneumaticParametersSpec,
+        description="The cylinder's and the valve's physical parameters (each omitted one "
+                    "takes the built-in cylinder's).")
     references: dict[str, str] = Field(default_factory=dict,
                                        description="where each parameter value comes from")
     initial_position_mm: Number = Field(75.0, description="rest position at t = 0 [mm]")
-    provenance: Provenance | None = None
+    provenance: Provenance | None = Field(None,
+        description="Where the file came from, written by the tool: its version, the command "
+                    "line, the input files with their sha256, the dependencies' versions.")
 
 
 def cylinder_from_spec(spec: PneumaticCylinderSpec) -> PneumaticCylinder:

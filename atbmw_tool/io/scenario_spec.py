@@ -33,7 +33,7 @@ def load_wind_tunnel_scenario(path: str | Path) -> WindTunnelScenario:
     ----------
     path : str or Path
         A YAML spec with ``kind: wind_tunnel_scenario`` and fields of
-        :class:`~atbmw_tool.simulation.scenarios.WindTunnelScenario`.
+        [WindTunnelScenario][atbmw_tool.WindTunnelScenario].
 
     Returns
     -------

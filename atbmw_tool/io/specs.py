@@ -36,22 +36,27 @@ STIFF_HINT = "give it as kind: zpk (poles, zeros, gain) or as a balanced realiza
 class SignalSpec(Strict):
     """A channel: its name and its unit (e.g. ``{name: voltage, unit: V}``)."""
 
-    name: str = Field(min_length=1, max_length=100)
-    unit: str = Field(min_length=1, max_length=40)
+    name: str = Field(min_length=1, max_length=100,
+        description="The channel's name, e.g. `voltage` or `displacement`.")
+    unit: str = Field(min_length=1, max_length=40,
+        description="The channel's unit, e.g. `V` or `mm`.")
 
 
 class InputFile(Strict):
-    path: str
-    sha256: str = Field(pattern=r"^[0-9a-f]{64}$")
+    path: str = Field(description="The input file's path, as it was given.")
+    sha256: str = Field(pattern=r"^[0-9a-f]{64}$",
+        description="The SHA-256 of the file's content (64 lowercase hex digits).")
 
 
 class Provenance(Strict):
     """Where a file came from: tool and dependency versions, inputs and their hashes."""
 
-    tool_version: str | None = None
-    command: str | None = None
-    inputs: list[InputFile] = Field(default_factory=list)
-    dependencies: dict[str, str] = Field(default_factory=dict)
+    tool_version: str | None = Field(None, description="The atbmw version that wrote the file.")
+    command: str | None = Field(None, description="The command line that wrote the file.")
+    inputs: list[InputFile] = Field(default_factory=list,
+        description="The files it was computed from, each with its sha256.")
+    dependencies: dict[str, str] = Field(default_factory=dict,
+        description="Package name -> version of the libraries that computed it.")
     conversions: list[str] = Field(default_factory=list,
                                    description="explicit conversions of the inputs (time units)")
 
@@ -59,8 +64,12 @@ class Provenance(Strict):
 class OperatingPoint(Strict):
     """A linearization's operating point: the model maps ``u - input`` to ``y - output``."""
 
-    input: Number = 0.0
-    output: Number = 0.0
+    input: Number = Field(0.0,
+        description="The input at the operating point (input units): the model's input is `u "
+                    "- input`.")
+    output: Number = Field(0.0,
+        description="The output at the operating point (output units): the model's output is "
+                    "`y - output`.")
 
 
 class FrictionSpec(Strict):
@@ -100,34 +109,45 @@ class PhysicalSpec(Strict):
     """``M q'' = gtau u - Fv q' - Fc sign(q') - offset``: the physical parameters of a fit."""
 
     gtau: PositiveNumber = Field(description="drive gain, force per input unit")
-    M: Number
-    Fv: Number
-    Fc: Number
-    offset: Number
-    units: dict[str, str] = Field(default_factory=dict)
-    std: dict[str, Number] = Field(default_factory=dict)
+    M: Number = Field(description="Moving mass M (unit in `units`).")
+    Fv: Number = Field(description="Viscous friction coefficient Fv (unit in `units`).")
+    Fc: Number = Field(description="Coulomb friction level Fc (force).")
+    offset: Number = Field(description="Constant force offset (force, either sign).")
+    units: dict[str, str] = Field(default_factory=dict,
+        description="Parameter name -> its unit (M, Fv, Fc, offset).")
+    std: dict[str, Number] = Field(default_factory=dict,
+        description="Parameter name -> its standard deviation from the fit.")
 
 
 class ModelSpec(Strict):
     """``kind: state_space``: ``x' = A x + B u``, ``y = C x + D u``."""
 
-    schema_version: Literal[1]
-    kind: Literal["state_space"]
-    name: str | None = None
-    description: str | None = None
-    domain: Literal["continuous", "discrete"] = "continuous"
+    schema_version: Literal[1] = Field(description="The spec format's version: 1.")
+    kind: Literal["state_space"] = Field(description="`state_space`.")
+    name: str | None = Field(None,
+        description="An optional short label, e.g. the file's stem.")
+    description: str | None = Field(None,
+        description="An optional free-text description of what the spec is.")
+    domain: Literal["continuous", "discrete"] = Field("continuous",
+        description="`continuous` (x' = A x + B u) or `discrete` (x[k+1] = A x[k] + B u[k], "
+                    "with `dt`).")
     dt: PositiveNumber | None = Field(None, description="sample time in s (discrete only)")
-    A: Matrix
-    B: Matrix
-    C: Matrix
+    A: Matrix = Field(description="State matrix, n x n (rows of equal length).")
+    B: Matrix = Field(description="Input matrix, n rows (one per state), one column per input.")
+    C: Matrix = Field(description="Output matrix, one row per output, n columns (one per state).")
     D: Matrix | None = Field(None, description="zeros when omitted")
-    input: SignalSpec
-    output: SignalSpec
+    input: SignalSpec = Field(
+        description="The input channel: `{name, unit}`, e.g. `{name: voltage, unit: V}`.")
+    output: SignalSpec = Field(
+        description="The output channel: `{name, unit}`, e.g. `{name: displacement, unit: "
+                    "mm}`.")
     operating_point: OperatingPoint | None = Field(None, description="for linearizations")
     friction: FrictionSpec | None = Field(None, description="friction at the input channel")
     delay: Delay = 0.0
     physical: PhysicalSpec | None = Field(None, description="from identify --physical")
-    provenance: Provenance | None = None
+    provenance: Provenance | None = Field(None,
+        description="Where the file came from, written by the tool: its version, the command "
+                    "line, the input files with their sha256, the dependencies' versions.")
     identification: dict | None = Field(None, description="estimation results, from atbmw identify")
 
     @field_validator("A", "B", "C", "D")
@@ -169,22 +189,28 @@ class ZpkSpec(Strict):
 
     Roots are ``[re, im]`` pairs (a plain number is a real root); complex ones come in
     conjugate pairs. It loads as a state-space model in a balanced real series form
-    (:func:`atbmw_tool.lti.zpk.zpk_realization`), never the companion form of the
+    (``atbmw_tool.lti.zpk.zpk_realization``), never the companion form of the
     expanded polynomials.
     """
 
-    schema_version: Literal[1]
-    kind: Literal["zpk"]
-    name: str | None = None
-    description: str | None = None
+    schema_version: Literal[1] = Field(description="The spec format's version: 1.")
+    kind: Literal["zpk"] = Field(description="`zpk`.")
+    name: str | None = Field(None,
+        description="An optional short label, e.g. the file's stem.")
+    description: str | None = Field(None,
+        description="An optional free-text description of what the spec is.")
     poles: list[Root] = Field(min_length=1, description="[re, im] or a real number")
     zeros: list[Root] = Field(default_factory=list, description="[re, im] or a real number")
     gain: Number = Field(description="k of k prod(s - z) / prod(s - p), not the static gain")
     delay: Delay = 0.0
-    input: SignalSpec
-    output: SignalSpec
+    input: SignalSpec = Field(
+        description="The input channel: `{name, unit}`, e.g. `{name: voltage, unit: V}`.")
+    output: SignalSpec = Field(
+        description="The output channel: `{name, unit}`, e.g. `{name: stroke, unit: mm}`.")
     operating_point: OperatingPoint | None = Field(None, description="for linearizations")
-    provenance: Provenance | None = None
+    provenance: Provenance | None = Field(None,
+        description="Where the file came from, written by the tool: its version, the command "
+                    "line, the input files with their sha256, the dependencies' versions.")
     #: A zpk model is linear and identified by no one: readers of a model spec's blocks see none.
     friction: ClassVar[None] = None
     physical: ClassVar[None] = None
@@ -266,11 +292,15 @@ DesignWeights = spec_model(DesignConfig, "DesignWeights",
 class DesignConfigSpec(DesignWeights):
     """``kind: design_config``: weights for ``atbmw design``."""
 
-    schema_version: Literal[1]
-    kind: Literal["design_config"]
-    name: str | None = None
-    description: str | None = None
-    provenance: Provenance | None = None
+    schema_version: Literal[1] = Field(description="The spec format's version: 1.")
+    kind: Literal["design_config"] = Field(description="`design_config`.")
+    name: str | None = Field(None,
+        description="An optional short label, e.g. the file's stem.")
+    description: str | None = Field(None,
+        description="An optional free-text description of what the spec is.")
+    provenance: Provenance | None = Field(None,
+        description="Where the file came from, written by the tool: its version, the command "
+                    "line, the input files with their sha256, the dependencies' versions.")
 
 
 GainsSpec = spec_model(UieLqgGains, "GainsSpec",
@@ -294,24 +324,34 @@ ULimits = Annotated[list[Number], Field(min_length=2, max_length=2)]
 class ControllerSpec(Strict):
     """``kind: uie_lqg`` (or ``lqg`` with ``K_d = 0``): a designed controller."""
 
-    schema_version: Literal[1]
-    kind: Literal["uie_lqg", "lqg"]
-    name: str | None = None
-    description: str | None = None
-    nominal_model: ModelSpec
+    schema_version: Literal[1] = Field(description="The spec format's version: 1.")
+    kind: Literal["uie_lqg", "lqg"] = Field(
+        description="`uie_lqg`, or `lqg` for the plain LQG servo (K_d = 0).")
+    name: str | None = Field(None,
+        description="An optional short label, e.g. the file's stem.")
+    description: str | None = Field(None,
+        description="An optional free-text description of what the spec is.")
+    nominal_model: ModelSpec = Field(
+        description="The continuous-time model the controller was designed on (an inline "
+                    "`state_space` spec).")
     dt: PositiveNumber = Field(0.001, description="sample time [s] the controller runs at")
     discretization: Literal["zoh"] = Field("zoh", description=(
         "how the controller runs at dt: zoh, every block exact for its inputs held over the "
         "sample (c2d(..., 'zoh')), the observer on the ZOH model of the plant, the integrator of r - y and the UIE filter each so; the one rule the tool runs"))
-    config: DesignWeights | None = None
-    gains: GainsSpec
-    filter: FilterSpec
-    checks: ChecksSpec | None = None
+    config: DesignWeights | None = Field(None,
+        description="The weights of the design (the lqi, kalman and uie blocks of a "
+                    "design_config), when it was designed by weights.")
+    gains: GainsSpec = Field(description="The LQI, observer and UIE gains.")
+    filter: FilterSpec = Field(description="The UIE filter G_f.")
+    checks: ChecksSpec | None = Field(None,
+        description="What the design verified (written by `atbmw design`).")
     u_limits: ULimits | None = Field(None, description="actuator saturation [LO, HI] (input units)")
     anti_windup: bool = Field(True, description="feed the saturation back (false: as before "
                                                  "anti-windup, for comparisons)")
     spec: dict | None = Field(None, description="design by targets: targets, achieved, weights")
-    provenance: Provenance | None = None
+    provenance: Provenance | None = Field(None,
+        description="Where the file came from, written by the tool: its version, the command "
+                    "line, the input files with their sha256, the dependencies' versions.")
 
     _limits = field_validator("u_limits")(_ordered_limits)
 
@@ -336,23 +376,32 @@ PidGainsSpec = spec_model(PidController, "PidGainsSpec",
 class PidSpec(Strict):
     """``kind: pid``: a 2-DOF PIDF, ``u = K_P(b r - y) + K_I/s (r - y) + K_D N s/(s+N) (c r - y)``."""
 
-    schema_version: Literal[1]
-    kind: Literal["pid"]
-    name: str | None = None
-    description: str | None = None
-    form: Literal["pidf", "pid", "pi", "pd"] = "pidf"
+    schema_version: Literal[1] = Field(description="The spec format's version: 1.")
+    kind: Literal["pid"] = Field(description="`pid`.")
+    name: str | None = Field(None,
+        description="An optional short label, e.g. the file's stem.")
+    description: str | None = Field(None,
+        description="An optional free-text description of what the spec is.")
+    form: Literal["pidf", "pid", "pi", "pd"] = Field("pidf",
+        description="Structure label: `pidf`, `pid`, `pi` (K_D = 0) or `pd` (K_I = 0).")
     dt: PositiveNumber = Field(0.001, description="sample time [s] the controller runs at")
     discretization: Literal["zoh"] = Field("zoh", description=(
         "how the controller runs at dt: zoh, every block exact for its inputs held over the "
         "sample (c2d(..., 'zoh')), the derivative filter N s/(s + N) with the rest of the PIDF's state space; the one rule the tool runs"))
-    gains: PidGainsSpec
-    b: Number = 1.0
-    c: Number = 1.0
+    gains: PidGainsSpec = Field(
+        description="The parallel PIDF gains K_P, K_I, K_D and the derivative filter N.")
+    b: Number = Field(1.0,
+        description="Setpoint weight of the proportional term (1: error feedback).")
+    c: Number = Field(1.0,
+        description="Setpoint weight of the derivative term (1: error feedback, 0: no "
+                    "derivative kick on a reference step).")
     aw_gain: Number | None = Field(None, ge=0, description="anti-windup back-calculation gain [1/s]")
     u_limits: ULimits | None = Field(None, description="actuator saturation [LO, HI] (input units)")
     nominal_model: ModelSpec | None = Field(None, description="the model it was tuned on")
     tuning: dict | None = Field(None, description="target and achieved margins")
     spec: dict | None = Field(None, description="design by targets: targets, achieved, weights")
-    provenance: Provenance | None = None
+    provenance: Provenance | None = Field(None,
+        description="Where the file came from, written by the tool: its version, the command "
+                    "line, the input files with their sha256, the dependencies' versions.")
 
     _limits = field_validator("u_limits")(_ordered_limits)

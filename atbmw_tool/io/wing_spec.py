@@ -68,7 +68,9 @@ class MemberSpec(Strict):
 class SkinSpec(Strict):
     """Springs of one stiffness between consecutive listed nodes (a surface of the skin)."""
 
-    nodes: Annotated[list[NodeName], Field(min_length=2)]
+    nodes: Annotated[list[NodeName], Field(min_length=2)] = Field(
+        description="The nodes of one skin surface, in order: a spring joins each two "
+                    "consecutive ones.")
     stiffness: PositiveNumber = Field(description="each spring's axial stiffness [N/mm]")
 
 
@@ -100,15 +102,20 @@ class WingSpec(Strict):
     (('B',), 37.5)
     """
 
-    schema_version: Literal[1]
-    kind: Literal["wing"]
-    name: str | None = None
-    description: str | None = None
+    schema_version: Literal[1] = Field(description="The spec format's version: 1.")
+    kind: Literal["wing"] = Field(description="`wing`.")
+    name: str | None = Field(None,
+        description="An optional short label, e.g. the file's stem.")
+    description: str | None = Field(None,
+        description="An optional free-text description of what the spec is.")
     nodes: dict[NodeName, Annotated[list[Number], Field(min_length=2, max_length=2)]] = Field(
         min_length=2, description="name -> [x, y] in mm")
     fixed: list[NodeName] = Field(min_length=1, description="the nodes fixed to the spar")
-    members: list[MemberSpec] = Field(min_length=1)
-    skin: list[SkinSpec] = Field(default_factory=list)
+    members: list[MemberSpec] = Field(min_length=1,
+        description="The truss members: passive bars (`stiffness`) and active struts "
+                    "(`actuator`, `force_gain`).")
+    skin: list[SkinSpec] = Field(default_factory=list,
+        description="The skin's surfaces, each a chain of springs of one stiffness.")
     masses: dict[NodeName, PositiveNumber] = Field(
         default_factory=dict, description="node -> mass in kg (free nodes): the truss's modes "
                                           "become states; none: the quasi-static wing")

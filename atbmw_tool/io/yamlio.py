@@ -90,7 +90,7 @@ def read_yaml(path: str | Path) -> dict:
     ----------
     path : str or Path
         A YAML file whose document is a mapping (a missing or malformed file is a
-        one-line :class:`~atbmw_tool.errors.SpecError`).
+        one-line [SpecError][atbmw_tool.SpecError]).
 
     Returns
     -------

@@ -197,7 +197,7 @@ class SimulationOptions:
     """The options of one simulation (``simulate``) or of a batch (``simulate_batch``).
 
     Validated at construction (an invalid value raises the
-    :class:`~atbmw_tool.errors.SimulationError` naming its field); ``u_limits``,
+    ``atbmw_tool.errors.SimulationError`` naming its field); ``u_limits``,
     ``quantization``, ``noise_std``, ``substeps`` and ``seed`` are normalized to the types
     listed.
 

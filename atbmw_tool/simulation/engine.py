@@ -149,7 +149,7 @@ class SimResult:
             Settling band as a fraction of each step (0.02 = 2 %).
         y_init : float, optional
             Initial value of a step at ``t[0]`` (a reference that starts at a non-zero
-            constant); ``y[0]`` by default. See :func:`atbmw_tool.simulation.step_metrics.stepinfo`.
+            constant); ``y[0]`` by default. See [at.stepinfo][atbmw_tool.stepinfo].
 
         Returns
         -------

@@ -444,7 +444,7 @@ def parse_expression(text: str) -> Expression:
     Parameters
     ----------
     text : str
-        At most :data:`MAX_EXPRESSION_LENGTH` characters in the grammar of this module, e.g.
+        At most ``MAX_EXPRESSION_LENGTH`` characters in the grammar of this module, e.g.
         ``"4.29*t + 10*sqrt(t)*sin(0.1*cos(0.63*t)*t)"``.
 
     Returns

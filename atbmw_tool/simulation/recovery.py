@@ -233,9 +233,12 @@ def check_recovery(controller, plants: dict, targets: RecoveryTargets, *,
     Parameters
     ----------
     controller : UieLqgController or PidController
+        The controller under test.
     plants : dict of str to StateSpaceModel (or another plant ``simulate`` takes)
         Named plants, e.g. ``{"nominal": model, "true": plant}``; each starts at rest.
     targets : RecoveryTargets
+        The saturation, the step amplitude and the settling time and overshoot each step
+        must meet.
     dt : float, optional
         Sample time; the controller's own by default.
 

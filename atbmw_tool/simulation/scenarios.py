@@ -84,14 +84,18 @@ class WindTunnelScenario:
         Angle of attack in degrees (8).
     air_density : float
         kg/m^3 (1.204, air at 20 deg C: the paper's "room temperature").
-    chord, span : float
-        m (0.591 and 0.150, paper Section II).
+    chord : float
+        Chord of the wing section in m (0.591, paper Section II).
+    span : float
+        Span of the wing section in m (0.150, paper Section II).
     lift_slope : float
         Section lift slope in 1/rad (2 pi, thin-airfoil theory).
     camber_change_mm : float
         Camber change of the full high-lift shape in mm (8: B's largest extension).
-    flap_amplitude_mm, flap_frequency_hz : float
-        Case 2 flapping of N and O: ``A sin(2 pi f t)`` (2 mm, 0.1 Hz).
+    flap_amplitude_mm : float
+        Amplitude ``A`` of the Case 2 flapping of N and O, ``A sin(2 pi f t)``, in mm (2).
+    flap_frequency_hz : float
+        Frequency ``f`` of that flapping in Hz (0.1).
     strut_share : mapping of str to float
         Share of the section's lift each active strut carries (0.2 each).
     force_per_volt : float
@@ -104,7 +108,7 @@ class WindTunnelScenario:
         White dither noise before the quantizer, in mm (``precision_mm / sqrt(12)``, the standard
         deviation of a position error uniform over one step).
     base_seed : int
-        Offset of :func:`run_seed`.
+        Offset of [run_seed][atbmw_tool.run_seed].
 
     Examples
     --------
@@ -225,13 +229,15 @@ def wind_reference(case: str, actuator: str, t, scenario: WindTunnelScenario | N
     """The reference of ``actuator`` in ``case`` (mm).
 
     Case 1 (``high-lift``) is the Fig. 4 reconstruction of
-    :func:`~atbmw_tool.simulation.references.high_lift`. In Case 2 (``case2``) B follows
+    ``atbmw_tool.simulation.references.high_lift``. In Case 2 (``case2``) B follows
     ``3 (1 + sin(pi t/15 - pi/2))``, N and O flap as ``A_flap sin(2 pi f_flap t)``, L and M hold 0.
 
     Parameters
     ----------
     case : {"high-lift", "case2"}
+        Case 1 (high-lift) or Case 2 (the flapping of N and O).
     actuator : {"B", "L", "M", "N", "O"}
+        The strut whose reference is returned.
     t : (N,) array
         Time in s.
     scenario : WindTunnelScenario, optional
@@ -330,8 +336,11 @@ def aerodynamic_load(scenario: WindTunnelScenario, case: str, actuator: str, t) 
     Parameters
     ----------
     scenario : WindTunnelScenario
+        The wind speed, geometry, lift slope, strut shares and force constant of the load.
     case : {"high-lift", "case2"}
+        The wing motion that sets the lift: Case 1 (high-lift) or Case 2 (flapping).
     actuator : {"B", "L", "M", "N", "O"}
+        The strut whose share of the lift is returned.
     t : (N,) array
         Time in s.
 
@@ -368,8 +377,11 @@ def run_seed(scenario: WindTunnelScenario, actuator: str, test: str, repeat: int
     Parameters
     ----------
     scenario : WindTunnelScenario
+        Its ``base_seed`` is the offset.
     actuator : {"B", "L", "M", "N", "O"}
+        The actuator, ``i_actuator`` its index in this order (0 to 4).
     test : {"A", "B", "C"}
+        The test, ``i_test`` its index in this order (0 to 2).
     repeat : int
         0 to 9.
 
@@ -425,28 +437,33 @@ def simulate_wind_tunnel(controller, plant, t, r, *, load=None,
                          options: SimulationOptions = WIND_TUNNEL_RUN) -> SimResult:
     """One run: ``controller`` on ``plant`` under ``load`` with the scenario's positioning precision.
 
-    The quantizer's grid is shifted by :func:`grid_offset` (``y_meas = c + q round((y - c)/q)``,
+    The quantizer's grid is shifted by ``grid_offset`` (``y_meas = c + q round((y - c)/q)``,
     after white dither noise of ``noise_std_mm`` seeded from ``seed``). The shift is realized
-    through the public :func:`~atbmw_tool.simulation.engine.simulate` by running the loop in
+    through the public ``atbmw_tool.simulation.engine.simulate`` by running the loop in
     coordinates moved by ``-c`` (plant output offset and reference) and moving the logged
     ``r``, ``y`` and ``y_meas`` back, so the result is in the wing's coordinates.
 
     Parameters
     ----------
     controller : UieLqgController or PidController
+        The controller under test, run at ``options.dt``.
     plant : StateSpaceModel
         The actual plant (Category II model), continuous-time LTI.
-    t, r : (N,) arrays
-        Time (s) and reference (mm).
+    t : (N,) array
+        Time (s), a uniform grid of step ``options.dt``.
+    r : (N,) array
+        Reference (mm) at the samples of ``t``.
     load : (N,) array, optional
-        Input disturbance (V), e.g. from :func:`aerodynamic_load`; none by default.
+        Input disturbance (V), e.g. from [aerodynamic_load][atbmw_tool.aerodynamic_load];
+        none by default.
     scenario : WindTunnelScenario, optional
         Precision, dither and seeds (defaults otherwise).
     seed : int
-        The run's seed (:func:`run_seed`); equal seeds give equal offsets and noise.
+        The run's seed ([run_seed][atbmw_tool.run_seed]); equal seeds give equal offsets and noise.
     options : SimulationOptions
         The run's ``dt`` (controller sample time in s, 1 ms by default), ``u_limits``
-        (actuator saturation in V, none by default) and the rest of :func:`simulate`'s
+        (actuator saturation in V, none by default) and the rest of
+        [at.simulate][atbmw_tool.simulate]'s
         options except the three the scenario sets: ``quantization`` (its precision),
         ``noise_std`` (its dither) and ``seed`` (from ``seed``).
 

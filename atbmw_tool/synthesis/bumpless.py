@@ -174,11 +174,12 @@ def bumpless_state(controller, y0: float, u0: float | None = None) -> np.ndarray
     Parameters
     ----------
     controller : UieLqgController or PidController
+        The controller to start: its state is returned.
     y0 : float
         The actuator's position (output units).
     u0 : float, optional
         The input that holds it there (input units): measured, or by default the nominal
-        model's :func:`hold_input` (0 for a PID, which has no model).
+        model's [hold_input][atbmw_tool.hold_input] (0 for a PID, which has no model).
 
     Returns
     -------

@@ -65,13 +65,21 @@ class PidController:
 
     Parameters
     ----------
-    K_P, K_I, K_D : float
-        Proportional (V/mm), integral (V/(mm s)) and derivative (V s/mm) gains.
+    K_P : float
+        Proportional gain (input per output unit, V/mm for the paper's actuators).
+    K_I : float
+        Integral gain (input per output unit and second, V/(mm s)).
+    K_D : float
+        Derivative gain (input seconds per output unit, V s/mm).
     N : float
         Derivative filter bandwidth in rad/s (``N = 1/Tf``); must be positive when
         ``K_D != 0`` and is unused otherwise.
-    b, c : float
-        Setpoint weights of the proportional and derivative terms (1 = error feedback).
+    b : float
+        Setpoint weight of the proportional term (1: error feedback, 0: ``K_P`` acts on
+        ``-y`` alone).
+    c : float
+        Setpoint weight of the derivative term (1: error feedback, 0: no derivative kick on
+        a reference step).
     form : {"pidf", "pid", "pi", "pd"}
         Structure label; ``"pi"`` requires ``K_D = 0`` and ``"pd"`` ``K_I = 0``.
     aw_gain : float, optional
@@ -187,6 +195,8 @@ class PidController:
         Parameters
         ----------
         s : complex array_like, shape (k,)
+            Points of the complex plane, e.g. ``1j * w`` for a frequency response at ``w``
+            rad/s.
 
         Returns
         -------
@@ -272,7 +282,7 @@ class PidController:
 
     @classmethod
     def from_dict(cls, data: dict) -> "PidController":
-        """Inverse of :meth:`as_dict` (``b``, ``c``, ``form``, ``aw_gain`` optional)."""
+        """Inverse of [as_dict][atbmw_tool.PidController.as_dict] (``b``, ``c``, ``form``, ``aw_gain`` optional)."""
         if not isinstance(data, dict):
             raise DesignError("PID gains must be a mapping")
         missing = [k for k in ("K_P", "K_I", "K_D", "N") if k not in data]

@@ -72,8 +72,11 @@ class LowPassFilter:
     Parameters
     ----------
     A_f : (n_f, n_f) array
+        The filter's state matrix.
     B_f : (n_f, 1) array
+        Its input matrix.
     C_f : (1, n_f) array
+        Its output matrix.
     tau : float or None
         Set when the filter is the first-order ``1/(tau s + 1)``.
     """

@@ -97,8 +97,12 @@ class DesignTargets:
         Maximum Ms, default 2 (``check``'s gate); ``inf`` or None: none.
     delay_margin : float or None
         Minimum delay margin (s); None: twice ``dt`` (``check``'s gate); 0: none.
-    u_max, step : float, optional
-        Peak ``|u|`` for a reference step of ``step`` at most ``u_max``; both or neither.
+    u_max : float, optional
+        Largest peak ``|u|`` (input units) for a reference step of ``step``; given with
+        ``step`` or not at all.
+    step : float, optional
+        Amplitude (output units) of the reference step whose peak ``|u|`` is bounded by
+        ``u_max``; given with ``u_max`` or not at all.
     noise_std : float, optional
         Standard deviation of white measurement noise per sample (output units): the
         noise-to-``u`` rms is reported (and gated by ``u_noise_rms``).

@@ -45,6 +45,7 @@ def generate_datasets(models_dir: Path, out_dir: Path, *, only: list[str] | None
     only : list of str, optional
         Model file stems to generate (all by default).
     progress : callable, optional
+        ``progress(done, total)`` after each log written.
 
     Returns
     -------
@@ -119,7 +120,7 @@ def generate_lead_screw_datasets(out_dir: Path, *, seed: int = 0, duration: floa
     Writes ``lead_screw_prbs.parquet`` and ``lead_screw_chirp.parquet`` (columns t [s], u [V],
     y [mm], y_clean [mm]; 1 kHz) with the truth's parameters, their units and the seed in the
     metadata. The model and the excitations are those of
-    :mod:`atbmw_tool.identification.synthetic_actuator`. Both logs are computed before either
+    ``atbmw_tool.identification.synthetic_actuator``. Both logs are computed before either
     is written.
 
     Parameters
@@ -131,7 +132,7 @@ def generate_lead_screw_datasets(out_dir: Path, *, seed: int = 0, duration: floa
     duration : float
         Length of each log, s.
     truth : LeadScrew, optional
-        The actuator (default :class:`~atbmw_tool.identification.synthetic_actuator.LeadScrew()`).
+        The actuator (default ``atbmw_tool.identification.synthetic_actuator.LeadScrew()``).
     progress : callable, optional
         ``progress(done, total)`` after each log.
 

@@ -429,6 +429,7 @@ def replay(controller, log, *, y_column: str | None = None, tolerance: float | N
     Parameters
     ----------
     controller : UieLqgController, PidController, str or Path
+        The controller, or its spec file; it runs sampled at its own ``dt``.
     log : str, Path, Log or dict
         Columns ``t``, ``r``, the measured output and optionally ``u``. Its sample time
         must equal the controller's dt.
@@ -446,6 +447,7 @@ def replay(controller, log, *, y_column: str | None = None, tolerance: float | N
     output : str or Path, optional
         Parquet log of the replay to write.
     command : str, optional
+        The command line recorded in the replay log's provenance (with ``output``).
 
     Returns
     -------

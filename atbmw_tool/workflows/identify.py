@@ -62,18 +62,23 @@ class LogSelection:
     """Which columns of a log form the record, and how to prepare them.
 
     Checked at construction (``detrend``, ``dt``, ``t_range``), each raising the
-    :class:`~atbmw_tool.errors.DataError` naming its field.
+    ``atbmw_tool.errors.DataError`` (an [AtbmwError][atbmw_tool.AtbmwError]) naming its
+    field.
 
     Attributes
     ----------
     time : str or None
         Time column (None: the samples are ``dt`` apart).
-    input, output : str
-        Input and output columns.
+    input : str
+        The column of the actuator's input ``u``.
+    output : str
+        The column of the measured output ``y``.
     dt : float or None
         Sample time in s when the log has no time column.
-    input_unit, output_unit : str or None
-        Units of the signals when the log records none.
+    input_unit : str or None
+        Unit of the input column when the log records none.
+    output_unit : str or None
+        Unit of the output column when the log records none.
     t_range : (float, float) or None
         The part of the record kept, ``T0 < T1`` in s.
     detrend : {"none", "mean", "linear"}
@@ -313,7 +318,7 @@ def identify_file(log_path: Path, output: Path, sel: LogSelection,
     plot_dir : Path, optional
         Directory for the fit's figures.
     progress : callable(int, float), optional
-        Called after every residual evaluation (see :func:`atbmw_tool.identification.identify`).
+        Called after every residual evaluation (see [at.identify][atbmw_tool.identify]).
     command : str, optional
         The command line recorded in the spec's provenance.
 

@@ -379,10 +379,14 @@ def write_simulation_log(output, res, loop, sources: RunSources, described: RunR
     output : str or Path
         The log to write (``.parquet``, ``.csv`` or ``.mat``).
     res : SimResult
+        The run: its signals become the log's columns.
     loop : (controller, plant)
         What ran.
     sources : RunSources
+        The controller and plant spec files (path and sha256 recorded) and the other files
+        the run read.
     described : RunRecord
+        How the run was set up (reference, disturbance, options), recorded in the metadata.
     command : str or None
         The command line recorded in the provenance.
 
