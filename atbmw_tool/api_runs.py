@@ -151,7 +151,7 @@ def simulate_batch(controller, plants, t, r, *, disturbance=None, dt: float | No
                            reference_output=reference_output, progress=progress)
 
 
-def nrte(run_I, run_II, *, actuator: str | None = None) -> dict:
+def nrte(run_I, run_II, *, actuator: str | None = None):
     """NRTE of eq. (17)-(18) between two runs, with RMS error, max error and IAE (``atbmw nrte``).
 
     Parameters
@@ -164,9 +164,9 @@ def nrte(run_I, run_II, *, actuator: str | None = None) -> dict:
 
     Returns
     -------
-    dict
+    NrteResult
         ``alpha_I``, ``alpha_II``, ``nrte_percent``, ``run_I``/``run_II`` (TrackingMetrics:
-        rms_error, max_error, iae) and the output ``unit``.
+        rms_error, max_error, iae) and the output ``unit``; ``as_dict()`` for plain numbers.
 
     Examples
     --------
@@ -176,7 +176,7 @@ def nrte(run_I, run_II, *, actuator: str | None = None) -> dict:
     >>> ctrl = at.design_uie_lqg(cat_I)
     >>> t = np.arange(3001) * 1e-3; r = np.where(t >= 0.5, 5.0, 0.0)
     >>> m = at.nrte(at.simulate(ctrl, cat_I, t, r), at.simulate(ctrl, cat_II, t, r))
-    >>> sorted(m), bool(0 < m["nrte_percent"] < 100)
+    >>> sorted(m.as_dict()), bool(0 < m.nrte_percent < 100)
     (['alpha_I', 'alpha_II', 'nrte_percent', 'run_I', 'run_II', 'unit'], True)
     """
     from .workflows.tracking import nrte_files

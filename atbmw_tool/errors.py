@@ -144,3 +144,24 @@ class CheckFailed(AtbmwError):
 
 class AtbmwWarning(UserWarning):
     """A soft problem the user should know about (the CLI prints it as one ``warning:`` line)."""
+
+
+def user_stacklevel() -> int:
+    """The ``stacklevel`` of a warning that points at the first caller outside this package.
+
+    A warning raised deep in the library then names the user's line, and the default filter
+    shows it once for that line however many of the library's checks raise it in one call.
+
+    Examples
+    --------
+    >>> user_stacklevel() >= 1
+    True
+    """
+    import inspect
+    from pathlib import Path
+
+    package = str(Path(__file__).resolve().parent)
+    frame, level = inspect.currentframe(), 0
+    while frame is not None and str(Path(frame.f_code.co_filename).resolve()).startswith(package):
+        frame, level = frame.f_back, level + 1
+    return max(level, 1)

@@ -405,11 +405,12 @@ def check_units(nominal, plant_units: tuple[str, str], *, error=DesignError, nom
     if UNITLESS in ours or UNITLESS in tuple(plant_units):
         import warnings
 
-        from .errors import AtbmwWarning
+        from .errors import AtbmwWarning, user_stacklevel
 
         side = nominal_name if UNITLESS in ours else (plant_name or "the plant")
         warnings.warn(f"units not checked: {side} is unitless (a python-control model given "
-                      "without input_unit= and output_unit=)", AtbmwWarning, stacklevel=3)
+                      "without input_unit= and output_unit=)", AtbmwWarning,
+                      stacklevel=user_stacklevel())
         return
     for what, a, b in zip(("input", "output"), ours, plant_units):
         if a != b:

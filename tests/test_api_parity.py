@@ -123,6 +123,13 @@ def test_a_unitless_plant_is_not_checked_and_the_check_says_so_once():
         at.simulate(paper, P, t, np.ones_like(t))
     notes = [str(w.message) for w in caught if issubclass(w.category, AtbmwWarning)]
     assert len(notes) == 1 and "units not checked" in notes[0] and "unitless" in notes[0], notes
+    # at.check runs two unit checks; under the default filter the user sees one warning, on
+    # their own line (the warning points past the library's frames)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("default")
+        at.check(paper, P)
+    units = [w for w in caught if "units not checked" in str(w.message)]
+    assert len(units) == 1 and units[0].filename == __file__, [(w.filename, w.lineno) for w in units]
     # with units that differ, it is refused, naming what to convert
     with pytest.raises(SimulationError, match=r"plant output unit 'm' differs from 'mm'.*convert"):
         at.simulate(paper, P, t, np.ones_like(t), input_unit="V", output_unit="m")
@@ -177,11 +184,11 @@ def test_check_nrte_linearize_report_and_stepinfo_match_the_commands(tmp_path):
         runs.append(out)
     cli = runner.invoke(app, ["nrte", *map(str, runs)])
     m_files = at.nrte(*runs)
-    assert f"NRTE     = {m_files['nrte_percent']:.4f} %" in cli.output
+    assert f"NRTE     = {m_files.nrte_percent:.4f} %" in cli.output
     t = read_log(runs[0]).column("t")
     m_runs = at.nrte(*(at.simulate(at.load(c), at.load(p), t, read_log(runs[0]).column("r"))
                        for p in (B_CATI, B_CATII)))
-    assert m_runs["nrte_percent"] == pytest.approx(m_files["nrte_percent"], rel=1e-12)
+    assert m_runs.nrte_percent == pytest.approx(m_files.nrte_percent, rel=1e-12)
     steps = at.stepinfo(runs[1])
     assert len(steps) == 1 and steps[0].rise_time > 0
     run = at.simulate(at.load(c), at.load(B_CATII), t, read_log(runs[0]).column("r"))

@@ -225,3 +225,18 @@ def test_paper_spec_design_stage_gate_for_one_actuator(tmp_path):
     (row,) = t.rows
     assert row[6] <= NRTE_FACTOR and row[7] == "yes"
     assert (tmp_path / "spec_design_N.yaml").exists()
+
+
+def test_a_refusal_names_values_it_never_reached_in_words():
+    from types import SimpleNamespace
+
+    from atbmw_tool.tuning.target_verify import best_values
+
+    t = SimpleNamespace(bandwidth=12.0, phase_margin=45.0,
+                        active=lambda: {"max_sensitivity": 2.0, "gain_margin": 6.0})
+    achieved = {"nominal": {"bandwidth": float("nan"), "phase_margin": float("-inf"),
+                            "gain_margin": float("inf"), "Ms": float("inf"), "stable": False}}
+    text = best_values(achieved, t)
+    assert "nan" not in text and "inf" not in text.replace("infinite", ""), text
+    assert text.startswith("bandwidth not reached (target 12)")
+    assert "Ms unbounded (max 2)" in text and "GM without a phase crossover" in text

@@ -267,7 +267,7 @@ def test_nrte_and_stepinfo_read_a_struts_columns_of_a_wing_run(controllers, tmp_
     import json
 
     assert json.loads(out)["nrte_percent"] == pytest.approx(nrte, rel=1e-12)
-    assert at.nrte(runs["0"], runs["1.5"], actuator="M")["nrte_percent"] == pytest.approx(nrte, rel=1e-12)
+    assert at.nrte(runs["0"], runs["1.5"], actuator="M").nrte_percent == pytest.approx(nrte, rel=1e-12)
     steps = at.stepinfo(runs["1.5"], actuator="M")
     assert len(steps) == 1 and steps[0].overshoot == pytest.approx(
         at.stepinfo(b.column("t"), yb, b.column("M.r"))[0].overshoot, rel=1e-12)

@@ -86,14 +86,14 @@ def nrte(
     """Normalized tracking error (NRTE, eq. 17-18) between two runs, with RMS error, max error and IAE."""
     m = wf_tracking.nrte_files(run_I, run_II, actuator)
     if as_json:
-        typer.echo(json_output.dumps(json_output.Nrte.model_validate(m)))
+        typer.echo(json_output.dumps(json_output.Nrte.model_validate(m.as_dict())))
         return
-    u = m["unit"]
-    typer.echo(f"alpha_I  = {m['alpha_I']:.6g} {u}")
-    typer.echo(f"alpha_II = {m['alpha_II']:.6g} {u}")
-    typer.echo(f"NRTE     = {m['nrte_percent']:.4f} %")
+    u = m.unit
+    typer.echo(f"alpha_I  = {m.alpha_I:.6g} {u}")
+    typer.echo(f"alpha_II = {m.alpha_II:.6g} {u}")
+    typer.echo(f"NRTE     = {m.nrte_percent:.4f} %")
     for key in ("run_I", "run_II"):
-        tm = m[key]
+        tm = getattr(m, key)
         typer.echo(f"{key}: RMS error {tm.rms_error:.6g} {u}, max error {tm.max_error:.6g} {u}, "
                    f"IAE {tm.iae:.6g} {u}*s")
 

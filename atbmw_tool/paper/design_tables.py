@@ -10,7 +10,7 @@ with these tolerances:
 
 from __future__ import annotations
 from pathlib import Path
-from .. import design_uie_lqg, load, load_model, save
+from .. import check, design_uie_lqg, load, load_model, save
 from .gates import GAIN_ABS_TOL, KD_REL_TOL, Gate, Table
 
 
@@ -61,7 +61,7 @@ def robustness_table(controllers: dict, data_dir: Path) -> Table:
     for act, ctrl in controllers.items():
         plant = load_model(data_dir / "models" / f"{act}_catII.yaml")
         for label, c in (("UIE-LQG", ctrl), ("LQG (K_d = 0)", ctrl.without_uie())):
-            r = c.check_against(plant)
+            r = check(c, plant).robustness
             t.rows.append([act, label, r.stable, float(r.closed_loop_poles.real.max()),
                            r.small_gain_holds, r.margin, r.worst_frequency, r.m_stable])
     t.notes += [

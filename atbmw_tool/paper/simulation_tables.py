@@ -81,7 +81,7 @@ def table_iv(controllers: dict, data_dir: Path, published: dict, extra: dict | N
                               RunSources(runs_out.parent / "controllers" / f"{_slug(label)}_{a}.yaml",
                                          plant_path),
                               RunRecord("high-lift", actuator=a, label=label))
-            values[label][a] = nrte(runs["I"], runs["II"])["nrte_percent"]
+            values[label][a] = nrte(runs["I"], runs["II"]).nrte_percent
         pr = printed.get(label, {})
         t.rows.append([label] + [values[label][a] for a in acts] + [pr.get(a, "-") for a in acts])
     uie = values["UIE-LQG (Table II)"]

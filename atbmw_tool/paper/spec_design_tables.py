@@ -31,7 +31,7 @@ def _nrte(ctrl, cat_i, cat_ii, actuator: str) -> tuple[float, bool]:
     run_i = simulate(ctrl, cat_i, t, r)
     run_ii = simulate(ctrl, cat_ii, t, r)
     finite = bool(np.all(np.isfinite(run_ii.y)))
-    return (nrte(run_i, run_ii)["nrte_percent"] if finite else float("inf")), finite
+    return (nrte(run_i, run_ii).nrte_percent if finite else float("inf")), finite
 
 
 def _paper_weights(cfg_path: Path) -> str:

@@ -44,7 +44,7 @@ def _reproduce_worst(controller, plan_columns, worst: dict, data_dir: Path) -> f
     t, r = scenario("high-lift", actuator="B")
     run_I = simulate(controller, controller.nominal_model, t, r)
     run_II = simulate(controller, nominal.replace(A=A, B=B), t, r)
-    return nrte(run_I, run_II)["nrte_percent"]
+    return nrte(run_I, run_II).nrte_percent
 
 
 def sweep_table(controller_path: Path, data_dir: Path, out_dir: Path,

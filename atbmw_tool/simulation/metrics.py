@@ -10,8 +10,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import DataError
+from ..models import html_repr, short_repr
 
-__all__ = ["rms", "alpha_I", "alpha_II", "nrte", "rtd", "TrackingMetrics", "tracking_metrics"]
+__all__ = ["rms", "alpha_I", "alpha_II", "nrte", "rtd", "TrackingMetrics", "tracking_metrics",
+           "NrteResult"]
 
 
 def _same(*arrays) -> list[np.ndarray]:
@@ -30,6 +32,7 @@ def rms(x) -> float:
     Parameters
     ----------
     x : (N,) array
+        The samples, e.g. a tracking error.
 
     Returns
     -------
@@ -86,6 +89,71 @@ class TrackingMetrics:
     rms_error: float
     max_error: float
     iae: float
+
+    def __post_init__(self):
+        for k in ("rms_error", "max_error", "iae"):
+            object.__setattr__(self, k, float(getattr(self, k)))
+
+    def _summary(self) -> dict:
+        return {"kind": "tracking", "RMS error": f"{self.rms_error:.4g}",
+                "max |error|": f"{self.max_error:.4g}", "IAE": f"{self.iae:.4g}"}
+
+    def as_dict(self) -> dict:
+        """The metrics as plain floats, keyed by field name."""
+        return {"rms_error": self.rms_error, "max_error": self.max_error, "iae": self.iae}
+
+    __repr__ = short_repr
+    _repr_html_ = html_repr
+
+
+@dataclass(frozen=True)
+class NrteResult:
+    """The NRTE of eq. (17)-(18) between two runs, with both runs' error norms.
+
+    Attributes
+    ----------
+    alpha_I : float
+        RMS tracking error of the Group 1 run (output unit).
+    alpha_II : float
+        RMS difference of the Group 2 run from the Group 1 run (output unit).
+    nrte_percent : float
+        ``100 alpha_II / alpha_I`` [%].
+    run_I, run_II : TrackingMetrics
+    unit : str
+        The runs' output unit (``"?"`` when neither records one).
+
+    Examples
+    --------
+    >>> m = NrteResult(alpha_I=0.5, alpha_II=0.01, nrte_percent=2.0, unit="mm",
+    ...                run_I=TrackingMetrics(0.5, 1.0, 0.2), run_II=TrackingMetrics(0.5, 1.0, 0.2))
+    >>> m
+    <NRTE: NRTE 2 %, alpha_I 0.5 mm, alpha_II 0.01 mm>
+    """
+
+    alpha_I: float
+    alpha_II: float
+    nrte_percent: float
+    run_I: TrackingMetrics
+    run_II: TrackingMetrics
+    unit: str
+
+    def __post_init__(self):
+        for k in ("alpha_I", "alpha_II", "nrte_percent"):
+            object.__setattr__(self, k, float(getattr(self, k)))
+
+    def _summary(self) -> dict:
+        return {"kind": "NRTE", "NRTE": f"{self.nrte_percent:.4g} %",
+                "alpha_I": f"{self.alpha_I:.4g} {self.unit}",
+                "alpha_II": f"{self.alpha_II:.4g} {self.unit}"}
+
+    def as_dict(self) -> dict:
+        """Plain numbers (the ``--json`` object's fields)."""
+        return {"alpha_I": self.alpha_I, "alpha_II": self.alpha_II,
+                "nrte_percent": self.nrte_percent, "run_I": self.run_I.as_dict(),
+                "run_II": self.run_II.as_dict(), "unit": self.unit}
+
+    __repr__ = short_repr
+    _repr_html_ = html_repr
 
 
 def tracking_metrics(t, y, r) -> TrackingMetrics:

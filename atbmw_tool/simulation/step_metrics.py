@@ -29,11 +29,13 @@ they do not depend on the sample grid to first order.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import DataError
+from ..models import html_repr, short_repr
 
 __all__ = ["StepMetrics", "stepinfo", "find_steps", "STEP_JUMP_FRACTION"]
 
@@ -81,9 +83,25 @@ class StepMetrics:
     steady_state_value: float
     steady_state_error: float
 
+    def __post_init__(self):
+        for k, v in self.__dict__.items():  # plain floats, never np.float64 in a repr
+            object.__setattr__(self, k, float(v))
+
     def as_dict(self) -> dict:
         """The metrics as plain floats, keyed by field name."""
-        return {k: float(v) for k, v in self.__dict__.items()}
+        return dict(self.__dict__)
+
+    def _summary(self) -> dict:
+        def s(x):
+            return "not reached" if not math.isfinite(x) else f"{x:.4g} s"
+
+        return {"kind": "step", "at": f"{self.step_time:.4g} s",
+                "r": f"{self.r_before:.4g} -> {self.r_after:.4g}", "rise": s(self.rise_time),
+                "settling": s(self.settling_time), "overshoot": f"{self.overshoot:.3g} %",
+                "steady-state error": f"{self.steady_state_error:.3g}"}
+
+    __repr__ = short_repr
+    _repr_html_ = html_repr
 
 
 def find_steps(r, fraction: float = STEP_JUMP_FRACTION) -> np.ndarray:

@@ -73,10 +73,16 @@ class UieLqgGains:
     Attributes
     ----------
     K_x : (1, n) array
+        State feedback of the LQI law ``u_c = -K_x x_hat - K_w x_w + K_r r``.
     K_w : (1, 1) array
+        Feedback of the integrator state ``x_w`` (the integral of ``r - y``).
     K_r : (1, 1) array
+        Reference feedforward.
     L : (n, 1) array
+        Kalman observer gain (``A - L C``).
     K_d : (1, 1) array
+        UIE gain: the estimated input-equivalent disturbance ``d_e_hat`` it makes is
+        subtracted from ``u`` (0: plain LQG).
     """
 
     # metadata: the shape a spec writes each gain in (K_x and L as lists, the rest as numbers)
@@ -108,17 +114,32 @@ class DesignChecks:
 
     Attributes
     ----------
-    controllability_condition, observability_condition : float
-        Condition numbers of the (balanced) controllability / observability matrices.
+    controllability_condition : float
+        Condition number of the (balanced) controllability matrix.
+    observability_condition : float
+        Condition number of the (balanced) observability matrix.
+    controllable : bool
+        Assumption 1: the model is controllable (always true: the design refuses one
+        that is not).
+    observable : bool
+        Assumption 2: the model is observable (always true, as ``controllable``).
     transmission_zeros : (k,) complex array
+        The transmission zeros of the nominal model.
+    imaginary_axis_zeros : bool
+        Assumption 3 violated: a transmission zero on the imaginary axis (always false:
+        the design refuses such a model).
     lqi_poles : complex array
         Eigenvalues of the integral-action state-feedback loop, ``det(D_1) = 0`` in (A.12).
     observer_poles : complex array
         Eigenvalues of ``A - L C``.
     estimator_poles : complex array
         Eigenvalues of ``A - L C - B K_d C`` (``det(D_2) = 0``), required Hurwitz.
+    estimator_hurwitz : bool
+        Every estimator pole has a negative real part.
     closed_loop_poles : complex array
         Poles of the controller in closed loop with its nominal model (A.12).
+    nominal_stable : bool
+        Every closed-loop pole has a negative real part.
     riccati_residuals : dict
         Relative residual of each Riccati equation (``lqi``, ``kalman``, ``uie``).
     filter_dcgain : float
@@ -163,6 +184,8 @@ class UieLqgController:
     nominal_model : StateSpaceModel
         The continuous-time model the controller was designed on.
     gains : UieLqgGains
+        The gains of the design: the LQI state and integral gains ``K_x``, ``K_w``, the
+        reference feedforward ``K_r``, the observer gain ``L`` and the UIE gain ``K_d``.
     filter : LowPassFilter
         The UIE filter ``G_f``.
     config : DesignConfig, optional
@@ -359,7 +382,8 @@ class UieLqgController:
         ``(u, u_c, d_e_hat)``.
 
         Without ``dt``, the continuous-time controller of the design (what the paper's
-        equations state); with ``dt``, the sampled controller that runs, :meth:`as_lti`'s
+        equations state); with ``dt``, the sampled controller that runs,
+        [as_lti][atbmw_tool.UieLqgController.as_lti]'s
         block-by-block ZOH at ``dt`` (the spec's ``discretization: zoh``).
 
         Examples
@@ -371,13 +395,6 @@ class UieLqgController:
         (True, 0.001)
         """
         return self.as_lti(dt).to_control()
-
-    def check_against(self, plant: StateSpaceModel, **kwargs):
-        """Robustness of this controller on an actual plant; see
-        :func:`atbmw_tool.analysis.robustness.check_robustness`."""
-        from ..analysis.robustness import check_robustness
-
-        return check_robustness(self, plant, **kwargs)
 
 
 def design_uie_lqg(model: StateSpaceModel, config: DesignConfig | None = None, *,

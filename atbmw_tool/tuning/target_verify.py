@@ -553,35 +553,46 @@ def _round_down(x: float) -> str:
     return f"{math.floor(x / 10 ** (e - 1)) * 10 ** (e - 1):.2g}"
 
 
+def _value(x: float, fmt: str, unit: str = "", infinite: str = "not reached") -> str:
+    """``x`` formatted; "not reached" for nan (no such point: a bandwidth never crossed, an
+    unstable loop), ``infinite`` for an infinite value: a refusal's message never shows nan
+    or inf."""
+    if math.isnan(x):
+        return "not reached"
+    return f"{x:{fmt}}{unit}" if math.isfinite(x) else infinite
+
+
 def best_values(achieved: dict, t) -> str:
     """The worst achieved value of each target over the plants, against the target."""
     nom = achieved["nominal"]
     vals = list(achieved.values())
     act = t.active()
-    parts = [f"bandwidth {nom.get('bandwidth', float('nan')):.4g} rad/s (target {t.bandwidth:g})"]
+    parts = [f"bandwidth {_value(nom.get('bandwidth', math.nan), '.4g', ' rad/s')} (target {t.bandwidth:g})"]
     pm = min(a.get("phase_margin", -math.inf) for a in vals)
-    parts.append(f"PM {pm:.1f} deg (min {t.phase_margin:g})")
+    parts.append(f"PM {_value(pm, '.1f', ' deg')} (min {t.phase_margin:g})")
     if "gain_margin" in act:
         gm = min(a.get("gain_margin", 0.0) for a in vals)
-        parts.append(f"GM {gm:.1f} dB both ways (min {act['gain_margin']:g})")
+        parts.append(f"GM {_value(gm, '.1f', ' dB', 'without a phase crossover')} both ways "
+                     f"(min {act['gain_margin']:g})")
     if "max_sensitivity" in act:
         ms = max(a.get("Ms", math.inf) for a in vals)
-        parts.append(f"Ms {ms:.3g} (max {act['max_sensitivity']:g})")
+        parts.append(f"Ms {_value(ms, '.3g', '', 'unbounded')} (max {act['max_sensitivity']:g})")
     if "delay_margin" in act:
         dm = min(a.get("delay_margin", 0.0) for a in vals)
-        parts.append(f"delay margin {dm * 1e3:.3g} ms (min {act['delay_margin'] * 1e3:g})")
+        parts.append(f"delay margin {_value(dm * 1e3, '.3g', ' ms', 'without a crossover')} "
+                     f"(min {act['delay_margin'] * 1e3:g})")
     if "u_max" in act:
         pu = max(a.get("peak_u", math.inf) for a in vals)
-        parts.append(f"peak |u| {pu:.4g} (max {act['u_max']:g})")
+        parts.append(f"peak |u| {_value(pu, '.4g', '', 'unbounded')} (max {act['u_max']:g})")
     if "u_noise_rms" in act:
         nu = max(a.get("u_noise_rms", math.inf) for a in vals)
-        parts.append(f"noise-to-u rms {nu:.4g} (max {act['u_noise_rms']:g})")
+        parts.append(f"noise-to-u rms {_value(nu, '.4g', '', 'unbounded')} (max {act['u_noise_rms']:g})")
     if "overshoot" in act:
         ov = max(a.get("overshoot", math.inf) for a in vals)
-        parts.append(f"overshoot {ov:.3g} % (max {act['overshoot']:g})")
+        parts.append(f"overshoot {_value(ov, '.3g', ' %', 'unbounded')} (max {act['overshoot']:g})")
     if "roll_off" in act:
         ro = min(a.get("roll_off", -math.inf) for a in vals)
-        parts.append(f"roll-off {ro:.3g} dB (min {act['roll_off']:g})")
+        parts.append(f"roll-off {_value(ro, '.3g', ' dB')} (min {act['roll_off']:g})")
     unstable = [k for k, a in achieved.items() if not a["stable"]]
     if unstable:
         parts.append(f"unstable on {len(unstable)} plant(s) ({', '.join(unstable[:3])})")

@@ -57,12 +57,12 @@ def _run_signals(run, actuator=None):
     raise DataError(f"a run is a log file or a SimResult, got {type(run).__name__}", field="run")
 
 
-def nrte_files(run_I, run_II, actuator: str | None = None) -> dict:
+def nrte_files(run_I, run_II, actuator: str | None = None):
     """alpha_I, alpha_II, NRTE and error norms from two runs (log files or SimResults);
     of a wing run's log, the strut ``actuator``'s (either run may be one)."""
     import numpy as np
 
-    from ..simulation.metrics import alpha_I, alpha_II, nrte, tracking_metrics
+    from ..simulation.metrics import NrteResult, alpha_I, alpha_II, nrte, tracking_metrics
 
     ta, ya, ra, ua, _ = _run_signals(run_I, actuator)
     tb, yb, rb, ub, src = _run_signals(run_II, actuator)
@@ -73,6 +73,6 @@ def nrte_files(run_I, run_II, actuator: str | None = None) -> dict:
         raise DataError("the two runs track different references", source=src, field="r")
     if ua and ub and ua != ub:
         raise DataError(f"output units differ: '{ua}' and '{ub}'", source=src, field="y")
-    return {"alpha_I": alpha_I(ya, ra), "alpha_II": alpha_II(yb, ya), "nrte_percent": nrte(ya, yb, ra),
-            "run_I": tracking_metrics(ta, ya, ra), "run_II": tracking_metrics(tb, yb, rb),
-            "unit": ua or "?"}
+    return NrteResult(alpha_I=alpha_I(ya, ra), alpha_II=alpha_II(yb, ya),
+                      nrte_percent=nrte(ya, yb, ra), run_I=tracking_metrics(ta, ya, ra),
+                      run_II=tracking_metrics(tb, yb, rb), unit=ua or "?")
