@@ -672,3 +672,25 @@ def test_report_reads_a_run_logged_in_ms(designs, tmp_path):
     run = load_run(tmp_path / "ms.csv")
     assert run.units["t"] == "s"
     np.testing.assert_allclose(run.t, log.column("t"), rtol=0, atol=1e-12)  # k/1000 vs k*0.001
+
+
+def test_the_appendix_gives_paths_relative_to_the_report(inputs, tmp_path, monkeypatch):
+    import os
+    import shutil
+
+    from atbmw_tool.reports.provenance import relative_command
+
+    work = tmp_path / "work"
+    (work / "runs").mkdir(parents=True)
+    for p in inputs["runs"][:1]:
+        shutil.copy(p, work / "runs" / Path(p).name)
+    (work / "out").mkdir()
+    monkeypatch.chdir(work)
+    name = Path(inputs["runs"][0]).name
+    res = build_report([Path("runs") / name], Path("out") / "rep", options=ReportOptions(jobs=1))
+    md = res.markdown.read_text()
+    given = [line for line in md.splitlines() if line.startswith("| run |")]
+    assert given and f"`../../runs/{name}`" in given[0], given  # from out/rep to runs/
+    assert os.path.exists(Path("out") / "rep" / f"../../runs/{name}")
+    cmd = relative_command(f"atbmw report runs/{name} -o out/rep", Path("out") / "rep")
+    assert cmd == f"atbmw report ../../runs/{name} -o ."  # the report directory itself

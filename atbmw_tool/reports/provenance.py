@@ -1,8 +1,10 @@
 """The provenance appendix: the only place a report names files, each relative to the report.
 
-An absolute path (given, or recorded in a run) is written relative to the report
-directory; a relative path recorded by a run was relative to where that run was made and
-is shown as recorded. The command line gets the same treatment, token by token.
+A path given to the report (absolute, or relative to where the report was made) is written
+relative to the report directory, and so is an absolute path a run recorded; a relative
+path recorded by a run was relative to where that run was made, unknown here, and is shown
+as recorded, in columns that say so. The command line gets the same treatment, token by
+token (a token that names an existing file or directory is a path).
 """
 
 from __future__ import annotations
@@ -20,21 +22,26 @@ from .tables import NA, Bullets, Code, Heading, Paragraph, Table
 __all__ = ["relative", "provenance_section", "relative_command"]
 
 
-def relative(path, out_dir: Path) -> str:
-    """``path`` relative to the report directory (POSIX separators); recorded relative paths as is.
+def relative(path, out_dir: Path, *, recorded: bool = False) -> str:
+    """``path`` relative to the report directory (POSIX separators).
+
+    A relative ``path`` given to the report is taken from the current directory; one a run
+    ``recorded`` is shown as recorded (where that run was made is not known).
 
     Examples
     --------
     >>> relative("/data/runs/a.parquet", Path("/data/report"))
     '../runs/a.parquet'
-    >>> relative("build/x.yaml", Path("/elsewhere"))
+    >>> relative("build/x.yaml", Path("/elsewhere"), recorded=True)
     'build/x.yaml'
     """
     if path is None:
         return NA
     p = str(path)
     if not os.path.isabs(p):
-        return Path(p).as_posix()
+        if recorded:
+            return Path(p).as_posix()
+        p = os.path.abspath(p)
     return Path(os.path.relpath(p, os.path.abspath(out_dir))).as_posix()
 
 
@@ -46,7 +53,8 @@ def relative_command(command: str | None, out_dir: Path) -> str:
         tokens = shlex.split(command)
     except ValueError:
         return command
-    return shlex.join(relative(t, out_dir) if os.path.isabs(t) else t for t in tokens)
+    return shlex.join(relative(t, out_dir) if os.path.isabs(t) or (
+        not t.startswith("-") and os.path.exists(t)) else t for t in tokens)
 
 
 def _given(out_dir, runs, refs, plants, extra) -> list:
@@ -77,13 +85,17 @@ def provenance_section(out_dir: Path, *, runs, refs, run_ref, plants, extra, com
             ref = run_ref[id(r)]
             rows.append((f"{ref.label} \u00b7 {Path(str(_meta_str(r.meta, 'plant', 'path') or '')).stem or NA}",
                          relative(r.path, out_dir),
-                         relative(_meta_str(r.meta, "controller", "path"), out_dir), r.controller_sha or NA,
-                         relative(_meta_str(r.meta, "plant", "path"), out_dir), r.plant_sha or NA,
+                         relative(_meta_str(r.meta, "controller", "path"), out_dir, recorded=True),
+                         r.controller_sha or NA,
+                         relative(_meta_str(r.meta, "plant", "path"), out_dir, recorded=True),
+                         r.plant_sha or NA,
                          _meta_str(r.meta, "provenance", "tool_version") or NA))
         blocks.append(Table(
-            headers=("run", "log", "controller (recorded)", "controller sha256", "plant (recorded)",
-                     "plant sha256", "tool version"),
-            rows=tuple(rows), caption="What each run records about its controller and plant.",
+            headers=("run", "log", "controller (as the run recorded it)", "controller sha256",
+                     "plant (as the run recorded it)", "plant sha256", "tool version"),
+            rows=tuple(rows), caption="What each run records about its controller and plant: "
+                                      "a relative path there is relative to where that run was "
+                                      "made, and is shown as recorded.",
             code_columns=frozenset({1, 2, 3, 4, 5})))
         blocks += _dependencies(runs, run_ref)
     return blocks
