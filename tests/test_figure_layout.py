@@ -33,7 +33,7 @@ import atbmw_tool.reports.time_figures as TF
 import atbmw_tool.reports.wind_tunnel_figures as WF
 from atbmw_tool.cli.app import app
 from atbmw_tool.io.logs import write_log
-from atbmw_tool.reports.visual import KIND_COLOURS, MAX_CURVES
+from atbmw_tool.reports.visual import KIND_COLOURS, MAX_CURVES, MIN_LUMINANCE, visual_language
 
 from .conftest import PAPER
 from .report_inputs import small_sweep, wind_tunnel_dir
@@ -45,7 +45,7 @@ FILE_NAME = re.compile(r"\.(ya?ml|parquet|csv|mat|png|json|txt)\b", re.I)
 
 def invoke(*args):
     r = runner.invoke(app, [str(a) for a in args])
-    assert r.exit_code == 0, r.output
+    assert r.exit_code == 0, (r.output, r.exception)
     return r
 
 
@@ -53,6 +53,107 @@ def _colour(c) -> str:
     from matplotlib.colors import to_hex
 
     return to_hex(c)
+
+
+# ----------------------------------------------------------------- readability of every axes
+
+#: A snake_case word (``rms_error``, ``table_VII``); subscripts such as ``y_II`` or ``K_d`` are fine.
+SNAKE = re.compile(r"\b[a-z]{2,}(?:_[A-Za-z0-9]+)+\b")
+#: A unit in brackets: ``[mm]``, ``[%]``, ``[-]`` (dimensionless), ``[dB]``.
+UNIT = re.compile(r"\[[^\]]+\]")
+#: y labels of counts, the one kind of quantity without a unit.
+COUNT_LABELS = frozenset({"number of plants"})
+#: Pixels two boxes may share before they count as overlapping (anti-aliasing).
+TOUCH = 0.5
+
+
+def _hits(a, b) -> bool:
+    return (min(a.x1, b.x1) - max(a.x0, b.x0) > TOUCH) and (min(a.y1, b.y1) - max(a.y0, b.y0) > TOUCH)
+
+
+def _tick_labels(axis) -> list:
+    """The visible, non-empty major tick labels inside the view, as drawn."""
+    lo, hi = sorted(axis.get_view_interval())
+    tol = 1e-9 * max(abs(lo), abs(hi), 1e-300)
+    out = []
+    for tick, loc in zip(axis.get_major_ticks(), axis.get_majorticklocs()):
+        if not (lo - tol <= loc <= hi + tol) or not tick.get_visible():
+            continue
+        for label in (tick.label1, tick.label2):
+            if label.get_visible() and label.get_text().strip():
+                out.append(label)
+    return out
+
+
+def _number(text: str) -> bool:
+    try:
+        float(text.replace("\u2212", "-"))
+    except ValueError:
+        return False
+    return True
+
+
+def _axis_problems(name: str, axis, renderer, size) -> list:
+    labels = _tick_labels(axis)
+    boxes = [(t.get_text(), t.get_window_extent(renderer)) for t in labels]
+    out = []
+    for (ta, a), (tb, b) in zip(boxes, boxes[1:]):
+        if _hits(a, b):
+            out.append(f"{name} tick labels {ta!r} and {tb!r} overlap")
+    numeric = all(_number(t) for t, _ in boxes)  # categories (controllers, tests) may be 1 or 2
+    if labels and len(labels) < 3 and numeric:
+        out.append(f"{name} axis has {len(labels)} tick label(s): {[t for t, _ in boxes]}")
+    label = axis.get_label()
+    if label.get_visible() and label.get_text():
+        lb = label.get_window_extent(renderer)
+        for t, b in boxes:
+            if _hits(lb, b):
+                out.append(f"{name} label {label.get_text()!r} overlaps tick label {t!r}")
+                break
+        boxes.append((label.get_text(), lb))
+    if size is not None:
+        W, H = size
+        for t, b in boxes:
+            if b.x0 < -1 or b.y0 < -1 or b.x1 > W + 1 or b.y1 > H + 1:
+                out.append(f"{name} text {t!r} is clipped by the figure's edge")
+    return out
+
+
+def _histogram_span(ax) -> float | None:
+    """The share of the x range a histogram's data occupy (None: no histogram on ``ax``)."""
+    xs = [np.asarray(ln.get_xdata(), float) for ln in ax.get_lines()
+          if str(ln.get_gid()).startswith("data|other:histogram")]
+    for p in ax.patches:
+        if str(p.get_gid()).startswith("data|other:histogram"):
+            xs.append(np.array([p.get_x(), p.get_x() + p.get_width()]))
+    if not xs:
+        return None
+    x = np.concatenate(xs)
+    lo, hi = ax.get_xlim()
+    return float((np.nanmax(x) - np.nanmin(x)) / (hi - lo))
+
+
+def _readability(fig, renderer, tight: bool) -> list:
+    """Every readability problem of a drawn figure, one line each (see the module docstring)."""
+    size = None if tight else (fig.bbox.width, fig.bbox.height)
+    out = []
+    titles = [fig._suptitle.get_text()] if fig._suptitle is not None else []
+    for ax in (a for a in fig.axes if a.get_visible()):
+        where = ax.get_title(loc="left") or ax.get_title() or ax.get_ylabel() or "axes"
+        titles += [ax.get_title(loc=k) for k in ("left", "center", "right")]
+        titles += [ax.get_xlabel(), ax.get_ylabel()]
+        for name, axis in (("x", ax.xaxis), ("y", ax.yaxis)):
+            if axis.get_visible():
+                out += [f"{where}: {p}" for p in _axis_problems(name, axis, renderer, size)]
+        if _tick_labels(ax.yaxis):
+            y = ax.get_ylabel().strip()
+            if not UNIT.search(y) and y not in COUNT_LABELS:
+                out.append(f"{where}: y label {y!r} states no unit")
+        share = _histogram_span(ax)
+        if share is not None and share < 1 / 3:
+            out.append(f"{where}: the histogram fills {100 * share:.0f} % of its x range")
+    out += [f"snake_case text {t!r}" for t in titles if t and SNAKE.search(t)]
+    return out
 
 
 def _inspect(fig, tight: bool) -> dict:
@@ -88,8 +189,26 @@ def _inspect(fig, tight: bool) -> dict:
                           "ls": ln.get_linestyle(), "x": np.asarray(ln.get_xdata(), float),
                           "y": np.asarray(ln.get_ydata(), float)})
     return {"overlaps": overlaps, "texts": [t.get_text() for t in texts], "outside": outside,
+            "problems": _readability(fig, renderer, tight),
             "n_legends": len(legends), "lines": lines, "n_axes": len(axes),
-            "titles": [ax.get_title() for ax in axes]}
+            "titles": [ax.get_title() for ax in axes],
+            "left_titles": [ax.get_title(loc="left") for ax in axes], "xlims": [ax.get_xlim() for ax in axes]}
+
+
+def _spy_on_figures():
+    """``(seen, monkeypatch)``: every figure saved from now on is inspected into ``seen``."""
+    seen = {}
+    real_save = F.save_figure
+
+    def spy(fig, path, tight=True):
+        F.fold_offsets(fig)  # as save_figure does before it writes
+        seen[str(path)] = _inspect(fig, tight)
+        return real_save(fig, path, tight=tight)
+
+    mp = pytest.MonkeyPatch()
+    for module in (F, IF, LF, SR, TF, WF):
+        mp.setattr(module, "save_figure", spy)
+    return seen, mp
 
 
 @pytest.fixture(scope="module")
@@ -114,16 +233,7 @@ def figures(made, tmp_path_factory):
     d, runs = made
     wind = wind_tunnel_dir(tmp_path_factory.mktemp("wind"), d / "B_uie.yaml", d / "B_pid.yaml")
     sweep = small_sweep(tmp_path_factory.mktemp("sweep") / "sweep", d / "B_uie.yaml")
-    seen = {}
-    real_save = F.save_figure
-
-    def spy(fig, path, tight=True):
-        seen[str(path)] = _inspect(fig, tight)
-        return real_save(fig, path, tight=tight)
-
-    mp = pytest.MonkeyPatch()
-    for module in (F, IF, LF, SR, TF, WF):
-        mp.setattr(module, "save_figure", spy)
+    seen, mp = _spy_on_figures()
     try:
         invoke("report", *runs, "-c", d / "B_uie.yaml", "-c", d / "B_pid.yaml", "-p",
                MODELS / "B_catII.yaml", "--wind-tunnel", wind, "--sweep", sweep,
@@ -233,7 +343,7 @@ def test_every_crossover_of_margins_is_marked_on_the_bode_plot(figures, made, wh
     assert f"delay margin {m.delay_margin * 1e3:.3g} ms (at {m.delay_margin_frequency:.3g} rad/s)" in title
     # B Cat II is open-loop unstable: the Nyquist plot is there, -1 marked, its count stated.
     assert any(str(ln["gid"]) == "ref|minus_one" for ln in fig["lines"])
-    assert any("N = -1, P = 1, Z = N + P = 0" in t and "indent_radius 0.0001" in t
+    assert any("N = -1, P = 1, Z = N + P = 0" in t and "indent radius 0.0001" in t
                for t in fig["titles"])
 
 
@@ -328,3 +438,159 @@ def test_bode_window_spans_every_crossover(tmp_path):
     assert m.frequencies[0] < lo and hi < m.frequencies[-1]  # the grid spans far more
     y0, y1 = captured["ylim"]
     assert -F.BODE_MAX_DB - 10 <= y0 < 0 < y1 <= F.BODE_MAX_DB + 10
+
+
+# ----------------------------------------------------------------- readability
+
+def _relative_luminance(colour: str) -> float:
+    """WCAG 2's relative luminance of an sRGB colour (0 black, 1 white)."""
+    c = np.array([int(colour.lstrip("#")[i:i + 2], 16) / 255 for i in (0, 2, 4)])
+    lin = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+    return float(lin @ [0.2126, 0.7152, 0.0722])
+
+
+def _assert_readable(figures):
+    bad = {p.rsplit("/", 1)[-1]: f["problems"] for p, f in figures.items() if f["problems"]}
+    assert not bad, bad
+
+
+def _assert_one_palette(figures):
+    """Every controller curve in its palette colour, none near black, no dots on a noisy signal."""
+    palette = {c.lower() for cs in KIND_COLOURS.values() for c in cs}
+    for p, f in figures.items():
+        for ln in f["lines"]:
+            gid = str(ln["gid"])
+            if not gid.startswith("data|") or gid.startswith("data|other:"):
+                continue
+            assert ln["colour"] in palette, (p, gid, ln["colour"])
+            assert _relative_luminance(ln["colour"]) >= MIN_LUMINANCE, (p, gid, ln["colour"])
+            if _kind(p) in ("tracking", "u", "uie") and ln["ls"] not in ("None", "none"):
+                assert ln["ls"] != ":", (p, gid)
+
+
+def test_every_axes_is_readable(figures):
+    """Tick labels apart, texts on the figure, >= 3 ticks, full histograms, units, plain titles."""
+    _assert_readable(figures)
+
+
+def test_the_palette_is_one_and_never_near_black():
+    """Each controller colour has a WCAG luminance of at least 0.1 (Tol's indigo has 0.03)."""
+    assert _relative_luminance("#332288") < MIN_LUMINANCE <= _relative_luminance("#117733")
+    for kind, colours in KIND_COLOURS.items():
+        assert len(set(colours)) == len(colours), kind
+        for c in colours:
+            assert _relative_luminance(c) >= MIN_LUMINANCE, (kind, c)
+    vl = visual_language([("uie_lqg", "a"), ("uie_lqg", "b"), ("uie_lqg", "pneumatic")],
+                         ["B Cat I", "B Cat II", "pneumatic cylinder"])
+    assert vl.colour("uie_lqg:pneumatic") == KIND_COLOURS["uie_lqg"][2]
+    assert vl.line_style("pneumatic cylinder") == "-"  # a plant without a category: solid
+
+
+def test_every_figure_draws_controllers_in_the_one_palette(figures):
+    _assert_one_palette(figures)
+
+
+def test_the_overview_gates_its_phase_margin_panel(figures):
+    """Without a --spec on it, the phase margin's gate is atbmw check's default, 30 deg."""
+    from atbmw_tool.analysis.loop_check import CheckGates
+
+    f = next(f for p, f in figures.items() if _kind(p) == "overview")
+    gates = [ln for ln in f["lines"] if ln["axes"] == 1 and str(ln["gid"]).startswith("ref|limit")]
+    assert [float(ln["y"][0]) for ln in gates] == [CheckGates().min_phase_margin] == [30.0]
+
+
+def test_the_step_panels_share_one_time_axis(figures):
+    f = next(f for p, f in figures.items() if _kind(p) == "step")
+    assert f["n_axes"] == 4 and len(set(f["xlims"])) == 1, f["xlims"]
+    lo, hi = f["xlims"][0]
+    assert lo < 0 < hi  # time from the step: it is at 0 in every panel
+
+
+def test_the_sweep_histograms_are_titled_in_words(figures):
+    f = next(f for p, f in figures.items() if _kind(p) == "sweep")
+    hists = {ln["axes"] for ln in f["lines"] if str(ln["gid"]).startswith("data|other:histogram ")}
+    titles = [f["left_titles"][k] for k in sorted(hists)]
+    assert titles and all(t and "_" not in t for t in titles), titles
+    assert set(titles) <= {"NRTE", "RMS error", "max |u|", "phase margin", "gain margin",
+                           "small-gain margin"}, titles
+    assert "value (see the panel title)" not in f["texts"]
+
+
+def test_a_gate_far_beyond_a_histogram_is_noted_at_the_edge_not_drawn(tmp_path):
+    """NRTE of 0 .. 0.5 % against a 6 % gate: a line at 6 would leave the data 1/12 of the axis."""
+    from atbmw_tool.reports.figures import Column, Curve, Panel
+
+    edges = np.linspace(0.0, 0.5, 11)
+    x, y = np.repeat(edges, 2)[1:-1], np.repeat(np.arange(10.0), 2)
+    seen, mp = _spy_on_figures()
+    try:
+        for name, gate in (("far", 6.0), ("near", 0.4)):
+            panel = Panel("NRTE", (Curve("plants", x, y, {}, "other:histogram nrte"),),
+                          vlines=((gate, f"spec {gate:g}"),), x_label="NRTE [%]")
+            TF.panels_figure(tmp_path / f"{name}.png", rows=[[panel]],
+                             columns=[Column("number of plants")], x_label="", title="t")
+    finally:
+        mp.undo()
+    far, near = (seen[str(tmp_path / f"{n}.png")] for n in ("far", "near"))
+    assert not far["problems"] and not near["problems"], (far["problems"], near["problems"])
+    assert not any(ln["gid"] == "ref|spec 6" for ln in far["lines"])
+    assert "spec 6 \u2192" in far["texts"]
+    (line,) = [ln for ln in near["lines"] if ln["gid"] == "ref|spec 0.4"]
+    assert line["x"][0] == 0.4
+
+
+def _quick_start(d):
+    """The README's quick start, its report's figures inspected."""
+    m = PAPER / "models"
+    invoke("design", m / "B_catI.yaml", "--bandwidth", "12", "--phase-margin", "45",
+           "--robust-to", m / "B_catII.yaml", "-o", d / "B.yaml")
+    for cat in ("I", "II"):
+        invoke("simulate", d / "B.yaml", "--plant", m / f"B_cat{cat}.yaml", "-r", "high-lift",
+               "--actuator", "B", "-o", d / f"run_{cat}.parquet")
+    seen, mp = _spy_on_figures()
+    try:
+        invoke("report", d / "run_I.parquet", d / "run_II.parquet", "-c", d / "B.yaml", "--plant",
+               m / "B_catII.yaml", "--spec", "nrte<=6", "--jobs", "1", "-o", d / "report")
+    finally:
+        mp.undo()
+    return seen
+
+
+def _paper_report(out):
+    """``make paper``'s report (the Makefile's ``report`` target) drawn again from build/paper."""
+    from .paper_build import built_paper
+
+    b = built_paper()
+    acts = "BLMNO"
+    runs = [p for a in acts for p in sorted((b / "runs").glob(f"{a}_*.parquet"))]
+    runs += sorted((b / "runs").glob("pneumatic_*.parquet"))
+    ctrls = [x for a in acts for c in ("uie_lqg_table_ii", "lqg_k_d_0_table_ii", "pid_paper_table_iii",
+                                       "pid_atbmw_table_iii")
+             for x in ("-c", b / "controllers" / f"{c}_{a}.yaml")]
+    plants = [x for a in acts for x in ("--plant", MODELS / f"{a}_catII.yaml")]
+    seen, mp = _spy_on_figures()
+    try:
+        invoke("report", *runs, *ctrls, *plants, "--spec", "nrte<=6", "--wind-tunnel", b,
+               "--sweep", b / "sweep_table_II_B", "--jobs", "1", "-o", out)
+    finally:
+        mp.undo()
+    return seen
+
+
+@pytest.mark.slow
+def test_every_figure_of_the_quick_start_is_readable(tmp_path):
+    """Its deviation is about 1e-4 mm: the y ticks read 1.25 with the label in 1e-4 mm."""
+    seen = _quick_start(tmp_path)
+    assert {_kind(p) for p in seen} == {"tracking", "rtd", "uie", "u", "loop", "small", "step"}
+    _assert_readable(seen)
+    _assert_one_palette(seen)
+    rtd = next(f for p, f in seen.items() if _kind(p) == "rtd")
+    assert any(t == "RTD = y_II - y_I [1e-4 mm]" for t in rtd["texts"]), rtd["texts"]
+
+
+@pytest.mark.slow
+def test_every_figure_of_the_paper_report_is_readable(tmp_path):
+    seen = _paper_report(tmp_path / "report")
+    assert len(seen) >= 60 and any("pneumatic" in p for p in seen)
+    _assert_readable(seen)
+    _assert_one_palette(seen)

@@ -5,16 +5,16 @@ analysed on the given plants its runs were simulated on (matched by sha256); a c
 without such a run is left out with a note. For each (controller, plant):
 
 * the margins of the sampled loop broken at the plant input, the loop that runs and that
-  ``atbmw check`` judges (:func:`~atbmw_tool.analysis.sampled.sampled_margins`: the
+  ``atbmw check`` judges (`sampled_margins`: the
   controller at its ``dt``, the plant by exact ZOH behind its input delay) and, when the
   plant is open-loop unstable, the Nyquist count of the continuous loop
-  (:func:`~atbmw_tool.analysis.nyquist.nyquist`);
+  (`nyquist`);
 * for UIE-LQG and LQG, the small-gain test (A.16) as its infimum over ``[0, inf)``
-  (:func:`~atbmw_tool.analysis.robustness.check_robustness`);
-* the step response of the sampled loop (:func:`~atbmw_tool.analysis.step_response.sampled_step`)
+  (`check_robustness`);
+* the step response of the sampled loop (`sampled_step`)
   and its ``stepinfo`` characteristics;
 * the rms of ``u`` per unit of white measurement noise on the sampled loop
-  (:func:`~atbmw_tool.analysis.step_response.noise_to_u_gain`).
+  (`noise_to_u_gain`).
 """
 
 from __future__ import annotations

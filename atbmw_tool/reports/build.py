@@ -1,9 +1,9 @@
 """``atbmw report``: simulation logs and controller specs in, a Markdown + HTML report out.
 
 This is a presentation layer: every number comes from the tool's own numerics
-(:mod:`atbmw_tool.simulation.metrics`, :func:`~atbmw_tool.analysis.margins.loop_margins`,
-:func:`~atbmw_tool.analysis.nyquist.nyquist`, :func:`~atbmw_tool.analysis.robustness.check_robustness`,
-:func:`~atbmw_tool.analysis.step_response.sampled_step`); here they are arranged and drawn.
+(`atbmw_tool.simulation.metrics`, `loop_margins`,
+`nyquist`, `check_robustness`,
+`sampled_step`); here they are arranged and drawn.
 
 The report reads top-down:
 
@@ -26,8 +26,8 @@ Output layout (``out_dir``)::
     figures/*.png       one PNG per figure
     figures/captions.json   what each figure shows (for the index page)
 
-Runs with and without un-modelled dynamics are paired as :mod:`atbmw_tool.reports.runs`
-describes; controllers are named as :mod:`atbmw_tool.reports.naming` describes.
+Runs with and without un-modelled dynamics are paired as `atbmw_tool.reports.runs`
+describes; controllers are named as `atbmw_tool.reports.naming` describes.
 Everything written is deterministic: the same inputs give the same files.
 """
 
@@ -64,7 +64,7 @@ __all__ = ["build_report", "report_index", "ReportResult", "RunMetrics", "PairMe
 
 
 def report_index(paper_dir, *, title: str = "atbmw outputs"):
-    """See :func:`atbmw_tool.reports.index_page.report_index`."""
+    """See `atbmw_tool.reports.index_page.report_index`."""
     from .index_page import report_index as _index
 
     return _index(paper_dir, title=title)
@@ -196,7 +196,7 @@ def build_report(runs: list[Path], out_dir: Path, *, controllers: list[Path] = (
         Controller specs (``uie_lqg``, ``lqg``, ``pid``): their loops are analysed on ``plant``.
     plant : Path or list of Path, optional
         ``state_space`` model specs the loops are analysed on (see
-        :mod:`atbmw_tool.reports.analysis` for which controller goes with which plant).
+        `atbmw_tool.reports.analysis` for which controller goes with which plant).
     options : ReportOptions
         The title, labels, gates, the wind-tunnel, sweep and identification sections, and
         how the figures are drawn and embedded.

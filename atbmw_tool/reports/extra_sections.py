@@ -150,7 +150,7 @@ def wind_tunnel_section(ctx, directory: Path, test_refs: dict) -> None:
                                     _md_notes(directory / f"{name}.md"))
         ctx.blocks.append(table)
         cats = list(values)
-        panels.append({"y_label": f"{name.replace('_', ' ')} NRTE [%]", "yscale": "log",
+        panels.append({"y_label": f"{title.split(':')[0]}: NRTE [%]", "yscale": "log",
                        "points": _points(ctx, values, test_refs)})
     acts = list(dict.fromkeys(a for p in panels for a in (pt["actuator"] for pt in p["points"])))
     name = ctx.names.take("wind_tunnel_tables")
@@ -215,7 +215,7 @@ def _case2(ctx, directory: Path, test_refs: dict) -> None:
 
 def sweep_section(ctx, directory: Path, summary: dict, rows: dict) -> None:
     """The sweep's summary, quantiles and worst cases, and histograms of its metrics."""
-    from .sweep_report import _label, _spec_bounds, _summary_blocks
+    from .sweep_report import METRIC_NAMES, _label, _spec_bounds, _summary_blocks
 
     ctx.blocks.append(Heading("Sweep", 2, "sweep"))
     params = [c for c in rows if c.startswith(("A[", "B[", "C[")) or c in ("extra_lag", "delay")]
@@ -234,18 +234,19 @@ def sweep_section(ctx, directory: Path, summary: dict, rows: dict) -> None:
         x = np.repeat(edges, 2)[1:-1]
         y = np.repeat(counts, 2).astype(float)
         vl = tuple((b, f"spec {b:g}") for b in _spec_bounds(summary, m))
-        panels.append(Panel(_label(m, summary), (Curve("plants", x, y, {"color": NEUTRAL_COLOUR},
-                                                       f"other:sweep {m}"),), NEUTRAL_COLOUR,
-                            vlines=vl))
+        panels.append(Panel(METRIC_NAMES.get(m, m.replace("_", " ")),
+                            (Curve("plants", x, y, {"color": NEUTRAL_COLOUR}, f"other:histogram {m}"),),
+                            NEUTRAL_COLOUR, vlines=vl, x_label=_label(m, summary)))
     if not panels:
         return
     cols = 3 if len(panels) > 2 else len(panels)
     grid = [panels[i:i + cols] + [None] * (cols - len(panels[i:i + cols]))
             for i in range(0, len(panels), cols)]
     ctx.figure("sweep", ctx.names.take("sweep_histograms"), "time_figures.panels_figure",
-               "Histograms of the sweep's metrics over its plants (counts of plants per bin).",
-               rows=grid, columns=[Column("plants", shared=False)] * cols,
-               x_label="value (see the panel title)", title="Sweep: distribution of each metric", legend=(),
+               "Histograms of the sweep's metrics over its plants (counts of plants per bin); a "
+               "spec's bound is dashed, or noted at the edge when it lies far beyond the data.",
+               rows=grid, columns=[Column("number of plants", shared=False)] * cols,
+               x_label="", title="Sweep: distribution of each metric", legend=(),
                size=(3.3, 1.9), sharex=False)
     if summary.get("failures"):
         ctx.blocks.append(Bullets((f"{summary['failures']} plant(s) fail; see the sweep's own "

@@ -1,15 +1,15 @@
 """Figure primitives shared by every figure: labels, curves, panels, style, saving.
 
 matplotlib is imported inside functions only, with the Agg backend. The figures themselves
-live in :mod:`~atbmw_tool.reports.time_figures` (tracking, effort, deviations, step
-responses), :mod:`~atbmw_tool.reports.loop_figures` (Bode with every crossover, Nyquist,
-small gain) and :mod:`~atbmw_tool.reports.wind_tunnel_figures`; their colours, line styles
-and markers come from :mod:`~atbmw_tool.reports.visual`.
+live in `time_figures` (tracking, effort, deviations, step
+responses), `loop_figures` (Bode with every crossover, Nyquist,
+small gain) and `wind_tunnel_figures`; their colours, line styles
+and markers come from `visual`.
 
 Readability rules, checked by a test that lays every figure out with matplotlib's renderer:
 legends sit outside every axes (below the panels or to their right), curves are labelled by
 controller and plant ("UIE-LQG (Table II)", "B Cat II", never a file name), at most
-:data:`~atbmw_tool.reports.visual.MAX_CURVES` data curves share an axes.
+`MAX_CURVES` data curves share an axes.
 
 Every figure is reproducible byte for byte: drawn under matplotlib's default style
 (whatever the user's ``matplotlibrc`` says), with a fixed SVG hash salt, and saved as a
@@ -33,7 +33,8 @@ from ..io.atomic import atomic_path
 
 __all__ = ["save_figure", "report_style", "Curve", "Panel", "Column", "envelope", "PNG_DPI", "curve_label",
            "plant_label", "kind_label", "legend_outside", "reduced", "lean_log_axis",
-           "PANEL_POINTS", "BODE_DECADES", "BODE_MAX_DB"]
+           "PANEL_POINTS", "BODE_DECADES", "BODE_MAX_DB", "SCI_LIMITS", "MIN_TICKS", "FewLogTicks",
+           "fold_offsets"]
 
 #: Resolution of every saved PNG.
 PNG_DPI = 110
@@ -46,6 +47,11 @@ PANEL_POINTS = 3_000
 BODE_DECADES = 2.5
 #: The magnitude axis never extends beyond this many dB from 0 dB.
 BODE_MAX_DB = 80.0
+#: Tick labels switch to a power of ten outside 1e-3 .. 1e4 (``0.000125`` is ``1.25`` at 1e-4),
+#: and an offset is taken off once it saves two digits (``0.034716`` .. ``0.034728``).
+SCI_LIMITS = (-3, 4)
+#: A log axis shows at least this many tick labels.
+MIN_TICKS = 3
 _KINDS = {"uie_lqg": "UIE-LQG", "lqg": "LQG", "pid": "PID"}
 
 
@@ -105,7 +111,7 @@ def curve_label(kind: str | None, plant: str | None) -> str:
     kind : str or None
         Controller kind (``uie_lqg``, ``lqg``, ``pid``).
     plant : str or None
-        Plant path or name (see :func:`plant_label`).
+        Plant path or name (see `plant_label`).
 
     Returns
     -------
@@ -125,7 +131,7 @@ def curve_label(kind: str | None, plant: str | None) -> str:
 class Curve:
     """One line of a figure: a label, its samples, line properties and its visual key.
 
-    ``key`` is the controller key of :func:`~atbmw_tool.reports.visual.controller_key` (or
+    ``key`` is the controller key of `controller_key` (or
     ``other:<what>``); a curve whose ``role`` is ``"ref"`` is a reference (``r(t)``).
     """
 
@@ -143,7 +149,9 @@ class Panel:
 
     ``shade`` lists ``(t0, t1)`` intervals to shade (saturation); ``hlines`` lists
     ``(value, what)`` guides (saturation limits, zero) and ``vlines`` vertical ones (a spec's
-    bound); ``marks`` lists ``(x, y, what, marker)`` points (step characteristics).
+    bound, noted at the edge when it lies far from the data); ``marks`` lists
+    ``(x, y, what, marker)`` points (step characteristics); ``x_label`` replaces the
+    figure's x label under this panel (panels of different quantities).
     """
 
     title: str
@@ -153,6 +161,7 @@ class Panel:
     hlines: tuple = ()
     marks: tuple = ()
     vlines: tuple = ()
+    x_label: str | None = None
 
 
 class Column(NamedTuple):
@@ -210,31 +219,131 @@ def report_style():
                                                        "axes.titlesize": 9.5,
                                                        "axes.labelsize": 9,
                                                        "xtick.labelsize": 8,
-                                                       "ytick.labelsize": 8}):
+                                                       "ytick.labelsize": 8,
+                                                       "axes.formatter.limits": SCI_LIMITS,
+                                                       "axes.formatter.offset_threshold": 2}):
         yield plt
 
 
 def lean_log_axis(axis) -> None:
-    """A log axis without minor ticks and with plain labels (``0.01``, ``1``, ``1e+04``).
+    """A log axis without minor ticks, with plain labels and at least `MIN_TICKS` of them.
 
     matplotlib's default labels a log axis in mathtext (``10^{-2}``) and adds eight minor
-    ticks per decade; both are most of a Bode plot's drawing time.
+    ticks per decade; both are most of a Bode plot's drawing time. On a span of less than
+    two decades the decades alone give one or two ticks: then 1, 2 and 5 of each decade
+    are labelled, then every integer multiple, then evenly spaced values (`FewLogTicks`).
     """
-    from matplotlib.ticker import FuncFormatter, LogLocator, NullLocator
+    from matplotlib.ticker import FuncFormatter, NullLocator
 
-    axis.set_major_locator(LogLocator(base=10.0, numticks=8))
+    axis.set_major_locator(FewLogTicks())
     axis.set_minor_locator(NullLocator())
     axis.set_major_formatter(FuncFormatter(_log_label))
 
 
+def _log_ticks(lo: float, hi: float) -> np.ndarray:
+    """Ticks of a log axis on ``[lo, hi]``: decades, else 1-2-5, else multiples, else linear."""
+    if not (np.isfinite(lo) and np.isfinite(hi)) or hi <= 0:
+        return np.array([])
+    lo = max(lo, hi * 1e-300)
+    e0, e1 = int(np.floor(np.log10(lo))), int(np.ceil(np.log10(hi)))
+    step = max(1, -(-(e1 - e0) // 8))
+    decades = 10.0 ** np.arange(e0, e1 + 1, step, dtype=float)
+    for subs in ((1.0,), (1.0, 2.0, 5.0), tuple(range(1, 10))):
+        ticks = decades if len(subs) == 1 else np.outer(decades, subs).ravel()
+        inside = ticks[(ticks >= lo * (1 - 1e-9)) & (ticks <= hi * (1 + 1e-9))]
+        if inside.size >= MIN_TICKS:
+            return ticks
+    from matplotlib.ticker import MaxNLocator
+
+    return np.asarray(MaxNLocator(4, steps=[1, 2, 2.5, 5, 10]).tick_values(lo, hi))
+
+
+def _log_locator_class():
+    from matplotlib.ticker import LogLocator
+
+    class _FewLogTicks(LogLocator):
+        """matplotlib's log locator with `_log_ticks` for the tick values."""
+
+        def tick_values(self, vmin, vmax):
+            return _log_ticks(*sorted((vmin, vmax)))
+
+    return _FewLogTicks
+
+
+def FewLogTicks():
+    """A matplotlib locator for log axes that never leaves fewer than `MIN_TICKS` in view.
+
+    Examples
+    --------
+    >>> _log_ticks(3.0, 3000.0).tolist()
+    [1.0, 10.0, 100.0, 1000.0, 10000.0]
+    >>> [float(v) for v in _log_ticks(15.0, 300.0) if 15 <= v <= 300]
+    [20.0, 50.0, 100.0, 200.0]
+    >>> [float(v) for v in _log_ticks(40.0, 140.0) if 40 <= v <= 140]
+    [40.0, 50.0, 60.0, 70.0, 80.0, 90.0, 100.0]
+    """
+    return _log_locator_class()()
+
+
 def _log_label(v: float, _pos=None) -> str:
-    """``0.01``, ``1``, ``1000``; ``1e-05`` and ``1e+06`` written ``1e-5`` and ``1e6``."""
+    """``0.01``, ``1``, ``1000``, ``0.035``; ``1e-05`` and ``1e+06`` written ``1e-5`` and ``1e6``."""
     if v <= 0 or not np.isfinite(v):
         return ""
-    if 1e-3 <= v < 1e4:
-        return f"{v:g}"
-    m, e = f"{v:.0e}".split("e")
+    text = f"{v:.3g}"
+    if "e" not in text:
+        return text
+    m, e = text.split("e")
     return f"{m}e{int(e)}"
+
+
+def _scaled_label(label: str, order: int, offset: float) -> str:
+    """``"RTD [mm]"`` with ticks in ``10^order`` units and ``offset`` taken off them.
+
+    Examples
+    --------
+    >>> _scaled_label("RTD = y_II - y_I [mm]", -4, 0.0)
+    'RTD = y_II - y_I [1e-4 mm]'
+    >>> _scaled_label("RMS error [mm]", -6, 0.0347)
+    'RMS error - 0.0347 [1e-6 mm]'
+    >>> _scaled_label("count", 3, 0.0)
+    'count [1e3]'
+    """
+    name, unit = label, ""
+    m = re.fullmatch(r"(.*?)\s*\[([^\]]*)\]\s*", label, flags=re.S)
+    if m:
+        name, unit = m.group(1), m.group(2)
+    if offset:
+        name = f"{name} {'-' if offset > 0 else '+'} {abs(offset):.6g}"
+    scale = f"1e{order}" if order else ""
+    inside = " ".join(p for p in (scale, unit) if p)
+    return f"{name} [{inside}]" if inside else name
+
+
+def fold_offsets(fig) -> None:
+    """Write each axis's power of ten and offset into its label instead of beside its ticks.
+
+    matplotlib writes ``1e-4`` (or ``+3.47e-2``) above a y axis, where it collides with a
+    left-aligned panel title; the label ``"RTD [1e-4 mm]"`` says the same. This reads the
+    formatter's choice from the tick locations without rendering; `save_figure` calls it,
+    and a second call changes nothing.
+    """
+    from matplotlib.ticker import ScalarFormatter
+
+    for ax in fig.axes:
+        for axis in (ax.xaxis, ax.yaxis):
+            fmt = axis.get_major_formatter()
+            label = axis.get_label_text()
+            if (not isinstance(fmt, ScalarFormatter) or not label or not axis.get_visible()
+                    or not axis.offsetText.get_visible()):  # folded already
+                continue
+            fmt.set_locs(axis.get_majorticklocs())
+            if fmt.get_offset():
+                # The exponent the tick labels were formatted with: matplotlib 3.11 made the
+                # attribute private without a public replacement (older versions: public).
+                oom = getattr(fmt, "_orderOfMagnitude", None)
+                oom = fmt.orderOfMagnitude if oom is None else oom
+                axis.set_label_text(_scaled_label(label, oom, fmt.offset))
+                axis.offsetText.set_visible(False)
 
 
 def legend_outside(ax, ncol: int = 1, **kwargs):
@@ -264,10 +373,11 @@ def save_figure(fig, path: str | Path, tight: bool = True) -> Path:
 
     The PNG carries no ``Software`` chunk and a white background, so it is reproducible.
     ``tight=False`` keeps the figure's own size: for figures laid out by
-    :func:`~atbmw_tool.reports.layout.arrange` (``bbox_inches="tight"`` draws them twice).
+    `arrange` (``bbox_inches="tight"`` draws them twice).
     """
     plt = _plt()
     try:
+        fold_offsets(fig)
         with atomic_path(path) as tmp:
             # zlib level 3: a third of the default level 6's encoding time, files ~10 % larger.
             fig.savefig(tmp, format="png", dpi=PNG_DPI, bbox_inches="tight" if tight else None,

@@ -6,7 +6,7 @@ with a ``friction`` block) are grouped by plant and reference; where a group hol
 ``uie_lqg`` run and an ``lqg`` run, the table gives both RMS tracking errors and their
 ratio (UIE-LQG over LQG: below 1 when the UIE helps). Both controllers should come from the
 linear model with the same targets (``atbmw design --kind lqg`` and ``--kind uie-lqg``);
-:func:`atbmw_tool.workflows.friction_compare.compare_on_friction` does that in one call.
+`atbmw_tool.workflows.friction_compare.compare_on_friction` does that in one call.
 """
 
 from __future__ import annotations

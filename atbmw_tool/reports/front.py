@@ -245,14 +245,20 @@ def overview_figure(ctx, rows: list[SummaryRow], specs) -> None:
     limits = [(s.bound, s.text) for s in specs if s.metric == metric]
     panels = [{"y_label": "NRTE [%]" if metric == "nrte" else "RMS error", "yscale": "log",
                "points": points(metric), "limits": limits}]
+    pm_limits = []
     if any(r.metrics["phase_margin"] is not None for r in rows):
+        from ..analysis.loop_check import CheckGates
+
+        # without a --spec on it, the phase margin atbmw check gates by default
+        pm_limits = [(s.bound, s.text) for s in specs if s.metric == "phase_margin"] or [
+            (CheckGates().min_phase_margin, f"phase margin >= {CheckGates().min_phase_margin:g} deg (atbmw check)")]
         panels.append({"y_label": "phase margin [deg]", "yscale": "linear",
-                       "points": points("phase_margin"),
-                       "limits": [(s.bound, s.text) for s in specs if s.metric == "phase_margin"]})
+                       "points": points("phase_margin"), "limits": pm_limits})
     acts = list(dict.fromkeys(r.actuator for r in rows if any(
         r.metrics[m] is not None for m in (metric, "phase_margin"))))
     legend = [(actuator_title(a), {"color": "0.3", "ls": "none", "marker": ctx.vl.marker(a)})
-              for a in acts] + [(f"gate {t}", {"color": "0.45", "ls": "-."}) for _, t in limits]
+              for a in acts] + [(f"gate {t}", {"color": "0.45", "ls": "-."})
+                                for _, t in limits + pm_limits]
     ctx.blocks.append(Heading("At a glance", 2, "overview"))
     name = ctx.names.take("overview")
     what = "NRTE" if metric == "nrte" else "RMS tracking error"

@@ -118,7 +118,7 @@ def render_block(b, embed=None) -> str:
 
 
 def render_blocks(blocks, embed=None) -> str:
-    """All blocks as an HTML fragment, one per line (``embed``: see :func:`render_block`)."""
+    """All blocks as an HTML fragment, one per line (``embed``: see `render_block`)."""
     return "\n".join(render_block(b, embed) for b in blocks)
 
 

@@ -1,6 +1,6 @@
 """Figures of an identification: measured against predicted output, residual tests.
 
-Lines are tagged and coloured by the visual language (:mod:`atbmw_tool.reports.visual`): the
+Lines are tagged and coloured by the visual language (`atbmw_tool.reports.visual`): the
 measured output neutral, the simulated and one-step predictions Okabe-Ito blue and vermillion.
 """
 

@@ -130,7 +130,7 @@ def report_index(paper_dir: Path, *, title: str = "atbmw outputs") -> Path:
     """Write ``paper_dir/index.html`` linking every table, figure and report found under it.
 
     CSV files are rendered as HTML tables (up to 200 rows each) in the paper's order
-    (:func:`table_order`), each with its caption and gate; Markdown tables are linked;
+    (`table_order`), each with its caption and gate; Markdown tables are linked;
     figures (PNG, SVG, JPEG, GIF, WebP) are thumbnails captioned by what they show; HTML
     pages and ``report.md`` files are listed as reports. Hidden files and folders
     (``.name``) are ignored, so the page is deterministic.

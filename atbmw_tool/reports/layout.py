@@ -58,7 +58,7 @@ def arrange(fig, cells, *, widths, heights, edges: Edges = Edges(), wgaps=None,
         The margins (inches).
     wgaps, hgaps : list of float, optional
         Gaps after each column but the last, and below each row but the last (inches);
-        default :data:`GAP_W` and 0.5.
+        default `GAP_W` and 0.5.
 
     Returns
     -------

@@ -1,12 +1,12 @@
 """Figures of a loop: Bode with every crossover marked, Nyquist, and the small-gain test (A.16).
 
-* :func:`loop_figure`: ``|L|`` and ``arg L`` with every gain crossover (0 dB, with its phase
+* `loop_figure`: ``|L|`` and ``arg L`` with every gain crossover (0 dB, with its phase
   margin) and every phase crossover (-180 deg, with its gain margin) of
-  :func:`~atbmw_tool.analysis.margins.loop_margins` marked, the crossover that sets the delay
+  `loop_margins` marked, the crossover that sets the delay
   margin marked apart, and a title in the form of MATLAB's ``margin``; with a
-  :class:`~atbmw_tool.analysis.nyquist.NyquistResult`, the Nyquist plot beside it, the -1 point,
+  `NyquistResult`, the Nyquist plot beside it, the -1 point,
   the count and its convention, and the indentation stated.
-* :func:`small_gain_figure`: ``|M(jw)|`` against each controller's bound
+* `small_gain_figure`: ``|M(jw)|`` against each controller's bound
   ``|1 + 1/(H P_n)|`` (top) and the gap (bottom), the point where the infimum binds marked
   (at the left edge with "w -> 0" when the closed-form limit binds) and the interior
   near-touch marked when it does not bind.
@@ -60,7 +60,7 @@ def margin_title(m) -> str:
 
 
 def bode_window(m) -> tuple[float, float]:
-    """:data:`BODE_DECADES` decades beyond the lowest and highest crossover, inside the grid."""
+    """`BODE_DECADES` decades beyond the lowest and highest crossover, inside the grid."""
     w = np.asarray(m.frequencies, dtype=float)
     marks = np.concatenate([np.asarray(m.gain_crossover_frequencies, dtype=float),
                             np.asarray(m.phase_crossover_frequencies, dtype=float)])
@@ -152,8 +152,8 @@ def _nyquist(ax, ny, colour: str, key: str) -> None:
     t = np.linspace(0, 2 * np.pi, 181)
     ref_line(ax, np.cos(t), np.sin(t), what="unit_circle", colour=GUIDE_COLOUR, ls=":", lw=0.7)
     ax.set_aspect("equal", adjustable="datalim")
-    ax.set_xlabel("Re L")
-    ax.set_ylabel("Im L")
+    ax.set_xlabel("Re L [-]")
+    ax.set_ylabel("Im L [-]")
     stable = "stable" if ny.stable else "UNSTABLE"
     poles = ny.imaginary_axis_poles
     where = ", ".join(sorted({f"s = {p.imag:+.3g}j" if p.imag else "s = 0" for p in poles})) or "none"
@@ -161,7 +161,7 @@ def _nyquist(ax, ny, colour: str, key: str) -> None:
                  f"Z = N + P = {ny.closed_loop_rhp_poles} ({stable})\n"
                  "N: clockwise encirclements of -1; P, Z: open- and closed-loop RHP poles\n"
                  f"indented right of {poles.size} imaginary-axis pole(s) ({where}), "
-                 f"indent_radius {ny.indent_radius:g}", fontsize=8)
+                 f"indent radius {ny.indent_radius:g}", fontsize=8)
 
 
 def loop_figure(path, *, margins, nyquist=None, title: str, colour: str, key: str):
@@ -227,7 +227,7 @@ def bode_margins(margins, path, title: str = "Loop at the plant input", colour: 
                  nyquist=None):
     """Bode plot of ``L(jw)`` with every crossover marked (and its Nyquist plot when given).
 
-    The figure of ``atbmw margins --plot``: :func:`loop_figure` in the first UIE-LQG colour.
+    The figure of ``atbmw margins --plot``: `loop_figure` in the first UIE-LQG colour.
 
     Parameters
     ----------
@@ -300,7 +300,7 @@ def small_gain_figure(path, *, entries, title: str):
     path : str or Path
     entries : list of dict
         ``{"label", "key", "colour", "robustness"}`` per controller (a RobustnessResult of
-        :func:`~atbmw_tool.analysis.robustness.check_robustness`); controllers sharing a
+        `check_robustness`); controllers sharing a
         nominal model share ``|M|``, drawn once.
     title : str
 

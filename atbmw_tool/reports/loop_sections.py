@@ -1,6 +1,6 @@
 """The loop parts of an actuator's section: margins (Bode, Nyquist), robustness (A.16), steps.
 
-The numbers come from :mod:`atbmw_tool.reports.analysis`; here they are tabulated and their
+The numbers come from `atbmw_tool.reports.analysis`; here they are tabulated and their
 figures queued.
 """
 
@@ -151,7 +151,7 @@ def _noise_std(a) -> tuple:
 def noise_section(ctx: ReportContext, actuator, loops) -> None:
     """The rms of u that white measurement noise causes on each sampled loop, for the noise std
     the controller was designed for (else a run's), else per unit of noise; a note when it
-    exceeds :data:`NOISE_SHARE` of the controller's input range."""
+    exceeds `NOISE_SHARE` of the controller's input range."""
     if not loops:
         return
     rows = []
@@ -197,9 +197,11 @@ def step_section(ctx: ReportContext, actuator, runs, loops) -> list:
     for r in stepped:
         for m in stepinfo(r.t, r.y, r.r, source=str(r.path)):
             items.append((ctx.ref(r), ctx.plant(r), r.t, r.y, r.r, m, "run"))
+    units = {r.units.get("y") for r in stepped}
     if not stepped:
         items = [(a.ref, a.plant.label, a.step.t, a.step.y, a.step.r, a.step_metrics,
                   "sampled loop") for a in loops if a.step_metrics is not None]
+        units = {a.plant.model.output.unit for a in loops if a.step_metrics is not None}
     if not items:
         return []
     ctx.blocks.append(Heading(f"{_title(actuator)}: step response", 3, anchor("actuator", actuator or "runs", "steps")))
@@ -217,24 +219,27 @@ def step_section(ctx: ReportContext, actuator, runs, loops) -> list:
                     fmt(m.peak, ".5g"), fmt(m.steady_state_error, ".3g"))
                    for ref, plant, _, _, _, m, src in items),
         caption="Step characteristics (atbmw stepinfo).", numeric_columns=frozenset(range(3, 10))))
-    _step_figure(ctx, actuator, items)
+    _step_figure(ctx, actuator, items, ", ".join(sorted(u for u in units if u)) or NA)
     return [(f"{ref.label} \u00b7 {plant}", m) for ref, plant, *_, m, _ in items]
 
 
-def _step_figure(ctx, actuator, items) -> None:
+def _step_figure(ctx, actuator, items, unit: str) -> None:
+    """Every step on one time axis, from its own step time (``t - t_step``), one y unit."""
     panels = []
+    span = max(t[-1] - m.step_time for _, _, t, _, _, m, _ in items[:16])
     for ref, plant, t, y, r, m, _ in items[:16]:
         final, band = m.steady_state_value, 0.02 * abs(m.steady_state_value - m.r_before)
-        seg = (t >= m.step_time - 0.05 * (t[-1] - t[0]))
+        seg = (t >= m.step_time - 0.05 * span) & (t <= m.step_time + span)
+        ts = t[seg] - m.step_time
         title = (f"{ref.label} on {plant}\nrise {fmt(m.rise_time, '.3g')} s, settling "
                  f"{fmt(m.settling_time, '.3g')} s, overshoot {fmt(m.overshoot, '.3g')} %")
-        p = Panel(title, (reduced(Curve("r", t[seg], r[seg], {"color": REFERENCE_COLOUR, "lw": 0.9},
+        p = Panel(title, (reduced(Curve("r", ts, r[seg], {"color": REFERENCE_COLOUR, "lw": 0.9},
                                         "reference", "ref")),
-                          reduced(Curve(plant, t[seg], y[seg], {"color": ctx.colour(ref),
-                                                                "ls": ctx.vl.line_style(plant)},
+                          reduced(Curve(plant, ts, y[seg], {"color": ctx.colour(ref),
+                                                            "ls": ctx.vl.line_style(plant)},
                                         ref.key))),
                   ctx.colour(ref), hlines=((final - band, "settling band"), (final + band, "settling band")),
-                  marks=step_marks(t, y, m))
+                  marks=tuple((x - m.step_time, v, what, mk) for x, v, what, mk in step_marks(t, y, m)))
         panels.append(p)
     cols = 2 if len(panels) > 1 else 1
     rows = [panels[i:i + cols] + [None] * (cols - len(panels[i:i + cols]))
@@ -243,8 +248,8 @@ def _step_figure(ctx, actuator, items) -> None:
     ctx.figure("step", name, "time_figures.panels_figure",
                f"Step responses, actuator {actuator or '-'}: rise (10 % and 90 % triangles), "
                "settling into the 2 % band (square) and the peak (circle) marked.",
-               rows=rows, columns=[Column("y", shared=False)] * cols, x_label="time t [s]",
-               sharex=False,
+               rows=rows, columns=[Column(f"y [{unit}]", shared=False)] * cols,
+               x_label="time from the step t - t_step [s]", sharex=True,
                title=f"Step responses, actuator {actuator or '-'}",
                legend=[("r(t), the step", {"color": REFERENCE_COLOUR, "lw": 0.9}),
                        ("10 % / 90 % (rise)", {"color": "0.3", "ls": "none", "marker": "^"}),

@@ -11,7 +11,7 @@ given with ``--controller``). Its label is, by the first rule that applies:
 
 Two different controllers with one label driving the same actuator get their file stems
 appended, so no two rows or curves share a label. Plants are named by
-:func:`~atbmw_tool.reports.figures.plant_label` (``B_catII.yaml`` -> ``B Cat II``) and a run
+`plant_label` (``B_catII.yaml`` -> ``B Cat II``) and a run
 as ``"<controller> · <plant>"``.
 """
 
@@ -42,7 +42,7 @@ class ControllerRef:
 
     @property
     def key(self) -> str:
-        """The visual key (:func:`~atbmw_tool.reports.visual.controller_key`)."""
+        """The visual key (`controller_key`)."""
         return controller_key(self.kind, self.label)
 
 
@@ -86,7 +86,7 @@ def resolve_controllers(runs, ctrls, labels: dict | None = None) -> tuple[dict, 
     ctrls : list of ControllerInput
         Given with ``--controller``.
     labels : dict, optional
-        ``--label`` KEY -> TEXT (:func:`atbmw_tool.io.option_text.parse_labels`); a KEY that
+        ``--label`` KEY -> TEXT (`atbmw_tool.io.option_text.parse_labels`); a KEY that
         names no controller is a DataError.
 
     Returns

@@ -1,7 +1,7 @@
 """Drawing a report's figures, in parallel processes when there are several cores.
 
-A report queues :class:`FigureJob` objects (a drawing function of this package, its output
-path and plain-data arguments) on a :class:`FigurePool` as it computes its tables; worker
+A report queues `FigureJob` objects (a drawing function of this package, its output
+path and plain-data arguments) on a `FigurePool` as it computes its tables; worker
 processes draw them meanwhile. Each drawing function is a pure function of its arguments,
 so the files are the same byte for byte whether they are drawn here or in worker
 processes, in any order.
@@ -36,7 +36,7 @@ class FigureJob:
     Attributes
     ----------
     function : str
-        ``"time_figures.panels_figure"``: a module of :mod:`atbmw_tool.reports` and a function.
+        ``"time_figures.panels_figure"``: a module of `atbmw_tool.reports` and a function.
     path : Path
     kwargs : dict
         Plain data (arrays, strings, frozen dataclasses): it crosses a process boundary.
@@ -54,7 +54,7 @@ def _run(job: FigureJob) -> Path:
 
 
 def default_jobs() -> int:
-    """The cores this process may use, at most :data:`MAX_JOBS`."""
+    """The cores this process may use, at most `MAX_JOBS`."""
     try:
         n = len(os.sched_getaffinity(0))
     except AttributeError:  # not on Linux
@@ -69,8 +69,8 @@ def _warm() -> None:
 class FigurePool:
     """Draws figures as they are queued, in ``processes`` worker processes (or here, at the end).
 
-    Use as a context manager; :meth:`submit` a job as soon as its data is ready, then
-    :meth:`finish` waits for every figure (and raises the first drawing error).
+    Use as a context manager; `submit` a job as soon as its data is ready, then
+    `finish` waits for every figure (and raises the first drawing error).
     """
 
     def __init__(self, processes: int | None = None, expected: int = 2):
@@ -130,7 +130,7 @@ def draw_figures(jobs: list[FigureJob], processes: int | None = None) -> list[Pa
     ----------
     jobs : list of FigureJob
     processes : int, optional
-        Drawing processes; by default :func:`default_jobs`. 1 draws here.
+        Drawing processes; by default `default_jobs`. 1 draws here.
 
     Returns
     -------

@@ -1,6 +1,6 @@
 """Reading the inputs of a report: simulation logs and controller specs, paired into Groups 1 and 2.
 
-See :mod:`atbmw_tool.reports.build` for the pairing rules.
+See `atbmw_tool.reports.build` for the pairing rules.
 """
 
 from __future__ import annotations

@@ -1,10 +1,10 @@
 """The time-domain parts of an actuator's section: tracking, un-modelled dynamics, effort.
 
-Each builder appends blocks to a :class:`ReportContext`, queues the figures it needs
-(drawn later, possibly in parallel: :mod:`atbmw_tool.reports.render`) and returns the table
-rows it computed. Runs and controllers are named by :mod:`atbmw_tool.reports.naming`;
+Each builder appends blocks to a `ReportContext`, queues the figures it needs
+(drawn later, possibly in parallel: `atbmw_tool.reports.render`) and returns the table
+rows it computed. Runs and controllers are named by `atbmw_tool.reports.naming`;
 colours, line styles and markers come from the report's
-:class:`~atbmw_tool.reports.visual.VisualLanguage`.
+`VisualLanguage`.
 """
 
 from __future__ import annotations
@@ -28,6 +28,9 @@ from .visual import MAX_CURVES, REFERENCE_COLOUR, GUIDE_COLOUR
 __all__ = ["ReportContext", "FIGURE_KINDS", "tracking_section", "unmodelled_section",
            "effort_section", "saturated_intervals", "anchor", "actuator_title", "pair_rows"]
 
+#: Line width of signals that carry noise (errors, effort, the UIE's estimates): thin and
+#: solid or dashed, never dotted, so the noise reads as a band and not as a texture.
+NOISY_WIDTH = 0.8
 FIGURE_KINDS = ("overview", "tracking", "rtd", "uie", "u", "loop", "small_gain", "step",
                 "wind_tunnel", "sweep")
 
@@ -94,8 +97,10 @@ class ReportContext:
         order = [k.split(":", 1)[1] for k, _ in self.vl.colours]
         return order.index(label) if label in order else len(order)
 
-    def style(self, run) -> dict:
-        return {"color": self.colour(self.ref(run)), "ls": self.vl.line_style(self.plant(run))}
+    def style(self, run, noisy: bool = False) -> dict:
+        """The run's colour and line style; ``noisy`` signals (e, u, the UIE's) drawn thin."""
+        style = {"color": self.colour(self.ref(run)), "ls": self.vl.line_style(self.plant(run))}
+        return {**style, "lw": NOISY_WIDTH} if noisy else style
 
     def figure(self, kind: str, name: str, function: str, caption: str, **kwargs) -> None:
         """Queue ``function(fig_dir/name, **kwargs)`` and add the figure to the page."""
@@ -155,7 +160,8 @@ def tracking_section(ctx: ReportContext, actuator, groups, pairs_nrte: dict) -> 
                 refs = [reduced(Curve("r(t)", k.t, k.r, {"color": REFERENCE_COLOUR, "lw": 0.9},
                                       "reference", "ref")) for k in _distinct_refs(part)]
                 ys = [reduced(Curve(ctx.plant(r), r.t, r.y, ctx.style(r), ref.key)) for r in part]
-                es = [reduced(Curve(ctx.plant(r), r.t, r.y - r.r, ctx.style(r), ref.key)) for r in part]
+                es = [reduced(Curve(ctx.plant(r), r.t, r.y - r.r, ctx.style(r, noisy=True), ref.key))
+                      for r in part]
                 rms = ", ".join(f"{fmt(tracking_metrics(r.t, r.y, r.r).rms_error, '.3g')} "
                                 f"({ctx.plant(r)})" for r in part)
                 n = pairs_nrte.get(ref.ident)
@@ -267,7 +273,8 @@ def _uie_figure(ctx, actuator, g) -> None:
         for part in _chunks(runs):
             colour = ctx.colour(ref)
             rows.append([Panel(f"{ref.label}: {what}", tuple(
-                reduced(Curve(ctx.plant(r), r.t, r.columns[col], ctx.style(r), ref.key)) for r in part),
+                reduced(Curve(ctx.plant(r), r.t, r.columns[col], ctx.style(r, noisy=True), ref.key))
+                for r in part),
                 colour, hlines=((0.0, "zero"),)) for col, what in (
                 ("d_e_hat", "UIE estimate d_e_hat (Fig. 7)"), ("u_c", "LQG part u_c (Fig. 8)"))])
     units = {r.units.get("u") for r in uie} - {None}
@@ -339,7 +346,7 @@ def effort_section(ctx: ReportContext, actuator, groups) -> list[dict]:
                 if lims:
                     title += f"; saturated {fmt(100 * np.nanmax([x['saturated_fraction'] for x in rows[-len(part):]]), '.3g')} % of the time"
                 panel_rows.append([Panel(title, tuple(
-                    reduced(Curve(ctx.plant(r), r.t, r.columns["u"], ctx.style(r), ref.key))
+                    reduced(Curve(ctx.plant(r), r.t, r.columns["u"], ctx.style(r, noisy=True), ref.key))
                     for r in part), ctx.colour(ref), shade=tuple(shade), hlines=hl)])
         unit = ", ".join(sorted({r.units.get("u") for r in g.runs} - {None})) or NA
         any_lim = any(u_limits(r) for r in g.runs)

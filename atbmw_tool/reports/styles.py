@@ -1,6 +1,6 @@
 """What a run records about how it was simulated that its figures show (saturation limits).
 
-Colours, line styles and markers are the visual language's (:mod:`atbmw_tool.reports.visual`).
+Colours, line styles and markers are the visual language's (`atbmw_tool.reports.visual`).
 """
 
 from __future__ import annotations

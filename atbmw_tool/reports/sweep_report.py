@@ -3,7 +3,7 @@
 The scatter draws every pair of sampled parameters (or each parameter against NRTE when
 only one was sampled): passing plants as small grey dots, failures (unstable, or missing a
 ``--spec``) as vermillion crosses, and the worst plant in NRTE and in each spec'd metric as a
-black star (colours of :mod:`atbmw_tool.reports.visual`).
+black star (colours of `atbmw_tool.reports.visual`).
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ MAX_PAIRS = 6
 
 @dataclass(frozen=True)
 class SweepReport:
-    """What :func:`build_sweep_report` wrote."""
+    """What `build_sweep_report` wrote."""
 
     html: Path
     markdown: Path
@@ -69,27 +69,41 @@ def _histograms(rows, summary, fig_dir: Path) -> list[Path]:
             v = rows[m][np.isfinite(rows[m])]
             fig, ax = plt.subplots(figsize=(6.0, 3.2))
             ax.hist(v, bins=min(60, max(10, int(math.sqrt(v.size)))), color=OKABE_ITO[5],
-                    gid=f"data|other:{m}")
+                    gid=f"data|other:histogram {m}")
+            reach = 0.5 * float(np.ptp(v))
             for b in _spec_bounds(summary, m):
-                ax.axvline(b, color=OKABE_ITO[6], ls="--", label=f"spec {b:g}", gid="ref|spec")
+                if v.min() - reach <= b <= v.max() + reach:
+                    ax.axvline(b, color=OKABE_ITO[6], ls="--", label=f"spec {b:g}", gid="ref|spec")
+                else:  # far beyond the data: named in the legend, the data keep the axis
+                    side = "right" if b > v.max() else "left"
+                    ax.plot([], [], ls="none", label=f"spec {b:g} (off the axis, {side})",
+                            gid="ref|spec")
             q = summary["quantiles"].get(m, {})
             for p, style in (("p95", ":"), ("p99", "-.")):
                 if q.get(p) is not None:
                     ax.axvline(q[p], color="k", ls=style, lw=0.8, label=f"{p[1:]} % {q[p]:.4g}",
                                gid=f"ref|{p}")
             ax.set_xlabel(_label(m, summary))
-            ax.set_ylabel("plants")
+            ax.set_ylabel("number of plants")
+            ax.set_title(METRIC_NAMES.get(m, m.replace("_", " ")))
             ax.legend(fontsize=8)
             out.append(save_figure(fig, fig_dir / f"hist_{m}.png"))
     return out
 
 
+#: What each metric is called in a figure.
+METRIC_NAMES = {"nrte": "NRTE", "rms_error": "RMS error", "max_error": "max error",
+                "max_abs_u": "max |u|", "saturated_fraction": "saturated fraction",
+                "phase_margin": "phase margin", "gain_margin_db": "gain margin",
+                "small_gain_margin": "small-gain margin"}
+
+
 def _label(metric: str, summary: dict) -> str:
+    """``"RMS error [mm]"``: the metric in plain words with its unit (``[-]`` if it has none)."""
     units = summary.get("units", {})
     unit = {"nrte": "%", "rms_error": units.get("output", ""), "max_error": units.get("output", ""),
             "max_abs_u": units.get("input", ""), "phase_margin": "deg", "gain_margin_db": "dB"}
-    u = unit.get(metric, "")
-    return f"{metric} [{u}]" if u else metric
+    return f"{METRIC_NAMES.get(metric, metric.replace('_', ' '))} [{unit.get(metric) or '-'}]"
 
 
 def _scatter(rows, summary, params, fig_dir: Path) -> Path | None:

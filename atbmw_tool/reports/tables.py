@@ -1,8 +1,8 @@
 """The blocks of a report document (headings, text, tables, figures) and their Markdown form.
 
 A report is built once as a list of blocks and rendered twice, to Markdown here and to
-HTML in :mod:`atbmw_tool.reports.html`, so both always say the same thing. Every value
-in a block is already a string: numbers are formatted by :func:`fmt` at build time, so
+HTML in `atbmw_tool.reports.html`, so both always say the same thing. Every value
+in a block is already a string: numbers are formatted by `fmt` at build time, so
 the two renderings cannot disagree on rounding.
 """
 
@@ -213,7 +213,7 @@ MAX_CSV_BYTES = 2_000_000
 
 
 def csv_table(path: str | Path, *, max_rows: int = 200, caption: str | None = None) -> Table:
-    """Read a CSV file (header row first) as a :class:`Table` of its cells, unchanged.
+    """Read a CSV file (header row first) as a `Table` of its cells, unchanged.
 
     Rows beyond ``max_rows`` are dropped and counted in the caption. Short rows are
     padded and long rows cut to the header's width, so a ragged file still renders.

@@ -1,9 +1,9 @@
 """Time-domain figures: small multiples (tracking, errors, effort, UIE signals), a few curves on
 one axes (deviations, overviews), and step responses with their characteristics marked.
 
-The data arrive as :class:`~atbmw_tool.reports.figures.Panel` and
-:class:`~atbmw_tool.reports.figures.Curve` objects whose colours, line styles and keys come
-from :mod:`~atbmw_tool.reports.visual`; these functions only lay them out. Each is a pure
+The data arrive as `Panel` and
+`Curve` objects whose colours, line styles and keys come
+from `visual`; these functions only lay them out. Each is a pure
 function of its arguments (plain arrays and strings), so a report can draw its figures in
 several processes and get the same files.
 """
@@ -34,15 +34,35 @@ def _draw_panel(ax, p) -> None:
         ax.axvspan(t0, t1, color=p.title_colour, alpha=0.15, lw=0, gid="ref|saturated")
     for value, what in p.hlines:
         ref_hline(ax, value, what=what)
-    for value, what in p.vlines:
-        ref_vline(ax, value, what=what, colour="#D55E00", ls="--")
     for c in p.curves:
         _draw_curve(ax, c)
+    _bounds(ax, p)
     for x, y, what, marker in p.marks:
         ref_point(ax, x, y, what=what, colour=p.title_colour, marker=marker, ms=6,
                   mfc="white" if marker in ("o", "s") else p.title_colour)
     ax.set_title(p.title, color=p.title_colour, loc="left")
     ax.grid(True, alpha=0.3)
+
+
+def _bounds(ax, p) -> None:
+    """A panel's vertical bounds: lines near its data, an edge note for one far outside.
+
+    A bound more than half the data's span beyond them would squeeze the data into a sliver
+    of the axis (a histogram against a gate ten times its values); it is written at the
+    edge it lies beyond instead, with an arrow pointing there.
+    """
+    xs = [np.asarray(c.x, float) for c in p.curves if c.role != "ref" and np.size(c.x)]
+    x = np.concatenate(xs) if xs else np.array([])
+    lo, hi = (float(np.nanmin(x)), float(np.nanmax(x))) if x.size else (np.nan, np.nan)
+    reach = 0.5 * (hi - lo)
+    for value, what in p.vlines:
+        if not x.size or lo - reach <= value <= hi + reach:
+            ref_vline(ax, value, what=what, colour="#D55E00", ls="--")
+            continue
+        right = value > hi
+        ax.annotate(f"{what} \u2192" if right else f"\u2190 {what}", xy=(0.98 if right else 0.02, 0.95),
+                    xycoords="axes fraction", ha="right" if right else "left", va="top",
+                    fontsize=7.5, color="#D55E00", gid=f"ref|{what}")
 
 
 def panels_figure(path, *, rows, columns, x_label: str, title: str, legend=(),
@@ -89,7 +109,8 @@ def panels_figure(path, *, rows, columns, x_label: str, title: str, legend=(),
         for j in range(n_cols):
             for i in range(n_rows):
                 if rows[i][j] is not None and (not sharex or i == n_rows - 1 or rows[i + 1][j] is None):
-                    axes[i, j].set_xlabel(x_label)
+                    axes[i, j].set_xlabel(rows[i][j].x_label or x_label)
+                    axes[i, j].tick_params(labelbottom=True)
         n_leg = -(-len(legend) // 4) if legend else 0
         ticks = 0.12 if sharex else 0.5
         W, H = arrange(fig, [(axes[i, j], (i, i + 1), (j, j + 1)) for i in range(n_rows)
@@ -144,8 +165,17 @@ def curves_figure(path, *, curves, x_label: str, y_label: str, title: str,
         return save_figure(fig, path, tight=False)
 
 
+#: Characters per line of a category's tick label, and the width of its slot (inches).
+CATEGORY_CHARS, CATEGORY_WIDTH = 18, 1.3
+
+
 def _wrap(label: str) -> str:
-    return label.replace(" (", "\n(", 1) if len(label) > 14 else label
+    """A category label on lines of at most `CATEGORY_CHARS` characters, so slots never collide."""
+    import textwrap
+
+    head, sep, tail = label.partition(" (")
+    parts = [head] + ([f"({tail}"] if sep else [])
+    return "\n".join(line for part in parts for line in textwrap.wrap(part, CATEGORY_CHARS))
 
 
 def markers_figure(path, *, panels, categories, title: str, legend=()):
@@ -205,9 +235,10 @@ def markers_figure(path, *, panels, categories, title: str, legend=()):
                                      bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, fontsize=8,
                                      frameon=False)
         extra = text_width(fig, leg) + 0.25 if leg is not None else 0.0
+        n_lines = max((_wrap(c).count("\n") + 1 for c in cats), default=1)
         W, H = arrange(fig, [(ax, (0, 1), (k, k + 1)) for k, ax in enumerate(axes[0])],
-                       widths=[max(3.0, 0.95 * len(cats))] * len(panels), heights=[2.9],
-                       edges=Edges(top=0.55, bottom=0.75, right=0.2 + extra))
+                       widths=[max(3.0, CATEGORY_WIDTH * len(cats))] * len(panels), heights=[2.9],
+                       edges=Edges(top=0.55, bottom=0.35 + 0.14 * n_lines, right=0.2 + extra))
         fig.suptitle(title, fontsize=11, y=1.0 - 0.08 / H, va="top")
         return save_figure(fig, path, tight=False)
 
@@ -215,7 +246,7 @@ def markers_figure(path, *, panels, categories, title: str, legend=()):
 def step_marks(t, y, m) -> tuple:
     """The marked points of a step response: 10 % and 90 % crossings, settling, peak.
 
-    ``m`` is a :class:`~atbmw_tool.simulation.step_metrics.StepMetrics` of the segment
+    ``m`` is a `StepMetrics` of the segment
     starting at ``m.step_time``; returns ``(x, y, what, marker)`` tuples in the run's clock.
     """
     t = np.asarray(t, dtype=float)

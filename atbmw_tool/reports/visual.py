@@ -2,21 +2,21 @@
 
 * **Colour = controller.** Each controller gets one colour from its kind's family, in a fixed
   order keyed by its kind and then its label (case-insensitive): UIE-LQGs blues (Okabe–Ito
-  blue, sky blue, then Paul Tol's indigo), LQGs vermillion (then Tol's wine), PIDs bluish
+  blue, sky blue, then Paul Tol's light blue), LQGs vermillion (then Tol's red), PIDs bluish
   green, reddish purple, orange (then Tol's green, then yellow), others greys. All are from
   the Okabe–Ito and Tol palettes, safe for the common colour-vision deficiencies; two PIDs
   differ, a UIE-LQG and a PID never pair red with green, and a controller keeps its colour
   in every figure of a report. Black is the reference ``r(t)``; greys are reference lines.
 * **Line style = plant category.** Category I (the nominal models) solid, Category II (with
-  un-modelled dynamics) dashed, III dotted, IV dash-dot; a plant without a category takes the
-  first style no category of the report uses. A wind-tunnel Group 1 (no wind) is drawn like
+  un-modelled dynamics) dashed, III dotted, IV dash-dot; plants without a category are drawn
+  solid, then dashed, dash-dotted (never dotted: dots on a noisy signal read as texture). A wind-tunnel Group 1 (no wind) is drawn like
   Category I and Group 2 (wind) like Category II: with and without what is not modelled.
 * **Marker = actuator**, where actuators share an axis (``o s ^ D v ...`` by sorted name).
 
 Every line a figure draws carries a ``gid``: ``"data|<key>"`` for a data curve (``key`` names
-its controller as :func:`controller_key` does, or ``other:<what>``) and ``"ref|<what>"`` for a
+its controller as `controller_key` does, or ``other:<what>``) and ``"ref|<what>"`` for a
 reference line or marker. A test lays out every figure and checks that each line is tagged,
-that no axes holds more than :data:`MAX_CURVES` data curves, and that a controller's curves
+that no axes holds more than `MAX_CURVES` data curves, and that a controller's curves
 have its colour in every figure.
 """
 
@@ -26,7 +26,7 @@ import re
 from dataclasses import dataclass
 
 __all__ = ["OKABE_ITO", "CONTROLLER_COLOURS", "KIND_COLOURS", "REFERENCE_COLOUR", "GUIDE_COLOUR", "NEUTRAL_COLOUR",
-           "CATEGORY_STYLES", "ACTUATOR_MARKERS", "MAX_CURVES", "KIND_ORDER", "VisualLanguage",
+           "CATEGORY_STYLES", "ACTUATOR_MARKERS", "MAX_CURVES", "KIND_ORDER", "VisualLanguage", "MIN_LUMINANCE",
            "visual_language", "controller_key", "plant_category", "data_gid", "ref_gid",
            "data_line", "ref_line", "ref_hline", "ref_vline", "ref_point"]
 
@@ -35,10 +35,13 @@ __all__ = ["OKABE_ITO", "CONTROLLER_COLOURS", "KIND_COLOURS", "REFERENCE_COLOUR"
 OKABE_ITO = ("#000000", "#E69F00", "#56B4E9", "#009E73", "#F0E442", "#0072B2", "#D55E00",
              "#CC79A7")
 #: Controller colours per kind, in order (a kind's colours cycle when it has more controllers).
-KIND_COLOURS = {"uie_lqg": ("#0072B2", "#56B4E9", "#332288"),
-                "lqg": ("#D55E00", "#882255"),
+KIND_COLOURS = {"uie_lqg": ("#0072B2", "#56B4E9", "#6699CC"),
+                "lqg": ("#D55E00", "#EE6677"),
                 "pid": ("#009E73", "#CC79A7", "#E69F00", "#117733", "#F0E442"),
-                "controller": ("#555555", "#999999")}
+                "controller": ("#777777", "#AAAAAA")}
+#: Every controller colour is at least this relative luminance (WCAG 2), so that none reads
+#: as black next to the black reference r(t) (Tol's indigo #332288 has 0.03).
+MIN_LUMINANCE = 0.1
 #: Every controller colour, first of each kind first.
 CONTROLLER_COLOURS = tuple(dict.fromkeys(c for cs in zip(*(list(v) + [None] * 5 for v in
                                                             KIND_COLOURS.values())) for c in cs if c))
@@ -50,7 +53,9 @@ GUIDE_COLOUR = "0.45"
 NEUTRAL_COLOUR = "0.25"
 #: Line style per plant category.
 CATEGORY_STYLES = {"I": "-", "II": "--", "III": ":", "IV": "-."}
-_FALLBACK_STYLES = ("-", "--", ":", "-.", (0, (5, 1)), (0, (1, 1)), (0, (3, 1, 1, 1, 1, 1)))
+#: Styles of plants without a category: solid first (a measured or single plant), never
+#: dotted (dots on a noisy signal read as texture).
+_FALLBACK_STYLES = ("-", "--", "-.", (0, (5, 1)), (0, (3, 1, 1, 1, 1, 1)))
 #: Markers of actuators sharing an axis, by sorted name.
 ACTUATOR_MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*", "h", "<", ">")
 #: At most this many data curves share an axes; more go to small multiples.
@@ -88,7 +93,7 @@ def plant_category(name: str | None) -> str | None:
 class VisualLanguage:
     """Colour per controller, line style per plant, marker per actuator, for one report.
 
-    Build it with :func:`visual_language`; every figure of the report takes its colours,
+    Build it with `visual_language`; every figure of the report takes its colours,
     styles and markers from it.
     """
 
@@ -97,7 +102,7 @@ class VisualLanguage:
     markers: tuple[tuple[str, str], ...]
 
     def colour(self, key: str) -> str:
-        """The colour of the controller ``key`` (:func:`controller_key`)."""
+        """The colour of the controller ``key`` (`controller_key`)."""
         return dict(self.colours).get(key, NEUTRAL_COLOUR)
 
     def line_style(self, plant: str | None) -> object:
@@ -132,7 +137,7 @@ def visual_language(controllers=(), plants=(), actuators=()) -> VisualLanguage:
     ...                                                 ("pid", "PID b"))]
     ['#0072B2', '#009E73', '#CC79A7']
     >>> [vl.line_style(p) for p in ("B Cat I", "B Cat II", "cylinder")], vl.marker("B")
-    (['-', '--', ':'], 'o')
+    (['-', '--', '-'], 'o')
     """
     keys = sorted({(k or "controller", str(n)) for k, n in controllers},
                   key=lambda kn: (KIND_ORDER.index(kn[0]) if kn[0] in KIND_ORDER else len(KIND_ORDER),
@@ -146,9 +151,7 @@ def visual_language(controllers=(), plants=(), actuators=()) -> VisualLanguage:
     colours = tuple(colours)
     names = list(dict.fromkeys(str(p) for p in plants))
     cats = {p: plant_category(p) for p in names}
-    used = {CATEGORY_STYLES[c] for c in cats.values() if c in CATEGORY_STYLES}
-    free = [s for s in _FALLBACK_STYLES if s not in used]
-    styles, spare = [], iter(free)
+    styles, spare = [], iter(_FALLBACK_STYLES)
     for p in names:
         c = cats[p]
         styles.append((p, CATEGORY_STYLES[c] if c in CATEGORY_STYLES else next(spare, "-")))

@@ -8,7 +8,7 @@
 
 They read the runs the paper stage ``wind-tunnel`` writes
 (``runs/wind_tunnel_case2_B_test_<X>_group_<g>.parquet``) and the scenario spec. Colours
-follow :mod:`~atbmw_tool.reports.visual`: one per test's controller; Group 1 is drawn like a
+follow `visual`: one per test's controller; Group 1 is drawn like a
 Category I run (solid, wide and light underneath) and Group 2 like Category II (dashed).
 """
 
@@ -93,8 +93,8 @@ def case2_test_figure(path, *, test, colour: str, key: str, title: str, limits: 
     """Figs. 11-13: y of Groups 1 and 2 with r, their errors, and y_II - y_I, on shared limits.
 
     ``test`` is ``(t, r, y1, y2)``: the time, the reference and the outputs of the Group 1
-    and Group 2 runs on that time grid (what :func:`shared_limits` reads); ``limits`` is
-    :func:`shared_limits`'s result, ``colour`` and ``key`` the controller's visual language.
+    and Group 2 runs on that time grid (what `shared_limits` reads); ``limits`` is
+    `shared_limits`'s result, ``colour`` and ``key`` the controller's visual language.
     """
     t, r, y1, y2 = test
     g1 = {"color": colour, "ls": CATEGORY_STYLES["I"], "lw": 2.6, "alpha": 0.45}
@@ -152,7 +152,7 @@ def case2_figures(runs_dir: str | Path, out_dir: str | Path, spec: str | Path | 
     Returns
     -------
     list of Path
-        In the order of :data:`FIGURE_NAMES`.
+        In the order of `FIGURE_NAMES`.
 
     Examples
     --------
