@@ -96,7 +96,7 @@ def design_uie_lqg(model, config=None, *, input_unit: str | None = None,
                    output_unit: str | None = None) -> UieLqgController:
     """Design the UIE-integrated LQG servo for ``model``, like ``atbmw design``.
 
-    See :func:`atbmw_tool.synthesis.controller.design_uie_lqg` for the steps and checks.
+    See `atbmw_tool.synthesis.controller.design_uie_lqg` for the steps and checks.
 
     Parameters
     ----------
@@ -104,8 +104,10 @@ def design_uie_lqg(model, config=None, *, input_unit: str | None = None,
         Continuous-time, SISO, strictly proper nominal model (or its spec file).
     config : DesignConfig, str or Path, optional
         Weights (or a design config spec); the documented defaults otherwise.
-    input_unit, output_unit : str, optional
-        Units of a python-control model (unitless without them).
+    input_unit : str, optional
+        Unit of a python-control model's input (e.g. ``"V"``); unitless without it.
+    output_unit : str, optional
+        Unit of a python-control model's output (e.g. ``"mm"``); unitless without it.
 
     Returns
     -------
@@ -131,7 +133,7 @@ def tune_pid(model, phase_margin: float = 60.0, wc: float | None = None, form: s
              output_unit: str | None = None):
     """Tune a PID to a phase margin (MATLAB ``pidtune``-like), like ``atbmw tune-pid``.
 
-    See :func:`atbmw_tool.tuning.pid_tuning.tune_pid` for the rule and MATLAB's parity.
+    See `atbmw_tool.tuning.pid_tuning.tune_pid` for the rule and MATLAB's parity.
 
     Parameters
     ----------
@@ -142,12 +144,20 @@ def tune_pid(model, phase_margin: float = 60.0, wc: float | None = None, form: s
     wc : float, optional
         Gain-crossover frequency (rad/s); the largest admissible one by default.
     form : {"pidf", "pid", "pi", "pd"}
-    b, c : float
-        Setpoint weights of the proportional and derivative terms.
+        ``"pidf"`` (default): a PID with its derivative filter ``N`` tuned in ``[1, 10] wc``;
+        ``"pid"``: ``N = 10 wc``; ``"pi"``: ``K_D = 0``; ``"pd"``: ``K_I = 0``.
+    b : float
+        Setpoint weight of the proportional term ``K_P (b r - y)`` (1: error feedback, 0:
+        on ``-y`` alone); stored in the controller, it does not change the tuned loop.
+    c : float
+        Setpoint weight of the derivative term ``K_D N s/(s + N) (c r - y)`` (1: error
+        feedback, 0: no derivative kick on a reference step); stored, like ``b``.
     dt : float
         Sample time (s) the controller will run at.
-    input_unit, output_unit : str, optional
-        Units of a python-control model.
+    input_unit : str, optional
+        Unit of a python-control model's input; unitless without it.
+    output_unit : str, optional
+        Unit of a python-control model's output; unitless without it.
 
     Returns
     -------
@@ -173,20 +183,26 @@ def design_to_targets(model, targets: DesignTargets, *, kind: str = "uie-lqg", r
                       samples=None, input_unit: str | None = None, output_unit: str | None = None):
     """Search the design knobs until every target holds, like ``atbmw design --bandwidth``.
 
-    See :func:`atbmw_tool.tuning.targets.design_to_targets` for the targets and the search.
+    See `atbmw_tool.tuning.targets.design_to_targets` for the targets and the search.
 
     Parameters
     ----------
     model : StateSpaceModel, control.StateSpace, control.TransferFunction, str or Path
         Continuous-time SISO nominal model.
     targets : DesignTargets
+        What the design must achieve ([at.DesignTargets][atbmw_tool.DesignTargets]): the
+        bandwidth on the nominal model, the margins and limits on every plant.
     kind : {"uie-lqg", "lqg", "pid"}
+        The controller searched for: the UIE-integrated LQG servo (the default), the LQG
+        servo without the unknown-input estimator (``K_d = 0``), or a PIDF.
     robust_to : dict of str to model, optional
         Plants the targets must also hold on (python-control systems too).
     samples : list of StateSpaceModel, optional
         Models drawn from the identification covariance (``--robust-to identified``).
-    input_unit, output_unit : str, optional
-        Units of the python-control models given.
+    input_unit : str, optional
+        Unit of the python-control models' input (``model``, ``robust_to``); else unitless.
+    output_unit : str, optional
+        Unit of the python-control models' output; unitless without it.
 
     Returns
     -------
@@ -211,15 +227,15 @@ def export(controller, fmt: str = "c", output_dir=None, *, format: str | None = 
            check: bool = False, fmi: int | None = None, sources_only: bool = False) -> ExportResult:
     """Export a controller as C99, ``.mat``, JSON or an FMU, like ``atbmw export``.
 
-    See :func:`atbmw_tool.workflows.export.export_controller` (the options are its
-    :class:`~atbmw_tool.workflows.export.ExportOptions`).
+    See `atbmw_tool.workflows.export.export_controller` (the options are its
+    `atbmw_tool.workflows.export.ExportOptions`).
 
     Parameters
     ----------
     controller : UieLqgController, PidController, StateSpaceModel, str or Path
         The controller, or its spec file; for ``"fmu"`` also an LTI plant (or its spec).
     fmt : {"c", "mat", "json", "fmu"}
-        ``"fmu"``: a co-simulation FMU built on the C (:mod:`atbmw_tool.workflows.fmu`,
+        ``"fmu"``: a co-simulation FMU built on the C (`atbmw_tool.workflows.fmu`,
         ``docs/fmu.md``); it needs the extra ``atbmw_tool[fmu]``.
     output_dir : str or Path, optional
         Directory to write into (created if missing; its parent must exist). Nothing is
@@ -241,7 +257,7 @@ def export(controller, fmt: str = "c", output_dir=None, *, format: str | None = 
     check : bool
         C only: compile the code with the strict flags on this host and compare ``NAME_step``
         with the design over a 10 s test run (see
-        :func:`~atbmw_tool.workflows.export.check_c_export`).
+        `atbmw_tool.workflows.export.check_c_export`).
     fmi : {2, 3}, optional
         FMU only: the FMI version (2 by default).
     sources_only : bool
@@ -290,8 +306,10 @@ def margins(controller, plant, *, dt: float | None = None, continuous: bool = Fa
         The continuous loop instead (what a design on the continuous model, such as the
         paper's 60-degree PID of Table III, is stated on). A plant with an input delay has
         no exact continuous margins and is refused.
-    input_unit, output_unit : str, optional
-        Units of a python-control plant.
+    input_unit : str, optional
+        Unit of a python-control plant's input; unitless without it.
+    output_unit : str, optional
+        Unit of a python-control plant's output; unitless without it.
 
     Returns
     -------
@@ -331,12 +349,14 @@ def check(controller, plant, *, min_phase_margin: float = 30.0, min_gain_margin:
 
     Closed-loop stability, the practical gates on the loop broken at the plant input and the
     small-gain condition (A.16); its ``warnings`` are also issued as ``AtbmwWarning``. This is
-    :func:`atbmw_tool.workflows.design.check_file` on objects or files.
+    `atbmw_tool.workflows.design.check_file` on objects or files.
 
     Parameters
     ----------
     controller : UieLqgController, PidController, str or Path
+        The controller to judge (UIE-LQG, LQG or PID), or its spec file.
     plant : StateSpaceModel, control.StateSpace, control.TransferFunction, str or Path
+        The SISO plant the loop is closed on (not necessarily the design model), or its spec.
     min_phase_margin : float
         Gate in degrees.
     min_gain_margin : float
@@ -352,8 +372,10 @@ def check(controller, plant, *, min_phase_margin: float = 30.0, min_gain_margin:
         Gate: largest rms of ``u`` (input units) that the noise causes; needs a noise std.
     overshoot : float, optional
         Gate: largest overshoot (%) of the linear sampled loop's step ``r -> y``.
-    input_unit, output_unit : str, optional
-        Units of a python-control plant.
+    input_unit : str, optional
+        Unit of a python-control plant's input; unitless without it.
+    output_unit : str, optional
+        Unit of a python-control plant's output; unitless without it.
 
     Returns
     -------
@@ -387,16 +409,20 @@ def identify(t, u, y, *, structure: str = "companion", order: int = 2, fix: dict
              output: Signal | None = None, validation: tuple | None = None) -> IdentResult:
     """Estimate a continuous-time structured state-space model from one sampled record.
 
-    Like ``atbmw identify``: builds the :class:`~atbmw_tool.options.IdentifyOptions` from the
-    keywords and runs :func:`atbmw_tool.identification.identify`. The units of ``u`` and
+    Like ``atbmw identify``: builds the `atbmw_tool.options.IdentifyOptions` from the
+    keywords and runs `atbmw_tool.identification.identify`. The units of ``u`` and
     ``y`` are required (``input_unit=``/``output_unit=``, or the units of ``input=``/
-    ``output=``) and checked against the known ones (:mod:`atbmw_tool.io.units`): they
+    ``output=``) and checked against the known ones (`atbmw_tool.io.units`): they
     become the model's, and are never guessed.
 
     Parameters
     ----------
-    t, u, y : (N,) arrays
-        Uniformly sampled time (s), input and output.
+    t : (N,) array
+        Sample times in s, strictly increasing and uniformly spaced.
+    u : (N,) array
+        The input applied at those times (in ``input_unit``), not constant.
+    y : (N,) array
+        The output measured at those times (in ``output_unit``).
     structure : {"companion", "free"}
         ``companion``: the paper's Table I form (order 2, parameters a21, a22, b1, b2).
         ``free``: observable canonical form of ``order`` (a1..an, b1..bn).
@@ -427,11 +453,14 @@ def identify(t, u, y, *, structure: str = "companion", order: int = 2, fix: dict
         Called after every residual evaluation with the running evaluation count (over
         all starts) and the cost ``0.5 sum e^2`` of the evaluated point (inf for a
         rejected one).
-    input_unit, output_unit : str
-        Units of ``u`` and ``y`` (the model's signals are then named ``u`` and ``y``);
-        required unless ``input``/``output`` give them.
-    input, output : Signal, optional
-        Names and units attached to the identified model (instead of the units alone).
+    input_unit : str
+        Unit of ``u`` (the model's input is then named ``u``); required without ``input``.
+    output_unit : str
+        Unit of ``y`` (the model's output is then named ``y``); required without ``output``.
+    input : Signal, optional
+        Name and unit of the identified model's input (instead of ``input_unit``).
+    output : Signal, optional
+        Name and unit of the identified model's output (instead of ``output_unit``).
     validation : tuple of (t, u, y), optional
         A second record; its simulation and one-step fits go to ``fit["validation"]``
         (with the initial state re-estimated on that record).
@@ -489,18 +518,24 @@ def identify_friction(t, u, y, *, terms=("coulomb",), stribeck_velocity: float |
                       output: Signal | None = None):
     """Output-error fit of a structured model with friction at its input (``atbmw identify --friction``).
 
-    See :mod:`atbmw_tool.identification.friction_fit` for the method. The units are
-    required and checked as by :func:`identify`.
+    See `atbmw_tool.identification.friction_fit` for the method. The units are
+    required and checked as by [at.identify][atbmw_tool.identify].
 
     Parameters
     ----------
-    t, u, y : (N,) arrays
-        The record: time [s], logged input, output.
+    t : (N,) array
+        Sample times of the record in s, strictly increasing and uniformly spaced.
+    u : (N,) array
+        The logged input (in ``input_unit``): the plant input, friction acting on it.
+    y : (N,) array
+        The logged output (in ``output_unit``); it must move, friction needs velocity.
     terms : tuple of str
         Friction terms to estimate: ``coulomb``, ``viscous``, ``offset``, ``stribeck``.
     stribeck_velocity : float, optional
         ``v_st`` (needed with ``stribeck``; the static level is estimated).
-    structure : {"companion", "free"}
+    structure : {"companion", "free", "lag"}
+        The linear part: the paper's Table I form (default, order 2: a21, a22, b1, b2), the
+        observable canonical form of ``order``, or ``K / (s (tau1 s + 1) (tau2 s + 1))``.
     order : int
         States of the ``free`` structure.
     fix : dict, optional
@@ -508,18 +543,26 @@ def identify_friction(t, u, y, *, terms=("coulomb",), stribeck_velocity: float |
     loop : KnownLoop, optional
         The controller of a closed-loop record; then ``reference`` drives the simulation.
     reference : (N,) array, optional
+        The reference samples a closed-loop record was driven by, on ``t``; required with
+        ``loop`` (the simulated loop is then driven by it instead of by ``u``).
     smoothing : float, optional
-        ``v_s`` of the smooth sign; default :func:`.known_loop.default_smoothing`.
+        ``v_s`` of the smooth sign (output units per s); by default 1 % of the record's
+        typical speed, to one significant digit.
     gtau : float, optional
         Force per input unit: adds the physical parameters ``M, Fv, Fc, offset``.
     validation : (t, u, y[, reference]) tuple, optional
+        A second record (with its reference when ``loop`` is given), simulated from its
+        first output at rest; its simulation fit goes to ``fit["validation"]``.
     max_nfev : int
         Residual evaluations per start (each is ``2 d + 1`` simulations).
-    input_unit, output_unit : str
-        Units of ``u`` and ``y`` (signals named ``u`` and ``y``); required unless
-        ``input``/``output`` give them.
-    input, output : Signal, optional
-        Names and units of the input and the output (the model's signals).
+    input_unit : str
+        Unit of ``u`` (the model's input is then named ``u``); required without ``input``.
+    output_unit : str
+        Unit of ``y`` (the model's output is then named ``y``); required without ``output``.
+    input : Signal, optional
+        Name and unit of the model's input (instead of ``input_unit``).
+    output : Signal, optional
+        Name and unit of the model's output (instead of ``output_unit``).
 
     Returns
     -------

@@ -45,33 +45,52 @@ def simulate(controller, plant, t, r, *, disturbance=None, dt: float | None = No
     The controller runs at its own sample time (``controller.dt``) unless ``dt`` is given,
     and ``t`` must be a uniform grid of that step: a grid of another step is refused with
     one line naming both (the CLI resamples a reference log instead, and says so). See
-    :func:`atbmw_tool.simulation.engine.simulate` for the loop.
+    `atbmw_tool.simulation.engine.simulate` for the loop.
 
     Parameters
     ----------
     controller : UieLqgController, PidController, str or Path
+        The controller in the loop (UIE-LQG, LQG or PID), or its spec file.
     plant : StateSpaceModel, PneumaticCylinder, control.StateSpace, control.TransferFunction, str or Path
-    t, r : (N,) arrays
-        Reference samples on a uniform grid of step ``dt``.
+        The plant it drives: a SISO LTI model (with friction or an input delay too), the
+        nonlinear pneumatic cylinder, or a spec file of either.
+    t : (N,) array
+        The time grid in s: uniform, of step ``dt``.
+    r : (N,) array
+        The reference samples on ``t`` (output units).
     disturbance : callable, (N,) array or None
         ``d(t)`` at the plant input (input units), or the load force of the pneumatic plant.
     dt : float, optional
         Sample time (s); the controller's by default.
-    u_limits, quantization, noise_std, seed : optional
-        Saturation (lo, hi) in input units, sensor resolution and white-noise std (output
-        units), the noise seed.
+    u_limits : (lo, hi), optional
+        Saturation of the plant input in input units; None (the default): none.
+    quantization : float, optional
+        Sensor resolution in output units: the measured output is rounded to a multiple
+        of it; None (the default): none.
+    noise_std : float
+        Standard deviation of the white noise added to the measured output, per sample
+        (output units); 0 (the default): none.
+    seed : int, optional
+        Seed of that noise (numpy's default generator); None draws a fresh one.
     mode : {"discrete", "continuous"}
+        ``"discrete"`` (the default): the controller runs sampled at ``dt`` (its exact ZOH
+        form), as it does when exported; ``"continuous"``: the continuous-time controller.
     substeps : int
         RK4 sub-steps per sample of the pneumatic plant.
     x0 : (n_p,) array, optional
         Initial plant state.
     check_every : int
         Samples between the checks for a non-finite state.
-    y0, u0 : float, optional
-        A bumpless start at rest at output ``y0`` (with the holding input ``u0``, the nominal
-        model's by default), as ``atbmw simulate --y0``.
-    input_unit, output_unit : str, optional
-        Units of a python-control plant.
+    y0 : float, optional
+        Output (output units) at which the run starts at rest, the controller started
+        bumplessly there (LTI plants, not with ``x0``), as ``atbmw simulate --y0``.
+    u0 : float, optional
+        With ``y0``: the input the controller starts at; by default the input that holds
+        the plant at ``y0``.
+    input_unit : str, optional
+        Unit of a python-control plant's input; unitless without it.
+    output_unit : str, optional
+        Unit of a python-control plant's output; unitless without it.
 
     Returns
     -------
@@ -109,24 +128,41 @@ def simulate_batch(controller, plants, t, r, *, disturbance=None, dt: float | No
                    output_unit: str | None = None):
     """Run one controller on many LTI plants at once and return their metrics.
 
-    See :func:`atbmw_tool.simulation.engine.simulate_batch`.
+    See `atbmw_tool.simulation.engine.simulate_batch`.
 
     Parameters
     ----------
     controller : UieLqgController, PidController, str or Path
+        The one controller run on every plant (UIE-LQG, LQG or PID), or its spec file.
     plants : sequence of StateSpaceModel, control.StateSpace or control.TransferFunction
         All with the same number of states and operating point.
-    t, r : (N,) arrays
-        On a uniform grid of step ``dt``.
-    disturbance, dt, u_limits, quantization, noise_std, seed
-        As for :func:`simulate`.
+    t : (N,) array
+        The time grid in s: uniform, of step ``dt``.
+    r : (N,) array
+        The reference samples on ``t`` (output units), the same for every plant.
+    disturbance : callable, (N,) array or None
+        ``d(t)`` at every plant's input (input units).
+    dt : float, optional
+        Sample time (s); the controller's by default.
+    u_limits : (lo, hi), optional
+        Saturation of the plant input in input units; None (the default): none.
+    quantization : float, optional
+        Sensor resolution in output units; None (the default): none.
+    noise_std : float
+        Standard deviation of the white noise on the measured output, per sample (output
+        units); 0 (the default): none.
+    seed : int, optional
+        Seed of that noise, drawn for all plants at once (numpy's default generator).
     reference_output : (N,) array, optional
         ``y_I`` for NRTE; the run on the controller's nominal model by default.
     blowup_limit : float
         A plant state beyond this magnitude marks the run unstable.
     progress : callable(done, total), optional
-    input_unit, output_unit : str, optional
-        Units of python-control plants.
+        Called after every chunk of 1000 samples with the samples done and their total.
+    input_unit : str, optional
+        Unit of the python-control plants' input; unitless without it.
+    output_unit : str, optional
+        Unit of the python-control plants' output; unitless without it.
 
     Returns
     -------
@@ -156,9 +192,12 @@ def nrte(run_I, run_II, *, actuator: str | None = None):
 
     Parameters
     ----------
-    run_I, run_II : SimResult, str or Path
-        The run without (Group 1) and with (Group 2) the un-modelled dynamics, on one grid
-        and reference; runs or their logs.
+    run_I : SimResult, str or Path
+        The Group 1 run (the plant without the un-modelled dynamics), or its log: its
+        tracking error ``alpha_I`` (of ``y_I`` from ``r``) is the NRTE's denominator.
+    run_II : SimResult, str or Path
+        The Group 2 run (with the un-modelled dynamics), or its log, on the grid and
+        reference of ``run_I``: ``alpha_II`` is its output's deviation from ``y_I``.
     actuator : str, optional
         The strut of a wing run (``at.wing_simulate``'s result or its log), in either run.
 
@@ -199,6 +238,7 @@ def report(runs, output, *, controllers=(), plant=None, title: str = "atbmw repo
     plant : str or Path, optional
         The plant the loop analysis is computed on.
     title : str
+        The reports' heading (also the HTML page's title); ``"atbmw report"`` by default.
 
     Returns
     -------
@@ -286,7 +326,7 @@ def stepinfo(t, y=None, r=None, *, settling_threshold: float = 0.02,
     Returns
     -------
     list of StepMetrics
-        See :func:`atbmw_tool.simulation.step_metrics.stepinfo`.
+        See `atbmw_tool.simulation.step_metrics.stepinfo`.
 
     Examples
     --------
@@ -331,8 +371,11 @@ def sweep(controller, plant, output, *, seed: int, reference: str, n: int | None
 
     Parameters
     ----------
-    controller, plant : str or Path
-        Controller spec and the nominal plant's model spec.
+    controller : str or Path
+        The controller spec (uie_lqg, lqg or pid) run on every plant.
+    plant : str or Path
+        The nominal plant's model spec: the population is drawn around it (and its
+        ``identification`` block gives the covariance of ``from_identification``).
     output : str or Path
         Sweep directory: ``runs/part-*.parquet``, ``summary.json``, ``summary.md``, ``sweep.json``.
     seed : int
@@ -351,11 +394,28 @@ def sweep(controller, plant, output, *, seed: int, reference: str, n: int | None
         Truncation of those samples, in standard deviations.
     plants : str or Path, optional
         A model spec or a directory of them: the population itself.
-    extra_lag, delay : str, optional
-        ``"MIN:MAX"`` seconds: a first-order lag and a Padé delay at each plant's input.
-    actuator, duration, disturbance, u_limits, quantization, noise_std, dt
-        As in :func:`atbmw_tool.workflows.simulate.simulate_file` (``dt``: the controller's
-        sample time by default).
+    extra_lag : str, optional
+        ``"MIN:MAX"`` seconds: a first-order lag ``1 / (tau s + 1)`` at each plant's input,
+        its time constant ``tau`` drawn uniformly from that range per plant.
+    delay : str, optional
+        ``"MIN:MAX"`` seconds: an input delay (third-order Padé) at each plant's input,
+        drawn uniformly from that range per plant.
+    actuator : str, optional
+        The strut (B, L, M, N or O) whose profile a ``high-lift`` reference is.
+    duration : float, optional
+        Run length in s: the built-in reference's own length by default; a log reference
+        is cut to it.
+    disturbance : str, optional
+        A load at every plant's input (input units): an expression of ``t``, or a log
+        column ``FILE.parquet:COLUMN``.
+    u_limits : (lo, hi), optional
+        Saturation of the plant input in input units; the controller spec's by default (an
+        override that differs from it is warned about in one line).
+    quantization : float, optional
+        Sensor resolution in output units; None (the default): none.
+    noise_std : float
+        Standard deviation of the white noise on the measured output, per sample (output
+        units); 0 (the default): none.
     specs : sequence of str
         Requirements such as ``"nrte<=5"`` (NRTE in %).
     margins : bool
@@ -368,7 +428,11 @@ def sweep(controller, plant, output, *, seed: int, reference: str, n: int | None
         Plants per task (1000 by default).
     resume : bool
         Continue the sweep in ``output`` from its complete part files.
+    dt : float, optional
+        Sample time (s) of the runs; the controller's by default.
     progress : callable(done, total, elapsed), optional
+        Called with the plants done, their total and the seconds elapsed: at the start,
+        then as the chunks finish.
 
     Returns
     -------
@@ -417,8 +481,11 @@ def wing_simulate(wing, controllers: dict, references: dict, *, t=None, duration
         The factor ``alpha`` on the passive members' and the skin's stiffness (0: none).
     u_limits : dict of str -> (lo, hi), optional
         Per strut, over the wing spec's saturation.
-    noise_std, seed : optional
-        Sensor noise std on every stroke (mm) and its seed.
+    noise_std : float
+        Standard deviation of the sensor noise on every strut's stroke (mm), per sample;
+        0 (the default): none.
+    seed : int, optional
+        Seed of that noise: one stream per strut, from ``SeedSequence(seed).spawn``.
     allow_unstable : bool
         Run an unstable linear loop anyway (with a warning).
 

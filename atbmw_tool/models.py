@@ -36,30 +36,40 @@ class StateSpaceModel:
 
     Parameters
     ----------
-    A : (n, n) array
-    B : (n, m) array
-    C : (p, n) array
-    D : (p, m) array, optional (zeros by default)
+    A : (n, n) array_like
+        State matrix, square with at least one state; ``n`` is the number of states.
+    B : (n, m) array_like
+        Input matrix: how the ``m`` inputs drive the states.
+    C : (p, n) array_like
+        Output matrix: how the ``p`` outputs read the states.
+    D : (p, m) array_like, optional
+        Feedthrough matrix from the inputs to the outputs; zeros by default.
     dt : float or None
         ``None`` for continuous time, the sample time in seconds for discrete time.
     name : str, optional
+        A label for the model (e.g. the actuator it describes): shown in its repr and
+        given to python-control by ``to_control``; none by default.
     input : Signal
         Name and unit of the input (default ``u`` in ``V``).
     output : Signal
         Name and unit of the output (default ``y`` in ``mm``).
-    u0, y0 : float
-        Operating point of a linearization: the model maps ``u - u0`` to ``y - y0``
-        (both 0 for a model identified around zero).
+    u0 : float
+        Input of the operating point of a linearization, in input units: the model maps
+        ``u - u0`` to ``y - y0``; 0 (the default) for a model identified around zero.
+    y0 : float
+        Output of the operating point, in output units: the model's ``y`` is the
+        deviation ``y - y0``; 0 by default.
     friction : Friction, optional
-        Friction at the input channel (:mod:`atbmw_tool.friction`): the simulation runs
+        Friction at the input channel (`atbmw_tool.friction`): the simulation runs
         ``x' = A x + B (u - u0 - F(C A x))``; design, margins and checks use the linear
-        part (:attr:`linear_part`).
+        part ([linear_part][atbmw_tool.StateSpaceModel.linear_part]).
     delay : float
         An exact input dead time in seconds (``>= 0``): the model is ``G(s) e^{-s delay}``.
-        The matrices are those of ``G``; :meth:`frequency_response` includes the factor
-        ``e^{-j w delay}``, and the sampled loop (margins, checks, simulation) realizes the
-        delay exactly at the sample time (:func:`atbmw_tool.lti.discretize.delayed_zoh`).
-        Continuous-time models only.
+        The matrices are those of ``G``;
+        [frequency_response][atbmw_tool.StateSpaceModel.frequency_response] includes the
+        factor ``e^{-j w delay}``, and the sampled loop (margins, checks, simulation)
+        realizes the delay exactly at the sample time
+        (`atbmw_tool.lti.discretize.delayed_zoh`). Continuous-time models only.
 
     Examples
     --------

@@ -37,80 +37,6 @@ needs_mkdocs = pytest.mark.skipif(
 
 ROLES = re.compile(r":(func|class|meth|mod|attr|data|obj|exc):`?")
 
-#: What the site still renders from files whose docstrings other engineers are editing
-#: (atbmw_tool/api.py, api_runs.py, models.py, reports/, paper/): ``(object id, what)``,
-#: ``what`` a role (":func:"), "empty:NAME" (a parameter without description) or
-#: "same:NAME,NAME" (two parameters with one description, a grouped numpydoc entry).
-#: Each entry names one leftover so that its owner can fix it and delete the entry; an
-#: entry that no longer matches anything fails the test too.
-ALLOWED: set[tuple[str, str]] = {
-    ("atbmw_tool.design_uie_lqg", ":func:"),  # atbmw_tool/api.py:99
-    ("atbmw_tool.design_uie_lqg", "same:input_unit,output_unit"),  # atbmw_tool/api.py:107
-    ("atbmw_tool.tune_pid", ":func:"),  # atbmw_tool/api.py:134
-    ("atbmw_tool.tune_pid", "empty:form"),  # atbmw_tool/api.py:144
-    ("atbmw_tool.tune_pid", "same:b,c"),  # atbmw_tool/api.py:145
-    ("atbmw_tool.tune_pid", "same:input_unit,output_unit"),  # atbmw_tool/api.py:149
-    ("atbmw_tool.design_to_targets", ":func:"),  # atbmw_tool/api.py:176
-    ("atbmw_tool.design_to_targets", "empty:targets"),  # atbmw_tool/api.py:182
-    ("atbmw_tool.design_to_targets", "empty:kind"),  # atbmw_tool/api.py:183
-    ("atbmw_tool.design_to_targets", "same:input_unit,output_unit"),  # atbmw_tool/api.py:188
-    ("atbmw_tool.export", ":func:"),  # atbmw_tool/api.py:214,244
-    ("atbmw_tool.export", ":class:"),  # atbmw_tool/api.py:215
-    ("atbmw_tool.export", ":mod:"),  # atbmw_tool/api.py:222
-    ("atbmw_tool.margins", "same:input_unit,output_unit"),  # atbmw_tool/api.py:293
-    ("atbmw_tool.check", ":func:"),  # atbmw_tool/api.py:334
-    ("atbmw_tool.check", "empty:controller"),  # atbmw_tool/api.py:338
-    ("atbmw_tool.check", "empty:plant"),  # atbmw_tool/api.py:339
-    ("atbmw_tool.check", "same:input_unit,output_unit"),  # atbmw_tool/api.py:355
-    ("atbmw_tool.identify", ":class:"),  # atbmw_tool/api.py:390
-    ("atbmw_tool.identify", ":func:"),  # atbmw_tool/api.py:391
-    ("atbmw_tool.identify", ":mod:"),  # atbmw_tool/api.py:393
-    ("atbmw_tool.identify", "same:t,u,y"),  # atbmw_tool/api.py:398
-    ("atbmw_tool.identify", "same:input_unit,output_unit"),  # atbmw_tool/api.py:430
-    ("atbmw_tool.identify", "same:input,output"),  # atbmw_tool/api.py:433
-    ("atbmw_tool.identify_friction", ":mod:"),  # atbmw_tool/api.py:492
-    ("atbmw_tool.identify_friction", ":func:"),  # atbmw_tool/api.py:493,512
-    ("atbmw_tool.identify_friction", "same:t,u,y"),  # atbmw_tool/api.py:497
-    ("atbmw_tool.identify_friction", "empty:structure"),  # atbmw_tool/api.py:503
-    ("atbmw_tool.identify_friction", "empty:reference"),  # atbmw_tool/api.py:510
-    ("atbmw_tool.identify_friction", "empty:validation"),  # atbmw_tool/api.py:515
-    ("atbmw_tool.identify_friction", "same:input_unit,output_unit"),  # atbmw_tool/api.py:518
-    ("atbmw_tool.identify_friction", "same:input,output"),  # atbmw_tool/api.py:521
-    ("atbmw_tool.simulate", ":func:"),  # atbmw_tool/api_runs.py:48
-    ("atbmw_tool.simulate", "empty:controller"),  # atbmw_tool/api_runs.py:52
-    ("atbmw_tool.simulate", "empty:plant"),  # atbmw_tool/api_runs.py:53
-    ("atbmw_tool.simulate", "same:t,r"),  # atbmw_tool/api_runs.py:54
-    ("atbmw_tool.simulate", "same:u_limits,quantization,noise_std,seed"),  # atbmw_tool/api_runs.py:60
-    ("atbmw_tool.simulate", "empty:mode"),  # atbmw_tool/api_runs.py:63
-    ("atbmw_tool.simulate", "same:y0,u0"),  # atbmw_tool/api_runs.py:70
-    ("atbmw_tool.simulate", "same:input_unit,output_unit"),  # atbmw_tool/api_runs.py:73
-    ("atbmw_tool.simulate_batch", ":func:"),  # atbmw_tool/api_runs.py:112,122
-    ("atbmw_tool.simulate_batch", "empty:controller"),  # atbmw_tool/api_runs.py:116
-    ("atbmw_tool.simulate_batch", "same:t,r"),  # atbmw_tool/api_runs.py:119
-    ("atbmw_tool.simulate_batch", "same:disturbance,dt,u_limits,quantization,noise_std,seed"),  # atbmw_tool/api_runs.py:121
-    ("atbmw_tool.simulate_batch", "empty:progress"),  # atbmw_tool/api_runs.py:127
-    ("atbmw_tool.simulate_batch", "same:input_unit,output_unit"),  # atbmw_tool/api_runs.py:128
-    ("atbmw_tool.nrte", "same:run_I,run_II"),  # atbmw_tool/api_runs.py:159
-    ("atbmw_tool.report", "empty:title"),  # atbmw_tool/api_runs.py:201
-    ("atbmw_tool.stepinfo", ":func:"),  # atbmw_tool/api_runs.py:289
-    ("atbmw_tool.sweep", "same:controller,plant"),  # atbmw_tool/api_runs.py:334
-    ("atbmw_tool.sweep", "same:extra_lag,delay"),  # atbmw_tool/api_runs.py:354
-    ("atbmw_tool.sweep", "same:actuator,duration,disturbance,u_limits,quantization,noise_std,dt"),  # atbmw_tool/api_runs.py:356
-    ("atbmw_tool.sweep", ":func:"),  # atbmw_tool/api_runs.py:357
-    ("atbmw_tool.sweep", "empty:progress"),  # atbmw_tool/api_runs.py:371
-    ("atbmw_tool.wing_simulate", "same:noise_std,seed"),  # atbmw_tool/api_runs.py:420
-    ("atbmw_tool.StateSpaceModel", "empty:A"),  # atbmw_tool/models.py:39,74
-    ("atbmw_tool.StateSpaceModel", "empty:B"),  # atbmw_tool/models.py:40,75
-    ("atbmw_tool.StateSpaceModel", "empty:C"),  # atbmw_tool/models.py:41,76
-    ("atbmw_tool.StateSpaceModel", "empty:D"),  # atbmw_tool/models.py:42,77
-    ("atbmw_tool.StateSpaceModel", "empty:name"),  # atbmw_tool/models.py:45,79
-    ("atbmw_tool.StateSpaceModel", "same:u0,y0"),  # atbmw_tool/models.py:50
-    ("atbmw_tool.StateSpaceModel", ":mod:"),  # atbmw_tool/models.py:54
-    ("atbmw_tool.StateSpaceModel", ":attr:"),  # atbmw_tool/models.py:56
-    ("atbmw_tool.StateSpaceModel", ":meth:"),  # atbmw_tool/models.py:59
-    ("atbmw_tool.StateSpaceModel", ":func:"),  # atbmw_tool/models.py:61
-}
-
 
 # ----------------------------------------------------------------- reading the HTML
 
@@ -315,8 +241,7 @@ def test_the_api_pages_render_no_role_and_every_parameter_once(site):
     found = set()
     for page in sorted((site / "reference" / "api").glob("*/index.html")):
         found |= api_problems(page.read_text())
-    assert found - ALLOWED == set(), sorted(found - ALLOWED)
-    assert ALLOWED - found == set(), f"fixed, remove from ALLOWED: {sorted(ALLOWED - found)}"
+    assert not found, sorted(found)
     simulate = (site / "reference" / "api" / "simulate" / "index.html").read_text()
     assert 'id="at.simulate"' in simulate and 'id="atbmw_tool.simulate"' in simulate
     assert 'id="atbmw_tool.api_runs.simulate"' not in simulate
