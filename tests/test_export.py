@@ -338,7 +338,8 @@ def test_readme_firmware_loop_compiles_and_runs(tmp_path, controllers):
 
     text = (ROOT / "docs" / "export.md").read_text()
     loop = text.split("```c\n", 1)[1].split("```", 1)[0]
-    assert len(loop.strip().splitlines()) == 10 and "B_uie_init(&s)" in loop
+    # a bumpless start at the measured position (0 here, with no input: the zero state)
+    assert len(loop.strip().splitlines()) == 10 and "B_uie_init_at(&s, read_position_mm(), 0.0)" in loop
     export(controllers["uie_lqg"], "c", tmp_path, name="B_uie", u_limits=LIMITS)
     (tmp_path / "loop.c").write_text(loop)
     (tmp_path / "main.c").write_text(

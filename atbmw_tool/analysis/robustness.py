@@ -15,6 +15,7 @@ from ..lti.connect import servo_loop
 from ..lti.freqresp import siso_response
 from .margins import refuse_delay
 from .small_gain import _poles_zeros, asymptote, small_gain_grid, small_gain_infimum
+from ..models import html_repr, short_repr
 
 __all__ = ["closed_loop", "check_robustness", "RobustnessResult", "check_units", "mismatch_poles",
            "CANCEL_TOLERANCE"]
@@ -124,6 +125,15 @@ class RobustnessResult:
         if not self.m_stable:
             parts.append("M(s) is unstable, so (A.16) is indicative only")
         return "; ".join(parts)
+
+    def _summary(self) -> dict:
+        return {"kind": "robustness (A.16)", "stable": str(self.stable),
+                "small gain holds": str(self.small_gain_holds),
+                "margin": f"{self.margin:.4g} at {self.worst_frequency:.4g} rad/s",
+                "M(s) stable": str(self.m_stable)}
+
+    __repr__ = short_repr
+    _repr_html_ = html_repr
 
 
 def _loop_terms(controller, plant):

@@ -13,6 +13,7 @@ import numpy as np
 
 from ..errors import DataError
 from .realization import DiscreteController
+from ..models import html_repr, short_repr
 
 __all__ = ["ReplayResult", "run_controller", "compare_inputs"]
 
@@ -40,6 +41,15 @@ class ReplayResult:
     states: np.ndarray
     max_deviation: float | None = None
     index_max_deviation: int | None = None
+
+    def _summary(self) -> dict:
+        d = {"kind": "replay", "samples": str(self.u.size)}
+        if self.max_deviation is not None:
+            d["max |u - u_log|"] = f"{self.max_deviation:.3g} at sample {self.index_max_deviation}"
+        return d
+
+    __repr__ = short_repr
+    _repr_html_ = html_repr
 
 
 def run_controller(k: DiscreteController, r, y, x0=None) -> ReplayResult:

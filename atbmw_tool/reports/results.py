@@ -8,6 +8,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..models import html_repr, short_repr
+
 if TYPE_CHECKING:
     from ..analysis.margins import MarginsResult
     from ..analysis.nyquist import NyquistResult
@@ -82,7 +84,7 @@ class ControllerMetrics:
     actuator: str | None = None
 
     def as_dict(self) -> dict:
-        """Plain data: the labels, the margins' :meth:`~MarginsResult.as_dict`, and the scalar
+        """Plain data: the labels, the margins' `as_dict`, and the scalar
         fields of the small-gain test, the Nyquist count and the step metrics (None where
         there is none)."""
         return {"controller": self.controller, "kind": self.kind, "plant": self.plant,
@@ -124,7 +126,7 @@ class SummaryRow:
 
 @dataclass(frozen=True)
 class ReportResult:
-    """What :func:`build_report` wrote and computed.
+    """What `build_report` wrote and computed.
 
     Attributes
     ----------
@@ -144,7 +146,7 @@ class ReportResult:
     summary : tuple of SummaryRow
         The summary table, one row per actuator and controller.
     friction : tuple of FrictionComparison
-        UIE-LQG against LQG on friction plants (:mod:`.friction_section`).
+        UIE-LQG against LQG on friction plants (`.friction_section`).
     """
 
     markdown: Path
@@ -158,3 +160,11 @@ class ReportResult:
     steps: tuple = ()
     summary: tuple = ()
     friction: tuple = ()
+
+    def _summary(self) -> dict:
+        verdicts = [r.verdict for r in self.summary]
+        return {"kind": "report", "html": str(self.html), "figures": str(len(self.figures)),
+                "summary rows": f"{len(verdicts)} ({sum(v == 'FAIL' for v in verdicts)} FAIL)"}
+
+    __repr__ = short_repr
+    _repr_html_ = html_repr

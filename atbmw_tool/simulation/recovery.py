@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import AtbmwError, SimulationError
+from ..models import html_repr, short_repr
 from ..options import check_u_limits
 
 __all__ = ["RecoveryTargets", "RecoveryCase", "RecoveryResult", "check_recovery", "GateVerdict",
@@ -172,6 +173,17 @@ class RecoveryResult:
     @property
     def message(self) -> str:
         return "\n".join(self.lines)
+
+    def _summary(self) -> dict:
+        t = self.targets
+        bad = [c for c in self.cases if not c.passed]
+        return {"kind": "saturation recovery", "result": "passes" if not bad else
+                f"FAILS ({len(bad)} of {len(self.cases)} steps)",
+                "steps": f"+/-{t.max_step:g} with u in [{t.u_limits[0]:g}, {t.u_limits[1]:g}]",
+                "settling": f"<= {t.settling_time:g} s", "overshoot": f"<= {t.max_overshoot:g} %"}
+
+    __repr__ = short_repr
+    _repr_html_ = html_repr
 
     def as_dict(self) -> dict:
         """Plain values for a spec's ``achieved`` block."""

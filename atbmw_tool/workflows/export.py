@@ -20,6 +20,7 @@ from ..deploy.c import c_identifier, c_sources, check_c_name
 from ..deploy.matfile import json_document, mat_variables
 from ..deploy.realization import DiscreteController, discrete_controller
 from ..deploy.replay import ReplayResult, compare_inputs, run_controller
+from ..models import html_repr, short_repr
 from ..io.atomic import (atomic_path, check_output_dir, check_output_path, write_bytes_atomic,
                          write_text_atomic)
 from .export_spec import (choice as _choice, export_info as _info,
@@ -67,6 +68,12 @@ class ExportResult:
     realization: DiscreteController | None = None
     check: dict | None = None
     fmu: dict | None = None
+
+    def _summary(self) -> dict:
+        ok = {None: "not run", True: "passed", False: "FAILED"}[(self.check or {}).get("passed")]
+        return {"kind": "export", "name": self.name, "files": ", ".join(sorted(self.files)), "check": ok}
+
+    __repr__, _repr_html_ = short_repr, html_repr
 
 
 @dataclass(frozen=True, eq=False)

@@ -28,6 +28,7 @@ from ..errors import AtbmwWarning, DataError
 from ..io.atomic import check_output_dir, write_text_atomic
 from ..io.sweep_parts import part_path as _part_path, read_rows, write_part
 from ..options import SweepOptions
+from ..models import html_repr, short_repr
 
 __all__ = ["SweepJob", "SweepResult", "run_chunk", "sweep_file", "sweep_report_file", "read_rows", "NOISE_GROUP",
            "DEFAULT_CHUNK", "ROW_COLUMNS"]
@@ -80,6 +81,16 @@ class SweepResult:
     chunks_run: int
     seconds: float
     plants_per_second: float
+
+    def _summary(self) -> dict:
+        s = self.summary if isinstance(self.summary, dict) else {}
+        d = {"kind": "sweep", "directory": str(self.directory),
+             "plants": str(s.get("n", "?")), "failures": str(s.get("failures", "?"))}
+        d["speed"] = f"{self.plants_per_second:.4g} plants/s ({self.seconds:.3g} s)"
+        return d
+
+    __repr__ = short_repr
+    _repr_html_ = html_repr
 
 
 def _simulate_groups(job: SweepJob, plants, ids, report=None):
