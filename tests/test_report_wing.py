@@ -149,6 +149,7 @@ def test_the_wing_sweep_alone_is_a_report(made, tmp_path):
     assert sorted(p.name for p in (out / "figures").glob("*.png")) == ["wing_coupling_nrte.png"]
 
 
+@pytest.mark.slow  # a second report of the wing run (4 s); the fast suite builds one
 def test_actuator_maps_a_strut_onto_the_per_actuator_section(made, tmp_path):
     out = tmp_path / "rep"
     invoke("report", made["run"], "--actuator", "B", "--self-contained", "--jobs", "1", "-o", out)

@@ -5,7 +5,8 @@ default class), which, when Typer builds it:
 
 * adds ``-q/--quiet`` unless the command declares ``quiet`` itself; :func:`quiet` tells the
   progress displays (and a command) whether it was given, and the command's standard output
-  is held back to its last line, the result (not with ``--json``, whose object is the result);
+  is held back to its result, its ``wrote ...`` line (else its last line; not with
+  ``--json``, whose object is the result);
 * closes the help with the command's examples and its "Exit status" paragraph
   (:mod:`atbmw_tool.cli.help_texts`);
 * names every value by what it is (``PLANT.yaml``, ``RUN.parquet``, ``LO HI``, ``DEG``), never
@@ -31,7 +32,7 @@ from . import help_texts
 #: The app's context settings: -h as well as --help, on every command.
 CONTEXT_SETTINGS = {"help_option_names": ["-h", "--help"]}
 
-QUIET_HELP = ("Print only the final result line (errors and warnings still print); no "
+QUIET_HELP = ("Print only the result line ('wrote ...'; errors and warnings still print); no "
               "progress display.")
 
 #: Metavars by parameter name (any command).
@@ -168,8 +169,8 @@ class AtbmwCommand(TyperCommand):
 
 
 def _last_line_only(invoke, ctx):
-    """Run the command with its standard output held back, then print its last line (the
-    result: ``wrote ...``); errors and warnings go to stderr as they come."""
+    """Run the command with its standard output held back, then print its result: its
+    ``wrote ...`` line(s), else its last line; errors and warnings go to stderr as they come."""
     import contextlib
     import io
     import sys
@@ -180,8 +181,9 @@ def _last_line_only(invoke, ctx):
             return invoke(ctx)
     finally:
         lines = [x for x in held.getvalue().splitlines() if x.strip()]
-        if lines:
-            sys.stdout.write(lines[-1] + "\n")
+        result = [x for x in lines if x.startswith("wrote ")] or lines[-1:]
+        if result:
+            sys.stdout.write("\n".join(result) + "\n")
 
 
 def _fallback(param) -> str:

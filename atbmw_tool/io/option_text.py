@@ -197,7 +197,7 @@ def parse_spec(text):
     Examples
     --------
     >>> parse_spec("nrte <= 5")
-    Spec(metric='nrte', op='<=', bound=5.0, text='nrte <= 5')
+    Spec(metric='nrte', op='<=', bound=5.0, text='nrte <= 5', kind=None)
     """
     from ..sweeps.summary import METRICS, Spec
 
