@@ -69,6 +69,15 @@ def ok(*args):
     return r
 
 
+def design_table_ii(directory: Path) -> Path:
+    """``directory/NAME.yaml`` for every actuator: its UIE-LQG from its Category I model and
+    Table II's weights, through the CLI (the prototype wing's struts)."""
+    for n in "BLMNO":
+        ok("design", PAPER / "models" / f"{n}_catI.yaml", "--config",
+           PAPER / "configs" / f"table_II_{n}.yaml", "-o", directory / f"{n}.yaml", "-q")
+    return directory
+
+
 def design_table_ii_b(directory: Path) -> Path:
     """``directory/b.yaml``: actuator B's UIE-LQG from its Category I model and Table II's weights."""
     ctrl = directory / "b.yaml"

@@ -12,7 +12,6 @@ Chromium) into DIR: ``make docs`` leaves the site in build/site, and
 
 from __future__ import annotations
 
-import importlib.util
 import os
 import re
 import shutil
@@ -26,14 +25,7 @@ import pytest
 import atbmw_tool
 
 from .conftest import ROOT
-
-_spec = importlib.util.spec_from_file_location("docs_reference", ROOT / "tools" / "docs_reference.py")
-docs_reference = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(docs_reference)
-
-needs_mkdocs = pytest.mark.skipif(
-    importlib.util.find_spec("mkdocs") is None or importlib.util.find_spec("mkdocstrings") is None,
-    reason="the docs extra is not installed (pip install -e '.[docs]'; make test installs it)")
+from .test_docs import docs_reference, needs_mkdocs  # the generator, loaded once
 
 ROLES = re.compile(r":(func|class|meth|mod|attr|data|obj|exc):`?")
 

@@ -17,7 +17,7 @@ from atbmw_tool.reports.build import build_report
 from atbmw_tool.reports.tables import fmt
 from atbmw_tool.reports.wing_section import N_FRAMES, shape_instants
 
-from .conftest import PAPER, ROOT
+from .conftest import ROOT, design_table_ii
 
 PROTOTYPE = ROOT / "configs" / "wing" / "prototype.yaml"
 STRUTS = "BLMNO"
@@ -45,11 +45,8 @@ def _controllers(d):
 def made(tmp_path_factory):
     """Five UIE-LQGs, a 3 s wing run (B saturating on +-3 V), a small coupling study with
     draws, and the report of both (built through the API, one drawing process)."""
-    d = tmp_path_factory.mktemp("wing_report")
+    d = design_table_ii(tmp_path_factory.mktemp("wing_report"))
     wing = PROTOTYPE
-    for s in STRUTS:
-        invoke("design", PAPER / "models" / f"{s}_catI.yaml", "--config",
-               PAPER / "configs" / f"table_II_{s}.yaml", "-q", "-o", d / f"{s}.yaml")
     run = d / "wing_run.parquet"
     invoke("wing", "simulate", wing, *_controllers(d), "-r", "B=step:4:0.5", "-r", "L=step:2:1",
            "-r", "M=high-lift", "--u-limits", "B=-3:3", "--duration", "3", "-o", run)

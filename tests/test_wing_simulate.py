@@ -22,7 +22,7 @@ from atbmw_tool.io.logs import read_log
 from atbmw_tool.simulation.mimo import simulate_mimo
 from atbmw_tool.simulation.references import high_lift
 
-from .conftest import PAPER, ROOT, invoke, ok
+from .conftest import PAPER, ROOT, design_table_ii, invoke, ok
 from .test_wing_truss import independent
 
 PROTOTYPE = ROOT / "configs" / "wing" / "prototype.yaml"
@@ -134,11 +134,7 @@ def test_the_profile_is_the_condensed_displacements_of_the_strokes(prototype):
 
 @pytest.fixture(scope="module")
 def controllers(tmp_path_factory):
-    d = tmp_path_factory.mktemp("wing_ctrls")
-    for n in "BLMNO":
-        ok("design", PAPER / "models" / f"{n}_catI.yaml", "--config",
-           PAPER / "configs" / f"table_II_{n}.yaml", "-o", d / f"{n}.yaml", "-q")
-    return d
+    return design_table_ii(tmp_path_factory.mktemp("wing_ctrls"))
 
 
 def _args(ctrl_dir, names="BLMNO"):

@@ -13,17 +13,14 @@ import atbmw_tool as at
 from atbmw_tool.wing.study import BOUND, draw_factors, drawn_wing
 from atbmw_tool.wing.truss import Member, Truss, condense
 
-from .conftest import PAPER, ROOT, invoke, ok
+from .conftest import ROOT, design_table_ii, invoke, ok
 
 PROTOTYPE = ROOT / "configs" / "wing" / "prototype.yaml"
 
 
 @pytest.fixture(scope="module")
 def study(tmp_path_factory):
-    d = tmp_path_factory.mktemp("wing_study")
-    for n in "BLMNO":
-        ok("design", PAPER / "models" / f"{n}_catI.yaml", "--config",
-           PAPER / "configs" / f"table_II_{n}.yaml", "-o", d / f"{n}.yaml", "-q")
+    d = design_table_ii(tmp_path_factory.mktemp("wing_study"))
     out = d / "study"
     refs = [a for n in "BLMN" for a in ("-r", f"{n}=step:2:0.5")]
     r = ok("wing", "sweep", PROTOTYPE, "--set", f"II={d}", *refs, "--duration", "2",
