@@ -153,12 +153,11 @@ def _examples(examples) -> str:
     return "```sh\n" + "\n\n".join(blocks) + "\n```\n"
 
 
-def _exit_status(failure: str) -> str:
+def _exit_status(command: str) -> str:
     from atbmw_tool.cli import help_texts
 
     rows = ["| status | meaning |", "|---|---|"]
-    rows += [f"| `{code}` | {_cell(text.format(failure=failure))} |"
-             for code, text in help_texts.EXIT_STATUS]
+    rows += [f"| `{code}` | {_cell(text)} |" for code, text in help_texts.exit_status(command)]
     return "\n".join(rows) + "\n"
 
 
@@ -187,7 +186,7 @@ def _command_page(command: str, cmd, subs: dict) -> str:
     if entry is not None:
         parts += ["\n## Examples\n\nFrom the repository's root (`tests/test_shell_examples.py` "
                   "runs them, in this order across the commands):\n\n", _examples(entry.examples),
-                  "\n## Exit status\n\n", _exit_status(entry.failure)]
+                  "\n## Exit status\n\n", _exit_status(command)]
     return "".join(parts) + _json_section(command)
 
 

@@ -250,6 +250,19 @@ def group_epilog(group: str) -> str | None:
     return "\n\n".join(blocks)
 
 
+def exit_status(command: str) -> list[tuple[str, str]]:
+    """``(code, meaning)`` of ``command``'s exit statuses (the help's and the docs page's).
+
+    Examples
+    --------
+    >>> exit_status("tune-pid")[1][1].endswith("nothing is written or changed")
+    True
+    """
+    entry = HELP[command]
+    failure = entry.failure + ("" if entry.written else "; nothing is written or changed")
+    return [(code, text.format(failure=failure)) for code, text in EXIT_STATUS]
+
+
 def epilog(command: str) -> str | None:
     """The help's closing text of ``command``: its examples, then the exit status.
 
@@ -281,9 +294,8 @@ def epilog(command: str) -> str | None:
         shown = [w for x in lines for w in _wrap(x)]
         blocks.append("\b\n" + "\n".join([f"  # {comment}", *(f"  {x}" for x in shown)]))
     status = []
-    for code, text in EXIT_STATUS:
-        failure = entry.failure + ("" if entry.written else "; nothing is written or changed")
-        wrapped = textwrap.wrap(text.format(failure=failure), 86)
+    for code, text in exit_status(command):
+        wrapped = textwrap.wrap(text, 86)
         status += [f"  {code:<5}{wrapped[0]}", *(f"       {x}" for x in wrapped[1:])]
     blocks.append("\b\nExit status:\n" + "\n".join(status))
     return "\n\n".join(blocks)
