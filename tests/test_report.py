@@ -279,29 +279,25 @@ def test_the_page_reads_top_down(report):
 
 
 def test_summary_row_per_controller_and_gates(inputs, tmp_path):
-    res = _build(inputs, tmp_path / "out", specs=["nrte<=6", "phase_margin>=30",
-                                                  "pid: phase_margin>=30"],
+    res = _build(inputs, tmp_path / "out", specs=["nrte<=6", "phase_margin>=30", "lqg: nrte<=6"],
                  labels=["B.yaml=UIE-LQG (ours)"])
     by = {r.controller: r for r in res.summary}
     assert list(by) == ["UIE-LQG (ours)", "B_lqg", "pid"]
     uie = by["UIE-LQG (ours)"]
     pair = next(p for p in res.pairs if p.controller == "UIE-LQG (ours)")
     assert uie.metrics["nrte"] == pair.nrte_percent and uie.verdict == "pass"
-    # Unqualified gates judge the UIE-LQG; the LQG beside it is a baseline, with its ratio.
-    lqg = next(p for p in res.pairs if p.controller == "B_lqg")
-    assert by["B_lqg"].verdict == f"baseline: NRTE {lqg.nrte_percent / pair.nrte_percent:.3g}x the UIE-LQG's"
-    # The PID has its own gate; run on Cat I only, it has no NRTE, which that gate does not name.
-    assert by["pid"].metrics["nrte"] is None and by["pid"].verdict == "pass"
-    assert by["pid"].failed == ()
+    # A gate naming its kind judges the LQG (and fails it); unqualified gates judge the UIE-LQG.
+    assert by["B_lqg"].verdict == "FAIL" and "nrte" in by["B_lqg"].failed[0]
+    # No gate names the PID: a baseline, shown with its ratio to the UIE-LQG (RMS error: it was
+    # run on Cat I only, so it has no NRTE).
+    pid = by["pid"]
+    assert pid.metrics["nrte"] is None and pid.failed == ()
+    ratio = pid.metrics["rms_error"] / uie.metrics["rms_error"]
+    assert pid.verdict == f"baseline: RMS error {ratio:.3g}x the UIE-LQG's"
     md = res.markdown.read_text()
-    assert "Gates (--spec): nrte&lt;=6, phase_margin&gt;=30, pid: phase_margin&gt;=30." in \
-        res.html.read_text()
-    assert "| verdict |" in md and "FAIL" not in md.split("## Contents")[0]
+    assert "Gates (--spec): nrte&lt;=6, phase_margin&gt;=30, lqg: nrte&lt;=6." in res.html.read_text()
+    assert r"| RMS e, Group 1 \[mm\] | max \|u\| \[V\] |" in md  # units in the headers
     assert md.index("## Summary") < md.index("![")
-    strict = _build(inputs, tmp_path / "out2", specs=["lqg: nrte<=6"])
-    judged = {r.controller: r for r in strict.summary}
-    assert judged["B_lqg"].verdict == "FAIL" and "nrte" in judged["B_lqg"].failed[0]
-    assert judged["B"].verdict == "no gates"  # no gate names the UIE-LQG here
 
 
 def test_bad_gates_and_labels_are_refused_before_writing(inputs, tmp_path):
