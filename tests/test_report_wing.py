@@ -41,6 +41,11 @@ def _controllers(d):
     return [a for s in STRUTS for a in ("-c", f"{s}={d / f'{s}.yaml'}")]
 
 
+# Building the wing report (five designs, a run, a small study, the figures and the GIF) costs
+# about 6 CPU-s: the tests that read it run in the slow suite, with the tutorial's report.
+needs_the_report = pytest.mark.slow
+
+
 @pytest.fixture(scope="module")
 def made(tmp_path_factory):
     """Five UIE-LQGs, a 3 s wing run (B saturating on +-3 V), a small coupling study with
@@ -71,6 +76,7 @@ def _md_rows(md: str, first_header: str) -> list[list[str]]:
     return rows
 
 
+@needs_the_report
 def test_the_strut_table_is_numpy_on_the_log_columns(made):
     log, res = made["log"], made["res"]
     rows = {r[0]: r for r in _md_rows(made["md"], "strut")}
@@ -90,6 +96,7 @@ def test_the_strut_table_is_numpy_on_the_log_columns(made):
     assert rows["O"][7] == "0"  # O holds r = 0
 
 
+@needs_the_report
 def test_the_figures_are_a_profile_an_animation_the_tracking_and_the_study(made):
     figs = {p.name: p for p in made["res"].figures_by_kind["wing"]}
     assert sorted(figs) == ["wing_animation_wing_run.gif", "wing_coupling_nrte.png",
@@ -119,6 +126,7 @@ def test_the_instants_are_at_equal_steps_of_the_path_length():
     assert t[still].tolist() == pytest.approx([0.0, 4 / 3, 8 / 3, 4.0], abs=1e-3)
 
 
+@needs_the_report
 def test_the_coupling_table_is_the_studys_summary(made):
     summary = json.loads((made["study"] / "summary.json").read_text())
     ours = _md_rows(made["md"], "alpha")
@@ -138,6 +146,7 @@ def test_the_coupling_table_is_the_studys_summary(made):
         assert first[lb] == ("none on the grid" if fa is None else f"{fa:g}")
 
 
+@needs_the_report
 def test_the_wing_sweep_alone_is_a_report(made, tmp_path):
     out = tmp_path / "rep"
     invoke("report", "--wing-sweep", made["study"], "-o", out)
@@ -146,7 +155,7 @@ def test_the_wing_sweep_alone_is_a_report(made, tmp_path):
     assert sorted(p.name for p in (out / "figures").glob("*.png")) == ["wing_coupling_nrte.png"]
 
 
-@pytest.mark.slow  # a second report of the wing run (4 s); the fast suite builds one
+@needs_the_report  # and a second report of the wing run (4 s)
 def test_actuator_maps_a_strut_onto_the_per_actuator_section(made, tmp_path):
     out = tmp_path / "rep"
     invoke("report", made["run"], "--actuator", "B", "--self-contained", "--jobs", "1", "-o", out)
@@ -164,6 +173,7 @@ def test_actuator_maps_a_strut_onto_the_per_actuator_section(made, tmp_path):
     assert "data:image/gif;base64," in (out / "report.html").read_text()
 
 
+@needs_the_report
 def test_actuator_naming_no_strut_is_one_line(made, tmp_path):
     out = tmp_path / "rep"
     r = invoke("report", made["run"], "--actuator", "Z", "-o", out, ok=False)
@@ -173,6 +183,7 @@ def test_actuator_naming_no_strut_is_one_line(made, tmp_path):
     assert not out.exists()
 
 
+@needs_the_report
 def test_a_moved_or_changed_wing_spec_is_one_line(made, tmp_path):
     wing = _wing_copy(tmp_path / "wing.yaml")
     run = tmp_path / "short.parquet"

@@ -129,8 +129,10 @@ def _assert_margins_equal(m, oracle):
     _close(m.phase_margin, pms[np.argmin(np.abs(pms))])
 
 
-@pytest.mark.parametrize("name, alpha", [("B", 1.0), ("B", 3.0), ("N", 1.0), ("L", 2.0),
-                                         ("M", 3.0)])
+@pytest.mark.parametrize("name, alpha", [
+    ("B", 1.0), ("N", 1.0), ("L", 2.0),
+    # the same check at the strongest coupling: the slow suite (about 1 s each)
+    pytest.param("B", 3.0, marks=pytest.mark.slow), pytest.param("M", 3.0, marks=pytest.mark.slow)])
 def test_closed_margins_equal_the_coupled_loop_broken_at_the_strut(prototype, name, alpha):
     wing, ctrls = prototype
     model = strut_model(wing, name, "closed", ctrls, alpha)
