@@ -27,7 +27,7 @@ from ..lti.discretize import zoh
 from ..models import html_repr, short_repr
 
 __all__ = ["MimoResult", "simulate_mimo", "PreparedLoop", "prepare_loop", "run_loop", "block_lti",
-           "closed_loop_lti"]
+           "closed_loop_lti", "loop_radius"]
 
 #: Samples between the checks for a non-finite state.
 CHECK_EVERY = 1000
@@ -159,6 +159,18 @@ def _blocks(controllers, dt: float, limits):
     return blocks, lti
 
 
+def _channel_names(plant, n: int) -> tuple:
+    """The channels' names: the plant's input names without their ``u.`` prefix."""
+    given = getattr(plant, "input_names", ()) or tuple(f"c{c}" for c in range(n))
+    return tuple(nm[2:] if nm.startswith("u.") else nm for nm in given)
+
+
+def loop_radius(lti, Ad, Bd, Cd) -> float:
+    """The spectral radius of the linear sampled loop (:func:`closed_loop_lti`)."""
+    Acl, _ = closed_loop_lti(lti, Ad, Bd, Cd)
+    return float(np.max(np.abs(np.linalg.eigvals(Acl)))) if Acl.size else 0.0
+
+
 def closed_loop_lti(lti, Ad, Bd, Cd):
     """``(A, B)`` of the linear sampled loop (no saturation) from the references to the state.
 
@@ -242,8 +254,7 @@ def simulate_mimo(controllers, plant, t, r, *, u_limits=None, dt=None, noise_std
     [1.0, 1.0]
     """
     n = np.asarray(plant.B).shape[1]
-    names = tuple(nm[2:] if nm.startswith("u.") else nm
-                  for nm in (getattr(plant, "input_names", ()) or (f"c{c}" for c in range(n))))
+    names = _channel_names(plant, n)
     loop = prepare_loop(controllers, n, u_limits=u_limits, dt=_common_dt(controllers, names, dt))
     t = np.asarray(t, dtype=float)
     std = np.broadcast_to(np.asarray(noise_std, dtype=float), (n,))
@@ -290,20 +301,20 @@ def prepare_loop(controllers, n: int, *, u_limits=None, dt: float) -> PreparedLo
 
 
 def run_loop(loop: PreparedLoop, plant, t, r, *, noise=None, sampled=None,
-             outputs: bool = True) -> MimoResult:
+             outputs: bool = True, radius: float | None = None) -> MimoResult:
     """Run a :class:`PreparedLoop` on the continuous MIMO ``plant`` (see :func:`simulate_mimo`).
 
     ``noise`` (N, n) is added to the measured outputs (zeros by default); ``sampled`` is the
     plant's ZOH ``(Ad, Bd)`` at ``loop.dt`` when the caller holds it; ``outputs=False``
-    leaves the extra outputs out (an empty array).
+    leaves the extra outputs out (an empty array); ``radius`` is the loop's spectral radius
+    (:func:`loop_radius`) when the caller holds it.
     """
     from .kernel_inputs import BLEW_UP
     from .mimo_kernel import MimoLogs, MimoPlant, mimo_closed_loop
 
     A, Bp, Cp, Dp = (np.asarray(getattr(plant, k), dtype=float) for k in ("A", "B", "C", "D"))
     n, dt = Bp.shape[1], loop.dt
-    names = tuple(nm[2:] if nm.startswith("u.") else nm
-                  for nm in (getattr(plant, "input_names", ()) or (f"c{c}" for c in range(n))))
+    names = _channel_names(plant, n)
     if getattr(plant, "dt", None) is not None:
         raise SimulationError("the MIMO plant must be continuous (it is sampled at dt here)")
     if Cp.shape[0] < n or np.any(Dp != 0):
@@ -318,8 +329,7 @@ def run_loop(loop: PreparedLoop, plant, t, r, *, noise=None, sampled=None,
     Ad, Bd = sampled
     if not (np.all(np.isfinite(Ad)) and np.all(np.isfinite(Bd))):
         raise SimulationFailure("the plant's one-sample transition overflows", field="A")
-    Acl, _ = closed_loop_lti(loop.lti, Ad, Bd, Cp[:n])
-    rho = float(np.max(np.abs(np.linalg.eigvals(Acl)))) if Acl.size else 0.0
+    rho = loop_radius(loop.lti, Ad, Bd, Cp[:n]) if radius is None else float(radius)
     N = t.size
     coef = _combination(Cp[n:], Cp[:n]) if outputs else np.zeros((n, 0))
     keep_x = coef is None  # extra outputs beyond the channels' span: from the logged states

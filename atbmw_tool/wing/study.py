@@ -123,15 +123,14 @@ def _unstable(n: int) -> list[dict]:
 
 def run_set(loop, plant, sampled, job: StudyJob, base) -> tuple[list[dict], float]:
     """One set's per-strut metrics on one plant, and the loop's spectral radius."""
-    from ..simulation.mimo import closed_loop_lti, run_loop
+    from ..simulation.mimo import loop_radius, run_loop
 
     n = job.R.shape[1]
-    Acl, _ = closed_loop_lti(loop.lti, *sampled, np.asarray(plant.C)[:n])
-    rho = float(np.max(np.abs(np.linalg.eigvals(Acl))))
+    rho = loop_radius(loop.lti, *sampled, np.asarray(plant.C)[:n])
     if not rho < 1.0:
         return _unstable(n), rho
     try:
-        run = run_loop(loop, plant, job.t, job.R, sampled=sampled, outputs=False)
+        run = run_loop(loop, plant, job.t, job.R, sampled=sampled, outputs=False, radius=rho)
     except SimulationFailure:
         return _unstable(n), rho
     return _metrics(run, base, job.R, loop.limits), rho

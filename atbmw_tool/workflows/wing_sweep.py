@@ -188,7 +188,7 @@ def wing_sweep_file(wing_path: Path, sets: dict, references: dict, output: Path,
     import pandas as pd
 
     from ..io.convert import load, provenance
-    from ..sweeps.engine import ChunkRun, dask_client, run_chunks
+    from ..sweeps.engine import ChunkRun, dask_client, default_workers, run_chunks
     from ..wing.study import StudyJob
     from .wing import wing_references
 
@@ -210,7 +210,7 @@ def wing_sweep_file(wing_path: Path, sets: dict, references: dict, output: Path,
     n_draws = 1 + int(options.draws)
     workers = options.workers
     if workers is None and options.scheduler is None:
-        workers = _default_workers()
+        workers = default_workers()
     size = max(1, min(CHUNK_DRAWS, math.ceil(n_draws / (4 * (workers or 1)))))
     chunks = [(k, a, min(a + size, n_draws)) for k, a in enumerate(range(0, n_draws, size))]
     if options.scheduler is None:
@@ -242,12 +242,6 @@ def wing_sweep_file(wing_path: Path, sets: dict, references: dict, output: Path,
     write_text_atomic(output / "summary.json", json.dumps(summary, indent=2, default=_plain) + "\n")
     write_text_atomic(output / "summary.md", summary_markdown(summary))
     return summary
-
-
-def _default_workers() -> int:
-    from ..sweeps.engine import default_workers
-
-    return default_workers()
 
 
 def _plain(o):
