@@ -14,7 +14,7 @@ from typing import Annotated, Literal
 
 from pydantic import Field, field_validator, model_validator
 
-from .specs import Number, PositiveNumber, Strict
+from .specs import Number, PositiveNumber, SchemaVersion, Strict
 
 __all__ = ["ActuatorsSpec", "ActuatorSpec", "ACTUATOR_NAME"]
 
@@ -161,7 +161,7 @@ class ActuatorSpec(Strict):
 class ActuatorsSpec(Strict):
     """``kind: actuators``: the project file of ``atbmw init``."""
 
-    schema_version: Literal[1] = Field(description="The spec format's version: 1.")
+    schema_version: SchemaVersion
     kind: Literal["actuators"] = Field(description="`actuators`.")
     actuators: dict[str, ActuatorSpec] = Field(min_length=1,
         description="Actuator name -> its log, columns, units and the options of every stage.")

@@ -7,7 +7,7 @@ import types
 import typing
 from functools import lru_cache
 from pathlib import Path
-from typing import Any, Callable
+from typing import Callable
 
 import numpy as np
 import pydantic
@@ -219,16 +219,10 @@ def model_from_spec(spec: S.ModelSpec) -> StateSpaceModel:
         friction=None if spec.friction is None else friction_from_spec(spec.friction))
 
 
-def _header(kind: str, name: str | None, description: str | None) -> dict[str, Any]:
-    """A spec's ``schema_version`` and ``kind``, with its name and description when given."""
-    return {"schema_version": 1, "kind": kind,
-            **{k: v for k, v in (("name", name), ("description", description)) if v}}
-
-
 def spec_from_model(model: StateSpaceModel, *, description: str | None = None,
                     prov: dict | None = None, identification: dict | None = None,
                     physical: dict | None = None) -> dict:
-    d = _header("state_space", model.name, description)
+    d = S.spec_header("state_space", model.name, description)
     d["domain"] = "discrete" if model.dt else "continuous"
     if model.dt:
         d["dt"] = model.dt
@@ -240,13 +234,7 @@ def spec_from_model(model: StateSpaceModel, *, description: str | None = None,
         d["operating_point"] = {"input": model.u0, "output": model.y0}
     if model.friction is not None:
         d["friction"] = model.friction.as_dict()
-    if physical:
-        d["physical"] = physical
-    if prov:
-        d["provenance"] = prov
-    if identification:
-        d["identification"] = identification
-    return d
+    return {**d, **S.given(physical=physical, provenance=prov, identification=identification)}
 
 
 # ---------------------------------------------------------------- configs and controllers
@@ -315,7 +303,7 @@ def spec_from_controller(ctrl: UieLqgController, *, name: str | None = None,
     >>> list(spec_from_controller(ctrl, name="c"))[:6]
     ['schema_version', 'kind', 'name', 'nominal_model', 'dt', 'discretization']
     """
-    d = _header(ctrl.kind, name, description)
+    d = S.spec_header(ctrl.kind, name, description)
     d["nominal_model"] = spec_from_model(ctrl.nominal_model)
     d["dt"] = float(ctrl.dt)
     d["discretization"] = "zoh"
@@ -326,7 +314,7 @@ def spec_from_controller(ctrl: UieLqgController, *, name: str | None = None,
         d["u_limits"] = [float(v) for v in ctrl.u_limits]
     if not ctrl.anti_windup:
         d["anti_windup"] = False
-    return {**d, **({"spec": spec} if spec else {}), **({"provenance": prov} if prov else {})}
+    return {**d, **S.given(spec=spec, provenance=prov)}
 
 
 # ---------------------------------------------------------------- dispatch
@@ -520,7 +508,7 @@ def pid_from_spec(spec: S.PidSpec):
 def spec_from_pid(pid, *, name: str | None = None, description: str | None = None,
                   nominal_model: StateSpaceModel | None = None, tuning: dict | None = None,
                   prov: dict | None = None, spec: dict | None = None) -> dict:
-    d = _header("pid", name, description)
+    d = S.spec_header("pid", name, description)
     d["form"] = pid.form
     d["dt"] = float(pid.dt)
     d["discretization"] = "zoh"
@@ -532,13 +520,7 @@ def spec_from_pid(pid, *, name: str | None = None, description: str | None = Non
         d["u_limits"] = [float(v) for v in pid.u_limits]
     if nominal_model is not None:
         d["nominal_model"] = spec_from_model(nominal_model)
-    if tuning:
-        d["tuning"] = tuning
-    if spec:
-        d["spec"] = spec
-    if prov:
-        d["provenance"] = prov
-    return d
+    return {**d, **S.given(tuning=tuning, spec=spec, provenance=prov)}
 
 
 def _register_builtin_kinds() -> None:

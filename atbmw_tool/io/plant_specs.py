@@ -11,7 +11,8 @@ from pydantic import Field
 
 from ..errors import AtbmwError
 from ..simulation.pneumatic import PneumaticCylinder, PneumaticParameters
-from .specs import Number, Provenance, Strict, ZpkSpec
+from .specs import (Description, Label, Number, ProvenanceBlock, SchemaVersion, Strict, ZpkSpec,
+                    given, spec_header)
 
 __all__ = ["PneumaticParametersSpec", "PneumaticCylinderSpec", "cylinder_from_spec",
            "spec_from_cylinder", "model_from_zpk_spec"]
@@ -57,21 +58,17 @@ class PneumaticCylinderSpec(Strict):
     position [mm]; disturbance: load force [N].
     """
 
-    schema_version: Literal[1] = Field(description="The spec format's version: 1.")
+    schema_version: SchemaVersion
     kind: Literal["pneumatic_cylinder"] = Field(description="`pneumatic_cylinder`.")
-    name: str | None = Field(None,
-        description="An optional short label, e.g. the file's stem.")
-    description: str | None = Field(None,
-        description="An optional free-text description of what the spec is.")
+    name: Label = None
+    description: Description = None
     parameters: PneumaticParametersSpec = Field(default_factory=PneumaticParametersSpec,
         description="The cylinder's and the valve's physical parameters (each omitted one "
                     "takes the built-in cylinder's).")
     references: dict[str, str] = Field(default_factory=dict,
                                        description="where each parameter value comes from")
     initial_position_mm: Number = Field(75.0, description="rest position at t = 0 [mm]")
-    provenance: Provenance | None = Field(None,
-        description="Where the file came from, written by the tool: its version, the command "
-                    "line, the input files with their sha256, the dependencies' versions.")
+    provenance: ProvenanceBlock = None
 
 
 def cylinder_from_spec(spec: PneumaticCylinderSpec) -> PneumaticCylinder:
@@ -91,18 +88,10 @@ def cylinder_from_spec(spec: PneumaticCylinderSpec) -> PneumaticCylinder:
 def spec_from_cylinder(cyl: PneumaticCylinder, *, name: str | None = None,
                        description: str | None = None, references: dict | None = None,
                        prov: dict | None = None) -> dict:
-    d: dict = {"schema_version": 1, "kind": "pneumatic_cylinder"}
-    if name:
-        d["name"] = name
-    if description:
-        d["description"] = description
-    d["parameters"] = {f.name: getattr(cyl.params, f.name) for f in fields(cyl.params)}
-    if references:
-        d["references"] = references
-    d["initial_position_mm"] = cyl.rest_position_mm
-    if prov:
-        d["provenance"] = prov
-    return d
+    return {**spec_header("pneumatic_cylinder", name, description),
+            "parameters": {f.name: getattr(cyl.params, f.name) for f in fields(cyl.params)},
+            **given(references=references), "initial_position_mm": cyl.rest_position_mm,
+            **given(provenance=prov)}
 
 
 def model_from_zpk_spec(spec: ZpkSpec):

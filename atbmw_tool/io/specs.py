@@ -61,6 +61,38 @@ class Provenance(Strict):
                                    description="explicit conversions of the inputs (time units)")
 
 
+#: The header fields every spec kind shares (``kind`` is each class's own).
+SchemaVersion = Annotated[Literal[1], Field(description="The spec format's version: 1.")]
+Label = Annotated[str | None, Field(description="An optional short label, e.g. the file's stem.")]
+Description = Annotated[str | None, Field(
+    description="An optional free-text description of what the spec is.")]
+ProvenanceBlock = Annotated[Provenance | None, Field(
+    description="Where the file came from, written by the tool: its version, the command line, "
+                "the input files with their sha256, the dependencies' versions.")]
+
+
+def given(**blocks) -> dict:
+    """The blocks that are given (not None, not empty), in order: a spec writes no others.
+
+    Examples
+    --------
+    >>> given(name="B", description=None, provenance={})
+    {'name': 'B'}
+    """
+    return {k: v for k, v in blocks.items() if v}
+
+
+def spec_header(kind: str, name: str | None = None, description: str | None = None) -> dict:
+    """A spec's ``schema_version`` and ``kind``, with its name and description when given.
+
+    Examples
+    --------
+    >>> spec_header("zpk", name="B")
+    {'schema_version': 1, 'kind': 'zpk', 'name': 'B'}
+    """
+    return {"schema_version": 1, "kind": kind, **given(name=name, description=description)}
+
+
 class OperatingPoint(Strict):
     """A linearization's operating point: the model maps ``u - input`` to ``y - output``."""
 
@@ -122,12 +154,10 @@ class PhysicalSpec(Strict):
 class ModelSpec(Strict):
     """``kind: state_space``: ``x' = A x + B u``, ``y = C x + D u``."""
 
-    schema_version: Literal[1] = Field(description="The spec format's version: 1.")
+    schema_version: SchemaVersion
     kind: Literal["state_space"] = Field(description="`state_space`.")
-    name: str | None = Field(None,
-        description="An optional short label, e.g. the file's stem.")
-    description: str | None = Field(None,
-        description="An optional free-text description of what the spec is.")
+    name: Label = None
+    description: Description = None
     domain: Literal["continuous", "discrete"] = Field("continuous",
         description="`continuous` (x' = A x + B u) or `discrete` (x[k+1] = A x[k] + B u[k], "
                     "with `dt`).")
@@ -145,9 +175,7 @@ class ModelSpec(Strict):
     friction: FrictionSpec | None = Field(None, description="friction at the input channel")
     delay: Delay = 0.0
     physical: PhysicalSpec | None = Field(None, description="from identify --physical")
-    provenance: Provenance | None = Field(None,
-        description="Where the file came from, written by the tool: its version, the command "
-                    "line, the input files with their sha256, the dependencies' versions.")
+    provenance: ProvenanceBlock = None
     identification: dict | None = Field(None, description="estimation results, from atbmw identify")
 
     @field_validator("A", "B", "C", "D")
@@ -193,12 +221,10 @@ class ZpkSpec(Strict):
     expanded polynomials.
     """
 
-    schema_version: Literal[1] = Field(description="The spec format's version: 1.")
+    schema_version: SchemaVersion
     kind: Literal["zpk"] = Field(description="`zpk`.")
-    name: str | None = Field(None,
-        description="An optional short label, e.g. the file's stem.")
-    description: str | None = Field(None,
-        description="An optional free-text description of what the spec is.")
+    name: Label = None
+    description: Description = None
     poles: list[Root] = Field(min_length=1, description="[re, im] or a real number")
     zeros: list[Root] = Field(default_factory=list, description="[re, im] or a real number")
     gain: Number = Field(description="k of k prod(s - z) / prod(s - p), not the static gain")
@@ -208,9 +234,7 @@ class ZpkSpec(Strict):
     output: SignalSpec = Field(
         description="The output channel: `{name, unit}`, e.g. `{name: stroke, unit: mm}`.")
     operating_point: OperatingPoint | None = Field(None, description="for linearizations")
-    provenance: Provenance | None = Field(None,
-        description="Where the file came from, written by the tool: its version, the command "
-                    "line, the input files with their sha256, the dependencies' versions.")
+    provenance: ProvenanceBlock = None
     #: A zpk model is linear and identified by no one: readers of a model spec's blocks see none.
     friction: ClassVar[None] = None
     physical: ClassVar[None] = None
@@ -292,15 +316,11 @@ DesignWeights = spec_model(DesignConfig, "DesignWeights",
 class DesignConfigSpec(DesignWeights):
     """``kind: design_config``: weights for ``atbmw design``."""
 
-    schema_version: Literal[1] = Field(description="The spec format's version: 1.")
+    schema_version: SchemaVersion
     kind: Literal["design_config"] = Field(description="`design_config`.")
-    name: str | None = Field(None,
-        description="An optional short label, e.g. the file's stem.")
-    description: str | None = Field(None,
-        description="An optional free-text description of what the spec is.")
-    provenance: Provenance | None = Field(None,
-        description="Where the file came from, written by the tool: its version, the command "
-                    "line, the input files with their sha256, the dependencies' versions.")
+    name: Label = None
+    description: Description = None
+    provenance: ProvenanceBlock = None
 
 
 GainsSpec = spec_model(UieLqgGains, "GainsSpec",
@@ -324,13 +344,11 @@ ULimits = Annotated[list[Number], Field(min_length=2, max_length=2)]
 class ControllerSpec(Strict):
     """``kind: uie_lqg`` (or ``lqg`` with ``K_d = 0``): a designed controller."""
 
-    schema_version: Literal[1] = Field(description="The spec format's version: 1.")
+    schema_version: SchemaVersion
     kind: Literal["uie_lqg", "lqg"] = Field(
         description="`uie_lqg`, or `lqg` for the plain LQG servo (K_d = 0).")
-    name: str | None = Field(None,
-        description="An optional short label, e.g. the file's stem.")
-    description: str | None = Field(None,
-        description="An optional free-text description of what the spec is.")
+    name: Label = None
+    description: Description = None
     nominal_model: ModelSpec = Field(
         description="The continuous-time model the controller was designed on (an inline "
                     "`state_space` spec).")
@@ -349,9 +367,7 @@ class ControllerSpec(Strict):
     anti_windup: bool = Field(True, description="feed the saturation back (false: as before "
                                                  "anti-windup, for comparisons)")
     spec: dict | None = Field(None, description="design by targets: targets, achieved, weights")
-    provenance: Provenance | None = Field(None,
-        description="Where the file came from, written by the tool: its version, the command "
-                    "line, the input files with their sha256, the dependencies' versions.")
+    provenance: ProvenanceBlock = None
 
     _limits = field_validator("u_limits")(_ordered_limits)
 
@@ -376,12 +392,10 @@ PidGainsSpec = spec_model(PidController, "PidGainsSpec",
 class PidSpec(Strict):
     """``kind: pid``: a 2-DOF PIDF, ``u = K_P(b r - y) + K_I/s (r - y) + K_D N s/(s+N) (c r - y)``."""
 
-    schema_version: Literal[1] = Field(description="The spec format's version: 1.")
+    schema_version: SchemaVersion
     kind: Literal["pid"] = Field(description="`pid`.")
-    name: str | None = Field(None,
-        description="An optional short label, e.g. the file's stem.")
-    description: str | None = Field(None,
-        description="An optional free-text description of what the spec is.")
+    name: Label = None
+    description: Description = None
     form: Literal["pidf", "pid", "pi", "pd"] = Field("pidf",
         description="Structure label: `pidf`, `pid`, `pi` (K_D = 0) or `pd` (K_I = 0).")
     dt: PositiveNumber = Field(0.001, description="sample time [s] the controller runs at")
@@ -400,8 +414,6 @@ class PidSpec(Strict):
     nominal_model: ModelSpec | None = Field(None, description="the model it was tuned on")
     tuning: dict | None = Field(None, description="target and achieved margins")
     spec: dict | None = Field(None, description="design by targets: targets, achieved, weights")
-    provenance: Provenance | None = Field(None,
-        description="Where the file came from, written by the tool: its version, the command "
-                    "line, the input files with their sha256, the dependencies' versions.")
+    provenance: ProvenanceBlock = None
 
     _limits = field_validator("u_limits")(_ordered_limits)

@@ -15,7 +15,8 @@ from typing import Annotated, Literal, Union
 
 from pydantic import BeforeValidator, Field, model_validator
 
-from .specs import ModelSpec, Number, PositiveNumber, Strict, ZpkSpec
+from .specs import (Description, Label, ModelSpec, Number, PositiveNumber, SchemaVersion, Strict,
+                    ZpkSpec)
 
 __all__ = ["WingSpec", "MemberSpec", "SkinSpec", "wing_from_spec"]
 
@@ -102,12 +103,10 @@ class WingSpec(Strict):
     (('B',), 37.5)
     """
 
-    schema_version: Literal[1] = Field(description="The spec format's version: 1.")
+    schema_version: SchemaVersion
     kind: Literal["wing"] = Field(description="`wing`.")
-    name: str | None = Field(None,
-        description="An optional short label, e.g. the file's stem.")
-    description: str | None = Field(None,
-        description="An optional free-text description of what the spec is.")
+    name: Label = None
+    description: Description = None
     nodes: dict[NodeName, Annotated[list[Number], Field(min_length=2, max_length=2)]] = Field(
         min_length=2, description="name -> [x, y] in mm")
     fixed: list[NodeName] = Field(min_length=1, description="the nodes fixed to the spar")
