@@ -39,7 +39,7 @@ from ..models import Signal, StateSpaceModel
 from . import diagnostics as dg
 from .known_loop import KnownLoop, default_smoothing
 from ..lti.discretize import delay_split
-from .pem import IdentResult
+from .pem import IdentResult, _params_dict, _statistics
 from .structures import make_structure
 
 __all__ = ["FrictionIdentResult", "FrictionFitOptions", "identify_friction", "simulate_record", "JACOBIAN"]
@@ -489,16 +489,9 @@ def _friction_result(sim, lay, fitted, record, opts, loop, validation, lin) -> F
     A, B, C, law = sim.plant(p, fvals)
     ys, us = sim.run(p, fvals, x0)
     e = y - ys
-    N, d = y.size, res.x.size
     finite = bool(np.all(np.isfinite(e)))
-    sandwich = sandwich_covariance(res.jac * scale, e) if finite and N > d else None
-    cov = sandwich.covariance if sandwich is not None else np.full((d, d), np.nan)
-    names = lay.names(st)
-    sd = dict(zip(names, np.sqrt(np.clip(np.diag(cov), 0.0, None)).tolist()))
-    std = {n: (0.0 if n not in sd else sd[n]) for n in st.param_names}
-    std.update({k: sd[k] for k in names if k not in std})
-    V = float(np.mean(e * e)) if finite else float("inf")
-    crit = dg.information_criteria(V, N, d)
+    sandwich = sandwich_covariance(res.jac * scale, e) if finite and y.size > res.x.size else None
+    stats = _statistics(sandwich, lay.names(st), st.param_names, e, u)
     model = StateSpaceModel(A, B, C, dt=None, input=opts.input, output=opts.output, friction=law,
                             delay=float(fvals["delay"]))
     fit = {"estimation": {"simulation": dg.nrmse_fit(y, ys)}}
@@ -515,21 +508,17 @@ def _friction_result(sim, lay, fitted, record, opts, loop, validation, lin) -> F
     if gtau is not None:
         from .known_loop import physical_parameters
 
-        phys = dict(physical_parameters(gtau, values, names, cov), gtau=float(gtau))
-    success = bool(res.status > 0 and finite)
+        phys = dict(physical_parameters(gtau, values, stats["free_names"], stats["covariance"]),
+                    gtau=float(gtau))
     return FrictionIdentResult(
-        model=model, parameters={n: float(v) for n, v in zip(st.param_names, p)}, std=std,
-        covariance=cov, free_names=names, K=np.zeros(st.order), x0=np.asarray(x0, float).copy(),
-        dt=sim.dt, n_samples=N, loss=V, mse=V, fpe=crit["fpe"], aic=crit["aic"], bic=crit["bic"],
-        fit=fit, residual_tests=dg.residual_tests(e, u) if finite else dg.ResidualTests.unavailable(),
-        success=success, status=int(res.status) if finite else -2,
+        model=model, parameters=_params_dict(st, p), K=np.zeros(st.order),
+        x0=np.asarray(x0, float).copy(), dt=sim.dt, fit=fit, success=bool(res.status > 0 and finite),
+        status=int(res.status) if finite else -2,
         message=str(res.message) if finite else "the friction simulation blew up",
         nfev=int(sim.runs), structure=st.name, focus="simulation",
         init=f"linear PEM ({lin.init}) + Coulomb scan", starts=(), friction=law, substeps=sim.sub,
         loop=None if loop is None else loop.as_dict(), input_check=check, physical=phys,
-        covariance_method=sandwich.method if sandwich is not None else "",
-        validation_residual_tests=val_tests,
-        std_white={} if sandwich is None else dict(zip(names, sandwich.white_std.tolist())))
+        validation_residual_tests=val_tests, **stats)
 
 
 def _validation_fit(sim: _Simulator, fitted: tuple, validation: tuple, loop):

@@ -61,7 +61,7 @@ from .covariance import sandwich_covariance
 from .delay_search import (check_delay_length, delay_sensitivity, hold_zeros_for_delay,
                            identify_with_delay)
 from .record_checks import check_record
-from .structures import Structure, discretize, make_structure
+from .structures import Structure, make_structure
 
 __all__ = ["IdentResult", "identify"]
 
@@ -352,14 +352,11 @@ def _identify(setup: _FitSetup, rec: _Record) -> IdentResult:
 def _initial_estimates(setup: _FitSetup, rec: _Record) -> list:
     """``(output error, label, p)`` of every initial estimate, fixed values set, best first."""
     st, fix = setup.structure, setup.options.fix
-    fixed_vals = np.zeros(st.n_params)
-    for k, v in fix.items():
-        fixed_vals[st.param_names.index(k)] = float(v)
 
     def with_fixed(p):
         q = np.array(p, dtype=float)
-        for k in fix:
-            q[st.param_names.index(k)] = fixed_vals[st.param_names.index(k)]
+        for k, v in fix.items():
+            q[st.param_names.index(k)] = float(v)
         return q
 
     if setup.start is not None:
@@ -438,12 +435,7 @@ def _output_error(st: Structure, p, rec: _Record, estimate_x0: bool, delay: floa
     x0 = (x0_least_squares(st, p, zeroK, rec.dt, u, y, delay) if estimate_x0
           else np.zeros(st.order))
     with np.errstate(all="ignore"):
-        A, B, C = st.matrices(p)
-        if delay:
-            sampled = dg.innovations(StateSpaceModel(A, B, C, delay=delay), rec.dt)
-        else:
-            Ad, Bd, _, _ = discretize(A, B, None, rec.dt)
-            sampled = dg.Innovations(Ad, Bd, zeroK, C, 0.0)
+        sampled = dg.innovations(StateSpaceModel(*st.matrices(p), delay=delay), rec.dt)
         e = y - dg.predict(sampled, u, y, x0=x0, horizon=None)
         V = float(np.mean(e * e))
     return V if np.isfinite(V) else np.inf
@@ -481,13 +473,16 @@ def _params_dict(st: Structure, p) -> dict:
     return {nme: float(v) for nme, v in zip(st.param_names, p)}
 
 
+def _model(setup: _FitSetup, p) -> StateSpaceModel:
+    """The structure's model at ``p`` behind the fit's delay, with the result's signals."""
+    return StateSpaceModel(*setup.structure.matrices(p), dt=None, input=setup.input,
+                           output=setup.output, delay=setup.delay)
+
+
 def _failed_result(setup: _FitSetup, rec: _Record, *, p, nfev: int, init_label: str,
                    starts: tuple, message: str) -> IdentResult:
-    st = setup.structure
-    A, B, C = st.matrices(p)
-    n = st.order
-    model = StateSpaceModel(A, B, C, dt=None, input=setup.input, output=setup.output,
-                            delay=setup.delay)
+    st, n = setup.structure, setup.structure.order
+    model = _model(setup, p)
     names = tuple(st.param_names[i] for i in setup.unknowns.free)
     nan = float("nan")
     return IdentResult(
@@ -504,14 +499,11 @@ def _failed_result(setup: _FitSetup, rec: _Record, *, p, nfev: int, init_label: 
 def _finish(setup: _FitSetup, rec: _Record, *, pred: Predictor, res, nfev: int, label: str,
             starts: tuple) -> IdentResult:
     """The result of the best start: parameters, covariance, criteria, fits, residual tests."""
-    st, y, N = setup.structure, rec.y, rec.N
+    st, y = setup.structure, rec.y
     theta = res.x
     p, K, x0 = pred.split(theta)
-    A, B, C = st.matrices(p)
-    model = StateSpaceModel(A, B, C, dt=None, input=setup.input, output=setup.output,
-                            delay=setup.delay)
+    model = _model(setup, p)
     e = pred.residuals(theta)
-    d = pred.size
     success, status, message = _status(res, setup.options.max_nfev)
     finite = np.all(np.isfinite(e))
     scale = np.max(np.abs(y)) + np.std(y) + 1e-300
@@ -519,28 +511,34 @@ def _finish(setup: _FitSetup, rec: _Record, *, pred: Predictor, res, nfev: int, 
         success, status = False, -2
         message = "fit blew up: the predicted output is not finite or diverges"
 
-    V = float(np.mean(e * e)) if finite else float("inf")
     sandwich, names = _parameter_covariance(setup, rec, pred, theta, e)
-    cov = sandwich.covariance if sandwich is not None else np.full((len(names),) * 2, np.nan)
-    sd = np.sqrt(np.clip(np.diag(cov), 0, None))
-    std = {nme: 0.0 for nme in st.param_names if nme in setup.options.fix}
-    std.update({nme: float(s) for nme, s in zip(names, sd)})
-    std = {nme: std[nme] for nme in (*st.param_names, *names[len(pred.free):])}
-    d = len(names)
-    white = {}
-    if sandwich is not None:
-        white = dict(zip(names, np.sqrt(np.clip(np.diag(sandwich.white), 0, None)).tolist()))
-    crit = dg.information_criteria(V, N, d)
-    rt = dg.residual_tests(e, rec.u) if finite else dg.ResidualTests.unavailable()
     fit, val_tests = _fits(setup, rec, model, p, K, x0, e)
-    return IdentResult(model=model, parameters=_params_dict(st, p), std=std, covariance=cov,
-                       free_names=names, K=K.ravel().copy(), x0=np.asarray(x0, float).copy(),
-                       dt=rec.dt, n_samples=N, loss=V, mse=V, fpe=crit["fpe"], aic=crit["aic"],
-                       bic=crit["bic"], fit=fit, validation_residual_tests=val_tests,
-                       residual_tests=rt, success=success, status=status, message=message, nfev=nfev,
-                       structure=setup.options.structure, focus=setup.options.focus, init=label,
-                       starts=starts, std_white=white,
-                       covariance_method=sandwich.method if sandwich is not None else "")
+    return IdentResult(model=model, parameters=_params_dict(st, p), K=K.ravel().copy(),
+                       x0=np.asarray(x0, float).copy(), dt=rec.dt, fit=fit,
+                       validation_residual_tests=val_tests, success=success, status=status,
+                       message=message, nfev=nfev, structure=setup.options.structure,
+                       focus=setup.options.focus, init=label, starts=starts,
+                       **_statistics(sandwich, names, st.param_names, e, rec.u))
+
+
+def _statistics(sandwich, names: tuple, param_names: tuple, e, u) -> dict:
+    """The :class:`IdentResult` fields that follow from a fit's residuals ``e`` (on the input
+    ``u``) and the covariance ``sandwich`` of its free parameters ``names`` (None where it is
+    undefined): loss and criteria, covariance and σ (0 for a structure parameter not in
+    ``names``, a fixed one), the residual tests."""
+    finite = bool(np.all(np.isfinite(e)))
+    d = len(names)
+    V = float(np.mean(e * e)) if finite else float("inf")
+    cov = sandwich.covariance if sandwich is not None else np.full((d, d), np.nan)
+    sd = dict(zip(names, np.sqrt(np.clip(np.diag(cov), 0.0, None)).tolist()))
+    std = {nme: sd.get(nme, 0.0) for nme in param_names}
+    std.update({nme: sd[nme] for nme in names if nme not in std})
+    crit = dg.information_criteria(V, e.size, d)
+    return dict(std=std, covariance=cov, free_names=tuple(names), n_samples=e.size, loss=V,
+                mse=V, fpe=crit["fpe"], aic=crit["aic"], bic=crit["bic"],
+                residual_tests=dg.residual_tests(e, u) if finite else dg.ResidualTests.unavailable(),
+                std_white={} if sandwich is None else dict(zip(names, sandwich.white_std.tolist())),
+                covariance_method=sandwich.method if sandwich is not None else "")
 
 
 def _parameter_covariance(setup: _FitSetup, rec: _Record, pred: Predictor, theta, e):
