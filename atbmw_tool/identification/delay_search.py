@@ -128,21 +128,21 @@ def identify_with_delay(setup, rec, fit):
 
     grid = _grid(loss, fits, rec.N, dt)
     best_delay = min(grid, key=lambda g: g[1])[0]
-    start = _parameters(fits[best_delay], setup)
+    start = _parameters(fits[best_delay])
     found = minimize_scalar(lambda d: loss(d, start), bounds=(max(best_delay - dt, 0.0),
                                                               best_delay + dt),
                             method="bounded", options={"xatol": XATOL * dt})
     delay = float(found.x) if found.fun <= dict(grid)[best_delay] else best_delay
-    start = _parameters(fits.get(delay, fits[best_delay]), setup)
+    start = _parameters(fits.get(delay, fits[best_delay]))
     res = fit(replace(setup, options=replace(setup.options, n_starts=1), delay=delay,
                       delay_free=True, start=start), rec)
     grid_losses = tuple((f"delay {g[0] * 1e3:.6g} ms", g[1]) for g in grid)
     return replace(res, starts=res.starts + grid_losses)
 
 
-def _parameters(res, setup) -> np.ndarray:
+def _parameters(res) -> np.ndarray:
     """The structure parameters of a fit, in the structure's order (a warm start)."""
-    return np.array([res.parameters[nm] for nm in setup.structure.param_names])
+    return np.array(list(res.parameters.values()))
 
 
 def _grid(loss, fits: dict, n_samples: int, dt: float) -> list:
@@ -151,9 +151,7 @@ def _grid(loss, fits: dict, n_samples: int, dt: float) -> list:
     grid = [(0.0, loss(0.0))]
     for m in range(1, delay_grid_limit(n_samples, dt) + 1):
         prev = fits.get(grid[-1][0])
-        start = None
-        if prev is not None and prev.success:
-            start = np.array(list(prev.parameters.values()))
+        start = _parameters(prev) if prev is not None and prev.success else None
         grid.append((m * dt, loss(m * dt, start)))
         best = min(range(len(grid)), key=lambda i: grid[i][1])
         if len(grid) - 1 - best >= PATIENCE:

@@ -113,13 +113,8 @@ def subspace(u: np.ndarray, y: np.ndarray, order: int, horizon: int | None = Non
     # B and x0 by least squares: y = C A^k x0 + sum C A^(k-1-m) B u[m]
     B, _ = _fit_b_x0(A, C, u, y)
     # the realisation is arbitrary up to similarity; convert to canonical for robustness
-    num, den = _dtf(A, B, C)
-    return _observable_discrete(den[1:], num)
-
-
-def _dtf(A, B, C):
     num, den = transfer_coefficients(A, B, C)
-    return num, den
+    return _observable_discrete(den[1:], num)
 
 
 def _fit_b_x0(A: np.ndarray, C: np.ndarray, u: np.ndarray, y: np.ndarray):

@@ -160,7 +160,10 @@ class Predictor:
 
     def split(self, theta):
         """Full structure parameters (n_params,), ``K`` (n, 1) and ``x0`` (n,) at ``theta``."""
-        nat = self.natural(theta)
+        return self._parts(self.natural(theta))
+
+    def _parts(self, nat):
+        """Full structure parameters, ``K`` (n, 1) and ``x0`` (n,) of natural parameters."""
         nf = self.free.size
         p = self._p(nat)
         K = nat[nf:nf + self.nK].reshape(-1, 1) if self.nK else np.zeros((self.n, 1))
@@ -206,10 +209,7 @@ class Predictor:
 
     # ---- predictor
     def _run(self, nat, derivatives: bool):
-        nf = self.free.size
-        p = self._p(nat)
-        K = nat[nf:nf + self.nK].reshape(-1, 1) if self.nK else np.zeros((self.n, 1))
-        x0 = nat[nf + self.nK:] if self.nx else np.zeros(self.n)
+        p, K, x0 = self._parts(nat)
         A, B, C = self.st.matrices(p)
         n, u, y = self.n, self.u, self.y
         with np.errstate(all="ignore"):
