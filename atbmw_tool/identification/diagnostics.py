@@ -12,7 +12,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..errors import DataError
-from ..timegrid import uniform_dt as _uniform_dt
+from ..timegrid import uniform_dt
 from ..models import StateSpaceModel
 from .known_loop import KnownLoop
 from ..lti.discretize import delay_split
@@ -21,11 +21,6 @@ from .structures import discretize, dot, lstsq_tall, mix, state_filter
 
 __all__ = ["nrmse_fit", "compare", "predict", "Innovations", "innovations", "ResidualTests", "residual_tests",
            "information_criteria", "simulate_pd_loop", "uniform_dt"]
-
-def uniform_dt(t: np.ndarray, name: str = "t") -> float:
-    """Sample time of a strictly increasing, uniformly sampled ``t`` (N,); see
-    :func:`atbmw_tool.timegrid.uniform_dt` (raises :class:`DataError` otherwise)."""
-    return _uniform_dt(t, name=name)
 
 
 def nrmse_fit(y: np.ndarray, yhat: np.ndarray) -> float:

@@ -14,7 +14,7 @@ CSV dialect: the delimiter (``,``, ``;`` or tab) is sniffed from the header line
 decimal comma needs ``decimal=","`` and is otherwise refused with a message saying so.
 
 Reading returns a :class:`Log` of 1-D float arrays; validation of time grids lives in
-:func:`require_uniform_time`.
+:func:`atbmw_tool.timegrid.uniform_dt`.
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ from ..errors import AtbmwWarning, DataError
 from .atomic import atomic_path
 from .units import check_unit, warn_implausible_sampling
 
-__all__ = ["Log", "read_log", "write_log", "require_uniform_time", "MAX_LOG_SAMPLES",
+__all__ = ["Log", "read_log", "write_log", "MAX_LOG_SAMPLES",
            "split_unit", "check_log_path", "TIME_UNITS", "LOG_FORMATS"]
 
 META_KEY = b"atbmw"
@@ -297,14 +297,6 @@ def read_log(path: str | Path, *, mat_variables: tuple[str, ...] | None = None,
                     hint="use .parquet, .csv or .mat")
 
 
-def _numeric(name: str, values, source: str) -> np.ndarray:
-    try:
-        a = np.asarray(values, dtype=float).ravel()
-    except (TypeError, ValueError):
-        raise DataError(f"column '{name}' is not numeric", source=source, field=name) from None
-    return a
-
-
 def _named_units(names, recorded: dict, source: str) -> tuple[dict[str, str], dict[str, str]]:
     """``(bare name of each raw name, units)``: names' ``[unit]`` merged with recorded units.
 
@@ -488,13 +480,6 @@ def _read_mat(p: Path, src: str, names) -> Log:
         raise DataError("the .mat file holds no vector variables", source=src)
     lengths = {k: v.size for k, v in cols.items()}
     return Log(columns=cols, units=units, metadata={"scalars": scalars, "lengths": lengths}, source=src)
-
-
-def require_uniform_time(t: np.ndarray, *, source: str | None = None, name: str = "t") -> float:
-    """Check ``t`` is finite, strictly increasing and uniformly sampled; return dt."""
-    from ..timegrid import uniform_dt
-
-    return uniform_dt(t, name=name, source=source)
 
 
 def write_log(path: str | Path, columns: dict[str, np.ndarray], *, units: dict[str, str] | None = None,

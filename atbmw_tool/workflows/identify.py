@@ -15,7 +15,8 @@ from ..errors import AtbmwWarning, DataError, IdentificationError
 from ..io.atomic import check_output_dir, check_output_path
 from ..io.convert import provenance, save, sha256_file
 from ..io.option_text import parse_fix
-from ..io.logs import read_log, require_uniform_time
+from ..io.logs import read_log
+from ..timegrid import uniform_dt
 from ..io.yamlio import plain
 from ..models import Signal
 from ..options import Detrend, IdentifyFileOptions, IdentifyOptions
@@ -154,7 +155,7 @@ def read_record(path: str | Path, sel: LogSelection, *, warn_units: bool = True)
         if bad.size:
             raise DataError(f"column '{name}' has NaN or Inf (first at row {bad[0]})", source=src,
                             field=name, hint="remove or interpolate the dropout first")
-    require_uniform_time(t, source=src, name=sel.time or "t")
+    uniform_dt(t, source=src, name=sel.time or "t")
     if sel.t_range is not None:
         keep = (t >= sel.t_range[0]) & (t <= sel.t_range[1])
         if keep.sum() < 2:
