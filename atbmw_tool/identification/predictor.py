@@ -11,7 +11,9 @@ from typing import NamedTuple
 import numpy as np
 
 from ..lti.discretize import delay_split
+from ..models import StateSpaceModel
 from .delayed_input import delayed_gains, delayed_gains_with_derivatives, lagged_inputs
+from .diagnostics import innovations
 from .structures import (Structure, discretize, discretize_with_derivatives, dot, gram,
                          lstsq_tall, mix, output_filter, state_filter)
 
@@ -414,21 +416,14 @@ class Predictor:
 def x0_least_squares(st: Structure, p, K, dt, u, y, delay: float = 0.0) -> np.ndarray:
     """Initial state minimising the one-step errors for fixed ``p`` and ``K`` (affine in x0),
     behind an input dead time ``delay`` (s)."""
-    A, B, C = st.matrices(p)
     n = st.order
     with np.errstate(all="ignore"):
-        Ad, Bd, Kd, _ = discretize(A, B, K, dt)
-        F = Ad - Kd @ C
+        sampled = innovations(StateSpaceModel(*st.matrices(p), delay=delay), dt, K)
         V = np.zeros((n, n + 1, u.size))
-        if delay > 0:
-            m, f = delay_split(delay, dt)
-            V[:, 0, 1:] = mix(delayed_gains(A, B, dt, f), lagged_inputs(u, m, f > 0)[:, :-1])
-        else:
-            V[:, 0, 1:] = Bd * u[None, :-1]
-        V[:, 0, 1:] += Kd * y[None, :-1]
+        V[:, 0, 1:] = sampled.input_term(u) + sampled.Kd * y[None, :-1]
         for j in range(n):
             V[j, j + 1, 0] = 1.0
-        out = output_filter(F, C, V)
+        out = output_filter(sampled.Ad - sampled.Kd @ sampled.C, sampled.C, V)
     base, Phi = out[0], out[1:].T
     if not (np.all(np.isfinite(base)) and np.all(np.isfinite(Phi))):
         return np.zeros(n)
