@@ -140,15 +140,17 @@ def parse_named_limits(items) -> dict[str, tuple[float, float]]:
     >>> parse_named_limits(["B=-10:10"])
     {'B': (-10.0, 10.0)}
     """
-    out = {}
     form, hint = "NAME=LO:HI in input units", "e.g. --u-limits B=-10:10"
-    for name, text in parse_named(items, "--u-limits", form, "B=-10:10").items():
-        lo, sep, hi = text.partition(":")
-        if not sep:
-            raise refuse("--u-limits", f"{name}={text}", form, hint)
-        out[name] = tuple(number(x, "--u-limits", form, hint, given=f"{name}={text}")
-                          for x in (lo, hi))
-    return out
+    return {name: _bounds(text, "--u-limits", form, hint, given=f"{name}={text}")
+            for name, text in parse_named(items, "--u-limits", form, "B=-10:10").items()}
+
+
+def _bounds(text: str, option: str, form: str, hint: str, given: str) -> tuple[float, float]:
+    """``"LO:HI"`` -> ``(LO, HI)``, two numbers; else :func:`refuse` quoting ``given``."""
+    lo, sep, hi = str(text).partition(":")
+    if not sep:
+        raise refuse(option, given, form, hint)
+    return tuple(number(x, option, form, hint, given=given) for x in (lo, hi))
 
 
 def parse_range(text, option: str) -> tuple[float, float]:
@@ -160,10 +162,7 @@ def parse_range(text, option: str) -> tuple[float, float]:
     (0.001, 0.005)
     """
     hint = f"e.g. {option} 0.001:0.005"
-    lo, sep, hi = str(text).partition(":")
-    if not sep:
-        raise refuse(option, text, "MIN:MAX in seconds", hint)
-    lo, hi = (number(x, option, "MIN:MAX in seconds", hint, given=text) for x in (lo, hi))
+    lo, hi = _bounds(text, option, "MIN:MAX in seconds", hint, given=text)
     if not 0 < lo <= hi:
         raise refuse(option, text, "MIN:MAX with 0 < MIN <= MAX (seconds)", hint)
     return lo, hi
@@ -245,12 +244,9 @@ def parse_loop(text, dt: float):
         raise refuse("--loop", text, form, hint)
     limits = vals.get("u_limits")
     if "u_limits" in vals:
-        lo, colon, hi = (limits or "").partition(":")
-        lim = tuple(number(x, "--loop", f"{form} with LO, HI numbers", hint, given=text)
-                    for x in (lo, hi))
-        if not colon or not lim[0] < lim[1]:
+        limits = _bounds(limits or "", "--loop", f"{form} with LO, HI numbers", hint, given=text)
+        if not limits[0] < limits[1]:
             raise refuse("--loop", text, f"{form} with LO < HI", hint)
-        limits = lim
     kp, kv = (number(vals[k], "--loop", f"{form} with K numbers", hint, given=text)
               for k in ("kp", "kv"))
     return KnownLoop(kp=kp, kv=kv, u_limits=limits, dt=float(dt))
