@@ -184,8 +184,7 @@ class _Layout:
         p = self.p_fixed.copy()
         p[self.free] = theta[:k]
         fvals = {"delay": self.delay, **dict(zip(self.terms, theta[k:k + len(self.terms)]))}
-        x0 = theta[k + len(self.terms):]
-        return p, fvals, x0 if self.n_x0 else np.zeros(self.p_fixed.size and 0)
+        return p, fvals, theta[k + len(self.terms):]
 
     def names(self, st) -> tuple:
         return (tuple(st.param_names[i] for i in self.free) + self.terms
