@@ -42,7 +42,7 @@ from scipy import fft as sfft
 from ..errors import AtbmwWarning, DataError
 
 __all__ = ["SandwichCovariance", "sandwich_covariance", "choose_lags", "lag_window",
-           "residual_autocovariance", "scaled_pinv", "white_covariance",
+           "residual_autocovariance", "scaled_pinv", "white_covariance", "delta_std",
            "RUN_LAGS", "SAFETY_FACTOR", "MAX_LAG_FRACTION", "WINDOWS"]
 
 #: Consecutive lags the autocorrelation must stay inside its 99 % band (:func:`choose_lags`).
@@ -391,3 +391,29 @@ def sandwich_covariance(J: np.ndarray, e: np.ndarray, *, lags: int | None = None
     return SandwichCovariance(covariance=P, white=white, std=std, white_std=white_std,
                               inflation=inflation, lags=int(lags), window=window, capped=capped,
                               method=method)
+
+
+def delta_std(f, values: dict, names, covariance, rel_step: float, floor: float):
+    """``f(values)`` (m,) and its σ (m,) by the delta method: central differences of ``f``
+    along each of ``names`` (the order of ``covariance``) that ``values`` holds, by
+    ``rel_step * max(|v|, floor)``; σ is NaN for an empty or a non-finite ``covariance``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> delta_std(lambda v: 2.0 * v["a"], {"a": 1.0}, ("a", "K1"), np.diag([0.25, 1.0]),
+    ...           1e-6, 1e-9)[1].round(9).tolist()
+    [1.0]
+    """
+    base = np.atleast_1d(np.asarray(f(values), dtype=float))
+    J = np.zeros((base.size, len(names)))
+    for j, name in enumerate(names):
+        if name in values:
+            h = rel_step * max(abs(values[name]), floor)
+            hi, lo = dict(values), dict(values)
+            hi[name] += h
+            lo[name] -= h
+            J[:, j] = (np.atleast_1d(f(hi)) - np.atleast_1d(f(lo))) / (2 * h)
+    if not (np.size(covariance) and np.all(np.isfinite(covariance))):
+        return base, np.full(base.size, np.nan)
+    return base, np.sqrt(np.clip(np.diag(J @ covariance @ J.T), 0.0, None))

@@ -125,31 +125,22 @@ def friction_correlation(t, y, ysim) -> float:
 def gain_with_std(model, covariance, free_names, parameters, structure: str, order: int,
                   duration: float) -> tuple[float, float]:
     """A fit's gain and its σ (delta method): ``G(0)``, or ``s G(s)`` at 0 with an integrator."""
+    from .covariance import delta_std
     from .structures import make_structure, transfer_coefficients
 
     st = make_structure(structure, order)
     delta = integrator_distance(duration)
 
-    def gain(p):
-        A, B, C = st.matrices(p)
+    def gain(v):
+        A, B, C = st.matrices(np.array([v[n] for n in st.param_names]))
         num, den = transfer_coefficients(A, B, C)
         if abs(den[-1]) <= delta * abs(den[-2]) + 1e-300:  # a pole within delta of 0
             return float(num[-1] / den[-2])
         return float(num[-1] / den[-1])
 
-    p = np.array([parameters[n] for n in st.param_names])
-    g = gain(p)
-    J = np.zeros(len(free_names))
-    for j, name in enumerate(free_names):
-        if name in st.param_names:
-            i = st.param_names.index(name)
-            h = 1e-6 * max(abs(p[i]), 1e-9)
-            hi, lo = p.copy(), p.copy()
-            hi[i] += h
-            lo[i] -= h
-            J[j] = (gain(hi) - gain(lo)) / (2 * h)
-    var = float(J @ np.asarray(covariance) @ J) if np.all(np.isfinite(covariance)) else np.nan
-    return g, float(np.sqrt(max(var, 0.0)))
+    values = {n: parameters[n] for n in st.param_names}
+    g, sd = delta_std(gain, values, free_names, np.asarray(covariance), 1e-6, 1e-9)
+    return float(g[0]), float(sd[0])
 
 
 def identification_hints(t, u, y, poles, fit: dict, *, ysim=None, gains=None) -> list[str]:

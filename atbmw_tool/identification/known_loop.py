@@ -24,6 +24,7 @@ import numpy as np
 
 from ..errors import DataError
 from ..friction import FRICTION_TERMS
+from .covariance import delta_std
 
 __all__ = ["KnownLoop", "motion", "default_smoothing", "physical_parameters",
            "SMOOTHING_FRACTION"]
@@ -129,17 +130,7 @@ def physical_parameters(gtau: float, values: dict, names: tuple, cov: np.ndarray
         return np.array([M, gtau * v.get("viscous", 0.0) - v["a22"] * M,
                          gtau * v.get("coulomb", 0.0), gtau * v.get("offset", 0.0)])
 
-    base = phys(values)
-    J = np.zeros((4, len(names)))
-    for j, name in enumerate(names):
-        if name not in values:
-            continue
-        h = 1e-7 * max(abs(values[name]), 1e-12)
-        hi, lo = dict(values), dict(values)
-        hi[name] += h
-        lo[name] -= h
-        J[:, j] = (phys(hi) - phys(lo)) / (2 * h)
-    sd = np.sqrt(np.clip(np.diag(J @ cov @ J.T), 0.0, None)) if cov.size else np.full(4, np.nan)
+    base, sd = delta_std(phys, values, names, cov, 1e-7, 1e-12)
     keys = ("M", "Fv", "Fc", "offset")
     out = {k: float(v) for k, v in zip(keys, base)}
     out["std"] = {k: float(s) for k, s in zip(keys, sd)}
