@@ -382,12 +382,9 @@ def load_spec(path: str | Path, expect: tuple[str, ...] | None = None):
     src = str(path)
     data = read_yaml(path)
     kind = data.get("kind")
-    if kind is None:
-        raise SpecError("missing 'kind'", source=src, field="kind",
-                        hint=f"one of: {', '.join(sorted(_KINDS))}")
     if not isinstance(kind, str) or kind not in _KINDS:
-        raise SpecError(f"unknown kind {kind!r}", source=src, field="kind",
-                        hint=f"one of: {', '.join(sorted(_KINDS))}")
+        raise SpecError("missing 'kind'" if kind is None else f"unknown kind {kind!r}", source=src,
+                        field="kind", hint=f"one of: {', '.join(sorted(_KINDS))}")
     if expect is not None and "state_space" in expect:
         expect = tuple(expect) + _LTI_KINDS  # any LTI model spec loads as a StateSpaceModel
     if expect is not None and kind not in expect:
