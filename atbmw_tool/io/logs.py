@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import AtbmwWarning, DataError
-from .atomic import atomic_path
+from .atomic import atomic_path, write_with
 from .units import check_unit, warn_implausible_sampling
 
 __all__ = ["Log", "read_log", "write_log", "MAX_LOG_SAMPLES",
@@ -535,12 +535,11 @@ def write_log(path: str | Path, columns: dict[str, np.ndarray], *, units: dict[s
     text = json.dumps(meta, sort_keys=True, default=_json_default)
     schema = pa.schema([pa.field(k, pa.float64()) for k in names], metadata={META_KEY: text.encode()})
     table = pa.Table.from_arrays(arrays, schema=schema)
-    with atomic_path(path) as tmp:
-        # Floats barely compress as they are; byte-stream split halves them, and skipping
-        # the dictionary attempt (useless for floats) makes writing 10x faster.
-        pq.write_table(table, tmp, compression="zstd", use_dictionary=False,
-                       use_byte_stream_split=True)
-    return Path(path)
+    # Floats barely compress as they are; byte-stream split halves them, and skipping the
+    # dictionary attempt (useless for floats) makes writing 10x faster.
+    return write_with(path, lambda tmp: pq.write_table(table, tmp, compression="zstd",
+                                                       use_dictionary=False,
+                                                       use_byte_stream_split=True))
 
 
 def _write_csv(path, columns: dict, units: dict, metadata: dict) -> Path:
