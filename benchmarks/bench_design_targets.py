@@ -6,7 +6,7 @@
 2. The same targets on the identified EMPS model with ``--robust-to identified`` (200
    covariance samples). Target: <= 30 s. (Skipped when the EMPS data is absent.)
 3. The search's evaluator: figures of 40 candidate controllers on 4 plants by
-   ``loop_figures`` (vectorized over frequency and plants) against the baseline of
+   ``target_eval.evaluate`` (vectorized over frequency, candidates and plants) against the baseline of
    ``loop_margins`` per candidate and plant (the exact, per-crossing refinement). Prints
    the ratio.
 Times are the best of a few runs; this machine is shared, so they are measured under load.
@@ -20,15 +20,13 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
-
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import PAPER, ROOT, best_of  # noqa: E402
 
 import atbmw_tool as at  # noqa: E402
 from atbmw_tool.synthesis import DesignConfig, KalmanWeights, LqiWeights, UieWeights
 from atbmw_tool.analysis import loop_margins  # noqa: E402
-from atbmw_tool.analysis.loop_batch import PlantBatch, loop_figures  # noqa: E402
+from atbmw_tool.tuning.target_eval import AnalysisPlant, ControllerStack, PlantSet, evaluate  # noqa: E402
 from atbmw_tool.tuning.targets import DesignTargets, design_to_targets  # noqa: E402
 
 EMPS = Path(os.environ.get("ATBMW_EMPS") or ROOT.parent / "shared" / "datasets" / "emps") / "DATA_EMPS.mat"
@@ -86,11 +84,11 @@ def main() -> int:
         lqi=LqiWeights(output_weight=ow), kalman=KalmanWeights(noise_ratio=nr),
         uie=UieWeights(qd_ratio=qd, tau_ratio=0.1), frequency=12.0))
         for ow in (0.3, 0.6) for nr in (30, 300, 3000, 30000) for qd in (1, 10, 100, 1e3, 1e4)]
-    w = np.logspace(np.log10(12) - 3, np.log10(12) + 3, 601)
-    batch = PlantBatch.from_models(plants, w)
-    batched = best_of(lambda: [loop_figures(c.as_lti(), batch) for c in ctrls], repeat=3)
+    pset = PlantSet([AnalysisPlant(str(j), p) for j, p in enumerate(plants)], 1e-3, 12.0,
+                    sampled=False)
+    batched = best_of(lambda: evaluate(ControllerStack.of(ctrls, 1e-3), pset), repeat=3)
     exact = best_of(lambda: [loop_margins(c, plant=p) for c in ctrls for p in plants], repeat=1)
-    print(f"3. {len(ctrls)} candidates x {len(plants)} plants: loop_figures {batched:.3f} s, "
+    print(f"3. {len(ctrls)} candidates x {len(plants)} plants: evaluate {batched:.3f} s, "
           f"loop_margins (baseline) {exact:.3f} s, ratio {exact / batched:.1f}x")
     return 0 if ok else 1
 

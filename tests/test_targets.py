@@ -10,8 +10,8 @@ from typer.testing import CliRunner
 from atbmw_tool.cli.app import app
 from atbmw_tool.synthesis import design_uie_lqg
 from atbmw_tool.analysis import loop_margins
-from atbmw_tool.analysis.loop_batch import PlantBatch, loop_figures
 from atbmw_tool.analysis.sampled import sampled_margins
+from atbmw_tool.tuning.target_eval import AnalysisPlant, ControllerStack, PlantSet, evaluate
 from atbmw_tool.tuning.targets import DesignTargets, design_to_targets
 from atbmw_tool.errors import DesignError
 from atbmw_tool.io.convert import load
@@ -136,17 +136,19 @@ def test_batched_figures_match_loop_margins():
         cases.append((design_to_targets(model, DesignTargets(bandwidth=bw)).controller, [model]))
     for ctrl, plants in cases:
         wb = loop_margins(ctrl, plant=plants[0]).bandwidth
-        w = np.logspace(np.log10(wb) - 3, np.log10(wb) + 3, 601)
-        for p in plants:
-            f = loop_figures(ctrl.as_lti(), PlantBatch.from_models([p], w))
+        # the continuous loops on the search's grid: +-3 decades about wb, 100 points a decade
+        pset = PlantSet([AnalysisPlant(str(j), p) for j, p in enumerate(plants)], 1e-3, wb,
+                        sampled=False)
+        fig = evaluate(ControllerStack.of([ctrl], 1e-3), pset)
+        for j, p in enumerate(plants):
             m = loop_margins(ctrl, plant=p)
-            assert f.stable[0] == m.stable
-            assert f.phase_margin[0] == pytest.approx(m.phase_margin, abs=0.05)
+            assert fig.stable[0, j] == m.stable
+            assert fig.phase_margin[0, j] == pytest.approx(m.phase_margin, abs=0.05)
             # crossings beyond the +-3 decade grid have |GM| far above any target: clip at 40 dB
-            assert min(f.gain_margin_db[0], 40) == pytest.approx(min(abs(m.gain_margin_db), 40),
-                                                                 abs=0.05)
-            assert f.Ms[0] == pytest.approx(m.Ms, rel=5e-3)
-            assert f.bandwidth[0] == pytest.approx(m.bandwidth, rel=2e-3)
+            assert min(fig.gain_margin_db[0, j], 40) == pytest.approx(
+                min(abs(m.gain_margin_db), 40), abs=0.05)
+            assert fig.Ms[0, j] == pytest.approx(m.Ms, rel=5e-3)
+            assert fig.bandwidth[0, j] == pytest.approx(m.bandwidth, rel=2e-3)
 
 
 def test_targets_validation():
