@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["step_peak", "frequency_figures"]
+__all__ = ["step_peak", "frequency_figures", "grid_bandwidth"]
 
 
 def step_peak(A, Br, Cu, Du, t) -> np.ndarray:
@@ -63,6 +63,39 @@ def _crossings(x: np.ndarray, f: np.ndarray, mask=None):
     frac = fa / (fa - fb)
     xc = x[cols] + frac * (x[cols + 1] - x[cols])
     return rows, cols, frac, xc
+
+
+def grid_bandwidth(mag, level, w) -> np.ndarray:
+    """Per row, the first frequency where ``mag`` falls below ``level``, interpolated linearly
+    in log-frequency between that grid point and the one before it.
+
+    Parameters
+    ----------
+    mag : (k, N) array
+        Magnitudes (of ``r -> y``) on the grid ``w``.
+    level : float or (k,) array
+        The level of each row (``|T(0)|`` 3 dB down).
+    w : (N,) array
+
+    Returns
+    -------
+    (k,) array
+        ``inf`` where a row never falls below its level.
+
+    Examples
+    --------
+    >>> w = np.array([1.0, 10.0, 100.0])
+    >>> grid_bandwidth(np.array([[1.0, 0.8, 0.6], [1.0, 1.0, 1.0]]), 0.7, w).round(6).tolist()
+    [31.622777, inf]
+    """
+    below = mag < np.reshape(level, (-1, 1))
+    i1 = np.maximum(np.argmax(below, axis=1), 1)
+    r = np.arange(mag.shape[0])
+    m0, m1 = mag[r, i1 - 1], mag[r, i1]
+    x = np.log(w)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        bw = np.exp(x[i1 - 1] + (m0 - level) / (m0 - m1) * (x[i1] - x[i1 - 1]))
+    return np.where(below.any(axis=1), bw, np.inf)
 
 
 def frequency_figures(L, T, dc, w, stable, *, nyquist: bool = False) -> dict:
@@ -119,15 +152,6 @@ def frequency_figures(L, T, dc, w, stable, *, nyquist: bool = False) -> dict:
             gm = np.where(at_nyq, np.minimum(gm, np.abs(20 * np.log10(magL[:, -1]))), gm)
         S = np.abs(1.0 / (1.0 + L))
         Ms = np.where(stable, np.nanmax(S, axis=1), np.inf)
-        level = dc * 10 ** (-3 / 20)
-        below = np.abs(T) < level[:, None]
-        first = np.argmax(below, axis=1)
-        has = below.any(axis=1)
-        i1 = np.maximum(first, 1)
-        m0, m1 = np.abs(T[np.arange(kk), i1 - 1]), np.abs(T[np.arange(kk), i1])
-        fr = (m0 - level) / (m0 - m1)
-        bw = np.exp(x[i1 - 1] + fr * (x[i1] - x[i1 - 1]))
-        bw = np.where(has, bw, np.inf)
-        bw = np.where(stable, bw, np.nan)
+        bw = np.where(stable, grid_bandwidth(np.abs(T), dc * 10 ** (-3 / 20), w), np.nan)
     return {"phase_margin": pm, "gain_margin_db": gm, "Ms": Ms, "bandwidth": bw,
             "crossover": wgc, "delay_margin": np.where(stable, dm, 0.0)}

@@ -27,6 +27,7 @@ import itertools
 
 import numpy as np
 
+from ..analysis.loop_batch import grid_bandwidth
 from ..lti.connect import servo_loop
 from ..lti.freqresp import siso_response
 from .target_eval import ControllerStack
@@ -113,16 +114,7 @@ class _Shaper:
         C = KP[g, None] + integral + KD[g, None] * bD
         L = C * self.Pw[None, :]
         Cr = b * KP[g, None] + integral + DERIVATIVE_WEIGHT * KD[g, None] * bD
-        T = np.abs(Cr * self.Pw[None, :] / (1.0 + L))
-        below = T < 10 ** (-3 / 20)
-        first = np.argmax(below, axis=1)
-        has = below.any(axis=1)
-        i1 = np.maximum(first, 1)
-        r = np.arange(g.size)
-        m0, m1 = T[r, i1 - 1], T[r, i1]
-        x = np.log(self.w)
-        fr = (m0 - 10 ** (-3 / 20)) / (m0 - m1)
-        bw = np.where(has, np.exp(x[i1 - 1] + fr * (x[i1] - x[i1 - 1])), np.inf)
+        bw = grid_bandwidth(np.abs(Cr * self.Pw[None, :] / (1.0 + L)), 10 ** (-3 / 20), self.w)
         out[g] = np.where(self._stable(KP[g], KI[g], KD[g], N[g]), bw, np.nan) if check else bw
         return out
 

@@ -20,6 +20,7 @@ import math
 
 import numpy as np
 
+from ..analysis.loop_batch import grid_bandwidth
 from ..errors import DesignError, DesignFailure
 from ..lti.connect import feedback
 from ..lti.discretize import zoh
@@ -68,14 +69,7 @@ def _lqi_bandwidth(model, output_weight, integral_ratio, w0, w, dt=None) -> floa
     dc = abs(siso_response(A, B, C, D, [0.0 if dt is None else 1.0])[0])
     if not np.isfinite(dc):  # a closed-loop pole at DC
         return float("nan")
-    level = dc * 10 ** (-3 / 20)
-    below = np.flatnonzero(mag < level)
-    if below.size == 0:
-        return float("inf")
-    i = max(int(below[0]), 1)
-    x = np.log(w)
-    fr = (mag[i - 1] - level) / (mag[i - 1] - mag[i])
-    return float(np.exp(x[i - 1] + fr * (x[i] - x[i - 1])))
+    return float(grid_bandwidth(mag[None], dc * 10 ** (-3 / 20), w)[0])
 
 
 def _output_weight_for_bandwidth(model, integral_ratio, w0, w, target, dt=None,
