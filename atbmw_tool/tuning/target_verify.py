@@ -204,33 +204,16 @@ def exact_achieved(verify, ctrl, *, with_continuous: bool = False) -> dict:
 
 
 def _met(a: dict, t, nominal: bool) -> dict:
-    """Each target and guard on one plant: met or not (bandwidth on the nominal only)."""
-    act = t.active()
+    """Each target and guard on one plant: met or not (bandwidth on the nominal only), its
+    slack (:func:`_target_slacks`) at least ``-_TOL``."""
+    slack = _target_slacks([a], t)
     out = {"stable": bool(a["stable"]), "sampled_stability": a.get("sampled_radius", 2.0) < 1.0,
-           "phase_margin": a.get("phase_margin", -math.inf) >= t.phase_margin * (1 - _TOL)}
+           "phase_margin": slack.pop("phase_margin") >= -_TOL}
     if nominal:
-        bw = a.get("bandwidth", math.nan)
-        out["bandwidth"] = bool(math.isfinite(bw) and abs(bw / t.bandwidth - 1)
-                                <= t.bandwidth_tolerance * (1 + _TOL))
-    if "gain_margin" in act:
-        out["gain_margin"] = a.get("gain_margin", 0.0) >= act["gain_margin"] * (1 - _TOL)
-    if "max_sensitivity" in act:
-        out["max_sensitivity"] = a.get("Ms", math.inf) <= act["max_sensitivity"] * (1 + _TOL)
-    if "delay_margin" in act:
-        out["delay_margin"] = a.get("delay_margin", 0.0) >= act["delay_margin"] * (1 - _TOL)
-    if "u_max" in act:
-        out["u_max"] = a.get("peak_u", math.inf) <= act["u_max"] * (1 + _TOL)
-    if "u_noise_rms" in act:
-        out["u_noise_rms"] = a.get("u_noise_rms", math.inf) <= act["u_noise_rms"] * (1 + _TOL)
-    if "overshoot" in act:
-        out["overshoot"] = a.get("overshoot", math.inf) <= act["overshoot"] + _TOL * max(
-            act["overshoot"], 1.0)
-    if "roll_off" in act:
-        out["roll_off"] = a.get("roll_off", -math.inf) >= act["roll_off"] - _TOL * max(
-            act["roll_off"], 3.0)
-    fastest = _guarded_pole(a, t)
-    out["sample_rate"] = fastest * t.dt <= SAMPLE_RATE_LIMIT * (1 + _TOL)
-    out["crossover"] = a.get("crossover", 0.0) <= CROSSOVER_RATIO * t.bandwidth * (1 + _TOL)
+        out["bandwidth"] = _bandwidth_slack(a, t) >= -_TOL
+    out.update({k: v >= -_TOL for k, v in slack.items()})
+    out["sample_rate"] = 1.0 - _guarded_pole(a, t) * t.dt / SAMPLE_RATE_LIMIT >= -_TOL
+    out["crossover"] = 1.0 - a.get("crossover", 0.0) / (CROSSOVER_RATIO * t.bandwidth) >= -_TOL
     return {k: bool(v) for k, v in out.items()}
 
 
@@ -241,9 +224,53 @@ def _guarded_pole(a: dict, t) -> float:
     return max(fast, a.get("moved_pole", 0.0)) if t.continuous else fast
 
 
+#: Each user target but the bandwidth: the figure it reads in a plant's achieved figures,
+#: ``min`` or ``max`` (the worst plant's value), the value of a plant without the figure, and
+#: how :func:`best_values` shows the worst value: label, format, unit, the text of an
+#: infinite value, and the scale of the value and its limit.
+_FIGURES = {
+    "phase_margin": ("phase_margin", min, -math.inf, "PM", ".1f", " deg", "not reached", 1.0),
+    "gain_margin": ("gain_margin", min, 0.0, "GM", ".1f", " dB", "without a phase crossover",
+                    1.0),
+    "max_sensitivity": ("Ms", max, math.inf, "Ms", ".3g", "", "unbounded", 1.0),
+    "delay_margin": ("delay_margin", min, 0.0, "delay margin", ".3g", " ms",
+                     "without a crossover", 1e3),
+    "u_max": ("peak_u", max, math.inf, "peak |u|", ".4g", "", "unbounded", 1.0),
+    "u_noise_rms": ("u_noise_rms", max, math.inf, "noise-to-u rms", ".4g", "", "unbounded", 1.0),
+    "overshoot": ("overshoot", max, math.inf, "overshoot", ".3g", " %", "unbounded", 1.0),
+    "roll_off": ("roll_off", min, -math.inf, "roll-off", ".3g", " dB", "not reached", 1.0),
+}
+
+
+def _worst_figures(vals, t) -> dict:
+    """The phase margin's and every active target's ``(worst value over vals, limit)``."""
+    limits = {"phase_margin": t.phase_margin, **t.active()}
+    return {k: (_FIGURES[k][1](a.get(_FIGURES[k][0], _FIGURES[k][2]) for a in vals), limit)
+            for k, limit in limits.items()}
+
+
+def _target_slacks(vals, t) -> dict:
+    """The normalized slack (>= 0 met) of the phase margin and every active target, worst
+    over the plants' achieved figures ``vals``."""
+    out = {}
+    for k, (v, limit) in _worst_figures(vals, t).items():
+        if k == "overshoot":
+            out[k] = float(overshoot_slack(v, limit))
+        elif k == "roll_off":
+            out[k] = float(roll_off_slack(v, limit))
+        else:
+            out[k] = v / limit - 1 if _FIGURES[k][1] is min else 1 - v / limit
+    return out
+
+
+def _bandwidth_slack(a: dict, t) -> float:
+    bw = a.get("bandwidth")
+    return (1.0 - abs(bw / t.bandwidth - 1.0) / t.bandwidth_tolerance
+            if bw is not None and math.isfinite(bw) else -1.0)
+
+
 def _exact_slacks(achieved: dict, t) -> dict:
     vals = list(achieved.values())
-    act = t.active()
     s = {"sampled_stability": min(1.0 if a.get("sampled_radius", 2.0) < 1 else -1.0 for a in vals)}
     if t.continuous:
         s["stability"] = min(1.0 if a["stable"] else -1.0 for a in vals)
@@ -251,27 +278,8 @@ def _exact_slacks(achieved: dict, t) -> dict:
     s["sample_rate"] = 1.0 - fastest * t.dt / SAMPLE_RATE_LIMIT
     s["crossover"] = 1.0 - max(a.get("crossover", 0.0) for a in vals) / (
         CROSSOVER_RATIO * t.bandwidth)
-    bw = achieved["nominal"].get("bandwidth")
-    s["bandwidth"] = (1.0 - abs(bw / t.bandwidth - 1.0) / t.bandwidth_tolerance
-                      if bw is not None and math.isfinite(bw) else -1.0)
-    s["phase_margin"] = min(a.get("phase_margin", -math.inf) for a in vals) / t.phase_margin - 1
-    if "gain_margin" in act:
-        s["gain_margin"] = min(a.get("gain_margin", 0.0) for a in vals) / act["gain_margin"] - 1
-    if "max_sensitivity" in act:
-        s["max_sensitivity"] = 1 - max(a.get("Ms", math.inf) for a in vals) / act["max_sensitivity"]
-    if "delay_margin" in act:
-        s["delay_margin"] = min(a.get("delay_margin", 0.0) for a in vals) / act["delay_margin"] - 1
-    if "u_max" in act:
-        s["u_max"] = 1 - max(a.get("peak_u", math.inf) for a in vals) / act["u_max"]
-    if "u_noise_rms" in act:
-        s["u_noise_rms"] = 1 - max(a.get("u_noise_rms", math.inf) for a in vals) / act["u_noise_rms"]
-    if "overshoot" in act:
-        s["overshoot"] = float(overshoot_slack(max(a.get("overshoot", math.inf) for a in vals),
-                                               act["overshoot"]))
-    if "roll_off" in act:
-        s["roll_off"] = float(roll_off_slack(min(a.get("roll_off", -math.inf) for a in vals),
-                                             act["roll_off"]))
-    return s
+    s["bandwidth"] = _bandwidth_slack(achieved["nominal"], t)
+    return {**s, **_target_slacks(vals, t)}
 
 
 def _uie_gate(model):
@@ -565,34 +573,12 @@ def _value(x: float, fmt: str, unit: str = "", infinite: str = "not reached") ->
 def best_values(achieved: dict, t) -> str:
     """The worst achieved value of each target over the plants, against the target."""
     nom = achieved["nominal"]
-    vals = list(achieved.values())
-    act = t.active()
     parts = [f"bandwidth {_value(nom.get('bandwidth', math.nan), '.4g', ' rad/s')} (target {t.bandwidth:g})"]
-    pm = min(a.get("phase_margin", -math.inf) for a in vals)
-    parts.append(f"PM {_value(pm, '.1f', ' deg')} (min {t.phase_margin:g})")
-    if "gain_margin" in act:
-        gm = min(a.get("gain_margin", 0.0) for a in vals)
-        parts.append(f"GM {_value(gm, '.1f', ' dB', 'without a phase crossover')} both ways "
-                     f"(min {act['gain_margin']:g})")
-    if "max_sensitivity" in act:
-        ms = max(a.get("Ms", math.inf) for a in vals)
-        parts.append(f"Ms {_value(ms, '.3g', '', 'unbounded')} (max {act['max_sensitivity']:g})")
-    if "delay_margin" in act:
-        dm = min(a.get("delay_margin", 0.0) for a in vals)
-        parts.append(f"delay margin {_value(dm * 1e3, '.3g', ' ms', 'without a crossover')} "
-                     f"(min {act['delay_margin'] * 1e3:g})")
-    if "u_max" in act:
-        pu = max(a.get("peak_u", math.inf) for a in vals)
-        parts.append(f"peak |u| {_value(pu, '.4g', '', 'unbounded')} (max {act['u_max']:g})")
-    if "u_noise_rms" in act:
-        nu = max(a.get("u_noise_rms", math.inf) for a in vals)
-        parts.append(f"noise-to-u rms {_value(nu, '.4g', '', 'unbounded')} (max {act['u_noise_rms']:g})")
-    if "overshoot" in act:
-        ov = max(a.get("overshoot", math.inf) for a in vals)
-        parts.append(f"overshoot {_value(ov, '.3g', ' %', 'unbounded')} (max {act['overshoot']:g})")
-    if "roll_off" in act:
-        ro = min(a.get("roll_off", -math.inf) for a in vals)
-        parts.append(f"roll-off {_value(ro, '.3g', ' dB')} (min {act['roll_off']:g})")
+    for k, (v, limit) in _worst_figures(list(achieved.values()), t).items():
+        _, worst, _, label, fmt, unit, infinite, scale = _FIGURES[k]
+        both = " both ways" if k == "gain_margin" else ""
+        parts.append(f"{label} {_value(v * scale, fmt, unit, infinite)}{both} "
+                     f"({'min' if worst is min else 'max'} {limit * scale:g})")
     unstable = [k for k, a in achieved.items() if not a["stable"]]
     if unstable:
         parts.append(f"unstable on {len(unstable)} plant(s) ({', '.join(unstable[:3])})")
