@@ -1,7 +1,7 @@
 """The UIE-LQG and LQG knob search behind :func:`atbmw_tool.tuning.targets.design_to_targets`.
 
-``problem`` is the target module's search state: ``model``, ``targets``, ``w`` (the
-frequency grid), ``cache``, ``best`` and ``evaluate(controller, knobs, objective)``.
+``problem`` is the target module's search state: ``model``, ``targets``, ``cache``,
+``best`` and ``evaluate(controller, knobs, objective)`` (the candidate's worst slack).
 
 A coarse grid over the integral ratio, the Kalman noise ratio and the UIE filter ratio,
 the LQI output weight solved (Brent's root finder) for the bandwidth and ``q_d`` bisected to
@@ -221,8 +221,7 @@ def _worst(prob, knobs, lqg: bool) -> tuple[float, float]:
         prob.best.evaluations += 1
         return -1e3, 0.0
     obj = design_objective(ctrl, lqg)
-    _, sl = prob.evaluate(ctrl, dict(knobs), obj)
-    return min(sl.values()), obj
+    return prob.evaluate(ctrl, dict(knobs), obj), obj
 
 
 def search_uie(prob, lqg: bool) -> None:

@@ -51,7 +51,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -59,8 +59,8 @@ from ..errors import DesignError
 from ..linalg import one_blas_thread
 from ..lti.connect import series
 from ..models import StateSpaceModel, as_model, require_siso_continuous
-from .target_eval import (CROSSOVER_RATIO, SAMPLE_RATE_LIMIT, USER_TARGETS, AnalysisPlant,
-                          ControllerStack, PlantSet, evaluate, overshoot_slack, roll_off_slack)
+from .target_eval import (CROSSOVER_RATIO, SAMPLE_RATE_LIMIT, AnalysisPlant, ControllerStack,
+                          PlantSet, evaluate, overshoot_slack, roll_off_slack)
 from .target_verify import TargetDesign
 
 __all__ = ["DesignTargets", "TargetDesign", "design_to_targets", "KINDS", "SAMPLE_RATE_LIMIT",
@@ -69,7 +69,6 @@ __all__ = ["DesignTargets", "TargetDesign", "design_to_targets", "KINDS", "SAMPL
 KINDS = ("uie-lqg", "lqg", "pid")
 #: The members of a delay or lag family that are checked: these fractions of its maximum.
 FAMILY_FRACTIONS = (0.25, 0.5, 0.75, 1.0)
-_USER_TARGETS = USER_TARGETS
 _FLOOR = 5.0
 _STABILITY = ("stability", "sampled_stability")
 _FIRST_SAMPLES = 16
@@ -331,30 +330,17 @@ class _Best:
     near: list = field(default_factory=list)        # (min slack, knobs) of nearly met ones
     evaluations: int = 0
 
-    def offer(self, ctrl, knobs, sl: dict, objective: float) -> bool:
-        self.evaluations += 1
-        worst = min(sl.values())
-        if worst >= 0:
-            self.feasible.append((objective, ctrl, knobs))
-        if self.closest is None or worst > self.closest[0]:
-            self.closest = (worst, ctrl, knobs, sl)
-        self.near.append((worst, knobs))
-        return worst >= 0
-
 
 class _Problem:
     """The search state that :mod:`.target_search` and :mod:`.target_pid` drive."""
 
-    def __init__(self, model, targets: DesignTargets, plants, n_exact: int):
+    def __init__(self, model, targets: DesignTargets, plants):
         self.model, self.targets = model, targets
         self.plants = list(plants)
-        self.names = [p.name for p in self.plants]
         self.pset = PlantSet(self.plants, targets.dt, targets.bandwidth,
                              sampled=not targets.continuous)
-        self.w = self.pset.w
         self.best = _Best()
         self.cache: dict = {}
-        self.n_exact = n_exact
 
     @property
     def sampled(self) -> bool:
@@ -365,11 +351,10 @@ class _Problem:
         return evaluate(stack, self.pset, step=t.step, t_end=60.0 / t.bandwidth,
                         sampled_figures=t.sampled_figures, with_roll_off=t.roll_off is not None)
 
-    def evaluate(self, ctrl, knobs, objective) -> tuple[bool, dict]:
-        """Offer one controller; returns (met, slacks)."""
-        sl = {k: float(v[0]) for k, v in slacks(self.figures(
-            ControllerStack.of([ctrl], self.targets.dt)), self.targets).items()}
-        return self.best.offer(ctrl, knobs, sl, objective), sl
+    def evaluate(self, ctrl, knobs, objective) -> float:
+        """Offer one controller; returns its worst slack."""
+        return float(self.evaluate_stack(ControllerStack.of([ctrl], self.targets.dt),
+                                          lambda i: ctrl, [knobs], [objective])[0])
 
     def evaluate_stack(self, stack: ControllerStack, make, knobs: list, objectives) -> np.ndarray:
         """Offer ``K`` candidates at once; ``make(i)`` builds controller ``i`` when kept."""
@@ -451,16 +436,16 @@ def design_to_targets(model: StateSpaceModel, targets: DesignTargets, *, kind: s
     search = search_pid if kind == "pid" else functools.partial(search_uie, lqg=(kind == "lqg"))
     with one_blas_thread():
         if not samples:
-            prob = _Problem(model, targets, plants, n_named)
+            prob = _Problem(model, targets, plants)
             search(prob)
             return finish(prob, kind, prob, final_gates, families)[0]
         # Active set: search on the named plants and the first samples (the ±3 sigma corners),
         # verify on all of them, add the samples that fail, search again.
-        full = _Problem(model, targets, plants, n_named)
+        full = _Problem(model, targets, plants)
         active = list(range(min(_FIRST_SAMPLES, len(samples))))
         for _ in range(_ACTIVE_ROUNDS):
             idx = list(range(n_named)) + [n_named + i for i in active]
-            prob = _Problem(model, targets, [plants[i] for i in idx], n_named)
+            prob = _Problem(model, targets, [plants[i] for i in idx])
             search(prob)
             res, failing = finish(prob, kind, full, final_gates, families)
             new = [i - n_named for i in failing if i >= n_named and i - n_named not in active]
@@ -488,13 +473,3 @@ def check_families(t: DesignTargets, delay, lag) -> None:
                           "give a plant file with a Pade delay to --robust-to",
                           field="--robust-to-delay")
 
-
-def replace_targets(t: DesignTargets, **kw) -> DesignTargets:
-    """A copy of ``t`` with some fields changed (validated again).
-
-    Examples
-    --------
-    >>> replace_targets(DesignTargets(bandwidth=5.0), bandwidth=6.0).bandwidth
-    6.0
-    """
-    return replace(t, **kw)
