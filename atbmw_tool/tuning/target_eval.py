@@ -227,7 +227,6 @@ class PlantSet:
 
     def __init__(self, plants, dt: float, bandwidth: float, sampled: bool = True):
         self.plants, self.dt, self.sampled = list(plants), float(dt), bool(sampled)
-        self.names = [p.name for p in self.plants]
         self.w = _grid(self.plants, bandwidth, dt, sampled)
         z = evaluation_points(self.w, dt) if sampled else None
         by_n: dict = {}
@@ -457,21 +456,12 @@ def uie_effect_db(ctrl, model, targets) -> float:
     """How much the UIE changes ``|S|`` at a tenth of the bandwidth on the nominal loop (dB),
     against the same design with ``K_d = 0`` (positive: the UIE lowers the sensitivity)."""
     w = np.array([targets.bandwidth / 10.0])
-    pset = PlantSet([_Nominal(model)], targets.dt, targets.bandwidth,
-                    sampled=not targets.continuous)
-    g = pset.dgroups[0] if pset.sampled else pset.cgroups[0]
-    P = siso_response(g.A[0], g.B[0], g.C[0], g.D[0],
-                      evaluation_points(w, pset.dt if pset.sampled else None))[0]
+    m, sampled = model, not targets.continuous
+    plant = delayed_zoh(m.A, m.B, m.C, m.D, targets.dt, m.delay) if sampled else \
+        (m.A, m.B, m.C, m.D)
+    P = siso_response(*plant, evaluation_points(w, targets.dt if sampled else None))[0]
     vals = []
     for c in (ctrl, ctrl.without_uie()):
-        gr, gy = ControllerStack.of([c], targets.dt).response(w, pset.sampled)
+        gr, gy = ControllerStack.of([c], targets.dt).response(w, sampled)
         vals.append(abs(1.0 / (1.0 - gy[0, 0] * P)))
     return float(20 * np.log10(vals[1] / vals[0]))
-
-
-@dataclass(frozen=True)
-class _Nominal:
-    model: object
-    name: str = "nominal"
-    delay: float = 0.0
-    group: str = "named"
