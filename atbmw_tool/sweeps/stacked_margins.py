@@ -13,9 +13,9 @@ same search runs over a stack of plants in one pass (:func:`stack_margins`):
   or ``s = 0``) tested on their own, with the rules of
   :func:`atbmw_tool.lti.crossings.negative_axis_crossings` (no end on a loop pole, no
   stretch flat at -180 deg to rounding, no crossing where ``|L|`` is zero to rounding);
-* every bracketed root refined on the exact response of the loop's state space by the
-  Illinois method, batched, to the tolerance of the Brent search of
-  :func:`atbmw_tool.lti.crossings.roots_on_grid`;
+* every bracketed root refined on the exact response of the loop's state space by
+  Chandrupatla's method (scipy's elementwise ``find_root``), batched, to the tolerance of the
+  Brent search of :func:`atbmw_tool.lti.crossings.roots_on_grid`;
 * the headline margins of each plant chosen by
   :func:`atbmw_tool.analysis.margins.headline_margins`.
 """
@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..analysis.margins import controller_loop, gain_margins_by_side, headline_margins
+from ..analysis.margins import gain_margins_by_side, headline_margins
 from ..analysis.sampled import unit_circle_grid
 from ..errors import DesignError
 from ..lti.connect import loop_at_input
@@ -40,7 +40,8 @@ _MAX_STEPS = 100
 
 
 def bracketed_roots(f_grid, x, f, allowed=None):
-    """Roots of each row of ``f_grid`` along ``x``: sign changes refined by the Illinois method.
+    """Roots of each row of ``f_grid`` along ``x``: sign changes refined by Chandrupatla's method
+    (:func:`scipy.optimize.elementwise.find_root`), all at once.
 
     Parameters
     ----------
@@ -70,6 +71,8 @@ def bracketed_roots(f_grid, x, f, allowed=None):
     >>> rows.tolist(), bool(np.allclose(r, np.sqrt([2.0, 3.0]), rtol=0.0, atol=1e-13))
     ([0, 1], True)
     """
+    from scipy.optimize import elementwise
+
     with np.errstate(invalid="ignore"):
         sign = np.sign(f_grid)
         change = np.isfinite(f_grid[:, :-1]) & np.isfinite(f_grid[:, 1:]) & (
@@ -86,30 +89,11 @@ def bracketed_roots(f_grid, x, f, allowed=None):
         bracket = np.sign(ya) * np.sign(yb) < 0
         roots = np.where(np.abs(ya) <= np.abs(yb), xa, xb)
         i = np.flatnonzero(bracket)
-        roots[i] = _illinois(rows[i], xa[i], xb[i], ya[i], yb[i], f)
+        roots[i] = elementwise.find_root(
+            lambda xs, r: f(r.astype(int), xs), (xa[i], xb[i]), args=(rows[i],),
+            tolerances={"xatol": ROOT_XTOL, "xrtol": 4 * np.finfo(float).eps},
+            maxiter=_MAX_STEPS).x
     return np.concatenate([zr, rows]), np.concatenate([x[zk], roots])
-
-
-def _illinois(rows, a, b, fa, fb, f):
-    """Refine the brackets ``[a, b]`` (``f`` of opposite signs at the ends), all at once."""
-    a, b, fa, fb = (np.array(v, dtype=float) for v in (a, b, fa, fb))
-    active = np.ones(a.size, dtype=bool)
-    for _ in range(_MAX_STEPS):
-        active &= np.abs(b - a) > ROOT_XTOL + 4 * np.finfo(float).eps * np.abs(b)
-        i = np.flatnonzero(active)
-        if i.size == 0:
-            break
-        c = (a[i] * fb[i] - b[i] * fa[i]) / (fb[i] - fa[i])
-        lo, hi = np.minimum(a[i], b[i]), np.maximum(a[i], b[i])
-        c = np.where(np.isfinite(c) & (c > lo) & (c < hi), c, 0.5 * (a[i] + b[i]))
-        fc = f(rows[i], c)
-        hit = ~np.isfinite(fc) | (fc == 0)
-        cross = np.sign(fc) * np.sign(fb[i]) < 0
-        a[i] = np.where(cross, b[i], a[i])
-        fa[i] = np.where(cross, fb[i], 0.5 * fa[i])
-        b[i], fb[i] = c, fc
-        a[i[hit]] = c[hit]
-    return b
 
 
 class _LoopStack:
@@ -187,24 +171,20 @@ def _phase_values(loops, w, L):
     ends): :func:`~atbmw_tool.lti.crossings.negative_axis_crossings`'s screen.
 
     A stretch is looked for (:func:`~atbmw_tool.lti.crossings.flat_runs`) only on the loops
-    where two neighbouring points are near -180 deg and one of them is a root or ends a sign
-    change: elsewhere marking it changes no root.
+    where a point near -180 deg is a root or ends a sign change: elsewhere marking it changes
+    no root.
     """
     with np.errstate(divide="ignore", invalid="ignore"):
         sinphase = L.imag / np.abs(L)
         values = np.where(np.isfinite(sinphase), sinphase, 0.0)
         right = L.real > 0
         near = np.isfinite(L) & (L.real < 0) & (np.abs(L.imag) <= PHASE_SCREEN * np.abs(L))
-    pair = near[:, :-1] & near[:, 1:]
-    paired = np.zeros_like(near)
-    paired[:, :-1] |= pair
-    paired[:, 1:] |= pair
     sign = np.sign(values)
     change = sign[:, :-1] * sign[:, 1:] < 0
     touched = sign == 0
     touched[:, :-1] |= change
     touched[:, 1:] |= change
-    for r in np.flatnonzero(np.any(paired & touched, axis=1)):
+    for r in np.flatnonzero(np.any(near & touched, axis=1)):
         values[r, flat_runs(loops.one(r), w, L[r])] = np.nan
     return values, ~(right[:, :-1] & right[:, 1:])
 
