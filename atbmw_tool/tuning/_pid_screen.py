@@ -335,16 +335,10 @@ class Tuner:
         return out
 
     # ---- exact verification
-    def controller(self, cand: Cand) -> PidController:
-        if self.form == "pi":
-            return PidController(cand.KP, cand.KI, 0.0, 0.0, self.b, self.c, "pi")
-        if self.form == "pd":
-            return PidController(cand.KP, 0.0, cand.KD, cand.N, self.b, self.c, "pd")
-        return PidController(cand.KP, cand.KI, cand.KD, cand.N, self.b, self.c, self.form)
-
     def verify(self, cand: Cand, wc: float, pm: float):
-        """Exact margins of a candidate: ``(controller, margins, hard_ok, soft_ok)``."""
-        ctrl = self.controller(cand)
+        """Exact margins of a candidate: ``(controller, margins, hard_ok, soft_ok)`` (a PI's
+        ``K_D`` and ``N`` and a PD's ``K_I`` are 0 by the crossover equations)."""
+        ctrl = PidController(cand.KP, cand.KI, cand.KD, cand.N, self.b, self.c, self.form)
         m = loop_margins(ctrl, plant=self.model)
         wgc = m.gain_crossover_frequencies
         hard = bool(m.stable and wgc.size == 1 and abs(wgc[0] / wc - 1) < 1e-6
