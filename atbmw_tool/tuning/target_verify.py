@@ -154,6 +154,13 @@ def _margins(ctrl, plant, targets):
     return sampled_margins(ctrl, plant.model, dt=targets.dt, delay=plant.delay)
 
 
+def _margin_figures(m) -> dict:
+    """The achieved figures of a loop's exact margins (a ``MarginsResult``)."""
+    return {"phase_margin": _num(m.phase_margin), "gain_margin": _num(m.two_sided_gain_margin_db),
+            "Ms": _num(m.Ms), "delay_margin": _num(m.delay_margin),
+            "bandwidth": _num(m.bandwidth)}
+
+
 def exact_achieved(verify, ctrl, *, with_continuous: bool = False) -> dict:
     """Figures of ``ctrl`` on every plant of ``verify`` (a search problem): exact margins
     on the named plants, grid figures on identification samples; guards from the poles."""
@@ -174,19 +181,14 @@ def exact_achieved(verify, ctrl, *, with_continuous: bool = False) -> dict:
                              if t.noise_std is not None else None)}
         if p.group != "identified":
             m = _margins(ctrl, p, t)
-            e.update(stable=bool(m.stable), phase_margin=_num(m.phase_margin),
-                     gain_margin=_num(m.two_sided_gain_margin_db), Ms=_num(m.Ms),
-                     delay_margin=_num(m.delay_margin), bandwidth=_num(m.bandwidth),
+            e.update(stable=bool(m.stable), **_margin_figures(m),
                      crossover=_num(max(m.gain_crossover_frequencies, default=0.0)))
             if with_continuous and not t.continuous and p.delay == 0 \
                     and not p.model.delay:
                 from ..analysis.margins import loop_margins
 
                 c = loop_margins(ctrl, plant=p.model)
-                e["continuous"] = {"phase_margin": _num(c.phase_margin),
-                                   "gain_margin": _num(c.two_sided_gain_margin_db), "Ms": _num(c.Ms),
-                                   "delay_margin": _num(c.delay_margin),
-                                   "bandwidth": _num(c.bandwidth), "stable": bool(c.stable)}
+                e["continuous"] = {**_margin_figures(c), "stable": bool(c.stable)}
         else:
             e.update(phase_margin=_num(fig.phase_margin[0, j]),
                      gain_margin=_num(fig.gain_margin_db[0, j]), Ms=_num(fig.Ms[0, j]),
@@ -293,18 +295,6 @@ def _uie_gate(model):
     return gate
 
 
-def _full_design(prob, kind, ctrl, knobs):
-    """The full design of a UIE/LQG candidate (every check of (A.12)), at ``dt``."""
-    from ..synthesis.controller import design_uie_lqg
-    from .target_search import uie_config
-
-    dt = prob.targets.dt
-    if kind == "pid":
-        return replace(ctrl, dt=dt)
-    full = design_uie_lqg(prob.model, uie_config({**LQG_UIE_KNOBS, **knobs}), uie=kind != "lqg")
-    return replace(full, dt=dt)
-
-
 def finish(prob, kind: str, verify, final_gates=(), families=None):
     """The best feasible design that the exact check and the final gates confirm, or the closest.
 
@@ -336,9 +326,8 @@ def _finish(prob, kind: str, verify, final_gates, families):
     uie_gate = _uie_gate(prob.model) if kind == "uie-lqg" else None
     failing, gate_best, lqg_fallback, gated = [], {}, None, None
     for objective, ctrl, knobs in sorted(best.feasible, key=lambda c: -c[0])[:_VERIFY]:
-        try:
-            ctrl = _full_design(prob, kind, ctrl, knobs)
-        except (DesignError, DesignFailure):
+        ctrl, failure = _designed(prob, kind, ctrl, knobs)
+        if failure is not None:
             continue
         achieved = exact_achieved(verify, ctrl)
         failing = [i for i, p in enumerate(verify.plants) if not all(achieved[p.name]["met"].values())]
@@ -480,12 +469,21 @@ def _closest(prob, verify, kind, failing, gate_best, families, gating):
 
 
 def _designed(prob, kind, ctrl, knobs):
-    """``(controller, None)`` for the full design of a candidate (every check of (A.12)), or
-    ``(the candidate at dt, the reason)`` when a check fails: it can then only be refused."""
+    """``(controller, None)`` for the full design of a candidate at ``dt`` (a UIE/LQG's: every
+    check of (A.12)), or ``(the candidate at dt, the reason)`` when a check fails: it can then
+    only be refused."""
+    from ..synthesis.controller import design_uie_lqg
+    from .target_search import uie_config
+
+    dt = prob.targets.dt
+    if kind == "pid":
+        return replace(ctrl, dt=dt), None
     try:
-        return _full_design(prob, kind, ctrl, knobs), None
+        full = design_uie_lqg(prob.model, uie_config({**LQG_UIE_KNOBS, **knobs}),
+                              uie=kind != "lqg")
     except (DesignError, DesignFailure) as exc:
-        return replace(ctrl, dt=prob.targets.dt), str(exc)
+        return replace(ctrl, dt=dt), str(exc)
+    return replace(full, dt=dt), None
 
 
 def _closest_met(prob, verify, kind, design, families, outs, notes):
