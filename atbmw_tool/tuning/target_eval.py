@@ -26,7 +26,7 @@ guards read, in the judged domain (the sampled loop by default, the continuous o
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
@@ -82,8 +82,7 @@ class ControllerStack:
     """``K`` controllers of one structure: ``(r, y) -> u`` continuous and discrete.
 
     Arrays ``Ac (K, nk, nk)``, ``Bc (K, nk, 2)``, ``Cc (K, 1, nk)``, ``Dc (K, 1, 2)`` and the
-    same with ``d`` for the discrete realization at ``dt``; ``objects`` the controllers
-    (None for a PID stack built from gain arrays until one is picked).
+    same with ``d`` for the discrete realization at ``dt``.
     """
 
     Ac: np.ndarray
@@ -95,7 +94,6 @@ class ControllerStack:
     Cd: np.ndarray
     Dd: np.ndarray
     dt: float
-    objects: list = field(default_factory=list)
     pid: tuple | None = None   # (KP, KI, KD, N, b, c) arrays of a PID stack
 
     @property
@@ -115,8 +113,7 @@ class ControllerStack:
 
         return cls(Ac=st(cs, "A"), Bc=st(cs, "B"), Cc=st(cs, "C", cols=slice(None)),
                    Dc=st(cs, "D"), Ad=st(ds, "A"), Bd=st(ds, "B"),
-                   Cd=st(ds, "C", cols=slice(None)), Dd=st(ds, "D"), dt=float(dt),
-                   objects=list(controllers))
+                   Cd=st(ds, "C", cols=slice(None)), Dd=st(ds, "D"), dt=float(dt))
 
     @classmethod
     def pid_gains(cls, KP, KI, KD, N, dt: float, b=1.0, c=1.0) -> "ControllerStack":
@@ -150,17 +147,22 @@ class ControllerStack:
         """``G_ur, G_uy`` on the grid, ``(K, N)`` each."""
         if self.pid is not None:
             KP, KI, KD, N, b, c = (v[:, None] for v in self.pid)
-            if sampled:
-                z = np.exp(1j * w * self.dt)[None, :]
-                a = np.exp(-N * self.dt)
-                bI, bD = self.dt / (z - 1.0), N * (z - 1.0) / (z - a)
-            else:
-                s = 1j * w[None, :]
-                bI, bD = 1.0 / s, N * s / (s + N)
+            bI, bD = self.pid_basis(w[None, :], N, self.dt, sampled)
             return b * KP + KI * bI + c * KD * bD, -(KP + KI * bI + KD * bD)
         G = frequency_response(*self.realization(sampled),
                                evaluation_points(w, self.dt if sampled else None))[:, :, 0, :]
         return G[..., 0], G[..., 1]
+
+    @staticmethod
+    def pid_basis(w, N, dt: float, sampled: bool) -> tuple:
+        """``(b_I, b_D)`` of a PIDF at the frequencies ``w`` for filters ``N`` (broadcast):
+        ``1/s`` and ``N s/(s + N)``, or their exact ZOH, ``dt/(z - 1)`` and
+        ``N (z - 1)/(z - e^{-N dt})``."""
+        if sampled:
+            z = np.exp(1j * w * dt)
+            return dt / (z - 1.0), N * (z - 1.0) / (z - np.exp(-N * dt))
+        s = 1j * w
+        return 1.0 / s, N * s / (s + N)
 
     def realization(self, sampled: bool) -> tuple:
         """``(A, B, C, D)`` of the discrete (``sampled``) or the continuous controllers."""

@@ -29,7 +29,7 @@ import numpy as np
 
 from ..analysis.loop_batch import grid_bandwidth
 from ..lti.connect import servo_loop
-from ..lti.freqresp import siso_response
+from ..lti.freqresp import evaluation_points, siso_response
 from .target_eval import ControllerStack
 
 __all__ = ["search_pid"]
@@ -51,7 +51,8 @@ SETPOINT_WEIGHTS = (1.0, 0.8, 0.6, 0.4)
 
 
 class _Shaper:
-    """The nominal plant's response and the PIDF basis, continuous or sampled."""
+    """The nominal plant's response and the PIDF gains shaped at a crossover, continuous or
+    sampled."""
 
     def __init__(self, prob):
         from ._pid_screen import dc_numerator_sign, hf_sign
@@ -68,29 +69,18 @@ class _Shaper:
         if self.sampled:
             self.w = self.w[self.w < np.pi / t.dt]
         self.Pw = self.P(self.w)
-        self.bI_w = self.basis(self.w, np.ones(1))[0]
         self.n_max = 0.5 / t.dt  # the controller's own pole -N within the sample-rate guard
 
-    def point(self, w):
-        return np.exp(1j * w * self.dt) if self.sampled else 1j * w
-
     def P(self, w):
-        return siso_response(self.Ad, self.Bd, self.Cd, self.Dd, self.point(np.atleast_1d(w)))
-
-    def basis(self, w, N):
-        """``(b_I, b_D)`` at the frequencies ``w`` for filters ``N`` (broadcast)."""
-        s = self.point(w)
-        if self.sampled:
-            a = np.exp(-N * self.dt)
-            return self.dt / (s - 1.0), N * (s - 1.0) / (s - a)
-        return 1.0 / s, N * s / (s + N)
+        return siso_response(self.Ad, self.Bd, self.Cd, self.Dd,
+                             evaluation_points(w, self.dt if self.sampled else None))
 
     @np.errstate(invalid="ignore", divide="ignore")
     def gains(self, wc, phi, nr, share):
         """``(K_P, K_I, K_D, N)`` arrays; nan where the signs are not those of a PIDF."""
         N = np.where(nr > 0, nr * wc, self.n_max * (1 - 1e-9))
         c = -np.exp(1j * np.radians(phi)) / self.P(wc)
-        bI, bD = self.basis(wc, N)
+        bI, bD = ControllerStack.pid_basis(wc, N, self.dt, self.sampled)
         KI = self.sigma * share * np.abs(c) / np.abs(bI)
         rest = c - KI * bI
         KD = rest.imag / bD.imag
@@ -108,21 +98,18 @@ class _Shaper:
         if not good.any():
             return out
         g = np.flatnonzero(good)
-        b = np.broadcast_to(b, KP.shape)[g, None]
-        bD = self.basis(self.w[None, :], N[g, None])[1]
-        integral = KI[g, None] * self.bI_w[None, :]
-        C = KP[g, None] + integral + KD[g, None] * bD
-        L = C * self.Pw[None, :]
-        Cr = b * KP[g, None] + integral + DERIVATIVE_WEIGHT * KD[g, None] * bD
-        bw = grid_bandwidth(np.abs(Cr * self.Pw[None, :] / (1.0 + L)), 10 ** (-3 / 20), self.w)
-        out[g] = np.where(self._stable(KP[g], KI[g], KD[g], N[g]), bw, np.nan) if check else bw
+        stack = ControllerStack.pid_gains(KP[g], KI[g], KD[g], N[g], self.dt,
+                                          b=np.broadcast_to(b, KP.shape)[g], c=DERIVATIVE_WEIGHT)
+        gr, gy = stack.response(self.w, self.sampled)
+        L = -gy * self.Pw[None, :]
+        bw = grid_bandwidth(np.abs(gr * self.Pw[None, :] / (1.0 + L)), 10 ** (-3 / 20), self.w)
+        if check:
+            ev = np.linalg.eigvals(servo_loop(stack.realization(self.sampled),
+                                              (self.Ad, self.Bd, self.Cd, self.Dd))[0])
+            bw = np.where(np.abs(ev).max(axis=1) < 1.0 if self.sampled else
+                          ev.real.max(axis=1) < 0, bw, np.nan)
+        out[g] = bw
         return out
-
-    def _stable(self, KP, KI, KD, N):
-        stack = ControllerStack.pid_gains(KP, KI, KD, N, self.dt)
-        A = servo_loop(stack.realization(self.sampled), (self.Ad, self.Bd, self.Cd, self.Dd))[0]
-        ev = np.linalg.eigvals(A)
-        return np.abs(ev).max(axis=1) < 1.0 if self.sampled else ev.real.max(axis=1) < 0
 
     def solve_wc(self, phi, nr, share, aim, b):
         """``w_c`` giving ``aim`` times the target bandwidth, per combination (nan if none)."""
