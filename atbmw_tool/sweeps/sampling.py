@@ -462,16 +462,9 @@ def sample_plants(plan: SamplingPlan, ids) -> tuple[list[StateSpaceModel], np.nd
     k_p = len(plan.perturbations)
     n_extra = bool(plan.extra_lag) + bool(plan.delay)
     u = plant_uniforms(plan.seed, ids, k_p + n_extra)
-    if plan.plants:
-        base = [plan.plants[int(i)] for i in ids]
-        A = np.stack([p.A for p in base]) if b else np.zeros((0,) + plan.nominal.A.shape)
-        B = np.stack([p.B for p in base]) if b else np.zeros((0,) + plan.nominal.B.shape)
-        C = np.stack([p.C for p in base]) if b else np.zeros((0,) + plan.nominal.C.shape)
-    else:
-        A = np.repeat(plan.nominal.A[None], b, axis=0)
-        B = np.repeat(plan.nominal.B[None], b, axis=0)
-        C = np.repeat(plan.nominal.C[None], b, axis=0)
-    mats = {"A": A, "B": B, "C": C}
+    base = [plan.plants[int(i)] for i in ids] if plan.plants else [plan.nominal] * b
+    mats = {k: np.stack([getattr(p, k) for p in base]) if b else
+            np.zeros((0,) + getattr(plan.nominal, k).shape) for k in "ABC"}
     values, friction = [], {}
     if k_p:
         x = _perturbation_factors(plan, u[:, :k_p])
@@ -500,7 +493,7 @@ def sample_plants(plan: SamplingPlan, ids) -> tuple[list[StateSpaceModel], np.nd
         delay = lo + extra[:, -1] * (hi - lo)
         values.append(delay)
     D = np.zeros((b, 1, 1))
-    A, B, C, D = _with_dynamics(A, B, C, D, tau, delay)
+    A, B, C, D = _with_dynamics(mats["A"], mats["B"], mats["C"], D, tau, delay)
     plants = _models(plan.nominal, A, B, C, D)
     if friction:
         from dataclasses import replace
