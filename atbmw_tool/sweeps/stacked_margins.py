@@ -28,7 +28,7 @@ from ..analysis.margins import gain_margins_by_side, headline_margins
 from ..analysis.sampled import unit_circle_grid
 from ..errors import DesignError
 from ..lti.connect import loop_at_input
-from ..lti.crossings import PHASE_SCREEN, ROUNDING, flat_runs, response_scale
+from ..lti.crossings import PHASE_SCREEN, _rounding_zero, flat_runs
 from ..lti.freqresp import evaluation_points, modal_frequency_response, siso_response
 
 __all__ = ["bracketed_roots", "stack_margins"]
@@ -134,11 +134,6 @@ class _LoopStack:
         """``L`` of loop ``rows[i]`` at the log-frequency ``lw[i]``."""
         return self.at(rows, evaluation_points(np.exp(lw), self.dt))
 
-    def not_rounding_zero(self, r: int, p, v) -> np.ndarray:
-        """Which values ``v`` of loop ``r`` at the points ``p`` are not zero to rounding."""
-        scale = response_scale(self.A[r], self.B[r], self.C[r], self.D[r], p)
-        return np.abs(v) > ROUNDING * scale
-
     def one(self, r: int):
         """Loop ``r`` on its own, as :func:`~atbmw_tool.lti.crossings.flat_runs` reads a loop."""
         return _OneLoop(self.A[r], self.B[r], self.C[r], self.D[r], self.dt)
@@ -230,7 +225,7 @@ def _group_margins(loops, w) -> tuple[np.ndarray, ...]:
     up, down = np.full(b, np.inf), np.full(b, np.inf)
     for r in range(b):
         g, p = gr == r, pr == r
-        keep = loops.not_rounding_zero(r, z[p], v[p]) if p.any() else np.zeros(0, bool)
+        keep = ~_rounding_zero(loops.one(r), z[p], v[p]) if p.any() else np.zeros(0, bool)
         order = np.argsort(wpc[p][keep], kind="stable")
         gg = np.argsort(wgc[g], kind="stable")
         # the delay margin, the only figure that depends on stability, is not used
