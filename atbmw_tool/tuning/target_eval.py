@@ -312,7 +312,7 @@ def evaluate(stack: ControllerStack, pset: PlantSet, *, step: float | None = Non
     step : float, optional
         Reference step amplitude for ``peak_u`` (nan when not given).
     t_end : float, optional
-        Horizon of the step response (s).
+        Horizon of the step responses (s); by default 60 over the grid's centre frequency.
     sampled_figures : bool
         Also compute ``noise_gain`` and ``overshoot`` (nan otherwise).
     with_roll_off : bool
@@ -331,6 +331,7 @@ def evaluate(stack: ControllerStack, pset: PlantSet, *, step: float | None = Non
         np.zeros(K)
     sampled = pset.sampled
     resp = stack.response(pset.w, sampled)
+    t_end = t_end if t_end is not None else 60.0 / np.sqrt(pset.w[0] * pset.w[-1])
     for g in pset.cgroups:
         k = g.index.size
         cl = _loops(stack, g, False)
@@ -395,9 +396,8 @@ def _fill_sampled(out, g, cl, K, stable, dt, step: _StepRun):
         flat["noise_gain"][s] = discrete_h2_norm(A[s], B[s][:, :, 1:2], C[s][:, 1:2],
                                                  D[s][:, 1:2, 1:2])
         dc = siso_response(A[s], B[s][:, :, :1], C[s][:, :1], D[s][:, :1, :1], [1.0])[:, 0].real
-        te = 60.0 / _slowest_rate(A[s], dt) if step.t_end is None else step.t_end
         high, low = sampled_step_extremes(A[s], B[s][:, :, :1], C[s][:, :2], D[s][:, :2, :1],
-                                          int(np.ceil(te / dt)))
+                                          int(np.ceil(step.t_end / dt)))
         flat["overshoot"][s] = overshoot_percent(high[:, 0], low[:, 0], dc)
         flat["peak_u"][s] = abs(step.amplitude or np.nan) * np.maximum(np.abs(high[:, 1]),
                                                                         np.abs(low[:, 1]))
@@ -406,17 +406,11 @@ def _fill_sampled(out, g, cl, K, stable, dt, step: _StepRun):
             out[key][:, g.index] = v.reshape(K, k)
 
 
-def _slowest_rate(A, dt) -> float:
-    """The slowest decay rate (1/s) among the stacked sampled loops' poles, at least 1e-3/dt."""
-    r = np.abs(np.linalg.eigvals(A)).max()
-    return max(-np.log(max(r, 1e-300)) / dt, 1e-3 / dt)
-
-
 class _StepRun(NamedTuple):
     """The reference step whose peak ``|u|`` is ``peak_u``."""
 
     amplitude: float | None  #: the step (None: no ``peak_u``)
-    t_end: float | None  #: horizon in s (None: from the frequency grid)
+    t_end: float  #: horizon in s
     with_overshoot: bool = False  #: the sampled peak comes with the overshoot's step
 
 
@@ -440,12 +434,11 @@ def _fill(out, g, cl, resp, pset, K, *, step: _StepRun, stable):
         out[key][:, g.index] = v.reshape(K, k)
     if amplitude is not None and np.any(stable) and not (sampled and step.with_overshoot):
         s = np.flatnonzero(stable)
-        te = t_end if t_end is not None else 60.0 / np.sqrt(pset.w[0] * pset.w[-1])
         if sampled:
-            hi, lo = sampled_step_extremes(A[s], Br[s], Ux[s], Ur[s], int(np.ceil(te / pset.dt)))
+            hi, lo = sampled_step_extremes(A[s], Br[s], Ux[s], Ur[s], int(np.ceil(t_end / pset.dt)))
             pk = np.maximum(np.abs(hi[:, 0]), np.abs(lo[:, 0]))
         else:
-            pk = step_peak(A[s], Br[s], Ux[s], Ur[s], np.linspace(0.0, te, 1500))
+            pk = step_peak(A[s], Br[s], Ux[s], Ur[s], np.linspace(0.0, t_end, 1500))
         flat = np.full(K * k, np.nan)
         flat[s] = abs(amplitude) * pk
         out["peak_u"][:, g.index] = flat.reshape(K, k)
