@@ -141,18 +141,15 @@ def _small_gain_sub(controller, nominal, plants, w_sg):
     """The small-gain gap of each plant (continuous loops; ``nan`` for a plant with a delay,
     which a continuous model cannot represent, as ``check_robustness`` refuses it)."""
     k = controller.as_lti()
-
-    def H(s):
-        return -siso_response(k.A, k.B[:, 1:2], k.C[0:1], k.D[0:1, 1:2], s)
-
+    H = (k.A, k.B[:, 1:2], -k.C[0:1], -k.D[0:1, 1:2])   # -G_uy, the controller's y -> u
     resp = _Plants(plants)
     with np.errstate(all="ignore"):
         sg = _small_gain(H, nominal, resp, w_sg)
-        sg = _small_gain_dc(sg, k, nominal, plants, resp)
+        sg = _small_gain_dc(sg, H, nominal, plants, resp)
     return np.where([bool(p.delay) for p in plants], np.nan, sg)
 
 
-def _small_gain_dc(sg, k, nominal, plants, resp):
+def _small_gain_dc(sg, Ht, nominal, plants, resp):
     """The gap's closed-form w -> 0 limit where it is below the grid's minimum (as check_robustness).
 
     A limit is used only when the exact gap six decades below the slowest nonzero pole or zero
@@ -164,7 +161,6 @@ def _small_gain_dc(sg, k, nominal, plants, resp):
     def dd(m):
         return m.D if m.D is not None else np.zeros((1, 1))
 
-    Ht = (k.A, k.B[:, 1:2], -k.C[0:1], -k.D[0:1, 1:2])
     Nt = (nominal.A, nominal.B, nominal.C, dd(nominal))
     h0, n0 = asymptote(*Ht), asymptote(*Nt)
     fixed = np.abs(np.concatenate([np.concatenate(_poles_zeros(*t)) for t in (Ht, Nt)]))
@@ -186,7 +182,7 @@ def _small_gain_dc(sg, k, nominal, plants, resp):
 
 def _small_gain(H, nominal, resp, w):
     s = 1j * w
-    Hs = H(s)
+    Hs = siso_response(*H, s)
     Pn = siso_response(nominal.A, nominal.B, nominal.C, nominal.D, s)
     P = resp.on_grid(s)
     gap = np.abs(1.0 + 1.0 / (Hs * Pn))[None, :] - np.abs(P / Pn[None, :] - 1.0)
@@ -205,7 +201,7 @@ def _small_gain(H, nominal, resp, w):
         x = lw[i[r]] + np.clip(off, -1, 1) * (lw[1] - lw[0])
         sx = 1j * np.exp(x)
         Pnx = siso_response(nominal.A, nominal.B, nominal.C, nominal.D, sx)
-        gx = np.abs(1.0 + 1.0 / (H(sx) * Pnx)) - np.abs(resp.at(r, sx) / Pnx - 1.0)
+        gx = np.abs(1.0 + 1.0 / (siso_response(*H, sx) * Pnx)) - np.abs(resp.at(r, sx) / Pnx - 1.0)
         best[r] = np.where(np.isfinite(gx) & (gx < best[r]), gx, best[r])
     return best
 
