@@ -350,11 +350,9 @@ def _finish(prob, kind: str, verify, final_gates, families):
         return _success(prob, verify, kind, ctrl, knobs, objective, families, outs), []
     if lqg_fallback is not None:
         ctrl, knobs, o, outs = lqg_fallback
-        res = _success(prob, verify, "lqg", ctrl, knobs, abs(float(ctrl.gains.K_w[0, 0])),
-                       families, outs)
-        note = (f"{o.text}: written as a plain LQG (kind: lqg) that meets every target; "
-                "the UIE-LQG objective is not reachable here")
-        return replace(res, notes=res.notes + [note], message=res.message + "; " + note), []
+        return _written(prob, verify, "lqg", (ctrl, knobs), families, outs,
+                        f"{o.text}: written as a plain LQG (kind: lqg) that meets every "
+                        "target; the UIE-LQG objective is not reachable here"), []
     if gated is not None:
         return _gated(prob, verify, kind, gated, families), []
     return _closest(prob, verify, kind, failing, gate_best, families, (gates, named))
@@ -441,7 +439,8 @@ def _closest(prob, verify, kind, failing, gate_best, families, gating):
     if designed and all(all(a["met"].values()) for a in achieved.values()):
         outs = [g(ctrl, gating[1], t) for g in gating[0]]
         if all(o.met for o in outs):
-            return _closest_met(prob, verify, kind, (ctrl, knobs), families, outs, notes), []
+            return _written(prob, verify, kind, (ctrl, knobs), families, outs,
+                            notes[0] + "; it meets every target" if notes else None), []
     sl = _exact_slacks(achieved, t)
     binding = min(sl, key=sl.get)
     unstable = "stability" if t.continuous else "sampled_stability"
@@ -486,20 +485,20 @@ def _designed(prob, kind, ctrl, knobs):
     return replace(full, dt=dt), None
 
 
-def _closest_met(prob, verify, kind, design, families, outs, notes):
-    """The closest design when its exact figures meet every target and it passes the final
-    gates (the grid screening judged it a near miss): written, with ``notes`` (a UIE that
-    does nothing is written as the plain LQG it is, as for a feasible one)."""
+def _written(prob, verify, kind, design, families, outs, note=None):
+    """A design written without being the search's best feasible one, with ``note`` on its
+    notes and message: the plain LQG of a UIE that does nothing, or the closest design when
+    its exact figures meet every target and it passes the final gates (the grid screening
+    judged it a near miss)."""
     from .target_search import design_objective
 
     ctrl, knobs = design
     objective = (abs(float(ctrl.K_I)) if kind == "pid"
                  else design_objective(ctrl, kind == "lqg"))
     res = _success(prob, verify, kind, ctrl, knobs, objective, families, outs)
-    if not notes:
+    if note is None:
         return res
-    text = notes[0] + "; it meets every target"
-    return replace(res, notes=res.notes + [text], message=res.message + "; " + text)
+    return replace(res, notes=res.notes + [note], message=res.message + "; " + note)
 
 
 def _tightest(slacks: dict) -> str:
