@@ -25,7 +25,7 @@ import numpy as np
 from ..lti.connect import servo_loop
 from ..lti.discretize import delayed_zoh, zoh
 from ..lti.freqresp import modal_frequency_response, siso_response
-from .stacked_margins import stack_margins
+from .stacked_margins import _pointwise, stack_margins
 
 __all__ = ["closed_loop_radius", "BatchMargins", "batch_margins", "MARGIN_COLUMNS"]
 
@@ -90,22 +90,6 @@ def closed_loop_radius(controller, plants, dt: float) -> np.ndarray:
     return radius
 
 
-class _Plants:
-    """A stack of SISO plants, their poles and their responses (:mod:`atbmw_tool.lti.freqresp`)."""
-
-    def __init__(self, plants):
-        self.A, self.B, self.C, self.D = _stack(plants)
-
-    def on_grid(self, s: np.ndarray) -> np.ndarray:
-        """``(b, len(s))`` responses at the shared points ``s``."""
-        return modal_frequency_response(self.A, self.B, self.C, self.D, s)[..., 0, 0]
-
-    def at(self, rows: np.ndarray, s: np.ndarray) -> np.ndarray:
-        """Response of plant ``rows[k]`` at ``s[k]``: that of ``A - s[k] I`` at 0."""
-        A = self.A[rows] - s[:, None, None] * np.eye(self.A.shape[-1])
-        return siso_response(A, self.B[rows], self.C[rows], self.D[rows], [0.0])[:, 0]
-
-
 @dataclass(frozen=True, eq=False)
 class BatchMargins:
     """Margins of a batch of plants.
@@ -142,7 +126,7 @@ def _small_gain_sub(controller, nominal, plants, w_sg):
     which a continuous model cannot represent, as ``check_robustness`` refuses it)."""
     k = controller.as_lti()
     H = (k.A, k.B[:, 1:2], -k.C[0:1], -k.D[0:1, 1:2])   # -G_uy, the controller's y -> u
-    resp = _Plants(plants)
+    resp = _stack(plants)
     with np.errstate(all="ignore"):
         sg = _small_gain(H, nominal, resp, w_sg)
         sg = _small_gain_dc(sg, H, nominal, plants, resp)
@@ -173,7 +157,7 @@ def _small_gain_dc(sg, Ht, nominal, plants, resp):
         mag = np.concatenate([fixed, np.abs(np.concatenate(_poles_zeros(*Pt)))])
         mag = mag[mag > ORIGIN_TOL * max(1.0, float(mag.max()))]
         sx = 1j * np.array([float(mag.min()) / CHECK_REACH])
-        Pn, P = siso_response(*Nt, sx), resp.at(np.array([j]), sx)
+        Pn, P = siso_response(*Nt, sx), _pointwise(resp, np.array([j]), sx)
         g = float(np.abs(1.0 + 1.0 / (siso_response(*Ht, sx) * Pn))[0] - np.abs(P / Pn - 1.0)[0])
         if abs(g - limit) <= LIMIT_CHECK_RTOL * (1.0 + abs(limit)):
             out[j] = limit
@@ -184,7 +168,7 @@ def _small_gain(H, nominal, resp, w):
     s = 1j * w
     Hs = siso_response(*H, s)
     Pn = siso_response(nominal.A, nominal.B, nominal.C, nominal.D, s)
-    P = resp.on_grid(s)
+    P = modal_frequency_response(*resp, s)[..., 0, 0]
     gap = np.abs(1.0 + 1.0 / (Hs * Pn))[None, :] - np.abs(P / Pn[None, :] - 1.0)
     gap = np.where(np.isfinite(gap), gap, np.inf)
     i = np.argmin(gap, axis=1)
@@ -201,7 +185,8 @@ def _small_gain(H, nominal, resp, w):
         x = lw[i[r]] + np.clip(off, -1, 1) * (lw[1] - lw[0])
         sx = 1j * np.exp(x)
         Pnx = siso_response(nominal.A, nominal.B, nominal.C, nominal.D, sx)
-        gx = np.abs(1.0 + 1.0 / (siso_response(*H, sx) * Pnx)) - np.abs(resp.at(r, sx) / Pnx - 1.0)
+        gx = np.abs(1.0 + 1.0 / (siso_response(*H, sx) * Pnx)) \
+            - np.abs(_pointwise(resp, r, sx) / Pnx - 1.0)
         best[r] = np.where(np.isfinite(gx) & (gx < best[r]), gx, best[r])
     return best
 

@@ -96,6 +96,17 @@ def bracketed_roots(f_grid, x, f, allowed=None):
     return np.concatenate([zr, rows]), np.concatenate([x[zk], roots])
 
 
+def _pointwise(sys, rows, p) -> np.ndarray:
+    """The response of system ``rows[i]`` of a SISO stack ``sys = (A, B, C, D)`` at the point
+    ``p[i]``: that of ``A - p[i] I`` at 0."""
+    A, B, C, D = sys
+    p = np.asarray(p, dtype=complex)
+    if p.size == 0:
+        return np.zeros(0, complex)
+    A = A[rows] - p[:, None, None] * np.eye(A.shape[-1])
+    return siso_response(A, B[rows], C[rows], D[rows], [0.0])[:, 0]
+
+
 class _LoopStack:
     """The loops of a stack of plants under one controller ``k``, both continuous (``dt``
     None) or both sampled at ``dt``."""
@@ -124,11 +135,7 @@ class _LoopStack:
 
     def at(self, rows, p) -> np.ndarray:
         """``L`` of loop ``rows[i]`` at the point ``p[i]`` (its state space, exactly)."""
-        p = np.asarray(p, dtype=complex)
-        if p.size == 0:
-            return np.zeros(0, complex)
-        A = self.A[rows] - p[:, None, None] * np.eye(self.A.shape[-1])
-        return siso_response(A, self.B[rows], self.C[rows], self.D[rows], [0.0])[:, 0]
+        return _pointwise((self.A, self.B, self.C, self.D), rows, p)
 
     def at_w(self, rows, lw) -> np.ndarray:
         """``L`` of loop ``rows[i]`` at the log-frequency ``lw[i]``."""
