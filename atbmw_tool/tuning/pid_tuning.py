@@ -162,7 +162,6 @@ _FORM_LABEL = {"pidf": "PIDF", "pid": "PID", "pi": "PI", "pd": "PD"}
 
 
 def _validate(model, phase_margin, wc, form, b, c, dt):
-    model = require_siso_continuous(model, "tuning")
     dt = checked_number("dt", dt)
     if dt <= 0:
         raise DesignError(f"dt must be a positive sample time (s), got {dt:g}", field="dt")
