@@ -103,17 +103,13 @@ class ControllerStack:
     @classmethod
     def of(cls, controllers, dt: float) -> "ControllerStack":
         """Stack controller objects of one structure (``as_lti()`` and ``as_lti(dt)``)."""
-        cs = [c.as_lti() for c in controllers]
-        ds = [c.as_lti(dt) for c in controllers]
+        def st(systems):
+            return (np.stack([s.A for s in systems]), np.stack([s.B[:, :2] for s in systems]),
+                    np.stack([s.C[:1] for s in systems]), np.stack([s.D[:1, :2] for s in systems]))
 
-        def st(sys, attr, rows=slice(0, 1), cols=slice(0, 2)):
-            return np.stack([getattr(s, attr)[rows, cols] if attr in ("C", "D") else
-                             (getattr(s, attr)[:, cols] if attr == "B" else getattr(s, attr))
-                             for s in sys])
-
-        return cls(Ac=st(cs, "A"), Bc=st(cs, "B"), Cc=st(cs, "C", cols=slice(None)),
-                   Dc=st(cs, "D"), Ad=st(ds, "A"), Bd=st(ds, "B"),
-                   Cd=st(ds, "C", cols=slice(None)), Dd=st(ds, "D"), dt=float(dt))
+        (Ac, Bc, Cc, Dc), (Ad, Bd, Cd, Dd) = (st([c.as_lti(d) for c in controllers])
+                                              for d in (None, dt))
+        return cls(Ac=Ac, Bc=Bc, Cc=Cc, Dc=Dc, Ad=Ad, Bd=Bd, Cd=Cd, Dd=Dd, dt=float(dt))
 
     @classmethod
     def pid_gains(cls, KP, KI, KD, N, dt: float, b=1.0, c=1.0) -> "ControllerStack":
