@@ -39,7 +39,7 @@ from atbmw_tool.simulation.engine import SimulationOptions, closed_loop_discrete
 from atbmw_tool.simulation.metrics import nrte
 from atbmw_tool.sweeps.loops import batch_margins, closed_loop_radius
 from atbmw_tool.io.option_text import parse_perturbation, parse_spec
-from atbmw_tool.sweeps.sampling import SamplingPlan, append_dynamics, parameter_entry, sample_plants
+from atbmw_tool.sweeps.sampling import SamplingPlan, parameter_entry, sample_plants
 from atbmw_tool.sweeps.summary import clopper_pearson_upper, summarize
 from atbmw_tool.options import SweepOptions
 from atbmw_tool.workflows.sweep import read_rows, sweep_file
@@ -137,7 +137,7 @@ def test_normal_reads_p_as_three_sigma(nominal):
 
 def test_appended_lag_and_pade_delay(nominal):
     tau, d = 3e-3, 2e-3
-    aug = append_dynamics(nominal, tau=tau, delay=d)
+    aug = sample_plants(SamplingPlan(nominal, extra_lag=(tau, tau), delay=(d, d)), [0])[0][0]
     assert aug.n_states == nominal.n_states + 4
     w = np.array([1.0, 30.0, 200.0])
     from atbmw_tool.lti.freqresp import siso_response

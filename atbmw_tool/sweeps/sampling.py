@@ -36,7 +36,7 @@ from ..lti.connect import series
 from ..models import StateSpaceModel
 
 __all__ = ["Perturbation", "SamplingPlan", "perturbation", "parameter_entry",
-           "sample_plants", "append_dynamics", "plant_rng", "plant_uniforms", "DISTRIBUTIONS", "PADE_ORDER"]
+           "sample_plants", "plant_rng", "plant_uniforms", "DISTRIBUTIONS", "PADE_ORDER"]
 
 DISTRIBUTIONS = ("uniform", "normal")
 #: Order of the Padé approximation of ``--delay``.
@@ -384,39 +384,6 @@ def _models(template: StateSpaceModel, A, B, C, D) -> list[StateSpaceModel]:
             object.__setattr__(m, key, arr)
         out.append(m)
     return out
-
-
-def append_dynamics(model: StateSpaceModel, *, tau: float | None = None,
-                    delay: float | None = None) -> StateSpaceModel:
-    """``model`` preceded at its input by ``1/(tau s + 1)`` and a Padé ``exp(-delay s)``.
-
-    The added states come first: ``[x_lag, x_pade, x_model]``; the Padé approximant is of
-    order :data:`PADE_ORDER`, realized in balanced form.
-
-    Parameters
-    ----------
-    model : StateSpaceModel
-        Continuous SISO, D = 0.
-    tau : float, optional
-        Lag time constant (s), > 0.
-    delay : float, optional
-        Delay (s), > 0.
-
-    Returns
-    -------
-    StateSpaceModel
-
-    Examples
-    --------
-    >>> m = StateSpaceModel([[-1.0]], [[1.0]], [[1.0]])
-    >>> append_dynamics(m, tau=0.01, delay=0.002).n_states
-    5
-    >>> round(float(append_dynamics(m, tau=0.01).dcgain()[0, 0]), 12)
-    1.0
-    """
-    A, B, C, D = _with_dynamics(model.A[None], model.B[None], model.C[None], model.D[None],
-                                None if tau is None else [tau], None if delay is None else [delay])
-    return model.replace(A=A[0], B=B[0], C=C[0], D=D[0])
 
 
 def _pade(delay: float, order: int) -> tuple[np.ndarray, np.ndarray]:
