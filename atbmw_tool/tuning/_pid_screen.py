@@ -306,20 +306,16 @@ class Tuner:
 
     def _refine(self, wc: float, pm: float, min_share: bool) -> list[Cand]:
         """The largest K_I over the filter range (for "pid": at its fixed filter)."""
-        if self.form == "pid":
-            N = np.array([PID_FILTER_FACTOR * wc])
-            x = self._largest_ki(wc, pm, N)
-        else:
-            N = _N_RATIOS * wc
-            x = self._largest_ki(wc, pm, N)
-            if np.any(np.isfinite(x)):
-                # Local refinement of the filter between the best one's neighbours.
-                j = int(np.nanargmax(x))
-                extra = np.geomspace(N[max(j - 1, 0)], N[min(j + 1, N.size - 1)], 9)[1:-1]
-                extra = extra[~np.isin(extra, N)]
-                if extra.size:
-                    N = np.concatenate([N, extra])
-                    x = np.concatenate([x, self._largest_ki(wc, pm, extra)])
+        N = np.array([PID_FILTER_FACTOR * wc]) if self.form == "pid" else _N_RATIOS * wc
+        x = self._largest_ki(wc, pm, N)
+        if self.form != "pid" and np.any(np.isfinite(x)):
+            # Local refinement of the filter between the best one's neighbours.
+            j = int(np.nanargmax(x))
+            extra = np.geomspace(N[max(j - 1, 0)], N[min(j + 1, N.size - 1)], 9)[1:-1]
+            extra = extra[~np.isin(extra, N)]
+            if extra.size:
+                N = np.concatenate([N, extra])
+                x = np.concatenate([x, self._largest_ki(wc, pm, extra)])
         if min_share:
             x = np.where(x >= MIN_INTEGRAL_SHARE, x, np.nan)
         scale = wc / abs(self.P(wc))
