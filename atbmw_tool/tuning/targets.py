@@ -327,7 +327,6 @@ def slacks(fig, t: DesignTargets) -> dict:
 class _Best:
     feasible: list = field(default_factory=list)   # (objective, ctrl, knobs)
     closest: tuple | None = None                    # (min slack, ctrl, knobs, slacks)
-    near: list = field(default_factory=list)        # (min slack, knobs) of nearly met ones
     evaluations: int = 0
 
 
@@ -363,7 +362,6 @@ class _Problem:
         for i in range(stack.K):
             one = {k: float(v[i]) for k, v in sl.items()}
             self.best.evaluations += 1
-            self.best.near.append((float(worst[i]), knobs[i]))
             if worst[i] >= 0:
                 self.best.feasible.append((float(objectives[i]), make(i), knobs[i]))
             if self.best.closest is None or worst[i] > self.best.closest[0]:
@@ -435,17 +433,14 @@ def design_to_targets(model: StateSpaceModel, targets: DesignTargets, *, kind: s
     n_named = sum(p.group != "identified" for p in plants)
     search = search_pid if kind == "pid" else functools.partial(search_uie, lqg=(kind == "lqg"))
     with one_blas_thread():
-        if not samples:
-            prob = _Problem(model, targets, plants)
-            search(prob)
-            return finish(prob, kind, prob, final_gates, families)[0]
         # Active set: search on the named plants and the first samples (the ±3 sigma corners),
         # verify on all of them, add the samples that fail, search again.
         full = _Problem(model, targets, plants)
         active = list(range(min(_FIRST_SAMPLES, len(samples))))
         for _ in range(_ACTIVE_ROUNDS):
             idx = list(range(n_named)) + [n_named + i for i in active]
-            prob = _Problem(model, targets, [plants[i] for i in idx])
+            prob = full if len(idx) == len(plants) else \
+                _Problem(model, targets, [plants[i] for i in idx])
             search(prob)
             res, failing = finish(prob, kind, full, final_gates, families)
             new = [i - n_named for i in failing if i >= n_named and i - n_named not in active]
