@@ -24,8 +24,7 @@ import numpy as np
 from ..errors import DesignError
 from ..lti.discretize import zoh
 
-__all__ = ["DiscreteController", "ObserverForm", "discrete_controller", "nyquist_dt",
-           "controller_dt"]
+__all__ = ["DiscreteController", "ObserverForm", "discrete_controller", "nyquist_dt"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -130,26 +129,6 @@ class DiscreteController:
         return bool(np.any(self.B[:, 2]))
 
 
-def controller_dt(controller) -> float:
-    """The sample time a controller records (specs without one read as 1 ms).
-
-    Parameters
-    ----------
-    controller : UieLqgController or PidController
-
-    Returns
-    -------
-    float
-
-    Examples
-    --------
-    >>> from atbmw_tool.synthesis import PidController
-    >>> controller_dt(PidController(K_P=1.0, K_I=0.5, K_D=0.0, N=0.0))
-    0.001
-    """
-    return float(controller.dt)
-
-
 def nyquist_dt(controller) -> float:
     """The largest admissible sample time: ``pi / |p|`` of the fastest controller pole.
 
@@ -233,7 +212,7 @@ def discrete_controller(controller, dt: float | None = None,
     ----------
     controller : UieLqgController or PidController
     dt : float, optional
-        Sample time in s; the controller's own (``controller_dt``) by default. Refused at or
+        Sample time in s; the controller's own ``dt`` by default. Refused at or
         above ``nyquist_dt(controller)``.
     u_limits : (lo, hi), optional
         Saturation of the applied input, in input units.
@@ -252,7 +231,7 @@ def discrete_controller(controller, dt: float | None = None,
     >>> k.A.tolist(), k.B[0].tolist(), k.D[0].tolist()
     ([[1.0]], [0.001, -0.001, 0.0005], [2.0, -2.0, 0.0])
     """
-    dt = _check_dt(controller, controller_dt(controller) if dt is None else dt)
+    dt = _check_dt(controller, float(controller.dt) if dt is None else dt)
     u_limits = _check_limits(u_limits)
     k = controller.as_lti(dt)
     if k.input_names[:2] != ("r", "y") or k.output_names[0] != "u":

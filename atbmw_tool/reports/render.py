@@ -21,7 +21,7 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["FigureJob", "FigurePool", "draw_figures", "default_jobs", "MAX_JOBS"]
+__all__ = ["FigureJob", "FigurePool", "default_jobs", "MAX_JOBS"]
 
 #: At most this many drawing processes by default.
 MAX_JOBS = 4
@@ -122,21 +122,3 @@ class FigurePool:
         self.close()
         return False
 
-
-def draw_figures(jobs: list[FigureJob], processes: int | None = None) -> list[Path]:
-    """Draw every job; return the paths in the order of ``jobs``.
-
-    Parameters
-    ----------
-    jobs : list of FigureJob
-    processes : int, optional
-        Drawing processes; by default `default_jobs`. 1 draws here.
-
-    Returns
-    -------
-    list of Path
-    """
-    with FigurePool(processes, expected=len(jobs)) as pool:
-        for j in jobs:
-            pool.submit(j)
-        return pool.finish()

@@ -16,7 +16,7 @@ from ..io.convert import sha256_file
 from ..io.logs import read_log
 
 __all__ = ["REQUIRED_COLUMNS", "Run", "ControllerInput", "Pair", "RefGroup", "load_run",
-           "load_controller", "pair_runs", "ref_groups", "disambiguate_labels", "file_sha256"]
+           "load_controller", "pair_runs", "ref_groups", "file_sha256"]
 
 #: Columns every simulation log must have.
 REQUIRED_COLUMNS = ("t", "r", "y", "u")
@@ -254,10 +254,3 @@ def ref_groups(runs: list[Run]) -> list[RefGroup]:
         groups[key].runs.append(run)
     return list(groups.values())
 
-
-def disambiguate_labels(runs: list[Run]) -> None:
-    # Two runs named alike in different folders: show the path as given instead.
-    names = [r.label for r in runs]
-    for run in runs:
-        if names.count(run.label) > 1:
-            run.label = str(run.path)
