@@ -48,6 +48,7 @@ from .extra_sections import (check_wind_tunnel_dir, identification_section, load
                              sweep_section, wind_tunnel_section)
 from .front import contents, inputs_date, overview_figure, summary_rows, summary_section, title_block
 from .html import page, render_blocks
+from .index_page import report_index
 from .loop_sections import margins_section, noise_section, robustness_section, step_section
 from .naming import resolve_controllers
 from .provenance import provenance_section
@@ -61,13 +62,6 @@ from .visual import visual_language
 
 __all__ = ["build_report", "report_index", "ReportResult", "RunMetrics", "PairMetrics",
            "ControllerMetrics", "SummaryRow", "REQUIRED_COLUMNS"]
-
-
-def report_index(paper_dir, *, title: str = "atbmw outputs"):
-    """See `atbmw_tool.reports.index_page.report_index`."""
-    from .index_page import report_index as _index
-
-    return _index(paper_dir, title=title)
 
 
 def _make_out_dirs(out: Path) -> None:
