@@ -177,13 +177,6 @@ def _pct(x: float) -> str:
     return f"{100 * x:.3g}"
 
 
-def _wound_up(first, end, max_error, tail_fraction) -> bool:
-    if first is None:
-        return False
-    return bool(tail_fraction >= ENDS_SATURATED
-                or (end > first and end > GROWTH_FLOOR * max_error))
-
-
 def saturation_summary(t, e, u, limits) -> SaturationSummary:
     """Saturated fractions of a run and the wind-up verdict (module docstring).
 
@@ -221,12 +214,12 @@ def saturation_summary(t, e, u, limits) -> SaturationSummary:
         sat = (u <= limits[0]) | (u >= limits[1])
     first = np.flatnonzero(sat)
     e_first = float(ae[first[0]]) if first.size else None
-    tail_fraction = float(np.mean(sat[-k:]))
+    tail_count = int(np.sum(sat[-k:]))
     end, max_error = float(ae[-k:].max()), float(ae.max())
-    return SaturationSummary(fraction=float(np.mean(sat)), tail_fraction=tail_fraction,
+    wound = wound_up_from_sums(-1.0 if e_first is None else e_first, end, max_error, tail_count, k)
+    return SaturationSummary(fraction=float(np.mean(sat)), tail_fraction=tail_count / k,
                              tail_seconds=k * dt, error_at_first_saturation=e_first,
-                             error_at_end=end, max_error=max_error,
-                             wound_up=_wound_up(e_first, end, max_error, tail_fraction),
+                             error_at_end=end, max_error=max_error, wound_up=bool(wound),
                              limits=None if limits is None else tuple(limits))
 
 
