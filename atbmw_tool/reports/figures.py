@@ -33,7 +33,7 @@ from ..io.atomic import atomic_path
 
 __all__ = ["save_figure", "report_style", "Curve", "Panel", "Column", "envelope", "PNG_DPI", "curve_label",
            "plant_label", "kind_label", "legend_outside", "reduced", "lean_log_axis",
-           "PANEL_POINTS", "BODE_DECADES", "BODE_MAX_DB", "SCI_LIMITS", "MIN_TICKS", "FewLogTicks",
+           "PANEL_POINTS", "BODE_DECADES", "BODE_MAX_DB", "SCI_LIMITS", "MIN_TICKS",
            "fold_offsets"]
 
 #: Resolution of every saved PNG.
@@ -231,9 +231,15 @@ def lean_log_axis(axis) -> None:
     matplotlib's default labels a log axis in mathtext (``10^{-2}``) and adds eight minor
     ticks per decade; both are most of a Bode plot's drawing time. On a span of less than
     two decades the decades alone give one or two ticks: then 1, 2 and 5 of each decade
-    are labelled, then every integer multiple, then evenly spaced values (`FewLogTicks`).
+    are labelled, then every integer multiple, then evenly spaced values (`_log_ticks`).
     """
-    from matplotlib.ticker import FuncFormatter, NullLocator
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullLocator
+
+    class FewLogTicks(LogLocator):
+        """matplotlib's log locator with `_log_ticks` for the tick values."""
+
+        def tick_values(self, vmin, vmax):
+            return _log_ticks(*sorted((vmin, vmax)))
 
     axis.set_major_locator(FewLogTicks())
     axis.set_minor_locator(NullLocator())
@@ -241,7 +247,18 @@ def lean_log_axis(axis) -> None:
 
 
 def _log_ticks(lo: float, hi: float) -> np.ndarray:
-    """Ticks of a log axis on ``[lo, hi]``: decades, else 1-2-5, else multiples, else linear."""
+    """Ticks of a log axis on ``[lo, hi]``: decades, else 1-2-5, else multiples, else linear,
+    never fewer than `MIN_TICKS` in view.
+
+    Examples
+    --------
+    >>> _log_ticks(3.0, 3000.0).tolist()
+    [1.0, 10.0, 100.0, 1000.0, 10000.0]
+    >>> [float(v) for v in _log_ticks(15.0, 300.0) if 15 <= v <= 300]
+    [20.0, 50.0, 100.0, 200.0]
+    >>> [float(v) for v in _log_ticks(40.0, 140.0) if 40 <= v <= 140]
+    [40.0, 50.0, 60.0, 70.0, 80.0, 90.0, 100.0]
+    """
     if not (np.isfinite(lo) and np.isfinite(hi)) or hi <= 0:
         return np.array([])
     lo = max(lo, hi * 1e-300)
@@ -256,33 +273,6 @@ def _log_ticks(lo: float, hi: float) -> np.ndarray:
     from matplotlib.ticker import MaxNLocator
 
     return np.asarray(MaxNLocator(4, steps=[1, 2, 2.5, 5, 10]).tick_values(lo, hi))
-
-
-def _log_locator_class():
-    from matplotlib.ticker import LogLocator
-
-    class _FewLogTicks(LogLocator):
-        """matplotlib's log locator with `_log_ticks` for the tick values."""
-
-        def tick_values(self, vmin, vmax):
-            return _log_ticks(*sorted((vmin, vmax)))
-
-    return _FewLogTicks
-
-
-def FewLogTicks():
-    """A matplotlib locator for log axes that never leaves fewer than `MIN_TICKS` in view.
-
-    Examples
-    --------
-    >>> _log_ticks(3.0, 3000.0).tolist()
-    [1.0, 10.0, 100.0, 1000.0, 10000.0]
-    >>> [float(v) for v in _log_ticks(15.0, 300.0) if 15 <= v <= 300]
-    [20.0, 50.0, 100.0, 200.0]
-    >>> [float(v) for v in _log_ticks(40.0, 140.0) if 40 <= v <= 140]
-    [40.0, 50.0, 60.0, 70.0, 80.0, 90.0, 100.0]
-    """
-    return _log_locator_class()()
 
 
 def _log_label(v: float, _pos=None) -> str:
