@@ -45,7 +45,7 @@ def export(
     options = wf_export.ExportOptions(format=fmt, dt=dt, precision=precision, name=name,
                                       u_limits=u_limits, check=check, fmi=fmi,
                                       sources_only=sources_only)
-    res = wf_export.export_file(controller, output, options, command=command_line())
+    res = wf_export.export_controller(controller, output, options, command=command_line())
     k = res.realization
     what = (f", {precision}, {res.name}_step" if fmt == "c" else "")
     if res.fmu is not None:
@@ -81,8 +81,8 @@ def replay(
         "--u-limits", help="Saturation LO HI (default: the log's recorded one).")] = None,
 ):
     """Run the sampled controller over a recorded (t, r, y) log; exit 1 if u deviates beyond --tolerance."""
-    rep = wf_export.replay_file(controller, log, output, y_column=y_column, tolerance=tolerance,
-                                u_limits=u_limits, command=command_line())
+    rep = wf_export.replay(controller, log, y_column=y_column, tolerance=tolerance,
+                           u_limits=u_limits, output=output, command=command_line())
     lim = "none" if rep.u_limits is None else f"[{rep.u_limits[0]:g}, {rep.u_limits[1]:g}] ({rep.u_limits_source})"
     typer.echo(f"wrote {output}: {rep.t.size} samples, y from '{rep.y_column}', saturation {lim}")
     if rep.max_deviation is None:

@@ -28,7 +28,7 @@ from .export_spec import (choice as _choice, export_info as _info,
                           spec_nominal as _spec_nominal, with_source as _with_source)
 
 __all__ = ["EXPORT_FORMATS", "PRECISIONS", "ExportOptions", "ExportResult", "ReplayReport",
-           "export_controller", "replay", "export_file", "replay_file", "check_c_export",
+           "export_controller", "replay", "check_c_export",
            "DT_MATCH_TOL"]
 
 EXPORT_FORMATS = ("c", "mat", "json", "fmu")
@@ -334,12 +334,6 @@ def _write(files: dict, out: Path) -> list:
     return paths
 
 
-def export_file(controller_path: Path, output_dir: Path, options: ExportOptions | None = None, *,
-                command: str | None = None) -> ExportResult:
-    """``atbmw export``: a controller spec file into ``output_dir`` (see :func:`export_controller`)."""
-    return export_controller(Path(controller_path), output_dir, options, command=command)
-
-
 # ------------------------------------------------------------------ replay
 
 class _LogColumns(NamedTuple):
@@ -591,10 +585,3 @@ def _write_replay(output, lg, cols: _LogColumns, res: ReplayResult, *, path, com
             "provenance": provenance(inputs, command)}
     write_log(output, data, units={k: v for k, v in units.items() if v}, metadata=meta)
 
-
-def replay_file(controller_path: Path, log_path: Path, output: Path, *, y_column: str | None = None,
-                tolerance: float | None = None, u_limits=None,
-                command: str | None = None) -> ReplayReport:
-    """``atbmw replay``: a controller spec over a log file into a Parquet log (see :func:`replay`)."""
-    return replay(Path(controller_path), Path(log_path), y_column=y_column, tolerance=tolerance,
-                  u_limits=u_limits, output=output, command=command)
