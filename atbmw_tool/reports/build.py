@@ -264,7 +264,7 @@ def _read_inputs(run_paths, ctrl_paths, *, plant, options: ReportOptions) -> _In
     notes: list = []
     refs, run_ref = resolve_controllers(loaded + wind_runs, ctrls, label_map)
     pairs = pair_runs(loaded, {c.sha256: c for c in ctrls}, notes,
-                      name=lambda r: f"{run_ref[id(r)].label} \u00b7 {_plant_name(r)}")
+                      name=lambda r: f"{run_ref[id(r)].label} \u00b7 {ReportContext.plant(r)}")
     if ctrls and not plants:
         notes.append("Controllers were given without --plant, so no loop is analysed "
                      "(margins, Nyquist, small gain, step response).")
@@ -317,7 +317,7 @@ def _sections(ctx, inp: _Inputs, acts, rows, out, command) -> list:
 def _build(out: Path, inp: _Inputs, *, title, command, pool, self_contained) -> ReportResult:
     """The sections in reading order, with the figures drawn by ``pool`` meanwhile."""
     vl = visual_language([(r.kind, r.label) for r in inp.refs.values()],
-                         [_plant_name(r) for r in inp.runs + inp.wind_runs]
+                         [ReportContext.plant(r) for r in inp.runs + inp.wind_runs]
                          + [p.label for p in inp.plants],
                          [r.actuator for r in inp.runs if r.actuator])
     ctx = ReportContext(fig_dir=out / "figures", vl=vl, run_ref=inp.run_ref, notes=inp.notes,
@@ -338,10 +338,6 @@ def _build(out: Path, inp: _Inputs, *, title, command, pool, self_contained) -> 
     blocks = front + contents(_headings(ctx.blocks + body)) + ctx.blocks + body
     pool.finish()
     return _write(out, title, blocks, ctx, rows, summary, self_contained)
-
-
-def _plant_name(run) -> str:
-    return ReportContext.plant(run)
 
 
 def _refs_in(ctx, refs, act, runs, loops) -> list:

@@ -13,7 +13,7 @@ from urllib.parse import quote
 
 from .tables import NA, Bullets, Code, Figure, Heading, Paragraph, Table, Toc
 
-__all__ = ["CSS", "CSP", "page", "render_blocks", "document", "esc", "href"]
+__all__ = ["CSS", "CSP", "page", "render_blocks", "esc", "href"]
 
 #: Everything the page may load: its own images and its inline <style>.
 CSP = "default-src 'none'; img-src 'self' file: data:; style-src 'unsafe-inline'"
@@ -130,8 +130,3 @@ def page(title: str, body_html: str) -> str:
             '<meta name="viewport" content="width=device-width, initial-scale=1">\n'
             f"<title>{esc(title)}</title>\n<style>\n{CSS}\n</style>\n</head>\n<body>\n"
             f"{body_html}\n</body>\n</html>\n")
-
-
-def document(title: str, blocks) -> str:
-    """``page(title, render_blocks(blocks))``."""
-    return page(title, render_blocks(blocks))

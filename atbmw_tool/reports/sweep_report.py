@@ -20,7 +20,7 @@ from ..io.atomic import check_output_dir, write_text_atomic
 from ..io.sweep_parts import read_rows, read_summary
 from .figures import report_style, save_figure
 from .visual import OKABE_ITO
-from .html import document
+from .html import page, render_blocks
 from .tables import Bullets, Figure, Heading, Paragraph, Table, fmt, to_markdown
 
 __all__ = ["SweepReport", "build_sweep_report"]
@@ -209,6 +209,6 @@ def build_sweep_report(sweep_dir: str | Path, out_dir: str | Path, *,
                    Figure("figures/parameters.png", "Sampled parameters: pass (grey), fail (vermillion x), "
                           "worst cases (black star)")]
     md = write_text_atomic(out / "report.md", to_markdown(blocks))
-    html = write_text_atomic(out / "report.html", document(title, blocks))
+    html = write_text_atomic(out / "report.html", page(title, render_blocks(blocks)))
     return SweepReport(html=html, markdown=md,
                        figures=tuple(hists) + ((scatter,) if scatter else ()))
