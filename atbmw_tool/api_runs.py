@@ -506,11 +506,12 @@ def wing_simulate(wing, controllers: dict, references: dict, *, t=None, duration
     import numpy as np
 
     from .options import WingSimulateOptions
-    from .workflows.wing import order_controllers, run_wing, wing_references
+    from .workflows.wing import checked_controllers, run_wing, wing_references
 
     wing = load(wing, expect=("wing",)) if isinstance(wing, (str, Path)) else wing
-    ctrls = order_controllers(wing, {k: _controller(v) for k, v in controllers.items()},
-                              {k: v for k, v in controllers.items() if isinstance(v, (str, Path))})
+    ctrls = list(checked_controllers(
+        wing, {k: _controller(v) for k, v in controllers.items()},
+        {k: v for k, v in controllers.items() if isinstance(v, (str, Path))}).values())
     options = WingSimulateOptions(coupling=coupling, duration=duration, u_limits=dict(u_limits or {}),
                                   noise_std=noise_std, seed=seed, allow_unstable=allow_unstable)
     forms = {k: v for k, v in references.items() if isinstance(v, str)}

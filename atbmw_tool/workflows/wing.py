@@ -13,10 +13,9 @@ from pathlib import Path
 from ..errors import AtbmwError, DataError, SimulationError, SpecError
 from ..io.atomic import check_output_path
 from ..options import WingSimulateOptions
+from .export_spec import CONTROLLER_KINDS
 
-__all__ = ["parse_wing_options", "parse_sets", "load_wing_controllers", "order_controllers", "checked_controllers", "run_wing", "wing_references", "wing_simulate_file", "wing_log_columns"]
-
-CONTROLLER_KINDS = ("uie_lqg", "lqg", "pid")
+__all__ = ["parse_wing_options", "parse_sets", "load_wing_controllers", "checked_controllers", "run_wing", "wing_references", "wing_simulate_file", "wing_log_columns"]
 
 
 def parse_wing_options(controllers, references, u_limits) -> tuple[dict, dict, dict]:
@@ -37,15 +36,16 @@ def parse_sets(items) -> dict[str, str]:
     return parse_named(items, "--set", "LABEL=DIR or LABEL=PATTERN", "UIE-LQG=designs/{name}.yaml")
 
 
-def load_wing_controllers(wing, wing_path, controllers: dict, *, required=None) -> list:
-    """The controllers in strut order, from ``{strut: spec path}`` (see :func:`checked_controllers`)."""
+def load_wing_controllers(wing, wing_path, controllers: dict, *, required=None) -> dict:
+    """``{strut: controller}`` in strut order from ``{strut: spec path}``, one for every strut of
+    ``required`` (all by default), checked (:func:`checked_controllers`)."""
     from ..io.convert import load
 
     _check_names(wing, wing_path, controllers, required)
     loaded = {name: load(Path(controllers[name]), expect=CONTROLLER_KINDS)
               for name in wing.struts if name in controllers}
-    return list(checked_controllers(wing, loaded, {n: Path(p) for n, p in controllers.items()},
-                                    required=required).values())
+    return checked_controllers(wing, loaded, {n: Path(p) for n, p in controllers.items()},
+                               required=required)
 
 
 def _check_names(wing, wing_path, controllers: dict, required=None) -> None:
@@ -62,12 +62,6 @@ def _check_names(wing, wing_path, controllers: dict, required=None) -> None:
         raise DataError(f"no controller for strut {missing[0]!r}", field="--controller",
                         hint=f"give --controller {missing[0]}=CTRL.yaml for {which} "
                              f"({', '.join(need)})")
-
-
-def order_controllers(wing, controllers: dict, sources: dict | None = None) -> list:
-    """The controllers ``{strut: controller}``, one per active strut, in strut order, checked
-    (:func:`checked_controllers`)."""
-    return list(checked_controllers(wing, controllers, sources).values())
 
 
 def checked_controllers(wing, controllers: dict, sources: dict | None = None, *,
@@ -215,7 +209,7 @@ def wing_simulate_file(wing_path: Path, controllers: dict, references: dict, out
     check_output_path(output)
     check_log_path(output)
     wing = load(wing_path, expect=("wing",))
-    ctrls = load_wing_controllers(wing, wing_path, controllers)
+    ctrls = list(load_wing_controllers(wing, wing_path, controllers).values())
     dt = float(ctrls[0].dt)
     t, R, ref_sources = wing_references(wing.struts, references, duration=options.duration, dt=dt)
     res = run_wing(wing, ctrls, t, R, options, source=wing_path)

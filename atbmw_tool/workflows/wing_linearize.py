@@ -14,9 +14,7 @@ from pathlib import Path
 from ..errors import DataError, WingError
 from ..io.atomic import check_output_path
 
-__all__ = ["wing_linearize_file", "load_other_controllers", "parse_controllers"]
-
-CONTROLLER_KINDS = ("uie_lqg", "lqg", "pid")
+__all__ = ["wing_linearize_file", "parse_controllers"]
 
 _HOW = {
     "locked": "the other strokes held at their drawn length (delta_j = 0): the actuator loaded by "
@@ -35,20 +33,6 @@ def parse_controllers(controllers) -> dict:
 
     return {k: Path(v) for k, v in parse_named(controllers or [], "--controller",
                                                 "NAME=CTRL.yaml", "L=L_uie.yaml").items()}
-
-
-def load_other_controllers(wing, wing_path, at: str, controllers: dict) -> dict:
-    """``{strut: controller}`` from ``{strut: spec path}``: one for every strut but ``at``
-    (``at``'s own may be given too), all at one ``dt``, their nominal models in mm (the
-    checks of :func:`atbmw_tool.workflows.wing.checked_controllers`)."""
-    from ..io.convert import load
-    from .wing import _check_names, checked_controllers
-
-    others = [n for n in wing.struts if n != at]
-    _check_names(wing, wing_path, controllers, others)
-    loaded = {n: load(Path(p), expect=CONTROLLER_KINDS) for n, p in controllers.items()}
-    return checked_controllers(wing, loaded, {n: Path(p) for n, p in controllers.items()},
-                               required=others)
 
 
 def _description(wing, wing_path, at: str, others: str, coupling: float, model) -> str:
@@ -89,6 +73,7 @@ def wing_linearize_file(wing_path: Path, at: str, output: Path, others: str = "f
     """
     from ..io.convert import load, provenance, save
     from ..wing.linearize import OTHERS, strut_model
+    from .wing import load_wing_controllers
 
     check_output_path(output)
     wing = load(wing_path, expect=("wing",))
@@ -101,7 +86,9 @@ def wing_linearize_file(wing_path: Path, at: str, output: Path, others: str = "f
     if controllers and others != "closed":
         raise DataError(f"controllers are used with --others closed only (--others {others})",
                         field="--controller", hint="pass --others closed, or leave out -c")
-    ctrls = load_other_controllers(wing, wing_path, at, controllers) if others == "closed" else {}
+    ctrls = (load_wing_controllers(wing, wing_path, controllers,
+                                   required=[n for n in wing.struts if n != at])
+             if others == "closed" else {})
     try:
         model = strut_model(wing, at, others, ctrls, coupling)
     except WingError as exc:

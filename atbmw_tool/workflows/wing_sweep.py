@@ -117,7 +117,7 @@ def load_sets(wing, wing_path, sets: dict) -> dict:
             if not p.is_file():
                 raise DataError(f"set {label!r}: no controller for strut {n!r} ({p} not found)",
                                 field="--set", hint="design one controller per active strut")
-        out[label] = load_wing_controllers(wing, wing_path, paths)
+        out[label] = list(load_wing_controllers(wing, wing_path, paths).values())
     return out
 
 
