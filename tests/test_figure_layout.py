@@ -30,7 +30,6 @@ import atbmw_tool.reports.ident_figures as IF
 import atbmw_tool.reports.loop_figures as LF
 import atbmw_tool.reports.sweep_report as SR
 import atbmw_tool.reports.time_figures as TF
-import atbmw_tool.reports.wind_tunnel_figures as WF
 from atbmw_tool.cli.app import app
 from atbmw_tool.io.logs import write_log
 from atbmw_tool.reports.visual import KIND_COLOURS, MAX_CURVES, MIN_LUMINANCE, visual_language
@@ -206,7 +205,7 @@ def _spy_on_figures():
         return real_save(fig, path, tight=tight)
 
     mp = pytest.MonkeyPatch()
-    for module in (F, IF, LF, SR, TF, WF):
+    for module in (F, IF, LF, SR, TF):  # the wind-tunnel figures save through F.save_column
         mp.setattr(module, "save_figure", spy)
     return seen, mp
 

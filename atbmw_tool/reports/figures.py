@@ -30,11 +30,12 @@ from pathlib import Path
 import numpy as np
 
 from ..io.atomic import atomic_path
+from .layout import TITLE_LINE, Edges, arrange, text_width
 
 __all__ = ["save_figure", "report_style", "Curve", "Panel", "Column", "envelope", "PNG_DPI", "curve_label",
            "plant_label", "kind_label", "legend_outside", "reduced", "lean_log_axis",
            "PANEL_POINTS", "BODE_DECADES", "BODE_MAX_DB", "SCI_LIMITS", "MIN_TICKS",
-           "fold_offsets"]
+           "fold_offsets", "legends_room", "save_column"]
 
 #: Resolution of every saved PNG.
 PNG_DPI = 110
@@ -376,3 +377,23 @@ def save_figure(fig, path: str | Path, tight: bool = True) -> Path:
     finally:
         plt.close(fig)
     return Path(path)
+
+
+def legends_room(fig, axes) -> float:
+    """A grid and an outside legend (`legend_outside`) on each of ``axes``; the inches the
+    widest legend needs to their right (0.3 with none)."""
+    legs = []
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+        legs.append(legend_outside(ax))
+    return max((text_width(fig, leg) for leg in legs if leg is not None), default=0.0) + 0.3
+
+
+def save_column(fig, axes, path, *, width: float, heights, title_lines: int) -> Path:
+    """Stack ``axes`` in one column ``width`` inches wide (rows ``heights``, 0.2 apart) under
+    ``title_lines`` lines of title, their legends outside on the right, and save the figure."""
+    room = legends_room(fig, axes)
+    arrange(fig, [(ax, (k, k + 1), (0, 1)) for k, ax in enumerate(axes)], widths=[width],
+            heights=heights, hgaps=[0.2] * (len(axes) - 1),
+            edges=Edges(top=0.3 + title_lines * TITLE_LINE, right=room + 0.1))
+    return save_figure(fig, path, tight=False)

@@ -20,8 +20,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .figures import BODE_DECADES, BODE_MAX_DB, lean_log_axis, legend_outside, report_style, save_figure
-from .layout import TITLE_LINE, Edges, arrange, text_width
+from .figures import (BODE_DECADES, BODE_MAX_DB, lean_log_axis, legends_room,
+                      report_style, save_column, save_figure)
+from .layout import TITLE_LINE, Edges, arrange
 from .visual import (GUIDE_COLOUR, NEUTRAL_COLOUR, REFERENCE_COLOUR, data_line, ref_hline, ref_line,
                      ref_point, ref_vline)
 
@@ -204,11 +205,7 @@ def loop_figure(path, *, margins, nyquist=None, title: str, colour: str, key: st
         ax2.set_ylabel("phase [deg]")
         ax2.set_xlabel("frequency [rad/s]")
         ax1.set_title(f"{title}\n{margin_title(margins)}", fontsize=9)
-        legs = []
-        for ax in (ax1, ax2):
-            ax.grid(True, which="major", alpha=0.3)
-            legs.append(legend_outside(ax))
-        room = max((text_width(fig, leg) for leg in legs if leg is not None), default=0.0) + 0.3
+        room = legends_room(fig, (ax1, ax2))
         cells = [(ax1, (0, 1), (0, 1)), (ax2, (1, 2), (0, 1))]
         widths, wgaps = [5.2], []
         if nyquist is not None:
@@ -338,12 +335,4 @@ def small_gain_figure(path, *, entries, title: str):
         ax2.set_xlabel("frequency w [rad/s] (the left edge stands for w -> 0)")
         unstable = [e for e in entries if not e["robustness"].m_stable]
         ax1.set_title(title + ("\nM(s) unstable: (A.16) is indicative only" if unstable else ""))
-        legs = []
-        for ax in (ax1, ax2):
-            ax.grid(True, which="major", alpha=0.3)
-            legs.append(legend_outside(ax))
-        room = max((text_width(fig, leg) for leg in legs if leg is not None), default=0.0) + 0.3
-        arrange(fig, [(ax1, (0, 1), (0, 1)), (ax2, (1, 2), (0, 1))], widths=[6.3],
-                heights=[2.6, 2.0], hgaps=[0.2],
-                edges=Edges(top=0.3 + 2 * TITLE_LINE, right=room + 0.1))
-        return save_figure(fig, path, tight=False)
+        return save_column(fig, (ax1, ax2), path, width=6.3, heights=[2.6, 2.0], title_lines=2)

@@ -21,8 +21,7 @@ import numpy as np
 from ..errors import DataError
 from ..io.logs import read_log
 from ..io.scenario_spec import default_wind_tunnel_spec, load_wind_tunnel_scenario
-from .figures import envelope, legend_outside, report_style, save_figure
-from .layout import TITLE_LINE, Edges, arrange, text_width
+from .figures import envelope, report_style, save_column
 from .visual import (CATEGORY_STYLES, NEUTRAL_COLOUR, REFERENCE_COLOUR, controller_key, data_line,
                      ref_hline, ref_line, visual_language)
 
@@ -85,7 +84,7 @@ def case2_load_figure(path, *, t, cl, d, unit: str = "V"):
         data_line(ax2, *envelope(t, d), key="other:load", colour=NEUTRAL_COLOUR, label="load on B")
         ax2.set_ylabel(f"load on B [{unit}]")
         ax2.set_xlabel("time t [s]")
-        return _finish(fig, (ax1, ax2), [2.0, 2.0], path, title_lines=1)
+        return save_column(fig, (ax1, ax2), path, width=6.4, heights=[2.0, 2.0], title_lines=1)
 
 
 def case2_test_figure(path, *, test, colour: str, key: str, title: str, limits: dict,
@@ -117,19 +116,8 @@ def case2_test_figure(path, *, test, colour: str, key: str, title: str, limits: 
         ax3.set_ylabel(f"y_II - y_I [{unit}]")
         ax3.set_xlabel("time t [s]")
         ax1.set_title(f"Case 2, actuator B: {title}\n(y-limits shared by Figs. 11-13)")
-        return _finish(fig, (ax1, ax2, ax3), [2.3, 1.4, 1.4], path, title_lines=2)
-
-
-def _finish(fig, axes, heights, path, *, title_lines: int):
-    legs = []
-    for ax in axes:
-        ax.grid(True, alpha=0.3)
-        legs.append(legend_outside(ax))
-    room = max((text_width(fig, leg) for leg in legs if leg is not None), default=0.0) + 0.3
-    arrange(fig, [(ax, (k, k + 1), (0, 1)) for k, ax in enumerate(axes)], widths=[6.4],
-            heights=heights, hgaps=[0.2] * (len(axes) - 1),
-            edges=Edges(top=0.3 + title_lines * TITLE_LINE, right=room + 0.1))
-    return save_figure(fig, path, tight=False)
+        return save_column(fig, (ax1, ax2, ax3), path, width=6.4, heights=[2.3, 1.4, 1.4],
+                           title_lines=2)
 
 
 def _kw(style: dict) -> dict:
