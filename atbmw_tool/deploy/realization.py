@@ -163,12 +163,6 @@ def _check_dt(controller, dt: float) -> float:
     return float(dt)
 
 
-def _check_limits(u_limits):
-    from ..options import check_u_limits
-
-    return check_u_limits(u_limits, DesignError)
-
-
 def _start(controller, nominal):
     """``(bumpless, hold_gain)`` of a controller and its nominal model (either may be None)."""
     from .. import errors
@@ -231,8 +225,10 @@ def discrete_controller(controller, dt: float | None = None,
     >>> k.A.tolist(), k.B[0].tolist(), k.D[0].tolist()
     ([[1.0]], [0.001, -0.001, 0.0005], [2.0, -2.0, 0.0])
     """
+    from ..options import check_u_limits
+
     dt = _check_dt(controller, float(controller.dt) if dt is None else dt)
-    u_limits = _check_limits(u_limits)
+    u_limits = check_u_limits(u_limits, DesignError)
     k = controller.as_lti(dt)
     if k.input_names[:2] != ("r", "y") or k.output_names[0] != "u":
         raise DesignError("a controller must take inputs (r, y) and give u first", field="kind")
