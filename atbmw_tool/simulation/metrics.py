@@ -5,7 +5,7 @@ All take 1-D arrays sampled on the same time grid.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 
 import numpy as np
 
@@ -100,7 +100,7 @@ class TrackingMetrics:
 
     def as_dict(self) -> dict:
         """The metrics as plain floats, keyed by field name."""
-        return {"rms_error": self.rms_error, "max_error": self.max_error, "iae": self.iae}
+        return asdict(self)
 
     __repr__ = short_repr
     _repr_html_ = html_repr
@@ -148,9 +148,7 @@ class NrteResult:
 
     def as_dict(self) -> dict:
         """Plain numbers (the ``--json`` object's fields)."""
-        return {"alpha_I": self.alpha_I, "alpha_II": self.alpha_II,
-                "nrte_percent": self.nrte_percent, "run_I": self.run_I.as_dict(),
-                "run_II": self.run_II.as_dict(), "unit": self.unit}
+        return asdict(self)
 
     __repr__ = short_repr
     _repr_html_ = html_repr
