@@ -298,3 +298,27 @@ def test_nonlinear_run_leaving_the_state_bound_names_the_time():
     x[3, 1] = np.nan
     with pytest.raises(SimulationFailure, match=r"state v .* at t = 0\.003 s"):
         check_state_bound(t, x, names=("x", "v", "p_a", "p_b"))
+
+
+def test_single_runs_and_batches_set_up_with_blas_on_one_thread(monkeypatch):
+    # The set-up multiplies small matrices; OpenBLAS's pool costs more than it gains there, so
+    # simulate and simulate_batch both run with BLAS limited to one thread.
+    from threadpoolctl import threadpool_info
+
+    import atbmw_tool.simulation.engine as engine
+
+    seen = []
+    real = engine._sample_time
+
+    def spy(*args, **kwargs):
+        seen.append(max((p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas"),
+                        default=1))
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(engine, "_sample_time", spy)
+    plant = StateSpaceModel(A=[[-1.0]], B=[[1.0]], C=[[1.0]])
+    pid = at.PidController(K_P=2.0, K_I=1.0, K_D=0.0, N=1.0)
+    t = np.arange(0.0, 0.05, 1e-3)
+    engine.simulate(pid, plant, t, np.ones_like(t))
+    engine.simulate_batch(pid, [plant, plant], t, np.ones_like(t), reference_output=np.ones_like(t))
+    assert seen == [1, 1]

@@ -378,7 +378,6 @@ def simulate(controller, plant, t, r, *, disturbance=None, options: SimulationOp
 
 # ------------------------------------------------------------------ batch
 
-@single_blas_thread
 def _friction_delay(plant, dt: float, fine: int) -> tuple[int, float]:
     """The kernel's ``(input_lag, input_lag_weight)`` of a friction plant's input delay: its
     whole samples and fraction; the delayed input is read from the logged samples, so a
@@ -395,6 +394,7 @@ def _friction_delay(plant, dt: float, fine: int) -> tuple[int, float]:
     return lag, frac / dt
 
 
+@single_blas_thread
 def simulate_batch(controller, plants, t, r, *, disturbance=None,
                    options: SimulationOptions = SimulationOptions(), reference_output=None,
                    progress: Callable[[int, int], None] | None = None) -> BatchResult:
