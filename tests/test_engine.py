@@ -320,5 +320,5 @@ def test_single_runs_and_batches_set_up_with_blas_on_one_thread(monkeypatch):
     pid = at.PidController(K_P=2.0, K_I=1.0, K_D=0.0, N=1.0)
     t = np.arange(0.0, 0.05, 1e-3)
     engine.simulate(pid, plant, t, np.ones_like(t))
-    engine.simulate_batch(pid, [plant, plant], t, np.ones_like(t), reference_output=np.ones_like(t))
+    engine.simulate_batch(pid, [plant, plant], t, np.ones_like(t), reference_output=np.full(t.size, 0.5))
     assert seen == [1, 1]
