@@ -2,7 +2,7 @@
 
 Every block maps one to one onto a command's options (``identify``, ``design`` by targets,
 ``simulate``), and every value is validated when the file is read, by the same functions
-the commands use (:func:`~atbmw_tool.options.check_simulation_options`, the identification
+the commands use (:class:`~atbmw_tool.options.SimulationOptions`, the identification
 choices, :class:`~atbmw_tool.tuning.targets.DesignTargets`), so a misspelt key or a bad
 value stops ``atbmw init --makefile`` (:func:`atbmw_tool.workflows.init.load_actuators`) (and so ``make``) with one line naming the field,
 before any stage runs. Unknown keys are refused with the closest allowed one.
@@ -134,9 +134,9 @@ class SimulateBlock(Strict):
 
     @model_validator(mode="after")
     def _options(self):
-        from ..options import check_simulation_options
+        from ..options import SimulationOptions
 
-        _check(check_simulation_options, mode=self.mode, u_limits=self.u_limits,
+        _check(SimulationOptions, mode=self.mode, u_limits=self.u_limits,
                quantization=self.quantization, noise_std=self.noise_std, seed=self.seed)
         return self
 

@@ -9,14 +9,13 @@ bad-input error of its layer naming the field) and :class:`SimulationOptions`;
 
 from .choices import (ORDER_RANGE, ControllerKind, Detrend, Focus, Init, InitialState, Jacobian,
                       Method, PidForm, SimulationMode, SimulationOptions, Structure, check_choice,
-                      check_count, check_delay, check_order, check_seed, check_simulation_options,
-                      check_u_limits)
+                      check_count, check_delay, check_order, check_seed, check_u_limits)
 from .commands import (IdentifyFileOptions, IdentifyOptions, ReportOptions, SimulateOptions,
                        SweepOptions, TunePidOptions, WingSimulateOptions)
 
 __all__ = ["Structure", "Focus", "Init", "Method", "Jacobian", "InitialState", "Detrend",
            "ORDER_RANGE", "ControllerKind", "PidForm", "SimulationMode", "SimulationOptions",
            "check_choice", "check_u_limits", "check_order", "check_count", "check_delay",
-           "check_simulation_options", "check_seed", "TunePidOptions", "IdentifyOptions",
+           "check_seed", "TunePidOptions", "IdentifyOptions",
            "IdentifyFileOptions", "SimulateOptions", "ReportOptions", "SweepOptions",
            "WingSimulateOptions"]

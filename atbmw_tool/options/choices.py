@@ -18,7 +18,7 @@ from ..errors import DataError, IdentificationError, SimulationError
 __all__ = ["Structure", "Focus", "Init", "Method", "Jacobian", "InitialState", "Detrend",
            "ORDER_RANGE", "ControllerKind", "PidForm", "SimulationMode", "SimulationOptions",
            "check_choice", "check_u_limits", "check_order", "check_count", "check_delay",
-           "check_simulation_options", "check_seed"]
+           "check_seed"]
 
 
 class Structure(str, Enum):
@@ -152,9 +152,8 @@ def check_order(structure: str, order, error=IdentificationError) -> int:
         raise error(f"the lag structure has order 3, got order={order}", field="order")
     if structure == Structure.lag.value:
         return 3
-    if isinstance(order, bool) or not isinstance(order, int) and not hasattr(order, "__index__"):
-        raise error(f"order must be an integer from {lo} to {hi}, got {order!r}", field="order")
-    if not lo <= int(order) <= hi:
+    if isinstance(order, bool) or not isinstance(order, int) and not hasattr(order, "__index__") \
+            or not lo <= int(order) <= hi:
         raise error(f"order must be an integer from {lo} to {hi}, got {order!r}", field="order")
     return int(order)
 
@@ -331,42 +330,3 @@ def check_u_limits(u_limits, error=SimulationError, field: str = "u_limits"):
         raise error(f"u_limits must be two finite numbers lo < hi, got {shown}", field=field,
                     hint="e.g. --u-limits -12 12, in input units")
     return lo, hi
-
-
-def check_simulation_options(*, mode: str = "discrete", u_limits=None, quantization=None,
-                             noise_std: float = 0.0, substeps: int = 4,
-                             seed=None) -> SimulationOptions:
-    """Validate the options that ``simulate`` and ``simulate_batch`` share, once, at the top.
-
-    Parameters
-    ----------
-    mode : {"discrete", "continuous"}
-        Sampled controller (ZOH) or the continuous-time controller.
-    u_limits : (lo, hi), optional
-        Actuator saturation in input units; two finite numbers with lo < hi.
-    quantization : float, optional
-        Sensor resolution in output units; positive and finite.
-    noise_std : float
-        Standard deviation of white sensor noise; finite and >= 0.
-    substeps : int
-        RK4 sub-steps per sample for nonlinear plants; at least 1.
-    seed : int, optional
-        Noise seed; a non-negative integer.
-
-    Returns
-    -------
-    SimulationOptions
-
-    Examples
-    --------
-    >>> check_simulation_options(u_limits=(-10, 10)).u_limits
-    (-10.0, 10.0)
-    >>> check_simulation_options(noise_std=-1)
-    Traceback (most recent call last):
-    ...
-    atbmw_tool.errors.SimulationError: noise_std: noise_std must be >= 0, got -1
-    """
-    return SimulationOptions(mode=mode, u_limits=u_limits, quantization=quantization,
-                             noise_std=noise_std, substeps=substeps, seed=seed)
-
-

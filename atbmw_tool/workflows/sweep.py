@@ -456,15 +456,15 @@ def sweep_file(controller_path, plant_path, output, options: SweepOptions, *, pr
     :func:`atbmw_tool.api.sweep` describes them), ``progress(done, total, elapsed)`` and the
     command line for the manifest; the result out.
     """
-    from ..options import SimulationOptions, check_simulation_options
+    from ..options import SimulationOptions
     from ..simulation.engine import simulate
     from ..sweeps.engine import ChunkRun, dask_client, run_chunks
     from ..io.option_text import parse_spec
     from .simulate import _disturbance_arg, _limits, _reference
 
     o = options
-    opts = check_simulation_options(u_limits=o.u_limits, quantization=o.quantization,
-                                    noise_std=o.noise_std, seed=o.seed)
+    opts = SimulationOptions(u_limits=o.u_limits, quantization=o.quantization,
+                             noise_std=o.noise_std, seed=o.seed)
     if opts.seed is None:
         raise DataError("give the sweep's seed with --seed K", field="--seed")
     spec_list = [parse_spec(s) for s in o.specs or ()]
