@@ -20,6 +20,7 @@ __all__ = ["__version__", "load", "load_model", "save", "identify", "design_uie_
            "AtbmwError", "export", "replay", "sweep", "design_to_targets", "DesignTargets",
            "check", "nrte", "report", "linearize",
            "check_recovery", "RecoveryTargets", "bumpless_state", "hold_input", "identify_friction",
+           # what the paper's tables are built from (atbmw_tool.paper uses only this API)
            "scenario", "parse_expression", "rms", "SimulationOptions", "WindTunnelScenario",
            "load_wind_tunnel_scenario", "wind_reference", "aerodynamic_load", "run_seed",
            "simulate_wind_tunnel", "write_simulation_log", "RunSources", "RunRecord",

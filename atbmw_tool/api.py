@@ -35,6 +35,7 @@ also takes a python-control ``StateSpace`` or ``TransferFunction`` (recognised b
 attributes; python-control is not imported for it) with its units as ``input_unit=`` and
 ``output_unit=``; without them the model is unitless and the unit checks say so once.
 Controllers and plants may also be given as spec files, as on the command line.
+The public names are listed once, in ``atbmw_tool.__all__``, which resolves them here.
 """
 
 from __future__ import annotations
@@ -76,20 +77,6 @@ from .workflows.export import ExportOptions, ExportResult, replay
 from .workflows.export import export_controller as _export_controller
 from .api_runs import (_controller, _model, linearize, nrte, report, simulate, simulate_batch,
                        stepinfo, sweep, wing_simulate)
-
-__all__ = ["load", "load_model", "save", "identify", "design_uie_lqg", "tune_pid", "margins",
-           "simulate", "simulate_batch", "provenance", "DesignConfig", "UieLqgController",
-           "PidController", "StateSpaceModel", "SimResult", "IdentResult", "AtbmwError",
-           "export", "replay", "stepinfo", "sweep", "design_to_targets", "DesignTargets",
-           "check", "nrte", "report", "linearize", "check_recovery", "RecoveryTargets",
-           "bumpless_state", "hold_input", "identify_friction",
-           # what the paper's tables are built from (atbmw_tool.paper uses only this API)
-           "scenario", "parse_expression", "rms", "SimulationOptions", "WindTunnelScenario",
-           "load_wind_tunnel_scenario", "wind_reference", "aerodynamic_load", "run_seed",
-           "simulate_wind_tunnel", "write_simulation_log", "RunSources", "RunRecord",
-           "generate_datasets", "identify_file", "LogSelection", "load_spec", "read_yaml",
-           "generate_lead_screw_datasets",
-           "write_text_atomic", "check_stop", "SpecError", "wing_simulate"]
 
 
 def design_uie_lqg(model, config=None, *, input_unit: str | None = None,
@@ -496,12 +483,7 @@ def identify(t, u, y, *, structure: str = "companion", order: int = 2, fix: dict
     >>> res.model.output
     Signal(name='y', unit='mm')
     """
-    from .io.units import signal_with_unit
-
-    input = signal_with_unit(input, input_unit, name="u", keyword="input_unit",
-                             function="at.identify")
-    output = signal_with_unit(output, output_unit, name="y", keyword="output_unit",
-                              function="at.identify")
+    input, output = _signals("at.identify", input, input_unit, output, output_unit)
     options = IdentifyOptions(structure=structure, order=order, fix=fix, focus=focus,
                               initial_state=initial_state, init=init, method=method,
                               jacobian=jacobian, n_starts=n_starts, max_nfev=max_nfev)
@@ -587,14 +569,18 @@ def identify_friction(t, u, y, *, terms=("coulomb",), stribeck_velocity: float |
     >>> round(res.term_value("coulomb"), 2), round(res.parameters["b2"] / -res.parameters["a22"])
     (0.25, 40)
     """
-    from .io.units import signal_with_unit
-
-    input = signal_with_unit(input, input_unit, name="u", keyword="input_unit",
-                             function="at.identify_friction")
-    output = signal_with_unit(output, output_unit, name="y", keyword="output_unit",
-                              function="at.identify_friction")
+    input, output = _signals("at.identify_friction", input, input_unit, output, output_unit)
     options = FrictionFitOptions(terms=terms, stribeck_velocity=stribeck_velocity, structure=structure,
                                  order=order, fix=fix, smoothing=smoothing, gtau=gtau,
                                  max_nfev=max_nfev, input=input, output=output)
     return _identify_friction(t, u, y, options=options, loop=loop, reference=reference,
                               validation=validation)
+
+
+def _signals(function: str, input, input_unit, output, output_unit):
+    """A record's input ``u`` and output ``y`` signals, each unit given and checked."""
+    from .io.units import signal_with_unit
+
+    return (signal_with_unit(input, input_unit, name="u", keyword="input_unit", function=function),
+            signal_with_unit(output, output_unit, name="y", keyword="output_unit",
+                             function=function))
