@@ -1,11 +1,5 @@
-"""Regenerating the paper's tables, and the ``--check`` gate that fails when they drift.
-
-Every table is written as CSV and Markdown under the output directory, each
-regenerated value next to the printed one with its deviation. The gate compares
-with these tolerances:
-
-* K_x, K_w, K_r and L (Tables II and V): absolute deviation <= 0.011;
-* K_d: relative deviation <= 0.5 %.
+"""The paper's stages run in order (:func:`run_paper`), each table written as CSV, Markdown and
+its gates, and the gates read back from a previous run (:func:`check_existing`).
 """
 
 from __future__ import annotations
@@ -45,35 +39,31 @@ class _Context:
             make()
         return load(path)
 
+    def table_controllers(self, table: str) -> dict:
+        """Each actuator's controller of Table II or V (UIE-LQG) or III (PID), from its file or
+        made with its table."""
+        make, prefix = (pid_table, "pid_table") if table == "III" else (design_table, "table")
+        return {a: self.controller(f"{prefix}_{table}_{a}", lambda: make(
+            table, self.data_dir, self.published, self.controllers)) for a in self.actuators}
+
 
 def _stage_design(ctx: _Context) -> list[Table]:
-    t2, _ = design_table("II", ctx.data_dir, ctx.published, ctx.controllers)
-    t5, _ = design_table("V", ctx.data_dir, ctx.published, ctx.controllers)
-    return [t2, t5]
-
-
-def _table_ii_controllers(ctx: _Context) -> dict:
-    make = lambda: design_table("II", ctx.data_dir, ctx.published, ctx.controllers)  # noqa: E731
-    return {a: ctx.controller(f"table_II_{a}", make) for a in ctx.actuators}
+    return [design_table(x, ctx.data_dir, ctx.published, ctx.controllers)[0] for x in ("II", "V")]
 
 
 def _stage_robustness(ctx: _Context) -> list[Table]:
-    return [robustness_table(_table_ii_controllers(ctx), ctx.data_dir)]
+    return [robustness_table(ctx.table_controllers("II"), ctx.data_dir)]
 
 
 def _stage_pid(ctx: _Context) -> list[Table]:
-    t3, _ = pid_table("III", ctx.data_dir, ctx.published, ctx.controllers)
-    t6, _ = pid_table("VI", ctx.data_dir, ctx.published, ctx.controllers)
-    return [t3, t6]
+    return [pid_table(x, ctx.data_dir, ctx.published, ctx.controllers)[0] for x in ("III", "VI")]
 
 
 def _stage_simulate(ctx: _Context) -> list[Table]:
-    make = lambda: pid_table("III", ctx.data_dir, ctx.published, ctx.controllers)  # noqa: E731
-    ours = {a: ctx.controller(f"pid_table_III_{a}", make) for a in ctx.actuators}
     runs = ctx.out / "runs"
     runs.mkdir(exist_ok=True)
-    iv = table_iv(_table_ii_controllers(ctx), ctx.data_dir, ctx.published,
-                  extra={"PID (atbmw, Table III)": ours}, runs_out=runs)
+    iv = table_iv(ctx.table_controllers("II"), ctx.data_dir, ctx.published,
+                  extra={"PID (atbmw, Table III)": ctx.table_controllers("III")}, runs_out=runs)
     pn, _, _ = pneumatic_case(ctx.config_dir, runs_out=runs)
     return [iv, pn]
 
@@ -99,7 +89,7 @@ def _stage_wind_tunnel(ctx: _Context) -> list[Table]:
 def _stage_sweep(ctx: _Context) -> list[Table]:
     from .sweep_table import sweep_table
 
-    _table_ii_controllers(ctx)
+    ctx.table_controllers("II")
     return [sweep_table(ctx.controllers / "table_II_B.yaml", ctx.data_dir, ctx.out)]
 
 
@@ -177,7 +167,7 @@ def check_existing(out_dir: str | Path, stages: tuple[str, ...] = STAGES) -> Pap
     """Gates of tables already regenerated under ``out_dir`` (by ``make``'s stage targets)."""
     out = Path(out_dir)
     tables = []
-    for name in _TABLES_OF_STAGE_ORDER(stages):
+    for name in (t for k in STAGES if k in stages for t in _STAGE_TABLES[k]):
         path = out / f"{name}.gates.json"
         if not path.exists():
             raise SpecError("regenerated table is missing", source=str(path),
@@ -192,8 +182,3 @@ _STAGE_TABLES = {"design": ("table_II", "table_V"), "robustness": ("robustness_t
                  "spec_design": ("table_spec_design",),
                  "wind-tunnel": ("table_VII", "table_VIII"),
                  "sweep": ("table_sweep",)}
-
-
-def _TABLES_OF_STAGE_ORDER(stages):  # noqa: N802 - a small helper, named for what it returns
-    return [t for k in STAGES if k in stages for t in _STAGE_TABLES[k]]
-

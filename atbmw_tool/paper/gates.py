@@ -1,11 +1,6 @@
-"""Regenerating the paper's tables, and the ``--check`` gate that fails when they drift.
-
-Every table is written as CSV and Markdown under the output directory, each
-regenerated value next to the printed one with its deviation. The gate compares
-with these tolerances:
-
-* K_x, K_w, K_r and L (Tables II and V): absolute deviation <= 0.011;
-* K_d: relative deviation <= 0.5 %.
+"""The regenerated tables (:class:`Table`, as CSV and Markdown) and the gates that fail when they
+drift (:class:`Gate`); Tables II and V gate K_x, K_w, K_r and L at an absolute deviation
+<= :data:`GAIN_ABS_TOL` and K_d at a relative one <= :data:`KD_REL_TOL`.
 """
 
 from __future__ import annotations

@@ -1,11 +1,5 @@
-"""Regenerating the paper's tables, and the ``--check`` gate that fails when they drift.
-
-Every table is written as CSV and Markdown under the output directory, each
-regenerated value next to the printed one with its deviation. The gate compares
-with these tolerances:
-
-* K_x, K_w, K_r and L (Tables II and V): absolute deviation <= 0.011;
-* K_d: relative deviation <= 0.5 %.
+"""Tables III and VI: the PIDFs tuned to 60 deg on the Category I and II models, beside the
+paper's printed gains evaluated on the same models.
 """
 
 from __future__ import annotations

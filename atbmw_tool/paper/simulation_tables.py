@@ -1,11 +1,5 @@
-"""Regenerating the paper's tables, and the ``--check`` gate that fails when they drift.
-
-Every table is written as CSV and Markdown under the output directory, each
-regenerated value next to the printed one with its deviation. The gate compares
-with these tolerances:
-
-* K_x, K_w, K_r and L (Tables II and V): absolute deviation <= 0.011;
-* K_d: relative deviation <= 0.5 %.
+"""Table IV (NRTE of the Category I designs on the Category II plants) and the pneumatic case
+(UIE-LQG against PID on the nonlinear cylinder), with the runs written as ``atbmw simulate``'s logs.
 """
 
 from __future__ import annotations
@@ -24,9 +18,17 @@ UIE_NRTE_MAX = 6.0
 BASELINE_FACTOR = 5.0
 
 
-def _slug(label: str) -> str:
+def slug(label: str) -> str:
     """``"PID (paper Table III)"`` -> ``"pid_paper_table_iii"``: run and controller file names."""
     return "_".join("".join(ch if ch.isalnum() else " " for ch in label.lower()).split())
+
+
+def high_lift_runs(ctrl, plant_i, plant_ii, actuator: str):
+    """``ctrl``'s runs of ``actuator``'s high-lift reference on the Group 1 and Group 2 plants."""
+    from .. import scenario, simulate
+
+    t, r = scenario("high-lift", actuator=actuator)
+    return simulate(ctrl, plant_i, t, r), simulate(ctrl, plant_ii, t, r)
 
 
 def write_run(path: Path, res, controller, sources, run, *, controller_name: str | None = None):
@@ -54,7 +56,7 @@ def table_iv(controllers: dict, data_dir: Path, published: dict, extra: dict | N
     ``controllers`` maps actuator -> UIE-LQG (Table II); ``extra`` maps a row label to
     {actuator: controller} for further baselines (e.g. our tuned PIDs).
     """
-    from .. import nrte, scenario, simulate
+    from .. import nrte
 
     rows = {"UIE-LQG (Table II)": {a: c for a, c in controllers.items()},
             "LQG, K_d = 0 (Table II)": {a: c.without_uie() for a, c in controllers.items()},
@@ -70,16 +72,13 @@ def table_iv(controllers: dict, data_dir: Path, published: dict, extra: dict | N
     for label, ctrls in rows.items():
         values[label] = {}
         for a in acts:
-            time, r = scenario("high-lift", actuator=a)
-            runs = {}
-            for cat in ("I", "II"):
-                plant_path = data_dir / "models" / f"{a}_cat{cat}.yaml"
-                res = simulate(ctrls[a], load_model(plant_path), time, r)
-                runs[cat] = res
+            paths = {cat: data_dir / "models" / f"{a}_cat{cat}.yaml" for cat in ("I", "II")}
+            runs = dict(zip(paths, high_lift_runs(ctrls[a], *map(load_model, paths.values()), a)))
+            for cat, res in runs.items():
                 if runs_out is not None:
-                    write_run(runs_out / f"{a}_{_slug(label)}_cat{cat}.parquet", res, ctrls[a],
-                              RunSources(runs_out.parent / "controllers" / f"{_slug(label)}_{a}.yaml",
-                                         plant_path),
+                    write_run(runs_out / f"{a}_{slug(label)}_cat{cat}.parquet", res, ctrls[a],
+                              RunSources(runs_out.parent / "controllers" / f"{slug(label)}_{a}.yaml",
+                                         paths[cat]),
                               RunRecord("high-lift", actuator=a, label=label))
             values[label][a] = nrte(runs["I"], runs["II"]).nrte_percent
         pr = printed.get(label, {})
@@ -133,8 +132,8 @@ def pneumatic_case(config_dir: Path, runs_out: Path | None = None):  # noqa: C90
         res = simulate(ctrl, cyl, t, r, disturbance=fd, substeps=PNEUMATIC_SUBSTEPS)
         runs[label] = res
         if runs_out is not None:
-            write_run(runs_out / f"pneumatic_{_slug(label)}.parquet", res, ctrl,
-                      RunSources(runs_out.parent / "controllers" / f"pneumatic_{_slug(label)}.yaml",
+            write_run(runs_out / f"pneumatic_{slug(label)}.parquet", res, ctrl,
+                      RunSources(runs_out.parent / "controllers" / f"pneumatic_{slug(label)}.yaml",
                                  config_dir / "pneumatic_cylinder.yaml"),
                       RunRecord("high-lift-pneumatic", actuator="pneumatic", disturbance=PAPER_FD,
                                 label=f"pneumatic {label}"),

@@ -16,6 +16,7 @@ import numpy as np
 
 from .. import DesignTargets, design_to_targets, design_uie_lqg, load, margins, save
 from .gates import Gate, Table
+from .simulation_tables import high_lift_runs
 
 __all__ = ["spec_design_table", "NRTE_FACTOR", "SPEC_PHASE_MARGIN"]
 
@@ -25,11 +26,9 @@ SPEC_PHASE_MARGIN = 45.0
 
 
 def _nrte(ctrl, cat_i, cat_ii, actuator: str) -> tuple[float, bool]:
-    from .. import nrte, scenario, simulate
+    from .. import nrte
 
-    t, r = scenario("high-lift", actuator=actuator)
-    run_i = simulate(ctrl, cat_i, t, r)
-    run_ii = simulate(ctrl, cat_ii, t, r)
+    run_i, run_ii = high_lift_runs(ctrl, cat_i, cat_ii, actuator)
     finite = bool(np.all(np.isfinite(run_ii.y)))
     return (nrte(run_i, run_ii).nrte_percent if finite else float("inf")), finite
 

@@ -19,7 +19,7 @@ from pathlib import Path
 
 from .. import load
 from .gates import Gate, Table
-from .simulation_tables import UIE_NRTE_MAX
+from .simulation_tables import UIE_NRTE_MAX, high_lift_runs
 
 __all__ = ["sweep_table", "N_PLANTS", "SEED", "PERTURBATIONS"]
 
@@ -34,17 +34,15 @@ def _reproduce_worst(controller, plan_columns, worst: dict, data_dir: Path) -> f
     """NRTE of the worst plant by an independent ``simulate`` of the nominal and that plant."""
     import numpy as np
 
-    from .. import nrte, scenario, simulate
+    from .. import nrte
 
     nominal = load(data_dir / "models" / "B_catI.yaml")
     A, B = np.array(nominal.A), np.array(nominal.B)
     for col in plan_columns:
         mat, idx = col[0], tuple(int(i) - 1 for i in col[2:-1].split(","))
         (A if mat == "A" else B)[idx] = worst["parameters"][col]
-    t, r = scenario("high-lift", actuator="B")
-    run_I = simulate(controller, controller.nominal_model, t, r)
-    run_II = simulate(controller, nominal.replace(A=A, B=B), t, r)
-    return nrte(run_I, run_II).nrte_percent
+    runs = high_lift_runs(controller, controller.nominal_model, nominal.replace(A=A, B=B), "B")
+    return nrte(*runs).nrte_percent
 
 
 def sweep_table(controller_path: Path, data_dir: Path, out_dir: Path,

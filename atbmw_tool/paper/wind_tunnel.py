@@ -250,10 +250,6 @@ def wind_tunnel_tables(controllers: dict, plants: dict, published: dict,
     return table_vii(runs, published), table_viii(runs, published), runs
 
 
-def _slug(text: str) -> str:
-    return "_".join("".join(ch if ch.isalnum() else " " for ch in text.lower()).split())
-
-
 def wind_tunnel_stage(ctx) -> list[Table]:
     """The paper stage ``wind-tunnel``: Tables VII and VIII, and the Case 2 runs of actuator B.
 
@@ -262,18 +258,13 @@ def wind_tunnel_stage(ctx) -> list[Table]:
     ``runs/wind_tunnel_case2_B_test_<X>_group_<g>.parquet`` for the figures.
     """
     from .. import RunRecord, RunSources, load_model, load_wind_tunnel_scenario
-    from .design_tables import design_table
     from .pid_tables import pid_from_printed_gains
-    from .simulation_tables import write_run
+    from .simulation_tables import slug, write_run
 
     spec = ctx.config_dir / "wind_tunnel.yaml"
     scenario = load_wind_tunnel_scenario(spec)
     acts = ctx.actuators
-    controllers = {}
-    for test, table in (("A", "II"), ("B", "V")):
-        make = lambda table=table: design_table(table, ctx.data_dir, ctx.published,  # noqa: E731
-                                                ctx.controllers)
-        controllers[test] = {a: ctx.controller(f"table_{table}_{a}", make) for a in acts}
+    controllers = {"A": ctx.table_controllers("II"), "B": ctx.table_controllers("V")}
     controllers["C"] = {a: pid_from_printed_gains(ctx.published["table_VI"][a]) for a in acts}
     plant_paths = {a: ctx.data_dir / "models" / f"{a}_catII.yaml" for a in acts}
     plants = {a: load_model(p) for a, p in plant_paths.items()}
@@ -284,8 +275,8 @@ def wind_tunnel_stage(ctx) -> list[Table]:
     for (test, group), res in case2.items():
         label = f"{TEST_LABELS[test].split(':')[0]}, Group {group} ({'wind' if group == 2 else 'no wind'})"
         name = TEST_CONTROLLER_NAMES[test]
-        file = f"{_slug(name)}_B.yaml" if test == "A" else \
-            f"wind_tunnel_{_slug(TEST_LABELS[test].split(':')[0])}_B.yaml"
+        file = f"{slug(name)}_B.yaml" if test == "A" else \
+            f"wind_tunnel_{slug(TEST_LABELS[test].split(':')[0])}_B.yaml"
         write_run(runs_dir / f"wind_tunnel_case2_B_test_{test}_group_{group}.parquet", res,
                   controllers[test]["B"], RunSources(ctx.controllers / file, plant_paths["B"]),
                   RunRecord("case2 (wind-tunnel)", actuator="B", label=label,
