@@ -41,7 +41,7 @@ plant would need ``u'``, and it is refused.
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import null_space
+from scipy.linalg import block_diag, null_space
 
 from ..errors import WingError
 from ..lti.systems import LTISystem
@@ -158,14 +158,8 @@ def massed_plant(condensed, modes: TrussModes, actuators: dict, force_gains: dic
     nd = lam.size
     beta = 2.0 * damping * np.sqrt(lam[0] / alpha) if nd else 0.0  # omega_1 ~ sqrt(alpha)
     Kc = alpha * condensed.stiffness
-    sizes = [a.n_states for a in acts]
-    n_a = sum(sizes)
-    Aa, Ba, Ca = np.zeros((n_a, n_a)), np.zeros((n_a, m)), np.zeros((m, n_a))
-    i = 0
-    for j, a in enumerate(acts):
-        k = sizes[j]
-        Aa[i:i + k, i:i + k], Ba[i:i + k, j], Ca[j, i:i + k] = a.A, a.B[:, 0], a.C[0]
-        i += k
+    Aa, Ba, Ca = (block_diag(*(getattr(a, key) for a in acts)) for key in ("A", "B", "C"))
+    n_a = Aa.shape[0]
     CA, CA2 = Ca @ Aa, Ca @ Aa @ Aa
     H = np.diag([float((a.C @ a.A @ a.B).item()) for a in acts])    # delta'' from v
     H1 = np.diag([float((a.C @ a.B).item()) for a in acts])         # delta' from v

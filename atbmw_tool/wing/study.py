@@ -97,19 +97,17 @@ def drawn_wing(wing, factors: np.ndarray):
 
 
 def _metrics(run, base, R, limits) -> list[dict]:
+    from ..simulation.metrics import rms
     from ..simulation.saturation import saturation_summary
 
     out = []
     for j in range(R.shape[1]):
-        e0 = base[:, j] - R[:, j]
-        a1 = float(np.sqrt(np.mean(e0 * e0)))
-        d = run.y[:, j] - base[:, j]
-        e = run.y[:, j] - R[:, j]
+        a1, e = rms(base[:, j] - R[:, j]), run.y[:, j] - R[:, j]
         sat = saturation_summary(run.t, e, run.u[:, j], limits[j])
         moves = np.ptp(R[:, j]) > 0  # a strut held at r = 0 has no NRTE (alpha_I ~ 0)
-        out.append({"nrte": float(np.sqrt(np.mean(d * d))) / a1 * 100 if moves and a1 > 0
+        out.append({"nrte": rms(run.y[:, j] - base[:, j]) / a1 * 100 if moves and a1 > 0
                     else np.nan,
-                    "rms_error": float(np.sqrt(np.mean(e * e))),
+                    "rms_error": rms(e),
                     "max_abs_u": float(np.abs(run.u[:, j]).max()),
                     "saturated_fraction": sat.fraction, "wound_up": bool(sat.wound_up),
                     "stable": True})
