@@ -345,16 +345,10 @@ def stepinfo(t, y=None, r=None, *, settling_threshold: float = 0.02,
 
         return stepinfo_file(Path(t), settling_threshold=settling_threshold, y_init=y_init,
                              actuator=actuator)[0]
-    if hasattr(t, "channels"):  # a wing run
-        j = t.index(actuator) if actuator is not None else None
-        if j is None:
-            from .errors import DataError
+    if hasattr(t, "channels") or isinstance(t, SimResult):  # a run (a wing run: one strut's)
+        from .workflows.tracking import _run_signals
 
-            raise DataError("a wing run: give the strut (actuator=NAME)", field="actuator",
-                            hint=f"the struts are {', '.join(t.channels)}")
-        t, y, r = t.t, t.y[:, j], t.r[:, j]
-    elif isinstance(t, SimResult):
-        t, y, r = t.t, t.y, t.r
+        t, y, r = _run_signals(t, actuator)[:3]
     return _stepinfo(t, y, r, settling_threshold=settling_threshold, rise_limits=rise_limits,
                      y_init=y_init)
 
