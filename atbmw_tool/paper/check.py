@@ -48,7 +48,7 @@ class _Context:
 
 
 def _stage_design(ctx: _Context) -> list[Table]:
-    return [design_table(x, ctx.data_dir, ctx.published, ctx.controllers)[0] for x in ("II", "V")]
+    return [design_table(x, ctx.data_dir, ctx.published, ctx.controllers) for x in ("II", "V")]
 
 
 def _stage_robustness(ctx: _Context) -> list[Table]:
@@ -56,7 +56,7 @@ def _stage_robustness(ctx: _Context) -> list[Table]:
 
 
 def _stage_pid(ctx: _Context) -> list[Table]:
-    return [pid_table(x, ctx.data_dir, ctx.published, ctx.controllers)[0] for x in ("III", "VI")]
+    return [pid_table(x, ctx.data_dir, ctx.published, ctx.controllers) for x in ("III", "VI")]
 
 
 def _stage_simulate(ctx: _Context) -> list[Table]:
@@ -64,8 +64,7 @@ def _stage_simulate(ctx: _Context) -> list[Table]:
     runs.mkdir(exist_ok=True)
     iv = table_iv(ctx.table_controllers("II"), ctx.data_dir, ctx.published,
                   extra={"PID (atbmw, Table III)": ctx.table_controllers("III")}, runs_out=runs)
-    pn, _, _ = pneumatic_case(ctx.config_dir, runs_out=runs)
-    return [iv, pn]
+    return [iv, pneumatic_case(ctx.config_dir, runs_out=runs)]
 
 
 def _stage_identify(ctx: _Context) -> list[Table]:

@@ -17,19 +17,17 @@ from .gates import GAIN_ABS_TOL, KD_REL_TOL, Gate, Table
 _TABLE_SOURCE = {"II": "I", "V": "II"}
 
 
-def design_table(table: str, data_dir: Path, published: dict, controllers_out: Path | None):
+def design_table(table: str, data_dir: Path, published: dict, controllers_out: Path | None) -> Table:
     """Regenerate Table II (from Category I) or V (from Category II)."""
     cat = _TABLE_SOURCE[table]
     printed = published[f"table_{table}"]
     t = Table(name=f"table_{table}",
               title=f"Table {table}: UIE-integrated LQG gains designed on Category {cat} models",
               header=["actuator", "gain", "printed", "regenerated", "deviation", "tolerance", "ok"])
-    controllers = {}
     for act in published["actuators"]:
         model = load_model(data_dir / "models" / f"{act}_cat{cat}.yaml")
         cfg_path = data_dir / "configs" / f"table_{table}_{act}.yaml"
         ctrl = design_uie_lqg(model, load(cfg_path, expect=("design_config",)))
-        controllers[act] = ctrl
         g = ctrl.gains.as_dict()
         p = printed[act]
         items = [(f"K_x[{i + 1}]", g["K_x"][i], p["K_x"][i], False) for i in range(2)]
@@ -49,7 +47,7 @@ def design_table(table: str, data_dir: Path, published: dict, controllers_out: P
                  description=f"UIE-LQG for actuator {act}, regenerated Table {table}")
     t.notes.append(f"Tolerances: K_x, K_w, K_r, L within {GAIN_ABS_TOL} absolute; "
                    f"K_d within {KD_REL_TOL * 100:.1f} % (Table I is printed rounded).")
-    return t, controllers
+    return t
 
 
 def robustness_table(controllers: dict, data_dir: Path) -> Table:

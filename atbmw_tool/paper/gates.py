@@ -46,10 +46,6 @@ class Gate:
     group: str | None = None  # drift-table row; by default the item without its actuator
 
     @property
-    def relative(self) -> bool:
-        return self.mode == "rel"
-
-    @property
     def deviation(self) -> float:
         d = self.value - self.reference
         return d / abs(self.reference) if self.mode == "rel" else d

@@ -19,7 +19,8 @@ def pid_from_printed_gains(gains: dict):
     return PidController(K_P=gains["K_P"], K_I=gains["K_I"], K_D=gains["K_D"], N=gains["N"])
 
 
-def pid_table(table: str, data_dir: Path, published: dict, controllers_out: Path | None = None):
+def pid_table(table: str, data_dir: Path, published: dict, controllers_out: Path | None = None
+              ) -> Table:
     """Table III (Category I) or VI (Category II): our tuned PIDFs beside the paper's gains.
 
     Both are evaluated on the same model: phase margin, crossover, Ms and stability.
@@ -32,11 +33,9 @@ def pid_table(table: str, data_dir: Path, published: dict, controllers_out: Path
               title=f"Table {table}: PIDF designed on Category {cat} models (60 deg target)",
               header=["actuator", "source", "K_P", "K_I", "K_D", "N", "PM [deg]", "wc [rad/s]", "Ms",
                       "stable"])
-    tuned = {}
     for act in published["actuators"]:
         model = load_model(data_dir / "models" / f"{act}_cat{cat}.yaml")
         res = tune_pid(model)
-        tuned[act] = res.controller
         ours = res.margins
         theirs = margins(pid_from_printed_gains(printed[act]), model, continuous=True)
         g = res.controller
@@ -66,5 +65,5 @@ def pid_table(table: str, data_dir: Path, published: dict, controllers_out: Path
         "paper: the printed gains evaluated on the same model (MATLAB's PID tuner chose its own, "
         "unpublished crossover, about 9 rad/s).",
     ]
-    return t, tuned
+    return t
 

@@ -112,7 +112,7 @@ PNEUMATIC_FACTOR = 3.0
 PNEUMATIC_SUBSTEPS = 4
 
 
-def pneumatic_case(config_dir: Path, runs_out: Path | None = None):  # noqa: C901
+def pneumatic_case(config_dir: Path, runs_out: Path | None = None) -> Table:
     """UIE-LQG against PID on the nonlinear cylinder under F_d, both designed on the linearization."""
     from .. import parse_expression, scenario, simulate, tune_pid
 
@@ -127,10 +127,8 @@ def pneumatic_case(config_dir: Path, runs_out: Path | None = None):  # noqa: C90
                   title="Pneumatic cylinder (Section IV): tracking under the paper's F_d",
                   header=["controller", "RMS error [mm]", "max error [mm]", "min x [mm]", "max x [mm]",
                           "min p [Pa]", "max p [Pa]", "max |u| [V]"])
-    runs = {}
     for label, ctrl in (("UIE-LQG", uie), ("PID", pid)):
         res = simulate(ctrl, cyl, t, r, disturbance=fd, substeps=PNEUMATIC_SUBSTEPS)
-        runs[label] = res
         if runs_out is not None:
             write_run(runs_out / f"pneumatic_{slug(label)}.parquet", res, ctrl,
                       RunSources(runs_out.parent / "controllers" / f"pneumatic_{slug(label)}.yaml",
@@ -167,5 +165,5 @@ def pneumatic_case(config_dir: Path, runs_out: Path | None = None):  # noqa: C90
         "use its unprinted cylinder parameters and other units, so they are not comparable.",
         f"RK4 with {PNEUMATIC_SUBSTEPS} sub-steps per 1 ms sample.",
     ]
-    return table, runs, {"uie_lqg": uie, "pid": pid, "linearization": lin}
+    return table
 

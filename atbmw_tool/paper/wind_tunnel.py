@@ -243,13 +243,6 @@ def case2_runs(controllers: dict, plant, scenario: WindTunnelScenario, *, actuat
     return out
 
 
-def wind_tunnel_tables(controllers: dict, plants: dict, published: dict,
-                       scenario: WindTunnelScenario) -> tuple[Table, Table, Case1Runs]:
-    """Tables VII and VIII from the Case 1 runs (see :func:`case1_runs`)."""
-    runs = case1_runs(controllers, plants, scenario)
-    return table_vii(runs, published), table_viii(runs, published), runs
-
-
 def wind_tunnel_stage(ctx) -> list[Table]:
     """The paper stage ``wind-tunnel``: Tables VII and VIII, and the Case 2 runs of actuator B.
 
@@ -268,7 +261,7 @@ def wind_tunnel_stage(ctx) -> list[Table]:
     controllers["C"] = {a: pid_from_printed_gains(ctx.published["table_VI"][a]) for a in acts}
     plant_paths = {a: ctx.data_dir / "models" / f"{a}_catII.yaml" for a in acts}
     plants = {a: load_model(p) for a, p in plant_paths.items()}
-    t7, t8, _ = wind_tunnel_tables(controllers, plants, ctx.published, scenario)
+    case1 = case1_runs(controllers, plants, scenario)
     runs_dir = ctx.out / "runs"
     runs_dir.mkdir(exist_ok=True)
     case2 = case2_runs({k: v["B"] for k, v in controllers.items()}, plants["B"], scenario)
@@ -283,8 +276,8 @@ def wind_tunnel_stage(ctx) -> list[Table]:
                             disturbance=f"wind-tunnel scenario {spec.name}" if group == 2
                             else None),
                   controller_name=name)
-    return [t7, t8]
+    return [table_vii(case1, ctx.published), table_viii(case1, ctx.published)]
 
 
 __all__ = ["REPEATS", "TEST_CONTROLLER_NAMES", "Case1Runs", "case1_runs", "pair_nrte", "table_vii",
-           "table_viii", "case2_runs", "wind_tunnel_tables", "wind_tunnel_stage"]
+           "table_viii", "case2_runs", "wind_tunnel_stage"]
