@@ -241,13 +241,16 @@ def group_epilog(group: str) -> str | None:
     Examples (from the repository's root):
     """
     examples = GROUP_EXAMPLES.get(group)
-    if not examples:
-        return None
+    return "\n\n".join(_example_blocks(examples)) if examples else None
+
+
+def _example_blocks(examples) -> list[str]:
+    """The help's examples: a heading, then a comment and its command lines per block."""
     blocks = ["Examples (from the repository's root):"]
     for comment, lines in examples:
         shown = [w for x in lines for w in _wrap(x)]
         blocks.append("\b\n" + "\n".join([f"  # {comment}", *(f"  {x}" for x in shown)]))
-    return "\n\n".join(blocks)
+    return blocks
 
 
 def exit_status(command: str) -> list[tuple[str, str]]:
@@ -289,10 +292,7 @@ def epilog(command: str) -> str | None:
     entry = HELP.get(command)
     if entry is None:
         return None
-    blocks = ["Examples (from the repository's root):"]
-    for comment, lines in entry.examples:
-        shown = [w for x in lines for w in _wrap(x)]
-        blocks.append("\b\n" + "\n".join([f"  # {comment}", *(f"  {x}" for x in shown)]))
+    blocks = _example_blocks(entry.examples)
     status = []
     for code, text in exit_status(command):
         wrapped = textwrap.wrap(text, 86)

@@ -18,7 +18,6 @@ class _Lazy(ModuleType):
         return getattr(self._module, attr)
 
 
-api = _Lazy("atbmw_tool.api")
 wf_design = _Lazy("atbmw_tool.workflows.design")
 wf_tune = _Lazy("atbmw_tool.workflows.tune")
 wf_simulate = _Lazy("atbmw_tool.workflows.simulate")
