@@ -7,15 +7,8 @@ bad-input error of its layer naming the field) and :class:`SimulationOptions`;
 :mod:`.commands` one options object per command.
 """
 
-from .choices import (ORDER_RANGE, ControllerKind, Detrend, Focus, Init, InitialState, Jacobian,
-                      Method, PidForm, SimulationMode, SimulationOptions, Structure, check_choice,
-                      check_count, check_delay, check_order, check_seed, check_u_limits)
-from .commands import (IdentifyFileOptions, IdentifyOptions, ReportOptions, SimulateOptions,
-                       SweepOptions, TunePidOptions, WingSimulateOptions)
+from . import choices, commands
+from .choices import *  # noqa: F403 - the names of choices.__all__
+from .commands import *  # noqa: F403 - the names of commands.__all__
 
-__all__ = ["Structure", "Focus", "Init", "Method", "Jacobian", "InitialState", "Detrend",
-           "ORDER_RANGE", "ControllerKind", "PidForm", "SimulationMode", "SimulationOptions",
-           "check_choice", "check_u_limits", "check_order", "check_count", "check_delay",
-           "check_seed", "TunePidOptions", "IdentifyOptions",
-           "IdentifyFileOptions", "SimulateOptions", "ReportOptions", "SweepOptions",
-           "WingSimulateOptions"]
+__all__ = choices.__all__ + commands.__all__
