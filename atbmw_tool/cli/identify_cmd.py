@@ -90,7 +90,6 @@ def identify(
 
 def _delay(text: str, log) -> float | str:
     """``--delay`` checked (``auto`` or seconds >= 0), a refusal naming the log."""
-    from ..errors import DataError
     from ..options import check_delay
 
     try:
@@ -115,8 +114,6 @@ def _residual_verdict(res) -> None:
 
 def _check_friction_options(ctx: typer.Context, friction, as_json, friction_only: bool):
     """The options that need --friction, and those of the linear fit that it cannot take."""
-    from ..errors import DataError
-
     if friction is None and friction_only:
         raise DataError("--loop, --reference, --physical and --friction-smoothing need --friction",
                         field="--friction", hint="e.g. --friction coulomb")
