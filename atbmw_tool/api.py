@@ -75,7 +75,7 @@ from .simulation.engine import SimResult
 from .simulation.recovery import RecoveryTargets, check_recovery
 from .workflows.export import ExportOptions, ExportResult, replay
 from .workflows.export import export_controller as _export_controller
-from .api_runs import (_controller, _model, linearize, nrte, report, simulate, simulate_batch,
+from .api_runs import (_loaded, _model, linearize, nrte, report, simulate, simulate_batch,
                        stepinfo, sweep, wing_simulate)
 
 
@@ -110,9 +110,8 @@ def design_uie_lqg(model, config=None, *, input_unit: str | None = None,
     >>> ctrl.kind, ctrl.nominal_model.output.unit, ctrl.dt
     ('uie_lqg', 'mm', 0.001)
     """
-    if isinstance(config, (str, Path)):
-        config = load(config, expect=("design_config",))
-    return _design_uie_lqg(_model(model, input_unit, output_unit), config)
+    return _design_uie_lqg(_model(model, input_unit, output_unit),
+                           _loaded(config, ("design_config",)))
 
 
 def tune_pid(model, phase_margin: float = 60.0, wc: float | None = None, form: str = "pidf",
@@ -315,7 +314,7 @@ def margins(controller, plant, *, dt: float | None = None, continuous: bool = Fa
     >>> round(at.margins(pid, plant).phase_margin, 1)   # sampled, at the PID's 1 ms
     61.7
     """
-    ctrl = _controller(controller)
+    ctrl = _loaded(controller)
     model = _model(plant, input_unit, output_unit)
     from .simulation.loop_inputs import check_nominal_units
 

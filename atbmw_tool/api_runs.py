@@ -20,9 +20,9 @@ __all__ = ["simulate", "simulate_batch", "nrte", "report", "linearize", "stepinf
 _CONTROLLERS = ("uie_lqg", "lqg", "pid")
 
 
-def _controller(obj):
-    """A controller object, or the one a controller spec file holds."""
-    return load(obj, expect=_CONTROLLERS) if isinstance(obj, (str, Path)) else obj
+def _loaded(obj, kinds=_CONTROLLERS):
+    """``obj``, or the object (of one of ``kinds``: a controller by default) its spec file holds."""
+    return load(obj, expect=kinds) if isinstance(obj, (str, Path)) else obj
 
 
 def _model(obj, input_unit, output_unit, *, plants: bool = False):
@@ -116,7 +116,7 @@ def simulate(controller, plant, t, r, *, disturbance=None, dt: float | None = No
     options = SimulationOptions(mode=mode, u_limits=u_limits, quantization=quantization,
                                 noise_std=noise_std, substeps=substeps, seed=seed, dt=dt,
                                 check_every=check_every)
-    return _simulate(_controller(controller), _model(plant, input_unit, output_unit, plants=True),
+    return _simulate(_loaded(controller), _model(plant, input_unit, output_unit, plants=True),
                      t, r, disturbance=disturbance, options=options,
                      start=StartState(x0=x0, y0=y0, u0=u0))
 
@@ -181,7 +181,7 @@ def simulate_batch(controller, plants, t, r, *, disturbance=None, dt: float | No
     """
     options = SimulationOptions(u_limits=u_limits, quantization=quantization, noise_std=noise_std,
                                 seed=seed, dt=dt, blowup_limit=blowup_limit)
-    return _simulate_batch(_controller(controller),
+    return _simulate_batch(_loaded(controller),
                            [_model(p, input_unit, output_unit) for p in plants], t, r,
                            disturbance=disturbance, options=options,
                            reference_output=reference_output, progress=progress)
@@ -290,8 +290,7 @@ def linearize(plant, *, position: float | None = None, u0: float = 0.0,
     from .workflows.simulate import linearize_plant
 
     source = str(plant) if isinstance(plant, (str, Path)) else None
-    if source is not None:
-        plant = load(plant, expect=("pneumatic_cylinder",))
+    plant = _loaded(plant, ("pneumatic_cylinder",))
     if not hasattr(plant, "linearize"):
         from .errors import SpecError
 
@@ -502,9 +501,9 @@ def wing_simulate(wing, controllers: dict, references: dict, *, t=None, duration
     from .options import WingSimulateOptions
     from .workflows.wing import checked_controllers, run_wing, wing_references
 
-    wing = load(wing, expect=("wing",)) if isinstance(wing, (str, Path)) else wing
+    wing = _loaded(wing, ("wing",))
     ctrls = list(checked_controllers(
-        wing, {k: _controller(v) for k, v in controllers.items()},
+        wing, {k: _loaded(v) for k, v in controllers.items()},
         {k: v for k, v in controllers.items() if isinstance(v, (str, Path))}).values())
     options = WingSimulateOptions(coupling=coupling, duration=duration, u_limits=dict(u_limits or {}),
                                   noise_std=noise_std, seed=seed, allow_unstable=allow_unstable)
