@@ -17,7 +17,8 @@ from .gates import GAIN_ABS_TOL, KD_REL_TOL, Gate, Table
 _TABLE_SOURCE = {"II": "I", "V": "II"}
 
 
-def design_table(table: str, data_dir: Path, published: dict, controllers_out: Path | None) -> Table:
+def design_table(table: str, data_dir: Path, published: dict,
+                 controllers_out: Path | None) -> Table:
     """Regenerate Table II (from Category I) or V (from Category II)."""
     cat = _TABLE_SOURCE[table]
     printed = published[f"table_{table}"]

@@ -9,7 +9,7 @@ values. The identified Category I / II models are then used to redesign Tables I
 from __future__ import annotations
 from pathlib import Path
 import numpy as np
-from .. import design_uie_lqg, load, load_model
+from .. import design_uie_lqg, load, load_model, load_spec
 
 
 #: Every identified parameter within this many reported standard deviations of the truth.
@@ -65,8 +65,6 @@ def identified_tables(ctx) -> list:
         ident_path = ensure_identified(path, syn, ident_dir)
         model = load_model(ident_path)
         identified[path.stem] = ident_path
-        from .. import load_spec
-
         _, spec = load_spec(ident_path)
         block = spec.identification or {}
         params = block.get("parameters", {})
