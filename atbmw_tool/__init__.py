@@ -12,30 +12,20 @@ Signals are 1-D arrays over time; state trajectories are ``(n_samples, n_states)
 Names are resolved lazily (PEP 562), so ``import atbmw_tool`` and the CLI start fast.
 """
 
+from ._lazy import lazy_exports
 from ._version import __version__
 
-__all__ = ["__version__", "load", "load_model", "save", "identify", "design_uie_lqg", "tune_pid",
-           "margins", "simulate", "simulate_batch", "provenance", "stepinfo", "DesignConfig",
-           "StateSpaceModel", "UieLqgController", "PidController", "SimResult", "IdentResult",
-           "AtbmwError", "export", "replay", "sweep", "design_to_targets", "DesignTargets",
-           "check", "nrte", "report", "linearize",
-           "check_recovery", "RecoveryTargets", "bumpless_state", "hold_input", "identify_friction",
-           # what the paper's tables are built from (atbmw_tool.paper uses only this API)
-           "scenario", "parse_expression", "rms", "SimulationOptions", "WindTunnelScenario",
-           "load_wind_tunnel_scenario", "wind_reference", "aerodynamic_load", "run_seed",
-           "simulate_wind_tunnel", "write_simulation_log", "RunSources", "RunRecord",
-           "generate_datasets", "identify_file", "LogSelection", "load_spec", "read_yaml",
-           "generate_lead_screw_datasets",
-           "write_text_atomic", "check_stop", "SpecError", "wing_simulate"]
-
-
-def __getattr__(name: str):
-    if name in __all__:
-        from . import api
-
-        return getattr(api, name)
-    raise AttributeError(f"module 'atbmw_tool' has no attribute {name!r}")
-
-
-def __dir__():
-    return sorted(__all__)
+__all__, __getattr__, __dir__ = lazy_exports(__name__, {"_version": ("__version__",), "api": (
+    "load", "load_model", "save", "identify", "design_uie_lqg", "tune_pid",
+    "margins", "simulate", "simulate_batch", "provenance", "stepinfo", "DesignConfig",
+    "StateSpaceModel", "UieLqgController", "PidController", "SimResult", "IdentResult",
+    "AtbmwError", "export", "replay", "sweep", "design_to_targets", "DesignTargets",
+    "check", "nrte", "report", "linearize",
+    "check_recovery", "RecoveryTargets", "bumpless_state", "hold_input", "identify_friction",
+    # what the paper's tables are built from (atbmw_tool.paper uses only this API)
+    "scenario", "parse_expression", "rms", "SimulationOptions", "WindTunnelScenario",
+    "load_wind_tunnel_scenario", "wind_reference", "aerodynamic_load", "run_seed",
+    "simulate_wind_tunnel", "write_simulation_log", "RunSources", "RunRecord",
+    "generate_datasets", "identify_file", "LogSelection", "load_spec", "read_yaml",
+    "generate_lead_screw_datasets",
+    "write_text_atomic", "check_stop", "SpecError", "wing_simulate")})
