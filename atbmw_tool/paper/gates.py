@@ -6,7 +6,7 @@ drift (:class:`Gate`); Tables II and V gate K_x, K_w, K_r and L at an absolute d
 from __future__ import annotations
 import csv
 import io
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 import numpy as np
 from .. import SpecError, read_yaml
@@ -98,9 +98,7 @@ class Table:
     def gates_json(self) -> str:
         import json
 
-        return json.dumps([{"table": g.table, "item": g.item, "value": g.value,
-                            "reference": g.reference, "tolerance": g.tolerance, "mode": g.mode,
-                            "group": g.group} for g in self.gates], indent=1) + "\n"
+        return json.dumps([asdict(g) for g in self.gates], indent=1) + "\n"
 
     @classmethod
     def from_gates_json(cls, name: str, text: str) -> "Table":
