@@ -151,7 +151,7 @@ def _recovery_targets(u_limits, max_step, settling_time, max_overshoot):
                                     settling_time=settling_time, max_overshoot=max_overshoot)
 
 
-def _refuse_without_bandwidth(bandwidth, wc, config, *, step, u_max, noise=None) -> None:
+def _refuse_without_bandwidth(bandwidth, wc, config, *, step, u_max, noise) -> None:
     """The options design by targets needs (--bandwidth, --u-max with --step) or excludes
     (--wc, --config): a usage error naming the option."""
     if bandwidth is None:
@@ -166,7 +166,7 @@ def _refuse_without_bandwidth(bandwidth, wc, config, *, step, u_max, noise=None)
     if config is not None:
         raise typer.BadParameter("--config and --bandwidth exclude each other: weights or targets",
                                  param_hint="--config")
-    if noise is not None and noise[1] is not None and noise[0] is None:
+    if noise[1] is not None and noise[0] is None:
         raise typer.BadParameter("--u-noise-rms needs --noise-std: it bounds the rms of u that "
                                  "measurement noise of that std causes", param_hint="--noise-std")
     if (step is None) != (u_max is None):
