@@ -13,11 +13,6 @@ from .pid_tables import pid_table
 from .simulation_tables import pneumatic_case, table_iv
 
 
-#: Stages of ``run_paper``, in order.
-STAGES = ("design", "robustness", "pid", "simulate", "identify", "spec_design", "wind-tunnel",
-          "sweep")
-
-
 class _Context:
     """What the stages share: directories, published values, and file-backed controllers."""
 
@@ -92,14 +87,19 @@ def _stage_sweep(ctx: _Context) -> list[Table]:
     return [sweep_table(ctx.controllers / "table_II_B.yaml", ctx.data_dir, ctx.out)]
 
 
-_STAGE_FUNCS = {"design": ("Tables II and V", _stage_design),
-                "robustness": ("robustness", _stage_robustness),
-                "pid": ("Tables III and VI", _stage_pid),
-                "simulate": ("Table IV, pneumatic", _stage_simulate),
-                "identify": ("identified models", _stage_identify),
-                "spec_design": ("design by targets", _stage_spec_design),
-                "wind-tunnel": ("Tables VII and VIII", _stage_wind_tunnel),
-                "sweep": ("sweep of B over ±20 %", _stage_sweep)}
+#: Each stage's progress name, function and tables, in the order ``run_paper`` runs them.
+_STAGES = {
+    "design": ("Tables II and V", _stage_design, ("table_II", "table_V")),
+    "robustness": ("robustness", _stage_robustness, ("robustness_table_II",)),
+    "pid": ("Tables III and VI", _stage_pid, ("table_III", "table_VI")),
+    "simulate": ("Table IV, pneumatic", _stage_simulate, ("table_IV", "pneumatic_case")),
+    "identify": ("identified models", _stage_identify,
+                 ("table_I_identified", "table_II_identified", "table_V_identified")),
+    "spec_design": ("design by targets", _stage_spec_design, ("table_spec_design",)),
+    "wind-tunnel": ("Tables VII and VIII", _stage_wind_tunnel, ("table_VII", "table_VIII")),
+    "sweep": ("sweep of B over ±20 %", _stage_sweep, ("table_sweep",))}
+#: Stages of ``run_paper``, in order.
+STAGES = tuple(_STAGES)
 
 
 def run_paper(out_dir: str | Path, data_dir: str | Path | None = None, config_dir=None,
@@ -133,7 +133,7 @@ def run_paper(out_dir: str | Path, data_dir: str | Path | None = None, config_di
     plan = [k for k in STAGES if k in set(stages)]
     tables: list[Table] = []
     for i, key in enumerate(plan):
-        name, fn = _STAGE_FUNCS[key]
+        name, fn, _ = _STAGES[key]
         check_stop(f"paper {key}")
         if progress is not None:
             progress(name, i, len(plan))
@@ -166,18 +166,10 @@ def check_existing(out_dir: str | Path, stages: tuple[str, ...] = STAGES) -> Pap
     """Gates of tables already regenerated under ``out_dir`` (by ``make``'s stage targets)."""
     out = Path(out_dir)
     tables = []
-    for name in (t for k in STAGES if k in stages for t in _STAGE_TABLES[k]):
+    for name in (t for k in STAGES if k in stages for t in _STAGES[k][2]):
         path = out / f"{name}.gates.json"
         if not path.exists():
             raise SpecError("regenerated table is missing", source=str(path),
                             hint="run the stage first (make paper) or drop --reuse")
         tables.append(Table.from_gates_json(name, path.read_text()))
     return PaperResult(tables=tables, files=[])
-
-
-_STAGE_TABLES = {"design": ("table_II", "table_V"), "robustness": ("robustness_table_II",),
-                 "pid": ("table_III", "table_VI"), "simulate": ("table_IV", "pneumatic_case"),
-                 "identify": ("table_I_identified", "table_II_identified", "table_V_identified"),
-                 "spec_design": ("table_spec_design",),
-                 "wind-tunnel": ("table_VII", "table_VIII"),
-                 "sweep": ("table_sweep",)}
