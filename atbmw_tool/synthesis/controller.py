@@ -41,7 +41,7 @@ from ..errors import AtbmwWarning, DesignError, DesignFailure
 from ..linalg import as_matrix, is_hurwitz
 from ..lti.zeros import controllability, observability, transmission_zeros
 from ..models import StateSpaceModel, require_siso_continuous
-from ..lti.systems import LTISystem
+from ..lti.systems import LTISystem, frozen_array
 from ..lti.connect import servo_loop
 from ..lti.discretize import zoh
 from ..models import _poles_text, html_repr, short_repr
@@ -58,12 +58,6 @@ __all__ = ["UieLqgGains", "DesignChecks", "UieLqgController", "design_uie_lqg",
 IMAG_AXIS_ZERO_TOL = 1e-9
 #: Controllability/observability condition numbers above this draw a warning.
 NEAR_SINGULAR_COND = 1e8
-
-
-def _ro(a) -> np.ndarray:
-    a = np.array(a, dtype=float)
-    a.setflags(write=False)
-    return a
 
 
 @dataclass(frozen=True, eq=False)
@@ -95,11 +89,11 @@ class UieLqgGains:
     def __post_init__(self):
         K_x = as_matrix("gains.K_x", self.K_x, (1, None))
         n = K_x.shape[1]
-        object.__setattr__(self, "K_x", _ro(K_x))
-        object.__setattr__(self, "K_w", _ro(as_matrix("gains.K_w", self.K_w, (1, 1))))
-        object.__setattr__(self, "K_r", _ro(as_matrix("gains.K_r", self.K_r, (1, 1))))
-        object.__setattr__(self, "L", _ro(as_matrix("gains.L", self.L, (n, 1))))
-        object.__setattr__(self, "K_d", _ro(as_matrix("gains.K_d", self.K_d, (1, 1))))
+        object.__setattr__(self, "K_x", frozen_array(K_x))
+        object.__setattr__(self, "K_w", frozen_array(as_matrix("gains.K_w", self.K_w, (1, 1))))
+        object.__setattr__(self, "K_r", frozen_array(as_matrix("gains.K_r", self.K_r, (1, 1))))
+        object.__setattr__(self, "L", frozen_array(as_matrix("gains.L", self.L, (n, 1))))
+        object.__setattr__(self, "K_d", frozen_array(as_matrix("gains.K_d", self.K_d, (1, 1))))
 
     def as_dict(self) -> dict:
         """Plain floats: ``K_x`` and ``L`` as lists, the scalars as floats."""
@@ -294,21 +288,32 @@ class UieLqgController:
             loop without mismatch keeps ``e_y = 0`` and ``d_e_hat = 0`` exactly (Fig. 7),
             and the filter's integrator (``A_f + B_f C_f = 0``) stays an exact integrator.
         """
-        if dt is not None:
-            # Kept per sample time: a run asks for it more than once (the loop, its
-            # stability check), and the controller is frozen.
-            cache = self.__dict__.setdefault("_discrete_lti_at", {})
-            if float(dt) not in cache:
-                cache[float(dt)] = self._discrete_lti(float(dt))
-            return cache[float(dt)]
-        m = self.nominal_model
-        A, B, C = m.A, m.B, m.C
-        g = self.gains
-        K_x, K_w, K_r, L, K_d = g.K_x, g.K_w, g.K_r, g.L, g.K_d
+        if dt is None:
+            m = self.nominal_model
+            f = self.filter
+            return self._realization(m.A, m.B, self.gains.L, 0.0, 1.0, f.A_f, f.B_f, None)
+        # Kept per sample time: a run asks for it more than once (the loop, its stability
+        # check), and the controller is frozen.
+        cache = self.__dict__.setdefault("_discrete_lti_at", {})
+        dt = float(dt)
+        if dt not in cache:
+            A, B = self.nominal_model.A, self.nominal_model.B
+            Ad, Bd = zoh(A, B, dt)
+            _, Gamma = zoh(A, np.eye(A.shape[0]), dt)
+            Phi_f, Gf = zoh(self.filter.A_f, self.filter.B_f, dt)
+            cache[dt] = self._realization(Ad, Bd, Gamma @ self.gains.L, 1.0, dt, Phi_f, Gf, dt)
+        return cache[dt]
+
+    def _realization(self, A, B, L, a_w, b_w, A_f, B_f, dt) -> LTISystem:
+        """The controller's blocks, continuous (``dt`` None: derivatives) or sampled (the
+        next state): the observer ``A x_hat + B (u_c [+ aw]) + L e_y``, the integrator
+        ``a_w x_w + b_w (r - y [+ K_aw aw])`` and the filter ``A_f x_f + B_f d_e_hat``."""
+        C, g = self.nominal_model.C, self.gains
+        K_x, K_w, K_r, K_d = g.K_x, g.K_w, g.K_r, g.K_d
         n = A.shape[0]
         use_uie = bool(np.any(K_d))
         nf = self.filter.order if use_uie else 0
-        A_f, B_f, C_f = self.filter.A_f, self.filter.B_f, self.filter.C_f
+        C_f = self.filter.C_f
         N = n + 1 + nf
         m = 3 if self.anti_windup else 2
         Ak = np.zeros((N, N))
@@ -320,16 +325,17 @@ class UieLqgController:
         Ak[ix, iw] = -B @ K_w
         Bk[ix, 0:1] = B @ K_r
         Bk[ix, 1:2] = L
-        Bk[iw, 0] = 1.0
-        Bk[iw, 1] = -1.0
+        Ak[iw, iw] = a_w
+        Bk[iw, 0] = b_w
+        Bk[iw, 1] = -b_w
         if self.anti_windup:  # the observer sees u_c + aw; the integrator is conditioned
             Bk[ix, 2] = B[:, 0]
-            Bk[iw, 2] = self.anti_windup_gain
+            Bk[iw, 2] = b_w * self.anti_windup_gain
         # u_c
         Ck[1, ix] = -K_x[0]
         Ck[1, iw] = -K_w[0]
         Dk[1, 0] = K_r[0, 0]
-        if use_uie:
+        if use_uie:  # d_e_hat = C_f x_f + K_d (y - C x_hat)
             Ak[iff, ix] = -B_f @ K_d @ C
             Ak[iff, iff] = A_f + B_f @ C_f
             Bk[iff, 1:2] = B_f @ K_d
@@ -341,41 +347,7 @@ class UieLqgController:
         states = tuple(f"x_hat_{i + 1}" for i in range(n)) + ("x_w",) + tuple(
             f"x_f_{i + 1}" for i in range(nf))
         inputs = ("r", "y", "aw")[:m]
-        return LTISystem(Ak, Bk, Ck, Dk, None, inputs, ("u", "u_c", "d_e_hat"), states)
-
-    def _discrete_lti(self, dt: float) -> LTISystem:
-        cont = self.as_lti()
-        m = self.nominal_model
-        A, B, C = m.A, m.B, m.C
-        g = self.gains
-        n = A.shape[0]
-        N = cont.A.shape[0]
-        nf = N - n - 1
-        Ad, Bd = zoh(A, B, dt)
-        _, Gamma = zoh(A, np.eye(n), dt)
-        Ld = Gamma @ g.L
-        Ak = np.zeros((N, N))
-        Bk = np.zeros((N, cont.B.shape[1]))
-        ix, iw, iff = slice(0, n), slice(n, n + 1), slice(n + 1, N)
-        Ak[ix, ix] = Ad - Bd @ g.K_x - Ld @ C
-        Ak[ix, iw] = -Bd @ g.K_w
-        Bk[ix, 0:1] = Bd @ g.K_r
-        Bk[ix, 1:2] = Ld
-        Ak[iw, iw] = 1.0
-        Bk[iw, 0] = dt
-        Bk[iw, 1] = -dt
-        if self.anti_windup:  # aw held over the sample, as u_c
-            Bk[ix, 2] = Bd[:, 0]
-            Bk[iw, 2] = dt * self.anti_windup_gain
-        if nf:
-            f = self.filter
-            Phi_f, Gf = zoh(f.A_f, f.B_f, dt)
-            # x_f+ = Phi_f x_f + Gf d_e_hat,  d_e_hat = C_f x_f + K_d (y - C x_hat)
-            Ak[iff, ix] = -Gf @ g.K_d @ C
-            Ak[iff, iff] = Phi_f + Gf @ f.C_f
-            Bk[iff, 1:2] = Gf @ g.K_d
-        return LTISystem(Ak, Bk, cont.C, cont.D, dt, cont.input_names, cont.output_names,
-                         cont.state_names)
+        return LTISystem(Ak, Bk, Ck, Dk, dt, inputs, ("u", "u_c", "d_e_hat"), states)
 
     def to_control(self, dt: float | None = None):
         """The controller as a python-control ``StateSpace``: inputs ``(r, y[, aw])``, outputs
