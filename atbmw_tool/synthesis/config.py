@@ -39,7 +39,7 @@ Examples
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -84,6 +84,17 @@ def _positive(value, name: str, default: float) -> float:
     return value
 
 
+def _check_block(weights, block: str) -> None:
+    """Freeze the explicit weights of a block and check its knobs (the positive numbers
+    beside an explicit weight; None is the default), by the fields' ``spec`` metadata."""
+    for f in fields(weights):
+        value, name = getattr(weights, f.name), f"{block}.{f.name}"
+        if f.metadata.get("spec") in ("diagonal", "weight", "scalar_or_matrix"):
+            object.__setattr__(weights, f.name, _freeze(value, name))
+        elif f.metadata.get("unless") and f.metadata.get("spec") == "positive":
+            object.__setattr__(weights, f.name, _positive(value, name, f.default))
+
+
 @dataclass(frozen=True, eq=False)
 class LqiWeights:
     """Integral-action LQR weights.
@@ -114,12 +125,7 @@ class LqiWeights:
                                   metadata={"spec": "positive", "unless": ("q",)})
 
     def __post_init__(self):
-        object.__setattr__(self, "q", _freeze(self.q, "lqi.q"))
-        object.__setattr__(self, "r", _freeze(self.r, "lqi.r"))
-        object.__setattr__(self, "output_weight",
-                           _positive(self.output_weight, "lqi.output_weight", DEFAULT_OUTPUT_WEIGHT))
-        object.__setattr__(self, "integral_ratio", _positive(
-            self.integral_ratio, "lqi.integral_ratio", DEFAULT_INTEGRAL_RATIO))
+        _check_block(self, "lqi")
 
 
 @dataclass(frozen=True, eq=False)
@@ -148,10 +154,7 @@ class KalmanWeights:
                                metadata={"spec": "positive", "unless": ("qn",)})
 
     def __post_init__(self):
-        object.__setattr__(self, "qn", _freeze(self.qn, "kalman.qn"))
-        object.__setattr__(self, "rn", _freeze(self.rn, "kalman.rn"))
-        object.__setattr__(self, "noise_ratio",
-                           _positive(self.noise_ratio, "kalman.noise_ratio", DEFAULT_NOISE_RATIO))
+        _check_block(self, "kalman")
 
 
 @dataclass(frozen=True, eq=False)
@@ -192,11 +195,7 @@ class UieWeights:
         "choices": PROJECTIONS, "written_as": "resolved_projection"})
 
     def __post_init__(self):
-        object.__setattr__(self, "qd", _freeze(self.qd, "uie.qd"))
-        object.__setattr__(self, "rd", _freeze(self.rd, "uie.rd"))
-        object.__setattr__(self, "qd_ratio", _positive(self.qd_ratio, "uie.qd_ratio", DEFAULT_QD_RATIO))
-        object.__setattr__(self, "tau_ratio",
-                           _positive(self.tau_ratio, "uie.tau_ratio", DEFAULT_TAU_RATIO))
+        _check_block(self, "uie")
         if self.projection is not None and self.projection not in PROJECTIONS:
             raise DesignError(f"must be one of {', '.join(PROJECTIONS)}, got {self.projection!r}",
                               field="uie.projection")
