@@ -4,10 +4,10 @@ Conventions: every matrix is a 2-D ``float64`` array. Signals elsewhere in the
 package are 1-D arrays over time, and state trajectories are ``(n_samples, n_states)``
 (time along axis 0).
 
-The numerics are scipy's: the matrix exponential (:func:`scipy.linalg.expm`), the QZ of
-the zeros' pencil (:func:`scipy.linalg.eigvals`) and the CARE's Schur solver
-(:func:`scipy.linalg.solve_continuous_are`), which :func:`solve_care` checks by its residual;
-every continuous algebraic Riccati equation of the designs goes through :func:`solve_care`.
+The CARE's Schur solver is scipy's (:func:`scipy.linalg.solve_continuous_are`), which
+:func:`solve_care` checks by its residual; every continuous algebraic Riccati equation of the
+designs goes through :func:`solve_care` (the matrix exponential is
+:func:`atbmw_tool.lti.discretize.expm`, the zeros and the ranks :mod:`atbmw_tool.lti.zeros`).
 scipy.linalg is imported by the functions that call it, not with this module: loading a
 spec or a log (every command) needs :func:`as_matrix` only.
 """
@@ -26,10 +26,6 @@ __all__ = [
     "one_blas_thread",
     "as_matrix",
     "weight_matrix",
-    "expm",
-    "controllability",
-    "observability",
-    "transmission_zeros",
     "is_hurwitz",
     "RiccatiSolution",
     "solve_care",
@@ -99,34 +95,6 @@ def weight_matrix(name: str, value, size: int, error=DesignError) -> np.ndarray:
         raise error(f"must be positive semi-definite (smallest eigenvalue {eigs.min():.3g})",
                     field=name, hint="weights must be >= 0")
     return arr
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
 
 
 def is_hurwitz(M: np.ndarray) -> bool:

@@ -203,14 +203,6 @@ def _check_friction(model: StateSpaceModel) -> None:
                           "states (it acts on the velocity v = C A x)", field="friction")
 
 
-
-
-
-
-
-
-
-
 def require_siso_continuous(model, what: str, *, error=DesignError, strictly_proper: bool = False,
                             field: str | None = None) -> StateSpaceModel:
     """Check ``model`` is a continuous-time SISO :class:`StateSpaceModel` for ``what``.

@@ -179,11 +179,6 @@ def delayed_zoh(A, B, C, D, dt: float, delay: float = 0.0):
         Aa[:n, n + m] += G1[:, 0]
     Ca = np.zeros((1, N))
     Ca[0, :n] = C[0]
-    Da = np.zeros((1, 1))
-    # y[k] = C x[k] + D u(k dt - delay): u[k-m] for whole samples, u[k-m-1] otherwise
-    lag = m + (1 if f > 0 else 0)
-    if lag == 0:
-        Da = D.copy()
-    else:
-        Ca[0, n + lag - 1] += D[0, 0]
-    return Aa, Ba, Ca, Da
+    # y[k] = C x[k] + D u(k dt - delay) = C x[k] + D u[k-q] (q >= 1 here)
+    Ca[0, n + q - 1] += D[0, 0]
+    return Aa, Ba, Ca, np.zeros((1, 1))
