@@ -85,14 +85,13 @@ def sampled_step(controller, plant, *, t_end: float, amplitude: float = 1.0,
     >>> round(float(run.y[-1]), 4)
     1.0
     """
-    dt = float(dt or getattr(controller, "dt", None) or 1e-3)
     if plant.dt is not None or (plant.D is not None and np.any(plant.D != 0)):
         raise DesignError("a step response needs a continuous, strictly proper plant", field="D")
+    (A, B, C, D), dt = _sampled_loop(controller, plant, dt, 0.0)
     n = int(round(t_end / dt)) + 1
     t = np.arange(n) * dt
     t0 = t_end / 20.0 if t_step is None else float(t_step)
     r = np.where(t >= t0, float(amplitude), 0.0)
-    A, B, C, D = servo_loop(controller.as_lti(dt), sampled_plant(plant, dt))
     x = np.zeros(A.shape[0])
     X = np.empty((n, x.size))
     b = B[:, 0]
