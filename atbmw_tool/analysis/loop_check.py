@@ -276,17 +276,12 @@ def _gates(m: MarginsResult, dt: float, gates: CheckGates, other: MarginsResult 
     v = _values(m)
     o = {k: f"{'continuous' if other.domain != 'sampled' else 'sampled'} {x}"
          for k, x in _values(other).items()} if other is not None else {}
-    return [
-        GateResult("phase margin", v["phase margin"], f">= {gates.min_phase_margin:g} deg",
-                   bool(m.stable and pm_ok), o.get("phase margin", "")),
-        GateResult("gain margin", v["gain margin"], f">= {gm:g} dB upward and downward",
-                   bool(m.stable and up >= gm and down >= gm), o.get("gain margin", "")),
-        GateResult("sensitivity peak Ms", v["sensitivity peak Ms"], f"<= {gates.max_sensitivity:g}",
-                   bool(m.stable and m.Ms <= gates.max_sensitivity),
-                   o.get("sensitivity peak Ms", "")),
-        GateResult("delay margin", v["delay margin"], dm_req,
-                   bool(m.stable and m.delay_margin >= dm_min), o.get("delay margin", "")),
-    ]
+    checks = (("phase margin", f">= {gates.min_phase_margin:g} deg", pm_ok),
+              ("gain margin", f">= {gm:g} dB upward and downward", up >= gm and down >= gm),
+              ("sensitivity peak Ms", f"<= {gates.max_sensitivity:g}", m.Ms <= gates.max_sensitivity),
+              ("delay margin", dm_req, m.delay_margin >= dm_min))
+    return [GateResult(name, v[name], req, bool(m.stable and ok), o.get(name, ""))
+            for name, req, ok in checks]
 
 
 OVERSHOOT_LOOP = "linear sampled loop, r -> y"

@@ -89,8 +89,7 @@ def hold_input(model, y0: float) -> float:
     >>> round(hold_input(m, 10.0), 8)
     -0.00046801
     """
-    y0 = _finite("y0", y0)
-    return _equilibrium(model, y0)[1] + float(model.u0)
+    return rest_state(model, y0)[1]
 
 
 def rest_state(model, y0: float) -> tuple[np.ndarray, float]:
