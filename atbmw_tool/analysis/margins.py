@@ -130,12 +130,6 @@ class _Loop:
         return siso_response(*self.closed, self.point(w))
 
 
-def _check_plant(plant) -> StateSpaceModel:
-    plant = require_siso_continuous(plant, "computing loop margins", field="plant")
-    refuse_delay(plant)
-    return plant
-
-
 def refuse_delay(system, what: str = "the continuous margins") -> None:
     """Raise when ``system`` has an input delay, which ``what`` (a continuous-time analysis)
     cannot represent exactly: the sampled loop (modified z-transform) is the exact one."""
@@ -158,7 +152,8 @@ def _build_loop(loop, plant) -> _Loop:
         # Unity negative feedback around L: T = L / (1 + L).
         return _Loop(loop.A, loop.B, loop.C, D, feedback((loop.A, loop.B, loop.C, D)))
 
-    plant = _check_plant(plant)
+    plant = require_siso_continuous(plant, "computing loop margins", field="plant")
+    refuse_delay(plant)
     if not hasattr(loop, "as_lti"):
         raise DesignError(f"cannot compute margins of a {type(loop).__name__}; need a controller "
                           "with as_lti() or a state-space open loop")

@@ -8,6 +8,7 @@ import numpy as np
 
 from ..errors import DesignError
 from ..linalg import RiccatiSolution, as_matrix, solve_care
+from ..lti.systems import frozen_array
 
 __all__ = ["uie_gain", "LowPassFilter"]
 
@@ -97,9 +98,7 @@ class LowPassFilter:
         if not np.all(np.linalg.eigvals(A_f).real < 0):
             raise DesignError("the UIE filter must be stable (A_f Hurwitz)", field="filter.A_f")
         for key, val in (("A_f", A_f), ("B_f", B_f), ("C_f", C_f)):
-            val = np.array(val, dtype=float)
-            val.setflags(write=False)
-            object.__setattr__(self, key, val)
+            object.__setattr__(self, key, frozen_array(val))
 
     @classmethod
     def first_order(cls, tau: float) -> "LowPassFilter":
