@@ -72,18 +72,21 @@ def sampled_plant(plant: StateSpaceModel, dt: float, delay: float = 0.0) -> LTIS
     ('x_1', 'u_lag_1', 'u_lag_2')
     """
     if isinstance(plant, StateSpaceModel) and plant.dt is not None:
-        return _sampled_as_is(plant, float(dt), float(delay))
-    plant = require_siso_continuous(plant, "the sampled loop", field="plant")
-    delay = float(delay) + plant.delay
-    Ad, Bd, Cd, Dd = delayed_zoh(plant.A, plant.B, plant.C, plant.D, dt, delay)
+        _check_sampled_as_is(plant, float(dt), float(delay))
+        Ad, Bd, Cd, Dd = plant.A, plant.B, plant.C, plant.D
+    else:
+        plant = require_siso_continuous(plant, "the sampled loop", field="plant")
+        Ad, Bd, Cd, Dd = delayed_zoh(plant.A, plant.B, plant.C, plant.D, dt,
+                                     float(delay) + plant.delay)
     nq = Ad.shape[0] - plant.n_states
     names = tuple(f"x_{i + 1}" for i in range(plant.n_states)) + tuple(
         f"u_lag_{i + 1}" for i in range(nq))
     return LTISystem(Ad, Bd, Cd, Dd, float(dt), ("u",), ("y",), names)
 
 
-def _sampled_as_is(plant: StateSpaceModel, dt: float, delay: float) -> LTISystem:
-    """A discrete SISO plant already sampled at the loop's ``dt``, as the loop's plant."""
+def _check_sampled_as_is(plant: StateSpaceModel, dt: float, delay: float) -> None:
+    """Refuse a discrete plant the loop cannot use as it is: sampled at another ``dt``, not
+    SISO, or with an extra delay."""
     if abs(plant.dt - dt) > 1e-12 * dt:
         raise DesignError(f"the plant is sampled at dt = {plant.dt:g} s, the loop runs at "
                           f"{dt:g} s", field="dt",
@@ -95,8 +98,6 @@ def _sampled_as_is(plant: StateSpaceModel, dt: float, delay: float) -> LTISystem
     if delay:
         raise DesignError("an extra input delay needs a continuous plant", field="delay",
                           hint="give the delay as delay states of the discrete model")
-    names = tuple(f"x_{i + 1}" for i in range(plant.n_states))
-    return LTISystem(plant.A, plant.B, plant.C, plant.D, dt, ("u",), ("y",), names)
 
 
 def unit_circle_grid(dt: float, characteristic, *, w_min: float = 1e-4,
