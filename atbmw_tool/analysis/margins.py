@@ -421,26 +421,18 @@ def headline_margins(wgc, pms, wpc, gms, stable: bool):
     (inf, nan) when the loop has no such crossing; last, the delay margin of every gain
     crossover.
     """
-    if gms.size:
-        i = int(np.argmin(np.abs(np.log(gms))))
-        gm, w_gm = float(gms[i]), float(wpc[i])
-    else:
-        gm, w_gm = float("inf"), float("nan")
-    if pms.size:
-        j = int(np.argmin(np.abs(pms)))
-        pm, w_pm = float(pms[j]), float(wgc[j])
-    else:
-        pm, w_pm = float("inf"), float("nan")
+    def least(key, values, frequencies):  # (inf, nan) without a crossing
+        if not values.size:
+            return float("inf"), float("nan")
+        i = int(np.argmin(key(values)))
+        return float(values[i]), float(frequencies[i])
+
+    gm, w_gm = least(lambda g: np.abs(np.log(g)), gms, wpc)
+    pm, w_pm = least(np.abs, pms, wgc)
     # A delay rotates L(jw_i) clockwise by w_i tau; it reaches -180 deg after PM_i
     # (or PM_i + 360 deg when PM_i < 0).
     dms = np.mod(np.radians(pms), 2 * np.pi) / wgc if wgc.size else np.zeros(0)
-    if not stable:
-        dm, w_dm = 0.0, float("nan")
-    elif dms.size:
-        k = int(np.argmin(dms))
-        dm, w_dm = float(dms[k]), float(wgc[k])
-    else:
-        dm, w_dm = float("inf"), float("nan")
+    dm, w_dm = least(lambda d: d, dms, wgc) if stable else (0.0, float("nan"))
     return gm, w_gm, pm, w_pm, dm, w_dm, dms
 
 
