@@ -228,15 +228,13 @@ class LoopCheck:
         if self.not_computed is not None:
             out.append(self.not_computed)
         r = self.robustness
-        if r is None and "(A.16)" in (self.not_computed or ""):
-            pass  # said on the line above
-        elif r is None:
-            out.append("small gain (A.16): not applicable (no nominal observer model)")
-        else:
+        if r is not None:
             out.append(f"small gain (A.16): {'holds' if r.small_gain_holds else 'VIOLATED'}, margin "
                        f"{r.margin:.4g} at {r.worst_frequency:.4g} rad/s; M(s) "
                        + ("stable (a valid certificate)" if r.m_stable
                           else "unstable (indicative only)"))
+        elif "(A.16)" not in (self.not_computed or ""):  # else said on the line above
+            out.append("small gain (A.16): not applicable (no nominal observer model)")
         return out
 
     @property
