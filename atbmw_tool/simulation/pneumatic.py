@@ -383,17 +383,6 @@ class PneumaticCylinder:
                          p.viscous_friction, p.mass, p.polytropic_index,
                          p.gas_constant * p.temperature], dtype=float)
 
-    def _step_scalar(self, x, u, force, dt, substeps):
-        # One state: the compiled RK4 of the closed-loop kernel (numba imported only here).
-        from .plant_kernels import pneumatic_step
-
-        out = np.array(x, dtype=float)
-        if not pneumatic_step(out, float(u), float(force), float(dt), int(substeps),
-                              self.kernel_parameters()):
-            raise SimulationFailure("the pneumatic cylinder integration blew up (non-finite state)",
-                                  field="dt", hint="use a smaller dt or more substeps")
-        return out
-
     def step(self, x, u, force, dt, substeps: int = 10) -> np.ndarray:
         """Advance the state by ``dt`` seconds with ``u`` and ``force`` held (ZOH).
 
@@ -425,26 +414,16 @@ class PneumaticCylinder:
         if int(substeps) != substeps or substeps < 1:
             raise SimulationError(f"substeps must be a positive integer, got {substeps}",
                                   field="substeps")
+        # Each state by the compiled RK4 of the closed-loop kernel (numba imported only here).
+        from .plant_kernels import pneumatic_step
+
         x, (u, force) = self._batch(x, u, force)
-        if x.ndim == 1:
-            return self._step_scalar(x, u, force, dt, int(substeps))
-        x = x.copy()
-        h = dt / int(substeps)
-        L = self.params.stroke
-        for _ in range(int(substeps)):
-            k1 = self.derivatives(x, u, force)
-            k2 = self.derivatives(x + 0.5 * h * k1, u, force)
-            k3 = self.derivatives(x + 0.5 * h * k2, u, force)
-            k4 = self.derivatives(x + h * k3, u, force)
-            x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-            pos, vel = x[..., 0], x[..., 1]
-            into_stop = ((pos <= 0) & (vel < 0)) | ((pos >= L) & (vel > 0))
-            x[..., 1] = np.where(into_stop, 0.0, vel)
-            x[..., 0] = np.clip(pos, 0.0, L)
-        if not np.all(np.isfinite(x)):
-            raise SimulationFailure("the pneumatic cylinder integration blew up (non-finite state)",
-                                  field="dt", hint="use a smaller dt or more substeps")
-        return x
+        rows, P = np.array(np.atleast_2d(x), dtype=float), self.kernel_parameters()
+        for row, u_i, f_i in zip(rows, np.atleast_1d(u), np.atleast_1d(force)):
+            if not pneumatic_step(row, float(u_i), float(f_i), float(dt), int(substeps), P):
+                raise SimulationFailure("the pneumatic cylinder integration blew up (non-finite "
+                                        "state)", field="dt", hint="use a smaller dt or more substeps")
+        return rows if x.ndim == 2 else rows[0]
 
     # --- states and outputs --------------------------------------------------------
 
