@@ -139,27 +139,18 @@ def _num(v: float) -> str:
     return repr(float(v))
 
 
-def _variables2(iface: FmuInterface) -> list[str]:
-    out = []
+def _variables(iface: FmuInterface, fmi: int) -> list[str]:
+    """``<ScalarVariable>`` with a ``<Real>`` (FMI 2) or ``<Float64>`` after ``time`` (FMI 3)."""
+    out = [] if fmi == 2 else ['    <Float64 name="time" valueReference="0" causality="independent" '
+                               'variability="continuous" description="simulation time" unit="s"/>']
     for v in iface.variables:
         initial = "exact" if v.causality == "parameter" else None
+        head = (f"{_attrs(name=v.name, valueReference=v.vr)}"
+                f"{_attrs(description=v.description, causality=v.causality)}"
+                f"{_attrs(variability=v.variability, initial=initial)}")
         real = _attrs(start=None if v.start is None else _num(v.start), unit=v.unit)
-        out.append(f"    <ScalarVariable{_attrs(name=v.name, valueReference=v.vr)}"
-                   f"{_attrs(description=v.description, causality=v.causality)}"
-                   f"{_attrs(variability=v.variability, initial=initial)}>\n"
-                   f"      <Real{real}/>\n    </ScalarVariable>")
-    return out
-
-
-def _variables3(iface: FmuInterface) -> list[str]:
-    out = ['    <Float64 name="time" valueReference="0" causality="independent" '
-           'variability="continuous" description="simulation time" unit="s"/>']
-    for v in iface.variables:
-        initial = "exact" if v.causality == "parameter" else None
-        out.append(f"    <Float64{_attrs(name=v.name, valueReference=v.vr)}"
-                   f"{_attrs(description=v.description, causality=v.causality)}"
-                   f"{_attrs(variability=v.variability, initial=initial)}"
-                   f"{_attrs(start=None if v.start is None else _num(v.start), unit=v.unit)}/>")
+        out.append(f"    <ScalarVariable{head}>\n      <Real{real}/>\n    </ScalarVariable>"
+                   if fmi == 2 else f"    <Float64{head}{real}/>")
     return out
 
 
@@ -235,7 +226,7 @@ def model_description(iface: FmuInterface, identity: FmuIdentity, *, fmi: int, d
         lines.insert(2, cosim)
         lines.append('  <VendorAnnotations>\n    <Tool name="atbmw">\n      '
                      f"{_annotation(annotation)}\n    </Tool>\n  </VendorAnnotations>")
-    lines += ["  <ModelVariables>", *(_variables2(iface) if fmi == 2 else _variables3(iface)),
+    lines += ["  <ModelVariables>", *_variables(iface, fmi),
               "  </ModelVariables>", "  <ModelStructure>", *_unknowns(iface, fmi),
               "  </ModelStructure>"]
     if fmi == 3:
