@@ -43,8 +43,8 @@ import numpy as np
 
 from ..errors import DataError
 from ..lti.discretize import zoh
-from .c_body import (double_step, float_generic_step, float_observer_step, has_uie, init_bodies,
-                     kahan_helper, lit, struct_fields)
+from .c_body import (float_observer_step, has_uie, init_bodies, kahan_helper, lit, matrix_step,
+                     struct_fields)
 from .realization import DiscreteController
 
 __all__ = ["c_identifier", "check_c_name", "c_sources", "observer_deltas", "C_KEYWORDS",
@@ -283,12 +283,10 @@ def c_sources(k: DiscreteController, name: str, precision: str = "double", *,
     if precision == "float" and (k.n_states or k.observer is not None):
         lines += kahan_helper(name)
     lines += init_bodies(k, name, precision) + [""]
-    if precision == "double":
-        lines += double_step(k, name)
-    elif k.observer is not None:
+    if precision == "float" and k.observer is not None:
         if controller is None:
             raise DataError("the float observer form needs the controller", field="controller")
         lines += float_observer_step(k, name, observer_deltas(k, controller))
     else:
-        lines += float_generic_step(k, name)
+        lines += matrix_step(k, name, precision)
     return header, _header_comment(k, name, precision, info, "c") + "\n".join(lines) + "\n"

@@ -15,7 +15,7 @@ import numpy as np
 from .realization import DiscreteController
 
 __all__ = ["lit", "linear_sum", "state_lvalues", "struct_fields", "has_uie", "init_bodies",
-           "double_step", "float_generic_step", "float_observer_step", "kahan_helper"]
+           "matrix_step", "float_observer_step", "kahan_helper"]
 
 
 def lit(value: float, precision: str) -> str:
@@ -172,27 +172,41 @@ def _store_outputs(k: DiscreteController, uc: str, de: str) -> list[str]:
     return ["    s->u = us;", f"    s->u_c = {uc};"] + ([f"    s->d_e_hat = {de};"] if has_uie(k) else [])
 
 
-def double_step(k: DiscreteController, name: str) -> list[str]:
-    """``NAME_step`` in double: the state-space matrices, operations in simulate's order."""
-    T, n = "double", k.n_states
+def matrix_step(k: DiscreteController, name: str, T: str) -> list[str]:
+    """``NAME_step`` on the state-space matrices: in double in simulate's order of operations,
+    in float (a PID) in delta form with compensated sums."""
+    n = k.n_states
     xs = state_lvalues(k)
     lines = [f"{T} {name}_step({name}_state *s, {T} r, {T} y)", "{"] + _offsets(k, T)
-    lines += [f"    {T} o[3], u, us, aw{f', xn[{n}]' if n else ''};"]
-    for i in range(3):  # o = (C x + D_r rd) + D_y yd, as simulate
-        expr = linear_sum(list(zip(k.C[i], xs)), T)
-        extra = linear_sum([(k.D[i, 0], "rd")], T), linear_sum([(k.D[i, 1], "yd")], T)
-        tail = "".join(f" + ({e})" for e, c in zip(extra, k.D[i, :2]) if c != 0)
-        lines.append(f"    o[{i}] = ({expr}){tail};")
+    states = "xn" if T == "double" else "inc"
+    lines += [f"    {T} o[3], u, us, aw{f', {states}[{n}]' if n else ''};"]
+    for i in range(3):  # double: o = (C x + D_r rd) + D_y yd, as simulate
+        terms = list(zip(k.C[i], xs))
+        if T == "double":
+            extra = linear_sum([(k.D[i, 0], "rd")], T), linear_sum([(k.D[i, 1], "yd")], T)
+            expr = f"({linear_sum(terms, T)})" + "".join(
+                f" + ({e})" for e, c in zip(extra, k.D[i, :2]) if c != 0)
+        else:
+            expr = linear_sum(terms + [(k.D[i, 0], "rd"), (k.D[i, 1], "yd")], T)
+        lines.append(f"    o[{i}] = {expr};")
     lines += [f"    u = o[0]{_plus_u0(k, T)};"] + _clamp(name) + ["    aw = us - u;"]
     if not k.has_aw:
         lines.append("    (void)aw;")
-    for j in range(n):  # (A x) + (B_r rd + B_y yd) + B_aw aw, grouped as simulate's kernel;
-        expr = linear_sum(list(zip(k.A[j], xs)), T)  # aw is 0 unless saturated: no change then
-        inputs = linear_sum(list(zip(k.B[j, :2], ("rd", "yd"))), T)
-        tail = f" + ({inputs})" if np.any(k.B[j, :2]) else ""
-        tail += f" + ({linear_sum([(k.B[j, 2], 'aw')], T)})" if k.B[j, 2] else ""
-        lines.append(f"    xn[{j}] = ({expr}){tail};")
-    lines += [f"    {v} = xn[{j}];" for j, v in enumerate(xs)]
+    delta = k.A - np.eye(n)
+    for j in range(n):
+        if T == "double":  # (A x) + (B_r rd + B_y yd) + B_aw aw, grouped as simulate's kernel;
+            expr = linear_sum(list(zip(k.A[j], xs)), T)  # aw is 0 unless saturated: no change
+            inputs = linear_sum(list(zip(k.B[j, :2], ("rd", "yd"))), T)
+            tail = f" + ({inputs})" if np.any(k.B[j, :2]) else ""
+            tail += f" + ({linear_sum([(k.B[j, 2], 'aw')], T)})" if k.B[j, 2] else ""
+            lines.append(f"    xn[{j}] = ({expr}){tail};")
+        else:
+            terms = list(zip(delta[j], xs)) + list(zip(k.B[j], ("rd", "yd", "aw")))
+            lines.append(f"    inc[{j}] = {linear_sum(terms, T)};")
+    if T == "double":
+        lines += [f"    {v} = xn[{j}];" for j, v in enumerate(xs)]
+    else:
+        lines += [f"    {name}_acc(&{v}, &s->c[{j}], inc[{j}]);" for j, v in enumerate(xs)]
     lines += _store_outputs(k, f"o[1]{_plus_u0(k, T)}", "o[2]") + ["    return us;", "}"]
     return lines
 
@@ -203,27 +217,6 @@ def kahan_helper(name: str) -> list[str]:
             f"static void {name}_acc(float *x, float *c, float inc)", "{",
             "    const float y = inc - *c;", "    const float t = *x + y;",
             "    *c = (t - *x) - y;", "    *x = t;", "}", ""]
-
-
-def float_generic_step(k: DiscreteController, name: str) -> list[str]:
-    """``NAME_step`` in float for a PID: delta form with compensated sums."""
-    T, n = "float", k.n_states
-    xs = state_lvalues(k)
-    delta = k.A - np.eye(n)
-    lines = [f"{T} {name}_step({name}_state *s, {T} r, {T} y)", "{"] + _offsets(k, T)
-    lines += [f"    {T} o[3], u, us, aw{f', inc[{n}]' if n else ''};"]
-    for i in range(3):
-        terms = list(zip(k.C[i], xs)) + [(k.D[i, 0], "rd"), (k.D[i, 1], "yd")]
-        lines.append(f"    o[{i}] = {linear_sum(terms, T)};")
-    lines += [f"    u = o[0]{_plus_u0(k, T)};"] + _clamp(name) + ["    aw = us - u;"]
-    if not k.has_aw:
-        lines.append("    (void)aw;")
-    for j in range(n):
-        terms = list(zip(delta[j], xs)) + list(zip(k.B[j], ("rd", "yd", "aw")))
-        lines.append(f"    inc[{j}] = {linear_sum(terms, T)};")
-    lines += [f"    {name}_acc(&{v}, &s->c[{j}], inc[{j}]);" for j, v in enumerate(xs)]
-    lines += _store_outputs(k, f"o[1]{_plus_u0(k, T)}", "o[2]") + ["    return us;", "}"]
-    return lines
 
 
 def float_observer_step(k: DiscreteController, name: str, deltas) -> list[str]:
