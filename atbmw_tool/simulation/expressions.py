@@ -204,35 +204,36 @@ class _Parser:
             self._current = None
         return tok
 
-    def _enter(self, tok: _Token) -> None:
+    def _nested(self, tok: _Token, parse):
+        """``parse()`` one level deeper than ``tok``'s, refused beyond :data:`MAX_NESTING_DEPTH`."""
         self._depth += 1
         if self._depth > MAX_NESTING_DEPTH:
             raise _error(tok.column, f"expression is nested more than {MAX_NESTING_DEPTH} "
                          "levels deep (parentheses, calls, signs and exponents)")
+        node = parse()
+        self._depth -= 1
+        return node
+
+    def _chain(self, ops: tuple[str, str], operand) -> Node:
+        """``operand (op operand)*`` grouped to the left, ``op`` one of ``ops``."""
+        node = operand()
+        while self._peek().kind in ops:
+            op = self._next().kind
+            node = BinOp(op, node, operand())
+        return node
 
     def _sum(self) -> Node:
-        node = self._product()
-        while self._peek().kind in ("+", "-"):
-            op = self._next().kind
-            node = BinOp(op, node, self._product())
-        return node
+        return self._chain(("+", "-"), self._product)
 
     def _product(self) -> Node:
-        node = self._unary()
-        while self._peek().kind in ("*", "/"):
-            op = self._next().kind
-            node = BinOp(op, node, self._unary())
-        return node
+        return self._chain(("*", "/"), self._unary)
 
     def _unary(self) -> Node:
         tok = self._peek()
         if tok.kind not in ("+", "-"):
             return self._power()
         self._next()
-        self._enter(tok)
-        node = Unary(tok.kind, self._unary())
-        self._depth -= 1
-        return node
+        return Unary(tok.kind, self._nested(tok, self._unary))
 
     def _power(self) -> Node:
         base = self._primary()
@@ -240,11 +241,8 @@ class _Parser:
         if tok.kind != "**":
             return base
         self._next()
-        self._enter(tok)
         # the exponent is a unary, so 2**-1 works and 2**3**2 groups to the right
-        node = BinOp("**", base, self._unary())
-        self._depth -= 1
-        return node
+        return BinOp("**", base, self._nested(tok, self._unary))
 
     def _primary(self) -> Node:
         tok = self._next()
@@ -260,10 +258,8 @@ class _Parser:
             raise _error(tok.column,
                          f"name {tok.text!r} is not allowed (allowed: {_ALLOWED_NAMES})")
         if tok.kind == "(":
-            self._enter(tok)
-            node = self._sum()
+            node = self._nested(tok, self._sum)
             self._close(tok, "')'", comma_ok=False)
-            self._depth -= 1
             return node
         raise _error(tok.column, f"unexpected {_describe(tok)}",
                      hint="expected a number, t, pi, a function call or '('")
@@ -281,18 +277,19 @@ class _Parser:
         if opening.kind != "(":
             raise _error(opening.column, f"expected '(' after {name.text} but found "
                          f"{_describe(opening)}", hint=f"functions are called like {name.text}(t)")
-        self._enter(opening)
         args: list[Node] = []
-        if self._peek().kind == ")":
-            self._next()
-        else:
+
+        def arguments():
+            if self._peek().kind == ")":
+                return self._next()
             # commas are accepted after sin's argument too, so sin(t, t) gets the clearer
             # arity error below; the message still says what is right for sin
             expected = "')'" if name.text in _ONE_ARG_FUNCTIONS else "',' or ')'"
             args.append(self._sum())
             while self._close(opening, expected, comma_ok=True).kind == ",":
                 args.append(self._sum())
-        self._depth -= 1
+
+        self._nested(opening, arguments)
         if name.text in _ONE_ARG_FUNCTIONS and len(args) != 1:
             raise _error(name.column, f"{name.text} takes exactly 1 argument, got {len(args)}")
         if name.text in _MANY_ARG_FUNCTIONS and len(args) < 2:
