@@ -103,18 +103,15 @@ def closed_loop_stability(controller, plant: StateSpaceModel, *, dt: float = 1e-
     # A plant fast enough to overflow the one-sample transition is reported, not warned about.
     with np.errstate(all="ignore"), warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        if plant.dt is not None:  # sampled already: its own matrices, at its own dt only
-            check_discrete_plant(plant, dt, mode)
+        check_discrete_plant(plant, dt, mode)  # a discrete plant: its own matrices, at its dt only
+        if mode != "discrete":
+            A = servo_loop(controller.as_lti(None), plant)[0]
+        else:
             k = lti if lti is not None else controller.as_lti(dt)
             D = plant.D if plant.D is not None else np.zeros((1, 1))
-            A = servo_loop(k, (plant.A, plant.B, plant.C, D))[0]
-        elif mode == "discrete":
-            k = lti if lti is not None else controller.as_lti(dt)
-            A = servo_loop(k, delayed_zoh(plant.A, plant.B, plant.C, plant.D, dt,
-                                          plant.delay))[0]
-        else:
-            k = controller.as_lti(None)
-            A = servo_loop(k, plant)[0]
+            sampled = ((plant.A, plant.B, plant.C, D) if plant.dt is not None
+                       else delayed_zoh(plant.A, plant.B, plant.C, plant.D, dt, plant.delay))
+            A = servo_loop(k, sampled)[0]
     if not np.all(np.isfinite(A)):
         # The one-sample transition overflows: as unstable as a loop gets.
         worst = complex(np.max(np.linalg.eigvals(plant.A).real)) if np.isfinite(plant.A).all() \
