@@ -27,11 +27,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 from typing import Callable
-import functools
 
 import numpy as np
 
-from ..errors import SimulationError, SimulationFailure
+from ..errors import SimulationError
 from ..linalg import single_blas_thread
 from ..options import SimulationOptions
 from ..models import as_model, html_repr, short_repr

@@ -466,7 +466,6 @@ def _rest_form(plant):
 def bumpless_start(controller, plant, y0, u0, x0, u_limits):
     """``(x0, xi0, y0, u0)`` of a start at rest at ``y0`` (see ``simulate``)."""
     from ..synthesis.bumpless import bumpless_state, rest_state
-    from ..errors import AtbmwError
 
     if y0 is None:
         raise SimulationError("u0 needs y0 (the position the run starts at rest at)", field="u0")
