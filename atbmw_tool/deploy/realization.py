@@ -226,19 +226,15 @@ def discrete_controller(controller, dt: float | None = None,
     ([[1.0]], [0.001, -0.001, 0.0005], [2.0, -2.0, 0.0])
     """
     from ..options import check_u_limits
+    from ..simulation.loop_inputs import _controller_arrays
 
     dt = _check_dt(controller, float(controller.dt) if dt is None else dt)
     u_limits = check_u_limits(u_limits, DesignError)
     k = controller.as_lti(dt)
     if k.input_names[:2] != ("r", "y") or k.output_names[0] != "u":
         raise DesignError("a controller must take inputs (r, y) and give u first", field="kind")
-    n = k.A.shape[0]
-    B = np.zeros((n, 3))
-    D = np.zeros((3, 3))
-    B[:, :2] = k.B[:, :2]
-    if "aw" in k.input_names:
-        B[:, 2] = k.B[:, k.input_names.index("aw")]
-    C = np.zeros((3, n))
+    B = _controller_arrays(k)[0].B  # the columns r, y, aw as the simulator's kernel takes them
+    C, D = np.zeros((3, k.A.shape[0])), np.zeros((3, 3))
     for row, name in enumerate(("u", "u_c", "d_e_hat")):
         if name in k.output_names:
             j = k.output_names.index(name)
