@@ -80,7 +80,6 @@ class SimResult:
     >>> paper_B = at.DesignConfig(lqi=LqiWeights(q=[350, 0, 9e-4]), kalman=KalmanWeights(qn=[5e4, 5e4]),
     ...                           uie=UieWeights(qd=2e8, tau=0.01))
     >>> cat_I = at.StateSpaceModel(A=[[0, 1], [0.0006, -14.75]], B=[[0.099], [11.36]], C=[[1, 0]])
-    >>> cat_II = at.StateSpaceModel(A=[[0, 1], [5.49, -59.61]], B=[[0.113], [26.7]], C=[[1, 0]])
     >>> ctrl = at.design_uie_lqg(cat_I, paper_B)
     >>> t = np.arange(0, 2, 1e-3); r = np.where(t >= 0.5, 5.0, 0.0)
     >>> run = at.simulate(ctrl, cat_I, t, r)
@@ -335,7 +334,6 @@ def simulate(controller, plant, t, r, *, disturbance=None, options: SimulationOp
     >>> paper_B = at.DesignConfig(lqi=LqiWeights(q=[350, 0, 9e-4]), kalman=KalmanWeights(qn=[5e4, 5e4]),
     ...                           uie=UieWeights(qd=2e8, tau=0.01))
     >>> cat_I = at.StateSpaceModel(A=[[0, 1], [0.0006, -14.75]], B=[[0.099], [11.36]], C=[[1, 0]])
-    >>> cat_II = at.StateSpaceModel(A=[[0, 1], [5.49, -59.61]], B=[[0.113], [26.7]], C=[[1, 0]])
     >>> ctrl = at.design_uie_lqg(cat_I, paper_B)
     >>> t = np.arange(0, 2, 1e-3); r = np.where(t >= 0.5, 5.0, 0.0)
     >>> run = at.simulate(ctrl, cat_I, t, r)
