@@ -23,9 +23,8 @@ from ..deploy.replay import ReplayResult, compare_inputs, run_controller
 from ..models import html_repr, short_repr
 from ..io.atomic import (atomic_path, check_output_dir, check_output_path, write_bytes_atomic,
                          write_text_atomic)
-from .export_spec import (choice as _choice, export_info as _info,
-                          export_limits as _export_limits, load_controller as _load_controller,
-                          spec_nominal as _spec_nominal, with_source as _with_source)
+from .export_spec import (choice as _choice, export_info as _info, load_controller as _load_controller,
+                          pick_limits, spec_nominal as _spec_nominal, with_source as _with_source)
 
 __all__ = ["EXPORT_FORMATS", "PRECISIONS", "ExportOptions", "ExportResult", "ReplayReport",
            "export_controller", "replay", "check_c_export",
@@ -222,7 +221,7 @@ def export_controller(controller, output_dir=None, options: ExportOptions | None
     ctrl, path = _load_controller(controller)
     name = name or (c_identifier(path.stem) if path else "controller")
     try:
-        k = discrete_controller(ctrl, o.dt, _export_limits(ctrl, o.u_limits),
+        k = discrete_controller(ctrl, o.dt, pick_limits(ctrl, o.u_limits).limits,
                                 nominal=_spec_nominal(ctrl, path))
     except AtbmwError as exc:
         raise _with_source(exc, path) from None
@@ -379,20 +378,6 @@ def _limits_from_log(log):
         raise exc.with_context(source=log.source) from None
 
 
-def _replay_limits(ctrl, override, lg):
-    """``(limits, source)``: ``--u-limits``, else the log's, else the spec's (warned when the
-    limits used differ from the spec's)."""
-    import warnings
-
-    from ..simulation.saturation import resolve_u_limits
-
-    choice = resolve_u_limits(getattr(ctrl, "u_limits", None), override,
-                              fallback=_limits_from_log(lg))
-    if choice.warning:
-        warnings.warn(choice.warning, AtbmwWarning, stacklevel=3)
-    return choice.limits, choice.source
-
-
 def _start_state(ctrl, lg):
     """The controller's initial state: bumpless at the log's ``y0``/``u0`` (a ``simulate --y0``
     run records them), else zero."""
@@ -474,7 +459,8 @@ def replay(controller, log, *, y_column: str | None = None, tolerance: float | N
     cols = _log_columns(lg, y_column)
     t, r, y, y_col, u_log = cols
     _check_units(ctrl, lg, y_col, u_log is not None)
-    u_limits, source = _replay_limits(ctrl, u_limits, lg)
+    picked = pick_limits(ctrl, u_limits, fallback=_limits_from_log(lg))
+    u_limits, source = picked.limits, picked.source
     try:
         k = discrete_controller(ctrl, None, u_limits)
     except AtbmwError as exc:

@@ -10,7 +10,7 @@ from .._version import __version__
 from ..errors import AtbmwWarning, DataError, SpecError
 from ..io.convert import load, sha256_file
 
-__all__ = ["CONTROLLER_KINDS", "choice", "load_controller", "spec_nominal", "export_limits",
+__all__ = ["CONTROLLER_KINDS", "choice", "load_controller", "spec_nominal", "pick_limits",
            "export_info", "with_source"]
 
 CONTROLLER_KINDS = ("uie_lqg", "lqg", "pid")
@@ -43,16 +43,18 @@ def spec_nominal(ctrl, path):
     return model_from_spec(spec.nominal_model) if spec.nominal_model is not None else None
 
 
-def export_limits(ctrl, u_limits):
-    """The spec's limits unless ``u_limits`` overrides them (one warning when they differ)."""
+def pick_limits(ctrl, u_limits, fallback=None):
+    """The :class:`~atbmw_tool.simulation.saturation.ULimitsChoice` of ``u_limits``, else
+    ``fallback`` (a replayed log's), else the spec's limits (one warning when the limits used
+    differ from the spec's)."""
     import warnings
 
     from ..simulation.saturation import resolve_u_limits
 
-    picked = resolve_u_limits(getattr(ctrl, "u_limits", None), u_limits)
+    picked = resolve_u_limits(getattr(ctrl, "u_limits", None), u_limits, fallback=fallback)
     if picked.warning:
         warnings.warn(picked.warning, AtbmwWarning, stacklevel=3)
-    return picked.limits
+    return picked
 
 
 def export_info(path: Path | None, command: str | None) -> dict:

@@ -35,7 +35,7 @@ from ..deploy.plant_c import discrete_plant, plant_c_sources
 from ..deploy.realization import discrete_controller
 from ..errors import AtbmwError, DataError, SpecError
 from ..io.convert import load, load_model, sha256_file
-from .export_spec import CONTROLLER_KINDS, choice, export_limits, spec_nominal, with_source
+from .export_spec import CONTROLLER_KINDS, choice, pick_limits, spec_nominal, with_source
 
 __all__ = ["FMI_VERSIONS", "FMU_EXTRA", "LTI_FIELDS", "NONLINEAR_BLOCKS", "fmi_headers",
            "binary_platform", "fmu_export", "nonlinear_fields", "zip_entries"]
@@ -205,7 +205,7 @@ def _guid(info: dict, options: str, texts) -> str:
 
 def _controller_parts(ctrl, path, *, dt, precision, name, u_limits, info):
     try:
-        k = discrete_controller(ctrl, dt, export_limits(ctrl, u_limits),
+        k = discrete_controller(ctrl, dt, pick_limits(ctrl, u_limits).limits,
                                 nominal=spec_nominal(ctrl, path))
     except AtbmwError as exc:
         raise with_source(exc, path) from None

@@ -15,6 +15,7 @@ from ..errors import AtbmwError, DataError, ExpressionError, SimulationError
 from ..io.atomic import check_output_path
 from ..io.convert import load, provenance, save
 from ..options import SimulateOptions
+from .export_spec import pick_limits
 
 
 _LOG_SUFFIXES = (".parquet", ".csv")
@@ -168,7 +169,7 @@ def simulate_file(controller_path: Path, plant_path: Path, reference: str, outpu
     lti = isinstance(plant, StateSpaceModel)
     if lti and not options.allow_unstable:
         _refuse_unstable(ctrl, plant, controller_path, plant_path, dt=dt, mode=options.run.mode)
-    run = replace(options.run, dt=dt, u_limits=_limits(ctrl, options.run.u_limits))
+    run = replace(options.run, dt=dt, u_limits=pick_limits(ctrl, options.run.u_limits).limits)
     stop.check("simulate")
     if options.scenario is not None:
         res, seed, disturbance, dist_src = _simulate_scenario(ctrl, plant, plant_path, reference,
@@ -241,19 +242,6 @@ class RunRecord(NamedTuple):
     disturbance: str | None = None
     seed: int | None = None
     label: str | None = None
-
-
-def _limits(ctrl, override):
-    """The spec's limits unless ``--u-limits`` overrides them (warned when they differ)."""
-    import warnings
-
-    from ..errors import AtbmwWarning
-    from ..simulation.saturation import resolve_u_limits
-
-    choice = resolve_u_limits(getattr(ctrl, "u_limits", None), override)
-    if choice.warning:
-        warnings.warn(choice.warning, AtbmwWarning, stacklevel=3)
-    return choice.limits
 
 
 def saturation_of(res):

@@ -460,7 +460,8 @@ def sweep_file(controller_path, plant_path, output, options: SweepOptions, *, pr
     from ..simulation.engine import simulate
     from ..sweeps.engine import ChunkRun, dask_client, run_chunks
     from ..io.option_text import parse_spec
-    from .simulate import _disturbance_arg, _limits, _reference
+    from .export_spec import pick_limits
+    from .simulate import _disturbance_arg, _reference
 
     o = options
     opts = SimulationOptions(u_limits=o.u_limits, quantization=o.quantization,
@@ -471,7 +472,7 @@ def sweep_file(controller_path, plant_path, output, options: SweepOptions, *, pr
     out = Path(output)
     check_output_dir(out, "sweep output")
     ctrl, nominal, ctrl_nominal = _load_pair(controller_path, plant_path)
-    opts = replace(opts, u_limits=_limits(ctrl, opts.u_limits))  # the spec's unless overridden
+    opts = replace(opts, u_limits=pick_limits(ctrl, opts.u_limits).limits)  # the spec's unless overridden
     # as `simulate`: the controller's sample time by default (1 ms for older specs)
     dt = float(ctrl.dt) if o.dt is None else o.dt
     plan, plan_info = _build_plan(plant_path, nominal, replace(o, seed=opts.seed))
