@@ -122,28 +122,26 @@ class CompiledController:
     def _dtype(self):
         return np.float64 if self.precision == "double" else np.float32
 
+    def _call(self, symbol: str, arrays, scalars=(), restype=None):
+        """``NAME_<symbol>(*arrays, n, *scalars)``: ``arrays`` as contiguous arrays of the
+        precision, ``n`` the length of the first, ``scalars`` as its ctypes."""
+        arrays = [np.ascontiguousarray(a, dtype=self._dtype) for a in arrays]
+        ptr = np.ctypeslib.ndpointer(dtype=self._dtype, flags="C_CONTIGUOUS")
+        fn = getattr(self.library, f"{self.name}_{symbol}")
+        fn.argtypes = [ptr] * len(arrays) + [ctypes.c_long] + [type(c) for c in scalars]
+        fn.restype = restype
+        return fn(*arrays, arrays[0].size, *scalars)
+
     def run(self, r, y) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(u, u_c, d_e_hat)`` of ``NAME_step`` over ``r``, ``y`` (loop in C), as float64 (N,) arrays."""
-        r = np.ascontiguousarray(r, dtype=self._dtype)
-        y = np.ascontiguousarray(y, dtype=self._dtype)
-        out = [np.empty(r.size, dtype=self._dtype) for _ in range(3)]
-        ptr = np.ctypeslib.ndpointer(dtype=self._dtype, flags="C_CONTIGUOUS")
-        fn = getattr(self.library, f"{self.name}_run")
-        fn.argtypes = [ptr] * 5 + [ctypes.c_long]
-        fn.restype = None
-        fn(r, y, *out, r.size)
+        out = [np.empty(np.size(r), dtype=self._dtype) for _ in range(3)]
+        self._call("run", [r, y, *out])
         return tuple(a.astype(float) for a in out)
 
     def run_from(self, r, y, y0: float, u0: float) -> np.ndarray:
         """``u`` of ``NAME_step`` over ``r``, ``y`` after ``NAME_init_at(&s, y0, u0)`` (loop in C)."""
-        r = np.ascontiguousarray(r, dtype=self._dtype)
-        y = np.ascontiguousarray(y, dtype=self._dtype)
-        u = np.empty(r.size, dtype=self._dtype)
-        ptr = np.ctypeslib.ndpointer(dtype=self._dtype, flags="C_CONTIGUOUS")
-        fn = getattr(self.library, f"{self.name}_run_from")
-        fn.argtypes = [ptr] * 3 + [ctypes.c_long, self._ctype, self._ctype]
-        fn.restype = None
-        fn(r, y, u, r.size, y0, u0)
+        u = np.empty(np.size(r), dtype=self._dtype)
+        self._call("run_from", [r, y, u], (self._ctype(y0), self._ctype(u0)))
         return u.astype(float)
 
     def hold_input(self, y0: float) -> float:
@@ -155,13 +153,7 @@ class CompiledController:
 
     def bench(self, r, y, repeat: int) -> float:
         """Run ``repeat`` passes over ``r``, ``y`` in C; returns a checksum of u."""
-        r = np.ascontiguousarray(r, dtype=self._dtype)
-        y = np.ascontiguousarray(y, dtype=self._dtype)
-        ptr = np.ctypeslib.ndpointer(dtype=self._dtype, flags="C_CONTIGUOUS")
-        fn = getattr(self.library, f"{self.name}_bench")
-        fn.argtypes = [ptr, ptr, ctypes.c_long, ctypes.c_long]
-        fn.restype = self._ctype
-        return float(fn(r, y, r.size, int(repeat)))
+        return float(self._call("bench", [r, y], (ctypes.c_long(int(repeat)),), self._ctype))
 
     def stepper(self):
         """``(step, init)``: call ``init()`` once, then ``u = step(r, y)`` per sample (state in C)."""
