@@ -48,13 +48,17 @@ def load_wing_controllers(wing, wing_path, controllers: dict, *, required=None) 
                                required=required)
 
 
+def _check_struts(names, struts, field: str, source=None) -> None:
+    """Refuse a name of ``names`` that is not one of the active ``struts``."""
+    for name in names:
+        if name not in struts:
+            raise DataError(f"no active strut {name!r} in the wing", source=source, field=field,
+                            hint=f"the active struts are {', '.join(struts)}")
+
+
 def _check_names(wing, wing_path, controllers: dict, required=None) -> None:
     struts = wing.struts
-    for name in controllers:
-        if name not in struts:
-            raise DataError(f"no active strut {name!r} in the wing",
-                            source=str(wing_path) if wing_path else None,
-                            field="--controller", hint=f"the active struts are {', '.join(struts)}")
+    _check_struts(controllers, struts, "--controller", str(wing_path) if wing_path else None)
     need = struts if required is None else tuple(required)
     missing = [n for n in need if n not in controllers]
     if missing:
@@ -106,10 +110,7 @@ def wing_references(struts, references: dict, *, duration, dt: float):
 
     from .simulate import _reference
 
-    for name in references:
-        if name not in struts:
-            raise DataError(f"no active strut {name!r} in the wing", field="--reference",
-                            hint=f"the active struts are {', '.join(struts)}")
+    _check_struts(references, struts, "--reference")
     if not references:
         raise DataError("no reference", field="--reference",
                         hint="give -r NAME=REF for the struts that move (step:5, high-lift, a log)")
@@ -136,10 +137,7 @@ def wing_references(struts, references: dict, *, duration, dt: float):
 
 
 def _limits(wing, overrides: dict) -> list:
-    for name in overrides:
-        if name not in wing.struts:
-            raise DataError(f"no active strut {name!r} in the wing", field="--u-limits",
-                            hint=f"the active struts are {', '.join(wing.struts)}")
+    _check_struts(overrides, wing.struts, "--u-limits")
     return [overrides.get(n, wing.u_limits.get(n)) for n in wing.struts]
 
 

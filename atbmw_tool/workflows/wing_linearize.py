@@ -73,13 +73,11 @@ def wing_linearize_file(wing_path: Path, at: str, output: Path, others: str = "f
     """
     from ..io.convert import load, provenance, save
     from ..wing.linearize import OTHERS, strut_model
-    from .wing import load_wing_controllers
+    from .wing import _check_struts, load_wing_controllers
 
     check_output_path(output)
     wing = load(wing_path, expect=("wing",))
-    if at not in wing.struts:
-        raise DataError(f"no active strut {at!r} in the wing", source=str(wing_path), field="--at",
-                        hint=f"the active struts are {', '.join(wing.struts)}")
+    _check_struts([at], wing.struts, "--at", str(wing_path))
     if others not in OTHERS:
         raise DataError(f"must be one of {', '.join(OTHERS)}, got {others!r}", field="--others")
     controllers = dict(controllers or {})
