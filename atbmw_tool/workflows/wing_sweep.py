@@ -287,25 +287,12 @@ def _num(v) -> float | None:
 
 
 def summary_markdown(summary: dict) -> str:
-    """The coupling table: one row per alpha, per set the worst strut's NRTE and the pass rate."""
-    labels = list(summary["sets"])
-    head = "| alpha | " + " | ".join(f"{lb}: worst NRTE [%] (p95) / pass" for lb in labels) + " |"
-    lines = [f"# Coupling study ({summary['gate']} on every strut)", "", head,
-             "|---|" + "---|" * len(labels)]
-    alphas = [r["alpha"] for r in summary["sets"][labels[0]]["rows"]]
-    for k, alpha in enumerate(alphas):
-        cells = []
-        for lb in labels:
-            r = summary["sets"][lb]["rows"][k]
-            nom = "-" if r["nominal_nrte"] is None else f"{r['nominal_nrte']:.3g}"
-            p95 = "-" if r["p95_nrte"] is None else f"{r['p95_nrte']:.3g}"
-            extra = f", {r['unstable']} unstable" if r["unstable"] else ""
-            cells.append(f"{nom} ({p95}) / {100 * r['pass_fraction']:.0f} %{extra}")
-        lines.append(f"| {alpha:g} | " + " | ".join(cells) + " |")
-    lines += ["", "| set | first failing alpha | first unstable alpha |", "|---|---|---|"]
-    for lb in labels:
-        s = summary["sets"][lb]
-        fa = "none on the grid" if s["fails_at"] is None else f"{s['fails_at']:g}"
-        ua = "none on the grid" if s["unstable_at"] is None else f"{s['unstable_at']:g}"
-        lines.append(f"| {lb} | {fa} | {ua} |")
+    """The coupling table: one row per alpha, per set the worst strut's NRTE and the pass rate
+    (the tables of :func:`atbmw_tool.reports.wing_section.study_table`)."""
+    from ..reports.wing_section import study_table
+
+    lines = [f"# Coupling study ({summary['gate']} on every strut)"]
+    for table in study_table(summary):
+        lines += ["", "| " + " | ".join(table.headers) + " |", "|" + "---|" * len(table.headers)]
+        lines += ["| " + " | ".join(row) + " |" for row in table.rows]
     return "\n".join(lines) + "\n"
