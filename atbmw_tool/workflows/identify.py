@@ -15,7 +15,7 @@ from ..errors import AtbmwWarning, DataError, IdentificationError
 from ..io.atomic import check_output_dir, check_output_path
 from ..io.convert import provenance, save, sha256_file
 from ..io.option_text import parse_fix
-from ..io.logs import read_log
+from ..io.logs import _finite_columns, read_log
 from ..timegrid import uniform_dt
 from ..io.yamlio import plain
 from ..models import Signal
@@ -150,11 +150,7 @@ def read_record(path: str | Path, sel: LogSelection, *, warn_units: bool = True)
         if t.size != u.size:
             raise DataError(f"time column '{sel.time}' has {t.size} samples, the signals {u.size}",
                             source=src, field=sel.time)
-    for name, a in ((sel.input, u), (sel.output, y)):
-        bad = np.flatnonzero(~np.isfinite(a))
-        if bad.size:
-            raise DataError(f"column '{name}' has NaN or Inf (first at row {bad[0]})", source=src,
-                            field=name, hint="remove or interpolate the dropout first")
+    _finite_columns({sel.input: u, sel.output: y}, src)
     uniform_dt(t, source=src, name=sel.time or "t")
     if sel.t_range is not None:
         keep = (t >= sel.t_range[0]) & (t <= sel.t_range[1])
