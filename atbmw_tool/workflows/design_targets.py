@@ -103,18 +103,15 @@ def identified_samples(model, block: dict, *, n: int = N_IDENTIFIED_SAMPLES, see
     d = len(idx)
     if d == 0:
         return []
-    sd = np.sqrt(np.maximum(np.diag(S), 0.0))
+    lam, V = np.linalg.eigh(S)
+    factor = V * np.sqrt(np.maximum(lam, 0.0))  # S = factor factor', its columns the principal axes
     if d <= _MAX_CORNER_PARAMS:
         signs = np.array(np.meshgrid(*[[-1.0, 1.0]] * d, indexing="ij")).reshape(d, -1).T
-        offsets = 3.0 * signs * sd
+        offsets = 3.0 * signs * np.sqrt(np.maximum(np.diag(S), 0.0))
     else:
-        lam, V = np.linalg.eigh(S)
-        axes = V * np.sqrt(np.maximum(lam, 0.0))
-        offsets = np.vstack([3.0 * axes.T, -3.0 * axes.T])
+        offsets = np.vstack([3.0 * factor.T, -3.0 * factor.T])
     rng = np.random.default_rng(np.random.SeedSequence(seed))
     n_draw = max(n - offsets.shape[0], 0)
-    lam, V = np.linalg.eigh(S)
-    factor = V * np.sqrt(np.maximum(lam, 0.0))  # S = factor factor'
     draws = rng.standard_normal((n_draw, d)) @ factor.T
     out = []
     for off in np.vstack([offsets, draws])[:n]:
