@@ -32,7 +32,7 @@ import numpy as np
 from ..io.atomic import atomic_path
 from .layout import TITLE_LINE, Edges, arrange, text_width
 
-__all__ = ["save_figure", "report_style", "Curve", "Panel", "Column", "envelope", "PNG_DPI", "curve_label",
+__all__ = ["save_figure", "report_style", "Curve", "Panel", "Column", "envelope", "PNG_DPI",
            "plant_label", "kind_label", "legend_outside", "reduced", "lean_log_axis",
            "PANEL_POINTS", "BODE_DECADES", "BODE_MAX_DB", "SCI_LIMITS", "MIN_TICKS",
            "fold_offsets", "legends_room", "save_column"]
@@ -102,28 +102,6 @@ def plant_label(name: str | None) -> str:
     if m:
         return f"{m.group(1).replace('_', ' ')} Cat {m.group(2)}"
     return stem.replace("_", " ")
-
-
-def curve_label(kind: str | None, plant: str | None) -> str:
-    """``"UIE-LQG · B Cat II"``: controller kind and plant.
-
-    Parameters
-    ----------
-    kind : str or None
-        Controller kind (``uie_lqg``, ``lqg``, ``pid``).
-    plant : str or None
-        Plant path or name (see `plant_label`).
-
-    Returns
-    -------
-    str
-
-    Examples
-    --------
-    >>> curve_label("uie_lqg", "B_catII.yaml")
-    'UIE-LQG · B Cat II'
-    """
-    return f"{kind_label(kind)} \u00b7 {plant_label(plant)}"
 
 
 # ----------------------------------------------------------------- curves and panels

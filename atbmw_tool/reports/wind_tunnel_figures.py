@@ -6,27 +6,21 @@
   the wind's effect ``y_II - y_I``. The three figures share their y-limits panel by panel, so
   the tenfold gap between the UIE-LQG tests (A, B) and the PID (C) shows.
 
-They read the runs the paper stage ``wind-tunnel`` writes
-(``runs/wind_tunnel_case2_B_test_<X>_group_<g>.parquet``) and the scenario spec. Colours
-follow `visual`: one per test's controller; Group 1 is drawn like a
-Category I run (solid, wide and light underneath) and Group 2 like Category II (dashed).
+The report's wind-tunnel section reads the runs the paper stage ``wind-tunnel`` writes
+(``runs/wind_tunnel_case2_B_test_<X>_group_<g>.parquet``) and the scenario spec, and passes
+their signals here. Colours follow `visual`: one per test's controller; Group 1 is drawn
+like a Category I run (solid, wide and light underneath) and Group 2 like Category II (dashed).
 """
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 
-from ..errors import DataError
-from ..io.logs import read_log
-from ..io.scenario_spec import default_wind_tunnel_spec, load_wind_tunnel_scenario
 from .figures import envelope, report_style, save_column
-from .visual import (CATEGORY_STYLES, NEUTRAL_COLOUR, REFERENCE_COLOUR, controller_key, data_line,
-                     ref_hline, ref_line, visual_language)
+from .visual import CATEGORY_STYLES, NEUTRAL_COLOUR, REFERENCE_COLOUR, data_line, ref_hline, ref_line
 
-__all__ = ["CASE2_RUN", "FIGURE_NAMES", "FIGURE_CAPTIONS", "TEST_CONTROLLERS", "case2_figures",
-           "case2_load_figure", "case2_test_figure", "shared_limits"]
+__all__ = ["CASE2_RUN", "FIGURE_NAMES", "FIGURE_CAPTIONS", "TEST_CONTROLLERS", "case2_load_figure",
+           "case2_test_figure", "shared_limits"]
 
 #: File name of a Case 2 run of actuator B, by test and group.
 CASE2_RUN = "wind_tunnel_case2_B_test_{test}_group_{group}.parquet"
@@ -50,14 +44,6 @@ TEST_CONTROLLERS = {"A": ("uie_lqg", "UIE-LQG (Table II)"), "B": ("uie_lqg", "UI
 _TITLES = {"A": "Test A: UIE-LQG of Table II (actuator dynamics)",
            "B": "Test B: UIE-LQG of Table V (wing dynamics)",
            "C": "Test C: PID of Table VI (printed gains)"}
-
-
-def _run(runs_dir: Path, test: str, group: int):
-    path = runs_dir / CASE2_RUN.format(test=test, group=group)
-    if not path.exists():
-        raise DataError("Case 2 run is missing", source=str(path),
-                        hint="run the paper stage first: atbmw paper --stage wind-tunnel")
-    return read_log(path)
 
 
 def shared_limits(tests: dict) -> dict:
@@ -123,48 +109,3 @@ def case2_test_figure(path, *, test, colour: str, key: str, title: str, limits: 
 def _kw(style: dict) -> dict:
     return {"colour": style["color"], "ls": style["ls"], "lw": style["lw"],
             **({"alpha": style["alpha"]} if "alpha" in style else {})}
-
-
-def case2_figures(runs_dir: str | Path, out_dir: str | Path, spec: str | Path | None = None) -> list[Path]:
-    """Write the four Case 2 figures into ``out_dir`` and return their paths.
-
-    Parameters
-    ----------
-    runs_dir : str or Path
-        Directory with the Case 2 runs of the paper stage ``wind-tunnel``.
-    out_dir : str or Path
-        Where the PNG files go (created if missing).
-    spec : str or Path, optional
-        The scenario spec (``configs/wind_tunnel.yaml`` by default), for the lift coefficient.
-
-    Returns
-    -------
-    list of Path
-        In the order of `FIGURE_NAMES`.
-
-    Examples
-    --------
-    >>> case2_figures("/nonexistent", "/tmp")
-    Traceback (most recent call last):
-    ...
-    atbmw_tool.errors.DataError: /nonexistent/wind_tunnel_case2_B_test_A_group_2.parquet: Case 2 run is missing (run the paper stage first: atbmw paper --stage wind-tunnel)
-    """
-    from ..simulation.scenarios import lift_coefficient
-
-    runs_dir, out = Path(runs_dir), Path(out_dir)
-    scenario = load_wind_tunnel_scenario(spec or default_wind_tunnel_spec())
-    runs = {(test, g): _run(runs_dir, test, g) for test in ("A", "B", "C") for g in (2, 1)}
-    out.mkdir(parents=True, exist_ok=True)
-    windy = runs[("A", 2)]
-    t = windy.column("t")
-    vl = visual_language(TEST_CONTROLLERS.values())
-    paths = [case2_load_figure(out / FIGURE_NAMES[0], t=t, cl=lift_coefficient(scenario, "case2", t),
-                               d=windy.column("d"))]
-    tests = {x: (runs[(x, 1)].column("t"), runs[(x, 1)].column("r"), runs[(x, 1)].column("y"),
-                 runs[(x, 2)].column("y")) for x in ("A", "B", "C")}
-    limits = shared_limits(tests)
-    for name, test in zip(FIGURE_NAMES[1:], ("A", "B", "C")):
-        key = controller_key(*TEST_CONTROLLERS[test])
-        paths.append(case2_test_figure(out / name, test=tests[test], colour=vl.colour(key),
-                                       key=key, title=_TITLES[test], limits=limits))
-    return paths

@@ -31,7 +31,7 @@ from ..options import SweepOptions
 from ..models import html_repr, short_repr
 
 __all__ = ["SweepJob", "SweepResult", "run_chunk", "sweep_file", "sweep_report_file", "read_rows", "NOISE_GROUP",
-           "DEFAULT_CHUNK", "ROW_COLUMNS"]
+           "DEFAULT_CHUNK"]
 
 #: With sensor noise, plants are simulated in aligned groups of this many, each group's noise
 #: seeded from ``SeedSequence([seed, 1, group])``; chunks are then multiples of it.
@@ -39,9 +39,6 @@ NOISE_GROUP = 16
 DEFAULT_CHUNK = 1000
 #: Margins are evaluated in id-aligned groups of this many plants (bit-identical rows).
 MARGIN_GROUP = 64
-#: Metric columns of every row (after id and the sampled parameters).
-ROW_COLUMNS = ("stable", "max_pole_radius", "bounded", "nrte", "rms_error", "max_error", "iae",
-               "max_abs_u", "saturated_fraction", "wound_up")
 _MANIFEST = "sweep.json"
 #: The Dask workers' log in the sweep directory: WARNING and above, never the terminal.
 WORKER_LOG = "worker.log"
