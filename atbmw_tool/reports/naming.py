@@ -11,8 +11,8 @@ given with ``--controller``). Its label is, by the first rule that applies:
 
 Two different controllers with one label driving the same actuator get their file stems
 appended, so no two rows or curves share a label. Plants are named by
-`plant_label` (``B_catII.yaml`` -> ``B Cat II``) and a run
-as ``"<controller> · <plant>"``.
+`atbmw_tool.reports.figures.plant_label` (``B_catII.yaml`` -> ``B Cat II``) and a run as
+``"<controller> · <plant>"`` (`atbmw_tool.reports.sections.ReportContext.run_name`).
 """
 
 from __future__ import annotations
@@ -21,11 +21,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import DataError
-from .figures import plant_label
 from .runs import _meta_str, file_sha256
 from .visual import controller_key
 
-__all__ = ["ControllerRef", "resolve_controllers", "run_name"]
+__all__ = ["ControllerRef", "resolve_controllers"]
 
 
 @dataclass(eq=False)
@@ -138,8 +137,3 @@ def _disambiguate(refs: dict) -> None:
                 stem = Path(r.source).stem if r.source else r.ident[:8]
                 if not r.label.endswith(f"[{stem}]"):
                     r.label = f"{r.label} [{stem}]"
-
-
-def run_name(ref: ControllerRef, run) -> str:
-    """``"UIE-LQG (Table II) · B Cat II"``: a run by its controller and plant, no file name."""
-    return f"{ref.label} \u00b7 {plant_label(_meta_str(run.meta, 'plant', 'path'))}"
