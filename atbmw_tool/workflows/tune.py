@@ -9,6 +9,7 @@ from pathlib import Path
 from ..errors import AtbmwError
 from ..io.atomic import check_output_path
 from ..io.convert import load, provenance, save
+from ..io.yamlio import plain
 from ..options import TunePidOptions
 from .simulate import check_controller_units
 
@@ -49,8 +50,8 @@ def tune_pid_file(model_path: Path, output: Path, options: TunePidOptions | None
     m = res.margins
     tuning = {"target_phase_margin": phase_margin, "requested_wc": wc,
               "phase_margin": res.phase_margin, "wc": res.wc, "wc_limit": res.wc_limit,
-              "gain_margin_db": _finite(m.gain_margin_db), "Ms": _finite(m.Ms), "Mt": _finite(m.Mt),
-              "delay_margin": _finite(m.delay_margin), "stable": m.stable,
+              "gain_margin_db": plain(m.gain_margin_db), "Ms": plain(m.Ms), "Mt": plain(m.Mt),
+              "delay_margin": plain(m.delay_margin), "stable": m.stable,
               "success": res.success, "message": res.message}
     if not res.success:
         from ..errors import CheckFailed
@@ -62,12 +63,6 @@ def tune_pid_file(model_path: Path, output: Path, options: TunePidOptions | None
          description=f"PIDF tuned by atbmw to a {phase_margin:g} deg phase margin",
          prov=provenance([model_path], command))
     return res
-
-
-def _finite(x):
-    import math
-
-    return float(x) if math.isfinite(x) else None
 
 
 def friction_note(plant_path: Path) -> str | None:

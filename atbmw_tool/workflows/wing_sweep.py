@@ -256,6 +256,8 @@ def study_summary(frame, gate, labels) -> dict:
     """Per set and alpha: the worst strut's NRTE (nominal, p50, p95 over draws), the draws
     passing ``gate`` on every strut, the unstable and wound-up draws; and each set's first
     failing alpha (``None``: it passes on the whole grid)."""
+    from ..io.yamlio import plain
+
     out = {"kind": "wing_coupling_study", "gate": gate.text, "sets": {}}
     for label in labels:
         rows, fail, unstable_at = [], None, None
@@ -267,9 +269,9 @@ def study_summary(frame, gate, labels) -> dict:
             vals, st = at_alpha[gate.metric].to_numpy(), at_alpha["stable"].to_numpy()
             held = np.isnan(vals) & st  # a strut held at r = 0 has no NRTE: not judged
             passed = at_alpha.assign(ok=st & (gate.passes(vals) | held)).groupby("draw")["ok"].all()
-            row = {"alpha": float(alpha), "nominal_nrte": _num(worst.get(0, np.nan)),
-                   "p50_nrte": _num(np.nanpercentile(worst, 50) if worst.notna().any() else np.nan),
-                   "p95_nrte": _num(np.nanpercentile(worst, 95) if worst.notna().any() else np.nan),
+            row = {"alpha": float(alpha), "nominal_nrte": plain(worst.get(0, np.nan)),
+                   "p50_nrte": plain(np.nanpercentile(worst, 50) if worst.notna().any() else np.nan),
+                   "p95_nrte": plain(np.nanpercentile(worst, 95) if worst.notna().any() else np.nan),
                    "pass_fraction": float(passed.mean()), "unstable": int((~stable).sum()),
                    "wound_up": int(by_draw["wound_up"].any().sum()), "draws": int(worst.size)}
             if fail is None and row["pass_fraction"] < 1.0:
@@ -279,11 +281,6 @@ def study_summary(frame, gate, labels) -> dict:
             rows.append(row)
         out["sets"][label] = {"rows": rows, "fails_at": fail, "unstable_at": unstable_at}
     return out
-
-
-def _num(v) -> float | None:
-    v = float(v)
-    return v if math.isfinite(v) else None
 
 
 def summary_markdown(summary: dict) -> str:
