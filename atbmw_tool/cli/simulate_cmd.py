@@ -157,7 +157,7 @@ def report(
     section, --wing-sweep a coupling-study section."""
     if sweep is not None and not (runs or controller or plant or wind_tunnel or identified
                                   or wing_sweep):
-        rep = _Lazy("atbmw_tool.workflows.sweep").sweep_report_file(sweep, output, title=title)
+        rep = wf_report.sweep_report_file(sweep, output, title=title)
         typer.echo(f"wrote {rep.html} ({len(rep.figures)} figures) and {rep.markdown}")
         return
     if not (runs or controller or wind_tunnel or identified or wing_sweep):

@@ -30,7 +30,7 @@ from ..io.sweep_parts import part_path as _part_path, read_rows, write_part
 from ..options import SweepOptions
 from ..models import html_repr, short_repr
 
-__all__ = ["SweepJob", "SweepResult", "run_chunk", "sweep_file", "sweep_report_file", "read_rows", "NOISE_GROUP",
+__all__ = ["SweepJob", "SweepResult", "run_chunk", "sweep_file", "read_rows", "NOISE_GROUP",
            "DEFAULT_CHUNK"]
 
 #: With sensor noise, plants are simulated in aligned groups of this many, each group's noise
@@ -585,10 +585,3 @@ def summary_markdown(s: dict) -> str:
         lines += ["", f"Worst NRTE (plant {worst['id']}): " + ", ".join(
             f"{k} = {v:.6g}" for k, v in worst["parameters"].items())]
     return "\n".join(lines) + "\n"
-
-
-def sweep_report_file(sweep_dir, output, *, title: str = "atbmw sweep report"):
-    """``atbmw report --sweep DIR -o OUT``: see :func:`atbmw_tool.reports.sweep_report.build_sweep_report`."""
-    from ..reports.sweep_report import build_sweep_report
-
-    return build_sweep_report(sweep_dir, output, title=title)
