@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from typing import Callable, NamedTuple
 
 import numpy as np
 
@@ -226,28 +227,41 @@ def _guarded_pole(a: dict, t) -> float:
     return max(fast, a.get("moved_pole", 0.0)) if t.continuous else fast
 
 
-#: Each user target but the bandwidth: the figure it reads in a plant's achieved figures,
-#: ``min`` or ``max`` (the worst plant's value), the value of a plant without the figure, and
-#: how :func:`best_values` shows the worst value: label, format, unit, the text of an
-#: infinite value, and the scale of the value and its limit.
+class _Figure(NamedTuple):
+    """How a user target is read from the plants' achieved figures and shown."""
+
+    key: str  # the achieved figure it reads
+    worst: Callable  # min or max: the worst plant's value
+    missing: float  # the value of a plant without the figure
+    label: str
+    fmt: str
+    unit: str
+    infinite: str  # shown for an infinite value
+    scale: float  # of the value and its limit, as shown
+
+
+#: Each user target but the bandwidth, and how :func:`best_values` shows its worst value.
 _FIGURES = {
-    "phase_margin": ("phase_margin", min, -math.inf, "PM", ".1f", " deg", "not reached", 1.0),
-    "gain_margin": ("gain_margin", min, 0.0, "GM", ".1f", " dB", "without a phase crossover",
-                    1.0),
-    "max_sensitivity": ("Ms", max, math.inf, "Ms", ".3g", "", "unbounded", 1.0),
-    "delay_margin": ("delay_margin", min, 0.0, "delay margin", ".3g", " ms",
-                     "without a crossover", 1e3),
-    "u_max": ("peak_u", max, math.inf, "peak |u|", ".4g", "", "unbounded", 1.0),
-    "u_noise_rms": ("u_noise_rms", max, math.inf, "noise-to-u rms", ".4g", "", "unbounded", 1.0),
-    "overshoot": ("overshoot", max, math.inf, "overshoot", ".3g", " %", "unbounded", 1.0),
-    "roll_off": ("roll_off", min, -math.inf, "roll-off", ".3g", " dB", "not reached", 1.0),
+    "phase_margin": _Figure("phase_margin", min, -math.inf, "PM", ".1f", " deg", "not reached",
+                            1.0),
+    "gain_margin": _Figure("gain_margin", min, 0.0, "GM", ".1f", " dB",
+                           "without a phase crossover", 1.0),
+    "max_sensitivity": _Figure("Ms", max, math.inf, "Ms", ".3g", "", "unbounded", 1.0),
+    "delay_margin": _Figure("delay_margin", min, 0.0, "delay margin", ".3g", " ms",
+                            "without a crossover", 1e3),
+    "u_max": _Figure("peak_u", max, math.inf, "peak |u|", ".4g", "", "unbounded", 1.0),
+    "u_noise_rms": _Figure("u_noise_rms", max, math.inf, "noise-to-u rms", ".4g", "",
+                           "unbounded", 1.0),
+    "overshoot": _Figure("overshoot", max, math.inf, "overshoot", ".3g", " %", "unbounded", 1.0),
+    "roll_off": _Figure("roll_off", min, -math.inf, "roll-off", ".3g", " dB", "not reached", 1.0),
 }
 
 
 def _worst_figures(vals, t) -> dict:
     """The phase margin's and every active target's ``(worst value over vals, limit)``."""
     limits = {"phase_margin": t.phase_margin, **t.active()}
-    return {k: (_FIGURES[k][1](a.get(_FIGURES[k][0], _FIGURES[k][2]) for a in vals), limit)
+    return {k: (_FIGURES[k].worst(a.get(_FIGURES[k].key, _FIGURES[k].missing) for a in vals),
+                 limit)
             for k, limit in limits.items()}
 
 
@@ -261,7 +275,7 @@ def _target_slacks(vals, t) -> dict:
         elif k == "roll_off":
             out[k] = float(roll_off_slack(v, limit))
         else:
-            out[k] = v / limit - 1 if _FIGURES[k][1] is min else 1 - v / limit
+            out[k] = v / limit - 1 if _FIGURES[k].worst is min else 1 - v / limit
     return out
 
 
@@ -572,10 +586,10 @@ def best_values(achieved: dict, t) -> str:
     nom = achieved["nominal"]
     parts = [f"bandwidth {_value(nom.get('bandwidth', math.nan), '.4g', ' rad/s')} (target {t.bandwidth:g})"]
     for k, (v, limit) in _worst_figures(list(achieved.values()), t).items():
-        _, worst, _, label, fmt, unit, infinite, scale = _FIGURES[k]
+        f = _FIGURES[k]
         both = " both ways" if k == "gain_margin" else ""
-        parts.append(f"{label} {_value(v * scale, fmt, unit, infinite)}{both} "
-                     f"({'min' if worst is min else 'max'} {limit * scale:g})")
+        parts.append(f"{f.label} {_value(v * f.scale, f.fmt, f.unit, f.infinite)}{both} "
+                     f"({'min' if f.worst is min else 'max'} {limit * f.scale:g})")
     unstable = [k for k, a in achieved.items() if not a["stable"]]
     if unstable:
         parts.append(f"unstable on {len(unstable)} plant(s) ({', '.join(unstable[:3])})")
