@@ -28,7 +28,6 @@ import textwrap
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-HELP_WIDTH = 100
 #: Examples on a command page are cut before an option at this width (the site's code
 #: blocks show about 90 columns at 1400 px).
 EXAMPLE_WIDTH = 88
@@ -62,18 +61,6 @@ def _command_tree() -> list[tuple[str, object, dict]]:
             out += [(f"{name} {s}", subs[s], {}) for s in cmd.list_commands(sub_ctx)
                     if not subs[s].hidden]
     return out
-
-
-def _help(args: list[str]) -> str:
-    from typer.testing import CliRunner
-
-    from atbmw_tool.cli.app import app
-
-    res = CliRunner().invoke(app, args + ["--help"], terminal_width=HELP_WIDTH,
-                             env={"COLUMNS": str(HELP_WIDTH)})
-    if res.exit_code != 0:
-        raise RuntimeError(f"atbmw {' '.join(args)} --help exited {res.exit_code}: {res.output}")
-    return res.output.rstrip() + "\n"
 
 
 def _slug(command: str) -> str:
@@ -165,6 +152,7 @@ def _command_page(command: str, cmd, subs: dict) -> str:
     """One command's page: usage, description, options, examples, exit status (a group:
     its subcommands and examples)."""
     from atbmw_tool.cli import help_texts
+    from atbmw_tool.cli.conventions import command_summary
 
     ctx = cmd.context_class(cmd, info_name=f"atbmw {command}",
                         help_option_names=["-h", "--help"])
@@ -174,7 +162,7 @@ def _command_page(command: str, cmd, subs: dict) -> str:
     if subs:
         rows = ["| command | what it does |", "|---|---|"]
         rows += [f"| [`atbmw {command} {s}`]({_slug(command + ' ' + s)}.md) | "
-                 f"{_cell(help_texts.SUMMARIES.get(command + ' ' + s, ''))} |" for s in subs]
+                 f"{_cell(command_summary(command + ' ' + s, subs[s]))} |" for s in subs]
         parts += ["## Commands\n\n", "\n".join(rows), "\n\n", "## Options\n\n",
                   _params_table(cmd, ctx)]
         examples = help_texts.GROUP_EXAMPLES.get(command)
@@ -194,12 +182,13 @@ def command_pages() -> dict[str, str]:
     """``{path: markdown}`` of the command reference: an index and one page per command and
     per command group."""
     from atbmw_tool.cli import help_texts
+    from atbmw_tool.cli.conventions import command_summary
 
     pages = {}
     rows = ["| command | what it does |", "|---|---|"]
     for command, cmd, subs in _command_tree():
-        summary = help_texts.SUMMARIES.get(command) or (cmd.help or "").strip().split("\n\n")[0]
-        rows.append(f"| [`atbmw {command}`]({_slug(command)}.md) | {_cell(summary)} |")
+        rows.append(f"| [`atbmw {command}`]({_slug(command)}.md) | "
+                    f"{_cell(command_summary(command, cmd))} |")
         pages[f"reference/commands/{_slug(command)}.md"] = _command_page(command, cmd, subs)
     intro = ("# Commands\n\nEvery command of `atbmw`, generated from the command objects: its "
              "usage, options, examples and exit status, as `atbmw COMMAND --help` prints them. "
@@ -274,7 +263,7 @@ def _json_rows(schema: dict, path: str) -> list:
 def _json_table(schema: dict) -> str:
     rows = ["| key | type | description |", "|---|---|---|"]
     for key, kind, desc in _json_rows(schema, ""):
-        rows.append(f"| `{key}` | {kind} | {desc.replace('|', chr(92) + '|')} |")
+        rows.append(f"| `{key}` | {kind} | {_cell(desc)} |")
     return "\n".join(rows) + "\n"
 
 
@@ -334,7 +323,7 @@ def _fields_table(schema: dict, defs: dict) -> str:
     rows = ["| key | type | required | default | description |", "|---|---|---|---|---|"]
     for key, prop in schema.get("properties", {}).items():
         default = f"`{json.dumps(prop['default'])}`" if "default" in prop else ""
-        desc = (prop.get("description") or "").replace("\n", " ").replace("|", "\\|")
+        desc = _cell(prop.get("description") or "")
         rows.append(f"| `{key}` | {_type_text(prop, defs)} | {'yes' if key in required else ''} | "
                     f"{default} | {desc} |")
     return "\n".join(rows) + "\n"

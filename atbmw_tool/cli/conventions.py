@@ -214,6 +214,21 @@ def first_sentence(text: str) -> str:
     return para[:m.start() + 1] if m else para
 
 
+def command_summary(full: str, cmd) -> str:
+    """The one-line summary of command ``full`` (``"wing simulate"``) that ``atbmw -h`` and the
+    docs list: its line in ``help_texts.SUMMARIES``, else its help's first sentence.
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace
+    >>> command_summary("nrte", None)
+    "The paper's normalized tracking error (eq. 17-18) of two runs."
+    >>> command_summary("no-such", SimpleNamespace(help="Do one thing. Then more.", short_help=None))
+    'Do one thing.'
+    """
+    return help_texts.SUMMARIES.get(full) or first_sentence(cmd.help or cmd.short_help or "")
+
+
 class AtbmwGroup(TyperGroup):
     """A command group whose help lists the commands in pipeline order (:data:`help_texts.PIPELINE`,
     then the tools), each with its help's whole first sentence, and closes with examples."""
@@ -233,8 +248,7 @@ class AtbmwGroup(TyperGroup):
                 continue
             where = "Tools" if name in help_texts.TOOLS and not self.prefix else "Pipeline"
             full = f"{self.prefix}{name}".strip()
-            rows[where].append((name, help_texts.SUMMARIES.get(full) or first_sentence(
-                cmd.help or cmd.short_help or "")))
+            rows[where].append((name, command_summary(full, cmd)))
         if self.prefix:  # a sub-group: one list, in its own order
             rows = {"Commands": rows["Pipeline"]}
         for title, items in ((k, v) for k, v in rows.items() if v):

@@ -32,7 +32,7 @@ import numpy as np
 from ..io.atomic import atomic_path
 from .layout import TITLE_LINE, Edges, arrange, text_width
 
-__all__ = ["save_figure", "report_style", "Curve", "Panel", "Column", "envelope", "PNG_DPI",
+__all__ = ["save_figure", "near_data", "report_style", "Curve", "Panel", "Column", "envelope", "PNG_DPI",
            "plant_label", "kind_label", "legend_outside", "reduced", "lean_log_axis",
            "PANEL_POINTS", "BODE_DECADES", "BODE_MAX_DB", "SCI_LIMITS", "MIN_TICKS",
            "fold_offsets", "legends_room", "save_column"]
@@ -202,6 +202,20 @@ def report_style():
                                                        "axes.formatter.limits": SCI_LIMITS,
                                                        "axes.formatter.offset_threshold": 2}):
         yield plt
+
+
+def near_data(value: float, lo: float, hi: float) -> bool:
+    """Whether a bound drawn at ``value`` keeps the data ``[lo, hi]`` readable: within half
+    the data's span beyond them (farther, it would squeeze the data into a sliver of the axis,
+    so the figures name it at the edge instead).
+
+    Examples
+    --------
+    >>> near_data(1.4, 0.0, 1.0), near_data(10.0, 0.0, 1.0)
+    (True, False)
+    """
+    reach = 0.5 * (hi - lo)
+    return lo - reach <= value <= hi + reach
 
 
 def lean_log_axis(axis) -> None:

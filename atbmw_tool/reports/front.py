@@ -250,8 +250,9 @@ def overview_figure(ctx, rows: list[SummaryRow], specs) -> None:
         from ..analysis.loop_check import CheckGates
 
         # without a --spec on it, the phase margin atbmw check gates by default
+        pm = CheckGates().min_phase_margin
         pm_limits = [(s.bound, s.text) for s in specs if s.metric == "phase_margin"] or [
-            (CheckGates().min_phase_margin, f"phase margin >= {CheckGates().min_phase_margin:g} deg (atbmw check)")]
+            (pm, f"phase margin >= {pm:g} deg (atbmw check)")]
         panels.append({"y_label": "phase margin [deg]", "yscale": "linear",
                        "points": points("phase_margin"), "limits": pm_limits})
     acts = list(dict.fromkeys(r.actuator for r in rows if any(

@@ -18,7 +18,7 @@ import numpy as np
 from ..errors import DataError
 from ..io.atomic import check_output_dir, write_text_atomic
 from ..io.sweep_parts import read_rows, read_summary
-from .figures import report_style, save_figure
+from .figures import near_data, report_style, save_figure
 from .visual import OKABE_ITO
 from .html import page, render_blocks
 from .tables import Bullets, Figure, Heading, Paragraph, Table, fmt, to_markdown
@@ -70,9 +70,8 @@ def _histograms(rows, summary, fig_dir: Path) -> list[Path]:
             fig, ax = plt.subplots(figsize=(6.0, 3.2))
             ax.hist(v, bins=min(60, max(10, int(math.sqrt(v.size)))), color=OKABE_ITO[5],
                     gid=f"data|other:histogram {m}")
-            reach = 0.5 * float(np.ptp(v))
             for b in _spec_bounds(summary, m):
-                if v.min() - reach <= b <= v.max() + reach:
+                if near_data(b, float(v.min()), float(v.max())):
                     ax.axvline(b, color=OKABE_ITO[6], ls="--", label=f"spec {b:g}", gid="ref|spec")
                 else:  # far beyond the data: named in the legend, the data keep the axis
                     side = "right" if b > v.max() else "left"

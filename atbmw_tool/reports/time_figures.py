@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .figures import lean_log_axis, legend_outside, report_style, save_figure
+from .figures import lean_log_axis, legend_outside, near_data, report_style, save_figure
 from .layout import TITLE_LINE, Edges, arrange, text_width
 from .visual import GUIDE_COLOUR, data_line, ref_hline, ref_line, ref_point, ref_vline
 
@@ -54,9 +54,8 @@ def _bounds(ax, p) -> None:
     xs = [np.asarray(c.x, float) for c in p.curves if c.role != "ref" and np.size(c.x)]
     x = np.concatenate(xs) if xs else np.array([])
     lo, hi = (float(np.nanmin(x)), float(np.nanmax(x))) if x.size else (np.nan, np.nan)
-    reach = 0.5 * (hi - lo)
     for value, what in p.vlines:
-        if not x.size or lo - reach <= value <= hi + reach:
+        if not x.size or near_data(value, lo, hi):
             ref_vline(ax, value, what=what, colour="#D55E00", ls="--")
             continue
         right = value > hi
